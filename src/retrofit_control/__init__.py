@@ -1,0 +1,47 @@
+"""retrofit_control: retrofit controllers with approximate environment models.
+
+Implements *Retrofit Control with Approximate Environment Modeling* (Ishizaki, Kawaguchi, Sasahara,
+Imura).  The flow of the package is one-directional:
+
+network model (:mod:`.oscillators`) → partition (:class:`Subsystem`, :class:`Environment`) →
+environment model (:mod:`.environment_models`) → module-controller design (:mod:`.module_controller`)
+→ retrofit controller (:mod:`.retrofit`) → evaluation (:mod:`.evaluation`, :mod:`.norms`).
+"""
+
+from __future__ import annotations
+
+from .errors import (
+    ConfigError,
+    DataError,
+    InadmissibleEnvironmentError,
+    InputFileError,
+    NonFiniteError,
+    RetrofitError,
+    ShapeError,
+    SynthesisError,
+    UnstabilizableError,
+)
+from .lti import LTI
+from .norms import hinf_norm
+from .systems import Admissibility, Environment, Subsystem, check_admissible, preexisting_system
+
+__all__ = [
+    "LTI",
+    "Admissibility",
+    "ConfigError",
+    "DataError",
+    "Environment",
+    "InadmissibleEnvironmentError",
+    "InputFileError",
+    "NonFiniteError",
+    "RetrofitError",
+    "ShapeError",
+    "Subsystem",
+    "SynthesisError",
+    "UnstabilizableError",
+    "check_admissible",
+    "hinf_norm",
+    "preexisting_system",
+]
+
+__version__ = "0.1.0"

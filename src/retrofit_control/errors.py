@@ -1,0 +1,43 @@
+"""Exceptions raised by :mod:`retrofit_control`.
+
+Every refusal of bad input raises a subclass of :class:`RetrofitError`; its message says what was
+wrong and how to fix it.  The CLI prints ``str(error)`` on one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+
+class RetrofitError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ShapeError(RetrofitError, ValueError):
+    """A matrix has the wrong shape for its role (e.g. ``B`` has a different row count than ``A``)."""
+
+
+class NonFiniteError(RetrofitError, ValueError):
+    """A matrix or data array contains NaN or inf."""
+
+
+class InadmissibleEnvironmentError(RetrofitError):
+    """The pre-existing network is not stable (Definition 2.1 / 3.2): retrofit control needs it stable."""
+
+
+class UnstabilizableError(RetrofitError):
+    """No controller can stabilize the design model G⁺ (it is not stabilizable or not detectable)."""
+
+
+class SynthesisError(RetrofitError):
+    """A controller synthesis failed (e.g. no feasible γ was found)."""
+
+
+class ConfigError(RetrofitError, ValueError):
+    """A case file is malformed: syntax error, unknown key, wrong value."""
+
+
+class DataError(RetrofitError, ValueError):
+    """Measured data are unusable (NaN, too short, mismatched lengths, non-positive sample time)."""
+
+
+class InputFileError(RetrofitError):
+    """A file named by the user is missing or cannot be read."""

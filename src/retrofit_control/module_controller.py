@@ -1,0 +1,411 @@
+"""Module-controller design for the design model G⁺ (eq. Jalp, Theorem 3.3, eq. localstab).
+
+A module controller K̂ : (ŷ, ŵ) → u stabilizes G⁺_(y,w)u.  Three sources:
+
+* :func:`design_hinf` — H∞ output feedback minimizing J_α = ‖(z, αu)‖ / ‖d‖ (eq. Jalp), with our own
+  γ iteration around SLICOT SB10AD at a fixed γ;
+* :func:`design_h2` — H2 (LQG) output feedback on the same plant, SLICOT SB10HD;
+* :func:`module_controller_from_matrices` — a controller the user brings.
+
+The paper's plant is singular: the measurement is noiseless and G may have a marginal mode that z
+cannot see (the oscillator network's common angle).  A documented regularization makes the standard
+H∞/H2 assumptions hold: measurement-noise channels ε_n·n added to (ŷ, ŵ) and a state penalty ε_x·x
+added to the performance output.  Both are reported with the design.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import slycot
+
+from .errors import ShapeError, SynthesisError, UnstabilizableError
+from .lti import LTI
+from .norms import hinf_norm, is_stable, spectral_abscissa
+from .plus import plus_subsystem
+from .systems import Environment, Subsystem
+
+DEFAULT_EPS_N = 1e-3
+DEFAULT_EPS_X = 1e-3
+DEFAULT_GAP = 1e-3
+
+
+@dataclass(frozen=True)
+class Regularization:
+    """Regularization of the H∞/H2 plant.
+
+    Attributes
+    ----------
+    eps_n : float
+        Gain of the measurement-noise channels added to ŷ and ŵ.
+    eps_x : float
+        Gain of the state penalty ε_x·x⁺ added to the performance output.
+    """
+
+    eps_n: float = DEFAULT_EPS_N
+    eps_x: float = DEFAULT_EPS_X
+
+    def __post_init__(self) -> None:
+        for k in ("eps_n", "eps_x"):
+            v = getattr(self, k)
+            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+                raise ShapeError(f"regularization {k} must be a positive finite number, got {v!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class ModuleController:
+    """A module controller K̂ : (ŷ, ŵ) → u (eq. modcons), with how it was obtained.
+
+    Attributes
+    ----------
+    lti : LTI
+        Realization; inputs ordered (ŷ, ŵ), outputs u.
+    method : str
+        ``"hinf"``, ``"h2"`` or ``"file"`` / ``"matrices"``.
+    gamma : float or None
+        For H∞: the achieved closed-loop norm of the regularized plant (≤ the accepted γ).
+    j_alpha : float or None
+        J_α of eq. (Jalp) for G⁺ closed with K̂, without regularization.
+    alpha : float or None
+        The control weight α.
+    regularization : Regularization or None
+    iterations : int
+        Number of fixed-γ syntheses tried.
+    gamma_lower : float or None
+        Largest γ found infeasible (the optimum lies in [gamma_lower, gamma]).
+    """
+
+    lti: LTI
+    method: str
+    gamma: float | None = None
+    j_alpha: float | None = None
+    alpha: float | None = None
+    regularization: Regularization | None = None
+    iterations: int = 0
+    gamma_lower: float | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_states(self) -> int:
+        """Controller order."""
+        return self.lti.n_states
+
+
+# --------------------------------------------------------------------------------- plants
+def _design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
+    if model is None:
+        model = Environment.zero(subsystem.dims["v"], subsystem.dims["w"])
+    return plus_subsystem(subsystem, model)
+
+
+def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tuple[LTI, dict[str, int]]:
+    """The regularized generalized plant for G⁺ (eq. Jalp).
+
+    Inputs ``(d, n, u)`` with measurement noise n of size dim ŷ + dim ŵ; outputs
+    ``(z, ε_x x⁺, α u, ŷ + ε_n n_y, ŵ + ε_n n_w)``.
+
+    Returns
+    -------
+    plant : LTI
+    sizes : dict
+        ``{"nw": exogenous inputs, "nu": controls, "nz": performance outputs, "ny": measurements}``.
+    """
+    G = plus
+    d = G.dims
+    n, mu, md = G.n, d["u"], d["d"]
+    ny = d["y"] + d["w"]
+    C2 = np.vstack([G.C, G.Gamma])
+    C1 = np.vstack([G.S, reg.eps_x * np.eye(n), np.zeros((mu, n))])
+    B1 = np.hstack([G.W, np.zeros((n, ny))])
+    D12 = np.vstack([np.zeros((d["z"] + n, mu)), alpha * np.eye(mu)])
+    D21 = np.hstack([np.zeros((ny, md)), reg.eps_n * np.eye(ny)])
+    A = G.A
+    B = np.hstack([B1, G.B])
+    C = np.vstack([C1, C2])
+    D = np.block([[np.zeros((C1.shape[0], B1.shape[1])), D12], [D21, np.zeros((ny, mu))]])
+    sizes = {"nw": B1.shape[1], "nu": mu, "nz": C1.shape[0], "ny": ny}
+    return LTI(A, B, C, D), sizes
+
+
+def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
+    """Lower LFT of a generalized plant (with D22 = 0) and a controller, state (plant, K)."""
+    nw, nu, nz, ny = sizes["nw"], sizes["nu"], sizes["nz"], sizes["ny"]
+    A = plant.A
+    B1, B2 = plant.B[:, :nw], plant.B[:, nw:]
+    C1, C2 = plant.C[:nz], plant.C[nz:]
+    D11, D12 = plant.D[:nz, :nw], plant.D[:nz, nw:]
+    D21 = plant.D[nz:, :nw]
+    Acl = np.block([[A + B2 @ K.D @ C2, B2 @ K.C], [K.B @ C2, K.A]])
+    Bcl = np.vstack([B1 + B2 @ K.D @ D21, K.B @ D21])
+    Ccl = np.hstack([C1 + D12 @ K.D @ C2, D12 @ K.C])
+    Dcl = D11 + D12 @ K.D @ D21
+    assert ny == C2.shape[0] and nu == B2.shape[1]
+    return LTI(Acl, Bcl, Ccl, Dcl)
+
+
+def design_loop(plus: Subsystem, K: LTI) -> LTI:
+    """G⁺ closed with K̂ (eq. localstab): d → (z, u, ŵ), state (x⁺, x_K)."""
+    G = plus
+    C2 = np.vstack([G.C, G.Gamma])
+    A = np.block([[G.A + G.B @ K.D @ C2, G.B @ K.C], [K.B @ C2, K.A]])
+    B = np.vstack([G.W, np.zeros((K.n_states, G.W.shape[1]))])
+    Cz = np.hstack([G.S, np.zeros((G.S.shape[0], K.n_states))])
+    Cu = np.hstack([K.D @ C2, K.C])
+    Cw = np.hstack([G.Gamma, np.zeros((G.Gamma.shape[0], K.n_states))])
+    C = np.vstack([Cz, Cu, Cw])
+    return LTI(A, B, C, np.zeros((C.shape[0], B.shape[1])))
+
+
+def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
+    """J_α of eq. (Jalp): the H∞ norm of d → (z, αu) for G⁺ closed with K̂ (no regularization)."""
+    loop = design_loop(plus, K)
+    pz, pu = plus.dims["z"], plus.dims["u"]
+    sel = loop.select(outputs=list(range(pz + pu)))
+    C = sel.C.copy()
+    C[pz:] *= alpha
+    return hinf_norm(LTI(sel.A, sel.B, C, sel.D))
+
+
+def stabilizes(
+    subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None
+) -> bool:
+    """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?"""
+    K = module_controller.lti if isinstance(module_controller, ModuleController) else module_controller
+    return is_stable(design_loop(_design_model(subsystem, model), K).A)
+
+
+def check_stabilizable(plus: Subsystem) -> None:
+    """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
+
+    PBH test on every eigenvalue with Re λ ≥ 0.
+    """
+    A = plus.A
+    n = A.shape[0]
+    eig = np.linalg.eigvals(A)
+    scale = max(1.0, np.linalg.norm(A, 1))
+    Cm = np.vstack([plus.C, plus.Gamma])
+    for lam in eig[eig.real >= -1e-9 * scale]:
+        M = A - lam * np.eye(n)
+        sc = np.linalg.svd(np.hstack([M, plus.B]), compute_uv=False)
+        so = np.linalg.svd(np.vstack([M, Cm]), compute_uv=False)
+        if sc[n - 1] <= 1e-9 * scale:
+            raise UnstabilizableError(
+                f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that u cannot reach "
+                "(not stabilizable): no module controller can stabilize it; choose another approximate "
+                "environment model or give u access to that mode"
+            )
+        if so[n - 1] <= 1e-9 * scale:
+            raise UnstabilizableError(
+                f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that (y, w) cannot see "
+                "(not detectable): no module controller can stabilize it; choose another approximate "
+                "environment model or measure that mode"
+            )
+
+
+# ------------------------------------------------------------------------------ synthesis
+def _to_controller(Ak, Bk, Ck, Dk, nmeas: int, d: dict[str, int]) -> LTI:
+    names_in = tuple(f"yhat[{i}]" for i in range(d["y"])) + tuple(f"what[{i}]" for i in range(d["w"]))
+    names_out = tuple(f"u[{i}]" for i in range(d["u"]))
+    return LTI(
+        np.atleast_2d(Ak),
+        np.asarray(Bk).reshape(-1, nmeas),
+        np.asarray(Ck).reshape(d["u"], -1),
+        np.asarray(Dk).reshape(d["u"], nmeas),
+        inputs=names_in,
+        outputs=names_out,
+    )
+
+
+def _check_alpha(alpha: float) -> float:
+    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not np.isfinite(alpha) or alpha <= 0:
+        raise ShapeError(f"alpha must be a positive finite number (the control weight of eq. Jalp), got {alpha!r}")
+    return float(alpha)
+
+
+def design_hinf(
+    subsystem: Subsystem,
+    model: Environment | None = None,
+    *,
+    alpha: float = 0.2,
+    regularization: Regularization | None = None,
+    gap: float = DEFAULT_GAP,
+    gamma_start: float | None = None,
+    max_iter: int = 100,
+) -> ModuleController:
+    """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
+
+    γ is iterated here, calling SLICOT SB10AD at a fixed γ (``job=4``).  A γ is accepted only when the
+    controller it returns makes the closed loop of the regularized plant stable and the independently
+    computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  Bisection (in log
+    scale) stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    model : Environment, optional
+        Ḡ_apx; ``None`` designs for G isolated (Ḡ_apx = 0).
+    alpha : float
+        Control weight α > 0.
+    regularization : Regularization, optional
+        ε_n and ε_x (defaults 1e-3).
+    gap : float
+        Relative stopping gap of the γ bisection.
+    gamma_start : float, optional
+        First γ tried (defaults to a bound from the plant).
+
+    Returns
+    -------
+    ModuleController
+        With ``gamma`` the achieved (verified) closed-loop norm of the regularized plant and ``j_alpha``
+        the unregularized J_α.
+
+    Raises
+    ------
+    UnstabilizableError
+        G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
+    SynthesisError
+        No γ was accepted.
+    """
+    alpha = _check_alpha(alpha)
+    reg = regularization or Regularization()
+    plus = _design_model(subsystem, model)
+    check_stabilizable(plus)
+    plant, sizes = generalized_plant(plus, alpha, reg)
+    d = plus.dims
+    n, m, p = plant.n_states, plant.n_inputs, plant.n_outputs
+
+    iterations = 0
+
+    def attempt(gamma: float):
+        nonlocal iterations
+        iterations += 1
+        try:
+            out = slycot.sb10ad(n, m, p, sizes["nu"], sizes["ny"], gamma, plant.A, plant.B, plant.C, plant.D, job=4)
+        except Exception:  # slycot signals infeasibility through exceptions
+            return None
+        K = _to_controller(out[1], out[2], out[3], out[4], sizes["ny"], d)
+        cl = lft_closed_loop(plant, sizes, K)
+        if spectral_abscissa(cl.A) >= 0 or not is_stable(cl.A):
+            return None
+        achieved = hinf_norm(cl)
+        if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
+            return None
+        return K, achieved
+
+    gamma = float(gamma_start) if gamma_start else 1.0
+    best = None
+    lo = 0.0
+    # Bracket: grow γ until accepted.
+    for _ in range(60):
+        res = attempt(gamma)
+        if res is not None:
+            best = res
+            break
+        lo = gamma
+        gamma *= 4.0
+    if best is None:
+        raise SynthesisError(
+            f"H∞ synthesis found no stabilizing controller up to γ = {gamma:.3g}; the plant may be badly scaled "
+            "or nearly unstabilizable; try a larger regularization (eps_n, eps_x) or another model"
+        )
+    hi = best[1]
+    if lo == 0.0:  # shrink from above until a γ fails
+        g = hi
+        for _ in range(60):
+            g /= 4.0
+            res = attempt(g)
+            if res is None:
+                lo = g
+                break
+            best, hi = res, res[1]
+    for _ in range(max_iter):
+        if hi - lo <= gap * hi:
+            break
+        mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
+        if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
+            mid = 0.5 * (lo + hi)
+        res = attempt(mid)
+        if res is None:
+            lo = mid
+        else:
+            best = res
+            hi = min(res[1], mid)
+    K, achieved = best
+    return ModuleController(
+        lti=K,
+        method="hinf",
+        gamma=float(achieved),
+        j_alpha=j_alpha(plus, K, alpha),
+        alpha=alpha,
+        regularization=reg,
+        iterations=iterations,
+        gamma_lower=float(lo),
+    )
+
+
+def design_h2(
+    subsystem: Subsystem,
+    model: Environment | None = None,
+    *,
+    alpha: float = 0.2,
+    regularization: Regularization | None = None,
+) -> ModuleController:
+    """H2 (LQG) module controller for G⁺ on the regularized plant of :func:`design_hinf` (SLICOT SB10HD).
+
+    Minimizes the H2 norm of d, n → (z, ε_x x⁺, αu); ``j_alpha`` reports the resulting H∞ J_α.
+    """
+    alpha = _check_alpha(alpha)
+    reg = regularization or Regularization()
+    plus = _design_model(subsystem, model)
+    check_stabilizable(plus)
+    plant, sizes = generalized_plant(plus, alpha, reg)
+    n, m, p = plant.n_states, plant.n_inputs, plant.n_outputs
+    try:
+        Ak, Bk, Ck, Dk, _ = slycot.sb10hd(n, m, p, sizes["nu"], sizes["ny"], plant.A, plant.B, plant.C, plant.D)
+    except Exception as exc:
+        raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
+    K = _to_controller(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
+    if not is_stable(lft_closed_loop(plant, sizes, K).A):
+        raise SynthesisError(
+            "H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization"
+        )
+    return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)
+
+
+def module_controller_from_matrices(
+    subsystem: Subsystem,
+    A: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray,
+    *,
+    model: Environment | None = None,
+    require_stabilizing: bool = True,
+    method: str = "matrices",
+) -> ModuleController:
+    """A module controller supplied as matrices, inputs ordered (ŷ, ŵ), outputs u.
+
+    Raises
+    ------
+    ShapeError
+        The sizes do not fit the subsystem (inputs dim y + dim w, outputs dim u).
+    UnstabilizableError
+        ``require_stabilizing`` and K̂ does not stabilize G⁺ (Theorem 3.3 needs it to).
+    """
+    d = subsystem.dims
+    K = LTI(A, B, C, D)
+    if K.n_inputs != d["y"] + d["w"] or K.n_outputs != d["u"]:
+        raise ShapeError(
+            f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (ŷ, ŵ) of size "
+            f"{d['y']} + {d['w']} = {d['y'] + d['w']} to u of size {d['u']} (D must be {d['u']} × {d['y'] + d['w']})"
+        )
+    K = _to_controller(K.A, K.B, K.C, K.D, K.n_inputs, d)
+    if require_stabilizing and not stabilizes(subsystem, K, model):
+        raise UnstabilizableError(
+            "the given module controller does not stabilize the design model G⁺ (eq. localstab is unstable); "
+            "Theorem 3.3 needs a stabilizing K̂: redesign it for G closed with the approximate model"
+        )
+    alpha = None
+    return ModuleController(lti=K, method=method, alpha=alpha)
