@@ -81,7 +81,7 @@ def run_tasks(
         raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {jobs!r}")
     from joblib import Parallel, delayed
 
-    n_jobs = os.cpu_count() or 1 if jobs == -1 else jobs
+    n_jobs = (os.cpu_count() or 1) if jobs == -1 else jobs
     results: list[R] = []
     parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator")
     for r in parallel(delayed(_call_pinned)(func, t) for t in tasks):
