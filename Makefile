@@ -16,7 +16,7 @@ demo: $(STAMP)
 	$(VENV)/bin/retrofit reproduce --out results
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests $(wildcard benchmarks)
 	$(PY) -m pytest -q -m "not slow"
 
 test-slow: $(STAMP)
