@@ -1,0 +1,79 @@
+"""``retrofit check CASE.toml --controller FILE [--environments N] [--seed S]``.
+
+Closes the controller with the case's environment and N random admissible environments (Definition
+2.1) and exits with status 1 when any of them is destabilized.  Python API:
+:func:`retrofit_control.design.check_controller`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+from ..errors import ConfigError
+
+
+def register(subparsers) -> None:
+    """Add the ``check`` verb."""
+    p = subparsers.add_parser(
+        "check",
+        help="check a controller against random admissible environments",
+        description=(
+            "Close u = K(y, w, v) (a .npz or .mat file with arrays A, B, C, D, inputs ordered (y, w, v)) with the "
+            "case's subsystem and with the given and N random admissible environments. Exit status 0 when all "
+            "loops are stable, 1 when an admissible environment is destabilized, 2 on bad input."
+        ),
+    )
+    p.add_argument("case", metavar="CASE.toml")
+    p.add_argument("--controller", required=True, metavar="FILE", help="controller.npz or controller.mat")
+    p.add_argument("--environments", type=int, default=20, metavar="N", help="random environments (default 20)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random environments (default 0)")
+    p.add_argument("--json", metavar="FILE", help="also write the summary and every environment as JSON")
+    p.set_defaults(func=run)
+
+
+def _n(x: float) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else ("inf" if x == math.inf else f"{x:.4g}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit check``."""
+    from ..case import load_case
+    from ..design import check_controller, load_controller
+    from ..io import atomic_write_text
+
+    if args.environments < 0:
+        raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")
+    t0 = time.perf_counter()
+    case = load_case(args.case)
+    K = load_controller(args.controller, case)
+    res = check_controller(case, K, args.environments, args.seed)
+    s = res.summary()
+    print(f"{'environments':<16}{'count':>6}{'stable':>8}{'max Re λ':>12}{'worst ‖T_zd‖∞':>15}")
+    for fam, f in s["families"].items():
+        print(f"{fam:<16}{f['environments']:>6}{f['stable']:>8}{_n(f['worst_max_real']):>12}{_n(f['worst_hinf']):>15}")
+    print(f"{'all':<16}{s['environments']:>6}{s['stable']:>8}{_n(s['worst_max_real']):>12}{_n(s['worst_hinf']):>15}")
+    if args.json:
+        rows = [
+            {
+                "name": r.name,
+                "family": r.family,
+                "order": r.order,
+                "stable": r.stable,
+                "max_real": r.max_real if math.isfinite(r.max_real) else None,
+                "hinf": r.hinf if r.stable and math.isfinite(r.hinf) else None,
+            }
+            for r in res.rows
+        ]
+        atomic_write_text(args.json, json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n")
+    dt = time.perf_counter() - t0
+    if res.passed:
+        print(f"PASS: all {s['environments']} admissible environments stay stable (seed {args.seed}, {dt:.1f} s)")
+        return 0
+    print(
+        f"FAIL: {s['destabilized']} of {s['environments']} admissible environments are destabilized "
+        f"(seed {args.seed}, {dt:.1f} s)"
+    )
+    return 1

@@ -1,0 +1,61 @@
+"""``retrofit design CASE.toml --out DIR``: design a retrofit controller from a case file.
+
+Python API: :func:`retrofit_control.case.load_case`, :func:`retrofit_control.design.design_case`,
+:func:`retrofit_control.design.write_design`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def register(subparsers) -> None:
+    """Add the ``design`` verb."""
+    p = subparsers.add_parser(
+        "design",
+        help="design a retrofit controller from a case file (TOML)",
+        description=(
+            "Read CASE.toml (subsystem, optional true environment, environment model, module controller), "
+            "design u = K(y, w, v) (Theorem 3.3) and write controller.npz, controller.mat, "
+            "simple_controller.npz, report.json and report.md (with figures) into DIR, atomically."
+        ),
+    )
+    p.add_argument("case", metavar="CASE.toml", help="the case file; paths inside are relative to it")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures of report.md")
+    p.set_defaults(func=run)
+
+
+def _num(x) -> str:
+    return "—" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit design``."""
+    from ..case import load_case
+    from ..design import design_case, write_design
+
+    t0 = time.perf_counter()
+    case = load_case(args.case)
+    result = design_case(case)
+    out = write_design(result, args.out, figures=not args.no_figures)
+    r = result.report()
+    m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
+    print(f"model: {m['kind']}, order {m['order']}; ‖Ḡ − Ḡ_apx‖∞ = {_num(m['modeling_error_hinf'])}")
+    print(f"module controller: {mc['method']}, {mc['states']} states, γ = {_num(mc['gamma'])}, J_α = {_num(mc['j_alpha'])}")
+    print(f"retrofit controller: {r['controller']['states']} states, inputs (y, w, v)")
+    if ev is not None:
+        rr, sm = ev["retrofit"], ev["simple"]
+        print(
+            f"evaluation: no control {_num(ev['no_control_hinf'])}; retrofit stable={rr['stable']} "
+            f"‖T_zd‖∞ = {_num(rr['hinf'])} (γ̂⁺ = {_num(rr['gamma_hat'])}, γ̌⁺ = {_num(rr['gamma_check'])}, "
+            f"bounds hold: {rr['bounds_hold']}); simple stable={sm['stable']} ‖T_zd‖∞ = {_num(sm['hinf'])}"
+        )
+    for w in r["warnings"]:
+        print(f"warning: {w}")
+    print(
+        f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz, report.json, report.md) "
+        f"in {time.perf_counter() - t0:.1f} s"
+    )
+    return 0
