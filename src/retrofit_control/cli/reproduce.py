@@ -1,0 +1,63 @@
+"""``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder (issue 3).
+
+Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc), ``results.json``, ``results.csv`` and
+``report.md`` atomically (:func:`retrofit_control.io.staged_directory`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(subparsers) -> None:
+    """Add the ``reproduce`` verb."""
+    p = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper's experiments (figures, results.json, results.csv, report.md)",
+        description="Reproduce Sections 2.3 and 4 of the paper: impulse responses (Figs. 4, 9), modeling errors "
+        "(Fig. 7), performance vs coupling (Fig. 8), the claims with verdicts, the regularization sensitivity and "
+        "the steady-state analysis.",
+    )
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit reproduce``."""
+    from tqdm import tqdm
+
+    from .. import figures
+    from ..errors import ConfigError
+    from ..experiments import SweepConfig, run_experiments
+    from ..io import atomic_write_text, staged_directory
+    from ..report import render_report, results_csv, results_json
+
+    if args.jobs == 0 or args.jobs < -1:
+        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {args.jobs}")
+    cfg = SweepConfig.quick() if args.quick else SweepConfig()
+    bar = tqdm(total=0, desc="reproduce", unit="point", file=sys.stderr, dynamic_ncols=True)
+
+    def total(n: int) -> None:
+        bar.total = n
+        bar.refresh()
+
+    try:
+        results = run_experiments(
+            cfg, jobs=args.jobs, scheduler=getattr(args, "scheduler", None), progress=bar.update, total=total
+        )
+    finally:
+        bar.close()
+    command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"
+    if args.jobs != 1:
+        command += f" --jobs {args.jobs}"
+    with staged_directory(args.out) as stage:
+        names = figures.write_all(results, stage)
+        atomic_write_text(stage / "results.json", results_json(results))
+        atomic_write_text(stage / "results.csv", results_csv(results))
+        atomic_write_text(stage / "report.md", render_report(results, names, command))
+    verdicts = ", ".join(f"{c['id']}={c['holds']}" for c in results["claims"])
+    print(f"wrote {len(names) + 3} files to {args.out} in {results['timing']['total_seconds']:.1f} s; claims: {verdicts}")
+    return 0

@@ -1,0 +1,839 @@
+"""The numerical experiments of Sections 2.3 and 4 as a sweep of independent points (issue 3).
+
+Pure computation: no plotting, no command line.  Every point is a plain ``dict`` task handled by the
+module-level :func:`compute_point`, so :func:`retrofit_control.parallel.run_tasks` can ship it to
+worker processes.  :func:`run_experiments` builds the task lists, runs them and returns plain
+``dict`` / ``list`` results (JSON-ready after :func:`to_jsonable`), plus the impulse responses the
+figures need.
+
+Contents of a run (see :class:`SweepConfig`):
+
+* ``performance`` — for each (k_c, α, model): the H∞ design (eq. Jalp) for G⁺ (eq. defGpls), the
+  retrofit controller of Theorem 3.3 (eq. ssK), ‖T_zd‖∞, γ̂⁺, γ̌⁺ and the bounds of Theorem 3.2
+  (eq. Tul2), the simple controller u = K̂(y, w) of eq. (worec) and the network without control
+  (Fig. 8).  The design for model ``"none"`` (Ḡ_apx = 0) does not depend on k_c: it is computed once
+  per α and reused.
+* ``modeling_error`` — ‖Ḡ − Ḡ_apx‖∞ absolute and relative to ‖Ḡ‖∞ (eq. modeler, Fig. 7).
+* ``sensitivity`` — the α = 0.2 / 0.01 no-model design for ε_n = ε_x = ε ∈ {1e-4, …, 1e-1} at
+  k_c = 1, 4, 10: does the regularization decide the simple controller's stability (Fig. 4)?
+* ``dc`` — ž at ω = 0 for balanced-truncation vs DC-matched models at α = 0.01, and the check of the
+  formula ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|.
+* ``claims`` — each observation of Sections 2.3 and 4 judged from the numbers by a stated rule.
+
+Model names: ``"none"``, ``"static"``, ``"bt<n>"`` (balanced truncation of order n), ``"dc<n>"``
+(DC-matched singular-perturbation reduction of order n).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .environment_models import (
+    ReducedModel,
+    balanced_truncation,
+    dc_matched_reduction,
+    hankel_singular_values,
+    modeling_error_hinf,
+    static_model,
+)
+from .errors import RetrofitError
+from .evaluation import cascade, evaluate_controller, evaluate_retrofit, no_control_hinf, simulate
+from .module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, ModuleController, Regularization, design_hinf
+from .norms import hinf_norm, remove_hidden_marginal_modes
+from .oscillators import paper_network
+from .parallel import run_tasks
+from .retrofit import retrofit_controller, simple_controller
+
+#: The paper's four model families of Fig. 8 (columns).
+PAPER_MODELS = ("none", "static", "bt2", "bt8")
+#: Extra models of the full sweep.
+EXTRA_MODELS = ("bt4", "dc8")
+#: Models of the modeling-error figure (Fig. 7): orders 0, 2, 4, 8 and the DC-matched ones.
+ERROR_MODELS = ("static", "bt2", "bt4", "bt8", "dc2", "dc8")
+#: Full k_c grid: 0.5, 1.0, …, 10.
+FULL_KC = tuple(0.5 * k for k in range(1, 21))
+QUICK_KC = (1.0, 4.0, 10.0)
+ALPHAS = (0.2, 0.01)
+SENSITIVITY_EPS = (1e-4, 1e-3, 1e-2, 1e-1)
+SENSITIVITY_KC = (1.0, 4.0, 10.0)
+DC_MODELS = ("bt2", "dc2", "bt8", "dc8")
+DC_KC = (1.0, 4.0, 10.0)
+DC_ALPHA = 0.01
+#: Impulse responses: Fig. 4 (no model, k_c = 1, 4, 10) and Fig. 9 (k_c = 10, static / bt2 / bt8), α = 0.2.
+FIG4_KC = (1.0, 4.0, 10.0)
+FIG9_MODELS = ("static", "bt2", "bt8")
+RESPONSE_ALPHA = 0.2
+RESPONSE_T = (0.0, 20.0, 2001)
+
+#: "Comparable" performance: within this relative distance of the assumed level γ̂⁺.
+COMPARABLE_RTOL = 0.10
+#: "Most cases": strictly more than this fraction.
+MOST_FRACTION = 0.5
+#: "Generally": at least this fraction of the cases.
+GENERALLY_FRACTION = 0.8
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """What :func:`run_experiments` computes.
+
+    Attributes
+    ----------
+    kcs : tuple of float
+        Coupling constants k_c of the performance and modeling-error sweeps.
+    alphas : tuple of float
+        Control weights α of eq. (Jalp).
+    models : tuple of str
+        Environment models of the performance sweep.
+    error_models : tuple of str
+        Models of the modeling-error table.
+    eps : float
+        Regularization ε_n = ε_x of the main designs.
+    sensitivity_eps, sensitivity_kc : tuple of float
+        The regularization sensitivity table.
+    dc_models, dc_kc : tuple
+        The steady-state (ω = 0) analysis, at α = 0.01.
+    responses : bool
+        Compute the impulse responses of Figs. 4 and 9.
+    """
+
+    kcs: tuple = FULL_KC
+    alphas: tuple = ALPHAS
+    models: tuple = PAPER_MODELS + EXTRA_MODELS
+    error_models: tuple = ERROR_MODELS
+    eps: float = DEFAULT_EPS_N
+    sensitivity_eps: tuple = SENSITIVITY_EPS
+    sensitivity_kc: tuple = SENSITIVITY_KC
+    dc_models: tuple = DC_MODELS
+    dc_kc: tuple = DC_KC
+    responses: bool = True
+
+    @classmethod
+    def quick(cls) -> SweepConfig:
+        """``--quick``: k_c ∈ {1, 4, 10}, both α, the four paper models (every table and figure kept)."""
+        return cls(kcs=QUICK_KC, models=PAPER_MODELS)
+
+
+# ----------------------------------------------------------------------------- models
+_MODEL_RE = re.compile(r"^(none|static|bt(\d+)|dc(\d+))$")
+
+
+def model_order(name: str) -> int:
+    """State dimension n̄_apx of a model name (``none`` and ``static``: 0)."""
+    m = _MODEL_RE.match(name)
+    if not m:
+        raise ValueError(f"unknown model name {name!r}; use none, static, bt<n> or dc<n>")
+    return int(m.group(2) or m.group(3) or 0)
+
+
+def build_model(environment, name: str) -> tuple[ReducedModel | None, list[str]]:
+    """Ḡ_apx named ``name`` from Ḡ (Section 4), with the warnings it raised (never raised here).
+
+    Returns ``(None, [])`` for ``"none"`` (Ḡ_apx = 0, the existing retrofit control of Prop. 2.2).
+    """
+    order = model_order(name)
+    if name == "none":
+        return None, []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if name == "static":
+            rm = static_model(environment)
+        elif name.startswith("bt"):
+            rm = balanced_truncation(environment, order)
+        else:
+            rm = dc_matched_reduction(environment, order)
+    msgs = list(rm.warnings)
+    for w in caught:
+        if str(w.message) not in msgs:
+            msgs.append(str(w.message))
+    return rm, msgs
+
+
+def _f(x) -> float | None:
+    """A finite float or ``None`` (JSON has no NaN/Infinity)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _reg(eps: float) -> Regularization:
+    return Regularization(eps_n=float(eps), eps_x=float(eps))
+
+
+# ----------------------------------------------------------------------------- points
+def _design(subsystem, model, alpha: float, eps: float) -> ModuleController:
+    return design_hinf(subsystem, model, alpha=alpha, regularization=_reg(eps))
+
+
+def _performance(task: dict) -> dict:
+    try:
+        return _performance_point(task)
+    except RetrofitError as exc:  # a failed design is a result to report, not a crash
+        return {
+            "kc": float(task["kc"]),
+            "alpha": float(task["alpha"]),
+            "model": task["model"],
+            "model_order": model_order(task["model"]),
+            "design_error": str(exc),
+            "design_gamma": None,
+            "j_alpha": None,
+            "no_control_hinf": None,
+            "retrofit": {"stable": None, "hinf": None, "gamma_hat": None, "gamma_check": None, "bounds_hold": None},
+            "simple": {"stable": None, "hinf": None},
+            "warnings": [],
+            "seconds": {"design": None, "evaluation": None},
+        }
+
+
+def _performance_point(task: dict) -> dict:
+    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
+    net = paper_network(kc)
+    G, E = net.subsystem, net.environment
+    rm, warn = build_model(E, name)
+    M = rm.model if rm is not None else None
+    t0 = time.perf_counter()
+    K = task.get("design") or _design(G, M, alpha, eps)
+    t1 = time.perf_counter()
+    R = retrofit_controller(G, K, M)
+    perf = evaluate_retrofit(G, E, R)
+    s_stable, s_hinf, s_mr = evaluate_controller(G, E, simple_controller(G, K))
+    t2 = time.perf_counter()
+    return {
+        "kc": float(kc),
+        "alpha": float(alpha),
+        "model": name,
+        "model_order": model_order(name),
+        "design_gamma": _f(K.gamma),
+        "j_alpha": _f(K.j_alpha),
+        "design_iterations": int(K.iterations),
+        "regularization": {"eps_n": K.regularization.eps_n, "eps_x": K.regularization.eps_x},
+        "no_control_hinf": _f(no_control_hinf(G, E)),
+        "retrofit": {
+            "stable": bool(perf.stable),
+            "hinf": _f(perf.hinf),
+            "gamma_hat": _f(perf.gamma_hat),
+            "gamma_check": _f(perf.gamma_check),
+            "bounds_hold": bool(perf.bounds_hold),
+            "max_real": _f(perf.max_real),
+        },
+        "simple": {"stable": bool(s_stable), "hinf": _f(s_hinf) if s_stable else None, "max_real": _f(s_mr)},
+        "warnings": warn,
+        "seconds": {"design": (t1 - t0) if "design" not in task else 0.0, "evaluation": t2 - t1},
+    }
+
+
+def _modeling_error(task: dict) -> list[dict]:
+    kc = task["kc"]
+    E = paper_network(kc).environment
+    norm_e = hinf_norm(E.as_lti())
+    hsv = hankel_singular_values(E)
+    rows = []
+    for name in task["models"]:
+        rm, warn = build_model(E, name)
+        err = modeling_error_hinf(E, rm.model)
+        rows.append(
+            {
+                "kc": float(kc),
+                "model": name,
+                "order": model_order(name),
+                "hinf": _f(err),
+                "relative": _f(err / norm_e),
+                "environment_hinf": _f(norm_e),
+                "warnings": warn,
+                "hsv": [float(h) for h in hsv[:12]],
+            }
+        )
+    return rows
+
+
+def _sensitivity(task: dict) -> list[dict]:
+    eps, alpha = task["eps"], task["alpha"]
+    G0 = paper_network(task["kcs"][0]).subsystem  # G does not depend on k_c
+    try:
+        K = _design(G0, None, alpha, eps)
+    except RetrofitError as exc:  # reported in the table, not fatal
+        return [
+            {
+                "eps": float(eps),
+                "alpha": float(alpha),
+                "kc": float(kc),
+                "model": "none",
+                "design_error": str(exc),
+                "design_gamma": None,
+                "j_alpha": None,
+                "retrofit_stable": None,
+                "retrofit_hinf": None,
+                "simple_stable": None,
+                "simple_hinf": None,
+                "simple_max_real": None,
+            }
+            for kc in task["kcs"]
+        ]
+    rows = []
+    for kc in task["kcs"]:
+        net = paper_network(kc)
+        G, E = net.subsystem, net.environment
+        perf = evaluate_retrofit(G, E, retrofit_controller(G, K, None))
+        s_stable, s_hinf, s_mr = evaluate_controller(G, E, simple_controller(G, K))
+        rows.append(
+            {
+                "eps": float(eps),
+                "alpha": float(alpha),
+                "kc": float(kc),
+                "model": "none",
+                "design_gamma": _f(K.gamma),
+                "j_alpha": _f(K.j_alpha),
+                "retrofit_stable": bool(perf.stable),
+                "retrofit_hinf": _f(perf.hinf),
+                "simple_stable": bool(s_stable),
+                "simple_hinf": _f(s_hinf) if s_stable else None,
+                "simple_max_real": _f(s_mr),
+            }
+        )
+    return rows
+
+
+def _dc_gain(lti) -> np.ndarray:
+    """Transfer matrix at s = 0 after removing marginal modes hidden from the output or input."""
+    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
+    if not rep.stable:
+        return np.full((lti.n_outputs, lti.n_inputs), np.nan)
+    return lti.D - C @ np.linalg.solve(A, B)
+
+
+def _dc(task: dict) -> dict:
+    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
+    net = paper_network(kc)
+    G, E = net.subsystem, net.environment
+    rm, warn = build_model(E, name)
+    K = _design(G, rm.model, alpha, eps)
+    R = retrofit_controller(G, K, rm.model)
+    cas = cascade(G, E, R)
+    d = G.dims
+    pz, pw, pv = d["z"], d["w"], d["v"]
+    zcheck0 = _dc_gain(cas.zcheck).real  # (dim z, dim d)
+    zhat0 = _dc_gain(cas.zhat).real
+    u0 = _dc_gain(cas.upstream).real[pz + pw + pv :]  # d → u at DC (upstream output u)
+    sum_D = float(sum(net.graph.nodes[v].get("D", 0.2) for v in net.graph.nodes))
+    nz = pz
+    lhs = np.linalg.norm(zcheck0, axis=0)  # ‖ž(0)‖ for a unit constant d_k
+    rhs = math.sqrt(nz) / sum_D * np.abs(1.0 + u0.sum(axis=0))
+    # 1ᵀ Ḡ_apx(0): momentum conservation of the model (0 for the true environment)
+    g0_model = _dc_gain(rm.model.as_lti()) if rm.model.n_states else rm.model.D
+    g0_true = _dc_gain(E.as_lti())
+    omega = np.logspace(-3, 1.5, 120)
+    fr = cas.zcheck.freqresp(omega)
+    zcheck_sigma = [float(np.linalg.svd(f, compute_uv=False)[0]) for f in fr]
+    perf = evaluate_retrofit(G, E, R)
+    return {
+        "kc": float(kc),
+        "alpha": float(alpha),
+        "model": name,
+        "zcheck0_norm": [float(x) for x in lhs],
+        "zcheck0_sigma_max": float(np.linalg.svd(zcheck0, compute_uv=False)[0]),
+        "zhat0_sigma_max": float(np.linalg.svd(zhat0, compute_uv=False)[0]),
+        "formula": [float(x) for x in rhs],
+        "formula_max_abs_error": float(np.max(np.abs(lhs - rhs))),
+        "sum_u0": [float(x) for x in u0.sum(axis=0)],
+        "sum_D": sum_D,
+        "model_momentum": float(np.max(np.abs(np.ones(g0_model.shape[0]) @ g0_model))),
+        "true_momentum": float(np.max(np.abs(np.ones(g0_true.shape[0]) @ g0_true))),
+        "gamma_check": _f(perf.gamma_check),
+        "hinf": _f(perf.hinf),
+        "omega": [float(w) for w in omega],
+        "zcheck_sigma": zcheck_sigma,
+        "warnings": warn,
+    }
+
+
+def _response(task: dict) -> dict:
+    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
+    net = paper_network(kc)
+    G, E = net.subsystem, net.environment
+    rm, warn = build_model(E, name)
+    M = rm.model if rm is not None else None
+    K = task.get("design") or _design(G, M, alpha, eps)
+    t = np.linspace(*RESPONSE_T[:2], int(RESPONSE_T[2]))
+    ret = simulate(G, E, retrofit_controller(G, K, M), t, impulse=0)
+    none = simulate(G, E, None, t, impulse=0)
+    simple = simulate(G, E, simple_controller(G, K), t, impulse=0)
+    s_stable = evaluate_controller(G, E, simple_controller(G, K))[0]
+    # ẑ and ž of the network without control: no controller, Ḡ_apx = 0, so ẑ is G's own response and
+    # ž the environment's contribution (Fig. 4, red lines of the middle and bottom panels).
+    from .module_controller import module_controller_from_matrices
+
+    nu, ny = G.dims["u"], G.dims["y"] + G.dims["w"]
+    zero_K = module_controller_from_matrices(
+        G, np.zeros((0, 0)), np.zeros((0, ny)), np.zeros((nu, 0)), np.zeros((nu, ny)), require_stabilizing=False
+    )
+    open_ = simulate(G, E, retrofit_controller(G, zero_K, None), t, impulse=0)
+    return {
+        "kc": float(kc),
+        "alpha": float(alpha),
+        "model": name,
+        "t": t,
+        "retrofit": {"z": ret.z, "zhat": ret.zhat, "zcheck": ret.zcheck},
+        "none": {"z": none.z, "zhat": open_.zhat, "zcheck": open_.zcheck},
+        "simple": {"z": simple.z, "stable": bool(s_stable)},
+        "warnings": warn,
+    }
+
+
+_KINDS: dict[str, Callable[[dict], object]] = {
+    "design": lambda task: _design(paper_network(1.0).subsystem, None, task["alpha"], task["eps"]),
+    "performance": _performance,
+    "modeling_error": _modeling_error,
+    "sensitivity": _sensitivity,
+    "dc": _dc,
+    "response": _response,
+}
+
+
+def compute_point(task: dict):
+    """Compute one independent point of the sweep; module-level so that it pickles.
+
+    Parameters
+    ----------
+    task : dict
+        ``{"kind": ..., ...}`` with kind ``"design"`` (the no-model design, eq. Jalp with Ḡ_apx = 0),
+        ``"performance"`` (one (k_c, α, model) point of Fig. 8), ``"modeling_error"`` (one k_c of
+        Fig. 7), ``"sensitivity"`` (one (ε, α)), ``"dc"`` (one (k_c, model) of the ω = 0 analysis) or
+        ``"response"`` (one impulse response of Figs. 4 / 9).
+
+    Returns
+    -------
+    dict or list of dict or ModuleController
+    """
+    return _KINDS[task["kind"]](task)
+
+
+# ----------------------------------------------------------------------------- the run
+def run_experiments(
+    config: SweepConfig | None = None,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+    total: Callable[[int], None] | None = None,
+) -> dict:
+    """Run every experiment of Sections 2.3 and 4 (Figs. 4, 7, 8, 9 and the extra tables).
+
+    Parameters
+    ----------
+    config : SweepConfig, optional
+        Defaults to the full sweep.
+    jobs, scheduler : optional
+        Passed to :func:`retrofit_control.parallel.run_tasks`.
+    progress : callable, optional
+        Called with the number of finished points.
+    total : callable, optional
+        Called once with the total number of points, before the first one runs.
+
+    Returns
+    -------
+    dict
+        ``config``, ``performance``, ``modeling_error``, ``sensitivity``, ``dc``, ``dc_check``,
+        ``claims``, ``warnings``, ``timing`` and ``responses`` (numpy arrays; not JSON).
+    """
+    cfg = config or SweepConfig()
+    t_start = time.perf_counter()
+    eps = cfg.eps
+    designs_tasks = [{"kind": "design", "alpha": a, "eps": eps} for a in cfg.alphas]
+    if cfg.responses and RESPONSE_ALPHA not in cfg.alphas:
+        designs_tasks.append({"kind": "design", "alpha": RESPONSE_ALPHA, "eps": eps})
+    perf_tasks = [
+        {"kind": "performance", "kc": kc, "alpha": a, "model": m, "eps": eps}
+        for a in cfg.alphas
+        for m in cfg.models
+        for kc in cfg.kcs
+    ]
+    err_tasks = [{"kind": "modeling_error", "kc": kc, "models": list(cfg.error_models)} for kc in cfg.kcs]
+    sens_tasks = [
+        {"kind": "sensitivity", "eps": e, "alpha": a, "kcs": list(cfg.sensitivity_kc)}
+        for a in cfg.alphas
+        for e in cfg.sensitivity_eps
+    ]
+    dc_tasks = [
+        {"kind": "dc", "kc": kc, "alpha": DC_ALPHA, "model": m, "eps": eps} for kc in cfg.dc_kc for m in cfg.dc_models
+    ]
+    resp_tasks = []
+    if cfg.responses:
+        resp_tasks = [
+            {"kind": "response", "kc": kc, "alpha": RESPONSE_ALPHA, "model": "none", "eps": eps} for kc in FIG4_KC
+        ] + [{"kind": "response", "kc": 10.0, "alpha": RESPONSE_ALPHA, "model": m, "eps": eps} for m in FIG9_MODELS]
+    if total:
+        total(len(designs_tasks) + len(perf_tasks) + len(err_tasks) + len(sens_tasks) + len(dc_tasks) + len(resp_tasks))
+    kw = {"jobs": jobs, "progress": progress}
+    if scheduler is not None:
+        kw["scheduler"] = scheduler
+    designs = run_tasks(compute_point, designs_tasks, **kw)
+    none_design = {t["alpha"]: k for t, k in zip(designs_tasks, designs)}
+    for task in perf_tasks + resp_tasks:
+        if task["model"] == "none":
+            task["design"] = none_design[task["alpha"]]
+    t_designs = time.perf_counter()
+    results = run_tasks(compute_point, perf_tasks + err_tasks + sens_tasks + dc_tasks + resp_tasks, **kw)
+    t_end = time.perf_counter()
+    k = 0
+    performance = results[k : k + len(perf_tasks)]
+    k += len(perf_tasks)
+    modeling = [row for rows in results[k : k + len(err_tasks)] for row in rows]
+    k += len(err_tasks)
+    sensitivity = [row for rows in results[k : k + len(sens_tasks)] for row in rows]
+    k += len(sens_tasks)
+    dc = results[k : k + len(dc_tasks)]
+    k += len(dc_tasks)
+    responses = results[k:]
+    for row in performance:
+        if row["model"] == "none":
+            row["seconds"]["design"] = None  # shared design, computed once per α
+    run_warnings = _collect_warnings(performance, modeling, dc)
+    out = {
+        "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+        "regularization": {"eps_n": eps, "eps_x": eps, "defaults": {"eps_n": DEFAULT_EPS_N, "eps_x": DEFAULT_EPS_X}},
+        "performance": performance,
+        "modeling_error": modeling,
+        "sensitivity": sensitivity,
+        "dc": dc,
+        "dc_check": dc_check(dc),
+        "warnings": run_warnings,
+        "timing": {
+            "points": len(perf_tasks) + len(err_tasks) + len(sens_tasks) + len(dc_tasks) + len(resp_tasks),
+            "designs_seconds": t_designs - t_start,
+            "sweep_seconds": t_end - t_designs,
+            "total_seconds": t_end - t_start,
+            "jobs": jobs,
+        },
+        "responses": responses,
+    }
+    out["claims"] = judge_claims(out)
+    return out
+
+
+def _collect_warnings(performance, modeling, dc) -> list[dict]:
+    seen: dict[tuple, dict] = {}
+    for rows in (performance, modeling, dc):
+        for r in rows:
+            for w in r.get("warnings", []):
+                key = (r["model"], w)
+                if key not in seen:
+                    seen[key] = {"model": r["model"], "message": w, "kc": []}
+                if r["kc"] not in seen[key]["kc"]:
+                    seen[key]["kc"].append(r["kc"])
+    return list(seen.values())
+
+
+def dc_check(dc_rows: list[dict], rtol: float = 1e-6) -> dict:
+    """Check ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| (issue 3) on every (k_c, model, d channel).
+
+    The formula says: at ω = 0 the upstream part (G⁺ with K̂) is at rest (ẑ(0) = 0), so z(0) = ž(0)
+    and the whole network, which conserves momentum, drifts at the common speed
+    (Σd + Σu)/ΣD_i over all nodes, seen by the √6-norm of the six speeds in z.
+
+    Returns
+    -------
+    dict
+        ``holds`` (every case within ``rtol`` relative to max(1, ‖ž(0)‖)), ``max_abs_error``, ``cases``.
+    """
+    if not dc_rows:
+        return {"holds": None, "max_abs_error": None, "cases": 0, "rtol": rtol}
+    errs = []
+    for r in dc_rows:
+        for lhs, rhs in zip(r["zcheck0_norm"], r["formula"]):
+            errs.append(abs(lhs - rhs) / max(1.0, abs(lhs)))
+    return {"holds": bool(max(errs) <= rtol), "max_abs_error": float(max(errs)), "cases": len(errs), "rtol": rtol}
+
+
+# ----------------------------------------------------------------------------- claims
+def _fmt(x) -> str:
+    return "unstable" if x is None else f"{x:.3g}"
+
+
+def _comparable(value, reference, rtol: float = COMPARABLE_RTOL) -> bool:
+    return value is not None and reference is not None and abs(value - reference) <= rtol * reference
+
+
+def judge_claims(results: dict) -> list[dict]:
+    """Judge each observation of Sections 2.3 and 4 from the numbers, each by a stated rule.
+
+    Returns
+    -------
+    list of dict
+        Rows ``{"id", "claim", "source", "rule", "holds", "evidence"}``; ``holds`` is ``None`` when the
+        sweep lacks the points to judge.
+    """
+    failed = [r for r in results["performance"] if r.get("design_error")]
+    perf = [r for r in results["performance"] if not r.get("design_error")]
+    err = results["modeling_error"]
+    claims: list[dict] = []
+
+    def add(cid, claim, source, rule, holds, evidence):
+        claims.append(
+            {"id": cid, "claim": claim, "source": source, "rule": rule, "holds": holds, "evidence": evidence}
+        )
+
+    # 1. retrofit always stable
+    n_stable = sum(r["retrofit"]["stable"] for r in perf)
+    add(
+        "retrofit_stable",
+        "The retrofit controller keeps the network stable in every case.",
+        "Sec. 2.3 (Fig. 4), Sec. 4 (Fig. 8)",
+        "every (k_c, α, model) point of the sweep is internally stable",
+        n_stable == len(perf) if perf else None,
+        f"{n_stable} of {len(perf)} points stable"
+        + (f"; {len(failed)} points without a design (H∞ synthesis failed)" if failed else ""),
+    )
+    # 2. bounds of Theorem 3.2
+    n_b = sum(r["retrofit"]["bounds_hold"] for r in perf)
+    add(
+        "bounds",
+        "The bounds |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ of Theorem 3.2 hold.",
+        "Theorem 3.2, eq. (Tul2)",
+        "both inequalities hold at every point (relative tolerance 1e-6)",
+        n_b == len(perf) if perf else None,
+        f"{n_b} of {len(perf)} points",
+    )
+    # 3. Fig. 4: simple controller unstable at α = 0.2 without a model
+    f4 = [r for r in perf if r["model"] == "none" and r["alpha"] == 0.2 and r["kc"] in FIG4_KC]
+    add(
+        "simple_unstable_fig4",
+        "Without a model (α = 0.2), the simple controller u = K̂(y, w) destabilizes the network at k_c = 1, 4, 10.",
+        "Sec. 2.3, Fig. 4",
+        "the simple controller is unstable at each of k_c = 1, 4, 10 (α = 0.2, model none)",
+        (all(not r["simple"]["stable"] for r in f4) if len(f4) == len(FIG4_KC) else None),
+        "; ".join(
+            f"k_c = {r['kc']:g}: simple "
+            + (f"stable, ‖T_zd‖∞ = {_fmt(r['simple']['hinf'])}" if r["simple"]["stable"] else "unstable")
+            for r in sorted(f4, key=lambda r: r["kc"])
+        ),
+    )
+    # 4. simple unstable in most cases with no / static model
+    ns = [r for r in perf if r["model"] in ("none", "static")]
+    parts = []
+    for m in ("none", "static"):
+        for a in sorted({r["alpha"] for r in ns}, reverse=True):
+            rows = [r for r in ns if r["model"] == m and r["alpha"] == a]
+            if rows:
+                parts.append(f"{m}, α = {a:g}: {sum(not r['simple']['stable'] for r in rows)}/{len(rows)} unstable")
+    n_un = sum(not r["simple"]["stable"] for r in ns)
+    add(
+        "simple_unstable_most",
+        "The simple controller is unstable in (almost) all cases without a model or with the static model.",
+        "Sec. 4, Fig. 8 (a1, a2, b1, b2)",
+        f"more than {MOST_FRACTION:.0%} of the (k_c, α) points with model none or static are unstable",
+        (n_un > MOST_FRACTION * len(ns)) if ns else None,
+        f"{n_un} of {len(ns)} unstable ({', '.join(parts)})",
+    )
+    # 5. bt2 comparable for k_c ≤ 4
+    b2 = [r for r in perf if r["model"] == "bt2" and r["kc"] <= 4.0 + 1e-9]
+    bad = [
+        r
+        for r in b2
+        if not (
+            _comparable(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"])
+            and _comparable(r["simple"]["hinf"], r["retrofit"]["gamma_hat"])
+        )
+    ]
+    add(
+        "bt2_comparable_below_4",
+        "With the 2-dim model, retrofit and simple controllers attain ‖T_zd‖∞ comparable to γ̂⁺ for k_c below about 4.",
+        "Sec. 4, Fig. 8 (a3, b3)",
+        f"for every k_c ≤ 4 and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
+        (not bad) if b2 else None,
+        _failures(bad, len(b2)),
+    )
+    # 6. bt8 comparable for all k_c
+    b8 = [r for r in perf if r["model"] == "bt8"]
+    bad8 = [
+        r
+        for r in b8
+        if not (
+            _comparable(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"])
+            and _comparable(r["simple"]["hinf"], r["retrofit"]["gamma_hat"])
+        )
+    ]
+    add(
+        "bt8_comparable_all",
+        "With the 8-dim model, retrofit and simple controllers attain comparable performance for all k_c in 0 to 10.",
+        "Sec. 4, Fig. 8 (a4, b4)",
+        f"for every k_c and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
+        (not bad8) if b8 else None,
+        _failures(bad8, len(b8)),
+    )
+    # 7. retrofit better than no control
+    better = [r for r in perf if r["retrofit"]["hinf"] is not None and r["retrofit"]["hinf"] < r["no_control_hinf"]]
+    per_alpha = []
+    for a in sorted({r["alpha"] for r in perf}, reverse=True):
+        rows = [r for r in perf if r["alpha"] == a]
+        nb = sum(1 for r in rows if r in better)
+        per_alpha.append(f"α = {a:g}: {nb}/{len(rows)}")
+    add(
+        "retrofit_better_than_none",
+        "The retrofit controller generally performs better than no control.",
+        "Sec. 4, Fig. 8",
+        f"retrofit ‖T_zd‖∞ < no-control ‖T_zd‖∞ in at least {GENERALLY_FRACTION:.0%} of the points",
+        (len(better) >= GENERALLY_FRACTION * len(perf)) if perf else None,
+        f"{len(better)} of {len(perf)} points better ({', '.join(per_alpha)})",
+    )
+    # 8. bt8 > 30 % error at k_c = 10
+    e8 = [r for r in err if r["model"] == "bt8" and r["kc"] == 10.0]
+    add(
+        "bt8_error_30pct",
+        "Even the 8-dim model has more than 30 % worst-case error at k_c = 10.",
+        "Sec. 4, Fig. 7",
+        "‖Ḡ − Ḡ_apx‖∞ / ‖Ḡ‖∞ > 0.30 for bt8 at k_c = 10",
+        (e8[0]["relative"] > 0.30) if e8 else None,
+        f"relative error {e8[0]['relative']:.1%} (absolute {e8[0]['hinf']:.4g})" if e8 else "k_c = 10 not in sweep",
+    )
+    # 9. errors decrease with order
+    kcs = sorted({r["kc"] for r in err})
+    orders = [m for m in ("static", "bt2", "bt4", "bt8") if any(r["model"] == m for r in err)]
+    viol = []
+    for kc in kcs:
+        vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for m in orders]
+        if any(b > a * (1 + 1e-9) for a, b in zip(vals, vals[1:])):
+            viol.append(kc)
+    add(
+        "error_decreases_with_order",
+        "Modeling errors decrease as the model dimension increases.",
+        "Sec. 4, Fig. 7",
+        f"at every k_c, ‖Ḡ − Ḡ_apx‖∞ is non-increasing along {' → '.join(orders)}",
+        (not viol) if len(orders) > 1 else None,
+        "non-increasing at every k_c" if not viol else f"violated at k_c = {', '.join(f'{k:g}' for k in viol)}",
+    )
+    # 10. errors increase with k_c
+    viol2 = []
+    for m in orders:
+        vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for kc in kcs]
+        if any(b < a * (1 - 1e-9) for a, b in zip(vals, vals[1:])):
+            viol2.append(m)
+    add(
+        "error_increases_with_kc",
+        "Modeling errors increase as the coupling constant increases.",
+        "Sec. 4, Fig. 7",
+        "for each model, ‖Ḡ − Ḡ_apx‖∞ is non-decreasing along the k_c grid",
+        (not viol2) if len(kcs) > 1 else None,
+        "non-decreasing for every model" if not viol2 else f"not monotone for {', '.join(viol2)}",
+    )
+    # 11. ž grows with k_c without a model; ẑ identical
+    nm = sorted([r for r in perf if r["model"] == "none"], key=lambda r: (r["alpha"], r["kc"]))
+    ok_hat = len({round(r["retrofit"]["gamma_hat"], 6) for r in nm if r["alpha"] == 0.2}) <= 1
+    grow = True
+    ev = []
+    for a in sorted({r["alpha"] for r in nm}, reverse=True):
+        g = [r["retrofit"]["gamma_check"] for r in nm if r["alpha"] == a]
+        grow &= all(b >= a_ * (1 - 1e-9) for a_, b in zip(g, g[1:]))
+        ev.append(f"α = {a:g}: γ̌⁺ from {g[0]:.3g} to {g[-1]:.3g}")
+    add(
+        "zcheck_grows_with_kc",
+        "Without a model, ẑ is the same for every k_c while ž (γ̌⁺) grows with k_c.",
+        "Sec. 2.3, Fig. 4",
+        "γ̂⁺ is independent of k_c and γ̌⁺ is non-decreasing in k_c (model none)",
+        (ok_hat and grow) if nm else None,
+        ("γ̂⁺ constant; " if ok_hat else "γ̂⁺ varies; ") + "; ".join(ev),
+    )
+    return claims
+
+
+def _failures(bad: list[dict], n: int) -> str:
+    if n == 0:
+        return "no points in the sweep"
+    if not bad:
+        return f"all {n} points within the tolerance"
+    shown = "; ".join(
+        f"k_c = {r['kc']:g}, α = {r['alpha']:g}: retrofit {_fmt(r['retrofit']['hinf'])}, "
+        f"simple {_fmt(r['simple']['hinf'])}, γ̂⁺ {_fmt(r['retrofit']['gamma_hat'])}"
+        for r in bad[:6]
+    )
+    more = f" (and {len(bad) - 6} more)" if len(bad) > 6 else ""
+    return f"{len(bad)} of {n} points outside: {shown}{more}"
+
+
+# ----------------------------------------------------------------------------- output helpers
+def to_jsonable(obj):
+    """Plain JSON-ready copy: numpy to lists/floats, NaN/Infinity to ``None``, tuples to lists."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return _f(obj)
+    if obj is None or isinstance(obj, str):
+        return obj
+    return str(obj)
+
+
+CSV_COLUMNS = (
+    "kc",
+    "alpha",
+    "model",
+    "model_order",
+    "design_gamma",
+    "j_alpha",
+    "no_control_hinf",
+    "retrofit_stable",
+    "retrofit_hinf",
+    "retrofit_gamma_hat",
+    "retrofit_gamma_check",
+    "retrofit_bounds_hold",
+    "simple_stable",
+    "simple_hinf",
+)
+
+
+def performance_table(performance: list[dict]) -> list[dict]:
+    """Flat rows (``CSV_COLUMNS``) of the performance sweep; ``None`` for an unstable norm."""
+    out = []
+    for r in performance:
+        out.append(
+            {
+                "kc": r["kc"],
+                "alpha": r["alpha"],
+                "model": r["model"],
+                "model_order": r["model_order"],
+                "design_gamma": r["design_gamma"],
+                "j_alpha": r["j_alpha"],
+                "no_control_hinf": r["no_control_hinf"],
+                "retrofit_stable": r["retrofit"]["stable"],
+                "retrofit_hinf": r["retrofit"]["hinf"],
+                "retrofit_gamma_hat": r["retrofit"]["gamma_hat"],
+                "retrofit_gamma_check": r["retrofit"]["gamma_check"],
+                "retrofit_bounds_hold": r["retrofit"]["bounds_hold"],
+                "simple_stable": r["simple"]["stable"],
+                "simple_hinf": r["simple"]["hinf"],
+            }
+        )
+    return out
+
+
+__all__ = [
+    "ALPHAS",
+    "CSV_COLUMNS",
+    "ERROR_MODELS",
+    "FULL_KC",
+    "PAPER_MODELS",
+    "QUICK_KC",
+    "SweepConfig",
+    "build_model",
+    "compute_point",
+    "dc_check",
+    "judge_claims",
+    "model_order",
+    "performance_table",
+    "run_experiments",
+    "to_jsonable",
+]
