@@ -31,7 +31,17 @@ def _impulse(sys: LTI, channel: int, t: np.ndarray) -> np.ndarray:
 
 
 def _sigma_max(sys: LTI, omega: np.ndarray) -> np.ndarray:
-    return np.array([np.linalg.norm(H, 2) if H.size else 0.0 for H in sys.freqresp(omega)])
+    """Largest singular value of the frequency response (SLICOT TB05AD through python-control: a
+    Hessenberg form once, instead of one dense complex solve per frequency)."""
+    if sys.n_inputs == 0 or sys.n_outputs == 0:
+        return np.zeros(len(omega))
+    if sys.n_states == 0:
+        return np.full(len(omega), np.linalg.norm(sys.D, 2))
+    import control
+
+    resp = control.ss(sys.A, sys.B, sys.C, sys.D).frequency_response(omega)
+    H = np.asarray(resp.complex).reshape(sys.n_outputs, sys.n_inputs, len(omega))
+    return np.array([np.linalg.norm(H[:, :, k], 2) for k in range(len(omega))])
 
 
 def _horizon(systems: list[LTI]) -> float:

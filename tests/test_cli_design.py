@@ -1,0 +1,235 @@
+"""``retrofit design`` and ``retrofit check`` on real cases (issue 4, "Tests")."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.io
+
+from retrofit_control import cli
+from retrofit_control.case import load_case
+from retrofit_control.design import check_controller, design_case, load_controller, write_design
+from retrofit_control.evaluation import evaluate_controller
+from retrofit_control.module_controller import design_hinf
+from retrofit_control.oscillators import paper_network
+from retrofit_control.retrofit import retrofit_controller, simple_controller
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "oscillator"
+
+
+def _strict_json(text: str) -> dict:
+    def refuse(name):
+        raise AssertionError(f"non-standard JSON constant {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def oscillator(tmp_path_factory):
+    """The example case designed once through the CLI and once through the Python API."""
+    tmp = tmp_path_factory.mktemp("osc")
+    for f in ("case.toml", "subsystem.npz", "environment.npz"):
+        shutil.copy(EXAMPLE / f, tmp / f)
+    out = tmp / "out"
+    rc = cli.main(["design", str(tmp / "case.toml"), "--out", str(out)])
+    assert rc == 0
+    case = load_case(tmp / "case.toml")
+    return {"tmp": tmp, "out": out, "case": case, "api": design_case(case)}
+
+
+def test_example_files_are_the_paper_network():
+    net = paper_network(4.0)
+    sub = np.load(EXAMPLE / "subsystem.npz")
+    env = np.load(EXAMPLE / "environment.npz")
+    for k in ("A", "B", "L", "W", "Gamma", "S", "C"):
+        np.testing.assert_array_equal(sub[k], getattr(net.subsystem, k))
+    for k in ("A", "B", "C", "D"):
+        np.testing.assert_array_equal(env[k], getattr(net.environment, k))
+
+
+def test_design_writes_every_file(oscillator):
+    names = {p.name for p in oscillator["out"].iterdir()}
+    assert {"controller.npz", "controller.mat", "simple_controller.npz", "report.json", "report.md"} <= names
+    assert {"impulse.png", "bode.png"} <= names
+    md = (oscillator["out"] / "report.md").read_text()
+    assert "impulse.png" in md and "bode.png" in md and "Theorem 3.2" in md
+
+
+def test_report_json_keys_and_cli_matches_api(oscillator):
+    rep = _strict_json((oscillator["out"] / "report.json").read_text())
+    api = oscillator["api"]
+    m, mc, ev = rep["model"], rep["module_controller"], rep["evaluation"]
+    assert m["kind"] == "balanced_truncation" and m["order"] == 2
+    assert mc["method"] == "hinf" and mc["states"] == api.module_controller.n_states
+    assert mc["gamma"] == pytest.approx(api.module_controller.gamma, rel=1e-9, abs=1e-9)
+    assert m["modeling_error_hinf"] == pytest.approx(api.evaluation.modeling_error_hinf, rel=1e-9, abs=1e-9)
+    r, a = ev["retrofit"], api.evaluation.retrofit
+    assert set(r) >= {"stable", "hinf", "gamma_hat", "gamma_check", "bounds_hold"}
+    assert r["stable"] is True and r["bounds_hold"] is True
+    for k in ("hinf", "gamma_hat", "gamma_check"):
+        assert r[k] == pytest.approx(getattr(a, k), rel=1e-9, abs=1e-9)
+    assert ev["preexisting_stable"] is True
+    assert ev["no_control_hinf"] == pytest.approx(api.evaluation.no_control_hinf, rel=1e-9, abs=1e-9)
+    assert set(ev["simple"]) >= {"stable", "hinf"}
+    # Theorem 3.2 (eq. Tul2) holds for the numbers written
+    assert (
+        abs(r["gamma_check"] - r["gamma_hat"]) <= r["hinf"] * (1 + 1e-6) <= (r["gamma_hat"] + r["gamma_check"]) * (1 + 1e-6)
+    )
+
+
+def test_api_matches_direct_library_calls(oscillator):
+    """The case pipeline is the README's library pipeline."""
+    net = paper_network(4.0)
+    case = oscillator["case"]
+    np.testing.assert_allclose(case.model.model.A, oscillator["api"].controller.model.A)
+    khat = design_hinf(net.subsystem, case.model.model, alpha=0.2)
+    assert khat.gamma == pytest.approx(oscillator["api"].module_controller.gamma, rel=1e-9)
+
+
+def test_controller_npz_is_the_api_controller(oscillator):
+    data = np.load(oscillator["out"] / "controller.npz")
+    K = oscillator["api"].controller.lti
+    for k in ("A", "B", "C", "D"):
+        np.testing.assert_allclose(data[k], getattr(K, k), rtol=0, atol=1e-12)
+    d = oscillator["case"].subsystem.dims
+    names = list(data["inputs"])
+    assert names[: d["y"]] == [f"y[{i}]" for i in range(d["y"])]
+    assert names[d["y"] : d["y"] + d["w"]] == [f"w[{i}]" for i in range(d["w"])]
+    assert names[d["y"] + d["w"] :] == [f"v[{i}]" for i in range(d["v"])]
+    assert list(data["outputs"]) == [f"u[{i}]" for i in range(d["u"])]
+
+
+def test_mat_round_trip(oscillator):
+    mat = scipy.io.loadmat(oscillator["out"] / "controller.mat")
+    npz = np.load(oscillator["out"] / "controller.npz")
+    for k in ("A", "B", "C", "D"):
+        np.testing.assert_array_equal(mat[k], npz[k])
+    assert [str(x[0]) for x in mat["inputs"].ravel()] == list(npz["inputs"])
+    assert [str(x[0]) for x in mat["outputs"].ravel()] == list(npz["outputs"])
+    # and the .mat file is accepted back as a controller
+    K = load_controller(oscillator["out"] / "controller.mat", oscillator["case"])
+    np.testing.assert_array_equal(K.A, npz["A"])
+
+
+def test_simple_controller_file_has_zero_v_columns(oscillator):
+    data = np.load(oscillator["out"] / "simple_controller.npz")
+    d = oscillator["case"].subsystem.dims
+    nv = d["v"]
+    assert not np.any(data["B"][:, -nv:]) and not np.any(data["D"][:, -nv:])
+    np.testing.assert_array_equal(data["A"], oscillator["api"].module_controller.lti.A)
+
+
+def test_check_retrofit_passes_simple_fails(oscillator, capsys):
+    tmp, out = oscillator["tmp"], oscillator["out"]
+    capsys.readouterr()
+    base = ["check", str(tmp / "case.toml"), "--environments", "5", "--seed", "0"]
+    rc = cli.main([*base, "--controller", str(out / "controller.npz"), "--json", str(tmp / "check.json")])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "PASS" in text
+    summary = _strict_json((tmp / "check.json").read_text())
+    assert summary["environments"] == 6 and summary["stable"] == 6 and summary["worst_max_real"] < 0
+    rc = cli.main([*base, "--controller", str(out / "simple_controller.npz")])
+    text = capsys.readouterr().out
+    assert rc == 1, text
+    assert "FAIL" in text
+
+
+def test_check_api_counts(oscillator):
+    res = check_controller(oscillator["case"], oscillator["api"].simple, 5, seed=0)
+    s = res.summary()
+    assert s["environments"] == 6 and 0 < s["destabilized"] < 6 and s["worst_max_real"] > 0
+    assert res.rows[0].family == "given"
+    # the given environment's row is the plain closed-loop evaluation
+    st, h, _ = evaluate_controller(oscillator["case"].subsystem, oscillator["case"].environment, oscillator["api"].simple)
+    assert res.rows[0].stable == st and res.rows[0].hinf == pytest.approx(h, rel=1e-12)
+
+
+# ------------------------------------------------------------------ small cases, other choices
+def _small_case(tmp: Path, model: str, method: str, env: bool = True) -> Path:
+    from test_case_errors import environment_arrays, small_network, subsystem_arrays
+
+    net = small_network()
+    np.savez(tmp / "subsystem.npz", **subsystem_arrays(net.subsystem))
+    scipy.io.savemat(tmp / "environment.mat", environment_arrays(net.environment))
+    text = '[subsystem]\nfile = "subsystem.npz"\n'
+    if env:
+        text += '[environment]\nfile = "environment.mat"\n'
+    text += f"[model]\n{model}\n[module_controller]\n{method}\n"
+    (tmp / "case.toml").write_text(text)
+    return tmp / "case.toml"
+
+
+def test_without_environment_report_has_nulls(tmp_path, capsys):
+    case = _small_case(tmp_path, 'kind = "none"', 'method = "hinf"\nalpha = 0.5\ngap = 0.01', env=False)
+    assert cli.main(["design", str(case), "--out", str(tmp_path / "o")]) == 0
+    rep = _strict_json((tmp_path / "o" / "report.json").read_text())
+    assert rep["evaluation"] is None and rep["environment"] is None
+    assert rep["model"] == {**rep["model"], "kind": "none", "order": 0, "modeling_error_hinf": None}
+    assert rep["module_controller"]["alpha"] == 0.5 and rep["module_controller"]["gap"] == 0.01
+    assert (tmp_path / "o" / "impulse.png").exists()
+
+
+def test_h2_static_model_gamma_is_null(tmp_path):
+    case = load_case(_small_case(tmp_path, 'kind = "static"', 'method = "h2"'))
+    rep = design_case(case).report()
+    assert rep["module_controller"]["method"] == "h2" and rep["module_controller"]["gamma"] is None
+    assert rep["evaluation"]["retrofit"]["stable"] is True
+
+
+def test_file_method_and_file_model_reproduce_the_design(tmp_path):
+    """K̂ and Ḡ_apx written to files and read back (method = "file", kind = "file") give the same K."""
+    first = design_case(load_case(_small_case(tmp_path, 'kind = "balanced_truncation"\norder = 2', 'method = "hinf"')))
+    K̂, M = first.module_controller.lti, first.case.model.model
+    np.savez(tmp_path / "khat.npz", A=K̂.A, B=K̂.B, C=K̂.C, D=K̂.D)
+    scipy.io.savemat(tmp_path / "model.mat", {"A": M.A, "B": M.B, "C": M.C, "D": M.D})
+    again = design_case(
+        load_case(_small_case(tmp_path, 'kind = "file"\nfile = "model.mat"', 'method = "file"\nfile = "khat.npz"'))
+    )
+    np.testing.assert_allclose(again.controller.lti.A, first.controller.lti.A, atol=1e-12)
+    assert again.report()["model"]["order"] == 2
+    assert again.evaluation.retrofit.hinf == pytest.approx(first.evaluation.retrofit.hinf, rel=1e-9)
+
+
+def test_write_design_is_atomic_on_failure(tmp_path, monkeypatch):
+    result = design_case(load_case(_small_case(tmp_path, 'kind = "static"', 'method = "hinf"')))
+    import retrofit_control.design_figures as figs
+
+    def boom(*a, **k):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(figs, "bode_figure", boom)
+    with pytest.raises(RuntimeError):
+        write_design(result, tmp_path / "o")
+    assert not (tmp_path / "o").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".o")]
+
+
+def test_design_module_does_not_import_matplotlib():
+    import subprocess
+    import sys
+
+    code = "import sys, retrofit_control.design, retrofit_control.case; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+@pytest.mark.slow
+def test_check_many_environments_retrofit_always_passes(oscillator):
+    res = check_controller(oscillator["case"], oscillator["api"].controller, 40, seed=7)
+    assert res.passed and res.n_environments == 41
+    simple = check_controller(oscillator["case"], oscillator["api"].simple, 40, seed=7)
+    assert not simple.passed
+
+
+def test_retrofit_and_simple_built_from_same_khat(oscillator):
+    api = oscillator["api"]
+    G = oscillator["case"].subsystem
+    K = retrofit_controller(G, api.module_controller, api.case.model.model)
+    S = simple_controller(G, api.module_controller)
+    np.testing.assert_array_equal(K.lti.A, api.controller.lti.A)
+    np.testing.assert_array_equal(S.lti.B, api.simple.lti.B)
