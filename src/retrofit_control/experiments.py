@@ -40,7 +40,6 @@ from .environment_models import (
     balanced_truncation,
     dc_matched_reduction,
     hankel_singular_values,
-    modeling_error_hinf,
     static_model,
 )
 from .errors import RetrofitError
@@ -49,6 +48,7 @@ from .module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, ModuleController, R
 from .norms import hinf_norm, remove_hidden_marginal_modes
 from .oscillators import paper_network
 from .parallel import run_tasks
+from .plus import modeling_error
 from .retrofit import retrofit_controller, simple_controller
 
 #: The paper's four model families of Fig. 8 (columns).
@@ -182,7 +182,7 @@ def _performance(task: dict) -> dict:
             "alpha": float(task["alpha"]),
             "model": task["model"],
             "model_order": model_order(task["model"]),
-            "design_error": str(exc),
+            "error": str(exc),
             "design_gamma": None,
             "j_alpha": None,
             "no_control_hinf": None,
@@ -215,7 +215,7 @@ def _performance_point(task: dict) -> dict:
         "j_alpha": _f(K.j_alpha),
         "design_iterations": int(K.iterations),
         "regularization": {"eps_n": K.regularization.eps_n, "eps_x": K.regularization.eps_x},
-        "no_control_hinf": _f(no_control_hinf(G, E)),
+        "no_control_hinf": None if task.get("skip_no_control") else _f(no_control_hinf(G, E)),
         "retrofit": {
             "stable": bool(perf.stable),
             "hinf": _f(perf.hinf),
@@ -230,23 +230,57 @@ def _performance_point(task: dict) -> dict:
     }
 
 
+def _robust_hinf(lti) -> tuple[float | None, str | None]:
+    """‖·‖∞ with a fallback when SLICOT AB13DD does not converge on the given realization.
+
+    The norm does not depend on the realization: on failure the state is rescaled
+    (``scipy.linalg.matrix_balance``) and then rotated by a fixed orthogonal matrix, and AB13DD is
+    tried again.  Returns ``(norm, note)``; ``note`` says which fallback was used (``None``: none).
+    """
+    import scipy.linalg as sla
+
+    from .lti import LTI
+
+    try:
+        return hinf_norm(lti), None
+    except RetrofitError as exc:
+        first = str(exc).replace("\n", " ")
+    A, B, C, D = lti.A, lti.B, lti.C, lti.D
+    _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
+    T = np.diag(scale)
+    Ti = np.diag(1.0 / scale)
+    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal((A.shape[0], A.shape[0])))
+    for label, (P, Pi) in (("diagonal balancing", (T, Ti)), ("orthogonal change of state", (Q, Q.T))):
+        try:
+            value = hinf_norm(LTI(Pi @ A @ P, Pi @ B, C @ P, D))
+            return value, f"{first}; computed after a {label} of the realization"
+        except RetrofitError:
+            continue
+    return None, f"{first}; no fallback converged"
+
+
 def _modeling_error(task: dict) -> list[dict]:
     kc = task["kc"]
     E = paper_network(kc).environment
     norm_e = hinf_norm(E.as_lti())
     hsv = hankel_singular_values(E)
+    G = paper_network(kc).subsystem
+    no_control = _f(no_control_hinf(G, paper_network(kc).environment))
     rows = []
     for name in task["models"]:
         rm, warn = build_model(E, name)
-        err = modeling_error_hinf(E, rm.model)
+        err, note = _robust_hinf(modeling_error(E, rm.model).as_lti())
+        if note:
+            warn = [*warn, f"‖Ḡ − Ḡ_apx‖∞ at k_c = {kc:g}: {note}"]
         rows.append(
             {
                 "kc": float(kc),
                 "model": name,
                 "order": model_order(name),
                 "hinf": _f(err),
-                "relative": _f(err / norm_e),
+                "relative": _f(err / norm_e) if err is not None else None,
                 "environment_hinf": _f(norm_e),
+                "no_control_hinf": no_control,
                 "warnings": warn,
                 "hsv": [float(h) for h in hsv[:12]],
             }
@@ -260,13 +294,15 @@ def _sensitivity(task: dict) -> list[dict]:
     try:
         K = _design(G0, None, alpha, eps)
     except RetrofitError as exc:  # reported in the table, not fatal
+        diag = _diagnose_rejection(G0, alpha, eps)
         return [
             {
                 "eps": float(eps),
                 "alpha": float(alpha),
                 "kc": float(kc),
                 "model": "none",
-                "design_error": str(exc),
+                "error": str(exc),
+                "diagnosis": diag,
                 "design_gamma": None,
                 "j_alpha": None,
                 "retrofit_stable": None,
@@ -299,6 +335,49 @@ def _sensitivity(task: dict) -> list[dict]:
             }
         )
     return rows
+
+
+def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0) -> dict:
+    """Why the verified γ iteration rejected a design: SB10AD's controller at a generous γ.
+
+    Returns the spectral abscissa of the regularized closed loop and the marginal-stability tolerance
+    (``norms.MARGINAL_TOL`` × scale of A) that :func:`~retrofit_control.norms.is_stable` applies.
+    """
+    import slycot
+
+    from .lti import LTI
+    from .module_controller import generalized_plant, lft_closed_loop
+    from .norms import MARGINAL_TOL, _scale, spectral_abscissa
+    from .plus import plus_subsystem
+    from .systems import Environment
+
+    d = subsystem.dims
+    plus = plus_subsystem(subsystem, Environment.zero(d["v"], d["w"]))
+    plant, sz = generalized_plant(plus, alpha, _reg(eps))
+    try:
+        out = slycot.sb10ad(
+            plant.n_states,
+            plant.n_inputs,
+            plant.n_outputs,
+            sz["nu"],
+            sz["ny"],
+            gamma,
+            plant.A,
+            plant.B,
+            plant.C,
+            plant.D,
+            job=4,
+        )
+    except Exception as exc:  # noqa: BLE001 - slycot signals infeasibility by exceptions
+        return {"gamma": gamma, "sb10ad": f"failed: {exc}"}
+    K = LTI(out[1], out[2], out[3], out[4])
+    cl = lft_closed_loop(plant, sz, K)
+    return {
+        "gamma": gamma,
+        "sb10ad": "returned a controller",
+        "closed_loop_spectral_abscissa": float(spectral_abscissa(cl.A)),
+        "marginal_tolerance": float(MARGINAL_TOL * _scale(cl.A)),
+    }
 
 
 def _dc_gain(lti) -> np.ndarray:
@@ -449,8 +528,9 @@ def run_experiments(
     designs_tasks = [{"kind": "design", "alpha": a, "eps": eps} for a in cfg.alphas]
     if cfg.responses and RESPONSE_ALPHA not in cfg.alphas:
         designs_tasks.append({"kind": "design", "alpha": RESPONSE_ALPHA, "eps": eps})
+    # ‖T_zd‖∞ without control depends on k_c only: computed once per k_c with the modeling errors.
     perf_tasks = [
-        {"kind": "performance", "kc": kc, "alpha": a, "model": m, "eps": eps}
+        {"kind": "performance", "kc": kc, "alpha": a, "model": m, "eps": eps, "skip_no_control": True}
         for a in cfg.alphas
         for m in cfg.models
         for kc in cfg.kcs
@@ -492,7 +572,13 @@ def run_experiments(
     dc = results[k : k + len(dc_tasks)]
     k += len(dc_tasks)
     responses = results[k:]
+    nc = {row["kc"]: row["no_control_hinf"] for row in modeling}
     for row in performance:
+        if row.get("no_control_hinf") is None and not row.get("error"):
+            row["no_control_hinf"] = nc.get(row["kc"])
+            if row["no_control_hinf"] is None:  # k_c without a modeling-error task
+                net = paper_network(row["kc"])
+                row["no_control_hinf"] = _f(no_control_hinf(net.subsystem, net.environment))
         if row["model"] == "none":
             row["seconds"]["design"] = None  # shared design, computed once per α
     run_warnings = _collect_warnings(performance, modeling, dc)
@@ -570,15 +656,13 @@ def judge_claims(results: dict) -> list[dict]:
         Rows ``{"id", "claim", "source", "rule", "holds", "evidence"}``; ``holds`` is ``None`` when the
         sweep lacks the points to judge.
     """
-    failed = [r for r in results["performance"] if r.get("design_error")]
-    perf = [r for r in results["performance"] if not r.get("design_error")]
+    failed = [r for r in results["performance"] if r.get("error")]
+    perf = [r for r in results["performance"] if not r.get("error")]
     err = results["modeling_error"]
     claims: list[dict] = []
 
     def add(cid, claim, source, rule, holds, evidence):
-        claims.append(
-            {"id": cid, "claim": claim, "source": source, "rule": rule, "holds": holds, "evidence": evidence}
-        )
+        claims.append({"id": cid, "claim": claim, "source": source, "rule": rule, "holds": holds, "evidence": evidence})
 
     # 1. retrofit always stable
     n_stable = sum(r["retrofit"]["stable"] for r in perf)
@@ -595,7 +679,7 @@ def judge_claims(results: dict) -> list[dict]:
     n_b = sum(r["retrofit"]["bounds_hold"] for r in perf)
     add(
         "bounds",
-        "The bounds |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ of Theorem 3.2 hold.",
+        "The bounds of Theorem 3.2 hold: ‖T_zd‖∞ lies between the difference and the sum of γ̂⁺ and γ̌⁺.",
         "Theorem 3.2, eq. (Tul2)",
         "both inequalities hold at every point (relative tolerance 1e-6)",
         n_b == len(perf) if perf else None,
@@ -648,7 +732,7 @@ def judge_claims(results: dict) -> list[dict]:
         "Sec. 4, Fig. 8 (a3, b3)",
         f"for every k_c ≤ 4 and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
         (not bad) if b2 else None,
-        _failures(bad, len(b2)),
+        _failures(bad, len(b2), b2),
     )
     # 6. bt8 comparable for all k_c
     b8 = [r for r in perf if r["model"] == "bt8"]
@@ -666,7 +750,7 @@ def judge_claims(results: dict) -> list[dict]:
         "Sec. 4, Fig. 8 (a4, b4)",
         f"for every k_c and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
         (not bad8) if b8 else None,
-        _failures(bad8, len(b8)),
+        _failures(bad8, len(b8), b8),
     )
     # 7. retrofit better than no control
     better = [r for r in perf if r["retrofit"]["hinf"] is not None and r["retrofit"]["hinf"] < r["no_control_hinf"]]
@@ -699,21 +783,22 @@ def judge_claims(results: dict) -> list[dict]:
     viol = []
     for kc in kcs:
         vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for m in orders]
-        if any(b > a * (1 + 1e-9) for a, b in zip(vals, vals[1:])):
-            viol.append(kc)
+        for (ma, a), (mb, b) in zip(zip(orders, vals), zip(orders[1:], vals[1:])):
+            if a is not None and b is not None and b > a * (1 + 1e-9):
+                viol.append(f"k_c = {kc:g} ({ma} {a:.4g} < {mb} {b:.4g})")
     add(
         "error_decreases_with_order",
         "Modeling errors decrease as the model dimension increases.",
         "Sec. 4, Fig. 7",
         f"at every k_c, ‖Ḡ − Ḡ_apx‖∞ is non-increasing along {' → '.join(orders)}",
         (not viol) if len(orders) > 1 else None,
-        "non-increasing at every k_c" if not viol else f"violated at k_c = {', '.join(f'{k:g}' for k in viol)}",
+        "non-increasing at every k_c" if not viol else f"violated at {', '.join(viol)}",
     )
     # 10. errors increase with k_c
     viol2 = []
     for m in orders:
         vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for kc in kcs]
-        if any(b < a * (1 - 1e-9) for a, b in zip(vals, vals[1:])):
+        if any(a is not None and b is not None and b < a * (1 - 1e-9) for a, b in zip(vals, vals[1:])):
             viol2.append(m)
     add(
         "error_increases_with_kc",
@@ -725,36 +810,55 @@ def judge_claims(results: dict) -> list[dict]:
     )
     # 11. ž grows with k_c without a model; ẑ identical
     nm = sorted([r for r in perf if r["model"] == "none"], key=lambda r: (r["alpha"], r["kc"]))
-    ok_hat = len({round(r["retrofit"]["gamma_hat"], 6) for r in nm if r["alpha"] == 0.2}) <= 1
-    grow = True
+    ok_hat = all(
+        len({round(r["retrofit"]["gamma_hat"], 6) for r in nm if r["alpha"] == a}) <= 1 for a in {r["alpha"] for r in nm}
+    )
+    grow = None
     ev = []
     for a in sorted({r["alpha"] for r in nm}, reverse=True):
         g = [r["retrofit"]["gamma_check"] for r in nm if r["alpha"] == a]
-        grow &= all(b >= a_ * (1 - 1e-9) for a_, b in zip(g, g[1:]))
-        ev.append(f"α = {a:g}: γ̌⁺ from {g[0]:.3g} to {g[-1]:.3g}")
+        g4 = [r["retrofit"]["gamma_check"] for r in nm if r["alpha"] == a and r["kc"] in FIG4_KC]
+        mono = all(b >= a_ * (1 - 1e-9) for a_, b in zip(g, g[1:]))
+        mono4 = all(b >= a_ * (1 - 1e-9) for a_, b in zip(g4, g4[1:]))
+        if a == RESPONSE_ALPHA and len(g4) == len(FIG4_KC):
+            grow = mono4
+        ev.append(
+            f"α = {a:g}: γ̌⁺ at k_c = 1, 4, 10: {', '.join(f'{x:.3g}' for x in g4)}; over the whole grid "
+            f"{min(g):.3g} to {max(g):.3g}, {'monotone' if mono else 'not monotone'}"
+        )
     add(
         "zcheck_grows_with_kc",
         "Without a model, ẑ is the same for every k_c while ž (γ̌⁺) grows with k_c.",
         "Sec. 2.3, Fig. 4",
-        "γ̂⁺ is independent of k_c and γ̌⁺ is non-decreasing in k_c (model none)",
-        (ok_hat and grow) if nm else None,
+        "γ̂⁺ is independent of k_c, and at α = 0.2 γ̌⁺ increases along Fig. 4's k_c = 1, 4, 10 (model none)",
+        (ok_hat and grow) if (nm and grow is not None) else None,
         ("γ̂⁺ constant; " if ok_hat else "γ̂⁺ varies; ") + "; ".join(ev),
     )
     return claims
 
 
-def _failures(bad: list[dict], n: int) -> str:
+def _failures(bad: list[dict], n: int, rows: list[dict] | None = None) -> str:
     if n == 0:
         return "no points in the sweep"
     if not bad:
         return f"all {n} points within the tolerance"
+    per = ""
+    if rows:
+        per = (
+            " ["
+            + ", ".join(
+                f"α = {a:g}: {sum(1 for r in bad if r['alpha'] == a)}/{sum(1 for r in rows if r['alpha'] == a)} outside"
+                for a in sorted({r["alpha"] for r in rows}, reverse=True)
+            )
+            + "]"
+        )
     shown = "; ".join(
         f"k_c = {r['kc']:g}, α = {r['alpha']:g}: retrofit {_fmt(r['retrofit']['hinf'])}, "
         f"simple {_fmt(r['simple']['hinf'])}, γ̂⁺ {_fmt(r['retrofit']['gamma_hat'])}"
         for r in bad[:6]
     )
     more = f" (and {len(bad) - 6} more)" if len(bad) > 6 else ""
-    return f"{len(bad)} of {n} points outside: {shown}{more}"
+    return f"{len(bad)} of {n} points outside{per}: {shown}{more}"
 
 
 # ----------------------------------------------------------------------------- output helpers

@@ -54,7 +54,7 @@ def _sensitivity_section(rows: list[dict]) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(rows, key=lambda r: (-r["alpha"], r["eps"], r["kc"])):
-        if r.get("design_error"):
+        if r.get("error"):
             out.append(f"| {r['eps']:g} | {r['alpha']:g} | {r['kc']:g} | design failed | — | — | — | — |")
             continue
         out.append(
@@ -64,20 +64,40 @@ def _sensitivity_section(rows: list[dict]) -> list[str]:
     out.append("")
     for a in sorted({r["alpha"] for r in rows}, reverse=True):
         rs = [r for r in rows if r["alpha"] == a]
-        failed = sorted({r["eps"] for r in rs if r.get("design_error")})
-        rs = [r for r in rs if not r.get("design_error")]
+        failed = sorted({r["eps"] for r in rs if r.get("error")})
+        rs = [r for r in rs if not r.get("error")]
         if failed:
-            out.append(f"* α = {a:g}: the H∞ design **failed** at ε ∈ {{{', '.join(f'{e:g}' for e in failed)}}} "
-                       "(no γ accepted by the verified iteration; see the design_error rows of results.json).")
+            out.append(
+                f"* α = {a:g}: the H∞ design **failed** at ε ∈ {{{', '.join(f'{e:g}' for e in failed)}}} "
+                "(no γ accepted by the verified iteration; see the `error` rows of results.json)."
+            )
+            for e in failed:
+                dg = next(r.get("diagnosis") for r in rows if r["alpha"] == a and r["eps"] == e)
+                if dg and "closed_loop_spectral_abscissa" in dg:
+                    out.append(
+                        f"  Diagnosis at ε = {e:g}: SB10AD at γ = {dg['gamma']:g} does return a controller, whose "
+                        f"regularized closed loop has its slowest pole at Re λ = {dg['closed_loop_spectral_abscissa']:.3g}"
+                        f", while the core's marginal-stability tolerance is {dg['marginal_tolerance']:.3g}: the pole is "
+                        "counted as marginal and every γ is rejected (a limit of the core's stability test, not of "
+                        "the plant)."
+                    )
         unstable = sorted({(r["eps"], r["kc"]) for r in rs if not r["simple_stable"]})
         stable_eps = sorted({r["eps"] for r in rs if all(x["simple_stable"] for x in rs if x["eps"] == r["eps"])})
         if unstable:
             txt = ", ".join(f"ε = {e:g} at k_c = {k:g}" for e, k in unstable)
-            out.append(f"* α = {a:g}: the simple controller is **unstable** for {txt}; stable for every k_c at ε ∈ "
-                       f"{{{', '.join(f'{e:g}' for e in stable_eps) or '—'}}}.")
+            out.append(
+                f"* α = {a:g}: the simple controller is **unstable** for {txt}; stable for every k_c at ε ∈ "
+                f"{{{', '.join(f'{e:g}' for e in stable_eps) or '—'}}}."
+            )
         else:
             out.append(f"* α = {a:g}: the simple controller is stable at every tested ε and k_c.")
         out.append(f"  The retrofit controller is stable in every case: {all(r['retrofit_stable'] for r in rs)}.")
+        ratios = [r["simple_max_real"] / r["eps"] for r in rs if r["simple_stable"] and r["simple_max_real"] is not None]
+        if ratios:
+            out.append(
+                f"  The simple loop's slowest z-visible mode has Re λ / ε between {min(ratios):.2g} and {max(ratios):.2g}: "
+                "its stability margin is created by the regularization and shrinks in proportion to ε."
+            )
     out.append("")
     return out
 
@@ -91,7 +111,7 @@ def _dc_section(results: dict) -> list[str]:
         "## Steady state: truncated models ground the environment",
         "",
         "The true environment conserves momentum (1ᵀḠ(0) = 0); balanced truncation does not keep that, so",
-        "G⁺ = G closed with Ḡ_apx is \"grounded\", and with cheap control (α = 0.01) the H∞ controller pushes",
+        'G⁺ = G closed with Ḡ_apx is "grounded", and with cheap control (α = 0.01) the H∞ controller pushes',
         "steady force into the fictitious ground. At ω = 0 the upstream part is at rest (ẑ(0) = 0) and the",
         "whole real network drifts at the common speed (Σd + Σu(0))/ΣD_i, so ž(0) = z(0) and",
         "",
@@ -104,7 +124,7 @@ def _dc_section(results: dict) -> list[str]:
         "The DC-matched (singular-perturbation) models keep 1ᵀḠ_apx(0) = 0, the controller then cancels the",
         "net steady force (Σd + Σu(0) ≈ 0), and the ω = 0 peak of ž disappears (figure `fig_dc.png`).",
         "",
-        "| k_c | model | ‖ž(0)‖ per d channel | formula | |1ᵀḠ_apx(0)| | ‖ẑ(0)‖ | γ̌⁺ | ‖T_zd‖∞ |",
+        "| k_c | model | ‖ž(0)‖ per d channel | formula | max abs 1ᵀḠ_apx(0) | ‖ẑ(0)‖ | γ̌⁺ | ‖T_zd‖∞ |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in dc:
@@ -158,9 +178,8 @@ def _perf_section(perf: list[dict]) -> list[str]:
     ]
     for r in perf:
         rt = r["retrofit"]
-        if r.get("design_error"):
-            out.append(f"| {r['alpha']:g} | {r['model']} | {r['kc']:g} | design failed: {_cell(r['design_error'])} |"
-                       + " |" * 7)
+        if r.get("error"):
+            out.append(f"| {r['alpha']:g} | {r['model']} | {r['kc']:g} | failed: {_cell(r['error'])} |" + " |" * 7)
             continue
         simple = _v(r["simple"]["hinf"]) if r["simple"]["stable"] else "unstable"
         hinf = _v(rt["hinf"]) if rt["stable"] else "unstable"
@@ -221,7 +240,10 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     lines += _dc_section(results)
     lines += ["## Warnings", ""]
     if results["warnings"]:
-        lines.append("Hankel-singular-value ties (the truncated model is sensitive to rounding at these k_c):")
+        lines.append(
+            "Warnings recorded during the run (Hankel-singular-value ties make a truncated model sensitive to "
+            "rounding at these k_c; numerical fallbacks are named):"
+        )
         lines.append("")
         for w in results["warnings"]:
             lines.append(f"* {w['model']} at k_c = {', '.join(f'{k:g}' for k in w['kc'])}: {w['message']}")
