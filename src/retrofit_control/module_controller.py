@@ -15,6 +15,7 @@ added to the performance output.  Both are reported with the design.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +23,8 @@ import slycot
 
 from .errors import ShapeError, SynthesisError, UnstabilizableError
 from .lti import LTI
-from .norms import hinf_norm, is_stable, spectral_abscissa
+from .norms import _peak_gain, hinf_norm, is_stable
+from .parallel import single_blas_thread
 from .plus import plus_subsystem
 from .systems import Environment, Subsystem
 
@@ -223,6 +225,18 @@ def _check_alpha(alpha: float) -> float:
     return float(alpha)
 
 
+def _blas_pinned(func):
+    """Run ``func`` with BLAS on one thread: SB10AD/AB13DD on ~20 states are several times slower on two."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with single_blas_thread():
+            return func(*args, **kwargs)
+
+    return wrapper
+
+
+@_blas_pinned
 def design_hinf(
     subsystem: Subsystem,
     model: Environment | None = None,
@@ -237,8 +251,10 @@ def design_hinf(
 
     γ is iterated here, calling SLICOT SB10AD at a fixed γ (``job=4``).  A γ is accepted only when the
     controller it returns makes the closed loop of the regularized plant stable and the independently
-    computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  Bisection (in log
-    scale) stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
+    computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  After the first
+    accepted γ, γ is probed just below the last verified norm with a growing step, then bisected (in log
+    scale) once a probe fails; the iteration stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
+    BLAS runs on one thread during the design (several times faster for these small problems).
 
     Parameters
     ----------
@@ -287,9 +303,10 @@ def design_hinf(
             return None
         K = _to_controller(out[1], out[2], out[3], out[4], sizes["ny"], d)
         cl = lft_closed_loop(plant, sizes, K)
-        if spectral_abscissa(cl.A) >= 0 or not is_stable(cl.A):
+        if not is_stable(cl.A):
             return None
-        achieved = hinf_norm(cl)
+        # stable, so hinf_norm would remove no mode: call AB13DD directly
+        achieved = _peak_gain(cl.A, cl.B, cl.C, cl.D)[0]
         if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
             return None
         return K, achieved
@@ -311,27 +328,27 @@ def design_hinf(
             "or nearly unstabilizable; try a larger regularization (eps_n, eps_x) or another model"
         )
     hi = best[1]
-    if lo == 0.0:  # shrink from above until a γ fails
-        g = hi
-        for _ in range(60):
-            g /= 4.0
-            res = attempt(g)
-            if res is None:
-                lo = g
-                break
-            best, hi = res, res[1]
+    # Approach from above: the verified norm of an accepted controller is usually close to the optimum,
+    # so probe just below it with a growing step; fall back to (log-)bisection once a probe fails.
+    step = 0.9 * gap
+    probing = True
     for _ in range(max_iter):
         if hi - lo <= gap * hi:
             break
-        mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
-        if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
-            mid = 0.5 * (lo + hi)
+        mid = hi * (1.0 - step) if probing else 0.0
+        if not probing or mid <= lo:
+            probing = False
+            mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
+            if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
+                mid = 0.5 * (lo + hi)
         res = attempt(mid)
         if res is None:
             lo = mid
+            probing = False
         else:
             best = res
             hi = min(res[1], mid)
+            step *= 4.0
     K, achieved = best
     return ModuleController(
         lti=K,

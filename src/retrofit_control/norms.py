@@ -130,19 +130,23 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
         A, B, C, rep = remove_hidden_marginal_modes(A, B, C)
         if not rep.stable:
             return (np.inf, np.nan) if return_frequency else np.inf
+    val, freq = _peak_gain(A, B, C, D, tol)
+    return (val, freq) if return_frequency else val
+
+
+def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[float, float]:
+    """SLICOT AB13DD on a realization already known to be stable: ``(peak gain, peak frequency)``."""
     n, m, p = A.shape[0], D.shape[1], D.shape[0]
     if m == 0 or p == 0:
-        return (0.0, 0.0) if return_frequency else 0.0
+        return 0.0, 0.0
     if n == 0:
-        val = float(np.linalg.norm(D, 2))
-        return (val, 0.0) if return_frequency else val
+        return float(np.linalg.norm(D, 2)), 0.0
     jobd = "D" if np.any(D) else "Z"
     try:
         gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
     except Exception as exc:  # slycot raises several exception types
         raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
-    val, freq = float(gpeak), float(fpeak)
-    return (val, freq) if return_frequency else val
+    return float(gpeak), float(fpeak)
 
 
 def _matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -15,13 +15,34 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 
+_CONTROLLER: Any = None
+
+
 def _limit_blas_threads() -> Any:
-    """Pin BLAS to one thread: small dense problems (SB10AD, AB13DD) run much faster so."""
+    """Pin BLAS to one thread: small dense problems (SB10AD, AB13DD) run much faster so.
+
+    The threadpoolctl controller is created once per process (scanning the loaded libraries costs
+    about 0.4 ms; re-using the controller makes entering the limit about 0.01 ms).
+    """
+    global _CONTROLLER
     try:
-        from threadpoolctl import threadpool_limits
+        from threadpoolctl import ThreadpoolController
     except ImportError:  # pragma: no cover
         return None
-    return threadpool_limits(limits=1)
+    if _CONTROLLER is None:
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
+def single_blas_thread() -> Any:
+    """Context manager pinning BLAS to one thread (a no-op without threadpoolctl).
+
+    Examples
+    --------
+    >>> with single_blas_thread():
+    ...     pass
+    """
+    return _limit_blas_threads() or _nullcontext()
 
 
 def _call_pinned(func: Callable[[T], R], task: T) -> R:
