@@ -184,8 +184,8 @@ def test_h2_static_model_gamma_is_null(tmp_path):
 def test_file_method_and_file_model_reproduce_the_design(tmp_path):
     """K̂ and Ḡ_apx written to files and read back (method = "file", kind = "file") give the same K."""
     first = design_case(load_case(_small_case(tmp_path, 'kind = "balanced_truncation"\norder = 2', 'method = "hinf"')))
-    K̂, M = first.module_controller.lti, first.case.model.model
-    np.savez(tmp_path / "khat.npz", A=K̂.A, B=K̂.B, C=K̂.C, D=K̂.D)
+    Khat, M = first.module_controller.lti, first.case.model.model
+    np.savez(tmp_path / "khat.npz", A=Khat.A, B=Khat.B, C=Khat.C, D=Khat.D)
     scipy.io.savemat(tmp_path / "model.mat", {"A": M.A, "B": M.B, "C": M.C, "D": M.D})
     again = design_case(
         load_case(_small_case(tmp_path, 'kind = "file"\nfile = "model.mat"', 'method = "file"\nfile = "khat.npz"'))

@@ -25,7 +25,7 @@ from . import __version__
 from .case import Case, _display, load_matrices
 from .environment_models import modeling_error_hinf
 from .errors import RetrofitError, ShapeError
-from .evaluation import Cascade, Performance, cascade, evaluate_controller, evaluate_retrofit, no_control_hinf
+from .evaluation import Cascade, Performance, cascade, closed_loop, evaluate_controller, evaluate_retrofit, no_control_hinf
 from .io import staged_directory
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_h2, design_hinf, module_controller_from_matrices
@@ -458,6 +458,8 @@ class CheckRow:
         Largest real part of the closed-loop eigenvalues that z can see.
     hinf : float
         ‖T_zd‖∞ (inf when unstable).
+    eigenvalue : complex
+        The closed-loop eigenvalue with real part ``max_real``.
     """
 
     name: str
@@ -466,6 +468,7 @@ class CheckRow:
     stable: bool
     max_real: float
     hinf: float
+    eigenvalue: complex = complex("nan")
 
 
 @dataclass(frozen=True)
@@ -527,12 +530,16 @@ class CheckResult:
         for f in fam.values():
             f["worst_max_real"] = _finite(f["worst_max_real"])
             f["worst_hinf"] = _finite(f["worst_hinf"])
+        worst = max(self.rows, key=lambda r: r.max_real, default=None)
+        lam = worst.eigenvalue if worst is not None else complex("nan")
         return {
             "passed": self.passed,
             "environments": self.n_environments,
             "stable": self.n_stable,
             "destabilized": self.n_environments - self.n_stable,
             "worst_max_real": _finite(self.worst_max_real),
+            "worst_eigenvalue": [_finite(lam.real), _finite(lam.imag)] if worst is not None else None,
+            "worst_environment": worst.name if worst is not None else None,
             "worst_hinf": _finite(self.worst_hinf),
             "seed": self.seed,
             "families": fam,
@@ -584,7 +591,9 @@ def check_controller(
     rows = []
     for name, family, E in envs:
         stable, hinf, mr = evaluate_controller(G, E, K)
-        rows.append(CheckRow(name, family, E.n_states, bool(stable), float(mr), float(hinf)))
+        eig = np.linalg.eigvals(closed_loop(G, E, K).A)
+        lam = complex(eig[np.argmin(np.abs(eig.real - mr))]) if eig.size and math.isfinite(mr) else complex("nan")
+        rows.append(CheckRow(name, family, E.n_states, bool(stable), float(mr), float(hinf), lam))
     return CheckResult(rows=rows, seed=seed)
 
 

@@ -55,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
     for fam, f in s["families"].items():
         print(f"{fam:<16}{f['environments']:>6}{f['stable']:>8}{_n(f['worst_max_real']):>12}{_n(f['worst_hinf']):>15}")
     print(f"{'all':<16}{s['environments']:>6}{s['stable']:>8}{_n(s['worst_max_real']):>12}{_n(s['worst_hinf']):>15}")
+    lam = s["worst_eigenvalue"]
+    if lam is not None and lam[0] is not None:
+        print(f"worst closed-loop eigenvalue {lam[0]:.4g}{lam[1]:+.4g}j under {s['worst_environment']}")
     if args.json:
         rows = [
             {
@@ -63,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
                 "order": r.order,
                 "stable": r.stable,
                 "max_real": r.max_real if math.isfinite(r.max_real) else None,
+                "eigenvalue": [r.eigenvalue.real, r.eigenvalue.imag] if math.isfinite(r.eigenvalue.real) else None,
                 "hinf": r.hinf if r.stable and math.isfinite(r.hinf) else None,
             }
             for r in res.rows
