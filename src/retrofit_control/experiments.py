@@ -408,7 +408,7 @@ def _dc(task: dict) -> dict:
     # 1ᵀ Ḡ_apx(0): momentum conservation of the model (0 for the true environment)
     g0_model = _dc_gain(rm.model.as_lti()) if rm.model.n_states else rm.model.D
     g0_true = _dc_gain(E.as_lti())
-    omega = np.logspace(-3, 1.5, 120)
+    omega = np.logspace(-5, 1.5, 150)
     fr = cas.zcheck.freqresp(omega)
     zcheck_sigma = [float(np.linalg.svd(f, compute_uv=False)[0]) for f in fr]
     perf = evaluate_retrofit(G, E, R)
