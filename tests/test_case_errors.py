@@ -282,7 +282,21 @@ def test_module_controller_file_missing_key(tmp_path, capsys):
     assert_refused(tmp_path, case, capsys, "[module_controller] file", "missing")
 
 
+def test_out_is_an_existing_file(tmp_path, capsys):
+    case = write_case(tmp_path)
+    (tmp_path / "out").write_text("not a folder")
+    rc, _, err = run_cli(["design", case, "--out", tmp_path / "out"], capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "--out" in err and "not a folder" in err
+    assert (tmp_path / "out").read_text() == "not a folder"
+
+
 # --------------------------------------------------------------------------------------- check
+def test_check_negative_environments(tmp_path, capsys):
+    case = write_case(tmp_path)
+    rc, _, err = run_cli(["check", case, "--controller", tmp_path / "k.npz", "--environments", "-1"], capsys)
+    assert rc == 2 and "--environments" in err and len(err.strip().splitlines()) == 1
+
+
 def test_check_controller_of_wrong_size(tmp_path, capsys):
     case = write_case(tmp_path)
     np.savez(tmp_path / "k.npz", A=-np.eye(1), B=np.ones((1, 3)), C=np.ones((1, 1)), D=np.zeros((1, 3)))

@@ -12,7 +12,7 @@ import json
 import math
 import time
 
-from ..errors import ConfigError
+from ..errors import ConfigError, InputFileError
 
 
 def register(subparsers) -> None:
@@ -71,7 +71,11 @@ def run(args: argparse.Namespace) -> int:
             }
             for r in res.rows
         ]
-        atomic_write_text(args.json, json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n")
+        text = json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+        try:
+            atomic_write_text(args.json, text)
+        except OSError as exc:
+            raise InputFileError(f"--json {args.json}: cannot write ({exc.strerror or exc})") from exc
     dt = time.perf_counter() - t0
     if res.passed:
         print(f"PASS: all {s['environments']} admissible environments stay stable (seed {args.seed}, {dt:.1f} s)")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -35,11 +36,18 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit design``."""
     from ..case import load_case
     from ..design import design_case, write_design
+    from ..errors import InputFileError
 
     t0 = time.perf_counter()
+    target = Path(args.out)
+    if target.exists() and not target.is_dir():
+        raise InputFileError(f"--out {args.out}: exists and is not a folder; give a folder name")
     case = load_case(args.case)
     result = design_case(case)
-    out = write_design(result, args.out, figures=not args.no_figures)
+    try:
+        out = write_design(result, target, figures=not args.no_figures)
+    except OSError as exc:
+        raise InputFileError(f"--out {args.out}: cannot write the results ({exc.strerror or exc})") from exc
     r = result.report()
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
     print(f"model: {m['kind']}, order {m['order']}; ‖Ḡ − Ḡ_apx‖∞ = {_num(m['modeling_error_hinf'])}")
