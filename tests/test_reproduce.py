@@ -192,3 +192,26 @@ def test_cli_quick_end_to_end(tmp_path):
         for v in (r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"], r["retrofit"]["gamma_check"]):
             assert v is not None and math.isfinite(v)
     assert data["timing"]["total_seconds"] < 60
+
+
+@pytest.mark.slow
+def test_jobs_do_not_change_numbers():
+    cfg = SweepConfig(
+        kcs=(1.0, 10.0),
+        alphas=(0.2,),
+        models=("none", "bt8"),
+        error_models=("static",),
+        sensitivity_eps=(1e-3,),
+        sensitivity_kc=(1.0,),
+        dc_models=("bt2",),
+        dc_kc=(1.0,),
+        responses=False,
+    )
+
+    def numbers(res):
+        data = _strict_json(results_json(res))
+        for r in data["performance"]:
+            r.pop("seconds")
+        return {k: data[k] for k in ("performance", "modeling_error", "sensitivity", "claims", "dc_check")}
+
+    assert numbers(run_experiments(cfg, jobs=1)) == numbers(run_experiments(cfg, jobs=2))

@@ -70,7 +70,7 @@ DC_ALPHA = 0.01
 FIG4_KC = (1.0, 4.0, 10.0)
 FIG9_MODELS = ("static", "bt2", "bt8")
 RESPONSE_ALPHA = 0.2
-RESPONSE_T = (0.0, 20.0, 2001)
+RESPONSE_T = (0.0, 20.0, 1001)
 
 #: "Comparable" performance: within this relative distance of the assumed level γ̂⁺.
 COMPARABLE_RTOL = 0.10

@@ -122,7 +122,8 @@ def _dc_section(results: dict) -> list[str]:
         f"{'**confirmed**' if chk['holds'] else '**refuted**'} (largest relative deviation "
         f"{chk['max_abs_error']:.2e}, tolerance {chk['rtol']:g}).",
         "The DC-matched (singular-perturbation) models keep 1ᵀḠ_apx(0) = 0, the controller then cancels the",
-        "net steady force (Σd + Σu(0) ≈ 0), and the ω = 0 peak of ž disappears (figure `fig_dc.png`).",
+        "net steady force (Σd + Σu(0) ≈ 0), and the ω = 0 peak of ž disappears (figure `fig_dc.png`; with",
+        "these models ž rolls off only below about 1e-3 rad/s, a slow closed-loop mode not analysed further here).",
         "",
         "| k_c | model | ‖ž(0)‖ per d channel | formula | max abs 1ᵀḠ_apx(0) | ‖ẑ(0)‖ | γ̌⁺ | ‖T_zd‖∞ |",
         "|---|---|---|---|---|---|---|---|",
