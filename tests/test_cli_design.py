@@ -233,3 +233,34 @@ def test_retrofit_and_simple_built_from_same_khat(oscillator):
     S = simple_controller(G, api.module_controller)
     np.testing.assert_array_equal(K.lti.A, api.controller.lti.A)
     np.testing.assert_array_equal(S.lti.B, api.simple.lti.B)
+
+
+def test_model_kind_registry_extension(tmp_path):
+    """A colleague's model kind plugs in through MODEL_KINDS without touching the parser."""
+    from retrofit_control.case import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.systems import Environment
+
+    def build(ctx):
+        d = ctx.subsystem.dims
+        gain = ctx.table.get("gain", 1.0)
+        return BuiltModel(Environment.static(-gain * np.ones((d["v"], d["w"]))), 0)
+
+    register_model_kind(ModelKind("test_gain", ("gain",), build, "a test kind"))
+    try:
+        case = load_case(_small_case(tmp_path, 'kind = "test_gain"\ngain = 2.0', 'method = "h2"'))
+        np.testing.assert_array_equal(case.model.model.D, [[-2.0]])
+        with pytest.raises(ConfigError, match=r"\[model\] order"):
+            load_case(_small_case(tmp_path, 'kind = "test_gain"\norder = 1', 'method = "h2"'))
+    finally:
+        del MODEL_KINDS["test_gain"]
+
+
+def test_check_without_environment(tmp_path, capsys):
+    case = _small_case(tmp_path, 'kind = "none"', 'method = "h2"', env=False)
+    assert cli.main(["design", str(case), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    assert not (tmp_path / "o" / "impulse.png").exists()
+    capsys.readouterr()
+    rc = cli.main(["check", str(case), "--controller", str(tmp_path / "o" / "controller.mat"), "--environments", "6"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "given" not in out and "PASS: all 6" in out

@@ -28,7 +28,15 @@ Every refusal raises a :class:`~retrofit_control.errors.RetrofitError` subclass 
 case file, the key or the matrix, and what is wrong.
 
 Model kinds are looked up in :data:`MODEL_KINDS`; :func:`register_model_kind` adds one (e.g. an
-identified model) without touching the parser.
+identified model) without touching the parser::
+
+    def build_identified(ctx: ModelContext) -> BuiltModel:
+        data = ctx.path("data")                 # [model] data = "measurements.npz", checked to exist
+        order = ctx.integer("order", 4)
+        model = ...                             # an Environment w -> v with ctx.subsystem's ports
+        return BuiltModel(model, model.n_states, file=str(data))
+
+    register_model_kind(ModelKind("identified", ("data", "order"), build_identified, "identified from data"))
 """
 
 from __future__ import annotations
