@@ -175,6 +175,18 @@ def test_nan_in_mat_file(tmp_path, capsys):
     assert_refused(tmp_path, case, capsys, "env.mat", "matrix C", "NaN or inf")
 
 
+def test_complex_matrix(tmp_path, capsys):
+    sub = subsystem_arrays(small_network().subsystem)
+    sub["S"] = sub["S"] + 1j
+    assert_refused(tmp_path, write_case(tmp_path, sub=sub), capsys, "subsystem.npz", "matrix S", "complex")
+
+
+def test_three_dimensional_matrix(tmp_path, capsys):
+    sub = subsystem_arrays(small_network().subsystem)
+    sub["C"] = np.zeros((2, 2, 2))
+    assert_refused(tmp_path, write_case(tmp_path, sub=sub), capsys, "subsystem.npz", "matrix C", "3 dimensions")
+
+
 def test_non_numeric_matrix(tmp_path, capsys):
     sub = subsystem_arrays(small_network().subsystem)
     sub["W"] = np.array([["a"], ["b"], ["c"], ["d"]])
