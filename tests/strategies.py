@@ -26,6 +26,9 @@ from retrofit_control.systems import Environment, Subsystem
 
 ENV_KINDS = ("static", "dynamic", "stabilizer")
 MODEL_KINDS = ("zero", "static", "stable", "unstable", "near")
+#: Draws whose controllers (K̂, or the stabilizing environment) have larger gains are rejected: their
+#: loops are so non-normal (eigenvector condition ~1e13) that computed eigenvalues are meaningless.
+MAX_GAIN = 1e3
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,7 +126,7 @@ def make_case(
 
     ``env_kind``: ``"static"`` (ne ignored), ``"dynamic"`` (order ne), both obtained by shifting
     A and A_e together until G closed with Ḡ has spectral abscissa −margin; or ``"stabilizer"``: A is
-    made unstable and Ḡ is an observer-based stabilizing controller of (A, L, Γ) of order n.
+    made unstable (spectral abscissa in [0.1, 1]) and Ḡ is an observer-based stabilizing controller of (A, L, Γ) of order n.
     ``model_kind``: ``"zero"``, ``"static"`` (random D), ``"stable"`` / ``"unstable"`` (random
     dynamic model of order na), ``"near"`` (Ḡ plus a small perturbation).
     """
@@ -136,10 +139,12 @@ def make_case(
     C = rng.standard_normal((ny, n))
     margin = float(rng.uniform(0.2, 1.0))
     if env_kind == "stabilizer":
-        A = A_r - (np.min(np.linalg.eigvals(A_r).real) - rng.uniform(0.1, 1.0)) * np.eye(n)  # all Re λ > 0
+        A = A_r - (np.max(np.linalg.eigvals(A_r).real) - rng.uniform(0.1, 1.0)) * np.eye(n)  # unstable
         try:
             Ke = observer_controller(A, L, Gam)
         except (np.linalg.LinAlgError, ValueError):
+            return None
+        if max(np.linalg.norm(M, 1) for M in (Ke.A, Ke.B, Ke.C)) > MAX_GAIN:
             return None
         env = Environment(Ke.A, Ke.B, Ke.C, Ke.D, name="stabilizing environment")
     else:
@@ -164,7 +169,7 @@ def make_case(
     except (np.linalg.LinAlgError, ValueError):
         return None
     Acl = loop_with_controller(Ap, Bp, Cm, K)
-    if np.max(np.linalg.eigvals(Acl).real) >= -1e-6 or np.linalg.norm(K.A, 1) > 1e6:
+    if np.max(np.linalg.eigvals(Acl).real) >= -1e-6 or max(np.linalg.norm(M, 1) for M in (K.A, K.B, K.C)) > MAX_GAIN:
         return None
     return Case(G, env, model, K, Acl, env_kind, model_kind)
 
@@ -306,7 +311,7 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def sweep_peak(lti: LTI, *, wmin: float = 1e-3, wmax: float = 1e3, num: int = 3000, refine: int = 5) -> float:
-    """max σ̄(G(jω)) from a dense logarithmic sweep (with ω = 0) refined around the largest peaks.
+    """max σ̄(G(jω)) from a dense logarithmic sweep (with ω = 0 and ω = ∞) refined around the largest peaks.
 
     Always a lower bound of the H∞ norm of a stable system.
     """
@@ -317,7 +322,7 @@ def sweep_peak(lti: LTI, *, wmin: float = 1e-3, wmax: float = 1e3, num: int = 30
 
     grid = np.concatenate([[0.0], np.logspace(np.log10(wmin), np.log10(wmax), num)])
     vals = np.array([sig(w) for w in grid])
-    best = float(vals.max())
+    best = max(float(vals.max()), float(np.linalg.norm(lti.D, 2)) if lti.D.size else 0.0)
     for k in np.argsort(vals)[::-1][:refine]:
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
         if hi <= lo:

@@ -50,22 +50,47 @@ class ModeReport:
 
 
 def _deflate(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float, ctol: float):
-    """Remove marginal modes with zero output coupling. Returns (A, B, C, removed eigenvalues)."""
+    """Remove the marginal modes with zero output coupling. Returns (A, B, C, removed eigenvalues).
+
+    The marginal modes (``|Re λ| ≤ tol``) are moved to the leading block of an ordered real Schur form;
+    inside that A-invariant block, the unobservable subspace of (T₁₁, C₁) is A-invariant and invisible
+    in the output, so it is removed.  Observable marginal modes in the same block are kept (an earlier
+    version kept the whole block as soon as one of its modes was observable).
+    """
     n = A.shape[0]
+    empty = np.zeros(0, dtype=complex)
     if n == 0:
-        return A, B, C, np.zeros(0, dtype=complex)
+        return A, B, C, empty
     T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: abs(re) <= tol)
     if sdim == 0:
-        return A, B, C, np.zeros(0, dtype=complex)
-    Cz = C @ Z
-    Bz = Z.T @ B
+        return A, B, C, empty
     c_scale = max(1.0, float(np.linalg.norm(C)) if C.size else 1.0)
-    # Marginal block first: it is unobservable iff its output columns vanish (then the stable
-    # part, which does not depend on it, carries the whole transfer function).
-    if Cz[:, :sdim].size == 0 or np.linalg.norm(Cz[:, :sdim]) <= ctol * c_scale:
-        removed = np.linalg.eigvals(T[:sdim, :sdim])
-        return T[sdim:, sdim:], Bz[sdim:], Cz[:, sdim:], removed
-    return A, B, C, np.zeros(0, dtype=complex)
+    N = _unobservable_basis(T[:sdim, :sdim], (C @ Z)[:, :sdim], ctol * c_scale)
+    k = N.shape[1]
+    if k == 0:
+        return A, B, C, empty
+    # orthonormal basis (N, N⊥) of the marginal block, then the stable block unchanged
+    Q = np.linalg.qr(N, mode="complete")[0] if k < sdim else np.eye(sdim)
+    Z2 = Z.copy()
+    Z2[:, :sdim] = Z[:, :sdim] @ Q
+    T2 = Z2.T @ A @ Z2
+    removed = np.linalg.eigvals(T2[:k, :k])
+    return T2[k:, k:], (Z2.T @ B)[k:], (C @ Z2)[:, k:], removed
+
+
+def _unobservable_basis(T: np.ndarray, C: np.ndarray, atol: float) -> np.ndarray:
+    """Orthonormal basis of the unobservable subspace of (T, C) (columns), by an SVD of the observability
+    matrix of the scaled pair (T/‖T‖, C); directions with ‖O x‖ ≤ atol count as unobservable."""
+    s = T.shape[0]
+    if C.size == 0:
+        return np.eye(s)
+    Ts = T / max(1.0, float(np.linalg.norm(T, 2)))
+    blocks = [C]
+    for _ in range(s - 1):
+        blocks.append(blocks[-1] @ Ts)
+    _, sv, Vt = np.linalg.svd(np.vstack(blocks))
+    rank = int(np.sum(sv > atol))
+    return Vt[rank:].T
 
 
 def remove_hidden_marginal_modes(
@@ -135,18 +160,39 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
 
 
 def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[float, float]:
-    """SLICOT AB13DD on a realization already known to be stable: ``(peak gain, peak frequency)``."""
+    """SLICOT AB13DD on a realization already known to be stable: ``(peak gain, peak frequency)``.
+
+    AB13DD's imaginary-axis test of the Hamiltonian eigenvalues can miss a flat peak at a tight ``tol``
+    (seen: 0.99603 = ‖D‖ returned for a true peak 0.99800).  Its result is always a gain attained at the
+    returned frequency, i.e. a lower bound, so it is run at ``tol`` and at 1e-6 and the larger value is
+    kept; when they disagree, the peak is polished by a bounded scalar search around its frequency.
+    """
     n, m, p = A.shape[0], D.shape[1], D.shape[0]
     if m == 0 or p == 0:
         return 0.0, 0.0
     if n == 0:
         return float(np.linalg.norm(D, 2)), 0.0
     jobd = "D" if np.any(D) else "Z"
-    try:
-        gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
-    except Exception as exc:  # slycot raises several exception types
-        raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
-    return float(gpeak), float(fpeak)
+    results = []
+    for t in sorted({tol, max(tol, 1e-6)}):
+        try:
+            gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=t)
+        except Exception as exc:  # slycot raises several exception types
+            raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
+        results.append((float(gpeak), float(fpeak)))
+    val, freq = max(results)
+    if len(results) > 1 and abs(results[0][0] - results[1][0]) > 1e-9 * val and np.isfinite(freq) and freq > 0:
+        from scipy.optimize import minimize_scalar
+
+        eye = np.eye(n)
+
+        def neg_gain(w: float) -> float:
+            return -float(np.linalg.norm(C @ np.linalg.solve(1j * w * eye - A, B) + D, 2))
+
+        res = minimize_scalar(neg_gain, bounds=(0.9 * freq, 1.1 * freq), method="bounded", options={"xatol": 1e-12 * freq})
+        if -res.fun > val:
+            val, freq = -float(res.fun), float(res.x)
+    return val, freq
 
 
 def _matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,155 @@
+"""The H∞ norm (norms.hinf_norm): inf when unstable, hidden marginal modes removed, agreement with sweeps."""
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from retrofit_control.evaluation import closed_loop, t_zd
+from retrofit_control.lti import LTI
+from retrofit_control.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
+from retrofit_control.oscillators import paper_network
+from retrofit_control.systems import preexisting_system
+from strategies import fr, one_blas_thread, sweep_peak
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _single_thread():
+    with one_blas_thread():
+        yield
+
+
+def _random_stable(rng, n, m, p, with_d):
+    A = rng.standard_normal((n, n))
+    A -= (np.max(np.linalg.eigvals(A).real) + rng.uniform(0.05, 1.0)) * np.eye(n)
+    D = rng.standard_normal((p, m)) if with_d else np.zeros((p, m))
+    return LTI(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)), D)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 8),
+    m=st.integers(1, 3),
+    p=st.integers(1, 3),
+    with_d=st.booleans(),
+)
+def test_norm_agrees_with_dense_sweep(seed, n, m, p, with_d):
+    sys = _random_stable(np.random.default_rng(seed), n, m, p, with_d)
+    val, freq = hinf_norm(sys, return_frequency=True)
+    peak = sweep_peak(sys, wmin=1e-3, wmax=1e3, num=400)
+    assert peak <= val * (1 + 1e-9)
+    assert val <= peak * (1 + 1e-6)
+    at_peak = np.linalg.norm(sys.D, 2) if np.isinf(freq) else np.linalg.norm(fr(sys.A, sys.B, sys.C, sys.D, freq), 2)
+    assert at_peak == pytest.approx(val, rel=1e-6)
+
+
+def test_flat_peak_missed_by_ab13dd_at_tight_tolerance():
+    """Regression: AB13DD at tol = 1e-10 returned ‖D‖ = 0.99603 for this system; its peak is 0.99800."""
+    sys = _random_stable(np.random.default_rng(16624585), 2, 1, 1, True)
+    val = hinf_norm(sys)
+    assert val == pytest.approx(sweep_peak(sys), rel=1e-9)
+    assert val > np.linalg.norm(sys.D, 2) * 1.001
+
+
+def test_norm_of_lightly_damped_peak():
+    """A sharp resonance (damping 1e-3) that a coarse sweep misses."""
+    wn, zeta = 7.3, 1e-3
+    sys = LTI([[0, 1], [-(wn**2), -2 * zeta * wn]], [[0], [1]], [[1, 0]], [[0]])
+    exact = 1 / (2 * zeta * wn**2 * np.sqrt(1 - zeta**2))
+    val, freq = hinf_norm(sys, return_frequency=True)
+    assert val == pytest.approx(exact, rel=1e-8)
+    assert freq == pytest.approx(wn * np.sqrt(1 - 2 * zeta**2), rel=1e-6)
+
+
+def test_first_order_and_control_norm():
+    sys = LTI([[-2.0]], [[3.0]], [[1.0]], [[0.5]])
+    assert hinf_norm(sys) == pytest.approx(2.0, rel=1e-10)  # peak at ω = 0: 3/2 + 0.5
+    ss = sys.to_statespace()
+    assert hinf_norm(ss) == pytest.approx(control.norm(ss, p="inf"), rel=1e-8)
+    assert hinf_norm((sys.A, sys.B, sys.C, sys.D)) == pytest.approx(2.0, rel=1e-10)
+
+
+def test_unstable_systems_are_inf():
+    # strictly unstable, observable and controllable: AB13DD alone would give a finite L∞ value
+    assert hinf_norm(LTI([[1.0]], [[1.0]], [[1.0]], [[0.0]])) == np.inf
+    assert hinf_norm(LTI([[1.0]], [[1.0]], [[1.0]], [[0.0]]), return_frequency=True)[0] == np.inf
+    # strictly unstable but unobservable: still internally unstable, never removed
+    A = np.diag([1.0, -1.0])
+    assert hinf_norm(LTI(A, [[1.0], [1.0]], [[0.0, 1.0]], [[0.0]])) == np.inf
+    # marginal and both observable and controllable: integrator, undamped oscillator
+    assert hinf_norm(LTI([[0.0]], [[1.0]], [[1.0]], [[0.0]])) == np.inf
+    assert hinf_norm(LTI([[0.0, 1.0], [-4.0, 0.0]], [[0.0], [1.0]], [[0.0, 1.0]], [[0.0]])) == np.inf
+    # a tiny positive real part beyond the marginal tolerance
+    assert hinf_norm(LTI([[1e-5]], [[1.0]], [[1.0]], [[0.0]])) == np.inf
+    assert not is_stable(np.array([[0.0]]))
+    assert is_stable(np.array([[-1.0]]))
+    assert is_stable(np.zeros((0, 0)))
+
+
+@pytest.mark.parametrize("hide", ["unobservable", "uncontrollable"])
+def test_hidden_marginal_mode_removed(hide):
+    """0 ⊕ (−1): the integrator is hidden, the norm is that of 1/(s+1) (= 1), not inf."""
+    A = np.array([[0.0, 0.3], [0.0, -1.0]]) if hide == "unobservable" else np.array([[0.0, 0.0], [0.3, -1.0]])
+    B = np.array([[0.7], [1.0]]) if hide == "unobservable" else np.array([[0.0], [1.0]])
+    C = np.array([[0.0, 1.0]]) if hide == "unobservable" else np.array([[0.7, 1.0]])
+    T = np.array([[1.0, 2.0], [0.5, 1.5]])  # hide the structure behind a similarity transform
+    Ti = np.linalg.inv(T)
+    sys = LTI(T @ A @ Ti, T @ B, C @ Ti, [[0.0]])
+    assert hinf_norm(sys) == pytest.approx(1.0, rel=1e-8)
+    A2, B2, C2, rep = remove_hidden_marginal_modes(sys.A, sys.B, sys.C)
+    assert rep.stable and rep.removed.size == 1 and abs(rep.removed[0]) < 1e-12
+    assert A2.shape == (1, 1) and A2[0, 0] == pytest.approx(-1.0)
+
+
+def test_hidden_oscillatory_marginal_pair_removed():
+    """An undamped mode pair ±2j unobservable from the output."""
+    A = np.zeros((3, 3))
+    A[:2, :2] = [[0.0, 2.0], [-2.0, 0.0]]
+    A[2, 2] = -0.5
+    A[0, 2] = 1.0
+    sys = LTI(A, [[1.0], [1.0], [1.0]], [[0.0, 0.0, 1.0]], [[0.0]])
+    assert hinf_norm(sys) == pytest.approx(2.0, rel=1e-8)  # 1/(s+0.5) at ω = 0
+
+
+def test_one_unobservable_and_one_uncontrollable_marginal_mode():
+    """Two integrators, one hidden from the output and the other from the input: G(s) = 1/(s+1)."""
+    A = np.diag([0.0, 0.0, -1.0])
+    A[0, 2] = 0.4  # unobservable integrator driven by the stable state
+    A[2, 1] = 0.6  # uncontrollable integrator feeding the stable state
+    B = np.array([[1.0], [0.0], [1.0]])
+    C = np.array([[0.0, 1.0, 1.0]])
+    sys = LTI(A, B, C, [[0.0]])
+    # G(s) = C (sI − A)⁻¹ B: only the stable state is both reachable and observable
+    assert np.linalg.norm(fr(A, B, C, None, 0.3)) == pytest.approx(abs(1 / (0.3j + 1)), rel=1e-12)
+    assert hinf_norm(sys) == pytest.approx(1.0, rel=1e-8)
+
+
+def test_oscillator_network_preexisting_norm_is_finite():
+    """The network's common angle is marginal and unobservable from z = θ̇: finite norm, equal to a sweep."""
+    net = paper_network(4.0)
+    pre = preexisting_system(net.subsystem, net.environment)
+    Tzd = pre.select(outputs=list(range(net.subsystem.dims["z"])), inputs=list(range(net.subsystem.dims["d"])))
+    assert np.sum(np.abs(np.linalg.eigvals(Tzd.A)) < 1e-9) == 1
+    val = hinf_norm(Tzd)
+    assert np.isfinite(val)
+    peak = sweep_peak(Tzd, wmin=1e-2, wmax=1e2, num=2000)
+    assert peak <= val * (1 + 1e-9)
+    assert val == pytest.approx(peak, rel=1e-6)
+    assert val == pytest.approx(hinf_norm(t_zd(closed_loop(net.subsystem, net.environment, None), net.subsystem)))
+    # with y = θ in the output the common angle becomes visible: inf
+    assert hinf_norm(pre) == np.inf
+
+
+def test_static_gain_and_empty_cases():
+    D = np.array([[3.0, 4.0], [0.0, 0.0]])
+    assert hinf_norm(LTI(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), D)) == pytest.approx(5.0)
+    val, freq = hinf_norm(LTI(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), D), return_frequency=True)
+    assert (val, freq) == (pytest.approx(5.0), 0.0)
+    # no inputs or no outputs: the transfer matrix is empty, its norm 0
+    assert hinf_norm(LTI([[-1.0]], np.zeros((1, 0)), [[1.0]], np.zeros((1, 0)))) == 0.0
+    assert hinf_norm(LTI([[-1.0]], [[1.0]], np.zeros((0, 1)), np.zeros((0, 1)))) == 0.0
+    assert hinf_norm(LTI(np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)))) == 0.0
+    # zero dynamic part: the norm is ‖D‖
+    assert hinf_norm(LTI([[-1.0]], [[0.0]], [[0.0]], [[2.0]])) == pytest.approx(2.0)
