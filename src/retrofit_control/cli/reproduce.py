@@ -37,6 +37,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.jobs == 0 or args.jobs < -1:
         raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {args.jobs}")
+    from pathlib import Path
+
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out} exists and is not a folder; choose a folder name")
     cfg = SweepConfig.quick() if args.quick else SweepConfig()
     bar = tqdm(total=0, desc="reproduce", unit="point", file=sys.stderr, dynamic_ncols=True)
 
