@@ -22,6 +22,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run the points on an existing Dask cluster (tcp://host:port), not --jobs"
+    )
     p.set_defaults(func=run)
 
 
