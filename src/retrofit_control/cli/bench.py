@@ -1,0 +1,94 @@
+"""``retrofit bench [--quick] [--json FILE] [--cases NAME ...] [--jobs N]``: the benchmark suite (issue 5).
+
+Runs each case of :mod:`retrofit_control.bench` against its python-control baseline, prints a table of
+medians and ratios, and with ``--json`` writes ``{"cases": [{"name", "ours_s", "baseline", "baseline_s",
+"speedup", "verified", ...}], "quick", "machine"}`` atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def register(subparsers) -> None:
+    """Add the ``bench`` verb."""
+    from ..bench import CASES
+
+    p = subparsers.add_parser(
+        "bench",
+        help="benchmark synthesis, norms, the sweep and large networks against python-control",
+        description="Time our H∞ synthesis, closed-loop H∞ norm, reproduction sweep and sparse large-network "
+        "simulation against what a python-control user would write, in the same process, in turn, several "
+        "repetitions; print the medians and ratios.",
+    )
+    p.add_argument("--quick", action="store_true", help="fewer repetitions, a k_c subset for the sweep, two sizes")
+    p.add_argument("--json", metavar="FILE", help="also write the results as JSON (atomically)")
+    p.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES), metavar="NAME", help=f"of {list(CASES)}")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes of the sweep case (default 2)")
+    p.set_defaults(func=run)
+
+
+def _s(x) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return f"{x * 1e3:.1f} ms" if x < 1 else f"{x:.2f} s"
+
+
+def format_table(results: dict) -> str:
+    """The printed table: one line per case, medians, ratio and the verified flag."""
+    head = f"{'case':<23} {'ours':>10} {'baseline':>10} {'speedup':>8}  verified  baseline"
+    lines = [head, "-" * len(head)]
+    for c in results["cases"]:
+        sp = "—" if c.get("speedup") is None else f"{c['speedup']:.1f}×"
+        lines.append(
+            f"{c['name']:<23} {_s(c['ours_s']):>10} {_s(c['baseline_s']):>10} {sp:>8}  {str(c['verified']):<8}  "
+            f"{c['baseline']}"
+        )
+        if c["name"] == "scale":
+            for r in c["sizes"]:
+                lines.append(
+                    f"    {r['nodes']:>6} oscillators, {r['states']:>6} states: design+assemble "
+                    f"{_s(r['design_assemble_s'])}, sparse loop {_s(r['sparse_loop_s'])}, impulse {_s(r['impulse_s'])}"
+                    + (f" (dense python-control {_s(r['baseline_impulse_s'])})" if "baseline_impulse_s" in r else "")
+                )
+        if c["name"] == "sweep":
+            lines.append(f"    full grid {c['points']} points on {c['jobs']} jobs: {_s(c['ours_s'])}")
+    return "\n".join(lines)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if hasattr(obj, "item"):
+        return _jsonable(obj.item())
+    return obj
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit bench``."""
+    from ..bench import run_benchmarks
+    from ..errors import ConfigError
+    from ..io import atomic_write_text
+
+    if args.jobs == 0 or args.jobs < -1:
+        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {args.jobs}")
+    results = run_benchmarks(
+        args.cases, quick=args.quick, jobs=args.jobs, progress=lambda n: print(f"running {n} …", file=sys.stderr)
+    )
+    command = "retrofit bench" + (" --quick" if args.quick else "")
+    results["command"] = command
+    print(format_table(results))
+    m = results["machine"]
+    print(f"machine: {m['cpus']} CPUs, Python {m['python']}, {', '.join(m['blas'])}; command: {command}")
+    if args.json:
+        atomic_write_text(args.json, json.dumps(_jsonable(results), indent=2, allow_nan=False) + "\n")
+    return 0
