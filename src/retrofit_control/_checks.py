@@ -9,8 +9,10 @@ from .errors import NonFiniteError, ShapeError
 
 def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
     """Return ``value`` as a 2-D float array, refusing NaN/inf and more than two dimensions."""
+    if np.iscomplexobj(value) and np.any(np.imag(value)):
+        raise ShapeError(f"{owner}: matrix {name} is complex; give a real matrix")
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.array(np.real(value) if np.iscomplexobj(value) else value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ShapeError(f"{owner}: matrix {name} is not numeric ({exc}); give a real 2-D array") from exc
     if arr.ndim == 0:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from .errors import ShapeError
 from .lti import LTI, block_diag
 from .module_controller import design_loop
 from .norms import MARGINAL_TOL, _deflate, _scale, hinf_norm, spectral_abscissa
@@ -54,8 +55,7 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
         A, B = A0, Bd
         C = np.vstack([Cz, np.zeros((d["u"], n0))])
     else:
-        if K.n_inputs != M.shape[0] or K.n_outputs != d["u"]:
-            raise ValueError(f"controller must map (y, w, v) of size {M.shape[0]} to u of size {d['u']}")
+        _check_controller(G, K)
         nk = K.n_states
         A = np.block([[A0 + Bu @ K.D @ M, Bu @ K.C], [K.B @ M, K.A]])
         B = np.vstack([Bd, np.zeros((nk, d["d"]))])
@@ -64,6 +64,17 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
     return LTI(
         A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d["d"])), outputs=names_out
     )
+
+
+def _check_controller(subsystem: Subsystem, K: LTI) -> None:
+    """Raise :class:`ShapeError` unless K maps (y, w, v) of G to u of G (eq. contime)."""
+    d = subsystem.dims
+    size = d["y"] + d["w"] + d["v"]
+    if K.n_inputs != size or K.n_outputs != d["u"]:
+        raise ShapeError(
+            f"controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (y, w, v) of size "
+            f"{d['y']} + {d['w']} + {d['v']} = {size} to u of size {d['u']} (inputs ordered y, w, v)"
+        )
 
 
 def t_zd(loop: LTI, subsystem: Subsystem) -> LTI:
@@ -234,6 +245,7 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     G = subsystem
     d = G.dims
     K = _controller_lti(controller)
+    _check_controller(G, K)
     My = np.vstack([G.C, G.Gamma, np.zeros((d["v"], G.n))])
     Kv = K.D[:, d["y"] + d["w"] :]
     Bkv = K.B[:, d["y"] + d["w"] :]
@@ -330,8 +342,8 @@ def simulate(
         z = ẑ + ž can be checked.
     """
     t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or len(t) < 2 or not np.allclose(np.diff(t), t[1] - t[0]):
-        raise ValueError("t must be a uniform time grid with at least two points")
+    if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or t[1] <= t[0] or not np.allclose(np.diff(t), t[1] - t[0]):
+        raise ShapeError("t must be an increasing uniform time grid with at least two points")
     G = subsystem
     dims = G.dims
     loop = closed_loop(G, environment, controller)
@@ -339,10 +351,26 @@ def simulate(
     n0 = G.n + environment.n_states
     state0 = np.zeros(n_loop)
     if x0 is not None:
-        x0 = np.asarray(x0, dtype=float)
-        state0[: x0.size] = x0
+        x0 = np.asarray(x0, dtype=float).ravel()
+        if x0.size != n0 or not np.all(np.isfinite(x0)):
+            raise ShapeError(
+                f"x0 must be a finite initial state (x, x_e) of the network of size {G.n} + {environment.n_states} = "
+                f"{n0}, got {x0.size} values (the controller always starts at rest)"
+            )
+        state0[:n0] = x0
     if impulse is not None:
+        if isinstance(impulse, bool) or not 0 <= int(impulse) < dims["d"]:
+            raise ShapeError(f"impulse must be a disturbance channel index in 0..{dims['d'] - 1}, got {impulse!r}")
         state0 += loop.B[:, impulse]
+    if d is not None:
+        d = np.asarray(d, dtype=float)
+        if d.ndim == 1 and dims["d"] == 1:
+            d = d.reshape(-1, 1)
+        if d.shape != (len(t), dims["d"]) or not np.all(np.isfinite(d)):
+            raise ShapeError(
+                f"d must be finite disturbance samples of shape (len(t), dim d) = ({len(t)}, {dims['d']}), "
+                f"got shape {d.shape}"
+            )
     Y = _simulate(loop.A, loop.B, loop.C, state0, t, d)
     z, u = Y[:, : dims["z"]], Y[:, dims["z"] :]
     zhat = zcheck = None

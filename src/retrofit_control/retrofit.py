@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import ShapeError
 from .lti import LTI, series
 from .module_controller import ModuleController
 from .systems import Environment, Subsystem
@@ -95,6 +96,18 @@ class RetrofitController:
         return self.lti.to_statespace()
 
 
+def _check_module_controller(subsystem: Subsystem, module_controller: ModuleController) -> None:
+    """Raise :class:`ShapeError` unless K̂ maps (ŷ, ŵ) of G to u of G (eq. modcons)."""
+    d = subsystem.dims
+    K = module_controller.lti
+    if K.n_inputs != d["y"] + d["w"] or K.n_outputs != d["u"]:
+        raise ShapeError(
+            f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; for {subsystem.name} it must map "
+            f"(ŷ, ŵ) of size {d['y']} + {d['w']} = {d['y'] + d['w']} to u of size {d['u']} "
+            f"(its D must be {d['u']} × {d['y'] + d['w']})"
+        )
+
+
 def retrofit_controller(
     subsystem: Subsystem, module_controller: ModuleController, model: Environment | None = None
 ) -> RetrofitController:
@@ -104,6 +117,7 @@ def retrofit_controller(
     under every admissible environment (Theorem 3.3).
     """
     d = subsystem.dims
+    _check_module_controller(subsystem, module_controller)
     M = model if model is not None else Environment.zero(d["v"], d["w"])
     K = series(extended_rectifier(subsystem, M), module_controller.lti)
     lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=_names("u", d["u"]))
@@ -116,6 +130,7 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
     Not a retrofit controller: it can destabilize the network (Section 2.3).
     """
     d = subsystem.dims
+    _check_module_controller(subsystem, module_controller)
     K = module_controller.lti
     B = np.hstack([K.B, np.zeros((K.n_states, d["v"]))])
     D = np.hstack([K.D, np.zeros((d["u"], d["v"]))])
