@@ -74,8 +74,9 @@ def test_from_statespace_by_indices_with_permuted_and_custom_labels():
 
 def test_subsystem_accepts_lists_and_vectors():
     G = Subsystem(A=[[-1.0, 0.0], [0.0, -2.0]], B=[1.0, 0.0], L=[[0.0], [1.0]], W=[[1.0], [1.0]],
-                  Gamma=[[0.0, 1.0]], S=[[1.0, 1.0]], C=[[1.0, 0.0]])
-    assert G.B.shape == (2, 1) and G.B.dtype == float
+                  Gamma=[[0.0, 1.0]], S=[1.0, 1.0], C=np.array([1.0, 0.0]))
+    assert G.B.shape == (2, 1) and G.B.dtype == float  # a 1-D input matrix is one input (a column)
+    assert G.S.shape == (1, 2) and G.C.shape == (1, 2)  # a 1-D output matrix is one output (a row)
     assert isinstance(G.A, np.ndarray)
 
 

@@ -50,6 +50,9 @@ class Subsystem:
     def __post_init__(self) -> None:
         owner = self.name
         mats = {k: as_matrix(getattr(self, k), k, owner=owner) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
+        for k in ("Gamma", "S", "C"):  # a 1-D output matrix of n entries is one output (a row), not a column
+            if np.ndim(getattr(self, k)) == 1 and mats[k].size and mats[k].size == mats["A"].shape[0]:
+                mats[k] = mats[k].reshape(1, -1)
         A = mats["A"]
         if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
             raise ShapeError(f"{owner}: matrix A has shape {A.shape}; it must be square and non-empty (n × n)")
