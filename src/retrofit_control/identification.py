@@ -25,9 +25,10 @@ Methods
 Order selection
 ---------------
 Both methods expose singular values σ₁ ≥ σ₂ ≥ … (of the Hankel matrix for ERA, of the projected data
-matrix for MOESP).  Unless ``order`` is given, the order is the number of σᵢ ≥ ``sv_rtol``·σ₁
-(default 1e-2), capped at ``max_order`` (default 12) and at least 1; the singular values and the choice
-are reported in :class:`IdentifiedModel`.
+matrix for MOESP).  Unless ``order`` is given (:func:`select_order`): the r ≤ ``max_order`` (default 12)
+with the largest drop σ_r/σ_{r+1} if that drop is at least 100 (a clear gap); otherwise the number of
+σᵢ ≥ ``sv_rtol``·σ₁ (default 1e-2), capped at ``max_order``; at least 1.  The singular values and the
+choice are reported in :class:`IdentifiedModel`.
 
 Continuous time
 ---------------
@@ -59,6 +60,8 @@ amplifying high-frequency noise; ``"detrend"`` removes a linear trend from each 
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
 import warnings
 from collections.abc import Sequence
@@ -79,6 +82,20 @@ DEFAULT_ARX_ORDER = 30
 DEFAULT_ERA_HORIZON = 60
 DEFAULT_RCOND = 3e-3
 HOLDS = ("zoh", "foh")
+
+
+def _single_blas(func):
+    """Run ``func`` with BLAS pinned to one thread (the problems are small; threads only contend)."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        from .parallel import _limit_blas_threads
+
+        limit = _limit_blas_threads()
+        with limit if limit is not None else contextlib.nullcontext():
+            return func(*args, **kwargs)
+
+    return wrapper
 
 
 class IdentificationWarning(UserWarning):
@@ -332,11 +349,29 @@ def _estimate_bd(A, C, exps):
 
 
 # ------------------------------------------------------------------------------ order choice
-def select_order(singular_values, *, sv_rtol: float = 1e-2, max_order: int = 12) -> int:
-    """The documented order rule: the number of σᵢ ≥ ``sv_rtol``·σ₁, in [1, ``max_order``]."""
+#: A drop σ_r/σ_{r+1} at least this large marks a clear order (noise-free data of a low-order system).
+GAP_RATIO = 100.0
+
+
+def select_order(singular_values, *, sv_rtol: float = 1e-2, max_order: int = 12, gap_ratio: float = GAP_RATIO) -> int:
+    """The documented order rule.
+
+    1. If some r ≤ ``max_order`` has σ_r/σ_{r+1} ≥ ``gap_ratio`` (default 100), take the r with the largest
+       such ratio (a clear gap: the data come from an r-th order system).
+    2. Otherwise take the number of σᵢ ≥ ``sv_rtol``·σ₁ (default 1e-2), capped at ``max_order``.
+
+    The result is at least 1.
+    """
     S = np.asarray(singular_values, dtype=float)
     if S.size == 0 or S[0] <= 0:
         return 1
+    k = min(max_order, S.size - 1)
+    if k >= 1:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = S[:k] / np.maximum(S[1 : k + 1], 1e-300 * S[0])
+        best = int(np.argmax(ratio))
+        if ratio[best] >= gap_ratio:
+            return best + 1
     r = int(np.sum(S >= sv_rtol * S[0]))
     return int(min(max(r, 1), max_order, S.size))
 
@@ -523,6 +558,7 @@ def fit_nrmse(v: np.ndarray, vhat: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(out), out, -np.inf)
 
 
+@_single_blas
 def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: Environment | None = None) -> dict:
     """Fit (NRMSE) on held-out records and, when the truth is known, ‖Ḡ − Ḡ_apx‖∞.
 
@@ -603,6 +639,7 @@ class IdentifiedModel:
         )
 
 
+@_single_blas
 def identify_environment(
     w,
     v,
@@ -655,7 +692,10 @@ def identify_environment(
         and the model's D is exactly D₀.  Without it, D is estimated from the data, which is poorly
         conditioned when w is smooth (little excitation above the network's band).
     rcond : float
-        Truncation of the ARX least squares (ERA path; see :func:`arx_markov`).
+        Truncation of the ARX least squares (ERA path; see :func:`arx_markov`).  The default 3e-3 suits
+        smooth angle records of an oscillator network, whose lagged regressors are nearly collinear
+        (without truncation the ARX model gets unstable spurious roots).  For exact recovery from
+        noise-free data of a low-order system use a small value such as 1e-10.
     name : str, optional
         Name of the model.
 
@@ -697,7 +737,7 @@ def identify_environment(
         (Ad, Bd, Cd, Dd), S, r, _ = _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
     else:
         (Ad, Bd, Cd, Dd), S, r = _moesp(exps, max_order, order, sv_rtol, horizon)
-    rule = "given" if order is not None else f"σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
+    rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
     A, B, C, D, dropped = discrete_to_continuous(Ad, Bd, Cd, Dd, dt, hold=hold, on_negative_real=on_negative_real)
     if D0 is not None:
         D = D0.copy()  # the dynamic part is strictly proper; B comes from B_d alone
@@ -786,6 +826,7 @@ def _excitation(kind: str, N: int, k: int, dt: float, rng: np.random.Generator, 
     raise RetrofitError(f"unknown excitation signal {kind!r}; use 'white' or 'multisine'")
 
 
+@_single_blas
 def generate_data(
     network,
     duration: float,

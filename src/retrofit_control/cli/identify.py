@@ -1,0 +1,67 @@
+"""``retrofit identify DATA.npz --order N [--method era|n4sid] --out model.npz``.
+
+Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz, identifies the
+environment model Ḡ_apx : w → v (:func:`retrofit_control.identification.identify_environment`) and
+writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
+atomically.  Bad data give a one-line error and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"order must be a positive integer, got {text!r}") from exc
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"order must be a positive integer, got {n}")
+    return n
+
+
+def register(subparsers) -> None:
+    """Add the ``identify`` verb."""
+    p = subparsers.add_parser(
+        "identify",
+        help="identify an environment model from measured w and v",
+        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz (arrays w, v, dt).",
+    )
+    p.add_argument("data", metavar="DATA.npz", help="arrays w (samples × dim w), v (samples × dim v), dt")
+    p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
+    p.add_argument("--method", choices=("era", "n4sid"), default="era", help="identification method (default era)")
+    p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
+    p.add_argument("--max-order", type=_positive_int, default=12, help="cap of the automatic order (default 12)")
+    p.add_argument("--dc-constraint", choices=("momentum",), default=None,
+                   help="adjust D so that the DC gain has zero row and column sums (momentum conservation)")
+    p.add_argument("--rcond", type=float, default=None,
+                   help="truncation of the ERA path's ARX least squares (default 3e-3; 1e-10 for noise-free data)")
+    p.add_argument("--out", required=True, metavar="MODEL.npz", help="output file with A, B, C, D")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Handler of ``retrofit identify``."""
+    from ..identification import (
+        IdentificationWarning,
+        identify_environment,
+        load_identification_data,
+        save_model,
+    )
+
+    w, v, dt = load_identification_data(args.data)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentificationWarning)
+        ident = identify_environment(
+            w, v, dt, order=args.order, method=args.method, hold=args.hold, max_order=args.max_order,
+            dc_constraint=args.dc_constraint, **({} if args.rcond is None else {"rcond": args.rcond}),
+        )
+    for c in caught:
+        if issubclass(c.category, IdentificationWarning):
+            print(f"retrofit: warning: {c.message}", file=sys.stderr)
+    save_model(args.out, ident)
+    print(f"{args.out}: {ident.summary()}")
+    return 0
