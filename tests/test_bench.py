@@ -119,9 +119,7 @@ def test_sparse_trapezoidal_is_second_order(retrofit_kc10):
     A, B, C = sparse_closed_loop(net.subsystem, net.environment, None)  # dense Environment accepted
     t = np.linspace(0.0, 5.0, 501)
     exact = sparse_impulse_response(A, B, C, t)
-    err = [
-        np.max(np.abs(sparse_impulse_response(A, B, C, t[::s], method="trapezoidal") - exact[::s])) for s in (1, 2)
-    ]
+    err = [np.max(np.abs(sparse_impulse_response(A, B, C, t[::s], method="trapezoidal") - exact[::s])) for s in (1, 2)]
     assert err[0] < 1e-2 and 3.5 < err[1] / err[0] < 4.5
 
 

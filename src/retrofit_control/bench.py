@@ -41,7 +41,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .environment_models import balanced_truncation, modeling_error_hinf
+from .environment_models import balanced_truncation
 from .evaluation import cascade, closed_loop, evaluate_controller, evaluate_retrofit, simulate
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_hinf, generalized_plant, lft_closed_loop
@@ -210,9 +210,7 @@ def bench_hinf_norm_closed_loop(
             control.norm(sysp, "inf")
         t_default = time.perf_counter() - t0
     ours, base = _median(t_o), _median(t_b)
-    verified = bool(
-        abs(ours_val - base_val) <= 1e-6 * base_val and ours_val * (1 - 1e-2) <= peak <= ours_val * (1 + 1e-9)
-    )
+    verified = bool(abs(ours_val - base_val) <= 1e-6 * base_val and ours_val * (1 - 1e-2) <= peak <= ours_val * (1 + 1e-9))
     return {
         "name": "hinf_norm_closed_loop",
         "ours_s": ours,
@@ -240,7 +238,11 @@ def _ours_point(task: tuple) -> dict:
     if kind == "kc":  # per k_c: modeling errors and the no-control norm
         kc, models = task[1], task[2]
         net = _network(kc)
-        errs = {m: modeling_error_hinf(net.environment, _model(kc, m)) for m in models if m != "none"}
+        errs = {
+            m: _with_fallback(hinf_norm, modeling_error(net.environment, _model(kc, m)).as_lti())
+            for m in models
+            if m != "none"
+        }
         return {"kc": kc, "errors": errs, "no_control": evaluate_controller(net.subsystem, net.environment)[1]}
     _, kc, alpha, name = task
     net = _network(kc)
@@ -261,15 +263,37 @@ def _ours_point(task: tuple) -> dict:
     }
 
 
+def _with_fallback(norm: Callable[[LTI], float], lti: LTI) -> float:
+    """``norm(lti)``, retried on a balanced, then on an orthogonally rotated realization when SLICOT AB13DD does
+    not converge (it happens for a few modeling errors; the reproduction sweep does the same)."""
+    import scipy.linalg as sla
+
+    try:
+        return norm(lti)
+    except Exception as exc:  # RetrofitError from hinf_norm, slycot / control errors from control.norm
+        error = exc
+    A, B, C, D = lti.A, lti.B, lti.C, lti.D
+    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal(A.shape))
+    for P, Pi in ((np.diag(scale), np.diag(1.0 / scale)), (Q, Q.T)):
+        try:
+            return norm(LTI(Pi @ A @ P, Pi @ B, C @ P, D))
+        except Exception:
+            continue
+    raise error
+
+
 def _pc_norm(lti: LTI) -> tuple[bool, float]:
     import control
 
-    sysp, stable = _projected(lti)
-    if not stable:
+    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
+    if not rep.stable:
         return False, float("inf")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return True, float(control.norm(sysp, "inf"))
+        return True, _with_fallback(
+            lambda s: float(control.norm(control.ss(s.A, s.B, s.C, s.D), "inf")), LTI(A, B, C, lti.D)
+        )
 
 
 def _baseline_point(task: tuple) -> dict:

@@ -225,6 +225,28 @@ def _check_alpha(alpha: float) -> float:
     return float(alpha)
 
 
+def _secant_gamma(accepted: list[tuple[float, float]], lo: float, hi: float, gap: float) -> float | None:
+    """Next γ from the secant through the two smallest accepted (γ, verified norm) pairs, or ``None``.
+
+    The line a = a₁ + s (γ − γ₁) meets a = γ at the estimate γ̂ of the optimum.  When γ̂ is within ``gap``
+    below ``hi`` one probe just below ``hi`` can close the bracket; otherwise γ̂ (1 + 0.3 gap) is tried,
+    just above the estimate, where a controller should exist with a norm close to γ̂.
+    """
+    if len(accepted) < 2:
+        return None
+    (g1, a1), (g2, a2) = sorted(accepted)[:2]
+    if not g2 > g1:
+        return None
+    slope = (a2 - a1) / (g2 - g1)
+    if not 0.0 <= slope < 1.0:
+        return None
+    est = (a1 - slope * g1) / (1.0 - slope)
+    if not lo < est < hi:
+        return None
+    cand = hi * (1.0 - 0.9 * gap) if est >= hi * (1.0 - gap) else est * (1.0 + 0.3 * gap)
+    return cand if lo < cand < hi else None
+
+
 def _blas_pinned(func):
     """Run ``func`` with BLAS on one thread: SB10AD/AB13DD on ~20 states are several times slower on two."""
 
@@ -328,15 +350,20 @@ def design_hinf(
             "or nearly unstabilizable; try a larger regularization (eps_n, eps_x) or another model"
         )
     hi = best[1]
-    # Approach from above: the verified norm of an accepted controller is usually close to the optimum,
-    # so probe just below it with a growing step; fall back to (log-)bisection once a probe fails.
+    # Approach from above: the verified norm a(γ) of an accepted controller is close to the optimum γ* and
+    # a(γ) → γ* as γ ↓ γ*; try the secant estimate of the fixed point a(γ*) = γ*, or probe just below the
+    # last verified norm with a growing step; bisect (in log scale) when neither applies.
+    accepted = [(gamma, hi)]
     step = 0.9 * gap
     probing = True
     for _ in range(max_iter):
         if hi - lo <= gap * hi:
             break
-        mid = hi * (1.0 - step) if probing else 0.0
-        if not probing or mid <= lo:
+        mid = _secant_gamma(accepted, lo, hi, gap)
+        probe = hi * (1.0 - step)
+        if probing and probe > lo and (mid is None or (mid < hi * (1.0 - gap) and probe < mid)):
+            mid = probe  # the more aggressive of the two, unless the secant closes the bracket
+        if mid is None:
             probing = False
             mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
             if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
@@ -347,6 +374,7 @@ def design_hinf(
             probing = False
         else:
             best = res
+            accepted.append((mid, res[1]))
             hi = min(res[1], mid)
             step *= 4.0
     K, achieved = best
