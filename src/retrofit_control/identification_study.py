@@ -158,13 +158,14 @@ def order_study(kcs=(1.0, 4.0, 10.0), orders=(2, 4, 8, 12), length=1000.0, *, se
     return {"length": float(length), "rows": rows, "orders": list(orders), "kcs": list(kcs)}
 
 
-#: The stress cases: (label, record length s, SNR dB, order, feedthrough known).
+#: The stress cases: (label, record length s, SNR dB, order, feedthrough known, identification options).
 STRESS_CASES = (
-    ("short record (10 s)", 10.0, SNR_DB, 8, True),
-    ("low SNR (0 dB)", 100.0, 0.0, 8, True),
-    ("wrong order (20, 30 s)", 30.0, 20.0, 20, True),
-    ("short, noisy, D estimated", 15.0, 10.0, 12, False),
-    ("order 1, 10 dB", 100.0, 10.0, 1, True),
+    ("short record (10 s)", 10.0, SNR_DB, 8, True, {}),
+    ("low SNR (0 dB)", 100.0, 0.0, 8, True, {}),
+    ("unregularized ARX (rcond 1e-10)", 100.0, SNR_DB, 8, True, {"rcond": 1e-10}),
+    ("wrong order (20, 30 s)", 30.0, 20.0, 20, True, {}),
+    ("short, noisy, D estimated", 15.0, 10.0, 12, False, {}),
+    ("order 1, 10 dB", 100.0, 10.0, 1, True, {}),
 )
 
 
@@ -173,9 +174,9 @@ def stress_study(kcs=(10.0,), cases=STRESS_CASES, *, seeds=(1, 2), alpha=ALPHA) 
     rows = []
     for kc in kcs:
         net = _network(kc)
-        for label, T, snr, n, fd in cases:
+        for label, T, snr, n, fd, opts in cases:
             for seed in seeds:
-                ident, warn = _identify(net, T, order=n, seed=seed, snr_db=snr, feedthrough=fd)
+                ident, warn = _identify(net, T, order=n, seed=seed, snr_db=snr, feedthrough=fd, **opts)
                 r = evaluate_model(net, ident.model, alpha, simple=True)
                 r.update(kc=kc, case=label, length=T, snr_db=snr, order=ident.order, seed=seed, warnings=warn,
                          fit=_validation_fit(net, ident.model, seed))
@@ -235,7 +236,7 @@ def _run(quick: bool, feedthrough: bool) -> dict:
         out = {
             "record_length": record_length_study(kcs, lengths, feedthrough=feedthrough),
             "order": order_study(kcs, orders, length=300.0, feedthrough=feedthrough),
-            "stress": stress_study((10.0,), STRESS_CASES[1:3], seeds=(1,)),
+            "stress": stress_study((10.0,), STRESS_CASES[1:3], seeds=(1,)),  # low SNR; unregularized (unstable model)
             "grounding": grounding_study(kcs, length=300.0),
         }
     else:
