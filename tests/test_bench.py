@@ -167,3 +167,17 @@ def test_unreachable_scheduler_is_a_config_error():
 
     with pytest.raises(ConfigError):
         run_tasks(bench._ours_point, _tasks()[:1], scheduler="tcp://127.0.0.1:9")
+
+
+def test_blas_pinned_decorator():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from retrofit_control.parallel import blas_pinned
+
+    @blas_pinned
+    def threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert set(threads()) <= {1}
+        assert threads.__name__ == "threads"

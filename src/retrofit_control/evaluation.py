@@ -16,6 +16,7 @@ from .errors import ShapeError
 from .lti import LTI, block_diag
 from .module_controller import design_loop
 from .norms import MARGINAL_TOL, _deflate, _scale, hinf_norm, spectral_abscissa
+from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .retrofit import RetrofitController
 from .systems import Environment, Subsystem, loop_matrices
@@ -201,6 +202,7 @@ def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float =
     return bool(abs(gamma_check - gamma_hat) - slack <= hinf <= gamma_hat + gamma_check + slack)
 
 
+@blas_pinned
 def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController) -> Performance:
     """‖T_zd‖∞, γ̂⁺, γ̌⁺ and the check of Theorem 3.2 for one retrofit loop.
 
@@ -224,6 +226,7 @@ def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller
     )
 
 
+@blas_pinned
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
     """Stability, ‖T_zd‖∞ (inf when unstable) and largest visible real part for any controller."""
     loop = closed_loop(subsystem, environment, controller)

@@ -15,7 +15,6 @@ added to the performance output.  Both are reported with the design.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,7 +23,7 @@ import slycot
 from .errors import ShapeError, SynthesisError, UnstabilizableError
 from .lti import LTI
 from .norms import _peak_gain, hinf_norm, is_stable
-from .parallel import single_blas_thread
+from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .systems import Environment, Subsystem
 
@@ -247,18 +246,7 @@ def _secant_gamma(accepted: list[tuple[float, float]], lo: float, hi: float, gap
     return cand if lo < cand < hi else None
 
 
-def _blas_pinned(func):
-    """Run ``func`` with BLAS on one thread: SB10AD/AB13DD on ~20 states are several times slower on two."""
-
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        with single_blas_thread():
-            return func(*args, **kwargs)
-
-    return wrapper
-
-
-@_blas_pinned
+@blas_pinned
 def design_hinf(
     subsystem: Subsystem,
     model: Environment | None = None,

@@ -19,6 +19,7 @@ import slycot
 
 from .errors import RetrofitError
 from .lti import LTI
+from .parallel import blas_pinned
 
 #: Relative tolerance (times ``max(1, ‖A‖₁)``) under which ``|Re λ|`` counts as marginal.
 MARGINAL_TOL = 1e-8
@@ -126,6 +127,7 @@ def remove_hidden_marginal_modes(
     return A2, B2, C2, ModeReport(stable=bool(max_real < -atol), removed=removed, max_real=max_real)
 
 
+@blas_pinned
 def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
     """H∞ norm ‖G‖∞ of a continuous-time system, ``inf`` when it is unstable.
 
@@ -148,7 +150,8 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
     -----
     The norm is the L∞ norm of Section 1 (Notation), equal to the H∞ norm for stable systems.
     Marginal modes hidden from the input or output are removed first
-    (:func:`remove_hidden_marginal_modes`).
+    (:func:`remove_hidden_marginal_modes`).  BLAS runs on one thread during the call
+    (:func:`retrofit_control.parallel.blas_pinned`).
     """
     A, B, C, D = _matrices(system)
     if A.shape[0]:
