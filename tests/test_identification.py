@@ -312,6 +312,20 @@ def test_cli_refuses_bad_data(tmp_path, capsys, arrays, needle):
     assert not out.exists()
 
 
+def test_cli_uses_known_feedthrough_from_file(tmp_path):
+    env = _random_env(15)
+    rng = np.random.default_rng(16)
+    w = rng.standard_normal((800, 3))
+    v = _sampled_response(env, w, 0.1, "foh")
+    data = _write_data(tmp_path / "d.npz", w=w, v=v, dt=0.1, feedthrough=env.D)
+    out = tmp_path / "m.npz"
+    assert cli.main(["identify", data, "--order", "4", "--rcond", "1e-10", "--out", str(out)]) == 0
+    model = load_model(out)
+    assert np.array_equal(model.D, env.D) and _tf_rel_error(env, model) < 1e-5
+    bad = _write_data(tmp_path / "b.npz", w=w, v=v, dt=0.1, feedthrough=np.zeros((2, 3)))
+    assert cli.main(["identify", bad, "--out", str(out)]) == 2
+
+
 def test_cli_missing_file_and_bad_order(tmp_path, capsys):
     assert cli.main(["identify", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "m.npz")]) == 2
     assert "not found" in capsys.readouterr().err

@@ -949,6 +949,22 @@ def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.nd
     return a, b, dtf
 
 
+def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
+    """The optional array ``feedthrough`` (dim v × dim w, a known D₀) of a data file, or None."""
+    try:
+        with np.load(os.fspath(path), allow_pickle=False) as f:
+            if "feedthrough" not in f.files:
+                return None
+            D0 = np.array(f["feedthrough"], dtype=float)
+            nv, nw = f["v"].reshape(len(f["v"]), -1).shape[1], f["w"].reshape(len(f["w"]), -1).shape[1]
+    except Exception as exc:
+        raise InputFileError(f"{path}: cannot read the feedthrough array ({type(exc).__name__}: {exc})") from exc
+    D0 = np.atleast_2d(D0)
+    if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
+        raise DataError(f"{path}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
+    return D0
+
+
 def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) -> None:
     """Write A, B, C, D (and the identification details) to an ``.npz`` file atomically."""
     import io as _io
@@ -995,10 +1011,13 @@ def identified_model_from_file(
 ) -> Environment:
     """Ḡ_apx for a design case with ``[model] kind = "identified"``: read ``path`` (w, v, dt) and identify.
 
-    ``options`` go to :func:`identify_environment` (e.g. ``dc_constraint="momentum"``, ``hold``).
+    ``options`` go to :func:`identify_environment` (e.g. ``dc_constraint="momentum"``, ``hold``).  An
+    optional array ``feedthrough`` in the file (a known D₀) is used unless ``options`` set one.
     Warnings (e.g. :class:`UnstableModelWarning`) are emitted as usual; an unstable model is returned.
     """
     w, v, dt = load_identification_data(path)
+    if "feedthrough" not in options:
+        options["feedthrough"] = load_feedthrough(path)
     ident = identify_environment(w, v, dt, order=order, method=method, **options)
     return ident.model
 
@@ -1020,6 +1039,7 @@ __all__ = [
     "identify_environment",
     "impose_dc_constraint",
     "is_stable_model",
+    "load_feedthrough",
     "load_identification_data",
     "load_model",
     "momentum_residual",

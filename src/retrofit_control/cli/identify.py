@@ -1,6 +1,7 @@
 """``retrofit identify DATA.npz --order N [--method era|n4sid] --out model.npz``.
 
-Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz, identifies the
+Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz (and, when present,
+``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
 environment model Ḡ_apx : w → v (:func:`retrofit_control.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
 atomically.  Bad data give a one-line error and exit status 2.
@@ -28,7 +29,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "identify",
         help="identify an environment model from measured w and v",
-        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz (arrays w, v, dt).",
+        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz (arrays w, v, dt; "
+        "an optional array feedthrough fixes a known D).",
     )
     p.add_argument("data", metavar="DATA.npz", help="arrays w (samples × dim w), v (samples × dim v), dt")
     p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
@@ -48,16 +50,18 @@ def run(args) -> int:
     from ..identification import (
         IdentificationWarning,
         identify_environment,
+        load_feedthrough,
         load_identification_data,
         save_model,
     )
 
     w, v, dt = load_identification_data(args.data)
+    D0 = load_feedthrough(args.data)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentificationWarning)
         ident = identify_environment(
             w, v, dt, order=args.order, method=args.method, hold=args.hold, max_order=args.max_order,
-            dc_constraint=args.dc_constraint, **({} if args.rcond is None else {"rcond": args.rcond}),
+            dc_constraint=args.dc_constraint, feedthrough=D0, **({} if args.rcond is None else {"rcond": args.rcond}),
         )
     for c in caught:
         if issubclass(c.category, IdentificationWarning):
