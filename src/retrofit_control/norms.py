@@ -167,8 +167,10 @@ def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: 
 
     AB13DD's imaginary-axis test of the Hamiltonian eigenvalues can miss a flat peak at a tight ``tol``
     (seen: 0.99603 = ‖D‖ returned for a true peak 0.99800).  Its result is always a gain attained at the
-    returned frequency, i.e. a lower bound, so it is run at ``tol`` and at 1e-6 and the larger value is
-    kept; when they disagree, the peak is polished by a bounded scalar search around its frequency.
+    returned frequency, i.e. a lower bound, so it is checked by a modal frequency sweep
+    (:func:`_sweep_polish`: the poles' frequencies and a logarithmic grid, one eigendecomposition, much
+    cheaper than a second AB13DD run); when the sweep finds more, the peak is polished by a bounded scalar
+    search on the exact frequency response.
     """
     n, m, p = A.shape[0], D.shape[1], D.shape[0]
     if m == 0 or p == 0:
@@ -176,25 +178,52 @@ def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: 
     if n == 0:
         return float(np.linalg.norm(D, 2)), 0.0
     jobd = "D" if np.any(D) else "Z"
-    results = []
-    for t in sorted({tol, max(tol, 1e-6)}):
-        try:
-            gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=t)
-        except Exception as exc:  # slycot raises several exception types
-            raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
-        results.append((float(gpeak), float(fpeak)))
-    val, freq = max(results)
-    if len(results) > 1 and abs(results[0][0] - results[1][0]) > 1e-9 * val and np.isfinite(freq) and freq > 0:
-        from scipy.optimize import minimize_scalar
+    try:
+        gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
+    except Exception as exc:  # slycot raises several exception types
+        raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
+    return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak))
 
-        eye = np.eye(n)
 
-        def neg_gain(w: float) -> float:
-            return -float(np.linalg.norm(C @ np.linalg.solve(1j * w * eye - A, B) + D, 2))
+def _sweep_polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, val: float, freq: float):
+    """Return ``(val, freq)``, or a larger gain found by a modal sweep and confirmed on the exact response.
 
-        res = minimize_scalar(neg_gain, bounds=(0.9 * freq, 1.1 * freq), method="bounded", options={"xatol": 1e-12 * freq})
-        if -res.fun > val:
-            val, freq = -float(res.fun), float(res.x)
+    The sweep evaluates ``C V (jω − Λ)⁻¹ V⁻¹ B + D`` at ω = 0, at |Im λ| and |λ| of every pole and on a
+    logarithmic grid; it only proposes frequencies (an ill-conditioned eigenbasis cannot make the result
+    wrong): every value returned is ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
+    """
+    n = A.shape[0]
+    try:
+        lam, V = np.linalg.eig(A)
+        Bv = np.linalg.solve(V, B)
+    except np.linalg.LinAlgError:
+        return val, freq
+    Cv = C @ V
+    s = max(1.0, float(np.max(np.abs(lam))))
+    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-4 * s, 1e2 * s, 120)]))
+    G = (Cv[None, :, :] / (1j * grid[:, None, None] - lam[None, None, :])) @ Bv + D
+    G = np.nan_to_num(G, nan=0.0, posinf=0.0, neginf=0.0)
+    # the Frobenius norm bounds σ̄ from above: singular values only where it exceeds the AB13DD value
+    above = np.flatnonzero(np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2))) > val * (1 + 1e-9))
+    if not above.size:
+        return val, freq
+    sv = np.linalg.norm(G[above], 2, axis=(1, 2))
+    k = int(above[np.argmax(sv)])
+    if not sv.max() > val * (1 + 1e-9):
+        return val, freq
+    from scipy.optimize import minimize_scalar
+
+    eye = np.eye(n)
+
+    def gain(w: float) -> float:
+        return float(np.linalg.norm(C @ np.linalg.solve(1j * w * eye - A, B) + D, 2))
+
+    lo = grid[k - 1] if k > 0 else 0.0
+    hi = grid[k + 1] if k + 1 < len(grid) else 2.0 * grid[k] + 1.0
+    res = minimize_scalar(lambda w: -gain(w), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
+    for g, w in ((gain(grid[k]), float(grid[k])), (-float(res.fun), float(res.x))):
+        if g > val:
+            val, freq = g, w
     return val, freq
 
 
