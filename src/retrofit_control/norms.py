@@ -200,10 +200,14 @@ def _sweep_polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, va
         return val, freq
     Cv = C @ V
     s = max(1.0, float(np.max(np.abs(lam))))
-    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-4 * s, 1e2 * s, 120)]))
-    G = (Cv[None, :, :] / (1j * grid[:, None, None] - lam[None, None, :])) @ Bv + D
-    G = np.nan_to_num(G, nan=0.0, posinf=0.0, neginf=0.0)
+    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-4 * s, 1e2 * s, 80)]))
+    R = 1.0 / (1j * grid[:, None] - lam[None, :])  # (frequencies, modes)
+    if Bv.shape[1] <= Cv.shape[0]:  # broadcast over the smaller of the input and output dimensions
+        G = Cv @ (R[:, :, None] * Bv[None, :, :]) + D
+    else:
+        G = (Cv[None, :, :] * R[:, None, :]) @ Bv + D
     # the Frobenius norm bounds σ̄ from above: singular values only where it exceeds the AB13DD value
+    # (a non-finite entry gives nan, which is never above)
     above = np.flatnonzero(np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2))) > val * (1 + 1e-9))
     if not above.size:
         return val, freq
