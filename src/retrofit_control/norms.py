@@ -118,10 +118,14 @@ def remove_hidden_marginal_modes(
     """
     atol = tol * _scale(A)
     A1, B1, C1, rem_obs = _deflate(A, B, C, atol, ctol)
-    # Dual step: uncontrollable marginal modes are unobservable modes of the transpose.
-    At, Ct, Bt, rem_ctr = _deflate(A1.T, C1.T, B1.T, atol, ctol)
-    A2, B2, C2 = At.T, Bt.T, Ct.T
-    eig = np.linalg.eigvals(A2) if A2.size else np.zeros(0)
+    eig = np.linalg.eigvals(A1) if A1.size else np.zeros(0)
+    if np.any(np.abs(eig.real) <= atol):
+        # Dual step: uncontrollable marginal modes are unobservable modes of the transpose.
+        At, Ct, Bt, rem_ctr = _deflate(A1.T, C1.T, B1.T, atol, ctol)
+        A2, B2, C2 = At.T, Bt.T, Ct.T
+        eig = np.linalg.eigvals(A2) if A2.size else np.zeros(0)
+    else:  # no marginal mode left: the dual step would remove nothing
+        A2, B2, C2, rem_ctr = A1, B1, C1, np.zeros(0, dtype=complex)
     max_real = float(np.max(eig.real)) if eig.size else -np.inf
     removed = np.concatenate([rem_obs, rem_ctr])
     return A2, B2, C2, ModeReport(stable=bool(max_real < -atol), removed=removed, max_real=max_real)
