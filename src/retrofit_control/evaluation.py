@@ -15,7 +15,7 @@ import scipy.linalg as sla
 from .errors import ShapeError
 from .lti import LTI, block_diag
 from .module_controller import design_loop
-from .norms import MARGINAL_TOL, _deflate, _scale, hinf_norm, spectral_abscissa
+from .norms import hinf_norm, stability_up_to_hidden_modes
 from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .retrofit import RetrofitController
@@ -188,10 +188,8 @@ def loop_stability(A: np.ndarray, Cz: np.ndarray) -> tuple[bool, float]:
 
     Returns ``(stable, largest real part of the remaining eigenvalues)``.
     """
-    tol = MARGINAL_TOL * _scale(A)
-    A1, _, _, _ = _deflate(A, np.zeros((A.shape[0], 0)), Cz, tol, 1e-7)
-    mr = spectral_abscissa(A1)
-    return bool(mr < -tol), mr
+    stable, mr, _ = stability_up_to_hidden_modes(A, Cz)
+    return stable, mr
 
 
 def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float = 1e-6) -> bool:

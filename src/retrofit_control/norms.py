@@ -21,8 +21,13 @@ from .errors import RetrofitError
 from .lti import LTI
 from .parallel import blas_pinned
 
-#: Relative tolerance (times ``max(1, ‖A‖₁)``) under which ``|Re λ|`` counts as marginal.
+#: Relative tolerance (times ``max(1, ‖A‖₁)``) under which ``|Re λ|`` counts as marginal: such modes are
+#: candidates for removal when the output cannot see them (or the input cannot reach them).
 MARGINAL_TOL = 1e-8
+#: Relative margin (times ``max(1, ‖A‖₁)``) of the stability verdict: every mode that is kept must have
+#: ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.  Much smaller than :data:`MARGINAL_TOL`, so that a genuinely
+#: stable but slow mode (e.g. the −ε poles made by the H∞ regularization) is not mistaken for a marginal one.
+STABILITY_TOL = 1e-10
 #: Relative tolerance under which the output (input) coupling of a mode counts as zero.
 COUPLING_TOL = 1e-7
 
@@ -38,7 +43,7 @@ class ModeReport:
     Attributes
     ----------
     stable : bool
-        True when every remaining eigenvalue has ``Re λ < −tol`` (after removal).
+        True when every remaining eigenvalue has ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)`` (after removal).
     removed : numpy.ndarray
         Marginal eigenvalues removed because they are unobservable or uncontrollable.
     max_real : float
@@ -128,7 +133,8 @@ def remove_hidden_marginal_modes(
         A2, B2, C2, rem_ctr = A1, B1, C1, np.zeros(0, dtype=complex)
     max_real = float(np.max(eig.real)) if eig.size else -np.inf
     removed = np.concatenate([rem_obs, rem_ctr])
-    return A2, B2, C2, ModeReport(stable=bool(max_real < -atol), removed=removed, max_real=max_real)
+    stable = bool(max_real < -STABILITY_TOL * _scale(A))
+    return A2, B2, C2, ModeReport(stable=stable, removed=removed, max_real=max_real)
 
 
 @blas_pinned
@@ -245,7 +251,28 @@ def _matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return lti.A, lti.B, lti.C, lti.D
 
 
-def is_stable(A: np.ndarray, *, tol: float = MARGINAL_TOL) -> bool:
+def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, float, np.ndarray]:
+    """Internal stability of ``x' = A x`` up to marginal modes that the output ``y = C x`` cannot see.
+
+    Marginal modes (``|Re λ| ≤ MARGINAL_TOL·max(1, ‖A‖₁)``) unobservable from ``C`` are removed
+    (Definition 3.2: the oscillator network's common angle); every other mode must satisfy
+    ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.
+
+    Returns
+    -------
+    stable : bool
+    max_real : float
+        Largest real part of the modes that were kept.
+    removed : numpy.ndarray
+        The removed (hidden marginal) eigenvalues.
+    """
+    scale = _scale(A)
+    A1, _, _, removed = _deflate(A, np.zeros((A.shape[0], 0)), C, MARGINAL_TOL * scale, COUPLING_TOL)
+    mr = spectral_abscissa(A1)
+    return bool(mr < -STABILITY_TOL * scale), mr, removed
+
+
+def is_stable(A: np.ndarray, *, tol: float = STABILITY_TOL) -> bool:
     """True when every eigenvalue of ``A`` has real part below ``−tol·max(1, ‖A‖₁)``."""
     if not A.size:
         return True

@@ -15,7 +15,7 @@ import numpy as np
 from ._checks import as_matrix, expect_shape
 from .errors import InadmissibleEnvironmentError, ShapeError
 from .lti import LTI
-from .norms import MARGINAL_TOL, _deflate, _scale
+from .norms import stability_up_to_hidden_modes
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
@@ -338,17 +338,14 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     """
     A = loop_matrices(subsystem, environment)
     Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
-    tol = MARGINAL_TOL * _scale(A)
-    A1, _, _, removed = _deflate(A, np.zeros((A.shape[0], 0)), Cz, tol, 1e-7)
-    eig = np.linalg.eigvals(A1) if A1.size else np.zeros(0)
-    max_real = float(np.max(eig.real)) if eig.size else -np.inf
-    ok = max_real < -tol
+    ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
     if ok:
         msg = "the pre-existing system is stable"
         if removed.size:
             msg += f" (with {removed.size} marginal mode(s) {np.round(removed, 12).tolist()} unobservable from z)"
     else:
-        bad = eig[eig.real >= -tol]
+        eig = np.linalg.eigvals(A)
+        bad = eig[eig.real >= min(0.0, max_real) - 1e-12]
         msg = (
             f"{environment.name} makes the pre-existing network unstable: eigenvalue(s) "
             f"{np.round(bad, 6).tolist()} of G closed with Ḡ have Re λ ≥ 0 (largest {max_real:.3g}); retrofit "
