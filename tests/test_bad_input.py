@@ -6,6 +6,7 @@ import pytest
 from retrofit_control.errors import (
     InadmissibleEnvironmentError,
     NonFiniteError,
+    ParameterError,
     RetrofitError,
     ShapeError,
     UnstabilizableError,
@@ -142,14 +143,14 @@ def test_unstabilizable_plus():
 def test_alpha_must_be_positive(alpha):
     G = _sub()
     for design in (design_hinf, design_h2):
-        with pytest.raises(ShapeError, match="alpha must be a positive finite number"):
+        with pytest.raises(ParameterError, match="alpha must be a positive finite number"):
             design(G, None, alpha=alpha)
 
 
 @pytest.mark.parametrize("field", ["eps_n", "eps_x"])
 @pytest.mark.parametrize("value", [0.0, -1e-3, np.nan])
 def test_regularization_must_be_positive(field, value):
-    with pytest.raises(ShapeError, match=f"regularization {field} must be a positive finite number"):
+    with pytest.raises(ParameterError, match=f"regularization {field} must be a positive finite number"):
         Regularization(**{field: value})
 
 

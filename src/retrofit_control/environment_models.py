@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import slycot
 
-from .errors import RetrofitError, ShapeError
+from .errors import ParameterError, RetrofitError
 from .norms import hinf_norm
 from .plus import modeling_error
 from .systems import Environment
@@ -66,9 +66,9 @@ def static_model(environment: Environment) -> ReducedModel:
 
 def _check_order(environment: Environment, order: int) -> int:
     if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 0:
-        raise ShapeError(f"model order must be a non-negative integer, got {order!r}")
+        raise ParameterError(f"model order must be a non-negative integer, got {order!r}")
     if order > environment.n_states:
-        raise ShapeError(
+        raise ParameterError(
             f"model order {order} exceeds the environment's {environment.n_states} states; "
             f"choose an order from 0 to {environment.n_states}"
         )
@@ -100,7 +100,7 @@ def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
 
     Raises
     ------
-    ShapeError
+    ParameterError
         ``order`` is negative or larger than the environment's state dimension.
     """
     order = _check_order(environment, order)

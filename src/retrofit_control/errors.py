@@ -15,6 +15,10 @@ class ShapeError(RetrofitError, ValueError):
     """A matrix has the wrong shape for its role (e.g. ``B`` has a different row count than ``A``)."""
 
 
+class ParameterError(RetrofitError, ValueError):
+    """A scalar design parameter is out of range (e.g. α ≤ 0, a negative regularization, a bad model order)."""
+
+
 class NonFiniteError(RetrofitError, ValueError):
     """A matrix or data array contains NaN or inf."""
 

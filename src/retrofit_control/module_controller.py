@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import slycot
 
-from .errors import ShapeError, SynthesisError, UnstabilizableError
+from .errors import ParameterError, ShapeError, SynthesisError, UnstabilizableError
 from .lti import LTI
 from .norms import _peak_gain, hinf_norm, is_stable
 from .parallel import blas_pinned
@@ -51,7 +51,7 @@ class Regularization:
         for k in ("eps_n", "eps_x"):
             v = getattr(self, k)
             if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
-                raise ShapeError(f"regularization {k} must be a positive finite number, got {v!r}")
+                raise ParameterError(f"regularization {k} must be a positive finite number, got {v!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,7 +220,7 @@ def _to_controller(Ak, Bk, Ck, Dk, nmeas: int, d: dict[str, int]) -> LTI:
 
 def _check_alpha(alpha: float) -> float:
     if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not np.isfinite(alpha) or alpha <= 0:
-        raise ShapeError(f"alpha must be a positive finite number (the control weight of eq. Jalp), got {alpha!r}")
+        raise ParameterError(f"alpha must be a positive finite number (the control weight of eq. Jalp), got {alpha!r}")
     return float(alpha)
 
 
