@@ -57,7 +57,7 @@ def format_table(results: dict) -> str:
                     + (f" (dense python-control {_s(r['baseline_impulse_s'])})" if "baseline_impulse_s" in r else "")
                 )
         if c["name"] == "sweep":
-            lines.append(f"    full grid {c['points']} points on {c['jobs']} jobs: {_s(c['ours_s'])}")
+            lines.append(f"    grid of {c['points']} points (+ per-k_c tasks) on {c['jobs']} jobs: {_s(c['ours_s'])}")
     return "\n".join(lines)
 
 
