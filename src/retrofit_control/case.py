@@ -14,8 +14,11 @@ MATLAB ``.mat`` files.
     file = "environment.npz"      # arrays A, B, C, D of w -> v
 
     [model]                       # the approximate environment model
-    kind = "balanced_truncation"  # "none" | "static" | "balanced_truncation" | "file"
+    kind = "balanced_truncation"  # "none" | "static" | "balanced_truncation" | "file" | "identified"
     order = 2
+    # kind = "identified": file = "data.npz" (arrays w, v, dt; optional feedthrough), order (absent:
+    # chosen from the singular values), method = "era" | "n4sid", dc_constraint = "momentum",
+    # hold = "foh" | "zoh", rcond (era only)
 
     [module_controller]
     method = "hinf"               # "hinf" | "h2" | "file"
@@ -27,16 +30,16 @@ MATLAB ``.mat`` files.
 Every refusal raises a :class:`~retrofit_control.errors.RetrofitError` subclass whose message names the
 case file, the key or the matrix, and what is wrong.
 
-Model kinds are looked up in :data:`MODEL_KINDS`; :func:`register_model_kind` adds one (e.g. an
-identified model) without touching the parser::
+Model kinds are looked up in :data:`MODEL_KINDS`; :func:`register_model_kind` adds one without
+touching the parser (``kind = "identified"`` below is registered this way)::
 
-    def build_identified(ctx: ModelContext) -> BuiltModel:
+    def build_mine(ctx: ModelContext) -> BuiltModel:
         data = ctx.path("data")                 # [model] data = "measurements.npz", checked to exist
         order = ctx.integer("order", 4)
         model = ...                             # an Environment w -> v with ctx.subsystem's ports
-        return BuiltModel(model, model.n_states, file=str(data))
+        return BuiltModel(model, model.n_states, file=str(data), info={"mine": {"order": order}})
 
-    register_model_kind(ModelKind("identified", ("data", "order"), build_identified, "identified from data"))
+    register_model_kind(ModelKind("mine", ("data", "order"), build_mine, "my model from data"))
 """
 
 from __future__ import annotations
@@ -52,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from .environment_models import balanced_truncation, static_model
-from .errors import ConfigError, InputFileError, NonFiniteError, RetrofitError, ShapeError
+from .errors import ConfigError, DataError, InputFileError, NonFiniteError, RetrofitError, ShapeError
 from .module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, DEFAULT_GAP
 from .systems import Environment, Subsystem, check_admissible
 
@@ -187,6 +190,12 @@ class ModelContext:
         """A non-negative integer value."""
         return _int_value(self.table, key, self.case_file, "model", default)
 
+    def positive(self, key: str, default: float | None = None) -> float | None:
+        """A positive finite number."""
+        if key not in self.table:
+            return default
+        return _positive(self.table, key, self.case_file, "model", 1.0)
+
     def require_environment(self) -> Environment:
         """Ḡ, or a :class:`ConfigError` saying that this kind needs ``[environment]``."""
         if self.environment is None:
@@ -210,12 +219,16 @@ class BuiltModel:
     file : str or None
         The file it was read from, for ``kind = "file"``.
     warnings : list of str
+    info : dict
+        Kind-specific details merged into ``report.json``'s ``"model"`` (JSON-safe), e.g.
+        ``{"identification": {...}}`` for ``kind = "identified"``.
     """
 
     model: Environment
     order: int
     file: str | None = None
     warnings: list[str] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -304,12 +317,127 @@ def _build_file(ctx: ModelContext) -> BuiltModel:
     return BuiltModel(model, model.n_states, file=_display(path))
 
 
+#: ``[model] method`` values of ``kind = "identified"`` and the keys each accepts (besides file, order, method).
+IDENTIFIED_METHOD_KEYS: dict[str, tuple[str, ...]] = {
+    "era": ("dc_constraint", "hold", "rcond"),
+    "n4sid": ("dc_constraint", "hold"),
+}
+IDENTIFIED_KEYS = ("file", "order", "method", "dc_constraint", "hold", "rcond")
+#: Leading singular values written to ``report.json``.
+REPORTED_SINGULAR_VALUES = 12
+
+
+def _json_number(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _choice(ctx: ModelContext, key: str, allowed: tuple[str, ...], default: str | None) -> str | None:
+    if key not in ctx.table:
+        return default
+    v = ctx.table[key]
+    if not isinstance(v, str) or v not in allowed:
+        raise ConfigError(f"{ctx.where(key)} = {v!r} is unknown; use one of {', '.join(map(repr, allowed))}")
+    return v
+
+
+def _build_identified(ctx: ModelContext) -> BuiltModel:
+    """``kind = "identified"``: Ḡ_apx identified from measured (w, v) in ``file`` (issue 6).
+
+    Keys: ``file`` (``.npz`` with arrays w, v, dt and optionally feedthrough), ``order`` (≥ 1; absent:
+    chosen from the singular values), ``method`` (``"era"`` default, ``"n4sid"``), ``dc_constraint``
+    (``"momentum"``), ``hold`` (``"foh"`` default, ``"zoh"``) and, for ``era``, ``rcond``.  An unstable
+    identified model is allowed (Theorem 3.3) and reported with a warning.
+    """
+    import warnings
+
+    from .identification import HOLDS, IdentificationError, identify_from_file
+
+    if "file" not in ctx.table:
+        raise ConfigError(
+            f'{ctx.where("file")} is missing: kind = "identified" needs a data file (.npz with arrays w, v, dt)'
+        )
+    path = ctx.path("file")
+    shown = _display(path)
+    if path.suffix.lower() != ".npz":
+        raise ConfigError(
+            f"{ctx.where('file')} = {ctx.table['file']!r}: identification data must be a NumPy .npz file "
+            "with arrays w, v, dt"
+        )
+    method = _choice(ctx, "method", tuple(IDENTIFIED_METHOD_KEYS), "era")
+    for key in ctx.table:
+        if key in IDENTIFIED_KEYS and key not in ("file", "order", "method", *IDENTIFIED_METHOD_KEYS[method]):
+            raise ConfigError(
+                f"{ctx.where(key)} is not used by method = {method!r}; remove it "
+                f"(allowed with {method!r}: {', '.join(('file', 'order', 'method', *IDENTIFIED_METHOD_KEYS[method]))})"
+            )
+    order = ctx.integer("order")
+    if order == 0:
+        raise ConfigError(
+            f"{ctx.where('order')} = 0: an identified model needs order ≥ 1; remove the key for automatic selection"
+        )
+    options: dict[str, Any] = {}
+    dcc = _choice(ctx, "dc_constraint", ("momentum",), None)
+    if dcc is not None:
+        options["dc_constraint"] = dcc
+    options["hold"] = _choice(ctx, "hold", HOLDS, "foh")
+    rcond = ctx.positive("rcond")
+    if rcond is not None:
+        options["rcond"] = rcond
+    d = ctx.subsystem.dims
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # recorded in ident.warnings and reported
+        try:
+            ident = identify_from_file(path, order=order, method=method, **options)
+        except (InputFileError, DataError) as exc:
+            msg = str(exc).replace(str(path), shown)
+            raise type(exc)(msg if shown in msg else f"{shown}: {msg}") from exc
+        except IdentificationError as exc:
+            raise type(exc)(f"{ctx.where('kind')} = 'identified' ({shown}): {exc}") from exc
+        except RetrofitError as exc:  # settings the data cannot support, e.g. an order above the Hankel rank
+            raise ConfigError(f"{ctx.where('order' if 'order' in str(exc) else 'kind')} ({shown}): {exc}") from exc
+    model = ident.model
+    if (model.n_v, model.n_w) != (d["v"], d["w"]):
+        raise ShapeError(
+            f"{shown}: w has {model.n_w} and v has {model.n_v} channel(s), but the subsystem has dim w = {d['w']} "
+            f"(rows of Gamma) and dim v = {d['v']} (columns of L); record one column per signal"
+        )
+    max_real = float(np.max(np.linalg.eigvals(model.A).real)) if model.n_states else None
+    sv = np.asarray(ident.singular_values, dtype=float)
+    info = {
+        "identification": {
+            "method": ident.method,
+            "order_rule": ident.order_rule,
+            "chosen_order": int(ident.chosen_order),
+            "singular_values": [_json_number(x) for x in sv[:REPORTED_SINGULAR_VALUES]],
+            "stable": bool(ident.stable),
+            "max_real": None if max_real is None else _json_number(max_real),
+            "fit": [_json_number(x) for x in np.atleast_1d(ident.fit)],
+            "fit_mean": _json_number(np.mean(ident.fit)),
+            "dt": float(ident.dt),
+            "hold": ident.hold,
+            "dc_constraint": ident.dc_constraint,
+            "rcond": options.get("rcond"),
+            "feedthrough_from_file": _has_feedthrough(path),
+            "dropped_modes": int(ident.dropped_modes),
+            "warnings": list(ident.warnings),
+        }
+    }
+    return BuiltModel(model, model.n_states, file=shown, warnings=list(ident.warnings), info=info)
+
+
+def _has_feedthrough(path: Path) -> bool:
+    with np.load(path, allow_pickle=False) as f:
+        return "feedthrough" in f.files
+
+
 register_model_kind(ModelKind("none", ("order",), _build_none, "Ḡ_apx = 0, the output rectifier of Prop. 2.2"))
 register_model_kind(ModelKind("static", ("order",), _build_static, "the feedthrough D of [environment]"))
 register_model_kind(
     ModelKind("balanced_truncation", ("order",), _build_balanced_truncation, "balanced truncation of [environment]")
 )
 register_model_kind(ModelKind("file", ("file", "order"), _build_file, "arrays A, B, C, D from a file"))
+register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v (issue 6)"))
 
 
 # ---------------------------------------------------------------------------------- the case

@@ -121,6 +121,7 @@ class DesignResult:
             "file": case.model.file,
             "stable": bool(case.model.model.is_static or np.max(np.linalg.eigvals(case.model.model.A).real) < 0),
             "warnings": list(case.model.warnings),
+            **case.model.info,
         }
         module = {
             "method": mc.method,
@@ -335,6 +336,10 @@ def _fmt(x, digits: int = 6) -> str:
     return str(x)
 
 
+def _cell(s) -> str:
+    return str(s).replace("|", "\\|")
+
+
 def report_markdown(result: DesignResult, report: dict | None = None, figures: dict | None = None) -> str:
     """``report.md``: the design for people, numbers from ``report.json``."""
     r = report or result.report()
@@ -356,6 +361,20 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         "| item | value |",
         "|---|---|",
         f"| environment model | {m['kind']}, order {m['order']}" + (f" (`{m['file']}`)" if m["file"] else "") + " |",
+    ]
+    ident = m.get("identification")
+    if ident:
+        fit = ident.get("fit_mean")
+        lines.append(
+            f"| identification | {ident['method']}, order {ident['chosen_order']} ({_cell(ident['order_rule'])}), "
+            + ("stable" if ident["stable"] else "**unstable** (allowed: Theorem 3.3)")
+            + (f", fit {fit:.3f} on the identification data" if fit is not None else "")
+            + (f", DC constraint {ident['dc_constraint']}" if ident.get("dc_constraint") else "")
+            + " |"
+        )
+        sv = ", ".join(_fmt(x, 3) for x in ident["singular_values"][:8])
+        lines.append(f"| leading singular values | {sv} |")
+    lines += [
         f"| module controller | {mc['method']}, {mc['states']} states" + (f" (`{mc['file']}`)" if mc["file"] else "") + " |",
     ]
     if mc["method"] in ("hinf", "h2"):

@@ -1006,6 +1006,40 @@ def load_model(path: str | os.PathLike) -> Environment:
     return Environment(A, B, C, D, name=f"model from {os.path.basename(path)}")
 
 
+def identify_from_file(
+    path: str | os.PathLike, order: int | None = None, method: str = "era", **options
+) -> IdentifiedModel:
+    """Read ``path`` (arrays w, v, dt; optional feedthrough) and identify Ḡ_apx, with all details.
+
+    Parameters
+    ----------
+    path : path-like
+        An ``.npz`` file as read by :func:`load_identification_data`.
+    order : int, optional
+        Model order; default: chosen from the singular values (:func:`select_order`).
+    method : {"era", "n4sid"}
+    **options
+        Passed to :func:`identify_environment` (e.g. ``dc_constraint="momentum"``, ``hold``, ``rcond``).
+        An optional array ``feedthrough`` in the file (a known D₀) is used unless ``options`` set one.
+
+    Returns
+    -------
+    IdentifiedModel
+        The model with singular values, order rule, stability, fit and warnings.
+
+    Raises
+    ------
+    InputFileError, DataError
+        Unreadable file or unusable data.
+    RetrofitError
+        Bad settings (unknown method, an order the data cannot support, …).
+    """
+    w, v, dt = load_identification_data(path)
+    if "feedthrough" not in options:
+        options["feedthrough"] = load_feedthrough(path)
+    return identify_environment(w, v, dt, order=order, method=method, **options)
+
+
 def identified_model_from_file(
     path: str | os.PathLike, order: int | None = None, method: str = "era", **options
 ) -> Environment:
@@ -1014,12 +1048,9 @@ def identified_model_from_file(
     ``options`` go to :func:`identify_environment` (e.g. ``dc_constraint="momentum"``, ``hold``).  An
     optional array ``feedthrough`` in the file (a known D₀) is used unless ``options`` set one.
     Warnings (e.g. :class:`UnstableModelWarning`) are emitted as usual; an unstable model is returned.
+    :func:`identify_from_file` returns the full :class:`IdentifiedModel` instead.
     """
-    w, v, dt = load_identification_data(path)
-    if "feedthrough" not in options:
-        options["feedthrough"] = load_feedthrough(path)
-    ident = identify_environment(w, v, dt, order=order, method=method, **options)
-    return ident.model
+    return identify_from_file(path, order, method, **options).model
 
 
 __all__ = [
@@ -1036,6 +1067,7 @@ __all__ = [
     "fit_nrmse",
     "generate_data",
     "identified_model_from_file",
+    "identify_from_file",
     "identify_environment",
     "impose_dc_constraint",
     "is_stable_model",
