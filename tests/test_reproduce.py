@@ -19,6 +19,7 @@ from retrofit_control.experiments import (
     CSV_COLUMNS,
     SweepConfig,
     compute_point,
+    identification_claims,
     judge_claims,
     model_order,
     run_experiments,
@@ -31,6 +32,13 @@ RETROFIT_KEYS = {"stable", "hinf", "gamma_hat", "gamma_check"}
 ERROR_KEYS = {"kc", "model", "order", "hinf", "relative"}
 CLAIM_KEYS = {"claim", "holds", "evidence"}
 FIGURES = ("fig4a.png", "fig4b.png", "fig4c.png", "fig7.png", "fig8.png", "fig9a.png", "fig9b.png", "fig9c.png")
+ID_FIGURES = ("identification_record_length.png", "identification_order.png", "identification_stress.png")
+ID_CLAIMS = {
+    "identified_retrofit_stable",
+    "identified_approaches_bt",
+    "identified_simple_unstable_stress",
+    "identified_grounding_fixed",
+}
 
 
 def _strict_json(text: str):
@@ -53,6 +61,7 @@ def tiny():
         dc_models=("bt2", "dc2"),
         dc_kc=(1.0,),
         responses=True,
+        identification="quick",
     )
     return run_experiments(cfg, jobs=1)
 
@@ -79,7 +88,15 @@ def _check_files(folder, results_text=None):
     for r in rows:
         float(r["kc"]), float(r["alpha"])
         assert r["retrofit_stable"] in ("True", "False")
-    for name in (*FIGURES, "fig_dc.png"):
+    ident = data["identification"]
+    assert {"record_length", "order", "stress", "grounding", "settings", "claims"} <= ident.keys()
+    assert ident["record_length"]["rows"] and ident["stress"]["rows"] and ident["grounding"]["rows"]
+    for row in ident["record_length"]["rows"]:
+        assert {"kc", "length", "order", "modeling_error", "tzd", "retrofit_stable", "model_stable"} <= row.keys()
+    assert {c["id"] for c in ident["claims"]} == ID_CLAIMS
+    for c in ident["claims"]:
+        assert CLAIM_KEYS <= c.keys() and c["holds"] in (True, False, None)
+    for name in (*FIGURES, "fig_dc.png", *ID_FIGURES):
         raw = (folder / name).read_bytes()
         assert raw.startswith(PNG_MAGIC), name
         img = mpimg.imread(folder / name)
@@ -88,6 +105,12 @@ def _check_files(folder, results_text=None):
     for c in data["claims"]:
         assert c["claim"] in report
     assert "ε_n" in report and "Regularization sensitivity" in report
+    assert "## Environment models from data (identification)" in report
+    assert "### Stress cases (bad data)" in report
+    for name in ID_FIGURES:
+        assert f"]({name})" in report
+    for c in ident["claims"]:
+        assert c["claim"] in report
     return data, report
 
 
@@ -129,7 +152,7 @@ def test_dc_formula_checked(tiny):
 
 def test_files_figures_report(tiny, tmp_path):
     names = figures.write_all(tiny, tmp_path)
-    assert set(FIGURES) | {"fig_dc.png"} <= set(names)
+    assert set(FIGURES) | {"fig_dc.png"} | set(ID_FIGURES) <= set(names)
     (tmp_path / "results.json").write_text(results_json(tiny), encoding="utf-8")
     (tmp_path / "results.csv").write_text(results_csv(tiny), encoding="utf-8")
     (tmp_path / "report.md").write_text(render_report(tiny, names), encoding="utf-8")
@@ -154,6 +177,46 @@ def test_claims_are_judged_by_rules(tiny):
     bad["retrofit"] = {**bad["retrofit"], "stable": False}
     fake["performance"] = [bad, *tiny["performance"][1:]]
     assert {c["id"]: c for c in judge_claims(fake)}["retrofit_stable"]["holds"] is False
+
+
+def test_identification_study_in_results(tiny):
+    ident = tiny["identification"]
+    assert ident["settings"]["quick"] is True
+    claims = {c["id"]: c for c in ident["claims"]}
+    # Theorem 3.3: every retrofit loop on an identified model is stable, unstable models included
+    assert claims["identified_retrofit_stable"]["holds"] is True
+    loops = [r for r in ident["record_length"]["rows"] + ident["stress"]["rows"] if r["design_ok"]]
+    assert loops and all(r["retrofit_stable"] for r in loops)
+    assert ident["stress"]["n_unstable_models"] >= 1  # the quick stress cases include an unstable model
+    data = _strict_json(results_json(tiny))
+    assert data["identification"]["claims"] == _strict_json(json.dumps(ident["claims"]))
+    # the paper's claims and tables do not change with the study
+    assert [c["id"] for c in data["claims"]] == [c["id"] for c in judge_claims(tiny)]
+    assert not any(c["id"] in ID_CLAIMS for c in data["claims"])
+    fake = json.loads(json.dumps(data["identification"]))
+    fake["stress"]["rows"][0]["retrofit_stable"] = False  # the rule reads the numbers
+    assert {c["id"]: c for c in identification_claims(fake)}["identified_retrofit_stable"]["holds"] is False
+
+
+def test_sweep_without_identification():
+    cfg = SweepConfig(
+        kcs=(1.0,),
+        alphas=(0.2,),
+        models=("none",),
+        error_models=("static",),
+        sensitivity_eps=(1e-3,),
+        sensitivity_kc=(1.0,),
+        dc_models=("bt2",),
+        dc_kc=(1.0,),
+        responses=False,
+        identification=None,
+    )
+    res = run_experiments(cfg)
+    assert res["identification"] is None
+    assert "Environment models from data" not in render_report(res, [])
+    with pytest.raises(ValueError):
+        SweepConfig(identification="sometimes")
+    assert SweepConfig.quick().identification == "quick" and SweepConfig().identification == "full"
 
 
 def test_model_names():
@@ -206,6 +269,7 @@ def test_jobs_do_not_change_numbers():
         dc_models=("bt2",),
         dc_kc=(1.0,),
         responses=False,
+        identification=None,
     )
 
     def numbers(res):

@@ -19,6 +19,10 @@ Contents of a run (see :class:`SweepConfig`):
 * ``dc`` — ž at ω = 0 for balanced-truncation vs DC-matched models at α = 0.01, and the check of the
   formula ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|.
 * ``claims`` — each observation of Sections 2.3 and 4 judged from the numbers by a stated rule.
+* ``identification`` — the identification study of issue 6
+  (:func:`retrofit_control.identification_study.run_identification_study`: Ḡ_apx identified from
+  simulated (w, v) records vs record length and order, stress cases, grounding), run as one more point
+  of the sweep, with its own ``claims`` (:func:`identification_claims`).
 
 Model names: ``"none"``, ``"static"``, ``"bt<n>"`` (balanced truncation of order n), ``"dc<n>"``
 (DC-matched singular-perturbation reduction of order n).
@@ -78,6 +82,8 @@ COMPARABLE_RTOL = 0.10
 MOST_FRACTION = 0.5
 #: "Generally": at least this fraction of the cases.
 GENERALLY_FRACTION = 0.8
+#: Values of :attr:`SweepConfig.identification`.
+IDENTIFICATION_MODES = ("full", "quick", None)
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,8 @@ class SweepConfig:
         The steady-state (ω = 0) analysis, at α = 0.01.
     responses : bool
         Compute the impulse responses of Figs. 4 and 9.
+    identification : {"full", "quick", None}
+        The identification study (issue 6): its full grid, its quick grid, or none.
     """
 
     kcs: tuple = FULL_KC
@@ -114,11 +122,17 @@ class SweepConfig:
     dc_models: tuple = DC_MODELS
     dc_kc: tuple = DC_KC
     responses: bool = True
+    identification: str | None = "full"
+
+    def __post_init__(self) -> None:
+        if self.identification not in IDENTIFICATION_MODES:
+            raise ValueError(f"identification must be one of {IDENTIFICATION_MODES}, got {self.identification!r}")
 
     @classmethod
     def quick(cls) -> SweepConfig:
-        """``--quick``: k_c ∈ {1, 4, 10}, both α, the four paper models (every table and figure kept)."""
-        return cls(kcs=QUICK_KC, models=PAPER_MODELS)
+        """``--quick``: k_c ∈ {1, 4, 10}, both α, the four paper models, the quick identification study
+        (every table and figure kept)."""
+        return cls(kcs=QUICK_KC, models=PAPER_MODELS, identification="quick")
 
 
 # ----------------------------------------------------------------------------- models
@@ -466,6 +480,14 @@ def _response(task: dict) -> dict:
     }
 
 
+def _identification(task: dict) -> dict:
+    from .identification_study import run_identification_study
+
+    with warnings.catch_warnings():  # truncation ties of the reference models; the study records its own
+        warnings.simplefilter("ignore")
+        return run_identification_study(quick=task["mode"] == "quick")
+
+
 _KINDS: dict[str, Callable[[dict], object]] = {
     "design": lambda task: _design(paper_network(1.0).subsystem, None, task["alpha"], task["eps"]),
     "performance": _performance,
@@ -473,6 +495,7 @@ _KINDS: dict[str, Callable[[dict], object]] = {
     "sensitivity": _sensitivity,
     "dc": _dc,
     "response": _response,
+    "identification": _identification,
 }
 
 
@@ -485,7 +508,8 @@ def compute_point(task: dict):
         ``{"kind": ..., ...}`` with kind ``"design"`` (the no-model design, eq. Jalp with Ḡ_apx = 0),
         ``"performance"`` (one (k_c, α, model) point of Fig. 8), ``"modeling_error"`` (one k_c of
         Fig. 7), ``"sensitivity"`` (one (ε, α)), ``"dc"`` (one (k_c, model) of the ω = 0 analysis) or
-        ``"response"`` (one impulse response of Figs. 4 / 9).
+        ``"response"`` (one impulse response of Figs. 4 / 9) or ``"identification"`` (the whole
+        identification study, ``{"mode": "full" | "quick"}``).
 
     Returns
     -------
@@ -520,7 +544,8 @@ def run_experiments(
     -------
     dict
         ``config``, ``performance``, ``modeling_error``, ``sensitivity``, ``dc``, ``dc_check``,
-        ``claims``, ``warnings``, ``timing`` and ``responses`` (numpy arrays; not JSON).
+        ``claims``, ``warnings``, ``timing``, ``identification`` (the study's dict plus its ``claims``;
+        ``None`` when ``config.identification`` is ``None``) and ``responses`` (numpy arrays; not JSON).
     """
     cfg = config or SweepConfig()
     t_start = time.perf_counter()
@@ -549,8 +574,18 @@ def run_experiments(
         resp_tasks = [
             {"kind": "response", "kc": kc, "alpha": RESPONSE_ALPHA, "model": "none", "eps": eps} for kc in FIG4_KC
         ] + [{"kind": "response", "kc": 10.0, "alpha": RESPONSE_ALPHA, "model": m, "eps": eps} for m in FIG9_MODELS]
+    # the identification study is one long point: first in the queue, so that it overlaps the sweep
+    ident_tasks = [{"kind": "identification", "mode": cfg.identification}] if cfg.identification else []
     if total:
-        total(len(designs_tasks) + len(perf_tasks) + len(err_tasks) + len(sens_tasks) + len(dc_tasks) + len(resp_tasks))
+        total(
+            len(designs_tasks)
+            + len(ident_tasks)
+            + len(perf_tasks)
+            + len(err_tasks)
+            + len(sens_tasks)
+            + len(dc_tasks)
+            + len(resp_tasks)
+        )
     kw = {"jobs": jobs, "progress": progress}
     if scheduler is not None:
         kw["scheduler"] = scheduler
@@ -560,8 +595,13 @@ def run_experiments(
         if task["model"] == "none":
             task["design"] = none_design[task["alpha"]]
     t_designs = time.perf_counter()
-    results = run_tasks(compute_point, perf_tasks + err_tasks + sens_tasks + dc_tasks + resp_tasks, **kw)
+    results = run_tasks(compute_point, ident_tasks + perf_tasks + err_tasks + sens_tasks + dc_tasks + resp_tasks, **kw)
     t_end = time.perf_counter()
+    identification = None
+    if ident_tasks:
+        identification = results[0]
+        identification["claims"] = identification_claims(identification)
+        results = results[1:]
     k = 0
     performance = results[k : k + len(perf_tasks)]
     k += len(perf_tasks)
@@ -596,8 +636,10 @@ def run_experiments(
             "designs_seconds": t_designs - t_start,
             "sweep_seconds": t_end - t_designs,
             "total_seconds": t_end - t_start,
+            "identification_seconds": identification["seconds"] if identification else None,
             "jobs": jobs,
         },
+        "identification": identification,
         "responses": responses,
     }
     out["claims"] = judge_claims(out)
@@ -837,6 +879,108 @@ def judge_claims(results: dict) -> list[dict]:
     return claims
 
 
+def _identified_loops(study: dict) -> list[dict]:
+    """Every designed retrofit loop of the study on an identified model: ``{"where", "stable", "model_stable"}``."""
+    loops = []
+    for r in study["record_length"]["rows"]:
+        loops.append({"where": f"record length {r['length']:g} s, k_c = {r['kc']:g}", **r})
+    for r in study["order"]["rows"]:
+        loops.append({"where": f"order {r['order']}, k_c = {r['kc']:g}", **r["identified"]})
+    for r in study["stress"]["rows"]:
+        loops.append({"where": f"stress: {r['case']}, k_c = {r['kc']:g}, seed {r['seed']}", **r})
+    for r in study["grounding"]["rows"]:
+        if r["model"] != "balanced truncation":
+            loops.append({"where": f"grounding: {r['model']}, k_c = {r['kc']:g}", **r})
+    return [x for x in loops if x.get("design_ok")]
+
+
+def identification_claims(study: dict) -> list[dict]:
+    """Judge the identification study (issue 6, "What to show") by stated rules, like :func:`judge_claims`.
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`retrofit_control.identification_study.run_identification_study`.
+
+    Returns
+    -------
+    list of dict
+        Rows ``{"id", "claim", "source", "rule", "holds", "evidence"}``; ``holds`` is ``None`` when the
+        study lacks the rows to judge.  These are claims of issue 6, not of the paper.
+    """
+    claims: list[dict] = []
+    src = "issue 6 (identification study)"
+
+    def add(cid, claim, rule, holds, evidence):
+        claims.append({"id": cid, "claim": claim, "source": src, "rule": rule, "holds": holds, "evidence": evidence})
+
+    loops = _identified_loops(study)
+    unstable = [x for x in loops if not x["model_stable"]]
+    bad = [x["where"] for x in loops if not x["retrofit_stable"]]
+    add(
+        "identified_retrofit_stable",
+        "The retrofit controller keeps the network stable with every identified model, including unstable ones.",
+        "every designed retrofit loop on an identified model (record length, order, stress, grounding) is stable",
+        (not bad) if loops else None,
+        f"{len(loops) - len(bad)} of {len(loops)} loops stable, {sum(x['retrofit_stable'] for x in unstable)} of "
+        f"{len(unstable)} on unstable identified models" + (f"; unstable: {'; '.join(bad)}" if bad else ""),
+    )
+    rl = study["record_length"]
+    longest = max(rl["lengths"]) if rl["lengths"] else None
+    parts, ok = [], []
+    for kc in rl["kcs"]:
+        ref = rl["balanced_truncation"][str(kc)]["tzd"]
+        row = next((r for r in rl["rows"] if r["kc"] == kc and r["length"] == longest), None)
+        if row is None or ref is None:
+            continue
+        ok.append(row["tzd"] is not None and row["tzd"] <= ref * (1 + COMPARABLE_RTOL))
+        parts.append(f"k_c = {kc:g}: {_fmt(row['tzd'])} vs {_fmt(ref)}")
+    add(
+        "identified_approaches_bt",
+        f"With enough data (here {longest:g} s), identified models reach the performance of balanced truncation of "
+        "the same order."
+        if longest
+        else "With enough data, identified models reach balanced-truncation performance.",
+        f"retrofit ‖T_zd‖∞ with the longest record is within {COMPARABLE_RTOL:.0%} of (or below) that with balanced "
+        f"truncation of order {rl['order']}, at every k_c",
+        all(ok) if ok else None,
+        "; ".join(parts) or "no rows",
+    )
+    st = [r for r in study["stress"]["rows"] if r["design_ok"]]
+    n_su = sum(not r["simple_stable"] for r in st)
+    add(
+        "identified_simple_unstable_stress",
+        "In the stress cases (bad data), the simple controller u = K̂(y, w) of the same K̂ destabilizes the network.",
+        f"the simple controller is unstable in more than {MOST_FRACTION:.0%} of the designed stress cases",
+        (n_su > MOST_FRACTION * len(st)) if st else None,
+        f"{n_su} of {len(st)} simple loops unstable; retrofit stable in "
+        f"{sum(bool(r['retrofit_stable']) for r in st)} of {len(st)}",
+    )
+    gr = study["grounding"]["rows"]
+    plain = [r for r in gr if r["model"] == "identified"]
+    fixed = [r for r in gr if r["model"] == "identified + momentum constraint"]
+    add(
+        "identified_grounding_fixed",
+        "Identified models ground the momentum-conserving environment too, and the momentum constraint removes it.",
+        "every unconstrained identified model has momentum residual > 1e-3 and loses the zero mode of G⁺; every "
+        "constrained one has residual < 1e-8 and keeps it",
+        (
+            all(r["momentum_residual"] > 1e-3 and not r["zero_mode_kept"] for r in plain)
+            and all(r["momentum_residual"] < 1e-8 and r["zero_mode_kept"] for r in fixed)
+        )
+        if plain and fixed
+        else None,
+        "; ".join(
+            f"k_c = {a['kc']:g}: residual {a['momentum_residual']:.2g} → {b['momentum_residual']:.2g}, zero mode "
+            f"{'kept' if a['zero_mode_kept'] else 'lost'} → {'kept' if b['zero_mode_kept'] else 'lost'}, ‖T_zd‖∞ "
+            f"{_fmt(a['tzd'])} → {_fmt(b['tzd'])}"
+            for a, b in zip(plain, fixed)
+        )
+        or "no rows",
+    )
+    return claims
+
+
 def _failures(bad: list[dict], n: int, rows: list[dict] | None = None) -> str:
     if n == 0:
         return "no points in the sweep"
@@ -935,6 +1079,7 @@ __all__ = [
     "build_model",
     "compute_point",
     "dc_check",
+    "identification_claims",
     "judge_claims",
     "model_order",
     "performance_table",

@@ -201,7 +201,7 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
 
 
 def write_all(results: dict, folder: Path) -> list[str]:
-    """Write every figure into ``folder``; returns the file names."""
+    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the file names."""
     folder = Path(folder)
     names = []
     names += fig4(results, folder)
@@ -212,4 +212,8 @@ def write_all(results: dict, folder: Path) -> list[str]:
         names += fig8(results, folder, models=tuple(extra), name="fig8_extra.png")
     names += fig9(results, folder)
     names += fig_dc(results, folder)
+    if results.get("identification"):
+        from .identification_figures import identification_figures
+
+        names += identification_figures(results["identification"], folder)
     return names

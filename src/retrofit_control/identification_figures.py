@@ -60,9 +60,13 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
         ax[1].axhline(_val(ref["tzd"]), color=c, ls="--", lw=1)
     ax[0].set(xlabel="record length [s]", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error, order {rl['order']}")
     ax[1].set(xlabel="record length [s]", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
+    from matplotlib.ticker import NullFormatter
+
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
+        a.set_xticks(rl["lengths"], [f"{x:g}" for x in rl["lengths"]])  # short ranges: no overlapping minor labels
+        a.xaxis.set_minor_formatter(NullFormatter())
     fig.text(0.5, -0.02, "dashed: balanced truncation of the same order", ha="center", fontsize=8)
     names.append(_save(fig, out_dir, "identification_record_length.png"))
     plt.close(fig)

@@ -224,6 +224,14 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         claims_table(results["claims"]),
         "",
     ]
+    ident = results.get("identification")
+    if ident and ident.get("claims"):
+        lines += [
+            "Identification study (issue 6, not claims of the paper; section *Environment models from data* below):",
+            "",
+            claims_table(ident["claims"]),
+            "",
+        ]
     lines += _sensitivity_section(results.get("sensitivity") or [])
     lines += [
         "## Impulse responses (Figs. 4 and 9)",
@@ -239,6 +247,10 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     lines += _perf_section(perf)
     lines += _error_section(results["modeling_error"])
     lines += _dc_section(results)
+    if ident:
+        from .identification_figures import identification_report_section
+
+        lines += [identification_report_section(ident, [f for f in figures if f.startswith("identification_")])]
     lines += ["## Warnings", ""]
     if results["warnings"]:
         lines.append(

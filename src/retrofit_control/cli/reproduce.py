@@ -17,10 +17,12 @@ def register(subparsers) -> None:
         help="reproduce the paper's experiments (figures, results.json, results.csv, report.md)",
         description="Reproduce Sections 2.3 and 4 of the paper: impulse responses (Figs. 4, 9), modeling errors "
         "(Fig. 7), performance vs coupling (Fig. 8), the claims with verdicts, the regularization sensitivity and "
-        "the steady-state analysis.",
+        "the steady-state analysis, and the identification study (environment models identified from data).",
     )
     p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models")
+    p.add_argument(
+        "--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models, quick identification study"
+    )
     p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="run the points on an existing Dask cluster (tcp://host:port), not --jobs"
@@ -65,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(stage / "results.json", results_json(results))
         atomic_write_text(stage / "results.csv", results_csv(results))
         atomic_write_text(stage / "report.md", render_report(results, names, command))
-    verdicts = ", ".join(f"{c['id']}={c['holds']}" for c in results["claims"])
+    ident = results.get("identification") or {}
+    verdicts = ", ".join(f"{c['id']}={c['holds']}" for c in results["claims"] + ident.get("claims", []))
     print(f"wrote {len(names) + 3} files to {args.out} in {results['timing']['total_seconds']:.1f} s; claims: {verdicts}")
     return 0
