@@ -215,7 +215,8 @@ def grounding_study(kcs=(1.0, 4.0, 10.0), order=8, length=1000.0, *, seed=1) -> 
 
 
 def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -> dict:
-    """Everything the report section needs.  ``quick`` keeps it to a few seconds (one k_c, fewer points).
+    """Everything the report section needs.  ``quick`` keeps it to a few seconds (k_c = 1, 4, 10 as in the
+    full study, but two record lengths, two orders and fewer stress cases).
 
     BLAS is pinned to one thread for the duration (small dense problems; see :mod:`retrofit_control.parallel`).
     """
@@ -232,7 +233,7 @@ def _run(quick: bool, feedthrough: bool) -> dict:
     t0 = time.perf_counter()
     _CACHE.clear()
     if quick:
-        kcs, lengths, orders = (4.0,), (30, 300), (2, 8)
+        kcs, lengths, orders = (1.0, 4.0, 10.0), (30, 300), (2, 8)
         out = {
             "record_length": record_length_study(kcs, lengths, feedthrough=feedthrough),
             "order": order_study(kcs, orders, length=300.0, feedthrough=feedthrough),
