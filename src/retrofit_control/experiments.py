@@ -354,14 +354,14 @@ def _sensitivity(task: dict) -> list[dict]:
 def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0) -> dict:
     """Why the verified γ iteration rejected a design: SB10AD's controller at a generous γ.
 
-    Returns the spectral abscissa of the regularized closed loop and the marginal-stability tolerance
-    (``norms.MARGINAL_TOL`` × scale of A) that :func:`~retrofit_control.norms.is_stable` applies.
+    Returns the spectral abscissa of the regularized closed loop and the stability margin
+    (``norms.STABILITY_TOL`` × scale of A) that :func:`~retrofit_control.norms.is_stable` applies.
     """
     import slycot
 
     from .lti import LTI
     from .module_controller import generalized_plant, lft_closed_loop
-    from .norms import MARGINAL_TOL, _scale, spectral_abscissa
+    from .norms import STABILITY_TOL, _scale, spectral_abscissa
     from .plus import plus_subsystem
     from .systems import Environment
 
@@ -390,7 +390,7 @@ def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0)
         "gamma": gamma,
         "sb10ad": "returned a controller",
         "closed_loop_spectral_abscissa": float(spectral_abscissa(cl.A)),
-        "marginal_tolerance": float(MARGINAL_TOL * _scale(cl.A)),
+        "stability_margin": float(STABILITY_TOL * _scale(cl.A)),
     }
 
 

@@ -77,9 +77,8 @@ def _sensitivity_section(rows: list[dict]) -> list[str]:
                     out.append(
                         f"  Diagnosis at ε = {e:g}: SB10AD at γ = {dg['gamma']:g} does return a controller, whose "
                         f"regularized closed loop has its slowest pole at Re λ = {dg['closed_loop_spectral_abscissa']:.3g}"
-                        f", while the core's marginal-stability tolerance is {dg['marginal_tolerance']:.3g}: the pole is "
-                        "counted as marginal and every γ is rejected (a limit of the core's stability test, not of "
-                        "the plant)."
+                        f" (the core's stability margin is {dg['stability_margin']:.3g}); every γ was rejected by the "
+                        "verification (stability, then closed-loop norm ≤ γ)."
                     )
         unstable = sorted({(r["eps"], r["kc"]) for r in rs if not r["simple_stable"]})
         stable_eps = sorted({r["eps"] for r in rs if all(x["simple_stable"] for x in rs if x["eps"] == r["eps"])})
