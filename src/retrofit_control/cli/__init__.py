@@ -52,6 +52,10 @@ def main(argv: list[str] | None = None) -> int:
     except RetrofitError as exc:
         print(f"retrofit: error: {exc}".replace("\n", " "), file=sys.stderr)
         return 2
+    except OSError as exc:  # a file the user named cannot be read or written
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"retrofit: error: {exc.strerror or exc}{where}".replace("\n", " "), file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("retrofit: interrupted", file=sys.stderr)
         return 130
