@@ -689,6 +689,18 @@ def _comparable(value, reference, rtol: float = COMPARABLE_RTOL) -> bool:
     return value is not None and reference is not None and abs(value - reference) <= rtol * reference
 
 
+def _not_comparable(rows: list[dict]) -> list[dict]:
+    """Rows where the retrofit or the simple ‖T_zd‖∞ is not comparable to γ̂⁺ (claims 5 and 6)."""
+    return [
+        r
+        for r in rows
+        if not (
+            _comparable(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"])
+            and _comparable(r["simple"]["hinf"], r["retrofit"]["gamma_hat"])
+        )
+    ]
+
+
 def judge_claims(results: dict) -> list[dict]:
     """Judge each observation of Sections 2.3 and 4 from the numbers, each by a stated rule.
 
@@ -760,14 +772,7 @@ def judge_claims(results: dict) -> list[dict]:
     )
     # 5. bt2 comparable for k_c ≤ 4
     b2 = [r for r in perf if r["model"] == "bt2" and r["kc"] <= 4.0 + 1e-9]
-    bad = [
-        r
-        for r in b2
-        if not (
-            _comparable(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"])
-            and _comparable(r["simple"]["hinf"], r["retrofit"]["gamma_hat"])
-        )
-    ]
+    bad = _not_comparable(b2)
     add(
         "bt2_comparable_below_4",
         "With the 2-dim model, retrofit and simple controllers attain ‖T_zd‖∞ comparable to γ̂⁺ for k_c below about 4.",
@@ -778,14 +783,7 @@ def judge_claims(results: dict) -> list[dict]:
     )
     # 6. bt8 comparable for all k_c
     b8 = [r for r in perf if r["model"] == "bt8"]
-    bad8 = [
-        r
-        for r in b8
-        if not (
-            _comparable(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"])
-            and _comparable(r["simple"]["hinf"], r["retrofit"]["gamma_hat"])
-        )
-    ]
+    bad8 = _not_comparable(b8)
     add(
         "bt8_comparable_all",
         "With the 8-dim model, retrofit and simple controllers attain comparable performance for all k_c in 0 to 10.",
