@@ -124,14 +124,12 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
     plus = plus_subsystem(G, Mdl)
     K = controller.module_controller.lti
     up_loop = design_loop(plus, K)  # outputs (z, u, ŵ), state (ξ̂, x_a, x_K)
-    nplus, nk = plus.n, K.n_states
-    na = Mdl.n_states
+    nk = K.n_states
     # v̂ = C_a x_a + D_a ŵ, read from the upstream state
     Cvhat = np.hstack([Mdl.D @ G.Gamma, Mdl.C, np.zeros((d["v"], nk))])
     pz, pu, pw = d["z"], d["u"], d["w"]
     Cz, Cu, Cw = up_loop.C[:pz], up_loop.C[pz : pz + pu], up_loop.C[pz + pu :]
     upstream = LTI(up_loop.A, up_loop.B, np.vstack([Cz, Cw, Cvhat, Cu]), np.zeros((pz + pw + d["v"] + pu, d["d"])))
-    assert nplus == G.n + na
     # downstream: x̂' = A x̂ + L (C_e x_e + D_e (ŵ + Γ x̂) − v̂),  x_e' = A_e x_e + B_e (ŵ + Γ x̂)
     ne = E.n_states
     A_dn = loop_matrices(G, E)

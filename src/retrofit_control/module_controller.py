@@ -131,7 +131,7 @@ def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tup
 
 def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
     """Lower LFT of a generalized plant (with D22 = 0) and a controller, state (plant, K)."""
-    nw, nu, nz, ny = sizes["nw"], sizes["nu"], sizes["nz"], sizes["ny"]
+    nw, nz = sizes["nw"], sizes["nz"]
     A = plant.A
     B1, B2 = plant.B[:, :nw], plant.B[:, nw:]
     C1, C2 = plant.C[:nz], plant.C[nz:]
@@ -141,7 +141,6 @@ def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
     Bcl = np.vstack([B1 + B2 @ K.D @ D21, K.B @ D21])
     Ccl = np.hstack([C1 + D12 @ K.D @ C2, D12 @ K.C])
     Dcl = D11 + D12 @ K.D @ D21
-    assert ny == C2.shape[0] and nu == B2.shape[1]
     return LTI(Acl, Bcl, Ccl, Dcl)
 
 
