@@ -153,3 +153,25 @@ def test_static_gain_and_empty_cases():
     assert hinf_norm(LTI(np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0)))) == 0.0
     # zero dynamic part: the norm is ‖D‖
     assert hinf_norm(LTI([[-1.0]], [[0.0]], [[0.0]], [[2.0]])) == pytest.approx(2.0)
+
+
+def test_ab13dd_failure_falls_back_to_an_equivalent_realization():
+    """AB13DD does not converge on ‖Ḡ − Ḡ_apx‖ (static model, k_c = 6.5, 60 states); the norm retries on an
+    equivalent realization, warns, and agrees with a dense frequency sweep."""
+    import warnings
+
+    from retrofit_control.environment_models import static_model
+    from retrofit_control.norms import NormFallbackWarning
+    from retrofit_control.oscillators import paper_network
+    from retrofit_control.plus import modeling_error
+
+    E = paper_network(6.5).environment
+    delta = modeling_error(E, static_model(E).model).as_lti()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NormFallbackWarning)
+        value = hinf_norm(delta)
+    assert any(issubclass(c.category, NormFallbackWarning) for c in caught)
+    omega = np.linspace(0.0, 8.0, 4001)
+    sweep = max(np.linalg.norm(G, 2) for G in delta.freqresp(omega))
+    assert sweep <= value * (1 + 1e-9)
+    assert value == pytest.approx(sweep, rel=1e-3)

@@ -49,7 +49,7 @@ from .environment_models import (
 from .errors import RetrofitError
 from .evaluation import cascade, evaluate_controller, evaluate_retrofit, no_control_hinf, simulate
 from .module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, ModuleController, Regularization, design_hinf
-from .norms import hinf_norm, remove_hidden_marginal_modes
+from .norms import NormFallbackWarning, hinf_norm, remove_hidden_marginal_modes
 from .oscillators import paper_network
 from .parallel import run_tasks
 from .plus import modeling_error
@@ -187,6 +187,16 @@ def _design(subsystem, model, alpha: float, eps: float) -> ModuleController:
     return design_hinf(subsystem, model, alpha=alpha, regularization=_reg(eps))
 
 
+def _point_setup(task: dict):
+    """The network at ``task["kc"]``, the model ``task["model"]`` (``None`` for "none"), the H∞ design
+    (``task["design"]`` when the caller computed it once for several points) and the model's warnings."""
+    net = paper_network(task["kc"])
+    rm, warn = build_model(net.environment, task["model"])
+    M = rm.model if rm is not None else None
+    K = task.get("design") or _design(net.subsystem, M, task["alpha"], task["eps"])
+    return net, M, K, warn
+
+
 def _performance(task: dict) -> dict:
     try:
         return _performance_point(task)
@@ -208,13 +218,10 @@ def _performance(task: dict) -> dict:
 
 
 def _performance_point(task: dict) -> dict:
-    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
-    net = paper_network(kc)
-    G, E = net.subsystem, net.environment
-    rm, warn = build_model(E, name)
-    M = rm.model if rm is not None else None
+    kc, alpha, name = task["kc"], task["alpha"], task["model"]
     t0 = time.perf_counter()
-    K = task.get("design") or _design(G, M, alpha, eps)
+    net, M, K, warn = _point_setup(task)
+    G, E = net.subsystem, net.environment
     t1 = time.perf_counter()
     R = retrofit_controller(G, K, M)
     perf = evaluate_retrofit(G, E, R)
@@ -245,41 +252,24 @@ def _performance_point(task: dict) -> dict:
 
 
 def _robust_hinf(lti) -> tuple[float | None, str | None]:
-    """‖·‖∞ with a fallback when SLICOT AB13DD does not converge on the given realization.
-
-    The norm does not depend on the realization: on failure the state is rescaled
-    (``scipy.linalg.matrix_balance``) and then rotated by a fixed orthogonal matrix, and AB13DD is
-    tried again.  Returns ``(norm, note)``; ``note`` says which fallback was used (``None``: none).
-    """
-    import scipy.linalg as sla
-
-    from .lti import LTI
-
-    try:
-        return hinf_norm(lti), None
-    except RetrofitError as exc:
-        first = str(exc).replace("\n", " ")
-    A, B, C, D = lti.A, lti.B, lti.C, lti.D
-    _, (scale, _perm) = sla.matrix_balance(A, permute=False, separate=True)
-    T = np.diag(scale)
-    Ti = np.diag(1.0 / scale)
-    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal((A.shape[0], A.shape[0])))
-    for label, (P, Pi) in (("diagonal balancing", (T, Ti)), ("orthogonal change of state", (Q, Q.T))):
+    """‖·‖∞ and a note when SLICOT AB13DD needed the fallback of :mod:`.norms` (``None``: it did not)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NormFallbackWarning)
         try:
-            value = hinf_norm(LTI(Pi @ A @ P, Pi @ B, C @ P, D))
-            return value, f"{first}; computed after a {label} of the realization"
-        except RetrofitError:
-            continue
-    return None, f"{first}; no fallback converged"
+            value = hinf_norm(lti)
+        except RetrofitError as exc:
+            return None, str(exc).replace("\n", " ")
+    notes = [str(c.message) for c in caught if issubclass(c.category, NormFallbackWarning)]
+    return value, ("; ".join(notes) or None)
 
 
 def _modeling_error(task: dict) -> list[dict]:
     kc = task["kc"]
-    E = paper_network(kc).environment
+    net = paper_network(kc)
+    G, E = net.subsystem, net.environment
     norm_e = hinf_norm(E.as_lti())
     hsv = hankel_singular_values(E)
-    G = paper_network(kc).subsystem
-    no_control = _f(no_control_hinf(G, paper_network(kc).environment))
+    no_control = _f(no_control_hinf(G, E))
     rows = []
     for name in task["models"]:
         rm, warn = build_model(E, name)
@@ -403,12 +393,10 @@ def _dc_gain(lti) -> np.ndarray:
 
 
 def _dc(task: dict) -> dict:
-    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
-    net = paper_network(kc)
+    kc, alpha, name = task["kc"], task["alpha"], task["model"]
+    net, M, K, warn = _point_setup(task)
     G, E = net.subsystem, net.environment
-    rm, warn = build_model(E, name)
-    K = _design(G, rm.model, alpha, eps)
-    R = retrofit_controller(G, K, rm.model)
+    R = retrofit_controller(G, K, M)
     cas = cascade(G, E, R)
     d = G.dims
     pz, pw, pv = d["z"], d["w"], d["v"]
@@ -420,7 +408,7 @@ def _dc(task: dict) -> dict:
     lhs = np.linalg.norm(zcheck0, axis=0)  # ‖ž(0)‖ for a unit constant d_k
     rhs = math.sqrt(nz) / sum_D * np.abs(1.0 + u0.sum(axis=0))
     # 1ᵀ Ḡ_apx(0): momentum conservation of the model (0 for the true environment)
-    g0_model = _dc_gain(rm.model.as_lti()) if rm.model.n_states else rm.model.D
+    g0_model = _dc_gain(M.as_lti()) if M.n_states else M.D
     g0_true = _dc_gain(E.as_lti())
     omega = np.logspace(-5, 1.5, 150)
     fr = cas.zcheck.freqresp(omega)
@@ -448,12 +436,9 @@ def _dc(task: dict) -> dict:
 
 
 def _response(task: dict) -> dict:
-    kc, alpha, name, eps = task["kc"], task["alpha"], task["model"], task["eps"]
-    net = paper_network(kc)
+    kc, alpha, name = task["kc"], task["alpha"], task["model"]
+    net, M, K, warn = _point_setup(task)
     G, E = net.subsystem, net.environment
-    rm, warn = build_model(E, name)
-    M = rm.model if rm is not None else None
-    K = task.get("design") or _design(G, M, alpha, eps)
     t = np.linspace(*RESPONSE_T[:2], int(RESPONSE_T[2]))
     ret = simulate(G, E, retrofit_controller(G, K, M), t, impulse=0)
     none = simulate(G, E, None, t, impulse=0)

@@ -191,8 +191,36 @@ def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: 
     try:
         gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
     except Exception as exc:  # slycot raises several exception types
-        raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system: {exc}") from exc
+        gpeak, fpeak = _ab13dd_fallback(A, B, C, D, jobd, tol, exc)
     return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak))
+
+
+class NormFallbackWarning(UserWarning):
+    """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
+
+
+def _ab13dd_fallback(A, B, C, D, jobd: str, tol: float, first: Exception) -> tuple[float, float]:
+    """AB13DD on equivalent realizations after a failure (seen once: a 60-state modeling error).
+
+    The norm does not depend on the realization: the state is rescaled (``scipy.linalg.matrix_balance``),
+    then rotated by a fixed orthogonal matrix.  Emits :class:`NormFallbackWarning` naming the one used.
+    """
+    import warnings
+
+    n, m, p = A.shape[0], D.shape[1], D.shape[0]
+    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal((n, n)))
+    candidates = (("diagonal balancing", np.diag(scale), np.diag(1.0 / scale)), ("orthogonal change of state", Q, Q.T))
+    for label, P, Pi in candidates:
+        try:
+            out = slycot.ab13dd("C", "I", "S", jobd, n, m, p, Pi @ A @ P, np.eye(n), Pi @ B, C @ P, D, tol=tol)
+        except Exception:  # noqa: BLE001 - try the next realization
+            continue
+        reason = str(first).replace("\n", " ").strip()
+        warnings.warn(f"SLICOT AB13DD failed on a {n}-state system ({reason}); computed after a {label} of the "
+                      "realization", NormFallbackWarning, stacklevel=4)
+        return out
+    raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
 
 
 def _sweep_polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, val: float, freq: float):
