@@ -104,7 +104,7 @@ def _identify_uncached(net, duration, *, order, seed, snr_db, method, feedthroug
     return ident, [str(c.message) for c in caught if issubclass(c.category, IdentificationWarning)]
 
 
-def balanced_truncation(environment, order):
+def _cached_balanced_truncation(environment, order):
     """Cached :func:`~retrofit_control.environment_models.balanced_truncation` (same object per call)."""
     key = ("bt", id(environment), order)
     if key not in _CACHE or _CACHE[key][0] is not environment:
@@ -131,7 +131,7 @@ def record_length_study(kcs=(1.0, 4.0, 10.0), lengths=(10, 30, 100, 300, 1000), 
     reference = {}
     for kc in kcs:
         net = _network(kc)
-        bt = balanced_truncation(net.environment, order).model
+        bt = _cached_balanced_truncation(net.environment, order).model
         reference[str(kc)] = evaluate_model(net, bt)
         for T in lengths:
             ident, warn = _identify(net, T, order=order, seed=seed, feedthrough=feedthrough, method=method)
@@ -152,7 +152,7 @@ def order_study(kcs=(1.0, 4.0, 10.0), orders=(2, 4, 8, 12), length=1000.0, *, se
         for n in orders:
             ident, warn = _identify(net, length, order=n, seed=seed, feedthrough=feedthrough, method=method)
             r = {"kc": kc, "order": n, "identified": evaluate_model(net, ident.model),
-                 "balanced_truncation": evaluate_model(net, balanced_truncation(net.environment, n).model),
+                 "balanced_truncation": evaluate_model(net, _cached_balanced_truncation(net.environment, n).model),
                  "identified_order": ident.order, "warnings": warn}
             rows.append(r)
     return {"length": float(length), "rows": rows, "orders": list(orders), "kcs": list(kcs)}
@@ -202,7 +202,7 @@ def grounding_study(kcs=(1.0, 4.0, 10.0), order=8, length=1000.0, *, seed=1) -> 
     rows = []
     for kc in kcs:
         net = _network(kc)
-        variants = [("balanced truncation", balanced_truncation(net.environment, order).model)]
+        variants = [("balanced truncation", _cached_balanced_truncation(net.environment, order).model)]
         for label, dcc in (("identified", None), ("identified + momentum constraint", "momentum")):
             ident, _ = _identify(net, length, order=order, seed=seed, dc_constraint=dcc)
             variants.append((label, ident.model))
