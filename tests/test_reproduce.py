@@ -48,6 +48,22 @@ def _strict_json(text: str):
     return json.loads(text, parse_constant=bad)
 
 
+def _small_config(*, kcs, models) -> SweepConfig:
+    """A small grid without responses or identification: one α, the static model error, one DC case."""
+    return SweepConfig(
+        kcs=kcs,
+        alphas=(0.2,),
+        models=models,
+        error_models=("static",),
+        sensitivity_eps=(1e-3,),
+        sensitivity_kc=(1.0,),
+        dc_models=("bt2",),
+        dc_kc=(1.0,),
+        responses=False,
+        identification=None,
+    )
+
+
 @pytest.fixture(scope="module")
 def tiny():
     """A tiny grid through the API: 2 k_c, one α, no model and bt2, with every table and figure."""
@@ -199,18 +215,7 @@ def test_identification_study_in_results(tiny):
 
 
 def test_sweep_without_identification():
-    cfg = SweepConfig(
-        kcs=(1.0,),
-        alphas=(0.2,),
-        models=("none",),
-        error_models=("static",),
-        sensitivity_eps=(1e-3,),
-        sensitivity_kc=(1.0,),
-        dc_models=("bt2",),
-        dc_kc=(1.0,),
-        responses=False,
-        identification=None,
-    )
+    cfg = _small_config(kcs=(1.0,), models=("none",))
     res = run_experiments(cfg)
     assert res["identification"] is None
     assert "Environment models from data" not in render_report(res, [])
@@ -259,18 +264,7 @@ def test_cli_quick_end_to_end(tmp_path):
 
 @pytest.mark.slow
 def test_jobs_do_not_change_numbers():
-    cfg = SweepConfig(
-        kcs=(1.0, 10.0),
-        alphas=(0.2,),
-        models=("none", "bt8"),
-        error_models=("static",),
-        sensitivity_eps=(1e-3,),
-        sensitivity_kc=(1.0,),
-        dc_models=("bt2",),
-        dc_kc=(1.0,),
-        responses=False,
-        identification=None,
-    )
+    cfg = _small_config(kcs=(1.0, 10.0), models=("none", "bt8"))
 
     def numbers(res):
         data = _strict_json(results_json(res))
