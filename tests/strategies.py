@@ -196,43 +196,28 @@ def _model(rng, kind: str, env: Environment, nv: int, nw: int, na: int) -> Envir
     )
 
 
+def _size_ranges(max_n: int) -> dict[str, tuple[int, int]]:
+    """Inclusive ranges of the sizes of a random :class:`Case` (n states; u, v, w, d, z, y; Ḡ and Ḡ_apx orders)."""
+    return {"n": (2, max_n), "nu": (1, 2), "nv": (1, 2), "nw": (1, 2), "nd": (1, 2), "nz": (1, 2), "ny": (0, 2),
+            "ne": (1, 4), "na": (1, 3)}
+
+
 @st.composite
 def cases(draw, *, max_n: int = 6) -> Case | None:
     """Hypothesis strategy of :class:`Case` (``None`` for a rejected draw; filter it with ``assume``)."""
     seed = draw(st.integers(0, 2**32 - 1))
-    kw = {
-        "n": draw(st.integers(2, max_n)),
-        "nu": draw(st.integers(1, 2)),
-        "nv": draw(st.integers(1, 2)),
-        "nw": draw(st.integers(1, 2)),
-        "nd": draw(st.integers(1, 2)),
-        "nz": draw(st.integers(1, 2)),
-        "ny": draw(st.integers(0, 2)),
-        "ne": draw(st.integers(1, 4)),
-        "na": draw(st.integers(1, 3)),
-        "env_kind": draw(st.sampled_from(ENV_KINDS)),
-        "model_kind": draw(st.sampled_from(MODEL_KINDS)),
-        "feedthrough": draw(st.booleans()),
-    }
+    kw = {k: draw(st.integers(lo, hi)) for k, (lo, hi) in _size_ranges(max_n).items()}
+    kw.update(env_kind=draw(st.sampled_from(ENV_KINDS)), model_kind=draw(st.sampled_from(MODEL_KINDS)),
+              feedthrough=draw(st.booleans()))
     return make_case(np.random.default_rng(seed), **kw)
 
 
 def random_case_kwargs(rng: np.random.Generator, max_n: int = 6) -> dict:
     """The keyword arguments of :func:`make_case` drawn with NumPy (for seeded, deterministic loops)."""
-    return {
-        "n": int(rng.integers(2, max_n + 1)),
-        "nu": int(rng.integers(1, 3)),
-        "nv": int(rng.integers(1, 3)),
-        "nw": int(rng.integers(1, 3)),
-        "nd": int(rng.integers(1, 3)),
-        "nz": int(rng.integers(1, 3)),
-        "ny": int(rng.integers(0, 3)),
-        "ne": int(rng.integers(1, 5)),
-        "na": int(rng.integers(1, 4)),
-        "env_kind": str(rng.choice(ENV_KINDS)),
-        "model_kind": str(rng.choice(MODEL_KINDS)),
-        "feedthrough": bool(rng.integers(0, 2)),
-    }
+    kw = {k: int(rng.integers(lo, hi + 1)) for k, (lo, hi) in _size_ranges(max_n).items()}
+    kw.update(env_kind=str(rng.choice(ENV_KINDS)), model_kind=str(rng.choice(MODEL_KINDS)),
+              feedthrough=bool(rng.integers(0, 2)))
+    return kw
 
 
 # ------------------------------------------------------------------- frequency references
