@@ -239,7 +239,7 @@ def _ours_point(task: tuple) -> dict:
         kc, models = task[1], task[2]
         net = _network(kc)
         errs = {
-            m: _with_fallback(hinf_norm, modeling_error(net.environment, _model(kc, m)).as_lti())
+            m: hinf_norm(modeling_error(net.environment, _model(kc, m)).as_lti())  # AB13DD fallback inside
             for m in models
             if m != "none"
         }
@@ -264,8 +264,9 @@ def _ours_point(task: tuple) -> dict:
 
 
 def _with_fallback(norm: Callable[[LTI], float], lti: LTI) -> float:
-    """``norm(lti)``, retried on a balanced, then on an orthogonally rotated realization when SLICOT AB13DD does
-    not converge (it happens for a few modeling errors; the reproduction sweep does the same)."""
+    """``norm(lti)`` for the python-control baseline, retried on a balanced, then on an orthogonally rotated
+    realization when AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors;
+    our :func:`~retrofit_control.norms.hinf_norm` does the same internally)."""
     import scipy.linalg as sla
 
     try:
@@ -286,13 +287,14 @@ def _with_fallback(norm: Callable[[LTI], float], lti: LTI) -> float:
 def _pc_norm(lti: LTI) -> tuple[bool, float]:
     import control
 
-    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
-    if not rep.stable:
+    projected, stable = _projected(lti)
+    if not stable:
         return False, float("inf")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return True, _with_fallback(
-            lambda s: float(control.norm(control.ss(s.A, s.B, s.C, s.D), "inf")), LTI(A, B, C, lti.D)
+            lambda s: float(control.norm(control.ss(s.A, s.B, s.C, s.D), "inf")),
+            LTI(projected.A, projected.B, projected.C, projected.D),
         )
 
 
