@@ -157,7 +157,7 @@ def test_static_gain_and_empty_cases():
 
 def test_ab13dd_failure_falls_back_to_an_equivalent_realization():
     """AB13DD does not converge on ‖Ḡ − Ḡ_apx‖ (static model, k_c = 6.5, 60 states); the norm retries on an
-    equivalent realization, warns, and agrees with a dense frequency sweep."""
+    equivalent realization, warns, and agrees with a dense frequency sweep and with the modal method."""
     import warnings
 
     from retrofit_control.environment_models import static_model
@@ -169,9 +169,10 @@ def test_ab13dd_failure_falls_back_to_an_equivalent_realization():
     delta = modeling_error(E, static_model(E).model).as_lti()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NormFallbackWarning)
-        value = hinf_norm(delta)
+        value = hinf_norm(delta, method="ab13dd")
     assert any(issubclass(c.category, NormFallbackWarning) for c in caught)
     omega = np.linspace(0.0, 8.0, 4001)
     sweep = max(np.linalg.norm(G, 2) for G in delta.freqresp(omega))
     assert sweep <= value * (1 + 1e-9)
     assert value == pytest.approx(sweep, rel=1e-3)
+    assert hinf_norm(delta, method="modal") == pytest.approx(value, rel=1e-8)

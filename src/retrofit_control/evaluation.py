@@ -8,14 +8,16 @@ downstream part (the pre-existing system driven by the modeling error, producing
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
 
 from .errors import ShapeError
 from .lti import LTI, block_diag
+from .modal import ModalForm, block_lower_triangular_modal_form, cached_modal_form, modal_form
 from .module_controller import design_loop
-from .norms import hinf_norm, stability_up_to_hidden_modes
+from .norms import hinf_norm, hinf_norm_from_modal_form, stability_from_modal_form, stability_up_to_hidden_modes
 from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .retrofit import RetrofitController
@@ -113,6 +115,30 @@ class Cascade:
         C[:, :nu] += up.C
         return LTI(zc.A, zc.B, C, zc.D + up.D)
 
+    def hinf_norm(self) -> float:
+        """‖T_zd‖∞ of the retrofit loop from :attr:`modal_forms` (AB13DD where unavailable); ``inf`` if unstable.
+
+        Stability here is up to marginal modes hidden from d or z (the rule of
+        :func:`~retrofit_control.norms.hinf_norm`); :func:`evaluate_retrofit` also reports the verdict.
+        """
+        return _norm(self.modal_forms[1], self.t_zd())
+
+    @cached_property
+    def modal_forms(self) -> tuple[ModalForm | None, ModalForm | None]:
+        """Modal forms of the upstream state matrix and of the whole cascade's (``None`` where unavailable).
+
+        The cascade's state matrix is block lower triangular (eq. sstzd); its modal form is assembled from
+        the upstream's (small, one per design) and the downstream's, which is the pre-existing system's and
+        is computed once per environment (:func:`retrofit_control.modal.cached_modal_form`).
+        """
+        up = modal_form(self.upstream.A)
+        dn = cached_modal_form(self.downstream.A)
+        if up is None or dn is None:
+            return up, None
+        A = self.zcheck.A
+        nu = self.upstream.n_states
+        return up, block_lower_triangular_modal_form(up, dn, A[nu:, :nu], max(1.0, float(np.linalg.norm(A, 1))))
+
 
 def cascade(subsystem: Subsystem, environment: Environment, controller: RetrofitController) -> Cascade:
     """Cascade coordinates ξ̂ = x − x̂, ξ̌ = x̂ (eq. coord) of the retrofit loop (eq. sstzd).
@@ -198,20 +224,33 @@ def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float =
     return bool(abs(gamma_check - gamma_hat) - slack <= hinf <= gamma_hat + gamma_check + slack)
 
 
+def _norm(mf: ModalForm | None, system: LTI) -> float:
+    """‖system‖∞ from a modal form of its state matrix, by AB13DD where that cannot be certified."""
+    out = hinf_norm_from_modal_form(mf, system.B, system.C, system.D)
+    return float(out[0]) if out is not None else hinf_norm(system, method="ab13dd")
+
+
 @blas_pinned
 def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController) -> Performance:
     """‖T_zd‖∞, γ̂⁺, γ̌⁺ and the check of Theorem 3.2 for one retrofit loop.
 
-    ‖T_zd‖∞ is computed on the cascade realization (same transfer function as the direct loop, whose
-    identity is tested); stability is judged on the direct loop.
+    Everything is computed on the cascade realization (eq. sstzd; same transfer function and eigenvalues
+    as the direct loop, whose identity is tested), from one modal form of its state matrix
+    (:attr:`Cascade.modal_forms`, the pre-existing block's part cached per environment).  Where the modal
+    form is unavailable, stability is judged on the direct loop (Schur form) and the norms by AB13DD.
     """
-    loop = closed_loop(subsystem, environment, controller)
     dz = subsystem.dims["z"]
-    stable, mr = loop_stability(loop.A, loop.C[:dz])
     cas = cascade(subsystem, environment, controller)
-    g_hat = hinf_norm(cas.zhat)
-    g_check = hinf_norm(cas.zcheck)
-    hinf = hinf_norm(cas.t_zd()) if stable else np.inf
+    T = cas.t_zd()
+    up_mf, mf = cas.modal_forms
+    verdict = stability_from_modal_form(mf, T.C)
+    if verdict is None:
+        loop = closed_loop(subsystem, environment, controller)
+        verdict = loop_stability(loop.A, loop.C[:dz])
+    stable, mr = verdict
+    g_hat = _norm(up_mf, cas.zhat)
+    g_check = _norm(mf, cas.zcheck)
+    hinf = _norm(mf, T) if stable else np.inf
     return Performance(
         stable=stable,
         hinf=hinf,
@@ -224,11 +263,17 @@ def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller
 
 @blas_pinned
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
-    """Stability, ‖T_zd‖∞ (inf when unstable) and largest visible real part for any controller."""
+    """Stability, ‖T_zd‖∞ (inf when unstable) and largest visible real part for any controller.
+
+    One modal form of the loop's state matrix serves the verdict and the norm (the pre-existing system's,
+    ``controller=None``, is cached per environment); Schur form and AB13DD where it is unavailable.
+    """
     loop = closed_loop(subsystem, environment, controller)
     dz = subsystem.dims["z"]
-    stable, mr = loop_stability(loop.A, loop.C[:dz])
-    return stable, (hinf_norm(t_zd(loop, subsystem)) if stable else np.inf), mr
+    mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
+    verdict = stability_from_modal_form(mf, loop.C[:dz])
+    stable, mr = verdict if verdict is not None else loop_stability(loop.A, loop.C[:dz])
+    return stable, (_norm(mf, t_zd(loop, subsystem)) if stable else np.inf), mr
 
 
 def no_control_hinf(subsystem: Subsystem, environment: Environment) -> float:

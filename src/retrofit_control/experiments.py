@@ -342,7 +342,8 @@ def _sensitivity(task: dict) -> list[dict]:
 
 
 def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0) -> dict:
-    """Why the verified γ iteration rejected a design: SB10AD's controller at a generous γ.
+    """Why the verified γ iteration rejected a design: SB10FD's controller at a generous γ (the synthesis
+    that :func:`~retrofit_control.module_controller.design_hinf` iterates; the key stays ``"sb10ad"``).
 
     Returns the spectral abscissa of the regularized closed loop and the stability margin
     (``norms.STABILITY_TOL`` × scale of A) that :func:`~retrofit_control.norms.is_stable` applies.
@@ -359,22 +360,12 @@ def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0)
     plus = plus_subsystem(subsystem, Environment.zero(d["v"], d["w"]))
     plant, sz = generalized_plant(plus, alpha, _reg(eps))
     try:
-        out = slycot.sb10ad(
-            plant.n_states,
-            plant.n_inputs,
-            plant.n_outputs,
-            sz["nu"],
-            sz["ny"],
-            gamma,
-            plant.A,
-            plant.B,
-            plant.C,
-            plant.D,
-            job=4,
+        out = slycot.sb10fd(
+            plant.n_states, plant.n_inputs, plant.n_outputs, sz["nu"], sz["ny"], gamma, plant.A, plant.B, plant.C, plant.D
         )
     except Exception as exc:  # noqa: BLE001 - slycot signals infeasibility by exceptions
         return {"gamma": gamma, "sb10ad": f"failed: {exc}"}
-    K = LTI(out[1], out[2], out[3], out[4])
+    K = LTI(out[0], out[1], out[2], out[3])
     cl = lft_closed_loop(plant, sz, K)
     return {
         "gamma": gamma,

@@ -3,7 +3,7 @@
 A module controller K̂ : (ŷ, ŵ) → u stabilizes G⁺_(y,w)u.  Three sources:
 
 * :func:`design_hinf` — H∞ output feedback minimizing J_α = ‖(z, αu)‖ / ‖d‖ (eq. Jalp), with our own
-  γ iteration around SLICOT SB10AD at a fixed γ;
+  γ iteration around SLICOT SB10FD (Glover–Doyle formulas) at a fixed γ;
 * :func:`design_h2` — H2 (LQG) output feedback on the same plant, SLICOT SB10HD;
 * :func:`module_controller_from_matrices` — a controller the user brings.
 
@@ -20,9 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import slycot
 
+from . import modal
 from .errors import ParameterError, ShapeError, SynthesisError, UnstabilizableError
 from .lti import LTI
-from .norms import _peak_gain, hinf_norm, is_stable
+from .norms import STABILITY_TOL, hinf_norm, is_stable, stable_peak_gain
 from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .systems import Environment, Subsystem
@@ -167,9 +168,7 @@ def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
     return hinf_norm(LTI(sel.A, sel.B, C, sel.D))
 
 
-def stabilizes(
-    subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None
-) -> bool:
+def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None) -> bool:
     """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?"""
     K = module_controller.lti if isinstance(module_controller, ModuleController) else module_controller
     return is_stable(design_loop(_design_model(subsystem, model), K).A)
@@ -223,6 +222,30 @@ def _check_alpha(alpha: float) -> float:
     return float(alpha)
 
 
+def _certified(candidates: list, gap: float) -> tuple[LTI, float]:
+    """The accepted controller with the smallest certified closed-loop norm ≤ its γ (γ iteration's end).
+
+    Candidates are ``(estimated norm, γ, K, closed loop, certified)``; the estimate is a gain attained near
+    the peak (a lower bound).  They are certified in order of their estimates by
+    :func:`~retrofit_control.norms.stable_peak_gain` (modal branch-and-bound, AB13DD where it declines);
+    the first whose certified norm is within γ (1 + 1e-9) is returned with that norm.  Later candidates
+    are skipped once the best certified norm is below their estimates.
+    """
+    best: tuple[LTI, float] | None = None
+    for est, gamma, K, cl, certified in sorted(candidates, key=lambda c: c[0]):
+        if best is not None and best[1] <= est:
+            break
+        norm = est if certified else stable_peak_gain(cl.A, cl.B, cl.C, cl.D)[1]
+        if np.isfinite(norm) and norm <= gamma * (1 + 1e-9) and (best is None or norm < best[1]):
+            best = (K, float(norm))
+    if best is None:
+        raise SynthesisError(
+            "H∞ synthesis: no controller of the γ iteration passed the certified closed-loop norm check; "
+            "try a larger regularization (eps_n, eps_x)"
+        )
+    return best
+
+
 def _secant_gamma(accepted: list[tuple[float, float]], lo: float, hi: float, gap: float) -> float | None:
     """Next γ from the secant through the two smallest accepted (γ, verified norm) pairs, or ``None``.
 
@@ -258,11 +281,13 @@ def design_hinf(
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
-    γ is iterated here, calling SLICOT SB10AD at a fixed γ (``job=4``).  A γ is accepted only when the
+    γ is iterated here, calling SLICOT SB10FD at a fixed γ (same controllers as SB10AD with ``job=4``, in
+    half the time).  A γ is accepted only when the
     controller it returns makes the closed loop of the regularized plant stable and the independently
     computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  After the first
-    accepted γ, γ is probed just below the last verified norm with a growing step, then bisected (in log
-    scale) once a probe fails; the iteration stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
+    accepted γ, γ is probed just below the last verified norm with a growing step, or set by a secant
+    estimate of the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies;
+    the iteration stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
     BLAS runs on one thread during the design (several times faster for these small problems).
 
     Parameters
@@ -307,18 +332,25 @@ def design_hinf(
         nonlocal iterations
         iterations += 1
         try:
-            out = slycot.sb10ad(n, m, p, sizes["nu"], sizes["ny"], gamma, plant.A, plant.B, plant.C, plant.D, job=4)
+            out = slycot.sb10fd(n, m, p, sizes["nu"], sizes["ny"], gamma, plant.A, plant.B, plant.C, plant.D)
         except Exception:  # slycot signals infeasibility through exceptions
             return None
-        K = _to_controller(out[1], out[2], out[3], out[4], sizes["ny"], d)
+        K = _to_controller(out[0], out[1], out[2], out[3], sizes["ny"], d)
         cl = lft_closed_loop(plant, sizes, K)
-        if not is_stable(cl.A):
+        mf = modal.modal_form(cl.A)
+        if mf is None:  # nearly defective loop: the certified norm at once (AB13DD)
+            stable, achieved = stable_peak_gain(cl.A, cl.B, cl.C, cl.D)
+        else:  # a gain attained near the peak steers the iteration; the result is certified at the end
+            stable = bool(np.max(mf.lam.real) < -STABILITY_TOL * mf.scale)
+            achieved = modal.modal_peak_estimate(mf, cl.B, cl.C, cl.D)[0] if stable else np.inf
+        if not stable:
             return None
-        # stable, so hinf_norm would remove no mode: call AB13DD directly
-        achieved = _peak_gain(cl.A, cl.B, cl.C, cl.D)[0]
         if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
-            return None
+            return None  # a gain above γ is attained: the controller misses γ (also without certification)
+        candidates.append((achieved, gamma, K, cl, mf is None))
         return K, achieved
+
+    candidates: list[tuple[float, float, LTI, LTI, bool]] = []
 
     gamma = float(gamma_start) if gamma_start else 1.0
     best = None
@@ -364,7 +396,7 @@ def design_hinf(
             accepted.append((mid, res[1]))
             hi = min(res[1], mid)
             step *= 4.0
-    K, achieved = best
+    K, achieved = _certified(candidates, gap)
     return ModuleController(
         lti=K,
         method="hinf",
@@ -400,9 +432,7 @@ def design_h2(
         raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
     K = _to_controller(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
     if not is_stable(lft_closed_loop(plant, sizes, K).A):
-        raise SynthesisError(
-            "H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization"
-        )
+        raise SynthesisError("H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization")
     return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)
 
 

@@ -1,6 +1,9 @@
 """The H∞ norm used everywhere in the package, and the handling of marginal modes.
 
-``hinf_norm`` wraps SLICOT AB13DD (through slycot).  Two things are added on top of it:
+``hinf_norm`` computes the norm from a modal form of the realization by a certified branch-and-bound
+over frequency intervals (:mod:`.modal`; several times faster than AB13DD, see ``retrofit bench``), and
+falls back to SLICOT AB13DD (through slycot) where the modal form cannot vouch for the result (a nearly
+defective state matrix, clustered marginal modes).  Two things are added on top of either:
 
 * an unstable system is reported as ``inf`` (AB13DD and ``control.norm`` return its finite
   L∞ norm instead);
@@ -17,7 +20,8 @@ import numpy as np
 import scipy.linalg as sla
 import slycot
 
-from .errors import RetrofitError
+from . import modal
+from .errors import ParameterError, RetrofitError
 from .lti import LTI
 from .parallel import blas_pinned
 
@@ -137,8 +141,12 @@ def remove_hidden_marginal_modes(
     return A2, B2, C2, ModeReport(stable=stable, removed=removed, max_real=max_real)
 
 
+#: The algorithms :func:`hinf_norm` can use.
+NORM_METHODS = ("auto", "modal", "ab13dd")
+
+
 @blas_pinned
-def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
+def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, method: str = "auto"):
     """H∞ norm ‖G‖∞ of a continuous-time system, ``inf`` when it is unstable.
 
     Parameters
@@ -146,9 +154,13 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
     system : LTI or control.StateSpace or tuple (A, B, C, D)
         The system.
     return_frequency : bool
-        Also return the peak frequency (rad/s).
+        Also return the peak frequency (rad/s; ``inf`` when the supremum is ``‖D‖`` at infinity).
     tol : float
-        Relative accuracy passed to SLICOT AB13DD.
+        Relative accuracy: of the modal branch-and-bound's certificate, or passed to SLICOT AB13DD.
+    method : {"auto", "modal", "ab13dd"}
+        ``"auto"``: the modal branch-and-bound (:func:`retrofit_control.modal.modal_hinf_norm`), AB13DD
+        where it cannot vouch for its result; ``"modal"``: the same but raise instead of falling back;
+        ``"ab13dd"``: always AB13DD (with a modal sweep cross-check, :func:`_peak_gain`).
 
     Returns
     -------
@@ -156,20 +168,88 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10):
         The norm (``inf`` for an unstable system: a strictly unstable mode, or a marginal mode that is
         both observable and controllable).
 
+    Raises
+    ------
+    ParameterError
+        Unknown ``method``.
+    RetrofitError
+        ``method="modal"`` and the modal form cannot certify the norm.
+
     Notes
     -----
     The norm is the L∞ norm of Section 1 (Notation), equal to the H∞ norm for stable systems.
     Marginal modes hidden from the input or output are removed first
-    (:func:`remove_hidden_marginal_modes`).  BLAS runs on one thread during the call
-    (:func:`retrofit_control.parallel.blas_pinned`).
+    (:func:`remove_hidden_marginal_modes`, or the same rule on the modal form).  BLAS runs on one thread
+    during the call (:func:`retrofit_control.parallel.blas_pinned`).
     """
+    if method not in NORM_METHODS:
+        raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
     A, B, C, D = _matrices(system)
+    if method != "ab13dd" and A.shape[0]:
+        out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol)
+        if out is not None:
+            return out if return_frequency else out[0]
+        if method == "modal":
+            raise RetrofitError(
+                f"the modal form of this {A.shape[0]}-state system cannot certify its H∞ norm "
+                "(nearly defective state matrix or clustered marginal modes); use method='auto'"
+            )
     if A.shape[0]:
         A, B, C, rep = remove_hidden_marginal_modes(A, B, C)
         if not rep.stable:
             return (np.inf, np.nan) if return_frequency else np.inf
     val, freq = _peak_gain(A, B, C, D, tol)
     return (val, freq) if return_frequency else val
+
+
+def hinf_norm_from_modal_form(
+    mf: modal.ModalForm | None, B: np.ndarray, C: np.ndarray, D: np.ndarray, *, tol: float = 1e-10
+) -> tuple[float, float] | None:
+    """``(‖D + C (sI − A)⁻¹ B‖∞, peak frequency)`` from a modal form of ``A``, or ``None`` to fall back.
+
+    The hidden marginal modes are dropped by the rule of :func:`remove_hidden_marginal_modes` applied to
+    the eigenvectors (:func:`retrofit_control.modal.hidden_marginal_modes`); ``(inf, nan)`` when what is
+    left is not stable.  ``None`` (use :func:`hinf_norm` with ``method="ab13dd"``) when ``mf`` is ``None``,
+    marginal eigenvalues cluster, or the branch-and-bound exhausts its budget.
+    """
+    if mf is None:
+        return None
+    verdict = modal.hidden_marginal_modes(
+        mf, C, B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
+    )
+    if verdict is None:
+        return None
+    if not verdict.stable:
+        return np.inf, np.nan
+    return modal.modal_hinf_norm(mf, B, C, D, verdict.kept, rtol=tol)
+
+
+def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
+    """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back."""
+    if mf is None:
+        return None
+    verdict = modal.hidden_marginal_modes(
+        mf, C, None, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
+    )
+    return None if verdict is None else (verdict.stable, verdict.max_real)
+
+
+def stable_peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[bool, float]:
+    """``(is_stable(A), ‖D + C (sI − A)⁻¹ B‖∞)`` with one eigendecomposition (no mode is removed).
+
+    The norm is ``inf`` when ``A`` is not stable.  Used by the γ iteration of
+    :func:`~retrofit_control.module_controller.design_hinf` on loops that must be strictly stable.
+    """
+    mf = modal.modal_form(A)
+    if mf is not None:
+        if not np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale:
+            return False, np.inf
+        out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol)
+        if out is not None:
+            return True, out[0]
+    if not is_stable(A):
+        return False, np.inf
+    return True, _peak_gain(A, B, C, D, tol)[0]
 
 
 def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[float, float]:
@@ -217,8 +297,11 @@ def _ab13dd_fallback(A, B, C, D, jobd: str, tol: float, first: Exception) -> tup
         except Exception:  # noqa: BLE001 - try the next realization
             continue
         reason = str(first).replace("\n", " ").strip()
-        warnings.warn(f"SLICOT AB13DD failed on a {n}-state system ({reason}); computed after a {label} of the "
-                      "realization", NormFallbackWarning, stacklevel=4)
+        warnings.warn(
+            f"SLICOT AB13DD failed on a {n}-state system ({reason}); computed after a {label} of the realization",
+            NormFallbackWarning,
+            stacklevel=4,
+        )
         return out
     raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
 

@@ -75,7 +75,7 @@ def _sensitivity_section(rows: list[dict]) -> list[str]:
                 dg = next(r.get("diagnosis") for r in rows if r["alpha"] == a and r["eps"] == e)
                 if dg and "closed_loop_spectral_abscissa" in dg:
                     out.append(
-                        f"  Diagnosis at ε = {e:g}: SB10AD at γ = {dg['gamma']:g} does return a controller, whose "
+                        f"  Diagnosis at ε = {e:g}: SB10FD at γ = {dg['gamma']:g} does return a controller, whose "
                         f"regularized closed loop has its slowest pole at Re λ = {dg['closed_loop_spectral_abscissa']:.3g}"
                         f" (the core's stability margin is {dg['stability_margin']:.3g}); every γ was rejected by the "
                         "verification (stability, then closed-loop norm ≤ γ)."
@@ -211,7 +211,7 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         "",
         "## Regularization used",
         "",
-        f"Every H∞ design (eq. Jalp, SLICOT SB10AD in a verified γ iteration) uses ε_n = {reg['eps_n']:g} "
+        f"Every H∞ design (eq. Jalp, SLICOT SB10FD in a verified γ iteration) uses ε_n = {reg['eps_n']:g} "
         f"(measurement noise on ŷ, ŵ) and ε_x = {reg['eps_x']:g} (state penalty). J_α is reported without",
         "regularization. The sensitivity table below shows what changes with ε.",
         "",
