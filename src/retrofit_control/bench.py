@@ -15,8 +15,11 @@ Cases
     plant.  ``hinfsyn``'s γ is SLICOT's estimate, not verified (its closed-loop norm is reported).
 ``hinf_norm_closed_loop``
     ‖T_zd‖∞ of the retrofit loop at k_c = 10 with that design (112 states; the common-angle mode is hidden
-    from z): :func:`~retrofit_control.norms.hinf_norm` on the cascade realization (marginal-mode removal
-    included) against ``control.norm(sys, "inf")`` on the already projected 111-state system.
+    from z): :meth:`~retrofit_control.evaluation.Cascade.hinf_norm` (the cascade's modal form from the
+    upstream block's and the pre-existing block's, the latter cached per environment, then the certified
+    branch-and-bound of :mod:`~retrofit_control.modal`) against ``control.norm(sys, "inf")`` on the already
+    projected 111-state system.  Also timed: the same with the cache cleared, ``hinf_norm`` on the whole
+    loop (modal, no structure) and with ``method="ab13dd"``.
 ``sweep``
     The reproduction grid (20 k_c × 2 α × 4 models; per point the design, the retrofit evaluation and the
     simple controller; per k_c the modeling errors and the no-control norm) against the same grid done with
@@ -41,6 +44,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from . import modal
 from .environment_models import balanced_truncation
 from .evaluation import cascade, closed_loop, evaluate_controller, evaluate_retrofit, simulate
 from .lti import LTI
@@ -195,9 +199,21 @@ def bench_hinf_norm_closed_loop(
     K = retrofit_controller(G, design_hinf(G, model, alpha=alpha), model)
     T = cascade(G, E, K).t_zd()
     sysp, _ = _projected(T)
+
+    def cold() -> float:
+        modal.clear_cache()
+        return cascade(G, E, K).hinf_norm()
+
     with single_blas_thread(), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        t_o, t_b, ours_val, base_val = _interleaved(lambda: hinf_norm(T), lambda: control.norm(sysp, "inf"), reps)
+        # ours: a new design's cascade under the same environment (pre-existing block's modal form cached)
+        t_o, t_b, ours_val, base_val = _interleaved(
+            lambda: cascade(G, E, K).hinf_norm(), lambda: control.norm(sysp, "inf"), reps
+        )
+        t_cold, _, cold_val, _ = _interleaved(cold, None, reps)
+        t_gen, t_ab, gen_val, ab_val = _interleaved(
+            lambda: hinf_norm(T), lambda: hinf_norm(T, method="ab13dd"), max(3, reps // 3)
+        )
         unprojected = control.norm(control.ss(T.A, T.B, T.C, T.D), "inf")
         # independent check: a dense frequency sweep never exceeds the norm and comes close to it
         Tp = LTI(sysp.A, sysp.B, sysp.C, sysp.D)
@@ -210,7 +226,10 @@ def bench_hinf_norm_closed_loop(
             control.norm(sysp, "inf")
         t_default = time.perf_counter() - t0
     ours, base = _median(t_o), _median(t_b)
-    verified = bool(abs(ours_val - base_val) <= 1e-6 * base_val and ours_val * (1 - 1e-2) <= peak <= ours_val * (1 + 1e-9))
+    values = (ours_val, cold_val, gen_val, ab_val)
+    verified = bool(
+        all(abs(v - base_val) <= 1e-6 * base_val for v in values) and ours_val * (1 - 1e-2) <= peak <= ours_val * (1 + 1e-9)
+    )
     return {
         "name": "hinf_norm_closed_loop",
         "ours_s": ours,
@@ -223,11 +242,17 @@ def bench_hinf_norm_closed_loop(
         "projected_states": sysp.nstates,
         "value": float(ours_val),
         "baseline_value": float(base_val),
+        "ours_cold_s": _median(t_cold),
+        "speedup_cold": _ratio(base, _median(t_cold)),
+        "generic_modal_s": _median(t_gen),
+        "ab13dd_path_s": _median(t_ab),
         "sweep_peak": float(peak),
         "control_norm_unprojected": float(unprojected),
         "baseline_default_threads_s": t_default,
-        "note": "ours includes the removal of the hidden common-angle mode; control.norm on the unprojected loop "
-        "returns inf",
+        "note": "ours: Cascade.hinf_norm() of a new design's cascade (assembly, upstream eigendecomposition, "
+        "hidden common-angle mode removal, certified modal branch-and-bound) with the pre-existing block's modal "
+        "form cached per environment; ours_cold_s includes computing it; generic_modal_s: hinf_norm on the whole "
+        "112-state loop; ab13dd_path_s: hinf_norm(method='ab13dd'); control.norm on the unprojected loop returns inf",
     }
 
 

@@ -341,10 +341,10 @@ def modal_peak_estimate(
 ) -> tuple[float, float]:
     """A gain attained by ``D + C (sI − A)⁻¹ B`` near its peak: ``(gain, frequency)``, a lower bound of the norm.
 
-    The initial grid of :func:`modal_hinf_norm` (poles' frequencies and a logarithmic grid), then
-    ``rounds`` zooms of ``points`` frequencies between the best point's neighbours.  Not certified from
-    above: :func:`~retrofit_control.module_controller.design_hinf` uses it to steer its γ iteration and
-    certifies the controller it returns with :func:`modal_hinf_norm`.
+    A coarse grid (the lightly damped poles' frequencies and a logarithmic grid), then ``rounds`` zooms of
+    ``points`` frequencies between the best point's neighbours.  Not certified from above:
+    :func:`~retrofit_control.module_controller.design_hinf` uses it to steer its γ iteration and certifies
+    the controller it returns with :func:`modal_hinf_norm`.
     """
     p, m = D.shape
     if p == 0 or m == 0:
@@ -353,7 +353,7 @@ def modal_peak_estimate(
     best, best_w = float(np.linalg.norm(part.D, 2)), np.inf
     if not part.lam.size:
         return best, best_w
-    w = _initial_grid(part.lam)
+    w = _estimate_grid(part.lam)
     s, _ = part.evaluate(w)
     k = int(np.argmax(s))
     if not s[k] > best:
@@ -370,6 +370,17 @@ def modal_peak_estimate(
         i = int(np.searchsorted(nodes, best_w))
         lo, hi = nodes[max(i - 1, 0)], nodes[min(i + 1, nodes.size - 1)]
     return best, best_w
+
+
+def _estimate_grid(lam: np.ndarray) -> np.ndarray:
+    """0, the resonance frequencies |Im λ| of the modes with damping ratio below 0.5 and a 30-point
+    logarithmic grid (a well-damped mode makes no peak that the logarithmic grid would miss)."""
+    if not lam.size:
+        return np.array([0.0, 1.0])
+    mag = np.abs(lam)
+    lo, hi = max(float(np.min(mag)), 1e-12), float(np.max(mag))
+    resonant = np.abs(lam.real) < 0.5 * mag
+    return np.unique(np.concatenate([[0.0], np.abs(lam.imag[resonant]), np.geomspace(1e-2 * lo, 10.0 * hi, 30)]))
 
 
 def _initial_grid(lam: np.ndarray) -> np.ndarray:

@@ -225,17 +225,18 @@ def _check_alpha(alpha: float) -> float:
 def _certified(candidates: list, gap: float) -> tuple[LTI, float]:
     """The accepted controller with the smallest certified closed-loop norm ≤ its γ (γ iteration's end).
 
-    Candidates are ``(estimated norm, γ, K, closed loop, certified)``; the estimate is a gain attained near
-    the peak (a lower bound).  They are certified in order of their estimates by
-    :func:`~retrofit_control.norms.stable_peak_gain` (modal branch-and-bound, AB13DD where it declines);
-    the first whose certified norm is within γ (1 + 1e-9) is returned with that norm.  Later candidates
-    are skipped once the best certified norm is below their estimates.
+    Candidates are ``(estimated norm, γ, K, closed loop, modal form)``; the estimate is a gain attained
+    near the peak (a lower bound), or the certified norm when the modal form is ``None``.  They are
+    certified in order of their estimates by :func:`~retrofit_control.norms.stable_peak_gain` (modal
+    branch-and-bound, AB13DD where it declines); the one with the smallest certified norm within
+    γ (1 + 1e-9) is returned with that norm.  Later candidates are skipped once the best certified norm is
+    below their estimates.
     """
     best: tuple[LTI, float] | None = None
-    for est, gamma, K, cl, certified in sorted(candidates, key=lambda c: c[0]):
+    for est, gamma, K, cl, mf in sorted(candidates, key=lambda c: c[0]):
         if best is not None and best[1] <= est:
             break
-        norm = est if certified else stable_peak_gain(cl.A, cl.B, cl.C, cl.D)[1]
+        norm = est if mf is None else stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)[1]
         if np.isfinite(norm) and norm <= gamma * (1 + 1e-9) and (best is None or norm < best[1]):
             best = (K, float(norm))
     if best is None:
@@ -347,10 +348,10 @@ def design_hinf(
             return None
         if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
             return None  # a gain above γ is attained: the controller misses γ (also without certification)
-        candidates.append((achieved, gamma, K, cl, mf is None))
+        candidates.append((achieved, gamma, K, cl, mf))
         return K, achieved
 
-    candidates: list[tuple[float, float, LTI, LTI, bool]] = []
+    candidates: list[tuple[float, float, LTI, LTI, modal.ModalForm | None]] = []
 
     gamma = float(gamma_start) if gamma_start else 1.0
     best = None

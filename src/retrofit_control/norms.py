@@ -234,25 +234,32 @@ def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tupl
     return None if verdict is None else (verdict.stable, verdict.max_real)
 
 
-def stable_peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[bool, float]:
+def stable_peak_gain(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10, mf: modal.ModalForm | None = None
+) -> tuple[bool, float]:
     """``(is_stable(A), ‖D + C (sI − A)⁻¹ B‖∞)`` with one eigendecomposition (no mode is removed).
+
+    ``mf``, a modal form of ``A`` already computed, saves it.
 
     The norm is ``inf`` when ``A`` is not stable.  Used by the γ iteration of
     :func:`~retrofit_control.module_controller.design_hinf` on loops that must be strictly stable.
     """
-    mf = modal.modal_form(A)
+    if mf is None:
+        mf = modal.modal_form(A)
     if mf is not None:
         if not np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale:
             return False, np.inf
         out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol)
         if out is not None:
             return True, out[0]
-    if not is_stable(A):
+    elif not is_stable(A):
         return False, np.inf
-    return True, _peak_gain(A, B, C, D, tol)[0]
+    return True, _peak_gain(A, B, C, D, tol, mf)[0]
 
 
-def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10) -> tuple[float, float]:
+def _peak_gain(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10, mf: modal.ModalForm | None = None
+) -> tuple[float, float]:
     """SLICOT AB13DD on a realization already known to be stable: ``(peak gain, peak frequency)``.
 
     AB13DD's imaginary-axis test of the Hamiltonian eigenvalues can miss a flat peak at a tight ``tol``
@@ -272,7 +279,7 @@ def _peak_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: 
         gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
     except Exception as exc:  # slycot raises several exception types
         gpeak, fpeak = _ab13dd_fallback(A, B, C, D, jobd, tol, exc)
-    return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak))
+    return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak), mf)
 
 
 class NormFallbackWarning(UserWarning):
@@ -306,7 +313,9 @@ def _ab13dd_fallback(A, B, C, D, jobd: str, tol: float, first: Exception) -> tup
     raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
 
 
-def _sweep_polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, val: float, freq: float):
+def _sweep_polish(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, val: float, freq: float, mf: modal.ModalForm | None = None
+):
     """Return ``(val, freq)``, or a larger gain found by a modal sweep and confirmed on the exact response.
 
     The sweep evaluates ``C V (jω − Λ)⁻¹ V⁻¹ B + D`` at ω = 0, at |Im λ| and |λ| of every pole and on a
@@ -314,11 +323,14 @@ def _sweep_polish(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, va
     wrong): every value returned is ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
     """
     n = A.shape[0]
-    try:
-        lam, V = np.linalg.eig(A)
-        Bv = np.linalg.solve(V, B)
-    except np.linalg.LinAlgError:
-        return val, freq
+    if mf is not None:  # a modal form of A is at hand (it only proposes frequencies)
+        lam, V, Bv = mf.lam, mf.V, mf.W @ B
+    else:
+        try:
+            lam, V = np.linalg.eig(A)
+            Bv = np.linalg.solve(V, B)
+        except np.linalg.LinAlgError:
+            return val, freq
     Cv = C @ V
     s = max(1.0, float(np.max(np.abs(lam))))
     grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-4 * s, 1e2 * s, 80)]))
