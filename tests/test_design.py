@@ -179,3 +179,31 @@ def test_module_controller_from_matrices_round_trip(net):
         module_controller_from_matrices(
             G, np.zeros((0, 0)), np.zeros((0, 9)), np.zeros((3, 0)), np.zeros((3, 9))
         )
+
+
+def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, monkeypatch):
+    """The γ iteration is steered by modal_peak_estimate (a lower bound); the controller returned is
+    certified afterwards.  With an estimate made 2 % too low, γ's that the controller actually misses can be
+    accepted during the iteration, yet the returned γ is still the closed-loop norm and ≤ the γ it was
+    synthesized for (the certification skips the controllers that miss theirs)."""
+    from retrofit_control import modal
+
+    real = modal.modal_peak_estimate
+    monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (0.98 * real(*a, **k)[0], 0.0))
+    G = net.subsystem
+    model = _models(net)["bt4"]
+    K = design_hinf(G, model, alpha=0.2)
+    cl = _check_gamma(G, model, K)
+    assert K.gamma == pytest.approx(hinf_norm(cl, method="ab13dd"), rel=1e-8)
+    monkeypatch.undo()
+    assert K.gamma == pytest.approx(design_hinf(G, model, alpha=0.2).gamma, rel=2 * DEFAULT_GAP)
+
+
+def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net, monkeypatch):
+    """If no accepted controller passes the certified norm check, design_hinf raises SynthesisError."""
+    from retrofit_control import module_controller as mc
+    from retrofit_control.errors import SynthesisError
+
+    monkeypatch.setattr(mc, "stable_peak_gain", lambda *a, **k: (True, np.inf))
+    with pytest.raises(SynthesisError, match="certified"):
+        design_hinf(net.subsystem, None, alpha=0.2)

@@ -41,6 +41,11 @@ import numpy as np
 MAX_CONDITION = 1e6
 #: Relative accuracy of :func:`modal_hinf_norm` (upper bound ≤ (1 + rtol) × attained gain).
 RTOL = 1e-9
+#: Largest estimated effect of the eigendecomposition's rounding on the norm (relative) that
+#: :func:`modal_hinf_norm` accepts: Σᵢ κᵢ ε ‖A‖₁ ‖Rᵢ‖ / Re(λᵢ)² ≤ MODAL_ACCURACY × norm.  Measured: a slow pole
+#: with κ = 3.4e3 moved a norm by 2.2e-6, as this estimate predicts; such a case falls back to AB13DD.  The
+#: paper's loops estimate ≤ 2e-9 (the −ε regularization poles next to ‖A‖₁ ≈ 3.7e3).
+MODAL_ACCURACY = 1e-7
 #: Largest number of pieces a live interval is split into per round of the branch-and-bound.
 MAX_SPLIT = 16
 #: Frequencies evaluated before :func:`modal_hinf_norm` gives up (and the caller falls back).
@@ -267,6 +272,7 @@ class _Partial:
     residues: np.ndarray  # (n, p*m)
     rnorm: np.ndarray  # (n,)  ‖Rᵢ‖₂ (rank one: ‖C vᵢ‖‖wᵢᵀ B‖)
     D: np.ndarray  # (p, m)
+    kappa: np.ndarray  # (n,)  eigenvalue condition numbers ‖vᵢ‖‖wᵢ‖
 
     def evaluate(self, w: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Upper bounds of σ̄(G(jω)) and |1/(jω − λᵢ)| at the frequencies ``w``.
@@ -305,8 +311,10 @@ def modal_hinf_norm(
 
     Certified to ``rtol``: the returned gain is attained at the returned frequency (``inf`` when the
     supremum is ``‖D‖`` at infinite frequency) and no frequency has a gain above ``(1 + rtol)`` times it,
-    by the bound of the module docstring.  Returns ``None`` when the gain is flat on the initial grid
-    (:data:`FLAT_TOL`, :data:`FLAT_FRACTION`) or the budget of ``max_evaluations`` frequencies is exhausted.
+    by the bound of the module docstring (for the computed modal form).  Returns ``None`` when the gain is
+    flat on the initial grid (:data:`FLAT_TOL`, :data:`FLAT_FRACTION`), the budget of ``max_evaluations``
+    frequencies is exhausted, or rounding in the modal form could move the norm by more than
+    :data:`MODAL_ACCURACY` (relative).
 
     Parameters
     ----------
@@ -320,7 +328,14 @@ def modal_hinf_norm(
     p, m = D.shape
     if p == 0 or m == 0:
         return 0.0, 0.0
-    return _branch_and_bound(_partial(mf, B, C, D, kept), rtol, max_evaluations)
+    part = _partial(mf, B, C, D, kept)
+    out = _branch_and_bound(part, rtol, max_evaluations)
+    if out is None or not part.lam.size:
+        return out
+    # rounding in the eigendecomposition: |δλᵢ| ≈ κᵢ ε ‖A‖ moves the term Rᵢ/(jω − λᵢ) by up to
+    # ‖Rᵢ‖ |δλᵢ| / Re(λᵢ)²; decline when that can exceed MODAL_ACCURACY × the norm
+    drift = np.finfo(float).eps * mf.scale * np.sum(part.kappa * part.rnorm / part.lam.real**2)
+    return out if drift <= MODAL_ACCURACY * max(out[0], np.finfo(float).tiny) else None
 
 
 def _partial(mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: np.ndarray | None) -> _Partial:
@@ -332,8 +347,9 @@ def _partial(mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: n
     Bt = W @ B  # (n, m)
     residues = (Ct.T[:, :, None] * Bt[:, None, :]).reshape(lam.shape[0], p * m)
     rnorm = np.linalg.norm(Ct, axis=0) * np.linalg.norm(Bt, axis=1)
+    kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)
     live = rnorm > 0
-    return _Partial(lam[live], residues[live], rnorm[live], np.asarray(D, dtype=complex))
+    return _Partial(lam[live], residues[live], rnorm[live], np.asarray(D, dtype=complex), kappa[live])
 
 
 def modal_peak_estimate(

@@ -222,23 +222,22 @@ def _check_alpha(alpha: float) -> float:
     return float(alpha)
 
 
-def _certified(candidates: list, gap: float) -> tuple[LTI, float]:
-    """The accepted controller with the smallest certified closed-loop norm ≤ its γ (γ iteration's end).
+def _certified(candidates: list) -> tuple[LTI, float, float]:
+    """The accepted controller with the smallest certified closed-loop norm ≤ its γ: ``(K, norm, γ)``.
 
-    Candidates are ``(estimated norm, γ, K, closed loop, modal form)``; the estimate is a gain attained
-    near the peak (a lower bound), or the certified norm when the modal form is ``None``.  They are
+    Candidates are ``(norm estimate, γ, K, modal form, closed loop)``; the estimate is a gain attained near
+    the peak (a lower bound), or the certified norm itself when the modal form is ``None``.  They are
     certified in order of their estimates by :func:`~retrofit_control.norms.stable_peak_gain` (modal
-    branch-and-bound, AB13DD where it declines); the one with the smallest certified norm within
-    γ (1 + 1e-9) is returned with that norm.  Later candidates are skipped once the best certified norm is
+    branch-and-bound, AB13DD where it declines); candidates are skipped once the best certified norm is
     below their estimates.
     """
-    best: tuple[LTI, float] | None = None
-    for est, gamma, K, cl, mf in sorted(candidates, key=lambda c: c[0]):
+    best: tuple[LTI, float, float] | None = None
+    for est, gamma, K, mf, cl in sorted(candidates, key=lambda c: c[0]):
         if best is not None and best[1] <= est:
             break
         norm = est if mf is None else stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)[1]
         if np.isfinite(norm) and norm <= gamma * (1 + 1e-9) and (best is None or norm < best[1]):
-            best = (K, float(norm))
+            best = (K, float(norm), float(gamma))
     if best is None:
         raise SynthesisError(
             "H∞ synthesis: no controller of the γ iteration passed the certified closed-loop norm check; "
@@ -286,9 +285,13 @@ def design_hinf(
     half the time).  A γ is accepted only when the
     controller it returns makes the closed loop of the regularized plant stable and the independently
     computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  After the first
-    accepted γ, γ is probed just below the last verified norm with a growing step, or set by a secant
-    estimate of the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies;
-    the iteration stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.
+    accepted γ, γ is probed just below the last norm with a growing step, or set by a secant estimate of
+    the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies; the iteration
+    stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.  The norms that steer it are gains attained near
+    each loop's peak (:func:`~retrofit_control.modal.modal_peak_estimate`, lower bounds: a γ is rejected
+    when one exceeds it); the controller returned is the accepted one with the smallest certified norm
+    (:func:`~retrofit_control.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
+    iteration continues from it with certified norms.
     BLAS runs on one thread during the design (several times faster for these small problems).
 
     Parameters
@@ -328,6 +331,8 @@ def design_hinf(
     n, m, p = plant.n_states, plant.n_inputs, plant.n_outputs
 
     iterations = 0
+    certify_each = False  # True once estimates have misled the iteration (see below)
+    candidates: list[tuple[float, float, LTI, modal.ModalForm | None, LTI | None]] = []
 
     def attempt(gamma: float):
         nonlocal iterations
@@ -339,8 +344,9 @@ def design_hinf(
         K = _to_controller(out[0], out[1], out[2], out[3], sizes["ny"], d)
         cl = lft_closed_loop(plant, sizes, K)
         mf = modal.modal_form(cl.A)
-        if mf is None:  # nearly defective loop: the certified norm at once (AB13DD)
-            stable, achieved = stable_peak_gain(cl.A, cl.B, cl.C, cl.D)
+        certified = mf is None or certify_each
+        if certified:  # the certified norm at once (AB13DD for a nearly defective loop)
+            stable, achieved = stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)
         else:  # a gain attained near the peak steers the iteration; the result is certified at the end
             stable = bool(np.max(mf.lam.real) < -STABILITY_TOL * mf.scale)
             achieved = modal.modal_peak_estimate(mf, cl.B, cl.C, cl.D)[0] if stable else np.inf
@@ -348,10 +354,8 @@ def design_hinf(
             return None
         if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
             return None  # a gain above γ is attained: the controller misses γ (also without certification)
-        candidates.append((achieved, gamma, K, cl, mf))
+        candidates.append((achieved, gamma, K, None if certified else mf, cl))
         return K, achieved
-
-    candidates: list[tuple[float, float, LTI, LTI, modal.ModalForm | None]] = []
 
     gamma = float(gamma_start) if gamma_start else 1.0
     best = None
@@ -369,35 +373,45 @@ def design_hinf(
             f"H∞ synthesis found no stabilizing controller up to γ = {gamma:.3g}; the plant may be badly scaled "
             "or nearly unstabilizable; try a larger regularization (eps_n, eps_x) or another model"
         )
-    hi = best[1]
-    # Approach from above: the verified norm a(γ) of an accepted controller is close to the optimum γ* and
-    # a(γ) → γ* as γ ↓ γ*; try the secant estimate of the fixed point a(γ*) = γ*, or probe just below the
-    # last verified norm with a growing step; bisect (in log scale) when neither applies.
-    accepted = [(gamma, hi)]
-    step = 0.9 * gap
-    probing = True
-    for _ in range(max_iter):
-        if hi - lo <= gap * hi:
-            break
-        mid = _secant_gamma(accepted, lo, hi, gap)
-        probe = hi * (1.0 - step)
-        if probing and probe > lo and (mid is None or (mid < hi * (1.0 - gap) and probe < mid)):
-            mid = probe  # the more aggressive of the two, unless the secant closes the bracket
-        if mid is None:
-            probing = False
-            mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
-            if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
-                mid = 0.5 * (lo + hi)
-        res = attempt(mid)
-        if res is None:
-            lo = mid
-            probing = False
-        else:
-            best = res
-            accepted.append((mid, res[1]))
-            hi = min(res[1], mid)
-            step *= 4.0
-    K, achieved = _certified(candidates, gap)
+
+    def approach(gamma: float, hi: float) -> None:
+        # Approach from above: the norm a(γ) of an accepted controller is close to the optimum γ* and
+        # a(γ) → γ* as γ ↓ γ*; try the secant estimate of the fixed point a(γ*) = γ*, or probe just below the
+        # last norm with a growing step; bisect (in log scale) when neither applies.
+        nonlocal lo
+        accepted = [(gamma, hi)]
+        step = 0.9 * gap
+        probing = True
+        for _ in range(max_iter):
+            if hi - lo <= gap * hi:
+                break
+            mid = _secant_gamma(accepted, lo, hi, gap)
+            probe = hi * (1.0 - step)
+            if probing and probe > lo and (mid is None or (mid < hi * (1.0 - gap) and probe < mid)):
+                mid = probe  # the more aggressive of the two, unless the secant closes the bracket
+            if mid is None:
+                probing = False
+                mid = np.sqrt(lo * hi) if lo > 0 else hi / 2
+                if (hi - mid) <= 0.25 * gap * hi or (mid - lo) <= 0.25 * gap * hi:
+                    mid = 0.5 * (lo + hi)
+            res = attempt(mid)
+            if res is None:
+                lo = mid
+                probing = False
+            else:
+                accepted.append((mid, res[1]))
+                hi = min(res[1], mid)
+                step *= 4.0
+
+    approach(gamma, best[1])
+    K, achieved, gamma_K = _certified(candidates)
+    if achieved - lo > gap * achieved:
+        # the estimates were low: continue from the certified controller with certified norms only
+        # (every rejection so far stands: an attained gain above γ, or no controller at γ)
+        certify_each = True
+        candidates[:] = [(achieved, gamma_K, K, None, None)]
+        approach(gamma_K, achieved)
+        K, achieved, _ = _certified(candidates)
     return ModuleController(
         lti=K,
         method="hinf",

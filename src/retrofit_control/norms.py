@@ -192,7 +192,8 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
         if method == "modal":
             raise RetrofitError(
                 f"the modal form of this {A.shape[0]}-state system cannot certify its H∞ norm "
-                "(nearly defective state matrix or clustered marginal modes); use method='auto'"
+                "(nearly defective state matrix, clustered marginal modes, a flat gain or a rounding-sensitive "
+                "modal form); use method='auto'"
             )
     if A.shape[0]:
         A, B, C, rep = remove_hidden_marginal_modes(A, B, C)
@@ -319,8 +320,9 @@ def _sweep_polish(
     """Return ``(val, freq)``, or a larger gain found by a modal sweep and confirmed on the exact response.
 
     The sweep evaluates ``C V (jω − Λ)⁻¹ V⁻¹ B + D`` at ω = 0, at |Im λ| and |λ| of every pole and on a
-    logarithmic grid; it only proposes frequencies (an ill-conditioned eigenbasis cannot make the result
-    wrong): every value returned is ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
+    logarithmic grid from 1e-2 × the slowest pole's |λ| to 1e2 × the fastest's; it only proposes
+    frequencies (an ill-conditioned eigenbasis cannot make the result wrong): every value returned is
+    ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
     """
     n = A.shape[0]
     if mf is not None:  # a modal form of A is at hand (it only proposes frequencies)
@@ -333,7 +335,9 @@ def _sweep_polish(
             return val, freq
     Cv = C @ V
     s = max(1.0, float(np.max(np.abs(lam))))
-    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-4 * s, 1e2 * s, 80)]))
+    # from below the slowest pole (a flat low-frequency peak was missed by a grid starting at 1e-4·s)
+    slow = max(float(np.min(np.abs(lam))), 1e-12 * s)
+    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-2 * slow, 1e2 * s, 100)]))
     R = 1.0 / (1j * grid[:, None] - lam[None, :])  # (frequencies, modes)
     if Bv.shape[1] <= Cv.shape[0]:  # broadcast over the smaller of the input and output dimensions
         G = Cv @ (R[:, :, None] * Bv[None, :, :]) + D
