@@ -700,3 +700,34 @@ def test_rounding_sensitive_modal_form_falls_back():
     with pytest.raises(RetrofitError):
         hinf_norm(full, method="modal")
     assert hinf_norm(full) == pytest.approx(reduced, rel=1e-7)
+
+
+def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
+    """Paper network, k_c = 1, α = 0.01, 2-state model: nearly defective pairs make the rounding estimate of
+    the cascade's modal norm exceed MODAL_ACCURACY (their residues cancel), so without the state matrix the
+    modal norm declines; with it, the modal response is checked against linear solves (skipping the hidden
+    common-angle mode at ω = 0, where ‖T_zd‖ peaks) and the norm is accepted and equals AB13DD's."""
+    from retrofit_control.environment_models import balanced_truncation
+    from retrofit_control.evaluation import cascade
+    from retrofit_control.module_controller import design_hinf
+    from retrofit_control.norms import COUPLING_TOL, MARGINAL_TOL, STABILITY_TOL
+    from retrofit_control.oscillators import paper_network
+    from retrofit_control.retrofit import retrofit_controller
+
+    net = paper_network(1.0)
+    G, E = net.subsystem, net.environment
+    M = balanced_truncation(E, 2).model
+    cas = cascade(G, E, retrofit_controller(G, design_hinf(G, M, alpha=0.01), M))
+    T = cas.t_zd()
+    mf = cas.modal_forms[1]
+    v = modal.hidden_marginal_modes(mf, T.C, T.B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL,
+                                    stability_tol=STABILITY_TOL)
+    part = modal._partial(mf, T.B, T.C, T.D, v.kept)
+    estimate = np.finfo(float).eps * mf.scale * np.sum(part.kappa * part.rnorm / part.lam.real**2)
+    reference = hinf_norm(T, method="ab13dd", return_frequency=True)
+    assert estimate > modal.MODAL_ACCURACY * reference[0]
+    assert modal.modal_hinf_norm(mf, T.B, T.C, T.D, v.kept) is None
+    value, freq = modal.modal_hinf_norm(mf, T.B, T.C, T.D, v.kept, A=T.A)
+    assert value == pytest.approx(reference[0], rel=1e-9)
+    assert freq == pytest.approx(0.0, abs=1e-6)
+    assert cas.hinf_norm() == pytest.approx(reference[0], rel=1e-9)

@@ -226,7 +226,7 @@ def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float =
 
 def _norm(mf: ModalForm | None, system: LTI) -> float:
     """‖system‖∞ from a modal form of its state matrix, by AB13DD where that cannot be certified."""
-    out = hinf_norm_from_modal_form(mf, system.B, system.C, system.D)
+    out = hinf_norm_from_modal_form(mf, system.B, system.C, system.D, A=system.A)
     return float(out[0]) if out is not None else hinf_norm(system, method="ab13dd")
 
 

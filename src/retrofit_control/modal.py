@@ -46,6 +46,9 @@ RTOL = 1e-9
 #: with κ = 3.4e3 moved a norm by 2.2e-6, as this estimate predicts; such a case falls back to AB13DD.  The
 #: paper's loops estimate ≤ 2e-9 (the −ε regularization poles next to ‖A‖₁ ≈ 3.7e3).
 MODAL_ACCURACY = 1e-7
+#: Where that estimate is exceeded and the realization is given, the modal response must match a linear
+#: solve to ``MODAL_CHECK`` × norm at the peak and at the dominant modes' resonances.
+MODAL_CHECK = 1e-9
 #: Largest number of pieces a live interval is split into per round of the branch-and-bound.
 MAX_SPLIT = 16
 #: Frequencies evaluated before :func:`modal_hinf_norm` gives up (and the caller falls back).
@@ -306,6 +309,7 @@ def modal_hinf_norm(
     *,
     rtol: float = RTOL,
     max_evaluations: int = MAX_EVALUATIONS,
+    A: np.ndarray | None = None,
 ) -> tuple[float, float] | None:
     """‖D + C (sI − A)⁻¹ B‖∞ of a stable system from a modal form of ``A``: ``(norm, peak frequency)``.
 
@@ -314,7 +318,9 @@ def modal_hinf_norm(
     by the bound of the module docstring (for the computed modal form).  Returns ``None`` when the gain is
     flat on the initial grid (:data:`FLAT_TOL`, :data:`FLAT_FRACTION`), the budget of ``max_evaluations``
     frequencies is exhausted, or rounding in the modal form could move the norm by more than
-    :data:`MODAL_ACCURACY` (relative).
+    :data:`MODAL_ACCURACY` (relative) and, with ``A`` given, the modal response differs from a linear
+    solve on ``(A, B, C, D)`` by more than :data:`MODAL_CHECK` at the peak or at the resonances of the
+    modes that dominate that estimate.
 
     Parameters
     ----------
@@ -324,6 +330,8 @@ def modal_hinf_norm(
         The realization's input, output and feedthrough matrices.
     kept : numpy.ndarray, optional
         Boolean mask of the modes to keep (default all); every kept mode must have ``Re λ < 0``.
+    A : numpy.ndarray, optional
+        The state matrix itself, for the rounding check.
     """
     p, m = D.shape
     if p == 0 or m == 0:
@@ -334,8 +342,33 @@ def modal_hinf_norm(
         return out
     # rounding in the eigendecomposition: |δλᵢ| ≈ κᵢ ε ‖A‖ moves the term Rᵢ/(jω − λᵢ) by up to
     # ‖Rᵢ‖ |δλᵢ| / Re(λᵢ)²; decline when that can exceed MODAL_ACCURACY × the norm
-    drift = np.finfo(float).eps * mf.scale * np.sum(part.kappa * part.rnorm / part.lam.real**2)
-    return out if drift <= MODAL_ACCURACY * max(out[0], np.finfo(float).tiny) else None
+    terms = np.finfo(float).eps * mf.scale * part.kappa * part.rnorm / part.lam.real**2
+    if np.sum(terms) <= MODAL_ACCURACY * max(out[0], np.finfo(float).tiny):
+        return out
+    if A is None:
+        return None
+    # The estimate is pessimistic where nearly defective pairs cancel (measured: estimate 1e-7, actual
+    # 1e-11).  Compare the modal response with a linear solve on the realization at the peak and at the
+    # resonances of the modes that dominate the estimate, where rounding would show most.
+    top = np.argsort(terms)[::-1][:3]
+    lam = part.lam[top]
+    res = np.where(np.abs(lam.imag) > np.abs(lam.real), np.abs(lam.imag), np.abs(lam))
+    w = np.concatenate([[out[1]] if np.isfinite(out[1]) else [], res])
+    hidden = mf.lam[~kept] if kept is not None else np.zeros(0)
+    if hidden.size:  # near a dropped (hidden) mode the realization's solve sees its leakage: skip there
+        floor = 1e-3 * np.maximum(w, float(np.min(np.abs(part.lam))))
+        w = w[np.min(np.abs(1j * w[:, None] - hidden[None, :]), axis=1) > floor]
+    Rm = 1.0 / (1j * w[:, None] - part.lam[None, :])
+    Gm = (Rm @ part.residues).reshape(-1, p, m) + part.D
+    eye = np.eye(A.shape[0])
+    for k, wk in enumerate(w):
+        try:
+            Ge = C @ np.linalg.solve(1j * wk * eye - A, B) + D
+        except np.linalg.LinAlgError:
+            return None
+        if not np.linalg.norm(Ge - Gm[k], 2) <= MODAL_CHECK * out[0]:
+            return None
+    return out
 
 
 def _partial(mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: np.ndarray | None) -> _Partial:

@@ -186,7 +186,7 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
         raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
     A, B, C, D = _matrices(system)
     if method != "ab13dd" and A.shape[0]:
-        out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol)
+        out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol, A=A)
         if out is not None:
             return out if return_frequency else out[0]
         if method == "modal":
@@ -204,14 +204,21 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
 
 
 def hinf_norm_from_modal_form(
-    mf: modal.ModalForm | None, B: np.ndarray, C: np.ndarray, D: np.ndarray, *, tol: float = 1e-10
+    mf: modal.ModalForm | None,
+    B: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray,
+    *,
+    tol: float = 1e-10,
+    A: np.ndarray | None = None,
 ) -> tuple[float, float] | None:
     """``(‖D + C (sI − A)⁻¹ B‖∞, peak frequency)`` from a modal form of ``A``, or ``None`` to fall back.
 
     The hidden marginal modes are dropped by the rule of :func:`remove_hidden_marginal_modes` applied to
     the eigenvectors (:func:`retrofit_control.modal.hidden_marginal_modes`); ``(inf, nan)`` when what is
     left is not stable.  ``None`` (use :func:`hinf_norm` with ``method="ab13dd"``) when ``mf`` is ``None``,
-    marginal eigenvalues cluster, or the branch-and-bound exhausts its budget.
+    marginal eigenvalues cluster, or the branch-and-bound declines (flat gain, budget, rounding; ``A``, the
+    state matrix, lets it check a rounding-sensitive modal form against the realization).
     """
     if mf is None:
         return None
@@ -222,7 +229,7 @@ def hinf_norm_from_modal_form(
         return None
     if not verdict.stable:
         return np.inf, np.nan
-    return modal.modal_hinf_norm(mf, B, C, D, verdict.kept, rtol=tol)
+    return modal.modal_hinf_norm(mf, B, C, D, verdict.kept, rtol=tol, A=A)
 
 
 def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
@@ -250,7 +257,7 @@ def stable_peak_gain(
     if mf is not None:
         if not np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale:
             return False, np.inf
-        out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol)
+        out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol, A=A)
         if out is not None:
             return True, out[0]
     elif not is_stable(A):
