@@ -55,6 +55,10 @@ def test_hinf_norm_case_is_verified():
     assert r["value"] == pytest.approx(r["baseline_value"], rel=1e-6)
     assert r["control_norm_unprojected"] == np.inf  # the hidden common-angle mode
     assert r["projected_states"] == r["states"] - 1
+    # the cold (cache cleared), whole-loop modal and AB13DD-path timings are reported alongside
+    for key in ("ours_cold_s", "generic_modal_s", "ab13dd_path_s"):
+        assert r[key] > 0
+    assert r["speedup_cold"] == pytest.approx(r["baseline_s"] / r["ours_cold_s"])
 
 
 def test_sweep_case_is_verified():
