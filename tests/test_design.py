@@ -207,3 +207,28 @@ def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net,
     monkeypatch.setattr(mc, "stable_peak_gain", lambda *a, **k: (True, np.inf))
     with pytest.raises(SynthesisError, match="certified"):
         design_hinf(net.subsystem, None, alpha=0.2)
+
+
+def test_power_fit_root_recovers_an_exact_power_law():
+    """_power_fit_root: with a(γ) = γ − k (γ − γ*)^q through three points, γ* is recovered (q = 1, 1.5, 2)."""
+    from retrofit_control.module_controller import _power_fit_root
+
+    for q in (1.0, 1.5, 2.0):
+        g_star, k = 0.93, 0.4
+        pts = [(g, g - k * (g - g_star) ** q) for g in (0.95, 0.97, 1.0)]
+        assert _power_fit_root(pts, 0.5) == pytest.approx(g_star, rel=1e-9)
+    assert _power_fit_root([(1.0, 0.99), (1.1, 1.05), (1.2, 1.1)], 1.0) is None  # no room below γ₁
+
+
+def test_a_small_overshoot_of_gamma_does_not_raise_gamma_lower(net, monkeypatch):
+    """Near the optimum SB10FD's nearly all-pass loops overshoot γ by ~1e-6 through rounding (review). With
+    every estimate inflated by 2e-6 the iteration still converges within the gap, γ is the certified norm
+    of the returned loop, and gamma_lower stays below it."""
+    from retrofit_control import modal
+
+    real = modal.modal_peak_estimate
+    monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (real(*a, **k)[0] * (1 + 2e-6), 0.0))
+    G = net.subsystem
+    model = _models(net)["static"]
+    K = design_hinf(G, model, alpha=0.2)
+    _check_gamma(G, model, K)

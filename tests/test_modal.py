@@ -731,3 +731,43 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     assert value == pytest.approx(reference[0], rel=1e-9)
     assert freq == pytest.approx(0.0, abs=1e-6)
     assert cas.hinf_norm() == pytest.approx(reference[0], rel=1e-9)
+
+
+def test_rounding_check_with_every_check_point_next_to_a_hidden_mode_declines():
+    """A lightly damped visible pair at −1.5e-5 ± j next to a hidden marginal pair ±j (review finding): the
+    rounding estimate is far above MODAL_ACCURACY and every check frequency sits next to the hidden pair,
+    so the modal norm declines instead of accepting unchecked; "auto" then agrees with the exact peak of
+    (s + d)/((s + d)² + 1) to the accuracy of AB13DD."""
+    d = 1.5e-5
+    A = np.zeros((5, 5))
+    A[0:2, 0:2] = [[-d, 1.0], [-1.0, -d]]
+    A[2:4, 2:4] = [[0.0, 1.0], [-1.0, 0.0]]
+    A[4, 4] = -1e3
+    A[2:4, 0:2] = 3 * np.array([[0.3, 0.1], [0.2, 0.5]])
+    B = np.array([[1.0], [0.0], [1.0], [0.0], [1.0]])
+    C = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])
+    sys = LTI(A, B, C, np.zeros((1, 1)))
+    with pytest.raises(RetrofitError):
+        hinf_norm(sys, method="modal")
+    w = np.linspace(1 - 1e-4, 1 + 1e-4, 20001)
+    s = 1j * w
+    exact = np.max(np.abs((s + d) / ((s + d) ** 2 + 1)))
+    assert hinf_norm(sys) == pytest.approx(exact, rel=1e-5)
+
+
+def test_complex_input_is_refused_by_the_modal_api():
+    """The modal search covers ω ≥ 0 only, which is right for real systems: complex matrices are refused."""
+    with pytest.raises(ValueError, match="real"):
+        modal.modal_form(np.diag([-1.0, -2.0]).astype(complex))
+    mf = modal.modal_form(np.diag([-1.0, -2.0]))
+    with pytest.raises(ValueError, match="real"):
+        modal.modal_hinf_norm(mf, np.array([[1.0], [1j]]), np.array([[1.0, 1.0]]), np.zeros((1, 1)))
+
+
+def test_cached_modal_forms_are_read_only():
+    """The cached form is shared between callers, so its arrays cannot be written."""
+    A = np.diag([-1.0, -3.0]) + 0.1
+    mf = modal.cached_modal_form(A)
+    for arr in (mf.lam, mf.V, mf.W):
+        with pytest.raises(ValueError):
+            arr[0] = 0

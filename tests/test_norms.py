@@ -176,3 +176,30 @@ def test_ab13dd_failure_falls_back_to_an_equivalent_realization():
     assert sweep <= value * (1 + 1e-9)
     assert value == pytest.approx(sweep, rel=1e-3)
     assert hinf_norm(delta, method="modal") == pytest.approx(value, rel=1e-8)
+
+
+def test_a_stable_visible_mode_is_never_removed_at_large_scale():
+    """diag(−0.1, −1e8): ‖A‖₁ = 1e8 put the visible −0.1 mode inside an old marginal band |Re λ| ≤ 1e-8‖A‖₁
+    and the norm came out 1.0 instead of 11 (review finding); a mode that passes the stability verdict is
+    never a removal candidate, in the modal and the Schur rule alike."""
+    A = np.diag([-0.1, -1e8])
+    B = np.array([[1.0], [1.0]])
+    C = np.array([[1.0, 1e8]])
+    D = np.zeros((1, 1))
+    for method in ("auto", "modal", "ab13dd"):
+        assert hinf_norm((A, B, C, D), method=method) == pytest.approx(11.0, rel=1e-9)
+    _, _, _, rep = remove_hidden_marginal_modes(A, B, C)
+    assert rep.removed.size == 0 and rep.stable
+
+
+def test_slow_observable_marginal_pair_is_not_removed():
+    """A marginal pair ±1e-3 j, weakly observable (c = 1e-6) and controllable: unstable (inf) for both rules.
+    The Schur rule used to scale the block by max(1, ‖T‖) and lost one observable direction (review)."""
+    w0, c = 1e-3, 1e-6
+    A = np.zeros((3, 3))
+    A[0, 1], A[1, 0], A[2, 2] = w0, -w0, -1.0
+    B = np.array([[0.0], [1.0], [1.0]])
+    C = np.array([[c, 0.0, 1.0]])
+    D = np.zeros((1, 1))
+    assert hinf_norm((A, B, C, D)) == np.inf
+    assert hinf_norm((A, B, C, D), method="ab13dd") == np.inf

@@ -104,6 +104,8 @@ def modal_form(A: np.ndarray) -> ModalForm | None:
     A : numpy.ndarray
         Square state matrix.
     """
+    if np.iscomplexobj(A):
+        raise ValueError("modal_form needs a real state matrix (the H∞ search covers ω ≥ 0 only)")
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
     scale = max(1.0, float(np.linalg.norm(A, 1))) if n else 1.0
@@ -142,6 +144,9 @@ def cached_modal_form(A: np.ndarray) -> ModalForm | None:
         _CACHE.move_to_end(key)
         return hit[1]
     mf = modal_form(A)
+    if mf is not None:  # shared between callers: read-only
+        for arr in (mf.lam, mf.V, mf.W):
+            arr.setflags(write=False)
     _CACHE[key] = (A.copy(), mf)
     if len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -228,15 +233,18 @@ def hidden_marginal_modes(
 ) -> ModalVerdict | None:
     """Stability up to marginal modes hidden from ``C`` (or unreachable from ``B``), in modal coordinates.
 
-    Same rule as :func:`retrofit_control.norms.remove_hidden_marginal_modes`: a mode with
-    ``|Re λ| ≤ marginal_tol·scale`` is removed when ``‖C vᵢ‖ ≤ coupling_tol·‖C‖·‖vᵢ‖`` (or the same for
-    ``wᵢᵀ B``); every other mode must have ``Re λ < −stability_tol·scale``.  Returns ``None`` when two
-    marginal eigenvalues (nearly) coincide: then the eigenvectors do not define the hidden subspace and the
-    Schur-based rule must be used.
+    The rule of :func:`retrofit_control.norms.remove_hidden_marginal_modes`, applied to eigenvectors: a
+    mode with ``−stability_tol·scale ≤ Re λ ≤ marginal_tol·scale`` is removed when
+    ``‖C vᵢ‖ ≤ coupling_tol·‖C‖·‖vᵢ‖`` (or the same for ``wᵢᵀ B``); every other mode must have
+    ``Re λ < −stability_tol·scale``.  For a simple eigenvalue the eigenvector spans the mode's invariant
+    subspace, so both rules agree up to the rank decisions near ``coupling_tol``.  Returns ``None`` when
+    two marginal eigenvalues (nearly) coincide: then the eigenvectors do not define the hidden subspace and
+    the Schur-based rule must be used.
     """
     lam = mf.lam
     atol = marginal_tol * mf.scale
-    marginal = np.abs(lam.real) <= atol
+    # a mode that passes the stability verdict is never a candidate: keeping it is always correct
+    marginal = (lam.real >= -stability_tol * mf.scale) & (lam.real <= atol)
     kept = np.ones(lam.shape[0], dtype=bool)
     if np.any(marginal):
         idx = np.flatnonzero(marginal)
@@ -244,7 +252,7 @@ def hidden_marginal_modes(
             ml = lam[idx]
             dist = np.abs(ml[:, None] - ml[None, :])
             np.fill_diagonal(dist, np.inf)
-            if np.min(dist) <= 1e-6 * mf.scale:
+            if np.min(dist) <= max(atol, 1e-6 * float(np.max(np.abs(ml)))):
                 return None
         Vm, Wm = mf.V[:, idx], mf.W[idx]
         c_scale = max(1.0, float(np.linalg.norm(C))) if C.size else 1.0
@@ -313,9 +321,11 @@ def modal_hinf_norm(
 ) -> tuple[float, float] | None:
     """‖D + C (sI − A)⁻¹ B‖∞ of a stable system from a modal form of ``A``: ``(norm, peak frequency)``.
 
-    Certified to ``rtol``: the returned gain is attained at the returned frequency (``inf`` when the
-    supremum is ``‖D‖`` at infinite frequency) and no frequency has a gain above ``(1 + rtol)`` times it,
-    by the bound of the module docstring (for the computed modal form).  Returns ``None`` when the gain is
+    Certified to ``rtol`` for the computed modal form: the returned gain is attained at the returned
+    frequency (``inf`` when the supremum is ``‖D‖`` at infinite frequency) and no frequency has a gain
+    above ``(1 + rtol)`` times it, by the bound of the module docstring.  Against the exact system the
+    accuracy is that of the eigendecomposition, accepted only when estimated (or checked) below
+    :data:`MODAL_ACCURACY` relative.  Returns ``None`` when the gain is
     flat on the initial grid (:data:`FLAT_TOL`, :data:`FLAT_FRACTION`), the budget of ``max_evaluations``
     frequencies is exhausted, or rounding in the modal form could move the norm by more than
     :data:`MODAL_ACCURACY` (relative) and, with ``A`` given, the modal response differs from a linear
@@ -336,6 +346,8 @@ def modal_hinf_norm(
     p, m = D.shape
     if p == 0 or m == 0:
         return 0.0, 0.0
+    if np.iscomplexobj(B) or np.iscomplexobj(C) or np.iscomplexobj(D):
+        raise ValueError("modal_hinf_norm needs a real system (its search covers ω ≥ 0 only)")
     part = _partial(mf, B, C, D, kept)
     out = _branch_and_bound(part, rtol, max_evaluations)
     if out is None or not part.lam.size:
@@ -358,6 +370,8 @@ def modal_hinf_norm(
     if hidden.size:  # near a dropped (hidden) mode the realization's solve sees its leakage: skip there
         floor = 1e-3 * np.maximum(w, float(np.min(np.abs(part.lam))))
         w = w[np.min(np.abs(1j * w[:, None] - hidden[None, :]), axis=1) > floor]
+        if not w.size:
+            return None  # nothing left to check against
     Rm = 1.0 / (1j * w[:, None] - part.lam[None, :])
     Gm = (Rm @ part.residues).reshape(-1, p, m) + part.D
     eye = np.eye(A.shape[0])
@@ -461,8 +475,8 @@ def _interval_remainder(part: _Partial, a: np.ndarray, b: np.ndarray, ra: np.nda
 
 
 def _branch_and_bound(part: _Partial, rtol: float, max_evaluations: int) -> tuple[float, float] | None:
-    if not part.lam.size:
-        return float(np.linalg.norm(part.D, 2)), np.inf
+    if not part.lam.size:  # a constant gain, attained everywhere (as for n = 0 in norms)
+        return float(np.linalg.norm(part.D, 2)), 0.0
     if np.any(part.lam.real >= 0):
         raise ValueError("modal_hinf_norm needs a stable system (every kept mode with Re λ < 0)")
     d_norm = float(np.linalg.norm(part.D, 2))
@@ -495,7 +509,7 @@ def _branch_and_bound(part: _Partial, rtol: float, max_evaluations: int) -> tupl
         top = np.maximum(sa, sb)
         rem = _interval_remainder(part, a, b, ra, rb)
         target = best * (1 + rtol)
-        live = top + rem > target
+        live = ~(top + rem <= target)  # a NaN bound stays live (and exhausts the budget)
         if not np.any(live):
             return best, best_w
         a, b, sa, sb, ra, rb = a[live], b[live], sa[live], sb[live], ra[live], rb[live]

@@ -31,6 +31,11 @@ from .systems import Environment, Subsystem
 DEFAULT_EPS_N = 1e-3
 DEFAULT_EPS_X = 1e-3
 DEFAULT_GAP = 1e-3
+#: Relative excess of a controller's closed-loop norm over the γ it was synthesized for that the γ iteration
+#: tolerates: near the optimum the loops are nearly all-pass and SB10FD's controllers overshoot γ by 1e-7 to
+#: 2e-6 through rounding at γ's that are feasible.  Such a controller is kept with its own (certified)
+#: norm; a larger excess makes γ count as infeasible (``gamma_lower``).
+OVERSHOOT = 1e-5
 
 
 @dataclass(frozen=True)
@@ -236,7 +241,7 @@ def _certified(candidates: list) -> tuple[LTI, float, float]:
         if best is not None and best[1] <= est:
             break
         norm = est if mf is None else stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)[1]
-        if np.isfinite(norm) and norm <= gamma * (1 + 1e-9) and (best is None or norm < best[1]):
+        if np.isfinite(norm) and norm <= gamma * (1 + OVERSHOOT) and (best is None or norm < best[1]):
             best = (K, float(norm), float(gamma))
     if best is None:
         raise SynthesisError(
@@ -288,14 +293,25 @@ def _power_fit_root(points: list[tuple[float, float]], lo: float) -> float | Non
     if not (0 < F[0] < F[1] < F[2]):
         return None
     span = G[0] - lo if lo > 0 else 0.5 * G[0]
+    if not span > 1e-9 * G[0]:
+        return None
+    y = np.log(F)
+
+    def mismatch(gs):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = np.log(G[None, :] - np.atleast_1d(gs)[:, None])
+            return (y[1] - y[0]) / (x[:, 1] - x[:, 0]) - (y[2] - y[1]) / (x[:, 2] - x[:, 1])
+
     cand = G[0] - np.geomspace(1e-9 * G[0], span, 300)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        x = np.log(G[None, :] - cand[:, None])
-        y = np.log(F)
-        r = (y[1] - y[0]) / (x[:, 1] - x[:, 0]) - (y[2] - y[1]) / (x[:, 2] - x[:, 1])
+    r = mismatch(cand)
     ok = np.isfinite(r)
     flips = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(r[:-1]) != np.sign(r[1:])))
-    return float(cand[flips[0]]) if flips.size else None
+    if not flips.size:
+        return None
+    i = int(flips[0])
+    from scipy.optimize import brentq
+
+    return float(brentq(lambda g: float(mismatch(g)[0]), cand[i + 1], cand[i], xtol=1e-12 * G[0]))
 
 
 @blas_pinned
@@ -321,7 +337,9 @@ def design_hinf(
     each loop's peak (:func:`~retrofit_control.modal.modal_peak_estimate`, lower bounds: a γ is rejected
     when one exceeds it); the controller returned is the accepted one with the smallest certified norm
     (:func:`~retrofit_control.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
-    iteration continues from it with certified norms.
+    iteration continues from it with certified norms.  ``gamma_lower`` is the largest γ at which SB10FD
+    failed, the loop was unstable, or the controller's attained gain exceeded γ by more than
+    :data:`OVERSHOOT` (relative).
     BLAS runs on one thread during the design (several times faster for these small problems).
 
     Parameters
@@ -382,7 +400,7 @@ def design_hinf(
             achieved = modal.modal_peak_estimate(mf, cl.B, cl.C, cl.D)[0] if stable else np.inf
         if not stable:
             return None
-        if not np.isfinite(achieved) or achieved > gamma * (1 + 1e-9):
+        if not np.isfinite(achieved) or achieved > gamma * (1 + OVERSHOOT):
             return None  # a gain above γ is attained: the controller misses γ (also without certification)
         candidates.append((achieved, gamma, K, None if certified else mf, cl))
         return K, achieved
@@ -430,7 +448,7 @@ def design_hinf(
                 probing = False
             else:
                 accepted.append((mid, res[1]))
-                hi = min(res[1], mid)
+                hi = min(hi, res[1])
                 step *= 4.0
 
     approach(gamma, best[1])

@@ -25,8 +25,10 @@ from .errors import ParameterError, RetrofitError
 from .lti import LTI
 from .parallel import blas_pinned
 
-#: Relative tolerance (times ``max(1, ‖A‖₁)``) under which ``|Re λ|`` counts as marginal: such modes are
-#: candidates for removal when the output cannot see them (or the input cannot reach them).
+#: Relative tolerance (times ``max(1, ‖A‖₁)``) of the marginal band ``−STABILITY_TOL·s ≤ Re λ ≤ MARGINAL_TOL·s``:
+#: such modes are candidates for removal when the output cannot see them (or the input cannot reach them).
+#: A mode that passes the stability verdict is never removed (an earlier band ``|Re λ| ≤ MARGINAL_TOL·s``
+#: dropped the visible −0.1 mode of diag(−0.1, −1e8), whose ‖A‖₁ is 1e8).
 MARGINAL_TOL = 1e-8
 #: Relative margin (times ``max(1, ‖A‖₁)``) of the stability verdict: every mode that is kept must have
 #: ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.  Much smaller than :data:`MARGINAL_TOL`, so that a genuinely
@@ -59,19 +61,21 @@ class ModeReport:
     max_real: float
 
 
-def _deflate(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float, ctol: float):
+def _deflate(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float, ctol: float, stol: float):
     """Remove the marginal modes with zero output coupling. Returns (A, B, C, removed eigenvalues).
 
-    The marginal modes (``|Re λ| ≤ tol``) are moved to the leading block of an ordered real Schur form;
-    inside that A-invariant block, the unobservable subspace of (T₁₁, C₁) is A-invariant and invisible
-    in the output, so it is removed.  Observable marginal modes in the same block are kept (an earlier
-    version kept the whole block as soon as one of its modes was observable).
+    The marginal modes (``−stol ≤ Re λ ≤ tol``: a mode that passes the stability verdict is never a
+    candidate, keeping it is always correct) are moved to the leading block of an ordered real Schur
+    form; inside that A-invariant block, the unobservable subspace of (T₁₁, C₁) is A-invariant and
+    invisible in the output, so it is removed.  Observable marginal modes in the same block are kept (an
+    earlier version kept the whole block as soon as one of its modes was observable).  The removal is
+    skipped when the computed subspace is not invariant to ``tol`` (its rank decision was borderline).
     """
     n = A.shape[0]
     empty = np.zeros(0, dtype=complex)
     if n == 0:
         return A, B, C, empty
-    T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: abs(re) <= tol)
+    T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: -stol <= re <= tol)
     if sdim == 0:
         return A, B, C, empty
     c_scale = max(1.0, float(np.linalg.norm(C)) if C.size else 1.0)
@@ -84,17 +88,22 @@ def _deflate(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float, ctol: floa
     Z2 = Z.copy()
     Z2[:, :sdim] = Z[:, :sdim] @ Q
     T2 = Z2.T @ A @ Z2
+    if k < n and np.linalg.norm(T2[k:, :k], 2) > tol:
+        return A, B, C, empty  # the kept states would be driven by the removed ones
     removed = np.linalg.eigvals(T2[:k, :k])
     return T2[k:, k:], (Z2.T @ B)[k:], (C @ Z2)[:, k:], removed
 
 
 def _unobservable_basis(T: np.ndarray, C: np.ndarray, atol: float) -> np.ndarray:
     """Orthonormal basis of the unobservable subspace of (T, C) (columns), by an SVD of the observability
-    matrix of the scaled pair (T/‖T‖, C); directions with ‖O x‖ ≤ atol count as unobservable."""
+    matrix of the scaled pair (T/‖T‖, C); directions with ‖O x‖ ≤ atol count as unobservable.  The scaling
+    is by ‖T‖ itself, also when it is below 1 (a slow marginal pair ±jω₀ would otherwise give singular
+    values c·ω₀ and lose an observable direction)."""
     s = T.shape[0]
     if C.size == 0:
         return np.eye(s)
-    Ts = T / max(1.0, float(np.linalg.norm(T, 2)))
+    t_norm = float(np.linalg.norm(T, 2))
+    Ts = T / t_norm if t_norm > 0 else T
     blocks = [C]
     for _ in range(s - 1):
         blocks.append(blocks[-1] @ Ts)
@@ -126,11 +135,12 @@ def remove_hidden_marginal_modes(
         Stability of what remains and the removed eigenvalues.
     """
     atol = tol * _scale(A)
-    A1, B1, C1, rem_obs = _deflate(A, B, C, atol, ctol)
+    stol = STABILITY_TOL * _scale(A)
+    A1, B1, C1, rem_obs = _deflate(A, B, C, atol, ctol, stol)
     eig = np.linalg.eigvals(A1) if A1.size else np.zeros(0)
-    if np.any(np.abs(eig.real) <= atol):
+    if np.any((eig.real >= -stol) & (eig.real <= atol)):
         # Dual step: uncontrollable marginal modes are unobservable modes of the transpose.
-        At, Ct, Bt, rem_ctr = _deflate(A1.T, C1.T, B1.T, atol, ctol)
+        At, Ct, Bt, rem_ctr = _deflate(A1.T, C1.T, B1.T, atol, ctol, stol)
         A2, B2, C2 = At.T, Bt.T, Ct.T
         eig = np.linalg.eigvals(A2) if A2.size else np.zeros(0)
     else:  # no marginal mode left: the dual step would remove nothing
@@ -401,7 +411,9 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
         The removed (hidden marginal) eigenvalues.
     """
     scale = _scale(A)
-    A1, _, _, removed = _deflate(A, np.zeros((A.shape[0], 0)), C, MARGINAL_TOL * scale, COUPLING_TOL)
+    A1, _, _, removed = _deflate(
+        A, np.zeros((A.shape[0], 0)), C, MARGINAL_TOL * scale, COUPLING_TOL, STABILITY_TOL * scale
+    )
     mr = spectral_abscissa(A1)
     return bool(mr < -STABILITY_TOL * scale), mr, removed
 
