@@ -15,7 +15,7 @@ import scipy.linalg as sla
 
 from .errors import ShapeError
 from .lti import LTI, block_diag
-from .modal import ModalForm, block_lower_triangular_modal_form, cached_modal_form, modal_form
+from .modal import ModalForm, block_lower_triangular_modal_form, cached_modal_form, matrix_scale, modal_form
 from .module_controller import design_loop
 from .norms import hinf_norm, hinf_norm_from_modal_form, stability_from_modal_form, stability_up_to_hidden_modes
 from .parallel import blas_pinned
@@ -137,7 +137,7 @@ class Cascade:
             return up, None
         A = self.zcheck.A
         nu = self.upstream.n_states
-        return up, block_lower_triangular_modal_form(up, dn, A[nu:, :nu], max(1.0, float(np.linalg.norm(A, 1))))
+        return up, block_lower_triangular_modal_form(up, dn, A[nu:, :nu], matrix_scale(A))
 
 
 def cascade(subsystem: Subsystem, environment: Environment, controller: RetrofitController) -> Cascade:
@@ -207,11 +207,18 @@ class Performance:
     max_real: float
 
 
-def loop_stability(A: np.ndarray, Cz: np.ndarray) -> tuple[bool, float]:
+def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
     """Internal stability of a closed loop, up to marginal modes unobservable from z.
+
+    Judged on ``mf``, a modal form of ``A``, when one is given and can decide
+    (:func:`~retrofit_control.norms.stability_from_modal_form`), otherwise on the ordered Schur form
+    (:func:`~retrofit_control.norms.stability_up_to_hidden_modes`); the rule is the same.
 
     Returns ``(stable, largest real part of the remaining eigenvalues)``.
     """
+    verdict = stability_from_modal_form(mf, Cz)
+    if verdict is not None:
+        return verdict
     stable, mr, _ = stability_up_to_hidden_modes(A, Cz)
     return stable, mr
 
@@ -237,17 +244,12 @@ def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller
     Everything is computed on the cascade realization (eq. sstzd; same transfer function and eigenvalues
     as the direct loop, whose identity is tested), from one modal form of its state matrix
     (:attr:`Cascade.modal_forms`, the pre-existing block's part cached per environment).  Where the modal
-    form is unavailable, stability is judged on the direct loop (Schur form) and the norms by AB13DD.
+    form is unavailable, stability is judged on the Schur form and the norms by AB13DD.
     """
-    dz = subsystem.dims["z"]
     cas = cascade(subsystem, environment, controller)
     T = cas.t_zd()
     up_mf, mf = cas.modal_forms
-    verdict = stability_from_modal_form(mf, T.C)
-    if verdict is None:
-        loop = closed_loop(subsystem, environment, controller)
-        verdict = loop_stability(loop.A, loop.C[:dz])
-    stable, mr = verdict
+    stable, mr = loop_stability(T.A, T.C, mf)
     g_hat = _norm(up_mf, cas.zhat)
     g_check = _norm(mf, cas.zcheck)
     hinf = _norm(mf, T) if stable else np.inf
@@ -271,8 +273,7 @@ def evaluate_controller(subsystem: Subsystem, environment: Environment, controll
     loop = closed_loop(subsystem, environment, controller)
     dz = subsystem.dims["z"]
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
-    verdict = stability_from_modal_form(mf, loop.C[:dz])
-    stable, mr = verdict if verdict is not None else loop_stability(loop.A, loop.C[:dz])
+    stable, mr = loop_stability(loop.A, loop.C[:dz], mf)
     return stable, (_norm(mf, t_zd(loop, subsystem)) if stable else np.inf), mr
 
 

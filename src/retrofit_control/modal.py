@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .lti import LTI
+
 #: Largest eigenvalue condition number ‖vᵢ‖‖wᵢ‖ accepted in a modal form; beyond it the partial fractions
 #: cancel badly and the bound of the branch-and-bound loses its meaning.
 MAX_CONDITION = 1e6
@@ -88,6 +90,11 @@ class ModalForm:
         return int(self.lam.shape[0])
 
 
+def matrix_scale(A: np.ndarray) -> float:
+    """``max(1, ‖A‖₁)``: the scale of every relative tolerance on eigenvalues in the package."""
+    return max(1.0, float(np.linalg.norm(A, 1))) if A.size else 1.0
+
+
 def _condition(V: np.ndarray, W: np.ndarray) -> float:
     if not V.size:
         return 1.0
@@ -96,19 +103,22 @@ def _condition(V: np.ndarray, W: np.ndarray) -> float:
     return cond if np.isfinite(cond) else np.inf
 
 
-def modal_form(A: np.ndarray) -> ModalForm | None:
+def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalForm | None:
     """Eigendecomposition of ``A`` as a :class:`ModalForm`, or ``None`` when ``A`` is (nearly) defective.
 
     Parameters
     ----------
     A : numpy.ndarray
         Square state matrix.
+    max_condition : float
+        Largest eigenvalue condition number accepted (``inf``: any diagonalization that inverts, for uses
+        that only propose frequencies).
     """
     if np.iscomplexobj(A):
         raise ValueError("modal_form needs a real state matrix (the H∞ search covers ω ≥ 0 only)")
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    scale = max(1.0, float(np.linalg.norm(A, 1))) if n else 1.0
+    scale = matrix_scale(A)
     if n == 0:
         e = np.zeros((0, 0), dtype=complex)
         return ModalForm(np.zeros(0, dtype=complex), e, e, scale, 1.0)
@@ -121,7 +131,7 @@ def modal_form(A: np.ndarray) -> ModalForm | None:
     if not (np.all(np.isfinite(W)) and np.all(np.isfinite(lam))):
         return None
     cond = _condition(V, W)
-    if cond > MAX_CONDITION:
+    if cond > max_condition:
         return None
     return ModalForm(lam.astype(complex), V.astype(complex), W.astype(complex), scale, cond)
 
@@ -268,7 +278,7 @@ def hidden_marginal_modes(
 
 def _sigma_max(G: np.ndarray) -> np.ndarray:
     """Largest singular value of each matrix of a stack ``(N, p, m)``."""
-    N, p, m = G.shape
+    _, p, m = G.shape
     if p == 1 or m == 1:
         return np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
     H = np.conj(np.swapaxes(G, 1, 2)) @ G if m <= p else G @ np.conj(np.swapaxes(G, 1, 2))
@@ -276,14 +286,23 @@ def _sigma_max(G: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class _Partial:
-    """The partial-fraction data of one transfer function and its evaluated frequencies."""
+class PartialFractions:
+    """The partial-fraction data of one transfer function (:func:`partial_fractions`)."""
 
     lam: np.ndarray  # (n,)
     residues: np.ndarray  # (n, p*m)
     rnorm: np.ndarray  # (n,)  ‖Rᵢ‖₂ (rank one: ‖C vᵢ‖‖wᵢᵀ B‖)
     D: np.ndarray  # (p, m)
     kappa: np.ndarray  # (n,)  eigenvalue condition numbers ‖vᵢ‖‖wᵢ‖
+
+    def resolvent(self, w: np.ndarray) -> np.ndarray:
+        """``1/(jω − λᵢ)``, shape ``(len(w), n)``."""
+        return 1.0 / (1j * w[:, None] - self.lam[None, :])
+
+    def response(self, w: np.ndarray) -> np.ndarray:
+        """``G(jω)`` from the partial fractions, shape ``(len(w), p, m)``."""
+        p, m = self.D.shape
+        return (self.resolvent(w) @ self.residues).reshape(-1, p, m) + self.D
 
     def evaluate(self, w: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Upper bounds of σ̄(G(jω)) and |1/(jω − λᵢ)| at the frequencies ``w``.
@@ -293,7 +312,7 @@ class _Partial:
         it, and the interval bound stays valid with any upper bound at the end points.  Without ``floor``,
         the σ̄ of the point with the largest Frobenius norm serves as one.
         """
-        R = 1.0 / (1j * w[:, None] - self.lam[None, :])
+        R = self.resolvent(w)
         p, m = self.D.shape
         flat = R @ self.residues + self.D.reshape(1, p * m)
         s = np.sqrt(np.sum(flat.real**2 + flat.imag**2, axis=1))
@@ -348,7 +367,7 @@ def modal_hinf_norm(
         return 0.0, 0.0
     if np.iscomplexobj(B) or np.iscomplexobj(C) or np.iscomplexobj(D):
         raise ValueError("modal_hinf_norm needs a real system (its search covers ω ≥ 0 only)")
-    part = _partial(mf, B, C, D, kept)
+    part = partial_fractions(mf, B, C, D, kept)
     out = _branch_and_bound(part, rtol, max_evaluations)
     if out is None or not part.lam.size:
         return out
@@ -372,20 +391,20 @@ def modal_hinf_norm(
         w = w[np.min(np.abs(1j * w[:, None] - hidden[None, :]), axis=1) > floor]
         if not w.size:
             return None  # nothing left to check against
-    Rm = 1.0 / (1j * w[:, None] - part.lam[None, :])
-    Gm = (Rm @ part.residues).reshape(-1, p, m) + part.D
-    eye = np.eye(A.shape[0])
-    for k, wk in enumerate(w):
-        try:
-            Ge = C @ np.linalg.solve(1j * wk * eye - A, B) + D
-        except np.linalg.LinAlgError:
-            return None
-        if not np.linalg.norm(Ge - Gm[k], 2) <= MODAL_CHECK * out[0]:
-            return None
+    try:
+        exact = LTI(A, B, C, D).freqresp(w).reshape(-1, p, m)
+    except Exception:  # noqa: BLE001 - a singular or non-finite solve: nothing vouches for the modal form
+        return None
+    if not np.all(np.linalg.norm(exact - part.response(w), 2, axis=(1, 2)) <= MODAL_CHECK * out[0]):
+        return None
     return out
 
 
-def _partial(mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: np.ndarray | None) -> _Partial:
+def partial_fractions(
+    mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: np.ndarray | None = None
+) -> PartialFractions:
+    """``D + Σᵢ Rᵢ/(s − λᵢ)`` of ``(A, B, C, D)`` from a modal form of ``A`` (modes masked out by ``kept``
+    and modes with a zero residue dropped), with its evaluation on frequency grids."""
     lam, V, W = mf.lam, mf.V, mf.W
     if kept is not None:
         lam, V, W = lam[kept], V[:, kept], W[kept]
@@ -396,7 +415,7 @@ def _partial(mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: n
     rnorm = np.linalg.norm(Ct, axis=0) * np.linalg.norm(Bt, axis=1)
     kappa = np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)
     live = rnorm > 0
-    return _Partial(lam[live], residues[live], rnorm[live], np.asarray(D, dtype=complex), kappa[live])
+    return PartialFractions(lam[live], residues[live], rnorm[live], np.asarray(D, dtype=complex), kappa[live])
 
 
 def modal_peak_estimate(
@@ -412,11 +431,11 @@ def modal_peak_estimate(
     p, m = D.shape
     if p == 0 or m == 0:
         return 0.0, 0.0
-    part = _partial(mf, B, C, D, None)
+    part = partial_fractions(mf, B, C, D, None)
     best, best_w = float(np.linalg.norm(part.D, 2)), np.inf
     if not part.lam.size:
         return best, best_w
-    w = _estimate_grid(part.lam)
+    w = _frequency_grid(part.lam, coarse=True)
     s, _ = part.evaluate(w)
     k = int(np.argmax(s))
     if not s[k] > best:
@@ -435,29 +454,26 @@ def modal_peak_estimate(
     return best, best_w
 
 
-def _estimate_grid(lam: np.ndarray) -> np.ndarray:
-    """0, the resonance frequencies |Im λ| of the modes with damping ratio below 0.5 and a 30-point
-    logarithmic grid (a well-damped mode makes no peak that the logarithmic grid would miss)."""
-    if not lam.size:
-        return np.array([0.0, 1.0])
-    mag = np.abs(lam)
-    lo, hi = max(float(np.min(mag)), 1e-12), float(np.max(mag))
-    resonant = np.abs(lam.real) < 0.5 * mag
-    return np.unique(np.concatenate([[0.0], np.abs(lam.imag[resonant]), np.geomspace(1e-2 * lo, 10.0 * hi, 30)]))
+def _frequency_grid(lam: np.ndarray, *, coarse: bool = False) -> np.ndarray:
+    """Starting frequencies: 0, the poles' resonances and a logarithmic grid over their range.
 
-
-def _initial_grid(lam: np.ndarray) -> np.ndarray:
-    """0, each pole's |Im λ| and |Im λ| ± |Re λ|, and a logarithmic grid over the poles' range."""
+    The full grid (branch-and-bound) has each pole's |Im λ| and |Im λ| ± |Re λ| and 40 logarithmic points;
+    the ``coarse`` one (peak estimates) only |Im λ| of the modes with damping ratio below 0.5 (a well-damped
+    mode makes no peak that the logarithmic grid would miss) and 30 points.
+    """
     if not lam.size:
         return np.array([0.0, 1.0])
     mag = np.abs(lam)
     lo, hi = max(float(np.min(mag)), 1e-12), float(np.max(mag))
     im, re = np.abs(lam.imag), np.abs(lam.real)
-    pts = np.concatenate([[0.0], im, im + re, np.maximum(im - re, 0.0), np.geomspace(1e-2 * lo, 10.0 * hi, 40)])
-    return np.unique(pts)
+    if coarse:
+        poles = [im[re < 0.5 * mag]]
+    else:
+        poles = [im, im + re, np.maximum(im - re, 0.0)]
+    return np.unique(np.concatenate([[0.0], *poles, np.geomspace(1e-2 * lo, 10.0 * hi, 30 if coarse else 40)]))
 
 
-def _tail_bound(part: _Partial, w_max: float) -> float:
+def _tail_bound(part: PartialFractions, w_max: float) -> float:
     """Upper bound of σ̄(G(jω)) for ω ≥ w_max: ‖D‖ + Σ ‖Rᵢ‖ / dist(λᵢ, j[w_max, ∞))."""
     lam = part.lam
     dim = np.maximum(w_max - lam.imag, 0.0)
@@ -465,7 +481,7 @@ def _tail_bound(part: _Partial, w_max: float) -> float:
     return float(np.linalg.norm(part.D, 2) + np.sum(part.rnorm / d))
 
 
-def _interval_remainder(part: _Partial, a: np.ndarray, b: np.ndarray, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
+def _interval_remainder(part: PartialFractions, a: np.ndarray, b: np.ndarray, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
     """h² Σᵢ ‖Rᵢ‖ |1/(ja − λᵢ)| |1/(jb − λᵢ)| / dᵢ for intervals ``[a, b]`` (rows of ``ra``, ``rb``)."""
     im, re = part.lam.imag[None, :], part.lam.real[None, :]
     gap = np.maximum(np.maximum(a[:, None] - im, im - b[:, None]), 0.0)
@@ -474,14 +490,14 @@ def _interval_remainder(part: _Partial, a: np.ndarray, b: np.ndarray, ra: np.nda
     return h**2 * np.sum(part.rnorm[None, :] * ra * rb / d, axis=1)
 
 
-def _branch_and_bound(part: _Partial, rtol: float, max_evaluations: int) -> tuple[float, float] | None:
+def _branch_and_bound(part: PartialFractions, rtol: float, max_evaluations: int) -> tuple[float, float] | None:
     if not part.lam.size:  # a constant gain, attained everywhere (as for n = 0 in norms)
         return float(np.linalg.norm(part.D, 2)), 0.0
     if np.any(part.lam.real >= 0):
         raise ValueError("modal_hinf_norm needs a stable system (every kept mode with Re λ < 0)")
     d_norm = float(np.linalg.norm(part.D, 2))
     best, best_w = d_norm, np.inf  # the supremum at infinite frequency
-    w = _initial_grid(part.lam)
+    w = _frequency_grid(part.lam)
     s, r = part.evaluate(w)
     evaluations = w.size
     k = int(np.argmax(s))
@@ -529,7 +545,7 @@ def _branch_and_bound(part: _Partial, rtol: float, max_evaluations: int) -> tupl
             best, best_w = float(sc[j]), float(c[j])
 
 
-def _split(part: _Partial, a, b, sa, sb, ra, rb, k, floor):
+def _split(part: PartialFractions, a, b, sa, sb, ra, rb, k, floor):
     """Split interval ``i`` into ``k[i]`` equal pieces; evaluate the new points.  Returns the pieces'
     ``a, b, sa, sb, ra, rb`` and the new points with their gains."""
     L = a.shape[0]

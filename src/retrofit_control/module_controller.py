@@ -23,7 +23,7 @@ import slycot
 from . import modal
 from .errors import ParameterError, ShapeError, SynthesisError, UnstabilizableError
 from .lti import LTI
-from .norms import STABILITY_TOL, hinf_norm, is_stable, stable_peak_gain
+from .norms import hinf_norm, is_stable, modal_is_stable, stable_peak_gain
 from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .systems import Environment, Subsystem
@@ -187,7 +187,7 @@ def check_stabilizable(plus: Subsystem) -> None:
     A = plus.A
     n = A.shape[0]
     eig = np.linalg.eigvals(A)
-    scale = max(1.0, np.linalg.norm(A, 1))
+    scale = modal.matrix_scale(A)
     Cm = np.vstack([plus.C, plus.Gamma])
     for lam in eig[eig.real >= -1e-9 * scale]:
         M = A - lam * np.eye(n)
@@ -396,7 +396,7 @@ def design_hinf(
         if certified:  # the certified norm at once (AB13DD for a nearly defective loop)
             stable, achieved = stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)
         else:  # a gain attained near the peak steers the iteration; the result is certified at the end
-            stable = bool(np.max(mf.lam.real) < -STABILITY_TOL * mf.scale)
+            stable = modal_is_stable(mf)
             achieved = modal.modal_peak_estimate(mf, cl.B, cl.C, cl.D)[0] if stable else np.inf
         if not stable:
             return None

@@ -39,7 +39,7 @@ COUPLING_TOL = 1e-7
 
 
 def _scale(A: np.ndarray) -> float:
-    return max(1.0, float(np.linalg.norm(A, 1))) if A.size else 1.0
+    return modal.matrix_scale(A)
 
 
 @dataclass(frozen=True)
@@ -230,11 +230,7 @@ def hinf_norm_from_modal_form(
     marginal eigenvalues cluster, or the branch-and-bound declines (flat gain, budget, rounding; ``A``, the
     state matrix, lets it check a rounding-sensitive modal form against the realization).
     """
-    if mf is None:
-        return None
-    verdict = modal.hidden_marginal_modes(
-        mf, C, B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
-    )
+    verdict = _modal_verdict(mf, C, B)
     if verdict is None:
         return None
     if not verdict.stable:
@@ -244,12 +240,22 @@ def hinf_norm_from_modal_form(
 
 def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
     """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back."""
+    verdict = _modal_verdict(mf, C, None)
+    return None if verdict is None else (verdict.stable, verdict.max_real)
+
+
+def _modal_verdict(mf: modal.ModalForm | None, C: np.ndarray, B: np.ndarray | None) -> modal.ModalVerdict | None:
+    """The hidden-marginal-mode rule with this module's tolerances, on a modal form (``None`` passes through)."""
     if mf is None:
         return None
-    verdict = modal.hidden_marginal_modes(
-        mf, C, None, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
+    return modal.hidden_marginal_modes(
+        mf, C, B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
     )
-    return None if verdict is None else (verdict.stable, verdict.max_real)
+
+
+def modal_is_stable(mf: modal.ModalForm) -> bool:
+    """:func:`is_stable` on the eigenvalues of a modal form (no mode is removed)."""
+    return bool(np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale)
 
 
 def stable_peak_gain(
@@ -265,7 +271,7 @@ def stable_peak_gain(
     if mf is None:
         mf = modal.modal_form(A)
     if mf is not None:
-        if not np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale:
+        if not modal_is_stable(mf):
             return False, np.inf
         out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol, A=A)
         if out is not None:
@@ -341,40 +347,27 @@ def _sweep_polish(
     frequencies (an ill-conditioned eigenbasis cannot make the result wrong): every value returned is
     ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
     """
-    n = A.shape[0]
-    if mf is not None:  # a modal form of A is at hand (it only proposes frequencies)
-        lam, V, Bv = mf.lam, mf.V, mf.W @ B
-    else:
-        try:
-            lam, V = np.linalg.eig(A)
-            Bv = np.linalg.solve(V, B)
-        except np.linalg.LinAlgError:
+    if mf is None:  # any diagonalization will do: the sweep only proposes frequencies
+        mf = modal.modal_form(A, max_condition=np.inf)
+        if mf is None:
             return val, freq
-    Cv = C @ V
+    lam = mf.lam
     s = max(1.0, float(np.max(np.abs(lam))))
     # from below the slowest pole (a flat low-frequency peak was missed by a grid starting at 1e-4·s)
     slow = max(float(np.min(np.abs(lam))), 1e-12 * s)
     grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-2 * slow, 1e2 * s, 100)]))
-    R = 1.0 / (1j * grid[:, None] - lam[None, :])  # (frequencies, modes)
-    if Bv.shape[1] <= Cv.shape[0]:  # broadcast over the smaller of the input and output dimensions
-        G = Cv @ (R[:, :, None] * Bv[None, :, :]) + D
-    else:
-        G = (Cv[None, :, :] * R[:, None, :]) @ Bv + D
-    # the Frobenius norm bounds σ̄ from above: singular values only where it exceeds the AB13DD value
-    # (a non-finite entry gives nan, which is never above)
-    above = np.flatnonzero(np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2))) > val * (1 + 1e-9))
-    if not above.size:
-        return val, freq
-    sv = np.linalg.norm(G[above], 2, axis=(1, 2))
-    k = int(above[np.argmax(sv)])
-    if not sv.max() > val * (1 + 1e-9):
+    # σ̄ only where the Frobenius norm exceeds the AB13DD value (a non-finite entry gives nan, never above)
+    floor = val * (1 + 1e-9)
+    gains, _ = modal.partial_fractions(mf, B, C, D).evaluate(grid, floor)
+    k = int(np.argmax(np.where(np.isfinite(gains), gains, -np.inf)))
+    if not gains[k] > floor:
         return val, freq
     from scipy.optimize import minimize_scalar
 
-    eye = np.eye(n)
+    lti = LTI(A, B, C, D)
 
     def gain(w: float) -> float:
-        return float(np.linalg.norm(C @ np.linalg.solve(1j * w * eye - A, B) + D, 2))
+        return float(np.linalg.norm(lti.evaluate(1j * w), 2))
 
     lo = grid[k - 1] if k > 0 else 0.0
     hi = grid[k + 1] if k + 1 < len(grid) else 2.0 * grid[k] + 1.0
