@@ -22,13 +22,7 @@ from retrofit_control.module_controller import (
 from retrofit_control.norms import hinf_norm
 from retrofit_control.oscillators import paper_network
 from retrofit_control.systems import Environment
-from strategies import loop_with_controller, make_case, one_blas_thread, plus_matrices, sweep_peak
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with one_blas_thread():
-        yield
+from strategies import loop_with_controller, make_case, plus_matrices, sweep_peak
 
 
 @pytest.fixture(scope="module")

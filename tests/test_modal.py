@@ -37,13 +37,6 @@ from retrofit_control.norms import (
 )
 from retrofit_control.oscillators import paper_network
 from retrofit_control.retrofit import retrofit_controller, simple_controller
-from strategies import one_blas_thread
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with one_blas_thread():
-        yield
 
 
 # ------------------------------------------------------------------------------------ helpers
@@ -555,13 +548,12 @@ def _model(env, kind):
 def paper_designs():
     """(k_c, model kind) → (G, Ḡ, model, module controller), designed once."""
     out = {}
-    with one_blas_thread():
-        for kc in KCS:
-            net = paper_network(kc)
-            G, E = net.subsystem, net.environment
-            for kind in MODELS:
-                mdl = _model(E, kind)
-                out[kc, kind] = (G, E, mdl, design_hinf(G, mdl, alpha=0.2))
+    for kc in KCS:
+        net = paper_network(kc)
+        G, E = net.subsystem, net.environment
+        for kind in MODELS:
+            mdl = _model(E, kind)
+            out[kc, kind] = (G, E, mdl, design_hinf(G, mdl, alpha=0.2))
     return out
 
 
@@ -722,7 +714,7 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     mf = cas.modal_forms[1]
     v = modal.hidden_marginal_modes(mf, T.C, T.B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL,
                                     stability_tol=STABILITY_TOL)
-    part = modal._partial(mf, T.B, T.C, T.D, v.kept)
+    part = modal.partial_fractions(mf, T.B, T.C, T.D, v.kept)
     estimate = np.finfo(float).eps * mf.scale * np.sum(part.kappa * part.rnorm / part.lam.real**2)
     reference = hinf_norm(T, method="ab13dd", return_frequency=True)
     assert estimate > modal.MODAL_ACCURACY * reference[0]

@@ -11,13 +11,7 @@ from retrofit_control.lti import LTI
 from retrofit_control.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
 from retrofit_control.oscillators import paper_network
 from retrofit_control.systems import preexisting_system
-from strategies import fr, one_blas_thread, sweep_peak
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with one_blas_thread():
-        yield
+from strategies import fr, sweep_peak
 
 
 def _random_stable(rng, n, m, p, with_d):
