@@ -391,9 +391,10 @@ def modal_hinf_norm(
         w = w[np.min(np.abs(1j * w[:, None] - hidden[None, :]), axis=1) > floor]
         if not w.size:
             return None  # nothing left to check against
-    try:
-        exact = LTI(A, B, C, D).freqresp(w).reshape(-1, p, m)
-    except Exception:  # noqa: BLE001 - a singular or non-finite solve: nothing vouches for the modal form
+    lti = LTI(A, B, C, D)
+    try:  # a few points: one solve each (LTI.freqresp's Hessenberg path would import python-control)
+        exact = np.stack([lti.evaluate(1j * wk) for wk in w])
+    except np.linalg.LinAlgError:  # singular: nothing vouches for the modal form
         return None
     if not np.all(np.linalg.norm(exact - part.response(w), 2, axis=(1, 2)) <= MODAL_CHECK * out[0]):
         return None
