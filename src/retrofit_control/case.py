@@ -57,6 +57,7 @@ import numpy as np
 from .environment_models import balanced_truncation, static_model
 from .errors import ConfigError, DataError, InputFileError, NonFiniteError, RetrofitError, ShapeError
 from .module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, DEFAULT_GAP
+from .norms import spectral_abscissa
 from .systems import Environment, Subsystem, check_admissible
 
 SUBSYSTEM_ARRAYS = ("A", "B", "L", "W", "Gamma", "S", "C")
@@ -327,7 +328,10 @@ IDENTIFIED_KEYS = ("file", "order", "method", "dc_constraint", "hold", "rcond")
 REPORTED_SINGULAR_VALUES = 12
 
 
-def _json_number(x) -> float | None:
+def _finite(x) -> float | None:
+    """A float for JSON, ``None`` for ``None``, NaN or inf (JSON has neither)."""
+    if x is None:
+        return None
     x = float(x)
     return x if math.isfinite(x) else None
 
@@ -402,18 +406,18 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
             f"{shown}: w has {model.n_w} and v has {model.n_v} channel(s), but the subsystem has dim w = {d['w']} "
             f"(rows of Gamma) and dim v = {d['v']} (columns of L); record one column per signal"
         )
-    max_real = float(np.max(np.linalg.eigvals(model.A).real)) if model.n_states else None
+    max_real = spectral_abscissa(model.A) if model.n_states else None
     sv = np.asarray(ident.singular_values, dtype=float)
     info = {
         "identification": {
             "method": ident.method,
             "order_rule": ident.order_rule,
             "chosen_order": int(ident.chosen_order),
-            "singular_values": [_json_number(x) for x in sv[:REPORTED_SINGULAR_VALUES]],
+            "singular_values": [_finite(x) for x in sv[:REPORTED_SINGULAR_VALUES]],
             "stable": bool(ident.stable),
-            "max_real": None if max_real is None else _json_number(max_real),
-            "fit": [_json_number(x) for x in np.atleast_1d(ident.fit)],
-            "fit_mean": _json_number(np.mean(ident.fit)),
+            "max_real": _finite(max_real),
+            "fit": [_finite(x) for x in np.atleast_1d(ident.fit)],
+            "fit_mean": _finite(np.mean(ident.fit)),
             "dt": float(ident.dt),
             "hold": ident.hold,
             "dc_constraint": ident.dc_constraint,
@@ -556,9 +560,9 @@ def _positive(table: dict, key: str, case_file: Path, name: str, default: float,
 
 
 def _prefixed(prefix: str, exc: RetrofitError) -> RetrofitError:
+    """``exc`` again (same type), its message prefixed with ``prefix`` unless it already starts with it."""
     msg = str(exc)
-    new = type(exc)(msg if msg.startswith(prefix) else f"{prefix}: {msg}")
-    return new
+    return type(exc)(msg if msg.startswith(prefix) else f"{prefix}: {msg}")
 
 
 def _subsystem_from(mats: dict, shown: str) -> Subsystem:

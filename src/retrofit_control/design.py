@@ -22,31 +22,19 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .case import Case, _display, load_matrices
+from .case import Case, _display, _finite, _prefixed, load_matrices
 from .environment_models import modeling_error_hinf
 from .errors import RetrofitError, ShapeError
 from .evaluation import Cascade, Performance, cascade, closed_loop, evaluate_controller, evaluate_retrofit, no_control_hinf
-from .io import staged_directory
+from .io import atomic_write_bytes, staged_directory
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_h2, design_hinf, module_controller_from_matrices
+from .norms import spectral_abscissa
 from .random_environments import random_environments
 from .retrofit import RetrofitController, retrofit_controller, simple_controller
 from .systems import Environment
 
 CONTROLLER_ARRAYS = ("A", "B", "C", "D")
-
-
-def _prefixed(prefix: str, exc: RetrofitError) -> RetrofitError:
-    msg = str(exc)
-    return type(exc)(msg if msg.startswith(prefix) else f"{prefix}: {msg}")
-
-
-def _finite(x) -> float | None:
-    """A float for JSON, ``None`` for NaN/inf (JSON has neither)."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 # ------------------------------------------------------------------------------------ design
@@ -119,7 +107,7 @@ class DesignResult:
             "modeling_error_hinf": _finite(ev.modeling_error_hinf) if ev else None,
             "modeling_error_finite": bool(math.isfinite(ev.modeling_error_hinf)) if ev else None,
             "file": case.model.file,
-            "stable": bool(case.model.model.is_static or np.max(np.linalg.eigvals(case.model.model.A).real) < 0),
+            "stable": spectral_abscissa(case.model.model.A) < 0,  # -inf for a static model
             "warnings": list(case.model.warnings),
             **case.model.info,
         }
@@ -289,8 +277,6 @@ def save_controller(controller: RetrofitController | LTI, path: str | os.PathLik
     path = Path(path)
     arrays = controller_arrays(controller)
     data = _mat_bytes(arrays) if path.suffix.lower() == ".mat" else _npz_bytes(arrays)
-    from .io import atomic_write_bytes
-
     atomic_write_bytes(path, data)
 
 
@@ -488,6 +474,19 @@ class CheckRow:
     max_real: float
     hinf: float
     eigenvalue: complex = complex("nan")
+
+    def as_json(self) -> dict:
+        """The row as written by ``retrofit check --json`` (non-finite numbers become ``None``)."""
+        lam = self.eigenvalue
+        return {
+            "name": self.name,
+            "family": self.family,
+            "order": self.order,
+            "stable": self.stable,
+            "max_real": _finite(self.max_real),
+            "eigenvalue": [lam.real, lam.imag] if math.isfinite(lam.real) else None,
+            "hinf": _finite(self.hinf) if self.stable else None,
+        }
 
 
 @dataclass(frozen=True)

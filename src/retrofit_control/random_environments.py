@@ -38,12 +38,16 @@ class RandomEnvironment:
     family : str
         One of :data:`FAMILIES`.
     order : int
-        State dimension.
+        State dimension (of ``environment``).
     """
 
     environment: Environment
     family: str
-    order: int
+
+    @property
+    def order(self) -> int:
+        """State dimension of :attr:`environment`."""
+        return self.environment.n_states
 
 
 def _loguniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -76,7 +80,7 @@ def _gain(rng: np.random.Generator) -> float:
     return _loguniform(rng, 0.03, 30.0)
 
 
-def _static(rng, nv, nw, ref):
+def _static(rng, nv, nw):
     g = _gain(rng)
     if rng.random() < 0.5 and nv == nw:
         X = rng.standard_normal((nv, nw))
@@ -88,7 +92,7 @@ def _static(rng, nv, nw, ref):
     return Environment.static(D, name=f"static ({how})")
 
 
-def _scaled(rng, nv, nw, ref):
+def _scaled(rng, ref):
     c = _loguniform(rng, 0.05, 20.0)
     sigma = _loguniform(rng, 0.2, 5.0)
     return Environment(
@@ -183,8 +187,8 @@ def random_environments(
     nv, nw = d["v"], d["w"]
     families = [f for f in FAMILIES if reference is not None or f not in ("scaled", "perturbed")]
     builders = {
-        "static": lambda: _static(rng, nv, nw, reference),
-        "scaled": lambda: _scaled(rng, nv, nw, reference),
+        "static": lambda: _static(rng, nv, nw),
+        "scaled": lambda: _scaled(rng, reference),
         "perturbed": lambda: _perturbed(rng, nv, nw, reference, max_order),
         "random_stable": lambda: _random_stable(rng, nv, nw, reference, max_order),
         "random": lambda: _random(rng, nv, nw, reference, max_order),
@@ -196,12 +200,10 @@ def random_environments(
     while len(out) < n and tries < limit:
         family = families[k % len(families)]
         tries += 1
-        env = builders[family]()
-        if not np.all(np.isfinite(env.A)) or not np.all(np.isfinite(env.C)):
-            continue
+        env = builders[family]()  # Environment refuses NaN/inf itself
         adm = check_admissible(subsystem, env, raise_error=False)
         if adm.admissible and adm.max_real < -margin:
-            out.append(RandomEnvironment(env, family, env.n_states))
+            out.append(RandomEnvironment(env, family))
             k += 1  # next family only after a success: every family gets its share
         elif tries % 25 == 0:
             k += 1  # a family that rarely succeeds must not starve the others

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-from ..errors import RetrofitError
+from ..errors import ConfigError, RetrofitError
 
 #: Verb modules, in the order they appear in ``retrofit --help``.
 VERBS = ("reproduce", "design", "check", "identify", "bench")
@@ -20,6 +20,12 @@ VERBS = ("reproduce", "design", "check", "identify", "bench")
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, as for every refusal
         self.exit(2, f"retrofit: error: {message}\n")
+
+
+def check_jobs(jobs: int) -> None:
+    """Refuse a ``--jobs`` value other than a positive integer or -1 (all cores)."""
+    if jobs == 0 or jobs < -1:
+        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {jobs}")
 
 
 def build_parser() -> argparse.ArgumentParser:

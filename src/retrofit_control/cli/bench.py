@@ -76,11 +76,10 @@ def _jsonable(obj):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit bench``."""
     from ..bench import run_benchmarks
-    from ..errors import ConfigError
     from ..io import atomic_write_text
+    from . import check_jobs
 
-    if args.jobs == 0 or args.jobs < -1:
-        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {args.jobs}")
+    check_jobs(args.jobs)
     results = run_benchmarks(
         args.cases, quick=args.quick, jobs=args.jobs, progress=lambda n: print(f"running {n} …", file=sys.stderr)
     )

@@ -41,15 +41,14 @@ def _n(x: float) -> str:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit check``."""
     from ..case import load_case
-    from ..design import check_controller, load_controller
+    from ..design import check_controller
     from ..io import atomic_write_text
 
     if args.environments < 0:
         raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")
     t0 = time.perf_counter()
     case = load_case(args.case)
-    K = load_controller(args.controller, case)
-    res = check_controller(case, K, args.environments, args.seed)
+    res = check_controller(case, args.controller, args.environments, args.seed)
     s = res.summary()
     print(f"{'environments':<16}{'count':>6}{'stable':>8}{'max Re λ':>12}{'worst ‖T_zd‖∞':>15}")
     for fam, f in s["families"].items():
@@ -59,18 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if lam is not None and lam[0] is not None:
         print(f"worst closed-loop eigenvalue {lam[0]:.4g}{lam[1]:+.4g}j under {s['worst_environment']}")
     if args.json:
-        rows = [
-            {
-                "name": r.name,
-                "family": r.family,
-                "order": r.order,
-                "stable": r.stable,
-                "max_real": r.max_real if math.isfinite(r.max_real) else None,
-                "eigenvalue": [r.eigenvalue.real, r.eigenvalue.imag] if math.isfinite(r.eigenvalue.real) else None,
-                "hinf": r.hinf if r.stable and math.isfinite(r.hinf) else None,
-            }
-            for r in res.rows
-        ]
+        rows = [r.as_json() for r in res.rows]
         text = json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
         try:
             atomic_write_text(args.json, text)

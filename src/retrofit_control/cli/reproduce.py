@@ -32,6 +32,8 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit reproduce``."""
+    from pathlib import Path
+
     from tqdm import tqdm
 
     from .. import figures
@@ -39,11 +41,9 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import SweepConfig, run_experiments
     from ..io import atomic_write_text, staged_directory
     from ..report import render_report, results_csv, results_json
+    from . import check_jobs
 
-    if args.jobs == 0 or args.jobs < -1:
-        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {args.jobs}")
-    from pathlib import Path
-
+    check_jobs(args.jobs)
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ConfigError(f"--out {args.out} exists and is not a folder; choose a folder name")
     cfg = SweepConfig.quick() if args.quick else SweepConfig()
