@@ -25,7 +25,7 @@ from . import __version__
 from .case import Case, _display, _finite, _prefixed, load_matrices
 from .environment_models import modeling_error_hinf
 from .errors import RetrofitError, ShapeError
-from .evaluation import Cascade, Performance, cascade, closed_loop, evaluate_controller, evaluate_retrofit, no_control_hinf
+from .evaluation import Cascade, Performance, cascade, evaluate_controller, evaluate_loop, evaluate_retrofit, no_control_hinf
 from .io import atomic_write_bytes, staged_directory
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_h2, design_hinf, module_controller_from_matrices
@@ -217,7 +217,8 @@ def design_case(case: Case) -> DesignResult:
     evaluation = None
     if case.environment is not None:
         E = case.environment
-        perf = evaluate_retrofit(G, E, K)
+        cas = cascade(G, E, K)
+        perf = evaluate_retrofit(G, E, K, cas)
         s_stable, s_hinf, _ = evaluate_controller(G, E, S)
         evaluation = Evaluation(
             preexisting_stable=True,
@@ -226,7 +227,7 @@ def design_case(case: Case) -> DesignResult:
             simple_stable=s_stable,
             simple_hinf=s_hinf,
             modeling_error_hinf=modeling_error_hinf(E, model),
-            cascade=cascade(G, E, K),
+            cascade=cas,
         )
         if not perf.stable:  # Theorem 3.3 says this cannot happen; report it loudly if rounding says otherwise
             warns.append("the retrofit closed loop was judged unstable under the given environment (Theorem 3.3)")
@@ -608,10 +609,8 @@ def check_controller(
         envs.append((re_.environment.name, re_.family, re_.environment))
     rows = []
     for name, family, E in envs:
-        stable, hinf, mr = evaluate_controller(G, E, K)
-        eig = np.linalg.eigvals(closed_loop(G, E, K).A)
-        lam = complex(eig[np.argmin(np.abs(eig.real - mr))]) if eig.size and math.isfinite(mr) else complex("nan")
-        rows.append(CheckRow(name, family, E.n_states, bool(stable), float(mr), float(hinf), lam))
+        v = evaluate_loop(G, E, K)
+        rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue))
     return CheckResult(rows=rows, seed=seed)
 
 

@@ -238,15 +238,19 @@ def _norm(mf: ModalForm | None, system: LTI) -> float:
 
 
 @blas_pinned
-def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController) -> Performance:
+def evaluate_retrofit(
+    subsystem: Subsystem, environment: Environment, controller: RetrofitController, cas: Cascade | None = None
+) -> Performance:
     """‖T_zd‖∞, γ̂⁺, γ̌⁺ and the check of Theorem 3.2 for one retrofit loop.
 
     Everything is computed on the cascade realization (eq. sstzd; same transfer function and eigenvalues
     as the direct loop, whose identity is tested), from one modal form of its state matrix
     (:attr:`Cascade.modal_forms`, the pre-existing block's part cached per environment).  Where the modal
-    form is unavailable, stability is judged on the Schur form and the norms by AB13DD.
+    form is unavailable, stability is judged on the Schur form and the norms by AB13DD.  ``cas``, the
+    loop's :func:`cascade` when the caller already has it, is used instead of building it again.
     """
-    cas = cascade(subsystem, environment, controller)
+    if cas is None:
+        cas = cascade(subsystem, environment, controller)
     T = cas.t_zd()
     up_mf, mf = cas.modal_forms
     stable, mr = loop_stability(T.A, T.C, mf)
@@ -263,18 +267,50 @@ def evaluate_retrofit(subsystem: Subsystem, environment: Environment, controller
     )
 
 
-@blas_pinned
-def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
-    """Stability, ‖T_zd‖∞ (inf when unstable) and largest visible real part for any controller.
+@dataclass(frozen=True)
+class LoopVerdict:
+    """Stability and performance of one closed loop (:func:`evaluate_loop`).
 
-    One modal form of the loop's state matrix serves the verdict and the norm (the pre-existing system's,
-    ``controller=None``, is cached per environment); Schur form and AB13DD where it is unavailable.
+    Attributes
+    ----------
+    stable : bool
+        Internally stable up to marginal modes hidden from z.
+    hinf : float
+        ‖T_zd‖∞ (inf when unstable).
+    max_real : float
+        Largest real part of the eigenvalues that z can see.
+    worst_eigenvalue : complex
+        An eigenvalue with that real part (nan when there is none).
+    """
+
+    stable: bool
+    hinf: float
+    max_real: float
+    worst_eigenvalue: complex
+
+
+@blas_pinned
+def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=None) -> LoopVerdict:
+    """Stability, ‖T_zd‖∞ and the worst visible eigenvalue of the loop of G, Ḡ and any controller.
+
+    One modal form of the loop's state matrix serves the verdict, the norm and the eigenvalue (the
+    pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
+    is unavailable.
     """
     loop = closed_loop(subsystem, environment, controller)
     dz = subsystem.dims["z"]
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
     stable, mr = loop_stability(loop.A, loop.C[:dz], mf)
-    return stable, (_norm(mf, t_zd(loop, subsystem)) if stable else np.inf), mr
+    hinf = _norm(mf, t_zd(loop, subsystem)) if stable else np.inf
+    lam = mf.lam if mf is not None else np.linalg.eigvals(loop.A)
+    worst = complex(lam[np.argmin(np.abs(lam.real - mr))]) if lam.size and np.isfinite(mr) else complex("nan")
+    return LoopVerdict(stable=stable, hinf=hinf, max_real=mr, worst_eigenvalue=worst)
+
+
+def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
+    """``(stable, ‖T_zd‖∞, max_real)`` of :func:`evaluate_loop`, for any controller (``None``: no control)."""
+    v = evaluate_loop(subsystem, environment, controller)
+    return v.stable, v.hinf, v.max_real
 
 
 def no_control_hinf(subsystem: Subsystem, environment: Environment) -> float:
@@ -438,6 +474,7 @@ def simulate(
 
 __all__ = [
     "Cascade",
+    "LoopVerdict",
     "Performance",
     "Response",
     "block_diag",
@@ -446,6 +483,7 @@ __all__ = [
     "cascade_formula",
     "closed_loop",
     "evaluate_controller",
+    "evaluate_loop",
     "evaluate_retrofit",
     "interconnection_map",
     "loop_stability",
