@@ -60,8 +60,6 @@ amplifying high-frequency noise; ``"detrend"`` removes a linear trend from each 
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import os
 import warnings
 from collections.abc import Sequence
@@ -72,7 +70,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import DataError, InputFileError, RetrofitError
-from .systems import Environment
+from .norms import spectral_abscissa
+from .parallel import blas_pinned
+from .systems import Environment, loop_matrices
 
 #: Fewest samples per experiment accepted by :func:`identify_environment`.
 MIN_SAMPLES = 20
@@ -82,20 +82,6 @@ DEFAULT_ARX_ORDER = 30
 DEFAULT_ERA_HORIZON = 60
 DEFAULT_RCOND = 3e-3
 HOLDS = ("zoh", "foh")
-
-
-def _single_blas(func):
-    """Run ``func`` with BLAS pinned to one thread (the problems are small; threads only contend)."""
-
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        from .parallel import _limit_blas_threads
-
-        limit = _limit_blas_threads()
-        with limit if limit is not None else contextlib.nullcontext():
-            return func(*args, **kwargs)
-
-    return wrapper
 
 
 class IdentificationWarning(UserWarning):
@@ -244,16 +230,19 @@ def arx_markov(exps, arx_order: int, n_markov: int, rcond: float = 1e-3) -> np.n
     return h.transpose(1, 2, 0)
 
 
-def _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond=1e-3):
+def _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond):
     import control
 
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+
+    def n_rows(p: int) -> int:  # ARX equations of order p over all experiments
+        return sum(max(a.shape[0] - p, 0) for a, _ in exps)
+
     p = arx_order if arx_order is not None else DEFAULT_ARX_ORDER
-    rows = sum(max(a.shape[0] - p, 0) for a, _ in exps)
     if arx_order is None:  # short records: keep at least three equations per ARX parameter
-        while p > 2 and 3 * (m + p * (m + q)) > sum(max(a.shape[0] - p, 0) for a, _ in exps):
+        while p > 2 and 3 * (m + p * (m + q)) > n_rows(p):
             p -= 1
-        rows = sum(max(a.shape[0] - p, 0) for a, _ in exps)
+    rows = n_rows(p)
     if rows < m + p * (m + q):
         raise DataError(f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order")
     h_rows = horizon if horizon is not None else DEFAULT_ERA_HORIZON
@@ -262,7 +251,7 @@ def _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond=1e-3):
     S = np.asarray(S)
     r = _choose_order(S, order, max_order, sv_rtol, min(q, m) * h_rows)
     sysd, _ = control.eigensys_realization(H, r, m=h_rows, n=h_rows)
-    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), S, r, H
+    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), S, r
 
 
 # ------------------------------------------------------------------------------------ MOESP
@@ -306,24 +295,30 @@ def _moesp(exps, max_order, order, sv_rtol, horizon):
     return (A, B, C, D), S, r
 
 
+def _x0_regressors(A: np.ndarray, C: np.ndarray, N: int) -> np.ndarray:
+    """Regressors C A^k (k < N) of v_k on the initial state x0, shape (N, dim v, n)."""
+    n = A.shape[0]
+    RX = np.empty((N, C.shape[0], n))
+    P = np.eye(n)
+    for k in range(N):
+        RX[k] = C @ P
+        P = A @ P
+        if not np.all(np.isfinite(P)) or np.abs(P).max() > 1e150:
+            P = np.zeros_like(P)  # unstable model: x0 cannot be estimated far out; drop its influence
+    return RX
+
+
 def _state_regressors(A: np.ndarray, C: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Regressors of v_k on vec(B) and on x0 for x_{k+1} = A x_k + B w_k, v_k = C x_k + D w_k."""
     n, m = A.shape[0], w.shape[1]
     N = w.shape[0]
-    q = C.shape[0]
-    RB = np.empty((N, q, n * m))
-    RX = np.empty((N, q, n))
+    RB = np.empty((N, C.shape[0], n * m))
     X = np.zeros((n, n * m))
-    P = np.eye(n)
     eye = np.eye(n)
     for k in range(N):
         RB[k] = C @ X
-        RX[k] = C @ P
         X = A @ X + np.kron(w[k][None, :], eye)
-        P = A @ P
-        if not np.all(np.isfinite(P)) or np.abs(P).max() > 1e150:
-            P = np.zeros_like(P)  # unstable model: x0 cannot be estimated far out; drop its influence
-    return RB, RX
+    return RB, _x0_regressors(A, C, N)
 
 
 def _estimate_bd(A, C, exps):
@@ -533,13 +528,7 @@ def simulate_environment(env: Environment, w: np.ndarray, dt: float, *, hold: st
             x = Ad @ x + Bd @ w[k]
         vhat = X @ C.T + w @ Dd.T
         if v is not None and n:
-            RX = np.zeros((N, C.shape[0], n))
-            P = np.eye(n)
-            for k in range(N):
-                RX[k] = C @ P
-                P = Ad @ P
-                if not np.all(np.isfinite(P)) or np.abs(P).max() > 1e150:
-                    P = np.zeros_like(P)
+            RX = _x0_regressors(Ad, C, N)
             resid = (np.asarray(v, dtype=float) - vhat).reshape(-1)
             ok = np.all(np.isfinite(RX)) and np.all(np.isfinite(resid))
             if ok:
@@ -558,7 +547,12 @@ def fit_nrmse(v: np.ndarray, vhat: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(out), out, -np.inf)
 
 
-@_single_blas
+def _mean_fit(model: Environment, exps, dt: float, hold: str) -> np.ndarray:
+    """Per-channel :func:`fit_nrmse` of ``model`` (initial state fitted), mean over the experiments."""
+    return np.mean([fit_nrmse(b, simulate_environment(model, a, dt, hold=hold, v=b)) for a, b in exps], axis=0)
+
+
+@blas_pinned
 def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: Environment | None = None) -> dict:
     """Fit (NRMSE) on held-out records and, when the truth is known, ‖Ḡ − Ḡ_apx‖∞.
 
@@ -566,8 +560,7 @@ def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: En
     or None, "stable": bool}``.
     """
     exps, dt = as_experiments(w, v, dt)
-    fits = [fit_nrmse(b, simulate_environment(model, a, dt, hold=hold, v=b)) for a, b in exps]
-    fit = np.mean(fits, axis=0)
+    fit = _mean_fit(model, exps, dt, hold)
     out: dict[str, Any] = {"fit": fit, "fit_mean": float(np.mean(fit)), "stable": is_stable_model(model)}
     out["hinf_error"] = None
     if truth is not None:
@@ -579,7 +572,7 @@ def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: En
 
 def is_stable_model(env: Environment) -> bool:
     """All poles in the open left half plane (a static model is stable)."""
-    return bool(env.n_states == 0 or np.max(np.linalg.eigvals(env.A).real) < 0)
+    return bool(spectral_abscissa(env.A) < 0)
 
 
 # ------------------------------------------------------------------------------ the result
@@ -639,7 +632,7 @@ class IdentifiedModel:
         )
 
 
-@_single_blas
+@blas_pinned
 def identify_environment(
     w,
     v,
@@ -734,7 +727,7 @@ def identify_environment(
         exps = [(a, b - a @ D0.T) for a, b in exps]
     msgs: list[str] = []
     if method == "era":
-        (Ad, Bd, Cd, Dd), S, r, _ = _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
+        (Ad, Bd, Cd, Dd), S, r = _era(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
     else:
         (Ad, Bd, Cd, Dd), S, r = _moesp(exps, max_order, order, sv_rtol, horizon)
     rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
@@ -754,14 +747,14 @@ def identify_environment(
         env = impose_dc_constraint(env, dc_constraint)
     stable = is_stable_model(env)
     if not stable:
-        mr = float(np.max(np.linalg.eigvals(env.A).real))
+        mr = spectral_abscissa(env.A)
         msg = (
             f"the identified model is unstable (largest Re λ = {mr:.3g}); allowed: a retrofit controller keeps "
             "the network stable with it (Theorem 3.3), but expect poor performance"
         )
         warnings.warn(msg, UnstableModelWarning, stacklevel=2)
         msgs.append(msg)
-    fit = np.mean([fit_nrmse(b, simulate_environment(env, a, dt, hold=hold, v=b)) for a, b in exps_raw], axis=0)
+    fit = _mean_fit(env, exps_raw, dt, hold)
     dc_label = None if dc_constraint is None else (dc_constraint if isinstance(dc_constraint, str) else "matrix")
     return IdentifiedModel(
         model=env,
@@ -826,7 +819,7 @@ def _excitation(kind: str, N: int, k: int, dt: float, rng: np.random.Generator, 
     raise RetrofitError(f"unknown excitation signal {kind!r}; use 'white' or 'multisine'")
 
 
-@_single_blas
+@blas_pinned
 def generate_data(
     network,
     duration: float,
@@ -871,8 +864,6 @@ def generate_data(
     excite = tuple(excite)
     if not excite or set(excite) - {"u", "d"}:
         raise RetrofitError(f"excite must name 'u' and/or 'd', got {excite!r}")
-    from .systems import loop_matrices
-
     A = loop_matrices(G, E)
     ne = E.n_states
     Bu = np.vstack([G.B, np.zeros((ne, G.B.shape[1]))])

@@ -39,6 +39,7 @@ from .identification import (
 from .module_controller import design_hinf
 from .norms import MARGINAL_TOL
 from .oscillators import paper_network
+from .parallel import blas_pinned
 from .plus import plus_subsystem
 from .retrofit import retrofit_controller, simple_controller
 
@@ -54,12 +55,7 @@ def _num(x) -> float | None:
 
 def evaluate_model(net, model, alpha: float = ALPHA, *, simple: bool = False) -> dict:
     """Design K̂ on G⁺ with ``model``, evaluate the retrofit loop (and optionally the simple controller)."""
-    key = ("ev", id(model), alpha, simple)
-    if key in _CACHE and _CACHE[key][0] is model:
-        return dict(_CACHE[key][1])
-    out = _evaluate_model(net, model, alpha, simple)
-    _CACHE[key] = (model, out)
-    return dict(out)
+    return dict(_cached_for(model, ("ev", alpha, simple), lambda: _evaluate_model(net, model, alpha, simple)))
 
 
 def _evaluate_model(net, model, alpha, simple) -> dict:
@@ -82,6 +78,14 @@ def _evaluate_model(net, model, alpha, simple) -> dict:
 _CACHE: dict = {}
 
 
+def _cached_for(obj, key: tuple, compute):
+    """``compute()`` cached per object ``obj`` (by id; the stored object guards against a reused id)."""
+    key = (id(obj), *key)
+    if key not in _CACHE or _CACHE[key][0] is not obj:
+        _CACHE[key] = (obj, compute())
+    return _CACHE[key][1]
+
+
 def _kc(net) -> float:
     return float(getattr(net, "kc", None) or -net.environment.D.sum())
 
@@ -97,19 +101,16 @@ def _identify(net, duration, *, order, seed, snr_db=SNR_DB, method="era", feedth
 
 def _identify_uncached(net, duration, *, order, seed, snr_db, method, feedthrough, dc_constraint, dt, **kw):
     ex = generate_data(net, duration, dt, seed=seed, snr_db=snr_db)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", IdentificationWarning)
+    with warnings.catch_warnings(record=True):  # the messages are in ident.warnings
+        warnings.simplefilter("ignore", IdentificationWarning)
         ident = identify_environment(ex.w, ex.v, ex.dt, order=order, method=method, dc_constraint=dc_constraint,
                                      feedthrough=net.environment.D if feedthrough else None, **kw)
-    return ident, [str(c.message) for c in caught if issubclass(c.category, IdentificationWarning)]
+    return ident, list(ident.warnings)
 
 
 def _cached_balanced_truncation(environment, order):
     """Cached :func:`~retrofit_control.environment_models.balanced_truncation` (same object per call)."""
-    key = ("bt", id(environment), order)
-    if key not in _CACHE or _CACHE[key][0] is not environment:
-        _CACHE[key] = (environment, _balanced_truncation(environment, order))
-    return _CACHE[key][1]
+    return _cached_for(environment, ("bt", order), lambda: _balanced_truncation(environment, order))
 
 
 def _network(kc: float):
@@ -120,7 +121,8 @@ def _network(kc: float):
 
 
 def _validation_fit(net, model, seed, dt=DT) -> float:
-    va = generate_data(net, 100.0, dt, seed=10_000 + seed, snr_db=None)
+    """Fit on a noise-free 100 s record of ``net`` (seed 10 000 + ``seed``, generated once per network)."""
+    va = _cached_for(net, ("va", seed, dt), lambda: generate_data(net, 100.0, dt, seed=10_000 + seed, snr_db=None))
     return float(validate_model(model, va.w, va.v, dt)["fit_mean"])
 
 
@@ -214,22 +216,13 @@ def grounding_study(kcs=(1.0, 4.0, 10.0), order=8, length=1000.0, *, seed=1) -> 
     return {"order": order, "length": float(length), "rows": rows}
 
 
+@blas_pinned
 def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -> dict:
     """Everything the report section needs.  ``quick`` keeps it to a few seconds (k_c = 1, 4, 10 as in the
     full study, but two record lengths, two orders and fewer stress cases).
 
     BLAS is pinned to one thread for the duration (small dense problems; see :mod:`retrofit_control.parallel`).
     """
-    from .parallel import _limit_blas_threads
-
-    limit = _limit_blas_threads()
-    if limit is None:
-        return _run(quick, feedthrough)
-    with limit:
-        return _run(quick, feedthrough)
-
-
-def _run(quick: bool, feedthrough: bool) -> dict:
     t0 = time.perf_counter()
     _CACHE.clear()
     if quick:

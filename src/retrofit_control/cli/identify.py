@@ -47,25 +47,16 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Handler of ``retrofit identify``."""
-    from ..identification import (
-        IdentificationWarning,
-        identify_environment,
-        load_feedthrough,
-        load_identification_data,
-        save_model,
-    )
+    from ..identification import IdentificationWarning, identify_from_file, save_model
 
-    w, v, dt = load_identification_data(args.data)
-    D0 = load_feedthrough(args.data)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", IdentificationWarning)
-        ident = identify_environment(
-            w, v, dt, order=args.order, method=args.method, hold=args.hold, max_order=args.max_order,
-            dc_constraint=args.dc_constraint, feedthrough=D0, **({} if args.rcond is None else {"rcond": args.rcond}),
+    with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
+        warnings.simplefilter("ignore", IdentificationWarning)
+        ident = identify_from_file(
+            args.data, args.order, args.method, hold=args.hold, max_order=args.max_order,
+            dc_constraint=args.dc_constraint, **({} if args.rcond is None else {"rcond": args.rcond}),
         )
-    for c in caught:
-        if issubclass(c.category, IdentificationWarning):
-            print(f"retrofit: warning: {c.message}", file=sys.stderr)
+    for msg in ident.warnings:
+        print(f"retrofit: warning: {msg}", file=sys.stderr)
     save_model(args.out, ident)
     print(f"{args.out}: {ident.summary()}")
     return 0
