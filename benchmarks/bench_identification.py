@@ -63,11 +63,11 @@ def main(argv=None) -> int:
         validate_model,
     )
     from retrofit_control.oscillators import paper_network
-    from retrofit_control.parallel import _limit_blas_threads
+    from retrofit_control.parallel import single_blas_thread
 
     warnings.simplefilter("ignore", IdentificationWarning)
     results = []
-    with _limit_blas_threads():
+    with single_blas_thread():
         env = _random_env()
         rng = np.random.default_rng(1)
         w0 = rng.standard_normal((2000, 3))
