@@ -247,7 +247,7 @@ def _performance_point(task: dict) -> dict:
         },
         "simple": {"stable": bool(s_stable), "hinf": _f(s_hinf) if s_stable else None, "max_real": _f(s_mr)},
         "warnings": warn,
-        "seconds": {"design": (t1 - t0) if "design" not in task else 0.0, "evaluation": t2 - t1},
+        "seconds": {"design": None if "design" in task else t1 - t0, "evaluation": t2 - t1},
     }
 
 
@@ -294,7 +294,8 @@ def _modeling_error(task: dict) -> list[dict]:
 
 def _sensitivity(task: dict) -> list[dict]:
     eps, alpha = task["eps"], task["alpha"]
-    G0 = paper_network(task["kcs"][0]).subsystem  # G does not depend on k_c
+    nets = [paper_network(kc) for kc in task["kcs"]]
+    G0 = nets[0].subsystem  # G does not depend on k_c
     try:
         K = _design(G0, None, alpha, eps)
     except RetrofitError as exc:  # reported in the table, not fatal
@@ -318,8 +319,7 @@ def _sensitivity(task: dict) -> list[dict]:
             for kc in task["kcs"]
         ]
     rows = []
-    for kc in task["kcs"]:
-        net = paper_network(kc)
+    for kc, net in zip(task["kcs"], nets):
         G, E = net.subsystem, net.environment
         perf = evaluate_retrofit(G, E, retrofit_controller(G, K, None))
         s_stable, s_hinf, s_mr = evaluate_controller(G, E, simple_controller(G, K))
@@ -395,9 +395,8 @@ def _dc(task: dict) -> dict:
     zhat0 = _dc_gain(cas.zhat).real
     u0 = _dc_gain(cas.upstream).real[pz + pw + pv :]  # d → u at DC (upstream output u)
     sum_D = float(sum(net.graph.nodes[v].get("D", 0.2) for v in net.graph.nodes))
-    nz = pz
     lhs = np.linalg.norm(zcheck0, axis=0)  # ‖ž(0)‖ for a unit constant d_k
-    rhs = math.sqrt(nz) / sum_D * np.abs(1.0 + u0.sum(axis=0))
+    rhs = math.sqrt(pz) / sum_D * np.abs(1.0 + u0.sum(axis=0))
     # 1ᵀ Ḡ_apx(0): momentum conservation of the model (0 for the true environment)
     g0_model = _dc_gain(M.as_lti()) if M.n_states else M.D
     g0_true = _dc_gain(E.as_lti())
@@ -431,10 +430,11 @@ def _response(task: dict) -> dict:
     net, M, K, warn = _point_setup(task)
     G, E = net.subsystem, net.environment
     t = np.linspace(*RESPONSE_T[:2], int(RESPONSE_T[2]))
+    S = simple_controller(G, K)
     ret = simulate(G, E, retrofit_controller(G, K, M), t, impulse=0)
     none = simulate(G, E, None, t, impulse=0)
-    simple = simulate(G, E, simple_controller(G, K), t, impulse=0)
-    s_stable = evaluate_controller(G, E, simple_controller(G, K))[0]
+    simple = simulate(G, E, S, t, impulse=0)
+    s_stable = evaluate_controller(G, E, S)[0]
     # ẑ and ž of the network without control: no controller, Ḡ_apx = 0, so ẑ is G's own response and
     # ž the environment's contribution (Fig. 4, red lines of the middle and bottom panels).
     from .module_controller import module_controller_from_matrices
@@ -552,16 +552,10 @@ def run_experiments(
         ] + [{"kind": "response", "kc": 10.0, "alpha": RESPONSE_ALPHA, "model": m, "eps": eps} for m in FIG9_MODELS]
     # the identification study is one long point: first in the queue, so that it overlaps the sweep
     ident_tasks = [{"kind": "identification", "mode": cfg.identification}] if cfg.identification else []
+    groups = (ident_tasks, perf_tasks, err_tasks, sens_tasks, dc_tasks, resp_tasks)
+    n_points = sum(len(g) for g in groups[1:])
     if total:
-        total(
-            len(designs_tasks)
-            + len(ident_tasks)
-            + len(perf_tasks)
-            + len(err_tasks)
-            + len(sens_tasks)
-            + len(dc_tasks)
-            + len(resp_tasks)
-        )
+        total(len(designs_tasks) + len(ident_tasks) + n_points)
     kw = {"jobs": jobs, "progress": progress}
     if scheduler is not None:
         kw["scheduler"] = scheduler
@@ -571,32 +565,21 @@ def run_experiments(
         if task["model"] == "none":
             task["design"] = none_design[task["alpha"]]
     t_designs = time.perf_counter()
-    results = run_tasks(compute_point, ident_tasks + perf_tasks + err_tasks + sens_tasks + dc_tasks + resp_tasks, **kw)
+    results = iter(run_tasks(compute_point, [task for g in groups for task in g], **kw))
     t_end = time.perf_counter()
-    identification = None
-    if ident_tasks:
-        identification = results[0]
+    ident, performance, err_rows, sens_rows, dc, responses = ([next(results) for _ in g] for g in groups)
+    identification = ident[0] if ident else None
+    if identification:
         identification["claims"] = identification_claims(identification)
-        results = results[1:]
-    k = 0
-    performance = results[k : k + len(perf_tasks)]
-    k += len(perf_tasks)
-    modeling = [row for rows in results[k : k + len(err_tasks)] for row in rows]
-    k += len(err_tasks)
-    sensitivity = [row for rows in results[k : k + len(sens_tasks)] for row in rows]
-    k += len(sens_tasks)
-    dc = results[k : k + len(dc_tasks)]
-    k += len(dc_tasks)
-    responses = results[k:]
+    modeling = [row for rows in err_rows for row in rows]
+    sensitivity = [row for rows in sens_rows for row in rows]
     nc = {row["kc"]: row["no_control_hinf"] for row in modeling}
     for row in performance:
-        if row.get("no_control_hinf") is None and not row.get("error"):
-            row["no_control_hinf"] = nc.get(row["kc"])
-            if row["no_control_hinf"] is None:  # k_c without a modeling-error task
+        if row["no_control_hinf"] is None and not row.get("error"):
+            if row["kc"] not in nc:  # no modeling-error rows (empty error_models): once per k_c here
                 net = paper_network(row["kc"])
-                row["no_control_hinf"] = _f(no_control_hinf(net.subsystem, net.environment))
-        if row["model"] == "none":
-            row["seconds"]["design"] = None  # shared design, computed once per α
+                nc[row["kc"]] = _f(no_control_hinf(net.subsystem, net.environment))
+            row["no_control_hinf"] = nc[row["kc"]]
     run_warnings = _collect_warnings(performance, modeling, dc)
     out = {
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
@@ -608,7 +591,7 @@ def run_experiments(
         "dc_check": dc_check(dc),
         "warnings": run_warnings,
         "timing": {
-            "points": len(perf_tasks) + len(err_tasks) + len(sens_tasks) + len(dc_tasks) + len(resp_tasks),
+            "points": n_points,
             "designs_seconds": t_designs - t_start,
             "sweep_seconds": t_end - t_designs,
             "total_seconds": t_end - t_start,
@@ -746,28 +729,32 @@ def judge_claims(results: dict) -> list[dict]:
         (n_un > MOST_FRACTION * len(ns)) if ns else None,
         f"{n_un} of {len(ns)} unstable ({', '.join(parts)})",
     )
-    # 5. bt2 comparable for k_c ≤ 4
-    b2 = [r for r in perf if r["model"] == "bt2" and r["kc"] <= 4.0 + 1e-9]
-    bad = _not_comparable(b2)
-    add(
-        "bt2_comparable_below_4",
-        "With the 2-dim model, retrofit and simple controllers attain ‖T_zd‖∞ comparable to γ̂⁺ for k_c below about 4.",
-        "Sec. 4, Fig. 8 (a3, b3)",
-        f"for every k_c ≤ 4 and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
-        (not bad) if b2 else None,
-        _failures(bad, len(b2), b2),
-    )
-    # 6. bt8 comparable for all k_c
-    b8 = [r for r in perf if r["model"] == "bt8"]
-    bad8 = _not_comparable(b8)
-    add(
-        "bt8_comparable_all",
-        "With the 8-dim model, retrofit and simple controllers attain comparable performance for all k_c in 0 to 10.",
-        "Sec. 4, Fig. 8 (a4, b4)",
-        f"for every k_c and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
-        (not bad8) if b8 else None,
-        _failures(bad8, len(b8), b8),
-    )
+    # 5. bt2 comparable for k_c ≤ 4;  6. bt8 comparable for all k_c
+    for cid, claim, source, scope, rows in (
+        (
+            "bt2_comparable_below_4",
+            "With the 2-dim model, retrofit and simple controllers attain ‖T_zd‖∞ comparable to γ̂⁺ for k_c below about 4.",
+            "Sec. 4, Fig. 8 (a3, b3)",
+            "k_c ≤ 4",
+            [r for r in perf if r["model"] == "bt2" and r["kc"] <= 4.0 + 1e-9],
+        ),
+        (
+            "bt8_comparable_all",
+            "With the 8-dim model, retrofit and simple controllers attain comparable performance for all k_c in 0 to 10.",
+            "Sec. 4, Fig. 8 (a4, b4)",
+            "k_c",
+            [r for r in perf if r["model"] == "bt8"],
+        ),
+    ):
+        bad = _not_comparable(rows)
+        add(
+            cid,
+            claim,
+            source,
+            f"for every {scope} and both α, retrofit and simple ‖T_zd‖∞ are within {COMPARABLE_RTOL:.0%} of γ̂⁺",
+            (not bad) if rows else None,
+            _failures(bad, rows),
+        )
     # 7. retrofit better than no control
     better = [r for r in perf if r["retrofit"]["hinf"] is not None and r["retrofit"]["hinf"] < r["no_control_hinf"]]
     per_alpha = []
@@ -795,10 +782,11 @@ def judge_claims(results: dict) -> list[dict]:
     )
     # 9. errors decrease with order
     kcs = sorted({r["kc"] for r in err})
+    err_hinf = {(r["kc"], r["model"]): r["hinf"] for r in err}
     orders = [m for m in ("static", "bt2", "bt4", "bt8") if any(r["model"] == m for r in err)]
     viol = []
     for kc in kcs:
-        vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for m in orders]
+        vals = [err_hinf[kc, m] for m in orders]
         for (ma, a), (mb, b) in zip(zip(orders, vals), zip(orders[1:], vals[1:])):
             if a is not None and b is not None and b > a * (1 + 1e-9):
                 viol.append(f"k_c = {kc:g} ({ma} {a:.4g} < {mb} {b:.4g})")
@@ -813,7 +801,7 @@ def judge_claims(results: dict) -> list[dict]:
     # 10. errors increase with k_c
     viol2 = []
     for m in orders:
-        vals = [next(r["hinf"] for r in err if r["kc"] == kc and r["model"] == m) for kc in kcs]
+        vals = [err_hinf[kc, m] for kc in kcs]
         if any(a is not None and b is not None and b < a * (1 - 1e-9) for a, b in zip(vals, vals[1:])):
             viol2.append(m)
     add(
@@ -955,21 +943,20 @@ def identification_claims(study: dict) -> list[dict]:
     return claims
 
 
-def _failures(bad: list[dict], n: int, rows: list[dict] | None = None) -> str:
+def _failures(bad: list[dict], rows: list[dict]) -> str:
+    n = len(rows)
     if n == 0:
         return "no points in the sweep"
     if not bad:
         return f"all {n} points within the tolerance"
-    per = ""
-    if rows:
-        per = (
-            " ["
-            + ", ".join(
-                f"α = {a:g}: {sum(1 for r in bad if r['alpha'] == a)}/{sum(1 for r in rows if r['alpha'] == a)} outside"
-                for a in sorted({r["alpha"] for r in rows}, reverse=True)
-            )
-            + "]"
+    per = (
+        " ["
+        + ", ".join(
+            f"α = {a:g}: {sum(1 for r in bad if r['alpha'] == a)}/{sum(1 for r in rows if r['alpha'] == a)} outside"
+            for a in sorted({r["alpha"] for r in rows}, reverse=True)
         )
+        + "]"
+    )
     shown = "; ".join(
         f"k_c = {r['kc']:g}, α = {r['alpha']:g}: retrofit {_fmt(r['retrofit']['hinf'])}, "
         f"simple {_fmt(r['simple']['hinf'])}, γ̂⁺ {_fmt(r['retrofit']['gamma_hat'])}"
@@ -1018,28 +1005,16 @@ CSV_COLUMNS = (
 
 
 def performance_table(performance: list[dict]) -> list[dict]:
-    """Flat rows (``CSV_COLUMNS``) of the performance sweep; ``None`` for an unstable norm."""
-    out = []
-    for r in performance:
-        out.append(
-            {
-                "kc": r["kc"],
-                "alpha": r["alpha"],
-                "model": r["model"],
-                "model_order": r["model_order"],
-                "design_gamma": r["design_gamma"],
-                "j_alpha": r["j_alpha"],
-                "no_control_hinf": r["no_control_hinf"],
-                "retrofit_stable": r["retrofit"]["stable"],
-                "retrofit_hinf": r["retrofit"]["hinf"],
-                "retrofit_gamma_hat": r["retrofit"]["gamma_hat"],
-                "retrofit_gamma_check": r["retrofit"]["gamma_check"],
-                "retrofit_bounds_hold": r["retrofit"]["bounds_hold"],
-                "simple_stable": r["simple"]["stable"],
-                "simple_hinf": r["simple"]["hinf"],
-            }
-        )
-    return out
+    """Flat rows (``CSV_COLUMNS``) of the performance sweep; ``None`` for an unstable norm.
+
+    A column ``retrofit_<key>`` / ``simple_<key>`` is ``row["retrofit"][key]`` / ``row["simple"][key]``.
+    """
+
+    def cell(r: dict, col: str):
+        head, _, key = col.partition("_")
+        return r[head][key] if head in ("retrofit", "simple") else r[col]
+
+    return [{col: cell(r, col) for col in CSV_COLUMNS} for r in performance]
 
 
 __all__ = [

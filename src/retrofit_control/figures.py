@@ -18,15 +18,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
+from .experiments import FIG9_MODELS, PAPER_MODELS  # noqa: E402
 from .io import atomic_write_bytes  # noqa: E402
 
 DPI = 110
 MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}
 
 
-def _save(fig, folder: Path, name: str) -> str:
+def _save(fig, folder: Path, name: str, **savefig_kw) -> str:
+    """Write ``fig`` as PNG ``folder/name`` atomically, close it and return ``name``."""
     buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
+    fig.savefig(buf, format="png", dpi=DPI, **savefig_kw)
     plt.close(fig)
     atomic_write_bytes(Path(folder) / name, buf.getvalue())
     return name
@@ -99,7 +101,7 @@ def fig9(results: dict, folder: Path) -> list[str]:
     """Fig. 9 (a)–(c): impulse at node 1, k_c = 10, α = 0.2, static, 2-dim and 8-dim models."""
     out = []
     by = {r["model"]: r for r in results["responses"] if r["model"] != "none"}
-    for letter, m in zip("abc", ("static", "bt2", "bt8")):
+    for letter, m in zip("abc", FIG9_MODELS):
         if m in by:
             r = by[m]
             out.append(impulse_figure(r, folder, f"fig9{letter}.png", f"Fig. 9({letter}): k_c = 10, α = 0.2, {_title(m)}"))
@@ -135,15 +137,13 @@ def _nan(values) -> np.ndarray:
 
 
 def _perf_panel(ax, rows: list[dict]) -> None:
-    rows = sorted([r for r in rows if not r.get("design_error")], key=lambda r: r["kc"])
+    rows = sorted([r for r in rows if not r.get("error")], key=lambda r: r["kc"])  # failed designs: no point
     kc = np.array([r["kc"] for r in rows])
     ax.plot(kc, _nan(r["no_control_hinf"] for r in rows), "r:", label="no control")
     ax.plot(kc, _nan(r["retrofit"]["gamma_hat"] for r in rows), "b-^", ms=4, label="γ̂⁺")
     ax.plot(kc, _nan(r["retrofit"]["gamma_check"] for r in rows), "b-v", ms=4, mfc="none", label="γ̌⁺")
-    sh = np.array([np.nan if r["simple"]["hinf"] is None else r["simple"]["hinf"] for r in rows])
-    ax.plot(kc, sh, "m-D", ms=3, lw=0.8, label="simple")
-    rh = np.array([np.nan if r["retrofit"]["hinf"] is None else r["retrofit"]["hinf"] for r in rows])
-    ax.plot(kc, rh, "k-s", ms=4, label="‖T_zd‖∞ (retrofit)")
+    ax.plot(kc, _nan(r["simple"]["hinf"] for r in rows), "m-D", ms=3, lw=0.8, label="simple")
+    ax.plot(kc, _nan(r["retrofit"]["hinf"] for r in rows), "k-s", ms=4, label="‖T_zd‖∞ (retrofit)")
     trans = blended_transform_factory(ax.transData, ax.transAxes)
     uns = [r["kc"] for r in rows if not r["simple"]["stable"]]
     if uns:
@@ -155,7 +155,7 @@ def _perf_panel(ax, rows: list[dict]) -> None:
     ax.grid(alpha=0.3)
 
 
-def fig8(results: dict, folder: Path, models=("none", "static", "bt2", "bt8"), name: str = "fig8.png") -> list[str]:
+def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png") -> list[str]:
     """Fig. 8: performance vs k_c, rows α = 0.2 (a) and 0.01 (b), columns the models (1)–(4)."""
     perf = results["performance"]
     alphas = sorted({r["alpha"] for r in perf}, reverse=True)
@@ -207,7 +207,7 @@ def write_all(results: dict, folder: Path) -> list[str]:
     names += fig4(results, folder)
     names += fig7(results, folder)
     names += fig8(results, folder)
-    extra = [m for m in dict.fromkeys(r["model"] for r in results["performance"]) if m not in MODEL_TITLES]
+    extra = [m for m in dict.fromkeys(r["model"] for r in results["performance"]) if m not in PAPER_MODELS]
     if extra:
         names += fig8(results, folder, models=tuple(extra), name="fig8_extra.png")
     names += fig9(results, folder)

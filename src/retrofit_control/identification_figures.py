@@ -12,28 +12,8 @@ from pathlib import Path
 import numpy as np
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _val(x):
     return np.nan if x is None else float(x)
-
-
-def _save(fig, out_dir: Path, name: str) -> str:
-    import io as _io
-
-    from .io import atomic_write_bytes
-
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    atomic_write_bytes(out_dir / name, buf.getvalue())
-    return name
 
 
 def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]:
@@ -43,7 +23,8 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     truncation dashed), ``identification_order.png`` (the same vs order) and
     ``identification_stress.png`` (‖T_zd‖∞ of the retrofit and the simple controller in the stress cases).
     """
-    plt = _plt()
+    from .figures import _save, plt  # matplotlib (Agg) only here: the report section does not need it
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = []
@@ -68,8 +49,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
         a.set_xticks(rl["lengths"], [f"{x:g}" for x in rl["lengths"]])  # short ranges: no overlapping minor labels
         a.xaxis.set_minor_formatter(NullFormatter())
     fig.text(0.5, -0.02, "dashed: balanced truncation of the same order", ha="center", fontsize=8)
-    names.append(_save(fig, out_dir, "identification_record_length.png"))
-    plt.close(fig)
+    names.append(_save(fig, out_dir, "identification_record_length.png", bbox_inches="tight"))
 
     od = study["order"]
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -87,8 +67,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7, ncol=2)
-    names.append(_save(fig, out_dir, "identification_order.png"))
-    plt.close(fig)
+    names.append(_save(fig, out_dir, "identification_order.png", bbox_inches="tight"))
 
     st = study["stress"]["rows"]
     fig, ax = plt.subplots(figsize=(10, 3.6))
@@ -107,8 +86,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     ax.set(ylabel="‖T_zd‖∞", title="stress cases: bad identification data")
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
-    names.append(_save(fig, out_dir, "identification_stress.png"))
-    plt.close(fig)
+    names.append(_save(fig, out_dir, "identification_stress.png", bbox_inches="tight"))
     return names
 
 

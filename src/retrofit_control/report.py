@@ -10,7 +10,7 @@ import csv
 import io
 import json
 
-from .experiments import CSV_COLUMNS, performance_table, to_jsonable
+from .experiments import CSV_COLUMNS, PAPER_MODELS, performance_table, to_jsonable
 
 
 def _v(x, fmt: str = "{:.4g}") -> str:
@@ -170,7 +170,7 @@ def _perf_section(perf: list[dict]) -> list[str]:
         "![Fig. 8](fig8.png)",
         "",
     ]
-    if any(r["model"] not in ("none", "static", "bt2", "bt8") for r in perf):
+    if any(r["model"] not in PAPER_MODELS for r in perf):
         out += ["Extra models:", "", "![Fig. 8, extra models](fig8_extra.png)", ""]
     out += [
         "| α | model | k_c | design γ | J_α | no control | ‖T_zd‖∞ | γ̂⁺ | γ̌⁺ | bounds | simple |",
