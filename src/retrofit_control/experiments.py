@@ -403,7 +403,7 @@ def _dc(task: dict) -> dict:
     omega = np.logspace(-5, 1.5, 150)
     fr = cas.zcheck.freqresp(omega)
     zcheck_sigma = [float(np.linalg.svd(f, compute_uv=False)[0]) for f in fr]
-    perf = evaluate_retrofit(G, E, R)
+    perf = evaluate_retrofit(G, E, R, cas)
     return {
         "kc": float(kc),
         "alpha": float(alpha),
