@@ -226,7 +226,8 @@ def test_theorem32_bounds(problems):
     for p in problems:
         perf = evaluate_retrofit(p.G, p.env, p.K)
         assert perf.stable and perf.bounds_hold
-        direct = hinf_norm(t_zd(closed_loop(p.G, p.env, p.K), p.G))
+        loop = t_zd(closed_loop(p.G, p.env, p.K), p.G)
+        direct = hinf_norm(loop)
         assert direct == pytest.approx(perf.hinf, rel=1e-6)
         slack = 1e-7 * (perf.gamma_hat + perf.gamma_check)
         assert abs(perf.gamma_check - perf.gamma_hat) - slack <= direct <= perf.gamma_hat + perf.gamma_check + slack
@@ -234,7 +235,7 @@ def test_theorem32_bounds(problems):
         peak = max(np.linalg.norm(fr_that(p.G, p.model, p.mc.lti, w)[0], 2) for w in np.logspace(-2, 2, 400))
         assert peak <= perf.gamma_hat * (1 + 1e-8)
         assert peak >= perf.gamma_hat * 0.98
-        assert sweep_peak(t_zd(closed_loop(p.G, p.env, p.K), p.G), num=600, wmin=1e-2, wmax=1e2) <= direct * (1 + 1e-8)
+        assert sweep_peak(loop, num=600, wmin=1e-2, wmax=1e2) <= direct * (1 + 1e-8)
 
 
 def test_time_domain_z_equals_zhat_plus_zcheck(problems):

@@ -54,8 +54,9 @@ def _check_retrofit(case) -> None:
     stable, _, _ = evaluate_controller(case.G, case.env, K)
     assert stable
     # eq. (sstzd): the loop is the cascade of the upstream (G⁺, K̂) and downstream (pre-existing) systems.
-    assert eig.size == case.plus_A.shape[0] + _pre_matrix(case).shape[0]
-    assert _charpoly_ratio_error(loop.A, [case.plus_A, _pre_matrix(case)]) <= 1e-9
+    pre = _pre_matrix(case)
+    assert eig.size == case.plus_A.shape[0] + pre.shape[0]
+    assert _charpoly_ratio_error(loop.A, [case.plus_A, pre]) <= 1e-9
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])

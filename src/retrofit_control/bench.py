@@ -45,11 +45,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from . import modal
-from .environment_models import balanced_truncation
-from .evaluation import cascade, closed_loop, evaluate_controller, evaluate_retrofit, simulate
+from .environment_models import modeling_error_hinf
+from .evaluation import cascade, closed_loop, evaluate_controller, evaluate_retrofit, no_control_hinf, simulate, t_zd
+from .experiments import build_model
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_hinf, generalized_plant, lft_closed_loop
-from .norms import hinf_norm, is_stable, remove_hidden_marginal_modes
+from .norms import _ab13dd_fallback, hinf_norm, is_stable, remove_hidden_marginal_modes
 from .oscillators import paper_network
 from .parallel import run_tasks, single_blas_thread
 from .plus import modeling_error, plus_subsystem
@@ -100,29 +101,25 @@ def _network(kc: float, rows: int = 5, cols: int = 6):
 
 @functools.lru_cache(maxsize=256)
 def _model(kc: float, name: str) -> Environment | None:
-    """The environment models of the sweep: none, static, btN (balanced truncation of order N)."""
-    net = _network(kc)
-    if name == "none":
-        return None
-    if name == "static":
-        return net.static_model()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # near-tied Hankel values at order 8 (reported by reproduce)
-        return balanced_truncation(net.environment, int(name[2:])).model
+    """The sweep's environment model ``name`` (none, static, btN), built as reproduce builds it
+    (:func:`~retrofit_control.experiments.build_model`, which also catches the near-tied Hankel value
+    warning of order 8; reproduce reports it)."""
+    rm, _ = build_model(_network(kc).environment, name)
+    return rm.model if rm is not None else None
 
 
-def _projected(lti: LTI):
-    """``control.StateSpace`` of ``lti`` with the hidden marginal modes removed (what control.norm can handle)."""
+def _projected(lti: LTI) -> tuple[LTI, bool]:
+    """``lti`` with the hidden marginal modes removed (what control.norm can handle), and whether it is stable."""
+    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
+    return LTI(A, B, C, lti.D), rep.stable
+
+
+def _regularized_plant(G, model: Environment, alpha: float):
+    """``design_hinf``'s regularized generalized plant for G⁺, its sizes, and it as ``control.StateSpace``."""
     import control
 
-    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
-    return control.ss(A, B, C, lti.D), rep.stable
-
-
-def _paper_design(kc: float = 10.0, order: int = 8, alpha: float = 0.2):
-    net = _network(kc)
-    model = _model(kc, f"bt{order}")
-    return net, model
+    plant, sizes = generalized_plant(plus_subsystem(G, model), alpha, Regularization())
+    return plant, sizes, control.ss(plant.A, plant.B, plant.C, plant.D)
 
 
 # ----------------------------------------------------------------------------- cases
@@ -141,11 +138,8 @@ def bench_hinf_synthesis(
     """
     import control
 
-    net, model = _paper_design(kc, order, alpha)
-    G = net.subsystem
-    plus = plus_subsystem(G, model)
-    plant, sizes = generalized_plant(plus, alpha, Regularization())
-    P = control.ss(plant.A, plant.B, plant.C, plant.D)
+    G, model = _network(kc).subsystem, _model(kc, f"bt{order}")
+    plant, sizes, P = _regularized_plant(G, model, alpha)
     with single_blas_thread():
         t_o, t_b, K, hs = _interleaved(
             lambda: design_hinf(G, model, alpha=alpha), lambda: control.hinfsyn(P, sizes["ny"], sizes["nu"]), reps
@@ -194,11 +188,12 @@ def bench_hinf_norm_closed_loop(
     """
     import control
 
-    net, model = _paper_design(kc, order, alpha)
+    net, model = _network(kc), _model(kc, f"bt{order}")
     G, E = net.subsystem, net.environment
     K = retrofit_controller(G, design_hinf(G, model, alpha=alpha), model)
     T = cascade(G, E, K).t_zd()
-    sysp, _ = _projected(T)
+    Tp, _ = _projected(T)
+    sysp = control.ss(Tp.A, Tp.B, Tp.C, Tp.D)
 
     def cold() -> float:
         modal.clear_cache()
@@ -216,7 +211,6 @@ def bench_hinf_norm_closed_loop(
         )
         unprojected = control.norm(control.ss(T.A, T.B, T.C, T.D), "inf")
         # independent check: a dense frequency sweep never exceeds the norm and comes close to it
-        Tp = LTI(sysp.A, sysp.B, sysp.C, sysp.D)
         peak = float(np.max(np.linalg.norm(Tp.freqresp(np.linspace(0.0, 20.0, 2001)), 2, axis=(1, 2))))
     t_default = None
     if default_threads:
@@ -239,7 +233,7 @@ def bench_hinf_norm_closed_loop(
         "verified": verified,
         "reps": reps,
         "states": T.n_states,
-        "projected_states": sysp.nstates,
+        "projected_states": Tp.n_states,
         "value": float(ours_val),
         "baseline_value": float(base_val),
         "ours_cold_s": _median(t_cold),
@@ -263,12 +257,9 @@ def _ours_point(task: tuple) -> dict:
     if kind == "kc":  # per k_c: modeling errors and the no-control norm
         kc, models = task[1], task[2]
         net = _network(kc)
-        errs = {
-            m: hinf_norm(modeling_error(net.environment, _model(kc, m)).as_lti())  # AB13DD fallback inside
-            for m in models
-            if m != "none"
-        }
-        return {"kc": kc, "errors": errs, "no_control": evaluate_controller(net.subsystem, net.environment)[1]}
+        # (hinf_norm's AB13DD fallback inside)
+        errs = {m: modeling_error_hinf(net.environment, _model(kc, m)) for m in models if m != "none"}
+        return {"kc": kc, "errors": errs, "no_control": no_control_hinf(net.subsystem, net.environment)}
     _, kc, alpha, name = task
     net = _network(kc)
     G, E, M = net.subsystem, net.environment, _model(kc, name)
@@ -288,39 +279,29 @@ def _ours_point(task: tuple) -> dict:
     }
 
 
-def _with_fallback(norm: Callable[[LTI], float], lti: LTI) -> float:
-    """``norm(lti)`` for the python-control baseline, retried on a balanced, then on an orthogonally rotated
-    realization when AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors;
-    our :func:`~retrofit_control.norms.hinf_norm` does the same internally)."""
-    import scipy.linalg as sla
-
-    try:
-        return norm(lti)
-    except Exception as exc:  # RetrofitError from hinf_norm, slycot / control errors from control.norm
-        error = exc
-    A, B, C, D = lti.A, lti.B, lti.C, lti.D
-    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
-    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal(A.shape))
-    for P, Pi in ((np.diag(scale), np.diag(1.0 / scale)), (Q, Q.T)):
-        try:
-            return norm(LTI(Pi @ A @ P, Pi @ B, C @ P, D))
-        except Exception:
-            continue
-    raise error
+#: ``control.norm``'s default tolerance (passed on to AB13DD), for the baseline's retries.
+_CONTROL_NORM_TOL = 1e-6
 
 
 def _pc_norm(lti: LTI) -> tuple[bool, float]:
+    """Stability and ``control.norm(·, "inf")`` of ``lti`` without its hidden marginal modes, for the baseline.
+
+    When AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors), the same
+    SLICOT call is retried on a balanced, then on an orthogonally rotated realization, by the fallback
+    :func:`~retrofit_control.norms.hinf_norm` uses (``norms._ab13dd_fallback``).
+    """
     import control
 
-    projected, stable = _projected(lti)
+    p, stable = _projected(lti)
     if not stable:
         return False, float("inf")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return True, _with_fallback(
-            lambda s: float(control.norm(control.ss(s.A, s.B, s.C, s.D), "inf")),
-            LTI(projected.A, projected.B, projected.C, projected.D),
-        )
+        try:
+            return True, float(control.norm(control.ss(p.A, p.B, p.C, p.D), "inf"))
+        except Exception as exc:  # slycot / control errors from control.norm
+            jobd = "D" if np.any(p.D) else "Z"  # AB13DD as control.norm calls it (through linfnorm)
+            return True, float(_ab13dd_fallback(p.A, p.B, p.C, p.D, jobd, _CONTROL_NORM_TOL, exc)[0])
 
 
 def _baseline_point(task: tuple) -> dict:
@@ -333,15 +314,14 @@ def _baseline_point(task: tuple) -> dict:
         net = _network(kc)
         errs = {m: _pc_norm(modeling_error(net.environment, _model(kc, m)).as_lti())[1] for m in models if m != "none"}
         loop = closed_loop(net.subsystem, net.environment, None)
-        return {"kc": kc, "errors": errs, "no_control": _pc_norm(loop.select(outputs=list(range(6))))[1]}
+        return {"kc": kc, "errors": errs, "no_control": _pc_norm(t_zd(loop, net.subsystem))[1]}
     _, kc, alpha, name = task
     net = _network(kc)
     G, E = net.subsystem, net.environment
     M = _model(kc, name)
     M = M if M is not None else Environment.zero(G.dims["v"], G.dims["w"])
-    plus = plus_subsystem(G, M)
-    plant, sizes = generalized_plant(plus, alpha, Regularization())
-    hs = control.hinfsyn(control.ss(plant.A, plant.B, plant.C, plant.D), sizes["ny"], sizes["nu"])
+    _, sizes, P = _regularized_plant(G, M, alpha)
+    hs = control.hinfsyn(P, sizes["ny"], sizes["nu"])
     Kb = LTI.from_statespace(hs[0])
     Khat = ModuleController(lti=Kb, method="hinfsyn")
     cas = cascade(G, E, retrofit_controller(G, Khat, M))
@@ -349,7 +329,7 @@ def _baseline_point(task: tuple) -> dict:
     _, g_check = _pc_norm(cas.zcheck)
     stable, hinf = _pc_norm(cas.t_zd())
     loop_s = closed_loop(G, E, simple_controller(G, Khat))
-    s_stable, s_hinf = _pc_norm(loop_s.select(outputs=list(range(G.dims["z"]))))
+    s_stable, s_hinf = _pc_norm(t_zd(loop_s, G))
     return {"kc": kc, "alpha": alpha, "model": name, "gamma": float(hs[2]), "stable": stable, "hinf": hinf,
             "gamma_hat": g_hat, "gamma_check": g_check, "simple_stable": s_stable, "simple_hinf": s_hinf}  # fmt: skip
 
@@ -439,9 +419,7 @@ def bench_scale(
     """
     import control
 
-    net = _network(kc)
-    G = net.subsystem
-    model = _model(kc, f"bt{order}")
+    G, model = _network(kc).subsystem, _model(kc, f"bt{order}")
     t = np.linspace(0.0, t_final, samples)
     rows_out = []
     verified = True

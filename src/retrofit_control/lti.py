@@ -43,16 +43,12 @@ class LTI:
             A = np.zeros((0, 0))
         n = A.shape[0]
         expect_shape(A, (n, n), "A", owner=owner, hint="A must be square")
-        B = (
-            as_matrix(self.B, "B", owner=owner).reshape(n, m)
-            if n == 0 or m == 0
-            else as_matrix(self.B, "B", owner=owner)
-        )
-        C = (
-            as_matrix(self.C, "C", owner=owner).reshape(p, n)
-            if n == 0 or p == 0
-            else as_matrix(self.C, "C", owner=owner)
-        )
+        B = as_matrix(self.B, "B", owner=owner)
+        if n == 0 or m == 0:
+            B = B.reshape(n, m)
+        C = as_matrix(self.C, "C", owner=owner)
+        if n == 0 or p == 0:
+            C = C.reshape(p, n)
         expect_shape(B, (n, m), "B", owner=owner, hint="rows of A, columns of D")
         expect_shape(C, (p, n), "C", owner=owner, hint="rows of D, columns of A")
         object.__setattr__(self, "A", A)

@@ -197,7 +197,14 @@ def paper_graph(
     """The graph of the paper's network (Section 2.3) with link weight k_c.
 
     ``rows``/``cols`` enlarge the environment grid (the paper's is 5 × 6 = 30 nodes).
+
+    Raises
+    ------
+    ShapeError
+        ``kc`` is not a positive finite number.
     """
+    if not (np.isfinite(kc) and kc > 0):
+        raise ShapeError(f"k_c must be a positive finite number, got {kc!r}")
     g = nx.Graph()
     g.add_nodes_from(range(1, 7), M=inertia, D=damping)
     for r in range(rows):
@@ -221,8 +228,6 @@ def paper_network(kc: float = 1.0, **kwargs) -> OscillatorNetwork:
 
     u at nodes 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.
     """
-    if not (np.isfinite(kc) and kc > 0):
-        raise ShapeError(f"k_c must be a positive finite number, got {kc!r}")
     return oscillator_network(
         paper_graph(kc, **kwargs),
         range(1, 7),

@@ -5,6 +5,7 @@ Results come back in the order of the tasks, identical to the serial run whateve
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
@@ -42,11 +43,11 @@ def single_blas_thread() -> Any:
     >>> with single_blas_thread():
     ...     pass
     """
-    return _limit_blas_threads() or _nullcontext()
+    return _limit_blas_threads() or contextlib.nullcontext()
 
 
 def _call_pinned(func: Callable[[T], R], task: T) -> R:
-    with _limit_blas_threads() or _nullcontext():
+    with single_blas_thread():
         return func(task)
 
 
@@ -65,14 +66,6 @@ def blas_pinned(func: Callable[..., R]) -> Callable[..., R]:
             return func(*args, **kwargs)
 
     return wrapper
-
-
-class _nullcontext:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False
 
 
 def run_tasks(
@@ -110,7 +103,7 @@ def run_tasks(
         return _run_dask(func, tasks, scheduler, tick)
     if jobs is None or jobs == 1 or len(tasks) <= 1:
         out = []
-        with _limit_blas_threads() or _nullcontext():
+        with single_blas_thread():
             for t in tasks:
                 out.append(func(t))
                 tick(1)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .lti import block_diag
 from .systems import Environment, Subsystem
 
 
@@ -53,5 +54,5 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
 def modeling_error(environment: Environment, model: Environment) -> Environment:
     """Δ = Ḡ − Ḡ_apx (eq. modeler) as a parallel realization, state (x_e, x_apx)."""
     E, M = environment, model
-    A = np.block([[E.A, np.zeros((E.n_states, M.n_states))], [np.zeros((M.n_states, E.n_states)), M.A]])
+    A = block_diag(E.A, M.A)
     return Environment(A, np.vstack([E.B, M.B]), np.hstack([E.C, -M.C]), E.D - M.D, name="modeling error Δ")

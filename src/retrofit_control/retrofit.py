@@ -18,11 +18,7 @@ import numpy as np
 from .errors import ShapeError
 from .lti import LTI, series
 from .module_controller import ModuleController
-from .systems import Environment, Subsystem
-
-
-def _names(prefix: str, k: int) -> tuple[str, ...]:
-    return tuple(f"{prefix}[{i}]" for i in range(k))
+from .systems import Environment, Subsystem, _names
 
 
 def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -> LTI:

@@ -27,9 +27,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .errors import ShapeError
-from .lti import LTI
-from .oscillators import paper_graph
-from .retrofit import RetrofitController
+from .evaluation import _check_controller, _controller_lti
+from .oscillators import _node_attr, paper_graph
 from .systems import Environment, Subsystem
 
 
@@ -85,10 +84,7 @@ def sparse_oscillator_environment(
         raise ShapeError("the environment is empty")
     eidx = {v: k for k, v in enumerate(env)}
     bidx = {v: k for k, v in enumerate(boundary_nodes)}
-    Me = np.array([float(graph.nodes[v].get("M", inertia)) for v in env])
-    De = np.array([float(graph.nodes[v].get("D", damping)) for v in env])
-    if np.any(Me <= 0) or np.any(De < 0):
-        raise ShapeError("node attribute M must be positive and D non-negative")
+    Me, De = _node_attr(graph, env, "M", inertia), _node_attr(graph, env, "D", damping)
     rows, cols, vals = [], [], []  # environment Laplacian
     kx_r, kx_c, kx_v = [], [], []  # K between env node and boundary node
     for a, b, data in graph.edges(data=True):
@@ -119,16 +115,8 @@ def sparse_paper_network(kc: float, *, rows: int = 5, cols: int = 6) -> SparseEn
 
     The subsystem G does not depend on the grid size; take it from ``paper_network(kc).subsystem``.
     """
-    if not (np.isfinite(kc) and kc > 0):
-        raise ShapeError(f"k_c must be a positive finite number, got {kc!r}")
     graph = paper_graph(kc, rows=rows, cols=cols)
     return sparse_oscillator_environment(graph, range(1, 7), (1, 5, 6))
-
-
-def _lti(controller) -> LTI | None:
-    if controller is None:
-        return None
-    return controller.lti if isinstance(controller, RetrofitController) else controller
 
 
 def sparse_closed_loop(
@@ -164,12 +152,13 @@ def sparse_closed_loop(
         [[sp.csr_matrix(G.A + G.L @ E.D @ G.Gamma), sp.csr_matrix(G.L) @ E.C], [E.B @ sp.csr_matrix(G.Gamma), E.A]],
         format="csr",
     )
-    K = _lti(controller)
+    K = _controller_lti(controller)
     Bd = np.vstack([G.W, np.zeros((ne, d["d"]))])
     Cz = sp.hstack([sp.csr_matrix(G.S), sp.csr_matrix((d["z"], ne))], format="csr")
     if K is None:
         C = sp.vstack([Cz, sp.csr_matrix((d["u"], G.n + ne))], format="csr")
         return A0, Bd, C
+    _check_controller(G, K)
     # measurement (y, w, v) from (x, x_e)
     M = sp.vstack(
         [
@@ -178,8 +167,6 @@ def sparse_closed_loop(
         ],
         format="csr",
     )
-    if K.n_inputs != M.shape[0] or K.n_outputs != d["u"]:
-        raise ShapeError(f"controller must map (y, w, v) of size {M.shape[0]} to u of size {d['u']}")
     Bu = sp.vstack([sp.csr_matrix(G.B), sp.csr_matrix((ne, d["u"]))], format="csr")
     KD, KC, KB = sp.csr_matrix(K.D), sp.csr_matrix(K.C), sp.csr_matrix(K.B)
     A = sp.bmat([[A0 + Bu @ (KD @ M), Bu @ KC], [KB @ M, sp.csr_matrix(K.A)]], format="csr")

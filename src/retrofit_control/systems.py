@@ -67,7 +67,7 @@ class Subsystem:
             M = mats[k]
             if M.size == 0:
                 M = M.reshape(0, n)
-            if M.ndim == 2 and M.shape[1] != n and M.shape[0] == n and M.shape[1] != n:
+            if M.shape[0] == n and M.shape[1] != n:
                 raise ShapeError(
                     f"{owner}: matrix {k} has shape {M.shape}, expected (outputs, {n}); did you pass its transpose?"
                 )
