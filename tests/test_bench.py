@@ -14,7 +14,7 @@ from retrofit_control.environment_models import balanced_truncation
 from retrofit_control.evaluation import closed_loop, simulate
 from retrofit_control.module_controller import design_hinf
 from retrofit_control.oscillators import paper_network
-from retrofit_control.parallel import run_tasks, single_blas_thread
+from retrofit_control.parallel import run_tasks
 from retrofit_control.retrofit import retrofit_controller
 from retrofit_control.sparse_simulation import (
     SparseEnvironment,
@@ -24,12 +24,6 @@ from retrofit_control.sparse_simulation import (
 )
 
 KEYS = {"name", "ours_s", "baseline", "baseline_s", "speedup", "verified"}
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with single_blas_thread():
-        yield
 
 
 @pytest.fixture(scope="module")

@@ -30,18 +30,11 @@ from strategies import (
     fr_tzd_formula,
     fr_xr_formula,
     make_case,
-    one_blas_thread,
     rel_err,
     sweep_peak,
 )
 
 OMEGA = np.logspace(-1.5, 1.5, 25)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with one_blas_thread():
-        yield
 
 
 class Problem:

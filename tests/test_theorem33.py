@@ -9,19 +9,12 @@ same K̂ used as the simple controller u = K̂(y, w) (eq. worec) destabilizes so
 """
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 
 from retrofit_control.evaluation import closed_loop, evaluate_controller
 from retrofit_control.module_controller import ModuleController, stabilizes
 from retrofit_control.retrofit import retrofit_controller, simple_controller
-from strategies import cases, make_case, observer_controller, one_blas_thread, plus_matrices, random_case_kwargs
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_thread():
-    with one_blas_thread():
-        yield
+from strategies import cases, make_case, observer_controller, plus_matrices, random_case_kwargs
 
 
 def _pre_matrix(case) -> np.ndarray:

@@ -50,7 +50,7 @@ from .evaluation import cascade, closed_loop, evaluate_controller, evaluate_retr
 from .experiments import build_model
 from .lti import LTI
 from .module_controller import ModuleController, Regularization, design_hinf, generalized_plant, lft_closed_loop
-from .norms import _ab13dd_fallback, hinf_norm, is_stable, remove_hidden_marginal_modes
+from .norms import ab13dd_on_equivalent_realizations, hinf_norm, is_stable, remove_hidden_marginal_modes
 from .oscillators import paper_network
 from .parallel import run_tasks, single_blas_thread
 from .plus import modeling_error, plus_subsystem
@@ -288,7 +288,7 @@ def _pc_norm(lti: LTI) -> tuple[bool, float]:
 
     When AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors), the same
     SLICOT call is retried on a balanced, then on an orthogonally rotated realization, by the fallback
-    :func:`~retrofit_control.norms.hinf_norm` uses (``norms._ab13dd_fallback``).
+    :func:`~retrofit_control.norms.hinf_norm` uses (:func:`~retrofit_control.norms.ab13dd_on_equivalent_realizations`).
     """
     import control
 
@@ -301,7 +301,7 @@ def _pc_norm(lti: LTI) -> tuple[bool, float]:
             return True, float(control.norm(control.ss(p.A, p.B, p.C, p.D), "inf"))
         except Exception as exc:  # slycot / control errors from control.norm
             jobd = "D" if np.any(p.D) else "Z"  # AB13DD as control.norm calls it (through linfnorm)
-            return True, float(_ab13dd_fallback(p.A, p.B, p.C, p.D, jobd, _CONTROL_NORM_TOL, exc)[0])
+            return True, float(ab13dd_on_equivalent_realizations(p.A, p.B, p.C, p.D, jobd, _CONTROL_NORM_TOL, exc)[0])
 
 
 def _baseline_point(task: tuple) -> dict:

@@ -302,7 +302,7 @@ def _peak_gain(
     try:
         gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
     except Exception as exc:  # slycot raises several exception types
-        gpeak, fpeak = _ab13dd_fallback(A, B, C, D, jobd, tol, exc)
+        gpeak, fpeak = ab13dd_on_equivalent_realizations(A, B, C, D, jobd, tol, exc)
     return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak), mf)
 
 
@@ -310,8 +310,13 @@ class NormFallbackWarning(UserWarning):
     """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
 
 
-def _ab13dd_fallback(A, B, C, D, jobd: str, tol: float, first: Exception) -> tuple[float, float]:
+def ab13dd_on_equivalent_realizations(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, jobd: str, tol: float, first: Exception
+) -> tuple[float, float]:
     """AB13DD on equivalent realizations after a failure (seen once: a 60-state modeling error).
+
+    ``jobd`` and ``tol`` are AB13DD's; ``first`` is the failure, quoted in the warning and in the error.
+    Also used by the python-control baseline of ``retrofit bench``.  Returns ``(peak gain, frequency)``.
 
     The norm does not depend on the realization: the state is rescaled (``scipy.linalg.matrix_balance``),
     then rotated by a fixed orthogonal matrix.  Emits :class:`NormFallbackWarning` naming the one used.
