@@ -28,7 +28,7 @@ import numpy as np
 
 
 def _random_env(seed=0, n=6, m=3, q=3):
-    from retrofit_control.systems import Environment
+    from retrofit_control.model.systems import Environment
 
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((n, n))
@@ -54,16 +54,16 @@ def main(argv=None) -> int:
 
     import control  # noqa: F401  (imported before timing: the ERA path uses control.eigensys_realization)
 
-    from retrofit_control.environment_models import modeling_error_hinf
-    from retrofit_control.identification import (
+    from retrofit_control.envmodels.identification import (
         IdentificationWarning,
         continuous_to_discrete,
         generate_data,
         identify_environment,
         validate_model,
     )
-    from retrofit_control.oscillators import paper_network
-    from retrofit_control.parallel import single_blas_thread
+    from retrofit_control.envmodels.reduction import modeling_error_hinf
+    from retrofit_control.linalg.blas import single_blas_thread
+    from retrofit_control.model.oscillators import paper_network
 
     warnings.simplefilter("ignore", IdentificationWarning)
     results = []
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
                else f"‖Δ‖∞ {r['hinf_error']:.3g}, fit {r['heldout_fit']:.2f}")
         print(f"{r['case']:10s} {r['method']:7s} {r['seconds']:9.3f} {acc:>28s} {str(r['stable']):>7s}")
     if args.json:
-        from retrofit_control.io import atomic_write_text
+        from retrofit_control.files.atomic import atomic_write_text
 
         atomic_write_text(args.json, json.dumps({"results": results, "quick": args.quick}, indent=2))
     return 0

@@ -20,9 +20,9 @@ import numpy as np
 import scipy.linalg as sla
 from hypothesis import strategies as st
 
-from retrofit_control.lti import LTI
-from retrofit_control.module_controller import ModuleController
-from retrofit_control.systems import Environment, Subsystem
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.module_controller import ModuleController
 
 ENV_KINDS = ("static", "dynamic", "stabilizer")
 MODEL_KINDS = ("zero", "static", "stable", "unstable", "near")

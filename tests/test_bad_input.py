@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from retrofit_control.analysis.evaluation import closed_loop, interconnection_map, simulate
 from retrofit_control.errors import (
     InadmissibleEnvironmentError,
     NonFiniteError,
@@ -11,19 +12,18 @@ from retrofit_control.errors import (
     ShapeError,
     UnstabilizableError,
 )
-from retrofit_control.evaluation import closed_loop, interconnection_map, simulate
-from retrofit_control.lti import LTI
-from retrofit_control.module_controller import (
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.interconnect import plus_subsystem
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Environment, Subsystem, check_admissible, preexisting_system
+from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
     design_h2,
     design_hinf,
     module_controller_from_matrices,
 )
-from retrofit_control.oscillators import paper_network
-from retrofit_control.plus import plus_subsystem
-from retrofit_control.retrofit import extended_rectifier, retrofit_controller, simple_controller
-from retrofit_control.systems import Environment, Subsystem, check_admissible, preexisting_system
+from retrofit_control.synthesis.retrofit import extended_rectifier, retrofit_controller, simple_controller
 
 OK = {
     "A": -np.eye(3),

@@ -9,19 +9,15 @@ import json
 import numpy as np
 import pytest
 
-from retrofit_control import bench
-from retrofit_control.environment_models import balanced_truncation
-from retrofit_control.evaluation import closed_loop, simulate
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.oscillators import paper_network
-from retrofit_control.parallel import run_tasks
-from retrofit_control.retrofit import retrofit_controller
-from retrofit_control.sparse_simulation import (
-    SparseEnvironment,
-    sparse_closed_loop,
-    sparse_impulse_response,
-    sparse_paper_network,
-)
+from retrofit_control.analysis.evaluation import closed_loop, simulate
+from retrofit_control.analysis.sparse import sparse_closed_loop, sparse_impulse_response
+from retrofit_control.bench import suite as bench
+from retrofit_control.envmodels.reduction import balanced_truncation
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.sparse import SparseEnvironment, sparse_paper_network
+from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.retrofit import retrofit_controller
+from retrofit_control.workflows.parallel import run_tasks
 
 KEYS = {"name", "ours_s", "baseline", "baseline_s", "speedup", "verified"}
 
@@ -170,7 +166,7 @@ def test_unreachable_scheduler_is_a_config_error():
 def test_blas_pinned_decorator():
     from threadpoolctl import threadpool_info, threadpool_limits
 
-    from retrofit_control.parallel import blas_pinned
+    from retrofit_control.linalg.blas import blas_pinned
 
     @blas_pinned
     def threads():

@@ -7,8 +7,7 @@ package's interconnection code.
 import numpy as np
 import pytest
 
-from retrofit_control.environment_models import balanced_truncation
-from retrofit_control.evaluation import (
+from retrofit_control.analysis.evaluation import (
     cascade,
     cascade_formula,
     closed_loop,
@@ -17,11 +16,12 @@ from retrofit_control.evaluation import (
     simulate,
     t_zd,
 )
-from retrofit_control.lti import LTI
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.norms import hinf_norm
-from retrofit_control.oscillators import paper_network
-from retrofit_control.retrofit import extended_rectifier, retrofit_controller, simple_controller
+from retrofit_control.envmodels.reduction import balanced_truncation
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.retrofit import extended_rectifier, retrofit_controller, simple_controller
 from strategies import (
     fr,
     fr_blocks,

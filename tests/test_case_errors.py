@@ -13,9 +13,9 @@ import pytest
 import scipy.io
 
 from retrofit_control import cli
-from retrofit_control.case import MODEL_KINDS, load_case
 from retrofit_control.errors import ConfigError, InputFileError
-from retrofit_control.oscillators import oscillator_network
+from retrofit_control.files.case import MODEL_KINDS, load_case
+from retrofit_control.model.oscillators import oscillator_network
 
 
 def small_network():

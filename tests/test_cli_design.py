@@ -11,12 +11,12 @@ import pytest
 import scipy.io
 
 from retrofit_control import cli
-from retrofit_control.case import load_case
-from retrofit_control.design import check_controller, design_case, load_controller, write_design
-from retrofit_control.evaluation import evaluate_controller
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.oscillators import paper_network
-from retrofit_control.retrofit import retrofit_controller, simple_controller
+from retrofit_control.analysis.evaluation import evaluate_controller
+from retrofit_control.files.case import load_case
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
+from retrofit_control.workflows.design import check_controller, design_case, load_controller, write_design
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "oscillator"
 
@@ -197,7 +197,7 @@ def test_file_method_and_file_model_reproduce_the_design(tmp_path):
 
 def test_write_design_is_atomic_on_failure(tmp_path, monkeypatch):
     result = design_case(load_case(_small_case(tmp_path, 'kind = "static"', 'method = "hinf"')))
-    import retrofit_control.design_figures as figs
+    import retrofit_control.reporting.design_figures as figs
 
     def boom(*a, **k):
         raise RuntimeError("figure failed")
@@ -213,7 +213,7 @@ def test_design_module_does_not_import_matplotlib():
     import subprocess
     import sys
 
-    code = "import sys, retrofit_control.design, retrofit_control.case; print('matplotlib' in sys.modules)"
+    code = "import sys, retrofit_control.workflows.design, retrofit_control.files.case; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
@@ -237,9 +237,9 @@ def test_retrofit_and_simple_built_from_same_khat(oscillator):
 
 def test_model_kind_registry_extension(tmp_path):
     """A colleague's model kind plugs in through MODEL_KINDS without touching the parser."""
-    from retrofit_control.case import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
     from retrofit_control.errors import ConfigError
-    from retrofit_control.systems import Environment
+    from retrofit_control.files.case import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
+    from retrofit_control.model.systems import Environment
 
     def build(ctx):
         d = ctx.subsystem.dims

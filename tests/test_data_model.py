@@ -4,11 +4,11 @@ import control
 import numpy as np
 import pytest
 
-from retrofit_control.lti import LTI, series
-from retrofit_control.oscillators import paper_network
-from retrofit_control.plus import modeling_error, plus_subsystem
-from retrofit_control.retrofit import retrofit_controller
-from retrofit_control.systems import Environment, Subsystem, check_admissible, loop_matrices, preexisting_system
+from retrofit_control.linalg.lti import LTI, series
+from retrofit_control.model.interconnect import modeling_error, plus_subsystem
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Environment, Subsystem, check_admissible, loop_matrices, preexisting_system
+from retrofit_control.synthesis.retrofit import retrofit_controller
 from strategies import fr_blocks, fr_env
 
 
@@ -181,7 +181,7 @@ def test_lti_series_and_retrofit_signal_names():
     assert s.freqresp(w)[0, 0] == pytest.approx(second.freqresp(w)[0, 0] * first.freqresp(w)[0, 0])
     assert s.inputs == ("a",) and s.outputs == ("c",)
     net = paper_network(1.0)
-    from retrofit_control.module_controller import design_h2
+    from retrofit_control.synthesis.module_controller import design_h2
 
     K = retrofit_controller(net.subsystem, design_h2(net.subsystem, None), None)
     ss = K.to_statespace()

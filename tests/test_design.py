@@ -8,10 +8,13 @@ import control
 import numpy as np
 import pytest
 
-from retrofit_control.environment_models import balanced_truncation
+from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import UnstabilizableError
-from retrofit_control.lti import LTI
-from retrofit_control.module_controller import (
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.module_controller import (
     DEFAULT_GAP,
     Regularization,
     design_h2,
@@ -19,9 +22,6 @@ from retrofit_control.module_controller import (
     module_controller_from_matrices,
     stabilizes,
 )
-from retrofit_control.norms import hinf_norm
-from retrofit_control.oscillators import paper_network
-from retrofit_control.systems import Environment
 from strategies import loop_with_controller, make_case, plus_matrices, sweep_peak
 
 
@@ -180,7 +180,7 @@ def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, mon
     certified afterwards.  With an estimate made 2 % too low, γ's that the controller actually misses can be
     accepted during the iteration, yet the returned γ is still the closed-loop norm and ≤ the γ it was
     synthesized for (the certification skips the controllers that miss theirs)."""
-    from retrofit_control import modal
+    from retrofit_control.linalg import modal
 
     real = modal.modal_peak_estimate
     monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (0.98 * real(*a, **k)[0], 0.0))
@@ -195,8 +195,8 @@ def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, mon
 
 def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net, monkeypatch):
     """If no accepted controller passes the certified norm check, design_hinf raises SynthesisError."""
-    from retrofit_control import module_controller as mc
     from retrofit_control.errors import SynthesisError
+    from retrofit_control.synthesis import module_controller as mc
 
     monkeypatch.setattr(mc, "stable_peak_gain", lambda *a, **k: (True, np.inf))
     with pytest.raises(SynthesisError, match="certified"):
@@ -205,7 +205,7 @@ def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net,
 
 def test_power_fit_root_recovers_an_exact_power_law():
     """_power_fit_root: with a(γ) = γ − k (γ − γ*)^q through three points, γ* is recovered (q = 1, 1.5, 2)."""
-    from retrofit_control.module_controller import _power_fit_root
+    from retrofit_control.synthesis.module_controller import _power_fit_root
 
     for q in (1.0, 1.5, 2.0):
         g_star, k = 0.93, 0.4
@@ -218,7 +218,7 @@ def test_a_small_overshoot_of_gamma_does_not_raise_gamma_lower(net, monkeypatch)
     """Near the optimum SB10FD's nearly all-pass loops overshoot γ by ~1e-6 through rounding (review). With
     every estimate inflated by 2e-6 the iteration still converges within the gap, γ is the certified norm
     of the returned loop, and gamma_lower stays below it."""
-    from retrofit_control import modal
+    from retrofit_control.linalg import modal
 
     real = modal.modal_peak_estimate
     monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (real(*a, **k)[0] * (1 + 2e-6), 0.0))

@@ -10,9 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from retrofit_control import cli
-from retrofit_control.errors import DataError, SynthesisError, UnstabilizableError
-from retrofit_control.evaluation import evaluate_retrofit
-from retrofit_control.identification import (
+from retrofit_control.analysis.evaluation import evaluate_retrofit
+from retrofit_control.envmodels.identification import (
     IdentificationError,
     IdentificationWarning,
     UnstableModelWarning,
@@ -30,10 +29,11 @@ from retrofit_control.identification import (
     select_order,
     validate_model,
 )
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.oscillators import paper_network
-from retrofit_control.retrofit import retrofit_controller
-from retrofit_control.systems import Environment
+from retrofit_control.errors import DataError, SynthesisError, UnstabilizableError
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.retrofit import retrofit_controller
 
 OMEGA = np.logspace(-2, 1.5, 60)
 
@@ -266,8 +266,8 @@ def test_every_identified_retrofit_loop_is_stable_paper(seed, length, order, snr
 
 @pytest.mark.slow
 def test_quick_study_and_report(tmp_path):
-    from retrofit_control.identification_figures import identification_figures, identification_report_section
-    from retrofit_control.identification_study import run_identification_study
+    from retrofit_control.reporting.identification_figures import identification_figures, identification_report_section
+    from retrofit_control.workflows.identification_study import run_identification_study
 
     study = run_identification_study(quick=True)
     assert study["stress"]["all_retrofit_stable"]

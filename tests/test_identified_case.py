@@ -11,11 +11,16 @@ import numpy as np
 import pytest
 
 from retrofit_control import cli
-from retrofit_control.case import load_case
-from retrofit_control.design import design_case
+from retrofit_control.envmodels.identification import (
+    generate_data,
+    identify_environment,
+    momentum_residual,
+    simulate_experiment,
+)
 from retrofit_control.errors import ConfigError, DataError
-from retrofit_control.identification import generate_data, identify_environment, momentum_residual, simulate_experiment
-from retrofit_control.oscillators import paper_network
+from retrofit_control.files.case import load_case
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.workflows.design import design_case
 
 KC = 4.0
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "identified"

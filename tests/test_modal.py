@@ -12,10 +12,7 @@ from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from retrofit_control import modal
-from retrofit_control.environment_models import balanced_truncation, static_model
-from retrofit_control.errors import RetrofitError
-from retrofit_control.evaluation import (
+from retrofit_control.analysis.evaluation import (
     cascade,
     closed_loop,
     evaluate_controller,
@@ -23,9 +20,11 @@ from retrofit_control.evaluation import (
     loop_stability,
     t_zd,
 )
-from retrofit_control.lti import LTI
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.norms import (
+from retrofit_control.envmodels.reduction import balanced_truncation, static_model
+from retrofit_control.errors import RetrofitError
+from retrofit_control.linalg import modal
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import (
     COUPLING_TOL,
     MARGINAL_TOL,
     STABILITY_TOL,
@@ -35,8 +34,9 @@ from retrofit_control.norms import (
     stability_up_to_hidden_modes,
     stable_peak_gain,
 )
-from retrofit_control.oscillators import paper_network
-from retrofit_control.retrofit import retrofit_controller, simple_controller
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 
 
 # ------------------------------------------------------------------------------------ helpers
@@ -384,7 +384,7 @@ def test_block_lower_triangular_refuses_a_shared_eigenvalue():
 
 def test_block_lower_triangular_norm_equals_direct():
     """A norm computed from the assembled block form equals the one from the whole matrix's form."""
-    from retrofit_control.norms import hinf_norm_from_modal_form
+    from retrofit_control.linalg.norms import hinf_norm_from_modal_form
 
     rng = np.random.default_rng(11)
     A11 = _pole_blocks(rng, 5)
@@ -676,7 +676,7 @@ def test_rounding_sensitive_modal_form_falls_back():
     """A hidden integrator coupled to a slow visible pole (κ ≈ 3.4e3): rounding in the eigendecomposition
     moves the modal norm by ~2e-6, as modal.MODAL_ACCURACY's estimate predicts, so "modal" declines and
     "auto" (AB13DD after the Schur-based removal) matches the reduced system's norm to 1e-7."""
-    from retrofit_control.norms import remove_hidden_marginal_modes
+    from retrofit_control.linalg.norms import remove_hidden_marginal_modes
 
     rng = np.random.default_rng(93)
     As = _pole_blocks(rng, 7)
@@ -699,12 +699,12 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     the cascade's modal norm exceed MODAL_ACCURACY (their residues cancel), so without the state matrix the
     modal norm declines; with it, the modal response is checked against linear solves (skipping the hidden
     common-angle mode at ω = 0, where ‖T_zd‖ peaks) and the norm is accepted and equals AB13DD's."""
-    from retrofit_control.environment_models import balanced_truncation
-    from retrofit_control.evaluation import cascade
-    from retrofit_control.module_controller import design_hinf
-    from retrofit_control.norms import COUPLING_TOL, MARGINAL_TOL, STABILITY_TOL
-    from retrofit_control.oscillators import paper_network
-    from retrofit_control.retrofit import retrofit_controller
+    from retrofit_control.analysis.evaluation import cascade
+    from retrofit_control.envmodels.reduction import balanced_truncation
+    from retrofit_control.linalg.norms import COUPLING_TOL, MARGINAL_TOL, STABILITY_TOL
+    from retrofit_control.model.oscillators import paper_network
+    from retrofit_control.synthesis.module_controller import design_hinf
+    from retrofit_control.synthesis.retrofit import retrofit_controller
 
     net = paper_network(1.0)
     G, E = net.subsystem, net.environment

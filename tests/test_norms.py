@@ -6,11 +6,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from retrofit_control.evaluation import closed_loop, t_zd
-from retrofit_control.lti import LTI
-from retrofit_control.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
-from retrofit_control.oscillators import paper_network
-from retrofit_control.systems import preexisting_system
+from retrofit_control.analysis.evaluation import closed_loop, t_zd
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import preexisting_system
 from strategies import fr, sweep_peak
 
 
@@ -154,10 +154,10 @@ def test_ab13dd_failure_falls_back_to_an_equivalent_realization():
     equivalent realization, warns, and agrees with a dense frequency sweep and with the modal method."""
     import warnings
 
-    from retrofit_control.environment_models import static_model
-    from retrofit_control.norms import NormFallbackWarning
-    from retrofit_control.oscillators import paper_network
-    from retrofit_control.plus import modeling_error
+    from retrofit_control.envmodels.reduction import static_model
+    from retrofit_control.linalg.norms import NormFallbackWarning
+    from retrofit_control.model.interconnect import modeling_error
+    from retrofit_control.model.oscillators import paper_network
 
     E = paper_network(6.5).environment
     delta = modeling_error(E, static_model(E).model).as_lti()

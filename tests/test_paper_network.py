@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from retrofit_control.environment_models import balanced_truncation, modeling_error_hinf, static_model
-from retrofit_control.evaluation import no_control_hinf
-from retrofit_control.module_controller import design_hinf
-from retrofit_control.norms import hinf_norm
-from retrofit_control.oscillators import paper_network
-from retrofit_control.systems import check_admissible, loop_matrices
+from retrofit_control.analysis.evaluation import no_control_hinf
+from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf, static_model
+from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import check_admissible, loop_matrices
+from retrofit_control.synthesis.module_controller import design_hinf
 
 
 @pytest.mark.parametrize(("kc", "ref"), [(1.0, 3.5317), (4.0, 2.5535), (10.0, 2.4774)])

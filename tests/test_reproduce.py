@@ -13,9 +13,10 @@ import math
 import matplotlib.image as mpimg
 import pytest
 
-from retrofit_control import figures
 from retrofit_control.cli import main
-from retrofit_control.experiments import (
+from retrofit_control.reporting import figures
+from retrofit_control.reporting.report import render_report, results_csv, results_json
+from retrofit_control.workflows.experiments import (
     CSV_COLUMNS,
     SweepConfig,
     compute_point,
@@ -24,7 +25,6 @@ from retrofit_control.experiments import (
     model_order,
     run_experiments,
 )
-from retrofit_control.report import render_report, results_csv, results_json
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PERF_KEYS = {"kc", "alpha", "model", "design_gamma", "no_control_hinf", "retrofit", "simple"}

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from retrofit_control.identification import generate_data
-from retrofit_control.oscillators import paper_network
+from retrofit_control.envmodels.identification import generate_data
+from retrofit_control.model.oscillators import paper_network
 
 HERE = Path(__file__).resolve().parent
 

@@ -10,7 +10,7 @@ environment model (:mod:`.environment_models`) → module-controller design (:mo
 
 from __future__ import annotations
 
-from .errors import (
+from retrofit_control.errors import (
     ConfigError,
     DataError,
     InadmissibleEnvironmentError,
@@ -22,9 +22,9 @@ from .errors import (
     SynthesisError,
     UnstabilizableError,
 )
-from .lti import LTI
-from .norms import hinf_norm
-from .systems import Admissibility, Environment, Subsystem, check_admissible, preexisting_system
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.model.systems import Admissibility, Environment, Subsystem, check_admissible, preexisting_system
 
 __all__ = [
     "LTI",

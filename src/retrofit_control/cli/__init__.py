@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-from ..errors import ConfigError, RetrofitError
+from retrofit_control.errors import ConfigError, RetrofitError
 
 #: Verb modules, in the order they appear in ``retrofit --help``.
 VERBS = ("reproduce", "design", "check", "identify", "bench")
@@ -30,7 +30,7 @@ def check_jobs(jobs: int) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available verb."""
-    from .. import __version__
+    from retrofit_control.version import __version__
 
     parser = _Parser(prog="retrofit", description="Retrofit control with approximate environment models.")
     parser.add_argument("--version", action="version", version=f"retrofit-control {__version__}")

@@ -15,7 +15,7 @@ import sys
 
 def register(subparsers) -> None:
     """Add the ``bench`` verb."""
-    from ..bench import CASES
+    from retrofit_control.bench.suite import CASES
 
     p = subparsers.add_parser(
         "bench",
@@ -75,8 +75,9 @@ def _jsonable(obj):
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit bench``."""
-    from ..bench import run_benchmarks
-    from ..io import atomic_write_text
+    from retrofit_control.bench.suite import run_benchmarks
+    from retrofit_control.files.atomic import atomic_write_text
+
     from . import check_jobs
 
     check_jobs(args.jobs)

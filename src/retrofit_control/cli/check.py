@@ -12,7 +12,7 @@ import json
 import math
 import time
 
-from ..errors import ConfigError, InputFileError
+from retrofit_control.errors import ConfigError, InputFileError
 
 
 def register(subparsers) -> None:
@@ -40,9 +40,9 @@ def _n(x: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit check``."""
-    from ..case import load_case
-    from ..design import check_controller
-    from ..io import atomic_write_text
+    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.files.case import load_case
+    from retrofit_control.workflows.design import check_controller
 
     if args.environments < 0:
         raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")

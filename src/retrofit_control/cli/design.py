@@ -34,9 +34,9 @@ def _num(x) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit design``."""
-    from ..case import load_case
-    from ..design import design_case, write_design
-    from ..errors import InputFileError
+    from retrofit_control.errors import InputFileError
+    from retrofit_control.files.case import load_case
+    from retrofit_control.workflows.design import design_case, write_design
 
     t0 = time.perf_counter()
     target = Path(args.out)

@@ -47,7 +47,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Handler of ``retrofit identify``."""
-    from ..identification import IdentificationWarning, identify_from_file, save_model
+    from retrofit_control.envmodels.identification import IdentificationWarning, identify_from_file, save_model
 
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)

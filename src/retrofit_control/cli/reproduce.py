@@ -36,11 +36,12 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from .. import figures
-    from ..errors import ConfigError
-    from ..experiments import SweepConfig, run_experiments
-    from ..io import atomic_write_text, staged_directory
-    from ..report import render_report, results_csv, results_json
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import atomic_write_text, staged_directory
+    from retrofit_control.reporting import figures
+    from retrofit_control.reporting.report import render_report, results_csv, results_json
+    from retrofit_control.workflows.experiments import SweepConfig, run_experiments
+
     from . import check_jobs
 
     check_jobs(args.jobs)

@@ -1,0 +1,2 @@
+"""The benchmark suite behind ``retrofit bench``: our code against python-control baselines, measured in one process.
+"""

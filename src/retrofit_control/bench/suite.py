@@ -1,0 +1,558 @@
+"""The benchmark suite of ``retrofit bench`` (issue 5): our pipeline against what a python-control user writes.
+
+Each case is a function returning a dict with at least ``name``, ``ours_s`` (median seconds), ``baseline``
+(what was run instead), ``baseline_s`` (median seconds), ``speedup`` (``baseline_s / ours_s``) and
+``verified`` (our result was checked: a γ against its closed-loop norm, a norm against the baseline's, a
+sparse response against the dense one).  Ours and the baseline run in the same process, in turn, for
+several repetitions; both with BLAS on one thread (the baseline is also timed once with the default thread
+count, reported as ``baseline_default_threads_s``).
+
+Cases
+-----
+``hinf_synthesis``
+    :func:`~retrofit_control.module_controller.design_hinf` for G⁺ of the paper's network (k_c = 10, the
+    8-dim balanced truncation, α = 0.2: 20 states) against ``control.hinfsyn`` on the same regularized
+    plant.  ``hinfsyn``'s γ is SLICOT's estimate, not verified (its closed-loop norm is reported).
+``hinf_norm_closed_loop``
+    ‖T_zd‖∞ of the retrofit loop at k_c = 10 with that design (112 states; the common-angle mode is hidden
+    from z): :meth:`~retrofit_control.evaluation.Cascade.hinf_norm` (the cascade's modal form from the
+    upstream block's and the pre-existing block's, the latter cached per environment, then the certified
+    branch-and-bound of :mod:`~retrofit_control.modal`) against ``control.norm(sys, "inf")`` on the already
+    projected 111-state system.  Also timed: the same with the cache cleared, ``hinf_norm`` on the whole
+    loop (modal, no structure) and with ``method="ab13dd"``.
+``sweep``
+    The reproduction grid (20 k_c × 2 α × 4 models; per point the design, the retrofit evaluation and the
+    simple controller; per k_c the modeling errors and the no-control norm) against the same grid done with
+    python-control calls (``hinfsyn``, ``norm``, ``poles``), both through
+    :func:`~retrofit_control.parallel.run_tasks` with the same jobs.  The baseline runs a k_c subset and its
+    full-grid time is extrapolated (``baseline_extrapolated``).
+``scale``
+    Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
+    time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
+    it is flat), the time to assemble the sparse closed loop, and the time of its impulse response
+    (:mod:`retrofit_control.sparse_simulation`, ``expm_multiply``).  The baseline is
+    ``control.impulse_response`` on the dense loop, run only where the dense loop is small.
+"""
+
+from __future__ import annotations
+
+import functools
+import statistics
+import time
+import warnings
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from retrofit_control.analysis.evaluation import (
+    cascade,
+    closed_loop,
+    evaluate_controller,
+    evaluate_retrofit,
+    no_control_hinf,
+    simulate,
+    t_zd,
+)
+from retrofit_control.analysis.sparse import sparse_closed_loop, sparse_impulse_response
+from retrofit_control.envmodels.reduction import modeling_error_hinf
+from retrofit_control.linalg import modal
+from retrofit_control.linalg.blas import single_blas_thread
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import (
+    ab13dd_on_equivalent_realizations,
+    hinf_norm,
+    is_stable,
+    remove_hidden_marginal_modes,
+)
+from retrofit_control.model.interconnect import modeling_error, plus_subsystem
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.sparse import sparse_paper_network
+from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.module_controller import (
+    ModuleController,
+    Regularization,
+    design_hinf,
+    generalized_plant,
+    lft_closed_loop,
+)
+from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
+from retrofit_control.workflows.experiments import build_model
+from retrofit_control.workflows.parallel import run_tasks
+
+CASES = ("hinf_synthesis", "hinf_norm_closed_loop", "sweep", "scale")
+#: The k_c grid and the models of the reproduction sweep.
+SWEEP_KC = tuple(0.5 * k for k in range(1, 21))
+SWEEP_ALPHAS = (0.2, 0.01)
+SWEEP_MODELS = ("none", "static", "bt2", "bt8")
+#: Environment grids (rows, cols) of the scale case: 30, 300, 3 000 and 10 000 oscillators.
+SCALE_GRIDS = ((5, 6), (15, 20), (50, 60), (100, 100))
+
+
+# ----------------------------------------------------------------------------- helpers
+def _median(xs: Sequence[float]) -> float:
+    return float(statistics.median(xs))
+
+
+def _interleaved(ours: Callable[[], object], baseline: Callable[[], object] | None, reps: int):
+    """Run ``ours`` and ``baseline`` in turn ``reps`` times (one warm-up each); times and the last results."""
+    r_ours = ours()
+    r_base = baseline() if baseline is not None else None
+    t_ours, t_base = [], []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        r_ours = ours()
+        t1 = time.perf_counter()
+        t_ours.append(t1 - t0)
+        if baseline is not None:
+            r_base = baseline()
+            t_base.append(time.perf_counter() - t1)
+    return t_ours, t_base, r_ours, r_base
+
+
+def _ratio(base: float | None, ours: float | None) -> float | None:
+    if base is None or ours is None or ours <= 0:
+        return None
+    return float(base / ours)
+
+
+@functools.lru_cache(maxsize=64)
+def _network(kc: float, rows: int = 5, cols: int = 6):
+    return paper_network(float(kc), rows=rows, cols=cols)
+
+
+@functools.lru_cache(maxsize=256)
+def _model(kc: float, name: str) -> Environment | None:
+    """The sweep's environment model ``name`` (none, static, btN), built as reproduce builds it
+    (:func:`~retrofit_control.experiments.build_model`, which also catches the near-tied Hankel value
+    warning of order 8; reproduce reports it)."""
+    rm, _ = build_model(_network(kc).environment, name)
+    return rm.model if rm is not None else None
+
+
+def _projected(lti: LTI) -> tuple[LTI, bool]:
+    """``lti`` with the hidden marginal modes removed (what control.norm can handle), and whether it is stable."""
+    A, B, C, rep = remove_hidden_marginal_modes(lti.A, lti.B, lti.C)
+    return LTI(A, B, C, lti.D), rep.stable
+
+
+def _regularized_plant(G, model: Environment, alpha: float):
+    """``design_hinf``'s regularized generalized plant for G⁺, its sizes, and it as ``control.StateSpace``."""
+    import control
+
+    plant, sizes = generalized_plant(plus_subsystem(G, model), alpha, Regularization())
+    return plant, sizes, control.ss(plant.A, plant.B, plant.C, plant.D)
+
+
+# ----------------------------------------------------------------------------- cases
+def bench_hinf_synthesis(
+    *, reps: int = 7, kc: float = 10.0, order: int = 8, alpha: float = 0.2, default_threads: bool = True
+) -> dict:
+    """``design_hinf`` against ``control.hinfsyn`` on the same regularized plant (G⁺: 12 + ``order`` states).
+
+    ``default_threads`` also times one baseline call with the default BLAS thread count.
+
+    Returns
+    -------
+    dict
+        The common fields, plus ``gamma`` (ours, verified), ``gamma_check`` (our γ recomputed from the
+        closed loop), ``iterations``, ``hinfsyn_gamma`` and ``hinfsyn_closed_loop_norm``.
+    """
+    import control
+
+    G, model = _network(kc).subsystem, _model(kc, f"bt{order}")
+    plant, sizes, P = _regularized_plant(G, model, alpha)
+    with single_blas_thread():
+        t_o, t_b, K, hs = _interleaved(
+            lambda: design_hinf(G, model, alpha=alpha), lambda: control.hinfsyn(P, sizes["ny"], sizes["nu"]), reps
+        )
+        cl = lft_closed_loop(plant, sizes, K.lti)
+        check = hinf_norm(cl) if is_stable(cl.A) else np.inf
+        Kb = LTI.from_statespace(hs[0])
+        clb = lft_closed_loop(plant, sizes, Kb)
+        hs_norm = hinf_norm(clb) if is_stable(clb.A) else np.inf
+    t_default = None
+    if default_threads:
+        t0 = time.perf_counter()
+        control.hinfsyn(P, sizes["ny"], sizes["nu"])
+        t_default = time.perf_counter() - t0
+    ours, base = _median(t_o), _median(t_b)
+    verified = bool(np.isfinite(check) and abs(check - K.gamma) <= 1e-8 * K.gamma and K.gamma_lower < K.gamma)
+    return {
+        "name": "hinf_synthesis",
+        "ours_s": ours,
+        "baseline": "control.hinfsyn on the same regularized plant",
+        "baseline_s": base,
+        "speedup": _ratio(base, ours),
+        "verified": verified,
+        "reps": reps,
+        "states": plant.n_states,
+        "kc": kc,
+        "alpha": alpha,
+        "model_order": order,
+        "gamma": float(K.gamma),
+        "gamma_lower": float(K.gamma_lower),
+        "gamma_check": float(check),
+        "iterations": int(K.iterations),
+        "hinfsyn_gamma": float(hs[2]),
+        "hinfsyn_closed_loop_norm": float(hs_norm),
+        "baseline_default_threads_s": t_default,
+        "note": "hinfsyn's γ is SLICOT's own estimate and is not verified; its closed-loop norm is reported",
+    }
+
+
+def bench_hinf_norm_closed_loop(
+    *, reps: int = 15, kc: float = 10.0, order: int = 8, alpha: float = 0.2, default_threads: bool = True
+) -> dict:
+    """‖T_zd‖∞ of the retrofit loop: ``hinf_norm`` on the cascade against ``control.norm`` on the projected loop.
+
+    ``default_threads`` also times one baseline call with the default BLAS thread count.
+    """
+    import control
+
+    net, model = _network(kc), _model(kc, f"bt{order}")
+    G, E = net.subsystem, net.environment
+    K = retrofit_controller(G, design_hinf(G, model, alpha=alpha), model)
+    T = cascade(G, E, K).t_zd()
+    Tp, _ = _projected(T)
+    sysp = control.ss(Tp.A, Tp.B, Tp.C, Tp.D)
+
+    def cold() -> float:
+        modal.clear_cache()
+        return cascade(G, E, K).hinf_norm()
+
+    with single_blas_thread(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        # ours: a new design's cascade under the same environment (pre-existing block's modal form cached)
+        t_o, t_b, ours_val, base_val = _interleaved(
+            lambda: cascade(G, E, K).hinf_norm(), lambda: control.norm(sysp, "inf"), reps
+        )
+        t_cold, _, cold_val, _ = _interleaved(cold, None, reps)
+        t_gen, t_ab, gen_val, ab_val = _interleaved(
+            lambda: hinf_norm(T), lambda: hinf_norm(T, method="ab13dd"), max(3, reps // 3)
+        )
+        unprojected = control.norm(control.ss(T.A, T.B, T.C, T.D), "inf")
+        # independent check: a dense frequency sweep never exceeds the norm and comes close to it
+        peak = float(np.max(np.linalg.norm(Tp.freqresp(np.linspace(0.0, 20.0, 2001)), 2, axis=(1, 2))))
+    t_default = None
+    if default_threads:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            control.norm(sysp, "inf")
+        t_default = time.perf_counter() - t0
+    ours, base = _median(t_o), _median(t_b)
+    values = (ours_val, cold_val, gen_val, ab_val)
+    verified = bool(
+        all(abs(v - base_val) <= 1e-6 * base_val for v in values) and ours_val * (1 - 1e-2) <= peak <= ours_val * (1 + 1e-9)
+    )
+    return {
+        "name": "hinf_norm_closed_loop",
+        "ours_s": ours,
+        "baseline": "control.norm(sys, 'inf') on the projected loop",
+        "baseline_s": base,
+        "speedup": _ratio(base, ours),
+        "verified": verified,
+        "reps": reps,
+        "states": T.n_states,
+        "projected_states": Tp.n_states,
+        "value": float(ours_val),
+        "baseline_value": float(base_val),
+        "ours_cold_s": _median(t_cold),
+        "speedup_cold": _ratio(base, _median(t_cold)),
+        "generic_modal_s": _median(t_gen),
+        "ab13dd_path_s": _median(t_ab),
+        "sweep_peak": float(peak),
+        "control_norm_unprojected": float(unprojected),
+        "baseline_default_threads_s": t_default,
+        "note": "ours: Cascade.hinf_norm() of a new design's cascade (assembly, upstream eigendecomposition, "
+        "hidden common-angle mode removal, certified modal branch-and-bound) with the pre-existing block's modal "
+        "form cached per environment; ours_cold_s includes computing it; generic_modal_s: hinf_norm on the whole "
+        "112-state loop; ab13dd_path_s: hinf_norm(method='ab13dd'); control.norm on the unprojected loop returns inf",
+    }
+
+
+# ------------------------------------------------------------------------- the sweep
+def _ours_point(task: tuple) -> dict:
+    """One reproduction point with this package: design, retrofit evaluation, simple controller."""
+    kind = task[0]
+    if kind == "kc":  # per k_c: modeling errors and the no-control norm
+        kc, models = task[1], task[2]
+        net = _network(kc)
+        # (hinf_norm's AB13DD fallback inside)
+        errs = {m: modeling_error_hinf(net.environment, _model(kc, m)) for m in models if m != "none"}
+        return {"kc": kc, "errors": errs, "no_control": no_control_hinf(net.subsystem, net.environment)}
+    _, kc, alpha, name = task
+    net = _network(kc)
+    G, E, M = net.subsystem, net.environment, _model(kc, name)
+    Khat = design_hinf(G, M, alpha=alpha)
+    perf = evaluate_retrofit(G, E, retrofit_controller(G, Khat, M))
+    s_stable, s_hinf, _ = evaluate_controller(G, E, simple_controller(G, Khat))
+    return {
+        "kc": kc,
+        "alpha": alpha,
+        "model": name,
+        "gamma": Khat.gamma,
+        "stable": perf.stable,
+        "hinf": perf.hinf,
+        "bounds_hold": perf.bounds_hold,
+        "simple_stable": s_stable,
+        "simple_hinf": s_hinf,
+    }
+
+
+#: ``control.norm``'s default tolerance (passed on to AB13DD), for the baseline's retries.
+_CONTROL_NORM_TOL = 1e-6
+
+
+def _pc_norm(lti: LTI) -> tuple[bool, float]:
+    """Stability and ``control.norm(·, "inf")`` of ``lti`` without its hidden marginal modes, for the baseline.
+
+    When AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors), the same
+    SLICOT call is retried on a balanced, then on an orthogonally rotated realization, by the fallback
+    :func:`~retrofit_control.norms.hinf_norm` uses (:func:`~retrofit_control.norms.ab13dd_on_equivalent_realizations`).
+    """
+    import control
+
+    p, stable = _projected(lti)
+    if not stable:
+        return False, float("inf")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return True, float(control.norm(control.ss(p.A, p.B, p.C, p.D), "inf"))
+        except Exception as exc:  # slycot / control errors from control.norm
+            jobd = "D" if np.any(p.D) else "Z"  # AB13DD as control.norm calls it (through linfnorm)
+            return True, float(ab13dd_on_equivalent_realizations(p.A, p.B, p.C, p.D, jobd, _CONTROL_NORM_TOL, exc)[0])
+
+
+def _baseline_point(task: tuple) -> dict:
+    """The same point with python-control: hinfsyn for the design, poles and norm for the evaluation."""
+    import control
+
+    kind = task[0]
+    if kind == "kc":
+        kc, models = task[1], task[2]
+        net = _network(kc)
+        errs = {m: _pc_norm(modeling_error(net.environment, _model(kc, m)).as_lti())[1] for m in models if m != "none"}
+        loop = closed_loop(net.subsystem, net.environment, None)
+        return {"kc": kc, "errors": errs, "no_control": _pc_norm(t_zd(loop, net.subsystem))[1]}
+    _, kc, alpha, name = task
+    net = _network(kc)
+    G, E = net.subsystem, net.environment
+    M = _model(kc, name)
+    M = M if M is not None else Environment.zero(G.dims["v"], G.dims["w"])
+    _, sizes, P = _regularized_plant(G, M, alpha)
+    hs = control.hinfsyn(P, sizes["ny"], sizes["nu"])
+    Kb = LTI.from_statespace(hs[0])
+    Khat = ModuleController(lti=Kb, method="hinfsyn")
+    cas = cascade(G, E, retrofit_controller(G, Khat, M))
+    _, g_hat = _pc_norm(cas.zhat)
+    _, g_check = _pc_norm(cas.zcheck)
+    stable, hinf = _pc_norm(cas.t_zd())
+    loop_s = closed_loop(G, E, simple_controller(G, Khat))
+    s_stable, s_hinf = _pc_norm(t_zd(loop_s, G))
+    return {"kc": kc, "alpha": alpha, "model": name, "gamma": float(hs[2]), "stable": stable, "hinf": hinf,
+            "gamma_hat": g_hat, "gamma_check": g_check, "simple_stable": s_stable, "simple_hinf": s_hinf}  # fmt: skip
+
+
+def _sweep_tasks(kcs, alphas, models) -> list[tuple]:
+    pts = [("point", float(kc), float(a), m) for a in alphas for m in models for kc in kcs]
+    return pts + [("kc", float(kc), tuple(models)) for kc in kcs]
+
+
+def bench_sweep(
+    *,
+    jobs: int = 2,
+    kcs: Sequence[float] = SWEEP_KC,
+    alphas: Sequence[float] = SWEEP_ALPHAS,
+    models: Sequence[str] = SWEEP_MODELS,
+    baseline_kcs: Sequence[float] | None = (1.0, 5.5, 10.0),
+    scheduler=None,
+) -> dict:
+    """The reproduction grid, ours (full) and python-control (on a k_c subset, extrapolated), ``jobs`` workers.
+
+    Parameters
+    ----------
+    jobs : int
+        Local worker processes of :func:`~retrofit_control.parallel.run_tasks` for both.
+    kcs, alphas, models : sequence
+        The grid (default: 20 k_c × 2 α × 4 models).
+    baseline_kcs : sequence, optional
+        The k_c subset of the baseline (``None``: the full grid).
+    scheduler : optional
+        A Dask scheduler address or client, passed to ``run_tasks`` for both.
+    """
+    kw = {"jobs": jobs} if scheduler is None else {"scheduler": scheduler}
+    tasks = _sweep_tasks(kcs, alphas, models)
+    t0 = time.perf_counter()
+    ours_rows = run_tasks(_ours_point, tasks, **kw)
+    ours = time.perf_counter() - t0
+    bkcs = tuple(kcs) if baseline_kcs is None else tuple(baseline_kcs)
+    btasks = _sweep_tasks(bkcs, alphas, models)
+    t0 = time.perf_counter()
+    run_tasks(_baseline_point, btasks, **kw)
+    base_subset = time.perf_counter() - t0
+    # our time on the same subset, for a like-for-like ratio
+    t0 = time.perf_counter()
+    run_tasks(_ours_point, btasks, **kw)
+    ours_subset = time.perf_counter() - t0
+    scale = len(tasks) / len(btasks)
+    pts = [r for r in ours_rows if "model" in r]
+    verified = bool(pts and all(r["stable"] and r["bounds_hold"] and np.isfinite(r["gamma"]) for r in pts))
+    return {
+        "name": "sweep",
+        "ours_s": ours,
+        "baseline": "the same grid with control.hinfsyn / control.norm / poles"
+        + ("" if baseline_kcs is None else f", on k_c ∈ {list(bkcs)} and extrapolated"),
+        "baseline_s": base_subset * scale,
+        "speedup": _ratio(base_subset, ours_subset),
+        "verified": verified,
+        "jobs": jobs if scheduler is None else "dask",
+        "points": len(pts),
+        "tasks": len(tasks),
+        "baseline_tasks": len(btasks),
+        "baseline_extrapolated": baseline_kcs is not None,
+        "ours_subset_s": ours_subset,
+        "baseline_subset_s": base_subset,
+        "note": "speedup = baseline / ours on the same k_c subset; ours_s is the full grid's wall time; verified: "
+        "every retrofit loop stable and within the bounds of Theorem 3.2, every γ verified",
+    }
+
+
+# ------------------------------------------------------------------------- scale
+def bench_scale(
+    *,
+    grids: Sequence[tuple[int, int]] = SCALE_GRIDS,
+    reps: int = 3,
+    kc: float = 10.0,
+    order: int = 8,
+    t_final: float = 20.0,
+    samples: int = 201,
+    dense_max_states: int = 700,
+) -> dict:
+    """Design + assembly time (flat in the environment size) and the sparse impulse response time per size.
+
+    The model Ḡ_apx is given: the ``order``-state balanced truncation of the paper's 30-node environment at
+    ``kc`` (any model keeps the loop stable, Theorem 3.3).  The impulse (d₁, t ∈ [0, ``t_final``],
+    ``samples`` points) uses ``expm_multiply``; at the smallest size it is checked against the dense
+    :func:`~retrofit_control.evaluation.simulate` (exact ZOH).  ``control.impulse_response`` on the dense
+    loop is the baseline wherever the loop has at most ``dense_max_states`` states.
+    """
+    import control
+
+    G, model = _network(kc).subsystem, _model(kc, f"bt{order}")
+    t = np.linspace(0.0, t_final, samples)
+    rows_out = []
+    verified = True
+    K = None
+    with single_blas_thread():
+        for rows, cols in grids:
+            times = []
+            for _ in range(reps):
+                t0 = time.perf_counter()
+                Khat = design_hinf(G, model)
+                K = retrofit_controller(G, Khat, model)
+                times.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            env = sparse_paper_network(kc, rows=rows, cols=cols)
+            A, B, C = sparse_closed_loop(G, env, K)
+            t_asm = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            Y = sparse_impulse_response(A, B, C, t)
+            t_imp = time.perf_counter() - t0
+            row = {
+                "nodes": rows * cols,
+                "states": A.shape[0],
+                "design_assemble_s": _median(times),
+                "sparse_loop_s": t_asm,
+                "impulse_s": t_imp,
+                "finite": bool(np.all(np.isfinite(Y))),
+            }
+            verified &= row["finite"]
+            if A.shape[0] <= dense_max_states:
+                dense = paper_network(kc, rows=rows, cols=cols)
+                loop = closed_loop(G, dense.environment, K)
+                sysd = control.ss(loop.A, loop.B, loop.C, loop.D)
+                t0 = time.perf_counter()
+                resp = control.impulse_response(sysd, T=t, input=0)
+                row["baseline_impulse_s"] = time.perf_counter() - t0
+                yb = np.asarray(resp.outputs).reshape(loop.n_outputs, -1).T
+                row["baseline_max_diff"] = float(np.max(np.abs(yb - Y)))
+                if rows * cols == min(r * c for r, c in grids):
+                    ref = simulate(G, dense.environment, K, t, impulse=0)
+                    diff = float(np.max(np.abs(np.hstack([ref.z, ref.u]) - Y)))
+                    row["dense_simulate_max_diff"] = diff
+                    verified &= diff <= 1e-6
+            rows_out.append(row)
+    big = rows_out[-1]
+    dsg = [r["design_assemble_s"] for r in rows_out]
+    with_base = [r for r in rows_out if "baseline_impulse_s" in r]
+    ref = with_base[-1] if with_base else None
+    return {
+        "name": "scale",
+        "ours_s": big["impulse_s"],
+        "baseline": "control.impulse_response on the dense loop"
+        + (f" ({ref['states']} states; larger loops are not run dense)" if ref else " (not run)"),
+        "baseline_s": ref["baseline_impulse_s"] if ref else None,
+        "speedup": _ratio(ref["baseline_impulse_s"], ref["impulse_s"]) if ref else None,
+        "verified": bool(verified),
+        "sizes": rows_out,
+        "design_flat_ratio": float(max(dsg) / min(dsg)),
+        "largest_within_30s": bool(big["impulse_s"] <= 30.0),
+        "note": "ours_s: sparse impulse response (expm_multiply) at the largest size; speedup at the largest size "
+        "with a dense baseline; design+assembly uses G and the given 8-state model only; no dense H∞ norm at scale",
+    }
+
+
+# ----------------------------------------------------------------------------- suite
+def run_benchmarks(
+    cases: Sequence[str] = CASES, *, quick: bool = False, jobs: int = 2, progress: Callable[[str], None] | None = None
+) -> dict:
+    """Run the benchmark cases; ``quick`` uses fewer repetitions, a k_c subset for the sweep and two sizes.
+
+    Returns
+    -------
+    dict
+        ``{"cases": [...], "quick": bool, "machine": {...}}``.
+    """
+    import os
+    import platform
+
+    unknown = set(cases) - set(CASES)
+    if unknown:
+        from retrofit_control.errors import ConfigError
+
+        raise ConfigError(f"unknown benchmark case(s) {sorted(unknown)}; choose from {list(CASES)}")
+    out = []
+    for name in cases:
+        if progress:
+            progress(name)
+        if name == "hinf_synthesis":
+            out.append(bench_hinf_synthesis(reps=3 if quick else 9))
+        elif name == "hinf_norm_closed_loop":
+            out.append(bench_hinf_norm_closed_loop(reps=5 if quick else 21))
+        elif name == "sweep":
+            if quick:
+                out.append(bench_sweep(jobs=jobs, kcs=(1.0, 10.0), baseline_kcs=(10.0,)))
+            else:
+                out.append(bench_sweep(jobs=jobs))
+        elif name == "scale":
+            out.append(bench_scale(grids=SCALE_GRIDS[:2] if quick else SCALE_GRIDS, reps=2 if quick else 3))
+    try:
+        from threadpoolctl import threadpool_info
+
+        blas = [f"{i.get('internal_api')} {i.get('version')} ({i.get('num_threads')} threads)" for i in threadpool_info()]
+    except Exception:  # pragma: no cover
+        blas = []
+    machine = {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(), "blas": blas}
+    return {"cases": out, "quick": bool(quick), "machine": machine}
+
+
+__all__ = [
+    "CASES",
+    "bench_hinf_norm_closed_loop",
+    "bench_hinf_synthesis",
+    "bench_scale",
+    "bench_sweep",
+    "run_benchmarks",
+]

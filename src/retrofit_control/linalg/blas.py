@@ -1,0 +1,64 @@
+"""BLAS thread pinning: one thread for the small dense problems of this package (SB10FD, AB13DD, Schur forms)."""
+
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+_CONTROLLER: Any = None
+
+
+def _limit_blas_threads() -> Any:
+    """Pin BLAS to one thread: small dense problems (SB10AD, AB13DD) run much faster so.
+
+    The threadpoolctl controller is created once per process (scanning the loaded libraries costs
+    about 0.4 ms; re-using the controller makes entering the limit about 0.01 ms).
+    """
+    global _CONTROLLER
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover
+        return None
+    if _CONTROLLER is None:
+        _CONTROLLER = ThreadpoolController()
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
+def single_blas_thread() -> Any:
+    """Context manager pinning BLAS to one thread (a no-op without threadpoolctl).
+
+    Examples
+    --------
+    >>> with single_blas_thread():
+    ...     pass
+    """
+    return _limit_blas_threads() or contextlib.nullcontext()
+
+
+def call_pinned(func: Callable[[T], R], task: T) -> R:
+    """Return ``func(task)`` with BLAS on one thread (a picklable helper for worker processes)."""
+    with single_blas_thread():
+        return func(task)
+
+
+def blas_pinned(func: Callable[..., R]) -> Callable[..., R]:
+    """Decorator: run ``func`` with BLAS on one thread (see :func:`single_blas_thread`).
+
+    For the small dense problems of this package (SB10AD, AB13DD, Schur forms of up to a few hundred
+    states) one thread is much faster than two: a 20-state SB10AD run was measured 10× slower on two
+    OpenBLAS threads, and worse when the cores are shared.
+    """
+    import functools
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with single_blas_thread():
+            return func(*args, **kwargs)
+
+    return wrapper

@@ -1,0 +1,174 @@
+"""A light continuous-time LTI realization (A, B, C, D) used inside the package.
+
+`control.StateSpace` is the type at the API boundary (:meth:`LTI.to_statespace`,
+:meth:`LTI.from_statespace`); inside, plain NumPy arrays keep interconnections cheap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retrofit_control.errors import ShapeError
+from retrofit_control.linalg.checks import as_matrix, expect_shape
+
+
+@dataclass(frozen=True, eq=False)
+class LTI:
+    """State-space realization ``x' = A x + B u``, ``y = C x + D u`` (continuous time).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Realization matrices.  Shapes ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)``; ``n`` may be 0.
+    inputs, outputs : sequence of str, optional
+        Signal names, used when converting to :class:`control.StateSpace`.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    inputs: tuple[str, ...] = field(default=())
+    outputs: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        owner = "LTI"
+        D = as_matrix(self.D, "D", owner=owner)
+        p, m = D.shape
+        A = as_matrix(self.A, "A", owner=owner)
+        if A.size == 0:
+            A = np.zeros((0, 0))
+        n = A.shape[0]
+        expect_shape(A, (n, n), "A", owner=owner, hint="A must be square")
+        B = as_matrix(self.B, "B", owner=owner)
+        if n == 0 or m == 0:
+            B = B.reshape(n, m)
+        C = as_matrix(self.C, "C", owner=owner)
+        if n == 0 or p == 0:
+            C = C.reshape(p, n)
+        expect_shape(B, (n, m), "B", owner=owner, hint="rows of A, columns of D")
+        expect_shape(C, (p, n), "C", owner=owner, hint="rows of D, columns of A")
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "C", C)
+        object.__setattr__(self, "D", D)
+        for label, names, size in (("inputs", self.inputs, m), ("outputs", self.outputs, p)):
+            names = tuple(names)
+            if names and len(names) != size:
+                raise ShapeError(f"LTI: {len(names)} {label} names given for {size} {label}")
+            object.__setattr__(self, label, names)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_states(self) -> int:
+        """Number of states ``n``."""
+        return self.A.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs ``m``."""
+        return self.D.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs ``p``."""
+        return self.D.shape[0]
+
+    # ----------------------------------------------------------- evaluation
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A``."""
+        return np.linalg.eigvals(self.A) if self.n_states else np.zeros(0, dtype=complex)
+
+    def freqresp(self, omega: float | Sequence[float] | np.ndarray) -> np.ndarray:
+        """Frequency response ``C (jωI − A)⁻¹ B + D``.
+
+        Several frequencies go through SLICOT TB05AD (via python-control), which reduces ``A`` to
+        Hessenberg form once; about 7× faster than one dense solve per frequency at 112 states.
+
+        Returns an array of shape ``(len(omega), p, m)`` (or ``(p, m)`` for a scalar ``omega``).
+        """
+        scalar = np.ndim(omega) == 0
+        om = np.atleast_1d(np.asarray(omega, dtype=float))
+        if not self.n_states:
+            out = np.broadcast_to(self.D.astype(complex), (om.size, *self.D.shape)).copy()
+        elif om.size > 1 and self.n_inputs and self.n_outputs:
+            import control
+
+            resp = control.ss(self.A, self.B, self.C, self.D)(1j * om, squeeze=False)
+            out = np.moveaxis(np.asarray(resp), -1, 0)
+        else:
+            out = np.stack([self.evaluate(1j * w) for w in om]) if om.size else np.zeros(
+                (0, self.n_outputs, self.n_inputs), dtype=complex)
+        return out[0] if scalar else out
+
+    def evaluate(self, s: complex) -> np.ndarray:
+        """Transfer matrix at the complex point ``s``."""
+        if not self.n_states:
+            return self.D.astype(complex)
+        return self.C @ np.linalg.solve(s * np.eye(self.n_states) - self.A, self.B) + self.D
+
+    # ------------------------------------------------------------ structure
+    def select(self, outputs: Sequence[int] | slice | None = None, inputs: Sequence[int] | slice | None = None) -> LTI:
+        """Sub-system from the chosen input columns to the chosen output rows."""
+        oi = slice(None) if outputs is None else outputs
+        ii = slice(None) if inputs is None else inputs
+        on = tuple(np.array(self.outputs, dtype=object)[oi]) if self.outputs else ()
+        inn = tuple(np.array(self.inputs, dtype=object)[ii]) if self.inputs else ()
+        return LTI(self.A, self.B[:, ii], self.C[oi, :], self.D[oi][:, ii], inputs=inn, outputs=on)
+
+    def to_statespace(self):  # -> control.StateSpace
+        """Convert to :class:`control.StateSpace`, keeping the signal names."""
+        import control
+
+        kwargs = {}
+        if self.inputs:
+            kwargs["inputs"] = list(self.inputs)
+        if self.outputs:
+            kwargs["outputs"] = list(self.outputs)
+        return control.ss(self.A, self.B, self.C, self.D, **kwargs)
+
+    @classmethod
+    def from_statespace(cls, sys) -> LTI:  # sys: control.StateSpace
+        """Build from a continuous-time :class:`control.StateSpace` (names are kept)."""
+        import control
+
+        if not isinstance(sys, control.StateSpace):
+            raise ShapeError(f"expected a control.StateSpace, got {type(sys).__name__}")
+        if sys.dt not in (0, None):
+            raise ShapeError(f"expected a continuous-time system (dt = 0), got dt = {sys.dt}")
+        return cls(
+            np.asarray(sys.A),
+            np.asarray(sys.B),
+            np.asarray(sys.C),
+            np.asarray(sys.D),
+            inputs=tuple(sys.input_labels),
+            outputs=tuple(sys.output_labels),
+        )
+
+
+def block_diag(*blocks: np.ndarray) -> np.ndarray:
+    """Block-diagonal matrix that accepts empty (0×k) blocks."""
+    rows = sum(b.shape[0] for b in blocks)
+    cols = sum(b.shape[1] for b in blocks)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[r : r + b.shape[0], c : c + b.shape[1]] = b
+        r += b.shape[0]
+        c += b.shape[1]
+    return out
+
+
+def series(first: LTI, second: LTI) -> LTI:
+    """``second ∘ first``: the output of ``first`` drives ``second``.  State order (first, second)."""
+    if first.n_outputs != second.n_inputs:
+        raise ShapeError(f"series: first has {first.n_outputs} outputs, second has {second.n_inputs} inputs")
+    n1 = first.n_states
+    A = np.block([[first.A, np.zeros((n1, second.n_states))], [second.B @ first.C, second.A]])
+    B = np.vstack([first.B, second.B @ first.D])
+    C = np.hstack([second.D @ first.C, second.C])
+    D = second.D @ first.D
+    return LTI(A, B, C, D, inputs=first.inputs, outputs=second.outputs)

@@ -1,0 +1,428 @@
+"""The H∞ norm used everywhere in the package, and the handling of marginal modes.
+
+``hinf_norm`` computes the norm from a modal form of the realization by a certified branch-and-bound
+over frequency intervals (:mod:`.modal`; several times faster than AB13DD, see ``retrofit bench``), and
+falls back to SLICOT AB13DD (through slycot) where the modal form cannot vouch for the result (a nearly
+defective state matrix, clustered marginal modes).  Two things are added on top of either:
+
+* an unstable system is reported as ``inf`` (AB13DD and ``control.norm`` return its finite
+  L∞ norm instead);
+* marginal modes (eigenvalues on the imaginary axis within a tolerance) that are unobservable from
+  the output or uncontrollable from the input are removed first.  The oscillator network has one
+  such mode, the common angle, which ``control.norm`` turns into ``inf``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import slycot
+
+from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.linalg import modal
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.lti import LTI
+
+#: Relative tolerance (times ``max(1, ‖A‖₁)``) of the marginal band ``−STABILITY_TOL·s ≤ Re λ ≤ MARGINAL_TOL·s``:
+#: such modes are candidates for removal when the output cannot see them (or the input cannot reach them).
+#: A mode that passes the stability verdict is never removed (an earlier band ``|Re λ| ≤ MARGINAL_TOL·s``
+#: dropped the visible −0.1 mode of diag(−0.1, −1e8), whose ‖A‖₁ is 1e8).
+MARGINAL_TOL = 1e-8
+#: Relative margin (times ``max(1, ‖A‖₁)``) of the stability verdict: every mode that is kept must have
+#: ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.  Much smaller than :data:`MARGINAL_TOL`, so that a genuinely
+#: stable but slow mode (e.g. the −ε poles made by the H∞ regularization) is not mistaken for a marginal one.
+STABILITY_TOL = 1e-10
+#: Relative tolerance under which the output (input) coupling of a mode counts as zero.
+COUPLING_TOL = 1e-7
+
+
+def _scale(A: np.ndarray) -> float:
+    return modal.matrix_scale(A)
+
+
+@dataclass(frozen=True)
+class ModeReport:
+    """What :func:`remove_hidden_marginal_modes` found.
+
+    Attributes
+    ----------
+    stable : bool
+        True when every remaining eigenvalue has ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)`` (after removal).
+    removed : numpy.ndarray
+        Marginal eigenvalues removed because they are unobservable or uncontrollable.
+    max_real : float
+        Largest real part among the eigenvalues that were kept.
+    """
+
+    stable: bool
+    removed: np.ndarray
+    max_real: float
+
+
+def _deflate(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float, ctol: float, stol: float):
+    """Remove the marginal modes with zero output coupling. Returns (A, B, C, removed eigenvalues).
+
+    The marginal modes (``−stol ≤ Re λ ≤ tol``: a mode that passes the stability verdict is never a
+    candidate, keeping it is always correct) are moved to the leading block of an ordered real Schur
+    form; inside that A-invariant block, the unobservable subspace of (T₁₁, C₁) is A-invariant and
+    invisible in the output, so it is removed.  Observable marginal modes in the same block are kept (an
+    earlier version kept the whole block as soon as one of its modes was observable).  The removal is
+    skipped when the computed subspace is not invariant to ``tol`` (its rank decision was borderline).
+    """
+    n = A.shape[0]
+    empty = np.zeros(0, dtype=complex)
+    if n == 0:
+        return A, B, C, empty
+    T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: -stol <= re <= tol)
+    if sdim == 0:
+        return A, B, C, empty
+    c_scale = max(1.0, float(np.linalg.norm(C)) if C.size else 1.0)
+    N = _unobservable_basis(T[:sdim, :sdim], (C @ Z)[:, :sdim], ctol * c_scale)
+    k = N.shape[1]
+    if k == 0:
+        return A, B, C, empty
+    # orthonormal basis (N, N⊥) of the marginal block, then the stable block unchanged
+    Q = np.linalg.qr(N, mode="complete")[0] if k < sdim else np.eye(sdim)
+    Z2 = Z.copy()
+    Z2[:, :sdim] = Z[:, :sdim] @ Q
+    T2 = Z2.T @ A @ Z2
+    if k < n and np.linalg.norm(T2[k:, :k], 2) > tol:
+        return A, B, C, empty  # the kept states would be driven by the removed ones
+    removed = np.linalg.eigvals(T2[:k, :k])
+    return T2[k:, k:], (Z2.T @ B)[k:], (C @ Z2)[:, k:], removed
+
+
+def _unobservable_basis(T: np.ndarray, C: np.ndarray, atol: float) -> np.ndarray:
+    """Orthonormal basis of the unobservable subspace of (T, C) (columns), by an SVD of the observability
+    matrix of the scaled pair (T/‖T‖, C); directions with ‖O x‖ ≤ atol count as unobservable.  The scaling
+    is by ‖T‖ itself, also when it is below 1 (a slow marginal pair ±jω₀ would otherwise give singular
+    values c·ω₀ and lose an observable direction)."""
+    s = T.shape[0]
+    if C.size == 0:
+        return np.eye(s)
+    t_norm = float(np.linalg.norm(T, 2))
+    Ts = T / t_norm if t_norm > 0 else T
+    blocks = [C]
+    for _ in range(s - 1):
+        blocks.append(blocks[-1] @ Ts)
+    _, sv, Vt = np.linalg.svd(np.vstack(blocks))
+    rank = int(np.sum(sv > atol))
+    return Vt[rank:].T
+
+
+def remove_hidden_marginal_modes(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, *, tol: float = MARGINAL_TOL, ctol: float = COUPLING_TOL
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, ModeReport]:
+    """Remove marginal modes that are unobservable from ``C`` or uncontrollable from ``B``.
+
+    The transfer function ``C (sI − A)⁻¹ B`` is unchanged.  Strictly unstable modes are never
+    removed: the system is then reported unstable.
+
+    Parameters
+    ----------
+    A, B, C : numpy.ndarray
+        Realization (``D`` plays no role).
+    tol, ctol : float
+        Relative tolerances for "marginal" and for "zero coupling".
+
+    Returns
+    -------
+    A, B, C : numpy.ndarray
+        The reduced realization.
+    report : ModeReport
+        Stability of what remains and the removed eigenvalues.
+    """
+    atol = tol * _scale(A)
+    stol = STABILITY_TOL * _scale(A)
+    A1, B1, C1, rem_obs = _deflate(A, B, C, atol, ctol, stol)
+    eig = np.linalg.eigvals(A1) if A1.size else np.zeros(0)
+    if np.any((eig.real >= -stol) & (eig.real <= atol)):
+        # Dual step: uncontrollable marginal modes are unobservable modes of the transpose.
+        At, Ct, Bt, rem_ctr = _deflate(A1.T, C1.T, B1.T, atol, ctol, stol)
+        A2, B2, C2 = At.T, Bt.T, Ct.T
+        eig = np.linalg.eigvals(A2) if A2.size else np.zeros(0)
+    else:  # no marginal mode left: the dual step would remove nothing
+        A2, B2, C2, rem_ctr = A1, B1, C1, np.zeros(0, dtype=complex)
+    max_real = float(np.max(eig.real)) if eig.size else -np.inf
+    removed = np.concatenate([rem_obs, rem_ctr])
+    stable = bool(max_real < -STABILITY_TOL * _scale(A))
+    return A2, B2, C2, ModeReport(stable=stable, removed=removed, max_real=max_real)
+
+
+#: The algorithms :func:`hinf_norm` can use.
+NORM_METHODS = ("auto", "modal", "ab13dd")
+
+
+@blas_pinned
+def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, method: str = "auto"):
+    """H∞ norm ‖G‖∞ of a continuous-time system, ``inf`` when it is unstable.
+
+    Parameters
+    ----------
+    system : LTI or control.StateSpace or tuple (A, B, C, D)
+        The system.
+    return_frequency : bool
+        Also return the peak frequency (rad/s; ``inf`` when the supremum is ``‖D‖`` at infinity).
+    tol : float
+        Relative accuracy: of the modal branch-and-bound's certificate, or passed to SLICOT AB13DD.
+    method : {"auto", "modal", "ab13dd"}
+        ``"auto"``: the modal branch-and-bound (:func:`retrofit_control.modal.modal_hinf_norm`), AB13DD
+        where it cannot vouch for its result; ``"modal"``: the same but raise instead of falling back;
+        ``"ab13dd"``: always AB13DD (with a modal sweep cross-check, :func:`_peak_gain`).
+
+    Returns
+    -------
+    float, or (float, float) with ``return_frequency``
+        The norm (``inf`` for an unstable system: a strictly unstable mode, or a marginal mode that is
+        both observable and controllable).
+
+    Raises
+    ------
+    ParameterError
+        Unknown ``method``.
+    RetrofitError
+        ``method="modal"`` and the modal form cannot certify the norm.
+
+    Notes
+    -----
+    The norm is the L∞ norm of Section 1 (Notation), equal to the H∞ norm for stable systems.
+    Marginal modes hidden from the input or output are removed first
+    (:func:`remove_hidden_marginal_modes`, or the same rule on the modal form).  BLAS runs on one thread
+    during the call (:func:`retrofit_control.parallel.blas_pinned`).
+    """
+    if method not in NORM_METHODS:
+        raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
+    A, B, C, D = _matrices(system)
+    if method != "ab13dd" and A.shape[0]:
+        out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol, A=A)
+        if out is not None:
+            return out if return_frequency else out[0]
+        if method == "modal":
+            raise RetrofitError(
+                f"the modal form of this {A.shape[0]}-state system cannot certify its H∞ norm "
+                "(nearly defective state matrix, clustered marginal modes, a flat gain or a rounding-sensitive "
+                "modal form); use method='auto'"
+            )
+    if A.shape[0]:
+        A, B, C, rep = remove_hidden_marginal_modes(A, B, C)
+        if not rep.stable:
+            return (np.inf, np.nan) if return_frequency else np.inf
+    val, freq = _peak_gain(A, B, C, D, tol)
+    return (val, freq) if return_frequency else val
+
+
+def hinf_norm_from_modal_form(
+    mf: modal.ModalForm | None,
+    B: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray,
+    *,
+    tol: float = 1e-10,
+    A: np.ndarray | None = None,
+) -> tuple[float, float] | None:
+    """``(‖D + C (sI − A)⁻¹ B‖∞, peak frequency)`` from a modal form of ``A``, or ``None`` to fall back.
+
+    The hidden marginal modes are dropped by the rule of :func:`remove_hidden_marginal_modes` applied to
+    the eigenvectors (:func:`retrofit_control.modal.hidden_marginal_modes`); ``(inf, nan)`` when what is
+    left is not stable.  ``None`` (use :func:`hinf_norm` with ``method="ab13dd"``) when ``mf`` is ``None``,
+    marginal eigenvalues cluster, or the branch-and-bound declines (flat gain, budget, rounding; ``A``, the
+    state matrix, lets it check a rounding-sensitive modal form against the realization).
+    """
+    verdict = _modal_verdict(mf, C, B)
+    if verdict is None:
+        return None
+    if not verdict.stable:
+        return np.inf, np.nan
+    return modal.modal_hinf_norm(mf, B, C, D, verdict.kept, rtol=tol, A=A)
+
+
+def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
+    """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back."""
+    verdict = _modal_verdict(mf, C, None)
+    return None if verdict is None else (verdict.stable, verdict.max_real)
+
+
+def _modal_verdict(mf: modal.ModalForm | None, C: np.ndarray, B: np.ndarray | None) -> modal.ModalVerdict | None:
+    """The hidden-marginal-mode rule with this module's tolerances, on a modal form (``None`` passes through)."""
+    if mf is None:
+        return None
+    return modal.hidden_marginal_modes(
+        mf, C, B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL, stability_tol=STABILITY_TOL
+    )
+
+
+def modal_is_stable(mf: modal.ModalForm) -> bool:
+    """:func:`is_stable` on the eigenvalues of a modal form (no mode is removed)."""
+    return bool(np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale)
+
+
+def stable_peak_gain(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10, mf: modal.ModalForm | None = None
+) -> tuple[bool, float]:
+    """``(is_stable(A), ‖D + C (sI − A)⁻¹ B‖∞)`` with one eigendecomposition (no mode is removed).
+
+    ``mf``, a modal form of ``A`` already computed, saves it.
+
+    The norm is ``inf`` when ``A`` is not stable.  Used by the γ iteration of
+    :func:`~retrofit_control.module_controller.design_hinf` on loops that must be strictly stable.
+    """
+    if mf is None:
+        mf = modal.modal_form(A)
+    if mf is not None:
+        if not modal_is_stable(mf):
+            return False, np.inf
+        out = modal.modal_hinf_norm(mf, B, C, D, rtol=tol, A=A)
+        if out is not None:
+            return True, out[0]
+    elif not is_stable(A):
+        return False, np.inf
+    return True, _peak_gain(A, B, C, D, tol, mf)[0]
+
+
+def _peak_gain(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float = 1e-10, mf: modal.ModalForm | None = None
+) -> tuple[float, float]:
+    """SLICOT AB13DD on a realization already known to be stable: ``(peak gain, peak frequency)``.
+
+    AB13DD's imaginary-axis test of the Hamiltonian eigenvalues can miss a flat peak at a tight ``tol``
+    (seen: 0.99603 = ‖D‖ returned for a true peak 0.99800).  Its result is always a gain attained at the
+    returned frequency, i.e. a lower bound, so it is checked by a modal frequency sweep
+    (:func:`_sweep_polish`: the poles' frequencies and a logarithmic grid, one eigendecomposition, much
+    cheaper than a second AB13DD run); when the sweep finds more, the peak is polished by a bounded scalar
+    search on the exact frequency response.
+    """
+    n, m, p = A.shape[0], D.shape[1], D.shape[0]
+    if m == 0 or p == 0:
+        return 0.0, 0.0
+    if n == 0:
+        return float(np.linalg.norm(D, 2)), 0.0
+    jobd = "D" if np.any(D) else "Z"
+    try:
+        gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
+    except Exception as exc:  # slycot raises several exception types
+        gpeak, fpeak = ab13dd_on_equivalent_realizations(A, B, C, D, jobd, tol, exc)
+    return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak), mf)
+
+
+class NormFallbackWarning(UserWarning):
+    """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
+
+
+def ab13dd_on_equivalent_realizations(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, jobd: str, tol: float, first: Exception
+) -> tuple[float, float]:
+    """AB13DD on equivalent realizations after a failure (seen once: a 60-state modeling error).
+
+    ``jobd`` and ``tol`` are AB13DD's; ``first`` is the failure, quoted in the warning and in the error.
+    Also used by the python-control baseline of ``retrofit bench``.  Returns ``(peak gain, frequency)``.
+
+    The norm does not depend on the realization: the state is rescaled (``scipy.linalg.matrix_balance``),
+    then rotated by a fixed orthogonal matrix.  Emits :class:`NormFallbackWarning` naming the one used.
+    """
+    import warnings
+
+    n, m, p = A.shape[0], D.shape[1], D.shape[0]
+    _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal((n, n)))
+    candidates = (("diagonal balancing", np.diag(scale), np.diag(1.0 / scale)), ("orthogonal change of state", Q, Q.T))
+    for label, P, Pi in candidates:
+        try:
+            out = slycot.ab13dd("C", "I", "S", jobd, n, m, p, Pi @ A @ P, np.eye(n), Pi @ B, C @ P, D, tol=tol)
+        except Exception:  # noqa: BLE001 - try the next realization
+            continue
+        reason = str(first).replace("\n", " ").strip()
+        warnings.warn(
+            f"SLICOT AB13DD failed on a {n}-state system ({reason}); computed after a {label} of the realization",
+            NormFallbackWarning,
+            stacklevel=4,
+        )
+        return out
+    raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
+
+
+def _sweep_polish(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, val: float, freq: float, mf: modal.ModalForm | None = None
+):
+    """Return ``(val, freq)``, or a larger gain found by a modal sweep and confirmed on the exact response.
+
+    The sweep evaluates ``C V (jω − Λ)⁻¹ V⁻¹ B + D`` at ω = 0, at |Im λ| and |λ| of every pole and on a
+    logarithmic grid from 1e-2 × the slowest pole's |λ| to 1e2 × the fastest's; it only proposes
+    frequencies (an ill-conditioned eigenbasis cannot make the result wrong): every value returned is
+    ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
+    """
+    if mf is None:  # any diagonalization will do: the sweep only proposes frequencies
+        mf = modal.modal_form(A, max_condition=np.inf)
+        if mf is None:
+            return val, freq
+    lam = mf.lam
+    s = max(1.0, float(np.max(np.abs(lam))))
+    # from below the slowest pole (a flat low-frequency peak was missed by a grid starting at 1e-4·s)
+    slow = max(float(np.min(np.abs(lam))), 1e-12 * s)
+    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-2 * slow, 1e2 * s, 100)]))
+    # σ̄ only where the Frobenius norm exceeds the AB13DD value (a non-finite entry gives nan, never above)
+    floor = val * (1 + 1e-9)
+    gains, _ = modal.partial_fractions(mf, B, C, D).evaluate(grid, floor)
+    k = int(np.argmax(np.where(np.isfinite(gains), gains, -np.inf)))
+    if not gains[k] > floor:
+        return val, freq
+    from scipy.optimize import minimize_scalar
+
+    lti = LTI(A, B, C, D)
+
+    def gain(w: float) -> float:
+        return float(np.linalg.norm(lti.evaluate(1j * w), 2))
+
+    lo = grid[k - 1] if k > 0 else 0.0
+    hi = grid[k + 1] if k + 1 < len(grid) else 2.0 * grid[k] + 1.0
+    res = minimize_scalar(lambda w: -gain(w), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
+    for g, w in ((gain(grid[k]), float(grid[k])), (-float(res.fun), float(res.x))):
+        if g > val:
+            val, freq = g, w
+    return val, freq
+
+
+def _matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if isinstance(system, LTI):
+        return system.A, system.B, system.C, system.D
+    if isinstance(system, tuple) and len(system) == 4:
+        lti = LTI(*system)
+        return lti.A, lti.B, lti.C, lti.D
+    lti = LTI.from_statespace(system)
+    return lti.A, lti.B, lti.C, lti.D
+
+
+def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, float, np.ndarray]:
+    """Internal stability of ``x' = A x`` up to marginal modes that the output ``y = C x`` cannot see.
+
+    Marginal modes (``|Re λ| ≤ MARGINAL_TOL·max(1, ‖A‖₁)``) unobservable from ``C`` are removed
+    (Definition 3.2: the oscillator network's common angle); every other mode must satisfy
+    ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.
+
+    Returns
+    -------
+    stable : bool
+    max_real : float
+        Largest real part of the modes that were kept.
+    removed : numpy.ndarray
+        The removed (hidden marginal) eigenvalues.
+    """
+    scale = _scale(A)
+    A1, _, _, removed = _deflate(
+        A, np.zeros((A.shape[0], 0)), C, MARGINAL_TOL * scale, COUPLING_TOL, STABILITY_TOL * scale
+    )
+    mr = spectral_abscissa(A1)
+    return bool(mr < -STABILITY_TOL * scale), mr, removed
+
+
+def is_stable(A: np.ndarray, *, tol: float = STABILITY_TOL) -> bool:
+    """True when every eigenvalue of ``A`` has real part below ``−tol·max(1, ‖A‖₁)``."""
+    if not A.size:
+        return True
+    return bool(np.max(np.linalg.eigvals(A).real) < -tol * _scale(A))
+
+
+def spectral_abscissa(A: np.ndarray) -> float:
+    """Largest real part of the eigenvalues of ``A`` (``−inf`` for an empty matrix)."""
+    return float(np.max(np.linalg.eigvals(A).real)) if A.size else -np.inf

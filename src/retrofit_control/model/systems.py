@@ -1,0 +1,358 @@
+"""Data model: the subsystem G, its environment Ḡ and the pre-existing system (eq. prefed, timesys).
+
+``Subsystem``   ẋ = A x + B u + L v + W d,  w = Γ x,  z = S x,  y = C x      (eq. timesys)
+``Environment`` v = Ḡ w, realized as ẋₑ = Aₑ xₑ + Bₑ w, v = Cₑ xₑ + Dₑ w, or static v = Dₑ w.
+The same ``Environment`` type holds an approximate model Ḡ_apx, which need not be stable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from retrofit_control.errors import InadmissibleEnvironmentError, ShapeError
+from retrofit_control.linalg.checks import as_matrix, expect_shape
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.norms import stability_up_to_hidden_modes
+
+SUBSYSTEM_INPUTS = ("v", "d", "u")
+SUBSYSTEM_OUTPUTS = ("w", "z", "y")
+
+
+@dataclass(frozen=True, eq=False)
+class Subsystem:
+    """The subsystem of interest G (eq. timesys).
+
+    Parameters
+    ----------
+    A : array_like, (n, n)
+    B : array_like, (n, m_u)   control input u
+    L : array_like, (n, m_v)   interconnection input v (from the environment)
+    W : array_like, (n, m_d)   disturbance d
+    Gamma : array_like, (m_w, n)  interconnection output w (to the environment)
+    S : array_like, (p_z, n)   performance output z
+    C : array_like, (p_y, n)   measurement y
+    name : str
+        Used in error messages.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    L: np.ndarray
+    W: np.ndarray
+    Gamma: np.ndarray
+    S: np.ndarray
+    C: np.ndarray
+    name: str = "subsystem"
+
+    def __post_init__(self) -> None:
+        owner = self.name
+        mats = {k: as_matrix(getattr(self, k), k, owner=owner) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
+        for k in ("Gamma", "S", "C"):  # a 1-D output matrix of n entries is one output (a row), not a column
+            if np.ndim(getattr(self, k)) == 1 and mats[k].size and mats[k].size == mats["A"].shape[0]:
+                mats[k] = mats[k].reshape(1, -1)
+        A = mats["A"]
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+            raise ShapeError(f"{owner}: matrix A has shape {A.shape}; it must be square and non-empty (n × n)")
+        n = A.shape[0]
+        for k in ("B", "L", "W"):
+            M = mats[k]
+            if M.size == 0:
+                M = M.reshape(n, 0)
+            expect_shape(M, (n, M.shape[1]), k, owner=owner, hint=f"{k} needs n = {n} rows, one column per input")
+            mats[k] = M
+        for k in ("Gamma", "S", "C"):
+            M = mats[k]
+            if M.size == 0:
+                M = M.reshape(0, n)
+            if M.shape[0] == n and M.shape[1] != n:
+                raise ShapeError(
+                    f"{owner}: matrix {k} has shape {M.shape}, expected (outputs, {n}); did you pass its transpose?"
+                )
+            expect_shape(M, (M.shape[0], n), k, owner=owner, hint=f"{k} needs n = {n} columns, one row per output")
+            mats[k] = M
+        for k, M in mats.items():
+            object.__setattr__(self, k, M)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n(self) -> int:
+        """State dimension of G."""
+        return self.A.shape[0]
+
+    @property
+    def dims(self) -> dict[str, int]:
+        """Sizes of the signals: ``{"x", "u", "v", "d", "w", "z", "y"}``."""
+        return {
+            "x": self.n,
+            "u": self.B.shape[1],
+            "v": self.L.shape[1],
+            "d": self.W.shape[1],
+            "w": self.Gamma.shape[0],
+            "z": self.S.shape[0],
+            "y": self.C.shape[0],
+        }
+
+    # ------------------------------------------------------------ conversion
+    def as_lti(self) -> LTI:
+        """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys)."""
+        d = self.dims
+        names_in = _names("v", d["v"]) + _names("d", d["d"]) + _names("u", d["u"])
+        names_out = _names("w", d["w"]) + _names("z", d["z"]) + _names("y", d["y"])
+        B = np.hstack([self.L, self.W, self.B])
+        C = np.vstack([self.Gamma, self.S, self.C])
+        return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=names_in, outputs=names_out)
+
+    def to_statespace(self):
+        """G as :class:`control.StateSpace` with named inputs (v, d, u) and outputs (w, z, y)."""
+        return self.as_lti().to_statespace()
+
+    def transfer(self, output: str, input: str) -> LTI:
+        """Block G_{output,input} of eq. (locsys), e.g. ``transfer("w", "v")`` for G_wv."""
+        rows = {"w": self.Gamma, "z": self.S, "y": self.C}
+        cols = {"v": self.L, "d": self.W, "u": self.B}
+        if output not in rows or input not in cols:
+            raise ShapeError(f"unknown block G_{output}{input}; outputs are w, z, y and inputs are v, d, u")
+        C, B = rows[output], cols[input]
+        return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])))
+
+    @classmethod
+    def from_statespace(
+        cls,
+        sys,
+        *,
+        inputs: Mapping[str, Sequence[int | str]],
+        outputs: Mapping[str, Sequence[int | str]],
+        name: str = "subsystem",
+    ) -> Subsystem:
+        """Build G from a :class:`control.StateSpace` whose signals are split into groups.
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous time, with ``D = 0`` (G is strictly proper in eq. timesys).
+        inputs : mapping
+            ``{"v": [...], "d": [...], "u": [...]}``: input indices or names of each group.
+        outputs : mapping
+            ``{"w": [...], "z": [...], "y": [...]}``: output indices or names of each group.
+        """
+        lti = LTI.from_statespace(sys)
+        if np.any(lti.D):
+            raise ShapeError(f"{name}: the state-space model has a nonzero D; G must be strictly proper (eq. timesys)")
+        idx_in = _group_indices(inputs, SUBSYSTEM_INPUTS, lti.inputs, lti.n_inputs, "inputs", name)
+        idx_out = _group_indices(outputs, SUBSYSTEM_OUTPUTS, lti.outputs, lti.n_outputs, "outputs", name)
+        return cls(
+            A=lti.A,
+            B=lti.B[:, idx_in["u"]],
+            L=lti.B[:, idx_in["v"]],
+            W=lti.B[:, idx_in["d"]],
+            Gamma=lti.C[idx_out["w"], :],
+            S=lti.C[idx_out["z"], :],
+            C=lti.C[idx_out["y"], :],
+            name=name,
+        )
+
+
+def _names(prefix: str, k: int) -> tuple[str, ...]:
+    return tuple(f"{prefix}[{i}]" for i in range(k))
+
+
+def _group_indices(groups, keys, labels, size, what, owner) -> dict[str, list[int]]:
+    unknown = set(groups) - set(keys)
+    if unknown:
+        raise ShapeError(f"{owner}: unknown {what} group(s) {sorted(unknown)}; use {list(keys)}")
+    out: dict[str, list[int]] = {}
+    for key in keys:
+        idx = []
+        for item in groups.get(key, ()):
+            if isinstance(item, str):
+                if item not in labels:
+                    raise ShapeError(f"{owner}: {what} name {item!r} not found; names are {list(labels)}")
+                idx.append(labels.index(item))
+            else:
+                i = int(item)
+                if not 0 <= i < size:
+                    raise ShapeError(f"{owner}: {what} index {i} out of range 0..{size - 1}")
+                idx.append(i)
+        out[key] = idx
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Environment:
+    """The environment Ḡ : w → v, or an approximate model Ḡ_apx of it (eq. envsys).
+
+    ``x_e' = A x_e + B w``, ``v = C x_e + D w``.  A static map has ``A`` of size 0 × 0.
+    Nothing requires stability: an approximate model may be unstable (Theorem 3.3).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Realization; ``D`` has shape ``(dim v, dim w)``.
+    name : str
+        Used in error messages and reports.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    name: str = "environment"
+
+    def __post_init__(self) -> None:
+        owner = self.name
+        D = as_matrix(self.D, "D", owner=owner)
+        nv, nw = D.shape
+        A = as_matrix(self.A, "A", owner=owner)
+        if A.size == 0:
+            A = np.zeros((0, 0))
+        n = A.shape[0]
+        expect_shape(A, (n, n), "A", owner=owner, hint="A must be square")
+        B = as_matrix(self.B, "B", owner=owner)
+        C = as_matrix(self.C, "C", owner=owner)
+        if n == 0:
+            B = B.reshape(0, nw) if B.size == 0 else B
+            C = C.reshape(nv, 0) if C.size == 0 else C
+        expect_shape(B, (n, nw), "B", owner=owner, hint="rows of A, columns of D (one per w signal)")
+        expect_shape(C, (nv, n), "C", owner=owner, hint="rows of D (one per v signal), columns of A")
+        for k, M in (("A", A), ("B", B), ("C", C), ("D", D)):
+            object.__setattr__(self, k, M)
+
+    @classmethod
+    def static(cls, D: np.ndarray, name: str = "environment") -> Environment:
+        """A static map v = D w."""
+        D = as_matrix(D, "D", owner=name)
+        return cls(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, name=name)
+
+    @classmethod
+    def zero(cls, n_v: int, n_w: int, name: str = "no model") -> Environment:
+        """Ḡ_apx = 0: no environment model (the existing retrofit control of Prop. 2.2)."""
+        return cls.static(np.zeros((n_v, n_w)), name=name)
+
+    @classmethod
+    def from_statespace(cls, sys, name: str = "environment") -> Environment:
+        """From a continuous-time :class:`control.StateSpace` with inputs w and outputs v."""
+        lti = LTI.from_statespace(sys)
+        return cls(lti.A, lti.B, lti.C, lti.D, name=name)
+
+    @property
+    def n_states(self) -> int:
+        """State dimension (0 for a static map)."""
+        return self.A.shape[0]
+
+    @property
+    def is_static(self) -> bool:
+        """True for a static map."""
+        return self.n_states == 0
+
+    @property
+    def n_w(self) -> int:
+        """Number of inputs w."""
+        return self.D.shape[1]
+
+    @property
+    def n_v(self) -> int:
+        """Number of outputs v."""
+        return self.D.shape[0]
+
+    def as_lti(self) -> LTI:
+        """Ḡ as an :class:`LTI` with inputs w and outputs v."""
+        return LTI(self.A, self.B, self.C, self.D, inputs=_names("w", self.n_w), outputs=_names("v", self.n_v))
+
+    def to_statespace(self):
+        """Ḡ as :class:`control.StateSpace` with inputs w[i] and outputs v[i]."""
+        return self.as_lti().to_statespace()
+
+    def check_ports(self, subsystem: Subsystem) -> None:
+        """Raise :class:`ShapeError` unless Ḡ maps G's w to G's v."""
+        d = subsystem.dims
+        if (self.n_v, self.n_w) != (d["v"], d["w"]):
+            raise ShapeError(
+                f"{self.name}: maps {self.n_w} w signals to {self.n_v} v signals, but {subsystem.name} has "
+                f"dim w = {d['w']} and dim v = {d['v']}; its D must have shape ({d['v']}, {d['w']})"
+            )
+
+
+def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
+    """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ)."""
+    environment.check_ports(subsystem)
+    G, E = subsystem, environment
+    top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
+    bot = np.hstack([E.B @ G.Gamma, E.A])
+    return np.vstack([top, bot])
+
+
+def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
+    """The pre-existing system G_pre : (d, u) → (z, y) (eq. presys / timepre), state (x, x_e)."""
+    G, E = subsystem, environment
+    A = loop_matrices(G, E)
+    ne = E.n_states
+    B = np.vstack([np.hstack([G.W, G.B]), np.zeros((ne, G.W.shape[1] + G.B.shape[1]))])
+    C = np.hstack([np.vstack([G.S, G.C]), np.zeros((G.S.shape[0] + G.C.shape[0], ne))])
+    d = G.dims
+    return LTI(
+        A,
+        B,
+        C,
+        np.zeros((C.shape[0], B.shape[1])),
+        inputs=_names("d", d["d"]) + _names("u", d["u"]),
+        outputs=_names("z", d["z"]) + _names("y", d["y"]),
+    )
+
+
+@dataclass(frozen=True)
+class Admissibility:
+    """Result of :func:`check_admissible` (Definition 3.2).
+
+    Attributes
+    ----------
+    admissible : bool
+        The pre-existing system is stable, up to marginal modes unobservable from z.
+    marginal : numpy.ndarray
+        Marginal eigenvalues that were accepted because z cannot see them.
+    max_real : float
+        Largest real part of the other eigenvalues.
+    message : str
+        Human-readable verdict.
+    """
+
+    admissible: bool
+    marginal: np.ndarray
+    max_real: float
+    message: str
+
+
+def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_error: bool = True) -> Admissibility:
+    """Is Ḡ an admissible environment of G (Definition 3.2)?
+
+    The pre-existing system must be stable.  A marginal eigenvalue (``|Re λ| ≤ tol``) is accepted only
+    when its mode is unobservable from z, and is then reported; the oscillator network has one (the
+    common angle).
+
+    Raises
+    ------
+    InadmissibleEnvironmentError
+        When not admissible and ``raise_error`` is true.
+    """
+    A = loop_matrices(subsystem, environment)
+    Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
+    ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
+    if ok:
+        msg = "the pre-existing system is stable"
+        if removed.size:
+            msg += f" (with {removed.size} marginal mode(s) {np.round(removed, 12).tolist()} unobservable from z)"
+    else:
+        eig = np.linalg.eigvals(A)
+        bad = eig[eig.real >= min(0.0, max_real) - 1e-12]
+        msg = (
+            f"{environment.name} makes the pre-existing network unstable: eigenvalue(s) "
+            f"{np.round(bad, 6).tolist()} of G closed with Ḡ have Re λ ≥ 0 (largest {max_real:.3g}); retrofit "
+            "control needs a stable pre-existing network (Definition 2.1); check the environment's sign "
+            "convention (v enters G through +L) and its data"
+        )
+    result = Admissibility(admissible=ok, marginal=removed, max_real=max_real, message=msg)
+    if not ok and raise_error:
+        raise InadmissibleEnvironmentError(msg)
+    return result

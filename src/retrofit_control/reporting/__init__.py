@@ -1,0 +1,2 @@
+"""Figures and Markdown reports: the only package that imports matplotlib.
+"""

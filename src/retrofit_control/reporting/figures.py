@@ -1,0 +1,219 @@
+"""Figures of the reproduction (PNG, matplotlib Agg), laid out like the paper's Figs. 4, 7, 8 and 9.
+
+Every function takes the plain results of :func:`retrofit_control.experiments.run_experiments` and a
+target folder, writes PNG files there (atomically) and returns their names.  Unstable cases are
+never plotted as numbers: they are marked with an ``x`` at the top edge of the axes, labelled
+"unstable".
+"""
+
+from __future__ import annotations
+
+import io as _io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.transforms import blended_transform_factory  # noqa: E402
+
+from retrofit_control.files.atomic import atomic_write_bytes  # noqa: E402
+from retrofit_control.workflows.experiments import FIG9_MODELS, PAPER_MODELS  # noqa: E402
+
+DPI = 110
+MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}
+
+
+def _save(fig, folder: Path, name: str, **savefig_kw) -> str:
+    """Write ``fig`` as PNG ``folder/name`` atomically, close it and return ``name``."""
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, **savefig_kw)
+    plt.close(fig)
+    atomic_write_bytes(Path(folder) / name, buf.getvalue())
+    return name
+
+
+def _title(name: str) -> str:
+    if name in MODEL_TITLES:
+        return MODEL_TITLES[name]
+    if name.startswith("bt"):
+        return f"{name[2:]}-dim model (BT)"
+    if name.startswith("dc"):
+        return f"{name[2:]}-dim DC-matched"
+    return name
+
+
+def _clip_unstable(y: np.ndarray, ylim: float) -> np.ndarray:
+    """Hide a diverging trajectory beyond the axis range (NaN beyond the first exit)."""
+    y = np.array(y, dtype=float)
+    out = np.abs(y) > ylim
+    if out.any():
+        rows = np.where(out.any(axis=1))[0]
+        y[rows[0] :] = np.nan
+    return y
+
+
+def impulse_figure(resp: dict, folder: Path, name: str, title: str) -> str:
+    """One impulse-response figure (Figs. 4 and 9): z on top, ẑ in the middle, ž at the bottom.
+
+    Top: z with the retrofit controller (blue), without control (red), with the simple controller
+    u = K̂(y, w) of eq. (worec) (magenta dotted; cut where it leaves the axes when unstable).
+    Middle / bottom: ẑ and ž of eq. (sstzd), retrofit (blue) and no control (red).
+    """
+    t = resp["t"]
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), sharex=True)
+    zr, zn = resp["retrofit"]["z"], resp["none"]["z"]
+    lim = 1.3 * max(np.max(np.abs(zr)), np.max(np.abs(zn)))
+    ax = axes[0]
+    ax.plot(t, zn, color="tab:red", lw=0.9)
+    ax.plot(t, _clip_unstable(resp["simple"]["z"], lim), color="m", ls=":", lw=1.0)
+    ax.plot(t, zr, color="tab:blue", lw=0.9)
+    ax.set_ylim(-lim, lim)
+    ax.set_ylabel("z")
+    handles = [
+        plt.Line2D([], [], color="tab:blue", label="retrofit"),
+        plt.Line2D([], [], color="tab:red", label="no control"),
+        plt.Line2D([], [], color="m", ls=":", label="simple" + ("" if resp["simple"]["stable"] else " (unstable)")),
+    ]
+    ax.legend(handles=handles, loc="upper right", fontsize=8)
+    for ax, key, lab in ((axes[1], "zhat", "ẑ"), (axes[2], "zcheck", "ž")):
+        ax.plot(t, resp["none"][key], color="tab:red", lw=0.9)
+        ax.plot(t, resp["retrofit"][key], color="tab:blue", lw=0.9)
+        ax.set_ylim(-lim, lim)
+        ax.set_ylabel(lab)
+    axes[2].set_xlabel("time [s]")
+    axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, folder, name)
+
+
+def fig4(results: dict, folder: Path) -> list[str]:
+    """Fig. 4 (a)–(c): impulse at node 1, α = 0.2, no model, k_c = 1, 4, 10."""
+    out = []
+    rs = sorted([r for r in results["responses"] if r["model"] == "none"], key=lambda r: r["kc"])
+    for letter, r in zip("abc", rs):
+        out.append(impulse_figure(r, folder, f"fig4{letter}.png", f"Fig. 4({letter}): k_c = {r['kc']:g}, α = 0.2, no model"))
+    return out
+
+
+def fig9(results: dict, folder: Path) -> list[str]:
+    """Fig. 9 (a)–(c): impulse at node 1, k_c = 10, α = 0.2, static, 2-dim and 8-dim models."""
+    out = []
+    by = {r["model"]: r for r in results["responses"] if r["model"] != "none"}
+    for letter, m in zip("abc", FIG9_MODELS):
+        if m in by:
+            r = by[m]
+            out.append(impulse_figure(r, folder, f"fig9{letter}.png", f"Fig. 9({letter}): k_c = 10, α = 0.2, {_title(m)}"))
+    return out
+
+
+def fig7(results: dict, folder: Path) -> list[str]:
+    """Fig. 7: modeling error ‖Ḡ − Ḡ_apx‖∞ vs k_c, absolute (left) and relative to ‖Ḡ‖∞ (right)."""
+    rows = results["modeling_error"]
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for m in models:
+        rr = sorted([r for r in rows if r["model"] == m], key=lambda r: r["kc"])
+        kc = [r["kc"] for r in rr]
+        ls = "--" if m.startswith("dc") else "-"
+        lab = f"n̄_apx = {rr[0]['order']}" + (" (DC-matched)" if m.startswith("dc") else "")
+        axes[0].plot(kc, _nan(r["hinf"] for r in rr), ls, marker="o", ms=3, label=lab)
+        axes[1].plot(kc, _nan(r["relative"] for r in rr), ls, marker="o", ms=3, label=lab)
+    axes[0].set_ylabel("‖Ḡ − Ḡ_apx‖∞")
+    axes[1].set_ylabel("‖Ḡ − Ḡ_apx‖∞ / ‖Ḡ‖∞")
+    axes[1].axhline(0.3, color="gray", lw=0.6, ls=":")
+    for ax in axes:
+        ax.set_xlabel("coupling constant k_c")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 7: modeling errors vs coupling constant", fontsize=10)
+    fig.tight_layout()
+    return [_save(fig, folder, "fig7.png")]
+
+
+def _nan(values) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def _perf_panel(ax, rows: list[dict]) -> None:
+    rows = sorted([r for r in rows if not r.get("error")], key=lambda r: r["kc"])  # failed designs: no point
+    kc = np.array([r["kc"] for r in rows])
+    ax.plot(kc, _nan(r["no_control_hinf"] for r in rows), "r:", label="no control")
+    ax.plot(kc, _nan(r["retrofit"]["gamma_hat"] for r in rows), "b-^", ms=4, label="γ̂⁺")
+    ax.plot(kc, _nan(r["retrofit"]["gamma_check"] for r in rows), "b-v", ms=4, mfc="none", label="γ̌⁺")
+    ax.plot(kc, _nan(r["simple"]["hinf"] for r in rows), "m-D", ms=3, lw=0.8, label="simple")
+    ax.plot(kc, _nan(r["retrofit"]["hinf"] for r in rows), "k-s", ms=4, label="‖T_zd‖∞ (retrofit)")
+    trans = blended_transform_factory(ax.transData, ax.transAxes)
+    uns = [r["kc"] for r in rows if not r["simple"]["stable"]]
+    if uns:
+        ax.plot(uns, [0.97] * len(uns), "mx", ms=6, transform=trans, clip_on=False, label="simple unstable")
+    unr = [r["kc"] for r in rows if not r["retrofit"]["stable"]]
+    if unr:
+        ax.plot(unr, [0.92] * len(unr), "kx", ms=7, transform=trans, clip_on=False, label="retrofit unstable")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+
+
+def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png") -> list[str]:
+    """Fig. 8: performance vs k_c, rows α = 0.2 (a) and 0.01 (b), columns the models (1)–(4)."""
+    perf = results["performance"]
+    alphas = sorted({r["alpha"] for r in perf}, reverse=True)
+    models = [m for m in models if any(r["model"] == m for r in perf)]
+    fig, axes = plt.subplots(len(alphas), len(models), figsize=(3.3 * len(models), 3.0 * len(alphas)), squeeze=False)
+    for i, a in enumerate(alphas):
+        for j, m in enumerate(models):
+            ax = axes[i, j]
+            _perf_panel(ax, [r for r in perf if r["alpha"] == a and r["model"] == m])
+            ax.set_title(f"({'ab'[i] if i < 2 else i}{j + 1}) α = {a:g}, {_title(m)}", fontsize=9)
+            if i == len(alphas) - 1:
+                ax.set_xlabel("k_c")
+    handles, labels = [], []
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    return [_save(fig, folder, name)]
+
+
+def fig_dc(results: dict, folder: Path) -> list[str]:
+    """The steady-state effect: σ_max(ž(jω)) for balanced-truncation vs DC-matched models, α = 0.01."""
+    dc = results["dc"]
+    if not dc:
+        return []
+    kcs = sorted({r["kc"] for r in dc})
+    fig, axes = plt.subplots(1, len(kcs), figsize=(4.0 * len(kcs), 3.6), squeeze=False)
+    for ax, kc in zip(axes[0], kcs):
+        for r in [r for r in dc if r["kc"] == kc]:
+            ls = "--" if r["model"].startswith("dc") else "-"
+            ax.loglog(r["omega"], r["zcheck_sigma"], ls, label=_title(r["model"]))
+        ax.set_title(f"k_c = {kc:g}, α = {dc[0]['alpha']:g}", fontsize=9)
+        ax.set_xlabel("ω [rad/s]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("σ_max of d → ž")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Steady-state effect: truncated models ground the environment, DC-matched ones do not", fontsize=10)
+    fig.tight_layout()
+    return [_save(fig, folder, "fig_dc.png")]
+
+
+def write_all(results: dict, folder: Path) -> list[str]:
+    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the file names."""
+    folder = Path(folder)
+    names = []
+    names += fig4(results, folder)
+    names += fig7(results, folder)
+    names += fig8(results, folder)
+    extra = [m for m in dict.fromkeys(r["model"] for r in results["performance"]) if m not in PAPER_MODELS]
+    if extra:
+        names += fig8(results, folder, models=tuple(extra), name="fig8_extra.png")
+    names += fig9(results, folder)
+    names += fig_dc(results, folder)
+    if results.get("identification"):
+        from retrofit_control.reporting.identification_figures import identification_figures
+
+        names += identification_figures(results["identification"], folder)
+    return names

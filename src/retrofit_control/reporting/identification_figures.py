@@ -1,0 +1,161 @@
+"""Figures and the report section of the identification study (matplotlib, Agg backend).
+
+``identification_figures(study, out_dir)`` writes PNG files and returns their names;
+``identification_report_section(study, figure_names)`` returns the markdown section.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def _val(x):
+    return np.nan if x is None else float(x)
+
+
+def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]:
+    """Write the study's figures as PNG files into ``out_dir``; return their file names.
+
+    ``identification_record_length.png`` (modeling error and ‖T_zd‖∞ vs record length, balanced
+    truncation dashed), ``identification_order.png`` (the same vs order) and
+    ``identification_stress.png`` (‖T_zd‖∞ of the retrofit and the simple controller in the stress cases).
+    """
+    from retrofit_control.reporting.figures import (  # matplotlib (Agg) only here: the report section does not need it
+        _save,
+        plt,
+    )
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = []
+    rl = study["record_length"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    for i, kc in enumerate(rl["kcs"]):
+        rows = [r for r in rl["rows"] if r["kc"] == kc]
+        L = [r["length"] for r in rows]
+        c = f"C{i}"
+        ax[0].loglog(L, [_val(r["modeling_error"]) for r in rows], "o-", color=c, label=f"identified, k_c = {kc:g}")
+        ax[1].semilogx(L, [_val(r["tzd"]) for r in rows], "s-", color=c, label=f"retrofit, k_c = {kc:g}")
+        ref = rl["balanced_truncation"][str(kc)]
+        ax[0].axhline(_val(ref["modeling_error"]), color=c, ls="--", lw=1)
+        ax[1].axhline(_val(ref["tzd"]), color=c, ls="--", lw=1)
+    ax[0].set(xlabel="record length [s]", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error, order {rl['order']}")
+    ax[1].set(xlabel="record length [s]", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
+    from matplotlib.ticker import NullFormatter
+
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+        a.set_xticks(rl["lengths"], [f"{x:g}" for x in rl["lengths"]])  # short ranges: no overlapping minor labels
+        a.xaxis.set_minor_formatter(NullFormatter())
+    fig.text(0.5, -0.02, "dashed: balanced truncation of the same order", ha="center", fontsize=8)
+    names.append(_save(fig, out_dir, "identification_record_length.png", bbox_inches="tight"))
+
+    od = study["order"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    for i, kc in enumerate(od["kcs"]):
+        rows = [r for r in od["rows"] if r["kc"] == kc]
+        n = [r["order"] for r in rows]
+        c = f"C{i}"
+        ax[0].semilogy(n, [_val(r["identified"]["modeling_error"]) for r in rows], "o-", color=c, label=f"identified {kc:g}")
+        ax[0].semilogy(n, [_val(r["balanced_truncation"]["modeling_error"]) for r in rows], "x--", color=c,
+                       label=f"bal. trunc. {kc:g}")
+        ax[1].plot(n, [_val(r["identified"]["tzd"]) for r in rows], "s-", color=c, label=f"identified {kc:g}")
+        ax[1].plot(n, [_val(r["balanced_truncation"]["tzd"]) for r in rows], "x--", color=c, label=f"bal. trunc. {kc:g}")
+    ax[0].set(xlabel="model order n̄_apx", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error ({od['length']:g} s of data)")
+    ax[1].set(xlabel="model order n̄_apx", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7, ncol=2)
+    names.append(_save(fig, out_dir, "identification_order.png", bbox_inches="tight"))
+
+    st = study["stress"]["rows"]
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    x = np.arange(len(st))
+    ret = [_val(r["tzd"]) for r in st]
+    sim = [_val(r.get("simple_tzd")) for r in st]
+    ax.bar(x - 0.2, ret, 0.4, label="retrofit controller")
+    ax.bar(x + 0.2, [s if np.isfinite(s) else 0 for s in sim], 0.4, label="simple controller u = K̂(y, w)")
+    top = np.nanmax(ret + sim) if np.any(np.isfinite(ret + sim)) else 1.0
+    for k, r in enumerate(st):
+        if not r.get("simple_stable", True):
+            ax.text(x[k] + 0.2, 0.05 * top, "unstable", rotation=90, ha="center", va="bottom", fontsize=8, color="red")
+        if not r["model_stable"]:
+            ax.text(x[k] - 0.2, ret[k], "model\nunstable", ha="center", va="bottom", fontsize=7)
+    ax.set_xticks(x, [f"{r['case']}\nk_c={r['kc']:g}, seed {r['seed']}" for r in st], fontsize=6, rotation=30, ha="right")
+    ax.set(ylabel="‖T_zd‖∞", title="stress cases: bad identification data")
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    names.append(_save(fig, out_dir, "identification_stress.png", bbox_inches="tight"))
+    return names
+
+
+def _f(x, fmt=".3f"):
+    return "—" if x is None else ("∞" if not np.isfinite(x) else format(x, fmt))
+
+
+def identification_report_section(study: dict, figure_names: list[str] | tuple[str, ...] = ()) -> str:
+    """The markdown section "Environment models from data" of the reproduction report."""
+    s = study.get("settings", {})
+    lines = ["## Environment models from data (identification)", ""]
+    lines.append(
+        "Ḡ_apx identified from simulated records of w and v (Assumption 2.2): the pre-existing network driven "
+        f"through u and d by {s.get('excitation', 'white noise')}, sampled every {s.get('dt', 0.1)} s with "
+        f"measurement noise at {s.get('snr_db')} dB SNR; ARX least-squares Markov parameters + ERA "
+        "(`retrofit_control.identification`), first-order-hold continuous-time conversion, "
+        + ("known feedthrough D₀ (the operator's own link stiffness). " if s.get("feedthrough_known") else
+           "feedthrough estimated from the data. ")
+        + f"K̂ by H∞ design with α = {s.get('alpha', 0.2)}; dashed lines / columns: balanced truncation of the same "
+        "order (Fig. 8)."
+    )
+    lines.append("")
+    rl = study["record_length"]
+    lines += [f"### Modeling error and ‖T_zd‖∞ vs record length (order {rl['order']})", "",
+              "| k_c | record [s] | ‖Ḡ−Ḡ_apx‖∞ | ‖T_zd‖∞ retrofit | stable | held-out fit | bal. trunc. error "
+              "| bal. trunc. ‖T_zd‖∞ |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in rl["rows"]:
+        ref = rl["balanced_truncation"][str(r["kc"])]
+        lines.append(
+            f"| {r['kc']:g} | {r['length']:g} | {_f(r['modeling_error'])} | {_f(r['tzd'])} | {r['retrofit_stable']} | "
+            f"{_f(r['fit'], '.2f')} | {_f(ref['modeling_error'])} | {_f(ref['tzd'])} |"
+        )
+    od = study["order"]
+    lines += ["", f"### vs order ({od['length']:g} s of data)", "",
+              "| k_c | order | identified error | identified ‖T_zd‖∞ | bal. trunc. error | bal. trunc. ‖T_zd‖∞ |",
+              "|---|---|---|---|---|---|"]
+    for r in od["rows"]:
+        i, b = r["identified"], r["balanced_truncation"]
+        lines.append(f"| {r['kc']:g} | {r['order']} | {_f(i['modeling_error'])} | {_f(i['tzd'])} | "
+                     f"{_f(b['modeling_error'])} | {_f(b['tzd'])} |")
+    st = study["stress"]
+    lines += ["", "### Stress cases (bad data)", "",
+              f"Retrofit loop stable in every designed case: **{st['all_retrofit_stable']}** ({st['n_designed']} designs; "
+              f"{st['n_unstable_models']} identified model(s) unstable). The simple controller u = K̂(y, w) of the same "
+              f"K̂ destabilizes the network in {st['n_simple_unstable']} of them.", "",
+              "| case | k_c | seed | model order | model stable | ‖Ḡ−Ḡ_apx‖∞ | retrofit stable | retrofit ‖T_zd‖∞ "
+              "| simple stable | simple ‖T_zd‖∞ |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in st["rows"]:
+        lines.append(
+            f"| {r['case']} | {r['kc']:g} | {r['seed']} | {r['order']} | {r['model_stable']} | {_f(r['modeling_error'])} | "
+            f"{r['retrofit_stable']} | {_f(r['tzd'])} | {r.get('simple_stable')} | {_f(r.get('simple_tzd'))} |"
+        )
+    gr = study["grounding"]
+    lines += ["", f"### Steady state (grounding), order {gr['order']}, {gr['length']:g} s", "",
+              "Momentum residual max(|1ᵀḠ_apx(0)|, |Ḡ_apx(0)1|)/max|Ḡ_apx(0)| (0 for the true environment) and whether "
+              "G⁺ keeps the network's zero eigenvalue (common angle); `dc_constraint=\"momentum\"` adjusts D only.", "",
+              "| k_c | model | momentum residual | zero mode kept | ‖Ḡ−Ḡ_apx‖∞ | ‖T_zd‖∞ | held-out fit |",
+              "|---|---|---|---|---|---|---|"]
+    for r in gr["rows"]:
+        lines.append(f"| {r['kc']:g} | {r['model']} | {r['momentum_residual']:.2e} | {r['zero_mode_kept']} | "
+                     f"{_f(r['modeling_error'])} | {_f(r['tzd'])} | {_f(r['fit'], '.2f')} |")
+    lines.append("")
+    for name in figure_names:
+        lines += [f"![{name}]({name})", ""]
+    lines.append(f"Computed in {study.get('seconds', float('nan')):.1f} s"
+                 + (" (quick mode)." if s.get("quick") else "."))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,281 @@
+"""``report.md`` of a reproduction run: claims with verdicts, tables, figures, regularization, warnings.
+
+Pure text from the plain results of :func:`retrofit_control.experiments.run_experiments`; no
+plotting and no command line.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+from retrofit_control.workflows.experiments import CSV_COLUMNS, PAPER_MODELS, performance_table, to_jsonable
+
+
+def _v(x, fmt: str = "{:.4g}") -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return fmt.format(x)
+
+
+def _verdict(h) -> str:
+    return "**holds**" if h is True else ("**does not hold**" if h is False else "not judged (points missing)")
+
+
+def _cell(s: str) -> str:
+    return str(s).replace("|", "\\|")
+
+
+def claims_table(claims: list[dict]) -> str:
+    """Markdown table of the claims (Sections 2.3 and 4) with rule, verdict and evidence."""
+    lines = ["| # | claim (paper) | source | rule | verdict | evidence |", "|---|---|---|---|---|---|"]
+    for i, c in enumerate(claims, 1):
+        lines.append(
+            f"| {i} | {_cell(c['claim'])} | {c['source']} | {_cell(c['rule'])} | {_verdict(c['holds'])} | "
+            f"{_cell(c['evidence'])} |"
+        )
+    return "\n".join(lines)
+
+
+def _sensitivity_section(rows: list[dict]) -> list[str]:
+    if not rows:
+        return []
+    out = [
+        "## Regularization sensitivity (no model)",
+        "",
+        "The H∞ plant of the paper is singular (noiseless measurement, an integrator that z cannot see); the",
+        "design adds measurement noise ε_n·n and a state penalty ε_x·x (here ε_n = ε_x = ε). The table shows",
+        "how ε changes J_α and, in particular, the stability of the simple controller u = K̂(y, w) (Fig. 4).",
+        "",
+        "| ε | α | k_c | J_α | retrofit ‖T_zd‖∞ | simple stable | simple ‖T_zd‖∞ | simple max Re λ |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(rows, key=lambda r: (-r["alpha"], r["eps"], r["kc"])):
+        if r.get("error"):
+            out.append(f"| {r['eps']:g} | {r['alpha']:g} | {r['kc']:g} | design failed | — | — | — | — |")
+            continue
+        out.append(
+            f"| {r['eps']:g} | {r['alpha']:g} | {r['kc']:g} | {_v(r['j_alpha'])} | {_v(r['retrofit_hinf'])} | "
+            f"{_v(r['simple_stable'])} | {_v(r['simple_hinf'])} | {_v(r['simple_max_real'], '{:.3g}')} |"
+        )
+    out.append("")
+    for a in sorted({r["alpha"] for r in rows}, reverse=True):
+        rs = [r for r in rows if r["alpha"] == a]
+        failed = sorted({r["eps"] for r in rs if r.get("error")})
+        rs = [r for r in rs if not r.get("error")]
+        if failed:
+            out.append(
+                f"* α = {a:g}: the H∞ design **failed** at ε ∈ {{{', '.join(f'{e:g}' for e in failed)}}} "
+                "(no γ accepted by the verified iteration; see the `error` rows of results.json)."
+            )
+            for e in failed:
+                dg = next(r.get("diagnosis") for r in rows if r["alpha"] == a and r["eps"] == e)
+                if dg and "closed_loop_spectral_abscissa" in dg:
+                    out.append(
+                        f"  Diagnosis at ε = {e:g}: SB10FD at γ = {dg['gamma']:g} does return a controller, whose "
+                        f"regularized closed loop has its slowest pole at Re λ = {dg['closed_loop_spectral_abscissa']:.3g}"
+                        f" (the core's stability margin is {dg['stability_margin']:.3g}); every γ was rejected by the "
+                        "verification (stability, then closed-loop norm ≤ γ)."
+                    )
+        unstable = sorted({(r["eps"], r["kc"]) for r in rs if not r["simple_stable"]})
+        stable_eps = sorted({r["eps"] for r in rs if all(x["simple_stable"] for x in rs if x["eps"] == r["eps"])})
+        if unstable:
+            txt = ", ".join(f"ε = {e:g} at k_c = {k:g}" for e, k in unstable)
+            out.append(
+                f"* α = {a:g}: the simple controller is **unstable** for {txt}; stable for every k_c at ε ∈ "
+                f"{{{', '.join(f'{e:g}' for e in stable_eps) or '—'}}}."
+            )
+        else:
+            out.append(f"* α = {a:g}: the simple controller is stable at every tested ε and k_c.")
+        out.append(f"  The retrofit controller is stable in every case: {all(r['retrofit_stable'] for r in rs)}.")
+        ratios = [r["simple_max_real"] / r["eps"] for r in rs if r["simple_stable"] and r["simple_max_real"] is not None]
+        if ratios:
+            out.append(
+                f"  The simple loop's slowest z-visible mode has Re λ / ε between {min(ratios):.2g} and {max(ratios):.2g}: "
+                "its stability margin is created by the regularization and shrinks in proportion to ε."
+            )
+    out.append("")
+    return out
+
+
+def _dc_section(results: dict) -> list[str]:
+    dc = results.get("dc") or []
+    if not dc:
+        return []
+    chk = results["dc_check"]
+    out = [
+        "## Steady state: truncated models ground the environment",
+        "",
+        "The true environment conserves momentum (1ᵀḠ(0) = 0); balanced truncation does not keep that, so",
+        'G⁺ = G closed with Ḡ_apx is "grounded", and with cheap control (α = 0.01) the H∞ controller pushes',
+        "steady force into the fictitious ground. At ω = 0 the upstream part is at rest (ẑ(0) = 0) and the",
+        "whole real network drifts at the common speed (Σd + Σu(0))/ΣD_i, so ž(0) = z(0) and",
+        "",
+        "    ‖ž(0)‖ = √6 / ΣD_i · |Σd + Σu(0)|     (ΣD_i over all 36 nodes = "
+        f"{dc[0]['sum_D']:g}; unit constant d in one channel)",
+        "",
+        f"Formula check over {chk['cases']} (k_c, model, d-channel) cases: "
+        f"{'**confirmed**' if chk['holds'] else '**refuted**'} (largest relative deviation "
+        f"{chk['max_abs_error']:.2e}, tolerance {chk['rtol']:g}).",
+        "The DC-matched (singular-perturbation) models keep 1ᵀḠ_apx(0) = 0, the controller then cancels the",
+        "net steady force (Σd + Σu(0) ≈ 0), and the ω = 0 peak of ž disappears (figure `fig_dc.png`; with",
+        "these models ž rolls off only below about 1e-3 rad/s, a slow closed-loop mode not analysed further here).",
+        "",
+        "| k_c | model | ‖ž(0)‖ per d channel | formula | max abs 1ᵀḠ_apx(0) | ‖ẑ(0)‖ | γ̌⁺ | ‖T_zd‖∞ |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in dc:
+        z0 = ", ".join(f"{x:.4g}" for x in r["zcheck0_norm"])
+        fo = ", ".join(f"{x:.4g}" for x in r["formula"])
+        out.append(
+            f"| {r['kc']:g} | {r['model']} | {z0} | {fo} | {r['model_momentum']:.3g} | {r['zhat0_sigma_max']:.2g} | "
+            f"{_v(r['gamma_check'])} | {_v(r['hinf'])} |"
+        )
+    out += ["", "![DC effect](fig_dc.png)", ""]
+    return out
+
+
+def _error_section(rows: list[dict]) -> list[str]:
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    kcs = sorted({r["kc"] for r in rows})
+    out = [
+        "## Modeling errors (Fig. 7)",
+        "",
+        "‖Ḡ − Ḡ_apx‖∞ (relative to ‖Ḡ‖∞ in parentheses); bt = balanced truncation (SLICOT AB09AD, D kept),",
+        "dc = DC-matched singular-perturbation reduction (SLICOT AB09ND).",
+        "",
+        "| k_c | ‖Ḡ‖∞ | " + " | ".join(models) + " |",
+        "|---|---|" + "---|" * len(models),
+    ]
+    for kc in kcs:
+        rr = {r["model"]: r for r in rows if r["kc"] == kc}
+        first = next(iter(rr.values()))
+        cells = [f"{rr[m]['hinf']:.4g} ({rr[m]['relative']:.0%})" for m in models]
+        out.append(f"| {kc:g} | {first['environment_hinf']:.4g} | " + " | ".join(cells) + " |")
+    out += ["", "![Fig. 7](fig7.png)", ""]
+    return out
+
+
+def _perf_section(perf: list[dict]) -> list[str]:
+    out = [
+        "## Performance (Fig. 8)",
+        "",
+        "design γ: the verified closed-loop norm of the regularized H∞ design; J_α: eq. (Jalp) without",
+        "regularization; ‖T_zd‖∞, γ̂⁺, γ̌⁺: Theorem 3.2 for the retrofit controller; simple: u = K̂(y, w)",
+        "(eq. worec), '—' when unstable; bounds: eq. (Tul2) holds.",
+        "",
+        "![Fig. 8](fig8.png)",
+        "",
+    ]
+    if any(r["model"] not in PAPER_MODELS for r in perf):
+        out += ["Extra models:", "", "![Fig. 8, extra models](fig8_extra.png)", ""]
+    out += [
+        "| α | model | k_c | design γ | J_α | no control | ‖T_zd‖∞ | γ̂⁺ | γ̌⁺ | bounds | simple |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in perf:
+        rt = r["retrofit"]
+        if r.get("error"):
+            out.append(f"| {r['alpha']:g} | {r['model']} | {r['kc']:g} | failed: {_cell(r['error'])} |" + " |" * 7)
+            continue
+        simple = _v(r["simple"]["hinf"]) if r["simple"]["stable"] else "unstable"
+        hinf = _v(rt["hinf"]) if rt["stable"] else "unstable"
+        out.append(
+            f"| {r['alpha']:g} | {r['model']} | {r['kc']:g} | {_v(r['design_gamma'])} | {_v(r['j_alpha'])} | "
+            f"{_v(r['no_control_hinf'])} | {hinf} | {_v(rt['gamma_hat'])} | {_v(rt['gamma_check'])} | "
+            f"{_v(rt['bounds_hold'])} | {simple} |"
+        )
+    out.append("")
+    return out
+
+
+def render_report(results: dict, figures: list[str], command: str = "retrofit reproduce") -> str:
+    """The Markdown report of a run (claims, tables, figures, regularization, warnings)."""
+    perf = results["performance"]
+    reg = results["regularization"]
+    tm = results["timing"]
+    cfg = results["config"]
+    lines = [
+        "# Reproduction of *Retrofit Control with Approximate Environment Modeling* (Sections 2.3 and 4)",
+        "",
+        f"Command: `{command}`  ",
+        f"Sweep: k_c ∈ {{{', '.join(f'{k:g}' for k in cfg['kcs'])}}}, α ∈ {{{', '.join(f'{a:g}' for a in cfg['alphas'])}}}, "
+        f"models {', '.join(cfg['models'])}; {tm['points']} points in {tm['total_seconds']:.1f} s with {tm['jobs']} job(s).",
+        "",
+        "Network (issue 3; the paper's Fig. 3 is missing): subsystem nodes 1..6 (edges 1-2, 2-3, 3-4, 4-5, 5-6,",
+        "6-1, 2-5), environment a 5×6 grid of nodes 7..36, links 1-7, 6-13, 5-19 of weight k_c; M = 1, D = 0.2,",
+        "K = 5; u at 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.",
+        "",
+        "## Regularization used",
+        "",
+        f"Every H∞ design (eq. Jalp, SLICOT SB10FD in a verified γ iteration) uses ε_n = {reg['eps_n']:g} "
+        f"(measurement noise on ŷ, ŵ) and ε_x = {reg['eps_x']:g} (state penalty). J_α is reported without",
+        "regularization. The sensitivity table below shows what changes with ε.",
+        "",
+        "## Claims",
+        "",
+        "Each observation of Sections 2.3 and 4 is judged from the numbers of this run by the rule stated;",
+        "nothing was tuned to make a claim hold.",
+        "",
+        claims_table(results["claims"]),
+        "",
+    ]
+    ident = results.get("identification")
+    if ident and ident.get("claims"):
+        lines += [
+            "Identification study (issue 6, not claims of the paper; section *Environment models from data* below):",
+            "",
+            claims_table(ident["claims"]),
+            "",
+        ]
+    lines += _sensitivity_section(results.get("sensitivity") or [])
+    lines += [
+        "## Impulse responses (Figs. 4 and 9)",
+        "",
+        "Unit impulse at d₁ (node 1), α = 0.2. Top: z with the retrofit controller (blue), no control (red),",
+        "simple controller (magenta dotted, cut off when it diverges); middle ẑ, bottom ž.",
+        "",
+    ]
+    for f in figures:
+        if f.startswith(("fig4", "fig9")):
+            lines.append(f"![{f}]({f})")
+    lines.append("")
+    lines += _perf_section(perf)
+    lines += _error_section(results["modeling_error"])
+    lines += _dc_section(results)
+    if ident:
+        from retrofit_control.reporting.identification_figures import identification_report_section
+
+        lines += [identification_report_section(ident, [f for f in figures if f.startswith("identification_")])]
+    lines += ["## Warnings", ""]
+    if results["warnings"]:
+        lines.append(
+            "Warnings recorded during the run (Hankel-singular-value ties make a truncated model sensitive to "
+            "rounding at these k_c; numerical fallbacks are named):"
+        )
+        lines.append("")
+        for w in results["warnings"]:
+            lines.append(f"* {w['model']} at k_c = {', '.join(f'{k:g}' for k in w['kc'])}: {w['message']}")
+    else:
+        lines.append("None.")
+    lines += ["", "## Files", "", "* " + "\n* ".join(["results.json", "results.csv", "report.md"] + figures), ""]
+    return "\n".join(lines)
+
+
+def results_json(results: dict) -> str:
+    """``results.json``: everything but the impulse responses, strict JSON (no NaN/Infinity)."""
+    data = {k: v for k, v in results.items() if k != "responses"}
+    return json.dumps(to_jsonable(data), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
+
+
+def results_csv(results: dict) -> str:
+    """``results.csv``: one row per performance point (columns ``CSV_COLUMNS``; empty when unstable)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
+    w.writeheader()
+    for row in performance_table(results["performance"]):
+        w.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    return buf.getvalue()
