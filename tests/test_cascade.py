@@ -92,12 +92,12 @@ def test_cascade_parts_match_their_formulas(problems):
     for p in problems:
         cas = cascade(p.G, p.env, p.K)
         total = cas.t_zd()
-        nz, nw = p.G.dims["z"], p.G.dims["w"]
+        nz, nw = p.G.dims.z, p.G.dims.w
         for w in OMEGA[::3]:
             Tz, Tw = fr_that(p.G, p.model, p.mc.lti, w)
             g = fr_blocks(p.G, w)
             Eb = fr_env(p.env, w)
-            check = g["zv"] @ np.linalg.solve(np.eye(p.G.dims["v"]) - Eb @ g["wv"], (Eb - fr_env(p.model, w)) @ Tw)
+            check = g["zv"] @ np.linalg.solve(np.eye(p.G.dims.v) - Eb @ g["wv"], (Eb - fr_env(p.model, w)) @ Tw)
             assert rel_err(cas.zhat.freqresp(w), Tz) <= 1e-8
             up = cas.upstream.freqresp(w)
             assert rel_err(up[nz : nz + nw], Tw) <= 1e-8
@@ -157,12 +157,12 @@ def test_closed_loop_against_hand_built(problems):
     # no controller: d → (z, 0)
     p = problems[0]
     loop0 = closed_loop(p.G, p.env, None)
-    assert loop0.n_outputs == p.G.dims["z"] + p.G.dims["u"]
+    assert loop0.n_outputs == p.G.dims.z + p.G.dims.u
     g = fr_blocks(p.G, 1.0)
     Eb = fr_env(p.env, 1.0)
-    ref = g["zd"] + g["zv"] @ np.linalg.solve(np.eye(p.G.dims["v"]) - Eb @ g["wv"], Eb @ g["wd"])
-    assert rel_err(loop0.freqresp(1.0)[: p.G.dims["z"]], ref) <= 1e-9
-    assert not np.any(loop0.freqresp(1.0)[p.G.dims["z"] :])
+    ref = g["zd"] + g["zv"] @ np.linalg.solve(np.eye(p.G.dims.v) - Eb @ g["wv"], Eb @ g["wd"])
+    assert rel_err(loop0.freqresp(1.0)[: p.G.dims.z], ref) <= 1e-9
+    assert not np.any(loop0.freqresp(1.0)[p.G.dims.z :])
 
 
 def test_extended_rectifier_matches_matrix_formula(problems):
@@ -176,7 +176,7 @@ def test_extended_rectifier_matches_matrix_formula(problems):
     R = extended_rectifier(p.G, None)
     for w in OMEGA[::4]:
         g = fr_blocks(p.G, w)
-        ny, nw = p.G.dims["y"], p.G.dims["w"]
+        ny, nw = p.G.dims.y, p.G.dims.w
         ref = np.block([[np.eye(ny), np.zeros((ny, nw)), -g["yv"]], [np.zeros((nw, ny)), np.eye(nw), -g["wv"]]])
         assert rel_err(R.freqresp(w), ref) <= 1e-10
 
@@ -187,14 +187,14 @@ def test_recout_rectifies_the_interconnection(problems):
         XR = extended_rectifier(p.G, p.model)
         for w in OMEGA[::4]:
             g = fr_blocks(p.G, w)
-            col = np.vstack([g["yv"], g["wv"], np.eye(p.G.dims["v"])])
+            col = np.vstack([g["yv"], g["wv"], np.eye(p.G.dims.v)])
             assert np.linalg.norm(XR.freqresp(w) @ col) <= 1e-9 * max(1.0, np.linalg.norm(col))
 
 
 def test_retrofit_controller_is_khat_times_xr(problems):
     for p in problems:
         K = p.K.lti
-        assert K.inputs[0].startswith("y") or p.G.dims["y"] == 0
+        assert K.inputs[0].startswith("y") or p.G.dims.y == 0
         Kh = p.mc.lti
         for w in OMEGA[::2]:
             ref = fr(Kh.A, Kh.B, Kh.C, Kh.D, w) @ fr_xr_formula(p.G, p.model, w)
@@ -240,13 +240,13 @@ def test_time_domain_z_equals_zhat_plus_zcheck(problems):
         runs = [
             simulate(p.G, p.env, p.K, t, impulse=0),
             simulate(p.G, p.env, p.K, t, x0=rng.standard_normal(n0)),
-            simulate(p.G, p.env, p.K, t, d=np.sin(np.outer(t, np.arange(1, p.G.dims["d"] + 1)))),
-            simulate(p.G, p.env, p.K, t, impulse=p.G.dims["d"] - 1, x0=rng.standard_normal(n0)),
+            simulate(p.G, p.env, p.K, t, d=np.sin(np.outer(t, np.arange(1, p.G.dims.d + 1)))),
+            simulate(p.G, p.env, p.K, t, impulse=p.G.dims.d - 1, x0=rng.standard_normal(n0)),
         ]
         for r in runs:
             scale = max(1e-12, np.max(np.abs(r.z)))
             assert np.max(np.abs(r.z - r.zhat - r.zcheck)) <= 1e-8 * scale, p.label
-            assert r.u.shape == (t.size, p.G.dims["u"])
+            assert r.u.shape == (t.size, p.G.dims.u)
         # ž = 0 when Δ = 0 (Ḡ_apx = Ḡ): the environment model is exact
     p = problems[2]
     exact = Problem(p.G, p.env, p.env, p.mc, "exact")  # K̂ need not stabilize G⁺ for the identity
@@ -262,5 +262,5 @@ def test_impulse_response_matches_transfer_function(problems):
     t = np.linspace(0.0, 5.0, 101)
     r = simulate(p.G, p.env, p.K, t, impulse=1)
     hand = _hand_closed_loop(p.G, p.env, p.K.lti)
-    ref = np.array([hand.C[: p.G.dims["z"]] @ sla.expm(hand.A * tk) @ hand.B[:, 1] for tk in t])
+    ref = np.array([hand.C[: p.G.dims.z] @ sla.expm(hand.A * tk) @ hand.B[:, 1] for tk in t])
     np.testing.assert_allclose(r.z, ref, atol=1e-9 * np.max(np.abs(ref)))

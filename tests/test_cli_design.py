@@ -97,10 +97,10 @@ def test_controller_npz_is_the_api_controller(oscillator):
         np.testing.assert_allclose(data[k], getattr(K, k), rtol=0, atol=1e-12)
     d = oscillator["case"].subsystem.dims
     names = list(data["inputs"])
-    assert names[: d["y"]] == [f"y[{i}]" for i in range(d["y"])]
-    assert names[d["y"] : d["y"] + d["w"]] == [f"w[{i}]" for i in range(d["w"])]
-    assert names[d["y"] + d["w"] :] == [f"v[{i}]" for i in range(d["v"])]
-    assert list(data["outputs"]) == [f"u[{i}]" for i in range(d["u"])]
+    assert names[: d.y] == [f"y[{i}]" for i in range(d.y)]
+    assert names[d.y : d.y + d.w] == [f"w[{i}]" for i in range(d.w)]
+    assert names[d.y + d.w :] == [f"v[{i}]" for i in range(d.v)]
+    assert list(data["outputs"]) == [f"u[{i}]" for i in range(d.u)]
 
 
 def test_mat_round_trip(oscillator):
@@ -118,7 +118,7 @@ def test_mat_round_trip(oscillator):
 def test_simple_controller_file_has_zero_v_columns(oscillator):
     data = np.load(oscillator["out"] / "simple_controller.npz")
     d = oscillator["case"].subsystem.dims
-    nv = d["v"]
+    nv = d.v
     assert not np.any(data["B"][:, -nv:]) and not np.any(data["D"][:, -nv:])
     np.testing.assert_array_equal(data["A"], oscillator["api"].module_controller.lti.A)
 
@@ -244,7 +244,7 @@ def test_model_kind_registry_extension(tmp_path):
     def build(ctx):
         d = ctx.subsystem.dims
         gain = ctx.table.get("gain", 1.0)
-        return BuiltModel(Environment.static(-gain * np.ones((d["v"], d["w"]))), 0)
+        return BuiltModel(Environment.static(-gain * np.ones((d.v, d.w))), 0)
 
     register_model_kind(ModelKind("test_gain", ("gain",), build, "a test kind"))
     try:

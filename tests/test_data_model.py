@@ -7,7 +7,14 @@ import pytest
 from retrofit_control.linalg.lti import LTI, series
 from retrofit_control.model.interconnect import modeling_error, plus_subsystem
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import Environment, Subsystem, check_admissible, loop_matrices, preexisting_system
+from retrofit_control.model.systems import (
+    Dims,
+    Environment,
+    Subsystem,
+    check_admissible,
+    loop_matrices,
+    preexisting_system,
+)
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from strategies import fr_blocks, fr_env
 
@@ -21,7 +28,7 @@ def _random_subsystem(seed=0, n=4, nu=2, nv=2, nd=1, nw=2, nz=1, ny=3):
 def test_subsystem_dims_and_blocks():
     G = _random_subsystem()
     assert G.n == 4
-    assert G.dims == {"x": 4, "u": 2, "v": 2, "d": 1, "w": 2, "z": 1, "y": 3}
+    assert G.dims == Dims(x=4, u=2, v=2, d=1, w=2, z=1, y=3)
     lti = G.as_lti()
     assert lti.inputs == ("v[0]", "v[1]", "d[0]", "u[0]", "u[1]")
     assert lti.outputs == ("w[0]", "w[1]", "z[0]", "y[0]", "y[1]", "y[2]")
@@ -37,8 +44,8 @@ def test_from_statespace_by_names_round_trip():
     G = _random_subsystem(1)
     ss = G.to_statespace()
     d = G.dims
-    names_in = {k: [f"{k}[{i}]" for i in range(d[k])] for k in ("v", "d", "u")}
-    names_out = {k: [f"{k}[{i}]" for i in range(d[k])] for k in ("w", "z", "y")}
+    names_in = {k: [f"{k}[{i}]" for i in range(getattr(d, k))] for k in ("v", "d", "u")}
+    names_out = {k: [f"{k}[{i}]" for i in range(getattr(d, k))] for k in ("w", "z", "y")}
     G2 = Subsystem.from_statespace(ss, inputs=names_in, outputs=names_out, name="again")
     for k in ("A", "B", "L", "W", "Gamma", "S", "C"):
         np.testing.assert_array_equal(getattr(G2, k), getattr(G, k))
@@ -67,7 +74,7 @@ def test_from_statespace_by_indices_with_permuted_and_custom_labels():
         np.testing.assert_array_equal(getattr(Gn, k), getattr(G, k))
     # a missing group is empty (no disturbance, no measurement): still a valid subsystem
     G0 = Subsystem.from_statespace(ss, inputs={"u": [0], "v": [2]}, outputs={"w": [2], "z": [3]})
-    assert G0.dims["d"] == 0 and G0.dims["y"] == 0 and G0.W.shape == (n, 0) and G0.C.shape == (0, n)
+    assert G0.dims.d == 0 and G0.dims.y == 0 and G0.W.shape == (n, 0) and G0.C.shape == (0, n)
     # the round trip through as_lti keeps G0's (empty) blocks
     assert G0.as_lti().n_inputs == 2 and G0.as_lti().n_outputs == 2
 
@@ -160,7 +167,7 @@ def test_plus_and_modeling_error_against_formulas():
     M = Environment(np.array([[0.5]]), rng.standard_normal((1, 2)), rng.standard_normal((2, 1)), rng.standard_normal((2, 2)))
     E = Environment.static(rng.standard_normal((2, 2)))
     P = plus_subsystem(G, M)
-    assert P.n == 4 and P.dims["u"] == 1
+    assert P.n == 4 and P.dims.u == 1
     w = 1.3
     g = fr_blocks(G, w)
     Ga = fr_env(M, w)
@@ -186,7 +193,7 @@ def test_lti_series_and_retrofit_signal_names():
     K = retrofit_controller(net.subsystem, design_h2(net.subsystem, None), None)
     ss = K.to_statespace()
     d = net.subsystem.dims
-    expected = [f"y[{i}]" for i in range(d["y"])] + [f"w[{i}]" for i in range(d["w"])] + [f"v[{i}]" for i in range(d["v"])]
+    expected = [f"y[{i}]" for i in range(d.y)] + [f"w[{i}]" for i in range(d.w)] + [f"v[{i}]" for i in range(d.v)]
     assert list(ss.input_labels) == expected
-    assert list(ss.output_labels) == [f"u[{i}]" for i in range(d["u"])]
+    assert list(ss.output_labels) == [f"u[{i}]" for i in range(d.u)]
     assert K.kind == "retrofit" and K.n_states == net.subsystem.n + K.module_controller.n_states

@@ -40,7 +40,7 @@ def _models(net):
 
 def _regularized_loop(G, model, K: LTI, alpha: float, reg: Regularization) -> LTI:
     """d, n → (z, ε_x x⁺, α u) of the regularized plant closed with u = K̂(ŷ + ε_n n_y, ŵ + ε_n n_w)."""
-    M = model if model is not None else Environment.zero(G.dims["v"], G.dims["w"])
+    M = model if model is not None else Environment.zero(G.dims.v, G.dims.w)
     Ap, Bp, Cm = plus_matrices(G, M)
     npl, nm, nk = Ap.shape[0], Cm.shape[0], K.A.shape[0]
     Wp = np.vstack([G.W, np.zeros((npl - G.n, G.W.shape[1]))])
@@ -85,14 +85,14 @@ def test_hinf_gamma_is_the_closed_loop_norm(net, which):
     model = _models(net)[which]
     K = design_hinf(G, model, alpha=0.2)
     assert K.method == "hinf" and K.regularization == Regularization()
-    assert K.lti.n_inputs == G.dims["y"] + G.dims["w"] and K.lti.n_outputs == G.dims["u"]
+    assert K.lti.n_inputs == G.dims.y + G.dims.w and K.lti.n_outputs == G.dims.u
     _check_gamma(G, model, K)
     assert stabilizes(G, K, model)
     # J_α (eq. Jalp, no regularization): the norm of d → (z, αu) of the same loop, ≤ γ
     cl = _regularized_loop(G, model, K.lti, 0.2, Regularization(1e-300, 1e-300))
-    nz, nd = G.dims["z"], G.dims["d"]
+    nz, nd = G.dims.z, G.dims.d
     npl = cl.A.shape[0] - K.n_states
-    sel = LTI(cl.A, cl.B[:, :nd], np.vstack([cl.C[:nz], cl.C[nz + npl :]]), np.zeros((nz + G.dims["u"], nd)))
+    sel = LTI(cl.A, cl.B[:, :nd], np.vstack([cl.C[:nz], cl.C[nz + npl :]]), np.zeros((nz + G.dims.u, nd)))
     assert K.j_alpha == pytest.approx(sweep_peak(sel, wmin=1e-3, wmax=1e3, num=1500), rel=1e-6)
     assert K.j_alpha <= K.gamma * (1 + 1e-9)
 
@@ -137,7 +137,7 @@ def test_h2_design_stabilizes_plus(net):
     G = net.subsystem
     for which, model in _models(net).items():
         K = design_h2(G, model, alpha=0.2)
-        M = model if model is not None else Environment.zero(G.dims["v"], G.dims["w"])
+        M = model if model is not None else Environment.zero(G.dims.v, G.dims.w)
         Ap, Bp, Cm = plus_matrices(G, M)
         assert np.max(np.linalg.eigvals(loop_with_controller(Ap, Bp, Cm, K.lti)).real) < 0, which
         assert K.method == "h2" and np.isfinite(K.j_alpha)
@@ -156,14 +156,14 @@ def test_module_controller_from_matrices_round_trip(net):
     for name in "ABCD":
         np.testing.assert_array_equal(getattr(K2.lti, name), getattr(lti, name))
     assert K2.lti.inputs == lti.inputs and K2.lti.outputs == lti.outputs
-    assert K2.lti.inputs[0] == "yhat[0]" and K2.lti.inputs[-1] == f"what[{G.dims['w'] - 1}]"
+    assert K2.lti.inputs[0] == "yhat[0]" and K2.lti.inputs[-1] == f"what[{G.dims.w - 1}]"
     assert K2.method == "matrices"
     # a static controller (A of size 0) is accepted as well
     rng = np.random.default_rng(3)
     c = None
     while c is None:
         c = make_case(rng, n=2, env_kind="static", model_kind="zero")
-    nm = c.G.dims["y"] + c.G.dims["w"]
+    nm = c.G.dims.y + c.G.dims.w
     Ks = module_controller_from_matrices(
         c.G, np.zeros((0, 0)), np.zeros((0, nm)), np.zeros((1, 0)), np.zeros((1, nm)), require_stabilizing=False
     )

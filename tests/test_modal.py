@@ -570,7 +570,7 @@ def test_evaluate_retrofit_matches_ab13dd_on_paper_network(paper_designs, kc, ki
     up_mf, mf = cas.modal_forms
     assert up_mf is not None and mf is not None, "the modal fast path was not used"
     loop = closed_loop(G, E, K)
-    stable, mr = loop_stability(loop.A, loop.C[: G.dims["z"]])
+    stable, mr = loop_stability(loop.A, loop.C[: G.dims.z])
     assert perf.stable == stable
     assert perf.max_real == pytest.approx(mr, rel=1e-6, abs=1e-9)
     assert perf.gamma_hat == pytest.approx(hinf_norm(cas.zhat, method="ab13dd"), rel=1e-7)
@@ -599,8 +599,8 @@ def test_evaluate_controller_matches_ab13dd_on_paper_network(paper_designs, kc, 
     stable, val, mr = evaluate_controller(G, E, K)
     loop = closed_loop(G, E, K)
     mf = modal.modal_form(loop.A)
-    assert mf is not None and stability_from_modal_form(mf, loop.C[: G.dims["z"]]) is not None, "no fast path"
-    ref_stable, ref_mr = loop_stability(loop.A, loop.C[: G.dims["z"]])
+    assert mf is not None and stability_from_modal_form(mf, loop.C[: G.dims.z]) is not None, "no fast path"
+    ref_stable, ref_mr = loop_stability(loop.A, loop.C[: G.dims.z])
     assert stable == ref_stable
     assert mr == pytest.approx(ref_mr, rel=1e-6, abs=1e-9)
     ref = hinf_norm(t_zd(loop, G), method="ab13dd")
@@ -619,7 +619,7 @@ def test_unstable_simple_controller_is_detected(paper_designs):
         stable, val, mr = evaluate_controller(G, E, K)
         loop = closed_loop(G, E, K)
         assert not stable and val == np.inf and mr > 0
-        assert not loop_stability(loop.A, loop.C[: G.dims["z"]])[0]
+        assert not loop_stability(loop.A, loop.C[: G.dims.z])[0]
 
 
 # ------------------------------------------------------------------ 7. stable_peak_gain

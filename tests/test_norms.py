@@ -124,7 +124,7 @@ def test_oscillator_network_preexisting_norm_is_finite():
     """The network's common angle is marginal and unobservable from z = θ̇: finite norm, equal to a sweep."""
     net = paper_network(4.0)
     pre = preexisting_system(net.subsystem, net.environment)
-    Tzd = pre.select(outputs=list(range(net.subsystem.dims["z"])), inputs=list(range(net.subsystem.dims["d"])))
+    Tzd = pre.select(outputs=list(range(net.subsystem.dims.z)), inputs=list(range(net.subsystem.dims.d)))
     assert np.sum(np.abs(np.linalg.eigvals(Tzd.A)) < 1e-9) == 1
     val = hinf_norm(Tzd)
     assert np.isfinite(val)

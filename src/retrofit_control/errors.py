@@ -1,7 +1,8 @@
 """Exceptions raised by :mod:`retrofit_control`.
 
 Every refusal of bad input raises a subclass of :class:`RetrofitError`; its message says what was
-wrong and how to fix it.  The CLI prints ``str(error)`` on one line and exits with status 2.
+wrong and how to fix it.  The CLI prints ``str(error)`` on one line and exits with status 2.  Every
+warning class of the package is here too.
 """
 
 from __future__ import annotations
@@ -45,3 +46,28 @@ class DataError(RetrofitError, ValueError):
 
 class InputFileError(RetrofitError):
     """A file named by the user is missing or cannot be read."""
+
+
+class IdentificationError(RetrofitError):
+    """The identification cannot produce a model from these data and settings."""
+
+
+# ------------------------------------------------------------------------------------ warnings
+class NormFallbackWarning(UserWarning):
+    """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
+
+
+class TruncationWarning(UserWarning):
+    """The truncation order cuts between nearly equal Hankel singular values."""
+
+
+class IdentificationWarning(UserWarning):
+    """Something in an identification deserves attention (modes removed, order capped, …)."""
+
+
+class UnstableModelWarning(IdentificationWarning):
+    """The identified environment model is unstable.
+
+    Allowed: a retrofit controller built on it keeps the network stable (Theorem 3.3); it only costs
+    performance.
+    """

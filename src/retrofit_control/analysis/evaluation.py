@@ -60,40 +60,40 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
     K = _controller_lti(controller)
     # measurement (y, w, v) as a function of (x, x_e)
     Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
-    Me = np.vstack([np.zeros((d["y"] + d["w"], ne)), E.C])
+    Me = np.vstack([np.zeros((d.y + d.w, ne)), E.C])
     M = np.hstack([Mx, Me])
-    Bu = np.vstack([G.B, np.zeros((ne, d["u"]))])
-    Bd = np.vstack([G.W, np.zeros((ne, d["d"]))])
-    Cz = np.hstack([G.S, np.zeros((d["z"], ne))])
+    Bu = np.vstack([G.B, np.zeros((ne, d.u))])
+    Bd = np.vstack([G.W, np.zeros((ne, d.d))])
+    Cz = np.hstack([G.S, np.zeros((d.z, ne))])
     if K is None:
         A, B = A0, Bd
-        C = np.vstack([Cz, np.zeros((d["u"], n0))])
+        C = np.vstack([Cz, np.zeros((d.u, n0))])
     else:
         _check_controller(G, K)
         nk = K.n_states
         A = np.block([[A0 + Bu @ K.D @ M, Bu @ K.C], [K.B @ M, K.A]])
-        B = np.vstack([Bd, np.zeros((nk, d["d"]))])
-        C = np.vstack([np.hstack([Cz, np.zeros((d["z"], nk))]), np.hstack([K.D @ M, K.C])])
-    names_out = tuple(f"z[{i}]" for i in range(d["z"])) + tuple(f"u[{i}]" for i in range(d["u"]))
+        B = np.vstack([Bd, np.zeros((nk, d.d))])
+        C = np.vstack([np.hstack([Cz, np.zeros((d.z, nk))]), np.hstack([K.D @ M, K.C])])
+    names_out = tuple(f"z[{i}]" for i in range(d.z)) + tuple(f"u[{i}]" for i in range(d.u))
     return LTI(
-        A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d["d"])), outputs=names_out
+        A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d.d)), outputs=names_out
     )
 
 
 def _check_controller(subsystem: Subsystem, K: LTI) -> None:
     """Raise :class:`ShapeError` unless K maps (y, w, v) of G to u of G (eq. contime)."""
     d = subsystem.dims
-    size = d["y"] + d["w"] + d["v"]
-    if K.n_inputs != size or K.n_outputs != d["u"]:
+    size = d.y + d.w + d.v
+    if K.n_inputs != size or K.n_outputs != d.u:
         raise ShapeError(
             f"controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (y, w, v) of size "
-            f"{d['y']} + {d['w']} + {d['v']} = {size} to u of size {d['u']} (inputs ordered y, w, v)"
+            f"{d.y} + {d.w} + {d.v} = {size} to u of size {d.u} (inputs ordered y, w, v)"
         )
 
 
 def t_zd(loop: LTI, subsystem: Subsystem) -> LTI:
     """The d → z part of a :func:`closed_loop` result."""
-    return loop.select(outputs=list(range(subsystem.dims["z"])))
+    return loop.select(outputs=list(range(subsystem.dims.z)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,30 +163,30 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
     up_loop = design_loop(plus, K)  # outputs (z, u, ŵ), state (ξ̂, x_a, x_K)
     nk = K.n_states
     # v̂ = C_a x_a + D_a ŵ, read from the upstream state
-    Cvhat = np.hstack([Mdl.D @ G.Gamma, Mdl.C, np.zeros((d["v"], nk))])
-    pz, pu, pw = d["z"], d["u"], d["w"]
+    Cvhat = np.hstack([Mdl.D @ G.Gamma, Mdl.C, np.zeros((d.v, nk))])
+    pz, pu, pw = d.z, d.u, d.w
     Cz, Cu, Cw = up_loop.C[:pz], up_loop.C[pz : pz + pu], up_loop.C[pz + pu :]
-    upstream = LTI(up_loop.A, up_loop.B, np.vstack([Cz, Cw, Cvhat, Cu]), np.zeros((pz + pw + d["v"] + pu, d["d"])))
+    upstream = LTI(up_loop.A, up_loop.B, np.vstack([Cz, Cw, Cvhat, Cu]), np.zeros((pz + pw + d.v + pu, d.d)))
     # downstream: x̂' = A x̂ + L (C_e x_e + D_e (ŵ + Γ x̂) − v̂),  x_e' = A_e x_e + B_e (ŵ + Γ x̂)
     ne = E.n_states
     A_dn = loop_matrices(G, E)
-    B_dn = np.block([[G.L @ E.D, -G.L], [E.B, np.zeros((ne, d["v"]))]])
+    B_dn = np.block([[G.L @ E.D, -G.L], [E.B, np.zeros((ne, d.v))]])
     C_dn = np.hstack([G.S, np.zeros((pz, ne))])
-    downstream = LTI(A_dn, B_dn, C_dn, np.zeros((pz, pw + d["v"])))
-    zhat = LTI(upstream.A, upstream.B, Cz, np.zeros((pz, d["d"])))
+    downstream = LTI(A_dn, B_dn, C_dn, np.zeros((pz, pw + d.v)))
+    zhat = LTI(upstream.A, upstream.B, Cz, np.zeros((pz, d.d)))
     # series upstream(ŵ, v̂) → downstream
-    drive = upstream.C[pz : pz + pw + d["v"]]
+    drive = upstream.C[pz : pz + pw + d.v]
     nu_, nd_ = upstream.n_states, downstream.n_states
     A = np.block([[upstream.A, np.zeros((nu_, nd_))], [downstream.B @ drive, downstream.A]])
-    B = np.vstack([upstream.B, np.zeros((nd_, d["d"]))])
+    B = np.vstack([upstream.B, np.zeros((nd_, d.d))])
     C = np.hstack([np.zeros((pz, nu_)), downstream.C])
-    zcheck = LTI(A, B, C, np.zeros((pz, d["d"])))
+    zcheck = LTI(A, B, C, np.zeros((pz, d.d)))
     return Cascade(
         upstream=upstream,
         downstream=downstream,
         zhat=zhat,
         zcheck=zcheck,
-        sizes={"z": pz, "w": pw, "v": d["v"], "u": pu},
+        sizes={"z": pz, "w": pw, "v": d.v, "u": pu},
     )
 
 
@@ -309,7 +309,7 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     is unavailable.
     """
     loop = closed_loop(subsystem, environment, controller)
-    dz = subsystem.dims["z"]
+    dz = subsystem.dims.z
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
     stable, mr = loop_stability(loop.A, loop.C[:dz], mf)
     hinf = _norm(mf, t_zd(loop, subsystem)) if stable else np.inf
@@ -338,13 +338,13 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     d = G.dims
     K = _controller_lti(controller)
     _check_controller(G, K)
-    My = np.vstack([G.C, G.Gamma, np.zeros((d["v"], G.n))])
-    Kv = K.D[:, d["y"] + d["w"] :]
-    Bkv = K.B[:, d["y"] + d["w"] :]
+    My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
+    Kv = K.D[:, d.y + d.w :]
+    Bkv = K.B[:, d.y + d.w :]
     A = np.block([[G.A + G.B @ K.D @ My, G.B @ K.C], [K.B @ My, K.A]])
     B = np.vstack([G.L + G.B @ Kv, Bkv])
-    C = np.hstack([G.Gamma, np.zeros((d["w"], K.n_states))])
-    return LTI(A, B, C, np.zeros((d["w"], d["v"])))
+    C = np.hstack([G.Gamma, np.zeros((d.w, K.n_states))])
+    return LTI(A, B, C, np.zeros((d.w, d.v)))
 
 
 def cascade_formula(
@@ -358,16 +358,16 @@ def cascade_formula(
     G, E = subsystem, environment
     up = cascade(G, E, controller).upstream
     d = G.dims
-    pz, pw = d["z"], d["w"]
+    pz, pw = d.z, d.w
     Gzv, Gwv = G.transfer("z", "v"), G.transfer("w", "v")
     M = controller.model
-    out = np.empty((len(omega), pz, d["d"]), dtype=complex)
+    out = np.empty((len(omega), pz, d.d), dtype=complex)
     for k, w in enumerate(omega):
         Up = up.freqresp(w)
         That_zd, That_wd = Up[:pz], Up[pz : pz + pw]
         Eb = E.as_lti().freqresp(w)
         Delta = Eb - M.as_lti().freqresp(w)
-        inner = np.linalg.solve(np.eye(d["v"]) - Eb @ Gwv.freqresp(w), Delta @ That_wd)
+        inner = np.linalg.solve(np.eye(d.v) - Eb @ Gwv.freqresp(w), Delta @ That_wd)
         out[k] = That_zd + Gzv.freqresp(w) @ inner
     return out
 
@@ -451,20 +451,20 @@ def simulate(
             )
         state0[:n0] = x0
     if impulse is not None:
-        if isinstance(impulse, bool) or not 0 <= int(impulse) < dims["d"]:
-            raise ShapeError(f"impulse must be a disturbance channel index in 0..{dims['d'] - 1}, got {impulse!r}")
+        if isinstance(impulse, bool) or not 0 <= int(impulse) < dims.d:
+            raise ShapeError(f"impulse must be a disturbance channel index in 0..{dims.d - 1}, got {impulse!r}")
         state0 += loop.B[:, impulse]
     if d is not None:
         d = np.asarray(d, dtype=float)
-        if d.ndim == 1 and dims["d"] == 1:
+        if d.ndim == 1 and dims.d == 1:
             d = d.reshape(-1, 1)
-        if d.shape != (len(t), dims["d"]) or not np.all(np.isfinite(d)):
+        if d.shape != (len(t), dims.d) or not np.all(np.isfinite(d)):
             raise ShapeError(
-                f"d must be finite disturbance samples of shape (len(t), dim d) = ({len(t)}, {dims['d']}), "
+                f"d must be finite disturbance samples of shape (len(t), dim d) = ({len(t)}, {dims.d}), "
                 f"got shape {d.shape}"
             )
     Y = _simulate(loop.A, loop.B, loop.C, state0, t, d)
-    z, u = Y[:, : dims["z"]], Y[:, dims["z"] :]
+    z, u = Y[:, : dims.z], Y[:, dims.z :]
     zhat = zcheck = None
     if isinstance(controller, RetrofitController) and controller.kind == "retrofit":
         cas = cascade(G, environment, controller)
@@ -477,9 +477,9 @@ def simulate(
             # ξ̂(0) = x(0) − x̂(0) = x(0) (x̂ = 0); ξ̌ = (x̂, x_e) = (0, x_e(0)); x_a(0) = 0
             s0[: G.n] += x0[: G.n]
             s0[nu_ + G.n : nu_ + n0] += x0[G.n :]
-        C2 = np.vstack([np.hstack([cas.zhat.C, np.zeros((dims["z"], cas.downstream.n_states))]), full.C])
+        C2 = np.vstack([np.hstack([cas.zhat.C, np.zeros((dims.z, cas.downstream.n_states))]), full.C])
         Y2 = _simulate(full.A, full.B, C2, s0, t, d)
-        zhat, zcheck = Y2[:, : dims["z"]], Y2[:, dims["z"] :]
+        zhat, zcheck = Y2[:, : dims.z], Y2[:, dims.z :]
     return Response(t=t, z=z, zhat=zhat, zcheck=zcheck, u=u)
 
 

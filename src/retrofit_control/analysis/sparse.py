@@ -54,7 +54,7 @@ def sparse_closed_loop(
     G = subsystem
     E = environment if isinstance(environment, SparseEnvironment) else SparseEnvironment.from_dense(environment)
     d = G.dims
-    if E.D.shape != (d["v"], d["w"]):
+    if E.D.shape != (d.v, d.w):
         raise ShapeError(f"environment maps {E.D.shape[1]} inputs to {E.D.shape[0]} outputs; G needs w → v")
     ne = E.n_states
     A0 = sp.bmat(
@@ -62,25 +62,25 @@ def sparse_closed_loop(
         format="csr",
     )
     K = _controller_lti(controller)
-    Bd = np.vstack([G.W, np.zeros((ne, d["d"]))])
-    Cz = sp.hstack([sp.csr_matrix(G.S), sp.csr_matrix((d["z"], ne))], format="csr")
+    Bd = np.vstack([G.W, np.zeros((ne, d.d))])
+    Cz = sp.hstack([sp.csr_matrix(G.S), sp.csr_matrix((d.z, ne))], format="csr")
     if K is None:
-        C = sp.vstack([Cz, sp.csr_matrix((d["u"], G.n + ne))], format="csr")
+        C = sp.vstack([Cz, sp.csr_matrix((d.u, G.n + ne))], format="csr")
         return A0, Bd, C
     _check_controller(G, K)
     # measurement (y, w, v) from (x, x_e)
     M = sp.vstack(
         [
-            sp.hstack([sp.csr_matrix(np.vstack([G.C, G.Gamma])), sp.csr_matrix((d["y"] + d["w"], ne))]),
+            sp.hstack([sp.csr_matrix(np.vstack([G.C, G.Gamma])), sp.csr_matrix((d.y + d.w, ne))]),
             sp.hstack([sp.csr_matrix(E.D @ G.Gamma), E.C]),
         ],
         format="csr",
     )
-    Bu = sp.vstack([sp.csr_matrix(G.B), sp.csr_matrix((ne, d["u"]))], format="csr")
+    Bu = sp.vstack([sp.csr_matrix(G.B), sp.csr_matrix((ne, d.u))], format="csr")
     KD, KC, KB = sp.csr_matrix(K.D), sp.csr_matrix(K.C), sp.csr_matrix(K.B)
     A = sp.bmat([[A0 + Bu @ (KD @ M), Bu @ KC], [KB @ M, sp.csr_matrix(K.A)]], format="csr")
-    B = np.vstack([Bd, np.zeros((K.n_states, d["d"]))])
-    C = sp.vstack([sp.hstack([Cz, sp.csr_matrix((d["z"], K.n_states))]), sp.hstack([KD @ M, KC])], format="csr")
+    B = np.vstack([Bd, np.zeros((K.n_states, d.d))])
+    C = sp.vstack([sp.hstack([Cz, sp.csr_matrix((d.z, K.n_states))]), sp.hstack([KD @ M, KC])], format="csr")
     return A, B, C
 
 
@@ -143,10 +143,4 @@ def sparse_impulse_response(
     raise ShapeError(f"method must be 'expm' or 'trapezoidal', got {method!r}")
 
 
-__all__ = [
-    "SparseEnvironment",
-    "sparse_closed_loop",
-    "sparse_impulse_response",
-    "sparse_oscillator_environment",
-    "sparse_paper_network",
-]
+__all__ = ["sparse_closed_loop", "sparse_impulse_response"]

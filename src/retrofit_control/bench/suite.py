@@ -340,7 +340,7 @@ def _baseline_point(task: tuple) -> dict:
     net = _network(kc)
     G, E = net.subsystem, net.environment
     M = _model(kc, name)
-    M = M if M is not None else Environment.zero(G.dims["v"], G.dims["w"])
+    M = M if M is not None else Environment.zero(G.dims.v, G.dims.w)
     _, sizes, P = _regularized_plant(G, M, alpha)
     hs = control.hinfsyn(P, sizes["ny"], sizes["nu"])
     Kb = LTI.from_statespace(hs[0])

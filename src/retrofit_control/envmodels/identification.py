@@ -69,7 +69,14 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from retrofit_control.errors import DataError, InputFileError, RetrofitError
+from retrofit_control.errors import (
+    DataError,
+    IdentificationError,
+    IdentificationWarning,
+    InputFileError,
+    RetrofitError,
+    UnstableModelWarning,
+)
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.norms import spectral_abscissa
 from retrofit_control.model.systems import Environment, loop_matrices
@@ -82,22 +89,6 @@ DEFAULT_ARX_ORDER = 30
 DEFAULT_ERA_HORIZON = 60
 DEFAULT_RCOND = 3e-3
 HOLDS = ("zoh", "foh")
-
-
-class IdentificationWarning(UserWarning):
-    """Something in an identification deserves attention (modes removed, order capped, …)."""
-
-
-class UnstableModelWarning(IdentificationWarning):
-    """The identified environment model is unstable.
-
-    Allowed: a retrofit controller built on it keeps the network stable (Theorem 3.3); it only costs
-    performance.
-    """
-
-
-class IdentificationError(RetrofitError):
-    """The identification cannot produce a model from these data and settings."""
 
 
 # ----------------------------------------------------------------------------------- data checks

@@ -22,17 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import slycot
 
-from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.errors import ParameterError, RetrofitError, TruncationWarning
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.interconnect import modeling_error
 from retrofit_control.model.systems import Environment
 
 #: Relative gap below which two neighbouring Hankel singular values count as "nearly equal".
 HSV_TIE_RTOL = 0.01
-
-
-class TruncationWarning(UserWarning):
-    """The truncation order cuts between nearly equal Hankel singular values."""
 
 
 @dataclass(frozen=True, eq=False)

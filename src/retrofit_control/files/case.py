@@ -268,7 +268,7 @@ def _build_none(ctx: ModelContext) -> BuiltModel:
     if order != 0:
         raise ConfigError(f'{ctx.where("order")} = {order}: kind = "none" has order 0 (Ḡ_apx = 0); remove the key')
     d = ctx.subsystem.dims
-    return BuiltModel(Environment.zero(d["v"], d["w"], name="no model (Ḡ_apx = 0)"), 0)
+    return BuiltModel(Environment.zero(d.v, d.w, name="no model (Ḡ_apx = 0)"), 0)
 
 
 def _build_static(ctx: ModelContext) -> BuiltModel:
@@ -401,10 +401,10 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
         except RetrofitError as exc:  # settings the data cannot support, e.g. an order above the Hankel rank
             raise ConfigError(f"{ctx.where('order' if 'order' in str(exc) else 'kind')} ({shown}): {exc}") from exc
     model = ident.model
-    if (model.n_v, model.n_w) != (d["v"], d["w"]):
+    if (model.n_v, model.n_w) != (d.v, d.w):
         raise ShapeError(
-            f"{shown}: w has {model.n_w} and v has {model.n_v} channel(s), but the subsystem has dim w = {d['w']} "
-            f"(rows of Gamma) and dim v = {d['v']} (columns of L); record one column per signal"
+            f"{shown}: w has {model.n_w} and v has {model.n_v} channel(s), but the subsystem has dim w = {d.w} "
+            f"(rows of Gamma) and dim v = {d.v} (columns of L); record one column per signal"
         )
     max_real = spectral_abscissa(model.A) if model.n_states else None
     sv = np.asarray(ident.singular_values, dtype=float)
@@ -575,9 +575,9 @@ def _environment_from(mats: dict, shown: str) -> Environment:
 
 def _ports(env: Environment, subsystem: Subsystem, shown: str) -> None:
     d = subsystem.dims
-    if (env.n_v, env.n_w) != (d["v"], d["w"]):
+    if (env.n_v, env.n_w) != (d.v, d.w):
         raise ShapeError(
-            f"{shown}: matrix D has shape {env.D.shape}, expected ({d['v']}, {d['w']}) = (dim v, dim w) of the "
+            f"{shown}: matrix D has shape {env.D.shape}, expected ({d.v}, {d.w}) = (dim v, dim w) of the "
             f"subsystem (columns of L, rows of Gamma)"
         )
 

@@ -1,6 +1,8 @@
-"""Validation helpers shared by the data-model classes (private)."""
+"""Validation helpers shared by the whole package: matrices, shapes and finite numbers."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -34,3 +36,17 @@ def expect_shape(arr: np.ndarray, shape: tuple[int, int], name: str, *, owner: s
     """Raise :class:`ShapeError` unless ``arr.shape == shape``."""
     if arr.shape != shape:
         raise ShapeError(f"{owner}: matrix {name} has shape {arr.shape}, expected {shape} ({hint})")
+
+
+def finite_or_none(x: object) -> float | None:
+    """``float(x)``, or ``None`` for ``None``, NaN and ±inf (JSON has neither NaN nor Infinity).
+
+    Examples
+    --------
+    >>> finite_or_none(2), finite_or_none(float("inf")), finite_or_none(None)
+    (2.0, None, None)
+    """
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.linalg as sla
 import slycot
 
-from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.errors import NormFallbackWarning, ParameterError, RetrofitError
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
@@ -304,10 +304,6 @@ def _peak_gain(
     except Exception as exc:  # slycot raises several exception types
         gpeak, fpeak = ab13dd_on_equivalent_realizations(A, B, C, D, jobd, tol, exc)
     return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak), mf)
-
-
-class NormFallbackWarning(UserWarning):
-    """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
 
 
 def ab13dd_on_equivalent_realizations(

@@ -184,7 +184,7 @@ def random_environments(
         raise ValueError(f"n must be a non-negative integer, got {n!r}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     d = subsystem.dims
-    nv, nw = d["v"], d["w"]
+    nv, nw = d.v, d.w
     families = [f for f in FAMILIES if reference is not None or f not in ("scaled", "perturbed")]
     builders = {
         "static": lambda: _static(rng, nv, nw),

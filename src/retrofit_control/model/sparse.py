@@ -115,3 +115,6 @@ def sparse_paper_network(kc: float, *, rows: int = 5, cols: int = 6) -> SparseEn
     """
     graph = paper_graph(kc, rows=rows, cols=cols)
     return sparse_oscillator_environment(graph, range(1, 7), (1, 5, 6))
+
+
+__all__ = ["SparseEnvironment", "sparse_oscillator_environment", "sparse_paper_network"]

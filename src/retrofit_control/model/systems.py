@@ -7,6 +7,7 @@ The same ``Environment`` type holds an approximate model Ḡ_apx, which need not
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -19,6 +20,33 @@ from retrofit_control.linalg.norms import stability_up_to_hidden_modes
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
+
+
+@dataclass(frozen=True)
+class Dims:
+    """Sizes of a subsystem's state and signals, eq. (timesys).
+
+    Attributes
+    ----------
+    x : int
+        States of G.
+    u, v, d : int
+        Inputs: control, interconnection from Ḡ, disturbance.
+    w, z, y : int
+        Outputs: interconnection to Ḡ, performance, measurement.
+    """
+
+    x: int
+    u: int
+    v: int
+    d: int
+    w: int
+    z: int
+    y: int
+
+    def as_dict(self) -> dict[str, int]:
+        """The sizes as a JSON-ready ``{"x": …, "u": …, …}``, in the order x, u, v, d, w, z, y."""
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,24 +111,24 @@ class Subsystem:
         return self.A.shape[0]
 
     @property
-    def dims(self) -> dict[str, int]:
-        """Sizes of the signals: ``{"x", "u", "v", "d", "w", "z", "y"}``."""
-        return {
-            "x": self.n,
-            "u": self.B.shape[1],
-            "v": self.L.shape[1],
-            "d": self.W.shape[1],
-            "w": self.Gamma.shape[0],
-            "z": self.S.shape[0],
-            "y": self.C.shape[0],
-        }
+    def dims(self) -> Dims:
+        """Sizes of the state and the signals (x, u, v, d, w, z, y)."""
+        return Dims(
+            x=self.n,
+            u=self.B.shape[1],
+            v=self.L.shape[1],
+            d=self.W.shape[1],
+            w=self.Gamma.shape[0],
+            z=self.S.shape[0],
+            y=self.C.shape[0],
+        )
 
     # ------------------------------------------------------------ conversion
     def as_lti(self) -> LTI:
         """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys)."""
         d = self.dims
-        names_in = _names("v", d["v"]) + _names("d", d["d"]) + _names("u", d["u"])
-        names_out = _names("w", d["w"]) + _names("z", d["z"]) + _names("y", d["y"])
+        names_in = _names("v", d.v) + _names("d", d.d) + _names("u", d.u)
+        names_out = _names("w", d.w) + _names("z", d.z) + _names("y", d.y)
         B = np.hstack([self.L, self.W, self.B])
         C = np.vstack([self.Gamma, self.S, self.C])
         return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=names_in, outputs=names_out)
@@ -268,10 +296,10 @@ class Environment:
     def check_ports(self, subsystem: Subsystem) -> None:
         """Raise :class:`ShapeError` unless Ḡ maps G's w to G's v."""
         d = subsystem.dims
-        if (self.n_v, self.n_w) != (d["v"], d["w"]):
+        if (self.n_v, self.n_w) != (d.v, d.w):
             raise ShapeError(
                 f"{self.name}: maps {self.n_w} w signals to {self.n_v} v signals, but {subsystem.name} has "
-                f"dim w = {d['w']} and dim v = {d['v']}; its D must have shape ({d['v']}, {d['w']})"
+                f"dim w = {d.w} and dim v = {d.v}; its D must have shape ({d.v}, {d.w})"
             )
 
 
@@ -297,8 +325,8 @@ def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
         B,
         C,
         np.zeros((C.shape[0], B.shape[1])),
-        inputs=_names("d", d["d"]) + _names("u", d["u"]),
-        outputs=_names("z", d["z"]) + _names("y", d["y"]),
+        inputs=_names("d", d.d) + _names("u", d.u),
+        outputs=_names("z", d.z) + _names("y", d.y),
     )
 
 

@@ -26,7 +26,7 @@ from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable, modal_is_stable, stable_peak_gain
 from retrofit_control.model.interconnect import plus_subsystem
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Dims, Environment, Subsystem
 
 DEFAULT_EPS_N = 1e-3
 DEFAULT_EPS_X = 1e-3
@@ -102,7 +102,7 @@ class ModuleController:
 # --------------------------------------------------------------------------------- plants
 def _design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     if model is None:
-        model = Environment.zero(subsystem.dims["v"], subsystem.dims["w"])
+        model = Environment.zero(subsystem.dims.v, subsystem.dims.w)
     return plus_subsystem(subsystem, model)
 
 
@@ -120,12 +120,12 @@ def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tup
     """
     G = plus
     d = G.dims
-    n, mu, md = G.n, d["u"], d["d"]
-    ny = d["y"] + d["w"]
+    n, mu, md = G.n, d.u, d.d
+    ny = d.y + d.w
     C2 = np.vstack([G.C, G.Gamma])
     C1 = np.vstack([G.S, reg.eps_x * np.eye(n), np.zeros((mu, n))])
     B1 = np.hstack([G.W, np.zeros((n, ny))])
-    D12 = np.vstack([np.zeros((d["z"] + n, mu)), alpha * np.eye(mu)])
+    D12 = np.vstack([np.zeros((d.z + n, mu)), alpha * np.eye(mu)])
     D21 = np.hstack([np.zeros((ny, md)), reg.eps_n * np.eye(ny)])
     A = G.A
     B = np.hstack([B1, G.B])
@@ -166,7 +166,7 @@ def design_loop(plus: Subsystem, K: LTI) -> LTI:
 def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
     """J_α of eq. (Jalp): the H∞ norm of d → (z, αu) for G⁺ closed with K̂ (no regularization)."""
     loop = design_loop(plus, K)
-    pz, pu = plus.dims["z"], plus.dims["u"]
+    pz, pu = plus.dims.z, plus.dims.u
     sel = loop.select(outputs=list(range(pz + pu)))
     C = sel.C.copy()
     C[pz:] *= alpha
@@ -208,14 +208,14 @@ def check_stabilizable(plus: Subsystem) -> None:
 
 
 # ------------------------------------------------------------------------------ synthesis
-def _to_controller(Ak, Bk, Ck, Dk, nmeas: int, d: dict[str, int]) -> LTI:
-    names_in = tuple(f"yhat[{i}]" for i in range(d["y"])) + tuple(f"what[{i}]" for i in range(d["w"]))
-    names_out = tuple(f"u[{i}]" for i in range(d["u"]))
+def _to_controller(Ak, Bk, Ck, Dk, nmeas: int, d: Dims) -> LTI:
+    names_in = tuple(f"yhat[{i}]" for i in range(d.y)) + tuple(f"what[{i}]" for i in range(d.w))
+    names_out = tuple(f"u[{i}]" for i in range(d.u))
     return LTI(
         np.atleast_2d(Ak),
         np.asarray(Bk).reshape(-1, nmeas),
-        np.asarray(Ck).reshape(d["u"], -1),
-        np.asarray(Dk).reshape(d["u"], nmeas),
+        np.asarray(Ck).reshape(d.u, -1),
+        np.asarray(Dk).reshape(d.u, nmeas),
         inputs=names_in,
         outputs=names_out,
     )
@@ -521,10 +521,10 @@ def module_controller_from_matrices(
     """
     d = subsystem.dims
     K = LTI(A, B, C, D)
-    if K.n_inputs != d["y"] + d["w"] or K.n_outputs != d["u"]:
+    if K.n_inputs != d.y + d.w or K.n_outputs != d.u:
         raise ShapeError(
             f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (ŷ, ŵ) of size "
-            f"{d['y']} + {d['w']} = {d['y'] + d['w']} to u of size {d['u']} (D must be {d['u']} × {d['y'] + d['w']})"
+            f"{d.y} + {d.w} = {d.y + d.w} to u of size {d.u} (D must be {d.u} × {d.y + d.w})"
         )
     K = _to_controller(K.A, K.B, K.C, K.D, K.n_inputs, d)
     if require_stabilizing and not stabilizes(subsystem, K, model):

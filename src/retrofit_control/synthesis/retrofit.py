@@ -33,22 +33,22 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
     """
     G = subsystem
     d = G.dims
-    M = model if model is not None else Environment.zero(d["v"], d["w"])
+    M = model if model is not None else Environment.zero(d.v, d.w)
     M.check_ports(G)
     n, na = G.n, M.n_states
     # v̂ = C_a x_a + D_a (w − Γ x̂)
     A = np.block([[G.A + G.L @ M.D @ G.Gamma, -G.L @ M.C], [-M.B @ G.Gamma, M.A]])
     B = np.block(
         [
-            [np.zeros((n, d["y"])), -G.L @ M.D, G.L],
-            [np.zeros((na, d["y"])), M.B, np.zeros((na, d["v"]))],
+            [np.zeros((n, d.y)), -G.L @ M.D, G.L],
+            [np.zeros((na, d.y)), M.B, np.zeros((na, d.v))],
         ]
     )
-    C = np.block([[-G.C, np.zeros((d["y"], na))], [-G.Gamma, np.zeros((d["w"], na))]])
+    C = np.block([[-G.C, np.zeros((d.y, na))], [-G.Gamma, np.zeros((d.w, na))]])
     D = np.block(
         [
-            [np.eye(d["y"]), np.zeros((d["y"], d["w"] + d["v"]))],
-            [np.zeros((d["w"], d["y"])), np.eye(d["w"]), np.zeros((d["w"], d["v"]))],
+            [np.eye(d.y), np.zeros((d.y, d.w + d.v))],
+            [np.zeros((d.w, d.y)), np.eye(d.w), np.zeros((d.w, d.v))],
         ]
     )
     return LTI(
@@ -56,8 +56,8 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
         B,
         C,
         D,
-        inputs=_names("y", d["y"]) + _names("w", d["w"]) + _names("v", d["v"]),
-        outputs=_names("yhat", d["y"]) + _names("what", d["w"]),
+        inputs=_names("y", d.y) + _names("w", d.w) + _names("v", d.v),
+        outputs=_names("yhat", d.y) + _names("what", d.w),
     )
 
 
@@ -96,11 +96,11 @@ def _check_module_controller(subsystem: Subsystem, module_controller: ModuleCont
     """Raise :class:`ShapeError` unless K̂ maps (ŷ, ŵ) of G to u of G (eq. modcons)."""
     d = subsystem.dims
     K = module_controller.lti
-    if K.n_inputs != d["y"] + d["w"] or K.n_outputs != d["u"]:
+    if K.n_inputs != d.y + d.w or K.n_outputs != d.u:
         raise ShapeError(
             f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; for {subsystem.name} it must map "
-            f"(ŷ, ŵ) of size {d['y']} + {d['w']} = {d['y'] + d['w']} to u of size {d['u']} "
-            f"(its D must be {d['u']} × {d['y'] + d['w']})"
+            f"(ŷ, ŵ) of size {d.y} + {d.w} = {d.y + d.w} to u of size {d.u} "
+            f"(its D must be {d.u} × {d.y + d.w})"
         )
 
 
@@ -114,9 +114,9 @@ def retrofit_controller(
     """
     d = subsystem.dims
     _check_module_controller(subsystem, module_controller)
-    M = model if model is not None else Environment.zero(d["v"], d["w"])
+    M = model if model is not None else Environment.zero(d.v, d.w)
     K = series(extended_rectifier(subsystem, M), module_controller.lti)
-    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=_names("u", d["u"]))
+    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=_names("u", d.u))
     return RetrofitController(lti=lti, module_controller=module_controller, model=M)
 
 
@@ -128,16 +128,16 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
     d = subsystem.dims
     _check_module_controller(subsystem, module_controller)
     K = module_controller.lti
-    B = np.hstack([K.B, np.zeros((K.n_states, d["v"]))])
-    D = np.hstack([K.D, np.zeros((d["u"], d["v"]))])
+    B = np.hstack([K.B, np.zeros((K.n_states, d.v))])
+    D = np.hstack([K.D, np.zeros((d.u, d.v))])
     lti = LTI(
         K.A,
         B,
         K.C,
         D,
-        inputs=_names("y", d["y"]) + _names("w", d["w"]) + _names("v", d["v"]),
-        outputs=_names("u", d["u"]),
+        inputs=_names("y", d.y) + _names("w", d.w) + _names("v", d.v),
+        outputs=_names("u", d.u),
     )
     return RetrofitController(
-        lti=lti, module_controller=module_controller, model=Environment.zero(d["v"], d["w"]), kind="simple"
+        lti=lti, module_controller=module_controller, model=Environment.zero(d.v, d.w), kind="simple"
     )

@@ -157,7 +157,7 @@ class DesignResult:
         return {
             "retrofit_control_version": __version__,
             "case": str(case.path),
-            "subsystem": {"file": case.files["subsystem"], **d},
+            "subsystem": {"file": case.files["subsystem"], **d.as_dict()},
             "environment": (
                 {"file": case.files["environment"], "states": case.environment.n_states} if case.environment else None
             ),
@@ -454,11 +454,11 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
     except RetrofitError as exc:
         raise _prefixed(shown, exc) from exc
     d = case.subsystem.dims
-    n_in = d["y"] + d["w"] + d["v"]
-    if K.n_inputs != n_in or K.n_outputs != d["u"]:
+    n_in = d.y + d.w + d.v
+    if K.n_inputs != n_in or K.n_outputs != d.u:
         raise ShapeError(
-            f"{shown}: matrix D has shape {K.D.shape}, expected ({d['u']}, {n_in}): the controller must map "
-            f"(y, w, v) of size {d['y']} + {d['w']} + {d['v']} to u of size {d['u']}"
+            f"{shown}: matrix D has shape {K.D.shape}, expected ({d.u}, {n_in}): the controller must map "
+            f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
         )
     return K
 

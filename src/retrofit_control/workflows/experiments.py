@@ -369,7 +369,7 @@ def _diagnose_rejection(subsystem, alpha: float, eps: float, gamma: float = 2.0)
     from retrofit_control.synthesis.module_controller import generalized_plant, lft_closed_loop
 
     d = subsystem.dims
-    plus = plus_subsystem(subsystem, Environment.zero(d["v"], d["w"]))
+    plus = plus_subsystem(subsystem, Environment.zero(d.v, d.w))
     plant, sz = generalized_plant(plus, alpha, _reg(eps))
     try:
         out = slycot.sb10fd(
@@ -402,7 +402,7 @@ def _dc(task: dict) -> dict:
     R = retrofit_controller(G, K, M)
     cas = cascade(G, E, R)
     d = G.dims
-    pz, pw, pv = d["z"], d["w"], d["v"]
+    pz, pw, pv = d.z, d.w, d.v
     zcheck0 = _dc_gain(cas.zcheck).real  # (dim z, dim d)
     zhat0 = _dc_gain(cas.zhat).real
     u0 = _dc_gain(cas.upstream).real[pz + pw + pv :]  # d → u at DC (upstream output u)
@@ -451,7 +451,7 @@ def _response(task: dict) -> dict:
     # ž the environment's contribution (Fig. 4, red lines of the middle and bottom panels).
     from retrofit_control.synthesis.module_controller import module_controller_from_matrices
 
-    nu, ny = G.dims["u"], G.dims["y"] + G.dims["w"]
+    nu, ny = G.dims.u, G.dims.y + G.dims.w
     zero_K = module_controller_from_matrices(
         G, np.zeros((0, 0)), np.zeros((0, ny)), np.zeros((nu, 0)), np.zeros((nu, ny)), require_stabilizing=False
     )
