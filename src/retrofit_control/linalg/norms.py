@@ -24,16 +24,13 @@ from retrofit_control.errors import NormFallbackWarning, ParameterError, Retrofi
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral_abscissa
 
 #: Relative tolerance (times ``max(1, ‖A‖₁)``) of the marginal band ``−STABILITY_TOL·s ≤ Re λ ≤ MARGINAL_TOL·s``:
 #: such modes are candidates for removal when the output cannot see them (or the input cannot reach them).
 #: A mode that passes the stability verdict is never removed (an earlier band ``|Re λ| ≤ MARGINAL_TOL·s``
 #: dropped the visible −0.1 mode of diag(−0.1, −1e8), whose ‖A‖₁ is 1e8).
 MARGINAL_TOL = 1e-8
-#: Relative margin (times ``max(1, ‖A‖₁)``) of the stability verdict: every mode that is kept must have
-#: ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.  Much smaller than :data:`MARGINAL_TOL`, so that a genuinely
-#: stable but slow mode (e.g. the −ε poles made by the H∞ regularization) is not mistaken for a marginal one.
-STABILITY_TOL = 1e-10
 #: Relative tolerance under which the output (input) coupling of a mode counts as zero.
 COUPLING_TOL = 1e-7
 
@@ -410,15 +407,3 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
     )
     mr = spectral_abscissa(A1)
     return bool(mr < -STABILITY_TOL * scale), mr, removed
-
-
-def is_stable(A: np.ndarray, *, tol: float = STABILITY_TOL) -> bool:
-    """True when every eigenvalue of ``A`` has real part below ``−tol·max(1, ‖A‖₁)``."""
-    if not A.size:
-        return True
-    return bool(np.max(np.linalg.eigvals(A).real) < -tol * _scale(A))
-
-
-def spectral_abscissa(A: np.ndarray) -> float:
-    """Largest real part of the eigenvalues of ``A`` (``−inf`` for an empty matrix)."""
-    return float(np.max(np.linalg.eigvals(A).real)) if A.size else -np.inf
