@@ -54,6 +54,7 @@ from retrofit_control.analysis.evaluation import (
     t_zd,
 )
 from retrofit_control.analysis.sparse import sparse_closed_loop, sparse_impulse_response
+from retrofit_control.bench import CASES
 from retrofit_control.envmodels.reduction import modeling_error_hinf
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.blas import single_blas_thread
@@ -79,7 +80,6 @@ from retrofit_control.synthesis.retrofit import retrofit_controller, simple_cont
 from retrofit_control.workflows.experiments import build_model
 from retrofit_control.workflows.parallel import run_tasks
 
-CASES = ("hinf_synthesis", "hinf_norm_closed_loop", "sweep", "scale")
 #: The k_c grid and the models of the reproduction sweep.
 SWEEP_KC = tuple(0.5 * k for k in range(1, 21))
 SWEEP_ALPHAS = (0.2, 0.01)
@@ -321,8 +321,8 @@ def _pc_norm(lti: LTI) -> tuple[bool, float]:
         try:
             return True, float(control.norm(control.ss(p.A, p.B, p.C, p.D), "inf"))
         except Exception as exc:  # slycot / control errors from control.norm
-            jobd = "D" if np.any(p.D) else "Z"  # AB13DD as control.norm calls it (through linfnorm)
-            return True, float(ab13dd_on_equivalent_realizations(p.A, p.B, p.C, p.D, jobd, _CONTROL_NORM_TOL, exc)[0])
+            # AB13DD as control.norm calls it (through linfnorm), on equivalent realizations
+            return True, float(ab13dd_on_equivalent_realizations(p.A, p.B, p.C, p.D, _CONTROL_NORM_TOL, exc)[0])
 
 
 def _baseline_point(task: tuple) -> dict:

@@ -15,7 +15,7 @@ import sys
 
 def register(subparsers) -> None:
     """Add the ``bench`` verb."""
-    from retrofit_control.bench.suite import CASES
+    from retrofit_control.bench import CASES
 
     p = subparsers.add_parser(
         "bench",

@@ -18,10 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-import slycot
 
 from retrofit_control.errors import NormFallbackWarning, ParameterError, RetrofitError
-from retrofit_control.linalg import modal
+from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral_abscissa
@@ -295,20 +294,19 @@ def _peak_gain(
         return 0.0, 0.0
     if n == 0:
         return float(np.linalg.norm(D, 2)), 0.0
-    jobd = "D" if np.any(D) else "Z"
     try:
-        gpeak, fpeak = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
+        gpeak, fpeak = slicot.ab13dd_peak_gain(A, B, C, D, tol=tol)
     except Exception as exc:  # slycot raises several exception types
-        gpeak, fpeak = ab13dd_on_equivalent_realizations(A, B, C, D, jobd, tol, exc)
+        gpeak, fpeak = ab13dd_on_equivalent_realizations(A, B, C, D, tol, exc)
     return _sweep_polish(A, B, C, D, float(gpeak), float(fpeak), mf)
 
 
 def ab13dd_on_equivalent_realizations(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, jobd: str, tol: float, first: Exception
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float, first: Exception
 ) -> tuple[float, float]:
     """AB13DD on equivalent realizations after a failure (seen once: a 60-state modeling error).
 
-    ``jobd`` and ``tol`` are AB13DD's; ``first`` is the failure, quoted in the warning and in the error.
+    ``tol`` is AB13DD's; ``first`` is the failure, quoted in the warning and in the error.
     Also used by the python-control baseline of ``retrofit bench``.  Returns ``(peak gain, frequency)``.
 
     The norm does not depend on the realization: the state is rescaled (``scipy.linalg.matrix_balance``),
@@ -316,13 +314,13 @@ def ab13dd_on_equivalent_realizations(
     """
     import warnings
 
-    n, m, p = A.shape[0], D.shape[1], D.shape[0]
+    n = A.shape[0]
     _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
     Q, _ = np.linalg.qr(np.random.default_rng(0).standard_normal((n, n)))
     candidates = (("diagonal balancing", np.diag(scale), np.diag(1.0 / scale)), ("orthogonal change of state", Q, Q.T))
     for label, P, Pi in candidates:
         try:
-            out = slycot.ab13dd("C", "I", "S", jobd, n, m, p, Pi @ A @ P, np.eye(n), Pi @ B, C @ P, D, tol=tol)
+            out = slicot.ab13dd_peak_gain(Pi @ A @ P, Pi @ B, C @ P, D, tol=tol)
         except Exception:  # noqa: BLE001 - try the next realization
             continue
         reason = str(first).replace("\n", " ").strip()

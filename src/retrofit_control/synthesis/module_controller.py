@@ -18,10 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import slycot
 
 from retrofit_control.errors import ParameterError, ShapeError, SynthesisError, UnstabilizableError
-from retrofit_control.linalg import modal
+from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable, modal_is_stable, stable_peak_gain
@@ -376,7 +375,6 @@ def design_hinf(
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
     d = plus.dims
-    n, m, p = plant.n_states, plant.n_inputs, plant.n_outputs
 
     iterations = 0
     certify_each = False  # True once estimates have misled the iteration (see below)
@@ -386,7 +384,9 @@ def design_hinf(
         nonlocal iterations
         iterations += 1
         try:
-            out = slycot.sb10fd(n, m, p, sizes["nu"], sizes["ny"], gamma, plant.A, plant.B, plant.C, plant.D)
+            out = slicot.sb10fd_hinf_controller(
+                plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"], gamma=gamma
+            )
         except Exception:  # slycot signals infeasibility through exceptions
             return None
         K = _to_controller(out[0], out[1], out[2], out[3], sizes["ny"], d)
@@ -488,9 +488,8 @@ def design_h2(
     plus = _design_model(subsystem, model)
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
-    n, m, p = plant.n_states, plant.n_inputs, plant.n_outputs
     try:
-        Ak, Bk, Ck, Dk, _ = slycot.sb10hd(n, m, p, sizes["nu"], sizes["ny"], plant.A, plant.B, plant.C, plant.D)
+        Ak, Bk, Ck, Dk, _ = slicot.sb10hd_h2_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"])
     except Exception as exc:
         raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
     K = _to_controller(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
