@@ -32,13 +32,7 @@ from retrofit_control.linalg.norms import (
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem, loop_matrices
 from retrofit_control.synthesis.module_controller import design_loop
-from retrofit_control.synthesis.retrofit import RetrofitController
-
-
-def _controller_lti(controller) -> LTI | None:
-    if controller is None:
-        return None
-    return controller.lti if isinstance(controller, RetrofitController) else controller
+from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
 
 
 def closed_loop(subsystem: Subsystem, environment: Environment, controller=None) -> LTI:
@@ -57,7 +51,7 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
     A0 = loop_matrices(G, E)
     ne = E.n_states
     n0 = G.n + ne
-    K = _controller_lti(controller)
+    K = controller_lti(controller)
     # measurement (y, w, v) as a function of (x, x_e)
     Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
     Me = np.vstack([np.zeros((d.y + d.w, ne)), E.C])
@@ -69,7 +63,7 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
         A, B = A0, Bd
         C = np.vstack([Cz, np.zeros((d.u, n0))])
     else:
-        _check_controller(G, K)
+        G.check_controller(K)
         nk = K.n_states
         A = np.block([[A0 + Bu @ K.D @ M, Bu @ K.C], [K.B @ M, K.A]])
         B = np.vstack([Bd, np.zeros((nk, d.d))])
@@ -78,17 +72,6 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
     return LTI(
         A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d.d)), outputs=names_out
     )
-
-
-def _check_controller(subsystem: Subsystem, K: LTI) -> None:
-    """Raise :class:`ShapeError` unless K maps (y, w, v) of G to u of G (eq. contime)."""
-    d = subsystem.dims
-    size = d.y + d.w + d.v
-    if K.n_inputs != size or K.n_outputs != d.u:
-        raise ShapeError(
-            f"controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (y, w, v) of size "
-            f"{d.y} + {d.w} + {d.v} = {size} to u of size {d.u} (inputs ordered y, w, v)"
-        )
 
 
 def t_zd(loop: LTI, subsystem: Subsystem) -> LTI:
@@ -336,8 +319,8 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     """
     G = subsystem
     d = G.dims
-    K = _controller_lti(controller)
-    _check_controller(G, K)
+    K = controller_lti(controller)
+    G.check_controller(K)
     My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
     Kv = K.D[:, d.y + d.w :]
     Bkv = K.B[:, d.y + d.w :]

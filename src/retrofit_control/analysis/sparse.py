@@ -22,10 +22,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from retrofit_control.analysis.evaluation import _check_controller, _controller_lti
 from retrofit_control.errors import ShapeError
 from retrofit_control.model.sparse import SparseEnvironment
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.retrofit import controller_lti
 
 
 def sparse_closed_loop(
@@ -61,13 +61,13 @@ def sparse_closed_loop(
         [[sp.csr_matrix(G.A + G.L @ E.D @ G.Gamma), sp.csr_matrix(G.L) @ E.C], [E.B @ sp.csr_matrix(G.Gamma), E.A]],
         format="csr",
     )
-    K = _controller_lti(controller)
+    K = controller_lti(controller)
     Bd = np.vstack([G.W, np.zeros((ne, d.d))])
     Cz = sp.hstack([sp.csr_matrix(G.S), sp.csr_matrix((d.z, ne))], format="csr")
     if K is None:
         C = sp.vstack([Cz, sp.csr_matrix((d.u, G.n + ne))], format="csr")
         return A0, Bd, C
-    _check_controller(G, K)
+    G.check_controller(K)
     # measurement (y, w, v) from (x, x_e)
     M = sp.vstack(
         [

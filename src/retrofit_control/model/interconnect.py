@@ -28,7 +28,7 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
         ẋ = (A + L D_a Γ) x + L C_a x_a + B u + L v⁺ + W d,  ẋ_a = B_a Γ x + A_a x_a,
         with the outputs w, z, y of G read from x (eq. upsys for a dynamic Ḡ_apx).
     """
-    model.check_ports(subsystem)
+    subsystem.check_environment(model)
     G, M = subsystem, model
     na = M.n_states
     A = np.block([[G.A + G.L @ M.D @ G.Gamma, G.L @ M.C], [M.B @ G.Gamma, M.A]])

@@ -66,7 +66,30 @@ def _laplacian(graph: nx.Graph, nodes: Sequence[Hashable], weight: str) -> np.nd
     return Lap
 
 
-def _node_attr(graph: nx.Graph, nodes: Sequence[Hashable], key: str, default: float) -> np.ndarray:
+def node_attribute(graph: nx.Graph, nodes: Sequence[Hashable], key: str, default: float) -> np.ndarray:
+    """The node attribute ``key`` (``"M"`` inertia or ``"D"`` damping of eq. secsys) over ``nodes``, checked.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The oscillator network.
+    nodes : sequence
+        Nodes, in state order.
+    key : str
+        ``"M"`` (must be > 0) or ``"D"`` (must be ≥ 0).
+    default : float
+        Value for a node without the attribute.
+
+    Returns
+    -------
+    numpy.ndarray
+        One value per node.
+
+    Raises
+    ------
+    ShapeError
+        A value is not finite, or out of its range.
+    """
     vals = np.array([float(graph.nodes[v].get(key, default)) for v in nodes])
     if np.any(~np.isfinite(vals)) or (key == "M" and np.any(vals <= 0)) or (key == "D" and np.any(vals < 0)):
         raise ShapeError(f"node attribute {key} must be finite ({'positive' if key == 'M' else 'non-negative'})")
@@ -123,7 +146,7 @@ def oscillator_network(
             raise ShapeError(f"{label} {bad} are not subsystem nodes")
     zn = list(z_nodes) if z_nodes is not None else sub
     n, ne = len(sub), len(env)
-    Ms, Ds = _node_attr(graph, sub, "M", inertia), _node_attr(graph, sub, "D", damping)
+    Ms, Ds = node_attribute(graph, sub, "M", inertia), node_attribute(graph, sub, "D", damping)
     idx = {v: k for k, v in enumerate(sub)}
     eidx = {v: k for k, v in enumerate(env)}
     for _, _, data in graph.edges(data=True):
@@ -155,7 +178,7 @@ def oscillator_network(
         name="subsystem",
     )
     # environment
-    Me, De = _node_attr(graph, env, "M", inertia), _node_attr(graph, env, "D", damping)
+    Me, De = node_attribute(graph, env, "M", inertia), node_attribute(graph, env, "D", damping)
     Lenv = _laplacian(graph, env, "K")
     Kx = np.zeros((ne, len(bnd)))  # K_ji between env node j and boundary node i
     bidx = {v: k for k, v in enumerate(bnd)}

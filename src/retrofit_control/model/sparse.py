@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from retrofit_control.errors import ShapeError
-from retrofit_control.model.oscillators import _node_attr, paper_graph
+from retrofit_control.model.oscillators import node_attribute, paper_graph
 from retrofit_control.model.systems import Environment
 
 
@@ -82,7 +82,7 @@ def sparse_oscillator_environment(
         raise ShapeError("the environment is empty")
     eidx = {v: k for k, v in enumerate(env)}
     bidx = {v: k for k, v in enumerate(boundary_nodes)}
-    Me, De = _node_attr(graph, env, "M", inertia), _node_attr(graph, env, "D", damping)
+    Me, De = node_attribute(graph, env, "M", inertia), node_attribute(graph, env, "D", damping)
     rows, cols, vals = [], [], []  # environment Laplacian
     kx_r, kx_c, kx_v = [], [], []  # K between env node and boundary node
     for a, b, data in graph.edges(data=True):

@@ -123,12 +123,69 @@ class Subsystem:
             y=self.C.shape[0],
         )
 
+    # ------------------------------------------------------------ port checks
+    def check_environment(self, environment: Environment, *, source: str | None = None) -> None:
+        """Raise :class:`ShapeError` unless ``environment`` maps w of G to v of G (eq. envsys).
+
+        Parameters
+        ----------
+        environment : Environment
+            Ḡ or a model Ḡ_apx of it.
+        source : str, optional
+            What to name in the message (a file, a table); default the environment's name.
+        """
+        d = self.dims
+        if (environment.n_v, environment.n_w) != (d.v, d.w):
+            raise ShapeError(
+                f"{source or environment.name}: maps {environment.n_w} w signals to {environment.n_v} v signals, "
+                f"but {self.name} has dim w = {d.w} (rows of Gamma) and dim v = {d.v} (columns of L); "
+                f"its D must have shape ({d.v}, {d.w})"
+            )
+
+    def check_controller(self, controller: LTI, *, source: str | None = None) -> None:
+        """Raise :class:`ShapeError` unless ``controller`` maps (y, w, v) of G to u of G (eq. contime).
+
+        Parameters
+        ----------
+        controller : LTI
+            The controller u = K(y, w, v), inputs ordered (y, w, v).
+        source : str, optional
+            What to name in the message (a file); default ``"controller"``.
+        """
+        d = self.dims
+        size = d.y + d.w + d.v
+        if controller.n_inputs != size or controller.n_outputs != d.u:
+            raise ShapeError(
+                f"{source or 'controller'}: maps {controller.n_inputs} inputs to {controller.n_outputs} outputs "
+                f"(D has shape {controller.D.shape}); it must map (y, w, v) of size {d.y} + {d.w} + {d.v} = {size} "
+                f"to u of size {d.u} (inputs ordered y, w, v; D must be {d.u} × {size})"
+            )
+
+    def check_module_controller(self, module_controller: LTI, *, source: str | None = None) -> None:
+        """Raise :class:`ShapeError` unless ``module_controller`` maps (ŷ, ŵ) of G to u of G (eq. modcons).
+
+        Parameters
+        ----------
+        module_controller : LTI
+            K̂, inputs ordered (ŷ, ŵ).
+        source : str, optional
+            What to name in the message; default ``"module controller"``.
+        """
+        d = self.dims
+        size = d.y + d.w
+        if module_controller.n_inputs != size or module_controller.n_outputs != d.u:
+            raise ShapeError(
+                f"{source or 'module controller'}: maps {module_controller.n_inputs} inputs to "
+                f"{module_controller.n_outputs} outputs; for {self.name} it must map (ŷ, ŵ) of size "
+                f"{d.y} + {d.w} = {size} to u of size {d.u} (D must be {d.u} × {size})"
+            )
+
     # ------------------------------------------------------------ conversion
     def as_lti(self) -> LTI:
         """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys)."""
         d = self.dims
-        names_in = _names("v", d.v) + _names("d", d.d) + _names("u", d.u)
-        names_out = _names("w", d.w) + _names("z", d.z) + _names("y", d.y)
+        names_in = signal_names("v", d.v) + signal_names("d", d.d) + signal_names("u", d.u)
+        names_out = signal_names("w", d.w) + signal_names("z", d.z) + signal_names("y", d.y)
         B = np.hstack([self.L, self.W, self.B])
         C = np.vstack([self.Gamma, self.S, self.C])
         return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=names_in, outputs=names_out)
@@ -183,7 +240,14 @@ class Subsystem:
         )
 
 
-def _names(prefix: str, k: int) -> tuple[str, ...]:
+def signal_names(prefix: str, k: int) -> tuple[str, ...]:
+    """Default labels of a signal group: ``("u[0]", …, "u[k-1]")`` for ``prefix = "u"``.
+
+    Examples
+    --------
+    >>> signalsignal_names("w", 2)
+    ('w[0]', 'w[1]')
+    """
     return tuple(f"{prefix}[{i}]" for i in range(k))
 
 
@@ -287,25 +351,17 @@ class Environment:
 
     def as_lti(self) -> LTI:
         """Ḡ as an :class:`LTI` with inputs w and outputs v."""
-        return LTI(self.A, self.B, self.C, self.D, inputs=_names("w", self.n_w), outputs=_names("v", self.n_v))
+        return LTI(self.A, self.B, self.C, self.D, inputs=signal_names("w", self.n_w), outputs=signal_names("v", self.n_v))
 
     def to_statespace(self):
         """Ḡ as :class:`control.StateSpace` with inputs w[i] and outputs v[i]."""
         return self.as_lti().to_statespace()
 
-    def check_ports(self, subsystem: Subsystem) -> None:
-        """Raise :class:`ShapeError` unless Ḡ maps G's w to G's v."""
-        d = subsystem.dims
-        if (self.n_v, self.n_w) != (d.v, d.w):
-            raise ShapeError(
-                f"{self.name}: maps {self.n_w} w signals to {self.n_v} v signals, but {subsystem.name} has "
-                f"dim w = {d.w} and dim v = {d.v}; its D must have shape ({d.v}, {d.w})"
-            )
 
 
 def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
     """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ)."""
-    environment.check_ports(subsystem)
+    subsystem.check_environment(environment)
     G, E = subsystem, environment
     top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
     bot = np.hstack([E.B @ G.Gamma, E.A])
@@ -325,8 +381,8 @@ def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
         B,
         C,
         np.zeros((C.shape[0], B.shape[1])),
-        inputs=_names("d", d.d) + _names("u", d.u),
-        outputs=_names("z", d.z) + _names("y", d.y),
+        inputs=signal_names("d", d.d) + signal_names("u", d.u),
+        outputs=signal_names("z", d.z) + signal_names("y", d.y),
     )
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.errors import ParameterError, ShapeError, SynthesisError, UnstabilizableError
+from retrofit_control.errors import ParameterError, SynthesisError, UnstabilizableError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
@@ -520,11 +520,7 @@ def module_controller_from_matrices(
     """
     d = subsystem.dims
     K = LTI(A, B, C, D)
-    if K.n_inputs != d.y + d.w or K.n_outputs != d.u:
-        raise ShapeError(
-            f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; it must map (ŷ, ŵ) of size "
-            f"{d.y} + {d.w} = {d.y + d.w} to u of size {d.u} (D must be {d.u} × {d.y + d.w})"
-        )
+    subsystem.check_module_controller(K)
     K = _to_controller(K.A, K.B, K.C, K.D, K.n_inputs, d)
     if require_stabilizing and not stabilizes(subsystem, K, model):
         raise UnstabilizableError(

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.lti import LTI, series
-from retrofit_control.model.systems import Environment, Subsystem, _names
+from retrofit_control.model.systems import Environment, Subsystem, signal_names
 from retrofit_control.synthesis.module_controller import ModuleController
 
 
@@ -34,7 +33,7 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
     G = subsystem
     d = G.dims
     M = model if model is not None else Environment.zero(d.v, d.w)
-    M.check_ports(G)
+    G.check_environment(M)
     n, na = G.n, M.n_states
     # v̂ = C_a x_a + D_a (w − Γ x̂)
     A = np.block([[G.A + G.L @ M.D @ G.Gamma, -G.L @ M.C], [-M.B @ G.Gamma, M.A]])
@@ -56,8 +55,8 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
         B,
         C,
         D,
-        inputs=_names("y", d.y) + _names("w", d.w) + _names("v", d.v),
-        outputs=_names("yhat", d.y) + _names("what", d.w),
+        inputs=signal_names("y", d.y) + signal_names("w", d.w) + signal_names("v", d.v),
+        outputs=signal_names("yhat", d.y) + signal_names("what", d.w),
     )
 
 
@@ -92,18 +91,6 @@ class RetrofitController:
         return self.lti.to_statespace()
 
 
-def _check_module_controller(subsystem: Subsystem, module_controller: ModuleController) -> None:
-    """Raise :class:`ShapeError` unless K̂ maps (ŷ, ŵ) of G to u of G (eq. modcons)."""
-    d = subsystem.dims
-    K = module_controller.lti
-    if K.n_inputs != d.y + d.w or K.n_outputs != d.u:
-        raise ShapeError(
-            f"module controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; for {subsystem.name} it must map "
-            f"(ŷ, ŵ) of size {d.y} + {d.w} = {d.y + d.w} to u of size {d.u} "
-            f"(its D must be {d.u} × {d.y + d.w})"
-        )
-
-
 def retrofit_controller(
     subsystem: Subsystem, module_controller: ModuleController, model: Environment | None = None
 ) -> RetrofitController:
@@ -113,10 +100,10 @@ def retrofit_controller(
     under every admissible environment (Theorem 3.3).
     """
     d = subsystem.dims
-    _check_module_controller(subsystem, module_controller)
+    subsystem.check_module_controller(module_controller.lti)
     M = model if model is not None else Environment.zero(d.v, d.w)
     K = series(extended_rectifier(subsystem, M), module_controller.lti)
-    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=_names("u", d.u))
+    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=signal_names("u", d.u))
     return RetrofitController(lti=lti, module_controller=module_controller, model=M)
 
 
@@ -126,7 +113,7 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
     Not a retrofit controller: it can destabilize the network (Section 2.3).
     """
     d = subsystem.dims
-    _check_module_controller(subsystem, module_controller)
+    subsystem.check_module_controller(module_controller.lti)
     K = module_controller.lti
     B = np.hstack([K.B, np.zeros((K.n_states, d.v))])
     D = np.hstack([K.D, np.zeros((d.u, d.v))])
@@ -135,9 +122,27 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
         B,
         K.C,
         D,
-        inputs=_names("y", d.y) + _names("w", d.w) + _names("v", d.v),
-        outputs=_names("u", d.u),
+        inputs=signal_names("y", d.y) + signal_names("w", d.w) + signal_names("v", d.v),
+        outputs=signal_names("u", d.u),
     )
     return RetrofitController(
         lti=lti, module_controller=module_controller, model=Environment.zero(d.v, d.w), kind="simple"
     )
+
+
+def controller_lti(controller: RetrofitController | LTI | None) -> LTI | None:
+    """The realization of a controller given as a :class:`RetrofitController` or an :class:`LTI` (``None`` stays).
+
+    Parameters
+    ----------
+    controller : RetrofitController, LTI or None
+        A controller u = K(y, w, v), or ``None`` for no control.
+
+    Returns
+    -------
+    LTI or None
+        Its state-space realization, inputs ordered (y, w, v).
+    """
+    if controller is None:
+        return None
+    return controller.lti if isinstance(controller, RetrofitController) else controller
