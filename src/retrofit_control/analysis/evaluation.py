@@ -449,7 +449,7 @@ def simulate(
     Y = _simulate(loop.A, loop.B, loop.C, state0, t, d)
     z, u = Y[:, : dims.z], Y[:, dims.z :]
     zhat = zcheck = None
-    if isinstance(controller, RetrofitController) and controller.kind == "retrofit":
+    if isinstance(controller, RetrofitController):
         cas = cascade(G, environment, controller)
         full = cas.zcheck  # state (upstream, downstream), outputs ž
         nu_ = cas.upstream.n_states

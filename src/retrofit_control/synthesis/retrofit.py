@@ -72,14 +72,45 @@ class RetrofitController:
         K̂.
     model : Environment
         Ḡ_apx used in the rectifier.
-    kind : str
-        ``"retrofit"`` or ``"simple"`` (u = K̂(y, w), eq. worec, for comparison; not a retrofit controller).
     """
 
     lti: LTI
     module_controller: ModuleController
     model: Environment
-    kind: str = "retrofit"
+
+    #: What the controller is, as written in reports and controller files.
+    kind = "retrofit"
+
+    @property
+    def n_states(self) -> int:
+        """Controller order."""
+        return self.lti.n_states
+
+    def to_statespace(self):
+        """As :class:`control.StateSpace` with named signals y[i], w[i], v[i] → u[i]."""
+        return self.lti.to_statespace()
+
+
+@dataclass(frozen=True, eq=False)
+class SimpleController:
+    """The simple controller u = K̂(y, w) of eq. (worec): K̂ without the rectifier, for comparison.
+
+    Not a retrofit controller: it can destabilize the network (Section 2.3).  Its realization takes
+    (y, w, v) like a retrofit controller's, with a zero column block for v, so both close the same loop.
+
+    Attributes
+    ----------
+    lti : LTI
+        Realization with inputs (y, w, v) and outputs u; the state of K̂.
+    module_controller : ModuleController
+        K̂.
+    """
+
+    lti: LTI
+    module_controller: ModuleController
+
+    #: What the controller is, as written in reports and controller files.
+    kind = "simple"
 
     @property
     def n_states(self) -> int:
@@ -107,7 +138,7 @@ def retrofit_controller(
     return RetrofitController(lti=lti, module_controller=module_controller, model=M)
 
 
-def simple_controller(subsystem: Subsystem, module_controller: ModuleController) -> RetrofitController:
+def simple_controller(subsystem: Subsystem, module_controller: ModuleController) -> SimpleController:
     """The "simple controller" u = K̂(y, w) of eq. (worec), with a zero column block for v.
 
     Not a retrofit controller: it can destabilize the network (Section 2.3).
@@ -125,17 +156,16 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
         inputs=signal_names("y", d.y) + signal_names("w", d.w) + signal_names("v", d.v),
         outputs=signal_names("u", d.u),
     )
-    return RetrofitController(
-        lti=lti, module_controller=module_controller, model=Environment.zero(d.v, d.w), kind="simple"
-    )
+    return SimpleController(lti=lti, module_controller=module_controller)
 
 
-def controller_lti(controller: RetrofitController | LTI | None) -> LTI | None:
-    """The realization of a controller given as a :class:`RetrofitController` or an :class:`LTI` (``None`` stays).
+def controller_lti(controller: RetrofitController | SimpleController | LTI | None) -> LTI | None:
+    """The realization of a controller given as a :class:`RetrofitController`, a :class:`SimpleController` or an
+    :class:`LTI` (``None`` stays).
 
     Parameters
     ----------
-    controller : RetrofitController, LTI or None
+    controller : RetrofitController, SimpleController, LTI or None
         A controller u = K(y, w, v), or ``None`` for no control.
 
     Returns
@@ -145,4 +175,4 @@ def controller_lti(controller: RetrofitController | LTI | None) -> LTI | None:
     """
     if controller is None:
         return None
-    return controller.lti if isinstance(controller, RetrofitController) else controller
+    return controller.lti if isinstance(controller, RetrofitController | SimpleController) else controller

@@ -45,7 +45,7 @@ from retrofit_control.synthesis.module_controller import (
     design_hinf,
     module_controller_from_matrices,
 )
-from retrofit_control.synthesis.retrofit import RetrofitController, retrofit_controller, simple_controller
+from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti, retrofit_controller, simple_controller
 from retrofit_control.version import __version__
 
 CONTROLLER_ARRAYS = ("A", "B", "C", "D")
@@ -254,8 +254,8 @@ def design_case(case: Case) -> DesignResult:
 # ---------------------------------------------------------------------------------- writing
 def controller_arrays(controller: RetrofitController | LTI) -> dict[str, np.ndarray]:
     """Arrays A, B, C, D of u = K(y, w, v) and the signal names ``inputs``, ``outputs`` (strings)."""
-    lti = controller.lti if isinstance(controller, RetrofitController) else controller
-    kind = controller.kind if isinstance(controller, RetrofitController) else "controller"
+    lti = controller_lti(controller)
+    kind = getattr(controller, "kind", "controller")
     return {
         "A": lti.A,
         "B": lti.B,
@@ -614,7 +614,7 @@ def check_controller(
     if isinstance(controller, str | os.PathLike):
         K = load_controller(controller, case)
     else:
-        K = controller.lti if isinstance(controller, RetrofitController) else controller
+        K = controller_lti(controller)
     G = case.subsystem
     envs: list[tuple[str, str, Environment]] = []
     if case.environment is not None:
