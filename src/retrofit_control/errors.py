@@ -36,6 +36,10 @@ class SynthesisError(RetrofitError):
     """A controller synthesis failed (e.g. no feasible γ was found)."""
 
 
+class NumericalError(RetrofitError):
+    """A numerical routine could not produce a trustworthy result (SLICOT did not converge, a certificate declined)."""
+
+
 class ConfigError(RetrofitError, ValueError):
     """A case file is malformed: syntax error, unknown key, wrong value."""
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retrofit_control.errors import ParameterError, ShapeError
 from retrofit_control.linalg.lti import LTI
 
 #: Largest eigenvalue condition number ‖vᵢ‖‖wᵢ‖ accepted in a modal form; beyond it the partial fractions
@@ -115,7 +116,7 @@ def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalF
         that only propose frequencies).
     """
     if np.iscomplexobj(A):
-        raise ValueError("modal_form needs a real state matrix (the H∞ search covers ω ≥ 0 only)")
+        raise ShapeError("modal_form needs a real state matrix (the H∞ search covers ω ≥ 0 only)")
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
     scale = matrix_scale(A)
@@ -366,7 +367,7 @@ def modal_hinf_norm(
     if p == 0 or m == 0:
         return 0.0, 0.0
     if np.iscomplexobj(B) or np.iscomplexobj(C) or np.iscomplexobj(D):
-        raise ValueError("modal_hinf_norm needs a real system (its search covers ω ≥ 0 only)")
+        raise ShapeError("modal_hinf_norm needs a real system (its search covers ω ≥ 0 only)")
     part = partial_fractions(mf, B, C, D, kept)
     out = _branch_and_bound(part, rtol, max_evaluations)
     if out is None or not part.lam.size:
@@ -495,7 +496,7 @@ def _branch_and_bound(part: PartialFractions, rtol: float, max_evaluations: int)
     if not part.lam.size:  # a constant gain, attained everywhere (as for n = 0 in norms)
         return float(np.linalg.norm(part.D, 2)), 0.0
     if np.any(part.lam.real >= 0):
-        raise ValueError("modal_hinf_norm needs a stable system (every kept mode with Re λ < 0)")
+        raise ParameterError("modal_hinf_norm needs a stable system (every kept mode with Re λ < 0)")
     d_norm = float(np.linalg.norm(part.D, 2))
     best, best_w = d_norm, np.inf  # the supremum at infinite frequency
     w = _frequency_grid(part.lam)

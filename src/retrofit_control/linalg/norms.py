@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from retrofit_control.errors import NormFallbackWarning, ParameterError, RetrofitError
+from retrofit_control.errors import NormFallbackWarning, NumericalError, ParameterError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
@@ -196,7 +196,7 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
         if out is not None:
             return out if return_frequency else out[0]
         if method == "modal":
-            raise RetrofitError(
+            raise NumericalError(
                 f"the modal form of this {A.shape[0]}-state system cannot certify its H∞ norm "
                 "(nearly defective state matrix, clustered marginal modes, a flat gain or a rounding-sensitive "
                 "modal form); use method='auto'"
@@ -330,7 +330,7 @@ def ab13dd_on_equivalent_realizations(
             stacklevel=4,
         )
         return out
-    raise RetrofitError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
+    raise NumericalError(f"SLICOT AB13DD failed on a {n}-state system and on two equivalent realizations: {first}")
 
 
 def _sweep_polish(

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retrofit_control.errors import ParameterError
 from retrofit_control.model.systems import Environment, Subsystem, check_admissible
 
 FAMILIES = ("static", "scaled", "perturbed", "random_stable", "random")
@@ -181,7 +182,7 @@ def random_environments(
     list of RandomEnvironment
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
-        raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        raise ParameterError(f"n must be a non-negative integer, got {n!r}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     d = subsystem.dims
     nv, nw = d.v, d.w
