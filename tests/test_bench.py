@@ -15,7 +15,7 @@ from retrofit_control.bench import suite as bench
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.sparse import SparseEnvironment, sparse_paper_network
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from retrofit_control.workflows.parallel import run_tasks
 

@@ -20,7 +20,7 @@ from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import extended_rectifier, retrofit_controller, simple_controller
 from strategies import (
     fr,

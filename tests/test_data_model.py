@@ -188,7 +188,7 @@ def test_lti_series_and_retrofit_signal_names():
     assert s.freqresp(w)[0, 0] == pytest.approx(second.freqresp(w)[0, 0] * first.freqresp(w)[0, 0])
     assert s.inputs == ("a",) and s.outputs == ("c",)
     net = paper_network(1.0)
-    from retrofit_control.synthesis.module_controller import design_h2
+    from retrofit_control.synthesis.h2 import design_h2
 
     K = retrofit_controller(net.subsystem, design_h2(net.subsystem, None), None)
     ss = K.to_statespace()

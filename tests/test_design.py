@@ -14,11 +14,11 @@ from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.h2 import design_h2
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     DEFAULT_GAP,
     Regularization,
-    design_h2,
-    design_hinf,
     module_controller_from_matrices,
     stabilizes,
 )
@@ -196,7 +196,7 @@ def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, mon
 def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net, monkeypatch):
     """If no accepted controller passes the certified norm check, design_hinf raises SynthesisError."""
     from retrofit_control.errors import SynthesisError
-    from retrofit_control.synthesis import module_controller as mc
+    from retrofit_control.synthesis import hinf as mc
 
     monkeypatch.setattr(mc, "stable_peak_gain", lambda *a, **k: (True, np.inf))
     with pytest.raises(SynthesisError, match="certified"):
@@ -205,7 +205,7 @@ def test_hinf_synthesis_failure_of_every_certification_is_a_synthesis_error(net,
 
 def test_power_fit_root_recovers_an_exact_power_law():
     """_power_fit_root: with a(γ) = γ − k (γ − γ*)^q through three points, γ* is recovered (q = 1, 1.5, 2)."""
-    from retrofit_control.synthesis.module_controller import _power_fit_root
+    from retrofit_control.synthesis.hinf import _power_fit_root
 
     for q in (1.0, 1.5, 2.0):
         g_star, k = 0.93, 0.4

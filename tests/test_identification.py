@@ -32,7 +32,7 @@ from retrofit_control.envmodels.identification import (
 from retrofit_control.errors import DataError, SynthesisError, UnstabilizableError
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import Environment
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
 
 OMEGA = np.logspace(-2, 1.5, 60)

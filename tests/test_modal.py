@@ -35,7 +35,7 @@ from retrofit_control.linalg.norms import (
     stable_peak_gain,
 )
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 
 
@@ -703,7 +703,7 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     from retrofit_control.envmodels.reduction import balanced_truncation
     from retrofit_control.linalg.norms import COUPLING_TOL, MARGINAL_TOL, STABILITY_TOL
     from retrofit_control.model.oscillators import paper_network
-    from retrofit_control.synthesis.module_controller import design_hinf
+    from retrofit_control.synthesis.hinf import design_hinf
     from retrofit_control.synthesis.retrofit import retrofit_controller
 
     net = paper_network(1.0)

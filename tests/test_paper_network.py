@@ -8,7 +8,7 @@ from retrofit_control.envmodels.reduction import balanced_truncation, modeling_e
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import check_admissible, loop_matrices
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 
 
 @pytest.mark.parametrize(("kc", "ref"), [(1.0, 3.5317), (4.0, 2.5535), (10.0, 2.4774)])

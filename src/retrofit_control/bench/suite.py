@@ -69,10 +69,10 @@ from retrofit_control.model.interconnect import modeling_error, plus_subsystem
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.sparse import sparse_paper_network
 from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
-    design_hinf,
     generalized_plant,
     lft_closed_loop,
 )

@@ -38,11 +38,11 @@ from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import spectral_abscissa
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.h2 import design_h2
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
-    design_h2,
-    design_hinf,
     module_controller_from_matrices,
 )
 from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti, retrofit_controller, simple_controller

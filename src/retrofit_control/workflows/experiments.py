@@ -57,13 +57,8 @@ from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg.norms import NormFallbackWarning, hinf_norm, remove_hidden_marginal_modes
 from retrofit_control.model.interconnect import modeling_error
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.synthesis.module_controller import (
-    DEFAULT_EPS_N,
-    DEFAULT_EPS_X,
-    ModuleController,
-    Regularization,
-    design_hinf,
-)
+from retrofit_control.synthesis.hinf import design_hinf
+from retrofit_control.synthesis.module_controller import DEFAULT_EPS_N, DEFAULT_EPS_X, ModuleController, Regularization
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.workflows.parallel import run_tasks
 

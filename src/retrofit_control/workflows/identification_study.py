@@ -40,7 +40,7 @@ from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.norms import MARGINAL_TOL
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.synthesis.module_controller import design_hinf
+from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 
 DT = 0.1

@@ -1,0 +1,46 @@
+"""H2 (LQG) module controller for G⁺ on the regularized plant of eq. (Jalp), SLICOT SB10HD."""
+
+from __future__ import annotations
+
+from retrofit_control import defaults
+from retrofit_control.errors import SynthesisError
+from retrofit_control.linalg import slicot
+from retrofit_control.linalg.stability import is_stable
+from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.module_controller import (
+    ModuleController,
+    Regularization,
+    check_alpha,
+    check_stabilizable,
+    controller_from_matrices,
+    design_model,
+    generalized_plant,
+    j_alpha,
+    lft_closed_loop,
+)
+
+
+def design_h2(
+    subsystem: Subsystem,
+    model: Environment | None = None,
+    *,
+    alpha: float = defaults.ALPHA,
+    regularization: Regularization | None = None,
+) -> ModuleController:
+    """H2 (LQG) module controller for G⁺ on the regularized plant of :func:`design_hinf` (SLICOT SB10HD).
+
+    Minimizes the H2 norm of d, n → (z, ε_x x⁺, αu); ``j_alpha`` reports the resulting H∞ J_α.
+    """
+    alpha = check_alpha(alpha)
+    reg = regularization or Regularization()
+    plus = design_model(subsystem, model)
+    check_stabilizable(plus)
+    plant, sizes = generalized_plant(plus, alpha, reg)
+    try:
+        Ak, Bk, Ck, Dk, _ = slicot.sb10hd_h2_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"])
+    except Exception as exc:
+        raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
+    K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
+    if not is_stable(lft_closed_loop(plant, sizes, K).A):
+        raise SynthesisError("H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization")
+    return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)
