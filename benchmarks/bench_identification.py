@@ -55,13 +55,13 @@ def main(argv=None) -> int:
     import control  # noqa: F401  (imported before timing: the ERA path uses control.eigensys_realization)
 
     from retrofit_control.envmodels.identification import (
-        IdentificationWarning,
         continuous_to_discrete,
         generate_data,
         identify_environment,
         validate_model,
     )
     from retrofit_control.envmodels.reduction import modeling_error_hinf
+    from retrofit_control.errors import IdentificationWarning
     from retrofit_control.linalg.blas import single_blas_thread
     from retrofit_control.model.oscillators import paper_network
 

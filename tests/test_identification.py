@@ -12,24 +12,26 @@ from hypothesis import strategies as st
 from retrofit_control import cli
 from retrofit_control.analysis.evaluation import evaluate_retrofit
 from retrofit_control.envmodels.identification import (
-    IdentificationError,
-    IdentificationWarning,
-    UnstableModelWarning,
     arx_markov,
     continuous_to_discrete,
     dc_gain,
     discrete_to_continuous,
     generate_data,
-    identified_model_from_file,
     identify_environment,
     impose_dc_constraint,
-    load_identification_data,
-    load_model,
     momentum_residual,
     select_order,
     validate_model,
 )
-from retrofit_control.errors import DataError, SynthesisError, UnstabilizableError
+from retrofit_control.errors import (
+    DataError,
+    IdentificationError,
+    IdentificationWarning,
+    SynthesisError,
+    UnstabilizableError,
+    UnstableModelWarning,
+)
+from retrofit_control.files.identification import identified_model_from_file, load_identification_data, load_model
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.module_controller import design_hinf

@@ -2,7 +2,7 @@
 
 Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz (and, when present,
 ``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
-environment model Ḡ_apx : w → v (:func:`retrofit_control.identification.identify_environment`) and
+environment model Ḡ_apx : w → v (:func:`retrofit_control.envmodels.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
 atomically.  Bad data give a one-line error and exit status 2.
 """
@@ -47,7 +47,8 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Handler of ``retrofit identify``."""
-    from retrofit_control.envmodels.identification import IdentificationWarning, identify_from_file, save_model
+    from retrofit_control.errors import IdentificationWarning
+    from retrofit_control.files.identification import identify_from_file, save_model
 
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)

@@ -24,6 +24,7 @@ import slycot
 
 from retrofit_control.errors import ParameterError, RetrofitError, TruncationWarning
 from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.linalg.stability import is_hurwitz
 from retrofit_control.model.interconnect import modeling_error
 from retrofit_control.model.systems import Environment
 
@@ -86,11 +87,6 @@ def _tie_warning(hsv: np.ndarray, order: int) -> list[str]:
     return []
 
 
-def _stable(environment: Environment) -> bool:
-    A = environment.A
-    return bool(A.size == 0 or np.max(np.linalg.eigvals(A).real) < 0)
-
-
 def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
     """Balanced truncation of Ḡ to ``order`` states, D kept (SLICOT AB09AD; AB09MD if Ḡ is unstable).
 
@@ -106,7 +102,7 @@ def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
         return ReducedModel(rm.model, "balanced_truncation", 0, _hsv(E), [])
     n, m, p = E.n_states, E.n_w, E.n_v
     try:
-        if _stable(E):
+        if is_hurwitz(E.A):
             nr, Ar, Br, Cr, hsv = slycot.ab09ad("C", "B", "N", n, m, p, E.A.copy(), E.B.copy(), E.C.copy(), nr=order)
         else:
             nr, Ar, Br, Cr, ns, hsv = slycot.ab09md(
@@ -130,7 +126,7 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
     """
     order = _check_order(environment, order)
     E = environment
-    if not _stable(E):
+    if not is_hurwitz(E.A):
         raise RetrofitError("DC-matched reduction needs a stable environment; use balanced_truncation instead")
     n, m, p = E.n_states, E.n_w, E.n_v
     if order == 0:
@@ -151,7 +147,7 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
 
 def _hsv(environment: Environment) -> np.ndarray:
     E = environment
-    if E.n_states == 0 or not _stable(E):
+    if E.n_states == 0 or not is_hurwitz(E.A):
         return np.zeros(0)
     import scipy.linalg as sla
 

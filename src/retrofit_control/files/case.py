@@ -355,7 +355,9 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
     """
     import warnings
 
-    from retrofit_control.envmodels.identification import HOLDS, IdentificationError, identify_from_file
+    from retrofit_control.envmodels.identification import HOLDS
+    from retrofit_control.errors import IdentificationError
+    from retrofit_control.files.identification import identify_from_file
 
     if "file" not in ctx.table:
         raise ConfigError(

@@ -25,8 +25,8 @@ import warnings
 import numpy as np
 
 from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit
+from retrofit_control.defaults import ALPHA
 from retrofit_control.envmodels.identification import (
-    IdentificationWarning,
     generate_data,
     identify_environment,
     is_stable_model,
@@ -35,8 +35,9 @@ from retrofit_control.envmodels.identification import (
 )
 from retrofit_control.envmodels.reduction import balanced_truncation as _balanced_truncation
 from retrofit_control.envmodels.reduction import modeling_error_hinf
-from retrofit_control.errors import RetrofitError
+from retrofit_control.errors import IdentificationWarning, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.norms import MARGINAL_TOL
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.oscillators import paper_network
@@ -45,12 +46,6 @@ from retrofit_control.synthesis.retrofit import retrofit_controller, simple_cont
 
 DT = 0.1
 SNR_DB = 40.0
-ALPHA = 0.2
-
-
-def _num(x) -> float | None:
-    x = float(x)
-    return x if np.isfinite(x) else None
 
 
 def evaluate_model(net, model, alpha: float = ALPHA, *, simple: bool = False) -> dict:
@@ -60,18 +55,19 @@ def evaluate_model(net, model, alpha: float = ALPHA, *, simple: bool = False) ->
 
 def _evaluate_model(net, model, alpha, simple) -> dict:
     out: dict = {"model_stable": is_stable_model(model)}
-    out["modeling_error"] = _num(modeling_error_hinf(net.environment, model)) if out["model_stable"] else None
+    out["modeling_error"] = finite_or_none(modeling_error_hinf(net.environment, model)) if out["model_stable"] else None
     try:
         K = design_hinf(net.subsystem, model, alpha=alpha)
     except RetrofitError as exc:
         out.update(design_ok=False, design_error=str(exc), retrofit_stable=None, tzd=None)
         return out
     perf = evaluate_retrofit(net.subsystem, net.environment, retrofit_controller(net.subsystem, K, model))
-    out.update(design_ok=True, retrofit_stable=bool(perf.stable), tzd=_num(perf.hinf), gamma_hat=_num(perf.gamma_hat),
-               gamma_check=_num(perf.gamma_check), bounds_hold=bool(perf.bounds_hold))
+    out.update(design_ok=True, retrofit_stable=bool(perf.stable), tzd=finite_or_none(perf.hinf),
+               gamma_hat=finite_or_none(perf.gamma_hat), gamma_check=finite_or_none(perf.gamma_check),
+               bounds_hold=bool(perf.bounds_hold))
     if simple:
         st, h, mr = evaluate_controller(net.subsystem, net.environment, simple_controller(net.subsystem, K))
-        out.update(simple_stable=bool(st), simple_tzd=_num(h), simple_max_real=float(mr))
+        out.update(simple_stable=bool(st), simple_tzd=finite_or_none(h), simple_max_real=float(mr))
     return out
 
 
@@ -109,7 +105,7 @@ def _identify_uncached(net, duration, *, order, seed, snr_db, method, feedthroug
 
 
 def _cached_balanced_truncation(environment, order):
-    """Cached :func:`~retrofit_control.environment_models.balanced_truncation` (same object per call)."""
+    """Cached :func:`~retrofit_control.envmodels.reduction.balanced_truncation` (same object per call)."""
     return _cached_for(environment, ("bt", order), lambda: _balanced_truncation(environment, order))
 
 
@@ -221,7 +217,7 @@ def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -
     """Everything the report section needs.  ``quick`` keeps it to a few seconds (k_c = 1, 4, 10 as in the
     full study, but two record lengths, two orders and fewer stress cases).
 
-    BLAS is pinned to one thread for the duration (small dense problems; see :mod:`retrofit_control.parallel`).
+    BLAS is pinned to one thread for the duration (small dense problems; see :mod:`retrofit_control.linalg.blas`).
     """
     t0 = time.perf_counter()
     _CACHE.clear()

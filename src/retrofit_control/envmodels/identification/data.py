@@ -1,0 +1,266 @@
+"""Identification data: checks, preprocessing, and simulated experiments on the pre-existing network.
+
+* :func:`as_experiments` validates measured records of w and v (Assumption 2.2) and returns them as a
+  list of experiments ``[(w, v), …]`` with the sample time;
+* :func:`preprocess_experiments` applies the ``preprocess`` option of
+  :func:`~retrofit_control.envmodels.identification.identify_environment` to every experiment;
+* :func:`generate_data` (alias :data:`simulate_experiment`) simulates an identification experiment and
+  returns an :class:`ExperimentData`.
+
+Drift
+-----
+The pre-existing network has a marginal mode, the common angle: under force noise w = θ drifts like a
+random walk while v (forces, which depend on angle differences) does not.  The identification is linear
+and uses the data as they are (``preprocess="none"``, default): the drift is common-mode excitation at
+low frequency and pins down Ḡ(0)·1 ≈ 0.  ``preprocess="difference"`` identifies from increments
+(Δw, Δv), which removes the drift exactly (differencing commutes with the LTI map) at the price of
+amplifying high-frequency noise; ``"detrend"`` removes a linear trend from each channel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from retrofit_control.errors import DataError, RetrofitError
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.model.systems import loop_matrices
+
+#: Fewest samples per experiment accepted by :func:`~retrofit_control.envmodels.identification.identify_environment`.
+MIN_SAMPLES = 20
+
+#: Experiments as returned by :func:`as_experiments`: ``[(w, v), …]`` with w (N, dim w) and v (N, dim v).
+Experiments = list[tuple[np.ndarray, np.ndarray]]
+
+
+# ----------------------------------------------------------------------------------- data checks
+def _one_array(x, name: str, index: int | None) -> np.ndarray:
+    where = name if index is None else f"{name}[{index}]"
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{where} is not a numeric array ({exc})") from exc
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2:
+        raise DataError(f"{where} has {a.ndim} dimensions; give an array of shape (samples, channels)")
+    if a.shape[1] == 0:
+        raise DataError(f"{where} has no channels (shape {a.shape})")
+    if not np.all(np.isfinite(a)):
+        k = int(np.argwhere(~np.isfinite(a))[0][0])
+        raise DataError(f"{where} contains NaN or inf (first at sample {k}); remove or interpolate those samples")
+    return a
+
+
+def as_experiments(w, v, dt, *, min_samples: int = MIN_SAMPLES) -> tuple[Experiments, float]:
+    """Validate records and return them as a list of experiments ``[(w, v), …]`` and the sample time.
+
+    Parameters
+    ----------
+    w, v : array_like or sequence of array_like
+        One experiment as arrays of shape (N, dim w) and (N, dim v) (1-D arrays are one channel), or
+        several experiments as lists of such arrays (lengths may differ between experiments).
+    dt : float
+        Sample time, > 0.
+    min_samples : int
+        Fewest samples per experiment.
+
+    Returns
+    -------
+    (experiments, dt) : list of (w, v) float arrays of shape (N, channels), and the sample time as a float.
+
+    Raises
+    ------
+    DataError
+        NaN or inf, too few samples, mismatched lengths or channel counts, dt ≤ 0.
+    """
+    try:
+        dt = float(np.asarray(dt, dtype=float).reshape(-1)[0]) if np.size(dt) == 1 else None
+    except (TypeError, ValueError):
+        dt = None
+    if dt is None or not np.isfinite(dt) or dt <= 0:
+        raise DataError("the sample time dt must be one positive finite number")
+    # several experiments: a list or tuple of NumPy arrays (a list of plain numbers/lists is one record)
+    multi = isinstance(w, list | tuple) and len(w) > 0 and all(isinstance(x, np.ndarray) for x in w)
+    ws = list(w) if multi else [w]
+    vs = list(v) if multi else [v]
+    if len(ws) != len(vs):
+        raise DataError(f"{len(ws)} w records but {len(vs)} v records; give one v record per w record")
+    if not ws:
+        raise DataError("no experiments given")
+    exps = []
+    for i, (wi, vi) in enumerate(zip(ws, vs)):
+        idx = i if multi else None
+        a, b = _one_array(wi, "w", idx), _one_array(vi, "v", idx)
+        if a.shape[0] != b.shape[0]:
+            raise DataError(
+                f"w{'' if idx is None else f'[{i}]'} has {a.shape[0]} samples but v has {b.shape[0]}; "
+                "both records need one row per sample time"
+            )
+        if a.shape[0] < min_samples:
+            raise DataError(f"record too short: {a.shape[0]} samples, at least {min_samples} are needed")
+        if exps and (a.shape[1] != exps[0][0].shape[1] or b.shape[1] != exps[0][1].shape[1]):
+            raise DataError("all experiments must have the same numbers of w and v channels")
+        exps.append((a, b))
+    return exps, dt
+
+
+def preprocess_experiments(exps: Experiments, how: str) -> Experiments:
+    """Apply the same preprocessing to w and v of every experiment (see "Drift" above).
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments as returned by :func:`as_experiments`.
+    how : {"none", "difference", "detrend"}
+        ``"none"``: the data as they are (the same list is returned); ``"difference"``: increments
+        (Δw, Δv), one sample fewer; ``"detrend"``: a linear trend removed from each channel.
+
+    Returns
+    -------
+    list of (w, v)
+    """
+    if how == "none":
+        return exps
+    if how == "difference":
+        return [(np.diff(a, axis=0), np.diff(b, axis=0)) for a, b in exps]
+    if how == "detrend":
+        from scipy.signal import detrend
+
+        return [(detrend(a, axis=0), detrend(b, axis=0)) for a, b in exps]
+    raise RetrofitError(f"unknown preprocess {how!r}; use 'none', 'difference' or 'detrend'")
+
+
+# ------------------------------------------------------------------------- experiments
+@dataclass(frozen=True, eq=False)
+class ExperimentData:
+    """A simulated identification experiment on the pre-existing network.
+
+    Attributes
+    ----------
+    w, v : numpy.ndarray
+        Measured records (N, dim w), (N, dim v), with measurement noise.
+    dt : float
+    t : numpy.ndarray
+        Sample times.
+    excitation : numpy.ndarray
+        The applied input (N, dim u + dim d), held constant between samples.
+    w_clean, v_clean : numpy.ndarray
+        Noise-free records.
+    info : dict
+        Settings (seed, SNR, signal, excited ports).
+    """
+
+    w: np.ndarray
+    v: np.ndarray
+    dt: float
+    t: np.ndarray
+    excitation: np.ndarray
+    w_clean: np.ndarray
+    v_clean: np.ndarray
+    info: dict
+
+
+def _excitation(kind: str, N: int, k: int, dt: float, rng: np.random.Generator, amplitude: float) -> np.ndarray:
+    if kind == "white":
+        return amplitude * rng.standard_normal((N, k))
+    if kind == "multisine":
+        t = np.arange(N) * dt
+        f_nyq = 0.5 / dt
+        freqs = np.linspace(0.005, 0.5 * f_nyq, 60)
+        out = np.zeros((N, k))
+        for j in range(k):
+            ph = rng.uniform(0, 2 * np.pi, freqs.size)
+            out[:, j] = np.sin(2 * np.pi * np.outer(t, freqs) + ph).sum(axis=1)
+        return amplitude * out / np.sqrt(freqs.size / 2)
+    raise RetrofitError(f"unknown excitation signal {kind!r}; use 'white' or 'multisine'")
+
+
+@blas_pinned
+def generate_data(
+    network,
+    duration: float,
+    dt: float = 0.1,
+    *,
+    excite: Sequence[str] = ("u", "d"),
+    signal: str = "white",
+    amplitude: float = 1.0,
+    snr_db: float | None = None,
+    seed: int = 0,
+    warmup: float = 20.0,
+) -> ExperimentData:
+    """Simulate an identification experiment on the pre-existing network (no controller).
+
+    The network (``network.subsystem`` closed with ``network.environment``) is driven through the
+    operator's own inputs ``excite`` (u and/or d) by a white-noise or multisine signal held constant
+    over each sample interval (exact ZOH discretization), after ``warmup`` seconds of the same
+    excitation, so the record starts from a running network.  w and v are recorded every ``dt`` and
+    independent Gaussian measurement noise is added to every channel, with standard deviation
+    rms(channel)·10^(−snr_db/20) (rms after removing a linear trend; ``snr_db=None``: no noise).
+
+    Parameters
+    ----------
+    network : OscillatorNetwork or object with ``subsystem`` and ``environment``
+    duration : float
+        Record length in seconds.
+    dt : float
+        Sample time.
+    excite : sequence of {"u", "d"}
+    signal : {"white", "multisine"}
+    amplitude : float
+        Standard deviation of the white noise (or rms of each multisine).
+    snr_db : float, optional
+    seed : int
+        Seed of ``numpy.random.default_rng``; the same seed gives the same data.
+    warmup : float
+        Seconds simulated before recording starts.
+
+    Returns
+    -------
+    ExperimentData
+    """
+    G, E = network.subsystem, network.environment
+    if not (np.isfinite(duration) and duration > 0 and np.isfinite(dt) and dt > 0):
+        raise DataError("duration and dt must be positive finite numbers")
+    excite = tuple(excite)
+    if not excite or set(excite) - {"u", "d"}:
+        raise RetrofitError(f"excite must name 'u' and/or 'd', got {excite!r}")
+    A = loop_matrices(G, E)
+    ne = E.n_states
+    Bu = np.vstack([G.B, np.zeros((ne, G.B.shape[1]))])
+    Bd_ = np.vstack([G.W, np.zeros((ne, G.W.shape[1]))])
+    B = np.hstack([Bu if "u" in excite else Bu[:, :0], Bd_ if "d" in excite else Bd_[:, :0]])
+    n, k = A.shape[0], B.shape[1]
+    Mx = sla.expm(np.block([[A, B], [np.zeros((k, n + k))]]) * dt)
+    Ad, Bdk = Mx[:n, :n], Mx[:n, n:]
+    N = int(round(duration / dt))
+    Nw = int(round(warmup / dt))
+    rng = np.random.default_rng(seed)
+    exc = _excitation(signal, N + Nw, k, dt, rng, amplitude)
+    X = np.empty((N + Nw, n))
+    x = np.zeros(n)
+    for i in range(N + Nw):
+        X[i] = x
+        x = Ad @ x + Bdk @ exc[i]
+    X = X[Nw:]
+    Cw = np.hstack([G.Gamma, np.zeros((G.Gamma.shape[0], ne))])
+    Cv = np.hstack([E.D @ G.Gamma, E.C])
+    w0, v0 = X @ Cw.T, X @ Cv.T
+    w, v = w0.copy(), v0.copy()
+    if snr_db is not None:
+        from scipy.signal import detrend
+
+        for arr in (w, v):
+            rms = np.sqrt(np.mean(detrend(arr, axis=0) ** 2, axis=0))
+            arr += rng.standard_normal(arr.shape) * rms * 10 ** (-snr_db / 20)
+    info = {"seed": seed, "snr_db": snr_db, "signal": signal, "excite": list(excite), "duration": duration,
+            "warmup": warmup, "amplitude": amplitude}
+    return ExperimentData(w=w, v=v, dt=float(dt), t=np.arange(N) * dt, excitation=exc[Nw:], w_clean=w0,
+                          v_clean=v0, info=info)
+
+
+#: The name used in the issue; identical to :func:`generate_data`.
+simulate_experiment = generate_data

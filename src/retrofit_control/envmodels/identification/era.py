@@ -1,0 +1,148 @@
+"""The ``"era"`` path: least-squares ARX Markov parameters and the eigensystem realization algorithm.
+
+The Markov parameters [D, CB, CAB, …] are the impulse response of a high-order ARX model
+v_k = Σ α_i v_{k−i} + Σ β_i w_{k−i} fitted by least squares (the observer/Kalman-filter Markov parameter
+idea of Juang et al.); a long FIR fit (``control.markov``) would need ~50 s of memory, i.e. hundreds of
+lags per channel, for the lightly damped oscillator environment, and it cannot join several experiments.
+The realization is ``control.eigensys_realization`` on those Markov parameters; the order comes from the
+Hankel singular values (:func:`~retrofit_control.envmodels.identification.order.choose_order`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from retrofit_control.envmodels.identification.data import Experiments
+from retrofit_control.envmodels.identification.order import choose_order
+from retrofit_control.errors import DataError
+
+#: ARX order of the Markov-parameter fit unless given (lowered for short records).
+DEFAULT_ARX_ORDER = 30
+#: Block rows (and columns) of the ERA Hankel matrix unless given.
+DEFAULT_ERA_HORIZON = 60
+
+#: A discrete model (A_d, B_d, C, D_d), its singular values and its order, as the realizations return them.
+Realization = tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray, int]
+
+
+def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 1e-3) -> np.ndarray:
+    """Markov parameters [D, CB, CAB, …] from a least-squares ARX fit.
+
+    Fits v_k = Σ_{i=1..p} α_i v_{k−i} + Σ_{i=0..p} β_i w_{k−i} on all experiments (rows k ≥ p of each),
+    then returns the ARX model's impulse response h_0 … h_{n_markov−1}, shape (dim v, dim w, n_markov)
+    (the layout of ``control.eigensys_realization``).  The least-squares problem is solved by a truncated
+    SVD of the column-scaled regressor matrix, keeping singular values above ``rcond``·σ₁.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments as returned by :func:`~retrofit_control.envmodels.identification.as_experiments`.
+    arx_order : int
+        The ARX order p.
+    n_markov : int
+        Number of Markov parameters returned.
+    rcond : float
+        Relative truncation of the regressors' singular values.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (dim v, dim w, n_markov).
+    """
+    p = int(arx_order)
+    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+    rows, targets = [], []
+    for a, b in exps:
+        N = a.shape[0]
+        if N <= p + 1:
+            continue
+        cols = [a[p:]]  # β_0
+        for i in range(1, p + 1):
+            cols.append(a[p - i : N - i])
+            cols.append(b[p - i : N - i])
+        rows.append(np.hstack(cols))
+        targets.append(b[p:])
+    if not rows:
+        raise DataError(f"every record is shorter than the ARX order {p} + 2 samples; record longer or lower arx_order")
+    Phi, Y = np.vstack(rows), np.vstack(targets)
+    if Phi.shape[0] < Phi.shape[1]:
+        raise DataError(
+            f"too few samples ({Phi.shape[0]}) for {Phi.shape[1]} ARX parameters; record longer or lower arx_order"
+        )
+    scale = np.sqrt(np.mean(Phi**2, axis=0)) + 1e-300
+    # truncated SVD: the regressors of a smooth w (an angle) are nearly collinear; directions with
+    # σ < rcond·σ₁ carry no information and would give unstable spurious ARX roots
+    U, S, Vt = np.linalg.svd(Phi / scale, full_matrices=False)
+    k = int(np.sum(S > rcond * S[0]))
+    theta = (Vt[:k].T @ ((U[:, :k].T @ Y) / S[:k, None])) / scale[:, None]
+    beta = [theta[:m].T]
+    alpha = []
+    for i in range(p):
+        off = m + i * (m + q)
+        beta.append(theta[off : off + m].T)
+        alpha.append(theta[off + m : off + m + q].T)
+    h = np.zeros((n_markov, q, m))
+    for k in range(n_markov):
+        acc = beta[k].copy() if k <= p else np.zeros((q, m))
+        for i in range(1, min(k, p) + 1):
+            acc += alpha[i - 1] @ h[k - i]
+        h[k] = acc
+    return h.transpose(1, 2, 0)
+
+
+def era_realization(
+    exps: Experiments,
+    max_order: int,
+    order: int | None,
+    sv_rtol: float,
+    arx_order: int | None,
+    horizon: int | None,
+    rcond: float,
+) -> Realization:
+    """Discrete model by ARX Markov parameters (:func:`arx_markov`) and ERA.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments (already preprocessed).
+    max_order, order, sv_rtol
+        The order: given, or chosen from the Hankel singular values
+        (:func:`~retrofit_control.envmodels.identification.order.choose_order`).
+    arx_order : int, optional
+        ARX order; default :data:`DEFAULT_ARX_ORDER`, lowered for short records so that there are at
+        least three equations per ARX parameter.
+    horizon : int, optional
+        Block rows of the Hankel matrix; default :data:`DEFAULT_ERA_HORIZON`.
+    rcond : float
+        Truncation of the ARX least squares.
+
+    Returns
+    -------
+    ((Ad, Bd, C, Dd), S, r) : the discrete model, the Hankel singular values and the order.
+
+    Raises
+    ------
+    DataError
+        Too few samples for the ARX model.
+    """
+    import control
+
+    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+
+    def n_rows(p: int) -> int:  # ARX equations of order p over all experiments
+        return sum(max(a.shape[0] - p, 0) for a, _ in exps)
+
+    p = arx_order if arx_order is not None else DEFAULT_ARX_ORDER
+    if arx_order is None:  # short records: keep at least three equations per ARX parameter
+        while p > 2 and 3 * (m + p * (m + q)) > n_rows(p):
+            p -= 1
+    rows = n_rows(p)
+    if rows < m + p * (m + q):
+        raise DataError(f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order")
+    h_rows = horizon if horizon is not None else DEFAULT_ERA_HORIZON
+    H = arx_markov(exps, p, 2 * h_rows + 2, rcond=rcond)
+    _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)
+    S = np.asarray(S)
+    r = choose_order(S, order, max_order, sv_rtol, min(q, m) * h_rows)
+    sysd, _ = control.eigensys_realization(H, r, m=h_rows, n=h_rows)
+    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), S, r

@@ -1,0 +1,229 @@
+"""The identification driver: :func:`identify_environment` and its result :class:`IdentifiedModel`.
+
+:func:`identify_environment` checks the records (:mod:`.data`), runs one of :data:`METHODS`
+(:mod:`.era` or :mod:`.moesp`, order from :mod:`.order`), converts the discrete model to continuous time
+(:mod:`.continuous`), optionally imposes a DC constraint (:mod:`.steady_state`) and reports stability and
+fit (:mod:`.validation`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retrofit_control.envmodels.identification.continuous import HOLDS, discrete_to_continuous
+from retrofit_control.envmodels.identification.data import as_experiments, preprocess_experiments
+from retrofit_control.envmodels.identification.era import era_realization
+from retrofit_control.envmodels.identification.moesp import moesp_realization
+from retrofit_control.envmodels.identification.order import GAP_RATIO
+from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
+from retrofit_control.envmodels.identification.validation import is_stable_model, mean_fit
+from retrofit_control.errors import IdentificationWarning, RetrofitError, UnstableModelWarning
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.stability import spectral_abscissa
+from retrofit_control.model.systems import Environment
+
+#: The identification methods: ARX Markov parameters + ERA, and PO-MOESP.
+METHODS = ("era", "n4sid")
+#: Truncation of the ARX least squares of the ERA path (see :func:`identify_environment`).
+DEFAULT_RCOND = 3e-3
+
+
+@dataclass(frozen=True, eq=False)
+class IdentifiedModel:
+    """An identified environment model and how it was obtained.
+
+    Attributes
+    ----------
+    model : Environment
+        Ḡ_apx in continuous time, with feedthrough.
+    method : str
+        ``"era"`` or ``"n4sid"``.
+    order : int
+        State dimension of ``model`` (after any removed modes).
+    chosen_order : int
+        The order chosen from (or given for) the singular values.
+    singular_values : numpy.ndarray
+        Hankel (ERA) or projected-data (MOESP) singular values, decreasing.
+    order_rule : str
+        How ``chosen_order`` was obtained.
+    dt : float
+    hold : str
+    discrete : tuple
+        The discrete model (Ad, Bd, C, Dd) before conversion.
+    fit : numpy.ndarray
+        Per-channel NRMSE fit on the identification data.
+    stable : bool
+        ``model`` is stable (an unstable model is allowed, with :class:`UnstableModelWarning`).
+    dropped_modes : int
+        Modes removed because A_d had eigenvalues on the negative real axis.
+    dc_constraint : str or None
+    warnings : list of str
+    """
+
+    model: Environment
+    method: str
+    order: int
+    chosen_order: int
+    singular_values: np.ndarray
+    order_rule: str
+    dt: float
+    hold: str
+    discrete: tuple
+    fit: np.ndarray
+    stable: bool
+    dropped_modes: int = 0
+    dc_constraint: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def summary(self) -> str:
+        """One line describing the model."""
+        st = "stable" if self.stable else "UNSTABLE"
+        return (
+            f"{self.method} order {self.order} ({self.order_rule}), {st}, fit {np.mean(self.fit):.3f}, "
+            f"dt {self.dt:g} s, {self.hold}" + (f", DC constraint {self.dc_constraint}" if self.dc_constraint else "")
+        )
+
+
+@blas_pinned
+def identify_environment(
+    w,
+    v,
+    dt: float,
+    order: int | None = None,
+    method: str = "era",
+    *,
+    max_order: int = 12,
+    sv_rtol: float = 1e-2,
+    hold: str = "foh",
+    preprocess: str = "none",
+    dc_constraint: str | np.ndarray | None = None,
+    arx_order: int | None = None,
+    horizon: int | None = None,
+    on_negative_real: str = "drop",
+    feedthrough: np.ndarray | None = None,
+    rcond: float = DEFAULT_RCOND,
+    name: str | None = None,
+) -> IdentifiedModel:
+    """Identify Ḡ_apx : w → v from sampled records (continuous time, with feedthrough).
+
+    Parameters
+    ----------
+    w, v : array_like or list of array_like
+        Records of shape (N, dim w) and (N, dim v) sampled every ``dt``; lists for several experiments.
+    dt : float
+        Sample time in seconds.
+    order : int, optional
+        Model order; default: chosen from the singular values (see :func:`~.order.select_order`).
+    method : {"era", "n4sid"}
+        ARX Markov parameters + ERA, or the PO-MOESP subspace method.
+    max_order, sv_rtol : int, float
+        The order rule (ignored when ``order`` is given).
+    hold : {"foh", "zoh"}
+        The intersample behaviour of w assumed by the continuous-time conversion.
+    preprocess : {"none", "difference", "detrend"}
+        Applied to w and v alike before the identification.
+    dc_constraint : "momentum", array or None
+        Adjust D so that the DC gain conserves momentum, or equals the given matrix.
+    arx_order : int, optional
+        ARX order for the Markov parameters (ERA; default 30, lowered for short records so that there are
+        at least three equations per parameter).
+    horizon : int, optional
+        Block rows of the Hankel matrices (ERA: default 60; MOESP: default max(2·max_order, 30)).
+    on_negative_real : {"drop", "error"}
+        Eigenvalues of A_d on the negative real axis: remove those modes (warning) or refuse.
+    feedthrough : array, optional
+        A known feedthrough D₀ (dim v × dim w), e.g. the stiffness of the operator's own links
+        (the paper's static model).  The dynamic part v − D₀w is then identified as strictly proper
+        and the model's D is exactly D₀.  Without it, D is estimated from the data, which is poorly
+        conditioned when w is smooth (little excitation above the network's band).
+    rcond : float
+        Truncation of the ARX least squares (ERA path; see :func:`~.era.arx_markov`).  The default 3e-3 suits
+        smooth angle records of an oscillator network, whose lagged regressors are nearly collinear
+        (without truncation the ARX model gets unstable spurious roots).  For exact recovery from
+        noise-free data of a low-order system use a small value such as 1e-10.
+    name : str, optional
+        Name of the model.
+
+    Returns
+    -------
+    IdentifiedModel
+
+    Raises
+    ------
+    DataError
+        Unusable data (NaN, too short, mismatched lengths, dt ≤ 0).
+    IdentificationError
+        No continuous-time model exists (e.g. ``on_negative_real="error"``).
+
+    Warns
+    -----
+    UnstableModelWarning
+        The identified model is unstable (allowed: the retrofit loop stays stable).
+    IdentificationWarning
+        Modes were removed in the continuous-time conversion.
+    """
+    if method not in METHODS:
+        raise RetrofitError(f"unknown identification method {method!r}; use 'era' or 'n4sid'")
+    if hold not in HOLDS:
+        raise RetrofitError(f"unknown hold {hold!r}; use 'zoh' or 'foh'")
+    if isinstance(max_order, bool) or not isinstance(max_order, int | np.integer) or max_order < 1:
+        raise RetrofitError(f"max_order must be a positive integer, got {max_order!r}")
+    exps_raw, dt = as_experiments(w, v, dt)
+    D0 = None
+    if feedthrough is not None:
+        D0 = np.asarray(feedthrough, dtype=float).reshape(exps_raw[0][1].shape[1], exps_raw[0][0].shape[1])
+        if not np.all(np.isfinite(D0)):
+            raise RetrofitError("feedthrough must be finite")
+    exps = preprocess_experiments(exps_raw, preprocess)
+    if D0 is not None:
+        exps = [(a, b - a @ D0.T) for a, b in exps]
+    msgs: list[str] = []
+    if method == "era":
+        (Ad, Bd, Cd, Dd), S, r = era_realization(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
+    else:
+        (Ad, Bd, Cd, Dd), S, r = moesp_realization(exps, max_order, order, sv_rtol, horizon)
+    rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
+    A, B, C, D, dropped = discrete_to_continuous(Ad, Bd, Cd, Dd, dt, hold=hold, on_negative_real=on_negative_real)
+    if D0 is not None:
+        D = D0.copy()  # the dynamic part is strictly proper; B comes from B_d alone
+    if dropped:
+        msg = (
+            f"{dropped} mode(s) of the order-{r} discrete model lie on the negative real axis (no continuous-time "
+            f"equivalent) and were removed; the model has {A.shape[0]} states"
+        )
+        warnings.warn(msg, IdentificationWarning, stacklevel=2)
+        msgs.append(msg)
+    label = name or f"identified ({method}, order {A.shape[0]})"
+    env = Environment(A, B, C, D, name=label)
+    if dc_constraint is not None:
+        env = impose_dc_constraint(env, dc_constraint)
+    stable = is_stable_model(env)
+    if not stable:
+        mr = spectral_abscissa(env.A)
+        msg = (
+            f"the identified model is unstable (largest Re λ = {mr:.3g}); allowed: a retrofit controller keeps "
+            "the network stable with it (Theorem 3.3), but expect poor performance"
+        )
+        warnings.warn(msg, UnstableModelWarning, stacklevel=2)
+        msgs.append(msg)
+    fit = mean_fit(env, exps_raw, dt, hold)
+    dc_label = None if dc_constraint is None else (dc_constraint if isinstance(dc_constraint, str) else "matrix")
+    return IdentifiedModel(
+        model=env,
+        method=method,
+        order=env.n_states,
+        chosen_order=r,
+        singular_values=np.asarray(S, dtype=float),
+        order_rule=rule,
+        dt=dt,
+        hold=hold,
+        discrete=(Ad, Bd, Cd, Dd),
+        fit=fit,
+        stable=stable,
+        dropped_modes=dropped,
+        dc_constraint=dc_label,
+        warnings=msgs,
+    )
