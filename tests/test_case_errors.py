@@ -14,7 +14,8 @@ import scipy.io
 
 from retrofit_control import cli
 from retrofit_control.errors import ConfigError, InputFileError
-from retrofit_control.files.case import MODEL_KINDS, load_case
+from retrofit_control.files.case import load_case
+from retrofit_control.files.model_kinds import MODEL_KINDS
 from retrofit_control.model.oscillators import oscillator_network
 
 

@@ -238,7 +238,7 @@ def test_retrofit_and_simple_built_from_same_khat(oscillator):
 def test_model_kind_registry_extension(tmp_path):
     """A colleague's model kind plugs in through MODEL_KINDS without touching the parser."""
     from retrofit_control.errors import ConfigError
-    from retrofit_control.files.case import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
+    from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
     from retrofit_control.model.systems import Environment
 
     def build(ctx):

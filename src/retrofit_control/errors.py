@@ -52,6 +52,26 @@ class IdentificationError(RetrofitError):
     """The identification cannot produce a model from these data and settings."""
 
 
+def prefixed(prefix: str, exc: RetrofitError) -> RetrofitError:
+    """The same error again, its message prefixed with where it happened.
+
+    Parameters
+    ----------
+    prefix : str
+        Where the error happened, e.g. ``"case.toml: [module_controller] method = 'hinf'"``.
+    exc : RetrofitError
+        The error raised there.
+
+    Returns
+    -------
+    RetrofitError
+        A new error of the type of ``exc`` with message ``"prefix: message"``, or with the message
+        unchanged when it already starts with ``prefix``.  Raise it ``from exc``.
+    """
+    msg = str(exc)
+    return type(exc)(msg if msg.startswith(prefix) else f"{prefix}: {msg}")
+
+
 # ------------------------------------------------------------------------------------ warnings
 class NormFallbackWarning(UserWarning):
     """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""

@@ -31,9 +31,12 @@ from retrofit_control.analysis.evaluation import (
     no_control_hinf,
 )
 from retrofit_control.envmodels.reduction import modeling_error_hinf
-from retrofit_control.errors import RetrofitError, ShapeError
+from retrofit_control.errors import RetrofitError, ShapeError, prefixed
 from retrofit_control.files.atomic import atomic_write_bytes, staged_directory
-from retrofit_control.files.case import Case, _display, _finite, _prefixed, load_matrices
+from retrofit_control.files.case import Case
+from retrofit_control.files.matrices import load_matrices
+from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import spectral_abscissa
 from retrofit_control.model.random_environments import random_environments
@@ -118,7 +121,7 @@ class DesignResult:
         model = {
             "kind": case.model_kind,
             "order": case.model.order,
-            "modeling_error_hinf": _finite(ev.modeling_error_hinf) if ev else None,
+            "modeling_error_hinf": finite_or_none(ev.modeling_error_hinf) if ev else None,
             "modeling_error_finite": bool(math.isfinite(ev.modeling_error_hinf)) if ev else None,
             "file": case.model.file,
             "stable": spectral_abscissa(case.model.model.A) < 0,  # -inf for a static model
@@ -128,31 +131,31 @@ class DesignResult:
         module = {
             "method": mc.method,
             "states": mc.n_states,
-            "gamma": _finite(mc.gamma) if mc.method == "hinf" else None,
-            "gamma_lower": _finite(mc.gamma_lower) if mc.method == "hinf" else None,
-            "j_alpha": _finite(mc.j_alpha),
-            "alpha": _finite(mc.alpha),
+            "gamma": finite_or_none(mc.gamma) if mc.method == "hinf" else None,
+            "gamma_lower": finite_or_none(mc.gamma_lower) if mc.method == "hinf" else None,
+            "j_alpha": finite_or_none(mc.j_alpha),
+            "alpha": finite_or_none(mc.alpha),
             "eps_n": reg.eps_n if reg else None,
             "eps_x": reg.eps_x if reg else None,
             "gap": case.module_controller.gap,
             "iterations": mc.iterations if mc.method == "hinf" else None,
-            "file": _display(case.module_controller.file) if case.module_controller.file else None,
+            "file": display_path(case.module_controller.file) if case.module_controller.file else None,
         }
         evaluation = None
         if ev is not None:
             r = ev.retrofit
             evaluation = {
                 "preexisting_stable": ev.preexisting_stable,
-                "no_control_hinf": _finite(ev.no_control_hinf),
+                "no_control_hinf": finite_or_none(ev.no_control_hinf),
                 "retrofit": {
                     "stable": r.stable,
-                    "hinf": _finite(r.hinf) if r.stable else None,
-                    "gamma_hat": _finite(r.gamma_hat),
-                    "gamma_check": _finite(r.gamma_check),
+                    "hinf": finite_or_none(r.hinf) if r.stable else None,
+                    "gamma_hat": finite_or_none(r.gamma_hat),
+                    "gamma_check": finite_or_none(r.gamma_check),
                     "bounds_hold": r.bounds_hold,
-                    "max_real": _finite(r.max_real),
+                    "max_real": finite_or_none(r.max_real),
                 },
-                "simple": {"stable": ev.simple_stable, "hinf": _finite(ev.simple_hinf) if ev.simple_stable else None},
+                "simple": {"stable": ev.simple_stable, "hinf": finite_or_none(ev.simple_hinf) if ev.simple_stable else None},
             }
         return {
             "retrofit_control_version": __version__,
@@ -187,13 +190,13 @@ def _module_controller(case: Case) -> ModuleController:
         if spec.method == "h2":
             return design_h2(G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x))
     except RetrofitError as exc:
-        raise _prefixed(where, exc) from exc
-    shown = _display(spec.file)
+        raise prefixed(where, exc) from exc
+    shown = display_path(spec.file)
     mats = load_matrices(spec.file, CONTROLLER_ARRAYS)
     try:
         return module_controller_from_matrices(G, mats["A"], mats["B"], mats["C"], mats["D"], model=model, method="file")
     except RetrofitError as exc:
-        raise _prefixed(f"{case.where('module_controller', 'file')} = {shown}", exc) from exc
+        raise prefixed(f"{case.where('module_controller', 'file')} = {shown}", exc) from exc
 
 
 def design_case(case: Case) -> DesignResult:
@@ -447,12 +450,12 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
         Inconsistent matrices, NaN/inf, or sizes that do not fit the case's subsystem.
     """
     path = Path(path)
-    shown = _display(path)
+    shown = display_path(path)
     mats = load_matrices(path, CONTROLLER_ARRAYS)
     try:
         K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
     except RetrofitError as exc:
-        raise _prefixed(shown, exc) from exc
+        raise prefixed(shown, exc) from exc
     d = case.subsystem.dims
     n_in = d.y + d.w + d.v
     if K.n_inputs != n_in or K.n_outputs != d.u:
@@ -498,9 +501,9 @@ class CheckRow:
             "family": self.family,
             "order": self.order,
             "stable": self.stable,
-            "max_real": _finite(self.max_real),
+            "max_real": finite_or_none(self.max_real),
             "eigenvalue": [lam.real, lam.imag] if math.isfinite(lam.real) else None,
-            "hinf": _finite(self.hinf) if self.stable else None,
+            "hinf": finite_or_none(self.hinf) if self.stable else None,
         }
 
 
@@ -561,8 +564,8 @@ class CheckResult:
             if r.stable:
                 f["worst_hinf"] = max(f["worst_hinf"] or 0.0, r.hinf)
         for f in fam.values():
-            f["worst_max_real"] = _finite(f["worst_max_real"])
-            f["worst_hinf"] = _finite(f["worst_hinf"])
+            f["worst_max_real"] = finite_or_none(f["worst_max_real"])
+            f["worst_hinf"] = finite_or_none(f["worst_hinf"])
         worst = max(self.rows, key=lambda r: r.max_real, default=None)
         lam = worst.eigenvalue if worst is not None else complex("nan")
         return {
@@ -570,10 +573,10 @@ class CheckResult:
             "environments": self.n_environments,
             "stable": self.n_stable,
             "destabilized": self.n_environments - self.n_stable,
-            "worst_max_real": _finite(self.worst_max_real),
-            "worst_eigenvalue": [_finite(lam.real), _finite(lam.imag)] if worst is not None else None,
+            "worst_max_real": finite_or_none(self.worst_max_real),
+            "worst_eigenvalue": [finite_or_none(lam.real), finite_or_none(lam.imag)] if worst is not None else None,
             "worst_environment": worst.name if worst is not None else None,
-            "worst_hinf": _finite(self.worst_hinf),
+            "worst_hinf": finite_or_none(self.worst_hinf),
             "seed": self.seed,
             "families": fam,
         }

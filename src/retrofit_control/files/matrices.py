@@ -1,0 +1,307 @@
+"""Matrix files (NumPy ``.npz`` or MATLAB ``.mat``): reading G, Ḡ and controllers, writing controllers.
+
+* :func:`load_matrices` — named real 2-D matrices, refused with a message naming file and matrix;
+* :func:`load_subsystem`, :func:`load_environment` — G (eq. timesys) and an environment w → v (eq.
+  envsys) from their arrays;
+* :func:`controller_arrays`, :func:`npz_bytes`, :func:`mat_bytes`, :func:`save_controller` — the
+  controller file format of ``retrofit design`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK, and
+  the string arrays ``inputs``, ``outputs``, ``kind``);
+* :func:`load_controller` — the same files read back for ``retrofit check``.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from retrofit_control.errors import InputFileError, NonFiniteError, RetrofitError, ShapeError, prefixed
+from retrofit_control.files.atomic import atomic_write_bytes
+from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.retrofit import RetrofitController
+
+if TYPE_CHECKING:
+    from retrofit_control.files.case import Case
+
+#: File types of matrix files.
+MATRIX_SUFFIXES = (".npz", ".mat")
+#: Arrays of a subsystem file (eq. timesys).
+SUBSYSTEM_ARRAYS = ("A", "B", "L", "W", "Gamma", "S", "C")
+#: Arrays of an environment file (w → v, eq. envsys).
+ENVIRONMENT_ARRAYS = ("A", "B", "C", "D")
+#: Arrays of a controller file (u = K(y, w, v), eq. ssK; or K̂ for ``[module_controller] method = "file"``).
+CONTROLLER_ARRAYS = ("A", "B", "C", "D")
+
+
+# ------------------------------------------------------------------------------------- reading
+def load_matrices(path: str | os.PathLike, names: tuple[str, ...], *, optional: tuple[str, ...] = ()) -> dict:
+    """Read named real matrices from a ``.npz`` or MATLAB ``.mat`` file.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    names : tuple of str
+        Arrays that must be present.
+    optional : tuple of str
+        Arrays read when present.
+
+    Returns
+    -------
+    dict
+        ``name -> numpy.ndarray`` (float, 2-D).  Other arrays in the file are ignored.
+
+    Raises
+    ------
+    InputFileError
+        Missing, unreadable or wrongly typed file, or a required array is absent.
+    ShapeError, NonFiniteError
+        An array is not a real 2-D matrix, or contains NaN/inf (the message names file and matrix).
+    """
+    path = Path(path)
+    shown = display_path(path)
+    if path.suffix.lower() not in MATRIX_SUFFIXES:
+        raise InputFileError(f"{shown}: unsupported file type {path.suffix!r}; use a NumPy .npz or MATLAB .mat file")
+    if not path.is_file():
+        raise InputFileError(f"{shown}: file not found")
+    raw: Mapping[str, Any]
+    try:
+        if path.suffix.lower() == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                raw = {k: data[k] for k in data.files}
+        else:
+            import scipy.io
+
+            raw = {k: v for k, v in scipy.io.loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
+    except Exception as exc:  # numpy/scipy raise many types on corrupt files
+        raise InputFileError(f"{shown}: cannot read the file ({type(exc).__name__}: {exc})") from exc
+    missing = [n for n in names if n not in raw]
+    if missing:
+        raise InputFileError(
+            f"{shown}: missing array(s) {', '.join(missing)}; the file has {sorted(raw) or 'no arrays'} "
+            f"and needs {', '.join(names)}"
+        )
+    out = {}
+    for n in (*names, *(o for o in optional if o in raw)):
+        out[n] = _real_matrix(raw[n], n, shown)
+    return out
+
+
+def _real_matrix(value: Any, name: str, shown: str) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "biuf":
+        if arr.dtype.kind == "c":
+            raise ShapeError(f"{shown}: matrix {name} is complex; give a real matrix")
+        raise ShapeError(f"{shown}: matrix {name} is not numeric (dtype {arr.dtype}); give a real 2-D array")
+    arr = arr.astype(float)
+    if arr.ndim > 2:
+        raise ShapeError(f"{shown}: matrix {name} has {arr.ndim} dimensions {arr.shape}; give a 2-D array")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(np.atleast_1d(arr)))[0]
+        raise NonFiniteError(
+            f"{shown}: matrix {name} contains NaN or inf (first at index {tuple(int(i) for i in bad)}); "
+            "replace it with finite numbers"
+        )
+    return arr
+
+
+def load_subsystem(path: str | os.PathLike) -> Subsystem:
+    """Read the subsystem G (eq. timesys) from a file with arrays A, B, L, W, Gamma, S, C.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.npz``/``.mat`` file.
+
+    Returns
+    -------
+    Subsystem
+        Named as the file is shown in messages.
+
+    Raises
+    ------
+    InputFileError, ShapeError, NonFiniteError
+        As :func:`load_matrices`, or inconsistent sizes.
+    """
+    mats = load_matrices(path, SUBSYSTEM_ARRAYS)
+    return Subsystem(**{k: mats[k] for k in SUBSYSTEM_ARRAYS}, name=display_path(path))
+
+
+def load_environment(path: str | os.PathLike, subsystem: Subsystem) -> Environment:
+    """Read an environment w → v (eq. envsys) from a file with arrays A, B, C, D; check its ports.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.npz``/``.mat`` file (the true environment Ḡ or a model Ḡ_apx).
+    subsystem : Subsystem
+        G; the environment must map its w (rows of Gamma) to its v (columns of L).
+
+    Returns
+    -------
+    Environment
+        Named as the file is shown in messages.
+
+    Raises
+    ------
+    InputFileError, NonFiniteError
+        As :func:`load_matrices`.
+    ShapeError
+        Inconsistent matrices, or D is not (dim v, dim w) of the subsystem.
+    """
+    shown = display_path(path)
+    mats = load_matrices(path, ENVIRONMENT_ARRAYS)
+    env = Environment(mats["A"], mats["B"], mats["C"], mats["D"], name=shown)
+    d = subsystem.dims
+    if (env.n_v, env.n_w) != (d.v, d.w):
+        raise ShapeError(
+            f"{shown}: matrix D has shape {env.D.shape}, expected ({d.v}, {d.w}) = (dim v, dim w) of the "
+            f"subsystem (columns of L, rows of Gamma)"
+        )
+    return env
+
+
+def load_controller(path: str | os.PathLike, case: Case) -> LTI:
+    """Read u = K(y, w, v) from a ``.npz``/``.mat`` file with arrays A, B, C, D (inputs ordered (y, w, v)).
+
+    Parameters
+    ----------
+    path : path-like
+        The controller file, e.g. ``controller.npz`` of ``retrofit design``.
+    case : Case
+        Its subsystem fixes the sizes: (y, w, v) → u.
+
+    Returns
+    -------
+    LTI
+
+    Raises
+    ------
+    InputFileError
+        Missing or unreadable file, or missing arrays.
+    ShapeError, NonFiniteError
+        Inconsistent matrices, NaN/inf, or sizes that do not fit the case's subsystem.
+    """
+    path = Path(path)
+    shown = display_path(path)
+    mats = load_matrices(path, CONTROLLER_ARRAYS)
+    try:
+        K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
+    except RetrofitError as exc:
+        raise prefixed(shown, exc) from exc
+    d = case.subsystem.dims
+    n_in = d.y + d.w + d.v
+    if K.n_inputs != n_in or K.n_outputs != d.u:
+        raise ShapeError(
+            f"{shown}: matrix D has shape {K.D.shape}, expected ({d.u}, {n_in}): the controller must map "
+            f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
+        )
+    return K
+
+
+# ------------------------------------------------------------------------------------- writing
+def controller_arrays(controller: RetrofitController | LTI) -> dict[str, np.ndarray]:
+    """The arrays of a controller file.
+
+    Parameters
+    ----------
+    controller : RetrofitController or LTI
+        u = K(y, w, v) (eq. ssK), or any controller.
+
+    Returns
+    -------
+    dict
+        ``A``, ``B``, ``C``, ``D`` and the string arrays ``inputs``, ``outputs`` (signal names) and
+        ``kind`` (``"controller"`` for a bare LTI).
+    """
+    lti = controller.lti if isinstance(controller, RetrofitController) else controller
+    kind = controller.kind if isinstance(controller, RetrofitController) else "controller"
+    return {
+        "A": lti.A,
+        "B": lti.B,
+        "C": lti.C,
+        "D": lti.D,
+        "inputs": np.array(lti.inputs, dtype=str),
+        "outputs": np.array(lti.outputs, dtype=str),
+        "kind": np.array(kind),
+    }
+
+
+def npz_bytes(arrays: dict) -> bytes:
+    """The bytes of a NumPy ``.npz`` file holding ``arrays`` (uncompressed).
+
+    Parameters
+    ----------
+    arrays : dict
+        ``name -> numpy.ndarray``.
+
+    Returns
+    -------
+    bytes
+    """
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def mat_bytes(arrays: dict) -> bytes:
+    """The bytes of a MATLAB ``.mat`` file holding ``arrays``.
+
+    Parameters
+    ----------
+    arrays : dict
+        ``name -> numpy.ndarray``; string arrays become cell arrays (cellstr), string scalars char.
+
+    Returns
+    -------
+    bytes
+    """
+    import scipy.io
+
+    mat = {}
+    for k, v in arrays.items():
+        if v.dtype.kind == "U":  # strings as MATLAB cell arrays (cellstr), scalars as char
+            mat[k] = np.array(list(v), dtype=object) if v.ndim else str(v)
+        else:
+            mat[k] = v
+    buf = io.BytesIO()
+    scipy.io.savemat(buf, mat, oned_as="row")
+    return buf.getvalue()
+
+
+def save_controller(controller: RetrofitController | LTI, path: str | os.PathLike) -> None:
+    """Write a controller as ``.npz`` or MATLAB ``.mat`` (by suffix), atomically.
+
+    Parameters
+    ----------
+    controller : RetrofitController or LTI
+        The controller (arrays of :func:`controller_arrays`).
+    path : path-like
+        The file; ``.mat`` writes MATLAB, anything else NumPy ``.npz``.
+    """
+    path = Path(path)
+    arrays = controller_arrays(controller)
+    data = mat_bytes(arrays) if path.suffix.lower() == ".mat" else npz_bytes(arrays)
+    atomic_write_bytes(path, data)
+
+
+__all__ = [
+    "CONTROLLER_ARRAYS",
+    "ENVIRONMENT_ARRAYS",
+    "MATRIX_SUFFIXES",
+    "SUBSYSTEM_ARRAYS",
+    "controller_arrays",
+    "load_controller",
+    "load_environment",
+    "load_matrices",
+    "load_subsystem",
+    "mat_bytes",
+    "npz_bytes",
+    "save_controller",
+]
