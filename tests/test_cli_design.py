@@ -13,10 +13,13 @@ import scipy.io
 from retrofit_control import cli
 from retrofit_control.analysis.evaluation import evaluate_controller
 from retrofit_control.files.case import load_case
+from retrofit_control.files.matrices import load_controller
 from retrofit_control.model.oscillators import paper_network
+from retrofit_control.reporting.design_report import write_design
 from retrofit_control.synthesis.module_controller import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
-from retrofit_control.workflows.design import check_controller, design_case, load_controller, write_design
+from retrofit_control.workflows.check import check_controller
+from retrofit_control.workflows.design import design_case
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "oscillator"
 

@@ -2,7 +2,7 @@
 
 Closes the controller with the case's environment and N random admissible environments (Definition
 2.1) and exits with status 1 when any of them is destabilized.  Python API:
-:func:`retrofit_control.design.check_controller`.
+:func:`retrofit_control.workflows.check.check_controller`.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit check``."""
     from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.files.case import load_case
-    from retrofit_control.workflows.design import check_controller
+    from retrofit_control.workflows.check import check_controller
 
     if args.environments < 0:
         raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")

@@ -1,7 +1,7 @@
 """``retrofit design CASE.toml --out DIR``: design a retrofit controller from a case file.
 
-Python API: :func:`retrofit_control.case.load_case`, :func:`retrofit_control.design.design_case`,
-:func:`retrofit_control.design.write_design`.
+Python API: :func:`retrofit_control.files.case.load_case`, :func:`retrofit_control.workflows.design.design_case`,
+:func:`retrofit_control.reporting.design_report.write_design`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit design``."""
     from retrofit_control.errors import InputFileError
     from retrofit_control.files.case import load_case
-    from retrofit_control.workflows.design import design_case, write_design
+    from retrofit_control.reporting.design_report import write_design
+    from retrofit_control.workflows.design import design_case
 
     t0 = time.perf_counter()
     target = Path(args.out)

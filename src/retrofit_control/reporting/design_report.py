@@ -1,0 +1,186 @@
+"""The files of ``retrofit design``: controllers, ``report.json``, ``report.md`` and its figures.
+
+* :func:`write_design` — ``controller.npz``, ``controller.mat``, ``simple_controller.npz``,
+  ``report.json`` and ``report.md`` (with figures), written atomically into one folder;
+* :func:`report_markdown` — ``report.md``, the design for people, numbers from ``report.json``
+  (:meth:`~retrofit_control.workflows.design.DesignResult.report`).
+
+matplotlib is imported only when figures are written (:mod:`retrofit_control.reporting.design_figures`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from retrofit_control.files.atomic import staged_directory
+from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
+from retrofit_control.workflows.design import DesignResult
+
+
+def write_design(result: DesignResult, out_dir: str | os.PathLike, *, figures: bool = True) -> Path:
+    """Write the design's files into ``out_dir`` atomically (nothing changes there if a step fails).
+
+    Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK,
+    inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``),
+    ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
+    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd).
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`retrofit_control.workflows.design.design_case`.
+    out_dir : path-like
+        The output folder (created; files of the same name are replaced).
+    figures : bool
+        Also draw ``impulse.png`` and ``bode.png`` (imports matplotlib).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir``.
+    """
+    out = Path(out_dir)
+    report = result.report()
+    text = json.dumps(report, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    arrays = controller_arrays(result.controller)
+    with staged_directory(out) as stage:
+        (stage / "controller.npz").write_bytes(npz_bytes(arrays))
+        (stage / "controller.mat").write_bytes(mat_bytes(arrays))
+        (stage / "simple_controller.npz").write_bytes(npz_bytes(controller_arrays(result.simple)))
+        (stage / "report.json").write_text(text, encoding="utf-8")
+        names = {}
+        if figures:
+            from retrofit_control.reporting.design_figures import bode_figure, impulse_figure
+
+            names["impulse"] = impulse_figure(result, stage / "impulse.png")
+            names["bode"] = bode_figure(result, stage / "bode.png")
+        (stage / "report.md").write_text(report_markdown(result, report, names), encoding="utf-8")
+    return out
+
+
+def _fmt(x, digits: int = 6) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "**no**"
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _cell(s) -> str:
+    return str(s).replace("|", "\\|")
+
+
+def report_markdown(result: DesignResult, report: dict | None = None, figures: dict | None = None) -> str:
+    """``report.md``: the design for people, numbers from ``report.json``.
+
+    Parameters
+    ----------
+    result : DesignResult
+        The design.
+    report : dict, optional
+        ``result.report()`` when already computed.
+    figures : dict, optional
+        ``{"impulse": ..., "bode": ...}``: the figures written beside ``report.md`` (the value of
+        ``"impulse"`` names the input of the impulse response); absent keys are left out.
+
+    Returns
+    -------
+    str
+    """
+    r = report or result.report()
+    m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
+    s = r["subsystem"]
+    lines = [
+        "# Retrofit controller design",
+        "",
+        f"Case `{r['case']}` (retrofit-control {r['retrofit_control_version']}).",
+        "",
+        f"Subsystem `{s['file']}`: {s['x']} states, u {s['u']}, v {s['v']}, d {s['d']}, w {s['w']}, z {s['z']}, y {s['y']}.",
+        "",
+        "## Controller",
+        "",
+        "u = K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK): the module controller K̂ acts on the rectified "
+        "signals (ŷ, ŵ). Whatever the environment, the network stays stable as long as it was stable "
+        "without the controller (Definition 2.1).",
+        "",
+        "| item | value |",
+        "|---|---|",
+        f"| environment model | {m['kind']}, order {m['order']}" + (f" (`{m['file']}`)" if m["file"] else "") + " |",
+    ]
+    ident = m.get("identification")
+    if ident:
+        fit = ident.get("fit_mean")
+        lines.append(
+            f"| identification | {ident['method']}, order {ident['chosen_order']} ({_cell(ident['order_rule'])}), "
+            + ("stable" if ident["stable"] else "**unstable** (allowed: Theorem 3.3)")
+            + (f", fit {fit:.3f} on the identification data" if fit is not None else "")
+            + (f", DC constraint {ident['dc_constraint']}" if ident.get("dc_constraint") else "")
+            + " |"
+        )
+        sv = ", ".join(_fmt(x, 3) for x in ident["singular_values"][:8])
+        lines.append(f"| leading singular values | {sv} |")
+    lines += [
+        f"| module controller | {mc['method']}, {mc['states']} states" + (f" (`{mc['file']}`)" if mc["file"] else "") + " |",
+    ]
+    if mc["method"] in ("hinf", "h2"):
+        lines.append(f"| α, ε_n, ε_x | {_fmt(mc['alpha'])}, {_fmt(mc['eps_n'])}, {_fmt(mc['eps_x'])} |")
+    if mc["gamma"] is not None:
+        lines.append(f"| γ (verified, regularized plant) | {_fmt(mc['gamma'])} |")
+    if mc["j_alpha"] is not None:
+        lines.append(f"| J_α of G⁺ with K̂ (eq. Jalp) | {_fmt(mc['j_alpha'])} |")
+    lines += [
+        f"| retrofit controller | {r['controller']['states']} states, inputs (y, w, v) |",
+        "",
+        "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`), "
+        "`simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
+        "",
+        "## Evaluation",
+        "",
+    ]
+    if ev is None:
+        lines += ["No `[environment]` in the case: no closed-loop numbers. ẑ below is G⁺ closed with K̂.", ""]
+    else:
+        rr, sm = ev["retrofit"], ev["simple"]
+        lines += [
+            "| quantity | value |",
+            "|---|---|",
+            f"| ‖Ḡ − Ḡ_apx‖∞ (eq. modeler) | {_fmt(m['modeling_error_hinf']) if m['modeling_error_finite'] else '∞'} |",
+            f"| pre-existing network stable | {_fmt(ev['preexisting_stable'])} |",
+            f"| ‖T_zd‖∞ without control | {_fmt(ev['no_control_hinf'])} |",
+            f"| retrofit: stable | {_fmt(rr['stable'])} |",
+            f"| retrofit: ‖T_zd‖∞ | {_fmt(rr['hinf'])} |",
+            f"| γ̂⁺ = ‖T̂⁺_zd‖∞ | {_fmt(rr['gamma_hat'])} |",
+            f"| γ̌⁺ (eq. Tul2) | {_fmt(rr['gamma_check'])} |",
+            f"| \\|γ̌⁺ − γ̂⁺\\| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ (Theorem 3.2) | {_fmt(rr['bounds_hold'])} |",
+            f"| simple controller: stable | {_fmt(sm['stable'])} |",
+            f"| simple controller: ‖T_zd‖∞ | {_fmt(sm['hinf']) if sm['stable'] else 'unstable'} |",
+            "",
+        ]
+    figures = figures or {}
+    if "impulse" in figures:
+        lines += [
+            "## Responses",
+            "",
+            f"Impulse response to {figures['impulse']}: z = ẑ + ž, where ẑ is G⁺ closed with K̂ and ž is driven "
+            "by the modeling error (eq. sstzd).",
+            "",
+            "![impulse response](impulse.png)",
+            "",
+        ]
+    if "bode" in figures:
+        lines += [
+            "Largest singular value of T̂⁺_zd (d → ẑ) and of d → ž over frequency.",
+            "",
+            "![Bode magnitude](bode.png)",
+            "",
+        ]
+    if r["warnings"]:
+        lines += ["## Warnings", ""] + [f"- {w}" for w in r["warnings"]] + [""]
+    return "\n".join(lines)
+
+
+__all__ = ["report_markdown", "write_design"]

@@ -1,0 +1,190 @@
+"""Check a controller: the computation behind ``retrofit check``.
+
+:func:`check_controller` closes any controller u = K(y, w, v) with the case's subsystem and with the
+given and random admissible environments (Definition 2.1); by Theorem 3.3 a retrofit controller (eq.
+ssK) keeps every one of them stable.  Nothing is written here: ``retrofit check --json`` writes
+:meth:`CheckRow.as_json` and :meth:`CheckResult.summary`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.files.case import Case
+from retrofit_control.files.matrices import load_controller
+from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.random_environments import random_environments
+from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.retrofit import RetrofitController
+
+
+@dataclass(frozen=True)
+class CheckRow:
+    """One environment of a check.
+
+    Attributes
+    ----------
+    name, family : str
+        How the environment was obtained (``family`` is ``"given"`` for the case's environment).
+    order : int
+    stable : bool
+        The closed loop with the controller is internally stable.
+    max_real : float
+        Largest real part of the closed-loop eigenvalues that z can see.
+    hinf : float
+        ‖T_zd‖∞ (inf when unstable).
+    eigenvalue : complex
+        The closed-loop eigenvalue with real part ``max_real``.
+    """
+
+    name: str
+    family: str
+    order: int
+    stable: bool
+    max_real: float
+    hinf: float
+    eigenvalue: complex = complex("nan")
+
+    def as_json(self) -> dict:
+        """The row as written by ``retrofit check --json`` (non-finite numbers become ``None``)."""
+        lam = self.eigenvalue
+        return {
+            "name": self.name,
+            "family": self.family,
+            "order": self.order,
+            "stable": self.stable,
+            "max_real": finite_or_none(self.max_real),
+            "eigenvalue": [lam.real, lam.imag] if math.isfinite(lam.real) else None,
+            "hinf": finite_or_none(self.hinf) if self.stable else None,
+        }
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Result of :func:`check_controller`.
+
+    Attributes
+    ----------
+    rows : list of CheckRow
+        The given environment (if any) first, then the random ones.
+    n_environments : int
+        Number of admissible environments checked.
+    n_stable : int
+    worst_max_real : float
+        Largest real part of a visible closed-loop eigenvalue over all environments.
+    worst_hinf : float
+        Largest ‖T_zd‖∞ over the stable loops.
+    seed : int
+    """
+
+    rows: list
+    seed: int
+
+    @property
+    def n_environments(self) -> int:
+        """Number of admissible environments checked."""
+        return len(self.rows)
+
+    @property
+    def n_stable(self) -> int:
+        """How many closed loops are stable."""
+        return sum(r.stable for r in self.rows)
+
+    @property
+    def passed(self) -> bool:
+        """No admissible environment is destabilized."""
+        return self.n_stable == self.n_environments
+
+    @property
+    def worst_max_real(self) -> float:
+        """Largest closed-loop real part over all environments."""
+        return max((r.max_real for r in self.rows), default=-math.inf)
+
+    @property
+    def worst_hinf(self) -> float:
+        """Largest ‖T_zd‖∞ over the stable loops."""
+        return max((r.hinf for r in self.rows if r.stable), default=math.nan)
+
+    def summary(self) -> dict:
+        """JSON-safe summary: counts, worst eigenvalue real part, worst norm, per-family counts."""
+        fam: dict[str, dict] = {}
+        for r in self.rows:
+            f = fam.setdefault(r.family, {"environments": 0, "stable": 0, "worst_max_real": -math.inf, "worst_hinf": None})
+            f["environments"] += 1
+            f["stable"] += int(r.stable)
+            f["worst_max_real"] = max(f["worst_max_real"], r.max_real)
+            if r.stable:
+                f["worst_hinf"] = max(f["worst_hinf"] or 0.0, r.hinf)
+        for f in fam.values():
+            f["worst_max_real"] = finite_or_none(f["worst_max_real"])
+            f["worst_hinf"] = finite_or_none(f["worst_hinf"])
+        worst = max(self.rows, key=lambda r: r.max_real, default=None)
+        lam = worst.eigenvalue if worst is not None else complex("nan")
+        return {
+            "passed": self.passed,
+            "environments": self.n_environments,
+            "stable": self.n_stable,
+            "destabilized": self.n_environments - self.n_stable,
+            "worst_max_real": finite_or_none(self.worst_max_real),
+            "worst_eigenvalue": [finite_or_none(lam.real), finite_or_none(lam.imag)] if worst is not None else None,
+            "worst_environment": worst.name if worst is not None else None,
+            "worst_hinf": finite_or_none(self.worst_hinf),
+            "seed": self.seed,
+            "families": fam,
+        }
+
+
+def check_controller(
+    case: Case,
+    controller: str | os.PathLike | LTI | RetrofitController,
+    n_environments: int = 20,
+    seed: int = 0,
+    *,
+    max_order: int = 8,
+) -> CheckResult:
+    """Empirical check of Definition 2.1: is the loop stable under every admissible environment tried?
+
+    The controller (any u = K(y, w, v), inputs ordered (y, w, v)) is closed with G and with the case's
+    environment (if any) and with ``n_environments`` random admissible environments
+    (:func:`~retrofit_control.model.random_environments.random_environments`, seeded).  By Theorem 3.3 a
+    retrofit controller (eq. ssK) passes whatever the environments; the simple controller of eq.
+    (worec) usually does not.
+
+    Parameters
+    ----------
+    case : Case
+    controller : path-like or LTI or RetrofitController
+        A ``.npz``/``.mat`` file (arrays A, B, C, D) or a controller object.
+    n_environments : int
+        Number of random admissible environments.
+    seed : int
+        Seed of the random environments.
+    max_order : int
+        Largest order of the random dynamic environments.
+
+    Returns
+    -------
+    CheckResult
+    """
+    if isinstance(controller, str | os.PathLike):
+        K = load_controller(controller, case)
+    else:
+        K = controller.lti if isinstance(controller, RetrofitController) else controller
+    G = case.subsystem
+    envs: list[tuple[str, str, Environment]] = []
+    if case.environment is not None:
+        envs.append((case.files["environment"] or "environment", "given", case.environment))
+    for re_ in random_environments(G, n_environments, seed=seed, reference=case.environment, max_order=max_order):
+        envs.append((re_.environment.name, re_.family, re_.environment))
+    rows = []
+    for name, family, E in envs:
+        v = evaluate_loop(G, E, K)
+        rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue))
+    return CheckResult(rows=rows, seed=seed)
+
+
+__all__ = ["CheckResult", "CheckRow", "check_controller"]
