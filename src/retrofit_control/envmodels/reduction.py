@@ -20,9 +20,9 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import slycot
 
-from retrofit_control.errors import ParameterError, RetrofitError, TruncationWarning
+from retrofit_control.errors import NumericalError, ParameterError, TruncationWarning
+from retrofit_control.linalg import slicot
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.linalg.stability import is_hurwitz
 from retrofit_control.model.interconnect import modeling_error
@@ -100,17 +100,10 @@ def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
     if order == 0:
         rm = static_model(E)
         return ReducedModel(rm.model, "balanced_truncation", 0, _hsv(E), [])
-    n, m, p = E.n_states, E.n_w, E.n_v
     try:
-        if is_hurwitz(E.A):
-            nr, Ar, Br, Cr, hsv = slycot.ab09ad("C", "B", "N", n, m, p, E.A.copy(), E.B.copy(), E.C.copy(), nr=order)
-        else:
-            nr, Ar, Br, Cr, ns, hsv = slycot.ab09md(
-                "C", "B", "N", n, m, p, E.A.copy(), E.B.copy(), E.C.copy(), alpha=0.0, nr=order
-            )
+        nr, Ar, Br, Cr, hsv = slicot.ab09_balanced_truncation(E.A, E.B, E.C, order, stable=is_hurwitz(E.A))
     except Exception as exc:
-        raise RetrofitError(f"balanced truncation (SLICOT) failed: {exc}") from exc
-    hsv = np.asarray(hsv)
+        raise NumericalError(f"balanced truncation (SLICOT) failed: {exc}") from exc
     model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], E.D.copy(), name=f"balanced truncation, order {nr}")
     warn = _tie_warning(hsv, order)
     if nr < order:
@@ -127,20 +120,14 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
     order = _check_order(environment, order)
     E = environment
     if not is_hurwitz(E.A):
-        raise RetrofitError("DC-matched reduction needs a stable environment; use balanced_truncation instead")
-    n, m, p = E.n_states, E.n_w, E.n_v
+        raise ParameterError("DC-matched reduction needs a stable environment; use balanced_truncation instead")
     if order == 0:
         D0 = E.D - E.C @ np.linalg.solve(E.A, E.B)
         return ReducedModel(Environment.static(D0, name="DC gain"), "dc_matched", 0, _hsv(E), [])
     try:
-        # AB09ND is AB09BD's singular-perturbation method with an (empty, here) unstable part kept;
-        # slycot 0.7.1's AB09BD wrapper crashes the interpreter (segmentation fault) on this call.
-        nr, Ar, Br, Cr, Dr, _, hsv = slycot.ab09nd(
-            "C", "B", "N", n, m, p, E.A.copy(), E.B.copy(), E.C.copy(), E.D.copy(), alpha=0.0, nr=order
-        )
+        nr, Ar, Br, Cr, Dr, hsv = slicot.ab09nd_singular_perturbation(E.A, E.B, E.C, E.D, order)
     except Exception as exc:
-        raise RetrofitError(f"singular-perturbation reduction (SLICOT AB09ND) failed: {exc}") from exc
-    hsv = np.asarray(hsv)
+        raise NumericalError(f"singular-perturbation reduction (SLICOT AB09ND) failed: {exc}") from exc
     model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Dr, name=f"DC-matched reduction, order {nr}")
     return ReducedModel(model, "dc_matched", nr, hsv, _tie_warning(hsv, order))
 
