@@ -16,15 +16,11 @@ import pytest
 from retrofit_control.cli import main
 from retrofit_control.reporting import figures
 from retrofit_control.reporting.report import render_report, results_csv, results_json
-from retrofit_control.workflows.experiments import (
-    CSV_COLUMNS,
-    SweepConfig,
-    compute_point,
-    identification_claims,
-    judge_claims,
-    model_order,
-    run_experiments,
-)
+from retrofit_control.workflows.claims import identification_claims, judge_claims
+from retrofit_control.workflows.results import CSV_COLUMNS
+from retrofit_control.workflows.sweep import run_experiments
+from retrofit_control.workflows.sweep_config import SweepConfig
+from retrofit_control.workflows.sweep_points import compute_point, model_order
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PERF_KEYS = {"kc", "alpha", "model", "design_gamma", "no_control_hinf", "retrofit", "simple"}

@@ -76,8 +76,8 @@ from retrofit_control.synthesis.module_controller import (
     lft_closed_loop,
 )
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
-from retrofit_control.workflows.experiments import build_model
 from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.sweep_points import build_model
 
 CASES = ("hinf_synthesis", "hinf_norm_closed_loop", "sweep", "scale")
 #: The k_c grid and the models of the reproduction sweep.
@@ -123,7 +123,7 @@ def _network(kc: float, rows: int = 5, cols: int = 6):
 @functools.lru_cache(maxsize=256)
 def _model(kc: float, name: str) -> Environment | None:
     """The sweep's environment model ``name`` (none, static, btN), built as reproduce builds it
-    (:func:`~retrofit_control.experiments.build_model`, which also catches the near-tied Hankel value
+    (:func:`~retrofit_control.workflows.sweep_points.build_model`, which also catches the near-tied Hankel value
     warning of order 8; reproduce reports it)."""
     rm, _ = build_model(_network(kc).environment, name)
     return rm.model if rm is not None else None

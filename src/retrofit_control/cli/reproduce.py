@@ -40,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.files.atomic import atomic_write_text, staged_directory
     from retrofit_control.reporting import figures
     from retrofit_control.reporting.report import render_report, results_csv, results_json
-    from retrofit_control.workflows.experiments import SweepConfig, run_experiments
+    from retrofit_control.workflows.sweep import run_experiments
+    from retrofit_control.workflows.sweep_config import SweepConfig
 
     from . import check_jobs
 

@@ -1,6 +1,6 @@
 """Figures of the reproduction (PNG, matplotlib Agg), laid out like the paper's Figs. 4, 7, 8 and 9.
 
-Every function takes the plain results of :func:`retrofit_control.experiments.run_experiments` and a
+Every function takes the plain results of :func:`retrofit_control.workflows.sweep.run_experiments` and a
 target folder, writes PNG files there (atomically) and returns their names.  Unstable cases are
 never plotted as numbers: they are marked with an ``x`` at the top edge of the axes, labelled
 "unstable".
@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
 from retrofit_control.files.atomic import atomic_write_bytes  # noqa: E402
-from retrofit_control.workflows.experiments import FIG9_MODELS, PAPER_MODELS  # noqa: E402
+from retrofit_control.workflows.sweep_config import FIG9_MODELS, PAPER_MODELS  # noqa: E402
 
 DPI = 110
 MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}

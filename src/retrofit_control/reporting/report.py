@@ -1,6 +1,6 @@
 """``report.md`` of a reproduction run: claims with verdicts, tables, figures, regularization, warnings.
 
-Pure text from the plain results of :func:`retrofit_control.experiments.run_experiments`; no
+Pure text from the plain results of :func:`retrofit_control.workflows.sweep.run_experiments`; no
 plotting and no command line.
 """
 
@@ -10,7 +10,8 @@ import csv
 import io
 import json
 
-from retrofit_control.workflows.experiments import CSV_COLUMNS, PAPER_MODELS, performance_table, to_jsonable
+from retrofit_control.workflows.results import CSV_COLUMNS, performance_table, to_jsonable
+from retrofit_control.workflows.sweep_config import PAPER_MODELS
 
 
 def _v(x, fmt: str = "{:.4g}") -> str:
