@@ -8,30 +8,16 @@ never plotted as numbers: they are marked with an ``x`` at the top edge of the a
 
 from __future__ import annotations
 
-import io as _io
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.transforms import blended_transform_factory
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.transforms import blended_transform_factory  # noqa: E402
+from retrofit_control.reporting.identification_figures import identification_figures
+from retrofit_control.reporting.plotting import plt, save_figure
+from retrofit_control.workflows.sweep_config import FIG9_MODELS, PAPER_MODELS
 
-from retrofit_control.files.atomic import atomic_write_bytes  # noqa: E402
-from retrofit_control.workflows.sweep_config import FIG9_MODELS, PAPER_MODELS  # noqa: E402
-
-DPI = 110
 MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}
-
-
-def _save(fig, folder: Path, name: str, **savefig_kw) -> str:
-    """Write ``fig`` as PNG ``folder/name`` atomically, close it and return ``name``."""
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, **savefig_kw)
-    plt.close(fig)
-    atomic_write_bytes(Path(folder) / name, buf.getvalue())
-    return name
 
 
 def _title(name: str) -> str:
@@ -85,7 +71,7 @@ def impulse_figure(resp: dict, folder: Path, name: str, title: str) -> str:
     axes[2].set_xlabel("time [s]")
     axes[0].set_title(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, folder, name)
+    return save_figure(fig, folder, name)
 
 
 def fig4(results: dict, folder: Path) -> list[str]:
@@ -129,7 +115,7 @@ def fig7(results: dict, folder: Path) -> list[str]:
     axes[0].legend(fontsize=8)
     fig.suptitle("Fig. 7: modeling errors vs coupling constant", fontsize=10)
     fig.tight_layout()
-    return [_save(fig, folder, "fig7.png")]
+    return [save_figure(fig, folder, "fig7.png")]
 
 
 def _nan(values) -> np.ndarray:
@@ -176,7 +162,7 @@ def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png
                 labels.append(lab)
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    return [_save(fig, folder, name)]
+    return [save_figure(fig, folder, name)]
 
 
 def fig_dc(results: dict, folder: Path) -> list[str]:
@@ -197,7 +183,7 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Steady-state effect: truncated models ground the environment, DC-matched ones do not", fontsize=10)
     fig.tight_layout()
-    return [_save(fig, folder, "fig_dc.png")]
+    return [save_figure(fig, folder, "fig_dc.png")]
 
 
 def write_all(results: dict, folder: Path) -> list[str]:
@@ -213,7 +199,5 @@ def write_all(results: dict, folder: Path) -> list[str]:
     names += fig9(results, folder)
     names += fig_dc(results, folder)
     if results.get("identification"):
-        from retrofit_control.reporting.identification_figures import identification_figures
-
         names += identification_figures(results["identification"], folder)
     return names

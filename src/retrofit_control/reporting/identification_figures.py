@@ -10,6 +10,9 @@ import os
 from pathlib import Path
 
 import numpy as np
+from matplotlib.ticker import NullFormatter
+
+from retrofit_control.reporting.plotting import plt, save_figure
 
 
 def _val(x):
@@ -23,11 +26,6 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     truncation dashed), ``identification_order.png`` (the same vs order) and
     ``identification_stress.png`` (‖T_zd‖∞ of the retrofit and the simple controller in the stress cases).
     """
-    from retrofit_control.reporting.figures import (  # matplotlib (Agg) only here: the report section does not need it
-        _save,
-        plt,
-    )
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = []
@@ -44,15 +42,13 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
         ax[1].axhline(_val(ref["tzd"]), color=c, ls="--", lw=1)
     ax[0].set(xlabel="record length [s]", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error, order {rl['order']}")
     ax[1].set(xlabel="record length [s]", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
-    from matplotlib.ticker import NullFormatter
-
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
         a.set_xticks(rl["lengths"], [f"{x:g}" for x in rl["lengths"]])  # short ranges: no overlapping minor labels
         a.xaxis.set_minor_formatter(NullFormatter())
     fig.text(0.5, -0.02, "dashed: balanced truncation of the same order", ha="center", fontsize=8)
-    names.append(_save(fig, out_dir, "identification_record_length.png", bbox_inches="tight"))
+    names.append(save_figure(fig, out_dir, "identification_record_length.png", bbox_inches="tight"))
 
     od = study["order"]
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -70,7 +66,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7, ncol=2)
-    names.append(_save(fig, out_dir, "identification_order.png", bbox_inches="tight"))
+    names.append(save_figure(fig, out_dir, "identification_order.png", bbox_inches="tight"))
 
     st = study["stress"]["rows"]
     fig, ax = plt.subplots(figsize=(10, 3.6))
@@ -89,7 +85,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     ax.set(ylabel="‖T_zd‖∞", title="stress cases: bad identification data")
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
-    names.append(_save(fig, out_dir, "identification_stress.png", bbox_inches="tight"))
+    names.append(save_figure(fig, out_dir, "identification_stress.png", bbox_inches="tight"))
     return names
 
 
