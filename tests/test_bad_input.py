@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from retrofit_control.analysis.evaluation import closed_loop, interconnection_map, simulate
+from retrofit_control.analysis.closed_loop import closed_loop, interconnection_map
+from retrofit_control.analysis.simulation import simulate
 from retrofit_control.errors import (
     InadmissibleEnvironmentError,
     NonFiniteError,

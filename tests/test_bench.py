@@ -9,7 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from retrofit_control.analysis.evaluation import closed_loop, simulate
+from retrofit_control.analysis.closed_loop import closed_loop
+from retrofit_control.analysis.simulation import simulate
 from retrofit_control.analysis.sparse import sparse_closed_loop, sparse_impulse_response
 from retrofit_control.bench import suite as bench
 from retrofit_control.envmodels.reduction import balanced_truncation

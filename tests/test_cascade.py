@@ -7,15 +7,10 @@ package's interconnection code.
 import numpy as np
 import pytest
 
-from retrofit_control.analysis.evaluation import (
-    cascade,
-    cascade_formula,
-    closed_loop,
-    evaluate_retrofit,
-    interconnection_map,
-    simulate,
-    t_zd,
-)
+from retrofit_control.analysis.cascade import cascade, cascade_formula
+from retrofit_control.analysis.closed_loop import closed_loop, interconnection_map, t_zd
+from retrofit_control.analysis.evaluation import evaluate_retrofit
+from retrofit_control.analysis.simulation import simulate
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm

@@ -12,14 +12,9 @@ from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from retrofit_control.analysis.evaluation import (
-    cascade,
-    closed_loop,
-    evaluate_controller,
-    evaluate_retrofit,
-    loop_stability,
-    t_zd,
-)
+from retrofit_control.analysis.cascade import cascade
+from retrofit_control.analysis.closed_loop import closed_loop, loop_stability, t_zd
+from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit
 from retrofit_control.envmodels.reduction import balanced_truncation, static_model
 from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg import modal
@@ -699,7 +694,7 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     the cascade's modal norm exceed MODAL_ACCURACY (their residues cancel), so without the state matrix the
     modal norm declines; with it, the modal response is checked against linear solves (skipping the hidden
     common-angle mode at ω = 0, where ‖T_zd‖ peaks) and the norm is accepted and equals AB13DD's."""
-    from retrofit_control.analysis.evaluation import cascade
+    from retrofit_control.analysis.cascade import cascade
     from retrofit_control.envmodels.reduction import balanced_truncation
     from retrofit_control.linalg.norms import COUPLING_TOL, MARGINAL_TOL, STABILITY_TOL
     from retrofit_control.model.oscillators import paper_network

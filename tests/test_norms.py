@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from retrofit_control.analysis.evaluation import closed_loop, t_zd
+from retrofit_control.analysis.closed_loop import closed_loop, t_zd
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
 from retrofit_control.model.oscillators import paper_network

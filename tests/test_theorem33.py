@@ -11,7 +11,8 @@ same K̂ used as the simple controller u = K̂(y, w) (eq. worec) destabilizes so
 import numpy as np
 from hypothesis import HealthCheck, assume, event, given, settings
 
-from retrofit_control.analysis.evaluation import closed_loop, evaluate_controller
+from retrofit_control.analysis.closed_loop import closed_loop
+from retrofit_control.analysis.evaluation import evaluate_controller
 from retrofit_control.synthesis.module_controller import ModuleController, stabilizes
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from strategies import cases, make_case, observer_controller, plus_matrices, random_case_kwargs

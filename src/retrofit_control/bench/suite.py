@@ -44,15 +44,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from retrofit_control.analysis.evaluation import (
-    cascade,
-    closed_loop,
-    evaluate_controller,
-    evaluate_retrofit,
-    no_control_hinf,
-    simulate,
-    t_zd,
-)
+from retrofit_control.analysis.cascade import cascade
+from retrofit_control.analysis.closed_loop import closed_loop, t_zd
+from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit, no_control_hinf
+from retrofit_control.analysis.simulation import simulate
 from retrofit_control.analysis.sparse import sparse_closed_loop, sparse_impulse_response
 from retrofit_control.bench import CASES
 from retrofit_control.envmodels.reduction import modeling_error_hinf

@@ -234,6 +234,25 @@ def hinf_norm_from_modal_form(
     return modal.modal_hinf_norm(mf, B, C, D, verdict.kept, rtol=tol, A=A)
 
 
+def modal_or_ab13dd_norm(mf: modal.ModalForm | None, system: LTI) -> float:
+    """‖system‖∞ from a modal form of its state matrix, by AB13DD where the modal form cannot certify it.
+
+    Parameters
+    ----------
+    mf : ModalForm or None
+        A modal form of ``system.A`` (``None``: go straight to AB13DD).
+    system : LTI
+        The system; marginal modes hidden from its output or input are removed as in :func:`hinf_norm`.
+
+    Returns
+    -------
+    float
+        The norm (``inf`` for an unstable system).
+    """
+    out = hinf_norm_from_modal_form(mf, system.B, system.C, system.D, A=system.A)
+    return float(out[0]) if out is not None else hinf_norm(system, method="ab13dd")
+
+
 def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
     """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back."""
     verdict = _modal_verdict(mf, C, None)

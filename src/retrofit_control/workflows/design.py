@@ -11,14 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from retrofit_control.analysis.evaluation import (
-    Cascade,
-    Performance,
-    cascade,
-    evaluate_controller,
-    evaluate_retrofit,
-    no_control_hinf,
-)
+from retrofit_control.analysis.cascade import Cascade, cascade
+from retrofit_control.analysis.evaluation import Performance, evaluate_controller, evaluate_retrofit, no_control_hinf
 from retrofit_control.envmodels.reduction import modeling_error_hinf
 from retrofit_control.errors import RetrofitError, prefixed
 from retrofit_control.files.case import Case

@@ -29,13 +29,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from retrofit_control.analysis.evaluation import (
-    cascade,
-    evaluate_controller,
-    evaluate_retrofit,
-    no_control_hinf,
-    simulate,
-)
+from retrofit_control.analysis.cascade import cascade
+from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit, no_control_hinf
+from retrofit_control.analysis.simulation import simulate
 from retrofit_control.envmodels.reduction import (
     ReducedModel,
     balanced_truncation,

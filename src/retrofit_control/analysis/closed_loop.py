@@ -1,0 +1,97 @@
+"""Closed loops of the network with a controller u = K(y, w, v) (eq. contime) and their stability verdicts.
+
+All closed loops are built here from the matrices of G, Ḡ and the controller, state (x, x_e, x_K).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.modal import (
+    ModalForm,
+)
+from retrofit_control.linalg.norms import (
+    stability_from_modal_form,
+    stability_up_to_hidden_modes,
+)
+from retrofit_control.model.systems import Environment, Subsystem, loop_matrices
+from retrofit_control.synthesis.retrofit import controller_lti
+
+
+def closed_loop(subsystem: Subsystem, environment: Environment, controller=None) -> LTI:
+    """The network with a controller u = K(y, w, v): d → (z, u), state (x, x_e, x_K).
+
+    Parameters
+    ----------
+    subsystem, environment : Subsystem, Environment
+        G and Ḡ.
+    controller : RetrofitController or LTI or None
+        Any controller with inputs ordered (y, w, v); ``None`` for the network without control
+        (then the output is z only... and u = 0 rows are kept for a uniform shape).
+    """
+    G, E = subsystem, environment
+    d = G.dims
+    A0 = loop_matrices(G, E)
+    ne = E.n_states
+    n0 = G.n + ne
+    K = controller_lti(controller)
+    # measurement (y, w, v) as a function of (x, x_e)
+    Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
+    Me = np.vstack([np.zeros((d.y + d.w, ne)), E.C])
+    M = np.hstack([Mx, Me])
+    Bu = np.vstack([G.B, np.zeros((ne, d.u))])
+    Bd = np.vstack([G.W, np.zeros((ne, d.d))])
+    Cz = np.hstack([G.S, np.zeros((d.z, ne))])
+    if K is None:
+        A, B = A0, Bd
+        C = np.vstack([Cz, np.zeros((d.u, n0))])
+    else:
+        G.check_controller(K)
+        nk = K.n_states
+        A = np.block([[A0 + Bu @ K.D @ M, Bu @ K.C], [K.B @ M, K.A]])
+        B = np.vstack([Bd, np.zeros((nk, d.d))])
+        C = np.vstack([np.hstack([Cz, np.zeros((d.z, nk))]), np.hstack([K.D @ M, K.C])])
+    names_out = tuple(f"z[{i}]" for i in range(d.z)) + tuple(f"u[{i}]" for i in range(d.u))
+    return LTI(
+        A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d.d)), outputs=names_out
+    )
+
+
+def t_zd(loop: LTI, subsystem: Subsystem) -> LTI:
+    """The d → z part of a :func:`closed_loop` result."""
+    return loop.select(outputs=list(range(subsystem.dims.z)))
+
+
+def interconnection_map(subsystem: Subsystem, controller) -> LTI:
+    """G′_wv : v → w of G with the controller, environment removed (eq. intinv).
+
+    For a retrofit controller it equals G_wv (Prop. 2.1, eq. gengqg).  State (x, x_K).
+    """
+    G = subsystem
+    d = G.dims
+    K = controller_lti(controller)
+    G.check_controller(K)
+    My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
+    Kv = K.D[:, d.y + d.w :]
+    Bkv = K.B[:, d.y + d.w :]
+    A = np.block([[G.A + G.B @ K.D @ My, G.B @ K.C], [K.B @ My, K.A]])
+    B = np.vstack([G.L + G.B @ Kv, Bkv])
+    C = np.hstack([G.Gamma, np.zeros((d.w, K.n_states))])
+    return LTI(A, B, C, np.zeros((d.w, d.v)))
+
+
+def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
+    """Internal stability of a closed loop, up to marginal modes unobservable from z.
+
+    Judged on ``mf``, a modal form of ``A``, when one is given and can decide
+    (:func:`~retrofit_control.norms.stability_from_modal_form`), otherwise on the ordered Schur form
+    (:func:`~retrofit_control.norms.stability_up_to_hidden_modes`); the rule is the same.
+
+    Returns ``(stable, largest real part of the remaining eigenvalues)``.
+    """
+    verdict = stability_from_modal_form(mf, Cz)
+    if verdict is not None:
+        return verdict
+    stable, mr, _ = stability_up_to_hidden_modes(A, Cz)
+    return stable, mr
