@@ -14,9 +14,9 @@ from retrofit_control.errors import (
     UnstabilizableError,
 )
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.model.interconnect import plus_subsystem
+from retrofit_control.model.interconnect import check_admissible, plus_subsystem, preexisting_system
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import Environment, Subsystem, check_admissible, preexisting_system
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (

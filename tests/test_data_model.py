@@ -5,16 +5,15 @@ import numpy as np
 import pytest
 
 from retrofit_control.linalg.lti import LTI, series
-from retrofit_control.model.interconnect import modeling_error, plus_subsystem
-from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import (
-    Dims,
-    Environment,
-    Subsystem,
+from retrofit_control.model.interconnect import (
     check_admissible,
     loop_matrices,
+    modeling_error,
+    plus_subsystem,
     preexisting_system,
 )
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Dims, Environment, Subsystem
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from strategies import fr_blocks, fr_env
 

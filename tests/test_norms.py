@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from retrofit_control.analysis.closed_loop import closed_loop, t_zd
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
+from retrofit_control.model.interconnect import preexisting_system
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import preexisting_system
 from strategies import fr, sweep_peak
 
 

@@ -6,8 +6,8 @@ import pytest
 from retrofit_control.analysis.evaluation import no_control_hinf
 from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf, static_model
 from retrofit_control.linalg.norms import hinf_norm
+from retrofit_control.model.interconnect import check_admissible, loop_matrices
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import check_admissible, loop_matrices
 from retrofit_control.synthesis.hinf import design_hinf
 
 

@@ -24,7 +24,8 @@ from retrofit_control.errors import (
 )
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
-from retrofit_control.model.systems import Admissibility, Environment, Subsystem, check_admissible, preexisting_system
+from retrofit_control.model.interconnect import Admissibility, check_admissible, preexisting_system
+from retrofit_control.model.systems import Environment, Subsystem
 
 __all__ = [
     "LTI",

@@ -21,8 +21,8 @@ from retrofit_control.linalg.modal import (
     modal_form,
 )
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
-from retrofit_control.model.interconnect import plus_subsystem
-from retrofit_control.model.systems import Environment, Subsystem, loop_matrices
+from retrofit_control.model.interconnect import loop_matrices, plus_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import design_loop
 from retrofit_control.synthesis.retrofit import RetrofitController
 

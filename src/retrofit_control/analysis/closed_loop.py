@@ -15,7 +15,8 @@ from retrofit_control.linalg.norms import (
     stability_from_modal_form,
     stability_up_to_hidden_modes,
 )
-from retrofit_control.model.systems import Environment, Subsystem, loop_matrices
+from retrofit_control.model.interconnect import loop_matrices
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import controller_lti
 
 

@@ -49,7 +49,8 @@ from retrofit_control.files.matrices import load_environment, load_subsystem
 from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelContext
 from retrofit_control.files.paths import display_path
 from retrofit_control.files.toml_values import path_value, positive_value, reject_unknown_keys, table_value
-from retrofit_control.model.systems import Environment, Subsystem, check_admissible
+from retrofit_control.model.interconnect import check_admissible
+from retrofit_control.model.systems import Environment, Subsystem
 
 TABLES = ("subsystem", "environment", "model", "module_controller")
 SUBSYSTEM_KEYS = ("file",)

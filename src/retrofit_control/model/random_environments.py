@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ParameterError
-from retrofit_control.model.systems import Environment, Subsystem, check_admissible
+from retrofit_control.model.interconnect import check_admissible
+from retrofit_control.model.systems import Environment, Subsystem
 
 FAMILIES = ("static", "scaled", "perturbed", "random_stable", "random")
 

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retrofit_control.errors import InadmissibleEnvironmentError, ShapeError
+from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.linalg.norms import stability_up_to_hidden_modes
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
@@ -356,87 +355,3 @@ class Environment:
     def to_statespace(self):
         """Ḡ as :class:`control.StateSpace` with inputs w[i] and outputs v[i]."""
         return self.as_lti().to_statespace()
-
-
-
-def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
-    """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ)."""
-    subsystem.check_environment(environment)
-    G, E = subsystem, environment
-    top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
-    bot = np.hstack([E.B @ G.Gamma, E.A])
-    return np.vstack([top, bot])
-
-
-def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
-    """The pre-existing system G_pre : (d, u) → (z, y) (eq. presys / timepre), state (x, x_e)."""
-    G, E = subsystem, environment
-    A = loop_matrices(G, E)
-    ne = E.n_states
-    B = np.vstack([np.hstack([G.W, G.B]), np.zeros((ne, G.W.shape[1] + G.B.shape[1]))])
-    C = np.hstack([np.vstack([G.S, G.C]), np.zeros((G.S.shape[0] + G.C.shape[0], ne))])
-    d = G.dims
-    return LTI(
-        A,
-        B,
-        C,
-        np.zeros((C.shape[0], B.shape[1])),
-        inputs=signal_names("d", d.d) + signal_names("u", d.u),
-        outputs=signal_names("z", d.z) + signal_names("y", d.y),
-    )
-
-
-@dataclass(frozen=True)
-class Admissibility:
-    """Result of :func:`check_admissible` (Definition 3.2).
-
-    Attributes
-    ----------
-    admissible : bool
-        The pre-existing system is stable, up to marginal modes unobservable from z.
-    marginal : numpy.ndarray
-        Marginal eigenvalues that were accepted because z cannot see them.
-    max_real : float
-        Largest real part of the other eigenvalues.
-    message : str
-        Human-readable verdict.
-    """
-
-    admissible: bool
-    marginal: np.ndarray
-    max_real: float
-    message: str
-
-
-def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_error: bool = True) -> Admissibility:
-    """Is Ḡ an admissible environment of G (Definition 3.2)?
-
-    The pre-existing system must be stable.  A marginal eigenvalue (``|Re λ| ≤ tol``) is accepted only
-    when its mode is unobservable from z, and is then reported; the oscillator network has one (the
-    common angle).
-
-    Raises
-    ------
-    InadmissibleEnvironmentError
-        When not admissible and ``raise_error`` is true.
-    """
-    A = loop_matrices(subsystem, environment)
-    Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
-    ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
-    if ok:
-        msg = "the pre-existing system is stable"
-        if removed.size:
-            msg += f" (with {removed.size} marginal mode(s) {np.round(removed, 12).tolist()} unobservable from z)"
-    else:
-        eig = np.linalg.eigvals(A)
-        bad = eig[eig.real >= min(0.0, max_real) - 1e-12]
-        msg = (
-            f"{environment.name} makes the pre-existing network unstable: eigenvalue(s) "
-            f"{np.round(bad, 6).tolist()} of G closed with Ḡ have Re λ ≥ 0 (largest {max_real:.3g}); retrofit "
-            "control needs a stable pre-existing network (Definition 2.1); check the environment's sign "
-            "convention (v enters G through +L) and its data"
-        )
-    result = Admissibility(admissible=ok, marginal=removed, max_real=max_real, message=msg)
-    if not ok and raise_error:
-        raise InadmissibleEnvironmentError(msg)
-    return result

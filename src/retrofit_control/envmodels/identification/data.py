@@ -27,7 +27,7 @@ import scipy.linalg as sla
 
 from retrofit_control.errors import DataError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.model.systems import loop_matrices
+from retrofit_control.model.interconnect import loop_matrices
 
 #: Fewest samples per experiment accepted by :func:`~retrofit_control.envmodels.identification.identify_environment`.
 MIN_SAMPLES = 20
