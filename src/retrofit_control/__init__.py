@@ -1,50 +1,99 @@
 """retrofit_control: retrofit controllers with approximate environment models.
 
 Implements *Retrofit Control with Approximate Environment Modeling* (Ishizaki, Kawaguchi, Sasahara,
-Imura).  The flow of the package is one-directional:
+Imura).  ``import retrofit_control as rc`` gives the names a user needs; each is imported on first use,
+so ``import retrofit_control`` and ``retrofit --help`` stay fast.
 
-network model (:mod:`.oscillators`) → partition (:class:`Subsystem`, :class:`Environment`) →
-environment model (:mod:`.environment_models`) → module-controller design (:mod:`.module_controller`)
-→ retrofit controller (:mod:`.retrofit`) → evaluation (:mod:`.evaluation`, :mod:`.norms`).
+The package flows one way, one subpackage per stage (each imports only the ones below it):
+
+========================  ==================================================================
+:mod:`.linalg`            LTI realizations, modal forms, certified H∞ norms, stability, SLICOT
+:mod:`.model`             Subsystem G, Environment Ḡ, interconnections, oscillator networks
+:mod:`.envmodels`         approximate environment models Ḡ_apx: reduction, identification
+:mod:`.synthesis`         module controller K̂ (H∞, H2), retrofit and simple controllers
+:mod:`.analysis`          closed loops, the cascade of Theorem 3.3, bounds, simulation
+:mod:`.files`             case files, matrix files, identification data, atomic writers
+:mod:`.workflows`         design and check from a case, the paper's reproduction, studies
+:mod:`.reporting`         figures and Markdown (the only package that imports matplotlib)
+:mod:`.bench`, :mod:`.cli`  the benchmark suite and the ``retrofit`` command
+========================  ==================================================================
+
+Exceptions and warnings are in :mod:`retrofit_control.errors`; defaults in :mod:`retrofit_control.defaults`.
+
+Examples
+--------
+>>> import retrofit_control as rc
+>>> net = rc.paper_network(kc=1.0)
+>>> khat = rc.design_hinf(net.subsystem, None, alpha=0.2)
+>>> K = rc.retrofit_controller(net.subsystem, khat)
+>>> rc.evaluate_retrofit(net.subsystem, net.environment, K).stable
+True
 """
 
 from __future__ import annotations
 
-from retrofit_control.errors import (
-    ConfigError,
-    DataError,
-    InadmissibleEnvironmentError,
-    InputFileError,
-    NonFiniteError,
-    ParameterError,
-    RetrofitError,
-    ShapeError,
-    SynthesisError,
-    UnstabilizableError,
-)
-from retrofit_control.linalg.lti import LTI
-from retrofit_control.linalg.norms import hinf_norm
-from retrofit_control.model.interconnect import Admissibility, check_admissible, preexisting_system
-from retrofit_control.model.systems import Environment, Subsystem
+import importlib
+from typing import Any
 
-__all__ = [
-    "LTI",
-    "Admissibility",
-    "ConfigError",
-    "DataError",
-    "Environment",
-    "InadmissibleEnvironmentError",
-    "InputFileError",
-    "NonFiniteError",
-    "ParameterError",
-    "RetrofitError",
-    "ShapeError",
-    "Subsystem",
-    "SynthesisError",
-    "UnstabilizableError",
-    "check_admissible",
-    "hinf_norm",
-    "preexisting_system",
-]
+from retrofit_control.version import __version__
 
-__version__ = "0.1.0"
+#: Public name → module that defines it.
+_API: dict[str, str] = {
+    # data model
+    "LTI": "retrofit_control.linalg.lti",
+    "Subsystem": "retrofit_control.model.systems",
+    "Environment": "retrofit_control.model.systems",
+    "Dims": "retrofit_control.model.systems",
+    "preexisting_system": "retrofit_control.model.interconnect",
+    "check_admissible": "retrofit_control.model.interconnect",
+    "plus_subsystem": "retrofit_control.model.interconnect",
+    "hinf_norm": "retrofit_control.linalg.norms",
+    # network builders
+    "oscillator_network": "retrofit_control.model.oscillators",
+    "paper_network": "retrofit_control.model.oscillators",
+    "random_environments": "retrofit_control.model.random_environments",
+    # environment models
+    "static_model": "retrofit_control.envmodels.reduction",
+    "balanced_truncation": "retrofit_control.envmodels.reduction",
+    "modeling_error_hinf": "retrofit_control.envmodels.reduction",
+    "identify_environment": "retrofit_control.envmodels.identification",
+    # design
+    "ModuleController": "retrofit_control.synthesis.module_controller",
+    "Regularization": "retrofit_control.synthesis.module_controller",
+    "design_hinf": "retrofit_control.synthesis.hinf",
+    "design_h2": "retrofit_control.synthesis.h2",
+    # controllers
+    "RetrofitController": "retrofit_control.synthesis.retrofit",
+    "SimpleController": "retrofit_control.synthesis.retrofit",
+    "retrofit_controller": "retrofit_control.synthesis.retrofit",
+    "simple_controller": "retrofit_control.synthesis.retrofit",
+    # evaluation
+    "closed_loop": "retrofit_control.analysis.closed_loop",
+    "cascade": "retrofit_control.analysis.cascade",
+    "evaluate_retrofit": "retrofit_control.analysis.evaluation",
+    "evaluate_loop": "retrofit_control.analysis.evaluation",
+    "simulate": "retrofit_control.analysis.simulation",
+    # cases
+    "load_case": "retrofit_control.files.case",
+    "design_case": "retrofit_control.workflows.design",
+    "check_controller": "retrofit_control.workflows.check",
+}
+
+#: Modules reachable as attributes (``rc.errors.ShapeError``).
+_MODULES = ("errors", "defaults")
+
+__all__ = sorted(_API) + list(_MODULES) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
+    if name in _MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
