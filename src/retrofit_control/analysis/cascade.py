@@ -61,7 +61,7 @@ class Cascade:
         """‖T_zd‖∞ of the retrofit loop from :attr:`modal_forms` (AB13DD where unavailable); ``inf`` if unstable.
 
         Stability here is up to marginal modes hidden from d or z (the rule of
-        :func:`~retrofit_control.norms.hinf_norm`); :func:`evaluate_retrofit` also reports the verdict.
+        :func:`~retrofit_control.linalg.norms.hinf_norm`); :func:`evaluate_retrofit` also reports the verdict.
         """
         return modal_or_ab13dd_norm(self.modal_forms[1], self.t_zd())
 
@@ -71,7 +71,7 @@ class Cascade:
 
         The cascade's state matrix is block lower triangular (eq. sstzd); its modal form is assembled from
         the upstream's (small, one per design) and the downstream's, which is the pre-existing system's and
-        is computed once per environment (:func:`retrofit_control.modal.cached_modal_form`).
+        is computed once per environment (:func:`retrofit_control.linalg.modal.cached_modal_form`).
         """
         up = modal_form(self.upstream.A)
         dn = cached_modal_form(self.downstream.A)

@@ -86,8 +86,8 @@ def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -
     """Internal stability of a closed loop, up to marginal modes unobservable from z.
 
     Judged on ``mf``, a modal form of ``A``, when one is given and can decide
-    (:func:`~retrofit_control.norms.stability_from_modal_form`), otherwise on the ordered Schur form
-    (:func:`~retrofit_control.norms.stability_up_to_hidden_modes`); the rule is the same.
+    (:func:`~retrofit_control.linalg.norms.stability_from_modal_form`), otherwise on the ordered Schur form
+    (:func:`~retrofit_control.linalg.norms.stability_up_to_hidden_modes`); the rule is the same.
 
     Returns ``(stable, largest real part of the remaining eigenvalues)``.
     """

@@ -3,12 +3,12 @@
 The retrofit controller is designed from G and Ḡ_apx only, so its cost does not depend on the size of the
 environment Ḡ.  Checking it on a large network does: this module keeps Ḡ sparse.
 
-* :class:`SparseEnvironment` is the sparse counterpart of :class:`~retrofit_control.systems.Environment`
+* :class:`SparseEnvironment` is the sparse counterpart of :class:`~retrofit_control.model.systems.Environment`
   (``A``, ``B``, ``C`` as ``scipy.sparse`` CSR matrices, ``D`` dense);
 * :func:`sparse_oscillator_environment` / :func:`sparse_paper_network` build the oscillator environment of
-  :mod:`retrofit_control.oscillators` directly in sparse form (same graph, same node order, same numbers as
-  :func:`~retrofit_control.oscillators.oscillator_network`, which builds dense Laplacians);
-* :func:`sparse_closed_loop` assembles the loop of :func:`retrofit_control.evaluation.closed_loop`
+  :mod:`retrofit_control.model.oscillators` directly in sparse form (same graph, same node order, same numbers as
+  :func:`~retrofit_control.model.oscillators.oscillator_network`, which builds dense Laplacians);
+* :func:`sparse_closed_loop` assembles the loop of :func:`retrofit_control.analysis.closed_loop.closed_loop`
   (d → (z, u), state (x, x_e, x_K)) with sparse blocks;
 * :func:`sparse_impulse_response` integrates it with :func:`scipy.sparse.linalg.expm_multiply` (the exact
   matrix exponential action, Al-Mohy and Higham's truncated Taylor method, no time-stepping error to speak of)
@@ -31,7 +31,7 @@ from retrofit_control.synthesis.retrofit import controller_lti
 def sparse_closed_loop(
     subsystem: Subsystem, environment: SparseEnvironment | Environment, controller=None
 ) -> tuple[sp.csr_matrix, np.ndarray, sp.csr_matrix]:
-    """The loop of :func:`retrofit_control.evaluation.closed_loop` with sparse matrices.
+    """The loop of :func:`retrofit_control.analysis.closed_loop.closed_loop` with sparse matrices.
 
     Parameters
     ----------

@@ -10,27 +10,27 @@ count, reported as ``baseline_default_threads_s``).
 Cases
 -----
 ``hinf_synthesis``
-    :func:`~retrofit_control.module_controller.design_hinf` for G⁺ of the paper's network (k_c = 10, the
+    :func:`~retrofit_control.synthesis.hinf.design_hinf` for G⁺ of the paper's network (k_c = 10, the
     8-dim balanced truncation, α = 0.2: 20 states) against ``control.hinfsyn`` on the same regularized
     plant.  ``hinfsyn``'s γ is SLICOT's estimate, not verified (its closed-loop norm is reported).
 ``hinf_norm_closed_loop``
     ‖T_zd‖∞ of the retrofit loop at k_c = 10 with that design (112 states; the common-angle mode is hidden
-    from z): :meth:`~retrofit_control.evaluation.Cascade.hinf_norm` (the cascade's modal form from the
+    from z): :meth:`~retrofit_control.analysis.cascade.Cascade.hinf_norm` (the cascade's modal form from the
     upstream block's and the pre-existing block's, the latter cached per environment, then the certified
-    branch-and-bound of :mod:`~retrofit_control.modal`) against ``control.norm(sys, "inf")`` on the already
+    branch-and-bound of :mod:`~retrofit_control.linalg.modal`) against ``control.norm(sys, "inf")`` on the already
     projected 111-state system.  Also timed: the same with the cache cleared, ``hinf_norm`` on the whole
     loop (modal, no structure) and with ``method="ab13dd"``.
 ``sweep``
     The reproduction grid (20 k_c × 2 α × 4 models; per point the design, the retrofit evaluation and the
     simple controller; per k_c the modeling errors and the no-control norm) against the same grid done with
     python-control calls (``hinfsyn``, ``norm``, ``poles``), both through
-    :func:`~retrofit_control.parallel.run_tasks` with the same jobs.  The baseline runs a k_c subset and its
+    :func:`~retrofit_control.workflows.parallel.run_tasks` with the same jobs.  The baseline runs a k_c subset and its
     full-grid time is extrapolated (``baseline_extrapolated``).
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
     it is flat), the time to assemble the sparse closed loop, and the time of its impulse response
-    (:mod:`retrofit_control.sparse_simulation`, ``expm_multiply``).  The baseline is
+    (:mod:`retrofit_control.analysis.sparse`, ``expm_multiply``).  The baseline is
     ``control.impulse_response`` on the dense loop, run only where the dense loop is small.
 """
 
@@ -304,7 +304,8 @@ def _pc_norm(lti: LTI) -> tuple[bool, float]:
 
     When AB13DD inside ``control.norm`` does not converge (it happens for a few modeling errors), the same
     SLICOT call is retried on a balanced, then on an orthogonally rotated realization, by the fallback
-    :func:`~retrofit_control.norms.hinf_norm` uses (:func:`~retrofit_control.norms.ab13dd_on_equivalent_realizations`).
+    :func:`~retrofit_control.linalg.norms.hinf_norm` uses
+    (:func:`~retrofit_control.linalg.norms.ab13dd_on_equivalent_realizations`).
     """
     import control
 
@@ -369,7 +370,7 @@ def bench_sweep(
     Parameters
     ----------
     jobs : int
-        Local worker processes of :func:`~retrofit_control.parallel.run_tasks` for both.
+        Local worker processes of :func:`~retrofit_control.workflows.parallel.run_tasks` for both.
     kcs, alphas, models : sequence
         The grid (default: 20 k_c × 2 α × 4 models).
     baseline_kcs : sequence, optional
@@ -430,7 +431,7 @@ def bench_scale(
     The model Ḡ_apx is given: the ``order``-state balanced truncation of the paper's 30-node environment at
     ``kc`` (any model keeps the loop stable, Theorem 3.3).  The impulse (d₁, t ∈ [0, ``t_final``],
     ``samples`` points) uses ``expm_multiply``; at the smallest size it is checked against the dense
-    :func:`~retrofit_control.evaluation.simulate` (exact ZOH).  ``control.impulse_response`` on the dense
+    :func:`~retrofit_control.analysis.simulation.simulate` (exact ZOH).  ``control.impulse_response`` on the dense
     loop is the baseline wherever the loop has at most ``dense_max_states`` states.
     """
     import control

@@ -1,7 +1,7 @@
 """``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder (issue 3).
 
 Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc), ``results.json``, ``results.csv`` and
-``report.md`` atomically (:func:`retrofit_control.io.staged_directory`).
+``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ design (:func:`block_lower_triangular_modal_form`): the per-design cost does not
 eigendecomposition of the environment.
 
 Everything here returns ``None`` where it cannot vouch for the result cheaply (a nearly defective ``A``,
-clustered marginal modes, a flat gain, an exhausted budget); :func:`retrofit_control.norms.hinf_norm` then falls back
+clustered marginal modes, a flat gain, an exhausted budget); :func:`retrofit_control.linalg.norms.hinf_norm` then falls back
 to SLICOT AB13DD.
 """
 
@@ -244,7 +244,7 @@ def hidden_marginal_modes(
 ) -> ModalVerdict | None:
     """Stability up to marginal modes hidden from ``C`` (or unreachable from ``B``), in modal coordinates.
 
-    The rule of :func:`retrofit_control.norms.remove_hidden_marginal_modes`, applied to eigenvectors: a
+    The rule of :func:`retrofit_control.linalg.norms.remove_hidden_marginal_modes`, applied to eigenvectors: a
     mode with ``−stability_tol·scale ≤ Re λ ≤ marginal_tol·scale`` is removed when
     ``‖C vᵢ‖ ≤ coupling_tol·‖C‖·‖vᵢ‖`` (or the same for ``wᵢᵀ B``); every other mode must have
     ``Re λ < −stability_tol·scale``.  For a simple eigenvalue the eigenvector spans the mode's invariant
@@ -427,7 +427,7 @@ def modal_peak_estimate(
 
     A coarse grid (the lightly damped poles' frequencies and a logarithmic grid), then ``rounds`` zooms of
     ``points`` frequencies between the best point's neighbours.  Not certified from above:
-    :func:`~retrofit_control.module_controller.design_hinf` uses it to steer its γ iteration and certifies
+    :func:`~retrofit_control.synthesis.hinf.design_hinf` uses it to steer its γ iteration and certifies
     the controller it returns with :func:`modal_hinf_norm`.
     """
     p, m = D.shape

@@ -164,7 +164,7 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     tol : float
         Relative accuracy: of the modal branch-and-bound's certificate, or passed to SLICOT AB13DD.
     method : {"auto", "modal", "ab13dd"}
-        ``"auto"``: the modal branch-and-bound (:func:`retrofit_control.modal.modal_hinf_norm`), AB13DD
+        ``"auto"``: the modal branch-and-bound (:func:`retrofit_control.linalg.modal.modal_hinf_norm`), AB13DD
         where it cannot vouch for its result; ``"modal"``: the same but raise instead of falling back;
         ``"ab13dd"``: always AB13DD (with a modal sweep cross-check, :func:`_peak_gain`).
 
@@ -186,7 +186,7 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     The norm is the L∞ norm of Section 1 (Notation), equal to the H∞ norm for stable systems.
     Marginal modes hidden from the input or output are removed first
     (:func:`remove_hidden_marginal_modes`, or the same rule on the modal form).  BLAS runs on one thread
-    during the call (:func:`retrofit_control.parallel.blas_pinned`).
+    during the call (:func:`retrofit_control.linalg.blas.blas_pinned`).
     """
     if method not in NORM_METHODS:
         raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
@@ -221,7 +221,7 @@ def hinf_norm_from_modal_form(
     """``(‖D + C (sI − A)⁻¹ B‖∞, peak frequency)`` from a modal form of ``A``, or ``None`` to fall back.
 
     The hidden marginal modes are dropped by the rule of :func:`remove_hidden_marginal_modes` applied to
-    the eigenvectors (:func:`retrofit_control.modal.hidden_marginal_modes`); ``(inf, nan)`` when what is
+    the eigenvectors (:func:`retrofit_control.linalg.modal.hidden_marginal_modes`); ``(inf, nan)`` when what is
     left is not stable.  ``None`` (use :func:`hinf_norm` with ``method="ab13dd"``) when ``mf`` is ``None``,
     marginal eigenvalues cluster, or the branch-and-bound declines (flat gain, budget, rounding; ``A``, the
     state matrix, lets it check a rounding-sensitive modal form against the realization).
@@ -281,7 +281,7 @@ def stable_peak_gain(
     ``mf``, a modal form of ``A`` already computed, saves it.
 
     The norm is ``inf`` when ``A`` is not stable.  Used by the γ iteration of
-    :func:`~retrofit_control.module_controller.design_hinf` on loops that must be strictly stable.
+    :func:`~retrofit_control.synthesis.hinf.design_hinf` on loops that must be strictly stable.
     """
     if mf is None:
         mf = modal.modal_form(A)

@@ -2,7 +2,8 @@
 
 A retrofit controller must keep the network stable under *every* environment Ḡ for which the
 pre-existing network is stable (Definition 2.1, Theorem 3.3).  :func:`random_environments` draws
-diverse candidates Ḡ : w → v and keeps only the admissible ones (:func:`~retrofit_control.systems.check_admissible`):
+diverse candidates Ḡ : w → v and keeps only the admissible ones
+(:func:`~retrofit_control.model.interconnect.check_admissible`):
 
 * ``static``     v = D w with a random D of random size (log-uniform scale), symmetric negative
   semidefinite ("grounding") or a plain Gaussian matrix;
@@ -158,7 +159,7 @@ def random_environments(
 
     Families rotate in the order of :data:`FAMILIES` (``scaled`` and ``perturbed`` need ``reference``);
     a candidate is kept only when the pre-existing system G ∘ Ḡ is stable
-    (:func:`~retrofit_control.systems.check_admissible` with ``raise_error=False``).
+    (:func:`~retrofit_control.model.interconnect.check_admissible` with ``raise_error=False``).
 
     Parameters
     ----------

@@ -3,12 +3,12 @@
 The retrofit controller is designed from G and Ḡ_apx only, so its cost does not depend on the size of the
 environment Ḡ.  Checking it on a large network does: this module keeps Ḡ sparse.
 
-* :class:`SparseEnvironment` is the sparse counterpart of :class:`~retrofit_control.systems.Environment`
+* :class:`SparseEnvironment` is the sparse counterpart of :class:`~retrofit_control.model.systems.Environment`
   (``A``, ``B``, ``C`` as ``scipy.sparse`` CSR matrices, ``D`` dense);
 * :func:`sparse_oscillator_environment` / :func:`sparse_paper_network` build the oscillator environment of
-  :mod:`retrofit_control.oscillators` directly in sparse form (same graph, same node order, same numbers as
-  :func:`~retrofit_control.oscillators.oscillator_network`, which builds dense Laplacians);
-* :func:`sparse_closed_loop` assembles the loop of :func:`retrofit_control.evaluation.closed_loop`
+  :mod:`retrofit_control.model.oscillators` directly in sparse form (same graph, same node order, same numbers as
+  :func:`~retrofit_control.model.oscillators.oscillator_network`, which builds dense Laplacians);
+* :func:`sparse_closed_loop` assembles the loop of :func:`retrofit_control.analysis.closed_loop.closed_loop`
   (d → (z, u), state (x, x_e, x_K)) with sparse blocks;
 * :func:`sparse_impulse_response` integrates it with :func:`scipy.sparse.linalg.expm_multiply` (the exact
   matrix exponential action, Al-Mohy and Higham's truncated Taylor method, no time-stepping error to speak of)
@@ -52,12 +52,12 @@ class SparseEnvironment:
         return self.A.shape[0]
 
     def to_dense(self) -> Environment:
-        """As a dense :class:`~retrofit_control.systems.Environment` (small sizes only)."""
+        """As a dense :class:`~retrofit_control.model.systems.Environment` (small sizes only)."""
         return Environment(self.A.toarray(), self.B.toarray(), self.C.toarray(), self.D)
 
     @classmethod
     def from_dense(cls, env: Environment) -> SparseEnvironment:
-        """From a dense :class:`~retrofit_control.systems.Environment`."""
+        """From a dense :class:`~retrofit_control.model.systems.Environment`."""
         return cls(sp.csr_matrix(env.A), sp.csr_matrix(env.B), sp.csr_matrix(env.C), np.asarray(env.D, dtype=float))
 
 
@@ -70,7 +70,7 @@ def sparse_oscillator_environment(
     damping: float = 0.2,
     coupling: float = 5.0,
 ) -> SparseEnvironment:
-    """The environment of :func:`~retrofit_control.oscillators.oscillator_network`, built sparse.
+    """The environment of :func:`~retrofit_control.model.oscillators.oscillator_network`, built sparse.
 
     State (θ, θ̇) of the environment nodes in graph order; input w = θ of ``boundary_nodes``; output v at
     them.  Node attributes ``M``, ``D`` and edge attribute ``K`` are read as there (missing: the defaults).
@@ -109,7 +109,7 @@ def sparse_oscillator_environment(
 
 
 def sparse_paper_network(kc: float, *, rows: int = 5, cols: int = 6) -> SparseEnvironment:
-    """The environment of :func:`~retrofit_control.oscillators.paper_network` ``(kc, rows=, cols=)``, sparse.
+    """The environment of :func:`~retrofit_control.model.oscillators.paper_network` ``(kc, rows=, cols=)``, sparse.
 
     The subsystem G does not depend on the grid size; take it from ``paper_network(kc).subsystem``.
     """

@@ -101,7 +101,7 @@ def identification_report_section(study: dict, figure_names: list[str] | tuple[s
         "Ḡ_apx identified from simulated records of w and v (Assumption 2.2): the pre-existing network driven "
         f"through u and d by {s.get('excitation', 'white noise')}, sampled every {s.get('dt', 0.1)} s with "
         f"measurement noise at {s.get('snr_db')} dB SNR; ARX least-squares Markov parameters + ERA "
-        "(`retrofit_control.identification`), first-order-hold continuous-time conversion, "
+        "(`retrofit_control.envmodels.identification`), first-order-hold continuous-time conversion, "
         + ("known feedthrough D₀ (the operator's own link stiffness). " if s.get("feedthrough_known") else
            "feedthrough estimated from the data. ")
         + f"K̂ by H∞ design with α = {s.get('alpha', 0.2)}; dashed lines / columns: balanced truncation of the same "

@@ -40,7 +40,7 @@ def _certified(candidates: list) -> tuple[LTI, float, float]:
 
     Candidates are ``(norm estimate, γ, K, modal form, closed loop)``; the estimate is a gain attained near
     the peak (a lower bound), or the certified norm itself when the modal form is ``None``.  They are
-    certified in order of their estimates by :func:`~retrofit_control.norms.stable_peak_gain` (modal
+    certified in order of their estimates by :func:`~retrofit_control.linalg.norms.stable_peak_gain` (modal
     branch-and-bound, AB13DD where it declines); candidates are skipped once the best certified norm is
     below their estimates.
     """
@@ -138,13 +138,13 @@ def design_hinf(
     γ is iterated here, calling SLICOT SB10FD at a fixed γ (same controllers as SB10AD with ``job=4``, in
     half the time).  A γ is accepted only when the
     controller it returns makes the closed loop of the regularized plant stable and the independently
-    computed norm (:func:`~retrofit_control.norms.hinf_norm`) of that loop is ≤ γ.  After the first
+    computed norm (:func:`~retrofit_control.linalg.norms.hinf_norm`) of that loop is ≤ γ.  After the first
     accepted γ, γ is probed just below the last norm with a growing step, or set by a secant estimate of
     the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies; the iteration
     stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.  The norms that steer it are gains attained near
-    each loop's peak (:func:`~retrofit_control.modal.modal_peak_estimate`, lower bounds: a γ is rejected
+    each loop's peak (:func:`~retrofit_control.linalg.modal.modal_peak_estimate`, lower bounds: a γ is rejected
     when one exceeds it); the controller returned is the accepted one with the smallest certified norm
-    (:func:`~retrofit_control.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
+    (:func:`~retrofit_control.linalg.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
     iteration continues from it with certified norms.  ``gamma_lower`` is the largest γ at which SB10FD
     failed, the loop was unstable, or the controller's attained gain exceeded γ by more than
     :data:`OVERSHOOT` (relative).
