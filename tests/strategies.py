@@ -9,7 +9,10 @@ the tests compare the package against an independent computation:
   stabilizes G⁺ (eq. defGpls, eq. localstab);
 * :func:`cases` is the same as a hypothesis strategy;
 * the ``fr_*`` helpers evaluate transfer matrices at s = jω by ``numpy.linalg.solve`` and the
-  frequency-domain formulas of the paper (eq. defGpls, defX, recout, casTzd).
+  frequency-domain formulas of the paper (eq. defGpls, defX, recout, casTzd);
+* :func:`hand_closed_loop` and :func:`regularized_loop` stack the retrofit loop and the regularized
+  generalized plant (eq. Jalp) by hand; :func:`match_eigenvalues` and :func:`resolvent_condition` are
+  spectral references for the norm tests.
 """
 
 from __future__ import annotations
@@ -19,10 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 from hypothesis import strategies as st
+from scipy.optimize import linear_sum_assignment
 
+from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.module_controller import ModuleController
+from retrofit_control.synthesis.module_controller import ModuleController, Regularization
+from retrofit_control.synthesis.retrofit import retrofit_controller
 
 ENV_KINDS = ("static", "dynamic", "stabilizer")
 MODEL_KINDS = ("zero", "static", "stable", "unstable", "near")
@@ -322,3 +328,112 @@ def one_blas_thread():
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1)
+
+
+def match_eigenvalues(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance of an optimal one-to-one matching of the multisets a and b."""
+    assert a.shape == b.shape
+    dist = np.abs(a[:, None] - b[None, :])
+    r, c = linear_sum_assignment(dist)
+    return float(dist[r, c].max()) if a.size else 0.0
+
+
+def resolvent_condition(A: np.ndarray) -> float:
+    """‖A‖₂ · max_ω ‖(jωI − A)⁻¹‖₂ over ω = 0, the poles' |Im λ| and a log grid: the sensitivity of the
+    frequency response to a relative backward error of A, meaningful for defective A too (numpy only)."""
+    lam = np.linalg.eigvals(A)
+    mag = np.abs(lam)
+    w = np.concatenate([[0.0], np.abs(lam.imag), np.geomspace(1e-2 * mag.min(), 1e2 * mag.max(), 60)])
+    M = 1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+    smin = np.linalg.svd(M, compute_uv=False)[:, -1]
+    return float(np.linalg.norm(A, 2) / np.min(smin))
+
+
+def random_subsystem(seed=0, n=4, nu=2, nv=2, nd=1, nw=2, nz=1, ny=3) -> Subsystem:
+    """A subsystem with standard-normal matrices of the given sizes (A not necessarily stable)."""
+    rng = np.random.default_rng(seed)
+    r = rng.standard_normal
+    return Subsystem(r((n, n)), r((n, nu)), r((n, nv)), r((n, nd)), r((nw, n)), r((nz, n)), r((ny, n)), name="G")
+
+
+#: Frequencies at which the cascade tests compare transfer matrices.
+OMEGA_CASCADE = np.logspace(-1.5, 1.5, 25)
+
+
+def hand_closed_loop(G, E, K: LTI) -> LTI:
+    """Network + controller u = K(y, w, v), stacked by hand in another way: first the open loop
+    (d, u) → (z, y, w, v) with state (x, x_e), then a positive-feedback lower LFT with K."""
+    n, ne = G.A.shape[0], E.A.shape[0]
+    A = np.zeros((n + ne, n + ne))
+    A[:n, :n] = G.A + G.L @ E.D @ G.Gamma
+    A[:n, n:] = G.L @ E.C
+    A[n:, :n] = E.B @ G.Gamma
+    A[n:, n:] = E.A
+    Bd = np.concatenate([G.W, np.zeros((ne, G.W.shape[1]))])
+    Bu = np.concatenate([G.B, np.zeros((ne, G.B.shape[1]))])
+    Cz = np.concatenate([G.S, np.zeros((G.S.shape[0], ne))], axis=1)
+    Cm = np.concatenate(
+        [
+            np.concatenate([G.C, np.zeros((G.C.shape[0], ne))], axis=1),
+            np.concatenate([G.Gamma, np.zeros((G.Gamma.shape[0], ne))], axis=1),
+            np.concatenate([E.D @ G.Gamma, E.C], axis=1),
+        ]
+    )
+    nk = K.A.shape[0]
+    Acl = np.zeros((n + ne + nk, n + ne + nk))
+    Acl[: n + ne, : n + ne] = A + Bu @ K.D @ Cm
+    Acl[: n + ne, n + ne :] = Bu @ K.C
+    Acl[n + ne :, : n + ne] = K.B @ Cm
+    Acl[n + ne :, n + ne :] = K.A
+    B = np.concatenate([Bd, np.zeros((nk, Bd.shape[1]))])
+    C = np.concatenate(
+        [
+            np.concatenate([Cz, np.zeros((Cz.shape[0], nk))], axis=1),
+            np.concatenate([K.D @ Cm, K.C], axis=1),
+        ]
+    )
+    return LTI(Acl, B, C, np.zeros((C.shape[0], B.shape[1])))
+
+
+def paper_models(net) -> dict:
+    """The three environment models of the paper network used by the design tests: none, static, BT order 4."""
+    return {
+        "none": None,
+        "static": net.static_model(),
+        "bt4": balanced_truncation(net.environment, 4).model,
+    }
+
+
+def regularized_loop(G, model, K: LTI, alpha: float, reg: Regularization) -> LTI:
+    """d, n → (z, ε_x x⁺, α u) of the regularized plant closed with u = K̂(ŷ + ε_n n_y, ŵ + ε_n n_w)."""
+    M = model if model is not None else Environment.zero(G.dims.v, G.dims.w)
+    Ap, Bp, Cm = plus_matrices(G, M)
+    npl, nm, nk = Ap.shape[0], Cm.shape[0], K.A.shape[0]
+    Wp = np.vstack([G.W, np.zeros((npl - G.n, G.W.shape[1]))])
+    Sp = np.hstack([G.S, np.zeros((G.S.shape[0], npl - G.n))])
+    Acl = loop_with_controller(Ap, Bp, Cm, K)
+    # exogenous inputs (d, n): n enters the measurement with gain ε_n
+    Bcl = np.block([[Wp, reg.eps_n * Bp @ K.D], [np.zeros((nk, Wp.shape[1])), reg.eps_n * K.B]])
+    u_row = np.hstack([K.D @ Cm, K.C])
+    Ccl = np.vstack(
+        [
+            np.hstack([Sp, np.zeros((Sp.shape[0], nk))]),
+            np.hstack([reg.eps_x * np.eye(npl), np.zeros((npl, nk))]),
+            alpha * u_row,
+        ]
+    )
+    Dcl = np.vstack(
+        [
+            np.zeros((Sp.shape[0] + npl, Wp.shape[1] + nm)),
+            np.hstack([np.zeros((K.D.shape[0], Wp.shape[1])), alpha * reg.eps_n * K.D]),
+        ]
+    )
+    return LTI(Acl, Bcl, Ccl, Dcl)
+
+
+class Problem:
+    """G, Ḡ, Ḡ_apx, K̂ and the assembled retrofit controller."""
+
+    def __init__(self, G, env, model, mc, label):
+        self.G, self.env, self.model, self.mc, self.label = G, env, model, mc, label
+        self.K = retrofit_controller(G, mc, model)

@@ -1,6 +1,6 @@
 """`retrofit reproduce` (issue 3): the sweep, its files, figures and claims.
 
-Reference values of the network itself are in tests/test_paper_network.py.
+Reference values of the network itself are in tests/system/test_paper_network.py.
 """
 
 from __future__ import annotations
@@ -20,15 +20,28 @@ from retrofit_control.workflows.claims import identification_claims, judge_claim
 from retrofit_control.workflows.results import CSV_COLUMNS
 from retrofit_control.workflows.sweep import run_experiments
 from retrofit_control.workflows.sweep_config import SweepConfig
-from retrofit_control.workflows.sweep_points import compute_point, model_order
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
 PERF_KEYS = {"kc", "alpha", "model", "design_gamma", "no_control_hinf", "retrofit", "simple"}
+
+
 RETROFIT_KEYS = {"stable", "hinf", "gamma_hat", "gamma_check"}
+
+
 ERROR_KEYS = {"kc", "model", "order", "hinf", "relative"}
+
+
 CLAIM_KEYS = {"claim", "holds", "evidence"}
+
+
 FIGURES = ("fig4a.png", "fig4b.png", "fig4c.png", "fig7.png", "fig8.png", "fig9a.png", "fig9b.png", "fig9c.png")
+
+
 ID_FIGURES = ("identification_record_length.png", "identification_order.png", "identification_stress.png")
+
+
 ID_CLAIMS = {
     "identified_retrofit_stable",
     "identified_approaches_bt",
@@ -218,22 +231,6 @@ def test_sweep_without_identification():
     with pytest.raises(ValueError):
         SweepConfig(identification="sometimes")
     assert SweepConfig.quick().identification == "quick" and SweepConfig().identification == "full"
-
-
-def test_model_names():
-    assert [model_order(m) for m in ("none", "static", "bt2", "bt8", "dc8")] == [0, 0, 2, 8, 8]
-    with pytest.raises(ValueError):
-        model_order("pod3")
-
-
-def test_failed_design_is_reported_not_raised():
-    rows = compute_point({"kind": "sensitivity", "eps": 1e-4, "alpha": 0.2, "kcs": [1.0]})
-    assert len(rows) == 1
-    r = rows[0]
-    if r.get("error"):  # the core's H∞ iteration rejects ε = 1e-4 (see report)
-        assert r["simple_stable"] is None
-    else:
-        assert isinstance(r["simple_stable"], bool)
 
 
 def test_cli_rejects_bad_jobs(tmp_path, capsys):

@@ -1,73 +1,28 @@
-"""Module-controller designs (eq. Jalp): each γ equals the independently computed closed-loop norm.
+"""H∞ module-controller designs (synthesis/hinf.py; eq. Jalp): each γ equals the independently computed
+closed-loop norm.
 
-The regularized generalized plant and its closed loop with K̂ are built here from the raw matrices of
-G and Ḡ_apx (``strategies.plus_matrices``), not with ``generalized_plant``/``lft_closed_loop``.
+The regularized generalized plant and its closed loop with K̂ are built from the raw matrices of G and
+Ḡ_apx (``strategies.regularized_loop``), not with ``generalized_plant``/``lft_closed_loop``.
 """
 
 import control
 import numpy as np
 import pytest
 
-from retrofit_control.envmodels.reduction import balanced_truncation
-from retrofit_control.errors import UnstabilizableError
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
-from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.systems import Environment
-from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     DEFAULT_GAP,
     Regularization,
-    module_controller_from_matrices,
     stabilizes,
 )
-from strategies import loop_with_controller, make_case, plus_matrices, sweep_peak
-
-
-@pytest.fixture(scope="module")
-def net():
-    return paper_network(4.0)
-
-
-def _models(net):
-    return {
-        "none": None,
-        "static": net.static_model(),
-        "bt4": balanced_truncation(net.environment, 4).model,
-    }
-
-
-def _regularized_loop(G, model, K: LTI, alpha: float, reg: Regularization) -> LTI:
-    """d, n → (z, ε_x x⁺, α u) of the regularized plant closed with u = K̂(ŷ + ε_n n_y, ŵ + ε_n n_w)."""
-    M = model if model is not None else Environment.zero(G.dims.v, G.dims.w)
-    Ap, Bp, Cm = plus_matrices(G, M)
-    npl, nm, nk = Ap.shape[0], Cm.shape[0], K.A.shape[0]
-    Wp = np.vstack([G.W, np.zeros((npl - G.n, G.W.shape[1]))])
-    Sp = np.hstack([G.S, np.zeros((G.S.shape[0], npl - G.n))])
-    Acl = loop_with_controller(Ap, Bp, Cm, K)
-    # exogenous inputs (d, n): n enters the measurement with gain ε_n
-    Bcl = np.block([[Wp, reg.eps_n * Bp @ K.D], [np.zeros((nk, Wp.shape[1])), reg.eps_n * K.B]])
-    u_row = np.hstack([K.D @ Cm, K.C])
-    Ccl = np.vstack(
-        [
-            np.hstack([Sp, np.zeros((Sp.shape[0], nk))]),
-            np.hstack([reg.eps_x * np.eye(npl), np.zeros((npl, nk))]),
-            alpha * u_row,
-        ]
-    )
-    Dcl = np.vstack(
-        [
-            np.zeros((Sp.shape[0] + npl, Wp.shape[1] + nm)),
-            np.hstack([np.zeros((K.D.shape[0], Wp.shape[1])), alpha * reg.eps_n * K.D]),
-        ]
-    )
-    return LTI(Acl, Bcl, Ccl, Dcl)
+from strategies import make_case, paper_models, plus_matrices, regularized_loop, sweep_peak
 
 
 def _check_gamma(G, model, K, alpha=0.2):
     reg = K.regularization
-    cl = _regularized_loop(G, model, K.lti, alpha, reg)
+    cl = regularized_loop(G, model, K.lti, alpha, reg)
     assert np.max(np.linalg.eigvals(cl.A).real) < 0
     peak = sweep_peak(cl, wmin=1e-3, wmax=1e3, num=1500)
     ctrl = control.norm(cl.to_statespace(), p="inf", tol=1e-10)
@@ -82,14 +37,14 @@ def _check_gamma(G, model, K, alpha=0.2):
 @pytest.mark.parametrize("which", ["none", "static", "bt4"])
 def test_hinf_gamma_is_the_closed_loop_norm(net, which):
     G = net.subsystem
-    model = _models(net)[which]
+    model = paper_models(net)[which]
     K = design_hinf(G, model, alpha=0.2)
     assert K.method == "hinf" and K.regularization == Regularization()
     assert K.lti.n_inputs == G.dims.y + G.dims.w and K.lti.n_outputs == G.dims.u
     _check_gamma(G, model, K)
     assert stabilizes(G, K, model)
     # J_α (eq. Jalp, no regularization): the norm of d → (z, αu) of the same loop, ≤ γ
-    cl = _regularized_loop(G, model, K.lti, 0.2, Regularization(1e-300, 1e-300))
+    cl = regularized_loop(G, model, K.lti, 0.2, Regularization(1e-300, 1e-300))
     nz, nd = G.dims.z, G.dims.d
     npl = cl.A.shape[0] - K.n_states
     sel = LTI(cl.A, cl.B[:, :nd], np.vstack([cl.C[:nz], cl.C[nz + npl :]]), np.zeros((nz + G.dims.u, nd)))
@@ -112,7 +67,7 @@ def test_hinf_with_other_regularization_and_gap(net):
     reg = Regularization(eps_n=1e-2, eps_x=1e-2)
     K = design_hinf(G, net.static_model(), alpha=0.5, regularization=reg, gap=1e-2)
     assert K.regularization == reg and K.alpha == 0.5
-    cl = _regularized_loop(G, net.static_model(), K.lti, 0.5, reg)
+    cl = regularized_loop(G, net.static_model(), K.lti, 0.5, reg)
     assert K.gamma == pytest.approx(sweep_peak(cl, num=1500), rel=1e-6)
     assert (K.gamma - K.gamma_lower) / K.gamma <= 1e-2
 
@@ -133,48 +88,6 @@ def test_hinf_on_random_unstable_problems():
         done += 1
 
 
-def test_h2_design_stabilizes_plus(net):
-    G = net.subsystem
-    for which, model in _models(net).items():
-        K = design_h2(G, model, alpha=0.2)
-        M = model if model is not None else Environment.zero(G.dims.v, G.dims.w)
-        Ap, Bp, Cm = plus_matrices(G, M)
-        assert np.max(np.linalg.eigvals(loop_with_controller(Ap, Bp, Cm, K.lti)).real) < 0, which
-        assert K.method == "h2" and np.isfinite(K.j_alpha)
-        # the H∞-optimal design is no worse in the H∞ sense than the H2 one (on the regularized plant)
-        Kinf = design_hinf(G, model, alpha=0.2)
-        h2_loop = _regularized_loop(G, model, K.lti, 0.2, K.regularization)
-        assert hinf_norm(h2_loop) >= Kinf.gamma * (1 - DEFAULT_GAP)
-
-
-def test_module_controller_from_matrices_round_trip(net):
-    G = net.subsystem
-    model = net.static_model()
-    K = design_hinf(G, model, alpha=0.2)
-    lti = K.lti
-    K2 = module_controller_from_matrices(G, lti.A, lti.B, lti.C, lti.D, model=model)
-    for name in "ABCD":
-        np.testing.assert_array_equal(getattr(K2.lti, name), getattr(lti, name))
-    assert K2.lti.inputs == lti.inputs and K2.lti.outputs == lti.outputs
-    assert K2.lti.inputs[0] == "yhat[0]" and K2.lti.inputs[-1] == f"what[{G.dims.w - 1}]"
-    assert K2.method == "matrices"
-    # a static controller (A of size 0) is accepted as well
-    rng = np.random.default_rng(3)
-    c = None
-    while c is None:
-        c = make_case(rng, n=2, env_kind="static", model_kind="zero")
-    nm = c.G.dims.y + c.G.dims.w
-    Ks = module_controller_from_matrices(
-        c.G, np.zeros((0, 0)), np.zeros((0, nm)), np.zeros((1, 0)), np.zeros((1, nm)), require_stabilizing=False
-    )
-    assert Ks.n_states == 0 and Ks.lti.D.shape == (1, nm)
-    # not stabilizing: refused (the paper network's G has an undamped common angle; K̂ = 0 leaves it)
-    with pytest.raises(UnstabilizableError, match="does not stabilize"):
-        module_controller_from_matrices(
-            G, np.zeros((0, 0)), np.zeros((0, 9)), np.zeros((3, 0)), np.zeros((3, 9))
-        )
-
-
 def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, monkeypatch):
     """The γ iteration is steered by modal_peak_estimate (a lower bound); the controller returned is
     certified afterwards.  With an estimate made 2 % too low, γ's that the controller actually misses can be
@@ -185,7 +98,7 @@ def test_hinf_gamma_is_certified_even_when_the_steering_estimate_is_low(net, mon
     real = modal.modal_peak_estimate
     monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (0.98 * real(*a, **k)[0], 0.0))
     G = net.subsystem
-    model = _models(net)["bt4"]
+    model = paper_models(net)["bt4"]
     K = design_hinf(G, model, alpha=0.2)
     cl = _check_gamma(G, model, K)
     assert K.gamma == pytest.approx(hinf_norm(cl, method="ab13dd"), rel=1e-8)
@@ -223,6 +136,6 @@ def test_a_small_overshoot_of_gamma_does_not_raise_gamma_lower(net, monkeypatch)
     real = modal.modal_peak_estimate
     monkeypatch.setattr(modal, "modal_peak_estimate", lambda *a, **k: (real(*a, **k)[0] * (1 + 2e-6), 0.0))
     G = net.subsystem
-    model = _models(net)["static"]
+    model = paper_models(net)["static"]
     K = design_hinf(G, model, alpha=0.2)
     _check_gamma(G, model, K)

@@ -1,4 +1,5 @@
-"""The H∞ norm (norms.hinf_norm): inf when unstable, hidden marginal modes removed, agreement with sweeps."""
+"""The H∞ norm (linalg/norms.py, hinf_norm and stable_peak_gain): inf when unstable, hidden marginal modes
+removed, agreement with sweeps and AB13DD."""
 
 import control
 import numpy as np
@@ -8,10 +9,16 @@ from hypothesis import strategies as st
 
 from retrofit_control.analysis.closed_loop import closed_loop, t_zd
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.linalg.norms import hinf_norm, is_stable, remove_hidden_marginal_modes
+from retrofit_control.linalg.norms import (
+    STABILITY_TOL,
+    hinf_norm,
+    is_stable,
+    remove_hidden_marginal_modes,
+    stable_peak_gain,
+)
 from retrofit_control.model.interconnect import preexisting_system
 from retrofit_control.model.oscillators import paper_network
-from strategies import fr, sweep_peak
+from strategies import fr, resolvent_condition, sweep_peak
 
 
 def _random_stable(rng, n, m, p, with_d):
@@ -197,3 +204,52 @@ def test_slow_observable_marginal_pair_is_not_removed():
     D = np.zeros((1, 1))
     assert hinf_norm((A, B, C, D)) == np.inf
     assert hinf_norm((A, B, C, D), method="ab13dd") == np.inf
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 20),
+    m=st.integers(1, 3),
+    p=st.integers(1, 3),
+    abscissa=st.sampled_from([-1.0, -1e-3, -1e-9, 0.0, 1e-9, 1e-3, 1.0]),
+    defective=st.booleans(),
+    with_d=st.booleans(),
+)
+def test_stable_peak_gain(seed, n, m, p, abscissa, defective, with_d):
+    """stable_peak_gain(A, B, C, D) = (is_stable(A), AB13DD norm) on random matrices with a prescribed
+    spectral abscissa (±1e-9 and 0 relative to max(1, ‖A‖₁), i.e. on either side of and at the stability
+    margin STABILITY_TOL = 1e-10), some with a Jordan block (no modal form): the norm is inf exactly when
+    not stable, and no mode is removed.  The norm is compared to rel 1e-7, or 10·eps·resolvent_condition
+    when larger (the nearly marginal draws)."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    if defective and n >= 2:
+        A[:2, :2] = [[0.0, 1.0], [0.0, 0.0]]
+        A[2:, :2] = 0.0
+    A = A - np.max(np.linalg.eigvals(A).real) * np.eye(n)
+    scale = max(1.0, float(np.linalg.norm(A, 1)))
+    target = abscissa * scale if abs(abscissa) < 1e-6 else abscissa
+    A = A + target * np.eye(n)
+    sa = float(np.max(np.linalg.eigvals(A).real))
+    B, C = rng.standard_normal((n, m)), rng.standard_normal((p, n))
+    D = rng.standard_normal((p, m)) if with_d else np.zeros((p, m))
+    stable, val = stable_peak_gain(A, B, C, D)
+    assert stable == is_stable(A)
+    if target != 0 and abs(sa - target) <= 0.1 * abs(target):  # the prescribed abscissa is what is computed
+        assert stable == (target < 0)
+    if not stable:
+        assert val == np.inf
+        return
+    assert sa < -STABILITY_TOL * scale
+    # the −1e-9 cases have peaks ~1e9 times the data: their conditioning sets the tolerance
+    rtol = max(1e-7, 10 * np.finfo(float).eps * resolvent_condition(A))
+    assert val == pytest.approx(hinf_norm(LTI(A, B, C, D), method="ab13dd"), rel=rtol)
+
+
+def test_stable_peak_gain_keeps_hidden_marginal_modes():
+    """Unlike hinf_norm, stable_peak_gain removes nothing: an unobservable integrator makes it (False, inf)."""
+    A = np.array([[0.0, 1.0], [0.0, -1.0]])
+    B, C, D = np.array([[0.0], [1.0]]), np.array([[0.0, 1.0]]), np.zeros((1, 1))
+    assert stable_peak_gain(A, B, C, D) == (False, np.inf)
+    assert hinf_norm(LTI(A, B, C, D)) == pytest.approx(1.0, rel=1e-9)

@@ -1,4 +1,4 @@
-"""The modal H∞ norm (modal.py) and its use in norms.hinf_norm and evaluation (issue 5).
+"""The modal H∞ norm and modal forms (linalg/modal.py) and their use in norms.hinf_norm (issue 5).
 
 References are independent of the modal code: SLICOT AB13DD (``hinf_norm(..., method="ab13dd")``), dense
 frequency sweeps by ``numpy.linalg.solve`` of ``C (jωI − A)⁻¹ B + D``, the Schur-based stability rule and
@@ -10,12 +10,7 @@ import pytest
 import scipy.linalg as sla
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linear_sum_assignment
 
-from retrofit_control.analysis.cascade import cascade
-from retrofit_control.analysis.closed_loop import closed_loop, loop_stability, t_zd
-from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit
-from retrofit_control.envmodels.reduction import balanced_truncation, static_model
 from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.lti import LTI
@@ -24,17 +19,13 @@ from retrofit_control.linalg.norms import (
     MARGINAL_TOL,
     STABILITY_TOL,
     hinf_norm,
-    is_stable,
     stability_from_modal_form,
     stability_up_to_hidden_modes,
     stable_peak_gain,
 )
-from retrofit_control.model.oscillators import paper_network
-from retrofit_control.synthesis.hinf import design_hinf
-from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
+from strategies import match_eigenvalues, resolvent_condition
 
 
-# ------------------------------------------------------------------------------------ helpers
 def _real_block(lam_re: float, lam_im: float) -> np.ndarray:
     return np.array([[lam_re, lam_im], [-lam_im, lam_re]])
 
@@ -98,17 +89,6 @@ def norm_condition(A: np.ndarray, skip_marginal: bool = False) -> float:
     return float(np.linalg.norm(A, 2) * np.max(kappa[keep] / np.abs(lam.real[keep]), initial=0.0))
 
 
-def resolvent_condition(A: np.ndarray) -> float:
-    """‖A‖₂ · max_ω ‖(jωI − A)⁻¹‖₂ over ω = 0, the poles' |Im λ| and a log grid: the sensitivity of the
-    frequency response to a relative backward error of A, meaningful for defective A too (numpy only)."""
-    lam = np.linalg.eigvals(A)
-    mag = np.abs(lam)
-    w = np.concatenate([[0.0], np.abs(lam.imag), np.geomspace(1e-2 * mag.min(), 1e2 * mag.max(), 60)])
-    M = 1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None]
-    smin = np.linalg.svd(M, compute_uv=False)[:, -1]
-    return float(np.linalg.norm(A, 2) / np.min(smin))
-
-
 def gains(sys: LTI, w: np.ndarray) -> np.ndarray:
     """σ̄(C (jωI − A)⁻¹ B + D) at each ω, by a batched dense solve."""
     n = sys.A.shape[0]
@@ -150,7 +130,6 @@ SYSTEM_ARGS = dict(
 )
 
 
-# --------------------------------------------------------------- 1. modal norm vs references
 @settings(max_examples=60, deadline=None)
 @given(**SYSTEM_ARGS)
 def test_modal_norm_agrees_with_ab13dd_and_dense_sweep(seed, n, m, p, with_d, kind):
@@ -230,7 +209,6 @@ def test_ab13dd_reference_finds_a_flat_peak_below_the_slow_poles():
     assert hinf_norm(sys, method="ab13dd") >= attained * (1 - 1e-9)
 
 
-# ------------------------------------------------------- 2. auto vs ab13dd, defective matrices
 @settings(max_examples=40, deadline=None)
 @given(**SYSTEM_ARGS)
 def test_auto_agrees_with_ab13dd(seed, n, m, p, with_d, kind):
@@ -299,15 +277,6 @@ def test_exact_jordan_block_falls_back():
     assert hinf_norm(sys, method="ab13dd") == pytest.approx(2.0, rel=1e-9)
 
 
-# ------------------------------------------------------- 3. block lower triangular modal form
-def _match_eigenvalues(a: np.ndarray, b: np.ndarray) -> float:
-    """Largest distance of an optimal one-to-one matching of the multisets a and b."""
-    assert a.shape == b.shape
-    dist = np.abs(a[:, None] - b[None, :])
-    r, c = linear_sum_assignment(dist)
-    return float(dist[r, c].max()) if a.size else 0.0
-
-
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
@@ -346,7 +315,7 @@ def test_block_lower_triangular_modal_form(seed, n1, n2, coupling, pass_scale):
     assert mf.condition <= modal.MAX_CONDITION
     ref_lam = full.lam if full is not None else np.linalg.eigvals(A)
     cond = mf.condition
-    assert _match_eigenvalues(mf.lam, ref_lam) <= 1e-13 * scale * cond
+    assert match_eigenvalues(mf.lam, ref_lam) <= 1e-13 * scale * cond
     err = np.linalg.norm(mf.V @ np.diag(mf.lam) @ mf.W - A, 2)
     assert err <= 1e-13 * scale * cond
     assert np.linalg.norm(mf.W @ mf.V - np.eye(n), 2) <= 1e-12 * cond
@@ -395,7 +364,6 @@ def test_block_lower_triangular_norm_equals_direct():
     assert a[0] == pytest.approx(hinf_norm(LTI(A, B, C, D), method="ab13dd"), rel=1e-7)
 
 
-# ------------------------------------------------------- 4. unstable and marginal modes
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 10), re=st.floats(1e-6, 10.0),
        oscillatory=st.booleans(), visible=st.booleans())
@@ -490,7 +458,6 @@ def test_visible_marginal_mode_is_inf(oscillatory, re):
     assert stable_peak_gain(sys.A, sys.B, sys.C, sys.D) == (False, np.inf)
 
 
-# ------------------------------------------------------------------ 5. cached_modal_form
 def test_cached_modal_form_is_memoized_on_content():
     """An equal (copied, or non-contiguous) array returns the same object; a different array (even one
     entry changed, or the original mutated in place) returns a different, correct form."""
@@ -524,147 +491,6 @@ def test_cached_modal_form_is_memoized_on_content():
         modal.cached_modal_form(A + (k + 1) * np.eye(9))
     again = modal.cached_modal_form(A)
     np.testing.assert_allclose(again.V @ np.diag(again.lam) @ again.W, A, atol=1e-10)
-
-
-# ------------------------------------------------------------------ 6. the paper network
-KCS = (1.0, 4.0, 10.0)
-MODELS = ("bt4", "static", "none")
-
-
-def _model(env, kind):
-    if kind == "bt4":
-        return balanced_truncation(env, 4).model
-    if kind == "static":
-        return static_model(env).model
-    return None
-
-
-@pytest.fixture(scope="module")
-def paper_designs():
-    """(k_c, model kind) → (G, Ḡ, model, module controller), designed once."""
-    out = {}
-    for kc in KCS:
-        net = paper_network(kc)
-        G, E = net.subsystem, net.environment
-        for kind in MODELS:
-            mdl = _model(E, kind)
-            out[kc, kind] = (G, E, mdl, design_hinf(G, mdl, alpha=0.2))
-    return out
-
-
-@pytest.mark.parametrize("kc", KCS)
-@pytest.mark.parametrize("kind", MODELS)
-def test_evaluate_retrofit_matches_ab13dd_on_paper_network(paper_designs, kc, kind):
-    """evaluate_retrofit (modal fast path, cached pre-existing block) gives ‖T_zd‖∞, γ̂⁺ and γ̌⁺ equal to
-    AB13DD on the cascade's realizations (rel 1e-7), and the stability verdict of the Schur rule on the
-    direct closed loop."""
-    G, E, mdl, mc = paper_designs[kc, kind]
-    K = retrofit_controller(G, mc, mdl)
-    perf = evaluate_retrofit(G, E, K)
-    cas = cascade(G, E, K)
-    up_mf, mf = cas.modal_forms
-    assert up_mf is not None and mf is not None, "the modal fast path was not used"
-    loop = closed_loop(G, E, K)
-    stable, mr = loop_stability(loop.A, loop.C[: G.dims.z])
-    assert perf.stable == stable
-    assert perf.max_real == pytest.approx(mr, rel=1e-6, abs=1e-9)
-    assert perf.gamma_hat == pytest.approx(hinf_norm(cas.zhat, method="ab13dd"), rel=1e-7)
-    assert perf.gamma_check == pytest.approx(hinf_norm(cas.zcheck, method="ab13dd"), rel=1e-7)
-    ref = hinf_norm(cas.t_zd(), method="ab13dd")
-    assert perf.hinf == pytest.approx(ref, rel=1e-7)
-    assert perf.hinf == pytest.approx(hinf_norm(t_zd(loop, G), method="ab13dd"), rel=1e-7)
-    assert cas.hinf_norm() == pytest.approx(ref, rel=1e-7)
-    # the assembled cascade form has the eigenvalues of the direct loop's state matrix
-    assert _match_eigenvalues(mf.lam, np.linalg.eigvals(loop.A)) <= 1e-6 * mf.scale
-    assert perf.bounds_hold
-
-
-@pytest.mark.parametrize("kc", KCS)
-@pytest.mark.parametrize("controller", ["simple-bt4", "simple-static", "simple-none", "none"])
-def test_evaluate_controller_matches_ab13dd_on_paper_network(paper_designs, kc, controller):
-    """evaluate_controller with the simple controller u = K̂(y, w) (which may destabilize) and with no
-    controller: same verdict and largest visible real part as the Schur rule on the closed loop, and the
-    norm equals AB13DD of its d → z part (inf when unstable)."""
-    if controller == "none":
-        G, E = paper_designs[kc, "none"][:2]
-        K = None
-    else:
-        G, E, _, mc = paper_designs[kc, controller.split("-")[1]]
-        K = simple_controller(G, mc)
-    stable, val, mr = evaluate_controller(G, E, K)
-    loop = closed_loop(G, E, K)
-    mf = modal.modal_form(loop.A)
-    assert mf is not None and stability_from_modal_form(mf, loop.C[: G.dims.z]) is not None, "no fast path"
-    ref_stable, ref_mr = loop_stability(loop.A, loop.C[: G.dims.z])
-    assert stable == ref_stable
-    assert mr == pytest.approx(ref_mr, rel=1e-6, abs=1e-9)
-    ref = hinf_norm(t_zd(loop, G), method="ab13dd")
-    if stable:
-        assert val == pytest.approx(ref, rel=1e-7)
-    else:
-        assert val == np.inf and ref == np.inf
-
-
-def test_unstable_simple_controller_is_detected(paper_designs):
-    """k_c = 4 and 10, static model: the simple controller destabilizes the network (Section 2.3), so the
-    unstable branch above is exercised; the modal verdict says so, like the Schur rule."""
-    for kc in (4.0, 10.0):
-        G, E, _, mc = paper_designs[kc, "static"]
-        K = simple_controller(G, mc)
-        stable, val, mr = evaluate_controller(G, E, K)
-        loop = closed_loop(G, E, K)
-        assert not stable and val == np.inf and mr > 0
-        assert not loop_stability(loop.A, loop.C[: G.dims.z])[0]
-
-
-# ------------------------------------------------------------------ 7. stable_peak_gain
-@settings(max_examples=60, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    n=st.integers(1, 20),
-    m=st.integers(1, 3),
-    p=st.integers(1, 3),
-    abscissa=st.sampled_from([-1.0, -1e-3, -1e-9, 0.0, 1e-9, 1e-3, 1.0]),
-    defective=st.booleans(),
-    with_d=st.booleans(),
-)
-def test_stable_peak_gain(seed, n, m, p, abscissa, defective, with_d):
-    """stable_peak_gain(A, B, C, D) = (is_stable(A), AB13DD norm) on random matrices with a prescribed
-    spectral abscissa (±1e-9 and 0 relative to max(1, ‖A‖₁), i.e. on either side of and at the stability
-    margin STABILITY_TOL = 1e-10), some with a Jordan block (no modal form): the norm is inf exactly when
-    not stable, and no mode is removed.  The norm is compared to rel 1e-7, or 10·eps·resolvent_condition
-    when larger (the nearly marginal draws)."""
-    rng = np.random.default_rng(seed)
-    A = rng.standard_normal((n, n))
-    if defective and n >= 2:
-        A[:2, :2] = [[0.0, 1.0], [0.0, 0.0]]
-        A[2:, :2] = 0.0
-    A = A - np.max(np.linalg.eigvals(A).real) * np.eye(n)
-    scale = max(1.0, float(np.linalg.norm(A, 1)))
-    target = abscissa * scale if abs(abscissa) < 1e-6 else abscissa
-    A = A + target * np.eye(n)
-    sa = float(np.max(np.linalg.eigvals(A).real))
-    B, C = rng.standard_normal((n, m)), rng.standard_normal((p, n))
-    D = rng.standard_normal((p, m)) if with_d else np.zeros((p, m))
-    stable, val = stable_peak_gain(A, B, C, D)
-    assert stable == is_stable(A)
-    if target != 0 and abs(sa - target) <= 0.1 * abs(target):  # the prescribed abscissa is what is computed
-        assert stable == (target < 0)
-    if not stable:
-        assert val == np.inf
-        return
-    assert sa < -STABILITY_TOL * scale
-    # the −1e-9 cases have peaks ~1e9 times the data: their conditioning sets the tolerance
-    rtol = max(1e-7, 10 * np.finfo(float).eps * resolvent_condition(A))
-    assert val == pytest.approx(hinf_norm(LTI(A, B, C, D), method="ab13dd"), rel=rtol)
-
-
-def test_stable_peak_gain_keeps_hidden_marginal_modes():
-    """Unlike hinf_norm, stable_peak_gain removes nothing: an unobservable integrator makes it (False, inf)."""
-    A = np.array([[0.0, 1.0], [0.0, -1.0]])
-    B, C, D = np.array([[0.0], [1.0]]), np.array([[0.0, 1.0]]), np.zeros((1, 1))
-    assert stable_peak_gain(A, B, C, D) == (False, np.inf)
-    assert hinf_norm(LTI(A, B, C, D)) == pytest.approx(1.0, rel=1e-9)
 
 
 def test_rounding_sensitive_modal_form_falls_back():

@@ -7,31 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 import pytest
 import scipy.io
 
+from case_files import environment_arrays, small_network, subsystem_arrays
 from retrofit_control import cli
 from retrofit_control.errors import ConfigError, InputFileError
 from retrofit_control.files.case import load_case
 from retrofit_control.files.model_kinds import MODEL_KINDS
-from retrofit_control.model.oscillators import oscillator_network
-
-
-def small_network():
-    """Four oscillators in a chain: G = nodes 1, 2 (4 states), Ḡ = nodes 3, 4 (4 states)."""
-    g = nx.path_graph([1, 2, 3, 4])
-    return oscillator_network(g, [1, 2], u_nodes=[1], d_nodes=[1], y_nodes=[1], boundary_nodes=[2])
-
-
-def subsystem_arrays(G) -> dict:
-    return {k: getattr(G, k) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
-
-
-def environment_arrays(E) -> dict:
-    return {k: getattr(E, k) for k in ("A", "B", "C", "D")}
-
 
 GOOD_TOML = """\
 [subsystem]
@@ -80,7 +64,6 @@ def assert_refused(tmp: Path, case: Path, capsys, *fragments: str, extra: tuple 
     return lines[0]
 
 
-# ------------------------------------------------------------------------------------ files
 def test_good_small_case_loads(tmp_path):
     case = load_case(write_case(tmp_path))
     assert case.model.order == 2 and case.module_controller.alpha == 0.2
@@ -137,7 +120,6 @@ def test_unknown_keys_and_tables(tmp_path, capsys, old, new, fragments):
     assert_refused(tmp_path, write_case(tmp_path, GOOD_TOML.replace(old, new)), capsys, *fragments)
 
 
-# ----------------------------------------------------------------------------------- matrices
 def test_wrong_shape(tmp_path, capsys):
     sub = subsystem_arrays(small_network().subsystem)
     sub["B"] = np.ones((3, 1))
@@ -194,7 +176,6 @@ def test_non_numeric_matrix(tmp_path, capsys):
     assert_refused(tmp_path, write_case(tmp_path, sub=sub), capsys, "subsystem.npz", "matrix W", "not numeric")
 
 
-# -------------------------------------------------------------------------------------- values
 @pytest.mark.parametrize("alpha", ["0", "-1", "0.0", '"big"', "nan", "inf", "true"])
 def test_bad_alpha(tmp_path, capsys, alpha):
     case = write_case(tmp_path, GOOD_TOML.replace("alpha = 0.2", f"alpha = {alpha}"))
@@ -235,7 +216,6 @@ def test_model_needs_environment(tmp_path, capsys):
     assert_refused(tmp_path, write_case(tmp_path, text), capsys, "[model] kind", "[environment]")
 
 
-# ---------------------------------------------------------------------------------- control theory
 def test_environment_destabilizes_preexisting_network(tmp_path, capsys):
     env = environment_arrays(small_network().environment)
     env["D"] = np.array([[+50.0]])  # pushes node 2 away: positive feedback on θ₂
@@ -303,7 +283,6 @@ def test_out_is_an_existing_file(tmp_path, capsys):
     assert (tmp_path / "out").read_text() == "not a folder"
 
 
-# --------------------------------------------------------------------------------------- check
 def test_check_negative_environments(tmp_path, capsys):
     case = write_case(tmp_path)
     rc, _, err = run_cli(["check", case, "--controller", tmp_path / "k.npz", "--environments", "-1"], capsys)

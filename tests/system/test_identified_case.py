@@ -23,7 +23,7 @@ from retrofit_control.model.oscillators import paper_network
 from retrofit_control.workflows.design import design_case
 
 KC = 4.0
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "identified"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "identified"
 
 CASE = """\
 [subsystem]

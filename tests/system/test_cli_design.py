@@ -10,18 +10,18 @@ import numpy as np
 import pytest
 import scipy.io
 
+from case_files import small_case
 from retrofit_control import cli
 from retrofit_control.analysis.evaluation import evaluate_controller
 from retrofit_control.files.case import load_case
 from retrofit_control.files.matrices import load_controller
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.reporting.design_report import write_design
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.workflows.check import check_controller
 from retrofit_control.workflows.design import design_case
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "oscillator"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "oscillator"
 
 
 def _strict_json(text: str) -> dict:
@@ -152,73 +152,14 @@ def test_check_api_counts(oscillator):
     assert res.rows[0].stable == st and res.rows[0].hinf == pytest.approx(h, rel=1e-12)
 
 
-# ------------------------------------------------------------------ small cases, other choices
-def _small_case(tmp: Path, model: str, method: str, env: bool = True) -> Path:
-    from test_case_errors import environment_arrays, small_network, subsystem_arrays
-
-    net = small_network()
-    np.savez(tmp / "subsystem.npz", **subsystem_arrays(net.subsystem))
-    scipy.io.savemat(tmp / "environment.mat", environment_arrays(net.environment))
-    text = '[subsystem]\nfile = "subsystem.npz"\n'
-    if env:
-        text += '[environment]\nfile = "environment.mat"\n'
-    text += f"[model]\n{model}\n[module_controller]\n{method}\n"
-    (tmp / "case.toml").write_text(text)
-    return tmp / "case.toml"
-
-
 def test_without_environment_report_has_nulls(tmp_path, capsys):
-    case = _small_case(tmp_path, 'kind = "none"', 'method = "hinf"\nalpha = 0.5\ngap = 0.01', env=False)
+    case = small_case(tmp_path, 'kind = "none"', 'method = "hinf"\nalpha = 0.5\ngap = 0.01', env=False)
     assert cli.main(["design", str(case), "--out", str(tmp_path / "o")]) == 0
     rep = _strict_json((tmp_path / "o" / "report.json").read_text())
     assert rep["evaluation"] is None and rep["environment"] is None
     assert rep["model"] == {**rep["model"], "kind": "none", "order": 0, "modeling_error_hinf": None}
     assert rep["module_controller"]["alpha"] == 0.5 and rep["module_controller"]["gap"] == 0.01
     assert (tmp_path / "o" / "impulse.png").exists()
-
-
-def test_h2_static_model_gamma_is_null(tmp_path):
-    case = load_case(_small_case(tmp_path, 'kind = "static"', 'method = "h2"'))
-    rep = design_case(case).report()
-    assert rep["module_controller"]["method"] == "h2" and rep["module_controller"]["gamma"] is None
-    assert rep["evaluation"]["retrofit"]["stable"] is True
-
-
-def test_file_method_and_file_model_reproduce_the_design(tmp_path):
-    """K̂ and Ḡ_apx written to files and read back (method = "file", kind = "file") give the same K."""
-    first = design_case(load_case(_small_case(tmp_path, 'kind = "balanced_truncation"\norder = 2', 'method = "hinf"')))
-    Khat, M = first.module_controller.lti, first.case.model.model
-    np.savez(tmp_path / "khat.npz", A=Khat.A, B=Khat.B, C=Khat.C, D=Khat.D)
-    scipy.io.savemat(tmp_path / "model.mat", {"A": M.A, "B": M.B, "C": M.C, "D": M.D})
-    again = design_case(
-        load_case(_small_case(tmp_path, 'kind = "file"\nfile = "model.mat"', 'method = "file"\nfile = "khat.npz"'))
-    )
-    np.testing.assert_allclose(again.controller.lti.A, first.controller.lti.A, atol=1e-12)
-    assert again.report()["model"]["order"] == 2
-    assert again.evaluation.retrofit.hinf == pytest.approx(first.evaluation.retrofit.hinf, rel=1e-9)
-
-
-def test_write_design_is_atomic_on_failure(tmp_path, monkeypatch):
-    result = design_case(load_case(_small_case(tmp_path, 'kind = "static"', 'method = "hinf"')))
-    import retrofit_control.reporting.design_figures as figs
-
-    def boom(*a, **k):
-        raise RuntimeError("figure failed")
-
-    monkeypatch.setattr(figs, "bode_figure", boom)
-    with pytest.raises(RuntimeError):
-        write_design(result, tmp_path / "o")
-    assert not (tmp_path / "o").exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".o")]
-
-
-def test_design_module_does_not_import_matplotlib():
-    import subprocess
-    import sys
-
-    code = "import sys, retrofit_control.workflows.design, retrofit_control.files.case; print('matplotlib' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "False"
 
 
 @pytest.mark.slow
@@ -238,29 +179,8 @@ def test_retrofit_and_simple_built_from_same_khat(oscillator):
     np.testing.assert_array_equal(S.lti.B, api.simple.lti.B)
 
 
-def test_model_kind_registry_extension(tmp_path):
-    """A colleague's model kind plugs in through MODEL_KINDS without touching the parser."""
-    from retrofit_control.errors import ConfigError
-    from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelKind, register_model_kind
-    from retrofit_control.model.systems import Environment
-
-    def build(ctx):
-        d = ctx.subsystem.dims
-        gain = ctx.table.get("gain", 1.0)
-        return BuiltModel(Environment.static(-gain * np.ones((d.v, d.w))), 0)
-
-    register_model_kind(ModelKind("test_gain", ("gain",), build, "a test kind"))
-    try:
-        case = load_case(_small_case(tmp_path, 'kind = "test_gain"\ngain = 2.0', 'method = "h2"'))
-        np.testing.assert_array_equal(case.model.model.D, [[-2.0]])
-        with pytest.raises(ConfigError, match=r"\[model\] order"):
-            load_case(_small_case(tmp_path, 'kind = "test_gain"\norder = 1', 'method = "h2"'))
-    finally:
-        del MODEL_KINDS["test_gain"]
-
-
 def test_check_without_environment(tmp_path, capsys):
-    case = _small_case(tmp_path, 'kind = "none"', 'method = "h2"', env=False)
+    case = small_case(tmp_path, 'kind = "none"', 'method = "h2"', env=False)
     assert cli.main(["design", str(case), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
     assert not (tmp_path / "o" / "impulse.png").exists()
     capsys.readouterr()

@@ -1,0 +1,35 @@
+"""Random stable environments and their exactly sampled responses, shared by the identification tests
+(tests/envmodels/identification/) and the ``retrofit identify`` CLI tests (tests/system/)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from retrofit_control.envmodels.identification import continuous_to_discrete
+from retrofit_control.model.systems import Environment
+
+
+def random_env(seed: int, n: int = 4, m: int = 3, q: int = 3, shift: float = 0.3) -> Environment:
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    A -= (np.max(np.linalg.eigvals(A).real) + shift) * np.eye(n)
+    return Environment(A, rng.standard_normal((n, m)), rng.standard_normal((q, n)), rng.standard_normal((q, m)))
+
+
+def sampled_response(env: Environment, w: np.ndarray, dt: float, hold: str) -> np.ndarray:
+    """v sampled from env driven by w with the given hold (exact sampled model), from rest."""
+    Ad, Bd, C, Dd = continuous_to_discrete(env, dt, hold)
+    x = np.zeros(env.n_states)
+    out = np.empty((w.shape[0], env.n_v))
+    for k in range(w.shape[0]):
+        out[k] = C @ x + Dd @ w[k]
+        x = Ad @ x + Bd @ w[k]
+    return out
+
+
+OMEGA = np.logspace(-2, 1.5, 60)
+
+
+def tf_rel_error(a: Environment, b: Environment) -> float:
+    Ga, Gb = a.as_lti().freqresp(OMEGA), b.as_lti().freqresp(OMEGA)
+    return float(np.max(np.abs(Ga - Gb)) / np.max(np.abs(Ga)))
