@@ -16,6 +16,15 @@ class ShapeError(RetrofitError, ValueError):
     """A matrix has the wrong shape for its role (e.g. ``B`` has a different row count than ``A``)."""
 
 
+class SystemTypeError(RetrofitError, TypeError):
+    """An argument is not of a type the function takes (e.g. a transfer function where a state-space system is expected).
+
+    The message names the argument, the type given and the types accepted, e.g. ``"environment: expected an
+    Environment, LTI or control.StateSpace (inputs w, outputs v), got TransferFunction; convert it with
+    control.ss(...)"``.
+    """
+
+
 class ParameterError(RetrofitError, ValueError):
     """A scalar design parameter is out of range (e.g. α ≤ 0, a negative regularization, a bad model order)."""
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.errors import ShapeError
+from retrofit_control.errors import ShapeError, SystemTypeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape
 
 
@@ -131,14 +131,34 @@ class LTI:
         return control.ss(self.A, self.B, self.C, self.D, **kwargs)
 
     @classmethod
-    def from_statespace(cls, sys) -> LTI:  # sys: control.StateSpace
-        """Build from a continuous-time :class:`control.StateSpace` (names are kept)."""
+    def from_statespace(cls, sys, *, argument: str = "system") -> LTI:  # sys: control.StateSpace
+        """Build from a continuous-time :class:`control.StateSpace` (names are kept).
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous time (``dt = 0``).
+        argument : str
+            What to call ``sys`` in error messages.
+
+        Returns
+        -------
+        LTI
+            The same matrices, with the signal names of ``sys``.
+
+        Raises
+        ------
+        SystemTypeError
+            ``sys`` is not a :class:`control.StateSpace`.
+        ShapeError
+            ``sys`` is discrete time.
+        """
         import control
 
         if not isinstance(sys, control.StateSpace):
-            raise ShapeError(f"expected a control.StateSpace, got {type(sys).__name__}")
+            raise SystemTypeError(f"{argument}: expected a control.StateSpace, got {_type_name(sys)}")
         if sys.dt not in (0, None):
-            raise ShapeError(f"expected a continuous-time system (dt = 0), got dt = {sys.dt}")
+            raise ShapeError(f"{argument}: expected a continuous-time system (dt = 0), got dt = {sys.dt}")
         return cls(
             np.asarray(sys.A),
             np.asarray(sys.B),
@@ -147,6 +167,51 @@ class LTI:
             inputs=tuple(sys.input_labels),
             outputs=tuple(sys.output_labels),
         )
+
+
+def _type_name(x: object) -> str:
+    return "None" if x is None else type(x).__name__
+
+
+def as_lti(system: object, *, argument: str = "system") -> LTI:
+    """Any state-space system of the package or of python-control as an :class:`LTI`, converted once.
+
+    Parameters
+    ----------
+    system : LTI, control.StateSpace or an object of the package
+        An :class:`LTI` is returned as it is; a continuous-time :class:`control.StateSpace` (the package's
+        controllers are ones) is converted keeping its signal names; an object with an ``as_lti()`` method
+        (:class:`~retrofit_control.model.systems.Subsystem`, :class:`~retrofit_control.model.systems.Environment`)
+        or an ``lti`` attribute gives that realization.
+    argument : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    LTI
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else (a transfer function, an array, ``None``); the message names ``argument``.
+    ShapeError
+        A discrete-time system.
+    """
+    if isinstance(system, LTI):
+        return system
+    lti = getattr(system, "lti", None)
+    if isinstance(lti, LTI):
+        return lti
+    import control
+
+    if isinstance(system, control.StateSpace):
+        return LTI.from_statespace(system, argument=argument)
+    if callable(getattr(system, "as_lti", None)):
+        return system.as_lti()
+    hint = "; convert it with control.ss(...)" if isinstance(system, control.TransferFunction) else ""
+    raise SystemTypeError(
+        f"{argument}: expected a state-space system (an LTI or a control.StateSpace), got {_type_name(system)}{hint}"
+    )
 
 
 def block_diag(*blocks: np.ndarray) -> np.ndarray:

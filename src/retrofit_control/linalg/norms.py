@@ -22,7 +22,7 @@ import scipy.linalg as sla
 from retrofit_control.errors import NormFallbackWarning, NumericalError, ParameterError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.lti import LTI, as_lti
 from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral_abscissa
 
 #: Relative tolerance (times ``max(1, ‖A‖₁)``) of the marginal band ``−STABILITY_TOL·s ≤ Re λ ≤ MARGINAL_TOL·s``:
@@ -157,8 +157,8 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
 
     Parameters
     ----------
-    system : LTI or control.StateSpace or tuple (A, B, C, D)
-        The system.
+    system : LTI, control.StateSpace, tuple (A, B, C, D) or an object of the package
+        The system; anything :func:`~retrofit_control.linalg.lti.as_lti` takes (an environment, a controller).
     return_frequency : bool
         Also return the peak frequency (rad/s; ``inf`` when the supremum is ``‖D‖`` at infinity).
     tol : float
@@ -399,7 +399,7 @@ def _matrices(system) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if isinstance(system, tuple) and len(system) == 4:
         lti = LTI(*system)
         return lti.A, lti.B, lti.C, lti.D
-    lti = LTI.from_statespace(system)
+    lti = as_lti(system, argument="system")
     return lti.A, lti.B, lti.C, lti.D
 
 

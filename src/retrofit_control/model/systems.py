@@ -63,6 +63,16 @@ class Subsystem:
     C : array_like, (p_y, n)   measurement y
     name : str
         Used in error messages.
+    labels : mapping, optional
+        Signal names by group, e.g. ``{"u": ["f2", "f3"], "y": ["theta2", "theta3"]}``; a group left out
+        gets the default names ``u[0]``, ``u[1]``, ….  Kept by :meth:`to_statespace` and by everything
+        built from G (controllers, closed loops).  :meth:`from_statespace` fills them from the
+        :class:`control.StateSpace`.
+
+    Attributes
+    ----------
+    labels : dict
+        Names of every group ``v, d, u, w, z, y`` (tuples of str).
     """
 
     A: np.ndarray
@@ -73,6 +83,7 @@ class Subsystem:
     S: np.ndarray
     C: np.ndarray
     name: str = "subsystem"
+    labels: Mapping[str, Sequence[str]] | None = None
 
     def __post_init__(self) -> None:
         owner = self.name
@@ -102,6 +113,7 @@ class Subsystem:
             mats[k] = M
         for k, M in mats.items():
             object.__setattr__(self, k, M)
+        object.__setattr__(self, "labels", _check_labels(self.labels, self.dims, owner))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -180,27 +192,58 @@ class Subsystem:
             )
 
     # ------------------------------------------------------------ conversion
+    def names(self, *groups: str) -> tuple[str, ...]:
+        """The signal names of ``groups`` in order, e.g. ``names("y", "w", "v")``: a controller's inputs.
+
+        Parameters
+        ----------
+        *groups : str
+            Group names among ``v, d, u, w, z, y``.
+
+        Returns
+        -------
+        tuple of str
+        """
+        return tuple(n for g in groups for n in self.labels[g])
+
     def as_lti(self) -> LTI:
-        """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys)."""
-        d = self.dims
-        names_in = signal_names("v", d.v) + signal_names("d", d.d) + signal_names("u", d.u)
-        names_out = signal_names("w", d.w) + signal_names("z", d.z) + signal_names("y", d.y)
+        """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys), with its signal names."""
         B = np.hstack([self.L, self.W, self.B])
         C = np.vstack([self.Gamma, self.S, self.C])
-        return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=names_in, outputs=names_out)
+        return LTI(
+            self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=self.names("v", "d", "u"), outputs=self.names("w", "z", "y")
+        )
 
     def to_statespace(self):
-        """G as :class:`control.StateSpace` with named inputs (v, d, u) and outputs (w, z, y)."""
+        """G as a :class:`control.StateSpace`: inputs (v, d, u), outputs (w, z, y), named by :attr:`labels`."""
         return self.as_lti().to_statespace()
 
     def transfer(self, output: str, input: str) -> LTI:
-        """Block G_{output,input} of eq. (locsys), e.g. ``transfer("w", "v")`` for G_wv."""
+        """Block G_{output,input} of eq. (locsys), e.g. ``transfer("w", "v")`` for G_wv.
+
+        Parameters
+        ----------
+        output : {"w", "z", "y"}
+            The output group.
+        input : {"v", "d", "u"}
+            The input group.
+
+        Returns
+        -------
+        LTI
+            With the signal names of the two groups.
+
+        Raises
+        ------
+        ShapeError
+            An unknown group.
+        """
         rows = {"w": self.Gamma, "z": self.S, "y": self.C}
         cols = {"v": self.L, "d": self.W, "u": self.B}
         if output not in rows or input not in cols:
             raise ShapeError(f"unknown block G_{output}{input}; outputs are w, z, y and inputs are v, d, u")
         C, B = rows[output], cols[input]
-        return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])))
+        return LTI(self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=self.labels[input], outputs=self.labels[output])
 
     @classmethod
     def from_statespace(
@@ -213,6 +256,11 @@ class Subsystem:
     ) -> Subsystem:
         """Build G from a :class:`control.StateSpace` whose signals are split into groups.
 
+        A bare state-space model does not say which of its inputs is the interconnection v, the
+        disturbance d or the control u (nor which output is w, z or y), so every function that takes a
+        subsystem refuses one and points here.  The signal names of ``sys`` are kept
+        (:attr:`labels`): the controllers and closed loops built from G carry them.
+
         Parameters
         ----------
         sys : control.StateSpace
@@ -221,12 +269,31 @@ class Subsystem:
             ``{"v": [...], "d": [...], "u": [...]}``: input indices or names of each group.
         outputs : mapping
             ``{"w": [...], "z": [...], "y": [...]}``: output indices or names of each group.
+        name : str
+            Used in error messages.
+
+        Returns
+        -------
+        Subsystem
+
+        Raises
+        ------
+        SystemTypeError
+            ``sys`` is not a :class:`control.StateSpace`.
+        ShapeError
+            Nonzero D; an unknown group, index or name; a signal in two places; a signal of ``sys`` in no
+            group; or an empty v, w or u group (without them G is not coupled to the network, or not
+            controlled).  The message names the signals.
         """
-        lti = LTI.from_statespace(sys)
+        lti = LTI.from_statespace(sys, argument=name)
         if np.any(lti.D):
             raise ShapeError(f"{name}: the state-space model has a nonzero D; G must be strictly proper (eq. timesys)")
         idx_in = _group_indices(inputs, SUBSYSTEM_INPUTS, lti.inputs, lti.n_inputs, "inputs", name)
         idx_out = _group_indices(outputs, SUBSYSTEM_OUTPUTS, lti.outputs, lti.n_outputs, "outputs", name)
+        for idx, labels, what in ((idx_in, lti.inputs, "inputs"), (idx_out, lti.outputs, "outputs")):
+            _check_partition(idx, labels, what, name)
+        labels = {g: tuple(lti.inputs[i] for i in idx_in[g]) for g in SUBSYSTEM_INPUTS}
+        labels.update({g: tuple(lti.outputs[i] for i in idx_out[g]) for g in SUBSYSTEM_OUTPUTS})
         return cls(
             A=lti.A,
             B=lti.B[:, idx_in["u"]],
@@ -236,6 +303,7 @@ class Subsystem:
             S=lti.C[idx_out["z"], :],
             C=lti.C[idx_out["y"], :],
             name=name,
+            labels=labels,
         )
 
 
@@ -244,10 +312,58 @@ def signal_names(prefix: str, k: int) -> tuple[str, ...]:
 
     Examples
     --------
-    >>> signalsignal_names("w", 2)
+    >>> signal_names("w", 2)
     ('w[0]', 'w[1]')
     """
     return tuple(f"{prefix}[{i}]" for i in range(k))
+
+
+#: Groups that :meth:`Subsystem.from_statespace` refuses to leave empty.
+REQUIRED_GROUPS = ("v", "u", "w")
+
+
+def _check_partition(idx: dict[str, list[int]], labels: Sequence[str], what: str, owner: str) -> None:
+    """Every signal in exactly one group, and the groups of :data:`REQUIRED_GROUPS` not empty."""
+    seen: dict[int, str] = {}
+    for group, items in idx.items():
+        for i in items:
+            if i in seen:
+                where = f"group {group!r} twice" if seen[i] == group else f"groups {seen[i]!r} and {group!r}"
+                raise ShapeError(f"{owner}: {what} signal {labels[i]!r} (index {i}) is in {where}; name each signal once")
+            seen[i] = group
+    missing = [g for g in idx if g in REQUIRED_GROUPS and not idx[g]]
+    if missing:
+        raise ShapeError(
+            f"{owner}: {what} group(s) {missing} are missing or empty; a subsystem needs its interconnection "
+            "signals v (from the environment) and w (to it) and a control input u: name at least one signal for each"
+        )
+    unassigned = [labels[i] for i in range(len(labels)) if i not in seen]
+    if unassigned:
+        raise ShapeError(
+            f"{owner}: {what} {unassigned} are in no group; assign each to one of {list(idx)}, or remove them "
+            "from the model first (e.g. sys[outputs, inputs] with the indices to keep)"
+        )
+
+
+def _check_labels(labels, dims: Dims, owner: str) -> dict[str, tuple[str, ...]]:
+    """The labels of every group (defaults where none are given), checked against the sizes."""
+    given = dict(labels or {})
+    unknown = set(given) - set(SUBSYSTEM_INPUTS + SUBSYSTEM_OUTPUTS)
+    if unknown:
+        raise ShapeError(f"{owner}: labels for unknown group(s) {sorted(unknown)}; groups are v, d, u, w, z, y")
+    out = {}
+    for g in SUBSYSTEM_INPUTS + SUBSYSTEM_OUTPUTS:
+        size = getattr(dims, g)
+        names = tuple(given[g]) if g in given else signal_names(g, size)
+        if len(names) != size or not all(isinstance(n, str) and n for n in names):
+            raise ShapeError(f"{owner}: labels[{g!r}] must be {size} non-empty names (dim {g} = {size}), got {list(names)}")
+        out[g] = names
+    for side, groups in (("input", SUBSYSTEM_INPUTS), ("output", SUBSYSTEM_OUTPUTS)):
+        names = [n for g in groups for n in out[g]]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ShapeError(f"{owner}: {side} name(s) {dup} used twice; each {side} signal needs its own name")
+    return out
 
 
 def _group_indices(groups, keys, labels, size, what, owner) -> dict[str, list[int]]:
@@ -313,19 +429,55 @@ class Environment:
 
     @classmethod
     def static(cls, D: np.ndarray, name: str = "environment") -> Environment:
-        """A static map v = D w."""
+        """A static map v = D w.
+
+        Parameters
+        ----------
+        D : array_like, (dim v, dim w)
+            The gain.
+        name : str
+            Used in error messages and reports.
+
+        Returns
+        -------
+        Environment
+        """
         D = as_matrix(D, "D", owner=name)
         return cls(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, name=name)
 
     @classmethod
     def zero(cls, n_v: int, n_w: int, name: str = "no model") -> Environment:
-        """Ḡ_apx = 0: no environment model (the existing retrofit control of Prop. 2.2)."""
+        """Ḡ_apx = 0: no environment model (the existing retrofit control of Prop. 2.2).
+
+        Parameters
+        ----------
+        n_v, n_w : int
+            dim v and dim w.
+        name : str
+            Used in error messages and reports.
+
+        Returns
+        -------
+        Environment
+        """
         return cls.static(np.zeros((n_v, n_w)), name=name)
 
     @classmethod
     def from_statespace(cls, sys, name: str = "environment") -> Environment:
-        """From a continuous-time :class:`control.StateSpace` with inputs w and outputs v."""
-        lti = LTI.from_statespace(sys)
+        """From a continuous-time :class:`control.StateSpace` with inputs w and outputs v (eq. envsys).
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Ḡ or Ḡ_apx; its inputs are the w signals of G in order, its outputs the v signals.
+        name : str
+            Used in error messages and reports.
+
+        Returns
+        -------
+        Environment
+        """
+        lti = LTI.from_statespace(sys, argument=name)
         return cls(lti.A, lti.B, lti.C, lti.D, name=name)
 
     @property

@@ -30,6 +30,31 @@ def design_h2(
     """H2 (LQG) module controller for G⁺ on the regularized plant of :func:`design_hinf` (SLICOT SB10HD).
 
     Minimizes the H2 norm of d, n → (z, ε_x x⁺, αu); ``j_alpha`` reports the resulting H∞ J_α.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    model : Environment, LTI or control.StateSpace, optional
+        Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
+    alpha : float
+        Control weight α > 0.
+    regularization : Regularization, optional
+        ε_n and ε_x (defaults 1e-3).
+
+    Returns
+    -------
+    ModuleController
+        K̂ : (ŷ, ŵ) → u, acting as u = +K̂(ŷ, ŵ).
+
+    Raises
+    ------
+    SystemTypeError
+        ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
+    UnstabilizableError
+        G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
+    SynthesisError
+        SB10HD failed or returned a controller that does not stabilize G⁺.
     """
     alpha = check_alpha(alpha)
     reg = regularization or Regularization()
@@ -40,7 +65,7 @@ def design_h2(
         Ak, Bk, Ck, Dk, _ = slicot.sb10hd_h2_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"])
     except Exception as exc:
         raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
-    K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
+    K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus)
     if not is_stable(lft_closed_loop(plant, sizes, K).A):
         raise SynthesisError("H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization")
     return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)

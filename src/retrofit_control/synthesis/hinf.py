@@ -153,9 +153,10 @@ def design_hinf(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
-    model : Environment, optional
-        Ḡ_apx; ``None`` designs for G isolated (Ḡ_apx = 0).
+        G (a :class:`control.StateSpace` must first be split into signal groups by
+        :meth:`~retrofit_control.model.systems.Subsystem.from_statespace`).
+    model : Environment, LTI or control.StateSpace, optional
+        Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
     alpha : float
         Control weight α > 0.
     regularization : Regularization, optional
@@ -164,15 +165,19 @@ def design_hinf(
         Relative stopping gap of the γ bisection.
     gamma_start : float, optional
         First γ tried (defaults to a bound from the plant).
+    max_iter : int
+        Most fixed-γ syntheses after the first accepted γ (per phase of the iteration).
 
     Returns
     -------
     ModuleController
-        With ``gamma`` the achieved (verified) closed-loop norm of the regularized plant and ``j_alpha``
-        the unregularized J_α.
+        K̂ : (ŷ, ŵ) → u, acting as u = +K̂(ŷ, ŵ), with ``gamma`` the achieved (verified) closed-loop norm of
+        the regularized plant and ``j_alpha`` the unregularized J_α.
 
     Raises
     ------
+    SystemTypeError
+        ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
     UnstabilizableError
         G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
     SynthesisError
@@ -183,7 +188,6 @@ def design_hinf(
     plus = design_model(subsystem, model)
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
-    d = plus.dims
 
     iterations = 0
     certify_each = False  # True once estimates have misled the iteration (see below)
@@ -198,7 +202,7 @@ def design_hinf(
             )
         except Exception:  # slycot signals infeasibility through exceptions
             return None
-        K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], d)
+        K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], plus)
         cl = lft_closed_loop(plant, sizes, K)
         mf = modal.modal_form(cl.A)
         certified = mf is None or certify_each

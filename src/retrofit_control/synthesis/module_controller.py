@@ -18,17 +18,19 @@ added to the performance output.  Both are reported with the design.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass
 
 import numpy as np
 
 from retrofit_control import defaults
-from retrofit_control.errors import ParameterError, UnstabilizableError
+from retrofit_control.errors import ParameterError, SystemTypeError, UnstabilizableError
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable
+from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import plus_subsystem
-from retrofit_control.model.systems import Dims, Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 
 #: Defaults of the regularization and of the γ iteration's gap (:mod:`retrofit_control.defaults`).
 DEFAULT_EPS_N = defaults.EPS_N
@@ -58,16 +60,24 @@ class Regularization:
                 raise ParameterError(f"regularization {k} must be a positive finite number, got {v!r}")
 
 
-@dataclass(frozen=True, eq=False)
-class ModuleController:
+def _field(name: str, doc: str) -> property:
+    """A read-only attribute of a controller, stored with its constructor arguments."""
+    return property(lambda self: self._fields[name], doc=doc)
+
+
+class ModuleController(ControllerSystem):
     """A module controller K̂ : (ŷ, ŵ) → u (eq. modcons), with how it was obtained.
 
-    Attributes
+    A labelled :class:`control.StateSpace` (``control.bode(khat)`` works), inputs (ŷ, ŵ) named after G's
+    y and w signals (``theta2`` → ``theta2_hat``; default names ``yhat[i]``, ``what[i]``), outputs u.  It
+    acts as u = +K̂(ŷ, ŵ).
+
+    Parameters
     ----------
     lti : LTI
         Realization; inputs ordered (ŷ, ŵ), outputs u.
     method : str
-        ``"hinf"``, ``"h2"`` or ``"file"`` / ``"matrices"``.
+        ``"hinf"``, ``"h2"``, ``"file"``, ``"matrices"`` or ``"given"``.
     gamma : float or None
         For H∞: the achieved closed-loop norm of the regularized plant (≤ the accepted γ).
     j_alpha : float or None
@@ -75,26 +85,101 @@ class ModuleController:
     alpha : float or None
         The control weight α.
     regularization : Regularization or None
+        ε_n and ε_x of the synthesis.
     iterations : int
         Number of fixed-γ syntheses tried.
     gamma_lower : float or None
         Largest γ found infeasible (the optimum lies in [gamma_lower, gamma]).
+    info : dict, optional
+        Anything else the synthesis reports.
     """
 
-    lti: LTI
-    method: str
-    gamma: float | None = None
-    j_alpha: float | None = None
-    alpha: float | None = None
-    regularization: Regularization | None = None
-    iterations: int = 0
-    gamma_lower: float | None = None
-    info: dict = field(default_factory=dict)
+    kind = "module"
 
-    @property
-    def n_states(self) -> int:
-        """Controller order."""
-        return self.lti.n_states
+    def __init__(
+        self,
+        lti: LTI,
+        method: str,
+        gamma: float | None = None,
+        j_alpha: float | None = None,
+        alpha: float | None = None,
+        regularization: Regularization | None = None,
+        iterations: int = 0,
+        gamma_lower: float | None = None,
+        info: dict | None = None,
+    ) -> None:
+        fields = dict(
+            lti=lti, method=method, gamma=gamma, j_alpha=j_alpha, alpha=alpha, regularization=regularization,
+            iterations=iterations, gamma_lower=gamma_lower, info=dict(info or {}),
+        )
+        super().__init__(lti, fields)
+
+    method = _field("method", "How K̂ was obtained: ``hinf``, ``h2``, ``file``, ``matrices`` or ``given``.")
+    gamma = _field("gamma", "H∞: the certified closed-loop norm of the regularized plant (≤ the accepted γ); else None.")
+    j_alpha = _field("j_alpha", "J_α of eq. (Jalp) for G⁺ closed with K̂, without regularization (or None).")
+    alpha = _field("alpha", "The control weight α (or None).")
+    regularization = _field("regularization", "ε_n and ε_x of the synthesis (:class:`Regularization`, or None).")
+    iterations = _field("iterations", "Number of fixed-γ syntheses tried.")
+    gamma_lower = _field("gamma_lower", "Largest γ found infeasible (the optimum lies in [gamma_lower, gamma]).")
+    info = _field("info", "Anything else the synthesis reports (dict).")
+
+
+def hat_names(subsystem: Subsystem) -> tuple[str, ...]:
+    """Names of the rectified signals (ŷ, ŵ), the inputs of K̂: ``theta2`` → ``theta2_hat``, ``y[0]`` → ``yhat[0]``.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G (or G⁺, which has G's names).
+
+    Returns
+    -------
+    tuple of str
+        dim y + dim w names, ŷ first.
+    """
+    out = []
+    for group in ("y", "w"):
+        for name in subsystem.labels[group]:
+            m = re.fullmatch(rf"{group}\[(\d+)\]", name)
+            out.append(f"{group}hat[{m.group(1)}]" if m else f"{name}_hat")
+    return tuple(out)
+
+
+def as_module_controller(module_controller: object, subsystem: Subsystem, *, argument: str = "module_controller") -> ModuleController:
+    """K̂ as a :class:`ModuleController`, converted once; a bare system gets G's names and ``method="given"``.
+
+    Parameters
+    ----------
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂ : (ŷ, ŵ) → u, inputs ordered (ŷ, ŵ) by position.
+    subsystem : Subsystem
+        G: the sizes (checked) and the signal names.
+    argument : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    ModuleController
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else (a retrofit controller, which takes (y, w, v), included).
+    ShapeError
+        The sizes do not fit G.
+    """
+    if isinstance(module_controller, ModuleController):
+        subsystem.check_module_controller(module_controller.lti, source=argument)
+        return module_controller
+    if isinstance(module_controller, ControllerSystem):
+        raise SystemTypeError(
+            f"{argument}: got a {type(module_controller).__name__}; expected the module controller K̂ : (ŷ, ŵ) → u "
+            "(a ModuleController, LTI or control.StateSpace), e.g. the result of design_hinf"
+        )
+    K = as_controller(module_controller, argument=argument, allow_none=False)
+    subsystem.check_module_controller(K, source=argument)
+    K = controller_from_matrices(K.A, K.B, K.C, K.D, K.n_inputs, subsystem)
+    return ModuleController(lti=K, method="given")
 
 
 # --------------------------------------------------------------------------------- plants
@@ -105,14 +190,16 @@ def design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     ----------
     subsystem : Subsystem
         G.
-    model : Environment or None
-        Ḡ_apx; ``None`` means Ḡ_apx = 0 (Proposition 2.2).
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx (w → v); ``None`` means Ḡ_apx = 0 (Proposition 2.2).
 
     Returns
     -------
     Subsystem
-        G⁺ with the ports of G.
+        G⁺ with the ports and signal names of G.
     """
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
     if model is None:
         model = Environment.zero(subsystem.dims.v, subsystem.dims.w)
     return plus_subsystem(subsystem, model)
@@ -124,9 +211,19 @@ def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tup
     Inputs ``(d, n, u)`` with measurement noise n of size dim ŷ + dim ŵ; outputs
     ``(z, ε_x x⁺, α u, ŷ + ε_n n_y, ŵ + ε_n n_w)``.
 
+    Parameters
+    ----------
+    plus : Subsystem
+        The design model G⁺ (:func:`design_model`).
+    alpha : float
+        The control weight α of eq. (Jalp).
+    reg : Regularization
+        ε_n and ε_x.
+
     Returns
     -------
     plant : LTI
+        The generalized plant.
     sizes : dict
         ``{"nw": exogenous inputs, "nu": controls, "nz": performance outputs, "ny": measurements}``.
     """
@@ -148,7 +245,22 @@ def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tup
 
 
 def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
-    """Lower LFT of a generalized plant (with D22 = 0) and a controller, state (plant, K)."""
+    """Lower LFT of a generalized plant (with D22 = 0) and a controller, state (plant, K).
+
+    Parameters
+    ----------
+    plant : LTI
+        From :func:`generalized_plant`.
+    sizes : dict
+        Its sizes, as returned with it.
+    K : LTI
+        The controller (measurements → controls), acting as u = +K y.
+
+    Returns
+    -------
+    LTI
+        Exogenous inputs → performance outputs.
+    """
     nw, nz = sizes["nw"], sizes["nz"]
     A = plant.A
     B1, B2 = plant.B[:, :nw], plant.B[:, nw:]
@@ -163,7 +275,19 @@ def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
 
 
 def design_loop(plus: Subsystem, K: LTI) -> LTI:
-    """G⁺ closed with K̂ (eq. localstab): d → (z, u, ŵ), state (x⁺, x_K)."""
+    """G⁺ closed with K̂ (eq. localstab): d → (z, u, ŵ), state (x⁺, x_K).
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+    K : LTI
+        K̂ : (ŷ, ŵ) → u, acting as u = +K̂(ŷ, ŵ).
+
+    Returns
+    -------
+    LTI
+    """
     G = plus
     C2 = np.vstack([G.C, G.Gamma])
     A = np.block([[G.A + G.B @ K.D @ C2, G.B @ K.C], [K.B @ C2, K.A]])
@@ -176,7 +300,22 @@ def design_loop(plus: Subsystem, K: LTI) -> LTI:
 
 
 def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
-    """J_α of eq. (Jalp): the H∞ norm of d → (z, αu) for G⁺ closed with K̂ (no regularization)."""
+    """J_α of eq. (Jalp): the H∞ norm of d → (z, αu) for G⁺ closed with K̂ (no regularization).
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+    K : LTI
+        K̂.
+    alpha : float
+        The control weight α.
+
+    Returns
+    -------
+    float
+        ``inf`` when the loop is unstable.
+    """
     loop = design_loop(plus, K)
     pz, pu = plus.dims.z, plus.dims.u
     sel = loop.select(outputs=list(range(pz + pu)))
@@ -186,8 +325,23 @@ def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
 
 
 def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None) -> bool:
-    """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?"""
-    K = module_controller.lti if isinstance(module_controller, ModuleController) else module_controller
+    """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂ : (ŷ, ŵ) → u.
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx (``None``: no model).
+
+    Returns
+    -------
+    bool
+    """
+    subsystem = as_subsystem(subsystem)
+    K = as_module_controller(module_controller, subsystem).lti
     return is_stable(design_loop(design_model(subsystem, model), K).A)
 
 
@@ -195,6 +349,16 @@ def check_stabilizable(plus: Subsystem) -> None:
     """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
 
     PBH test on every eigenvalue with Re λ ≥ 0.
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+
+    Raises
+    ------
+    UnstabilizableError
+        A mode that u cannot reach or (y, w) cannot see.
     """
     A = plus.A
     n = A.shape[0]
@@ -220,7 +384,7 @@ def check_stabilizable(plus: Subsystem) -> None:
 
 
 # ------------------------------------------------------------------------- synthesis helpers
-def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, d: Dims) -> LTI:
+def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, subsystem: Subsystem) -> LTI:
     """K̂ : (ŷ, ŵ) → u as an :class:`LTI` with labelled signals, from a synthesis's (possibly flat) arrays.
 
     Parameters
@@ -229,23 +393,22 @@ def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, d: Dims) -> LTI:
         The controller's matrices (SLICOT returns them with collapsed shapes for a static controller).
     nmeas : int
         Number of measured inputs, dim ŷ + dim ŵ.
-    d : Dims
-        Sizes of the subsystem.
+    subsystem : Subsystem
+        G or G⁺: the sizes and the signal names.
 
     Returns
     -------
     LTI
-        Inputs ``yhat[i]``, ``what[i]``; outputs ``u[i]``.
+        Inputs named by :func:`hat_names`, outputs by G's u names.
     """
-    names_in = tuple(f"yhat[{i}]" for i in range(d.y)) + tuple(f"what[{i}]" for i in range(d.w))
-    names_out = tuple(f"u[{i}]" for i in range(d.u))
+    d = subsystem.dims
     return LTI(
         np.atleast_2d(Ak),
         np.asarray(Bk).reshape(-1, nmeas),
         np.asarray(Ck).reshape(d.u, -1),
         np.asarray(Dk).reshape(d.u, nmeas),
-        inputs=names_in,
-        outputs=names_out,
+        inputs=hat_names(subsystem),
+        outputs=subsystem.labels["u"],
     )
 
 
@@ -279,6 +442,23 @@ def module_controller_from_matrices(
 ) -> ModuleController:
     """A module controller supplied as matrices, inputs ordered (ŷ, ŵ), outputs u.
 
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    A, B, C, D : array_like
+        K̂'s realization; it acts as u = +K̂(ŷ, ŵ).
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx, for the stabilization check.
+    require_stabilizing : bool
+        Refuse a K̂ that does not stabilize G⁺.
+    method : str
+        Recorded as :attr:`ModuleController.method`.
+
+    Returns
+    -------
+    ModuleController
+
     Raises
     ------
     ShapeError
@@ -286,10 +466,10 @@ def module_controller_from_matrices(
     UnstabilizableError
         ``require_stabilizing`` and K̂ does not stabilize G⁺ (Theorem 3.3 needs it to).
     """
-    d = subsystem.dims
+    subsystem = as_subsystem(subsystem)
     K = LTI(A, B, C, D)
     subsystem.check_module_controller(K)
-    K = controller_from_matrices(K.A, K.B, K.C, K.D, K.n_inputs, d)
+    K = controller_from_matrices(K.A, K.B, K.C, K.D, K.n_inputs, subsystem)
     if require_stabilizing and not stabilizes(subsystem, K, model):
         raise UnstabilizableError(
             "the given module controller does not stabilize the design model G⁺ (eq. localstab is unstable); "

@@ -7,17 +7,20 @@ dynamic approximate model Ḡ_apx (x_a its state):
     ŷ   = y − C x̂,  ŵ = w − Γ x̂,   u = K̂(ŷ, ŵ)
 
 With Ḡ_apx = 0 it is the output rectifier of Proposition 2.2.  Inputs are always ordered (y, w, v).
+
+Every controller here *is* a labelled :class:`control.StateSpace` (:class:`~retrofit_control.model.convert.ControllerSystem`)
+named by G's signals, and acts as **u = +K(y, w, v)**: positive feedback in python-control's terms
+(``control.feedback(plant, K, sign=1)``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from retrofit_control.linalg.lti import LTI, series
-from retrofit_control.model.systems import Environment, Subsystem, signal_names
-from retrofit_control.synthesis.module_controller import ModuleController
+from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.module_controller import ModuleController, as_module_controller, hat_names
 
 
 def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -> LTI:
@@ -27,12 +30,19 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
     ----------
     subsystem : Subsystem
         G.
-    model : Environment, optional
+    model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (``None`` or zero: the output rectifier R of eq. outrec).
+
+    Returns
+    -------
+    LTI
+        Inputs named by G's y, w, v signals, outputs by the (ŷ, ŵ) names of
+        :func:`~retrofit_control.synthesis.module_controller.hat_names`.
     """
-    G = subsystem
+    G = as_subsystem(subsystem)
     d = G.dims
-    M = model if model is not None else Environment.zero(d.v, d.w)
+    M = as_environment(model, argument="model", allow_none=True)
+    M = M if M is not None else Environment.zero(d.v, d.w)
     G.check_environment(M)
     n, na = G.n, M.n_states
     # v̂ = C_a x_a + D_a (w − Γ x̂)
@@ -50,21 +60,17 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
             [np.zeros((d.w, d.y)), np.eye(d.w), np.zeros((d.w, d.v))],
         ]
     )
-    return LTI(
-        A,
-        B,
-        C,
-        D,
-        inputs=signal_names("y", d.y) + signal_names("w", d.w) + signal_names("v", d.v),
-        outputs=signal_names("yhat", d.y) + signal_names("what", d.w),
-    )
+    return LTI(A, B, C, D, inputs=G.names("y", "w", "v"), outputs=hat_names(G))
 
 
-@dataclass(frozen=True, eq=False)
-class RetrofitController:
+class RetrofitController(ControllerSystem):
     """A retrofit controller u = K(y, w, v) = K̂ XR (Theorem 3.1 / 3.3, eq. ssK).
 
-    Attributes
+    A labelled :class:`control.StateSpace`: inputs G's y, w, v signals (in that order), outputs its u
+    signals; it acts as u = +K(y, w, v).  ``control.bode(K)``, ``control.forced_response(K, …)`` and
+    ``control.interconnect([plant, K], …)`` take it as it is.
+
+    Parameters
     ----------
     lti : LTI
         Realization with inputs (y, w, v) and outputs u; state (x̂, x_a, x_K).
@@ -74,31 +80,30 @@ class RetrofitController:
         Ḡ_apx used in the rectifier.
     """
 
-    lti: LTI
-    module_controller: ModuleController
-    model: Environment
-
-    #: What the controller is, as written in reports and controller files.
     kind = "retrofit"
 
+    def __init__(self, lti: LTI, module_controller: ModuleController, model: Environment) -> None:
+        super().__init__(lti, {"lti": lti, "module_controller": module_controller, "model": model})
+
     @property
-    def n_states(self) -> int:
-        """Controller order."""
-        return self.lti.n_states
+    def module_controller(self) -> ModuleController:
+        """K̂ : (ŷ, ŵ) → u."""
+        return self._fields["module_controller"]
 
-    def to_statespace(self):
-        """As :class:`control.StateSpace` with named signals y[i], w[i], v[i] → u[i]."""
-        return self.lti.to_statespace()
+    @property
+    def model(self) -> Environment:
+        """Ḡ_apx used in the rectifier."""
+        return self._fields["model"]
 
 
-@dataclass(frozen=True, eq=False)
-class SimpleController:
+class SimpleController(ControllerSystem):
     """The simple controller u = K̂(y, w) of eq. (worec): K̂ without the rectifier, for comparison.
 
     Not a retrofit controller: it can destabilize the network (Section 2.3).  Its realization takes
-    (y, w, v) like a retrofit controller's, with a zero column block for v, so both close the same loop.
+    (y, w, v) like a retrofit controller's, with a zero column block for v, so both close the same loop;
+    a labelled :class:`control.StateSpace` acting as u = +K(y, w, v).
 
-    Attributes
+    Parameters
     ----------
     lti : LTI
         Realization with inputs (y, w, v) and outputs u; the state of K̂.
@@ -106,20 +111,15 @@ class SimpleController:
         K̂.
     """
 
-    lti: LTI
-    module_controller: ModuleController
-
-    #: What the controller is, as written in reports and controller files.
     kind = "simple"
 
-    @property
-    def n_states(self) -> int:
-        """Controller order."""
-        return self.lti.n_states
+    def __init__(self, lti: LTI, module_controller: ModuleController) -> None:
+        super().__init__(lti, {"lti": lti, "module_controller": module_controller})
 
-    def to_statespace(self):
-        """As :class:`control.StateSpace` with named signals y[i], w[i], v[i] → u[i]."""
-        return self.lti.to_statespace()
+    @property
+    def module_controller(self) -> ModuleController:
+        """K̂ : (ŷ, ŵ) → u."""
+        return self._fields["module_controller"]
 
 
 def retrofit_controller(
@@ -129,50 +129,83 @@ def retrofit_controller(
 
     For any Ḡ_apx and any K̂ that stabilizes G⁺ (eq. localstab), the result keeps the network stable
     under every admissible environment (Theorem 3.3).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂ : (ŷ, ŵ) → u designed for G⁺ (e.g. :func:`~retrofit_control.synthesis.hinf.design_hinf`);
+        a bare system's inputs are taken in the order (ŷ, ŵ).
+    model : Environment, LTI or control.StateSpace, optional
+        The Ḡ_apx that K̂ was designed with (``None``: Ḡ_apx = 0).
+
+    Returns
+    -------
+    RetrofitController
+        u = +K(y, w, v), inputs and outputs named by G's signals.
+
+    Raises
+    ------
+    SystemTypeError
+        An argument of the wrong type.
+    ShapeError
+        Sizes that do not fit G.
     """
-    d = subsystem.dims
-    subsystem.check_module_controller(module_controller.lti)
-    M = model if model is not None else Environment.zero(d.v, d.w)
-    K = series(extended_rectifier(subsystem, M), module_controller.lti)
-    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=signal_names("u", d.u))
-    return RetrofitController(lti=lti, module_controller=module_controller, model=M)
+    G = as_subsystem(subsystem)
+    d = G.dims
+    khat = as_module_controller(module_controller, G)
+    M = as_environment(model, argument="model", allow_none=True)
+    M = M if M is not None else Environment.zero(d.v, d.w)
+    K = series(extended_rectifier(G, M), khat.lti)
+    lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=G.labels["u"])
+    return RetrofitController(lti=lti, module_controller=khat, model=M)
 
 
 def simple_controller(subsystem: Subsystem, module_controller: ModuleController) -> SimpleController:
     """The "simple controller" u = K̂(y, w) of eq. (worec), with a zero column block for v.
 
     Not a retrofit controller: it can destabilize the network (Section 2.3).
-    """
-    d = subsystem.dims
-    subsystem.check_module_controller(module_controller.lti)
-    K = module_controller.lti
-    B = np.hstack([K.B, np.zeros((K.n_states, d.v))])
-    D = np.hstack([K.D, np.zeros((d.u, d.v))])
-    lti = LTI(
-        K.A,
-        B,
-        K.C,
-        D,
-        inputs=signal_names("y", d.y) + signal_names("w", d.w) + signal_names("v", d.v),
-        outputs=signal_names("u", d.u),
-    )
-    return SimpleController(lti=lti, module_controller=module_controller)
-
-
-def controller_lti(controller: RetrofitController | SimpleController | LTI | None) -> LTI | None:
-    """The realization of a controller given as a :class:`RetrofitController`, a :class:`SimpleController` or an
-    :class:`LTI` (``None`` stays).
 
     Parameters
     ----------
-    controller : RetrofitController, SimpleController, LTI or None
-        A controller u = K(y, w, v), or ``None`` for no control.
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂ : (ŷ, ŵ) → u, applied to (y, w) directly.
+
+    Returns
+    -------
+    SimpleController
+        u = +K(y, w, v) with zero v columns, named by G's signals.
+    """
+    G = as_subsystem(subsystem)
+    d = G.dims
+    khat = as_module_controller(module_controller, G)
+    K = khat.lti
+    B = np.hstack([K.B, np.zeros((K.n_states, d.v))])
+    D = np.hstack([K.D, np.zeros((d.u, d.v))])
+    lti = LTI(K.A, B, K.C, D, inputs=G.names("y", "w", "v"), outputs=G.labels["u"])
+    return SimpleController(lti=lti, module_controller=khat)
+
+
+def controller_lti(controller: RetrofitController | SimpleController | LTI | None) -> LTI | None:
+    """The realization of a controller u = +K(y, w, v) (``None`` stays): see
+    :func:`retrofit_control.model.convert.as_controller`.
+
+    Parameters
+    ----------
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        A controller u = +K(y, w, v), or ``None`` for no control.
 
     Returns
     -------
     LTI or None
         Its state-space realization, inputs ordered (y, w, v).
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else.
     """
-    if controller is None:
-        return None
-    return controller.lti if isinstance(controller, RetrofitController | SimpleController) else controller
+    return as_controller(controller)

@@ -1,0 +1,266 @@
+"""The API boundary: systems from python-control (or the package's own types) in, one type out.
+
+Every public function that takes a system converts its arguments here, once, at its top:
+
+=====================  ================================================================================
+argument               accepted
+=====================  ================================================================================
+subsystem G            :class:`~retrofit_control.model.systems.Subsystem` only.  A bare
+                       :class:`control.StateSpace` does not say which signals are v, d, u and w, z, y:
+                       it is refused with a pointer to :meth:`Subsystem.from_statespace`.
+environment Ḡ,         :class:`~retrofit_control.model.systems.Environment`, :class:`~retrofit_control.linalg.lti.LTI`
+model Ḡ_apx            or a continuous-time :class:`control.StateSpace` with inputs w and outputs v (in the
+                       order of G's w and v).
+controller K           a controller of the package (:class:`ControllerSystem`), an
+                       :class:`~retrofit_control.linalg.lti.LTI` or a :class:`control.StateSpace` with
+                       inputs (y, w, v) and outputs u, acting as u = +K(y, w, v).
+=====================  ================================================================================
+
+Anything else raises :class:`~retrofit_control.errors.SystemTypeError` naming the argument and the types
+accepted.  :class:`ControllerSystem` is the base of the package's controllers: each *is* a labelled
+:class:`control.StateSpace`, so ``control.bode(K)``, ``control.forced_response(K, …)`` and
+``control.interconnect([plant, K], …)`` take it as it is.
+
+Sign convention: every controller of the package acts as **u = +K(y, w, v)** (eq. contime), positive
+feedback in python-control's terms: close a loop with ``control.feedback(plant, K, sign=1)`` or
+:func:`retrofit_control.analysis.pycontrol.interconnect_controller`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from retrofit_control.errors import SystemTypeError
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.systems import Environment, Subsystem
+
+#: The feedback sign of every controller of the package: u = +K(y, w, v).
+FEEDBACK_SIGN = 1
+
+#: class → its control.StateSpace subclass, made on first use (python-control is imported then, not before).
+_STATESPACE_CLASSES: dict[type, type] = {}
+
+
+def _rebuild(cls: type, fields: dict) -> Any:
+    return cls(**fields)
+
+
+def _statespace_class(cls: type) -> type:
+    sub = _STATESPACE_CLASSES.get(cls)
+    if sub is None:
+        import control
+
+        attrs = {"__module__": cls.__module__, "__qualname__": cls.__qualname__, "__doc__": cls.__doc__, "_plain_class": cls}
+        sub = _STATESPACE_CLASSES[cls] = type(cls.__name__, (cls, control.StateSpace), attrs)
+    return sub
+
+
+def _is_statespace(x: object) -> bool:
+    import control
+
+    return isinstance(x, control.StateSpace)
+
+
+class ControllerSystem:
+    """A controller of the package: a labelled :class:`control.StateSpace` that keeps its realization.
+
+    Every instance *is* a :class:`control.StateSpace` (``isinstance(K, control.StateSpace)`` is true), so
+    python-control's functions take it as it is; the class itself derives from it only when the first
+    controller is made, so that importing the package does not import python-control (and matplotlib).
+    Subclasses (the module controller K̂, the retrofit and the simple controller) pass their realization
+    and their own fields.  The controller acts as u = +K(inputs): positive feedback
+    (:data:`FEEDBACK_SIGN`).
+
+    Parameters
+    ----------
+    lti : LTI
+        The realization, with its signal names.
+    fields : dict
+        The subclass's constructor arguments (``lti`` included), kept for copying and pickling.
+    """
+
+    #: What the controller is, as written in reports and controller files.
+    kind = "controller"
+
+    def __new__(cls, *args: Any, **kwargs: Any):
+        return object.__new__(_statespace_class(cls))
+
+    def __init__(self, lti: LTI, fields: dict) -> None:
+        import control
+
+        if not isinstance(lti, LTI):
+            raise SystemTypeError(f"{type(self).__name__}: lti must be an LTI, got {type(lti).__name__}")
+        kwargs = {"inputs": list(lti.inputs) or None, "outputs": list(lti.outputs) or None}
+        control.StateSpace.__init__(self, lti.A, lti.B, lti.C, lti.D, **kwargs)
+        self._lti = lti
+        self._fields = dict(fields)
+
+    def __reduce__(self):
+        return _rebuild, (getattr(type(self), "_plain_class", type(self)), self._fields)
+
+    def __repr__(self) -> str:
+        return (
+            f"<{type(self).__name__}: {self.n_states} states, inputs {list(self.input_labels)} → "
+            f"outputs {list(self.output_labels)}, u = +K(inputs)>"
+        )
+
+    def __str__(self) -> str:
+        return self.__repr__() + " (to_statespace() prints the matrices)"
+
+    @property
+    def lti(self) -> LTI:
+        """The realization as an :class:`~retrofit_control.linalg.lti.LTI` (the package's internal type)."""
+        return self._lti
+
+    @property
+    def n_states(self) -> int:
+        """Controller order."""
+        return self._lti.n_states
+
+    @property
+    def feedback_sign(self) -> int:
+        """+1: the controller acts as u = +K(inputs) (positive feedback in python-control's terms)."""
+        return FEEDBACK_SIGN
+
+    def to_statespace(self):
+        """A plain :class:`control.StateSpace` copy, with the same signal names.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        return self._lti.to_statespace()
+
+
+def _type(x: object) -> str:
+    return "None" if x is None else type(x).__name__
+
+
+def _hint(x: object, want: str = "") -> str:
+    """A pointer to the likely fix: convert a transfer function, or pass the attribute that holds ``want``."""
+    if type(x).__name__ == "TransferFunction":
+        return "; convert it with control.ss(...)"
+    if isinstance(x, ControllerSystem):
+        return ""
+    attrs = {"environment": ("model", "environment"), "subsystem": ("subsystem",)}.get(want, ())
+    kinds = {"model": Environment, "environment": Environment, "subsystem": Subsystem}
+    for attr in attrs:
+        if isinstance(getattr(x, attr, None), kinds[attr]):
+            return f"; pass its {attr}: {_type(x)}.{attr}"
+    return ""
+
+
+def as_subsystem(subsystem: object, *, argument: str = "subsystem") -> Subsystem:
+    """The subsystem G of a call, checked.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G (eq. timesys).
+    argument : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    Subsystem
+        ``subsystem`` itself.
+
+    Raises
+    ------
+    SystemTypeError
+        Anything but a :class:`Subsystem`; for a :class:`control.StateSpace` or an
+        :class:`~retrofit_control.linalg.lti.LTI` the message points to :meth:`Subsystem.from_statespace`,
+        which splits the signals into the groups v, d, u and w, z, y.
+    """
+    if isinstance(subsystem, Subsystem):
+        return subsystem
+    if isinstance(subsystem, LTI | ControllerSystem) or _is_statespace(subsystem):
+        raise SystemTypeError(
+            f"{argument}: got a bare {_type(subsystem)}, which does not say which signals are v, d, u (inputs) and "
+            "w, z, y (outputs); build the subsystem with Subsystem.from_statespace(sys, inputs={'v': [...], "
+            "'d': [...], 'u': [...]}, outputs={'w': [...], 'z': [...], 'y': [...]})"
+        )
+    raise SystemTypeError(f"{argument}: expected a Subsystem, got {_type(subsystem)}{_hint(subsystem, 'subsystem')}")
+
+
+def as_environment(environment: object, *, argument: str = "environment", allow_none: bool = False) -> Environment | None:
+    """An environment Ḡ or a model Ḡ_apx of it (w → v, eq. envsys), converted once.
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        A continuous-time system with inputs w and outputs v (in the order of G's w and v).  A
+        :class:`control.StateSpace` is converted with :meth:`Environment.from_statespace`.
+    argument : str
+        The argument's name, used in error messages and as the name of a converted environment.
+    allow_none : bool
+        Return ``None`` for ``None`` (e.g. "no model") instead of refusing it.
+
+    Returns
+    -------
+    Environment or None
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else, a controller of the package included.
+    ShapeError
+        A discrete-time system.
+    """
+    if isinstance(environment, Environment):
+        return environment
+    if environment is None and allow_none:
+        return None
+    if isinstance(environment, ControllerSystem):
+        raise SystemTypeError(
+            f"{argument}: got a {_type(environment)}, a controller; expected the environment (or a model of it), "
+            "a system w → v: an Environment, LTI or control.StateSpace"
+        )
+    if isinstance(environment, LTI):
+        return Environment(environment.A, environment.B, environment.C, environment.D, name=argument)
+    if _is_statespace(environment):
+        return Environment.from_statespace(environment, name=argument)
+    accepted = "an Environment, LTI or control.StateSpace (inputs w, outputs v)" + (", or None" if allow_none else "")
+    raise SystemTypeError(f"{argument}: expected {accepted}, got {_type(environment)}{_hint(environment, 'environment')}")
+
+
+def as_controller(controller: object, *, argument: str = "controller", allow_none: bool = True) -> LTI | None:
+    """The realization of a controller u = +K(y, w, v) (eq. contime), converted once.
+
+    Parameters
+    ----------
+    controller : ControllerSystem, LTI, control.StateSpace or None
+        A controller of the package (:class:`ControllerSystem`: its realization), an
+        :class:`~retrofit_control.linalg.lti.LTI`, or a continuous-time :class:`control.StateSpace`; inputs
+        ordered (y, w, v), outputs u, acting as u = +K(y, w, v).  ``None``: no control.
+    argument : str
+        The argument's name, used in error messages.
+    allow_none : bool
+        Accept ``None`` (the network without control).
+
+    Returns
+    -------
+    LTI or None
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else.
+    ShapeError
+        A discrete-time system.
+    """
+    if controller is None and allow_none:
+        return None
+    if isinstance(controller, ControllerSystem):
+        return controller.lti
+    if isinstance(controller, LTI):
+        return controller
+    if _is_statespace(controller):
+        return LTI.from_statespace(controller, argument=argument)
+    accepted = "a controller of the package, an LTI or a control.StateSpace (inputs y, w, v; outputs u)"
+    raise SystemTypeError(
+        f"{argument}: expected {accepted}" + (" or None" if allow_none else "") + f", got {_type(controller)}{_hint(controller)}"
+    )
+
+
+__all__ = ["FEEDBACK_SIGN", "ControllerSystem", "as_controller", "as_environment", "as_subsystem"]
