@@ -21,10 +21,11 @@ from retrofit_control.linalg.modal import (
     modal_form,
 )
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.interconnect import loop_matrices, plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import design_loop
-from retrofit_control.synthesis.retrofit import RetrofitController
+from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,8 +87,29 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
     """Cascade coordinates ξ̂ = x − x̂, ξ̌ = x̂ (eq. coord) of the retrofit loop (eq. sstzd).
 
     Works for dynamic K̂, Ḡ_apx and Ḡ.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController
+        From :func:`~retrofit_control.synthesis.retrofit.retrofit_controller`.
+
+    Returns
+    -------
+    Cascade
+
+    Raises
+    ------
+    SystemTypeError
+        ``controller`` is not a RetrofitController, or another argument of the wrong type.
     """
-    G, E, Mdl = subsystem, environment, controller.model
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    controller = as_retrofit_controller(controller, caller="cascade")
+    Mdl = controller.model
     d = G.dims
     plus = plus_subsystem(G, Mdl)
     K = controller.module_controller.lti
@@ -127,9 +149,26 @@ def cascade_formula(
     """T_zd(jω) from the matrix formula of Theorem 3.1, eq. (casTzd):
 
     T̂⁺_zd + G_zv (I − Ḡ G_wv)⁻¹ Δ T̂⁺_wd, each factor from its own frequency response.
-    Returns an array ``(len(omega), dim z, dim d)``.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController
+        The retrofit controller.
+    omega : numpy.ndarray
+        Frequencies (rad/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(len(omega), dim z, dim d)``.
     """
-    G, E = subsystem, environment
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    controller = as_retrofit_controller(controller, caller="cascade_formula")
     up = cascade(G, E, controller).upstream
     d = G.dims
     pz, pw = d.z, d.w
@@ -147,7 +186,24 @@ def cascade_formula(
 
 
 def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float = 1e-6) -> bool:
-    """Check eq. (Tul2): |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺, with a relative tolerance."""
+    """Check eq. (Tul2): |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺, with a relative tolerance.
+
+    Parameters
+    ----------
+    hinf : float
+        ‖T_zd‖∞.
+    gamma_hat : float
+        γ̂⁺.
+    gamma_check : float
+        γ̌⁺.
+    rtol : float
+        Relative slack (times ``max(1, γ̂⁺ + γ̌⁺)``).
+
+    Returns
+    -------
+    bool
+        False for a non-finite ``hinf``.
+    """
     if not np.isfinite(hinf):
         return False
     slack = rtol * max(1.0, gamma_hat + gamma_check)

@@ -1,4 +1,4 @@
-"""Closed loops of the network with a controller u = K(y, w, v) (eq. contime) and their stability verdicts.
+"""Closed loops of the network with a controller u = +K(y, w, v) (eq. contime) and their stability verdicts.
 
 All closed loops are built here from the matrices of G, Ḡ and the controller, state (x, x_e, x_K).
 """
@@ -15,28 +15,44 @@ from retrofit_control.linalg.norms import (
     stability_from_modal_form,
     stability_up_to_hidden_modes,
 )
+from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import loop_matrices
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.retrofit import controller_lti
 
 
 def closed_loop(subsystem: Subsystem, environment: Environment, controller=None) -> LTI:
-    """The network with a controller u = K(y, w, v): d → (z, u), state (x, x_e, x_K).
+    """The network with a controller u = +K(y, w, v): d → (z, u), state (x, x_e, x_K).
 
     Parameters
     ----------
-    subsystem, environment : Subsystem, Environment
-        G and Ḡ.
-    controller : RetrofitController or LTI or None
-        Any controller with inputs ordered (y, w, v); ``None`` for the network without control
-        (then the output is z only... and u = 0 rows are kept for a uniform shape).
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        Any controller with inputs ordered (y, w, v), acting as u = +K(y, w, v) (positive feedback);
+        ``None`` for the network without control (the u outputs are then zero rows, for a uniform shape).
+
+    Returns
+    -------
+    LTI
+        Inputs named by G's d signals, outputs by its z and u signals; ``.to_statespace()`` gives the
+        labelled :class:`control.StateSpace`.
+
+    Raises
+    ------
+    SystemTypeError
+        An argument of the wrong type.
+    ShapeError
+        A controller that does not map (y, w, v) to u.
     """
-    G, E = subsystem, environment
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
     d = G.dims
     A0 = loop_matrices(G, E)
     ne = E.n_states
     n0 = G.n + ne
-    K = controller_lti(controller)
+    K = as_controller(controller)
     # measurement (y, w, v) as a function of (x, x_e)
     Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
     Me = np.vstack([np.zeros((d.y + d.w, ne)), E.C])
@@ -53,14 +69,24 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
         A = np.block([[A0 + Bu @ K.D @ M, Bu @ K.C], [K.B @ M, K.A]])
         B = np.vstack([Bd, np.zeros((nk, d.d))])
         C = np.vstack([np.hstack([Cz, np.zeros((d.z, nk))]), np.hstack([K.D @ M, K.C])])
-    names_out = tuple(f"z[{i}]" for i in range(d.z)) + tuple(f"u[{i}]" for i in range(d.u))
-    return LTI(
-        A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=tuple(f"d[{i}]" for i in range(d.d)), outputs=names_out
-    )
+    return LTI(A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=G.labels["d"], outputs=G.names("z", "u"))
 
 
 def t_zd(loop: LTI, subsystem: Subsystem) -> LTI:
-    """The d → z part of a :func:`closed_loop` result."""
+    """The d → z part of a :func:`closed_loop` result.
+
+    Parameters
+    ----------
+    loop : LTI
+        From :func:`closed_loop`.
+    subsystem : Subsystem
+        Its G (for dim z).
+
+    Returns
+    -------
+    LTI
+        T_zd.
+    """
     return loop.select(outputs=list(range(subsystem.dims.z)))
 
 
@@ -68,10 +94,22 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     """G′_wv : v → w of G with the controller, environment removed (eq. intinv).
 
     For a retrofit controller it equals G_wv (Prop. 2.1, eq. gengqg).  State (x, x_K).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    controller : RetrofitController, SimpleController, LTI or control.StateSpace
+        u = +K(y, w, v).
+
+    Returns
+    -------
+    LTI
+        v → w, named by G's signals.
     """
-    G = subsystem
+    G = as_subsystem(subsystem)
     d = G.dims
-    K = controller_lti(controller)
+    K = as_controller(controller, allow_none=False)
     G.check_controller(K)
     My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
     Kv = K.D[:, d.y + d.w :]
@@ -79,7 +117,7 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     A = np.block([[G.A + G.B @ K.D @ My, G.B @ K.C], [K.B @ My, K.A]])
     B = np.vstack([G.L + G.B @ Kv, Bkv])
     C = np.hstack([G.Gamma, np.zeros((d.w, K.n_states))])
-    return LTI(A, B, C, np.zeros((d.w, d.v)))
+    return LTI(A, B, C, np.zeros((d.w, d.v)), inputs=G.labels["v"], outputs=G.labels["w"])
 
 
 def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
@@ -89,7 +127,19 @@ def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -
     (:func:`~retrofit_control.linalg.norms.stability_from_modal_form`), otherwise on the ordered Schur form
     (:func:`~retrofit_control.linalg.norms.stability_up_to_hidden_modes`); the rule is the same.
 
-    Returns ``(stable, largest real part of the remaining eigenvalues)``.
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The closed loop's state matrix.
+    Cz : numpy.ndarray
+        Its performance output matrix (z).
+    mf : ModalForm, optional
+        A modal form of ``A``.
+
+    Returns
+    -------
+    tuple of (bool, float)
+        ``(stable, largest real part of the remaining eigenvalues)``.
     """
     verdict = stability_from_modal_form(mf, Cz)
     if verdict is not None:

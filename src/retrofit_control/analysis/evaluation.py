@@ -18,8 +18,9 @@ from retrofit_control.linalg.modal import (
 from retrofit_control.linalg.norms import (
     modal_or_ab13dd_norm,
 )
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.retrofit import RetrofitController
+from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,31 @@ def evaluate_retrofit(
     (:attr:`Cascade.modal_forms`, the pre-existing block's part cached per environment).  Where the modal
     form is unavailable, stability is judged on the Schur form and the norms by AB13DD.  ``cas``, the
     loop's :func:`cascade` when the caller already has it, is used instead of building it again.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v (the true environment, or any admissible one).
+    controller : RetrofitController
+        From :func:`~retrofit_control.synthesis.retrofit.retrofit_controller` (its K̂ and Ḡ_apx give the
+        cascade; for any other controller use :func:`evaluate_loop`).
+    cas : Cascade, optional
+        The loop's cascade, when already computed.
+
+    Returns
+    -------
+    Performance
+
+    Raises
+    ------
+    SystemTypeError
+        ``controller`` is not a RetrofitController, or another argument of the wrong type.
     """
+    subsystem = as_subsystem(subsystem)
+    environment = as_environment(environment)
+    controller = as_retrofit_controller(controller, caller="evaluate_retrofit")
     if cas is None:
         cas = cascade(subsystem, environment, controller)
     T = cas.t_zd()
@@ -109,7 +134,21 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     One modal form of the loop's state matrix serves the verdict, the norm and the eigenvalue (the
     pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
     is unavailable.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v); ``None``: the network without control.
+
+    Returns
+    -------
+    LoopVerdict
     """
+    subsystem = as_subsystem(subsystem)
     loop = closed_loop(subsystem, environment, controller)
     dz = subsystem.dims.z
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
@@ -121,11 +160,37 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
 
 
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
-    """``(stable, ‖T_zd‖∞, max_real)`` of :func:`evaluate_loop`, for any controller (``None``: no control)."""
+    """``(stable, ‖T_zd‖∞, max_real)`` of :func:`evaluate_loop`, for any controller (``None``: no control).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v).
+
+    Returns
+    -------
+    tuple of (bool, float, float)
+    """
     v = evaluate_loop(subsystem, environment, controller)
     return v.stable, v.hinf, v.max_real
 
 
 def no_control_hinf(subsystem: Subsystem, environment: Environment) -> float:
-    """‖T_zd‖∞ of the pre-existing network without control."""
+    """‖T_zd‖∞ of the pre-existing network without control.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    float
+    """
     return evaluate_controller(subsystem, environment, None)[1]

@@ -11,6 +11,7 @@ from retrofit_control.analysis.cascade import cascade
 from retrofit_control.analysis.closed_loop import closed_loop
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController
 
@@ -60,6 +61,12 @@ def simulate(
 
     Parameters
     ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v); ``None``: no control.  ẑ and ž are computed for a RetrofitController only.
     t : numpy.ndarray
         Uniform time grid starting at 0.
     impulse : int, optional
@@ -78,7 +85,8 @@ def simulate(
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or t[1] <= t[0] or not np.allclose(np.diff(t), t[1] - t[0]):
         raise ShapeError("t must be an increasing uniform time grid with at least two points")
-    G = subsystem
+    G = as_subsystem(subsystem)
+    environment = as_environment(environment)
     dims = G.dims
     loop = closed_loop(G, environment, controller)
     n_loop = loop.n_states

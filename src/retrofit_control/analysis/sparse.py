@@ -23,6 +23,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from retrofit_control.errors import ShapeError
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.sparse import SparseEnvironment
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import controller_lti
@@ -39,8 +40,8 @@ def sparse_closed_loop(
         G (dense, small).
     environment : SparseEnvironment or Environment
         Ḡ (converted to sparse if dense).
-    controller : RetrofitController or LTI or None
-        u = K(y, w, v), inputs ordered (y, w, v).
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v), inputs ordered (y, w, v).
 
     Returns
     -------
@@ -51,8 +52,10 @@ def sparse_closed_loop(
     C : scipy.sparse.csr_matrix
         State → (z, u).
     """
-    G = subsystem
-    E = environment if isinstance(environment, SparseEnvironment) else SparseEnvironment.from_dense(environment)
+    G = as_subsystem(subsystem)
+    E = environment
+    if not isinstance(E, SparseEnvironment):
+        E = SparseEnvironment.from_dense(as_environment(environment))
     d = G.dims
     if E.D.shape != (d.v, d.w):
         raise ShapeError(f"environment maps {E.D.shape[1]} inputs to {E.D.shape[0]} outputs; G needs w → v")

@@ -1,6 +1,7 @@
-"""``retrofit identify DATA.npz --order N [--method era|n4sid] --out model.npz``.
+"""``retrofit identify DATA.npz|DATA.mat --order N [--method era|n4sid] --out model.npz``.
 
-Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz (and, when present,
+Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from a NumPy ``.npz`` or MATLAB
+``.mat`` file, as ``retrofit design`` reads its matrices (and, when present,
 ``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
 environment model Ḡ_apx : w → v (:func:`retrofit_control.envmodels.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
@@ -15,6 +16,7 @@ import warnings
 
 
 def _positive_int(text: str) -> int:
+    """``text`` as a positive integer, for argparse."""
     try:
         n = int(text)
     except ValueError as exc:
@@ -29,10 +31,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "identify",
         help="identify an environment model from measured w and v",
-        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz (arrays w, v, dt; "
-        "an optional array feedthrough fixes a known D).",
+        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz or DATA.mat (arrays "
+        "w, v, dt; an optional array feedthrough fixes a known D).",
     )
-    p.add_argument("data", metavar="DATA.npz", help="arrays w (samples × dim w), v (samples × dim v), dt")
+    p.add_argument("data", metavar="DATA", help="NumPy .npz or MATLAB .mat: arrays w (samples × dim w), v, dt")
     p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
     p.add_argument("--method", choices=("era", "n4sid"), default="era", help="identification method (default era)")
     p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
@@ -41,7 +43,7 @@ def register(subparsers) -> None:
                    help="adjust D so that the DC gain has zero row and column sums (momentum conservation)")
     p.add_argument("--rcond", type=float, default=None,
                    help="truncation of the ERA path's ARX least squares (default 3e-3; 1e-10 for noise-free data)")
-    p.add_argument("--out", required=True, metavar="MODEL.npz", help="output file with A, B, C, D")
+    p.add_argument("--out", required=True, metavar="MODEL", help="output file with A, B, C, D (.npz, or .mat for MATLAB)")
     p.set_defaults(func=run)
 
 

@@ -25,6 +25,7 @@ from retrofit_control.errors import NumericalError, ParameterError, TruncationWa
 from retrofit_control.linalg import slicot
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.linalg.stability import is_hurwitz
+from retrofit_control.model.convert import as_environment
 from retrofit_control.model.interconnect import modeling_error
 from retrofit_control.model.systems import Environment
 
@@ -57,7 +58,19 @@ class ReducedModel:
 
 
 def static_model(environment: Environment) -> ReducedModel:
-    """The static model v = D̄ w: the feedthrough of Ḡ (n̄_apx = 0, Section 4)."""
+    """The static model v = D̄ w: the feedthrough of Ḡ (n̄_apx = 0, Section 4).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    ReducedModel
+        ``.model`` is Ḡ_apx.
+    """
+    environment = as_environment(environment)
     return ReducedModel(Environment.static(environment.D, name="static model"), "static", 0)
 
 
@@ -90,11 +103,27 @@ def _tie_warning(hsv: np.ndarray, order: int) -> list[str]:
 def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
     """Balanced truncation of Ḡ to ``order`` states, D kept (SLICOT AB09AD; AB09MD if Ḡ is unstable).
 
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    order : int
+        n̄_apx, from 0 (the static model) to the states of Ḡ.
+
+    Returns
+    -------
+    ReducedModel
+        ``.model`` is Ḡ_apx; with the Hankel singular values and warnings (e.g. an order that cuts between
+        nearly equal values, :class:`~retrofit_control.errors.TruncationWarning`).
+
     Raises
     ------
     ParameterError
         ``order`` is negative or larger than the environment's state dimension.
+    SystemTypeError
+        ``environment`` is not a system w → v.
     """
+    environment = as_environment(environment)
     order = _check_order(environment, order)
     E = environment
     if order == 0:
@@ -116,7 +145,24 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
 
     For a momentum-conserving environment (1ᵀḠ(0) = 0) the model conserves momentum too, which removes
     the steady-state effect of truncated models (see the reproduction report).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        A stable Ḡ : w → v.
+    order : int
+        n̄_apx.
+
+    Returns
+    -------
+    ReducedModel
+
+    Raises
+    ------
+    ParameterError
+        A bad order, or an unstable environment.
     """
+    environment = as_environment(environment)
     order = _check_order(environment, order)
     E = environment
     if not is_hurwitz(E.A):
@@ -145,10 +191,32 @@ def _hsv(environment: Environment) -> np.ndarray:
 
 
 def hankel_singular_values(environment: Environment) -> np.ndarray:
-    """Hankel singular values of a stable Ḡ, decreasing (empty for a static or unstable Ḡ)."""
-    return _hsv(environment)
+    """Hankel singular values of a stable Ḡ, decreasing (empty for a static or unstable Ḡ).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    return _hsv(as_environment(environment))
 
 
 def modeling_error_hinf(environment: Environment, model: Environment) -> float:
-    """‖Ḡ − Ḡ_apx‖∞ (eq. modeler); ``inf`` when the difference is unstable."""
+    """‖Ḡ − Ḡ_apx‖∞ (eq. modeler); ``inf`` when the difference is unstable.
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ.
+    model : Environment, LTI or control.StateSpace
+        Ḡ_apx.
+
+    Returns
+    -------
+    float
+    """
     return hinf_norm(modeling_error(environment, model).as_lti())

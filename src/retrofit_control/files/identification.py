@@ -1,4 +1,4 @@
-"""Identification files: data records (``.npz`` with w, v, dt), identified models (``.npz`` with A, B, C, D).
+"""Identification files: data records (``.npz`` or ``.mat`` with w, v, dt), identified models (A, B, C, D).
 
 * :func:`load_identification_data`, :func:`load_feedthrough` read a data file;
 * :func:`save_model` (atomic) and :func:`load_model` write and read a model file;
@@ -18,41 +18,61 @@ from retrofit_control.errors import DataError, InputFileError
 from retrofit_control.files.atomic import atomic_write_bytes
 from retrofit_control.model.systems import Environment
 
+#: File types of identification data (NumPy ``.npz`` or MATLAB ``.mat``, as for the design's matrices).
+DATA_SUFFIXES = (".npz", ".mat")
+
+
+def _read_arrays(path: str | os.PathLike, what: str = "data file") -> dict[str, np.ndarray]:
+    """Every array of a ``.npz`` or MATLAB ``.mat`` file (MATLAB's own ``__header__`` entries left out)."""
+    path = os.fspath(path)
+    suffix = os.path.splitext(path)[1].lower()
+    if not os.path.isfile(path):
+        raise InputFileError(f"{what} {path!r} not found")
+    if suffix not in DATA_SUFFIXES:
+        raise InputFileError(f"{path}: unsupported file type {suffix!r}; use a NumPy .npz or MATLAB .mat file")
+    try:
+        if suffix == ".mat":
+            import scipy.io
+
+            return {k: np.asarray(v) for k, v in scipy.io.loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
+        with np.load(path, allow_pickle=False) as f:
+            return {k: f[k] for k in f.files}
+    except Exception as exc:  # zipfile.BadZipFile, ValueError (pickled objects), OSError, MatReadError
+        kind = "MATLAB .mat" if suffix == ".mat" else ".npz"
+        raise InputFileError(f"{path}: not a readable {kind} file ({type(exc).__name__}: {exc})") from exc
+
+
+def _record(x: np.ndarray) -> np.ndarray:
+    """A record as samples × channels: a MATLAB row vector (1 × N, N > 1) is one channel of N samples."""
+    return x.T if x.ndim == 2 and x.shape[0] == 1 and x.shape[1] > 1 else x
+
 
 def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, float]:
-    """Read an ``.npz`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
+    """Read a ``.npz`` or MATLAB ``.mat`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
 
     Parameters
     ----------
     path : path-like
+        The data file; in a ``.mat`` file a row vector (1 × N) is read as one channel of N samples.
 
     Returns
     -------
-    (w, v, dt) : float arrays of shape (N, channels) and the sample time.
+    (w, v, dt) : tuple
+        Float arrays of shape (N, channels) and the sample time.
 
     Raises
     ------
     InputFileError
-        The file is missing or not a readable ``.npz`` archive.
+        The file is missing, of another type, or not readable.
     DataError
         An array is missing, non-numeric, NaN/inf, too short, of mismatched length, or dt ≤ 0.
     """
+    arrays = _read_arrays(path)
+    missing = [k for k in ("w", "v", "dt") if k not in arrays]
+    if missing:
+        raise DataError(f"{os.fspath(path)}: missing array(s) {missing}; the file needs w (samples × channels), v and dt")
+    w, v, dt = _record(arrays["w"]), _record(arrays["v"]), arrays["dt"]
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputFileError(f"data file {path!r} not found")
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            names = set(f.files)
-            missing = [k for k in ("w", "v", "dt") if k not in names]
-            if missing:
-                raise DataError(
-                    f"{path}: missing array(s) {missing}; the file needs w (samples × channels), v and dt"
-                )
-            w, v, dt = f["w"], f["v"], f["dt"]
-    except DataError:
-        raise
-    except Exception as exc:  # zipfile.BadZipFile, ValueError (pickled objects), OSError
-        raise InputFileError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from exc
     if np.size(dt) != 1:
         raise DataError(f"{path}: dt must be one number, got an array of shape {np.shape(dt)}")
     if w.dtype.kind not in "fiu" or v.dtype.kind not in "fiu" or np.asarray(dt).dtype.kind not in "fiu":
@@ -81,12 +101,13 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
     InputFileError, DataError
         Unreadable file, or a feedthrough of the wrong shape or not finite.
     """
+    arrays = _read_arrays(path)
+    if "feedthrough" not in arrays:
+        return None
     try:
-        with np.load(os.fspath(path), allow_pickle=False) as f:
-            if "feedthrough" not in f.files:
-                return None
-            D0 = np.array(f["feedthrough"], dtype=float)
-            nv, nw = f["v"].reshape(len(f["v"]), -1).shape[1], f["w"].reshape(len(f["w"]), -1).shape[1]
+        D0 = np.array(arrays["feedthrough"], dtype=float)
+        w, v = _record(arrays["w"]), _record(arrays["v"])
+        nv, nw = v.reshape(len(v), -1).shape[1], w.reshape(len(w), -1).shape[1]
     except Exception as exc:
         raise InputFileError(f"{path}: cannot read the feedthrough array ({type(exc).__name__}: {exc})") from exc
     D0 = np.atleast_2d(D0)
@@ -96,11 +117,12 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
 
 
 def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) -> None:
-    """Write A, B, C, D (and the identification details) to an ``.npz`` file atomically.
+    """Write A, B, C, D (and the identification details) to an ``.npz`` or MATLAB ``.mat`` file atomically.
 
     Parameters
     ----------
     path : path-like
+        The model file; a ``.mat`` suffix writes MATLAB, anything else NumPy ``.npz``.
     ident : IdentifiedModel or Environment
         With an :class:`~retrofit_control.envmodels.identification.IdentifiedModel`, also its singular
         values, order, dt, method, hold, stability and fit.
@@ -117,17 +139,23 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) ->
             stable=np.array(ident.stable),
             fit=ident.fit,
         )
+    if os.fspath(path).lower().endswith(".mat"):
+        from retrofit_control.files.matrices import mat_bytes
+
+        atomic_write_bytes(path, mat_bytes({k: np.asarray(a) for k, a in arrays.items()}))
+        return
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue())
 
 
 def load_model(path: str | os.PathLike) -> Environment:
-    """Read an Environment from an ``.npz`` file with arrays A, B, C, D.
+    """Read an Environment from an ``.npz`` or MATLAB ``.mat`` file with arrays A, B, C, D.
 
     Parameters
     ----------
     path : path-like
+        The model file.
 
     Returns
     -------
@@ -140,18 +168,14 @@ def load_model(path: str | os.PathLike) -> Environment:
         Missing or unreadable file, or an array missing.
     """
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputFileError(f"model file {path!r} not found")
+    arrays = _read_arrays(path, "model file")
+    missing = [k for k in "ABCD" if k not in arrays]
+    if missing:
+        raise DataError(f"{path}: missing array(s) {missing}; a model file needs A, B, C, D")
     try:
-        with np.load(path, allow_pickle=False) as f:
-            missing = [k for k in "ABCD" if k not in f.files]
-            if missing:
-                raise DataError(f"{path}: missing array(s) {missing}; a model file needs A, B, C, D")
-            A, B, C, D = (np.array(f[k], dtype=float) for k in "ABCD")
-    except DataError:
-        raise
-    except Exception as exc:
-        raise InputFileError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from exc
+        A, B, C, D = (np.array(arrays[k], dtype=float) for k in "ABCD")
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"{path}: A, B, C, D must be numeric arrays ({exc})") from exc
     return Environment(A, B, C, D, name=f"model from {os.path.basename(path)}")
 
 
@@ -163,7 +187,7 @@ def identify_from_file(
     Parameters
     ----------
     path : path-like
-        An ``.npz`` file as read by :func:`load_identification_data`.
+        An ``.npz`` or ``.mat`` file as read by :func:`load_identification_data`.
     order : int, optional
         Model order; default: chosen from the singular values
         (:func:`~retrofit_control.envmodels.identification.select_order`).

@@ -4,8 +4,8 @@
 * :func:`load_subsystem`, :func:`load_environment` — G (eq. timesys) and an environment w → v (eq.
   envsys) from their arrays;
 * :func:`controller_arrays`, :func:`npz_bytes`, :func:`mat_bytes`, :func:`save_controller` — the
-  controller file format of ``retrofit design`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK, and
-  the string arrays ``inputs``, ``outputs``, ``kind``);
+  controller file format of ``retrofit design`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK, the
+  string arrays ``inputs``, ``outputs``, ``kind`` and ``feedback_sign`` = +1);
 * :func:`load_controller` — the same files read back for ``retrofit check``.
 """
 
@@ -23,6 +23,7 @@ from retrofit_control.errors import InputFileError, NonFiniteError, RetrofitErro
 from retrofit_control.files.atomic import atomic_write_bytes
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.convert import FEEDBACK_SIGN
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 
@@ -180,19 +181,23 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
     Returns
     -------
     LTI
+        u = +K(y, w, v).  A file with ``feedback_sign`` = −1 (a controller written for u = −K(y, w, v),
+        the python-control and MATLAB convention) is negated on reading; without the array, +1.
 
     Raises
     ------
     InputFileError
         Missing or unreadable file, or missing arrays.
     ShapeError, NonFiniteError
-        Inconsistent matrices, NaN/inf, or sizes that do not fit the case's subsystem.
+        Inconsistent matrices, NaN/inf, sizes that do not fit the case's subsystem, or a
+        ``feedback_sign`` other than ±1.
     """
     path = Path(path)
     shown = display_path(path)
-    mats = load_matrices(path, CONTROLLER_ARRAYS)
+    mats = load_matrices(path, CONTROLLER_ARRAYS, optional=("feedback_sign",))
+    sign = _feedback_sign(mats.get("feedback_sign"), shown)
     try:
-        K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
+        K = LTI(mats["A"], mats["B"], sign * mats["C"], sign * mats["D"])
     except RetrofitError as exc:
         raise prefixed(shown, exc) from exc
     d = case.subsystem.dims
@@ -203,6 +208,18 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
             f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
         )
     return K
+
+
+def _feedback_sign(value: np.ndarray | None, shown: str) -> int:
+    """+1 or −1 from a file's ``feedback_sign`` array (absent: +1)."""
+    if value is None:
+        return FEEDBACK_SIGN
+    if value.size != 1 or float(value.reshape(-1)[0]) not in (1.0, -1.0):
+        raise ShapeError(
+            f"{shown}: feedback_sign must be +1 (u = +K(y, w, v), as retrofit design writes) or -1 "
+            f"(u = -K(y, w, v)), got {value.reshape(-1).tolist()}"
+        )
+    return int(value.reshape(-1)[0])
 
 
 # ------------------------------------------------------------------------------------- writing
@@ -217,8 +234,9 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
     Returns
     -------
     dict
-        ``A``, ``B``, ``C``, ``D`` and the string arrays ``inputs``, ``outputs`` (signal names) and
-        ``kind`` (``"controller"`` for a bare LTI).
+        ``A``, ``B``, ``C``, ``D``, the string arrays ``inputs``, ``outputs`` (signal names) and ``kind``
+        (``"controller"`` for a bare LTI), and ``feedback_sign`` = +1: the controller acts as
+        u = +K(y, w, v) (positive feedback; ``control.feedback(plant, K, sign=1)``).
     """
     lti = controller_lti(controller)
     kind = getattr(controller, "kind", "controller")
@@ -230,6 +248,7 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
         "inputs": np.array(lti.inputs, dtype=str),
         "outputs": np.array(lti.outputs, dtype=str),
         "kind": np.array(kind),
+        "feedback_sign": np.array(FEEDBACK_SIGN),
     }
 
 

@@ -259,7 +259,8 @@ def as_controller(controller: object, *, argument: str = "controller", allow_non
         return LTI.from_statespace(controller, argument=argument)
     accepted = "a controller of the package, an LTI or a control.StateSpace (inputs y, w, v; outputs u)"
     raise SystemTypeError(
-        f"{argument}: expected {accepted}" + (" or None" if allow_none else "") + f", got {_type(controller)}{_hint(controller)}"
+        f"{argument}: expected {accepted}" + (" or None" if allow_none else "")
+        + f", got {_type(controller)}{_hint(controller)}"
     )
 
 

@@ -17,34 +17,55 @@ import numpy as np
 from retrofit_control.errors import InadmissibleEnvironmentError
 from retrofit_control.linalg.lti import LTI, block_diag
 from retrofit_control.linalg.norms import stability_up_to_hidden_modes
-from retrofit_control.model.systems import Environment, Subsystem, signal_names
+from retrofit_control.model.convert import as_environment, as_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 
 
 def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
-    """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ)."""
-    subsystem.check_environment(environment)
-    G, E = subsystem, environment
+    """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    numpy.ndarray
+        The (n + n_e) × (n + n_e) state matrix.
+    """
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    G.check_environment(E)
     top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
     bot = np.hstack([E.B @ G.Gamma, E.A])
     return np.vstack([top, bot])
 
 
 def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
-    """The pre-existing system G_pre : (d, u) → (z, y) (eq. presys / timepre), state (x, x_e)."""
-    G, E = subsystem, environment
+    """The pre-existing system G_pre : (d, u) → (z, y) (eq. presys / timepre), state (x, x_e).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    LTI
+        Named by G's d, u, z and y signals (``.to_statespace()`` gives a :class:`control.StateSpace`).
+    """
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
     A = loop_matrices(G, E)
     ne = E.n_states
     B = np.vstack([np.hstack([G.W, G.B]), np.zeros((ne, G.W.shape[1] + G.B.shape[1]))])
     C = np.hstack([np.vstack([G.S, G.C]), np.zeros((G.S.shape[0] + G.C.shape[0], ne))])
-    d = G.dims
-    return LTI(
-        A,
-        B,
-        C,
-        np.zeros((C.shape[0], B.shape[1])),
-        inputs=signal_names("d", d.d) + signal_names("u", d.u),
-        outputs=signal_names("z", d.z) + signal_names("y", d.y),
-    )
+    return LTI(A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=G.names("d", "u"), outputs=G.names("z", "y"))
 
 
 @dataclass(frozen=True)
@@ -76,11 +97,26 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     when its mode is unobservable from z, and is then reported; the oscillator network has one (the
     common angle).
 
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    raise_error : bool
+        Raise when not admissible (else return the verdict).
+
+    Returns
+    -------
+    Admissibility
+
     Raises
     ------
     InadmissibleEnvironmentError
         When not admissible and ``raise_error`` is true.
     """
+    subsystem = as_subsystem(subsystem)
+    environment = as_environment(environment)
     A = loop_matrices(subsystem, environment)
     Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
     ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
@@ -110,17 +146,18 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
     ----------
     subsystem : Subsystem
         G.
-    model : Environment
+    model : Environment, LTI or control.StateSpace
         The approximate environment model Ḡ_apx (may be unstable, may be static or zero).
 
     Returns
     -------
     Subsystem
         ẋ = (A + L D_a Γ) x + L C_a x_a + B u + L v⁺ + W d,  ẋ_a = B_a Γ x + A_a x_a,
-        with the outputs w, z, y of G read from x (eq. upsys for a dynamic Ḡ_apx).
+        with the outputs w, z, y of G read from x (eq. upsys for a dynamic Ḡ_apx), and G's signal names.
     """
-    subsystem.check_environment(model)
-    G, M = subsystem, model
+    G = as_subsystem(subsystem)
+    M = as_environment(model, argument="model")
+    G.check_environment(M)
     na = M.n_states
     A = np.block([[G.A + G.L @ M.D @ G.Gamma, G.L @ M.C], [M.B @ G.Gamma, M.A]])
 
@@ -139,11 +176,25 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
         S=pad_cols(G.S),
         C=pad_cols(G.C),
         name=f"{G.name}⁺",
+        labels=G.labels,
     )
 
 
 def modeling_error(environment: Environment, model: Environment) -> Environment:
-    """Δ = Ḡ − Ḡ_apx (eq. modeler) as a parallel realization, state (x_e, x_apx)."""
-    E, M = environment, model
+    """Δ = Ḡ − Ḡ_apx (eq. modeler) as a parallel realization, state (x_e, x_apx).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ.
+    model : Environment, LTI or control.StateSpace
+        Ḡ_apx.
+
+    Returns
+    -------
+    Environment
+    """
+    E = as_environment(environment)
+    M = as_environment(model, argument="model")
     A = block_diag(E.A, M.A)
     return Environment(A, np.vstack([E.B, M.B]), np.hstack([E.C, -M.C]), E.D - M.D, name="modeling error Δ")

@@ -210,9 +210,8 @@ class Subsystem:
         """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys), with its signal names."""
         B = np.hstack([self.L, self.W, self.B])
         C = np.vstack([self.Gamma, self.S, self.C])
-        return LTI(
-            self.A, B, C, np.zeros((C.shape[0], B.shape[1])), inputs=self.names("v", "d", "u"), outputs=self.names("w", "z", "y")
-        )
+        D = np.zeros((C.shape[0], B.shape[1]))
+        return LTI(self.A, B, C, D, inputs=self.names("v", "d", "u"), outputs=self.names("w", "z", "y"))
 
     def to_statespace(self):
         """G as a :class:`control.StateSpace`: inputs (v, d, u), outputs (w, z, y), named by :attr:`labels`."""

@@ -22,8 +22,8 @@ from retrofit_control.workflows.design import DesignResult
 def write_design(result: DesignResult, out_dir: str | os.PathLike, *, figures: bool = True) -> Path:
     """Write the design's files into ``out_dir`` atomically (nothing changes there if a step fails).
 
-    Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK,
-    inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``),
+    Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK,
+    inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``; ``feedback_sign`` = +1),
     ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
     ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd).
 
@@ -103,7 +103,7 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         "",
         "## Controller",
         "",
-        "u = K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK): the module controller K̂ acts on the rectified "
+        "u = +K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK): the module controller K̂ acts on the rectified "
         "signals (ŷ, ŵ). Whatever the environment, the network stays stable as long as it was stable "
         "without the controller (Definition 2.1).",
         "",
@@ -135,8 +135,12 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
     lines += [
         f"| retrofit controller | {r['controller']['states']} states, inputs (y, w, v) |",
         "",
-        "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`), "
-        "`simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
+        "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`, "
+        "`feedback_sign` = +1), `simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
+        "",
+        "Sign: the controller acts as **u = +K(y, w, v)**, positive feedback. In python-control close the loop "
+        "with `control.feedback(plant, K, sign=1)`; the default `sign=-1` (also MATLAB's `feedback`) closes "
+        "a different loop.",
         "",
         "## Evaluation",
         "",

@@ -145,7 +145,9 @@ def hat_names(subsystem: Subsystem) -> tuple[str, ...]:
     return tuple(out)
 
 
-def as_module_controller(module_controller: object, subsystem: Subsystem, *, argument: str = "module_controller") -> ModuleController:
+def as_module_controller(
+    module_controller: object, subsystem: Subsystem, *, argument: str = "module_controller"
+) -> ModuleController:
     """K̂ as a :class:`ModuleController`, converted once; a bare system gets G's names and ``method="given"``.
 
     Parameters

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from retrofit_control.errors import SystemTypeError
 from retrofit_control.linalg.lti import LTI, series
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
@@ -187,6 +188,42 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
     D = np.hstack([K.D, np.zeros((d.u, d.v))])
     lti = LTI(K.A, B, K.C, D, inputs=G.names("y", "w", "v"), outputs=G.labels["u"])
     return SimpleController(lti=lti, module_controller=khat)
+
+
+def as_retrofit_controller(
+    controller: object, *, argument: str = "controller", caller: str = "this function"
+) -> RetrofitController:
+    """``controller`` itself if it is a :class:`RetrofitController`, else :class:`~retrofit_control.errors.SystemTypeError`.
+
+    The cascade of Theorem 3.3 and the numbers γ̂⁺, γ̌⁺ of Theorem 3.2 need K̂ and Ḡ_apx, which only a
+    :class:`RetrofitController` carries; a bare state-space controller is refused with a pointer to
+    :func:`retrofit_control.analysis.evaluation.evaluate_loop`, which takes any controller.
+
+    Parameters
+    ----------
+    controller : RetrofitController
+        The controller.
+    argument : str
+        The argument's name, used in error messages.
+    caller : str
+        The function that needs it, used in error messages.
+
+    Returns
+    -------
+    RetrofitController
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else.
+    """
+    if isinstance(controller, RetrofitController):
+        return controller
+    raise SystemTypeError(
+        f"{argument}: {caller} needs the RetrofitController returned by retrofit_controller (its K̂ and Ḡ_apx give "
+        f"the cascade of Theorem 3.3), got {type(controller).__name__}; for any other controller "
+        "(a SimpleController, an LTI, a control.StateSpace) use evaluate_loop or closed_loop"
+    )
 
 
 def controller_lti(controller: RetrofitController | SimpleController | LTI | None) -> LTI | None:

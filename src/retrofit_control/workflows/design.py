@@ -21,6 +21,7 @@ from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.stability import spectral_abscissa
+from retrofit_control.model.convert import FEEDBACK_SIGN
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
@@ -28,7 +29,7 @@ from retrofit_control.synthesis.module_controller import (
     Regularization,
     module_controller_from_matrices,
 )
-from retrofit_control.synthesis.retrofit import RetrofitController, retrofit_controller, simple_controller
+from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
 from retrofit_control.version import __version__
 
 
@@ -73,8 +74,8 @@ class DesignResult:
     module_controller : ModuleController
         K̂ : (ŷ, ŵ) → u.
     controller : RetrofitController
-        u = K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK), inputs ordered (y, w, v).
-    simple : RetrofitController
+        u = +K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK), inputs ordered (y, w, v).
+    simple : SimpleController
         The simple controller u = K̂(y, w) of eq. (worec) with zero v columns (not a retrofit controller).
     evaluation : Evaluation or None
         ``None`` when the case has no ``[environment]``.
@@ -85,7 +86,7 @@ class DesignResult:
     case: Case
     module_controller: ModuleController
     controller: RetrofitController
-    simple: RetrofitController
+    simple: SimpleController
     evaluation: Evaluation | None
     zhat: LTI
     warnings: list[str] = field(default_factory=list)
@@ -147,6 +148,7 @@ class DesignResult:
                 "states": self.controller.n_states,
                 "inputs": list(self.controller.lti.inputs),
                 "outputs": list(self.controller.lti.outputs),
+                "feedback_sign": FEEDBACK_SIGN,
                 "files": ["controller.npz", "controller.mat"],
                 "simple_controller_file": "simple_controller.npz",
             },

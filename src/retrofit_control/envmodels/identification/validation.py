@@ -18,6 +18,7 @@ from retrofit_control.envmodels.identification.data import Experiments, as_exper
 from retrofit_control.envmodels.identification.moesp import initial_state_regressors
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.stability import is_hurwitz
+from retrofit_control.model.convert import as_environment
 from retrofit_control.model.systems import Environment
 
 
@@ -108,14 +109,15 @@ def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: En
 
     Parameters
     ----------
-    model : Environment
+    model : Environment, LTI or control.StateSpace
         Ḡ_apx.
     w, v : array_like or list of array_like
         Held-out records, as for :func:`as_experiments`.
     dt : float
         Sample time.
     hold : {"foh", "zoh"}
-    truth : Environment, optional
+        Intersample behaviour of w.
+    truth : Environment, LTI or control.StateSpace, optional
         The true Ḡ; the modeling error is inf for an unstable model.
 
     Returns
@@ -124,6 +126,8 @@ def validate_model(model: Environment, w, v, dt, *, hold: str = "foh", truth: En
         ``{"fit": per-channel fit (mean over experiments), "fit_mean": float, "hinf_error": float or None,
         "stable": bool}``.
     """
+    model = as_environment(model, argument="model")
+    truth = as_environment(truth, argument="truth", allow_none=True)
     exps, dt = as_experiments(w, v, dt)
     fit = mean_fit(model, exps, dt, hold)
     out: dict[str, Any] = {"fit": fit, "fit_mean": float(np.mean(fit)), "stable": is_stable_model(model)}
