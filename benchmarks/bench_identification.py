@@ -1,4 +1,4 @@
-"""Benchmark the two identification paths: ARX-Markov + ERA against our own PO-MOESP (issue 6).
+"""Benchmark the two identification paths: ARX-Markov + ERA against our own PO-MOESP.
 
 ``python benchmarks/bench_identification.py [--quick] [--json FILE]``
 

@@ -1,4 +1,4 @@
-"""The benchmark suite of ``retrofit bench`` (issue 5): our pipeline against what a python-control user writes.
+"""The benchmark suite of ``retrofit bench``: our pipeline against what a python-control user writes.
 
 Each case is a function returning a dict with at least ``name``, ``ours_s`` (median seconds), ``baseline``
 (what was run instead), ``baseline_s`` (median seconds), ``speedup`` (``baseline_s / ours_s``) and

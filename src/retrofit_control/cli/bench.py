@@ -1,4 +1,4 @@
-"""``retrofit bench [--quick] [--json FILE] [--cases NAME ...] [--jobs N]``: the benchmark suite (issue 5).
+"""``retrofit bench [--quick] [--json FILE] [--cases NAME ...] [--jobs N]``: the benchmark suite.
 
 Runs each case of :mod:`retrofit_control.bench` against its python-control baseline, prints a table of
 medians and ratios, and with ``--json`` writes ``{"cases": [{"name", "ours_s", "baseline", "baseline_s",

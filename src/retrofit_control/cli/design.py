@@ -33,7 +33,18 @@ def _num(x) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit design``."""
+    """Handler of ``retrofit design``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     from retrofit_control.errors import InputFileError
     from retrofit_control.files.case import load_case
     from retrofit_control.reporting.design_report import write_design
@@ -53,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
     print(f"model: {m['kind']}, order {m['order']}; ‖Ḡ − Ḡ_apx‖∞ = {_num(m['modeling_error_hinf'])}")
     print(f"module controller: {mc['method']}, {mc['states']} states, γ = {_num(mc['gamma'])}, J_α = {_num(mc['j_alpha'])}")
-    print(f"retrofit controller: {r['controller']['states']} states, inputs (y, w, v)")
+    print(f"retrofit controller: {r['controller']['states']} states, inputs (y, w, v), acting as u = +K(y, w, v)")
     if ev is not None:
         rr, sm = ev["retrofit"], ev["simple"]
         print(
@@ -63,8 +74,9 @@ def run(args: argparse.Namespace) -> int:
         )
     for w in r["warnings"]:
         print(f"warning: {w}")
+    figs = "" if args.no_figures else ", impulse and bode figures (.png, .pdf)"
     print(
-        f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz, report.json, report.md) "
+        f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz, report.json, report.md{figs}) "
         f"in {time.perf_counter() - t0:.1f} s"
     )
     return 0

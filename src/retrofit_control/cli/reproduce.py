@@ -1,7 +1,8 @@
-"""``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder (issue 3).
+"""``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder.
 
-Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc), ``results.json``, ``results.csv`` and
-``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`).
+Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc, identification_*; PNG and PDF), ``results.json``,
+``results.csv`` and ``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`), then
+one line with the claims' verdicts (marked as a quick grid with ``--quick``).
 """
 
 from __future__ import annotations
@@ -11,7 +12,13 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``reproduce`` verb."""
+    """Add the ``reproduce`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "reproduce",
         help="reproduce the paper's experiments (figures, results.json, results.csv, report.md)",
@@ -31,7 +38,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit reproduce``."""
+    """Handler of ``retrofit reproduce``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     from pathlib import Path
 
     from tqdm import tqdm
@@ -39,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.errors import ConfigError
     from retrofit_control.files.atomic import atomic_write_text, staged_directory
     from retrofit_control.reporting import figures
-    from retrofit_control.reporting.report import render_report, results_csv, results_json
+    from retrofit_control.reporting.plotting import companion_files
+    from retrofit_control.reporting.report import render_report, results_csv, results_json, summary_line
     from retrofit_control.workflows.sweep import run_experiments
     from retrofit_control.workflows.sweep_config import SweepConfig
 
@@ -69,7 +88,6 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(stage / "results.json", results_json(results))
         atomic_write_text(stage / "results.csv", results_csv(results))
         atomic_write_text(stage / "report.md", render_report(results, names, command))
-    ident = results.get("identification") or {}
-    verdicts = ", ".join(f"{c['id']}={c['holds']}" for c in results["claims"] + ident.get("claims", []))
-    print(f"wrote {len(names) + 3} files to {args.out} in {results['timing']['total_seconds']:.1f} s; claims: {verdicts}")
+    n_files = len(companion_files(names)) + 3
+    print(f"wrote {n_files} files to {args.out} in {results['timing']['total_seconds']:.1f} s; {summary_line(results)}")
     return 0

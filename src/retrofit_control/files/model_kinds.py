@@ -213,7 +213,7 @@ def _choice(ctx: ModelContext, key: str, allowed: tuple[str, ...], default: str 
 
 
 def _build_identified(ctx: ModelContext) -> BuiltModel:
-    """``kind = "identified"``: Ḡ_apx identified from measured (w, v) in ``file`` (issue 6).
+    """``kind = "identified"``: Ḡ_apx identified from measured (w, v) in ``file``.
 
     Keys: ``file`` (``.npz`` with arrays w, v, dt and optionally feedthrough), ``order`` (≥ 1; absent:
     chosen from the singular values), ``method`` (``"era"`` default, ``"n4sid"``), ``dc_constraint``
@@ -310,7 +310,7 @@ register_model_kind(
     ModelKind("balanced_truncation", ("order",), _build_balanced_truncation, "balanced truncation of [environment]")
 )
 register_model_kind(ModelKind("file", ("file", "order"), _build_file, "arrays A, B, C, D from a file"))
-register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v (issue 6)"))
+register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v"))
 
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""Modal forms of state matrices and a certified H∞ norm computed from them (issue 5).
+"""Modal forms of state matrices and a certified H∞ norm computed from them.
 
 A realization with a diagonalizable state matrix ``A = V Λ V⁻¹`` has the partial-fraction form
 

@@ -204,7 +204,7 @@ def oscillator_network(
     )
 
 
-#: The paper's network (Fig. 3 is missing; fixed by issue 3): subsystem 1..6, a 5×6 grid environment.
+#: The paper's network (its Fig. 3 is missing; reconstructed from the text): subsystem 1..6, a 5×6 grid environment.
 PAPER_SUBSYSTEM_EDGES = ((1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (6, 1), (2, 5))
 PAPER_LINKS = ((1, 7), (6, 13), (5, 19))
 
@@ -247,7 +247,7 @@ def paper_graph(
 
 
 def paper_network(kc: float = 1.0, **kwargs) -> OscillatorNetwork:
-    """The paper's 36-node network at coupling k_c (Section 2.3, ports as in issue 3).
+    """The paper's 36-node network at coupling k_c (Section 2.3; ports as reconstructed in the user guide).
 
     u at nodes 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.
     """

@@ -1,20 +1,18 @@
 """Figures of ``report.md``: impulse response and Bode magnitude of ẑ and ž (eq. sstzd, Fig. fignewsigflow).
 
-Uses matplotlib's Agg backend; imported only when figures are written.
+Each figure is written as PNG (200 dpi) and PDF (:func:`~retrofit_control.reporting.plotting.save_figure`);
+matplotlib (Agg backend) is imported only when figures are written.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import scipy.linalg as sla
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import scipy.linalg as sla  # noqa: E402
-
-from retrofit_control.linalg.lti import LTI  # noqa: E402
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.reporting.plotting import TEX, plt, save_figure
 
 
 def _impulse(sys: LTI, channel: int, t: np.ndarray) -> np.ndarray:
@@ -59,52 +57,82 @@ def _horizon(systems: list[LTI]) -> float:
 
 
 def impulse_figure(result, path: str | Path, *, channel: int = 0, n_points: int = 1500) -> str:
-    """Impulse response d[channel] → ẑ and → ž (and z = ẑ + ž) of a design; saves a PNG.
+    """Impulse response d[channel] → ẑ and → ž (and z = ẑ + ž) of a design; saves a PNG and a PDF.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`retrofit_control.workflows.design.design_case`.
+    path : path-like
+        The PNG file (the PDF gets the same stem).
+    channel : int
+        The disturbance input d[channel] that receives the unit impulse.
+    n_points : int
+        Samples of the time grid.
 
     Returns
     -------
     str
         A short description of the input, for the report's caption.
     """
+    path = Path(path)
+    labels = result.case.subsystem.labels
     zhat = result.zhat
     ev = result.evaluation
     systems = [zhat] + ([ev.cascade.zcheck] if ev else [])
     t = np.linspace(0.0, min(_horizon(systems), 60.0), n_points)
     yh = _impulse(zhat, channel, t)
-    panels = [("ẑ (G⁺ closed with K̂)", yh)]
+    panels = [(f"{TEX['zhat']} ({TEX['gplus']} closed with {TEX['khat']})", TEX["zhat"], yh)]
     if ev is not None:
         yc = _impulse(ev.cascade.zcheck, channel, t)
-        panels.append(("ž (driven by the modeling error)", yc))
-        panels.append(("z = ẑ + ž", yh + yc))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(7.0, 2.3 * len(panels)), sharex=True, squeeze=False)
-    for ax, (title, y) in zip(axes[:, 0], panels):
+        panels.append((f"{TEX['zcheck']} (driven by the modeling error)", TEX["zcheck"], yc))
+        panels.append((f"{TEX['z']} = {TEX['zhat']} + {TEX['zcheck']}", TEX["z"], yh + yc))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7.0, 2.6 * len(panels)), sharex=True, squeeze=False)
+    for ax, (title, ylabel, y) in zip(axes[:, 0], panels):
         for i in range(y.shape[1]):
-            ax.plot(t, y[:, i], lw=1.0, label=f"{i}")
+            ax.plot(t, y[:, i], lw=1.0, label=labels["z"][i])
         ax.set_title(title, fontsize=10)
+        ax.set_ylabel(f"{ylabel} (units of z)")
+        ax.set_xlabel("time $t$ [s]")
+        ax.tick_params(labelbottom=True)
         ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("time t [s]")
     if yh.shape[1] <= 8:
-        axes[0, 0].legend(title="component", fontsize=7, ncol=min(yh.shape[1], 8), loc="upper right")
+        axes[0, 0].legend(title="output", fontsize=7, ncol=min(yh.shape[1], 8), loc="upper right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return f"a unit impulse in d[{channel}]"
+    save_figure(fig, path.parent, path.name)
+    name = labels["d"][channel]
+    return f"a unit impulse in {name}" + ("" if name == f"d[{channel}]" else f" (d[{channel}])")
 
 
 def bode_figure(result, path: str | Path, *, omega: np.ndarray | None = None) -> str:
-    """Largest singular value of d → ẑ and d → ž over frequency (log–log); saves a PNG."""
+    """Largest singular value of d → ẑ and d → ž over frequency (log–log); saves a PNG and a PDF.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`retrofit_control.workflows.design.design_case`.
+    path : path-like
+        The PNG file (the PDF gets the same stem).
+    omega : numpy.ndarray, optional
+        Frequencies (rad/s); default 400 points from 1e-2 to 1e2.
+
+    Returns
+    -------
+    str
+        What is plotted, for the report's caption.
+    """
+    path = Path(path)
     omega = np.logspace(-2, 2, 400) if omega is None else omega
-    fig, ax = plt.subplots(figsize=(7.0, 3.6))
-    ax.loglog(omega, _sigma_max(result.zhat, omega), label="d → ẑ  (T̂⁺_zd)")
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    ax.loglog(omega, _sigma_max(result.zhat, omega), label=f"$d \\to$ {TEX['zhat']}  ($\\hat{{T}}^{{+}}_{{zd}}$)")
     ev = result.evaluation
     if ev is not None:
-        ax.loglog(omega, _sigma_max(ev.cascade.zcheck, omega), label="d → ž")
-        ax.loglog(omega, _sigma_max(ev.cascade.t_zd(), omega), "k--", lw=0.8, label="d → z")
-    ax.set_xlabel("frequency ω [rad/s]")
-    ax.set_ylabel("largest singular value")
+        ax.loglog(omega, _sigma_max(ev.cascade.zcheck, omega), label=f"$d \\to$ {TEX['zcheck']}")
+        ax.loglog(omega, _sigma_max(ev.cascade.t_zd(), omega), "k--", lw=0.8, label=f"$d \\to$ {TEX['z']}")
+    ax.set_xlabel(f"frequency {TEX['omega']} [rad/s]")
+    ax.set_ylabel(f"largest singular value {TEX['sigma_max']}")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path.parent, path.name)
     return "largest singular value"

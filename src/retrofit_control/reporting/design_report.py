@@ -25,7 +25,8 @@ def write_design(result: DesignResult, out_dir: str | os.PathLike, *, figures: b
     Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK,
     inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``; ``feedback_sign`` = +1),
     ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
-    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd).
+    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd; 200 dpi, each
+    with a PDF copy).
 
     Parameters
     ----------
@@ -172,14 +173,14 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             f"Impulse response to {figures['impulse']}: z = ẑ + ž, where ẑ is G⁺ closed with K̂ and ž is driven "
             "by the modeling error (eq. sstzd).",
             "",
-            "![impulse response](impulse.png)",
+            "![impulse response](impulse.png) (vector: `impulse.pdf`)",
             "",
         ]
     if "bode" in figures:
         lines += [
             "Largest singular value of T̂⁺_zd (d → ẑ) and of d → ž over frequency.",
             "",
-            "![Bode magnitude](bode.png)",
+            "![Bode magnitude](bode.png) (vector: `bode.pdf`)",
             "",
         ]
     if r["warnings"]:

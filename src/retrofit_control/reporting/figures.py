@@ -1,9 +1,10 @@
-"""Figures of the reproduction (PNG, matplotlib Agg), laid out like the paper's Figs. 4, 7, 8 and 9.
+"""Figures of the reproduction (PNG at 200 dpi and PDF, matplotlib Agg), laid out like the paper's Figs. 4, 7, 8, 9.
 
 Every function takes the plain results of :func:`retrofit_control.workflows.sweep.run_experiments` and a
-target folder, writes PNG files there (atomically) and returns their names.  Unstable cases are
-never plotted as numbers: they are marked with an ``x`` at the top edge of the axes, labelled
-"unstable".
+target folder, writes each figure there as PNG and PDF (atomically, :func:`~retrofit_control.reporting.plotting.save_figure`)
+and returns the PNG names.  Every panel has its axis labels (with units where the quantity has one) in
+mathtext.  Unstable cases are never plotted as numbers: they are marked with an ``x`` at the top edge of
+the axes, labelled "unstable".
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from matplotlib.transforms import blended_transform_factory
 
 from retrofit_control.reporting.identification_figures import identification_figures
-from retrofit_control.reporting.plotting import plt, save_figure
+from retrofit_control.reporting.plotting import TEX, plt, save_figure
 from retrofit_control.workflows.sweep_config import FIG9_MODELS, PAPER_MODELS
 
 MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}
@@ -46,9 +47,25 @@ def impulse_figure(resp: dict, folder: Path, name: str, title: str) -> str:
     Top: z with the retrofit controller (blue), without control (red), with the simple controller
     u = K̂(y, w) of eq. (worec) (magenta dotted; cut where it leaves the axes when unstable).
     Middle / bottom: ẑ and ž of eq. (sstzd), retrofit (blue) and no control (red).
+
+    Parameters
+    ----------
+    resp : dict
+        One ``"responses"`` entry of the results.
+    folder : Path
+        Target folder.
+    name : str
+        PNG file name.
+    title : str
+        Figure title (mathtext allowed).
+
+    Returns
+    -------
+    str
+        ``name``.
     """
     t = resp["t"]
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 8.0), sharex=True)
     zr, zn = resp["retrofit"]["z"], resp["none"]["z"]
     lim = 1.3 * max(np.max(np.abs(zr)), np.max(np.abs(zn)))
     ax = axes[0]
@@ -56,19 +73,22 @@ def impulse_figure(resp: dict, folder: Path, name: str, title: str) -> str:
     ax.plot(t, _clip_unstable(resp["simple"]["z"], lim), color="m", ls=":", lw=1.0)
     ax.plot(t, zr, color="tab:blue", lw=0.9)
     ax.set_ylim(-lim, lim)
-    ax.set_ylabel("z")
+    ax.set_ylabel(TEX["z"] + r" = $\dot{\theta}_{1..6}$ [rad/s]")
     handles = [
         plt.Line2D([], [], color="tab:blue", label="retrofit"),
         plt.Line2D([], [], color="tab:red", label="no control"),
         plt.Line2D([], [], color="m", ls=":", label="simple" + ("" if resp["simple"]["stable"] else " (unstable)")),
     ]
     ax.legend(handles=handles, loc="upper right", fontsize=8)
-    for ax, key, lab in ((axes[1], "zhat", "ẑ"), (axes[2], "zcheck", "ž")):
+    for ax, key in ((axes[1], "zhat"), (axes[2], "zcheck")):
         ax.plot(t, resp["none"][key], color="tab:red", lw=0.9)
         ax.plot(t, resp["retrofit"][key], color="tab:blue", lw=0.9)
         ax.set_ylim(-lim, lim)
-        ax.set_ylabel(lab)
-    axes[2].set_xlabel("time [s]")
+        ax.set_ylabel(TEX[key] + " [rad/s]")
+    for ax in axes:
+        ax.set_xlabel("time $t$ [s]")
+        ax.tick_params(labelbottom=True)
+        ax.grid(alpha=0.3)
     axes[0].set_title(title, fontsize=10)
     fig.tight_layout()
     return save_figure(fig, folder, name)
@@ -79,7 +99,8 @@ def fig4(results: dict, folder: Path) -> list[str]:
     out = []
     rs = sorted([r for r in results["responses"] if r["model"] == "none"], key=lambda r: r["kc"])
     for letter, r in zip("abc", rs):
-        out.append(impulse_figure(r, folder, f"fig4{letter}.png", f"Fig. 4({letter}): k_c = {r['kc']:g}, α = 0.2, no model"))
+        title = f"Fig. 4({letter}): {TEX['kc']} = {r['kc']:g}, {TEX['alpha']} = 0.2, no model"
+        out.append(impulse_figure(r, folder, f"fig4{letter}.png", title))
     return out
 
 
@@ -90,7 +111,8 @@ def fig9(results: dict, folder: Path) -> list[str]:
     for letter, m in zip("abc", FIG9_MODELS):
         if m in by:
             r = by[m]
-            out.append(impulse_figure(r, folder, f"fig9{letter}.png", f"Fig. 9({letter}): k_c = 10, α = 0.2, {_title(m)}"))
+            title = f"Fig. 9({letter}): {TEX['kc']} = 10, {TEX['alpha']} = 0.2, {_title(m)}"
+            out.append(impulse_figure(r, folder, f"fig9{letter}.png", title))
     return out
 
 
@@ -103,14 +125,16 @@ def fig7(results: dict, folder: Path) -> list[str]:
         rr = sorted([r for r in rows if r["model"] == m], key=lambda r: r["kc"])
         kc = [r["kc"] for r in rr]
         ls = "--" if m.startswith("dc") else "-"
-        lab = f"n̄_apx = {rr[0]['order']}" + (" (DC-matched)" if m.startswith("dc") else "")
+        lab = f"{TEX['napx']} = {rr[0]['order']}" + (" (DC-matched)" if m.startswith("dc") else "")
         axes[0].plot(kc, _nan(r["hinf"] for r in rr), ls, marker="o", ms=3, label=lab)
         axes[1].plot(kc, _nan(r["relative"] for r in rr), ls, marker="o", ms=3, label=lab)
-    axes[0].set_ylabel("‖Ḡ − Ḡ_apx‖∞")
-    axes[1].set_ylabel("‖Ḡ − Ḡ_apx‖∞ / ‖Ḡ‖∞")
+    axes[0].set_ylabel(f"modeling error {TEX['model_error']}")
+    axes[1].set_ylabel(f"relative error {TEX['model_error']} / {TEX['env_norm']}")
     axes[1].axhline(0.3, color="gray", lw=0.6, ls=":")
+    axes[0].set_title("absolute", fontsize=9)
+    axes[1].set_title("relative (dotted: 30 %)", fontsize=9)
     for ax in axes:
-        ax.set_xlabel("coupling constant k_c")
+        ax.set_xlabel(f"coupling constant {TEX['kc']}")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("Fig. 7: modeling errors vs coupling constant", fontsize=10)
@@ -126,10 +150,10 @@ def _perf_panel(ax, rows: list[dict]) -> None:
     rows = sorted([r for r in rows if not r.get("error")], key=lambda r: r["kc"])  # failed designs: no point
     kc = np.array([r["kc"] for r in rows])
     ax.plot(kc, _nan(r["no_control_hinf"] for r in rows), "r:", label="no control")
-    ax.plot(kc, _nan(r["retrofit"]["gamma_hat"] for r in rows), "b-^", ms=4, label="γ̂⁺")
-    ax.plot(kc, _nan(r["retrofit"]["gamma_check"] for r in rows), "b-v", ms=4, mfc="none", label="γ̌⁺")
-    ax.plot(kc, _nan(r["simple"]["hinf"] for r in rows), "m-D", ms=3, lw=0.8, label="simple")
-    ax.plot(kc, _nan(r["retrofit"]["hinf"] for r in rows), "k-s", ms=4, label="‖T_zd‖∞ (retrofit)")
+    ax.plot(kc, _nan(r["retrofit"]["gamma_hat"] for r in rows), "b-^", ms=4, label=TEX["gamma_hat"])
+    ax.plot(kc, _nan(r["retrofit"]["gamma_check"] for r in rows), "b-v", ms=4, mfc="none", label=TEX["gamma_check"])
+    ax.plot(kc, _nan(r["simple"]["hinf"] for r in rows), "m-D", ms=3, lw=0.8, label=f"simple {TEX['tzd']}")
+    ax.plot(kc, _nan(r["retrofit"]["hinf"] for r in rows), "k-s", ms=4, label=f"retrofit {TEX['tzd']}")
     trans = blended_transform_factory(ax.transData, ax.transAxes)
     uns = [r["kc"] for r in rows if not r["simple"]["stable"]]
     if uns:
@@ -146,14 +170,14 @@ def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png
     perf = results["performance"]
     alphas = sorted({r["alpha"] for r in perf}, reverse=True)
     models = [m for m in models if any(r["model"] == m for r in perf)]
-    fig, axes = plt.subplots(len(alphas), len(models), figsize=(3.3 * len(models), 3.0 * len(alphas)), squeeze=False)
+    fig, axes = plt.subplots(len(alphas), len(models), figsize=(3.4 * len(models), 3.2 * len(alphas)), squeeze=False)
     for i, a in enumerate(alphas):
         for j, m in enumerate(models):
             ax = axes[i, j]
             _perf_panel(ax, [r for r in perf if r["alpha"] == a and r["model"] == m])
-            ax.set_title(f"({'ab'[i] if i < 2 else i}{j + 1}) α = {a:g}, {_title(m)}", fontsize=9)
-            if i == len(alphas) - 1:
-                ax.set_xlabel("k_c")
+            ax.set_title(f"({'ab'[i] if i < 2 else i}{j + 1}) {TEX['alpha']} = {a:g}, {_title(m)}", fontsize=9)
+            ax.set_xlabel(TEX["kc"])
+            ax.set_ylabel(r"$H_\infty$ norm")
     handles, labels = [], []
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels()):
@@ -171,17 +195,17 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
     if not dc:
         return []
     kcs = sorted({r["kc"] for r in dc})
-    fig, axes = plt.subplots(1, len(kcs), figsize=(4.0 * len(kcs), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(kcs), figsize=(max(4.4 * len(kcs), 5.0), 3.8), squeeze=False)
     for ax, kc in zip(axes[0], kcs):
         for r in [r for r in dc if r["kc"] == kc]:
             ls = "--" if r["model"].startswith("dc") else "-"
             ax.loglog(r["omega"], r["zcheck_sigma"], ls, label=_title(r["model"]))
-        ax.set_title(f"k_c = {kc:g}, α = {dc[0]['alpha']:g}", fontsize=9)
-        ax.set_xlabel("ω [rad/s]")
+        ax.set_title(f"{TEX['kc']} = {kc:g}, {TEX['alpha']} = {dc[0]['alpha']:g}", fontsize=9)
+        ax.set_xlabel(f"frequency {TEX['omega']} [rad/s]")
+        ax.set_ylabel(f"{TEX['sigma_max']} of $d \\to$ {TEX['zcheck']}")
         ax.grid(alpha=0.3, which="both")
-    axes[0, 0].set_ylabel("σ_max of d → ž")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Steady-state effect: truncated models ground the environment, DC-matched ones do not", fontsize=10)
+    fig.suptitle("Steady state: balanced-truncation vs DC-matched models", fontsize=10)
     fig.tight_layout()
     return [save_figure(fig, folder, "fig_dc.png")]
 

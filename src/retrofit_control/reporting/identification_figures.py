@@ -1,6 +1,6 @@
 """Figures and the report section of the identification study (matplotlib, Agg backend).
 
-``identification_figures(study, out_dir)`` writes PNG files and returns their names;
+``identification_figures(study, out_dir)`` writes each figure as PNG (200 dpi) and PDF and returns the PNG names;
 ``identification_report_section(study, figure_names)`` returns the markdown section.
 """
 
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from retrofit_control.reporting.plotting import plt, save_figure
+from retrofit_control.reporting.plotting import TEX, plt, save_figure
 
 
 def _val(x):
@@ -20,11 +20,22 @@ def _val(x):
 
 
 def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]:
-    """Write the study's figures as PNG files into ``out_dir``; return their file names.
+    """Write the study's figures (PNG and PDF) into ``out_dir``; return the PNG file names.
 
     ``identification_record_length.png`` (modeling error and ‖T_zd‖∞ vs record length, balanced
     truncation dashed), ``identification_order.png`` (the same vs order) and
     ``identification_stress.png`` (‖T_zd‖∞ of the retrofit and the simple controller in the stress cases).
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`retrofit_control.workflows.identification_study.run_identification_study`.
+    out_dir : path-like
+        Target folder (created).
+
+    Returns
+    -------
+    list of str
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -35,13 +46,15 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
         rows = [r for r in rl["rows"] if r["kc"] == kc]
         L = [r["length"] for r in rows]
         c = f"C{i}"
-        ax[0].loglog(L, [_val(r["modeling_error"]) for r in rows], "o-", color=c, label=f"identified, k_c = {kc:g}")
-        ax[1].semilogx(L, [_val(r["tzd"]) for r in rows], "s-", color=c, label=f"retrofit, k_c = {kc:g}")
+        ax[0].loglog(L, [_val(r["modeling_error"]) for r in rows], "o-", color=c, label=f"identified, {TEX['kc']} = {kc:g}")
+        ax[1].semilogx(L, [_val(r["tzd"]) for r in rows], "s-", color=c, label=f"retrofit, {TEX['kc']} = {kc:g}")
         ref = rl["balanced_truncation"][str(kc)]
         ax[0].axhline(_val(ref["modeling_error"]), color=c, ls="--", lw=1)
         ax[1].axhline(_val(ref["tzd"]), color=c, ls="--", lw=1)
-    ax[0].set(xlabel="record length [s]", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error, order {rl['order']}")
-    ax[1].set(xlabel="record length [s]", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
+    ax[0].set(xlabel="record length [s]", ylabel=f"modeling error {TEX['model_error']}",
+              title=f"modeling error, order {rl['order']}")
+    ax[1].set(xlabel="record length [s]", ylabel=f"retrofit {TEX['tzd']}",
+              title=f"retrofit performance ({TEX['alpha']} = 0.2)")
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
@@ -56,35 +69,39 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
         rows = [r for r in od["rows"] if r["kc"] == kc]
         n = [r["order"] for r in rows]
         c = f"C{i}"
-        ax[0].semilogy(n, [_val(r["identified"]["modeling_error"]) for r in rows], "o-", color=c, label=f"identified {kc:g}")
-        ax[0].semilogy(n, [_val(r["balanced_truncation"]["modeling_error"]) for r in rows], "x--", color=c,
-                       label=f"bal. trunc. {kc:g}")
-        ax[1].plot(n, [_val(r["identified"]["tzd"]) for r in rows], "s-", color=c, label=f"identified {kc:g}")
-        ax[1].plot(n, [_val(r["balanced_truncation"]["tzd"]) for r in rows], "x--", color=c, label=f"bal. trunc. {kc:g}")
-    ax[0].set(xlabel="model order n̄_apx", ylabel="‖Ḡ − Ḡ_apx‖∞", title=f"modeling error ({od['length']:g} s of data)")
-    ax[1].set(xlabel="model order n̄_apx", ylabel="‖T_zd‖∞", title="retrofit performance (α = 0.2)")
+        ident, bt = f"identified, {TEX['kc']} = {kc:g}", f"bal. trunc., {TEX['kc']} = {kc:g}"
+        ax[0].semilogy(n, [_val(r["identified"]["modeling_error"]) for r in rows], "o-", color=c, label=ident)
+        ax[0].semilogy(n, [_val(r["balanced_truncation"]["modeling_error"]) for r in rows], "x--", color=c, label=bt)
+        ax[1].plot(n, [_val(r["identified"]["tzd"]) for r in rows], "s-", color=c, label=ident)
+        ax[1].plot(n, [_val(r["balanced_truncation"]["tzd"]) for r in rows], "x--", color=c, label=bt)
+    ax[0].set(xlabel=f"model order {TEX['napx']}", ylabel=f"modeling error {TEX['model_error']}",
+              title=f"modeling error ({od['length']:g} s of data)")
+    ax[1].set(xlabel=f"model order {TEX['napx']}", ylabel=f"retrofit {TEX['tzd']}",
+              title=f"retrofit performance ({TEX['alpha']} = 0.2)")
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7, ncol=2)
     names.append(save_figure(fig, out_dir, "identification_order.png", bbox_inches="tight"))
 
     st = study["stress"]["rows"]
-    fig, ax = plt.subplots(figsize=(10, 3.6))
-    x = np.arange(len(st))
+    # horizontal bars: one row per case, so the case labels stay horizontal and never overlap
+    fig, ax = plt.subplots(figsize=(9.0, max(3.0, 0.42 * len(st) + 1.2)))
+    y = np.arange(len(st))[::-1]
     ret = [_val(r["tzd"]) for r in st]
     sim = [_val(r.get("simple_tzd")) for r in st]
-    ax.bar(x - 0.2, ret, 0.4, label="retrofit controller")
-    ax.bar(x + 0.2, [s if np.isfinite(s) else 0 for s in sim], 0.4, label="simple controller u = K̂(y, w)")
+    ax.barh(y + 0.2, ret, 0.4, label="retrofit controller")
+    ax.barh(y - 0.2, [s if np.isfinite(s) else 0 for s in sim], 0.4, label="simple controller $u = \\hat{K}(y, w)$")
     top = np.nanmax(ret + sim) if np.any(np.isfinite(ret + sim)) else 1.0
     for k, r in enumerate(st):
         if not r.get("simple_stable", True):
-            ax.text(x[k] + 0.2, 0.05 * top, "unstable", rotation=90, ha="center", va="bottom", fontsize=8, color="red")
+            ax.text(0.01 * top, y[k] - 0.2, "unstable", ha="left", va="center", fontsize=7, color="red")
         if not r["model_stable"]:
-            ax.text(x[k] - 0.2, ret[k], "model\nunstable", ha="center", va="bottom", fontsize=7)
-    ax.set_xticks(x, [f"{r['case']}\nk_c={r['kc']:g}, seed {r['seed']}" for r in st], fontsize=6, rotation=30, ha="right")
-    ax.set(ylabel="‖T_zd‖∞", title="stress cases: bad identification data")
-    ax.legend(fontsize=8)
-    ax.grid(True, axis="y", alpha=0.3)
+            ax.text(ret[k] + 0.01 * top, y[k] + 0.2, "model unstable", ha="left", va="center", fontsize=7)
+    ax.set_yticks(y, [f"{r['case']}, {TEX['kc']} = {r['kc']:g}, seed {r['seed']}" for r in st], fontsize=7)
+    ax.set_xlim(0, 1.2 * top)
+    ax.set(xlabel=TEX["tzd"], ylabel="stress case", title="stress cases: bad identification data")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(True, axis="x", alpha=0.3)
     names.append(save_figure(fig, out_dir, "identification_stress.png", bbox_inches="tight"))
     return names
 

@@ -9,9 +9,97 @@ from __future__ import annotations
 import csv
 import io
 import json
+from dataclasses import asdict
 
 from retrofit_control.workflows.results import CSV_COLUMNS, performance_table, to_jsonable
-from retrofit_control.workflows.sweep_config import PAPER_MODELS
+from retrofit_control.workflows.sweep_config import PAPER_MODELS, SweepConfig
+
+#: Short readable names of the claims (for one-line summaries); unknown ids fall back to the id in words.
+CLAIM_NAMES = {
+    "retrofit_stable": "retrofit always stable",
+    "bounds": "Theorem 3.2 bounds hold",
+    "simple_unstable_fig4": "simple controller unstable in Fig. 4",
+    "simple_unstable_most": "simple controller unstable without a model",
+    "bt2_comparable_below_4": "2-dim model comparable for k_c ≲ 4",
+    "bt8_comparable_all": "8-dim model comparable for all k_c",
+    "retrofit_better_than_none": "retrofit better than no control",
+    "bt8_error_30pct": "8-dim model error > 30 % at k_c = 10",
+    "error_decreases_with_order": "modeling error falls with the order",
+    "error_increases_with_kc": "modeling error grows with k_c",
+    "zcheck_grows_with_kc": "ž grows with k_c",
+    "identified_retrofit_stable": "retrofit stable on identified models",
+    "identified_approaches_bt": "identified models match balanced truncation",
+    "identified_simple_unstable_stress": "simple controller unstable in stress cases",
+    "identified_grounding_fixed": "momentum constraint removes grounding",
+}
+
+
+def claim_name(claim_id: str) -> str:
+    """A short readable name of a claim, e.g. ``"retrofit always stable"`` for ``"retrofit_stable"``.
+
+    Parameters
+    ----------
+    claim_id : str
+        The ``id`` of a claim row.
+
+    Returns
+    -------
+    str
+    """
+    return CLAIM_NAMES.get(claim_id, claim_id.replace("_", " "))
+
+
+def verdict_word(holds) -> str:
+    """``"holds"``, ``"does not hold"`` or ``"not judged"`` for a claim's ``holds`` value.
+
+    Parameters
+    ----------
+    holds : bool or None
+        The verdict.
+
+    Returns
+    -------
+    str
+    """
+    return "holds" if holds is True else ("does not hold" if holds is False else "not judged")
+
+
+def is_paper_grid(results: dict) -> bool:
+    """Did the run use the full grids of the paper (``retrofit reproduce`` without ``--quick``)?
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+
+    Returns
+    -------
+    bool
+        False for ``--quick`` or any reduced :class:`~retrofit_control.workflows.sweep_config.SweepConfig`:
+        its claim verdicts judge that grid, not the paper's.
+    """
+    full = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(SweepConfig()).items()}
+    cfg = results.get("config") or {}
+    return all(cfg.get(k) == v for k, v in full.items() if k != "identification")
+
+
+def summary_line(results: dict) -> str:
+    """The verdicts in one line with readable claim names, marked when the grid is not the paper's.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+
+    Returns
+    -------
+    str
+        E.g. ``"claims (quick grid, not the paper's verdicts): retrofit always stable: holds; …"``.
+    """
+    ident = results.get("identification") or {}
+    claims = results["claims"] + ident.get("claims", [])
+    head = "claims" if is_paper_grid(results) else "claims (quick grid, not the paper's verdicts)"
+    return f"{head}: " + "; ".join(f"{claim_name(c['id'])}: {verdict_word(c['holds'])}" for c in claims)
 
 
 def _v(x, fmt: str = "{:.4g}") -> str:
@@ -31,7 +119,17 @@ def _cell(s: str) -> str:
 
 
 def claims_table(claims: list[dict]) -> str:
-    """Markdown table of the claims (Sections 2.3 and 4) with rule, verdict and evidence."""
+    """Markdown table of the claims (Sections 2.3 and 4) with rule, verdict and evidence.
+
+    Parameters
+    ----------
+    claims : list of dict
+        Rows of :func:`~retrofit_control.workflows.claims.judge_claims`.
+
+    Returns
+    -------
+    str
+    """
     lines = ["| # | claim (paper) | source | rule | verdict | evidence |", "|---|---|---|---|---|---|"]
     for i, c in enumerate(claims, 1):
         lines.append(
@@ -194,7 +292,25 @@ def _perf_section(perf: list[dict]) -> list[str]:
 
 
 def render_report(results: dict, figures: list[str], command: str = "retrofit reproduce") -> str:
-    """The Markdown report of a run (claims, tables, figures, regularization, warnings)."""
+    """The Markdown report of a run (claims, tables, figures, regularization, warnings).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+    figures : list of str
+        The PNG files written beside the report (their PDF copies are listed, not embedded).
+    command : str
+        The command line shown at the top.
+
+    Returns
+    -------
+    str
+    """
+    pngs = [f for f in figures if f.lower().endswith(".png")]
+    files = [f for f in figures if not f.lower().endswith(".png")] + [
+        g for f in pngs for g in (f, f[:-4] + ".pdf")
+    ]
     perf = results["performance"]
     reg = results["regularization"]
     tm = results["timing"]
@@ -206,7 +322,8 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         f"Sweep: k_c ∈ {{{', '.join(f'{k:g}' for k in cfg['kcs'])}}}, α ∈ {{{', '.join(f'{a:g}' for a in cfg['alphas'])}}}, "
         f"models {', '.join(cfg['models'])}; {tm['points']} points in {tm['total_seconds']:.1f} s with {tm['jobs']} job(s).",
         "",
-        "Network (issue 3; the paper's Fig. 3 is missing): subsystem nodes 1..6 (edges 1-2, 2-3, 3-4, 4-5, 5-6,",
+        "Network (the paper's Fig. 3 is missing; reconstructed from its text): subsystem nodes 1..6 (edges 1-2, "
+        "2-3, 3-4, 4-5, 5-6,",
         "6-1, 2-5), environment a 5×6 grid of nodes 7..36, links 1-7, 6-13, 5-19 of weight k_c; M = 1, D = 0.2,",
         "K = 5; u at 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.",
         "",
@@ -218,6 +335,15 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         "",
         "## Claims",
         "",
+    ]
+    if not is_paper_grid(results):
+        lines += [
+            "> **Quick grid, not the paper's verdicts.** This run used a reduced grid "
+            f"(k_c ∈ {{{', '.join(f'{k:g}' for k in cfg['kcs'])}}}); the verdicts below judge that grid and can "
+            "differ from those of the full sweep (`retrofit reproduce` without `--quick`).",
+            "",
+        ]
+    lines += [
         "Each observation of Sections 2.3 and 4 is judged from the numbers of this run by the rule stated;",
         "nothing was tuned to make a claim hold.",
         "",
@@ -227,7 +353,8 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     ident = results.get("identification")
     if ident and ident.get("claims"):
         lines += [
-            "Identification study (issue 6, not claims of the paper; section *Environment models from data* below):",
+            "Identification study (claims of this package's study, not of the paper; section *Environment models "
+            "from data* below):",
             "",
             claims_table(ident["claims"]),
             "",
@@ -240,7 +367,7 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         "simple controller (magenta dotted, cut off when it diverges); middle ẑ, bottom ž.",
         "",
     ]
-    for f in figures:
+    for f in pngs:
         if f.startswith(("fig4", "fig9")):
             lines.append(f"![{f}]({f})")
     lines.append("")
@@ -250,7 +377,7 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     if ident:
         from retrofit_control.reporting.identification_figures import identification_report_section
 
-        lines += [identification_report_section(ident, [f for f in figures if f.startswith("identification_")])]
+        lines += [identification_report_section(ident, [f for f in pngs if f.startswith("identification_")])]
     lines += ["## Warnings", ""]
     if results["warnings"]:
         lines.append(
@@ -262,18 +389,38 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
             lines.append(f"* {w['model']} at k_c = {', '.join(f'{k:g}' for k in w['kc'])}: {w['message']}")
     else:
         lines.append("None.")
-    lines += ["", "## Files", "", "* " + "\n* ".join(["results.json", "results.csv", "report.md"] + figures), ""]
+    lines += ["", "## Files", "", "* " + "\n* ".join(["results.json", "results.csv", "report.md"] + files), ""]
     return "\n".join(lines)
 
 
 def results_json(results: dict) -> str:
-    """``results.json``: everything but the impulse responses, strict JSON (no NaN/Infinity)."""
+    """``results.json``: everything but the impulse responses, strict JSON (no NaN/Infinity).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+
+    Returns
+    -------
+    str
+    """
     data = {k: v for k, v in results.items() if k != "responses"}
     return json.dumps(to_jsonable(data), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
 
 
 def results_csv(results: dict) -> str:
-    """``results.csv``: one row per performance point (columns ``CSV_COLUMNS``; empty when unstable)."""
+    """``results.csv``: one row per performance point (columns ``CSV_COLUMNS``; empty when unstable).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+
+    Returns
+    -------
+    str
+    """
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
     w.writeheader()

@@ -23,7 +23,7 @@ MOST_FRACTION = 0.5
 #: "Generally": at least this fraction of the cases.
 GENERALLY_FRACTION = 0.8
 #: ``source`` of every claim of the identification study.
-IDENTIFICATION_SOURCE = "issue 6 (identification study)"
+IDENTIFICATION_SOURCE = "identification study (this package)"
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -434,7 +434,7 @@ IDENTIFICATION_CLAIMS: tuple[Callable[[dict], dict], ...] = (
 
 
 def identification_claims(study: dict) -> list[dict]:
-    """Judge the identification study (issue 6, "What to show") by stated rules, like :func:`judge_claims`.
+    """Judge the identification study by stated rules, like :func:`judge_claims`.
 
     Parameters
     ----------
@@ -446,7 +446,7 @@ def identification_claims(study: dict) -> list[dict]:
     list of dict
         One row ``{"id", "claim", "source", "rule", "holds", "evidence"}`` per entry of
         :data:`IDENTIFICATION_CLAIMS`; ``holds`` is ``None`` when the study lacks the rows to judge.  These
-        are claims of issue 6, not of the paper.
+        are claims of the package's identification study, not of the paper.
     """
     return [judge(study) for judge in IDENTIFICATION_CLAIMS]
 

@@ -1,4 +1,4 @@
-"""The identification study for the reproduction report (issue 6): pure computation returning dicts.
+"""The identification study for the reproduction report: pure computation returning dicts.
 
 On the paper's network, Ḡ_apx is identified from simulated experiments (:func:`generate_data`: the
 pre-existing network excited through u and d by white noise, w and v recorded every 0.1 s with

@@ -1,4 +1,4 @@
-"""The reproduction sweep of Sections 2.3 and 4 (issue 3): one run over independent points.
+"""The reproduction sweep of Sections 2.3 and 4: one run over independent points.
 
 Pure computation: no plotting, no command line.  :func:`run_experiments` builds the task lists of a
 :class:`~retrofit_control.workflows.sweep_config.SweepConfig`, runs them with
@@ -21,7 +21,7 @@ Contents of a run:
   formula ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| (:func:`dc_check`).
 * ``claims`` — each observation of Sections 2.3 and 4 judged from the numbers by a stated rule
   (:func:`retrofit_control.workflows.claims.judge_claims`).
-* ``identification`` — the identification study of issue 6
+* ``identification`` — the identification study
   (:func:`retrofit_control.workflows.identification_study.run_identification_study`: Ḡ_apx identified
   from simulated (w, v) records vs record length and order, stress cases, grounding), run as one more
   point of the sweep, with its own ``claims``
@@ -174,7 +174,7 @@ def _collect_warnings(performance, modeling, dc) -> list[dict]:
 
 
 def dc_check(dc_rows: list[dict], rtol: float = 1e-6) -> dict:
-    """Check ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| (issue 3) on every (k_c, model, d channel).
+    """Check ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| on every (k_c, model, d channel).
 
     The formula says: at ω = 0 the upstream part (G⁺ with K̂) is at rest (ẑ(0) = 0), so z(0) = ž(0)
     and the whole network, which conserves momentum, drifts at the common speed

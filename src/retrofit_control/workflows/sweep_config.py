@@ -66,7 +66,7 @@ class SweepConfig:
     responses : bool
         Compute the impulse responses of Figs. 4 and 9.
     identification : {"full", "quick", None}
-        The identification study (issue 6): its full grid, its quick grid, or none.
+        The identification study: its full grid, its quick grid, or none.
     """
 
     kcs: tuple = FULL_KC

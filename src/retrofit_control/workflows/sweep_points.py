@@ -13,7 +13,7 @@ worker processes.  The kinds of point (see :func:`compute_point`):
 * ``sensitivity`` — the no-model design and both controllers for one (ε_n = ε_x = ε, α) (Fig. 4);
 * ``dc`` — ž and ẑ at ω = 0 for one (k_c, model), with the terms of ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|;
 * ``response`` — one impulse response of Figs. 4 / 9;
-* ``identification`` — the whole identification study of issue 6.
+* ``identification`` — the whole identification study.
 
 Model names (:func:`model_order`, :func:`build_model`): ``"none"``, ``"static"``, ``"bt<n>"`` (balanced
 truncation of order n), ``"dc<n>"`` (DC-matched singular-perturbation reduction of order n).

@@ -262,5 +262,5 @@ def generate_data(
                           v_clean=v0, info=info)
 
 
-#: The name used in the issue; identical to :func:`generate_data`.
+#: Another name of :func:`generate_data`.
 simulate_experiment = generate_data
