@@ -41,6 +41,8 @@ class Cascade:
         Its state matrix is that of the pre-existing system.
     zhat, zcheck : LTI
         d → ẑ and d → ž (the latter the series of both parts).
+    sizes : dict
+        ``{"z", "w", "v", "u"}``: the signal sizes.
     """
 
     upstream: LTI

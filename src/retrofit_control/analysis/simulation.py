@@ -18,7 +18,19 @@ from retrofit_control.synthesis.retrofit import RetrofitController
 
 @dataclass(frozen=True)
 class Response:
-    """Time response of a retrofit loop: ``t`` (N,), and ``z, zhat, zcheck`` (N, dim z), ``u`` (N, dim u)."""
+    """Time response of a closed loop (:func:`simulate`).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, (N,)
+        Time grid (s).
+    z : numpy.ndarray, (N, dim z)
+        Performance output.
+    zhat, zcheck : numpy.ndarray or None, (N, dim z)
+        ẑ and ž of the cascade (eq. sstzd), z = ẑ + ž; ``None`` unless the controller is a retrofit controller.
+    u : numpy.ndarray, (N, dim u)
+        Control input.
+    """
 
     t: np.ndarray
     z: np.ndarray

@@ -146,6 +146,19 @@ def bench_hinf_synthesis(
 
     ``default_threads`` also times one baseline call with the default BLAS thread count.
 
+    Parameters
+    ----------
+    reps : int
+        Repetitions (the median is reported).
+    kc : float
+        Coupling k_c of the paper network.
+    order : int
+        Order of the balanced-truncation model.
+    alpha : float
+        Control weight α.
+    default_threads : bool
+        Also time ``hinfsyn`` with BLAS on its default threads.
+
     Returns
     -------
     dict
@@ -201,6 +214,19 @@ def bench_hinf_norm_closed_loop(
     """‖T_zd‖∞ of the retrofit loop: ``hinf_norm`` on the cascade against ``control.norm`` on the projected loop.
 
     ``default_threads`` also times one baseline call with the default BLAS thread count.
+
+    Parameters
+    ----------
+    reps : int
+        Repetitions (the median is reported).
+    kc : float
+        Coupling k_c of the paper network.
+    order : int
+        Order of the balanced-truncation model.
+    alpha : float
+        Control weight α.
+    default_threads : bool
+        Also time python-control with BLAS on its default threads.
     """
     import control
 
@@ -433,6 +459,23 @@ def bench_scale(
     ``samples`` points) uses ``expm_multiply``; at the smallest size it is checked against the dense
     :func:`~retrofit_control.analysis.simulation.simulate` (exact ZOH).  ``control.impulse_response`` on the dense
     loop is the baseline wherever the loop has at most ``dense_max_states`` states.
+
+    Parameters
+    ----------
+    grids : sequence of (int, int)
+        Environment grids (rows, columns) to time.
+    reps : int
+        Repetitions per size.
+    kc : float
+        Coupling k_c.
+    order : int
+        Order of the model used in the design.
+    t_final : float
+        End of the impulse response (s).
+    samples : int
+        Samples of the impulse response.
+    dense_max_states : int
+        Largest network also simulated densely with python-control.
     """
     import control
 
@@ -505,6 +548,17 @@ def run_benchmarks(
     cases: Sequence[str] = CASES, *, quick: bool = False, jobs: int = 2, progress: Callable[[str], None] | None = None
 ) -> dict:
     """Run the benchmark cases; ``quick`` uses fewer repetitions, a k_c subset for the sweep and two sizes.
+
+    Parameters
+    ----------
+    cases : sequence of str
+        Case names (:data:`CASES`).
+    quick : bool
+        Fewer repetitions, a k_c subset for the sweep, two sizes.
+    jobs : int
+        Worker processes of the sweep case.
+    progress : callable, optional
+        Called with each case's name when it starts.
 
     Returns
     -------

@@ -23,7 +23,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def check_jobs(jobs: int) -> None:
-    """Refuse a ``--jobs`` value other than a positive integer or -1 (all cores)."""
+    """Refuse a ``--jobs`` value other than a positive integer or -1 (all cores).
+
+    Parameters
+    ----------
+    jobs : int
+        The ``--jobs`` value.
+    """
     if jobs == 0 or jobs < -1:
         raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {jobs}")
 
@@ -47,7 +53,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``retrofit`` console script."""
+    """Entry point of the ``retrofit`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

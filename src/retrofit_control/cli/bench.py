@@ -14,7 +14,13 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``bench`` verb."""
+    """Add the ``bench`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     from retrofit_control.bench import CASES
 
     p = subparsers.add_parser(
@@ -40,7 +46,13 @@ def _s(x) -> str:
 
 
 def format_table(results: dict) -> str:
-    """The printed table: one line per case, medians, ratio and the verified flag."""
+    """The printed table: one line per case, medians, ratio and the verified flag.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.bench.suite.run_benchmarks`.
+    """
     head = f"{'case':<23} {'ours':>10} {'baseline':>10} {'speedup':>8}  verified  baseline"
     lines = [head, "-" * len(head)]
     for c in results["cases"]:
@@ -74,7 +86,13 @@ def _jsonable(obj):
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit bench``."""
+    """Handler of ``retrofit bench``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from retrofit_control.bench.suite import run_benchmarks
     from retrofit_control.files.atomic import atomic_write_text
 

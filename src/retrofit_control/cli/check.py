@@ -16,7 +16,13 @@ from retrofit_control.errors import ConfigError, InputFileError
 
 
 def register(subparsers) -> None:
-    """Add the ``check`` verb."""
+    """Add the ``check`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "check",
         help="check a controller against random admissible environments",
@@ -39,7 +45,13 @@ def _n(x: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit check``."""
+    """Handler of ``retrofit check``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.files.case import load_case
     from retrofit_control.workflows.check import check_controller

@@ -12,7 +12,13 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    """Add the ``design`` verb."""
+    """Add the ``design`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "design",
         help="design a retrofit controller from a case file (TOML)",

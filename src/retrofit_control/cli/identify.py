@@ -27,7 +27,13 @@ def _positive_int(text: str) -> int:
 
 
 def register(subparsers) -> None:
-    """Add the ``identify`` verb."""
+    """Add the ``identify`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "identify",
         help="identify an environment model from measured w and v",
@@ -48,7 +54,13 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Handler of ``retrofit identify``."""
+    """Handler of ``retrofit identify``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from retrofit_control.errors import IdentificationWarning
     from retrofit_control.files.identification import identify_from_file, save_model
 

@@ -117,7 +117,15 @@ class Case:
     files: dict
 
     def where(self, table: str, key: str | None = None) -> str:
-        """``"case.toml: [table] key"`` for messages."""
+        """``"case.toml: [table] key"`` for messages.
+
+        Parameters
+        ----------
+        table : str
+            The table, e.g. ``"model"``.
+        key : str, optional
+            A key of the table.
+        """
         return f"{display_path(self.path)}: [{table}]" + (f" {key}" if key else "")
 
 

@@ -57,19 +57,47 @@ class ModelContext:
     environment: Environment | None
 
     def where(self, key: str) -> str:
-        """``"case.toml: [model] key"`` for messages."""
+        """``"case.toml: [model] key"`` for messages.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        """
         return f"{display_path(self.case_file)}: [model] {key}"
 
     def path(self, key: str) -> Path:
-        """The file named by ``key``, resolved relative to the case file."""
+        """The file named by ``key``, resolved relative to the case file.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]`` that names a file.
+        """
         return path_value(self.table, key, self.case_file, "model")
 
     def integer(self, key: str, default: int | None = None) -> int | None:
-        """A non-negative integer value."""
+        """A non-negative integer value.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        default : int, optional
+            Value when the key is absent.
+        """
         return int_value(self.table, key, self.case_file, "model", default)
 
     def positive(self, key: str, default: float | None = None) -> float | None:
-        """A positive finite number."""
+        """A positive finite number.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        default : float, optional
+            Value when the key is absent.
+        """
         if key not in self.table:
             return default
         return positive_value(self.table, key, self.case_file, "model", 1.0)
@@ -136,7 +164,13 @@ MODEL_KINDS: dict[str, ModelKind] = {}
 
 
 def register_model_kind(kind: ModelKind) -> None:
-    """Add (or replace) a model kind in :data:`MODEL_KINDS`, e.g. an identified model."""
+    """Add (or replace) a model kind in :data:`MODEL_KINDS`, e.g. an identified model.
+
+    Parameters
+    ----------
+    kind : ModelKind
+        The kind: its name, keys and builder.
+    """
     MODEL_KINDS[kind.name] = kind
 
 

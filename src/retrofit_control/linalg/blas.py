@@ -42,7 +42,15 @@ def single_blas_thread() -> Any:
 
 
 def call_pinned(func: Callable[[T], R], task: T) -> R:
-    """Return ``func(task)`` with BLAS on one thread (a picklable helper for worker processes)."""
+    """Return ``func(task)`` with BLAS on one thread (a picklable helper for worker processes).
+
+    Parameters
+    ----------
+    func : callable
+        A function of one argument.
+    task : object
+        Its argument.
+    """
     with single_blas_thread():
         return func(task)
 
@@ -53,6 +61,11 @@ def blas_pinned(func: Callable[..., R]) -> Callable[..., R]:
     For the small dense problems of this package (SB10AD, AB13DD, Schur forms of up to a few hundred
     states) one thread is much faster than two: a 20-state SB10AD run was measured 10× slower on two
     OpenBLAS threads, and worse when the cores are shared.
+
+    Parameters
+    ----------
+    func : callable
+        The function to wrap.
     """
     import functools
 

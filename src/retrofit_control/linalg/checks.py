@@ -10,7 +10,17 @@ from retrofit_control.errors import NonFiniteError, ShapeError
 
 
 def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
-    """Return ``value`` as a 2-D float array, refusing NaN/inf and more than two dimensions."""
+    """Return ``value`` as a 2-D float array, refusing NaN/inf and more than two dimensions.
+
+    Parameters
+    ----------
+    value : array_like
+        The matrix.
+    name : str
+        Its name in messages (``A``, ``B``, …).
+    owner : str
+        What it belongs to, named first in messages.
+    """
     if np.iscomplexobj(value) and np.any(np.imag(value)):
         raise ShapeError(f"{owner}: matrix {name} is complex; give a real matrix")
     try:
@@ -33,13 +43,32 @@ def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
 
 
 def expect_shape(arr: np.ndarray, shape: tuple[int, int], name: str, *, owner: str, hint: str) -> None:
-    """Raise :class:`ShapeError` unless ``arr.shape == shape``."""
+    """Raise :class:`ShapeError` unless ``arr.shape == shape``.
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        The matrix.
+    shape : tuple of int
+        The shape it must have.
+    name : str
+        Its name in messages.
+    owner : str
+        What it belongs to.
+    hint : str
+        How to fix it, shown in the message.
+    """
     if arr.shape != shape:
         raise ShapeError(f"{owner}: matrix {name} has shape {arr.shape}, expected {shape} ({hint})")
 
 
 def finite_or_none(x: object) -> float | None:
     """``float(x)``, or ``None`` for ``None``, NaN and ±inf (JSON has neither NaN nor Infinity).
+
+    Parameters
+    ----------
+    x : object
+        A number or ``None``.
 
     Examples
     --------

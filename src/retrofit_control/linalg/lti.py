@@ -89,6 +89,11 @@ class LTI:
         Hessenberg form once; about 7× faster than one dense solve per frequency at 112 states.
 
         Returns an array of shape ``(len(omega), p, m)`` (or ``(p, m)`` for a scalar ``omega``).
+
+        Parameters
+        ----------
+        omega : float or array_like
+            Frequencies (rad/s).
         """
         scalar = np.ndim(omega) == 0
         om = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -105,14 +110,28 @@ class LTI:
         return out[0] if scalar else out
 
     def evaluate(self, s: complex) -> np.ndarray:
-        """Transfer matrix at the complex point ``s``."""
+        """Transfer matrix at the complex point ``s``.
+
+        Parameters
+        ----------
+        s : complex
+            The point of the complex plane.
+        """
         if not self.n_states:
             return self.D.astype(complex)
         return self.C @ np.linalg.solve(s * np.eye(self.n_states) - self.A, self.B) + self.D
 
     # ------------------------------------------------------------ structure
     def select(self, outputs: Sequence[int] | slice | None = None, inputs: Sequence[int] | slice | None = None) -> LTI:
-        """Sub-system from the chosen input columns to the chosen output rows."""
+        """Sub-system from the chosen input columns to the chosen output rows.
+
+        Parameters
+        ----------
+        outputs : sequence of int or slice, optional
+            Output rows to keep (default all).
+        inputs : sequence of int or slice, optional
+            Input columns to keep (default all).
+        """
         oi = slice(None) if outputs is None else outputs
         ii = slice(None) if inputs is None else inputs
         on = tuple(np.array(self.outputs, dtype=object)[oi]) if self.outputs else ()
@@ -215,7 +234,13 @@ def as_lti(system: object, *, argument: str = "system") -> LTI:
 
 
 def block_diag(*blocks: np.ndarray) -> np.ndarray:
-    """Block-diagonal matrix that accepts empty (0×k) blocks."""
+    """Block-diagonal matrix that accepts empty (0×k) blocks.
+
+    Parameters
+    ----------
+    *blocks : numpy.ndarray
+        The diagonal blocks (any may be empty).
+    """
     rows = sum(b.shape[0] for b in blocks)
     cols = sum(b.shape[1] for b in blocks)
     out = np.zeros((rows, cols))
@@ -228,7 +253,15 @@ def block_diag(*blocks: np.ndarray) -> np.ndarray:
 
 
 def series(first: LTI, second: LTI) -> LTI:
-    """``second ∘ first``: the output of ``first`` drives ``second``.  State order (first, second)."""
+    """``second ∘ first``: the output of ``first`` drives ``second``.  State order (first, second).
+
+    Parameters
+    ----------
+    first : LTI
+        The system whose output drives ``second``.
+    second : LTI
+        The downstream system.
+    """
     if first.n_outputs != second.n_inputs:
         raise ShapeError(f"series: first has {first.n_outputs} outputs, second has {second.n_inputs} inputs")
     n1 = first.n_states

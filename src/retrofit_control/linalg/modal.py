@@ -92,7 +92,13 @@ class ModalForm:
 
 
 def matrix_scale(A: np.ndarray) -> float:
-    """``max(1, ‖A‖₁)``: the scale of every relative tolerance on eigenvalues in the package."""
+    """``max(1, ‖A‖₁)``: the scale of every relative tolerance on eigenvalues in the package.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        A square matrix.
+    """
     return max(1.0, float(np.linalg.norm(A, 1))) if A.size else 1.0
 
 
@@ -147,6 +153,11 @@ def cached_modal_form(A: np.ndarray) -> ModalForm | None:
     Used for the pre-existing block of the cascade (eq. sstzd), which is the same for every design
     evaluated under one environment.  A hit is confirmed by comparing the stored matrix, so a hash
     collision cannot return a wrong form.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
     """
     A = np.ascontiguousarray(A, dtype=float)
     key = (A.shape, hashlib.blake2b(A.tobytes(), digest_size=16).digest())
@@ -251,6 +262,21 @@ def hidden_marginal_modes(
     subspace, so both rules agree up to the rank decisions near ``coupling_tol``.  Returns ``None`` when
     two marginal eigenvalues (nearly) coincide: then the eigenvectors do not define the hidden subspace and
     the Schur-based rule must be used.
+
+    Parameters
+    ----------
+    mf : ModalForm
+        Modal form of the state matrix.
+    C : numpy.ndarray
+        Output matrix.
+    B : numpy.ndarray, optional
+        Input matrix (modes it cannot reach are hidden too).
+    marginal_tol : float
+        Relative width of the marginal band above the imaginary axis.
+    coupling_tol : float
+        Relative coupling under which a mode counts as hidden.
+    stability_tol : float
+        Relative stability margin.
     """
     lam = mf.lam
     atol = marginal_tol * mf.scale
@@ -288,7 +314,21 @@ def _sigma_max(G: np.ndarray) -> np.ndarray:
 
 @dataclass
 class PartialFractions:
-    """The partial-fraction data of one transfer function (:func:`partial_fractions`)."""
+    """The partial-fraction data of one transfer function (:func:`partial_fractions`).
+
+    Attributes
+    ----------
+    lam : numpy.ndarray, (n,)
+        The kept eigenvalues λᵢ.
+    residues : numpy.ndarray, (n, p·m)
+        The residues Rᵢ, flattened.
+    rnorm : numpy.ndarray, (n,)
+        ‖Rᵢ‖₂ (rank one: ‖C vᵢ‖‖wᵢᵀ B‖).
+    D : numpy.ndarray, (p, m)
+        The feedthrough.
+    kappa : numpy.ndarray, (n,)
+        Eigenvalue condition numbers ‖vᵢ‖‖wᵢ‖.
+    """
 
     lam: np.ndarray  # (n,)
     residues: np.ndarray  # (n, p*m)
@@ -297,11 +337,23 @@ class PartialFractions:
     kappa: np.ndarray  # (n,)  eigenvalue condition numbers ‖vᵢ‖‖wᵢ‖
 
     def resolvent(self, w: np.ndarray) -> np.ndarray:
-        """``1/(jω − λᵢ)``, shape ``(len(w), n)``."""
+        """``1/(jω − λᵢ)``, shape ``(len(w), n)``.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Frequencies (rad/s).
+        """
         return 1.0 / (1j * w[:, None] - self.lam[None, :])
 
     def response(self, w: np.ndarray) -> np.ndarray:
-        """``G(jω)`` from the partial fractions, shape ``(len(w), p, m)``."""
+        """``G(jω)`` from the partial fractions, shape ``(len(w), p, m)``.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Frequencies (rad/s).
+        """
         p, m = self.D.shape
         return (self.resolvent(w) @ self.residues).reshape(-1, p, m) + self.D
 
@@ -312,6 +364,13 @@ class PartialFractions:
         Frobenius norm elsewhere: a point whose Frobenius norm is below the best gain found cannot raise
         it, and the interval bound stays valid with any upper bound at the end points.  Without ``floor``,
         the σ̄ of the point with the largest Frobenius norm serves as one.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Frequencies (rad/s).
+        floor : float, optional
+            Lower bound on |jω − λᵢ| used in the bounds.
         """
         R = self.resolvent(w)
         p, m = self.D.shape
@@ -362,6 +421,10 @@ def modal_hinf_norm(
         Boolean mask of the modes to keep (default all); every kept mode must have ``Re λ < 0``.
     A : numpy.ndarray, optional
         The state matrix itself, for the rounding check.
+    rtol : float
+        Relative accuracy of the certificate.
+    max_evaluations : int
+        Budget of frequency-interval evaluations before declining.
     """
     p, m = D.shape
     if p == 0 or m == 0:
@@ -406,7 +469,21 @@ def partial_fractions(
     mf: ModalForm, B: np.ndarray, C: np.ndarray, D: np.ndarray, kept: np.ndarray | None = None
 ) -> PartialFractions:
     """``D + Σᵢ Rᵢ/(s − λᵢ)`` of ``(A, B, C, D)`` from a modal form of ``A`` (modes masked out by ``kept``
-    and modes with a zero residue dropped), with its evaluation on frequency grids."""
+    and modes with a zero residue dropped), with its evaluation on frequency grids.
+
+    Parameters
+    ----------
+    mf : ModalForm
+        Modal form of ``A``.
+    B : numpy.ndarray
+        Input matrix.
+    C : numpy.ndarray
+        Output matrix.
+    D : numpy.ndarray
+        Feedthrough.
+    kept : numpy.ndarray of bool, optional
+        Modes to keep (default all).
+    """
     lam, V, W = mf.lam, mf.V, mf.W
     if kept is not None:
         lam, V, W = lam[kept], V[:, kept], W[kept]
@@ -429,6 +506,21 @@ def modal_peak_estimate(
     ``points`` frequencies between the best point's neighbours.  Not certified from above:
     :func:`~retrofit_control.synthesis.hinf.design_hinf` uses it to steer its γ iteration and certifies
     the controller it returns with :func:`modal_hinf_norm`.
+
+    Parameters
+    ----------
+    mf : ModalForm
+        Modal form of ``A``.
+    B : numpy.ndarray
+        Input matrix.
+    C : numpy.ndarray
+        Output matrix.
+    D : numpy.ndarray
+        Feedthrough.
+    rounds : int
+        Refinement rounds around the largest gain.
+    points : int
+        Frequencies per round.
     """
     p, m = D.shape
     if p == 0 or m == 0:

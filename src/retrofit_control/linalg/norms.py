@@ -225,6 +225,21 @@ def hinf_norm_from_modal_form(
     left is not stable.  ``None`` (use :func:`hinf_norm` with ``method="ab13dd"``) when ``mf`` is ``None``,
     marginal eigenvalues cluster, or the branch-and-bound declines (flat gain, budget, rounding; ``A``, the
     state matrix, lets it check a rounding-sensitive modal form against the realization).
+
+    Parameters
+    ----------
+    mf : ModalForm or None
+        Modal form of ``A``.
+    B : numpy.ndarray
+        Input matrix.
+    C : numpy.ndarray
+        Output matrix.
+    D : numpy.ndarray
+        Feedthrough.
+    tol : float
+        Relative accuracy of the certificate.
+    A : numpy.ndarray, optional
+        The state matrix, to check a rounding-sensitive modal form.
     """
     verdict = _modal_verdict(mf, C, B)
     if verdict is None:
@@ -254,7 +269,15 @@ def modal_or_ab13dd_norm(mf: modal.ModalForm | None, system: LTI) -> float:
 
 
 def stability_from_modal_form(mf: modal.ModalForm | None, C: np.ndarray) -> tuple[bool, float] | None:
-    """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back."""
+    """:func:`stability_up_to_hidden_modes` (``stable, max_real``) on a modal form; ``None`` to fall back.
+
+    Parameters
+    ----------
+    mf : ModalForm or None
+        Modal form of the state matrix.
+    C : numpy.ndarray
+        Output matrix.
+    """
     verdict = _modal_verdict(mf, C, None)
     return None if verdict is None else (verdict.stable, verdict.max_real)
 
@@ -269,7 +292,13 @@ def _modal_verdict(mf: modal.ModalForm | None, C: np.ndarray, B: np.ndarray | No
 
 
 def modal_is_stable(mf: modal.ModalForm) -> bool:
-    """:func:`is_stable` on the eigenvalues of a modal form (no mode is removed)."""
+    """:func:`is_stable` on the eigenvalues of a modal form (no mode is removed).
+
+    Parameters
+    ----------
+    mf : ModalForm
+        Modal form of the state matrix.
+    """
     return bool(np.max(mf.lam.real, initial=-np.inf) < -STABILITY_TOL * mf.scale)
 
 
@@ -282,6 +311,21 @@ def stable_peak_gain(
 
     The norm is ``inf`` when ``A`` is not stable.  Used by the γ iteration of
     :func:`~retrofit_control.synthesis.hinf.design_hinf` on loops that must be strictly stable.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+    B : numpy.ndarray
+        Input matrix.
+    C : numpy.ndarray
+        Output matrix.
+    D : numpy.ndarray
+        Feedthrough.
+    tol : float
+        Relative accuracy of the norm.
+    mf : ModalForm, optional
+        A modal form of ``A`` when already computed.
     """
     if mf is None:
         mf = modal.modal_form(A)
@@ -330,6 +374,21 @@ def ab13dd_on_equivalent_realizations(
 
     The norm does not depend on the realization: the state is rescaled (``scipy.linalg.matrix_balance``),
     then rotated by a fixed orthogonal matrix.  Emits :class:`NormFallbackWarning` naming the one used.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+    B : numpy.ndarray
+        Input matrix.
+    C : numpy.ndarray
+        Output matrix.
+    D : numpy.ndarray
+        Feedthrough.
+    tol : float
+        AB13DD's relative tolerance.
+    first : Exception
+        The failure on the given realization (raised again when every retry fails).
     """
     import warnings
 
@@ -409,6 +468,13 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
     Marginal modes (``|Re λ| ≤ MARGINAL_TOL·max(1, ‖A‖₁)``) unobservable from ``C`` are removed
     (Definition 3.2: the oscillator network's common angle); every other mode must satisfy
     ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+    C : numpy.ndarray
+        Output matrix.
 
     Returns
     -------

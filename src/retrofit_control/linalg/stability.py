@@ -26,6 +26,11 @@ STABILITY_TOL = 1e-10
 def spectral_abscissa(A: np.ndarray) -> float:
     """Largest real part of the eigenvalues of ``A`` (``−inf`` for an empty matrix).
 
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+
     Examples
     --------
     >>> spectral_abscissa(np.diag([-1.0, -3.0]))
@@ -37,6 +42,11 @@ def spectral_abscissa(A: np.ndarray) -> float:
 def is_hurwitz(A: np.ndarray) -> bool:
     """True when every eigenvalue of ``A`` has a negative real part (an empty matrix: a static model, stable).
 
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+
     Examples
     --------
     >>> is_hurwitz(np.array([[0.0, 1.0], [-1.0, -0.1]])), is_hurwitz(np.zeros((0, 0)))
@@ -47,6 +57,13 @@ def is_hurwitz(A: np.ndarray) -> bool:
 
 def is_stable(A: np.ndarray, *, tol: float = STABILITY_TOL) -> bool:
     """True when every eigenvalue of ``A`` has real part below ``−tol·max(1, ‖A‖₁)``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+    tol : float
+        Relative stability margin (times ``max(1, ‖A‖₁)``).
 
     Examples
     --------

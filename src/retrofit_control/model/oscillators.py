@@ -127,6 +127,12 @@ def oscillator_network(
     boundary_nodes : sequence, optional
         Subsystem nodes with w_i = θ_i and v_i (default: those linked to the environment).  Must include
         every subsystem node that has an environment neighbour.
+    inertia : float
+        Inertia M of every node.
+    damping : float
+        Damping D of every node.
+    coupling : float
+        Default edge weight (stiffness) where the graph has none.
     """
     sub = list(subsystem_nodes)
     if not sub:
@@ -210,7 +216,17 @@ PAPER_LINKS = ((1, 7), (6, 13), (5, 19))
 
 
 def grid_node(r: int, c: int, cols: int = 6) -> int:
-    """Label of the environment grid node at row r, column c: 7 + cols·r + c."""
+    """Label of the environment grid node at row r, column c: 7 + cols·r + c.
+
+    Parameters
+    ----------
+    r : int
+        Row.
+    c : int
+        Column.
+    cols : int
+        Columns of the grid.
+    """
     return 7 + cols * r + c
 
 
@@ -220,6 +236,21 @@ def paper_graph(
     """The graph of the paper's network (Section 2.3) with link weight k_c.
 
     ``rows``/``cols`` enlarge the environment grid (the paper's is 5 × 6 = 30 nodes).
+
+    Parameters
+    ----------
+    kc : float
+        Weight k_c of the three links between subsystem and environment.
+    rows : int
+        Rows of the environment grid.
+    cols : int
+        Columns of the environment grid.
+    inertia : float
+        Inertia M of every node.
+    damping : float
+        Damping D of every node.
+    coupling : float
+        Weight K of every other edge.
 
     Raises
     ------
@@ -250,6 +281,13 @@ def paper_network(kc: float = 1.0, **kwargs) -> OscillatorNetwork:
     """The paper's 36-node network at coupling k_c (Section 2.3; ports as reconstructed in the user guide).
 
     u at nodes 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.
+
+    Parameters
+    ----------
+    kc : float
+        Coupling constant k_c.
+    **kwargs
+        Passed to :func:`paper_graph` (``rows``, ``cols``, ``inertia``, ``damping``, ``coupling``).
     """
     return oscillator_network(
         paper_graph(kc, **kwargs),

@@ -57,7 +57,13 @@ class SparseEnvironment:
 
     @classmethod
     def from_dense(cls, env: Environment) -> SparseEnvironment:
-        """From a dense :class:`~retrofit_control.model.systems.Environment`."""
+        """From a dense :class:`~retrofit_control.model.systems.Environment`.
+
+        Parameters
+        ----------
+        env : Environment
+            A dense environment.
+        """
         return cls(sp.csr_matrix(env.A), sp.csr_matrix(env.B), sp.csr_matrix(env.C), np.asarray(env.D, dtype=float))
 
 
@@ -74,6 +80,21 @@ def sparse_oscillator_environment(
 
     State (θ, θ̇) of the environment nodes in graph order; input w = θ of ``boundary_nodes``; output v at
     them.  Node attributes ``M``, ``D`` and edge attribute ``K`` are read as there (missing: the defaults).
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        The network, as for :func:`~retrofit_control.model.oscillators.oscillator_network`.
+    subsystem_nodes : iterable
+        Nodes of G.
+    boundary_nodes : sequence
+        Nodes of G coupled to the environment (the w and v ports).
+    inertia : float
+        Inertia M of every node.
+    damping : float
+        Damping D of every node.
+    coupling : float
+        Default edge weight.
     """
     sub_set = set(subsystem_nodes)
     env = [v for v in graph.nodes if v not in sub_set]
@@ -112,6 +133,15 @@ def sparse_paper_network(kc: float, *, rows: int = 5, cols: int = 6) -> SparseEn
     """The environment of :func:`~retrofit_control.model.oscillators.paper_network` ``(kc, rows=, cols=)``, sparse.
 
     The subsystem G does not depend on the grid size; take it from ``paper_network(kc).subsystem``.
+
+    Parameters
+    ----------
+    kc : float
+        Coupling constant k_c.
+    rows : int
+        Rows of the environment grid.
+    cols : int
+        Columns of the environment grid.
     """
     graph = paper_graph(kc, rows=rows, cols=cols)
     return sparse_oscillator_environment(graph, range(1, 7), (1, 5, 6))

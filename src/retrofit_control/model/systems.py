@@ -309,6 +309,13 @@ class Subsystem:
 def signal_names(prefix: str, k: int) -> tuple[str, ...]:
     """Default labels of a signal group: ``("u[0]", …, "u[k-1]")`` for ``prefix = "u"``.
 
+    Parameters
+    ----------
+    prefix : str
+        The group, e.g. ``"u"``.
+    k : int
+        Its size.
+
     Examples
     --------
     >>> signal_names("w", 2)

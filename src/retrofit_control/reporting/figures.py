@@ -95,7 +95,15 @@ def impulse_figure(resp: dict, folder: Path, name: str, title: str) -> str:
 
 
 def fig4(results: dict, folder: Path) -> list[str]:
-    """Fig. 4 (a)–(c): impulse at node 1, α = 0.2, no model, k_c = 1, 4, 10."""
+    """Fig. 4 (a)–(c): impulse at node 1, α = 0.2, no model, k_c = 1, 4, 10.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder.
+    """
     out = []
     rs = sorted([r for r in results["responses"] if r["model"] == "none"], key=lambda r: r["kc"])
     for letter, r in zip("abc", rs):
@@ -105,7 +113,15 @@ def fig4(results: dict, folder: Path) -> list[str]:
 
 
 def fig9(results: dict, folder: Path) -> list[str]:
-    """Fig. 9 (a)–(c): impulse at node 1, k_c = 10, α = 0.2, static, 2-dim and 8-dim models."""
+    """Fig. 9 (a)–(c): impulse at node 1, k_c = 10, α = 0.2, static, 2-dim and 8-dim models.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder.
+    """
     out = []
     by = {r["model"]: r for r in results["responses"] if r["model"] != "none"}
     for letter, m in zip("abc", FIG9_MODELS):
@@ -117,7 +133,15 @@ def fig9(results: dict, folder: Path) -> list[str]:
 
 
 def fig7(results: dict, folder: Path) -> list[str]:
-    """Fig. 7: modeling error ‖Ḡ − Ḡ_apx‖∞ vs k_c, absolute (left) and relative to ‖Ḡ‖∞ (right)."""
+    """Fig. 7: modeling error ‖Ḡ − Ḡ_apx‖∞ vs k_c, absolute (left) and relative to ‖Ḡ‖∞ (right).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder.
+    """
     rows = results["modeling_error"]
     models = list(dict.fromkeys(r["model"] for r in rows))
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -166,7 +190,19 @@ def _perf_panel(ax, rows: list[dict]) -> None:
 
 
 def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png") -> list[str]:
-    """Fig. 8: performance vs k_c, rows α = 0.2 (a) and 0.01 (b), columns the models (1)–(4)."""
+    """Fig. 8: performance vs k_c, rows α = 0.2 (a) and 0.01 (b), columns the models (1)–(4).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder.
+    models : tuple of str
+        The columns (model names).
+    name : str
+        PNG file name.
+    """
     perf = results["performance"]
     alphas = sorted({r["alpha"] for r in perf}, reverse=True)
     models = [m for m in models if any(r["model"] == m for r in perf)]
@@ -190,7 +226,15 @@ def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png
 
 
 def fig_dc(results: dict, folder: Path) -> list[str]:
-    """The steady-state effect: σ_max(ž(jω)) for balanced-truncation vs DC-matched models, α = 0.01."""
+    """The steady-state effect: σ_max(ž(jω)) for balanced-truncation vs DC-matched models, α = 0.01.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder.
+    """
     dc = results["dc"]
     if not dc:
         return []
@@ -211,7 +255,15 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
 
 
 def write_all(results: dict, folder: Path) -> list[str]:
-    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the file names."""
+    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the file names.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+    folder : Path
+        Target folder (each figure as PNG and PDF).
+    """
     folder = Path(folder)
     names = []
     names += fig4(results, folder)

@@ -111,7 +111,15 @@ def _f(x, fmt=".3f"):
 
 
 def identification_report_section(study: dict, figure_names: list[str] | tuple[str, ...] = ()) -> str:
-    """The markdown section "Environment models from data" of the reproduction report."""
+    """The markdown section "Environment models from data" of the reproduction report.
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`~retrofit_control.workflows.identification_study.run_identification_study`.
+    figure_names : sequence of str
+        The study's PNG figures written beside the report.
+    """
     s = study.get("settings", {})
     lines = ["## Environment models from data (identification)", ""]
     lines.append(

@@ -81,6 +81,8 @@ class DesignResult:
         ``None`` when the case has no ``[environment]``.
     zhat : LTI
         d → ẑ (G⁺ closed with K̂), available with or without an environment.
+    warnings : list of str
+        Warnings of the design (model kind, evaluation).
     """
 
     case: Case

@@ -49,7 +49,19 @@ SNR_DB = 40.0
 
 
 def evaluate_model(net, model, alpha: float = ALPHA, *, simple: bool = False) -> dict:
-    """Design K̂ on G⁺ with ``model``, evaluate the retrofit loop (and optionally the simple controller)."""
+    """Design K̂ on G⁺ with ``model``, evaluate the retrofit loop (and optionally the simple controller).
+
+    Parameters
+    ----------
+    net : OscillatorNetwork
+        The network (G and the true Ḡ).
+    model : Environment
+        Ḡ_apx to design with.
+    alpha : float
+        Control weight α.
+    simple : bool
+        Also evaluate the simple controller of the same K̂.
+    """
     return dict(_cached_for(model, ("ev", alpha, simple), lambda: _evaluate_model(net, model, alpha, simple)))
 
 
@@ -124,7 +136,23 @@ def _validation_fit(net, model, seed, dt=DT) -> float:
 
 def record_length_study(kcs=(1.0, 4.0, 10.0), lengths=(10, 30, 100, 300, 1000), order=8, *, seed=1,
                         feedthrough=True, method="era") -> dict:
-    """Modeling error and retrofit ‖T_zd‖∞ vs record length, with balanced truncation of the same order."""
+    """Modeling error and retrofit ‖T_zd‖∞ vs record length, with balanced truncation of the same order.
+
+    Parameters
+    ----------
+    kcs : tuple of float
+        Coupling constants.
+    lengths : tuple of float
+        Record lengths (s).
+    order : int
+        Model order.
+    seed : int
+        Seed of the simulated data.
+    feedthrough : bool
+        Fix the known feedthrough D₀.
+    method : str
+        Identification method (``era`` or ``n4sid``).
+    """
     rows = []
     reference = {}
     for kc in kcs:
@@ -143,7 +171,23 @@ def record_length_study(kcs=(1.0, 4.0, 10.0), lengths=(10, 30, 100, 300, 1000), 
 
 def order_study(kcs=(1.0, 4.0, 10.0), orders=(2, 4, 8, 12), length=1000.0, *, seed=1, feedthrough=True,
                 method="era") -> dict:
-    """Modeling error and ‖T_zd‖∞ vs order, identified (``length`` s of data) and balanced truncation."""
+    """Modeling error and ‖T_zd‖∞ vs order, identified (``length`` s of data) and balanced truncation.
+
+    Parameters
+    ----------
+    kcs : tuple of float
+        Coupling constants.
+    orders : tuple of int
+        Model orders.
+    length : float
+        Record length (s).
+    seed : int
+        Seed of the simulated data.
+    feedthrough : bool
+        Fix the known feedthrough D₀.
+    method : str
+        Identification method (``era`` or ``n4sid``).
+    """
     rows = []
     for kc in kcs:
         net = _network(kc)
@@ -168,7 +212,19 @@ STRESS_CASES = (
 
 
 def stress_study(kcs=(10.0,), cases=STRESS_CASES, *, seeds=(1, 2), alpha=ALPHA) -> dict:
-    """Deliberately bad data: is every retrofit loop stable, and the simple controller of the same K̂?"""
+    """Deliberately bad data: is every retrofit loop stable, and the simple controller of the same K̂?
+
+    Parameters
+    ----------
+    kcs : tuple of float
+        Coupling constants.
+    cases : tuple
+        ``(name, length, snr_db, order, feedthrough known, options)`` per case.
+    seeds : tuple of int
+        Seeds of the simulated data.
+    alpha : float
+        Control weight α.
+    """
     rows = []
     for kc in kcs:
         net = _network(kc)
@@ -196,7 +252,19 @@ def _keeps_zero_mode(net, model) -> bool:
 
 
 def grounding_study(kcs=(1.0, 4.0, 10.0), order=8, length=1000.0, *, seed=1) -> dict:
-    """The steady-state effect on identified models, and the momentum constraint that removes it."""
+    """The steady-state effect on identified models, and the momentum constraint that removes it.
+
+    Parameters
+    ----------
+    kcs : tuple of float
+        Coupling constants.
+    order : int
+        Model order.
+    length : float
+        Record length (s).
+    seed : int
+        Seed of the simulated data.
+    """
     rows = []
     for kc in kcs:
         net = _network(kc)
@@ -218,6 +286,13 @@ def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -
     full study, but two record lengths, two orders and fewer stress cases).
 
     BLAS is pinned to one thread for the duration (small dense problems; see :mod:`retrofit_control.linalg.blas`).
+
+    Parameters
+    ----------
+    quick : bool
+        The quick grid (a few seconds).
+    feedthrough : bool
+        Fix the known feedthrough D₀ in every identification.
     """
     t0 = time.perf_counter()
     _CACHE.clear()
