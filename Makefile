@@ -1,10 +1,10 @@
-# Quick start: `make demo` (reproduce the paper into results/) and `make test` (the test suite).
+# Quick start: `make demo` (reproduce the paper into results/) and `make test` (the test suite); `make docs` builds the docs.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow lint bench clean
+.PHONY: demo test test-slow docs lint bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,8 +23,13 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow || test $$? -eq 5
 
+# The user guide and the API reference (Sphinx, numpydoc, MyST) with warnings as errors; no network needed.
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs/_build/html/index.html"
+
 bench: $(STAMP)
 	$(VENV)/bin/retrofit bench
 
 clean:
-	rm -rf $(VENV) results build *.egg-info src/*.egg-info
+	rm -rf $(VENV) results build docs/_build *.egg-info src/*.egg-info

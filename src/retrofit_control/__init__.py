@@ -6,17 +6,17 @@ so ``import retrofit_control`` and ``retrofit --help`` stay fast.
 
 The package flows one way, one subpackage per stage (each imports only the ones below it):
 
-========================  ==================================================================
-:mod:`.linalg`            LTI realizations, modal forms, certified H∞ norms, stability, SLICOT
-:mod:`.model`             Subsystem G, Environment Ḡ, interconnections, oscillator networks
-:mod:`.envmodels`         approximate environment models Ḡ_apx: reduction, identification
-:mod:`.synthesis`         module controller K̂ (H∞, H2), retrofit and simple controllers
-:mod:`.analysis`          closed loops, the cascade of Theorem 3.3, bounds, simulation
-:mod:`.files`             case files, matrix files, identification data, atomic writers
-:mod:`.workflows`         design and check from a case, the paper's reproduction, studies
-:mod:`.reporting`         figures and Markdown (the only package that imports matplotlib)
-:mod:`.bench`, :mod:`.cli`  the benchmark suite and the ``retrofit`` command
-========================  ==================================================================
+============================  ===================================================================
+:mod:`.linalg`                LTI realizations, modal forms, certified H∞ norms, stability, SLICOT
+:mod:`.model`                 Subsystem G, Environment Ḡ, interconnections, oscillator networks
+:mod:`.envmodels`             approximate environment models Ḡ_apx: reduction, identification
+:mod:`.synthesis`             module controller K̂ (H∞, H2), retrofit and simple controllers
+:mod:`.analysis`              closed loops, the cascade of Theorem 3.3, bounds, simulation
+:mod:`.files`                 case files, matrix files, identification data, atomic writers
+:mod:`.workflows`             design and check from a case, the paper's reproduction, studies
+:mod:`.reporting`             figures and Markdown (the only package that imports matplotlib)
+:mod:`.bench`, :mod:`.cli`    the benchmark suite and the ``retrofit`` command
+============================  ===================================================================
 
 Exceptions and warnings are in :mod:`retrofit_control.errors`; defaults in :mod:`retrofit_control.defaults`.
 
@@ -28,6 +28,10 @@ Examples
 >>> K = rc.retrofit_controller(net.subsystem, khat)
 >>> rc.evaluate_retrofit(net.subsystem, net.environment, K).stable
 True
+
+Every function that takes a system also takes a :class:`control.StateSpace` (an environment, a model,
+a controller; a subsystem via :meth:`Subsystem.from_statespace`), and every controller it returns is a
+labelled :class:`control.StateSpace` acting as **u = +K(y, w, v)** (positive feedback).
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ _API: dict[str, str] = {
     "simple_controller": "retrofit_control.synthesis.retrofit",
     # evaluation
     "closed_loop": "retrofit_control.analysis.closed_loop",
+    "interconnect_controller": "retrofit_control.analysis.pycontrol",
     "cascade": "retrofit_control.analysis.cascade",
     "evaluate_retrofit": "retrofit_control.analysis.evaluation",
     "evaluate_loop": "retrofit_control.analysis.evaluation",

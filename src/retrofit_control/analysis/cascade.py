@@ -93,7 +93,7 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController
@@ -155,7 +155,7 @@ def cascade_formula(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController
@@ -188,7 +188,7 @@ def cascade_formula(
 
 
 def bounds_hold(hinf: float, gamma_hat: float, gamma_check: float, rtol: float = 1e-6) -> bool:
-    """Check eq. (Tul2): |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺, with a relative tolerance.
+    """Check eq. (Tul2): ``|γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺``, with a relative tolerance.
 
     Parameters
     ----------

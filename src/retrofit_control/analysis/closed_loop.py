@@ -26,7 +26,7 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
@@ -98,7 +98,7 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     controller : RetrofitController, SimpleController, LTI or control.StateSpace
         u = +K(y, w, v).
 

@@ -38,7 +38,7 @@ class Performance:
     gamma_check : float
         γ̌⁺ = ‖G_zv (I − Ḡ G_wv)⁻¹ Δ T̂⁺_wd‖∞, the gap.
     bounds_hold : bool
-        |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ (eq. Tul2), to a relative tolerance.
+        ``|γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺`` (eq. Tul2), to a relative tolerance.
     max_real : float
         Largest real part of the closed-loop eigenvalues that z can see.
     """
@@ -66,7 +66,7 @@ def evaluate_retrofit(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v (the true environment, or any admissible one).
     controller : RetrofitController
@@ -138,7 +138,7 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
@@ -165,7 +165,7 @@ def evaluate_controller(subsystem: Subsystem, environment: Environment, controll
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
@@ -185,7 +185,7 @@ def no_control_hinf(subsystem: Subsystem, environment: Environment) -> float:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
 

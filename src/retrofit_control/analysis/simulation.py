@@ -74,7 +74,7 @@ def simulate(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController, SimpleController, LTI, control.StateSpace or None

@@ -71,7 +71,10 @@ def static_model(environment: Environment) -> ReducedModel:
         ``.model`` is Ḡ_apx.
     """
     environment = as_environment(environment)
-    return ReducedModel(Environment.static(environment.D, name="static model"), "static", 0)
+    D = environment.D
+    model = Environment(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, name="static model",
+                        labels=environment.labels)
+    return ReducedModel(model, "static", 0)
 
 
 def _check_order(environment: Environment, order: int) -> int:
@@ -133,7 +136,9 @@ def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
         nr, Ar, Br, Cr, hsv = slicot.ab09_balanced_truncation(E.A, E.B, E.C, order, stable=is_hurwitz(E.A))
     except Exception as exc:
         raise NumericalError(f"balanced truncation (SLICOT) failed: {exc}") from exc
-    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], E.D.copy(), name=f"balanced truncation, order {nr}")
+    model = Environment(
+        Ar[:nr, :nr], Br[:nr], Cr[:, :nr], E.D.copy(), name=f"balanced truncation, order {nr}", labels=E.labels
+    )
     warn = _tie_warning(hsv, order)
     if nr < order:
         warn.append(f"the environment's minimal order is {nr}; the model has {nr} states, not {order}")
@@ -174,7 +179,8 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
         nr, Ar, Br, Cr, Dr, hsv = slicot.ab09nd_singular_perturbation(E.A, E.B, E.C, E.D, order)
     except Exception as exc:
         raise NumericalError(f"singular-perturbation reduction (SLICOT AB09ND) failed: {exc}") from exc
-    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Dr, name=f"DC-matched reduction, order {nr}")
+    name = f"DC-matched reduction, order {nr}"
+    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Dr, name=name, labels=E.labels)
     return ReducedModel(model, "dc_matched", nr, hsv, _tie_warning(hsv, order))
 
 

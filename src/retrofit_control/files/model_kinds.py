@@ -46,7 +46,7 @@ class ModelContext:
     case_file : pathlib.Path
         The case file (paths in the table are relative to its folder).
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment or None
         Ḡ from ``[environment]``, when given.
     """

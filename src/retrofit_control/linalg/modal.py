@@ -1,16 +1,16 @@
 """Modal forms of state matrices and a certified H∞ norm computed from them.
 
-A realization with a diagonalizable state matrix ``A = V Λ V⁻¹`` has the partial-fraction form
+A realization with a diagonalizable state matrix ``A = V Λ V⁻¹`` has the partial-fraction form::
 
     G(s) = D + Σᵢ Rᵢ / (s − λᵢ),      Rᵢ = (C vᵢ)(wᵢᵀ B)  (rank one),
 
 where ``vᵢ`` is a column of ``V`` and ``wᵢᵀ`` a row of ``V⁻¹``.  From it :func:`modal_hinf_norm` computes
 ‖G‖∞ by a branch-and-bound over frequency intervals: on ``[a, b]`` the linear interpolation of ``G(jω)``
-between the end points is within
+between the end points is within::
 
     (ω − a)(b − ω) Σᵢ ‖Rᵢ‖ / (|ja − λᵢ| |jb − λᵢ| dᵢ),      dᵢ = min over ω ∈ [a, b] of |jω − λᵢ|,
 
-of ``G(jω)`` (the interpolation error of ``1/(jω − λ)``), and σ̄ is convex, so
+of ``G(jω)`` (the interpolation error of ``1/(jω − λ)``), and σ̄ is convex, so::
 
     max over [a, b] of σ̄(G(jω)) ≤ max(σ̄(G(ja)), σ̄(G(jb))) + h² Σᵢ ‖Rᵢ‖ / (|ja − λᵢ| |jb − λᵢ| dᵢ)
 
@@ -358,7 +358,7 @@ class PartialFractions:
         return (self.resolvent(w) @ self.residues).reshape(-1, p, m) + self.D
 
     def evaluate(self, w: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Upper bounds of σ̄(G(jω)) and |1/(jω − λᵢ)| at the frequencies ``w``.
+        """Upper bounds of σ̄(G(jω)) and of ``|1/(jω − λᵢ)|`` at the frequencies ``w``.
 
         The bound is σ̄ itself where the Frobenius norm (an upper bound of σ̄) reaches ``floor``, and the
         Frobenius norm elsewhere: a point whose Frobenius norm is below the best gain found cannot raise
@@ -370,7 +370,7 @@ class PartialFractions:
         w : numpy.ndarray
             Frequencies (rad/s).
         floor : float, optional
-            Lower bound on |jω − λᵢ| used in the bounds.
+            The best gain found so far: σ̄ is computed only where the Frobenius norm reaches it.
         """
         R = self.resolvent(w)
         p, m = self.D.shape

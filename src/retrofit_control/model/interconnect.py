@@ -27,7 +27,7 @@ def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
 
@@ -50,7 +50,7 @@ def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
 
@@ -100,7 +100,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     raise_error : bool
@@ -145,7 +145,7 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     model : Environment, LTI or control.StateSpace
         The approximate environment model Ḡ_apx (may be unstable, may be static or zero).
 

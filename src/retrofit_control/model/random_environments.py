@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ParameterError
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -169,7 +170,7 @@ def random_environments(
         Number of admissible environments wanted.
     seed : int or numpy.random.Generator or None
         Seed of the generator.
-    reference : Environment, optional
+    reference : Environment, LTI or control.StateSpace, optional
         A known admissible environment (the true one) that the ``scaled`` and ``perturbed`` families vary.
     max_order : int
         Largest order of the random dynamic environments.
@@ -185,6 +186,8 @@ def random_environments(
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
         raise ParameterError(f"n must be a non-negative integer, got {n!r}")
+    subsystem = as_subsystem(subsystem)
+    reference = as_environment(reference, argument="reference", allow_none=True)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     d = subsystem.dims
     nv, nw = d.v, d.w

@@ -406,6 +406,9 @@ class Environment:
         Realization; ``D`` has shape ``(dim v, dim w)``.
     name : str
         Used in error messages and reports.
+    labels : tuple of (sequence of str, sequence of str), optional
+        Names of the inputs w and the outputs v, kept by :meth:`to_statespace` (default ``w[i]``, ``v[i]``);
+        :meth:`from_statespace` takes them from the :class:`control.StateSpace`.
     """
 
     A: np.ndarray
@@ -413,6 +416,7 @@ class Environment:
     C: np.ndarray
     D: np.ndarray
     name: str = "environment"
+    labels: tuple[tuple[str, ...], tuple[str, ...]] | None = None
 
     def __post_init__(self) -> None:
         owner = self.name
@@ -432,6 +436,15 @@ class Environment:
         expect_shape(C, (nv, n), "C", owner=owner, hint="rows of D (one per v signal), columns of A")
         for k, M in (("A", A), ("B", B), ("C", C), ("D", D)):
             object.__setattr__(self, k, M)
+        names_w, names_v = self.labels if self.labels is not None else ((), ())
+        names_w = tuple(names_w) or signal_names("w", nw)
+        names_v = tuple(names_v) or signal_names("v", nv)
+        if len(names_w) != nw or len(names_v) != nv:
+            raise ShapeError(
+                f"{owner}: labels name {len(names_w)} inputs and {len(names_v)} outputs; the environment has "
+                f"{nw} inputs w and {nv} outputs v"
+            )
+        object.__setattr__(self, "labels", (names_w, names_v))
 
     @classmethod
     def static(cls, D: np.ndarray, name: str = "environment") -> Environment:
@@ -484,7 +497,7 @@ class Environment:
         Environment
         """
         lti = LTI.from_statespace(sys, argument=name)
-        return cls(lti.A, lti.B, lti.C, lti.D, name=name)
+        return cls(lti.A, lti.B, lti.C, lti.D, name=name, labels=(lti.inputs, lti.outputs))
 
     @property
     def n_states(self) -> int:
@@ -507,9 +520,9 @@ class Environment:
         return self.D.shape[0]
 
     def as_lti(self) -> LTI:
-        """Ḡ as an :class:`LTI` with inputs w and outputs v."""
-        return LTI(self.A, self.B, self.C, self.D, inputs=signal_names("w", self.n_w), outputs=signal_names("v", self.n_v))
+        """Ḡ as an :class:`LTI` with inputs w and outputs v, named by :attr:`labels`."""
+        return LTI(self.A, self.B, self.C, self.D, inputs=self.labels[0], outputs=self.labels[1])
 
     def to_statespace(self):
-        """Ḡ as :class:`control.StateSpace` with inputs w[i] and outputs v[i]."""
+        """Ḡ as a :class:`control.StateSpace`, inputs w and outputs v named by :attr:`labels` (default w[i], v[i])."""
         return self.as_lti().to_statespace()

@@ -34,7 +34,7 @@ def design_h2(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
     alpha : float

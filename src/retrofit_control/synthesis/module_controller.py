@@ -191,7 +191,7 @@ def design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     model : Environment, LTI, control.StateSpace or None
         Ḡ_apx (w → v); ``None`` means Ḡ_apx = 0 (Proposition 2.2).
 
@@ -332,7 +332,7 @@ def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, 
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     module_controller : ModuleController, LTI or control.StateSpace
         K̂ : (ŷ, ŵ) → u.
     model : Environment, LTI, control.StateSpace or None
@@ -447,7 +447,7 @@ def module_controller_from_matrices(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     A, B, C, D : array_like
         K̂'s realization; it acts as u = +K̂(ŷ, ŵ).
     model : Environment, LTI, control.StateSpace or None

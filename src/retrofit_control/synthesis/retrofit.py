@@ -30,7 +30,7 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (``None`` or zero: the output rectifier R of eq. outrec).
 
@@ -134,7 +134,7 @@ def retrofit_controller(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     module_controller : ModuleController, LTI or control.StateSpace
         K̂ : (ŷ, ŵ) → u designed for G⁺ (e.g. :func:`~retrofit_control.synthesis.hinf.design_hinf`);
         a bare system's inputs are taken in the order (ŷ, ŵ).
@@ -171,7 +171,7 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
     Parameters
     ----------
     subsystem : Subsystem
-        G.
+        The subsystem G.
     module_controller : ModuleController, LTI or control.StateSpace
         K̂ : (ŷ, ŵ) → u, applied to (y, w) directly.
 

@@ -148,7 +148,7 @@ def check_controller(
 ) -> CheckResult:
     """Empirical check of Definition 2.1: is the loop stable under every admissible environment tried?
 
-    The controller (any u = K(y, w, v), inputs ordered (y, w, v)) is closed with G and with the case's
+    The controller (any u = +K(y, w, v), inputs ordered (y, w, v)) is closed with G and with the case's
     environment (if any) and with ``n_environments`` random admissible environments
     (:func:`~retrofit_control.model.random_environments.random_environments`, seeded).  By Theorem 3.3 a
     retrofit controller (eq. ssK) passes whatever the environments; the simple controller of eq.

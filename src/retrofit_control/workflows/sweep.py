@@ -18,7 +18,7 @@ Contents of a run:
 * ``sensitivity`` — the α = 0.2 / 0.01 no-model design for ε_n = ε_x = ε ∈ {1e-4, …, 1e-1} at
   k_c = 1, 4, 10: does the regularization decide the simple controller's stability (Fig. 4)?
 * ``dc`` — ž at ω = 0 for balanced-truncation vs DC-matched models at α = 0.01, and the check of the
-  formula ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| (:func:`dc_check`).
+  formula ``‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|`` (:func:`dc_check`).
 * ``claims`` — each observation of Sections 2.3 and 4 judged from the numbers by a stated rule
   (:func:`retrofit_control.workflows.claims.judge_claims`).
 * ``identification`` — the identification study
@@ -174,7 +174,7 @@ def _collect_warnings(performance, modeling, dc) -> list[dict]:
 
 
 def dc_check(dc_rows: list[dict], rtol: float = 1e-6) -> dict:
-    """Check ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)| on every (k_c, model, d channel).
+    """Check ``‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|`` on every (k_c, model, d channel).
 
     The formula says: at ω = 0 the upstream part (G⁺ with K̂) is at rest (ẑ(0) = 0), so z(0) = ž(0)
     and the whole network, which conserves momentum, drifts at the common speed

@@ -11,7 +11,7 @@ worker processes.  The kinds of point (see :func:`compute_point`):
   u = K̂(y, w) of eq. (worec);
 * ``modeling_error`` — ‖Ḡ − Ḡ_apx‖∞ of every model at one k_c (eq. modeler, Fig. 7);
 * ``sensitivity`` — the no-model design and both controllers for one (ε_n = ε_x = ε, α) (Fig. 4);
-* ``dc`` — ž and ẑ at ω = 0 for one (k_c, model), with the terms of ‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|;
+* ``dc`` — ž and ẑ at ω = 0 for one (k_c, model), with the terms of ``‖ž(0)‖ = √6/ΣD_i · |Σd + Σu(0)|``;
 * ``response`` — one impulse response of Figs. 4 / 9;
 * ``identification`` — the whole identification study.
 

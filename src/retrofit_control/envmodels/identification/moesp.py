@@ -95,7 +95,7 @@ def initial_state_regressors(A: np.ndarray, C: np.ndarray, N: int) -> np.ndarray
     -------
     numpy.ndarray
         Shape (N, dim v, n).  For an unstable A the powers are cut to zero once they overflow
-        (|entry| > 1e150): x0 cannot be estimated far out, its influence is dropped there.
+        (``|entry| > 1e150``): x0 cannot be estimated far out, its influence is dropped there.
     """
     n = A.shape[0]
     RX = np.empty((N, C.shape[0], n))
