@@ -37,3 +37,23 @@ suppress_warnings = ["myst.header"]
 html_theme = "alabaster"
 html_title = f"retrofit-control {release}"
 html_static_path = []
+
+
+class _LinksOutsideDocs:
+    """Drop MyST's warning about a link to a Markdown file outside ``docs/`` (``../README.md``): such links
+    work in the repository browser, Sphinx cannot resolve them.  Broken links inside ``docs/`` still fail."""
+
+    def filter(self, record) -> bool:
+        if getattr(record, "type", None) != "myst" or getattr(record, "subtype", None) != "xref_missing":
+            return True
+        msg = record.getMessage()
+        target = msg.split("'")[1] if msg.count("'") >= 2 else ""
+        docs = os.path.dirname(os.path.abspath(__file__))
+        return not (msg.startswith("Unknown source document") and not target.startswith(docs + os.sep))
+
+
+def setup(app):
+    import logging
+
+    for handler in logging.getLogger("sphinx").handlers:
+        handler.filters.insert(0, _LinksOutsideDocs())
