@@ -46,7 +46,7 @@ class ModelContext:
     case_file : pathlib.Path
         The case file (paths in the table are relative to its folder).
     subsystem : Subsystem
-        G.
+        The subsystem G.
     environment : Environment or None
         Ḡ from ``[environment]``, when given.
     """
@@ -57,19 +57,47 @@ class ModelContext:
     environment: Environment | None
 
     def where(self, key: str) -> str:
-        """``"case.toml: [model] key"`` for messages."""
+        """``"case.toml: [model] key"`` for messages.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        """
         return f"{display_path(self.case_file)}: [model] {key}"
 
     def path(self, key: str) -> Path:
-        """The file named by ``key``, resolved relative to the case file."""
+        """The file named by ``key``, resolved relative to the case file.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]`` that names a file.
+        """
         return path_value(self.table, key, self.case_file, "model")
 
     def integer(self, key: str, default: int | None = None) -> int | None:
-        """A non-negative integer value."""
+        """A non-negative integer value.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        default : int, optional
+            Value when the key is absent.
+        """
         return int_value(self.table, key, self.case_file, "model", default)
 
     def positive(self, key: str, default: float | None = None) -> float | None:
-        """A positive finite number."""
+        """A positive finite number.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[model]``.
+        default : float, optional
+            Value when the key is absent.
+        """
         if key not in self.table:
             return default
         return positive_value(self.table, key, self.case_file, "model", 1.0)
@@ -136,7 +164,13 @@ MODEL_KINDS: dict[str, ModelKind] = {}
 
 
 def register_model_kind(kind: ModelKind) -> None:
-    """Add (or replace) a model kind in :data:`MODEL_KINDS`, e.g. an identified model."""
+    """Add (or replace) a model kind in :data:`MODEL_KINDS`, e.g. an identified model.
+
+    Parameters
+    ----------
+    kind : ModelKind
+        The kind: its name, keys and builder.
+    """
     MODEL_KINDS[kind.name] = kind
 
 
@@ -213,7 +247,7 @@ def _choice(ctx: ModelContext, key: str, allowed: tuple[str, ...], default: str 
 
 
 def _build_identified(ctx: ModelContext) -> BuiltModel:
-    """``kind = "identified"``: Ḡ_apx identified from measured (w, v) in ``file`` (issue 6).
+    """``kind = "identified"``: Ḡ_apx identified from measured (w, v) in ``file``.
 
     Keys: ``file`` (``.npz`` with arrays w, v, dt and optionally feedthrough), ``order`` (≥ 1; absent:
     chosen from the singular values), ``method`` (``"era"`` default, ``"n4sid"``), ``dc_constraint``
@@ -310,7 +344,7 @@ register_model_kind(
     ModelKind("balanced_truncation", ("order",), _build_balanced_truncation, "balanced truncation of [environment]")
 )
 register_model_kind(ModelKind("file", ("file", "order"), _build_file, "arrays A, B, C, D from a file"))
-register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v (issue 6)"))
+register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v"))
 
 
 __all__ = [

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.errors import ShapeError
+from retrofit_control.errors import ShapeError, SystemTypeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape
 
 
@@ -89,6 +89,11 @@ class LTI:
         Hessenberg form once; about 7× faster than one dense solve per frequency at 112 states.
 
         Returns an array of shape ``(len(omega), p, m)`` (or ``(p, m)`` for a scalar ``omega``).
+
+        Parameters
+        ----------
+        omega : float or array_like
+            Frequencies (rad/s).
         """
         scalar = np.ndim(omega) == 0
         om = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -105,14 +110,28 @@ class LTI:
         return out[0] if scalar else out
 
     def evaluate(self, s: complex) -> np.ndarray:
-        """Transfer matrix at the complex point ``s``."""
+        """Transfer matrix at the complex point ``s``.
+
+        Parameters
+        ----------
+        s : complex
+            The point of the complex plane.
+        """
         if not self.n_states:
             return self.D.astype(complex)
         return self.C @ np.linalg.solve(s * np.eye(self.n_states) - self.A, self.B) + self.D
 
     # ------------------------------------------------------------ structure
     def select(self, outputs: Sequence[int] | slice | None = None, inputs: Sequence[int] | slice | None = None) -> LTI:
-        """Sub-system from the chosen input columns to the chosen output rows."""
+        """Sub-system from the chosen input columns to the chosen output rows.
+
+        Parameters
+        ----------
+        outputs : sequence of int or slice, optional
+            Output rows to keep (default all).
+        inputs : sequence of int or slice, optional
+            Input columns to keep (default all).
+        """
         oi = slice(None) if outputs is None else outputs
         ii = slice(None) if inputs is None else inputs
         on = tuple(np.array(self.outputs, dtype=object)[oi]) if self.outputs else ()
@@ -131,14 +150,34 @@ class LTI:
         return control.ss(self.A, self.B, self.C, self.D, **kwargs)
 
     @classmethod
-    def from_statespace(cls, sys) -> LTI:  # sys: control.StateSpace
-        """Build from a continuous-time :class:`control.StateSpace` (names are kept)."""
+    def from_statespace(cls, sys, *, argument: str = "system") -> LTI:  # sys: control.StateSpace
+        """Build from a continuous-time :class:`control.StateSpace` (names are kept).
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Continuous time (``dt = 0``).
+        argument : str
+            What to call ``sys`` in error messages.
+
+        Returns
+        -------
+        LTI
+            The same matrices, with the signal names of ``sys``.
+
+        Raises
+        ------
+        SystemTypeError
+            ``sys`` is not a :class:`control.StateSpace`.
+        ShapeError
+            ``sys`` is discrete time.
+        """
         import control
 
         if not isinstance(sys, control.StateSpace):
-            raise ShapeError(f"expected a control.StateSpace, got {type(sys).__name__}")
+            raise SystemTypeError(f"{argument}: expected a control.StateSpace, got {_type_name(sys)}")
         if sys.dt not in (0, None):
-            raise ShapeError(f"expected a continuous-time system (dt = 0), got dt = {sys.dt}")
+            raise ShapeError(f"{argument}: expected a continuous-time system (dt = 0), got dt = {sys.dt}")
         return cls(
             np.asarray(sys.A),
             np.asarray(sys.B),
@@ -149,8 +188,59 @@ class LTI:
         )
 
 
+def _type_name(x: object) -> str:
+    return "None" if x is None else type(x).__name__
+
+
+def as_lti(system: object, *, argument: str = "system") -> LTI:
+    """Any state-space system of the package or of python-control as an :class:`LTI`, converted once.
+
+    Parameters
+    ----------
+    system : LTI, control.StateSpace or an object of the package
+        An :class:`LTI` is returned as it is; a continuous-time :class:`control.StateSpace` (the package's
+        controllers are ones) is converted keeping its signal names; an object with an ``as_lti()`` method
+        (:class:`~retrofit_control.model.systems.Subsystem`, :class:`~retrofit_control.model.systems.Environment`)
+        or an ``lti`` attribute gives that realization.
+    argument : str
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    LTI
+
+    Raises
+    ------
+    SystemTypeError
+        Anything else (a transfer function, an array, ``None``); the message names ``argument``.
+    ShapeError
+        A discrete-time system.
+    """
+    if isinstance(system, LTI):
+        return system
+    lti = getattr(system, "lti", None)
+    if isinstance(lti, LTI):
+        return lti
+    import control
+
+    if isinstance(system, control.StateSpace):
+        return LTI.from_statespace(system, argument=argument)
+    if callable(getattr(system, "as_lti", None)):
+        return system.as_lti()
+    hint = "; convert it with control.ss(...)" if isinstance(system, control.TransferFunction) else ""
+    raise SystemTypeError(
+        f"{argument}: expected a state-space system (an LTI or a control.StateSpace), got {_type_name(system)}{hint}"
+    )
+
+
 def block_diag(*blocks: np.ndarray) -> np.ndarray:
-    """Block-diagonal matrix that accepts empty (0×k) blocks."""
+    """Block-diagonal matrix that accepts empty (0×k) blocks.
+
+    Parameters
+    ----------
+    *blocks : numpy.ndarray
+        The diagonal blocks (any may be empty).
+    """
     rows = sum(b.shape[0] for b in blocks)
     cols = sum(b.shape[1] for b in blocks)
     out = np.zeros((rows, cols))
@@ -163,7 +253,15 @@ def block_diag(*blocks: np.ndarray) -> np.ndarray:
 
 
 def series(first: LTI, second: LTI) -> LTI:
-    """``second ∘ first``: the output of ``first`` drives ``second``.  State order (first, second)."""
+    """``second ∘ first``: the output of ``first`` drives ``second``.  State order (first, second).
+
+    Parameters
+    ----------
+    first : LTI
+        The system whose output drives ``second``.
+    second : LTI
+        The downstream system.
+    """
     if first.n_outputs != second.n_inputs:
         raise ShapeError(f"series: first has {first.n_outputs} outputs, second has {second.n_inputs} inputs")
     n1 = first.n_states
