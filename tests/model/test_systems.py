@@ -4,6 +4,7 @@ import control
 import numpy as np
 import pytest
 
+from retrofit_control.errors import ShapeError
 from retrofit_control.model.systems import Dims, Environment, Subsystem
 from strategies import fr_blocks, random_subsystem
 
@@ -55,8 +56,10 @@ def test_from_statespace_by_indices_with_permuted_and_custom_labels():
     )
     for k in ("A", "B", "L", "W", "Gamma", "S", "C"):
         np.testing.assert_array_equal(getattr(Gn, k), getattr(G, k))
-    # a missing group is empty (no disturbance, no measurement): still a valid subsystem
-    G0 = Subsystem.from_statespace(ss, inputs={"u": [0], "v": [2]}, outputs={"w": [2], "z": [3]})
+    # a signal in no group is refused; a missing d or y group is empty: still a valid subsystem
+    with pytest.raises(ShapeError, match=r"inputs \['dist', 'ctrl'\] are in no group"):
+        Subsystem.from_statespace(ss, inputs={"u": [0], "v": [2]}, outputs={"w": [2], "z": [3]})
+    G0 = Subsystem.from_statespace(ss[[2, 3], [0, 2]], inputs={"u": [0], "v": [1]}, outputs={"w": [0], "z": [1]})
     assert G0.dims.d == 0 and G0.dims.y == 0 and G0.W.shape == (n, 0) and G0.C.shape == (0, n)
     # the round trip through as_lti keeps G0's (empty) blocks
     assert G0.as_lti().n_inputs == 2 and G0.as_lti().n_outputs == 2
