@@ -3,6 +3,13 @@
 Closes the controller with the case's environment and N random admissible environments (Definition
 2.1) and exits with status 1 when any of them is destabilized.  Python API:
 :func:`retrofit_control.workflows.check.check_controller`.
+
+For a case with ``[[operator]]`` tables (several operators, :mod:`retrofit_control.files.multi_case`),
+several controllers are closed at once: ``--controller A.npz --controller B.npz`` (one per operator, in
+order), ``--controllers A.npz B.npz``, or ``--controller NAME=FILE`` for some operators; the environments
+are the case's ``[rest]`` and N random admissible rests of the network; ``--subsets`` checks every
+non-empty subset of the controllers.  Python API:
+:func:`retrofit_control.workflows.operators_case.check_controllers`.
 """
 
 from __future__ import annotations
@@ -27,7 +34,15 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("case", metavar="CASE.toml")
-    p.add_argument("--controller", required=True, metavar="FILE", help="controller.npz or controller.mat")
+    p.add_argument(
+        "--controller", action="append", default=[], metavar="FILE",
+        help="controller.npz or controller.mat; repeat it for a case with [[operator]] tables (one per operator, "
+        "in order, or NAME=FILE)",
+    )
+    p.add_argument("--controllers", nargs="+", default=[], metavar="FILE", help="several controller files at once")
+    p.add_argument(
+        "--subsets", action="store_true", help="with several controllers: check every non-empty subset of them too"
+    )
     p.add_argument("--environments", type=int, default=20, metavar="N", help="random environments (default 20)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random environments (default 0)")
     p.add_argument("--json", metavar="FILE", help="also write the summary and every environment as JSON")
@@ -40,15 +55,48 @@ def _n(x: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit check``."""
-    from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.files.case import load_case
+    from retrofit_control.files.multi_case import is_multi_case
     from retrofit_control.workflows.check import check_controller
 
     if args.environments < 0:
         raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")
+    specs = [str(c) for c in [*args.controller, *args.controllers]]
+    if not specs:
+        raise ConfigError("give the controller to check: --controller FILE (several for a case with [[operator]] tables)")
     t0 = time.perf_counter()
+    if is_multi_case(args.case):
+        return _run_multi(args, specs, t0)
+    if len(specs) > 1 or args.subsets:
+        raise ConfigError(
+            f"{args.case} describes one subsystem: give one --controller (got {len(specs)}); several controllers need "
+            "a case file with [[operator]] tables (see docs/operators.md)"
+        )
     case = load_case(args.case)
-    res = check_controller(case, args.controller, args.environments, args.seed)
+    res = check_controller(case, specs[0], args.environments, args.seed)
+    return _report(args, res, t0)
+
+
+def _run_multi(args: argparse.Namespace, specs: list[str], t0: float) -> int:
+    from retrofit_control.files.multi_case import load_multi_case
+    from retrofit_control.workflows.operators_case import assign_controllers, check_controllers
+
+    case = load_multi_case(args.case)
+    assigned = assign_controllers(case, specs)
+    res = check_controllers(case, assigned, args.environments, args.seed, all_subsets=args.subsets)
+    print("controllers: " + ", ".join(f"{k} = {v}" for k, v in res.summary()["controllers"].items()))
+    if args.subsets:
+        for sub in res.summary()["subsets"]:
+            print(f"  {'+'.join(sub['controllers']):<30}{sub['stable']:>4}/{sub['environments']} stable")
+    n_sets = len(res.summary()["subsets"])
+    what = "admissible rests of the network" if n_sets == 1 else f"loops ({n_sets} controller sets × rests of the network)"
+    return _report(args, res, t0, what)
+
+
+def _report(args: argparse.Namespace, res, t0: float, what: str = "admissible environments") -> int:
+    """Print the table and the verdict of a check, write ``--json``; the exit status."""
+    from retrofit_control.files.atomic import atomic_write_text
+
     s = res.summary()
     print(f"{'environments':<16}{'count':>6}{'stable':>8}{'max Re λ':>12}{'worst ‖T_zd‖∞':>15}")
     for fam, f in s["families"].items():
@@ -66,10 +114,10 @@ def run(args: argparse.Namespace) -> int:
             raise InputFileError(f"--json {args.json}: cannot write ({exc.strerror or exc})") from exc
     dt = time.perf_counter() - t0
     if res.passed:
-        print(f"PASS: all {s['environments']} admissible environments stay stable (seed {args.seed}, {dt:.1f} s)")
+        print(f"PASS: all {s['environments']} {what} stay stable (seed {args.seed}, {dt:.1f} s)")
         return 0
     print(
-        f"FAIL: {s['destabilized']} of {s['environments']} admissible environments are destabilized "
+        f"FAIL: {s['destabilized']} of {s['environments']} {what} are destabilized "
         f"(seed {args.seed}, {dt:.1f} s)"
     )
     return 1

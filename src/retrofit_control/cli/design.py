@@ -2,6 +2,11 @@
 
 Python API: :func:`retrofit_control.files.case.load_case`, :func:`retrofit_control.workflows.design.design_case`,
 :func:`retrofit_control.reporting.design_report.write_design`.
+
+A case with ``[[operator]]`` tables (several operators, docs/operators.md) designs every operator's controller
+from its own subsystem and model and writes ``controller_<name>.npz`` / ``.mat``, ``simple_controller_<name>.npz``,
+``report.json`` and ``report.md`` (:func:`retrofit_control.workflows.operators_case.design_multi_case`,
+:func:`retrofit_control.reporting.operators_report.write_multi_design`).
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit design``."""
     from retrofit_control.errors import InputFileError
     from retrofit_control.files.case import load_case
+    from retrofit_control.files.multi_case import is_multi_case
     from retrofit_control.reporting.design_report import write_design
     from retrofit_control.workflows.design import design_case
 
@@ -43,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     target = Path(args.out)
     if target.exists() and not target.is_dir():
         raise InputFileError(f"--out {args.out}: exists and is not a folder; give a folder name")
+    if is_multi_case(args.case):
+        return _run_multi(args, target, t0)
     case = load_case(args.case)
     result = design_case(case)
     try:
@@ -67,4 +75,33 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz, report.json, report.md) "
         f"in {time.perf_counter() - t0:.1f} s"
     )
+    return 0
+
+
+def _run_multi(args: argparse.Namespace, target: Path, t0: float) -> int:
+    """``retrofit design`` on a case with ``[[operator]]`` tables."""
+    from retrofit_control.errors import InputFileError
+    from retrofit_control.files.multi_case import load_multi_case
+    from retrofit_control.reporting.operators_report import write_multi_design
+    from retrofit_control.workflows.operators_case import design_multi_case
+
+    result = design_multi_case(load_multi_case(args.case))
+    try:
+        out = write_multi_design(result, target)
+    except OSError as exc:
+        raise InputFileError(f"--out {args.out}: cannot write the results ({exc.strerror or exc})") from exc
+    r = result.report()
+    for o in r["operators"]:
+        mc = o["module_controller"]
+        print(f"{o['name']}: model {o['model']['kind']} (order {o['model']['order']}), {mc['method']} module controller, "
+              f"J_α = {_num(mc['j_alpha'])}; retrofit controller {o['controller']['states']} states")
+    ev = r["evaluation"]
+    if ev is not None:
+        n = len(ev["retrofit"])
+        print(f"every subset: retrofit {sum(c['stable'] for c in ev['retrofit'])}/{n} stable, "
+              f"simple {sum(c['stable'] for c in ev['simple'])}/{n} stable")
+    for w in r["warnings"]:
+        print(f"warning: {w}")
+    print(f"wrote {out}/ (controller_<name>.npz/.mat, simple_controller_<name>.npz, report.json, report.md) "
+          f"in {time.perf_counter() - t0:.1f} s")
     return 0

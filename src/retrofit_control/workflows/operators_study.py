@@ -1,0 +1,468 @@
+"""The study behind ``retrofit operators`` (issue 15): several operators on an enlarged oscillator network.
+
+:func:`run_operators_study` runs the grid of :class:`OperatorsConfig` (points of
+:func:`~retrofit_control.workflows.operators.operators_point`, in parallel through
+:func:`~retrofit_control.workflows.parallel.run_tasks`), the exact-model counterexample
+(:func:`exact_model_case`) and the identification before/after check of claim B
+(:func:`identification_check`), and judges the claims (:data:`CLAIMS`).  Each claim row says what the
+cascade argument predicts (``expected``) and what was measured (``holds``); hypotheses that the cascade
+says are false are listed with the counterexamples found.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retrofit_control.analysis.multi import (
+    evaluate_combination,
+    operator_experiment,
+    operator_performance,
+    relative_response_change,
+)
+from retrofit_control.envmodels.identification import identify_environment, validate_model
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.model.multi_oscillators import operators_network
+from retrofit_control.workflows.operators import (
+    OMEGA,
+    cross_terms,
+    design_operator,
+    design_operators,
+    operators_point,
+)
+from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.results import to_jsonable
+
+#: Tolerance of the transfer-function identities (claims B and C): relative, on :data:`OMEGA`.
+IDENTITY_TOL = 1e-9
+#: Frequencies of the identification figure's spectra.
+PLOT_OMEGA = np.geomspace(1e-2, 30.0, 300)
+
+
+@dataclass(frozen=True)
+class OperatorsConfig:
+    """The grid of the study.
+
+    Attributes
+    ----------
+    points : tuple of (n_operators, k_c, α, model)
+        The study points (model: an :func:`~retrofit_control.workflows.operators.operator_model` spec).
+    rows, cols : int
+        The grid of the rest of the network.
+    exact : tuple (n_operators, k_c, α)
+        The network of the exact-model counterexample.
+    identification : dict
+        Settings of :func:`identification_check`.
+    quick : bool
+    """
+
+    points: tuple
+    rows: int = 6
+    cols: int = 7
+    exact: tuple = (4, 4.0, 0.2)
+    identification: dict = field(default_factory=dict)
+    quick: bool = False
+
+    @classmethod
+    def full(cls) -> OperatorsConfig:
+        """N ∈ {2, 3, 4} × k_c ∈ {1, 4, 10} × α ∈ {0.2, 0.01} × models {none, static, bt2, bt8}: 72 points."""
+        pts = tuple((n, kc, a, m) for n in (2, 3, 4) for kc in (1.0, 4.0, 10.0) for a in (0.2, 0.01)
+                    for m in ("none", "static", "bt2", "bt8"))
+        return cls(points=pts, identification={"durations": (300.0, 1000.0), "ambient": (0.0, 0.5, 1.0), "seeds": (1, 2)})
+
+    @classmethod
+    def quick_config(cls) -> OperatorsConfig:
+        """Four points: N = 4 and N = 3 at k_c = 4 with 8-state models (α = 0.2, 0.01), N = 3 static, N = 2 none."""
+        pts = ((4, 4.0, 0.2, "bt8"), (3, 4.0, 0.01, "bt8"), (3, 10.0, 0.2, "static"), (2, 1.0, 0.2, "none"))
+        return cls(points=pts, identification={"durations": (300.0,), "ambient": (0.0, 0.5), "seeds": (1, 2)}, quick=True)
+
+    def tasks(self) -> list[dict]:
+        """The point tasks of :func:`~retrofit_control.workflows.operators.operators_point`."""
+        return [{"n_operators": n, "kc": kc, "alpha": a, "model": m, "rows": self.rows, "cols": self.cols}
+                for n, kc, a, m in self.points]
+
+
+# ------------------------------------------------------------------------- counterexample
+@blas_pinned
+def exact_model_case(n_operators: int = 4, kc: float = 4.0, alpha: float = 0.2, *, rows: int = 6, cols: int = 7) -> dict:
+    """Operator 1 uses its exact environment (Δ_1 = 0): its own gap γ̌⁺_1 vanishes, its cross terms do not.
+
+    Returns
+    -------
+    dict
+        Operator 1's design numbers, its own ‖T_{z_1 d_1}‖∞ and γ̂⁺, γ̌⁺, and every cross term (split).
+    """
+    net = operators_network(kc, n_operators, rows=rows, cols=cols)
+    env = net.environment_of(0)
+    d = design_operator(net.subsystems[0], env, alpha=alpha, name=net.names[0], model_spec="exact")
+
+    perf = operator_performance(net, 0, {0: d.retrofit})
+    base = evaluate_combination(net, {})
+    own = {"hinf": finite_or_none(perf.hinf), "gamma_hat": finite_or_none(perf.gamma_hat),
+           "gamma_check": finite_or_none(perf.gamma_check), "bounds_hold": perf.bounds_hold}
+    return {"n_operators": n_operators, "kc": kc, "alpha": alpha, "operator": net.names[0],
+            "model_order": env.n_states, "own": own,
+            "cross_terms": cross_terms(net, {0: d.retrofit}, base.norms, split=False)}
+
+
+# ----------------------------------------------------------------------- identification (B)
+def _ident(ex, feedthrough, order):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return identify_environment(ex.w, ex.v, ex.dt, order=order, feedthrough=feedthrough).model
+
+
+@blas_pinned
+def identification_check(
+    n_operators: int = 4,
+    kc: float = 4.0,
+    alpha: float = 0.2,
+    model: str = "bt8",
+    *,
+    operator: int = 0,
+    durations: tuple = (300.0,),
+    ambient: tuple = (0.0, 0.5),
+    seeds: tuple = (1, 2),
+    order: int = 8,
+    snr_db: float = 40.0,
+    rows: int = 6,
+    cols: int = 7,
+) -> dict:
+    """Claim B with data: operator i identifies Ḡ_i from (w_i, v_i) before and after the others install controllers.
+
+    The others' controllers are designed first (``model``, ``alpha``); "after" means all of them, retrofit,
+    or — for contrast — the largest set of their simple controllers that keeps the network stable.  Each
+    experiment excites u_i and d_i (white, unit variance) for ``duration`` seconds, optionally with the
+    others' disturbances as unmeasured white noise of standard deviation ``ambient``, and identifies an
+    ``order``-state model by ERA with the feedthrough known.  Models are compared on :data:`OMEGA`
+    (:func:`~retrofit_control.analysis.multi.relative_response_change`, well defined for unstable models too):
+    the model identified *before* against the one identified *after*, against one identified before from
+    another seed (the statistical spread), and against the true environment before and after; its NRMSE fit
+    is measured on noise-free 100 s validation records taken before and after.
+
+    Returns
+    -------
+    dict
+        ``rows`` (one per duration, ambient level and "after" scenario) and ``spectra`` (σ̄ on :data:`OMEGA`
+        of the true and identified models of the first duration without ambient noise, for the figure).
+    """
+    net = operators_network(kc, n_operators, rows=rows, cols=cols)
+    designs = design_operators(net, model, alpha=alpha)
+    i = operator
+    others = [k for k in range(n_operators) if k != i]
+    scenarios = {"retrofit": {k: designs[k].retrofit for k in others}}
+    best: tuple = ()
+    for r in range(len(others), 0, -1):
+        for sub in itertools.combinations(others, r):
+            if evaluate_combination(net, {k: designs[k].simple for k in sub}, blocks=False, norm=False).stable:
+                best = sub
+                break
+        if best:
+            break
+    if best:
+        scenarios["simple"] = {k: designs[k].simple for k in best}
+    true_before = net.environment_of(i)
+    D = true_before.D
+    s1, s2 = seeds[0], seeds[-1]
+    rows_, spectra = [], {}
+    val_before = operator_experiment(net, i, {}, 100.0, seed=10_001, snr_db=None)
+    for T in durations:
+        for amb in ambient:
+            ex_b = operator_experiment(net, i, {}, T, seed=s1, snr_db=snr_db, ambient=amb)
+            m_b = _ident(ex_b, D, order)
+            m_b2 = _ident(operator_experiment(net, i, {}, T, seed=s2, snr_db=snr_db, ambient=amb), D, order)
+            for label, ctrl in scenarios.items():
+                ex_a = operator_experiment(net, i, ctrl, T, seed=s1, snr_db=snr_db, ambient=amb)
+                m_a = _ident(ex_a, D, order)
+                true_after = net.environment_of(i, ctrl)
+                val_after = operator_experiment(net, i, ctrl, 100.0, seed=10_001, snr_db=None)
+                rec = max(float(np.max(np.abs(ex_a.w - ex_b.w)) / np.max(np.abs(ex_b.w))),
+                          float(np.max(np.abs(ex_a.v - ex_b.v)) / np.max(np.abs(ex_b.v))))
+                rows_.append({
+                    "duration": T, "ambient": amb, "after": label,
+                    "others": [net.names[k] for k in ctrl],
+                    "true_change": relative_response_change(true_after.as_lti(), true_before.as_lti(), OMEGA),
+                    "record_change": rec,
+                    "model_change": relative_response_change(m_a.as_lti(), m_b.as_lti(), OMEGA),
+                    "seed_spread": relative_response_change(m_b2.as_lti(), m_b.as_lti(), OMEGA),
+                    "error_before": relative_response_change(m_b.as_lti(), true_before.as_lti(), OMEGA),
+                    "error_after": relative_response_change(m_b.as_lti(), true_after.as_lti(), OMEGA),
+                    "fit_before_model_before": float(validate_model(m_b, val_before.w, val_before.v, 0.1)["fit_mean"]),
+                    "fit_before_model_after": float(validate_model(m_b, val_after.w, val_after.v, 0.1)["fit_mean"]),
+                })
+                if T == durations[0] and amb == ambient[0]:
+                    def sig(sys):
+                        return [float(np.linalg.norm(x, 2)) for x in sys.as_lti().freqresp(PLOT_OMEGA)]
+
+                    spectra.setdefault("true before", sig(true_before))
+                    spectra.setdefault("identified before", sig(m_b))
+                    spectra[f"true after ({label} others)"] = sig(true_after)
+                    spectra[f"identified after ({label} others)"] = sig(m_a)
+    return {"operator": net.names[i], "n_operators": n_operators, "kc": kc, "alpha": alpha, "model": model,
+            "order": order, "snr_db": snr_db, "seeds": list(seeds), "omega": PLOT_OMEGA.tolist(), "rows": rows_,
+            "spectra": spectra, "simple_others": [net.names[k] for k in best]}
+
+
+# ------------------------------------------------------------------------------------ claims
+def _row(cid, claim, expected, rule, holds, evidence) -> dict:
+    return {"id": cid, "claim": claim, "expected": expected, "rule": rule, "holds": holds, "evidence": evidence}
+
+
+def _ok(points):
+    return [p for p in points if not p.get("error")]
+
+
+def claim_a_subsets(points, _ident_res, _exact) -> dict:
+    pts = _ok(points)
+    n = sum(len(p["retrofit"]) for p in pts)
+    bad = [(p["task"], c["members"]) for p in pts for c in p["retrofit"] if not c["stable"]]
+    return _row("A", "every subset of the operators' retrofit controllers keeps the network stable", True,
+                "all subsets of all points stable", not bad if pts else None,
+                f"{n - len(bad)}/{n} subsets stable over {len(pts)} points" + (f"; unstable: {bad[:3]}" if bad else ""))
+
+
+def claim_a_mixed(points, _i, _e) -> dict:
+    pts = _ok(points)
+    tot = sum(p["mixed"]["assignments"] for p in pts)
+    agree = sum(p["mixed"]["agree"] for p in pts)
+    return _row("A-mixed", "adding retrofit controllers never changes the stability of the network with the others' "
+                "simple controllers (the retrofit loops only add their stable upstream spectra)", True,
+                "verdict with the retrofit controllers = verdict of the simple ones alone, every assignment",
+                agree == tot if pts else None, f"{agree}/{tot} assignments (none / retrofit / simple per operator) agree")
+
+
+def claim_b_env(points, _i, _e) -> dict:
+    pts = _ok(points)
+    worst = max((p["claim_b"]["retrofit_env_change"] for p in pts), default=None)
+    simple = [x for p in pts for x in p["claim_b"]["simple_env_change"]]
+    return _row("B", "Ḡ_i (the map w_i → v_i operator i sees) is unchanged when the others install retrofit controllers",
+                True, f"relative change ≤ {IDENTITY_TOL:g} on {len(OMEGA)} frequencies, every operator, every set of others",
+                None if worst is None else worst <= IDENTITY_TOL,
+                f"max relative change {worst:.2g}; with the others' simple controllers instead: "
+                f"{min(simple):.2g} … {max(simple):.2g}" if pts else "no points")
+
+
+def claim_b_intinv(points, _i, _e) -> dict:
+    pts = _ok(points)
+    rows = [r for p in pts for r in p["claim_b"]["intinv"]]
+    wv = max((r["retrofit"]["wv_change"] for r in rows), default=None)
+    vu = max((r["retrofit"]["vu_peak"] for r in rows), default=None)
+    swv = min((r["simple"]["wv_change"] for r in rows), default=None)
+    return _row("B-intinv", "each retrofit controller keeps v_i → w_i equal to G_i,wv (eq. intinv) and does not "
+                "respond to v_i at all (u_i = 0 when d_i = 0)", True,
+                f"relative change of v_i → w_i ≤ {IDENTITY_TOL:g}; max σ̄(v_i → u_i) ≤ {10 * IDENTITY_TOL:g}",
+                None if wv is None else (wv <= IDENTITY_TOL and vu <= 10 * IDENTITY_TOL),
+                f"v→w change ≤ {wv:.2g}, v→u peak ≤ {vu:.2g}; simple controllers: v→w change ≥ {swv:.2g}"
+                if rows else "no points")
+
+
+def claim_b_identification(_p, ident, _e) -> dict:
+    if not ident:
+        return _row("B-data", "a model identified before the others install retrofit controllers stays valid after", True,
+                    "", None, "not run")
+    own = [r for r in ident["rows"] if r["after"] == "retrofit" and r["ambient"] == 0]
+    amb = [r for r in ident["rows"] if r["after"] == "retrofit" and r["ambient"] > 0]
+    simp = [r for r in ident["rows"] if r["after"] == "simple"]
+    worst = max(r["model_change"] for r in own)
+    fit = max(abs(r["fit_before_model_after"] - r["fit_before_model_before"]) for r in own)
+    ev = (f"own excitation: records change ≤ {max(r['record_change'] for r in own):.2g}, identified models ≤ {worst:.2g}, "
+          f"validation fit of the before-model changes by ≤ {fit:.2g}")
+    if amb:
+        ev += "; with the others' disturbances as noise: model change " + ", ".join(
+            f"{r['model_change']:.2g} (seed spread {r['seed_spread']:.2g}, ambient {r['ambient']:g})" for r in amb)
+    if simp:
+        r = simp[0]
+        ev += (f"; others' simple controllers ({'+'.join(r['others'])}) instead: the true Ḡ_i changes by "
+               f"{r['true_change']:.2g}, the before-model's error against it goes {r['error_before']:.2g} → "
+               f"{r['error_after']:.2g}")
+    return _row("B-data", "a model identified from (w_i, v_i) before the others install retrofit controllers stays valid "
+                "after (same records, same model)", True,
+                "own excitation: identified models differ ≤ 1e-6 (relative) and the fit of the before-model is "
+                "unchanged (≤ 1e-6)",
+                worst <= 1e-6 and fit <= 1e-6, ev)
+
+
+def claim_c_own(points, _i, _e) -> dict:
+    pts = _ok(points)
+    worst = max((p["claim_c"]["own_change"] for p in pts), default=None)
+    own = [o for p in pts for o in p["claim_c"]["own"]]
+    gam = max((abs(o["gamma_check_together"] - o["gamma_check_alone"]) / max(1.0, o["gamma_check_alone"]) for o in own
+               if o["gamma_check_alone"] is not None and o["gamma_check_together"] is not None), default=0.0)
+    return _row("C-own", "T_{z_i d_i} (operator i's own performance) is unchanged when the others install retrofit "
+                "controllers, and so are γ̂⁺_i, γ̌⁺_i and the bounds of Theorem 3.2", True,
+                f"relative change of T_{{z_i d_i}} ≤ {IDENTITY_TOL:g} over all subsets; bounds hold alone and together",
+                None if worst is None else worst <= IDENTITY_TOL and all(o["bounds_hold"] for o in own),
+                f"max relative change {worst:.2g}; γ̌⁺ alone vs together differ ≤ {gam:.2g}; bounds hold in "
+                f"{sum(o['bounds_hold'] for o in own)}/{len(own)} operator-points" if pts else "no points")
+
+
+def claim_c_columns(points, _i, _e) -> dict:
+    pts = _ok(points)
+    worst = max((p["claim_c"]["cross_change"] for p in pts), default=None)
+    return _row("C-columns", "every cross term T_{z_j d_i} depends on operator i's controller only (not on which other "
+                "retrofit controllers are installed)", True, f"relative change ≤ {IDENTITY_TOL:g} over all subsets",
+                None if worst is None else worst <= IDENTITY_TOL, f"max relative change {worst:.2g}" if pts else "no points")
+
+
+def claim_c_split(points, _i, exact) -> dict:
+    rows = [r for p in _ok(points) for r in p.get("cross_terms", [])]
+    ok = sum(bool(r["bounds_hold"]) for r in rows)
+    return _row("C-split", "the two-sided bound of Theorem 3.2 carries over to T_{z_j d_i} with "
+                "γ̂_ji = ‖E_{z_j w_i} T̂⁺_{w_i d_i}‖∞ (Δ-free part) and γ̌_ji (∝ Δ_i)", True,
+                "|γ̌_ji − γ̂_ji| ≤ ‖T_{z_j d_i}‖∞ ≤ γ̂_ji + γ̌_ji for every cross term", ok == len(rows) if rows else None,
+                f"{ok}/{len(rows)} cross terms")
+
+
+def claim_c_gap(points, _i, exact) -> dict:
+    rows = (exact or {}).get("cross_terms", [])
+    own = (exact or {}).get("own", {})
+    gap = own.get("gamma_check")
+    bad = [r for r in rows if r["total"] is not None and gap is not None and r["total"] > gap]
+    ev = "not run"
+    if rows:
+        ev = (f"operator {exact['operator']} with its exact environment (Δ = 0, {exact['model_order']} states): γ̌⁺ = "
+              f"{own['gamma_check']:.2g}, ‖T_zd‖∞ = γ̂⁺ = {own['gamma_hat']:.4g}; cross terms ‖T_{{z_j d_i}}‖∞ = "
+              + ", ".join(f"{r['total']:.3g} ({r['to']})" for r in rows)
+              + ", each equal to its Δ-free part E_{z_j w_i} T̂⁺_{w_i d_i} to "
+              + f"{max(r['hat_difference'] for r in rows):.1g}")
+    return _row("C-gap", "hypothesis: the leak of operator i's disturbance into the others is bounded by its own gap, "
+                "‖T_{z_j d_i}‖∞ ≤ γ̌⁺_i, so that accurate modeling (Δ_i → 0) removes it", False,
+                "holds if no cross term exceeds γ̌⁺_i with Δ_i = 0", (not bad) if rows else None, ev)
+
+
+def claim_c_worsen(points, _i, _e) -> dict:
+    rows = [(p["task"], r) for p in _ok(points) for r in p.get("cross_terms", [])]
+    worse = [(t, r) for t, r in rows
+             if r["total"] is not None and r["no_control"] is not None and r["total"] > r["no_control"]]
+    ev = f"{len(worse)}/{len(rows)} cross terms grow"
+    if worse:
+        t, r = max(worse, key=lambda x: x[1]["total"] / x[1]["no_control"])
+        ev += (f"; largest: N = {t['n_operators']}, k_c = {t['kc']:g}, α = {t['alpha']:g}, {t['model']}: "
+               f"{r['from']} → {r['to']} {r['no_control']:.3g} → {r['total']:.3g}")
+        by_alpha = {}
+        for t, _ in worse:
+            by_alpha[t["alpha"]] = by_alpha.get(t["alpha"], 0) + 1
+        ev += " (" + ", ".join(f"α = {a:g}: {n}" for a, n in sorted(by_alpha.items(), reverse=True)) + ")"
+    return _row("C-worsen", "hypothesis: a retrofit controller never worsens the other operators: ‖T_{z_j d_i}‖∞ with K_i "
+                "≤ without control", False, "holds if no cross term grows", (not worse) if rows else None, ev)
+
+
+def claim_c_rows(points, _i, _e) -> dict:
+    own = [(p["task"], o) for p in _ok(points) for o in p["claim_c"]["own"]]
+    changed = [(t, o) for t, o in own if o["row_alone"] is not None and o["row_together"] is not None
+               and abs(o["row_together"] - o["row_alone"]) > 1e-6 * max(1.0, o["row_alone"])]
+    worse = [x for x in changed if x[1]["row_together"] > x[1]["row_alone"]]
+    return _row("C-rows", "hypothesis: operator i's performance against all disturbances, ‖T_{z_i d}‖∞, is unchanged when "
+                "the others install retrofit controllers", False, "holds if alone = together (relative 1e-6) everywhere",
+                (not changed) if own else None,
+                f"{len(changed)}/{len(own)} operator-points change ({len(worse)} get worse): the others' controllers "
+                "change the columns T_{z_i d_j} of their own disturbances")
+
+
+def claim_simple(points, _i, _e) -> dict:
+    pts = _ok(points)
+    elig = sum(p["simple_counts"]["eligible"] for p in pts)
+    bad = sum(p["simple_counts"]["unstable"] for p in pts)
+    alone = [x for p in pts for x in p["simple_counts"]["alone"]]
+    ex = next((e for p in pts for e in p["simple_counts"]["examples"]), None)
+    return _row("simple", "simple controllers u_i = K̂_i(y_i, w_i), each stable alone, can destabilize in combination",
+                True, "at least one combination of simple controllers that are each stable alone is unstable",
+                bad > 0 if pts else None,
+                f"{bad}/{elig} such combinations unstable; {sum(alone)}/{len(alone)} simple controllers stable alone"
+                + (f"; e.g. {'+'.join(ex['members'])} (max Re λ = {ex['max_real']:.3g})" if ex else ""))
+
+
+#: The claims, in report order: ``judge(points, identification, exact) -> row``.
+CLAIMS: tuple[Callable[[list, dict, dict], dict], ...] = (
+    claim_a_subsets, claim_a_mixed, claim_b_env, claim_b_intinv, claim_b_identification, claim_c_own,
+    claim_c_columns, claim_c_split, claim_c_gap, claim_c_worsen, claim_c_rows, claim_simple,
+)
+
+
+def judge(points: list, identification: dict, exact: dict) -> list[dict]:
+    """Every row of :data:`CLAIMS`; ``matches`` says whether the verdict is what the cascade predicts."""
+    out = []
+    for f in CLAIMS:
+        r = f(points, identification, exact)
+        r["matches"] = None if r["holds"] is None else r["holds"] == r["expected"]
+        out.append(r)
+    return out
+
+
+@blas_pinned
+def _identification_task(kw: dict) -> dict:
+    return identification_check(**kw)
+
+
+@blas_pinned
+def _exact_task(kw: dict) -> dict:
+    return exact_model_case(**kw)
+
+
+def _dispatch(task: tuple) -> dict:
+    kind, kw = task
+    if kind == "point":
+        return operators_point(kw)
+    if kind == "exact":
+        return _exact_task(kw)
+    return _identification_task(kw)
+
+
+def run_operators_study(
+    config: OperatorsConfig | None = None,
+    *,
+    jobs: int = 1,
+    progress: Callable[[int], None] | None = None,
+    total: Callable[[int], None] | None = None,
+) -> dict:
+    """Run the study: every point, the exact-model case and the identification check; judge the claims.
+
+    Parameters
+    ----------
+    config : OperatorsConfig, optional
+        Default :meth:`OperatorsConfig.full`.
+    jobs : int
+        Worker processes (:func:`~retrofit_control.workflows.parallel.run_tasks`).
+    progress, total : callable, optional
+        ``progress(k)`` after each finished task; ``total(n)`` once with the number of tasks.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``settings``, ``points``, ``exact``, ``identification``, ``claims``, ``timing``.
+    """
+    cfg = config or OperatorsConfig.full()
+    t0 = time.perf_counter()
+    n, kc, a = cfg.exact
+    tasks = [("exact", {"n_operators": n, "kc": kc, "alpha": a, "rows": cfg.rows, "cols": cfg.cols}),
+             ("identification", {**cfg.identification, "rows": cfg.rows, "cols": cfg.cols})]
+    tasks += [("point", t) for t in cfg.tasks()]
+    if total is not None:
+        total(len(tasks))
+    results = run_tasks(_dispatch, tasks, jobs=jobs, progress=progress)
+    exact, ident, points = results[0], results[1], results[2:]
+    claims = judge(points, ident, exact)
+    return to_jsonable({
+        "settings": {"quick": cfg.quick, "rows": cfg.rows, "cols": cfg.cols, "points": [list(p) for p in cfg.points],
+                     "exact": list(cfg.exact), "identification": dict(cfg.identification), "identity_tol": IDENTITY_TOL,
+                     "omega": [float(OMEGA[0]), float(OMEGA[-1]), len(OMEGA)]},
+        "points": points, "exact": exact, "identification": ident, "claims": claims,
+        "timing": {"total_seconds": time.perf_counter() - t0, "jobs": jobs},
+    })
+
+
+__all__ = [
+    "CLAIMS",
+    "IDENTITY_TOL",
+    "OperatorsConfig",
+    "exact_model_case",
+    "identification_check",
+    "judge",
+    "run_operators_study",
+]
