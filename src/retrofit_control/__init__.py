@@ -73,6 +73,12 @@ _API: dict[str, str] = {
     "evaluate_retrofit": "retrofit_control.analysis.evaluation",
     "evaluate_loop": "retrofit_control.analysis.evaluation",
     "simulate": "retrofit_control.analysis.simulation",
+    # several operators (docs/operators.md)
+    "MultiNetwork": "retrofit_control.model.multi",
+    "multi_oscillator_network": "retrofit_control.model.multi_oscillators",
+    "operators_network": "retrofit_control.model.multi_oscillators",
+    "evaluate_combination": "retrofit_control.analysis.multi",
+    "load_multi_case": "retrofit_control.files.multi_case",
     # cases
     "load_case": "retrofit_control.files.case",
     "design_case": "retrofit_control.workflows.design",

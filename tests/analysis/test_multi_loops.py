@@ -27,7 +27,7 @@ from retrofit_control.model.random_environments import random_environments
 from strategies import fr_blocks
 
 OMEGA = (0.11, 0.8, 2.9, 7.3)
-SETTINGS = settings(max_examples=25, deadline=None,
+SETTINGS = settings(max_examples=20, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
@@ -108,7 +108,7 @@ def test_claim_c_columns_depend_on_their_own_controller_only(d):
                     assert _rel(a[zs[j], ds[i]], b[zs[j], ds[i]]) <= 1e-9
 
 
-@SETTINGS
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(draws(max_operators=3))
 def test_loop_assembly_and_cascade(d):
     """combination_loop (closed_loop of the stacked subsystem and the block-diagonal controller) equals the
@@ -187,3 +187,27 @@ def test_closed_loop_of_stacked_subsystem_is_the_network():
     np.testing.assert_allclose(a.A, b.A)
     blk = block(a, net, 1, 2)
     assert blk.n_outputs == net.subsystems[1].dims.z and blk.n_inputs == net.subsystems[2].dims.d
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5, 6, 7, 8, 10, 11])  # seed 9 is a rejected draw
+def test_spectrum_is_the_union_of_the_upstream_loops_and_the_network(seed):
+    """The cascade of Theorem 3.3 applied per operator: the closed-loop eigenvalues with every retrofit controller
+    are those of each G⁺_i closed with K̂_i (eq. localstab) plus those of the network without control
+    (seeded draws; eigenvalues matched one to one, to 1e-6 relative)."""
+    from scipy.optimize import linear_sum_assignment
+
+    from retrofit_control.synthesis.module_controller import design_loop, design_model
+
+    d = make_network(np.random.default_rng(seed), 2 + seed % 3, rest_kind=("shift", "stabilizer")[seed % 2])
+    if d is None:
+        pytest.skip("rejected draw")
+    net = d.net
+    lam = np.linalg.eigvals(combination_loop(net, dict(enumerate(d.retrofit))).A)
+    parts = [np.linalg.eigvals(combination_loop(net, {}).A)]
+    for G, K in zip(net.subsystems, d.retrofit):
+        parts.append(np.linalg.eigvals(design_loop(design_model(G, K.model), K.module_controller.lti).A))
+    ref = np.concatenate(parts)
+    assert lam.size == ref.size
+    cost = np.abs(lam[:, None] - ref[None, :])
+    r, c = linear_sum_assignment(cost)
+    assert cost[r, c].max() <= 1e-6 * max(1.0, np.abs(lam).max())

@@ -140,13 +140,16 @@ def test_study_point_and_claims():
 
 @pytest.mark.slow
 def test_small_study_end_to_end():
-    """run_operators_study on a tiny configuration: every verdict is the one the cascade predicts."""
+    """run_operators_study on a tiny configuration: what the cascade says holds, holds, and the exact-model
+    counterexample refutes the own-gap hypothesis (the other counterexamples need the larger grid)."""
     cfg = OperatorsConfig(points=((2, 4.0, 0.2, "static"), (3, 4.0, 0.01, "none")), rows=3, cols=3, exact=(2, 4.0, 0.2),
                           identification={"n_operators": 2, "durations": (100.0,), "ambient": (0.0,), "seeds": (1, 2)})
     res = run_operators_study(cfg)
     json.dumps(res, allow_nan=False)
-    assert all(c["matches"] is not False for c in res["claims"]), [c for c in res["claims"] if c["matches"] is False]
-    assert {c["id"]: c["holds"] for c in res["claims"]}["B-data"] is True
+    holds = {c["id"]: c["holds"] for c in res["claims"]}
+    for cid in ("A", "A-mixed", "B", "B-intinv", "B-data", "C-own", "C-columns", "C-split"):
+        assert holds[cid] is True, cid
+    assert holds["C-gap"] is False
 
 
 @pytest.mark.slow
