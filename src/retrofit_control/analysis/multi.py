@@ -42,7 +42,7 @@ from retrofit_control.synthesis.retrofit import RetrofitController, controller_l
 
 # ------------------------------------------------------------------------------- verdicts
 @dataclass(frozen=True, eq=False)
-class LoopVerdict:
+class CombinationVerdict:
     """Stability verdict of one closed loop (from :func:`loop_verdict`).
 
     Attributes
@@ -64,7 +64,7 @@ class LoopVerdict:
     worst_eigenvalue: complex = complex("nan")
 
 
-def loop_verdict(A: np.ndarray, Cz: np.ndarray) -> LoopVerdict:
+def loop_verdict(A: np.ndarray, Cz: np.ndarray) -> CombinationVerdict:
     """The stability verdict of a closed loop x' = A x with performance output z = Cz x.
 
     The only place in the multi-operator code that decides stability: it calls the library's
@@ -79,14 +79,14 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray) -> LoopVerdict:
 
     Returns
     -------
-    LoopVerdict
+    CombinationVerdict
     """
     mf = modal_form(A)
     stable, max_real = loop_stability(A, Cz, mf)
     lam = mf.lam if mf is not None else np.linalg.eigvals(A)
     worst = (complex(lam[np.argmin(np.abs(lam.real - max_real))]) if lam.size and np.isfinite(max_real)
              else complex("nan"))
-    return LoopVerdict(stable=bool(stable), max_real=float(max_real), modal_form=mf, worst_eigenvalue=worst)
+    return CombinationVerdict(stable=bool(stable), max_real=float(max_real), modal_form=mf, worst_eigenvalue=worst)
 
 
 # ---------------------------------------------------------------------------- closed loops
@@ -525,7 +525,7 @@ def operator_experiment(
 __all__ = [
     "Combination",
     "CrossTerm",
-    "LoopVerdict",
+    "CombinationVerdict",
     "block",
     "combination_loop",
     "cross_term",
