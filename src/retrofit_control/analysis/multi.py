@@ -124,7 +124,9 @@ class Combination:
     members : tuple of int
         Operators whose controller is in place.
     stable : bool
+        The verdict of :func:`loop_verdict` on the loop.
     max_real : float
+        Largest real part of the closed-loop eigenvalues that z can see.
     hinf : float
         ‖T_zd‖∞ of the whole d → z (inf when unstable).
     norms : numpy.ndarray
@@ -133,6 +135,8 @@ class Combination:
         ``row_norms[i] = ‖T_{z_i d}‖∞``: operator i's output against every disturbance d = (d_1, …, d_N).
     loop : LTI
         The loop of :func:`combination_loop`.
+    worst_eigenvalue : complex
+        A closed-loop eigenvalue with real part ``max_real`` (nan when there is none).
     """
 
     members: tuple[int, ...]
@@ -188,7 +192,18 @@ def evaluate_combination(
 
 
 def subsets(operators: Sequence[int]) -> list[tuple[int, ...]]:
-    """Every subset of ``operators`` (the empty one first), in increasing size."""
+    """Every subset of ``operators`` (the empty one first), in increasing size.
+
+    Parameters
+    ----------
+    operators : sequence of int
+        Operator indices (sorted before the subsets are formed).
+
+    Returns
+    -------
+    list of tuple of int
+        Sorted tuples, from the empty one to ``operators`` itself.
+    """
     ops = sorted(operators)
     return [c for r in range(len(ops) + 1) for c in itertools.combinations(ops, r)]
 
@@ -292,6 +307,18 @@ def frequency_response(system: LTI, omega: np.ndarray) -> np.ndarray:
     Slower than :meth:`~retrofit_control.linalg.lti.LTI.freqresp` (Hessenberg form, SLICOT TB05AD) but more
     accurate on the ill-conditioned loops of high-gain controllers (seen: 4e-9 against 4e-11 relative on an
     α = 0.01 loop), which is what the 1e-9 identities of claims B and C need.
+
+    Parameters
+    ----------
+    system : LTI
+        The system to evaluate.
+    omega : numpy.ndarray
+        Frequencies (rad/s); a scalar is one frequency.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex responses, one ``(p, m)`` matrix per frequency.
     """
     return np.stack([system.evaluate(1j * float(w)) for w in np.atleast_1d(omega)])
 
@@ -323,6 +350,17 @@ def environment_change(
     :func:`relative_response_change` of Ḡ_i with the controllers against Ḡ_i of the network without any
     (operator i's own controller, if listed, is ignored).
 
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    operator : int or str
+        i, by index or name.
+    controllers : mapping
+        ``{operator: controller}`` installed by the other operators.
+    omega : numpy.ndarray
+        Frequencies (rad/s) of the comparison.
+
     Returns
     -------
     float
@@ -334,7 +372,24 @@ def environment_change(
 
 
 def block(loop: LTI, net: MultiNetwork, i: int, j: int) -> LTI:
-    """T_{z_i d_j} of a :func:`combination_loop` result."""
+    """T_{z_i d_j} of a :func:`combination_loop` result.
+
+    Parameters
+    ----------
+    loop : LTI
+        A loop of :func:`combination_loop` on ``net`` (inputs d, outputs (z, u)).
+    net : MultiNetwork
+        The network the loop was built from (it gives the slices of z_i and d_j).
+    i : int
+        Operator whose performance output z_i is selected (0-based).
+    j : int
+        Operator whose disturbance d_j is selected (0-based).
+
+    Returns
+    -------
+    LTI
+        d_j → z_i, with the loop's state.
+    """
     zs, ds = net.slices("z"), net.slices("d")
     return loop.select(outputs=list(range(zs[i].start, zs[i].stop)), inputs=list(range(ds[j].start, ds[j].stop)))
 

@@ -15,7 +15,13 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``operators`` verb."""
+    """Add the ``operators`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "operators",
         help="several operators' retrofit controllers on one network",
@@ -32,7 +38,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit operators``."""
+    """Handler of ``retrofit operators``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``quick``, ``jobs``).
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     import json
     from pathlib import Path
 

@@ -56,12 +56,36 @@ OPERATOR_KEYS = ("name", "subsystem", "model", "module_controller")
 
 @dataclass(frozen=True)
 class OperatorModelContext(ModelContext):
-    """:class:`~retrofit_control.files.model_kinds.ModelContext` of one operator: messages name the operator."""
+    """:class:`~retrofit_control.files.model_kinds.ModelContext` of one operator: messages name the operator.
+
+    Attributes
+    ----------
+    table : dict
+        The ``[operator.model]`` table as read (``kind`` included).
+    case_file : pathlib.Path
+        The case file (paths in the table are relative to its folder).
+    subsystem : Subsystem
+        The operator's subsystem G_i.
+    environment : Environment or None
+        Ḡ_i derived from ``[rest]`` and the other subsystems without controllers (``None`` without ``[rest]``).
+    operator : str
+        The operator's name, used in messages.
+    """
 
     operator: str = ""
 
     def where(self, key: str) -> str:
-        """``"case.toml: [[operator]] west: [model] key"`` for messages."""
+        """``"case.toml: [[operator]] west: [model] key"`` for messages.
+
+        Parameters
+        ----------
+        key : str
+            The key of ``[operator.model]``.
+
+        Returns
+        -------
+        str
+        """
         return f"{display_path(self.case_file)}: [[operator]] {self.operator}: [model] {key}"
 
     def require_environment(self) -> Environment:
@@ -133,7 +157,17 @@ class MultiCase:
 
 def is_multi_case(path: str | os.PathLike) -> bool:
     """True when ``path`` is a readable TOML file with ``[[operator]]`` tables (else a single case, or bad input
-    that :func:`~retrofit_control.files.case.load_case` reports)."""
+    that :func:`~retrofit_control.files.case.load_case` reports).
+
+    Parameters
+    ----------
+    path : path-like
+        The case file.
+
+    Returns
+    -------
+    bool
+    """
     try:
         with open(path, "rb") as fh:
             return "operator" in tomllib.load(fh)

@@ -126,6 +126,15 @@ class MultiNetwork:
     def index(self, operator: int | str) -> int:
         """The position of an operator given by index or name.
 
+        Parameters
+        ----------
+        operator : int or str
+            A 0-based index or one of :attr:`names`.
+
+        Returns
+        -------
+        int
+
         Raises
         ------
         ParameterError
@@ -141,6 +150,21 @@ class MultiNetwork:
 
     def slices(self, port: str) -> list[slice]:
         """Where each operator's signal ``port`` (one of :data:`PORTS`) sits in the stacked signal.
+
+        Parameters
+        ----------
+        port : str
+            One of ``"x"``, ``"u"``, ``"v"``, ``"d"``, ``"w"``, ``"z"``, ``"y"``.
+
+        Returns
+        -------
+        list of slice
+            One slice per operator, in operator order.
+
+        Raises
+        ------
+        ParameterError
+            Unknown port.
 
         Examples
         --------
@@ -165,7 +189,18 @@ class MultiNetwork:
         return Subsystem(**mats, name="all subsystems")
 
     def with_rest(self, rest: Environment) -> MultiNetwork:
-        """The same subsystems with another rest of the network (e.g. a random admissible one)."""
+        """The same subsystems with another rest of the network (e.g. a random admissible one).
+
+        Parameters
+        ----------
+        rest : Environment
+            The new R : (w_1, …, w_N) ↦ (v_1, …, v_N).
+
+        Returns
+        -------
+        MultiNetwork
+            Same subsystems, names and (a copy of) ``info``.
+        """
         return MultiNetwork(self.subsystems, rest, self.names, dict(self.info))
 
     # ---------------------------------------------------------- derived systems
@@ -191,7 +226,19 @@ class MultiNetwork:
         return Environment(lti.A, lti.B, lti.C, lti.D, name=f"environment of {self.names[i]}")
 
     def operator_view(self, operator: int | str, controllers: Mapping[int | str, object] | None = None) -> OperatorView:
-        """Operator i's single-subsystem problem: G_i and Ḡ_i (:meth:`environment_of`)."""
+        """Operator i's single-subsystem problem: G_i and Ḡ_i (:meth:`environment_of`).
+
+        Parameters
+        ----------
+        operator : int or str
+            i, by index or name.
+        controllers : mapping, optional
+            Controllers installed by the other operators, ``{k: K_k}`` (i's own entry is ignored).
+
+        Returns
+        -------
+        OperatorView
+        """
         i = self.index(operator)
         return OperatorView(self.subsystems[i], self.environment_of(i, controllers), self.names[i], i)
 
@@ -410,6 +457,18 @@ def stacked_controller(net: MultiNetwork, controllers: Mapping[int | str, object
     an operator without a controller gets u_k = 0.  Closed with :meth:`MultiNetwork.stacked` and
     :attr:`MultiNetwork.rest` by :func:`retrofit_control.analysis.closed_loop.closed_loop`, it is the whole
     network with these controllers.
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network whose stacked signals the controller uses.
+    controllers : mapping
+        ``{k: K_k}`` (index or name), u_k = K_k(y_k, w_k, v_k); ``None`` entries are skipped.
+
+    Returns
+    -------
+    LTI
+        (y, w, v) stacked → u stacked, state (x_K of each controller, in operator order).
     """
     Ks = net._controllers(controllers)
     ys, ws, vs, us = net.slices("y"), net.slices("w"), net.slices("v"), net.slices("u")

@@ -69,6 +69,12 @@ def multi_oscillator_network(
         Nodes may carry ``M`` and ``D``, edges ``K`` (missing: ``inertia``, ``damping``, ``coupling``).
     operators : sequence of OperatorNodes
         Disjoint node sets, at least two.
+    inertia : float
+        Node inertia M where a node has no ``M`` attribute.
+    damping : float
+        Node damping D where a node has no ``D`` attribute.
+    coupling : float
+        Edge weight K where an edge has no ``K`` attribute (set on ``graph`` in place).
 
     Returns
     -------
@@ -180,6 +186,23 @@ def operators_graph(
     side (as the paper's links 1–7, 6–13, 5–19).  Grid node (r, c) is 6N + 1 + cols·r + c.  ``ties > 0``
     also links node 4 of each operator to node 3 of the next one (direct couplings between subsystems,
     the D_ik blocks of the rest).
+
+    Parameters
+    ----------
+    kc : float
+        Weight of each subsystem's three links to the grid (the paper's k_c).
+    n_operators : int
+        Number of subsystems N: 2, 3 or 4 (west, east, north, south).
+    rows, cols : int
+        Size of the grid (at least 3 × 3).
+    inertia : float
+        Inertia M of every node.
+    damping : float
+        Damping D of every node.
+    coupling : float
+        Weight K of the grid's and the subsystems' internal edges.
+    ties : float
+        Weight of the direct links between consecutive subsystems (0: none).
 
     Returns
     -------

@@ -12,7 +12,20 @@ from retrofit_control.reporting.plotting import plt, save_figure
 
 
 def norms_figure(point: dict, folder: Path) -> str:
-    """Heat maps of ‖T_{z_i d_j}‖∞ without control, with every retrofit controller, and their ratio."""
+    """Heat maps of ‖T_{z_i d_j}‖∞ without control, with every retrofit controller, and their ratio.
+
+    Parameters
+    ----------
+    point : dict
+        One study point of :func:`~retrofit_control.workflows.operators.operators_point` (without ``error``).
+    folder : pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    str
+        The file name written.
+    """
     names = point["operators"]
     none, full = np.array(point["retrofit"][0]["norms"]), np.array(point["retrofit"][-1]["norms"])
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
@@ -33,7 +46,20 @@ def norms_figure(point: dict, folder: Path) -> str:
 
 
 def performance_figure(point: dict, folder: Path) -> str:
-    """Each operator's own ‖T_{z_i d_i}‖∞ and its ‖T_{z_i d}‖∞ against every disturbance: none, alone, together."""
+    """Each operator's own ‖T_{z_i d_i}‖∞ and its ‖T_{z_i d}‖∞ against every disturbance: none, alone, together.
+
+    Parameters
+    ----------
+    point : dict
+        One study point of :func:`~retrofit_control.workflows.operators.operators_point` (without ``error``).
+    folder : pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    str
+        The file name written.
+    """
     own = point["claim_c"]["own"]
     names = point["operators"]
     x = np.arange(len(names))
@@ -50,7 +76,20 @@ def performance_figure(point: dict, folder: Path) -> str:
 
 
 def stability_figure(points: list[dict], folder: Path) -> str:
-    """Fraction of stable subsets by subset size: retrofit against simple controllers, over all points."""
+    """Fraction of stable subsets by subset size: retrofit against simple controllers, over all points.
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (failed ones skipped).
+    folder : pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    str
+        The file name written.
+    """
     sizes = sorted({len(c["members"]) for p in points if not p.get("error") for c in p["retrofit"]})
     frac = {"retrofit": [], "simple": []}
     for kind in frac:
@@ -71,7 +110,20 @@ def stability_figure(points: list[dict], folder: Path) -> str:
 
 
 def cross_figure(points: list[dict], folder: Path) -> str:
-    """Cross terms ‖T_{z_j d_i}‖∞ with K_i against the network without control, by α."""
+    """Cross terms ‖T_{z_j d_i}‖∞ with K_i against the network without control, by α.
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (failed ones skipped).
+    folder : pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    str
+        The file name written.
+    """
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     for alpha, marker in ((0.2, "o"), (0.01, "^")):
         rows = [r for p in points if not p.get("error") and p["task"]["alpha"] == alpha for r in p.get("cross_terms", [])]
@@ -90,7 +142,21 @@ def cross_figure(points: list[dict], folder: Path) -> str:
 
 
 def identification_figure(ident: dict, folder: Path) -> str:
-    """σ̄ of operator i's environment: true and identified, before and after the others install controllers."""
+    """σ̄ of operator i's environment: true and identified, before and after the others install controllers.
+
+    Parameters
+    ----------
+    ident : dict
+        The result of :func:`~retrofit_control.workflows.operators_study.identification_check` (``omega``,
+        ``spectra``, ``operator``).
+    folder : pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    str
+        The file name written.
+    """
     om = np.array(ident["omega"])
     fig, ax = plt.subplots(figsize=(7, 4))
     styles = {"true before": ("k", "-"), "identified before": ("C0", "-")}
@@ -105,7 +171,20 @@ def identification_figure(ident: dict, folder: Path) -> str:
 
 
 def operators_figures(results: dict, folder: str | Path) -> dict[str, str]:
-    """Every figure of the study into ``folder``; returns key → file name."""
+    """Every figure of the study into ``folder``; returns key → file name.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.operators_study.run_operators_study`.
+    folder : str or pathlib.Path
+        Output folder.
+
+    Returns
+    -------
+    dict
+        Figure key → file name (only the figures the results allow).
+    """
     folder = Path(folder)
     out: dict[str, str] = {}
     rep = representative_point(results["points"])

@@ -60,7 +60,17 @@ def write_multi_design(result: MultiDesignResult, out_dir: str | os.PathLike) ->
 
 
 def multi_design_markdown(report: dict) -> str:
-    """``report.md`` of a multi-operator design, from ``report.json``."""
+    """``report.md`` of a multi-operator design, from ``report.json``.
+
+    Parameters
+    ----------
+    report : dict
+        The content of ``report.json`` (:meth:`~retrofit_control.workflows.operators_case.MultiDesignResult.report`).
+
+    Returns
+    -------
+    str
+    """
     lines = [f"# Retrofit controllers of {len(report['operators'])} operators", "", f"Case: `{report['case']}`", "",
              "| operator | subsystem | model | order | module controller | states | J_α | controller file |",
              "|---|---|---|---|---|---|---|---|"]
@@ -98,7 +108,17 @@ def _verdict(h) -> str:
 
 
 def claims_table(claims: list[dict]) -> str:
-    """Markdown table of the study's claims: statement, cascade prediction, rule, verdict, evidence."""
+    """Markdown table of the study's claims: statement, cascade prediction, rule, verdict, evidence.
+
+    Parameters
+    ----------
+    claims : list of dict
+        Rows of :func:`~retrofit_control.workflows.operators_study.judge`.
+
+    Returns
+    -------
+    str
+    """
     lines = ["| id | statement | cascade predicts | rule | verdict | evidence |", "|---|---|---|---|---|---|"]
     for c in claims:
         lines.append(f"| {c['id']} | {_cell(c['claim'])} | {'holds' if c['expected'] else 'fails'} | {_cell(c['rule'])} | "
@@ -151,7 +171,18 @@ def _norm_matrix(point: dict, members_index: int, title: str) -> list[str]:
 
 
 def representative_point(points: list[dict]) -> dict | None:
-    """The point the tables and figures show: N = 4, k_c = 4, α = 0.2, bt8 if present, else the largest network."""
+    """The point the tables and figures show: N = 4, k_c = 4, α = 0.2, bt8 if present, else the largest network.
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points (failed ones are skipped).
+
+    Returns
+    -------
+    dict or None
+        ``None`` when every point failed.
+    """
     ok = [p for p in points if not p.get("error")]
     for p in ok:
         t = p["task"]

@@ -180,7 +180,26 @@ def design_operator(
 
 def design_operators(net: MultiNetwork, spec: str, *, method: str = "hinf", alpha: float = defaults.ALPHA,
                      seed: int = 1) -> list[OperatorDesign]:
-    """:func:`design_operator` for every operator, each with :func:`operator_model` ``spec`` of its own environment."""
+    """:func:`design_operator` for every operator, each with :func:`operator_model` ``spec`` of its own environment.
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    spec : str
+        The :func:`operator_model` spec every operator uses.
+    method : {"hinf", "h2"}
+        Synthesis of the module controllers.
+    alpha : float
+        Control weight of eq. (Jalp).
+    seed : int
+        Seed of operator 0's identification experiment (operator i uses ``seed + i``).
+
+    Returns
+    -------
+    list of OperatorDesign
+        In operator order.
+    """
     out = []
     for i, G in enumerate(net.subsystems):
         model = operator_model(net, i, spec, seed=seed + i)
@@ -228,6 +247,13 @@ def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
     By the cascade (Theorem 3.3 applied per operator) the spectrum is that of the simple-only network plus
     the retrofit upstream loops, so the verdicts must agree.
 
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    designs : list of OperatorDesign
+        Every operator's design, in operator order.
+
     Returns
     -------
     dict
@@ -256,6 +282,15 @@ def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
 
 def claim_b(net: MultiNetwork, designs: list[OperatorDesign], omega: np.ndarray = OMEGA) -> dict:
     """Claim B and eq. (intinv), measured on frequency responses.
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    designs : list of OperatorDesign
+        Every operator's design, in operator order.
+    omega : numpy.ndarray
+        Frequencies (rad/s) of the comparisons.
 
     Returns
     -------
@@ -294,12 +329,24 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
     For every subset S of retrofit controllers and every block (j, i), the frequency response of
     T_{z_j d_i} with S is compared with T_{z_j d_i} with {i} ∩ S (K_i alone, or no control).
 
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    designs : list of OperatorDesign
+        Every operator's design, in operator order.
+    combos : list of Combination
+        :func:`~retrofit_control.analysis.multi.evaluate_subsets` of the retrofit controllers (block norms at
+        least for the empty set, each singleton and the full set).
+    omega : numpy.ndarray
+        Frequencies (rad/s) of the comparisons.
+
     Returns
     -------
     dict
-        ``own_change`` (max over the own terms j = i), ``cross_change`` (max over j ≠ i), ``own`` (per
-        operator: ‖T_{z_i d_i}‖∞ without control, alone, together; the Theorem 3.2 numbers alone and
-        together) and ``rows`` (‖T_{z_i d}‖∞ without control, alone, together).
+        ``own_change`` (max over the own terms j = i), ``cross_change`` (max over j ≠ i) and ``own`` (per
+        operator: ‖T_{z_i d_i}‖∞ and ‖T_{z_i d}‖∞ without control, alone, together; the Theorem 3.2 numbers
+        alone and together).
     """
     N = net.n_operators
     by_members = {c.members: c for c in combos}
@@ -421,7 +468,26 @@ def operators_point(task: dict) -> dict:
 
 
 def block_response(net: MultiNetwork, controllers: dict, i: int, j: int, omega: np.ndarray) -> np.ndarray:
-    """σ̄(T_{z_i d_j}(jω)) on ``omega`` for the network with ``controllers`` (for figures)."""
+    """σ̄(T_{z_i d_j}(jω)) on ``omega`` for the network with ``controllers`` (for figures).
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network of several operators.
+    controllers : dict
+        ``{operator: controller}`` in place.
+    i : int
+        Operator whose performance output z_i is observed.
+    j : int
+        Operator whose disturbance d_j drives the block.
+    omega : numpy.ndarray
+        Frequencies (rad/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        σ̄ at each frequency.
+    """
     from retrofit_control.analysis.multi import combination_loop
 
     R = block(combination_loop(net, controllers), net, i, j).freqresp(omega)

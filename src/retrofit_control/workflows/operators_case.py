@@ -70,6 +70,8 @@ class MultiDesignResult:
     operators : tuple of OperatorResult
     retrofit, simple : list of Combination or None
         Every subset of the retrofit / simple controllers on the case's network (``None`` without ``[rest]``).
+    warnings : list of str
+        Warnings of the model builders (prefixed with the operator) and of the evaluation.
     """
 
     case: MultiCase
@@ -165,6 +167,18 @@ class MultiCheckRow(CheckRow):
 
     Attributes
     ----------
+    name, family : str
+        How the rest of the network was obtained (``family`` is ``"given"`` for the case's ``[rest]``).
+    order : int
+        Number of states of the rest of the network.
+    stable : bool
+        The network with these controllers is internally stable.
+    max_real : float
+        Largest real part of the closed-loop eigenvalues that z can see.
+    hinf : float
+        ‖T_zd‖∞ (inf when unstable, nan when not computed).
+    eigenvalue : complex
+        The closed-loop eigenvalue with real part ``max_real``.
     controllers : tuple of str
         The operators whose controllers are closed.
     """
@@ -182,6 +196,10 @@ class MultiCheckResult(CheckResult):
 
     Attributes
     ----------
+    rows : list of MultiCheckRow
+        The case's rest (if any) first, then the random ones; per rest, one row per checked set of controllers.
+    seed : int
+        Seed of the random rests of the network.
     operators : tuple of str
         Every operator of the case.
     assigned : dict
@@ -206,6 +224,18 @@ class MultiCheckResult(CheckResult):
 def assign_controllers(case: MultiCase, specs: Sequence[str]) -> dict[str, str]:
     """Operator name → controller file from ``--controller`` values: ``FILE`` (in operator order, one per
     operator) or ``NAME=FILE`` (any operators).
+
+    Parameters
+    ----------
+    case : MultiCase
+        The case whose operator names the values refer to.
+    specs : sequence of str
+        The ``--controller`` values.
+
+    Returns
+    -------
+    dict
+        Operator name → controller file.
 
     Raises
     ------

@@ -93,6 +93,17 @@ class OperatorsConfig:
 def exact_model_case(n_operators: int = 4, kc: float = 4.0, alpha: float = 0.2, *, rows: int = 6, cols: int = 7) -> dict:
     """Operator 1 uses its exact environment (Δ_1 = 0): its own gap γ̌⁺_1 vanishes, its cross terms do not.
 
+    Parameters
+    ----------
+    n_operators : int
+        Number of operators N of :func:`~retrofit_control.model.multi_oscillators.operators_network`.
+    kc : float
+        Coupling k_c of each subsystem to the grid.
+    alpha : float
+        Control weight of operator 1's design.
+    rows, cols : int
+        The grid of the rest of the network.
+
     Returns
     -------
     dict
@@ -145,6 +156,31 @@ def identification_check(
     the model identified *before* against the one identified *after*, against one identified before from
     another seed (the statistical spread), and against the true environment before and after; its NRMSE fit
     is measured on noise-free 100 s validation records taken before and after.
+
+    Parameters
+    ----------
+    n_operators : int
+        Number of operators N of :func:`~retrofit_control.model.multi_oscillators.operators_network`.
+    kc : float
+        Coupling k_c of each subsystem to the grid.
+    alpha : float
+        Control weight of the others' designs.
+    model : str
+        :func:`~retrofit_control.workflows.operators.operator_model` spec of the others' designs.
+    operator : int
+        i, the operator that identifies (0-based).
+    durations : tuple of float
+        Record lengths (s) of the experiments.
+    ambient : tuple of float
+        Standard deviations of the others' disturbances during the experiments (0: none).
+    seeds : tuple of int
+        Experiment seeds: the first for the comparison before/after, the last for the seed spread.
+    order : int
+        State dimension of the identified models.
+    snr_db : float
+        Measurement signal-to-noise ratio of w_i and v_i (dB).
+    rows, cols : int
+        The grid of the rest of the network.
 
     Returns
     -------
@@ -219,6 +255,25 @@ def _ok(points):
 
 
 def claim_a_subsets(points, _ident_res, _exact) -> dict:
+    """Claim A: every subset of the retrofit controllers keeps the network stable, over all points.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _ident_res : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _exact : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     n = sum(len(p["retrofit"]) for p in pts)
     bad = [(p["task"], c["members"]) for p in pts for c in p["retrofit"] if not c["stable"]]
@@ -228,6 +283,25 @@ def claim_a_subsets(points, _ident_res, _exact) -> dict:
 
 
 def claim_a_mixed(points, _i, _e) -> dict:
+    """Claim A, mixed: adding retrofit controllers never changes the verdict of the simple ones alone.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     tot = sum(p["mixed"]["assignments"] for p in pts)
     agree = sum(p["mixed"]["agree"] for p in pts)
@@ -238,6 +312,25 @@ def claim_a_mixed(points, _i, _e) -> dict:
 
 
 def claim_b_env(points, _i, _e) -> dict:
+    """Claim B: Ḡ_i is unchanged when the others install retrofit controllers (simple ones for contrast).
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     worst = max((p["claim_b"]["retrofit_env_change"] for p in pts), default=None)
     simple = [x for p in pts for x in p["claim_b"]["simple_env_change"]]
@@ -249,6 +342,25 @@ def claim_b_env(points, _i, _e) -> dict:
 
 
 def claim_b_intinv(points, _i, _e) -> dict:
+    """Claim B, eq. (intinv): v_i → w_i stays G_i,wv and u_i does not respond to v_i.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     rows = [r for p in pts for r in p["claim_b"]["intinv"]]
     wv = max((r["retrofit"]["wv_change"] for r in rows), default=None)
@@ -263,6 +375,25 @@ def claim_b_intinv(points, _i, _e) -> dict:
 
 
 def claim_b_identification(_p, ident, _e) -> dict:
+    """Claim B with data: a model identified before the others' controllers stays valid after.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    _p : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (unused).
+    ident : dict
+        The result of :func:`identification_check` (empty when not run).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     if not ident:
         return _row("B-data", "a model identified before the others install retrofit controllers stays valid after", True,
                     "", None, "not run")
@@ -289,6 +420,25 @@ def claim_b_identification(_p, ident, _e) -> dict:
 
 
 def claim_c_own(points, _i, _e) -> dict:
+    """Claim C, own term: T_{z_i d_i}, γ̂⁺_i, γ̌⁺_i and the bounds do not depend on the others' controllers.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     worst = max((p["claim_c"]["own_change"] for p in pts), default=None)
     own = [o for p in pts for o in p["claim_c"]["own"]]
@@ -303,6 +453,25 @@ def claim_c_own(points, _i, _e) -> dict:
 
 
 def claim_c_columns(points, _i, _e) -> dict:
+    """Claim C, columns: every cross term T_{z_j d_i} depends on K_i only.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     worst = max((p["claim_c"]["cross_change"] for p in pts), default=None)
     return _row("C-columns", "every cross term T_{z_j d_i} depends on operator i's controller only (not on which other "
@@ -311,6 +480,25 @@ def claim_c_columns(points, _i, _e) -> dict:
 
 
 def claim_c_split(points, _i, exact) -> dict:
+    """Claim C, split: the two-sided bound of Theorem 3.2 holds for every cross term.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    exact : dict
+        The result of :func:`exact_model_case`.
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     rows = [r for p in _ok(points) for r in p.get("cross_terms", [])]
     ok = sum(bool(r["bounds_hold"]) for r in rows)
     return _row("C-split", "the two-sided bound of Theorem 3.2 carries over to T_{z_j d_i} with "
@@ -320,6 +508,25 @@ def claim_c_split(points, _i, exact) -> dict:
 
 
 def claim_c_gap(points, _i, exact) -> dict:
+    """Hypothesis C-gap (expected false): the cross terms are bounded by the own gap γ̌⁺_i when Δ_i = 0.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    exact : dict
+        The result of :func:`exact_model_case`.
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     rows = (exact or {}).get("cross_terms", [])
     own = (exact or {}).get("own", {})
     gap = own.get("gamma_check")
@@ -337,6 +544,25 @@ def claim_c_gap(points, _i, exact) -> dict:
 
 
 def claim_c_worsen(points, _i, _e) -> dict:
+    """Hypothesis C-worsen (expected false): a retrofit controller never increases a cross term.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     rows = [(p["task"], r) for p in _ok(points) for r in p.get("cross_terms", [])]
     worse = [(t, r) for t, r in rows
              if r["total"] is not None and r["no_control"] is not None and r["total"] > r["no_control"]]
@@ -354,6 +580,25 @@ def claim_c_worsen(points, _i, _e) -> dict:
 
 
 def claim_c_rows(points, _i, _e) -> dict:
+    """Hypothesis C-rows (expected false): ‖T_{z_i d}‖∞ is unchanged by the others' controllers.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     own = [(p["task"], o) for p in _ok(points) for o in p["claim_c"]["own"]]
     changed = [(t, o) for t, o in own if o["row_alone"] is not None and o["row_together"] is not None
                and abs(o["row_together"] - o["row_alone"]) > 1e-6 * max(1.0, o["row_alone"])]
@@ -366,6 +611,25 @@ def claim_c_rows(points, _i, _e) -> dict:
 
 
 def claim_simple(points, _i, _e) -> dict:
+    """Contrast: simple controllers, each stable alone, can destabilize in combination.
+
+    A row of :data:`CLAIMS` (:func:`judge` adds ``matches``).
+
+    Parameters
+    ----------
+    points : list of dict
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    _i : dict
+        The result of :func:`identification_check` (empty when not run; unused).
+    _e : dict
+        The result of :func:`exact_model_case` (unused).
+
+    Returns
+    -------
+    dict
+        ``id``, ``claim``, ``expected`` (what the cascade predicts), ``rule``, ``holds`` (``None``: not judged)
+        and ``evidence``.
+    """
     pts = _ok(points)
     elig = sum(p["simple_counts"]["eligible"] for p in pts)
     bad = sum(p["simple_counts"]["unstable"] for p in pts)
@@ -386,7 +650,22 @@ CLAIMS: tuple[Callable[[list, dict, dict], dict], ...] = (
 
 
 def judge(points: list, identification: dict, exact: dict) -> list[dict]:
-    """Every row of :data:`CLAIMS`; ``matches`` says whether the verdict is what the cascade predicts."""
+    """Every row of :data:`CLAIMS`; ``matches`` says whether the verdict is what the cascade predicts.
+
+    Parameters
+    ----------
+    points : list
+        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+    identification : dict
+        The result of :func:`identification_check`.
+    exact : dict
+        The result of :func:`exact_model_case`.
+
+    Returns
+    -------
+    list of dict
+        The claim rows in :data:`CLAIMS` order, each with ``matches`` (``None`` when not judged).
+    """
     out = []
     for f in CLAIMS:
         r = f(points, identification, exact)
