@@ -14,3 +14,29 @@ EPS_N = 1e-3
 EPS_X = 1e-3
 #: Relative gap at which the H∞ γ iteration stops.
 GAP = 1e-3
+
+#: Usable ranges (inclusive) of the numeric parameters, checked by the case-file reader, the command line
+#: and the library functions alike; a value outside is refused with a message naming the key and the
+#: range, so that no synthesis or identification ever receives a value it cannot handle (a subnormal α
+#: made SLICOT SB10FD spin for minutes).  Real ranges: α, ε_n, ε_x beyond them make the regularized plant
+#: singular or let the regularization dominate J_α in double precision; a γ gap below 1e-9 is finer than
+#: the certified norm (1e-10 relative); ``rcond``/``sv_rtol`` below 1e-15 are below rounding.  Integer
+#: ranges bound the size (and time) of a job: ``max_order``/``order`` and ``horizon``/``arx_order`` of an
+#: identification, the number of random ``environments`` of ``retrofit check`` (about 10 ms each on the
+#: examples), the ``seed`` (a NumPy seed, stored in JSON).
+RANGES: dict[str, tuple[float, float]] = {
+    "alpha": (1e-6, 1e6),
+    "eps_n": (1e-8, 1e3),
+    "eps_x": (1e-8, 1e3),
+    "gap": (1e-9, 0.5),
+    "rcond": (1e-15, 0.5),
+    "sv_rtol": (1e-15, 0.5),
+    "order": (1, 500),
+    "max_order": (1, 500),
+    "horizon": (1, 1000),
+    "arx_order": (1, 1000),
+    "environments": (0, 10_000),
+    "seed": (0, 2**63 - 1),
+}
+#: ``--jobs`` may ask for at most this many worker processes per CPU core (or -1: one per core).
+JOBS_PER_CORE = 4

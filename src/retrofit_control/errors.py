@@ -52,6 +52,24 @@ class InputFileError(RetrofitError):
     """A file named by the user is missing or cannot be read."""
 
 
+class OutputFileError(InputFileError):
+    """A file or folder named by the user for output cannot be written or replaced.
+
+    Raised for a target that is not a regular file (a folder, a device, a FIFO, a socket, a symlink to
+    one of those or to nothing), an output folder holding entries the run would not replace safely, and
+    an operating-system failure while writing (no space left, permission denied), with the path the user
+    gave (never a temporary one).
+    """
+
+
+class ArgumentError(RetrofitError, TypeError):
+    """An argument of a public function has the wrong type (e.g. a string where a Subsystem is expected)."""
+
+
+class ResourceLimitError(RetrofitError):
+    """A job would need more memory (or another resource) than this machine offers; refused before it starts."""
+
+
 class IdentificationError(RetrofitError):
     """The identification cannot produce a model from these data and settings."""
 

@@ -1,20 +1,51 @@
 """The ``retrofit`` command line.  Each verb lives in its own module of this package.
 
 A verb module defines ``register(subparsers)``, which adds its parser and sets ``func`` to a handler
-``handler(args) -> int``.  Errors derived from :class:`retrofit_control.errors.RetrofitError` are
-printed as one line on stderr, with exit status 2 and no traceback.
+``handler(args) -> int``.  :func:`main` is the only place that turns exceptions into exit codes, and
+it never lets a traceback through:
+
+====  =====================================================================================
+0     success (``check``: every loop stable)
+1     ``check`` only: an admissible environment is destabilized (FAIL)
+2     bad input, refused up front: one line ``retrofit: error: ...`` on stderr naming the file, key,
+      option or matrix (every :class:`~retrofit_control.errors.RetrofitError`, an unreadable or
+      unwritable file, a job too large for the machine's memory)
+3     internal error: anything unforeseen, one line ``retrofit: internal error: ...`` (a bug: please
+      report it with the command line); also an out-of-memory failure the estimates did not foresee
+130   interrupted by Ctrl-C (SIGINT); 143 terminated (SIGTERM), 129 hang-up (SIGHUP): the same clean-up
+      as Ctrl-C (no staging folder left, worker processes stopped)
+====  =====================================================================================
+
+Warnings are printed as one line each (``retrofit: warning: ...``).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
+import threading
+import warnings
+from collections.abc import Iterator
 
-from retrofit_control.errors import ConfigError, RetrofitError
+from retrofit_control.errors import RetrofitError
 
 #: Verb modules, in the order they appear in ``retrofit --help``.
 VERBS = ("reproduce", "design", "check", "identify", "bench")
+
+#: Exit codes (see the module docstring).
+EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C's KeyboardInterrupt so that every clean-up path runs."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,9 +54,49 @@ class _Parser(argparse.ArgumentParser):
 
 
 def check_jobs(jobs: int) -> None:
-    """Refuse a ``--jobs`` value other than a positive integer or -1 (all cores)."""
-    if jobs == 0 or jobs < -1:
-        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {jobs}")
+    """Refuse a ``--jobs`` value other than -1 (all cores) or 1 … 4 × the machine's cores.
+
+    Raises
+    ------
+    retrofit_control.errors.ConfigError
+        The value is out of that range.
+    """
+    from retrofit_control.workflows.parallel import check_jobs as check
+
+    check(jobs, name="--jobs")
+
+
+def _raise_terminated(signum: int, frame) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def _signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    names = [s for s in ("SIGTERM", "SIGHUP") if hasattr(signal, s)]
+    old = {}
+    for s in names:
+        sig = getattr(signal, s)
+        if signal.getsignal(sig) == signal.SIG_IGN:  # e.g. started under nohup: keep ignoring
+            continue
+        old[sig] = signal.signal(sig, _raise_terminated)
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    text = str(message).replace("\n", " ").strip()
+    print(f"retrofit: warning: {text} ({category.__name__})", file=sys.stderr)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,26 +117,73 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``retrofit`` console script."""
+def _run(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_BAD_INPUT
+    code = int(args.func(args) or 0)
+    if code == EXIT_FAIL and args.verb != "check":  # exit 1 means a failed check, nothing else
+        code = EXIT_INTERNAL
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``retrofit`` console script: run one verb and return its exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (see the module docstring).  ``--help`` and ``--version`` and option errors of
+        argparse exit through :class:`SystemExit` (0 and 2).
+    """
     try:
-        return int(args.func(args) or 0)
-    except RetrofitError as exc:
-        print(f"retrofit: error: {exc}".replace("\n", " "), file=sys.stderr)
-        return 2
-    except OSError as exc:  # a file the user named cannot be read or written
-        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
-        print(f"retrofit: error: {exc.strerror or exc}{where}".replace("\n", " "), file=sys.stderr)
-        return 2
+        with _signals(), warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return _run(argv)
+    except Terminated as exc:
+        print("retrofit: terminated" + (" (hang-up)" if exc.signum == getattr(signal, "SIGHUP", None) else ""),
+              file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("retrofit: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except RetrofitError as exc:
+        print(_one_line(f"retrofit: error: {exc}"), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader of stdout went away (retrofit ... | head): stop quietly
+        with contextlib.suppress(OSError, ValueError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 128 + getattr(signal, "SIGPIPE", 13)
+    except MemoryError:
+        print("retrofit: internal error: ran out of memory (the job is larger than the checks before it "
+              "estimated); give it a smaller problem or more memory, and please report it", file=sys.stderr)
+        return EXIT_INTERNAL
+    except OSError as exc:  # a file the user named cannot be read or written
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(_one_line(f"retrofit: error: {exc.strerror or exc}{where}"), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SystemExit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the last resort: one line, never a traceback
+        detail = _one_line(str(exc))[:300]
+        print(
+            f"retrofit: internal error: {type(exc).__name__}: {detail} (this is a bug; please report it with "
+            "the command line)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
 
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAIL", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK", "Terminated", "build_parser",
+           "check_jobs", "main"]
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

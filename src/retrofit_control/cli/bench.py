@@ -76,11 +76,12 @@ def _jsonable(obj):
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit bench``."""
     from retrofit_control.bench.suite import run_benchmarks
-    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.files.atomic import atomic_write_text, output_file_target
+    from retrofit_control.workflows.parallel import check_jobs
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    check_jobs(args.jobs, name="--jobs")
+    if args.json:
+        output_file_target(args.json, f"--json {args.json}")  # refused before the benchmarks run
     results = run_benchmarks(
         args.cases, quick=args.quick, jobs=args.jobs, progress=lambda n: print(f"running {n} …", file=sys.stderr)
     )
@@ -90,5 +91,6 @@ def run(args: argparse.Namespace) -> int:
     m = results["machine"]
     print(f"machine: {m['cpus']} CPUs, Python {m['python']}, {', '.join(m['blas'])}; command: {command}")
     if args.json:
-        atomic_write_text(args.json, json.dumps(_jsonable(results), indent=2, allow_nan=False) + "\n")
+        atomic_write_text(args.json, json.dumps(_jsonable(results), indent=2, allow_nan=False) + "\n",
+                          label=f"--json {args.json}")
     return 0

@@ -12,7 +12,8 @@ import json
 import math
 import time
 
-from retrofit_control.errors import ConfigError, InputFileError
+from retrofit_control.defaults import RANGES
+from retrofit_control.errors import ConfigError
 
 
 def register(subparsers) -> None:
@@ -40,12 +41,15 @@ def _n(x: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit check``."""
-    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.files.atomic import atomic_write_text, output_file_target
     from retrofit_control.files.case import load_case
+    from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.workflows.check import check_controller
 
-    if args.environments < 0:
-        raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")
+    number_in_range(args.environments, "--environments", RANGES["environments"], integer=True, error=ConfigError)
+    number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)
+    if args.json:
+        output_file_target(args.json, f"--json {args.json}")  # refused before the check runs
     t0 = time.perf_counter()
     case = load_case(args.case)
     res = check_controller(case, args.controller, args.environments, args.seed)
@@ -60,10 +64,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         rows = [r.as_json() for r in res.rows]
         text = json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
-        try:
-            atomic_write_text(args.json, text)
-        except OSError as exc:
-            raise InputFileError(f"--json {args.json}: cannot write ({exc.strerror or exc})") from exc
+        atomic_write_text(args.json, text, label=f"--json {args.json}")
     dt = time.perf_counter() - t0
     if res.passed:
         print(f"PASS: all {s['environments']} admissible environments stay stable (seed {args.seed}, {dt:.1f} s)")

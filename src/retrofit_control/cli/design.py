@@ -23,7 +23,8 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("case", metavar="CASE.toml", help="the case file; paths inside are relative to it")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder, replaced whole (created; may hold only files that design writes)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures of report.md")
     p.set_defaults(func=run)
 
@@ -34,21 +35,17 @@ def _num(x) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit design``."""
-    from retrofit_control.errors import InputFileError
+    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.case import load_case
-    from retrofit_control.reporting.design_report import write_design
+    from retrofit_control.reporting.design_report import DESIGN_FILES, write_design
     from retrofit_control.workflows.design import design_case
 
     t0 = time.perf_counter()
-    target = Path(args.out)
-    if target.exists() and not target.is_dir():
-        raise InputFileError(f"--out {args.out}: exists and is not a folder; give a folder name")
+    label = f"--out {args.out}"
+    check_output_dir(args.out, DESIGN_FILES, label=label)  # before the design: a bad --out is refused at once
     case = load_case(args.case)
     result = design_case(case)
-    try:
-        out = write_design(result, target, figures=not args.no_figures)
-    except OSError as exc:
-        raise InputFileError(f"--out {args.out}: cannot write the results ({exc.strerror or exc})") from exc
+    out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
     r = result.report()
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
     print(f"model: {m['kind']}, order {m['order']}; ‖Ḡ − Ḡ_apx‖∞ = {_num(m['modeling_error_hinf'])}")

@@ -18,9 +18,9 @@ def _positive_int(text: str) -> int:
     try:
         n = int(text)
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"order must be a positive integer, got {text!r}") from exc
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from exc
     if n < 1:
-        raise argparse.ArgumentTypeError(f"order must be a positive integer, got {n}")
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {n}")
     return n
 
 
@@ -41,23 +41,45 @@ def register(subparsers) -> None:
                    help="adjust D so that the DC gain has zero row and column sums (momentum conservation)")
     p.add_argument("--rcond", type=float, default=None,
                    help="truncation of the ERA path's ARX least squares (default 3e-3; 1e-10 for noise-free data)")
-    p.add_argument("--out", required=True, metavar="MODEL.npz", help="output file with A, B, C, D")
+    p.add_argument("--arx-order", type=_positive_int, default=None,
+                   help="ARX order of the ERA path's Markov parameters (default 30, lowered for short records)")
+    p.add_argument("--horizon", type=_positive_int, default=None,
+                   help="block rows of the Hankel matrices (default: ERA 60, n4sid max(2·max-order, 30))")
+    p.add_argument("--out", required=True, metavar="MODEL.npz", help="output file with A, B, C, D (a regular file)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Handler of ``retrofit identify``."""
-    from retrofit_control.errors import IdentificationWarning
+    from retrofit_control.defaults import RANGES
+    from retrofit_control.errors import ConfigError, IdentificationWarning
+    from retrofit_control.files.atomic import output_file_target
     from retrofit_control.files.identification import identify_from_file, save_model
+    from retrofit_control.linalg.checks import number_in_range
 
+    options = {}
+    for opt, key in (("--order", "order"), ("--max-order", "max_order"), ("--arx-order", "arx_order"),
+                     ("--horizon", "horizon")):
+        value = getattr(args, key)
+        if value is not None:
+            number_in_range(value, opt, RANGES[key], integer=True, error=ConfigError)
+    for key in ("arx_order", "horizon"):
+        if getattr(args, key) is not None:
+            options[key] = getattr(args, key)
+    if args.rcond is not None:
+        options["rcond"] = number_in_range(args.rcond, "--rcond", RANGES["rcond"], error=ConfigError)
+    if args.method == "n4sid" and ("rcond" in options or "arx_order" in options):
+        raise ConfigError("--rcond and --arx-order belong to --method era; remove them for n4sid")
+    label = f"--out {args.out}"
+    output_file_target(args.out, label)  # refused before the identification runs
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)
         ident = identify_from_file(
             args.data, args.order, args.method, hold=args.hold, max_order=args.max_order,
-            dc_constraint=args.dc_constraint, **({} if args.rcond is None else {"rcond": args.rcond}),
+            dc_constraint=args.dc_constraint, **options,
         )
     for msg in ident.warnings:
         print(f"retrofit: warning: {msg}", file=sys.stderr)
-    save_model(args.out, ident)
+    save_model(args.out, ident, label=label)
     print(f"{args.out}: {ident.summary()}")
     return 0

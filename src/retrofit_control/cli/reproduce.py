@@ -1,7 +1,9 @@
 """``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder (issue 3).
 
 Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc), ``results.json``, ``results.csv`` and
-``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`).
+``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`): the output folder is
+replaced whole, and an existing one may hold only files of
+:data:`~retrofit_control.reporting.report.REPRODUCE_FILES`.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ def register(subparsers) -> None:
         "(Fig. 7), performance vs coupling (Fig. 8), the claims with verdicts, the regularization sensitivity and "
         "the steady-state analysis, and the identification study (environment models identified from data).",
     )
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--out", default="results", help="output folder, replaced whole (default: results)")
     p.add_argument(
         "--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models, quick identification study"
     )
@@ -32,22 +34,22 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``retrofit reproduce``."""
-    from pathlib import Path
-
     from tqdm import tqdm
 
-    from retrofit_control.errors import ConfigError
-    from retrofit_control.files.atomic import atomic_write_text, staged_directory
+    from retrofit_control.files.atomic import atomic_write_text, check_output_dir, staged_directory
     from retrofit_control.reporting import figures
-    from retrofit_control.reporting.report import render_report, results_csv, results_json
+    from retrofit_control.reporting.report import REPRODUCE_FILES, render_report, results_csv, results_json
+    from retrofit_control.workflows.parallel import check_jobs, check_scheduler
     from retrofit_control.workflows.sweep import run_experiments
     from retrofit_control.workflows.sweep_config import SweepConfig
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ConfigError(f"--out {args.out} exists and is not a folder; choose a folder name")
+    # every option and the output folder are checked before the sweep starts
+    check_jobs(args.jobs, name="--jobs")
+    scheduler = getattr(args, "scheduler", None)
+    if scheduler is not None:
+        check_scheduler(scheduler)
+    label = f"--out {args.out}"
+    check_output_dir(args.out, REPRODUCE_FILES, label=label)
     cfg = SweepConfig.quick() if args.quick else SweepConfig()
     bar = tqdm(total=0, desc="reproduce", unit="point", file=sys.stderr, dynamic_ncols=True)
 
@@ -56,15 +58,13 @@ def run(args: argparse.Namespace) -> int:
         bar.refresh()
 
     try:
-        results = run_experiments(
-            cfg, jobs=args.jobs, scheduler=getattr(args, "scheduler", None), progress=bar.update, total=total
-        )
+        results = run_experiments(cfg, jobs=args.jobs, scheduler=scheduler, progress=bar.update, total=total)
     finally:
         bar.close()
     command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
-    with staged_directory(args.out) as stage:
+    with staged_directory(args.out, owned=REPRODUCE_FILES, label=label) as stage:
         names = figures.write_all(results, stage)
         atomic_write_text(stage / "results.json", results_json(results))
         atomic_write_text(stage / "results.csv", results_csv(results))

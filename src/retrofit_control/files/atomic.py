@@ -1,53 +1,423 @@
-"""Atomic file writing (nothing is left half-written when a step fails)."""
+"""Atomic output: files and folders are replaced all-or-nothing, and only regular files are ever replaced.
+
+Every writer of the package goes through this module (``retrofit identify --out``, ``check --json``,
+``bench --json``, the folders of ``design`` and ``reproduce``):
+
+* **A file target** (:func:`atomic_write_bytes`) may be nothing yet (its folder is created) or a
+  regular file, which is replaced.  A symbolic link is followed: the regular file it points to is
+  replaced and the link kept.  A folder, device, named pipe, socket, a link to one of those, a dangling
+  link or a link loop is refused with :class:`~retrofit_control.errors.OutputFileError` before anything
+  is written.  The data go to a temporary file in the target's folder, are flushed to disk and then
+  renamed over the target (``os.replace``), so a reader sees the old or the new file, never a part.
+  New files get the mode ``0666 & ~umask`` (``-rw-r--r--`` for the usual umask 022), as ``open`` would give.
+* **A folder target** (:func:`staged_directory`) is written into a staging folder beside it and then
+  swapped in whole (``renameat2(RENAME_EXCHANGE)`` on Linux, otherwise two renames): after a run the folder
+  holds exactly the files this run wrote, and a failure or interruption at any point leaves the old
+  folder exactly as it was.  Files of the old folder that the run does not write are removed with it
+  (a stale ``impulse.png`` does not survive a ``--no-figures`` run); to protect the user's own files, a
+  folder is refused when it holds anything but regular files that a run of the same kind writes
+  (``owned``), and the working folder (or one above it) is refused as a target.
+* **Errors name the path the user gave**, never the temporary one: an operating-system failure (no
+  space left on the device, permission denied) becomes an :class:`~retrofit_control.errors.OutputFileError`
+  ``"<target>: cannot write (No space left on device)"``.
+* SIGINT, SIGTERM and SIGHUP are blocked while a folder is swapped and while the staging folder is
+  removed, so an interruption (the CLI turns SIGTERM into the same exception as Ctrl-C) never leaves a
+  half-swapped folder or a ``.partial`` staging folder.  Staging folders left by a killed process
+  (SIGKILL) are removed by the next run into the same folder.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import re
 import shutil
+import signal
+import stat
+import sys
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+from retrofit_control.errors import OutputFileError, RetrofitError
+from retrofit_control.files.paths import display_path, kind_of, path_problem
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+_UMASK_LOCK = threading.Lock()
+#: Signals held back while a folder is swapped or a staging folder removed.
+_HELD_SIGNALS = tuple(getattr(signal, s) for s in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, s))
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
-    atomic_write_bytes(path, text.encode("utf-8"))
+def _umask() -> int:
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def file_mode() -> int:
+    """The mode of a new file under the current umask (``0o644`` for the usual umask 022)."""
+    return 0o666 & ~_umask()
+
+
+def folder_mode() -> int:
+    """The mode of a new folder under the current umask (``0o755`` for the usual umask 022)."""
+    return 0o777 & ~_umask()
 
 
 @contextlib.contextmanager
-def staged_directory(out: str | os.PathLike) -> Iterator[Path]:
-    """Write a whole output folder atomically.
-
-    Yields a temporary folder beside ``out``; when the block succeeds its files are moved into ``out``
-    (created if needed; files of the same name are replaced).  When the block raises, nothing in
-    ``out`` changes and the temporary folder is removed.
-    """
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".partial"))
+def signals_held() -> Iterator[None]:
+    """Block SIGINT, SIGTERM and SIGHUP in this thread for the duration (delivered when it ends)."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
     try:
-        yield stage
-        out.mkdir(parents=True, exist_ok=True)
-        for item in stage.rglob("*"):
-            if item.is_file():
-                target = out / item.relative_to(stage)
-                target.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(item, target)
+        yield
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+# ----------------------------------------------------------------------------------------- files
+def output_file_target(path: str | os.PathLike, label: str | None = None) -> Path:
+    """The file to write for the output ``path``: ``path`` itself, or the regular file its link points to.
+
+    Parameters
+    ----------
+    path : path-like
+        The output file the user named.
+    label : str, optional
+        How to name it in messages (default: the path as shown, e.g. ``"--out model.npz"``).
+
+    Returns
+    -------
+    pathlib.Path
+        Nothing exists there yet, or a regular file does.
+
+    Raises
+    ------
+    OutputFileError
+        ``path`` is (or links to) a folder, device, named pipe or socket, or is a dangling link or a
+        link loop.
+    """
+    p = Path(path)
+    shown = label or display_path(p)
+    problem, _ = path_problem(p)
+    if problem == "missing":
+        if os.path.islink(p):  # pragma: no cover - path_problem reports dangling links itself
+            raise OutputFileError(f"{shown}: is a symbolic link to nothing; give a regular file")
+        return p
+    if problem:
+        raise OutputFileError(
+            f"{shown}: {problem}; only a regular file (or nothing) is replaced: give a new file name"
+        )
+    return Path(os.path.realpath(p)) if os.path.islink(p) else p
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, label: str | None = None) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``.
+
+    Parameters
+    ----------
+    path : path-like
+        The target (see the module docstring for what it may be).
+    data : bytes
+        The new content.
+    label : str, optional
+        How to name the target in messages (default: the path as shown).
+
+    Raises
+    ------
+    OutputFileError
+        A target that is not a regular file (:func:`output_file_target`), or the operating system
+        refused the write (no space, permission); the message names ``label`` or ``path``.
+    """
+    shown = label or display_path(path)
+    target = output_file_target(path, shown)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputFileError(f"{shown}: cannot create its folder ({exc.strerror or exc})") from exc
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, file_mode())
+        output_file_target(target, shown)  # it may have become something else meanwhile
+        os.replace(tmp, target)
+        tmp = None
+    except OSError as exc:
+        raise OutputFileError(f"{shown}: cannot write ({exc.strerror or exc})") from exc
+    finally:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, *, label: str | None = None) -> None:
+    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
+    atomic_write_bytes(path, text.encode("utf-8"), label=label)
+
+
+# --------------------------------------------------------------------------------------- folders
+def check_output_dir(
+    out: str | os.PathLike,
+    owned: Iterable[str] | None = None,
+    *,
+    label: str | None = None,
+    written: Iterable[str] | None = None,
+) -> Path:
+    """Check that ``out`` can be replaced whole by :func:`staged_directory`; return the folder to replace.
+
+    Call it before a long computation to refuse a bad ``--out`` at once; :func:`staged_directory`
+    checks again before the swap.
+
+    Parameters
+    ----------
+    out : path-like
+        The output folder (it may not exist yet).
+    owned : iterable of str, optional
+        Names of every file a run of this kind may write; an existing folder may hold only those.
+        ``None``: only the files of ``written`` (when given).
+    label : str, optional
+        How to name ``out`` in messages (default: the path as shown, e.g. ``"--out results"``).
+    written : iterable of str, optional
+        The files this run wrote (top-level names), when known.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder to replace (a symbolic link to a folder is followed).
+
+    Raises
+    ------
+    OutputFileError
+        ``out`` is (or links to) something other than a folder, is the working folder or one above it,
+        or holds an entry that is not a regular file or that this kind of run does not write.
+    """
+    p = Path(out)
+    shown = label or display_path(p)
+    problem, st = path_problem(p)
+    if problem == "missing":
+        return p
+    if st is None or not stat.S_ISDIR(st.st_mode):
+        what = problem.removeprefix("is ").split(", not")[0] if problem else kind_of(st.st_mode)
+        raise OutputFileError(f"{shown}: exists and is {what}, not a folder; give a folder name")
+    real = Path(os.path.realpath(p))
+    cwd = Path(os.path.realpath(os.getcwd()))
+    if cwd == real or real in cwd.parents:
+        raise OutputFileError(
+            f"{shown}: is the working folder (or contains it); the output folder is replaced whole, so give "
+            "a folder of its own, e.g. a new name"
+        )
+    allowed = set(owned) if owned is not None else (set(written) if written is not None else None)
+    try:
+        entries = list(os.scandir(real))
+    except OSError as exc:
+        raise OutputFileError(f"{shown}: cannot list the folder ({exc.strerror or exc})") from exc
+    for e in sorted(entries, key=lambda e: e.name):
+        if _IN_PLACE_STAGE.match(e.name):
+            continue  # a staging folder of a run into this folder (see staged_directory)
+        est = e.stat(follow_symlinks=False)
+        if not stat.S_ISREG(est.st_mode):
+            what = "a symbolic link" if stat.S_ISLNK(est.st_mode) else kind_of(est.st_mode)
+            raise OutputFileError(
+                f"{shown}: holds {e.name!r}, which is {what}, not a regular file; the folder is replaced "
+                "whole, so move it away or give another folder"
+            )
+        if allowed is not None and e.name not in allowed:
+            raise OutputFileError(
+                f"{shown}: holds {e.name!r}, which this command does not write; the folder is replaced whole "
+                "(files it does not write are removed), so move that file away or give another folder"
+            )
+    return real
+
+
+_STAGE_RE = r"^\.{name}\.(\d+)\.[A-Za-z0-9_]+\.(partial|old)$"
+_IN_PLACE_STAGE = re.compile(_STAGE_RE.format(name="retrofit"))
+
+
+def _remove_dead_stages(parent: Path, name: str) -> None:
+    """Remove staging folders of ``name`` left in ``parent`` by processes that no longer run (SIGKILL)."""
+    pattern = re.compile(_STAGE_RE.format(name=re.escape(name)))
+    try:
+        entries = list(os.scandir(parent))
+    except OSError:
+        return
+    for e in entries:
+        m = pattern.match(e.name)
+        if not m or not e.is_dir(follow_symlinks=False):
+            continue
+        pid = int(m.group(1))
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(e.path, ignore_errors=True)
+        except (PermissionError, OSError):
+            continue  # alive (another user's) or unknown: keep it
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False where unsupported."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _swap_in(stage: Path, real: Path) -> None:
+    """Put ``stage`` in place of ``real``; afterwards ``stage`` holds the old folder (or is gone)."""
+    if not os.path.lexists(real):
+        try:
+            os.rename(stage, real)
+            return
+        except OSError as exc:  # another run created it meanwhile
+            if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                raise
+    if _exchange(stage, real):
+        return
+    old = Path(tempfile.mkdtemp(dir=real.parent, prefix=f".{real.name}.{os.getpid()}.", suffix=".old"))
+    os.rmdir(old)
+    os.rename(real, old)
+    try:
+        os.rename(stage, real)
+    except BaseException:
+        os.rename(old, real)
+        raise
+    os.rename(old, stage)
+
+
+def _in_place(stage: Path, real: Path, written: set[str], owned: set[str] | None) -> None:
+    """Fallback when ``real``'s parent is not writable (or another file system): every target was checked;
+    replace the files one by one and remove the old files this run did not write."""
+    for e in list(os.scandir(real)):
+        if e.path == str(stage) or e.name in written or _IN_PLACE_STAGE.match(e.name):
+            continue
+        if owned is None or e.name in owned:
+            os.unlink(e.path)
+    for name in sorted(written):
+        os.replace(stage / name, real / name)
+
+
+def _translated(exc: BaseException, stage: Path, shown: str) -> OutputFileError:
+    text = str(exc.strerror or exc) if isinstance(exc, OSError) else str(exc)
+    where = getattr(exc, "filename", None)
+    if isinstance(exc, OSError) and where:
+        try:
+            rel = Path(where).resolve().relative_to(stage.resolve())
+            return OutputFileError(f"{shown}/{rel}: cannot write ({text})")
+        except ValueError:
+            return OutputFileError(f"{shown}: cannot write {display_path(where)} ({text})")
+    for form in (str(stage), display_path(stage)):
+        text = text.replace(form, shown)
+    return OutputFileError(text if text.startswith(shown) else f"{shown}: {text}")
+
+
+@contextlib.contextmanager
+def staged_directory(
+    out: str | os.PathLike, *, owned: Iterable[str] | None = None, label: str | None = None
+) -> Iterator[Path]:
+    """Write a whole output folder atomically: yield a staging folder, then swap it in for ``out``.
+
+    When the block succeeds, ``out`` is replaced whole by the staging folder (created if it did not
+    exist): it holds exactly the files written in the block.  When the block raises, or the process is
+    interrupted (SIGINT, or SIGTERM through the CLI), ``out`` is untouched and the staging folder is
+    removed.  See the module docstring for the rules.
+
+    Parameters
+    ----------
+    out : path-like
+        The output folder.
+    owned : iterable of str, optional
+        Names of every file a run of this kind may write: an existing ``out`` may hold only those
+        (regular files).  ``None``: only files this run writes again.
+    label : str, optional
+        How to name ``out`` in messages, e.g. ``"--out results"`` (default: the path as shown).
+
+    Yields
+    ------
+    pathlib.Path
+        The staging folder to write into.
+
+    Raises
+    ------
+    OutputFileError
+        ``out`` cannot be replaced (:func:`check_output_dir`), or writing failed (no space, permission);
+        messages name ``out``, never the staging folder.
+    """
+    shown = label or display_path(out)
+    owned = None if owned is None else set(owned)
+    real = check_output_dir(out, owned, label=shown)
+    parent = real.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputFileError(f"{shown}: cannot create its parent folder ({exc.strerror or exc})") from exc
+    _remove_dead_stages(parent, real.name)
+    in_place = real.is_dir() and os.stat(real).st_dev != os.stat(parent).st_dev  # a mount point
+    stage = None
+    if not in_place:
+        try:
+            stage = Path(tempfile.mkdtemp(dir=parent, prefix=f".{real.name}.{os.getpid()}.", suffix=".partial"))
+        except OSError as exc:
+            if not real.is_dir():
+                raise OutputFileError(f"{shown}: cannot create the folder ({exc.strerror or exc})") from exc
+            in_place = True  # parent not writable: stage inside the folder, replace file by file
+    if in_place:
+        _remove_dead_stages(real, "retrofit")
+        try:
+            stage = Path(tempfile.mkdtemp(dir=real, prefix=f".retrofit.{os.getpid()}.", suffix=".partial"))
+        except OSError as exc:
+            raise OutputFileError(f"{shown}: cannot write into the folder ({exc.strerror or exc})") from exc
+    try:
+        old_mode = stat.S_IMODE(os.stat(real).st_mode) if real.is_dir() else folder_mode()
+        os.chmod(stage, old_mode)
+        try:
+            yield stage
+        except (OSError, RetrofitError) as exc:
+            if isinstance(exc, RetrofitError) and str(stage) not in str(exc) and display_path(stage) not in str(exc):
+                raise
+            raise _translated(exc, stage, shown) from exc
+        written = {e.name for e in os.scandir(stage)}
+        with signals_held():
+            try:
+                if in_place:
+                    check_output_dir(out, owned, label=shown, written=written)
+                    _in_place(stage, real, written, owned)
+                else:
+                    check_output_dir(out, owned, label=shown, written=written)
+                    _swap_in(stage, real)
+            except OSError as exc:
+                raise OutputFileError(f"{shown}: cannot replace the folder ({exc.strerror or exc})") from exc
+    finally:
+        with signals_held():
+            shutil.rmtree(stage, ignore_errors=True)
+
+
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_output_dir",
+    "file_mode",
+    "folder_mode",
+    "output_file_target",
+    "signals_held",
+    "staged_directory",
+]

@@ -14,13 +14,44 @@ import os
 import numpy as np
 
 from retrofit_control.envmodels.identification import IdentifiedModel, as_experiments, identify_environment
-from retrofit_control.errors import DataError, InputFileError
+from retrofit_control.errors import DataError
+from retrofit_control.files.arrays import array_names, read_arrays
 from retrofit_control.files.atomic import atomic_write_bytes
+from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.checks import real_array
 from retrofit_control.model.systems import Environment
+
+#: Arrays of a data file (Assumption 2.2: measured w and v, and the sample time).
+DATA_ARRAYS = ("w", "v", "dt")
+
+
+def _data_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """w, v, dt (and feedthrough when present) of a data file, read once, nothing else decompressed."""
+    return read_arrays(path, DATA_ARRAYS, optional=("feedthrough",), missing_error=DataError,
+                       needs="w (samples × channels), v and dt")
+
+
+def _check_data(raw: dict, shown: str) -> tuple[np.ndarray, np.ndarray, float]:
+    w, v, dt = raw["w"], raw["v"], raw["dt"]
+    if np.size(dt) != 1:
+        raise DataError(f"{shown}: dt must be one number, got an array of shape {np.shape(dt)}")
+    for name, arr in (("w", w), ("v", v), ("dt", np.asarray(dt))):
+        if arr.dtype.kind not in "fiu":
+            raise DataError(f"{shown}: {name} must be an array of real numbers, got dtype {arr.dtype}")
+    if w.ndim not in (1, 2) or v.ndim not in (1, 2):
+        raise DataError(f"{shown}: w and v must be 1-D or 2-D (samples × channels)")
+    try:
+        (exp,), dtf = as_experiments(np.asarray(w), np.asarray(v), float(np.asarray(dt).reshape(-1)[0]))
+    except DataError as exc:
+        raise DataError(f"{shown}: {exc}") from exc
+    a, b = exp
+    return a, b, dtf
 
 
 def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, float]:
     """Read an ``.npz`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
+
+    Only these arrays (and ``feedthrough``) are read (:func:`retrofit_control.files.arrays.read_arrays`).
 
     Parameters
     ----------
@@ -33,35 +64,26 @@ def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.nd
     Raises
     ------
     InputFileError
-        The file is missing or not a readable ``.npz`` archive.
+        The file is missing, not a regular file or not a readable ``.npz`` archive.
     DataError
-        An array is missing, non-numeric, NaN/inf, too short, of mismatched length, or dt ≤ 0.
+        An array is missing, non-numeric, NaN/inf, too short, of mismatched length, constant (the data
+        do not excite the environment), or dt ≤ 0.
+    ResourceLimitError
+        The arrays do not fit in memory.
     """
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputFileError(f"data file {path!r} not found")
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            names = set(f.files)
-            missing = [k for k in ("w", "v", "dt") if k not in names]
-            if missing:
-                raise DataError(
-                    f"{path}: missing array(s) {missing}; the file needs w (samples × channels), v and dt"
-                )
-            w, v, dt = f["w"], f["v"], f["dt"]
-    except DataError:
-        raise
-    except Exception as exc:  # zipfile.BadZipFile, ValueError (pickled objects), OSError
-        raise InputFileError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from exc
-    if np.size(dt) != 1:
-        raise DataError(f"{path}: dt must be one number, got an array of shape {np.shape(dt)}")
-    if w.dtype.kind not in "fiu" or v.dtype.kind not in "fiu" or np.asarray(dt).dtype.kind not in "fiu":
-        raise DataError(f"{path}: w, v and dt must be numeric arrays")
-    if w.ndim not in (1, 2) or v.ndim not in (1, 2):
-        raise DataError(f"{path}: w and v must be 1-D or 2-D (samples × channels)")
-    (exp,), dtf = as_experiments(np.asarray(w), np.asarray(v), float(np.asarray(dt).reshape(-1)[0]))
-    a, b = exp
-    return a, b, dtf
+    return _check_data(_data_arrays(path), display_path(path))
+
+
+def _feedthrough(raw: dict, shown: str, nv: int, nw: int) -> np.ndarray | None:
+    if "feedthrough" not in raw:
+        return None
+    D0 = raw["feedthrough"]
+    if D0.dtype.kind not in "fiu":
+        raise DataError(f"{shown}: feedthrough must be an array of real numbers, got dtype {D0.dtype}")
+    D0 = np.atleast_2d(np.array(D0, dtype=float))
+    if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
+        raise DataError(f"{shown}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
+    return D0
 
 
 def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
@@ -81,29 +103,37 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
     InputFileError, DataError
         Unreadable file, or a feedthrough of the wrong shape or not finite.
     """
-    try:
-        with np.load(os.fspath(path), allow_pickle=False) as f:
-            if "feedthrough" not in f.files:
-                return None
-            D0 = np.array(f["feedthrough"], dtype=float)
-            nv, nw = f["v"].reshape(len(f["v"]), -1).shape[1], f["w"].reshape(len(f["w"]), -1).shape[1]
-    except Exception as exc:
-        raise InputFileError(f"{path}: cannot read the feedthrough array ({type(exc).__name__}: {exc})") from exc
-    D0 = np.atleast_2d(D0)
-    if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
-        raise DataError(f"{path}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
-    return D0
+    raw = _data_arrays(path)
+    shown = display_path(path)
+    w, v = np.asarray(raw["w"]), np.asarray(raw["v"])
+    nw = w.reshape(len(w), -1).shape[1] if w.ndim else 1
+    nv = v.reshape(len(v), -1).shape[1] if v.ndim else 1
+    return _feedthrough(raw, shown, nv, nw)
 
 
-def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) -> None:
+def has_feedthrough(path: str | os.PathLike) -> bool:
+    """Whether a data file has an array ``feedthrough`` (nothing is decompressed)."""
+    return "feedthrough" in array_names(path)
+
+
+def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None) -> None:
     """Write A, B, C, D (and the identification details) to an ``.npz`` file atomically.
 
     Parameters
     ----------
     path : path-like
+        A new file or a regular file to replace (a link to one is followed; anything else is refused,
+        :func:`retrofit_control.files.atomic.atomic_write_bytes`).
     ident : IdentifiedModel or Environment
         With an :class:`~retrofit_control.envmodels.identification.IdentifiedModel`, also its singular
         values, order, dt, method, hold, stability and fit.
+    label : str, optional
+        How to name the file in messages (e.g. ``"--out model.npz"``).
+
+    Raises
+    ------
+    OutputFileError
+        The target is not a regular file, or writing failed.
     """
     env = ident.model if isinstance(ident, IdentifiedModel) else ident
     arrays = {"A": env.A, "B": env.B, "C": env.C, "D": env.D}
@@ -119,7 +149,7 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) ->
         )
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue(), label=label)
 
 
 def load_model(path: str | os.PathLike) -> Environment:
@@ -138,21 +168,13 @@ def load_model(path: str | os.PathLike) -> Environment:
     ------
     InputFileError, DataError
         Missing or unreadable file, or an array missing.
+    ShapeError, NonFiniteError
+        An array is not a finite real matrix.
     """
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputFileError(f"model file {path!r} not found")
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            missing = [k for k in "ABCD" if k not in f.files]
-            if missing:
-                raise DataError(f"{path}: missing array(s) {missing}; a model file needs A, B, C, D")
-            A, B, C, D = (np.array(f[k], dtype=float) for k in "ABCD")
-    except DataError:
-        raise
-    except Exception as exc:
-        raise InputFileError(f"{path}: not a readable .npz file ({type(exc).__name__}: {exc})") from exc
-    return Environment(A, B, C, D, name=f"model from {os.path.basename(path)}")
+    raw = read_arrays(path, ("A", "B", "C", "D"), missing_error=DataError, needs="A, B, C, D (a model file)")
+    shown = display_path(path)
+    mats = {k: real_array(v, k, owner=shown) for k, v in raw.items()}
+    return Environment(mats["A"], mats["B"], mats["C"], mats["D"], name=f"model from {os.path.basename(path)}")
 
 
 def identify_from_file(
@@ -185,9 +207,12 @@ def identify_from_file(
     RetrofitError
         Bad settings (unknown method, an order the data cannot support, …).
     """
-    w, v, dt = load_identification_data(path)
+    raw = _data_arrays(path)
+    shown = display_path(path)
+    w, v, dt = _check_data(raw, shown)
     if "feedthrough" not in options:
-        options["feedthrough"] = load_feedthrough(path)
+        options["feedthrough"] = _feedthrough(raw, shown, v.shape[1], w.shape[1])
+    del raw
     return identify_environment(w, v, dt, order=order, method=method, **options)
 
 
@@ -218,6 +243,8 @@ def identified_model_from_file(
 
 
 __all__ = [
+    "DATA_ARRAYS",
+    "has_feedthrough",
     "identified_model_from_file",
     "identify_from_file",
     "load_feedthrough",

@@ -13,15 +13,16 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from retrofit_control.errors import InputFileError, NonFiniteError, RetrofitError, ShapeError, prefixed
+from retrofit_control.errors import InputFileError, RetrofitError, ShapeError, prefixed
+from retrofit_control.files.arrays import read_arrays
 from retrofit_control.files.atomic import atomic_write_bytes
 from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.checks import real_array
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
@@ -43,6 +44,11 @@ CONTROLLER_ARRAYS = ("A", "B", "C", "D")
 def load_matrices(path: str | os.PathLike, names: tuple[str, ...], *, optional: tuple[str, ...] = ()) -> dict:
     """Read named real matrices from a ``.npz`` or MATLAB ``.mat`` file.
 
+    Only the arrays asked for are read (:func:`retrofit_control.files.arrays.read_arrays`: the file is
+    checked first, arrays of Python objects are never loaded, the sizes are checked against the memory
+    available); each is then checked by the validator of the Python API
+    (:func:`retrofit_control.linalg.checks.real_array`), so that a file and a call refuse the same things.
+
     Parameters
     ----------
     path : path-like
@@ -55,60 +61,25 @@ def load_matrices(path: str | os.PathLike, names: tuple[str, ...], *, optional: 
     Returns
     -------
     dict
-        ``name -> numpy.ndarray`` (float, 2-D).  Other arrays in the file are ignored.
+        ``name -> numpy.ndarray`` (float, at most 2-D).  Other arrays in the file are not read.
 
     Raises
     ------
     InputFileError
-        Missing, unreadable or wrongly typed file, or a required array is absent.
+        Missing, unreadable or wrongly typed file (a folder, a pipe, not a .npz/.mat), or a required
+        array is absent.
     ShapeError, NonFiniteError
-        An array is not a real 2-D matrix, or contains NaN/inf (the message names file and matrix).
+        An array is not a real matrix (boolean, complex, text, ragged, more than 2-D), or contains
+        NaN/inf (the message names file and matrix).
+    ResourceLimitError
+        The arrays do not fit in memory.
     """
     path = Path(path)
     shown = display_path(path)
     if path.suffix.lower() not in MATRIX_SUFFIXES:
         raise InputFileError(f"{shown}: unsupported file type {path.suffix!r}; use a NumPy .npz or MATLAB .mat file")
-    if not path.is_file():
-        raise InputFileError(f"{shown}: file not found")
-    raw: Mapping[str, Any]
-    try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as data:
-                raw = {k: data[k] for k in data.files}
-        else:
-            import scipy.io
-
-            raw = {k: v for k, v in scipy.io.loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
-    except Exception as exc:  # numpy/scipy raise many types on corrupt files
-        raise InputFileError(f"{shown}: cannot read the file ({type(exc).__name__}: {exc})") from exc
-    missing = [n for n in names if n not in raw]
-    if missing:
-        raise InputFileError(
-            f"{shown}: missing array(s) {', '.join(missing)}; the file has {sorted(raw) or 'no arrays'} "
-            f"and needs {', '.join(names)}"
-        )
-    out = {}
-    for n in (*names, *(o for o in optional if o in raw)):
-        out[n] = _real_matrix(raw[n], n, shown)
-    return out
-
-
-def _real_matrix(value: Any, name: str, shown: str) -> np.ndarray:
-    arr = np.asarray(value)
-    if arr.dtype.kind not in "biuf":
-        if arr.dtype.kind == "c":
-            raise ShapeError(f"{shown}: matrix {name} is complex; give a real matrix")
-        raise ShapeError(f"{shown}: matrix {name} is not numeric (dtype {arr.dtype}); give a real 2-D array")
-    arr = arr.astype(float)
-    if arr.ndim > 2:
-        raise ShapeError(f"{shown}: matrix {name} has {arr.ndim} dimensions {arr.shape}; give a 2-D array")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(np.atleast_1d(arr)))[0]
-        raise NonFiniteError(
-            f"{shown}: matrix {name} contains NaN or inf (first at index {tuple(int(i) for i in bad)}); "
-            "replace it with finite numbers"
-        )
-    return arr
+    raw = read_arrays(path, names, optional=optional)
+    return {n: real_array(v, n, owner=shown) for n, v in raw.items()}
 
 
 def load_subsystem(path: str | os.PathLike) -> Subsystem:

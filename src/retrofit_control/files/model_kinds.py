@@ -224,7 +224,7 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
 
     from retrofit_control.envmodels.identification import HOLDS
     from retrofit_control.errors import IdentificationError
-    from retrofit_control.files.identification import identify_from_file
+    from retrofit_control.files.identification import has_feedthrough, identify_from_file
 
     if "file" not in ctx.table:
         raise ConfigError(
@@ -291,17 +291,12 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
             "hold": ident.hold,
             "dc_constraint": ident.dc_constraint,
             "rcond": options.get("rcond"),
-            "feedthrough_from_file": _has_feedthrough(path),
+            "feedthrough_from_file": has_feedthrough(path),
             "dropped_modes": int(ident.dropped_modes),
             "warnings": list(ident.warnings),
         }
     }
     return BuiltModel(model, model.n_states, file=shown, warnings=list(ident.warnings), info=info)
-
-
-def _has_feedthrough(path: Path) -> bool:
-    with np.load(path, allow_pickle=False) as f:
-        return "feedthrough" in f.files
 
 
 register_model_kind(ModelKind("none", ("order",), _build_none, "Ḡ_apx = 0, the output rectifier of Prop. 2.2"))

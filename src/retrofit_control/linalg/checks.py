@@ -1,34 +1,109 @@
-"""Validation helpers shared by the whole package: matrices, shapes and finite numbers."""
+"""Validation helpers shared by the whole package: matrices, shapes, numbers in range, argument types.
+
+One validator for matrices, :func:`real_array`, serves the Python API (:func:`as_matrix`, used by
+:class:`~retrofit_control.linalg.lti.LTI`, :class:`~retrofit_control.model.systems.Subsystem` and
+:class:`~retrofit_control.model.systems.Environment`) and the file loader
+(:func:`retrofit_control.files.matrices.load_matrices`), so that both refuse the same things: ragged
+nested lists, booleans, strings and other non-numeric data, complex numbers (also with a zero imaginary
+part), more than two dimensions, NaN and inf.
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
-from retrofit_control.errors import NonFiniteError, ShapeError
+from retrofit_control.errors import ArgumentError, NonFiniteError, ParameterError, ShapeError
 
 
-def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
-    """Return ``value`` as a 2-D float array, refusing NaN/inf and more than two dimensions."""
-    if np.iscomplexobj(value) and np.any(np.imag(value)):
-        raise ShapeError(f"{owner}: matrix {name} is complex; give a real matrix")
+def real_array(value: object, name: str, *, owner: str) -> np.ndarray:
+    """``value`` as a float array of at most two dimensions, refusing anything but finite real numbers.
+
+    Parameters
+    ----------
+    value : array_like
+        The matrix as given (nested lists, a NumPy array, an array read from a file).
+    name : str
+        Its name in messages, e.g. ``"A"``.
+    owner : str
+        Who owns it in messages, e.g. a subsystem's name or a file name.
+
+    Returns
+    -------
+    numpy.ndarray
+        A new float64 array with the dimensions of ``value`` (0, 1 or 2).
+
+    Raises
+    ------
+    ShapeError
+        Ragged, boolean, complex (even with a zero imaginary part), non-numeric (strings, objects) or
+        more than two dimensions.
+    NonFiniteError
+        NaN or inf (the message gives the index of the first).
+
+    Examples
+    --------
+    >>> real_array([[1, 2], [3, 4]], "A", owner="G").dtype
+    dtype('float64')
+    """
     try:
-        arr = np.array(np.real(value) if np.iscomplexobj(value) else value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(f"{owner}: matrix {name} is not numeric ({exc}); give a real 2-D array") from exc
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)
-    elif arr.ndim == 1:
-        arr = arr.reshape(-1, 1) if arr.size else arr.reshape(0, 0)
-    elif arr.ndim > 2:
-        raise ShapeError(f"{owner}: matrix {name} has {arr.ndim} dimensions; give a 2-D array")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences, objects NumPy cannot convert
+        detail = str(exc).split(" after ")[0].split(". ")[0]
+        raise ShapeError(
+            f"{owner}: matrix {name} is not a rectangular array of numbers ({detail}); give a real 2-D array "
+            "whose rows all have the same length"
+        ) from exc
+    kind = arr.dtype.kind
+    if kind == "c":
+        raise ShapeError(f"{owner}: matrix {name} is complex; give a real matrix (complex numbers are refused even "
+                         "with a zero imaginary part)")
+    if kind == "b":
+        raise ShapeError(f"{owner}: matrix {name} is boolean (dtype bool); give real numbers, e.g. 0.0 and 1.0")
+    if kind not in "iuf":
+        raise ShapeError(f"{owner}: matrix {name} is not numeric (dtype {arr.dtype}); give a real 2-D array")
+    if arr.ndim > 2:
+        raise ShapeError(f"{owner}: matrix {name} has {arr.ndim} dimensions {arr.shape}; give a 2-D array")
+    with np.errstate(over="ignore"):
+        out = np.array(arr, dtype=float)
+    if not np.all(np.isfinite(out)):
+        bad = np.argwhere(~np.isfinite(np.atleast_1d(out)))[0]
         raise NonFiniteError(
             f"{owner}: matrix {name} contains NaN or inf (first at index {tuple(int(i) for i in bad)}); "
             "replace it with finite numbers"
         )
+    return out
+
+
+def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
+    """Return ``value`` as a 2-D float array (:func:`real_array`; a scalar is 1 × 1, a 1-D array a column).
+
+    Parameters
+    ----------
+    value : array_like
+        The matrix.
+    name : str
+        Its name in messages.
+    owner : str
+        Who owns it in messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        Two-dimensional float64 array (an empty 1-D array gives 0 × 0).
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        As :func:`real_array`.
+    """
+    arr = real_array(value, name, owner=owner)
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    elif arr.ndim == 1:
+        arr = arr.reshape(-1, 1) if arr.size else arr.reshape(0, 0)
     return arr
 
 
@@ -36,6 +111,89 @@ def expect_shape(arr: np.ndarray, shape: tuple[int, int], name: str, *, owner: s
     """Raise :class:`ShapeError` unless ``arr.shape == shape``."""
     if arr.shape != shape:
         raise ShapeError(f"{owner}: matrix {name} has shape {arr.shape}, expected {shape} ({hint})")
+
+
+def expect_type(value: object, types: type | tuple[type, ...], name: str, *, owner: str) -> None:
+    """Raise :class:`~retrofit_control.errors.ArgumentError` unless ``value`` is an instance of ``types``.
+
+    Parameters
+    ----------
+    value : object
+        The argument.
+    types : type or tuple of types
+        What is expected.
+    name : str
+        The argument's name, e.g. ``"subsystem"``.
+    owner : str
+        The function, e.g. ``"design_hinf"``.
+
+    Examples
+    --------
+    >>> expect_type(3, int, "n", owner="f")
+    """
+    if not isinstance(value, types):
+        want = " or ".join(t.__name__ for t in (types if isinstance(types, tuple) else (types,)))
+        raise ArgumentError(f"{owner}: argument {name} must be a {want}, got {type(value).__name__} {_short(value)}")
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def number_in_range(
+    value: object,
+    name: str,
+    bounds: tuple[float, float],
+    *,
+    owner: str = "",
+    integer: bool = False,
+    error: type[Exception] = ParameterError,
+) -> float | int:
+    """``value`` checked to be a finite number (an integer with ``integer``) in ``bounds`` (inclusive).
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    name : str
+        Its name in messages (a key, an option, an argument).
+    bounds : (lo, hi)
+        The usable range (:data:`retrofit_control.defaults.RANGES`).
+    owner : str
+        Prefix of the message, e.g. ``"case.toml: [module_controller] "``; empty for none.
+    integer : bool
+        Require an integer (``bool`` is refused either way).
+    error : exception class
+        Raised on refusal (a :class:`~retrofit_control.errors.RetrofitError` subclass).
+
+    Returns
+    -------
+    float or int
+
+    Raises
+    ------
+    ParameterError (or ``error``)
+        Not a number, not finite, not an integer when one is needed, or outside ``bounds``; the message
+        names ``name``, the range and the value.
+
+    Examples
+    --------
+    >>> number_in_range(0.2, "alpha", (1e-6, 1e6))
+    0.2
+    """
+    lo, hi = bounds
+    if integer:
+        what = f"an integer from {lo} to {hi}"
+        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+        if ok and lo <= int(value) <= hi:
+            return int(value)
+    else:
+        what = (f"a positive finite number from {lo:g} to {hi:g}" if lo > 0 else f"a finite number from {lo:g} to {hi:g}")
+        ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        if ok and math.isfinite(float(value)) and lo <= float(value) <= hi:
+            return float(value)
+    raise error(f"{owner}{name} must be {what}, got {_short(value)}")
 
 
 def finite_or_none(x: object) -> float | None:

@@ -18,8 +18,22 @@ from retrofit_control.files.atomic import staged_directory
 from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
 from retrofit_control.workflows.design import DesignResult
 
+#: Every file :func:`write_design` may write: an existing output folder may hold only these (it is
+#: replaced whole, so a stale ``impulse.png`` does not survive a run without figures).
+DESIGN_FILES = (
+    "controller.npz",
+    "controller.mat",
+    "simple_controller.npz",
+    "report.json",
+    "report.md",
+    "impulse.png",
+    "bode.png",
+)
 
-def write_design(result: DesignResult, out_dir: str | os.PathLike, *, figures: bool = True) -> Path:
+
+def write_design(
+    result: DesignResult, out_dir: str | os.PathLike, *, figures: bool = True, label: str | None = None
+) -> Path:
     """Write the design's files into ``out_dir`` atomically (nothing changes there if a step fails).
 
     Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK,
@@ -32,20 +46,30 @@ def write_design(result: DesignResult, out_dir: str | os.PathLike, *, figures: b
     result : DesignResult
         From :func:`retrofit_control.workflows.design.design_case`.
     out_dir : path-like
-        The output folder (created; files of the same name are replaced).
+        The output folder, replaced whole (:func:`retrofit_control.files.atomic.staged_directory`): created
+        when missing; an existing one may hold only files of :data:`DESIGN_FILES`, and holds exactly the
+        files of this design afterwards.
     figures : bool
         Also draw ``impulse.png`` and ``bode.png`` (imports matplotlib).
+    label : str, optional
+        How to name the folder in messages (e.g. ``"--out DIR"``).
 
     Returns
     -------
     pathlib.Path
         ``out_dir``.
+
+    Raises
+    ------
+    OutputFileError
+        The folder cannot be replaced (it is a file, holds other files) or writing failed; nothing
+        changed in it.
     """
     out = Path(out_dir)
     report = result.report()
     text = json.dumps(report, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     arrays = controller_arrays(result.controller)
-    with staged_directory(out) as stage:
+    with staged_directory(out, owned=DESIGN_FILES, label=label) as stage:
         (stage / "controller.npz").write_bytes(npz_bytes(arrays))
         (stage / "controller.mat").write_bytes(mat_bytes(arrays))
         (stage / "simple_controller.npz").write_bytes(npz_bytes(controller_arrays(result.simple)))

@@ -13,6 +13,23 @@ import json
 from retrofit_control.workflows.results import CSV_COLUMNS, performance_table, to_jsonable
 from retrofit_control.workflows.sweep_config import PAPER_MODELS
 
+#: Every file ``retrofit reproduce`` may write into its output folder: an existing folder may hold only
+#: these (it is replaced whole by :func:`retrofit_control.files.atomic.staged_directory`).
+REPRODUCE_FILES = (
+    "results.json",
+    "results.csv",
+    "report.md",
+    *(f"fig4{x}.png" for x in "abc"),
+    "fig7.png",
+    "fig8.png",
+    "fig8_extra.png",
+    *(f"fig9{x}.png" for x in "abc"),
+    "fig_dc.png",
+    "identification_record_length.png",
+    "identification_order.png",
+    "identification_stress.png",
+)
+
 
 def _v(x, fmt: str = "{:.4g}") -> str:
     if x is None:

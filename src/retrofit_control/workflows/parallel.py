@@ -1,19 +1,93 @@
 """Run independent sweep points serially, on local processes (joblib) or on a Dask cluster.
 
 Results come back in the order of the tasks, identical to the serial run whatever the backend.
+
+Worker processes never outlive the run: when the run is interrupted (Ctrl-C, or SIGTERM, which the
+CLI turns into the same exception) or a task fails, joblib kills the workers before the exception
+propagates.  The workers are started with SIGINT blocked, so a Ctrl-C at the terminal (which the
+terminal sends to every process of the group) reaches only the parent, which stops the workers: no
+worker prints a traceback.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import signal
 from collections.abc import Callable, Iterable, Sequence
 from typing import TypeVar
 
+from retrofit_control.defaults import JOBS_PER_CORE
 from retrofit_control.errors import ConfigError
 from retrofit_control.linalg.blas import call_pinned, single_blas_thread
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+#: Dask scheduler addresses accepted by ``scheduler``: ``protocol://host:port`` (or an in-process ``inproc://``).
+SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})/?$")
+INPROC_ADDRESS = re.compile(r"^inproc://\S+$")
+
+
+def max_jobs() -> int:
+    """The largest ``jobs`` accepted: :data:`~retrofit_control.defaults.JOBS_PER_CORE` × the CPU cores."""
+    return JOBS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_jobs(jobs: object, *, name: str = "jobs") -> int:
+    """``jobs`` checked: -1 (one worker per core) or an integer from 1 to :func:`max_jobs`.
+
+    Parameters
+    ----------
+    jobs : object
+        The value given.
+    name : str
+        How to name it in the message (``"--jobs"`` on the command line).
+
+    Returns
+    -------
+    int
+        The number of worker processes to use.
+
+    Raises
+    ------
+    ConfigError
+        Not an integer, 0, below -1 or above :func:`max_jobs` (more processes than the machine can run
+        usefully, and each needs its own memory).
+    """
+    top = max_jobs()
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not (jobs == -1 or 1 <= jobs <= top):
+        raise ConfigError(
+            f"{name} must be a positive integer up to {top} ({JOBS_PER_CORE} × the {os.cpu_count() or 1} cores of "
+            f"this machine) or -1 (all cores), got {jobs!r}"
+        )
+    return (os.cpu_count() or 1) if jobs == -1 else jobs
+
+
+def check_scheduler(scheduler: object) -> None:
+    """Refuse a Dask scheduler address that is not ``protocol://host:port`` (a ``distributed.Client`` passes).
+
+    Raises
+    ------
+    ConfigError
+        The address is malformed (e.g. no port), naming it and the expected form.
+    """
+    if isinstance(scheduler, str):
+        if INPROC_ADDRESS.match(scheduler):
+            return
+        m = SCHEDULER_ADDRESS.match(scheduler)
+        if not m or not 0 < int(m.group(3)) < 65536:
+            raise ConfigError(
+                f"--scheduler {scheduler!r} is not a Dask scheduler address; give protocol://host:port, "
+                "e.g. tcp://127.0.0.1:8786"
+            )
+        return
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover
+        Client = ()  # noqa: N806
+    if not isinstance(scheduler, Client):
+        raise ConfigError(f"scheduler must be an address (tcp://host:port) or a distributed.Client, got {scheduler!r}")
 
 
 def run_tasks(
@@ -44,29 +118,49 @@ def run_tasks(
     -------
     list
         ``[func(t) for t in tasks]``, in task order.
+
+    Raises
+    ------
+    ConfigError
+        A bad ``jobs`` (:func:`check_jobs`) or ``scheduler`` (:func:`check_scheduler`), or a scheduler
+        that cannot be reached.
     """
     tasks = list(tasks)
     tick = progress or (lambda k: None)
     if scheduler is not None:
+        check_scheduler(scheduler)
         return _run_dask(func, tasks, scheduler, tick)
-    if jobs is None or jobs == 1 or len(tasks) <= 1:
+    n_jobs = 1 if jobs is None else check_jobs(jobs)
+    if n_jobs == 1 or len(tasks) <= 1:
         out = []
         with single_blas_thread():
             for t in tasks:
                 out.append(func(t))
                 tick(1)
         return out
-    if not isinstance(jobs, int) or jobs == 0 or jobs < -1:
-        raise ConfigError(f"--jobs must be a positive integer or -1 (all cores), got {jobs!r}")
     from joblib import Parallel, delayed
 
-    n_jobs = (os.cpu_count() or 1) if jobs == -1 else jobs
     results: list[R] = []
     parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator")
-    for r in parallel(delayed(call_pinned)(func, t) for t in tasks):
+    with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
+        outputs = parallel(delayed(call_pinned)(func, t) for t in tasks)
+    for r in outputs:  # an exception here (KeyboardInterrupt included) makes joblib kill the workers
         results.append(r)
         tick(1)
     return results
+
+
+class _sigint_blocked:  # noqa: N801 - a context manager used like a function
+    """Block SIGINT in this thread while worker processes are started (they keep it blocked)."""
+
+    def __enter__(self):
+        self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if hasattr(signal, "pthread_sigmask") else None
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+        return False
 
 
 def _run_dask(func, tasks, scheduler, tick):
@@ -77,8 +171,9 @@ def _run_dask(func, tasks, scheduler, tick):
     own = not isinstance(scheduler, Client)
     try:
         client = Client(scheduler, timeout="10s") if own else scheduler
-    except OSError as exc:
-        raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from exc
+    except (OSError, ValueError, TypeError) as exc:  # unreachable, refused, malformed
+        reason = " ".join(str(exc).split())
+        raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {reason}") from exc
     try:
         futures = client.map(call_pinned, [func] * len(tasks), tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}

@@ -40,9 +40,13 @@ Experiments = list[tuple[np.ndarray, np.ndarray]]
 def _one_array(x, name: str, index: int | None) -> np.ndarray:
     where = name if index is None else f"{name}[{index}]"
     try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DataError(f"{where} is not a numeric array ({exc})") from exc
+        raw = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged lists
+        raise DataError(f"{where} is not a numeric array ({str(exc).split(' after ')[0]})") from exc
+    if raw.dtype.kind not in "iuf":  # the rule of linalg.checks.real_array: no bool, complex, text, objects
+        raise DataError(f"{where} is not a numeric array of real numbers (dtype {raw.dtype}); record real numbers")
+    with np.errstate(over="ignore"):
+        a = raw.astype(float)
     if a.ndim == 1:
         a = a[:, None]
     if a.ndim != 2:
@@ -105,7 +109,39 @@ def as_experiments(w, v, dt, *, min_samples: int = MIN_SAMPLES) -> tuple[Experim
         if exps and (a.shape[1] != exps[0][0].shape[1] or b.shape[1] != exps[0][1].shape[1]):
             raise DataError("all experiments must have the same numbers of w and v channels")
         exps.append((a, b))
+    _check_excitation(exps)
     return exps, dt
+
+
+#: A channel whose peak-to-peak range is at most this fraction of its largest magnitude is constant.
+CONSTANT_RTOL = 1e-12
+
+
+def _constant_channels(arrays: list[np.ndarray]) -> np.ndarray:
+    """Channels (columns) that are constant in every record (up to :data:`CONSTANT_RTOL`)."""
+    flags = None
+    for a in arrays:
+        ptp = np.max(a, axis=0) - np.min(a, axis=0)
+        const = ptp <= CONSTANT_RTOL * np.max(np.abs(a), axis=0)
+        flags = const if flags is None else flags & const
+    return np.flatnonzero(flags)
+
+
+def _check_excitation(exps: Experiments) -> None:
+    """Refuse data that cannot identify anything: a constant w channel, or v constant in every channel."""
+    cw = _constant_channels([a for a, _ in exps])
+    if cw.size:
+        raise DataError(
+            f"the data do not excite the environment: w channel(s) {cw.tolist()} are constant over every record, "
+            "so the response to them cannot be identified; excite every w channel (e.g. drive u or d with noise) "
+            "and record again"
+        )
+    cv = _constant_channels([b for _, b in exps])
+    if cv.size == exps[0][1].shape[1]:
+        raise DataError(
+            "the data show no response of the environment: every v channel is constant over every record; "
+            "check the recording of v (sign, units, the channel's sensor)"
+        )
 
 
 def preprocess_experiments(exps: Experiments, how: str) -> Experiments:

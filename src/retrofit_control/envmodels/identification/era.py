@@ -25,13 +25,44 @@ DEFAULT_ERA_HORIZON = 60
 Realization = tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray, int]
 
 
+#: Regressor matrices with more entries than this are processed in row chunks of about this size
+#: (a streaming QR factorization): the memory of the ARX fit is then bounded whatever the record length.
+CHUNK_ENTRIES = 4_000_000
+
+
+def _regressor_blocks(exps: Experiments, p: int, rows_per_block: int | None):
+    """(Φ, Y) row blocks of the ARX regression: Φ rows [w_k, w_{k−1}, v_{k−1}, …, w_{k−p}, v_{k−p}], Y rows v_k."""
+    for a, b in exps:
+        N = a.shape[0]
+        if N <= p + 1:
+            continue
+        step = N - p if rows_per_block is None else rows_per_block
+        for start in range(p, N, step):
+            stop = min(N, start + step)
+            cols = [a[start:stop]]  # β_0
+            for i in range(1, p + 1):
+                cols.append(a[start - i : stop - i])
+                cols.append(b[start - i : stop - i])
+            yield np.hstack(cols), b[start:stop]
+
+
+def arx_regression_size(exps: Experiments, arx_order: int) -> tuple[int, int]:
+    """Rows and columns of the ARX regressor matrix Φ of :func:`arx_markov`."""
+    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+    rows = sum(max(a.shape[0] - arx_order, 0) for a, _ in exps if a.shape[0] > arx_order + 1)
+    return rows, m + arx_order * (m + q)
+
+
 def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 1e-3) -> np.ndarray:
     """Markov parameters [D, CB, CAB, …] from a least-squares ARX fit.
 
     Fits v_k = Σ_{i=1..p} α_i v_{k−i} + Σ_{i=0..p} β_i w_{k−i} on all experiments (rows k ≥ p of each),
     then returns the ARX model's impulse response h_0 … h_{n_markov−1}, shape (dim v, dim w, n_markov)
     (the layout of ``control.eigensys_realization``).  The least-squares problem is solved by a truncated
-    SVD of the column-scaled regressor matrix, keeping singular values above ``rcond``·σ₁.
+    SVD of the column-scaled regressor matrix, keeping singular values above ``rcond``·σ₁.  A regressor
+    matrix of more than :data:`CHUNK_ENTRIES` entries is never formed: its triangular factor R (and QᵀY)
+    is accumulated over row blocks (Φ/s = QR, then the SVD of R gives the same truncated solution), so
+    the memory does not grow with the record length.
 
     Parameters
     ----------
@@ -51,30 +82,37 @@ def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 
     """
     p = int(arx_order)
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
-    rows, targets = [], []
-    for a, b in exps:
-        N = a.shape[0]
-        if N <= p + 1:
-            continue
-        cols = [a[p:]]  # β_0
-        for i in range(1, p + 1):
-            cols.append(a[p - i : N - i])
-            cols.append(b[p - i : N - i])
-        rows.append(np.hstack(cols))
-        targets.append(b[p:])
-    if not rows:
-        raise DataError(f"every record is shorter than the ARX order {p} + 2 samples; record longer or lower arx_order")
-    Phi, Y = np.vstack(rows), np.vstack(targets)
-    if Phi.shape[0] < Phi.shape[1]:
+    n_rows, n_cols = arx_regression_size(exps, p)
+    if n_rows == 0:
         raise DataError(
-            f"too few samples ({Phi.shape[0]}) for {Phi.shape[1]} ARX parameters; record longer or lower arx_order"
+            f"every record is shorter than the ARX order {p} + 2 samples; record longer or lower arx_order "
+            "(--arx-order)"
         )
-    scale = np.sqrt(np.mean(Phi**2, axis=0)) + 1e-300
-    # truncated SVD: the regressors of a smooth w (an angle) are nearly collinear; directions with
-    # σ < rcond·σ₁ carry no information and would give unstable spurious ARX roots
-    U, S, Vt = np.linalg.svd(Phi / scale, full_matrices=False)
-    k = int(np.sum(S > rcond * S[0]))
-    theta = (Vt[:k].T @ ((U[:, :k].T @ Y) / S[:k, None])) / scale[:, None]
+    if n_rows < n_cols:
+        raise DataError(
+            f"too few samples ({n_rows}) for {n_cols} ARX parameters; record longer or lower arx_order (--arx-order)"
+        )
+    if n_rows * n_cols <= CHUNK_ENTRIES:
+        blocks = list(_regressor_blocks(exps, p, None))
+        Phi, Y = np.vstack([f for f, _ in blocks]), np.vstack([y for _, y in blocks])
+        scale = np.sqrt(np.mean(Phi**2, axis=0)) + 1e-300
+        # truncated SVD: the regressors of a smooth w (an angle) are nearly collinear; directions with
+        # σ < rcond·σ₁ carry no information and would give unstable spurious ARX roots
+        U, S, Vt = np.linalg.svd(Phi / scale, full_matrices=False)
+        k = int(np.sum(S > rcond * S[0]))
+        theta = (Vt[:k].T @ ((U[:, :k].T @ Y) / S[:k, None])) / scale[:, None]
+    else:
+        block = max(n_cols + q, CHUNK_ENTRIES // n_cols)
+        sumsq = np.zeros(n_cols)
+        for F, _ in _regressor_blocks(exps, p, block):
+            sumsq += np.sum(F**2, axis=0)
+        scale = np.sqrt(sumsq / n_rows) + 1e-300
+        R = np.zeros((0, n_cols + q))
+        for F, Yb in _regressor_blocks(exps, p, block):
+            R = np.linalg.qr(np.vstack([R, np.hstack([F / scale, Yb])]), mode="r")
+        Ur, S, Vt = np.linalg.svd(R[:n_cols, :n_cols], full_matrices=False)  # Φ/s = (Q Ur) S Vᵀ
+        k = int(np.sum(S > rcond * S[0]))
+        theta = (Vt[:k].T @ ((Ur[:, :k].T @ R[:n_cols, n_cols:]) / S[:k, None])) / scale[:, None]
     beta = [theta[:m].T]
     alpha = []
     for i in range(p):
@@ -138,7 +176,9 @@ def era_realization(
             p -= 1
     rows = n_rows(p)
     if rows < m + p * (m + q):
-        raise DataError(f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order")
+        raise DataError(
+            f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order (--arx-order)"
+        )
     h_rows = horizon if horizon is not None else DEFAULT_ERA_HORIZON
     H = arx_markov(exps, p, 2 * h_rows + 2, rcond=rcond)
     _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)

@@ -13,15 +13,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from retrofit_control.defaults import RANGES
 from retrofit_control.envmodels.identification.continuous import HOLDS, discrete_to_continuous
 from retrofit_control.envmodels.identification.data import as_experiments, preprocess_experiments
-from retrofit_control.envmodels.identification.era import era_realization
+from retrofit_control.envmodels.identification.era import (
+    CHUNK_ENTRIES,
+    DEFAULT_ARX_ORDER,
+    DEFAULT_ERA_HORIZON,
+    era_realization,
+)
 from retrofit_control.envmodels.identification.moesp import moesp_realization
 from retrofit_control.envmodels.identification.order import GAP_RATIO
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
 from retrofit_control.envmodels.identification.validation import is_stable_model, mean_fit
-from retrofit_control.errors import IdentificationWarning, RetrofitError, UnstableModelWarning
+from retrofit_control.errors import (
+    DataError,
+    IdentificationWarning,
+    ParameterError,
+    RetrofitError,
+    UnstableModelWarning,
+)
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import number_in_range
+from retrofit_control.linalg.resources import FLOAT, require_memory
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.systems import Environment
 
@@ -85,6 +99,50 @@ class IdentifiedModel:
             f"{self.method} order {self.order} ({self.order_rule}), {st}, fit {np.mean(self.fit):.3f}, "
             f"dt {self.dt:g} s, {self.hold}" + (f", DC constraint {self.dc_constraint}" if self.dc_constraint else "")
         )
+
+
+#: Data whose largest magnitude is outside [2⁻¹⁰⁰, 2¹⁰⁰] are scaled by a power of two before the regressions.
+_SAFE_MAGNITUDE = 2.0**100
+
+
+def _power_of_two_scale(arrays: list[np.ndarray]) -> float:
+    """1, or the power of two nearest the largest magnitude when that is outside the safe range."""
+    peak = max(float(np.max(np.abs(a))) if a.size else 0.0 for a in arrays)
+    if peak == 0.0 or 1.0 / _SAFE_MAGNITUDE <= peak <= _SAFE_MAGNITUDE:
+        return 1.0
+    return float(2.0 ** np.round(np.log2(peak)))
+
+
+def identification_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int) -> float:
+    """Estimated peak memory in bytes of :func:`identify_environment` on these experiments.
+
+    The data are copied a few times (preprocessing, feedthrough, scaling, fit); the ERA regression is
+    processed in bounded blocks (:data:`~.era.CHUNK_ENTRIES`), while the n4sid path forms its block-Hankel
+    data matrix (2s·(dim w + dim v) rows, one column per sample) and the B, D regression whole.
+    """
+    N = sum(a.shape[0] for a, _ in exps)
+    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+    n = int(order)
+    data = 6 * FLOAT * N * (m + q)
+    fit = FLOAT * N * (n + 4 * q) + 4 * FLOAT * CHUNK_ENTRIES
+    if method == "era":
+        h = horizon if horizon is not None else DEFAULT_ERA_HORIZON
+        work = 4 * FLOAT * CHUNK_ENTRIES + 2 * FLOAT * (DEFAULT_ARX_ORDER * (m + q) + m) ** 2 + 4 * FLOAT * (h * q) * (h * m)
+    else:
+        s = horizon if horizon is not None else max(2 * max_order, 30)
+        s = max(s, n + 1)
+        hankel = 3 * FLOAT * (2 * s * (m + q)) * N
+        bd = 3 * FLOAT * N * q * (n * m + q * m + n * len(exps)) + FLOAT * N * q * n * m
+        work = hankel + bd
+    return data + fit + work
+
+
+def _require_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int) -> None:
+    N = sum(a.shape[0] for a, _ in exps)
+    need = identification_memory(exps, method, order, horizon, max_order)
+    hint = ("use method 'era', which processes its regression in blocks, or a shorter record" if method == "n4sid"
+            else "use a shorter record (or resample it)")
+    require_memory(need, f"the identification ({method}) of {N} samples", hint)
 
 
 @blas_pinned
@@ -169,22 +227,46 @@ def identify_environment(
         raise RetrofitError(f"unknown identification method {method!r}; use 'era' or 'n4sid'")
     if hold not in HOLDS:
         raise RetrofitError(f"unknown hold {hold!r}; use 'zoh' or 'foh'")
+    if on_negative_real not in ("drop", "error"):
+        raise ParameterError(f"on_negative_real must be 'drop' or 'error', got {on_negative_real!r}")
     if isinstance(max_order, bool) or not isinstance(max_order, int | np.integer) or max_order < 1:
         raise RetrofitError(f"max_order must be a positive integer, got {max_order!r}")
+    number_in_range(int(max_order), "max_order", RANGES["max_order"], integer=True)
+    valid_order = order is not None and not isinstance(order, bool) and isinstance(order, int | np.integer) and order >= 1
+    if valid_order:  # other values are refused by the order rule with its own message
+        number_in_range(int(order), "order", RANGES["order"], integer=True)
+    for key, value in (("arx_order", arx_order), ("horizon", horizon)):
+        if value is not None:
+            number_in_range(value, key, RANGES[key], integer=True)
+    rcond = number_in_range(rcond, "rcond", RANGES["rcond"])
+    sv_rtol = number_in_range(sv_rtol, "sv_rtol", RANGES["sv_rtol"])
     exps_raw, dt = as_experiments(w, v, dt)
+    _require_memory(exps_raw, method, int(order) if valid_order else int(max_order), horizon, int(max_order))
     D0 = None
     if feedthrough is not None:
-        D0 = np.asarray(feedthrough, dtype=float).reshape(exps_raw[0][1].shape[1], exps_raw[0][0].shape[1])
+        nv, nw = exps_raw[0][1].shape[1], exps_raw[0][0].shape[1]
+        D0 = np.asarray(feedthrough, dtype=float)
+        if D0.size != nv * nw:
+            raise DataError(f"feedthrough must have shape ({nv}, {nw}) (dim v × dim w), got {D0.shape}")
+        D0 = D0.reshape(nv, nw)
         if not np.all(np.isfinite(D0)):
             raise RetrofitError("feedthrough must be finite")
     exps = preprocess_experiments(exps_raw, preprocess)
     if D0 is not None:
         exps = [(a, b - a @ D0.T) for a, b in exps]
+    # data scaled by powers of two when their magnitudes would overflow (or underflow) the regressions;
+    # exact, and the model is scaled back (G = (s_v/s_w) G̃)
+    s_w, s_v = _power_of_two_scale([a for a, _ in exps]), _power_of_two_scale([b for _, b in exps])
+    if s_w != 1.0 or s_v != 1.0:
+        exps = [(a / s_w, b / s_v) for a, b in exps]
     msgs: list[str] = []
     if method == "era":
         (Ad, Bd, Cd, Dd), S, r = era_realization(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
     else:
         (Ad, Bd, Cd, Dd), S, r = moesp_realization(exps, max_order, order, sv_rtol, horizon)
+    if s_w != 1.0 or s_v != 1.0:
+        Bd, Cd, Dd = Bd / s_w, Cd * s_v, Dd * (s_v / s_w)
+        S = np.asarray(S) * (s_v / s_w if method == "era" else s_v)
     rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
     A, B, C, D, dropped = discrete_to_continuous(Ad, Bd, Cd, Dd, dt, hold=hold, on_negative_real=on_negative_real)
     if D0 is not None:

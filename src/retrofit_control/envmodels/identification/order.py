@@ -79,5 +79,7 @@ def choose_order(S: np.ndarray, order: int | None, max_order: int, sv_rtol: floa
     if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 1:
         raise RetrofitError(f"model order must be a positive integer, got {order!r}")
     if order > limit:
-        raise RetrofitError(f"order {order} exceeds what the data matrices support ({limit}); lower it or raise horizon")
+        raise RetrofitError(
+            f"order {order} exceeds what the data matrices support ({limit}); lower it or raise horizon (--horizon)"
+        )
     return int(order)

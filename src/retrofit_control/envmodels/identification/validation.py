@@ -52,13 +52,53 @@ def simulate_environment(env: Environment, w: np.ndarray, dt: float, *, hold: st
             x = Ad @ x + Bd @ w[k]
         vhat = X @ C.T + w @ Dd.T
         if v is not None and n:
-            RX = initial_state_regressors(Ad, C, N)
-            resid = (np.asarray(v, dtype=float) - vhat).reshape(-1)
-            ok = np.all(np.isfinite(RX)) and np.all(np.isfinite(resid))
-            if ok:
-                x0 = np.linalg.lstsq(RX.reshape(N * C.shape[0], n), resid, rcond=None)[0]
-                vhat = vhat + (RX @ x0)
+            resid = np.asarray(v, dtype=float) - vhat
+            if N * C.shape[0] * n <= CHUNK_ENTRIES:
+                RX = initial_state_regressors(Ad, C, N)
+                ok = np.all(np.isfinite(RX)) and np.all(np.isfinite(resid))
+                if ok:
+                    x0 = np.linalg.lstsq(RX.reshape(N * C.shape[0], n), resid.reshape(-1), rcond=None)[0]
+                    vhat = vhat + (RX @ x0)
+            elif np.all(np.isfinite(resid)):
+                vhat = vhat + _streamed_initial_state(Ad, C, resid)
     return vhat
+
+
+#: Records whose initial-state regressors (samples × dim v × states) have more entries than this fit the
+#: initial state over row blocks (a streaming QR factorization), so the memory does not grow with the record.
+CHUNK_ENTRIES = 4_000_000
+
+
+def _state_blocks(Ad: np.ndarray, C: np.ndarray, N: int, rows: int):
+    """``(start, block)`` of the regressors C A_d^k (k < N) of :func:`~.moesp.initial_state_regressors`, in order
+    (the same overflow rule: powers beyond 1e150 are cut to zero)."""
+    n = Ad.shape[0]
+    P = np.eye(n)
+    for start in range(0, N, rows):
+        k = min(rows, N - start)
+        RX = np.empty((k, C.shape[0], n))
+        for j in range(k):
+            RX[j] = C @ P
+            P = Ad @ P
+            if not np.all(np.isfinite(P)) or np.abs(P).max() > 1e150:
+                P = np.zeros_like(P)
+        yield start, RX
+
+
+def _streamed_initial_state(Ad: np.ndarray, C: np.ndarray, resid: np.ndarray) -> np.ndarray:
+    """C A_d^k x0 for the least-squares initial state x0 of ``resid`` (N × dim v), in row blocks."""
+    N, q = resid.shape
+    n = Ad.shape[0]
+    rows = max(1, CHUNK_ENTRIES // (q * n))
+    R = np.zeros((0, n + 1))
+    for start, RX in _state_blocks(Ad, C, N, rows):
+        block = np.hstack([RX.reshape(-1, n), resid[start : start + RX.shape[0]].reshape(-1, 1)])
+        R = np.linalg.qr(np.vstack([R, block]), mode="r")
+    x0 = np.linalg.lstsq(R[:n, :n], R[:n, n], rcond=None)[0]
+    out = np.empty_like(resid)
+    for start, RX in _state_blocks(Ad, C, N, rows):
+        out[start : start + RX.shape[0]] = RX @ x0
+    return out
 
 
 def fit_nrmse(v: np.ndarray, vhat: np.ndarray) -> np.ndarray:
