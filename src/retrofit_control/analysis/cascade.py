@@ -12,6 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
+from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.modal import (
     ModalForm,
@@ -22,7 +23,7 @@ from retrofit_control.linalg.modal import (
 )
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
 from retrofit_control.model.interconnect import loop_matrices, plus_subsystem
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.module_controller import design_loop
 from retrofit_control.synthesis.retrofit import RetrofitController
 
@@ -87,7 +88,10 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
 
     Works for dynamic K̂, Ḡ_apx and Ḡ.
     """
-    G, E, Mdl = subsystem, environment, controller.model
+    G = require_subsystem(subsystem, "cascade")
+    E = require_environment(environment, "cascade")
+    expect_type(controller, RetrofitController, "controller", owner="cascade")
+    Mdl = controller.model
     d = G.dims
     plus = plus_subsystem(G, Mdl)
     K = controller.module_controller.lti

@@ -16,7 +16,7 @@ from retrofit_control.linalg.norms import (
     stability_up_to_hidden_modes,
 )
 from retrofit_control.model.interconnect import loop_matrices
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.retrofit import controller_lti
 
 
@@ -31,7 +31,8 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
         Any controller with inputs ordered (y, w, v); ``None`` for the network without control
         (then the output is z only... and u = 0 rows are kept for a uniform shape).
     """
-    G, E = subsystem, environment
+    G = require_subsystem(subsystem, "closed_loop")
+    E = require_environment(environment, "closed_loop")
     d = G.dims
     A0 = loop_matrices(G, E)
     ne = E.n_states

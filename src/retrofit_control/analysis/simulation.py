@@ -75,7 +75,10 @@ def simulate(
         z and u from the direct loop; ẑ and ž from the cascade (for a retrofit controller), so that
         z = ẑ + ž can be checked.
     """
-    t = np.asarray(t, dtype=float)
+    try:
+        t = np.asarray(t, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"t must be an increasing uniform time grid of numbers, got {type(t).__name__} {t!r:.40}") from exc
     if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or t[1] <= t[0] or not np.allclose(np.diff(t), t[1] - t[0]):
         raise ShapeError("t must be an increasing uniform time grid with at least two points")
     G = subsystem
@@ -85,7 +88,10 @@ def simulate(
     n0 = G.n + environment.n_states
     state0 = np.zeros(n_loop)
     if x0 is not None:
-        x0 = np.asarray(x0, dtype=float).ravel()
+        try:
+            x0 = np.asarray(x0, dtype=float).ravel()
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(f"x0 must be a finite initial state of numbers, got {x0!r:.40}") from exc
         if x0.size != n0 or not np.all(np.isfinite(x0)):
             raise ShapeError(
                 f"x0 must be a finite initial state (x, x_e) of the network of size {G.n} + {environment.n_states} = "
@@ -97,7 +103,10 @@ def simulate(
             raise ShapeError(f"impulse must be a disturbance channel index in 0..{dims.d - 1}, got {impulse!r}")
         state0 += loop.B[:, impulse]
     if d is not None:
-        d = np.asarray(d, dtype=float)
+        try:
+            d = np.asarray(d, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(f"d must be finite disturbance samples (numbers), got {d!r:.40}") from exc
         if d.ndim == 1 and dims.d == 1:
             d = d.reshape(-1, 1)
         if d.shape != (len(t), dims.d) or not np.all(np.isfinite(d)):

@@ -26,7 +26,7 @@ from retrofit_control.linalg import slicot
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.linalg.stability import is_hurwitz
 from retrofit_control.model.interconnect import modeling_error
-from retrofit_control.model.systems import Environment
+from retrofit_control.model.systems import Environment, require_environment
 
 #: Relative gap below which two neighbouring Hankel singular values count as "nearly equal".
 HSV_TIE_RTOL = 0.01
@@ -58,10 +58,12 @@ class ReducedModel:
 
 def static_model(environment: Environment) -> ReducedModel:
     """The static model v = D̄ w: the feedthrough of Ḡ (n̄_apx = 0, Section 4)."""
+    require_environment(environment, "static_model")
     return ReducedModel(Environment.static(environment.D, name="static model"), "static", 0)
 
 
 def _check_order(environment: Environment, order: int) -> int:
+    require_environment(environment, "the model reduction")
     if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 0:
         raise ParameterError(f"model order must be a non-negative integer, got {order!r}")
     if order > environment.n_states:
@@ -133,7 +135,7 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
 
 
 def _hsv(environment: Environment) -> np.ndarray:
-    E = environment
+    E = require_environment(environment, "hankel_singular_values")
     if E.n_states == 0 or not is_hurwitz(E.A):
         return np.zeros(0)
     import scipy.linalg as sla

@@ -43,12 +43,15 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAP
+from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAP, RANGES
 from retrofit_control.errors import ConfigError, InputFileError, RetrofitError, prefixed
+from retrofit_control.files.arrays import array_shapes
 from retrofit_control.files.matrices import load_environment, load_subsystem
 from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelContext
-from retrofit_control.files.paths import display_path
+from retrofit_control.files.paths import check_input_file, display_path
 from retrofit_control.files.toml_values import path_value, positive_value, reject_unknown_keys, table_value
+from retrofit_control.linalg.checks import expect_type
+from retrofit_control.linalg.resources import dense_bytes, require_memory
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -61,6 +64,61 @@ METHOD_KEYS: dict[str, tuple[str, ...]] = {
     "h2": ("alpha", "eps_n", "eps_x"),
     "file": ("file",),
 }
+
+
+#: A case file is a few lines; anything larger than this is refused before it is read.
+MAX_CASE_BYTES = 1_000_000
+#: Peak memory of a design and its evaluation, in float64 numbers per square of the largest state dimension
+#: (SB10FD's Hamiltonians and Riccati solutions on G⁺, the eigenvectors and Schur forms of the closed loops);
+#: measured on oscillator networks of 50–400 states (docs/reliability.md), rounded up.
+DESIGN_MEMORY_FACTOR = 60
+
+
+def _read_toml(case_file: Path) -> dict:
+    """Parse a case file, refusing (with its name) one that is too large, not UTF-8 text, or not TOML."""
+    shown = display_path(case_file)
+    size = case_file.stat().st_size
+    if size > MAX_CASE_BYTES:
+        raise InputFileError(
+            f"{shown}: is {size} bytes, far more than a case file ({MAX_CASE_BYTES} at most); give the TOML case file"
+        )
+    try:
+        data = case_file.read_bytes()
+    except OSError as exc:
+        raise InputFileError(f"{shown}: cannot read the case file ({exc.strerror or exc})") from exc
+    for bom, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"), (b"\xff\xfe", "UTF-16"),
+                      (b"\xfe\xff", "UTF-16")):
+        if data.startswith(bom):
+            raise InputFileError(f"{shown}: is {name} text; TOML case files must be UTF-8: save it as UTF-8")
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]  # a UTF-8 byte-order mark is harmless
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise InputFileError(
+            f"{shown}: is not UTF-8 text (byte 0x{data[exc.start]:02x} on line {line}); TOML case files must be "
+            "UTF-8: save it as UTF-8"
+        ) from exc
+    if "\x00" in text:
+        raise InputFileError(f"{shown}: holds NUL bytes (a binary file?); give the TOML case file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{shown}: TOML syntax error: {exc}") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{shown}: TOML syntax error: nested too deeply") from exc
+
+
+def _require_design_memory(shown: str, n: int, n_env: int) -> None:
+    """Refuse a case whose dense design and evaluation would not fit in memory (before reading its matrices)."""
+    largest = 3 * n + n_env  # the retrofit loop: G, Ḡ, the controller's copy of G and K̂ (≈ G⁺)
+    require_memory(
+        dense_bytes(largest, largest, copies=DESIGN_MEMORY_FACTOR),
+        f"{shown}: the design and evaluation of a {n}-state subsystem"
+        + (f" with a {n_env}-state environment" if n_env else ""),
+        "the design is dense: reduce the subsystem (or the environment) to fewer states",
+    )
 
 
 # ---------------------------------------------------------------------------------- the case
@@ -148,17 +206,10 @@ def load_case(path: str | os.PathLike) -> Case:
     InadmissibleEnvironmentError
         The environment makes the pre-existing network unstable (Definition 2.1).
     """
-    case_file = Path(path)
+    expect_type(path, (str, os.PathLike), "path", owner="load_case")
+    case_file = check_input_file(path, "case file")
     shown = display_path(case_file)
-    if not case_file.is_file():
-        raise InputFileError(f"{shown}: case file not found")
-    try:
-        with open(case_file, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{shown}: TOML syntax error: {exc}") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{shown}: cannot read the case file ({exc})") from exc
+    doc = _read_toml(case_file)
     for key in doc:
         if key not in TABLES:
             raise ConfigError(f"{shown}: unknown table or key {key!r}; allowed tables are {', '.join(TABLES)}")
@@ -168,15 +219,21 @@ def load_case(path: str | os.PathLike) -> Case:
     reject_unknown_keys(t_sub, SUBSYSTEM_KEYS, case_file, "subsystem")
     p_sub = path_value(t_sub, "file", case_file, "subsystem")
     sub_shown = display_path(p_sub)
-    subsystem = load_subsystem(p_sub)
-
-    # [environment]
     t_env = table_value(doc, "environment", case_file, required=False)
-    environment = None
-    env_shown = None
+    p_env = None
     if t_env is not None:
         reject_unknown_keys(t_env, ENVIRONMENT_KEYS, case_file, "environment")
         p_env = path_value(t_env, "file", case_file, "environment")
+    # sizes from the files' headers, before any matrix is read: refuse a job that cannot fit
+    n_sub = _states(p_sub, sub_shown)
+    n_env = _states(p_env, display_path(p_env)) if p_env is not None else 0
+    _require_design_memory(sub_shown, n_sub, n_env)
+    subsystem = load_subsystem(p_sub)
+
+    # [environment]
+    environment = None
+    env_shown = None
+    if p_env is not None:
         env_shown = display_path(p_env)
         environment = load_environment(p_env, subsystem)
         try:
@@ -209,10 +266,10 @@ def load_case(path: str | os.PathLike) -> Case:
         mc = "module_controller"
         spec = ModuleControllerSpec(
             method,
-            alpha=positive_value(t_mc, "alpha", case_file, mc, ALPHA),
-            eps_n=positive_value(t_mc, "eps_n", case_file, mc, EPS_N),
-            eps_x=positive_value(t_mc, "eps_x", case_file, mc, EPS_X),
-            gap=positive_value(t_mc, "gap", case_file, mc, GAP, below=1.0) if method == "hinf" else None,
+            alpha=positive_value(t_mc, "alpha", case_file, mc, ALPHA, bounds=RANGES["alpha"]),
+            eps_n=positive_value(t_mc, "eps_n", case_file, mc, EPS_N, bounds=RANGES["eps_n"]),
+            eps_x=positive_value(t_mc, "eps_x", case_file, mc, EPS_X, bounds=RANGES["eps_x"]),
+            gap=positive_value(t_mc, "gap", case_file, mc, GAP, bounds=RANGES["gap"]) if method == "hinf" else None,
         )
     return Case(
         path=case_file,
@@ -223,6 +280,12 @@ def load_case(path: str | os.PathLike) -> Case:
         module_controller=spec,
         files={"subsystem": sub_shown, "environment": env_shown},
     )
+
+
+def _states(path: Path, shown: str) -> int:
+    """The state count of a matrix file: the rows of its array A, from the file's header (0 when absent)."""
+    shape = array_shapes(path).get("A", (0,))
+    return int(shape[0]) if len(shape) else 1
 
 
 __all__ = [

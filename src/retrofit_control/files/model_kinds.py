@@ -25,12 +25,13 @@ from typing import Any
 
 import numpy as np
 
+from retrofit_control.defaults import RANGES
 from retrofit_control.envmodels.reduction import balanced_truncation, static_model
 from retrofit_control.errors import ConfigError, DataError, InputFileError, RetrofitError, ShapeError
 from retrofit_control.files.matrices import load_environment
 from retrofit_control.files.paths import display_path
 from retrofit_control.files.toml_values import int_value, path_value, positive_value
-from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.checks import finite_or_none, number_in_range
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -68,11 +69,11 @@ class ModelContext:
         """A non-negative integer value."""
         return int_value(self.table, key, self.case_file, "model", default)
 
-    def positive(self, key: str, default: float | None = None) -> float | None:
-        """A positive finite number."""
+    def positive(self, key: str, default: float | None = None, bounds: tuple[float, float] | None = None) -> float | None:
+        """A positive finite number (in ``bounds`` when given)."""
         if key not in self.table:
             return default
-        return positive_value(self.table, key, self.case_file, "model", 1.0)
+        return positive_value(self.table, key, self.case_file, "model", 1.0, bounds=bounds)
 
     def require_environment(self) -> Environment:
         """Ḡ, or a :class:`ConfigError` saying that this kind needs ``[environment]``."""
@@ -195,10 +196,10 @@ def _build_file(ctx: ModelContext) -> BuiltModel:
 
 #: ``[model] method`` values of ``kind = "identified"`` and the keys each accepts (besides file, order, method).
 IDENTIFIED_METHOD_KEYS: dict[str, tuple[str, ...]] = {
-    "era": ("dc_constraint", "hold", "rcond"),
-    "n4sid": ("dc_constraint", "hold"),
+    "era": ("dc_constraint", "hold", "rcond", "arx_order", "horizon"),
+    "n4sid": ("dc_constraint", "hold", "horizon"),
 }
-IDENTIFIED_KEYS = ("file", "order", "method", "dc_constraint", "hold", "rcond")
+IDENTIFIED_KEYS = ("file", "order", "method", "dc_constraint", "hold", "rcond", "arx_order", "horizon")
 #: Leading singular values written to ``report.json``.
 REPORTED_SINGULAR_VALUES = 12
 
@@ -217,7 +218,8 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
 
     Keys: ``file`` (``.npz`` with arrays w, v, dt and optionally feedthrough), ``order`` (≥ 1; absent:
     chosen from the singular values), ``method`` (``"era"`` default, ``"n4sid"``), ``dc_constraint``
-    (``"momentum"``), ``hold`` (``"foh"`` default, ``"zoh"``) and, for ``era``, ``rcond``.  An unstable
+    (``"momentum"``), ``hold`` (``"foh"`` default, ``"zoh"``), ``horizon`` and, for ``era``, ``rcond`` and
+    ``arx_order`` (each in its range of :data:`retrofit_control.defaults.RANGES`).  An unstable
     identified model is allowed (Theorem 3.3) and reported with a warning.
     """
     import warnings
@@ -254,9 +256,16 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
     if dcc is not None:
         options["dc_constraint"] = dcc
     options["hold"] = _choice(ctx, "hold", HOLDS, "foh")
-    rcond = ctx.positive("rcond")
+    rcond = ctx.positive("rcond", bounds=RANGES["rcond"])
     if rcond is not None:
         options["rcond"] = rcond
+    for key in ("arx_order", "horizon", "order"):
+        value = ctx.integer(key)
+        if value is not None:
+            number_in_range(value, key, RANGES[key], owner=f"{display_path(ctx.case_file)}: [model] ", integer=True,
+                            error=ConfigError)
+            if key != "order":
+                options[key] = value
     d = ctx.subsystem.dims
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # recorded in ident.warnings and reported

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from retrofit_control.errors import ConfigError, InputFileError
 from retrofit_control.files.matrices import MATRIX_SUFFIXES
-from retrofit_control.files.paths import display_path
+from retrofit_control.files.paths import display_path, path_problem
+from retrofit_control.linalg.checks import number_in_range
 
 
 def table_value(doc: dict, name: str, case_file: Path, *, required: bool) -> dict | None:
@@ -97,8 +98,13 @@ def path_value(table: dict, key: str, case_file: Path, name: str) -> Path:
         raise ConfigError(
             f"{display_path(case_file)}: [{name}] {key} = {v!r}: unsupported file type; use a .npz or MATLAB .mat file"
         )
-    if not p.is_file():
+    problem, _ = path_problem(p)
+    if problem == "missing":
         raise InputFileError(f"{display_path(case_file)}: [{name}] {key} = {v!r}: file not found ({display_path(p)})")
+    if problem:
+        raise InputFileError(
+            f"{display_path(case_file)}: [{name}] {key} = {v!r}: {display_path(p)} {problem}; give a matrix file"
+        )
     return p
 
 
@@ -131,9 +137,16 @@ def int_value(table: dict, key: str, case_file: Path, name: str, default: int | 
 
 
 def positive_value(
-    table: dict, key: str, case_file: Path, name: str, default: float, *, below: float | None = None
+    table: dict,
+    key: str,
+    case_file: Path,
+    name: str,
+    default: float,
+    *,
+    below: float | None = None,
+    bounds: tuple[float, float] | None = None,
 ) -> float:
-    """A positive finite number ``[name] key`` (optionally below a bound), or ``default`` when absent.
+    """A positive finite number ``[name] key`` (optionally below a bound, or in a range), or ``default`` when absent.
 
     Parameters
     ----------
@@ -149,10 +162,17 @@ def positive_value(
         Value when the key is absent.
     below : float, optional
         Exclusive upper bound.
+    bounds : (lo, hi), optional
+        The usable range, inclusive (:data:`retrofit_control.defaults.RANGES`).
 
     Returns
     -------
     float
+
+    Raises
+    ------
+    ConfigError
+        Not a positive finite number, or outside the bound or range (the message names key and range).
     """
     if key not in table:
         return default
@@ -161,6 +181,8 @@ def positive_value(
         raise ConfigError(f"{display_path(case_file)}: [{name}] {key} must be a positive finite number, got {v!r}")
     if below is not None and v >= below:
         raise ConfigError(f"{display_path(case_file)}: [{name}] {key} must be below {below}, got {v!r}")
+    if bounds is not None:
+        number_in_range(v, key, bounds, owner=f"{display_path(case_file)}: [{name}] ", error=ConfigError)
     return float(v)
 
 

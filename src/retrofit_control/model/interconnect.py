@@ -17,11 +17,19 @@ import numpy as np
 from retrofit_control.errors import InadmissibleEnvironmentError
 from retrofit_control.linalg.lti import LTI, block_diag
 from retrofit_control.linalg.norms import stability_up_to_hidden_modes
-from retrofit_control.model.systems import Environment, Subsystem, signal_names
+from retrofit_control.model.systems import (
+    Environment,
+    Subsystem,
+    require_environment,
+    require_subsystem,
+    signal_names,
+)
 
 
 def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
     """State matrix of G closed with Ḡ, state (x, x_e) (eq. timepre with a dynamic Ḡ)."""
+    require_subsystem(subsystem, "loop_matrices")
+    require_environment(environment, "loop_matrices")
     subsystem.check_environment(environment)
     G, E = subsystem, environment
     top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
@@ -31,7 +39,8 @@ def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
 
 def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
     """The pre-existing system G_pre : (d, u) → (z, y) (eq. presys / timepre), state (x, x_e)."""
-    G, E = subsystem, environment
+    G = require_subsystem(subsystem, "preexisting_system")
+    E = require_environment(environment, "preexisting_system")
     A = loop_matrices(G, E)
     ne = E.n_states
     B = np.vstack([np.hstack([G.W, G.B]), np.zeros((ne, G.W.shape[1] + G.B.shape[1]))])
@@ -81,6 +90,8 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     InadmissibleEnvironmentError
         When not admissible and ``raise_error`` is true.
     """
+    require_subsystem(subsystem, "check_admissible")
+    require_environment(environment, "check_admissible")
     A = loop_matrices(subsystem, environment)
     Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
     ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
@@ -119,6 +130,8 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
         ẋ = (A + L D_a Γ) x + L C_a x_a + B u + L v⁺ + W d,  ẋ_a = B_a Γ x + A_a x_a,
         with the outputs w, z, y of G read from x (eq. upsys for a dynamic Ḡ_apx).
     """
+    require_subsystem(subsystem, "plus_subsystem")
+    require_environment(model, "plus_subsystem", "model")
     subsystem.check_environment(model)
     G, M = subsystem, model
     na = M.n_states
@@ -144,6 +157,7 @@ def plus_subsystem(subsystem: Subsystem, model: Environment) -> Subsystem:
 
 def modeling_error(environment: Environment, model: Environment) -> Environment:
     """Δ = Ḡ − Ḡ_apx (eq. modeler) as a parallel realization, state (x_e, x_apx)."""
-    E, M = environment, model
+    E = require_environment(environment, "modeling_error")
+    M = require_environment(model, "modeling_error", "model")
     A = block_diag(E.A, M.A)
     return Environment(A, np.vstack([E.B, M.B]), np.hstack([E.C, -M.C]), E.D - M.D, name="modeling error Δ")

@@ -226,7 +226,9 @@ def paper_graph(
     ShapeError
         ``kc`` is not a positive finite number.
     """
-    if not (np.isfinite(kc) and kc > 0):
+    if isinstance(kc, bool) or not isinstance(kc, int | float | np.integer | np.floating) or not (
+        np.isfinite(kc) and kc > 0
+    ):
         raise ShapeError(f"k_c must be a positive finite number, got {kc!r}")
     g = nx.Graph()
     g.add_nodes_from(range(1, 7), M=inertia, D=damping)

@@ -23,9 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ParameterError
+from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.model.interconnect import check_admissible
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 
 FAMILIES = ("static", "scaled", "perturbed", "random_stable", "random")
 
@@ -183,8 +185,14 @@ def random_environments(
     -------
     list of RandomEnvironment
     """
+    require_subsystem(subsystem, "random_environments")
+    require_environment(reference, "random_environments", "reference", optional=True)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
         raise ParameterError(f"n must be a non-negative integer, got {n!r}")
+    number_in_range(int(n), "n", RANGES["environments"], integer=True)
+    if seed is not None and not isinstance(seed, np.random.Generator):
+        number_in_range(seed, "seed", RANGES["seed"], integer=True)
+    number_in_range(max_order, "max_order", (1, 100), integer=True)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     d = subsystem.dims
     nv, nw = d.v, d.w

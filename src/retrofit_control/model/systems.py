@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ShapeError
-from retrofit_control.linalg.checks import as_matrix, expect_shape
+from retrofit_control.linalg.checks import as_matrix, expect_shape, expect_type
 from retrofit_control.linalg.lti import LTI
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
@@ -75,6 +75,7 @@ class Subsystem:
     name: str = "subsystem"
 
     def __post_init__(self) -> None:
+        expect_type(self.name, str, "name", owner="Subsystem")
         owner = self.name
         mats = {k: as_matrix(getattr(self, k), k, owner=owner) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
         for k in ("Gamma", "S", "C"):  # a 1-D output matrix of n entries is one output (a row), not a column
@@ -293,6 +294,7 @@ class Environment:
     name: str = "environment"
 
     def __post_init__(self) -> None:
+        expect_type(self.name, str, "name", owner="Environment")
         owner = self.name
         D = as_matrix(self.D, "D", owner=owner)
         nv, nw = D.shape
@@ -355,3 +357,47 @@ class Environment:
     def to_statespace(self):
         """Ḡ as :class:`control.StateSpace` with inputs w[i] and outputs v[i]."""
         return self.as_lti().to_statespace()
+
+
+def require_subsystem(value: object, owner: str, name: str = "subsystem") -> Subsystem:
+    """``value`` if it is a :class:`Subsystem`, else :class:`~retrofit_control.errors.ArgumentError`.
+
+    Parameters
+    ----------
+    value : object
+        The argument.
+    owner : str
+        The function, for the message.
+    name : str
+        The argument's name.
+
+    Returns
+    -------
+    Subsystem
+    """
+    expect_type(value, Subsystem, name, owner=owner)
+    return value
+
+
+def require_environment(value: object, owner: str, name: str = "environment", *, optional: bool = False):
+    """``value`` if it is an :class:`Environment` (or ``None`` with ``optional``), else ArgumentError.
+
+    Parameters
+    ----------
+    value : object
+        The argument.
+    owner : str
+        The function, for the message.
+    name : str
+        The argument's name.
+    optional : bool
+        Accept ``None``.
+
+    Returns
+    -------
+    Environment or None
+    """
+    if optional and value is None:
+        return None
+    expect_type(value, Environment, name, owner=owner)
+    return value

@@ -5,8 +5,9 @@ from __future__ import annotations
 from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import slicot
+from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.stability import is_stable
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
@@ -31,8 +32,12 @@ def design_h2(
 
     Minimizes the H2 norm of d, n → (z, ε_x x⁺, αu); ``j_alpha`` reports the resulting H∞ J_α.
     """
+    require_subsystem(subsystem, "design_h2")
+    require_environment(model, "design_h2", "model", optional=True)
     alpha = check_alpha(alpha)
-    reg = regularization or Regularization()
+    if regularization is not None:
+        expect_type(regularization, Regularization, "regularization", owner="design_h2")
+    reg = (regularization or Regularization()).check_usable()
     plus = design_model(subsystem, model)
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)

@@ -12,13 +12,15 @@ from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
     check_alpha,
+    check_gap,
     check_stabilizable,
     controller_from_matrices,
     design_model,
@@ -178,8 +180,16 @@ def design_hinf(
     SynthesisError
         No γ was accepted.
     """
+    require_subsystem(subsystem, "design_hinf")
+    require_environment(model, "design_hinf", "model", optional=True)
     alpha = check_alpha(alpha)
-    reg = regularization or Regularization()
+    gap = check_gap(gap)
+    if regularization is not None:
+        expect_type(regularization, Regularization, "regularization", owner="design_hinf")
+    if gamma_start is not None:
+        gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
+    max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
+    reg = (regularization or Regularization()).check_usable()
     plus = design_model(subsystem, model)
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)

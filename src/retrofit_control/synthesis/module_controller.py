@@ -25,10 +25,11 @@ import numpy as np
 from retrofit_control import defaults
 from retrofit_control.errors import ParameterError, UnstabilizableError
 from retrofit_control.linalg import modal
+from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable
 from retrofit_control.model.interconnect import plus_subsystem
-from retrofit_control.model.systems import Dims, Environment, Subsystem
+from retrofit_control.model.systems import Dims, Environment, Subsystem, require_environment, require_subsystem
 
 #: Defaults of the regularization and of the γ iteration's gap (:mod:`retrofit_control.defaults`).
 DEFAULT_EPS_N = defaults.EPS_N
@@ -52,10 +53,22 @@ class Regularization:
     eps_x: float = DEFAULT_EPS_X
 
     def __post_init__(self) -> None:
-        for k in ("eps_n", "eps_x"):
+        for k in ("eps_n", "eps_x"):  # any positive value describes a plant; the syntheses need their RANGES
             v = getattr(self, k)
-            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
                 raise ParameterError(f"regularization {k} must be a positive finite number, got {v!r}")
+
+    def check_usable(self) -> Regularization:
+        """``self`` if ε_n and ε_x are in the ranges a synthesis can handle (:data:`retrofit_control.defaults.RANGES`).
+
+        Raises
+        ------
+        ParameterError
+            ε_n or ε_x outside its range (the message names it and the range).
+        """
+        for k in ("eps_n", "eps_x"):
+            number_in_range(getattr(self, k), f"regularization {k}", defaults.RANGES[k])
+        return self
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +104,9 @@ class ModuleController:
     gamma_lower: float | None = None
     info: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        expect_type(self.lti, LTI, "lti", owner="ModuleController")
+
     @property
     def n_states(self) -> int:
         """Controller order."""
@@ -113,8 +129,10 @@ def design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     Subsystem
         G⁺ with the ports of G.
     """
+    require_subsystem(subsystem, "design_model")
     if model is None:
         model = Environment.zero(subsystem.dims.v, subsystem.dims.w)
+    require_environment(model, "design_model", "model")
     return plus_subsystem(subsystem, model)
 
 
@@ -250,7 +268,7 @@ def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, d: Dims) -> LTI:
 
 
 def check_alpha(alpha: float) -> float:
-    """The control weight α of eq. (Jalp) as a float; :class:`ParameterError` unless positive and finite.
+    """The control weight α of eq. (Jalp) as a float, in its usable range (:data:`retrofit_control.defaults.RANGES`).
 
     Parameters
     ----------
@@ -260,10 +278,24 @@ def check_alpha(alpha: float) -> float:
     Returns
     -------
     float
+
+    Raises
+    ------
+    ParameterError
+        Not a finite number in the range (a subnormal α made SLICOT SB10FD spin for minutes).
     """
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not np.isfinite(alpha) or alpha <= 0:
-        raise ParameterError(f"alpha must be a positive finite number (the control weight of eq. Jalp), got {alpha!r}")
-    return float(alpha)
+    return number_in_range(alpha, "alpha", defaults.RANGES["alpha"])
+
+
+def check_gap(gap: float) -> float:
+    """The relative stopping gap of the H∞ γ iteration, in its usable range (:data:`retrofit_control.defaults.RANGES`).
+
+    Raises
+    ------
+    ParameterError
+        Not a finite number in the range.
+    """
+    return number_in_range(gap, "gap", defaults.RANGES["gap"])
 
 
 def module_controller_from_matrices(
@@ -286,6 +318,7 @@ def module_controller_from_matrices(
     UnstabilizableError
         ``require_stabilizing`` and K̂ does not stabilize G⁺ (Theorem 3.3 needs it to).
     """
+    require_subsystem(subsystem, "module_controller_from_matrices")
     d = subsystem.dims
     K = LTI(A, B, C, D)
     subsystem.check_module_controller(K)

@@ -15,8 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.lti import LTI, series
-from retrofit_control.model.systems import Environment, Subsystem, signal_names
+from retrofit_control.model.systems import (
+    Environment,
+    Subsystem,
+    require_environment,
+    require_subsystem,
+    signal_names,
+)
 from retrofit_control.synthesis.module_controller import ModuleController
 
 
@@ -30,7 +37,8 @@ def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -
     model : Environment, optional
         Ḡ_apx (``None`` or zero: the output rectifier R of eq. outrec).
     """
-    G = subsystem
+    G = require_subsystem(subsystem, "extended_rectifier")
+    require_environment(model, "extended_rectifier", "model", optional=True)
     d = G.dims
     M = model if model is not None else Environment.zero(d.v, d.w)
     G.check_environment(M)
@@ -130,6 +138,9 @@ def retrofit_controller(
     For any Ḡ_apx and any K̂ that stabilizes G⁺ (eq. localstab), the result keeps the network stable
     under every admissible environment (Theorem 3.3).
     """
+    require_subsystem(subsystem, "retrofit_controller")
+    expect_type(module_controller, ModuleController, "module_controller", owner="retrofit_controller")
+    require_environment(model, "retrofit_controller", "model", optional=True)
     d = subsystem.dims
     subsystem.check_module_controller(module_controller.lti)
     M = model if model is not None else Environment.zero(d.v, d.w)
@@ -143,6 +154,8 @@ def simple_controller(subsystem: Subsystem, module_controller: ModuleController)
 
     Not a retrofit controller: it can destabilize the network (Section 2.3).
     """
+    require_subsystem(subsystem, "simple_controller")
+    expect_type(module_controller, ModuleController, "module_controller", owner="simple_controller")
     d = subsystem.dims
     subsystem.check_module_controller(module_controller.lti)
     K = module_controller.lti
@@ -175,4 +188,5 @@ def controller_lti(controller: RetrofitController | SimpleController | LTI | Non
     """
     if controller is None:
         return None
+    expect_type(controller, (RetrofitController, SimpleController, LTI), "controller", owner="controller")
     return controller.lti if isinstance(controller, RetrofitController | SimpleController) else controller

@@ -13,9 +13,10 @@ import os
 from dataclasses import dataclass
 
 from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.defaults import RANGES
 from retrofit_control.files.case import Case
 from retrofit_control.files.matrices import load_controller
-from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.checks import expect_type, finite_or_none, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.model.systems import Environment
@@ -170,6 +171,9 @@ def check_controller(
     -------
     CheckResult
     """
+    expect_type(case, Case, "case", owner="check_controller")
+    n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
+    seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
     if isinstance(controller, str | os.PathLike):
         K = load_controller(controller, case)
     else:

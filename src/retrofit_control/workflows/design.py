@@ -18,7 +18,7 @@ from retrofit_control.errors import RetrofitError, prefixed
 from retrofit_control.files.case import Case
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
 from retrofit_control.files.paths import display_path
-from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.checks import expect_type, finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.synthesis.h2 import design_h2
@@ -202,7 +202,10 @@ def design_case(case: Case) -> DesignResult:
         The synthesis failed.
     ShapeError, NonFiniteError, InputFileError
         A module-controller file is unreadable or its sizes do not fit.
+    ArgumentError
+        ``case`` is not a :class:`~retrofit_control.files.case.Case`.
     """
+    expect_type(case, Case, "case", owner="design_case")
     G, model = case.subsystem, case.model.model
     khat = _module_controller(case)
     K = retrofit_controller(G, khat, model)

@@ -90,7 +90,8 @@ def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 
         )
     if n_rows < n_cols:
         raise DataError(
-            f"too few samples ({n_rows}) for {n_cols} ARX parameters; record longer or lower arx_order (--arx-order)"
+            f"too few samples ({n_rows}) for {n_cols} ARX parameters; record longer or lower arx_order "
+            "([model] arx_order, --arx-order)"
         )
     if n_rows * n_cols <= CHUNK_ENTRIES:
         blocks = list(_regressor_blocks(exps, p, None))
@@ -177,7 +178,8 @@ def era_realization(
     rows = n_rows(p)
     if rows < m + p * (m + q):
         raise DataError(
-            f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order (--arx-order)"
+            f"too few samples ({rows}) for an ARX model of order {p}; record longer or lower arx_order "
+            "([model] arx_order, --arx-order)"
         )
     h_rows = horizon if horizon is not None else DEFAULT_ERA_HORIZON
     H = arx_markov(exps, p, 2 * h_rows + 2, rcond=rcond)

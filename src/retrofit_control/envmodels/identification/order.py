@@ -80,6 +80,7 @@ def choose_order(S: np.ndarray, order: int | None, max_order: int, sv_rtol: floa
         raise RetrofitError(f"model order must be a positive integer, got {order!r}")
     if order > limit:
         raise RetrofitError(
-            f"order {order} exceeds what the data matrices support ({limit}); lower it or raise horizon (--horizon)"
+            f"order {order} exceeds what the data matrices support ({limit}); lower it or raise "
+            "horizon ([model] horizon, --horizon)"
         )
     return int(order)
