@@ -4,7 +4,7 @@ the bounds of Theorem 3.2 from its cascade.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from retrofit_control.linalg.norms import (
     modal_or_ab13dd_norm,
 )
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.retrofit import RetrofitController
+from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
 
 
 @dataclass(frozen=True)
@@ -62,8 +62,8 @@ def evaluate_retrofit(
     form is unavailable, stability is judged on the Schur form and the norms by AB13DD.  ``cas``, the
     loop's :func:`cascade` when the caller already has it, is used instead of building it again.
     """
-    if cas is None:
-        cas = cascade(subsystem, environment, controller)
+    if cas is None:  # on well-scaled realizations of G, Ḡ, Ḡ_apx and K̂: the numbers do not depend on state scaling
+        cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
     T = cas.t_zd()
     up_mf, mf = cas.modal_forms
     stable, mr = loop_stability(T.A, T.C, mf)
@@ -78,6 +78,17 @@ def evaluate_retrofit(
         bounds_hold=bounds_hold(hinf, g_hat, g_check),
         max_real=mr,
     )
+
+
+def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
+    """G, Ḡ and the controller with well-scaled realizations (``.balanced()``: the same systems)."""
+    if not isinstance(controller, RetrofitController):
+        return subsystem, environment, controller  # cascade refuses it with a clear message
+    khat = controller.module_controller
+    controller = replace(
+        controller, model=controller.model.balanced(), module_controller=replace(khat, lti=khat.lti.balanced())
+    )
+    return subsystem.balanced(), environment.balanced(), controller
 
 
 @dataclass(frozen=True)
@@ -110,7 +121,8 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
     is unavailable.
     """
-    loop = closed_loop(subsystem, environment, controller)
+    K = controller_lti(controller)
+    loop = closed_loop(subsystem.balanced(), environment.balanced(), None if K is None else K.balanced())
     dz = subsystem.dims.z
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
     stable, mr = loop_stability(loop.A, loop.C[:dz], mf)

@@ -13,6 +13,7 @@ import numpy as np
 
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape
+from retrofit_control.linalg.scaling import balanced
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +110,12 @@ class LTI:
         if not self.n_states:
             return self.D.astype(complex)
         return self.C @ np.linalg.solve(s * np.eye(self.n_states) - self.A, self.B) + self.D
+
+    def balanced(self) -> LTI:
+        """An equivalent realization with a well-scaled state (:func:`retrofit_control.linalg.scaling.balanced`),
+        or ``self`` when it is well scaled already (the transfer function and the eigenvalues are unchanged)."""
+        A, B, C, d = balanced(self.A, self.B, self.C)
+        return self if d is None else LTI(A, B, C, self.D, inputs=self.inputs, outputs=self.outputs)
 
     # ------------------------------------------------------------ structure
     def select(self, outputs: Sequence[int] | slice | None = None, inputs: Sequence[int] | slice | None = None) -> LTI:

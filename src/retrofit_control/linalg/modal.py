@@ -38,6 +38,7 @@ import numpy as np
 
 from retrofit_control.errors import ParameterError, ShapeError
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.scaling import balanced
 
 #: Largest eigenvalue condition number ‖vᵢ‖‖wᵢ‖ accepted in a modal form; beyond it the partial fractions
 #: cancel badly and the bound of the branch-and-bound loses its meaning.
@@ -92,8 +93,15 @@ class ModalForm:
 
 
 def matrix_scale(A: np.ndarray) -> float:
-    """``max(1, ‖A‖₁)``: the scale of every relative tolerance on eigenvalues in the package."""
-    return max(1.0, float(np.linalg.norm(A, 1))) if A.size else 1.0
+    """``max(1, ‖A‖₁)``: the scale of every relative tolerance on eigenvalues in the package.
+
+    For a badly scaled ``A`` the norm is that of its balanced form
+    (:func:`retrofit_control.linalg.scaling.balanced`), so the tolerances, like the eigenvalues, do not
+    depend on how the states are scaled.
+    """
+    if not A.size:
+        return 1.0
+    return max(1.0, float(np.linalg.norm(balanced(A)[0], 1)))
 
 
 def _condition(V: np.ndarray, W: np.ndarray) -> float:

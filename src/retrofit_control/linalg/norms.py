@@ -23,6 +23,7 @@ from retrofit_control.errors import NormFallbackWarning, NumericalError, Paramet
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.scaling import balanced
 from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral_abscissa
 
 #: Relative tolerance (times ``max(1, ‖A‖₁)``) of the marginal band ``−STABILITY_TOL·s ≤ Re λ ≤ MARGINAL_TOL·s``:
@@ -129,7 +130,13 @@ def remove_hidden_marginal_modes(
         The reduced realization.
     report : ModeReport
         Stability of what remains and the removed eigenvalues.
+
+    Notes
+    -----
+    A badly scaled realization is balanced first (:func:`retrofit_control.linalg.scaling.balanced`); the
+    returned realization is then the balanced one.
     """
+    A, B, C, _ = balanced(A, B, C)
     atol = tol * _scale(A)
     stol = STABILITY_TOL * _scale(A)
     A1, B1, C1, rem_obs = _deflate(A, B, C, atol, ctol, stol)
@@ -191,6 +198,7 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     if method not in NORM_METHODS:
         raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
     A, B, C, D = _matrices(system)
+    A, B, C, _ = balanced(A, B, C)  # the norm does not depend on the state scaling; the numerics do
     if method != "ab13dd" and A.shape[0]:
         out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol, A=A)
         if out is not None:
@@ -417,7 +425,11 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
         Largest real part of the modes that were kept.
     removed : numpy.ndarray
         The removed (hidden marginal) eigenvalues.
+
+    A badly scaled realization is balanced first (:func:`retrofit_control.linalg.scaling.balanced`): the
+    verdict does not depend on how the states are scaled.
     """
+    A, _, C, _ = balanced(A, None, C)
     scale = _scale(A)
     A1, _, _, removed = _deflate(
         A, np.zeros((A.shape[0], 0)), C, MARGINAL_TOL * scale, COUPLING_TOL, STABILITY_TOL * scale

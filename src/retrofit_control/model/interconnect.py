@@ -92,6 +92,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     """
     require_subsystem(subsystem, "check_admissible")
     require_environment(environment, "check_admissible")
+    subsystem, environment = subsystem.balanced(), environment.balanced()  # the verdict ignores state scaling
     A = loop_matrices(subsystem, environment)
     Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
     ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)

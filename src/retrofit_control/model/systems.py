@@ -16,6 +16,7 @@ import numpy as np
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape, expect_type
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.scaling import balanced
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
@@ -180,6 +181,24 @@ class Subsystem:
                 f"{d.y} + {d.w} = {size} to u of size {d.u} (D must be {d.u} × {size})"
             )
 
+    def balanced(self) -> Subsystem:
+        """An equivalent G with a well-scaled state, or ``self`` when it is well scaled already.
+
+        The state is scaled by a diagonal D (:func:`retrofit_control.linalg.scaling.balanced` on A with all
+        inputs (B, L, W) and outputs (Γ, S, C)): every transfer function and eigenvalue is unchanged, and
+        the package's verdicts (admissibility, stabilizability, closed-loop stability) are computed on it,
+        so that they do not depend on how the user's realization scales its states.
+        """
+        Ball = np.hstack([self.B, self.L, self.W])
+        Call = np.vstack([self.Gamma, self.S, self.C])
+        A, Bb, Cb, d = balanced(self.A, Ball, Call)
+        if d is None:
+            return self
+        d_ = self.dims
+        i, j = d_.u, d_.u + d_.v
+        k, m = d_.w, d_.w + d_.z
+        return Subsystem(A, Bb[:, :i], Bb[:, i:j], Bb[:, j:], Cb[:k], Cb[k:m], Cb[m:], name=self.name)
+
     # ------------------------------------------------------------ conversion
     def as_lti(self) -> LTI:
         """G as one LTI system with inputs (v, d, u) and outputs (w, z, y) (eq. locsys)."""
@@ -334,6 +353,14 @@ class Environment:
     def n_states(self) -> int:
         """State dimension (0 for a static map)."""
         return self.A.shape[0]
+
+    def balanced(self) -> Environment:
+        """An equivalent environment with a well-scaled state, or ``self`` when it is well scaled already.
+
+        (:func:`retrofit_control.linalg.scaling.balanced`: a diagonal state scaling; the map w → v is unchanged.)
+        """
+        A, B, C, d = balanced(self.A, self.B, self.C)
+        return self if d is None else Environment(A, B, C, self.D, name=self.name)
 
     @property
     def is_static(self) -> bool:

@@ -11,6 +11,7 @@ from retrofit_control.model.systems import Environment, Subsystem, require_envir
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    balanced_design_model,
     check_alpha,
     check_stabilizable,
     controller_from_matrices,
@@ -38,7 +39,7 @@ def design_h2(
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_h2")
     reg = (regularization or Regularization()).check_usable()
-    plus = design_model(subsystem, model)
+    plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
     try:

@@ -19,6 +19,7 @@ from retrofit_control.model.systems import Environment, Subsystem, require_envir
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    balanced_design_model,
     check_alpha,
     check_gap,
     check_stabilizable,
@@ -190,7 +191,7 @@ def design_hinf(
         gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
     max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
     reg = (regularization or Regularization()).check_usable()
-    plus = design_model(subsystem, model)
+    plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
     d = plus.dims

@@ -28,6 +28,7 @@ from retrofit_control.linalg import modal
 from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable
+from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.systems import Dims, Environment, Subsystem, require_environment, require_subsystem
 
@@ -136,6 +137,25 @@ def design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     return plus_subsystem(subsystem, model)
 
 
+def balanced_design_model(plus: Subsystem) -> Subsystem:
+    """G⁺ with a well-scaled state (:meth:`~retrofit_control.model.systems.Subsystem.balanced`), or G⁺ itself.
+
+    The syntheses run on this realization: the design model's transfer functions are unchanged, so K̂ is a
+    controller of G⁺ either way, and SLICOT never sees a realization whose entries span hundreds of orders
+    of magnitude.  The state penalty ε_x·x⁺ of the regularization then applies to the balanced state.
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺ (eq. defGpls).
+
+    Returns
+    -------
+    Subsystem
+    """
+    return plus.balanced()
+
+
 def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tuple[LTI, dict[str, int]]:
     """The regularized generalized plant for G⁺ (eq. Jalp).
 
@@ -212,16 +232,19 @@ def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, 
 def check_stabilizable(plus: Subsystem) -> None:
     """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
 
-    PBH test on every eigenvalue with Re λ ≥ 0.
+    PBH test on every eigenvalue with Re λ ≥ 0, on the balanced realization when G⁺ is badly scaled
+    (:func:`retrofit_control.linalg.scaling.balanced`: stabilizability does not depend on the state scaling).
     """
-    A = plus.A
+    A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]))
     n = A.shape[0]
     eig = np.linalg.eigvals(A)
     scale = modal.matrix_scale(A)
-    Cm = np.vstack([plus.C, plus.Gamma])
+    # each input column and output row at the scale of A: reachability and visibility do not depend on units
+    Bu = Bu * (scale / np.maximum(np.linalg.norm(Bu, axis=0, keepdims=True), 1e-300)) if Bu.size else Bu
+    Cm = Cm * (scale / np.maximum(np.linalg.norm(Cm, axis=1, keepdims=True), 1e-300)) if Cm.size else Cm
     for lam in eig[eig.real >= -1e-9 * scale]:
         M = A - lam * np.eye(n)
-        sc = np.linalg.svd(np.hstack([M, plus.B]), compute_uv=False)
+        sc = np.linalg.svd(np.hstack([M, Bu]), compute_uv=False)
         so = np.linalg.svd(np.vstack([M, Cm]), compute_uv=False)
         if sc[n - 1] <= 1e-9 * scale:
             raise UnstabilizableError(

@@ -86,7 +86,7 @@ def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 
     if n_rows == 0:
         raise DataError(
             f"every record is shorter than the ARX order {p} + 2 samples; record longer or lower arx_order "
-            "(--arx-order)"
+            "([model] arx_order, --arx-order)"
         )
     if n_rows < n_cols:
         raise DataError(

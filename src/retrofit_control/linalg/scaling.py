@@ -1,0 +1,92 @@
+"""Diagonal state scaling of badly scaled realizations, so that no verdict depends on the realization's scaling.
+
+A realization (A, B, C) and (D⁻¹AD, D⁻¹B, CD) for a diagonal D describe the same system: the same
+eigenvalues, stability, stabilizability, transfer function and norms.  Floating-point algorithms do not
+see it so: relative tolerances scaled by ‖A‖ (a state scaled by 1e150 makes ‖A‖ ~ 1e150), Schur forms
+and eigenvectors computed without balancing lose every digit.  :func:`balanced` applies the balancing
+of LAPACK's ``gebal`` (``scipy.linalg.matrix_balance``, a diagonal scaling by powers of two, so exact) when
+the realization needs it, i.e. when the scaling factors spread over more than :data:`BALANCE_SPREAD`;
+well-scaled realizations (the oscillator networks' spread is at most 512) are returned unchanged, bit for
+bit, so that balancing never perturbs a result it cannot improve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+#: Balance a state matrix only when its balancing factors spread over more than this (2²⁰ ≈ 1e6).
+BALANCE_SPREAD = 2.0**20
+
+
+def balancing(A: np.ndarray) -> np.ndarray | None:
+    """The diagonal scaling d (powers of two) such that diag(d)⁻¹ A diag(d) is balanced, or None when not needed.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        A square matrix (finite).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``d``, or ``None`` when ``A`` is empty or its factors spread over at most :data:`BALANCE_SPREAD`.
+
+    Examples
+    --------
+    >>> A = np.array([[-1.0, 1e30], [0.0, -2.0]])
+    >>> balancing(A) is None, balancing(np.eye(2)) is None
+    (False, True)
+    """
+    if A.size == 0:
+        return None
+    _, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
+    if not np.all(np.isfinite(d)) or d.min() <= 0 or d.max() / d.min() <= BALANCE_SPREAD:
+        return None
+    return d
+
+
+def balanced(
+    A: np.ndarray, B: np.ndarray | None = None, C: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """``(D⁻¹AD, D⁻¹B, CD, d)``: a well-scaled equivalent realization, or the inputs unchanged and ``None``.
+
+    Two steps, each only when needed: D balances ``A`` (:func:`balancing`); then, with ``B`` and ``C``
+    given, a common power of two c equalizes ‖B‖ and ‖C‖ when their ratio is beyond
+    :data:`BALANCE_SPREAD` (a realization with B × 1e150 and C × 1e-150 describes the same system, but
+    its loops with anything else are numerically hopeless).  D = diag(d) includes c.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix (n × n).
+    B, C : numpy.ndarray, optional
+        Input (n × m) and output (p × n) matrices, transformed with ``A``.
+
+    Returns
+    -------
+    (A, B, C, d)
+        The balanced realization and the scaling (``None``: unchanged).
+
+    Examples
+    --------
+    >>> A = np.array([[-1.0, 1e30], [0.0, -2.0]])
+    >>> Ab, _, _, d = balanced(A)
+    >>> bool(np.abs(Ab).max() < 1e16), np.allclose(np.sort(np.linalg.eigvals(Ab)), [-2.0, -1.0])
+    (True, True)
+    """
+    d = balancing(A)
+    if d is not None:
+        A = A * (d[None, :] / d[:, None])
+        B = None if B is None else B / d[:, None]
+        C = None if C is None else C * d[None, :]
+    if B is not None and C is not None and B.size and C.size and A.size:
+        nb, nc = float(np.linalg.norm(B)), float(np.linalg.norm(C))
+        if nb > 0 and nc > 0 and not 1.0 / BALANCE_SPREAD <= nb / nc <= BALANCE_SPREAD:
+            c = float(2.0 ** np.round(0.5 * (np.log2(nb) - np.log2(nc))))
+            B, C = B / c, C * c
+            d = (np.ones(A.shape[0]) if d is None else d) * c
+    return A, B, C, d
+
+
+__all__ = ["BALANCE_SPREAD", "balanced", "balancing"]
