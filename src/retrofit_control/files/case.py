@@ -51,7 +51,7 @@ from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelCon
 from retrofit_control.files.paths import check_input_file, display_path
 from retrofit_control.files.toml_values import path_value, positive_value, reject_unknown_keys, table_value
 from retrofit_control.linalg.checks import expect_type
-from retrofit_control.linalg.resources import dense_bytes, require_memory
+from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -68,12 +68,6 @@ METHOD_KEYS: dict[str, tuple[str, ...]] = {
 
 #: A case file is a few lines; anything larger than this is refused before it is read.
 MAX_CASE_BYTES = 1_000_000
-#: Peak memory of a design and its evaluation, in float64 numbers per square of the largest state dimension
-#: (SB10FD's Hamiltonians and Riccati solutions on G⁺, the eigenvectors and Schur forms of the closed loops);
-#: measured on oscillator networks of 50–400 states (docs/reliability.md), rounded up.
-DESIGN_MEMORY_FACTOR = 60
-
-
 def _read_toml(case_file: Path) -> dict:
     """Parse a case file, refusing (with its name) one that is too large, not UTF-8 text, or not TOML."""
     shown = display_path(case_file)
@@ -113,11 +107,12 @@ def _read_toml(case_file: Path) -> dict:
 def _require_design_memory(shown: str, n: int, n_env: int) -> None:
     """Refuse a case whose dense design and evaluation would not fit in memory (before reading its matrices)."""
     largest = 3 * n + n_env  # the retrofit loop: G, Ḡ, the controller's copy of G and K̂ (≈ G⁺)
-    require_memory(
-        dense_bytes(largest, largest, copies=DESIGN_MEMORY_FACTOR),
+    require_dense(
+        largest,
         f"{shown}: the design and evaluation of a {n}-state subsystem"
         + (f" with a {n_env}-state environment" if n_env else ""),
-        "the design is dense: reduce the subsystem (or the environment) to fewer states",
+        factor=DESIGN_FACTOR,
+        hint="the design is dense: reduce the subsystem (or the environment) to fewer states",
     )
 
 

@@ -23,6 +23,7 @@ from retrofit_control.errors import NormFallbackWarning, NumericalError, Paramet
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.resources import ANALYSIS_FACTOR, require_dense
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral_abscissa
 
@@ -429,6 +430,8 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
     A badly scaled realization is balanced first (:func:`retrofit_control.linalg.scaling.balanced`): the
     verdict does not depend on how the states are scaled.
     """
+    require_dense(A.shape[0], f"the stability analysis of a {A.shape[0]}-state system", factor=ANALYSIS_FACTOR,
+                  hint="reduce the system to fewer states")
     A, _, C, _ = balanced(A, None, C)
     scale = _scale(A)
     A1, _, _, removed = _deflate(

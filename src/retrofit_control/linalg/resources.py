@@ -101,6 +101,36 @@ def require_memory(nbytes: float, what: str, hint: str) -> None:
         )
 
 
+#: Peak memory of a dense design and its evaluation, in float64 numbers per square of the largest state
+#: dimension involved (SB10FD's Hamiltonians and Riccati solutions, eigenvectors, Schur forms, modal caches):
+#: measured 140–200 on oscillator chains of 50–200 subsystem states (the 200-state design and evaluation:
+#: 1.0 GB and 79 s), rounded up.
+DESIGN_FACTOR = 250
+#: The same for one eigen/Schur analysis of an n-state matrix (stability verdicts, norms).
+ANALYSIS_FACTOR = 30
+
+
+def require_dense(n: int, what: str, *, factor: float, hint: str) -> None:
+    """Refuse a dense job on ``n``-state matrices that needs more than the memory available.
+
+    Parameters
+    ----------
+    n : int
+        The largest state dimension of the job.
+    what : str
+        The job, for the message.
+    factor : float
+        Peak float64 numbers per n² (:data:`DESIGN_FACTOR`, :data:`ANALYSIS_FACTOR`).
+    hint : str
+        How to make it fit.
+
+    Raises
+    ------
+    ResourceLimitError
+    """
+    require_memory(dense_bytes(n, n, copies=factor), what, hint)
+
+
 def dense_bytes(*shape: int, copies: float = 1.0) -> float:
     """Bytes of ``copies`` float64 arrays of ``shape``.
 
@@ -112,4 +142,13 @@ def dense_bytes(*shape: int, copies: float = 1.0) -> float:
     return float(copies) * FLOAT * math.prod(int(s) for s in shape)
 
 
-__all__ = ["USABLE_FRACTION", "available_memory", "dense_bytes", "format_bytes", "require_memory"]
+__all__ = [
+    "ANALYSIS_FACTOR",
+    "DESIGN_FACTOR",
+    "USABLE_FRACTION",
+    "available_memory",
+    "dense_bytes",
+    "format_bytes",
+    "require_dense",
+    "require_memory",
+]

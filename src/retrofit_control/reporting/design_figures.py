@@ -14,7 +14,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
+from retrofit_control.files.atomic import atomic_write_bytes  # noqa: E402
 from retrofit_control.linalg.lti import LTI  # noqa: E402
+
+
+def _save(fig, path: str | Path) -> None:
+    """The figure as PNG (110 dpi) through the atomic writer (errors name the file), then closed."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _impulse(sys: LTI, channel: int, t: np.ndarray) -> np.ndarray:
@@ -86,8 +97,7 @@ def impulse_figure(result, path: str | Path, *, channel: int = 0, n_points: int 
     if yh.shape[1] <= 8:
         axes[0, 0].legend(title="component", fontsize=7, ncol=min(yh.shape[1], 8), loc="upper right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return f"a unit impulse in d[{channel}]"
 
 
@@ -105,6 +115,5 @@ def bode_figure(result, path: str | Path, *, omega: np.ndarray | None = None) ->
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return "largest singular value"

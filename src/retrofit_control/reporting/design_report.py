@@ -14,7 +14,7 @@ import json
 import os
 from pathlib import Path
 
-from retrofit_control.files.atomic import staged_directory
+from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
 from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
 from retrofit_control.workflows.design import DesignResult
 
@@ -70,17 +70,17 @@ def write_design(
     text = json.dumps(report, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     arrays = controller_arrays(result.controller)
     with staged_directory(out, owned=DESIGN_FILES, label=label) as stage:
-        (stage / "controller.npz").write_bytes(npz_bytes(arrays))
-        (stage / "controller.mat").write_bytes(mat_bytes(arrays))
-        (stage / "simple_controller.npz").write_bytes(npz_bytes(controller_arrays(result.simple)))
-        (stage / "report.json").write_text(text, encoding="utf-8")
+        atomic_write_bytes(stage / "controller.npz", npz_bytes(arrays))
+        atomic_write_bytes(stage / "controller.mat", mat_bytes(arrays))
+        atomic_write_bytes(stage / "simple_controller.npz", npz_bytes(controller_arrays(result.simple)))
+        atomic_write_text(stage / "report.json", text)
         names = {}
         if figures:
             from retrofit_control.reporting.design_figures import bode_figure, impulse_figure
 
             names["impulse"] = impulse_figure(result, stage / "impulse.png")
             names["bode"] = bode_figure(result, stage / "bode.png")
-        (stage / "report.md").write_text(report_markdown(result, report, names), encoding="utf-8")
+        atomic_write_text(stage / "report.md", report_markdown(result, report, names))
     return out
 
 

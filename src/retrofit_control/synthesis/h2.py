@@ -6,6 +6,7 @@ from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import slicot
 from retrofit_control.linalg.checks import expect_type
+from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.linalg.stability import is_stable
 from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.module_controller import (
@@ -39,6 +40,9 @@ def design_h2(
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_h2")
     reg = (regularization or Regularization()).check_usable()
+    n_plus = subsystem.n + (0 if model is None else model.n_states)
+    require_dense(2 * n_plus, f"design_h2: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
+                  hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
     plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)

@@ -15,6 +15,7 @@ from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
+from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
@@ -191,6 +192,9 @@ def design_hinf(
         gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
     max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
     reg = (regularization or Regularization()).check_usable()
+    n_plus = subsystem.n + (0 if model is None else model.n_states)
+    require_dense(2 * n_plus, f"design_hinf: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
+                  hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
     plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)

@@ -151,10 +151,22 @@ def run_tasks(
 
 
 class _sigint_blocked:  # noqa: N801 - a context manager used like a function
-    """Block SIGINT in this thread while worker processes are started (they keep it blocked)."""
+    """Block SIGINT in this thread while worker processes are started (they keep it blocked).
+
+    The resource trackers are started first: the standard library's unblocks SIGINT after starting its
+    own process (``pthread_sigmask(SIG_UNBLOCK)``), which would undo the block for the workers after it.
+    """
 
     def __enter__(self):
-        self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if hasattr(signal, "pthread_sigmask") else None
+        self.old = None
+        if hasattr(signal, "pthread_sigmask"):
+            import multiprocessing.resource_tracker
+
+            from joblib.externals.loky.backend import resource_tracker
+
+            multiprocessing.resource_tracker.ensure_running()
+            resource_tracker.ensure_running()
+            self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         return self
 
     def __exit__(self, *exc):
