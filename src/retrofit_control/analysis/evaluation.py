@@ -18,7 +18,7 @@ from retrofit_control.linalg.modal import (
 from retrofit_control.linalg.norms import (
     modal_or_ab13dd_norm,
 )
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
 
 
@@ -82,8 +82,10 @@ def evaluate_retrofit(
 
 def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
     """G, Ḡ and the controller with well-scaled realizations (``.balanced()``: the same systems)."""
-    if not isinstance(controller, RetrofitController):
-        return subsystem, environment, controller  # cascade refuses it with a clear message
+    if not isinstance(controller, RetrofitController) or not isinstance(subsystem, Subsystem) or not isinstance(
+        environment, Environment
+    ):
+        return subsystem, environment, controller  # cascade refuses them with a clear message
     khat = controller.module_controller
     controller = replace(
         controller, model=controller.model.balanced(), module_controller=replace(khat, lti=khat.lti.balanced())
@@ -121,6 +123,8 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
     is unavailable.
     """
+    require_subsystem(subsystem, "evaluate_loop")
+    require_environment(environment, "evaluate_loop")
     K = controller_lti(controller)
     loop = closed_loop(subsystem.balanced(), environment.balanced(), None if K is None else K.balanced())
     dz = subsystem.dims.z

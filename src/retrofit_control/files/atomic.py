@@ -325,7 +325,7 @@ def _translated(exc: BaseException, stage: Path, shown: str) -> OutputFileError:
             return OutputFileError(f"{shown}/{rel}: cannot write ({text})")
         except ValueError:
             return OutputFileError(f"{shown}: cannot write {display_path(where)} ({text})")
-    for form in (str(stage), display_path(stage)):
+    for form in sorted({display_path(stage), str(stage), os.path.realpath(stage)}, key=len, reverse=True):
         text = text.replace(form, shown)
     return OutputFileError(text if text.startswith(shown) else f"{shown}: {text}")
 
@@ -392,7 +392,7 @@ def staged_directory(
         try:
             yield stage
         except (OSError, RetrofitError) as exc:
-            if isinstance(exc, RetrofitError) and str(stage) not in str(exc) and display_path(stage) not in str(exc):
+            if isinstance(exc, RetrofitError) and stage.name not in str(exc):
                 raise
             raise _translated(exc, stage, shown) from exc
         written = {e.name for e in os.scandir(stage)}

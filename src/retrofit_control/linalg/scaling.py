@@ -12,6 +12,8 @@ bit, so that balancing never perturbs a result it cannot improve.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg as sla
 
@@ -40,7 +42,9 @@ def balancing(A: np.ndarray) -> np.ndarray | None:
     """
     if A.size == 0:
         return None
-    _, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # scipy casts the unused permutation of permute=False
+        _, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
     if not np.all(np.isfinite(d)) or d.min() <= 0 or d.max() / d.min() <= BALANCE_SPREAD:
         return None
     return d
