@@ -37,6 +37,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "arx_order": (1, 1000),
     "environments": (0, 10_000),
     "seed": (0, 2**63 - 1),
+    "dt": (1e-12, 1e12),
 }
 #: ``--jobs`` may ask for at most this many worker processes per CPU core (or -1: one per core).
 JOBS_PER_CORE = 4

@@ -551,3 +551,11 @@ def test_badly_scaled_subsystem_is_not_called_unstabilizable(tmp_path, capsys):
     np.savez(tmp_path / "subsystem.npz", **sub)
     rc, stdout, err = run(["design", case, "--out", tmp_path / "o", "--no-figures"], capsys)
     assert rc == 0 and "stable=True" in stdout, err
+
+
+@pytest.mark.parametrize("dt", [1e-300, 5e-324, 1e300])
+def test_a_sample_time_outside_its_range_is_refused(tmp_path, capsys, dt):
+    w = np.random.default_rng(0).standard_normal((300, 3))
+    np.savez(tmp_path / "d.npz", w=w, v=w @ np.ones((3, 3)), dt=dt)
+    rc, _, err = run(["identify", tmp_path / "d.npz", "--out", tmp_path / "m.npz"], capsys)
+    one_line_refusal(rc, err, "d.npz", "dt", "1e-12 to 1e+12")

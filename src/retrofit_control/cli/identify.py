@@ -1,10 +1,11 @@
-"""``retrofit identify DATA.npz --order N [--method era|n4sid] --out model.npz``.
+"""``retrofit identify DATA.npz --order N [--method era|n4sid] [--arx-order P] [--horizon H] --out model.npz``.
 
 Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz (and, when present,
 ``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
 environment model Ḡ_apx : w → v (:func:`retrofit_control.envmodels.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
-atomically.  Bad data give a one-line error and exit status 2.
+atomically (a new or a regular file; see docs/reliability.md).  Bad data and options out of their ranges
+(:data:`retrofit_control.defaults.RANGES`) give a one-line error and exit status 2 before anything runs.
 """
 
 from __future__ import annotations

@@ -33,6 +33,28 @@ def design_h2(
     """H2 (LQG) module controller for G⁺ on the regularized plant of :func:`design_hinf` (SLICOT SB10HD).
 
     Minimizes the H2 norm of d, n → (z, ε_x x⁺, αu); ``j_alpha`` reports the resulting H∞ J_α.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    model : Environment, optional
+        Ḡ_apx (``None``: Ḡ_apx = 0).
+    alpha : float
+        Control weight α of eq. (Jalp), in its range of :data:`retrofit_control.defaults.RANGES`.
+    regularization : Regularization, optional
+        ε_n and ε_x (defaults 1e-3), in their ranges.
+
+    Returns
+    -------
+    ModuleController
+
+    Raises
+    ------
+    ArgumentError, ParameterError, ResourceLimitError
+        A wrong type, a value out of range, a synthesis too large for the memory.
+    UnstabilizableError, SynthesisError
+        G⁺ cannot be stabilized, or SB10HD failed.
     """
     require_subsystem(subsystem, "design_h2")
     require_environment(model, "design_h2", "model", optional=True)

@@ -177,6 +177,13 @@ def design_hinf(
 
     Raises
     ------
+    ArgumentError
+        ``subsystem``, ``model`` or ``regularization`` of the wrong type.
+    ParameterError
+        α, ε_n, ε_x, ``gap``, ``gamma_start`` or ``max_iter`` outside its usable range
+        (:data:`retrofit_control.defaults.RANGES`).
+    ResourceLimitError
+        The synthesis would not fit in memory.
     UnstabilizableError
         G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
     SynthesisError

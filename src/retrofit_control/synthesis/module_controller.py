@@ -229,6 +229,11 @@ def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, 
     return is_stable(design_loop(design_model(subsystem, model), K).A)
 
 
+#: A balanced state matrix with a 1-norm above this is stiff beyond what double precision resolves for the
+#: slow modes (their eigenvalues are computed with an absolute error of about 1e-16 times the norm).
+STIFF_SCALE = 1e12
+
+
 def check_stabilizable(plus: Subsystem) -> None:
     """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
 
@@ -246,17 +251,22 @@ def check_stabilizable(plus: Subsystem) -> None:
         M = A - lam * np.eye(n)
         sc = np.linalg.svd(np.hstack([M, Bu]), compute_uv=False)
         so = np.linalg.svd(np.vstack([M, Cm]), compute_uv=False)
+        stiff = (
+            f" (its state matrix has entries up to {scale:.3g} even after balancing: eigenvalues far below that "
+            "are lost to rounding; rescale time or units, or remove the fastest modes)"
+            if scale > STIFF_SCALE else ""
+        )
         if sc[n - 1] <= 1e-9 * scale:
             raise UnstabilizableError(
                 f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that u cannot reach "
                 "(not stabilizable): no module controller can stabilize it; choose another approximate "
-                "environment model or give u access to that mode"
+                f"environment model or give u access to that mode{stiff}"
             )
         if so[n - 1] <= 1e-9 * scale:
             raise UnstabilizableError(
                 f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that (y, w) cannot see "
                 "(not detectable): no module controller can stabilize it; choose another approximate "
-                "environment model or measure that mode"
+                f"environment model or measure that mode{stiff}"
             )
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from retrofit_control.defaults import RANGES
 from retrofit_control.errors import DataError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.interconnect import loop_matrices
@@ -85,8 +86,11 @@ def as_experiments(w, v, dt, *, min_samples: int = MIN_SAMPLES) -> tuple[Experim
         dt = float(np.asarray(dt, dtype=float).reshape(-1)[0]) if np.size(dt) == 1 else None
     except (TypeError, ValueError):
         dt = None
+    lo, hi = RANGES["dt"]
     if dt is None or not np.isfinite(dt) or dt <= 0:
         raise DataError("the sample time dt must be one positive finite number")
+    if not lo <= dt <= hi:
+        raise DataError(f"the sample time dt must be a positive finite number from {lo:g} to {hi:g} (seconds), got {dt!r}")
     # several experiments: a list or tuple of NumPy arrays (a list of plain numbers/lists is one record)
     multi = isinstance(w, list | tuple) and len(w) > 0 and all(isinstance(x, np.ndarray) for x in w)
     ws = list(w) if multi else [w]
