@@ -16,6 +16,19 @@ class ShapeError(RetrofitError, ValueError):
     """A matrix has the wrong shape for its role (e.g. ``B`` has a different row count than ``A``)."""
 
 
+class ArgumentError(RetrofitError, TypeError):
+    """An argument of a public function has the wrong type (e.g. a string where a Subsystem is expected)."""
+
+
+class SystemTypeError(ArgumentError):
+    """An argument is not of a type the function takes (e.g. a transfer function where a state-space system is expected).
+
+    The message names the argument, the type given and the types accepted, e.g. ``"environment: expected an
+    Environment, LTI or control.StateSpace (inputs w, outputs v), got TransferFunction; convert it with
+    control.ss(...)"``.
+    """
+
+
 class ParameterError(RetrofitError, ValueError):
     """A scalar design parameter is out of range (e.g. α ≤ 0, a negative regularization, a bad model order)."""
 
@@ -60,10 +73,6 @@ class OutputFileError(InputFileError):
     an operating-system failure while writing (no space left, permission denied), with the path the user
     gave (never a temporary one).
     """
-
-
-class ArgumentError(RetrofitError, TypeError):
-    """An argument of a public function has the wrong type (e.g. a string where a Subsystem is expected)."""
 
 
 class ResourceLimitError(RetrofitError):

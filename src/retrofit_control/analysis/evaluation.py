@@ -4,7 +4,7 @@ the bounds of Theorem 3.2 from its cascade.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,8 +18,10 @@ from retrofit_control.linalg.modal import (
 from retrofit_control.linalg.norms import (
     modal_or_ab13dd_norm,
 )
-from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
-from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
+from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.module_controller import ModuleController
+from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,7 @@ class Performance:
     gamma_check : float
         γ̌⁺ = ‖G_zv (I − Ḡ G_wv)⁻¹ Δ T̂⁺_wd‖∞, the gap.
     bounds_hold : bool
-        |γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ (eq. Tul2), to a relative tolerance.
+        ``|γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺`` (eq. Tul2), to a relative tolerance.
     max_real : float
         Largest real part of the closed-loop eigenvalues that z can see.
     """
@@ -61,7 +63,31 @@ def evaluate_retrofit(
     (:attr:`Cascade.modal_forms`, the pre-existing block's part cached per environment).  Where the modal
     form is unavailable, stability is judged on the Schur form and the norms by AB13DD.  ``cas``, the
     loop's :func:`cascade` when the caller already has it, is used instead of building it again.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v (the true environment, or any admissible one).
+    controller : RetrofitController
+        From :func:`~retrofit_control.synthesis.retrofit.retrofit_controller` (its K̂ and Ḡ_apx give the
+        cascade; for any other controller use :func:`evaluate_loop`).
+    cas : Cascade, optional
+        The loop's cascade, when already computed.
+
+    Returns
+    -------
+    Performance
+
+    Raises
+    ------
+    SystemTypeError
+        ``controller`` is not a RetrofitController, or another argument of the wrong type.
     """
+    subsystem = as_subsystem(subsystem)
+    environment = as_environment(environment)
+    controller = as_retrofit_controller(controller, caller="evaluate_retrofit")
     if cas is None:  # on well-scaled realizations of G, Ḡ, Ḡ_apx and K̂: the numbers do not depend on state scaling
         cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
     T = cas.t_zd()
@@ -81,15 +107,14 @@ def evaluate_retrofit(
 
 
 def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
-    """G, Ḡ and the controller with well-scaled realizations (``.balanced()``: the same systems)."""
-    if not isinstance(controller, RetrofitController) or not isinstance(subsystem, Subsystem) or not isinstance(
-        environment, Environment
-    ):
-        return subsystem, environment, controller  # cascade refuses them with a clear message
+    """G, Ḡ and the controller with well-scaled realizations (``.balanced()``: the same systems); the
+    objects themselves when they are well scaled already (the common case: nothing is rebuilt)."""
     khat = controller.module_controller
-    controller = replace(
-        controller, model=controller.model.balanced(), module_controller=replace(khat, lti=khat.lti.balanced())
-    )
+    model, klti = controller.model.balanced(), khat.lti.balanced()
+    if model is not controller.model or klti is not khat.lti:
+        controller = RetrofitController(
+            lti=controller.lti, module_controller=ModuleController(lti=klti, method=khat.method), model=model
+        )
     return subsystem.balanced(), environment.balanced(), controller
 
 
@@ -122,10 +147,23 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     One modal form of the loop's state matrix serves the verdict, the norm and the eigenvalue (the
     pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
     is unavailable.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v); ``None``: the network without control.
+
+    Returns
+    -------
+    LoopVerdict
     """
-    require_subsystem(subsystem, "evaluate_loop")
-    require_environment(environment, "evaluate_loop")
-    K = controller_lti(controller)
+    subsystem = as_subsystem(subsystem)
+    environment = as_environment(environment)
+    K = as_controller(controller)
     loop = closed_loop(subsystem.balanced(), environment.balanced(), None if K is None else K.balanced())
     dz = subsystem.dims.z
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
@@ -137,11 +175,37 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
 
 
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
-    """``(stable, ‖T_zd‖∞, max_real)`` of :func:`evaluate_loop`, for any controller (``None``: no control)."""
+    """``(stable, ‖T_zd‖∞, max_real)`` of :func:`evaluate_loop`, for any controller (``None``: no control).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v).
+
+    Returns
+    -------
+    tuple of (bool, float, float)
+    """
     v = evaluate_loop(subsystem, environment, controller)
     return v.stable, v.hinf, v.max_real
 
 
 def no_control_hinf(subsystem: Subsystem, environment: Environment) -> float:
-    """‖T_zd‖∞ of the pre-existing network without control."""
+    """‖T_zd‖∞ of the pre-existing network without control.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    float
+    """
     return evaluate_controller(subsystem, environment, None)[1]

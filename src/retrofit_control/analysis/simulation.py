@@ -11,13 +11,26 @@ from retrofit_control.analysis.cascade import cascade
 from retrofit_control.analysis.closed_loop import closed_loop
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController
 
 
 @dataclass(frozen=True)
 class Response:
-    """Time response of a retrofit loop: ``t`` (N,), and ``z, zhat, zcheck`` (N, dim z), ``u`` (N, dim u)."""
+    """Time response of a closed loop (:func:`simulate`).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, (N,)
+        Time grid (s).
+    z : numpy.ndarray, (N, dim z)
+        Performance output.
+    zhat, zcheck : numpy.ndarray or None, (N, dim z)
+        ẑ and ž of the cascade (eq. sstzd), z = ẑ + ž; ``None`` unless the controller is a retrofit controller.
+    u : numpy.ndarray, (N, dim u)
+        Control input.
+    """
 
     t: np.ndarray
     z: np.ndarray
@@ -60,6 +73,12 @@ def simulate(
 
     Parameters
     ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v); ``None``: no control.  ẑ and ž are computed for a RetrofitController only.
     t : numpy.ndarray
         Uniform time grid starting at 0.
     impulse : int, optional
@@ -81,7 +100,8 @@ def simulate(
         raise ShapeError(f"t must be an increasing uniform time grid of numbers, got {type(t).__name__} {t!r:.40}") from exc
     if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or t[1] <= t[0] or not np.allclose(np.diff(t), t[1] - t[0]):
         raise ShapeError("t must be an increasing uniform time grid with at least two points")
-    G = subsystem
+    G = as_subsystem(subsystem)
+    environment = as_environment(environment)
     dims = G.dims
     loop = closed_loop(G, environment, controller)
     n_loop = loop.n_states

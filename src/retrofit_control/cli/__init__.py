@@ -56,6 +56,11 @@ class _Parser(argparse.ArgumentParser):
 def check_jobs(jobs: int) -> None:
     """Refuse a ``--jobs`` value other than -1 (all cores) or 1 … 4 × the machine's cores.
 
+    Parameters
+    ----------
+    jobs : int
+        The ``--jobs`` value.
+
     Raises
     ------
     retrofit_control.errors.ConfigError

@@ -17,7 +17,13 @@ from retrofit_control.errors import ConfigError
 
 
 def register(subparsers) -> None:
-    """Add the ``check`` verb."""
+    """Add the ``check`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "check",
         help="check a controller against random admissible environments",
@@ -40,7 +46,18 @@ def _n(x: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit check``."""
+    """Handler of ``retrofit check``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (PASS) or 1 (FAIL).
+    """
     from retrofit_control.files.atomic import atomic_write_text, output_file_target
     from retrofit_control.files.case import load_case
     from retrofit_control.linalg.checks import number_in_range

@@ -1,6 +1,7 @@
-"""``retrofit identify DATA.npz --order N [--method era|n4sid] [--arx-order P] [--horizon H] --out model.npz``.
+"""``retrofit identify DATA.npz|DATA.mat --order N [--method era|n4sid] [--arx-order P] [--horizon H] --out model.npz``.
 
-Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from DATA.npz (and, when present,
+Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from a NumPy ``.npz`` or MATLAB
+``.mat`` file, as ``retrofit design`` reads its matrices (and, when present,
 ``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
 environment model Ḡ_apx : w → v (:func:`retrofit_control.envmodels.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
@@ -16,6 +17,7 @@ import warnings
 
 
 def _positive_int(text: str) -> int:
+    """``text`` as a positive integer, for argparse."""
     try:
         n = int(text)
     except ValueError as exc:
@@ -26,14 +28,20 @@ def _positive_int(text: str) -> int:
 
 
 def register(subparsers) -> None:
-    """Add the ``identify`` verb."""
+    """Add the ``identify`` verb.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The verbs of the ``retrofit`` parser.
+    """
     p = subparsers.add_parser(
         "identify",
         help="identify an environment model from measured w and v",
-        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz (arrays w, v, dt; "
-        "an optional array feedthrough fixes a known D).",
+        description="Identify Ḡ_apx : w → v (continuous time, with feedthrough) from DATA.npz or DATA.mat (arrays "
+        "w, v, dt; an optional array feedthrough fixes a known D).",
     )
-    p.add_argument("data", metavar="DATA.npz", help="arrays w (samples × dim w), v (samples × dim v), dt")
+    p.add_argument("data", metavar="DATA", help="NumPy .npz or MATLAB .mat: arrays w (samples × dim w), v, dt")
     p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
     p.add_argument("--method", choices=("era", "n4sid"), default="era", help="identification method (default era)")
     p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
@@ -46,12 +54,24 @@ def register(subparsers) -> None:
                    help="ARX order of the ERA path's Markov parameters (default 30, lowered for short records)")
     p.add_argument("--horizon", type=_positive_int, default=None,
                    help="block rows of the Hankel matrices (default: ERA 60, n4sid max(2·max-order, 30))")
-    p.add_argument("--out", required=True, metavar="MODEL.npz", help="output file with A, B, C, D (a regular file)")
+    p.add_argument("--out", required=True, metavar="MODEL",
+                   help="output file with A, B, C, D (.npz, or .mat for MATLAB; a new or a regular file)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    """Handler of ``retrofit identify``."""
+    """Handler of ``retrofit identify``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     from retrofit_control.defaults import RANGES
     from retrofit_control.errors import ConfigError, IdentificationWarning
     from retrofit_control.files.atomic import output_file_target

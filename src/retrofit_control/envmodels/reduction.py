@@ -25,8 +25,9 @@ from retrofit_control.errors import NumericalError, ParameterError, TruncationWa
 from retrofit_control.linalg import slicot
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.linalg.stability import is_hurwitz
+from retrofit_control.model.convert import as_environment
 from retrofit_control.model.interconnect import modeling_error
-from retrofit_control.model.systems import Environment, require_environment
+from retrofit_control.model.systems import Environment
 
 #: Relative gap below which two neighbouring Hankel singular values count as "nearly equal".
 HSV_TIE_RTOL = 0.01
@@ -57,13 +58,26 @@ class ReducedModel:
 
 
 def static_model(environment: Environment) -> ReducedModel:
-    """The static model v = D̄ w: the feedthrough of Ḡ (n̄_apx = 0, Section 4)."""
-    require_environment(environment, "static_model")
-    return ReducedModel(Environment.static(environment.D, name="static model"), "static", 0)
+    """The static model v = D̄ w: the feedthrough of Ḡ (n̄_apx = 0, Section 4).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    ReducedModel
+        ``.model`` is Ḡ_apx.
+    """
+    environment = as_environment(environment)
+    D = environment.D
+    model = Environment(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, name="static model",
+                        labels=environment.labels)
+    return ReducedModel(model, "static", 0)
 
 
 def _check_order(environment: Environment, order: int) -> int:
-    require_environment(environment, "the model reduction")
     if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 0:
         raise ParameterError(f"model order must be a non-negative integer, got {order!r}")
     if order > environment.n_states:
@@ -92,11 +106,27 @@ def _tie_warning(hsv: np.ndarray, order: int) -> list[str]:
 def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
     """Balanced truncation of Ḡ to ``order`` states, D kept (SLICOT AB09AD; AB09MD if Ḡ is unstable).
 
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    order : int
+        n̄_apx, from 0 (the static model) to the states of Ḡ.
+
+    Returns
+    -------
+    ReducedModel
+        ``.model`` is Ḡ_apx; with the Hankel singular values and warnings (e.g. an order that cuts between
+        nearly equal values, :class:`~retrofit_control.errors.TruncationWarning`).
+
     Raises
     ------
     ParameterError
         ``order`` is negative or larger than the environment's state dimension.
+    SystemTypeError
+        ``environment`` is not a system w → v.
     """
+    environment = as_environment(environment)
     order = _check_order(environment, order)
     E = environment
     if order == 0:
@@ -106,7 +136,9 @@ def balanced_truncation(environment: Environment, order: int) -> ReducedModel:
         nr, Ar, Br, Cr, hsv = slicot.ab09_balanced_truncation(E.A, E.B, E.C, order, stable=is_hurwitz(E.A))
     except Exception as exc:
         raise NumericalError(f"balanced truncation (SLICOT) failed: {exc}") from exc
-    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], E.D.copy(), name=f"balanced truncation, order {nr}")
+    model = Environment(
+        Ar[:nr, :nr], Br[:nr], Cr[:, :nr], E.D.copy(), name=f"balanced truncation, order {nr}", labels=E.labels
+    )
     warn = _tie_warning(hsv, order)
     if nr < order:
         warn.append(f"the environment's minimal order is {nr}; the model has {nr} states, not {order}")
@@ -118,7 +150,24 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
 
     For a momentum-conserving environment (1ᵀḠ(0) = 0) the model conserves momentum too, which removes
     the steady-state effect of truncated models (see the reproduction report).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        A stable Ḡ : w → v.
+    order : int
+        n̄_apx.
+
+    Returns
+    -------
+    ReducedModel
+
+    Raises
+    ------
+    ParameterError
+        A bad order, or an unstable environment.
     """
+    environment = as_environment(environment)
     order = _check_order(environment, order)
     E = environment
     if not is_hurwitz(E.A):
@@ -130,12 +179,13 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
         nr, Ar, Br, Cr, Dr, hsv = slicot.ab09nd_singular_perturbation(E.A, E.B, E.C, E.D, order)
     except Exception as exc:
         raise NumericalError(f"singular-perturbation reduction (SLICOT AB09ND) failed: {exc}") from exc
-    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Dr, name=f"DC-matched reduction, order {nr}")
+    name = f"DC-matched reduction, order {nr}"
+    model = Environment(Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Dr, name=name, labels=E.labels)
     return ReducedModel(model, "dc_matched", nr, hsv, _tie_warning(hsv, order))
 
 
 def _hsv(environment: Environment) -> np.ndarray:
-    E = require_environment(environment, "hankel_singular_values")
+    E = as_environment(environment)
     if E.n_states == 0 or not is_hurwitz(E.A):
         return np.zeros(0)
     import scipy.linalg as sla
@@ -147,10 +197,32 @@ def _hsv(environment: Environment) -> np.ndarray:
 
 
 def hankel_singular_values(environment: Environment) -> np.ndarray:
-    """Hankel singular values of a stable Ḡ, decreasing (empty for a static or unstable Ḡ)."""
-    return _hsv(environment)
+    """Hankel singular values of a stable Ḡ, decreasing (empty for a static or unstable Ḡ).
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    return _hsv(as_environment(environment))
 
 
 def modeling_error_hinf(environment: Environment, model: Environment) -> float:
-    """‖Ḡ − Ḡ_apx‖∞ (eq. modeler); ``inf`` when the difference is unstable."""
+    """‖Ḡ − Ḡ_apx‖∞ (eq. modeler); ``inf`` when the difference is unstable.
+
+    Parameters
+    ----------
+    environment : Environment, LTI or control.StateSpace
+        Ḡ.
+    model : Environment, LTI or control.StateSpace
+        Ḡ_apx.
+
+    Returns
+    -------
+    float
+    """
     return hinf_norm(modeling_error(environment, model).as_lti())

@@ -159,7 +159,17 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, label: str | Non
 
 
 def atomic_write_text(path: str | os.PathLike, text: str, *, label: str | None = None) -> None:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
+    """Text version of :func:`atomic_write_bytes` (UTF-8).
+
+    Parameters
+    ----------
+    path : path-like
+        The target.
+    text : str
+        The new content.
+    label : str, optional
+        How to name the target in messages.
+    """
     atomic_write_bytes(path, text.encode("utf-8"), label=label)
 
 

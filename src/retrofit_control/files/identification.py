@@ -1,4 +1,4 @@
-"""Identification files: data records (``.npz`` with w, v, dt), identified models (``.npz`` with A, B, C, D).
+"""Identification files: data records (``.npz`` or ``.mat`` with w, v, dt), identified models (A, B, C, D).
 
 * :func:`load_identification_data`, :func:`load_feedthrough` read a data file;
 * :func:`save_model` (atomic) and :func:`load_model` write and read a model file;
@@ -21,6 +21,8 @@ from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import real_array
 from retrofit_control.model.systems import Environment
 
+#: File types of identification data (NumPy ``.npz`` or MATLAB ``.mat``, as for the design's matrices).
+DATA_SUFFIXES = (".npz", ".mat")
 #: Arrays of a data file (Assumption 2.2: measured w and v, and the sample time).
 DATA_ARRAYS = ("w", "v", "dt")
 
@@ -31,8 +33,13 @@ def _data_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
                        needs="w (samples × channels), v and dt")
 
 
+def _record(x: np.ndarray) -> np.ndarray:
+    """A record as samples × channels: a MATLAB row vector (1 × N, N > 1) is one channel of N samples."""
+    return x.T if x.ndim == 2 and x.shape[0] == 1 and x.shape[1] > 1 else x
+
+
 def _check_data(raw: dict, shown: str) -> tuple[np.ndarray, np.ndarray, float]:
-    w, v, dt = raw["w"], raw["v"], raw["dt"]
+    w, v, dt = _record(raw["w"]), _record(raw["v"]), raw["dt"]
     if np.size(dt) != 1:
         raise DataError(f"{shown}: dt must be one number, got an array of shape {np.shape(dt)}")
     for name, arr in (("w", w), ("v", v), ("dt", np.asarray(dt))):
@@ -49,22 +56,24 @@ def _check_data(raw: dict, shown: str) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, float]:
-    """Read an ``.npz`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
+    """Read a ``.npz`` or MATLAB ``.mat`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
 
     Only these arrays (and ``feedthrough``) are read (:func:`retrofit_control.files.arrays.read_arrays`).
 
     Parameters
     ----------
     path : path-like
+        The data file; in a ``.mat`` file a row vector (1 × N) is read as one channel of N samples.
 
     Returns
     -------
-    (w, v, dt) : float arrays of shape (N, channels) and the sample time.
+    (w, v, dt) : tuple
+        Float arrays of shape (N, channels) and the sample time.
 
     Raises
     ------
     InputFileError
-        The file is missing, not a regular file or not a readable ``.npz`` archive.
+        The file is missing, not a regular file, of another type, or not readable.
     DataError
         An array is missing, non-numeric, NaN/inf, too short, of mismatched length, constant (the data
         do not excite the environment), or dt ≤ 0.
@@ -105,24 +114,35 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
     """
     raw = _data_arrays(path)
     shown = display_path(path)
-    w, v = np.asarray(raw["w"]), np.asarray(raw["v"])
+    w, v = np.asarray(_record(raw["w"])), np.asarray(_record(raw["v"]))
     nw = w.reshape(len(w), -1).shape[1] if w.ndim else 1
     nv = v.reshape(len(v), -1).shape[1] if v.ndim else 1
     return _feedthrough(raw, shown, nv, nw)
 
 
 def has_feedthrough(path: str | os.PathLike) -> bool:
-    """Whether a data file has an array ``feedthrough`` (nothing is decompressed)."""
-    return "feedthrough" in array_names(path)
-
-
-def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None) -> None:
-    """Write A, B, C, D (and the identification details) to an ``.npz`` file atomically.
+    """Whether a data file has an array ``feedthrough`` (nothing is decompressed).
 
     Parameters
     ----------
     path : path-like
-        A new file or a regular file to replace (a link to one is followed; anything else is refused,
+        A data file (``.npz`` or ``.mat``).
+
+    Returns
+    -------
+    bool
+    """
+    return "feedthrough" in array_names(path)
+
+
+def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None) -> None:
+    """Write A, B, C, D (and the identification details) to an ``.npz`` or MATLAB ``.mat`` file atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The model file; a ``.mat`` suffix writes MATLAB, anything else NumPy ``.npz``.  A new file or a
+        regular file to replace (a link to one is followed; anything else is refused,
         :func:`retrofit_control.files.atomic.atomic_write_bytes`).
     ident : IdentifiedModel or Environment
         With an :class:`~retrofit_control.envmodels.identification.IdentifiedModel`, also its singular
@@ -147,17 +167,23 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *,
             stable=np.array(ident.stable),
             fit=ident.fit,
         )
+    if os.fspath(path).lower().endswith(".mat"):
+        from retrofit_control.files.matrices import mat_bytes
+
+        atomic_write_bytes(path, mat_bytes({k: np.asarray(a) for k, a in arrays.items()}), label=label)
+        return
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue(), label=label)
 
 
 def load_model(path: str | os.PathLike) -> Environment:
-    """Read an Environment from an ``.npz`` file with arrays A, B, C, D.
+    """Read an Environment from an ``.npz`` or MATLAB ``.mat`` file with arrays A, B, C, D.
 
     Parameters
     ----------
     path : path-like
+        The model file.
 
     Returns
     -------
@@ -185,7 +211,7 @@ def identify_from_file(
     Parameters
     ----------
     path : path-like
-        An ``.npz`` file as read by :func:`load_identification_data`.
+        An ``.npz`` or ``.mat`` file as read by :func:`load_identification_data`.
     order : int, optional
         Model order; default: chosen from the singular values
         (:func:`~retrofit_control.envmodels.identification.select_order`).

@@ -108,7 +108,21 @@ def as_matrix(value: object, name: str, *, owner: str) -> np.ndarray:
 
 
 def expect_shape(arr: np.ndarray, shape: tuple[int, int], name: str, *, owner: str, hint: str) -> None:
-    """Raise :class:`ShapeError` unless ``arr.shape == shape``."""
+    """Raise :class:`ShapeError` unless ``arr.shape == shape``.
+
+    Parameters
+    ----------
+    arr : numpy.ndarray
+        The matrix.
+    shape : tuple of int
+        The shape it must have.
+    name : str
+        Its name in messages.
+    owner : str
+        What it belongs to.
+    hint : str
+        How to fix it, shown in the message.
+    """
     if arr.shape != shape:
         raise ShapeError(f"{owner}: matrix {name} has shape {arr.shape}, expected {shape} ({hint})")
 
@@ -198,6 +212,11 @@ def number_in_range(
 
 def finite_or_none(x: object) -> float | None:
     """``float(x)``, or ``None`` for ``None``, NaN and ±inf (JSON has neither NaN nor Infinity).
+
+    Parameters
+    ----------
+    x : object
+        A number or ``None``.
 
     Examples
     --------

@@ -65,6 +65,15 @@ def _address_space() -> float:
 def format_bytes(n: float) -> str:
     """``n`` bytes in a human unit, e.g. ``"3.2 GB"``.
 
+    Parameters
+    ----------
+    n : float
+        Bytes.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> format_bytes(3.2e9), format_bytes(512)
@@ -133,6 +142,17 @@ def require_dense(n: int, what: str, *, factor: float, hint: str) -> None:
 
 def dense_bytes(*shape: int, copies: float = 1.0) -> float:
     """Bytes of ``copies`` float64 arrays of ``shape``.
+
+    Parameters
+    ----------
+    *shape : int
+        The array's dimensions.
+    copies : float
+        How many such arrays.
+
+    Returns
+    -------
+    float
 
     Examples
     --------

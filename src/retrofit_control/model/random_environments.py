@@ -26,8 +26,9 @@ import numpy as np
 from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ParameterError
 from retrofit_control.linalg.checks import number_in_range
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.interconnect import check_admissible
-from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 
 FAMILIES = ("static", "scaled", "perturbed", "random_stable", "random")
 
@@ -171,7 +172,7 @@ def random_environments(
         Number of admissible environments wanted.
     seed : int or numpy.random.Generator or None
         Seed of the generator.
-    reference : Environment, optional
+    reference : Environment, LTI or control.StateSpace, optional
         A known admissible environment (the true one) that the ``scaled`` and ``perturbed`` families vary.
     max_order : int
         Largest order of the random dynamic environments.
@@ -185,8 +186,8 @@ def random_environments(
     -------
     list of RandomEnvironment
     """
-    require_subsystem(subsystem, "random_environments")
-    require_environment(reference, "random_environments", "reference", optional=True)
+    subsystem = as_subsystem(subsystem)
+    reference = as_environment(reference, argument="reference", allow_none=True)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
         raise ParameterError(f"n must be a non-negative integer, got {n!r}")
     number_in_range(int(n), "n", RANGES["environments"], integer=True)

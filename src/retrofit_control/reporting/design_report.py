@@ -27,7 +27,9 @@ DESIGN_FILES = (
     "report.json",
     "report.md",
     "impulse.png",
+    "impulse.pdf",  # each figure also as PDF (reporting.plotting.VECTOR_FORMATS)
     "bode.png",
+    "bode.pdf",
 )
 
 
@@ -36,10 +38,11 @@ def write_design(
 ) -> Path:
     """Write the design's files into ``out_dir`` atomically (nothing changes there if a step fails).
 
-    Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = K(y, w, v), eq. ssK,
-    inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``),
+    Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK,
+    inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``; ``feedback_sign`` = +1),
     ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
-    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd).
+    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd; 200 dpi, each
+    with a PDF copy).
 
     Parameters
     ----------
@@ -127,7 +130,7 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         "",
         "## Controller",
         "",
-        "u = K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK): the module controller K̂ acts on the rectified "
+        "u = +K(y, w, v) = K̂ ∘ XR (Theorem 3.3, eq. ssK): the module controller K̂ acts on the rectified "
         "signals (ŷ, ŵ). Whatever the environment, the network stays stable as long as it was stable "
         "without the controller (Definition 2.1).",
         "",
@@ -159,8 +162,12 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
     lines += [
         f"| retrofit controller | {r['controller']['states']} states, inputs (y, w, v) |",
         "",
-        "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`), "
-        "`simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
+        "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`, "
+        "`feedback_sign` = +1), `simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
+        "",
+        "Sign: the controller acts as **u = +K(y, w, v)**, positive feedback. In python-control close the loop "
+        "with `control.feedback(plant, K, sign=1)`; the default `sign=-1` (also MATLAB's `feedback`) closes "
+        "a different loop.",
         "",
         "## Evaluation",
         "",
@@ -192,14 +199,14 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             f"Impulse response to {figures['impulse']}: z = ẑ + ž, where ẑ is G⁺ closed with K̂ and ž is driven "
             "by the modeling error (eq. sstzd).",
             "",
-            "![impulse response](impulse.png)",
+            "![impulse response](impulse.png) (vector: `impulse.pdf`)",
             "",
         ]
     if "bode" in figures:
         lines += [
             "Largest singular value of T̂⁺_zd (d → ẑ) and of d → ž over frequency.",
             "",
-            "![Bode magnitude](bode.png)",
+            "![Bode magnitude](bode.png) (vector: `bode.pdf`)",
             "",
         ]
     if r["warnings"]:

@@ -8,7 +8,8 @@ from retrofit_control.linalg import slicot
 from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.linalg.stability import is_stable
-from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
+from retrofit_control.model.convert import as_environment, as_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
@@ -37,27 +38,36 @@ def design_h2(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
-    model : Environment, optional
-        Ḡ_apx (``None``: Ḡ_apx = 0).
+        The subsystem G.
+    model : Environment, LTI or control.StateSpace, optional
+        Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
     alpha : float
-        Control weight α of eq. (Jalp), in its range of :data:`retrofit_control.defaults.RANGES`.
+        Control weight α > 0, in its range of :data:`retrofit_control.defaults.RANGES`.
     regularization : Regularization, optional
         ε_n and ε_x (defaults 1e-3), in their ranges.
 
     Returns
     -------
     ModuleController
+        K̂ : (ŷ, ŵ) → u, acting as u = +K̂(ŷ, ŵ).
 
     Raises
     ------
-    ArgumentError, ParameterError, ResourceLimitError
-        A wrong type, a value out of range, a synthesis too large for the memory.
-    UnstabilizableError, SynthesisError
-        G⁺ cannot be stabilized, or SB10HD failed.
+    SystemTypeError
+        ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
+    ArgumentError
+        ``regularization`` is not a Regularization.
+    ParameterError
+        α, ε_n or ε_x outside its usable range.
+    ResourceLimitError
+        The synthesis would not fit in memory.
+    UnstabilizableError
+        G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
+    SynthesisError
+        SB10HD failed or returned a controller that does not stabilize G⁺.
     """
-    require_subsystem(subsystem, "design_h2")
-    require_environment(model, "design_h2", "model", optional=True)
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
     alpha = check_alpha(alpha)
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_h2")
@@ -72,7 +82,7 @@ def design_h2(
         Ak, Bk, Ck, Dk, _ = slicot.sb10hd_h2_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"])
     except Exception as exc:
         raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
-    K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus.dims)
+    K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus)
     if not is_stable(lft_closed_loop(plant, sizes, K).A):
         raise SynthesisError("H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization")
     return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)

@@ -16,7 +16,8 @@ from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
-from retrofit_control.model.systems import Environment, Subsystem, require_environment, require_subsystem
+from retrofit_control.model.convert import as_environment, as_subsystem
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
@@ -157,9 +158,10 @@ def design_hinf(
     Parameters
     ----------
     subsystem : Subsystem
-        G.
-    model : Environment, optional
-        Ḡ_apx; ``None`` designs for G isolated (Ḡ_apx = 0).
+        G (a :class:`control.StateSpace` must first be split into signal groups by
+        :meth:`~retrofit_control.model.systems.Subsystem.from_statespace`).
+    model : Environment, LTI or control.StateSpace, optional
+        Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
     alpha : float
         Control weight α > 0.
     regularization : Regularization, optional
@@ -168,17 +170,21 @@ def design_hinf(
         Relative stopping gap of the γ bisection.
     gamma_start : float, optional
         First γ tried (defaults to a bound from the plant).
+    max_iter : int
+        Most fixed-γ syntheses after the first accepted γ (per phase of the iteration).
 
     Returns
     -------
     ModuleController
-        With ``gamma`` the achieved (verified) closed-loop norm of the regularized plant and ``j_alpha``
-        the unregularized J_α.
+        K̂ : (ŷ, ŵ) → u, acting as u = +K̂(ŷ, ŵ), with ``gamma`` the achieved (verified) closed-loop norm of
+        the regularized plant and ``j_alpha`` the unregularized J_α.
 
     Raises
     ------
+    SystemTypeError
+        ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
     ArgumentError
-        ``subsystem``, ``model`` or ``regularization`` of the wrong type.
+        ``regularization`` is not a Regularization.
     ParameterError
         α, ε_n, ε_x, ``gap``, ``gamma_start`` or ``max_iter`` outside its usable range
         (:data:`retrofit_control.defaults.RANGES`).
@@ -189,8 +195,8 @@ def design_hinf(
     SynthesisError
         No γ was accepted.
     """
-    require_subsystem(subsystem, "design_hinf")
-    require_environment(model, "design_hinf", "model", optional=True)
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
     alpha = check_alpha(alpha)
     gap = check_gap(gap)
     if regularization is not None:
@@ -205,7 +211,6 @@ def design_hinf(
     plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
-    d = plus.dims
 
     iterations = 0
     certify_each = False  # True once estimates have misled the iteration (see below)
@@ -220,7 +225,7 @@ def design_hinf(
             )
         except Exception:  # slycot signals infeasibility through exceptions
             return None
-        K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], d)
+        K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], plus)
         cl = lft_closed_loop(plant, sizes, K)
         mf = modal.modal_form(cl.A)
         certified = mf is None or certify_each

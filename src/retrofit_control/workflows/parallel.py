@@ -67,6 +67,11 @@ def check_jobs(jobs: object, *, name: str = "jobs") -> int:
 def check_scheduler(scheduler: object) -> None:
     """Refuse a Dask scheduler address that is not ``protocol://host:port`` (a ``distributed.Client`` passes).
 
+    Parameters
+    ----------
+    scheduler : str or distributed.Client
+        The address (``--scheduler``) or a client.
+
     Raises
     ------
     ConfigError

@@ -47,7 +47,19 @@ def _regressor_blocks(exps: Experiments, p: int, rows_per_block: int | None):
 
 
 def arx_regression_size(exps: Experiments, arx_order: int) -> tuple[int, int]:
-    """Rows and columns of the ARX regressor matrix Φ of :func:`arx_markov`."""
+    """Rows and columns of the ARX regressor matrix Φ of :func:`arx_markov`.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments as returned by :func:`~retrofit_control.envmodels.identification.as_experiments`.
+    arx_order : int
+        The ARX order p.
+
+    Returns
+    -------
+    (rows, columns) : tuple of int
+    """
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
     rows = sum(max(a.shape[0] - arx_order, 0) for a, _ in exps if a.shape[0] > arx_order + 1)
     return rows, m + arx_order * (m + q)

@@ -119,6 +119,24 @@ def identification_memory(exps: list, method: str, order: int, horizon: int | No
     The data are copied a few times (preprocessing, feedthrough, scaling, fit); the ERA regression is
     processed in bounded blocks (:data:`~.era.CHUNK_ENTRIES`), while the n4sid path forms its block-Hankel
     data matrix (2s·(dim w + dim v) rows, one column per sample) and the B, D regression whole.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        The experiments (validated records).
+    method : {"era", "n4sid"}
+        The identification method.
+    order : int
+        The model order (given, or ``max_order`` for the automatic choice).
+    horizon : int or None
+        Block rows of the Hankel matrices (None: the method's default).
+    max_order : int
+        Cap of the automatic order (sets n4sid's default horizon).
+
+    Returns
+    -------
+    float
+        Bytes.
     """
     N = sum(a.shape[0] for a, _ in exps)
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
