@@ -16,7 +16,11 @@ class ShapeError(RetrofitError, ValueError):
     """A matrix has the wrong shape for its role (e.g. ``B`` has a different row count than ``A``)."""
 
 
-class SystemTypeError(RetrofitError, TypeError):
+class ArgumentError(RetrofitError, TypeError):
+    """An argument of a public function has the wrong type (e.g. a string where a Subsystem is expected)."""
+
+
+class SystemTypeError(ArgumentError):
     """An argument is not of a type the function takes (e.g. a transfer function where a state-space system is expected).
 
     The message names the argument, the type given and the types accepted, e.g. ``"environment: expected an
@@ -59,6 +63,20 @@ class DataError(RetrofitError, ValueError):
 
 class InputFileError(RetrofitError):
     """A file named by the user is missing or cannot be read."""
+
+
+class OutputFileError(InputFileError):
+    """A file or folder named by the user for output cannot be written or replaced.
+
+    Raised for a target that is not a regular file (a folder, a device, a FIFO, a socket, a symlink to
+    one of those or to nothing), an output folder holding entries the run would not replace safely, and
+    an operating-system failure while writing (no space left, permission denied), with the path the user
+    gave (never a temporary one).
+    """
+
+
+class ResourceLimitError(RetrofitError):
+    """A job would need more memory (or another resource) than this machine offers; refused before it starts."""
 
 
 class IdentificationError(RetrofitError):

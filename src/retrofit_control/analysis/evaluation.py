@@ -18,8 +18,9 @@ from retrofit_control.linalg.modal import (
 from retrofit_control.linalg.norms import (
     modal_or_ab13dd_norm,
 )
-from retrofit_control.model.convert import as_environment, as_subsystem
+from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller
 
 
@@ -87,8 +88,8 @@ def evaluate_retrofit(
     subsystem = as_subsystem(subsystem)
     environment = as_environment(environment)
     controller = as_retrofit_controller(controller, caller="evaluate_retrofit")
-    if cas is None:
-        cas = cascade(subsystem, environment, controller)
+    if cas is None:  # on well-scaled realizations of G, Ḡ, Ḡ_apx and K̂: the numbers do not depend on state scaling
+        cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
     T = cas.t_zd()
     up_mf, mf = cas.modal_forms
     stable, mr = loop_stability(T.A, T.C, mf)
@@ -103,6 +104,18 @@ def evaluate_retrofit(
         bounds_hold=bounds_hold(hinf, g_hat, g_check),
         max_real=mr,
     )
+
+
+def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
+    """G, Ḡ and the controller with well-scaled realizations (``.balanced()``: the same systems); the
+    objects themselves when they are well scaled already (the common case: nothing is rebuilt)."""
+    khat = controller.module_controller
+    model, klti = controller.model.balanced(), khat.lti.balanced()
+    if model is not controller.model or klti is not khat.lti:
+        controller = RetrofitController(
+            lti=controller.lti, module_controller=ModuleController(lti=klti, method=khat.method), model=model
+        )
+    return subsystem.balanced(), environment.balanced(), controller
 
 
 @dataclass(frozen=True)
@@ -149,7 +162,9 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     LoopVerdict
     """
     subsystem = as_subsystem(subsystem)
-    loop = closed_loop(subsystem, environment, controller)
+    environment = as_environment(environment)
+    K = as_controller(controller)
+    loop = closed_loop(subsystem.balanced(), environment.balanced(), None if K is None else K.balanced())
     dz = subsystem.dims.z
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
     stable, mr = loop_stability(loop.A, loop.C[:dz], mf)

@@ -19,7 +19,8 @@ import json
 import math
 import time
 
-from retrofit_control.errors import ConfigError, InputFileError
+from retrofit_control.defaults import RANGES
+from retrofit_control.errors import ConfigError
 
 
 def register(subparsers) -> None:
@@ -66,16 +67,25 @@ def run(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (PASS) or 1 (FAIL).
     """
+    from retrofit_control.files.atomic import output_file_target
     from retrofit_control.files.case import load_case
     from retrofit_control.files.multi_case import is_multi_case
+    from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.workflows.check import check_controller
 
-    if args.environments < 0:
-        raise ConfigError(f"--environments must be a non-negative integer, got {args.environments}")
+    number_in_range(args.environments, "--environments", RANGES["environments"], integer=True, error=ConfigError)
+    number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)
     specs = [str(c) for c in [*args.controller, *args.controllers]]
     if not specs:
         raise ConfigError("give the controller to check: --controller FILE (several for a case with [[operator]] tables)")
+    if args.json:
+        output_file_target(args.json, f"--json {args.json}")  # refused before the check runs
     t0 = time.perf_counter()
     if is_multi_case(args.case):
         return _run_multi(args, specs, t0)
@@ -120,10 +130,7 @@ def _report(args: argparse.Namespace, res, t0: float, what: str = "admissible en
     if args.json:
         rows = [r.as_json() for r in res.rows]
         text = json.dumps({**s, "rows": rows}, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
-        try:
-            atomic_write_text(args.json, text)
-        except OSError as exc:
-            raise InputFileError(f"--json {args.json}: cannot write ({exc.strerror or exc})") from exc
+        atomic_write_text(args.json, text, label=f"--json {args.json}")
     dt = time.perf_counter() - t0
     if res.passed:
         print(f"PASS: all {s['environments']} {what} stay stable (seed {args.seed}, {dt:.1f} s)")

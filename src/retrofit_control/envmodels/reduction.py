@@ -185,7 +185,7 @@ def dc_matched_reduction(environment: Environment, order: int) -> ReducedModel:
 
 
 def _hsv(environment: Environment) -> np.ndarray:
-    E = environment
+    E = as_environment(environment)
     if E.n_states == 0 or not is_hurwitz(E.A):
         return np.zeros(0)
     import scipy.linalg as sla

@@ -14,32 +14,23 @@ import os
 import numpy as np
 
 from retrofit_control.envmodels.identification import IdentifiedModel, as_experiments, identify_environment
-from retrofit_control.errors import DataError, InputFileError
+from retrofit_control.errors import DataError
+from retrofit_control.files.arrays import array_names, read_arrays
 from retrofit_control.files.atomic import atomic_write_bytes
+from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.checks import real_array
 from retrofit_control.model.systems import Environment
 
 #: File types of identification data (NumPy ``.npz`` or MATLAB ``.mat``, as for the design's matrices).
 DATA_SUFFIXES = (".npz", ".mat")
+#: Arrays of a data file (Assumption 2.2: measured w and v, and the sample time).
+DATA_ARRAYS = ("w", "v", "dt")
 
 
-def _read_arrays(path: str | os.PathLike, what: str = "data file") -> dict[str, np.ndarray]:
-    """Every array of a ``.npz`` or MATLAB ``.mat`` file (MATLAB's own ``__header__`` entries left out)."""
-    path = os.fspath(path)
-    suffix = os.path.splitext(path)[1].lower()
-    if not os.path.isfile(path):
-        raise InputFileError(f"{what} {path!r} not found")
-    if suffix not in DATA_SUFFIXES:
-        raise InputFileError(f"{path}: unsupported file type {suffix!r}; use a NumPy .npz or MATLAB .mat file")
-    try:
-        if suffix == ".mat":
-            import scipy.io
-
-            return {k: np.asarray(v) for k, v in scipy.io.loadmat(path, squeeze_me=False).items() if not k.startswith("__")}
-        with np.load(path, allow_pickle=False) as f:
-            return {k: f[k] for k in f.files}
-    except Exception as exc:  # zipfile.BadZipFile, ValueError (pickled objects), OSError, MatReadError
-        kind = "MATLAB .mat" if suffix == ".mat" else ".npz"
-        raise InputFileError(f"{path}: not a readable {kind} file ({type(exc).__name__}: {exc})") from exc
+def _data_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """w, v, dt (and feedthrough when present) of a data file, read once, nothing else decompressed."""
+    return read_arrays(path, DATA_ARRAYS, optional=("feedthrough",), missing_error=DataError,
+                       needs="w (samples × channels), v and dt")
 
 
 def _record(x: np.ndarray) -> np.ndarray:
@@ -47,8 +38,27 @@ def _record(x: np.ndarray) -> np.ndarray:
     return x.T if x.ndim == 2 and x.shape[0] == 1 and x.shape[1] > 1 else x
 
 
+def _check_data(raw: dict, shown: str) -> tuple[np.ndarray, np.ndarray, float]:
+    w, v, dt = _record(raw["w"]), _record(raw["v"]), raw["dt"]
+    if np.size(dt) != 1:
+        raise DataError(f"{shown}: dt must be one number, got an array of shape {np.shape(dt)}")
+    for name, arr in (("w", w), ("v", v), ("dt", np.asarray(dt))):
+        if arr.dtype.kind not in "fiu":
+            raise DataError(f"{shown}: {name} must be an array of real numbers, got dtype {arr.dtype}")
+    if w.ndim not in (1, 2) or v.ndim not in (1, 2):
+        raise DataError(f"{shown}: w and v must be 1-D or 2-D (samples × channels)")
+    try:
+        (exp,), dtf = as_experiments(np.asarray(w), np.asarray(v), float(np.asarray(dt).reshape(-1)[0]))
+    except DataError as exc:
+        raise DataError(f"{shown}: {exc}") from exc
+    a, b = exp
+    return a, b, dtf
+
+
 def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, float]:
     """Read a ``.npz`` or MATLAB ``.mat`` file with arrays ``w`` (N, dim w), ``v`` (N, dim v) and scalar ``dt``.
+
+    Only these arrays (and ``feedthrough``) are read (:func:`retrofit_control.files.arrays.read_arrays`).
 
     Parameters
     ----------
@@ -63,25 +73,26 @@ def load_identification_data(path: str | os.PathLike) -> tuple[np.ndarray, np.nd
     Raises
     ------
     InputFileError
-        The file is missing, of another type, or not readable.
+        The file is missing, not a regular file, of another type, or not readable.
     DataError
-        An array is missing, non-numeric, NaN/inf, too short, of mismatched length, or dt ≤ 0.
+        An array is missing, non-numeric, NaN/inf, too short, of mismatched length, constant (the data
+        do not excite the environment), or dt ≤ 0.
+    ResourceLimitError
+        The arrays do not fit in memory.
     """
-    arrays = _read_arrays(path)
-    missing = [k for k in ("w", "v", "dt") if k not in arrays]
-    if missing:
-        raise DataError(f"{os.fspath(path)}: missing array(s) {missing}; the file needs w (samples × channels), v and dt")
-    w, v, dt = _record(arrays["w"]), _record(arrays["v"]), arrays["dt"]
-    path = os.fspath(path)
-    if np.size(dt) != 1:
-        raise DataError(f"{path}: dt must be one number, got an array of shape {np.shape(dt)}")
-    if w.dtype.kind not in "fiu" or v.dtype.kind not in "fiu" or np.asarray(dt).dtype.kind not in "fiu":
-        raise DataError(f"{path}: w, v and dt must be numeric arrays")
-    if w.ndim not in (1, 2) or v.ndim not in (1, 2):
-        raise DataError(f"{path}: w and v must be 1-D or 2-D (samples × channels)")
-    (exp,), dtf = as_experiments(np.asarray(w), np.asarray(v), float(np.asarray(dt).reshape(-1)[0]))
-    a, b = exp
-    return a, b, dtf
+    return _check_data(_data_arrays(path), display_path(path))
+
+
+def _feedthrough(raw: dict, shown: str, nv: int, nw: int) -> np.ndarray | None:
+    if "feedthrough" not in raw:
+        return None
+    D0 = raw["feedthrough"]
+    if D0.dtype.kind not in "fiu":
+        raise DataError(f"{shown}: feedthrough must be an array of real numbers, got dtype {D0.dtype}")
+    D0 = np.atleast_2d(np.array(D0, dtype=float))
+    if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
+        raise DataError(f"{shown}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
+    return D0
 
 
 def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
@@ -101,31 +112,48 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
     InputFileError, DataError
         Unreadable file, or a feedthrough of the wrong shape or not finite.
     """
-    arrays = _read_arrays(path)
-    if "feedthrough" not in arrays:
-        return None
-    try:
-        D0 = np.array(arrays["feedthrough"], dtype=float)
-        w, v = _record(arrays["w"]), _record(arrays["v"])
-        nv, nw = v.reshape(len(v), -1).shape[1], w.reshape(len(w), -1).shape[1]
-    except Exception as exc:
-        raise InputFileError(f"{path}: cannot read the feedthrough array ({type(exc).__name__}: {exc})") from exc
-    D0 = np.atleast_2d(D0)
-    if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
-        raise DataError(f"{path}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
-    return D0
+    raw = _data_arrays(path)
+    shown = display_path(path)
+    w, v = np.asarray(_record(raw["w"])), np.asarray(_record(raw["v"]))
+    nw = w.reshape(len(w), -1).shape[1] if w.ndim else 1
+    nv = v.reshape(len(v), -1).shape[1] if v.ndim else 1
+    return _feedthrough(raw, shown, nv, nw)
 
 
-def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) -> None:
+def has_feedthrough(path: str | os.PathLike) -> bool:
+    """Whether a data file has an array ``feedthrough`` (nothing is decompressed).
+
+    Parameters
+    ----------
+    path : path-like
+        A data file (``.npz`` or ``.mat``).
+
+    Returns
+    -------
+    bool
+    """
+    return "feedthrough" in array_names(path)
+
+
+def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None) -> None:
     """Write A, B, C, D (and the identification details) to an ``.npz`` or MATLAB ``.mat`` file atomically.
 
     Parameters
     ----------
     path : path-like
-        The model file; a ``.mat`` suffix writes MATLAB, anything else NumPy ``.npz``.
+        The model file; a ``.mat`` suffix writes MATLAB, anything else NumPy ``.npz``.  A new file or a
+        regular file to replace (a link to one is followed; anything else is refused,
+        :func:`retrofit_control.files.atomic.atomic_write_bytes`).
     ident : IdentifiedModel or Environment
         With an :class:`~retrofit_control.envmodels.identification.IdentifiedModel`, also its singular
         values, order, dt, method, hold, stability and fit.
+    label : str, optional
+        How to name the file in messages (e.g. ``"--out model.npz"``).
+
+    Raises
+    ------
+    OutputFileError
+        The target is not a regular file, or writing failed.
     """
     env = ident.model if isinstance(ident, IdentifiedModel) else ident
     arrays = {"A": env.A, "B": env.B, "C": env.C, "D": env.D}
@@ -142,11 +170,11 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment) ->
     if os.fspath(path).lower().endswith(".mat"):
         from retrofit_control.files.matrices import mat_bytes
 
-        atomic_write_bytes(path, mat_bytes({k: np.asarray(a) for k, a in arrays.items()}))
+        atomic_write_bytes(path, mat_bytes({k: np.asarray(a) for k, a in arrays.items()}), label=label)
         return
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue(), label=label)
 
 
 def load_model(path: str | os.PathLike) -> Environment:
@@ -166,17 +194,13 @@ def load_model(path: str | os.PathLike) -> Environment:
     ------
     InputFileError, DataError
         Missing or unreadable file, or an array missing.
+    ShapeError, NonFiniteError
+        An array is not a finite real matrix.
     """
-    path = os.fspath(path)
-    arrays = _read_arrays(path, "model file")
-    missing = [k for k in "ABCD" if k not in arrays]
-    if missing:
-        raise DataError(f"{path}: missing array(s) {missing}; a model file needs A, B, C, D")
-    try:
-        A, B, C, D = (np.array(arrays[k], dtype=float) for k in "ABCD")
-    except (TypeError, ValueError) as exc:
-        raise DataError(f"{path}: A, B, C, D must be numeric arrays ({exc})") from exc
-    return Environment(A, B, C, D, name=f"model from {os.path.basename(path)}")
+    raw = read_arrays(path, ("A", "B", "C", "D"), missing_error=DataError, needs="A, B, C, D (a model file)")
+    shown = display_path(path)
+    mats = {k: real_array(v, k, owner=shown) for k, v in raw.items()}
+    return Environment(mats["A"], mats["B"], mats["C"], mats["D"], name=f"model from {os.path.basename(path)}")
 
 
 def identify_from_file(
@@ -209,9 +233,12 @@ def identify_from_file(
     RetrofitError
         Bad settings (unknown method, an order the data cannot support, …).
     """
-    w, v, dt = load_identification_data(path)
+    raw = _data_arrays(path)
+    shown = display_path(path)
+    w, v, dt = _check_data(raw, shown)
     if "feedthrough" not in options:
-        options["feedthrough"] = load_feedthrough(path)
+        options["feedthrough"] = _feedthrough(raw, shown, v.shape[1], w.shape[1])
+    del raw
     return identify_environment(w, v, dt, order=order, method=method, **options)
 
 
@@ -242,6 +269,8 @@ def identified_model_from_file(
 
 
 __all__ = [
+    "DATA_ARRAYS",
+    "has_feedthrough",
     "identified_model_from_file",
     "identify_from_file",
     "load_feedthrough",

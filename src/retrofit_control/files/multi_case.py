@@ -33,13 +33,12 @@ subsystems without controllers (:meth:`~retrofit_control.model.multi.MultiNetwor
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAP
 from retrofit_control.errors import ConfigError, InadmissibleEnvironmentError, InputFileError, RetrofitError, prefixed
-from retrofit_control.files.case import METHOD_KEYS, ModuleControllerSpec
+from retrofit_control.files.case import METHOD_KEYS, ModuleControllerSpec, read_case_toml
 from retrofit_control.files.matrices import load_matrices, load_subsystem
 from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelContext
 from retrofit_control.files.paths import display_path
@@ -169,9 +168,10 @@ def is_multi_case(path: str | os.PathLike) -> bool:
     bool
     """
     try:
-        with open(path, "rb") as fh:
-            return "operator" in tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        if not Path(path).is_file():  # a FIFO, device or folder is refused by load_case, never opened here
+            return False
+        return "operator" in read_case_toml(Path(path))
+    except (OSError, TypeError, RetrofitError):
         return False
 
 
@@ -219,13 +219,7 @@ def load_multi_case(path: str | os.PathLike) -> MultiCase:
     shown = display_path(case_file)
     if not case_file.is_file():
         raise InputFileError(f"{shown}: case file not found")
-    try:
-        with open(case_file, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{shown}: TOML syntax error: {exc}") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{shown}: cannot read the case file ({exc})") from exc
+    doc = read_case_toml(case_file)
     for key in doc:
         if key not in MULTI_TABLES:
             raise ConfigError(

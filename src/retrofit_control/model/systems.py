@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ShapeError
-from retrofit_control.linalg.checks import as_matrix, expect_shape
+from retrofit_control.linalg.checks import as_matrix, expect_shape, expect_type
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.scaling import balanced
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
@@ -86,6 +87,7 @@ class Subsystem:
     labels: Mapping[str, Sequence[str]] | None = None
 
     def __post_init__(self) -> None:
+        expect_type(self.name, str, "name", owner="Subsystem")
         owner = self.name
         mats = {k: as_matrix(getattr(self, k), k, owner=owner) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
         for k in ("Gamma", "S", "C"):  # a 1-D output matrix of n entries is one output (a row), not a column
@@ -190,6 +192,25 @@ class Subsystem:
                 f"{module_controller.n_outputs} outputs; for {self.name} it must map (ŷ, ŵ) of size "
                 f"{d.y} + {d.w} = {size} to u of size {d.u} (D must be {d.u} × {size})"
             )
+
+    def balanced(self) -> Subsystem:
+        """An equivalent G with a well-scaled state, or ``self`` when it is well scaled already.
+
+        The state is scaled by a diagonal D (:func:`retrofit_control.linalg.scaling.balanced` on A with all
+        inputs (B, L, W) and outputs (Γ, S, C)): every transfer function and eigenvalue is unchanged, and
+        the package's verdicts (admissibility, stabilizability, closed-loop stability) are computed on it,
+        so that they do not depend on how the user's realization scales its states.
+        """
+        Ball = np.hstack([self.B, self.L, self.W])
+        Call = np.vstack([self.Gamma, self.S, self.C])
+        A, Bb, Cb, d = balanced(self.A, Ball, Call)
+        if d is None:
+            return self
+        d_ = self.dims
+        i, j = d_.u, d_.u + d_.v
+        k, m = d_.w, d_.w + d_.z
+        return Subsystem(A, Bb[:, :i], Bb[:, i:j], Bb[:, j:], Cb[:k], Cb[k:m], Cb[m:], name=self.name,
+                         labels=self.labels)
 
     # ------------------------------------------------------------ conversion
     def names(self, *groups: str) -> tuple[str, ...]:
@@ -419,6 +440,7 @@ class Environment:
     labels: tuple[tuple[str, ...], tuple[str, ...]] | None = None
 
     def __post_init__(self) -> None:
+        expect_type(self.name, str, "name", owner="Environment")
         owner = self.name
         D = as_matrix(self.D, "D", owner=owner)
         nv, nw = D.shape
@@ -504,6 +526,14 @@ class Environment:
         """State dimension (0 for a static map)."""
         return self.A.shape[0]
 
+    def balanced(self) -> Environment:
+        """An equivalent environment with a well-scaled state, or ``self`` when it is well scaled already.
+
+        (:func:`retrofit_control.linalg.scaling.balanced`: a diagonal state scaling; the map w → v is unchanged.)
+        """
+        A, B, C, d = balanced(self.A, self.B, self.C)
+        return self if d is None else Environment(A, B, C, self.D, name=self.name, labels=self.labels)
+
     @property
     def is_static(self) -> bool:
         """True for a static map."""
@@ -526,3 +556,4 @@ class Environment:
     def to_statespace(self):
         """Ḡ as a :class:`control.StateSpace`, inputs w and outputs v named by :attr:`labels` (default w[i], v[i])."""
         return self.as_lti().to_statespace()
+

@@ -102,6 +102,28 @@ def summary_line(results: dict) -> str:
     return f"{head}: " + "; ".join(f"{claim_name(c['id'])}: {verdict_word(c['holds'])}" for c in claims)
 
 
+#: The figures of ``retrofit reproduce`` (file stems).
+_REPRODUCE_FIGURES = (
+    *(f"fig4{x}" for x in "abc"),
+    "fig7",
+    "fig8",
+    "fig8_extra",
+    *(f"fig9{x}" for x in "abc"),
+    "fig_dc",
+    "identification_record_length",
+    "identification_order",
+    "identification_stress",
+)
+#: Every file ``retrofit reproduce`` may write into its output folder: an existing folder may hold only
+#: these (it is replaced whole by :func:`retrofit_control.files.atomic.staged_directory`).
+REPRODUCE_FILES = (
+    "results.json",
+    "results.csv",
+    "report.md",
+    *(f"{f}.{ext}" for f in _REPRODUCE_FIGURES for ext in ("png", "pdf")),  # PNG and its PDF (plotting.VECTOR_FORMATS)
+)
+
+
 def _v(x, fmt: str = "{:.4g}") -> str:
     if x is None:
         return "—"

@@ -5,11 +5,15 @@ from __future__ import annotations
 from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import slicot
+from retrofit_control.linalg.checks import expect_type
+from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.linalg.stability import is_stable
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    balanced_design_model,
     check_alpha,
     check_stabilizable,
     controller_from_matrices,
@@ -38,9 +42,9 @@ def design_h2(
     model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
     alpha : float
-        Control weight α > 0.
+        Control weight α > 0, in its range of :data:`retrofit_control.defaults.RANGES`.
     regularization : Regularization, optional
-        ε_n and ε_x (defaults 1e-3).
+        ε_n and ε_x (defaults 1e-3), in their ranges.
 
     Returns
     -------
@@ -51,14 +55,27 @@ def design_h2(
     ------
     SystemTypeError
         ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
+    ArgumentError
+        ``regularization`` is not a Regularization.
+    ParameterError
+        α, ε_n or ε_x outside its usable range.
+    ResourceLimitError
+        The synthesis would not fit in memory.
     UnstabilizableError
         G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
     SynthesisError
         SB10HD failed or returned a controller that does not stabilize G⁺.
     """
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
     alpha = check_alpha(alpha)
-    reg = regularization or Regularization()
-    plus = design_model(subsystem, model)
+    if regularization is not None:
+        expect_type(regularization, Regularization, "regularization", owner="design_h2")
+    reg = (regularization or Regularization()).check_usable()
+    n_plus = subsystem.n + (0 if model is None else model.n_states)
+    require_dense(2 * n_plus, f"design_h2: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
+                  hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
+    plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
     try:

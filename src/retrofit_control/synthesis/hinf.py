@@ -12,13 +12,18 @@ from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
+from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
+from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    balanced_design_model,
     check_alpha,
+    check_gap,
     check_stabilizable,
     controller_from_matrices,
     design_model,
@@ -178,14 +183,32 @@ def design_hinf(
     ------
     SystemTypeError
         ``subsystem`` is not a Subsystem, or ``model`` is not a system w → v.
+    ArgumentError
+        ``regularization`` is not a Regularization.
+    ParameterError
+        α, ε_n, ε_x, ``gap``, ``gamma_start`` or ``max_iter`` outside its usable range
+        (:data:`retrofit_control.defaults.RANGES`).
+    ResourceLimitError
+        The synthesis would not fit in memory.
     UnstabilizableError
         G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
     SynthesisError
         No γ was accepted.
     """
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
     alpha = check_alpha(alpha)
-    reg = regularization or Regularization()
-    plus = design_model(subsystem, model)
+    gap = check_gap(gap)
+    if regularization is not None:
+        expect_type(regularization, Regularization, "regularization", owner="design_hinf")
+    if gamma_start is not None:
+        gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
+    max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
+    reg = (regularization or Regularization()).check_usable()
+    n_plus = subsystem.n + (0 if model is None else model.n_states)
+    require_dense(2 * n_plus, f"design_hinf: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
+                  hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
+    plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
     plant, sizes = generalized_plant(plus, alpha, reg)
 

@@ -26,8 +26,10 @@ import numpy as np
 from retrofit_control import defaults
 from retrofit_control.errors import ParameterError, SystemTypeError, UnstabilizableError
 from retrofit_control.linalg import modal
+from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm, is_stable
+from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
@@ -54,10 +56,22 @@ class Regularization:
     eps_x: float = DEFAULT_EPS_X
 
     def __post_init__(self) -> None:
-        for k in ("eps_n", "eps_x"):
+        for k in ("eps_n", "eps_x"):  # any positive value describes a plant; the syntheses need their RANGES
             v = getattr(self, k)
-            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
                 raise ParameterError(f"regularization {k} must be a positive finite number, got {v!r}")
+
+    def check_usable(self) -> Regularization:
+        """``self`` if ε_n and ε_x are in the ranges a synthesis can handle (:data:`retrofit_control.defaults.RANGES`).
+
+        Raises
+        ------
+        ParameterError
+            ε_n or ε_x outside its range (the message names it and the range).
+        """
+        for k in ("eps_n", "eps_x"):
+            number_in_range(getattr(self, k), f"regularization {k}", defaults.RANGES[k])
+        return self
 
 
 def _field(name: str, doc: str) -> property:
@@ -207,6 +221,25 @@ def design_model(subsystem: Subsystem, model: Environment | None) -> Subsystem:
     return plus_subsystem(subsystem, model)
 
 
+def balanced_design_model(plus: Subsystem) -> Subsystem:
+    """G⁺ with a well-scaled state (:meth:`~retrofit_control.model.systems.Subsystem.balanced`), or G⁺ itself.
+
+    The syntheses run on this realization: the design model's transfer functions are unchanged, so K̂ is a
+    controller of G⁺ either way, and SLICOT never sees a realization whose entries span hundreds of orders
+    of magnitude.  The state penalty ε_x·x⁺ of the regularization then applies to the balanced state.
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺ (eq. defGpls).
+
+    Returns
+    -------
+    Subsystem
+    """
+    return plus.balanced()
+
+
 def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tuple[LTI, dict[str, int]]:
     """The regularized generalized plant for G⁺ (eq. Jalp).
 
@@ -347,10 +380,17 @@ def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, 
     return is_stable(design_loop(design_model(subsystem, model), K).A)
 
 
+#: A balanced state matrix with a 1-norm above this is stiff beyond what double precision resolves for the
+#: slow modes (their eigenvalues are computed with an absolute error of about 1e-16 times the norm).
+STIFF_SCALE = 1e12
+
+
 def check_stabilizable(plus: Subsystem) -> None:
     """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
 
-    PBH test on every eigenvalue with Re λ ≥ 0.
+    PBH test on every eigenvalue with Re λ ≥ 0, on the balanced realization when G⁺ is badly scaled
+    (:func:`retrofit_control.linalg.scaling.balanced`: stabilizability does not depend on the state scaling),
+    with every input column and output row at the scale of the state matrix (nor on the units).
 
     Parameters
     ----------
@@ -362,26 +402,33 @@ def check_stabilizable(plus: Subsystem) -> None:
     UnstabilizableError
         A mode that u cannot reach or (y, w) cannot see.
     """
-    A = plus.A
+    A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]))
     n = A.shape[0]
     eig = np.linalg.eigvals(A)
     scale = modal.matrix_scale(A)
-    Cm = np.vstack([plus.C, plus.Gamma])
+    # each input column and output row at the scale of A: reachability and visibility do not depend on units
+    Bu = Bu * (scale / np.maximum(np.linalg.norm(Bu, axis=0, keepdims=True), 1e-300)) if Bu.size else Bu
+    Cm = Cm * (scale / np.maximum(np.linalg.norm(Cm, axis=1, keepdims=True), 1e-300)) if Cm.size else Cm
     for lam in eig[eig.real >= -1e-9 * scale]:
         M = A - lam * np.eye(n)
-        sc = np.linalg.svd(np.hstack([M, plus.B]), compute_uv=False)
+        sc = np.linalg.svd(np.hstack([M, Bu]), compute_uv=False)
         so = np.linalg.svd(np.vstack([M, Cm]), compute_uv=False)
+        stiff = (
+            f" (its state matrix has entries up to {scale:.3g} even after balancing: eigenvalues far below that "
+            "are lost to rounding; rescale time or units, or remove the fastest modes)"
+            if scale > STIFF_SCALE else ""
+        )
         if sc[n - 1] <= 1e-9 * scale:
             raise UnstabilizableError(
                 f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that u cannot reach "
                 "(not stabilizable): no module controller can stabilize it; choose another approximate "
-                "environment model or give u access to that mode"
+                f"environment model or give u access to that mode{stiff}"
             )
         if so[n - 1] <= 1e-9 * scale:
             raise UnstabilizableError(
                 f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that (y, w) cannot see "
                 "(not detectable): no module controller can stabilize it; choose another approximate "
-                "environment model or measure that mode"
+                f"environment model or measure that mode{stiff}"
             )
 
 
@@ -415,7 +462,7 @@ def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, subsystem: Subsystem) -
 
 
 def check_alpha(alpha: float) -> float:
-    """The control weight α of eq. (Jalp) as a float; :class:`ParameterError` unless positive and finite.
+    """The control weight α of eq. (Jalp) as a float, in its usable range (:data:`retrofit_control.defaults.RANGES`).
 
     Parameters
     ----------
@@ -425,10 +472,33 @@ def check_alpha(alpha: float) -> float:
     Returns
     -------
     float
+
+    Raises
+    ------
+    ParameterError
+        Not a finite number in the range (a subnormal α made SLICOT SB10FD spin for minutes).
     """
-    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not np.isfinite(alpha) or alpha <= 0:
-        raise ParameterError(f"alpha must be a positive finite number (the control weight of eq. Jalp), got {alpha!r}")
-    return float(alpha)
+    return number_in_range(alpha, "alpha", defaults.RANGES["alpha"])
+
+
+def check_gap(gap: float) -> float:
+    """The relative stopping gap of the H∞ γ iteration, in its usable range (:data:`retrofit_control.defaults.RANGES`).
+
+    Parameters
+    ----------
+    gap : float
+        The gap.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        Not a finite number in the range.
+    """
+    return number_in_range(gap, "gap", defaults.RANGES["gap"])
 
 
 def module_controller_from_matrices(
