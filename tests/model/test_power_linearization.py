@@ -118,15 +118,20 @@ def test_closure_gives_back_the_whole_grid(k):
     G, E = split.subsystem, split.environment
     assert G.dims.as_dict() == {"x": 7, "u": 1, "v": 2, "d": 1, "w": 2, "z": 1, "y": 7}
     A_cl = loop_matrices(G, E)
-    P = split.permutation()
-    # the same matrix up to the state order (an identity of the elimination) ...
-    assert np.linalg.norm(A_cl - lin.A[np.ix_(P, P)]) <= 1e-12 * np.linalg.norm(lin.A)
+    P, t = split.permutation(), split.scaling
+    # the same matrix up to the state order and the balancing scaling (an identity of the elimination) ...
+    assert np.linalg.norm(t[:, None] * A_cl / t[None, :] - lin.A[np.ix_(P, P)]) <= 1e-12 * np.linalg.norm(lin.A)
+    assert np.abs(A_cl).sum(axis=0).max() < 1e3  # balanced: ‖A‖₁ was 1.2e6
     # ... hence the same eigenvalues, matched one to one
     assert _matched_relative_error(np.linalg.eigvals(A_cl), np.linalg.eigvals(lin.A)) < 1e-9
     # the ports are the ones of the issue
     names = split.state_names
     assert names[int(np.argmax(G.S[0]))] == f"omega[{split.bus_number}]"
     assert [names[int(np.argmax(r))] for r in G.Gamma] == [f"delta[{split.bus_number}]", f"E[{split.bus_number}]"]
+    # y, w, z read the physical states: y = x_G in physical units
+    assert np.allclose(G.C, np.diag(t[:7]))
+    unscaled = split_at_generator(ps, k, balance=False)
+    assert np.allclose(unscaled.environment.D, E.D) and np.array_equal(unscaled.subsystem.C, np.eye(7))
     assert np.count_nonzero(G.B) == 1 and np.count_nonzero(G.W) == 1
 
 

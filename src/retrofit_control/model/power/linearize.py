@@ -13,7 +13,11 @@ The split at generator k (:func:`split_at_generator`) cuts the same equations in
 * the environment Ḡ : w → v (eq. envsys): every other machine and the whole network, generator k's own
   stator-current equation I_k(δ_k, E_k, V_k) = (Y_net V)_k included, so that v is its output.
 
-Closing G with Ḡ (eq. presys) gives back A up to the state order, eigenvalue for eigenvalue.
+Closing G with Ḡ (eq. presys) gives back A up to the state order and a diagonal scaling, eigenvalue
+for eigenvalue.  The scaling (``balance=True``, the default) is LAPACK's balancing of the whole A (powers
+of 2, exact): it brings ‖A‖₁ from 1.2e6 (the PSS path K_a/T_e·K_pss·T_L1p T_L2p/(T_pss T_L1 T_L2) into
+V_fd) to about 260, which the stability tolerances (relative to ‖A‖) and the H∞ synthesis need.  Only
+internal states are scaled: y, w, z still read the physical states, and u, d, v are unscaled.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from retrofit_control.errors import ShapeError
 from retrofit_control.model.power.dynamics import PowerSystem, machine_terms, real_matrix
@@ -202,6 +207,9 @@ class GridSplit:
     y_states, z_states : tuple of str
         What y and z measure.
     system : PowerSystem
+    scaling : numpy.ndarray
+        Physical state = scaling × realization state, for (x_G, x_Ḡ) in :meth:`permutation` order (all
+        ones with ``balance=False``).
     """
 
     subsystem: Subsystem
@@ -214,6 +222,7 @@ class GridSplit:
     y_states: tuple
     z_states: tuple
     system: PowerSystem
+    scaling: np.ndarray
 
     def permutation(self) -> np.ndarray:
         """Whole-state positions of the closed loop's state (x_G, x_Ḡ) of eq. (timepre)."""
@@ -243,6 +252,7 @@ def split_at_generator(
     y: Sequence[str] | None = None,
     z: Sequence[str] | None = None,
     jac: Jacobians | None = None,
+    balance: bool = True,
 ) -> GridSplit:
     """Split the linearized grid at machine ``generator`` into G and Ḡ (module docstring).
 
@@ -257,6 +267,9 @@ def split_at_generator(
         G's states in z; default ``("omega",)``: z = Δω_k.
     jac : Jacobians, optional
         Precomputed :func:`jacobians` of ``system``.
+    balance : bool
+        Realize G and Ḡ in the balanced coordinates of the whole A (module docstring); physical
+        coordinates with ``False``.
 
     Returns
     -------
@@ -287,13 +300,8 @@ def split_at_generator(
     B = J.f_u[sk, k : k + 1]
     W = J.f_Pm[sk, k : k + 1]
     wrows = [available.index("delta"), available.index("E")]
-    Gamma = np.eye(len(sk))[wrows]
     iz = _resolve(z, available, "z", ("omega",))
     iy = _resolve(y, available, "y", available)
-    G = Subsystem(
-        A=A, B=B, L=Lm, W=W, Gamma=Gamma, S=np.eye(len(sk))[iz], C=np.eye(len(sk))[iy],
-        name=f"generator {grid.generator_bus_number(k)}",
-    )  # fmt: skip
     # environment: V = H (g_xo x_o + g_w w), H = −g_V⁻¹
     H_gx = -np.linalg.solve(J.g_V, np.hstack([J.g_x[:, so], J.g_x[:, sk[wrows]]]))
     Hxo, Hw = H_gx[:, : so.size], H_gx[:, so.size :]
@@ -302,6 +310,19 @@ def split_at_generator(
     Be = fVo @ Hw
     Ce = Hxo[vcols]
     De = Hw[vcols]
+    if balance:
+        A_full = J.f_x + J.f_V @ (-np.linalg.solve(J.g_V, J.g_x))
+        scale = sla.matrix_balance(A_full, permute=False, separate=True)[1][0]
+    else:
+        scale = np.ones(L.n)
+    tg, te = scale[sk], scale[so]
+    A, B, Lm, W = A * tg[None, :] / tg[:, None], B / tg[:, None], Lm / tg[:, None], W / tg[:, None]
+    Ae, Be, Ce = Ae * te[None, :] / te[:, None], Be / te[:, None], Ce * te[None, :]
+    eye = np.diag(tg)
+    G = Subsystem(
+        A=A, B=B, L=Lm, W=W, Gamma=eye[wrows], S=eye[iz], C=eye[iy],
+        name=f"generator {grid.generator_bus_number(k)}",
+    )  # fmt: skip
     env = Environment(Ae, Be, Ce, De, name=f"{grid.name} seen from generator {grid.generator_bus_number(k)}")
     names = tuple(L.names[i] for i in sk)
     return GridSplit(
@@ -315,6 +336,7 @@ def split_at_generator(
         y_states=tuple(available[i] for i in iy),
         z_states=tuple(available[i] for i in iz),
         system=ps,
+        scaling=np.concatenate([tg, te]),
     )
 
 
