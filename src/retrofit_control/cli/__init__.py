@@ -14,7 +14,7 @@ import sys
 from retrofit_control.errors import ConfigError, RetrofitError
 
 #: Verb modules, in the order they appear in ``retrofit --help``.
-VERBS = ("reproduce", "design", "check", "identify", "bench")
+VERBS = ("reproduce", "design", "check", "identify", "grid", "bench")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -228,6 +228,13 @@ class GridSplit:
         """Whole-state positions of the closed loop's state (x_G, x_Ḡ) of eq. (timepre)."""
         return np.concatenate([self.subsystem_states, self.environment_states])
 
+    @property
+    def state_scale(self) -> np.ndarray:
+        """The scaling in the whole state's (layout) order, for ``split_at_generator(scale=...)``."""
+        out = np.empty(self.scaling.size)
+        out[self.permutation()] = self.scaling
+        return out
+
 
 #: State names of a machine with AVR and PSS, as accepted by ``y`` and ``z`` of :func:`split_at_generator`.
 MACHINE_STATES = ("delta", "omega", "E", "Vfd", "pss1", "pss2", "pss3")
@@ -253,6 +260,7 @@ def split_at_generator(
     z: Sequence[str] | None = None,
     jac: Jacobians | None = None,
     balance: bool = True,
+    scale: np.ndarray | None = None,
 ) -> GridSplit:
     """Split the linearized grid at machine ``generator`` into G and Ḡ (module docstring).
 
@@ -270,6 +278,10 @@ def split_at_generator(
     balance : bool
         Realize G and Ḡ in the balanced coordinates of the whole A (module docstring); physical
         coordinates with ``False``.
+    scale : numpy.ndarray, optional
+        The state scaling to use instead (physical = scale × realization, whole state in layout order,
+        :attr:`GridSplit.state_scale`), e.g. the nominal split's, so that a post-contingency split at the
+        same operating point of machine k has exactly the same G.
 
     Returns
     -------
@@ -310,7 +322,9 @@ def split_at_generator(
     Be = fVo @ Hw
     Ce = Hxo[vcols]
     De = Hw[vcols]
-    if balance:
+    if scale is not None:
+        scale = np.asarray(scale, dtype=float)
+    elif balance:
         A_full = J.f_x + J.f_V @ (-np.linalg.solve(J.g_V, J.g_x))
         scale = sla.matrix_balance(A_full, permute=False, separate=True)[1][0]
     else:

@@ -1,0 +1,145 @@
+"""``retrofit grid {export,contingencies,study} GRID ...``: retrofit control of a generator of a power grid (issue 14).
+
+``GRID`` is a built-in grid (``ieee68``) or a folder of grid CSV files (see
+:mod:`retrofit_control.model.power.grid`).
+
+* ``export GRID --generator K --out DIR``: ``subsystem.npz``, ``environment.npz`` and ``case.toml`` for
+  ``retrofit design`` and ``retrofit check``;
+* ``contingencies GRID --generator K --controller FILE``: every single-branch outage and a load step as
+  environments: stability and ‖T_zd‖∞ with the controller, the simple controller of the same K̂, none;
+* ``study GRID --out DIR [--quick]``: every generator, the N−1 tables and the fault simulation, with
+  ``report.md`` and ``results.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    """Add the ``grid`` verb and its sub-verbs."""
+    p = subparsers.add_parser(
+        "grid",
+        help="retrofit a generator of a power grid (IEEE 68-bus): export a case, N−1 contingencies, a study",
+        description="Power-grid retrofit control (issue 14): GRID is 'ieee68' or a folder of grid CSV files.",
+    )
+    sub = p.add_subparsers(dest="grid_verb", metavar="SUBVERB", parser_class=type(p))
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+    e = sub.add_parser("export", help="write subsystem.npz, environment.npz and case.toml of one generator")
+    e.add_argument("grid", metavar="GRID", help="ieee68 or a folder of grid CSV files")
+    e.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator (1-16)")
+    e.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
+    e.add_argument("--model", default=None, help="none | static | balanced_truncation (default) | identified")
+    e.add_argument("--order", type=int, default=None, help="model order (default 8)")
+    e.add_argument("--method", default="hinf", help="hinf (default) or h2")
+    e.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")
+    e.add_argument("--y", nargs="+", metavar="STATE", help="states measured by y (default all seven)")
+    e.add_argument("--z", nargs="+", metavar="STATE", help="states weighted in z (default omega)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the identification experiment")
+    e.set_defaults(func=run_export)
+
+    c = sub.add_parser("contingencies", help="N−1 outages and a load step as environments of one generator")
+    c.add_argument("grid", metavar="GRID")
+    c.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
+    c.add_argument("--controller", required=True, metavar="FILE", help="controller.npz/.mat of retrofit design")
+    c.add_argument("--simple", metavar="FILE", help="the simple controller (default: simple_controller.npz beside FILE)")
+    c.add_argument(
+        "--load-step", type=float, default=None, metavar="FRACTION", help="load step at the largest load (default 0.1)"
+    )
+    c.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
+    c.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    c.set_defaults(func=run_contingencies)
+
+    s = sub.add_parser("study", help="every generator, N−1 tables and a fault simulation, with report.md")
+    s.add_argument("grid", metavar="GRID")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    s.add_argument("--quick", action="store_true", help="fewer models and generators (under a minute)")
+    s.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
+    s.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    s.set_defaults(func=run_study)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid export``."""
+    from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case
+
+    t0 = time.perf_counter()
+    ex = export_case(
+        args.grid,
+        args.generator,
+        args.out,
+        model=args.model or GRID_MODEL,
+        order=args.order if args.order is not None else GRID_ORDER,
+        method=args.method,
+        alpha=args.alpha if args.alpha is not None else GRID_ALPHA,
+        y=args.y,
+        z=args.z,
+        seed=args.seed,
+    )
+    sp = ex.split
+    print(
+        f"generator at bus {sp.bus_number}: G has {sp.subsystem.n} states ({', '.join(sp.state_names)}), "
+        f"the environment {sp.environment.n_states}; model {ex.model}"
+    )
+    nxt = f"retrofit design {Path(args.out) / 'case.toml'} --out DIR"
+    print(f"wrote {args.out}/ ({', '.join(ex.files)}) in {time.perf_counter() - t0:.2f} s; next: {nxt}")
+    return 0
+
+
+def run_contingencies(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid contingencies``: exit 1 when a retrofit loop is unstable on an admissible case."""
+    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
+
+    from . import check_jobs
+
+    check_jobs(args.jobs)
+    t0 = time.perf_counter()
+    sweep = contingency_sweep(
+        args.grid,
+        args.generator,
+        args.controller,
+        simple=args.simple,
+        load_step=DEFAULT_LOAD_STEP if args.load_step is None else args.load_step,
+        jobs=args.jobs,
+    )
+    print(format_table(sweep))
+    s = sweep.summary()
+    print(
+        f"{s['admissible']} admissible environments of {s['cases']} ({s['inadmissible']} inadmissible); retrofit stable "
+        f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; {time.perf_counter() - t0:.1f} s"
+    )
+    if args.json:
+        atomic_write_text(args.json, json.dumps(sweep.as_json(), indent=2, allow_nan=False) + "\n")
+    return 0 if s["retrofit_stable"] == s["admissible"] else 1
+
+
+def run_study(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid study``."""
+    from tqdm import tqdm
+
+    from retrofit_control.reporting.grid_report import write_study
+    from retrofit_control.workflows.grid_study import run_study as study
+
+    from . import check_jobs
+
+    check_jobs(args.jobs)
+    bar = tqdm(total=0, desc="grid study", unit="task", file=sys.stderr, dynamic_ncols=True)
+
+    def total(n: int) -> None:
+        bar.total = n
+        bar.refresh()
+
+    try:
+        results = study(args.grid, quick=args.quick, jobs=args.jobs, progress=bar.update, total=total)
+    finally:
+        bar.close()
+    command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
+    names = write_study(results, args.out, command=command, figures=not args.no_figures)
+    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+    return 0

@@ -1,0 +1,225 @@
+"""A grid split at one generator, written as a case that ``retrofit design`` and ``retrofit check`` take (issue 14).
+
+:func:`grid_split` loads a grid (built-in name or CSV folder), solves its power flow and splits the
+linearization at the machine of a bus (:func:`~retrofit_control.model.power.linearize.split_at_generator`).
+:func:`export_case` writes ``subsystem.npz`` (arrays A, B, L, W, Gamma, S, C, eq. timesys, plus the state
+names and bus as metadata), ``environment.npz`` (A, B, C, D of Ḡ : w → v, eq. envsys), ``case.toml``
+and, for an identified model, ``data.npz`` (w, v, dt and the known feedthrough), into one folder atomically.
+
+Design defaults for the grid (z = Δω in per unit, d = ΔP_m in per unit): α = 0.05 — with the paper's
+α = 0.2 the control cost dominates a z of order 1e-3 and the designs barely act — and the balanced
+truncation of order 8.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from retrofit_control.errors import ConfigError
+from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+from retrofit_control.files.matrices import npz_bytes
+from retrofit_control.model.power.dynamics import PowerSystem, operating_point
+from retrofit_control.model.power.grid import Grid, load_grid
+from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+
+#: Control weight α of the grid designs (see the module docstring).
+GRID_ALPHA = 0.05
+#: Default environment model of an exported case.
+GRID_MODEL = "balanced_truncation"
+GRID_ORDER = 8
+#: ``--model`` choices of ``retrofit grid export``.
+MODEL_CHOICES = ("none", "static", "balanced_truncation", "identified")
+#: The identification experiment of ``--model identified``: record length, sample time, SNR, seed.
+IDENT_DURATION, IDENT_DT, IDENT_SNR_DB = 200.0, 0.05, 40.0
+
+
+def generator_index(grid: Grid, bus_number: int) -> int:
+    """Machine index of the generator at bus ``bus_number``.
+
+    Raises
+    ------
+    ConfigError
+        No machine sits at that bus.
+    """
+    buses = [grid.generator_bus_number(k) for k in range(grid.n_generators)]
+    if int(bus_number) not in buses:
+        raise ConfigError(
+            f"--generator {bus_number}: {grid.name} has no generator at bus {bus_number}; generators are at buses "
+            f"{', '.join(map(str, buses))}"
+        )
+    return buses.index(int(bus_number))
+
+
+def nominal_system(source: str | os.PathLike | Grid = "ieee68") -> PowerSystem:
+    """The grid (a built-in name, a CSV folder or a :class:`Grid`) at its power-flow equilibrium."""
+    grid = source if isinstance(source, Grid) else load_grid(source)
+    return operating_point(grid)
+
+
+def grid_split(
+    source: str | os.PathLike | Grid | PowerSystem,
+    generator: int,
+    *,
+    y: Sequence[str] | None = None,
+    z: Sequence[str] | None = None,
+) -> GridSplit:
+    """The linearized grid split at the machine of bus ``generator`` (G: that machine, Ḡ: the rest).
+
+    Parameters
+    ----------
+    source : str, path-like, Grid or PowerSystem
+        ``"ieee68"``, a folder of grid CSV files, a grid or an operating point.
+    generator : int
+        Bus number of the machine (1–16 for the IEEE 68-bus system).
+    y, z : sequence of str, optional
+        States measured by y and weighted in z (default all seven and ``("omega",)``).
+
+    Returns
+    -------
+    GridSplit
+    """
+    ps = source if isinstance(source, PowerSystem) else nominal_system(source)
+    return split_at_generator(ps, generator_index(ps.grid, generator), y=y, z=z)
+
+
+@dataclass(frozen=True)
+class ExportedCase:
+    """What :func:`export_case` wrote.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    files : tuple of str
+        File names written.
+    split : GridSplit
+    model : str
+        The ``[model] kind`` of ``case.toml``.
+    """
+
+    folder: Path
+    files: tuple
+    split: GridSplit
+    model: str
+
+
+def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float) -> str:
+    G = split.subsystem
+    lines = [
+        f"# {source_label} split at the generator of bus {split.bus_number} (retrofit grid export, issue 14).",
+        f"# G: that machine with its AVR and PSS, states {', '.join(split.state_names)} (balanced realization;",
+        "#    y, w, z read the physical states); v = (Re V, Im V) of its bus, w = (delta, E), u = u_avr,",
+        f"#    d = ΔP_m, z = {', '.join(split.z_states)}, y = {', '.join(split.y_states)}.",
+        f"# environment: the other {split.system.grid.n_generators - 1} machines and the network, "
+        f"{split.environment.n_states} states.",
+        "",
+        "[subsystem]",
+        'file = "subsystem.npz"',
+        "",
+        "[environment]                 # the true environment, used to evaluate (and for static / balanced_truncation)",
+        'file = "environment.npz"',
+        "",
+        "[model]",
+        f'kind = "{model}"',
+    ]
+    if model == "balanced_truncation":
+        lines.append(f"order = {order}")
+    if model == "identified":
+        lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
+                  f"order = {order}"]  # fmt: skip
+    lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}", ""]
+    if G.dims.u != 1:  # pragma: no cover - a machine has one AVR input
+        raise ConfigError("a grid subsystem has one input u")
+    return "\n".join(lines)
+
+
+def export_case(
+    source: str | os.PathLike | Grid | PowerSystem,
+    generator: int,
+    out: str | os.PathLike,
+    *,
+    model: str = GRID_MODEL,
+    order: int = GRID_ORDER,
+    method: str = "hinf",
+    alpha: float = GRID_ALPHA,
+    y: Sequence[str] | None = None,
+    z: Sequence[str] | None = None,
+    seed: int = 0,
+) -> ExportedCase:
+    """Write the case of the grid split at the generator of bus ``generator`` into ``out`` (module docstring).
+
+    Parameters
+    ----------
+    source : str, path-like, Grid or PowerSystem
+        The grid.
+    generator : int
+        Bus number of the machine.
+    out : path-like
+        Output folder (created; files of the same name replaced, all at once).
+    model : str
+        ``[model] kind``: one of :data:`MODEL_CHOICES`.
+    order : int
+        Order of the balanced truncation or of the identified model.
+    method : str
+        ``"hinf"`` or ``"h2"``.
+    alpha : float
+        Control weight α of eq. (Jalp).
+    y, z : sequence of str, optional
+        See :func:`grid_split`.
+    seed : int
+        Seed of the identification experiment (``model = "identified"``).
+
+    Returns
+    -------
+    ExportedCase
+
+    Raises
+    ------
+    ConfigError
+        Unknown model or method, an order out of range, or no generator at that bus.
+    """
+    if model not in MODEL_CHOICES:
+        raise ConfigError(f"--model {model!r} is unknown; use one of {', '.join(MODEL_CHOICES)}")
+    if method not in ("hinf", "h2"):
+        raise ConfigError(f"--method {method!r} is unknown; use hinf or h2")
+    split = grid_split(source, generator, y=y, z=z)
+    G, E = split.subsystem, split.environment
+    if model in ("balanced_truncation", "identified") and not 1 <= order <= E.n_states:
+        raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
+    if not (np.isfinite(alpha) and alpha > 0):
+        raise ConfigError(f"--alpha {alpha!r}: give a positive number")
+    label = split.system.grid.name
+    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
+           "state_names": np.array(split.state_names, dtype=str), "bus": np.array(split.bus_number),
+           "scaling": split.scaling[: G.n]}  # fmt: skip
+    env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
+    files = ["subsystem.npz", "environment.npz", "case.toml"]
+    with staged_directory(out) as stage:
+        atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
+        atomic_write_bytes(stage / "environment.npz", npz_bytes(env))
+        if model == "identified":
+            from retrofit_control.envmodels.identification import generate_data
+
+            ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
+            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D}
+            atomic_write_bytes(stage / "data.npz", npz_bytes(data))
+            files.append("data.npz")
+        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha))
+    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model)
+
+
+__all__ = [
+    "GRID_ALPHA",
+    "GRID_MODEL",
+    "GRID_ORDER",
+    "MODEL_CHOICES",
+    "ExportedCase",
+    "export_case",
+    "generator_index",
+    "grid_split",
+    "nominal_system",
+]
