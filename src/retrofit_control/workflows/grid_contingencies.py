@@ -1,0 +1,345 @@
+"""N−1 contingencies as the environments of a retrofitted generator (issue 14).
+
+Every single-branch outage, and a load step, changes the environment Ḡ of generator k.  For each one the
+post-contingency operating point is solved with generator k's operating point held (its bus keeps its
+voltage phasor and injection; a shunt compensator at its strongest neighbour supplies the reactive power
+that takes, :func:`~retrofit_control.model.power.network.power_flow` with ``hold``), so that G, linearized
+there, is exactly the nominal G and only Ḡ changes: the setting of Definition 2.1.  A contingency is
+
+* inadmissible, and not judged, when it islands the grid, has no power flow, or leaves the pre-existing
+  grid (G closed with the new Ḡ, no control) unstable;
+* otherwise admissible: the loops with the retrofit controller, with the simple controller of the same
+  K̂ (eq. worec) and without control are judged (stability up to marginal modes hidden from z, ‖T_zd‖∞).
+
+By Theorem 3.3 the retrofit loop is stable on every admissible contingency.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.errors import InputFileError, NumericalError, RetrofitError, prefixed
+from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
+from retrofit_control.files.paths import display_path
+from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.interconnect import check_admissible
+from retrofit_control.model.power.dynamics import PowerSystem, operating_point
+from retrofit_control.model.power.grid import Grid
+from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+from retrofit_control.workflows.grid_export import generator_index, nominal_system
+from retrofit_control.workflows.parallel import run_tasks
+
+#: Relative size of the load step (at the bus with the largest load).
+DEFAULT_LOAD_STEP = 0.1
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One closed loop of a contingency: ``stable`` and ‖T_zd‖∞ (``inf`` when unstable), largest visible Re λ."""
+
+    stable: bool
+    hinf: float
+    max_real: float
+
+
+@dataclass(frozen=True)
+class ContingencyRow:
+    """One environment of the sweep.
+
+    Attributes
+    ----------
+    name : str
+        ``"nominal"``, ``"outage 17-36"`` or ``"load 17 +10%"``.
+    kind : str
+        ``"nominal"``, ``"outage"`` or ``"load step"``.
+    admissible : bool
+    reason : str
+        Why it is inadmissible ("" when admissible).
+    retrofit, simple, none : Verdict or None
+        The loops (``None`` when inadmissible, or no simple controller was given).
+    compensation : float
+        Reactive power (p.u.) of the compensator that holds the generator's operating point.
+    g_deviation : float
+        Largest entry of |G − G_nominal| (0 up to rounding: G does not change).
+    """
+
+    name: str
+    kind: str
+    admissible: bool
+    reason: str = ""
+    retrofit: Verdict | None = None
+    simple: Verdict | None = None
+    none: Verdict | None = None
+    compensation: float = 0.0
+    g_deviation: float = 0.0
+
+    def as_json(self) -> dict:
+        """JSON-safe row (non-finite numbers become ``None``)."""
+        d = asdict(self)
+        for k in ("retrofit", "simple", "none"):
+            if d[k] is not None:
+                d[k] = {kk: (finite_or_none(v) if isinstance(v, float) else v) for kk, v in d[k].items()}
+        d["compensation"] = finite_or_none(self.compensation)
+        d["g_deviation"] = finite_or_none(self.g_deviation)
+        return d
+
+
+@dataclass(frozen=True)
+class ContingencySweep:
+    """The rows of :func:`contingency_sweep`, with the generator and the controllers' files."""
+
+    generator_bus: int
+    rows: list
+    controller: str
+    simple_controller: str | None
+    info: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """Counts: cases, admissible, inadmissible, stable loops per controller, worst norms."""
+        adm = [r for r in self.rows if r.admissible]
+
+        def count(key):
+            return sum(1 for r in adm if getattr(r, key) is not None and getattr(r, key).stable)
+
+        def worst(key):
+            vals = [getattr(r, key).hinf for r in adm if getattr(r, key) is not None and getattr(r, key).stable]
+            return finite_or_none(max(vals)) if vals else None
+
+        return {
+            "generator_bus": self.generator_bus,
+            "cases": len(self.rows),
+            "admissible": len(adm),
+            "inadmissible": len(self.rows) - len(adm),
+            "retrofit_stable": count("retrofit"),
+            "simple_stable": count("simple") if self.simple_controller else None,
+            "simple_failures": (len(adm) - count("simple")) if self.simple_controller else None,
+            "none_stable": count("none"),
+            "worst_retrofit_hinf": worst("retrofit"),
+            "worst_simple_hinf": worst("simple"),
+            "worst_none_hinf": worst("none"),
+            "max_g_deviation": finite_or_none(max((r.g_deviation for r in adm), default=0.0)),
+        }
+
+    def as_json(self) -> dict:
+        """Summary and rows (JSON-safe)."""
+        return {"summary": self.summary(), "controller": self.controller, "simple_controller": self.simple_controller,
+                "info": self.info, "rows": [r.as_json() for r in self.rows]}  # fmt: skip
+
+
+def _load_lti(path: Path, G, what: str) -> LTI:
+    shown = display_path(path)
+    mats = load_matrices(path, CONTROLLER_ARRAYS)
+    try:
+        K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
+        G.check_controller(K, source=shown)
+    except RetrofitError as exc:
+        raise prefixed(f"{what} {shown}", exc) from exc
+    return K
+
+
+def islanded(grid: Grid) -> list[int]:
+    """Bus numbers outside the largest island (empty when the grid is connected)."""
+    g = nx.Graph()
+    g.add_nodes_from(range(grid.n_buses))
+    g.add_edges_from(zip(grid.branch_from.tolist(), grid.branch_to.tolist()))
+    main = max(nx.connected_components(g), key=len)
+    return [int(grid.bus_numbers[i]) for i in range(grid.n_buses) if i not in main]
+
+
+@dataclass(frozen=True)
+class _Task:
+    name: str
+    kind: str
+    grid: Grid
+    nominal: PowerSystem
+    generator: int
+    scale: np.ndarray
+    G_ref: object
+    controllers: tuple
+
+
+def _verdict(G, E, K) -> Verdict:
+    v = evaluate_loop(G, E, K)
+    return Verdict(bool(v.stable), float(v.hinf), float(v.max_real))
+
+
+def _judge(task: _Task) -> ContingencyRow:
+    cut = islanded(task.grid)
+    if cut:
+        shown = ", ".join(map(str, cut[:6])) + (" …" if len(cut) > 6 else "")
+        return ContingencyRow(task.name, task.kind, False, f"islands bus(es) {shown}")
+    try:
+        ps = operating_point(task.grid, hold_generator=task.generator, reference=task.nominal)
+    except NumericalError:
+        return ContingencyRow(task.name, task.kind, False, "no power flow solution")
+    split = split_at_generator(ps, task.generator, scale=task.scale)
+    G, E = task.G_ref, split.environment
+    dev = max(float(np.max(np.abs(getattr(split.subsystem, k) - getattr(G, k)))) for k in ("A", "B", "L", "W"))
+    comp = float(ps.flow.compensation_power.imag)
+    adm = check_admissible(G, E, raise_error=False)
+    if not adm.admissible:
+        return ContingencyRow(task.name, task.kind, False, f"pre-existing grid unstable (max Re λ = {adm.max_real:.3g})",
+                              compensation=comp, g_deviation=dev)  # fmt: skip
+    K, S = task.controllers
+    return ContingencyRow(
+        task.name,
+        task.kind,
+        True,
+        retrofit=_verdict(G, E, K),
+        simple=_verdict(G, E, S) if S is not None else None,
+        none=_verdict(G, E, None),
+        compensation=comp,
+        g_deviation=dev,
+    )
+
+
+def largest_load_bus(grid: Grid) -> int:
+    """Index of the bus with the largest P_load (the bus of the load step)."""
+    return int(np.argmax(np.where(grid.load, grid.p_load, -np.inf)))
+
+
+def contingency_tasks(split: GridSplit, controllers: tuple, *, load_step: float = DEFAULT_LOAD_STEP) -> list[_Task]:
+    """The nominal environment, every single-branch outage and the load step, as tasks of :func:`_judge`."""
+    ps = split.system
+    grid = ps.grid
+    common = {"nominal": ps, "generator": split.generator, "scale": split.state_scale, "G_ref": split.subsystem,
+              "controllers": controllers}  # fmt: skip
+    tasks = [_Task("nominal", "nominal", grid, **common)]
+    for i in range(grid.n_branches):
+        tasks.append(_Task(f"outage {grid.branch_label(i)}", "outage", grid.without_branches([i]), **common))
+    if load_step:
+        b = largest_load_bus(grid)
+        name = f"load {int(grid.bus_numbers[b])} {load_step:+.0%}"
+        tasks.append(_Task(name, "load step", grid.with_load_scaled(b, 1 + load_step), **common))
+    return tasks
+
+
+def judge_contingencies(
+    split: GridSplit,
+    controller: LTI,
+    simple: LTI | None = None,
+    *,
+    load_step: float = DEFAULT_LOAD_STEP,
+    jobs: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[ContingencyRow]:
+    """Judge the controllers on every contingency of generator ``split.generator`` (module docstring).
+
+    Parameters
+    ----------
+    split : GridSplit
+        The nominal split (its G is the one the controllers were designed for).
+    controller, simple : LTI
+        u = K(y, w, v) (inputs ordered y, w, v); the simple controller is optional.
+    load_step : float
+        Relative load step at the largest load (0: none).
+    jobs : int
+        Worker processes.
+    progress : callable, optional
+        Called with 1 per finished contingency.
+
+    Returns
+    -------
+    list of ContingencyRow
+        The nominal environment first, then the outages in branch order, then the load step.
+    """
+    tasks = contingency_tasks(split, (controller, simple), load_step=load_step)
+    return run_tasks(_judge, tasks, jobs=jobs, progress=progress)
+
+
+def contingency_sweep(
+    source: str | os.PathLike | Grid | PowerSystem,
+    generator: int,
+    controller: str | os.PathLike,
+    *,
+    simple: str | os.PathLike | None = None,
+    load_step: float = DEFAULT_LOAD_STEP,
+    jobs: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> ContingencySweep:
+    """``retrofit grid contingencies``: read the controllers and judge them on every contingency.
+
+    Parameters
+    ----------
+    source : str, path-like, Grid or PowerSystem
+        The grid.
+    generator : int
+        Bus number of the retrofitted machine.
+    controller : path-like
+        ``controller.npz``/``.mat`` of ``retrofit design`` on that generator's exported case.
+    simple : path-like, optional
+        The simple controller (default: ``simple_controller.npz`` beside ``controller`` when present).
+    load_step, jobs, progress
+        As :func:`judge_contingencies`.
+
+    Returns
+    -------
+    ContingencySweep
+
+    Raises
+    ------
+    InputFileError, ShapeError, NonFiniteError
+        A controller file is missing, unreadable, or does not fit the generator's subsystem.
+    ConfigError
+        No generator at that bus.
+    """
+    ps = source if isinstance(source, PowerSystem) else nominal_system(source)
+    split = split_at_generator(ps, generator_index(ps.grid, generator))
+    path = Path(controller)
+    if not path.is_file():
+        raise InputFileError(f"--controller {display_path(path)}: file not found; give controller.npz of retrofit design")
+    K = _load_lti(path, split.subsystem, "--controller")
+    if simple is None:
+        cand = path.parent / "simple_controller.npz"
+        simple = cand if cand.is_file() else None
+    S = _load_lti(Path(simple), split.subsystem, "--simple") if simple is not None else None
+    if not (isinstance(load_step, int | float) and math.isfinite(load_step) and -1 < load_step):
+        raise InputFileError(f"--load-step {load_step!r}: give a fraction above -1, e.g. 0.1")
+    rows = judge_contingencies(split, K, S, load_step=load_step, jobs=jobs, progress=progress)
+    return ContingencySweep(
+        generator_bus=split.bus_number,
+        rows=rows,
+        controller=display_path(path),
+        simple_controller=display_path(simple) if simple is not None else None,
+        info={"load_step": load_step, "hold": "generator operating point held, compensator at its strongest neighbour"},
+    )
+
+
+def _fmt(v: Verdict | None) -> str:
+    if v is None:
+        return "—"
+    return f"{v.hinf:.4g}" if v.stable else "UNSTABLE"
+
+
+def format_table(sweep: ContingencySweep) -> str:
+    """The printed table: one line per contingency."""
+    head = f"{'contingency':<18} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10}  note"
+    lines = [f"generator at bus {sweep.generator_bus}: ‖T_zd‖∞ per contingency", head, "-" * len(head)]
+    for r in sweep.rows:
+        note = r.reason if not r.admissible else (f"compensator {r.compensation:+.3f} p.u." if r.kind != "nominal" else "")
+        cols = f"{_fmt(r.retrofit):>10} {_fmt(r.simple):>10} {_fmt(r.none):>10}"
+        lines.append(f"{r.name:<18} {str(r.admissible):<10} {cols}  {note}")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "DEFAULT_LOAD_STEP",
+    "ContingencyRow",
+    "ContingencySweep",
+    "Verdict",
+    "contingency_sweep",
+    "contingency_tasks",
+    "format_table",
+    "islanded",
+    "judge_contingencies",
+    "largest_load_bus",
+]
