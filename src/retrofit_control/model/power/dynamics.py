@@ -278,12 +278,14 @@ class PowerSystem:
         n = Yn.shape[0]
         a, M = current_affine(g, x[L.delta], x[L.E])
         K = real_matrix(Yn)
-        rows = np.stack([2 * g.bus, 2 * g.bus + 1], axis=1)
-        for k in range(len(g)):
-            K[np.ix_(rows[k], rows[k])] -= M[k]
+        r0, r1 = 2 * g.bus, 2 * g.bus + 1
+        K[r0, r0] -= M[:, 0, 0]
+        K[r0, r1] -= M[:, 0, 1]
+        K[r1, r0] -= M[:, 1, 0]
+        K[r1, r1] -= M[:, 1, 1]
         rhs = np.zeros(2 * n)
-        rhs[2 * g.bus] = a.real
-        rhs[2 * g.bus + 1] = a.imag
+        rhs[r0] = a.real
+        rhs[r1] = a.imag
         v = np.linalg.solve(K, rhs)
         return v[0::2] + 1j * v[1::2]
 
