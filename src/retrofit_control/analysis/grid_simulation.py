@@ -107,6 +107,7 @@ def simulate_segments(
     generator: int | None = None,
     y_states: Sequence[str] | None = None,
     x_start: np.ndarray | None = None,
+    u_limit: float | None = None,
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
@@ -129,6 +130,9 @@ def simulate_segments(
         What the controller's y measures (default all the machine's states, as an exported case).
     x_start : numpy.ndarray, optional
         Initial machine state (default the equilibrium); the controller starts at rest.
+    u_limit : float, optional
+        Limit |u_avr| ≤ u_limit on the controller's output (a PSS-like output limiter; ``None``: linear).
+        The controller's state runs on as if unlimited (no anti-windup).
     dt : float
         Output sample time.
     rtol, atol : float
@@ -174,7 +178,10 @@ def simulate_segments(
         vr = np.empty(2 * nb)
         vr[0::2], vr[1::2] = V.real, V.imag
         m = Mx @ (x - x_ref) + MV @ (vr - vr_ref)
-        return float((K.C @ xk + K.D @ m)[0]), m
+        u_raw = float((K.C @ xk + K.D @ m)[0])
+        if u_limit is not None:
+            u_raw = min(max(u_raw, -u_limit), u_limit)
+        return u_raw, m
 
     def make_rhs(Y):
         def rhs(t, z):
@@ -205,6 +212,10 @@ def simulate_segments(
                 return Jxx
             Mfull = Mx + MV @ dV
             fu = J.f_u[:, generator : generator + 1]
+            if u_limit is not None:
+                u_raw = float((K.C @ z[n:] + K.D @ (Mx @ (x - x_ref) + MV @ (_interleave(V) - vr_ref)))[0])
+                if abs(u_raw) >= u_limit:
+                    fu = 0.0 * fu  # saturated: u does not depend on the state
             top = np.hstack([Jxx + fu @ K.D @ Mfull, fu @ K.C])
             bot = np.hstack([K.B @ Mfull, K.A])
             return np.vstack([top, bot])
@@ -255,7 +266,10 @@ def simulate_fault(
     controller: LTI | None = None,
     generator: int | None = None,
     y_states: Sequence[str] | None = None,
+    u_limit: float | None = None,
     dt: float = 0.02,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
 ) -> FaultResponse:
     """Integrate the nonlinear grid through the fault scenario (module docstring).
 
@@ -264,7 +278,7 @@ def simulate_fault(
     system : PowerSystem
         The pre-fault operating point (the start is its equilibrium).
     scenario : FaultScenario
-    controller, generator, y_states, dt
+    controller, generator, y_states, u_limit, dt, rtol, atol
         As :func:`simulate_segments`.
 
     Returns
@@ -289,7 +303,14 @@ def simulate_fault(
     Y_post = admittance_matrix(grid.without_branches([scenario.trip])) - np.diag(ps.Y_load)
     segments = [(0.0, scenario.t_fault, ps.Y_net), (scenario.t_fault, scenario.t_clear, Y_fault),
                 (scenario.t_clear, scenario.t_end, Y_post)]  # fmt: skip
-    return simulate_segments(ps, segments, controller=controller, generator=generator, y_states=y_states, dt=dt)
+    return simulate_segments(ps, segments, controller=controller, generator=generator, y_states=y_states,
+                             u_limit=u_limit, dt=dt, rtol=rtol, atol=atol)  # fmt: skip
+
+
+def _interleave(V: np.ndarray) -> np.ndarray:
+    out = np.empty(2 * V.size)
+    out[0::2], out[1::2] = V.real, V.imag
+    return out
 
 
 def _with_network(ps: PowerSystem, Y: np.ndarray) -> PowerSystem:

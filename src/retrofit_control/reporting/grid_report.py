@@ -1,0 +1,231 @@
+"""The files of ``retrofit grid study``: ``results.json``, ``report.md``, ``fault.npz`` and the figures (issue 14)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+
+import numpy as np
+
+from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+
+
+def _num(x, fmt: str = ".4g") -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return str(x)
+    return format(x, fmt) if isinstance(x, int | float) else str(x)
+
+
+def draw_figures(results: dict, folder) -> list[str]:
+    """Draw the study's figures into ``folder``; returns their names."""
+    from retrofit_control.reporting.plotting import plt, save_figure
+
+    gens = results["generators"]
+    buses = [g["bus"] for g in gens]
+    x = np.arange(len(buses))
+    names = []
+    # modeling errors and ‖Ḡ‖∞
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.semilogy(x, [g["gbar_hinf"] for g in gens], "k-s", label="‖Ḡ‖∞")
+    for m in results["error_models"]:
+        ax.semilogy(x, [g["modeling_errors"][m] or np.nan for g in gens], "-o", ms=3, label=f"‖Ḡ − Ḡ_apx‖∞, {m}")
+    ax.set_xticks(x, buses)
+    ax.set_xlabel("generator (bus)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    names.append(save_figure(fig, folder, "grid_errors.png", bbox_inches="tight"))
+    # performance
+    head = results["headline_model"]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(x, [g["no_control_hinf"] for g in gens], "r--o", label="no control")
+    for m in results["design_models"]:
+        vals = [g["designs"][m].get("retrofit_hinf") if g["designs"][m].get("designed") else np.nan for g in gens]
+        ax.plot(x, [v if v is not None else np.nan for v in vals], "-s", ms=4, label=f"retrofit, {m}")
+    simple = [g["designs"][head].get("simple_hinf") if g["designs"].get(head, {}).get("designed") else None for g in gens]
+    ax.plot(x, [s if s is not None else np.nan for s in simple], "m:d", label=f"simple, {head} (missing: unstable)")
+    ax.set_xticks(x, buses)
+    ax.set_xlabel("generator (bus)")
+    ax.set_ylabel("‖T_zd‖∞  (d = ΔP_m → z = Δω)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    names.append(save_figure(fig, folder, "grid_performance.png", bbox_inches="tight"))
+    # N−1
+    for bus, rows in results["n1"].items():
+        adm = [r for r in rows if r["admissible"]]
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        xi = np.arange(len(adm))
+        for key, style, lab in (("none", "r.", "no control"), ("simple", "m^", "simple"), ("retrofit", "bs", "retrofit")):
+            vals = [r[key]["hinf"] if r[key] and r[key]["stable"] else np.nan for r in adm]
+            ax.plot(xi, vals, style, ms=4, label=lab)
+            bad = [i for i, r in enumerate(adm) if r[key] and not r[key]["stable"]]
+            if bad:
+                ax.plot(bad, [ax.get_ylim()[1]] * len(bad), "kx", ms=6)
+        ax.set_xticks(xi, [r["name"].replace("outage ", "") for r in adm], rotation=90, fontsize=6)
+        ax.set_ylabel("‖T_zd‖∞")
+        ax.set_title(f"generator {bus}: admissible contingencies (x: unstable)")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        names.append(save_figure(fig, folder, f"grid_n1_{bus}.png", bbox_inches="tight"))
+    # fault
+    arr = results.get("_arrays") or {}
+    fault = results.get("fault")
+    if fault and "t" in arr:
+        k = fault["generator_index"]
+        t = arr["t"]
+        fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        for name, col in (("none", "r"), ("retrofit", "b"), ("simple", "m")):
+            if f"omega_{name}" in arr:
+                w = arr[f"omega_{name}"]
+                axs[0].plot(t, w[:, k], col, lw=1.2, label=name)
+                axs[1].plot(t, np.delete(w, k, axis=1), col, lw=0.5, alpha=0.7)
+        axs[0].set_ylabel(f"Δω of generator {fault['generator_bus']}")
+        axs[1].set_ylabel("Δω of the other generators")
+        axs[1].set_xlabel("t (s)")
+        axs[0].legend(fontsize=8)
+        axs[0].set_title(f"fault at bus {fault['fault_bus']} at {fault['t_fault']} s, cleared at {fault['t_clear']} s "
+                         f"by tripping {fault['tripped']}")  # fmt: skip
+        for a in axs:
+            a.grid(alpha=0.3)
+        names.append(save_figure(fig, folder, "grid_fault.png", bbox_inches="tight"))
+    return names
+
+
+def report_markdown(results: dict, names: list[str], command: str) -> str:
+    """``report.md`` of the study: the tables of results.json, the figures, what they show."""
+    gens = results["generators"]
+    head = results["headline_model"]
+    version, seconds = results["retrofit_control_version"], results["timing"]["total_seconds"]
+    L = [f"# Retrofit control on the {results['grid']} grid", "",
+         f"Command: `{command}` (retrofit-control {version}; {seconds:.1f} s).", ""]  # fmt: skip
+    L += ["Subsystem G: one generator with its AVR and PSS (7 states); v = its bus voltage (Re, Im), w = (δ, E), "
+          f"u = u_avr, d = ΔP_m, z = Δω; H∞ module controllers with α = {results['alpha']:g}. The environment Ḡ is "
+          "everything else (105 states).", ""]  # fmt: skip
+    modes = results["preexisting_modes"]
+    L += ["## The pre-existing grid", "", "Least damped modes in the inter-area band "
+          f"{results['inter_area_band_hz'][0]}–{results['inter_area_band_hz'][1]} Hz:", "",
+          "| frequency (Hz) | damping ratio |", "|---|---|"]  # fmt: skip
+    L += [f"| {m['frequency_hz']:.3f} | {m['damping']:.3f} |" for m in modes]
+    L += ["", "## Every generator", ""]
+    em = results["error_models"]
+    L += ["| bus | ‖Ḡ‖∞ | " + " | ".join(f"err {m}" for m in em) + " |", "|---" * (2 + len(em)) + "|"]
+    for g in gens:
+        L.append(f"| {g['bus']} | {_num(g['gbar_hinf'])} | " + " | ".join(_num(g["modeling_errors"][m]) for m in em) + " |")
+    L += ["", "‖T_zd‖∞ (d = ΔP_m → z = Δω of the same generator); 'unst.' = unstable loop:", ""]
+    dm = results["design_models"]
+    L += ["| bus | no control | " + " | ".join(f"retrofit {m}" for m in dm) + f" | simple {head} | benefit |",
+          "|---" * (3 + len(dm) + 1) + "|"]  # fmt: skip
+    for g in gens:
+        cells = []
+        for m in dm:
+            d = g["designs"][m]
+            if not d.get("designed"):
+                cells.append("no design")
+            else:
+                cells.append(_num(d["retrofit_hinf"]) if d["retrofit_stable"] else "unst.")
+        hd = g["designs"].get(head, {})
+        simple = "—" if not hd.get("designed") else (_num(hd["simple_hinf"]) if hd["simple_stable"] else "unst.")
+        row = " | ".join(cells)
+        L.append(f"| {g['bus']} | {_num(g['no_control_hinf'])} | {row} | {simple} | {g['benefit']:.2f} |")
+    n_unst = sum(1 for g in gens for d in g["designs"].values() if d.get("designed") and not d["retrofit_stable"])
+    n_simple = sum(1 for g in gens for d in g["designs"].values() if d.get("designed") and not d["simple_stable"])
+    n_des = sum(1 for g in gens for d in g["designs"].values() if d.get("designed"))
+    L += ["", f"Of {n_des} designs, {n_unst} retrofit loops are unstable (Theorem 3.3: none can be) and {n_simple} simple "
+          "controllers destabilize the grid.", ""]  # fmt: skip
+    L += [f"Damping of the least damped inter-area mode and the peak of |T_zd| over the band, model {head}:", "",
+          "| bus | ζ none | ζ retrofit | ζ simple | pre-existing eigenvalues kept by retrofit | peak none | peak retrofit "
+          "| peak simple |",
+          "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for g in gens:
+        d = g["designs"].get(head, {})
+        if not d.get("designed") or "modes_retrofit" not in d:
+            continue
+        zs = d["modes_simple"][0]["damping"] if d["modes_simple"] else None
+        L.append(f"| {g['bus']} | {g['modes_none'][0]['damping']:.4f} | {d['modes_retrofit'][0]['damping']:.4f} | "
+                 f"{_num(zs, '.4f')} | {d['preexisting_eigs_kept']:.1e} | {_num(g['band_peak_none'])} | "
+                 f"{_num(d['band_peak_retrofit'])} | {_num(d['band_peak_simple'])} |")  # fmt: skip
+    L += ["", "The retrofit loop is a cascade whose downstream block is the pre-existing grid (eq. sstzd): it keeps every "
+          "pre-existing eigenvalue (column 'kept': largest relative distance) and with it every damping ratio; it "
+          "lowers how much the generator's disturbance excites those modes (the band peak). The simple controller "
+          "moves the modes.", ""]  # fmt: skip
+    for n in names:
+        if n in ("grid_errors.png", "grid_performance.png"):
+            L += [f"![{n}]({n})", ""]
+    L += ["## N−1 contingencies", "", "Every single-branch outage and a 10 % load step at the largest load, generator "
+          "operating point held (only Ḡ changes). Inadmissible: islanding, no power flow, or an unstable "
+          "pre-existing grid.", "",
+          "| generator | cases | admissible | retrofit stable | simple stable | no control stable |",
+          "|---|---|---|---|---|---|"]  # fmt: skip
+    for g in gens:
+        s = g.get("n1_summary")
+        if s:
+            L.append(f"| {g['bus']} | {s['cases']} | {s['admissible']} | {s['retrofit_stable']} | {s['simple_stable']} | "
+                     f"{s['none_stable']} |")  # fmt: skip
+    L.append("")
+    for bus in results["n1"]:
+        if f"grid_n1_{bus}.png" in names:
+            L += [f"![grid_n1_{bus}.png](grid_n1_{bus}.png)", ""]
+    f = results.get("fault")
+    if f:
+        L += ["## Nonlinear fault simulation", "",
+              f"Generator {f['generator_bus']}: three-phase fault at bus {f['fault_bus']} at t = {f['t_fault']} s, "
+              f"cleared at {f['t_clear']} s by tripping {f['tripped']}; {f['t_end']} s of the nonlinear DAE (network "
+              f"solved at every step), the linear controllers acting on deviations, |u| ≤ {f['u_limit']} p.u.", "",
+              "| controller | peak Δω_k after clearing | ∫(Δω_k − final)² | ∫ others | final Δω_k | δ_k drift (rad) "
+              "| max u |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for name, m in f["runs"].items():
+            if "failed" in m:
+                L.append(f"| {name} | failed: {m['failed']} | | | | | |")
+            else:
+                L.append(f"| {name} | {m['peak_omega_k']:.3g} | {m['energy_omega_k']:.3g} | "
+                         f"{m['energy_omega_others']:.3g} | {m['final_omega_k']:.3g} | {m['delta_k_drift']:.3g} | "
+                         f"{m['max_u']:.3g} |")  # fmt: skip
+        scan = f.get("duration_scan")
+        if scan:
+            L += ["", "Fault duration at which synchronism is first lost (5 s runs; none: survives all of "
+                  f"{scan['none']['durations']} s):", ""]  # fmt: skip
+            L += [f"- {name}: {_num(v['first_unstable_duration'])}" for name, v in scan.items()]
+        if "grid_fault.png" in names:
+            L += ["", "![grid_fault.png](grid_fault.png)"]
+        L.append("")
+    t = results["timing"]
+    L += ["## Timing", "", ", ".join(f"{k} {v:.2f} s" for k, v in t.items()), ""]
+    return "\n".join(L)
+
+
+def write_study(results: dict, out: str | os.PathLike, *, command: str, figures: bool = True) -> list[str]:
+    """Write ``results.json``, ``report.md``, ``fault.npz`` and (``figures``) the PNGs into ``out`` atomically.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.grid_study.run_study`.
+    out : path-like
+        The folder (created; nothing in it changes if a step fails).
+    command : str
+        The command line, quoted in ``report.md``.
+    figures : bool
+        Draw the PNG figures (imports matplotlib).
+
+    Returns
+    -------
+    list of str
+        The file names written.
+    """
+    show = figures
+    public = {k: v for k, v in results.items() if not k.startswith("_")}
+    with staged_directory(out) as stage:
+        names = draw_figures(results, stage) if show else []
+        atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
+        arr = results.get("_arrays") or {}
+        if arr:
+            buf = io.BytesIO()
+            np.savez_compressed(buf, **arr)
+            atomic_write_bytes(stage / "fault.npz", buf.getvalue())
+        atomic_write_text(stage / "report.md", report_markdown(results, names, command))
+    return names + ["results.json", "report.md"] + (["fault.npz"] if arr else [])
+
+
+__all__ = ["draw_figures", "report_markdown", "write_study"]
