@@ -26,6 +26,10 @@ Cases
     python-control calls (``hinfsyn``, ``norm``, ``poles``), both through
     :func:`~retrofit_control.workflows.parallel.run_tasks` with the same jobs.  The baseline runs a k_c subset and its
     full-grid time is extrapolated (``baseline_extrapolated``).
+``grid``
+    The IEEE 68-bus pipeline (:mod:`retrofit_control.bench.grid`): linearization against finite
+    differences, export + design, the N−1 sweep of one generator, the 20 s fault simulation and the quick
+    study, each against its target.
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -534,6 +538,10 @@ def run_benchmarks(
                 out.append(bench_sweep(jobs=jobs))
         elif name == "scale":
             out.append(bench_scale(grids=SCALE_GRIDS[:2] if quick else SCALE_GRIDS, reps=2 if quick else 3))
+        elif name == "grid":  # the IEEE 68-bus pipeline against the speed targets of issue 14
+            from retrofit_control.bench.grid import bench_grid
+
+            out.append(bench_grid(reps=3 if quick else 5, jobs=jobs, quick=quick))
     try:
         from threadpoolctl import threadpool_info
 

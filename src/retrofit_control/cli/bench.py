@@ -56,6 +56,11 @@ def format_table(results: dict) -> str:
                     f"{_s(r['design_assemble_s'])}, sparse loop {_s(r['sparse_loop_s'])}, impulse {_s(r['impulse_s'])}"
                     + (f" (dense python-control {_s(r['baseline_impulse_s'])})" if "baseline_impulse_s" in r else "")
                 )
+        if c["name"] == "grid":
+            for key, limit in c["targets"].items():
+                if key in c:
+                    ok = "ok" if c["within_targets"][key] else "OVER"
+                    lines.append(f"    {key:<20} {_s(c[key]):>10}  target < {limit:g} s  {ok}")
         if c["name"] == "sweep":
             lines.append(f"    grid of {c['points']} points (+ per-k_c tasks) on {c['jobs']} jobs: {_s(c['ours_s'])}")
     return "\n".join(lines)

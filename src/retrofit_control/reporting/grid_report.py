@@ -147,9 +147,11 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
                  f"{_num(zs, '.4f')} | {d['preexisting_eigs_kept']:.1e} | {_num(g['band_peak_none'])} | "
                  f"{_num(d['band_peak_retrofit'])} | {_num(d['band_peak_simple'])} |")  # fmt: skip
     L += ["", "The retrofit loop is a cascade whose downstream block is the pre-existing grid (eq. sstzd): it keeps every "
-          "pre-existing eigenvalue (column 'kept': largest relative distance) and with it every damping ratio; it "
-          "lowers how much the generator's disturbance excites those modes (the band peak). The simple controller "
-          "moves the modes.", ""]  # fmt: skip
+          "pre-existing eigenvalue (column 'kept': largest relative distance to the loop's eigenvalues) and with it "
+          "every pre-existing damping ratio; where ζ retrofit differs from ζ none, the least damped mode of the loop is "
+          "a new one, of the upstream block G⁺ closed with K̂. What the retrofit controller changes is how much the "
+          "generator's disturbance excites the modes (the band peak). The simple controller moves the modes.",
+          ""]  # fmt: skip
     for n in names:
         if n in ("grid_errors.png", "grid_performance.png"):
             L += [f"![{n}]({n})", ""]
@@ -184,9 +186,13 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
                          f"{m['max_u']:.3g} |")  # fmt: skip
         scan = f.get("duration_scan")
         if scan:
-            L += ["", "Fault duration at which synchronism is first lost (5 s runs; none: survives all of "
-                  f"{scan['none']['durations']} s):", ""]  # fmt: skip
-            L += [f"- {name}: {_num(v['first_unstable_duration'])}" for name, v in scan.items()]
+            durations = scan["none"]["durations"]
+            L += ["", f"Fault duration at which synchronism is first lost (5 s runs, durations {durations} s; "
+                  "angle deviation above π):", ""]  # fmt: skip
+            for name, v in scan.items():
+                first = v["first_unstable_duration"]
+                verdict = f"{first} s" if first is not None else "keeps synchronism at every duration tried"
+                L.append(f"- {name}: {verdict}")
         if "grid_fault.png" in names:
             L += ["", "![grid_fault.png](grid_fault.png)"]
         L.append("")
