@@ -26,7 +26,7 @@ import networkx as nx
 import numpy as np
 
 from retrofit_control.analysis.evaluation import evaluate_loop
-from retrofit_control.errors import InputFileError, NumericalError, RetrofitError, prefixed
+from retrofit_control.errors import ConfigError, InputFileError, NumericalError, RetrofitError, prefixed
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
@@ -290,7 +290,7 @@ def contingency_sweep(
     InputFileError, ShapeError, NonFiniteError
         A controller file is missing, unreadable, or does not fit the generator's subsystem.
     ConfigError
-        No generator at that bus.
+        No generator at that bus, or a load step of −100 % or less.
     """
     ps = source if isinstance(source, PowerSystem) else nominal_system(source)
     split = split_at_generator(ps, generator_index(ps.grid, generator))
@@ -303,7 +303,7 @@ def contingency_sweep(
         simple = cand if cand.is_file() else None
     S = _load_lti(Path(simple), split.subsystem, "--simple") if simple is not None else None
     if not (isinstance(load_step, int | float) and math.isfinite(load_step) and -1 < load_step):
-        raise InputFileError(f"--load-step {load_step!r}: give a fraction above -1, e.g. 0.1")
+        raise ConfigError(f"--load-step {load_step!r}: give a fraction above -1, e.g. 0.1")
     rows = judge_contingencies(split, K, S, load_step=load_step, jobs=jobs, progress=progress)
     return ContingencySweep(
         generator_bus=split.bus_number,
