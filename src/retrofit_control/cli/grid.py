@@ -21,7 +21,13 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    """Add the ``grid`` verb and its sub-verbs."""
+    """Add the ``grid`` verb and its sub-verbs.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``retrofit`` parser's sub-command group; ``grid`` (with ``export``, ``contingencies``, ``study``) is added.
+    """
     p = subparsers.add_parser(
         "grid",
         help="retrofit a generator of a power grid (IEEE 68-bus): export a case, N−1 contingencies, a study",
@@ -65,7 +71,14 @@ def register(subparsers) -> None:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit grid export``."""
+    """Handler of ``retrofit grid export``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``generator`` (bus number), ``out``, ``model``, ``order``, ``method``, ``alpha``,
+        ``y``, ``z``, ``seed``.
+    """
     from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case
 
     t0 = time.perf_counter()
@@ -92,7 +105,14 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_contingencies(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit grid contingencies``: exit 1 when a retrofit loop is unstable on an admissible case."""
+    """Handler of ``retrofit grid contingencies``: exit 1 when a retrofit loop is unstable on an admissible case.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``generator`` (bus number), ``controller``, ``simple``, ``load_step``, ``json``,
+        ``jobs``.
+    """
     from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
 
@@ -120,7 +140,13 @@ def run_contingencies(args: argparse.Namespace) -> int:
 
 
 def run_study(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit grid study``."""
+    """Handler of ``retrofit grid study``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``out``, ``quick``, ``jobs``, ``no_figures``.
+    """
     from tqdm import tqdm
 
     from retrofit_control.reporting.grid_report import write_study

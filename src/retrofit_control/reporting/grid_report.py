@@ -20,7 +20,15 @@ def _num(x, fmt: str = ".4g") -> str:
 
 
 def draw_figures(results: dict, folder) -> list[str]:
-    """Draw the study's figures into ``folder``; returns their names."""
+    """Draw the study's figures into ``folder``; returns their names.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.grid_study.run_study` (with its ``_arrays`` for the fault figure).
+    folder : path-like
+        Where the PNG files are written.
+    """
     from retrofit_control.reporting.plotting import plt, save_figure
 
     gens = results["generators"]
@@ -94,7 +102,17 @@ def draw_figures(results: dict, folder) -> list[str]:
 
 
 def report_markdown(results: dict, names: list[str], command: str) -> str:
-    """``report.md`` of the study: the tables of results.json, the figures, what they show."""
+    """``report.md`` of the study: the tables of results.json, the figures, what they show.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.grid_study.run_study`.
+    names : list of str
+        File names of the figures drawn (:func:`draw_figures`), linked from the report.
+    command : str
+        The command line, quoted in the report.
+    """
     gens = results["generators"]
     head = results["headline_model"]
     version, seconds = results["retrofit_control_version"], results["timing"]["total_seconds"]

@@ -44,7 +44,17 @@ DEFAULT_LOAD_STEP = 0.1
 
 @dataclass(frozen=True)
 class Verdict:
-    """One closed loop of a contingency: ``stable`` and ‖T_zd‖∞ (``inf`` when unstable), largest visible Re λ."""
+    """One closed loop of a contingency: ``stable`` and ‖T_zd‖∞ (``inf`` when unstable), largest visible Re λ.
+
+    Attributes
+    ----------
+    stable : bool
+        Whether the closed loop is stable.
+    hinf : float
+        ‖T_zd‖∞ of the loop (``inf`` when unstable).
+    max_real : float
+        Largest real part of the loop's visible eigenvalues.
+    """
 
     stable: bool
     hinf: float
@@ -95,7 +105,21 @@ class ContingencyRow:
 
 @dataclass(frozen=True)
 class ContingencySweep:
-    """The rows of :func:`contingency_sweep`, with the generator and the controllers' files."""
+    """The rows of :func:`contingency_sweep`, with the generator and the controllers' files.
+
+    Attributes
+    ----------
+    generator_bus : int
+        Bus number of the retrofitted generator.
+    rows : list of ContingencyRow
+        The nominal environment, the outages in branch order, then the load step.
+    controller : str
+        File of the retrofit controller (as displayed).
+    simple_controller : str or None
+        File of the simple controller (``None`` when none was judged).
+    info : dict
+        Settings of the sweep (load step, how the operating point is held).
+    """
 
     generator_bus: int
     rows: list
@@ -147,7 +171,13 @@ def _load_lti(path: Path, G, what: str) -> LTI:
 
 
 def islanded(grid: Grid) -> list[int]:
-    """Bus numbers outside the largest island (empty when the grid is connected)."""
+    """Bus numbers outside the largest island (empty when the grid is connected).
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid (e.g. after an outage).
+    """
     g = nx.Graph()
     g.add_nodes_from(range(grid.n_buses))
     g.add_edges_from(zip(grid.branch_from.tolist(), grid.branch_to.tolist()))
@@ -203,12 +233,28 @@ def _judge(task: _Task) -> ContingencyRow:
 
 
 def largest_load_bus(grid: Grid) -> int:
-    """Index of the bus with the largest P_load (the bus of the load step)."""
+    """Index of the bus with the largest P_load (the bus of the load step).
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    """
     return int(np.argmax(np.where(grid.load, grid.p_load, -np.inf)))
 
 
 def contingency_tasks(split: GridSplit, controllers: tuple, *, load_step: float = DEFAULT_LOAD_STEP) -> list[_Task]:
-    """The nominal environment, every single-branch outage and the load step, as tasks of :func:`_judge`."""
+    """The nominal environment, every single-branch outage and the load step, as tasks of :func:`_judge`.
+
+    Parameters
+    ----------
+    split : GridSplit
+        The nominal split (its G is the one the controllers were designed for).
+    controllers : tuple
+        (retrofit controller, simple controller or ``None``).
+    load_step : float
+        Relative load step at the largest load (0: none).
+    """
     ps = split.system
     grid = ps.grid
     common = {"nominal": ps, "generator": split.generator, "scale": split.state_scale, "G_ref": split.subsystem,
@@ -321,7 +367,13 @@ def _fmt(v: Verdict | None) -> str:
 
 
 def format_table(sweep: ContingencySweep) -> str:
-    """The printed table: one line per contingency."""
+    """The printed table: one line per contingency.
+
+    Parameters
+    ----------
+    sweep : ContingencySweep
+        The sweep to print.
+    """
     head = f"{'contingency':<18} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10}  note"
     lines = [f"generator at bus {sweep.generator_bus}: ‖T_zd‖∞ per contingency", head, "-" * len(head)]
     for r in sweep.rows:

@@ -41,6 +41,13 @@ IDENT_DURATION, IDENT_DT, IDENT_SNR_DB = 200.0, 0.05, 40.0
 def generator_index(grid: Grid, bus_number: int) -> int:
     """Machine index of the generator at bus ``bus_number``.
 
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    bus_number : int
+        Bus number of the generator (e.g. 1..16 for IEEE 68-bus).
+
     Raises
     ------
     ConfigError
@@ -56,7 +63,13 @@ def generator_index(grid: Grid, bus_number: int) -> int:
 
 
 def nominal_system(source: str | os.PathLike | Grid = "ieee68") -> PowerSystem:
-    """The grid (a built-in name, a CSV folder or a :class:`Grid`) at its power-flow equilibrium."""
+    """The grid (a built-in name, a CSV folder or a :class:`Grid`) at its power-flow equilibrium.
+
+    Parameters
+    ----------
+    source : str, path-like or Grid
+        A built-in grid name (``"ieee68"``), a folder of grid CSV files, or a :class:`Grid`.
+    """
     grid = source if isinstance(source, Grid) else load_grid(source)
     return operating_point(grid)
 

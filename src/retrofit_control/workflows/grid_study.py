@@ -70,7 +70,15 @@ FAULT_DURATIONS = (0.07, 0.15, 0.2, 0.25, 0.3, 0.35)
 
 
 def environment_model(E: Environment, name: str) -> Environment | None:
-    """``"none"`` → None, ``"static"`` → the feedthrough, ``"btN"`` → balanced truncation of order N."""
+    """``"none"`` → None, ``"static"`` → the feedthrough, ``"btN"`` → balanced truncation of order N.
+
+    Parameters
+    ----------
+    E : Environment
+        The environment Ḡ of the split.
+    name : str
+        ``"none"``, ``"static"`` or ``"btN"`` (N the order).
+    """
     if name == "none":
         return None
     if name == "static":
@@ -81,7 +89,17 @@ def environment_model(E: Environment, name: str) -> Environment | None:
 
 
 def inter_area_modes(eig: np.ndarray, band: tuple[float, float] = INTER_AREA_BAND, n: int = N_MODES) -> list[dict]:
-    """The ``n`` least damped oscillatory eigenvalues with frequency in ``band`` (Hz): frequency, damping ratio."""
+    """The ``n`` least damped oscillatory eigenvalues with frequency in ``band`` (Hz): frequency, damping ratio.
+
+    Parameters
+    ----------
+    eig : numpy.ndarray
+        Eigenvalues (complex) of a loop or of the grid.
+    band : tuple of float
+        (low, high) frequency band in Hz (default the inter-area band).
+    n : int
+        Number of modes returned.
+    """
     lam = eig[(eig.imag > 2 * np.pi * band[0]) & (eig.imag < 2 * np.pi * band[1])]
     zeta = -lam.real / np.abs(lam)
     order = np.argsort(zeta)[:n]
@@ -90,7 +108,17 @@ def inter_area_modes(eig: np.ndarray, band: tuple[float, float] = INTER_AREA_BAN
 
 
 def band_peak(T: LTI, band: tuple[float, float] = INTER_AREA_BAND, points: int = 200) -> float:
-    """max |T(jω)| over the band (Hz) on a grid of ``points`` frequencies (the first output and input)."""
+    """max |T(jω)| over the band (Hz) on a grid of ``points`` frequencies (the first output and input).
+
+    Parameters
+    ----------
+    T : LTI
+        The transfer (e.g. T_zd, d = ΔP_m → z = Δω).
+    band : tuple of float
+        (low, high) frequency band in Hz (default the inter-area band).
+    points : int
+        Number of evenly spaced frequencies.
+    """
     w = 2 * np.pi * np.linspace(band[0], band[1], points)
     return float(np.max(np.abs(T.freqresp(w)[:, 0, 0])))
 
@@ -173,7 +201,21 @@ def fault_scenarios(
     grid: Grid, generator: int, n1_rows: list, t_end: float = 20.0, duration: float = 0.07
 ) -> list[FaultScenario]:
     """Faults at the generator's strongest neighbour bus, each cleared by tripping an adjacent branch (not the
-    generator's own) whose outage is admissible in ``n1_rows``, in branch order."""
+    generator's own) whose outage is admissible in ``n1_rows``, in branch order.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    generator : int
+        Machine index (0-based) of the retrofitted generator.
+    n1_rows : list of ContingencyRow
+        The generator's N−1 rows (outages named ``"outage 17-36"``).
+    t_end : float
+        End of the simulation (s).
+    duration : float
+        Time from the fault to its clearing (s).
+    """
     b = int(grid.generators.bus[generator])
     f = compensation_bus(grid, b)
     admissible = {r.name for r in n1_rows if r.admissible}

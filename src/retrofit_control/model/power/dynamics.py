@@ -37,6 +37,17 @@ def pss_realization(Kpss: float, Tpss: float, TL1p: float, TL1: float, TL2p: flo
 
     Transfer function K_pss · s/(1 + s T_pss) · (1 + s T_L1p)/(1 + s T_L1) · (1 + s T_L2p)/(1 + s T_L2).
 
+    Parameters
+    ----------
+    Kpss : float
+        Gain K_pss.
+    Tpss : float
+        Washout time constant T_pss (s).
+    TL1p, TL1 : float
+        Lead and lag time constants of the first lead-lag stage (s).
+    TL2p, TL2 : float
+        Lead and lag time constants of the second lead-lag stage (s).
+
     Returns
     -------
     tuple of numpy.ndarray
@@ -88,12 +99,24 @@ class StateLayout:
         return int(self.start[-1])
 
     def machine_states(self, k: int) -> np.ndarray:
-        """Indices of machine k's states, in order (δ, Δω, E, V_fd, PSS…)."""
+        """Indices of machine k's states, in order (δ, Δω, E, V_fd, PSS…).
+
+        Parameters
+        ----------
+        k : int
+            Machine index (0-based).
+        """
         return np.arange(self.start[k], self.start[k + 1])
 
 
 def state_layout(grid: Grid) -> StateLayout:
-    """The :class:`StateLayout` of a grid's machines (module docstring)."""
+    """The :class:`StateLayout` of a grid's machines (module docstring).
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid (its machines' AVR and PSS flags give each machine's number of states).
+    """
     g = grid.generators
     ng = len(g)
     delta, omega, E, vfd = (np.full(ng, -1) for _ in range(4))
@@ -121,7 +144,19 @@ def state_layout(grid: Grid) -> StateLayout:
 
 @dataclass(frozen=True, eq=False)
 class PSSBank:
-    """The PSS realizations of all machines stacked (zeros where a machine has none)."""
+    """The PSS realizations of all machines stacked (zeros where a machine has none).
+
+    Attributes
+    ----------
+    A : numpy.ndarray
+        (ng, 3, 3): state matrix of each machine's PSS.
+    B : numpy.ndarray
+        (ng, 3): input vector (input Δω).
+    C : numpy.ndarray
+        (ng, 3): output vector (output v_pss).
+    D : numpy.ndarray
+        (ng,): feedthrough.
+    """
 
     A: np.ndarray  # (ng, 3, 3)
     B: np.ndarray  # (ng, 3)
@@ -130,7 +165,13 @@ class PSSBank:
 
 
 def pss_bank(g: Generators) -> PSSBank:
-    """Every machine's PSS realization (:func:`pss_realization`), stacked."""
+    """Every machine's PSS realization (:func:`pss_realization`), stacked.
+
+    Parameters
+    ----------
+    g : Generators
+        The machines (``has_pss`` and the PSS gains and time constants).
+    """
     ng = len(g)
     A, B, C, D = np.zeros((ng, 3, 3)), np.zeros((ng, 3)), np.zeros((ng, 3)), np.zeros(ng)
     for k in np.flatnonzero(g.has_pss):
@@ -140,7 +181,19 @@ def pss_bank(g: Generators) -> PSSBank:
 
 # ------------------------------------------------------------------------------ machine algebra
 def machine_terms(g: Generators, delta: np.ndarray, E: np.ndarray, Vg: np.ndarray) -> dict:
-    """v_c, v_s, P_out, E_fd, the current I and |V| of each machine at its bus voltage ``Vg`` (complex)."""
+    """v_c, v_s, P_out, E_fd, the current I and |V| of each machine at its bus voltage ``Vg`` (complex).
+
+    Parameters
+    ----------
+    g : Generators
+        The machines (reactances X_d, X'_d, X_q).
+    delta : numpy.ndarray
+        Rotor angle δ of each machine.
+    E : numpy.ndarray
+        Internal voltage E of each machine.
+    Vg : numpy.ndarray
+        Complex voltage at each machine's bus.
+    """
     s, c = np.sin(delta), np.cos(delta)
     Vr, Vi = Vg.real, Vg.imag
     vc = Vr * c + Vi * s
@@ -156,7 +209,17 @@ def machine_terms(g: Generators, delta: np.ndarray, E: np.ndarray, Vg: np.ndarra
 
 def current_affine(g: Generators, delta: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """I = a + M V of each machine for fixed (δ, E): ``a`` (complex, (ng,)) and M (real, (ng, 2, 2)) acting on
-    (V_r, V_i)."""
+    (V_r, V_i).
+
+    Parameters
+    ----------
+    g : Generators
+        The machines (reactances X'_d, X_q).
+    delta : numpy.ndarray
+        Rotor angle δ of each machine.
+    E : numpy.ndarray
+        Internal voltage E of each machine.
+    """
     s, c = np.sin(delta), np.cos(delta)
     a, b = 1.0 / g.Xd_p, 1.0 / g.Xq
     M = np.empty((delta.size, 2, 2))
@@ -250,7 +313,17 @@ class PowerSystem:
         return dx
 
     def network_residual(self, x: np.ndarray, V: np.ndarray, Y_net: np.ndarray | None = None) -> np.ndarray:
-        """g(x, V): real and imaginary parts of I_dev − Y_net V per bus, interleaved (zero on the DAE's manifold)."""
+        """g(x, V): real and imaginary parts of I_dev − Y_net V per bus, interleaved (zero on the DAE's manifold).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State of all machines (:class:`StateLayout` order).
+        V : numpy.ndarray
+            Complex bus voltages.
+        Y_net : numpy.ndarray, optional
+            Network admittance with the loads folded in (default ``self.Y_net``; a faulted or tripped network).
+        """
         g, L = self.generators, self.layout
         Yn = self.Y_net if Y_net is None else Y_net
         I = -(Yn @ V)
@@ -291,7 +364,13 @@ class PowerSystem:
 
 
 def real_matrix(Y: np.ndarray) -> np.ndarray:
-    """The real 2n × 2n form of a complex n × n matrix acting on interleaved (Re, Im) per bus."""
+    """The real 2n × 2n form of a complex n × n matrix acting on interleaved (Re, Im) per bus.
+
+    Parameters
+    ----------
+    Y : numpy.ndarray
+        Complex n × n matrix (e.g. an admittance matrix).
+    """
     n = Y.shape[0]
     K = np.empty((2 * n, 2 * n))
     K[0::2, 0::2] = Y.real
@@ -303,7 +382,17 @@ def real_matrix(Y: np.ndarray) -> np.ndarray:
 
 def machine_state(g: Generators, I: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(δ, E) of each machine delivering current ``I`` at bus voltage ``V``: δ = ∠(V + j X_q I),
-    E = v_c + X'_d (I_r sin δ − I_i cos δ)."""
+    E = v_c + X'_d (I_r sin δ − I_i cos δ).
+
+    Parameters
+    ----------
+    g : Generators
+        The machines (reactances X'_d, X_q).
+    I : numpy.ndarray
+        Complex current each machine injects into its bus.
+    V : numpy.ndarray
+        Complex voltage at each machine's bus.
+    """
     delta = np.angle(V + 1j * g.Xq * I)
     s, c = np.sin(delta), np.cos(delta)
     vc = V.real * c + V.imag * s
@@ -317,6 +406,13 @@ def load_admittances(grid: Grid, flow: PowerFlow) -> np.ndarray:
     At a load-only bus Y_L = (Y V)_bus / V_bus (the network current); at a bus that also has a machine,
     Y_L = −conj(S_load)/|V|².  The shunt compensator of an N−1 power flow (``flow.compensation``) is added
     the same way.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid (its loads and machine buses).
+    flow : PowerFlow
+        The power-flow solution (bus voltages, admittance matrix, compensator).
     """
     V = flow.V
     YL = np.zeros(grid.n_buses, dtype=complex)

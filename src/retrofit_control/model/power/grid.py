@@ -159,6 +159,11 @@ class Grid:
     def bus_index(self, number: int) -> int:
         """Position of the bus numbered ``number`` in ``bus.csv``.
 
+        Parameters
+        ----------
+        number : int
+            Bus number (as in ``bus.csv``, e.g. 1..68).
+
         Raises
         ------
         DataError
@@ -171,16 +176,34 @@ class Grid:
         return int(hits[0])
 
     def branch_label(self, i: int) -> str:
-        """``"17-36"``: the bus numbers of branch ``i``."""
+        """``"17-36"``: the bus numbers of branch ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Branch index (row of ``branch.csv``).
+        """
         return f"{int(self.bus_numbers[self.branch_from[i]])}-{int(self.bus_numbers[self.branch_to[i]])}"
 
     def generator_bus_number(self, k: int) -> int:
-        """Bus number of machine ``k`` (0-based)."""
+        """Bus number of machine ``k`` (0-based).
+
+        Parameters
+        ----------
+        k : int
+            Machine index (0-based).
+        """
         return int(self.bus_numbers[self.generators.bus[k]])
 
     # ------------------------------------------------------------- variants
     def without_branches(self, branches) -> Grid:
-        """The grid with the given branches (indices) removed: an outage."""
+        """The grid with the given branches (indices) removed: an outage.
+
+        Parameters
+        ----------
+        branches : iterable of int
+            Indices of the branches to remove.
+        """
         keep = np.ones(self.n_branches, dtype=bool)
         keep[np.asarray(list(branches), dtype=int)] = False
         names = ("branch_from", "branch_to", "branch_r", "branch_x", "branch_b", "branch_tap", "branch_phase")
@@ -189,7 +212,15 @@ class Grid:
         return dataclasses.replace(self, name=f"{self.name} without {label}", **fields)
 
     def with_load_scaled(self, bus: int, factor: float) -> Grid:
-        """The grid with the load (P_load, Q_load) at bus index ``bus`` multiplied by ``factor``: a load step."""
+        """The grid with the load (P_load, Q_load) at bus index ``bus`` multiplied by ``factor``: a load step.
+
+        Parameters
+        ----------
+        bus : int
+            Bus index (0-based position, not the bus number).
+        factor : float
+            Multiplier of P_load and Q_load (1.1: a 10 % step).
+        """
         p, q = self.p_load.copy(), self.q_load.copy()
         p[bus] *= factor
         q[bus] *= factor
@@ -199,7 +230,13 @@ class Grid:
 
 # -------------------------------------------------------------------------------- reading
 def builtin_grid_folder(name: str) -> Path:
-    """The folder of a built-in grid's CSV files (inside the installed package)."""
+    """The folder of a built-in grid's CSV files (inside the installed package).
+
+    Parameters
+    ----------
+    name : str
+        Name of the built-in grid, e.g. ``"ieee68"``.
+    """
     from importlib import resources
 
     return Path(str(resources.files("retrofit_control.model.power") / "data" / name))

@@ -114,6 +114,13 @@ def _jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def compensation_bus(grid: Grid, hold: int) -> int:
     """The held bus's most strongly connected neighbour (largest |Y_kj|): where the N−1 compensator sits.
 
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    hold : int
+        Index of the held bus (the generator's bus whose operating point is held).
+
     Raises
     ------
     DataError
