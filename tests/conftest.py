@@ -2,13 +2,22 @@
 solves of these tests much slower; the package pins its own hot paths the same way, parallel.blas_pinned),
 and the retrofit problems shared by the analysis and synthesis tests (``problems``)."""
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.synthesis.hinf import design_hinf
 from strategies import Problem, make_case, one_blas_thread
+
+# In CI (CI=true) the property tests draw their examples from a fixed seed, so a run is reproducible and its
+# verdict does not depend on chance; locally they keep exploring new examples.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(autouse=True, scope="session")
