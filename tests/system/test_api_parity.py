@@ -162,9 +162,9 @@ def _scaled_environment(E: rc.Environment, t: np.ndarray) -> rc.Environment:
     return rc.Environment(E.A * (c * r), E.B * r, E.C * c, E.D, name=E.name)
 
 
-# Derandomized: a random run found a counterexample (a G⁺ with an unstable model, states scaled by ~1e5, judged
-# not stabilizable); it is recorded as an open defect in the closing note of the session that found it.
-@settings(max_examples=25, deadline=None, derandomize=True,
+# A random run once found a counterexample (a G⁺ with an unstable model, states scaled by ~3e5, judged not
+# detectable): check_stabilizable now always balances; the case is kept in tests/synthesis/test_module_controller_scaling.py.
+@settings(max_examples=25, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(case=cases(), spread=st.sampled_from([1e10, 1e60, 1e150]), seed=st.integers(0, 2**16))
 def test_verdicts_do_not_depend_on_state_scaling(case, spread, seed):

@@ -21,13 +21,16 @@ import scipy.linalg as sla
 BALANCE_SPREAD = 2.0**20
 
 
-def balancing(A: np.ndarray) -> np.ndarray | None:
+def balancing(A: np.ndarray, *, force: bool = False) -> np.ndarray | None:
     """The diagonal scaling d (powers of two) such that diag(d)⁻¹ A diag(d) is balanced, or None when not needed.
 
     Parameters
     ----------
     A : numpy.ndarray
         A square matrix (finite).
+    force : bool
+        Balance whenever gebal's factors are not all one, however small their spread (for tests such as
+        PBH, whose rank decisions are relative to ‖A‖ and so depend on the scaling at any spread).
 
     Returns
     -------
@@ -45,13 +48,13 @@ def balancing(A: np.ndarray) -> np.ndarray | None:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)  # scipy casts the unused permutation of permute=False
         _, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
-    if not np.all(np.isfinite(d)) or d.min() <= 0 or d.max() / d.min() <= BALANCE_SPREAD:
+    if not np.all(np.isfinite(d)) or d.min() <= 0 or d.max() / d.min() <= (1.0 if force else BALANCE_SPREAD):
         return None
     return d
 
 
 def balanced(
-    A: np.ndarray, B: np.ndarray | None = None, C: np.ndarray | None = None
+    A: np.ndarray, B: np.ndarray | None = None, C: np.ndarray | None = None, *, force: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     """``(D⁻¹AD, D⁻¹B, CD, d)``: a well-scaled equivalent realization, or the inputs unchanged and ``None``.
 
@@ -66,6 +69,8 @@ def balanced(
         State matrix (n × n).
     B, C : numpy.ndarray, optional
         Input (n × m) and output (p × n) matrices, transformed with ``A``.
+    force : bool
+        Balance ``A`` at any spread of its factors (:func:`balancing`).
 
     Returns
     -------
@@ -79,7 +84,7 @@ def balanced(
     >>> bool(np.abs(Ab).max() < 1e16), np.allclose(np.sort(np.linalg.eigvals(Ab)), [-2.0, -1.0])
     (True, True)
     """
-    d = balancing(A)
+    d = balancing(A, force=force)
     if d is not None:
         A = A * (d[None, :] / d[:, None])
         B = None if B is None else B / d[:, None]

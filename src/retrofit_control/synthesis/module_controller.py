@@ -388,8 +388,9 @@ STIFF_SCALE = 1e12
 def check_stabilizable(plus: Subsystem) -> None:
     """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
 
-    PBH test on every eigenvalue with Re λ ≥ 0, on the balanced realization when G⁺ is badly scaled
-    (:func:`retrofit_control.linalg.scaling.balanced`: stabilizability does not depend on the state scaling),
+    PBH test on every eigenvalue with Re λ ≥ 0, always on the balanced realization
+    (:func:`retrofit_control.linalg.scaling.balanced` with ``force=True``: stabilizability does not depend on
+    the state scaling, but the PBH rank decision, relative to ‖A⁺‖, does at any spread of the scaling),
     with every input column and output row at the scale of the state matrix (nor on the units).
 
     Parameters
@@ -402,7 +403,7 @@ def check_stabilizable(plus: Subsystem) -> None:
     UnstabilizableError
         A mode that u cannot reach or (y, w) cannot see.
     """
-    A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]))
+    A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]), force=True)
     n = A.shape[0]
     eig = np.linalg.eigvals(A)
     scale = modal.matrix_scale(A)
