@@ -119,3 +119,13 @@ def test_sphinx_build_has_no_warnings(tmp_path):
                          env={**os.environ, "PYTHONPATH": str(ROOT / "src"), "MPLBACKEND": "Agg"})
     assert out.returncode == 0, out.stderr[-4000:]
     assert (tmp_path / "html" / "api" / "synthesis.html").exists()
+
+
+def test_every_module_is_in_the_api_reference():
+    """Each module of the package has an ``automodule`` entry in docs/api (so a new module is documented)."""
+    documented = {m for p in (ROOT / "docs" / "api").glob("*.rst")
+                  for m in re.findall(r"automodule:: (\S+)", p.read_text(encoding="utf-8"))}
+    src = ROOT / "src"
+    modules = {".".join(p.relative_to(src).with_suffix("").parts).removesuffix(".__init__")
+               for p in (src / "retrofit_control").rglob("*.py") if p.name != "__main__.py"}
+    assert not sorted(modules - documented), sorted(modules - documented)

@@ -131,7 +131,7 @@ def simulate_segments(
     x_start : numpy.ndarray, optional
         Initial machine state (default the equilibrium); the controller starts at rest.
     u_limit : float, optional
-        Limit |u_avr| ≤ u_limit on the controller's output (a PSS-like output limiter; ``None``: linear).
+        Limit abs(u_avr) ≤ u_limit on the controller's output (a PSS-like output limiter; ``None``: linear).
         The controller's state runs on as if unlimited (no anti-windup).
     dt : float
         Output sample time.

@@ -403,7 +403,7 @@ class CrossTerm:
     w_i → z_j inside Ḡ_i and, as eq. (casTzd) with w in place of z,
     T_{w_i d_i} = T̂⁺_{w_i d_i} + G_wv (I − Ḡ_i G_wv)⁻¹ Δ_i T̂⁺_{w_i d_i}.  Hence
     T_{z_j d_i} = E_{z_j w_i} T̂⁺_{w_i d_i} (``hat``, does not vanish when Δ_i = 0) + the rest (``check``, ∝ Δ_i),
-    and |check − hat| ≤ ‖T_{z_j d_i}‖∞ ≤ hat + check.
+    and abs(check − hat) ≤ ‖T_{z_j d_i}‖∞ ≤ hat + check.
 
     Attributes
     ----------

@@ -79,7 +79,7 @@ class ContingencyRow:
     compensation : float
         Reactive power (p.u.) of the compensator that holds the generator's operating point.
     g_deviation : float
-        Largest entry of |G − G_nominal| (0 up to rounding: G does not change).
+        Largest entry of abs(G − G_nominal) (0 up to rounding: G does not change).
     """
 
     name: str

@@ -10,7 +10,7 @@ For every generator k (the grid split at k, :mod:`retrofit_control.model.power.l
 * the damping ratios of the least damped inter-area modes (0.1–1 Hz) without control, with the retrofit
   controller (the same modes: the retrofit loop is a cascade whose downstream block is the pre-existing
   grid, eq. sstzd, so it keeps every pre-existing eigenvalue; what changes is how much d excites them,
-  measured by the peak |T_zd| over the band) and with the simple controller (which moves them).
+  measured by the peak abs(T_zd) over the band) and with the simple controller (which moves them).
 
 The generators with the largest benefit (no-control norm / retrofit norm, model :data:`HEADLINE_MODEL`)
 get the N−1 sweep (:mod:`retrofit_control.workflows.grid_contingencies`), the first of them the nonlinear
@@ -60,7 +60,7 @@ INTER_AREA_BAND = (0.1, 1.0)
 N_MODES = 3
 #: Generators with an N−1 sweep (full study, quick study).
 N1_GENERATORS, QUICK_N1_GENERATORS = 4, 2
-#: Limit on |u_avr| of the controllers in the nonlinear runs (a PSS-like output limiter, per unit): the linear
+#: Limit on abs(u_avr) of the controllers in the nonlinear runs (a PSS-like output limiter, per unit): the linear
 #: designs ask for far more than the exciter gives during a fault (unlimited, the runs stall in ever smaller steps).
 FAULT_U_LIMIT = 0.1
 #: Tolerances of the study's fault runs (the reported metrics agree with rtol = 1e-6 to 4 digits, 1.6× faster).
@@ -108,7 +108,7 @@ def inter_area_modes(eig: np.ndarray, band: tuple[float, float] = INTER_AREA_BAN
 
 
 def band_peak(T: LTI, band: tuple[float, float] = INTER_AREA_BAND, points: int = 200) -> float:
-    """max |T(jω)| over the band (Hz) on a grid of ``points`` frequencies (the first output and input).
+    """max abs(T(jω)) over the band (Hz) on a grid of ``points`` frequencies (the first output and input).
 
     Parameters
     ----------

@@ -5,12 +5,12 @@ model, states δ, Δω, E), with v_c = V_r cos δ + V_i sin δ and v_s = V_r sin
 
 * δ' = ω₀ Δω
 * M Δω' = −D Δω − P_out + P_m,   P_out = E v_s / X'_d − (1/X'_d − 1/X_q) v_s v_c
-  (= |V| E sin(δ − ∠V)/X'_d − |V|² (1/X'_d − 1/X_q) sin(2(δ − ∠V))/2)
+  (= abs(V) E sin(δ − ∠V)/X'_d − abs(V)² (1/X'_d − 1/X_q) sin(2(δ − ∠V))/2)
 * T'_d E' = −E_fd + V_fd,   E_fd = (X_d/X'_d) E − (X_d/X'_d − 1) v_c
 * current injection I_r = (E − v_c) sin δ / X'_d + v_s cos δ / X_q,
   I_i = −(E − v_c) cos δ / X'_d + v_s sin δ / X_q, i.e. I = a(δ, E) + M(δ) V: affine in V.
 
-AVR (state V_fd): T_e V_fd' = −V_fd + V_fd* − K_a (|V| − |V|* + u_avr − v_pss).  Without an AVR,
+AVR (state V_fd): T_e V_fd' = −V_fd + V_fd* − K_a (abs(V) − abs(V)* + u_avr − v_pss).  Without an AVR,
 V_fd = V_fd* is constant.  PSS (3 states, input Δω, output v_pss):
 K_pss · s/(1 + s T_pss) · (1 + s T_L1p)/(1 + s T_L1) · (1 + s T_L2p)/(1 + s T_L2), realized as GUILDA does
 (:func:`pss_realization`).  Loads are constant impedances Y_L = I/V at the power-flow solution, folded
@@ -181,7 +181,7 @@ def pss_bank(g: Generators) -> PSSBank:
 
 # ------------------------------------------------------------------------------ machine algebra
 def machine_terms(g: Generators, delta: np.ndarray, E: np.ndarray, Vg: np.ndarray) -> dict:
-    """v_c, v_s, P_out, E_fd, the current I and |V| of each machine at its bus voltage ``Vg`` (complex).
+    """v_c, v_s, P_out, E_fd, the current I and abs(V) of each machine at its bus voltage ``Vg`` (complex).
 
     Parameters
     ----------
@@ -253,7 +253,7 @@ class PowerSystem:
     Pm : numpy.ndarray
         Mechanical power of each machine at the equilibrium.
     Vfd_ref, Vabs_ref : numpy.ndarray
-        V_fd* and |V|* of each machine.
+        V_fd* and abs(V)* of each machine.
     """
 
     grid: Grid
@@ -404,7 +404,7 @@ def load_admittances(grid: Grid, flow: PowerFlow) -> np.ndarray:
     """Constant-impedance load admittance of each bus at the power-flow solution (I_dev = Y_L V).
 
     At a load-only bus Y_L = (Y V)_bus / V_bus (the network current); at a bus that also has a machine,
-    Y_L = −conj(S_load)/|V|².  The shunt compensator of an N−1 power flow (``flow.compensation``) is added
+    Y_L = −conj(S_load)/abs(V)².  The shunt compensator of an N−1 power flow (``flow.compensation``) is added
     the same way.
 
     Parameters

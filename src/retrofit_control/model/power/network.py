@@ -6,7 +6,7 @@ transformer with t = tap·e^{j·phase} adds [[(y + b)/tap², −y/conj(t)], [−
 G_shunt + j B_shunt go on the diagonal.
 
 Power flow: the injections S = (P_gen − P_load) + j(Q_gen − Q_load) must equal V·conj(Y V) at every
-bus, except P and Q at the slack bus and Q at PV buses; |V| is given at slack and PV buses, the angle
+bus, except P and Q at the slack bus and Q at PV buses; abs(V) is given at slack and PV buses, the angle
 at the slack bus.  :func:`power_flow` solves it by Newton–Raphson in polar coordinates.
 
 ``hold`` (a bus index) solves a variant used for N−1 studies at a retrofitted generator: that bus keeps
@@ -14,7 +14,7 @@ its voltage phasor *and* its complex injection, so the generator's operating poi
 linearized subsystem G) does not change after an outage.  The angle reference moves to the held bus
 (the slack bus's angle is free, it still balances P) and the reactive power that holds the machine's
 operating point comes from a shunt compensator at the ``compensation`` bus, by default the held bus's
-most strongly connected neighbour (its Q balance is dropped; at a PV neighbour its |V| is freed instead).
+most strongly connected neighbour (its Q balance is dropped; at a PV neighbour its abs(V) is freed instead).
 The compensator is then a constant admittance of the DAE, like a load.
 """
 
@@ -103,7 +103,7 @@ class PowerFlow:
 
 
 def _jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dS/d∠V and dS/d|V| (MATPOWER's dSbus_dV, dense)."""
+    """dS/d∠V and dS/dabs(V) (MATPOWER's dSbus_dV, dense)."""
     I = Y @ V
     Vn = V / np.abs(V)
     dS_dVm = np.diag(V) @ np.conj(Y * Vn[None, :]) + np.diag(np.conj(I) * Vn)
@@ -112,7 +112,7 @@ def _jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def compensation_bus(grid: Grid, hold: int) -> int:
-    """The held bus's most strongly connected neighbour (largest |Y_kj|): where the N−1 compensator sits.
+    """The held bus's most strongly connected neighbour (largest abs(Y_kj)): where the N−1 compensator sits.
 
     Parameters
     ----------
@@ -153,7 +153,7 @@ def power_flow(
     grid : Grid
     hold : int, optional
         A bus whose voltage phasor ``hold_voltage`` and injection ``hold_power`` are kept (module
-        docstring); the slack bus's |V| and angle are then free.
+        docstring); the slack bus's abs(V) and angle are then free.
     compensation : int, optional
         With ``hold``: the compensator's bus (default :func:`compensation_bus`).
     hold_voltage, hold_power : complex
@@ -162,7 +162,7 @@ def power_flow(
         The balancing bus (default: the grid's slack bus; with ``hold`` at the slack bus, the PV
         bus with the largest P_gen).
     V0 : numpy.ndarray, optional
-        Start (default: |V| of the data at PV/slack buses and 1 elsewhere, the slack's angle).
+        Start (default: abs(V) of the data at PV/slack buses and 1 elsewhere, the slack's angle).
     tol : float
         Largest absolute mismatch accepted (per unit).
     max_iter : int
