@@ -14,6 +14,13 @@ EPS_N = 1e-3
 EPS_X = 1e-3
 #: Relative gap at which the H∞ γ iteration stops.
 GAP = 1e-3
+#: Relative back-off of the H∞ design from the optimum: K̂ is synthesized at γ = (1 + GAMMA_MARGIN) × the
+#: best certified norm of the γ iteration.  Near the optimum the central controller's state matrix blows up
+#: (I − γ⁻²XY nearly singular).  Measured on 40 random α = 0.01 problems and the paper's network
+#: (``benchmarks/hinf_conditioning.py``): at the optimum ‖A_K‖₁ reaches 8.4e6 (median 8.8e4); with 1e-3,
+#: 1.9e6; with 1e-2, 2.6e5 (median 1.1e4); with 3e-2 only 1.5× less again.  The closed-loop norm grows
+#: by the margin itself (J_α and γ̂⁺ by at most 1 %).  0 designs at the optimum.
+GAMMA_MARGIN = 1e-2
 
 #: Usable ranges (inclusive) of the numeric parameters, checked by the case-file reader, the command line
 #: and the library functions alike; a value outside is refused with a message naming the key and the
@@ -29,6 +36,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "eps_n": (1e-8, 1e3),
     "eps_x": (1e-8, 1e3),
     "gap": (1e-9, 0.5),
+    "gamma_margin": (0.0, 1.0),
     "rcond": (1e-15, 0.5),
     "sv_rtol": (1e-15, 0.5),
     "order": (1, 500),

@@ -108,6 +108,14 @@ class NormFallbackWarning(UserWarning):
     """SLICOT AB13DD did not converge on the given realization; the norm was computed on an equivalent one."""
 
 
+class IllConditionedDesignWarning(UserWarning):
+    """A module controller is stiff or has an ill-conditioned eigenvector basis.
+
+    Its closed loops are then computed with few correct digits; redesign with a larger ``gamma_margin``
+    (H∞) or a larger regularization.
+    """
+
+
 class TruncationWarning(UserWarning):
     """The truncation order cuts between nearly equal Hankel singular values."""
 

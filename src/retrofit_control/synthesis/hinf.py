@@ -6,10 +6,12 @@ the estimates that steer the iteration are gains attained near each loop's peak.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from retrofit_control import defaults
-from retrofit_control.errors import SynthesisError
+from retrofit_control.errors import IllConditionedDesignWarning, SynthesisError
 from retrofit_control.linalg import modal, slicot
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import expect_type, number_in_range
@@ -25,11 +27,14 @@ from retrofit_control.synthesis.module_controller import (
     check_alpha,
     check_gap,
     check_stabilizable,
+    conditioning_warning,
+    controller_conditioning,
     controller_from_matrices,
     design_model,
     generalized_plant,
     j_alpha,
     lft_closed_loop,
+    loop_conditioning,
 )
 
 #: Relative excess of a controller's closed-loop norm over the γ it was synthesized for that the γ iteration
@@ -137,6 +142,7 @@ def design_hinf(
     gap: float = defaults.GAP,
     gamma_start: float | None = None,
     max_iter: int = 100,
+    gamma_margin: float = defaults.GAMMA_MARGIN,
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
@@ -155,6 +161,17 @@ def design_hinf(
     :data:`OVERSHOOT` (relative).
     BLAS runs on one thread during the design (several times faster for these small problems).
 
+    The controller returned is then synthesized once more at γ = (1 + ``gamma_margin``) × that certified
+    norm (:data:`retrofit_control.defaults.GAMMA_MARGIN`, 1e-2): near the optimum the central controller's
+    state matrix grows without bound (‖A_K‖₁ up to 8e6 at α = 0.01 on random problems), backed off by 1 % it
+    stays 8–30 times smaller, at a cost of at most the margin in γ and J_α.  The back-off controller is
+    certified like the others; when SB10FD or the certificate fails at that γ the optimal one is kept
+    (``info["gamma_margin_applied"]`` is False).  ``gamma_margin=0`` designs at the optimum.  ``info`` holds
+    ``gamma_optimal`` (the best certified norm of the iteration), ``gamma_margin``, ``gamma_synthesized``
+    and ``loop_conditioning`` (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
+    :class:`~retrofit_control.errors.IllConditionedDesignWarning` is emitted when the result is still
+    ill-conditioned (:func:`~retrofit_control.synthesis.module_controller.conditioning_warning`).
+
     Parameters
     ----------
     subsystem : Subsystem
@@ -172,6 +189,8 @@ def design_hinf(
         First γ tried (defaults to a bound from the plant).
     max_iter : int
         Most fixed-γ syntheses after the first accepted γ (per phase of the iteration).
+    gamma_margin : float
+        Relative back-off from the optimal γ, in [0, 1] (0: design at the optimum).
 
     Returns
     -------
@@ -204,6 +223,7 @@ def design_hinf(
     if gamma_start is not None:
         gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
     max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
+    gamma_margin = number_in_range(gamma_margin, "gamma_margin", defaults.RANGES["gamma_margin"])
     reg = (regularization or Regularization()).check_usable()
     n_plus = subsystem.n + (0 if model is None else model.n_states)
     require_dense(2 * n_plus, f"design_hinf: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
@@ -296,6 +316,19 @@ def design_hinf(
         candidates[:] = [(achieved, gamma_K, K, None, None)]
         approach(gamma_K, achieved)
         K, achieved, _ = _certified(candidates)
+    optimum = float(achieved)
+    info: dict = {"gamma_optimal": optimum, "gamma_margin": float(gamma_margin), "gamma_synthesized": optimum,
+                  "gamma_margin_applied": False}
+    if gamma_margin > 0:
+        backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
+        iterations += 1
+        if backed is not None:
+            K, achieved = backed
+            info.update(gamma_synthesized=(1.0 + gamma_margin) * optimum, gamma_margin_applied=True)
+    info["loop_conditioning"] = loop_conditioning(plus, K)
+    msg = conditioning_warning({**controller_conditioning(K.A), **info["loop_conditioning"]})
+    if msg is not None:
+        warnings.warn(f"design_hinf: {msg}", IllConditionedDesignWarning, stacklevel=3)
     return ModuleController(
         lti=K,
         method="hinf",
@@ -305,4 +338,21 @@ def design_hinf(
         regularization=reg,
         iterations=iterations,
         gamma_lower=float(lo),
+        info=info,
     )
+
+
+def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[LTI, float] | None:
+    """SB10FD's controller at ``gamma`` with its certified closed-loop norm, or ``None`` when it fails or misses
+    ``gamma`` by more than :data:`OVERSHOOT`."""
+    try:
+        out = slicot.sb10fd_hinf_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"],
+                                            gamma=gamma)
+    except Exception:  # noqa: BLE001 - slycot signals infeasibility through exceptions
+        return None
+    K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], plus)
+    cl = lft_closed_loop(plant, sizes, K)
+    stable, norm = stable_peak_gain(cl.A, cl.B, cl.C, cl.D)
+    if not stable or not np.isfinite(norm) or norm > gamma * (1 + OVERSHOOT):
+        return None
+    return K, float(norm)

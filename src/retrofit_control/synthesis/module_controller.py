@@ -137,6 +137,115 @@ class ModuleController(ControllerSystem):
     gamma_lower = _field("gamma_lower", "Largest γ found infeasible (the optimum lies in [gamma_lower, gamma]).")
     info = _field("info", "Anything else the synthesis reports (dict).")
 
+    @property
+    def conditioning(self) -> dict[str, float]:
+        """How well-conditioned K̂'s realization is (:func:`controller_conditioning`), with the design loop's
+        eigenvector condition numbers when the synthesis recorded them (``loop_*`` keys)."""
+        out = controller_conditioning(self.lti.A)
+        out.update(self.info.get("loop_conditioning", {}))
+        return out
+
+    @property
+    def a_k_norm(self) -> float:
+        """‖A_K‖₁ of K̂'s realization (0 for a static K̂)."""
+        return self.conditioning["a_k_norm1"]
+
+    @property
+    def eigenvector_condition(self) -> float:
+        """2-norm condition number of A_K's eigenvector basis (unit columns; ``inf`` when defective)."""
+        return self.conditioning["a_k_eigenvector_condition"]
+
+
+#: An eigenvalue condition number (‖vᵢ‖‖wᵢ‖) of K̂'s or of the design loop's state matrix above this draws
+#: :class:`~retrofit_control.errors.IllConditionedDesignWarning`: rounding ε‖A‖ moves such an eigenvalue by
+#: more than 1e-8 ‖A‖, the scale of the stability tolerances (:mod:`retrofit_control.linalg.norms`).
+CONDITION_WARN = 1e8
+#: ‖A_K‖₁ above this multiple of max(1, ‖A⁺‖₁) (both balanced) draws the warning too: the controller's
+#: fastest modes are then 1e7 times the plant's, and the loop's slow eigenvalues keep at most 9 digits.
+#: Measured on 40 random α = 0.01 designs: ratios up to 1e6 at the optimum, 4e4 with the default γ margin.
+STIFF_RATIO = 1e7
+
+
+def controller_conditioning(A: np.ndarray) -> dict[str, float]:
+    """‖A‖₁, the largest eigenvalue condition number and the eigenvector basis' condition number of ``A``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        A state matrix (K̂'s, or a closed loop's).
+
+    Returns
+    -------
+    dict
+        ``a_k_norm1`` (‖A‖₁), ``a_k_balanced_norm1`` (‖A‖₁ after the package's balancing), ``a_k_eigenvalue_condition``
+        (max ‖vᵢ‖‖wᵢ‖) and ``a_k_eigenvector_condition`` (cond₂ V with unit columns); ``inf`` when defective.
+    """
+    A = np.asarray(A, dtype=float)
+    if not A.size:
+        return {"a_k_norm1": 0.0, "a_k_balanced_norm1": 0.0, "a_k_eigenvalue_condition": 1.0,
+                "a_k_eigenvector_condition": 1.0}
+    mf = modal.modal_form(A, max_condition=np.inf)
+    with np.errstate(all="ignore"):
+        vcond = float(np.linalg.cond(mf.V)) if mf is not None else np.inf
+    return {
+        "a_k_norm1": float(np.linalg.norm(A, 1)),
+        "a_k_balanced_norm1": float(np.linalg.norm(balanced(A)[0], 1)),
+        "a_k_eigenvalue_condition": float(mf.condition) if mf is not None else np.inf,
+        "a_k_eigenvector_condition": vcond if np.isfinite(vcond) else np.inf,
+    }
+
+
+def loop_conditioning(plus: Subsystem, K: LTI) -> dict[str, float]:
+    """Eigenvalue and eigenvector-basis condition numbers of the design loop's state matrix (eq. localstab).
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+    K : LTI
+        K̂.
+
+    Returns
+    -------
+    dict
+        ``loop_eigenvalue_condition``, ``loop_eigenvector_condition`` and ``stiffness`` (‖A_K‖₁ over
+        max(1, ‖A⁺‖₁), both balanced).
+    """
+    c = controller_conditioning(design_loop(plus, K).A)
+    kb = controller_conditioning(K.A)["a_k_balanced_norm1"]
+    return {
+        "loop_eigenvalue_condition": c["a_k_eigenvalue_condition"],
+        "loop_eigenvector_condition": c["a_k_eigenvector_condition"],
+        "stiffness": kb / modal.matrix_scale(plus.A),
+    }
+
+
+def conditioning_warning(conditioning: dict[str, float]) -> str | None:
+    """The message of :class:`~retrofit_control.errors.IllConditionedDesignWarning` for a design, or ``None``.
+
+    Parameters
+    ----------
+    conditioning : dict
+        :attr:`ModuleController.conditioning`.
+
+    Returns
+    -------
+    str or None
+        Why the design is ill-conditioned (:data:`CONDITION_WARN`, :data:`STIFF_RATIO`).
+    """
+    why = []
+    for key, label in (("a_k_eigenvalue_condition", "K̂'s"), ("loop_eigenvalue_condition", "the design loop's")):
+        v = conditioning.get(key)
+        if v is not None and not v <= CONDITION_WARN:
+            why.append(f"{label} eigenvalue condition number is {v:.3g}")
+    st = conditioning.get("stiffness")
+    if st is not None and not st <= STIFF_RATIO:
+        why.append(f"‖A_K‖₁ is {st:.3g} times the design model's ‖A⁺‖₁")
+    if not why:
+        return None
+    return ("the module controller is ill-conditioned (" + "; ".join(why) + "): its loops are computed with few "
+            "correct digits; redesign with a larger gamma_margin or regularization (eps_n, eps_x)")
+
 
 def hat_names(subsystem: Subsystem) -> tuple[str, ...]:
     """Names of the rectified signals (ŷ, ŵ), the inputs of K̂: ``theta2`` → ``theta2_hat``, ``y[0]`` → ``yhat[0]``.
