@@ -530,7 +530,8 @@ def test_pessimistic_rounding_estimate_is_settled_by_the_realization():
     net = paper_network(1.0)
     G, E = net.subsystem, net.environment
     M = balanced_truncation(E, 2).model
-    cas = cascade(G, E, retrofit_controller(G, design_hinf(G, M, alpha=0.01), M))
+    # at the optimum (the default γ margin gives a loop whose estimate passes)
+    cas = cascade(G, E, retrofit_controller(G, design_hinf(G, M, alpha=0.01, gamma_margin=0.0), M))
     T = cas.t_zd()
     mf = cas.modal_forms[1]
     v = modal.hidden_marginal_modes(mf, T.C, T.B, marginal_tol=MARGINAL_TOL, coupling_tol=COUPLING_TOL,

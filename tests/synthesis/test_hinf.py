@@ -29,8 +29,10 @@ def _check_gamma(G, model, K, alpha=0.2):
     assert peak <= K.gamma * (1 + 1e-8)
     assert K.gamma == pytest.approx(peak, rel=1e-6)
     assert K.gamma == pytest.approx(ctrl, rel=1e-6)
-    assert K.gamma_lower < K.gamma
-    assert (K.gamma - K.gamma_lower) / K.gamma <= DEFAULT_GAP * (1 + 1e-9)
+    assert K.gamma_lower < K.gamma_optimal <= K.gamma
+    # the γ iteration stops within the gap of the optimum; K̂ is then synthesized γ_margin above it
+    assert (K.gamma_optimal - K.gamma_lower) / K.gamma_optimal <= DEFAULT_GAP * (1 + 1e-9)
+    assert K.gamma <= (1 + K.info["gamma_margin"]) * K.gamma_optimal * (1 + 1e-5)
     return cl
 
 
@@ -69,7 +71,7 @@ def test_hinf_with_other_regularization_and_gap(net):
     assert K.regularization == reg and K.alpha == 0.5
     cl = regularized_loop(G, net.static_model(), K.lti, 0.5, reg)
     assert K.gamma == pytest.approx(sweep_peak(cl, num=1500), rel=1e-6)
-    assert (K.gamma - K.gamma_lower) / K.gamma <= 1e-2
+    assert (K.gamma_optimal - K.gamma_lower) / K.gamma_optimal <= 1e-2
 
 
 def test_hinf_on_random_unstable_problems():

@@ -53,6 +53,12 @@ MODAL_ACCURACY = 1e-7
 #: Where that estimate is exceeded and the realization is given, the modal response must match a linear
 #: solve to ``MODAL_CHECK`` × norm at the peak and at the dominant modes' resonances.
 MODAL_CHECK = 1e-9
+#: Above this largest eigenvalue condition number the modal result is always compared with a linear solve
+#: on the realization (``A`` given; at the peak and at the dominant modes' resonances, to MODAL_CHECK), even
+#: when the estimate above passes: that estimate covers the eigenvalues' perturbation, not the residues',
+#: whose left eigenvectors W = V⁻¹ lose about log₁₀ κ digits.  The paper's loops have κ ≤ 4.2e3 (α = 0.01,
+#: 8-state model) and skip the check; random α = 0.01 loops reach κ = 1e6 (``benchmarks/hinf_conditioning.py``).
+VERIFY_CONDITION = 1e4
 #: Largest number of pieces a live interval is split into per round of the branch-and-bound.
 MAX_SPLIT = 16
 #: Frequencies evaluated before :func:`modal_hinf_norm` gives up (and the caller falls back).
@@ -418,9 +424,10 @@ def modal_hinf_norm(
     :data:`MODAL_ACCURACY` relative.  Returns ``None`` when the gain is
     flat on the initial grid (:data:`FLAT_TOL`, :data:`FLAT_FRACTION`), the budget of ``max_evaluations``
     frequencies is exhausted, or rounding in the modal form could move the norm by more than
-    :data:`MODAL_ACCURACY` (relative) and, with ``A`` given, the modal response differs from a linear
-    solve on ``(A, B, C, D)`` by more than :data:`MODAL_CHECK` at the peak or at the resonances of the
-    modes that dominate that estimate.
+    :data:`MODAL_ACCURACY` (relative) or the eigenvector basis is ill-conditioned (largest eigenvalue
+    condition number above :data:`VERIFY_CONDITION`) and, with ``A`` given, the modal response differs from a
+    linear solve on ``(A, B, C, D)`` by more than :data:`MODAL_CHECK` at the peak or at the resonances of the
+    modes that dominate that estimate (without ``A``: always ``None`` then).
 
     Parameters
     ----------
@@ -449,7 +456,7 @@ def modal_hinf_norm(
     # rounding in the eigendecomposition: |δλᵢ| ≈ κᵢ ε ‖A‖ moves the term Rᵢ/(jω − λᵢ) by up to
     # ‖Rᵢ‖ |δλᵢ| / Re(λᵢ)²; decline when that can exceed MODAL_ACCURACY × the norm
     terms = np.finfo(float).eps * mf.scale * part.kappa * part.rnorm / part.lam.real**2
-    if np.sum(terms) <= MODAL_ACCURACY * max(out[0], np.finfo(float).tiny):
+    if np.sum(terms) <= MODAL_ACCURACY * max(out[0], np.finfo(float).tiny) and mf.condition <= VERIFY_CONDITION:
         return out
     if A is None:
         return None

@@ -34,6 +34,10 @@ from retrofit_control.linalg.stability import STABILITY_TOL, is_stable, spectral
 MARGINAL_TOL = 1e-8
 #: Relative tolerance under which the output (input) coupling of a mode counts as zero.
 COUPLING_TOL = 1e-7
+#: Points of the modal sweep between 0.8 and 1.25 times AB13DD's peak frequency (:func:`_sweep_polish`): a
+#: 3.8e-7 shortfall of AB13DD on a stiff loop sat 8e-4 (relative) off its frequency; 97 points cost about
+#: one linear solve of the realization.
+ZOOM_POINTS = 97
 
 
 def _scale(A: np.ndarray) -> float:
@@ -157,6 +161,123 @@ def remove_hidden_marginal_modes(
 
 #: The algorithms :func:`hinf_norm` can use.
 NORM_METHODS = ("auto", "modal", "ab13dd")
+#: :func:`hinf_peak` calls a supremum at ω = 0 a limit ``"0+"`` when the given realization's gain at s = 0 is
+#: below it by more than this (relative), or s = 0 is a pole of it (a hidden marginal mode at the origin, as
+#: the oscillator network's common angle: z = θ̇ then has T_zd(0) = 0 on the closed loop's own terms).
+LIMIT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class HinfPeak:
+    """The H∞ norm with where it is reached (:func:`hinf_peak`).
+
+    Attributes
+    ----------
+    value : float
+        ‖G‖∞, ``inf`` when unstable; never below ``lower``.
+    frequency : float
+        Where the supremum is attained, or approached: ``0.0`` for ``limit="0+"``, ``inf`` for ``limit="inf"``
+        (``nan`` when unstable).
+    attained : bool
+        The gain at ``frequency`` equals ``value`` (False for a limit, or when unstable).
+    limit : str or None
+        ``"0+"`` (approached as ω → 0⁺, not attained at ω = 0), ``"inf"`` (approached as ω → ∞: ``‖D‖``), or
+        ``None``.
+    lower : float
+        σ̄(G(jω)) at ``frequency`` (near 0 for ``"0+"``) by a linear solve on the realization: a verified lower
+        bound of the norm.
+    relative_accuracy : float
+        Relative accuracy of ``value``: the certificate's tolerance, or the gap between ``value`` and ``lower``
+        when that is larger.
+    method : str
+        ``"modal"``, ``"ab13dd"``, ``"constant"`` (no state) or ``"unstable"``.
+    """
+
+    value: float
+    frequency: float
+    attained: bool
+    limit: str | None
+    lower: float
+    relative_accuracy: float
+    method: str
+
+
+@blas_pinned
+def hinf_peak(system, *, tol: float = 1e-10, method: str = "auto") -> HinfPeak:
+    """‖G‖∞ with its peak frequency, whether it is attained there, and a verified lower bound.
+
+    The norm of :func:`hinf_norm` (same ``method``), then checked on the given realization: σ̄(G(jω)) at the
+    peak frequency by a linear solve is a lower bound, and the value returned is never below it.  A
+    supremum at ω = 0 that the realization does not attain at s = 0 (:data:`LIMIT_TOL`; a hidden marginal mode
+    at the origin, as in a loop with z = θ̇) is reported as ``limit="0+"``, one at infinite frequency (‖D‖)
+    as ``limit="inf"``.
+
+    Parameters
+    ----------
+    system : LTI, control.StateSpace, tuple (A, B, C, D) or an object of the package
+        The system.
+    tol : float
+        Relative accuracy of the norm.
+    method : {"auto", "modal", "ab13dd"}
+        As in :func:`hinf_norm`.
+
+    Returns
+    -------
+    HinfPeak
+
+    Raises
+    ------
+    ParameterError
+        Unknown ``method``.
+    RetrofitError
+        ``method="modal"`` and the modal form cannot certify the norm.
+
+    Notes
+    -----
+    The L∞ norm of Section 1 (Notation); the supremum over ω ≥ 0 of σ̄(G(jω)) need not be attained.
+    """
+    if method not in NORM_METHODS:
+        raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
+    A0, B0, C0, D = _matrices(system)
+    value, freq, used = _norm(A0, B0, C0, D, tol, method)
+    if not np.isfinite(value):
+        return HinfPeak(float(value), float("nan"), False, None, float(value), 0.0, used)
+    A, B, C, _ = balanced(A0, B0, C0)
+    if A.shape[0]:
+        A, B, C, _ = remove_hidden_marginal_modes(A, B, C)
+    reduced = LTI(A, B, C, D)
+    d_norm = float(np.linalg.norm(D, 2)) if D.size else 0.0
+    limit = None
+    if not np.isfinite(freq):
+        limit, lower = "inf", d_norm
+    else:
+        lower = _gain(reduced, freq)
+        if freq == 0.0 and A.shape[0] and not _attained_at_zero(A0, B0, C0, D, value):
+            limit = "0+"
+            slow = float(np.min(np.abs(np.linalg.eigvals(A))))
+            lower = max(lower if np.isfinite(lower) else 0.0, _gain(reduced, 1e-9 * max(slow, 1e-300)))
+    if np.isfinite(lower) and lower > value:
+        value = lower
+    accuracy = max(tol, (value - lower) / value if value > 0 and np.isfinite(lower) else 0.0)
+    return HinfPeak(float(value), float(freq), limit is None, limit, float(lower), float(accuracy), used)
+
+
+def _gain(system: LTI, w: float) -> float:
+    """σ̄(G(jω)) by a linear solve (``nan`` when jω is a pole)."""
+    try:
+        G = system.evaluate(1j * w)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    return float(np.linalg.norm(G, 2)) if G.size else 0.0
+
+
+def _attained_at_zero(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, value: float) -> bool:
+    """Does the realization itself (no mode removed) reach ``value`` at s = 0?"""
+    A, B, C, _ = balanced(A, B, C)
+    if np.min(np.abs(np.linalg.eigvals(A))) <= MARGINAL_TOL * _scale(A):
+        return False  # s = 0 is (numerically) a pole of the realization: the value is a limit
+    g = _gain(LTI(A, B, C, D), 0.0)
+    return bool(np.isfinite(g) and g >= value * (1 - LIMIT_TOL))
 
 
 @blas_pinned
@@ -168,7 +289,8 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     system : LTI, control.StateSpace, tuple (A, B, C, D) or an object of the package
         The system; anything :func:`~retrofit_control.linalg.lti.as_lti` takes (an environment, a controller).
     return_frequency : bool
-        Also return the peak frequency (rad/s; ``inf`` when the supremum is ``‖D‖`` at infinity).
+        Also return the peak frequency (rad/s; ``inf`` when the supremum is ``‖D‖`` at infinity; ``0.0`` also
+        when the supremum is only approached as ω → 0⁺: :func:`hinf_peak` tells the two apart).
     tol : float
         Relative accuracy: of the modal branch-and-bound's certificate, or passed to SLICOT AB13DD.
     method : {"auto", "modal", "ab13dd"}
@@ -199,11 +321,17 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     if method not in NORM_METHODS:
         raise ParameterError(f"unknown H∞ norm method {method!r}; choose one of {list(NORM_METHODS)}")
     A, B, C, D = _matrices(system)
+    val, freq, _ = _norm(A, B, C, D, tol, method)
+    return (val, freq) if return_frequency else val
+
+
+def _norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, tol: float, method: str) -> tuple[float, float, str]:
+    """The computation of :func:`hinf_norm`: ``(norm, peak frequency, method used)``."""
     A, B, C, _ = balanced(A, B, C)  # the norm does not depend on the state scaling; the numerics do
     if method != "ab13dd" and A.shape[0]:
         out = hinf_norm_from_modal_form(modal.modal_form(A), B, C, D, tol=tol, A=A)
         if out is not None:
-            return out if return_frequency else out[0]
+            return float(out[0]), float(out[1]), "modal" if np.isfinite(out[0]) else "unstable"
         if method == "modal":
             raise NumericalError(
                 f"the modal form of this {A.shape[0]}-state system cannot certify its H∞ norm "
@@ -213,9 +341,9 @@ def hinf_norm(system, *, return_frequency: bool = False, tol: float = 1e-10, met
     if A.shape[0]:
         A, B, C, rep = remove_hidden_marginal_modes(A, B, C)
         if not rep.stable:
-            return (np.inf, np.nan) if return_frequency else np.inf
+            return np.inf, np.nan, "unstable"
     val, freq = _peak_gain(A, B, C, D, tol)
-    return (val, freq) if return_frequency else val
+    return float(val), float(freq), "ab13dd" if A.shape[0] else "constant"
 
 
 def hinf_norm_from_modal_form(
@@ -426,10 +554,21 @@ def _sweep_polish(
     """Return ``(val, freq)``, or a larger gain found by a modal sweep and confirmed on the exact response.
 
     The sweep evaluates ``C V (jω − Λ)⁻¹ V⁻¹ B + D`` at ω = 0, at |Im λ| and |λ| of every pole and on a
-    logarithmic grid from 1e-2 × the slowest pole's |λ| to 1e2 × the fastest's; it only proposes
-    frequencies (an ill-conditioned eigenbasis cannot make the result wrong): every value returned is
-    ``σ̄(C (jωI − A)⁻¹ B + D)`` computed by a linear solve.
+    logarithmic grid from 1e-2 × the slowest pole's |λ| to 1e2 × the fastest's, and at
+    :data:`ZOOM_POINTS` frequencies around ``freq``; it only proposes frequencies (an ill-conditioned
+    eigenbasis cannot make the result wrong): every value returned is ``σ̄(C (jωI − A)⁻¹ B + D)`` computed
+    by a linear solve, and never below that gain at ``freq`` itself.
     """
+    lti = LTI(A, B, C, D)
+
+    def gain(w: float) -> float:
+        return float(np.linalg.norm(lti.evaluate(1j * w), 2))
+
+    if np.isfinite(freq):  # AB13DD's value can be below the exact gain at its own frequency on stiff loops
+        try:
+            val = max(val, gain(freq))
+        except np.linalg.LinAlgError:
+            pass
     if mf is None:  # any diagonalization will do: the sweep only proposes frequencies
         mf = modal.modal_form(A, max_condition=np.inf)
         if mf is None:
@@ -438,26 +577,52 @@ def _sweep_polish(
     s = max(1.0, float(np.max(np.abs(lam))))
     # from below the slowest pole (a flat low-frequency peak was missed by a grid starting at 1e-4·s)
     slow = max(float(np.min(np.abs(lam))), 1e-12 * s)
-    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-2 * slow, 1e2 * s, 100)]))
+    # and densely around AB13DD's frequency: on a stiff loop (‖A‖₁ = 1.7e7) it stopped 8e-4 off a smooth
+    # peak, 3.8e-7 (relative) below it, between two points of the logarithmic grid
+    zoom = freq * np.linspace(0.8, 1.25, ZOOM_POINTS) if np.isfinite(freq) and freq > 0 else np.zeros(0)
+    at = [freq] if np.isfinite(freq) else []
+    grid = np.unique(np.concatenate([[0.0], np.abs(lam.imag), np.abs(lam), np.geomspace(1e-2 * slow, 1e2 * s, 100),
+                                     zoom, at]))
     # σ̄ only where the Frobenius norm exceeds the AB13DD value (a non-finite entry gives nan, never above)
     floor = val * (1 + 1e-9)
-    gains, _ = modal.partial_fractions(mf, B, C, D).evaluate(grid, floor)
-    k = int(np.argmax(np.where(np.isfinite(gains), gains, -np.inf)))
+    part = modal.partial_fractions(mf, B, C, D)
+    gains, _ = part.evaluate(grid, val * (1 - 1e-6))
+    gains = np.where(np.isfinite(gains), gains, -np.inf)
+    k = int(np.argmax(gains))
     if not gains[k] > floor:
-        return val, freq
+        if not at:
+            return val, freq
+        k = int(np.searchsorted(grid, freq))  # polish around AB13DD's own frequency
     from scipy.optimize import minimize_scalar
-
-    lti = LTI(A, B, C, D)
-
-    def gain(w: float) -> float:
-        return float(np.linalg.norm(lti.evaluate(1j * w), 2))
 
     lo = grid[k - 1] if k > 0 else 0.0
     hi = grid[k + 1] if k + 1 < len(grid) else 2.0 * grid[k] + 1.0
-    res = minimize_scalar(lambda w: -gain(w), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
-    for g, w in ((gain(grid[k]), float(grid[k])), (-float(res.fun), float(res.x))):
+
+    def modal_gain(w: float) -> float:
+        g = part.evaluate(np.array([w]), 0.0)[0][0]
+        return float(g) if np.isfinite(g) else -np.inf
+
+    # the bounded search runs on the modal response (one small evaluation per step); its result, like every
+    # value returned, is confirmed by a linear solve on the realization
+    res = minimize_scalar(lambda w: -modal_gain(w), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
+    for w in (float(grid[k]), float(res.x)):
+        try:
+            g = gain(w)
+        except np.linalg.LinAlgError:
+            continue
         if g > val:
             val, freq = g, w
+    if freq > 0 and np.isfinite(freq):  # the modal peak is off the exact one by its rounding: a short exact search
+        def exact(w: float) -> float:
+            try:
+                return -gain(w)
+            except np.linalg.LinAlgError:
+                return np.inf
+
+        res = minimize_scalar(exact, bounds=(freq * (1 - 1e-3), freq * (1 + 1e-3)), method="bounded",
+                              options={"xatol": 1e-12 * freq, "maxiter": 30})
+        if -float(res.fun) > val:
+            val, freq = -float(res.fun), float(res.x)
     return val, freq
 
 

@@ -138,6 +138,12 @@ class ModuleController(ControllerSystem):
     info = _field("info", "Anything else the synthesis reports (dict).")
 
     @property
+    def gamma_optimal(self) -> float | None:
+        """H∞: the best certified closed-loop norm of the γ iteration (the optimum to the gap); :attr:`gamma`
+        exceeds it by the γ margin of :func:`~retrofit_control.synthesis.hinf.design_hinf`.  Else None."""
+        return self.info.get("gamma_optimal", self.gamma)
+
+    @property
     def conditioning(self) -> dict[str, float]:
         """How well-conditioned K̂'s realization is (:func:`controller_conditioning`), with the design loop's
         eigenvector condition numbers when the synthesis recorded them (``loop_*`` keys)."""

@@ -1,0 +1,94 @@
+"""Conditioning of H∞ module controllers at the optimum and backed off: ``python benchmarks/hinf_conditioning.py [N]``.
+
+For the paper's network (k_c = 4; models none, static, bt2, bt8 and a random unstable 2-state model) and
+``N`` (default 40) random problems of the property tests (``tests/strategies.py``, NumPy seed 1), designs
+``design_hinf`` at α = 0.01 and 0.2 with ``gamma_margin`` 0 (the optimum) and the default, and prints, per
+margin, ‖A_K‖₁ (max and median), the largest eigenvalue condition number of A_K and of the design loop,
+the closed-loop norm γ and γ̂⁺ = ‖d → z‖∞ of G⁺ closed with K̂ relative to the optimum's (and the rise of
+γ̂⁺ relative to the optimal γ: γ̂⁺ ≤ J_α ≤ γ, so it can grow by more than the margin only where it is far
+below γ).  This is the
+measurement behind :data:`retrofit_control.defaults.GAMMA_MARGIN`.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from strategies import make_case, random_case_kwargs  # noqa: E402
+
+from retrofit_control import defaults  # noqa: E402
+from retrofit_control.envmodels.reduction import balanced_truncation  # noqa: E402
+from retrofit_control.linalg.lti import LTI  # noqa: E402
+from retrofit_control.linalg.norms import hinf_norm  # noqa: E402
+from retrofit_control.model.oscillators import paper_network  # noqa: E402
+from retrofit_control.model.systems import Environment  # noqa: E402
+from retrofit_control.synthesis.hinf import design_hinf  # noqa: E402
+from retrofit_control.synthesis.module_controller import design_loop, design_model  # noqa: E402
+
+
+def problems(n_random: int) -> list[tuple[str, object, object]]:
+    net = paper_network(4.0)
+    rng = np.random.default_rng(0)
+    Aa = rng.standard_normal((2, 2))
+    Aa -= (np.max(np.linalg.eigvals(Aa).real) - 0.5) * np.eye(2)
+    D0 = net.static_model().D
+    unstable = Environment(Aa, rng.standard_normal((2, D0.shape[1])), rng.standard_normal((D0.shape[0], 2)), D0)
+    out = [("paper/none", net.subsystem, None), ("paper/static", net.subsystem, net.static_model()),
+           ("paper/bt2", net.subsystem, balanced_truncation(net.environment, 2).model),
+           ("paper/bt8", net.subsystem, balanced_truncation(net.environment, 8).model),
+           ("paper/unstable", net.subsystem, unstable)]
+    rng = np.random.default_rng(1)
+    while len(out) < 5 + n_random:
+        kw = random_case_kwargs(rng)
+        c = make_case(rng, **kw)
+        if c is not None:
+            out.append((f"random/{kw['model_kind']}", c.G, c.model))
+    return out
+
+
+def gamma_hat(G, model, K: LTI) -> float:
+    """γ̂⁺: ‖d → z‖∞ of G⁺ closed with K̂ (eq. localstab), from the loop built by design_loop."""
+    plus = design_model(G, model)
+    loop = design_loop(plus, K).select(outputs=list(range(plus.dims.z)))
+    return hinf_norm(loop)
+
+
+def main(n_random: int = 40) -> None:
+    margins = (0.0, defaults.GAMMA_MARGIN)
+    rows = []
+    for alpha in (0.01, 0.2):
+        for name, G, M in problems(n_random):
+            rec = {}
+            for m in margins:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    mc = design_hinf(G, M, alpha=alpha, gamma_margin=m)
+                c = mc.conditioning
+                rec[m] = (c["a_k_norm1"], c["a_k_eigenvalue_condition"], c["loop_eigenvalue_condition"], mc.gamma,
+                          gamma_hat(G, M, mc.lti))
+            rows.append((alpha, name, rec))
+    print(f"{len(rows)} designs ({n_random} random problems + 5 paper-network models, α = 0.01 and 0.2)")
+    print("| α | margin | max ‖A_K‖₁ | median ‖A_K‖₁ | max κ(A_K) | max κ(loop) | max γ/γ_opt | max γ̂⁺/γ̂⁺_opt | median γ̂⁺/γ̂⁺_opt | max (γ̂⁺ − γ̂⁺_opt)/γ_opt |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for alpha in (0.01, 0.2):
+        sel = [r for a, _, r in rows if a == alpha]
+        for m in margins:
+            v = np.array([r[m] for r in sel])
+            g0 = np.array([r[0.0] for r in sel])
+            print(f"| {alpha:g} | {m:g} | {v[:, 0].max():.3g} | {np.median(v[:, 0]):.3g} | {v[:, 1].max():.3g} | "
+                  f"{v[:, 2].max():.3g} | {np.max(v[:, 3] / g0[:, 3]):.5f} | {np.max(v[:, 4] / g0[:, 4]):.5f} | "
+                  f"{np.median(v[:, 4] / g0[:, 4]):.5f} | {np.max((v[:, 4] - g0[:, 4]) / g0[:, 3]):.5f} |")
+    print("\nper design at α = 0.01 (‖A_K‖₁ optimum → backed off; γ̂⁺ ratio):")
+    for alpha, name, r in rows:
+        if alpha == 0.01:
+            print(f"  {name:16} {r[0.0][0]:9.3g} → {r[margins[1]][0]:9.3g}   γ̂⁺ × {r[margins[1]][4] / r[0.0][4]:.5f}")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 40)
