@@ -26,6 +26,7 @@ MATLAB ``.mat`` files.
     eps_n = 1e-3                  # measurement-noise regularization (hinf, h2), default 1e-3
     eps_x = 1e-3                  # state-penalty regularization (hinf, h2), default 1e-3
     gap = 1e-3                    # relative stopping gap of the γ bisection (hinf), default 1e-3
+    gamma_margin = 1e-2           # design γ this much (relative) above the optimum (hinf), default 1e-2; 0: at it
 
 Every refusal raises a :class:`~retrofit_control.errors.RetrofitError` subclass whose message names the
 case file, the key or the matrix, and what is wrong.
@@ -43,7 +44,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAP, RANGES
+from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAMMA_MARGIN, GAP, RANGES
 from retrofit_control.errors import ConfigError, InputFileError, RetrofitError, prefixed
 from retrofit_control.files.arrays import array_shapes
 from retrofit_control.files.matrices import load_environment, load_subsystem
@@ -60,7 +61,7 @@ SUBSYSTEM_KEYS = ("file",)
 ENVIRONMENT_KEYS = ("file",)
 #: Keys allowed in ``[module_controller]`` for each method (besides ``method``).
 METHOD_KEYS: dict[str, tuple[str, ...]] = {
-    "hinf": ("alpha", "eps_n", "eps_x", "gap"),
+    "hinf": ("alpha", "eps_n", "eps_x", "gap", "gamma_margin"),
     "h2": ("alpha", "eps_n", "eps_x"),
     "file": ("file",),
 }
@@ -148,6 +149,8 @@ class ModuleControllerSpec:
     alpha, eps_n, eps_x, gap : float or None
         Control weight α of eq. (Jalp), regularization ε_n, ε_x and the γ bisection gap (``None`` when
         the method does not use them).
+    gamma_margin : float or None
+        H∞: relative back-off of the designed γ from the optimum (0: design at the optimum).
     file : pathlib.Path or None
         For ``method = "file"``: arrays A, B, C, D of K̂, inputs ordered (ŷ, ŵ).
     """
@@ -158,6 +161,7 @@ class ModuleControllerSpec:
     eps_x: float | None = None
     gap: float | None = None
     file: Path | None = None
+    gamma_margin: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,6 +297,11 @@ def load_case(path: str | os.PathLike) -> Case:
             eps_n=positive_value(t_mc, "eps_n", case_file, mc, EPS_N, bounds=RANGES["eps_n"]),
             eps_x=positive_value(t_mc, "eps_x", case_file, mc, EPS_X, bounds=RANGES["eps_x"]),
             gap=positive_value(t_mc, "gap", case_file, mc, GAP, bounds=RANGES["gap"]) if method == "hinf" else None,
+            gamma_margin=(
+                (0.0 if t_mc.get("gamma_margin") == 0 and not isinstance(t_mc.get("gamma_margin"), bool) else
+                 positive_value(t_mc, "gamma_margin", case_file, mc, GAMMA_MARGIN, bounds=RANGES["gamma_margin"]))
+                if method == "hinf" else None
+            ),
         )
     return Case(
         path=case_file,

@@ -9,12 +9,13 @@ Markdown and figures are made by :func:`retrofit_control.reporting.design_report
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 from retrofit_control.analysis.cascade import Cascade, cascade
 from retrofit_control.analysis.evaluation import Performance, evaluate_controller, evaluate_retrofit, no_control_hinf
 from retrofit_control.envmodels.reduction import modeling_error_hinf
-from retrofit_control.errors import RetrofitError, prefixed
+from retrofit_control.errors import IllConditionedDesignWarning, RetrofitError, prefixed
 from retrofit_control.files.case import Case
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
 from retrofit_control.files.paths import display_path
@@ -27,6 +28,7 @@ from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    conditioning_warning,
     module_controller_from_matrices,
 )
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
@@ -82,7 +84,7 @@ class DesignResult:
     zhat : LTI
         d → ẑ (G⁺ closed with K̂), available with or without an environment.
     warnings : list of str
-        Warnings of the design (model kind, evaluation).
+        Warnings of the design (model kind, an ill-conditioned module controller, evaluation).
     """
 
     case: Case
@@ -119,6 +121,9 @@ class DesignResult:
             "eps_x": reg.eps_x if reg else None,
             "gap": case.module_controller.gap,
             "iterations": mc.iterations if mc.method == "hinf" else None,
+            "gamma_optimal": finite_or_none(mc.gamma_optimal) if mc.method == "hinf" else None,
+            "gamma_margin": mc.info.get("gamma_margin") if mc.method == "hinf" else None,
+            "conditioning": {k: finite_or_none(v) for k, v in mc.conditioning.items()},
             "file": display_path(case.module_controller.file) if case.module_controller.file else None,
         }
         evaluation = None
@@ -165,9 +170,12 @@ def _module_controller(case: Case) -> ModuleController:
     where = case.where("module_controller", "method") + f" = {spec.method!r}"
     try:
         if spec.method == "hinf":
-            return design_hinf(
-                G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x), gap=spec.gap
-            )
+            with warnings.catch_warnings():  # reported in report.json's warnings (design_case)
+                warnings.simplefilter("ignore", IllConditionedDesignWarning)
+                return design_hinf(
+                    G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x), gap=spec.gap,
+                    **({} if spec.gamma_margin is None else {"gamma_margin": spec.gamma_margin}),
+                )
         if spec.method == "h2":
             return design_h2(G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x))
     except RetrofitError as exc:
@@ -215,6 +223,9 @@ def design_case(case: Case) -> DesignResult:
     K = retrofit_controller(G, khat, model)
     S = simple_controller(G, khat)
     warns = list(case.model.warnings)
+    ill = conditioning_warning(khat.conditioning)
+    if ill is not None:
+        warns.append(ill)
     evaluation = None
     if case.environment is not None:
         E = case.environment
