@@ -34,6 +34,12 @@ def test_hinf_norm_case_is_verified():
     assert r["speedup_cold"] == pytest.approx(r["baseline_s"] / r["ours_cold_s"])
 
 
+def test_ill_conditioned_norm_case_is_verified():
+    r = bench.bench_hinf_norm_ill_conditioned(count=4, reps=1)
+    assert KEYS <= set(r) and r["verified"] and r["systems"] == 4
+    assert 0 <= r["verification_triggered"] <= 4 and 0 <= r["ab13dd_fallbacks"] <= 4 and r["ab13dd_path_s"] > 0
+
+
 def test_sweep_case_is_verified():
     r = bench.bench_sweep(jobs=1, kcs=(10.0,), alphas=(0.2,), models=("static",), baseline_kcs=None)
     assert KEYS <= set(r) and r["verified"]

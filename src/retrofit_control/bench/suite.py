@@ -20,6 +20,13 @@ Cases
     branch-and-bound of :mod:`~retrofit_control.linalg.modal`) against ``control.norm(sys, "inf")`` on the already
     projected 111-state system.  Also timed: the same with the cache cleared, ``hinf_norm`` on the whole
     loop (modal, no structure) and with ``method="ab13dd"``.
+``hinf_norm_ill_conditioned``
+    ``hinf_norm`` on random stiff systems in a badly conditioned state basis (cond T from 1e2 to 1e5, poles
+    from 0.1 to 1e4; NumPy seed 0) against ``control.norm``: how often the modal norm's verification against
+    the realization runs (eigenvalue condition above :data:`~retrofit_control.linalg.modal.VERIFY_CONDITION`),
+    how often it falls back to AB13DD, the time of that fallback path, and that every value is at least
+    the dense frequency sweep (linear solves) of both realizations, to max(1e-8, 10 ε × the resolvent
+    condition number: the accuracy of the ill-conditioned realization's own response).
 ``sweep``
     The reproduction grid (20 k_c × 2 α × 4 models; per point the design, the retrofit evaluation and the
     simple controller; per k_c the modeling errors and the no-control norm) against the same grid done with
@@ -293,6 +300,92 @@ def bench_hinf_norm_closed_loop(
         "hidden common-angle mode removal, certified modal branch-and-bound) with the pre-existing block's modal "
         "form cached per environment; ours_cold_s includes computing it; generic_modal_s: hinf_norm on the whole "
         "112-state loop; ab13dd_path_s: hinf_norm(method='ab13dd'); control.norm on the unprojected loop returns inf",
+    }
+
+
+# ------------------------------------------------------------- ill-conditioned norms
+def _ill_conditioned_systems(count: int, seed: int = 0) -> list[tuple[LTI, LTI]]:
+    """``count`` pairs (ill-conditioned realization, well-conditioned realization) of one random stable system."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        n = int(rng.integers(4, 13))
+        re = -np.geomspace(0.1, 10.0 ** rng.uniform(1.0, 4.0), n) * rng.uniform(0.5, 1.5, n)
+        A0 = np.diag(re)
+        for i in range(0, n - 1, 3):  # lightly damped pairs
+            w = rng.uniform(0.5, 5.0) * abs(re[i]) * 10
+            A0[i, i + 1], A0[i + 1, i] = w, -w
+        B0, C0 = rng.standard_normal((n, 2)), rng.standard_normal((2, n))
+        D = rng.standard_normal((2, 2)) * rng.choice([0.0, 0.1])
+        U = np.linalg.qr(rng.standard_normal((n, n)))[0]
+        V = np.linalg.qr(rng.standard_normal((n, n)))[0]
+        T = U @ np.diag(np.geomspace(1.0, 10.0 ** rng.uniform(2.0, 5.0), n)) @ V
+        Ti = np.linalg.inv(T)
+        out.append((LTI(T @ A0 @ Ti, T @ B0, C0 @ Ti, D), LTI(A0, B0, C0, D)))
+    return out
+
+
+def bench_hinf_norm_ill_conditioned(*, count: int = 40, reps: int = 3) -> dict:
+    """``hinf_norm`` on ill-conditioned realizations against ``control.norm``; the verification path's use.
+
+    Parameters
+    ----------
+    count : int
+        Number of random systems.
+    reps : int
+        Repetitions of the whole set (the median is reported).
+    """
+    import control
+
+    from retrofit_control.linalg.norms import hinf_peak
+
+    systems = _ill_conditioned_systems(count)
+    ill = [s for s, _ in systems]
+    verify = fallback = 0
+    for s in ill:
+        mf = modal.modal_form(s.balanced().A)
+        verify += bool(mf is not None and mf.condition > modal.VERIFY_CONDITION)
+        fallback += hinf_peak(s).method == "ab13dd"
+    sss = [control.ss(s.A, s.B, s.C, s.D) for s in ill]
+    with single_blas_thread(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t_o, t_b, ours, base = _interleaved(
+            lambda: [hinf_norm(s) for s in ill], lambda: [control.norm(s, "inf", tol=1e-10) for s in sss], reps
+        )
+        t_ab, _, _, _ = _interleaved(lambda: [hinf_norm(s, method="ab13dd") for s in ill], None, reps)
+    # independent check: a dense sweep of each realization's response by linear solves; the ill-conditioned
+    # realization's own response is only accurate to about ε × its resolvent condition number
+    grid_ok = True
+    eps = np.finfo(float).eps
+    for v, (bad, good) in zip(ours, systems):
+        lam = np.linalg.eigvals(good.A)
+        w = np.concatenate([[0.0], np.abs(lam.imag), np.geomspace(1e-3 * np.abs(lam).min(), 1e3 * np.abs(lam).max(), 400)])
+        n = bad.n_states
+        M = 1j * w[:, None, None] * np.eye(n)[None] - bad.A[None]
+        rc = float(np.linalg.norm(bad.A, 2) / np.min(np.linalg.svd(M, compute_uv=False)[:, -1]))
+        tol = max(1e-8, 10 * eps * rc)
+        for sys_ in (good, bad):
+            peak = max(float(np.linalg.norm(sys_.evaluate(1j * x), 2)) for x in w)
+            grid_ok &= bool(v >= peak * (1 - tol))
+    worst = max(abs(a - b) / b for a, b in zip(ours, base))
+    oo, bb = _median(t_o), _median(t_b)
+    return {
+        "name": "hinf_norm_ill_conditioned",
+        "ours_s": oo,
+        "baseline": f"control.norm(sys, 'inf') on the same {count} systems",
+        "baseline_s": bb,
+        "speedup": _ratio(bb, oo),
+        "verified": bool(grid_ok),
+        "reps": reps,
+        "systems": count,
+        "verification_triggered": verify,
+        "ab13dd_fallbacks": fallback,
+        "ab13dd_path_s": _median(t_ab),
+        "max_relative_difference_to_baseline": float(worst),
+        "note": "ill-conditioned state bases (cond 1e2 to 1e5), stiff poles (0.1 to 1e4); verification_triggered: "
+        "modal forms checked against linear solves (eigenvalue condition > VERIFY_CONDITION); ab13dd_fallbacks: "
+        "systems whose norm came from AB13DD + the polished sweep; verified: every norm ≥ the dense sweeps (linear "
+        "solves) of both realizations, to max(1e-8, 10 ε × the resolvent condition number)",
     }
 
 
@@ -585,6 +678,8 @@ def run_benchmarks(
             out.append(bench_hinf_synthesis(reps=3 if quick else 9))
         elif name == "hinf_norm_closed_loop":
             out.append(bench_hinf_norm_closed_loop(reps=5 if quick else 21))
+        elif name == "hinf_norm_ill_conditioned":
+            out.append(bench_hinf_norm_ill_conditioned(count=20 if quick else 40, reps=2 if quick else 5))
         elif name == "sweep":
             if quick:
                 out.append(bench_sweep(jobs=jobs, kcs=(1.0, 10.0), baseline_kcs=(10.0,)))
@@ -609,6 +704,7 @@ def run_benchmarks(
 __all__ = [
     "CASES",
     "bench_hinf_norm_closed_loop",
+    "bench_hinf_norm_ill_conditioned",
     "bench_hinf_synthesis",
     "bench_scale",
     "bench_sweep",
