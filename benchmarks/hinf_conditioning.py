@@ -1,6 +1,7 @@
 """Conditioning of H∞ module controllers at the optimum and backed off: ``python benchmarks/hinf_conditioning.py [N]``.
 
-For the paper's network (k_c = 4; models none, static, bt2, bt8 and a random unstable 2-state model) and
+For the paper's network (k_c = 4; models none, static, bt2, bt8, a random unstable 2-state model and 10 more
+random unstable models of order 1–4 and gains 0.03–30) and
 ``N`` (default 40) random problems of the property tests (``tests/strategies.py``, NumPy seed 1), designs
 ``design_hinf`` at α = 0.01 and 0.2 with ``gamma_margin`` 0 (the optimum) and the default, and prints, per
 margin, ‖A_K‖₁ (max and median), the largest eigenvalue condition number of A_K and of the design loop,
@@ -24,6 +25,7 @@ from strategies import make_case, random_case_kwargs  # noqa: E402
 
 from retrofit_control import defaults  # noqa: E402
 from retrofit_control.envmodels.reduction import balanced_truncation  # noqa: E402
+from retrofit_control.errors import RetrofitError  # noqa: E402
 from retrofit_control.linalg.lti import LTI  # noqa: E402
 from retrofit_control.linalg.norms import hinf_norm  # noqa: E402
 from retrofit_control.model.oscillators import paper_network  # noqa: E402
@@ -43,8 +45,21 @@ def problems(n_random: int) -> list[tuple[str, object, object]]:
            ("paper/bt2", net.subsystem, balanced_truncation(net.environment, 2).model),
            ("paper/bt8", net.subsystem, balanced_truncation(net.environment, 8).model),
            ("paper/unstable", net.subsystem, unstable)]
+    # unstable random models of the paper's network: order 1–4, spectral abscissa in (0.1, 1), gain g
+    # log-uniform in [0.03, 30] on C and on D − D_static (NumPy seed 5)
+    rng = np.random.default_rng(5)
+    nv, nw = D0.shape
+    for k in range(10):
+        na = int(rng.integers(1, 5))
+        Aa = rng.standard_normal((na, na)) / np.sqrt(na)
+        Aa -= (np.max(np.linalg.eigvals(Aa).real) - rng.uniform(0.1, 1.0)) * np.eye(na)
+        g = float(np.exp(rng.uniform(np.log(0.03), np.log(30.0))))
+        M = Environment(Aa, rng.standard_normal((na, nw)), g * rng.standard_normal((nv, na)),
+                        D0 + g * rng.standard_normal((nv, nw)), name=f"random unstable {k}")
+        out.append((f"paper/unstable{k}", net.subsystem, M))
+    base = len(out)
     rng = np.random.default_rng(1)
-    while len(out) < 5 + n_random:
+    while len(out) < base + n_random:
         kw = random_case_kwargs(rng)
         c = make_case(rng, **kw)
         if c is not None:
@@ -68,22 +83,31 @@ def main(n_random: int = 40) -> None:
             for m in margins:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    mc = design_hinf(G, M, alpha=alpha, gamma_margin=m)
+                    try:
+                        mc = design_hinf(G, M, alpha=alpha, gamma_margin=m)
+                    except RetrofitError as exc:  # an unstabilizable G⁺ (a random model can hide a mode)
+                        print(f"  {name}: {type(exc).__name__}")
+                        break
                 c = mc.conditioning
                 rec[m] = (c["a_k_norm1"], c["a_k_eigenvalue_condition"], c["loop_eigenvalue_condition"], mc.gamma,
                           gamma_hat(G, M, mc.lti))
-            rows.append((alpha, name, rec))
-    print(f"{len(rows)} designs ({n_random} random problems + 5 paper-network models, α = 0.01 and 0.2)")
-    print("| α | margin | max ‖A_K‖₁ | median ‖A_K‖₁ | max κ(A_K) | max κ(loop) | max γ/γ_opt | max γ̂⁺/γ̂⁺_opt | median γ̂⁺/γ̂⁺_opt | max (γ̂⁺ − γ̂⁺_opt)/γ_opt |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+            if len(rec) == len(margins):
+                rows.append((alpha, name, rec))
+    print(f"{len(rows)} designs (α = 0.01 and 0.2; {n_random} random problems and 15 models of the paper's network, "
+          "less the unstabilizable)")
+    print("| α | problems | margin | max ‖A_K‖₁ | median ‖A_K‖₁ | max κ(A_K) | max κ(loop) | max γ/γ_opt | max γ̂⁺/γ̂⁺_opt "
+          "| median γ̂⁺/γ̂⁺_opt | max (γ̂⁺ − γ̂⁺_opt)/γ_opt |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for alpha in (0.01, 0.2):
-        sel = [r for a, _, r in rows if a == alpha]
-        for m in margins:
-            v = np.array([r[m] for r in sel])
+        for group in ("paper", "random"):
+            sel = [r for a, name, r in rows if a == alpha and name.startswith(group)]
             g0 = np.array([r[0.0] for r in sel])
-            print(f"| {alpha:g} | {m:g} | {v[:, 0].max():.3g} | {np.median(v[:, 0]):.3g} | {v[:, 1].max():.3g} | "
-                  f"{v[:, 2].max():.3g} | {np.max(v[:, 3] / g0[:, 3]):.5f} | {np.max(v[:, 4] / g0[:, 4]):.5f} | "
-                  f"{np.median(v[:, 4] / g0[:, 4]):.5f} | {np.max((v[:, 4] - g0[:, 4]) / g0[:, 3]):.5f} |")
+            for m in margins:
+                v = np.array([r[m] for r in sel])
+                print(f"| {alpha:g} | {group} ({len(sel)}) | {m:g} | {v[:, 0].max():.3g} | {np.median(v[:, 0]):.3g} | "
+                      f"{v[:, 1].max():.3g} | {v[:, 2].max():.3g} | {np.max(v[:, 3] / g0[:, 3]):.5f} | "
+                      f"{np.max(v[:, 4] / g0[:, 4]):.5f} | {np.median(v[:, 4] / g0[:, 4]):.5f} | "
+                      f"{np.max((v[:, 4] - g0[:, 4]) / g0[:, 3]):.5f} |")
     print("\nper design at α = 0.01 (‖A_K‖₁ optimum → backed off; γ̂⁺ ratio):")
     for alpha, name, r in rows:
         if alpha == 0.01:

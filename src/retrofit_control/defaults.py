@@ -16,10 +16,11 @@ EPS_X = 1e-3
 GAP = 1e-3
 #: Relative back-off of the H∞ design from the optimum: K̂ is synthesized at γ = (1 + GAMMA_MARGIN) × the
 #: best certified norm of the γ iteration.  Near the optimum the central controller's state matrix blows up
-#: (I − γ⁻²XY nearly singular).  Measured on 40 random α = 0.01 problems and the paper's network
-#: (``benchmarks/hinf_conditioning.py``): at the optimum ‖A_K‖₁ reaches 8.4e6 (median 8.8e4); with 1e-3,
-#: 1.9e6; with 1e-2, 2.6e5 (median 1.1e4); with 3e-2 only 1.5× less again.  The closed-loop norm grows
-#: by the margin itself (J_α and γ̂⁺ by at most 1 %).  0 designs at the optimum.
+#: (I − γ⁻²XY nearly singular).  Measured at α = 0.01 (``benchmarks/hinf_conditioning.py``): at the optimum
+#: ‖A_K‖₁ reaches 4.6e6 on the paper's network with unstable random models and 8.4e6 on 40 random problems;
+#: backed off by 1e-2, 1.5e5 and 2.6e5.  A margin of 1e-3 left 1.9e6 (random problems); 3e-2 gains only 1.5×
+#: over 1e-2.  The cost is the margin: γ and J_α rise by ≤ 1 %, γ̂⁺ on the paper's network by ≤ 1 %.
+#: 0 designs at the optimum.
 GAMMA_MARGIN = 1e-2
 
 #: Usable ranges (inclusive) of the numeric parameters, checked by the case-file reader, the command line

@@ -159,7 +159,26 @@ def test_without_environment_report_has_nulls(tmp_path, capsys):
     assert rep["evaluation"] is None and rep["environment"] is None
     assert rep["model"] == {**rep["model"], "kind": "none", "order": 0, "modeling_error_hinf": None}
     assert rep["module_controller"]["alpha"] == 0.5 and rep["module_controller"]["gap"] == 0.01
+    # the default γ margin: designed 1 % above the optimum; K̂'s conditioning is reported
+    mc = rep["module_controller"]
+    assert mc["gamma_margin"] == 0.01 and mc["gamma_optimal"] < mc["gamma"] <= 1.01 * mc["gamma_optimal"] * (1 + 1e-5)
+    assert mc["conditioning"]["a_k_norm1"] > 0 and mc["conditioning"]["a_k_eigenvector_condition"] >= 1
     assert (tmp_path / "o" / "impulse.png").exists()
+
+
+def test_gamma_margin_zero_designs_at_the_optimum(tmp_path):
+    """``gamma_margin = 0`` designs at the optimum (γ = gamma_optimal); report.md shows the conditioning."""
+    case = small_case(tmp_path, 'kind = "none"', 'method = "hinf"\nalpha = 0.01\ngamma_margin = 0', env=False)
+    assert cli.main(["design", str(case), "--out", str(tmp_path / "o")]) == 0
+    r = _strict_json((tmp_path / "o" / "report.json").read_text())["module_controller"]
+    assert r["gamma_margin"] == 0.0 and r["gamma"] == r["gamma_optimal"]
+    assert r["conditioning"]["a_k_norm1"] > 0 and r["conditioning"]["loop_eigenvalue_condition"] >= 1
+    assert "conditioning of K̂" in (tmp_path / "o" / "report.md").read_text()
+
+
+def test_negative_gamma_margin_is_refused(tmp_path):
+    case = small_case(tmp_path, 'kind = "none"', 'method = "hinf"\ngamma_margin = -0.1', env=False)
+    assert cli.main(["design", str(case), "--out", str(tmp_path / "o")]) == 2
 
 
 @pytest.mark.slow

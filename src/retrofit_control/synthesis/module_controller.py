@@ -168,7 +168,8 @@ class ModuleController(ControllerSystem):
 CONDITION_WARN = 1e8
 #: ‖A_K‖₁ above this multiple of max(1, ‖A⁺‖₁) (both balanced) draws the warning too: the controller's
 #: fastest modes are then 1e7 times the plant's, and the loop's slow eigenvalues keep at most 9 digits.
-#: Measured on 40 random α = 0.01 designs: ratios up to 1e6 at the optimum, 4e4 with the default γ margin.
+#: Measured on 100 random α = 0.01 designs (``strategies.cases``, seed 7): ratios up to 3.5e6 at the optimum,
+#: 1.7e5 with the default γ margin.
 STIFF_RATIO = 1e7
 
 
