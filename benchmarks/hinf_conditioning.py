@@ -21,8 +21,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from strategies import make_case, random_case_kwargs  # noqa: E402
-
 from retrofit_control import defaults  # noqa: E402
 from retrofit_control.envmodels.reduction import balanced_truncation  # noqa: E402
 from retrofit_control.errors import RetrofitError  # noqa: E402
@@ -32,6 +30,7 @@ from retrofit_control.model.oscillators import paper_network  # noqa: E402
 from retrofit_control.model.systems import Environment  # noqa: E402
 from retrofit_control.synthesis.hinf import design_hinf  # noqa: E402
 from retrofit_control.synthesis.module_controller import design_loop, design_model  # noqa: E402
+from strategies import make_case, random_case_kwargs  # noqa: E402
 
 
 def problems(n_random: int) -> list[tuple[str, object, object]]:

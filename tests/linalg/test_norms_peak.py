@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import minimize_scalar
 
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.lti import LTI

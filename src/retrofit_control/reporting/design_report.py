@@ -158,14 +158,17 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
     if mc["gamma"] is not None:
         lines.append(f"| γ (verified, regularized plant) | {_fmt(mc['gamma'])} |")
     if mc.get("gamma_optimal") is not None and mc.get("gamma_margin"):
-        lines.append(f"| γ at the optimum (design backed off by {_fmt(mc['gamma_margin'])}) | {_fmt(mc['gamma_optimal'])} |")
+        lines.append(
+            f"| γ at the optimum (design backed off by {_fmt(mc['gamma_margin'])}) | {_fmt(mc['gamma_optimal'])} |"
+        )
     if mc["j_alpha"] is not None:
         lines.append(f"| J_α of G⁺ with K̂ (eq. Jalp) | {_fmt(mc['j_alpha'])} |")
     cond = mc.get("conditioning")
     if cond:
         loop = cond.get("loop_eigenvalue_condition")
         lines.append(
-            f"| conditioning of K̂ | ‖A_K‖₁ {_fmt(cond['a_k_norm1'])}, eigenvalue condition {_fmt(cond['a_k_eigenvalue_condition'])}, "
+            f"| conditioning of K̂ | ‖A_K‖₁ {_fmt(cond['a_k_norm1'])}, "
+            f"eigenvalue condition {_fmt(cond['a_k_eigenvalue_condition'])}, "
             f"eigenvector basis {_fmt(cond['a_k_eigenvector_condition'])}"
             + (f"; design loop eigenvalue condition {_fmt(loop)}" if loop is not None else "") + " |"
         )
