@@ -52,6 +52,7 @@ _API: dict[str, str] = {
     "check_admissible": "retrofit_control.model.interconnect",
     "plus_subsystem": "retrofit_control.model.interconnect",
     "hinf_norm": "retrofit_control.linalg.norms",
+    "hinf_peak": "retrofit_control.linalg.norms",
     # network builders
     "oscillator_network": "retrofit_control.model.oscillators",
     "paper_network": "retrofit_control.model.oscillators",
