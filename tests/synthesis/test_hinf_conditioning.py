@@ -71,7 +71,8 @@ def test_margin_zero_designs_at_the_optimum_and_the_margin_shrinks_the_controlle
     assert opt.gamma == opt.gamma_optimal and not opt.info["gamma_margin_applied"]
     assert (opt.gamma - opt.gamma_lower) / opt.gamma <= defaults.GAP * (1 + 1e-9)
     assert backed.info["gamma_margin_applied"]
-    assert backed.gamma_optimal == pytest.approx(opt.gamma, rel=1e-12)
+    # backed off from the iteration's smallest norm: a gain attained near the peak of the optimal loop
+    assert opt.gamma * (1 - 1e-6) <= backed.gamma_optimal <= opt.gamma
     assert opt.gamma < backed.gamma <= (1 + defaults.GAMMA_MARGIN) * opt.gamma * (1 + 1e-5)
     assert backed.a_k_norm < opt.a_k_norm
     c = backed.conditioning

@@ -161,13 +161,15 @@ def design_hinf(
     :data:`OVERSHOOT` (relative).
     BLAS runs on one thread during the design (several times faster for these small problems).
 
-    The controller returned is then synthesized once more at γ = (1 + ``gamma_margin``) × that certified
-    norm (:data:`retrofit_control.defaults.GAMMA_MARGIN`, 1e-2): near the optimum the central controller's
+    With ``gamma_margin`` > 0 the controller returned is instead synthesized once more at
+    γ = (1 + ``gamma_margin``) × the smallest norm of the iteration (the gain attained near the peak of the
+    best loop; :data:`retrofit_control.defaults.GAMMA_MARGIN`, 1e-2), and only that controller is certified: near the optimum the central controller's
     state matrix grows without bound (‖A_K‖₁ up to 8e6 at α = 0.01 on random problems), backed off by 1 % it
     stays 8–30 times smaller, at a cost of at most the margin in γ and J_α.  The back-off controller is
-    certified like the others; when SB10FD or the certificate fails at that γ the optimal one is kept
-    (``info["gamma_margin_applied"]`` is False).  ``gamma_margin=0`` designs at the optimum.  ``info`` holds
-    ``gamma_optimal`` (the best certified norm of the iteration), ``gamma_margin``, ``gamma_synthesized``
+    certified like the others; when SB10FD or the certificate fails at that γ, the best controller is
+    certified as above and the back-off retried from its certified norm; if that fails too the optimal
+    controller is returned (``info["gamma_margin_applied"]`` is False).  ``gamma_margin=0`` designs at the optimum.  ``info`` holds
+    ``gamma_optimal`` (the norm backed off from, within the iteration's gap of the optimum), ``gamma_margin``, ``gamma_synthesized``
     and ``loop_conditioning`` (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
     :class:`~retrofit_control.errors.IllConditionedDesignWarning` is emitted when the result is still
     ill-conditioned (:func:`~retrofit_control.synthesis.module_controller.conditioning_warning`).
@@ -308,24 +310,33 @@ def design_hinf(
                 step *= 4.0
 
     approach(gamma, best[1])
-    K, achieved, gamma_K = _certified(candidates)
-    if achieved - lo > gap * achieved:
-        # the estimates were low: continue from the certified controller with certified norms only
-        # (every rejection so far stands: an attained gain above γ, or no controller at γ)
-        certify_each = True
-        candidates[:] = [(achieved, gamma_K, K, None, None)]
-        approach(gamma_K, achieved)
-        K, achieved, _ = _certified(candidates)
-    optimum = float(achieved)
-    info: dict = {"gamma_optimal": optimum, "gamma_margin": float(gamma_margin), "gamma_synthesized": optimum,
-                  "gamma_margin_applied": False}
+    backed = None
     if gamma_margin > 0:
+        # back off from the smallest norm of the iteration (a gain attained near the peak of the best
+        # controller's loop): one certificate, of the controller returned, instead of two
+        optimum = float(min(c[0] for c in candidates))
         backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
         iterations += 1
-        if backed is not None:
-            K, achieved = backed
-            info.update(gamma_synthesized=(1.0 + gamma_margin) * optimum, gamma_margin_applied=True)
-    info["loop_conditioning"] = loop_conditioning(plus, K)
+    if backed is None:  # at the optimum (asked for, or the back-off failed): the certified best controller
+        K, achieved, gamma_K = _certified(candidates)
+        if achieved - lo > gap * achieved:
+            # the estimates were low: continue from the certified controller with certified norms only
+            # (every rejection so far stands: an attained gain above γ, or no controller at γ)
+            certify_each = True
+            candidates[:] = [(achieved, gamma_K, K, None, None)]
+            approach(gamma_K, achieved)
+            K, achieved, _ = _certified(candidates)
+        optimum = float(achieved)
+        if gamma_margin > 0:
+            backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
+            iterations += 1
+    info: dict = {"gamma_optimal": optimum, "gamma_margin": float(gamma_margin), "gamma_synthesized": optimum,
+                  "gamma_margin_applied": backed is not None}
+    mf = None
+    if backed is not None:
+        K, achieved, mf = backed
+        info["gamma_synthesized"] = (1.0 + gamma_margin) * optimum
+    info["loop_conditioning"] = loop_conditioning(plus, K, mf)
     msg = conditioning_warning({**controller_conditioning(K.A), **info["loop_conditioning"]})
     if msg is not None:
         warnings.warn(f"design_hinf: {msg}", IllConditionedDesignWarning, stacklevel=3)
@@ -342,9 +353,9 @@ def design_hinf(
     )
 
 
-def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[LTI, float] | None:
-    """SB10FD's controller at ``gamma`` with its certified closed-loop norm, or ``None`` when it fails or misses
-    ``gamma`` by more than :data:`OVERSHOOT`."""
+def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[LTI, float, modal.ModalForm | None] | None:
+    """SB10FD's controller at ``gamma`` with its certified closed-loop norm and the loop's modal form, or
+    ``None`` when it fails or misses ``gamma`` by more than :data:`OVERSHOOT`."""
     try:
         out = slicot.sb10fd_hinf_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"],
                                             gamma=gamma)
@@ -352,7 +363,8 @@ def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[
         return None
     K = controller_from_matrices(out[0], out[1], out[2], out[3], sizes["ny"], plus)
     cl = lft_closed_loop(plant, sizes, K)
-    stable, norm = stable_peak_gain(cl.A, cl.B, cl.C, cl.D)
+    mf = modal.modal_form(cl.A)
+    stable, norm = stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)
     if not stable or not np.isfinite(norm) or norm > gamma * (1 + OVERSHOOT):
         return None
-    return K, float(norm)
+    return K, float(norm), mf

@@ -139,8 +139,9 @@ class ModuleController(ControllerSystem):
 
     @property
     def gamma_optimal(self) -> float | None:
-        """H∞: the best certified closed-loop norm of the γ iteration (the optimum to the gap); :attr:`gamma`
-        exceeds it by the γ margin of :func:`~retrofit_control.synthesis.hinf.design_hinf`.  Else None."""
+        """H∞: the smallest closed-loop norm of the γ iteration, within its gap of the optimum (certified when
+        designed at the optimum; with a γ margin, the gain attained near the best loop's peak that was backed
+        off from, :func:`~retrofit_control.synthesis.hinf.design_hinf`).  :attr:`gamma` for other methods."""
         return self.info.get("gamma_optimal", self.gamma)
 
     @property
@@ -202,7 +203,7 @@ def controller_conditioning(A: np.ndarray) -> dict[str, float]:
     }
 
 
-def loop_conditioning(plus: Subsystem, K: LTI) -> dict[str, float]:
+def loop_conditioning(plus: Subsystem, K: LTI, mf: modal.ModalForm | None = None) -> dict[str, float]:
     """Eigenvalue and eigenvector-basis condition numbers of the design loop's state matrix (eq. localstab).
 
     Parameters
@@ -211,6 +212,9 @@ def loop_conditioning(plus: Subsystem, K: LTI) -> dict[str, float]:
         G⁺.
     K : LTI
         K̂.
+    mf : ModalForm, optional
+        A modal form of that state matrix already computed (the regularized loop of the synthesis has the
+        same state matrix).
 
     Returns
     -------
@@ -218,8 +222,14 @@ def loop_conditioning(plus: Subsystem, K: LTI) -> dict[str, float]:
         ``loop_eigenvalue_condition``, ``loop_eigenvector_condition`` and ``stiffness`` (‖A_K‖₁ over
         max(1, ‖A⁺‖₁), both balanced).
     """
-    c = controller_conditioning(design_loop(plus, K).A)
-    kb = controller_conditioning(K.A)["a_k_balanced_norm1"]
+    if mf is not None:
+        with np.errstate(all="ignore"):
+            vcond = float(np.linalg.cond(mf.V))
+        c = {"a_k_eigenvalue_condition": float(mf.condition),
+             "a_k_eigenvector_condition": vcond if np.isfinite(vcond) else np.inf}
+    else:
+        c = controller_conditioning(design_loop(plus, K).A)
+    kb = float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0
     return {
         "loop_eigenvalue_condition": c["a_k_eigenvalue_condition"],
         "loop_eigenvector_condition": c["a_k_eigenvector_condition"],
