@@ -14,14 +14,19 @@ EPS_N = 1e-3
 EPS_X = 1e-3
 #: Relative gap at which the H∞ γ iteration stops.
 GAP = 1e-3
-#: Relative back-off of the H∞ design from the optimum: K̂ is synthesized at γ = (1 + GAMMA_MARGIN) × the
-#: best certified norm of the γ iteration.  Near the optimum the central controller's state matrix blows up
-#: (I − γ⁻²XY nearly singular).  Measured at α = 0.01 (``benchmarks/hinf_conditioning.py``): at the optimum
-#: ‖A_K‖₁ reaches 4.6e6 on the paper's network with unstable random models and 8.4e6 on 40 random problems;
-#: backed off by 1e-2, 1.5e5 and 2.6e5.  A margin of 1e-3 left 1.9e6 (random problems); 3e-2 gains only 1.5×
-#: over 1e-2.  The cost is the margin: γ and J_α rise by ≤ 1 %, γ̂⁺ on the paper's network by ≤ 1 %.
-#: 0 designs at the optimum.
+#: Relative back-off of the H∞ design from a stiff optimum (:data:`BACKOFF_STIFFNESS`): K̂ is synthesized at
+#: γ = (1 + GAMMA_MARGIN) × the smallest norm of the γ iteration.  Near the optimum the central controller's
+#: state matrix blows up (I − γ⁻²XY nearly singular).  Measured at α = 0.01 (``benchmarks/hinf_conditioning.py``):
+#: at the optimum ‖A_K‖₁ reaches 4.6e6 on the paper's network with unstable random models and 8.4e6 on 40
+#: random problems; backed off by 1e-2, 1.5e5 and 2.6e5.  A margin of 1e-3 left 1.9e6 (random problems);
+#: 3e-2 gains only 1.5× over 1e-2.  γ and J_α rise by ≤ 1 %.  0 designs at the optimum.
 GAMMA_MARGIN = 1e-2
+#: The back-off applies only when the optimal K̂ is stiff: ‖A_K‖₁ / max(1, ‖A⁺‖₁) (balanced) above this.
+#: Measured: the paper's 160 sweep designs have at most 136 (median 57) and backing them off would raise the
+#: true ‖T_zd‖∞ by up to 2.7× at α = 0.01 (γ̌⁺: the central controller at a larger γ rejects the model error
+#: worse at low frequency); on 60 random α = 0.01 problems (median 9e3) the 29 above 1e4 back off for ≤ 2 %
+#: in ‖T_zd‖∞ (median 0.8 %; with a threshold of 1e3, 50 back off for up to 13 %).
+BACKOFF_STIFFNESS = 1e4
 
 #: Usable ranges (inclusive) of the numeric parameters, checked by the case-file reader, the command line
 #: and the library functions alike; a value outside is refused with a message naming the key and the

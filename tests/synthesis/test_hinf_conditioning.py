@@ -1,4 +1,4 @@
-"""Well-conditioned H∞ designs (synthesis/hinf.py, ``gamma_margin``; eq. Jalp): backed off the optimum by
+"""Well-conditioned H∞ designs (synthesis/hinf.py, ``gamma_margin``; eq. Jalp): backed off a stiff optimum by
 :data:`~retrofit_control.defaults.GAMMA_MARGIN`, α = 0.01 designs on random problems keep ‖A_K‖₁ bounded,
 still stabilize G⁺, and lose at most the margin.  Every loop here is built by hand from raw matrices
 (``strategies.plus_matrices``, ``strategies.loop_with_controller``), and its norms come from a dense sweep.
@@ -55,7 +55,9 @@ def test_alpha_001_designs_stay_well_conditioned_and_stabilize(case):
     plus_scale = max(1.0, float(np.linalg.norm(balanced(Ap)[0], 1)))
     k_scale = float(np.linalg.norm(balanced(K.lti.A)[0], 1)) if K.n_states else 0.0
     assert k_scale / plus_scale <= STIFFNESS_BOUND
-    # the margin's cost: γ (certified) within (1 + margin) of the optimum, and γ̂⁺ ≤ J_α ≤ γ
+    # backed off exactly when the optimum was stiff; the margin's cost: γ (certified) within (1 + margin) of
+    # the optimum, and γ̂⁺ ≤ J_α ≤ γ
+    assert K.info["gamma_margin_applied"] == (K.info["stiffness_optimal"] > defaults.BACKOFF_STIFFNESS)
     margin = K.info["gamma_margin"]
     assert margin == defaults.GAMMA_MARGIN
     assert K.gamma <= (1 + margin) * K.gamma_optimal * (1 + 1e-5)
@@ -63,13 +65,17 @@ def test_alpha_001_designs_stay_well_conditioned_and_stabilize(case):
 
 
 def test_margin_zero_designs_at_the_optimum_and_the_margin_shrinks_the_controller(net):
-    """Paper network at α = 0.01 without a model: gamma_margin=0 returns the optimal controller (γ within the
-    gap of gamma_lower); the default margin returns one with a smaller ‖A_K‖₁ and γ at most 1 % higher."""
+    """Paper network at α = 0.01 without a model: not stiff, so the default returns the optimal controller
+    (the same as gamma_margin=0, γ within the gap of gamma_lower); forced (backoff_stiffness=0), the back-off
+    returns one with a smaller ‖A_K‖₁ and γ at most 1 % higher."""
     G = net.subsystem
     opt = design_hinf(G, None, alpha=0.01, gamma_margin=0.0)
-    backed = design_hinf(G, None, alpha=0.01)
+    dflt = design_hinf(G, None, alpha=0.01)
+    backed = design_hinf(G, None, alpha=0.01, backoff_stiffness=0.0)
     assert opt.gamma == opt.gamma_optimal and not opt.info["gamma_margin_applied"]
     assert (opt.gamma - opt.gamma_lower) / opt.gamma <= defaults.GAP * (1 + 1e-9)
+    assert opt.info["stiffness_optimal"] < defaults.BACKOFF_STIFFNESS and not dflt.info["gamma_margin_applied"]
+    assert dflt.gamma == opt.gamma and np.array_equal(dflt.lti.A, opt.lti.A)
     assert backed.info["gamma_margin_applied"]
     # backed off from the iteration's smallest norm: a gain attained near the peak of the optimal loop
     assert opt.gamma * (1 - 1e-6) <= backed.gamma_optimal <= opt.gamma

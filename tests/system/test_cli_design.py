@@ -159,9 +159,9 @@ def test_without_environment_report_has_nulls(tmp_path, capsys):
     assert rep["evaluation"] is None and rep["environment"] is None
     assert rep["model"] == {**rep["model"], "kind": "none", "order": 0, "modeling_error_hinf": None}
     assert rep["module_controller"]["alpha"] == 0.5 and rep["module_controller"]["gap"] == 0.01
-    # the default γ margin: designed 1 % above the optimum; K̂'s conditioning is reported
+    # the default γ margin (applied only to a stiff optimum: this one is not); K̂'s conditioning is reported
     mc = rep["module_controller"]
-    assert mc["gamma_margin"] == 0.01 and mc["gamma_optimal"] < mc["gamma"] <= 1.01 * mc["gamma_optimal"] * (1 + 1e-5)
+    assert mc["gamma_margin"] == 0.01 and mc["gamma_margin_applied"] is False and mc["gamma"] == mc["gamma_optimal"]
     assert mc["conditioning"]["a_k_norm1"] > 0 and mc["conditioning"]["a_k_eigenvector_condition"] >= 1
     assert (tmp_path / "o" / "impulse.png").exists()
 
@@ -171,7 +171,7 @@ def test_gamma_margin_zero_designs_at_the_optimum(tmp_path):
     case = small_case(tmp_path, 'kind = "none"', 'method = "hinf"\nalpha = 0.01\ngamma_margin = 0', env=False)
     assert cli.main(["design", str(case), "--out", str(tmp_path / "o")]) == 0
     r = _strict_json((tmp_path / "o" / "report.json").read_text())["module_controller"]
-    assert r["gamma_margin"] == 0.0 and r["gamma"] == r["gamma_optimal"]
+    assert r["gamma_margin"] == 0.0 and r["gamma"] == r["gamma_optimal"] and r["gamma_margin_applied"] is False
     assert r["conditioning"]["a_k_norm1"] > 0 and r["conditioning"]["loop_eigenvalue_condition"] >= 1
     assert "conditioning of K̂" in (tmp_path / "o" / "report.md").read_text()
 

@@ -157,7 +157,7 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         lines.append(f"| α, ε_n, ε_x | {_fmt(mc['alpha'])}, {_fmt(mc['eps_n'])}, {_fmt(mc['eps_x'])} |")
     if mc["gamma"] is not None:
         lines.append(f"| γ (verified, regularized plant) | {_fmt(mc['gamma'])} |")
-    if mc.get("gamma_optimal") is not None and mc.get("gamma_margin"):
+    if mc.get("gamma_optimal") is not None and mc.get("gamma_margin_applied"):
         lines.append(
             f"| γ at the optimum (design backed off by {_fmt(mc['gamma_margin'])}) | {_fmt(mc['gamma_optimal'])} |"
         )

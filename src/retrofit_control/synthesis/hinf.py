@@ -18,6 +18,7 @@ from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
+from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
@@ -45,8 +46,9 @@ OVERSHOOT = 1e-5
 
 
 
-def _certified(candidates: list) -> tuple[LTI, float, float]:
-    """The accepted controller with the smallest certified closed-loop norm ≤ its γ: ``(K, norm, γ)``.
+def _certified(candidates: list) -> tuple[LTI, float, float, modal.ModalForm | None]:
+    """The accepted controller with the smallest certified closed-loop norm ≤ its γ: ``(K, norm, γ, modal form
+    of its loop or None)``.
 
     Candidates are ``(norm estimate, γ, K, modal form, closed loop)``; the estimate is a gain attained near
     the peak (a lower bound), or the certified norm itself when the modal form is ``None``.  They are
@@ -60,7 +62,7 @@ def _certified(candidates: list) -> tuple[LTI, float, float]:
             break
         norm = est if mf is None else stable_peak_gain(cl.A, cl.B, cl.C, cl.D, mf=mf)[1]
         if np.isfinite(norm) and norm <= gamma * (1 + OVERSHOOT) and (best is None or norm < best[1]):
-            best = (K, float(norm), float(gamma))
+            best = (K, float(norm), float(gamma), mf)
     if best is None:
         raise SynthesisError(
             "H∞ synthesis: no controller of the γ iteration passed the certified closed-loop norm check; "
@@ -143,6 +145,7 @@ def design_hinf(
     gamma_start: float | None = None,
     max_iter: int = 100,
     gamma_margin: float = defaults.GAMMA_MARGIN,
+    backoff_stiffness: float = defaults.BACKOFF_STIFFNESS,
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
@@ -161,16 +164,21 @@ def design_hinf(
     :data:`OVERSHOOT` (relative).
     BLAS runs on one thread during the design (several times faster for these small problems).
 
-    With ``gamma_margin`` > 0 the controller returned is instead synthesized once more at
-    γ = (1 + ``gamma_margin``) × the smallest norm of the iteration (the gain attained near the peak of the
-    best loop; :data:`retrofit_control.defaults.GAMMA_MARGIN`, 1e-2), and only that controller is certified: near the optimum the central controller's
-    state matrix grows without bound (‖A_K‖₁ up to 8e6 at α = 0.01 on random problems), backed off by 1 % it
-    stays 8–30 times smaller, at a cost of at most the margin in γ and J_α.  The back-off controller is
-    certified like the others; when SB10FD or the certificate fails at that γ, the best controller is
-    certified as above and the back-off retried from its certified norm; if that fails too the optimal
-    controller is returned (``info["gamma_margin_applied"]`` is False).  ``gamma_margin=0`` designs at the optimum.  ``info`` holds
-    ``gamma_optimal`` (the norm backed off from, within the iteration's gap of the optimum), ``gamma_margin``, ``gamma_synthesized``
-    and ``loop_conditioning`` (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
+    **Back-off from a stiff optimum.**  Near the optimum the central controller's state matrix can grow without
+    bound (I − γ⁻²XY nearly singular): at α = 0.01, ‖A_K‖₁ up to 8e6 on random problems.  When the best
+    controller of the iteration is stiff — ‖A_K‖₁ above ``backoff_stiffness`` times max(1, ‖A⁺‖₁), both
+    balanced (:data:`retrofit_control.defaults.BACKOFF_STIFFNESS`, 1e4) — K̂ is synthesized once more at
+    γ = (1 + ``gamma_margin``) × the smallest norm of the iteration (:data:`retrofit_control.defaults.GAMMA_MARGIN`,
+    1e-2; that norm is the gain attained near the best loop's peak) and only that controller is certified:
+    ‖A_K‖₁ then stays 8–30 times smaller, for at most the margin in γ and J_α.  When SB10FD or the
+    certificate fails at that γ, the best controller is certified as above and the back-off retried from its
+    certified norm; if that fails too the optimal controller is returned.  Designs that are not stiff (all
+    the paper's: stiffness ≤ 136) are returned at the optimum, unchanged: there the back-off would cost
+    up to 2.7× in the true ‖T_zd‖∞ at α = 0.01 (``benchmarks/hinf_conditioning.py``).  ``gamma_margin=0``
+    never backs off, ``backoff_stiffness=0`` always does.  ``info`` holds ``gamma_optimal`` (the norm
+    backed off from, or the certified optimum), ``gamma_margin``, ``gamma_margin_applied``,
+    ``gamma_synthesized``, ``stiffness_optimal`` (the best controller's stiffness) and ``loop_conditioning``
+    (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
     :class:`~retrofit_control.errors.IllConditionedDesignWarning` is emitted when the result is still
     ill-conditioned (:func:`~retrofit_control.synthesis.module_controller.conditioning_warning`).
 
@@ -192,7 +200,9 @@ def design_hinf(
     max_iter : int
         Most fixed-γ syntheses after the first accepted γ (per phase of the iteration).
     gamma_margin : float
-        Relative back-off from the optimal γ, in [0, 1] (0: design at the optimum).
+        Relative back-off from the optimal γ for a stiff optimum, in [0, 1] (0: design at the optimum).
+    backoff_stiffness : float
+        Back off when the optimal controller's ‖A_K‖₁ / max(1, ‖A⁺‖₁) exceeds this (0: always).
 
     Returns
     -------
@@ -226,6 +236,7 @@ def design_hinf(
         gamma_start = number_in_range(gamma_start, "gamma_start", (1e-300, 1e300))
     max_iter = number_in_range(max_iter, "max_iter", (1, 10_000), integer=True)
     gamma_margin = number_in_range(gamma_margin, "gamma_margin", defaults.RANGES["gamma_margin"])
+    backoff_stiffness = number_in_range(backoff_stiffness, "backoff_stiffness", (0.0, 1e300))
     reg = (regularization or Regularization()).check_usable()
     n_plus = subsystem.n + (0 if model is None else model.n_states)
     require_dense(2 * n_plus, f"design_hinf: the synthesis for a {n_plus}-state design model G⁺", factor=DESIGN_FACTOR,
@@ -311,28 +322,31 @@ def design_hinf(
 
     approach(gamma, best[1])
     backed = None
-    if gamma_margin > 0:
+    tried = False
+    best_est, _, best_K, _, _ = min(candidates, key=lambda c: c[0])
+    stiffness = _stiffness(best_K, plus)
+    if gamma_margin > 0 and stiffness > backoff_stiffness:
         # back off from the smallest norm of the iteration (a gain attained near the peak of the best
         # controller's loop): one certificate, of the controller returned, instead of two
-        optimum = float(min(c[0] for c in candidates))
+        optimum = float(best_est)
         backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
         iterations += 1
-    if backed is None:  # at the optimum (asked for, or the back-off failed): the certified best controller
-        K, achieved, gamma_K = _certified(candidates)
+        tried = True
+    if backed is None:  # at the optimum (not stiff, or the back-off failed): the certified best controller
+        K, achieved, gamma_K, mf = _certified(candidates)
         if achieved - lo > gap * achieved:
             # the estimates were low: continue from the certified controller with certified norms only
             # (every rejection so far stands: an attained gain above γ, or no controller at γ)
             certify_each = True
             candidates[:] = [(achieved, gamma_K, K, None, None)]
             approach(gamma_K, achieved)
-            K, achieved, _ = _certified(candidates)
+            K, achieved, _, mf = _certified(candidates)
         optimum = float(achieved)
-        if gamma_margin > 0:
+        if tried:
             backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
             iterations += 1
     info: dict = {"gamma_optimal": optimum, "gamma_margin": float(gamma_margin), "gamma_synthesized": optimum,
-                  "gamma_margin_applied": backed is not None}
-    mf = None
+                  "gamma_margin_applied": backed is not None, "stiffness_optimal": float(stiffness)}
     if backed is not None:
         K, achieved, mf = backed
         info["gamma_synthesized"] = (1.0 + gamma_margin) * optimum
@@ -351,6 +365,11 @@ def design_hinf(
         gamma_lower=float(lo),
         info=info,
     )
+
+
+def _stiffness(K: LTI, plus) -> float:
+    """‖A_K‖₁ / max(1, ‖A⁺‖₁), both balanced (:func:`~retrofit_control.linalg.scaling.balanced`)."""
+    return (float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0) / modal.matrix_scale(plus.A)
 
 
 def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[LTI, float, modal.ModalForm | None] | None:

@@ -123,6 +123,7 @@ class DesignResult:
             "iterations": mc.iterations if mc.method == "hinf" else None,
             "gamma_optimal": finite_or_none(mc.gamma_optimal) if mc.method == "hinf" else None,
             "gamma_margin": mc.info.get("gamma_margin") if mc.method == "hinf" else None,
+            "gamma_margin_applied": mc.info.get("gamma_margin_applied") if mc.method == "hinf" else None,
             "conditioning": {k: finite_or_none(v) for k, v in mc.conditioning.items()},
             "file": display_path(case.module_controller.file) if case.module_controller.file else None,
         }
