@@ -57,6 +57,11 @@ class ConfigError(RetrofitError, ValueError):
     """A case file is malformed: syntax error, unknown key, wrong value."""
 
 
+class TopologyError(RetrofitError, ValueError):
+    """A subsystem graph or environment family is malformed (a node outside 1..6, a self-loop, a disconnected
+    graph, an unknown family name)."""
+
+
 class DataError(RetrofitError, ValueError):
     """Measured data are unusable (NaN, too short, mismatched lengths, non-positive sample time)."""
 

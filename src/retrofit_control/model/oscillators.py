@@ -21,6 +21,7 @@ import numpy as np
 
 from retrofit_control.errors import ShapeError
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.topologies import geometric_environment, parse_environment, validate_subsystem_edges
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,11 +232,22 @@ def grid_node(r: int, c: int, cols: int = 6) -> int:
 
 
 def paper_graph(
-    kc: float, *, rows: int = 5, cols: int = 6, inertia: float = 1.0, damping: float = 0.2, coupling: float = 5.0
+    kc: float,
+    *,
+    rows: int = 5,
+    cols: int = 6,
+    inertia: float = 1.0,
+    damping: float = 0.2,
+    coupling: float = 5.0,
+    subsystem_edges: Iterable | None = None,
+    environment: str = "grid",
 ) -> nx.Graph:
     """The graph of the paper's network (Section 2.3) with link weight k_c.
 
-    ``rows``/``cols`` enlarge the environment grid (the paper's is 5 × 6 = 30 nodes).
+    ``rows``/``cols`` enlarge the environment grid (the paper's is 5 × 6 = 30 nodes).  ``subsystem_edges``
+    and ``environment`` replace the reconstruction's guesses (its Fig. 3 is missing) by another subsystem
+    graph and environment family (:mod:`retrofit_control.model.topologies`); the ports stay on the paper's
+    node labels.
 
     Parameters
     ----------
@@ -251,30 +263,48 @@ def paper_graph(
         Damping D of every node.
     coupling : float
         Weight K of every other edge.
+    subsystem_edges : iterable of pairs of int, optional
+        The subsystem's internal edges on nodes 1..6 (default :data:`PAPER_SUBSYSTEM_EDGES`, topology A).
+    environment : str
+        ``"grid"`` (``rows`` × ``cols``, links :data:`PAPER_LINKS`) or ``"geometric-<seed>"`` (30 nodes,
+        :func:`~retrofit_control.model.topologies.geometric_environment`).
 
     Raises
     ------
     ShapeError
         ``kc`` is not a positive finite number.
+    TopologyError
+        ``subsystem_edges`` is not a connected graph on 1..6, or ``environment`` is unknown.
     """
     if isinstance(kc, bool) or not isinstance(kc, int | float | np.integer | np.floating) or not (
         np.isfinite(kc) and kc > 0
     ):
         raise ShapeError(f"k_c must be a positive finite number, got {kc!r}")
+    sub_edges = PAPER_SUBSYSTEM_EDGES if subsystem_edges is None else validate_subsystem_edges(subsystem_edges)
+    family, seed = parse_environment(environment)
     g = nx.Graph()
     g.add_nodes_from(range(1, 7), M=inertia, D=damping)
-    for r in range(rows):
-        for c in range(cols):
-            g.add_node(grid_node(r, c, cols), M=inertia, D=damping)
-    for a, b in PAPER_SUBSYSTEM_EDGES:
+    if family == "grid":
+        for r in range(rows):
+            for c in range(cols):
+                g.add_node(grid_node(r, c, cols), M=inertia, D=damping)
+        env_edges = []
+        for r in range(rows):
+            for c in range(cols):
+                if c + 1 < cols:
+                    env_edges.append((grid_node(r, c, cols), grid_node(r, c + 1, cols)))
+                if r + 1 < rows:
+                    env_edges.append((grid_node(r, c, cols), grid_node(r + 1, c, cols)))
+        links = PAPER_LINKS
+    else:
+        env, links = geometric_environment(seed)
+        g.add_nodes_from(sorted(env.nodes), M=inertia, D=damping)
+        env_edges = sorted(tuple(sorted(e)) for e in env.edges)
+    for a, b in sub_edges:
         g.add_edge(a, b, K=coupling)
-    for r in range(rows):
-        for c in range(cols):
-            if c + 1 < cols:
-                g.add_edge(grid_node(r, c, cols), grid_node(r, c + 1, cols), K=coupling)
-            if r + 1 < rows:
-                g.add_edge(grid_node(r, c, cols), grid_node(r + 1, c, cols), K=coupling)
-    for a, b in PAPER_LINKS:
+    for a, b in env_edges:
+        g.add_edge(a, b, K=coupling)
+    for a, b in links:
         g.add_edge(a, b, K=float(kc))
     return g
 
@@ -289,7 +319,8 @@ def paper_network(kc: float = 1.0, **kwargs) -> OscillatorNetwork:
     kc : float
         Coupling constant k_c.
     **kwargs
-        Passed to :func:`paper_graph` (``rows``, ``cols``, ``inertia``, ``damping``, ``coupling``).
+        Passed to :func:`paper_graph` (``rows``, ``cols``, ``inertia``, ``damping``, ``coupling``,
+        ``subsystem_edges``, ``environment``).
     """
     return oscillator_network(
         paper_graph(kc, **kwargs),

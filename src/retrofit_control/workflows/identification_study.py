@@ -84,6 +84,8 @@ def _evaluate_model(net, model, alpha, simple) -> dict:
 
 
 _CACHE: dict = {}
+#: Keywords of ``paper_network`` for the study's network (set by :func:`run_identification_study`).
+_NETWORK: dict = {}
 
 
 def _cached_for(obj, key: tuple, compute):
@@ -124,7 +126,7 @@ def _cached_balanced_truncation(environment, order):
 def _network(kc: float):
     key = ("net", float(kc))
     if key not in _CACHE:
-        _CACHE[key] = paper_network(kc)
+        _CACHE[key] = paper_network(kc, **_NETWORK)
     return _CACHE[key]
 
 
@@ -281,7 +283,7 @@ def grounding_study(kcs=(1.0, 4.0, 10.0), order=8, length=1000.0, *, seed=1) -> 
 
 
 @blas_pinned
-def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -> dict:
+def run_identification_study(quick: bool = False, *, feedthrough: bool = True, network: dict | None = None) -> dict:
     """Everything the report section needs.  ``quick`` keeps it to a few seconds (k_c = 1, 4, 10 as in the
     full study, but two record lengths, two orders and fewer stress cases).
 
@@ -293,9 +295,14 @@ def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -
         The quick grid (a few seconds).
     feedthrough : bool
         Fix the known feedthrough D₀ in every identification.
+    network : dict, optional
+        Keywords of :func:`~retrofit_control.model.oscillators.paper_network` (``subsystem_edges``,
+        ``environment``); default the paper's topology A.
     """
     t0 = time.perf_counter()
     _CACHE.clear()
+    _NETWORK.clear()
+    _NETWORK.update(network or {})
     if quick:
         kcs, lengths, orders = (1.0, 4.0, 10.0), (30, 300), (2, 8)
         out = {
@@ -315,4 +322,5 @@ def run_identification_study(quick: bool = False, *, feedthrough: bool = True) -
                        "feedthrough_known": feedthrough, "excitation": "white noise on u and d, unit variance"}
     out["seconds"] = time.perf_counter() - t0
     _CACHE.clear()
+    _NETWORK.clear()
     return out

@@ -108,6 +108,8 @@ def run_experiments(
     # the identification study is one long point: first in the queue, so that it overlaps the sweep
     ident_tasks = [{"kind": "identification", "mode": cfg.identification}] if cfg.identification else []
     groups = (ident_tasks, perf_tasks, err_tasks, sens_tasks, dc_tasks, resp_tasks)
+    for task in designs_tasks + [t for g in groups for t in g]:
+        task["network"] = cfg.network
     n_points = sum(len(g) for g in groups[1:])
     if total:
         total(len(designs_tasks) + len(ident_tasks) + n_points)
@@ -132,12 +134,15 @@ def run_experiments(
     for row in performance:
         if row["no_control_hinf"] is None and not row.get("error"):
             if row["kc"] not in nc:  # no modeling-error rows (empty error_models): once per k_c here
-                net = paper_network(row["kc"])
+                net = paper_network(row["kc"], **cfg.network)
                 nc[row["kc"]] = finite_or_none(no_control_hinf(net.subsystem, net.environment))
             row["no_control_hinf"] = nc[row["kc"]]
     run_warnings = _collect_warnings(performance, modeling, dc)
     out = {
-        "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+        "config": {
+            k: ([list(e) for e in v] if k == "subsystem_edges" else list(v) if isinstance(v, tuple) else v)
+            for k, v in asdict(cfg).items()
+        },
         "regularization": {"eps_n": eps, "eps_x": eps, "defaults": {"eps_n": EPS_N, "eps_x": EPS_X}},
         "performance": performance,
         "modeling_error": modeling,

@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from retrofit_control.defaults import ALPHA, ALPHA_SMALL, EPS_N
+from retrofit_control.model.oscillators import PAPER_SUBSYSTEM_EDGES
+from retrofit_control.model.topologies import parse_environment, validate_subsystem_edges
 
 #: The paper's four model families of Fig. 8 (columns).
 PAPER_MODELS = ("none", "static", "bt2", "bt8")
@@ -67,6 +69,12 @@ class SweepConfig:
         Compute the impulse responses of Figs. 4 and 9.
     identification : {"full", "quick", None}
         The identification study: its full grid, its quick grid, or none.
+    subsystem_edges : tuple of (int, int)
+        The subsystem's internal edges on nodes 1..6 (default: the reconstruction's topology A,
+        :data:`~retrofit_control.model.oscillators.PAPER_SUBSYSTEM_EDGES`); normalized on creation.
+    environment : str
+        Environment family: ``"grid"`` (default) or ``"geometric-<seed>"``
+        (:mod:`retrofit_control.model.topologies`).
     """
 
     kcs: tuple = FULL_KC
@@ -80,16 +88,31 @@ class SweepConfig:
     dc_kc: tuple = DC_KC
     responses: bool = True
     identification: str | None = "full"
+    subsystem_edges: tuple = PAPER_SUBSYSTEM_EDGES
+    environment: str = "grid"
 
     def __post_init__(self) -> None:
         if self.identification not in IDENTIFICATION_MODES:
             raise ValueError(f"identification must be one of {IDENTIFICATION_MODES}, got {self.identification!r}")
+        object.__setattr__(self, "subsystem_edges", validate_subsystem_edges(self.subsystem_edges))
+        parse_environment(self.environment)
+
+    @property
+    def network(self) -> dict:
+        """Keywords of :func:`~retrofit_control.model.oscillators.paper_network` for this run's network."""
+        return {"subsystem_edges": self.subsystem_edges, "environment": self.environment}
 
     @classmethod
-    def quick(cls) -> SweepConfig:
+    def quick(cls, **changes) -> SweepConfig:
         """``--quick``: k_c ∈ {1, 4, 10}, both α, the four paper models, the quick identification study
-        (every table and figure kept)."""
-        return cls(kcs=QUICK_KC, models=PAPER_MODELS, identification="quick")
+        (every table and figure kept).
+
+        Parameters
+        ----------
+        **changes
+            Other fields (e.g. ``subsystem_edges``).
+        """
+        return cls(**{"kcs": QUICK_KC, "models": PAPER_MODELS, "identification": "quick", **changes})
 
 
 __all__ = [

@@ -133,11 +133,40 @@ def _design(subsystem, model, alpha: float, eps: float) -> ModuleController:
     return design_hinf(subsystem, model, alpha=alpha, regularization=_reg(eps))
 
 
+def network_for(task: dict, kc: float):
+    """The network of a task at coupling ``kc``: :func:`~retrofit_control.model.oscillators.paper_network` with
+    the task's ``"network"`` keywords (``subsystem_edges``, ``environment``; default the paper's topology A).
+
+    Parameters
+    ----------
+    task : dict
+        A sweep task; its optional ``"network"`` dict is passed to ``paper_network``.
+    kc : float
+        Coupling constant k_c.
+    """
+    return paper_network(kc, **(task.get("network") or {}))
+
+
+#: Environment models per (k_c, environment family, model name): Ḡ does not depend on the subsystem's
+#: internal edges (Section 2.3), so a topology study reuses them across subsystem graphs.
+_MODEL_CACHE: dict = {}
+
+
+def _cached_model(task: dict, environment, name: str):
+    key = (float(task["kc"]), str((task.get("network") or {}).get("environment", "grid")), name)
+    if key not in _MODEL_CACHE:
+        if len(_MODEL_CACHE) > 256:
+            _MODEL_CACHE.clear()
+        _MODEL_CACHE[key] = build_model(environment, name)
+    rm, warn = _MODEL_CACHE[key]
+    return rm, list(warn)
+
+
 def _point_setup(task: dict):
     """The network at ``task["kc"]``, the model ``task["model"]`` (``None`` for "none"), the H∞ design
     (``task["design"]`` when the caller computed it once for several points) and the model's warnings."""
-    net = paper_network(task["kc"])
-    rm, warn = build_model(net.environment, task["model"])
+    net = network_for(task, task["kc"])
+    rm, warn = _cached_model(task, net.environment, task["model"])
     M = rm.model if rm is not None else None
     K = task.get("design") or _design(net.subsystem, M, task["alpha"], task["eps"])
     return net, M, K, warn
@@ -215,7 +244,7 @@ def _robust_hinf(lti) -> tuple[float | None, str | None]:
 
 def _modeling_error(task: dict) -> list[dict]:
     kc = task["kc"]
-    net = paper_network(kc)
+    net = network_for(task, kc)
     G, E = net.subsystem, net.environment
     norm_e = hinf_norm(E.as_lti())
     hsv = hankel_singular_values(E)
@@ -244,7 +273,7 @@ def _modeling_error(task: dict) -> list[dict]:
 
 def _sensitivity(task: dict) -> list[dict]:
     eps, alpha = task["eps"], task["alpha"]
-    nets = [paper_network(kc) for kc in task["kcs"]]
+    nets = [network_for(task, kc) for kc in task["kcs"]]
     G0 = nets[0].subsystem  # G does not depend on k_c
     try:
         K = _design(G0, None, alpha, eps)
@@ -397,11 +426,11 @@ def _response(task: dict) -> dict:
 def _identification(task: dict) -> dict:
     with warnings.catch_warnings():  # truncation ties of the reference models; the study records its own
         warnings.simplefilter("ignore")
-        return run_identification_study(quick=task["mode"] == "quick")
+        return run_identification_study(quick=task["mode"] == "quick", network=task.get("network"))
 
 
 _KINDS: dict[str, Callable[[dict], object]] = {
-    "design": lambda task: _design(paper_network(1.0).subsystem, None, task["alpha"], task["eps"]),
+    "design": lambda task: _design(network_for(task, 1.0).subsystem, None, task["alpha"], task["eps"]),
     "performance": _performance,
     "modeling_error": _modeling_error,
     "sensitivity": _sensitivity,
@@ -430,4 +459,4 @@ def compute_point(task: dict):
     return _KINDS[task["kind"]](task)
 
 
-__all__ = ["build_model", "compute_point", "model_order"]
+__all__ = ["build_model", "compute_point", "model_order", "network_for"]
