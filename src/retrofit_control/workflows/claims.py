@@ -306,6 +306,50 @@ PAPER_CLAIMS: tuple[Callable[[dict], dict], ...] = (
 )
 
 
+#: The ids of :data:`PAPER_CLAIMS`, in order (claim k of the report is ``PAPER_CLAIM_IDS[k - 1]``).
+PAPER_CLAIM_IDS = (
+    "retrofit_stable",
+    "bounds",
+    "simple_unstable_fig4",
+    "simple_unstable_most",
+    "bt2_comparable_below_4",
+    "bt8_comparable_all",
+    "retrofit_better_than_none",
+    "bt8_error_30pct",
+    "error_decreases_with_order",
+    "error_increases_with_kc",
+    "zcheck_grows_with_kc",
+)
+
+
+def judge_claim(claim_id: str, results: dict) -> dict:
+    """Judge one claim of :data:`PAPER_CLAIMS` by its id, with the same rule as :func:`judge_claims`.
+
+    Only the parts of ``results`` the claim's rule reads are needed (e.g. ``performance`` rows of model
+    ``"none"`` at α = 0.2 for ``"simple_unstable_fig4"``).
+
+    Parameters
+    ----------
+    claim_id : str
+        One of :data:`PAPER_CLAIM_IDS`.
+    results : dict
+        Sweep results (``performance`` and/or ``modeling_error``).
+
+    Returns
+    -------
+    dict
+        The claim's row, as in :func:`judge_claims`.
+
+    Raises
+    ------
+    KeyError
+        An unknown id.
+    """
+    if claim_id not in PAPER_CLAIM_IDS:
+        raise KeyError(f"unknown claim {claim_id!r}; use one of {', '.join(PAPER_CLAIM_IDS)}")
+    return PAPER_CLAIMS[PAPER_CLAIM_IDS.index(claim_id)](results)
+
+
 def judge_claims(results: dict) -> list[dict]:
     """Judge each observation of Sections 2.3 and 4 from the numbers, each by a stated rule.
 
@@ -457,6 +501,8 @@ __all__ = [
     "IDENTIFICATION_CLAIMS",
     "MOST_FRACTION",
     "PAPER_CLAIMS",
+    "PAPER_CLAIM_IDS",
     "identification_claims",
+    "judge_claim",
     "judge_claims",
 ]
