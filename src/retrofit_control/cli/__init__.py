@@ -34,7 +34,7 @@ from collections.abc import Iterator
 from retrofit_control.errors import RetrofitError
 
 #: Verb modules, in the order they appear in ``retrofit --help``.
-VERBS = ("reproduce", "design", "check", "identify", "operators", "grid", "bench")
+VERBS = ("reproduce", "design", "check", "identify", "operators", "grid", "topologies", "bench")
 
 #: Exit codes (see the module docstring).
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130

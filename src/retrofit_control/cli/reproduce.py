@@ -4,7 +4,8 @@ Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc, identification_*; PNG an
 ``results.csv`` and ``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`: the
 output folder is replaced whole, and an existing one may hold only files of
 :data:`~retrofit_control.reporting.report.REPRODUCE_FILES`), then one line with the claims' verdicts
-(marked as a quick grid with ``--quick``).
+(marked as a quick grid with ``--quick``).  ``--subsystem-edges 1-2,2-3,…`` and ``--environment`` run the same
+reproduction on another network (the paper's Fig. 3 is missing; :mod:`retrofit_control.model.topologies`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,18 @@ def register(subparsers) -> None:
     p.add_argument(
         "--scheduler", metavar="ADDRESS", help="run the points on an existing Dask cluster (tcp://host:port), not --jobs"
     )
+    p.add_argument(
+        "--subsystem-edges",
+        metavar="EDGES",
+        help="the subsystem's internal edges on nodes 1..6, e.g. 1-2,2-3,3-4,4-5,5-6,1-6,2-5 (default: topology A, "
+        "the reconstruction's guess of the missing Fig. 3); ports stay on the paper's node labels",
+    )
+    p.add_argument(
+        "--environment",
+        default="grid",
+        metavar="FAMILY",
+        help="environment family: grid (default, the 5x6 grid) or geometric-SEED (a 30-node random geometric graph)",
+    )
     p.set_defaults(func=run)
 
 
@@ -55,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from retrofit_control.files.atomic import atomic_write_text, check_output_dir, staged_directory
+    from retrofit_control.model.topologies import edges_string, parse_environment, parse_subsystem_edges
     from retrofit_control.reporting import figures
     from retrofit_control.reporting.plotting import companion_files
     from retrofit_control.reporting.report import REPRODUCE_FILES, render_report, results_csv, results_json, summary_line
@@ -69,7 +83,11 @@ def run(args: argparse.Namespace) -> int:
         check_scheduler(scheduler)
     label = f"--out {args.out}"
     check_output_dir(args.out, REPRODUCE_FILES, label=label)
-    cfg = SweepConfig.quick() if args.quick else SweepConfig()
+    network = {"environment": getattr(args, "environment", None) or "grid"}
+    if getattr(args, "subsystem_edges", None):
+        network["subsystem_edges"] = parse_subsystem_edges(args.subsystem_edges)
+    parse_environment(network["environment"])
+    cfg = SweepConfig.quick(**network) if args.quick else SweepConfig(**network)
     bar = tqdm(total=0, desc="reproduce", unit="point", file=sys.stderr, dynamic_ncols=True)
 
     def total(n: int) -> None:
@@ -83,6 +101,10 @@ def run(args: argparse.Namespace) -> int:
     command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
+    if "subsystem_edges" in network:
+        command += f" --subsystem-edges {edges_string(cfg.subsystem_edges)}"
+    if network["environment"] != "grid":
+        command += f" --environment {network['environment']}"
     with staged_directory(args.out, owned=REPRODUCE_FILES, label=label) as stage:
         names = figures.write_all(results, stage)
         atomic_write_text(stage / "results.json", results_json(results))

@@ -180,6 +180,7 @@ def check_output_dir(
     *,
     label: str | None = None,
     written: Iterable[str] | None = None,
+    owned_dirs: Iterable[str] = (),
 ) -> Path:
     """Check that ``out`` can be replaced whole by :func:`staged_directory`; return the folder to replace.
 
@@ -197,6 +198,9 @@ def check_output_dir(
         How to name ``out`` in messages (default: the path as shown, e.g. ``"--out results"``).
     written : iterable of str, optional
         The files this run wrote (top-level names), when known.
+    owned_dirs : iterable of str
+        Names of sub-folders a run of this kind writes (e.g. ``candidate``): an existing one may hold only
+        regular files, and is replaced with the folder.
 
     Returns
     -------
@@ -229,10 +233,19 @@ def check_output_dir(
         entries = list(os.scandir(real))
     except OSError as exc:
         raise OutputFileError(f"{shown}: cannot list the folder ({exc.strerror or exc})") from exc
+    sub_dirs = set(owned_dirs)
     for e in sorted(entries, key=lambda e: e.name):
         if _IN_PLACE_STAGE.match(e.name):
             continue  # a staging folder of a run into this folder (see staged_directory)
         est = e.stat(follow_symlinks=False)
+        if e.name in sub_dirs and stat.S_ISDIR(est.st_mode):
+            for sub in os.scandir(e.path):
+                if not stat.S_ISREG(sub.stat(follow_symlinks=False).st_mode):
+                    raise OutputFileError(
+                        f"{shown}: holds {e.name}/{sub.name}, which is not a regular file; the folder is replaced "
+                        "whole, so move it away or give another folder"
+                    )
+            continue
         if not stat.S_ISREG(est.st_mode):
             what = "a symbolic link" if stat.S_ISLNK(est.st_mode) else kind_of(est.st_mode)
             raise OutputFileError(
@@ -314,13 +327,15 @@ def _swap_in(stage: Path, real: Path) -> None:
     os.rename(old, stage)
 
 
-def _in_place(stage: Path, real: Path, written: set[str], owned: set[str] | None) -> None:
+def _in_place(stage: Path, real: Path, written: set[str], owned: set[str] | None, owned_dirs: set[str]) -> None:
     """Fallback when ``real``'s parent is not writable (or another file system): every target was checked;
     replace the files one by one and remove the old files this run did not write."""
     for e in list(os.scandir(real)):
-        if e.path == str(stage) or e.name in written or _IN_PLACE_STAGE.match(e.name):
+        if e.path == str(stage) or _IN_PLACE_STAGE.match(e.name):
             continue
-        if owned is None or e.name in owned:
+        if e.name in owned_dirs and e.is_dir(follow_symlinks=False):
+            shutil.rmtree(e.path)  # checked: regular files only; replaced or removed whole
+        elif e.name not in written and (owned is None or e.name in owned):
             os.unlink(e.path)
     for name in sorted(written):
         os.replace(stage / name, real / name)
@@ -342,7 +357,11 @@ def _translated(exc: BaseException, stage: Path, shown: str) -> OutputFileError:
 
 @contextlib.contextmanager
 def staged_directory(
-    out: str | os.PathLike, *, owned: Iterable[str] | None = None, label: str | None = None
+    out: str | os.PathLike,
+    *,
+    owned: Iterable[str] | None = None,
+    label: str | None = None,
+    owned_dirs: Iterable[str] = (),
 ) -> Iterator[Path]:
     """Write a whole output folder atomically: yield a staging folder, then swap it in for ``out``.
 
@@ -360,6 +379,8 @@ def staged_directory(
         (regular files).  ``None``: only files this run writes again.
     label : str, optional
         How to name ``out`` in messages, e.g. ``"--out results"`` (default: the path as shown).
+    owned_dirs : iterable of str
+        Sub-folders a run of this kind writes (see :func:`check_output_dir`); replaced with the folder.
 
     Yields
     ------
@@ -374,7 +395,8 @@ def staged_directory(
     """
     shown = label or display_path(out)
     owned = None if owned is None else set(owned)
-    real = check_output_dir(out, owned, label=shown)
+    owned_dirs = set(owned_dirs)
+    real = check_output_dir(out, owned, label=shown, owned_dirs=owned_dirs)
     parent = real.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -409,10 +431,10 @@ def staged_directory(
         with signals_held():
             try:
                 if in_place:
-                    check_output_dir(out, owned, label=shown, written=written)
-                    _in_place(stage, real, written, owned)
+                    check_output_dir(out, owned, label=shown, written=written, owned_dirs=owned_dirs)
+                    _in_place(stage, real, written, owned, owned_dirs)
                 else:
-                    check_output_dir(out, owned, label=shown, written=written)
+                    check_output_dir(out, owned, label=shown, written=written, owned_dirs=owned_dirs)
                     _swap_in(stage, real)
             except OSError as exc:
                 raise OutputFileError(f"{shown}: cannot replace the folder ({exc.strerror or exc})") from exc

@@ -80,7 +80,8 @@ def is_paper_grid(results: dict) -> bool:
     """
     full = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(SweepConfig()).items()}
     cfg = results.get("config") or {}
-    return all(cfg.get(k) == v for k, v in full.items() if k != "identification")
+    topology = ("identification", "subsystem_edges", "environment")  # what the network is, not the grid
+    return all(cfg.get(k) == v for k, v in full.items() if k not in topology)
 
 
 def summary_line(results: dict) -> str:
@@ -313,6 +314,37 @@ def _perf_section(perf: list[dict]) -> list[str]:
     return out
 
 
+def network_description(config: dict) -> list[str]:
+    """The lines of the report that describe the run's network (Section 2.3; the paper's Fig. 3 is missing).
+
+    Parameters
+    ----------
+    config : dict
+        ``results["config"]`` of a run (``subsystem_edges`` and ``environment``; absent: topology A on the grid).
+
+    Returns
+    -------
+    list of str
+    """
+    from retrofit_control.model.oscillators import PAPER_SUBSYSTEM_EDGES
+    from retrofit_control.model.topologies import edges_string, validate_subsystem_edges
+
+    paper = validate_subsystem_edges(PAPER_SUBSYSTEM_EDGES)
+    edges = validate_subsystem_edges(config.get("subsystem_edges") or paper)
+    env = config.get("environment") or "grid"
+    which = "topology A, the reconstruction's guess" if edges == paper else "not the reconstruction's topology A"
+    env_text = (
+        "a 5×6 grid of nodes 7..36, links 1-7, 6-13, 5-19"
+        if env == "grid"
+        else f"the random geometric graph {env} (30 nodes 7..36, its three left-most nodes linked to 1, 6, 5)"
+    )
+    return [
+        "Network (the paper's Fig. 3 is missing; reconstructed from its text): subsystem nodes 1..6 with edges",
+        f"{edges_string(edges)} ({which}), environment {env_text} of weight k_c; M = 1, D = 0.2,",
+        "K = 5; u at 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.",
+    ]
+
+
 def render_report(results: dict, figures: list[str], command: str = "retrofit reproduce") -> str:
     """The Markdown report of a run (claims, tables, figures, regularization, warnings).
 
@@ -344,10 +376,7 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
         f"Sweep: k_c ∈ {{{', '.join(f'{k:g}' for k in cfg['kcs'])}}}, α ∈ {{{', '.join(f'{a:g}' for a in cfg['alphas'])}}}, "
         f"models {', '.join(cfg['models'])}; {tm['points']} points in {tm['total_seconds']:.1f} s with {tm['jobs']} job(s).",
         "",
-        "Network (the paper's Fig. 3 is missing; reconstructed from its text): subsystem nodes 1..6 (edges 1-2, "
-        "2-3, 3-4, 4-5, 5-6,",
-        "6-1, 2-5), environment a 5×6 grid of nodes 7..36, links 1-7, 6-13, 5-19 of weight k_c; M = 1, D = 0.2,",
-        "K = 5; u at 2, 3, 4; d at 1, 2, 3; y = (θ, θ̇) at 2, 3, 4; z = θ̇ at 1..6; w = θ and v at 1, 5, 6.",
+        *network_description(cfg),
         "",
         "## Regularization used",
         "",

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from retrofit_control.defaults import ALPHA, ALPHA_SMALL, EPS_N
 from retrofit_control.model.oscillators import PAPER_SUBSYSTEM_EDGES
-from retrofit_control.model.topologies import parse_environment, validate_subsystem_edges
+from retrofit_control.model.topologies import parse_environment, parse_subsystem_edges, validate_subsystem_edges
 
 #: The paper's four model families of Fig. 8 (columns).
 PAPER_MODELS = ("none", "static", "bt2", "bt8")
@@ -69,9 +69,10 @@ class SweepConfig:
         Compute the impulse responses of Figs. 4 and 9.
     identification : {"full", "quick", None}
         The identification study: its full grid, its quick grid, or none.
-    subsystem_edges : tuple of (int, int)
-        The subsystem's internal edges on nodes 1..6 (default: the reconstruction's topology A,
-        :data:`~retrofit_control.model.oscillators.PAPER_SUBSYSTEM_EDGES`); normalized on creation.
+    subsystem_edges : tuple of (int, int) or str
+        The subsystem's internal edges on nodes 1..6, as pairs or an edge string ``"1-2,2-3,…"`` (default:
+        the reconstruction's topology A, :data:`~retrofit_control.model.oscillators.PAPER_SUBSYSTEM_EDGES`);
+        normalized on creation to sorted pairs.
     environment : str
         Environment family: ``"grid"`` (default) or ``"geometric-<seed>"``
         (:mod:`retrofit_control.model.topologies`).
@@ -94,7 +95,9 @@ class SweepConfig:
     def __post_init__(self) -> None:
         if self.identification not in IDENTIFICATION_MODES:
             raise ValueError(f"identification must be one of {IDENTIFICATION_MODES}, got {self.identification!r}")
-        object.__setattr__(self, "subsystem_edges", validate_subsystem_edges(self.subsystem_edges))
+        edges = self.subsystem_edges
+        edges = parse_subsystem_edges(edges) if isinstance(edges, str) else validate_subsystem_edges(edges)
+        object.__setattr__(self, "subsystem_edges", edges)
         parse_environment(self.environment)
 
     @property
