@@ -30,6 +30,9 @@ Cases
     The IEEE 68-bus pipeline (:mod:`retrofit_control.bench.grid`): linearization against finite
     differences, export + design, the N−1 sweep of one generator, the 20 s fault simulation and the quick
     study, each against its target.
+``topologies``
+    The topology study's first pass per subsystem graph against a reproduce-style run per graph and
+    environment, and the whole enumeration projected on 2 cores (:mod:`retrofit_control.bench.topologies`).
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -596,6 +599,10 @@ def run_benchmarks(
             from retrofit_control.bench.grid import bench_grid
 
             out.append(bench_grid(reps=3 if quick else 5, jobs=jobs, quick=quick))
+        elif name == "topologies":  # the topology study's first pass and its projected enumeration
+            from retrofit_control.bench.topologies import bench_topologies
+
+            out.append(bench_topologies(n_graphs=8 if quick else 24))
     try:
         from threadpoolctl import threadpool_info
 

@@ -73,6 +73,16 @@ def format_table(results: dict) -> str:
                 if key in c:
                     ok = "ok" if c["within_targets"][key] else "OVER"
                     lines.append(f"    {key:<20} {_s(c[key]):>10}  target < {limit:g} s  {ok}")
+        if c["name"] == "topologies":
+            ok = "ok" if c["within_target"] else "OVER"
+            lines.append(
+                f"    first pass per graph ({len(c['environments'])} environments) {_s(c['ours_s'])}; full claims per "
+                f"graph {_s(c['full_claims_s'])}; pass rate {c['pass_rate']:.1%}"
+            )
+            lines.append(
+                f"    projected whole study: {_s(c['projected_study_s'])}  target < {c['target_s']:g} s  {ok} "
+                f"({c['projection']})"
+            )
         if c["name"] == "sweep":
             lines.append(f"    grid of {c['points']} points (+ per-k_c tasks) on {c['jobs']} jobs: {_s(c['ours_s'])}")
     return "\n".join(lines)
