@@ -323,3 +323,20 @@ def test_parent_not_writable_falls_back_to_checked_file_by_file_replacement(tmp_
         assert stage.parent == out
         atomic_write_text(stage / "b.txt", "new b")
     assert sorted(os.listdir(out)) == ["b.txt"]
+
+
+def test_owned_sub_folders_are_replaced_with_the_folder(tmp_path):
+    out = tmp_path / "study"
+    for run in ("first", "second"):
+        with staged_directory(out, owned_dirs=("candidate",)) as stage:
+            (stage / "report.md").write_text(run)
+            (stage / "candidate").mkdir()
+            (stage / "candidate" / f"{run}.txt").write_text(run)
+    assert sorted(p.name for p in (out / "candidate").iterdir()) == ["second.txt"]
+    (out / "other").mkdir()
+    with pytest.raises(OutputFileError, match="'other'"):
+        check_output_dir(out, owned_dirs=("candidate",), written=["report.md"])
+    (out / "other").rmdir()
+    (out / "candidate" / "nested").mkdir()
+    with pytest.raises(OutputFileError, match="candidate/nested"):
+        check_output_dir(out, owned_dirs=("candidate",))

@@ -17,6 +17,7 @@ Computation only; :func:`retrofit_control.model.oscillators.paper_graph` builds 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 from collections.abc import Iterable
@@ -129,15 +130,35 @@ def connected_subsystem_graphs() -> list[tuple[tuple[int, int], ...]]:
     list of tuple of (int, int)
         Normalized edge tuples (as :func:`validate_subsystem_edges`).
     """
-    out = []
-    for mask in sorted(range(1 << len(K6_EDGES)), key=lambda m: (bin(m).count("1"), m)):
-        if bin(mask).count("1") < len(SUBSYSTEM_NODES) - 1:
-            continue
-        edges = tuple(e for k, e in enumerate(K6_EDGES) if mask >> k & 1)
-        g = nx.Graph(edges)
-        if g.number_of_nodes() == len(SUBSYSTEM_NODES) and nx.is_connected(g):
-            out.append(edges)
-    return out
+    return list(_connected_graphs())
+
+
+def _connected(mask: int) -> bool:
+    """Is the edge set ``mask`` (bits over :data:`K6_EDGES`) a connected spanning graph of 1..6?"""
+    adj = [0] * 7
+    for k, (a, b) in enumerate(K6_EDGES):
+        if mask >> k & 1:
+            adj[a] |= 1 << b
+            adj[b] |= 1 << a
+    seen, frontier = 1 << 1, 1 << 1
+    while frontier:
+        nxt = 0
+        for v in SUBSYSTEM_NODES:
+            if frontier >> v & 1:
+                nxt |= adj[v]
+        frontier = nxt & ~seen
+        seen |= nxt
+    return seen == sum(1 << v for v in SUBSYSTEM_NODES)
+
+
+@functools.lru_cache(maxsize=1)
+def _connected_graphs() -> tuple:
+    masks = sorted(range(1 << len(K6_EDGES)), key=lambda m: (m.bit_count(), m))
+    return tuple(
+        tuple(e for k, e in enumerate(K6_EDGES) if m >> k & 1)
+        for m in masks
+        if m.bit_count() >= len(SUBSYSTEM_NODES) - 1 and _connected(m)
+    )
 
 
 def parse_environment(name: str) -> tuple[str, int | None]:
