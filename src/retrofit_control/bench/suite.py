@@ -602,7 +602,7 @@ def run_benchmarks(
         elif name == "topologies":  # the topology study's first pass and its projected enumeration
             from retrofit_control.bench.topologies import bench_topologies
 
-            out.append(bench_topologies(n_graphs=8 if quick else 24))
+            out.append(bench_topologies(n_graphs=8 if quick else 24, rate_graphs=60 if quick else 300))
     try:
         from threadpoolctl import threadpool_info
 

@@ -55,13 +55,17 @@ def _baseline_verdict(edges, environment: str) -> bool | None:
     return judge_claim("simple_unstable_fig4", run_experiments(cfg))["holds"]
 
 
-def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int = 3, cores: int = 2) -> dict:
+def bench_topologies(
+    n_graphs: int = 24, *, rate_graphs: int = 200, environments=ENVIRONMENTS, seed: int = 3, cores: int = 2
+) -> dict:
     """First pass per graph (ours) against one reproduce-style run per graph and environment (baseline).
 
     Parameters
     ----------
     n_graphs : int
-        Sampled subsystem graphs (seeded).
+        Sampled subsystem graphs (seeded) timed against the baseline.
+    rate_graphs : int
+        Sampled graphs (another seed) whose first pass estimates the pass rate of the projection.
     environments : sequence of str
         Environment families of the first pass (default: the full study's).
     seed : int
@@ -73,7 +77,8 @@ def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int
     -------
     dict
         ``name``, ``ours_s`` (median first pass per graph), ``baseline``, ``baseline_s``, ``speedup``,
-        ``verified``, ``projected_study_s``, ``target_s``, ``pass_rate``, ``full_claims_s``.
+        ``verified``, ``projected_study_s``, ``target_s``, ``pass_rate`` (claim 3, primary environment, over
+        ``rate_graphs``), ``full_claims_s``.
     """
     graphs = random_subsystem_sample(n_graphs, seed)
     envs = list(environments)
@@ -81,7 +86,7 @@ def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int
         warnings.simplefilter("ignore")
         first_pass(graphs[0], envs)  # warm-up: environments built and cached
         _baseline_verdict(graphs[0], envs[0])
-        t_ours, t_base, same, passed = [], [], True, 0
+        t_ours, t_base, same = [], [], True
         for g in graphs:
             t0 = time.perf_counter()
             row = first_pass(g, envs)
@@ -91,7 +96,10 @@ def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int
             t_ours.append(t1 - t0)
             t_base.append(t2 - t1)
             same &= all(row["environments"][e]["holds"] == verdicts[e] for e in envs)
-            passed += sum(row["environments"][e]["holds"] is True for e in envs)
+        rate_sample = random_subsystem_sample(rate_graphs, seed + 1)
+        passed_r = sum(
+            r["environments"][envs[0]]["holds"] is True for r in (first_pass(g, envs[:1]) for g in rate_sample)
+        )
         env_rows = environment_claims(envs[0])
         t0 = time.perf_counter()
         full_claims(graphs[0], envs[0], modeling_error=env_rows["modeling_error"])
@@ -99,11 +107,11 @@ def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int
     ours = statistics.median(t_ours)
     base = statistics.median(t_base)
     cfg = TopologiesConfig()
-    rate = passed / (len(graphs) * len(envs))
+    rate = passed_r / max(1, len(rate_sample))
     survivors_primary = rate * N_GRAPHS
     secondary = min(cfg.max_secondary or N_GRAPHS, rate * N_GRAPHS) * (len(envs) - 1)
     full_runs = survivors_primary + secondary + cfg.unconditional * len(envs)
-    robust_fp = survivors_primary * len(envs) * len(cfg.robust_eps)  # survivors of any family, ≈ primary × families
+    robust_fp = survivors_primary * len(cfg.robust_eps)  # survivors of any family ≈ the primary's (they coincide)
     robust_full = (cfg.robust_top + 1) * len(cfg.robust_eps)
     projected = (N_GRAPHS * ours + full_runs * t_full + robust_fp * ours + robust_full * t_full) / cores
     return {
@@ -116,6 +124,7 @@ def bench_topologies(n_graphs: int = 24, *, environments=ENVIRONMENTS, seed: int
         "graphs": len(graphs),
         "environments": envs,
         "pass_rate": rate,
+        "rate_graphs": len(rate_sample),
         "full_claims_s": t_full,
         "projected_study_s": projected,
         "projection": f"{N_GRAPHS} graphs × first pass + {full_runs:.0f} full-claims runs + robustness, on {cores} cores",

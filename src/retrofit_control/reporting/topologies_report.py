@@ -181,6 +181,16 @@ def _answer(study: dict) -> list[str]:
                 )
                 + "."
             )
+        ba = cf.get("by_alpha") or {}
+        if ba:
+            lines.append(
+                f"  Each claim by its rule on one α's points alone (of {cf['judged']} judged graphs): "
+                + "; ".join(
+                    f"{_num(study, c)}: " + ", ".join(f"α = {a} {ba[a][c]}" for a in ba)
+                    for c in claims if c != "simple_unstable_fig4"
+                )
+                + "."
+            )
         never = [c for c in claims if not any(
             (g["full"].get(e) or {}).get("main", {}).get(c) is True for g in study["graphs"]
         )]

@@ -287,7 +287,8 @@ def full_claims(edges, environment: str, eps: float = EPS_N, modeling_error: lis
     Returns
     -------
     dict
-        ``edges``, ``environment``, ``eps``, ``claims`` (id → holds, all eleven), ``evidence`` (id → text),
+        ``edges``, ``environment``, ``eps``, ``claims`` (id → holds, all eleven), ``claims_by_alpha`` (α →
+        the study claims judged by the same rules on that α's points alone), ``evidence`` (id → text),
         ``performance`` (the quick grid's rows), ``seconds``.
     """
     edges = validate_subsystem_edges(edges)
@@ -297,6 +298,11 @@ def full_claims(edges, environment: str, eps: float = EPS_N, modeling_error: lis
         res = run_experiments(_stage_config(edges, environment, eps))
     res["modeling_error"] = list(modeling_error or [])
     rows = judge_claims(res)
+    # the same rules on one α at a time: which half of a claim fails (claims 4–7 and 11 judge both α)
+    by_alpha = {}
+    for a in sorted({r["alpha"] for r in res["performance"]}, reverse=True):
+        part = {"performance": [r for r in res["performance"] if r["alpha"] == a], "modeling_error": []}
+        by_alpha[f"{a:g}"] = {c: judge_claim(c, part)["holds"] for c in STUDY_CLAIMS}
     perf = [
         {
             "kc": r["kc"],
@@ -314,6 +320,7 @@ def full_claims(edges, environment: str, eps: float = EPS_N, modeling_error: lis
         "environment": environment,
         "eps": float(eps),
         "claims": {r["id"]: r["holds"] for r in rows},
+        "claims_by_alpha": by_alpha,
         "evidence": {r["id"]: r["evidence"] for r in rows},
         "performance": perf,
         "seconds": time.perf_counter() - t0,
@@ -487,6 +494,8 @@ def run_topology_study(
     t_full = time.perf_counter() - t2
     for r in out2[: len(full_tasks)]:
         entries[r["edges"]]["full"].setdefault(r["environment"], {})["main"] = r["claims"]
+        entries[r["edges"]].setdefault("by_alpha", {})[r["environment"]] = r["claims_by_alpha"]
+        entries[r["edges"]].setdefault("evidence", {})[r["environment"]] = r["evidence"]
     for task, chunk in zip(rfp_tasks, out2[len(full_tasks) :]):
         for r in chunk:
             entries[r["edges"]]["first_pass"][f"{task['eps']:g}"] = r["environments"]
@@ -506,6 +515,8 @@ def run_topology_study(
         key = "main" if task["eps"] == cfg.eps else f"{r['eps']:g}"
         entries[r["edges"]]["full"].setdefault(r["environment"], {})[key] = r["claims"]
         if key == "main":
+            entries[r["edges"]].setdefault("by_alpha", {})[r["environment"]] = r["claims_by_alpha"]
+            entries[r["edges"]].setdefault("evidence", {})[r["environment"]] = r["evidence"]
             entries[r["edges"]].setdefault("sampled_failure", {})[r["environment"]] = False
             entries[r["edges"]].setdefault("capped_extra", []).append(r["environment"])
     ranked = sorted((entries[n] for n in full_set[envs[0]]), key=lambda x: candidate_key(x, envs, cfg.robust_eps))
@@ -564,7 +575,9 @@ def summarize(study: dict) -> dict:
     Returns
     -------
     dict
-        ``shares``, ``joint``, ``all_eleven``, ``conflicts``.
+        ``shares``, ``joint``, ``all_eleven``, ``conflicts`` (per environment: pairs of study claims that each
+        hold somewhere but never together, every pair's counts, the most claims held, and ``by_alpha``: per α,
+        on how many judged graphs each claim holds by its rule on that α's points alone).
     """
     envs = study["config"]["environments"]
     graphs = study["graphs"]
@@ -624,11 +637,17 @@ def summarize(study: dict) -> dict:
                 nb = sum(g["full"][e]["main"].get(b) is True for g in judged)
                 pairs.append({"a": a, "b": b, "both": both, "a_holds": na, "b_holds": nb, "judged": len(judged)})
         best = max((sum(g["full"][e]["main"].get(c) is True for c in STUDY_CLAIMS) for g in judged), default=0)
+        alphas = sorted({a for g in judged for a in ((g.get("by_alpha") or {}).get(e) or {})}, key=float, reverse=True)
+        per_alpha = {
+            a: {c: sum(((g.get("by_alpha") or {}).get(e) or {}).get(a, {}).get(c) is True for g in judged) for c in STUDY_CLAIMS}
+            for a in alphas
+        }
         conflicts[e] = {
             "never_together": [p for p in pairs if p["both"] == 0 and p["a_holds"] and p["b_holds"]],
             "pairs": pairs,
             "max_study_claims_held": best,
             "judged": len(judged),
+            "by_alpha": per_alpha,
         }
     return {"shares": shares, "joint": joint, "all_eleven": all_eleven, "conflicts": conflicts}
 
