@@ -46,7 +46,7 @@ def shares_figure(study: dict, folder: Path) -> str:
     x = np.arange(len(claims))
     for k, e in enumerate(envs):
         sh = study["shares"][e]
-        surv = [sh[c]["survivors"]["share"] if c != "simple_unstable_fig4" else sh[c]["first_pass"]["share"] for c in claims]
+        surv = [sh[c]["survivors"]["share"] if c != "simple_unstable_fig4" else 1.0 for c in claims]  # 3: the filter
         est = [sh[c]["estimated_share"] if c != "simple_unstable_fig4" else sh[c]["first_pass"]["share"] for c in claims]
         axes[0].bar(x + k * width, [np.nan if v is None else v for v in est], width, label=e)
         axes[1].bar(x + k * width, [np.nan if v is None else v for v in surv], width, label=e)
@@ -119,11 +119,13 @@ def margin_figure(study: dict, folder: Path) -> str:
             if g["first_pass"]["main"][e]["max_real"]
         ]
         vals = np.asarray(vals) / eps
-        ax.hist(np.clip(vals, -5, 5), bins=80, histtype="step", label=e)
+        edges = np.concatenate([-np.logspace(3, 0, 25), np.linspace(-1, 1, 41)[1:-1], np.logspace(0, 3, 25)])
+        ax.hist(np.clip(vals, -999, 999), bins=edges, histtype="step", label=e)
+    ax.set_xscale("symlog", linthresh=1.0)
     ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("max over k_c ∈ {1, 4, 10} of max Re λ of the simple loop, in units of ε (clipped to ±5)")
+    ax.set_xlabel("worst max Re λ of the simple loop over k_c = 1, 4, 10, in units of ε (symlog)")
     ax.set_ylabel("graphs")
-    ax.set_title(f"Simple loop margins (ε = {eps:g}); right of 0: claim 3 can hold", fontsize=10)
+    ax.set_title(f"Simple loop margins (ε = {eps:g}); right of 0: unstable at some k_c", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return save_figure(fig, folder, "topologies_margin.png")

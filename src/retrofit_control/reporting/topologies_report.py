@@ -191,6 +191,17 @@ def _answer(study: dict) -> list[str]:
                 )
                 + "."
             )
+        mp = cf.get("model_points") or {}
+        parts = []
+        for label, text in (("pass_claim_3", "graphs that pass claim 3"), ("fail_claim_3", "the other judged graphs")):
+            for a, cnt in (mp.get(label) or {}).items():
+                if cnt["points"]:
+                    parts.append(
+                        f"{text}, α = {a}: simple loop unstable at {cnt['simple_unstable']}/{cnt['points']}, "
+                        f"retrofit within 10 % of γ̂⁺ at {cnt['retrofit_comparable']}, simple at {cnt['simple_comparable']}"
+                    )
+        if parts:
+            lines.append("  The bt2 / bt8 points (claims 5 and 6 need both halves): " + "; ".join(parts) + ".")
         never = [c for c in claims if not any(
             (g["full"].get(e) or {}).get("main", {}).get(c) is True for g in study["graphs"]
         )]

@@ -50,7 +50,7 @@ from retrofit_control.model.topologies import (
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS, judge_claim, judge_claims
+from retrofit_control.workflows.claims import COMPARABLE_RTOL, PAPER_CLAIM_IDS, judge_claim, judge_claims
 from retrofit_control.workflows.parallel import run_tasks
 from retrofit_control.workflows.results import to_jsonable
 from retrofit_control.workflows.sweep import run_experiments
@@ -321,10 +321,42 @@ def full_claims(edges, environment: str, eps: float = EPS_N, modeling_error: lis
         "eps": float(eps),
         "claims": {r["id"]: r["holds"] for r in rows},
         "claims_by_alpha": by_alpha,
+        "model_points": model_point_counts(perf),
         "evidence": {r["id"]: r["evidence"] for r in rows},
         "performance": perf,
         "seconds": time.perf_counter() - t0,
     }
+
+
+def model_point_counts(performance: list[dict]) -> dict:
+    """Why claims 5 and 6 fail: per α, the bt2 / bt8 points, how many have an unstable simple loop, and how many
+    have the retrofit and the simple ‖T_zd‖∞ within :data:`~retrofit_control.workflows.claims.COMPARABLE_RTOL`
+    of γ̂⁺ (the two halves of the claims' rule, counted apart).
+
+    Parameters
+    ----------
+    performance : list of dict
+        Performance rows of one run.
+
+    Returns
+    -------
+    dict
+        α → ``{"points", "simple_unstable", "retrofit_comparable", "simple_comparable"}``.
+    """
+
+    def near(x, ref):
+        return x is not None and ref is not None and abs(x - ref) <= COMPARABLE_RTOL * ref
+
+    out = {}
+    for a in sorted({r["alpha"] for r in performance}, reverse=True):
+        rows = [r for r in performance if r["alpha"] == a and r["model"] in ("bt2", "bt8") and not r.get("error")]
+        out[f"{a:g}"] = {
+            "points": len(rows),
+            "simple_unstable": sum(not r["simple"]["stable"] for r in rows),
+            "retrofit_comparable": sum(near(r["retrofit"]["hinf"], r["retrofit"]["gamma_hat"]) for r in rows),
+            "simple_comparable": sum(near(r["simple"]["hinf"], r["retrofit"]["gamma_hat"]) for r in rows),
+        }
+    return out
 
 
 def compute_topology_task(task: dict):
@@ -496,6 +528,7 @@ def run_topology_study(
         entries[r["edges"]]["full"].setdefault(r["environment"], {})["main"] = r["claims"]
         entries[r["edges"]].setdefault("by_alpha", {})[r["environment"]] = r["claims_by_alpha"]
         entries[r["edges"]].setdefault("evidence", {})[r["environment"]] = r["evidence"]
+        entries[r["edges"]].setdefault("model_points", {})[r["environment"]] = r["model_points"]
     for task, chunk in zip(rfp_tasks, out2[len(full_tasks) :]):
         for r in chunk:
             entries[r["edges"]]["first_pass"][f"{task['eps']:g}"] = r["environments"]
@@ -517,6 +550,7 @@ def run_topology_study(
         if key == "main":
             entries[r["edges"]].setdefault("by_alpha", {})[r["environment"]] = r["claims_by_alpha"]
             entries[r["edges"]].setdefault("evidence", {})[r["environment"]] = r["evidence"]
+            entries[r["edges"]].setdefault("model_points", {})[r["environment"]] = r["model_points"]
             entries[r["edges"]].setdefault("sampled_failure", {})[r["environment"]] = False
             entries[r["edges"]].setdefault("capped_extra", []).append(r["environment"])
     ranked = sorted((entries[n] for n in full_set[envs[0]]), key=lambda x: candidate_key(x, envs, cfg.robust_eps))
@@ -642,7 +676,18 @@ def summarize(study: dict) -> dict:
             a: {c: sum(((g.get("by_alpha") or {}).get(e) or {}).get(a, {}).get(c) is True for g in judged) for c in STUDY_CLAIMS}
             for a in alphas
         }
+        model_points = {}
+        for label, group in (("pass_claim_3", surv_all), ("fail_claim_3", [g for g in judged if g not in surv_all])):
+            agg: dict = {}
+            for g in group:
+                for a, cnt in ((g.get("model_points") or {}).get(e) or {}).items():
+                    slot = agg.setdefault(a, dict.fromkeys(cnt, 0) | {"graphs": 0})
+                    for k, v in cnt.items():
+                        slot[k] += v
+                    slot["graphs"] += 1
+            model_points[label] = agg
         conflicts[e] = {
+            "model_points": model_points,
             "never_together": [p for p in pairs if p["both"] == 0 and p["a_holds"] and p["b_holds"]],
             "pairs": pairs,
             "max_study_claims_held": best,
