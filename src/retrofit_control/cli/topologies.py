@@ -147,7 +147,8 @@ def run(args: argparse.Namespace) -> int:
                 sub_cmd += f" --environment {cfg.environments[0]}"
             atomic_write_text(sub / "results.json", results_json(res))
             atomic_write_text(sub / "results.csv", results_csv(res))
-            atomic_write_text(sub / "report.md", render_report(res, rfigs[name], sub_cmd + " (identification study skipped)"))
+            sub_cmd += " (identification study skipped)"
+            atomic_write_text(sub / "report.md", render_report(res, rfigs[name], sub_cmd))
         atomic_write_text(stage / "topologies.json", topologies_json(study))
         atomic_write_text(stage / "topologies.csv", topologies_csv(study))
         atomic_write_text(

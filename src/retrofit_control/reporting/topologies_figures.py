@@ -135,7 +135,8 @@ def _draw(ax, edges: str, title: str) -> None:
     g = nx.Graph()
     g.add_nodes_from(range(1, 7))
     g.add_edges_from(tuple(int(v) for v in e.split("-")) for e in edges.split(","))
-    pos = {k: (np.cos(np.pi / 2 - 2 * np.pi * (k - 1) / 6), np.sin(np.pi / 2 - 2 * np.pi * (k - 1) / 6)) for k in range(1, 7)}
+    angle = {k: np.pi / 2 - 2 * np.pi * (k - 1) / 6 for k in range(1, 7)}
+    pos = {k: (np.cos(a), np.sin(a)) for k, a in angle.items()}
     colors = ["tab:orange" if n in (1, 5, 6) else "tab:blue" for n in g.nodes]
     nx.draw_networkx(g, pos, ax=ax, node_color=colors, font_color="white", node_size=420)
     ax.set_title(title, fontsize=9)

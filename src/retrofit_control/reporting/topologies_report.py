@@ -120,7 +120,7 @@ def _robust_lines(study: dict) -> list[str]:
         r = study["shares"][e]["simple_unstable_fig4"]["robust"]
         lines.append(f"* {e}: {r['holds_at_every_eps']} of the {r['of']} graphs that pass at ε = {eps:g} pass at every ε.")
     prim = envs[0]
-    rows = [g for g in study["graphs"] if len((g["full"].get(prim) or {})) > 1]
+    rows = [g for g in study["graphs"] if len(g["full"].get(prim) or {}) > 1]
     if rows:
         claims = study["claims"]["study"]
         lines += [
@@ -139,7 +139,7 @@ def _robust_lines(study: dict) -> list[str]:
                 for c in claims
                 if len({v.get(c) for v in vals if v is not None}) > 1
             ]
-            tag = " (A)" if g["edges"] == study["topology_a"] else (" (candidate)" if g["edges"] == study["candidate"] else "")
+            tag = {study["topology_a"]: " (A)", study["candidate"]: " (candidate)"}.get(g["edges"], "")
             lines.append(f"| `{g['edges']}`{tag} | " + " | ".join(held) + f" | {', '.join(flips) or 'none'} |")
     return lines
 

@@ -673,7 +673,10 @@ def summarize(study: dict) -> dict:
         best = max((sum(g["full"][e]["main"].get(c) is True for c in STUDY_CLAIMS) for g in judged), default=0)
         alphas = sorted({a for g in judged for a in ((g.get("by_alpha") or {}).get(e) or {})}, key=float, reverse=True)
         per_alpha = {
-            a: {c: sum(((g.get("by_alpha") or {}).get(e) or {}).get(a, {}).get(c) is True for g in judged) for c in STUDY_CLAIMS}
+            a: {
+                c: sum(((g.get("by_alpha") or {}).get(e) or {}).get(a, {}).get(c) is True for g in judged)
+                for c in STUDY_CLAIMS
+            }
             for a in alphas
         }
         model_points = {}
