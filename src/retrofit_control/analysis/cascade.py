@@ -21,6 +21,7 @@ from retrofit_control.linalg.modal import (
     modal_form,
 )
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
+from retrofit_control.linalg.verdicts import StabilityVerdict, combine, judge, network_verdict
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.interconnect import loop_matrices, plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
@@ -143,6 +144,31 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
         zcheck=zcheck,
         sizes={"z": pz, "w": pw, "v": d.v, "u": pu},
     )
+
+
+def cascade_verdict(cas: Cascade) -> StabilityVerdict:
+    """Internal stability of the retrofit loop from its cascade (Theorem 3.3, eq. sstzd), block by block.
+
+    The cascade's state matrix is block lower triangular, so its spectrum is the union of the upstream
+    block's (G⁺ closed with K̂) and the pre-existing network's.  Each is judged at its own scale
+    (:func:`retrofit_control.linalg.verdicts.judge`): a slow genuine mode of the upstream block is not
+    measured against the controller's ‖A_K‖₁ and the pre-existing block's modes not against it at all.
+    The pre-existing block is judged once per environment, with its proven null mode (the common angle)
+    set aside (:func:`retrofit_control.linalg.verdicts.network_verdict`); no other mode is set aside.
+
+    Parameters
+    ----------
+    cas : Cascade
+        The retrofit loop's cascade (:func:`cascade`).
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    up_mf = cas.modal_forms[0]
+    up = judge(cas.upstream.A, up_mf)
+    pre, _ = network_verdict(cas.downstream.A, cas.downstream.C, cached_modal_form(cas.downstream.A))
+    return combine([up, pre], ["upstream block (G⁺ with K̂)", "pre-existing network"])
 
 
 def cascade_formula(

@@ -11,9 +11,13 @@ from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.modal import (
     ModalForm,
 )
-from retrofit_control.linalg.norms import (
-    stability_from_modal_form,
-    stability_up_to_hidden_modes,
+from retrofit_control.linalg.verdicts import (
+    NullMode,
+    StabilityVerdict,
+    extended_null_mode,
+    find_null_mode,
+    judge,
+    network_verdict,
 )
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import loop_matrices
@@ -120,12 +124,76 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     return LTI(A, B, C, np.zeros((d.w, d.v)), inputs=G.labels["v"], outputs=G.labels["w"])
 
 
-def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
-    """Internal stability of a closed loop, up to marginal modes unobservable from z.
+def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple[StabilityVerdict, NullMode | None]:
+    """Three-valued stability of the pre-existing network G ∘ Ḡ (eq. timepre), its proven null mode set aside.
 
-    Judged on ``mf``, a modal form of ``A``, when one is given and can decide
-    (:func:`~retrofit_control.linalg.norms.stability_from_modal_form`), otherwise on the ordered Schur form
-    (:func:`~retrofit_control.linalg.norms.stability_up_to_hidden_modes`); the rule is the same.
+    Memoized per environment (:func:`retrofit_control.linalg.verdicts.network_verdict`).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    (StabilityVerdict, NullMode or None)
+        The verdict and the null mode (the common angle θ = 1 of a momentum-conserving network), if proven.
+    """
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    A0 = loop_matrices(G, E)
+    Cz = np.hstack([G.S, np.zeros((G.dims.z, E.n_states))])
+    return network_verdict(A0, Cz)
+
+
+def loop_verdict(
+    subsystem: Subsystem, environment: Environment, controller, loop: LTI | None = None, mf: ModalForm | None = None
+) -> StabilityVerdict:
+    """Three-valued internal stability of the whole loop of G, Ḡ and any controller (``None``: no control).
+
+    Every mode counts, except the pre-existing network's proven null mode when it is still a null mode of
+    the loop: the null vector (θ = 1, θ̇ = 0, x_e) of the pre-existing network, extended to the
+    controller's states (:func:`~retrofit_control.linalg.verdicts.extended_null_mode`), must again pass
+    :func:`~retrofit_control.linalg.verdicts.verify_null_mode` on the loop's state matrix and z.  Any other
+    mode with ``Re λ ≥ 0`` (an unstable controller state that nothing drives or reads included) makes the
+    loop unstable; a mode that double precision and ball arithmetic cannot place makes it undecided.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v).
+    loop : LTI, optional
+        :func:`closed_loop` of the same arguments, when already built.
+    mf : ModalForm, optional
+        A modal form of ``loop.A``.
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    if loop is None:
+        loop = closed_loop(G, E, controller)
+    pre, mode = preexisting_verdict(G, E)
+    if controller is None and loop.A.shape[0] == G.n + E.n_states:
+        return pre
+    lmode = None if mode is None else extended_null_mode(loop.A, loop.C[: G.dims.z], mode)
+    return judge(loop.A, mf, null_mode=lmode)
+
+
+def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
+    """Internal stability of a closed loop given by its matrices: ``(stable, largest real part)``.
+
+    The three-valued verdict (:func:`retrofit_control.linalg.verdicts.judge`) with the structural null mode
+    set aside where proven (:func:`retrofit_control.linalg.verdicts.find_null_mode`); "stable" only when
+    proven, so an undecided loop counts as not stable here.  Prefer :func:`loop_verdict`.
 
     Parameters
     ----------
@@ -139,10 +207,7 @@ def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -
     Returns
     -------
     tuple of (bool, float)
-        ``(stable, largest real part of the remaining eigenvalues)``.
+        ``(stable, largest real part of the eigenvalues judged)``.
     """
-    verdict = stability_from_modal_form(mf, Cz)
-    if verdict is not None:
-        return verdict
-    stable, mr, _ = stability_up_to_hidden_modes(A, Cz)
-    return stable, mr
+    v = judge(A, mf, null_mode=find_null_mode(A, Cz, mf))
+    return v.stable, v.max_real

@@ -8,16 +8,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retrofit_control.analysis.cascade import Cascade, bounds_hold, cascade
-from retrofit_control.analysis.closed_loop import closed_loop, loop_stability, t_zd
+from retrofit_control.analysis.cascade import Cascade, bounds_hold, cascade, cascade_verdict
+from retrofit_control.analysis.closed_loop import closed_loop, loop_verdict, t_zd
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.modal import (
     cached_modal_form,
     modal_form,
+    modal_hinf_norm,
 )
 from retrofit_control.linalg.norms import (
+    _peak_gain,
     modal_or_ab13dd_norm,
 )
+from retrofit_control.linalg.verdicts import NullMode, StabilityVerdict
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import ModuleController
@@ -31,7 +35,8 @@ class Performance:
     Attributes
     ----------
     stable : bool
-        The closed loop is internally stable (marginal modes unobservable from z allowed).
+        The closed loop is proven internally stable (``verdict.status == "stable"``; the proven null mode
+        of the pre-existing network set aside).
     hinf : float
         ‖T_zd‖∞ (inf when unstable).
     gamma_hat : float
@@ -41,7 +46,10 @@ class Performance:
     bounds_hold : bool
         ``|γ̌⁺ − γ̂⁺| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺`` (eq. Tul2), to a relative tolerance.
     max_real : float
-        Largest real part of the closed-loop eigenvalues that z can see.
+        Largest real part of the closed-loop eigenvalues judged (all but the proven null mode).
+    verdict : StabilityVerdict or None
+        The three-valued verdict (:func:`~retrofit_control.analysis.cascade.cascade_verdict`): status,
+        reason, whether certified, the modes set aside.
     """
 
     stable: bool
@@ -50,6 +58,17 @@ class Performance:
     gamma_check: float
     bounds_hold: bool
     max_real: float
+    verdict: StabilityVerdict | None = None
+
+    @property
+    def status(self) -> str:
+        """``"stable"``, ``"unstable"`` or ``"undecided"``."""
+        return self.verdict.status if self.verdict is not None else ("stable" if self.stable else "unstable")
+
+    @property
+    def reason(self) -> str:
+        """How the verdict was reached."""
+        return self.verdict.reason if self.verdict is not None else ""
 
 
 @blas_pinned
@@ -92,18 +111,57 @@ def evaluate_retrofit(
         cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
     T = cas.t_zd()
     up_mf, mf = cas.modal_forms
-    stable, mr = loop_stability(T.A, T.C, mf)
+    verdict = cascade_verdict(cas)
     g_hat = modal_or_ab13dd_norm(up_mf, cas.zhat)
     g_check = modal_or_ab13dd_norm(mf, cas.zcheck)
-    hinf = modal_or_ab13dd_norm(mf, T) if stable else np.inf
+    hinf = _loop_norm(mf, T, verdict, cas.upstream.n_states)
     return Performance(
-        stable=stable,
+        stable=verdict.stable,
         hinf=hinf,
         gamma_hat=g_hat,
         gamma_check=g_check,
         bounds_hold=bounds_hold(hinf, g_hat, g_check),
-        max_real=mr,
+        max_real=verdict.max_real,
+        verdict=verdict,
     )
+
+
+def _loop_norm(mf, T: LTI, verdict: StabilityVerdict, offset: int = 0) -> float:
+    """‖T‖∞ of a loop whose verdict is known: ``inf`` unless proven stable.
+
+    The norm's own marginal-mode rule (:func:`~retrofit_control.linalg.norms.hinf_norm`) measures modes
+    against ``‖A‖₁``; where it calls a proven-stable loop unstable (a slow genuine mode next to a large
+    controller), the norm is computed on the realization with the proven null mode removed
+    (:func:`_without_null_mode`) by the modal branch-and-bound or AB13DD, which assume stability.
+    """
+    if not verdict.stable:
+        return np.inf
+    val = modal_or_ab13dd_norm(mf, T)
+    if np.isfinite(val):
+        return val
+    R = _without_null_mode(T, verdict.null_mode, offset)
+    rmf = modal_form(R.A)
+    out = modal_hinf_norm(rmf, R.B, R.C, R.D, A=R.A) if rmf is not None and R.A.size else None
+    return float(out[0]) if out is not None else float(_peak_gain(R.A, R.B, R.C, R.D)[0])
+
+
+def _without_null_mode(T: LTI, mode: NullMode | None, offset: int) -> LTI:
+    """The realization without the proven null mode (state ``offset + k``; ``v`` extended by zeros above it).
+
+    In the coordinates ``P⁻¹x`` (``P = I + (v − e_k) e_kᵀ``) the mode's state drives nothing and z reads it
+    only through ``C v`` (zero to rounding), so deleting it leaves the same transfer function:
+    ``(A[~k, ~k] − v[~k] A[k, ~k], B[~k] − v[~k] B[k], C[:, ~k], D)``.
+    """
+    if mode is None:
+        return T
+    n = T.A.shape[0]
+    v = np.zeros(n)
+    v[offset : offset + mode.vector.size] = mode.vector
+    k = offset + mode.index
+    idx = np.array([i for i in range(n) if i != k], dtype=int)
+    A = T.A[np.ix_(idx, idx)] - np.outer(v[idx], T.A[k, idx])
+    B = T.B[idx] - np.outer(v[idx], T.B[k])
+    return LTI(A, B, T.C[:, idx], T.D)
 
 
 def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
@@ -125,19 +183,33 @@ class LoopVerdict:
     Attributes
     ----------
     stable : bool
-        Internally stable up to marginal modes hidden from z.
+        Proven internally stable (``verdict.status == "stable"``; only the pre-existing network's proven
+        null mode set aside).
     hinf : float
-        ‖T_zd‖∞ (inf when unstable).
+        ‖T_zd‖∞ (inf unless stable).
     max_real : float
-        Largest real part of the eigenvalues that z can see.
+        Largest real part of the eigenvalues judged.
     worst_eigenvalue : complex
         An eigenvalue with that real part (nan when there is none).
+    verdict : StabilityVerdict or None
+        The three-valued verdict with its reason.
     """
 
     stable: bool
     hinf: float
     max_real: float
     worst_eigenvalue: complex
+    verdict: StabilityVerdict | None = None
+
+    @property
+    def status(self) -> str:
+        """``"stable"``, ``"unstable"`` or ``"undecided"``."""
+        return self.verdict.status if self.verdict is not None else ("stable" if self.stable else "unstable")
+
+    @property
+    def reason(self) -> str:
+        """How the verdict was reached."""
+        return self.verdict.reason if self.verdict is not None else ""
 
 
 @blas_pinned
@@ -145,8 +217,10 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     """Stability, ‖T_zd‖∞ and the worst visible eigenvalue of the loop of G, Ḡ and any controller.
 
     One modal form of the loop's state matrix serves the verdict, the norm and the eigenvalue (the
-    pre-existing system's, ``controller=None``, is cached per environment); Schur form and AB13DD where it
-    is unavailable.
+    pre-existing system's, ``controller=None``, is cached per environment).  The verdict is three-valued
+    (:func:`~retrofit_control.analysis.closed_loop.loop_verdict`: the whole loop, only the proven null mode
+    set aside).  A :class:`~retrofit_control.synthesis.retrofit.RetrofitController` is judged on its
+    cascade instead, exactly as :func:`evaluate_retrofit` judges it (Theorem 3.3), so the two agree.
 
     Parameters
     ----------
@@ -163,15 +237,33 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     """
     subsystem = as_subsystem(subsystem)
     environment = as_environment(environment)
+    if isinstance(controller, RetrofitController):
+        perf = _retrofit_loop(subsystem, environment, controller)
+        v = perf.verdict
+        return LoopVerdict(stable=v.stable, hinf=perf.hinf, max_real=v.max_real, worst_eigenvalue=v.worst, verdict=v)
     K = as_controller(controller)
-    loop = closed_loop(subsystem.balanced(), environment.balanced(), None if K is None else K.balanced())
-    dz = subsystem.dims.z
+    G, E = subsystem.balanced(), environment.balanced()
+    Kb = None if K is None else K.balanced()
+    loop = closed_loop(G, E, Kb)
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
-    stable, mr = loop_stability(loop.A, loop.C[:dz], mf)
-    hinf = modal_or_ab13dd_norm(mf, t_zd(loop, subsystem)) if stable else np.inf
-    lam = mf.lam if mf is not None else np.linalg.eigvals(loop.A)
-    worst = complex(lam[np.argmin(np.abs(lam.real - mr))]) if lam.size and np.isfinite(mr) else complex("nan")
-    return LoopVerdict(stable=stable, hinf=hinf, max_real=mr, worst_eigenvalue=worst)
+    verdict = loop_verdict(G, E, Kb, loop, mf)
+    mr = verdict.max_real
+    hinf = _loop_norm(mf, t_zd(loop, subsystem), verdict)
+    worst = verdict.worst
+    if not np.isfinite(worst.real) and np.isfinite(mr):
+        lam = mf.lam if mf is not None else np.linalg.eigvals(loop.A)
+        worst = complex(lam[np.argmin(np.abs(lam.real - mr))]) if lam.size else complex("nan")
+    return LoopVerdict(stable=verdict.stable, hinf=hinf, max_real=mr, worst_eigenvalue=worst, verdict=verdict)
+
+
+def _retrofit_loop(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
+    """The verdict and ‖T_zd‖∞ of a retrofit loop from its cascade (the part of :func:`evaluate_retrofit`
+    that :func:`evaluate_loop` needs)."""
+    cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
+    verdict = cascade_verdict(cas)
+    hinf = _loop_norm(cas.modal_forms[1], cas.t_zd(), verdict, cas.upstream.n_states)
+    return Performance(stable=verdict.stable, hinf=hinf, gamma_hat=np.nan, gamma_check=np.nan, bounds_hold=False,
+                       max_real=verdict.max_real, verdict=verdict)
 
 
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:

@@ -1,0 +1,194 @@
+"""Verified linear algebra through python-flint (Arb ball arithmetic): the only module that imports flint.
+
+Used by :mod:`retrofit_control.linalg.verdicts` where double precision cannot decide a stability verdict:
+
+* :func:`real_part_enclosures` — rigorous enclosures of the real parts of the eigenvalues of a real
+  matrix (``acb_mat.eig``, escalating the working precision), optionally of the matrix with one
+  structural null vector deflated (the deflated matrix is formed in ball arithmetic);
+* :func:`residual_bound` — a rigorous componentwise upper bound of ``|A v|`` and of ``|A| |v|``;
+* :func:`is_exactly_singular` — the exact rank test of a double matrix (its entries are rationals).
+
+Every input double is converted exactly (a double is a dyadic rational), so the enclosures are those of
+the matrix as given, not of a rounded copy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import flint
+import numpy as np
+
+#: Working precisions (bits) tried in turn by :func:`real_part_enclosures`.
+PRECISIONS = (53, 128, 256)
+
+
+@dataclass(frozen=True)
+class Enclosures:
+    """Rigorous enclosures of the real parts of a matrix's eigenvalues.
+
+    Attributes
+    ----------
+    lower, upper : numpy.ndarray
+        Outward-rounded bounds ``lower[i] ≤ Re λᵢ ≤ upper[i]`` (one entry per eigenvalue, with
+        multiplicity; a cluster that could not be separated is repeated).
+    exact_zero : numpy.ndarray
+        Boolean mask: the enclosure is the exact point 0 (the eigenvalue is proven to be 0).
+    prec : int
+        The working precision (bits) that produced them.
+    clustered : bool
+        Some eigenvalues could only be enclosed as a cluster (``multiple=True``).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    exact_zero: np.ndarray
+    prec: int
+    clustered: bool
+
+
+def _float_up(x) -> float:
+    """The smallest double ≥ the exact arb point ``x`` (outward rounding)."""
+    f = float(x)
+    if not np.isfinite(f):
+        return f
+    while flint.arb(f) < x:
+        f = float(np.nextafter(f, np.inf))
+    return f
+
+
+def _float_down(x) -> float:
+    f = float(x)
+    if not np.isfinite(f):
+        return f
+    while flint.arb(f) > x:
+        f = float(np.nextafter(f, -np.inf))
+    return f
+
+
+def _arb_matrix(A: np.ndarray):
+    return flint.arb_mat([[float(a) for a in row] for row in np.asarray(A, dtype=float)])
+
+
+def _deflated(A: np.ndarray, v: np.ndarray, k: int):
+    """``A[~k, ~k] − v[~k] A[k, ~k]`` in ball arithmetic: the spectrum of ``A − (A v) e_kᵀ`` without its zero.
+
+    With ``v_k = 1`` and ``P = I + (v − e_k) e_kᵀ``, ``P⁻¹ (A − (Av) e_kᵀ) P`` has a zero column k; deleting
+    row and column k leaves this matrix (see :func:`retrofit_control.linalg.verdicts.deflate`).
+    """
+    n = A.shape[0]
+    idx = [i for i in range(n) if i != k]
+    M = flint.arb_mat(n - 1, n - 1)
+    for a, i in enumerate(idx):
+        vi = flint.arb(float(v[i]))
+        for b, j in enumerate(idx):
+            M[a, b] = flint.arb(float(A[i, j])) - vi * flint.arb(float(A[k, j]))
+    return M
+
+
+def real_part_enclosures(
+    A: np.ndarray, *, null_vector: np.ndarray | None = None, index: int | None = None, precisions=PRECISIONS
+) -> Enclosures | None:
+    """Rigorous enclosures of ``Re λ`` for every eigenvalue of ``A`` (or of its deflation), or ``None``.
+
+    Arb's ``acb_mat.eig`` (van der Hoeven–Mourrain isolation, then Rump's cluster algorithm with
+    ``multiple=True`` when the eigenvalues cannot be isolated) at increasing working precision; the first
+    precision whose enclosures all exclude 0 (or are exactly 0) is returned, else the tightest found.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix (converted exactly).
+    null_vector : numpy.ndarray, optional
+        A vector ``v`` with ``v[index] == 1``: the enclosures are then those of the deflated matrix
+        ``A[~k, ~k] − v[~k] A[k, ~k]`` (the spectrum of ``A − (A v) e_kᵀ`` without the zero of ``v``),
+        formed in ball arithmetic.
+    index : int, optional
+        ``k``, with ``null_vector``.
+    precisions : sequence of int
+        Working precisions (bits) to try.
+
+    Returns
+    -------
+    Enclosures or None
+        ``None`` when no precision gives finite enclosures.
+    """
+    A = np.asarray(A, dtype=float)
+    best = None
+    for prec in precisions:
+        with flint.ctx.workprec(prec):
+            M = _arb_matrix(A) if null_vector is None else _deflated(A, np.asarray(null_vector, float), int(index))
+            n = M.nrows()
+            if n == 0:
+                return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), prec, False)
+            C = flint.acb_mat(M)
+            clustered = False
+            try:
+                E = C.eig()
+            except ValueError:
+                clustered = True
+                try:
+                    E = C.eig(multiple=True)
+                except ValueError:
+                    continue
+            re = [e.real for e in E]
+            if not all(r.is_finite() for r in re):
+                continue
+            lower = np.array([_float_down(r.lower()) for r in re])
+            upper = np.array([_float_up(r.upper()) for r in re])
+            zero = np.array([r.is_exact() and r.is_zero() for r in re], dtype=bool)
+        best = Enclosures(lower, upper, zero, prec, clustered)
+        if np.all((upper < 0) | (lower > 0) | zero):
+            return best
+    return best
+
+
+def residual_bound(A: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous upper bounds of ``|A v|`` and of ``|A| |v|``, componentwise (exact inputs, ball arithmetic).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real matrix (p × n).
+    v : numpy.ndarray
+        Real vector (n).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Upper bounds of ``|(A v)ᵢ|`` and of ``Σⱼ |Aᵢⱼ| |vⱼ|``.
+    """
+    A = np.asarray(A, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if A.size == 0:
+        return np.zeros(A.shape[0]), np.zeros(A.shape[0])
+    with flint.ctx.workprec(128):
+        M = _arb_matrix(A)
+        x = flint.arb_mat([[float(t)] for t in v])
+        r = M * x
+        res = np.array([_float_up(abs(r[i, 0]).upper()) for i in range(A.shape[0])])
+    mag = np.abs(A) @ np.abs(v)
+    mag = np.nextafter(mag * (1 + 4 * A.shape[1] * np.finfo(float).eps), np.inf)  # a bound of the rounded sum
+    return res, mag
+
+
+def is_exactly_singular(A: np.ndarray) -> bool:
+    """True when the double matrix ``A``, read as exact rationals, is singular (exact rank by fmpq_mat).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix.
+
+    Returns
+    -------
+    bool
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return False
+    M = flint.fmpq_mat([[flint.fmpq(*float(a).as_integer_ratio()) for a in row] for row in A])
+    return int(M.rank()) < A.shape[0]
+
+
+__all__ = ["PRECISIONS", "Enclosures", "is_exactly_singular", "real_part_enclosures", "residual_bound"]

@@ -1,0 +1,615 @@
+"""Three-valued stability verdicts: stable, unstable, or undecided with the reason; never a false "stable".
+
+A verdict on a state matrix ``A`` is reached in two steps:
+
+1. **Fast path** (double precision): the eigendecomposition ``A V ≈ V Λ`` (usually already computed for the
+   norms) and Gerschgorin's theorem on the exact similarity ``V⁻¹ A V = Λ + V⁻¹ (A V − V Λ)``: every
+   eigenvalue lies in a disk of radius ``rᵢ`` (a row sum of the residual in eigenvector coordinates, with
+   the rounding bounded a priori, :func:`eigenvalue_radii`) around a computed one; a well-conditioned
+   eigenvalue gets a small radius whatever the others.  All disks in the open left half plane: stable; a
+   disk in the right half plane apart from every other disk: unstable (it holds exactly one eigenvalue);
+   otherwise undecided.
+2. **Certified path**, only for the matrices the fast path leaves undecided: Arb ball-arithmetic
+   enclosures of the eigenvalues of the matrix as given (:mod:`retrofit_control.linalg.flint`), at
+   escalating precision, and an exact rank test for an eigenvalue exactly at 0.  If that cannot decide
+   either, the verdict is "undecided" with the reason.
+
+No mode is dropped because an output cannot see it, with one exception proven from the structure: the
+**null mode** of a momentum-conserving network (the common angle θ = 1, θ̇ = 0, eq. timesys with
+zero ground springs), which z = θ̇ cannot see.  :func:`find_null_mode` accepts a vector ``v`` (``v_k = 1``)
+only when ``|A v|`` and ``|C v|`` are, row by row, below :data:`NULL_TOL` times the row's magnitude
+(bounded rigorously in ball arithmetic): ``A`` is then within that relative perturbation (the data's
+rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null vector that z cannot see.  That mode
+is set aside and the rest of the spectrum of ``A₀``, ``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is
+judged as above.  Any other mode with ``Re λ ≥ 0``, visible or not, makes the verdict "unstable".
+
+The retrofit loop is judged block by block (Theorem 3.3, eq. sstzd): see
+:func:`retrofit_control.analysis.cascade.cascade_verdict`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retrofit_control.linalg import flint as _flint
+from retrofit_control.linalg.modal import ModalForm, matrix_scale
+
+#: The three verdicts.
+STATUSES = ("stable", "unstable", "undecided")
+#: Row-relative residual under which a vector counts as a structural null vector (θ = 1, θ̇ = 0) of a
+#: state matrix and as invisible in an output: ``|(A v)ᵢ| ≤ NULL_TOL · Σⱼ|Aᵢⱼ| · ‖v‖∞`` for every row.
+NULL_TOL = 1e-12
+#: Eigenvalues with ``|λ| ≤ NULL_BAND · max(1, ‖A‖₁)`` are the candidates for the null mode.
+NULL_BAND = 1e-8
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass(frozen=True)
+class StabilityVerdict:
+    """Internal stability of ``x' = A x``, three-valued (Theorem 3.3, Definition 2.1).
+
+    Attributes
+    ----------
+    status : str
+        ``"stable"``, ``"unstable"`` or ``"undecided"``.
+    max_real : float
+        Largest real part of the double-precision eigenvalues that were judged (``−inf`` when none).
+    upper : float
+        A verified upper bound of the largest real part (``nan`` when not stable; for "stable", < 0).
+    reason : str
+        How the verdict was reached (and, when undecided, why).
+    certified : bool
+        Decided (or left undecided) by the certified ball-arithmetic path.
+    hidden : numpy.ndarray
+        Eigenvalues set aside as the proven structural null mode (double-precision values).
+    worst : complex
+        A double-precision eigenvalue with real part ``max_real`` (nan when none).
+    null_mode : NullMode or None
+        The null mode set aside, with its vector (for the deflation of a realization).
+    """
+
+    status: str
+    max_real: float
+    upper: float = float("nan")
+    reason: str = ""
+    certified: bool = False
+    hidden: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
+    worst: complex = complex("nan")
+    null_mode: NullMode | None = None
+
+    @property
+    def stable(self) -> bool:
+        """True exactly when the status is ``"stable"``."""
+        return self.status == "stable"
+
+    def as_json(self) -> dict:
+        """``{"verdict", "reason", "certified", "hidden_modes"}``, JSON-safe."""
+        return {
+            "verdict": self.status,
+            "reason": self.reason,
+            "certified": bool(self.certified),
+            "hidden_modes": [[float(z.real), float(z.imag)] for z in np.atleast_1d(self.hidden)],
+        }
+
+
+@dataclass(frozen=True)
+class NullMode:
+    """A proven structural null vector of a state matrix, invisible in the output (:func:`find_null_mode`).
+
+    Attributes
+    ----------
+    vector : numpy.ndarray
+        ``v`` with ``v[index] == 1``.
+    index : int
+        ``k``.
+    eigenvalue : complex
+        The double-precision eigenvalue of the mode (a rounding-level number).
+    residual : float
+        Largest row-relative residual of ``A v`` and ``C v``.
+    """
+
+    vector: np.ndarray
+    index: int
+    eigenvalue: complex
+    residual: float
+
+
+# ---------------------------------------------------------------------------------------------------------
+# statistics of the certified path (for ``retrofit bench``)
+
+_STATS = {"fast": 0, "certified": 0, "certified_seconds": 0.0, "undecided": 0}
+
+
+def certified_statistics() -> dict:
+    """Counts since the last :func:`reset_statistics`: ``fast`` and ``certified`` verdicts, ``undecided`` ones,
+    and the seconds spent in the certified path."""
+    return dict(_STATS)
+
+
+def reset_statistics() -> None:
+    """Zero the counters of :func:`certified_statistics`."""
+    for k in _STATS:
+        _STATS[k] = 0 if k != "certified_seconds" else 0.0
+
+
+# ---------------------------------------------------------------------------------------------------------
+# fast path
+
+
+def _eig(A: np.ndarray, mf: ModalForm | None):
+    if mf is not None and mf.n == A.shape[0]:
+        return mf.lam, mf.V, mf.W
+    try:
+        lam, V = np.linalg.eig(A)
+        with np.errstate(all="ignore"):
+            W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(W))):
+        return None
+    return lam.astype(complex), V.astype(complex), W.astype(complex)
+
+
+def eigenvalue_radii(
+    A: np.ndarray, lam: np.ndarray, V: np.ndarray, W: np.ndarray, extra: np.ndarray | None = None
+) -> np.ndarray:
+    """Radii ``rᵢ``: every eigenvalue of ``A + E`` (``|E| ≤ extra`` entrywise) lies in a disk ``|z − lamᵢ| ≤ rᵢ``.
+
+    Gerschgorin's theorem on the exact similarity ``V⁻¹ (A + E) V = Λ + (I + E₁)⁻¹ W (R + E V)``, with
+    ``R = A V − V Λ`` and ``E₁ = W V − I`` (``W``, the computed inverse of ``V``): ``rᵢ`` is the i-th absolute
+    row sum of the second term, bounded with the rounding of the computed ``R``, ``W R`` and ``W V``
+    (a priori, ``γ = 8 (n + 2) u``) and ``‖(I + E₁)⁻¹ − I‖∞ ≤ e / (1 − e)``, ``e ≥ ‖E₁‖∞``.  A union of disks
+    apart from the others holds as many eigenvalues as disks.  ``inf`` everywhere when ``e ≥ 1/2``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix.
+    lam : numpy.ndarray
+        Computed eigenvalues.
+    V : numpy.ndarray
+        Computed right eigenvectors (columns).
+    W : numpy.ndarray
+        Computed inverse of ``V``.
+    extra : numpy.ndarray, optional
+        Entrywise bound of an error ``E`` already in ``A`` (e.g. of a matrix formed in floating point).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` radii.
+    """
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0)
+    g = 8.0 * (n + 2) * _EPS
+    aV, aW = np.abs(V), np.abs(W)
+    one = np.ones(n)
+    Vsum = aV @ one
+    R = A @ V - V * lam[None, :]
+    WR = W @ R
+    aR = np.abs(R)
+    # |ΔR| ≤ g (|A||V| + |V||Λ|); then |W|(|ΔR| + |E||V|) 1, and the rounding of W R
+    dR = g * (np.abs(A) @ Vsum + aV @ np.abs(lam))
+    if extra is not None:
+        dR = dR + extra @ Vsum
+    rows = np.abs(WR) @ one + aW @ dR + g * (aW @ (aR @ one))
+    E1 = W @ V - np.eye(n)
+    e = float(np.max(np.abs(E1) @ one + g * (aW @ Vsum)))
+    if not (np.isfinite(e) and e < 0.5 and np.all(np.isfinite(rows))):
+        return np.full(n, np.inf)
+    return (rows + e / (1.0 - e) * float(np.max(rows))) * (1.0 + 1e-6)
+
+
+def fast_verdict(A: np.ndarray, mf: ModalForm | None = None, *, extra: np.ndarray | None = None) -> StabilityVerdict:
+    """The double-precision verdict with a verified radius per eigenvalue (:func:`eigenvalue_radii`).
+
+    Stable when every disk lies in the open left half plane; unstable when a disk in the open right
+    half plane is apart from every other disk (it holds exactly one eigenvalue); otherwise undecided.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix.
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed (saves the eigendecomposition).
+    extra : numpy.ndarray, optional
+        Entrywise bound of an error already in ``A`` (see :func:`eigenvalue_radii`).
+
+    Returns
+    -------
+    StabilityVerdict
+        Status "undecided" when some disk touches the imaginary axis.
+    """
+    _STATS["fast"] += 1
+    n = A.shape[0]
+    if n == 0:
+        return StabilityVerdict("stable", -np.inf, -np.inf, "no state")
+    dec = _eig(A, mf)
+    if dec is None:
+        return StabilityVerdict("undecided", np.nan, reason="the eigendecomposition failed in double precision")
+    lam, V, W = dec
+    rho = eigenvalue_radii(A, lam, V, W, extra)
+    re = lam.real
+    i = int(np.argmax(re))
+    mr, worst = float(re[i]), complex(lam[i])
+    top = re + rho
+    if np.all(top < 0):
+        return StabilityVerdict("stable", mr, float(np.max(top)),
+                                f"double-precision eigenvalues with verified radii ≤ {float(np.max(rho)):.2g}",
+                                worst=worst)
+    for j in np.flatnonzero(re - rho > 0):
+        d = np.abs(lam - lam[j]) - rho - rho[j]
+        d[j] = np.inf
+        if np.all(d > 0):
+            return StabilityVerdict(
+                "unstable", mr, reason=f"eigenvalue {_fmt(lam[j])} (verified radius {rho[j]:.2g}) is in the right "
+                "half plane", worst=worst)
+    near = np.flatnonzero(np.abs(re) <= rho)
+    rmax = float(np.max(rho[near])) if near.size else float(np.max(rho))
+    return StabilityVerdict(
+        "undecided", mr,
+        reason=f"{max(near.size, 1)} eigenvalue(s) within their double-precision error radius (up to {rmax:.2g}) of "
+        "the imaginary axis",
+        worst=worst)
+
+
+def _fmt(z: complex) -> str:
+    return f"{z.real:.4g}{z.imag:+.4g}j"
+
+
+# ---------------------------------------------------------------------------------------------------------
+# certified path
+
+
+def certified_verdict(A: np.ndarray, *, null_mode: NullMode | None = None) -> StabilityVerdict:
+    """The verdict from verified eigenvalue enclosures (Arb, :func:`retrofit_control.linalg.flint.real_part_enclosures`).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix (taken exactly as given).
+    null_mode : NullMode, optional
+        A proven null mode of ``A``: the enclosures are those of the deflated matrix (:func:`deflate`),
+        formed in ball arithmetic.
+
+    Returns
+    -------
+    StabilityVerdict
+        ``certified=True``; "undecided" (with the enclosure that straddles the axis) when no precision tried
+        separates every eigenvalue from the imaginary axis.
+    """
+    t0 = time.perf_counter()
+    _STATS["certified"] += 1
+    try:
+        if null_mode is None:
+            enc = _flint.real_part_enclosures(A)
+        else:
+            enc = _flint.real_part_enclosures(A, null_vector=null_mode.vector, index=null_mode.index)
+        hidden = np.array([null_mode.eigenvalue]) if null_mode is not None else np.zeros(0, dtype=complex)
+        if enc is None:
+            return StabilityVerdict("undecided", np.nan, reason="ball arithmetic could not enclose the eigenvalues",
+                                    certified=True, hidden=hidden)
+        if enc.upper.size == 0:
+            return StabilityVerdict("stable", -np.inf, -np.inf, "no state besides the null mode", True, hidden)
+        up = float(np.max(enc.upper))
+        mid = float(np.max(0.5 * (enc.lower + enc.upper)))
+        how = f"Arb eigenvalue enclosures at {enc.prec} bits"
+        if up < 0:
+            return StabilityVerdict("stable", mid, up, f"{how}: every Re λ ≤ {up:.3g}", True, hidden)
+        if np.any(enc.lower > 0):
+            lo = float(np.max(enc.lower))
+            return StabilityVerdict("unstable", mid, reason=f"{how}: an eigenvalue has Re λ ≥ {lo:.3g} > 0",
+                                    certified=True, hidden=hidden)
+        if np.any(enc.exact_zero) or (null_mode is None and _flint.is_exactly_singular(A)):
+            return StabilityVerdict("unstable", mid, reason="an eigenvalue is exactly 0 (exact rank test)",
+                                    certified=True, hidden=hidden)
+        k = int(np.argmax(enc.upper))
+        return StabilityVerdict(
+            "undecided", mid,
+            reason=f"{how}: an eigenvalue's real part is only known to lie in [{enc.lower[k]:.3g}, {enc.upper[k]:.3g}], "
+            "which contains 0 (it is on the imaginary axis within the matrix's rounding)",
+            certified=True, hidden=hidden)
+    finally:
+        _STATS["certified_seconds"] += time.perf_counter() - t0
+
+
+def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | None = None) -> StabilityVerdict:
+    """Three-valued internal stability of ``x' = A x``: the fast path, the certified path where it cannot decide.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix.
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed (ignored with ``null_mode``).
+    null_mode : NullMode, optional
+        A proven structural null mode of ``A`` (:func:`find_null_mode`), set aside.
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    A = np.asarray(A, dtype=float)
+    if null_mode is None:
+        v = fast_verdict(A, mf)
+        hidden = np.zeros(0, dtype=complex)
+    else:
+        Ad = deflate(A, null_mode)
+        # entrywise rounding of the deflated matrix formed in double precision
+        idx = _others(A, null_mode.index)
+        err = 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(null_mode.vector[idx]),
+                                                                np.abs(A[null_mode.index, idx])))
+        v = fast_verdict(Ad, None, extra=err)
+        hidden = np.array([null_mode.eigenvalue])
+        v = StabilityVerdict(v.status, v.max_real, v.upper, v.reason, v.certified, hidden, v.worst)
+    if v.status != "undecided":
+        if null_mode is not None:
+            return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + "; the null mode θ = 1 set aside (proven)",
+                                    v.certified, hidden, v.worst, null_mode)
+        return v
+    c = certified_verdict(A, null_mode=null_mode)
+    if c.status == "undecided":
+        _STATS["undecided"] += 1
+    reason = f"{c.reason} (the double-precision path: {v.reason})"
+    if null_mode is not None:
+        reason += "; the null mode θ = 1 set aside (proven)"
+    return StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
+                            hidden, v.worst, null_mode)
+
+
+def _others(A: np.ndarray, k: int) -> np.ndarray:
+    return np.array([i for i in range(A.shape[0]) if i != k], dtype=int)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the structural null mode
+
+
+def deflate(A: np.ndarray, mode: NullMode) -> np.ndarray:
+    """``A[~k, ~k] − v[~k] A[k, ~k]``: the spectrum of ``A₀ = A − (A v) e_kᵀ`` without the zero of ``v``.
+
+    With ``v_k = 1``, ``P = I + (v − e_k) e_kᵀ`` has ``P⁻¹ = I − (v − e_k) e_kᵀ``; ``A₀ v = 0``, so column k of
+    ``P⁻¹ A₀ P`` is zero and its other columns are those of ``P⁻¹ A``; deleting row and column k leaves this
+    matrix.  ``A₀ − A`` is of the size of the residual ``A v`` (the data's rounding, :func:`find_null_mode`).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix.
+    mode : NullMode
+        Its null mode.
+
+    Returns
+    -------
+    numpy.ndarray
+        The (n − 1) × (n − 1) deflated matrix (formed in double precision).
+    """
+    k = mode.index
+    idx = _others(A, k)
+    return A[np.ix_(idx, idx)] - np.outer(mode.vector[idx], A[k, idx])
+
+
+def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j) -> NullMode | None:
+    """``v`` as a :class:`NullMode` of ``(A, C)`` when the rigorous row-relative residuals pass :data:`NULL_TOL`.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix (n × n).
+    C : numpy.ndarray
+        Output matrix (p × n) that must not see the mode.
+    v : numpy.ndarray
+        Candidate vector (normalized here so that its largest entry is exactly 1).
+    eigenvalue : complex
+        The double-precision eigenvalue of the candidate, for the report.
+
+    Returns
+    -------
+    NullMode or None
+    """
+    v = np.asarray(v, dtype=float)
+    if not v.size or not np.all(np.isfinite(v)):
+        return None
+    k = int(np.argmax(np.abs(v)))
+    if v[k] == 0:
+        return None
+    v = v / v[k]
+    v[k] = 1.0
+    worst = 0.0
+    for M in (A, C):
+        if not M.size:
+            continue
+        res, _ = _flint.residual_bound(M, v)
+        rows = np.abs(M).sum(axis=1) * float(np.max(np.abs(v)))
+        bound = NULL_TOL * rows
+        if np.any(res > bound):
+            return None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(rows > 0, res / rows, 0.0)
+        worst = max(worst, float(np.max(rel, initial=0.0)))
+    return NullMode(vector=v, index=k, eigenvalue=complex(eigenvalue), residual=worst)
+
+
+def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> NullMode | None:
+    """The structural null mode of ``A`` invisible in ``C`` (the common angle of a momentum-conserving network).
+
+    The single real eigenvalue with ``|λ| ≤ NULL_BAND·max(1, ‖A‖₁)`` is the candidate; its eigenvector, with
+    entries within 1e-9 of an integer snapped to it (θ = 1, θ̇ = 0), or else as computed, must pass
+    :func:`verify_null_mode`.  ``None`` when there is no such mode or it cannot be proven.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix of the pre-existing network (eq. timepre).
+    C : numpy.ndarray
+        Its performance output matrix (z).
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed.
+
+    Returns
+    -------
+    NullMode or None
+    """
+    A = np.asarray(A, dtype=float)
+    if not A.size:
+        return None
+    dec = _eig(A, mf)
+    if dec is None:
+        return None
+    lam, V, _ = dec
+    cand = np.flatnonzero(np.abs(lam) <= NULL_BAND * matrix_scale(A))
+    if cand.size != 1:
+        return None
+    j = int(cand[0])
+    v = V[:, j]
+    v = (v / v[int(np.argmax(np.abs(v)))]).real
+    snapped = np.where(np.abs(v - np.round(v)) <= 1e-9, np.round(v), v)
+    for w in (snapped, v):
+        mode = verify_null_mode(A, C, w, lam[j])
+        if mode is not None:
+            return mode
+    return None
+
+
+def extended_null_mode(A: np.ndarray, C: np.ndarray, head: NullMode) -> NullMode | None:
+    """The null mode of a loop built around a network whose null mode ``head`` is proven (first states).
+
+    Candidates, each verified by :func:`verify_null_mode` on ``(A, C)``: ``head``'s vector extended by zeros
+    (a controller that cannot see the mode), then extended by the solution ``x_K`` of the controller's
+    rows ``A₂₁ v + A₂₂ x_K = 0`` (a controller that follows the mode, e.g. a retrofit controller's copy of
+    the state), entries within 1e-9 of an integer snapped to it, then as solved.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The loop's state matrix; its first ``head.vector.size`` states are the network's.
+    C : numpy.ndarray
+        The loop's performance output matrix (z).
+    head : NullMode
+        The network's proven null mode.
+
+    Returns
+    -------
+    NullMode or None
+    """
+    n0 = head.vector.size
+    n = A.shape[0]
+    if n == n0:
+        return verify_null_mode(A, C, head.vector, head.eigenvalue)
+    v0 = head.vector
+    cands = [np.concatenate([v0, np.zeros(n - n0)])]
+    try:
+        xk = np.linalg.lstsq(A[n0:, n0:], -A[n0:, :n0] @ v0, rcond=None)[0]
+    except np.linalg.LinAlgError:
+        xk = None
+    if xk is not None and np.all(np.isfinite(xk)):
+        snapped = np.where(np.abs(xk - np.round(xk)) <= 1e-9, np.round(xk), xk)
+        cands += [np.concatenate([v0, snapped]), np.concatenate([v0, xk])]
+    for v in cands:
+        mode = verify_null_mode(A, C, v, head.eigenvalue)
+        if mode is not None:
+            return mode
+    return None
+
+
+def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVerdict:
+    """The verdict of a block triangular matrix from its diagonal blocks' (the spectrum is their union).
+
+    Unstable when a block is; otherwise undecided when a block is; stable when every block is.
+
+    Parameters
+    ----------
+    verdicts : list of StabilityVerdict
+        The blocks' verdicts.
+    labels : list of str
+        A name per block, for the reason.
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    if not verdicts:
+        return StabilityVerdict("stable", -np.inf, -np.inf, "no state")
+    order = {"unstable": 0, "undecided": 1, "stable": 2}
+    status = min((v.status for v in verdicts), key=order.__getitem__)
+    mrs = [v.max_real for v in verdicts]
+    i = int(np.nanargmax(mrs)) if not all(np.isnan(mrs)) else 0
+    upper = max(v.upper for v in verdicts) if status == "stable" else np.nan
+    reason = "; ".join(f"{lab}: {v.status} ({v.reason})" for lab, v in zip(labels, verdicts, strict=True))
+    hidden = np.concatenate([np.atleast_1d(v.hidden) for v in verdicts]).astype(complex)
+    return StabilityVerdict(status, float(mrs[i]), float(upper), reason, any(v.certified for v in verdicts), hidden,
+                            verdicts[i].worst)
+
+
+_CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, NullMode | None]] = OrderedDict()
+_CACHE_SIZE = 32
+
+
+def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> tuple[StabilityVerdict, NullMode | None]:
+    """Verdict of a pre-existing network (eq. timepre) with its proven null mode set aside, memoized per matrix.
+
+    The pre-existing block of the retrofit cascade is the same for every design under one environment,
+    so it is judged once (like :func:`retrofit_control.linalg.modal.cached_modal_form`).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The pre-existing network's state matrix.
+    C : numpy.ndarray
+        Its performance output matrix (z).
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed.
+
+    Returns
+    -------
+    (StabilityVerdict, NullMode or None)
+    """
+    A = np.ascontiguousarray(A, dtype=float)
+    C = np.ascontiguousarray(C, dtype=float)
+    h = hashlib.blake2b(A.tobytes(), digest_size=16)
+    h.update(C.tobytes())
+    key = (A.shape, C.shape, h.digest())
+    hit = _CACHE.get(key)
+    if hit is not None and np.array_equal(hit[0], A) and np.array_equal(hit[1], C):
+        _CACHE.move_to_end(key)
+        return hit[2], hit[3]
+    mode = find_null_mode(A, C, mf)
+    verdict = judge(A, mf, null_mode=mode)
+    _CACHE[key] = (A.copy(), C.copy(), verdict, mode)
+    if len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return verdict, mode
+
+
+def clear_cache() -> None:
+    """Empty the cache of :func:`network_verdict`."""
+    _CACHE.clear()
+
+
+__all__ = [
+    "NULL_BAND",
+    "NULL_TOL",
+    "STATUSES",
+    "NullMode",
+    "StabilityVerdict",
+    "eigenvalue_radii",
+    "certified_statistics",
+    "certified_verdict",
+    "clear_cache",
+    "combine",
+    "deflate",
+    "fast_verdict",
+    "extended_null_mode",
+    "find_null_mode",
+    "judge",
+    "network_verdict",
+    "reset_statistics",
+    "verify_null_mode",
+]
