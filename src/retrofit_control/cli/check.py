@@ -23,6 +23,10 @@ from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ConfigError
 
 
+#: Exit status of ``retrofit check`` when no loop is proven unstable but some could not be decided.
+UNDECIDED = 4
+
+
 def register(subparsers) -> None:
     """Add the ``check`` verb.
 
@@ -36,8 +40,10 @@ def register(subparsers) -> None:
         help="check a controller against random admissible environments",
         description=(
             "Close u = K(y, w, v) (a .npz or .mat file with arrays A, B, C, D, inputs ordered (y, w, v)) with the "
-            "case's subsystem and with the given and N random admissible environments. Exit status 0 when all "
-            "loops are stable, 1 when an admissible environment is destabilized, 2 on bad input."
+            "case's subsystem and with the given and N random admissible environments. Exit status 0 (PASS) when "
+            "every loop is proven stable, 1 (FAIL) when some loop is proven unstable, 4 (UNDECIDED) when none is "
+            "proven unstable but some could not be decided even in ball arithmetic, 2 on bad input, 3 on an "
+            "internal error."
         ),
     )
     p.add_argument("case", metavar="CASE.toml")
@@ -71,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        The exit status: 0 (PASS) or 1 (FAIL).
+        The exit status: 0 (PASS), 1 (FAIL) or 4 (UNDECIDED).
     """
     from retrofit_control.files.atomic import output_file_target
     from retrofit_control.files.case import load_case
@@ -135,6 +141,16 @@ def _report(args: argparse.Namespace, res, t0: float, what: str = "admissible en
     if res.passed:
         print(f"PASS: all {s['environments']} {what} stay stable (seed {args.seed}, {dt:.1f} s)")
         return 0
+    if getattr(res, "outcome", "fail") == "undecided":
+        why = next((f["reason"] for f in s["families"].values() if f.get("verdict") == "undecided"), "")
+        print(
+            f"UNDECIDED: {s['undecided']} of {s['environments']} {what} could not be proven stable or unstable "
+            f"(seed {args.seed}, {dt:.1f} s); {why}"
+        )
+        return UNDECIDED
+    why = next((f["reason"] for f in s["families"].values() if f.get("verdict") == "unstable"), "")
+    if why:
+        print(f"unstable: {why}")
     print(
         f"FAIL: {s['destabilized']} of {s['environments']} {what} are destabilized "
         f"(seed {args.seed}, {dt:.1f} s)"

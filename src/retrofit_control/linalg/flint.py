@@ -70,7 +70,7 @@ def _arb_matrix(A: np.ndarray):
     return flint.arb_mat([[float(a) for a in row] for row in np.asarray(A, dtype=float)])
 
 
-def _deflated(A: np.ndarray, v: np.ndarray, k: int):
+def _deflated(A: np.ndarray, v: np.ndarray, k: int, scaling: np.ndarray | None = None):
     """``A[~k, ~k] − v[~k] A[k, ~k]`` in ball arithmetic: the spectrum of ``A − (A v) e_kᵀ`` without its zero.
 
     With ``v_k = 1`` and ``P = I + (v − e_k) e_kᵀ``, ``P⁻¹ (A − (Av) e_kᵀ) P`` has a zero column k; deleting
@@ -83,11 +83,18 @@ def _deflated(A: np.ndarray, v: np.ndarray, k: int):
         vi = flint.arb(float(v[i]))
         for b, j in enumerate(idx):
             M[a, b] = flint.arb(float(A[i, j])) - vi * flint.arb(float(A[k, j]))
+            if scaling is not None:  # powers of two: exact
+                M[a, b] *= flint.arb(float(scaling[b])) / flint.arb(float(scaling[a]))
     return M
 
 
 def real_part_enclosures(
-    A: np.ndarray, *, null_vector: np.ndarray | None = None, index: int | None = None, precisions=PRECISIONS
+    A: np.ndarray,
+    *,
+    null_vector: np.ndarray | None = None,
+    index: int | None = None,
+    scaling: np.ndarray | None = None,
+    precisions=PRECISIONS,
 ) -> Enclosures | None:
     """Rigorous enclosures of ``Re λ`` for every eigenvalue of ``A`` (or of its deflation), or ``None``.
 
@@ -105,6 +112,9 @@ def real_part_enclosures(
         formed in ball arithmetic.
     index : int, optional
         ``k``, with ``null_vector``.
+    scaling : numpy.ndarray, optional
+        With ``null_vector``: a diagonal similarity (powers of two, exact) applied to the deflated matrix,
+        ``diag(scaling)⁻¹ M diag(scaling)`` (its balancing).
     precisions : sequence of int
         Working precisions (bits) to try.
 
@@ -117,7 +127,7 @@ def real_part_enclosures(
     best = None
     for prec in precisions:
         with flint.ctx.workprec(prec):
-            M = _arb_matrix(A) if null_vector is None else _deflated(A, np.asarray(null_vector, float), int(index))
+            M = _arb_matrix(A) if null_vector is None else _deflated(A, np.asarray(null_vector, float), int(index), scaling)
             n = M.nrows()
             if n == 0:
                 return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), prec, False)

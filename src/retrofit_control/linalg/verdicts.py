@@ -38,6 +38,7 @@ import numpy as np
 
 from retrofit_control.linalg import flint as _flint
 from retrofit_control.linalg.modal import ModalForm, matrix_scale
+from retrofit_control.linalg.scaling import balanced
 
 #: The three verdicts.
 STATUSES = ("stable", "unstable", "undecided")
@@ -268,7 +269,9 @@ def _fmt(z: complex) -> str:
 # certified path
 
 
-def certified_verdict(A: np.ndarray, *, null_mode: NullMode | None = None) -> StabilityVerdict:
+def certified_verdict(
+    A: np.ndarray, *, null_mode: NullMode | None = None, scaling: np.ndarray | None = None
+) -> StabilityVerdict:
     """The verdict from verified eigenvalue enclosures (Arb, :func:`retrofit_control.linalg.flint.real_part_enclosures`).
 
     Parameters
@@ -278,6 +281,8 @@ def certified_verdict(A: np.ndarray, *, null_mode: NullMode | None = None) -> St
     null_mode : NullMode, optional
         A proven null mode of ``A``: the enclosures are those of the deflated matrix (:func:`deflate`),
         formed in ball arithmetic.
+    scaling : numpy.ndarray, optional
+        With ``null_mode``: the balancing (powers of two) of the deflated matrix.
 
     Returns
     -------
@@ -291,7 +296,7 @@ def certified_verdict(A: np.ndarray, *, null_mode: NullMode | None = None) -> St
         if null_mode is None:
             enc = _flint.real_part_enclosures(A)
         else:
-            enc = _flint.real_part_enclosures(A, null_vector=null_mode.vector, index=null_mode.index)
+            enc = _flint.real_part_enclosures(A, null_vector=null_mode.vector, index=null_mode.index, scaling=scaling)
         hidden = np.array([null_mode.eigenvalue]) if null_mode is not None else np.zeros(0, dtype=complex)
         if enc is None:
             return StabilityVerdict("undecided", np.nan, reason="ball arithmetic could not enclose the eigenvalues",
@@ -338,7 +343,8 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | N
     """
     A = np.asarray(A, dtype=float)
     if null_mode is None:
-        v = fast_verdict(A, mf)
+        Ab, _, _, d = balanced(A)  # an exact similarity (powers of two): same eigenvalues, better numerics
+        v = fast_verdict(Ab, mf if d is None else None)
         hidden = np.zeros(0, dtype=complex)
     else:
         Ad = deflate(A, null_mode)
@@ -346,7 +352,10 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | N
         idx = _others(A, null_mode.index)
         err = 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(null_mode.vector[idx]),
                                                                 np.abs(A[null_mode.index, idx])))
-        v = fast_verdict(Ad, None, extra=err)
+        Adb, _, _, d = balanced(Ad)
+        if d is not None:
+            err = err * (d[None, :] / d[:, None])
+        v = fast_verdict(Adb, None, extra=err)
         hidden = np.array([null_mode.eigenvalue])
         v = StabilityVerdict(v.status, v.max_real, v.upper, v.reason, v.certified, hidden, v.worst)
     if v.status != "undecided":
@@ -354,7 +363,7 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | N
             return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + "; the null mode θ = 1 set aside (proven)",
                                     v.certified, hidden, v.worst, null_mode)
         return v
-    c = certified_verdict(A, null_mode=null_mode)
+    c = certified_verdict(A if null_mode is not None else Ab, null_mode=null_mode, scaling=d)
     if c.status == "undecided":
         _STATS["undecided"] += 1
     reason = f"{c.reason} (the double-precision path: {v.reason})"

@@ -16,7 +16,7 @@ import numpy as np
 
 from retrofit_control.errors import InadmissibleEnvironmentError
 from retrofit_control.linalg.lti import LTI, block_diag
-from retrofit_control.linalg.norms import stability_up_to_hidden_modes
+from retrofit_control.linalg.verdicts import StabilityVerdict, network_verdict
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -75,27 +75,31 @@ class Admissibility:
     Attributes
     ----------
     admissible : bool
-        The pre-existing system is stable, up to marginal modes unobservable from z.
+        The pre-existing system is proven stable, its proven null mode (the common angle) set aside.
     marginal : numpy.ndarray
-        Marginal eigenvalues that were accepted because z cannot see them.
+        The eigenvalue of that null mode (double precision), when set aside.
     max_real : float
         Largest real part of the other eigenvalues.
     message : str
         Human-readable verdict.
+    verdict : StabilityVerdict or None
+        The three-valued verdict (:func:`retrofit_control.linalg.verdicts.network_verdict`).
     """
 
     admissible: bool
     marginal: np.ndarray
     max_real: float
     message: str
+    verdict: StabilityVerdict | None = None
 
 
 def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_error: bool = True) -> Admissibility:
     """Is Ḡ an admissible environment of G (Definition 3.2)?
 
-    The pre-existing system must be stable.  A marginal eigenvalue (``|Re λ| ≤ tol``) is accepted only
-    when its mode is unobservable from z, and is then reported; the oscillator network has one (the
-    common angle).
+    The pre-existing system must be proven stable (:func:`retrofit_control.linalg.verdicts.network_verdict`:
+    verified eigenvalue radii, ball arithmetic where double precision cannot decide).  The only mode set
+    aside is the proven structural null mode that z cannot see, the common angle of a momentum-conserving
+    oscillator network; it is reported.  An undecided verdict is not admissible.
 
     Parameters
     ----------
@@ -120,11 +124,17 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     subsystem, environment = subsystem.balanced(), environment.balanced()  # the verdict ignores state scaling
     A = loop_matrices(subsystem, environment)
     Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
-    ok, max_real, removed = stability_up_to_hidden_modes(A, Cz)
+    verdict, _ = network_verdict(A, Cz)
+    ok, max_real, removed = verdict.stable, verdict.max_real, verdict.hidden
     if ok:
         msg = "the pre-existing system is stable"
         if removed.size:
             msg += f" (with {removed.size} marginal mode(s) {np.round(removed, 12).tolist()} unobservable from z)"
+    elif verdict.status == "undecided":
+        msg = (
+            f"the stability of the pre-existing network with {environment.name} cannot be decided ({verdict.reason}); "
+            "retrofit control needs a stable pre-existing network (Definition 2.1)"
+        )
     else:
         eig = np.linalg.eigvals(A)
         bad = eig[eig.real >= min(0.0, max_real) - 1e-12]
@@ -134,7 +144,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
             "control needs a stable pre-existing network (Definition 2.1); check the environment's sign "
             "convention (v enters G through +L) and its data"
         )
-    result = Admissibility(admissible=ok, marginal=removed, max_real=max_real, message=msg)
+    result = Admissibility(admissible=ok, marginal=removed, max_real=max_real, message=msg, verdict=verdict)
     if not ok and raise_error:
         raise InadmissibleEnvironmentError(msg)
     return result

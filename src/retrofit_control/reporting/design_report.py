@@ -183,12 +183,14 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             f"| pre-existing network stable | {_fmt(ev['preexisting_stable'])} |",
             f"| ‖T_zd‖∞ without control | {_fmt(ev['no_control_hinf'])} |",
             f"| retrofit: stable | {_fmt(rr['stable'])} |",
+            f"| retrofit: verdict | {rr.get('verdict', '—')}{' (certified)' if rr.get('certified') else ''} |",
             f"| retrofit: ‖T_zd‖∞ | {_fmt(rr['hinf'])} |",
             f"| γ̂⁺ = ‖T̂⁺_zd‖∞ | {_fmt(rr['gamma_hat'])} |",
             f"| γ̌⁺ (eq. Tul2) | {_fmt(rr['gamma_check'])} |",
             f"| \\|γ̌⁺ − γ̂⁺\\| ≤ ‖T_zd‖∞ ≤ γ̂⁺ + γ̌⁺ (Theorem 3.2) | {_fmt(rr['bounds_hold'])} |",
             f"| simple controller: stable | {_fmt(sm['stable'])} |",
-            f"| simple controller: ‖T_zd‖∞ | {_fmt(sm['hinf']) if sm['stable'] else 'unstable'} |",
+            f"| simple controller: verdict | {sm.get('verdict', '—')} |",
+            f"| simple controller: ‖T_zd‖∞ | {_fmt(sm['hinf']) if sm['stable'] else sm.get('verdict', 'unstable')} |",
             "",
         ]
     figures = figures or {}

@@ -33,13 +33,19 @@ class CheckRow:
         How the environment was obtained (``family`` is ``"given"`` for the case's environment).
     order : int
     stable : bool
-        The closed loop with the controller is internally stable.
+        The closed loop with the controller is proven internally stable.
     max_real : float
-        Largest real part of the closed-loop eigenvalues that z can see.
+        Largest real part of the closed-loop eigenvalues judged (all but the proven null mode).
     hinf : float
         ‖T_zd‖∞ (inf when unstable).
     eigenvalue : complex
         The closed-loop eigenvalue with real part ``max_real``.
+    verdict : str
+        ``"stable"``, ``"unstable"`` or ``"undecided"`` (empty: from ``stable``).
+    reason : str
+        How the verdict was reached, or why it could not be.
+    certified : bool
+        The verdict needed the certified (ball-arithmetic) path.
     """
 
     name: str
@@ -49,11 +55,22 @@ class CheckRow:
     max_real: float
     hinf: float
     eigenvalue: complex = complex("nan")
+    verdict: str = ""
+    reason: str = ""
+    certified: bool = False
+
+    @property
+    def status(self) -> str:
+        """The three-valued verdict."""
+        return self.verdict or ("stable" if self.stable else "unstable")
 
     def as_json(self) -> dict:
         """The row as written by ``retrofit check --json`` (non-finite numbers become ``None``)."""
         lam = self.eigenvalue
         return {
+            "verdict": self.status,
+            "reason": self.reason,
+            "certified": bool(self.certified),
             "name": self.name,
             "family": self.family,
             "order": self.order,
@@ -96,9 +113,26 @@ class CheckResult:
         return sum(r.stable for r in self.rows)
 
     @property
+    def n_unstable(self) -> int:
+        """How many closed loops are proven unstable."""
+        return sum(r.status == "unstable" for r in self.rows)
+
+    @property
+    def n_undecided(self) -> int:
+        """How many closed loops could not be decided (neither proven stable nor proven unstable)."""
+        return sum(r.status == "undecided" for r in self.rows)
+
+    @property
     def passed(self) -> bool:
-        """No admissible environment is destabilized."""
+        """Every loop is proven stable."""
         return self.n_stable == self.n_environments
+
+    @property
+    def outcome(self) -> str:
+        """``"pass"`` (all proven stable), ``"fail"`` (some proven unstable) or ``"undecided"`` (the rest)."""
+        if self.passed:
+            return "pass"
+        return "fail" if self.n_unstable else "undecided"
 
     @property
     def worst_max_real(self) -> float:
@@ -114,9 +148,14 @@ class CheckResult:
         """JSON-safe summary: counts, worst eigenvalue real part, worst norm, per-family counts."""
         fam: dict[str, dict] = {}
         for r in self.rows:
-            f = fam.setdefault(r.family, {"environments": 0, "stable": 0, "worst_max_real": -math.inf, "worst_hinf": None})
+            f = fam.setdefault(r.family, {"environments": 0, "stable": 0, "worst_max_real": -math.inf, "worst_hinf": None,
+                                          "unstable": 0, "undecided": 0, "verdict": "stable", "reason": ""})
             f["environments"] += 1
             f["stable"] += int(r.stable)
+            f[r.status] = f.get(r.status, 0) + (r.status != "stable")
+            rank = {"stable": 0, "undecided": 1, "unstable": 2}
+            if rank[r.status] > rank[f["verdict"]] or (r.status != "stable" and not f["reason"]):
+                f["verdict"], f["reason"] = r.status, f"{r.name}: {r.reason}"
             f["worst_max_real"] = max(f["worst_max_real"], r.max_real)
             if r.stable:
                 f["worst_hinf"] = max(f["worst_hinf"] or 0.0, r.hinf)
@@ -129,7 +168,10 @@ class CheckResult:
             "passed": self.passed,
             "environments": self.n_environments,
             "stable": self.n_stable,
-            "destabilized": self.n_environments - self.n_stable,
+            "destabilized": self.n_unstable,
+            "unstable": self.n_unstable,
+            "undecided": self.n_undecided,
+            "verdict": self.outcome,
             "worst_max_real": finite_or_none(self.worst_max_real),
             "worst_eigenvalue": [finite_or_none(lam.real), finite_or_none(lam.imag)] if worst is not None else None,
             "worst_environment": worst.name if worst is not None else None,
@@ -148,6 +190,11 @@ def check_controller(
     max_order: int = 8,
 ) -> CheckResult:
     """Empirical check of Definition 2.1: is the loop stable under every admissible environment tried?
+
+    Each loop gets a three-valued verdict (:func:`~retrofit_control.analysis.evaluation.evaluate_loop`):
+    proven stable, proven unstable, or undecided with the reason; the whole loop is judged (an unstable
+    controller state that nothing drives or reads makes it unstable), only the pre-existing network's proven
+    null mode is set aside.
 
     The controller (any u = +K(y, w, v), inputs ordered (y, w, v)) is closed with G and with the case's
     environment (if any) and with ``n_environments`` random admissible environments
@@ -187,7 +234,8 @@ def check_controller(
     rows = []
     for name, family, E in envs:
         v = evaluate_loop(G, E, K)
-        rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue))
+        rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue,
+                             verdict=v.status, reason=v.reason, certified=bool(v.verdict and v.verdict.certified)))
     return CheckResult(rows=rows, seed=seed)
 
 

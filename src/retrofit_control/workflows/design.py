@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from retrofit_control.analysis.cascade import Cascade, cascade
-from retrofit_control.analysis.evaluation import Performance, evaluate_controller, evaluate_retrofit, no_control_hinf
+from retrofit_control.analysis.evaluation import Performance, evaluate_loop, evaluate_retrofit, no_control_hinf
 from retrofit_control.envmodels.reduction import modeling_error_hinf
 from retrofit_control.errors import RetrofitError, prefixed
 from retrofit_control.files.case import Case
@@ -53,6 +53,10 @@ class Evaluation:
         ‖Ḡ − Ḡ_apx‖∞ (eq. modeler; inf when the difference is unstable).
     cascade : Cascade
         ẑ and ž of eq. (sstzd), for the figures.
+    simple_verdict : str
+        The simple controller's three-valued verdict (``"stable"``, ``"unstable"``, ``"undecided"``).
+    simple_reason : str
+        How it was reached.
     """
 
     preexisting_stable: bool
@@ -62,6 +66,8 @@ class Evaluation:
     simple_hinf: float
     modeling_error_hinf: float
     cascade: Cascade
+    simple_verdict: str = ""
+    simple_reason: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,8 +140,13 @@ class DesignResult:
                     "gamma_check": finite_or_none(r.gamma_check),
                     "bounds_hold": r.bounds_hold,
                     "max_real": finite_or_none(r.max_real),
+                    "verdict": r.status,
+                    "reason": r.reason,
+                    "certified": bool(r.verdict.certified) if r.verdict is not None else False,
                 },
-                "simple": {"stable": ev.simple_stable, "hinf": finite_or_none(ev.simple_hinf) if ev.simple_stable else None},
+                "simple": {"stable": ev.simple_stable, "hinf": finite_or_none(ev.simple_hinf) if ev.simple_stable else None,
+                           "verdict": ev.simple_verdict or ("stable" if ev.simple_stable else "unstable"),
+                           "reason": ev.simple_reason},
             }
         return {
             "retrofit_control_version": __version__,
@@ -220,18 +231,25 @@ def design_case(case: Case) -> DesignResult:
         E = case.environment
         cas = cascade(G, E, K)
         perf = evaluate_retrofit(G, E, K, cas)
-        s_stable, s_hinf, _ = evaluate_controller(G, E, S)
+        sv = evaluate_loop(G, E, S)
         evaluation = Evaluation(
             preexisting_stable=True,
             no_control_hinf=no_control_hinf(G, E),
             retrofit=perf,
-            simple_stable=s_stable,
-            simple_hinf=s_hinf,
+            simple_stable=sv.stable,
+            simple_hinf=sv.hinf,
             modeling_error_hinf=modeling_error_hinf(E, model),
             cascade=cas,
+            simple_verdict=sv.status,
+            simple_reason=sv.reason,
         )
-        if not perf.stable:  # Theorem 3.3 says this cannot happen; report it loudly if rounding says otherwise
-            warns.append("the retrofit closed loop was judged unstable under the given environment (Theorem 3.3)")
+        # Theorem 3.3 says the retrofit loop is stable; the verdict is proven, so say loudly when it is not
+        if perf.status == "unstable":
+            warns.append("the retrofit closed loop was proven unstable under the given environment, which Theorem 3.3 "
+                         f"excludes: {perf.reason}")
+        elif perf.status == "undecided":
+            warns.append(f"the stability of the retrofit closed loop under the given environment could not be decided: "
+                         f"{perf.reason}")
         zhat = evaluation.cascade.zhat
     else:
         zhat = cascade(G, model, K).zhat  # ẑ does not depend on the environment
