@@ -12,10 +12,9 @@ from retrofit_control.linalg.modal import (
     ModalForm,
 )
 from retrofit_control.linalg.verdicts import (
-    NullMode,
     StabilityVerdict,
-    extended_null_mode,
-    find_null_mode,
+    extended_null_modes,
+    find_null_modes,
     judge,
     network_verdict,
 )
@@ -124,7 +123,7 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     return LTI(A, B, C, np.zeros((d.w, d.v)), inputs=G.labels["v"], outputs=G.labels["w"])
 
 
-def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple[StabilityVerdict, NullMode | None]:
+def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple[StabilityVerdict, tuple]:
     """Three-valued stability of the pre-existing network G ∘ Ḡ (eq. timepre), its proven null mode set aside.
 
     Memoized per environment (:func:`retrofit_control.linalg.verdicts.network_verdict`).
@@ -138,8 +137,8 @@ def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple
 
     Returns
     -------
-    (StabilityVerdict, NullMode or None)
-        The verdict and the null mode (the common angle θ = 1 of a momentum-conserving network), if proven.
+    (StabilityVerdict, tuple of NullMode)
+        The verdict and the proven null modes (the common angle θ = 1 of a momentum-conserving network).
     """
     G = as_subsystem(subsystem)
     E = as_environment(environment)
@@ -155,7 +154,7 @@ def loop_verdict(
 
     Every mode counts, except the pre-existing network's proven null mode when it is still a null mode of
     the loop: the null vector (θ = 1, θ̇ = 0, x_e) of the pre-existing network, extended to the
-    controller's states (:func:`~retrofit_control.linalg.verdicts.extended_null_mode`), must again pass
+    controller's states (:func:`~retrofit_control.linalg.verdicts.extended_null_modes`), must again pass
     :func:`~retrofit_control.linalg.verdicts.verify_null_mode` on the loop's state matrix and z.  Any other
     mode with ``Re λ ≥ 0`` (an unstable controller state that nothing drives or reads included) makes the
     loop unstable; a mode that double precision and ball arithmetic cannot place makes it undecided.
@@ -181,18 +180,17 @@ def loop_verdict(
     E = as_environment(environment)
     if loop is None:
         loop = closed_loop(G, E, controller)
-    pre, mode = preexisting_verdict(G, E)
+    pre, modes = preexisting_verdict(G, E)
     if controller is None and loop.A.shape[0] == G.n + E.n_states:
         return pre
-    lmode = None if mode is None else extended_null_mode(loop.A, loop.C[: G.dims.z], mode)
-    return judge(loop.A, mf, null_mode=lmode)
+    return judge(loop.A, mf, null_mode=extended_null_modes(loop.A, loop.C[: G.dims.z], modes))
 
 
 def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -> tuple[bool, float]:
     """Internal stability of a closed loop given by its matrices: ``(stable, largest real part)``.
 
     The three-valued verdict (:func:`retrofit_control.linalg.verdicts.judge`) with the structural null mode
-    set aside where proven (:func:`retrofit_control.linalg.verdicts.find_null_mode`); "stable" only when
+    set aside where proven (:func:`retrofit_control.linalg.verdicts.find_null_modes`); "stable" only when
     proven, so an undecided loop counts as not stable here.  Prefer :func:`loop_verdict`.
 
     Parameters
@@ -209,5 +207,5 @@ def loop_stability(A: np.ndarray, Cz: np.ndarray, mf: ModalForm | None = None) -
     tuple of (bool, float)
         ``(stable, largest real part of the eigenvalues judged)``.
     """
-    v = judge(A, mf, null_mode=find_null_mode(A, Cz, mf))
+    v = judge(A, mf, null_mode=find_null_modes(A, Cz, mf))
     return v.stable, v.max_real

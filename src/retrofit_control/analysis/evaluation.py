@@ -21,7 +21,7 @@ from retrofit_control.linalg.norms import (
     _peak_gain,
     modal_or_ab13dd_norm,
 )
-from retrofit_control.linalg.verdicts import NullMode, StabilityVerdict
+from retrofit_control.linalg.verdicts import StabilityVerdict
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import ModuleController
@@ -132,36 +132,36 @@ def _loop_norm(mf, T: LTI, verdict: StabilityVerdict, offset: int = 0) -> float:
     The norm's own marginal-mode rule (:func:`~retrofit_control.linalg.norms.hinf_norm`) measures modes
     against ``‖A‖₁``; where it calls a proven-stable loop unstable (a slow genuine mode next to a large
     controller), the norm is computed on the realization with the proven null mode removed
-    (:func:`_without_null_mode`) by the modal branch-and-bound or AB13DD, which assume stability.
+    (:func:`_without_null_modes`) by the modal branch-and-bound or AB13DD, which assume stability.
     """
     if not verdict.stable:
         return np.inf
     val = modal_or_ab13dd_norm(mf, T)
     if np.isfinite(val):
         return val
-    R = _without_null_mode(T, verdict.null_mode, offset)
+    R = _without_null_modes(T, verdict.null_modes, offset)
     rmf = modal_form(R.A)
     out = modal_hinf_norm(rmf, R.B, R.C, R.D, A=R.A) if rmf is not None and R.A.size else None
     return float(out[0]) if out is not None else float(_peak_gain(R.A, R.B, R.C, R.D)[0])
 
 
-def _without_null_mode(T: LTI, mode: NullMode | None, offset: int) -> LTI:
-    """The realization without the proven null mode (state ``offset + k``; ``v`` extended by zeros above it).
+def _without_null_modes(T: LTI, modes: tuple, offset: int) -> LTI:
+    """The realization without the proven null modes (states from ``offset`` on; each ``v`` extended by zeros
+    above it, each mode in the coordinates left by the previous one).
 
     In the coordinates ``P⁻¹x`` (``P = I + (v − e_k) e_kᵀ``) the mode's state drives nothing and z reads it
     only through ``C v`` (zero to rounding), so deleting it leaves the same transfer function:
     ``(A[~k, ~k] − v[~k] A[k, ~k], B[~k] − v[~k] B[k], C[:, ~k], D)``.
     """
-    if mode is None:
-        return T
-    n = T.A.shape[0]
-    v = np.zeros(n)
-    v[offset : offset + mode.vector.size] = mode.vector
-    k = offset + mode.index
-    idx = np.array([i for i in range(n) if i != k], dtype=int)
-    A = T.A[np.ix_(idx, idx)] - np.outer(v[idx], T.A[k, idx])
-    B = T.B[idx] - np.outer(v[idx], T.B[k])
-    return LTI(A, B, T.C[:, idx], T.D)
+    A, B, C = T.A, T.B, T.C
+    for mode in modes:
+        n = A.shape[0]
+        v = np.zeros(n)
+        v[offset : offset + mode.vector.size] = mode.vector
+        k = offset + mode.index
+        idx = np.array([i for i in range(n) if i != k], dtype=int)
+        A, B, C = A[np.ix_(idx, idx)] - np.outer(v[idx], A[k, idx]), B[idx] - np.outer(v[idx], B[k]), C[:, idx]
+    return LTI(A, B, C, T.D)
 
 
 def _balanced_retrofit(subsystem: Subsystem, environment: Environment, controller: RetrofitController):

@@ -70,20 +70,24 @@ def _arb_matrix(A: np.ndarray):
     return flint.arb_mat([[float(a) for a in row] for row in np.asarray(A, dtype=float)])
 
 
-def _deflated(A: np.ndarray, v: np.ndarray, k: int, scaling: np.ndarray | None = None):
-    """``A[~k, ~k] − v[~k] A[k, ~k]`` in ball arithmetic: the spectrum of ``A − (A v) e_kᵀ`` without its zero.
-
-    With ``v_k = 1`` and ``P = I + (v − e_k) e_kᵀ``, ``P⁻¹ (A − (Av) e_kᵀ) P`` has a zero column k; deleting
-    row and column k leaves this matrix (see :func:`retrofit_control.linalg.verdicts.deflate`).
-    """
-    n = A.shape[0]
-    idx = [i for i in range(n) if i != k]
-    M = flint.arb_mat(n - 1, n - 1)
-    for a, i in enumerate(idx):
-        vi = flint.arb(float(v[i]))
-        for b, j in enumerate(idx):
-            M[a, b] = flint.arb(float(A[i, j])) - vi * flint.arb(float(A[k, j]))
-            if scaling is not None:  # powers of two: exact
+def _deflated(A: np.ndarray, modes, scaling: np.ndarray | None = None):
+    """The deflations ``M ← M[~k, ~k] − v[~k] M[k, ~k]`` for each ``(v, k)`` of ``modes`` in turn, in ball
+    arithmetic: the spectrum of ``A`` with the null vectors' zeros removed (see
+    :func:`retrofit_control.linalg.verdicts.deflate`); then ``diag(scaling)⁻¹ M diag(scaling)``."""
+    M = _arb_matrix(A)
+    for v, k in modes:
+        n = M.nrows()
+        idx = [i for i in range(n) if i != k]
+        D = flint.arb_mat(n - 1, n - 1)
+        for a, i in enumerate(idx):
+            vi = flint.arb(float(v[i]))
+            for b, j in enumerate(idx):
+                D[a, b] = M[i, j] - vi * M[k, j]
+        M = D
+    if scaling is not None:  # powers of two: exact
+        n = M.nrows()
+        for a in range(n):
+            for b in range(n):
                 M[a, b] *= flint.arb(float(scaling[b])) / flint.arb(float(scaling[a]))
     return M
 
@@ -91,8 +95,7 @@ def _deflated(A: np.ndarray, v: np.ndarray, k: int, scaling: np.ndarray | None =
 def real_part_enclosures(
     A: np.ndarray,
     *,
-    null_vector: np.ndarray | None = None,
-    index: int | None = None,
+    null_vectors=(),
     scaling: np.ndarray | None = None,
     precisions=PRECISIONS,
 ) -> Enclosures | None:
@@ -106,14 +109,12 @@ def real_part_enclosures(
     ----------
     A : numpy.ndarray
         Real square matrix (converted exactly).
-    null_vector : numpy.ndarray, optional
-        A vector ``v`` with ``v[index] == 1``: the enclosures are then those of the deflated matrix
-        ``A[~k, ~k] − v[~k] A[k, ~k]`` (the spectrum of ``A − (A v) e_kᵀ`` without the zero of ``v``),
-        formed in ball arithmetic.
-    index : int, optional
-        ``k``, with ``null_vector``.
+    null_vectors : sequence of (numpy.ndarray, int)
+        Pairs ``(v, k)`` with ``v[k] == 1``, applied in turn: the enclosures are then those of the deflated
+        matrix, ``M[~k, ~k] − v[~k] M[k, ~k]`` after each (the spectrum of ``M − (M v) e_kᵀ`` without the
+        zero of ``v``), formed in ball arithmetic.
     scaling : numpy.ndarray, optional
-        With ``null_vector``: a diagonal similarity (powers of two, exact) applied to the deflated matrix,
+        A diagonal similarity (powers of two, exact) applied to the (deflated) matrix,
         ``diag(scaling)⁻¹ M diag(scaling)`` (its balancing).
     precisions : sequence of int
         Working precisions (bits) to try.
@@ -127,7 +128,7 @@ def real_part_enclosures(
     best = None
     for prec in precisions:
         with flint.ctx.workprec(prec):
-            M = _arb_matrix(A) if null_vector is None else _deflated(A, np.asarray(null_vector, float), int(index), scaling)
+            M = _deflated(A, [(np.asarray(v, float), int(k)) for v, k in null_vectors], scaling)
             n = M.nrows()
             if n == 0:
                 return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), prec, False)

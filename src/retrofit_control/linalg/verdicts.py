@@ -71,8 +71,8 @@ class StabilityVerdict:
         Eigenvalues set aside as the proven structural null mode (double-precision values).
     worst : complex
         A double-precision eigenvalue with real part ``max_real`` (nan when none).
-    null_mode : NullMode or None
-        The null mode set aside, with its vector (for the deflation of a realization).
+    null_modes : tuple of NullMode
+        The null modes set aside, with their vectors (for the deflation of a realization).
     """
 
     status: str
@@ -82,7 +82,7 @@ class StabilityVerdict:
     certified: bool = False
     hidden: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
     worst: complex = complex("nan")
-    null_mode: NullMode | None = None
+    null_modes: tuple = ()
 
     @property
     def stable(self) -> bool:
@@ -269,18 +269,24 @@ def _fmt(z: complex) -> str:
 # certified path
 
 
-def certified_verdict(
-    A: np.ndarray, *, null_mode: NullMode | None = None, scaling: np.ndarray | None = None
-) -> StabilityVerdict:
+def _as_modes(null_mode) -> tuple:
+    if null_mode is None:
+        return ()
+    if isinstance(null_mode, NullMode):
+        return (null_mode,)
+    return tuple(null_mode)
+
+
+def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | None = None) -> StabilityVerdict:
     """The verdict from verified eigenvalue enclosures (Arb, :func:`retrofit_control.linalg.flint.real_part_enclosures`).
 
     Parameters
     ----------
     A : numpy.ndarray
         Real square state matrix (taken exactly as given).
-    null_mode : NullMode, optional
-        A proven null mode of ``A``: the enclosures are those of the deflated matrix (:func:`deflate`),
-        formed in ball arithmetic.
+    null_mode : NullMode or sequence of NullMode, optional
+        Proven null modes of ``A`` (:func:`find_null_modes`): the enclosures are those of the deflated
+        matrix (:func:`deflate`), formed in ball arithmetic.
     scaling : numpy.ndarray, optional
         With ``null_mode``: the balancing (powers of two) of the deflated matrix.
 
@@ -292,17 +298,16 @@ def certified_verdict(
     """
     t0 = time.perf_counter()
     _STATS["certified"] += 1
+    modes = _as_modes(null_mode)
     try:
-        if null_mode is None:
-            enc = _flint.real_part_enclosures(A)
-        else:
-            enc = _flint.real_part_enclosures(A, null_vector=null_mode.vector, index=null_mode.index, scaling=scaling)
-        hidden = np.array([null_mode.eigenvalue]) if null_mode is not None else np.zeros(0, dtype=complex)
+        enc = _flint.real_part_enclosures(A, null_vectors=[(m.vector, m.index) for m in modes],
+                                          scaling=scaling if modes else None)
+        hidden = np.array([m.eigenvalue for m in modes], dtype=complex)
         if enc is None:
             return StabilityVerdict("undecided", np.nan, reason="ball arithmetic could not enclose the eigenvalues",
                                     certified=True, hidden=hidden)
         if enc.upper.size == 0:
-            return StabilityVerdict("stable", -np.inf, -np.inf, "no state besides the null mode", True, hidden)
+            return StabilityVerdict("stable", -np.inf, -np.inf, "no state besides the null modes", True, hidden)
         up = float(np.max(enc.upper))
         mid = float(np.max(0.5 * (enc.lower + enc.upper)))
         how = f"Arb eigenvalue enclosures at {enc.prec} bits"
@@ -312,7 +317,7 @@ def certified_verdict(
             lo = float(np.max(enc.lower))
             return StabilityVerdict("unstable", mid, reason=f"{how}: an eigenvalue has Re λ ≥ {lo:.3g} > 0",
                                     certified=True, hidden=hidden)
-        if np.any(enc.exact_zero) or (null_mode is None and _flint.is_exactly_singular(A)):
+        if np.any(enc.exact_zero) or (not modes and _flint.is_exactly_singular(A)):
             return StabilityVerdict("unstable", mid, reason="an eigenvalue is exactly 0 (exact rank test)",
                                     certified=True, hidden=hidden)
         k = int(np.argmax(enc.upper))
@@ -325,7 +330,7 @@ def certified_verdict(
         _STATS["certified_seconds"] += time.perf_counter() - t0
 
 
-def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | None = None) -> StabilityVerdict:
+def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> StabilityVerdict:
     """Three-valued internal stability of ``x' = A x``: the fast path, the certified path where it cannot decide.
 
     Parameters
@@ -334,78 +339,91 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode: NullMode | N
         Real square state matrix.
     mf : ModalForm, optional
         A modal form of ``A`` already computed (ignored with ``null_mode``).
-    null_mode : NullMode, optional
-        A proven structural null mode of ``A`` (:func:`find_null_mode`), set aside.
+    null_mode : NullMode or sequence of NullMode, optional
+        Proven structural null modes of ``A`` (:func:`find_null_modes`), set aside.
 
     Returns
     -------
     StabilityVerdict
     """
     A = np.asarray(A, dtype=float)
-    if null_mode is None:
+    modes = _as_modes(null_mode)
+    hidden = np.array([m.eigenvalue for m in modes], dtype=complex)
+    if not modes:
         Ab, _, _, d = balanced(A)  # an exact similarity (powers of two): same eigenvalues, better numerics
         v = fast_verdict(Ab, mf if d is None else None)
-        hidden = np.zeros(0, dtype=complex)
     else:
-        Ad = deflate(A, null_mode)
-        # entrywise rounding of the deflated matrix formed in double precision
-        idx = _others(A, null_mode.index)
-        err = 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(null_mode.vector[idx]),
-                                                                np.abs(A[null_mode.index, idx])))
-        Adb, _, _, d = balanced(Ad)
+        Ad, err = _deflate_with_error(A, modes)
+        Ab, _, _, d = balanced(Ad)
         if d is not None:
             err = err * (d[None, :] / d[:, None])
-        v = fast_verdict(Adb, None, extra=err)
-        hidden = np.array([null_mode.eigenvalue])
-        v = StabilityVerdict(v.status, v.max_real, v.upper, v.reason, v.certified, hidden, v.worst)
+        v = fast_verdict(Ab, None, extra=err)
+    note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
     if v.status != "undecided":
-        if null_mode is not None:
-            return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + "; the null mode θ = 1 set aside (proven)",
-                                    v.certified, hidden, v.worst, null_mode)
-        return v
-    c = certified_verdict(A if null_mode is not None else Ab, null_mode=null_mode, scaling=d)
+        return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
+    c = certified_verdict(A if modes else Ab, null_mode=modes, scaling=d if modes else None)
     if c.status == "undecided":
         _STATS["undecided"] += 1
-    reason = f"{c.reason} (the double-precision path: {v.reason})"
-    if null_mode is not None:
-        reason += "; the null mode θ = 1 set aside (proven)"
+    reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
     return StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
-                            hidden, v.worst, null_mode)
+                            hidden, v.worst, modes)
 
 
-def _others(A: np.ndarray, k: int) -> np.ndarray:
-    return np.array([i for i in range(A.shape[0]) if i != k], dtype=int)
+def _others(n: int, k: int) -> np.ndarray:
+    return np.array([i for i in range(n) if i != k], dtype=int)
 
 
 # ---------------------------------------------------------------------------------------------------------
-# the structural null mode
+# the structural null modes
 
 
-def deflate(A: np.ndarray, mode: NullMode) -> np.ndarray:
-    """``A[~k, ~k] − v[~k] A[k, ~k]``: the spectrum of ``A₀ = A − (A v) e_kᵀ`` without the zero of ``v``.
+def _deflate_one(A: np.ndarray, v: np.ndarray, k: int) -> np.ndarray:
+    idx = _others(A.shape[0], k)
+    return A[np.ix_(idx, idx)] - np.outer(v[idx], A[k, idx])
 
-    With ``v_k = 1``, ``P = I + (v − e_k) e_kᵀ`` has ``P⁻¹ = I − (v − e_k) e_kᵀ``; ``A₀ v = 0``, so column k of
-    ``P⁻¹ A₀ P`` is zero and its other columns are those of ``P⁻¹ A``; deleting row and column k leaves this
-    matrix.  ``A₀ − A`` is of the size of the residual ``A v`` (the data's rounding, :func:`find_null_mode`).
+
+def _deflate_with_error(A: np.ndarray, modes: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`deflate` and an entrywise bound of its rounding (propagated through the steps)."""
+    err = np.zeros_like(A)
+    for m in modes:
+        k, v = m.index, m.vector
+        idx = _others(A.shape[0], k)
+        av = np.abs(v[idx])
+        err = (err[np.ix_(idx, idx)] + np.outer(av, err[k, idx])
+               + 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(av, np.abs(A[k, idx]))))
+        A = _deflate_one(A, v, k)
+    return A, err
+
+
+def deflate(A: np.ndarray, mode) -> np.ndarray:
+    """``A[~k, ~k] − v[~k] A[k, ~k]`` for each null mode in turn: the spectrum of ``A`` without their zeros.
+
+    With ``v_k = 1``, ``P = I + (v − e_k) e_kᵀ`` has ``P⁻¹ = I − (v − e_k) e_kᵀ``; ``A₀ = A − (A v) e_kᵀ`` has
+    ``A₀ v = 0``, so column k of ``P⁻¹ A₀ P`` is zero and its other columns are those of ``P⁻¹ A``;
+    deleting row and column k leaves this matrix.  ``A₀ − A`` is of the size of the residual ``A v`` (the
+    data's rounding, :func:`verify_null_mode`).  A second mode is given in the coordinates left by the
+    first (:func:`find_null_modes`).
 
     Parameters
     ----------
     A : numpy.ndarray
         Real square state matrix.
-    mode : NullMode
-        Its null mode.
+    mode : NullMode or sequence of NullMode
+        Its null modes.
 
     Returns
     -------
     numpy.ndarray
-        The (n − 1) × (n − 1) deflated matrix (formed in double precision).
+        The deflated matrix (formed in double precision), one state fewer per mode.
     """
-    k = mode.index
-    idx = _others(A, k)
-    return A[np.ix_(idx, idx)] - np.outer(mode.vector[idx], A[k, idx])
+    for m in _as_modes(mode):
+        A = _deflate_one(A, m.vector, m.index)
+    return A
 
 
-def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j) -> NullMode | None:
+def verify_null_mode(
+    A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j, index: int | None = None
+) -> NullMode | None:
     """``v`` as a :class:`NullMode` of ``(A, C)`` when the rigorous row-relative residuals pass :data:`NULL_TOL`.
 
     Parameters
@@ -415,9 +433,11 @@ def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: co
     C : numpy.ndarray
         Output matrix (p × n) that must not see the mode.
     v : numpy.ndarray
-        Candidate vector (normalized here so that its largest entry is exactly 1).
+        Candidate vector (normalized here so that its entry ``index`` is exactly 1).
     eigenvalue : complex
         The double-precision eigenvalue of the candidate, for the report.
+    index : int, optional
+        The entry to normalize (default: the largest in magnitude).
 
     Returns
     -------
@@ -426,7 +446,7 @@ def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: co
     v = np.asarray(v, dtype=float)
     if not v.size or not np.all(np.isfinite(v)):
         return None
-    k = int(np.argmax(np.abs(v)))
+    k = int(np.argmax(np.abs(v))) if index is None else int(index)
     if v[k] == 0:
         return None
     v = v / v[k]
@@ -437,8 +457,7 @@ def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: co
             continue
         res, _ = _flint.residual_bound(M, v)
         rows = np.abs(M).sum(axis=1) * float(np.max(np.abs(v)))
-        bound = NULL_TOL * rows
-        if np.any(res > bound):
+        if np.any(res > NULL_TOL * rows):
             return None
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(rows > 0, res / rows, 0.0)
@@ -446,12 +465,23 @@ def verify_null_mode(A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: co
     return NullMode(vector=v, index=k, eigenvalue=complex(eigenvalue), residual=worst)
 
 
-def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> NullMode | None:
-    """The structural null mode of ``A`` invisible in ``C`` (the common angle of a momentum-conserving network).
+def _lift(v: np.ndarray, removed: list[int]) -> np.ndarray:
+    """A vector of the deflated coordinates back in the original ones (zeros at the removed states)."""
+    for k in reversed(removed):
+        v = np.insert(v, k, 0.0)
+    return v
 
-    The single real eigenvalue with ``|λ| ≤ NULL_BAND·max(1, ‖A‖₁)`` is the candidate; its eigenvector, with
-    entries within 1e-9 of an integer snapped to it (θ = 1, θ̇ = 0), or else as computed, must pass
-    :func:`verify_null_mode`.  ``None`` when there is no such mode or it cannot be proven.
+
+def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, max_modes: int = 4) -> tuple:
+    """The structural null modes of ``A`` invisible in ``C``: the common angle of a momentum-conserving network
+    (and, e.g., an integrator of the environment that v cannot see).
+
+    The real eigenvalues with ``|λ| ≤ NULL_BAND·max(1, ‖A‖₁)`` are the candidates, nearest 0 first; a
+    candidate's eigenvector, with entries within 1e-9 of an integer snapped to it (θ = 1, θ̇ = 0), or else
+    as computed, must pass :func:`verify_null_mode`; then ``A`` is deflated (:func:`deflate`) and the next is
+    sought in what is left.  Each mode, lifted back to the original coordinates, must again be a null
+    vector of ``A`` invisible in ``C`` (so that a Jordan chain at 0, whose second vector is not, is never set
+    aside).  An empty tuple when there is no such mode or none can be proven.
 
     Parameters
     ----------
@@ -461,71 +491,122 @@ def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) ->
         Its performance output matrix (z).
     mf : ModalForm, optional
         A modal form of ``A`` already computed.
+    max_modes : int
+        At most this many modes are set aside.
 
     Returns
     -------
-    NullMode or None
+    tuple of NullMode
+        In the coordinates left by the previous ones.
     """
-    A = np.asarray(A, dtype=float)
-    if not A.size:
-        return None
-    dec = _eig(A, mf)
-    if dec is None:
-        return None
-    lam, V, _ = dec
-    cand = np.flatnonzero(np.abs(lam) <= NULL_BAND * matrix_scale(A))
-    if cand.size != 1:
-        return None
-    j = int(cand[0])
-    v = V[:, j]
-    v = (v / v[int(np.argmax(np.abs(v)))]).real
-    snapped = np.where(np.abs(v - np.round(v)) <= 1e-9, np.round(v), v)
-    for w in (snapped, v):
-        mode = verify_null_mode(A, C, w, lam[j])
-        if mode is not None:
-            return mode
-    return None
+    A0 = np.asarray(A, dtype=float)
+    C0 = np.asarray(C, dtype=float)
+    if not A0.size:
+        return ()
+    scale = matrix_scale(A0)
+    modes: list[NullMode] = []
+    removed: list[int] = []
+    Acur, Ccur, dec = A0, C0, _eig(A0, mf)
+    while dec is not None and len(modes) < max_modes and Acur.shape[0]:
+        lam, V, _ = dec
+        cand = np.flatnonzero((np.abs(lam) <= NULL_BAND * scale) & (np.abs(lam.imag) <= NULL_BAND * scale))
+        found = None
+        for j in cand[np.argsort(np.abs(lam[cand]))]:
+            v = V[:, j]
+            v = (v / v[int(np.argmax(np.abs(v)))]).real
+            snapped = np.where(np.abs(v - np.round(v)) <= 1e-9, np.round(v), v)
+            for w in (snapped, v):
+                mode = verify_null_mode(Acur, Ccur, w, lam[j])
+                if mode is not None and verify_null_mode(A0, C0, _lift(mode.vector, removed), lam[j],
+                                                         index=_lift_index(mode.index, removed)) is not None:
+                    found = mode
+                    break
+            if found is not None:
+                break
+        if found is None:
+            break
+        modes.append(found)
+        removed.append(_lift_index(found.index, removed))
+        Acur = _deflate_one(Acur, found.vector, found.index)
+        Ccur = Ccur[:, _others(Ccur.shape[1], found.index)] if Ccur.size else Ccur[:, : Acur.shape[0]]
+        dec = _eig(Acur, None) if cand.size > 1 else None
+    return tuple(modes)
 
 
-def extended_null_mode(A: np.ndarray, C: np.ndarray, head: NullMode) -> NullMode | None:
-    """The null mode of a loop built around a network whose null mode ``head`` is proven (first states).
+def _lift_index(k: int, removed: list[int]) -> int:
+    """The original index of state ``k`` of the deflated coordinates."""
+    for r in sorted(removed):
+        if k >= r:
+            k += 1
+    return k
 
-    Candidates, each verified by :func:`verify_null_mode` on ``(A, C)``: ``head``'s vector extended by zeros
-    (a controller that cannot see the mode), then extended by the solution ``x_K`` of the controller's
-    rows ``A₂₁ v + A₂₂ x_K = 0`` (a controller that follows the mode, e.g. a retrofit controller's copy of
-    the state), entries within 1e-9 of an integer snapped to it, then as solved.
+
+def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> NullMode | None:
+    """The first of :func:`find_null_modes` (``None`` when there is none).
 
     Parameters
     ----------
     A : numpy.ndarray
-        The loop's state matrix; its first ``head.vector.size`` states are the network's.
+        State matrix.
     C : numpy.ndarray
-        The loop's performance output matrix (z).
-    head : NullMode
-        The network's proven null mode.
+        Output matrix (z).
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed.
 
     Returns
     -------
     NullMode or None
     """
-    n0 = head.vector.size
-    n = A.shape[0]
-    if n == n0:
-        return verify_null_mode(A, C, head.vector, head.eigenvalue)
-    v0 = head.vector
-    cands = [np.concatenate([v0, np.zeros(n - n0)])]
-    try:
-        xk = np.linalg.lstsq(A[n0:, n0:], -A[n0:, :n0] @ v0, rcond=None)[0]
-    except np.linalg.LinAlgError:
-        xk = None
-    if xk is not None and np.all(np.isfinite(xk)):
-        snapped = np.where(np.abs(xk - np.round(xk)) <= 1e-9, np.round(xk), xk)
-        cands += [np.concatenate([v0, snapped]), np.concatenate([v0, xk])]
-    for v in cands:
-        mode = verify_null_mode(A, C, v, head.eigenvalue)
-        if mode is not None:
-            return mode
-    return None
+    modes = find_null_modes(A, C, mf, max_modes=1)
+    return modes[0] if modes else None
+
+
+def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
+    """The null modes of a loop built around a network whose null modes ``head`` are proven (first states).
+
+    For each mode in turn, candidates verified by :func:`verify_null_mode` on the (deflated) loop: the
+    network's vector extended by zeros (a controller that cannot see the mode), then extended by the
+    solution ``x_K`` of the controller's rows ``A₂₁ v + A₂₂ x_K = 0`` (a controller that follows the mode,
+    e.g. a retrofit controller's copy of the state), entries within 1e-9 of an integer snapped to it, then
+    as solved.  Stops at the first mode that fails (the ones before it stay proven).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        The loop's state matrix; its first states are the network's.
+    C : numpy.ndarray
+        The loop's performance output matrix (z).
+    head : NullMode or sequence of NullMode
+        The network's proven null modes (:func:`find_null_modes`).
+
+    Returns
+    -------
+    tuple of NullMode
+    """
+    out: list[NullMode] = []
+    for h in _as_modes(head):
+        n0, n = h.vector.size, A.shape[0]
+        v0 = h.vector
+        cands = [np.concatenate([v0, np.zeros(n - n0)])]
+        if n > n0:
+            try:
+                xk = np.linalg.lstsq(A[n0:, n0:], -A[n0:, :n0] @ v0, rcond=None)[0]
+            except np.linalg.LinAlgError:
+                xk = None
+            if xk is not None and np.all(np.isfinite(xk)):
+                snapped = np.where(np.abs(xk - np.round(xk)) <= 1e-9, np.round(xk), xk)
+                cands += [np.concatenate([v0, snapped]), np.concatenate([v0, xk])]
+        mode = None
+        for v in cands:
+            mode = verify_null_mode(A, C, v, h.eigenvalue, index=h.index)
+            if mode is not None:
+                break
+        if mode is None:
+            break
+        out.append(mode)
+        A = _deflate_one(A, mode.vector, mode.index)
+        C = C[:, _others(C.shape[1], mode.index)]
+    return tuple(out)
 
 
 def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVerdict:
@@ -557,11 +638,11 @@ def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVer
                             verdicts[i].worst)
 
 
-_CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, NullMode | None]] = OrderedDict()
+_CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, tuple]] = OrderedDict()
 _CACHE_SIZE = 32
 
 
-def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> tuple[StabilityVerdict, NullMode | None]:
+def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> tuple[StabilityVerdict, tuple]:
     """Verdict of a pre-existing network (eq. timepre) with its proven null mode set aside, memoized per matrix.
 
     The pre-existing block of the retrofit cascade is the same for every design under one environment,
@@ -578,7 +659,8 @@ def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -
 
     Returns
     -------
-    (StabilityVerdict, NullMode or None)
+    (StabilityVerdict, tuple of NullMode)
+        The verdict and the null modes set aside (:func:`find_null_modes`).
     """
     A = np.ascontiguousarray(A, dtype=float)
     C = np.ascontiguousarray(C, dtype=float)
@@ -589,7 +671,7 @@ def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -
     if hit is not None and np.array_equal(hit[0], A) and np.array_equal(hit[1], C):
         _CACHE.move_to_end(key)
         return hit[2], hit[3]
-    mode = find_null_mode(A, C, mf)
+    mode = find_null_modes(A, C, mf)
     verdict = judge(A, mf, null_mode=mode)
     _CACHE[key] = (A.copy(), C.copy(), verdict, mode)
     if len(_CACHE) > _CACHE_SIZE:
@@ -615,8 +697,9 @@ __all__ = [
     "combine",
     "deflate",
     "fast_verdict",
-    "extended_null_mode",
+    "extended_null_modes",
     "find_null_mode",
+    "find_null_modes",
     "judge",
     "network_verdict",
     "reset_statistics",
