@@ -21,7 +21,7 @@ from retrofit_control.linalg.modal import (
     modal_form,
 )
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
-from retrofit_control.linalg.verdicts import StabilityVerdict, combine, judge, network_verdict
+from retrofit_control.linalg.verdicts import StabilityVerdict, cached_judge, combine, network_verdict
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.interconnect import loop_matrices, plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
@@ -165,8 +165,8 @@ def cascade_verdict(cas: Cascade) -> StabilityVerdict:
     -------
     StabilityVerdict
     """
-    up_mf = cas.modal_forms[0]
-    up = judge(cas.upstream.A, up_mf)
+    known = cas.__dict__.get("modal_forms")  # the modal forms when already computed (a cached_property)
+    up = cached_judge(cas.upstream.A, known[0] if known is not None else None)
     pre, _ = network_verdict(cas.downstream.A, cas.downstream.C, cached_modal_form(cas.downstream.A))
     return combine([up, pre], ["upstream block (G⁺ with K̂)", "pre-existing network"])
 

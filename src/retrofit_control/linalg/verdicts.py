@@ -639,7 +639,7 @@ def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVer
 
 
 _CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, tuple]] = OrderedDict()
-_CACHE_SIZE = 32
+_CACHE_SIZE = 64
 
 
 def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> tuple[StabilityVerdict, tuple]:
@@ -679,8 +679,37 @@ def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -
     return verdict, mode
 
 
+def cached_judge(A: np.ndarray, mf: ModalForm | None = None) -> StabilityVerdict:
+    """:func:`judge` of ``A`` (no mode set aside), memoized on its content.
+
+    Used for the upstream block of the retrofit cascade (G⁺ with K̂), the same for every environment.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        State matrix.
+    mf : ModalForm, optional
+        A modal form of ``A`` already computed.
+
+    Returns
+    -------
+    StabilityVerdict
+    """
+    A = np.ascontiguousarray(A, dtype=float)
+    key = ("judge", A.shape, hashlib.blake2b(A.tobytes(), digest_size=16).digest())
+    hit = _CACHE.get(key)
+    if hit is not None and np.array_equal(hit[0], A):
+        _CACHE.move_to_end(key)
+        return hit[2]
+    verdict = judge(A, mf)
+    _CACHE[key] = (A.copy(), None, verdict, ())
+    if len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return verdict
+
+
 def clear_cache() -> None:
-    """Empty the cache of :func:`network_verdict`."""
+    """Empty the caches of :func:`network_verdict` and :func:`cached_judge`."""
     _CACHE.clear()
 
 
@@ -692,6 +721,7 @@ __all__ = [
     "StabilityVerdict",
     "eigenvalue_radii",
     "certified_statistics",
+    "cached_judge",
     "certified_verdict",
     "clear_cache",
     "combine",
