@@ -3,8 +3,9 @@
 Used by :mod:`retrofit_control.linalg.verdicts` where double precision cannot decide a stability verdict:
 
 * :func:`real_part_enclosures` — rigorous enclosures of the real parts of the eigenvalues of a real
-  matrix (``acb_mat.eig``, escalating the working precision), optionally of the matrix with one
-  structural null vector deflated (the deflated matrix is formed in ball arithmetic);
+  matrix (the roots of its exact characteristic polynomial, or ``acb_mat.eig`` for large matrices,
+  escalating the working precision), optionally of the matrix with structural null vectors deflated
+  (the deflated matrix is formed exactly);
 * :func:`residual_bound` — a rigorous componentwise upper bound of ``|A v|`` and of ``|A| |v|``;
 * :func:`is_exactly_singular` — the exact rank test of a double matrix (its entries are rationals).
 
@@ -20,7 +21,10 @@ import flint
 import numpy as np
 
 #: Working precisions (bits) tried in turn by :func:`real_part_enclosures`.
-PRECISIONS = (53, 128, 256)
+PRECISIONS = (53, 128, 256, 512)
+#: Largest matrix whose eigenvalues :func:`real_part_enclosures` encloses from the exact characteristic
+#: polynomial (measured: 60 states in 0.05 s, 90 in 0.4 s; ``acb_mat.eig`` takes 0.4 s and 1.3 s).
+EXACT_LIMIT = 120
 
 
 @dataclass(frozen=True)
@@ -70,10 +74,24 @@ def _arb_matrix(A: np.ndarray):
     return flint.arb_mat([[float(a) for a in row] for row in np.asarray(A, dtype=float)])
 
 
-def _deflated(A: np.ndarray, modes, scaling: np.ndarray | None = None):
-    """The deflations ``M ← M[~k, ~k] − v[~k] M[k, ~k]`` for each ``(v, k)`` of ``modes`` in turn, in ball
-    arithmetic: the spectrum of ``A`` with the null vectors' zeros removed (see
-    :func:`retrofit_control.linalg.verdicts.deflate`); then ``diag(scaling)⁻¹ M diag(scaling)``."""
+def _q(x: float):
+    return flint.fmpq(*float(x).as_integer_ratio())
+
+
+def _exact_deflated(A: np.ndarray, modes):
+    """The deflations ``M ← M[~k, ~k] − v[~k] M[k, ~k]`` for each ``(v, k)`` of ``modes`` in turn, in exact
+    rational arithmetic (see :func:`retrofit_control.linalg.verdicts.deflate`)."""
+    M = [[_q(a) for a in row] for row in np.asarray(A, dtype=float)]
+    for v, k in modes:
+        n = len(M)
+        idx = [i for i in range(n) if i != k]
+        rowk = M[k]
+        M = [[M[i][j] - _q(v[i]) * rowk[j] for j in idx] for i in idx]
+    return M
+
+
+def _ball_deflated(A: np.ndarray, modes, scaling: np.ndarray | None = None):
+    """The same deflations in ball arithmetic; then ``diag(scaling)⁻¹ M diag(scaling)``."""
     M = _arb_matrix(A)
     for v, k in modes:
         n = M.nrows()
@@ -92,18 +110,39 @@ def _deflated(A: np.ndarray, modes, scaling: np.ndarray | None = None):
     return M
 
 
+def _decided(enc: Enclosures) -> bool:
+    return bool(np.all((enc.upper < 0) | (enc.lower > 0) | enc.exact_zero))
+
+
+def _from_roots(roots, prec: int, clustered: bool) -> Enclosures | None:
+    re = []
+    for z, mult in roots:
+        re += [z.real] * int(mult)
+        clustered = clustered or int(mult) > 1
+    if not all(r.is_finite() for r in re):
+        return None
+    lower = np.array([_float_down(r.lower()) for r in re])
+    upper = np.array([_float_up(r.upper()) for r in re])
+    zero = np.array([r.is_exact() and r.is_zero() for r in re], dtype=bool)
+    return Enclosures(lower, upper, zero, prec, clustered)
+
+
 def real_part_enclosures(
     A: np.ndarray,
     *,
     null_vectors=(),
     scaling: np.ndarray | None = None,
     precisions=PRECISIONS,
+    exact_limit: int = EXACT_LIMIT,
 ) -> Enclosures | None:
     """Rigorous enclosures of ``Re λ`` for every eigenvalue of ``A`` (or of its deflation), or ``None``.
 
-    Arb's ``acb_mat.eig`` (van der Hoeven–Mourrain isolation, then Rump's cluster algorithm with
-    ``multiple=True`` when the eigenvalues cannot be isolated) at increasing working precision; the first
-    precision whose enclosures all exclude 0 (or are exactly 0) is returned, else the tightest found.
+    Up to ``exact_limit`` states: the exact characteristic polynomial of the matrix read as rationals
+    (``fmpq_mat.charpoly``) and its roots isolated with multiplicities (``fmpz_poly.complex_roots``), so
+    multiple eigenvalues and Jordan blocks are enclosed and an eigenvalue exactly 0 (or exactly on the axis)
+    is recognised as such.  Beyond: Arb's ``acb_mat.eig`` (isolation, then ``multiple=True`` for clusters).
+    The working precision escalates until every enclosure excludes 0 (or is exactly 0); else the tightest
+    found is returned.
 
     Parameters
     ----------
@@ -112,12 +151,14 @@ def real_part_enclosures(
     null_vectors : sequence of (numpy.ndarray, int)
         Pairs ``(v, k)`` with ``v[k] == 1``, applied in turn: the enclosures are then those of the deflated
         matrix, ``M[~k, ~k] − v[~k] M[k, ~k]`` after each (the spectrum of ``M − (M v) e_kᵀ`` without the
-        zero of ``v``), formed in ball arithmetic.
+        zero of ``v``), formed exactly (or in ball arithmetic beyond ``exact_limit``).
     scaling : numpy.ndarray, optional
-        A diagonal similarity (powers of two, exact) applied to the (deflated) matrix,
-        ``diag(scaling)⁻¹ M diag(scaling)`` (its balancing).
+        A diagonal similarity (powers of two, exact) applied to the (deflated) matrix in the ball-arithmetic
+        branch, ``diag(scaling)⁻¹ M diag(scaling)`` (its balancing).
     precisions : sequence of int
         Working precisions (bits) to try.
+    exact_limit : int
+        Largest size handled by the exact characteristic polynomial.
 
     Returns
     -------
@@ -125,14 +166,25 @@ def real_part_enclosures(
         ``None`` when no precision gives finite enclosures.
     """
     A = np.asarray(A, dtype=float)
+    modes = [(np.asarray(v, float), int(k)) for v, k in null_vectors]
+    n = A.shape[0] - len(modes)
+    if n <= 0:
+        return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), precisions[0], False)
     best = None
+    if n <= exact_limit:
+        poly = flint.fmpq_mat(_exact_deflated(A, modes)).charpoly().numer()
+        for prec in precisions:
+            with flint.ctx.workprec(prec):
+                enc = _from_roots(poly.complex_roots(), prec, False)
+            if enc is None:
+                continue
+            best = enc
+            if _decided(enc):
+                return enc
+        return best
     for prec in precisions:
         with flint.ctx.workprec(prec):
-            M = _deflated(A, [(np.asarray(v, float), int(k)) for v, k in null_vectors], scaling)
-            n = M.nrows()
-            if n == 0:
-                return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), prec, False)
-            C = flint.acb_mat(M)
+            C = flint.acb_mat(_ball_deflated(A, modes, scaling))
             clustered = False
             try:
                 E = C.eig()
@@ -142,15 +194,12 @@ def real_part_enclosures(
                     E = C.eig(multiple=True)
                 except ValueError:
                     continue
-            re = [e.real for e in E]
-            if not all(r.is_finite() for r in re):
-                continue
-            lower = np.array([_float_down(r.lower()) for r in re])
-            upper = np.array([_float_up(r.upper()) for r in re])
-            zero = np.array([r.is_exact() and r.is_zero() for r in re], dtype=bool)
-        best = Enclosures(lower, upper, zero, prec, clustered)
-        if np.all((upper < 0) | (lower > 0) | zero):
-            return best
+            enc = _from_roots([(e, 1) for e in E], prec, clustered)
+        if enc is None:
+            continue
+        best = enc
+        if _decided(enc):
+            return enc
     return best
 
 
@@ -202,4 +251,4 @@ def is_exactly_singular(A: np.ndarray) -> bool:
     return int(M.rank()) < A.shape[0]
 
 
-__all__ = ["PRECISIONS", "Enclosures", "is_exactly_singular", "real_part_enclosures", "residual_bound"]
+__all__ = ["EXACT_LIMIT", "PRECISIONS", "Enclosures", "is_exactly_singular", "real_part_enclosures", "residual_bound"]
