@@ -5,7 +5,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from retrofit_control.linalg.flint import is_exactly_singular, real_part_enclosures, residual_bound
+import flint
+
+from retrofit_control.linalg.flint import imaginary_axis_roots, is_exactly_singular, real_part_enclosures, residual_bound
 
 
 def _triangular(diag, off: float, seed: int) -> np.ndarray:
@@ -80,3 +82,21 @@ def test_deflated_enclosures_drop_the_null_vector(exact_limit):
     assert np.sum(full.exact_zero) == 1 or exact_limit == 0
     enc = real_part_enclosures(A, null_vectors=[(v, 0)], exact_limit=exact_limit)
     assert enc.upper.size == 3 and np.all(enc.upper < 0)
+
+
+def test_roots_exactly_on_the_imaginary_axis_are_counted():
+    # (x⁴ + 3x² + 1)(x + 1)(x² + 2x + 5): four roots ±0.618j, ±1.618j on the axis, none of the others
+    p = flint.fmpz_poly([1, 0, 3, 0, 1]) * flint.fmpz_poly([1, 1]) * flint.fmpz_poly([5, 2, 1])
+    assert imaginary_axis_roots(p) == 4
+    assert imaginary_axis_roots(flint.fmpz_poly([0, 0, 1])) == 2  # x², a double root at 0
+    assert imaginary_axis_roots(flint.fmpz_poly([2, 3, 1])) == 0
+
+
+def test_axis_eigenvalues_are_proven_exactly_or_left_undecided():
+    A = np.zeros((5, 5))
+    A[:4, :4] = [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, 0, -3, 0]]  # charpoly x⁴ + 3x² + 1
+    A[4, 4] = -1.0
+    enc = real_part_enclosures(A)
+    assert enc.on_axis == 4
+    ball = real_part_enclosures(A, exact_limit=0)  # ball arithmetic alone cannot place them
+    assert ball is None or np.any((ball.lower <= 0) & (ball.upper >= 0))

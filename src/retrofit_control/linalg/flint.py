@@ -15,6 +15,7 @@ the matrix as given, not of a rounded copy.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import flint
@@ -41,7 +42,12 @@ class Enclosures:
     prec : int
         The working precision (bits) that produced them.
     clustered : bool
-        Some eigenvalues could only be enclosed as a cluster (``multiple=True``).
+        Some eigenvalues are multiple (or could only be enclosed as a cluster).
+    method : str
+        ``"exact characteristic polynomial"`` or ``"acb_mat.eig"``.
+    on_axis : int
+        Eigenvalues proven to lie exactly on the imaginary axis (exact polynomial arithmetic; 0 when not
+        computed).
     """
 
     lower: np.ndarray
@@ -49,6 +55,8 @@ class Enclosures:
     exact_zero: np.ndarray
     prec: int
     clustered: bool
+    method: str = "acb_mat.eig"
+    on_axis: int = 0
 
 
 def _float_up(x) -> float:
@@ -114,6 +122,31 @@ def _decided(enc: Enclosures) -> bool:
     return bool(np.all((enc.upper < 0) | (enc.lower > 0) | enc.exact_zero))
 
 
+def imaginary_axis_roots(poly) -> int:
+    """How many roots (with multiplicity) the integer polynomial ``p`` has exactly on the imaginary axis.
+
+    ``p(jy) = R(y) + j I(y)`` with real polynomials R, I; ``jy₀`` (y₀ real) is a root of multiplicity m
+    exactly when ``(y − y₀)^m`` divides both, i.e. ``gcd(R, I)``, whose real roots (isolated by
+    ``complex_roots``, returned with an exactly zero imaginary part) are counted.
+
+    Parameters
+    ----------
+    poly : flint.fmpz_poly
+        The polynomial.
+
+    Returns
+    -------
+    int
+    """
+    c = [int(x) for x in poly.coeffs()]
+    R = [c[k] * (-1) ** (k // 2) if k % 2 == 0 else 0 for k in range(len(c))]
+    imag = [c[k] * (-1) ** ((k - 1) // 2) if k % 2 == 1 else 0 for k in range(len(c))]
+    h = flint.fmpz_poly(R).gcd(flint.fmpz_poly(imag))
+    if h.degree() <= 0:
+        return 0
+    return sum(int(m) for z, m in h.complex_roots() if z.imag.is_exact() and z.imag.is_zero())
+
+
 def _from_roots(roots, prec: int, clustered: bool) -> Enclosures | None:
     re = []
     for z, mult in roots:
@@ -133,7 +166,7 @@ def real_part_enclosures(
     null_vectors=(),
     scaling: np.ndarray | None = None,
     precisions=PRECISIONS,
-    exact_limit: int = EXACT_LIMIT,
+    exact_limit: int | None = None,
 ) -> Enclosures | None:
     """Rigorous enclosures of ``Re λ`` for every eigenvalue of ``A`` (or of its deflation), or ``None``.
 
@@ -157,8 +190,8 @@ def real_part_enclosures(
         branch, ``diag(scaling)⁻¹ M diag(scaling)`` (its balancing).
     precisions : sequence of int
         Working precisions (bits) to try.
-    exact_limit : int
-        Largest size handled by the exact characteristic polynomial.
+    exact_limit : int, optional
+        Largest size handled by the exact characteristic polynomial (default :data:`EXACT_LIMIT`).
 
     Returns
     -------
@@ -171,16 +204,22 @@ def real_part_enclosures(
     if n <= 0:
         return Enclosures(np.zeros(0), np.zeros(0), np.zeros(0, bool), precisions[0], False)
     best = None
+    if exact_limit is None:
+        exact_limit = EXACT_LIMIT
     if n <= exact_limit:
         poly = flint.fmpq_mat(_exact_deflated(A, modes)).charpoly().numer()
-        for prec in precisions:
+        for prec in (*precisions, 4 * precisions[-1]):
             with flint.ctx.workprec(prec):
                 enc = _from_roots(poly.complex_roots(), prec, False)
             if enc is None:
                 continue
+            enc = dataclasses.replace(enc, method="exact characteristic polynomial")
             best = enc
             if _decided(enc):
                 return enc
+            axis = imaginary_axis_roots(poly)
+            if axis:  # an eigenvalue exactly on the imaginary axis: no precision will separate it
+                return dataclasses.replace(enc, on_axis=axis)
         return best
     for prec in precisions:
         with flint.ctx.workprec(prec):
@@ -194,7 +233,7 @@ def real_part_enclosures(
                     E = C.eig(multiple=True)
                 except ValueError:
                     continue
-            enc = _from_roots([(e, 1) for e in E], prec, clustered)
+            enc = _from_roots([(e, 1) for e in E], prec, clustered)  # method: acb_mat.eig
         if enc is None:
             continue
         best = enc
@@ -251,4 +290,12 @@ def is_exactly_singular(A: np.ndarray) -> bool:
     return int(M.rank()) < A.shape[0]
 
 
-__all__ = ["EXACT_LIMIT", "PRECISIONS", "Enclosures", "is_exactly_singular", "real_part_enclosures", "residual_bound"]
+__all__ = [
+    "EXACT_LIMIT",
+    "PRECISIONS",
+    "Enclosures",
+    "imaginary_axis_roots",
+    "is_exactly_singular",
+    "real_part_enclosures",
+    "residual_bound",
+]

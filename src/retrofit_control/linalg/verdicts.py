@@ -310,16 +310,16 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
             return StabilityVerdict("stable", -np.inf, -np.inf, "no state besides the null modes", True, hidden)
         up = float(np.max(enc.upper))
         mid = float(np.max(0.5 * (enc.lower + enc.upper)))
-        how = f"Arb eigenvalue enclosures at {enc.prec} bits"
+        how = f"verified enclosures ({enc.method}, {enc.prec} bits)"
         if up < 0:
             return StabilityVerdict("stable", mid, up, f"{how}: every Re λ ≤ {up:.3g}", True, hidden)
         if np.any(enc.lower > 0):
             lo = float(np.max(enc.lower))
             return StabilityVerdict("unstable", mid, reason=f"{how}: an eigenvalue has Re λ ≥ {lo:.3g} > 0",
                                     certified=True, hidden=hidden)
-        if np.any(enc.exact_zero) or (not modes and _flint.is_exactly_singular(A)):
-            return StabilityVerdict("unstable", mid, reason="an eigenvalue is exactly 0 (exact rank test)",
-                                    certified=True, hidden=hidden)
+        if np.any(enc.exact_zero) or enc.on_axis or (not modes and _flint.is_exactly_singular(A)):
+            return StabilityVerdict("unstable", mid, reason=f"{how}: an eigenvalue is exactly on the imaginary axis "
+                                    "(exact test: not asymptotically stable)", certified=True, hidden=hidden)
         k = int(np.argmax(enc.upper))
         return StabilityVerdict(
             "undecided", mid,
