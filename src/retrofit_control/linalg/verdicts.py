@@ -566,9 +566,9 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
 
     For each mode in turn, candidates verified by :func:`verify_null_mode` on the (deflated) loop: the
     network's vector extended by zeros (a controller that cannot see the mode), then extended by the
-    solution ``x_K`` of the controller's rows ``A₂₁ v + A₂₂ x_K = 0`` (a controller that follows the mode,
-    e.g. a retrofit controller's copy of the state), entries within 1e-9 of an integer snapped to it, then
-    as solved.  Stops at the first mode that fails (the ones before it stay proven).
+    least-squares solution ``x_K`` of ``A [v; x_K] = 0`` (a controller that follows the mode, e.g. a
+    retrofit controller's copy of the state), entries within 1e-9 of an integer snapped to it, then as
+    solved.  Stops at the first mode that fails (the ones before it stay proven).
 
     Parameters
     ----------
@@ -590,7 +590,7 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
         cands = [np.concatenate([v0, np.zeros(n - n0)])]
         if n > n0:
             try:
-                xk = np.linalg.lstsq(A[n0:, n0:], -A[n0:, :n0] @ v0, rcond=None)[0]
+                xk = np.linalg.lstsq(A[:, n0:], -A[:, :n0] @ v0, rcond=None)[0]
             except np.linalg.LinAlgError:
                 xk = None
             if xk is not None and np.all(np.isfinite(xk)):
