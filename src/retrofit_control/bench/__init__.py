@@ -5,4 +5,4 @@ does not import the suite (and python-control with it).
 """
 
 #: The benchmark cases, in the order they run.
-CASES = ("hinf_synthesis", "hinf_norm_closed_loop", "sweep", "scale", "grid")
+CASES = ("hinf_synthesis", "hinf_norm_closed_loop", "sweep", "scale", "grid", "verdicts")

@@ -30,6 +30,10 @@ Cases
     The IEEE 68-bus pipeline (:mod:`retrofit_control.bench.grid`): linearization against finite
     differences, export + design, the N−1 sweep of one generator, the 20 s fault simulation and the quick
     study, each against its target.
+``verdicts``
+    The three-valued stability verdicts (:mod:`retrofit_control.bench.verdicts`): the fast path on a new
+    design's cascade against the rule it replaces, the certified path's time on the paper's matrices and
+    how often it runs over the sweep's designs under random admissible environments.
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -596,6 +600,10 @@ def run_benchmarks(
             from retrofit_control.bench.grid import bench_grid
 
             out.append(bench_grid(reps=3 if quick else 5, jobs=jobs, quick=quick))
+        elif name == "verdicts":  # the three-valued stability verdicts: fast path, certified path, how often
+            from retrofit_control.bench.verdicts import bench_verdicts
+
+            out.append(bench_verdicts(reps=5 if quick else 15, quick=quick))
     try:
         from threadpoolctl import threadpool_info
 

@@ -708,9 +708,20 @@ def cached_judge(A: np.ndarray, mf: ModalForm | None = None) -> StabilityVerdict
     return verdict
 
 
-def clear_cache() -> None:
-    """Empty the caches of :func:`network_verdict` and :func:`cached_judge`."""
-    _CACHE.clear()
+def clear_cache(*, keep_networks: bool = False) -> None:
+    """Empty the caches of :func:`network_verdict` and :func:`cached_judge`.
+
+    Parameters
+    ----------
+    keep_networks : bool
+        Keep the networks' verdicts (empty only that of :func:`cached_judge`; the benchmark times a new
+        design under a known environment).
+    """
+    if not keep_networks:
+        _CACHE.clear()
+        return
+    for key in [k for k in _CACHE if k[0] == "judge"]:
+        del _CACHE[key]
 
 
 __all__ = [
