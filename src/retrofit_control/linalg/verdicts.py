@@ -18,7 +18,7 @@ No mode is dropped because an output cannot see it, with one exception proven fr
 **null mode** of a momentum-conserving network (the common angle θ = 1, θ̇ = 0, eq. timesys with
 zero ground springs), which z = θ̇ cannot see.  :func:`find_null_mode` accepts a vector ``v`` (``v_k = 1``)
 only when ``|A v|`` and ``|C v|`` are, row by row, below :data:`NULL_TOL` times the row's magnitude
-(bounded rigorously in ball arithmetic): ``A`` is then within that relative perturbation (the data's
+(bounded rigorously with the a priori rounding error of the product): ``A`` is then within that relative perturbation (the data's
 rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null vector that z cannot see.  That mode
 is set aside and the rest of the spectrum of ``A₀``, ``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is
 judged as above.  Any other mode with ``Re λ ≥ 0``, visible or not, makes the verdict "unstable".
@@ -357,7 +357,7 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
         Ab, _, _, d = balanced(Ad)
         if d is not None:
             err = err * (d[None, :] / d[:, None])
-        v = fast_verdict(Ab, None, extra=err)
+        v = fast_verdict(Ab, _deflated_modal_form(mf, A, modes) if d is None else None, extra=err)
     note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
     if v.status != "undecided":
         return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
@@ -367,6 +367,28 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
     reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
     return StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
                             hidden, v.worst, modes)
+
+
+def _deflated_modal_form(mf: ModalForm | None, A: np.ndarray, modes: tuple) -> ModalForm | None:
+    """A modal form of :func:`deflate` ``(A, modes)`` from one of ``A``, without a new eigendecomposition.
+
+    For ``A vᵢ = λᵢ vᵢ`` (i other than the null mode's eigenvalue j), ``vᵢ[~k] − v[~k] vᵢ[k]`` is an
+    eigenvector of the deflated matrix, and the rows ``W[~j, ~k]`` are its left eigenvectors up to ``wᵢ v``
+    (≈ 0).  Approximations are harmless: :func:`eigenvalue_radii` measures the residual and ``W V − I`` of
+    what it is given.  ``None`` (decompose afresh) when ``mf`` is absent or does not fit.
+    """
+    if mf is None or mf.n != A.shape[0]:
+        return None
+    lam, V, W = mf.lam, mf.V, mf.W
+    for m in modes:
+        n = lam.shape[0]
+        j = int(np.argmin(np.abs(lam)))
+        k = m.index
+        rows, cols = _others(n, k), _others(n, j)
+        V = V[np.ix_(rows, cols)] - np.outer(m.vector[rows], V[k, cols])
+        W = W[np.ix_(cols, rows)]
+        lam = lam[cols]
+    return ModalForm(lam, V, W, mf.scale, mf.condition)
 
 
 def _others(n: int, k: int) -> np.ndarray:
@@ -455,7 +477,7 @@ def verify_null_mode(
     for M in (A, C):
         if not M.size:
             continue
-        res, _ = _flint.residual_bound(M, v)
+        res = _residual_upper(M, v)
         rows = np.abs(M).sum(axis=1) * float(np.max(np.abs(v)))
         if np.any(res > NULL_TOL * rows):
             return None
@@ -463,6 +485,15 @@ def verify_null_mode(
             rel = np.where(rows > 0, res / rows, 0.0)
         worst = max(worst, float(np.max(rel, initial=0.0)))
     return NullMode(vector=v, index=k, eigenvalue=complex(eigenvalue), residual=worst)
+
+
+def _residual_upper(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A rigorous upper bound of ``|M v|`` (componentwise): ``|fl(M v)| + γₙ₊₁ |M| |v|`` (Higham, Thm. 3.5),
+    the magnitude term inflated for its own rounding."""
+    n = M.shape[1]
+    g = (n + 2) * _EPS / (1 - (n + 2) * _EPS)
+    mag = (np.abs(M) @ np.abs(v)) * (1 + 2 * g)
+    return np.nextafter(np.abs(M @ v) * (1 + _EPS) + g * mag, np.inf)
 
 
 def _lift(v: np.ndarray, removed: list[int]) -> np.ndarray:
