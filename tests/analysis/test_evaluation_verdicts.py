@@ -88,7 +88,7 @@ def test_hidden_unstable_controller_state_is_unstable(design):
 
 def _slow_environment(E: Environment, rate: float) -> Environment:
     """Ḡ plus an undriven state x' = −rate·x that v reads: the pre-existing network gets the eigenvalue −rate."""
-    n, nv = E.n_states, E.D.shape[0]
+    nv = E.D.shape[0]
     c = np.full((nv, 1), 0.3)
     return Environment(block_diag(E.A, [[-rate]]), np.vstack([E.B, np.zeros((1, E.B.shape[1]))]),
                        np.hstack([E.C, c]), E.D, name=f"slow mode at -{rate:g}")

@@ -2,10 +2,9 @@
 
 from fractions import Fraction
 
+import flint
 import numpy as np
 import pytest
-
-import flint
 
 from retrofit_control.linalg.flint import imaginary_axis_roots, is_exactly_singular, real_part_enclosures, residual_bound
 

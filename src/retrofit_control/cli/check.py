@@ -22,7 +22,6 @@ import time
 from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ConfigError
 
-
 #: Exit status of ``retrofit check`` when no loop is proven unstable but some could not be decided.
 UNDECIDED = 4
 

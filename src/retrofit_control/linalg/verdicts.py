@@ -16,12 +16,12 @@ A verdict on a state matrix ``A`` is reached in two steps:
 
 No mode is dropped because an output cannot see it, with one exception proven from the structure: the
 **null mode** of a momentum-conserving network (the common angle θ = 1, θ̇ = 0, eq. timesys with
-zero ground springs), which z = θ̇ cannot see.  :func:`find_null_mode` accepts a vector ``v`` (``v_k = 1``)
-only when ``|A v|`` and ``|C v|`` are, row by row, below :data:`NULL_TOL` times the row's magnitude
-(bounded rigorously with the a priori rounding error of the product): ``A`` is then within that relative perturbation (the data's
-rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null vector that z cannot see.  That mode
-is set aside and the rest of the spectrum of ``A₀``, ``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is
-judged as above.  Any other mode with ``Re λ ≥ 0``, visible or not, makes the verdict "unstable".
+zero ground springs), which z = θ̇ cannot see.  :func:`find_null_modes` accepts a vector ``v``
+(``v_k = 1``) only when ``|A v|`` and ``|C v|`` are, row by row, below :data:`NULL_TOL` times the row's
+magnitude (bounded rigorously with the a priori rounding error of the product): ``A`` is then within that
+relative perturbation (the data's rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null
+vector that z cannot see.  That mode is set aside and the rest of the spectrum of ``A₀``,
+``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is judged as above.  Any other mode with ``Re λ ≥ 0``, visible or not, makes the verdict "unstable".
 
 The retrofit loop is judged block by block (Theorem 3.3, eq. sstzd): see
 :func:`retrofit_control.analysis.cascade.cascade_verdict`.

@@ -179,6 +179,13 @@ class MultiCheckRow(CheckRow):
         ‖T_zd‖∞ (inf when unstable, nan when not computed).
     eigenvalue : complex
         The closed-loop eigenvalue with real part ``max_real``.
+    verdict : str
+        Three-valued verdict (empty: from ``stable``; the several-operator loops are judged by
+        :mod:`retrofit_control.analysis.multi`).
+    reason : str
+        How it was reached.
+    certified : bool
+        Whether the certified path was needed.
     controllers : tuple of str
         The operators whose controllers are closed.
     """
@@ -331,7 +338,7 @@ def check_controllers(
         for s in sets:
             c = evaluate_combination(net, {k: Ks[k] for k in s}, blocks=False)
             rows.append(MultiCheckRow(rname, family, R.n_states, bool(c.stable), float(c.max_real), float(c.hinf),
-                                      c.worst_eigenvalue, tuple(names[k] for k in s)))
+                                      c.worst_eigenvalue, controllers=tuple(names[k] for k in s)))
     return MultiCheckResult(rows=rows, seed=seed, operators=names, assigned=assigned)
 
 
