@@ -21,7 +21,8 @@ zero ground springs), which z = θ̇ cannot see.  :func:`find_null_modes` accept
 magnitude (bounded rigorously with the a priori rounding error of the product): ``A`` is then within that
 relative perturbation (the data's rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null
 vector that z cannot see.  That mode is set aside and the rest of the spectrum of ``A₀``,
-``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is judged as above.  Any other mode with ``Re λ ≥ 0``, visible or not, makes the verdict "unstable".
+``A[~k, ~k] − v[~k] A[k, ~k]`` (:func:`deflate`), is judged as above.  Any other mode with ``Re λ ≥ 0``,
+visible or not, makes the verdict "unstable".
 
 The retrofit loop is judged block by block (Theorem 3.3, eq. sstzd): see
 :func:`retrofit_control.analysis.cascade.cascade_verdict`.
