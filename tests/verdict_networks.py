@@ -150,9 +150,19 @@ def with_hidden_integrator(rng: np.random.Generator, net: SoakNetwork) -> Enviro
                        name="true + hidden integrator")
 
 
+def slow_environment(E: Environment, rate: float) -> Environment:
+    """Ḡ plus an undriven state x' = −rate·x that v reads: the pre-existing network gets the eigenvalue −rate."""
+    nv = E.D.shape[0]
+    return Environment(
+        np.block([[E.A, np.zeros((E.n_states, 1))], [np.zeros((1, E.n_states)), np.array([[-rate]])]]),
+        np.vstack([E.B, np.zeros((1, E.B.shape[1]))]), np.hstack([E.C, np.full((nv, 1), 0.3)]), E.D,
+        name=f"slow mode at -{rate:g}")
+
+
 def environments(rng: np.random.Generator, net: SoakNetwork, n_random: int, n_osc: int) -> list[tuple[str, Environment]]:
-    """The true environment, random oscillator ones, the random families and the hidden integrator."""
-    envs = [("true", net.E)]
+    """The true environment, random oscillator ones, the random families, the hidden integrator and the true one
+    with a slow mode at −1e-6 (a nearly unstable pre-existing network)."""
+    envs = [("true", net.E), ("slow -1e-6", slow_environment(net.E, 1e-6))]
     envs += oscillator_environments(rng, net, n_osc)
     envs += [(r.family, r.environment) for r in random_environments(net.G, n_random, seed=rng, reference=net.E)]
     H = with_hidden_integrator(rng, net)

@@ -19,12 +19,11 @@ from retrofit_control.linalg import verdicts as V
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import stability_up_to_hidden_modes
 from retrofit_control.model.interconnect import check_admissible, loop_matrices
-from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.retrofit import retrofit_controller
-from verdict_networks import MODEL_KINDS, environments, model, random_network
+from verdict_networks import MODEL_KINDS, environments, model, random_network, slow_environment
 
 
 def augmented(lti: LTI, eigs, read: float = 0.0) -> LTI:
@@ -86,19 +85,11 @@ def test_hidden_unstable_controller_state_is_unstable(design):
         assert good.hinf == pytest.approx(evaluate_retrofit(G, E, R).hinf, rel=1e-7)
 
 
-def _slow_environment(E: Environment, rate: float) -> Environment:
-    """Ḡ plus an undriven state x' = −rate·x that v reads: the pre-existing network gets the eigenvalue −rate."""
-    nv = E.D.shape[0]
-    c = np.full((nv, 1), 0.3)
-    return Environment(block_diag(E.A, [[-rate]]), np.vstack([E.B, np.zeros((1, E.B.shape[1]))]),
-                       np.hstack([E.C, c]), E.D, name=f"slow mode at -{rate:g}")
-
-
 @pytest.mark.parametrize("rate", [1e-6, 1e-8])
 def test_nearly_unstable_preexisting_network_keeps_retrofit_loops_stable(design, rate):
     net, M, K, _ = design
     G = net.G
-    E = _slow_environment(net.E, rate)
+    E = slow_environment(net.E, rate)
     adm = check_admissible(G, E, raise_error=False)
     assert adm.admissible and adm.max_real == pytest.approx(-rate, rel=1e-6)
     A0 = loop_matrices(G, E)

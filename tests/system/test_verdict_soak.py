@@ -5,7 +5,9 @@ and z on all or some nodes, :mod:`verdict_networks`), approximate models (none, 
 of orders 1–8, random stable, random unstable, sign-flipped static), H∞ and H2 module controllers at
 α = 0.2 and 0.01, and many admissible environments per design (the true one, random oscillator
 environments, the random families of ``random_environments`` and the true one plus an integrator that v
-cannot see).  Every retrofit verdict must be "stable" (Theorem 3.3); every simple-controller verdict
+cannot see, and the true one with a slow mode at −1e-6, a nearly unstable pre-existing network).  Every
+retrofit controller written as a file with an appended state at +1 must be judged unstable.  Every retrofit
+verdict must be "stable" (Theorem 3.3); every simple-controller verdict
 "unstable" must be confirmed by the certified path alone; undecided verdicts are counted (none allowed for
 retrofit loops).  The counts are printed (``pytest -s``) so they can be quoted; the rule the verdicts
 replace (``stability_up_to_hidden_modes`` / ``stability_from_modal_form``) is evaluated alongside and its
@@ -23,6 +25,7 @@ from retrofit_control.analysis.cascade import cascade, cascade_verdict
 from retrofit_control.analysis.closed_loop import closed_loop, loop_verdict
 from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg import verdicts as V
+from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import stability_from_modal_form, stability_up_to_hidden_modes
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
@@ -36,6 +39,13 @@ N_RANDOM_ENVIRONMENTS = 30
 N_OSCILLATOR_ENVIRONMENTS = 8
 SIMPLE_ENVIRONMENTS = 10  # simple-controller loops per design (the first environments)
 COMBOS = [(k, m, a) for k in MODEL_KINDS for m in ("hinf", "h2") for a in (0.2, 0.01)]
+
+
+def _with_hidden_states(K: LTI, eigs) -> LTI:
+    """K with extra states x' = λ x that nothing drives or reads (a controller file with an appended state)."""
+    k = len(eigs)
+    A = np.block([[K.A, np.zeros((K.n_states, k))], [np.zeros((k, K.n_states)), np.diag(eigs)]])
+    return LTI(A, np.vstack([K.B, np.zeros((k, K.B.shape[1]))]), np.hstack([K.C, np.zeros((K.C.shape[0], k))]), K.D)
 
 
 def _old_rule(cas) -> bool:
@@ -78,6 +88,10 @@ def test_verdict_soak():
             c["designs with ‖A_K‖₁ ≥ 3.9e5"] += big
             R = retrofit_controller(net.G, K, M)
             S = simple_controller(net.G, K)
+            # the retrofit controller as a file with an appended state at +1 (and ‖A‖₁ = 2.1e8): refused
+            hv = loop_verdict(net.G, envs[0][1], _with_hidden_states(R.lti, [1.0, -2.1e8]))
+            c["files with a hidden state at +1"] += 1
+            c["  of which unstable"] += hv.status == "unstable"
             for j, (fam, E) in enumerate(envs):
                 cas = cascade(net.G, E, R)
                 v = cascade_verdict(cas)
@@ -112,4 +126,5 @@ def test_verdict_soak():
     assert c["retrofit stable"] == c["retrofit loops"]
     assert c["simple unstable"] == c["simple unstable confirmed by the certified path"] > 0
     assert c["unstable G"] > 0 and 0 < c["momentum networks"] < c["networks"]
-    assert fam_counts["hidden integrator"] > 0 and fam_counts["oscillator"] > 0
+    assert fam_counts["hidden integrator"] > 0 and fam_counts["oscillator"] > 0 and fam_counts["slow -1e-6"] > 0
+    assert c["  of which unstable"] == c["files with a hidden state at +1"]

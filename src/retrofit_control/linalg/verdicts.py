@@ -644,7 +644,8 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
 def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVerdict:
     """The verdict of a block triangular matrix from its diagonal blocks' (the spectrum is their union).
 
-    Unstable when a block is; otherwise undecided when a block is; stable when every block is.
+    Unstable when a block is; otherwise undecided when a block is; stable when every block is.  The null
+    modes of the blocks are kept, each in its own block's coordinates.
 
     Parameters
     ----------
@@ -666,8 +667,9 @@ def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVer
     upper = max(v.upper for v in verdicts) if status == "stable" else np.nan
     reason = "; ".join(f"{lab}: {v.status} ({v.reason})" for lab, v in zip(labels, verdicts, strict=True))
     hidden = np.concatenate([np.atleast_1d(v.hidden) for v in verdicts]).astype(complex)
+    modes = tuple(m for v in verdicts for m in v.null_modes)  # in the coordinates of their own blocks
     return StabilityVerdict(status, float(mrs[i]), float(upper), reason, any(v.certified for v in verdicts), hidden,
-                            verdicts[i].worst)
+                            verdicts[i].worst, modes)
 
 
 _CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, tuple]] = OrderedDict()
