@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.linalg import flint as _flint
-from retrofit_control.linalg.modal import ModalForm, matrix_scale
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.modal import ModalForm, matrix_scale, modal_form
 from retrofit_control.linalg.scaling import balanced
 
 #: The three verdicts.
@@ -209,6 +209,7 @@ def eigenvalue_radii(
     return (rows + e / (1.0 - e) * float(np.max(rows))) * (1.0 + 1e-6)
 
 
+@blas_pinned
 def fast_verdict(A: np.ndarray, mf: ModalForm | None = None, *, extra: np.ndarray | None = None) -> StabilityVerdict:
     """The double-precision verdict with a verified radius per eigenvalue (:func:`eigenvalue_radii`).
 
@@ -297,6 +298,8 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
         ``certified=True``; "undecided" (with the enclosure that straddles the axis) when no precision tried
         separates every eigenvalue from the imaginary axis.
     """
+    from retrofit_control.linalg import flint as _flint  # python-flint is imported only when needed (0.1 s)
+
     t0 = time.perf_counter()
     _STATS["certified"] += 1
     modes = _as_modes(null_mode)
@@ -331,6 +334,7 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
         _STATS["certified_seconds"] += time.perf_counter() - t0
 
 
+@blas_pinned
 def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> StabilityVerdict:
     """Three-valued internal stability of ``x' = A x``: the fast path, the certified path where it cannot decide.
 
@@ -504,6 +508,7 @@ def _lift(v: np.ndarray, removed: list[int]) -> np.ndarray:
     return v
 
 
+@blas_pinned
 def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, max_modes: int = 4) -> tuple:
     """The structural null modes of ``A`` invisible in ``C``: the common angle of a momentum-conserving network
     (and, e.g., an integrator of the environment that v cannot see).
@@ -593,6 +598,7 @@ def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) ->
     return modes[0] if modes else None
 
 
+@blas_pinned
 def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
     """The null modes of a loop built around a network whose null modes ``head`` are proven (first states).
 
@@ -676,6 +682,7 @@ _CACHE: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, StabilityVerdict, tuple
 _CACHE_SIZE = 64
 
 
+@blas_pinned
 def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -> tuple[StabilityVerdict, tuple]:
     """Verdict of a pre-existing network (eq. timepre) with its proven null mode set aside, memoized per matrix.
 
@@ -705,6 +712,8 @@ def network_verdict(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) -
     if hit is not None and np.array_equal(hit[0], A) and np.array_equal(hit[1], C):
         _CACHE.move_to_end(key)
         return hit[2], hit[3]
+    if mf is None:  # one eigendecomposition serves the null-mode search and the verdict
+        mf = modal_form(A, max_condition=np.inf)
     mode = find_null_modes(A, C, mf)
     verdict = judge(A, mf, null_mode=mode)
     _CACHE[key] = (A.copy(), C.copy(), verdict, mode)
