@@ -40,6 +40,10 @@ Cases
 ``topologies``
     The topology study's first pass per subsystem graph against a reproduce-style run per graph and
     environment, and the whole enumeration projected on 2 cores (:mod:`retrofit_control.bench.topologies`).
+``verdicts``
+    The three-valued stability verdicts (:mod:`retrofit_control.bench.verdicts`): the fast path on a new
+    design's cascade against the rule it replaces, the certified path's time on the paper's matrices and
+    how often it runs over the sweep's designs under random admissible environments.
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -698,6 +702,10 @@ def run_benchmarks(
             from retrofit_control.bench.topologies import bench_topologies
 
             out.append(bench_topologies(n_graphs=8 if quick else 24, rate_graphs=60 if quick else 300))
+        elif name == "verdicts":  # the three-valued stability verdicts: fast path, certified path, how often
+            from retrofit_control.bench.verdicts import bench_verdicts
+
+            out.append(bench_verdicts(reps=5 if quick else 15, quick=quick))
     try:
         from threadpoolctl import threadpool_info
 
