@@ -211,3 +211,28 @@ def test_spectrum_is_the_union_of_the_upstream_loops_and_the_network(seed):
     cost = np.abs(lam[:, None] - ref[None, :])
     r, c = linear_sum_assignment(cost)
     assert cost[r, c].max() <= 1e-6 * max(1.0, np.abs(lam).max())
+
+
+def test_stiff_retrofit_controllers_of_three_operators_are_proven_stable_together():
+    """Three operators' α = 0.01 designs without a model (stiff K̂): every subset is proven stable, the common
+    angle set aside as the network's null mode extended to the controllers' copies of the state (the whole
+    loop's own eigenvector misses those entries by ~1e-9 and cannot be proven; the exact test then sees the
+    mode on the imaginary axis and calls the loop unstable)."""
+    from retrofit_control.analysis.multi import combination_loop, evaluate_combination, loop_verdict
+    from retrofit_control.model.multi_oscillators import operators_network
+    from retrofit_control.workflows.operators import design_operators
+
+    net = operators_network(4.0, 3, rows=3, cols=3)
+    designs = {d.name: d.retrofit for d in design_operators(net, "none", alpha=0.01)}
+    nz = net.slices("z")[-1].stop
+    pre = combination_loop(net, None)
+    for r in range(1, 4):
+        for names in itertools.combinations(sorted(designs), r):
+            c = evaluate_combination(net, {k: designs[k] for k in names}, blocks=False, norm=False)
+            assert c.stable, names
+    # the same verdict from the loop's matrices, and the spectrum it is about (computed independently)
+    loop = combination_loop(net, designs)
+    assert loop_verdict(loop.A, loop.C[:nz], (pre.A, pre.C[:nz])).stable
+    lam = np.linalg.eigvals(loop.A)
+    assert np.sum(np.abs(lam) < 1e-8) == 1  # exactly one mode at the origin (the common angle), the rest stable
+    assert np.max(np.sort(lam.real)[:-1]) < 0

@@ -35,6 +35,8 @@ from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI, series
 from retrofit_control.linalg.modal import ModalForm, modal_form
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
+from retrofit_control.linalg.null_modes import extended_null_modes
+from retrofit_control.linalg.verdicts import judge, network_verdict
 from retrofit_control.model.multi import MultiNetwork, network_lti, stacked_controller
 from retrofit_control.model.systems import Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
@@ -64,25 +66,38 @@ class CombinationVerdict:
     worst_eigenvalue: complex = complex("nan")
 
 
-def loop_verdict(A: np.ndarray, Cz: np.ndarray) -> CombinationVerdict:
+def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.ndarray] | None = None) -> CombinationVerdict:
     """The stability verdict of a closed loop x' = A x with performance output z = Cz x.
 
-    The only place in the multi-operator code that decides stability: it calls the library's
-    :func:`~retrofit_control.analysis.closed_loop.loop_stability` on a modal form of ``A``.
+    The only place in the multi-operator code that decides stability, with the library's three-valued rule
+    (:func:`~retrofit_control.linalg.verdicts.judge`): only a proven structural null mode is set aside.
+    With ``network``, the null modes are those of the uncontrolled network (θ = 1, θ̇ = 0, found and proven
+    there by :func:`~retrofit_control.linalg.verdicts.network_verdict`, memoized) extended to the
+    controllers' states (:func:`~retrofit_control.linalg.null_modes.extended_null_modes`): a retrofit
+    controller follows the common angle with its copy of the state, which a null vector computed from the
+    whole loop cannot resolve to the proof's tolerance.  Without it, they are sought on the loop itself
+    (:func:`~retrofit_control.analysis.closed_loop.loop_stability`).
 
     Parameters
     ----------
     A : numpy.ndarray
-        State matrix of the loop.
+        State matrix of the loop; with ``network``, its first states are the network's.
     Cz : numpy.ndarray
-        Rows of every z_i (marginal modes none of them sees are allowed, Definition 3.2).
+        Rows of every z_i (only the proven null mode that none of them sees is set aside, Definition 3.2).
+    network : (numpy.ndarray, numpy.ndarray), optional
+        The uncontrolled network's state matrix and its z rows.
 
     Returns
     -------
     CombinationVerdict
     """
     mf = modal_form(A)
-    stable, max_real = loop_stability(A, Cz, mf)
+    if network is None:
+        stable, max_real = loop_stability(A, Cz, mf)
+    else:
+        _, modes = network_verdict(*network)
+        v = judge(A, mf, null_mode=extended_null_modes(A, Cz, modes))
+        stable, max_real = v.stable, v.max_real
     lam = mf.lam if mf is not None else np.linalg.eigvals(A)
     worst = (complex(lam[np.argmin(np.abs(lam.real - max_real))]) if lam.size and np.isfinite(max_real)
              else complex("nan"))
@@ -174,7 +189,8 @@ def evaluate_combination(
     loop = combination_loop(net, controllers)
     zs = net.slices("z")
     nz = zs[-1].stop
-    v = loop_verdict(loop.A, loop.C[:nz])
+    pre = combination_loop(net, None) if controllers else None
+    v = loop_verdict(loop.A, loop.C[:nz], None if pre is None else (pre.A, pre.C[:nz]))
     N = net.n_operators
     norms = np.full((N, N), np.inf if blocks else np.nan)
     rows = np.full(N, np.inf if blocks else np.nan)

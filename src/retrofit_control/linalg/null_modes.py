@@ -25,6 +25,12 @@ NULL_TOL = 1e-12
 #: Eigenvalues with ``|λ| ≤ NULL_BAND · max(1, ‖A‖₁)`` are the candidates for the null mode.
 NULL_BAND = 1e-8
 
+#: Distances to an integer within which an entry of a candidate controller extension is snapped to it, tried
+#: in turn (the candidate is then proven or refused by :func:`verify_null_mode` alike): 1e-9 for a
+#: well-conditioned solve; 1e-6 for a stiff controller (measured: a three-operator loop at α = 0.01 with
+#: ‖A_K‖₁ ≈ 3.8e3 has its copied entries 3e-9 off 1 and 2.7e-9 off 0).
+SNAP_TOLS = (1e-9, 1e-6)
+
 _EPS = float(np.finfo(float).eps)
 
 
@@ -348,7 +354,7 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
     For each mode in turn, candidates verified by :func:`verify_null_mode` on the (deflated) loop: the
     network's vector extended by zeros (a controller that cannot see the mode), then extended by the
     least-squares solution ``x_K`` of ``A [v; x_K] = 0`` (a controller that follows the mode, e.g. a
-    retrofit controller's copy of the state), entries within 1e-9 of an integer snapped to it, then as
+    retrofit controller's copy of the state), entries within each of :data:`SNAP_TOLS` of an integer snapped to it, then as
     solved.  Stops at the first mode that fails (the ones before it stay proven).
 
     Parameters
@@ -375,8 +381,11 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
             except np.linalg.LinAlgError:
                 xk = None
             if xk is not None and np.all(np.isfinite(xk)):
-                snapped = np.where(np.abs(xk - np.round(xk)) <= 1e-9, np.round(xk), xk)
-                cands += [np.concatenate([v0, snapped]), np.concatenate([v0, xk])]
+                # snapped at growing distances: an ill-conditioned solve (a stiff controller) misses the
+                # integer entries of a copied state by ~1e-8; every candidate is proven or refused alike
+                cands += [np.concatenate([v0, np.where(np.abs(xk - np.round(xk)) <= tol, np.round(xk), xk)])
+                          for tol in SNAP_TOLS]
+                cands.append(np.concatenate([v0, xk]))
         mode = None
         for v in cands:
             mode = verify_null_mode(A, C, v, h.eigenvalue, index=h.index)
@@ -393,6 +402,7 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
 __all__ = [
     "NULL_BAND",
     "NULL_TOL",
+    "SNAP_TOLS",
     "NullMode",
     "as_modes",
     "deflate",
