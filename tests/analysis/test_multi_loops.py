@@ -236,3 +236,10 @@ def test_stiff_retrofit_controllers_of_three_operators_are_proven_stable_togethe
     lam = np.linalg.eigvals(loop.A)
     assert np.sum(np.abs(lam) < 1e-8) == 1  # exactly one mode at the origin (the common angle), the rest stable
     assert np.max(np.sort(lam.real)[:-1]) < 0
+    # each operator's cascade under the environment that holds the others' stiff controllers: its pre-existing
+    # block's null mode runs through those controllers' states, proven from its own eigenvector snapped at 1e-6
+    from retrofit_control.analysis.multi import operator_performance
+
+    for name in designs:
+        p = operator_performance(net, name, designs)
+        assert p.stable and p.bounds_hold, name

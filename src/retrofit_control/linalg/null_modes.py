@@ -25,10 +25,11 @@ NULL_TOL = 1e-12
 #: Eigenvalues with ``|λ| ≤ NULL_BAND · max(1, ‖A‖₁)`` are the candidates for the null mode.
 NULL_BAND = 1e-8
 
-#: Distances to an integer within which an entry of a candidate controller extension is snapped to it, tried
-#: in turn (the candidate is then proven or refused by :func:`verify_null_mode` alike): 1e-9 for a
-#: well-conditioned solve; 1e-6 for a stiff controller (measured: a three-operator loop at α = 0.01 with
-#: ‖A_K‖₁ ≈ 3.8e3 has its copied entries 3e-9 off 1 and 2.7e-9 off 0).
+#: Distances to an integer within which an entry of a candidate null vector (an eigenvector, or a controller
+#: extension) is snapped to it, tried in turn (the candidate is then proven or refused by
+#: :func:`verify_null_mode` alike): 1e-9 for a well-conditioned problem; 1e-6 for stiff controllers
+#: (measured: a three-operator loop at α = 0.01 with ‖A_K‖₁ ≈ 3.8e3 has its copied entries 3e-9 off 1 and
+#: 2.7e-9 off 0).
 SNAP_TOLS = (1e-9, 1e-6)
 
 _EPS = float(np.finfo(float).eps)
@@ -263,11 +264,11 @@ def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, m
     (and, e.g., an integrator of the environment that v cannot see).
 
     The real eigenvalues with ``|λ| ≤ NULL_BAND·max(1, ‖A‖₁)`` are the candidates, nearest 0 first; a
-    candidate's eigenvector, with entries within 1e-9 of an integer snapped to it (θ = 1, θ̇ = 0), or else
-    as computed, must pass :func:`verify_null_mode`; then ``A`` is deflated (:func:`deflate`) and the next is
-    sought in what is left.  Each mode, lifted back to the original coordinates, must again be a null
-    vector of ``A`` invisible in ``C`` (so that a Jordan chain at 0, whose second vector is not, is never set
-    aside).  An empty tuple when there is no such mode or none can be proven.
+    candidate's eigenvector, with entries within each of :data:`SNAP_TOLS` of an integer snapped to it
+    (θ = 1, θ̇ = 0), or else as computed, must pass :func:`verify_null_mode`; then ``A`` is deflated
+    (:func:`deflate`) and the next is sought in what is left.  Each mode, lifted back to the original
+    coordinates, must again be a null vector of ``A`` invisible in ``C`` (so that a Jordan chain at 0, whose
+    second vector is not, is never set aside).  An empty tuple when there is no such mode or none can be proven.
 
     Parameters
     ----------
@@ -300,8 +301,8 @@ def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, m
         for j in cand[np.argsort(np.abs(lam[cand]))]:
             v = V[:, j]
             v = (v / v[int(np.argmax(np.abs(v)))]).real
-            snapped = np.where(np.abs(v - np.round(v)) <= 1e-9, np.round(v), v)
-            for w in (snapped, v):
+            tries = [np.where(np.abs(v - np.round(v)) <= tol, np.round(v), v) for tol in SNAP_TOLS] + [v]
+            for w in tries:
                 mode = verify_null_mode(Acur, Ccur, w, lam[j])
                 if mode is not None and verify_null_mode(A0, C0, _lift(mode.vector, removed), lam[j],
                                                          index=_lift_index(mode.index, removed)) is not None:
@@ -354,8 +355,8 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
     For each mode in turn, candidates verified by :func:`verify_null_mode` on the (deflated) loop: the
     network's vector extended by zeros (a controller that cannot see the mode), then extended by the
     least-squares solution ``x_K`` of ``A [v; x_K] = 0`` (a controller that follows the mode, e.g. a
-    retrofit controller's copy of the state), entries within each of :data:`SNAP_TOLS` of an integer snapped to it, then as
-    solved.  Stops at the first mode that fails (the ones before it stay proven).
+    retrofit controller's copy of the state), entries within each of :data:`SNAP_TOLS` of an integer
+    snapped to it, then as solved.  Stops at the first mode that fails (the ones before it stay proven).
 
     Parameters
     ----------
