@@ -169,3 +169,23 @@ def test_example_case_end_to_end(tmp_path, capsys):
     ks = [tmp_path / "o" / f"controller_{n}.npz" for n in ("west", "east", "north")]
     rc, text, _ = run(["check", EXAMPLES / "operators" / "case.toml", "--controllers", *ks, "--environments", "3"], capsys)
     assert rc == 0 and "PASS" in text
+
+
+def test_check_rows_carry_the_three_valued_verdict(designed, capsys, tmp_path):
+    """Several controllers: each row has the proven verdict and its reason; a controller file with an appended
+    state at +1 that nothing drives or reads is FAIL, whatever the others, and the reason names the eigenvalue."""
+    out = designed / "out"
+    rc, _, _ = run(["check", designed / "case.toml", "--controller", out / "controller_west.npz", "--controller",
+                    out / "controller_east.npz", "--environments", "2", "--json", tmp_path / "ok.json"], capsys)
+    rep = json.loads((tmp_path / "ok.json").read_text())
+    assert rc == 0 and all(r["verdict"] == "stable" and r["reason"] for r in rep["rows"])
+    k = np.load(out / "controller_east.npz")
+    n, m, p = k["A"].shape[0], k["B"].shape[1], k["C"].shape[0]
+    A = np.block([[k["A"], np.zeros((n, 1))], [np.zeros((1, n)), np.ones((1, 1))]])
+    np.savez(tmp_path / "east_hidden.npz", A=A, B=np.vstack([k["B"], np.zeros((1, m))]),
+             C=np.hstack([k["C"], np.zeros((p, 1))]), D=k["D"])
+    rc, text, _ = run(["check", designed / "case.toml", "--controller", out / "controller_west.npz", "--controller",
+                       tmp_path / "east_hidden.npz", "--environments", "2", "--json", tmp_path / "bad.json"], capsys)
+    rep = json.loads((tmp_path / "bad.json").read_text())
+    assert rc == 1 and "FAIL" in text
+    assert all(r["verdict"] == "unstable" and "right half plane" in r["reason"] for r in rep["rows"]), rep["rows"][0]

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.analysis.cascade import cascade
-from retrofit_control.analysis.closed_loop import closed_loop, loop_stability
+from retrofit_control.analysis.closed_loop import closed_loop
 from retrofit_control.analysis.evaluation import Performance, evaluate_retrofit
 from retrofit_control.envmodels.identification import ExperimentData
 from retrofit_control.errors import DataError
@@ -35,8 +35,8 @@ from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI, series
 from retrofit_control.linalg.modal import ModalForm, modal_form
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
-from retrofit_control.linalg.null_modes import extended_null_modes
-from retrofit_control.linalg.verdicts import judge, network_verdict
+from retrofit_control.linalg.null_modes import extended_null_modes, find_null_modes
+from retrofit_control.linalg.verdicts import StabilityVerdict, judge, network_verdict
 from retrofit_control.model.multi import MultiNetwork, network_lti, stacked_controller
 from retrofit_control.model.systems import Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, controller_lti
@@ -50,20 +50,23 @@ class CombinationVerdict:
     Attributes
     ----------
     stable : bool
-        Internally stable up to marginal modes hidden from every z_i (the library's rule,
-        :func:`~retrofit_control.analysis.closed_loop.loop_stability`).
+        Proven internally stable (the status is ``"stable"``; only a proven null mode hidden from every z_i
+        is set aside).
     max_real : float
-        Largest real part of the eigenvalues that z can see.
+        Largest real part of the eigenvalues that were judged.
     modal_form : ModalForm or None
         The modal form the verdict and the norms use (``None`` where unavailable).
     worst_eigenvalue : complex
         An eigenvalue with real part ``max_real`` (nan when there is none).
+    verdict : StabilityVerdict or None
+        The three-valued verdict (status, reason, certified).
     """
 
     stable: bool
     max_real: float
     modal_form: ModalForm | None
     worst_eigenvalue: complex = complex("nan")
+    verdict: StabilityVerdict | None = None
 
 
 def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.ndarray] | None = None) -> CombinationVerdict:
@@ -76,7 +79,7 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
     controllers' states (:func:`~retrofit_control.linalg.null_modes.extended_null_modes`): a retrofit
     controller follows the common angle with its copy of the state, which a null vector computed from the
     whole loop cannot resolve to the proof's tolerance.  Without it, they are sought on the loop itself
-    (:func:`~retrofit_control.analysis.closed_loop.loop_stability`).
+    (:func:`~retrofit_control.linalg.null_modes.find_null_modes`).
 
     Parameters
     ----------
@@ -93,15 +96,16 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
     """
     mf = modal_form(A)
     if network is None:
-        stable, max_real = loop_stability(A, Cz, mf)
+        v = judge(A, mf, null_mode=find_null_modes(A, Cz, mf))
     else:
         _, modes = network_verdict(*network)
         v = judge(A, mf, null_mode=extended_null_modes(A, Cz, modes))
-        stable, max_real = v.stable, v.max_real
+    stable, max_real = v.stable, v.max_real
     lam = mf.lam if mf is not None else np.linalg.eigvals(A)
     worst = (complex(lam[np.argmin(np.abs(lam.real - max_real))]) if lam.size and np.isfinite(max_real)
              else complex("nan"))
-    return CombinationVerdict(stable=bool(stable), max_real=float(max_real), modal_form=mf, worst_eigenvalue=worst)
+    return CombinationVerdict(stable=bool(stable), max_real=float(max_real), modal_form=mf, worst_eigenvalue=worst,
+                              verdict=v)
 
 
 # ---------------------------------------------------------------------------- closed loops
@@ -152,6 +156,8 @@ class Combination:
         The loop of :func:`combination_loop`.
     worst_eigenvalue : complex
         A closed-loop eigenvalue with real part ``max_real`` (nan when there is none).
+    verdict : StabilityVerdict or None
+        The three-valued verdict of :func:`loop_verdict` (status, reason, certified).
     """
 
     members: tuple[int, ...]
@@ -162,6 +168,12 @@ class Combination:
     row_norms: np.ndarray
     loop: LTI
     worst_eigenvalue: complex = complex("nan")
+    verdict: StabilityVerdict | None = None
+
+    @property
+    def status(self) -> str:
+        """``"stable"``, ``"unstable"`` or ``"undecided"``."""
+        return self.verdict.status if self.verdict is not None else ("stable" if self.stable else "unstable")
 
 
 @blas_pinned
@@ -204,7 +216,7 @@ def evaluate_combination(
                     norms[i, j] = modal_or_ab13dd_norm(v.modal_form, block(loop, net, i, j))
     members = tuple(sorted(_realizations(net, controllers)))
     return Combination(members=members, stable=v.stable, max_real=v.max_real, hinf=float(hinf), norms=norms,
-                       row_norms=rows, loop=loop, worst_eigenvalue=v.worst_eigenvalue)
+                       row_norms=rows, loop=loop, worst_eigenvalue=v.worst_eigenvalue, verdict=v.verdict)
 
 
 def subsets(operators: Sequence[int]) -> list[tuple[int, ...]]:

@@ -180,8 +180,7 @@ class MultiCheckRow(CheckRow):
     eigenvalue : complex
         The closed-loop eigenvalue with real part ``max_real``.
     verdict : str
-        Three-valued verdict (empty: from ``stable``; the several-operator loops are judged by
-        :mod:`retrofit_control.analysis.multi`).
+        Three-valued verdict of :func:`retrofit_control.analysis.multi.loop_verdict` (empty: from ``stable``).
     reason : str
         How it was reached.
     certified : bool
@@ -337,8 +336,11 @@ def check_controllers(
         net = base.with_rest(R)
         for s in sets:
             c = evaluate_combination(net, {k: Ks[k] for k in s}, blocks=False)
+            v = c.verdict
             rows.append(MultiCheckRow(rname, family, R.n_states, bool(c.stable), float(c.max_real), float(c.hinf),
-                                      c.worst_eigenvalue, controllers=tuple(names[k] for k in s)))
+                                      c.worst_eigenvalue, verdict=c.status, reason="" if v is None else v.reason,
+                                      certified=bool(v is not None and v.certified),
+                                      controllers=tuple(names[k] for k in s)))
     return MultiCheckResult(rows=rows, seed=seed, operators=names, assigned=assigned)
 
 
