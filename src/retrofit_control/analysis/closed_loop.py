@@ -16,10 +16,9 @@ from retrofit_control.linalg.verdicts import (
     extended_null_modes,
     find_null_modes,
     judge,
-    network_verdict,
 )
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
-from retrofit_control.model.interconnect import loop_matrices
+from retrofit_control.model.interconnect import loop_matrices, preexisting_verdict
 from retrofit_control.model.systems import Environment, Subsystem
 
 
@@ -121,30 +120,6 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     B = np.vstack([G.L + G.B @ Kv, Bkv])
     C = np.hstack([G.Gamma, np.zeros((d.w, K.n_states))])
     return LTI(A, B, C, np.zeros((d.w, d.v)), inputs=G.labels["v"], outputs=G.labels["w"])
-
-
-def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple[StabilityVerdict, tuple]:
-    """Three-valued stability of the pre-existing network G ∘ Ḡ (eq. timepre), its proven null mode set aside.
-
-    Memoized per environment (:func:`retrofit_control.linalg.verdicts.network_verdict`).
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        The subsystem G.
-    environment : Environment, LTI or control.StateSpace
-        Ḡ : w → v.
-
-    Returns
-    -------
-    (StabilityVerdict, tuple of NullMode)
-        The verdict and the proven null modes (the common angle θ = 1 of a momentum-conserving network).
-    """
-    G = as_subsystem(subsystem)
-    E = as_environment(environment)
-    A0 = loop_matrices(G, E)
-    Cz = np.hstack([G.S, np.zeros((G.dims.z, E.n_states))])
-    return network_verdict(A0, Cz)
 
 
 def loop_verdict(

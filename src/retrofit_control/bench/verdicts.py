@@ -22,10 +22,11 @@ import time
 import warnings
 
 from retrofit_control.analysis.cascade import cascade, cascade_verdict
-from retrofit_control.analysis.closed_loop import closed_loop, loop_verdict, preexisting_verdict
+from retrofit_control.analysis.closed_loop import closed_loop, loop_verdict
 from retrofit_control.linalg import verdicts
 from retrofit_control.linalg.blas import single_blas_thread
 from retrofit_control.linalg.norms import stability_from_modal_form, stability_up_to_hidden_modes
+from retrofit_control.model.interconnect import preexisting_verdict
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.synthesis.hinf import design_hinf

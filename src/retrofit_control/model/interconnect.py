@@ -93,6 +93,30 @@ class Admissibility:
     verdict: StabilityVerdict | None = None
 
 
+def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple[StabilityVerdict, tuple]:
+    """Three-valued stability of the pre-existing network G ∘ Ḡ (eq. timepre), its proven null mode set aside.
+
+    Memoized per environment (:func:`retrofit_control.linalg.verdicts.network_verdict`).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    environment : Environment, LTI or control.StateSpace
+        Ḡ : w → v.
+
+    Returns
+    -------
+    (StabilityVerdict, tuple of NullMode)
+        The verdict and the proven null modes (the common angle θ = 1 of a momentum-conserving network).
+    """
+    G = as_subsystem(subsystem)
+    E = as_environment(environment)
+    A0 = loop_matrices(G, E)
+    Cz = np.hstack([G.S, np.zeros((G.dims.z, E.n_states))])
+    return network_verdict(A0, Cz)
+
+
 def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_error: bool = True) -> Admissibility:
     """Is Ḡ an admissible environment of G (Definition 3.2)?
 
@@ -122,9 +146,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
     subsystem = as_subsystem(subsystem)
     environment = as_environment(environment)
     subsystem, environment = subsystem.balanced(), environment.balanced()  # the verdict ignores state scaling
-    A = loop_matrices(subsystem, environment)
-    Cz = np.hstack([subsystem.S, np.zeros((subsystem.S.shape[0], environment.n_states))])
-    verdict, _ = network_verdict(A, Cz)
+    verdict, _ = preexisting_verdict(subsystem, environment)
     ok, max_real, removed = verdict.stable, verdict.max_real, verdict.hidden
     if ok:
         msg = "the pre-existing system is stable"
@@ -136,7 +158,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
             "retrofit control needs a stable pre-existing network (Definition 2.1)"
         )
     else:
-        eig = np.linalg.eigvals(A)
+        eig = np.linalg.eigvals(loop_matrices(subsystem, environment))  # the message only
         bad = eig[eig.real >= min(0.0, max_real) - 1e-12]
         msg = (
             f"{environment.name} makes the pre-existing network unstable: eigenvalue(s) "
