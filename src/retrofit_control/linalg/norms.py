@@ -560,15 +560,10 @@ def _sweep_polish(
     by a linear solve, and never below that gain at ``freq`` itself.
     """
     lti = LTI(A, B, C, D)
-
-    def gain(w: float) -> float:
-        return float(np.linalg.norm(lti.evaluate(1j * w), 2))
-
     if np.isfinite(freq):  # AB13DD's value can be below the exact gain at its own frequency on stiff loops
-        try:
-            val = max(val, gain(freq))
-        except np.linalg.LinAlgError:
-            pass
+        g = _gain(lti, freq)
+        if g > val:
+            val = g
     if mf is None:  # any diagonalization will do: the sweep only proposes frequencies
         mf = modal.modal_form(A, max_condition=np.inf)
         if mf is None:
@@ -606,20 +601,12 @@ def _sweep_polish(
     # value returned, is confirmed by a linear solve on the realization
     res = minimize_scalar(lambda w: -modal_gain(w), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
     for w in (float(grid[k]), float(res.x)):
-        try:
-            g = gain(w)
-        except np.linalg.LinAlgError:
-            continue
+        g = _gain(lti, w)  # nan at a pole: never above val
         if g > val:
             val, freq = g, w
     if freq > 0 and np.isfinite(freq):  # the modal peak is off the exact one by its rounding: a short exact search
-        def exact(w: float) -> float:
-            try:
-                return -gain(w)
-            except np.linalg.LinAlgError:
-                return np.inf
-
-        res = minimize_scalar(exact, bounds=(freq * (1 - 1e-3), freq * (1 + 1e-3)), method="bounded",
+        res = minimize_scalar(lambda w: -np.nan_to_num(_gain(lti, w), nan=-np.inf),
+                              bounds=(freq * (1 - 1e-3), freq * (1 + 1e-3)), method="bounded",
                               options={"xatol": 1e-12 * freq, "maxiter": 30})
         if -float(res.fun) > val:
             val, freq = -float(res.fun), float(res.x)
