@@ -18,7 +18,6 @@ from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
-from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
@@ -36,6 +35,7 @@ from retrofit_control.synthesis.module_controller import (
     j_alpha,
     lft_closed_loop,
     loop_conditioning,
+    stiffness,
 )
 
 #: Relative excess of a controller's closed-loop norm over the γ it was synthesized for that the γ iteration
@@ -324,8 +324,8 @@ def design_hinf(
     backed = None
     tried = False
     best_est, _, best_K, _, _ = min(candidates, key=lambda c: c[0])
-    stiffness = _stiffness(best_K, plus)
-    if gamma_margin > 0 and stiffness > backoff_stiffness:
+    stiff = stiffness(best_K, plus)
+    if gamma_margin > 0 and stiff > backoff_stiffness:
         # back off from the smallest norm of the iteration (a gain attained near the peak of the best
         # controller's loop): one certificate, of the controller returned, instead of two
         optimum = float(best_est)
@@ -346,12 +346,13 @@ def design_hinf(
             backed = _backed_off(plant, sizes, plus, (1.0 + gamma_margin) * optimum)
             iterations += 1
     info: dict = {"gamma_optimal": optimum, "gamma_margin": float(gamma_margin), "gamma_synthesized": optimum,
-                  "gamma_margin_applied": backed is not None, "stiffness_optimal": float(stiffness)}
+                  "gamma_margin_applied": backed is not None, "stiffness_optimal": float(stiff)}
     if backed is not None:
         K, achieved, mf = backed
         info["gamma_synthesized"] = (1.0 + gamma_margin) * optimum
     info["loop_conditioning"] = loop_conditioning(plus, K, mf)
-    msg = conditioning_warning({**controller_conditioning(K.A), **info["loop_conditioning"]})
+    info["controller_conditioning"] = controller_conditioning(K.A)  # once: ModuleController.conditioning reads it
+    msg = conditioning_warning({**info["controller_conditioning"], **info["loop_conditioning"]})
     if msg is not None:
         warnings.warn(f"design_hinf: {msg}", IllConditionedDesignWarning, stacklevel=3)
     return ModuleController(
@@ -365,11 +366,6 @@ def design_hinf(
         gamma_lower=float(lo),
         info=info,
     )
-
-
-def _stiffness(K: LTI, plus) -> float:
-    """‖A_K‖₁ / max(1, ‖A⁺‖₁), both balanced (:func:`~retrofit_control.linalg.scaling.balanced`)."""
-    return (float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0) / modal.matrix_scale(plus.A)
 
 
 def _backed_off(plant: LTI, sizes: dict[str, int], plus, gamma: float) -> tuple[LTI, float, modal.ModalForm | None] | None:

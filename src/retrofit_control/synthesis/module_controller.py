@@ -148,7 +148,7 @@ class ModuleController(ControllerSystem):
     def conditioning(self) -> dict[str, float]:
         """How well-conditioned K̂'s realization is (:func:`controller_conditioning`), with the design loop's
         eigenvector condition numbers when the synthesis recorded them (``loop_*`` keys)."""
-        out = controller_conditioning(self.lti.A)
+        out = dict(self.info.get("controller_conditioning") or controller_conditioning(self.lti.A))
         out.update(self.info.get("loop_conditioning", {}))
         return out
 
@@ -174,6 +174,33 @@ CONDITION_WARN = 1e8
 STIFF_RATIO = 1e7
 
 
+def _eigen_conditions(mf: modal.ModalForm | None) -> tuple[float, float]:
+    """(largest eigenvalue condition number, cond₂ of the unit-column eigenvector basis) of a modal form."""
+    if mf is None:
+        return np.inf, np.inf
+    with np.errstate(all="ignore"):
+        vcond = float(np.linalg.cond(mf.V))
+    return float(mf.condition), vcond if np.isfinite(vcond) else np.inf
+
+
+def stiffness(K: LTI, plus: Subsystem) -> float:
+    """‖A_K‖₁ / max(1, ‖A⁺‖₁), both balanced (:func:`~retrofit_control.linalg.scaling.balanced`).
+
+    Parameters
+    ----------
+    K : LTI
+        K̂.
+    plus : Subsystem
+        G⁺.
+
+    Returns
+    -------
+    float
+        0 for a static K̂.
+    """
+    return (float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0) / modal.matrix_scale(plus.A)
+
+
 def controller_conditioning(A: np.ndarray) -> dict[str, float]:
     """‖A‖₁, the largest eigenvalue condition number and the eigenvector basis' condition number of ``A``.
 
@@ -192,14 +219,12 @@ def controller_conditioning(A: np.ndarray) -> dict[str, float]:
     if not A.size:
         return {"a_k_norm1": 0.0, "a_k_balanced_norm1": 0.0, "a_k_eigenvalue_condition": 1.0,
                 "a_k_eigenvector_condition": 1.0}
-    mf = modal.modal_form(A, max_condition=np.inf)
-    with np.errstate(all="ignore"):
-        vcond = float(np.linalg.cond(mf.V)) if mf is not None else np.inf
+    econd, vcond = _eigen_conditions(modal.modal_form(A, max_condition=np.inf))
     return {
         "a_k_norm1": float(np.linalg.norm(A, 1)),
         "a_k_balanced_norm1": float(np.linalg.norm(balanced(A)[0], 1)),
-        "a_k_eigenvalue_condition": float(mf.condition) if mf is not None else np.inf,
-        "a_k_eigenvector_condition": vcond if np.isfinite(vcond) else np.inf,
+        "a_k_eigenvalue_condition": econd,
+        "a_k_eigenvector_condition": vcond,
     }
 
 
@@ -219,22 +244,12 @@ def loop_conditioning(plus: Subsystem, K: LTI, mf: modal.ModalForm | None = None
     Returns
     -------
     dict
-        ``loop_eigenvalue_condition``, ``loop_eigenvector_condition`` and ``stiffness`` (‖A_K‖₁ over
-        max(1, ‖A⁺‖₁), both balanced).
+        ``loop_eigenvalue_condition``, ``loop_eigenvector_condition`` and ``stiffness`` (:func:`stiffness`).
     """
-    if mf is not None:
-        with np.errstate(all="ignore"):
-            vcond = float(np.linalg.cond(mf.V))
-        c = {"a_k_eigenvalue_condition": float(mf.condition),
-             "a_k_eigenvector_condition": vcond if np.isfinite(vcond) else np.inf}
-    else:
-        c = controller_conditioning(design_loop(plus, K).A)
-    kb = float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0
-    return {
-        "loop_eigenvalue_condition": c["a_k_eigenvalue_condition"],
-        "loop_eigenvector_condition": c["a_k_eigenvector_condition"],
-        "stiffness": kb / modal.matrix_scale(plus.A),
-    }
+    if mf is None:
+        mf = modal.modal_form(design_loop(plus, K).A, max_condition=np.inf)
+    econd, vcond = _eigen_conditions(mf)
+    return {"loop_eigenvalue_condition": econd, "loop_eigenvector_condition": vcond, "stiffness": stiffness(K, plus)}
 
 
 def conditioning_warning(conditioning: dict[str, float]) -> str | None:
