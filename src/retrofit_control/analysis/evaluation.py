@@ -109,12 +109,10 @@ def evaluate_retrofit(
     controller = as_retrofit_controller(controller, caller="evaluate_retrofit")
     if cas is None:  # on well-scaled realizations of G, Ḡ, Ḡ_apx and K̂: the numbers do not depend on state scaling
         cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
-    T = cas.t_zd()
     up_mf, mf = cas.modal_forms
-    verdict = cascade_verdict(cas)
+    verdict, hinf = _cascade_verdict_and_norm(cas)
     g_hat = modal_or_ab13dd_norm(up_mf, cas.zhat)
     g_check = modal_or_ab13dd_norm(mf, cas.zcheck)
-    hinf = _loop_norm(mf, T, verdict, cas.upstream.n_states)
     return Performance(
         stable=verdict.stable,
         hinf=hinf,
@@ -238,9 +236,8 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     subsystem = as_subsystem(subsystem)
     environment = as_environment(environment)
     if isinstance(controller, RetrofitController):
-        perf = _retrofit_loop(subsystem, environment, controller)
-        v = perf.verdict
-        return LoopVerdict(stable=v.stable, hinf=perf.hinf, max_real=v.max_real, worst_eigenvalue=v.worst, verdict=v)
+        v, hinf = _cascade_verdict_and_norm(cascade(*_balanced_retrofit(subsystem, environment, controller)))
+        return LoopVerdict(stable=v.stable, hinf=hinf, max_real=v.max_real, worst_eigenvalue=v.worst, verdict=v)
     K = as_controller(controller)
     G, E = subsystem.balanced(), environment.balanced()
     Kb = None if K is None else K.balanced()
@@ -256,14 +253,11 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     return LoopVerdict(stable=verdict.stable, hinf=hinf, max_real=mr, worst_eigenvalue=worst, verdict=verdict)
 
 
-def _retrofit_loop(subsystem: Subsystem, environment: Environment, controller: RetrofitController):
-    """The verdict and ‖T_zd‖∞ of a retrofit loop from its cascade (the part of :func:`evaluate_retrofit`
-    that :func:`evaluate_loop` needs)."""
-    cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
+def _cascade_verdict_and_norm(cas: Cascade) -> tuple[StabilityVerdict, float]:
+    """The retrofit loop's verdict and ‖T_zd‖∞ from its cascade (shared by :func:`evaluate_retrofit` and
+    :func:`evaluate_loop`)."""
     verdict = cascade_verdict(cas)
-    hinf = _loop_norm(cas.modal_forms[1], cas.t_zd(), verdict, cas.upstream.n_states)
-    return Performance(stable=verdict.stable, hinf=hinf, gamma_hat=np.nan, gamma_check=np.nan, bounds_hold=False,
-                       max_real=verdict.max_real, verdict=verdict)
+    return verdict, _loop_norm(cas.modal_forms[1], cas.t_zd(), verdict, cas.upstream.n_states)
 
 
 def evaluate_controller(subsystem: Subsystem, environment: Environment, controller=None) -> tuple[bool, float, float]:
