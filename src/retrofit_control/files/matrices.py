@@ -6,7 +6,9 @@
 * :func:`controller_arrays`, :func:`npz_bytes`, :func:`mat_bytes`, :func:`save_controller` — the
   controller file format of ``retrofit design`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK, the
   string arrays ``inputs``, ``outputs``, ``kind`` and ``feedback_sign`` = +1);
-* :func:`load_controller` — the same files read back for ``retrofit check``.
+* :func:`read_controller` — the one reader of those files (``feedback_sign`` honoured, sizes checked), for
+  ``retrofit check`` (one subsystem or several operators) and ``retrofit grid contingencies``;
+  :func:`load_controller` — the same for a case.
 """
 
 from __future__ import annotations
@@ -139,15 +141,21 @@ def load_environment(path: str | os.PathLike, subsystem: Subsystem) -> Environme
     return env
 
 
-def load_controller(path: str | os.PathLike, case: Case) -> LTI:
-    """Read u = K(y, w, v) from a ``.npz``/``.mat`` file with arrays A, B, C, D (inputs ordered (y, w, v)).
+def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: str | None = None) -> LTI:
+    """The one reader of controller files: u = K(y, w, v) from a ``.npz``/``.mat`` file with arrays A, B, C, D.
+
+    Every command that reads a controller file goes through here (``retrofit check`` of one subsystem and of
+    several operators, ``retrofit grid contingencies``), so that ``feedback_sign`` and the sizes are read
+    and refused alike everywhere.
 
     Parameters
     ----------
     path : path-like
-        The controller file, e.g. ``controller.npz`` of ``retrofit design``.
-    case : Case
-        Its subsystem fixes the sizes: (y, w, v) → u.
+        The controller file, e.g. ``controller.npz`` of ``retrofit design`` (inputs ordered (y, w, v)).
+    subsystem : Subsystem
+        G; it fixes the sizes: (y, w, v) → u.
+    source : str, optional
+        How to name the file in messages (default: the path as shown), e.g. ``"--controller K.npz"``.
 
     Returns
     -------
@@ -160,18 +168,18 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
     InputFileError
         Missing or unreadable file, or missing arrays.
     ShapeError, NonFiniteError
-        Inconsistent matrices, NaN/inf, sizes that do not fit the case's subsystem, or a
-        ``feedback_sign`` other than ±1.
+        Inconsistent matrices, NaN/inf, sizes that do not fit the subsystem, or a ``feedback_sign`` other
+        than ±1.
     """
     path = Path(path)
-    shown = display_path(path)
+    shown = source or display_path(path)
     mats = load_matrices(path, CONTROLLER_ARRAYS, optional=("feedback_sign",))
     sign = _feedback_sign(mats.get("feedback_sign"), shown)
     try:
         K = LTI(mats["A"], mats["B"], sign * mats["C"], sign * mats["D"])
     except RetrofitError as exc:
         raise prefixed(shown, exc) from exc
-    d = case.subsystem.dims
+    d = subsystem.dims
     n_in = d.y + d.w + d.v
     if K.n_inputs != n_in or K.n_outputs != d.u:
         raise ShapeError(
@@ -179,6 +187,29 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
             f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
         )
     return K
+
+
+def load_controller(path: str | os.PathLike, case: Case) -> LTI:
+    """Read u = K(y, w, v) for a case: :func:`read_controller` with the case's subsystem.
+
+    Parameters
+    ----------
+    path : path-like
+        The controller file, e.g. ``controller.npz`` of ``retrofit design``.
+    case : Case
+        Its subsystem fixes the sizes: (y, w, v) → u.
+
+    Returns
+    -------
+    LTI
+        u = +K(y, w, v) (a ``feedback_sign`` = −1 file negated on reading).
+
+    Raises
+    ------
+    InputFileError, ShapeError, NonFiniteError
+        As :func:`read_controller`.
+    """
+    return read_controller(path, case.subsystem)
 
 
 def _feedback_sign(value: np.ndarray | None, shown: str) -> int:
@@ -293,5 +324,6 @@ __all__ = [
     "load_subsystem",
     "mat_bytes",
     "npz_bytes",
+    "read_controller",
     "save_controller",
 ]

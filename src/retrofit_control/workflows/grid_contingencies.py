@@ -26,8 +26,8 @@ import networkx as nx
 import numpy as np
 
 from retrofit_control.analysis.evaluation import evaluate_loop
-from retrofit_control.errors import ConfigError, InputFileError, NumericalError, RetrofitError, prefixed
-from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
+from retrofit_control.errors import ConfigError, InputFileError, NumericalError
+from retrofit_control.files.matrices import read_controller
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
@@ -160,14 +160,8 @@ class ContingencySweep:
 
 
 def _load_lti(path: Path, G, what: str) -> LTI:
-    shown = display_path(path)
-    mats = load_matrices(path, CONTROLLER_ARRAYS)
-    try:
-        K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
-        G.check_controller(K, source=shown)
-    except RetrofitError as exc:
-        raise prefixed(f"{what} {shown}", exc) from exc
-    return K
+    """A controller file through the one reader of controller files (``feedback_sign`` honoured)."""
+    return read_controller(path, G, source=f"{what} {display_path(path)}")
 
 
 def islanded(grid: Grid) -> list[int]:

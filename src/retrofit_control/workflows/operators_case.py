@@ -16,7 +16,7 @@ import numpy as np
 
 from retrofit_control.analysis.multi import evaluate_combination, evaluate_subsets, subsets
 from retrofit_control.errors import ConfigError, RetrofitError, prefixed
-from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
+from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices, read_controller
 from retrofit_control.files.multi_case import MultiCase, OperatorCase
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
@@ -353,14 +353,8 @@ def _zero_rest(case: MultiCase):
 
 
 def _load_operator_controller(path, op: OperatorCase) -> LTI:
-    shown = display_path(path)
-    mats = load_matrices(path, CONTROLLER_ARRAYS)
-    try:
-        K = LTI(mats["A"], mats["B"], mats["C"], mats["D"])
-        op.subsystem.check_controller(K, source=f"{shown} (controller of operator {op.name})")
-    except RetrofitError as exc:
-        raise prefixed(shown, exc) from exc
-    return K
+    """The controller file of one operator, through the one reader of controller files (``feedback_sign``)."""
+    return read_controller(path, op.subsystem, source=f"{display_path(path)} (controller of operator {op.name})")
 
 
 __all__ = [
