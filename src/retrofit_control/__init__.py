@@ -60,6 +60,8 @@ _API: dict[str, str] = {
     # environment models
     "static_model": "retrofit_control.envmodels.reduction",
     "balanced_truncation": "retrofit_control.envmodels.reduction",
+    "dc_matched_reduction": "retrofit_control.envmodels.reduction",
+    "grounded_reduction": "retrofit_control.envmodels.reduction",
     "modeling_error_hinf": "retrofit_control.envmodels.reduction",
     "identify_environment": "retrofit_control.envmodels.identification",
     # design

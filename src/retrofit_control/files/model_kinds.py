@@ -12,8 +12,9 @@ registered this way)::
 
     register_model_kind(ModelKind("mine", ("data", "order"), build_mine, "my model from data"))
 
-Built-in kinds: ``"none"`` (Ḡ_apx = 0), ``"static"`` and ``"balanced_truncation"`` (from
-``[environment]``, Section 3), ``"file"`` (arrays A, B, C, D) and ``"identified"`` (from measured w, v).
+Built-in kinds: ``"none"`` (Ḡ_apx = 0), ``"static"``, ``"balanced_truncation"``, ``"dc_matched"`` and
+``"grounded"`` (from ``[environment]``, Section 3), ``"file"`` (arrays A, B, C, D) and ``"identified"``
+(from measured w, v).
 """
 
 from __future__ import annotations
@@ -26,13 +27,19 @@ from typing import Any
 import numpy as np
 
 from retrofit_control.defaults import RANGES
-from retrofit_control.envmodels.reduction import balanced_truncation, static_model
-from retrofit_control.errors import ConfigError, DataError, InputFileError, RetrofitError, ShapeError
+from retrofit_control.envmodels.reduction import (
+    GROUNDED_MARGIN,
+    balanced_truncation,
+    dc_matched_reduction,
+    grounded_reduction,
+    static_model,
+)
+from retrofit_control.errors import ConfigError, DataError, InputFileError, ParameterError, RetrofitError, ShapeError
 from retrofit_control.files.matrices import load_environment
 from retrofit_control.files.paths import display_path
 from retrofit_control.files.toml_values import int_value, path_value, positive_value
 from retrofit_control.linalg.checks import finite_or_none, number_in_range
-from retrofit_control.linalg.stability import spectral_abscissa
+from retrofit_control.linalg.stability import is_hurwitz, spectral_abscissa
 from retrofit_control.model.systems import Environment, Subsystem
 
 
@@ -162,6 +169,9 @@ class ModelKind:
     description: str = ""
 
 
+#: The usable range of ``[model] margin`` of ``kind = "grounded"`` (σ in rad/s).
+MARGIN_RANGE = (1e-6, 1e3)
+
 #: Registry of model kinds; add one with :func:`register_model_kind`.
 MODEL_KINDS: dict[str, ModelKind] = {}
 
@@ -196,11 +206,12 @@ def _build_static(ctx: ModelContext) -> BuiltModel:
     return BuiltModel(static_model(env).model, 0)
 
 
-def _build_balanced_truncation(ctx: ModelContext) -> BuiltModel:
-    env = ctx.require_environment()
+def _reduction_order(ctx: ModelContext, env: Environment) -> int:
+    """``[model] order`` of a reduction of ``[environment]``: required, from 0 to the environment's states."""
+    kind = ctx.table.get("kind")
     if "order" not in ctx.table:
         raise ConfigError(
-            f'{ctx.where("order")} is missing: kind = "balanced_truncation" needs an order from 0 to '
+            f'{ctx.where("order")} is missing: kind = "{kind}" needs an order from 0 to '
             f"{env.n_states} (the environment's state count)"
         )
     order = ctx.integer("order")
@@ -209,12 +220,74 @@ def _build_balanced_truncation(ctx: ModelContext) -> BuiltModel:
             f"{ctx.where('order')} = {order} exceeds the environment's {env.n_states} states; "
             f"choose an order from 0 to {env.n_states}"
         )
+    return order
+
+
+def _build_balanced_truncation(ctx: ModelContext) -> BuiltModel:
+    env = ctx.require_environment()
+    order = _reduction_order(ctx, env)
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rm = balanced_truncation(env, order)
     return BuiltModel(rm.model, rm.order, warnings=list(rm.warnings))
+
+
+def _unstable_environment(ctx: ModelContext) -> ConfigError:
+    return ConfigError(
+        f"{ctx.where('kind')} = {ctx.table.get('kind')!r} needs a stable [environment] (the singular-perturbation "
+        'approximation matches Ḡ(0), which an unstable Ḡ does not have); use kind = "balanced_truncation"'
+    )
+
+
+def _build_dc_matched(ctx: ModelContext) -> BuiltModel:
+    """``kind = "dc_matched"``: the singular-perturbation approximation of ``[environment]`` (Ḡ_apx(0) = Ḡ(0))."""
+    env = ctx.require_environment()
+    order = _reduction_order(ctx, env)
+    if env.n_states and not is_hurwitz(env.A):
+        raise _unstable_environment(ctx)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rm = dc_matched_reduction(env, order)
+    return BuiltModel(rm.model, rm.order, warnings=list(rm.warnings))
+
+
+def _build_grounded(ctx: ModelContext) -> BuiltModel:
+    """``kind = "grounded"``: the DC-matched model with the rank-one ΔD that makes G⁺ Hurwitz with abscissa −σ.
+
+    Keys: ``order`` (required) and ``margin`` (σ in rad/s, default
+    :data:`~retrofit_control.envmodels.reduction.GROUNDED_MARGIN`).  ``report.json``'s ``"model"`` gains
+    ``"grounded"``: the margin, ΔD, its norm, the modes moved and G⁺'s verified abscissa bound.
+    """
+    env = ctx.require_environment()
+    order = _reduction_order(ctx, env)
+    margin = ctx.positive("margin", GROUNDED_MARGIN, bounds=MARGIN_RANGE)
+    if env.n_states and not is_hurwitz(env.A):
+        raise _unstable_environment(ctx)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            rm = grounded_reduction(env, order, ctx.subsystem, margin=margin)
+        except ParameterError as exc:
+            key = "margin" if "margin" in ctx.table else "kind"
+            raise ConfigError(f"{ctx.where(key)} = {ctx.table[key]!r}: {exc}") from exc
+    dD = np.asarray(rm.correction, dtype=float)
+    verdict = rm.plus_verdict
+    info = {
+        "grounded": {
+            "margin": float(rm.margin),
+            "correction": [[float(x) for x in row] for row in dD],
+            "correction_norm": float(np.linalg.norm(dD)),
+            "moved_modes": [[float(z.real), float(z.imag)] for z in rm.moved],
+            "plus_abscissa_upper": finite_or_none(verdict.upper) if verdict is not None else None,
+        }
+    }
+    return BuiltModel(rm.model, rm.order, warnings=list(rm.warnings), info=info)
 
 
 def _build_file(ctx: ModelContext) -> BuiltModel:
@@ -349,6 +422,15 @@ register_model_kind(ModelKind("static", ("order",), _build_static, "the feedthro
 register_model_kind(
     ModelKind("balanced_truncation", ("order",), _build_balanced_truncation, "balanced truncation of [environment]")
 )
+register_model_kind(
+    ModelKind("dc_matched", ("order",), _build_dc_matched, "singular-perturbation (DC-matched) reduction of [environment]")
+)
+register_model_kind(
+    ModelKind(
+        "grounded", ("order", "margin"), _build_grounded,
+        "DC-matched reduction of [environment] with D corrected so that G⁺ has spectral abscissa −margin",
+    )
+)  # fmt: skip
 register_model_kind(ModelKind("file", ("file", "order"), _build_file, "arrays A, B, C, D from a file"))
 register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, "identified from measured w, v"))
 
@@ -356,6 +438,7 @@ register_model_kind(ModelKind("identified", IDENTIFIED_KEYS, _build_identified, 
 __all__ = [
     "IDENTIFIED_KEYS",
     "IDENTIFIED_METHOD_KEYS",
+    "MARGIN_RANGE",
     "MODEL_KINDS",
     "BuiltModel",
     "ModelContext",
