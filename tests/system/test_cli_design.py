@@ -206,3 +206,43 @@ def test_check_without_environment(tmp_path, capsys):
     rc = cli.main(["check", str(case), "--controller", str(tmp_path / "o" / "controller.mat"), "--environments", "6"])
     out = capsys.readouterr().out
     assert rc == 0 and "given" not in out and "PASS: all 6" in out
+
+
+def test_report_names_the_slowest_mode_of_g_plus(oscillator):
+    """report.json's design_model_slowest_mode: G⁺'s rightmost eigenvalue and the verdict of A⁺; one line in report.md."""
+    from retrofit_control.synthesis.module_controller import design_model
+
+    rep = _strict_json((oscillator["out"] / "report.json").read_text())
+    slow = rep["design_model_slowest_mode"]
+    lam = np.linalg.eigvals(design_model(oscillator["case"].subsystem, oscillator["case"].model.model).A)
+    z = lam[np.argmax(lam.real)]
+    assert slow["eigenvalue"] == pytest.approx([z.real, abs(z.imag)], rel=1e-9, abs=1e-12)
+    assert z.real > 0 and slow["verdict"]["verdict"] == "unstable"  # BT 2 un-grounds the paper network's angle
+    assert set(slow["verdict"]) >= {"verdict", "reason", "certified", "hidden_modes"}
+    md = (oscillator["out"] / "report.md").read_text()
+    assert "| slowest mode of G⁺ (eq. defGpls) | λ = " in md and "A⁺ unstable" in md
+
+
+@pytest.mark.filterwarnings("ignore::retrofit_control.errors.TruncationWarning")
+@pytest.mark.parametrize("kind", ["dc_matched", "grounded"])
+def test_design_with_a_dc_matched_or_grounded_model(tmp_path, kind):
+    """``retrofit design`` end to end with the two DC-matched kinds: the grounded one's G⁺ is proven Hurwitz at −σ,
+    and Theorem 3.3 keeps the retrofit loop stable either way."""
+    extra = "\nmargin = 0.02" if kind == "grounded" else ""
+    case = small_case(tmp_path, f'kind = "{kind}"\norder = 2{extra}', 'method = "hinf"\nalpha = 0.5')
+    assert cli.main(["design", str(case), "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    rep = _strict_json((tmp_path / "o" / "report.json").read_text())
+    assert rep["model"]["kind"] == kind and rep["model"]["order"] == 2
+    r = rep["evaluation"]["retrofit"]
+    assert r["stable"] and r["verdict"] == "stable" and r["bounds_hold"]
+    slow = rep["design_model_slowest_mode"]
+    md = (tmp_path / "o" / "report.md").read_text()
+    if kind == "grounded":
+        g = rep["model"]["grounded"]
+        assert g["margin"] == 0.02 and g["correction_norm"] > 0 and len(g["moved_modes"]) == 1
+        assert slow["verdict"]["verdict"] == "stable"
+        assert slow["eigenvalue"][0] == pytest.approx(-0.02, rel=1e-5) and slow["eigenvalue"][1] == 0
+        assert "A⁺ stable" in md
+    else:  # DC matching keeps the chain's common angle at 0 (up to rounding)
+        assert "grounded" not in rep["model"] and abs(slow["eigenvalue"][0]) < 1e-9
+    assert f"| environment model | {kind}, order 2 |" in md

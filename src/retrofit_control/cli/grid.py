@@ -40,7 +40,9 @@ def register(subparsers) -> None:
     e.add_argument("grid", metavar="GRID", help="ieee68 or a folder of grid CSV files")
     e.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator (1-16)")
     e.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
-    e.add_argument("--model", default=None, help="none | static | balanced_truncation (default) | identified")
+    e.add_argument(
+        "--model", default=None, help="none | static | balanced_truncation (default) | dc_matched | grounded | identified",
+    )
     e.add_argument("--order", type=int, default=None, help="model order (default 8)")
     e.add_argument("--method", default="hinf", help="hinf (default) or h2")
     e.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")

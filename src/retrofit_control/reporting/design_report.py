@@ -150,6 +150,13 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         )
         sv = ", ".join(_fmt(x, 3) for x in ident["singular_values"][:8])
         lines.append(f"| leading singular values | {sv} |")
+    slow = r.get("design_model_slowest_mode")
+    if slow and slow.get("eigenvalue") is not None:
+        re_, im_ = slow["eigenvalue"]
+        lines.append(
+            f"| slowest mode of G⁺ (eq. defGpls) | λ = {_fmt(re_, 4)}" + (f" ± {_fmt(im_, 4)}j" if im_ else "")
+            + f", A⁺ {slow['verdict']['verdict']}" + (" (certified)" if slow["verdict"].get("certified") else "") + " |"
+        )
     lines += [
         f"| module controller | {mc['method']}, {mc['states']} states" + (f" (`{mc['file']}`)" if mc["file"] else "") + " |",
     ]

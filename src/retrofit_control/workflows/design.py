@@ -12,6 +12,8 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from retrofit_control.analysis.cascade import Cascade, cascade
 from retrofit_control.analysis.evaluation import Performance, evaluate_loop, evaluate_retrofit, no_control_hinf
 from retrofit_control.envmodels.reduction import modeling_error_hinf
@@ -22,13 +24,16 @@ from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import expect_type, finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.stability import spectral_abscissa
+from retrofit_control.linalg.verdicts import judge
 from retrofit_control.model.convert import FEEDBACK_SIGN
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
     conditioning_warning,
+    design_model,
     module_controller_from_matrices,
 )
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
@@ -91,6 +96,9 @@ class DesignResult:
         d → ẑ (G⁺ closed with K̂), available with or without an environment.
     warnings : list of str
         Warnings of the design (model kind, an ill-conditioned module controller, evaluation).
+    design_model_slowest_mode : dict
+        G⁺'s rightmost eigenvalue ``[re, im]`` and the three-valued verdict of its state matrix A⁺
+        (``report.json``'s ``design_model_slowest_mode``); empty when not computed.
     """
 
     case: Case
@@ -100,6 +108,7 @@ class DesignResult:
     evaluation: Evaluation | None
     zhat: LTI
     warnings: list[str] = field(default_factory=list)
+    design_model_slowest_mode: dict = field(default_factory=dict)
 
     def report(self) -> dict:
         """The content of ``report.json`` (JSON-safe: non-finite numbers become ``null``)."""
@@ -172,8 +181,35 @@ class DesignResult:
                 "simple_controller_file": "simple_controller.npz",
             },
             "evaluation": evaluation,
+            "design_model_slowest_mode": self.design_model_slowest_mode or None,
             "warnings": list(self.warnings),
         }
+
+
+def _slowest_mode(subsystem: Subsystem, model: Environment) -> dict:
+    """G⁺'s slowest mode: its rightmost eigenvalue and the verdict of A⁺ (G closed with Ḡ_apx, eq. defGpls).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        The subsystem G.
+    model : Environment
+        Ḡ_apx.
+
+    Returns
+    -------
+    dict
+        ``{"eigenvalue": [re, im], "verdict": ...}``, the verdict of
+        :func:`retrofit_control.linalg.verdicts.judge` on A⁺ as its ``as_json()``, the matrix as given with no
+        mode set aside (a DC-matched model's common-angle mode, 0 up to rounding, falls either side).
+        ``eigenvalue`` is ``None`` for a G⁺ without states.
+    """
+    A = design_model(subsystem, model).A
+    if A.size == 0:
+        return {"eigenvalue": None, "verdict": judge(A).as_json()}
+    lam = np.linalg.eigvals(A)
+    z = lam[np.argmax(lam.real)]
+    return {"eigenvalue": [float(z.real), abs(float(z.imag))], "verdict": judge(A).as_json()}
 
 
 def _module_controller(case: Case) -> ModuleController:
@@ -265,7 +301,7 @@ def design_case(case: Case) -> DesignResult:
         zhat = evaluation.cascade.zhat
     else:
         zhat = cascade(G, model, K).zhat  # ẑ does not depend on the environment
-    return DesignResult(case, khat, K, S, evaluation, zhat, warns)
+    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model))
 
 
 __all__ = ["DesignResult", "Evaluation", "design_case"]

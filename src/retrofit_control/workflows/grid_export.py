@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
 from retrofit_control.errors import ConfigError
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
 from retrofit_control.files.matrices import npz_bytes
@@ -33,7 +34,9 @@ GRID_ALPHA = 0.05
 GRID_MODEL = "balanced_truncation"
 GRID_ORDER = 8
 #: ``--model`` choices of ``retrofit grid export``.
-MODEL_CHOICES = ("none", "static", "balanced_truncation", "identified")
+MODEL_CHOICES = ("none", "static", "balanced_truncation", "dc_matched", "grounded", "identified")
+#: The ``--model`` choices that reduce the environment to ``--order`` states.
+REDUCED_MODELS = ("balanced_truncation", "dc_matched", "grounded")
 #: The identification experiment of ``--model identified``: record length, sample time, SNR, seed.
 IDENT_DURATION, IDENT_DT, IDENT_SNR_DB = 200.0, 0.05, 40.0
 
@@ -133,14 +136,16 @@ def _case_toml(split: GridSplit, source_label: str, model: str, order: int, meth
         "[subsystem]",
         'file = "subsystem.npz"',
         "",
-        "[environment]                 # the true environment, used to evaluate (and for static / balanced_truncation)",
+        "[environment]                 # the true environment, used to evaluate (and for the reduced models)",
         'file = "environment.npz"',
         "",
         "[model]",
         f'kind = "{model}"',
     ]
-    if model == "balanced_truncation":
+    if model in REDUCED_MODELS:
         lines.append(f"order = {order}")
+    if model == "grounded":
+        lines.append(f"margin = {GROUNDED_MARGIN:g}                 # G⁺'s spectral abscissa is −margin (rad/s)")
     if model == "identified":
         lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
                   f"order = {order}"]  # fmt: skip
@@ -176,7 +181,7 @@ def export_case(
     model : str
         ``[model] kind``: one of :data:`MODEL_CHOICES`.
     order : int
-        Order of the balanced truncation or of the identified model.
+        Order of the reduced model (balanced truncation, DC-matched, grounded) or of the identified model.
     method : str
         ``"hinf"`` or ``"h2"``.
     alpha : float
@@ -201,7 +206,7 @@ def export_case(
         raise ConfigError(f"--method {method!r} is unknown; use hinf or h2")
     split = grid_split(source, generator, y=y, z=z)
     G, E = split.subsystem, split.environment
-    if model in ("balanced_truncation", "identified") and not 1 <= order <= E.n_states:
+    if model in (*REDUCED_MODELS, "identified") and not 1 <= order <= E.n_states:
         raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
     if not (np.isfinite(alpha) and alpha > 0):
         raise ConfigError(f"--alpha {alpha!r}: give a positive number")
@@ -230,6 +235,7 @@ __all__ = [
     "GRID_MODEL",
     "GRID_ORDER",
     "MODEL_CHOICES",
+    "REDUCED_MODELS",
     "ExportedCase",
     "export_case",
     "generator_index",
