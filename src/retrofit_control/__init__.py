@@ -74,6 +74,11 @@ _API: dict[str, str] = {
     "SimpleController": "retrofit_control.synthesis.retrofit",
     "retrofit_controller": "retrofit_control.synthesis.retrofit",
     "simple_controller": "retrofit_control.synthesis.retrofit",
+    # limits, ride-through and anti-windup (docs/guide/limits.md)
+    "saturated_controller": "retrofit_control.synthesis.antiwindup",
+    "SaturatedRetrofitController": "retrofit_control.synthesis.antiwindup",
+    "RideThrough": "retrofit_control.synthesis.antiwindup",
+    "simulate_saturated": "retrofit_control.analysis.saturation",
     # evaluation
     "closed_loop": "retrofit_control.analysis.closed_loop",
     "interconnect_controller": "retrofit_control.analysis.pycontrol",
