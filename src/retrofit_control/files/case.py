@@ -28,6 +28,16 @@ MATLAB ``.mat`` files.
     gap = 1e-3                    # relative stopping gap of the γ bisection (hinf), default 1e-3
     gamma_margin = 1e-2           # design γ this much (relative) above the optimum (hinf), default 1e-2; 0: at it
 
+    [actuator]                    # optional: the limit the controller runs behind (synthesis.antiwindup)
+    limit = 0.1                   # abs(u) ≤ limit, one number or one per u channel
+    anti_windup = "model_recovery"  # "model_recovery" (needs a Hurwitz G⁺) | "none"; default "model_recovery"
+    ride_through_voltage = 0.8    # optional: hold u = 0 while abs(V) < 0.8 p.u. (needs [interface] v0) ...
+    ride_through_hold = 0.3       # ... and for 0.3 s after it recovers
+
+    [interface]                   # optional: how the controller reads v on a grid (written by `grid export`)
+    v = "polar"                   # "polar" (rotation-invariant, first-order identical) | "rectangular"
+    v0 = [1.02, -0.11]            # (Re, Im) of each bus voltage v measures, at the operating point
+
 Every refusal raises a :class:`~retrofit_control.errors.RetrofitError` subclass whose message names the
 case file, the key or the matrix, and what is wrong.
 
@@ -39,10 +49,13 @@ read by :mod:`retrofit_control.files.matrices` and the TOML values checked by
 
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAMMA_MARGIN, GAP, RANGES
 from retrofit_control.errors import ConfigError, InputFileError, RetrofitError, prefixed
@@ -55,8 +68,13 @@ from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.antiwindup import ANTI_WINDUP, RideThrough
 
-TABLES = ("subsystem", "environment", "model", "module_controller")
+TABLES = ("subsystem", "environment", "model", "module_controller", "actuator", "interface")
+ACTUATOR_KEYS = ("limit", "anti_windup", "ride_through_voltage", "ride_through_hold")
+INTERFACE_KEYS = ("v", "v0")
+#: How a controller may read v (``[interface] v``).
+INTERFACES = ("polar", "rectangular")
 SUBSYSTEM_KEYS = ("file",)
 ENVIRONMENT_KEYS = ("file",)
 #: Keys allowed in ``[module_controller]`` for each method (besides ``method``).
@@ -165,6 +183,53 @@ class ModuleControllerSpec:
 
 
 @dataclass(frozen=True, eq=False)
+class ActuatorSpec:
+    """The ``[actuator]`` table: the limit, the anti-windup and the ride-through rule (synthesis.antiwindup).
+
+    Attributes
+    ----------
+    limit : numpy.ndarray
+        ū per u channel (``inf``: unlimited).
+    anti_windup : str
+        ``"model_recovery"`` or ``"none"``.
+    ride_through : RideThrough or None
+    """
+
+    limit: np.ndarray
+    anti_windup: str
+    ride_through: RideThrough | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class InterfaceSpec:
+    """The ``[interface]`` table: how the controller reads v on a grid.
+
+    Attributes
+    ----------
+    v : str
+        ``"polar"``: v = Δabs(V)·e^{jθ₀} + jV₀·Δθ per bus (rotation-invariant, identical to first order to the
+        rectangular deviation, so the linear design is untouched); ``"rectangular"``: v = V − V₀.
+    v0 : numpy.ndarray or None
+        (Re, Im) of each bus voltage at the operating point, interleaved like v.
+    """
+
+    v: str
+    v0: np.ndarray | None = None
+
+    def polar_map(self) -> np.ndarray | None:
+        """The block-diagonal matrix M with v = M (Δabs(V), Δθ) per bus (``None`` without ``v0``)."""
+        if self.v0 is None:
+            return None
+        k = self.v0.size // 2
+        M = np.zeros((2 * k, 2 * k))
+        for i in range(k):
+            V0 = complex(self.v0[2 * i], self.v0[2 * i + 1])
+            th, mag = np.angle(V0), abs(V0)
+            M[2 * i:2 * i + 2, 2 * i:2 * i + 2] = [[np.cos(th), -mag * np.sin(th)], [np.sin(th), mag * np.cos(th)]]
+        return M
+
+
+@dataclass(frozen=True, eq=False)
 class Case:
     """A validated case file.
 
@@ -183,6 +248,10 @@ class Case:
     module_controller : ModuleControllerSpec
     files : dict
         ``"subsystem"``, ``"environment"`` (or None): the matrix files as shown in messages.
+    actuator : ActuatorSpec or None
+        ``[actuator]``, when given.
+    interface : InterfaceSpec or None
+        ``[interface]``, when given.
     """
 
     path: Path
@@ -192,6 +261,8 @@ class Case:
     model: BuiltModel
     module_controller: ModuleControllerSpec
     files: dict
+    actuator: ActuatorSpec | None = None
+    interface: InterfaceSpec | None = None
 
     def where(self, table: str, key: str | None = None) -> str:
         """``"case.toml: [table] key"`` for messages.
@@ -303,6 +374,8 @@ def load_case(path: str | os.PathLike) -> Case:
                 if method == "hinf" else None
             ),
         )
+    interface = _interface(doc, case_file, subsystem)
+    actuator = _actuator(doc, case_file, subsystem, interface)
     return Case(
         path=case_file,
         subsystem=subsystem,
@@ -311,7 +384,71 @@ def load_case(path: str | os.PathLike) -> Case:
         model=built,
         module_controller=spec,
         files={"subsystem": sub_shown, "environment": env_shown},
+        actuator=actuator,
+        interface=interface,
     )
+
+
+def _interface(doc: dict, case_file: Path, subsystem: Subsystem) -> InterfaceSpec | None:
+    t = table_value(doc, "interface", case_file, required=False)
+    if t is None:
+        return None
+    shown = display_path(case_file)
+    reject_unknown_keys(t, INTERFACE_KEYS, case_file, "interface")
+    v = t.get("v", "rectangular")
+    if not isinstance(v, str) or v not in INTERFACES:
+        raise ConfigError(f"{shown}: [interface] v = {v!r} is unknown; use one of {', '.join(map(repr, INTERFACES))}")
+    v0 = None
+    if "v0" in t:
+        raw = t["v0"]
+        nv = subsystem.dims.v
+        ok = isinstance(raw, list) and all(isinstance(x, int | float) and not isinstance(x, bool) for x in raw)
+        if not ok or len(raw) != nv or nv % 2 or not all(math.isfinite(x) for x in raw):
+            raise ConfigError(
+                f"{shown}: [interface] v0 must be {nv} finite numbers, (Re, Im) of each bus voltage that v measures, "
+                f"got {raw!r}"
+            )
+        v0 = np.array(raw, dtype=float)
+        if np.any(np.hypot(v0[0::2], v0[1::2]) == 0):
+            raise ConfigError(f"{shown}: [interface] v0 has a zero voltage phasor; give the operating point's voltages")
+    if v == "polar" and v0 is None:
+        raise ConfigError(f"{shown}: [interface] v = 'polar' needs v0, the (Re, Im) of the bus voltage at the operating "
+                          "point")  # fmt: skip
+    return InterfaceSpec(v, v0)
+
+
+def _actuator(doc: dict, case_file: Path, subsystem: Subsystem, interface: InterfaceSpec | None) -> ActuatorSpec | None:
+    t = table_value(doc, "actuator", case_file, required=False)
+    if t is None:
+        return None
+    shown = display_path(case_file)
+    reject_unknown_keys(t, ACTUATOR_KEYS, case_file, "actuator")
+    nu = subsystem.dims.u
+    if "limit" not in t:
+        raise ConfigError(f"{shown}: [actuator] limit is missing; give abs(u) ≤ limit, one number or {nu} (one per u "
+                          "channel)")  # fmt: skip
+    raw = t["limit"]
+    vals = raw if isinstance(raw, list) else [raw]
+    if (not vals or any(isinstance(x, bool) or not isinstance(x, int | float) for x in vals)
+            or any(not (x > 0) for x in vals) or len(vals) not in (1, nu)):  # fmt: skip
+        raise ConfigError(f"{shown}: [actuator] limit must be a positive number or {nu} of them (one per u channel; "
+                          f"inf: unlimited), got {raw!r}")  # fmt: skip
+    limit = np.full(nu, float(vals[0])) if len(vals) == 1 else np.array(vals, dtype=float)
+    aw = t.get("anti_windup", "model_recovery")
+    if not isinstance(aw, str) or aw not in ANTI_WINDUP:
+        raise ConfigError(f"{shown}: [actuator] anti_windup = {aw!r} is unknown; use one of "
+                          f"{', '.join(map(repr, ANTI_WINDUP))}")  # fmt: skip
+    rt = None
+    if "ride_through_voltage" in t or "ride_through_hold" in t:
+        if interface is None or interface.v0 is None:
+            raise ConfigError(f"{shown}: [actuator] ride_through_voltage needs [interface] v0, the operating point's bus "
+                              "voltage that abs(V) is measured from (grid export writes it)")  # fmt: skip
+        volt = positive_value(t, "ride_through_voltage", case_file, "actuator", 0.8, bounds=(1e-3, 10.0))
+        hold = t.get("ride_through_hold", 0.3)
+        if isinstance(hold, bool) or not isinstance(hold, int | float) or not (0 <= hold < 1e4):
+            raise ConfigError(f"{shown}: [actuator] ride_through_hold must be a number of seconds ≥ 0, got {hold!r}")
+        rt = RideThrough(voltage=volt, hold=float(hold))
+    return ActuatorSpec(limit=limit, anti_windup=aw, ride_through=rt)
 
 
 def _states(path: Path, shown: str) -> int:
@@ -321,7 +458,9 @@ def _states(path: Path, shown: str) -> int:
 
 
 __all__ = [
+    "ActuatorSpec",
     "Case",
+    "InterfaceSpec",
     "ModuleControllerSpec",
     "load_case",
 ]

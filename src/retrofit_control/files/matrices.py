@@ -254,6 +254,57 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
     }
 
 
+def saturated_arrays(saturated, interface=None) -> dict[str, np.ndarray]:
+    """The arrays a controller file adds for a controller behind an actuator limit (synthesis.antiwindup).
+
+    With them the controller can be rebuilt exactly as it runs: state x_c, measurement m = (y, w, v),
+
+        x_c' = saturated_A x_c + saturated_B m + saturated_E (u − u_c),   u_c = saturated_C x_c + saturated_D m,
+        u = 0 while held, else clip(u_c, −limit, limit)
+
+    (``A``, ``B``, ``C``, ``D`` stay the linear K, what runs while nothing saturates; the saturated form with
+    u = u_c and x_aw = 0 is the same system).
+
+    Parameters
+    ----------
+    saturated : SaturatedRetrofitController
+        From :func:`~retrofit_control.synthesis.antiwindup.saturated_controller`.
+    interface : InterfaceSpec, optional
+        The case's ``[interface]`` (how v is read on a grid).
+
+    Returns
+    -------
+    dict
+        ``limit`` (per u channel, inf: unlimited), ``anti_windup`` (``"model_recovery"`` or ``"none"``),
+        ``certificate`` (``"global"``, ``"regional"`` or ``"none"``), ``saturated_A``, ``saturated_B``,
+        ``saturated_E``, ``saturated_C``, ``saturated_D``, ``state_sizes`` (x̂ and x_a, x_K, x_aw); with a
+        ride-through rule ``ride_through_voltage`` (p.u.) and ``ride_through_hold`` (s); with an interface
+        ``interface`` (``"polar"`` or ``"rectangular"``), ``interface_v0`` ((Re, Im) per bus at the operating
+        point) and ``interface_map`` (M with v = M (Δabs(V), Δθ) per bus).
+    """
+    c = saturated
+    out = {
+        "limit": np.asarray(c.limit, dtype=float),
+        "anti_windup": np.array(c.anti_windup),
+        "certificate": np.array(c.certificate.kind),
+        "saturated_A": c.F,
+        "saturated_B": c.G_m,
+        "saturated_E": c.G_delta,
+        "saturated_C": c.H,
+        "saturated_D": c.J,
+        "state_sizes": np.array([c.sizes["rectifier"], c.sizes["module_controller"], c.sizes["anti_windup"]]),
+    }
+    if c.ride_through is not None:
+        out["ride_through_voltage"] = np.array(c.ride_through.voltage)
+        out["ride_through_hold"] = np.array(c.ride_through.hold)
+    if interface is not None:
+        out["interface"] = np.array(interface.v)
+        if interface.v0 is not None:
+            out["interface_v0"] = np.asarray(interface.v0, dtype=float)
+            out["interface_map"] = interface.polar_map()
+    return out
+
+
 def npz_bytes(arrays: dict) -> bytes:
     """The bytes of a NumPy ``.npz`` file holding ``arrays`` (uncompressed).
 
@@ -325,5 +376,6 @@ __all__ = [
     "mat_bytes",
     "npz_bytes",
     "read_controller",
+    "saturated_arrays",
     "save_controller",
 ]

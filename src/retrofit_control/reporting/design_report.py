@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
+from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes, saturated_arrays
 from retrofit_control.workflows.design import DesignResult
 
 #: Every file :func:`write_design` may write: an existing output folder may hold only these (it is
@@ -72,6 +72,8 @@ def write_design(
     report = result.report()
     text = json.dumps(report, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     arrays = controller_arrays(result.controller)
+    if result.saturated is not None:
+        arrays.update(saturated_arrays(result.saturated, result.case.interface))
     with staged_directory(out, owned=DESIGN_FILES, label=label) as stage:
         atomic_write_bytes(stage / "controller.npz", npz_bytes(arrays))
         atomic_write_bytes(stage / "controller.mat", mat_bytes(arrays))
@@ -178,6 +180,21 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             f"eigenvalue condition {_fmt(cond['a_k_eigenvalue_condition'])}, "
             f"eigenvector basis {_fmt(cond['a_k_eigenvector_condition'])}"
             + (f"; design loop eigenvalue condition {_fmt(loop)}" if loop is not None else "") + " |"
+        )
+    act = r.get("actuator")
+    if act:
+        cert = act["certificate"]
+        lim = ", ".join("∞" if x is None else _fmt(x, 4) for x in act["limit"])
+        rt = act["ride_through"]
+        hold = ""
+        if rt:
+            hold = f", ride-through: u = 0 while abs(V) < {_fmt(rt['voltage'], 3)} p.u. and {_fmt(rt['hold'], 3)} s after"
+        lines.append(f"| actuator | abs(u) ≤ {lim}, anti-windup {act['anti_windup']}{hold}, interface {act['interface']} |")
+        region = cert.get("region")
+        lines.append(
+            f"| saturated loop certificate | **{cert['kind']}** ({_cell(cert['reason'])})"
+            + (f"; region level {_fmt(region['level'], 3)}, ball radius {_fmt(region['radius'], 3)}" if region else "")
+            + " |"
         )
     lines += [
         f"| retrofit controller | {r['controller']['states']} states, inputs (y, w, v) |",

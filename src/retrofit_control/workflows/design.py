@@ -27,6 +27,7 @@ from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.linalg.verdicts import judge
 from retrofit_control.model.convert import FEEDBACK_SIGN
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.antiwindup import SaturatedRetrofitController, saturated_controller
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
@@ -99,6 +100,9 @@ class DesignResult:
     design_model_slowest_mode : dict
         G⁺'s rightmost eigenvalue ``[re, im]`` and the three-valued verdict of its state matrix A⁺
         (``report.json``'s ``design_model_slowest_mode``); empty when not computed.
+    saturated : SaturatedRetrofitController or None
+        K behind the case's ``[actuator]`` limit, with its anti-windup and certificate (``None`` without
+        ``[actuator]``).
     """
 
     case: Case
@@ -109,6 +113,23 @@ class DesignResult:
     zhat: LTI
     warnings: list[str] = field(default_factory=list)
     design_model_slowest_mode: dict = field(default_factory=dict)
+    saturated: SaturatedRetrofitController | None = None
+
+    def actuator_report(self) -> dict | None:
+        """``report.json``'s ``actuator``: the limit, anti-windup, ride-through, interface and the certificate."""
+        sat, case = self.saturated, self.case
+        if sat is None:
+            return None
+        rt = sat.ride_through
+        iface = case.interface
+        return {
+            "limit": [finite_or_none(x) for x in sat.limit],
+            "anti_windup": sat.anti_windup,
+            "ride_through": {"voltage": rt.voltage, "hold": rt.hold} if rt else None,
+            "interface": iface.v if iface else "rectangular",
+            "states": sat.n_states,
+            "certificate": sat.certificate.as_json(),
+        }
 
     def report(self) -> dict:
         """The content of ``report.json`` (JSON-safe: non-finite numbers become ``null``)."""
@@ -182,6 +203,7 @@ class DesignResult:
             },
             "evaluation": evaluation,
             "design_model_slowest_mode": self.design_model_slowest_mode or None,
+            "actuator": self.actuator_report(),
             "warnings": list(self.warnings),
         }
 
@@ -260,6 +282,9 @@ def design_case(case: Case) -> DesignResult:
         stabilize it.
     SynthesisError
         The synthesis failed.
+    ParameterError
+        ``[actuator] anti_windup = "model_recovery"`` with a G⁺ that is not proven Hurwitz (the message names
+        the slowest mode and the fix).
     ShapeError, NonFiniteError, InputFileError
         A module-controller file is unreadable or its sizes do not fit.
     ArgumentError
@@ -301,7 +326,17 @@ def design_case(case: Case) -> DesignResult:
         zhat = evaluation.cascade.zhat
     else:
         zhat = cascade(G, model, K).zhat  # ẑ does not depend on the environment
-    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model))
+    saturated = None
+    if case.actuator is not None:
+        a = case.actuator
+        try:
+            saturated = saturated_controller(G, K, limit=a.limit, anti_windup=a.anti_windup, ride_through=a.ride_through)
+        except RetrofitError as exc:
+            raise prefixed(case.where("actuator", "anti_windup") + f" = {a.anti_windup!r}", exc) from exc
+        if saturated.certificate.kind != "global":
+            warns.append(f"the saturated controller's certificate is {saturated.certificate.kind!r}: "
+                         f"{saturated.certificate.reason}")  # fmt: skip
+    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated)
 
 
 __all__ = ["DesignResult", "Evaluation", "design_case"]
