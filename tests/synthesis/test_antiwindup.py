@@ -143,9 +143,9 @@ def test_zoh_agrees_with_an_adaptive_integrator(paper):
     S = saturated_controller(G, K, limit=0.02)
     t = np.linspace(0.0, 10.0, 101)
     hold = lambda tt: tt < 2.0  # noqa: E731
-    a = simulate_saturated(G, envs[0], S, t, x0=20 * G.W[:, 0], hold=hold, max_step=1e-3)
+    a = simulate_saturated(G, envs[0], S, t, x0=20 * G.W[:, 0], hold=hold)
     b = simulate_saturated(G, envs[0], S, t, x0=20 * G.W[:, 0], hold=hold, method="RK45", rtol=1e-8, atol=1e-11)
-    assert np.max(np.abs(a.z - b.z)) < 5e-3 * np.max(np.abs(b.z))  # first order in the dead-zone's switching
+    assert np.max(np.abs(a.z - b.z)) < 1e-3 * np.max(np.abs(b.z))  # the dead-zone at each 5 ms step's midpoint
 
 
 def test_bad_arguments_are_refused(paper):

@@ -101,9 +101,9 @@ def simulate_saturated(
     """Integrate G, Ḡ and the saturated controller (module docstring).
 
     The default ``method="zoh"`` is exact for the linear part (matrix exponential of the whole loop over
-    steps of at most ``max_step``) and holds the dead-zone δ = u − u_c and d constant over each step (first
-    order in them); the other methods hand the nonlinear right-hand side to SciPy's ``solve_ivp`` (slow on
-    stiff loops, a cross-check).
+    steps of at most ``max_step``) and holds the dead-zone δ = u − u_c and d constant over each step at
+    their values at the step's midpoint (δ from a predictor step: explicit midpoint); the other methods
+    hand the nonlinear right-hand side to SciPy's ``solve_ivp`` (slow on stiff loops, a cross-check).
 
     Parameters
     ----------
@@ -178,6 +178,9 @@ def simulate_saturated(
         big[:ns, :ns], big[:ns, ns:ns + m_delta], big[:ns, ns + m_delta:] = A_s, B_delta, B_d
         Phi = sla.expm(big * h)
         Ad, Bdel, Bdd = Phi[:ns, :ns], Phi[:ns, ns:ns + m_delta], Phi[:ns, ns + m_delta:]
+        half = sla.expm(big * (h / 2))
+        # the dead-zone at the step's midpoint, predicted with it held at the step's start (explicit midpoint)
+        Kh_A, Kh_B, Kh_D = K_u @ half[:ns, :ns], K_u @ half[:ns, ns:ns + m_delta], K_u @ half[:ns, ns + m_delta:]
         S = np.empty((t.size, ns))
         s = s0.copy()
         for i in range(t.size):
@@ -187,8 +190,11 @@ def simulate_saturated(
             for j in range(sub):
                 tt = t[i] + j * h
                 u_c = K_u @ s
+                dd = dist(tt + h / 2) if d is not None else None
                 delta = c.applied(u_c, held_at(tt)) - u_c
-                s = Ad @ s + Bdel @ delta + (Bdd @ dist(tt) if d is not None else 0.0)
+                u_mid = Kh_A @ s + Kh_B @ delta + (Kh_D @ dd if d is not None else 0.0)
+                delta = c.applied(u_mid, held_at(tt + h / 2)) - u_mid
+                s = Ad @ s + Bdel @ delta + (Bdd @ dd if d is not None else 0.0)
             if not np.all(np.isfinite(s)):
                 raise NumericalError(f"the saturated simulation diverged to non-finite values by t = {t[i + 1]:.3g}")
     else:

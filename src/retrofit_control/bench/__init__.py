@@ -7,5 +7,5 @@ does not import the suite (and python-control with it).
 #: The benchmark cases, in the order they run.
 CASES = (
     "hinf_synthesis", "hinf_norm_closed_loop", "hinf_norm_ill_conditioned", "sweep", "scale", "grid", "topologies",
-    "verdicts",
+    "verdicts", "antiwindup",
 )

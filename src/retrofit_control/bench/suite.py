@@ -44,6 +44,10 @@ Cases
     The three-valued stability verdicts (:mod:`retrofit_control.bench.verdicts`): the fast path on a new
     design's cascade against the rule it replaces, the certified path's time on the paper's matrices and
     how often it runs over the sweep's designs under random admissible environments.
+``antiwindup``
+    The certificate of a retrofit controller behind an actuator limit (model-recovery anti-windup, and the
+    regional one without) against the design it certifies, and the saturated simulation against RK45
+    (:mod:`retrofit_control.bench.antiwindup`).
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -706,6 +710,10 @@ def run_benchmarks(
             from retrofit_control.bench.verdicts import bench_verdicts
 
             out.append(bench_verdicts(reps=5 if quick else 15, quick=quick))
+        elif name == "antiwindup":  # the limit's certificate against the design, the saturated simulation
+            from retrofit_control.bench.antiwindup import bench_antiwindup
+
+            out.append(bench_antiwindup(reps=3 if quick else 9, grid=not quick))
     try:
         from threadpoolctl import threadpool_info
 
