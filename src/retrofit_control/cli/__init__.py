@@ -6,17 +6,21 @@ it never lets a traceback through:
 
 ====  =====================================================================================
 0     success (``check``: every loop stable)
-1     ``check`` only: an admissible environment is destabilized (FAIL)
+1     ``check`` and ``grid contingencies`` only (:data:`CHECK_VERBS`): an admissible environment is
+      destabilized (FAIL)
 2     bad input, refused up front: one line ``retrofit: error: ...`` on stderr naming the file, key,
       option or matrix (every :class:`~retrofit_control.errors.RetrofitError`, an unreadable or
-      unwritable file, a job too large for the machine's memory)
+      unwritable file, a job too large for the machine's memory, a standard output that cannot be
+      written: ``retrofit: error: standard output: cannot write (No space left on device)``)
 3     internal error: anything unforeseen, one line ``retrofit: internal error: ...`` (a bug: please
       report it with the command line); also an out-of-memory failure the estimates did not foresee
 130   interrupted by Ctrl-C (SIGINT); 143 terminated (SIGTERM), 129 hang-up (SIGHUP): the same clean-up
       as Ctrl-C (no staging folder left, worker processes stopped)
 ====  =====================================================================================
 
-Warnings are printed as one line each (``retrofit: warning: ...``).
+Warnings are printed as one line each (``retrofit: warning: ...``).  Output is printed safely: characters
+that stdout's encoding cannot hold (``PYTHONIOENCODING=ascii``) are printed as escapes, a closed stderr
+(``2>&-``) swallows the messages (they never go to stdout), a stderr that cannot be written is ignored.
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ VERBS = ("reproduce", "design", "check", "identify", "operators", "grid", "topol
 
 #: Exit codes (see the module docstring).
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: The verbs that check and may exit 1 (FAIL): ``check`` and ``grid contingencies`` (verb, sub-verb).
+CHECK_VERBS = frozenset({("check", None), ("grid", "contingencies")})
 
 
 class Terminated(KeyboardInterrupt):
@@ -95,9 +101,92 @@ def _signals() -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+class StreamWriteError(Exception):
+    """Standard output could not be written (a full disk, ``> /dev/full``): exit 2, naming the stream."""
+
+    def __init__(self, name: str, error: OSError) -> None:
+        super().__init__(f"{name}: cannot write ({error.strerror or error})")
+        self.error = error
+
+
+class _SafeStream:
+    """A text stream that prints what its encoding cannot hold as escapes (``PYTHONIOENCODING=ascii``) and
+    turns a write failure into :class:`StreamWriteError` (stdout) or drops it (stderr: nowhere to report it).
+    A closed reader (``BrokenPipeError``) passes through: it stops the run quietly."""
+
+    def __init__(self, stream, name: str, *, report: bool) -> None:
+        self._stream = stream
+        self._name = name
+        self._report = report
+
+    def _call(self, fn, *args):
+        try:
+            return fn(*args)
+        except BrokenPipeError:
+            if self._report:
+                raise
+        except OSError as exc:
+            if self._report:
+                raise StreamWriteError(self._name, exc) from exc
+        except ValueError:  # a stream closed under us (stderr of a closed terminal)
+            if self._report:
+                raise
+        return None
+
+    def write(self, text: str):
+        try:
+            text.encode(getattr(self._stream, "encoding", None) or "utf-8")
+        except (UnicodeEncodeError, LookupError):
+            enc = getattr(self._stream, "encoding", None) or "ascii"
+            text = text.encode(enc, "backslashreplace").decode(enc, "replace")
+        return self._call(self._stream.write, text)
+
+    def flush(self) -> None:
+        self._call(self._stream.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _safe_streams() -> Iterator[None]:
+    """stdout and stderr as :class:`_SafeStream` while the command runs; a closed stream (``2>&-``, which
+    Python gives as ``None``) is replaced by the null device, so that nothing meant for stderr reaches stdout."""
+    old = sys.stdout, sys.stderr
+    opened = []
+    streams = []
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is None:
+            stream = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - closed below
+            opened.append(stream)
+        label = {"stdout": "standard output", "stderr": "standard error"}[name]
+        streams.append(_SafeStream(stream, label, report=name == "stdout"))
+    sys.stdout, sys.stderr = streams
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = old
+        for f in opened:
+            f.close()
+
+
+def _say(text: str) -> None:
+    """One line on stderr; never raises (a stderr that cannot be written has nowhere to report it)."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(text, file=sys.stderr)
+
+
+def _discard_stdout() -> None:
+    """Point fd 1 at the null device, so that the interpreter's last flush of stdout cannot fail again."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+
+
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
     text = str(message).replace("\n", " ").strip()
-    print(f"retrofit: warning: {text} ({category.__name__})", file=sys.stderr)
+    _say(f"retrofit: warning: {text} ({category.__name__})")
 
 
 def _one_line(text: str) -> str:
@@ -129,8 +218,9 @@ def _run(argv: list[str] | None) -> int:
         parser.print_help()
         return EXIT_BAD_INPUT
     code = int(args.func(args) or 0)
-    if code == EXIT_FAIL and args.verb != "check":  # exit 1 means a failed check, nothing else
-        code = EXIT_INTERNAL
+    if code == EXIT_FAIL and (args.verb, getattr(args, "grid_verb", None)) not in CHECK_VERBS:
+        code = EXIT_INTERNAL  # exit 1 means a failed check, nothing else
+    sys.stdout.flush()  # a stdout that cannot be written is reported here, not by the interpreter at exit
     return code
 
 
@@ -148,47 +238,53 @@ def main(argv: list[str] | None = None) -> int:
         The exit code (see the module docstring).  ``--help`` and ``--version`` and option errors of
         argparse exit through :class:`SystemExit` (0 and 2).
     """
+    with _safe_streams():
+        return _guarded(argv)
+
+
+def _guarded(argv: list[str] | None) -> int:
+    """:func:`main` inside the safe streams: the one mapping of exceptions to exit codes."""
     try:
         with _signals(), warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
             return _run(argv)
     except Terminated as exc:
-        print("retrofit: terminated" + (" (hang-up)" if exc.signum == getattr(signal, "SIGHUP", None) else ""),
-              file=sys.stderr)
+        _say("retrofit: terminated" + (" (hang-up)" if exc.signum == getattr(signal, "SIGHUP", None) else ""))
         return 128 + exc.signum
     except KeyboardInterrupt:
-        print("retrofit: interrupted", file=sys.stderr)
+        _say("retrofit: interrupted")
         return EXIT_INTERRUPTED
     except RetrofitError as exc:
-        print(_one_line(f"retrofit: error: {exc}"), file=sys.stderr)
+        _say(_one_line(f"retrofit: error: {exc}"))
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # the reader of stdout went away (retrofit ... | head): stop quietly
-        with contextlib.suppress(OSError, ValueError):
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
+        _discard_stdout()
         return 128 + getattr(signal, "SIGPIPE", 13)
+    except StreamWriteError as exc:  # stdout is a full disk (> /dev/full): say so, on stderr
+        _discard_stdout()
+        _say(_one_line(f"retrofit: error: {exc}"))
+        return EXIT_BAD_INPUT
     except MemoryError:
-        print("retrofit: internal error: ran out of memory (the job is larger than the checks before it "
-              "estimated); give it a smaller problem or more memory, and please report it", file=sys.stderr)
+        _say("retrofit: internal error: ran out of memory (the job is larger than the checks before it "
+             "estimated); give it a smaller problem or more memory, and please report it")
         return EXIT_INTERNAL
     except OSError as exc:  # a file the user named cannot be read or written
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
-        print(_one_line(f"retrofit: error: {exc.strerror or exc}{where}"), file=sys.stderr)
+        _say(_one_line(f"retrofit: error: {exc.strerror or exc}{where}"))
         return EXIT_BAD_INPUT
     except SystemExit:
         raise
     except Exception as exc:  # noqa: BLE001 - the last resort: one line, never a traceback
         detail = _one_line(str(exc))[:300]
-        print(
+        _say(
             f"retrofit: internal error: {type(exc).__name__}: {detail} (this is a bug; please report it with "
-            "the command line)",
-            file=sys.stderr,
+            "the command line)"
         )
         return EXIT_INTERNAL
 
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_FAIL", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK", "Terminated", "build_parser",
-           "check_jobs", "main"]
+__all__ = ["CHECK_VERBS", "EXIT_BAD_INPUT", "EXIT_FAIL", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK", "StreamWriteError",
+           "Terminated", "build_parser", "check_jobs", "main"]
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -81,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.files.atomic import output_file_target
     from retrofit_control.files.case import load_case
     from retrofit_control.files.multi_case import is_multi_case
+    from retrofit_control.files.run_inputs import case_inputs, checks_something
     from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.workflows.check import check_controller
 
@@ -89,8 +90,14 @@ def run(args: argparse.Namespace) -> int:
     specs = [str(c) for c in [*args.controller, *args.controllers]]
     if not specs:
         raise ConfigError("give the controller to check: --controller FILE (several for a case with [[operator]] tables)")
-    if args.json:
-        output_file_target(args.json, f"--json {args.json}")  # refused before the check runs
+    if args.environments == 0 and not checks_something(args.case):
+        raise ConfigError(
+            f"--environments 0: {args.case} gives no environment ([environment] or [rest]), so nothing would be "
+            "checked; give N ≥ 1 random admissible environments"
+        )
+    if args.json:  # refused before the check runs, also when it is one of the check's own inputs
+        inputs = [*case_inputs(args.case), *specs, *(s.split("=", 1)[1] for s in specs if "=" in s)]
+        output_file_target(args.json, f"--json {args.json}", inputs=inputs)
     t0 = time.perf_counter()
     if is_multi_case(args.case):
         return _run_multi(args, specs, t0)

@@ -57,21 +57,20 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (0).
     """
-    from retrofit_control.errors import InputFileError
     from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.case import load_case
     from retrofit_control.files.multi_case import is_multi_case
+    from retrofit_control.files.run_inputs import case_inputs
     from retrofit_control.reporting.design_report import DESIGN_FILES, write_design
     from retrofit_control.workflows.design import design_case
 
     t0 = time.perf_counter()
     label = f"--out {args.out}"
+    inputs = case_inputs(args.case)  # the folder is replaced whole: none of the case's files may be in it
     if is_multi_case(args.case):
-        target = Path(args.out)
-        if target.exists() and not target.is_dir():
-            raise InputFileError(f"--out {args.out}: exists and is not a folder; give a folder name")
-        return _run_multi(args, target, t0)
-    check_output_dir(args.out, DESIGN_FILES, label=label)  # before the design: a bad --out is refused at once
+        check_output_dir(args.out, None, label=label, inputs=inputs)  # the names are checked once the case is read
+        return _run_multi(args, Path(args.out), t0, inputs)
+    check_output_dir(args.out, DESIGN_FILES, label=label, inputs=inputs)  # before the design: refused at once
     case = load_case(args.case)
     result = design_case(case)
     out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
@@ -97,16 +96,20 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_multi(args: argparse.Namespace, target: Path, t0: float) -> int:
+def _run_multi(args: argparse.Namespace, target: Path, t0: float, inputs: list) -> int:
     """``retrofit design`` on a case with ``[[operator]]`` tables."""
     from retrofit_control.errors import InputFileError
+    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.multi_case import load_multi_case
-    from retrofit_control.reporting.operators_report import write_multi_design
+    from retrofit_control.reporting.operators_report import multi_design_files, write_multi_design
     from retrofit_control.workflows.operators_case import design_multi_case
 
-    result = design_multi_case(load_multi_case(args.case))
+    label = f"--out {args.out}"
+    case = load_multi_case(args.case)
+    check_output_dir(target, multi_design_files(case.names), label=label, inputs=inputs)  # before the designs
+    result = design_multi_case(case)
     try:
-        out = write_multi_design(result, target)
+        out = write_multi_design(result, target, label=label)
     except OSError as exc:
         raise InputFileError(f"--out {args.out}: cannot write the results ({exc.strerror or exc})") from exc
     r = result.report()

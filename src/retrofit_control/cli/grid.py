@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -72,6 +73,21 @@ def register(subparsers) -> None:
     s.set_defaults(func=run_study)
 
 
+#: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
+EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz")
+
+
+def _refuse_repeated(names, option: str) -> None:
+    """Refuse a state named twice in ``--y`` or ``--z`` (it would be measured or weighted twice)."""
+    from retrofit_control.errors import ConfigError
+
+    seen = set()
+    for n in names or ():
+        if n in seen:
+            raise ConfigError(f"{option} {' '.join(names)}: state {n!r} is given twice; name each state once")
+        seen.add(n)
+
+
 def run_export(args: argparse.Namespace) -> int:
     """Handler of ``retrofit grid export``.
 
@@ -81,17 +97,36 @@ def run_export(args: argparse.Namespace) -> int:
         Parsed options: ``grid``, ``generator`` (bus number), ``out``, ``model``, ``order``, ``method``, ``alpha``,
         ``y``, ``z``, ``seed``.
     """
-    from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case
+    from retrofit_control.defaults import RANGES
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import check_output_dir
+    from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.linalg.checks import number_in_range
+    from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, MODEL_CHOICES, export_case
 
     t0 = time.perf_counter()
+    # every option and the output folder are checked before the grid is read: with the ranges design accepts
+    model = args.model or GRID_MODEL
+    if model not in MODEL_CHOICES:
+        raise ConfigError(f"--model {model!r} is unknown; use one of {', '.join(MODEL_CHOICES)}")
+    if args.method not in ("hinf", "h2"):
+        raise ConfigError(f"--method {args.method!r} is unknown; use hinf or h2")
+    alpha = args.alpha if args.alpha is not None else GRID_ALPHA
+    number_in_range(alpha, "--alpha", RANGES["alpha"], error=ConfigError)
+    order = args.order if args.order is not None else GRID_ORDER
+    number_in_range(order, "--order", RANGES["order"], integer=True, error=ConfigError)
+    number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)
+    _refuse_repeated(args.y, "--y")
+    _refuse_repeated(args.z, "--z")
+    check_output_dir(args.out, EXPORT_FILES, label=f"--out {args.out}", inputs=grid_inputs(args.grid))
     ex = export_case(
         args.grid,
         args.generator,
         args.out,
-        model=args.model or GRID_MODEL,
-        order=args.order if args.order is not None else GRID_ORDER,
+        model=model,
+        order=order,
         method=args.method,
-        alpha=args.alpha if args.alpha is not None else GRID_ALPHA,
+        alpha=alpha,
         y=args.y,
         z=args.z,
         seed=args.seed,
@@ -115,12 +150,20 @@ def run_contingencies(args: argparse.Namespace) -> int:
         Parsed options: ``grid``, ``generator`` (bus number), ``controller``, ``simple``, ``load_step``, ``json``,
         ``jobs``.
     """
-    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import atomic_write_text, output_file_target
+    from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
 
     from . import check_jobs
 
     check_jobs(args.jobs)
+    if args.load_step is not None and not (math.isfinite(args.load_step) and args.load_step > -1):
+        raise ConfigError(f"--load-step {args.load_step!r}: give a fraction above -1, e.g. 0.1")
+    label = f"--json {args.json}" if args.json else None
+    if args.json:  # refused before the sweep, also when it is one of the sweep's inputs
+        simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
+        output_file_target(args.json, label, inputs=[args.controller, simple, *grid_inputs(args.grid)])
     t0 = time.perf_counter()
     sweep = contingency_sweep(
         args.grid,
@@ -137,8 +180,15 @@ def run_contingencies(args: argparse.Namespace) -> int:
         f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; {time.perf_counter() - t0:.1f} s"
     )
     if args.json:
-        atomic_write_text(args.json, json.dumps(sweep.as_json(), indent=2, allow_nan=False) + "\n")
-    return 0 if s["retrofit_stable"] == s["admissible"] else 1
+        atomic_write_text(args.json, json.dumps(sweep.as_json(), indent=2, allow_nan=False) + "\n", label=label)
+    if s["retrofit_stable"] == s["admissible"]:
+        return 0
+    print(
+        f"retrofit: FAIL: the retrofit loop is unstable in {s['admissible'] - s['retrofit_stable']} of "
+        f"{s['admissible']} admissible environments (Theorem 3.3 says a retrofit controller keeps all stable)",
+        file=sys.stderr,
+    )
+    return 1
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -151,12 +201,16 @@ def run_study(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm
 
-    from retrofit_control.reporting.grid_report import write_study
+    from retrofit_control.files.atomic import check_output_dir
+    from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study
     from retrofit_control.workflows.grid_study import run_study as study
 
     from . import check_jobs
 
     check_jobs(args.jobs)
+    label = f"--out {args.out}"
+    check_output_dir(args.out, GRID_STUDY_FILES, label=label, inputs=grid_inputs(args.grid))  # before the study
     bar = tqdm(total=0, desc="grid study", unit="task", file=sys.stderr, dynamic_ncols=True)
 
     def total(n: int) -> None:
@@ -168,6 +222,6 @@ def run_study(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
-    names = write_study(results, args.out, command=command, figures=not args.no_figures)
+    names = write_study(results, args.out, command=command, figures=not args.no_figures, label=label)
     print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
     return 0

@@ -92,7 +92,7 @@ def run(args) -> int:
     if args.method == "n4sid" and ("rcond" in options or "arx_order" in options):
         raise ConfigError("--rcond and --arx-order belong to --method era; remove them for n4sid")
     label = f"--out {args.out}"
-    output_file_target(args.out, label)  # refused before the identification runs
+    output_file_target(args.out, label, inputs=[args.data])  # refused before the identification runs (data too)
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)
         ident = identify_from_file(

@@ -51,21 +51,21 @@ def run(args: argparse.Namespace) -> int:
         The exit status (0).
     """
     import json
-    from pathlib import Path
 
     from tqdm import tqdm
 
-    from retrofit_control.errors import ConfigError, InputFileError
-    from retrofit_control.files.atomic import atomic_write_text, staged_directory
+    from retrofit_control.errors import InputFileError
+    from retrofit_control.files.atomic import atomic_write_text, check_output_dir, staged_directory
     from retrofit_control.reporting.operators_figures import operators_figures
-    from retrofit_control.reporting.operators_report import render_operators_report
+    from retrofit_control.reporting.operators_report import OPERATORS_FILES, render_operators_report
+    from retrofit_control.reporting.plotting import companion_files
     from retrofit_control.workflows.operators_study import OperatorsConfig, run_operators_study
 
     from . import check_jobs
 
     check_jobs(args.jobs)
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ConfigError(f"--out {args.out} exists and is not a folder; choose a folder name")
+    label = f"--out {args.out}"
+    check_output_dir(args.out, OPERATORS_FILES, label=label)  # before the study: a bad --out is refused at once
     cfg = OperatorsConfig.quick_config() if args.quick else OperatorsConfig.full()
     bar = tqdm(total=0, desc="operators", unit="task", file=sys.stderr, dynamic_ncols=True)
 
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
     try:
-        with staged_directory(args.out) as stage:
+        with staged_directory(args.out, owned=OPERATORS_FILES, label=label) as stage:
             names = operators_figures(results, stage)
             text = json.dumps(results, indent=1, allow_nan=False, ensure_ascii=False) + "\n"
             atomic_write_text(stage / "results.json", text)
@@ -90,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputFileError(f"--out {args.out}: cannot write the results ({exc.strerror or exc})") from exc
     verdicts = ", ".join(f"{c['id']}={c['holds']}" for c in results["claims"])
     unexpected = [c["id"] for c in results["claims"] if c["matches"] is False]
-    print(f"wrote {len(names) + 2} files to {args.out} in {results['timing']['total_seconds']:.1f} s; claims: {verdicts}")
+    n_files = len(companion_files(names)) + 2
+    print(f"wrote {n_files} files to {args.out} in {results['timing']['total_seconds']:.1f} s; claims: {verdicts}")
     if unexpected:
         print(f"verdicts that differ from the cascade prediction: {', '.join(unexpected)}")
     return 0

@@ -49,12 +49,14 @@ def register(subparsers) -> None:
 def _config(args: argparse.Namespace):
     from dataclasses import replace
 
+    from retrofit_control.defaults import RANGES
     from retrofit_control.errors import ConfigError
+    from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.model.topologies import parse_environment
     from retrofit_control.workflows.topologies import TopologiesConfig
 
     cfg = TopologiesConfig.quick() if args.quick else TopologiesConfig()
-    changes = {"seed": int(args.seed)}
+    changes = {"seed": number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)}
     if args.sample is not None:
         if args.sample < 1:
             raise ConfigError(f"--sample {args.sample}: give a positive number of graphs")
@@ -93,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.reporting.topologies_figures import topologies_figures
     from retrofit_control.reporting.topologies_report import (
         TOPOLOGIES_DIRS,
+        TOPOLOGIES_OWNED,
         render_topologies_report,
         topologies_csv,
         topologies_json,
@@ -106,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     check_jobs(args.jobs)
     cfg = _config(args)
     label = f"--out {args.out}"
-    check_output_dir(args.out, None, label=label, owned_dirs=TOPOLOGIES_DIRS)
+    check_output_dir(args.out, TOPOLOGIES_OWNED, label=label, owned_dirs=TOPOLOGIES_DIRS)  # before the study
     bar = tqdm(total=0, desc="topologies", unit="task", file=sys.stderr, dynamic_ncols=True)
 
     def total(n: int) -> None:
@@ -135,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         command += f" --seed {args.seed}"
     if args.environments:
         command += f" --environments {','.join(cfg.environments)}"
-    with staged_directory(args.out, label=label, owned_dirs=TOPOLOGIES_DIRS) as stage:
+    with staged_directory(args.out, owned=TOPOLOGIES_OWNED, label=label, owned_dirs=TOPOLOGIES_DIRS) as stage:
         names = topologies_figures(study, stage)
         rfigs = {}
         for name, res in repro.items():

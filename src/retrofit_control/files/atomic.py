@@ -17,6 +17,10 @@ Every writer of the package goes through this module (``retrofit identify --out`
   (a stale ``impulse.png`` does not survive a ``--no-figures`` run); to protect the user's own files, a
   folder is refused when it holds anything but regular files that a run of the same kind writes
   (``owned``), and the working folder (or one above it) is refused as a target.
+* **No output is one of the run's inputs** (:func:`refuse_overwriting_inputs`, the one output guard): the
+  writers' checks take the run's inputs (``inputs=``, listed by :mod:`retrofit_control.files.run_inputs`)
+  and refuse a file that resolves to one of them (symbolic and hard links followed) and a folder that
+  holds one.
 * **Errors name the path the user gave**, never the temporary one: an operating-system failure (no
   space left on the device, permission denied) becomes an :class:`~retrofit_control.errors.OutputFileError`
   ``"<target>: cannot write (No space left on device)"``.
@@ -30,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fnmatch
 import os
 import re
 import shutil
@@ -42,7 +47,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from retrofit_control.errors import OutputFileError, RetrofitError
-from retrofit_control.files.paths import display_path, kind_of, path_problem
+from retrofit_control.files.paths import display_path, kind_of, overwritten_input, path_problem
 
 _UMASK_LOCK = threading.Lock()
 #: Signals held back while a folder is swapped or a staging folder removed.
@@ -80,7 +85,48 @@ def signals_held() -> Iterator[None]:
 
 
 # ----------------------------------------------------------------------------------------- files
-def output_file_target(path: str | os.PathLike, label: str | None = None) -> Path:
+def refuse_overwriting_inputs(
+    output: str | os.PathLike, inputs: Iterable[str | os.PathLike], label: str | None = None, *, folder: bool = False
+) -> None:
+    """The output guard: refuse an output that resolves to one of the run's own inputs.
+
+    Parameters
+    ----------
+    output : path-like
+        An output file, or (``folder``) an output folder replaced whole.
+    inputs : iterable of path-like
+        Every file the run reads (the data, the case file and each file it names, the controllers, ...).
+    label : str, optional
+        How to name ``output`` in messages (default: the path as shown).
+    folder : bool
+        ``output`` is a folder: an input inside it is refused too.
+
+    Raises
+    ------
+    OutputFileError
+        ``output`` is (through symbolic or hard links) one of ``inputs``, or a folder holding one.
+    """
+    inputs = list(inputs)
+    hit = overwritten_input(output, inputs, folder=folder)
+    if hit is None:
+        return
+    shown = label or display_path(output)
+    same = os.path.realpath(output) == os.path.realpath(hit) and os.path.normpath(output) != os.path.normpath(hit)
+    how = " (through a link)" if same or os.path.islink(output) else ""
+    if folder and os.path.realpath(output) != os.path.realpath(hit):
+        raise OutputFileError(
+            f"{shown}: holds {display_path(hit)}, an input of this run; the folder is replaced whole, so the input "
+            "would be lost: give another output folder"
+        )
+    raise OutputFileError(
+        f"{shown}: is {display_path(hit)}{how}, an input of this run; writing it would destroy the input: give "
+        "another output name"
+    )
+
+
+def output_file_target(
+    path: str | os.PathLike, label: str | None = None, *, inputs: Iterable[str | os.PathLike] = ()
+) -> Path:
     """The file to write for the output ``path``: ``path`` itself, or the regular file its link points to.
 
     Parameters
@@ -89,6 +135,8 @@ def output_file_target(path: str | os.PathLike, label: str | None = None) -> Pat
         The output file the user named.
     label : str, optional
         How to name it in messages (default: the path as shown, e.g. ``"--out model.npz"``).
+    inputs : iterable of path-like
+        The run's inputs: ``path`` may resolve to none of them (:func:`refuse_overwriting_inputs`).
 
     Returns
     -------
@@ -98,11 +146,12 @@ def output_file_target(path: str | os.PathLike, label: str | None = None) -> Pat
     Raises
     ------
     OutputFileError
-        ``path`` is (or links to) a folder, device, named pipe or socket, or is a dangling link or a
-        link loop.
+        ``path`` is (or links to) a folder, device, named pipe or socket, is a dangling link or a
+        link loop, or is one of ``inputs``.
     """
     p = Path(path)
     shown = label or display_path(p)
+    refuse_overwriting_inputs(p, inputs, shown)
     problem, _ = path_problem(p)
     if problem == "missing":
         if os.path.islink(p):  # pragma: no cover - path_problem reports dangling links itself
@@ -181,6 +230,7 @@ def check_output_dir(
     label: str | None = None,
     written: Iterable[str] | None = None,
     owned_dirs: Iterable[str] = (),
+    inputs: Iterable[str | os.PathLike] = (),
 ) -> Path:
     """Check that ``out`` can be replaced whole by :func:`staged_directory`; return the folder to replace.
 
@@ -192,8 +242,9 @@ def check_output_dir(
     out : path-like
         The output folder (it may not exist yet).
     owned : iterable of str, optional
-        Names of every file a run of this kind may write; an existing folder may hold only those.
-        ``None``: only the files of ``written`` (when given).
+        Names of every file a run of this kind may write; an existing folder may hold only those.  A name
+        with ``*`` is a pattern (``fnmatch``, e.g. ``grid_n1_*.png``).  ``None``: only the files of
+        ``written`` (when given).
     label : str, optional
         How to name ``out`` in messages (default: the path as shown, e.g. ``"--out results"``).
     written : iterable of str, optional
@@ -201,6 +252,8 @@ def check_output_dir(
     owned_dirs : iterable of str
         Names of sub-folders a run of this kind writes (e.g. ``candidate``): an existing one may hold only
         regular files, and is replaced with the folder.
+    inputs : iterable of path-like
+        The run's inputs: none may be ``out`` or lie inside it (:func:`refuse_overwriting_inputs`).
 
     Returns
     -------
@@ -211,12 +264,14 @@ def check_output_dir(
     ------
     OutputFileError
         ``out`` is (or links to) something other than a folder, is the working folder or one above it,
-        or holds an entry that is not a regular file or that this kind of run does not write.
+        holds an input of the run, an entry that is not a regular file or one that this kind of run does not
+        write, or cannot be written (a read-only folder).
     """
     p = Path(out)
     shown = label or display_path(p)
     problem, st = path_problem(p)
     if problem == "missing":
+        _require_writable_ancestor(p, shown)
         return p
     if st is None or not stat.S_ISDIR(st.st_mode):
         what = problem.removeprefix("is ").split(", not")[0] if problem else kind_of(st.st_mode)
@@ -227,6 +282,12 @@ def check_output_dir(
         raise OutputFileError(
             f"{shown}: is the working folder (or contains it); the output folder is replaced whole, so give "
             "a folder of its own, e.g. a new name"
+        )
+    refuse_overwriting_inputs(p, inputs, shown, folder=True)
+    if not os.access(real, os.W_OK | os.X_OK):
+        raise OutputFileError(
+            f"{shown}: is read-only (the new folder would keep its permissions and could not be written); make it "
+            "writable (chmod u+w) or give another folder"
         )
     allowed = set(owned) if owned is not None else (set(written) if written is not None else None)
     try:
@@ -252,12 +313,30 @@ def check_output_dir(
                 f"{shown}: holds {e.name!r}, which is {what}, not a regular file; the folder is replaced "
                 "whole, so move it away or give another folder"
             )
-        if allowed is not None and e.name not in allowed:
+        if allowed is not None and not _is_owned(e.name, allowed):
             raise OutputFileError(
                 f"{shown}: holds {e.name!r}, which this command does not write; the folder is replaced whole "
                 "(files it does not write are removed), so move that file away or give another folder"
             )
     return real
+
+
+def _is_owned(name: str, owned: Iterable[str]) -> bool:
+    """``name`` is one of ``owned``, or matches one of its patterns (names with ``*``)."""
+    return name in owned or any("*" in o and fnmatch.fnmatchcase(name, o) for o in owned)
+
+
+def _require_writable_ancestor(p: Path, shown: str) -> None:
+    """Refuse a folder to be created under a folder that cannot be written (read-only, or not a folder)."""
+    a = Path(os.path.abspath(p)).parent
+    while not os.path.lexists(a) and a != a.parent:
+        a = a.parent
+    if not os.path.isdir(a):
+        raise OutputFileError(f"{shown}: {display_path(a)} is not a folder; give an output folder in a folder")
+    if not os.access(a, os.W_OK | os.X_OK):
+        raise OutputFileError(
+            f"{shown}: cannot be created: {display_path(a)} is read-only; give an output folder where you can write"
+        )
 
 
 _STAGE_RE = r"^\.{name}\.(\d+)\.[A-Za-z0-9_]+\.(partial|old)$"
@@ -335,7 +414,7 @@ def _in_place(stage: Path, real: Path, written: set[str], owned: set[str] | None
             continue
         if e.name in owned_dirs and e.is_dir(follow_symlinks=False):
             shutil.rmtree(e.path)  # checked: regular files only; replaced or removed whole
-        elif e.name not in written and (owned is None or e.name in owned):
+        elif e.name not in written and (owned is None or _is_owned(e.name, owned)):
             os.unlink(e.path)
     for name in sorted(written):
         os.replace(stage / name, real / name)
@@ -362,6 +441,7 @@ def staged_directory(
     owned: Iterable[str] | None = None,
     label: str | None = None,
     owned_dirs: Iterable[str] = (),
+    inputs: Iterable[str | os.PathLike] = (),
 ) -> Iterator[Path]:
     """Write a whole output folder atomically: yield a staging folder, then swap it in for ``out``.
 
@@ -375,12 +455,14 @@ def staged_directory(
     out : path-like
         The output folder.
     owned : iterable of str, optional
-        Names of every file a run of this kind may write: an existing ``out`` may hold only those
-        (regular files).  ``None``: only files this run writes again.
+        Names of every file a run of this kind may write (names with ``*`` are patterns): an existing ``out``
+        may hold only those (regular files).  ``None``: only files this run writes again.
     label : str, optional
         How to name ``out`` in messages, e.g. ``"--out results"`` (default: the path as shown).
     owned_dirs : iterable of str
         Sub-folders a run of this kind writes (see :func:`check_output_dir`); replaced with the folder.
+    inputs : iterable of path-like
+        The run's inputs: none may be ``out`` or lie inside it.
 
     Yields
     ------
@@ -396,7 +478,7 @@ def staged_directory(
     shown = label or display_path(out)
     owned = None if owned is None else set(owned)
     owned_dirs = set(owned_dirs)
-    real = check_output_dir(out, owned, label=shown, owned_dirs=owned_dirs)
+    real = check_output_dir(out, owned, label=shown, owned_dirs=owned_dirs, inputs=inputs)
     parent = real.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -450,6 +532,7 @@ __all__ = [
     "file_mode",
     "folder_mode",
     "output_file_target",
+    "refuse_overwriting_inputs",
     "signals_held",
     "staged_directory",
 ]

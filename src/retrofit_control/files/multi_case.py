@@ -10,7 +10,7 @@ rest of the network:
     file = "rest.npz"             # arrays A, B, C, D of w = (w_1, …, w_N) -> v = (v_1, …, v_N), operator order
 
     [[operator]]
-    name = "west"                 # optional (default G1, G2, …); unique
+    name = "west"                 # optional (default G1, G2, …); unique; letters, digits, _ - .
     subsystem = "west.npz"        # arrays A, B, L, W, Gamma, S, C of G_i (eq. timesys)
     [operator.model]              # Ḡ_apx,i: the same kinds as [model] of a single case
     kind = "balanced_truncation"  # of Ḡ_i, derived from [rest] and the other subsystems
@@ -33,6 +33,7 @@ subsystems without controllers (:meth:`~retrofit_control.model.multi.MultiNetwor
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,6 +52,9 @@ from retrofit_control.model.systems import Environment, Subsystem
 MULTI_TABLES = ("rest", "operator")
 #: Keys of one ``[[operator]]`` table.
 OPERATOR_KEYS = ("name", "subsystem", "model", "module_controller")
+#: An operator's name: it becomes part of file names (``controller_<name>.npz``) and of ``--controller NAME=FILE``,
+#: so only ASCII letters, digits, ``_``, ``-`` and ``.`` (those two not first), 1 to 64 characters.
+OPERATOR_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -240,8 +244,14 @@ def load_multi_case(path: str | os.PathLike) -> MultiCase:
             if key not in OPERATOR_KEYS:
                 raise ConfigError(f"{shown}: {label}: unknown key {key!r}; allowed keys are {', '.join(OPERATOR_KEYS)}")
         name = t.get("name", f"G{k + 1}")
-        if not isinstance(name, str) or not name or name in names:
-            raise ConfigError(f"{shown}: {label}: name = {name!r} must be a non-empty string not used by another operator")
+        if not isinstance(name, str) or not OPERATOR_NAME.fullmatch(name):
+            raise ConfigError(
+                f"{shown}: {label}: name = {name!r}: an operator's name becomes part of file names "
+                "(controller_<name>.npz), so it may hold only letters A-Z a-z, digits, '_', '-' and '.' ('-' and '.' "
+                "not first), 1 to 64 characters, e.g. name = \"west\""
+            )
+        if name in names:
+            raise ConfigError(f"{shown}: {label}: name = {name!r} must be a name not used by another operator")
         names.append(name)
         p_sub = path_value(t, "subsystem", case_file, f"operator {name}")
         files.append(display_path(p_sub))
@@ -292,5 +302,5 @@ def load_multi_case(path: str | os.PathLike) -> MultiCase:
     return MultiCase(case_file, tuple(operators), rest, network, rest_file)
 
 
-__all__ = ["MULTI_TABLES", "OPERATOR_KEYS", "MultiCase", "OperatorCase", "OperatorModelContext", "is_multi_case",
-           "load_multi_case"]
+__all__ = ["MULTI_TABLES", "OPERATOR_KEYS", "OPERATOR_NAME", "MultiCase", "OperatorCase", "OperatorModelContext",
+           "is_multi_case", "load_multi_case"]

@@ -1,8 +1,11 @@
-"""File paths: how they are shown in messages, and what a path names when it is not a regular file.
+"""File paths: how they are shown in messages, what a path names when it is not a regular file, and
+whether an output would overwrite one of the run's inputs.
 
 :func:`check_input_file` is the one check every reader applies before opening a file the user named,
 so that a folder, a named pipe (which would block a reader forever), a device, a socket, a dangling
 symbolic link or a symbolic-link loop is reported for what it is instead of "file not found" or a hang.
+:func:`overwritten_input` is the one check of every writer against the run's own inputs (the same file
+through symbolic or hard links, or, for a folder replaced whole, an input inside it).
 """
 
 from __future__ import annotations
@@ -10,13 +13,14 @@ from __future__ import annotations
 import errno
 import os
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 
 from retrofit_control.errors import InputFileError
 
 
 def display_path(path: str | os.PathLike) -> str:
-    """A path as shown to the user: relative to the working directory when possible.
+    """A path as shown to the user: an absolute path as it is, a relative one relative to the working directory.
 
     Parameters
     ----------
@@ -26,13 +30,19 @@ def display_path(path: str | os.PathLike) -> str:
     Returns
     -------
     str
-        ``os.path.relpath(path)``, or ``str(path)`` when no relative path exists (another drive on
-        Windows).
+        ``str(path)`` for an absolute path (``/dev/zero``, never ``../../../dev/zero``), else
+        ``os.path.relpath(path)`` (``a/./b`` shown as ``a/b``).
     """
+    text = os.fspath(path)
+    text = text.decode(errors="replace") if isinstance(text, bytes) else text
+    if "\x00" in text:
+        return text.replace("\x00", "\\0")
+    if os.path.isabs(text):
+        return text
     try:
-        return os.path.relpath(path)
+        return os.path.relpath(text)
     except ValueError:  # pragma: no cover - other drive on Windows
-        return str(path)
+        return text
 
 
 def kind_of(mode: int) -> str:
@@ -80,6 +90,9 @@ def path_problem(path: str | os.PathLike) -> tuple[str, os.stat_result | None]:
         ``problem`` is ``""`` for a regular file (``st`` its stat, symbolic links followed), ``"missing"``
         when nothing is there, otherwise a phrase such as ``"is a folder, not a file"``.
     """
+    raw = os.fspath(path)
+    if ("\x00" if isinstance(raw, str) else b"\x00") in raw:
+        return "holds a NUL character, which no file name can hold", None
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -137,4 +150,58 @@ def check_input_file(path: str | os.PathLike, what: str = "file") -> Path:
     return Path(path)
 
 
-__all__ = ["check_input_file", "display_path", "kind_of", "path_problem"]
+def _real(path: str | os.PathLike) -> str | None:
+    try:
+        return os.path.realpath(path)
+    except (OSError, ValueError):  # a NUL character, a link loop on some systems
+        return None
+
+
+def _same(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether ``a`` and ``b`` are the same existing file (symbolic and hard links followed)."""
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def overwritten_input(
+    output: str | os.PathLike, inputs: Iterable[str | os.PathLike], *, folder: bool = False
+) -> Path | None:
+    """The input of the run that writing ``output`` would destroy, or ``None``.
+
+    Parameters
+    ----------
+    output : path-like
+        An output file (replaced by a rename) or, with ``folder``, an output folder (replaced whole).
+    inputs : iterable of path-like
+        Every file (or folder) the run reads.
+    folder : bool
+        ``output`` is a folder: an input is destroyed when it is the folder or lies inside it.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The first input that ``output`` resolves to (``os.path.realpath``, and ``os.path.samefile`` for hard
+        links), or for a folder the first input inside it.
+
+    Examples
+    --------
+    >>> overwritten_input("data.npz", ["./data.npz"]) == Path("./data.npz")
+    True
+    """
+    out_real = _real(output)
+    if out_real is None:
+        return None
+    for inp in inputs:
+        in_real = _real(inp)
+        if in_real is None:
+            continue
+        if in_real == out_real or _same(output, inp):
+            return Path(inp)
+        if folder and Path(out_real) in Path(in_real).parents:
+            return Path(inp)
+    return None
+
+
+__all__ = ["check_input_file", "display_path", "kind_of", "overwritten_input", "path_problem"]

@@ -239,7 +239,7 @@ def paper_graph(
     inertia: float = 1.0,
     damping: float = 0.2,
     coupling: float = 5.0,
-    subsystem_edges: Iterable | None = None,
+    subsystem_edges: Iterable | str | None = None,
     environment: str = "grid",
 ) -> nx.Graph:
     """The graph of the paper's network (Section 2.3) with link weight k_c.
@@ -263,8 +263,9 @@ def paper_graph(
         Damping D of every node.
     coupling : float
         Weight K of every other edge.
-    subsystem_edges : iterable of pairs of int, optional
-        The subsystem's internal edges on nodes 1..6 (default :data:`PAPER_SUBSYSTEM_EDGES`, topology A).
+    subsystem_edges : iterable of pairs of int, or str, optional
+        The subsystem's internal edges on nodes 1..6 (default :data:`PAPER_SUBSYSTEM_EDGES`, topology A), or
+        the same as an edge string ``"1-2,2-3,…"`` (as ``retrofit reproduce --subsystem-edges`` takes it).
     environment : str
         ``"grid"`` (``rows`` × ``cols``, links :data:`PAPER_LINKS`) or ``"geometric-<seed>"`` (30 nodes,
         :func:`~retrofit_control.model.topologies.geometric_environment`).

@@ -42,8 +42,9 @@ def validate_subsystem_edges(edges: Iterable) -> tuple[tuple[int, int], ...]:
 
     Parameters
     ----------
-    edges : iterable of pairs of int
-        The subsystem's internal edges on the nodes 1..6 (Section 2.3).
+    edges : iterable of pairs of int, or str
+        The subsystem's internal edges on the nodes 1..6 (Section 2.3); a string is the edge string of
+        :func:`parse_subsystem_edges` (``"1-2,2-3,…"``, as ``--subsystem-edges`` takes it).
 
     Returns
     -------
@@ -55,6 +56,8 @@ def validate_subsystem_edges(edges: Iterable) -> tuple[tuple[int, int], ...]:
         An edge is not a pair of node labels 1..6, is a self-loop, or the graph is not connected (or
         leaves a node out).
     """
+    if isinstance(edges, str):
+        return parse_subsystem_edges(edges)
     out = set()
     for e in edges:
         try:

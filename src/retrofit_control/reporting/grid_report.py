@@ -10,6 +10,9 @@ import numpy as np
 
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
 
+#: Every file ``retrofit grid study`` may write (patterns with ``*``): an existing ``--out`` may hold only these.
+GRID_STUDY_FILES = ("results.json", "report.md", "fault.npz", "grid_*.png", "grid_*.pdf")
+
 
 def _num(x, fmt: str = ".4g") -> str:
     if x is None:
@@ -219,7 +222,9 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     return "\n".join(L)
 
 
-def write_study(results: dict, out: str | os.PathLike, *, command: str, figures: bool = True) -> list[str]:
+def write_study(
+    results: dict, out: str | os.PathLike, *, command: str, figures: bool = True, label: str | None = None
+) -> list[str]:
     """Write ``results.json``, ``report.md``, ``fault.npz`` and (``figures``) the PNGs into ``out`` atomically.
 
     Parameters
@@ -232,15 +237,17 @@ def write_study(results: dict, out: str | os.PathLike, *, command: str, figures:
         The command line, quoted in ``report.md``.
     figures : bool
         Draw the PNG figures (imports matplotlib).
+    label : str, optional
+        How to name ``out`` in messages (e.g. ``"--out DIR"``).
 
     Returns
     -------
     list of str
-        The file names written.
+        Every file written (the PNG figures, their PDF copies and the rest), sorted.
     """
     show = figures
     public = {k: v for k, v in results.items() if not k.startswith("_")}
-    with staged_directory(out) as stage:
+    with staged_directory(out, owned=GRID_STUDY_FILES, label=label) as stage:
         names = draw_figures(results, stage) if show else []
         atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
         arr = results.get("_arrays") or {}
@@ -249,7 +256,8 @@ def write_study(results: dict, out: str | os.PathLike, *, command: str, figures:
             np.savez_compressed(buf, **arr)
             atomic_write_bytes(stage / "fault.npz", buf.getvalue())
         atomic_write_text(stage / "report.md", report_markdown(results, names, command))
-    return names + ["results.json", "report.md"] + (["fault.npz"] if arr else [])
+        written = sorted(e.name for e in os.scandir(stage))
+    return written
 
 
-__all__ = ["draw_figures", "report_markdown", "write_study"]
+__all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study"]

@@ -16,6 +16,9 @@ from retrofit_control.files.atomic import staged_directory
 from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
 from retrofit_control.workflows.operators_case import MultiDesignResult
 
+#: Every file ``retrofit operators`` may write (patterns with ``*``): an existing ``--out`` may hold only these.
+OPERATORS_FILES = ("results.json", "report.md", "operators_*.png", "operators_*.pdf")
+
 
 def _v(x, fmt: str = "{:.4g}") -> str:
     if x is None:
@@ -30,7 +33,26 @@ def _cell(s) -> str:
 
 
 # ------------------------------------------------------------------------------- design files
-def write_multi_design(result: MultiDesignResult, out_dir: str | os.PathLike) -> Path:
+def multi_design_files(names) -> tuple[str, ...]:
+    """The files :func:`write_multi_design` writes for the operators ``names`` (an existing folder may hold only these).
+
+    Parameters
+    ----------
+    names : iterable of str
+        The operator names (checked by the case reader: letters, digits, ``_``, ``-``, ``.``).
+
+    Returns
+    -------
+    tuple of str
+    """
+    files = [f"{stem}_{n}.{ext}" for n in names for stem, ext in
+             (("controller", "npz"), ("controller", "mat"), ("simple_controller", "npz"))]
+    return (*files, "report.json", "report.md")
+
+
+def write_multi_design(
+    result: MultiDesignResult, out_dir: str | os.PathLike, *, label: str | None = None
+) -> Path:
     """Write every operator's controllers and the report into ``out_dir`` atomically.
 
     Files: ``controller_<name>.npz`` / ``.mat`` (u_i = K_i(y_i, w_i, v_i), the format of ``retrofit design``),
@@ -40,6 +62,9 @@ def write_multi_design(result: MultiDesignResult, out_dir: str | os.PathLike) ->
     ----------
     result : MultiDesignResult
     out_dir : path-like
+        Replaced whole; an existing one may hold only :func:`multi_design_files` of these operators.
+    label : str, optional
+        How to name the folder in messages (e.g. ``"--out DIR"``).
 
     Returns
     -------
@@ -48,7 +73,7 @@ def write_multi_design(result: MultiDesignResult, out_dir: str | os.PathLike) ->
     out = Path(out_dir)
     report = result.report()
     text = json.dumps(report, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
-    with staged_directory(out) as stage:
+    with staged_directory(out, owned=multi_design_files(result.case.names), label=label) as stage:
         for r in result.operators:
             arrays = controller_arrays(r.controller)
             (stage / f"controller_{r.name}.npz").write_bytes(npz_bytes(arrays))
@@ -263,4 +288,5 @@ def render_operators_report(results: dict, figures: dict[str, str], command: str
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["claims_table", "multi_design_markdown", "render_operators_report", "representative_point", "write_multi_design"]
+__all__ = ["OPERATORS_FILES", "claims_table", "multi_design_files", "multi_design_markdown", "render_operators_report",
+           "representative_point", "write_multi_design"]

@@ -21,6 +21,9 @@ from retrofit_control.workflows.results import to_jsonable
 TOPOLOGIES_FILES = ("topologies.json", "topologies.csv", "report.md")
 #: The reproduction folders of the candidate and of topology A.
 TOPOLOGIES_DIRS = ("candidate", "topology_a")
+#: Every top-level file ``retrofit topologies`` may write (patterns with ``*``): an existing ``--out`` may hold
+#: only these and the folders of :data:`TOPOLOGIES_DIRS`.
+TOPOLOGIES_OWNED = (*TOPOLOGIES_FILES, "topologies_*.png", "topologies_*.pdf")
 
 
 def _pct(x) -> str:
@@ -346,4 +349,5 @@ def render_topologies_report(
     return "\n".join(lines)
 
 
-__all__ = ["TOPOLOGIES_DIRS", "TOPOLOGIES_FILES", "render_topologies_report", "topologies_csv", "topologies_json"]
+__all__ = ["TOPOLOGIES_DIRS", "TOPOLOGIES_FILES", "TOPOLOGIES_OWNED", "render_topologies_report", "topologies_csv",
+           "topologies_json"]

@@ -15,6 +15,7 @@ from retrofit_control.synthesis.module_controller import (
     Regularization,
     balanced_design_model,
     check_alpha,
+    check_performance_channels,
     check_stabilizable,
     controller_from_matrices,
     design_model,
@@ -59,6 +60,8 @@ def design_h2(
         ``regularization`` is not a Regularization.
     ParameterError
         α, ε_n or ε_x outside its usable range.
+    ShapeError
+        The subsystem has no disturbance input d or no performance output z (T_zd is empty).
     ResourceLimitError
         The synthesis would not fit in memory.
     UnstabilizableError
@@ -68,6 +71,7 @@ def design_h2(
     """
     subsystem = as_subsystem(subsystem)
     model = as_environment(model, argument="model", allow_none=True)
+    check_performance_channels(subsystem, "design_h2")
     alpha = check_alpha(alpha)
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_h2")

@@ -26,6 +26,7 @@ from retrofit_control.synthesis.module_controller import (
     balanced_design_model,
     check_alpha,
     check_gap,
+    check_performance_channels,
     check_stabilizable,
     conditioning_warning,
     controller_conditioning,
@@ -134,6 +135,10 @@ def _power_fit_root(points: list[tuple[float, float]], lo: float) -> float | Non
     return float(brentq(lambda g: float(mismatch(g)[0]), cand[i + 1], cand[i], xtol=1e-12 * G[0]))
 
 
+#: The first γ of the bracket when no ``gamma_start`` is given (and where a failed small ``gamma_start`` continues).
+GAMMA_FIRST = 1.0
+
+
 @blas_pinned
 def design_hinf(
     subsystem: Subsystem,
@@ -196,7 +201,9 @@ def design_hinf(
     gap : float
         Relative stopping gap of the γ bisection.
     gamma_start : float, optional
-        First γ tried (defaults to a bound from the plant).
+        First γ tried (default :data:`GAMMA_FIRST`); any positive value up to 1e300.  When it fails, the
+        bracket continues from :data:`GAMMA_FIRST` (growing by 4), so the start changes the iterations, never
+        whether a controller is found.
     max_iter : int
         Most fixed-γ syntheses after the first accepted γ (per phase of the iteration).
     gamma_margin : float
@@ -219,6 +226,8 @@ def design_hinf(
     ParameterError
         α, ε_n, ε_x, ``gap``, ``gamma_start`` or ``max_iter`` outside its usable range
         (:data:`retrofit_control.defaults.RANGES`).
+    ShapeError
+        The subsystem has no disturbance input d or no performance output z (T_zd is empty).
     ResourceLimitError
         The synthesis would not fit in memory.
     UnstabilizableError
@@ -228,6 +237,7 @@ def design_hinf(
     """
     subsystem = as_subsystem(subsystem)
     model = as_environment(model, argument="model", allow_none=True)
+    check_performance_channels(subsystem, "design_hinf")
     alpha = check_alpha(alpha)
     gap = check_gap(gap)
     if regularization is not None:
@@ -274,17 +284,21 @@ def design_hinf(
         candidates.append((achieved, gamma, K, None if certified else mf, cl))
         return K, achieved
 
-    gamma = float(gamma_start) if gamma_start else 1.0
     best = None
     lo = 0.0
-    # Bracket: grow γ until accepted.
-    for _ in range(60):
+    # Bracket: γ_start, then GAMMA_FIRST grown by 4 until accepted.  A γ_start below GAMMA_FIRST that fails is a
+    # lower bound (from 1e-100, growing γ_start itself would stop at 1e-64: "no controller"); one above that
+    # fails failed numerically (SB10FD at γ = 1e300), since a larger γ is never harder: it bounds nothing.
+    schedule = [GAMMA_FIRST * 4.0**k for k in range(60)]
+    if gamma_start:
+        schedule = [float(gamma_start), *(g for g in schedule if g > gamma_start or gamma_start > GAMMA_FIRST)]
+    for gamma in schedule:
         res = attempt(gamma)
         if res is not None:
             best = res
             break
-        lo = gamma
-        gamma *= 4.0
+        if gamma <= GAMMA_FIRST or gamma != gamma_start:
+            lo = max(lo, gamma)
     if best is None:
         raise SynthesisError(
             f"H∞ synthesis found no stabilizing controller up to γ = {gamma:.3g}; the plant may be badly scaled "

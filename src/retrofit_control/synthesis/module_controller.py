@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control import defaults
-from retrofit_control.errors import ParameterError, SystemTypeError, UnstabilizableError
+from retrofit_control.errors import ParameterError, ShapeError, SystemTypeError, UnstabilizableError
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.linalg.lti import LTI
@@ -621,6 +621,35 @@ def check_alpha(alpha: float) -> float:
         Not a finite number in the range (a subnormal α made SLICOT SB10FD spin for minutes).
     """
     return number_in_range(alpha, "alpha", defaults.RANGES["alpha"])
+
+
+def check_performance_channels(subsystem: Subsystem, owner: str) -> None:
+    """Refuse a subsystem without a disturbance input d or a performance output z: T_zd is then empty, and the
+    synthesis would only report that no controller exists.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    owner : str
+        The function, for the message (``"design_hinf"``).
+
+    Raises
+    ------
+    ShapeError
+        W has no columns (no d) or S has no rows (no z).
+    """
+    d = subsystem.dims
+    if d.d == 0:
+        raise ShapeError(
+            f"{owner}: the subsystem has no disturbance input d (W has 0 columns), so T_zd is empty and J_α "
+            "(eq. Jalp) has nothing to minimize; give W a column per disturbance d the controller should reject"
+        )
+    if d.z == 0:
+        raise ShapeError(
+            f"{owner}: the subsystem has no performance output z (S has 0 rows), so T_zd is empty and J_α "
+            "(eq. Jalp) has nothing to minimize; give S a row per signal z the controller should keep small"
+        )
 
 
 def check_gap(gap: float) -> float:

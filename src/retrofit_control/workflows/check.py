@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.defaults import RANGES
+from retrofit_control.errors import ParameterError
 from retrofit_control.files.case import Case
 from retrofit_control.files.matrices import load_controller
 from retrofit_control.linalg.checks import expect_type, finite_or_none, number_in_range
@@ -217,10 +218,21 @@ def check_controller(
     Returns
     -------
     CheckResult
+
+    Raises
+    ------
+    ParameterError
+        ``n_environments`` or ``seed`` out of range, or ``n_environments = 0`` for a case without an
+        environment (nothing would be checked).
     """
     expect_type(case, Case, "case", owner="check_controller")
     n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
     seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
+    if n_environments == 0 and case.environment is None:
+        raise ParameterError(
+            "n_environments = 0 and the case has no environment: nothing would be checked; give at least one "
+            "random admissible environment"
+        )
     if isinstance(controller, str | os.PathLike):
         K = load_controller(controller, case)
     else:

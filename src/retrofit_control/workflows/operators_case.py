@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.analysis.multi import evaluate_combination, evaluate_subsets, subsets
-from retrofit_control.errors import ConfigError, RetrofitError, prefixed
+from retrofit_control.defaults import RANGES
+from retrofit_control.errors import ConfigError, ParameterError, RetrofitError, prefixed
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices, read_controller
 from retrofit_control.files.multi_case import MultiCase, OperatorCase
 from retrofit_control.files.paths import display_path
-from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.checks import finite_or_none, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.random_environments import random_environments
@@ -246,9 +247,16 @@ def assign_controllers(case: MultiCase, specs: Sequence[str]) -> dict[str, str]:
     Raises
     ------
     ConfigError
-        Mixed forms, unknown or repeated names, or a count of plain files other than the number of operators.
+        Mixed forms, unknown (``NAME=FILE`` with a name that is no operator) or repeated names, or a count of
+        plain files other than the number of operators.
     """
     names = case.names
+    for s in specs:  # NAME=FILE with a name that is no operator (and no file of that name): say so
+        name = s.split("=", 1)[0]
+        if "=" in s and name not in names and not os.path.lexists(s) and name and os.sep not in name:
+            raise ConfigError(
+                f"--controller {s}: the case has no operator named {name!r}; its operators are {', '.join(names)}"
+            )
     named = [s for s in specs if "=" in s and s.split("=", 1)[0] in names]
     plain = [s for s in specs if s not in named]
     if named and plain:
@@ -306,10 +314,19 @@ def check_controllers(
     ------
     ConfigError
         Unknown operator name.
+    ParameterError
+        ``n_environments`` or ``seed`` out of range, or ``n_environments = 0`` without ``[rest]``.
     InputFileError, ShapeError, NonFiniteError
         A controller file is unreadable or does not fit its operator's subsystem.
     """
     names = case.names
+    n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
+    seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
+    if n_environments == 0 and case.rest is None:
+        raise ParameterError(
+            "n_environments = 0 and the case has no [rest]: nothing would be checked; give at least one random "
+            "admissible rest of the network"
+        )
     Ks: dict[int, LTI] = {}
     assigned = {}
     for name, c in controllers.items():

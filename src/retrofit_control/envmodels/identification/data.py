@@ -19,6 +19,7 @@ amplifying high-frequency noise; ``"detrend"`` removes a linear trend from each 
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.defaults import RANGES
-from retrofit_control.errors import DataError, RetrofitError
+from retrofit_control.errors import DataError, ParameterError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.interconnect import loop_matrices
 
@@ -79,11 +80,18 @@ def as_experiments(w, v, dt, *, min_samples: int = MIN_SAMPLES) -> tuple[Experim
 
     Raises
     ------
+    ParameterError
+        ``dt`` is not a number (a string, a list, a boolean).
     DataError
         NaN or inf, too few samples, mismatched lengths or channel counts, dt ≤ 0.
     """
+    numeric = isinstance(dt, numbers.Real) or (isinstance(dt, np.ndarray) and dt.size == 1 and dt.dtype.kind in "iuf")
+    if not numeric or isinstance(dt, bool | np.bool_):
+        raise ParameterError(
+            f"dt must be a number, the sample time in seconds (e.g. dt=0.1), got {type(dt).__name__} {dt!r:.60}"
+        )
     try:
-        dt = float(np.asarray(dt, dtype=float).reshape(-1)[0]) if np.size(dt) == 1 else None
+        dt = float(np.asarray(dt, dtype=float).reshape(-1)[0])
     except (TypeError, ValueError):
         dt = None
     lo, hi = RANGES["dt"]

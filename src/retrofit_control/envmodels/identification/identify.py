@@ -229,6 +229,8 @@ def identify_environment(
 
     Raises
     ------
+    ParameterError
+        ``dt`` is not a number (e.g. the string ``"0.1"``).
     DataError
         Unusable data (NaN, too short, mismatched lengths, dt ≤ 0).
     IdentificationError

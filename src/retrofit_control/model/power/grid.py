@@ -23,6 +23,7 @@ import csv
 import dataclasses
 import math
 import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -242,13 +243,32 @@ def builtin_grid_folder(name: str) -> Path:
     return Path(str(resources.files("retrofit_control.model.power") / "data" / name))
 
 
+def _not_a_file(path: Path) -> str:
+    """Why ``path`` is no readable regular file ("" when it is; "missing" when nothing is there)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "is a symbolic link to a missing file" if os.path.islink(path) else "missing"
+    except OSError as exc:
+        return f"cannot be examined ({exc.strerror or exc})"
+    if stat.S_ISREG(st.st_mode):
+        return ""
+    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    what = next((name for test, name in kinds if test(st.st_mode)), "something else")
+    return f"is {what}, not a regular file"
+
+
 def _read_csv(path: Path, columns: tuple[str, ...], *, required: bool = True) -> list[dict] | None:
-    if not path.is_file():
+    problem = _not_a_file(path)
+    if problem == "missing":
         if required:
             raise InputFileError(
                 f"{path}: file not found; a grid folder needs {BUS_FILE}, {BRANCH_FILE} and {GENERATOR_FILE}"
             )
         return None
+    if problem:  # a named pipe would block the reader forever: never opened
+        raise InputFileError(f"{path}: {problem}; a grid folder holds its tables as CSV files")
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             reader = csv.DictReader(fh)

@@ -246,6 +246,8 @@ def _resolve(names: Sequence[str] | None, available: tuple[str, ...], what: str,
     for nm in chosen:
         if nm not in available:
             raise ShapeError(f"{what}: unknown state {nm!r}; the generator's states are {', '.join(available)}")
+        if available.index(nm) in idx:
+            raise ShapeError(f"{what}: state {nm!r} is given twice; name each state once")
         idx.append(available.index(nm))
     if not idx and what == "z":
         raise ShapeError("z: give at least one state (default omega)")
