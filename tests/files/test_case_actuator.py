@@ -70,7 +70,7 @@ def test_actuator_table_designs_a_certified_saturated_controller_and_writes_it(t
 
 def test_model_recovery_with_an_unstable_gplus_is_refused_naming_the_key(tmp_path):
     p = _case(tmp_path, '[actuator]\nlimit = 0.05\n', kind="balanced_truncation", order="order = 2")
-    with pytest.raises(ParameterError, match=r"\[actuator\] anti_windup = 'model_recovery'.*Hurwitz G⁺.*grounded"):
+    with pytest.raises(ParameterError, match=r"\[actuator\]: anti_windup = 'model_recovery' needs a Hurwitz G⁺.*grounded"):
         design_case(load_case(p))
     p.write_text(p.read_text().replace("limit = 0.05", 'limit = 0.05\nanti_windup = "none"'))
     result = design_case(load_case(p))

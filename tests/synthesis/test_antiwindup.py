@@ -90,6 +90,8 @@ def test_model_recovery_refused_when_gplus_is_not_hurwitz():
     assert not rc.linalg.verdicts.judge(design_model(G, M).A).stable
     with pytest.raises(ParameterError, match="Hurwitz G⁺.*grounded"):
         saturated_controller(G, K, limit=0.05)
+    S = saturated_controller(G, K, limit=np.inf)  # no limit, no hold: model recovery is inert, nothing to refuse
+    assert S.sizes["anti_windup"] == 0 and S.certificate.kind == "global"
     S = saturated_controller(G, K, limit=0.05, anti_windup="none")
     assert S.certificate.kind == "regional" and S.certificate.verdict == "undecided"
     S = saturated_controller(G, K, limit=0.05, anti_windup="none", ride_through=RideThrough(0.8, 0.3))

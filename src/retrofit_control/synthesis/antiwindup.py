@@ -317,7 +317,8 @@ def saturated_controller(
     loop_verdict = judge(loop.A)
     eig = np.linalg.eigvals(plus.A)
     slowest = complex(eig[np.argmax(eig.real)]) if eig.size else complex("nan")
-    if anti_windup == "model_recovery" and not plus_verdict.stable:
+    inert = bool(np.all(np.isinf(ubar))) and ride_through is None  # nothing ever saturates: no anti-windup state
+    if anti_windup == "model_recovery" and not inert and not plus_verdict.stable:
         raise ParameterError(
             f"anti_windup = 'model_recovery' needs a Hurwitz G⁺ (the anti-windup state obeys G⁺'s dynamics), but G⁺ "
             f"with the model {K.model.name!r} is {plus_verdict.status}: slowest mode {slowest.real:+.3g}"
@@ -326,7 +327,7 @@ def saturated_controller(
         )
     n_r, n_k = XR.n_states, khat.n_states
     C_plus = np.vstack([plus.C, plus.Gamma])  # (ŷ, ŵ) read from x⁺
-    n_aw = plus.n if anti_windup == "model_recovery" else 0
+    n_aw = plus.n if anti_windup == "model_recovery" and not inert else 0
     Ak, Bk, Ck, Dk = khat.A, khat.B, khat.C, khat.D
     Caw = C_plus if n_aw else np.zeros((C_plus.shape[0], 0))
     Z = np.zeros

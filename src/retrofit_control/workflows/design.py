@@ -332,7 +332,7 @@ def design_case(case: Case) -> DesignResult:
         try:
             saturated = saturated_controller(G, K, limit=a.limit, anti_windup=a.anti_windup, ride_through=a.ride_through)
         except RetrofitError as exc:
-            raise prefixed(case.where("actuator", "anti_windup") + f" = {a.anti_windup!r}", exc) from exc
+            raise prefixed(case.where("actuator"), exc) from exc
         if saturated.certificate.kind != "global":
             warns.append(f"the saturated controller's certificate is {saturated.certificate.kind!r}: "
                          f"{saturated.certificate.reason}")  # fmt: skip
