@@ -164,3 +164,15 @@ def test_bad_arguments_are_refused(paper):
         saturated_controller(G, K.lti, limit=0.1)
     with pytest.raises(ParameterError, match="voltage"):
         RideThrough(voltage=0.0, hold=0.3)
+
+
+def test_simulate_takes_a_saturated_controller_and_its_cascade_parts_add_up(paper):
+    G, M, K, envs = paper
+    S = saturated_controller(G, K, limit=0.05)
+    t = np.linspace(0.0, 20.0, 201)
+    r = rc.simulate(G, envs[0], S, t, impulse=0)
+    assert np.allclose(r.zhat + r.zcheck, r.z, atol=1e-12)
+    assert np.max(np.abs(r.u)) <= 0.05 * (1 + 1e-12)
+    big = rc.simulate(G, envs[0], saturated_controller(G, K, limit=1e9), t, impulse=0)
+    lin = rc.simulate(G, envs[0], K, t, impulse=0)  # nothing saturates: the linear loop (exact ZOH) to rounding
+    assert np.max(np.abs(big.z - lin.z)) < 1e-8 * np.max(np.abs(lin.z))

@@ -93,6 +93,7 @@ def simulate_saturated(
     impulse: int | None = None,
     d: Callable[[float], np.ndarray] | None = None,
     hold: Callable[[float], bool] | None = None,
+    x_environment0: np.ndarray | None = None,
     max_step: float = 0.005,
     method: str = "zoh",
     rtol: float = 1e-9,
@@ -123,6 +124,8 @@ def simulate_saturated(
         d(t), the disturbance (dim d).
     hold : callable, optional
         hold(t) → bool: the ride-through hold is active (the grid simulations decide it from abs(V_k)).
+    x_environment0 : numpy.ndarray, optional
+        Ḡ's initial state (default at rest).
     max_step : float
         Largest step of ``"zoh"`` (s).
     method : str
@@ -159,7 +162,8 @@ def simulate_saturated(
     if impulse is not None:
         x_init = x_init + G.W[:, int(impulse)]
     A_s, B_delta, B_d, K_u, M_m = _closed_loop_matrices(G, E, c)
-    s0 = np.concatenate([x_init, np.zeros(ne), np.zeros(nc)])
+    xe_init = np.zeros(ne) if x_environment0 is None else np.asarray(x_environment0, dtype=float).reshape(ne)
+    s0 = np.concatenate([x_init, xe_init, np.zeros(nc)])
 
     def held_at(tt):
         return bool(hold(tt)) if hold is not None else False

@@ -9,10 +9,12 @@ import scipy.linalg as sla
 
 from retrofit_control.analysis.cascade import cascade
 from retrofit_control.analysis.closed_loop import closed_loop
+from retrofit_control.analysis.saturation import simulate_saturated
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.antiwindup import SaturatedRetrofitController
 from retrofit_control.synthesis.retrofit import RetrofitController
 
 
@@ -59,6 +61,19 @@ def _simulate(A, B, C, x0, t, inputs=None):
     return X @ C.T
 
 
+def _saturated_response(G, E, controller, t, impulse, x0, d) -> Response:
+    """:func:`simulate` for a controller behind a limit (``analysis.saturation.simulate_saturated``)."""
+    n = G.n
+    d_fn = None
+    if d is not None:
+        dt = t[1] - t[0]
+        d_fn = lambda tt: d[min(int((tt - t[0]) / dt + 1e-9), len(t) - 1)]  # noqa: E731  held between samples
+    r = simulate_saturated(G, E, controller, t, impulse=impulse, d=d_fn, x0=None if x0 is None else x0[:n],
+                           x_environment0=None if x0 is None else x0[n:])  # fmt: skip
+    xhat = r.x_controller[:, :n]
+    return Response(t=t, z=r.z, zhat=(r.x - xhat) @ G.S.T, zcheck=xhat @ G.S.T, u=r.u)
+
+
 def simulate(
     subsystem: Subsystem,
     environment: Environment,
@@ -77,8 +92,10 @@ def simulate(
         The subsystem G.
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
-    controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
-        u = +K(y, w, v); ``None``: no control.  ẑ and ž are computed for a RetrofitController only.
+    controller : RetrofitController, SaturatedRetrofitController, SimpleController, LTI, control.StateSpace or None
+        u = +K(y, w, v); ``None``: no control.  ẑ and ž are computed for a RetrofitController only, and for
+        a SaturatedRetrofitController (behind its limit, :func:`~retrofit_control.analysis.saturation.simulate_saturated`;
+        ẑ = Sξ and ž = Sx̂ of the cascade, eq. coord; ``u`` is the applied input).
     t : numpy.ndarray
         Uniform time grid starting at 0.
     impulse : int, optional
@@ -103,7 +120,8 @@ def simulate(
     G = as_subsystem(subsystem)
     environment = as_environment(environment)
     dims = G.dims
-    loop = closed_loop(G, environment, controller)
+    linear = controller.linear if isinstance(controller, SaturatedRetrofitController) else controller
+    loop = closed_loop(G, environment, linear)
     n_loop = loop.n_states
     n0 = G.n + environment.n_states
     state0 = np.zeros(n_loop)
@@ -134,6 +152,8 @@ def simulate(
                 f"d must be finite disturbance samples of shape (len(t), dim d) = ({len(t)}, {dims.d}), "
                 f"got shape {d.shape}"
             )
+    if isinstance(controller, SaturatedRetrofitController):
+        return _saturated_response(G, environment, controller, t, impulse, x0, d)
     Y = _simulate(loop.A, loop.B, loop.C, state0, t, d)
     z, u = Y[:, : dims.z], Y[:, dims.z :]
     zhat = zcheck = None
