@@ -369,6 +369,9 @@ def test_a_full_stdout_is_named(tmp_path, designed):
         r = retrofit("design", case, "--out", tmp_path / "d", "--no-figures", stdout=full, stderr=subprocess.PIPE)
     line = one_line_refusal(r.returncode, r.stderr, "standard output", "No space left on device")
     assert "Exception ignored" not in r.stderr, line
+    with open("/dev/full", "w") as full:  # --help leaves through SystemExit: the same line, not the interpreter's
+        r = retrofit("--help", stdout=full, stderr=subprocess.PIPE)
+    one_line_refusal(r.returncode, r.stderr, "standard output", "No space left on device")
 
 
 def test_a_closed_stderr_never_moves_errors_to_stdout(tmp_path, designed):

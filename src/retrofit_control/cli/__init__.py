@@ -272,7 +272,16 @@ def _guarded(argv: list[str] | None) -> int:
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
         _say(_one_line(f"retrofit: error: {exc.strerror or exc}{where}"))
         return EXIT_BAD_INPUT
-    except SystemExit:
+    except SystemExit:  # --help, --version, argparse's refusals: their text must reach stdout too
+        try:
+            sys.stdout.flush()
+        except StreamWriteError as exc:
+            _discard_stdout()
+            _say(_one_line(f"retrofit: error: {exc}"))
+            return EXIT_BAD_INPUT
+        except BrokenPipeError:
+            _discard_stdout()
+            return 128 + getattr(signal, "SIGPIPE", 13)
         raise
     except Exception as exc:  # noqa: BLE001 - the last resort: one line, never a traceback
         detail = _one_line(str(exc))[:300]
