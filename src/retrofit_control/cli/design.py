@@ -79,6 +79,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"model: {m['kind']}, order {m['order']}; ‖Ḡ − Ḡ_apx‖∞ = {_num(m['modeling_error_hinf'])}")
     print(f"module controller: {mc['method']}, {mc['states']} states, γ = {_num(mc['gamma'])}, J_α = {_num(mc['j_alpha'])}")
     print(f"retrofit controller: {r['controller']['states']} states, inputs (y, w, v), acting as u = +K(y, w, v)")
+    act = r.get("actuator")
+    if act:
+        lim = ", ".join("inf" if x is None else f"{x:g}" for x in act["limit"])
+        print(f"actuator: abs(u) ≤ {lim}, anti-windup {act['anti_windup']}, {act['states']} states; certificate "
+              f"{act['certificate']['kind']}")  # fmt: skip
     if ev is not None:
         rr, sm = ev["retrofit"], ev["simple"]
         print(
