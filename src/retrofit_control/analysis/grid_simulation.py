@@ -1,32 +1,71 @@
-"""Nonlinear validation on the grid DAE: a three-phase fault cleared by tripping a line, with a linear
-controller on one generator acting on deviations from the equilibrium.
+"""Nonlinear validation on the grid DAE: faults cleared by tripping a line and the machine's own ΔP_m steps
+and ramps, with a retrofit controller on one generator, linear or behind its limit with ride-through and
+anti-windup.
 
 The DAE of :mod:`retrofit_control.model.power.dynamics` is integrated as an ODE in the machine states: at
 every evaluation the network 0 = g(x, V) is solved for V (the machine current is affine in V for fixed
 δ, E, so this is one real linear solve, :meth:`~retrofit_control.model.power.dynamics.PowerSystem.network_voltages`).
-The controller u = K(y, w, v) (inputs ordered y, w, v, e.g. ``controller.npz`` of ``retrofit design`` on
-the exported case of generator k) reads the deviations y = x_k − x_k*, w = (δ_k − δ_k*, E_k − E_k*),
-v = V_k − V_k* (physical units, as the exported case's y, w, v) and drives u_avr of generator k.
+The controller (inputs ordered y, w, v, e.g. ``controller.npz`` of ``retrofit design`` on the exported case
+of generator k) reads y = x_k − x_k*, w = (δ_k − δ_k*, E_k − E_k*) and v, and drives u_avr of generator k.
 
-The fault is a shunt admittance ``1/fault_impedance`` at the fault bus from ``t_fault`` to ``t_clear``;
-at ``t_clear`` the branch ``trip`` is removed and stays out.  Each segment is integrated by SciPy's BDF
-with the analytic Jacobian (machine Jacobians, network eliminated, controller coupling).
+**The interface measurement v.**  The exported case's v is (Re, Im) of V_k − V_k*: rectangular, absolute
+coordinates.  After a trip, or under a ΔP_m step without governors, the whole grid rotates (all angles
+drift together) and V_k − V_k* grows although nothing changed locally.  ``interface="polar"`` (the
+default) reads v through the magnitude and the bus angle, mapped by the same first-order map,
+
+    v = Δ|V_k| · e^{jθ₀} + j V₀ Δθ,    Δθ = Δδ_k + wrap(∠V_k − δ_k − (θ₀ − δ_k*)),
+
+with V₀ = V_k* = |V₀| e^{jθ₀} and wrap to (−π, π]: Δθ is measured continuously through the machine angle
+(the internal angle δ_k − ∠V_k stays well inside ±π while the machine keeps synchronism), so it never
+wraps.  Since V_k = (|V₀| + Δ|V|) e^{j(θ₀ + Δθ)} = V₀ + Δ|V| e^{jθ₀} + j V₀ Δθ + O(Δ²), the polar v equals the
+rectangular one to first order: the linearization, the exported case and Theorem 3.3 are unchanged.  It
+is exact under a common rotation φ of every angle (δ_j → δ_j + φ, V → V e^{jφ}): then w = (φ, 0) and
+v = j V₀ φ, which is what the linearization's own rotation mode reads, for any φ; the rectangular v reads
+V₀(e^{jφ} − 1) instead.  ``interface="rectangular"`` keeps the exported case's literal deviation.
+
+**The controller.**  Either a linear :class:`~retrofit_control.linalg.lti.LTI` u = K(y, w, v), optionally
+clipped to ``abs(u) ≤ u_limit`` with its state running on (no anti-windup), or a
+:class:`~retrofit_control.synthesis.antiwindup.SaturatedRetrofitController` (its own limit, anti-windup and
+ride-through): x_c' = F x_c + G_m m + G_δ (u − u_c), u_c = H x_c + J m, u = 0 during a hold, else
+clip(u_c, ±ū).  Both run in this one form (an LTI is F = A, G_m = B, G_δ = 0, H = C, J = D), with x_c
+integrated together with the machines.  Between switches it is linear, so the analytic Jacobian is exact:
+u depends on the state only where it is not clipped and not held.
+
+**Ride-through hold** (a latch managed per segment, by events).  While |V_k| < ``voltage`` the command is
+held at 0; when |V_k| recovers the hold lasts ``hold`` seconds more.  Each segment is integrated in
+sub-intervals of constant hold: at the segment start |V_k| is compared with the threshold (the network
+jumps there), then a terminal event on |V_k| − voltage ends the sub-interval — rising while held low
+(the release time is set to the event time + ``hold``), falling while free or in the after-hold (the
+hold starts again, the release time is cleared) — and the after-hold ends at the release time.  So the
+hold is a function of the trajectory, not of a fixed schedule, and u is piecewise smooth with its jumps
+at sub-interval ends, where BDF restarts.
+
+**Scenarios.**  :class:`FaultScenario`: a shunt admittance ``1/fault_impedance`` at the fault bus from
+``t_fault`` to ``t_clear``; at ``t_clear`` the branch ``trip`` is removed and stays out (d = 0: a
+grid-side event).  :class:`MechanicalPowerScenario`: the machine's own disturbance ΔP_m,k (d of the
+exported case), a step or a ramp.  Each segment is integrated by SciPy's BDF with the analytic Jacobian
+(machine Jacobians, network eliminated, controller coupling).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from retrofit_control.errors import NumericalError, ShapeError
+from retrofit_control.errors import NumericalError, ParameterError, ShapeError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.model.power.dynamics import PowerSystem
+from retrofit_control.model.power.dynamics import PowerSystem, machine_terms
 from retrofit_control.model.power.linearize import MACHINE_STATES, jacobians
 from retrofit_control.model.power.network import admittance_matrix
+from retrofit_control.synthesis.antiwindup import RideThrough, SaturatedRetrofitController
+
+#: The interface measurements of v (module docstring).
+INTERFACES = ("polar", "rectangular")
 
 
 @dataclass(frozen=True)
@@ -53,9 +92,56 @@ class FaultScenario:
     fault_impedance: complex = 1e-4j
 
 
+@dataclass(frozen=True)
+class MechanicalPowerScenario:
+    """The machine's own disturbance: ΔP_m of one generator, a step or a ramp (d of the exported case).
+
+    ΔP_m(t) = 0 before ``t_start``, rises linearly to ``size`` over ``ramp`` seconds (``ramp = 0``: a step)
+    and stays there until ``t_end``.
+
+    Attributes
+    ----------
+    generator : int
+        Machine index (0-based).
+    size : float
+        ΔP_m in per unit of the system base (e.g. 5 % of the machine's P_m: ``0.05 * system.Pm[k]``).
+    t_start : float
+        Start of the step or ramp (s).
+    ramp : float
+        Duration of the ramp (s); 0 for a step.
+    t_end : float
+        End of the simulation (s).
+    """
+
+    generator: int
+    size: float
+    t_start: float = 1.0
+    ramp: float = 0.0
+    t_end: float = 20.0
+
+    @property
+    def kind(self) -> str:
+        """``"step"`` or ``"ramp"``."""
+        return "step" if self.ramp == 0 else "ramp"
+
+    def delta_pm(self, t: float) -> float:
+        """ΔP_m at time ``t`` (per unit).
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
+        """
+        if t < self.t_start:
+            return 0.0
+        if self.ramp > 0 and t < self.t_start + self.ramp:
+            return self.size * (t - self.t_start) / self.ramp
+        return float(self.size)
+
+
 @dataclass(frozen=True, eq=False)
 class FaultResponse:
-    """The simulated trajectories.
+    """The simulated trajectories (of a fault or of a ΔP_m scenario).
 
     Attributes
     ----------
@@ -65,13 +151,25 @@ class FaultResponse:
     delta : numpy.ndarray (N, n_gen)
         δ of every machine (rad).
     vabs : numpy.ndarray (N, n_gen)
-        Terminal voltage magnitudes.
+        Terminal voltage magnitudes abs(V) of every machine bus (per unit).
     u : numpy.ndarray (N,)
-        The controller's output u_avr (zeros without controller).
+        The applied input u_avr of the controlled machine (zeros without controller).
     controlled : int or None
         Index of the controlled machine.
     evaluations : int
         Right-hand-side evaluations.
+    u_raw : numpy.ndarray (N,)
+        The controller's command before the limit and the hold (= ``u`` for an unlimited linear controller).
+    held : numpy.ndarray of bool (N,)
+        The ride-through hold was active.
+    efd : numpy.ndarray (N, n_gen)
+        Field voltage E_fd = (X_d/X'_d) E − (X_d/X'_d − 1) v_c of every machine (per unit, physical).
+    delta_pm : numpy.ndarray (N, n_gen)
+        The ΔP_m applied to every machine (per unit).
+    interface : str
+        How v was measured (``"polar"`` or ``"rectangular"``).
+    limit : float
+        The limit on abs(u) (``inf``: none).
     """
 
     t: np.ndarray
@@ -81,8 +179,25 @@ class FaultResponse:
     u: np.ndarray
     controlled: int | None
     evaluations: int
+    u_raw: np.ndarray | None = None
+    held: np.ndarray | None = None
+    efd: np.ndarray | None = None
+    delta_pm: np.ndarray | None = None
+    interface: str = "polar"
+    limit: float = float("inf")
+
+    @property
+    def time_saturated(self) -> float:
+        """Seconds during which the command was clipped or held (sample count × sample time)."""
+        if self.t.size < 2 or self.u_raw is None:
+            return 0.0
+        sat = np.abs(self.u_raw - self.u) > 1e-12 * max(1.0, float(np.max(np.abs(self.u_raw))))
+        if self.held is not None:
+            sat = sat | self.held
+        return float(np.sum(sat) * (self.t[1] - self.t[0]))
 
 
+# ------------------------------------------------------------------------------------------ measurement
 def _measurement(ps: PowerSystem, k: int, y_states: Sequence[str]):
     """Selection matrices: (y, w) from x and v from V (interleaved), physical deviations."""
     L = ps.layout
@@ -98,16 +213,107 @@ def _measurement(ps: PowerSystem, k: int, y_states: Sequence[str]):
     return Mx, MV
 
 
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def interface_measurement(
+    V: complex, delta: float, V0: complex, delta0: float, interface: str = "polar"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The interface measurement v (Re, Im) of a bus voltage and its derivative with respect to (Re V, Im V).
+
+    Polar (module docstring): v = Δ|V|·e^{jθ₀} + jV₀·Δθ with Δθ = Δδ + wrap(∠V − δ − (θ₀ − δ*)), identical
+    to first order to the rectangular V − V₀ (the first-order map of V = |V| e^{jθ} at V₀) and exact under a
+    common rotation of all angles.  The machine angle enters Δθ only to unwrap it (∂Δθ/∂δ = 0).
+
+    Parameters
+    ----------
+    V : complex
+        The bus voltage V_k.
+    delta : float
+        The machine angle δ_k (rad).
+    V0 : complex
+        The bus voltage at the operating point, V_k* = |V₀| e^{jθ₀}.
+    delta0 : float
+        The machine angle at the operating point, δ_k*.
+    interface : str
+        ``"polar"`` or ``"rectangular"`` (v = V − V₀).
+
+    Returns
+    -------
+    v : numpy.ndarray, (2,)
+        (Re, Im) of the measured deviation.
+    dv_dV : numpy.ndarray, (2, 2)
+        ∂v/∂(Re V, Im V) (the identity for ``"rectangular"``, and at V = V₀ for ``"polar"``).
+    """
+    if interface == "rectangular":
+        dv = complex(V) - complex(V0)
+        return np.array([dv.real, dv.imag]), np.eye(2)
+    a0, th0 = abs(V0), np.angle(V0)
+    mag = abs(V)
+    dth = (delta - delta0) + float(_wrap(np.angle(V) - delta - (th0 - delta0)))
+    e0 = np.array([np.cos(th0), np.sin(th0)])
+    jv0 = a0 * np.array([-np.sin(th0), np.cos(th0)])  # j V₀ as (Re, Im)
+    v = (mag - a0) * e0 + dth * jv0
+    d_mag = np.array([V.real, V.imag]) / mag
+    d_ang = np.array([-V.imag, V.real]) / (mag * mag)
+    return v, np.outer(e0, d_mag) + np.outer(jv0, d_ang)
+
+
+# ------------------------------------------------------------------------------------------ the controller
+@dataclass(frozen=True, eq=False)
+class _Form:
+    """x_c' = F x_c + G_m m + G_δ (u − u_c), u_c = H x_c + J m, u = hold ? 0 : clip(u_c, ±limit)."""
+
+    F: np.ndarray
+    G_m: np.ndarray
+    G_delta: np.ndarray
+    H: np.ndarray
+    J: np.ndarray
+    limit: float
+    ride_through: RideThrough | None
+
+    @property
+    def n(self) -> int:
+        return self.F.shape[0]
+
+
+def _controller_form(controller, u_limit) -> _Form | None:
+    if controller is None:
+        return None
+    if isinstance(controller, SaturatedRetrofitController):
+        if u_limit is not None:
+            raise ParameterError(
+                "u_limit is for a linear controller; a SaturatedRetrofitController carries its own limit "
+                f"({controller.limit.tolist()}): leave u_limit out"
+            )
+        if controller.n_outputs != 1:
+            raise ShapeError(f"the controller has {controller.n_outputs} outputs; u_avr of one machine is 1")
+        return _Form(controller.F, controller.G_m, controller.G_delta, controller.H, controller.J,
+                     float(controller.limit[0]), controller.ride_through)  # fmt: skip
+    if isinstance(controller, LTI):
+        lim = float("inf") if u_limit is None else float(u_limit)
+        if not lim > 0:
+            raise ParameterError(f"u_limit = {u_limit!r} must be > 0 (None: unlimited)")
+        K = controller
+        return _Form(K.A, K.B, np.zeros((K.n_states, K.n_outputs)), K.C, K.D, lim, None)
+    raise ShapeError(
+        f"controller must be an LTI or a SaturatedRetrofitController (rc.saturated_controller), got "
+        f"{type(controller).__name__}"
+    )
+
+
 @blas_pinned
 def simulate_segments(
     system: PowerSystem,
-    segments: Sequence[tuple[float, float, np.ndarray]],
+    segments: Sequence[tuple],
     *,
-    controller: LTI | None = None,
+    controller: LTI | SaturatedRetrofitController | None = None,
     generator: int | None = None,
     y_states: Sequence[str] | None = None,
     x_start: np.ndarray | None = None,
     u_limit: float | None = None,
+    interface: str = "polar",
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
@@ -118,12 +324,13 @@ def simulate_segments(
     ----------
     system : PowerSystem
         The operating point: the controller acts on deviations from its equilibrium.
-    segments : sequence of (t_start, t_end, Y_net)
-        Consecutive time intervals (the first starting at 0) and the network matrix (loads folded in)
-        during each; a segment whose matrix ``is system.Y_net`` and that starts at the equilibrium is
-        not integrated.
-    controller : LTI, optional
-        u = K(y, w, v) on machine ``generator``.
+    segments : sequence of (t_start, t_end, Y_net) or (t_start, t_end, Y_net, delta_pm)
+        Consecutive time intervals (the first starting at 0), the network matrix (loads folded in) during
+        each and optionally ΔP_m during it, a callable t → (n_gen,) array (``None``: 0); a segment whose
+        matrix ``is system.Y_net``, without ΔP_m, and that starts at the equilibrium is not integrated.
+    controller : LTI or SaturatedRetrofitController, optional
+        u = K(y, w, v) on machine ``generator``: linear (clipped by ``u_limit``) or with its own limit,
+        ride-through and anti-windup (:func:`~retrofit_control.synthesis.antiwindup.saturated_controller`).
     generator : int, optional
         Machine index of the controller (required with ``controller``).
     y_states : sequence of str, optional
@@ -131,8 +338,10 @@ def simulate_segments(
     x_start : numpy.ndarray, optional
         Initial machine state (default the equilibrium); the controller starts at rest.
     u_limit : float, optional
-        Limit abs(u_avr) ≤ u_limit on the controller's output (a PSS-like output limiter; ``None``: linear).
-        The controller's state runs on as if unlimited (no anti-windup).
+        Limit abs(u_avr) ≤ u_limit on a linear controller's output (``None``: linear); its state runs on as
+        if unlimited (no anti-windup).  Not with a SaturatedRetrofitController (it has its own).
+    interface : str
+        ``"polar"`` (default: rotation-invariant, module docstring) or ``"rectangular"`` (V_k − V_k*).
     dt : float
         Output sample time.
     rtol, atol : float
@@ -146,61 +355,74 @@ def simulate_segments(
     ------
     ShapeError
         The controller's sizes do not fit the machine, or no generator index with a controller.
+    ParameterError
+        Unknown ``interface``, a bad ``u_limit``, or ``u_limit`` with a saturated controller.
     NumericalError
         The integration failed (e.g. the grid lost synchronism and the network became singular).
     """
     ps = system
     grid, g, L = ps.grid, ps.generators, ps.layout
-    n, nb = L.n, grid.n_buses
-    K = controller
+    n, ng = L.n, len(g)
+    if interface not in INTERFACES:
+        raise ParameterError(f"interface = {interface!r} is unknown; use one of {', '.join(map(repr, INTERFACES))}")
+    C = _controller_form(controller, u_limit)
     nk = 0
-    if K is not None:
+    k = -1
+    if C is not None:
         if generator is None:
             raise ShapeError("a controller needs the generator index")
         k = int(generator)
         names = MACHINE_STATES[: L.machine_states(k).size]
         ys = tuple(names) if y_states is None else tuple(y_states)
         Mx, MV = _measurement(ps, k, ys)
-        if K.n_inputs != Mx.shape[0] or K.n_outputs != 1:
+        if C.G_m.shape[1] != Mx.shape[0] or C.H.shape[0] != 1:
             raise ShapeError(
-                f"controller maps {K.n_inputs} inputs to {K.n_outputs} outputs; generator {grid.generator_bus_number(k)} "
-                f"needs (y, w, v) of size {len(ys)} + 2 + 2 → u of size 1"
+                f"controller maps {C.G_m.shape[1]} inputs to {C.H.shape[0]} outputs; generator "
+                f"{grid.generator_bus_number(k)} needs (y, w, v) of size {len(ys)} + 2 + 2 → u of size 1"
             )
-        nk = K.n_states
+        nk = C.n
+        bk = int(g.bus[k])
+        i_delta = int(L.delta[k])
     x_ref, V_ref = ps.x0, ps.V0
-    vr_ref = np.empty(2 * nb)
-    vr_ref[0::2], vr_ref[1::2] = V_ref.real, V_ref.imag
     count = [0]
+    rt = C.ride_through if C is not None else None
 
-    def controller_out(x, V, xk):
-        if K is None:
-            return 0.0, None
-        vr = np.empty(2 * nb)
-        vr[0::2], vr[1::2] = V.real, V.imag
-        m = Mx @ (x - x_ref) + MV @ (vr - vr_ref)
-        u_raw = float((K.C @ xk + K.D @ m)[0])
-        if u_limit is not None:
-            u_raw = min(max(u_raw, -u_limit), u_limit)
-        return u_raw, m
+    def measure(x, V):
+        """m = (y, w, v) and ∂v/∂(V_r, V_i) at bus k."""
+        m = Mx @ (x - x_ref)
+        v, dv = interface_measurement(V[bk], x[i_delta], V_ref[bk], x_ref[i_delta], interface)
+        m[-2:] = v
+        return m, dv
 
-    def make_rhs(Y):
+    def control(x, V, xk, held):
+        """(u, u_c, m, dv, clipped)."""
+        m, dv = measure(x, V)
+        u_c = float((C.H @ xk + C.J @ m)[0])
+        if held:
+            return 0.0, u_c, m, dv, True
+        if abs(u_c) > C.limit:
+            return float(np.copysign(C.limit, u_c)), u_c, m, dv, True
+        return u_c, u_c, m, dv, False
+
+    def make_rhs(Y, pm, held):
         def rhs(t, z):
             count[0] += 1
             x, xk = z[:n], z[n:]
             V = ps.network_voltages(x, Y)
-            u_val, m = controller_out(x, V, xk)
-            uvec = np.zeros(len(g))
-            if K is not None:
-                uvec[generator] = u_val
-            dx = ps.rhs(x, V, uvec)
-            if K is None:
-                return dx
-            return np.concatenate([dx, K.A @ xk + K.B @ m])
+            Pm = ps.Pm if pm is None else ps.Pm + pm(t)
+            if C is None:
+                return ps.rhs(x, V, None, Pm)
+            u, u_c, m, _, _ = control(x, V, xk, held)
+            uvec = np.zeros(ng)
+            uvec[k] = u
+            dx = ps.rhs(x, V, uvec, Pm)
+            dxk = C.F @ xk + C.G_m @ m + C.G_delta[:, 0] * (u - u_c)
+            return np.concatenate([dx, dxk])
 
         return rhs
 
-    def make_jac(Y):
-        sys_y = ps if Y is ps.Y_net else _with_network(ps, Y)
+    def make_jac(Y, held):
+        sys_y = ps if Y is ps.Y_net else dataclasses.replace(ps, Y_net=Y)
 
         def jac(t, z):
             x = z[:n]
@@ -208,65 +430,128 @@ def simulate_segments(
             J = jacobians(sys_y, x, V)
             dV = -np.linalg.solve(J.g_V, J.g_x)
             Jxx = J.f_x + J.f_V @ dV
-            if K is None:
+            if C is None:
                 return Jxx
-            Mfull = Mx + MV @ dV
-            fu = J.f_u[:, generator : generator + 1]
-            if u_limit is not None:
-                u_raw = float((K.C @ z[n:] + K.D @ (Mx @ (x - x_ref) + MV @ (_interleave(V) - vr_ref)))[0])
-                if abs(u_raw) >= u_limit:
-                    fu = 0.0 * fu  # saturated: u does not depend on the state
-            top = np.hstack([Jxx + fu @ K.D @ Mfull, fu @ K.C])
-            bot = np.hstack([K.B @ Mfull, K.A])
+            _, _, _, dv, clipped = control(x, V, z[n:], held)
+            dm = Mx.copy()
+            dm[-2:] += dv @ dV[2 * bk : 2 * bk + 2]  # ∂v/∂x through the network
+            fu = J.f_u[:, k : k + 1]
+            if clipped:  # u constant in the state; the dead-zone term −G_δ u_c remains
+                top = np.hstack([Jxx, np.zeros((n, nk))])
+                bot = np.hstack([(C.G_m - C.G_delta @ C.J) @ dm, C.F - C.G_delta @ C.H])
+            else:
+                top = np.hstack([Jxx + fu @ C.J @ dm, fu @ C.H])
+                bot = np.hstack([C.G_m @ dm, C.F])
             return np.vstack([top, bot])
 
         return jac
 
+    def vk_abs(z, Y):
+        return float(abs(ps.network_voltages(z[:n], Y)[bk]))
+
     t_end = float(segments[-1][1])
     t_grid = np.arange(0.0, t_end + dt / 2, dt)
-    t_all, z_all, Ys = [], [], []
+    t_all, z_all, Ys, held_all, pm_all = [], [], [], [], []
     x0 = x_ref if x_start is None else np.asarray(x_start, dtype=float)
     z = np.concatenate([x0, np.zeros(nk)])
     at_rest = x_start is None
-    for i, (a, b, Y) in enumerate(segments):
+    release = -np.inf  # end of the after-hold (ride-through latch)
+    low = False
+    for i, seg in enumerate(segments):
+        a, b, Y = float(seg[0]), float(seg[1]), seg[2]
+        pm = seg[3] if len(seg) > 3 else None
         last = i == len(segments) - 1
         te = t_grid[(t_grid >= a) & ((t_grid <= b) if last else (t_grid < b))]
-        Ys += [Y] * te.size
-        if at_rest and Y is ps.Y_net:  # nothing happens until the network changes
+        if at_rest and Y is ps.Y_net and pm is None:  # nothing happens until the network or P_m changes
             t_all.append(te)
             z_all.append(np.tile(z, (te.size, 1)))
+            Ys += [Y] * te.size
+            held_all += [False] * te.size
+            pm_all += [pm] * te.size
             continue
         at_rest = False
-        extra = te.size == 0 or te[-1] < b
-        t_eval = np.append(te, b) if extra else te
-        sol = solve_ivp(make_rhs(Y), (a, b), z, method="BDF", t_eval=t_eval, jac=make_jac(Y), rtol=rtol, atol=atol)
-        if sol.status != 0:
-            raise NumericalError(f"the grid simulation failed at t = {sol.t[-1]:.3f} s: {sol.message}")
-        z = sol.y[:, -1]
-        t_all.append(sol.t[: te.size])
-        z_all.append(sol.y[:, : te.size].T)
+        if rt is not None:  # the network jumps at a segment start: compare |V_k| with the threshold again
+            now_low = vk_abs(z, Y) < rt.voltage
+            if low and not now_low:
+                release = a + rt.hold
+            elif now_low:
+                release = -np.inf
+            low = now_low
+        t0 = a
+        remaining = te
+        switches = 0
+        while True:
+            held = rt is not None and (low or t0 < release)
+            stop = b if not (rt is not None and not low and t0 < release) else min(b, release)
+            events = None
+            if rt is not None:
+
+                def ev(t, zz, _Y=Y):
+                    return vk_abs(zz, _Y) - rt.voltage
+
+                ev.terminal = True
+                ev.direction = 1.0 if low else -1.0
+                events = [ev]
+            t_eval = remaining[remaining <= stop]
+            if stop < b or t_eval.size == 0 or t_eval[-1] < stop:
+                t_eval = np.append(t_eval, stop)
+            sol = solve_ivp(make_rhs(Y, pm, held), (t0, stop), z, method="BDF", t_eval=t_eval,
+                            jac=make_jac(Y, held), rtol=rtol, atol=atol, events=events)  # fmt: skip
+            if sol.status == -1:
+                raise NumericalError(f"the grid simulation failed at t = {sol.t[-1] if sol.t.size else t0:.3f} s: "
+                                     f"{sol.message}")  # fmt: skip
+            took = np.isin(sol.t, remaining)
+            ts, zs = sol.t[took], sol.y[:, took].T
+            t_all.append(ts)
+            z_all.append(zs)
+            Ys += [Y] * ts.size
+            held_all += [held] * ts.size
+            pm_all += [pm] * ts.size
+            remaining = remaining[remaining > (sol.t[-1] if sol.t.size else t0)]
+            if sol.status == 1 and sol.t_events[0].size:  # the voltage crossed the threshold
+                switches += 1
+                if switches > 10_000:
+                    raise NumericalError(f"the ride-through hold switched more than 10000 times by t = {t0:.3f} s")
+                t0 = float(sol.t_events[0][0])
+                z = sol.y_events[0][0]
+                if low:
+                    low, release = False, t0 + rt.hold
+                else:
+                    low, release = True, -np.inf
+                continue
+            z = sol.y[:, -1]
+            t0 = stop
+            if stop >= b:
+                break
     t = np.concatenate(t_all)
     Z = np.vstack(z_all)
     X = Z[:, :n]
-    vabs = np.empty((t.size, len(g)))
-    u = np.zeros(t.size)
-    for i in range(t.size):
+    N = t.size
+    vabs, efd, dpm = np.empty((N, ng)), np.empty((N, ng)), np.zeros((N, ng))
+    u, u_raw = np.zeros(N), np.zeros(N)
+    for i in range(N):
         V = ps.network_voltages(X[i], Ys[i])
         vabs[i] = np.abs(V[g.bus])
-        if K is not None:
-            u[i] = controller_out(X[i], V, Z[i, n:])[0]
+        efd[i] = machine_terms(g, X[i, L.delta], X[i, L.E], V[g.bus])["Efd"]
+        if pm_all[i] is not None:
+            dpm[i] = pm_all[i](t[i])
+        if C is not None:
+            u[i], u_raw[i] = control(X[i], V, Z[i, n:], held_all[i])[:2]
     return FaultResponse(t=t, omega=X[:, L.omega], delta=X[:, L.delta], vabs=vabs, u=u,
-                         controlled=generator if K is not None else None, evaluations=count[0])  # fmt: skip
+                         controlled=generator if C is not None else None, evaluations=count[0], u_raw=u_raw,
+                         held=np.array(held_all, dtype=bool), efd=efd, delta_pm=dpm, interface=interface,
+                         limit=C.limit if C is not None else float("inf"))  # fmt: skip
 
 
 def simulate_fault(
     system: PowerSystem,
     scenario: FaultScenario,
     *,
-    controller: LTI | None = None,
+    controller: LTI | SaturatedRetrofitController | None = None,
     generator: int | None = None,
     y_states: Sequence[str] | None = None,
     u_limit: float | None = None,
+    interface: str = "polar",
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
@@ -278,7 +563,7 @@ def simulate_fault(
     system : PowerSystem
         The pre-fault operating point (the start is its equilibrium).
     scenario : FaultScenario
-    controller, generator, y_states, u_limit, dt, rtol, atol
+    controller, generator, y_states, u_limit, interface, dt, rtol, atol
         As :func:`simulate_segments`.
 
     Returns
@@ -304,19 +589,78 @@ def simulate_fault(
     segments = [(0.0, scenario.t_fault, ps.Y_net), (scenario.t_fault, scenario.t_clear, Y_fault),
                 (scenario.t_clear, scenario.t_end, Y_post)]  # fmt: skip
     return simulate_segments(ps, segments, controller=controller, generator=generator, y_states=y_states,
-                             u_limit=u_limit, dt=dt, rtol=rtol, atol=atol)  # fmt: skip
+                             u_limit=u_limit, interface=interface, dt=dt, rtol=rtol, atol=atol)  # fmt: skip
 
 
-def _interleave(V: np.ndarray) -> np.ndarray:
-    out = np.empty(2 * V.size)
-    out[0::2], out[1::2] = V.real, V.imag
-    return out
+def simulate_disturbance(
+    system: PowerSystem,
+    scenario: MechanicalPowerScenario,
+    *,
+    controller: LTI | SaturatedRetrofitController | None = None,
+    generator: int | None = None,
+    y_states: Sequence[str] | None = None,
+    u_limit: float | None = None,
+    interface: str = "polar",
+    dt: float = 0.02,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+) -> FaultResponse:
+    """Integrate the nonlinear grid through a ΔP_m step or ramp at one machine (module docstring).
+
+    The machine's own disturbance d = ΔP_m,k of the exported case (eq. timesys): the event a retrofit
+    controller is designed against (‖T_zd‖∞), where a grid-side fault (d = 0) only tests that it does no harm.
+
+    Parameters
+    ----------
+    system : PowerSystem
+        The operating point (the start is its equilibrium).
+    scenario : MechanicalPowerScenario
+    controller, generator, y_states, u_limit, interface, dt, rtol, atol
+        As :func:`simulate_segments` (``generator`` defaults to the scenario's machine).
+
+    Returns
+    -------
+    FaultResponse
+        With ``delta_pm`` the applied ΔP_m.
+
+    Raises
+    ------
+    ShapeError
+        Machine out of range, times out of order, or a controller that does not fit.
+    NumericalError
+        The integration failed.
+    """
+    ps = system
+    ng = ps.grid.n_generators
+    sc = scenario
+    if not 0 <= int(sc.generator) < ng:
+        raise ShapeError(f"machine index {sc.generator} out of range 0..{ng - 1}")
+    if not (np.isfinite(sc.size) and np.isfinite(sc.ramp) and sc.ramp >= 0 and 0 < sc.t_start
+            and sc.t_start + sc.ramp < sc.t_end):  # fmt: skip
+        raise ShapeError("need a finite size, ramp ≥ 0 and 0 < t_start < t_start + ramp < t_end")
+    e = np.zeros(ng)
+    e[int(sc.generator)] = 1.0
+
+    def pm(t: float) -> np.ndarray:
+        return sc.delta_pm(t) * e
+
+    segments: list[tuple] = [(0.0, sc.t_start, ps.Y_net)]
+    if sc.ramp > 0:
+        segments.append((sc.t_start, sc.t_start + sc.ramp, ps.Y_net, pm))
+    segments.append((sc.t_start + sc.ramp, sc.t_end, ps.Y_net, pm))
+    gen = int(sc.generator) if generator is None else generator
+    return simulate_segments(ps, segments, controller=controller, generator=gen if controller is not None else None,
+                             y_states=y_states, u_limit=u_limit, interface=interface, dt=dt, rtol=rtol,
+                             atol=atol)  # fmt: skip
 
 
-def _with_network(ps: PowerSystem, Y: np.ndarray) -> PowerSystem:
-    import dataclasses
-
-    return dataclasses.replace(ps, Y_net=Y)
-
-
-__all__ = ["FaultResponse", "FaultScenario", "simulate_fault", "simulate_segments"]
+__all__ = [
+    "INTERFACES",
+    "FaultResponse",
+    "FaultScenario",
+    "MechanicalPowerScenario",
+    "interface_measurement",
+    "simulate_disturbance",
+    "simulate_fault",
+    "simulate_segments",
+]
