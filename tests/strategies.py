@@ -434,6 +434,6 @@ def regularized_loop(G, model, K: LTI, alpha: float, reg: Regularization) -> LTI
 class Problem:
     """G, Ḡ, Ḡ_apx, K̂ and the assembled retrofit controller."""
 
-    def __init__(self, G, env, model, mc, label):
+    def __init__(self, G, env, model, mc, label, *, require_stabilizing=True):
         self.G, self.env, self.model, self.mc, self.label = G, env, model, mc, label
-        self.K = retrofit_controller(G, mc, model)
+        self.K = retrofit_controller(G, mc, model, require_stabilizing=require_stabilizing)

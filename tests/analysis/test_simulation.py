@@ -28,7 +28,7 @@ def test_time_domain_z_equals_zhat_plus_zcheck(problems):
             assert r.u.shape == (t.size, p.G.dims.u)
         # ž = 0 when Δ = 0 (Ḡ_apx = Ḡ): the environment model is exact
     p = problems[2]
-    exact = Problem(p.G, p.env, p.env, p.mc, "exact")  # K̂ need not stabilize G⁺ for the identity
+    exact = Problem(p.G, p.env, p.env, p.mc, "exact", require_stabilizing=False)  # K̂ need not stabilize G⁺ here
     r = simulate(exact.G, exact.env, exact.K, t[:200], impulse=0)
     assert np.max(np.abs(r.zcheck)) <= 1e-10 * max(1.0, np.max(np.abs(r.z)))
 

@@ -2,35 +2,41 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from retrofit_control import defaults
 from retrofit_control.errors import SynthesisError
 from retrofit_control.linalg import slicot
 from retrofit_control.linalg.checks import expect_type
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
 from retrofit_control.linalg.stability import is_stable
+from retrofit_control.linalg.verdicts import judge
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    StabilizationProof,
     balanced_design_model,
-    check_alpha,
     check_performance_channels,
     check_stabilizable,
     controller_from_matrices,
+    design_key,
+    design_loop,
     design_model,
     generalized_plant,
-    j_alpha,
     lft_closed_loop,
 )
+from retrofit_control.synthesis.weights import Weights, check_weights, performance_j
 
 
 def design_h2(
     subsystem: Subsystem,
     model: Environment | None = None,
     *,
-    alpha: float = defaults.ALPHA,
+    alpha: float | Sequence[float] = defaults.ALPHA,
     regularization: Regularization | None = None,
+    weights: Weights | None = None,
 ) -> ModuleController:
     """H2 (LQG) module controller for G⁺ on the regularized plant of :func:`design_hinf` (SLICOT SB10HD).
 
@@ -42,10 +48,12 @@ def design_h2(
         The subsystem G.
     model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
-    alpha : float
-        Control weight α > 0, in its range of :data:`retrofit_control.defaults.RANGES`.
+    alpha : float or sequence of float
+        Control weight α > 0 (or one per u channel), in its range of :data:`retrofit_control.defaults.RANGES`.
     regularization : Regularization, optional
         ε_n and ε_x (defaults 1e-3), in their ranges.
+    weights : Weights, optional
+        Per-channel and first-order frequency weights on z and u, in the generalized plant only.
 
     Returns
     -------
@@ -72,7 +80,7 @@ def design_h2(
     subsystem = as_subsystem(subsystem)
     model = as_environment(model, argument="model", allow_none=True)
     check_performance_channels(subsystem, "design_h2")
-    alpha = check_alpha(alpha)
+    alpha, weights = check_weights(subsystem, alpha, weights, "design_h2")
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_h2")
     reg = (regularization or Regularization()).check_usable()
@@ -81,12 +89,18 @@ def design_h2(
                   hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
     plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
-    plant, sizes = generalized_plant(plus, alpha, reg)
+    plant, sizes = generalized_plant(plus, alpha, reg, weights)
     try:
         Ak, Bk, Ck, Dk, _ = slicot.sb10hd_h2_controller(plant.A, plant.B, plant.C, plant.D, n_u=sizes["nu"], n_y=sizes["ny"])
     except Exception as exc:
         raise SynthesisError(f"H2 synthesis (SLICOT SB10HD) failed: {exc}; try a larger regularization") from exc
     K = controller_from_matrices(Ak, Bk, Ck, Dk, sizes["ny"], plus)
-    if not is_stable(lft_closed_loop(plant, sizes, K).A):
+    Acl = lft_closed_loop(plant, sizes, K).A  # the design loop's state matrix (eq. localstab), with the filters'
+    verdict = judge(Acl if weights is None else design_loop(plus, K).A)
+    if verdict.status == "unstable" or not is_stable(Acl):
         raise SynthesisError("H2 synthesis returned a controller that does not stabilize G⁺; try a larger regularization")
-    return ModuleController(lti=K, method="h2", j_alpha=j_alpha(plus, K, alpha), alpha=alpha, regularization=reg)
+    info = {"stabilization": StabilizationProof(design_key(subsystem, model), verdict)}
+    if weights is not None:
+        info["weights"] = weights
+    return ModuleController(lti=K, method="h2", j_alpha=performance_j(plus, K, alpha, weights), alpha=alpha,
+                            regularization=reg, info=info)

@@ -7,6 +7,7 @@ the estimates that steer the iteration are gains attained near each loop's peak.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,26 +19,29 @@ from retrofit_control.linalg.checks import expect_type, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import modal_is_stable, stable_peak_gain
 from retrofit_control.linalg.resources import DESIGN_FACTOR, require_dense
+from retrofit_control.linalg.verdicts import judge
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import (
     ModuleController,
     Regularization,
+    StabilizationProof,
     balanced_design_model,
-    check_alpha,
     check_gap,
     check_performance_channels,
     check_stabilizable,
     conditioning_warning,
     controller_conditioning,
     controller_from_matrices,
+    design_key,
+    design_loop,
     design_model,
     generalized_plant,
-    j_alpha,
     lft_closed_loop,
     loop_conditioning,
     stiffness,
 )
+from retrofit_control.synthesis.weights import Weights, check_weights, performance_j
 
 #: Relative excess of a controller's closed-loop norm over the γ it was synthesized for that the γ iteration
 #: tolerates: near the optimum the loops are nearly all-pass and SB10FD's controllers overshoot γ by 1e-7 to
@@ -144,8 +148,9 @@ def design_hinf(
     subsystem: Subsystem,
     model: Environment | None = None,
     *,
-    alpha: float = defaults.ALPHA,
+    alpha: float | Sequence[float] = defaults.ALPHA,
     regularization: Regularization | None = None,
+    weights: Weights | None = None,
     gap: float = defaults.GAP,
     gamma_start: float | None = None,
     max_iter: int = 100,
@@ -194,10 +199,13 @@ def design_hinf(
         :meth:`~retrofit_control.model.systems.Subsystem.from_statespace`).
     model : Environment, LTI or control.StateSpace, optional
         Ḡ_apx (inputs w, outputs v); ``None`` designs for G isolated (Ḡ_apx = 0).
-    alpha : float
-        Control weight α > 0.
+    alpha : float or sequence of float
+        Control weight α > 0, or one per u channel.
     regularization : Regularization, optional
         ε_n and ε_x (defaults 1e-3).
+    weights : Weights, optional
+        Per-channel and first-order frequency weights on z and u (:mod:`retrofit_control.synthesis.weights`):
+        they enter the generalized plant only; ``gamma`` and ``j_alpha`` are then the weighted norms.
     gap : float
         Relative stopping gap of the γ bisection.
     gamma_start : float, optional
@@ -238,7 +246,7 @@ def design_hinf(
     subsystem = as_subsystem(subsystem)
     model = as_environment(model, argument="model", allow_none=True)
     check_performance_channels(subsystem, "design_hinf")
-    alpha = check_alpha(alpha)
+    alpha, weights = check_weights(subsystem, alpha, weights, "design_hinf")
     gap = check_gap(gap)
     if regularization is not None:
         expect_type(regularization, Regularization, "regularization", owner="design_hinf")
@@ -253,7 +261,7 @@ def design_hinf(
                   hint="the synthesis is dense: reduce the subsystem or the environment model to fewer states")
     plus = balanced_design_model(design_model(subsystem.balanced(), None if model is None else model.balanced()))
     check_stabilizable(plus)
-    plant, sizes = generalized_plant(plus, alpha, reg)
+    plant, sizes = generalized_plant(plus, alpha, reg, weights)
 
     iterations = 0
     certify_each = False  # True once estimates have misled the iteration (see below)
@@ -364,6 +372,15 @@ def design_hinf(
     if backed is not None:
         K, achieved, mf = backed
         info["gamma_synthesized"] = (1.0 + gamma_margin) * optimum
+    # the proof that K̂ stabilizes G⁺ (eq. localstab), on the loop's eigendecomposition already computed: the
+    # regularized loop has the design loop's state matrix; retrofit_controller reuses it
+    # (with frequency weights that loop also holds the filters' states: the design loop is judged itself)
+    filtered = weights is not None and (weights.z_filter is not None or weights.u_filter is not None)
+    info["stabilization"] = StabilizationProof(
+        design_key(subsystem, model),
+        judge(design_loop(plus, K).A) if filtered else judge(lft_closed_loop(plant, sizes, K).A, mf))
+    if weights is not None:
+        info["weights"] = weights
     info["loop_conditioning"] = loop_conditioning(plus, K, mf)
     info["controller_conditioning"] = controller_conditioning(K.A)  # once: ModuleController.conditioning reads it
     msg = conditioning_warning({**info["controller_conditioning"], **info["loop_conditioning"]})
@@ -373,7 +390,7 @@ def design_hinf(
         lti=K,
         method="hinf",
         gamma=float(achieved),
-        j_alpha=j_alpha(plus, K, alpha),
+        j_alpha=performance_j(plus, K, alpha, weights),
         alpha=alpha,
         regularization=reg,
         iterations=iterations,

@@ -28,7 +28,7 @@ from retrofit_control.errors import ParameterError, ShapeError, SystemTypeError,
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.linalg.norms import hinf_norm, is_stable
+from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import plus_subsystem
@@ -381,20 +381,24 @@ def balanced_design_model(plus: Subsystem) -> Subsystem:
     return plus.balanced()
 
 
-def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tuple[LTI, dict[str, int]]:
-    """The regularized generalized plant for G⁺ (eq. Jalp).
+def generalized_plant(plus: Subsystem, alpha, reg: Regularization, weights=None) -> tuple[LTI, dict[str, int]]:
+    """The regularized generalized plant for G⁺ (eq. Jalp), optionally weighted.
 
     Inputs ``(d, n, u)`` with measurement noise n of size dim ŷ + dim ŵ; outputs
-    ``(z, ε_x x⁺, α u, ŷ + ε_n n_y, ŵ + ε_n n_w)``.
+    ``(z, ε_x x⁺, α u, ŷ + ε_n n_y, ŵ + ε_n n_w)``; with ``weights``
+    (:class:`~retrofit_control.synthesis.weights.Weights`) the performance outputs are ``(W_z z, ε_x x⁺, W_u u)``
+    and the state is (x⁺, the filters' states).
 
     Parameters
     ----------
     plus : Subsystem
         The design model G⁺ (:func:`design_model`).
-    alpha : float
-        The control weight α of eq. (Jalp).
+    alpha : float or sequence of float
+        The control weight α of eq. (Jalp), or one per u channel.
     reg : Regularization
         ε_n and ε_x.
+    weights : Weights, optional
+        Per-channel and first-order frequency weights on z and u.
 
     Returns
     -------
@@ -403,21 +407,55 @@ def generalized_plant(plus: Subsystem, alpha: float, reg: Regularization) -> tup
     sizes : dict
         ``{"nw": exogenous inputs, "nu": controls, "nz": performance outputs, "ny": measurements}``.
     """
+    from retrofit_control.synthesis.weights import weighted_performance
+
     G = plus
     d = G.dims
     n, mu, md = G.n, d.u, d.d
     ny = d.y + d.w
-    C2 = np.vstack([G.C, G.Gamma])
-    C1 = np.vstack([G.S, reg.eps_x * np.eye(n), np.zeros((mu, n))])
-    B1 = np.hstack([G.W, np.zeros((n, ny))])
-    D12 = np.vstack([np.zeros((d.z + n, mu)), alpha * np.eye(mu)])
+    Aw, Bx, Bu, Cx, Cw, Du = weighted_performance(G.S, mu, alpha, weights)
+    nw = Aw.shape[0]
+    A = np.block([[G.A, np.zeros((n, nw))], [Bx, Aw]])
+    Cx_z, Cx_u, Cw_z, Cw_u = Cx[: d.z], Cx[d.z:], Cw[: d.z], Cw[d.z:]
+    C1 = np.block([[Cx_z, Cw_z], [reg.eps_x * np.eye(n), np.zeros((n, nw))], [Cx_u, Cw_u]])
+    C2 = np.hstack([np.vstack([G.C, G.Gamma]), np.zeros((ny, nw))])
+    B1 = np.vstack([np.hstack([G.W, np.zeros((n, ny))]), np.zeros((nw, md + ny))])
+    B2 = np.vstack([G.B, Bu])
+    D12 = np.vstack([Du[: d.z], np.zeros((n, mu)), Du[d.z:]])
     D21 = np.hstack([np.zeros((ny, md)), reg.eps_n * np.eye(ny)])
-    A = G.A
-    B = np.hstack([B1, G.B])
+    B = np.hstack([B1, B2])
     C = np.vstack([C1, C2])
     D = np.block([[np.zeros((C1.shape[0], B1.shape[1])), D12], [D21, np.zeros((ny, mu))]])
     sizes = {"nw": B1.shape[1], "nu": mu, "nz": C1.shape[0], "ny": ny}
     return LTI(A, B, C, D), sizes
+
+
+def weighted_j(plus: Subsystem, K: LTI, alpha, weights=None) -> float:
+    """The weighted J_α: the H∞ norm of d → (W_z z, W_u u) for G⁺ closed with K̂ (no regularization).
+
+    With no weights and a scalar α this is :func:`j_alpha` (eq. Jalp).
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+    K : LTI
+        K̂.
+    alpha : float or sequence of float
+        α, scalar or per u channel.
+    weights : Weights, optional
+
+    Returns
+    -------
+    float
+        ``inf`` when the loop is unstable.
+    """
+    plant, sizes = generalized_plant(plus, alpha, Regularization(), weights)
+    cl = lft_closed_loop(plant, sizes, K)
+    d = plus.dims
+    rows = [*range(d.z), *range(d.z + plus.n, d.z + plus.n + d.u)]
+    sel = LTI(cl.A, cl.B[:, : d.d], cl.C[rows], cl.D[np.ix_(rows, range(d.d))])
+    return hinf_norm(sel)
 
 
 def lft_closed_loop(plant: LTI, sizes: dict[str, int], K: LTI) -> LTI:
@@ -500,8 +538,140 @@ def j_alpha(plus: Subsystem, K: LTI, alpha: float) -> float:
     return hinf_norm(LTI(sel.A, sel.B, C, sel.D))
 
 
+def design_key(subsystem: Subsystem, model: Environment | None) -> str:
+    """A fingerprint of (G, Ḡ_apx) as given: the design model G⁺ a stabilization proof belongs to.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    model : Environment or None
+        Ḡ_apx (``None``: Ḡ_apx = 0, the same key as a static zero model of G's sizes).
+
+    Returns
+    -------
+    str
+        A BLAKE2b digest (hex) of every matrix of G and Ḡ_apx, with their shapes.
+    """
+    import hashlib
+
+    d = subsystem.dims
+    M = model if model is not None else Environment.zero(d.v, d.w)
+    h = hashlib.blake2b(digest_size=16)
+    for a in (subsystem.A, subsystem.B, subsystem.L, subsystem.W, subsystem.Gamma, subsystem.S, subsystem.C,
+              M.A, M.B, M.C, M.D):
+        a = np.ascontiguousarray(a, dtype=float)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class StabilizationProof:
+    """A proven verdict that K̂ stabilizes G⁺ (eq. localstab), tied to the G⁺ it was proven for.
+
+    Attributes
+    ----------
+    key : str
+        :func:`design_key` of the (G, Ḡ_apx) the verdict is about.
+    verdict : StabilityVerdict
+        :func:`retrofit_control.linalg.verdicts.judge` of the design loop's state matrix.
+    """
+
+    key: str
+    verdict: object
+
+
+#: The message of :class:`~retrofit_control.errors.UnstabilizableError` for a K̂ proven not to stabilize G⁺
+#: (``retrofit design`` with a ``[module_controller] file``, ``retrofit_controller``).
+NOT_STABILIZING = (
+    "the given module controller does not stabilize the design model G⁺ (eq. localstab is unstable); "
+    "Theorem 3.3 needs a stabilizing K̂: redesign it for G closed with the approximate model"
+)
+
+
+def stabilization_verdict(subsystem: Subsystem, module_controller: ModuleController | LTI,
+                          model: Environment | None = None):
+    """The proven three-valued verdict on the design loop of eq. (localstab): does K̂ stabilize G⁺?
+
+    :func:`retrofit_control.linalg.verdicts.judge` of the state matrix of :func:`design_loop` (no mode set
+    aside: Theorem 3.3 needs the loop G⁺–K̂ asymptotically stable).  A proof recorded with K̂ for the same
+    (G, Ḡ_apx) (:func:`design_key`: by the package's own syntheses, or by an earlier call) is reused
+    instead of a second eigendecomposition.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂ : (ŷ, ŵ) → u.
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx (``None``: no model).
+
+    Returns
+    -------
+    StabilityVerdict
+        ``"stable"``, ``"unstable"`` or ``"undecided"``, with the reason.
+    """
+    from retrofit_control.linalg.verdicts import judge
+
+    subsystem = as_subsystem(subsystem)
+    model = as_environment(model, argument="model", allow_none=True)
+    khat = as_module_controller(module_controller, subsystem)
+    key = design_key(subsystem, model)
+    proof = khat.info.get("stabilization")
+    if isinstance(proof, StabilizationProof) and proof.key == key:
+        return proof.verdict
+    memo = khat.__dict__.setdefault("_stabilization_proofs", {})
+    if key not in memo:
+        plus = design_model(subsystem, model)
+        memo[key] = judge(design_loop(plus, khat.lti).A)
+    return memo[key]
+
+
+def prove_stabilizing(subsystem: Subsystem, module_controller: ModuleController | LTI,
+                        model: Environment | None = None):
+    """The proven verdict that K̂ stabilizes G⁺ (:func:`stabilization_verdict`), or the error that it does not.
+
+    The one rule of every constructor of a retrofit controller (Theorem 3.3 holds for a K̂ that stabilizes
+    G⁺, eq. localstab, and only for such a K̂).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂.
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx.
+
+    Returns
+    -------
+    StabilityVerdict
+        Status ``"stable"``.
+
+    Raises
+    ------
+    UnstabilizableError
+        The design loop is proven unstable (:data:`NOT_STABILIZING`), or its stability cannot be decided.
+    """
+    v = stabilization_verdict(subsystem, module_controller, model)
+    if v.status == "unstable":
+        raise UnstabilizableError(NOT_STABILIZING)
+    if v.status != "stable":
+        raise UnstabilizableError(
+            "whether the given module controller stabilizes the design model G⁺ could not be decided "
+            f"(eq. localstab: {v.reason}); Theorem 3.3 needs a K̂ proven to stabilize it: redesign it for G "
+            "closed with the approximate model (e.g. with a larger regularization eps_n, eps_x)"
+        )
+    return v
+
+
 def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None) -> bool:
     """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?
+
+    True when the proven verdict (:func:`stabilization_verdict`) is ``"stable"``; False when it is
+    ``"unstable"`` or ``"undecided"``.
 
     Parameters
     ----------
@@ -516,9 +686,7 @@ def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, 
     -------
     bool
     """
-    subsystem = as_subsystem(subsystem)
-    K = as_module_controller(module_controller, subsystem).lti
-    return is_stable(design_loop(design_model(subsystem, model), K).A)
+    return stabilization_verdict(subsystem, module_controller, model).stable
 
 
 #: A balanced state matrix with a 1-norm above this is stiff beyond what double precision resolves for the
@@ -707,16 +875,15 @@ def module_controller_from_matrices(
     ShapeError
         The sizes do not fit the subsystem (inputs dim y + dim w, outputs dim u).
     UnstabilizableError
-        ``require_stabilizing`` and K̂ does not stabilize G⁺ (Theorem 3.3 needs it to).
+        ``require_stabilizing`` and K̂ is not proven to stabilize G⁺ (Theorem 3.3 needs it to;
+        :func:`prove_stabilizing`).
     """
     subsystem = as_subsystem(subsystem)
     K = LTI(A, B, C, D)
     subsystem.check_module_controller(K)
     K = controller_from_matrices(K.A, K.B, K.C, K.D, K.n_inputs, subsystem)
-    if require_stabilizing and not stabilizes(subsystem, K, model):
-        raise UnstabilizableError(
-            "the given module controller does not stabilize the design model G⁺ (eq. localstab is unstable); "
-            "Theorem 3.3 needs a stabilizing K̂: redesign it for G closed with the approximate model"
-        )
-    alpha = None
-    return ModuleController(lti=K, method=method, alpha=alpha)
+    info = {}
+    if require_stabilizing:
+        model = as_environment(model, argument="model", allow_none=True)
+        info["stabilization"] = StabilizationProof(design_key(subsystem, model), prove_stabilizing(subsystem, K, model))
+    return ModuleController(lti=K, method=method, alpha=None, info=info)

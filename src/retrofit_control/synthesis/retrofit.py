@@ -21,7 +21,12 @@ from retrofit_control.errors import SystemTypeError
 from retrofit_control.linalg.lti import LTI, series
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.module_controller import ModuleController, as_module_controller, hat_names
+from retrofit_control.synthesis.module_controller import (
+    ModuleController,
+    as_module_controller,
+    hat_names,
+    prove_stabilizing,
+)
 
 
 def extended_rectifier(subsystem: Subsystem, model: Environment | None = None) -> LTI:
@@ -79,12 +84,22 @@ class RetrofitController(ControllerSystem):
         K̂.
     model : Environment
         Ḡ_apx used in the rectifier.
+    stabilization : StabilityVerdict, optional
+        The proven verdict that K̂ stabilizes G⁺ (eq. localstab).
     """
 
     kind = "retrofit"
 
-    def __init__(self, lti: LTI, module_controller: ModuleController, model: Environment) -> None:
-        super().__init__(lti, {"lti": lti, "module_controller": module_controller, "model": model})
+    def __init__(self, lti: LTI, module_controller: ModuleController, model: Environment,
+                 stabilization: object | None = None) -> None:
+        super().__init__(lti, {"lti": lti, "module_controller": module_controller, "model": model,
+                               "stabilization": stabilization})
+
+    @property
+    def stabilization(self):
+        """The proven verdict that K̂ stabilizes G⁺ (a :class:`~retrofit_control.linalg.verdicts.StabilityVerdict`),
+        ``None`` when assembled with ``require_stabilizing=False``."""
+        return self._fields.get("stabilization")
 
     @property
     def module_controller(self) -> ModuleController:
@@ -124,12 +139,17 @@ class SimpleController(ControllerSystem):
 
 
 def retrofit_controller(
-    subsystem: Subsystem, module_controller: ModuleController, model: Environment | None = None
+    subsystem: Subsystem, module_controller: ModuleController, model: Environment | None = None, *,
+    require_stabilizing: bool = True,
 ) -> RetrofitController:
-    """Assemble K = K̂ ∘ XR (Theorem 3.3, eq. ssK).
+    """Assemble K = K̂ ∘ XR (Theorem 3.3, eq. ssK), from a K̂ proven to stabilize G⁺.
 
     For any Ḡ_apx and any K̂ that stabilizes G⁺ (eq. localstab), the result keeps the network stable
-    under every admissible environment (Theorem 3.3).
+    under every admissible environment (Theorem 3.3).  K̂ is therefore accepted only when the proven verdict
+    on the design loop (:func:`~retrofit_control.synthesis.module_controller.stabilization_verdict`) is
+    "stable": the package's own designs (``design_hinf``, ``design_h2``, ``module_controller_from_matrices``,
+    ``reduce_module_controller``) carry that proof for their (G, Ḡ_apx), so it is not recomputed; any other
+    K̂, or another model, costs one eigendecomposition of the design loop (6 ms on the paper's network).
 
     Parameters
     ----------
@@ -140,11 +160,15 @@ def retrofit_controller(
         a bare system's inputs are taken in the order (ŷ, ŵ).
     model : Environment, LTI or control.StateSpace, optional
         The Ḡ_apx that K̂ was designed with (``None``: Ḡ_apx = 0).
+    require_stabilizing : bool
+        Refuse a K̂ not proven to stabilize G⁺ (default).  ``False`` only to decompose a loop that is no
+        retrofit control (e.g. K̂ = 0 for the network without control): Theorem 3.3 does not hold for it.
 
     Returns
     -------
     RetrofitController
-        u = +K(y, w, v), inputs and outputs named by G's signals.
+        u = +K(y, w, v), inputs and outputs named by G's signals; ``stabilization`` is the verdict (``None``
+        with ``require_stabilizing=False``).
 
     Raises
     ------
@@ -152,15 +176,22 @@ def retrofit_controller(
         An argument of the wrong type.
     ShapeError
         Sizes that do not fit G.
+    UnstabilizableError
+        K̂ is proven not to stabilize G⁺ (the message of ``retrofit design`` for such a K̂ file), or that it
+        does cannot be decided (:func:`~retrofit_control.synthesis.module_controller.prove_stabilizing`).
     """
     G = as_subsystem(subsystem)
     d = G.dims
     khat = as_module_controller(module_controller, G)
     M = as_environment(model, argument="model", allow_none=True)
     M = M if M is not None else Environment.zero(d.v, d.w)
+    verdict = None
+    if require_stabilizing:
+        G.check_environment(M)
+        verdict = prove_stabilizing(G, khat, M)
     K = series(extended_rectifier(G, M), khat.lti)
     lti = LTI(K.A, K.B, K.C, K.D, inputs=K.inputs, outputs=G.labels["u"])
-    return RetrofitController(lti=lti, module_controller=khat, model=M)
+    return RetrofitController(lti=lti, module_controller=khat, model=M, stabilization=verdict)
 
 
 def simple_controller(subsystem: Subsystem, module_controller: ModuleController) -> SimpleController:

@@ -410,7 +410,7 @@ def _response(task: dict) -> dict:
     zero_K = module_controller_from_matrices(
         G, np.zeros((0, 0)), np.zeros((0, ny)), np.zeros((nu, 0)), np.zeros((nu, ny)), require_stabilizing=False
     )
-    open_ = simulate(G, E, retrofit_controller(G, zero_K, None), t, impulse=0)
+    open_ = simulate(G, E, retrofit_controller(G, zero_K, None, require_stabilizing=False), t, impulse=0)
     return {
         "kc": float(kc),
         "alpha": float(alpha),

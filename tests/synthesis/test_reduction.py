@@ -1,0 +1,106 @@
+"""One rule for every retrofit controller (a K̂ proven to stabilize G⁺) and reduced-order module controllers
+(synthesis/reduction.py, issue 21).  The paper's network at k_c = 4 with its bt8 model, α = 0.2."""
+
+import control as ct
+import numpy as np
+import pytest
+
+from retrofit_control.envmodels.reduction import balanced_truncation
+from retrofit_control.errors import UnstabilizableError
+from retrofit_control.linalg import verdicts
+from retrofit_control.linalg.verdicts import StabilityVerdict
+from retrofit_control.synthesis import module_controller as mcmod
+from retrofit_control.synthesis.hinf import design_hinf
+from retrofit_control.synthesis.module_controller import NOT_STABILIZING, design_model, module_controller_from_matrices
+from retrofit_control.synthesis.reduction import (
+    METHODS,
+    fastest_pole,
+    limit_bandwidth,
+    reduce_module_controller,
+    reduce_realization,
+)
+from retrofit_control.synthesis.retrofit import retrofit_controller
+
+
+@pytest.fixture(scope="module")
+def design(net):
+    G = net.subsystem
+    M = balanced_truncation(net.environment, 8).model
+    return G, M, design_hinf(G, M, alpha=0.2)
+
+
+def _independent_max_real(G, M, khat) -> float:
+    """max Re λ of G⁺ closed with K̂ by python-control (u = +K̂(ŷ, ŵ): feedback sign +1), from G⁺'s matrices."""
+    plus = design_model(G, M)
+    P = ct.ss(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]), 0)
+    K = khat.lti
+    cl = ct.feedback(P, ct.ss(K.A, K.B, K.C, K.D) if K.n_states else ct.ss(K.D), sign=1)
+    return float(np.max(np.linalg.eigvals(cl.A).real))
+
+
+def test_retrofit_controller_refuses_a_reduced_khat_that_does_not_stabilize(design):
+    """Issue 21: K̂ balanced-truncated to 2 states (as ct.balred would) does not stabilize G⁺: the API now raises
+    the CLI's error, word for word."""
+    G, M, khat = design
+    A, B, C, D = reduce_realization(khat.lti, 2, "balanced")
+    assert _independent_max_real(G, M, type(khat)(mcmod.controller_from_matrices(A, B, C, D, 9, G), "given")) > 0
+    with pytest.raises(UnstabilizableError) as err:
+        retrofit_controller(G, ct.ss(A, B, C, D), M)
+    assert str(err.value) == NOT_STABILIZING
+    with pytest.raises(UnstabilizableError, match="does not stabilize"):
+        module_controller_from_matrices(G, A, B, C, D, model=M)
+
+
+def test_the_proof_of_the_synthesis_is_reused(design, monkeypatch):
+    """design_hinf proved K̂ stabilizes G⁺: retrofit_controller does not judge again (for the same G, Ḡ_apx);
+    another model is judged."""
+    G, M, khat = design
+    assert khat.info["stabilization"].verdict.status == "stable"
+
+    def boom(*a, **k):
+        raise AssertionError("judged twice")
+
+    monkeypatch.setattr(verdicts, "judge", boom)
+    K = retrofit_controller(G, khat, M)
+    assert K.stabilization.status == "stable"
+    with pytest.raises(AssertionError, match="judged twice"):
+        retrofit_controller(G, khat, None)
+
+
+def test_undecided_is_refused_saying_so(design, monkeypatch):
+    G, M, khat = design
+    monkeypatch.setattr(verdicts, "judge", lambda A, mf=None: StabilityVerdict("undecided", 0.0, reason="on the axis"))
+    with pytest.raises(UnstabilizableError, match="could not be decided.*on the axis"):
+        retrofit_controller(G, khat.lti, M)
+    K = retrofit_controller(G, khat.lti, M, require_stabilizing=False)  # the explicit opt-out
+    assert K.stabilization is None
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_auto_reduction_stabilizes_and_keeps_gamma_hat(design, method):
+    """Every accepted reduced K̂ stabilizes G⁺ (independent eigenvalue check) within tol of the full γ̂⁺."""
+    G, M, khat = design
+    kr = reduce_module_controller(G, khat, M, order="auto", method=method, tol=0.05)
+    red = kr.info["reduction"]
+    assert red.full_order == khat.n_states and red.order == kr.n_states <= khat.n_states
+    assert red.verdict == "stable" and _independent_max_real(G, M, kr) < 0
+    assert red.gamma_hat <= 1.05 * red.gamma_hat_full
+    if method == "weighted":  # the default: 20 → 7 states on this network (docs/guide/installable.md)
+        assert kr.n_states <= 8
+    retrofit_controller(G, kr, M)  # accepted with its own proof
+
+
+def test_fixed_order_that_does_not_stabilize_is_refused(design):
+    G, M, khat = design
+    with pytest.raises(UnstabilizableError, match="reduced to 2 states by 'balanced'"):
+        reduce_module_controller(G, khat, M, order=2, method="balanced")
+    kr = reduce_module_controller(G, khat, M, order=2, method="weighted")
+    assert kr.n_states == 2 and _independent_max_real(G, M, kr) < 0
+
+
+def test_bandwidth_residualizes_the_fast_modes(design):
+    G, M, khat = design
+    assert fastest_pole(khat) > 500
+    kb = limit_bandwidth(G, khat, M, omega_max=100.0)
+    assert fastest_pole(kb) <= 100.0 and _independent_max_real(G, M, kb) < 0
+    assert kb.info["reduction"].fastest_pole_full == pytest.approx(fastest_pole(khat))
