@@ -29,6 +29,16 @@ class SystemTypeError(ArgumentError):
     """
 
 
+class DiscreteTimeError(SystemTypeError, ShapeError):
+    """A discrete-time system where a continuous-time one is needed (G, Ḡ, Ḡ_apx, or a controller outside the
+    sampled-data path).
+
+    The plant, its environment and a model of it are continuous time: the sampled-data loop samples them
+    exactly (:func:`retrofit_control.analysis.sampled.sampled_verdict`); only a controller may be discrete
+    time.  Also a :class:`ShapeError`, which the package raised here before.
+    """
+
+
 class ParameterError(RetrofitError, ValueError):
     """A scalar design parameter is out of range (e.g. α ≤ 0, a negative regularization, a bad model order)."""
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.errors import ShapeError, SystemTypeError
+from retrofit_control.errors import DiscreteTimeError, ShapeError, SystemTypeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape
 from retrofit_control.linalg.scaling import balanced
 
@@ -176,15 +176,20 @@ class LTI:
         ------
         SystemTypeError
             ``sys`` is not a :class:`control.StateSpace`.
-        ShapeError
-            ``sys`` is discrete time.
+        DiscreteTimeError
+            ``sys`` is discrete time (a :class:`SystemTypeError` and a :class:`ShapeError`).
         """
         import control
 
         if not isinstance(sys, control.StateSpace):
             raise SystemTypeError(f"{argument}: expected a control.StateSpace, got {_type_name(sys)}")
         if sys.dt not in (0, None):
-            raise ShapeError(f"{argument}: expected a continuous-time system (dt = 0), got dt = {sys.dt}")
+            raise DiscreteTimeError(
+                f"{argument}: a discrete-time system (dt = {sys.dt}) where a continuous-time one (dt = 0) is needed; "
+                "G, its environment and a model of it are continuous time (the sampled-data loop samples them "
+                "exactly: retrofit_control.analysis.sampled), pass the continuous-time system; only a controller may "
+                "be discrete time (evaluate_loop or sampled_verdict judge its sampled-data loop)"
+            )
         return cls(
             np.asarray(sys.A),
             np.asarray(sys.B),

@@ -1,0 +1,39 @@
+"""The three-valued Schur verdict (linalg.schur): stable, unstable, undecided; never decided by rounding."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from retrofit_control.linalg.null_modes import NullMode
+from retrofit_control.linalg.schur import DATA_MARGIN, schur_judge
+
+
+def test_schur_judge_three_valued():
+    assert schur_judge(np.diag([-0.5, -1.5])).status == "stable"
+    assert schur_judge(np.diag([-0.5, 0.1])).status == "unstable"
+    assert schur_judge(np.diag([-0.5, -2.2])).status == "unstable"
+    # on the unit circle within the data's rounding: neither proven stable nor unstable
+    v = schur_judge(np.array([[-1e-17, 0.0], [0.0, -0.5]]))
+    assert v.status == "undecided" and v.certified
+    # a rotation on the circle (|μ| = 1 exactly within rounding)
+    th = 0.3
+    R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]) - np.eye(2)
+    assert schur_judge(R).status == "undecided"
+
+
+def test_null_mode_set_aside_and_the_rest_judged():
+    # Φ = I + N with N v = 0 for v = (1, 1, 0): μ = 1 set aside, the rest (μ = 0.5, 0.8) stable
+    N = np.array([[-0.1, 0.1, 0.0], [0.1, -0.1, 0.3], [0.0, 0.0, -0.5]])
+    mode = NullMode(vector=np.array([1.0, 1.0, 0.0]), index=0, eigenvalue=0j, residual=0.0)
+    assert schur_judge(N).status == "undecided"
+    v = schur_judge(N, null_mode=mode)
+    assert v.status == "stable" and v.hidden.size == 1 and np.isclose(np.exp(v.max_real), 0.8)
+
+
+def test_certified_path_decides_near_the_circle():
+    # |μ| = 1 − 1e-10: inside the fast path's margin, decided by the ball-arithmetic enclosures
+    v = schur_judge(np.diag([-1e-10, -0.5]))
+    assert v.status == "stable" and v.certified
+    v = schur_judge(np.diag([1e-10, -0.5]))
+    assert v.status == "unstable" and v.certified
+    assert DATA_MARGIN < 1e-10
