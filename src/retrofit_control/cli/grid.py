@@ -8,7 +8,9 @@
 * ``contingencies GRID --generator K --controller FILE``: every single-branch outage and a load step as
   environments: stability and ‖T_zd‖∞ with the controller, the simple controller of the same K̂, none;
 * ``study GRID --out DIR [--quick]``: every generator, the N−1 tables and the fault simulation, with
-  ``report.md`` and ``results.json``.
+  ``report.md`` and ``results.json``;
+* ``events GRID --out DIR``: per generator, ΔP_m steps and ramps and grid-side faults, no control against
+  the retrofit variants behind a limit (ride-through, anti-windup, the polar interface).
 """
 
 from __future__ import annotations
@@ -71,6 +73,19 @@ def register(subparsers) -> None:
     s.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
     s.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     s.set_defaults(func=run_study)
+
+    v = sub.add_parser(
+        "events", help="ΔP_m steps and ramps and grid-side faults with limits, ride-through and anti-windup, per generator"
+    )
+    v.add_argument("grid", metavar="GRID")
+    v.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    v.add_argument("--generators", type=int, nargs="+", metavar="BUS", help="generator bus numbers (default all)")
+    v.add_argument("--events", nargs="+", metavar="EVENT", help="pm_step, pm_ramp, fault (default all three)")
+    v.add_argument("--limits", type=float, nargs="+", metavar="U", help="limits on |u| in p.u. (default 0.1 0.05)")
+    v.add_argument("--figures-for", type=int, nargs="*", metavar="BUS", help="buses with figures (default 13 15)")
+    v.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
+    v.add_argument("--no-figures", action="store_true", help="skip the figures")
+    v.set_defaults(func=run_events)
 
 
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
@@ -223,5 +238,61 @@ def run_study(args: argparse.Namespace) -> int:
         bar.close()
     command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
     names = write_study(results, args.out, command=command, figures=not args.no_figures, label=label)
+    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+    return 0
+
+
+def run_events(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid events``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``out``, ``generators``, ``events``, ``limits``, ``figures_for``, ``jobs``,
+        ``no_figures``.
+    """
+    from tqdm import tqdm
+
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import check_output_dir
+    from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.reporting.grid_events_report import GRID_EVENTS_FILES, write_events
+    from retrofit_control.workflows.grid_events import EVENTS, LIMITS
+    from retrofit_control.workflows.grid_events import run_events as events
+
+    from . import check_jobs
+
+    check_jobs(args.jobs)
+    limits = tuple(args.limits) if args.limits else LIMITS
+    if any(not (math.isfinite(x) and x > 0) for x in limits):
+        raise ConfigError(f"--limits {' '.join(map(str, limits))}: give positive numbers in p.u., e.g. 0.1 0.05")
+    evs = tuple(args.events) if args.events else EVENTS
+    label = f"--out {args.out}"
+    check_output_dir(args.out, GRID_EVENTS_FILES, label=label, inputs=grid_inputs(args.grid))
+    figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
+    bar = tqdm(total=0, desc="grid events", unit="task", file=sys.stderr, dynamic_ncols=True)
+
+    def total(n: int) -> None:
+        bar.total = n
+        bar.refresh()
+
+    try:
+        results = events(args.grid, generators=args.generators, events=evs, limits=limits,
+                         arrays_for=() if args.no_figures else figs, jobs=args.jobs, progress=bar.update,
+                         total=total)  # fmt: skip
+    finally:
+        bar.close()
+    parts = [f"retrofit grid events {args.grid} --out {args.out}"]
+    if args.generators:
+        parts.append("--generators " + " ".join(map(str, args.generators)))
+    if args.events:
+        parts.append("--events " + " ".join(evs))
+    if args.limits:
+        parts.append("--limits " + " ".join(map(str, limits)))
+    names = write_events(results, args.out, command=" ".join(parts), figures=not args.no_figures, label=label)
+    for name, per in results["summary"].items():
+        for lim, r in per.items():
+            print(f"{name} |u| <= {lim}: no harm at {r['no_harm']} of {r['faults']} faults; ΔP_m step benefit kept "
+                  f"min {r['pm_step_kept_min']}")  # fmt: skip
     print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
     return 0
