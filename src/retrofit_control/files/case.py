@@ -27,6 +27,8 @@ MATLAB ``.mat`` files.
     eps_x = 1e-3                  # state-penalty regularization (hinf, h2), default 1e-3
     gap = 1e-3                    # relative stopping gap of the γ bisection (hinf), default 1e-3
     gamma_margin = 1e-2           # design γ this much (relative) above the optimum (hinf), default 1e-2; 0: at it
+    # order = 6 | reduce = "auto", reduce_method, reduce_tol, bandwidth = 125.7 (rad/s), z_weights, u_weights,
+    # z_filter, u_filter, alpha = [...] per u channel: see retrofit_control.files.installable
 
     [actuator]                    # optional: the limit the controller runs behind (synthesis.antiwindup)
     limit = 0.1                   # abs(u) ≤ limit, one number or one per u channel
@@ -60,6 +62,7 @@ import numpy as np
 from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAMMA_MARGIN, GAP, RANGES
 from retrofit_control.errors import ConfigError, InputFileError, RetrofitError, prefixed
 from retrofit_control.files.arrays import array_shapes
+from retrofit_control.files.installable import REDUCTION_KEYS, WEIGHT_KEYS, InstallableSpec, installable_spec
 from retrofit_control.files.matrices import load_environment, load_subsystem
 from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelContext
 from retrofit_control.files.paths import check_input_file, display_path
@@ -79,10 +82,10 @@ SUBSYSTEM_KEYS = ("file",)
 ENVIRONMENT_KEYS = ("file",)
 #: Keys allowed in ``[module_controller]`` for each method (besides ``method``).
 METHOD_KEYS: dict[str, tuple[str, ...]] = {
-    "hinf": ("alpha", "eps_n", "eps_x", "gap", "gamma_margin"),
-    "h2": ("alpha", "eps_n", "eps_x"),
-    "file": ("file",),
-}
+    "hinf": ("alpha", "eps_n", "eps_x", "gap", "gamma_margin", *WEIGHT_KEYS, *REDUCTION_KEYS),
+    "h2": ("alpha", "eps_n", "eps_x", *WEIGHT_KEYS, *REDUCTION_KEYS),
+    "file": ("file", *REDUCTION_KEYS),
+}  # order, bandwidth and weights: files.installable
 
 
 #: A case file is a few lines; anything larger than this is refused before it is read.
@@ -169,6 +172,9 @@ class ModuleControllerSpec:
         the method does not use them).
     gamma_margin : float or None
         H∞: relative back-off of the designed γ from the optimum (0: design at the optimum).
+    installable : InstallableSpec or None
+        Order, bandwidth, weights and a per-channel α (:mod:`retrofit_control.files.installable`; ``alpha`` is
+        then ``None``).
     file : pathlib.Path or None
         For ``method = "file"``: arrays A, B, C, D of K̂, inputs ordered (ŷ, ŵ).
     """
@@ -180,6 +186,7 @@ class ModuleControllerSpec:
     gap: float | None = None
     file: Path | None = None
     gamma_margin: float | None = None
+    installable: InstallableSpec | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -358,13 +365,17 @@ def load_case(path: str | os.PathLike) -> Case:
             f"{shown}: [module_controller] method = {method!r} is unknown; use one of {', '.join(map(repr, METHOD_KEYS))}"
         )
     reject_unknown_keys(t_mc, ("method", *METHOD_KEYS[method]), case_file, "module_controller", f" for method = {method!r}")
+    inst = installable_spec(t_mc, case_file, subsystem, method)
     if method == "file":
-        spec = ModuleControllerSpec(method, file=path_value(t_mc, "file", case_file, "module_controller"))
+        spec = ModuleControllerSpec(method, file=path_value(t_mc, "file", case_file, "module_controller"),
+                                    installable=inst)
     else:
         mc = "module_controller"
         spec = ModuleControllerSpec(
             method,
-            alpha=positive_value(t_mc, "alpha", case_file, mc, ALPHA, bounds=RANGES["alpha"]),
+            installable=inst,
+            alpha=(None if inst is not None and inst.alpha is not None else
+                   positive_value(t_mc, "alpha", case_file, mc, ALPHA, bounds=RANGES["alpha"])),
             eps_n=positive_value(t_mc, "eps_n", case_file, mc, EPS_N, bounds=RANGES["eps_n"]),
             eps_x=positive_value(t_mc, "eps_x", case_file, mc, EPS_X, bounds=RANGES["eps_x"]),
             gap=positive_value(t_mc, "gap", case_file, mc, GAP, bounds=RANGES["gap"]) if method == "hinf" else None,

@@ -397,7 +397,7 @@ def reduce_module_controller(
         K̂ᵣ with K̂'s method, α and regularization; ``info["reduction"]`` a :class:`Reduction`;
         ``info["stabilization"]`` the proof for (G, Ḡ_apx), so
         :func:`~retrofit_control.synthesis.retrofit.retrofit_controller` does not judge it again.  ``j_alpha`` is
-        recomputed for K̂ᵣ (J_α at K̂'s scalar α); ``gamma`` is ``None`` (no synthesis at K̂ᵣ's order).
+        recomputed for K̂ᵣ (J_α, weighted like K̂'s design); ``gamma`` is ``None`` (no synthesis at K̂ᵣ's order).
 
     Raises
     ------
@@ -466,14 +466,14 @@ def reduce_module_controller(
 
 
 def _result(khat: ModuleController, Kr: LTI, G: Subsystem, M, plus: Subsystem, v, red: Reduction) -> ModuleController:
-    from retrofit_control.synthesis.module_controller import j_alpha
+    from retrofit_control.synthesis.weights import performance_j
 
     info = {k: val for k, val in khat.info.items() if k not in ("stabilization", "controller_conditioning",
                                                                  "loop_conditioning")}
     info["reduction"] = red
     info["stabilization"] = StabilizationProof(design_key(G, M), v)
     alpha = khat.alpha
-    ja = j_alpha(plus, Kr, alpha) if isinstance(alpha, float) else None
+    ja = performance_j(plus, Kr, alpha, info.get("weights")) if alpha is not None else None
     return ModuleController(lti=Kr, method=khat.method, gamma=None, j_alpha=ja, alpha=alpha,
                             regularization=khat.regularization, iterations=khat.iterations,
                             gamma_lower=khat.gamma_lower, info=info)

@@ -39,6 +39,7 @@ from retrofit_control.synthesis.module_controller import (
 )
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
 from retrofit_control.version import __version__
+from retrofit_control.workflows.installable import installable_module_controller, installable_report
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,7 +153,7 @@ class DesignResult:
             "gamma": finite_or_none(mc.gamma) if mc.method == "hinf" else None,
             "gamma_lower": finite_or_none(mc.gamma_lower) if mc.method == "hinf" else None,
             "j_alpha": finite_or_none(mc.j_alpha),
-            "alpha": finite_or_none(mc.alpha),
+            "alpha": [float(a) for a in mc.alpha] if isinstance(mc.alpha, tuple) else finite_or_none(mc.alpha),
             "eps_n": reg.eps_n if reg else None,
             "eps_x": reg.eps_x if reg else None,
             "gap": case.module_controller.gap,
@@ -162,6 +163,7 @@ class DesignResult:
             "gamma_margin_applied": mc.info.get("gamma_margin_applied") if mc.method == "hinf" else None,
             "conditioning": {k: finite_or_none(v) for k, v in mc.conditioning.items()},
             "file": display_path(case.module_controller.file) if case.module_controller.file else None,
+            **installable_report(mc, case),  # fastest_pole, reduction, bandwidth, weights
         }
         evaluation = None
         if ev is not None:
@@ -238,16 +240,20 @@ def _module_controller(case: Case) -> ModuleController:
     spec = case.module_controller
     G, model = case.subsystem, case.model.model
     where = case.where("module_controller", "method") + f" = {spec.method!r}"
+    inst = spec.installable  # per-channel α and weights (files.installable)
+    alpha = inst.alpha if inst is not None and inst.alpha is not None else spec.alpha
+    weights = inst.weights if inst is not None else None
     try:
         if spec.method == "hinf":
             with warnings.catch_warnings():  # reported in report.json's warnings (design_case)
                 warnings.simplefilter("ignore", IllConditionedDesignWarning)
                 return design_hinf(
-                    G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x), gap=spec.gap,
-                    **({} if spec.gamma_margin is None else {"gamma_margin": spec.gamma_margin}),
+                    G, model, alpha=alpha, regularization=Regularization(spec.eps_n, spec.eps_x), gap=spec.gap,
+                    **({} if spec.gamma_margin is None else {"gamma_margin": spec.gamma_margin}), weights=weights,
                 )
         if spec.method == "h2":
-            return design_h2(G, model, alpha=spec.alpha, regularization=Regularization(spec.eps_n, spec.eps_x))
+            return design_h2(G, model, alpha=alpha, regularization=Regularization(spec.eps_n, spec.eps_x),
+                             weights=weights)
     except RetrofitError as exc:
         raise prefixed(where, exc) from exc
     shown = display_path(spec.file)
@@ -292,7 +298,7 @@ def design_case(case: Case) -> DesignResult:
     """
     expect_type(case, Case, "case", owner="design_case")
     G, model = case.subsystem, case.model.model
-    khat = _module_controller(case)
+    khat = installable_module_controller(case, _module_controller(case))  # bandwidth, order (issue 21)
     K = retrofit_controller(G, khat, model)
     S = simple_controller(G, khat)
     warns = list(case.model.warnings)
