@@ -74,6 +74,11 @@ _API: dict[str, str] = {
     "SimpleController": "retrofit_control.synthesis.retrofit",
     "retrofit_controller": "retrofit_control.synthesis.retrofit",
     "simple_controller": "retrofit_control.synthesis.retrofit",
+    "reduce_module_controller": "retrofit_control.synthesis.reduction",
+    "limit_bandwidth": "retrofit_control.synthesis.reduction",
+    "band_limited_module_controller": "retrofit_control.synthesis.bandwidth",
+    "Weights": "retrofit_control.synthesis.weights",
+    "FrequencyWeight": "retrofit_control.synthesis.weights",
     # limits, ride-through and anti-windup (docs/guide/limits.md)
     "saturated_controller": "retrofit_control.synthesis.antiwindup",
     "SaturatedRetrofitController": "retrofit_control.synthesis.antiwindup",

@@ -15,6 +15,7 @@ from retrofit_control.synthesis.module_controller import NOT_STABILIZING, design
 from retrofit_control.synthesis.reduction import (
     METHODS,
     fastest_pole,
+    gamma_hat,
     limit_bandwidth,
     reduce_module_controller,
     reduce_realization,
@@ -104,3 +105,35 @@ def test_bandwidth_residualizes_the_fast_modes(design):
     kb = limit_bandwidth(G, khat, M, omega_max=100.0)
     assert fastest_pole(kb) <= 100.0 and _independent_max_real(G, M, kb) < 0
     assert kb.info["reduction"].fastest_pole_full == pytest.approx(fastest_pole(khat))
+
+
+def test_band_limited_design_takes_the_cheapest_candidate(design):
+    from retrofit_control.synthesis.bandwidth import band_limited_module_controller
+
+    G, M, khat = design
+    kb = band_limited_module_controller(G, M, omega_max=50.0, alpha=0.2, designed=khat)
+    cands = kb.info["bandwidth_candidates"]
+    assert len(cands) == 3 and cands[0]["roll_off"] is None
+    red = kb.info["reduction"]
+    assert fastest_pole(kb) <= 50.0 and _independent_max_real(G, M, kb) < 0
+    assert red.gamma_hat == min(c["gamma_hat"] for c in cands if c["gamma_hat"] is not None)
+    assert red.full_order == khat.n_states and red.gamma_hat_full == pytest.approx(gamma_hat(G, khat, M))
+    retrofit_controller(G, kb, M)
+
+
+@pytest.mark.slow
+def test_grid_design_no_faster_than_20_hz():
+    """IEEE 68-bus, generator 13, BT 8, α = 0.05: K̂'s poles reach 2678 rad/s; residualizing them above 2π·20 rad/s
+    costs 160× in γ̂⁺, the roll-off design residualized about 1.5×; the result is proven to stabilize G⁺."""
+    from retrofit_control.synthesis.bandwidth import band_limited_module_controller
+    from retrofit_control.workflows.grid_export import grid_split, nominal_system
+
+    sp = grid_split(nominal_system(), 13)
+    G, M = sp.subsystem, balanced_truncation(sp.environment, 8).model
+    k0 = design_hinf(G, M, alpha=0.05)
+    w = 2 * np.pi * 20
+    kb = band_limited_module_controller(G, M, omega_max=w, alpha=0.05, designed=k0)
+    red = kb.info["reduction"]
+    assert fastest_pole(kb) <= w < fastest_pole(k0) and _independent_max_real(G, M, kb) < 0
+    plain = limit_bandwidth(G, k0, M, omega_max=w).info["reduction"]
+    assert red.gamma_hat < 0.1 * plain.gamma_hat and red.gamma_hat < 3 * red.gamma_hat_full

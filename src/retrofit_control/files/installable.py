@@ -1,4 +1,4 @@
-"""The ``[module_controller]`` keys of an installable controller: order, bandwidth and weights (issue 21).
+"""The ``[module_controller]`` keys of an installable controller: order, bandwidth and weights.
 
 .. code-block:: toml
 

@@ -162,11 +162,12 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
     lines += [
         f"| module controller | {mc['method']}, {mc['states']} states" + (f" (`{mc['file']}`)" if mc["file"] else "") + " |",
     ]
-    for key, what in (("bandwidth", "K̂ band-limited"), ("reduction", "K̂ reduced")):  # issue 21
+    for key, what in (("bandwidth", "K̂ band-limited"), ("reduction", "K̂ reduced")):  # installable K̂
         rd = mc.get(key)
         if rd:
             lines.append(f"| {what} ({rd['method']}) | {rd['full_order']} → {rd['order']} states, γ̂⁺ "
-                         f"{_fmt(rd['gamma_hat_full'], 4)} → {_fmt(rd['gamma_hat'], 4)}, stabilizes G⁺: {rd['stabilizes']} |")
+                         f"{_fmt(rd['gamma_hat_full'], 4)} → {_fmt(rd['gamma_hat'], 4)}, stabilizes G⁺: "
+                         f"{rd['stabilizes']} |")
     if mc.get("fastest_pole") is not None:
         lines.append(f"| fastest pole of K̂ | {_fmt(mc['fastest_pole'], 4)} rad/s |")
     if mc["method"] in ("hinf", "h2"):

@@ -353,6 +353,29 @@ def _gamma_hat(plus: Subsystem, K: LTI) -> float:
     return float(hinf_norm(loop.select(outputs=list(range(plus.dims.z)))))
 
 
+def gamma_hat(subsystem: Subsystem, module_controller: ModuleController, model: Environment | None = None) -> float:
+    """γ̂⁺ = ‖T̂⁺_zd‖∞ of G⁺ closed with K̂ (eq. Tul2's upstream part; ``inf`` unless stable).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    module_controller : ModuleController, LTI or control.StateSpace
+        K̂.
+    model : Environment, LTI, control.StateSpace or None
+        Ḡ_apx.
+
+    Returns
+    -------
+    float
+    """
+    G = as_subsystem(subsystem)
+    M = as_environment(model, argument="model", allow_none=True)
+    khat = as_module_controller(module_controller, G)
+    plus = balanced_design_model(design_model(G.balanced(), None if M is None else M.balanced()))
+    return _gamma_hat(plus, khat.lti)
+
+
 def _candidate(plus: Subsystem, K: LTI, r: int, method: str, subsystem: Subsystem):
     try:
         A, B, C, D = reduce_realization(K, r, method, plus)
@@ -548,6 +571,7 @@ __all__ = [
     "METHODS",
     "Reduction",
     "fastest_pole",
+    "gamma_hat",
     "limit_bandwidth",
     "reduce_module_controller",
     "reduce_realization",

@@ -298,7 +298,7 @@ def design_case(case: Case) -> DesignResult:
     """
     expect_type(case, Case, "case", owner="design_case")
     G, model = case.subsystem, case.model.model
-    khat = installable_module_controller(case, _module_controller(case))  # bandwidth, order (issue 21)
+    khat = installable_module_controller(case, _module_controller(case))  # bandwidth, order
     K = retrofit_controller(G, khat, model)
     S = simple_controller(G, khat)
     warns = list(case.model.warnings)

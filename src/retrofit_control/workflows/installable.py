@@ -1,4 +1,4 @@
-"""A case's installable module controller: band limit and reduced order after the design (issue 21).
+"""A case's installable module controller: band limit and reduced order after the design.
 
 :func:`installable_module_controller` applies ``[module_controller] bandwidth`` and ``order`` / ``reduce``
 (:mod:`retrofit_control.files.installable`) to the K̂ of the case; :func:`installable_report` is their part
@@ -10,12 +10,17 @@ from __future__ import annotations
 
 from retrofit_control.errors import RetrofitError, prefixed
 from retrofit_control.files.case import Case
-from retrofit_control.synthesis.module_controller import ModuleController
+from retrofit_control.synthesis.bandwidth import band_limited_module_controller
+from retrofit_control.synthesis.module_controller import ModuleController, Regularization
 from retrofit_control.synthesis.reduction import fastest_pole, limit_bandwidth, reduce_module_controller
 
 
 def installable_module_controller(case: Case, khat: ModuleController) -> ModuleController:
     """K̂ band-limited (``bandwidth``), then reduced (``order`` or ``reduce = "auto"``), each re-verified.
+
+    For ``hinf`` and ``h2`` the band limit is
+    :func:`~retrofit_control.synthesis.bandwidth.band_limited_module_controller` (the design residualized, or a
+    roll-off design residualized, whichever keeps γ̂⁺ smallest); for a K̂ from a file, residualization.
 
     Parameters
     ----------
@@ -41,8 +46,17 @@ def installable_module_controller(case: Case, khat: ModuleController) -> ModuleC
     G, M = case.subsystem, case.model.model
     band = None
     if spec.bandwidth is not None:
+        mc = case.module_controller
         try:
-            khat = limit_bandwidth(G, khat, M, omega_max=spec.bandwidth)
+            if mc.method in ("hinf", "h2"):  # the cheapest of residualization with and without a roll-off on u
+                opts = {} if mc.method == "h2" else {"gap": mc.gap, **({} if mc.gamma_margin is None else
+                                                                        {"gamma_margin": mc.gamma_margin})}
+                khat = band_limited_module_controller(
+                    G, M, omega_max=spec.bandwidth, method=mc.method,
+                    alpha=spec.alpha if spec.alpha is not None else mc.alpha,
+                    regularization=Regularization(mc.eps_n, mc.eps_x), weights=spec.weights, designed=khat, **opts)
+            else:
+                khat = limit_bandwidth(G, khat, M, omega_max=spec.bandwidth)
         except RetrofitError as exc:
             raise prefixed(case.where("module_controller", "bandwidth") + f" = {spec.bandwidth:g}", exc) from exc
         band = khat.info["reduction"]
@@ -80,7 +94,8 @@ def installable_report(khat: ModuleController, case: Case) -> dict:
     if spec is not None and spec.order is not None and red is not None:
         out["reduction"] = red.as_json()
     if band is not None:
-        out["bandwidth"] = {"omega_max": spec.bandwidth if spec else None, **band.as_json()}
+        out["bandwidth"] = {"omega_max": spec.bandwidth if spec else None, **band.as_json(),
+                            "candidates": khat.info.get("bandwidth_candidates")}
     w = khat.info.get("weights")
     if w is not None:
         out["weights"] = w.as_json()
