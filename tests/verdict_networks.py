@@ -197,3 +197,207 @@ def model(rng: np.random.Generator, kind: str, E: Environment) -> Environment | 
         except RetrofitError:
             return Environment.static(E.D, name="static model")
     return _random_system(rng, nv, nw, int(rng.integers(1, 5)), kind == "random_unstable")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Jordan chains at 0 (issue 23, class 1): exact networks, rounded data, an exact judge
+#
+# A momentum-conserving network is made exactly momentum-conserving in rational arithmetic (each velocity
+# row's angle entries sum to 0: the diagonal spring entry is corrected exactly), its environment gets a chain
+# of integrators that v cannot see, q1' = s·Σ w (the boundary angles), q2' = s·q1, …, so that the common
+# angle and the integrators form a Jordan block at 0 of size 1 + length.  The library is given the data
+# rounded to doubles, the corrected entries rounded to nearest or pushed by some ulps either way (which
+# moves the common angle's eigenvalue to about ±1e-15, the sign the library must not decide by), optionally
+# in a dense realization of the environment (a rational similarity T: every entry rounded, no exact zero
+# column).
+# The exact judge (:func:`exact_verdict`) reads the intended rational matrix: the minimal polynomial's
+# multiplicity of the root 0 (checked against rank A and rank A²), the null space's visibility in z, and
+# the other roots isolated by Arb.
+
+@dataclasses.dataclass
+class JordanCase:
+    label: str
+    G: Subsystem  # the data the library is given (rounded)
+    E: Environment
+    Gx: dict  # the intended network, exact (flint.fmpq_mat)
+    Ex: dict
+    length: int  # integrators in the chain (the Jordan block at 0 has size 1 + length)
+    push: int  # ulps by which the corrected entries are pushed (0: rounded to nearest)
+    dense: bool
+
+
+def _fq(M: np.ndarray):
+    import flint
+
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    return flint.fmpq_mat(M.shape[0], M.shape[1], [flint.fmpq(*float(a).as_integer_ratio()) for a in M.ravel()])
+
+
+def _zeros(r: int, c: int):
+    import flint
+
+    return flint.fmpq_mat(r, c)
+
+
+def _blocks(rows) -> object:
+    """A block matrix of fmpq_mat blocks (a list of rows of blocks)."""
+    import flint
+
+    out = []
+    for brow in rows:
+        h = brow[0].nrows()
+        for i in range(h):
+            out.append([x for B in brow for x in (B.tolist()[i] if B.ncols() else [])])
+    return flint.fmpq_mat(len(out), len(out[0]), [x for r in out for x in r])
+
+
+def _rounded(Q, push: int = 0, at=()) -> np.ndarray:
+    """The doubles of an exact matrix, rounded to nearest; the nonzero entries ``at`` pushed |push| ulps up
+    (push > 0) or down past the exact value (an exact zero is structure: it stays)."""
+    from fractions import Fraction
+
+    out = np.array([[float(Fraction(int(q.p), int(q.q))) for q in r] for r in Q.tolist()], dtype=float)
+    out = out.reshape(Q.nrows(), Q.ncols())
+    for i, j in at if push else ():
+        q = Q[i, j]
+        exact = Fraction(int(q.p), int(q.q))
+        if exact == 0:
+            continue
+        f, up = float(out[i, j]), push > 0
+        steps = abs(push)
+        while (Fraction(f) <= exact) if up else (Fraction(f) >= exact):
+            f, steps = float(np.nextafter(f, np.inf if up else -np.inf)), steps - 1
+        for _ in range(max(steps, 0)):
+            f = float(np.nextafter(f, np.inf if up else -np.inf))
+        out[i, j] = f
+    return out
+
+
+def exact_subsystem(G: Subsystem) -> dict:
+    return {k: _fq(getattr(G, k)) for k in ("A", "B", "L", "W", "Gamma", "S", "C")}
+
+
+def exact_environment(E: Environment) -> dict:
+    return {k: _fq(getattr(E, k)) if getattr(E, k).size else _zeros(*getattr(E, k).shape) for k in "ABCD"}
+
+
+def exact_preexisting(Gx: dict, Ex: dict):
+    """The pre-existing network's state matrix and z rows (eq. timepre), exactly (loop_matrices in rationals)."""
+    ne = Ex["A"].nrows()
+    top = [Gx["A"] + Gx["L"] * Ex["D"] * Gx["Gamma"], Gx["L"] * Ex["C"]]
+    bot = [Ex["B"] * Gx["Gamma"], Ex["A"]]
+    A = _blocks([top, bot])
+    Cz = _blocks([[Gx["S"], _zeros(Gx["S"].nrows(), ne)]])
+    return A, Cz
+
+
+def exact_simple_loop(Gx: dict, Ex: dict, K) -> tuple:
+    """The loop of G, Ḡ and the controller u = +K(y, w, v) (closed_loop in rationals); its z rows."""
+    A0, Cz = exact_preexisting(Gx, Ex)
+    ne = Ex["A"].nrows()
+    ny, nw = Gx["C"].nrows(), Gx["Gamma"].nrows()
+    M = _blocks([[Gx["C"], _zeros(ny, ne)], [Gx["Gamma"], _zeros(nw, ne)], [Ex["D"] * Gx["Gamma"], Ex["C"]]])
+    Bu = _blocks([[Gx["B"]], [_zeros(ne, Gx["B"].ncols())]])
+    KA, KB, KC, KD = (_fq(X) for X in (K.A, K.B, K.C, K.D))
+    A = _blocks([[A0 + Bu * KD * M, Bu * KC], [KB * M, KA]])
+    return A, _blocks([[Cz, _zeros(Cz.nrows(), K.n_states)]])
+
+
+def _null_space(A):
+    """A basis of the null space of an exact matrix (from its reduced row echelon form)."""
+    R, rank = A.rref()
+    n = A.ncols()
+    rows = R.tolist()
+    pivots = []
+    for i in range(int(rank)):
+        pivots.append(next(j for j in range(n) if rows[i][j] != 0))
+    free = [j for j in range(n) if j not in pivots]
+    basis = []
+    for f in free:
+        x = [0] * n
+        x[f] = 1
+        for i, p in enumerate(pivots):
+            x[p] = -rows[i][f]
+        basis.append(x)
+    return basis
+
+
+def exact_verdict(A, Cz) -> tuple[str, int, str]:
+    """The exact judge: ``(status, size of the largest Jordan block at 0, reason)`` of x' = A x (rational A).
+
+    Unstable when 0 has a Jordan chain (x² divides the minimal polynomial; rank A > rank A²), when a null
+    vector is seen by z (``Cz``), or when another root of the minimal polynomial has Re ≥ 0; undecided when
+    Arb cannot separate a root from the axis at 512 bits; stable otherwise.
+    """
+    import flint
+
+    mp = A.minpoly()
+    coeffs = [mp[i] for i in range(mp.degree() + 1)]
+    m0 = next(i for i, c in enumerate(coeffs) if c != 0)
+    r1, r2 = int(A.rank()), int((A * A).rank())
+    assert (m0 >= 2) == (r1 > r2), (m0, r1, r2)
+    if m0 >= 2:
+        return "unstable", m0, f"Jordan chain at 0 (rank A = {r1} > rank A² = {r2})"
+    if m0 == 1:
+        for x in _null_space(A):
+            col = flint.fmpq_mat(len(x), 1, x)
+            if any(e != 0 for e in (Cz * col).entries()):
+                return "unstable", 1, "a null vector seen by z"
+    rest = flint.fmpq_poly(coeffs[m0:]).numer()
+    if rest.degree() <= 0:
+        return "stable", m0, "no other root"
+    for prec in (64, 128, 512):
+        with flint.ctx.workprec(prec):
+            re = [z.real for z, _ in rest.complex_roots()]
+        if any(r > 0 for r in re) or any(r.is_exact() and r.is_zero() for r in re):
+            return "unstable", m0, "a root with Re λ ≥ 0"
+        if all(r < 0 for r in re):
+            return "stable", m0, "every other root has Re λ < 0"
+    return "undecided", m0, "a root straddles the axis at 512 bits"
+
+
+def jordan_case(rng: np.random.Generator, net: SoakNetwork, length: int, push: int = 0, *, dense: bool = False,
+                scale: float | None = None) -> JordanCase:
+    """The network ``net`` (momentum-conserving) made exact, with a chain of ``length`` integrators v cannot see."""
+    import flint
+
+    assert net.momentum and length >= 1
+    G, E = net.G, net.E
+    Gx, Ex = exact_subsystem(G), exact_environment(E)
+    n, ne = G.n, E.n_states
+    n_sub, n_env = n // 2, ne // 2
+    v = flint.fmpq_mat(n + ne, 1, [1] * n_sub + [0] * n_sub + [1] * n_env + [0] * n_env)
+    A0, _ = exact_preexisting(Gx, Ex)
+    r = (A0 * v).entries()
+    GA, EA = Gx["A"], Ex["A"]
+    for i in range(n_sub):
+        GA[n_sub + i, i] = GA[n_sub + i, i] - r[n_sub + i]
+    for j in range(n_env):
+        EA[n_env + j, j] = EA[n_env + j, j] - r[n + n_env + j]
+    assert not any(e != 0 for e in (exact_preexisting(Gx, Ex)[0] * v).entries())
+    # the chain: q1' = s Σ w, q_k' = s q_(k-1); nothing reads q
+    s = flint.fmpq(*float(scale if scale is not None else 2.0 ** int(rng.integers(-3, 4))).as_integer_ratio())
+    nw = E.n_w
+    A = [[EA[i, j] for j in range(ne)] + [0] * length for i in range(ne)]
+    for k in range(length):
+        A.append([0] * (ne + length))
+        if k:
+            A[-1][ne + k - 1] = s
+    B = [[Ex["B"][i, j] for j in range(nw)] for i in range(ne)] + [[s] * nw] + [[0] * nw for _ in range(length - 1)]
+    m = ne + length
+    HA = flint.fmpq_mat(m, m, [x for row in A for x in row])
+    HB = flint.fmpq_mat(m, nw, [x for row in B for x in row])
+    HC = _blocks([[Ex["C"], _zeros(Ex["C"].nrows(), length)]])
+    HD = Ex["D"]
+    if dense:  # a rational similarity mixing every state of the environment: no exact zero is left
+        N = rng.integers(-2, 3, (m, m)) / 8.0
+        T = _fq(np.eye(m) + N)
+        Ti = T.inv()
+        HA, HB, HC = Ti * HA * T, Ti * HB, HC * T
+    Hx = {"A": HA, "B": HB, "C": HC, "D": HD}
+    g_at = [(n_sub + i, i) for i in range(n_sub)]  # the corrected spring entries, pushed
+    e_at = [] if dense else [(n_env + j, j) for j in range(n_env)]
+    Gr = dataclasses.replace(G, A=_rounded(GA, push, g_at))
+    Er = Environment(_rounded(HA, push, e_at), _rounded(HB), _rounded(HC), E.D, name=f"chain of {length}")
+    label = f"chain {length}, {'dense' if dense else 'triangular'}, push {push:+d}"
+    return JordanCase(label, Gr, Er, Gx, Hx, length, push, dense)

@@ -8,6 +8,13 @@ rigorously with the a priori rounding error of the product): ``A`` is then withi
 (the data's rounding) of ``A₀ = A − (A v) e_kᵀ``, which has ``v`` as an exact null vector that z cannot see.
 That mode is set aside and the rest of the spectrum of ``A₀``, ``A[~k, ~k] − v[~k] A[k, ~k]``
 (:func:`deflate`), is judged.
+
+What is judged must not hold a **structural zero**: an eigenvalue that is 0 within the same rounding, whose
+sign (±1e-15) rounding decides.  :func:`zero_structure` proves that the judged (deflated) matrix is
+nonsingular under every entrywise relative perturbation up to :data:`ZERO_TOL`, or else exhibits its
+near-null vector and classifies it: a **Jordan chain at 0** over the proven null modes (``A x = Σ cᵢ vᵢ``
+solvable within :data:`NULL_TOL`: the state grows without bound), or a null vector of ``A`` that was not
+set aside; either makes the verdict "unstable", and where neither proof succeeds it is "undecided".
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.modal import ModalForm, matrix_scale
+from retrofit_control.linalg.scaling import balanced
 
 #: Row-relative residual under which a vector counts as a structural null vector (θ = 1, θ̇ = 0) of a
 #: state matrix and as invisible in an output: ``|(A v)ᵢ| ≤ NULL_TOL · Σⱼ|Aᵢⱼ| · ‖v‖∞`` for every row.
@@ -25,12 +33,22 @@ NULL_TOL = 1e-12
 #: Eigenvalues with ``|λ| ≤ NULL_BAND · max(1, ‖A‖₁)`` are the candidates for the null mode.
 NULL_BAND = 1e-8
 
+#: With no eigenvector proven, the smallest singular vector is tried when an eigenvalue has
+#: ``|λ| ≤ CHAIN_BAND · max(1, ‖A‖₁)``: a null vector inside a Jordan block at 0 that rounding split into
+#: eigenvalues ``ε^(1/k)`` (``k ≤ 4``) apart.
+CHAIN_BAND = 1e-3
+
 #: Distances to an integer within which an entry of a candidate null vector (an eigenvector, or a controller
 #: extension) is snapped to it, tried in turn (the candidate is then proven or refused by
 #: :func:`verify_null_mode` alike): 1e-9 for a well-conditioned problem; 1e-6 for stiff controllers
 #: (measured: a three-operator loop at α = 0.01 with ‖A_K‖₁ ≈ 3.8e3 has its copied entries 3e-9 off 1 and
 #: 2.7e-9 off 0).
 SNAP_TOLS = (1e-9, 1e-6)
+
+#: Entrywise relative perturbation of the data (its rounding, with a wide margin: about 450 ulps) under
+#: which :func:`zero_structure` must prove the judged matrix nonsingular before 0 is excluded from its
+#: spectrum; between this and :data:`NULL_TOL` the structure is undecided.
+ZERO_TOL = 1e-13
 
 _EPS = float(np.finfo(float).eps)
 
@@ -161,15 +179,24 @@ def deflate_with_error(A: np.ndarray, modes: tuple) -> tuple[np.ndarray, np.ndar
     (numpy.ndarray, numpy.ndarray)
         The deflated matrix and the bound.
     """
+    A, err, _ = _deflate_with_bounds(A, modes)
+    return A, err
+
+
+def _deflate_with_bounds(A: np.ndarray, modes: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`deflate`, the bound of its rounding, and the magnitude ``M`` of its data: an entrywise relative
+    perturbation ``|ΔA| ≤ τ |A|`` perturbs the deflated matrix by at most ``τ M`` (the deflation is linear in A)."""
     err = np.zeros_like(A)
+    mag = np.abs(A)
     for m in modes:
         k, v = m.index, m.vector
         idx = _others(A.shape[0], k)
         av = np.abs(v[idx])
         err = (err[np.ix_(idx, idx)] + np.outer(av, err[k, idx])
                + 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(av, np.abs(A[k, idx]))))
+        mag = mag[np.ix_(idx, idx)] + np.outer(av, mag[k, idx])
         A = _deflate_one(A, v, k)
-    return A, err
+    return A, err, mag
 
 
 def deflate(A: np.ndarray, mode) -> np.ndarray:
@@ -199,7 +226,8 @@ def deflate(A: np.ndarray, mode) -> np.ndarray:
 
 
 def verify_null_mode(
-    A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j, index: int | None = None
+    A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j, index: int | None = None, *,
+    zero_rows: bool = False,
 ) -> NullMode | None:
     """``v`` as a :class:`NullMode` of ``(A, C)`` when the rigorous row-relative residuals pass :data:`NULL_TOL`.
 
@@ -215,6 +243,9 @@ def verify_null_mode(
         The double-precision eigenvalue of the candidate, for the report.
     index : int, optional
         The entry to normalize (default: the largest in magnitude).
+    zero_rows : bool
+        Accept rows of ``A`` that are exactly zero (their residual is exactly 0).  By default such a row (a
+        state whose derivative is 0) refuses every vector: no null mode is set aside through it.
 
     Returns
     -------
@@ -234,6 +265,8 @@ def verify_null_mode(
             continue
         res = _residual_upper(M, v)
         rows = np.abs(M).sum(axis=1) * float(np.max(np.abs(v)))
+        if zero_rows:
+            res = np.where(np.any(M != 0, axis=1), res, 0.0)
         if np.any(res > NULL_TOL * rows):
             return None
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -265,7 +298,9 @@ def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, m
 
     The real eigenvalues with ``|λ| ≤ NULL_BAND·max(1, ‖A‖₁)`` are the candidates, nearest 0 first; a
     candidate's eigenvector, with entries within each of :data:`SNAP_TOLS` of an integer snapped to it
-    (θ = 1, θ̇ = 0), or else as computed, must pass :func:`verify_null_mode`; then ``A`` is deflated
+    (θ = 1, θ̇ = 0), or else as computed, must pass :func:`verify_null_mode` (failing every eigenvector, the
+    smallest singular vector is tried when an eigenvalue is within :data:`CHAIN_BAND`: the null vector of a
+    Jordan block that rounding split); then ``A`` is deflated
     (:func:`deflate`) and the next is sought in what is left.  Each mode, lifted back to the original
     coordinates, must again be a null vector of ``A`` invisible in ``C`` (so that a Jordan chain at 0, whose
     second vector is not, is never set aside).  An empty tuple when there is no such mode or none can be proven.
@@ -310,14 +345,38 @@ def find_null_modes(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None, m
                     break
             if found is not None:
                 break
+        via_svd = False
+        if found is None and lam.size and float(np.min(np.abs(lam))) <= CHAIN_BAND * scale:
+            # a null vector in a (rounded) Jordan block: its eigenvectors are only √ε accurate, the smallest
+            # singular vector is accurate to ε
+            found = _svd_candidate(Acur, Ccur, A0, C0, removed, complex(lam[int(np.argmin(np.abs(lam)))]))
+            via_svd = found is not None
         if found is None:
             break
         modes.append(found)
         removed.append(_lift_index(found.index, removed))
         Acur = _deflate_one(Acur, found.vector, found.index)
         Ccur = Ccur[:, _others(Ccur.shape[1], found.index)] if Ccur.size else Ccur[:, : Acur.shape[0]]
-        dec = eigendecomposition(Acur, None) if cand.size > 1 else None
+        dec = eigendecomposition(Acur, None) if cand.size > 1 or via_svd else None
     return tuple(modes)
+
+
+def _svd_candidate(A: np.ndarray, C: np.ndarray, A0: np.ndarray, C0: np.ndarray, removed: list[int],
+                   eigenvalue: complex) -> NullMode | None:
+    """The smallest singular vector of ``A`` (balanced), snapped like an eigenvector, as a null mode candidate
+    (proven on ``A`` and, lifted, on ``A0`` as in :func:`find_null_modes`)."""
+    Ab, _, _, d = balanced(A)
+    u = _near_null_vector(Ab)
+    if u is None:
+        return None
+    u = u if d is None else u * d
+    u = u / u[int(np.argmax(np.abs(u)))]
+    for w in [np.where(np.abs(u - np.round(u)) <= tol, np.round(u), u) for tol in SNAP_TOLS] + [u]:
+        mode = verify_null_mode(A, C, w, eigenvalue)
+        if mode is not None and verify_null_mode(A0, C0, _lift(mode.vector, removed), eigenvalue,
+                                                 index=_lift_index(mode.index, removed)) is not None:
+            return mode
+    return None
 
 
 def _lift_index(k: int, removed: list[int]) -> int:
@@ -400,11 +459,197 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class ZeroStructure:
+    """Whether 0 is an eigenvalue of a judged matrix within the data's rounding (:func:`zero_structure`).
+
+    Attributes
+    ----------
+    status : str
+        ``"nonsingular"`` (proven: no matrix within :data:`ZERO_TOL` of the judged one is singular, so no
+        structural zero is left), ``"chain"`` (proven within :data:`NULL_TOL`: a Jordan chain at 0 over the
+        proven null modes, ``A x = Σ cᵢ vᵢ``), ``"null"`` (proven within :data:`NULL_TOL`: a null vector of
+        ``A`` that is not set aside) or ``"unknown"`` (neither could be proven).
+    reason : str
+        What was proven, for a verdict's reason.
+    vector : numpy.ndarray or None
+        For ``"chain"`` and ``"null"``: ``x`` in the coordinates of ``A``.
+    bound : float
+        The bound of the nonsingularity proof (< 1 proves it).
+    """
+
+    status: str
+    reason: str
+    vector: np.ndarray | None = None
+    bound: float = float("inf")
+
+    @property
+    def structural_zero(self) -> bool:
+        """True for a proven structural zero (``"chain"`` or ``"null"``): the matrix is not stable."""
+        return self.status in ("chain", "null")
+
+
+def singularity_bound(M: np.ndarray, P: np.ndarray, iterations: int = 40) -> float:
+    """A rigorous upper bound ``β`` of the spectral radius of ``|I − X M| + |X| P`` for ``X ≈ M⁻¹``: ``β < 1``
+    proves that ``M + E`` is nonsingular for every ``|E| ≤ P`` (entrywise).
+
+    ``X (M + E) = I − F + X E`` with ``F = I − X M``, and ``ρ(−F + X E) ≤ ρ(|F| + |X| P) = ρ(B)``: below 1, the
+    product is nonsingular.  ``ρ(B) ≤ maxᵢ (B y)ᵢ / yᵢ`` for every positive ``y`` (Collatz–Wielandt); ``y``
+    is a few power iterations of ``B`` (close to its Perron vector, so the bound is invariant under the
+    diagonal scaling of ``M``, unlike ‖B‖∞).  The rounding of the computed ``X M`` (``γₙ |X| |M|``, Higham
+    Thm. 3.5) and of the products is bounded a priori.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Real square matrix.
+    P : numpy.ndarray
+        Nonnegative entrywise bound of the perturbations, same shape.
+    iterations : int
+        Power iterations for ``y``.
+
+    Returns
+    -------
+    float
+        ``inf`` when ``M`` cannot be inverted in double precision.
+    """
+    n = M.shape[0]
+    if n == 0:
+        return 0.0
+    try:
+        with np.errstate(all="ignore"):
+            X = np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        return float("inf")
+    if not np.all(np.isfinite(X)):
+        return float("inf")
+    g = (n + 2) * _EPS / (1 - (n + 2) * _EPS)
+    with np.errstate(all="ignore"):
+        B = np.abs(np.eye(n) - X @ M) + np.abs(X) @ (2 * g * np.abs(M) + P)
+        if not np.all(np.isfinite(B)):
+            return float("inf")
+        B = B * (1 + 4 * g)  # the rounding of the products and of |I − X M|
+        y = np.ones(n)
+        for _ in range(iterations):
+            y = B @ y
+            top = float(np.max(y))
+            if not (np.isfinite(top) and top > 0):
+                return float(np.max(B.sum(axis=1))) if top == 0 else float("inf")
+            y = y / top + 1e-30
+        b = float(np.max((B @ y) / y)) * (1 + 2 * g)
+    return b if np.isfinite(b) else float("inf")
+
+
+def _near_null_vector(M: np.ndarray) -> np.ndarray | None:
+    """The right singular vector of the smallest singular value of ``M`` with its rows normalized."""
+    rows = np.abs(M).sum(axis=1)
+    rows[rows == 0] = 1.0
+    try:
+        _, _, vt = np.linalg.svd(M / rows[:, None])
+    except np.linalg.LinAlgError:
+        return None
+    u = vt[-1]
+    return u if np.all(np.isfinite(u)) else None
+
+
+def _lifted_modes(modes: tuple) -> tuple[list[np.ndarray], list[int]]:
+    """The modes' vectors in the original coordinates (zeros at the states removed before each) and the
+    original indices removed."""
+    vectors: list[np.ndarray] = []
+    removed: list[int] = []
+    for m in modes:
+        vectors.append(_lift(m.vector, removed))
+        removed.append(_lift_index(m.index, removed))
+    return vectors, removed
+
+
+@blas_pinned
+def zero_structure(A: np.ndarray, null_mode=None) -> ZeroStructure:
+    """Is 0 an eigenvalue of ``A`` within the data's rounding, besides its proven null modes?  Decided
+    structurally, never by the sign of a rounding residue.
+
+    The matrix judged is the deflation ``D`` of ``A`` (:func:`deflate`; ``A`` itself without modes), balanced.
+
+    1. **No structural zero**: :func:`singularity_bound` proves ``D + E`` nonsingular for every perturbation
+       ``|E|`` of the size of an entrywise relative change :data:`ZERO_TOL` of ``A``: 0 is a simple
+       eigenvalue of each proven null mode, and nothing else is 0.
+    2. Otherwise the near-null vector ``u`` of ``D`` (smallest singular vector) must pass
+       :func:`verify_null_mode` on ``D`` (``D`` is within :data:`NULL_TOL` of a singular matrix, the standard
+       by which the null modes themselves are proven).  Lifted to ``x`` (zeros at the deflated states),
+       ``A x = Σ cᵢ vᵢ + (D u, lifted)`` over the null vectors ``vᵢ``: ``x`` is either a null vector of ``A``
+       (``A x ≈ 0``: a zero that is not set aside) or, proven by :func:`verify_null_mode` of ``[A, −V]`` on
+       ``[x; c]``, the second vector of a **Jordan chain at 0** (``A² x ≈ 0 ≠ A x``: the state grows
+       without bound).
+    3. Neither proof: ``"unknown"``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix.
+    null_mode : NullMode or sequence of NullMode, optional
+        Its proven null modes (:func:`find_null_modes`, :func:`extended_null_modes`), set aside.
+
+    Returns
+    -------
+    ZeroStructure
+    """
+    A = np.asarray(A, dtype=float)
+    modes = as_modes(null_mode)
+    D, err, mag = _deflate_with_bounds(A, modes)
+    if D.shape[0] == 0:
+        return ZeroStructure("nonsingular", "no state besides the null modes", bound=0.0)
+    Db, _, _, d = balanced(D)
+    P = ZERO_TOL * mag + err
+    if d is not None:
+        P = P * (d[None, :] / d[:, None])
+    bound = singularity_bound(Db, P)
+    what = "the matrix with its proven null mode(s) deflated" if modes else "the matrix"
+    if bound < 1:
+        return ZeroStructure("nonsingular", f"{what} is nonsingular under every relative change up to {ZERO_TOL:g} "
+                             f"of its entries (bound {bound:.2g} < 1)", bound=bound)
+    ub = _near_null_vector(Db)
+    u = None if ub is None else (ub if d is None else ub * d)
+    proof = None if u is None else verify_null_mode(D, np.zeros((0, D.shape[0])), u, zero_rows=True)
+    if proof is None:
+        return ZeroStructure(
+            "unknown", f"an eigenvalue of {what} may be 0 within the data's rounding: it is neither proven "
+            f"nonsingular under relative changes up to {ZERO_TOL:g} (bound {bound:.2g} ≥ 1) nor within {NULL_TOL:g} of "
+            "a singular matrix", bound=bound)
+    vectors, removed = _lifted_modes(modes)
+    x = _lift(proof.vector, removed)
+    n = A.shape[0]
+    if verify_null_mode(A, np.zeros((0, n)), x, zero_rows=True) is not None:
+        if len(modes) + 1 < n:  # set that zero aside too: a chain over it is the likelier structure
+            deeper = zero_structure(A, (*modes, proof))
+            if deeper.status == "chain":
+                return ZeroStructure("chain", deeper.reason, deeper.vector, bound)
+        besides = " besides the proven null mode(s)" if modes else ""
+        return ZeroStructure(
+            "null", f"0 is an eigenvalue of the matrix within the data's rounding (A x ≈ 0, residual ≤ {NULL_TOL:g} "
+            f"of each row, for a vector x that is not a proven null mode z cannot see){besides}", x, bound)
+    if vectors:
+        V = np.column_stack(vectors)
+        c = np.linalg.lstsq(V, A @ x, rcond=None)[0]
+        chain = verify_null_mode(np.hstack([A, -V]), np.zeros((0, n + V.shape[1])), np.concatenate([x, c]),
+                                 zero_rows=True)
+        if chain is not None:
+            return ZeroStructure(
+                "chain", f"a Jordan chain at 0: A x = Σ cᵢ vᵢ over the proven null vector(s) vᵢ is solvable within "
+                f"the data's rounding (residual ≤ {NULL_TOL:g} of each row: rank A > rank A² structurally), so the state "
+                "grows without bound", x, bound)
+    return ZeroStructure(
+        "unknown", f"{what} is within {NULL_TOL:g} of a singular matrix, but its near-null vector is neither a null "
+        "vector of the matrix nor a Jordan chain over its proven null mode(s)", x, bound)
+
+
 __all__ = [
     "NULL_BAND",
     "NULL_TOL",
+    "CHAIN_BAND",
     "SNAP_TOLS",
+    "ZERO_TOL",
     "NullMode",
+    "ZeroStructure",
     "as_modes",
     "deflate",
     "deflate_with_error",
@@ -413,5 +658,7 @@ __all__ = [
     "extended_null_modes",
     "find_null_mode",
     "find_null_modes",
+    "singularity_bound",
     "verify_null_mode",
+    "zero_structure",
 ]

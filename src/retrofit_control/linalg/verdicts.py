@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.modal import ModalForm, modal_form
+from retrofit_control.linalg.modal import ModalForm, matrix_scale, modal_form
 from retrofit_control.linalg.null_modes import (
     NULL_BAND,
     NULL_TOL,
@@ -47,6 +47,7 @@ from retrofit_control.linalg.null_modes import (
     find_null_mode,
     find_null_modes,
     verify_null_mode,
+    zero_structure,
 )
 from retrofit_control.linalg.scaling import balanced
 
@@ -324,13 +325,34 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
         v = fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err)
     note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
     if v.status != "undecided":
-        return StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
-    c = certified_verdict(A if modes else Ab, null_mode=modes, scaling=d if modes else None)
-    if c.status == "undecided":
+        out = StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
+    else:
+        c = certified_verdict(A if modes else Ab, null_mode=modes, scaling=d if modes else None)
+        reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
+        out = StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
+                               hidden, v.worst, modes)
+    out = _structural_zero_check(A, modes, out)
+    if out.status == "undecided":
         _STATS["undecided"] += 1
-    reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
-    return StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
-                            hidden, v.worst, modes)
+    return out
+
+
+def _structural_zero_check(A: np.ndarray, modes: tuple, v: StabilityVerdict) -> StabilityVerdict:
+    """``v`` unless 0 may be an eigenvalue of what was judged (:func:`zero_structure`): a verdict that a residue
+    of rounding could have decided (stable, undecided, or unstable by a real part of rounding size) is
+    re-decided structurally — unstable for a proven Jordan chain at 0 or a zero not set aside; a stable
+    verdict becomes undecided when neither that nor nonsingularity is proven (an unstable one stays)."""
+    if v.status == "unstable" and v.max_real > NULL_BAND * max(1.0, matrix_scale(A)):
+        return v
+    z = zero_structure(A, modes)
+    if z.status == "nonsingular" or (v.status == "unstable" and not z.structural_zero):
+        return v  # an instability proven on the matrix as given is kept
+    if z.structural_zero:
+        return StabilityVerdict("unstable", v.max_real, reason=f"structural zero: {z.reason} (the eigenvalues: {v.status}, "
+                                f"{v.reason})", certified=v.certified, hidden=v.hidden, worst=v.worst,
+                                null_modes=v.null_modes)
+    return StabilityVerdict("undecided", v.max_real, reason=f"{z.reason} (the eigenvalues: {v.status}, {v.reason})",
+                            certified=v.certified, hidden=v.hidden, worst=v.worst, null_modes=v.null_modes)
 
 
 def combine(verdicts: list[StabilityVerdict], labels: list[str]) -> StabilityVerdict:
