@@ -110,7 +110,7 @@ def cascade(subsystem: Subsystem, environment: Environment, controller: Retrofit
         ``controller`` is not a RetrofitController, or another argument of the wrong type.
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     controller = as_retrofit_controller(controller, caller="cascade")
     Mdl = controller.model
     d = G.dims
@@ -195,7 +195,7 @@ def cascade_formula(
         Shape ``(len(omega), dim z, dim d)``.
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     controller = as_retrofit_controller(controller, caller="cascade_formula")
     up = cascade(G, E, controller).upstream
     d = G.dims

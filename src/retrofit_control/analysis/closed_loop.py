@@ -49,12 +49,12 @@ def closed_loop(subsystem: Subsystem, environment: Environment, controller=None)
         A controller that does not map (y, w, v) to u.
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     d = G.dims
     A0 = loop_matrices(G, E)
     ne = E.n_states
     n0 = G.n + ne
-    K = as_controller(controller)
+    K = as_controller(controller, subsystem=G)
     # measurement (y, w, v) as a function of (x, x_e)
     Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
     Me = np.vstack([np.zeros((d.y + d.w, ne)), E.C])
@@ -111,7 +111,7 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
     """
     G = as_subsystem(subsystem)
     d = G.dims
-    K = as_controller(controller, allow_none=False)
+    K = as_controller(controller, allow_none=False, subsystem=G)
     G.check_controller(K)
     My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
     Kv = K.D[:, d.y + d.w :]
@@ -152,7 +152,7 @@ def loop_verdict(
     StabilityVerdict
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     if loop is None:
         loop = closed_loop(G, E, controller)
     pre, modes = preexisting_verdict(G, E)

@@ -105,7 +105,7 @@ def evaluate_retrofit(
         ``controller`` is not a RetrofitController, or another argument of the wrong type.
     """
     subsystem = as_subsystem(subsystem)
-    environment = as_environment(environment)
+    environment = as_environment(environment, subsystem=subsystem)
     controller = as_retrofit_controller(controller, caller="evaluate_retrofit")
     if cas is None:  # on well-scaled realizations of G, Ḡ, Ḡ_apx and K̂: the numbers do not depend on state scaling
         cas = cascade(*_balanced_retrofit(subsystem, environment, controller))
@@ -234,11 +234,11 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     LoopVerdict
     """
     subsystem = as_subsystem(subsystem)
-    environment = as_environment(environment)
+    environment = as_environment(environment, subsystem=subsystem)
     if isinstance(controller, RetrofitController):
         v, hinf = _cascade_verdict_and_norm(cascade(*_balanced_retrofit(subsystem, environment, controller)))
         return LoopVerdict(stable=v.stable, hinf=hinf, max_real=v.max_real, worst_eigenvalue=v.worst, verdict=v)
-    K = as_controller(controller)
+    K = as_controller(controller, subsystem=subsystem)
     G, E = subsystem.balanced(), environment.balanced()
     Kb = None if K is None else K.balanced()
     loop = closed_loop(G, E, Kb)

@@ -118,7 +118,7 @@ def simulate(
     if t.ndim != 1 or len(t) < 2 or not np.all(np.isfinite(t)) or t[1] <= t[0] or not np.allclose(np.diff(t), t[1] - t[0]):
         raise ShapeError("t must be an increasing uniform time grid with at least two points")
     G = as_subsystem(subsystem)
-    environment = as_environment(environment)
+    environment = as_environment(environment, subsystem=G)
     dims = G.dims
     linear = controller.linear if isinstance(controller, SaturatedRetrofitController) else controller
     loop = closed_loop(G, environment, linear)

@@ -23,10 +23,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from retrofit_control.errors import ShapeError
-from retrofit_control.model.convert import as_environment, as_subsystem
+from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
 from retrofit_control.model.sparse import SparseEnvironment
 from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.retrofit import controller_lti
 
 
 def sparse_closed_loop(
@@ -55,7 +54,7 @@ def sparse_closed_loop(
     G = as_subsystem(subsystem)
     E = environment
     if not isinstance(E, SparseEnvironment):
-        E = SparseEnvironment.from_dense(as_environment(environment))
+        E = SparseEnvironment.from_dense(as_environment(environment, subsystem=G))
     d = G.dims
     if E.D.shape != (d.v, d.w):
         raise ShapeError(f"environment maps {E.D.shape[1]} inputs to {E.D.shape[0]} outputs; G needs w → v")
@@ -64,7 +63,7 @@ def sparse_closed_loop(
         [[sp.csr_matrix(G.A + G.L @ E.D @ G.Gamma), sp.csr_matrix(G.L) @ E.C], [E.B @ sp.csr_matrix(G.Gamma), E.A]],
         format="csr",
     )
-    K = controller_lti(controller)
+    K = as_controller(controller, subsystem=G)
     Bd = np.vstack([G.W, np.zeros((ne, d.d))])
     Cz = sp.hstack([sp.csr_matrix(G.S), sp.csr_matrix((d.z, ne))], format="csr")
     if K is None:

@@ -209,4 +209,75 @@ def read_arrays(
         raise InputFileError(f"{shown}: cannot read the file ({type(exc).__name__}: {exc})") from exc
 
 
-__all__ = ["SUFFIXES", "array_names", "array_shapes", "read_arrays"]
+#: Most names a label array of :func:`read_labels` may hold.
+MAX_LABELS = 100_000
+
+
+def _label_list(value, shown: str, name: str) -> list[str]:
+    """The strings of a label array: a NumPy string array, a MATLAB cell array of strings or a char matrix."""
+    arr = np.asarray(value)
+    if arr.dtype.kind in "US":  # a MATLAB char matrix holds one name a row, padded with blanks
+        return [(x.decode() if isinstance(x, bytes) else str(x)).rstrip() for x in arr.reshape(-1)]
+    if arr.dtype.kind == "O":  # a MATLAB cell array (scipy.io.loadmat), each cell a string
+        out = []
+        for cell in arr.reshape(-1):
+            c = np.asarray(cell)
+            if c.dtype.kind not in "US" or c.size > 1:
+                raise InputFileError(f"{shown}: array {name} must hold signal names (strings), got a cell of {c.dtype}")
+            out.append(str(c.reshape(-1)[0]) if c.size else "")
+        return out
+    raise InputFileError(f"{shown}: array {name} must hold signal names (strings), got {arr.dtype} numbers")
+
+
+def read_labels(path: str | os.PathLike, names: tuple[str, ...]) -> dict[str, list[str]]:
+    """Read the string arrays ``names`` (signal names, e.g. a controller file's ``inputs`` and ``outputs``)
+    that are present in a ``.npz`` or ``.mat`` file.
+
+    A ``.npz`` string array is read without pickles (``allow_pickle`` is never set); a ``.mat`` cell array
+    of strings (as :func:`retrofit_control.files.matrices.mat_bytes` writes) or char array is read by SciPy.
+    Numbers, nested cells and arrays of more than :data:`MAX_LABELS` names are refused.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    names : tuple of str
+        The arrays to read when present.
+
+    Returns
+    -------
+    dict
+        ``name -> list of str`` for each array present (absent arrays are left out).
+
+    Raises
+    ------
+    InputFileError
+        As :func:`read_arrays`, or an array that does not hold strings.
+    """
+    path = check_input_file(path)
+    shown = display_path(path)
+    shapes = array_shapes(path)
+    wanted = [n for n in names if n in shapes]
+    for n in wanted:
+        if math.prod(shapes[n]) > MAX_LABELS:
+            raise InputFileError(f"{shown}: array {n} holds {math.prod(shapes[n])} names, more than {MAX_LABELS}")
+    if not wanted:
+        return {}
+    try:
+        if path.suffix.lower() == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                raw = {n: data[n] for n in wanted}
+        else:
+            import scipy.io
+
+            raw = scipy.io.loadmat(path, variable_names=wanted, squeeze_me=False)
+    except MemoryError:
+        raise
+    except ValueError as exc:  # an object array in a .npz: pickled data are never loaded
+        raise InputFileError(f"{shown}: arrays {wanted} must hold signal names (strings) ({exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - numpy/scipy raise many types on corrupt files
+        raise InputFileError(f"{shown}: cannot read the file ({type(exc).__name__}: {exc})") from exc
+    return {n: _label_list(raw[n], shown, n) for n in wanted}
+
+
+__all__ = ["MAX_LABELS", "SUFFIXES", "array_names", "array_shapes", "read_arrays", "read_labels"]

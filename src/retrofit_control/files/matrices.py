@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from retrofit_control.errors import InputFileError, RetrofitError, ShapeError, prefixed
-from retrofit_control.files.arrays import read_arrays
+from retrofit_control.files.arrays import read_arrays, read_labels
 from retrofit_control.files.atomic import atomic_write_bytes
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import real_array
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.model.convert import FEEDBACK_SIGN
+from retrofit_control.model.convert import FEEDBACK_SIGN, as_controller
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 
@@ -161,7 +161,9 @@ def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: st
     -------
     LTI
         u = +K(y, w, v).  A file with ``feedback_sign`` = −1 (a controller written for u = −K(y, w, v),
-        the python-control and MATLAB convention) is negated on reading; without the array, +1.
+        the python-control and MATLAB convention) is negated on reading; without the array, +1.  The
+        file's ``inputs`` and ``outputs`` arrays name its signals: matched to G's by name (reordered, or
+        refused when they differ or do not name every signal; :mod:`retrofit_control.model.signals`).
 
     Raises
     ------
@@ -186,7 +188,8 @@ def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: st
             f"{shown}: matrix D has shape {K.D.shape}, expected ({d.u}, {n_in}): the controller must map "
             f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
         )
-    return K
+    names = read_labels(path, ("inputs", "outputs"))  # matched to G's signals by name (model.signals)
+    return as_controller(K, argument=shown, subsystem=subsystem, inputs=names.get("inputs"), outputs=names.get("outputs"))
 
 
 def load_controller(path: str | os.PathLike, case: Case) -> LTI:

@@ -9,15 +9,20 @@ subsystem G            :class:`~retrofit_control.model.systems.Subsystem` only. 
                        :class:`control.StateSpace` does not say which signals are v, d, u and w, z, y:
                        it is refused with a pointer to :meth:`Subsystem.from_statespace`.
 environment Ḡ,         :class:`~retrofit_control.model.systems.Environment`, :class:`~retrofit_control.linalg.lti.LTI`
-model Ḡ_apx            or a continuous-time :class:`control.StateSpace` with inputs w and outputs v (in the
-                       order of G's w and v).
+model Ḡ_apx            or a continuous-time :class:`control.StateSpace` with inputs w and outputs v (named
+                       like G's w and v in any order, or unnamed: in G's order).
 controller K           a controller of the package (:class:`ControllerSystem`), an
                        :class:`~retrofit_control.linalg.lti.LTI` or a :class:`control.StateSpace` with
-                       inputs (y, w, v) and outputs u, acting as u = +K(y, w, v).
+                       inputs (y, w, v) and outputs u (named like G's, in any order, or unnamed: in that
+                       order), acting as u = +K(y, w, v).
 =====================  ================================================================================
 
 Anything else raises :class:`~retrofit_control.errors.SystemTypeError` naming the argument and the types
-accepted.  :class:`ControllerSystem` is the base of the package's controllers: each *is* a labelled
+accepted.  Given the subsystem (``subsystem=G``), the environment's and the controller's signals are matched
+to G's by name (:mod:`retrofit_control.model.signals`): reordered where both carry names, refused with a
+:class:`~retrofit_control.errors.ShapeError` naming the signals where the names differ.
+
+:class:`ControllerSystem` is the base of the package's controllers: each *is* a labelled
 :class:`control.StateSpace`, so ``control.bode(K)``, ``control.forced_response(K, …)`` and
 ``control.interconnect([plant, K], …)`` take it as it is.
 
@@ -28,10 +33,14 @@ feedback in python-control's terms: close a loop with ``control.feedback(plant, 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from retrofit_control.errors import SystemTypeError
+import numpy as np
+
+from retrofit_control.errors import ShapeError, SystemTypeError
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.signals import is_identity, match_signals
 from retrofit_control.model.systems import Environment, Subsystem
 
 #: The feedback sign of every controller of the package: u = +K(y, w, v).
@@ -183,18 +192,25 @@ def as_subsystem(subsystem: object, *, argument: str = "subsystem") -> Subsystem
     raise SystemTypeError(f"{argument}: expected a Subsystem, got {_type(subsystem)}{_hint(subsystem, 'subsystem')}")
 
 
-def as_environment(environment: object, *, argument: str = "environment", allow_none: bool = False) -> Environment | None:
+def as_environment(
+    environment: object, *, argument: str = "environment", allow_none: bool = False, subsystem: Subsystem | None = None
+) -> Environment | None:
     """An environment Ḡ or a model Ḡ_apx of it (w → v, eq. envsys), converted once.
 
     Parameters
     ----------
     environment : Environment, LTI or control.StateSpace
-        A continuous-time system with inputs w and outputs v (in the order of G's w and v).  A
-        :class:`control.StateSpace` is converted with :meth:`Environment.from_statespace`.
+        A continuous-time system with inputs w and outputs v.  A :class:`control.StateSpace` is converted
+        with :meth:`Environment.from_statespace`.  Unnamed or with default names (``u[0]``, ``w[0]``, …):
+        in the order of G's w and v.
     argument : str
         The argument's name, used in error messages and as the name of a converted environment.
     allow_none : bool
         Return ``None`` for ``None`` (e.g. "no model") instead of refusing it.
+    subsystem : Subsystem, optional
+        G: where both carry names, the environment's inputs and outputs are matched to G's w and v signals
+        by name and reordered (:func:`~retrofit_control.model.signals.match_signals`); the result carries
+        G's names.
 
     Returns
     -------
@@ -205,8 +221,30 @@ def as_environment(environment: object, *, argument: str = "environment", allow_
     SystemTypeError
         Anything else, a controller of the package included.
     ShapeError
-        A discrete-time system.
+        A discrete-time system; with ``subsystem``, names that are not G's w (inputs) or v (outputs).
     """
+    E = _as_environment(environment, argument, allow_none)
+    if E is None or subsystem is None:
+        return E
+    return _matched_environment(E, as_subsystem(subsystem), argument)
+
+
+def _matched_environment(E: Environment, G: Subsystem, argument: str) -> Environment:
+    """``E`` with its channels reordered to G's w and v by name (unchanged when positional or in order)."""
+    if (E.n_w, E.n_v) != (G.dims.w, G.dims.v):
+        return E  # the port check names the sizes
+    owner = argument if E.name in ("environment", argument) else f"{argument} ({E.name})"
+    pw = match_signals(E.labels[0], G.labels["w"], what="inputs (w)", owner=owner, target=f"the w signals of {G.name}")
+    pv = match_signals(E.labels[1], G.labels["v"], what="outputs (v)", owner=owner, target=f"the v signals of {G.name}")
+    if is_identity(pw) and is_identity(pv):
+        return E
+    iw = list(range(E.n_w)) if pw is None else list(pw)
+    iv = list(range(E.n_v)) if pv is None else list(pv)
+    labels = (G.labels["w"] if pw is not None else E.labels[0], G.labels["v"] if pv is not None else E.labels[1])
+    return Environment(E.A, E.B[:, iw], E.C[iv, :], E.D[np.ix_(iv, iw)], name=E.name, labels=labels)
+
+
+def _as_environment(environment: object, argument: str, allow_none: bool) -> Environment | None:
     if isinstance(environment, Environment):
         return environment
     if environment is None and allow_none:
@@ -217,26 +255,43 @@ def as_environment(environment: object, *, argument: str = "environment", allow_
             "a system w → v: an Environment, LTI or control.StateSpace"
         )
     if isinstance(environment, LTI):
-        return Environment(environment.A, environment.B, environment.C, environment.D, name=argument)
+        return Environment(environment.A, environment.B, environment.C, environment.D, name=argument,
+                           labels=(environment.inputs, environment.outputs))
     if _is_statespace(environment):
         return Environment.from_statespace(environment, name=argument)
     accepted = "an Environment, LTI or control.StateSpace (inputs w, outputs v)" + (", or None" if allow_none else "")
     raise SystemTypeError(f"{argument}: expected {accepted}, got {_type(environment)}{_hint(environment, 'environment')}")
 
 
-def as_controller(controller: object, *, argument: str = "controller", allow_none: bool = True) -> LTI | None:
+def as_controller(
+    controller: object,
+    *,
+    argument: str = "controller",
+    allow_none: bool = True,
+    subsystem: Subsystem | None = None,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+) -> LTI | None:
     """The realization of a controller u = +K(y, w, v) (eq. contime), converted once.
 
     Parameters
     ----------
     controller : ControllerSystem, LTI, control.StateSpace or None
         A controller of the package (:class:`ControllerSystem`: its realization), an
-        :class:`~retrofit_control.linalg.lti.LTI`, or a continuous-time :class:`control.StateSpace`; inputs
-        ordered (y, w, v), outputs u, acting as u = +K(y, w, v).  ``None``: no control.
+        :class:`~retrofit_control.linalg.lti.LTI`, or a continuous-time :class:`control.StateSpace`; acting
+        as u = +K(y, w, v).  Unnamed or with default names: inputs ordered (y, w, v), outputs u.
+        ``None``: no control.
     argument : str
         The argument's name, used in error messages.
     allow_none : bool
         Accept ``None`` (the network without control).
+    subsystem : Subsystem, optional
+        G: where both carry names, the controller's inputs are matched to G's (y, w, v) signals and its
+        outputs to G's u by name and reordered (:func:`~retrofit_control.model.signals.match_signals`); the
+        result carries G's names.
+    inputs, outputs : sequence of str, optional
+        Names of the controller's inputs and outputs given apart from it (e.g. the ``inputs`` and
+        ``outputs`` arrays of a controller file); they must name every input (output) once.
 
     Returns
     -------
@@ -247,10 +302,65 @@ def as_controller(controller: object, *, argument: str = "controller", allow_non
     SystemTypeError
         Anything else.
     ShapeError
-        A discrete-time system.
+        A discrete-time system; ``inputs`` or ``outputs`` of the wrong length; with ``subsystem``, names that
+        are not G's.
     """
+    K = _as_controller(controller, argument, allow_none)
+    if K is None:
+        return None
+    if inputs is not None or outputs is not None:
+        K = _relabelled(K, inputs, outputs, argument)
+    if subsystem is None:
+        return K
+    return _matched_controller(K, as_subsystem(subsystem), argument)
+
+
+def _relabelled(K: LTI, inputs, outputs, argument: str) -> LTI:
+    """``K`` with the names given apart from it, their number checked."""
+    names = {}
+    for side, given, size, where in (("inputs", inputs, K.n_inputs, "columns of B and D"),
+                                     ("outputs", outputs, K.n_outputs, "rows of C and D")):
+        if given is None:
+            names[side] = getattr(K, side)
+            continue
+        given = tuple(str(n) for n in given)
+        if len(given) != size:
+            raise ShapeError(
+                f"{argument}: its {side} array names {len(given)} signals {list(given)}, but the controller has "
+                f"{size} {side} ({where}); name every {side[:-1]} once, or leave the names out"
+            )
+        names[side] = given
+    return LTI(K.A, K.B, K.C, K.D, inputs=names["inputs"], outputs=names["outputs"])
+
+
+def _matched_controller(K: LTI, G: Subsystem, argument: str) -> LTI:
+    """``K`` with its inputs reordered to G's (y, w, v) and its outputs to G's u by name."""
+    d = G.dims
+    if (K.n_inputs, K.n_outputs) != (d.y + d.w + d.v, d.u):
+        return K  # the port check names the sizes
+    wanted_in, wanted_out = G.names("y", "w", "v"), G.labels["u"]
+    pi = match_signals(K.inputs, wanted_in, what="inputs", owner=argument, target=f"the (y, w, v) signals of {G.name}")
+    po = match_signals(K.outputs, wanted_out, what="outputs", owner=argument, target=f"the u signals of {G.name}")
+    if is_identity(pi) and is_identity(po):
+        return K
+    ii = list(range(K.n_inputs)) if pi is None else list(pi)
+    io = list(range(K.n_outputs)) if po is None else list(po)
+    return LTI(K.A, K.B[:, ii], K.C[io, :], K.D[np.ix_(io, ii)],
+               inputs=wanted_in if pi is not None else K.inputs, outputs=wanted_out if po is not None else K.outputs)
+
+
+def _as_controller(controller: object, argument: str, allow_none: bool) -> LTI | None:
     if controller is None and allow_none:
         return None
+    discrete = getattr(controller, "dt", 0) not in (0, None)
+    if discrete and (isinstance(controller, ControllerSystem) or _is_statespace(controller)):
+        from retrofit_control.errors import DiscreteTimeError
+
+        raise DiscreteTimeError(
+            f"{argument}: a discrete-time controller (dt = {controller.dt}) where a continuous-time one is needed; "
+            "evaluate_loop(G, E, Kd) and retrofit_control.analysis.sampled.sampled_verdict judge its sampled-data "
+            "loop (continuous G and Ḡ, sampled y, w, v, held u), or pass the continuous controller"
+        )
     if isinstance(controller, ControllerSystem):
         return controller.lti
     if isinstance(controller, LTI):

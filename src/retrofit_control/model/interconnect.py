@@ -37,7 +37,7 @@ def loop_matrices(subsystem: Subsystem, environment: Environment) -> np.ndarray:
         The (n + n_e) × (n + n_e) state matrix.
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     G.check_environment(E)
     top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C])
     bot = np.hstack([E.B @ G.Gamma, E.A])
@@ -60,7 +60,7 @@ def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
         Named by G's d, u, z and y signals (``.to_statespace()`` gives a :class:`control.StateSpace`).
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     A = loop_matrices(G, E)
     ne = E.n_states
     B = np.vstack([np.hstack([G.W, G.B]), np.zeros((ne, G.W.shape[1] + G.B.shape[1]))])
@@ -111,7 +111,7 @@ def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple
         The verdict and the proven null modes (the common angle θ = 1 of a momentum-conserving network).
     """
     G = as_subsystem(subsystem)
-    E = as_environment(environment)
+    E = as_environment(environment, subsystem=G)
     A0 = loop_matrices(G, E)
     Cz = np.hstack([G.S, np.zeros((G.dims.z, E.n_states))])
     return network_verdict(A0, Cz)
@@ -144,7 +144,7 @@ def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_er
         When not admissible and ``raise_error`` is true.
     """
     subsystem = as_subsystem(subsystem)
-    environment = as_environment(environment)
+    environment = as_environment(environment, subsystem=subsystem)
     subsystem, environment = subsystem.balanced(), environment.balanced()  # the verdict ignores state scaling
     verdict, _ = preexisting_verdict(subsystem, environment)
     ok, max_real, removed = verdict.stable, verdict.max_real, verdict.hidden

@@ -17,6 +17,7 @@ from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape, expect_type
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.scaling import balanced
+from retrofit_control.model.signals import is_identity, match_signals
 
 SUBSYSTEM_INPUTS = ("v", "d", "u")
 SUBSYSTEM_OUTPUTS = ("w", "z", "y")
@@ -148,12 +149,15 @@ class Subsystem:
             What to name in the message (a file, a table); default the environment's name.
         """
         d = self.dims
+        owner = source or environment.name
         if (environment.n_v, environment.n_w) != (d.v, d.w):
             raise ShapeError(
-                f"{source or environment.name}: maps {environment.n_w} w signals to {environment.n_v} v signals, "
+                f"{owner}: maps {environment.n_w} w signals to {environment.n_v} v signals, "
                 f"but {self.name} has dim w = {d.w} (rows of Gamma) and dim v = {d.v} (columns of L); "
                 f"its D must have shape ({d.v}, {d.w})"
             )
+        _same_order(environment.labels[0], self.labels["w"], "inputs (w)", owner, f"the w signals of {self.name}")
+        _same_order(environment.labels[1], self.labels["v"], "outputs (v)", owner, f"the v signals of {self.name}")
 
     def check_controller(self, controller: LTI, *, source: str | None = None) -> None:
         """Raise :class:`ShapeError` unless ``controller`` maps (y, w, v) of G to u of G (eq. contime).
@@ -173,6 +177,9 @@ class Subsystem:
                 f"(D has shape {controller.D.shape}); it must map (y, w, v) of size {d.y} + {d.w} + {d.v} = {size} "
                 f"to u of size {d.u} (inputs ordered y, w, v; D must be {d.u} × {size})"
             )
+        owner = source or "controller"
+        _same_order(controller.inputs, self.names("y", "w", "v"), "inputs", owner, f"the (y, w, v) signals of {self.name}")
+        _same_order(controller.outputs, self.labels["u"], "outputs", owner, f"the u signals of {self.name}")
 
     def check_module_controller(self, module_controller: LTI, *, source: str | None = None) -> None:
         """Raise :class:`ShapeError` unless ``module_controller`` maps (ŷ, ŵ) of G to u of G (eq. modcons).
@@ -324,6 +331,18 @@ class Subsystem:
             C=lti.C[idx_out["y"], :],
             name=name,
             labels=labels,
+        )
+
+
+def _same_order(given, wanted, what: str, owner: str, target: str) -> None:
+    """Refuse names that match G's only in another order (:func:`~retrofit_control.model.signals.match_signals`
+    refuses names that do not match at all) where nothing reordered them."""
+    order = match_signals(given, wanted, what=what, owner=owner, target=target)
+    if not is_identity(order):
+        raise ShapeError(
+            f"{owner}: its {what} {list(given)} are {target} in another order ({list(wanted)}); reorder them, or "
+            "pass the system to a function that connects signals by name (evaluate_loop, evaluate_retrofit, "
+            "check_admissible, closed_loop, …)"
         )
 
 
