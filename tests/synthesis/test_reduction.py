@@ -113,7 +113,7 @@ def test_band_limited_design_takes_the_cheapest_candidate(design):
     G, M, khat = design
     kb = band_limited_module_controller(G, M, omega_max=50.0, alpha=0.2, designed=khat)
     cands = kb.info["bandwidth_candidates"]
-    assert len(cands) == 3 and cands[0]["roll_off"] is None
+    assert len(cands) == 4 and cands[0]["roll_off"] is None
     red = kb.info["reduction"]
     assert fastest_pole(kb) <= 50.0 and _independent_max_real(G, M, kb) < 0
     assert red.gamma_hat == min(c["gamma_hat"] for c in cands if c["gamma_hat"] is not None)

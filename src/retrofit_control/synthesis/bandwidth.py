@@ -6,10 +6,11 @@ rad/s on the grid (``docs/guide/installable.md``), residualizing them
 (:func:`~retrofit_control.synthesis.reduction.limit_bandwidth`) is free at generator 9 but costs 169× in
 ‖T_zd‖∞ at generator 13 and does not stabilize G⁺ at generator 15; a larger ε_n slows the poles only to
 190–560 rad/s (at ε_n = 0.1, 1.1–10× the cost); balanced or weighted truncation to any order keeps a fast
-pole or loses stability there.  A roll-off weight on u (w(s) = (10 s + ω_c)/(s + ω_c), ω_c = ω_max or
-ω_max/3), then residualization, was the cheapest that always worked: 1.5× at generator 13, 5.8× at 15.
+pole or loses stability there.  A roll-off weight on u (w(s) = (10 s + ω_c)/(s + ω_c)), then
+residualization, was the cheapest that always worked, at ω_c = ω_max (1.5× at generator 13), ω_max/3 (5.8× at
+15) or ω_max/30 (0.86× at 9: better than the full design).
 
-:func:`band_limited_module_controller` therefore tries the plain design and the two roll-off designs,
+:func:`band_limited_module_controller` therefore tries the plain design and the three roll-off designs,
 residualizes each above ω_max, keeps those proven to stabilize G⁺ and returns the one with the smallest
 γ̂⁺ = ‖T̂⁺_zd‖∞.
 """
@@ -30,7 +31,7 @@ from retrofit_control.synthesis.reduction import fastest_pole, gamma_hat, limit_
 from retrofit_control.synthesis.weights import FrequencyWeight, Weights
 
 #: Roll-off weights tried on u: (corner as a fraction of ω_max, high-frequency gain).
-ROLL_OFFS = ((1.0, 10.0), (1.0 / 3.0, 10.0))
+ROLL_OFFS = ((1.0, 10.0), (1.0 / 3.0, 10.0), (1.0 / 30.0, 10.0))
 
 
 def band_limited_module_controller(
