@@ -26,6 +26,7 @@ from retrofit_control.model.convert import as_controller, as_environment, as_sub
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller
+from retrofit_control.synthesis.sampled import as_sampled_controller
 
 
 @dataclass(frozen=True)
@@ -227,7 +228,12 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     environment : Environment, LTI or control.StateSpace
         Ḡ : w → v.
     controller : RetrofitController, SimpleController, LTI, control.StateSpace or None
-        u = +K(y, w, v); ``None``: the network without control.
+        u = +K(y, w, v); ``None``: the network without control.  A discrete-time controller (a
+        :class:`~retrofit_control.synthesis.sampled.SampledController`, or a :class:`control.StateSpace` with
+        ``dt`` > 0) is judged on the sampled-data loop at its sample time
+        (:func:`~retrofit_control.analysis.sampled.sampled_verdict`): ``max_real`` is then ``ln ρ / Ts``,
+        ``worst_eigenvalue`` ``ln(μ) / Ts`` (continuous-time equivalents) and ``hinf`` nan (the sampled-data
+        norm is not computed).
 
     Returns
     -------
@@ -235,6 +241,12 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     """
     subsystem = as_subsystem(subsystem)
     environment = as_environment(environment, subsystem=subsystem)
+    if as_sampled_controller(controller) is not None:  # the sampled-data loop at the controller's Ts
+        from retrofit_control.analysis.sampled import sampled_verdict
+
+        s = sampled_verdict(subsystem, environment, controller)
+        return LoopVerdict(stable=s.stable, hinf=np.nan, max_real=s.growth_rate, worst_eigenvalue=s.equivalent_eigenvalue,
+                           verdict=s.verdict)
     if isinstance(controller, RetrofitController):
         v, hinf = _cascade_verdict_and_norm(cascade(*_balanced_retrofit(subsystem, environment, controller)))
         return LoopVerdict(stable=v.stable, hinf=hinf, max_real=v.max_real, worst_eigenvalue=v.worst, verdict=v)

@@ -132,6 +132,9 @@ def _report(args: argparse.Namespace, res, t0: float, what: str = "admissible en
     from retrofit_control.files.atomic import atomic_write_text
 
     s = res.summary()
+    if s.get("sampled"):  # a discrete-time controller: its sampled-data loops (max Re λ is ln ρ / Ts)
+        print(f"sampled-data loop at Ts = {s['sampled']['dt']:g} s ({s['sampled']['method']}): "
+              "continuous G and environment, sampled y, w, v, zero-order-hold u")
     print(f"{'environments':<16}{'count':>6}{'stable':>8}{'max Re λ':>12}{'worst ‖T_zd‖∞':>15}")
     for fam, f in s["families"].items():
         print(f"{fam:<16}{f['environments']:>6}{f['stable']:>8}{_n(f['worst_max_real']):>12}{_n(f['worst_hinf']):>15}")

@@ -37,6 +37,11 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder, replaced whole (created; may hold only files that design writes)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures of report.md")
+    p.add_argument("--sample-time", metavar="TS",
+                   help="also write controller_discrete.npz: K discretized at TS seconds, its sampled-data loop "
+                   "judged and the largest stable sample time per method in report.json")
+    p.add_argument("--sample-method", metavar="METHOD", default="tustin",
+                   help="discretization of --sample-time: tustin (default), zoh or foh")
     p.set_defaults(func=run)
 
 
@@ -66,13 +71,19 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     label = f"--out {args.out}"
+    sample_time = _sample_time_option(args)
     inputs = case_inputs(args.case)  # the folder is replaced whole: none of the case's files may be in it
     if is_multi_case(args.case):
+        if sample_time is not None:
+            from retrofit_control.errors import ParameterError
+
+            raise ParameterError("--sample-time: a case with [[operator]] tables has several controllers; discretize "
+                                 "each with retrofit_control.synthesis.sampled.discretize_controller")
         check_output_dir(args.out, None, label=label, inputs=inputs)  # the names are checked once the case is read
         return _run_multi(args, Path(args.out), t0, inputs)
     check_output_dir(args.out, DESIGN_FILES, label=label, inputs=inputs)  # before the design: refused at once
     case = load_case(args.case)
-    result = design_case(case)
+    result = design_case(case, sample_time=sample_time, sample_method=args.sample_method)
     out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
     r = result.report()
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
@@ -91,14 +102,40 @@ def run(args: argparse.Namespace) -> int:
             f"‖T_zd‖∞ = {_num(rr['hinf'])} (γ̂⁺ = {_num(rr['gamma_hat'])}, γ̌⁺ = {_num(rr['gamma_check'])}, "
             f"bounds hold: {rr['bounds_hold']}); simple stable={sm['stable']} ‖T_zd‖∞ = {_num(sm['hinf'])}"
         )
+    sp = r.get("sampled")
+    if sp:
+        edge = ", ".join(f"{m} {x['largest_stable']:.4g} s" if x["largest_stable"] else f"{m} none"
+                         for m, x in (sp["largest_stable"] or {}).items())
+        print(f"sampled: Ts = {sp['dt']:g} s ({sp['method']}), sampled-data loop "
+              f"{sp['verdict']['verdict'] if sp['verdict'] else 'not judged (no [environment])'}"
+              + (f"; largest stable Ts found: {edge}" if edge else ""))
     for w in r["warnings"]:
         print(f"warning: {w}")
     figs = "" if args.no_figures else ", impulse and bode figures (.png, .pdf)"
+    disc = ", controller_discrete.npz" if sp else ""
     print(
-        f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz, report.json, report.md{figs}) "
+        f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz{disc}, report.json, report.md{figs}) "
         f"in {time.perf_counter() - t0:.1f} s"
     )
     return 0
+
+
+def _sample_time_option(args: argparse.Namespace) -> float | None:
+    """``--sample-time`` and ``--sample-method`` checked before anything is read (ParameterError: exit 2)."""
+    from retrofit_control.errors import ParameterError
+    from retrofit_control.workflows.design import SAMPLED_METHODS
+
+    if args.sample_method not in SAMPLED_METHODS:
+        raise ParameterError(f"--sample-method must be one of {', '.join(SAMPLED_METHODS)}, got {args.sample_method!r}")
+    if args.sample_time is None:
+        return None
+    from retrofit_control.synthesis.sampled import check_sample_time
+
+    try:
+        value = float(args.sample_time)
+    except ValueError:
+        value = args.sample_time
+    return check_sample_time(value, name="--sample-time")
 
 
 def _run_multi(args: argparse.Namespace, target: Path, t0: float, inputs: list) -> int:

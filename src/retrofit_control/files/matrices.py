@@ -141,7 +141,9 @@ def load_environment(path: str | os.PathLike, subsystem: Subsystem) -> Environme
     return env
 
 
-def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: str | None = None) -> LTI:
+def read_controller(
+    path: str | os.PathLike, subsystem: Subsystem, *, source: str | None = None, sampled: bool = False
+) -> LTI:
     """The one reader of controller files: u = K(y, w, v) from a ``.npz``/``.mat`` file with arrays A, B, C, D.
 
     Every command that reads a controller file goes through here (``retrofit check`` of one subsystem and of
@@ -156,10 +158,14 @@ def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: st
         G; it fixes the sizes: (y, w, v) → u.
     source : str, optional
         How to name the file in messages (default: the path as shown), e.g. ``"--controller K.npz"``.
+    sampled : bool
+        Accept a discrete-time controller (a file with an array ``dt``, e.g. ``controller_discrete.npz`` of
+        ``retrofit design --sample-time``): it is returned as a
+        :class:`~retrofit_control.synthesis.sampled.SampledController`.  Otherwise such a file is refused.
 
     Returns
     -------
-    LTI
+    LTI or SampledController
         u = +K(y, w, v).  A file with ``feedback_sign`` = −1 (a controller written for u = −K(y, w, v),
         the python-control and MATLAB convention) is negated on reading; without the array, +1.  The
         file's ``inputs`` and ``outputs`` arrays name its signals: matched to G's by name (reordered, or
@@ -175,7 +181,8 @@ def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: st
     """
     path = Path(path)
     shown = source or display_path(path)
-    mats = load_matrices(path, CONTROLLER_ARRAYS, optional=("feedback_sign",))
+    mats = load_matrices(path, CONTROLLER_ARRAYS, optional=("feedback_sign", "dt"))
+    dt = _sample_time(mats.get("dt"), shown, sampled)
     sign = _feedback_sign(mats.get("feedback_sign"), shown)
     try:
         K = LTI(mats["A"], mats["B"], sign * mats["C"], sign * mats["D"])
@@ -189,10 +196,37 @@ def read_controller(path: str | os.PathLike, subsystem: Subsystem, *, source: st
             f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
         )
     names = read_labels(path, ("inputs", "outputs"))  # matched to G's signals by name (model.signals)
-    return as_controller(K, argument=shown, subsystem=subsystem, inputs=names.get("inputs"), outputs=names.get("outputs"))
+    K = as_controller(K, argument=shown, subsystem=subsystem, inputs=names.get("inputs"), outputs=names.get("outputs"))
+    if dt is None:
+        return K
+    from retrofit_control.synthesis.sampled import sampled_from_matrices
+
+    try:
+        method = (read_labels(path, ("method",)).get("method") or ["file"])[0]
+    except InputFileError:
+        method = "file"
+    return sampled_from_matrices(K, dt, method)
 
 
-def load_controller(path: str | os.PathLike, case: Case) -> LTI:
+def _sample_time(value: np.ndarray | None, shown: str, sampled: bool) -> float | None:
+    """The ``dt`` of a discrete-time controller file (absent: ``None``, a continuous-time controller)."""
+    if value is None:
+        return None
+    from retrofit_control.synthesis.sampled import SAMPLE_TIME_RANGE
+
+    lo, hi = SAMPLE_TIME_RANGE
+    if value.size != 1 or not (lo <= float(value.reshape(-1)[0]) <= hi):
+        raise ShapeError(f"{shown}: dt must be one sample time from {lo:g} to {hi:g} s, got {value.reshape(-1).tolist()}")
+    dt = float(value.reshape(-1)[0])
+    if not sampled:
+        raise InputFileError(
+            f"{shown}: a discrete-time controller (dt = {dt:g} s); this command needs the continuous-time one "
+            "(controller.npz); retrofit check judges the sampled-data loop of a discrete one"
+        )
+    return dt
+
+
+def load_controller(path: str | os.PathLike, case: Case, *, sampled: bool = False) -> LTI:
     """Read u = K(y, w, v) for a case: :func:`read_controller` with the case's subsystem.
 
     Parameters
@@ -201,6 +235,8 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
         The controller file, e.g. ``controller.npz`` of ``retrofit design``.
     case : Case
         Its subsystem fixes the sizes: (y, w, v) → u.
+    sampled : bool
+        Accept a discrete-time controller file (array ``dt``).
 
     Returns
     -------
@@ -212,7 +248,7 @@ def load_controller(path: str | os.PathLike, case: Case) -> LTI:
     InputFileError, ShapeError, NonFiniteError
         As :func:`read_controller`.
     """
-    return read_controller(path, case.subsystem)
+    return read_controller(path, case.subsystem, sampled=sampled)
 
 
 def _feedback_sign(value: np.ndarray | None, shown: str) -> int:
@@ -241,10 +277,16 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
     dict
         ``A``, ``B``, ``C``, ``D``, the string arrays ``inputs``, ``outputs`` (signal names) and ``kind``
         (``"controller"`` for a bare LTI), and ``feedback_sign`` = +1: the controller acts as
-        u = +K(y, w, v) (positive feedback; ``control.feedback(plant, K, sign=1)``).
+        u = +K(y, w, v) (positive feedback; ``control.feedback(plant, K, sign=1)``).  A discrete-time
+        controller (:class:`~retrofit_control.synthesis.sampled.SampledController`) adds ``dt`` (the sample
+        time Ts, s) and ``method`` (the discretization).
     """
-    lti = controller_lti(controller)
     kind = getattr(controller, "kind", "controller")
+    if getattr(controller, "dt", 0) not in (0, None):  # a SampledController: dt and method recorded
+        lti = controller.lti
+        extra = {"dt": np.array(float(controller.dt)), "method": np.array(str(getattr(controller, "method", "file")))}
+    else:
+        lti, extra = controller_lti(controller), {}
     return {
         "A": lti.A,
         "B": lti.B,
@@ -254,6 +296,7 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
         "outputs": np.array(lti.outputs, dtype=str),
         "kind": np.array(kind),
         "feedback_sign": np.array(FEEDBACK_SIGN),
+        **extra,
     }
 
 

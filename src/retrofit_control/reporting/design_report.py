@@ -24,6 +24,7 @@ DESIGN_FILES = (
     "controller.npz",
     "controller.mat",
     "simple_controller.npz",
+    "controller_discrete.npz",  # with --sample-time
     "report.json",
     "report.md",
     "impulse.png",
@@ -78,6 +79,8 @@ def write_design(
         atomic_write_bytes(stage / "controller.npz", npz_bytes(arrays))
         atomic_write_bytes(stage / "controller.mat", mat_bytes(arrays))
         atomic_write_bytes(stage / "simple_controller.npz", npz_bytes(controller_arrays(result.simple)))
+        if getattr(result, "sampled_controller", None) is not None:  # --sample-time: arrays A, B, C, D, dt, method
+            atomic_write_bytes(stage / "controller_discrete.npz", npz_bytes(controller_arrays(result.sampled_controller)))
         atomic_write_text(stage / "report.json", text)
         names = {}
         if figures:
@@ -87,6 +90,22 @@ def write_design(
             names["bode"] = bode_figure(result, stage / "bode.png")
         atomic_write_text(stage / "report.md", report_markdown(result, report, names))
     return out
+
+
+def _sampled_lines(sp: dict | None) -> list[str]:
+    """report.md's lines on ``controller_discrete.npz`` (``--sample-time``)."""
+    if not sp:
+        return []
+    out = [f"Sampled: `controller_discrete.npz`, K discretized at Ts = {sp['dt']:g} s ({sp['method']}; arrays `A`, "
+           "`B`, `C`, `D`, `dt`, `method`). Theorem 3.3 does not cover it: the sampled-data loop (continuous G and "
+           "Ḡ, sampled y, w, v, held u) is "
+           + (f"**{sp['verdict']['verdict']}** under the given environment" if sp.get("verdict") else
+              "not judged here (no `[environment]`)")
+           + "; `retrofit check --controller controller_discrete.npz` judges random admissible environments."]
+    if sp.get("largest_stable"):
+        out.append("Largest sample time found stable under the given environment: " + ", ".join(
+            f"{m} {_fmt(x['largest_stable'], 4)} s" for m, x in sp["largest_stable"].items()) + ".")
+    return [*out, ""]
 
 
 def _fmt(x, digits: int = 6) -> str:
@@ -210,6 +229,7 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
         "Files: `controller.npz`, `controller.mat` (arrays `A`, `B`, `C`, `D`, `inputs`, `outputs`, "
         "`feedback_sign` = +1), `simple_controller.npz` (u = K̂(y, w), eq. worec, for comparison only).",
         "",
+        *_sampled_lines(r.get("sampled")),
         "Sign: the controller acts as **u = +K(y, w, v)**, positive feedback. In python-control close the loop "
         "with `control.feedback(plant, K, sign=1)`; the default `sign=-1` (also MATLAB's `feedback`) closes "
         "a different loop.",

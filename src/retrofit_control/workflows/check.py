@@ -22,6 +22,7 @@ from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
+from retrofit_control.synthesis.sampled import as_sampled_controller
 
 
 @dataclass(frozen=True)
@@ -98,10 +99,16 @@ class CheckResult:
     worst_hinf : float
         Largest ‖T_zd‖∞ over the stable loops.
     seed : int
+    sample_time : float or None
+        Ts of a discrete-time controller (its sampled-data loops were judged); ``None`` for continuous time.
+    method : str or None
+        Its discretization method, as recorded.
     """
 
     rows: list
     seed: int
+    sample_time: float | None = None
+    method: str | None = None
 
     @property
     def n_environments(self) -> int:
@@ -158,7 +165,7 @@ class CheckResult:
             if rank[r.status] > rank[f["verdict"]] or (r.status != "stable" and not f["reason"]):
                 f["verdict"], f["reason"] = r.status, f"{r.name}: {r.reason}"
             f["worst_max_real"] = max(f["worst_max_real"], r.max_real)
-            if r.stable:
+            if r.stable and math.isfinite(r.hinf):  # a sampled-data row has no norm (nan)
                 f["worst_hinf"] = max(f["worst_hinf"] or 0.0, r.hinf)
         for f in fam.values():
             f["worst_max_real"] = finite_or_none(f["worst_max_real"])
@@ -178,6 +185,7 @@ class CheckResult:
             "worst_environment": worst.name if worst is not None else None,
             "worst_hinf": finite_or_none(self.worst_hinf),
             "seed": self.seed,
+            "sampled": None if self.sample_time is None else {"dt": self.sample_time, "method": self.method},
             "families": fam,
         }
 
@@ -203,11 +211,17 @@ def check_controller(
     retrofit controller (eq. ssK) passes whatever the environments; the simple controller of eq.
     (worec) usually does not.
 
+    A discrete-time controller (a file with an array ``dt``, such as ``controller_discrete.npz`` of
+    ``retrofit design --sample-time``, or a :class:`~retrofit_control.synthesis.sampled.SampledController`) is
+    judged on the sampled-data loop at its sample time
+    (:func:`~retrofit_control.analysis.sampled.sampled_verdict`: continuous G and Ḡ, sampled y, w, v, held u);
+    Theorem 3.3 does not cover it, so this check is the evidence.  Its rows' ``max_real`` is ``ln ρ / Ts``.
+
     Parameters
     ----------
     case : Case
-    controller : path-like, LTI, RetrofitController or SimpleController
-        A ``.npz``/``.mat`` file (arrays A, B, C, D) or a controller object.
+    controller : path-like, LTI, RetrofitController, SimpleController or SampledController
+        A ``.npz``/``.mat`` file (arrays A, B, C, D; with ``dt``: discrete time) or a controller object.
     n_environments : int
         Number of random admissible environments.
     seed : int
@@ -234,9 +248,9 @@ def check_controller(
             "random admissible environment"
         )
     if isinstance(controller, str | os.PathLike):
-        K = load_controller(controller, case)
+        K = load_controller(controller, case, sampled=True)  # a file with dt: the sampled-data loop
     else:
-        K = controller_lti(controller)
+        K = as_sampled_controller(controller) or controller_lti(controller)
     G = case.subsystem
     envs: list[tuple[str, str, Environment]] = []
     if case.environment is not None:
@@ -248,7 +262,8 @@ def check_controller(
         v = evaluate_loop(G, E, K)
         rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue,
                              verdict=v.status, reason=v.reason, certified=bool(v.verdict and v.verdict.certified)))
-    return CheckResult(rows=rows, seed=seed)
+    Ts = getattr(K, "sample_time", None)
+    return CheckResult(rows=rows, seed=seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
 
 
 __all__ = ["CheckResult", "CheckRow", "check_controller"]

@@ -16,8 +16,9 @@ import numpy as np
 
 from retrofit_control.analysis.cascade import Cascade, cascade
 from retrofit_control.analysis.evaluation import Performance, evaluate_loop, evaluate_retrofit, no_control_hinf
+from retrofit_control.analysis.sampled import sampled_verdict, stable_sample_time
 from retrofit_control.envmodels.reduction import modeling_error_hinf
-from retrofit_control.errors import IllConditionedDesignWarning, RetrofitError, prefixed
+from retrofit_control.errors import IllConditionedDesignWarning, ParameterError, RetrofitError, prefixed
 from retrofit_control.files.case import Case
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices
 from retrofit_control.files.paths import display_path
@@ -38,6 +39,7 @@ from retrofit_control.synthesis.module_controller import (
     module_controller_from_matrices,
 )
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
+from retrofit_control.synthesis.sampled import DEFAULT_METHOD, SampledController, check_sample_time, discretize_controller
 from retrofit_control.version import __version__
 from retrofit_control.workflows.installable import installable_module_controller, installable_report
 
@@ -104,6 +106,11 @@ class DesignResult:
     saturated : SaturatedRetrofitController or None
         K behind the case's ``[actuator]`` limit, with its anti-windup and certificate (``None`` without
         ``[actuator]``).
+    sampled_controller : SampledController or None
+        K discretized at the requested sample time (``controller_discrete.npz``; ``None`` without one).
+    sampled : dict or None
+        ``report.json``'s ``sampled``: dt, method, the sampled-data verdict at dt under the case's environment,
+        the largest sample time found stable per method.
     """
 
     case: Case
@@ -115,6 +122,8 @@ class DesignResult:
     warnings: list[str] = field(default_factory=list)
     design_model_slowest_mode: dict = field(default_factory=dict)
     saturated: SaturatedRetrofitController | None = None
+    sampled_controller: SampledController | None = None
+    sampled: dict | None = None
 
     def actuator_report(self) -> dict | None:
         """``report.json``'s ``actuator``: the limit, anti-windup, ride-through, interface and the certificate."""
@@ -206,6 +215,7 @@ class DesignResult:
             "evaluation": evaluation,
             "design_model_slowest_mode": self.design_model_slowest_mode or None,
             "actuator": self.actuator_report(),
+            "sampled": self.sampled,
             "warnings": list(self.warnings),
         }
 
@@ -264,7 +274,61 @@ def _module_controller(case: Case) -> ModuleController:
         raise prefixed(f"{case.where('module_controller', 'file')} = {shown}", exc) from exc
 
 
-def design_case(case: Case) -> DesignResult:
+#: Methods scanned for the largest stable sample time in ``report.json``'s ``sampled``.
+SAMPLED_METHODS = ("tustin", "zoh", "foh")
+#: A sample time above this fraction of the largest one found stable is reported as near it.
+NEAR_EDGE = 0.5
+
+
+def sampled_design(subsystem: Subsystem, environment: Environment | None, controller: RetrofitController,
+                   sample_time: float, method: str = DEFAULT_METHOD) -> tuple[SampledController, dict, list[str]]:
+    """K at a sample time, the sampled-data verdict under the environment and the largest stable Ts per method.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment or None
+        The case's true environment (``None``: nothing is judged; ``retrofit check`` judges random ones).
+    controller : RetrofitController
+        The continuous-time K.
+    sample_time : float
+        Ts (s).
+    method : str
+        One of :data:`SAMPLED_METHODS`.
+
+    Returns
+    -------
+    (SampledController, dict, list of str)
+        K_d, ``report.json``'s ``sampled`` and the warnings (not stable at Ts; Ts above
+        :data:`NEAR_EDGE` times the largest stable one).
+    """
+    if method not in SAMPLED_METHODS:
+        raise ParameterError(f"sample method must be one of {', '.join(SAMPLED_METHODS)}, got {method!r}")
+    Ts = check_sample_time(sample_time)
+    Kd = discretize_controller(controller, Ts, method)
+    rep: dict = {"dt": Ts, "method": method, "file": "controller_discrete.npz", "states": Kd.n_states,
+                 "verdict": None, "largest_stable": None}
+    warns: list[str] = []
+    if environment is None:
+        rep["note"] = ("no [environment]: the sampled-data loop is judged by retrofit check --controller "
+                       "controller_discrete.npz")
+        return Kd, rep, warns
+    v = sampled_verdict(subsystem, environment, Kd)
+    rep["verdict"] = v.as_json()
+    rep["largest_stable"] = {m: stable_sample_time(subsystem, environment, controller, m).as_json()
+                             for m in SAMPLED_METHODS}
+    edge = rep["largest_stable"][method]["largest_stable"]
+    if v.status != "stable":
+        warns.append(f"the sampled-data loop at Ts = {Ts:g} s ({method}) under the given environment is {v.status}: "
+                     f"{v.reason}" + (f"; the largest Ts found stable is {edge:.4g} s" if edge else ""))
+    elif edge is not None and Ts > NEAR_EDGE * edge:
+        warns.append(f"Ts = {Ts:g} s ({method}) is near the largest sample time found stable under the given "
+                     f"environment, {edge:.4g} s: little margin for other environments (retrofit check)")
+    return Kd, rep, warns
+
+
+def design_case(case: Case, *, sample_time: float | None = None, sample_method: str = DEFAULT_METHOD) -> DesignResult:
     """Design the retrofit controller of a case (Theorem 3.3) and evaluate it (Theorem 3.2).
 
     Steps: K̂ for G⁺ = G closed with Ḡ_apx (eq. Jalp; H∞, H2 or read from a file and checked to
@@ -276,6 +340,11 @@ def design_case(case: Case) -> DesignResult:
     ----------
     case : Case
         From :func:`retrofit_control.files.case.load_case`.
+    sample_time : float, optional
+        Also discretize K at this sample time (s; :func:`sampled_design`): ``controller_discrete.npz`` and
+        ``report.json``'s ``sampled``.
+    sample_method : str
+        The discretization (one of :data:`SAMPLED_METHODS`; default ``"tustin"``).
 
     Returns
     -------
@@ -297,6 +366,10 @@ def design_case(case: Case) -> DesignResult:
         ``case`` is not a :class:`~retrofit_control.files.case.Case`.
     """
     expect_type(case, Case, "case", owner="design_case")
+    if sample_time is not None:  # refused before the design
+        sample_time = check_sample_time(sample_time)
+        if sample_method not in SAMPLED_METHODS:
+            raise ParameterError(f"sample method must be one of {', '.join(SAMPLED_METHODS)}, got {sample_method!r}")
     G, model = case.subsystem, case.model.model
     khat = installable_module_controller(case, _module_controller(case))  # bandwidth, order
     K = retrofit_controller(G, khat, model)
@@ -342,7 +415,11 @@ def design_case(case: Case) -> DesignResult:
         if saturated.certificate.kind != "global":
             warns.append(f"the saturated controller's certificate is {saturated.certificate.kind!r}: "
                          f"{saturated.certificate.reason}")  # fmt: skip
-    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated)
+    Kd = sampled = None
+    if sample_time is not None:
+        Kd, sampled, sw = sampled_design(G, case.environment, K, sample_time, sample_method)
+        warns += sw
+    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated, Kd, sampled)
 
 
-__all__ = ["DesignResult", "Evaluation", "design_case"]
+__all__ = ["NEAR_EDGE", "SAMPLED_METHODS", "DesignResult", "Evaluation", "design_case", "sampled_design"]

@@ -207,6 +207,9 @@ class MultiCheckResult(CheckResult):
         The case's rest (if any) first, then the random ones; per rest, one row per checked set of controllers.
     seed : int
         Seed of the random rests of the network.
+    sample_time, method : None
+        Of :class:`~retrofit_control.workflows.check.CheckResult`; always ``None`` here (continuous-time
+        controllers only: a discrete-time controller file is refused).
     operators : tuple of str
         Every operator of the case.
     assigned : dict
