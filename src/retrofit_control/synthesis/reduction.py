@@ -116,7 +116,7 @@ class Reduction:
 
 
 def fastest_pole(K: LTI | ModuleController) -> float:
-    """The largest modulus |λ| of an eigenvalue of K̂'s state matrix (rad/s; 0 for a static K̂).
+    """The largest modulus abs(λ) of an eigenvalue of K̂'s state matrix (rad/s; 0 for a static K̂).
 
     Parameters
     ----------
@@ -507,7 +507,7 @@ def limit_bandwidth(
 ) -> ModuleController:
     """K̂ with no pole faster than ``omega_max`` (rad/s): its faster modes residualized, re-verified.
 
-    K̂ = K̂_slow + K̂_fast (modes with |λ| ≤ ω_max, the others); K̂_fast is replaced by its DC gain
+    K̂ = K̂_slow + K̂_fast (modes with abs(λ) ≤ ω_max, the others); K̂_fast is replaced by its DC gain
     (:func:`reduce_realization`, ``"residualize"``), which keeps K̂'s low-frequency behaviour and removes the
     regularization's fast estimator modes.  The result is proven to stabilize G⁺ or refused.
 

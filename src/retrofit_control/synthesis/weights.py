@@ -43,9 +43,9 @@ class FrequencyWeight:
     corner : float
         Corner frequency ω_c, rad/s.
     dc_gain : float
-        |w(0)|.
+        The gain at ω = 0, w(0).
     hf_gain : float
-        |w(j∞)| (> 0: the u weight's feedthrough must not vanish).
+        The gain at ω → ∞ (> 0: the u weight's feedthrough must not vanish).
     """
 
     corner: float
@@ -73,7 +73,7 @@ class FrequencyWeight:
         return LTI(-c * eye, c * eye, (self.dc_gain - self.hf_gain) * eye, self.hf_gain * eye)
 
     def gain(self, omega: np.ndarray | float) -> np.ndarray:
-        """|w(jω)|.
+        """The gain abs(w(jω)).
 
         Parameters
         ----------

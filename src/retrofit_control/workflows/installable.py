@@ -83,7 +83,7 @@ def installable_report(khat: ModuleController, case: Case) -> dict:
     Returns
     -------
     dict
-        ``fastest_pole`` (rad/s, max |λ| of A_K); ``reduction`` (method, full_order, order, gamma_hat_full,
+        ``fastest_pole`` (rad/s, max abs(λ) of A_K); ``reduction`` (method, full_order, order, gamma_hat_full,
         gamma_hat, relative_loss, tol, stabilizes, reason) or ``None``; ``bandwidth`` (omega_max and the
         same numbers) or ``None``; ``weights`` (z_weights, u_weights, z_filter, u_filter) or ``None``.
     """
