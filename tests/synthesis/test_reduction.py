@@ -137,3 +137,22 @@ def test_grid_design_no_faster_than_20_hz():
     assert fastest_pole(kb) <= w < fastest_pole(k0) and _independent_max_real(G, M, kb) < 0
     plain = limit_bandwidth(G, k0, M, omega_max=w).info["reduction"]
     assert red.gamma_hat < 0.1 * plain.gamma_hat and red.gamma_hat < 3 * red.gamma_hat_full
+
+
+@pytest.mark.parametrize("method", ["balanced", "spa"])
+def test_an_unstable_khat_keeps_its_unstable_part_exactly(method):
+    """AB09MD-like split: the modes with Re λ ≥ 0 survive the reduction unchanged, the stable part is reduced."""
+    from retrofit_control.linalg.lti import LTI
+
+    rng = np.random.default_rng(3)
+    n, m, p = 12, 3, 2
+    A = rng.standard_normal((n, n))
+    A = A - (np.max(np.linalg.eigvals(A).real) + 0.5) * np.eye(n)  # stable ...
+    A[:2, :2] = [[0.3, 1.0], [-1.0, 0.3]]  # ... plus an unstable pair 0.3 ± 1j
+    A[:2, 2:] = 0.0
+    K = LTI(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)), rng.standard_normal((p, m)))
+    Ar, Br, Cr, Dr = reduce_realization(K, 6, method)
+    assert Ar.shape == (6, 6)
+    lam = np.linalg.eigvals(Ar)
+    unstable = np.sort_complex(lam[lam.real >= 0])
+    assert np.allclose(unstable, np.sort_complex(np.array([0.3 - 1j, 0.3 + 1j])), atol=1e-9)
