@@ -125,3 +125,40 @@ def test_methods_and_prewarp(design):
     # Tustin keeps the DC gain of K (z = 1 ↔ s = 0) away from its poles
     Kt = discretize_controller(ct.ss(-2.0, 1.0, 3.0, 0.5), 0.1)
     assert np.isclose(ct.dcgain(Kt), 0.5 + 1.5)
+
+
+def test_certified_path_with_the_ball_exponential_agrees(design):
+    """The certified path (Arb's exponential of the exact data, enclosures) reaches the fast path's verdict."""
+    from retrofit_control.analysis.sampled import sampled_null_modes
+    from retrofit_control.linalg.schur import certified_schur_verdict
+    from retrofit_control.model.interconnect import preexisting_verdict
+
+    G, E, K = design
+    for Ts, want in ((0.02, "stable"), (0.2, "unstable")):
+        loop = sampled_loop(G, E, discretize_controller(K, Ts, "zoh"))
+        _, head = preexisting_verdict(loop.parts["G"], loop.parts["E"])
+        modes = sampled_null_modes(loop.increment, loop.Cz, head)
+        assert len(modes) == 1
+        c = certified_schur_verdict(loop.increment, null_mode=modes, exact=loop.exact)
+        assert c.certified and c.status == want == sampled_verdict(G, E, discretize_controller(K, Ts, "zoh")).status
+
+
+def test_discrete_subsystem_refused_clearly():
+    with pytest.raises(SystemTypeError, match="continuous"):
+        rc.Subsystem.from_statespace(ct.ss(-1.0, [[1.0, 1.0, 1.0]], [[1.0], [1.0], [1.0]], 0, 0.1),
+                                     inputs={"v": [0], "d": [1], "u": [2]}, outputs={"w": [0], "z": [1], "y": [2]})
+
+
+@pytest.mark.slow
+def test_design_warns_near_the_edge(design):
+    from retrofit_control.workflows.design import sampled_design
+
+    G, E, K = design
+    edge = stable_sample_time(G, E, K, "tustin").sample_time
+    Kd, rep, warns = sampled_design(G, E, K, 0.8 * edge, "tustin")
+    assert rep["verdict"]["verdict"] == "stable" and any("near the largest sample time" in w for w in warns)
+    assert rep["largest_stable"]["tustin"]["largest_stable"] == pytest.approx(edge)
+    _, rep, warns = sampled_design(G, E, K, 1.5 * rep["largest_stable"]["tustin"]["first_not_stable"], "tustin")
+    assert rep["verdict"]["verdict"] != "stable" or any("near" in w for w in warns)
+    with pytest.raises(ParameterError, match="sample method"):
+        sampled_design(G, E, K, 0.01, "prewarp")

@@ -413,7 +413,7 @@ def stable_sample_time(
     prewarp: float | None = None,
     start: float | None = None,
     decades: float = 8.0,
-    steps_per_octave: int = 2,
+    steps_per_octave: int = 8,
     bisections: int = 10,
 ) -> StableSampleTime:
     """The largest sample time found stable: a log-spaced scan from ``start`` up, then bisection at the first
