@@ -15,7 +15,9 @@ and why (the proof of Theorem 3.3 read with a saturated u):
   and K̂ whatever the limit does (so u_c → 0 exponentially), and x_aw obeys ``x_aw' = A⁺ x_aw + B⁺ (u − u_c)``
   with ``abs(u − u_c) ≤ abs(u_c)`` for saturation and for a hold alike.  With A⁺ Hurwitz that is a stable linear
   system driven by a vanishing input: **global** exponential stability of the upstream, for every limit and
-  every hold pattern, certified from two proven verdicts (A⁺ and the linear loop of eq. localstab).  A⁺ is
+  every hold pattern, certified from two proven verdicts (A⁺ and the linear loop of eq. localstab); the
+  downstream is then the pre-existing network driven by a vanishing input, stable as it is (a common-angle
+  null mode that z cannot see stays where the pre-existing network leaves it).  A⁺ is
   not Hurwitz when the model leaves G⁺'s rotation mode unstable (balanced truncation on a grid): then no
   bounded input can make the upstream globally stable, and model recovery is refused.
 * **Without anti-windup** the saturated loop is certified **regionally**: a Lyapunov function V = zᵀPz of
@@ -362,8 +364,9 @@ def _certificate(plus_verdict, loop_verdict, loop, plus, khat, ubar, anti_windup
             "global",
             "model-recovery anti-windup on G⁺: the linear loop of G⁺ and K̂ is proven stable and A⁺ is proven Hurwitz "
             f"(slowest mode {slowest.real:.3g}), so the anti-windup state is a stable system driven by a vanishing "
-            "input; global exponential stability of the upstream for every limit and hold, and of the network for "
-            "every admissible environment (Theorem 3.3's cascade)",
+            "input; global exponential stability of the upstream for every limit and hold, so for every admissible "
+            "environment the network behaves as the pre-existing network driven by a vanishing input (Theorem 3.3's "
+            "cascade): it converges as the pre-existing network does, up to its proven null modes",
             "stable", **base)  # fmt: skip
     if ride_through is not None:
         return AntiWindupCertificate(
