@@ -84,6 +84,11 @@ _API: dict[str, str] = {
     "SaturatedRetrofitController": "retrofit_control.synthesis.antiwindup",
     "RideThrough": "retrofit_control.synthesis.antiwindup",
     "simulate_saturated": "retrofit_control.analysis.saturation",
+    # digital implementation (docs/guide/sampled.md)
+    "discretize_controller": "retrofit_control.synthesis.sampled",
+    "SampledController": "retrofit_control.synthesis.sampled",
+    "sampled_verdict": "retrofit_control.analysis.sampled",
+    "stable_sample_time": "retrofit_control.analysis.sampled",
     # evaluation
     "closed_loop": "retrofit_control.analysis.closed_loop",
     "interconnect_controller": "retrofit_control.analysis.pycontrol",

@@ -283,19 +283,23 @@ def as_sampled_controller(controller, *, argument: str = "controller") -> Sample
     Raises
     ------
     SystemTypeError
-        A discrete-time system with an unspecified sample time (``dt = True``).
+        A discrete-time system with an unspecified sample time (``dt = True``), or a discrete-time transfer
+        function (convert it with ``control.ss``).
     """
     if isinstance(controller, SampledController):
         return controller
     dt = getattr(controller, "dt", None)
     if dt is None or dt is False or dt == 0 or isinstance(controller, LTI):
         return None
+    import control
+
+    if not isinstance(controller, control.StateSpace):
+        raise SystemTypeError(f"{argument}: a discrete-time {type(controller).__name__}; convert it with "
+                              "control.ss(...) (inputs y, w, v; outputs u)")
     if dt is True:
         raise SystemTypeError(f"{argument}: a discrete-time system with an unspecified sample time (dt = True); "
                               "give it one, e.g. control.ss(A, B, C, D, Ts)")
-    from retrofit_control.linalg.lti import LTI as _LTI
-
-    lti = _LTI(np.asarray(controller.A), np.asarray(controller.B), np.asarray(controller.C), np.asarray(controller.D),
+    lti = LTI(np.asarray(controller.A), np.asarray(controller.B), np.asarray(controller.C), np.asarray(controller.D),
                inputs=tuple(controller.input_labels), outputs=tuple(controller.output_labels))
     return SampledController(lti, float(dt), "given")
 
