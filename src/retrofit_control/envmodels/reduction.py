@@ -41,7 +41,7 @@ GROUNDED_MARGIN = 0.01
 GROUNDED_RTOL = 1e-6
 #: ‖Lᵀℓ‖ or ‖Γ r‖ below this fraction of ‖L‖, ‖Γ‖ (unit eigenvectors): the mode is out of reach of ΔD.
 REACH_RTOL = 1e-8
-#: |Im λ| above this fraction of max(1, |λ|): the mode is complex.
+#: abs(Im λ) above this fraction of max(1, abs(λ)): the mode is complex.
 COMPLEX_RTOL = 1e-8
 #: The corrections tried are at most this multiple of max(‖Ḡ(0)‖_F, ‖D‖_F, the first-order estimate).
 CORRECTION_CAP = 10.0
