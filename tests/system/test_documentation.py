@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BLOCK = re.compile(r"```(\w+)\n(.*?)```", re.S)
 #: Guide pages whose blocks run in the fast suite (the others take longer: the slow step runs them).
 FAST_PAGES = ("README.md", "docs/guide/own-model.md", "docs/guide/limits.md")
-SLOW_PAGES = ("docs/guide/case-file.md", "docs/guide/identification.md")
+SLOW_PAGES = ("docs/guide/case-file.md", "docs/guide/identification.md", "docs/guide/sampled.md")
 
 
 def python_blocks(text: str) -> list[tuple[str, str | None]]:
