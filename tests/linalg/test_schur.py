@@ -37,3 +37,11 @@ def test_certified_path_decides_near_the_circle():
     v = schur_judge(np.diag([1e-10, -0.5]))
     assert v.status == "unstable" and v.certified
     assert DATA_MARGIN < 1e-10
+
+
+def test_a_given_error_widens_the_disks():
+    """An error bound in N (the exponential's) leaves a close call to the certified path."""
+    N = np.diag([-1e-8, -0.5])
+    assert not schur_judge(N).certified
+    v = schur_judge(N, error=1e-7)
+    assert v.certified and v.status == "stable"

@@ -254,6 +254,32 @@ def sampled_null_modes(N: np.ndarray, Cz: np.ndarray, head) -> tuple:
     return tuple(out)
 
 
+#: Entrywise error allowed for the double-precision Φ_cl − I, per state and per unit of max |Φ_cl| (in units of
+#: the rounding unit ε): measured against Arb's enclosure of the exponential (128 bits), the error is at most
+#: 6.2e-15 on the 68-bus loop at generator 13 (142 states, Ts = 0.1 s) and 1.1e-15 on the paper network's (112
+#: states, Ts = 0.09 s), where this bound gives 1.6e-12 and 4.4e-13.
+EXPONENTIAL_ERROR_ULPS = 1
+
+
+def exponential_error(loop: SampledLoop) -> float:
+    """The entrywise error bound of the double-precision increment used by the fast path:
+    :data:`EXPONENTIAL_ERROR_ULPS` · n · ε · max |Φ_cl| (measured, not proven: the certified path, which is,
+    recomputes the exponential in ball arithmetic wherever the fast path cannot decide).
+
+    Parameters
+    ----------
+    loop : SampledLoop
+        The sampled loop.
+
+    Returns
+    -------
+    float
+    """
+    n = loop.increment.shape[0]
+    scale = float(np.max(np.abs(loop.transition))) if n else 0.0
+    return EXPONENTIAL_ERROR_ULPS * n * float(np.finfo(float).eps) * scale
+
+
 @dataclass(frozen=True)
 class SampledVerdict:
     """Stability of a sampled-data loop at its sample time (:func:`sampled_verdict`).
@@ -341,7 +367,7 @@ def sampled_verdict(subsystem: Subsystem, environment: Environment, controller) 
     p = loop.parts
     _, head = preexisting_verdict(p["G"], p["E"])
     modes = sampled_null_modes(loop.increment, loop.Cz, head) if head else ()
-    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact)
+    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact, error=exponential_error(loop))
     rho = math.exp(v.max_real) if np.isfinite(v.max_real) else (0.0 if v.max_real == -np.inf else math.nan)
     rate = v.max_real / loop.sample_time if np.isfinite(v.max_real) else float(v.max_real)
     return SampledVerdict(v.status, loop.sample_time, rho, rate, v.worst, v)
@@ -485,5 +511,5 @@ def stable_sample_time(
     return StableSampleTime(method, lo, hi, bad_status, True, count)
 
 
-__all__ = ["SampledLoop", "SampledVerdict", "StableSampleTime", "sampled_loop", "sampled_verdict", "scan_start",
-           "stable_sample_time", "zoh_plant"]
+__all__ = ["EXPONENTIAL_ERROR_ULPS", "SampledLoop", "SampledVerdict", "StableSampleTime", "exponential_error",
+           "sampled_loop", "sampled_null_modes", "sampled_verdict", "scan_start", "stable_sample_time", "zoh_plant"]

@@ -10,9 +10,11 @@ eigenvalue ν of N is the eigenvalue μ = 1 + ν of Φ, and the verdict is reach
    (:func:`~retrofit_control.linalg.verdicts.eigenvalue_radii`) puts every eigenvalue of N in a disk of
    radius ``rᵢ`` around a computed νᵢ.  Every disk inside ``|1 + ν| < 1 − δ``: stable; a disk outside
    ``|1 + ν| > 1 + δ`` apart from every other disk: unstable (it holds exactly one eigenvalue); otherwise
-   undecided.  The margin δ = :data:`SCHUR_MARGIN` is far above the error of a double-precision matrix
-   exponential (measured ≤ 1e-13 on the sampled loops of the documentation), so the fast path decides only
-   what that error cannot change.
+   undecided.  An entrywise bound of the error already in N (``error``; for a sampled loop, of the
+   double-precision exponential: measured ≤ 6.2e-15 against Arb's enclosure on the documentation's loops,
+   allowed 250 times that, :data:`~retrofit_control.analysis.sampled.EXPONENTIAL_ERROR_ULPS`) enters the
+   radii, so an ill-conditioned eigenvalue gets a wide disk; the margin δ = :data:`SCHUR_MARGIN` comes on
+   top.
 2. **Certified path**, for what the fast path leaves undecided: the increment in Arb ball arithmetic (for a
    sampled loop: the exponential itself, ``arb_mat.exp``, of the exact matrices given), deflated of the proven
    null modes in ball arithmetic, and Arb's verified eigenvalue enclosures (``acb_mat.eig``), at escalating
@@ -201,7 +203,7 @@ def certified_schur_verdict(
 
 @blas_pinned
 def schur_judge(
-    N: np.ndarray, *, null_mode=None, exact: Callable[[int], object] | None = None
+    N: np.ndarray, *, null_mode=None, exact: Callable[[int], object] | None = None, error: float = 0.0
 ) -> StabilityVerdict:
     """Three-valued Schur stability of ``Φ = I + N``: the fast disk test, the certified path where it cannot decide.
 
@@ -215,6 +217,10 @@ def schur_judge(
     exact : callable, optional
         ``exact(prec)`` → an ``flint.arb_mat`` enclosing the exact N, for the certified path
         (:func:`certified_schur_verdict`); without it the matrix as given is taken as exact.
+    error : float
+        An entrywise bound of the error already in ``N`` (e.g. of a double-precision matrix exponential),
+        carried through the deflation into the fast path's radii (:func:`eigenvalue_radii`), so that the
+        eigenvectors' conditioning counts.
 
     Returns
     -------
@@ -235,6 +241,12 @@ def schur_judge(
         Nd, err = deflate_with_error(N, modes)
     else:
         Nd, err = N, None
+    if error > 0:  # the given error, through each deflation: E[~k, ~k] + |v[~k]| E[k, ~k]
+        E = np.full(N.shape, float(error))
+        for m in modes:
+            idx = np.array([i for i in range(E.shape[0]) if i != m.index], dtype=int)
+            E = E[np.ix_(idx, idx)] + np.outer(np.abs(m.vector[idx]), E[m.index, idx])
+        err = E if err is None else err + E
     Nb, _, _, d = balanced(Nd)
     if d is not None and err is not None:
         err = err * (d[None, :] / d[:, None])
