@@ -45,7 +45,7 @@ from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.verdicts import StabilityVerdict, judge
 from retrofit_control.model.convert import as_subsystem
 from retrofit_control.model.systems import Subsystem
-from retrofit_control.synthesis.module_controller import design_loop, design_model
+from retrofit_control.synthesis.module_controller import design_loop, design_model, stabilization_verdict
 from retrofit_control.synthesis.retrofit import RetrofitController, as_retrofit_controller, extended_rectifier
 
 #: The anti-windup schemes.
@@ -316,7 +316,7 @@ def saturated_controller(
     XR = extended_rectifier(G, K.model)
     loop = design_loop(plus, khat)
     plus_verdict = judge(plus.A)
-    loop_verdict = judge(loop.A)
+    loop_verdict = stabilization_verdict(G, K.module_controller, K.model)  # proven once, when K was built
     eig = np.linalg.eigvals(plus.A)
     slowest = complex(eig[np.argmax(eig.real)]) if eig.size else complex("nan")
     inert = bool(np.all(np.isinf(ubar))) and ride_through is None  # nothing ever saturates: no anti-windup state
