@@ -197,7 +197,8 @@ def _verify(N: np.ndarray, Cz: np.ndarray, v: np.ndarray, index: int) -> NullMod
     v[index] = 1.0
     vmax = float(np.max(np.abs(v)))
     worst = 0.0
-    for M, rows in ((N, (np.abs(N).sum(axis=1) + 1.0) * vmax), (Cz, np.abs(Cz).sum(axis=1) * vmax)):
+    Phi = N + np.eye(N.shape[0])
+    for M, rows in ((N, np.abs(Phi).sum(axis=1) * vmax), (Cz, np.abs(Cz).sum(axis=1) * vmax)):
         if not M.size:
             continue
         res = _residual_upper(M, v)
