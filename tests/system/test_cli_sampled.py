@@ -75,3 +75,10 @@ def test_bad_sample_method_exit_2(tmp_path, capsys):
     rc = cli.main(["design", str(case), "--out", str(tmp_path / "o"), "--sample-time", "0.1", "--sample-method", "x"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "--sample-method" in err and len(err.splitlines()) == 1
+
+
+def test_sample_method_without_sample_time_refused(tmp_path, capsys):
+    case = small_case(tmp_path, 'kind = "static"', 'method = "hinf"')
+    rc = cli.main(["design", str(case), "--out", str(tmp_path / "o"), "--sample-method", "zoh"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "--sample-method needs --sample-time" in err and len(err.splitlines()) == 1

@@ -387,7 +387,8 @@ class StableSampleTime:
     limit : float or None
         The smallest Ts above it found not stable (``None``: none up to the end of the scan, ``bounded`` false).
     limit_status : str
-        That Ts's verdict (``"unstable"`` or ``"undecided"``; empty when none).
+        That Ts's verdict (``"unstable"`` or ``"undecided"``; ``"beyond_nyquist"`` for ``method = "prewarp"``
+        once ``prewarp·Ts ≥ π``; empty when none).
     bounded : bool
         A Ts not stable was found.
     evaluations : int
@@ -462,7 +463,7 @@ def stable_sample_time(
     method : str
         Discretization method (:data:`~retrofit_control.synthesis.sampled.METHODS`).
     prewarp : float, optional
-        For ``"prewarp"``: the frequency matched (rad/s); a Ts with ``prewarp·Ts ≥ π`` counts as not stable.
+        For ``"prewarp"``: the frequency matched (rad/s); the scan ends at ``prewarp·Ts ≥ π`` (``"beyond_nyquist"``).
     start : float, optional
         The first Ts (default :func:`scan_start`: ``Ts·max |λ| = 0.1`` on the continuous loop).
     decades : float
@@ -485,7 +486,7 @@ def stable_sample_time(
     def status(T: float) -> str:
         nonlocal count
         if method == "prewarp" and (prewarp is None or prewarp * T >= np.pi):
-            return "undecided"
+            return "beyond_nyquist"  # the prewarp frequency is not below π/Ts: no such discretization
         count += 1
         return sampled_verdict(G, E, discretize_controller(controller, T, method, prewarp=prewarp)).status
 

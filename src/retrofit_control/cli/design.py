@@ -40,7 +40,7 @@ def register(subparsers) -> None:
     p.add_argument("--sample-time", metavar="TS",
                    help="also write controller_discrete.npz: K discretized at TS seconds, its sampled-data loop "
                    "judged and the largest stable sample time per method in report.json")
-    p.add_argument("--sample-method", metavar="METHOD", default="tustin",
+    p.add_argument("--sample-method", metavar="METHOD", default=None,
                    help="discretization of --sample-time: tustin (default), zoh or foh")
     p.set_defaults(func=run)
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_multi(args, Path(args.out), t0, inputs)
     check_output_dir(args.out, DESIGN_FILES, label=label, inputs=inputs)  # before the design: refused at once
     case = load_case(args.case)
-    result = design_case(case, sample_time=sample_time, sample_method=args.sample_method)
+    result = design_case(case, sample_time=sample_time, sample_method=args.sample_method or "tustin")
     out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
     r = result.report()
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
@@ -125,9 +125,11 @@ def _sample_time_option(args: argparse.Namespace) -> float | None:
     from retrofit_control.errors import ParameterError
     from retrofit_control.workflows.design import SAMPLED_METHODS
 
-    if args.sample_method not in SAMPLED_METHODS:
+    if args.sample_method is not None and args.sample_method not in SAMPLED_METHODS:
         raise ParameterError(f"--sample-method must be one of {', '.join(SAMPLED_METHODS)}, got {args.sample_method!r}")
     if args.sample_time is None:
+        if args.sample_method is not None:
+            raise ParameterError("--sample-method needs --sample-time (the sample time to discretize K at)")
         return None
     from retrofit_control.synthesis.sampled import check_sample_time
 
