@@ -260,6 +260,10 @@ def interface_measurement(
     return v, np.outer(e0, d_mag) + np.outer(jv0, d_ang)
 
 
+class _Budget(Exception):
+    """Raised inside the right-hand side when the evaluation budget is spent."""
+
+
 # ------------------------------------------------------------------------------------------ the controller
 @dataclass(frozen=True, eq=False)
 class _Form:
@@ -317,6 +321,7 @@ def simulate_segments(
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
+    max_evaluations: int | None = None,
 ) -> FaultResponse:
     """Integrate the nonlinear grid over consecutive segments, each with its own network matrix.
 
@@ -346,6 +351,8 @@ def simulate_segments(
         Output sample time.
     rtol, atol : float
         Tolerances of the BDF integration.
+    max_evaluations : int, optional
+        Give up (``NumericalError``) after this many right-hand-side evaluations (``None``: no budget).
 
     Returns
     -------
@@ -407,6 +414,8 @@ def simulate_segments(
     def make_rhs(Y, pm, held):
         def rhs(t, z):
             count[0] += 1
+            if max_evaluations is not None and count[0] > max_evaluations:
+                raise _Budget(t)
             x, xk = z[:n], z[n:]
             V = ps.network_voltages(x, Y)
             Pm = ps.Pm if pm is None else ps.Pm + pm(t)
@@ -495,19 +504,27 @@ def simulate_segments(
             t_eval = remaining[remaining <= stop]
             if stop < b or t_eval.size == 0 or t_eval[-1] < stop:
                 t_eval = np.append(t_eval, stop)
-            sol = solve_ivp(make_rhs(Y, pm, held), (t0, stop), z, method="BDF", t_eval=t_eval,
-                            jac=make_jac(Y, held), rtol=rtol, atol=atol, events=events)  # fmt: skip
+            try:
+                sol = solve_ivp(make_rhs(Y, pm, held), (t0, stop), z, method="BDF", t_eval=t_eval,
+                                jac=make_jac(Y, held), rtol=rtol, atol=atol, events=events)  # fmt: skip
+            except _Budget as exc:
+                raise NumericalError(
+                    f"the grid simulation gave up at t = {exc.args[0]:.3f} s after {max_evaluations} right-hand-side "
+                    "evaluations (ever smaller steps: the loop is far outside the linear range or losing synchronism)"
+                ) from None
             if sol.status == -1:
-                raise NumericalError(f"the grid simulation failed at t = {sol.t[-1] if sol.t.size else t0:.3f} s: "
+                raise NumericalError(f"the grid simulation failed at t = {np.append(t0, sol.t)[-1]:.3f} s: "
                                      f"{sol.message}")  # fmt: skip
-            took = np.isin(sol.t, remaining)
-            ts, zs = sol.t[took], sol.y[:, took].T
+            sol_t = np.asarray(sol.t, dtype=float)  # a list when no sample was reached before an event
+            sol_y = np.asarray(sol.y, dtype=float).reshape(z.size, sol_t.size)
+            took = np.isin(sol_t, remaining)
+            ts, zs = sol_t[took], sol_y[:, took].T
             t_all.append(ts)
             z_all.append(zs)
             Ys += [Y] * ts.size
             held_all += [held] * ts.size
             pm_all += [pm] * ts.size
-            remaining = remaining[remaining > (sol.t[-1] if sol.t.size else t0)]
+            remaining = remaining[remaining > (sol_t[-1] if sol_t.size else t0)]
             if sol.status == 1 and sol.t_events[0].size:  # the voltage crossed the threshold
                 switches += 1
                 if switches > 10_000:
@@ -555,6 +572,7 @@ def simulate_fault(
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
+    max_evaluations: int | None = None,
 ) -> FaultResponse:
     """Integrate the nonlinear grid through the fault scenario (module docstring).
 
@@ -563,7 +581,7 @@ def simulate_fault(
     system : PowerSystem
         The pre-fault operating point (the start is its equilibrium).
     scenario : FaultScenario
-    controller, generator, y_states, u_limit, interface, dt, rtol, atol
+    controller, generator, y_states, u_limit, interface, dt, rtol, atol, max_evaluations
         As :func:`simulate_segments`.
 
     Returns
@@ -589,7 +607,8 @@ def simulate_fault(
     segments = [(0.0, scenario.t_fault, ps.Y_net), (scenario.t_fault, scenario.t_clear, Y_fault),
                 (scenario.t_clear, scenario.t_end, Y_post)]  # fmt: skip
     return simulate_segments(ps, segments, controller=controller, generator=generator, y_states=y_states,
-                             u_limit=u_limit, interface=interface, dt=dt, rtol=rtol, atol=atol)  # fmt: skip
+                             u_limit=u_limit, interface=interface, dt=dt, rtol=rtol, atol=atol,
+                             max_evaluations=max_evaluations)  # fmt: skip
 
 
 def simulate_disturbance(
@@ -604,6 +623,7 @@ def simulate_disturbance(
     dt: float = 0.02,
     rtol: float = 1e-6,
     atol: float = 1e-8,
+    max_evaluations: int | None = None,
 ) -> FaultResponse:
     """Integrate the nonlinear grid through a ΔP_m step or ramp at one machine (module docstring).
 
@@ -615,7 +635,7 @@ def simulate_disturbance(
     system : PowerSystem
         The operating point (the start is its equilibrium).
     scenario : MechanicalPowerScenario
-    controller, generator, y_states, u_limit, interface, dt, rtol, atol
+    controller, generator, y_states, u_limit, interface, dt, rtol, atol, max_evaluations
         As :func:`simulate_segments` (``generator`` defaults to the scenario's machine).
 
     Returns
@@ -651,7 +671,7 @@ def simulate_disturbance(
     gen = int(sc.generator) if generator is None else generator
     return simulate_segments(ps, segments, controller=controller, generator=gen if controller is not None else None,
                              y_states=y_states, u_limit=u_limit, interface=interface, dt=dt, rtol=rtol,
-                             atol=atol)  # fmt: skip
+                             atol=atol, max_evaluations=max_evaluations)  # fmt: skip
 
 
 __all__ = [

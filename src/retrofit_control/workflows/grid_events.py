@@ -43,7 +43,8 @@ from retrofit_control.analysis.grid_simulation import (
 from retrofit_control.envmodels.reduction import GROUNDED_MARGIN, balanced_truncation, grounded_reduction
 from retrofit_control.errors import NumericalError, RetrofitError
 from retrofit_control.linalg.checks import finite_or_none
-from retrofit_control.model.power.dynamics import PowerSystem
+from retrofit_control.model.interconnect import check_admissible
+from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import split_at_generator
 from retrofit_control.model.power.network import compensation_bus
@@ -51,7 +52,7 @@ from retrofit_control.synthesis.antiwindup import RideThrough, saturated_control
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from retrofit_control.version import __version__
-from retrofit_control.workflows.grid_contingencies import _judge, contingency_tasks
+from retrofit_control.workflows.grid_contingencies import islanded
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
 
@@ -122,6 +123,9 @@ EVENTS = ("pm_step", "pm_ramp", "fault")
 NO_HARM = {"peak_ratio": 1.01, "relative": 1.01, "offset_abs": 1e-6, "drift_abs": 0.01}
 #: Tolerances of the runs (the study's fault runs use the same).
 RTOL, ATOL = 1e-5, 1e-7
+#: Right-hand-side evaluations after which a run gives up (a 20 s run takes 1,500–3,000; a loop driven far out of
+#: its linear range takes ever smaller steps instead of failing).
+MAX_EVALUATIONS = 40_000
 #: Largest spread of the machines' Δω at the end of an uncontrolled fault run that counts as "in synchronism".
 SYNC_TOL = 1e-4
 
@@ -142,8 +146,10 @@ def event_metrics(r: FaultResponse, k: int, none: dict | None = None, linear: di
         ``worst_machine_bus`` (index), ``benefit`` (uncontrolled peak / this peak, machine k) and the
         "no harm" flags of :data:`NO_HARM`.
     linear : dict, optional
-        The result for the unlimited linear controller of the same design: adds ``linear_benefit`` and
-        ``benefit_kept`` (benefit / linear benefit).
+        The result for the unlimited linear controller of the same design: adds ``linear_benefit`` and, where
+        it is ≥ 1 (the unlimited design helps), ``benefit_kept`` (benefit / linear benefit); else
+        ``linear_reference`` says why not (``"failed"``: the unlimited run lost synchronism or gave up,
+        ``"no benefit"``).
 
     Returns
     -------
@@ -182,10 +188,16 @@ def event_metrics(r: FaultResponse, k: int, none: dict | None = None, linear: di
         )
         out["drift_ok"] = bool(abs(out["delta_k_drift"]) <= tol["relative"] * abs(none["delta_k_drift"]) + tol["drift_abs"])
         out["no_harm"] = out["peak_ok"] and out["offset_ok"] and out["drift_ok"]
-    if linear is not None and "failed" not in linear and none is not None and "failed" not in none:
-        lb = none["peak_omega"][k] / linear["peak_omega_k"] if linear["peak_omega_k"] > 0 else float("inf")
-        out["linear_benefit"] = float(lb)
-        out["benefit_kept"] = float(out["benefit"] / lb)
+    if linear is not None and none is not None and "failed" not in none:
+        if "failed" in linear:
+            out["linear_reference"] = "failed"
+        else:
+            lb = none["peak_omega"][k] / linear["peak_omega_k"] if linear["peak_omega_k"] > 0 else float("inf")
+            out["linear_benefit"] = float(lb)
+            if lb >= 1:  # "kept" only where the unlimited design helps
+                out["benefit_kept"] = float(out["benefit"] / lb)
+            else:
+                out["linear_reference"] = "no benefit"
     return out
 
 
@@ -214,25 +226,46 @@ def _designs(G, E, alpha: float) -> dict:
     return out
 
 
-def _fault_candidates(system: PowerSystem, split, K) -> list[FaultScenario]:
-    """The study's fault scenarios (strongest neighbour bus, adjacent admissible trips), judged only for the
-    branches that could be tripped."""
+@dataclass(frozen=True)
+class _Outage:
+    name: str
+    admissible: bool
+
+
+def _outage_admissible(split, branch: int) -> bool:
+    """Definition 2.1 for one outage, as :mod:`~retrofit_control.workflows.grid_contingencies` judges it (connected,
+    a power flow with the generator's operating point held, a stable pre-existing grid), without the loop norms."""
+    ps = split.system
+    grid = ps.grid.without_branches([branch])
+    if islanded(grid):
+        return False
+    try:
+        post = operating_point(grid, hold_generator=split.generator, reference=ps)
+    except NumericalError:
+        return False
+    E = split_at_generator(post, split.generator, scale=split.state_scale).environment
+    return bool(check_admissible(split.subsystem, E, raise_error=False).admissible)
+
+
+def _fault_candidates(system: PowerSystem, split) -> list[FaultScenario]:
+    """The study's fault scenarios (strongest neighbour bus, adjacent admissible trips), admissibility judged only
+    for the branches that could be tripped."""
     from retrofit_control.workflows.grid_study import fault_scenarios
 
     grid = system.grid
     b = int(grid.generators.bus[split.generator])
     f = compensation_bus(grid, b)
-    names = {f"outage {grid.branch_label(i)}" for i in range(grid.n_branches)
-             if f in (int(grid.branch_from[i]), int(grid.branch_to[i])) and b not in (int(grid.branch_from[i]),
-                                                                                    int(grid.branch_to[i]))}  # fmt: skip
-    tasks = [t for t in contingency_tasks(split, (K, None), load_step=0.0) if t.name in names]
-    rows = [_judge(t) for t in tasks]
+    rows = []
+    for i in range(grid.n_branches):
+        ends = (int(grid.branch_from[i]), int(grid.branch_to[i]))
+        if f in ends and b not in ends:
+            rows.append(_Outage(f"outage {grid.branch_label(i)}", _outage_admissible(split, i)))
     return fault_scenarios(grid, split.generator, rows, t_end=T_END)
 
 
 def _run(func, *args, **kw):
     try:
-        return func(*args, rtol=RTOL, atol=ATOL, **kw)
+        return func(*args, rtol=RTOL, atol=ATOL, max_evaluations=MAX_EVALUATIONS, **kw)
     except NumericalError as exc:
         return str(exc)
 
@@ -250,13 +283,11 @@ def _event_task(task: _EventTask) -> dict:
                           else {"designed": False, "error": K}) for m, K in designs.items()}  # fmt: skip
     arrays: dict = {}
     if task.event == "fault":
-        Kb = designs.get("bt8")
-        Kref = Kb if not isinstance(Kb, str) else next((K for K in designs.values() if not isinstance(K, str)), None)
-        if Kref is None:
+        if all(isinstance(K, str) for K in designs.values()):
             out["skipped"] = "no design"
             return out
         chosen, rejected = None, []
-        for sc in _fault_candidates(ps, split, Kref.lti):
+        for sc in _fault_candidates(ps, split):
             r0 = _run(simulate_fault, ps, sc)
             if not isinstance(r0, str) and np.ptp(r0.omega[-1]) < SYNC_TOL:
                 chosen = (sc, r0)
@@ -386,11 +417,14 @@ def summarize(generators: list[dict], variants: Sequence[Variant] = VARIANTS, li
                             failing.append(g["bus"])
                         if "worst_peak_ratio" in m:
                             worst = max(worst, m["worst_peak_ratio"])
+                    elif "failed" in m:
+                        kept[ev].append(0.0)  # the limited run itself failed: nothing kept
                     elif "benefit_kept" in m:
                         kept[ev].append(m["benefit_kept"])
             row = {"faults": faults, "no_harm": passed, "failing": failing, "worst_peak_ratio": worst}
             for ev, vals in kept.items():
                 a = np.asarray(vals, dtype=float)
+                row[f"{ev}_kept_n"] = int(a.size)
                 row[f"{ev}_kept_min"] = float(np.min(a)) if a.size else None
                 row[f"{ev}_kept_geomean"] = float(np.exp(np.mean(np.log(np.maximum(a, 1e-300))))) if a.size else None
             per[key] = row
