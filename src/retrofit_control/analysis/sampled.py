@@ -263,9 +263,13 @@ EXPONENTIAL_ERROR_ULPS = 1
 
 
 def exponential_error(loop: SampledLoop) -> float:
-    """The entrywise error bound of the double-precision increment used by the fast path:
-    :data:`EXPONENTIAL_ERROR_ULPS` · n · ε · max |Φ_cl| (measured, not proven: the certified path, which is,
-    recomputes the exponential in ball arithmetic wherever the fast path cannot decide).
+    """A uniform entrywise bound of the double-precision increment's error: :data:`EXPONENTIAL_ERROR_ULPS` · n ·
+    ε · max |Φ_cl| (measured, not proven), for ``schur_judge(..., error=)``.
+
+    :func:`sampled_verdict` does not pass it: a uniform bound, carried into balanced coordinates, widens the
+    disks of the 68-bus loops at Ts ≥ 1 s so far that every verdict goes to the certified path (minutes at 142
+    states); the fast path judges the computed matrix with the margin :data:`~retrofit_control.linalg.schur.SCHUR_MARGIN`
+    instead (the measured error, 6.2e-15, reaches it only for an eigenvalue condition number above 1e5).
 
     Parameters
     ----------
@@ -368,7 +372,7 @@ def sampled_verdict(subsystem: Subsystem, environment: Environment, controller) 
     p = loop.parts
     _, head = preexisting_verdict(p["G"], p["E"])
     modes = sampled_null_modes(loop.increment, loop.Cz, head) if head else ()
-    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact, error=exponential_error(loop))
+    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact)
     rho = math.exp(v.max_real) if np.isfinite(v.max_real) else (0.0 if v.max_real == -np.inf else math.nan)
     rate = v.max_real / loop.sample_time if np.isfinite(v.max_real) else float(v.max_real)
     return SampledVerdict(v.status, loop.sample_time, rho, rate, v.worst, v)

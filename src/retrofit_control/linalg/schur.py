@@ -10,11 +10,10 @@ eigenvalue ν of N is the eigenvalue μ = 1 + ν of Φ, and the verdict is reach
    (:func:`~retrofit_control.linalg.verdicts.eigenvalue_radii`) puts every eigenvalue of N in a disk of
    radius ``rᵢ`` around a computed νᵢ.  Every disk inside ``|1 + ν| < 1 − δ``: stable; a disk outside
    ``|1 + ν| > 1 + δ`` apart from every other disk: unstable (it holds exactly one eigenvalue); otherwise
-   undecided.  An entrywise bound of the error already in N (``error``; for a sampled loop, of the
-   double-precision exponential: measured ≤ 6.2e-15 against Arb's enclosure on the documentation's loops,
-   allowed 250 times that, :data:`~retrofit_control.analysis.sampled.EXPONENTIAL_ERROR_ULPS`) enters the
-   radii, so an ill-conditioned eigenvalue gets a wide disk; the margin δ = :data:`SCHUR_MARGIN` comes on
-   top.
+   undecided.  The disks are those of the matrix as given (plus an entrywise ``error`` bound when one is
+   passed); the margin δ = :data:`SCHUR_MARGIN` stands for the error of a double-precision matrix exponential
+   (measured ≤ 6.2e-15 against Arb's enclosure on the documentation's loops: it reaches δ only through an
+   eigenvalue condition number above 1e5).
 2. **Certified path**, for what the fast path leaves undecided: the increment in Arb ball arithmetic (for a
    sampled loop: the exponential itself, ``arb_mat.exp``, of the exact matrices given), deflated of the proven
    null modes in ball arithmetic, and Arb's verified eigenvalue enclosures (``acb_mat.eig``), at escalating
@@ -56,8 +55,10 @@ SCHUR_MARGIN = 1e-9
 DATA_MARGIN = 1e-12
 #: Precisions (bits) of the certified path, tried in turn.
 PRECISIONS = (64, 128, 256)
-#: Largest matrix the certified path takes (ball-arithmetic eigenvalues of larger ones take minutes).
-CERTIFIED_MAX_STATES = 200
+#: Largest matrix the certified path takes; beyond, what the fast path leaves is "undecided" at once (measured: the
+#: paper network's 112-state sampled loop takes seconds; the 68-bus loop at generator 9, 142 states, took 290 s
+#: at Ts = 3 s under ZOH and still could not enclose the eigenvalues).
+CERTIFIED_MAX_STATES = 120
 
 
 def _log(x: float) -> float:
