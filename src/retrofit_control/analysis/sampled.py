@@ -255,7 +255,7 @@ def sampled_null_modes(N: np.ndarray, Cz: np.ndarray, head) -> tuple:
     return tuple(out)
 
 
-#: Entrywise error allowed for the double-precision Φ_cl − I, per state and per unit of max |Φ_cl| (in units of
+#: Entrywise error allowed for the double-precision Φ_cl − I, per state and per unit of ``max |Φ_cl|`` (in units of
 #: the rounding unit ε): measured against Arb's enclosure of the exponential (128 bits), the error is at most
 #: 6.2e-15 on the 68-bus loop at generator 13 (142 states, Ts = 0.1 s) and 1.1e-15 on the paper network's (112
 #: states, Ts = 0.09 s), where this bound gives 1.6e-12 and 4.4e-13.
@@ -264,7 +264,7 @@ EXPONENTIAL_ERROR_ULPS = 1
 
 def exponential_error(loop: SampledLoop) -> float:
     """A uniform entrywise bound of the double-precision increment's error: :data:`EXPONENTIAL_ERROR_ULPS` · n ·
-    ε · max |Φ_cl| (measured, not proven), for ``schur_judge(..., error=)``.
+    ε · ``max |Φ_cl|`` (measured, not proven), for ``schur_judge(..., error=)``.
 
     :func:`sampled_verdict` does not pass it: a uniform bound, carried into balanced coordinates, widens the
     disks of the 68-bus loops at Ts ≥ 1 s so far that every verdict goes to the certified path (minutes at 142
