@@ -32,6 +32,11 @@ def test_quick_study_end_to_end(tmp_path):
         assert len(adm) >= 50 and all(x["retrofit"]["stable"] for x in adm)
     f = r["fault"]
     assert f is not None and set(f["runs"]) == {"none", "retrofit", "simple"}
+    # the honest split at the fault's generator (quick subset): its own ΔP_m step and the fault, behind the limit
+    ev = r["events"]
+    assert ev is not None and [g["bus"] for g in ev["generators"]] == [f["generator_bus"]]
+    assert set(ev["generators"][0]["events"]) == {"pm_step", "fault"}
+    assert set(ev["summary"]) == {"bt8_polar_rt", "grounded_mr_polar_rt"}
     with np.load(out / "fault.npz") as z:
         assert z["omega_none"].shape == (z["t"].size, 16) and abs(z["t"][-1] - 20.0) < 1e-9
     md = (out / "report.md").read_text()

@@ -9,6 +9,7 @@ import os
 import numpy as np
 
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+from retrofit_control.reporting.grid_events_report import draw_event_figures, events_markdown
 
 #: Every file ``retrofit grid study`` may write (patterns with ``*``): an existing ``--out`` may hold only these.
 GRID_STUDY_FILES = ("results.json", "report.md", "fault.npz", "grid_*.png", "grid_*.pdf")
@@ -101,6 +102,10 @@ def draw_figures(results: dict, folder) -> list[str]:
         for a in axs:
             a.grid(alpha=0.3)
         names.append(save_figure(fig, folder, "grid_fault.png", bbox_inches="tight"))
+    ev = results.get("events")
+    if ev:  # the events at the fault's generator; their trajectories are in the study's arrays as "events__..."
+        sub = {**ev, "_arrays": {key[len("events__"):]: v for key, v in arr.items() if key.startswith("events__")}}
+        names += draw_event_figures(sub, folder)
     return names
 
 
@@ -216,6 +221,11 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
                 L.append(f"- {name}: {verdict}")
         if "grid_fault.png" in names:
             L += ["", "![grid_fault.png](grid_fault.png)"]
+        L.append("")
+    ev = results.get("events")
+    if ev:
+        L += events_markdown(ev)
+        L += [f"![{n}]({n})" for n in names if n.startswith("grid_events_") and n.endswith(".png")]
         L.append("")
     t = results["timing"]
     L += ["## Timing", "", ", ".join(f"{k} {v:.2f} s" for k, v in t.items()), ""]

@@ -15,7 +15,9 @@ For every generator k (the grid split at k, :mod:`retrofit_control.model.power.l
 The generators with the largest benefit (no-control norm / retrofit norm, model :data:`HEADLINE_MODEL`)
 get the N−1 sweep (:mod:`retrofit_control.workflows.grid_contingencies`), the first of them the nonlinear
 fault simulation (:mod:`retrofit_control.analysis.grid_simulation`) with and without its controllers and,
-without ``quick``, a scan of fault durations until synchronism is lost.
+without ``quick``, a scan of fault durations until synchronism is lost; then, at that generator, the
+machine's own ΔP_m events and the faults with the retrofit variants behind a limit
+(:mod:`retrofit_control.workflows.grid_events`, results key ``"events"``; quick: :data:`QUICK_EVENTS`).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid_contingencies import judge_contingencies
+from retrofit_control.workflows.grid_events import EVENTS, VARIANTS, run_events
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
 
@@ -65,6 +68,13 @@ N1_GENERATORS, QUICK_N1_GENERATORS = 4, 2
 FAULT_U_LIMIT = 0.1
 #: Tolerances of the study's fault runs (the reported metrics agree with rtol = 1e-6 to 4 digits, 1.6× faster).
 FAULT_RTOL, FAULT_ATOL = 1e-5, 1e-7
+#: The quick study's subset of :func:`~retrofit_control.workflows.grid_events.run_events` at the fault's generator
+#: (the full study runs every event, variant and limit there).
+QUICK_EVENTS = {
+    "events": ("pm_step", "fault"),
+    "variants": tuple(v for v in VARIANTS if v.name in ("bt8_polar_rt", "grounded_mr_polar_rt")),
+    "limits": (0.1,),
+}
 #: Fault durations (s) of the synchronism scan (full study only).
 FAULT_DURATIONS = (0.07, 0.15, 0.2, 0.25, 0.3, 0.35)
 
@@ -281,7 +291,7 @@ def run_study(
     grid = ps.grid
     ng = grid.n_generators
     n_n1 = QUICK_N1_GENERATORS if quick else N1_GENERATORS
-    n_sims = 3 + (0 if quick else 3 * len(FAULT_DURATIONS))
+    n_sims = 3 + (0 if quick else 3 * len(FAULT_DURATIONS)) + (len(QUICK_EVENTS["events"]) if quick else len(EVENTS))
     if total:
         total(ng + n_n1 * (grid.n_branches + 2) + n_sims)
     design_models = QUICK_DESIGN_MODELS if quick else DESIGN_MODELS
@@ -341,6 +351,17 @@ def run_study(
             fault["duration_scan"] = _duration_scan(ps, grid, k, sc, K, S, tick)
         break
     timing["fault_s"] = time.perf_counter() - t0
+    # the honest split at the fault's generator: its own ΔP_m (should help) and the faults (must do no harm), with
+    # the limits, ride-through and anti-windup (quick: a subset; every generator: ``retrofit grid events``)
+    events = None
+    if fault is not None:
+        t0 = time.perf_counter()
+        sub = dict(QUICK_EVENTS) if quick else {}
+        events = run_events(ps, generators=[fault["generator_bus"]], arrays_for=[fault["generator_bus"]], jobs=jobs,
+                            progress=tick, **sub)  # fmt: skip
+        for key, val in events.pop("_arrays").items():
+            arrays[f"events__{key}"] = val
+        timing["events_s"] = time.perf_counter() - t0
     timing["total_seconds"] = time.perf_counter() - t_start
     eig = np.linalg.eigvals(lin.A)
     results = {
@@ -357,6 +378,7 @@ def run_study(
         "ranking": [gens[k]["bus"] for k in ranked],
         "n1": {str(gens[k]["bus"]): [r.as_json() for r in rows] for k, rows in n1.items()},
         "fault": fault,
+        "events": events,
         "timing": timing,
         "_arrays": arrays,
     }
