@@ -14,7 +14,7 @@ linearization error.  Per generator k where a design exists (:func:`generator_ev
   :func:`~retrofit_control.synthesis.antiwindup.saturated_controller`): BT 8 behind the limit as before
   (rectangular interface, no anti-windup), BT 8 with the polar interface, BT 8 polar with ride-through,
   and the certified variant — the grounded model (σ = 0.01, G⁺ proven Hurwitz) with model-recovery
-  anti-windup and the polar interface, with and without ride-through;
+  anti-windup and the polar interface, with and without ride-through (holds of 1 s, 0.3 s and 2 s);
 * **metrics** (:func:`event_metrics`): peak abs(Δω) of k and the worst ratio over all machines against no
   control, the final frequency offset, the drift of δ_k, the time saturated or held; for the ΔP_m events
   the benefit (no-control peak / controlled peak) and the share of the unlimited linear benefit it keeps;
@@ -92,10 +92,11 @@ class Variant:
         return None if self.hold is None else RideThrough(voltage=RIDE_THROUGH_VOLTAGE, hold=self.hold)
 
 
-#: Ride-through threshold on abs(V_k) (per unit) and the hold after recovery (s) of the ride-through variants.
-#: 1 s covers the first inter-area swing after clearing; with the 0.3 s hold the certified variant's command
-#: after the release enlarges that swing at the other machines (measured, docs/power-systems.md).
-RIDE_THROUGH_VOLTAGE, RIDE_THROUGH_HOLD, SHORT_HOLD = 0.8, 1.0, 0.3
+#: Ride-through threshold on abs(V_k) (per unit) and the holds after recovery (s) of the ride-through variants.
+#: The command released after the hold enlarges the first inter-area swing of the other machines: by 12.5 % at
+#: generator 15 with 0.3 s, up to 1.4 % at three generators with 1 s, at none beyond 1 % with 2 s (measured,
+#: docs/power-systems.md).
+RIDE_THROUGH_VOLTAGE, RIDE_THROUGH_HOLD, SHORT_HOLD, LONG_HOLD = 0.8, 1.0, 0.3, 2.0
 #: The retrofit variants compared with no control (module docstring).
 VARIANTS = (
     Variant("bt8_rectangular", "bt8", "rectangular", "none", None, "BT 8, rectangular (as before)"),
@@ -106,6 +107,8 @@ VARIANTS = (
             "grounded + MR, polar + ride-through"),
     Variant("grounded_mr_polar_rt_short", "grounded", "polar", "model_recovery", SHORT_HOLD,
             "grounded + MR, polar + ride-through (0.3 s hold)"),
+    Variant("grounded_mr_polar_rt_2s", "grounded", "polar", "model_recovery", LONG_HOLD,
+            "grounded + MR, polar + ride-through (2 s hold)"),
 )  # fmt: skip
 #: The models of the designs (H∞, α = GRID_ALPHA), order 8.
 MODELS = ("bt8", "grounded")
