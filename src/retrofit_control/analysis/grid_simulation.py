@@ -13,11 +13,11 @@ coordinates.  After a trip, or under a ΔP_m step without governors, the whole g
 drift together) and V_k − V_k* grows although nothing changed locally.  ``interface="polar"`` (the
 default) reads v through the magnitude and the bus angle, mapped by the same first-order map,
 
-    v = Δ|V_k| · e^{jθ₀} + j V₀ Δθ,    Δθ = Δδ_k + wrap(∠V_k − δ_k − (θ₀ − δ_k*)),
+    v = Δabs(V_k) · e^{jθ₀} + j V₀ Δθ,    Δθ = Δδ_k + wrap(∠V_k − δ_k − (θ₀ − δ_k*)),
 
-with V₀ = V_k* = |V₀| e^{jθ₀} and wrap to (−π, π]: Δθ is measured continuously through the machine angle
+with V₀ = V_k* = abs(V₀) e^{jθ₀} and wrap to (−π, π]: Δθ is measured continuously through the machine angle
 (the internal angle δ_k − ∠V_k stays well inside ±π while the machine keeps synchronism), so it never
-wraps.  Since V_k = (|V₀| + Δ|V|) e^{j(θ₀ + Δθ)} = V₀ + Δ|V| e^{jθ₀} + j V₀ Δθ + O(Δ²), the polar v equals the
+wraps.  Since V_k = (abs(V₀) + Δabs(V)) e^{j(θ₀ + Δθ)} = V₀ + Δabs(V) e^{jθ₀} + j V₀ Δθ + O(Δ²), the polar v equals the
 rectangular one to first order: the linearization, the exported case and Theorem 3.3 are unchanged.  It
 is exact under a common rotation φ of every angle (δ_j → δ_j + φ, V → V e^{jφ}): then w = (φ, 0) and
 v = j V₀ φ, which is what the linearization's own rotation mode reads, for any φ; the rectangular v reads
@@ -31,10 +31,10 @@ clip(u_c, ±ū).  Both run in this one form (an LTI is F = A, G_m = B, G_δ = 0,
 integrated together with the machines.  Between switches it is linear, so the analytic Jacobian is exact:
 u depends on the state only where it is not clipped and not held.
 
-**Ride-through hold** (a latch managed per segment, by events).  While |V_k| < ``voltage`` the command is
-held at 0; when |V_k| recovers the hold lasts ``hold`` seconds more.  Each segment is integrated in
-sub-intervals of constant hold: at the segment start |V_k| is compared with the threshold (the network
-jumps there), then a terminal event on |V_k| − voltage ends the sub-interval — rising while held low
+**Ride-through hold** (a latch managed per segment, by events).  While abs(V_k) < ``voltage`` the command is
+held at 0; when abs(V_k) recovers the hold lasts ``hold`` seconds more.  Each segment is integrated in
+sub-intervals of constant hold: at the segment start abs(V_k) is compared with the threshold (the network
+jumps there), then a terminal event on abs(V_k) − voltage ends the sub-interval — rising while held low
 (the release time is set to the event time + ``hold``), falling while free or in the after-hold (the
 hold starts again, the release time is cleared) — and the after-hold ends at the release time.  So the
 hold is a function of the trajectory, not of a fixed schedule, and u is piecewise smooth with its jumps
@@ -222,8 +222,8 @@ def interface_measurement(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The interface measurement v (Re, Im) of a bus voltage and its derivative with respect to (Re V, Im V).
 
-    Polar (module docstring): v = Δ|V|·e^{jθ₀} + jV₀·Δθ with Δθ = Δδ + wrap(∠V − δ − (θ₀ − δ*)), identical
-    to first order to the rectangular V − V₀ (the first-order map of V = |V| e^{jθ} at V₀) and exact under a
+    Polar (module docstring): v = Δabs(V)·e^{jθ₀} + jV₀·Δθ with Δθ = Δδ + wrap(∠V − δ − (θ₀ − δ*)), identical
+    to first order to the rectangular V − V₀ (the first-order map of V = abs(V) e^{jθ} at V₀) and exact under a
     common rotation of all angles.  The machine angle enters Δθ only to unwrap it (∂Δθ/∂δ = 0).
 
     Parameters
@@ -233,7 +233,7 @@ def interface_measurement(
     delta : float
         The machine angle δ_k (rad).
     V0 : complex
-        The bus voltage at the operating point, V_k* = |V₀| e^{jθ₀}.
+        The bus voltage at the operating point, V_k* = abs(V₀) e^{jθ₀}.
     delta0 : float
         The machine angle at the operating point, δ_k*.
     interface : str
@@ -479,7 +479,7 @@ def simulate_segments(
             pm_all += [pm] * te.size
             continue
         at_rest = False
-        if rt is not None:  # the network jumps at a segment start: compare |V_k| with the threshold again
+        if rt is not None:  # the network jumps at a segment start: compare abs(V_k) with the threshold again
             now_low = vk_abs(z, Y) < rt.voltage
             if low and not now_low:
                 release = a + rt.hold
