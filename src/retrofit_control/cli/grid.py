@@ -52,6 +52,12 @@ def register(subparsers) -> None:
     e.add_argument("--y", nargs="+", metavar="STATE", help="states measured by y (default all seven)")
     e.add_argument("--z", nargs="+", metavar="STATE", help="states weighted in z (default omega)")
     e.add_argument("--seed", type=int, default=0, help="seed of the identification experiment")
+    e.add_argument("--limit", type=float, default=None, metavar="U",
+                   help="write [actuator] limit = U: the controller runs behind abs(u_avr) ≤ U p.u. (e.g. 0.1)")
+    e.add_argument("--anti-windup", default=None, choices=("model_recovery", "none"),
+                   help="[actuator] anti_windup (default model_recovery for --model grounded|static, else none)")
+    e.add_argument("--ride-through", default=None, metavar="V,HOLD",
+                   help="[actuator] ride-through: u = 0 while abs(V_k) < V p.u. and HOLD s after (e.g. 0.8,2)")
     e.set_defaults(func=run_export)
 
     c = sub.add_parser("contingencies", help="N−1 outages and a load step as environments of one generator")
@@ -133,6 +139,11 @@ def run_export(args: argparse.Namespace) -> int:
     number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)
     _refuse_repeated(args.y, "--y")
     _refuse_repeated(args.z, "--z")
+    ride_through = _ride_through(args.ride_through)
+    if args.limit is not None and not (math.isfinite(args.limit) and args.limit > 0):
+        raise ConfigError(f"--limit {args.limit!r}: give abs(u) ≤ limit as a positive number (per unit, e.g. 0.1)")
+    if args.limit is None and (args.anti_windup is not None or ride_through is not None):
+        raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
     check_output_dir(args.out, EXPORT_FILES, label=f"--out {args.out}", inputs=grid_inputs(args.grid))
     ex = export_case(
         args.grid,
@@ -145,6 +156,9 @@ def run_export(args: argparse.Namespace) -> int:
         y=args.y,
         z=args.z,
         seed=args.seed,
+        limit=args.limit,
+        anti_windup=args.anti_windup,
+        ride_through=ride_through,
     )
     sp = ex.split
     print(
@@ -154,6 +168,23 @@ def run_export(args: argparse.Namespace) -> int:
     nxt = f"retrofit design {Path(args.out) / 'case.toml'} --out DIR"
     print(f"wrote {args.out}/ ({', '.join(ex.files)}) in {time.perf_counter() - t0:.2f} s; next: {nxt}")
     return 0
+
+
+def _ride_through(text: str | None):
+    """``--ride-through V,HOLD`` as a RideThrough (None when absent)."""
+    if text is None:
+        return None
+    from retrofit_control.errors import ConfigError, RetrofitError
+    from retrofit_control.synthesis.antiwindup import RideThrough
+
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return RideThrough(voltage=float(parts[0]), hold=float(parts[1]))
+    except (ValueError, RetrofitError) as exc:
+        raise ConfigError(f"--ride-through {text!r}: give V,HOLD, the voltage threshold in p.u. (> 0) and the hold "
+                          "time in s (≥ 0), e.g. 0.8,2") from exc  # fmt: skip
 
 
 def run_contingencies(args: argparse.Namespace) -> int:

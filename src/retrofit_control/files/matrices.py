@@ -343,11 +343,30 @@ def saturated_arrays(saturated, interface=None) -> dict[str, np.ndarray]:
     if c.ride_through is not None:
         out["ride_through_voltage"] = np.array(c.ride_through.voltage)
         out["ride_through_hold"] = np.array(c.ride_through.hold)
-    if interface is not None:
-        out["interface"] = np.array(interface.v)
-        if interface.v0 is not None:
-            out["interface_v0"] = np.asarray(interface.v0, dtype=float)
-            out["interface_map"] = interface.polar_map()
+    out.update(interface_arrays(interface))
+    return out
+
+
+def interface_arrays(interface) -> dict[str, np.ndarray]:
+    """The arrays a controller file adds for the case's ``[interface]`` (how v is read on a grid).
+
+    Parameters
+    ----------
+    interface : InterfaceSpec or None
+        The case's ``[interface]``.
+
+    Returns
+    -------
+    dict
+        ``interface`` (``"polar"`` or ``"rectangular"``), ``interface_v0`` ((Re, Im) per bus at the operating
+        point) and ``interface_map`` (M with v = M (Δabs(V), Δθ) per bus), as given; empty for ``None``.
+    """
+    if interface is None:
+        return {}
+    out = {"interface": np.array(interface.v)}
+    if interface.v0 is not None:
+        out["interface_v0"] = np.asarray(interface.v0, dtype=float)
+        out["interface_map"] = interface.polar_map()
     return out
 
 
@@ -422,6 +441,7 @@ __all__ = [
     "mat_bytes",
     "npz_bytes",
     "read_controller",
+    "interface_arrays",
     "saturated_arrays",
     "save_controller",
 ]

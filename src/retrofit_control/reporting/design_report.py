@@ -15,7 +15,13 @@ import os
 from pathlib import Path
 
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes, saturated_arrays
+from retrofit_control.files.matrices import (
+    controller_arrays,
+    interface_arrays,
+    mat_bytes,
+    npz_bytes,
+    saturated_arrays,
+)
 from retrofit_control.workflows.design import DesignResult
 
 #: Every file :func:`write_design` may write: an existing output folder may hold only these (it is
@@ -75,6 +81,8 @@ def write_design(
     arrays = controller_arrays(result.controller)
     if result.saturated is not None:
         arrays.update(saturated_arrays(result.saturated, result.case.interface))
+    else:
+        arrays.update(interface_arrays(result.case.interface))
     with staged_directory(out, owned=DESIGN_FILES, label=label) as stage:
         atomic_write_bytes(stage / "controller.npz", npz_bytes(arrays))
         atomic_write_bytes(stage / "controller.mat", mat_bytes(arrays))

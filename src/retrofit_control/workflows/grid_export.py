@@ -27,6 +27,7 @@ from retrofit_control.files.matrices import npz_bytes
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid, load_grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+from retrofit_control.synthesis.antiwindup import ANTI_WINDUP, RideThrough
 
 #: Control weight α of the grid designs (see the module docstring).
 GRID_ALPHA = 0.05
@@ -123,7 +124,31 @@ class ExportedCase:
     model: str
 
 
-def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float) -> str:
+#: Models whose G⁺ is kept Hurwitz, so that the exported ``[actuator]`` asks for model-recovery anti-windup.
+HURWITZ_MODELS = ("grounded", "static")
+
+
+def _interface_lines(split: GridSplit) -> list[str]:
+    """``[interface]``: v read through abs(V_k) and the bus angle (rotation-invariant, first-order identical)."""
+    ps = split.system
+    V0 = complex(ps.V0[int(ps.generators.bus[split.generator])])
+    return ["", "[interface]                   # how the controller reads v on the grid (synthesis.antiwindup docs)",
+            'v = "polar"                   # v = Δabs(V)·e^{jθ₀} + jV₀·Δθ: identical to first order, exact under rotation',
+            f"v0 = [{V0.real!r}, {V0.imag!r}]  # (Re, Im) of V_k at the operating point"]  # fmt: skip
+
+
+def _actuator_lines(model: str, limit: float, anti_windup: str | None, ride_through) -> list[str]:
+    aw = anti_windup or ("model_recovery" if model in HURWITZ_MODELS else "none")
+    lines = ["", "[actuator]                    # the exciter limit the controller runs behind",
+             f"limit = {limit!r}", f'anti_windup = "{aw}"']  # fmt: skip
+    if ride_through is not None:
+        lines += [f"ride_through_voltage = {ride_through.voltage!r}  # u = 0 while abs(V_k) is below (p.u.) ...",
+                  f"ride_through_hold = {ride_through.hold!r}     # ... and this many seconds after"]  # fmt: skip
+    return lines
+
+
+def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float,
+               actuator: list[str] | None = None) -> str:  # fmt: skip
     G = split.subsystem
     lines = [
         f"# {source_label} split at the generator of bus {split.bus_number} (retrofit grid export).",
@@ -149,7 +174,8 @@ def _case_toml(split: GridSplit, source_label: str, model: str, order: int, meth
     if model == "identified":
         lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
                   f"order = {order}"]  # fmt: skip
-    lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}", ""]
+    lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
+    lines += _interface_lines(split) + (actuator or []) + [""]
     if G.dims.u != 1:  # pragma: no cover - a machine has one AVR input
         raise ConfigError("a grid subsystem has one input u")
     return "\n".join(lines)
@@ -167,6 +193,9 @@ def export_case(
     y: Sequence[str] | None = None,
     z: Sequence[str] | None = None,
     seed: int = 0,
+    limit: float | None = None,
+    anti_windup: str | None = None,
+    ride_through: RideThrough | None = None,
 ) -> ExportedCase:
     """Write the case of the grid split at the generator of bus ``generator`` into ``out`` (module docstring).
 
@@ -190,6 +219,16 @@ def export_case(
         See :func:`grid_split`.
     seed : int
         Seed of the identification experiment (``model = "identified"``).
+    limit : float, optional
+        Write ``[actuator] limit`` (abs(u_avr) ≤ limit, per unit); ``None``: no ``[actuator]`` table.
+    anti_windup : str, optional
+        ``[actuator] anti_windup`` (default ``"model_recovery"`` for the models of :data:`HURWITZ_MODELS`,
+        ``"none"`` otherwise).
+    ride_through : RideThrough, optional
+        ``[actuator] ride_through_voltage`` and ``ride_through_hold``.
+
+    Every case gets ``[interface] v = "polar"`` with ``v0`` = V_k at the operating point: the
+    rotation-invariant reading the grid simulations use (the linear case is the same either way).
 
     Returns
     -------
@@ -210,6 +249,15 @@ def export_case(
         raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
     if not (np.isfinite(alpha) and alpha > 0):
         raise ConfigError(f"--alpha {alpha!r}: give a positive number")
+    actuator = None
+    if limit is not None:
+        if not (np.isfinite(limit) and limit > 0):
+            raise ConfigError(f"--limit {limit!r}: give abs(u) ≤ limit as a positive number (per unit, e.g. 0.1)")
+        if anti_windup is not None and anti_windup not in ANTI_WINDUP:
+            raise ConfigError(f"--anti-windup {anti_windup!r} is unknown; use one of {', '.join(ANTI_WINDUP)}")
+        actuator = _actuator_lines(model, float(limit), anti_windup, ride_through)
+    elif anti_windup is not None or ride_through is not None:
+        raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
     label = split.system.grid.name
     sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
            "state_names": np.array(split.state_names, dtype=str), "bus": np.array(split.bus_number),
@@ -226,11 +274,12 @@ def export_case(
             data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D}
             atomic_write_bytes(stage / "data.npz", npz_bytes(data))
             files.append("data.npz")
-        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha))
+        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator))
     return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model)
 
 
 __all__ = [
+    "HURWITZ_MODELS",
     "GRID_ALPHA",
     "GRID_MODEL",
     "GRID_ORDER",
