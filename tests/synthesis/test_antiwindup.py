@@ -65,6 +65,7 @@ def test_saturated_upstream_does_not_depend_on_the_environment(paper):
             assert np.max(np.abs(r.x - ups[0].x)) > 1e-3  # while the plant's own state differs
 
 
+@pytest.mark.slow
 def test_global_certificate_converges_for_every_environment_large_disturbances(paper):
     G, M, K, envs = paper
     S = saturated_controller(G, K, limit=0.02, anti_windup="model_recovery",
@@ -122,6 +123,7 @@ def test_regional_certificate_region_never_saturates(paper):
         assert z @ P @ z < c
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**31 - 1), limit=st.floats(0.005, 0.5), kc=st.sampled_from([1.0, 4.0, 10.0]))
 def test_property_upstream_environment_free_and_global_convergence(seed, limit, kc):

@@ -382,6 +382,7 @@ def test_a_closed_stderr_never_moves_errors_to_stdout(tmp_path, designed):
     assert r.returncode == 2 and r.stdout == b""
 
 
+@pytest.mark.slow
 def test_grid_contingencies_with_unstable_loops_fails_with_a_line(tmp_path, capsys, grid_design):
     """Exit 1 (the check's FAIL) and one line on stderr; a feedback_sign = -1 file is judged as the same controller
     with C and D negated (one reader of controller files)."""
