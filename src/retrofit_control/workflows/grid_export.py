@@ -199,6 +199,9 @@ def export_case(
 ) -> ExportedCase:
     """Write the case of the grid split at the generator of bus ``generator`` into ``out`` (module docstring).
 
+    Every case gets ``[interface] v = "polar"`` with ``v0`` = V_k at the operating point: the
+    rotation-invariant reading the grid simulations use (the linear case is the same either way).
+
     Parameters
     ----------
     source : str, path-like, Grid or PowerSystem
@@ -226,9 +229,6 @@ def export_case(
         ``"none"`` otherwise).
     ride_through : RideThrough, optional
         ``[actuator] ride_through_voltage`` and ``ride_through_hold``.
-
-    Every case gets ``[interface] v = "polar"`` with ``v0`` = V_k at the operating point: the
-    rotation-invariant reading the grid simulations use (the linear case is the same either way).
 
     Returns
     -------
