@@ -15,7 +15,9 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
+from retrofit_control.analysis.closed_loop import closed_loop
 from retrofit_control.errors import NumericalError, ShapeError
+from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.antiwindup import SaturatedRetrofitController, upstream_state
@@ -67,20 +69,12 @@ class SaturatedResponse:
 def _closed_loop_matrices(G: Subsystem, E: Environment, c: SaturatedRetrofitController):
     """The loop as a linear system driven by the dead-zone δ = u − u_c: state s = (x, x_e, x_c).
 
-    Returns (A_s, B_δ, B_d, K_u, M_m): s' = A_s s + B_δ δ + B_d d, u_c = K_u s, m = M_m s.
+    The linear part is :func:`~retrofit_control.analysis.closed_loop.closed_loop` with the controller's
+    (F, G_m, H, J).  Returns (A_s, B_δ, B_d, K_u): s' = A_s s + B_δ δ + B_d d, u_c = K_u s.
     """
-    n, ne, nc = G.n, E.n_states, c.n_states
-    Mx = np.vstack([G.C, G.Gamma, E.D @ G.Gamma])
-    Me = np.vstack([np.zeros((G.C.shape[0] + G.Gamma.shape[0], ne)), E.C])
-    M_m = np.hstack([Mx, Me, np.zeros((Mx.shape[0], nc))])
-    K_u = np.hstack([c.J @ Mx, c.J @ Me, c.H])
-    top = np.hstack([G.A + G.L @ E.D @ G.Gamma, G.L @ E.C, np.zeros((n, nc))]) + G.B @ K_u
-    mid = np.hstack([E.B @ G.Gamma, E.A, np.zeros((ne, nc))])
-    bot = np.hstack([c.G_m @ Mx, c.G_m @ Me, c.F])
-    A_s = np.vstack([top, mid, bot])
-    B_delta = np.vstack([G.B, np.zeros((ne, G.B.shape[1])), c.G_delta])
-    B_d = np.vstack([G.W, np.zeros((ne + nc, G.W.shape[1]))])
-    return A_s, B_delta, B_d, K_u, M_m
+    loop = closed_loop(G, E, LTI(c.F, c.G_m, c.H, c.J))
+    B_delta = np.vstack([G.B, np.zeros((E.n_states, G.B.shape[1])), c.G_delta])
+    return loop.A, B_delta, loop.B, loop.C[G.dims.z:]
 
 
 def simulate_saturated(
@@ -161,7 +155,7 @@ def simulate_saturated(
     x_init = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(n)
     if impulse is not None:
         x_init = x_init + G.W[:, int(impulse)]
-    A_s, B_delta, B_d, K_u, M_m = _closed_loop_matrices(G, E, c)
+    A_s, B_delta, B_d, K_u = _closed_loop_matrices(G, E, c)
     xe_init = np.zeros(ne) if x_environment0 is None else np.asarray(x_environment0, dtype=float).reshape(ne)
     s0 = np.concatenate([x_init, xe_init, np.zeros(nc)])
 
