@@ -42,7 +42,6 @@ from retrofit_control.analysis.grid_simulation import (
 )
 from retrofit_control.envmodels.reduction import GROUNDED_MARGIN, balanced_truncation, grounded_reduction
 from retrofit_control.errors import NumericalError, RetrofitError
-from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
@@ -55,6 +54,7 @@ from retrofit_control.version import __version__
 from retrofit_control.workflows.grid_contingencies import islanded
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.results import to_jsonable
 
 
 @dataclass(frozen=True)
@@ -542,24 +542,9 @@ def run_events(
         "summary": summarize(glist, variants, limits),
         "timing": {"total_seconds": time.perf_counter() - t0},
     }
-    out = _json_safe(out)
+    out = to_jsonable(out)
     out["_arrays"] = arrays
     return out
-
-
-def _json_safe(obj):
-    """Plain JSON types; non-finite floats become ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, float | np.floating):
-        return finite_or_none(float(obj))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 __all__ = [

@@ -35,7 +35,6 @@ from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_r
 from retrofit_control.analysis.grid_simulation import FaultScenario, simulate_fault
 from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf, static_model
 from retrofit_control.errors import NumericalError, RetrofitError
-from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.power.dynamics import PowerSystem
@@ -50,6 +49,7 @@ from retrofit_control.workflows.grid_contingencies import judge_contingencies
 from retrofit_control.workflows.grid_events import EVENTS, VARIANTS, run_events
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.results import to_jsonable
 
 #: Models whose modeling error is reported for every generator.
 ERROR_MODELS = ("static", "bt2", "bt4", "bt8", "bt16")
@@ -405,18 +405,11 @@ def _duration_scan(ps, grid, k, sc, K, S, tick) -> dict:
     return out
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {k: (v if k == "_arrays" else _json_safe(v)) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, float | np.floating):
-        return finite_or_none(float(obj))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
+def _json_safe(results: dict) -> dict:
+    """:func:`~retrofit_control.workflows.results.to_jsonable` of everything but the top-level ``"_arrays"``."""
+    out = to_jsonable({k: v for k, v in results.items() if k != "_arrays"})
+    out["_arrays"] = results["_arrays"]
+    return out
 
 
 __all__ = [
