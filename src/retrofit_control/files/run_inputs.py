@@ -34,6 +34,16 @@ def _strings(node, key: str = "") -> Iterator[tuple[str, str]]:
         yield key, node
 
 
+def _case_doc(case_file: Path) -> dict | None:
+    """The TOML of a case file, or ``None`` when it is no readable TOML file (the case reader reports it later)."""
+    if path_problem(case_file)[0]:  # a FIFO is never opened here; the case reader names the problem
+        return None
+    try:
+        return read_case_toml(case_file)
+    except (RetrofitError, OSError):
+        return None
+
+
 def case_inputs(path: str | os.PathLike) -> list[Path]:
     """The case file and every file it names, from its TOML alone (no matrix is read).
 
@@ -51,12 +61,8 @@ def case_inputs(path: str | os.PathLike) -> list[Path]:
     """
     case_file = Path(path)
     out = [case_file]
-    problem, _ = path_problem(case_file)
-    if problem:  # a FIFO is never opened here; the case reader names the problem
-        return out
-    try:
-        doc = read_case_toml(case_file)
-    except (RetrofitError, OSError):
+    doc = _case_doc(case_file)
+    if doc is None:
         return out
     for key, value in _strings(doc):
         if not value or "\x00" in value:
@@ -81,14 +87,8 @@ def checks_something(path: str | os.PathLike) -> bool:
         ``True`` when it has an ``[environment]`` (one subsystem) or ``[rest]`` table (several operators), or
         cannot be read as TOML (the case reader reports it); ``False`` otherwise.
     """
-    case_file = Path(path)
-    if path_problem(case_file)[0]:
-        return True
-    try:
-        doc = read_case_toml(case_file)
-    except (RetrofitError, OSError):
-        return True
-    return "environment" in doc or "rest" in doc
+    doc = _case_doc(Path(path))
+    return doc is None or "environment" in doc or "rest" in doc
 
 
 def grid_inputs(source: str | os.PathLike) -> list[Path]:
