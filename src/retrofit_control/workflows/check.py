@@ -190,6 +190,36 @@ class CheckResult:
         }
 
 
+def check_counts(n_environments, seed, given: bool, *, what: str = "environment",
+                 random: str = "random admissible environment") -> tuple[int, int]:
+    """``n_environments`` and ``seed`` of a check, validated; zero random ones only when the case gives one.
+
+    Parameters
+    ----------
+    n_environments, seed : int
+    given : bool
+        Whether the case gives its own environment (``what``).
+    what, random : str
+        The case's own environment and a random one, for the message.
+
+    Returns
+    -------
+    (int, int)
+
+    Raises
+    ------
+    ParameterError
+        Out of range, or ``n_environments = 0`` without ``given`` (nothing would be checked).
+    """
+    n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
+    seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
+    if n_environments == 0 and not given:
+        raise ParameterError(
+            f"n_environments = 0 and the case has no {what}: nothing would be checked; give at least one {random}"
+        )
+    return n_environments, seed
+
+
 def check_controller(
     case: Case,
     controller: str | os.PathLike | LTI | RetrofitController | SimpleController,
@@ -240,13 +270,7 @@ def check_controller(
         environment (nothing would be checked).
     """
     expect_type(case, Case, "case", owner="check_controller")
-    n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
-    seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
-    if n_environments == 0 and case.environment is None:
-        raise ParameterError(
-            "n_environments = 0 and the case has no environment: nothing would be checked; give at least one "
-            "random admissible environment"
-        )
+    n_environments, seed = check_counts(n_environments, seed, case.environment is not None)
     if isinstance(controller, str | os.PathLike):
         K = load_controller(controller, case, sampled=True)  # a file with dt: the sampled-data loop
     else:
@@ -266,4 +290,4 @@ def check_controller(
     return CheckResult(rows=rows, seed=seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
 
 
-__all__ = ["CheckResult", "CheckRow", "check_controller"]
+__all__ = ["CheckResult", "CheckRow", "check_controller", "check_counts"]

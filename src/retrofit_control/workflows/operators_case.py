@@ -15,12 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.analysis.multi import evaluate_combination, evaluate_subsets, subsets
-from retrofit_control.defaults import RANGES
-from retrofit_control.errors import ConfigError, ParameterError, RetrofitError, prefixed
+from retrofit_control.errors import ConfigError, RetrofitError, prefixed
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices, read_controller
 from retrofit_control.files.multi_case import MultiCase, OperatorCase
 from retrofit_control.files.paths import display_path
-from retrofit_control.linalg.checks import finite_or_none, number_in_range
+from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.random_environments import random_environments
@@ -39,7 +38,7 @@ from retrofit_control.synthesis.retrofit import (
     simple_controller,
 )
 from retrofit_control.version import __version__
-from retrofit_control.workflows.check import CheckResult, CheckRow
+from retrofit_control.workflows.check import CheckResult, CheckRow, check_counts
 
 
 # ------------------------------------------------------------------------------------ design
@@ -323,13 +322,8 @@ def check_controllers(
         A controller file is unreadable or does not fit its operator's subsystem.
     """
     names = case.names
-    n_environments = number_in_range(n_environments, "n_environments", RANGES["environments"], integer=True)
-    seed = number_in_range(seed, "seed", RANGES["seed"], integer=True)
-    if n_environments == 0 and case.rest is None:
-        raise ParameterError(
-            "n_environments = 0 and the case has no [rest]: nothing would be checked; give at least one random "
-            "admissible rest of the network"
-        )
+    n_environments, seed = check_counts(n_environments, seed, case.rest is not None, what="[rest]",
+                                        random="random admissible rest of the network")
     Ks: dict[int, LTI] = {}
     assigned = {}
     for name, c in controllers.items():
