@@ -317,8 +317,10 @@ def saturated_controller(
     loop = design_loop(plus, khat)
     plus_verdict = judge(plus.A)
     loop_verdict = stabilization_verdict(G, K.module_controller, K.model)  # proven once, when K was built
-    eig = np.linalg.eigvals(plus.A)
-    slowest = complex(eig[np.argmax(eig.real)]) if eig.size else complex("nan")
+    slowest = plus_verdict.worst  # G⁺'s rightmost eigenvalue, from judge's own eigendecomposition
+    if np.isnan(slowest) and plus.A.size:  # judge's eigendecomposition failed: ask LAPACK directly
+        eig = np.linalg.eigvals(plus.A)
+        slowest = complex(eig[np.argmax(eig.real)])
     inert = bool(np.all(np.isinf(ubar))) and ride_through is None  # nothing ever saturates: no anti-windup state
     if anti_windup == "model_recovery" and not inert and not plus_verdict.stable:
         raise ParameterError(
