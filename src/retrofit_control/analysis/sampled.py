@@ -38,7 +38,7 @@ import scipy.linalg
 
 from retrofit_control.errors import SystemTypeError
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.null_modes import NULL_TOL, SNAP_TOLS, NullMode, _residual_upper, deflate
+from retrofit_control.linalg.null_modes import NULL_TOL, NullMode, _residual_upper, extended_null_modes
 from retrofit_control.linalg.schur import schur_judge, zoh_loop_ball
 from retrofit_control.linalg.verdicts import StabilityVerdict
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
@@ -232,27 +232,7 @@ def sampled_null_modes(N: np.ndarray, Cz: np.ndarray, head) -> tuple:
     tuple of NullMode
         Each in the coordinates left by the previous ones (stops at the first that fails).
     """
-    out: list[NullMode] = []
-    for h in head:
-        n0, n = h.vector.size, N.shape[0]
-        v0 = h.vector
-        cands = [np.concatenate([v0, np.zeros(n - n0)])]
-        if n > n0:
-            try:
-                xk = np.linalg.lstsq(N[:, n0:], -N[:, :n0] @ v0, rcond=None)[0]
-            except np.linalg.LinAlgError:
-                xk = None
-            if xk is not None and np.all(np.isfinite(xk)):
-                cands += [np.concatenate([v0, np.where(np.abs(xk - np.round(xk)) <= t, np.round(xk), xk)])
-                          for t in SNAP_TOLS]
-                cands.append(np.concatenate([v0, xk]))
-        mode = next((m for m in (_verify(N, Cz, c, h.index) for c in cands) if m is not None), None)
-        if mode is None:
-            break
-        out.append(mode)
-        N = deflate(N, mode)
-        Cz = Cz[:, [i for i in range(Cz.shape[1]) if i != mode.index]]
-    return tuple(out)
+    return extended_null_modes(N, Cz, head, verify=lambda A, C, v, h: _verify(A, C, v, h.index))
 
 
 #: Entrywise error allowed for the double-precision Φ_cl − I, per state and per unit of ``max |Φ_cl|`` (in units of

@@ -408,7 +408,7 @@ def find_null_mode(A: np.ndarray, C: np.ndarray, mf: ModalForm | None = None) ->
 
 
 @blas_pinned
-def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
+def extended_null_modes(A: np.ndarray, C: np.ndarray, head, *, verify=None) -> tuple:
     """The null modes of a loop built around a network whose null modes ``head`` are proven (first states).
 
     For each mode in turn, candidates verified by :func:`verify_null_mode` on the (deflated) loop: the
@@ -425,11 +425,17 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
         The loop's performance output matrix (z).
     head : NullMode or sequence of NullMode
         The network's proven null modes (:func:`find_null_modes`).
+    verify : callable, optional
+        ``verify(A, C, v, h) -> NullMode or None`` proving candidate ``v`` of head mode ``h`` (default
+        :func:`verify_null_mode` with ``h``'s eigenvalue and index).
 
     Returns
     -------
     tuple of NullMode
     """
+    if verify is None:
+        def verify(A, C, v, h):
+            return verify_null_mode(A, C, v, h.eigenvalue, index=h.index)
     out: list[NullMode] = []
     for h in as_modes(head):
         n0, n = h.vector.size, A.shape[0]
@@ -448,7 +454,7 @@ def extended_null_modes(A: np.ndarray, C: np.ndarray, head) -> tuple:
                 cands.append(np.concatenate([v0, xk]))
         mode = None
         for v in cands:
-            mode = verify_null_mode(A, C, v, h.eigenvalue, index=h.index)
+            mode = verify(A, C, v, h)
             if mode is not None:
                 break
         if mode is None:
