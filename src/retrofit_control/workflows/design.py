@@ -239,11 +239,14 @@ def _slowest_mode(subsystem: Subsystem, model: Environment) -> dict:
         ``eigenvalue`` is ``None`` for a G⁺ without states.
     """
     A = design_model(subsystem, model).A
+    v = judge(A)
     if A.size == 0:
-        return {"eigenvalue": None, "verdict": judge(A).as_json()}
-    lam = np.linalg.eigvals(A)
-    z = lam[np.argmax(lam.real)]
-    return {"eigenvalue": [float(z.real), abs(float(z.imag))], "verdict": judge(A).as_json()}
+        return {"eigenvalue": None, "verdict": v.as_json()}
+    z = v.worst  # the rightmost eigenvalue of judge's own eigendecomposition
+    if np.isnan(z):  # that eigendecomposition failed: ask LAPACK directly
+        lam = np.linalg.eigvals(A)
+        z = lam[np.argmax(lam.real)]
+    return {"eigenvalue": [float(z.real), abs(float(z.imag))], "verdict": v.as_json()}
 
 
 def _module_controller(case: Case) -> ModuleController:
