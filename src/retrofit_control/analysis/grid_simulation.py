@@ -199,18 +199,14 @@ class FaultResponse:
 
 # ------------------------------------------------------------------------------------------ measurement
 def _measurement(ps: PowerSystem, k: int, y_states: Sequence[str]):
-    """Selection matrices: (y, w) from x and v from V (interleaved), physical deviations."""
+    """Selection matrix of (y, w) from x, with two zero rows where v (:func:`interface_measurement`) goes."""
     L = ps.layout
     sk = L.machine_states(k)
     names = list(MACHINE_STATES[: sk.size]) if ps.generators.has_pss[k] else list(MACHINE_STATES[:4])
     rows = [sk[names.index(s)] for s in y_states] + [sk[names.index("delta")], sk[names.index("E")]]
     Mx = np.zeros((len(rows) + 2, L.n))
     Mx[np.arange(len(rows)), rows] = 1.0
-    b = int(ps.generators.bus[k])
-    MV = np.zeros((len(rows) + 2, 2 * ps.grid.n_buses))
-    MV[len(rows), 2 * b] = 1.0
-    MV[len(rows) + 1, 2 * b + 1] = 1.0
-    return Mx, MV
+    return Mx
 
 
 def _wrap(a):
@@ -381,7 +377,7 @@ def simulate_segments(
         k = int(generator)
         names = MACHINE_STATES[: L.machine_states(k).size]
         ys = tuple(names) if y_states is None else tuple(y_states)
-        Mx, MV = _measurement(ps, k, ys)
+        Mx = _measurement(ps, k, ys)
         if C.G_m.shape[1] != Mx.shape[0] or C.H.shape[0] != 1:
             raise ShapeError(
                 f"controller maps {C.G_m.shape[1]} inputs to {C.H.shape[0]} outputs; generator "
