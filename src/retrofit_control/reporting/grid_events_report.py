@@ -179,6 +179,18 @@ def draw_event_figures(results: dict, folder, *, prefix: str = "grid_events") ->
     return names
 
 
+def write_results_files(stage, results: dict, npz_name: str) -> None:
+    """``results.json`` (the keys not starting with ``_``) and, when there are ``_arrays``, ``npz_name``
+    (compressed) into the staged folder ``stage`` (also for ``retrofit grid study``)."""
+    public = {k: v for k, v in results.items() if not k.startswith("_")}
+    atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
+    arr = results.get("_arrays") or {}
+    if arr:
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arr)
+        atomic_write_bytes(stage / npz_name, buf.getvalue())
+
+
 def write_events(
     results: dict, out: str | os.PathLike, *, command: str, figures: bool = True, label: str | None = None
 ) -> list[str]:
@@ -202,15 +214,9 @@ def write_events(
     list of str
         Every file written, sorted.
     """
-    public = {k: v for k, v in results.items() if not k.startswith("_")}
     with staged_directory(out, owned=GRID_EVENTS_FILES, label=label) as stage:
         names = draw_event_figures(results, stage) if figures else []
-        atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
-        arr = results.get("_arrays") or {}
-        if arr:
-            buf = io.BytesIO()
-            np.savez_compressed(buf, **arr)
-            atomic_write_bytes(stage / "events.npz", buf.getvalue())
+        write_results_files(stage, results, "events.npz")
         L = [f"# Retrofit controllers behind a limit on the {results['grid']} grid", "",
              f"Command: `{command}` (retrofit-control {results['retrofit_control_version']}; "
              f"{results['timing']['total_seconds']:.0f} s).", ""]  # fmt: skip
@@ -221,4 +227,11 @@ def write_events(
     return written
 
 
-__all__ = ["FIGURE_VARIANTS", "GRID_EVENTS_FILES", "draw_event_figures", "events_markdown", "write_events"]
+__all__ = [
+    "FIGURE_VARIANTS",
+    "GRID_EVENTS_FILES",
+    "draw_event_figures",
+    "events_markdown",
+    "write_events",
+    "write_results_files",
+]

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import io
-import json
 import os
 
 import numpy as np
 
-from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.reporting.grid_events_report import draw_event_figures, events_markdown
+from retrofit_control.files.atomic import atomic_write_text, staged_directory
+from retrofit_control.reporting.grid_events_report import draw_event_figures, events_markdown, write_results_files
 
 #: Every file ``retrofit grid study`` may write (patterns with ``*``): an existing ``--out`` may hold only these.
 GRID_STUDY_FILES = ("results.json", "report.md", "fault.npz", "grid_*.png", "grid_*.pdf")
@@ -256,15 +254,9 @@ def write_study(
         Every file written (the PNG figures, their PDF copies and the rest), sorted.
     """
     show = figures
-    public = {k: v for k, v in results.items() if not k.startswith("_")}
     with staged_directory(out, owned=GRID_STUDY_FILES, label=label) as stage:
         names = draw_figures(results, stage) if show else []
-        atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
-        arr = results.get("_arrays") or {}
-        if arr:
-            buf = io.BytesIO()
-            np.savez_compressed(buf, **arr)
-            atomic_write_bytes(stage / "fault.npz", buf.getvalue())
+        write_results_files(stage, results, "fault.npz")
         atomic_write_text(stage / "report.md", report_markdown(results, names, command))
         written = sorted(e.name for e in os.scandir(stage))
     return written
