@@ -9,7 +9,30 @@ import networkx as nx
 import numpy as np
 import scipy.io
 
+from retrofit_control import cli
 from retrofit_control.model.oscillators import oscillator_network
+
+#: [model] and [module_controller] lines of a case that designs.
+GOOD_MODEL = 'kind = "balanced_truncation"\norder = 2'
+GOOD_METHOD = 'method = "hinf"\nalpha = 0.2'
+
+
+def run_cli(argv, capsys) -> tuple[int, str, str]:
+    """``retrofit argv`` in this process: exit status, stdout, stderr."""
+    rc = cli.main([str(a) for a in argv])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def one_line_refusal(rc: int, err: str, *words: str, code: int = 2) -> str:
+    """Assert a refusal: exit ``code``, one ``retrofit: ...`` line on stderr containing every word; return it."""
+    lines = err.strip().splitlines()
+    assert rc == code, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("retrofit: "), lines[0]
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
 
 
 def small_case(tmp: Path, model: str, method: str, env: bool = True) -> Path:

@@ -20,28 +20,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from case_files import environment_arrays, small_case, small_network, subsystem_arrays
+from case_files import (
+    GOOD_METHOD,
+    GOOD_MODEL,
+    environment_arrays,
+    one_line_refusal,
+    small_case,
+    small_network,
+    subsystem_arrays,
+)
+from case_files import run_cli as run
 from identification_cases import random_env, sampled_response
 from retrofit_control import cli
-
-GOOD_MODEL = 'kind = "balanced_truncation"\norder = 2'
-GOOD_METHOD = 'method = "hinf"\nalpha = 0.2'
-
-
-def run(argv, capsys) -> tuple[int, str, str]:
-    rc = cli.main([str(a) for a in argv])
-    cap = capsys.readouterr()
-    return rc, cap.out, cap.err
-
-
-def one_line_refusal(rc: int, err: str, *words: str, code: int = 2) -> str:
-    lines = err.strip().splitlines()
-    assert rc == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    assert lines[0].startswith("retrofit: "), lines[0]
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    return lines[0]
 
 
 @pytest.fixture(scope="module")

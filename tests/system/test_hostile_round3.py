@@ -17,29 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from case_files import small_case
+from case_files import GOOD_METHOD, GOOD_MODEL, one_line_refusal, small_case
+from case_files import run_cli as run
 from retrofit_control import cli
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
-GOOD_MODEL = 'kind = "balanced_truncation"\norder = 2'
-GOOD_METHOD = 'method = "hinf"\nalpha = 0.2'
-
-
-def run(argv, capsys) -> tuple[int, str, str]:
-    rc = cli.main([str(a) for a in argv])
-    cap = capsys.readouterr()
-    return rc, cap.out, cap.err
-
-
-def one_line_refusal(rc: int, err: str, *words: str, code: int = 2) -> str:
-    lines = err.strip().splitlines()
-    assert rc == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    assert lines[0].startswith("retrofit: "), lines[0]
-    for w in words:
-        assert w in lines[0], (w, lines[0])
-    return lines[0]
 
 
 def retrofit(*argv, env=None, cwd=None, **kw) -> subprocess.CompletedProcess:
