@@ -237,6 +237,19 @@ def run_contingencies(args: argparse.Namespace) -> int:
     return 1
 
 
+def _progress_bar(desc: str):
+    """A tqdm bar on stderr and the ``total`` callback that sets its length once the tasks are known."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=0, desc=desc, unit="task", file=sys.stderr, dynamic_ncols=True)
+
+    def total(n: int) -> None:
+        bar.total = n
+        bar.refresh()
+
+    return bar, total
+
+
 def run_study(args: argparse.Namespace) -> int:
     """Handler of ``retrofit grid study``.
 
@@ -245,8 +258,6 @@ def run_study(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         Parsed options: ``grid``, ``out``, ``quick``, ``jobs``, ``no_figures``.
     """
-    from tqdm import tqdm
-
     from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study
@@ -257,12 +268,7 @@ def run_study(args: argparse.Namespace) -> int:
     check_jobs(args.jobs)
     label = f"--out {args.out}"
     check_output_dir(args.out, GRID_STUDY_FILES, label=label, inputs=grid_inputs(args.grid))  # before the study
-    bar = tqdm(total=0, desc="grid study", unit="task", file=sys.stderr, dynamic_ncols=True)
-
-    def total(n: int) -> None:
-        bar.total = n
-        bar.refresh()
-
+    bar, total = _progress_bar("grid study")
     try:
         results = study(args.grid, quick=args.quick, jobs=args.jobs, progress=bar.update, total=total)
     finally:
@@ -282,8 +288,6 @@ def run_events(args: argparse.Namespace) -> int:
         Parsed options: ``grid``, ``out``, ``generators``, ``events``, ``limits``, ``figures_for``, ``jobs``,
         ``no_figures``.
     """
-    from tqdm import tqdm
-
     from retrofit_control.errors import ConfigError
     from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
@@ -301,12 +305,7 @@ def run_events(args: argparse.Namespace) -> int:
     label = f"--out {args.out}"
     check_output_dir(args.out, GRID_EVENTS_FILES, label=label, inputs=grid_inputs(args.grid))
     figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
-    bar = tqdm(total=0, desc="grid events", unit="task", file=sys.stderr, dynamic_ncols=True)
-
-    def total(n: int) -> None:
-        bar.total = n
-        bar.refresh()
-
+    bar, total = _progress_bar("grid events")
     try:
         results = events(args.grid, generators=args.generators, events=evs, limits=limits,
                          arrays_for=() if args.no_figures else figs, jobs=args.jobs, progress=bar.update,
