@@ -238,10 +238,15 @@ def _matched_environment(E: Environment, G: Subsystem, argument: str) -> Environ
     pv = match_signals(E.labels[1], G.labels["v"], what="outputs (v)", owner=owner, target=f"the v signals of {G.name}")
     if is_identity(pw) and is_identity(pv):
         return E
-    iw = list(range(E.n_w)) if pw is None else list(pw)
-    iv = list(range(E.n_v)) if pv is None else list(pv)
     labels = (G.labels["w"] if pw is not None else E.labels[0], G.labels["v"] if pv is not None else E.labels[1])
-    return Environment(E.A, E.B[:, iw], E.C[iv, :], E.D[np.ix_(iv, iw)], name=E.name, labels=labels)
+    return Environment(E.A, *_permuted(E.B, E.C, E.D, pw, pv), name=E.name, labels=labels)
+
+
+def _permuted(B, C, D, p_in: tuple[int, ...] | None, p_out: tuple[int, ...] | None):
+    """B, C, D with the inputs taken in the order ``p_in`` and the outputs in ``p_out`` (``None``: as they are)."""
+    ii = list(range(B.shape[1])) if p_in is None else list(p_in)
+    io = list(range(C.shape[0])) if p_out is None else list(p_out)
+    return B[:, ii], C[io, :], D[np.ix_(io, ii)]
 
 
 def _as_environment(environment: object, argument: str, allow_none: bool) -> Environment | None:
@@ -343,9 +348,7 @@ def _matched_controller(K: LTI, G: Subsystem, argument: str) -> LTI:
     po = match_signals(K.outputs, wanted_out, what="outputs", owner=argument, target=f"the u signals of {G.name}")
     if is_identity(pi) and is_identity(po):
         return K
-    ii = list(range(K.n_inputs)) if pi is None else list(pi)
-    io = list(range(K.n_outputs)) if po is None else list(po)
-    return LTI(K.A, K.B[:, ii], K.C[io, :], K.D[np.ix_(io, ii)],
+    return LTI(K.A, *_permuted(K.B, K.C, K.D, pi, po),
                inputs=wanted_in if pi is not None else K.inputs, outputs=wanted_out if po is not None else K.outputs)
 
 
