@@ -187,16 +187,24 @@ def _deflate_with_bounds(A: np.ndarray, modes: tuple) -> tuple[np.ndarray, np.nd
     """:func:`deflate`, the bound of its rounding, and the magnitude ``M`` of its data: an entrywise relative
     perturbation ``|ΔA| ≤ τ |A|`` perturbs the deflated matrix by at most ``τ M`` (the deflation is linear in A)."""
     err = np.zeros_like(A)
-    mag = np.abs(A)
+    mag = deflated_bound(np.abs(A), modes)
     for m in modes:
         k, v = m.index, m.vector
         idx = _others(A.shape[0], k)
         av = np.abs(v[idx])
         err = (err[np.ix_(idx, idx)] + np.outer(av, err[k, idx])
                + 2 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(av, np.abs(A[k, idx]))))
-        mag = mag[np.ix_(idx, idx)] + np.outer(av, mag[k, idx])
         A = _deflate_one(A, v, k)
     return A, err, mag
+
+
+def deflated_bound(P: np.ndarray, modes: tuple) -> np.ndarray:
+    """An entrywise bound ``P`` of a perturbation of ``A`` carried through the deflation by ``modes``:
+    ``P[~k, ~k] + |v[~k]| P[k, ~k]`` per mode (the deflation is linear in ``A``)."""
+    for m in modes:
+        idx = _others(P.shape[0], m.index)
+        P = P[np.ix_(idx, idx)] + np.outer(np.abs(m.vector[idx]), P[m.index, idx])
+    return P
 
 
 def deflate(A: np.ndarray, mode) -> np.ndarray:
@@ -659,6 +667,7 @@ __all__ = [
     "as_modes",
     "deflate",
     "deflate_with_error",
+    "deflated_bound",
     "deflated_modal_form",
     "eigendecomposition",
     "extended_null_modes",

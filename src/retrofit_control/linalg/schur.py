@@ -43,7 +43,7 @@ from collections.abc import Callable
 import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.null_modes import as_modes, deflate_with_error, eigendecomposition
+from retrofit_control.linalg.null_modes import as_modes, deflate_with_error, deflated_bound, eigendecomposition
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.linalg.verdicts import StabilityVerdict, eigenvalue_radii
 
@@ -243,10 +243,7 @@ def schur_judge(
     else:
         Nd, err = N, None
     if error > 0:  # the given error, through each deflation: E[~k, ~k] + |v[~k]| E[k, ~k]
-        E = np.full(N.shape, float(error))
-        for m in modes:
-            idx = np.array([i for i in range(E.shape[0]) if i != m.index], dtype=int)
-            E = E[np.ix_(idx, idx)] + np.outer(np.abs(m.vector[idx]), E[m.index, idx])
+        E = deflated_bound(np.full(N.shape, float(error)), modes)
         err = E if err is None else err + E
     Nb, _, _, d = balanced(Nd)
     if d is not None and err is not None:
