@@ -541,27 +541,28 @@ def limit_bandwidth(
     G = as_subsystem(subsystem)
     M = as_environment(model, argument="model", allow_none=True)
     khat = as_module_controller(module_controller, G)
-    prove_stabilizing(G, khat, M)
+    proof = prove_stabilizing(G, khat, M)
     plus = balanced_design_model(design_model(G.balanced(), None if M is None else M.balanced()))
     K = khat.lti
     full_gamma = _gamma_hat(plus, K)
     lam = np.abs(np.linalg.eigvals(K.A)) if K.A.size else np.zeros(0)
+    fast = float(np.max(lam)) if lam.size else 0.0  # fastest_pole(K)
     r = int(np.sum(lam <= omega_max))
-    if r == K.n_states:
-        Kr, v = K, judge(design_loop(plus, K).A)
+    if r == K.n_states:  # nothing to residualize: K̂ itself, its proof and its γ̂⁺ already at hand
+        Kr, v, g, fast_r = K, proof, full_gamma, fast
     else:
         A, B, C, D = reduce_realization(K, r, "residualize")
         Kr = controller_from_matrices(A, B, C, D, K.n_inputs, G)
         v = judge(design_loop(plus, Kr).A)
-    if v.status != "stable":
-        raise UnstabilizableError(
-            f"the module controller without its poles faster than {omega_max:.4g} rad/s (fastest "
-            f"{fastest_pole(K):.4g} rad/s) does not stabilize the design model G⁺ (proven {v.status}); raise the "
-            "bandwidth, or redesign with a larger regularization eps_n (it slows the estimator poles)"
-        )
-    g = _gamma_hat(plus, Kr)
+        if v.status != "stable":
+            raise UnstabilizableError(
+                f"the module controller without its poles faster than {omega_max:.4g} rad/s (fastest "
+                f"{fast:.4g} rad/s) does not stabilize the design model G⁺ (proven {v.status}); raise the "
+                "bandwidth, or redesign with a larger regularization eps_n (it slows the estimator poles)"
+            )
+        g, fast_r = _gamma_hat(plus, Kr), fastest_pole(Kr)
     red = Reduction("bandwidth", K.n_states, Kr.n_states, full_gamma, g, v.status, v.reason, None,
-                    fastest_pole(K), fastest_pole(Kr), ((Kr.n_states, v.status, g),))
+                    fast, fast_r, ((Kr.n_states, v.status, g),))
     return _result(khat, Kr, G, M, plus, v, red)
 
 
