@@ -38,7 +38,7 @@ import scipy.linalg
 
 from retrofit_control.errors import SystemTypeError
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.null_modes import NULL_TOL, NullMode, _residual_upper, extended_null_modes
+from retrofit_control.linalg.null_modes import NullMode, extended_null_modes, verify_null_mode
 from retrofit_control.linalg.schur import schur_judge, zoh_loop_ball
 from retrofit_control.linalg.verdicts import StabilityVerdict
 from retrofit_control.model.convert import as_controller, as_environment, as_subsystem
@@ -188,25 +188,10 @@ def sampled_loop(subsystem: Subsystem, environment: Environment, controller) -> 
 
 
 def _verify(N: np.ndarray, Cz: np.ndarray, v: np.ndarray, index: int) -> NullMode | None:
-    """``v`` (``v[index] = 1``) as a null mode of ``Φ = I + N`` when ``|N v|`` is, row by row, below
-    :data:`NULL_TOL` times the row of ``|Φ|`` (the data's rounding: the stored Φ's entries near 1 are only known
-    to an ulp of 1, however small ``N`` is) and ``|C_z v|`` below NULL_TOL times the row of ``|C_z|``."""
-    if not np.all(np.isfinite(v)) or v[index] == 0:
-        return None
-    v = v / v[index]
-    v[index] = 1.0
-    vmax = float(np.max(np.abs(v)))
-    worst = 0.0
-    Phi = N + np.eye(N.shape[0])
-    for M, rows in ((N, np.abs(Phi).sum(axis=1) * vmax), (Cz, np.abs(Cz).sum(axis=1) * vmax)):
-        if not M.size:
-            continue
-        res = _residual_upper(M, v)
-        if np.any(res > NULL_TOL * rows):
-            return None
-        with np.errstate(divide="ignore", invalid="ignore"):
-            worst = max(worst, float(np.max(np.where(rows > 0, res / rows, 0.0), initial=0.0)))
-    return NullMode(vector=v, index=int(index), eigenvalue=0j, residual=worst)
+    """``v`` (``v[index] = 1``) as a null mode of ``Φ = I + N`` (:func:`verify_null_mode`) with ``|N v|`` measured,
+    row by row, against the row of ``|Φ|`` (the data's rounding: the stored Φ's entries near 1 are only known
+    to an ulp of 1, however small ``N`` is) and ``|C_z v|`` against the row of ``|C_z|``."""
+    return verify_null_mode(N, Cz, v, 0j, index, row_scale=np.abs(N + np.eye(N.shape[0])).sum(axis=1))
 
 
 def sampled_null_modes(N: np.ndarray, Cz: np.ndarray, head) -> tuple:

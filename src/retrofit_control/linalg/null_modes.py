@@ -235,7 +235,7 @@ def deflate(A: np.ndarray, mode) -> np.ndarray:
 
 def verify_null_mode(
     A: np.ndarray, C: np.ndarray, v: np.ndarray, eigenvalue: complex = 0j, index: int | None = None, *,
-    zero_rows: bool = False,
+    zero_rows: bool = False, row_scale: np.ndarray | None = None,
 ) -> NullMode | None:
     """``v`` as a :class:`NullMode` of ``(A, C)`` when the rigorous row-relative residuals pass :data:`NULL_TOL`.
 
@@ -254,6 +254,9 @@ def verify_null_mode(
     zero_rows : bool
         Accept rows of ``A`` that are exactly zero (their residual is exactly 0).  By default such a row (a
         state whose derivative is 0) refuses every vector: no null mode is set aside through it.
+    row_scale : numpy.ndarray, optional
+        The rows' magnitudes the residual of ``A v`` is measured against (default ``Σⱼ|Aᵢⱼ|``; e.g. the rows
+        of ``|I + A|`` when ``A`` is the increment of a transition matrix).
 
     Returns
     -------
@@ -268,11 +271,11 @@ def verify_null_mode(
     v = v / v[k]
     v[k] = 1.0
     worst = 0.0
-    for M in (A, C):
+    for M, scale in ((A, row_scale), (C, None)):
         if not M.size:
             continue
         res = _residual_upper(M, v)
-        rows = np.abs(M).sum(axis=1) * float(np.max(np.abs(v)))
+        rows = (np.abs(M).sum(axis=1) if scale is None else scale) * float(np.max(np.abs(v)))
         if zero_rows:
             res = np.where(np.any(M != 0, axis=1), res, 0.0)
         if np.any(res > NULL_TOL * rows):
