@@ -266,6 +266,25 @@ def _fault_candidates(system: PowerSystem, split) -> list[FaultScenario]:
     return fault_scenarios(grid, split.generator, rows, t_end=T_END)
 
 
+def first_synchronous_fault(grid: Grid, scenarios, run: Callable) -> tuple:
+    """The first of ``scenarios`` after whose uncontrolled run (``run(scenario)``: a FaultResponse or the failure
+    message) the machines keep synchronism (spread of Δω at the end below :data:`SYNC_TOL`).
+
+    Returns
+    -------
+    tuple
+        ``(scenario, run, rejected)``: the scenario and its run (``None, None`` when none keeps synchronism) and the
+        labels of the branches whose trips were rejected before it.
+    """
+    rejected = []
+    for sc in scenarios:
+        r0 = run(sc)
+        if not isinstance(r0, str) and np.ptp(r0.omega[-1]) < SYNC_TOL:
+            return sc, r0, rejected
+        rejected.append(grid.branch_label(sc.trip))
+    return None, None, rejected
+
+
 def _run(func, *args, **kw):
     try:
         return func(*args, rtol=RTOL, atol=ATOL, max_evaluations=MAX_EVALUATIONS, **kw)
@@ -289,18 +308,11 @@ def _event_task(task: _EventTask) -> dict:
         if all(isinstance(K, str) for K in designs.values()):
             out["skipped"] = "no design"
             return out
-        chosen, rejected = None, []
-        for sc in _fault_candidates(ps, split):
-            r0 = _run(simulate_fault, ps, sc)
-            if not isinstance(r0, str) and np.ptp(r0.omega[-1]) < SYNC_TOL:
-                chosen = (sc, r0)
-                break
-            rejected.append(grid.branch_label(sc.trip))
-        if chosen is None:
+        sc, r0, rejected = first_synchronous_fault(grid, _fault_candidates(ps, split), lambda s: _run(simulate_fault, ps, s))
+        if sc is None:
             out["skipped"] = "no trip after which the uncontrolled grid keeps synchronism"
             out["rejected_trips"] = rejected
             return out
-        sc, r0 = chosen
         out.update(fault_bus=int(grid.bus_numbers[sc.bus]), tripped=grid.branch_label(sc.trip), t_fault=sc.t_fault,
                    t_clear=sc.t_clear, rejected_trips=rejected)  # fmt: skip
 
@@ -559,6 +571,7 @@ __all__ = [
     "VARIANTS",
     "Variant",
     "event_metrics",
+    "first_synchronous_fault",
     "run_events",
     "summarize",
 ]

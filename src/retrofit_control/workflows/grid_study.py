@@ -46,7 +46,7 @@ from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid_contingencies import judge_contingencies
-from retrofit_control.workflows.grid_events import EVENTS, VARIANTS, run_events
+from retrofit_control.workflows.grid_events import EVENTS, VARIANTS, first_synchronous_fault, run_events
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
 from retrofit_control.workflows.results import to_jsonable
@@ -237,10 +237,6 @@ def fault_scenarios(
     return out
 
 
-#: Largest spread of the machines' Δω at the end of an uncontrolled fault run that counts as "in synchronism".
-SYNC_TOL = 1e-4
-
-
 def _fault_run(task: tuple):
     """One nonlinear fault run (picklable for :func:`run_tasks`): the response, or the failure message."""
     ps, sc, ctrl, k = task
@@ -323,16 +319,10 @@ def run_study(
     t0 = time.perf_counter()
     for k in top:
         K, S = gens[k]["_controllers"]
-        chosen, rejected = None, []
-        for sc in fault_scenarios(grid, k, n1[k]):
-            r0 = _fault_run((ps, sc, None, k))
-            if not isinstance(r0, str) and np.ptp(r0.omega[-1]) < SYNC_TOL:
-                chosen = (sc, r0)
-                break
-            rejected.append(grid.branch_label(sc.trip))
-        if chosen is None:
+        sc, r0, rejected = first_synchronous_fault(grid, fault_scenarios(grid, k, n1[k]),
+                                                   lambda s, k=k: _fault_run((ps, s, None, k)))  # fmt: skip
+        if sc is None:
             continue
-        sc, r0 = chosen
         tick(1)
         rest = run_tasks(_fault_run, [(ps, sc, K, k), (ps, sc, S, k)], jobs=jobs, progress=tick)
         runs = {}
