@@ -452,7 +452,7 @@ def reduce_module_controller(
         raise ParameterError(f"reduce_module_controller: order must be a non-negative integer or 'auto', got {order!r}")
     if isinstance(tol, bool) or not isinstance(tol, int | float) or not (0 < tol < 1e6):
         raise ParameterError(f"reduce_module_controller: tol must be a positive number, got {tol!r}")
-    prove_stabilizing(G, khat, M)
+    proof = prove_stabilizing(G, khat, M)
     plus = balanced_design_model(design_model(G.balanced(), None if M is None else M.balanced()))
     K = khat.lti
     n = K.n_states
@@ -461,14 +461,14 @@ def reduce_module_controller(
     chosen = None
     orders = range(0, n + 1) if auto else [min(int(order), n)]
     for r in orders:
-        if r == n:
-            Kr, v = K, judge(design_loop(plus, K).A)
+        if r == n:  # K̂ itself: its proof and its γ̂⁺ already at hand
+            Kr, v, g = K, proof, full_gamma
         else:
             Kr, v, why = _candidate(plus, K, r, method, G)
             if Kr is None:
                 tried.append((r, "failed", float("nan")))
                 continue
-        g = _gamma_hat(plus, Kr) if v.status == "stable" else float("inf")
+            g = _gamma_hat(plus, Kr) if v.status == "stable" else float("inf")
         tried.append((Kr.n_states, v.status, g))
         if v.status == "stable" and (not auto or g <= (1 + tol) * full_gamma):
             chosen = (Kr, v, g)
