@@ -41,7 +41,7 @@ from retrofit_control.analysis.grid_simulation import (
     simulate_fault,
 )
 from retrofit_control.envmodels.reduction import GROUNDED_MARGIN, balanced_truncation, grounded_reduction
-from retrofit_control.errors import NumericalError, RetrofitError
+from retrofit_control.errors import ConfigError, NumericalError, RetrofitError
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
@@ -500,13 +500,9 @@ def run_events(
     chosen = list(buses) if generators is None else [int(b) for b in generators]
     unknown = [b for b in chosen if b not in buses]
     if unknown:
-        from retrofit_control.errors import ConfigError
-
         raise ConfigError(f"no generator at bus(es) {unknown}; generators are at buses {', '.join(map(str, buses))}")
     bad = [e for e in events if e not in EVENTS]
     if bad:
-        from retrofit_control.errors import ConfigError
-
         raise ConfigError(f"unknown event(s) {bad}; use {', '.join(EVENTS)}")
     tasks = [_EventTask(ps, buses.index(b), e, tuple(variants), tuple(float(x) for x in limits), alpha,
                         b in set(arrays_for)) for b in chosen for e in events]  # fmt: skip
