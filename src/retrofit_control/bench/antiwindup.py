@@ -62,12 +62,12 @@ def bench_antiwindup(*, reps: int = 9, grid: bool = True) -> dict:
             return retrofit_controller(G, design_hinf(G, M, alpha=0.2), M)
 
         K = design()
-        cert_mr = saturated_controller(G, K, limit=0.02).certificate
+        S = saturated_controller(G, K, limit=0.02)
+        cert_mr = S.certificate
         cert_none = saturated_controller(G, K, limit=0.02, anti_windup="none").certificate
         ours = _median_time(lambda: saturated_controller(G, K, limit=0.02), reps)
         ours_none = _median_time(lambda: saturated_controller(G, K, limit=0.02, anti_windup="none"), reps)
         base = _median_time(design, reps)
-        S = saturated_controller(G, K, limit=0.02)
         t = np.linspace(0.0, 60.0, 601)
         t0 = time.perf_counter()
         a = simulate_saturated(G, E, S, t, x0=20.0 * G.W[:, 0])
