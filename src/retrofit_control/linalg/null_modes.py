@@ -200,7 +200,20 @@ def _deflate_with_bounds(A: np.ndarray, modes: tuple) -> tuple[np.ndarray, np.nd
 
 def deflated_bound(P: np.ndarray, modes: tuple) -> np.ndarray:
     """An entrywise bound ``P`` of a perturbation of ``A`` carried through the deflation by ``modes``:
-    ``P[~k, ~k] + |v[~k]| P[k, ~k]`` per mode (the deflation is linear in ``A``)."""
+    ``P[~k, ~k] + abs(v[~k]) P[k, ~k]`` per mode (the deflation is linear in ``A``).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        Entrywise bound of the perturbation of ``A`` (non-negative, square).
+    modes : tuple of NullMode
+        The null modes, in the order :func:`deflate` removes them.
+
+    Returns
+    -------
+    numpy.ndarray
+        The bound in the deflated coordinates.
+    """
     for m in modes:
         idx = _others(P.shape[0], m.index)
         P = P[np.ix_(idx, idx)] + np.outer(np.abs(m.vector[idx]), P[m.index, idx])

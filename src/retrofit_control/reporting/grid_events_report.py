@@ -181,7 +181,17 @@ def draw_event_figures(results: dict, folder, *, prefix: str = "grid_events") ->
 
 def write_results_files(stage, results: dict, npz_name: str) -> None:
     """``results.json`` (the keys not starting with ``_``) and, when there are ``_arrays``, ``npz_name``
-    (compressed) into the staged folder ``stage`` (also for ``retrofit grid study``)."""
+    (compressed) into the staged folder ``stage`` (also for ``retrofit grid study``).
+
+    Parameters
+    ----------
+    stage : pathlib.Path
+        The staged output folder.
+    results : dict
+        JSON-ready results, with the trajectories under ``_arrays``.
+    npz_name : str
+        File name of the arrays (e.g. ``"events.npz"``).
+    """
     public = {k: v for k, v in results.items() if not k.startswith("_")}
     atomic_write_text(stage / "results.json", json.dumps(public, indent=1, allow_nan=False) + "\n")
     arr = results.get("_arrays") or {}

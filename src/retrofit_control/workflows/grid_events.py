@@ -270,6 +270,15 @@ def first_synchronous_fault(grid: Grid, scenarios, run: Callable) -> tuple:
     """The first of ``scenarios`` after whose uncontrolled run (``run(scenario)``: a FaultResponse or the failure
     message) the machines keep synchronism (spread of Δω at the end below :data:`SYNC_TOL`).
 
+    Parameters
+    ----------
+    grid : Grid
+        The grid (names the tripped branches).
+    scenarios : sequence of FaultScenario
+        Candidates, in the order tried.
+    run : callable
+        ``run(scenario)`` → the uncontrolled FaultResponse, or the failure message (str).
+
     Returns
     -------
     tuple
