@@ -24,6 +24,11 @@ def test_export_writes_a_case_that_design_takes_as_it_is(designed):
     with np.load(case / "subsystem.npz") as f:
         assert f["A"].shape == (7, 7) and f["L"].shape == (7, 2) and f["Gamma"].shape == (2, 7)
         assert list(f["state_names"]) == ["delta[9]", "omega[9]", "E[9]", "Vfd[9]", "pss1[9]", "pss2[9]", "pss3[9]"]
+        assert list(f["labels_z"]) == ["Δω9 [pu]"] and list(f["labels_d"]) == ["ΔP_m9 [pu]"]
+    from retrofit_control.files.case import load_case
+
+    labels = load_case(case / "case.toml").subsystem.labels  # the names reach the design (figures, controller)
+    assert labels["z"] == ("Δω9 [pu]",) and labels["u"] == ("u_avr9 [pu]",) and len(set(labels["y"])) == 7
     with np.load(case / "environment.npz") as f:
         assert f["A"].shape == (105, 105) and f["D"].shape == (2, 2)
     report = json.loads((designed / "design" / "report.json").read_text())

@@ -69,7 +69,7 @@ def register(subparsers) -> None:
         "--load-step", type=float, default=None, metavar="FRACTION", help="load step at the largest load (default 0.1)"
     )
     c.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
-    c.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    c.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
     c.set_defaults(func=run_contingencies)
 
     s = sub.add_parser("study", help="every generator, N−1 tables and a fault simulation, with report.md")

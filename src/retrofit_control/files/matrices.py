@@ -37,6 +37,9 @@ if TYPE_CHECKING:
 MATRIX_SUFFIXES = (".npz", ".mat")
 #: Arrays of a subsystem file (eq. timesys).
 SUBSYSTEM_ARRAYS = ("A", "B", "L", "W", "Gamma", "S", "C")
+#: Optional string arrays of a subsystem file naming its signals, one name per channel (e.g. ``labels_z =
+#: ["Δω13 [pu]"]``); used in reports, figures and controller files, defaults ``z[0]``, … where absent.
+SUBSYSTEM_LABELS = ("labels_v", "labels_d", "labels_u", "labels_w", "labels_z", "labels_y")
 #: Arrays of an environment file (w → v, eq. envsys).
 ENVIRONMENT_ARRAYS = ("A", "B", "C", "D")
 #: Arrays of a controller file (u = K(y, w, v), eq. ssK; or K̂ for ``[module_controller] method = "file"``).
@@ -88,6 +91,8 @@ def load_matrices(path: str | os.PathLike, names: tuple[str, ...], *, optional: 
 def load_subsystem(path: str | os.PathLike) -> Subsystem:
     """Read the subsystem G (eq. timesys) from a file with arrays A, B, L, W, Gamma, S, C.
 
+    Optional string arrays :data:`SUBSYSTEM_LABELS` (``labels_z``, …) name the signals of a group.
+
     Parameters
     ----------
     path : path-like
@@ -104,7 +109,8 @@ def load_subsystem(path: str | os.PathLike) -> Subsystem:
         As :func:`load_matrices`, or inconsistent sizes.
     """
     mats = load_matrices(path, SUBSYSTEM_ARRAYS)
-    return Subsystem(**{k: mats[k] for k in SUBSYSTEM_ARRAYS}, name=display_path(path))
+    labels = {k.removeprefix("labels_"): names for k, names in read_labels(path, SUBSYSTEM_LABELS).items()}
+    return Subsystem(**{k: mats[k] for k in SUBSYSTEM_ARRAYS}, name=display_path(path), labels=labels or None)
 
 
 def load_environment(path: str | os.PathLike, subsystem: Subsystem) -> Environment:

@@ -42,6 +42,25 @@ def _sigma_max(sys: LTI, omega: np.ndarray) -> np.ndarray:
     return np.array([np.linalg.norm(H[:, :, k], 2) for k in range(len(omega))])
 
 
+#: The impulse figure ends when every response has stayed below this fraction of its peak (times 1.5).
+SETTLED = 0.02
+
+
+def _window(systems: list[LTI], channel: int) -> float:
+    """The impulse figure's time window: 1.5 × the time after which every response of d[channel] stays below
+    :data:`SETTLED` of its peak (searched within :func:`_horizon`), at least 1 s."""
+    horizon = _horizon(systems)
+    t = np.linspace(0.0, horizon, 4001)
+    last = 0.0
+    for sys in systems:
+        y = np.max(np.abs(_impulse(sys, channel, t)), axis=1)
+        peak = float(np.max(y)) if y.size else 0.0
+        if peak > 0:
+            above = np.flatnonzero(y > SETTLED * peak)
+            last = max(last, float(t[above[-1]]) if above.size else 0.0)
+    return float(np.clip(1.5 * last, 1.0, horizon))
+
+
 def _horizon(systems: list[LTI]) -> float:
     """A time horizon of about five slowest visible time constants, between 10 and 200 s."""
     rates = []
@@ -80,7 +99,7 @@ def impulse_figure(result, path: str | Path, *, channel: int = 0, n_points: int 
     zhat = result.zhat
     ev = result.evaluation
     systems = [zhat] + ([ev.cascade.zcheck] if ev else [])
-    t = np.linspace(0.0, min(_horizon(systems), 60.0), n_points)
+    t = np.linspace(0.0, _window(systems, channel), n_points)
     yh = _impulse(zhat, channel, t)
     panels = [(f"{TEX['zhat']} ({TEX['gplus']} closed with {TEX['khat']})", TEX["zhat"], yh)]
     if ev is not None:
@@ -92,7 +111,7 @@ def impulse_figure(result, path: str | Path, *, channel: int = 0, n_points: int 
         for i in range(y.shape[1]):
             ax.plot(t, y[:, i], lw=1.0, label=labels["z"][i])
         ax.set_title(title, fontsize=10)
-        ax.set_ylabel(f"{ylabel} (units of z)")
+        ax.set_ylabel(ylabel if y.shape[1] > 1 else f"{ylabel}: {labels['z'][0]}")
         ax.set_xlabel("time $t$ [s]")
         ax.tick_params(labelbottom=True)
         ax.grid(alpha=0.3)

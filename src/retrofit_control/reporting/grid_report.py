@@ -21,6 +21,19 @@ def _num(x, fmt: str = ".4g") -> str:
     return format(x, fmt) if isinstance(x, int | float) else str(x)
 
 
+def g_designed(generator: dict, model: str) -> bool:
+    """Whether ``model`` was designed at this generator of a study's results.
+
+    Parameters
+    ----------
+    generator : dict
+        One entry of the results' ``generators``.
+    model : str
+        A design model name.
+    """
+    return bool(generator["designs"].get(model, {}).get("designed"))
+
+
 def draw_figures(results: dict, folder) -> list[str]:
     """Draw the study's figures into ``folder``; returns their names.
 
@@ -50,15 +63,20 @@ def draw_figures(results: dict, folder) -> list[str]:
     # performance
     head = results["headline_model"]
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(x, [g["no_control_hinf"] for g in gens], "r--o", label="no control")
-    for m in results["design_models"]:
-        vals = [g["designs"][m].get("retrofit_hinf") if g["designs"][m].get("designed") else np.nan for g in gens]
-        ax.plot(x, [v if v is not None else np.nan for v in vals], "-s", ms=4, label=f"retrofit, {m}")
+    ax.semilogy(x, [g["no_control_hinf"] for g in gens], "r--o", label="no control")
+    # the simple and retrofit values are often within 2 %: the retrofit lines are drawn last and on top, with open
+    # markers larger than the simple controller's filled diamonds, so both stay visible
     simple = [g["designs"][head].get("simple_hinf") if g["designs"].get(head, {}).get("designed") else None for g in gens]
-    ax.plot(x, [s if s is not None else np.nan for s in simple], "m:d", label=f"simple, {head} (missing: unstable)")
+    unstable = [i for i, s in enumerate(simple) if s is None and g_designed(gens[i], head)]
+    lab = f"simple, {head}" + (f" (not drawn: unstable at {len(unstable)} generator(s))" if unstable else "")
+    ax.semilogy(x, [s if s is not None else np.nan for s in simple], "m:d", ms=4, label=lab, zorder=2)
+    for j, m in enumerate(results["design_models"]):
+        vals = [g["designs"][m].get("retrofit_hinf") if g["designs"][m].get("designed") else np.nan for g in gens]
+        ax.semilogy(x, [v if v is not None else np.nan for v in vals], ("-", "--", "-.", ":")[j % 4], marker="s",
+                    ms=7 - j, mfc="none", lw=1.2, label=f"retrofit, {m}", zorder=3 + j)
     ax.set_xticks(x, buses)
     ax.set_xlabel("generator (bus)")
-    ax.set_ylabel("‖T_zd‖∞  (d = ΔP_m → z = Δω)")
+    ax.set_ylabel("‖T_zd‖∞  (d = ΔP_m → z = Δω, pu)")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     names.append(save_figure(fig, folder, "grid_performance.png", bbox_inches="tight"))
@@ -67,15 +85,18 @@ def draw_figures(results: dict, folder) -> list[str]:
         adm = [r for r in rows if r["admissible"]]
         fig, ax = plt.subplots(figsize=(9, 3.5))
         xi = np.arange(len(adm))
+        bad_any = False
         for key, style, lab in (("none", "r.", "no control"), ("simple", "m^", "simple"), ("retrofit", "bs", "retrofit")):
             vals = [r[key]["hinf"] if r[key] and r[key]["stable"] else np.nan for r in adm]
-            ax.plot(xi, vals, style, ms=4, label=lab)
+            ax.semilogy(xi, vals, style, ms=4, mfc="none" if key == "retrofit" else None, label=lab)
             bad = [i for i, r in enumerate(adm) if r[key] and not r[key]["stable"]]
-            if bad:
-                ax.plot(bad, [ax.get_ylim()[1]] * len(bad), "kx", ms=6)
+            if bad:  # unstable (or undecided) loops: an x at the top of the axes, in the line's colour
+                bad_any = True
+                ax.plot(bad, [0.97] * len(bad), "x", color=style[0], ms=7, transform=ax.get_xaxis_transform(),
+                        label=f"{lab}: not stable")
         ax.set_xticks(xi, [r["name"].replace("outage ", "") for r in adm], rotation=90, fontsize=6)
-        ax.set_ylabel("‖T_zd‖∞")
-        ax.set_title(f"generator {bus}: admissible contingencies (x: unstable)")
+        ax.set_ylabel("‖T_zd‖∞ (pu)")
+        ax.set_title(f"generator {bus}: admissible contingencies" + (" (x: not stable)" if bad_any else ""))
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
         names.append(save_figure(fig, folder, f"grid_n1_{bus}.png", bbox_inches="tight"))

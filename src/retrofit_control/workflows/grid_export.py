@@ -3,8 +3,9 @@
 :func:`grid_split` loads a grid (built-in name or CSV folder), solves its power flow and splits the
 linearization at the machine of a bus (:func:`~retrofit_control.model.power.linearize.split_at_generator`).
 :func:`export_case` writes ``subsystem.npz`` (arrays A, B, L, W, Gamma, S, C, eq. timesys, plus the state
-names and bus as metadata), ``environment.npz`` (A, B, C, D of Ḡ : w → v, eq. envsys), ``case.toml``
-and, for an identified model, ``data.npz`` (w, v, dt and the known feedthrough), into one folder atomically.
+names and bus as metadata and the signal names with units, ``labels_z = ["Δω13 [pu]"]`` and so on),
+``environment.npz`` (A, B, C, D of Ḡ : w → v, eq. envsys), ``case.toml`` and, for an identified model,
+``data.npz`` (w, v, dt and the known feedthrough), into one folder atomically.
 
 Design defaults for the grid (z = Δω in per unit, d = ΔP_m in per unit): α = 0.05 — with the paper's
 α = 0.2 the control cost dominates a z of order 1e-3 and the designs barely act — and the balanced
@@ -261,7 +262,8 @@ def export_case(
     label = split.system.grid.name
     sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
            "state_names": np.array(split.state_names, dtype=str), "bus": np.array(split.bus_number),
-           "scaling": split.scaling[: G.n]}  # fmt: skip
+           "scaling": split.scaling[: G.n],
+           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
     env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
     files = ["subsystem.npz", "environment.npz", "case.toml"]
     with staged_directory(out) as stage:

@@ -238,6 +238,37 @@ class GridSplit:
 
 #: State names of a machine with AVR and PSS, as accepted by ``y`` and ``z`` of :func:`split_at_generator`.
 MACHINE_STATES = ("delta", "omega", "E", "Vfd", "pss1", "pss2", "pss3")
+#: Symbol and unit of each machine state in signal labels (deviations from the operating point; per unit (pu) on the
+#: system base, angles in rad).
+STATE_LABELS = {"delta": ("Δδ", "rad"), "omega": ("Δω", "pu"), "E": ("ΔE", "pu"), "Vfd": ("ΔV_fd", "pu"),
+                "pss1": ("Δx_pss1", "pu"), "pss2": ("Δx_pss2", "pu"), "pss3": ("Δx_pss3", "pu")}
+
+
+def signal_labels(bus_number: int, y_states: Sequence[str], z_states: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """Physical names, with units, of the signals of the subsystem split at the generator of ``bus_number``.
+
+    Parameters
+    ----------
+    bus_number : int
+        Bus number of the machine (e.g. 13).
+    y_states, z_states : sequence of str
+        Machine states measured by y and weighted in z (names of :data:`MACHINE_STATES`).
+
+    Returns
+    -------
+    dict
+        Group (v, d, u, w, z, y) → labels such as ``"Δω13 [pu]"`` (z) or ``"Δδ13 (w) [rad]"`` (w and y
+        name the same states as z, so they carry their role), for :class:`~retrofit_control.model.systems.Subsystem`.
+    """
+    n = int(bus_number)
+
+    def state(name: str, role: str = "") -> str:
+        sym, unit = STATE_LABELS[name]
+        return f"{sym}{',' if sym[-1].isdigit() else ''}{n}{role} [{unit}]"
+
+    return {"v": (f"ΔRe V{n} [pu]", f"ΔIm V{n} [pu]"), "d": (f"ΔP_m{n} [pu]",), "u": (f"u_avr{n} [pu]",),
+            "w": (state("delta", " (w)"), state("E", " (w)")), "z": tuple(state(s) for s in z_states),
+            "y": tuple(state(s, " (y)") for s in y_states)}
 
 
 def _resolve(names: Sequence[str] | None, available: tuple[str, ...], what: str, default: tuple[str, ...]) -> list[int]:
@@ -338,6 +369,7 @@ def split_at_generator(
     G = Subsystem(
         A=A, B=B, L=Lm, W=W, Gamma=eye[wrows], S=eye[iz], C=eye[iy],
         name=f"generator {grid.generator_bus_number(k)}",
+        labels=signal_labels(grid.generator_bus_number(k), [available[i] for i in iy], [available[i] for i in iz]),
     )  # fmt: skip
     env = Environment(Ae, Be, Ce, De, name=f"{grid.name} seen from generator {grid.generator_bus_number(k)}")
     names = tuple(L.names[i] for i in sk)
@@ -356,4 +388,14 @@ def split_at_generator(
     )
 
 
-__all__ = ["MACHINE_STATES", "GridSplit", "Jacobians", "LinearGrid", "jacobians", "linearize", "split_at_generator"]
+__all__ = [
+    "GridSplit",
+    "Jacobians",
+    "LinearGrid",
+    "MACHINE_STATES",
+    "STATE_LABELS",
+    "jacobians",
+    "linearize",
+    "signal_labels",
+    "split_at_generator",
+]
