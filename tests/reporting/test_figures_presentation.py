@@ -124,7 +124,7 @@ def test_design_figures(tmp_path, monkeypatch, umask_022, capsys):
     checked = []
     monkeypatch.setattr(design_figures, "save_figure", _checking(checked))
     assert cli.main(["design", CASE, "--out", str(tmp_path / "d")]) == 0
-    assert checked == ["impulse.png", "bode.png"]
+    assert checked == ["impulse.png", "bode.png", "controller.png"]
     for name in ("impulse.pdf", "bode.pdf", "controller.npz", "report.md", "report.json"):
         assert ((tmp_path / "d" / name).stat().st_mode & 0o777) == 0o644, name
     assert "acting as u = +K(y, w, v)" in capsys.readouterr().out

@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
               + (f"; largest stable Ts found: {edge}" if edge else ""))
     for w in r["warnings"]:
         print(f"warning: {w}")
-    figs = "" if args.no_figures else ", impulse and bode figures (.png, .pdf)"
+    figs = "" if args.no_figures else ", impulse, bode and controller figures (.png, .pdf)"
     disc = ", controller_discrete.npz" if sp else ""
     print(
         f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz{disc}, report.json, report.md{figs}) "

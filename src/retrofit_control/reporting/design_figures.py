@@ -155,3 +155,62 @@ def bode_figure(result, path: str | Path, *, omega: np.ndarray | None = None) ->
     fig.tight_layout()
     save_figure(fig, path.parent, path.name)
     return "largest singular value"
+
+
+def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = None) -> str:
+    """The installed controller itself: σ_max of u = K(y, w, v) from each input group over frequency, and the
+    poles of the module controller K̂ (eq. modcons) in the complex plane; saves a PNG and a PDF.
+
+    K = (K̂ after the rectifier, eq. ssK) is what runs on the hardware; its gain from y, w and v and the
+    speed of K̂'s poles are what an engineer checks before installing it (bandwidth, noise amplification).
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`retrofit_control.workflows.design.design_case`.
+    path : path-like
+        The PNG file (the PDF gets the same stem).
+    omega : numpy.ndarray, optional
+        Frequencies (rad/s); default 400 points from 1e-2 to 1e3.
+
+    Returns
+    -------
+    str
+        What is plotted, for the report's caption.
+    """
+    path = Path(path)
+    omega = np.logspace(-2, 3, 400) if omega is None else omega
+    K = result.controller.lti
+    G = result.case.subsystem
+    fig, (ax, axp) = plt.subplots(1, 2, figsize=(10.0, 3.8), gridspec_kw={"width_ratios": [1.6, 1.0]})
+    start = 0
+    for group in ("y", "w", "v"):
+        k = getattr(G.dims, group)
+        if k:
+            part = LTI(K.A, K.B[:, start : start + k], K.C, K.D[:, start : start + k])
+            ax.loglog(omega, np.maximum(_sigma_max(part, omega), 1e-300), label=f"from {group}")
+        start += k
+    ax.set_xlabel(f"frequency {TEX['omega']} [rad/s]")
+    ax.set_ylabel(f"{TEX['sigma_max']} of $K$ to {G.labels['u'][0] if G.dims.u == 1 else 'u'}")
+    ax.set_title(f"retrofit controller $K$ ({K.n_states} states)", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    Ah = result.module_controller.lti.A
+    poles = np.linalg.eigvals(Ah) if Ah.size else np.zeros(0, dtype=complex)
+    axp.plot(poles.real, poles.imag, "x", color="C3", ms=6)
+    axp.axvline(0.0, color="k", lw=0.6)
+    fastest = float(np.max(np.abs(poles))) if poles.size else 0.0
+    re_max = float(np.max(np.abs(poles.real))) if poles.size else 1.0
+    im_max = float(np.max(np.abs(poles.imag))) if poles.size else 1.0
+    axp.set_xscale("symlog", linthresh=1.0)  # rad/s: linear within ±1, logarithmic beyond
+    axp.set_yscale("symlog", linthresh=1.0)
+    axp.set_xlim(-3.0 * max(re_max, 1.0), 3.0)
+    axp.set_ylim(-3.0 * max(im_max, 1.0), 3.0 * max(im_max, 1.0))
+    axp.set_xlabel("Re (rad/s)")
+    axp.set_ylabel("Im (rad/s)")
+    axp.set_title(f"poles of {TEX['khat']} (fastest abs {fastest:.3g} rad/s)", fontsize=10)
+    axp.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    save_figure(fig, path.parent, path.name)
+    return f"{K.n_states}-state controller, module controller's fastest pole {fastest:.3g} rad/s"
+

@@ -37,6 +37,8 @@ DESIGN_FILES = (
     "impulse.pdf",  # each figure also as PDF (reporting.plotting.VECTOR_FORMATS)
     "bode.png",
     "bode.pdf",
+    "controller.png",  # the controller's own gains and K̂'s poles
+    "controller.pdf",
 )
 
 
@@ -48,8 +50,8 @@ def write_design(
     Files: ``controller.npz`` and ``controller.mat`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK,
     inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``; ``feedback_sign`` = +1),
     ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
-    ``report.md`` and, with ``figures``, ``impulse.png`` and ``bode.png`` (ẑ and ž of eq. sstzd; 200 dpi, each
-    with a PDF copy).
+    ``report.md`` and, with ``figures``, ``impulse.png``, ``bode.png`` (ẑ and ž of eq. sstzd) and ``controller.png``
+    (K's gains and K̂'s poles; 200 dpi, each with a PDF copy).
 
     Parameters
     ----------
@@ -60,7 +62,7 @@ def write_design(
         when missing; an existing one may hold only files of :data:`DESIGN_FILES`, and holds exactly the
         files of this design afterwards.
     figures : bool
-        Also draw ``impulse.png`` and ``bode.png`` (imports matplotlib).
+        Also draw ``impulse.png``, ``bode.png`` and ``controller.png`` (imports matplotlib).
     label : str, optional
         How to name the folder in messages (e.g. ``"--out DIR"``).
 
@@ -92,10 +94,11 @@ def write_design(
         atomic_write_text(stage / "report.json", text)
         names = {}
         if figures:
-            from retrofit_control.reporting.design_figures import bode_figure, impulse_figure
+            from retrofit_control.reporting.design_figures import bode_figure, controller_figure, impulse_figure
 
             names["impulse"] = impulse_figure(result, stage / "impulse.png")
             names["bode"] = bode_figure(result, stage / "bode.png")
+            names["controller"] = controller_figure(result, stage / "controller.png")
         atomic_write_text(stage / "report.md", report_markdown(result, report, names))
     return out
 
@@ -282,6 +285,14 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             "Largest singular value of T̂⁺_zd (d → ẑ) and of d → ž over frequency.",
             "",
             "![Bode magnitude](bode.png) (vector: `bode.pdf`)",
+            "",
+        ]
+    if "controller" in figures:
+        lines += [
+            f"The controller to install ({figures['controller']}): the largest singular value of u = K(y, w, v) "
+            "from each input group, and the poles of K̂.",
+            "",
+            "![controller](controller.png) (vector: `controller.pdf`)",
             "",
         ]
     if r["warnings"]:
