@@ -48,6 +48,9 @@ Cases
     The certificate of a retrofit controller behind an actuator limit (model-recovery anti-windup, and the
     regional one without) against the design it certifies, and the saturated simulation against RK45
     (:mod:`retrofit_control.bench.antiwindup`).
+``identification_table`` (only when named with ``--cases``)
+    The identification table across the 68-bus, the paper's network and several operators, timed on
+    ``--jobs`` workers, printed as Markdown with its goals (:mod:`retrofit_control.bench.identification_table`).
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -676,11 +679,13 @@ def run_benchmarks(
     import os
     import platform
 
-    unknown = set(cases) - set(CASES)
+    from retrofit_control.bench import OPTIONAL_CASES
+
+    unknown = set(cases) - set(CASES) - set(OPTIONAL_CASES)
     if unknown:
         from retrofit_control.errors import ConfigError
 
-        raise ConfigError(f"unknown benchmark case(s) {sorted(unknown)}; choose from {list(CASES)}")
+        raise ConfigError(f"unknown benchmark case(s) {sorted(unknown)}; choose from {list(CASES + OPTIONAL_CASES)}")
     out = []
     for name in cases:
         if progress:
@@ -714,6 +719,10 @@ def run_benchmarks(
             from retrofit_control.bench.antiwindup import bench_antiwindup
 
             out.append(bench_antiwindup(reps=3 if quick else 9, grid=not quick))
+        elif name == "identification_table":  # the identification table across grids and networks (a study)
+            from retrofit_control.bench.identification_table import bench_identification_table
+
+            out.append(bench_identification_table(quick=quick, jobs=jobs))
     try:
         from threadpoolctl import threadpool_info
 

@@ -21,7 +21,7 @@ def register(subparsers) -> None:
     subparsers : argparse._SubParsersAction
         The verbs of the ``retrofit`` parser.
     """
-    from retrofit_control.bench import CASES
+    from retrofit_control.bench import CASES, OPTIONAL_CASES
 
     p = subparsers.add_parser(
         "bench",
@@ -32,7 +32,8 @@ def register(subparsers) -> None:
     )
     p.add_argument("--quick", action="store_true", help="fewer repetitions, a k_c subset for the sweep, two sizes")
     p.add_argument("--json", metavar="FILE", help="also write the results as JSON (atomically)")
-    p.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES), metavar="NAME", help=f"of {list(CASES)}")
+    p.add_argument("--cases", nargs="+", choices=CASES + OPTIONAL_CASES, default=list(CASES), metavar="NAME",
+                   help=f"of {list(CASES)} (default all), or {list(OPTIONAL_CASES)} (only when named)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes of the sweep case (default 2)")
     p.set_defaults(func=run)
 
@@ -83,6 +84,8 @@ def format_table(results: dict) -> str:
                 f"    projected whole study: {_s(c['projected_study_s'])}  target < {c['target_s']:g} s  {ok} "
                 f"({c['projection']})"
             )
+        if c["name"] == "identification_table":
+            lines += ["", c["markdown"]]
         if c["name"] == "sweep":
             lines.append(f"    grid of {c['points']} points (+ per-k_c tasks) on {c['jobs']} jobs: {_s(c['ours_s'])}")
     return "\n".join(lines)

@@ -1,0 +1,521 @@
+"""The identification table: identified Ḡ_apx across grids and networks, against no control and balanced truncation.
+
+The operator identifies Ḡ_apx : w → v from a measured record (w, v) (Assumption 2.2;
+:func:`~retrofit_control.envmodels.identification.identify_environment`, the known feedthrough D₀ fixed, as
+``retrofit grid export --model identified`` and the identification study do), designs K̂ on G⁺ (eq. Jalp,
+H∞) and installs the retrofit controller K = K̂ XR (Theorem 3.3).  Each row of the table is one record:
+
+* the network — the IEEE 68-bus system split at a generator (:func:`~retrofit_control.workflows.grid_export.grid_split`,
+  the record of ``--model identified``: u and d excited, dt 0.05 s), the paper's network at k_c (Section 2.3,
+  dt 0.1 s) or operator G1 of the several-operator network
+  (:func:`~retrofit_control.model.multi_oscillators.operators_network`) with the other operators' retrofit
+  controllers off (``loop = "open"``) or running (``"closed"``) while the record is taken
+  (:func:`~retrofit_control.analysis.multi.operator_experiment`, the others' disturbances as unmeasured white
+  noise of standard deviation :data:`OPERATORS_AMBIENT`);
+* the record length, the SNR and the seed;
+* per identification method of :data:`~retrofit_control.envmodels.identification.METHODS` (order
+  :data:`TABLE_ORDER`): whether Ḡ_apx is stable (the three-valued verdict,
+  :func:`~retrofit_control.linalg.verdicts.judge`), ‖Ḡ − Ḡ_apx‖∞ (eq. modeler) and the retrofit ‖T_zd‖∞
+  with the **true** environment (:func:`~retrofit_control.analysis.evaluation.evaluate_retrofit`, Theorem 3.2);
+* without control and with balanced truncation of the true Ḡ of the same order (the paper's stand-in for an
+  ideally identified model, Fig. 8), computed once per network and cached;
+* where the prediction-based model choice is available (``workflows.identification_choice``), the chosen
+  candidate, its predicted interval of ‖T_zd‖∞ and whether it covers the true value.
+
+A value is a number only when its verdict is "stable"; otherwise the cell holds the verdict ("unstable",
+"undecided", "unbounded", "design failed", "identification failed") and no number.  :func:`check_goals` checks
+the table's goals honestly (met / not met with the numbers).
+
+Computation only: every function returns plain dicts (JSON-ready); the Markdown is written by
+:mod:`retrofit_control.reporting.identification_table_report`, the full table is ``retrofit bench --cases
+identification_table`` (:mod:`retrofit_control.bench.identification_table`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retrofit_control.analysis.evaluation import evaluate_loop, evaluate_retrofit
+from retrofit_control.analysis.multi import operator_experiment
+from retrofit_control.defaults import ALPHA
+from retrofit_control.envmodels.identification import METHODS, generate_data, identify_environment
+from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf
+from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.verdicts import judge
+from retrofit_control.model.multi_oscillators import operators_network
+from retrofit_control.model.oscillators import paper_network
+from retrofit_control.model.systems import Environment
+from retrofit_control.synthesis.hinf import design_hinf
+from retrofit_control.synthesis.retrofit import retrofit_controller
+from retrofit_control.workflows.grid_export import GRID_ALPHA, IDENT_DT, IDENT_SNR_DB, grid_split, nominal_system
+from retrofit_control.workflows.operators import design_operators
+from retrofit_control.workflows.parallel import run_tasks
+
+#: The networks of the table.
+NETWORKS = ("ieee68", "paper", "operators")
+#: Order of every identified model and of the balanced truncation it is compared with.
+TABLE_ORDER = 8
+#: The identification methods of the table, in column order (those of ``METHODS`` that exist).
+TABLE_METHODS = tuple(m for m in ("era", "n4sid", "kernel", "iv") if m in METHODS)
+#: IEEE 68-bus: generators (bus numbers), record lengths (s), SNRs (dB), sample time and seed of the records.
+GRID_GENERATORS = tuple(range(1, 17))
+GRID_LENGTHS = (200.0, 1800.0)
+GRID_SNRS = (IDENT_SNR_DB, 20.0)
+GRID_DT, GRID_SEED = IDENT_DT, 0
+#: The paper's network: couplings k_c, record lengths (s), SNR (dB), sample time and seed.
+PAPER_KCS = (1.0, 4.0, 10.0)
+PAPER_LENGTHS = (100.0, 300.0, 1000.0)
+PAPER_SNR, PAPER_DT, PAPER_SEED = 40.0, 0.1, 1
+#: The several-operator network: coupling, operators, the identifying operator, the others' model, record
+#: lengths (s), SNR (dB), sample time, seed and the standard deviation of the others' disturbances.
+OPERATORS_KC, N_OPERATORS, OPERATOR, OTHERS_MODEL = 4.0, 4, 0, "bt8"
+OPERATORS_LENGTHS = (300.0, 1000.0)
+OPERATORS_SNR, OPERATORS_DT, OPERATORS_SEED, OPERATORS_AMBIENT = 40.0, 0.1, 1, 0.5
+LOOPS = ("open", "closed")
+#: Goal tolerances: never worse than no control by more than 1 %; within 10 % of balanced truncation; the
+#: predicted interval covers the true ‖T_zd‖∞ in at least 90 % of the rows.
+NO_HARM_RTOL, BT_RTOL, COVERAGE_GOAL = 0.01, 0.10, 0.90
+#: Verdicts shown instead of a number.
+NOT_A_NUMBER = ("unstable", "undecided", "unbounded", "design failed", "identification failed", "not evaluated")
+
+
+@dataclass(frozen=True)
+class TableSystem:
+    """One network of the table and its records (a task of :func:`run_identification_table`).
+
+    Attributes
+    ----------
+    network : str
+        One of :data:`NETWORKS`.
+    where : float
+        The generator's bus number (``"ieee68"``), k_c (``"paper"``) or the operators' coupling (``"operators"``).
+    loop : str
+        ``"open"`` or ``"closed"`` (the other operators' retrofit controllers off or running during the record).
+    records : tuple of (float, float, int)
+        (record length s, SNR dB, seed) of each row.
+    """
+
+    network: str
+    where: float
+    loop: str = "open"
+    records: tuple = field(default_factory=tuple)
+
+    @property
+    def key(self) -> tuple:
+        """``(network, where, loop)``: what the per-system cache is keyed on."""
+        return (self.network, float(self.where), self.loop)
+
+
+def table_systems(quick: bool = False) -> list[TableSystem]:
+    """The systems (and records) of the full table, or of the quick variant (a few rows).
+
+    Full: the 68-bus at all 16 generators (200 and 1800 s, 40 and 20 dB), the paper's network at k_c = 1, 4,
+    10 (100, 300, 1000 s, 40 dB) and operator G1 of four (300 and 1000 s, open and closed loop).  Quick:
+    generator 9 (200 s, 40 dB), k_c = 10 (100 and 300 s) and the operators in closed loop (300 s).
+
+    Parameters
+    ----------
+    quick : bool
+        The quick variant.
+
+    Returns
+    -------
+    list of TableSystem
+    """
+    if quick:
+        ops = ((OPERATORS_LENGTHS[0], OPERATORS_SNR, OPERATORS_SEED),)
+        return [TableSystem("ieee68", 9.0, "open", ((GRID_LENGTHS[0], GRID_SNRS[0], GRID_SEED),)),
+                TableSystem("paper", 10.0, "open", tuple((T, PAPER_SNR, PAPER_SEED) for T in PAPER_LENGTHS[:2])),
+                TableSystem("operators", OPERATORS_KC, "closed", ops)]  # fmt: skip
+    grid = tuple((T, s, GRID_SEED) for s in GRID_SNRS for T in GRID_LENGTHS)
+    out = [TableSystem("ieee68", float(g), "open", grid) for g in GRID_GENERATORS]
+    out += [TableSystem("paper", kc, "open", tuple((T, PAPER_SNR, PAPER_SEED) for T in PAPER_LENGTHS)) for kc in PAPER_KCS]
+    ops = tuple((T, OPERATORS_SNR, OPERATORS_SEED) for T in OPERATORS_LENGTHS)
+    out += [TableSystem("operators", OPERATORS_KC, loop, ops) for loop in LOOPS]
+    return out
+
+
+# ------------------------------------------------------------------------------------------ the systems
+@dataclass(frozen=True, eq=False)
+class _System:
+    """G, the true Ḡ, the known feedthrough, α, the record generator, the reference numbers."""
+
+    subsystem: object
+    environment: Environment
+    alpha: float
+    dt: float
+    record: Callable
+    reference: dict
+
+
+_SYSTEMS: dict = {}
+
+
+def _paper(kc: float):
+    net = paper_network(float(kc))
+    return net.subsystem, net.environment, ALPHA, PAPER_DT, lambda T, snr, seed: generate_data(
+        net, T, PAPER_DT, seed=seed, snr_db=snr)
+
+
+def _grid(bus: float):
+    split = grid_split(_cached(("ps",), lambda: nominal_system("ieee68")), int(bus))
+    return split.subsystem, split.environment, GRID_ALPHA, GRID_DT, lambda T, snr, seed: generate_data(
+        split, T, GRID_DT, excite=("u", "d"), snr_db=snr, seed=seed)
+
+
+def _operators(kc: float, loop: str):
+    net = operators_network(float(kc), N_OPERATORS)
+    others = {}
+    if loop == "closed":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            designs = design_operators(net, OTHERS_MODEL, alpha=ALPHA)
+        others = {k: designs[k].retrofit for k in range(N_OPERATORS) if k != OPERATOR}
+    env = net.environment_of(OPERATOR, others)  # the same transfer function either way (retrofit control)
+    return net.subsystems[OPERATOR], env, ALPHA, OPERATORS_DT, lambda T, snr, seed: operator_experiment(
+        net, OPERATOR, others, T, OPERATORS_DT, seed=seed, snr_db=snr, ambient=OPERATORS_AMBIENT)
+
+
+def _cached(key: tuple, compute: Callable):
+    if key not in _SYSTEMS:
+        _SYSTEMS[key] = compute()
+    return _SYSTEMS[key]
+
+
+def table_system(spec: TableSystem) -> _System:
+    """G, the true environment, α and the reference numbers of ``spec`` (cached per process and system).
+
+    The reference is computed once per system: no control (:func:`~retrofit_control.analysis.evaluation.evaluate_loop`)
+    and the balanced truncation of order :data:`TABLE_ORDER` (:func:`evaluate_design`).
+
+    Parameters
+    ----------
+    spec : TableSystem
+        The system.
+
+    Returns
+    -------
+    object
+        With attributes ``subsystem``, ``environment``, ``alpha``, ``dt``, ``record(T, snr, seed)`` (an
+        :class:`~retrofit_control.envmodels.identification.ExperimentData`) and ``reference`` (dict).
+
+    Raises
+    ------
+    ParameterError
+        An unknown network or loop.
+    """
+    if spec.network not in NETWORKS:
+        raise ParameterError(f"unknown network {spec.network!r} of the identification table; use one of "
+                             f"{', '.join(NETWORKS)}")
+    if spec.loop not in LOOPS or (spec.loop == "closed" and spec.network != "operators"):
+        raise ParameterError(f"loop {spec.loop!r}: use 'open', or 'closed' for the network 'operators' (other operators' "
+                             "controllers running during the record)")
+
+    def build() -> _System:
+        if spec.network == "paper":
+            G, E, alpha, dt, record = _paper(spec.where)
+        elif spec.network == "ieee68":
+            G, E, alpha, dt, record = _grid(spec.where)
+        else:
+            G, E, alpha, dt, record = _operators(spec.where, spec.loop)
+        none = evaluate_loop(G, E, None)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            bt = balanced_truncation(E, min(TABLE_ORDER, E.n_states)).model
+        reference = {"no_control": _cell(none.status, none.hinf), "balanced_truncation": evaluate_design(G, E, bt, alpha),
+                     "environment_states": int(E.n_states)}
+        reference["balanced_truncation"]["model"] = bt
+        return _System(G, E, alpha, dt, record, reference)
+
+    return _cached(("system", *spec.key), build)
+
+
+# ----------------------------------------------------------------------------------------- evaluation
+def _cell(status: str, value=None, **extra) -> dict:
+    """``{"status", "value"}``: the value only when the status is "stable" (and the number finite)."""
+    v = finite_or_none(value) if status == "stable" else None
+    if status == "stable" and v is None:
+        status = "unbounded"
+    return {"status": status, "value": v, **extra}
+
+
+def evaluate_design(subsystem, environment: Environment, model: Environment, alpha: float) -> dict:
+    """Ḡ_apx's verdict, ‖Ḡ − Ḡ_apx‖∞ and the retrofit ‖T_zd‖∞ with the true environment, as cells.
+
+    K̂ is the H∞ design on G⁺ = (G, Ḡ_apx) (eq. Jalp) and K = K̂ XR the retrofit controller (Theorem 3.3);
+    the loop is evaluated with the true ``environment`` (Theorem 3.2).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    environment : Environment
+        The true Ḡ.
+    model : Environment
+        Ḡ_apx.
+    alpha : float
+        Control weight α of eq. (Jalp).
+
+    Returns
+    -------
+    dict
+        ``model`` (verdict of Ḡ_apx), ``error`` (‖Ḡ − Ḡ_apx‖∞) and ``tzd`` (‖T_zd‖∞) cells
+        ``{"status", "value"}`` (value None unless the status is "stable"), and ``reason`` of a failed design.
+    """
+    v = judge(model.A) if model.n_states else None
+    mstatus = "stable" if v is None else v.status
+    out = {"model": {"status": mstatus, "value": None}}
+    out["error"] = _cell(mstatus, modeling_error_hinf(environment, model) if mstatus == "stable" else None)
+    try:
+        khat = design_hinf(subsystem, model, alpha=alpha)
+    except RetrofitError as exc:
+        out["tzd"] = _cell("design failed", reason=str(exc))
+        return out
+    perf = evaluate_retrofit(subsystem, environment, retrofit_controller(subsystem, khat, model))
+    out["tzd"] = _cell(perf.status, perf.hinf)
+    return out
+
+
+def _identify(system: _System, ex, method: str) -> Environment:
+    opts = {}
+    if method == "iv":  # the recorded excitation (u, d) of the operator's own inputs as instruments
+        opts["instruments"] = ex.excitation
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # unstable models and dropped modes are in the row's verdicts
+        return identify_environment(ex.w, ex.v, ex.dt, order=TABLE_ORDER, method=method,
+                                    feedthrough=system.environment.D, **opts).model
+
+
+def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, methods: Sequence[str] = TABLE_METHODS) -> dict:
+    """One row: the record, each method's cells, no control and balanced truncation of the same order.
+
+    Parameters
+    ----------
+    spec : TableSystem
+        The system.
+    length : float
+        Record length (s).
+    snr_db : float
+        Measurement SNR (dB).
+    seed : int
+        Seed of the record.
+    methods : sequence of str
+        Identification methods (of ``METHODS``).
+
+    Returns
+    -------
+    dict
+        ``network``, ``where``, ``loop``, ``length``, ``snr_db``, ``seed``, ``methods`` (method → cells of
+        :func:`evaluate_design`), ``no_control`` and ``balanced_truncation`` cells, ``chosen`` (when the
+        prediction-based choice exists), ``seconds``.
+    """
+    t0 = time.perf_counter()
+    system = table_system(spec)
+    ex = system.record(float(length), float(snr_db), int(seed))
+    cells, models = {}, {}
+    for m in methods:
+        try:
+            models[m] = _identify(system, ex, m)
+        except RetrofitError as exc:
+            cells[m] = {"model": _cell("identification failed", reason=str(exc)), "error": _cell("identification failed"),
+                        "tzd": _cell("identification failed")}
+            continue
+        cells[m] = evaluate_design(system.subsystem, system.environment, models[m], system.alpha)
+    ref = system.reference
+    row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
+           "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
+           "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
+    chosen = _chosen(system, ex, models)
+    if chosen is not None:
+        row["chosen"] = chosen
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _choice_module():
+    """``workflows.identification_choice`` where it exists (the prediction-based model choice), else None."""
+    try:
+        return importlib.import_module("retrofit_control.workflows.identification_choice")
+    except ImportError:
+        return None
+
+
+def _chosen(system: _System, ex, models: dict) -> dict | None:
+    """The prediction-based choice among the identified candidates (and its fallbacks); None without it."""
+    mod = _choice_module()
+    if mod is None:
+        return None
+    return mod.choose_for_table(system, ex, models)  # pragma: no cover - wired when the choice lands
+
+
+@blas_pinned
+def _system_rows(task: tuple) -> list[dict]:
+    spec, methods = task
+    return [table_row(spec, T, s, seed, methods) for T, s, seed in spec.records]
+
+
+# ----------------------------------------------------------------------------------------------- goals
+def _num(cell: dict) -> float:
+    """The cell's number, or inf where the verdict is not "stable" (worse than any number)."""
+    return cell["value"] if cell.get("value") is not None else float("inf")
+
+
+def _goal(name: str, met: bool | None, **numbers) -> dict:
+    return {"goal": name, "met": met, **numbers}
+
+
+def check_goals(rows: list[dict], column: str = "chosen") -> list[dict]:
+    """The table's goals for one column (``"chosen"``, or a method), each met / not met with its numbers.
+
+    1. never worse than no control: ‖T_zd‖∞ ≤ (1 + :data:`NO_HARM_RTOL`) × the no-control norm in every row;
+    2. within :data:`BT_RTOL` of balanced truncation of the same order at generator 9 and at k_c = 10 with 1000 s;
+    3. ‖Ḡ − Ḡ_apx‖∞ non-increasing with the record length (same network, SNR, loop and seed);
+    4. the predicted interval covers the true ‖T_zd‖∞ in at least :data:`COVERAGE_GOAL` of the rows (``chosen`` only).
+
+    A verdict in place of a number counts as infinitely large (an unstable or undecided value never meets a goal).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`table_row`.
+    column : str
+        ``"chosen"`` or a method name.
+
+    Returns
+    -------
+    list of dict
+        ``{"goal", "met", ...numbers}``; ``met`` is None when the column is in no row.
+    """
+    def cells(r):
+        return r.get("chosen") if column == "chosen" else r["methods"].get(column)
+
+    have = [r for r in rows if cells(r) is not None]
+    out = []
+    if not have:
+        return [_goal(g, None, reason=f"no {column!r} column in the table") for g in
+                ("no worse than no control", "near balanced truncation", "error non-increasing", "interval coverage")]
+    ratios = [_num(cells(r)["tzd"]) / _num(r["no_control"]) for r in have]
+    worst = int(np.argmax(ratios))
+    bad = [r for r, q in zip(have, ratios) if not q <= 1 + NO_HARM_RTOL]
+    out.append(_goal("no worse than no control", not bad, rows=len(have), violations=len(bad),
+                     worst_ratio=finite_or_none(ratios[worst]), worst_row=_label(have[worst])))
+    near = [r for r in have if (r["network"] == "ieee68" and r["where"] == 9.0)
+            or (r["network"] == "paper" and r["where"] == 10.0 and r["length"] == 1000.0)]
+    q = [_num(cells(r)["tzd"]) / _num(r["balanced_truncation"]["tzd"]) for r in near]
+    out.append(_goal("near balanced truncation", (all(x <= 1 + BT_RTOL for x in q) if near else None), rows=len(near),
+                     ratios={_label(r): finite_or_none(x) for r, x in zip(near, q)}))
+    groups: dict = {}
+    for r in have:
+        groups.setdefault((r["network"], r["where"], r["loop"], r["snr_db"], r["seed"]), []).append(r)
+    pairs, ups = 0, []
+    for g in groups.values():
+        g = sorted(g, key=lambda r: r["length"])
+        for a, b in zip(g, g[1:]):
+            pairs += 1
+            ea, eb = _num(cells(a)["error"]), _num(cells(b)["error"])
+            if eb > ea:
+                ups.append({"from": _label(a), "to": _label(b), "errors": [finite_or_none(ea), finite_or_none(eb)]})
+    out.append(_goal("error non-increasing", (not ups) if pairs else None, pairs=pairs, increases=ups))
+    if column == "chosen":
+        cov = [bool(cells(r).get("covered")) for r in have]
+        share = float(np.mean(cov))
+        out.append(_goal("interval coverage", share >= COVERAGE_GOAL, rows=len(cov), covered=int(sum(cov)), share=share))
+    return out
+
+
+def _label(r: dict) -> str:
+    where = {"ieee68": f"generator {r['where']:g}", "paper": f"k_c = {r['where']:g}",
+             "operators": f"G1 of {N_OPERATORS}, {r['loop']} loop"}[r["network"]]
+    return f"{r['network']} {where}, {r['length']:g} s, {r['snr_db']:g} dB"
+
+
+# ------------------------------------------------------------------------------------------------ the run
+def run_identification_table(
+    quick: bool = False,
+    *,
+    systems: Sequence[TableSystem] | None = None,
+    methods: Sequence[str] = TABLE_METHODS,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict:
+    """The identification table: rows, the goals checked per column and the total time.
+
+    One task per system (:func:`table_systems`), run by :func:`~retrofit_control.workflows.parallel.run_tasks`
+    (joblib on ``jobs`` local processes, or a Dask ``scheduler``); each task builds its system once (true
+    environment, no control, balanced truncation; :func:`table_system`) and evaluates its records.
+
+    Parameters
+    ----------
+    quick : bool
+        The quick variant of :func:`table_systems` (ignored when ``systems`` is given).
+    systems : sequence of TableSystem, optional
+        The systems and records to run instead.
+    methods : sequence of str
+        Identification methods (default :data:`TABLE_METHODS`).
+    jobs : int
+        Worker processes (1: this process).
+    scheduler : str, optional
+        A Dask scheduler address (overrides ``jobs``).
+    progress : callable, optional
+        Called with 1 as each system finishes.
+
+    Returns
+    -------
+    dict
+        ``rows``, ``methods``, ``columns`` (``methods`` and ``"chosen"`` where it exists), ``goals`` (column →
+        :func:`check_goals`), ``settings`` and ``seconds`` (wall time of the run).
+
+    Raises
+    ------
+    ParameterError
+        An unknown method.
+    """
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ParameterError(f"unknown identification method(s) {unknown}; use those of METHODS: {', '.join(METHODS)}")
+    specs = list(systems) if systems is not None else table_systems(quick)
+    t0 = time.perf_counter()
+    parts = run_tasks(_system_rows, [(s, tuple(methods)) for s in specs], jobs=jobs, scheduler=scheduler, progress=progress)
+    seconds = time.perf_counter() - t0
+    rows = [r for part in parts for r in part]
+    columns = list(methods) + (["chosen"] if any("chosen" in r for r in rows) else [])
+    return {
+        "rows": rows,
+        "methods": list(methods),
+        "columns": columns,
+        "goals": {c: check_goals(rows, c) for c in columns},
+        "settings": {"quick": bool(quick and systems is None), "order": TABLE_ORDER, "grid_alpha": GRID_ALPHA,
+                     "alpha": ALPHA, "grid_dt": GRID_DT, "paper_dt": PAPER_DT, "operators_dt": OPERATORS_DT,
+                     "ambient": OPERATORS_AMBIENT, "others_model": OTHERS_MODEL, "feedthrough_known": True,
+                     "jobs": jobs, "systems": len(specs)},
+        "seconds": seconds,
+    }
+
+
+__all__ = [
+    "BT_RTOL",
+    "COVERAGE_GOAL",
+    "GRID_GENERATORS",
+    "LOOPS",
+    "NETWORKS",
+    "NOT_A_NUMBER",
+    "NO_HARM_RTOL",
+    "TABLE_METHODS",
+    "TABLE_ORDER",
+    "TableSystem",
+    "check_goals",
+    "evaluate_design",
+    "run_identification_table",
+    "table_row",
+    "table_system",
+    "table_systems",
+]
