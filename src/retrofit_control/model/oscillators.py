@@ -14,7 +14,7 @@ States are ordered (θ, θ̇) of the nodes in the order given.
 from __future__ import annotations
 
 from collections.abc import Hashable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import networkx as nx
 import numpy as np
@@ -332,3 +332,78 @@ def paper_network(kc: float = 1.0, **kwargs) -> OscillatorNetwork:
         z_nodes=range(1, 7),
         boundary_nodes=(1, 5, 6),
     )
+
+
+def chain_network(
+    n_masses: int = 10,
+    subsystem_masses: int = 2,
+    *,
+    inertia: float = 1.0,
+    damping: float = 0.2,
+    coupling: float = 1.0,
+    ground: float = 0.0,
+) -> OscillatorNetwork:
+    """A chain of ``n_masses`` oscillators 1 — 2 — … — n; the first ``subsystem_masses`` are G, the rest Ḡ.
+
+    Each mass obeys the node dynamics of Section 2.3 (eq. secsys, stable sign) with springs ``coupling``
+    between neighbours and, when ``ground`` > 0, a spring ``ground`` from every mass to the ground
+    (M_i θ̈_i + D_i θ̇_i + k₀ θ_i + Σ_j K_ij (θ_i − θ_j) = u_i + d_i); with ``ground = 0`` the chain conserves
+    momentum (a null mode of the common angle, like the paper's network).  Every subsystem mass has u and d;
+    y = (θ, θ̇) and z = θ̇ of every subsystem mass; the last subsystem mass s is the boundary: w = θ_s,
+    v = k(θ_{s+1} − θ_s).
+
+    Parameters
+    ----------
+    n_masses : int
+        Masses in the chain (at least 2).
+    subsystem_masses : int
+        Masses 1..s of the subsystem (1 ≤ s < ``n_masses``).
+    inertia : float
+        Inertia M of every mass.
+    damping : float
+        Damping D of every mass.
+    coupling : float
+        Stiffness of the springs between neighbours.
+    ground : float
+        Stiffness of the spring from every mass to the ground (0: none).
+
+    Returns
+    -------
+    OscillatorNetwork
+        Nodes labelled 1..n; the ground stiffness is the node attribute ``"k0"`` of the graph.
+
+    Raises
+    ------
+    ShapeError
+        ``n_masses`` or ``subsystem_masses`` not integers in range, or ``ground`` negative or not finite.
+    """
+    def integer(x) -> bool:
+        return isinstance(x, int | np.integer) and not isinstance(x, bool)
+
+    if not integer(n_masses) or n_masses < 2:
+        raise ShapeError(f"chain_network: n_masses must be an integer ≥ 2, got {n_masses!r}")
+    if not integer(subsystem_masses) or not 1 <= subsystem_masses < n_masses:
+        raise ShapeError(f"chain_network: subsystem_masses must be an integer from 1 to {n_masses - 1} "
+                         f"(the environment needs a mass), got {subsystem_masses!r}")
+    if isinstance(ground, bool) or not isinstance(ground, int | float | np.integer | np.floating) or not (
+        np.isfinite(ground) and ground >= 0
+    ):
+        raise ShapeError(f"chain_network: ground must be a non-negative finite stiffness, got {ground!r}")
+    n, s = int(n_masses), int(subsystem_masses)
+    graph = nx.path_graph(range(1, n + 1))
+    nx.set_node_attributes(graph, float(ground), "k0")
+    sub = tuple(range(1, s + 1))
+    net = oscillator_network(graph, sub, u_nodes=sub, d_nodes=sub, y_nodes=sub, z_nodes=sub, boundary_nodes=(s,),
+                             inertia=inertia, damping=damping, coupling=coupling)
+    if not ground:
+        return net
+
+    def grounded(A: np.ndarray, nodes: tuple) -> np.ndarray:  # θ̈ += −(k₀ / M) θ on the (θ̇ ← θ) block
+        k = len(nodes)
+        A = A.copy()
+        A[k:, :k] -= np.diag(float(ground) / node_attribute(graph, nodes, "M", inertia))
+        return A
+
+    G, E = net.subsystem, net.environment
+    return replace(net, subsystem=replace(G, A=grounded(G.A, net.subsystem_nodes)),
+                   environment=replace(E, A=grounded(E.A, net.environment_nodes)))
