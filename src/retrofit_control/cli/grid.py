@@ -93,6 +93,17 @@ def register(subparsers) -> None:
     v.add_argument("--no-figures", action="store_true", help="skip the figures")
     v.set_defaults(func=run_events)
 
+    md = sub.add_parser("modes", help="small-signal table: modes, damping, participation factors without and with control")
+    md.add_argument("grid", metavar="GRID")
+    md.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
+    md.add_argument("--controller", metavar="FILE",
+                    help="controller.npz/.mat to judge (default: the default grid design's retrofit and simple controllers)")
+    md.add_argument("--modes", type=int, default=10, metavar="N", help="least damped modes listed per loop (default 10)")
+    md.add_argument("--band", type=float, nargs=2, metavar=("LOW", "HIGH"), help="only modes in this band (Hz)")
+    md.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    md.add_argument("--no-figures", action="store_true", help="skip the figure")
+    md.set_defaults(func=run_modes)
+
 
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
 EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz")
@@ -326,3 +337,44 @@ def run_events(args: argparse.Namespace) -> int:
                   f"min {r['pm_step_kept_min']}")  # fmt: skip
     print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
     return 0
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid modes``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``generator``, ``controller``, ``modes``, ``band``, ``out``, ``no_figures``.
+    """
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import check_output_dir
+    from retrofit_control.files.paths import check_input_file
+    from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.reporting.grid_modes_report import GRID_MODES_FILES, write_modes
+    from retrofit_control.workflows.grid_modes import check_band, grid_modes
+
+    if not 1 <= args.modes <= 200:
+        raise ConfigError(f"--modes {args.modes}: give how many modes to list, an integer from 1 to 200")
+    band = check_band(args.band)
+    inputs = list(grid_inputs(args.grid))
+    if args.controller is not None:
+        check_input_file(args.controller, "--controller file")
+        inputs.append(args.controller)
+    label = f"--out {args.out}"
+    check_output_dir(args.out, GRID_MODES_FILES, label=label, inputs=inputs)
+    results = grid_modes(args.grid, args.generator, controller=args.controller, n_modes=args.modes, band_hz=band)
+    parts = [f"retrofit grid modes {args.grid} --generator {args.generator}"]
+    if args.controller:
+        parts.append(f"--controller {args.controller}")
+    if args.band:
+        parts.append(f"--band {band[0]:g} {band[1]:g}")
+    parts.append(f"--out {args.out}")
+    names = write_modes(results, args.out, command=" ".join(parts), figures=not args.no_figures, label=label)
+    for name, rows in results["loops"].items():
+        if rows:
+            r = rows[0]
+            print(f"{name}: least damped {r['frequency_hz']:.3f} Hz, ζ = {100 * r['damping']:.2f} %")
+    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+    return 0
+
