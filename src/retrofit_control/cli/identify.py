@@ -43,7 +43,8 @@ def register(subparsers) -> None:
     )
     p.add_argument("data", metavar="DATA", help="NumPy .npz or MATLAB .mat: arrays w (samples × dim w), v, dt")
     p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
-    p.add_argument("--method", choices=("era", "n4sid"), default="era", help="identification method (default era)")
+    p.add_argument("--method", choices=("era", "n4sid", "iv"), default="era",
+                   help="identification method (default era; iv: instrumental variables, needs arrays u and/or d)")
     p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
     p.add_argument("--max-order", type=_positive_int, default=12, help="cap of the automatic order (default 12)")
     p.add_argument("--dc-constraint", choices=("momentum",), default=None,

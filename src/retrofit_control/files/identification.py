@@ -25,11 +25,14 @@ from retrofit_control.model.systems import Environment
 DATA_SUFFIXES = (".npz", ".mat")
 #: Arrays of a data file (Assumption 2.2: measured w and v, and the sample time).
 DATA_ARRAYS = ("w", "v", "dt")
+#: Optional arrays of a data file: the operator's recorded own inputs u and d (samples × dim u, samples × dim d),
+#: the instruments of ``--method iv`` (ignored by the other methods).
+INSTRUMENT_ARRAYS = ("u", "d")
 
 
 def _data_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """w, v, dt (and feedthrough when present) of a data file, read once, nothing else decompressed."""
-    return read_arrays(path, DATA_ARRAYS, optional=("feedthrough",), missing_error=DataError,
+    return read_arrays(path, DATA_ARRAYS, optional=("feedthrough", *INSTRUMENT_ARRAYS), missing_error=DataError,
                        needs="w (samples × channels), v and dt")
 
 
@@ -93,6 +96,26 @@ def _feedthrough(raw: dict, shown: str, nv: int, nw: int) -> np.ndarray | None:
     if D0.shape != (nv, nw) or not np.all(np.isfinite(D0)):
         raise DataError(f"{shown}: feedthrough must be a finite array of shape ({nv}, {nw}) (dim v × dim w)")
     return D0
+
+
+def _instruments(raw: dict, shown: str, n: int) -> np.ndarray:
+    """r = (u, d): the arrays u and d present in a data file, side by side (instruments of ``method="iv"``)."""
+    parts = []
+    for name in INSTRUMENT_ARRAYS:
+        if name not in raw:
+            continue
+        a = _record(raw[name])
+        if a.dtype.kind not in "fiu" or a.ndim not in (1, 2):
+            raise DataError(f"{shown}: {name} must be a 1-D or 2-D array of real numbers (samples × channels)")
+        a = np.asarray(a, dtype=float).reshape(a.shape[0], -1)
+        if a.shape[0] != n:
+            raise DataError(f"{shown}: {name} has {a.shape[0]} samples but w has {n}; record u and d at the sample "
+                            "times of w and v")
+        parts.append(a)
+    if not parts:
+        raise DataError(f"{shown}: --method iv needs the recorded excitation as arrays u (samples × dim u) and/or d "
+                        "(samples × dim d) in the data file; add them, or use --method era")
+    return np.hstack(parts)
 
 
 def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
@@ -215,11 +238,13 @@ def identify_from_file(
     order : int, optional
         Model order; default: chosen from the singular values
         (:func:`~retrofit_control.envmodels.identification.select_order`).
-    method : {"era", "n4sid"}
+    method : {"era", "n4sid", "iv"}
     **options
         Passed to :func:`~retrofit_control.envmodels.identification.identify_environment` (e.g.
         ``dc_constraint="momentum"``, ``hold``, ``rcond``).  An optional array ``feedthrough`` in the file
-        (a known D₀) is used unless ``options`` set one.
+        (a known D₀) is used unless ``options`` set one.  With ``method="iv"`` the optional arrays ``u`` and
+        ``d`` of the file (the recorded excitation, side by side) are the instruments unless ``options``
+        set ``instruments``.
 
     Returns
     -------
@@ -238,6 +263,8 @@ def identify_from_file(
     w, v, dt = _check_data(raw, shown)
     if "feedthrough" not in options:
         options["feedthrough"] = _feedthrough(raw, shown, v.shape[1], w.shape[1])
+    if method == "iv" and options.get("instruments") is None:
+        options["instruments"] = _instruments(raw, shown, w.shape[0])
     del raw
     return identify_environment(w, v, dt, order=order, method=method, **options)
 

@@ -23,6 +23,14 @@ Methods (:data:`METHODS`):
 * ``"residualize"``: modal residualization of K̂'s fastest modes (the regularization's fast estimator
   poles near −1/ε): K̂ = K̂_slow + K̂_fast, K̂_fast replaced by its DC gain.  Also the bandwidth limit
   (:func:`limit_bandwidth`): the result has no pole faster than the slowest one removed.
+* ``"coprime"``: balanced truncation of K̂'s normalized left coprime factors [Ñ M̃] (K̂ = M̃⁻¹Ñ,
+  M̃M̃* + ÑÑ* = I; :func:`left_coprime_factors`), K̂ᵣ = M̃ᵣ⁻¹Ñᵣ rebuilt (Meyer 1990; McFarlane & Glover 1990;
+  Zhou, Doyle & Glover 1996, §19.4).  The factors are stable even when K̂ is not, so the whole of K̂ is reduced
+  (no unstable part kept aside); open loop: blind to G⁺.
+* ``"coprime_weighted"``: the same factors, balanced in Enns' gramians with the input weight
+  [−P; I](M̃ − ÑP)⁻¹ of the design loop (P : u → (ŷ, ŵ) of G⁺): the loop with K̂ᵣ stays stable while
+  ‖[Ñ − Ñᵣ, M̃ − M̃ᵣ] [−P; I](M̃ − ÑP)⁻¹‖∞ < 1 (the stability-preserving controller reduction of Liu, Anderson
+  & Ly 1990; Anderson & Liu 1989), then residualized (DC gain kept; :func:`coprime_weight`).
 
 Measured on the paper's network (k_c = 4, bt8) and the 68-bus grid: see ``docs/guide/installable.md``.
 """
@@ -54,7 +62,7 @@ from retrofit_control.synthesis.module_controller import (
 )
 
 #: Reduction methods of :func:`reduce_module_controller`.
-METHODS = ("weighted", "balanced", "spa", "residualize")
+METHODS = ("weighted", "balanced", "spa", "residualize", "coprime", "coprime_weighted")
 #: Default method (measured: the smallest stabilizing order and the smallest γ̂⁺ loss, ``docs/guide/installable.md``).
 DEFAULT_METHOD = "weighted"
 #: Default relative tolerance of ``order="auto"`` on γ̂⁺ = ‖T̂⁺_zd‖∞.
@@ -246,9 +254,11 @@ def weighted_gramians(stable: tuple, Wi: LTI, Wo: LTI) -> tuple[np.ndarray, np.n
     return P, Q
 
 
-def _balanced_residualization(stable: tuple, D: np.ndarray, P: np.ndarray, Q: np.ndarray, r: int):
+def _balanced_residualization(stable: tuple, D: np.ndarray, P: np.ndarray, Q: np.ndarray, r: int,
+                              truncate: bool = False):
     """Singular-perturbation approximation of (A, B, C, D) in the coordinates balancing P and Q: the r leading
-    states kept, the others residualized (x₂' = 0), so the DC gain is kept (Liu & Anderson 1989)."""
+    states kept, the others residualized (x₂' = 0), so the DC gain is kept (Liu & Anderson 1989); with
+    ``truncate`` the others are dropped instead (Enns 1984)."""
     A, B, C = stable
     R, L = _gramian_factor(P), _gramian_factor(Q)
     U, s, Vt = np.linalg.svd(L.T @ R)
@@ -259,6 +269,8 @@ def _balanced_residualization(stable: tuple, D: np.ndarray, P: np.ndarray, Q: np
     Ab, Bb, Cb = Tl @ A @ Tr, Tl @ B, C @ Tr
     if r == k:
         return Ab, Bb, Cb, D
+    if truncate:
+        return Ab[:r, :r], Bb[:r], Cb[:, :r], D
     A12, A21, A22 = Ab[:r, r:], Ab[r:, :r], Ab[r:, r:]
     X = np.linalg.solve(A22, np.hstack([A21, Bb[r:]]))
     return (Ab[:r, :r] - A12 @ X[:, :r], Bb[:r] - A12 @ X[:, r:], Cb[:, :r] - Cb[:, r:] @ X[:, :r],
@@ -289,11 +301,120 @@ def _select_slowest(A: np.ndarray, r: int):
     return lambda re, im: np.hypot(re, im) < cut
 
 
+def _inverse_sqrt(R: np.ndarray) -> np.ndarray:
+    """R^(-1/2) of a symmetric positive definite R."""
+    w, V = np.linalg.eigh(0.5 * (R + R.T))
+    return (V / np.sqrt(w)) @ V.T
+
+
+def left_coprime_factors(K: LTI) -> tuple[LTI, LTI]:
+    """K̂'s normalized left coprime factors (Ñ, M̃): K̂ = M̃⁻¹Ñ, both stable, M̃M̃* + ÑÑ* = I on the jω axis.
+
+    With R̃ = I + DDᵀ and Y ≥ 0 the stabilizing solution of the filter Riccati equation
+    AY + YAᵀ − (YCᵀ + BDᵀ)R̃⁻¹(CY + DBᵀ) + BBᵀ = 0 (``scipy.linalg.solve_continuous_are``) and
+    L = −(YCᵀ + BDᵀ)R̃⁻¹: Ñ = (A + LC, B + LD, R̃^(-1/2)C, R̃^(-1/2)D) and M̃ = (A + LC, L, R̃^(-1/2)C, R̃^(-1/2))
+    (Zhou, Doyle & Glover 1996, §13.8; McFarlane & Glover 1990).  They share the state matrix A + LC, which is
+    Hurwitz whenever K̂ has no unobservable mode with Re λ ≥ 0 and no uncontrollable mode on the axis.
+
+    Parameters
+    ----------
+    K : LTI
+        K̂ (any, stable or not).
+
+    Returns
+    -------
+    (LTI, LTI)
+        Ñ and M̃.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        The Riccati equation has no stabilizing solution (a hidden mode on the axis or unstable and unobservable).
+    """
+    A, B, C, D = K.A, K.B, K.C, K.D
+    p = D.shape[0]
+    Rt = np.eye(p) + D @ D.T
+    Rh = _inverse_sqrt(Rt)
+    if A.shape[0] == 0:
+        z = np.zeros((0, 0))
+        return (LTI(z, np.zeros((0, D.shape[1])), np.zeros((p, 0)), Rh @ D),
+                LTI(z, np.zeros((0, p)), np.zeros((p, 0)), Rh))
+    Y = sla.solve_continuous_are(A.T, C.T, B @ B.T, Rt, s=B @ D.T)
+    L = -np.linalg.solve(Rt, C @ Y + D @ B.T).T
+    AL = A + L @ C
+    return LTI(AL, B + L @ D, Rh @ C, Rh @ D), LTI(AL, L, Rh @ C, Rh)
+
+
+def coprime_weight(plus: Subsystem, Nt: LTI, Mt: LTI) -> LTI:
+    """The stability weight W = [−P; I](M̃ − ÑP)⁻¹ of K̂'s left coprime factors in the design loop.
+
+    P : u → (ŷ, ŵ) of G⁺.  With K̂ = M̃⁻¹Ñ (u = +K̂(ŷ, ŵ)) the loop is stable iff (M̃ − ÑP)⁻¹ is, and a
+    controller (M̃ + ΔM̃)⁻¹(Ñ + ΔÑ) keeps it stable while ‖[ΔÑ ΔM̃] W‖∞ < 1 (small gain; Liu, Anderson & Ly 1990).
+    W has the design loop's poles: its state (x_f, x⁺).
+
+    Parameters
+    ----------
+    plus : Subsystem
+        G⁺.
+    Nt, Mt : LTI
+        Ñ and M̃ (:func:`left_coprime_factors`), with their common state matrix, of a K̂ stabilizing G⁺.
+
+    Returns
+    -------
+    LTI
+        W : (dim u) → (dim ŷ + dim ŵ + dim u).
+    """
+    Cp = np.vstack([plus.C, plus.Gamma])
+    Ap, Bp = plus.A, plus.B
+    nf, nm, nu = Nt.n_states, Cp.shape[0], Bp.shape[1]
+    Mi = np.linalg.inv(Mt.D)
+    # H = M̃ − ÑP, state (x_f, x⁺): x_f' = A_L x_f + B_M u − B_N C_p x⁺, out = C_L x_f + D_M u − D_N C_p x⁺; W = [−P; I] H⁻¹
+    A = np.block([[Nt.A - Mt.B @ Mi @ Nt.C, (Mt.B @ Mi @ Nt.D - Nt.B) @ Cp],
+                  [-Bp @ Mi @ Nt.C, Ap + Bp @ Mi @ Nt.D @ Cp]])
+    B = np.vstack([Mt.B @ Mi, Bp @ Mi])
+    Cu = np.hstack([-Mi @ Nt.C, Mi @ Nt.D @ Cp])
+    C = np.vstack([np.hstack([np.zeros((nm, nf)), -Cp]), Cu])
+    return LTI(A, B, C, np.vstack([np.zeros((nm, nu)), Mi]))
+
+
+def _from_left_factors(Af, Bf, Cf, Df, m: int):
+    """K̂ᵣ = M̃ᵣ⁻¹Ñᵣ from a realization of [Ñᵣ M̃ᵣ] (inputs: K̂'s m, then its p): Ñᵣu = M̃ᵣy solved for y."""
+    Bn, Bm, Dn, Dm = Bf[:, :m], Bf[:, m:], Df[:, :m], Df[:, m:]
+    Mi = np.linalg.inv(Dm)
+    return Af - Bm @ Mi @ Cf, Bn - Bm @ Mi @ Dn, Mi @ Cf, Mi @ Dn
+
+
+def _coprime_reduction(K: LTI, r: int, plus: Subsystem | None, weighted: bool, truncate: bool = False):
+    """K̂ reduced through its normalized left coprime factors (``"coprime"``, ``"coprime_weighted"``; the
+    weighted one residualized, or truncated with ``truncate``: measured worse, ``benchmarks/coprime_reduction.py``)."""
+    Nt, Mt = left_coprime_factors(K)
+    m = K.n_inputs
+    Af, Bf, Cf, Df = Nt.A, np.hstack([Nt.B, Mt.B]), Nt.C, np.hstack([Nt.D, Mt.D])
+    if weighted:
+        if plus is None:
+            raise ParameterError("reduce_realization: method 'coprime_weighted' needs the design model G⁺ (plus)")
+        W = coprime_weight(plus, Nt, Mt)
+        nw = W.n_states
+        Aa = np.block([[W.A, np.zeros((nw, Af.shape[0]))], [Bf @ W.C, Af]])
+        Ba = np.vstack([W.B, Bf @ W.D])
+        P = sla.solve_continuous_lyapunov(Aa, -Ba @ Ba.T)[nw:, nw:]
+        Q = sla.solve_continuous_lyapunov(Af.T, -Cf.T @ Cf)
+        Ar, Br, Cr, Dr = _balanced_residualization((Af, Bf, Cf), Df, P, Q, r, truncate=truncate)
+    elif r == 0:
+        Ar, Br, Cr, Dr = np.zeros((0, 0)), np.zeros((0, Bf.shape[1])), np.zeros((Cf.shape[0], 0)), Df
+    else:
+        nr, Ar, Br, Cr, _ = slicot.ab09_balanced_truncation(Af, Bf, Cf, r, stable=True)
+        Ar, Br, Cr, Dr = Ar[:nr, :nr], Br[:nr], Cr[:, :nr], Df
+    return _from_left_factors(Ar, Br, Cr, Dr, m)
+
+
 def reduce_realization(K: LTI, r: int, method: str, plus: Subsystem | None = None) -> tuple[np.ndarray, ...]:
     """K̂ reduced to (at most) ``r`` states by ``method`` (:data:`METHODS`): ``(A, B, C, D)``.
 
     The unstable part of K̂ (Re λ ≥ 0) is kept exactly by ``"weighted"``, ``"balanced"`` and ``"spa"`` (so
-    the order reached is at least its size); ``"residualize"`` keeps the ``r`` slowest modes, stable or not.
+    the order reached is at least its size); ``"residualize"`` keeps the ``r`` slowest modes, stable or not;
+    ``"coprime"`` and ``"coprime_weighted"`` reduce K̂'s stable coprime factors, so all of K̂ (at full order
+    they return K̂ itself).
 
     Parameters
     ----------
@@ -304,7 +425,7 @@ def reduce_realization(K: LTI, r: int, method: str, plus: Subsystem | None = Non
     method : str
         One of :data:`METHODS`.
     plus : Subsystem, optional
-        G⁺ (needed by ``"weighted"``).
+        G⁺ (needed by ``"weighted"`` and ``"coprime_weighted"``).
 
     Returns
     -------
@@ -314,6 +435,8 @@ def reduce_realization(K: LTI, r: int, method: str, plus: Subsystem | None = Non
     n = A.shape[0]
     if r >= n:
         return A, B, C, D
+    if method in ("coprime", "coprime_weighted"):
+        return _coprime_reduction(K, r, plus, method == "coprime_weighted")
     if method == "residualize":
         sel = _select_slowest(A, r)
         if sel is None:
@@ -434,7 +557,11 @@ def reduce_module_controller(
     ----------
     D. Enns, "Model reduction with balanced realizations: an error bound and a frequency weighted
     generalization", IEEE CDC 1984.  B. D. O. Anderson and Y. Liu, "Controller reduction: concepts and
-    approaches", IEEE TAC 34(8), 1989.  K. Zhou, J. C. Doyle and K. Glover, *Robust and Optimal Control*,
+    approaches", IEEE TAC 34(8), 1989.  D. G. Meyer, "Fractional balanced reduction: model reduction via
+    fractional representation", IEEE TAC 35(12), 1990.  Y. Liu, B. D. O. Anderson and U.-L. Ly, "Coprime
+    factorization controller reduction with Bezout identity induced frequency weighting", Automatica 26(2),
+    1990.  D. McFarlane and K. Glover, *Robust Controller Design Using Normalized Coprime Factor Plant
+    Descriptions*, Springer 1990.  K. Zhou, J. C. Doyle and K. Glover, *Robust and Optimal Control*,
     Prentice Hall 1996, ch. 7 and 19.  G. Obinata and B. D. O. Anderson, *Model Reduction for Control
     System Design*, Springer 2001.
     """
@@ -577,6 +704,8 @@ __all__ = [
     "reduce_module_controller",
     "reduce_realization",
     "closed_loop_weights",
+    "coprime_weight",
+    "left_coprime_factors",
     "split_modes",
     "weighted_gramians",
 ]
