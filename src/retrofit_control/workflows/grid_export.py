@@ -5,7 +5,8 @@ linearization at the machine of a bus (:func:`~retrofit_control.model.power.line
 :func:`export_case` writes ``subsystem.npz`` (arrays A, B, L, W, Gamma, S, C, eq. timesys, plus the state
 names and bus as metadata and the signal names with units, ``labels_z = ["Δω13 [pu]"]`` and so on),
 ``environment.npz`` (A, B, C, D of Ḡ : w → v, eq. envsys), ``case.toml`` and, for an identified model,
-``data.npz`` (w, v, dt and the known feedthrough), into one folder atomically.
+``data.npz`` (w, v, dt, the known feedthrough, and the excitation u and d: the instruments of
+``retrofit identify --method iv``), into one folder atomically.
 
 Design defaults for the grid (z = Δω in per unit, d = ΔP_m in per unit): α = 0.05 — with the paper's
 α = 0.2 the control cost dominates a z of order 1e-3 and the designs barely act — and the balanced
@@ -273,7 +274,7 @@ def export_case(
             from retrofit_control.envmodels.identification import generate_data
 
             ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
-            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D}
+            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
             atomic_write_bytes(stage / "data.npz", npz_bytes(data))
             files.append("data.npz")
         atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator))

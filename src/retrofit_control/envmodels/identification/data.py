@@ -195,7 +195,8 @@ class ExperimentData:
     t : numpy.ndarray
         Sample times.
     excitation : numpy.ndarray
-        The applied input (N, dim u + dim d), held constant between samples.
+        The applied input (N, dim u + dim d), held constant between samples (u's columns first);
+        :attr:`u` and :attr:`d` split it.
     w_clean, v_clean : numpy.ndarray
         Noise-free records.
     info : dict
@@ -210,6 +211,22 @@ class ExperimentData:
     w_clean: np.ndarray
     v_clean: np.ndarray
     info: dict
+
+    def _port(self, port: str) -> np.ndarray | None:
+        if port not in self.info.get("excite", ()) or "n_u" not in self.info:
+            return None
+        n_u = int(self.info["n_u"]) if "u" in self.info["excite"] else 0
+        return self.excitation[:, :n_u] if port == "u" else self.excitation[:, n_u:]
+
+    @property
+    def u(self) -> np.ndarray | None:
+        """The excitation applied to u, (N, dim u), or None if u was not excited (instruments of ``method="iv"``)."""
+        return self._port("u")
+
+    @property
+    def d(self) -> np.ndarray | None:
+        """The excitation applied to d, (N, dim d), or None if d was not excited (instruments of ``method="iv"``)."""
+        return self._port("d")
 
 
 def _excitation(kind: str, N: int, k: int, dt: float, rng: np.random.Generator, amplitude: float) -> np.ndarray:
@@ -305,7 +322,7 @@ def generate_data(
             rms = np.sqrt(np.mean(detrend(arr, axis=0) ** 2, axis=0))
             arr += rng.standard_normal(arr.shape) * rms * 10 ** (-snr_db / 20)
     info = {"seed": seed, "snr_db": snr_db, "signal": signal, "excite": list(excite), "duration": duration,
-            "warmup": warmup, "amplitude": amplitude}
+            "warmup": warmup, "amplitude": amplitude, "n_u": G.B.shape[1]}
     return ExperimentData(w=w, v=v, dt=float(dt), t=np.arange(N) * dt, excitation=exc[Nw:], w_clean=w0,
                           v_clean=v0, info=info)
 

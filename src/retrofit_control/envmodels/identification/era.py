@@ -126,6 +126,29 @@ def arx_markov(exps: Experiments, arx_order: int, n_markov: int, rcond: float = 
         Ur, S, Vt = np.linalg.svd(R[:n_cols, :n_cols], full_matrices=False)  # Φ/s = (Q Ur) S Vᵀ
         k = int(np.sum(S > rcond * S[0]))
         theta = (Vt[:k].T @ ((Ur[:, :k].T @ R[:n_cols, n_cols:]) / S[:k, None])) / scale[:, None]
+    return arx_impulse_response(theta, m, q, p, n_markov)
+
+
+def arx_impulse_response(theta: np.ndarray, m: int, q: int, p: int, n_markov: int) -> np.ndarray:
+    """Impulse response h_0 … h_{n_markov−1} of an ARX model given by its stacked coefficients.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Shape (dim w + p·(dim w + dim v), dim v): the rows of β_0, then of (β_i, α_i) for i = 1 … p, in
+        the column order of the regressors [w_k, w_{k−1}, v_{k−1}, …, w_{k−p}, v_{k−p}].
+    m, q : int
+        dim w and dim v.
+    p : int
+        The ARX order.
+    n_markov : int
+        Number of Markov parameters returned.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (dim v, dim w, n_markov) (the layout of ``control.eigensys_realization``).
+    """
     beta = [theta[:m].T]
     alpha = []
     for i in range(p):
@@ -176,8 +199,6 @@ def era_realization(
     DataError
         Too few samples for the ARX model.
     """
-    import control
-
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
 
     def n_rows(p: int) -> int:  # ARX equations of order p over all experiments
@@ -195,6 +216,29 @@ def era_realization(
         )
     h_rows = horizon if horizon is not None else DEFAULT_ERA_HORIZON
     H = arx_markov(exps, p, 2 * h_rows + 2, rcond=rcond)
+    return markov_realization(H, max_order, order, sv_rtol, h_rows)
+
+
+def markov_realization(H: np.ndarray, max_order: int, order: int | None, sv_rtol: float, h_rows: int) -> Realization:
+    """The ERA step: a discrete model from Markov parameters, its order from the Hankel singular values.
+
+    Parameters
+    ----------
+    H : numpy.ndarray
+        Markov parameters, shape (dim v, dim w, at least 2·h_rows + 1), as :func:`arx_markov` returns them.
+    max_order, order, sv_rtol
+        The order: given, or chosen from the Hankel singular values
+        (:func:`~retrofit_control.envmodels.identification.order.choose_order`).
+    h_rows : int
+        Block rows (and columns) of the Hankel matrix.
+
+    Returns
+    -------
+    ((Ad, Bd, C, Dd), S, r) : the discrete model, the Hankel singular values and the order.
+    """
+    import control
+
+    q, m = H.shape[0], H.shape[1]
     _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)
     S = np.asarray(S)
     r = choose_order(S, order, max_order, sv_rtol, min(q, m) * h_rows)

@@ -22,6 +22,11 @@ from retrofit_control.envmodels.identification.era import (
     DEFAULT_ERA_HORIZON,
     era_realization,
 )
+from retrofit_control.envmodels.identification.instrumental import (
+    instrument_records,
+    iv_realization,
+    preprocess_instruments,
+)
 from retrofit_control.envmodels.identification.moesp import moesp_realization
 from retrofit_control.envmodels.identification.order import GAP_RATIO
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
@@ -40,7 +45,7 @@ from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.systems import Environment
 
 #: The identification methods: ARX Markov parameters + ERA, and PO-MOESP.
-METHODS = ("era", "n4sid")
+METHODS = ("era", "n4sid", "iv")
 #: Truncation of the ARX least squares of the ERA path (see :func:`identify_environment`).
 DEFAULT_RCOND = 3e-3
 
@@ -143,7 +148,7 @@ def identification_memory(exps: list, method: str, order: int, horizon: int | No
     n = int(order)
     data = 6 * FLOAT * N * (m + q)
     fit = FLOAT * N * (n + 4 * q) + 4 * FLOAT * CHUNK_ENTRIES
-    if method == "era":
+    if method in ("era", "iv"):
         h = horizon if horizon is not None else DEFAULT_ERA_HORIZON
         work = 4 * FLOAT * CHUNK_ENTRIES + 2 * FLOAT * (DEFAULT_ARX_ORDER * (m + q) + m) ** 2 + 4 * FLOAT * (h * q) * (h * m)
     else:
@@ -182,6 +187,7 @@ def identify_environment(
     feedthrough: np.ndarray | None = None,
     rcond: float = DEFAULT_RCOND,
     name: str | None = None,
+    instruments=None,
 ) -> IdentifiedModel:
     """Identify Ḡ_apx : w → v from sampled records (continuous time, with feedthrough).
 
@@ -193,8 +199,10 @@ def identify_environment(
         Sample time in seconds.
     order : int, optional
         Model order; default: chosen from the singular values (see :func:`~.order.select_order`).
-    method : {"era", "n4sid"}
-        ARX Markov parameters + ERA, or the PO-MOESP subspace method.
+    method : {"era", "n4sid", "iv"}
+        ARX Markov parameters + ERA, the PO-MOESP subspace method, or instrumental-variable ARX Markov
+        parameters + ERA (:mod:`.instrumental`: consistent with noisy w and closed-loop data; needs
+        ``instruments``).
     max_order, sv_rtol : int, float
         The order rule (ignored when ``order`` is given).
     hold : {"foh", "zoh"}
@@ -222,6 +230,10 @@ def identify_environment(
         noise-free data of a low-order system use a small value such as 1e-10.
     name : str, optional
         Name of the model.
+    instruments : array_like or list of array_like, optional
+        ``method="iv"`` only (required there): the operator's recorded excitation r = (u, d), shape
+        (N, dim r) with the rows of w, one array per experiment; at least dim w channels
+        (:mod:`.instrumental`).  Refused by the other methods, which have no use for it.
 
     Returns
     -------
@@ -244,7 +256,10 @@ def identify_environment(
         Modes were removed in the continuous-time conversion.
     """
     if method not in METHODS:
-        raise RetrofitError(f"unknown identification method {method!r}; use 'era' or 'n4sid'")
+        raise RetrofitError(f"unknown identification method {method!r}; use 'era', 'n4sid' or 'iv'")
+    if instruments is not None and method != "iv":
+        raise RetrofitError(f"instruments are used by method 'iv' only; use method='iv' or drop instruments "
+                            f"(method {method!r} regresses v on w directly)")
     if hold not in HOLDS:
         raise RetrofitError(f"unknown hold {hold!r}; use 'zoh' or 'foh'")
     if on_negative_real not in ("drop", "error"):
@@ -261,6 +276,7 @@ def identify_environment(
     rcond = number_in_range(rcond, "rcond", RANGES["rcond"])
     sv_rtol = number_in_range(sv_rtol, "sv_rtol", RANGES["sv_rtol"])
     exps_raw, dt = as_experiments(w, v, dt)
+    recs = instrument_records(exps_raw, instruments) if method == "iv" else None
     _require_memory(exps_raw, method, int(order) if valid_order else int(max_order), horizon, int(max_order))
     D0 = None
     if feedthrough is not None:
@@ -272,6 +288,8 @@ def identify_environment(
         if not np.all(np.isfinite(D0)):
             raise RetrofitError("feedthrough must be finite")
     exps = preprocess_experiments(exps_raw, preprocess)
+    if recs is not None:
+        recs = preprocess_instruments(recs, preprocess)
     if D0 is not None:
         exps = [(a, b - a @ D0.T) for a, b in exps]
     # data scaled by powers of two when their magnitudes would overflow (or underflow) the regressions;
@@ -282,11 +300,13 @@ def identify_environment(
     msgs: list[str] = []
     if method == "era":
         (Ad, Bd, Cd, Dd), S, r = era_realization(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
+    elif method == "iv":
+        (Ad, Bd, Cd, Dd), S, r = iv_realization(exps, recs, max_order, order, sv_rtol, arx_order, horizon, rcond)
     else:
         (Ad, Bd, Cd, Dd), S, r = moesp_realization(exps, max_order, order, sv_rtol, horizon)
     if s_w != 1.0 or s_v != 1.0:
         Bd, Cd, Dd = Bd / s_w, Cd * s_v, Dd * (s_v / s_w)
-        S = np.asarray(S) * (s_v / s_w if method == "era" else s_v)
+        S = np.asarray(S) * (s_v / s_w if method in ("era", "iv") else s_v)
     rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
     A, B, C, D, dropped = discrete_to_continuous(Ad, Bd, Cd, Dd, dt, hold=hold, on_negative_real=on_negative_real)
     if D0 is not None:
