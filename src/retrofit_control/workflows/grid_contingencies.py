@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import networkx as nx
@@ -35,6 +35,7 @@ from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+from retrofit_control.model.systems import Environment
 from retrofit_control.workflows.grid_export import generator_index, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
 
@@ -196,15 +197,29 @@ def _verdict(G, E, K) -> Verdict:
     return Verdict(bool(v.stable), float(v.hinf), float(v.max_real))
 
 
-def _judge(task: _Task) -> ContingencyRow:
+def contingency_environment(task: _Task) -> tuple[ContingencyRow, Environment | None]:
+    """The post-contingency environment Ḡ of a task (generator's operating point held), or why there is none.
+
+    Parameters
+    ----------
+    task : object
+        One item of :func:`contingency_tasks` (the nominal G is its ``G_ref``).
+
+    Returns
+    -------
+    (ContingencyRow, Environment or None)
+        The row without loop verdicts (inadmissible, with its reason, when the environment is ``None``:
+        islanded, no power flow, or a pre-existing grid that is not stable, Definition 2.1) and Ḡ for the
+        nominal G (``task.G_ref``) when admissible.
+    """
     cut = islanded(task.grid)
     if cut:
         shown = ", ".join(map(str, cut[:6])) + (" …" if len(cut) > 6 else "")
-        return ContingencyRow(task.name, task.kind, False, f"islands bus(es) {shown}")
+        return ContingencyRow(task.name, task.kind, False, f"islands bus(es) {shown}"), None
     try:
         ps = operating_point(task.grid, hold_generator=task.generator, reference=task.nominal)
     except NumericalError:
-        return ContingencyRow(task.name, task.kind, False, "no power flow solution")
+        return ContingencyRow(task.name, task.kind, False, "no power flow solution"), None
     split = split_at_generator(ps, task.generator, scale=task.scale)
     G, E = task.G_ref, split.environment
     dev = max(float(np.max(np.abs(getattr(split.subsystem, k) - getattr(G, k)))) for k in ("A", "B", "L", "W"))
@@ -212,18 +227,17 @@ def _judge(task: _Task) -> ContingencyRow:
     adm = check_admissible(G, E, raise_error=False)
     if not adm.admissible:
         return ContingencyRow(task.name, task.kind, False, f"pre-existing grid unstable (max Re λ = {adm.max_real:.3g})",
-                              compensation=comp, g_deviation=dev)  # fmt: skip
-    K, S = task.controllers
-    return ContingencyRow(
-        task.name,
-        task.kind,
-        True,
-        retrofit=_verdict(G, E, K),
-        simple=_verdict(G, E, S) if S is not None else None,
-        none=_verdict(G, E, None),
-        compensation=comp,
-        g_deviation=dev,
-    )
+                              compensation=comp, g_deviation=dev), None  # fmt: skip
+    return ContingencyRow(task.name, task.kind, True, compensation=comp, g_deviation=dev), E
+
+
+def _judge(task: _Task) -> ContingencyRow:
+    row, E = contingency_environment(task)
+    if E is None:
+        return row
+    G, (K, S) = task.G_ref, task.controllers
+    return replace(row, retrofit=_verdict(G, E, K), simple=_verdict(G, E, S) if S is not None else None,
+                   none=_verdict(G, E, None))
 
 
 def largest_load_bus(grid: Grid) -> int:
@@ -382,6 +396,7 @@ __all__ = [
     "ContingencyRow",
     "ContingencySweep",
     "Verdict",
+    "contingency_environment",
     "contingency_sweep",
     "contingency_tasks",
     "format_table",
