@@ -52,6 +52,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "environments": (0, 10_000),
     "seed": (0, 2**63 - 1),
     "dt": (1e-12, 1e12),
+    "holdout": (0.0, 0.9),
 }
 #: ``--jobs`` may ask for at most this many worker processes per CPU core (or -1: one per core).
 JOBS_PER_CORE = 4

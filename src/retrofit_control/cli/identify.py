@@ -5,8 +5,13 @@ Reads arrays ``w`` (samples × dim w), ``v`` (samples × dim v) and ``dt`` from 
 ``feedthrough``: a known D₀, dim v × dim w, e.g. the stiffness of the operator's own links), identifies the
 environment model Ḡ_apx : w → v (:func:`retrofit_control.envmodels.identification.identify_environment`) and
 writes A, B, C, D (plus singular values, order, method, dt, hold, stability, fit) to ``--out``
-atomically (a new or a regular file; see docs/reliability.md).  Bad data and options out of their ranges
-(:data:`retrofit_control.defaults.RANGES`) give a one-line error and exit status 2 before anything runs.
+atomically (a new or a regular file; see docs/reliability.md).  Beside it (stem + ``_validation``),
+unless ``--no-report``: ``MODEL_validation.json`` (the validation report, the data advice and a key
+``prediction``; :func:`retrofit_control.files.identification.save_validation`) and ``MODEL_validation.png``
+(:func:`retrofit_control.reporting.identification_figures.validation_figure`); ``--truth ENV.npz`` adds the
+error against a known environment, ``--holdout FRACTION`` (default 0.3) the held-out tail.
+Bad data and options out of their ranges (:data:`retrofit_control.defaults.RANGES`) give a one-line error
+and exit status 2 before anything runs.
 """
 
 from __future__ import annotations
@@ -57,6 +62,13 @@ def register(subparsers) -> None:
                    help="block rows of the Hankel matrices (default: ERA 60, n4sid max(2·max-order, 30))")
     p.add_argument("--out", required=True, metavar="MODEL",
                    help="output file with A, B, C, D (.npz, or .mat for MATLAB; a new or a regular file)")
+    p.add_argument("--truth", metavar="ENV.npz", default=None,
+                   help="a known environment (A, B, C, D, e.g. environment.npz of retrofit grid export): the report "
+                        "adds its σ_max and the error ‖Ḡ − Ḡ_apx‖∞ over frequency")
+    p.add_argument("--holdout", type=float, default=0.3, metavar="FRACTION",
+                   help="fraction of the record held out at its end for the validation fit (default 0.3; 0: none)")
+    p.add_argument("--no-report", action="store_true",
+                   help="write only the model (no MODEL_validation.json and MODEL_validation.png)")
     p.set_defaults(func=run)
 
 
@@ -76,7 +88,13 @@ def run(args) -> int:
     from retrofit_control.defaults import RANGES
     from retrofit_control.errors import ConfigError, IdentificationWarning
     from retrofit_control.files.atomic import output_file_target
-    from retrofit_control.files.identification import identify_from_file, save_model
+    from retrofit_control.files.identification import (
+        identify_from_file,
+        load_model,
+        save_model,
+        validation_from_file,
+        validation_paths,
+    )
     from retrofit_control.linalg.checks import number_in_range
 
     options = {}
@@ -92,8 +110,18 @@ def run(args) -> int:
         options["rcond"] = number_in_range(args.rcond, "--rcond", RANGES["rcond"], error=ConfigError)
     if args.method == "n4sid" and ("rcond" in options or "arx_order" in options):
         raise ConfigError("--rcond and --arx-order belong to --method era; remove them for n4sid")
+    report = not args.no_report
+    holdout = number_in_range(args.holdout, "--holdout", RANGES["holdout"], error=ConfigError)
+    if args.truth is not None and not report:
+        raise ConfigError("--truth is compared with the model in the report; remove --no-report or --truth")
     label = f"--out {args.out}"
-    output_file_target(args.out, label, inputs=[args.data])  # refused before the identification runs (data too)
+    inputs = [args.data] + ([args.truth] if args.truth is not None else [])
+    output_file_target(args.out, label, inputs=inputs)  # refused before the identification runs (data too)
+    json_path, png_path = validation_paths(args.out)
+    if report:
+        for path in (json_path, png_path):
+            output_file_target(path, f"{path} (beside --out)", inputs=inputs)
+    truth = load_model(args.truth) if args.truth is not None else None
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)
         ident = identify_from_file(
@@ -102,6 +130,37 @@ def run(args) -> int:
         )
     for msg in ident.warnings:
         print(f"retrofit: warning: {msg}", file=sys.stderr)
+    if report:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentificationWarning)
+            rep, advice = validation_from_file(
+                args.data, ident, holdout=holdout, truth=truth, hold=args.hold, max_order=args.max_order,
+                dc_constraint=args.dc_constraint, **options,
+            )
     save_model(args.out, ident, label=label)
     print(f"{args.out}: {ident.summary()}")
+    if report:
+        _write_report(rep, advice, ident, args, json_path, png_path)
     return 0
+
+
+def _write_report(rep, advice, ident, args, json_path: str, png_path: str) -> None:
+    """Write ``MODEL_validation.json`` and ``.png`` and print the held-out fit, the warnings and the advice."""
+    from retrofit_control.files.identification import save_validation
+    from retrofit_control.reporting.identification_figures import validation_figure
+
+    doc = save_validation(json_path, rep, advice=advice, inputs={"data": args.data, "truth": args.truth},
+                          label=f"{json_path} (beside --out)")
+    validation_figure(doc, png_path, label=f"{png_path} (beside --out)")
+    for msg in rep.warnings:
+        if msg not in ident.warnings:
+            print(f"retrofit: warning: {msg}", file=sys.stderr)
+    for a in advice:
+        print(f"retrofit: advice: {a.message}", file=sys.stderr)
+    held = doc["holdout"] or {}
+    fit = "none" if held.get("fit_mean") is None else f"{held['fit_mean']:.3f} (last {100 * held['fraction']:.0f} %)"
+    err = doc["error"] or {}
+    extra = ""
+    if args.truth is not None:
+        extra = ", ‖Ḡ − Ḡ_apx‖∞ = " + ("inf" if err.get("hinf") is None else f"{err['hinf']:.3g}")
+    print(f"{json_path}, {png_path}: held-out fit {fit}{extra}, {len(advice)} advice")

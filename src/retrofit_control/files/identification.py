@@ -295,6 +295,101 @@ def identified_model_from_file(
     return identify_from_file(path, order, method, **options).model
 
 
+#: Suffix of the validation files beside a model file: ``model.npz`` → ``model_validation.json`` and ``.png``.
+VALIDATION_SUFFIX = "_validation"
+
+
+def validation_paths(model_path: str | os.PathLike) -> tuple[str, str]:
+    """The validation JSON and figure beside a model file: stem + ``"_validation"`` + ``.json`` / ``.png``.
+
+    Parameters
+    ----------
+    model_path : path-like
+        The model file (``--out`` of ``retrofit identify``).
+
+    Returns
+    -------
+    (str, str)
+        ``model_validation.json`` and ``model_validation.png`` in the model's folder.
+    """
+    root, _ = os.path.splitext(os.fspath(model_path))
+    return root + VALIDATION_SUFFIX + ".json", root + VALIDATION_SUFFIX + ".png"
+
+
+def validation_from_file(path: str | os.PathLike, ident: IdentifiedModel, *, holdout: float = 0.3, truth=None,
+                         **options) -> tuple:
+    """The validation report and the data advice of a model identified from a data file.
+
+    Parameters
+    ----------
+    path : path-like
+        The data file ``ident`` was identified from (read again: w, v, dt, and the optional feedthrough and,
+        for ``ident.method == "iv"``, u and d).
+    ident : IdentifiedModel
+        The model (:func:`identify_from_file`).
+    holdout : float
+        Held-out fraction (:func:`~retrofit_control.envmodels.identification.report.validation_report`).
+    truth : Environment, optional
+        The true environment, for the error profile.
+    **options
+        The options ``ident`` was identified with (passed again for the held-out fit).
+
+    Returns
+    -------
+    (ValidationReport, list of Advice)
+    """
+    from retrofit_control.envmodels.identification.experiment import advise
+    from retrofit_control.envmodels.identification.report import validation_report
+
+    raw = _data_arrays(path)
+    shown = display_path(path)
+    w, v, dt = _check_data(raw, shown)
+    if "feedthrough" not in options:
+        options["feedthrough"] = _feedthrough(raw, shown, v.shape[1], w.shape[1])
+    if ident.method == "iv" and options.get("instruments") is None:
+        options["instruments"] = _instruments(raw, shown, w.shape[0])
+    del raw
+    report = validation_report(ident, w, v, dt, holdout=holdout, truth=truth, options=options)
+    return report, advise(w, v, dt, ident)
+
+
+def save_validation(path: str | os.PathLike, report, *, advice=(), prediction: dict | None = None,
+                    inputs: dict | None = None, label: str | None = None) -> dict:
+    """Write ``model_validation.json`` atomically: the report's JSON, the advice, and a place for a prediction.
+
+    Parameters
+    ----------
+    path : path-like
+        The JSON file (a new file or a regular file to replace).
+    report : ValidationReport
+        From :func:`~retrofit_control.envmodels.identification.report.validation_report`.
+    advice : sequence of Advice
+        From :func:`~retrofit_control.envmodels.identification.experiment.advise`.
+    prediction : dict, optional
+        A predicted-performance result (key ``prediction``; ``null`` when not computed).
+    inputs : dict, optional
+        The run's input files (key ``inputs``), e.g. ``{"data": "data.npz", "truth": None}``.
+    label : str, optional
+        How to name the file in messages.
+
+    Returns
+    -------
+    dict
+        What was written.
+    """
+    import json
+
+    from retrofit_control.envmodels.identification.report import jsonable
+
+    doc = report.as_json()
+    doc["advice"] = [a.as_json() for a in advice]
+    doc["prediction"] = jsonable(prediction)
+    doc["inputs"] = jsonable(inputs or {})
+    atomic_write_bytes(path, (json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n").encode(),
+                       label=label)
+    return doc
+
+
 __all__ = [
     "DATA_ARRAYS",
     "has_feedthrough",
@@ -304,4 +399,7 @@ __all__ = [
     "load_identification_data",
     "load_model",
     "save_model",
+    "save_validation",
+    "validation_from_file",
+    "validation_paths",
 ]

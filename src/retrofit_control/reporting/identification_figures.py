@@ -1,7 +1,9 @@
 """Figures and the report section of the identification study (matplotlib, Agg backend).
 
 ``identification_figures(study, out_dir)`` writes each figure as PNG (200 dpi) and PDF and returns the PNG names;
-``identification_report_section(study, figure_names)`` returns the markdown section.
+``identification_report_section(study, figure_names)`` returns the markdown section;
+``validation_figure(doc, path)`` writes the figure ``model_validation.png`` of ``retrofit identify`` from its
+validation JSON (σ_max over frequency, the fit per channel, the singular values with the chosen order).
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from retrofit_control.reporting.plotting import TEX, plt, save_figure
+from retrofit_control.files.atomic import atomic_write_bytes
+from retrofit_control.reporting.plotting import DPI, TEX, plt, save_figure
 
 
 def _val(x):
@@ -180,3 +183,118 @@ def identification_report_section(study: dict, figure_names: list[str] | tuple[s
     lines.append(f"Computed in {study.get('seconds', float('nan')):.1f} s"
                  + (" (quick mode)." if s.get("quick") else "."))
     return "\n".join(lines) + "\n"
+
+
+def _floats(xs) -> np.ndarray:
+    return np.array([np.nan if x is None else float(x) for x in (xs or [])], dtype=float)
+
+
+#: Fits below this are drawn at it (a diverging prediction has fit −∞); the value is written on the bar.
+FIT_FLOOR = -1.0
+
+
+def validation_figure_png(doc: dict) -> bytes:
+    """The validation figure of ``retrofit identify`` as PNG bytes (:data:`~.plotting.DPI` dots per inch).
+
+    Left: σ_max(Ḡ_apx(jω)) — with the truth, σ_max(Ḡ(jω)) and the error σ_max((Ḡ − Ḡ_apx)(jω)) with its
+    peak ‖Ḡ − Ḡ_apx‖∞ — between a decade below 2π/T and the Nyquist frequency π/Δt (the band below 2π/T, which
+    the record does not resolve, shaded).  Middle: the NRMSE fit per v channel on the identification data, on
+    the held-out tail and on a validation record.  Right: the singular values with the chosen order marked.
+
+    Parameters
+    ----------
+    doc : dict
+        ``model_validation.json`` (:meth:`~retrofit_control.envmodels.identification.report.ValidationReport.as_json`).
+
+    Returns
+    -------
+    bytes
+    """
+    import io
+
+    fr = doc["frequency_response"]
+    om = _floats(fr["frequencies"])
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.0), gridspec_kw={"width_ratios": [1.5, 1, 1]})
+    a = ax[0]
+    a.loglog(om, _floats(fr["sigma_max_model"]), color="C0", label=r"model $\sigma_{\max}(\bar{G}_{\mathrm{apx}})$")
+    if fr.get("sigma_max_truth") is not None:
+        a.loglog(om, _floats(fr["sigma_max_truth"]), color="k", lw=1.2, label=r"truth $\sigma_{\max}(\bar{G})$")
+        a.loglog(om, _floats(fr["sigma_max_error"]), color="C3", ls="--",
+                 label=r"error $\sigma_{\max}(\bar{G} - \bar{G}_{\mathrm{apx}})$")
+        err = doc.get("error") or {}
+        if err.get("peak") is not None:
+            hinf = err.get("hinf")
+            txt = f"{TEX['model_error']} = {hinf:.3g}" if hinf is not None else "unstable model: ‖Δ‖∞ = ∞"
+            a.plot([err["peak_frequency"]], [err["peak"]], "o", color="C3", label=txt)
+    rec = fr.get("record_frequency")
+    if rec is not None and om.size:
+        a.axvspan(om[0], rec, color="0.9", zorder=0, label="below 2π/T (not in the record)")
+    if fr.get("nyquist") is not None:
+        a.axvline(fr["nyquist"], color="0.5", lw=0.8, ls=":")
+    a.set(xlabel=f"{TEX['omega']} [rad/s] (up to the Nyquist frequency π/Δt)", ylabel=TEX["sigma_max"],
+          title="frequency response")
+    a.grid(True, which="both", alpha=0.3)
+    a.legend(fontsize=7)
+
+    a = ax[1]
+    series = [("identification data", doc.get("fit"))]
+    ho = doc.get("holdout") or {}
+    if ho.get("fit") is not None:
+        series.append((f"held-out last {100 * ho['fraction']:.0f} %", ho["fit"]))
+    va = doc.get("validation") or {}
+    if va.get("fit") is not None:
+        series.append(("validation record", va["fit"]))
+    nch = max(len(f or []) for _, f in series)
+    width = 0.8 / len(series)
+    for i, (name, f) in enumerate(series):
+        vals = _floats(f)
+        vals = np.where(np.isnan(vals), FIT_FLOOR, vals)
+        x = np.arange(vals.size) + (i - (len(series) - 1) / 2) * width
+        a.bar(x, np.maximum(vals, FIT_FLOOR), width, color=f"C{i}", label=name)
+        for xi, vi in zip(x, vals, strict=True):
+            if vi < FIT_FLOOR:
+                a.text(xi, FIT_FLOOR, f"{vi:.3g}", ha="center", va="bottom", fontsize=6, rotation=90)
+    a.axhline(0, color="k", lw=0.6)
+    a.set_xticks(range(nch), [f"v[{j}]" for j in range(nch)])
+    a.set_ylim(FIT_FLOOR * 1.05, 1.05)
+    a.set(ylabel="NRMSE fit (1 = perfect)", title="fit per channel")
+    a.legend(fontsize=7, loc="lower left")
+    a.grid(True, axis="y", alpha=0.3)
+
+    a = ax[2]
+    S = _floats(doc.get("singular_values"))
+    r = int(doc.get("chosen_order") or 0)
+    if S.size:
+        k = np.arange(1, S.size + 1)
+        a.semilogy(k, S, "o-", ms=3, color="0.5")
+        a.semilogy(k[:r], S[:r], "o", ms=4, color="C0", label=f"chosen order {r} ({doc.get('order_rule', '')})")
+        a.axvline(r + 0.5, color="C0", ls="--", lw=1)
+    a.set(xlabel="index r", ylabel=r"singular value $\sigma_r$", title=f"singular values ({doc.get('method', '')})")
+    a.grid(True, which="both", alpha=0.3)
+    if S.size:
+        a.legend(fontsize=7)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.14, top=0.92, wspace=0.25)  # fixed: no layout pass
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def validation_figure(doc: dict, path: str | os.PathLike, *, label: str | None = None) -> str:
+    """Write :func:`validation_figure_png` to ``path`` atomically (a new or a regular file); return ``path``.
+
+    Parameters
+    ----------
+    doc : dict
+        The validation JSON (:func:`~retrofit_control.files.identification.save_validation` returns it).
+    path : path-like
+        The PNG file, e.g. ``model_validation.png``.
+    label : str, optional
+        How to name the file in messages.
+
+    Returns
+    -------
+    str
+    """
+    atomic_write_bytes(path, validation_figure_png(doc), label=label)
+    return os.fspath(path)

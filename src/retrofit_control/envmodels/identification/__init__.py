@@ -28,6 +28,10 @@ Modules
     Simulation, NRMSE fit, :func:`validate_model`, :func:`is_stable_model`.
 :mod:`.identify`
     The driver :func:`identify_environment` and its result :class:`IdentifiedModel`.
+:mod:`.report`
+    :func:`~.report.validation_report`: held-out fit, σ_max of the model, the truth and the error, order, warnings.
+:mod:`.experiment`
+    :func:`~.experiment.design_experiment` and the data advice :func:`~.experiment.advise`.
 
 Reading and writing files (data ``.npz``, model ``.npz``) is in :mod:`retrofit_control.files.identification`.
 """
