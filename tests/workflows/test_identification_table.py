@@ -28,11 +28,13 @@ from strategies import cases, fr, hand_closed_loop, sweep_peak
 
 #: One short record of the paper's network at k_c = 10 (a fraction of a second per method).
 SMALL = TableSystem("paper", 10.0, "open", ((60.0, 40.0, 1),))
+#: The fast methods (the kernel method and the prediction-based choice take seconds: the slow test below).
+FAST = tuple(m for m in ("era", "iv") if m in TABLE_METHODS)
 
 
 @pytest.fixture(scope="module")
 def small_table():
-    return run_identification_table(systems=[SMALL], methods=TABLE_METHODS)
+    return run_identification_table(systems=[SMALL], methods=FAST, choice=False)
 
 
 def test_bt_column_is_the_bt_design_evaluated_independently(small_table):
@@ -63,20 +65,41 @@ def test_bt_column_is_the_bt_design_evaluated_independently(small_table):
     assert max(sig) <= err * (1 + 1e-6) and max(sig) >= 0.5 * err
 
 
-def test_rows_for_each_method_and_the_markdown(small_table):
-    """Every row has a cell triple per method; the Markdown has their columns and the goals per column."""
-    assert small_table["methods"] == list(TABLE_METHODS) and "era" in TABLE_METHODS
-    for row in small_table["rows"]:
-        assert set(row["methods"]) == set(TABLE_METHODS)
-        for cells in row["methods"].values():
+def _check_rows_and_markdown(table, methods):
+    assert table["methods"] == list(methods)
+    for row in table["rows"]:
+        assert set(row["methods"]) == set(methods)
+        for cells in [*row["methods"].values()] + ([row["chosen"]] if "chosen" in row else []):
             assert set(cells) >= {"model", "error", "tzd"}
             for c in (cells["error"], cells["tzd"]):
                 assert (c["value"] is not None) == (c["status"] == "stable")
-    md = identification_table_markdown(small_table)
-    for m in TABLE_METHODS:
+    md = identification_table_markdown(table)
+    for m in methods:
         assert f"| {m} err | {m} T_zd |" in md
         assert f"Goals for **{m}**" in md
-    assert set(small_table["goals"]) == set(small_table["columns"])
+    assert set(table["goals"]) == set(table["columns"])
+    return md
+
+
+def test_rows_for_each_method_and_the_markdown(small_table):
+    """Every row has a cell triple per method; the Markdown has their columns and the goals per column."""
+    assert "era" in FAST
+    _check_rows_and_markdown(small_table, FAST)
+
+
+@pytest.mark.slow
+def test_every_method_and_the_chosen_column():
+    """All of TABLE_METHODS, and the prediction-based choice where it exists: its interval and coverage agree."""
+    table = run_identification_table(systems=[SMALL])
+    md = _check_rows_and_markdown(table, TABLE_METHODS)
+    for row in table["rows"]:
+        c = row.get("chosen")
+        if c is None:
+            continue
+        assert "| chosen | chosen T_zd | predicted | covers |" in md
+        lo, hi = c["interval"] or (None, None)
+        t = c["tzd"]["value"]
+        assert c["covered"] == (None if None in (lo, hi, t) else lo <= t <= hi)
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])

@@ -83,6 +83,9 @@ LOOPS = ("open", "closed")
 #: Goal tolerances: never worse than no control by more than 1 %; within 10 % of balanced truncation; the
 #: predicted interval covers the true ‖T_zd‖∞ in at least 90 % of the rows.
 NO_HARM_RTOL, BT_RTOL, COVERAGE_GOAL = 0.01, 0.10, 0.90
+#: Exceptions of an identification that make its row's cells "identification failed" (with the reason): the
+#: package's refusals and numerical failures inside a method (e.g. NaN in a least-squares problem).
+IDENTIFICATION_FAILURES = (RetrofitError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 #: Verdicts shown instead of a number.
 NOT_A_NUMBER = ("unstable", "undecided", "unbounded", "design failed", "identification failed", "not evaluated")
 
@@ -294,7 +297,8 @@ def _identify(system: _System, ex, method: str) -> Environment:
                                     feedthrough=system.environment.D, **opts).model
 
 
-def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, methods: Sequence[str] = TABLE_METHODS) -> dict:
+def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, methods: Sequence[str] = TABLE_METHODS, *,
+              choice: bool = True) -> dict:
     """One row: the record, each method's cells, no control and balanced truncation of the same order.
 
     Parameters
@@ -309,6 +313,8 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
         Seed of the record.
     methods : sequence of str
         Identification methods (of ``METHODS``).
+    choice : bool
+        Also run the prediction-based choice (where ``workflows.identification_choice`` exists).
 
     Returns
     -------
@@ -322,18 +328,21 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     ex = system.record(float(length), float(snr_db), int(seed))
     cells, models = {}, {}
     for m in methods:
+        t1 = time.perf_counter()
         try:
             models[m] = _identify(system, ex, m)
-        except RetrofitError as exc:
-            cells[m] = {"model": _cell("identification failed", reason=str(exc)), "error": _cell("identification failed"),
-                        "tzd": _cell("identification failed")}
-            continue
-        cells[m] = evaluate_design(system.subsystem, system.environment, models[m], system.alpha)
+        except IDENTIFICATION_FAILURES as exc:  # a refusal, or a numerical failure inside the method
+            why = str(exc) if isinstance(exc, RetrofitError) else f"{type(exc).__name__} inside the method: {exc}"
+            failed = _cell("identification failed", reason=why)
+            cells[m] = {"model": failed, "error": dict(failed), "tzd": dict(failed)}
+        else:
+            cells[m] = evaluate_design(system.subsystem, system.environment, models[m], system.alpha)
+        cells[m]["seconds"] = time.perf_counter() - t1
     ref = system.reference
     row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
            "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
-    chosen = _chosen(system, ex, models)
+    chosen = _chosen(system, ex) if choice else None
     if chosen is not None:
         row["chosen"] = chosen
     row["seconds"] = time.perf_counter() - t0
@@ -348,18 +357,59 @@ def _choice_module():
         return None
 
 
-def _chosen(system: _System, ex, models: dict) -> dict | None:
-    """The prediction-based choice among the identified candidates (and its fallbacks); None without it."""
+def _chosen(system: _System, ex) -> dict | None:
+    """The prediction-based choice of ``workflows.identification_choice`` on this record, judged against the truth.
+
+    Candidates of order :data:`TABLE_ORDER` only (every method's model, the FIR posterior mean, ``"static"``,
+    ``"none"``), so that balanced truncation of the same order is the comparison; the ensemble and the rule
+    are those of :func:`~retrofit_control.analysis.prediction.choose_model`.  The chosen controller (as designed
+    by the choice) is evaluated with the true environment; ``covered``: its predicted interval of ‖T_zd‖∞
+    contains that true value.  None where the module does not exist.
+    """
     mod = _choice_module()
     if mod is None:
         return None
-    return mod.choose_for_table(system, ex, models)  # pragma: no cover - wired when the choice lands
+    G, E = system.subsystem, system.environment
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
+                                            orders=(TABLE_ORDER,), alpha=system.alpha, seed=int(ex.info.get("seed", 0)))
+    except IDENTIFICATION_FAILURES as exc:
+        failed = _cell("identification failed", reason=f"{type(exc).__name__}: {exc}")
+        return {"candidate": None, "model": failed, "error": dict(failed), "tzd": dict(failed), "interval": None,
+                "covered": None, "seconds": time.perf_counter() - t0}
+    choice = out["_choice"]
+    label = choice.chosen
+    K = choice.controllers.get(label)
+    pred = choice.predictions.get(label)
+    if K is None:  # "none": no controller, the pre-existing network
+        true = system.reference["no_control"]
+        cells = {"model": {"status": "no model", "value": None}, "error": {"status": "no model", "value": None},
+                 "tzd": dict(true)}
+    else:
+        model = K.model
+        v = judge(model.A) if model.n_states else None
+        mstatus = "stable" if v is None else v.status
+        perf = evaluate_retrofit(G, E, K)
+        cells = {"model": {"status": mstatus, "value": None},
+                 "error": _cell(mstatus, modeling_error_hinf(E, model) if mstatus == "stable" else None),
+                 "tzd": _cell(perf.status, perf.hinf)}
+    lo, hi = (finite_or_none(x) for x in pred.interval) if pred is not None else (None, None)
+    t = cells["tzd"]["value"]
+    covered = None if t is None or lo is None or hi is None else bool(lo <= t <= hi)
+    ratio = pred.ratio_interval if pred is not None else (None, None)
+    return {"candidate": label, **cells, "interval": [lo, hi], "covered": covered,
+            "ratio_interval": [finite_or_none(x) for x in ratio], "reason": choice.reason,
+            "n_admissible": int(choice.ensemble.get("n_admissible", 0)),
+            "n_draws": int(choice.ensemble.get("n_draws", 0)), "seconds": time.perf_counter() - t0}
 
 
 @blas_pinned
 def _system_rows(task: tuple) -> list[dict]:
-    spec, methods = task
-    return [table_row(spec, T, s, seed, methods) for T, s, seed in spec.records]
+    spec, methods, choice = task
+    return [table_row(spec, T, s, seed, methods, choice=choice) for T, s, seed in spec.records]
 
 
 # ----------------------------------------------------------------------------------------------- goals
@@ -415,15 +465,19 @@ def check_goals(rows: list[dict], column: str = "chosen") -> list[dict]:
     groups: dict = {}
     for r in have:
         groups.setdefault((r["network"], r["where"], r["loop"], r["snr_db"], r["seed"]), []).append(r)
-    pairs, ups = 0, []
+    pairs, ups, skipped = 0, [], 0
     for g in groups.values():
         g = sorted(g, key=lambda r: r["length"])
         for a, b in zip(g, g[1:]):
+            if "no model" in (cells(a)["error"]["status"], cells(b)["error"]["status"]):
+                skipped += 1  # "none" chosen: no model, no modeling error to compare
+                continue
             pairs += 1
             ea, eb = _num(cells(a)["error"]), _num(cells(b)["error"])
             if eb > ea:
                 ups.append({"from": _label(a), "to": _label(b), "errors": [finite_or_none(ea), finite_or_none(eb)]})
-    out.append(_goal("error non-increasing", (not ups) if pairs else None, pairs=pairs, increases=ups))
+    out.append(_goal("error non-increasing", (not ups) if pairs else None, pairs=pairs, increases=ups,
+                     skipped_no_model=skipped))
     if column == "chosen":
         cov = [bool(cells(r).get("covered")) for r in have]
         share = float(np.mean(cov))
@@ -443,6 +497,7 @@ def run_identification_table(
     *,
     systems: Sequence[TableSystem] | None = None,
     methods: Sequence[str] = TABLE_METHODS,
+    choice: bool = True,
     jobs: int = 1,
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
@@ -461,6 +516,8 @@ def run_identification_table(
         The systems and records to run instead.
     methods : sequence of str
         Identification methods (default :data:`TABLE_METHODS`).
+    choice : bool
+        Add the ``"chosen"`` column (the prediction-based choice, where it exists; the slowest part of a row).
     jobs : int
         Worker processes (1: this process).
     scheduler : str, optional
@@ -484,7 +541,8 @@ def run_identification_table(
         raise ParameterError(f"unknown identification method(s) {unknown}; use those of METHODS: {', '.join(METHODS)}")
     specs = list(systems) if systems is not None else table_systems(quick)
     t0 = time.perf_counter()
-    parts = run_tasks(_system_rows, [(s, tuple(methods)) for s in specs], jobs=jobs, scheduler=scheduler, progress=progress)
+    tasks = [(s, tuple(methods), bool(choice)) for s in specs]
+    parts = run_tasks(_system_rows, tasks, jobs=jobs, scheduler=scheduler, progress=progress)
     seconds = time.perf_counter() - t0
     rows = [r for part in parts for r in part]
     columns = list(methods) + (["chosen"] if any("chosen" in r for r in rows) else [])
