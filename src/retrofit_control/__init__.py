@@ -79,6 +79,7 @@ _API: dict[str, str] = {
     "band_limited_module_controller": "retrofit_control.synthesis.bandwidth",
     "Weights": "retrofit_control.synthesis.weights",
     "FrequencyWeight": "retrofit_control.synthesis.weights",
+    "StateSpaceWeight": "retrofit_control.synthesis.weights",
     # limits, ride-through and anti-windup (docs/guide/limits.md)
     "saturated_controller": "retrofit_control.synthesis.antiwindup",
     "SaturatedRetrofitController": "retrofit_control.synthesis.antiwindup",

@@ -28,7 +28,7 @@ MATLAB ``.mat`` files.
     gap = 1e-3                    # relative stopping gap of the γ bisection (hinf), default 1e-3
     gamma_margin = 1e-2           # design γ this much (relative) above the optimum (hinf), default 1e-2; 0: at it
     # order = 6 | reduce = "auto", reduce_method, reduce_tol, bandwidth = 125.7 (rad/s), z_weights, u_weights,
-    # z_filter, u_filter, alpha = [...] per u channel: see retrofit_control.files.installable
+    # z_filter, u_filter, z_file, u_file, alpha = [...] per u channel: see retrofit_control.files.installable
 
     [actuator]                    # optional: the limit the controller runs behind (synthesis.antiwindup)
     limit = 0.1                   # abs(u) ≤ limit, one number or one per u channel

@@ -9,9 +9,11 @@
     u_weights = [1, 2, 1]           # static weight per u channel, times alpha (hinf, h2)
     z_filter = { corner = 2.0, dc_gain = 1.0, hf_gain = 10.0 }  # w(s) = (hf s + dc corner)/(s + corner) on z
     u_filter = { corner = 100.0, hf_gain = 30.0 }               # ... on u: a roll-off weight
+    # z_file = "wz.npz"           # instead of z_filter: a stable square state-space weight (arrays A, B, C, D;
+    # u_file = "wu.npz"           #   1 × 1: on every channel, or n_z × n_z / n_u × n_u), relative to the case file
     order = 6                     # reduce K̂ to 6 states (any method), or:
     reduce = "auto"               # the smallest order within reduce_tol of the full order's γ̂⁺
-    reduce_method = "weighted"    # "weighted" | "balanced" | "spa" | "residualize"
+    reduce_method = "weighted"    # "weighted" | "balanced" | "spa" | "residualize" | "coprime" | "coprime_weighted"
     reduce_tol = 0.05
     bandwidth = 125.7             # rad/s: no pole of K̂ faster (fast modes residualized)
 
@@ -26,16 +28,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from retrofit_control.errors import ConfigError
+from retrofit_control.files.matrices import load_matrices
 from retrofit_control.files.paths import display_path
+from retrofit_control.files.toml_values import path_value
 from retrofit_control.model.systems import Subsystem
 from retrofit_control.synthesis.reduction import DEFAULT_METHOD, DEFAULT_TOL, METHODS
-from retrofit_control.synthesis.weights import FrequencyWeight, Weights
+from retrofit_control.synthesis.weights import FrequencyWeight, StateSpaceWeight, Weights, check_filter
 
 #: Keys every method accepts (the controller is reduced or band-limited after it is obtained).
 REDUCTION_KEYS = ("order", "reduce", "reduce_method", "reduce_tol", "bandwidth")
 #: Keys of the designs (hinf, h2): they enter the generalized plant.
-WEIGHT_KEYS = ("z_weights", "u_weights", "z_filter", "u_filter")
+WEIGHT_KEYS = ("z_weights", "u_weights", "z_filter", "u_filter", "z_file", "u_file")
 FILTER_KEYS = ("corner", "dc_gain", "hf_gain")
+#: Arrays of a state-space weight file (``z_file``, ``u_file``).
+WEIGHT_ARRAYS = ("A", "B", "C", "D")
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,21 @@ def _filter(t: dict, key: str, shown: str) -> FrequencyWeight | None:
     return FrequencyWeight(**{k: float(v) for k, v in vals.items()})
 
 
+def _weight_file(t: dict, key: str, case_file: Path, n: int, group: str) -> StateSpaceWeight | None:
+    """``z_file`` / ``u_file``: a stable square state-space weight read from arrays A, B, C, D, checked against the
+    group's n channels (ShapeError, ParameterError naming the file and the key)."""
+    if key not in t:
+        return None
+    other = key.replace("_file", "_filter")
+    if other in t:
+        raise ConfigError(f"{display_path(case_file)}: [module_controller] {key} and {other} exclude each other: give "
+                          f"the {group} weight once, as a first-order filter ({other}) or as a state-space file ({key})")
+    p = path_value(t, key, case_file, "module_controller")
+    w = StateSpaceWeight(**load_matrices(p, WEIGHT_ARRAYS), source=f"{display_path(p)} ([module_controller] {key})")
+    check_filter(w, n, group, display_path(case_file))
+    return w
+
+
 def installable_spec(t: dict, case_file: Path, subsystem: Subsystem, method: str) -> InstallableSpec | None:
     """The keys of this module from the ``[module_controller]`` table (``None`` when none is given).
 
@@ -120,7 +141,14 @@ def installable_spec(t: dict, case_file: Path, subsystem: Subsystem, method: str
     Raises
     ------
     ConfigError
-        A value of the wrong type, length or range; ``order`` together with ``reduce``.
+        A value of the wrong type, length or range; ``order`` together with ``reduce``; ``z_file`` with
+        ``z_filter`` (``u_file`` with ``u_filter``).
+    InputFileError
+        A weight file missing or unreadable, or without one of the arrays A, B, C, D.
+    ShapeError
+        A weight file that is not square or has neither 1 nor the group's number of channels.
+    ParameterError
+        A weight file that is not stable, or a u weight with a singular feedthrough D.
     """
     shown = display_path(case_file)
     mc = "[module_controller]"
@@ -158,7 +186,9 @@ def installable_spec(t: dict, case_file: Path, subsystem: Subsystem, method: str
             alpha = _positive_list(t, "alpha", d.u, shown, "u")
         z = _positive_list(t, "z_weights", d.z, shown, "z")
         u = _positive_list(t, "u_weights", d.u, shown, "u")
-        w = Weights(z=z, u=u, z_filter=_filter(t, "z_filter", shown), u_filter=_filter(t, "u_filter", shown))
+        zf = _weight_file(t, "z_file", case_file, d.z, "z") or _filter(t, "z_filter", shown)
+        uf = _weight_file(t, "u_file", case_file, d.u, "u") or _filter(t, "u_filter", shown)
+        w = Weights(z=z, u=u, z_filter=zf, u_filter=uf)
         weights = None if w.trivial else w
     spec = InstallableSpec(order, meth, float(tol), None if bw is None else float(bw), weights, alpha)
     return None if spec.trivial else spec

@@ -7,10 +7,12 @@ performance output of the generalized plant becomes (W_z(s) z, ε_x x⁺, W_u(s)
 
 α a scalar or one per u channel, and w(s) = (g_∞ s + g_0 ω_c)/(s + ω_c) an optional first-order filter
 (DC gain g_0, high-frequency gain g_∞, corner ω_c in rad/s) applied to every channel of its group (Zhou,
-Doyle & Glover 1996, §14.x, weighted mixed sensitivity).  The weights are stable and sit outside the
-loop: they change which K̂ the synthesis returns, never the retrofit structure (K̂ still maps (ŷ, ŵ) → u
-and stabilizes G⁺, Theorem 3.3 unchanged); the filters add their states to K̂ (n_z per z filter, n_u per
-u filter).
+Doyle & Glover 1996, §14.x, weighted mixed sensitivity), or any stable, square weight given by its
+realization (:class:`StateSpaceWeight`: one channel repeated on every channel, or the whole group).
+The weights are stable and sit outside the loop: they change which K̂ the synthesis returns, never the
+retrofit structure (K̂ still maps (ŷ, ŵ) → u and stabilizes G⁺, Theorem 3.3 unchanged); the filters add
+their states to K̂ (n_z per first-order z filter, n_u per u filter, the realization's states for a
+state-space weight).
 """
 
 from __future__ import annotations
@@ -88,6 +90,125 @@ class FrequencyWeight:
         return np.abs((self.hf_gain * s + self.dc_gain * self.corner) / (s + self.corner))
 
 
+@dataclass(frozen=True, eq=False)
+class StateSpaceWeight:
+    """A stable, square weight W(s) = C(sI − A)⁻¹B + D given by its realization.
+
+    One channel (``D`` 1 × 1) is applied to every channel of its group, W(s)·I_n, like a
+    :class:`FrequencyWeight`; an n × n weight acts on the group's whole channel vector (a diagonal one weighs
+    each channel by its own filter).  Stability is proven (:func:`~retrofit_control.linalg.verdicts.judge`):
+    an unstable weight cannot be stabilized by K̂ and would make the synthesis infeasible.
+
+    Attributes
+    ----------
+    A, B, C, D : numpy.ndarray
+        The realization (``A`` may have 0 states: a static matrix weight).
+    source : str or None
+        Where it came from (a file), named in messages.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        from retrofit_control.linalg.checks import real_array
+        from retrofit_control.linalg.verdicts import judge
+
+        where = f"state-space weight {self.source}" if self.source else "state-space weight"
+        A, B, C, D = (np.atleast_2d(real_array(getattr(self, k), k, owner=where)) for k in ("A", "B", "C", "D"))
+        p, m = D.shape
+        n = A.shape[0] if A.size else 0
+        if n == 0:  # a static weight: empty A, B, C in whatever shape they were saved
+            A, B, C = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0))
+        fix = "give a stable square weight: A (n × n), B (n × k), C (k × n), D (k × k) with k channels"
+        if p != m:
+            raise ShapeError(f"{where}: D is {p} × {m}; a weight maps its channels to as many: it must be square "
+                             f"(k × k, k = 1 or the group's channel count); {fix}")
+        if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n):
+            raise ShapeError(f"{where}: A is {A.shape[0]} × {A.shape[1]}, B "
+                             f"{B.shape[0]} × {B.shape[1]}, C {C.shape[0]} × {C.shape[1]}, D {p} × {m}; expected A "
+                             f"(n × n), B (n × {m}), C ({p} × n) for n states; {fix}")
+        if n:
+            v = judge(A)
+            if v.status != "stable":
+                lam = np.linalg.eigvals(A)
+                raise ParameterError(
+                    f"{where}: the weight is not stable (proven {v.status}: its largest real part of an eigenvalue of "
+                    f"A is {float(np.max(lam.real)):.4g}); an unstable weight cannot be stabilized by the controller: "
+                    "move its poles into the left half-plane (Re λ < 0), e.g. a pure integrator 1/s as 1/(s + ε)"
+                )
+        for k, v in (("A", A), ("B", B), ("C", C), ("D", D)):
+            object.__setattr__(self, k, v)
+
+    @property
+    def channels(self) -> int:
+        """k: the channels the realization maps (1: applied to every channel of its group)."""
+        return self.D.shape[0]
+
+    @property
+    def n_states(self) -> int:
+        """States of the realization (times the group's channels for a one-channel weight)."""
+        return self.A.shape[0]
+
+    def realization(self, n: int) -> LTI:
+        """The weight on a group of n channels: W(s)·I_n for one channel, W(s) itself for n.
+
+        Parameters
+        ----------
+        n : int
+            Channels of the group.
+
+        Returns
+        -------
+        LTI
+
+        Raises
+        ------
+        ShapeError
+            The weight has neither 1 nor n channels.
+        """
+        k = self.channels
+        if k == n:
+            return LTI(self.A, self.B, self.C, self.D)
+        if k != 1:
+            where = f"state-space weight {self.source}" if self.source else "state-space weight"
+            raise ShapeError(f"{where}: has {k} channels (D is {k} × {k}) for a group of {n} channels; give a "
+                             f"1 × 1 weight (applied to every channel) or a {n} × {n} one")
+        eye = np.eye(n)
+        return LTI(np.kron(eye, self.A), np.kron(eye, self.B), np.kron(eye, self.C), np.kron(eye, self.D))
+
+    def gain(self, omega: np.ndarray | float) -> np.ndarray:
+        """The largest singular value of W(jω).
+
+        Parameters
+        ----------
+        omega : float or numpy.ndarray
+            rad/s.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        n = self.n_states
+        out = np.empty(w.shape)
+        for i, x in enumerate(w.flat):
+            H = self.D + (self.C @ np.linalg.solve(1j * x * np.eye(n) - self.A, self.B) if n else 0)
+            out.flat[i] = np.linalg.svd(np.atleast_2d(H), compute_uv=False)[0]
+        return out.reshape(np.shape(omega))
+
+    def as_json(self) -> dict:
+        """JSON-ready dict: the source, the states and channels."""
+        return {"source": self.source, "states": self.n_states, "channels": self.channels}
+
+
+#: What ``Weights.z_filter`` and ``u_filter`` accept.
+FILTER_TYPES = (FrequencyWeight, StateSpaceWeight)
+
+
 @dataclass(frozen=True)
 class Weights:
     """Per-channel and frequency weights of the performance output (module docstring).
@@ -98,8 +219,8 @@ class Weights:
         One static weight per z channel (``None``: all 1).
     u : tuple of float or None
         One static weight per u channel, multiplying α (``None``: all 1).
-    z_filter, u_filter : FrequencyWeight or None
-        First-order filters on every z (u) channel.
+    z_filter, u_filter : FrequencyWeight, StateSpaceWeight or None
+        First-order filters on every z (u) channel, or a stable square state-space weight on the group.
     """
 
     z: tuple | None = None
@@ -114,8 +235,9 @@ class Weights:
                 object.__setattr__(self, k, tuple(_positive(x, f"{k}_weights entry") for x in v))
         for k in ("z_filter", "u_filter"):
             v = getattr(self, k)
-            if v is not None and not isinstance(v, FrequencyWeight):
-                raise ParameterError(f"weights {k} must be a FrequencyWeight, got {type(v).__name__}")
+            if v is not None and not isinstance(v, FILTER_TYPES):
+                raise ParameterError(f"weights {k} must be a FrequencyWeight or a StateSpaceWeight, got "
+                                     f"{type(v).__name__}")
 
     @property
     def trivial(self) -> bool:
@@ -125,6 +247,8 @@ class Weights:
     def as_json(self) -> dict:
         """JSON-ready dict."""
         def f(w):
+            if isinstance(w, StateSpaceWeight):
+                return w.as_json()
             return None if w is None else {"corner": w.corner, "dc_gain": w.dc_gain, "hf_gain": w.hf_gain}
         return {"z_weights": list(self.z) if self.z else None, "u_weights": list(self.u) if self.u else None,
                 "z_filter": f(self.z_filter), "u_filter": f(self.u_filter)}
@@ -201,8 +325,10 @@ def weighted_performance(S: np.ndarray, nu: int, alpha: float | Sequence[float],
     zw = channel_vector(w.z, nz, "z_weights")
     uw = channel_vector(w.u, nu, "u_weights") * alpha_vector(alpha, nu)
     Sz = zw[:, None] * S
-    nwz = nz if w.z_filter is not None else 0
-    nwu = nu if w.u_filter is not None else 0
+    Fz = w.z_filter.realization(nz) if w.z_filter is not None else None
+    Fu = w.u_filter.realization(nu) if w.u_filter is not None else None
+    nwz = Fz.n_states if Fz is not None else 0
+    nwu = Fu.n_states if Fu is not None else 0
     nw = nwz + nwu
     Aw = np.zeros((nw, nw))
     Bx = np.zeros((nw, n))
@@ -210,16 +336,50 @@ def weighted_performance(S: np.ndarray, nu: int, alpha: float | Sequence[float],
     Cx = np.vstack([Sz, np.zeros((nu, n))])
     Cw = np.zeros((nz + nu, nw))
     Du = np.vstack([np.zeros((nz, nu)), np.diag(uw)])
-    if w.z_filter is not None:
-        F = w.z_filter.realization(nz)
-        Aw[:nz, :nz], Bx[:nz] = F.A, F.B @ Sz
-        Cx[:nz], Cw[:nz, :nz] = F.D @ Sz, F.C
-    if w.u_filter is not None:
-        F = w.u_filter.realization(nu)
+    if Fz is not None:
+        F = Fz
+        Aw[:nwz, :nwz], Bx[:nwz] = F.A, F.B @ Sz
+        Cx[:nz], Cw[:nz, :nwz] = F.D @ Sz, F.C
+    if Fu is not None:
+        F = Fu
         i = slice(nwz, nw)
         Aw[i, i], Bu[i] = F.A, F.B @ np.diag(uw)
         Cw[nz:, i], Du[nz:] = F.C, F.D @ np.diag(uw)
     return Aw, Bx, Bu, Cx, Cw, Du
+
+
+def check_filter(f, n: int, group: str, owner: str) -> None:
+    """A state-space weight checked against its group: 1 or n channels; for u, an invertible feedthrough.
+
+    Parameters
+    ----------
+    f : FrequencyWeight, StateSpaceWeight or None
+        The filter (only a :class:`StateSpaceWeight` is checked).
+    n : int
+        Channels of the group (dim z or dim u).
+    group : str
+        ``"z"`` or ``"u"``.
+    owner : str
+        The function or the case file, for messages.
+
+    Raises
+    ------
+    ShapeError
+        Neither 1 nor n channels.
+    ParameterError
+        A u weight whose D is singular: the H∞ and H2 syntheses need D12 of full column rank.
+    """
+    if not isinstance(f, StateSpaceWeight):
+        return
+    try:
+        F = f.realization(n)
+    except ShapeError as exc:
+        raise ShapeError(f"{owner}: {group}_filter: {exc}") from exc
+    if group == "u" and np.linalg.svd(F.D, compute_uv=False).min() <= 1e-12 * max(1.0, float(np.abs(F.D).max())):
+        where = f"state-space weight {f.source}" if f.source else "the state-space u weight"
+        raise ParameterError(f"{owner}: u_filter: {where} has a singular feedthrough D; the synthesis needs the u "
+                             "weight invertible at high frequency (D12 of full column rank): give D nonsingular "
+                             "(e.g. a small high-frequency gain on every channel)")
 
 
 def check_weights(subsystem, alpha, weights: Weights | None, owner: str) -> tuple[float | tuple, Weights | None]:
@@ -244,9 +404,9 @@ def check_weights(subsystem, alpha, weights: Weights | None, owner: str) -> tupl
     Raises
     ------
     ParameterError
-        An α outside its range.
+        An α outside its range; a state-space u weight with a singular feedthrough.
     ShapeError
-        Lengths that do not fit dim u or dim z.
+        Lengths that do not fit dim u or dim z (a state-space weight with neither 1 nor that many channels).
     ArgumentError
         ``weights`` is not a :class:`Weights`.
     """
@@ -265,6 +425,8 @@ def check_weights(subsystem, alpha, weights: Weights | None, owner: str) -> tupl
         expect_type(weights, Weights, "weights", owner=owner)
         channel_vector(weights.z, d.z, f"{owner}: z_weights")
         channel_vector(weights.u, d.u, f"{owner}: u_weights")
+        check_filter(weights.z_filter, d.z, "z", owner)
+        check_filter(weights.u_filter, d.u, "u", owner)
         if weights.trivial:
             weights = None
     return alpha, weights
@@ -295,5 +457,5 @@ def performance_j(plus, K: LTI, alpha, weights: Weights | None) -> float:
     return weighted_j(plus, K, alpha, weights)
 
 
-__all__ = ["FrequencyWeight", "Weights", "alpha_vector", "channel_vector", "check_weights", "performance_j",
-           "weighted_performance"]
+__all__ = ["FILTER_TYPES", "FrequencyWeight", "StateSpaceWeight", "Weights", "alpha_vector", "channel_vector",
+           "check_filter", "check_weights", "performance_j", "weighted_performance"]
