@@ -233,7 +233,7 @@ def _candidates(w, v, dt, D0, instruments, orders, post: FirPosterior) -> tuple[
                     ident = identify_environment(w, v, dt, order=int(n), method=method, feedthrough=D0, **kw)
                 cands.append((f"{method} {n}", ident.model))
                 notes += [f"{method} {n}: {c.message}" for c in caught]
-            except RetrofitError as exc:
+            except (RetrofitError, ValueError, np.linalg.LinAlgError) as exc:  # n4sid can fail with a ValueError
                 notes.append(f"{method} {n}: not identified ({type(exc).__name__}: {exc})")
     for n in orders:
         cands.append((f"fir {n}", post.environment(post.mean, int(n), f"FIR posterior mean, ERA order {n}")))
