@@ -43,7 +43,7 @@ VERBS = ("reproduce", "design", "check", "identify", "operators", "grid", "topol
 #: Exit codes (see the module docstring).
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: The verbs that check and may exit 1 (FAIL): ``check`` and ``grid contingencies`` (verb, sub-verb).
-CHECK_VERBS = frozenset({("check", None), ("grid", "contingencies")})
+CHECK_VERBS = frozenset({("check", None), ("grid", "contingencies"), ("grid", "operators")})
 
 
 class Terminated(KeyboardInterrupt):

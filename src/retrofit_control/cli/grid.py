@@ -104,6 +104,15 @@ def register(subparsers) -> None:
     md.add_argument("--no-figures", action="store_true", help="skip the figure")
     md.set_defaults(func=run_modes)
 
+    op = sub.add_parser("operators", help="several owners on one grid: each designs alone, every subset certified")
+    op.add_argument("grid", metavar="GRID")
+    op.add_argument("--generators", required=True, metavar="BUS,BUS,...",
+                    help="bus numbers of the owners' generators, e.g. 13,14,15,16")
+    op.add_argument("--model", default="bt8", help="each owner's model of their own environment (default bt8)")
+    op.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")
+    op.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    op.set_defaults(func=run_operators)
+
 
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
 EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz")
@@ -377,4 +386,44 @@ def run_modes(args: argparse.Namespace) -> int:
             print(f"{name}: least damped {r['frequency_hz']:.3f} Hz, ζ = {100 * r['damping']:.2f} %")
     print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
     return 0
+
+
+def run_operators(args: argparse.Namespace) -> int:
+    """Handler of ``retrofit grid operators``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options: ``grid``, ``generators``, ``model``, ``alpha``, ``out``.
+    """
+    from retrofit_control.defaults import RANGES
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.atomic import check_output_dir
+    from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.linalg.checks import number_in_range
+    from retrofit_control.reporting.grid_operators_report import GRID_OPERATORS_FILES, write_operators
+    from retrofit_control.workflows.grid_export import GRID_ALPHA, generator_index, nominal_system
+    from retrofit_control.workflows.grid_operators import grid_operators, parse_generators
+    from retrofit_control.workflows.operators import MODEL_SPECS
+
+    buses = parse_generators(args.generators)
+    m = args.model
+    if not (m in MODEL_SPECS or (m[:2] in ("bt", "dc") and m[2:].isdigit() and int(m[2:]) >= 1)) or m == "identified":
+        raise ConfigError(f"--model {m!r} is unknown; use bt<k>, dc<k>, static, none or exact (e.g. bt8)")
+    alpha = GRID_ALPHA if args.alpha is None else number_in_range(args.alpha, "--alpha", RANGES["alpha"], error=ConfigError)
+    label = f"--out {args.out}"
+    check_output_dir(args.out, GRID_OPERATORS_FILES, label=label, inputs=grid_inputs(args.grid))
+    ps = nominal_system(args.grid)
+    for b in buses:
+        generator_index(ps.grid, b)  # an unknown bus is refused before any design
+    results = grid_operators(ps, buses, model=m, alpha=alpha)
+    command = f"retrofit grid operators {args.grid} --generators {','.join(map(str, buses))} --model {m} --out {args.out}"
+    write_operators(results, args.out, command=command, label=label)
+    n_stable = sum(1 for c in results["retrofit"] if c["stable"])
+    print(f"{n_stable} of {len(results['retrofit'])} subsets of retrofit controllers proven stable; own maps changed by "
+          f"at most {results['claim_c']['own_change']:.1e}; gains "
+          + ", ".join(f"{g['owner']} {g['gain']:.3g}" for g in results["gain"] if g["gain"]))
+    print(f"wrote {len(GRID_OPERATORS_FILES)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+    verdicts = {c.get("verdict", "stable" if c["stable"] else "unstable") for c in results["retrofit"]}
+    return 1 if "unstable" in verdicts else (4 if "undecided" in verdicts else 0)
 

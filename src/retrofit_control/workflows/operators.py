@@ -209,7 +209,8 @@ def design_operators(net: MultiNetwork, spec: str, *, method: str = "hinf", alph
 
 # ------------------------------------------------------------------------------ measurements
 def _comb_json(c, names) -> dict:
-    return {"members": [names[k] for k in c.members], "stable": bool(c.stable), "max_real": finite_or_none(c.max_real),
+    return {"members": [names[k] for k in c.members], "stable": bool(c.stable), "verdict": c.status,
+            "max_real": finite_or_none(c.max_real),
             "hinf": finite_or_none(c.hinf) if c.stable else None,
             "norms": [[finite_or_none(x) for x in row] for row in c.norms] if np.all(np.isfinite(c.norms)) else None,
             "row_norms": [finite_or_none(x) for x in c.row_norms] if np.all(np.isfinite(c.row_norms)) else None}
@@ -439,9 +440,31 @@ def operators_point(task: dict) -> dict:
         ``mixed``, ``claim_b``, ``claim_c``, ``cross_terms``; ``error`` instead when a design failed.
     """
     net = operators_network(task["kc"], task["n_operators"], rows=task["rows"], cols=task["cols"])
+    return network_point(net, task)
+
+
+def network_point(net: MultiNetwork, task: dict, designs: list[OperatorDesign] | None = None) -> dict:
+    """:func:`operators_point` on a given network of several operators (e.g. a grid split at several generators).
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The network.
+    task : dict
+        ``alpha``, ``model`` (an :func:`operator_model` spec), optional ``method`` (``"hinf"``) and ``cross``
+        (default true); the other keys are copied to the result.
+    designs : list of OperatorDesign, optional
+        The operators' designs, when already made (default: :func:`design_operators` with the task's settings).
+
+    Returns
+    -------
+    dict
+        As :func:`operators_point`.
+    """
     out: dict = {"task": dict(task), "operators": list(net.names)}
     try:
-        designs = design_operators(net, task["model"], method=task.get("method", "hinf"), alpha=task["alpha"])
+        if designs is None:
+            designs = design_operators(net, task["model"], method=task.get("method", "hinf"), alpha=task["alpha"])
     except RetrofitError as exc:
         out["error"] = str(exc)
         return out
@@ -506,6 +529,7 @@ __all__ = [
     "design_operators",
     "mixed_assignments",
     "operator_model",
+    "network_point",
     "operators_point",
     "simple_counts",
 ]

@@ -1,0 +1,98 @@
+"""``retrofit grid operators`` output: ``results.json`` and ``report.md`` written atomically.
+
+The report answers, for several owners of generators on one grid, what the several-operator study answers on
+oscillator networks (:mod:`retrofit_control.workflows.grid_operators`): every subset of retrofit controllers is
+stable together; each owner's environment and own T_{z_i d_i} do not depend on the others' retrofit controllers;
+what each owner gains; what the set does to the grid's least damped modes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from retrofit_control.files.atomic import atomic_write_text, staged_directory
+
+#: Every file ``retrofit grid operators`` writes (an existing ``--out`` may hold only these).
+GRID_OPERATORS_FILES = ("results.json", "report.md")
+
+
+def _num(x, fmt: str = ".4g") -> str:
+    return "—" if x is None else format(x, fmt)
+
+
+def report_markdown(results: dict, command: str) -> str:
+    """``report.md`` of ``retrofit grid operators``.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid_operators.grid_operators`.
+    command : str
+        The command line, quoted.
+    """
+    retro = results["retrofit"]
+    n_stable = sum(1 for c in retro if c["stable"])
+    L = [f"# Several owners on the {results['grid']} grid: generators {', '.join(map(str, results['buses']))}", "",
+         f"Command: `{command}` (retrofit-control {results['retrofit_control_version']}; "
+         f"{results['timing']['total_seconds']:.1f} s).", "",
+         f"Each owner designs alone from their own G_i and their own model ({results['task']['model']}) of their own "
+         f"environment Ḡ_i (the other owners' machines are part of it), H∞ with α = {results['task']['alpha']:g}. "
+         f"Closure: the owners' network reproduces the grid's state matrix to {results['closure']:.1e} (relative).", "",
+         "## Every subset of retrofit controllers", "",
+         f"{n_stable} of {len(retro)} subsets proven stable (the empty set is the grid without control).", "",
+         "| controllers | stable | ‖T_zd‖∞ (all d → all z) |", "|---|---|---|"]  # fmt: skip
+    for c in retro:
+        L.append(f"| {', '.join(c['members']) or 'none'} | {c['stable']} | {_num(c['hinf'])} |")
+    sc = results["simple_counts"]
+    L += ["", f"Simple controllers (same K̂_i, no rectifier): {sc['unstable']} of {sc['eligible']} subsets of two or "
+          "more unstable.", "",
+          "## Independence", "",
+          f"* Ḡ_i with any set of the others' retrofit controllers against Ḡ_i without: largest relative change "
+          f"{results['claim_b']['retrofit_env_change']:.1e} (with the others' simple controllers: "
+          f"{', '.join(f'{x:.2g}' for x in results['claim_b']['simple_env_change'])}).",
+          f"* Each owner's T_{{z_i d_i}} with every retrofit controller against with their own alone: largest relative "
+          f"change {results['claim_c']['own_change']:.1e}.", "",
+          "## What each owner gains", "", "| owner | ‖T_{z_i d_i}‖∞ no control | own controller | all controllers | gain |",
+          "|---|---|---|---|---|"]  # fmt: skip
+    for g in results["gain"]:
+        L.append(f"| {g['owner']} | {_num(g['no_control'])} | {_num(g['alone'])} | {_num(g['together'])} | "
+                 f"{_num(g['gain'], '.3g')} |")  # fmt: skip
+    L += ["", "## Least damped modes", "", "| loop | frequency (Hz) | damping (%) |", "|---|---|---|"]
+    for name, rows in results["modes"].items():
+        for r in rows:
+            L.append(f"| {name} | {r['frequency_hz']:.3f} | {100 * r['damping']:.2f} |")
+    kept = results["preexisting_kept"]
+    L += ["", f"Every eigenvalue of the grid without control is an eigenvalue of the loop with every retrofit controller "
+          f"to a relative distance of {kept['retrofit']:.1e} (Theorem 3.2's cascade, one owner after another); the "
+          f"simple controllers move them by up to {kept['simple']:.2g}.", "",
+          "Not run here: N−1 for the set (each outage would have to hold every owner's operating point).", ""]  # fmt: skip
+    return "\n".join(L)
+
+
+def write_operators(results: dict, out: str | os.PathLike, *, command: str, label: str | None = None) -> list[str]:
+    """Write ``results.json`` and ``report.md`` into ``out`` atomically.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid_operators.grid_operators`.
+    out : path-like
+        The folder (replaced whole; nothing in it changes if a step fails).
+    command : str
+        The command line, quoted in ``report.md``.
+    label : str, optional
+        How to name ``out`` in messages.
+
+    Returns
+    -------
+    list of str
+        The files written, sorted.
+    """
+    with staged_directory(out, owned=GRID_OPERATORS_FILES, label=label) as stage:
+        atomic_write_text(stage / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
+        atomic_write_text(stage / "report.md", report_markdown(results, command))
+    return sorted(GRID_OPERATORS_FILES)
+
+
+__all__ = ["GRID_OPERATORS_FILES", "report_markdown", "write_operators"]

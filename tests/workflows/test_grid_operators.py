@@ -1,0 +1,42 @@
+"""``retrofit grid operators``: two owners on the 68-bus grid, every subset certified, own maps unchanged."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from retrofit_control.cli import main
+from retrofit_control.errors import ConfigError
+from retrofit_control.workflows.grid_operators import grid_operators, parse_generators
+
+
+@pytest.fixture(scope="module")
+def results():
+    return grid_operators("ieee68", (13, 16))
+
+
+def test_every_subset_is_stable_and_each_owner_keeps_their_map(results):
+    assert [c["verdict"] for c in results["retrofit"]] == ["stable"] * 4
+    assert results["closure"] <= 1e-12
+    assert results["claim_b"]["retrofit_env_change"] < 1e-9 and results["claim_c"]["own_change"] < 1e-9
+    for g in results["gain"]:
+        assert g["together"] == pytest.approx(g["alone"], rel=1e-9) and g["gain"] > 1
+    assert results["preexisting_kept"]["retrofit"] < 1e-8
+
+
+def test_parse_generators():
+    assert parse_generators("13, 14,15") == (13, 14, 15)
+    for bad in ("13", "13,13", "a,b", "0,3"):
+        with pytest.raises(ConfigError, match="--generators"):
+            parse_generators(bad)
+
+
+def test_cli(tmp_path, capsys):
+    out = tmp_path / "op"
+    assert main(["grid", "operators", "ieee68", "--generators", "13,16", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["buses"] == [13, 16] and "Every subset" in (out / "report.md").read_text()
+    for argv in (["--generators", "13"], ["--generators", "13,99"], ["--generators", "13,16", "--model", "bt0"]):
+        assert main(["grid", "operators", "ieee68", *argv, "--out", str(tmp_path / "x")]) == 2
+        assert not (tmp_path / "x").exists()
