@@ -31,12 +31,23 @@ def test_null_mode_set_aside_and_the_rest_judged():
 
 
 def test_certified_path_decides_near_the_circle():
-    # |μ| = 1 − 1e-10: inside the fast path's margin, decided by the ball-arithmetic enclosures
-    v = schur_judge(np.diag([-1e-10, -0.5]))
+    # |μ| = 1 ∓ 1e-10 with an error bound of 1e-9 in every entry: the fast path's disks reach the circle, the
+    # ball-arithmetic enclosures of the matrix as given decide
+    v = schur_judge(np.diag([-1e-10, -0.5]), error=1e-9)
     assert v.status == "stable" and v.certified
-    v = schur_judge(np.diag([1e-10, -0.5]))
+    v = schur_judge(np.diag([1e-10, -0.5]), error=np.full((2, 2), 1e-9))
     assert v.status == "unstable" and v.certified
     assert DATA_MARGIN < 1e-10
+
+
+def test_the_fast_path_margin_is_the_datas_rounding():
+    """With no error in N the fast path decides down to DATA_MARGIN from the circle, and neither path inside it."""
+    for d, want in ((-1e-10, "stable"), (1e-10, "unstable")):
+        v = schur_judge(np.diag([d, -0.5]))
+        assert v.status == want and not v.certified
+    for d in (-DATA_MARGIN / 4, DATA_MARGIN / 4):
+        v = schur_judge(np.diag([d, -0.5]))
+        assert v.status == "undecided" and v.certified
 
 
 def test_a_given_error_widens_the_disks():

@@ -34,10 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from retrofit_control.errors import SystemTypeError
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.expm_enclosure import bounded_product, bounded_sum, zoh_exponential
 from retrofit_control.linalg.null_modes import NullMode, extended_null_modes, verify_null_mode
 from retrofit_control.linalg.schur import schur_judge, zoh_loop_ball
 from retrofit_control.linalg.verdicts import StabilityVerdict
@@ -70,6 +70,10 @@ class SampledLoop:
         Ts (s).
     parts : dict
         The matrices it was built from (A₀, B_u, M and the controller's), for the ball-arithmetic exponential.
+    error : numpy.ndarray or None
+        A proven entrywise bound of ``abs(increment − (Φ_cl − I))``, Φ_cl the exact transition matrix of the
+        data (:func:`~retrofit_control.linalg.expm_enclosure.zoh_exponential` carried through the loop's
+        products); ``None``: not known.
     """
 
     increment: np.ndarray
@@ -77,6 +81,7 @@ class SampledLoop:
     n_plant: int
     sample_time: float
     parts: dict
+    error: np.ndarray | None = None
 
     @property
     def transition(self) -> np.ndarray:
@@ -122,7 +127,7 @@ def _plant_parts(G: Subsystem, E: Environment):
 
 
 def zoh_plant(A0: np.ndarray, Bu: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(Φ − I, Γ)`` of ``x' = A₀ x + B_u u`` under a zero-order hold: one exponential of ``[[A₀, I], [0, 0]] Ts``.
+    """``(Φ − I, Γ)`` of ``x' = A₀ x + B_u u`` under a zero-order hold (:func:`zoh_plant_bounds` without its bounds).
 
     Parameters
     ----------
@@ -136,16 +141,77 @@ def zoh_plant(A0: np.ndarray, Bu: np.ndarray, sample_time: float) -> tuple[np.nd
     Returns
     -------
     (numpy.ndarray, numpy.ndarray)
-        ``Φ − I = A₀ Ψ`` and ``Γ = Ψ B_u``, ``Ψ = ∫₀^Ts e^{A₀ s} ds`` (Franklin, Powell & Workman, eq. 4.58).
+        ``Φ − I`` and ``Γ = Ψ B_u``, ``Ψ = ∫₀^Ts e^{A₀ s} ds`` (Franklin, Powell & Workman, eq. 4.58).
+    """
+    N0, _, Gam, _ = zoh_plant_bounds(A0, Bu, sample_time)
+    return N0, Gam
+
+
+def zoh_plant_bounds(A0: np.ndarray, Bu: np.ndarray, sample_time: float):
+    """``Φ − I`` and ``Γ = Ψ B_u`` of a zero-order hold with proven entrywise bounds of their errors.
+
+    ``Φ − I`` and ``Ψ`` are the blocks of the exponential of ``[[A₀, I], [0, 0]] Ts``, computed by
+    :func:`~retrofit_control.linalg.expm_enclosure.zoh_exponential` (scaling and squaring of ``Φ − I`` itself,
+    without the cancellation of ``Φ − I``), ``Γ = Ψ B_u`` carried through the same squarings.
+
+    Parameters
+    ----------
+    A0 : numpy.ndarray
+        Continuous state matrix (n × n), taken as exact.
+    Bu : numpy.ndarray
+        Input matrix (n × m), taken as exact.
+    sample_time : float
+        Ts.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        ``Φ − I``, its error bound, ``Γ``, its error bound.
     """
     n = A0.shape[0]
     if n == 0:
-        return np.zeros((0, 0)), np.zeros((0, Bu.shape[1]))
-    aug = np.zeros((2 * n, 2 * n))
-    aug[:n, :n] = A0 * sample_time
-    aug[:n, n:] = np.eye(n) * sample_time
-    Psi = scipy.linalg.expm(aug)[:n, n:]
-    return A0 @ Psi, Psi @ Bu
+        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, Bu.shape[1])), np.zeros((0, Bu.shape[1]))
+    z = zoh_exponential(A0, sample_time, Bu)
+    return z.increment, z.increment_error, z.integral, z.integral_error
+
+
+def loop_increment(A0: np.ndarray, Bu: np.ndarray, M: np.ndarray, controller: tuple, sample_time: float):
+    """``Φ_cl − I = [[Φ − I + Γ D_K M, Γ C_K], [B_K M, A_K − I]]`` in double precision and a proven entrywise
+    bound of its error, the data (``A₀, B_u, M`` and the controller's matrices, Ts) taken as exact.
+
+    ``Φ − I`` and ``Γ`` from :func:`zoh_plant_bounds`; every product and sum through
+    :func:`~retrofit_control.linalg.expm_enclosure.bounded_product` and
+    :func:`~retrofit_control.linalg.expm_enclosure.bounded_sum` (the same assembly as
+    :func:`~retrofit_control.linalg.schur.zoh_loop_ball` in ball arithmetic).
+
+    Parameters
+    ----------
+    A0 : numpy.ndarray
+        The continuous plant's state matrix (n₀ × n₀).
+    Bu : numpy.ndarray
+        Its input matrix (u).
+    M : numpy.ndarray
+        The sampled measurement (y, w, v) as a function of the plant's state.
+    controller : tuple of numpy.ndarray
+        The discrete controller's ``(A_K, B_K, C_K, D_K)``.
+    sample_time : float
+        Ts.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The increment and the bound ``E ≥ abs(increment − (Φ_cl − I))``, entrywise.
+    """
+    Ak, Bk, Ck, Dk = (np.asarray(X, dtype=float) for X in controller)
+    nk = Ak.shape[0]
+    N0, E0, Gam, EGam = zoh_plant_bounds(A0, Bu, sample_time)
+    GD, EGD = bounded_product(Gam, EGam, Dk)
+    GDM, EGDM = bounded_product(GD, EGD, M)
+    TL, ETL = bounded_sum(N0, E0, GDM, EGDM)
+    TR, ETR = bounded_product(Gam, EGam, Ck)
+    BL, EBL = bounded_product(Bk, None, M)
+    BR, EBR = bounded_sum(Ak, None, -np.eye(nk))
+    return np.block([[TL, TR], [BL, BR]]), np.block([[ETL, ETR], [EBL, EBR]])
 
 
 @blas_pinned
@@ -180,11 +246,10 @@ def sampled_loop(subsystem: Subsystem, environment: Environment, controller) -> 
     G, E, K = G.balanced(), E.balanced(), K.balanced()
     T = Kd.sample_time
     A0, Bu, M, Cz0 = _plant_parts(G, E)
-    N0, Gam = zoh_plant(A0, Bu, T)
+    N, err = loop_increment(A0, Bu, M, (K.A, K.B, K.C, K.D), T)
     nk = K.n_states
-    N = np.block([[N0 + Gam @ K.D @ M, Gam @ K.C], [K.B @ M, K.A - np.eye(nk)]])
     Cz = np.hstack([Cz0, np.zeros((Cz0.shape[0], nk))])
-    return SampledLoop(N, Cz, A0.shape[0], T, {"A0": A0, "Bu": Bu, "M": M, "K": K, "G": G, "E": E})
+    return SampledLoop(N, Cz, A0.shape[0], T, {"A0": A0, "Bu": Bu, "M": M, "K": K, "G": G, "E": E}, err)
 
 
 def _verify(N: np.ndarray, Cz: np.ndarray, v: np.ndarray, index: int) -> NullMode | None:
@@ -218,36 +283,6 @@ def sampled_null_modes(N: np.ndarray, Cz: np.ndarray, head) -> tuple:
         Each in the coordinates left by the previous ones (stops at the first that fails).
     """
     return extended_null_modes(N, Cz, head, verify=lambda A, C, v, h: _verify(A, C, v, h.index))
-
-
-#: Entrywise error allowed for the double-precision Φ_cl − I, per state and per unit of ``max |Φ_cl|`` (in units of
-#: the rounding unit ε): measured against Arb's enclosure of the exponential (128 bits), the error is at most
-#: 6.2e-15 on the 68-bus loop at generator 13 (142 states, Ts = 0.1 s) and 1.1e-15 on the paper network's (112
-#: states, Ts = 0.09 s), where this bound gives 1.6e-12 and 4.4e-13.
-EXPONENTIAL_ERROR_ULPS = 1
-
-
-def exponential_error(loop: SampledLoop) -> float:
-    """A uniform entrywise bound of the double-precision increment's error: :data:`EXPONENTIAL_ERROR_ULPS` · n ·
-    ε · ``max |Φ_cl|`` (measured, not proven), for ``schur_judge(..., error=)``.
-
-    :func:`sampled_verdict` does not pass it: a uniform bound, carried into balanced coordinates, widens the
-    disks of the 68-bus loops at Ts ≥ 1 s so far that every verdict goes to the certified path (minutes at 142
-    states); the fast path judges the computed matrix with the margin :data:`~retrofit_control.linalg.schur.SCHUR_MARGIN`
-    instead (the measured error, 6.2e-15, reaches it only for an eigenvalue condition number above 1e5).
-
-    Parameters
-    ----------
-    loop : SampledLoop
-        The sampled loop.
-
-    Returns
-    -------
-    float
-    """
-    n = loop.increment.shape[0]
-    scale = float(np.max(np.abs(loop.transition))) if n else 0.0
-    return EXPONENTIAL_ERROR_ULPS * n * float(np.finfo(float).eps) * scale
 
 
 @dataclass(frozen=True)
@@ -337,7 +372,7 @@ def sampled_verdict(subsystem: Subsystem, environment: Environment, controller) 
     p = loop.parts
     _, head = preexisting_verdict(p["G"], p["E"])
     modes = sampled_null_modes(loop.increment, loop.Cz, head) if head else ()
-    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact)
+    v = schur_judge(loop.increment, null_mode=modes, exact=loop.exact, error=loop.error)
     rho = math.exp(v.max_real) if np.isfinite(v.max_real) else (0.0 if v.max_real == -np.inf else math.nan)
     rate = v.max_real / loop.sample_time if np.isfinite(v.max_real) else float(v.max_real)
     return SampledVerdict(v.status, loop.sample_time, rho, rate, v.worst, v)
@@ -482,5 +517,5 @@ def stable_sample_time(
     return StableSampleTime(method, lo, hi, bad_status, True, count)
 
 
-__all__ = ["EXPONENTIAL_ERROR_ULPS", "SampledLoop", "SampledVerdict", "StableSampleTime", "exponential_error",
-           "sampled_loop", "sampled_null_modes", "sampled_verdict", "scan_start", "stable_sample_time", "zoh_plant"]
+__all__ = ["SampledLoop", "SampledVerdict", "StableSampleTime", "loop_increment", "sampled_loop", "sampled_null_modes",
+           "sampled_verdict", "scan_start", "stable_sample_time", "zoh_plant", "zoh_plant_bounds"]

@@ -290,10 +290,93 @@ def is_exactly_singular(A: np.ndarray) -> bool:
     return int(M.rank()) < A.shape[0]
 
 
+def working_precision(prec: int):
+    """A context in which Arb works at ``prec`` bits (``flint.ctx.workprec``), e.g. for
+    :func:`retrofit_control.linalg.schur.zoh_loop_ball`.
+
+    Parameters
+    ----------
+    prec : int
+        Bits.
+    """
+    return flint.ctx.workprec(int(prec))
+
+
+def arb_matrix(A: np.ndarray):
+    """The double matrix ``A`` as an exact ``flint.arb_mat`` (every double is a dyadic rational).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real matrix.
+
+    Returns
+    -------
+    flint.arb_mat
+    """
+    return _arb_matrix(A)
+
+
+def arb_bounds(M) -> tuple[np.ndarray, np.ndarray]:
+    """Doubles ``lower ≤ x ≤ upper`` for every entry ``x`` of a ball matrix (outward rounded).
+
+    Parameters
+    ----------
+    M : flint.arb_mat
+        The ball matrix.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``lower`` and ``upper``, ``M.nrows() × M.ncols()``.
+    """
+    p, q = M.nrows(), M.ncols()
+    lo, hi = np.empty((p, q)), np.empty((p, q))
+    for i in range(p):
+        for j in range(q):
+            lo[i, j] = _float_down(M[i, j].lower())
+            hi[i, j] = _float_up(M[i, j].upper())
+    return lo, hi
+
+
+def exponential_bounds(A: np.ndarray, t: float = 1.0, *, prec: int = 128,
+                       minus_identity: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous doubles ``lower ≤ e^{At} ≤ upper`` (entrywise) from Arb's ``arb_mat.exp`` (``A t`` formed in ball
+    arithmetic, the data taken as exact).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix.
+    t : float
+        The time.
+    prec : int
+        Working precision (bits).
+    minus_identity : bool
+        Enclose ``e^{At} − I`` instead (the identity subtracted in ball arithmetic).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    with flint.ctx.workprec(prec):
+        E = (_arb_matrix(A) * flint.arb(float(t))).exp()
+        if minus_identity:
+            for i in range(n):
+                E[i, i] = E[i, i] - 1
+        return arb_bounds(E)
+
+
 __all__ = [
     "EXACT_LIMIT",
     "PRECISIONS",
     "Enclosures",
+    "arb_bounds",
+    "arb_matrix",
+    "exponential_bounds",
+    "working_precision",
     "imaginary_axis_roots",
     "is_exactly_singular",
     "real_part_enclosures",

@@ -10,10 +10,11 @@ eigenvalue ν of N is the eigenvalue μ = 1 + ν of Φ, and the verdict is reach
    (:func:`~retrofit_control.linalg.verdicts.eigenvalue_radii`) puts every eigenvalue of N in a disk of
    radius ``rᵢ`` around a computed νᵢ.  Every disk inside ``|1 + ν| < 1 − δ``: stable; a disk outside
    ``|1 + ν| > 1 + δ`` apart from every other disk: unstable (it holds exactly one eigenvalue); otherwise
-   undecided.  The disks are those of the matrix as given (plus an entrywise ``error`` bound when one is
-   passed); the margin δ = :data:`SCHUR_MARGIN` stands for the error of a double-precision matrix exponential
-   (measured ≤ 6.2e-15 against Arb's enclosure on the documentation's loops: it reaches δ only through an
-   eigenvalue condition number above 1e5).
+   undecided.  The disks are those of every matrix within the entrywise ``error`` bound passed of the matrix
+   given (for a sampled loop: the proven bound of its double-precision exponential and products,
+   :mod:`retrofit_control.linalg.expm_enclosure`), carried through the null-mode deflation and the balancing
+   entrywise, so they contain the exact increment's eigenvalues; δ = :data:`DATA_MARGIN`, the data's rounding,
+   which decides no verdict on either path.
 2. **Certified path**, for what the fast path leaves undecided: the increment in Arb ball arithmetic (for a
    sampled loop: the exponential itself, ``arb_mat.exp``, of the exact matrices given), deflated of the proven
    null modes in ball arithmetic, and Arb's verified eigenvalue enclosures (``acb_mat.eig``), at escalating
@@ -47,11 +48,10 @@ from retrofit_control.linalg.null_modes import as_modes, deflate_with_error, def
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.linalg.verdicts import StabilityVerdict, eigenvalue_radii
 
-#: Distance from the unit circle under which the fast path leaves the verdict to the certified path
-#: (``|μ| + r < 1 − δ``: stable; ``|μ| − r > 1 + δ``: unstable).
-SCHUR_MARGIN = 1e-9
-#: Distance from the unit circle under which even the certified path leaves the verdict undecided: the data's
-#: rounding (about 4500 ulps of 1; the stored Φ's entries near 1 are known to an ulp), which must not decide.
+#: Distance from the unit circle under which no path decides the verdict (the fast path leaves it to the
+#: certified path, ``|μ| + r < 1 − δ``: stable, ``|μ| − r > 1 + δ``: unstable; the certified path leaves it
+#: undecided): the data's rounding (about 4500 ulps of 1; the stored Φ's entries near 1 are known to an ulp),
+#: which must not decide.
 DATA_MARGIN = 1e-12
 #: Precisions (bits) of the certified path, tried in turn.
 PRECISIONS = (64, 128, 256)
@@ -78,12 +78,13 @@ def fast_schur_verdict(N: np.ndarray, *, extra: np.ndarray | None = None) -> Sta
     N : numpy.ndarray
         ``Φ − I`` (real, square).
     extra : numpy.ndarray, optional
-        Entrywise bound of an error already in ``N`` (e.g. of a deflation formed in floating point).
+        Entrywise bound of an error already in ``N`` (of the exponential, of a deflation formed in floating
+        point): the disks then hold the eigenvalues of every matrix within it.
 
     Returns
     -------
     StabilityVerdict
-        ``max_real`` = ln ρ; "undecided" when a disk reaches within :data:`SCHUR_MARGIN` of the unit circle.
+        ``max_real`` = ln ρ; "undecided" when a disk reaches within :data:`DATA_MARGIN` of the unit circle.
     """
     n = N.shape[0]
     if n == 0:
@@ -98,19 +99,19 @@ def fast_schur_verdict(N: np.ndarray, *, extra: np.ndarray | None = None) -> Sta
     i = int(np.argmax(mod))
     lr, worst = _log(float(mod[i])), complex(mu[i])
     top = mod + r
-    if np.all(top < 1.0 - SCHUR_MARGIN):
+    if np.all(top < 1.0 - DATA_MARGIN):
         return StabilityVerdict("stable", lr, _log(float(np.max(top))),
                                 f"double-precision eigenvalues with verified radii ≤ {float(np.max(r)):.2g}: spectral "
-                                f"radius ≤ {float(np.max(top)):.9g} < 1", worst=worst)
-    for j in np.flatnonzero(mod - r > 1.0 + SCHUR_MARGIN):
+                                f"radius ≤ {float(np.max(top)):.15g} < 1", worst=worst)
+    for j in np.flatnonzero(mod - r > 1.0 + DATA_MARGIN):
         d = np.abs(lam - lam[j]) - r - r[j]
         d[j] = np.inf
         if np.all(d > 0):
-            return StabilityVerdict("unstable", lr, reason=f"eigenvalue {_fmt(mu[j])} (|μ| = {mod[j]:.9g}, verified "
+            return StabilityVerdict("unstable", lr, reason=f"eigenvalue {_fmt(mu[j])} (|μ| = {mod[j]:.15g}, verified "
                                     f"radius {r[j]:.2g}) is outside the unit circle", worst=worst)
-    near = np.flatnonzero(np.abs(mod - 1.0) <= r + SCHUR_MARGIN)
+    near = np.flatnonzero(np.abs(mod - 1.0) <= r + DATA_MARGIN)
     return StabilityVerdict("undecided", lr, reason=f"{max(near.size, 1)} eigenvalue(s) within their error radius "
-                            f"(up to {float(np.max(r)):.2g}) and the margin {SCHUR_MARGIN:g} of the unit circle",
+                            f"(up to {float(np.max(r)):.2g}) and the margin {DATA_MARGIN:g} of the unit circle",
                             worst=worst)
 
 
@@ -204,7 +205,8 @@ def certified_schur_verdict(
 
 @blas_pinned
 def schur_judge(
-    N: np.ndarray, *, null_mode=None, exact: Callable[[int], object] | None = None, error: float = 0.0
+    N: np.ndarray, *, null_mode=None, exact: Callable[[int], object] | None = None,
+    error: float | np.ndarray | None = 0.0,
 ) -> StabilityVerdict:
     """Three-valued Schur stability of ``Φ = I + N``: the fast disk test, the certified path where it cannot decide.
 
@@ -218,10 +220,11 @@ def schur_judge(
     exact : callable, optional
         ``exact(prec)`` → an ``flint.arb_mat`` enclosing the exact N, for the certified path
         (:func:`certified_schur_verdict`); without it the matrix as given is taken as exact.
-    error : float
-        An entrywise bound of the error already in ``N`` (e.g. of a double-precision matrix exponential),
-        carried through the deflation into the fast path's radii (:func:`eigenvalue_radii`), so that the
-        eigenvectors' conditioning counts.
+    error : float or numpy.ndarray
+        A bound of the error already in ``N``, entrywise (a matrix of N's shape, e.g. the proven bound of a
+        double-precision matrix exponential, ``SampledLoop.error`` of :mod:`retrofit_control.analysis.sampled`) or
+        the same for every entry (a number), carried through the deflation and the balancing, entry by entry,
+        into the fast path's radii (:func:`eigenvalue_radii`), so that the eigenvectors' conditioning counts.
 
     Returns
     -------
@@ -242,8 +245,9 @@ def schur_judge(
         Nd, err = deflate_with_error(N, modes)
     else:
         Nd, err = N, None
-    if error > 0:  # the given error, through each deflation: E[~k, ~k] + |v[~k]| E[k, ~k]
-        E = deflated_bound(np.full(N.shape, float(error)), modes)
+    given = np.broadcast_to(np.asarray(0.0 if error is None else error, dtype=float), N.shape)
+    if np.any(given != 0):  # the given error, through each deflation: E[~k, ~k] + |v[~k]| E[k, ~k]
+        E = deflated_bound(np.array(given), modes)
         err = E if err is None else err + E
     Nb, _, _, d = balanced(Nd)
     if d is not None and err is not None:
@@ -315,5 +319,5 @@ def zoh_loop_ball(A0: np.ndarray, Bu: np.ndarray, M: np.ndarray, controller: tup
     return out
 
 
-__all__ = ["CERTIFIED_MAX_STATES", "DATA_MARGIN", "PRECISIONS", "SCHUR_MARGIN", "certified_schur_verdict",
+__all__ = ["CERTIFIED_MAX_STATES", "DATA_MARGIN", "PRECISIONS", "certified_schur_verdict",
            "fast_schur_verdict", "schur_judge", "zoh_loop_ball"]
