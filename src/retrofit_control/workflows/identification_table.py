@@ -342,7 +342,7 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
            "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
-    chosen = _chosen(system, ex) if choice else None
+    chosen = _chosen(system, ex, models) if choice else None
     if chosen is not None:
         row["chosen"] = chosen
     row["seconds"] = time.perf_counter() - t0
@@ -357,30 +357,44 @@ def _choice_module():
         return None
 
 
-def _chosen(system: _System, ex) -> dict | None:
+def _chosen(system: _System, ex, models: dict) -> dict | None:
     """The prediction-based choice of ``workflows.identification_choice`` on this record, judged against the truth.
 
-    Candidates of order :data:`TABLE_ORDER` only (every method's model, the FIR posterior mean, ``"static"``,
-    ``"none"``), so that balanced truncation of the same order is the comparison; the ensemble and the rule
-    are those of :func:`~retrofit_control.analysis.prediction.choose_model`.  The chosen controller (as designed
-    by the choice) is evaluated with the true environment; ``covered``: its predicted interval of ‖T_zd‖∞
-    contains that true value.  None where the module does not exist.
+    The same as its ``identification_choice`` with ``orders = (TABLE_ORDER,)`` on this record, without
+    identifying the candidates twice: the candidates are the row's models (every method, order
+    :data:`TABLE_ORDER`, in the order of ``METHODS``) and the FIR posterior mean at that order (labels
+    ``"<method> 8"``, ``"fir 8"``), plus ``"static"`` and ``"none"``; the ensemble is the FIR posterior's
+    ``N_DRAWS`` draws (seed of the record) and the rule that of
+    :func:`~retrofit_control.analysis.prediction.choose_model`.  Order 8 only, so that balanced truncation of
+    the same order is the comparison.  The chosen controller (as designed by the choice) is evaluated with the
+    true environment; ``covered``: its predicted interval of ‖T_zd‖∞ contains that true value.  None where
+    the module does not exist.
     """
     mod = _choice_module()
     if mod is None:
         return None
+    from retrofit_control.analysis.prediction import choose_model
+
     G, E = system.subsystem, system.environment
     t0 = time.perf_counter()
+    seed = int(ex.info.get("seed", 0))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            out = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
-                                            orders=(TABLE_ORDER,), alpha=system.alpha, seed=int(ex.info.get("seed", 0)))
+            if hasattr(mod, "fir_posterior"):
+                post = mod.fir_posterior(ex.w, ex.v, ex.dt, feedthrough=E.D)
+                ensemble = post.environments(mod.N_DRAWS, mod.DRAW_ORDER, np.random.default_rng(seed))
+                cands = [(f"{m} {TABLE_ORDER}", models[m]) for m in METHODS if m in models]
+                mean = post.environment(post.mean, TABLE_ORDER, f"FIR posterior mean, ERA order {TABLE_ORDER}")
+                cands.append((f"fir {TABLE_ORDER}", mean))
+                choice = choose_model(G, cands, ensemble, alpha=system.alpha, feedthrough=E.D)
+            else:  # the module's own driver (identifies the candidates again)
+                choice = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
+                                                   orders=(TABLE_ORDER,), alpha=system.alpha, seed=seed)["_choice"]
     except IDENTIFICATION_FAILURES as exc:
         failed = _cell("identification failed", reason=f"{type(exc).__name__}: {exc}")
         return {"candidate": None, "model": failed, "error": dict(failed), "tzd": dict(failed), "interval": None,
                 "covered": None, "seconds": time.perf_counter() - t0}
-    choice = out["_choice"]
     label = choice.chosen
     K = choice.controllers.get(label)
     pred = choice.predictions.get(label)
