@@ -12,6 +12,14 @@ there, is exactly the nominal G and only Ḡ changes: the setting of Definition 
   K̂ (eq. worec) and without control are judged (stability up to marginal modes hidden from z, ‖T_zd‖∞).
 
 By Theorem 3.3 the retrofit loop is stable on every admissible contingency.
+
+**The standard N−1** is reported beside it (``ContingencyRow.standard``): the power flow re-solved as engineers
+solve it (no held operating point, no compensator), G re-linearized at the new operating point of generator k,
+and the same controllers evaluated on that loop as it really is (the angle reference, arbitrary, placed where
+generator k's bus voltage keeps its nominal angle).  G changes there (``g_change``: the largest
+relative change of its matrices), so Definition 2.1 and Theorem 3.3 do not apply: the standard variant is a
+check, not a guarantee.  The compensation the held variant needs (``compensation``, p.u. of reactive power) says
+how far the two are apart.
 """
 
 from __future__ import annotations
@@ -35,9 +43,10 @@ from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+from retrofit_control.model.power.network import power_flow
 from retrofit_control.model.systems import Environment
 from retrofit_control.workflows.grid_export import generator_index, nominal_system
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 
 #: Relative size of the load step (at the bus with the largest load).
 DEFAULT_LOAD_STEP = 0.1
@@ -60,6 +69,35 @@ class Verdict:
     stable: bool
     hinf: float
     max_real: float
+    status: str = ""
+
+
+@dataclass(frozen=True)
+class StandardN1:
+    """The standard N−1 of one contingency: re-solved power flow, G re-linearized, the loops as they are.
+
+    Attributes
+    ----------
+    solved : bool
+        The power flow converged (and the grid is not islanded).
+    reason : str
+        Why there is no result ("" when there is).
+    preexisting : str
+        Three-valued verdict of the re-linearized grid without control (``"stable"``, ``"unstable"``,
+        ``"undecided"``; ``""`` when not solved).
+    retrofit, simple, none : Verdict or None
+        The loops with the re-linearized G and Ḡ (a check, not Theorem 3.3's guarantee).
+    g_change : float
+        Largest relative change of G's matrices A, B, L, W against the nominal G.
+    """
+
+    solved: bool
+    reason: str = ""
+    preexisting: str = ""
+    retrofit: Verdict | None = None
+    simple: Verdict | None = None
+    none: Verdict | None = None
+    g_change: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -81,6 +119,8 @@ class ContingencyRow:
         Reactive power (p.u.) of the compensator that holds the generator's operating point.
     g_deviation : float
         Largest entry of abs(G − G_nominal) (0 up to rounding: G does not change).
+    standard : StandardN1 or None
+        The standard N−1 of the same contingency (module docstring).
     """
 
     name: str
@@ -92,13 +132,23 @@ class ContingencyRow:
     none: Verdict | None = None
     compensation: float = 0.0
     g_deviation: float = 0.0
+    standard: StandardN1 | None = None
 
     def as_json(self) -> dict:
         """JSON-safe row (non-finite numbers become ``None``)."""
         d = asdict(self)
+
+        def safe(v):
+            return {kk: (finite_or_none(x) if isinstance(x, float) else x) for kk, x in v.items()}
+
         for k in ("retrofit", "simple", "none"):
             if d[k] is not None:
-                d[k] = {kk: (finite_or_none(v) if isinstance(v, float) else v) for kk, v in d[k].items()}
+                d[k] = safe(d[k])
+        if d["standard"] is not None:
+            for k in ("retrofit", "simple", "none"):
+                if d["standard"][k] is not None:
+                    d["standard"][k] = safe(d["standard"][k])
+            d["standard"]["g_change"] = finite_or_none(self.standard.g_change)
         d["compensation"] = finite_or_none(self.compensation)
         d["g_deviation"] = finite_or_none(self.g_deviation)
         return d
@@ -152,7 +202,28 @@ class ContingencySweep:
             "worst_simple_hinf": worst("simple"),
             "worst_none_hinf": worst("none"),
             "max_g_deviation": finite_or_none(max((r.g_deviation for r in adm), default=0.0)),
+            "standard": self.standard_summary(),
         }
+
+    def standard_summary(self) -> dict:
+        """Counts of the standard N−1 (re-solved power flow, G re-linearized): a check, not a guarantee."""
+        solved = [r.standard for r in self.rows if r.standard is not None and r.standard.solved]
+        pre = [s for s in solved if s.preexisting == "stable"]
+
+        def by_status(key):
+            out = {"stable": 0, "unstable": 0, "undecided": 0}
+            for s in pre:
+                v = getattr(s, key)
+                if v is not None:
+                    out[v.status or ("stable" if v.stable else "unstable")] += 1
+            return out
+
+        vals = [s.retrofit.hinf for s in pre if s.retrofit is not None and s.retrofit.stable]
+        return {"solved": len(solved), "preexisting_stable": len(pre), "retrofit": by_status("retrofit"),
+                "simple": by_status("simple") if self.simple_controller else None, "none": by_status("none"),
+                "worst_retrofit_hinf": finite_or_none(max(vals)) if vals else None,
+                "max_g_change": finite_or_none(max((s.g_change for s in solved), default=0.0)),
+                "max_compensation": finite_or_none(max((abs(r.compensation) for r in self.rows), default=0.0))}
 
     def as_json(self) -> dict:
         """Summary and rows (JSON-safe)."""
@@ -194,7 +265,61 @@ class _Task:
 
 def _verdict(G, E, K) -> Verdict:
     v = evaluate_loop(G, E, K)
-    return Verdict(bool(v.stable), float(v.hinf), float(v.max_real))
+    return Verdict(bool(v.stable), float(v.hinf), float(v.max_real), v.status)
+
+
+def _relative_change(G, G_ref) -> float:
+    num = max(float(np.max(np.abs(getattr(G, k) - getattr(G_ref, k)), initial=0.0)) for k in ("A", "B", "L", "W"))
+    den = max(float(np.max(np.abs(getattr(G_ref, k)), initial=0.0)) for k in ("A", "B", "L", "W"))
+    return num / den if den > 0 else num
+
+
+def standard_n1(task: _Task, *, angle_reference: str = "generator") -> StandardN1:
+    """The standard N−1 of a task: the power flow re-solved (nothing held), G re-linearized, the loops judged.
+
+    Parameters
+    ----------
+    task : object
+        One item of :func:`contingency_tasks`.
+    angle_reference : {"generator", "slack"}
+        Where the (arbitrary) angle reference of the re-solved power flow is put: generator k's bus keeps its
+        nominal voltage angle (default: the frame the controller measures v in), or the slack bus's angle is 0
+        as the power flow returns it (v = (Re V, Im V) is then measured in a frame turned by the change of k's
+        angle: for comparison only).
+
+    Returns
+    -------
+    StandardN1
+        A check of the loops as they are after the contingency (G changes: not Theorem 3.3's setting).
+    """
+    if islanded(task.grid):
+        return StandardN1(False, "islanded")
+    try:
+        flow = power_flow(task.grid)
+    except NumericalError:
+        return StandardN1(False, "no power flow solution")
+    # the angle reference is arbitrary (the grid's equations are invariant under a common rotation): put it where
+    # generator k's bus voltage has its nominal angle, so that G changes only by what the contingency changes there
+    if angle_reference not in ("generator", "slack"):
+        raise ConfigError(f"angle_reference {angle_reference!r} is unknown; use 'generator' or 'slack'")
+    bus = int(task.nominal.grid.generators.bus[task.generator])
+    turn = 1.0
+    if angle_reference == "generator":
+        turn = np.exp(1j * (np.angle(task.nominal.flow.V[bus]) - np.angle(flow.V[bus])))
+    try:
+        ps = operating_point(task.grid, replace(flow, V=flow.V * turn))
+    except NumericalError:
+        return StandardN1(False, "no operating point at the re-solved power flow")
+    split = split_at_generator(ps, task.generator, scale=task.scale)
+    G, E = split.subsystem, split.environment
+    change = _relative_change(G, task.G_ref)
+    pre = check_admissible(G, E, raise_error=False)
+    status = pre.verdict.status if pre.verdict is not None else ("stable" if pre.admissible else "unstable")
+    if status != "stable":
+        return StandardN1(True, f"pre-existing grid {status} (max Re λ = {pre.max_real:.3g})", status, g_change=change)
+    K, S = task.controllers
+    return StandardN1(True, "", status, _verdict(G, E, K), _verdict(G, E, S) if S is not None else None,
+                      _verdict(G, E, None), change)
 
 
 def contingency_environment(task: _Task) -> tuple[ContingencyRow, Environment | None]:
@@ -233,6 +358,7 @@ def contingency_environment(task: _Task) -> tuple[ContingencyRow, Environment | 
 
 def _judge(task: _Task) -> ContingencyRow:
     row, E = contingency_environment(task)
+    row = replace(row, standard=standard_n1(task))
     if E is None:
         return row
     G, (K, S) = task.G_ref, task.controllers
@@ -285,6 +411,7 @@ def judge_contingencies(
     load_step: float = DEFAULT_LOAD_STEP,
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
+    runner: StudyRunner | None = None,
 ) -> list[ContingencyRow]:
     """Judge the controllers on every contingency of generator ``split.generator`` (module docstring).
 
@@ -300,6 +427,8 @@ def judge_contingencies(
         Worker processes.
     progress : callable, optional
         Called with 1 per finished contingency.
+    runner : StudyRunner, optional
+        Run the tasks on this runner (its jobs, scheduler, task cache and progress) instead.
 
     Returns
     -------
@@ -307,7 +436,7 @@ def judge_contingencies(
         The nominal environment first, then the outages in branch order, then the load step.
     """
     tasks = contingency_tasks(split, (controller, simple), load_step=load_step)
-    return run_tasks(_judge, tasks, jobs=jobs, progress=progress)
+    return run_tasks(_judge, tasks, jobs=jobs, progress=progress, runner=runner)
 
 
 def contingency_sweep(
@@ -319,6 +448,7 @@ def contingency_sweep(
     load_step: float = DEFAULT_LOAD_STEP,
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
+    runner: StudyRunner | None = None,
 ) -> ContingencySweep:
     """``retrofit grid contingencies``: read the controllers and judge them on every contingency.
 
@@ -332,7 +462,7 @@ def contingency_sweep(
         ``controller.npz``/``.mat`` of ``retrofit design`` on that generator's exported case.
     simple : path-like, optional
         The simple controller (default: ``simple_controller.npz`` beside ``controller`` when present).
-    load_step, jobs, progress
+    load_step, jobs, progress, runner
         As :func:`judge_contingencies`.
 
     Returns
@@ -358,7 +488,7 @@ def contingency_sweep(
     S = _load_lti(Path(simple), split.subsystem, "--simple") if simple is not None else None
     if not (isinstance(load_step, int | float) and math.isfinite(load_step) and -1 < load_step):
         raise ConfigError(f"--load-step {load_step!r}: give a fraction above -1, e.g. 0.1")
-    rows = judge_contingencies(split, K, S, load_step=load_step, jobs=jobs, progress=progress)
+    rows = judge_contingencies(split, K, S, load_step=load_step, jobs=jobs, progress=progress, runner=runner)
     return ContingencySweep(
         generator_bus=split.bus_number,
         rows=rows,
@@ -371,7 +501,9 @@ def contingency_sweep(
 def _fmt(v: Verdict | None) -> str:
     if v is None:
         return "—"
-    return f"{v.hinf:.4g}" if v.stable else "UNSTABLE"
+    if v.stable:
+        return f"{v.hinf:.4g}"
+    return "UNDECIDED" if v.status == "undecided" else "UNSTABLE"
 
 
 def format_table(sweep: ContingencySweep) -> str:
@@ -382,11 +514,20 @@ def format_table(sweep: ContingencySweep) -> str:
     sweep : ContingencySweep
         The sweep to print.
     """
-    head = f"{'contingency':<18} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10}  note"
-    lines = [f"generator at bus {sweep.generator_bus}: ‖T_zd‖∞ per contingency", head, "-" * len(head)]
+    head = (f"{'contingency':<18} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10} "
+            f"{'std retro':>10} {'std none':>10}  note")
+    lines = [f"generator at bus {sweep.generator_bus}: ‖T_zd‖∞ per contingency (held operating point; std: standard "
+             "N−1, re-solved power flow and G re-linearized, a check)", head, "-" * len(head)]  # fmt: skip
     for r in sweep.rows:
         note = r.reason if not r.admissible else (f"compensator {r.compensation:+.3f} p.u." if r.kind != "nominal" else "")
-        cols = f"{_fmt(r.retrofit):>10} {_fmt(r.simple):>10} {_fmt(r.none):>10}"
+        std = r.standard
+        if std is not None and std.retrofit is not None:
+            scols = f"{_fmt(std.retrofit):>10} {_fmt(std.none):>10}"
+        else:
+            scols = f"{'—':>10} {'—':>10}"
+            if std is not None and std.reason:
+                note = (note + "; " if note else "") + f"std: {std.reason}"
+        cols = f"{_fmt(r.retrofit):>10} {_fmt(r.simple):>10} {_fmt(r.none):>10} {scols}"
         lines.append(f"{r.name:<18} {str(r.admissible):<10} {cols}  {note}")
     return "\n".join(lines)
 
@@ -395,6 +536,7 @@ __all__ = [
     "DEFAULT_LOAD_STEP",
     "ContingencyRow",
     "ContingencySweep",
+    "StandardN1",
     "Verdict",
     "contingency_environment",
     "contingency_sweep",
@@ -403,4 +545,5 @@ __all__ = [
     "islanded",
     "judge_contingencies",
     "largest_load_bus",
+    "standard_n1",
 ]
