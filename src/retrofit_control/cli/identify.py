@@ -48,8 +48,13 @@ def register(subparsers) -> None:
     )
     p.add_argument("data", metavar="DATA", help="NumPy .npz or MATLAB .mat: arrays w (samples × dim w), v, dt")
     p.add_argument("--order", type=_positive_int, default=None, help="model order (default: from the singular values)")
-    p.add_argument("--method", choices=("era", "n4sid", "iv"), default="era",
-                   help="identification method (default era; iv: instrumental variables, needs arrays u and/or d)")
+    p.add_argument("--method", choices=("era", "n4sid", "iv", "kernel"), default="era",
+                   help="identification method (default era; iv: instrumental variables, needs arrays u and/or d; "
+                        "kernel: kernel-regularized FIR + ERA)")
+    p.add_argument("--kernel", choices=("tc", "dc", "ss"), default=None,
+                   help="prior of --method kernel (default tc; dc and ss are slower)")
+    p.add_argument("--lags", type=_positive_int, default=None,
+                   help="FIR length of --method kernel in samples (default round(30 s / dt))")
     p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
     p.add_argument("--max-order", type=_positive_int, default=12, help="cap of the automatic order (default 12)")
     p.add_argument("--dc-constraint", choices=("momentum",), default=None,
@@ -59,7 +64,8 @@ def register(subparsers) -> None:
     p.add_argument("--arx-order", type=_positive_int, default=None,
                    help="ARX order of the ERA path's Markov parameters (default 30, lowered for short records)")
     p.add_argument("--horizon", type=_positive_int, default=None,
-                   help="block rows of the Hankel matrices (default: ERA 60, n4sid max(2·max-order, 30))")
+                   help="block rows of the Hankel matrices (default: ERA 60, n4sid max(2·max-order, 30), "
+                        "kernel a third of the lags)")
     p.add_argument("--out", required=True, metavar="MODEL",
                    help="output file with A, B, C, D (.npz, or .mat for MATLAB; a new or a regular file)")
     p.add_argument("--truth", metavar="ENV.npz", default=None,
@@ -110,6 +116,14 @@ def run(args) -> int:
         options["rcond"] = number_in_range(args.rcond, "--rcond", RANGES["rcond"], error=ConfigError)
     if args.method == "n4sid" and ("rcond" in options or "arx_order" in options):
         raise ConfigError("--rcond and --arx-order belong to --method era; remove them for n4sid")
+    if args.method == "kernel":
+        if "rcond" in options or "arx_order" in options:
+            raise ConfigError("--rcond and --arx-order belong to --method era; remove them for kernel")
+        options["kernel"] = args.kernel or "tc"
+        if args.lags is not None:
+            options["n_lags"] = number_in_range(args.lags, "--lags", (1, 20_000), integer=True, error=ConfigError)
+    elif args.kernel is not None or args.lags is not None:
+        raise ConfigError(f"--kernel and --lags belong to --method kernel; remove them for {args.method}")
     report = not args.no_report
     holdout = number_in_range(args.holdout, "--holdout", RANGES["holdout"], error=ConfigError)
     if args.truth is not None and not report:

@@ -169,7 +169,8 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *,
         :func:`retrofit_control.files.atomic.atomic_write_bytes`).
     ident : IdentifiedModel or Environment
         With an :class:`~retrofit_control.envmodels.identification.IdentifiedModel`, also its singular
-        values, order, dt, method, hold, stability and fit.
+        values, order, dt, method, hold, stability and fit (``method="kernel"``: also the hyperparameters as
+        ``kernel_c``, ``kernel_lambda``, …, ``kernel_noise_variance``).
     label : str, optional
         How to name the file in messages (e.g. ``"--out model.npz"``).
 
@@ -190,6 +191,8 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *,
             stable=np.array(ident.stable),
             fit=ident.fit,
         )
+        if ident.hyperparameters is not None:  # method="kernel": hyperparameters and noise variances
+            arrays.update({f"kernel_{k}": np.asarray(a) for k, a in ident.hyperparameters.items()})
     if os.fspath(path).lower().endswith(".mat"):
         from retrofit_control.files.matrices import mat_bytes
 
@@ -238,13 +241,13 @@ def identify_from_file(
     order : int, optional
         Model order; default: chosen from the singular values
         (:func:`~retrofit_control.envmodels.identification.select_order`).
-    method : {"era", "n4sid", "iv"}
+    method : {"era", "n4sid", "iv", "kernel"}
     **options
         Passed to :func:`~retrofit_control.envmodels.identification.identify_environment` (e.g.
         ``dc_constraint="momentum"``, ``hold``, ``rcond``).  An optional array ``feedthrough`` in the file
         (a known D₀) is used unless ``options`` set one.  With ``method="iv"`` the optional arrays ``u`` and
         ``d`` of the file (the recorded excitation, side by side) are the instruments unless ``options``
-        set ``instruments``.
+        set ``instruments``.  With ``method="kernel"``: ``kernel`` ({"tc", "dc", "ss"}) and ``n_lags``.
 
     Returns
     -------

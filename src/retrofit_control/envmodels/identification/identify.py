@@ -1,7 +1,7 @@
 """The identification driver: :func:`identify_environment` and its result :class:`IdentifiedModel`.
 
 :func:`identify_environment` checks the records (:mod:`.data`), runs one of :data:`METHODS`
-(:mod:`.era` or :mod:`.moesp`, order from :mod:`.order`), converts the discrete model to continuous time
+(:mod:`.era`, :mod:`.moesp` or :mod:`.kernel`, order from :mod:`.order`), converts the discrete model to continuous time
 (:mod:`.continuous`), optionally imposes a DC constraint (:mod:`.steady_state`) and reports stability and
 fit (:mod:`.validation`).
 """
@@ -27,6 +27,14 @@ from retrofit_control.envmodels.identification.instrumental import (
     iv_realization,
     preprocess_instruments,
 )
+from retrofit_control.envmodels.identification.kernel import (
+    KERNELS,
+    MAX_LAGS,
+    default_lags,
+    kernel_markov,
+    kernel_memory,
+    kernel_realization,
+)
 from retrofit_control.envmodels.identification.moesp import moesp_realization
 from retrofit_control.envmodels.identification.order import GAP_RATIO
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
@@ -44,8 +52,9 @@ from retrofit_control.linalg.resources import FLOAT, require_memory
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.systems import Environment
 
-#: The identification methods: ARX Markov parameters + ERA, and PO-MOESP.
-METHODS = ("era", "n4sid", "iv")
+#: The identification methods: ARX Markov parameters + ERA, PO-MOESP, instrumental-variable ARX + ERA, and the
+#: kernel-regularized FIR estimate + ERA.
+METHODS = ("era", "n4sid", "iv", "kernel")
 #: Truncation of the ARX least squares of the ERA path (see :func:`identify_environment`).
 DEFAULT_RCOND = 3e-3
 
@@ -59,7 +68,7 @@ class IdentifiedModel:
     model : Environment
         Ḡ_apx in continuous time, with feedthrough.
     method : str
-        ``"era"`` or ``"n4sid"``.
+        ``"era"``, ``"n4sid"``, ``"iv"`` or ``"kernel"``.
     order : int
         State dimension of ``model`` (after any removed modes).
     chosen_order : int
@@ -80,6 +89,11 @@ class IdentifiedModel:
         Modes removed because A_d had eigenvalues on the negative real axis.
     dc_constraint : str or None
     warnings : list of str
+    hyperparameters : dict or None
+        ``method="kernel"``: the kernel's hyperparameters and noise variances (see
+        :class:`~.kernel.KernelEstimate`); None for the other methods.
+    posterior : KernelEstimate or None
+        ``method="kernel"``: the impulse-response posterior (draws, plausible environments); else None.
     """
 
     model: Environment
@@ -96,6 +110,8 @@ class IdentifiedModel:
     dropped_modes: int = 0
     dc_constraint: str | None = None
     warnings: list[str] = field(default_factory=list)
+    hyperparameters: dict | None = None
+    posterior: object | None = None
 
     def summary(self) -> str:
         """One line describing the model."""
@@ -118,7 +134,8 @@ def _power_of_two_scale(arrays: list[np.ndarray]) -> float:
     return float(2.0 ** np.round(np.log2(peak)))
 
 
-def identification_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int) -> float:
+def identification_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int,
+                          n_lags: int | None = None) -> float:
     """Estimated peak memory in bytes of :func:`identify_environment` on these experiments.
 
     The data are copied a few times (preprocessing, feedthrough, scaling, fit); the ERA regression is
@@ -137,6 +154,8 @@ def identification_memory(exps: list, method: str, order: int, horizon: int | No
         Block rows of the Hankel matrices (None: the method's default).
     max_order : int
         Cap of the automatic order (sets n4sid's default horizon).
+    n_lags : int, optional
+        ``method="kernel"``: the FIR length (None: half the longest record, at most 600).
 
     Returns
     -------
@@ -148,7 +167,10 @@ def identification_memory(exps: list, method: str, order: int, horizon: int | No
     n = int(order)
     data = 6 * FLOAT * N * (m + q)
     fit = FLOAT * N * (n + 4 * q) + 4 * FLOAT * CHUNK_ENTRIES
-    if method in ("era", "iv"):
+    if method == "kernel":
+        lags = n_lags if n_lags is not None else min(max(a.shape[0] for a, _ in exps) // 2, 600)
+        work = kernel_memory(N, (m, q), lags)
+    elif method in ("era", "iv"):
         h = horizon if horizon is not None else DEFAULT_ERA_HORIZON
         work = 4 * FLOAT * CHUNK_ENTRIES + 2 * FLOAT * (DEFAULT_ARX_ORDER * (m + q) + m) ** 2 + 4 * FLOAT * (h * q) * (h * m)
     else:
@@ -160,9 +182,10 @@ def identification_memory(exps: list, method: str, order: int, horizon: int | No
     return data + fit + work
 
 
-def _require_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int) -> None:
+def _require_memory(exps: list, method: str, order: int, horizon: int | None, max_order: int,
+                    n_lags: int | None = None) -> None:
     N = sum(a.shape[0] for a, _ in exps)
-    need = identification_memory(exps, method, order, horizon, max_order)
+    need = identification_memory(exps, method, order, horizon, max_order, n_lags)
     hint = ("use method 'era', which processes its regression in blocks, or a shorter record" if method == "n4sid"
             else "use a shorter record (or resample it)")
     require_memory(need, f"the identification ({method}) of {N} samples", hint)
@@ -188,6 +211,8 @@ def identify_environment(
     rcond: float = DEFAULT_RCOND,
     name: str | None = None,
     instruments=None,
+    kernel: str = "tc",
+    n_lags: int | None = None,
 ) -> IdentifiedModel:
     """Identify Ḡ_apx : w → v from sampled records (continuous time, with feedthrough).
 
@@ -199,10 +224,10 @@ def identify_environment(
         Sample time in seconds.
     order : int, optional
         Model order; default: chosen from the singular values (see :func:`~.order.select_order`).
-    method : {"era", "n4sid", "iv"}
-        ARX Markov parameters + ERA, the PO-MOESP subspace method, or instrumental-variable ARX Markov
+    method : {"era", "n4sid", "iv", "kernel"}
+        ARX Markov parameters + ERA, the PO-MOESP subspace method, instrumental-variable ARX Markov
         parameters + ERA (:mod:`.instrumental`: consistent with noisy w and closed-loop data; needs
-        ``instruments``).
+        ``instruments``), or a kernel-regularized FIR estimate + ERA (:mod:`.kernel`; ``kernel``, ``n_lags``).
     max_order, sv_rtol : int, float
         The order rule (ignored when ``order`` is given).
     hold : {"foh", "zoh"}
@@ -234,6 +259,13 @@ def identify_environment(
         ``method="iv"`` only (required there): the operator's recorded excitation r = (u, d), shape
         (N, dim r) with the rows of w, one array per experiment; at least dim w channels
         (:mod:`.instrumental`).  Refused by the other methods, which have no use for it.
+    kernel : {"tc", "dc", "ss"}
+        ``method="kernel"``: the prior of the regularized FIR estimate (:mod:`.kernel`: Pillonetto & De
+        Nicolao 2010; Chen, Ohlsson & Ljung 2012), hyperparameters by marginal likelihood; the model is
+        the ERA realization of the posterior-mean impulse response (horizon default
+        :func:`~.kernel.default_horizon`), its posterior in ``IdentifiedModel.posterior``.
+    n_lags : int, optional
+        ``method="kernel"``: the FIR length (default round(30 s / dt), capped by the records).
 
     Returns
     -------
@@ -256,7 +288,9 @@ def identify_environment(
         Modes were removed in the continuous-time conversion.
     """
     if method not in METHODS:
-        raise RetrofitError(f"unknown identification method {method!r}; use 'era', 'n4sid' or 'iv'")
+        raise RetrofitError(f"unknown identification method {method!r}; use 'era', 'n4sid', 'iv' or 'kernel'")
+    if method == "kernel" and kernel not in KERNELS:
+        raise ParameterError(f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}")
     if instruments is not None and method != "iv":
         raise RetrofitError(f"instruments are used by method 'iv' only; use method='iv' or drop instruments "
                             f"(method {method!r} regresses v on w directly)")
@@ -276,8 +310,13 @@ def identify_environment(
     rcond = number_in_range(rcond, "rcond", RANGES["rcond"])
     sv_rtol = number_in_range(sv_rtol, "sv_rtol", RANGES["sv_rtol"])
     exps_raw, dt = as_experiments(w, v, dt)
+    if method == "kernel":
+        if n_lags is not None:
+            n_lags = number_in_range(n_lags, "n_lags", (1, MAX_LAGS), integer=True)
+        lags = n_lags if n_lags is not None else default_lags(dt, max(a.shape[0] for a, _ in exps_raw))
     recs = instrument_records(exps_raw, instruments) if method == "iv" else None
-    _require_memory(exps_raw, method, int(order) if valid_order else int(max_order), horizon, int(max_order))
+    _require_memory(exps_raw, method, int(order) if valid_order else int(max_order), horizon, int(max_order),
+                    lags if method == "kernel" else None)
     D0 = None
     if feedthrough is not None:
         nv, nw = exps_raw[0][1].shape[1], exps_raw[0][0].shape[1]
@@ -298,7 +337,13 @@ def identify_environment(
     if s_w != 1.0 or s_v != 1.0:
         exps = [(a / s_w, b / s_v) for a, b in exps]
     msgs: list[str] = []
-    if method == "era":
+    posterior = None
+    if method == "kernel":
+        posterior = kernel_markov(exps, dt, n_lags, kernel, strictly_proper=D0 is not None)
+        (Ad, Bd, Cd, Dd), S, r = kernel_realization(posterior, max_order, order, sv_rtol, horizon)
+        posterior = posterior.rescaled(s_w, s_v, feedthrough=D0)
+        msgs.extend(posterior.flags)
+    elif method == "era":
         (Ad, Bd, Cd, Dd), S, r = era_realization(exps, max_order, order, sv_rtol, arx_order, horizon, rcond)
     elif method == "iv":
         (Ad, Bd, Cd, Dd), S, r = iv_realization(exps, recs, max_order, order, sv_rtol, arx_order, horizon, rcond)
@@ -306,7 +351,7 @@ def identify_environment(
         (Ad, Bd, Cd, Dd), S, r = moesp_realization(exps, max_order, order, sv_rtol, horizon)
     if s_w != 1.0 or s_v != 1.0:
         Bd, Cd, Dd = Bd / s_w, Cd * s_v, Dd * (s_v / s_w)
-        S = np.asarray(S) * (s_v / s_w if method in ("era", "iv") else s_v)
+        S = np.asarray(S) * (s_v / s_w if method in ("era", "iv", "kernel") else s_v)
     rule = "given" if order is not None else f"σ gap ≥ {GAP_RATIO:g} or σᵢ ≥ {sv_rtol:g}·σ₁, at most {max_order}"
     A, B, C, D, dropped = discrete_to_continuous(Ad, Bd, Cd, Dd, dt, hold=hold, on_negative_real=on_negative_real)
     if D0 is not None:
@@ -348,4 +393,6 @@ def identify_environment(
         dropped_modes=dropped,
         dc_constraint=dc_label,
         warnings=msgs,
+        hyperparameters=None if posterior is None else posterior.hyperparameters,
+        posterior=posterior,
     )
