@@ -1,5 +1,5 @@
 """One rule for every retrofit controller (a K̂ proven to stabilize G⁺) and reduced-order module controllers
-(synthesis/reduction.py, issue 21).  The paper's network at k_c = 4 with its bt8 model, α = 0.2."""
+(synthesis/reduction.py).  The paper's network at k_c = 4 with its bt8 model, α = 0.2."""
 
 import control as ct
 import numpy as np
