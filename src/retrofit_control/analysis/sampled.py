@@ -12,7 +12,9 @@ With the controller u[k] = K_d(m[k]), m = (y, w, v) = M (x, x_e) sampled at t = 
 The sampled-data loop is internally stable exactly when Φ_cl is Schur (Chen & Francis 1995, Theorem 8.2.1:
 with the hold and the sampler in the loop and no signal between samples left unobserved by the state, the
 inter-sample behaviour is bounded by the samples').  Φ and Ψ come from one exponential of
-``[[A₀, I], [0, 0]] Ts``; the increment ``Φ_cl − I`` is formed without cancellation (``Φ − I = A₀ Ψ``) and
+``[[A₀, I], [0, 0]] Ts``, computed with a proven entrywise error bound
+(:func:`~retrofit_control.linalg.expm_enclosure.zoh_exponential`: ``Φ − I`` carried through the squarings
+without cancellation); the increment ``Φ_cl − I`` and the bound of its error (:func:`loop_increment`) are
 judged by :func:`retrofit_control.linalg.schur.schur_judge`: a proven disk test in double precision, the
 ball-arithmetic exponential (``arb_mat.exp``) and Arb's eigenvalue enclosures where it cannot decide.  The
 null mode of a momentum-conserving network (θ = 1, μ = 1) is set aside as in continuous time, once proven on
