@@ -64,6 +64,8 @@ class Verdict:
         ‖T_zd‖∞ of the loop (``inf`` when unstable).
     max_real : float
         Largest real part of the loop's visible eigenvalues.
+    status : str
+        The three-valued verdict: ``"stable"`` (proven), ``"unstable"`` (proven) or ``"undecided"``.
     """
 
     stable: bool
