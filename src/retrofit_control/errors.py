@@ -145,3 +145,7 @@ class UnstableModelWarning(IdentificationWarning):
     Allowed: a retrofit controller built on it keeps the network stable (Theorem 3.3); it only costs
     performance.
     """
+
+
+class TaskCacheWarning(UserWarning):
+    """An entry of a task cache (``--cache DIR``) is unreadable or not the task's; it is ignored and recomputed."""

@@ -19,6 +19,7 @@ import json
 import math
 import time
 
+from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
 from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ConfigError
 
@@ -58,6 +59,7 @@ def register(subparsers) -> None:
     p.add_argument("--environments", type=int, default=20, metavar="N", help="random environments (default 20)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random environments (default 0)")
     p.add_argument("--json", metavar="FILE", help="also write the summary and every environment as JSON")
+    add_study_options(p)
     p.set_defaults(func=run)
 
 
@@ -95,11 +97,15 @@ def run(args: argparse.Namespace) -> int:
             f"--environments 0: {args.case} gives no environment ([environment] or [rest]), so nothing would be "
             "checked; give N ≥ 1 random admissible environments"
         )
+    inputs = [*case_inputs(args.case), *specs, *(s.split("=", 1)[1] for s in specs if "=" in s)]
     if args.json:  # refused before the check runs, also when it is one of the check's own inputs
-        inputs = [*case_inputs(args.case), *specs, *(s.split("=", 1)[1] for s in specs if "=" in s)]
         output_file_target(args.json, f"--json {args.json}", inputs=inputs)
+    check_study_options(args, outputs=[args.json], inputs=inputs)
     t0 = time.perf_counter()
     if is_multi_case(args.case):
+        if args.jobs != 1 or args.scheduler or args.cache:
+            raise ConfigError(f"{args.case} has [[operator]] tables: --jobs, --scheduler and --cache are for a case of "
+                              "one subsystem; drop them (its check runs in this process)")  # fmt: skip
         return _run_multi(args, specs, t0)
     if len(specs) > 1 or args.subsets:
         raise ConfigError(
@@ -107,7 +113,11 @@ def run(args: argparse.Namespace) -> int:
             "a case file with [[operator]] tables (see docs/operators.md)"
         )
     case = load_case(args.case)
-    res = check_controller(case, specs[0], args.environments, args.seed)
+    with study_runner(args) as runner:
+        res = check_controller(case, specs[0], args.environments, args.seed, runner=runner)
+    if args.cache:
+        print(f"--cache {args.cache}: {runner.cached_tasks} chunks of environments read back, "
+              f"{runner.computed_tasks} computed")  # fmt: skip
     return _report(args, res, t0)
 
 

@@ -22,6 +22,8 @@ import sys
 import time
 from pathlib import Path
 
+from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+
 
 def register(subparsers) -> None:
     """Add the ``grid`` verb and its sub-verbs.
@@ -69,14 +71,14 @@ def register(subparsers) -> None:
         "--load-step", type=float, default=None, metavar="FRACTION", help="load step at the largest load (default 0.1)"
     )
     c.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
-    c.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
+    add_study_options(c, jobs=2)
     c.set_defaults(func=run_contingencies)
 
     s = sub.add_parser("study", help="every generator, N−1 tables and a fault simulation, with report.md")
     s.add_argument("grid", metavar="GRID")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
     s.add_argument("--quick", action="store_true", help="fewer models and generators (under a minute)")
-    s.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
+    add_study_options(s, jobs=2)
     s.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     s.set_defaults(func=run_study)
 
@@ -89,7 +91,7 @@ def register(subparsers) -> None:
     v.add_argument("--events", nargs="+", metavar="EVENT", help="pm_step, pm_ramp, fault (default all three)")
     v.add_argument("--limits", type=float, nargs="+", metavar="U", help="limits on |u| in p.u. (default 0.1 0.05)")
     v.add_argument("--figures-for", type=int, nargs="*", metavar="BUS", help="buses with figures (default 13 15)")
-    v.add_argument("--jobs", type=int, default=2, help="worker processes (-1: all cores; default 2)")
+    add_study_options(v, jobs=2)
     v.add_argument("--no-figures", action="store_true", help="skip the figures")
     v.set_defaults(func=run_events)
 
@@ -221,9 +223,8 @@ def run_contingencies(args: argparse.Namespace) -> int:
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
+    check_study_options(args, outputs=[args.json], inputs=[args.controller, simple, *grid_inputs(args.grid)])
     if args.load_step is not None and not (math.isfinite(args.load_step) and args.load_step > -1):
         raise ConfigError(f"--load-step {args.load_step!r}: give a fraction above -1, e.g. 0.1")
     label = f"--json {args.json}" if args.json else None
@@ -231,20 +232,23 @@ def run_contingencies(args: argparse.Namespace) -> int:
         simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
         output_file_target(args.json, label, inputs=[args.controller, simple, *grid_inputs(args.grid)])
     t0 = time.perf_counter()
-    sweep = contingency_sweep(
-        args.grid,
-        args.generator,
-        args.controller,
-        simple=args.simple,
-        load_step=DEFAULT_LOAD_STEP if args.load_step is None else args.load_step,
-        jobs=args.jobs,
-    )
+    with study_runner(args) as runner:
+        sweep = contingency_sweep(
+            args.grid,
+            args.generator,
+            args.controller,
+            simple=args.simple,
+            load_step=DEFAULT_LOAD_STEP if args.load_step is None else args.load_step,
+            runner=runner,
+        )
     print(format_table(sweep))
     s = sweep.summary()
     print(
         f"{s['admissible']} admissible environments of {s['cases']} ({s['inadmissible']} inadmissible); retrofit stable "
         f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; {time.perf_counter() - t0:.1f} s"
     )
+    if args.cache:
+        print(f"--cache {args.cache}: {runner.cached_tasks} contingencies read back, {runner.computed_tasks} computed")
     if args.json:
         atomic_write_text(args.json, json.dumps(sweep.as_json(), indent=2, allow_nan=False) + "\n", label=label)
     if s["retrofit_stable"] == s["admissible"]:
@@ -283,14 +287,13 @@ def run_study(args: argparse.Namespace) -> int:
     from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study
     from retrofit_control.workflows.grid_study import run_study as study
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid))
     label = f"--out {args.out}"
     check_output_dir(args.out, GRID_STUDY_FILES, label=label, inputs=grid_inputs(args.grid))  # before the study
     bar, total = _progress_bar("grid study")
     try:
-        results = study(args.grid, quick=args.quick, jobs=args.jobs, progress=bar.update, total=total)
+        with study_runner(args, bar.update) as runner:
+            results = study(args.grid, quick=args.quick, runner=runner, total=total)
     finally:
         bar.close()
     command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
@@ -315,9 +318,7 @@ def run_events(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.grid_events import EVENTS, LIMITS
     from retrofit_control.workflows.grid_events import run_events as events
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid))
     limits = tuple(args.limits) if args.limits else LIMITS
     if any(not (math.isfinite(x) and x > 0) for x in limits):
         raise ConfigError(f"--limits {' '.join(map(str, limits))}: give positive numbers in p.u., e.g. 0.1 0.05")
@@ -327,9 +328,9 @@ def run_events(args: argparse.Namespace) -> int:
     figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
     bar, total = _progress_bar("grid events")
     try:
-        results = events(args.grid, generators=args.generators, events=evs, limits=limits,
-                         arrays_for=() if args.no_figures else figs, jobs=args.jobs, progress=bar.update,
-                         total=total)  # fmt: skip
+        with study_runner(args, bar.update) as runner:
+            results = events(args.grid, generators=args.generators, events=evs, limits=limits,
+                             arrays_for=() if args.no_figures else figs, runner=runner, total=total)  # fmt: skip
     finally:
         bar.close()
     parts = [f"retrofit grid events {args.grid} --out {args.out}"]

@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+
 
 def register(subparsers) -> None:
     """Add the ``operators`` verb.
@@ -33,7 +35,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
     p.add_argument("--quick", action="store_true", help="four points and a short identification check (about a minute)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    add_study_options(p)
     p.set_defaults(func=run)
 
 
@@ -61,9 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.reporting.plotting import companion_files
     from retrofit_control.workflows.operators_study import OperatorsConfig, run_operators_study
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    check_study_options(args, outputs=[args.out])
     label = f"--out {args.out}"
     check_output_dir(args.out, OPERATORS_FILES, label=label)  # before the study: a bad --out is refused at once
     cfg = OperatorsConfig.quick_config() if args.quick else OperatorsConfig.full()
@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         bar.refresh()
 
     try:
-        results = run_operators_study(cfg, jobs=args.jobs, progress=bar.update, total=total)
+        with study_runner(args, bar.update) as runner:
+            results = run_operators_study(cfg, runner=runner, total=total)
     finally:
         bar.close()
     command = "retrofit operators" + (" --quick" if args.quick else "") + f" --out {args.out}"

@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+
 
 def register(subparsers) -> None:
     """Add the ``reproduce`` verb.
@@ -33,10 +35,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models, quick identification study"
     )
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
-    p.add_argument(
-        "--scheduler", metavar="ADDRESS", help="run the points on an existing Dask cluster (tcp://host:port), not --jobs"
-    )
+    add_study_options(p)
     p.add_argument(
         "--subsystem-edges",
         metavar="EDGES",
@@ -72,15 +71,11 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.reporting import figures
     from retrofit_control.reporting.plotting import companion_files
     from retrofit_control.reporting.report import REPRODUCE_FILES, render_report, results_csv, results_json, summary_line
-    from retrofit_control.workflows.parallel import check_jobs, check_scheduler
     from retrofit_control.workflows.sweep import run_experiments
     from retrofit_control.workflows.sweep_config import SweepConfig
 
     # every option and the output folder are checked before the sweep starts
-    check_jobs(args.jobs, name="--jobs")
-    scheduler = getattr(args, "scheduler", None)
-    if scheduler is not None:
-        check_scheduler(scheduler)
+    check_study_options(args, outputs=[args.out])
     label = f"--out {args.out}"
     check_output_dir(args.out, REPRODUCE_FILES, label=label)
     network = {"environment": getattr(args, "environment", None) or "grid"}
@@ -95,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         bar.refresh()
 
     try:
-        results = run_experiments(cfg, jobs=args.jobs, scheduler=scheduler, progress=bar.update, total=total)
+        with study_runner(args, bar.update) as runner:
+            results = run_experiments(cfg, runner=runner, total=total)
     finally:
         bar.close()
     command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"

@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+
 
 def register(subparsers) -> None:
     """Add the ``topologies`` verb.
@@ -34,7 +36,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (replaced whole)")
     p.add_argument("--quick", action="store_true", help="a seeded sample of 150 graphs, three environments (minutes)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (-1: all cores; default 1)")
+    add_study_options(p)
     p.add_argument("--sample", type=int, metavar="N", help="a seeded sample of N graphs instead of all (or --quick's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
     p.add_argument(
@@ -104,9 +106,7 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.sweep_config import SweepConfig
     from retrofit_control.workflows.topologies import run_topology_study
 
-    from . import check_jobs
-
-    check_jobs(args.jobs)
+    check_study_options(args, outputs=[args.out])
     cfg = _config(args)
     label = f"--out {args.out}"
     check_output_dir(args.out, TOPOLOGIES_OWNED, label=label, owned_dirs=TOPOLOGIES_DIRS)  # before the study
@@ -116,17 +116,22 @@ def run(args: argparse.Namespace) -> int:
         bar.total = n
         bar.refresh()
 
+    def grow(n: int) -> None:  # the reproductions' points join the bar
+        total(bar.total + n)
+
+    runner = study_runner(args, bar.update)  # one runner (and one Dask connection) for the whole run
     try:
-        study = run_topology_study(cfg, jobs=args.jobs, progress=bar.update, total=total)
-        # the candidate's and topology A's reproductions, on the primary environment
-        base = SweepConfig.quick if args.quick else SweepConfig
-        repro = {}
-        for name, edges in (("candidate", study["candidate"]), ("topology_a", study["topology_a"])):
-            rcfg = base(subsystem_edges=edges, environment=cfg.environments[0], identification=None)
-            bar.set_description(f"reproduce {name}")
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                repro[name] = run_experiments(rcfg, jobs=args.jobs)
+        with runner:
+            study = run_topology_study(cfg, runner=runner, total=total)
+            # the candidate's and topology A's reproductions, on the primary environment
+            base = SweepConfig.quick if args.quick else SweepConfig
+            repro = {}
+            for name, edges in (("candidate", study["candidate"]), ("topology_a", study["topology_a"])):
+                rcfg = base(subsystem_edges=edges, environment=cfg.environments[0], identification=None)
+                bar.set_description(f"reproduce {name}")
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    repro[name] = run_experiments(rcfg, runner=runner, total=grow)
     finally:
         bar.close()
     command = "retrofit topologies" + (" --quick" if args.quick else "") + f" --out {args.out}"

@@ -23,6 +23,10 @@ from retrofit_control.model.random_environments import random_environments
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 from retrofit_control.synthesis.sampled import as_sampled_controller
+from retrofit_control.workflows.parallel import StudyRunner
+
+#: Environments per task of a check: fixed, so that a task cache is reused whatever the number of workers.
+CHECK_CHUNK = 5
 
 
 @dataclass(frozen=True)
@@ -227,6 +231,10 @@ def check_controller(
     seed: int = 0,
     *,
     max_order: int = 8,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    cache: str | os.PathLike | None = None,
+    runner: StudyRunner | None = None,
 ) -> CheckResult:
     """Empirical check of Definition 2.1: is the loop stable under every admissible environment tried?
 
@@ -258,6 +266,12 @@ def check_controller(
         Seed of the random environments.
     max_order : int
         Largest order of the random dynamic environments.
+    jobs, scheduler, cache : optional
+        The loops are judged in chunks of :data:`CHECK_CHUNK` environments, tasks of a
+        :class:`~retrofit_control.workflows.parallel.StudyRunner` (local processes, a Dask cluster, a task
+        cache); the rows are the serial run's whatever the backend.
+    runner : StudyRunner, optional
+        Run the chunks on this runner instead.
 
     Returns
     -------
@@ -281,13 +295,22 @@ def check_controller(
         envs.append((case.files["environment"] or "environment", "given", case.environment))
     for re_ in random_environments(G, n_environments, seed=seed, reference=case.environment, max_order=max_order):
         envs.append((re_.environment.name, re_.family, re_.environment))
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
+    chunks = [(G, K, envs[i : i + CHECK_CHUNK]) for i in range(0, len(envs), CHECK_CHUNK)]
+    rows = [row for part in runner.map(_check_chunk, chunks) for row in part]
+    Ts = getattr(K, "sample_time", None)
+    return CheckResult(rows=rows, seed=seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
+
+
+def _check_chunk(task: tuple) -> list[CheckRow]:
+    """The rows of one chunk ``(G, K, [(name, family, Ḡ), ...])`` of a check (a task of the runner)."""
+    G, K, envs = task
     rows = []
     for name, family, E in envs:
         v = evaluate_loop(G, E, K)
         rows.append(CheckRow(name, family, E.n_states, v.stable, float(v.max_real), float(v.hinf), v.worst_eigenvalue,
                              verdict=v.status, reason=v.reason, certified=bool(v.verdict and v.verdict.certified)))
-    Ts = getattr(K, "sample_time", None)
-    return CheckResult(rows=rows, seed=seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
+    return rows
 
 
-__all__ = ["CheckResult", "CheckRow", "check_controller", "check_counts"]
+__all__ = ["CHECK_CHUNK", "CheckResult", "CheckRow", "check_controller", "check_counts"]

@@ -53,7 +53,7 @@ from retrofit_control.synthesis.retrofit import retrofit_controller
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid_contingencies import islanded
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 from retrofit_control.workflows.results import to_jsonable
 
 
@@ -468,6 +468,7 @@ def run_events(
     jobs: int = 2,
     progress: Callable[[int], None] | None = None,
     total: Callable[[int], None] | None = None,
+    runner: StudyRunner | None = None,
 ) -> dict:
     """ΔP_m events and grid-side faults at every generator with every variant (module docstring).
 
@@ -493,6 +494,8 @@ def run_events(
         Called with 1 per finished task.
     total : callable, optional
         Called with the number of tasks once known.
+    runner : StudyRunner, optional
+        Run the tasks on this runner (its jobs, scheduler, task cache and progress) instead.
 
     Returns
     -------
@@ -517,7 +520,9 @@ def run_events(
                         b in set(arrays_for)) for b in chosen for e in events]  # fmt: skip
     if total:
         total(len(tasks))
-    done = run_tasks(_event_task, tasks, jobs=jobs, progress=progress)
+    runner = runner or StudyRunner(jobs=jobs, progress=progress)
+    runner_start = runner.timing()
+    done = run_tasks(_event_task, tasks, runner=runner)
     gens: dict = {}
     arrays: dict = {}
     for rec in done:
@@ -557,7 +562,7 @@ def run_events(
         "no_harm": dict(NO_HARM),
         "generators": glist,
         "summary": summarize(glist, variants, limits),
-        "timing": {"total_seconds": time.perf_counter() - t0},
+        "timing": {"total_seconds": time.perf_counter() - t0, **runner.timing(since=runner_start)},
     }
     out = to_jsonable(out)
     out["_arrays"] = arrays

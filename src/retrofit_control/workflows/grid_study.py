@@ -48,7 +48,7 @@ from retrofit_control.version import __version__
 from retrofit_control.workflows.grid_contingencies import judge_contingencies
 from retrofit_control.workflows.grid_events import EVENTS, VARIANTS, first_synchronous_fault, run_events
 from retrofit_control.workflows.grid_export import GRID_ALPHA, nominal_system
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 from retrofit_control.workflows.results import to_jsonable
 
 #: Models whose modeling error is reported for every generator.
@@ -254,6 +254,7 @@ def run_study(
     alpha: float = GRID_ALPHA,
     progress: Callable[[int], None] | None = None,
     total: Callable[[int], None] | None = None,
+    runner: StudyRunner | None = None,
 ) -> dict:
     """Run the study (module docstring) and return its results (``results.json`` plus arrays for the figures).
 
@@ -271,13 +272,17 @@ def run_study(
         Called with 1 per finished task (generator, contingency, simulation).
     total : callable, optional
         Called with the number of tasks once known.
+    runner : StudyRunner, optional
+        Run the tasks on this runner (its jobs, scheduler, task cache and progress) instead.
 
     Returns
     -------
     dict
         JSON-ready except the key ``"_arrays"`` (fault trajectories, written to ``fault.npz``).
     """
-    tick = progress or (lambda k: None)
+    runner = runner or StudyRunner(jobs=jobs, progress=progress)
+    runner_start = runner.timing()
+    tick = runner.progress
     t_start = time.perf_counter()
     timing = {}
     t0 = time.perf_counter()
@@ -292,7 +297,7 @@ def run_study(
         total(ng + n_n1 * (grid.n_branches + 2) + n_sims)
     design_models = QUICK_DESIGN_MODELS if quick else DESIGN_MODELS
     t0 = time.perf_counter()
-    gens = run_tasks(_generator, [_GenTask(ps, k, design_models, alpha) for k in range(ng)], jobs=jobs, progress=tick)
+    gens = run_tasks(_generator, [_GenTask(ps, k, design_models, alpha) for k in range(ng)], runner=runner)
     timing["generators_s"] = time.perf_counter() - t0
     ranked = sorted(range(ng), key=lambda k: -gens[k]["benefit"])
     top = [k for k in ranked if gens[k]["benefit"] > 0][:n_n1]
@@ -301,7 +306,7 @@ def run_study(
     for k in top:
         split = split_at_generator(ps, k)
         K, S = gens[k]["_controllers"]
-        rows = judge_contingencies(split, K, S, jobs=jobs, progress=tick)
+        rows = judge_contingencies(split, K, S, runner=runner)
         adm = [r for r in rows if r.admissible]
         n1[k] = rows
         gens[k]["n1_summary"] = {
@@ -324,7 +329,7 @@ def run_study(
         if sc is None:
             continue
         tick(1)
-        rest = run_tasks(_fault_run, [(ps, sc, K, k), (ps, sc, S, k)], jobs=jobs, progress=tick)
+        rest = run_tasks(_fault_run, [(ps, sc, K, k), (ps, sc, S, k)], runner=runner)
         runs = {}
         for name, r in zip(("none", "retrofit", "simple"), (r0, *rest)):
             if isinstance(r, str):
@@ -347,12 +352,13 @@ def run_study(
     if fault is not None:
         t0 = time.perf_counter()
         sub = dict(QUICK_EVENTS) if quick else {}
-        events = run_events(ps, generators=[fault["generator_bus"]], arrays_for=[fault["generator_bus"]], jobs=jobs,
-                            progress=tick, **sub)  # fmt: skip
+        events = run_events(ps, generators=[fault["generator_bus"]], arrays_for=[fault["generator_bus"]], runner=runner,
+                            **sub)  # fmt: skip
         for key, val in events.pop("_arrays").items():
             arrays[f"events__{key}"] = val
         timing["events_s"] = time.perf_counter() - t0
     timing["total_seconds"] = time.perf_counter() - t_start
+    timing.update(runner.timing(since=runner_start))
     eig = np.linalg.eigvals(lin.A)
     results = {
         "retrofit_control_version": __version__,

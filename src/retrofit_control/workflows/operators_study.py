@@ -38,7 +38,7 @@ from retrofit_control.workflows.operators import (
     operators_point,
 )
 from retrofit_control.workflows.operators_claims import CLAIMS, IDENTITY_TOL, judge
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 from retrofit_control.workflows.results import to_jsonable
 
 #: Frequencies of the identification figure's spectra.
@@ -270,6 +270,9 @@ def run_operators_study(
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
     total: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
+    cache: str | None = None,
+    runner: StudyRunner | None = None,
 ) -> dict:
     """Run the study: every point, the exact-model case and the identification check; judge the claims.
 
@@ -281,6 +284,10 @@ def run_operators_study(
         Worker processes (:func:`~retrofit_control.workflows.parallel.run_tasks`).
     progress, total : callable, optional
         ``progress(k)`` after each finished task; ``total(n)`` once with the number of tasks.
+    scheduler, cache : optional
+        A Dask scheduler and a task cache folder (:class:`~retrofit_control.workflows.parallel.StudyRunner`).
+    runner : StudyRunner, optional
+        Run the tasks on this runner (its jobs, scheduler, cache and progress) instead.
 
     Returns
     -------
@@ -295,7 +302,9 @@ def run_operators_study(
     tasks += [("point", t) for t in cfg.tasks()]
     if total is not None:
         total(len(tasks))
-    results = run_tasks(_dispatch, tasks, jobs=jobs, progress=progress)
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
+    runner_start = runner.timing()
+    results = run_tasks(_dispatch, tasks, runner=runner)
     exact, ident, points = results[0], results[1], results[2:]
     claims = judge(points, ident, exact)
     return to_jsonable({
@@ -303,7 +312,7 @@ def run_operators_study(
                      "exact": list(cfg.exact), "identification": dict(cfg.identification), "identity_tol": IDENTITY_TOL,
                      "omega": [float(OMEGA[0]), float(OMEGA[-1]), len(OMEGA)]},
         "points": points, "exact": exact, "identification": ident, "claims": claims,
-        "timing": {"total_seconds": time.perf_counter() - t0, "jobs": jobs},
+        "timing": {"total_seconds": time.perf_counter() - t0, **runner.timing(since=runner_start)},
     })
 
 

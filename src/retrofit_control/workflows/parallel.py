@@ -1,6 +1,14 @@
-"""Run independent sweep points serially, on local processes (joblib) or on a Dask cluster.
+"""The one study runner: independent tasks serially, on local processes (joblib) or on a Dask cluster.
 
-Results come back in the order of the tasks, identical to the serial run whatever the backend.
+Every study verb (``reproduce``, ``topologies``, ``operators``, ``grid study|contingencies|events``,
+``check``) runs its tasks through :class:`StudyRunner` (or :func:`run_tasks`, a one-call wrapper): tasks →
+serial, local processes (``jobs``) or a Dask cluster (``scheduler``: an address, a client, or ``local:N``)
+→ results in task order, identical to the serial run whatever the backend → the study's one atomic output
+writer.  With ``cache`` (a folder, :class:`~retrofit_control.files.task_cache.TaskCache`) each finished
+task's result is stored as soon as it arrives, under a content hash of (function, arguments, version), and
+read back on a rerun: an interrupted or extended study computes only the tasks it has not finished.  The
+runner counts ``cached_tasks`` and ``computed_tasks`` and knows the real number of workers
+(:meth:`StudyRunner.timing`).
 
 Worker processes never outlive the run: when the run is interrupted (Ctrl-C, or SIGTERM, which the
 CLI turns into the same exception) or a task fails, joblib kills the workers before the exception
@@ -11,14 +19,16 @@ worker prints a traceback.
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import signal
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TypeVar
 
 from retrofit_control.defaults import JOBS_PER_CORE
 from retrofit_control.errors import ConfigError
+from retrofit_control.files.task_cache import TaskCache, task_key
 from retrofit_control.linalg.blas import call_pinned, single_blas_thread
 
 T = TypeVar("T")
@@ -27,6 +37,8 @@ R = TypeVar("R")
 #: Dask scheduler addresses accepted by ``scheduler``: ``protocol://host:port`` (or an in-process ``inproc://``).
 SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})/?$")
 INPROC_ADDRESS = re.compile(r"^inproc://\S+$")
+#: ``local:N``: a Dask ``LocalCluster`` of N single-threaded worker processes, started for the run.
+LOCAL_CLUSTER = re.compile(r"^local:(\d+)$")
 
 
 def max_jobs() -> int:
@@ -65,12 +77,13 @@ def check_jobs(jobs: object, *, name: str = "jobs") -> int:
 
 
 def check_scheduler(scheduler: object) -> None:
-    """Refuse a Dask scheduler address that is not ``protocol://host:port`` (a ``distributed.Client`` passes).
+    """Refuse a Dask scheduler that is not ``protocol://host:port``, ``local:N`` or a ``distributed.Client``.
 
     Parameters
     ----------
     scheduler : str or distributed.Client
-        The address (``--scheduler``) or a client.
+        The address (``--scheduler``), ``local:N`` (a local cluster of N single-threaded workers, N from 1
+        to :func:`max_jobs`) or a client.
 
     Raises
     ------
@@ -80,11 +93,19 @@ def check_scheduler(scheduler: object) -> None:
     if isinstance(scheduler, str):
         if INPROC_ADDRESS.match(scheduler):
             return
+        local = LOCAL_CLUSTER.match(scheduler)
+        if local:
+            if not 1 <= int(local.group(1)) <= max_jobs():
+                raise ConfigError(
+                    f"--scheduler {scheduler!r}: a local cluster needs 1 to {max_jobs()} workers on this machine, "
+                    "e.g. local:2"
+                )
+            return
         m = SCHEDULER_ADDRESS.match(scheduler)
         if not m or not 0 < int(m.group(3)) < 65536:
             raise ConfigError(
                 f"--scheduler {scheduler!r} is not a Dask scheduler address; give protocol://host:port, "
-                "e.g. tcp://127.0.0.1:8786"
+                "e.g. tcp://127.0.0.1:8786, or local:N for a local cluster of N workers"
             )
         return
     try:
@@ -102,8 +123,10 @@ def run_tasks(
     jobs: int = 1,
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
+    cache: str | os.PathLike | TaskCache | None = None,
+    runner: StudyRunner | None = None,
 ) -> list[R]:
-    """Map ``func`` over ``tasks``.
+    """Map ``func`` over ``tasks`` (one :meth:`StudyRunner.map`).
 
     Parameters
     ----------
@@ -114,10 +137,15 @@ def run_tasks(
     jobs : int
         Local worker processes (joblib, ``loky`` backend); 1 runs in this process. ``-1``: all cores.
     scheduler : str, optional
-        Address of an existing Dask scheduler (``tcp://host:port``) or a ``distributed.Client``;
+        Address of an existing Dask scheduler (``tcp://host:port``), ``local:N`` or a ``distributed.Client``;
         overrides ``jobs``.
     progress : callable, optional
-        Called with the number of finished tasks (1 each time) as they complete.
+        Called with the number of finished tasks as they complete (the cached ones at once).
+    cache : path-like or TaskCache, optional
+        A task cache folder (:mod:`retrofit_control.files.task_cache`): finished tasks are read from it,
+        the others computed and stored.
+    runner : StudyRunner, optional
+        Run on this runner instead (``jobs``, ``scheduler``, ``progress`` and ``cache`` are then its own).
 
     Returns
     -------
@@ -130,29 +158,209 @@ def run_tasks(
         A bad ``jobs`` (:func:`check_jobs`) or ``scheduler`` (:func:`check_scheduler`), or a scheduler
         that cannot be reached.
     """
-    tasks = list(tasks)
-    tick = progress or (lambda k: None)
-    if scheduler is not None:
-        check_scheduler(scheduler)
-        return _run_dask(func, tasks, scheduler, tick)
-    n_jobs = 1 if jobs is None else check_jobs(jobs)
-    if n_jobs == 1 or len(tasks) <= 1:
-        out = []
-        with single_blas_thread():
-            for t in tasks:
-                out.append(func(t))
-                tick(1)
-        return out
-    from joblib import Parallel, delayed
+    if runner is not None:
+        return runner.map(func, tasks)
+    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress) as own:
+        return own.map(func, tasks)
 
-    results: list[R] = []
-    parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator")
-    with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
-        outputs = parallel(delayed(call_pinned)(func, t) for t in tasks)
-    for r in outputs:  # an exception here (KeyboardInterrupt included) makes joblib kill the workers
-        results.append(r)
-        tick(1)
-    return results
+
+class StudyRunner:
+    """The runner of a study: its backend, its task cache and its counts, shared by the study's stages.
+
+    Used as a context manager, a Dask connection (and the ``local:N`` cluster) is opened once for all the
+    :meth:`map` calls and closed at the end; otherwise each :meth:`map` opens and closes its own.
+
+    Parameters
+    ----------
+    jobs : int
+        Local worker processes (:func:`check_jobs`); 1 runs in this process.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address, ``local:N`` or a client (:func:`check_scheduler`); overrides ``jobs``.
+    cache : path-like or TaskCache, optional
+        The task cache folder.
+    progress : callable, optional
+        Called with the number of tasks finished (computed or read from the cache).
+    """
+
+    def __init__(
+        self,
+        *,
+        jobs: int | None = 1,
+        scheduler: object = None,
+        cache: str | os.PathLike | TaskCache | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> None:
+        self.scheduler = scheduler
+        if scheduler is not None:
+            check_scheduler(scheduler)
+            self.jobs = 1
+        else:
+            self.jobs = 1 if jobs is None else check_jobs(jobs)
+        if cache is None or isinstance(cache, TaskCache):
+            self.cache = cache
+        else:
+            self.cache = TaskCache(cache)
+        self.progress = progress or (lambda k: None)
+        self.cached_tasks = 0
+        self.computed_tasks = 0
+        self.workers = self.jobs if scheduler is None else None
+        self._client = None
+        self._cluster = None
+        self._entered = False
+
+    # ------------------------------------------------------------------------------ lifetime
+    def __enter__(self) -> StudyRunner:
+        self._entered = True
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self._entered = False
+        self.close()
+        return False
+
+    def close(self) -> None:
+        """Close the Dask connection and the ``local:N`` cluster this runner opened (a given client stays open)."""
+        client, cluster = self._client, self._cluster
+        self._client = self._cluster = None
+        if client is not None and client is not self.scheduler:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+    def timing(self, since: dict | None = None) -> dict:
+        """The runner's part of a study's ``timing``.
+
+        Parameters
+        ----------
+        since : dict, optional
+            An earlier ``timing()``: count only the tasks since then (one study of several on a runner).
+
+        Returns
+        -------
+        dict
+            ``jobs`` (the real number of workers: the Dask worker threads under a scheduler), ``scheduler``
+            (``None``, ``"local:N"`` or ``"cluster"``), ``cached_tasks`` and ``computed_tasks``.
+        """
+        kind = None if self.scheduler is None else (self.scheduler if isinstance(self.scheduler, str)
+                                                    and LOCAL_CLUSTER.match(self.scheduler) else "cluster")  # fmt: skip
+        since = since or {}
+        return {"jobs": self.workers if self.workers is not None else self.jobs, "scheduler": kind,
+                "cached_tasks": self.cached_tasks - since.get("cached_tasks", 0),
+                "computed_tasks": self.computed_tasks - since.get("computed_tasks", 0)}  # fmt: skip
+
+    # ---------------------------------------------------------------------------------- work
+    def map(self, func: Callable[[T], R], tasks: Sequence[T] | Iterable[T]) -> list[R]:
+        """``[func(t) for t in tasks]`` in task order: cached tasks read back, the others computed (and stored).
+
+        Parameters
+        ----------
+        func : callable
+            A picklable (module-level) function of one task.
+        tasks : sequence
+            Independent work items (picklable; hashable by
+            :func:`~retrofit_control.files.task_cache.canonical_bytes` with a cache).
+
+        Returns
+        -------
+        list
+            The results, in task order.
+        """
+        tasks = list(tasks)
+        results: list = [None] * len(tasks)
+        todo = list(range(len(tasks)))
+        keys: list[str] = []
+        if self.cache is not None:
+            keys = [task_key(func, t) for t in tasks]
+            todo = []
+            for i, k in enumerate(keys):
+                hit, value = self.cache.get(k)
+                if hit:
+                    results[i] = value
+                else:
+                    todo.append(i)
+            n_hit = len(tasks) - len(todo)
+            self.cached_tasks += n_hit
+            if n_hit:
+                self.progress(n_hit)
+        try:
+            for j, r in self._compute(func, [tasks[i] for i in todo]):
+                i = todo[j]
+                results[i] = r
+                if self.cache is not None:
+                    self.cache.put(keys[i], func, r)  # at once: an interruption keeps every finished task
+                self.computed_tasks += 1
+                self.progress(1)
+        finally:
+            if not self._entered:
+                self.close()
+        return results
+
+    def _compute(self, func, tasks) -> Iterator[tuple[int, object]]:
+        """(index, result) pairs as the tasks finish (in any order)."""
+        if not tasks:
+            return
+        if self.scheduler is not None:
+            yield from self._dask(func, tasks)
+            return
+        if self.jobs == 1 or len(tasks) <= 1:
+            with single_blas_thread():
+                for j, t in enumerate(tasks):
+                    yield j, func(t)
+            return
+        from joblib import Parallel, delayed
+
+        parallel = Parallel(n_jobs=self.jobs, backend="loky", return_as="generator_unordered")
+        with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
+            outputs = parallel(delayed(_indexed)(func, j, t) for j, t in enumerate(tasks))
+        yield from outputs  # an exception here (KeyboardInterrupt included) makes joblib kill the workers
+
+    def _connect(self):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover
+            raise ConfigError("--scheduler needs dask.distributed: pip install 'retrofit-control[dask]'") from exc
+        if self._client is not None:
+            return self._client
+        scheduler = self.scheduler
+        if isinstance(scheduler, Client):
+            self._client = scheduler
+        else:
+            local = LOCAL_CLUSTER.match(scheduler)
+            try:
+                if local:
+                    with _sigint_blocked(resource_trackers=False):  # the workers keep SIGINT blocked
+                        self._cluster = LocalCluster(n_workers=int(local.group(1)), threads_per_worker=1,
+                                                     processes=True, dashboard_address=None,
+                                                     silence_logs=logging.ERROR)  # fmt: skip
+                    self._client = Client(self._cluster)
+                else:
+                    self._client = Client(scheduler, timeout="10s")
+            except (OSError, ValueError, TypeError) as exc:  # unreachable, refused, malformed
+                self.close()
+                reason = " ".join(str(exc).split())
+                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {reason}") from exc
+        return self._client
+
+    def _dask(self, func, tasks) -> Iterator[tuple[int, object]]:
+        from distributed import as_completed
+
+        client = self._connect()
+        n_threads = sum(client.nthreads().values())
+        self.workers = max(self.workers or 0, n_threads)
+        # one submit per task with a decreasing priority: the workers take them in task order (a study puts
+        # its longest tasks first), as the local processes do
+        futures = [client.submit(call_pinned, func, t, pure=False, priority=len(tasks) - j) for j, t in enumerate(tasks)]
+        index = {f.key: j for j, f in enumerate(futures)}
+        try:
+            for fut in as_completed(futures):
+                yield index[fut.key], fut.result()
+        finally:
+            client.cancel([f for f in futures if not f.done()])
+
+
+def _indexed(func, j, task):
+    """``(j, func(task))`` with BLAS pinned to one thread: a result of an unordered run, with its place."""
+    return j, call_pinned(func, task)
 
 
 class _sigint_blocked:  # noqa: N801 - a context manager used like a function
@@ -162,15 +370,19 @@ class _sigint_blocked:  # noqa: N801 - a context manager used like a function
     own process (``pthread_sigmask(SIG_UNBLOCK)``), which would undo the block for the workers after it.
     """
 
+    def __init__(self, resource_trackers: bool = True) -> None:
+        self.resource_trackers = resource_trackers
+
     def __enter__(self):
         self.old = None
         if hasattr(signal, "pthread_sigmask"):
-            import multiprocessing.resource_tracker
+            if self.resource_trackers:
+                import multiprocessing.resource_tracker
 
-            from joblib.externals.loky.backend import resource_tracker
+                from joblib.externals.loky.backend import resource_tracker
 
-            multiprocessing.resource_tracker.ensure_running()
-            resource_tracker.ensure_running()
+                multiprocessing.resource_tracker.ensure_running()
+                resource_tracker.ensure_running()
             self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         return self
 
@@ -180,25 +392,4 @@ class _sigint_blocked:  # noqa: N801 - a context manager used like a function
         return False
 
 
-def _run_dask(func, tasks, scheduler, tick):
-    try:
-        from distributed import Client, as_completed
-    except ImportError as exc:  # pragma: no cover
-        raise ConfigError("--scheduler needs dask.distributed: pip install 'retrofit-control[dask]'") from exc
-    own = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout="10s") if own else scheduler
-    except (OSError, ValueError, TypeError) as exc:  # unreachable, refused, malformed
-        reason = " ".join(str(exc).split())
-        raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {reason}") from exc
-    try:
-        futures = client.map(call_pinned, [func] * len(tasks), tasks, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        results: list = [None] * len(tasks)
-        for fut in as_completed(futures):
-            results[index[fut.key]] = fut.result()
-            tick(1)
-        return results
-    finally:
-        if own:
-            client.close()
+__all__ = ["LOCAL_CLUSTER", "StudyRunner", "check_jobs", "check_scheduler", "max_jobs", "run_tasks"]

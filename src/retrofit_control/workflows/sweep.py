@@ -39,7 +39,7 @@ from retrofit_control.defaults import EPS_N, EPS_X
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.workflows.claims import identification_claims, judge_claims
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 from retrofit_control.workflows.sweep_config import (
     DC_ALPHA,
     FIG4_KC,
@@ -57,6 +57,8 @@ def run_experiments(
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
     total: Callable[[int], None] | None = None,
+    cache: str | None = None,
+    runner: StudyRunner | None = None,
 ) -> dict:
     """Run every experiment of Sections 2.3 and 4 (Figs. 4, 7, 8, 9 and the extra tables).
 
@@ -70,6 +72,10 @@ def run_experiments(
         Called with the number of finished points.
     total : callable, optional
         Called once with the total number of points, before the first one runs.
+    cache : path-like, optional
+        A task cache folder (:mod:`retrofit_control.files.task_cache`): finished points are read back.
+    runner : StudyRunner, optional
+        Run the points on this runner (its jobs, scheduler, cache and progress) instead.
 
     Returns
     -------
@@ -113,9 +119,9 @@ def run_experiments(
     n_points = sum(len(g) for g in groups[1:])
     if total:
         total(len(designs_tasks) + len(ident_tasks) + n_points)
-    kw = {"jobs": jobs, "progress": progress}
-    if scheduler is not None:
-        kw["scheduler"] = scheduler
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
+    kw = {"runner": runner}
+    runner_start = runner.timing()
     designs = run_tasks(compute_point, designs_tasks, **kw)
     none_design = {t["alpha"]: k for t, k in zip(designs_tasks, designs)}
     for task in perf_tasks + resp_tasks:
@@ -156,7 +162,7 @@ def run_experiments(
             "sweep_seconds": t_end - t_designs,
             "total_seconds": t_end - t_start,
             "identification_seconds": identification["seconds"] if identification else None,
-            "jobs": jobs,
+            **runner.timing(since=runner_start),
         },
         "identification": identification,
         "responses": responses,

@@ -51,7 +51,7 @@ from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
 from retrofit_control.workflows.claims import COMPARABLE_RTOL, PAPER_CLAIM_IDS, judge_claim, judge_claims
-from retrofit_control.workflows.parallel import run_tasks
+from retrofit_control.workflows.parallel import StudyRunner, run_tasks
 from retrofit_control.workflows.results import to_jsonable
 from retrofit_control.workflows.sweep import run_experiments
 from retrofit_control.workflows.sweep_config import (
@@ -426,6 +426,9 @@ def run_topology_study(
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
     total: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
+    cache: str | None = None,
+    runner: StudyRunner | None = None,
 ) -> dict:
     """Judge the topology-dependent claims over subsystem graphs and environment families (module docstring).
 
@@ -439,6 +442,10 @@ def run_topology_study(
         Called with the number of finished tasks.
     total : callable, optional
         Called with the number of tasks known so far, each time a stage adds tasks.
+    scheduler, cache : optional
+        A Dask scheduler and a task cache folder (:class:`~retrofit_control.workflows.parallel.StudyRunner`).
+    runner : StudyRunner, optional
+        Run the tasks on this runner (its jobs, scheduler, cache and progress) instead.
 
     Returns
     -------
@@ -468,7 +475,9 @@ def run_topology_study(
         if total:
             total(n_total)
 
-    kw = {"jobs": jobs, "progress": progress}
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
+    kw = {"runner": runner}
+    runner_start = runner.timing()
     # stage 1: the environments' own claims and the first pass over every graph
     env_tasks = [{"kind": "environment", "environment": e} for e in envs]
     fp_tasks = [
@@ -580,7 +589,7 @@ def run_topology_study(
             "robust_seconds": t_rob,
             "robust_runs": len(rob_tasks) + len(rfp_tasks),
             "total_seconds": time.perf_counter() - t0,
-            "jobs": jobs,
+            **runner.timing(since=runner_start),
         },
     }
     result.update(summarize(result))
