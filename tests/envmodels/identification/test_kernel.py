@@ -227,7 +227,7 @@ def test_identify_environment_kernel_on_the_paper_network():
     assert ident.fit.shape == (3,) and np.all(np.isfinite(ident.fit))
     # the realization is ERA on the posterior mean: the same Hankel singular values
     H = ident.posterior.markov.transpose(1, 2, 0)
-    ref = np.linalg.svd(np.block([[H[:, :, 1 + i + j] for j in range(20)] for i in range(20)]), compute_uv=False)
+    ref = np.linalg.svd(np.block([[H[:, :, 1 + i + j] for j in range(30)] for i in range(30)]), compute_uv=False)
     assert np.allclose(ident.singular_values[:10], ref[:10], rtol=1e-8)
 
 

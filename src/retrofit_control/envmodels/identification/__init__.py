@@ -15,6 +15,10 @@ Modules
 :mod:`.era`
     ``method="era"``: least-squares ARX Markov parameters (:func:`arx_markov`) and the eigensystem
     realization algorithm.
+:mod:`.kernel`
+    ``method="kernel"``: kernel-regularized FIR impulse response (TC, DC, stable-spline priors,
+    hyperparameters by marginal likelihood) and its posterior (:func:`kernel_impulse_response`,
+    :class:`KernelEstimate`).
 :mod:`.moesp`
     ``method="n4sid"``: the PO-MOESP subspace method, with B, D by least squares.
 :mod:`.order`
@@ -56,6 +60,7 @@ from retrofit_control.envmodels.identification.identify import (
     IdentifiedModel,
     identify_environment,
 )
+from retrofit_control.envmodels.identification.kernel import KERNELS, KernelEstimate, kernel_impulse_response
 from retrofit_control.envmodels.identification.order import GAP_RATIO, select_order
 from retrofit_control.envmodels.identification.steady_state import dc_gain, impose_dc_constraint, momentum_residual
 from retrofit_control.envmodels.identification.validation import (
@@ -75,6 +80,8 @@ __all__ = [
     "MIN_SAMPLES",
     "ExperimentData",
     "IdentifiedModel",
+    "KERNELS",
+    "KernelEstimate",
     "arx_markov",
     "as_experiments",
     "continuous_to_discrete",
@@ -85,6 +92,7 @@ __all__ = [
     "identify_environment",
     "impose_dc_constraint",
     "is_stable_model",
+    "kernel_impulse_response",
     "momentum_residual",
     "preprocess_experiments",
     "select_order",

@@ -239,8 +239,10 @@ def markov_realization(H: np.ndarray, max_order: int, order: int | None, sv_rtol
     import control
 
     q, m = H.shape[0], H.shape[1]
-    _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)
-    S = np.asarray(S)
-    r = choose_order(S, order, max_order, sv_rtol, min(q, m) * h_rows)
-    sysd, _ = control.eigensys_realization(H, r, m=h_rows, n=h_rows)
-    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), S, r
+    if order is None:
+        _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)
+        r = choose_order(np.asarray(S), order, max_order, sv_rtol, min(q, m) * h_rows)
+    else:  # a given order is checked without the singular values: one SVD suffices
+        r = choose_order(np.zeros(0), order, max_order, sv_rtol, min(q, m) * h_rows)
+    sysd, S = control.eigensys_realization(H, r, m=h_rows, n=h_rows)
+    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), np.asarray(S), r
