@@ -240,7 +240,8 @@ def identify_environment(
         ARX order for the Markov parameters (ERA; default 30, lowered for short records so that there are
         at least three equations per parameter).
     horizon : int, optional
-        Block rows of the Hankel matrices (ERA: default 60; MOESP: default max(2·max_order, 30)).
+        Block rows of the Hankel matrices (ERA: default 60; MOESP: default max(2·max_order, 30); kernel:
+        n_lags/2).
     on_negative_real : {"drop", "error"}
         Eigenvalues of A_d on the negative real axis: remove those modes (warning) or refuse.
     feedthrough : array, optional

@@ -6,7 +6,7 @@ estimated as a long FIR model, v_k = Σ_{i=i₀..n} h_i w_{k−i} + e_k, whose c
 46(1); Chen, Ohlsson & Ljung 2012, Automatica 48(8), "On the estimation of transfer functions,
 regularizations and Gaussian processes — Revisited").  The posterior mean is the regularized least squares
 estimate θ̂ = (ΦᵀΦ + σ²P⁻¹)⁻¹Φᵀy; the hyperparameters η and the noise variance σ² maximize the marginal
-likelihood p(y | η, σ²) = N(y; 0, ΦPΦᵀ + σ²I) (empirical Bayes).
+likelihood p(y; η, σ²) = N(y; 0, ΦPΦᵀ + σ²I) (empirical Bayes).
 
 Kernels (:data:`KERNELS`; lags i, j ≥ 1, one kernel with its own hyperparameters per input channel,
 block-diagonal over the inputs, estimated separately for every output channel):
@@ -405,7 +405,7 @@ def _optimize(prob: _Problem, n_starts: int, maxiter: int) -> tuple[np.ndarray, 
             continue
         res = minimize(fun, pts[int(idx)], jac=jac, method="L-BFGS-B", bounds=bounds,
                        options={"maxiter": maxiter, "eps": 1e-6, "ftol": 1e-9, "gtol": 1e-3})
-        if np.isfinite(res.fun) and res.fun < best_f:
+        if np.isfinite(res.fun) and res.fun <= best_f:  # L-BFGS-B does not go above its start
             best_x, best_f, converged = np.asarray(res.x), float(res.fun), bool(res.success)
     return best_x, best_f, converged
 
@@ -440,7 +440,7 @@ class KernelEstimate:
     noise_variance : numpy.ndarray
         σ² per output channel (the marginal-likelihood estimate).
     log_marginal_likelihood : numpy.ndarray
-        log p(y | η̂, σ̂²) per output channel.
+        log p(y; η̂, σ̂²) per output channel.
     collapsed : numpy.ndarray
         Bool (dim v, dim w): that input's kernel was switched off (prior output variance below
         :data:`COLLAPSE_RTOL` of the noise variance): no detectable response from that input.
@@ -586,9 +586,10 @@ def default_horizon(n_lags: int, order: int, min_dim: int) -> int:
     """Block rows of the ERA Hankel matrix on the n_lags + 1 kernel Markov parameters: n_lags // 2.
 
     The whole estimated response enters the Hankel matrix (2·horizon ≤ n_lags).  Measured on the 68-bus
-    split at generator 9 (200 s, 40 dB, 600 lags, order 8, seeds 0 and 1): horizon 300 gave the retrofit
-    ‖T_zd‖∞ 1.44e-3 and 1.32e-3, horizon 200 gave 2.46e-3 and 1.74e-3, horizon 100 2.12e-3 and 1.62e-3
-    (no control: 2.05e-3).  Raised to what ``order`` needs when the lags are few.
+    split at generator 9 (``python benchmarks/kernel_identification.py --horizons``: 200 s, 40 dB, 600 lags,
+    order 8, seeds 0 and 1): horizon 300 gave the retrofit ‖T_zd‖∞ 1.45e-3 and 1.32e-3, horizon 200 gave
+    2.46e-3 and 1.74e-3, horizon 100 2.12e-3 and 1.62e-3 (no control: 2.05e-3).  Raised to what ``order``
+    needs when the lags are few.
 
     Parameters
     ----------
