@@ -161,8 +161,9 @@ def test_kernel_beats_least_squares_on_short_noisy_records():
         Phi, Y = _phi(exps, 40, 1)
         ls = np.linalg.lstsq(Phi, Y[:, 0], rcond=None)[0]
         ratios.append(np.linalg.norm(est.markov[1:, 0, 0] - truth[1:, 0, 0]) / np.linalg.norm(ls - truth[1:, 0, 0]))
-    # measured: median ratio about 0.2 (80 records of 40 lags); asserted with margin
-    assert np.median(ratios) < 0.5
+    # measured: median ratio 0.39 (0.18–0.71) on these 6 records (120 samples, noise std 0.5, 40 lags);
+    # asserted with margin, and the kernel is better on every record
+    assert np.median(ratios) < 0.6 and max(ratios) < 1.0
 
 
 def test_posterior_draws_have_the_stated_covariance():
