@@ -137,3 +137,13 @@ def test_cache_folder_checks(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert TaskCache(empty).get(task_key(_f, 0)) == (True, 0)  # a cache folder is accepted again
+
+
+def test_python_control_generated_names_are_not_part_of_the_key():
+    control = pytest.importorskip("control")
+    a = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    b = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    assert a.name != b.name  # sys[k] and sys[k+1]: a per-process counter
+    assert task_key(_f, a) == task_key(_f, b)
+    assert task_key(_f, a) != task_key(_f, control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="plant"))
+    assert task_key(_f, a) != task_key(_f, control.ss([[-2.0]], [[1.0]], [[1.0]], [[0.0]]))

@@ -16,7 +16,8 @@ others; the study's output folder is still written whole at the end (the cache l
 * **The key** is a SHA-256 of a canonical encoding of the task (:func:`canonical_bytes`): dicts are
   encoded in their order (which a task may depend on), sets sorted, floats exactly (``float.hex``), NumPy arrays by dtype,
   shape and bytes, dataclasses and plain objects by their class and fields; anything else by its pickle.
-  Equal arguments give equal keys in any process (no dependence on ``PYTHONHASHSEED``).
+  Equal arguments give equal keys in any process (no dependence on ``PYTHONHASHSEED``; python-control's
+  generated system names ``sys[N]``, a per-process counter, are left out).
 * **Scope**: an entry is valid for one version of the package (:data:`retrofit_control.version.__version__`
   is part of the key).  While developing, when the code changes but the version does not, remove the
   folder (``rm -r DIR``) or give a new one.
@@ -32,6 +33,7 @@ import hashlib
 import json
 import os
 import pickle
+import re
 import struct
 import types
 import warnings
@@ -50,6 +52,8 @@ MARKER = "RETROFIT-TASK-CACHE"
 #: Format of the entries (part of the key: a new format never reads old entries).
 CACHE_FORMAT = 1
 _PICKLE_PROTOCOL = 4
+#: python-control's generated system names (``sys[12]``, ``sys[12]$sampled``): a per-process counter, not data.
+_GENERIC_NAME = re.compile(r"sys\[\d+\]")
 
 
 # ------------------------------------------------------------------------------------------- keys
@@ -165,6 +169,9 @@ def _plain_state(obj: object) -> dict | None:
                 state[s] = getattr(obj, s)
     if not state and not hasattr(obj, "__dict__"):
         return None
+    if any(c.__module__.split(".")[0] == "control" for c in type(obj).__mro__):  # python-control numbers its unnamed
+        # systems per process (sys[0], sys[1], ...): the name is a counter, not data
+        state = {k: _GENERIC_NAME.sub("sys[*]", v) if isinstance(v, str) else v for k, v in state.items()}
     return state
 
 

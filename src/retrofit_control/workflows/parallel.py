@@ -23,6 +23,7 @@ import logging
 import os
 import re
 import signal
+import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TypeVar
 
@@ -347,13 +348,16 @@ class StudyRunner:
         client = self._connect()
         n_threads = sum(client.nthreads().values())
         self.workers = max(self.workers or 0, n_threads)
-        # one submit per task with a decreasing priority: the workers take them in task order (a study puts
-        # its longest tasks first), as the local processes do
-        futures = [client.submit(call_pinned, func, t, pure=False, priority=len(tasks) - j) for j, t in enumerate(tasks)]
+        # one map, with keys in task order (the scheduler starts independent tasks of equal priority in key order, so
+        # a study's longest tasks, put first, start first), results fetched in batches as they finish
+        token = uuid.uuid4().hex[:12]
+        keys = [f"retrofit-task-{token}-{j:07d}" for j in range(len(tasks))]
+        futures = client.map(call_pinned, [func] * len(tasks), tasks, key=keys, pure=False)
         index = {f.key: j for j, f in enumerate(futures)}
         try:
-            for fut in as_completed(futures):
-                yield index[fut.key], fut.result()
+            for batch in as_completed(futures, with_results=True).batches():
+                for fut, result in batch:
+                    yield index[fut.key], result
         finally:
             client.cancel([f for f in futures if not f.done()])
 
