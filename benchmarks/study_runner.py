@@ -190,12 +190,16 @@ def measure(reps: int) -> dict:
     run_tasks(compute_topology_task, [{"kind": "full", "edges": graphs[0], "environment": ENVIRONMENTS[0],
                                        "eps": cfg.eps, "modeling_error": env["modeling_error"]}])  # fmt: skip
     c2 = time.perf_counter() - t0
-    o = max(0.0, out["sweep"]["overhead_per_task_s"])
-    out["projection"] = project(c1, c2, o)
+    d = out["dispatch_per_task_s"]
+    o = max(0.0, d["dask_2_workers"] - d["local_jobs2"])  # Dask's extra cost per task, from the empty tasks
+    out["projection_measured_here"] = project(c1, c2, o)
+    e = ENUMERATION  # the per-task costs of the measured enumeration itself (2 workers)
+    out["projection_from_enumeration"] = project(2 * 2410.0 / math.ceil(e["graphs"] / e["chunk"]),
+                                                 2 * 1008.0 / e["full_runs"], o, c_robust=2 * 27.0 / e["robust_runs"])
     return out
 
 
-def project(c_first: float, c_full: float, overhead: float) -> dict:
+def project(c_first: float, c_full: float, overhead: float, *, c_robust: float | None = None) -> dict:
     """``T(N) = T_s + sum_k ceil(n_k / N) (c_k + o)`` for N = 2, 16, 64, 256 (module docstring, step 4).
 
     Parameters
@@ -204,6 +208,8 @@ def project(c_first: float, c_full: float, overhead: float) -> dict:
         Seconds of one first-pass chunk (40 graphs, 2 families) and of one full-claims run, on one worker.
     overhead : float
         The Dask overhead per task (s).
+    c_robust : float, optional
+        Seconds of one robustness run (default ``c_full``).
 
     Returns
     -------
@@ -212,11 +218,11 @@ def project(c_first: float, c_full: float, overhead: float) -> dict:
     """
     e = ENUMERATION
     n_first = math.ceil(e["graphs"] / e["chunk"]) + e["environment_tasks"]
-    stages = [(n_first, c_first), (e["full_runs"], c_full), (e["robust_runs"], c_full)]
+    stages = [(n_first, c_first), (e["full_runs"], c_full), (e["robust_runs"], c_full if c_robust is None else c_robust)]
     rows = {}
     for n in (2, 16, 64, 256):
         rows[n] = e["serial_s"] + sum(math.ceil(k / n) * (c + overhead) for k, c in stages)
-    return {"c_first_pass_chunk_s": c_first, "c_full_run_s": c_full, "overhead_s": overhead,
+    return {"c_first_pass_chunk_s": c_first, "c_full_run_s": c_full, "c_robust_run_s": stages[2][1], "overhead_s": overhead,
             "serial_s": e["serial_s"], "tasks": [k for k, _ in stages], "T_s": rows,
             "measured_enumeration_2_workers_s": e["wall_s"]}  # fmt: skip
 
