@@ -42,9 +42,12 @@ def register(subparsers) -> None:
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
     e = sub.add_parser("export", help="write subsystem.npz, environment.npz and case.toml of one generator")
-    e.add_argument("grid", metavar="GRID", help="ieee68 or a folder of grid CSV files")
-    e.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator (1-16)")
+    e.add_argument("grid", metavar="GRID", help="ieee68, a folder of grid CSV files, or a case read by ANDES: "
+                   "CASE.raw (with --dyr), CASE.xlsx or CASE.json")
+    e.add_argument("--generator", type=_generator_key, required=True, metavar="K",
+                   help="bus number of the generator (1-16), or the ANDES idx of a machine (idx:NAME) where a bus holds two")
     e.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
+    e.add_argument("--dyr", default=None, metavar="FILE", help="the PSS/E dynamic data of a CASE.raw")
     e.add_argument(
         "--model", default=None, help="none | static | balanced_truncation (default) | dc_matched | grounded | identified",
     )
@@ -116,6 +119,14 @@ def register(subparsers) -> None:
     op.set_defaults(func=run_operators)
 
 
+def _generator_key(text: str):
+    """``--generator``: a bus number (int), or an ANDES idx (str, e.g. ``idx:GENROU_2``) of a case read by ANDES."""
+    try:
+        return int(text)
+    except ValueError:
+        return text
+
+
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
 EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz")
 
@@ -145,6 +156,8 @@ def run_export(args: argparse.Namespace) -> int:
     from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.linalg.checks import number_in_range
+    from retrofit_control.model.power.andes_case import is_andes_case
+    from retrofit_control.workflows.andes_export import LAST_CHECKS
     from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, MODEL_CHOICES, export_case
 
     t0 = time.perf_counter()
@@ -166,11 +179,16 @@ def run_export(args: argparse.Namespace) -> int:
         raise ConfigError(f"--limit {args.limit!r}: give abs(u) ≤ limit as a positive number (per unit, e.g. 0.1)")
     if args.limit is None and (args.anti_windup is not None or ride_through is not None):
         raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
-    check_output_dir(args.out, EXPORT_FILES, label=f"--out {args.out}", inputs=grid_inputs(args.grid))
+    andes_files = [f for f in (args.grid, args.dyr) if f is not None and is_andes_case(args.grid)]
+    if not andes_files and (args.dyr is not None or not isinstance(args.generator, int)):
+        raise ConfigError(f"--dyr and --generator {args.generator} (an ANDES idx) need a case read by ANDES (.raw, .xlsx, "
+                          f".json); {args.grid} is a GUILDA grid: give the generator's bus number")  # fmt: skip
+    check_output_dir(args.out, EXPORT_FILES, label=f"--out {args.out}", inputs=[*grid_inputs(args.grid), *andes_files])
     ex = export_case(
         args.grid,
         args.generator,
         args.out,
+        dyr=args.dyr,
         model=model,
         order=order,
         method=args.method,
@@ -188,6 +206,9 @@ def run_export(args: argparse.Namespace) -> int:
         f"the environment {sp.environment.n_states}; model {ex.model}"
     )
     nxt = f"retrofit design {Path(args.out) / 'case.toml'} --out DIR"
+    if andes_files:
+        print(f"checks: closure {LAST_CHECKS['closure']:.1e}, B {LAST_CHECKS['input_u']:.1e} (relative); the pre-existing "
+              "grid is proven stable")  # fmt: skip
     print(f"wrote {args.out}/ ({', '.join(ex.files)}) in {time.perf_counter() - t0:.2f} s; next: {nxt}")
     return 0
 

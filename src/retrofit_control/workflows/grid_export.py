@@ -195,6 +195,7 @@ def export_case(
     y: Sequence[str] | None = None,
     z: Sequence[str] | None = None,
     seed: int = 0,
+    dyr: str | os.PathLike | None = None,
     limit: float | None = None,
     anti_windup: str | None = None,
     ride_through: RideThrough | None = None,
@@ -224,6 +225,9 @@ def export_case(
         See :func:`grid_split`.
     seed : int
         Seed of the identification experiment (``model = "identified"``).
+    dyr : path-like, optional
+        The ``.dyr`` of a PSS/E ``.raw`` ``source``.  A ``.raw``, ``.xlsx`` or ``.json`` ``source`` is a case read
+        by ANDES (:func:`~retrofit_control.workflows.andes_export.export_andes_case`).
     limit : float, optional
         Write ``[actuator] limit`` (abs(u_avr) ≤ limit, per unit); ``None``: no ``[actuator]`` table.
     anti_windup : str, optional
@@ -241,6 +245,13 @@ def export_case(
     ConfigError
         Unknown model or method, an order out of range, or no generator at that bus.
     """
+    from retrofit_control.model.power.andes_case import is_andes_case
+
+    if is_andes_case(source):
+        from retrofit_control.workflows.andes_export import export_andes_case
+
+        return export_andes_case(source, generator, out, dyr=dyr, model=model, order=order, method=method, alpha=alpha,
+                                 y=y, z=z, seed=seed, limit=limit, anti_windup=anti_windup, ride_through=ride_through)
     if model not in MODEL_CHOICES:
         raise ConfigError(f"--model {model!r} is unknown; use one of {', '.join(MODEL_CHOICES)}")
     if method not in ("hinf", "h2"):

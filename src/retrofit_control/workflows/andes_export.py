@@ -1,0 +1,267 @@
+"""``retrofit grid export CASE.raw --dyr CASE.dyr`` (or ``CASE.xlsx`` / ``CASE.json``): a grid read by ANDES.
+
+The same files as for the IEEE 68-bus grid (:mod:`~retrofit_control.workflows.grid_export`): ``subsystem.npz``
+(A, B, L, W, Gamma, S, C; ``state_names``, ``bus``, ``scaling``, ``labels_<group>``), ``environment.npz`` (A,
+B, C, D of Ḡ : w → v) and ``case.toml``, from :func:`~retrofit_control.model.power.andes_case.split_andes_generator`.
+Before anything is written the split is checked, and refused when a check fails:
+
+* the closure identity: G closed with Ḡ gives back the grid's state matrix (relative 1e-9);
+* B: the u column against a nonlinear finite difference of ANDES's equations (relative 1e-6; measured 1e-13
+  and below);
+* the pre-existing grid (Definition 2.1) with the package's three-valued verdict
+  (:func:`~retrofit_control.model.interconnect.check_admissible`): an unstable or undecided grid is
+  refused with :class:`~retrofit_control.errors.InadmissibleEnvironmentError` naming its modes
+  (:func:`~retrofit_control.model.power.andes_case.refuse_unstable`).
+
+The design defaults are the grid's (α = 0.05, balanced truncation of order 8, H∞).  v is the terminal bus
+voltage in polar coordinates already, so no ``[interface]`` table is written.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from retrofit_control.errors import ConfigError, DataError
+from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+from retrofit_control.files.matrices import npz_bytes
+from retrofit_control.model.power.andes_case import (
+    AndesGrid,
+    AndesSplit,
+    closure_error,
+    input_check,
+    load_andes_grid,
+    refuse_unstable,
+    split_andes_generator,
+)
+from retrofit_control.workflows.grid_export import (
+    GRID_ALPHA,
+    GRID_MODEL,
+    GRID_ORDER,
+    IDENT_DT,
+    IDENT_DURATION,
+    IDENT_SNR_DB,
+    MODEL_CHOICES,
+    REDUCED_MODELS,
+    ExportedCase,
+    _actuator_lines,
+)
+
+#: Largest relative closure error accepted (G with Ḡ against the grid's state matrix).
+CLOSURE_TOL = 1e-9
+#: Largest relative error of B against the nonlinear finite difference.
+INPUT_TOL = 1e-6
+
+
+def andes_split(
+    source: str | os.PathLike | AndesGrid,
+    generator: object,
+    *,
+    dyr: str | os.PathLike | None = None,
+    y: Sequence[str] | None = None,
+    z: Sequence[str] | None = None,
+    check: bool = True,
+) -> tuple[AndesSplit, dict]:
+    """Load an ANDES case (or take a loaded one), split it at a machine and check the split (module docstring).
+
+    Parameters
+    ----------
+    source : path-like or AndesGrid
+        ``CASE.raw`` (with ``dyr``), ``CASE.xlsx`` or ``CASE.json``, or a grid from
+        :func:`~retrofit_control.model.power.andes_case.load_andes_grid`.
+    generator : int or str
+        Bus number of the machine, or its ANDES idx (``idx:NAME`` forces the idx).
+    dyr : path-like, optional
+        The ``.dyr`` file of a ``.raw`` case.
+    y, z : sequence of str, optional
+        G's states measured by y and weighted in z (ANDES names; default all states and the machine's ω).
+    check : bool
+        Check the closure identity, B and the pre-existing stability (refusing a failure).
+
+    Returns
+    -------
+    (AndesSplit, dict)
+        The split and the checks: ``closure``, ``input_u``, ``input_d`` (relative errors), ``seconds`` per step
+        (``load``, ``split``, ``checks``, ``verdict``).
+
+    Raises
+    ------
+    DataError
+        The closure identity or B fails its tolerance.
+    InadmissibleEnvironmentError
+        The pre-existing grid is not proven stable.
+    """
+    t0 = time.perf_counter()
+    grid = source if isinstance(source, AndesGrid) else load_andes_grid(source, dyr)
+    t1 = time.perf_counter()
+    split = split_andes_generator(grid, generator, y=y, z=z)
+    t2 = time.perf_counter()
+    info: dict = {"seconds": {"load": t1 - t0, "split": t2 - t1}}
+    if not check:
+        return split, info
+    info["closure"] = closure_error(split)
+    info["input_u"] = input_check(split, "u")
+    info["input_d"] = input_check(split, "d") if split.inputs["d"] is not None else None
+    t3 = time.perf_counter()
+    info["seconds"]["checks"] = t3 - t2
+    who = f"{grid.name} at {split.machine.model} {split.machine.idx} (bus {split.bus_number})"
+    if not info["closure"] <= CLOSURE_TOL:
+        raise DataError(f"{who}: G closed with Ḡ differs from the grid's state matrix by {info['closure']:.2e} "
+                        f"(relative; tolerance {CLOSURE_TOL:g}); the split is wrong, please report the case")  # fmt: skip
+    if not info["input_u"] <= INPUT_TOL:
+        raise DataError(f"{who}: B differs from the finite difference of ANDES's equations by {info['input_u']:.2e} "
+                        f"(relative; tolerance {INPUT_TOL:g}); the operating point may sit on a limit")  # fmt: skip
+    refuse_unstable(split)
+    info["seconds"]["verdict"] = time.perf_counter() - t3
+    return split, info
+
+
+def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: str, alpha: float,
+               actuator: list[str] | None) -> str:  # fmt: skip
+    G, grid, m = split.subsystem, split.grid, split.machine
+    u, d = split.inputs["u"], split.inputs["d"]
+    lines = [
+        f"# {grid.name} (read by ANDES) split at {m.model} {m.idx}, bus {m.bus} (retrofit grid export).",
+        f"# G: the machine with {', '.join(f'{a} {b}' for a, b in m.devices[1:]) or 'no controls'}, {G.n} states "
+        "(balanced realization; y, w, z read the physical states);",
+        f"#    v = {', '.join(G.labels['v'])}; w = {', '.join(G.labels['w'])};",
+        f"#    u = {u[0]} {u[1]} {u[2]}, d = {'none' if d is None else f'{d[0]} {d[1]} {d[2]}'}, "
+        f"z = {', '.join(split.z_states)}.",
+        f"# environment: the rest of the grid, {split.environment.n_states} states.",
+        f"# checks: closure {info.get('closure', float('nan')):.1e}, B {info.get('input_u', float('nan')):.1e} "
+        "(relative); pre-existing grid proven stable.",
+        "",
+        "[subsystem]",
+        'file = "subsystem.npz"',
+        "",
+        "[environment]                 # the true environment, used to evaluate (and for the reduced models)",
+        'file = "environment.npz"',
+        "",
+        "[model]",
+        f'kind = "{model}"',
+    ]
+    if model in REDUCED_MODELS:
+        lines.append(f"order = {order}")
+    if model == "grounded":
+        from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
+
+        lines.append(f"margin = {GROUNDED_MARGIN:g}                 # G⁺'s spectral abscissa is −margin (rad/s)")
+    if model == "identified":
+        lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
+                  f"order = {order}"]  # fmt: skip
+    lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
+    return "\n".join(lines + (actuator or []) + [""])
+
+
+def export_andes_case(
+    source: str | os.PathLike | AndesGrid,
+    generator: object,
+    out: str | os.PathLike,
+    *,
+    dyr: str | os.PathLike | None = None,
+    model: str = GRID_MODEL,
+    order: int = GRID_ORDER,
+    method: str = "hinf",
+    alpha: float = GRID_ALPHA,
+    y: Sequence[str] | None = None,
+    z: Sequence[str] | None = None,
+    seed: int = 0,
+    limit: float | None = None,
+    anti_windup: str | None = None,
+    ride_through=None,
+) -> ExportedCase:
+    """Write the case of an ANDES grid split at one machine into ``out`` (module docstring).
+
+    Parameters
+    ----------
+    source : path-like or AndesGrid
+        The ANDES case (see :func:`andes_split`).
+    generator : int or str
+        Bus number or ANDES idx of the machine.
+    out : path-like
+        Output folder (created; files of the same name replaced, all at once).
+    dyr : path-like, optional
+        The ``.dyr`` of a ``.raw`` case.
+    model : str
+        ``[model] kind``: one of :data:`~retrofit_control.workflows.grid_export.MODEL_CHOICES`.
+    order : int
+        Order of the reduced or identified model.
+    method : str
+        ``"hinf"`` or ``"h2"``.
+    alpha : float
+        Control weight α of eq. (Jalp).
+    y, z : sequence of str, optional
+        See :func:`andes_split`.
+    seed : int
+        Seed of the identification experiment (``model = "identified"``).
+    limit : float, optional
+        ``[actuator] limit`` (abs(u) ≤ limit, per unit).
+    anti_windup : str, optional
+        ``[actuator] anti_windup``.
+    ride_through : RideThrough, optional
+        ``[actuator]`` ride-through.
+
+    Returns
+    -------
+    ExportedCase
+        ``split`` is the :class:`~retrofit_control.model.power.andes_case.AndesSplit`; the checks and the step
+        timings are in :data:`LAST_CHECKS` until the next export.
+
+    Raises
+    ------
+    ConfigError
+        Unknown model or method, an order out of range, no such machine.
+    InadmissibleEnvironmentError
+        The pre-existing grid is not proven stable.
+    """
+    if model not in MODEL_CHOICES:
+        raise ConfigError(f"--model {model!r} is unknown; use one of {', '.join(MODEL_CHOICES)}")
+    if method not in ("hinf", "h2"):
+        raise ConfigError(f"--method {method!r} is unknown; use hinf or h2")
+    if not (np.isfinite(alpha) and alpha > 0):
+        raise ConfigError(f"--alpha {alpha!r}: give a positive number")
+    if (anti_windup is not None or ride_through is not None) and limit is None:
+        raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
+    split, info = andes_split(source, generator, dyr=dyr, y=y, z=z)
+    G, E = split.subsystem, split.environment
+    if model in (*REDUCED_MODELS, "identified") and not 1 <= order <= E.n_states:
+        raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
+    actuator = None
+    if limit is not None:
+        if not (np.isfinite(limit) and limit > 0):
+            raise ConfigError(f"--limit {limit!r}: give abs(u) ≤ limit as a positive number (per unit, e.g. 0.1)")
+        actuator = _actuator_lines(model, float(limit), anti_windup, ride_through)
+    t0 = time.perf_counter()
+    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
+           "state_names": np.array(split.state_names, dtype=str), "bus": np.array(str(split.bus_number)),
+           "generator": np.array(f"{split.machine.model} {split.machine.idx}"), "scaling": split.scaling[: G.n],
+           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
+    env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
+    files = ["subsystem.npz", "environment.npz", "case.toml"]
+    with staged_directory(out) as stage:
+        atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
+        atomic_write_bytes(stage / "environment.npz", npz_bytes(env))
+        if model == "identified":
+            from retrofit_control.envmodels.identification import generate_data
+
+            ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
+            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
+            atomic_write_bytes(stage / "data.npz", npz_bytes(data))
+            files.append("data.npz")
+        atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator))
+    info["seconds"]["write"] = time.perf_counter() - t0
+    LAST_CHECKS.clear()
+    LAST_CHECKS.update(info)
+    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model)
+
+
+#: The checks and step timings of the last :func:`export_andes_case` (``closure``, ``input_u``, ``input_d``,
+#: ``seconds``), for the command line and the benchmark.
+LAST_CHECKS: dict = {}
+
+
+__all__ = ["CLOSURE_TOL", "INPUT_TOL", "LAST_CHECKS", "andes_split", "export_andes_case"]
