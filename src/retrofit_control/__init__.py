@@ -103,10 +103,17 @@ _API: dict[str, str] = {
     "operators_network": "retrofit_control.model.multi_oscillators",
     "evaluate_combination": "retrofit_control.analysis.multi",
     "load_multi_case": "retrofit_control.files.multi_case",
-    # cases
+    # cases and files
     "load_case": "retrofit_control.files.case",
     "design_case": "retrofit_control.workflows.design",
     "check_controller": "retrofit_control.workflows.check",
+    "save_controller": "retrofit_control.files.matrices",
+    "load_controller": "retrofit_control.files.matrices",
+    # power grids (docs/power-systems.md)
+    "load_grid": "retrofit_control.model.power.grid",
+    "grid_split": "retrofit_control.workflows.grid_export",
+    "export_case": "retrofit_control.workflows.grid_export",
+    "contingency_sweep": "retrofit_control.workflows.grid_contingencies",
 }
 
 #: Modules reachable as attributes (``rc.errors.ShapeError``).

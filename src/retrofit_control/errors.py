@@ -48,7 +48,8 @@ class NonFiniteError(RetrofitError, ValueError):
 
 
 class InadmissibleEnvironmentError(RetrofitError):
-    """The pre-existing network is not stable (Definition 2.1 / 3.2): retrofit control needs it stable."""
+    """The pre-existing network is not stable (Definition 2.1; in state space, Definition 3.1): retrofit control
+    needs it stable."""
 
 
 class UnstabilizableError(RetrofitError):
@@ -149,3 +150,12 @@ class UnstableModelWarning(IdentificationWarning):
 
 class TaskCacheWarning(UserWarning):
     """An entry of a task cache (``--cache DIR``) is unreadable or not the task's; it is ignored and recomputed."""
+
+
+class ControllerFileWarning(UserWarning):
+    """A controller file is read with an assumption the file does not state.
+
+    A file without a ``feedback_sign`` array (older files, or one written by hand) is taken as
+    ``feedback_sign = 1``, u = +K(y, w, v), the package's convention; add the array (``feedback_sign = 1``,
+    or ``-1`` for a controller written for u = −K(y, w, v)) to state it and silence the warning.
+    """

@@ -10,7 +10,7 @@ import pytest
 import scipy.io
 
 from retrofit_control import cli
-from retrofit_control.errors import ShapeError
+from retrofit_control.errors import ControllerFileWarning, ShapeError
 from retrofit_control.files.case import load_case
 from retrofit_control.files.matrices import controller_arrays, load_controller, mat_bytes, npz_bytes
 from retrofit_control.synthesis.h2 import design_h2
@@ -45,9 +45,10 @@ def test_controller_files_state_the_sign(case, controller, tmp_path):
     K = load_controller(tmp_path / "neg.npz", case)
     np.testing.assert_array_equal(K.C, controller.C)
     np.testing.assert_array_equal(K.A, controller.A)
-    # no feedback_sign (older files): +1
+    # no feedback_sign (older files): +1, with a warning saying so
     (tmp_path / "old.npz").write_bytes(npz_bytes({k: v for k, v in arrays.items() if k != "feedback_sign"}))
-    np.testing.assert_array_equal(load_controller(tmp_path / "old.npz", case).C, controller.C)
+    with pytest.warns(ControllerFileWarning, match="taken as feedback_sign = 1"):
+        np.testing.assert_array_equal(load_controller(tmp_path / "old.npz", case).C, controller.C)
     (tmp_path / "bad.npz").write_bytes(npz_bytes({**arrays, "feedback_sign": np.array(2)}))
     with pytest.raises(ShapeError, match=r"feedback_sign must be \+1 .* or -1 .*got \[2\.0\]"):
         load_controller(tmp_path / "bad.npz", case)

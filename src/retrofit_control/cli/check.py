@@ -39,7 +39,7 @@ def register(subparsers) -> None:
         "check",
         help="check a controller against random admissible environments",
         description=(
-            "Close u = K(y, w, v) (a .npz or .mat file with arrays A, B, C, D, inputs ordered (y, w, v)) with the "
+            "Close u = +K(y, w, v) (a .npz or .mat file with arrays A, B, C, D, inputs ordered (y, w, v)) with the "
             "case's subsystem and with the given and N random admissible environments. Exit status 0 (PASS) when "
             "every loop is proven stable, 1 (FAIL) when some loop is proven unstable, 4 (UNDECIDED) when none is "
             "proven unstable but some could not be decided even in ball arithmetic, 2 on bad input, 3 on an "

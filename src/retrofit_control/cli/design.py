@@ -29,8 +29,9 @@ def register(subparsers) -> None:
         help="design a retrofit controller from a case file (TOML)",
         description=(
             "Read CASE.toml (subsystem, optional true environment, environment model, module controller), "
-            "design u = K(y, w, v) (Theorem 3.3) and write controller.npz, controller.mat, "
-            "simple_controller.npz, report.json and report.md (with figures) into DIR, atomically."
+            "design u = +K(y, w, v) (Theorem 3.3; positive feedback, feedback_sign = 1 in the files) and write "
+            "controller.npz, controller.mat, simple_controller.npz, report.json and report.md (with figures) into "
+            "DIR, atomically."
         ),
     )
     p.add_argument("case", metavar="CASE.toml", help="the case file; paths inside are relative to it")

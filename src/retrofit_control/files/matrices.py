@@ -6,27 +6,41 @@
 * :func:`controller_arrays`, :func:`npz_bytes`, :func:`mat_bytes`, :func:`save_controller` — the
   controller file format of ``retrofit design`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK, the
   string arrays ``inputs``, ``outputs``, ``kind`` and ``feedback_sign`` = +1);
-* :func:`read_controller` — the one reader of those files (``feedback_sign`` honoured, sizes checked), for
-  ``retrofit check`` (one subsystem or several operators) and ``retrofit grid contingencies``;
-  :func:`load_controller` — the same for a case.
+* :func:`read_controller` — the one reader of those files (``feedback_sign`` honoured, sizes checked, signals
+  matched by name), for ``retrofit check`` (one subsystem or several operators) and ``retrofit grid
+  contingencies``; :func:`load_controller` — the same for the Python API (``rc.load_controller``), with a
+  subsystem, a case or neither.
+
+``rc.save_controller(path, K)`` and ``rc.load_controller(path, G)`` carry the signal names: a subsystem
+file's optional ``labels_<group>`` arrays (:data:`SUBSYSTEM_LABELS`) name G's signals, the controller
+designed from it is named after them, its file's ``inputs`` and ``outputs`` arrays hold them, and reading it
+back matches them to G's by name.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from retrofit_control.errors import InputFileError, RetrofitError, ShapeError, prefixed
+from retrofit_control.errors import (
+    ControllerFileWarning,
+    InputFileError,
+    RetrofitError,
+    ShapeError,
+    SystemTypeError,
+    prefixed,
+)
 from retrofit_control.files.arrays import read_arrays, read_labels
 from retrofit_control.files.atomic import atomic_write_bytes
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import real_array
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.model.convert import FEEDBACK_SIGN, as_controller
+from retrofit_control.model.convert import FEEDBACK_SIGN, ControllerSystem, as_controller
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 
@@ -148,7 +162,7 @@ def load_environment(path: str | os.PathLike, subsystem: Subsystem) -> Environme
 
 
 def read_controller(
-    path: str | os.PathLike, subsystem: Subsystem, *, source: str | None = None, sampled: bool = False
+    path: str | os.PathLike, subsystem: Subsystem | None, *, source: str | None = None, sampled: bool = False
 ) -> LTI:
     """The one reader of controller files: u = K(y, w, v) from a ``.npz``/``.mat`` file with arrays A, B, C, D.
 
@@ -160,8 +174,9 @@ def read_controller(
     ----------
     path : path-like
         The controller file, e.g. ``controller.npz`` of ``retrofit design`` (inputs ordered (y, w, v)).
-    subsystem : Subsystem
-        G; it fixes the sizes: (y, w, v) → u.
+    subsystem : Subsystem or None
+        G; it fixes the sizes: (y, w, v) → u, and the file's signal names are matched to G's.  ``None``: the
+        controller as the file gives it (sizes unchecked, the file's names kept).
     source : str, optional
         How to name the file in messages (default: the path as shown), e.g. ``"--controller K.npz"``.
     sampled : bool
@@ -173,8 +188,9 @@ def read_controller(
     -------
     LTI or SampledController
         u = +K(y, w, v).  A file with ``feedback_sign`` = −1 (a controller written for u = −K(y, w, v),
-        the python-control and MATLAB convention) is negated on reading; without the array, +1.  The
-        file's ``inputs`` and ``outputs`` arrays name its signals: matched to G's by name (reordered, or
+        the python-control and MATLAB convention) is negated on reading; without the array, +1, with a
+        :class:`~retrofit_control.errors.ControllerFileWarning` (once the file has passed every other check).
+        The file's ``inputs`` and ``outputs`` arrays name its signals: matched to G's by name (reordered, or
         refused when they differ or do not name every signal; :mod:`retrofit_control.model.signals`).
 
     Raises
@@ -194,24 +210,33 @@ def read_controller(
         K = LTI(mats["A"], mats["B"], sign * mats["C"], sign * mats["D"])
     except RetrofitError as exc:
         raise prefixed(shown, exc) from exc
-    d = subsystem.dims
-    n_in = d.y + d.w + d.v
-    if K.n_inputs != n_in or K.n_outputs != d.u:
-        raise ShapeError(
-            f"{shown}: matrix D has shape {K.D.shape}, expected ({d.u}, {n_in}): the controller must map "
-            f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
-        )
+    if subsystem is not None:
+        d = subsystem.dims
+        n_in = d.y + d.w + d.v
+        if K.n_inputs != n_in or K.n_outputs != d.u:
+            raise ShapeError(
+                f"{shown}: matrix D has shape {K.D.shape}, expected ({d.u}, {n_in}): the controller must map "
+                f"(y, w, v) of size {d.y} + {d.w} + {d.v} to u of size {d.u}"
+            )
     names = read_labels(path, ("inputs", "outputs"))  # matched to G's signals by name (model.signals)
     K = as_controller(K, argument=shown, subsystem=subsystem, inputs=names.get("inputs"), outputs=names.get("outputs"))
-    if dt is None:
-        return K
-    from retrofit_control.synthesis.sampled import sampled_from_matrices
+    if dt is not None:
+        from retrofit_control.synthesis.sampled import sampled_from_matrices
 
-    try:
-        method = (read_labels(path, ("method",)).get("method") or ["file"])[0]
-    except InputFileError:
-        method = "file"
-    return sampled_from_matrices(K, dt, method)
+        try:
+            method = (read_labels(path, ("method",)).get("method") or ["file"])[0]
+        except InputFileError:
+            method = "file"
+        K = sampled_from_matrices(K, dt, method)
+    if "feedback_sign" not in mats:  # after every check: a refused file gets its one line, nothing before it
+        warnings.warn(
+            f"{shown}: no feedback_sign array; taken as feedback_sign = 1 (u = +K(y, w, v), as retrofit design "
+            "writes); add feedback_sign = 1 to the file to state it (or -1 for a controller written for "
+            "u = -K(y, w, v))",
+            ControllerFileWarning,
+            stacklevel=2,
+        )
+    return K
 
 
 def _sample_time(value: np.ndarray | None, shown: str, sampled: bool) -> float | None:
@@ -232,29 +257,53 @@ def _sample_time(value: np.ndarray | None, shown: str, sampled: bool) -> float |
     return dt
 
 
-def load_controller(path: str | os.PathLike, case: Case, *, sampled: bool = False) -> LTI:
-    """Read u = K(y, w, v) for a case: :func:`read_controller` with the case's subsystem.
+def load_controller(path: str | os.PathLike, subsystem: Subsystem | Case | None = None, *, sampled: bool = False) -> LTI:
+    """Read a controller file back (``rc.load_controller``), its signals matched to the subsystem's by name.
+
+    :func:`read_controller` for the Python API, the inverse of :func:`save_controller`:
+    ``load_controller(path, G)`` gives back the realization with G's signal names, whatever order the file
+    lists them in.
 
     Parameters
     ----------
     path : path-like
-        The controller file, e.g. ``controller.npz`` of ``retrofit design``.
-    case : Case
-        Its subsystem fixes the sizes: (y, w, v) → u.
+        The controller file (``.npz`` or ``.mat``), e.g. ``controller.npz`` of ``retrofit design``.
+    subsystem : Subsystem, Case or None
+        G (or a case, for its subsystem): the sizes are checked, (y, w, v) → u, and the file's ``inputs`` and
+        ``outputs`` names matched to G's signals by name.  ``None``: the controller as the file gives it.
     sampled : bool
-        Accept a discrete-time controller file (array ``dt``).
+        Accept a discrete-time controller file (array ``dt``, returned as a
+        :class:`~retrofit_control.synthesis.sampled.SampledController`).
 
     Returns
     -------
     LTI
-        u = +K(y, w, v) (a ``feedback_sign`` = −1 file negated on reading).
+        u = +K(y, w, v), named by the file's ``inputs``/``outputs`` (a ``feedback_sign`` = −1 file negated on
+        reading; a file without ``feedback_sign`` taken as +1 with a
+        :class:`~retrofit_control.errors.ControllerFileWarning`).  ``.to_statespace()`` gives the labelled
+        :class:`control.StateSpace`.
 
     Raises
     ------
+    SystemTypeError
+        ``subsystem`` is neither a Subsystem, a case nor ``None``.
     InputFileError, ShapeError, NonFiniteError
         As :func:`read_controller`.
+
+    Examples
+    --------
+    >>> rc.save_controller("K.npz", K)                    # doctest: +SKIP
+    >>> K2 = rc.load_controller("K.npz", G)               # doctest: +SKIP
     """
-    return read_controller(path, case.subsystem, sampled=sampled)
+    if subsystem is not None and not isinstance(subsystem, Subsystem):
+        inner = getattr(subsystem, "subsystem", None)  # a Case (files.case imports this module)
+        if not isinstance(inner, Subsystem):
+            raise SystemTypeError(
+                f"load_controller: subsystem must be a Subsystem, a case (load_case) or None, got "
+                f"{type(subsystem).__name__}"
+            )
+        subsystem = inner
+    return read_controller(path, subsystem, sampled=sampled)
 
 
 def _feedback_sign(value: np.ndarray | None, shown: str) -> int:
@@ -281,8 +330,9 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
     Returns
     -------
     dict
-        ``A``, ``B``, ``C``, ``D``, the string arrays ``inputs``, ``outputs`` (signal names) and ``kind``
-        (``"controller"`` for a bare LTI), and ``feedback_sign`` = +1: the controller acts as
+        ``A``, ``B``, ``C``, ``D``, the string arrays ``inputs``, ``outputs`` (signal names; left out for a
+        system without names, whose file is then read by position) and ``kind`` (``"controller"`` for a bare
+        LTI), and ``feedback_sign`` = +1: the controller acts as
         u = +K(y, w, v) (positive feedback; ``control.feedback(plant, K, sign=1)``).  A discrete-time
         controller (:class:`~retrofit_control.synthesis.sampled.SampledController`) adds ``dt`` (the sample
         time Ts, s) and ``method`` (the discretization).
@@ -293,13 +343,13 @@ def controller_arrays(controller: RetrofitController | SimpleController | LTI) -
         extra = {"dt": np.array(float(controller.dt)), "method": np.array(str(getattr(controller, "method", "file")))}
     else:
         lti, extra = controller_lti(controller), {}
-    return {
+    names = {side: np.array(getattr(lti, side), dtype=str) for side in ("inputs", "outputs") if getattr(lti, side)}
+    return {  # an unnamed LTI gets no name arrays: its file is read by position (an empty array names nothing)
         "A": lti.A,
         "B": lti.B,
         "C": lti.C,
         "D": lti.D,
-        "inputs": np.array(lti.inputs, dtype=str),
-        "outputs": np.array(lti.outputs, dtype=str),
+        **names,
         "kind": np.array(kind),
         "feedback_sign": np.array(FEEDBACK_SIGN),
         **extra,
@@ -418,20 +468,56 @@ def mat_bytes(arrays: dict) -> bytes:
     return buf.getvalue()
 
 
-def save_controller(controller: RetrofitController | LTI, path: str | os.PathLike) -> None:
-    """Write a controller as ``.npz`` or MATLAB ``.mat`` (by suffix), atomically.
+def save_controller(path: str | os.PathLike, controller: RetrofitController | LTI) -> Path:
+    """Write a controller to a ``.npz`` or MATLAB ``.mat`` file (``rc.save_controller``), with its signal names.
+
+    By suffix, atomically: the file ``retrofit design`` writes, readable by ``retrofit check`` and
+    :func:`load_controller`: arrays A, B, C, D of u = +K(y, w, v) (eq. ssK), ``feedback_sign`` = 1, ``kind``,
+    and the signal names as the string arrays ``inputs`` and ``outputs`` (cell arrays in a ``.mat``).
 
     Parameters
     ----------
-    controller : RetrofitController, SimpleController or LTI
-        The controller (arrays of :func:`controller_arrays`).
     path : path-like
-        The file; ``.mat`` writes MATLAB, anything else NumPy ``.npz``.
+        The file; ``.mat`` writes MATLAB, ``.npz`` NumPy.
+    controller : RetrofitController, SimpleController, SampledController, SaturatedRetrofitController, LTI or StateSpace
+        The controller (arrays of :func:`controller_arrays`; a saturated one adds those of
+        :func:`saturated_arrays`), acting as u = +K(y, w, v).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    SystemTypeError
+        ``path`` is not a path (e.g. the arguments swapped: the path comes first), or ``controller`` is not a
+        controller.
+    InputFileError
+        A suffix other than ``.npz`` or ``.mat``.
+    OutputFileError
+        The file cannot be written.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise SystemTypeError(
+            f"save_controller: path must be a file name (.npz or .mat), got {type(path).__name__}; the path comes "
+            "first: save_controller(path, controller)"
+        )
     path = Path(path)
-    arrays = controller_arrays(controller)
+    if path.suffix.lower() not in MATRIX_SUFFIXES:
+        raise InputFileError(f"{display_path(path)}: unsupported file type {path.suffix!r}; use .npz or .mat")
+    from retrofit_control.synthesis.antiwindup import SaturatedRetrofitController
+
+    if isinstance(controller, SaturatedRetrofitController):  # K and its saturated form, as retrofit design writes
+        arrays = {**controller_arrays(controller.linear), **saturated_arrays(controller)}
+    elif isinstance(controller, LTI | ControllerSystem):
+        arrays = controller_arrays(controller)
+    else:
+        lti = as_controller(controller, argument="controller", allow_none=False)  # a control.StateSpace, or refused
+        arrays = controller_arrays(lti)
     data = mat_bytes(arrays) if path.suffix.lower() == ".mat" else npz_bytes(arrays)
     atomic_write_bytes(path, data)
+    return path
 
 
 __all__ = [

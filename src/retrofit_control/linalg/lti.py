@@ -62,6 +62,10 @@ class LTI:
                 raise ShapeError(f"LTI: {len(names)} {label} names given for {size} {label}")
             object.__setattr__(self, label, names)
 
+    def __repr__(self) -> str:
+        """Sizes and signal names, never the matrices (``print(K.A)`` or :meth:`to_statespace` show those)."""
+        return f"<LTI: {self.n_states} states, {describe_ports(self)}>"
+
     # ------------------------------------------------------------------ sizes
     @property
     def n_states(self) -> int:
@@ -204,6 +208,59 @@ def _type_name(x: object) -> str:
     return "None" if x is None else type(x).__name__
 
 
+#: Signal names shown in a ``repr`` before it abbreviates (:func:`short_names`).
+REPR_NAMES = 4
+
+
+def short_names(names: Sequence[str], limit: int = REPR_NAMES) -> str:
+    """Signal names for a ``repr``: all of them up to ``limit``, else the first ``limit − 1``, ``…`` and the last.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The names.
+    limit : int
+        How many to show at most.
+
+    Returns
+    -------
+    str
+        e.g. ``"th1, th2, w, v"`` or ``"y[0], y[1], y[2], …, v[9]"`` (say the count beside it).
+
+    Examples
+    --------
+    >>> short_names(["a", "b"])
+    'a, b'
+    >>> short_names([f"y[{i}]" for i in range(30)])
+    'y[0], y[1], y[2], …, y[29]'
+    """
+    names = [str(n) for n in names]
+    if len(names) <= limit:
+        return ", ".join(names)
+    return ", ".join(names[: limit - 1]) + f", …, {names[-1]}"
+
+
+def describe_ports(system: LTI) -> str:
+    """The inputs and outputs of a system in a few words, for a ``repr``: sizes, and names where it has them.
+
+    Parameters
+    ----------
+    system : LTI
+        The system.
+
+    Returns
+    -------
+    str
+        e.g. ``"4 inputs (th1, th2, w, v) → 2 outputs (u1, u2)"``; names abbreviated by :func:`short_names`.
+    """
+
+    def side(k: int, names: tuple[str, ...], word: str) -> str:
+        text = f"{k} {word}" + ("" if k == 1 else "s")
+        return f"{text} ({short_names(names)})" if names else text
+
+    return f"{side(system.n_inputs, system.inputs, 'input')} → {side(system.n_outputs, system.outputs, 'output')}"
+
+
 def as_lti(system: object, *, argument: str = "system") -> LTI:
     """Any state-space system of the package or of python-control as an :class:`LTI`, converted once.
 
@@ -240,6 +297,8 @@ def as_lti(system: object, *, argument: str = "system") -> LTI:
     if callable(getattr(system, "as_lti", None)):
         return system.as_lti()
     hint = "; convert it with control.ss(...)" if isinstance(system, control.TransferFunction) else ""
+    if isinstance(system, np.ndarray):
+        hint = "; build it from its matrices with rc.LTI(A, B, C, D) (a static gain D: rc.LTI([], [], [], D))"
     raise SystemTypeError(
         f"{argument}: expected a state-space system (an LTI or a control.StateSpace), got {_type_name(system)}{hint}"
     )

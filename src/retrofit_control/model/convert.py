@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from retrofit_control.errors import ShapeError, SystemTypeError
-from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.lti import LTI, describe_ports
 from retrofit_control.model.signals import is_identity, match_signals
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -108,10 +108,14 @@ class ControllerSystem:
         return _rebuild, (getattr(type(self), "_plain_class", type(self)), self._fields)
 
     def __repr__(self) -> str:
-        return (
-            f"<{type(self).__name__}: {self.n_states} states, inputs {list(self.input_labels)} → "
-            f"outputs {list(self.output_labels)}, u = +K(inputs)>"
-        )
+        """Class, order, signal names (abbreviated beyond a few) and the sign; what the subclass already knows
+        (:meth:`_repr_facts`, e.g. a stability verdict proven at design time), never the matrices."""
+        facts = "".join(f"; {f}" for f in self._repr_facts())
+        return f"<{type(self).__name__}: {self.n_states} states, {describe_ports(self._lti)}, u = +K(inputs){facts}>"
+
+    def _repr_facts(self) -> list[str]:
+        """What a ``repr`` adds after the sizes: facts already computed (never a computation of their own)."""
+        return []
 
     def __str__(self) -> str:
         return self.__repr__() + " (to_statespace() prints the matrices)"
@@ -145,10 +149,29 @@ def _type(x: object) -> str:
     return "None" if x is None else type(x).__name__
 
 
+#: What to build from a bare NumPy array, by the role of the argument (:func:`_hint`).
+_ARRAY_HINTS = {
+    "subsystem": "; build G from its matrices with rc.Subsystem(A=..., B=..., L=..., W=..., Gamma=..., S=..., C=...) "
+                 "(eq. timesys), or from a control.StateSpace with rc.Subsystem.from_statespace",
+    "environment": "; a static environment v = D w is rc.Environment.static(D), a dynamic one "
+                   "rc.Environment(A, B, C, D) (or a control.StateSpace w → v)",
+    "module": "; a static module controller u = D (ŷ, ŵ) is rc.LTI([], [], [], D), a dynamic one "
+              "rc.LTI(A, B, C, D) (or a control.StateSpace)",
+    "": "; a static gain u = D (y, w, v) is rc.LTI([], [], [], D), a dynamic controller rc.LTI(A, B, C, D) "
+        "(or a control.StateSpace)",
+}
+
+
 def _hint(x: object, want: str = "") -> str:
-    """A pointer to the likely fix: convert a transfer function, or pass the attribute that holds ``want``."""
+    """A pointer to the likely fix: convert a transfer function, build the system from an array with the
+    right constructor, or pass the attribute that holds ``want``."""
     if type(x).__name__ == "TransferFunction":
+        if want == "subsystem":
+            return ("; convert it with control.ss(...), then split its signals into v, d, u and w, z, y with "
+                    "rc.Subsystem.from_statespace(control.ss(...), inputs={...}, outputs={...})")
         return "; convert it with control.ss(...)"
+    if isinstance(x, np.ndarray | np.number | float | int) and not isinstance(x, bool):
+        return _ARRAY_HINTS.get(want, _ARRAY_HINTS[""])
     if isinstance(x, ControllerSystem):
         return ""
     attrs = {"environment": ("model", "environment"), "subsystem": ("subsystem",)}.get(want, ())
@@ -370,10 +393,12 @@ def _as_controller(controller: object, argument: str, allow_none: bool) -> LTI |
         return controller
     if _is_statespace(controller):
         return LTI.from_statespace(controller, argument=argument)
-    accepted = "a controller of the package, an LTI or a control.StateSpace (inputs y, w, v; outputs u)"
+    role = "module" if "module" in argument else ""  # K̂ takes (ŷ, ŵ), a controller (y, w, v)
+    ports = "inputs ŷ, ŵ; outputs u" if role else "inputs y, w, v; outputs u"
+    accepted = f"a controller of the package, an LTI or a control.StateSpace ({ports})"
     raise SystemTypeError(
         f"{argument}: expected {accepted}" + (" or None" if allow_none else "")
-        + f", got {_type(controller)}{_hint(controller)}"
+        + f", got {_type(controller)}{_hint(controller, role)}"
     )
 
 

@@ -1,6 +1,7 @@
 """Interconnections of the subsystem with an environment, in one place.
 
-* the pre-existing system G_pre (eq. presys / timepre) and the admissibility of Ḡ (Definition 2.1 / 3.2);
+* the pre-existing system G_pre (eq. presys / timepre) and the admissibility of Ḡ (Definition 2.1; in state
+  space, Definition 3.1);
 * the design model G⁺: the subsystem closed with the approximate environment model (eq. defGpls).  G⁺ is
   again a :class:`~retrofit_control.model.systems.Subsystem`: its interconnection input is the new signal
   v − Ḡ_apx w, so that the modeling error Δ = Ḡ − Ḡ_apx (eq. modeler) is its environment.
@@ -70,7 +71,7 @@ def preexisting_system(subsystem: Subsystem, environment: Environment) -> LTI:
 
 @dataclass(frozen=True)
 class Admissibility:
-    """Result of :func:`check_admissible` (Definition 3.2).
+    """Result of :func:`check_admissible` (Definition 2.1; in state space, Definition 3.1).
 
     Attributes
     ----------
@@ -118,9 +119,12 @@ def preexisting_verdict(subsystem: Subsystem, environment: Environment) -> tuple
 
 
 def check_admissible(subsystem: Subsystem, environment: Environment, *, raise_error: bool = True) -> Admissibility:
-    """Is Ḡ an admissible environment of G (Definition 3.2)?
+    """Is Ḡ an admissible environment of G (Definition 2.1: the pre-existing network stable)?
 
-    The pre-existing system must be proven stable (:func:`retrofit_control.linalg.verdicts.network_verdict`:
+    Definition 2.1 of the paper calls Ḡ admissible when the pre-existing system G_pre is internally stable;
+    its state-space form, Definition 3.1, asks that A + L Ḡ Γ be stable, the matrix checked here (G closed
+    with a realization of Ḡ, eq. timepre).  The pre-existing system must be proven stable
+    (:func:`retrofit_control.linalg.verdicts.network_verdict`:
     verified eigenvalue radii, ball arithmetic where double precision cannot decide).  The only mode set
     aside is the proven structural null mode that z cannot see, the common angle of a momentum-conserving
     oscillator network; it is reported.  An undecided verdict is not admissible.

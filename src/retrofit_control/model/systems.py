@@ -15,7 +15,7 @@ import numpy as np
 
 from retrofit_control.errors import ShapeError
 from retrofit_control.linalg.checks import as_matrix, expect_shape, expect_type
-from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.lti import LTI, describe_ports, short_names
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.signals import is_identity, match_signals
 
@@ -98,11 +98,18 @@ class Subsystem:
         if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
             raise ShapeError(f"{owner}: matrix A has shape {A.shape}; it must be square and non-empty (n × n)")
         n = A.shape[0]
-        for k in ("B", "L", "W"):
+        given = dict(self.labels or {}) if isinstance(self.labels, Mapping) else {}
+        for k, group in (("B", "u"), ("L", "v"), ("W", "d")):
             M = mats[k]
             if M.size == 0:
                 M = M.reshape(n, 0)
-            expect_shape(M, (n, M.shape[1]), k, owner=owner, hint=f"{k} needs n = {n} rows, one column per input")
+            if M.shape[0] != n:  # the shape expected: n rows, and as many columns as the group has signals
+                transposed = M.shape[1] == n
+                cols = len(given[group]) if group in given else (M.shape[0] if transposed else M.shape[1])
+                raise ShapeError(
+                    f"{owner}: matrix {k} has shape {M.shape}, expected ({n}, {cols}): {k} needs n = {n} rows (the "
+                    f"states of A), one column per {group} signal" + ("; did you pass its transpose?" if transposed else "")
+                )
             mats[k] = M
         for k in ("Gamma", "S", "C"):
             M = mats[k]
@@ -117,6 +124,16 @@ class Subsystem:
         for k, M in mats.items():
             object.__setattr__(self, k, M)
         object.__setattr__(self, "labels", _check_labels(self.labels, self.dims, owner))
+
+    def __repr__(self) -> str:
+        """Name, sizes and signal names of each group, never the matrices (``G.A``, … hold those)."""
+
+        def groups(keys: tuple[str, ...]) -> str:
+            return ", ".join(f"{g}: {len(self.labels[g])}" + (f" ({short_names(self.labels[g])})" if self.labels[g] else "")
+                             for g in keys)  # fmt: skip
+
+        return (f"<Subsystem {self.name!r}: {self.n} states; inputs {groups(SUBSYSTEM_INPUTS)}; "
+                f"outputs {groups(SUBSYSTEM_OUTPUTS)}>")
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -539,6 +556,11 @@ class Environment:
         """
         lti = LTI.from_statespace(sys, argument=name)
         return cls(lti.A, lti.B, lti.C, lti.D, name=name, labels=(lti.inputs, lti.outputs))
+
+    def __repr__(self) -> str:
+        """Name, order and signal names, never the matrices (``E.A``, … hold those)."""
+        order = "static" if self.is_static else f"{self.n_states} states"
+        return f"<Environment {self.name!r}: {order}, {describe_ports(self.as_lti())}>"
 
     @property
     def n_states(self) -> int:

@@ -41,7 +41,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.errors import ParameterError, ShapeError, SystemTypeError
-from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.lti import LTI, describe_ports
 from retrofit_control.linalg.verdicts import StabilityVerdict, judge
 from retrofit_control.model.convert import as_subsystem
 from retrofit_control.model.systems import Subsystem
@@ -161,6 +161,14 @@ class SaturatedRetrofitController:
     J: np.ndarray
     certificate: AntiWindupCertificate
     sizes: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        """Sizes, signal names, the limit and the certificate, never the matrices (``F``, ``G_m``, … hold those)."""
+        lim = ", ".join("inf" if not np.isfinite(x) else f"{x:g}" for x in np.atleast_1d(self.limit)[:4])
+        lim += ", …" if np.size(self.limit) > 4 else ""
+        hold = ", ride-through" if self.ride_through is not None else ""
+        return (f"<SaturatedRetrofitController: {self.n_states} states, {describe_ports(self.linear.lti)}, "
+                f"abs(u) ≤ ({lim}), anti-windup {self.anti_windup}{hold}; certificate {self.certificate.kind}>")
 
     @property
     def n_states(self) -> int:

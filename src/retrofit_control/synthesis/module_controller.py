@@ -137,6 +137,12 @@ class ModuleController(ControllerSystem):
     gamma_lower = _field("gamma_lower", "Largest γ found infeasible (the optimum lies in [gamma_lower, gamma]).")
     info = _field("info", "Anything else the synthesis reports (dict).")
 
+    def _repr_facts(self) -> list[str]:
+        out = [f"method {self.method}"]
+        if self.gamma is not None:
+            out.append(f"γ = {self.gamma:.4g}")
+        return out
+
     @property
     def gamma_optimal(self) -> float | None:
         """H∞: the smallest closed-loop norm of the γ iteration, within its gap of the optimum (certified when

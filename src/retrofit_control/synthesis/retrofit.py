@@ -95,6 +95,13 @@ class RetrofitController(ControllerSystem):
         super().__init__(lti, {"lti": lti, "module_controller": module_controller, "model": model,
                                "stabilization": stabilization})
 
+    def _repr_facts(self) -> list[str]:
+        M, v = self.model, self.stabilization
+        out = ["Ḡ_apx " + ("static" if M.is_static else f"of order {M.n_states}")]
+        if v is not None:
+            out.append("K̂ stabilizes G⁺: " + ("proven" if v.status == "stable" else v.status))
+        return out
+
     @property
     def stabilization(self):
         """The proven verdict that K̂ stabilizes G⁺ (a :class:`~retrofit_control.linalg.verdicts.StabilityVerdict`),
@@ -131,6 +138,9 @@ class SimpleController(ControllerSystem):
 
     def __init__(self, lti: LTI, module_controller: ModuleController) -> None:
         super().__init__(lti, {"lti": lti, "module_controller": module_controller})
+
+    def _repr_facts(self) -> list[str]:
+        return ["not a retrofit controller (for comparison)"]
 
     @property
     def module_controller(self) -> ModuleController:

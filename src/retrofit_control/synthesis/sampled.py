@@ -34,7 +34,7 @@ import numpy as np
 from retrofit_control.defaults import RANGES
 from retrofit_control.errors import ParameterError, SystemTypeError
 from retrofit_control.linalg.checks import number_in_range
-from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.lti import LTI, describe_ports
 from retrofit_control.model.convert import ControllerSystem, as_controller
 
 #: The discretization methods of :func:`discretize_controller`.
@@ -96,8 +96,8 @@ class SampledController(ControllerSystem):
         return self._fields["prewarp"]
 
     def __repr__(self) -> str:
-        return (f"<SampledController: {self.n_states} states, Ts = {self.sample_time:g} s ({self.method}), inputs "
-                f"{list(self.input_labels)} → outputs {list(self.output_labels)}, u = +K_d(inputs)>")
+        return (f"<SampledController: {self.n_states} states, Ts = {self.sample_time:g} s ({self.method}), "
+                f"{describe_ports(self.lti)}, u = +K_d(inputs)>")
 
     def to_statespace(self):
         """A plain discrete-time :class:`control.StateSpace` copy (``dt`` = Ts), with the same signal names.
