@@ -1,7 +1,8 @@
-"""H∞ module controller for G⁺ minimizing J_α (eq. Jalp): our γ iteration around SLICOT SB10FD at a fixed γ.
+"""H∞ module controller for G⁺ minimizing J_α (eq. Jalp): :func:`design_hinf`, the default design.
 
-The returned controller's closed-loop norm is certified (:func:`retrofit_control.linalg.norms.stable_peak_gain`);
-the estimates that steer the iteration are gains attained near each loop's peak.
+How: our γ iteration around SLICOT SB10FD at a fixed γ.  The returned controller's closed-loop norm is
+certified (:func:`retrofit_control.linalg.norms.stable_peak_gain`); the estimates that steer the iteration
+are gains attained near each loop's peak.
 """
 
 from __future__ import annotations
@@ -159,38 +160,11 @@ def design_hinf(
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
-    γ is iterated here, calling SLICOT SB10FD at a fixed γ (same controllers as SB10AD with ``job=4``, in
-    half the time).  A γ is accepted only when the
-    controller it returns makes the closed loop of the regularized plant stable and the independently
-    computed norm (:func:`~retrofit_control.linalg.norms.hinf_norm`) of that loop is ≤ γ.  After the first
-    accepted γ, γ is probed just below the last norm with a growing step, or set by a secant estimate of
-    the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies; the iteration
-    stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.  The norms that steer it are gains attained near
-    each loop's peak (:func:`~retrofit_control.linalg.modal.modal_peak_estimate`, lower bounds: a γ is rejected
-    when one exceeds it); the controller returned is the accepted one with the smallest certified norm
-    (:func:`~retrofit_control.linalg.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
-    iteration continues from it with certified norms.  ``gamma_lower`` is the largest γ at which SB10FD
-    failed, the loop was unstable, or the controller's attained gain exceeded γ by more than
-    :data:`OVERSHOOT` (relative).
-    BLAS runs on one thread during the design (several times faster for these small problems).
-
-    **Back-off from a stiff optimum.**  Near the optimum the central controller's state matrix can grow without
-    bound (I − γ⁻²XY nearly singular): at α = 0.01, ‖A_K‖₁ up to 8e6 on random problems.  When the best
-    controller of the iteration is stiff — ‖A_K‖₁ above ``backoff_stiffness`` times max(1, ‖A⁺‖₁), both
-    balanced (:data:`retrofit_control.defaults.BACKOFF_STIFFNESS`, 1e4) — K̂ is synthesized once more at
-    γ = (1 + ``gamma_margin``) × the smallest norm of the iteration (:data:`retrofit_control.defaults.GAMMA_MARGIN`,
-    1e-2; that norm is the gain attained near the best loop's peak) and only that controller is certified:
-    ‖A_K‖₁ then stays 8–30 times smaller, for at most the margin in γ and J_α.  When SB10FD or the
-    certificate fails at that γ, the best controller is certified as above and the back-off retried from its
-    certified norm; if that fails too the optimal controller is returned.  Designs that are not stiff (all
-    the paper's: stiffness ≤ 136) are returned at the optimum, unchanged: there the back-off would cost
-    up to 2.7× in the true ‖T_zd‖∞ at α = 0.01 (``benchmarks/hinf_conditioning.py``).  ``gamma_margin=0``
-    never backs off, ``backoff_stiffness=0`` always does.  ``info`` holds ``gamma_optimal`` (the norm
-    backed off from, or the certified optimum), ``gamma_margin``, ``gamma_margin_applied``,
-    ``gamma_synthesized``, ``stiffness_optimal`` (the best controller's stiffness) and ``loop_conditioning``
-    (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
-    :class:`~retrofit_control.errors.IllConditionedDesignWarning` is emitted when the result is still
-    ill-conditioned (:func:`~retrofit_control.synthesis.module_controller.conditioning_warning`).
+    The default design: ``khat = rc.design_hinf(G, model, alpha=0.2)`` designs K̂ : (ŷ, ŵ) → u for G⁺, G
+    closed with the model Ḡ_apx (``None``: no model), minimizing J_α = ‖(z, αu)‖ / ‖d‖; then
+    ``rc.retrofit_controller(G, khat, model)`` gives the retrofit controller.  The returned ``gamma`` is a
+    certified closed-loop norm; how the γ iteration, its acceptance tolerance and the back-off from a stiff
+    optimum work is in the Notes below and in the numerics guide (``docs/guide/numerics.md``).
 
     Parameters
     ----------
@@ -242,6 +216,41 @@ def design_hinf(
         G⁺ is not stabilizable from u or not detectable from (ŷ, ŵ).
     SynthesisError
         No γ was accepted.
+
+    Notes
+    -----
+    γ is iterated here, calling SLICOT SB10FD at a fixed γ (same controllers as SB10AD with ``job=4``, in
+    half the time).  A γ is accepted only when the
+    controller it returns makes the closed loop of the regularized plant stable and the independently
+    computed norm (:func:`~retrofit_control.linalg.norms.hinf_norm`) of that loop is ≤ γ.  After the first
+    accepted γ, γ is probed just below the last norm with a growing step, or set by a secant estimate of
+    the fixed point γ = ‖closed loop‖∞, then bisected (in log scale) once neither applies; the iteration
+    stops at a relative gap ``(γ_hi − γ_lo)/γ_hi ≤ gap``.  The norms that steer it are gains attained near
+    each loop's peak (:func:`~retrofit_control.linalg.modal.modal_peak_estimate`, lower bounds: a γ is rejected
+    when one exceeds it); the controller returned is the accepted one with the smallest certified norm
+    (:func:`~retrofit_control.linalg.norms.stable_peak_gain`), and if that norm leaves a gap above ``gap`` the
+    iteration continues from it with certified norms.  ``gamma_lower`` is the largest γ at which SB10FD
+    failed, the loop was unstable, or the controller's attained gain exceeded γ by more than
+    :data:`OVERSHOOT` (relative).
+    BLAS runs on one thread during the design (several times faster for these small problems).
+
+    **Back-off from a stiff optimum.**  Near the optimum the central controller's state matrix can grow without
+    bound (I − γ⁻²XY nearly singular): at α = 0.01, ‖A_K‖₁ up to 8e6 on random problems.  When the best
+    controller of the iteration is stiff — ‖A_K‖₁ above ``backoff_stiffness`` times max(1, ‖A⁺‖₁), both
+    balanced (:data:`retrofit_control.defaults.BACKOFF_STIFFNESS`, 1e4) — K̂ is synthesized once more at
+    γ = (1 + ``gamma_margin``) × the smallest norm of the iteration (:data:`retrofit_control.defaults.GAMMA_MARGIN`,
+    1e-2; that norm is the gain attained near the best loop's peak) and only that controller is certified:
+    ‖A_K‖₁ then stays 8–30 times smaller, for at most the margin in γ and J_α.  When SB10FD or the
+    certificate fails at that γ, the best controller is certified as above and the back-off retried from its
+    certified norm; if that fails too the optimal controller is returned.  Designs that are not stiff (all
+    the paper's: stiffness ≤ 136) are returned at the optimum, unchanged: there the back-off would cost
+    up to 2.7× in the true ‖T_zd‖∞ at α = 0.01 (``benchmarks/hinf_conditioning.py``).  ``gamma_margin=0``
+    never backs off, ``backoff_stiffness=0`` always does.  ``info`` holds ``gamma_optimal`` (the norm
+    backed off from, or the certified optimum), ``gamma_margin``, ``gamma_margin_applied``,
+    ``gamma_synthesized``, ``stiffness_optimal`` (the best controller's stiffness) and ``loop_conditioning``
+    (:func:`~retrofit_control.synthesis.module_controller.loop_conditioning`);
+    :class:`~retrofit_control.errors.IllConditionedDesignWarning` is emitted when the result is still
+    ill-conditioned (:func:`~retrofit_control.synthesis.module_controller.conditioning_warning`).
     """
     subsystem = as_subsystem(subsystem)
     model = as_environment(model, argument="model", allow_none=True)
