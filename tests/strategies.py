@@ -4,7 +4,7 @@ Everything here is built from raw NumPy matrices, without the package's intercon
 the tests compare the package against an independent computation:
 
 * :func:`make_case` draws a subsystem G (eq. timesys; A may be unstable), an environment Ḡ with a
-  stable pre-existing system (eq. timepre, Definition 2.1), an approximate model Ḡ_apx (stable or
+  stable pre-existing system (eq. timepre, Definition 3.1), an approximate model Ḡ_apx (stable or
   not, static or dynamic, possibly far from Ḡ) and an observer-based module controller K̂ that
   stabilizes G⁺ (eq. defGpls, eq. localstab);
 * :func:`cases` is the same as a hypothesis strategy;

@@ -86,7 +86,7 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
     A : numpy.ndarray
         State matrix of the loop; with ``network``, its first states are the network's.
     Cz : numpy.ndarray
-        Rows of every z_i (only the proven null mode that none of them sees is set aside, Definition 2.1).
+        Rows of every z_i (only the proven null mode that none of them sees is set aside, Definition 3.1).
     network : (numpy.ndarray, numpy.ndarray), optional
         The uncontrolled network's state matrix and its z rows.
 

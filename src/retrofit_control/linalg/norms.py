@@ -627,7 +627,7 @@ def stability_up_to_hidden_modes(A: np.ndarray, C: np.ndarray) -> tuple[bool, fl
     """Internal stability of ``x' = A x`` up to marginal modes that the output ``y = C x`` cannot see.
 
     Marginal modes (``|Re λ| ≤ MARGINAL_TOL·max(1, ‖A‖₁)``) unobservable from ``C`` are removed
-    (Definition 2.1: the oscillator network's common angle); every other mode must satisfy
+    (Definition 3.1: the oscillator network's common angle); every other mode must satisfy
     ``Re λ < −STABILITY_TOL·max(1, ‖A‖₁)``.
 
     Parameters
