@@ -96,7 +96,7 @@ def _goal_line(g: dict) -> str:
     met = {True: "met", False: "NOT MET", None: "not evaluated"}[g["met"]]
     text = _GOAL_TEXT.get(g["goal"], g["goal"])
     if g["goal"] == "no worse than no control" and "rows" in g:
-        ratio = "—" if g.get("worst_ratio") is None else f"{g['worst_ratio']:.3g}"
+        ratio = "not a number (a verdict)" if g.get("worst_ratio") is None else f"{g['worst_ratio']:.3g}"
         detail = f"{g['violations']} of {g['rows']} rows worse; worst ratio to no control {ratio} ({g['worst_row']})"
     elif g["goal"] == "near balanced truncation" and "ratios" in g:
         parts = [f"{k}: {'not a number' if v is None else f'{v:.3g}'}" for k, v in g["ratios"].items()]
