@@ -120,7 +120,9 @@ def test_choice_has_the_smallest_predicted_upper_bound(paper):
     G, E, bt, _ = paper
     ens = [E, *_perturbed(E, np.random.default_rng(5), 0.03, 4)]
     cands = {"bt 2": balanced_truncation(E, 2).model, "bt 4": bt, "zero": Environment.static(0 * E.D)}
-    c = choose_model(G, cands, ens, alpha=0.2)
+    # some 3 % perturbations are not admissible; the admissible-fraction rule has its own test
+    # (test_prediction_admissible.py), here the ranking among qualifying candidates is checked
+    c = choose_model(G, cands, ens, alpha=0.2, min_admissible=0.0)
     rows = {r["label"]: r for r in c.rows}
     assert set(rows) == {"bt 2", "bt 4", "zero", STATIC, NONE}
     qual = [r for r in c.rows if r["qualifies"]]

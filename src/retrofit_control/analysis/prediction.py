@@ -52,14 +52,23 @@ LEVEL = 0.9
 #: Default tolerance of the choice: a candidate qualifies when its predicted upper bound of the ratio
 #: retrofit / no control is at most 1 + TOLERANCE.
 TOLERANCE = 0.01
+#: Smallest fraction of admissible draws for a controller to be chosen.  The ensemble stands in for the true
+#: environment, which is admissible (Definition 2.1), so the draws are conditioned on admissibility; the
+#: conditioned ensemble is a credible stand-in only while the data, not the condition, carry it.  When most
+#: of the posterior mass makes the pre-existing network unstable the posterior and the physics disagree (the
+#: model structure or the record is inadequate) and the surviving draws are a truncated tail with no
+#: calibration: then no controller.  A majority is the threshold: the admissibility filter may not decide more
+#: of the ensemble than the data do.
+MIN_ADMISSIBLE = 0.5
 #: The design methods of :func:`choose_model`.
 DESIGN_METHODS = ("hinf", "h2")
 #: Labels of the two fall-backs every choice considers.
 STATIC, NONE = "static", "none"
 #: The rule of :func:`choose_model`, as reported in :attr:`ModelChoice.rule`.
 RULE = (
-    "every candidate model (and the static model D0, 'static') gets K̂; a candidate qualifies when its design "
-    "succeeded, at least one draw is admissible and its predicted upper bound (high, at the credible level) of "
+    "every candidate model (and the static model D0, 'static') gets K̂; when fewer than min_admissible of the "
+    "draws are admissible (pre-existing network proven stable), no controller ('none'); otherwise a candidate "
+    "qualifies when its design succeeded and its predicted upper bound (high, at the credible level) of "
     "the ratio retrofit/no-control ‖T_zd‖∞ is at most 1 + tolerance; the qualifying candidate with the smallest "
     "upper bound is chosen (ties: smaller median ratio, then the order given); when none qualifies, 'none' "
     "(no controller installed: the pre-existing network, ratio 1 in every draw)"
@@ -447,13 +456,15 @@ def choose_model(
     tolerance: float = TOLERANCE,
     level: float = LEVEL,
     feedthrough: np.ndarray | None = None,
+    min_admissible: float = MIN_ADMISSIBLE,
 ) -> ModelChoice:
     """Design K̂ for each candidate Ḡ_apx, predict each over the ensemble, choose the one predicted to help.
 
     The two fall-backs are always candidates: ``"static"`` (the known feedthrough D₀ only, the paper's
     n̄_apx = 0) and ``"none"`` (no controller).  The rule (:data:`RULE`): a candidate qualifies when its design
     succeeded, the ensemble has an admissible draw, and its predicted upper bound of the ratio
-    retrofit / no-control ‖T_zd‖∞ at ``level`` is at most ``1 + tolerance``; the qualifying candidate with the
+    retrofit / no-control ‖T_zd‖∞ at ``level`` is at most ``1 + tolerance``, provided at least a fraction
+    ``min_admissible`` of the draws is admissible (:data:`MIN_ADMISSIBLE`, why); the qualifying candidate with the
     smallest upper bound is chosen (ties: the smaller median ratio, then the order given, ``"static"`` last);
     if none qualifies, ``"none"``.  Hence, to the extent the ensemble covers the true environment, the choice
     is never worse than no control by more than the tolerance (``"static"`` is chosen when it is the one
@@ -481,6 +492,8 @@ def choose_model(
     feedthrough : array, optional
         D₀ of the ``"static"`` candidate (default: the mean feedthrough of the draws, which is D₀ when the
         draws share the known feedthrough).
+    min_admissible : float
+        In [0, 1]: with a smaller admissible fraction of the ensemble, ``"none"`` (:data:`MIN_ADMISSIBLE`).
 
     Returns
     -------
@@ -500,6 +513,10 @@ def choose_model(
         np.isfinite(tolerance) and tolerance >= 0
     ):
         raise ParameterError(f"tolerance must be a finite number ≥ 0 (e.g. 0.01 for 1 %), got {tolerance!r}")
+    if isinstance(min_admissible, bool) or not isinstance(min_admissible, int | float | np.floating) or not (
+        0.0 <= float(min_admissible) <= 1.0
+    ):
+        raise ParameterError(f"min_admissible must be a fraction in [0, 1] (e.g. 0.5), got {min_admissible!r}")
     draws = _as_ensemble(ensemble, G)
     cands = _as_candidates(candidates)
     labels = [lab for lab, _ in cands]
@@ -549,21 +566,28 @@ def choose_model(
         row.setdefault("loop", None)
         high = (row["ratio"] or {}).get("high")
         row["qualifies"] = bool(row["candidate"] != NONE and row["design_error"] is None and n_adm > 0
+                                and n_adm >= float(min_admissible) * len(draws)
                                 and high is not None and high <= 1.0 + tolerance)  # fmt: skip
-    chosen, reason = _decide(rows, predictions, n_adm, len(draws), tolerance, level)
+    chosen, reason = _decide(rows, predictions, n_adm, len(draws), tolerance, level, float(min_admissible))
     none_p = predictions[next(r["label"] for r in rows if r["candidate"] == NONE)]
-    ens = {"n_draws": len(draws), "n_admissible": n_adm, "preexisting": _counts(pre_status),
+    ens = {"n_draws": len(draws), "n_admissible": n_adm, "admissible_fraction": n_adm / len(draws),
+           "min_admissible": float(min_admissible), "preexisting": _counts(pre_status),
            "no_control": none_p.as_json()["hinf"],
            "excluded": [{"draw": i, "verdict": s, "reason": why} for i, s, why in none_p.excluded]}  # fmt: skip
     return ModelChoice(chosen=chosen, reason=reason, rows=rows, predictions=predictions, controllers=by_label,
                        level=level, tolerance=float(tolerance), method=method, ensemble=ens)  # fmt: skip
 
 
-def _decide(rows: list, predictions: dict, n_adm: int, n: int, tolerance: float, level: float) -> tuple[str, str]:
+def _decide(rows: list, predictions: dict, n_adm: int, n: int, tolerance: float, level: float,
+            min_admissible: float = 0.0) -> tuple[str, str]:  # fmt: skip
     none_label = next(r["label"] for r in rows if r["candidate"] == NONE)
     if n_adm == 0:
         return none_label, (f"no admissible draw: none of the {n} draws has a proven-stable pre-existing loop, so "
                             "nothing is predicted; no controller")  # fmt: skip
+    if n_adm < min_admissible * n:
+        return none_label, (f"only {n_adm} of {n} draws ({100 * n_adm / n:.0f} %) are admissible, fewer than "
+                            f"{100 * min_admissible:g} %: the ensemble does not stand in for the true environment; "
+                            "no controller")  # fmt: skip
     qual = [(k, r) for k, r in enumerate(rows) if r["qualifies"]]
     pct = f"{100 * level:g} %"
     if not qual:
@@ -588,6 +612,7 @@ def _decide(rows: list, predictions: dict, n_adm: int, n: int, tolerance: float,
 __all__ = [
     "DESIGN_METHODS",
     "LEVEL",
+    "MIN_ADMISSIBLE",
     "NONE",
     "RULE",
     "STATIC",

@@ -57,6 +57,10 @@ def register(subparsers) -> None:
     e.add_argument("--y", nargs="+", metavar="STATE", help="states measured by y (default all seven)")
     e.add_argument("--z", nargs="+", metavar="STATE", help="states weighted in z (default omega)")
     e.add_argument("--seed", type=int, default=0, help="seed of the identification experiment")
+    e.add_argument("--choose", action="store_true",
+                   help="with --model identified: predict the retrofit ‖T_zd‖∞ of the candidates identified at --order "
+                        "(kernel posterior) and make the case use the chosen model (choice.json; default: no choice)")
+    e.add_argument("--draws", type=int, default=None, help="posterior draws of --choose (default 100)")
     e.add_argument("--limit", type=float, default=None, metavar="U",
                    help="write [actuator] limit = U: the controller runs behind abs(u_avr) ≤ U p.u. (e.g. 0.1)")
     e.add_argument("--anti-windup", default=None, choices=("model_recovery", "none"),
@@ -128,7 +132,7 @@ def _generator_key(text: str):
 
 
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
-EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz")
+EXPORT_FILES = ("subsystem.npz", "environment.npz", "case.toml", "data.npz", "model.npz", "choice.json")
 
 
 def _refuse_repeated(names, option: str) -> None:
@@ -172,6 +176,10 @@ def run_export(args: argparse.Namespace) -> int:
     order = args.order if args.order is not None else GRID_ORDER
     number_in_range(order, "--order", RANGES["order"], integer=True, error=ConfigError)
     number_in_range(args.seed, "--seed", RANGES["seed"], integer=True, error=ConfigError)
+    if (args.choose or args.draws is not None) and model != "identified":
+        raise ConfigError(f"--choose and --draws choose among identified models; add --model identified (got {model})")
+    if args.draws is not None:
+        number_in_range(args.draws, "--draws", (1, 100_000), integer=True, error=ConfigError)
     _refuse_repeated(args.y, "--y")
     _refuse_repeated(args.z, "--z")
     ride_through = _ride_through(args.ride_through)
@@ -199,11 +207,17 @@ def run_export(args: argparse.Namespace) -> int:
         limit=args.limit,
         anti_windup=args.anti_windup,
         ride_through=ride_through,
+        choose=args.choose,
+        n_draws=args.draws,
     )
+    if ex.choice is not None and ex.choice["chosen"] == "none":
+        print(f"retrofit: warning: the prediction advises no controller ({ex.choice['reason']}); case.toml has the "
+              "static model for reference only", file=sys.stderr)  # fmt: skip
     sp = ex.split
     print(
         f"generator at bus {sp.bus_number}: G has {sp.subsystem.n} states ({', '.join(sp.state_names)}), "
         f"the environment {sp.environment.n_states}; model {ex.model}"
+        + (f", chosen {ex.choice['chosen']!r}" if ex.choice is not None else "")
     )
     nxt = f"retrofit design {Path(args.out) / 'case.toml'} --out DIR"
     if andes_files:

@@ -10,6 +10,13 @@ unless ``--no-report``: ``MODEL_validation.json`` (the validation report, the da
 ``prediction``; :func:`retrofit_control.files.identification.save_validation`) and ``MODEL_validation.png``
 (:func:`retrofit_control.reporting.identification_figures.validation_figure`); ``--truth ENV.npz`` adds the
 error against a known environment, ``--holdout FRACTION`` (default 0.3) the held-out tail.
+``--subsystem G.npz`` (the subsystem file as ``retrofit design`` reads it,
+:func:`retrofit_control.files.matrices.load_subsystem`) runs the prediction-based choice
+(:func:`retrofit_control.workflows.identification_choice.identification_choice`: candidates of every method at
+``--order`` or 4, 8, 12, the kernel posterior ensemble, ``--draws``, ``--alpha``): ``prediction`` in the JSON
+is the choice, and ``--out`` holds the *chosen* model (arrays ``choice_label``, ``choice_reason``); when the
+prediction advises no controller ("none") ``--out`` holds the static model D₀, ``choice_label = "none"``,
+a warning is printed and the exit status is 0 (nothing failed; do not install a controller).
 Bad data and options out of their ranges (:data:`retrofit_control.defaults.RANGES`) give a one-line error
 and exit status 2 before anything runs.
 """
@@ -75,6 +82,13 @@ def register(subparsers) -> None:
                    help="fraction of the record held out at its end for the validation fit (default 0.3; 0: none)")
     p.add_argument("--no-report", action="store_true",
                    help="write only the model (no MODEL_validation.json and MODEL_validation.png)")
+    p.add_argument("--subsystem", metavar="G.npz", default=None,
+                   help="the subsystem G (arrays A, B, L, W, Gamma, S, C as for retrofit design): predict the retrofit "
+                        "‖T_zd‖∞ of every candidate model, choose one (or none) and write the chosen model to --out")
+    p.add_argument("--draws", type=_positive_int, default=None,
+                   help="posterior draws of the prediction with --subsystem (default 100)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="control weight α of the designs the prediction compares, with --subsystem (default 0.2)")
     p.set_defaults(func=run)
 
 
@@ -128,14 +142,16 @@ def run(args) -> int:
     holdout = number_in_range(args.holdout, "--holdout", RANGES["holdout"], error=ConfigError)
     if args.truth is not None and not report:
         raise ConfigError("--truth is compared with the model in the report; remove --no-report or --truth")
+    choice_options = _choice_options(args, report)
     label = f"--out {args.out}"
-    inputs = [args.data] + ([args.truth] if args.truth is not None else [])
+    inputs = [args.data] + [p for p in (args.truth, args.subsystem) if p is not None]
     output_file_target(args.out, label, inputs=inputs)  # refused before the identification runs (data too)
     json_path, png_path = validation_paths(args.out)
     if report:
         for path in (json_path, png_path):
             output_file_target(path, f"{path} (beside --out)", inputs=inputs)
     truth = load_model(args.truth) if args.truth is not None else None
+    subsystem = _checked_subsystem(args) if args.subsystem is not None else None
     with warnings.catch_warnings(record=True):  # the messages are in ident.warnings, printed below
         warnings.simplefilter("ignore", IdentificationWarning)
         ident = identify_from_file(
@@ -151,19 +167,108 @@ def run(args) -> int:
                 args.data, ident, holdout=holdout, truth=truth, hold=args.hold, max_order=args.max_order,
                 dc_constraint=args.dc_constraint, **options,
             )
-    save_model(args.out, ident, label=label)
-    print(f"{args.out}: {ident.summary()}")
+    prediction = None
+    if subsystem is None:
+        save_model(args.out, ident, label=label)
+        print(f"{args.out}: {ident.summary()}")
+    else:
+        prediction = _choose(args, ident, subsystem, choice_options, label)
     if report:
-        _write_report(rep, advice, ident, args, json_path, png_path)
+        _write_report(rep, advice, ident, args, json_path, png_path, prediction)
     return 0
 
 
-def _write_report(rep, advice, ident, args, json_path: str, png_path: str) -> None:
+def _choice_options(args, report: bool) -> dict:
+    """The options of the prediction-based choice, checked before anything runs."""
+    from retrofit_control import defaults
+    from retrofit_control.defaults import RANGES
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.linalg.checks import number_in_range
+
+    if args.subsystem is None:
+        if args.draws is not None or args.alpha is not None:
+            raise ConfigError("--draws and --alpha belong to the prediction; add --subsystem G.npz or remove them")
+        return {}
+    if not report:
+        raise ConfigError("--subsystem writes its prediction into MODEL_validation.json; remove --no-report")
+    alpha = defaults.ALPHA if args.alpha is None else number_in_range(args.alpha, "--alpha", RANGES["alpha"],
+                                                                      error=ConfigError)  # fmt: skip
+    draws = 100 if args.draws is None else number_in_range(args.draws, "--draws", (1, 100_000), integer=True,
+                                                           error=ConfigError)  # fmt: skip
+    return {"alpha": float(alpha), "n_draws": int(draws)}
+
+
+def _checked_subsystem(args):
+    """G from ``--subsystem``, its dim w and dim v checked against the data's columns (exit 2 otherwise)."""
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.files.identification import load_identification_data
+    from retrofit_control.files.matrices import load_subsystem
+
+    G = load_subsystem(args.subsystem)
+    w, v, _ = load_identification_data(args.data)
+    if (w.shape[1], v.shape[1]) != (G.dims.w, G.dims.v):
+        raise ConfigError(
+            f"--subsystem {args.subsystem}: G has dim w = {G.dims.w} (rows of Gamma) and dim v = {G.dims.v} "
+            f"(columns of L), but {args.data} has {w.shape[1]} w and {v.shape[1]} v column(s); give the subsystem "
+            "the records were measured at"
+        )
+    return G
+
+
+def _choose(args, ident, subsystem, options: dict, label: str) -> dict:
+    """Run the choice on the data file, write the chosen model to ``--out`` and return the ``prediction`` dict."""
+    import numpy as np
+
+    from retrofit_control.errors import IdentificationError
+    from retrofit_control.files.identification import (
+        load_feedthrough,
+        load_identification_data,
+        load_instruments,
+        save_model,
+    )
+    from retrofit_control.model.systems import Environment
+    from retrofit_control.workflows.identification_choice import ORDERS, identification_choice
+
+    w, v, dt = load_identification_data(args.data)
+    D0 = load_feedthrough(args.data)
+    D = np.zeros((v.shape[1], w.shape[1])) if D0 is None else D0
+    orders = (int(args.order),) if args.order is not None else ORDERS
+    est = ident.posterior if ident.method == "kernel" and args.lags is None else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            out = identification_choice(w, v, dt, subsystem, feedthrough=D, instruments=load_instruments(args.data),
+                                        orders=orders, estimate=est, **options)  # fmt: skip
+        except IdentificationError as exc:
+            out = None
+            reason = f"nothing predicted ({exc}); no controller"
+    if out is None:
+        doc = {"chosen": "none", "reason": reason, "candidates": [], "ensemble": None}
+        model = None
+    else:
+        doc = {**out["choice"], "posterior": out["posterior"], "notes": out["notes"], "settings": out["settings"]}
+        model = out["_candidates"].get(doc["chosen"])
+    chosen = doc["chosen"]
+    if chosen == "static" or model is None:
+        model = Environment.static(D, name="static model (D0)")
+    extra = {"choice_label": np.array(chosen), "choice_reason": np.array(doc["reason"])}
+    save_model(args.out, model, label=label, extra=extra)
+    doc["written"] = {"file": args.out, "label": chosen, "order": int(model.n_states)}
+    if chosen == "none":
+        print(f"retrofit: warning: the prediction advises no controller: {doc['reason']}; {args.out} holds the "
+              "static model D0 for reference only", file=sys.stderr)  # fmt: skip
+    print(f"{args.out}: chosen {chosen} ({model.n_states} states): {doc['reason']}")
+    return doc
+
+
+def _write_report(rep, advice, ident, args, json_path: str, png_path: str, prediction: dict | None = None) -> None:
     """Write ``MODEL_validation.json`` and ``.png`` and print the held-out fit, the warnings and the advice."""
     from retrofit_control.files.identification import save_validation
     from retrofit_control.reporting.identification_figures import validation_figure
 
-    doc = save_validation(json_path, rep, advice=advice, inputs={"data": args.data, "truth": args.truth},
+    doc = save_validation(json_path, rep, advice=advice, prediction=prediction,
+                          inputs={"data": args.data, "truth": args.truth,
+                                  **({"subsystem": args.subsystem} if args.subsystem is not None else {})},
                           label=f"{json_path} (beside --out)")
     validation_figure(doc, png_path, label=f"{png_path} (beside --out)")
     for msg in rep.warnings:

@@ -143,6 +143,32 @@ def load_feedthrough(path: str | os.PathLike) -> np.ndarray | None:
     return _feedthrough(raw, shown, nv, nw)
 
 
+def load_instruments(path: str | os.PathLike) -> np.ndarray | None:
+    """The recorded excitation r = (u, d) of a data file (arrays u and/or d side by side), or None without them.
+
+    Parameters
+    ----------
+    path : path-like
+        A data file as read by :func:`load_identification_data`.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (samples × dim r), the instruments of ``method="iv"``.
+
+    Raises
+    ------
+    InputFileError, DataError
+        Unreadable file, or u, d not real arrays with the samples of w.
+    """
+    raw = _data_arrays(path)
+    if not any(name in raw for name in INSTRUMENT_ARRAYS):
+        return None
+    shown = display_path(path)
+    w, _, _ = _check_data(raw, shown)
+    return _instruments(raw, shown, w.shape[0])
+
+
 def has_feedthrough(path: str | os.PathLike) -> bool:
     """Whether a data file has an array ``feedthrough`` (nothing is decompressed).
 
@@ -158,7 +184,8 @@ def has_feedthrough(path: str | os.PathLike) -> bool:
     return "feedthrough" in array_names(path)
 
 
-def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None) -> None:
+def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *, label: str | None = None,
+               extra: dict | None = None) -> None:
     """Write A, B, C, D (and the identification details) to an ``.npz`` or MATLAB ``.mat`` file atomically.
 
     Parameters
@@ -173,6 +200,9 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *,
         ``kernel_c``, ``kernel_lambda``, …, ``kernel_noise_variance``).
     label : str, optional
         How to name the file in messages (e.g. ``"--out model.npz"``).
+    extra : dict, optional
+        Further arrays to store (e.g. ``choice_label`` and ``choice_reason`` of ``retrofit identify
+        --subsystem``); they may not replace A, B, C, D.
 
     Raises
     ------
@@ -193,6 +223,8 @@ def save_model(path: str | os.PathLike, ident: IdentifiedModel | Environment, *,
         )
         if ident.hyperparameters is not None:  # method="kernel": hyperparameters and noise variances
             arrays.update({f"kernel_{k}": np.asarray(a) for k, a in ident.hyperparameters.items()})
+    if extra:
+        arrays.update({k: np.asarray(a) for k, a in extra.items() if k not in ("A", "B", "C", "D")})
     if os.fspath(path).lower().endswith(".mat"):
         from retrofit_control.files.matrices import mat_bytes
 
@@ -400,6 +432,7 @@ __all__ = [
     "identify_from_file",
     "load_feedthrough",
     "load_identification_data",
+    "load_instruments",
     "load_model",
     "save_model",
     "save_validation",

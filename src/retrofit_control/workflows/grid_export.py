@@ -117,13 +117,16 @@ class ExportedCase:
         File names written.
     split : GridSplit
     model : str
-        The ``[model] kind`` of ``case.toml``.
+        The ``--model`` asked for (``case.toml``'s ``[model] kind`` unless a choice was made).
+    choice : dict or None
+        ``choose=True``: the prediction-based choice (``choice.json``; its ``chosen`` and ``kind``).
     """
 
     folder: Path
     files: tuple
     split: GridSplit
     model: str
+    choice: dict | None = None
 
 
 #: Models whose G⁺ is kept Hurwitz, so that the exported ``[actuator]`` asks for model-recovery anti-windup.
@@ -149,8 +152,29 @@ def _actuator_lines(model: str, limit: float, anti_windup: str | None, ride_thro
     return lines
 
 
+def _chosen_model_lines(choice: dict) -> list[str]:
+    """``[model]`` of the prediction-based choice: the kind, method and order the chosen candidate implies."""
+    label, why = choice["chosen"], " ".join(str(choice["reason"]).split())
+    lines = [f"# the prediction-based choice (retrofit grid export --choose, choice.json): {label!r}",
+             f"#   {why}"]  # fmt: skip
+    if label == "none":
+        lines += ["# THE PREDICTION ADVISES NO CONTROLLER; the static model D0 is written for reference only",
+                  'kind = "static"']  # fmt: skip
+    elif label == "static":
+        lines.append('kind = "static"')
+    elif choice["kind"] == "identified":
+        lines += ['kind = "identified"', 'file = "data.npz"             # w, v recorded on the running grid',
+                  f'method = "{choice["method"]}"', f"order = {choice['order']}"]  # fmt: skip
+        if choice.get("dc_constraint"):
+            lines.append(f'dc_constraint = "{choice["dc_constraint"]}"')
+    else:
+        lines += [f"# identified by method {choice['method']!r} at order {choice['order']} (no case key for it): "
+                  "its A, B, C, D", 'kind = "file"', 'file = "model.npz"']  # fmt: skip
+    return lines
+
+
 def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float,
-               actuator: list[str] | None = None) -> str:  # fmt: skip
+               actuator: list[str] | None = None, choice: dict | None = None) -> str:  # fmt: skip
     G = split.subsystem
     lines = [
         f"# {source_label} split at the generator of bus {split.bus_number} (retrofit grid export).",
@@ -173,7 +197,9 @@ def _case_toml(split: GridSplit, source_label: str, model: str, order: int, meth
         lines.append(f"order = {order}")
     if model == "grounded":
         lines.append(f"margin = {GROUNDED_MARGIN:g}                 # G⁺'s spectral abscissa is −margin (rad/s)")
-    if model == "identified":
+    if model == "identified" and choice is not None:
+        lines[-1:] = _chosen_model_lines(choice)
+    elif model == "identified":
         lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
                   f"order = {order}"]  # fmt: skip
     lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
@@ -199,6 +225,8 @@ def export_case(
     limit: float | None = None,
     anti_windup: str | None = None,
     ride_through: RideThrough | None = None,
+    choose: bool = False,
+    n_draws: int | None = None,
 ) -> ExportedCase:
     """Write the case of the grid split at the generator of bus ``generator`` into ``out`` (module docstring).
 
@@ -235,6 +263,15 @@ def export_case(
         ``"none"`` otherwise).
     ride_through : RideThrough, optional
         ``[actuator] ride_through_voltage`` and ``ride_through_hold``.
+    choose : bool
+        ``model = "identified"`` only: run the prediction-based choice
+        (:func:`~retrofit_control.workflows.identification_choice.identification_choice`, candidates at
+        ``order``) on the recorded data and make the case use the chosen model (``[model]`` as the choice
+        implies: ``"identified"`` with its method and order for era/n4sid, ``"file"`` with ``model.npz`` for
+        iv/kernel, ``"static"`` for static and, with a comment that no controller is advised, for none); the
+        choice is written to ``choice.json``.  False: identified at ``order``, no choice.
+    n_draws : int, optional
+        Posterior draws of the choice (default that of ``identification_choice``).
 
     Returns
     -------
@@ -271,6 +308,8 @@ def export_case(
         actuator = _actuator_lines(model, float(limit), anti_windup, ride_through)
     elif anti_windup is not None or ride_through is not None:
         raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
+    if choose and model != "identified":
+        raise ConfigError(f"--choose chooses among identified models; use --model identified (got --model {model})")
     label = split.system.grid.name
     sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
            "state_names": np.array(split.state_names, dtype=str), "bus": np.array(split.bus_number),
@@ -278,6 +317,7 @@ def export_case(
            **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
     env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
     files = ["subsystem.npz", "environment.npz", "case.toml"]
+    choice = None
     with staged_directory(out) as stage:
         atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
         atomic_write_bytes(stage / "environment.npz", npz_bytes(env))
@@ -288,8 +328,55 @@ def export_case(
             data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
             atomic_write_bytes(stage / "data.npz", npz_bytes(data))
             files.append("data.npz")
-        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator))
-    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model)
+            if choose:
+                choice, chosen_model = _choose(split, ex, order, method, alpha, seed, n_draws)
+                if chosen_model is not None:
+                    atomic_write_bytes(stage / "model.npz", npz_bytes({"A": chosen_model.A, "B": chosen_model.B,
+                                                                       "C": chosen_model.C, "D": chosen_model.D}))
+                    files.append("model.npz")
+                atomic_write_text(stage / "choice.json", _json_text(choice))
+                files.append("choice.json")
+                if limit is not None:
+                    kind = "static" if choice["kind"] == "static" else "identified"
+                    actuator = _actuator_lines(kind, float(limit), anti_windup, ride_through)
+        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator, choice))
+    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model, choice=choice)
+
+
+def _json_text(doc: dict) -> str:
+    import json
+
+    from retrofit_control.envmodels.identification.report import jsonable
+
+    return json.dumps(jsonable(doc), indent=1, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def _choose(split: GridSplit, ex, order: int, method: str, alpha: float, seed: int, n_draws: int | None):
+    """The choice on the exported record: (choice.json's dict with the case keys it implies, the model for
+    ``model.npz`` or None)."""
+    import warnings
+
+    from retrofit_control.errors import IdentificationError
+    from retrofit_control.workflows.identification_choice import N_DRAWS, identification_choice
+
+    G, E = split.subsystem, split.environment
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            out = identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
+                                        orders=(int(order),), alpha=alpha, method=method, seed=seed,
+                                        n_draws=int(n_draws or N_DRAWS))  # fmt: skip
+        except IdentificationError as exc:
+            return {"chosen": "none", "reason": f"nothing predicted ({exc}); no controller", "kind": "static"}, None
+    doc = {**out["choice"], "posterior": out["posterior"], "notes": out["notes"], "settings": out["settings"]}
+    label = doc["chosen"]
+    if label in ("none", "static"):
+        return {**doc, "kind": "static"}, None
+    cand_method, cand_order = label.split(" ")[0], int(label.split(" ")[1])
+    dcc = out["posterior"]["dc_constraint"]
+    if cand_method in ("era", "n4sid"):
+        return {**doc, "kind": "identified", "method": cand_method, "order": cand_order, "dc_constraint": dcc}, None
+    return {**doc, "kind": "file", "method": cand_method, "order": cand_order}, out["_candidates"][label]
 
 
 __all__ = [

@@ -3,15 +3,32 @@
 :func:`identification_choice`: records (w, v, dt), the known feedthrough D₀ (optional), instruments
 (optional) and the subsystem G →
 
-1. a posterior ensemble of environments: a Bayesian FIR estimate of the dynamic part v − D₀w with the
-   TC ("tuned/correlated") kernel prior, hyperparameters by maximum marginal likelihood [Chen2012]_
-   (:class:`FirPosterior`); each draw of the impulse response is realized by ERA at ``draw_order`` and
-   converted to continuous time like an identified model;
-2. the candidate models: :func:`~retrofit_control.envmodels.identification.identify_environment` by every
-   method of :data:`~retrofit_control.envmodels.identification.METHODS` ("iv" only with instruments) at each
-   order, the posterior mean's realization at each order ("fir"), and the fall-backs "static" (D₀) and
-   "none";
-3. :func:`~retrofit_control.analysis.prediction.choose_model` → a JSON-ready dict.
+1. the posterior of the environment: the kernel-regularized impulse-response estimate of v − D₀w
+   (:func:`~retrofit_control.envmodels.identification.kernel.kernel_impulse_response`, TC kernel,
+   hyperparameters and noise variance by marginal likelihood [Chen2012]_) and its Gaussian posterior;
+2. a *structured* ensemble from it (:class:`KernelEnsemble`, :func:`kernel_ensemble`): the posterior mean is
+   realized by ERA at the largest basis order whose realization is stable and, with the DC constraint the
+   data support, gives an admissible pre-existing network G ∘ Ḡ (Definition 2.1); the poles (A, B) of that
+   realization are the basis, and every posterior draw of the impulse response is projected on it (C by least
+   squares on the draw's Markov parameters, D = D₀; a linear map of a Gaussian, so the draws are the
+   posterior of the basis coefficients).  The draws therefore keep the network's lightly damped modes where
+   the data put them instead of moving them at random across the stability boundary, which an ERA
+   realization of every draw does;
+3. admissibility: draws whose pre-existing loop is not proven stable are excluded and *counted*
+   (the ensemble is the posterior conditioned on admissibility; the true environment is admissible by
+   assumption); when fewer than ``min_admissible`` of the draws are admissible
+   (:data:`MIN_ADMISSIBLE`, a majority) no controller is chosen;
+4. the candidate models: :func:`~retrofit_control.envmodels.identification.identify_environment` by the
+   methods "era", "n4sid" and "iv" ("iv" only with instruments) at each order, the kernel posterior mean's
+   ERA realization at each order ("kernel", what ``method="kernel"`` identifies, without a second
+   estimate), and the fall-backs "static" (D₀) and "none";
+5. :func:`~retrofit_control.analysis.prediction.choose_model` → a JSON-ready dict.
+
+What the ensemble captures: with the truth Ḡ, the retrofit loop's ‖T_zd‖∞ depends on Ḡ only through the
+cascade's second block ž (Theorem 3.2): the model error Δ = Ḡ − Ḡ_apx.  The interval's width is that of the
+posterior of Δ for the candidate's fixed Ḡ_apx.  What it does not capture: the uncertainty of the poles
+(they are those of the posterior mean), the part of the truth outside the basis, and the errors-in-variables
+bias of regressing v on a noisy w (small at 40 dB, not at 20 dB).
 
 :func:`validate_choice` runs the same on simulated data where the truth is known (the paper network and
 IEEE 68-bus splits) and reports, per case, the predicted interval of the chosen candidate against its
@@ -30,133 +47,199 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from retrofit_control import defaults
 from retrofit_control.analysis.evaluation import evaluate_loop
-from retrofit_control.analysis.prediction import LEVEL, TOLERANCE, choose_model
-from retrofit_control.envmodels.identification import METHODS, as_experiments, generate_data, identify_environment
+from retrofit_control.analysis.prediction import LEVEL, MIN_ADMISSIBLE, TOLERANCE, choose_model
+from retrofit_control.envmodels.identification import as_experiments, generate_data, identify_environment
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
+from retrofit_control.envmodels.identification.kernel import (
+    KERNELS,
+    KernelEstimate,
+    default_horizon,
+    kernel_impulse_response,
+)
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
-from retrofit_control.errors import DataError, IdentificationError, ParameterError, RetrofitError
+from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.convert import as_subsystem
-from retrofit_control.model.systems import Environment
+from retrofit_control.model.systems import Environment, Subsystem
 
 #: Orders of the identified candidate models.
 ORDERS = (4, 8, 12)
-#: Posterior draws, their realization order and the FIR length in seconds.
-N_DRAWS, DRAW_ORDER, FIR_SECONDS = 100, 16, 20.0
-#: Largest FIR length in samples (the regression has dim w × lags parameters per v channel).
-MAX_LAGS = 300
-#: The TC kernel's decay grid: time constants (s) of β = exp(−dt/τ), and the scale grid.
-TAU_GRID = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
-LAMBDA_GRID = tuple(10.0 ** np.arange(-6, 3.01, 0.5))
+#: Posterior draws, and the largest basis order of the ensemble (:data:`BASIS_ORDERS` up to it are tried).
+N_DRAWS, DRAW_ORDER = 100, 24
+#: Basis orders tried for the ensemble, largest first: stand-ins for the truth richer than the candidates they
+#: judge (orders up to 12).
+BASIS_ORDERS = (24, 20, 16, 12)
+#: Default FIR length of the kernel estimate in seconds (None: the kernel estimator's default, 30 s).
+FIR_SECONDS = None
+#: The identification methods of the candidates (the kernel's come from the estimate already made).
+CANDIDATE_METHODS = ("era", "n4sid", "iv")
+#: Settings of ``dc_constraint``: "auto" imposes momentum conservation when the posterior of the DC gain does
+#: not reject zero row and column sums at :data:`DC_Z` standard deviations.
+DC_CONSTRAINTS = ("auto", "momentum", None)
+DC_Z = 3.0
 
 
-def _lagged_products(exps, lags: int, D0: np.ndarray):
-    """ΦᵀΦ, Φᵀy, yᵀy and the number of rows of the FIR regression y_t = Σ_k g_k w_{t−k}, y = v − D₀w."""
-    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
-    n_par = m * lags
-    R, b, yy, rows = np.zeros((n_par, n_par)), np.zeros((n_par, q)), np.zeros(q), 0
-    for w, v in exps:
-        y = v - w @ D0.T
-        N = w.shape[0]
-        for start in range(lags, N, 4096):
-            stop = min(N, start + 4096)
-            Phi = np.hstack([w[start - k : stop - k] for k in range(1, lags + 1)])
-            R += Phi.T @ Phi
-            b += Phi.T @ y[start:stop]
-            yy += np.sum(y[start:stop] ** 2, axis=0)
-            rows += stop - start
-    if rows <= n_par:
-        raise DataError(f"too few samples ({rows}) for an FIR of {lags} lags × {m} inputs; give a longer record "
-                        "or a shorter fir_seconds")  # fmt: skip
-    return R, b, yy, rows
+def _era(H: np.ndarray, order: int, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kung's ERA on Markov parameters H (L + 1, dim v, dim w), H[0] = D: the balanced (Ad, Bd, C) of ``order``.
+
+    The Hankel matrix of ``rows`` block rows and columns of H[1:], its thin SVD, Ad = Σ^(−1/2) Uᵀ H↑ V Σ^(−1/2).
+    """
+    q, m = H.shape[1], H.shape[2]
+    H0 = np.block([[H[i + j + 1] for j in range(rows)] for i in range(rows)])
+    H1 = np.block([[H[i + j + 2] for j in range(rows)] for i in range(rows)])
+    U, s, Vt = sla.svd(H0, full_matrices=False, lapack_driver="gesvd")
+    r = int(min(order, int(np.sum(s > s[0] * 1e-12)) if s.size and s[0] > 0 else 0))
+    if r < 1:
+        raise IdentificationError("the kernel posterior mean is zero: no response of v to w in the data")
+    U, s, Vt = U[:, :r], s[:r], Vt[:r]
+    si = 1.0 / np.sqrt(s)
+    Ad = si[:, None] * (U.T @ H1 @ Vt.T) * si[None, :]
+    return Ad, (np.sqrt(s)[:, None] * Vt)[:, :m], (U * np.sqrt(s)[None, :])[:q]
 
 
-@dataclass(frozen=True)
-class FirPosterior:
-    """Gaussian posterior of the impulse response of v − D₀w (one FIR per v channel, TC kernel prior).
+@dataclass(frozen=True, eq=False)
+class Basis:
+    """One basis of modes: the posterior mean's ERA realization at one order (see :class:`KernelEnsemble`).
 
     Attributes
     ----------
-    mean : numpy.ndarray
-        Posterior mean, shape (dim v, dim w, lags): g_k for k = 1 … lags.
-    factors : list of numpy.ndarray
-        Per v channel, a square root of the posterior covariance of its dim w × lags parameters.
-    dt : float
-        Sample time.
-    feedthrough : numpy.ndarray
-        D₀.
-    hyper : list of dict
-        Per v channel: λ, τ and σ² of the prior and noise.
-    hold : str
-        Intersample behaviour assumed by the continuous-time conversion.
+    order : int
+        Discrete order (the continuous-time basis may have fewer states, see ``dropped``).
+    Ad, Bd : numpy.ndarray
+        The discrete poles and input map.
+    A, B, T : numpy.ndarray
+        The continuous-time equivalent under the hold: an environment is (A, B, C T, D₀).
+    pinv : numpy.ndarray
+        The least-squares map from Markov parameters (dim v × dim w·n_lags) to C.
+    dropped : int
+        Modes without a continuous-time equivalent removed.
     """
 
-    mean: np.ndarray
-    factors: list
-    dt: float
-    feedthrough: np.ndarray
-    hyper: list
-    hold: str = "foh"
+    order: int
+    Ad: np.ndarray
+    Bd: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    T: np.ndarray
+    pinv: np.ndarray
+    dropped: int = 0
 
-    def environment(self, h: np.ndarray, order: int, name: str) -> Environment:
-        """The continuous-time environment of an impulse response ``h`` (dim v, dim w, lags): ERA at ``order``,
-        the discrete-to-continuous conversion of identified models, D = D₀.
+
+@dataclass(frozen=True, eq=False)
+class KernelEnsemble:
+    """Posterior draws of the environment on bases of the posterior mean's modes (see the module docstring).
+
+    Every accepted basis order (stable and admissible posterior mean) carries an equal share of the draws:
+    the ensemble averages over the basis order, so that the spread of the prediction includes the error of
+    the reduced structure and not only that of the coefficients on one basis.
+
+    Attributes
+    ----------
+    estimate : KernelEstimate
+        The kernel estimate of v − D₀w and its posterior.
+    bases : tuple of Basis
+        The accepted bases, largest order first.
+    feedthrough : numpy.ndarray
+        D₀.
+    dc_constraint : str or None
+        ``"momentum"`` when imposed on every draw (and candidate).
+    dc_test : dict
+        The momentum test on the posterior of the DC gain (z-scores of the row and column sums).
+    tried : list of dict
+        The basis orders tried and why each was accepted or rejected.
+    """
+
+    estimate: KernelEstimate
+    bases: tuple
+    feedthrough: np.ndarray
+    dc_constraint: str | None
+    dc_test: dict
+    tried: list
+
+    @property
+    def order(self) -> int:
+        """The largest accepted basis order."""
+        return int(self.bases[0].order)
+
+    def environment(self, markov: np.ndarray, name: str, basis: int = 0) -> Environment:
+        """The environment of one impulse response projected on a basis.
 
         Parameters
         ----------
-        h : numpy.ndarray
-            Markov parameters g₁ … g_L.
-        order : int
-            Realization order.
+        markov : numpy.ndarray
+            Markov parameters, shape (n_lags + 1, dim v, dim w) (lag 0 is ignored: D = D₀).
         name : str
             Name of the environment.
+        basis : int
+            Index into :attr:`bases`.
         """
-        import control
+        bs = self.bases[int(basis)]
+        L = self.estimate.n_lags
+        Hd = np.concatenate([markov[k] for k in range(1, L + 1)], axis=1)  # dim v × dim w·L
+        C = Hd @ bs.pinv
+        E = Environment(bs.A, bs.B, C @ bs.T, self.feedthrough.copy(), name=name)
+        return impose_dc_constraint(E, self.dc_constraint) if self.dc_constraint else E
 
-        q, m, L = h.shape
-        H = np.concatenate([np.zeros((q, m, 1)), h], axis=2)  # [D = 0, g₁, g₂, …]: the dynamic part
-        rows = (L - 1) // 2
-        sysd, _ = control.eigensys_realization(H, int(order), m=rows, n=rows)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            A, B, C, _, _ = discrete_to_continuous(np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C),
-                                                   np.zeros((q, m)), self.dt, hold=self.hold)  # fmt: skip
-        return Environment(A, B, C, self.feedthrough.copy(), name=name)
+    @property
+    def mean(self) -> Environment:
+        """The posterior mean projected on the largest basis."""
+        return self.environment(self.estimate.markov, f"kernel posterior mean on the order-{self.order} basis")
 
-    def environments(self, n: int, order: int, rng: np.random.Generator) -> list[Environment]:
-        """``n`` continuous-time environments from posterior draws of the impulse response.
+    def environments(self, n: int, rng) -> list[Environment]:
+        """``n`` environments from posterior draws of the impulse response, draw i on basis i mod (number of bases).
 
         Parameters
         ----------
         n : int
             Number of draws.
-        order : int
-            Realization order of each draw.
-        rng : numpy.random.Generator
+        rng : numpy.random.Generator or int
             Source of the draws.
         """
-        q, m, L = self.mean.shape
-        out = []
-        for i in range(int(n)):
-            h = self.mean.copy()
-            for j in range(q):
-                g = self.factors[j] @ rng.standard_normal(m * L)
-                h[j] += g.reshape(L, m).T
-            out.append(self.environment(h, order, f"posterior draw {i}"))
-        return out
+        draws = self.estimate.sample_markov(int(n), rng)
+        k = len(self.bases)
+        return [self.environment(H, f"posterior draw {i} (order-{self.bases[i % k].order} basis)", i % k)
+                for i, H in enumerate(draws)]  # fmt: skip
 
 
-def fir_posterior(w, v, dt: float, *, feedthrough=None, fir_seconds: float = FIR_SECONDS,
-                  hold: str = "foh") -> FirPosterior:  # fmt: skip
-    """The TC-kernel Bayesian FIR posterior of v − D₀w (hyperparameters by maximum marginal likelihood).
+def _markov_basis(Ad: np.ndarray, Bd: np.ndarray, L: int) -> np.ndarray:
+    """[Bd, Ad Bd, …, Ad^(L−1) Bd] (order × dim w·L): h_k = C Ad^(k−1) Bd is linear in C on it."""
+    cols, X = [], Bd.copy()
+    for _ in range(L):
+        cols.append(X)
+        X = Ad @ X
+    return np.hstack(cols)
 
-    Per v channel j: y_j = Φ g_j + e, e ~ N(0, σ²I), prior g_j ~ N(0, λ P) with P[(k, i), (l, i')] =
-    δ_ii' β^max(k, l), β = exp(−dt/τ) [Chen2012]_.  σ² from the least-squares FIR residual; (λ, τ) maximize
-    the marginal likelihood on :data:`LAMBDA_GRID` × :data:`TAU_GRID`, computed in parameter space.  This
-    posterior treats w as known exactly: with noisy w (errors-in-variables) it ignores the resulting bias.
+
+def _dc_test(est: KernelEstimate, n: int, rng) -> dict:
+    """Momentum test on the posterior of the FIR's DC gain D₀ + Σ_k h_k: z-scores of its row and column sums."""
+    q, m = est.shape
+    if q != m:
+        return {"applicable": False, "reason": "dim v ≠ dim w"}
+    draws = est.sample_markov(max(int(n), 50), rng)
+    G0 = draws.sum(axis=1)  # (n, q, m): lag 0 is D₀
+    sums = np.concatenate([G0.sum(axis=1), G0.sum(axis=2)], axis=1)  # column sums, row sums
+    mean, std = sums.mean(axis=0), sums.std(axis=0, ddof=1)
+    z = np.abs(mean) / np.maximum(std, 1e-300)
+    return {"applicable": True, "max_z": float(np.max(z)), "threshold": DC_Z, "consistent": bool(np.max(z) <= DC_Z),
+            "relative_residual": float(np.max(np.abs(mean)) / max(float(np.max(np.abs(G0.mean(axis=0)))), 1e-300))}
+
+
+def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem | None = None, kernel: str = "tc",
+                    n_lags: int | None = None, basis_orders=BASIS_ORDERS, max_order: int | None = None,
+                    dc_constraint: str | None = "auto", hold: str = "foh", seed: int = 0,
+                    estimate: KernelEstimate | None = None) -> KernelEnsemble:  # fmt: skip
+    """The kernel posterior of v − D₀w and its ensemble on a basis of the posterior mean's modes.
+
+    A basis order of ``basis_orders`` (at most ``max_order``) is accepted when the ERA realization of the
+    posterior mean is stable in continuous time and, when ``subsystem`` is given, makes the pre-existing
+    network G ∘ Ḡ_mean proven stable (the truth is admissible, Definition 2.1, so a basis that cannot carry an
+    admissible posterior mean is rejected); every accepted order is a basis of the ensemble.  Decided from
+    the data and G alone.
 
     Parameters
     ----------
@@ -166,77 +249,137 @@ def fir_posterior(w, v, dt: float, *, feedthrough=None, fir_seconds: float = FIR
         Sample time (s).
     feedthrough : array, optional
         The known D₀ (default zero).
-    fir_seconds : float
-        FIR length in seconds (at most :data:`MAX_LAGS` samples).
+    subsystem : Subsystem, optional
+        G, for the admissibility of the posterior mean.
+    kernel : {"tc", "dc", "ss"}
+        Prior of the estimate.
+    n_lags : int, optional
+        FIR length in samples (default the estimator's, 30 s).
+    basis_orders : sequence of int
+        Basis orders tried, largest first.
+    max_order : int, optional
+        Cap of the basis order (the cap itself when no order of ``basis_orders`` is below it).
+    dc_constraint : {"auto", "momentum", None}
+        ``"auto"``: momentum conservation when the posterior of the FIR's DC gain is consistent with zero row
+        and column sums (:data:`DC_Z` standard deviations); ``"momentum"``: always; ``None``: never.  (Imposing
+        momentum whenever it makes the posterior mean admissible was tried and rejected: on the 68-bus split at
+        generator 9, whose w = (δ, E) does not conserve momentum, it gave confident, wrong predictions and a
+        choice 1.135 times worse than no control.)
     hold : {"foh", "zoh"}
-        For the continuous-time conversion of the draws.
+        Intersample behaviour for the continuous-time conversion.
+    seed : int
+        Seed of the draws of the DC test.
+    estimate : KernelEstimate, optional
+        An estimate already made from these records (skips the estimation).
 
     Returns
     -------
-    FirPosterior
+    KernelEnsemble
+
+    Raises
+    ------
+    ParameterError
+        Unknown kernel or ``dc_constraint``.
+    IdentificationError
+        No basis order gives a stable (and admissible) posterior mean.
     """
+    if kernel not in KERNELS:
+        raise ParameterError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
+    if dc_constraint not in DC_CONSTRAINTS:
+        raise ParameterError(f"dc_constraint must be 'auto', 'momentum' or None, got {dc_constraint!r}")
     exps, dt = as_experiments(w, v, dt)
-    m, q = exps[0][0].shape[1], exps[0][1].shape[1]
+    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
-    if not (np.isfinite(fir_seconds) and fir_seconds > 0):
-        raise ParameterError(f"fir_seconds must be a positive number of seconds, got {fir_seconds!r}")
-    lags = int(min(MAX_LAGS, max(4, round(fir_seconds / dt))))
-    R, b, yy, rows = _lagged_products(exps, lags, D0)
-    scale = np.sqrt(np.maximum(np.diag(R), 1e-300))
-    Rs = R / np.outer(scale, scale)
-    g_ls = np.linalg.lstsq(Rs, b / scale[:, None], rcond=1e-10)[0]
-    sigma2 = np.maximum((yy - np.sum(g_ls * (b / scale[:, None]), axis=0)) / (rows - m * lags), 1e-300)
-    k = np.repeat(np.arange(1, lags + 1), m)  # lag of each parameter (layout: lag-major, input-minor)
-    same = np.equal.outer(np.tile(np.arange(m), lags), np.tile(np.arange(m), lags))
-    mean = np.zeros((q, m, lags))
-    factors, hyper = [], []
-    for j in range(q):
-        best = None
-        for tau in TAU_GRID:
-            beta = np.exp(-dt / tau)
-            P = np.where(same, beta ** np.maximum.outer(k, k), 0.0)
-            U = np.linalg.cholesky(P + 1e-12 * np.max(P) * np.eye(P.shape[0]))
-            URU, Ub = U.T @ R @ U, U.T @ b[:, j]
-            for lam in LAMBDA_GRID:
-                M = URU / sigma2[j] + np.eye(URU.shape[0]) / lam
-                try:
-                    Lm = np.linalg.cholesky(M)
-                except np.linalg.LinAlgError:
-                    continue
-                z = np.linalg.solve(Lm, Ub / sigma2[j])
-                # −2 log p(y) = N log σ² + log det(I + λ UᵀRU/σ²) + (yᵀy/σ² − ‖z‖²) (+ const)
-                nll = rows * np.log(sigma2[j]) + 2 * np.sum(np.log(np.diag(Lm))) + URU.shape[0] * np.log(lam)
-                nll += yy[j] / sigma2[j] - z @ z
-                if best is None or nll < best[0]:
-                    best = (nll, tau, lam, U, Lm, z)
-        if best is None:
-            raise IdentificationError("the FIR posterior could not be computed (no kernel hyperparameter gave a "
-                                      "positive definite posterior); check the records for constant channels")
-        _, tau, lam, U, Lm, z = best
-        # posterior: mean U M⁻¹ Uᵀb/σ², covariance U M⁻¹ Uᵀ = (U L⁻ᵀ)(U L⁻ᵀ)ᵀ
-        F = U @ np.linalg.inv(Lm).T
-        mean[j] = (F @ z).reshape(lags, m).T
-        factors.append(F)
-        hyper.append({"lambda": float(lam), "tau": float(tau), "sigma2": float(sigma2[j])})
-    return FirPosterior(mean=mean, factors=factors, dt=float(dt), feedthrough=D0, hyper=hyper, hold=hold)
+    est = estimate if estimate is not None else kernel_impulse_response(
+        [a for a, _ in exps], [b for _, b in exps], dt, kernel=kernel, n_lags=n_lags, feedthrough=D0)
+    test = _dc_test(est, 200, np.random.default_rng(seed))
+    if dc_constraint == "auto":
+        dcc = "momentum" if test.get("consistent") else None
+    else:
+        dcc = dc_constraint
+    if dcc == "momentum" and q != m:
+        raise ParameterError("dc_constraint='momentum' needs as many v as w signals; use None")
+    G = as_subsystem(subsystem) if subsystem is not None else None
+    bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test)
+    if not bases:
+        raise IdentificationError(
+            "no basis order gives a stable" + (" and admissible" if G is not None else "") + " posterior mean ("
+            + "; ".join(f"{t['order']}: {t['reason']}" for t in tried) + "); record longer or with more excitation"
+        )
+    return KernelEnsemble(estimate=est, bases=tuple(bases), feedthrough=D0, dc_constraint=dcc, dc_test=test,
+                          tried=tried)
 
 
-def _candidates(w, v, dt, D0, instruments, orders, post: FirPosterior) -> tuple[list, list]:
+def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: np.ndarray, test: dict):
+    """The accepted bases (stable, and admissible with G) of ``basis_orders`` and the record of every try."""
+    q, m = est.shape
+    dt = est.dt
+    L = est.n_lags
+    tried, bases = [], []
+    cap = int(max_order) if max_order is not None else max(basis_orders)
+    for r in sorted({int(x) for x in basis_orders if int(x) <= cap} or {cap}, reverse=True):
+        rows = min(default_horizon(L, r, min(q, m)), (L - 1) // 2)
+        Ad, Bd, _ = _era(est.markov, r, rows)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                A, B, T, _, dropped = discrete_to_continuous(Ad, Bd, np.eye(Ad.shape[0]), np.zeros((Ad.shape[0], m)),
+                                                             dt, hold=hold)  # fmt: skip
+            except (RetrofitError, np.linalg.LinAlgError, ValueError) as exc:
+                tried.append({"order": r, "accepted": False, "reason": f"no continuous-time basis ({exc})"})
+                continue
+        if A.shape[0] == 0:
+            tried.append({"order": r, "accepted": False, "reason": "every mode dropped"})
+            continue
+        sa = spectral_abscissa(A)
+        if not sa < 0:
+            tried.append({"order": r, "accepted": False, "reason": f"posterior mean unstable (max Re λ = {sa:.3g})"})
+            continue
+        bs = Basis(order=r, Ad=Ad, Bd=Bd, A=A, B=B, T=T, pinv=np.linalg.pinv(_markov_basis(Ad, Bd, L), rcond=1e-10),
+                   dropped=int(dropped))  # fmt: skip
+        one = KernelEnsemble(estimate=est, bases=(bs,), feedthrough=D0, dc_constraint=dcc, dc_test=test, tried=[])
+        if G is not None:
+            try:
+                pre = evaluate_loop(G, one.mean, None)
+                status = pre.status if not pre.stable else "stable"
+            except RetrofitError as exc:  # e.g. a DC gain the constraint cannot adjust
+                status = f"not evaluated ({exc})"
+            if status != "stable":
+                tried.append({"order": r, "accepted": False,
+                              "reason": f"pre-existing network with the posterior mean {status}"})
+                continue
+        tried.append({"order": r, "accepted": True, "reason": "stable" + (" and admissible" if G is not None else "")})
+        bases.append(bs)
+    return bases, tried
+
+
+def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> tuple[list, list]:
     cands, notes = [], []
-    methods = [m for m in METHODS if m != "iv" or instruments is not None]
+    methods = [m for m in CANDIDATE_METHODS if m != "iv" or instruments is not None]
     for method in methods:
         for n in orders:
             kw = {"instruments": instruments} if method == "iv" else {}
             try:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    ident = identify_environment(w, v, dt, order=int(n), method=method, feedthrough=D0, **kw)
+                    ident = identify_environment(w, v, dt, order=int(n), method=method, feedthrough=D0,
+                                                 dc_constraint=dcc, **kw)  # fmt: skip
                 cands.append((f"{method} {n}", ident.model))
                 notes += [f"{method} {n}: {c.message}" for c in caught]
             except (RetrofitError, ValueError, np.linalg.LinAlgError) as exc:  # n4sid can fail with a ValueError
                 notes.append(f"{method} {n}: not identified ({type(exc).__name__}: {exc})")
-    for n in orders:
-        cands.append((f"fir {n}", post.environment(post.mean, int(n), f"FIR posterior mean, ERA order {n}")))
+    q, m = est.shape
+    for n in orders:  # what identify_environment(method="kernel", order=n) realizes, from the same estimate
+        try:
+            rows = default_horizon(est.n_lags, int(n), min(q, m))
+            Ad, Bd, C = _era(est.markov, int(n), min(rows, (est.n_lags - 1) // 2))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                A, B, C, _, _ = discrete_to_continuous(Ad, Bd, C, np.zeros((q, m)), est.dt, hold="foh")
+            E = Environment(A, B, C, est.markov[0].copy(), name=f"identified (kernel, order {A.shape[0]})")
+            cands.append((f"kernel {n}", impose_dc_constraint(E, dcc) if dcc else E))
+        except (RetrofitError, ValueError, np.linalg.LinAlgError) as exc:
+            notes.append(f"kernel {n}: not realized ({type(exc).__name__}: {exc})")
     return cands, notes
 
 
@@ -254,13 +397,16 @@ def identification_choice(
     method: str = "hinf",
     n_draws: int = N_DRAWS,
     draw_order: int = DRAW_ORDER,
-    dc_constraint: str | None = None,
+    dc_constraint: str | None = "auto",
     level: float = LEVEL,
     tolerance: float = TOLERANCE,
     seed: int = 0,
-    fir_seconds: float = FIR_SECONDS,
+    fir_seconds: float | None = FIR_SECONDS,
+    min_admissible: float = MIN_ADMISSIBLE,
+    kernel: str = "tc",
+    estimate: KernelEstimate | None = None,
 ) -> dict:
-    """Identification data + subsystem G → the posterior ensemble, the candidate models and the choice.
+    """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
 
     Parameters
     ----------
@@ -281,49 +427,87 @@ def identification_choice(
     method : {"hinf", "h2"}
         Design of K̂.
     n_draws : int
-        Size of the posterior ensemble.
+        Size of the posterior ensemble (before the admissibility filter).
     draw_order : int
-        Realization order of each draw.
-    dc_constraint : "momentum" or None
-        Impose it on every draw and candidate (a momentum-conserving network: keeps its null mode).
+        Largest basis order of the ensemble (:func:`kernel_ensemble`).
+    dc_constraint : {"auto", "momentum", None}
+        Momentum conservation of the DC gain on every draw and candidate: ``"auto"`` when the posterior of
+        the DC gain supports it (:func:`kernel_ensemble`).
     level, tolerance : float
         Of :func:`~retrofit_control.analysis.prediction.choose_model`.
     seed : int
         Seed of the posterior draws.
-    fir_seconds : float
-        FIR length of the posterior (s).
+    fir_seconds : float, optional
+        FIR length of the kernel estimate in seconds (default 30 s).
+    min_admissible : float
+        Smallest admissible fraction of the draws for a controller to be chosen
+        (:data:`~retrofit_control.analysis.prediction.MIN_ADMISSIBLE`).
+    kernel : {"tc", "dc", "ss"}
+        Prior of the kernel estimate.
+    estimate : KernelEstimate, optional
+        A kernel estimate already made from these records (with this D₀).
 
     Returns
     -------
     dict
-        ``choice`` (:meth:`ModelChoice.as_json`), ``posterior`` (hyperparameters, draws, order), ``notes``
-        (identification warnings and failures), ``settings``, ``seconds``; and, not JSON, ``_choice`` (the
-        :class:`ModelChoice`) and ``_ensemble`` (the draws).
+        ``choice`` (:meth:`ModelChoice.as_json`), ``posterior`` (kernel, hyperparameters, basis order and
+        the orders tried, the DC test, draws and admissible fraction), ``notes`` (identification warnings and
+        failures), ``settings``, ``seconds``; and, not JSON, ``_choice`` (the :class:`ModelChoice`),
+        ``_ensemble`` (the draws) and ``_candidates`` (label → model).
+
+    Raises
+    ------
+    ParameterError
+        Bad ``n_draws``, ``draw_order``, ``fir_seconds``, ``dc_constraint``, or records whose dimensions are not
+        the subsystem's dim w, dim v.
+    IdentificationError
+        No basis order gives a stable, admissible posterior mean (:func:`kernel_ensemble`): nothing is
+        predicted, install no controller.
     """
     t0 = time.perf_counter()
     G = as_subsystem(subsystem)
     if isinstance(n_draws, bool) or not isinstance(n_draws, int | np.integer) or n_draws < 1:
         raise ParameterError(f"n_draws must be a positive integer (e.g. 100), got {n_draws!r}")
-    post = fir_posterior(w, v, dt, feedthrough=feedthrough, fir_seconds=fir_seconds)
-    ensemble = post.environments(n_draws, draw_order, np.random.default_rng(seed))
-    cands, notes = _candidates(w, v, dt, feedthrough, instruments, orders, post)
-    if dc_constraint is not None:
-        ensemble = [impose_dc_constraint(E, dc_constraint) for E in ensemble]
-        cands = [(lab, impose_dc_constraint(M, dc_constraint)) for lab, M in cands]
+    if isinstance(draw_order, bool) or not isinstance(draw_order, int | np.integer) or draw_order < 1:
+        raise ParameterError(f"draw_order must be a positive integer (e.g. 16), got {draw_order!r}")
+    if fir_seconds is not None and not (isinstance(fir_seconds, int | float) and np.isfinite(fir_seconds)
+                                        and fir_seconds > 0):  # fmt: skip
+        raise ParameterError(f"fir_seconds must be a positive number of seconds (e.g. 30), got {fir_seconds!r}")
+    exps, dtf = as_experiments(w, v, dt)
+    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
+    if (G.dims.w, G.dims.v) != (m, q):
+        raise ParameterError(f"the records have dim w = {m}, dim v = {q} but the subsystem has dim w = {G.dims.w}, "
+                             f"dim v = {G.dims.v}; give the subsystem these records were measured at")  # fmt: skip
+    n_lags = None if fir_seconds is None else int(max(4, round(fir_seconds / dtf)))
+    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
+    ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
+                          max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate)
+    ensemble = ens.environments(n_draws, np.random.default_rng(seed))
+    cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
+    notes += list(ens.estimate.flags)
     choice = choose_model(G, cands, ensemble, alpha=alpha, method=method, tolerance=tolerance, level=level,
-                          feedthrough=feedthrough if feedthrough is not None else post.feedthrough)  # fmt: skip
+                          feedthrough=D0, min_admissible=min_admissible)  # fmt: skip
+    est = ens.estimate
+    hyper = {k: (np.asarray(a).tolist() if not isinstance(a, str) else a) for k, a in est.hyperparameters.items()}
+    n_adm = int(choice.ensemble["n_admissible"])
     return {
         "choice": choice.as_json(),
-        "posterior": {"kind": "FIR, TC kernel, maximum marginal likelihood", "n_draws": int(n_draws),
-                      "draw_order": int(draw_order), "lags": int(post.mean.shape[2]), "hyper": post.hyper,
-                      "dc_constraint": dc_constraint},  # fmt: skip
+        "posterior": {"kind": f"kernel ({est.kernel}) impulse-response posterior projected on the posterior mean's "
+                              "modes", "n_draws": int(n_draws), "n_admissible": n_adm,
+                      "admissible_fraction": n_adm / int(n_draws), "basis_orders": [b.order for b in ens.bases],
+                      "basis_states": [int(b.A.shape[0]) for b in ens.bases], "basis_tried": ens.tried,
+                      "lags": int(est.n_lags),
+                      "hyper": hyper, "dc_constraint": ens.dc_constraint, "dc_test": ens.dc_test,
+                      "flags": list(est.flags)},  # fmt: skip
         "notes": notes,
         "settings": {"orders": [int(n) for n in orders], "alpha": alpha if np.isscalar(alpha) else list(alpha),
                      "method": method, "level": level, "tolerance": tolerance, "seed": seed,
+                     "min_admissible": float(min_admissible), "dc_constraint": dc_constraint,
                      "feedthrough_known": feedthrough is not None, "instruments": instruments is not None},
         "seconds": time.perf_counter() - t0,
         "_choice": choice,
         "_ensemble": ensemble,
+        "_candidates": dict(cands),
     }  # fmt: skip
 
 
@@ -341,7 +525,7 @@ def _truth_row(G, E, choice, row: dict) -> dict:
 
 
 def validation_case(network, duration: float, dt: float, snr_db: float, seed: int, *, alpha=defaults.ALPHA,
-                    dc_constraint=None, **kw) -> dict:  # fmt: skip
+                    dc_constraint="auto", **kw) -> dict:  # fmt: skip
     """One simulated case: data from the pre-existing ``network`` (:func:`generate_data`, excited through u and
     d), the choice, and every candidate's predicted interval against its true value.
 
@@ -355,7 +539,7 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
         Seed of the data (and of the posterior draws).
     alpha : float or sequence of float
         Control weight α.
-    dc_constraint : "momentum" or None
+    dc_constraint : {"auto", "momentum", None}
         See :func:`identification_choice`.
     **kw
         Further keywords of :func:`identification_choice`.
@@ -364,17 +548,43 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
     -------
     dict
     """
+    from retrofit_control.envmodels.reduction import balanced_truncation
+    from retrofit_control.synthesis.retrofit import retrofit_controller
+
     G, E = network.subsystem, network.environment
+    t0 = time.perf_counter()
     ex = generate_data(network, duration, dt, excite=("u", "d"), snr_db=snr_db, seed=seed)
-    out = identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation, alpha=alpha,
-                                dc_constraint=dc_constraint, seed=seed, **kw)  # fmt: skip
+    nc = float(evaluate_loop(G, E, None).hinf)
+    bt = {}
+    for n in kw.get("orders", ORDERS):
+        Ebt = balanced_truncation(E, int(n)).model
+        K = retrofit_controller(G, _design_for(G, Ebt, kw.get("method", "hinf"), alpha), Ebt)
+        bt[str(int(n))] = float(evaluate_loop(G, E, K).hinf) / nc
+    head = {"duration": float(duration), "dt": float(dt), "snr_db": snr_db, "seed": int(seed), "no_control": nc,
+            "bt_ratio": bt}  # fmt: skip
+    try:
+        out = identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation, alpha=alpha,
+                                    dc_constraint=dc_constraint, seed=seed, **kw)  # fmt: skip
+    except IdentificationError as exc:  # no admissible basis: nothing predicted, no controller
+        none = {"label": "none", "true_hinf": nc, "true_ratio": 1.0, "low": np.nan, "high": np.nan,
+                "ratio_low": np.nan, "ratio_high": np.nan, "covered": False, "ratio_covered": False}  # fmt: skip
+        return {**head, "chosen": "none", "chosen_truth": none, "candidates": [none], "choice": None,
+                "posterior": None, "failure": str(exc), "seconds": time.perf_counter() - t0}  # fmt: skip
     choice = out.pop("_choice")
     out.pop("_ensemble")
+    out.pop("_candidates")
     rows = [_truth_row(G, E, choice, r) for r in choice.rows if r["design_error"] is None]
     chosen = next(r for r in rows if r["label"] == choice.chosen)
-    return {"duration": float(duration), "dt": float(dt), "snr_db": snr_db, "seed": int(seed),
-            "chosen": choice.chosen, "chosen_truth": chosen, "candidates": rows, "choice": out["choice"],
-            "posterior": out["posterior"], "seconds": out["seconds"]}  # fmt: skip
+    return {**head, "chosen": choice.chosen, "chosen_truth": chosen, "candidates": rows, "choice": out["choice"],
+            "posterior": out["posterior"], "seconds": time.perf_counter() - t0}  # fmt: skip
+
+
+def _design_for(G, model, method: str, alpha):
+    from retrofit_control.synthesis.h2 import design_h2
+    from retrofit_control.synthesis.hinf import design_hinf
+
+    a = float(alpha if np.isscalar(alpha) else list(alpha)[0])
+    return design_hinf(G, model, alpha=a) if method == "hinf" else design_h2(G, model, alpha=a)
 
 
 def summarize_validation(cases: list[dict], tolerance: float = TOLERANCE) -> dict:
@@ -393,7 +603,17 @@ def summarize_validation(cases: list[dict], tolerance: float = TOLERANCE) -> dic
     """
     rows = [r for c in cases for r in c["candidates"] if r["label"] != "none"]
     chosen = [c["chosen_truth"] for c in cases]
+    over_bt = []
+    for c in cases:
+        bt = c.get("bt_ratio") or {}
+        if not bt:
+            continue
+        order = c["chosen"].split(" ")[1] if c["chosen"].count(" ") >= 1 else None
+        ref = bt.get(order, next(iter(bt.values())))
+        over_bt.append(c["chosen_truth"]["true_ratio"] / ref)
     return {
+        "chosen_over_bt": over_bt,
+        "worst_chosen_over_bt": float(max(over_bt)) if over_bt else None,
         "n_cases": len(cases),
         "coverage_all_candidates": float(np.mean([r["covered"] for r in rows])) if rows else None,
         "ratio_coverage_all_candidates": float(np.mean([r["ratio_covered"] for r in rows])) if rows else None,
@@ -404,9 +624,10 @@ def summarize_validation(cases: list[dict], tolerance: float = TOLERANCE) -> dic
     }
 
 
-def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 1000.0), seeds=(1, 2),
+def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 1000.0), seeds=(1, 2),
                     grid_generators=(9, 13, 15), grid_settings=((200.0, 40.0), (1800.0, 20.0)), *,
-                    paper_alpha=defaults.ALPHA, grid_alpha=0.05, dc_constraint_paper=None, **kw) -> dict:  # fmt: skip
+                    paper_alpha=defaults.ALPHA, grid_alpha=0.05, dc_constraint_paper="auto",
+                    dc_constraint_grid="auto", progress=None, **kw) -> dict:  # fmt: skip
     """The validation study: the paper network and IEEE 68-bus splits with known truth.
 
     Parameters
@@ -423,8 +644,10 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 1000.0), s
         (record length s, SNR dB) per grid case.
     paper_alpha, grid_alpha : float
         Control weights (the grid's as in ``retrofit grid export``).
-    dc_constraint_paper : "momentum" or None
-        Imposed on the paper network's draws and candidates.
+    dc_constraint_paper, dc_constraint_grid : {"auto", "momentum", None}
+        The DC constraint on the paper network's and the grid's draws and candidates (:func:`kernel_ensemble`).
+    progress : callable, optional
+        Called with each finished case (e.g. to save partial results).
     **kw
         Further keywords of :func:`identification_choice` (e.g. ``n_draws``).
 
@@ -445,25 +668,31 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 1000.0), s
                 c = validation_case(net, T, 0.1, 40.0, s, alpha=paper_alpha, dc_constraint=dc_constraint_paper, **kw)
                 c.update(network="paper", kc=float(kc))
                 paper.append(c)
+                if progress is not None:
+                    progress(c)
     for g in grid_generators:
         split = grid_split("ieee68", g)
         for T, snr in grid_settings:
-            c = validation_case(split, T, 0.05, snr, 0, alpha=grid_alpha, **kw)
+            c = validation_case(split, T, 0.05, snr, 0, alpha=grid_alpha, dc_constraint=dc_constraint_grid, **kw)
             c.update(network="ieee68", generator=int(g))
             grid.append(c)
+            if progress is not None:
+                progress(c)
     return {"paper": paper, "grid": grid, "summary": summarize_validation(paper + grid),
             "summary_paper": summarize_validation(paper), "summary_grid": summarize_validation(grid),
             "seconds": time.perf_counter() - t0}  # fmt: skip
 
 
 __all__ = [
+    "BASIS_ORDERS",
     "DRAW_ORDER",
     "FIR_SECONDS",
     "N_DRAWS",
     "ORDERS",
-    "FirPosterior",
-    "fir_posterior",
+    "Basis",
+    "KernelEnsemble",
     "identification_choice",
+    "kernel_ensemble",
     "summarize_validation",
     "validate_choice",
     "validation_case",

@@ -1,0 +1,79 @@
+"""Validate the prediction-based model choice against the true loops (not a speed benchmark).
+
+``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
+[--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] --json FILE``
+
+Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
+network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05 s; 200 s at 40 dB and
+1800 s at 20 dB), the kernel posterior ensemble, the candidates at ``--orders``, the choice; per case the
+chosen candidate's predicted interval against its true ‖T_zd‖∞, its true ratio to no control and to the
+balanced truncation of the same order.  Writes every case to ``--json`` as it finishes and prints the table
+and the summary (coverage, worst chosen ratio, worst chosen/BT).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+
+
+def _floats(text: str) -> tuple:
+    return tuple(float(x) for x in text.split(",") if x)
+
+
+def _ints(text: str) -> tuple:
+    return tuple(int(x) for x in text.split(",") if x)
+
+
+def _row(c: dict) -> str:
+    t = c["chosen_truth"]
+    where = f"paper k_c={c['kc']:g}" if c["network"] == "paper" else f"68-bus gen {c['generator']}"
+    bt = c.get("bt_ratio") or {}
+    order = c["chosen"].split(" ")[1] if " " in c["chosen"] else None
+    ref = bt.get(order, next(iter(bt.values()), float("nan")))
+    post = c.get("posterior") or {}
+    adm = f"{post.get('n_admissible', 0)}/{post.get('n_draws', 0)}"
+    lo, hi = t["low"], t["high"]
+    return (f"| {where} | {c['duration']:g} s | {c['snr_db']:g} dB | {c['seed']} | {c['chosen']} | {adm} | "
+            f"[{lo:.3g}, {hi:.3g}] | {t['true_hinf']:.3g} | {'yes' if t['covered'] else 'no'} | "
+            f"{t['true_ratio']:.3f} | {ref:.3f} | {t['true_ratio'] / ref:.2f} |")
+
+
+def main(argv=None) -> dict:
+    from retrofit_control.workflows.identification_choice import summarize_validation, validate_choice
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("paper", "grid", "all"), default="all")
+    ap.add_argument("--draws", type=int, default=30)
+    ap.add_argument("--orders", type=_ints, default=(8,))
+    ap.add_argument("--kcs", type=_floats, default=(1.0, 4.0, 10.0))
+    ap.add_argument("--lengths", type=_floats, default=(100.0, 300.0, 1000.0))
+    ap.add_argument("--seeds", type=_ints, default=(1, 2))
+    ap.add_argument("--generators", type=_ints, default=(9, 13, 15))
+    ap.add_argument("--json", required=True)
+    a = ap.parse_args(argv)
+    done: list = []
+
+    def progress(c):
+        done.append(c)
+        with open(a.json, "w", encoding="utf-8") as f:
+            json.dump({"cases": done, "summary": summarize_validation(done)}, f, indent=1, default=float)
+        print(_row(c), flush=True)
+
+    print("| network | record | SNR | seed | chosen | admissible | predicted ‖T_zd‖∞ | true | covered | "
+          "true ratio | BT ratio | chosen/BT |\n|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = validate_choice(paper_kcs=a.kcs if a.part != "grid" else (), paper_lengths=a.lengths, seeds=a.seeds,
+                              grid_generators=a.generators if a.part != "paper" else (), n_draws=a.draws,
+                              orders=a.orders, progress=progress)  # fmt: skip
+    summary = res["summary"]
+    with open(a.json, "w", encoding="utf-8") as f:
+        json.dump({"cases": done, "summary": summary, "seconds": res["seconds"]}, f, indent=1, default=float)
+    print(json.dumps({k: v for k, v in summary.items() if k not in ("chosen", "chosen_over_bt")}, indent=1))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

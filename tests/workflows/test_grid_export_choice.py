@@ -1,0 +1,55 @@
+"""``retrofit grid export --model identified --choose`` (workflows/grid_export.py): the case uses the model the
+prediction-based choice implies; refusals before any work.  The choice itself is replaced by fixed results
+here (its own tests: tests/workflows/test_identification_choice.py), so that each kind is written."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+
+import numpy as np
+import pytest
+
+from retrofit_control.cli import main
+from retrofit_control.errors import ConfigError
+from retrofit_control.model.systems import Environment
+from retrofit_control.workflows import grid_export
+from retrofit_control.workflows.grid_export import export_case
+
+
+def test_choose_needs_the_identified_model(tmp_path, capsys):
+    for extra in (["--choose"], ["--draws", "5"]):
+        assert main(["grid", "export", "ieee68", "--generator", "9", "--out", str(tmp_path / "c"), *extra]) == 2
+        assert "--model identified" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+    with pytest.raises(ConfigError, match="--model identified"):
+        export_case("ieee68", 9, tmp_path / "d", model="static", choose=True)
+
+
+CHOICES = {
+    "none": ({"chosen": "none", "reason": "no candidate is predicted to help", "kind": "static"}, None,
+             {"kind": "static"}),
+    "static": ({"chosen": "static", "reason": "smallest bound", "kind": "static"}, None, {"kind": "static"}),
+    "era 8": ({"chosen": "era 8", "reason": "smallest bound", "kind": "identified", "method": "era", "order": 8,
+               "dc_constraint": None}, None,
+              {"kind": "identified", "file": "data.npz", "method": "era", "order": 8}),
+    "kernel 8": ({"chosen": "kernel 8", "reason": "smallest bound", "kind": "file", "method": "kernel", "order": 8},
+                 "model", {"kind": "file", "file": "model.npz"}),
+}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label", list(CHOICES))
+def test_the_case_uses_the_chosen_model(tmp_path, monkeypatch, label):
+    choice, model, expected = CHOICES[label]
+    env = Environment(-np.eye(2), np.ones((2, 2)), np.ones((2, 2)), np.zeros((2, 2)), name="chosen")
+    monkeypatch.setattr(grid_export, "_choose", lambda *a, **k: (choice, env if model else None))
+    ex = export_case("ieee68", 9, tmp_path / "c", model="identified", choose=True)
+    text = (tmp_path / "c" / "case.toml").read_text()
+    assert tomllib.loads(text)["model"] == expected
+    assert f"prediction-based choice (retrofit grid export --choose, choice.json): {label!r}" in text
+    assert ("ADVISES NO CONTROLLER" in text) == (label == "none")
+    assert json.loads((tmp_path / "c" / "choice.json").read_text())["chosen"] == label
+    assert ("model.npz" in ex.files) == (model is not None) and ex.choice == choice
+    if model:
+        np.testing.assert_array_equal(np.load(tmp_path / "c" / "model.npz")["A"], env.A)
