@@ -217,15 +217,15 @@ def sample_time_table(
     return rows
 
 
-def _floor3(x: float) -> float:
-    """x rounded down to three significant digits."""
+def _floor(x: float, digits: int) -> float:
+    """x rounded down to ``digits`` significant digits."""
     if x <= 0 or not math.isfinite(x):
         return x
-    e = math.floor(math.log10(x)) - 2
+    e = math.floor(math.log10(x)) - (digits - 1)
     return math.floor(x / 10.0**e * (1 + 1e-12)) * 10.0**e
 
 
-def format_time(seconds: float, *, down: bool = False) -> str:
+def format_time(seconds: float, *, down: bool = False, digits: int = 3) -> str:
     """A sample time with three significant digits, in ms below 1 s (rounded down when ``down``).
 
     Parameters
@@ -234,15 +234,26 @@ def format_time(seconds: float, *, down: bool = False) -> str:
         The time (s).
     down : bool
         Round down (for a stable edge: the printed number is never above the Ts proven stable).
+    digits : int
+        Significant digits.
 
     Returns
     -------
     str
     """
-    x = _floor3(seconds) if down else float(f"{seconds:.3g}")
+    x = _floor(seconds, digits) if down else float(f"{seconds:.{digits}g}")
     if x < 1.0:
-        return f"{float(f'{x * 1e3:.3g}'):g} ms"
+        return f"{float(f'{x * 1e3:.{digits}g}'):g} ms"
     return f"{x:g} s"
+
+
+def _pair(lo: float, hi: float) -> tuple[str, str]:
+    """The stable Ts (rounded down) and the next one, with as many digits (3 to 6) as tell them apart."""
+    for digits in range(3, 7):
+        a, b = format_time(lo, down=True, digits=digits), format_time(hi, digits=digits)
+        if a != b:
+            break
+    return a, b
 
 
 def format_edge(edge: dict) -> str:
@@ -265,7 +276,8 @@ def format_edge(edge: dict) -> str:
     if not edge["bounded"]:
         return f"≥ {format_time(lo, down=True)} (stable to the scan's end)"
     if verdict != "unstable":
-        return f"≥ {format_time(lo, down=True)} ({verdict} at {format_time(hi)})"
+        a, b = _pair(lo, hi)
+        return f"≥ {a} ({verdict} at {b})"
     return format_time(lo, down=True)
 
 
