@@ -233,12 +233,14 @@ def _choose(args, ident, subsystem, options: dict, label: str) -> dict:
     D0 = load_feedthrough(args.data)
     D = np.zeros((v.shape[1], w.shape[1])) if D0 is None else D0
     orders = (int(args.order),) if args.order is not None else ORDERS
-    est = ident.posterior if ident.method == "kernel" and args.lags is None else None
+    # the --method kernel estimate is reused when it is the one the choice would make (known D0, default lags)
+    est = ident.posterior if ident.method == "kernel" and args.lags is None and D0 is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             out = identification_choice(w, v, dt, subsystem, feedthrough=D, instruments=load_instruments(args.data),
-                                        orders=orders, estimate=est, **options)  # fmt: skip
+                                        orders=orders, estimate=est, dc_constraint=args.dc_constraint or "auto",
+                                        **options)  # fmt: skip
         except IdentificationError as exc:
             out = None
             reason = f"nothing predicted ({exc}); no controller"
