@@ -15,7 +15,7 @@ import scipy.linalg as sla
 from retrofit_control.envmodels.identification.data import Experiments
 from retrofit_control.envmodels.identification.era import Realization
 from retrofit_control.envmodels.identification.order import choose_order
-from retrofit_control.errors import DataError
+from retrofit_control.errors import DataError, IdentificationError
 
 
 def _block_hankel(x: np.ndarray, start: int, rows: int, cols: int) -> np.ndarray:
@@ -136,6 +136,15 @@ def _estimate_bd(A, C, exps):
         rows.append(np.concatenate([RB, RD, X0], axis=2).reshape(N * q, -1))
         ys.append(b.reshape(-1))
     Phi, y = np.vstack(rows), np.concatenate(ys)
+    if not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(y))):
+        # the simulated state regressors overflow when the subspace step's A has eigenvalues outside the unit
+        # circle over a long record: B and D cannot be estimated from them
+        rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if n else 0.0
+        raise IdentificationError(
+            f"n4sid: the B, D least squares has non-finite regressors over {y.size // q} samples (the subspace step's "
+            f"A has spectral radius {rho:.6g}, so its simulated response overflows); use method 'era' or 'kernel', a "
+            "lower order, or a shorter record"
+        )
     scale = np.sqrt(np.mean(Phi**2, axis=0)) + 1e-300
     theta = sla.lstsq(Phi / scale, y, lapack_driver="gelsy")[0] / scale
     B = theta[: n * m].reshape(m, n).T
