@@ -46,7 +46,7 @@ from retrofit_control.analysis.multi import operator_experiment
 from retrofit_control.defaults import ALPHA
 from retrofit_control.envmodels.identification import METHODS, generate_data, identify_environment
 from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf
-from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.verdicts import judge
@@ -392,6 +392,13 @@ def _chosen(system: _System, ex, models: dict) -> dict | None:
                 choice = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
                                                    orders=(TABLE_ORDER,), alpha=system.alpha, seed=seed)["_choice"]
     except IDENTIFICATION_FAILURES as exc:
+        if isinstance(exc, IdentificationError) and not hasattr(mod, "fir_posterior"):
+            # the choice found no admissible basis for its ensemble: nothing is predicted, so no controller is
+            # installed (the rule of choose_model) and the row is the pre-existing network
+            return {"candidate": "none", "model": {"status": "no model", "value": None},
+                    "error": {"status": "no model", "value": None}, "tzd": dict(system.reference["no_control"]),
+                    "interval": None, "covered": None, "reason": f"no controller: {exc}",
+                    "seconds": time.perf_counter() - t0}  # fmt: skip
         failed = _cell("identification failed", reason=f"{type(exc).__name__}: {exc}")
         return {"candidate": None, "model": failed, "error": dict(failed), "tzd": dict(failed), "interval": None,
                 "covered": None, "seconds": time.perf_counter() - t0}
