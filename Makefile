@@ -25,7 +25,8 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow || test $$? -eq 5
 
-# The user guide and the API reference (Sphinx, numpydoc, MyST) with warnings as errors; no network needed.
+# The user guide, the gallery (its examples run) and the API reference (Sphinx, numpydoc, MyST, sphinx-gallery) with
+# warnings as errors; no network needed (-D plot_gallery=0 skips running the examples).
 docs: $(STAMP)
 	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
 	@echo "docs/_build/html/index.html"

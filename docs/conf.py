@@ -88,17 +88,17 @@ copybutton_prompt_text = r"\$ |>>> |\.\.\. "
 copybutton_prompt_is_regexp = True
 
 # --------------------------------------------------------------------------------------------- intersphinx
-#: Local fallback inventories: object name → (role, page relative to the project's documentation root).  The
-#: URL patterns are those of the projects' own Sphinx builds (numpy and scipy: reference/generated/NAME.html,
-#: python-control: generated/NAME.html).  Online, the projects' complete inventories are used instead.
+#: Local fallback inventories, for offline builds: the objects the gallery and the guide use, each with its role;
+#: pages follow the projects' own Sphinx builds (numpy and scipy: reference/generated/NAME.html, python-control:
+#: generated/NAME.html), only names documented on such a page are listed.  Online, the projects' complete
+#: inventories are used instead (intersphinx tries the URL first; a failure there is logged, not warned).
 _FALLBACK = {
     "numpy": ("https://numpy.org/doc/stable/", "NumPy", "reference/generated/{}.html", [
         ("numpy.ndarray", "class"), ("numpy.array", "function"), ("numpy.linspace", "function"),
         ("numpy.arange", "function"), ("numpy.eye", "function"), ("numpy.zeros", "function"),
         ("numpy.diag", "function"), ("numpy.block", "function"), ("numpy.vstack", "function"),
-        ("numpy.hstack", "function"), ("numpy.abs", "data"), ("numpy.sum", "function"),
-        ("numpy.linalg.eigvals", "function"), ("numpy.random.Generator", "class"),
-        ("numpy.random.default_rng", "function")]),
+        ("numpy.hstack", "function"), ("numpy.sum", "function"),
+        ("numpy.linalg.eigvals", "function")]),
     "scipy": ("https://docs.scipy.org/doc/scipy/", "SciPy", "reference/generated/{}.html", [
         ("scipy.linalg.block_diag", "function"), ("scipy.linalg.expm", "function"),
         ("scipy.linalg.solve_continuous_are", "function"), ("scipy.signal.lsim", "function"),
@@ -106,10 +106,10 @@ _FALLBACK = {
         ("scipy.io.savemat", "function")]),
     "control": ("https://python-control.readthedocs.io/en/latest/", "python-control", "generated/{}.html", [
         ("control.ss", "function"), ("control.StateSpace", "class"), ("control.tf", "function"),
-        ("control.feedback", "function"), ("control.interconnect", "function"), ("control.bode", "function"),
-        ("control.bode_plot", "function"), ("control.forced_response", "function"),
+        ("control.feedback", "function"), ("control.interconnect", "function"), ("control.bode_plot", "function"),
+        ("control.forced_response", "function"),
         ("control.frequency_response", "function"), ("control.balred", "function"),
-        ("control.hinfsyn", "function"), ("control.c2d", "function")]),
+        ("control.hinfsyn", "function")]),
 }
 
 

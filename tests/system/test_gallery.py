@@ -39,6 +39,16 @@ print("FIGURES " + json.dumps(files))
 """
 
 
+def _drawn(path: str | Path) -> bool:
+    """A figure with something on it: light and dark pixels, and more dark ones than a bare frame has."""
+    from PIL import Image
+
+    img = Image.open(path).convert("L")
+    lo, hi = img.getextrema()
+    dark = sum(img.point(lambda v: 255 if v < 128 else 0).histogram()[255:])
+    return hi - lo > 100 and dark > 0.002 * img.width * img.height
+
+
 def _title(script: Path) -> tuple[str, str, str]:
     doc = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8")), clean=False) or ""
     lines = doc.strip("\n").splitlines()
@@ -67,6 +77,19 @@ def test_every_example_has_a_title_docstring(script):
     assert "matplotlib" in source, f"{script.name}: every example draws a figure"
 
 
+def test_the_figure_check_can_fail(tmp_path):
+    import matplotlib.pyplot as plt
+
+    blank = plt.figure(figsize=(3, 2))
+    blank.savefig(tmp_path / "blank.png", dpi=60)
+    drawn, ax = plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1, 2], [0, 1, 0])
+    ax.set_title("a line")
+    drawn.savefig(tmp_path / "drawn.png", dpi=60)
+    plt.close("all")
+    assert not _drawn(tmp_path / "blank.png") and _drawn(tmp_path / "drawn.png")
+
+
 def test_the_title_rule_can_fail(tmp_path):
     bad = tmp_path / "plot_bad.py"
     bad.write_text('"""\nA title\n=====\n\nToo short a rule.\n"""\n', encoding="utf-8")
@@ -77,8 +100,6 @@ def test_the_title_rule_can_fail(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
 def test_every_example_produces_its_figure(script, tmp_path):
-    from PIL import Image
-
     path = str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")
     env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": path}
     out = subprocess.run([sys.executable, "-c", RUNNER, str(script), str(tmp_path)], cwd=tmp_path, env=env,
@@ -87,10 +108,5 @@ def test_every_example_produces_its_figure(script, tmp_path):
     line = [x for x in out.stdout.splitlines() if x.startswith("FIGURES ")][-1]
     files = json.loads(line.removeprefix("FIGURES "))
     assert files, f"{script.name} drew no figure"
-    for f in files:
-        img = Image.open(f).convert("L")
-        lo, hi = img.getextrema()
-        assert hi - lo > 100, f"{script.name}: {Path(f).name} is blank"
-        # more than the frame: a figure with axes, lines and labels has many dark pixels
-        dark = sum(img.point(lambda v: 255 if v < 128 else 0).histogram()[255:])
-        assert dark > 0.002 * img.width * img.height, f"{script.name}: {Path(f).name} has almost nothing drawn"
+    blank = [Path(f).name for f in files if not _drawn(f)]
+    assert not blank, f"{script.name}: blank figure(s) {blank}"
