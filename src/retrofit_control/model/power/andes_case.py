@@ -1028,6 +1028,8 @@ def refuse_unstable(split: AndesSplit) -> None:
         + ", ".join(f"{n} {s:.2f}" for n, s in m["dominant_states"]) + ")"
         for m in modes[:5]
     )
+    if not text:  # undecided: no eigenvalue at or right of -1e-9 in double precision
+        text = f"no eigenvalue with Re λ ≥ −1e-9 in double precision, but {adm.message}"
     more = f" and {len(modes) - 5} more" if len(modes) > 5 else ""
     raise InadmissibleEnvironmentError(
         f"{split.grid.name}: the pre-existing grid is not stable ({adm.verdict.status if adm.verdict else 'unstable'}, "
