@@ -40,3 +40,22 @@ def test_cli(tmp_path, capsys):
     for argv in (["--generators", "13"], ["--generators", "13,99"], ["--generators", "13,16", "--model", "bt0"]):
         assert main(["grid", "operators", "ieee68", *argv, "--out", str(tmp_path / "x")]) == 2
         assert not (tmp_path / "x").exists()
+
+
+def test_the_null_mode_is_set_aside_whatever_the_owners_state_order():
+    # generators 15 and 16 as the only owners: the network's null-mode proof pivots on a state of the rest, whose
+    # extension to the controllers misses its proof; the loop's own proof must set it aside (it once gave a
+    # structural-zero "unstable" for a loop that is stable with 13 as a third owner without controller)
+    from retrofit_control.analysis.multi import evaluate_combination
+    from retrofit_control.model.power.owners import split_at_generators
+    from retrofit_control.workflows.grid_export import generator_index, nominal_system
+    from retrofit_control.workflows.operators import design_operators
+
+    ps = nominal_system("ieee68")
+    statuses = []
+    for buses in ((15, 16), (13, 15, 16)):
+        net = split_at_generators(ps, [generator_index(ps.grid, b) for b in buses]).network
+        designs = design_operators(net, "bt8", alpha=0.05)
+        Ks = {k: d.retrofit for k, d in enumerate(designs) if net.names[k] in ("generator 15", "generator 16")}
+        statuses.append(evaluate_combination(net, Ks, blocks=False, norm=False).status)
+    assert statuses == ["stable", "stable"]

@@ -78,7 +78,8 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
     there by :func:`~retrofit_control.linalg.verdicts.network_verdict`, memoized) extended to the
     controllers' states (:func:`~retrofit_control.linalg.null_modes.extended_null_modes`): a retrofit
     controller follows the common angle with its copy of the state, which a null vector computed from the
-    whole loop cannot resolve to the proof's tolerance.  Without it, they are sought on the loop itself
+    whole loop cannot resolve to the proof's tolerance; where that extension misses its proof, the null modes
+    proven on the loop itself are used.  Without it, they are sought on the loop itself
     (:func:`~retrofit_control.linalg.null_modes.find_null_modes`).
 
     Parameters
@@ -99,7 +100,14 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
         v = judge(A, mf, null_mode=find_null_modes(A, Cz, mf))
     else:
         _, modes = network_verdict(*network)
-        v = judge(A, mf, null_mode=extended_null_modes(A, Cz, modes))
+        loop_modes = extended_null_modes(A, Cz, modes)
+        if len(loop_modes) < len(modes):
+            # the extension of a network's null mode can miss its proof for some state orderings (the pivot
+            # the network's proof chose); a null mode proven on the loop itself is as good (verify_null_mode)
+            found = find_null_modes(A, Cz, mf)
+            if len(found) > len(loop_modes):
+                loop_modes = found
+        v = judge(A, mf, null_mode=loop_modes)
     stable, max_real = v.stable, v.max_real
     lam = mf.lam if mf is not None else np.linalg.eigvals(A)
     worst = (complex(lam[np.argmin(np.abs(lam.real - max_real))]) if lam.size and np.isfinite(max_real)
