@@ -227,3 +227,44 @@ def finite_or_none(x: object) -> float | None:
         return None
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def jsonable(obj: object, *, dataclasses: bool = True) -> object:
+    """Plain JSON-ready copy: numpy to lists and floats, NaN and ±inf to ``None``, mappings (and dataclasses)
+    to dicts with ``str`` keys, tuples to lists; anything else becomes ``str(obj)``.
+
+    Parameters
+    ----------
+    obj : object
+        Nested mappings, sequences, numpy arrays and scalars, dataclasses.
+    dataclasses : bool
+        Turn dataclass instances into dicts of their fields (else they become ``str(obj)``).
+
+    Examples
+    --------
+    >>> jsonable({"a": np.array([1.0, np.inf]), 2: (np.int64(3), True)})
+    {'a': [1.0, None], '2': [3, True]}
+    """
+    from collections.abc import Mapping
+
+    def walk(x):
+        if isinstance(x, Mapping):
+            return {str(k): walk(v) for k, v in x.items()}
+        if isinstance(x, list | tuple):
+            return [walk(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return walk(x.tolist())
+        if isinstance(x, bool | np.bool_):
+            return bool(x)
+        if isinstance(x, int | np.integer):
+            return int(x)
+        if isinstance(x, float | np.floating):
+            return finite_or_none(x)
+        if x is None or isinstance(x, str):
+            return x
+        if dataclasses and hasattr(x, "__dataclass_fields__"):
+            return walk({k: getattr(x, k) for k in x.__dataclass_fields__})
+        return str(x)
+
+    return walk(obj)
+

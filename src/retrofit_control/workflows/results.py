@@ -7,9 +7,7 @@ performance point of :func:`retrofit_control.workflows.sweep.run_experiments`).
 
 from __future__ import annotations
 
-import numpy as np
-
-from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.checks import jsonable
 
 
 def to_jsonable(obj):
@@ -26,21 +24,7 @@ def to_jsonable(obj):
         The same structure of ``dict`` (with ``str`` keys), ``list``, ``bool``, ``int``, ``float``, ``str``
         and ``None``.
     """
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return finite_or_none(obj)
-    if obj is None or isinstance(obj, str):
-        return obj
-    return str(obj)
+    return jsonable(obj, dataclasses=False)
 
 
 #: Columns of ``results.csv``, in order.

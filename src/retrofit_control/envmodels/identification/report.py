@@ -30,7 +30,6 @@ The data-side advice (record too short or noisy, w not persistently exciting, dr
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +40,8 @@ from retrofit_control.envmodels.identification.data import as_experiments
 from retrofit_control.envmodels.identification.order import GAP_RATIO
 from retrofit_control.envmodels.identification.validation import fit_nrmse, simulate_environment
 from retrofit_control.errors import DataError, ParameterError, RetrofitError
-from retrofit_control.linalg.checks import finite_or_none, number_in_range
+from retrofit_control.linalg.checks import jsonable as _jsonable
+from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.convert import as_environment
 from retrofit_control.model.interconnect import modeling_error
@@ -72,23 +72,7 @@ def jsonable(obj: Any) -> Any:
     -------
     object
     """
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return finite_or_none(obj)
-    if obj is None or isinstance(obj, str):
-        return obj
-    if hasattr(obj, "__dataclass_fields__"):
-        return jsonable({k: getattr(obj, k) for k in obj.__dataclass_fields__})
-    return str(obj)
+    return _jsonable(obj)
 
 
 @dataclass(frozen=True, eq=False)
