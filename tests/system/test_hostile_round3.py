@@ -371,7 +371,7 @@ def test_grid_contingencies_with_unstable_loops_fails_with_a_line(tmp_path, caps
     with C and D negated (one reader of controller files)."""
     K = grid_design / "design" / "controller.npz"
     flipped = _with_sign(K, tmp_path / "flipped.npz", -1)
-    negated = _with_sign(K, tmp_path / "negated.npz", None, negate=True)
+    negated = _with_sign(K, tmp_path / "negated.npz", 1, negate=True)  # stated: no missing-sign warning
     results = []
     for f in (flipped, negated):
         rc, outp, err = run(["grid", "contingencies", "ieee68", "--generator", "9", "--controller", f, "--simple", K,

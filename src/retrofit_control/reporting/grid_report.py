@@ -247,7 +247,8 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
         L += [f"![{n}]({n})" for n in names if n.startswith("grid_events_") and n.endswith(".png")]
         L.append("")
     t = results["timing"]
-    L += ["## Timing", "", ", ".join(f"{k} {v:.2f} s" for k, v in t.items()), ""]
+    L += ["## Timing", "", ", ".join(f"{k} {v:.2f} s" if isinstance(v, float) else f"{k} {v}"
+                                    for k, v in t.items() if v is not None), ""]  # fmt: skip
     return "\n".join(L)
 
 
