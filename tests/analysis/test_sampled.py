@@ -127,6 +127,7 @@ def test_methods_and_prewarp(design):
     assert np.isclose(ct.dcgain(Kt), 0.5 + 1.5)
 
 
+@pytest.mark.slow
 def test_certified_path_with_the_ball_exponential_agrees(design):
     """The certified path (Arb's exponential of the exact data, enclosures) reaches the fast path's verdict."""
     from retrofit_control.analysis.sampled import sampled_null_modes

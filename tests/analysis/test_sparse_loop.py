@@ -22,6 +22,7 @@ def retrofit_kc10():
     return net, retrofit_controller(net.subsystem, design_hinf(net.subsystem, model), model)
 
 
+@pytest.mark.slow
 def test_sparse_loop_and_impulse_equal_dense(retrofit_kc10):
     net, K = retrofit_kc10
     A, B, C = sparse_closed_loop(net.subsystem, sparse_paper_network(10.0), K)

@@ -53,6 +53,7 @@ def test_scale_case_is_verified():
     assert row["states"] == 112 and row["dense_simulate_max_diff"] <= 1e-6 and row["baseline_max_diff"] <= 1e-6
 
 
+@pytest.mark.slow
 def test_cli_json_contract(tmp_path, capsys):
     from retrofit_control.cli import main
 

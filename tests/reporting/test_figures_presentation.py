@@ -107,6 +107,7 @@ def written(results, tmp_path_factory):
     return folder, names, seen
 
 
+@pytest.mark.slow
 def test_reproduction_figures(written):
     folder, names, checked = written
     assert names == checked and len(names) >= 12
@@ -120,6 +121,7 @@ def test_reproduction_figures(written):
     assert plotting.DPI == 200
 
 
+@pytest.mark.slow
 def test_design_figures(tmp_path, monkeypatch, umask_022, capsys):
     checked = []
     monkeypatch.setattr(design_figures, "save_figure", _checking(checked))
@@ -130,6 +132,7 @@ def test_design_figures(tmp_path, monkeypatch, umask_022, capsys):
     assert "acting as u = +K(y, w, v)" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_quick_runs_say_so(results, tmp_path, monkeypatch, capsys, umask_022):
     assert not is_paper_grid(results)
     md = render_report(results, ["fig4a.png"])
@@ -153,6 +156,7 @@ def test_quick_runs_say_so(results, tmp_path, monkeypatch, capsys, umask_022):
     assert all((out / f).stat().st_mode & 0o777 == 0o644 for f in files)
 
 
+@pytest.mark.slow
 def test_no_tracker_references_in_generated_text(results, written):
     md = render_report(results, written[1])
     assert not re.search(r"\bissues? \d", md)

@@ -77,6 +77,7 @@ def test_readme_shape():
     assert "u = +K(y, w, v)" in text and "sign=1" in text
 
 
+@pytest.mark.slow
 def test_tutorial_runs(tmp_path):
     """The tutorial runs as a script (the test suite is its CI) and saves its figures when given a folder."""
     path = str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")

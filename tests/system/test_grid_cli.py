@@ -46,6 +46,7 @@ def test_check_passes_the_retrofit_controller(designed, capsys):
     assert "PASS" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_contingencies_keep_every_retrofit_loop_stable(designed, tmp_path, capsys):
     out = tmp_path / "n1.json"
     code = main(["grid", "contingencies", "ieee68", "--generator", "9", "--controller",

@@ -354,6 +354,7 @@ def test_degenerate_identification_data_are_refused(tmp_path, capsys, arrays, wo
     assert not (tmp_path / "m.npz").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scale", [1e300, 1e-300, 1e200])
 def test_identification_on_extremely_scaled_data_gives_the_same_model(tmp_path, capsys, scale):
     env = random_env(5)
@@ -475,6 +476,7 @@ def test_case_file_paths_that_are_not_files(tmp_path, capsys, kind):
     assert "not found" not in line
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("limit_bytes", [100, 3000])
 @pytest.mark.parametrize("verb", ["identify", "design"])
 def test_a_full_disk_names_the_file_never_the_staging_folder(tmp_path, data_file, verb, limit_bytes):

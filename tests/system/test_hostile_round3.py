@@ -335,6 +335,7 @@ def test_a_nul_in_an_operator_name_is_bad_input(operators, tmp_path, capsys):
     one_line_refusal(rc, err, "name =", "letters")
 
 
+@pytest.mark.slow
 def test_an_ascii_stdout_prints_the_verdict(tmp_path, designed):
     case, out = designed
     r = retrofit("check", case, "--controller", out / "controller.npz", "--environments", "1",
@@ -346,6 +347,7 @@ def test_an_ascii_stdout_prints_the_verdict(tmp_path, designed):
     assert (tmp_path / "d" / "controller.npz").is_file()
 
 
+@pytest.mark.slow
 def test_a_full_stdout_is_named(tmp_path, designed):
     case, _ = designed
     with open("/dev/full", "w") as full:

@@ -85,6 +85,7 @@ def test_the_synthesis_api_refuses_before_allocating(monkeypatch):
         rc.design_hinf(G, E)  # G⁺ with the full 60-state environment: 72 states
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["n4sid"])
 def test_identification_that_cannot_fit_is_refused_under_a_memory_limit(tmp_path, method):
     data = _data(tmp_path / "long.npz", 300_000)

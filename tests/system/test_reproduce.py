@@ -175,6 +175,7 @@ def test_dc_formula_checked(tiny):
     assert max(dc["zcheck0_norm"]) < 1e-6 < max(bt["zcheck0_norm"])
 
 
+@pytest.mark.slow
 def test_files_figures_report(tiny, tmp_path):
     names = figures.write_all(tiny, tmp_path)
     assert set(FIGURES) | {"fig_dc.png"} | set(ID_FIGURES) <= set(names)

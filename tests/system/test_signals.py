@@ -20,7 +20,8 @@ import pytest
 
 from case_files import small_case
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+pytestmark = [pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)"),
+              pytest.mark.slow]  # subprocesses timed against signals: about a minute, and sensitive to load
 
 GOOD_MODEL = 'kind = "balanced_truncation"\norder = 2'
 GOOD_METHOD = 'method = "hinf"\nalpha = 0.2'
