@@ -78,3 +78,14 @@ def test_loop_modes_groups_and_names_on_the_paper_network():
 def test_bad_matrix_is_refused():
     with pytest.raises(ShapeError, match="square"):
         modes(np.ones((2, 3)))
+
+
+def test_kept_eigenvalues_is_the_largest_relative_distance_to_the_nearest():
+    from retrofit_control.analysis.small_signal import kept_eigenvalues
+
+    pre = np.array([-1.0 + 2.0j, -0.5, -3.0])
+    assert kept_eigenvalues(pre, np.concatenate([pre, [-7.0]])) == 0.0
+    moved = np.array([-1.0 + 2.1j, -0.5, -3.3])
+    # independent: -3 → -3.3 is 0.3 / 3 = 0.1, larger than 0.1 / sqrt(5) for the complex one
+    assert kept_eigenvalues(pre, moved) == pytest.approx(0.1)
+    assert kept_eigenvalues(np.zeros(0), moved) == 0.0

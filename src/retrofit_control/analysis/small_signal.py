@@ -166,6 +166,28 @@ def share(mode: Mode, states: Sequence[int] | np.ndarray) -> float:
     return float(np.sum(mode.participation[idx])) if idx.size else 0.0
 
 
+def kept_eigenvalues(preexisting: np.ndarray, loop: np.ndarray) -> float:
+    """How far the pre-existing network's eigenvalues are from a loop's: the largest, over the pre-existing ones,
+    of the distance to the nearest eigenvalue of the loop, relative to max(1, abs(λ)).
+
+    A retrofit loop keeps every pre-existing eigenvalue (its spectrum is the cascade's, Theorem 3.1): this is ~0
+    for it, and the shift of the modes for any other controller.
+
+    Parameters
+    ----------
+    preexisting : numpy.ndarray
+        Eigenvalues of the network without control (one of each conjugate pair suffices when ``loop`` has both or
+        the same half).
+    loop : numpy.ndarray
+        Eigenvalues of the loop with the controller.
+    """
+    pre, lam = np.asarray(preexisting), np.asarray(loop)
+    if pre.size == 0:
+        return 0.0
+    dist = np.min(np.abs(pre[:, None] - lam[None, :]), axis=1) / np.maximum(1.0, np.abs(pre))
+    return float(np.max(dist))
+
+
 @dataclass(frozen=True)
 class LoopModes:
     """The modes of one loop with its state names and the groups of states (subsystem, environment, controller).
@@ -253,4 +275,4 @@ def loop_modes(
     return LoopModes(label, modes(A), names, groups)
 
 
-__all__ = ["REAL_TOL", "LoopModes", "Mode", "least_damped", "loop_modes", "modes", "share"]
+__all__ = ["REAL_TOL", "LoopModes", "Mode", "kept_eigenvalues", "least_damped", "loop_modes", "modes", "share"]

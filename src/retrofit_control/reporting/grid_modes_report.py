@@ -8,10 +8,10 @@ mode of each loop in the (damping ratio, frequency) plane, the plane a power eng
 
 from __future__ import annotations
 
-import json
 import os
 
 from retrofit_control.files.atomic import atomic_write_text, staged_directory
+from retrofit_control.reporting.grid_events_report import write_results_files
 
 #: Every file ``retrofit grid modes`` writes (an existing ``--out`` may hold only these).
 GRID_MODES_FILES = ("results.json", "report.md", "modes.png", "modes.pdf")
@@ -125,7 +125,7 @@ def write_modes(
     """
     with staged_directory(out, owned=GRID_MODES_FILES, label=label) as stage:
         names = draw_modes_figure(results, stage) if figures else []
-        atomic_write_text(stage / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
+        write_results_files(stage, results, "modes.npz")  # results.json (no arrays: the npz is not written)
         atomic_write_text(stage / "report.md", report_markdown(results, names, command))
         written = sorted(p.name for p in stage.iterdir())
     return written

@@ -8,10 +8,10 @@ what each owner gains; what the set does to the grid's least damped modes.
 
 from __future__ import annotations
 
-import json
 import os
 
 from retrofit_control.files.atomic import atomic_write_text, staged_directory
+from retrofit_control.reporting.grid_events_report import write_results_files
 
 #: Every file ``retrofit grid operators`` writes (an existing ``--out`` may hold only these).
 GRID_OPERATORS_FILES = ("results.json", "report.md")
@@ -90,7 +90,7 @@ def write_operators(results: dict, out: str | os.PathLike, *, command: str, labe
         The files written, sorted.
     """
     with staged_directory(out, owned=GRID_OPERATORS_FILES, label=label) as stage:
-        atomic_write_text(stage / "results.json", json.dumps(results, indent=1, allow_nan=False) + "\n")
+        write_results_files(stage, results, "operators.npz")  # results.json (no arrays: the npz is not written)
         atomic_write_text(stage / "report.md", report_markdown(results, command))
     return sorted(GRID_OPERATORS_FILES)
 

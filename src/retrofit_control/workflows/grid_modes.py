@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from retrofit_control.analysis.small_signal import loop_modes
+from retrofit_control.analysis.small_signal import kept_eigenvalues, loop_modes
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import ConfigError
 from retrofit_control.files.matrices import read_controller
@@ -115,13 +115,8 @@ def grid_modes(
         loops["controller"] = loop_modes(G, E, controller, subsystem_names=sn, environment_names=en, name="controller")
         design = {"model": f"the controller of {shown}" if shown else "given controller"}
     pre = np.array([m.eigenvalue for m in loops["no control"].modes])
-    kept = {}
-    for name, lm in loops.items():
-        if name == "no control":
-            continue
-        lam = np.array([m.eigenvalue for m in lm.modes])
-        dist = np.min(np.abs(pre[:, None] - lam[None, :]), axis=1) / np.maximum(1.0, np.abs(pre))
-        kept[name] = float(np.max(dist)) if dist.size else 0.0
+    kept = {name: kept_eigenvalues(pre, np.array([m.eigenvalue for m in lm.modes]))
+            for name, lm in loops.items() if name != "no control"}
     tables = {name: lm.table(n_modes, band_hz=band_hz, top=TOP_STATES) for name, lm in loops.items()}
     return {
         "grid": ps.grid.name,

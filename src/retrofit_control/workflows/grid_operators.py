@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from retrofit_control.analysis.multi import combination_loop
-from retrofit_control.analysis.small_signal import least_damped, modes
+from retrofit_control.analysis.small_signal import kept_eigenvalues, least_damped, modes
 from retrofit_control.errors import ConfigError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.power.dynamics import PowerSystem
@@ -61,10 +61,6 @@ def parse_generators(text: str | Sequence[int]) -> tuple[int, ...]:
     if len(buses) < 2 or len(set(buses)) != len(buses) or min(buses) < 1:
         raise ConfigError(f"--generators {text!r}: give at least two different bus numbers, e.g. 13,14,15,16")
     return buses
-
-
-def _mode_rows(A: np.ndarray, n: int) -> list[dict]:
-    return [m.as_json() for m in least_damped(modes(A), n)]
 
 
 @blas_pinned
@@ -123,17 +119,17 @@ def grid_operators(
     loops = {"no control": A_net,
              "retrofit": combination_loop(net, {k: d.retrofit for k, d in enumerate(designs)}).A,
              "simple": combination_loop(net, {k: d.simple for k, d in enumerate(designs)}).A}  # fmt: skip
-    pre = np.linalg.eigvals(A_net)
-    kept = {}
-    for name in ("retrofit", "simple"):
-        lam = np.linalg.eigvals(loops[name])
-        kept[name] = float(np.max(np.min(np.abs(pre[:, None] - lam[None, :]), axis=1) / np.maximum(1.0, np.abs(pre))))
+    loop_modes = {name: modes(A) for name, A in loops.items()}  # one eigendecomposition per loop
+    pre = np.array([m.eigenvalue for m in loop_modes["no control"]])
+    kept = {name: kept_eigenvalues(pre, np.array([m.eigenvalue for m in loop_modes[name]]))
+            for name in ("retrofit", "simple")}
     own = out["claim_c"]["own"]
     gain = [{"owner": net.names[k], "no_control": own[k]["no_control"], "alone": own[k]["alone"],
              "together": own[k]["together"],
              "gain": own[k]["no_control"] / own[k]["alone"] if own[k]["alone"] else None} for k in range(N)]  # fmt: skip
     out.update(grid=ps.grid.name, buses=list(buses), closure=closure,
-               modes={name: _mode_rows(A, n_modes) for name, A in loops.items()}, preexisting_kept=kept, gain=gain,
+               modes={name: [m.as_json() for m in least_damped(ms, n_modes)] for name, ms in loop_modes.items()},
+               preexisting_kept=kept, gain=gain,
                retrofit_control_version=__version__, timing={"total_seconds": time.perf_counter() - t0})  # fmt: skip
     return out
 

@@ -33,6 +33,7 @@ import numpy as np
 from retrofit_control.analysis.closed_loop import closed_loop, t_zd
 from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit
 from retrofit_control.analysis.grid_simulation import FaultScenario, simulate_fault
+from retrofit_control.analysis.small_signal import kept_eigenvalues
 from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf, static_model
 from retrofit_control.errors import NumericalError, RetrofitError
 from retrofit_control.linalg.lti import LTI
@@ -174,9 +175,8 @@ def _generator(task: _GenTask) -> dict:
             loop_r, loop_s = closed_loop(G, E, K), closed_loop(G, E, S)
             eig_r, eig_s = np.linalg.eigvals(loop_r.A), np.linalg.eigvals(loop_s.A)
             # the retrofit loop keeps every pre-existing eigenvalue (cascade): distance of each to the loop's
-            dist = np.min(np.abs(eig0[:, None] - eig_r[None, :]), axis=1) / np.maximum(1.0, np.abs(eig0))
             row.update(modes_retrofit=inter_area_modes(eig_r), modes_simple=inter_area_modes(eig_s) if s_stable else [],
-                       preexisting_eigs_kept=float(np.max(dist)), band_peak_retrofit=band_peak(t_zd(loop_r, G)),
+                       preexisting_eigs_kept=kept_eigenvalues(eig0, eig_r), band_peak_retrofit=band_peak(t_zd(loop_r, G)),
                        band_peak_simple=band_peak(t_zd(loop_s, G)) if s_stable else None)  # fmt: skip
         if m == HEADLINE_MODEL:
             out["_controllers"] = (K.lti, S.lti)
