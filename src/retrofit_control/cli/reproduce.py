@@ -11,9 +11,8 @@ reproduction on another network (the paper's Fig. 3 is missing; :mod:`retrofit_c
 from __future__ import annotations
 
 import argparse
-import sys
 
-from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+from retrofit_control.cli.study_options import add_study_options, run_study_verb
 
 
 def register(subparsers) -> None:
@@ -64,9 +63,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (0).
     """
-    from tqdm import tqdm
-
-    from retrofit_control.files.atomic import atomic_write_text, check_output_dir, staged_directory
+    from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.model.topologies import edges_string, parse_environment, parse_subsystem_edges
     from retrofit_control.reporting import figures
     from retrofit_control.reporting.plotting import companion_files
@@ -74,26 +71,11 @@ def run(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.sweep import run_experiments
     from retrofit_control.workflows.sweep_config import SweepConfig
 
-    # every option and the output folder are checked before the sweep starts
-    check_study_options(args, outputs=[args.out])
-    label = f"--out {args.out}"
-    check_output_dir(args.out, REPRODUCE_FILES, label=label)
     network = {"environment": getattr(args, "environment", None) or "grid"}
     if getattr(args, "subsystem_edges", None):
         network["subsystem_edges"] = parse_subsystem_edges(args.subsystem_edges)
     parse_environment(network["environment"])
     cfg = SweepConfig.quick(**network) if args.quick else SweepConfig(**network)
-    bar = tqdm(total=0, desc="reproduce", unit="point", file=sys.stderr, dynamic_ncols=True)
-
-    def total(n: int) -> None:
-        bar.total = n
-        bar.refresh()
-
-    try:
-        with study_runner(args, bar.update) as runner:
-            results = run_experiments(cfg, runner=runner, total=total)
-    finally:
-        bar.close()
     command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
@@ -101,11 +83,20 @@ def run(args: argparse.Namespace) -> int:
         command += f" --subsystem-edges {edges_string(cfg.subsystem_edges)}"
     if network["environment"] != "grid":
         command += f" --environment {network['environment']}"
-    with staged_directory(args.out, owned=REPRODUCE_FILES, label=label) as stage:
+
+    def write(results: dict, stage) -> list:
         names = figures.write_all(results, stage)
         atomic_write_text(stage / "results.json", results_json(results))
         atomic_write_text(stage / "results.csv", results_csv(results))
         atomic_write_text(stage / "report.md", render_report(results, names, command))
-    n_files = len(companion_files(names)) + 3
-    print(f"wrote {n_files} files to {args.out} in {results['timing']['total_seconds']:.1f} s; {summary_line(results)}")
+        return names
+
+    def summary(results: dict, names) -> str:
+        n_files = len(companion_files(names)) + 3
+        return f"wrote {n_files} files to {args.out} in {results['timing']['total_seconds']:.1f} s; {summary_line(results)}"
+
+    run_study_verb(
+        args, desc="reproduce", unit="point", owned=REPRODUCE_FILES, write=write, summary=summary,
+        compute=lambda runner, total: run_experiments(cfg, runner=runner, total=total),
+    )  # fmt: skip
     return 0

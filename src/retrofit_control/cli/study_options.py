@@ -16,7 +16,9 @@ and one runner (:func:`study_runner`, a :class:`~retrofit_control.workflows.para
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable, Iterable
+from pathlib import Path
 
 
 def add_study_options(parser: argparse.ArgumentParser, *, jobs: int | None = 1) -> None:
@@ -98,4 +100,83 @@ def study_runner(args: argparse.Namespace, progress: Callable[[int], None] | Non
                        cache=getattr(args, "cache", None), progress=progress)  # fmt: skip
 
 
-__all__ = ["add_study_options", "check_study_options", "study_runner"]
+def run_study_verb(
+    args: argparse.Namespace,
+    *,
+    desc: str,
+    owned: Iterable[str],
+    compute: Callable[..., dict],
+    write: Callable[[dict, Path], object],
+    summary: Callable[[dict, object], str],
+    owned_dirs: Iterable[str] = (),
+    inputs: Iterable[object] = (),
+    unit: str = "task",
+) -> object:
+    """The one path of every study verb: options and ``--out`` checked, the study run on one runner, the output
+    written whole, one summary line printed.
+
+    1. ``--jobs``, ``--scheduler``, ``--cache`` (:func:`check_study_options`) and ``--out``
+       (:func:`~retrofit_control.files.atomic.check_output_dir`) are checked before any work;
+    2. ``compute(runner, total)`` runs the study (:func:`~retrofit_control.workflows.study.run_study`) on the
+       runner of the options, with a progress bar on stderr whose total grows with each stage;
+    3. ``write(results, stage)`` writes the output into a staging folder that replaces ``--out`` whole
+       (:func:`~retrofit_control.files.atomic.staged_directory`; nothing is replaced when it fails);
+    4. ``summary(results, written)`` is printed (one line).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``jobs``, ``scheduler``, ``cache``).
+    desc : str
+        The progress bar's label (the verb).
+    owned : iterable of str
+        The files the verb may replace in an existing ``--out``.
+    compute : callable
+        ``compute(runner, total) -> results``.
+    write : callable
+        ``write(results, stage) -> written`` (what the summary reports, e.g. the figure names).
+    summary : callable
+        ``summary(results, written) -> str``.
+    owned_dirs : iterable of str
+        Sub-folders the verb may replace.
+    inputs : iterable of path-like
+        The run's input files (``--out`` and ``--cache`` may not resolve to one).
+    unit : str
+        The progress bar's unit.
+
+    Returns
+    -------
+    object
+        The results (for the verb's exit status).
+    """
+    from tqdm import tqdm
+
+    from retrofit_control.errors import InputFileError
+    from retrofit_control.files.atomic import check_output_dir, staged_directory
+
+    inputs = [i for i in inputs if i]
+    owned, owned_dirs = tuple(owned), tuple(owned_dirs)
+    check_study_options(args, outputs=[args.out], inputs=inputs)
+    label = f"--out {args.out}"
+    check_output_dir(args.out, owned, label=label, owned_dirs=owned_dirs, inputs=inputs)
+    bar = tqdm(total=0, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+    def total(n: int) -> None:
+        bar.total = n
+        bar.refresh()
+
+    try:
+        with study_runner(args, bar.update) as runner:
+            results = compute(runner, total)
+    finally:
+        bar.close()
+    try:
+        with staged_directory(args.out, owned=owned, label=label, owned_dirs=owned_dirs, inputs=inputs) as stage:
+            written = write(results, stage)
+    except OSError as exc:
+        raise InputFileError(f"{label}: cannot write the results ({exc.strerror or exc})") from exc
+    print(summary(results, written))
+    return results
+
+
+__all__ = ["add_study_options", "check_study_options", "run_study_verb", "study_runner"]
