@@ -9,7 +9,13 @@ decides what a failure means there.
 from __future__ import annotations
 
 import numpy as np
-import slycot
+
+
+def _slycot():
+    """slycot, imported on the first SLICOT call (not when the package is imported)."""
+    import slycot
+
+    return slycot
 
 
 def ab13dd_peak_gain(
@@ -32,7 +38,7 @@ def ab13dd_peak_gain(
     """
     n, m, p = A.shape[0], D.shape[1], D.shape[0]
     jobd = "D" if np.any(D) else "Z"
-    gain, freq = slycot.ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
+    gain, freq = _slycot().ab13dd("C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol=tol)
     return float(gain), float(freq)
 
 
@@ -55,7 +61,7 @@ def sb10fd_hinf_controller(plant_A, plant_B, plant_C, plant_D, *, n_u: int, n_y:
         ``(Ak, Bk, Ck, Dk, rcond)`` of the controller, as SB10FD returns them.
     """
     n, m, p = plant_A.shape[0], plant_B.shape[1], plant_C.shape[0]
-    return slycot.sb10fd(n, m, p, n_u, n_y, gamma, plant_A, plant_B, plant_C, plant_D)
+    return _slycot().sb10fd(n, m, p, n_u, n_y, gamma, plant_A, plant_B, plant_C, plant_D)
 
 
 def sb10hd_h2_controller(plant_A, plant_B, plant_C, plant_D, *, n_u: int, n_y: int):
@@ -74,7 +80,7 @@ def sb10hd_h2_controller(plant_A, plant_B, plant_C, plant_D, *, n_u: int, n_y: i
         ``(Ak, Bk, Ck, Dk, rcond)`` of the controller.
     """
     n, m, p = plant_A.shape[0], plant_B.shape[1], plant_C.shape[0]
-    return slycot.sb10hd(n, m, p, n_u, n_y, plant_A, plant_B, plant_C, plant_D)
+    return _slycot().sb10hd(n, m, p, n_u, n_y, plant_A, plant_B, plant_C, plant_D)
 
 
 def ab09_balanced_truncation(A: np.ndarray, B: np.ndarray, C: np.ndarray, order: int, *, stable: bool):
@@ -102,9 +108,9 @@ def ab09_balanced_truncation(A: np.ndarray, B: np.ndarray, C: np.ndarray, order:
     """
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if stable:
-        nr, Ar, Br, Cr, hsv = slycot.ab09ad("C", "B", "N", n, m, p, A.copy(), B.copy(), C.copy(), nr=order)
+        nr, Ar, Br, Cr, hsv = _slycot().ab09ad("C", "B", "N", n, m, p, A.copy(), B.copy(), C.copy(), nr=order)
     else:
-        nr, Ar, Br, Cr, _, hsv = slycot.ab09md("C", "B", "N", n, m, p, A.copy(), B.copy(), C.copy(), alpha=0.0, nr=order)
+        nr, Ar, Br, Cr, _, hsv = _slycot().ab09md("C", "B", "N", n, m, p, A.copy(), B.copy(), C.copy(), alpha=0.0, nr=order)
     return nr, Ar, Br, Cr, np.asarray(hsv)
 
 
@@ -131,7 +137,7 @@ def ab09nd_singular_perturbation(A: np.ndarray, B: np.ndarray, C: np.ndarray, D:
         Hankel singular values.
     """
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    nr, Ar, Br, Cr, Dr, _, hsv = slycot.ab09nd(
+    nr, Ar, Br, Cr, Dr, _, hsv = _slycot().ab09nd(
         "C", "B", "N", n, m, p, A.copy(), B.copy(), C.copy(), D.copy(), alpha=0.0, nr=order
     )
     return nr, Ar, Br, Cr, Dr, np.asarray(hsv)

@@ -41,7 +41,6 @@ from retrofit_control.synthesis.module_controller import (
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, retrofit_controller, simple_controller
 from retrofit_control.synthesis.sampled import DEFAULT_METHOD, SampledController, check_sample_time, discretize_controller
 from retrofit_control.version import __version__
-from retrofit_control.workflows.installable import installable_module_controller, installable_report
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +142,8 @@ class DesignResult:
 
     def report(self) -> dict:
         """The content of ``report.json`` (JSON-safe: non-finite numbers become ``null``)."""
+        from retrofit_control.workflows.installable import installable_report  # its import is heavy (grid studies)
+
         case, mc, ev = self.case, self.module_controller, self.evaluation
         reg = mc.regularization
         d = case.subsystem.dims
@@ -374,6 +375,8 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
         if sample_method not in SAMPLED_METHODS:
             raise ParameterError(f"sample method must be one of {', '.join(SAMPLED_METHODS)}, got {sample_method!r}")
     G, model = case.subsystem, case.model.model
+    from retrofit_control.workflows.installable import installable_module_controller
+
     khat = installable_module_controller(case, _module_controller(case))  # bandwidth, order
     K = retrofit_controller(G, khat, model)
     S = simple_controller(G, khat)
