@@ -18,7 +18,9 @@ def _limit_blas_threads() -> Any:
     """Pin BLAS to one thread: small dense problems (SB10AD, AB13DD) run much faster so.
 
     The threadpoolctl controller is created once per process (scanning the loaded libraries costs
-    about 0.4 ms; re-using the controller makes entering the limit about 0.01 ms).
+    about 0.4 ms; re-using the controller makes entering the limit about 0.01 ms).  It sees only the
+    libraries loaded when it is made, so slycot (which brings its own OpenBLAS, and is otherwise imported on
+    the first SLICOT call) is imported first: its BLAS is pinned too.
     """
     global _CONTROLLER
     try:
@@ -26,6 +28,9 @@ def _limit_blas_threads() -> Any:
     except ImportError:  # pragma: no cover
         return None
     if _CONTROLLER is None:
+        from retrofit_control.linalg.slicot import _slycot
+
+        _slycot()
         _CONTROLLER = ThreadpoolController()
     return _CONTROLLER.limit(limits=1, user_api="blas")
 
