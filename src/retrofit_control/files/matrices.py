@@ -23,7 +23,7 @@ import io
 import os
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -44,8 +44,13 @@ from retrofit_control.model.convert import FEEDBACK_SIGN, ControllerSystem, as_c
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 
-if TYPE_CHECKING:
-    from retrofit_control.files.case import Case
+
+class HasSubsystem(Protocol):
+    """Anything that holds a subsystem G, e.g. a :class:`~retrofit_control.files.case.Case` (this module is
+    below files.case, which reads its matrix files, so it names no Case type)."""
+
+    subsystem: Subsystem
+
 
 #: File types of matrix files.
 MATRIX_SUFFIXES = (".npz", ".mat")
@@ -257,7 +262,9 @@ def _sample_time(value: np.ndarray | None, shown: str, sampled: bool) -> float |
     return dt
 
 
-def load_controller(path: str | os.PathLike, subsystem: Subsystem | Case | None = None, *, sampled: bool = False) -> LTI:
+def load_controller(
+    path: str | os.PathLike, subsystem: Subsystem | HasSubsystem | None = None, *, sampled: bool = False
+) -> LTI:
     """Read a controller file back (``rc.load_controller``), its signals matched to the subsystem's by name.
 
     :func:`read_controller` for the Python API, the inverse of :func:`save_controller`:
@@ -296,7 +303,7 @@ def load_controller(path: str | os.PathLike, subsystem: Subsystem | Case | None 
     >>> K2 = rc.load_controller("K.npz", G)               # doctest: +SKIP
     """
     if subsystem is not None and not isinstance(subsystem, Subsystem):
-        inner = getattr(subsystem, "subsystem", None)  # a Case (files.case imports this module)
+        inner = getattr(subsystem, "subsystem", None)  # a Case
         if not isinstance(inner, Subsystem):
             raise SystemTypeError(
                 f"load_controller: subsystem must be a Subsystem, a case (load_case) or None, got "
