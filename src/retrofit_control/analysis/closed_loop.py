@@ -123,7 +123,8 @@ def interconnection_map(subsystem: Subsystem, controller) -> LTI:
 
 
 def loop_verdict(
-    subsystem: Subsystem, environment: Environment, controller, loop: LTI | None = None, mf: ModalForm | None = None
+    subsystem: Subsystem, environment: Environment, controller, loop: LTI | None = None, mf: ModalForm | None = None,
+    *, null_modes: tuple | None = None,
 ) -> StabilityVerdict:
     """Three-valued internal stability of the whole loop of G, Ḡ and any controller (``None``: no control).
 
@@ -146,6 +147,10 @@ def loop_verdict(
         :func:`closed_loop` of the same arguments, when already built.
     mf : ModalForm, optional
         A modal form of ``loop.A``.
+    null_modes : tuple of NullMode, optional
+        The pre-existing network's proven null modes, when the caller has them (e.g. the structural null mode
+        verified by :func:`~retrofit_control.linalg.null_modes.verify_null_mode`): the pre-existing network is
+        then not judged (its verdict is not needed for a loop with a controller).
 
     Returns
     -------
@@ -155,6 +160,8 @@ def loop_verdict(
     E = as_environment(environment, subsystem=G)
     if loop is None:
         loop = closed_loop(G, E, controller)
+    if null_modes is not None and controller is not None:
+        return judge(loop.A, mf, null_mode=extended_null_modes(loop.A, loop.C[: G.dims.z], null_modes))
     pre, modes = preexisting_verdict(G, E)
     if controller is None and loop.A.shape[0] == G.n + E.n_states:
         return pre

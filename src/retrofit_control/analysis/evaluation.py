@@ -212,7 +212,8 @@ class LoopVerdict:
 
 
 @blas_pinned
-def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=None) -> LoopVerdict:
+def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=None, *, norm: bool = True,
+                  null_modes: tuple | None = None) -> LoopVerdict:  # fmt: skip
     """Stability, ‖T_zd‖∞ and the worst visible eigenvalue of the loop of G, Ḡ and any controller.
 
     One modal form of the loop's state matrix serves the verdict, the norm and the eigenvalue (the
@@ -234,6 +235,13 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
         (:func:`~retrofit_control.analysis.sampled.sampled_verdict`): ``max_real`` is then ``ln ρ / Ts``,
         ``worst_eigenvalue`` ``ln(μ) / Ts`` (continuous-time equivalents) and ``hinf`` nan (the sampled-data
         norm is not computed).
+    norm : bool
+        Compute ``hinf`` (``False``: nan, for a caller that needs only the verdict and ``max_real``; the
+        verdict is the same).
+    null_modes : tuple of NullMode, optional
+        The pre-existing network's proven null modes, when known
+        (:func:`~retrofit_control.analysis.closed_loop.loop_verdict`); a continuous-time, non-retrofit
+        controller only.
 
     Returns
     -------
@@ -255,9 +263,9 @@ def evaluate_loop(subsystem: Subsystem, environment: Environment, controller=Non
     Kb = None if K is None else K.balanced()
     loop = closed_loop(G, E, Kb)
     mf = cached_modal_form(loop.A) if controller is None else modal_form(loop.A)
-    verdict = loop_verdict(G, E, Kb, loop, mf)
+    verdict = loop_verdict(G, E, Kb, loop, mf, null_modes=null_modes)
     mr = verdict.max_real
-    hinf = _loop_norm(mf, t_zd(loop, subsystem), verdict)
+    hinf = _loop_norm(mf, t_zd(loop, subsystem), verdict) if norm else np.nan
     worst = verdict.worst
     if not np.isfinite(worst.real) and np.isfinite(mr):
         lam = mf.lam if mf is not None else np.linalg.eigvals(loop.A)

@@ -157,6 +157,7 @@ def design_hinf(
     max_iter: int = 100,
     gamma_margin: float = defaults.GAMMA_MARGIN,
     backoff_stiffness: float = defaults.BACKOFF_STIFFNESS,
+    performance: bool = True,
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
@@ -192,6 +193,9 @@ def design_hinf(
         Relative back-off from the optimal γ for a stiff optimum, in [0, 1] (0: design at the optimum).
     backoff_stiffness : float
         Back off when the optimal controller's ‖A_K‖₁ / max(1, ‖A⁺‖₁) exceeds this (0: always).
+    performance : bool
+        Compute ``j_alpha`` (J_α of eq. Jalp without regularization, one more H∞ norm); ``False`` leaves it
+        ``None`` for a caller that needs only the controller (the same controller either way).
 
     Returns
     -------
@@ -399,7 +403,7 @@ def design_hinf(
         lti=K,
         method="hinf",
         gamma=float(achieved),
-        j_alpha=performance_j(plus, K, alpha, weights),
+        j_alpha=performance_j(plus, K, alpha, weights) if performance else None,
         alpha=alpha,
         regularization=reg,
         iterations=iterations,
