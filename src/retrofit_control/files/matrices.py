@@ -45,7 +45,7 @@ from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 
 
-class HasSubsystem(Protocol):
+class _HasSubsystem(Protocol):
     """Anything that holds a subsystem G, e.g. a :class:`~retrofit_control.files.case.Case` (this module is
     below files.case, which reads its matrix files, so it names no Case type)."""
 
@@ -263,7 +263,7 @@ def _sample_time(value: np.ndarray | None, shown: str, sampled: bool) -> float |
 
 
 def load_controller(
-    path: str | os.PathLike, subsystem: Subsystem | HasSubsystem | None = None, *, sampled: bool = False
+    path: str | os.PathLike, subsystem: Subsystem | _HasSubsystem | None = None, *, sampled: bool = False
 ) -> LTI:
     """Read a controller file back (``rc.load_controller``), its signals matched to the subsystem's by name.
 

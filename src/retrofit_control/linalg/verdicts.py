@@ -47,9 +47,9 @@ from retrofit_control.linalg.null_modes import (
     find_null_mode,
     find_null_modes,
     verify_null_mode,
-    zero_structure,
 )
 from retrofit_control.linalg.scaling import balanced
+from retrofit_control.linalg.zero_structure import zero_structure
 
 #: The three verdicts.
 STATUSES = ("stable", "unstable", "undecided")
