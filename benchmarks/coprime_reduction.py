@@ -37,6 +37,7 @@ from retrofit_control.linalg.verdicts import judge
 from retrofit_control.model.oscillators import chain_network, paper_network
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.synthesis import reduction as red
+from retrofit_control.synthesis import reduction_methods
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import (
     balanced_design_model,
@@ -74,7 +75,7 @@ def _truncated(G, M, khat, r):
     plus = balanced_design_model(design_model(G.balanced(), M.balanced()))
     K = khat.lti
     try:
-        A, B, C, D = red._coprime_reduction(K, r, plus, weighted=True, truncate=True)
+        A, B, C, D = reduction_methods._coprime_reduction(K, r, plus, weighted=True, truncate=True)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError):
         return "F", None
     Kr = controller_from_matrices(A, B, C, D, K.n_inputs, G)

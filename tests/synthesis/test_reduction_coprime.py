@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import UnstabilizableError
 from retrofit_control.linalg.lti import LTI
-from retrofit_control.synthesis import reduction as red
+from retrofit_control.synthesis import reduction_methods
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import balanced_design_model, design_model
 from retrofit_control.synthesis.reduction import left_coprime_factors, reduce_module_controller, reduce_realization
@@ -73,7 +73,7 @@ def test_at_full_order_the_factors_give_back_the_controller(design, method):
     plus = balanced_design_model(design_model(G.balanced(), M.balanced()))
     scale = max(np.abs(fr(K.A, K.B, K.C, K.D, w)).max() for w in OMEGAS)
     ref = (K.A, K.B, K.C, K.D)
-    full = red._coprime_reduction(K, K.n_states, plus, method == "coprime_weighted")
+    full = reduction_methods._coprime_reduction(K, K.n_states, plus, method == "coprime_weighted")
     assert full[0].shape[0] <= K.n_states and _same_response(full, ref, scale) < 1e-6
     assert _same_response(reduce_realization(K, K.n_states, method, plus), ref, scale) == 0.0
 

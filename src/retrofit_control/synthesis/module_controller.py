@@ -7,8 +7,11 @@ A module controller K̂ : (ŷ, ŵ) → u stabilizes G⁺_(y,w)u.  Three sources:
 * :func:`retrofit_control.synthesis.h2.design_h2` — H2 (LQG) output feedback on the same plant, SLICOT SB10HD;
 * :func:`module_controller_from_matrices` — a controller the user brings.
 
-This module holds what they share: the :class:`ModuleController` type, the regularized generalized plant,
-the design loop of eq. (localstab) and the stabilizability test.
+This module holds what they share: the :class:`ModuleController` type, the regularized generalized plant
+and the design loop of eq. (localstab).  The checks before a synthesis (α, the gap, the channels, the
+stabilizability test) are in :mod:`retrofit_control.synthesis.design_checks`, the conditioning of a design in
+:mod:`retrofit_control.synthesis.conditioning`, the proof that K̂ stabilizes G⁺ in
+:mod:`retrofit_control.synthesis.stabilization`; their names are still importable from here.
 
 The paper's plant is singular: the measurement is noiseless and G may have a marginal mode that z
 cannot see (the oscillator network's common angle).  A documented regularization makes the standard
@@ -24,15 +27,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control import defaults
-from retrofit_control.errors import ParameterError, ShapeError, SystemTypeError, UnstabilizableError
-from retrofit_control.linalg import modal
+from retrofit_control.errors import ParameterError, SystemTypeError
 from retrofit_control.linalg.checks import number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
-from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
 from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.synthesis.conditioning import (  # noqa: F401 - moved there, re-exported
+    CONDITION_WARN,
+    STIFF_RATIO,
+    conditioning_warning,
+    controller_conditioning,
+    loop_conditioning,
+    stiffness,
+)
+from retrofit_control.synthesis.design_checks import (  # noqa: F401 - moved there, re-exported
+    STIFF_SCALE,
+    check_alpha,
+    check_gap,
+    check_performance_channels,
+    check_stabilizable,
+)
 
 #: Defaults of the regularization and of the γ iteration's gap (:mod:`retrofit_control.defaults`).
 DEFAULT_EPS_N = defaults.EPS_N
@@ -167,122 +183,6 @@ class ModuleController(ControllerSystem):
     def eigenvector_condition(self) -> float:
         """2-norm condition number of A_K's eigenvector basis (unit columns; ``inf`` when defective)."""
         return self.conditioning["a_k_eigenvector_condition"]
-
-
-#: An eigenvalue condition number (‖vᵢ‖‖wᵢ‖) of K̂'s or of the design loop's state matrix above this draws
-#: :class:`~retrofit_control.errors.IllConditionedDesignWarning`: rounding ε‖A‖ moves such an eigenvalue by
-#: more than 1e-8 ‖A‖, the scale of the stability tolerances (:mod:`retrofit_control.linalg.norms`).
-CONDITION_WARN = 1e8
-#: ‖A_K‖₁ above this multiple of max(1, ‖A⁺‖₁) (both balanced) draws the warning too: the controller's
-#: fastest modes are then 1e7 times the plant's, and the loop's slow eigenvalues keep at most 9 digits.
-#: Measured on 100 random α = 0.01 designs (``strategies.cases``, seed 7): ratios up to 3.5e6 at the optimum,
-#: 1.7e5 with the default γ margin.
-STIFF_RATIO = 1e7
-
-
-def _eigen_conditions(mf: modal.ModalForm | None) -> tuple[float, float]:
-    """(largest eigenvalue condition number, cond₂ of the unit-column eigenvector basis) of a modal form."""
-    if mf is None:
-        return np.inf, np.inf
-    with np.errstate(all="ignore"):
-        vcond = float(np.linalg.cond(mf.V))
-    return float(mf.condition), vcond if np.isfinite(vcond) else np.inf
-
-
-def stiffness(K: LTI, plus: Subsystem) -> float:
-    """‖A_K‖₁ / max(1, ‖A⁺‖₁), both balanced (:func:`~retrofit_control.linalg.scaling.balanced`).
-
-    Parameters
-    ----------
-    K : LTI
-        K̂.
-    plus : Subsystem
-        G⁺.
-
-    Returns
-    -------
-    float
-        0 for a static K̂.
-    """
-    return (float(np.linalg.norm(balanced(K.A)[0], 1)) if K.A.size else 0.0) / modal.matrix_scale(plus.A)
-
-
-def controller_conditioning(A: np.ndarray) -> dict[str, float]:
-    """‖A‖₁, the largest eigenvalue condition number and the eigenvector basis' condition number of ``A``.
-
-    Parameters
-    ----------
-    A : numpy.ndarray
-        A state matrix (K̂'s, or a closed loop's).
-
-    Returns
-    -------
-    dict
-        ``a_k_norm1`` (‖A‖₁), ``a_k_balanced_norm1`` (‖A‖₁ after the package's balancing), ``a_k_eigenvalue_condition``
-        (max ‖vᵢ‖‖wᵢ‖) and ``a_k_eigenvector_condition`` (cond₂ V with unit columns); ``inf`` when defective.
-    """
-    A = np.asarray(A, dtype=float)
-    if not A.size:
-        return {"a_k_norm1": 0.0, "a_k_balanced_norm1": 0.0, "a_k_eigenvalue_condition": 1.0,
-                "a_k_eigenvector_condition": 1.0}
-    econd, vcond = _eigen_conditions(modal.modal_form(A, max_condition=np.inf))
-    return {
-        "a_k_norm1": float(np.linalg.norm(A, 1)),
-        "a_k_balanced_norm1": float(np.linalg.norm(balanced(A)[0], 1)),
-        "a_k_eigenvalue_condition": econd,
-        "a_k_eigenvector_condition": vcond,
-    }
-
-
-def loop_conditioning(plus: Subsystem, K: LTI, mf: modal.ModalForm | None = None) -> dict[str, float]:
-    """Eigenvalue and eigenvector-basis condition numbers of the design loop's state matrix (eq. localstab).
-
-    Parameters
-    ----------
-    plus : Subsystem
-        G⁺.
-    K : LTI
-        K̂.
-    mf : ModalForm, optional
-        A modal form of that state matrix already computed (the regularized loop of the synthesis has the
-        same state matrix).
-
-    Returns
-    -------
-    dict
-        ``loop_eigenvalue_condition``, ``loop_eigenvector_condition`` and ``stiffness`` (:func:`stiffness`).
-    """
-    if mf is None:
-        mf = modal.modal_form(design_loop(plus, K).A, max_condition=np.inf)
-    econd, vcond = _eigen_conditions(mf)
-    return {"loop_eigenvalue_condition": econd, "loop_eigenvector_condition": vcond, "stiffness": stiffness(K, plus)}
-
-
-def conditioning_warning(conditioning: dict[str, float]) -> str | None:
-    """The message of :class:`~retrofit_control.errors.IllConditionedDesignWarning` for a design, or ``None``.
-
-    Parameters
-    ----------
-    conditioning : dict
-        :attr:`ModuleController.conditioning`.
-
-    Returns
-    -------
-    str or None
-        Why the design is ill-conditioned (:data:`CONDITION_WARN`, :data:`STIFF_RATIO`).
-    """
-    why = []
-    for key, label in (("a_k_eigenvalue_condition", "K̂'s"), ("loop_eigenvalue_condition", "the design loop's")):
-        v = conditioning.get(key)
-        if v is not None and not v <= CONDITION_WARN:
-            why.append(f"{label} eigenvalue condition number is {v:.3g}")
-    st = conditioning.get("stiffness")
-    if st is not None and not st <= STIFF_RATIO:
-        why.append(f"‖A_K‖₁ is {st:.3g} times the design model's ‖A⁺‖₁")
-    if not why:
-        return None
-    return ("the module controller is ill-conditioned (" + "; ".join(why) + "): its loops are computed with few "
-            "correct digits; redesign with a larger gamma_margin or regularization (eps_n, eps_x)")
 
 
 def hat_names(subsystem: Subsystem) -> tuple[str, ...]:
@@ -572,182 +472,6 @@ def design_key(subsystem: Subsystem, model: Environment | None) -> str:
     return h.hexdigest()
 
 
-@dataclass(frozen=True)
-class StabilizationProof:
-    """A proven verdict that K̂ stabilizes G⁺ (eq. localstab), tied to the G⁺ it was proven for.
-
-    Attributes
-    ----------
-    key : str
-        :func:`design_key` of the (G, Ḡ_apx) the verdict is about.
-    verdict : StabilityVerdict
-        :func:`retrofit_control.linalg.verdicts.judge` of the design loop's state matrix.
-    """
-
-    key: str
-    verdict: object
-
-
-#: The message of :class:`~retrofit_control.errors.UnstabilizableError` for a K̂ proven not to stabilize G⁺
-#: (``retrofit design`` with a ``[module_controller] file``, ``retrofit_controller``).
-NOT_STABILIZING = (
-    "the given module controller does not stabilize the design model G⁺ (eq. localstab is unstable); "
-    "Theorem 3.3 needs a stabilizing K̂: redesign it for G closed with the approximate model"
-)
-
-
-def stabilization_verdict(subsystem: Subsystem, module_controller: ModuleController | LTI,
-                          model: Environment | None = None):
-    """The proven three-valued verdict on the design loop of eq. (localstab): does K̂ stabilize G⁺?
-
-    :func:`retrofit_control.linalg.verdicts.judge` of the state matrix of :func:`design_loop` (no mode set
-    aside: Theorem 3.3 needs the loop G⁺–K̂ asymptotically stable).  A proof recorded with K̂ for the same
-    (G, Ḡ_apx) (:func:`design_key`: by the package's own syntheses, or by an earlier call) is reused
-    instead of a second eigendecomposition.
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        G.
-    module_controller : ModuleController, LTI or control.StateSpace
-        K̂ : (ŷ, ŵ) → u.
-    model : Environment, LTI, control.StateSpace or None
-        Ḡ_apx (``None``: no model).
-
-    Returns
-    -------
-    StabilityVerdict
-        ``"stable"``, ``"unstable"`` or ``"undecided"``, with the reason.
-    """
-    from retrofit_control.linalg.verdicts import judge
-
-    subsystem = as_subsystem(subsystem)
-    model = as_environment(model, argument="model", allow_none=True)
-    khat = as_module_controller(module_controller, subsystem)
-    key = design_key(subsystem, model)
-    proof = khat.info.get("stabilization")
-    if isinstance(proof, StabilizationProof) and proof.key == key:
-        return proof.verdict
-    memo = khat.__dict__.setdefault("_stabilization_proofs", {})
-    if key not in memo:
-        plus = design_model(subsystem, model)
-        memo[key] = judge(design_loop(plus, khat.lti).A)
-    return memo[key]
-
-
-def prove_stabilizing(subsystem: Subsystem, module_controller: ModuleController | LTI,
-                        model: Environment | None = None):
-    """The proven verdict that K̂ stabilizes G⁺ (:func:`stabilization_verdict`), or the error that it does not.
-
-    The one rule of every constructor of a retrofit controller (Theorem 3.3 holds for a K̂ that stabilizes
-    G⁺, eq. localstab, and only for such a K̂).
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        G.
-    module_controller : ModuleController, LTI or control.StateSpace
-        K̂.
-    model : Environment, LTI, control.StateSpace or None
-        Ḡ_apx.
-
-    Returns
-    -------
-    StabilityVerdict
-        Status ``"stable"``.
-
-    Raises
-    ------
-    UnstabilizableError
-        The design loop is proven unstable (:data:`NOT_STABILIZING`), or its stability cannot be decided.
-    """
-    v = stabilization_verdict(subsystem, module_controller, model)
-    if v.status == "unstable":
-        raise UnstabilizableError(NOT_STABILIZING)
-    if v.status != "stable":
-        raise UnstabilizableError(
-            "whether the given module controller stabilizes the design model G⁺ could not be decided "
-            f"(eq. localstab: {v.reason}); Theorem 3.3 needs a K̂ proven to stabilize it: redesign it for G "
-            "closed with the approximate model (e.g. with a larger regularization eps_n, eps_x)"
-        )
-    return v
-
-
-def stabilizes(subsystem: Subsystem, module_controller: ModuleController | LTI, model: Environment | None = None) -> bool:
-    """Does K̂ stabilize G⁺ (the matrix of eq. (localstab) is stable, generalized to dynamic K̂, Ḡ_apx)?
-
-    True when the proven verdict (:func:`stabilization_verdict`) is ``"stable"``; False when it is
-    ``"unstable"`` or ``"undecided"``.
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        The subsystem G.
-    module_controller : ModuleController, LTI or control.StateSpace
-        K̂ : (ŷ, ŵ) → u.
-    model : Environment, LTI, control.StateSpace or None
-        Ḡ_apx (``None``: no model).
-
-    Returns
-    -------
-    bool
-    """
-    return stabilization_verdict(subsystem, module_controller, model).stable
-
-
-#: A balanced state matrix with a 1-norm above this is stiff beyond what double precision resolves for the
-#: slow modes (their eigenvalues are computed with an absolute error of about 1e-16 times the norm).
-STIFF_SCALE = 1e12
-
-
-def check_stabilizable(plus: Subsystem) -> None:
-    """Raise :class:`UnstabilizableError` unless (A⁺, B) is stabilizable and (C⁺; Γ⁺, A⁺) detectable.
-
-    PBH test on every eigenvalue with Re λ ≥ 0, always on the balanced realization
-    (:func:`retrofit_control.linalg.scaling.balanced` with ``force=True``: stabilizability does not depend on
-    the state scaling, but the PBH rank decision, relative to ‖A⁺‖, does at any spread of the scaling),
-    with every input column and output row at the scale of the state matrix (nor on the units).
-
-    Parameters
-    ----------
-    plus : Subsystem
-        G⁺.
-
-    Raises
-    ------
-    UnstabilizableError
-        A mode that u cannot reach or (y, w) cannot see.
-    """
-    A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]), force=True)
-    n = A.shape[0]
-    eig = np.linalg.eigvals(A)
-    scale = modal.matrix_scale(A)
-    # each input column and output row at the scale of A: reachability and visibility do not depend on units
-    Bu = Bu * (scale / np.maximum(np.linalg.norm(Bu, axis=0, keepdims=True), 1e-300)) if Bu.size else Bu
-    Cm = Cm * (scale / np.maximum(np.linalg.norm(Cm, axis=1, keepdims=True), 1e-300)) if Cm.size else Cm
-    for lam in eig[eig.real >= -1e-9 * scale]:
-        M = A - lam * np.eye(n)
-        sc = np.linalg.svd(np.hstack([M, Bu]), compute_uv=False)
-        so = np.linalg.svd(np.vstack([M, Cm]), compute_uv=False)
-        stiff = (
-            f" (its state matrix has entries up to {scale:.3g} even after balancing: eigenvalues far below that "
-            "are lost to rounding; rescale time or units, or remove the fastest modes)"
-            if scale > STIFF_SCALE else ""
-        )
-        if sc[n - 1] <= 1e-9 * scale:
-            raise UnstabilizableError(
-                f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that u cannot reach "
-                "(not stabilizable): no module controller can stabilize it; choose another approximate "
-                f"environment model or give u access to that mode{stiff}"
-            )
-        if so[n - 1] <= 1e-9 * scale:
-            raise UnstabilizableError(
-                f"the design model G⁺ has an eigenvalue {complex(np.round(lam, 6))} that (y, w) cannot see "
-                "(not detectable): no module controller can stabilize it; choose another approximate "
-                f"environment model or measure that mode{stiff}"
-            )
-
-
 # ------------------------------------------------------------------------- synthesis helpers
 def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, subsystem: Subsystem) -> LTI:
     """K̂ : (ŷ, ŵ) → u as an :class:`LTI` with labelled signals, from a synthesis's (possibly flat) arrays.
@@ -775,75 +499,6 @@ def controller_from_matrices(Ak, Bk, Ck, Dk, nmeas: int, subsystem: Subsystem) -
         inputs=hat_names(subsystem),
         outputs=subsystem.labels["u"],
     )
-
-
-def check_alpha(alpha: float) -> float:
-    """The control weight α of eq. (Jalp) as a float, in its usable range (:data:`retrofit_control.defaults.RANGES`).
-
-    Parameters
-    ----------
-    alpha : float
-        The weight.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ParameterError
-        Not a finite number in the range (a subnormal α made SLICOT SB10FD spin for minutes).
-    """
-    return number_in_range(alpha, "alpha", defaults.RANGES["alpha"])
-
-
-def check_performance_channels(subsystem: Subsystem, owner: str) -> None:
-    """Refuse a subsystem without a disturbance input d or a performance output z: T_zd is then empty, and the
-    synthesis would only report that no controller exists.
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        G.
-    owner : str
-        The function, for the message (``"design_hinf"``).
-
-    Raises
-    ------
-    ShapeError
-        W has no columns (no d) or S has no rows (no z).
-    """
-    d = subsystem.dims
-    if d.d == 0:
-        raise ShapeError(
-            f"{owner}: the subsystem has no disturbance input d (W has 0 columns), so T_zd is empty and J_α "
-            "(eq. Jalp) has nothing to minimize; give W a column per disturbance d the controller should reject"
-        )
-    if d.z == 0:
-        raise ShapeError(
-            f"{owner}: the subsystem has no performance output z (S has 0 rows), so T_zd is empty and J_α "
-            "(eq. Jalp) has nothing to minimize; give S a row per signal z the controller should keep small"
-        )
-
-
-def check_gap(gap: float) -> float:
-    """The relative stopping gap of the H∞ γ iteration, in its usable range (:data:`retrofit_control.defaults.RANGES`).
-
-    Parameters
-    ----------
-    gap : float
-        The gap.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ParameterError
-        Not a finite number in the range.
-    """
-    return number_in_range(gap, "gap", defaults.RANGES["gap"])
 
 
 def module_controller_from_matrices(
@@ -890,6 +545,28 @@ def module_controller_from_matrices(
     K = controller_from_matrices(K.A, K.B, K.C, K.D, K.n_inputs, subsystem)
     info = {}
     if require_stabilizing:
+        from retrofit_control.synthesis.stabilization import StabilizationProof, prove_stabilizing  # imports this module
+
         model = as_environment(model, argument="model", allow_none=True)
         info["stabilization"] = StabilizationProof(design_key(subsystem, model), prove_stabilizing(subsystem, K, model))
     return ModuleController(lti=K, method=method, alpha=None, info=info)
+
+
+#: Names that moved to :mod:`retrofit_control.synthesis.stabilization`, still importable from here (imported on first use:
+#: that module imports this one).
+_MOVED = {name: "retrofit_control.synthesis.stabilization" for name in (
+    "NOT_STABILIZING",
+    "StabilizationProof",
+    "prove_stabilizing",
+    "stabilization_verdict",
+    "stabilizes",
+)}
+
+
+def __getattr__(name: str):
+    """The names of :mod:`retrofit_control.synthesis.stabilization` that were first defined here (PEP 562)."""
+    if name in _MOVED:
+        import importlib
+
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
