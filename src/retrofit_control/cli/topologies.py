@@ -3,18 +3,19 @@
 Over every connected labelled graph on the subsystem's six nodes (the paper's Fig. 3 is missing), with the
 paper's ports, in several environment families, the claims that depend on the graph (3–7 and 11) are
 judged with the rules of ``retrofit reproduce``
-(:func:`retrofit_control.workflows.topologies.run_topology_study`); the candidate that satisfies the most
-is reproduced in full next to topology A.  Writes ``topologies.json``, ``topologies.csv``, ``report.md``,
-the figures and the folders ``candidate/`` and ``topology_a/`` (each like ``retrofit reproduce``'s output)
-atomically (:func:`retrofit_control.files.atomic.staged_directory`).
+(:data:`retrofit_control.workflows.topologies.STUDY`); the candidate that satisfies the most is reproduced in
+full next to topology A.  The verb goes the one path of every study verb
+(:func:`~retrofit_control.cli.study_options.run_study_verb`): options and ``--out`` checked before any work,
+one runner, and ``topologies.json``, ``topologies.csv``, ``report.md``, the figures and the folders
+``candidate/`` and ``topology_a/`` (each like ``retrofit reproduce``'s output) written whole
+(:func:`retrofit_control.reporting.topologies_report.write_topologies`).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 
-from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+from retrofit_control.cli.study_options import add_study_options, run_study_verb
 
 
 def register(subparsers) -> None:
@@ -74,7 +75,7 @@ def _config(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit topologies``.
+    """Handler of ``retrofit topologies`` (:func:`~retrofit_control.cli.study_options.run_study_verb`).
 
     Parameters
     ----------
@@ -88,52 +89,12 @@ def run(args: argparse.Namespace) -> int:
     """
     import warnings
 
-    from tqdm import tqdm
-
-    from retrofit_control.files.atomic import atomic_write_text, check_output_dir, staged_directory
-    from retrofit_control.reporting import figures
-    from retrofit_control.reporting.plotting import companion_files
-    from retrofit_control.reporting.report import render_report, results_csv, results_json
-    from retrofit_control.reporting.topologies_figures import topologies_figures
-    from retrofit_control.reporting.topologies_report import (
-        TOPOLOGIES_DIRS,
-        TOPOLOGIES_OWNED,
-        render_topologies_report,
-        topologies_csv,
-        topologies_json,
-    )
+    from retrofit_control.reporting.topologies_report import TOPOLOGIES_DIRS, TOPOLOGIES_OWNED, write_topologies
+    from retrofit_control.workflows import topologies
     from retrofit_control.workflows.sweep import run_experiments
     from retrofit_control.workflows.sweep_config import SweepConfig
-    from retrofit_control.workflows.topologies import run_topology_study
 
-    check_study_options(args, outputs=[args.out])
     cfg = _config(args)
-    label = f"--out {args.out}"
-    check_output_dir(args.out, TOPOLOGIES_OWNED, label=label, owned_dirs=TOPOLOGIES_DIRS)  # before the study
-    bar = tqdm(total=0, desc="topologies", unit="task", file=sys.stderr, dynamic_ncols=True)
-
-    def total(n: int) -> None:
-        bar.total = n
-        bar.refresh()
-
-    def grow(n: int) -> None:  # the reproductions' points join the bar
-        total(bar.total + n)
-
-    runner = study_runner(args, bar.update)  # one runner (and one Dask connection) for the whole run
-    try:
-        with runner:
-            study = run_topology_study(cfg, runner=runner, total=total)
-            # the candidate's and topology A's reproductions, on the primary environment
-            base = SweepConfig.quick if args.quick else SweepConfig
-            repro = {}
-            for name, edges in (("candidate", study["candidate"]), ("topology_a", study["topology_a"])):
-                rcfg = base(subsystem_edges=edges, environment=cfg.environments[0], identification=None)
-                bar.set_description(f"reproduce {name}")
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    repro[name] = run_experiments(rcfg, runner=runner, total=grow)
-    finally:
-        bar.close()
     command = "retrofit topologies" + (" --quick" if args.quick else "") + f" --out {args.out}"
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
@@ -143,31 +104,35 @@ def run(args: argparse.Namespace) -> int:
         command += f" --seed {args.seed}"
     if args.environments:
         command += f" --environments {','.join(cfg.environments)}"
-    with staged_directory(args.out, owned=TOPOLOGIES_OWNED, label=label, owned_dirs=TOPOLOGIES_DIRS) as stage:
-        names = topologies_figures(study, stage)
-        rfigs = {}
-        for name, res in repro.items():
-            sub = stage / name
-            sub.mkdir()
-            rfigs[name] = figures.write_all(res, sub)
-            sub_cmd = f"retrofit reproduce{' --quick' if args.quick else ''} --subsystem-edges {study[name]}"
-            if cfg.environments[0] != "grid":
-                sub_cmd += f" --environment {cfg.environments[0]}"
-            atomic_write_text(sub / "results.json", results_json(res))
-            atomic_write_text(sub / "results.csv", results_csv(res))
-            sub_cmd += " (identification study skipped)"
-            atomic_write_text(sub / "report.md", render_report(res, rfigs[name], sub_cmd))
-        atomic_write_text(stage / "topologies.json", topologies_json(study))
-        atomic_write_text(stage / "topologies.csv", topologies_csv(study))
-        atomic_write_text(
-            stage / "report.md",
-            render_topologies_report(study, companion_files(names), command, repro["candidate"], repro["topology_a"], rfigs),
-        )
-    envs = cfg.environments
-    joint = ", ".join(f"{e}: {study['joint'][e]['count']}" for e in envs)
-    surv = ", ".join(f"{e}: {study['survivors'][e]}" for e in envs)
-    print(
-        f"wrote {args.out} in {study['timing']['total_seconds']:.1f} s; {study['n_graphs']} graphs; "
-        f"claim 3 holds for {surv}; all six study claims for {joint}; candidate {study['candidate']}"
-    )
+
+    def compute(runner, total) -> dict:
+        known = [0]
+
+        def count(n: int) -> None:
+            known[0] = n
+            total(n)
+
+        study = topologies.run_topology_study(cfg, runner=runner, total=count)
+        # the candidate's and topology A's reproductions, on the primary environment
+        base = SweepConfig.quick if args.quick else SweepConfig
+        repro = {}
+        for name, edges in (("candidate", study["candidate"]), ("topology_a", study["topology_a"])):
+            rcfg = base(subsystem_edges=edges, environment=cfg.environments[0], identification=None)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                repro[name] = run_experiments(rcfg, runner=runner, total=lambda n: count(known[0] + n))
+        return {"study": study, "repro": repro}
+
+    def write(results: dict, stage) -> list:
+        return write_topologies(results["study"], results["repro"], stage, command=command, quick=args.quick)
+
+    def summary(results: dict, _names) -> str:
+        study, envs = results["study"], cfg.environments
+        joint = ", ".join(f"{e}: {study['joint'][e]['count']}" for e in envs)
+        surv = ", ".join(f"{e}: {study['survivors'][e]}" for e in envs)
+        return (f"wrote {args.out} in {study['timing']['total_seconds']:.1f} s; {study['n_graphs']} graphs; "
+                f"claim 3 holds for {surv}; all six study claims for {joint}; candidate {study['candidate']}")  # fmt: skip
+
+    run_study_verb(args, desc="topologies", owned=TOPOLOGIES_OWNED, owned_dirs=TOPOLOGIES_DIRS, compute=compute,
+                   write=write, summary=summary)  # fmt: skip
     return 0

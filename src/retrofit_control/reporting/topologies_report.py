@@ -349,5 +349,58 @@ def render_topologies_report(
     return "\n".join(lines)
 
 
+def write_topologies(study: dict, repro: dict, stage, *, command: str, quick: bool = False) -> list[str]:
+    """The study's writer (:data:`~retrofit_control.workflows.topologies.STUDY`'s report): the figures,
+    ``topologies.json``, ``topologies.csv``, ``report.md`` and the reproductions ``candidate/`` and
+    ``topology_a/`` (each like ``retrofit reproduce``'s output), into ``stage``.
+
+    Parameters
+    ----------
+    study : dict
+        From :func:`~retrofit_control.workflows.topologies.run_topology_study`.
+    repro : dict
+        ``"candidate"`` and ``"topology_a"`` → their reproductions
+        (:func:`~retrofit_control.workflows.sweep.run_experiments`, on the primary environment).
+    stage : pathlib.Path
+        The staging folder (:func:`~retrofit_control.files.atomic.staged_directory`).
+    command : str
+        The command line shown at the top of the report.
+    quick : bool
+        The reproductions are ``retrofit reproduce --quick``'s grid (named in their reports' command).
+
+    Returns
+    -------
+    list of str
+        The study's figure files (PNG).
+    """
+    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.reporting import figures
+    from retrofit_control.reporting.plotting import companion_files
+    from retrofit_control.reporting.report import render_report, results_csv, results_json
+    from retrofit_control.reporting.topologies_figures import topologies_figures
+
+    primary = study["config"]["environments"][0]
+    names = topologies_figures(study, stage)
+    rfigs = {}
+    for name, res in repro.items():
+        sub = stage / name
+        sub.mkdir()
+        rfigs[name] = figures.write_all(res, sub)
+        sub_cmd = f"retrofit reproduce{' --quick' if quick else ''} --subsystem-edges {study[name]}"
+        if primary != "grid":
+            sub_cmd += f" --environment {primary}"
+        atomic_write_text(sub / "results.json", results_json(res))
+        atomic_write_text(sub / "results.csv", results_csv(res))
+        sub_cmd += " (identification study skipped)"
+        atomic_write_text(sub / "report.md", render_report(res, rfigs[name], sub_cmd))
+    atomic_write_text(stage / "topologies.json", topologies_json(study))
+    atomic_write_text(stage / "topologies.csv", topologies_csv(study))
+    atomic_write_text(
+        stage / "report.md",
+        render_topologies_report(study, companion_files(names), command, repro["candidate"], repro["topology_a"], rfigs),
+    )
+    return names
+
+
 __all__ = ["TOPOLOGIES_DIRS", "TOPOLOGIES_FILES", "TOPOLOGIES_OWNED", "render_topologies_report", "topologies_csv",
-           "topologies_json"]
+           "topologies_json", "write_topologies"]

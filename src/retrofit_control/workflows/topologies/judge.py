@@ -64,11 +64,17 @@ def _environment(kc: float, environment: str):
 
 
 @functools.lru_cache(maxsize=64)
+def _balanced_environment(kc: float, environment: str):
+    """:func:`_environment`'s well-scaled realization (the one the loops are built from), once per family."""
+    return _environment(kc, environment).balanced()
+
+
+@functools.lru_cache(maxsize=64)
 def _reference_null_modes(kc: float, environment: str) -> tuple:
     """The proven null modes of topology A's pre-existing network in a family at k_c (eq. timepre; by
     :func:`~retrofit_control.model.interconnect.preexisting_verdict`, on the realizations the loops use)."""
     G = paper_network(1.0, subsystem_edges=PAPER_SUBSYSTEM_EDGES).subsystem.balanced()
-    return preexisting_verdict(G, _environment(kc, environment).balanced())[1]
+    return preexisting_verdict(G, _balanced_environment(kc, environment))[1]
 
 
 def structural_null_modes(subsystem, environment, reference: tuple) -> tuple | None:
@@ -105,10 +111,11 @@ def structural_null_modes(subsystem, environment, reference: tuple) -> tuple | N
     return None if mode is None else (mode,)
 
 
-def _simple_verdict(G, S, kc: float, env: str):
-    """The simple loop's verdict (no norm), the pre-existing null mode from the structure where proven."""
+def _simple_verdict(G, Gb, S, kc: float, env: str):
+    """The simple loop's verdict (no norm), the pre-existing null mode from the structure where proven
+    (``Gb``: ``G.balanced()``, the realization the loop is built from)."""
     E = _environment(kc, env)
-    modes = structural_null_modes(G.balanced(), E.balanced(), _reference_null_modes(kc, env))
+    modes = structural_null_modes(Gb, _balanced_environment(kc, env), _reference_null_modes(kc, env))
     v = evaluate_loop(G, E, S, norm=False, null_modes=modes)
     return v.stable, v.max_real
 
@@ -148,10 +155,11 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
         return out
     out["design_gamma"] = finite_or_none(K.gamma)
     S = simple_controller(G, K)
+    Gb = G.balanced()
     for env in environments:
         rows = []
         for kc in FIG4_KC:
-            stable, mr = _simple_verdict(G, S, float(kc), env)
+            stable, mr = _simple_verdict(G, Gb, S, float(kc), env)
             rows.append(
                 {
                     "kc": float(kc),

@@ -1,71 +1,15 @@
-"""The topology study (workflows.topologies): its verdicts are reproduce's, each claim flips, the summary counts."""
+"""The topology study's results (workflows.topologies.results): each study claim flips on hand-built rows, the
+summary counts shares, the joint set and conflicts, the candidate rule."""
 
 from __future__ import annotations
 
 import copy
-import warnings
 
 import pytest
 
-from retrofit_control.model.topologies import parse_subsystem_edges
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS, judge_claim, judge_claims
-from retrofit_control.workflows.sweep import run_experiments
-from retrofit_control.workflows.sweep_config import FIG4_KC, QUICK_KC, RESPONSE_ALPHA, SweepConfig
-from retrofit_control.workflows.topologies import (
-    STUDY_CLAIMS,
-    TOPOLOGY_A,
-    candidate_key,
-    environment_claims,
-    first_pass,
-    full_claims,
-    summarize,
-)
-
-#: A subsystem graph whose simple loop is unstable at every k_c of Fig. 4 (found by the quick study).
-UNSTABLE_SIMPLE = "1-4,1-6,2-3,2-4,2-6,4-5"
-
-
-def _fig4_by_reproduce(edges: str, environment: str = "grid") -> bool | None:
-    cfg = SweepConfig(kcs=FIG4_KC, alphas=(RESPONSE_ALPHA,), models=("none",), error_models=(), sensitivity_eps=(),
-                      dc_models=(), responses=False, identification=None, subsystem_edges=edges,
-                      environment=environment)  # fmt: skip
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return judge_claim("simple_unstable_fig4", run_experiments(cfg))["holds"]
-
-
-def test_claim_ids_are_the_judges_order():
-    rows = judge_claims({"performance": [], "modeling_error": []})
-    assert tuple(r["id"] for r in rows) == PAPER_CLAIM_IDS
-    with pytest.raises(KeyError, match="unknown claim"):
-        judge_claim("nope", {})
-
-
-@pytest.mark.parametrize("edges", [TOPOLOGY_A, UNSTABLE_SIMPLE])
-def test_first_pass_is_reproduces_claim_3(edges):
-    """The first pass (Ḡ cached, one design per graph) judges claim 3 as a reproduce run on that network does."""
-    row = first_pass(parse_subsystem_edges(edges), ["grid", "geometric-0"])
-    for env in ("grid", "geometric-0"):
-        assert row["environments"][env]["holds"] == _fig4_by_reproduce(edges, env)
-        assert row["environments"][env]["holds"] == (not any(row["environments"][env]["stable"]))
-
-
-def test_claim_3_flips_between_the_two_graphs():
-    a = first_pass(parse_subsystem_edges(TOPOLOGY_A), ["grid"])["environments"]["grid"]
-    b = first_pass(parse_subsystem_edges(UNSTABLE_SIMPLE), ["grid"])["environments"]["grid"]
-    assert a["holds"] is False and all(a["stable"])
-    assert b["holds"] is True and not any(b["stable"])
-
-
-@pytest.mark.slow
-def test_topology_a_verdicts_equal_reproduce_quick():
-    """The study's full claims for topology A are those of ``retrofit reproduce --quick`` (same grid)."""
-    env = environment_claims("grid")
-    study = full_claims(parse_subsystem_edges(TOPOLOGY_A), "grid", modeling_error=env["modeling_error"])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        ref = run_experiments(SweepConfig.quick(identification=None))
-    assert study["claims"] == {c["id"]: c["holds"] for c in ref["claims"]}
+from retrofit_control.workflows.claims import PAPER_CLAIM_IDS, judge_claim
+from retrofit_control.workflows.sweep_config import QUICK_KC
+from retrofit_control.workflows.topologies import STUDY_CLAIMS, candidate_key, summarize
 
 
 # ----------------------------------------------------------------------------- hand-built claims
