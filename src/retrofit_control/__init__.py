@@ -101,7 +101,7 @@ _API: dict[str, str] = {
     "MultiNetwork": "retrofit_control.model.multi",
     "multi_oscillator_network": "retrofit_control.model.multi_oscillators",
     "operators_network": "retrofit_control.model.multi_oscillators",
-    "evaluate_combination": "retrofit_control.analysis.multi",
+    "evaluate_combination": "retrofit_control.analysis.multi_loops",
     "load_multi_case": "retrofit_control.files.multi_case",
     # cases and files
     "load_case": "retrofit_control.files.case",

@@ -211,7 +211,7 @@ def _never(*args, **kwargs):
 
 # ------------------------------------------------------------------ 5. every option refused before the work
 STUDIES = {
-    "operators": (["operators", "--quick"], "retrofit_control.workflows.operators_study.run_operators_study"),
+    "operators": (["operators", "--quick"], "retrofit_control.workflows.operators.run_operators_study"),
     "grid study": (["grid", "study", "ieee68", "--quick"], "retrofit_control.workflows.grid_study.run_study"),
     "topologies": (["topologies", "--quick"], "retrofit_control.workflows.topologies.run_topology_study"),
 }
@@ -394,7 +394,7 @@ def test_operator_names_that_are_no_file_names_are_refused_at_load(operators, tm
     bad.write_text(case.read_text().replace('name = "west"', f'name = "{name}"'), encoding="utf-8")
     with pytest.raises(ConfigError, match="letters A-Z a-z, digits"):
         load_multi_case(bad)
-    monkeypatch.setattr("retrofit_control.workflows.operators_case.design_multi_case", _never)
+    monkeypatch.setattr("retrofit_control.workflows.operators.case.design_multi_case", _never)
     rc, _, err = run(["design", bad, "--out", tmp_path / "o", "--no-figures"], capsys)
     one_line_refusal(rc, err, "[[operator]] 1", "name =", "'-' and '.'")
     assert not (tmp_path / "o").exists() and not (tmp_path.parent / "x").exists()

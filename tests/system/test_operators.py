@@ -11,8 +11,7 @@ import pytest
 
 from retrofit_control import cli
 from retrofit_control.model.multi_oscillators import operators_network
-from retrofit_control.workflows.operators import operators_point
-from retrofit_control.workflows.operators_study import OperatorsConfig, judge, run_operators_study
+from retrofit_control.workflows.operators import OperatorsConfig, judge, operators_point, run_operators_study
 from retrofit_control.workflows.results import to_jsonable
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -9,7 +9,13 @@ several controllers are closed at once: ``--controller A.npz --controller B.npz`
 order), ``--controllers A.npz B.npz``, or ``--controller NAME=FILE`` for some operators; the environments
 are the case's ``[rest]`` and N random admissible rests of the network; ``--subsets`` checks every
 non-empty subset of the controllers.  Python API:
-:func:`retrofit_control.workflows.operators_case.check_controllers`.
+:func:`retrofit_control.workflows.operators.case.check_controllers`.
+
+Both are studies of the one shape (:data:`retrofit_control.workflows.check.CHECK_STUDY`,
+:data:`retrofit_control.workflows.operators.case.MULTI_CHECK_STUDY`: the environments are the tasks, one loop
+verdict each) run on the runner of ``--jobs``, ``--scheduler`` and ``--cache``
+(:func:`~retrofit_control.cli.study_options.study_runner`); ``check`` writes no folder, so only the runner part
+of :func:`~retrofit_control.cli.study_options.run_study_verb` applies.
 """
 
 from __future__ import annotations
@@ -103,9 +109,6 @@ def run(args: argparse.Namespace) -> int:
     check_study_options(args, outputs=[args.json], inputs=inputs)
     t0 = time.perf_counter()
     if is_multi_case(args.case):
-        if args.jobs != 1 or args.scheduler or args.cache:
-            raise ConfigError(f"{args.case} has [[operator]] tables: --jobs, --scheduler and --cache are for a case of "
-                              "one subsystem; drop them (its check runs in this process)")  # fmt: skip
         return _run_multi(args, specs, t0)
     if len(specs) > 1 or args.subsets:
         raise ConfigError(
@@ -115,19 +118,25 @@ def run(args: argparse.Namespace) -> int:
     case = load_case(args.case)
     with study_runner(args) as runner:
         res = check_controller(case, specs[0], args.environments, args.seed, runner=runner)
+    _cache_line(args, runner)
+    return _report(args, res, t0)
+
+
+def _cache_line(args: argparse.Namespace, runner) -> None:
     if args.cache:
         print(f"--cache {args.cache}: {runner.cached_tasks} chunks of environments read back, "
               f"{runner.computed_tasks} computed")  # fmt: skip
-    return _report(args, res, t0)
 
 
 def _run_multi(args: argparse.Namespace, specs: list[str], t0: float) -> int:
     from retrofit_control.files.multi_case import load_multi_case
-    from retrofit_control.workflows.operators_case import assign_controllers, check_controllers
+    from retrofit_control.workflows.operators.case import assign_controllers, check_controllers
 
     case = load_multi_case(args.case)
     assigned = assign_controllers(case, specs)
-    res = check_controllers(case, assigned, args.environments, args.seed, all_subsets=args.subsets)
+    with study_runner(args) as runner:
+        res = check_controllers(case, assigned, args.environments, args.seed, all_subsets=args.subsets, runner=runner)
+    _cache_line(args, runner)
     print("controllers: " + ", ".join(f"{k} = {v}" for k, v in res.summary()["controllers"].items()))
     if args.subsets:
         for sub in res.summary()["subsets"]:

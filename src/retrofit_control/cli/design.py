@@ -5,7 +5,7 @@ Python API: :func:`retrofit_control.files.case.load_case`, :func:`retrofit_contr
 
 A case with ``[[operator]]`` tables (several operators, docs/operators.md) designs every operator's controller
 from its own subsystem and model and writes ``controller_<name>.npz`` / ``.mat``, ``simple_controller_<name>.npz``,
-``report.json`` and ``report.md`` (:func:`retrofit_control.workflows.operators_case.design_multi_case`,
+``report.json`` and ``report.md`` (:func:`retrofit_control.workflows.operators.case.design_multi_case`,
 :func:`retrofit_control.reporting.operators_report.write_multi_design`).
 """
 
@@ -147,7 +147,7 @@ def _run_multi(args: argparse.Namespace, target: Path, t0: float, inputs: list) 
     from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.multi_case import load_multi_case
     from retrofit_control.reporting.operators_report import multi_design_files, write_multi_design
-    from retrofit_control.workflows.operators_case import design_multi_case
+    from retrofit_control.workflows.operators.case import design_multi_case
 
     label = f"--out {args.out}"
     case = load_multi_case(args.case)

@@ -1,5 +1,5 @@
 """Figures of ``retrofit operators`` (PNG, matplotlib Agg), from the plain results of
-:func:`~retrofit_control.workflows.operators_study.run_operators_study`."""
+:func:`~retrofit_control.workflows.operators.results.run_operators_study`."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ def norms_figure(point: dict, folder: Path) -> str:
     Parameters
     ----------
     point : dict
-        One study point of :func:`~retrofit_control.workflows.operators.operators_point` (without ``error``).
+        One study point of :func:`~retrofit_control.workflows.operators.point.operators_point` (without ``error``).
     folder : pathlib.Path
         Output folder.
 
@@ -51,7 +51,7 @@ def performance_figure(point: dict, folder: Path) -> str:
     Parameters
     ----------
     point : dict
-        One study point of :func:`~retrofit_control.workflows.operators.operators_point` (without ``error``).
+        One study point of :func:`~retrofit_control.workflows.operators.point.operators_point` (without ``error``).
     folder : pathlib.Path
         Output folder.
 
@@ -81,7 +81,7 @@ def stability_figure(points: list[dict], folder: Path) -> str:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (failed ones skipped).
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point` (failed ones skipped).
     folder : pathlib.Path
         Output folder.
 
@@ -115,7 +115,7 @@ def cross_figure(points: list[dict], folder: Path) -> str:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (failed ones skipped).
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point` (failed ones skipped).
     folder : pathlib.Path
         Output folder.
 
@@ -147,7 +147,7 @@ def identification_figure(ident: dict, folder: Path) -> str:
     Parameters
     ----------
     ident : dict
-        The result of :func:`~retrofit_control.workflows.operators_study.identification_check` (``omega``,
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (``omega``,
         ``spectra``, ``operator``).
     folder : pathlib.Path
         Output folder.
@@ -176,7 +176,7 @@ def operators_figures(results: dict, folder: str | Path) -> dict[str, str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.operators_study.run_operators_study`.
+        From :func:`~retrofit_control.workflows.operators.results.run_operators_study`.
     folder : str or pathlib.Path
         Output folder.
 

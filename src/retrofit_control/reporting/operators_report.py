@@ -3,7 +3,9 @@
 * :func:`write_multi_design` — ``retrofit design`` on a case with ``[[operator]]`` tables: one controller
   file per operator, ``report.json`` and ``report.md``, atomically;
 * :func:`render_operators_report` — ``report.md`` of ``retrofit operators`` (the study), pure text from
-  the results of :func:`~retrofit_control.workflows.operators_study.run_operators_study`.
+  the results of :func:`~retrofit_control.workflows.operators.results.run_operators_study`;
+* :func:`write_operators_report` — the study's writer: the figures, ``results.json`` and ``report.md`` into
+  a (staging) folder.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 
 from retrofit_control.files.atomic import staged_directory
 from retrofit_control.files.matrices import controller_arrays, mat_bytes, npz_bytes
-from retrofit_control.workflows.operators_case import MultiDesignResult
+from retrofit_control.workflows.operators.case import MultiDesignResult
 
 #: Every file ``retrofit operators`` may write (patterns with ``*``): an existing ``--out`` may hold only these.
 OPERATORS_FILES = ("results.json", "report.md", "operators_*.png", "operators_*.pdf")
@@ -90,7 +92,7 @@ def multi_design_markdown(report: dict) -> str:
     Parameters
     ----------
     report : dict
-        The content of ``report.json`` (:meth:`~retrofit_control.workflows.operators_case.MultiDesignResult.report`).
+        The content of ``report.json`` (:meth:`~retrofit_control.workflows.operators.case.MultiDesignResult.report`).
 
     Returns
     -------
@@ -138,7 +140,7 @@ def claims_table(claims: list[dict]) -> str:
     Parameters
     ----------
     claims : list of dict
-        Rows of :func:`~retrofit_control.workflows.operators_study.judge`.
+        Rows of :func:`~retrofit_control.workflows.operators.claims.judge`.
 
     Returns
     -------
@@ -222,7 +224,7 @@ def render_operators_report(results: dict, figures: dict[str, str], command: str
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.operators_study.run_operators_study`.
+        From :func:`~retrofit_control.workflows.operators.results.run_operators_study`.
     figures : dict
         Figure key → file name (:func:`retrofit_control.reporting.operators_figures.operators_figures`).
     command : str
@@ -288,5 +290,35 @@ def render_operators_report(results: dict, figures: dict[str, str], command: str
     return "\n".join(lines) + "\n"
 
 
+def write_operators_report(results: dict, folder: str | os.PathLike, command: str) -> dict[str, str]:
+    """Write the output of ``retrofit operators`` into ``folder``: the figures, ``results.json``, ``report.md``.
+
+    ``folder`` is the staging folder of :func:`~retrofit_control.files.atomic.staged_directory` (the CLI replaces
+    ``--out`` with it whole).
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.operators.results.run_operators_study`.
+    folder : path-like
+        Where to write (exists).
+    command : str
+        The command line, quoted in ``report.md``.
+
+    Returns
+    -------
+    dict
+        Figure key → file name.
+    """
+    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.reporting.operators_figures import operators_figures
+
+    folder = Path(folder)
+    names = operators_figures(results, folder)
+    atomic_write_text(folder / "results.json", json.dumps(results, indent=1, allow_nan=False, ensure_ascii=False) + "\n")
+    atomic_write_text(folder / "report.md", render_operators_report(results, names, command))
+    return names
+
+
 __all__ = ["OPERATORS_FILES", "claims_table", "multi_design_files", "multi_design_markdown", "render_operators_report",
-           "representative_point", "write_multi_design"]
+           "representative_point", "write_multi_design", "write_operators_report"]

@@ -4,6 +4,14 @@
 given and random admissible environments (Definition 2.1); by Theorem 3.3 a retrofit controller (eq.
 ssK) keeps every one of them stable.  Nothing is written here: ``retrofit check --json`` writes
 :meth:`CheckRow.as_json` and :meth:`CheckResult.summary`.
+
+A check with many environments is a study of the one shape (:mod:`retrofit_control.workflows.study`,
+:data:`CHECK_STUDY`): the configuration is :class:`CheckConfig` (the subsystem, the controller and the
+environments, drawn and checked when it is built by :func:`check_config`), the tasks are the environments
+(:func:`check_plan`: chunks of :data:`CHECK_CHUNK`), the judge is one loop verdict per environment
+(:func:`check_chunk`), and the results are :func:`check_results` (a :class:`CheckResult` and its JSON).
+It runs on a :class:`~retrofit_control.workflows.parallel.StudyRunner` (local processes, a Dask cluster, a
+task cache).
 """
 
 from __future__ import annotations
@@ -11,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from typing import Any
 
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.defaults import RANGES
@@ -24,6 +33,7 @@ from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController, controller_lti
 from retrofit_control.synthesis.sampled import as_sampled_controller
 from retrofit_control.workflows.parallel import StudyRunner
+from retrofit_control.workflows.study import Plan, Study, run_study
 
 #: Environments per task of a check: fixed, so that a task cache is reused whatever the number of workers.
 CHECK_CHUNK = 5
@@ -283,6 +293,70 @@ def check_controller(
         ``n_environments`` or ``seed`` out of range, or ``n_environments = 0`` for a case without an
         environment (nothing would be checked).
     """
+    config = check_config(case, controller, n_environments, seed, max_order=max_order)
+    own = runner is None
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
+    try:
+        return run_study(CHECK_STUDY, config, runner=runner)["check"]
+    finally:
+        if own:
+            runner.close()
+
+
+@dataclass(frozen=True, eq=False)
+class CheckConfig:
+    """What a check closes: the subsystem, the controller and the environments (in row order).
+
+    Attributes
+    ----------
+    subsystem : Subsystem
+        G of the case.
+    controller : LTI or SampledController
+        u = +K(y, w, v) (a sampled controller: its sampled-data loops are judged).
+    environments : tuple of (str, str, Environment)
+        ``(name, family, Ḡ)``: the case's environment (family ``"given"``) first, then the random ones.
+    seed : int
+        Seed of the random environments.
+    """
+
+    subsystem: Any
+    controller: Any
+    environments: tuple
+    seed: int = 0
+
+
+def check_config(
+    case: Case,
+    controller: str | os.PathLike | LTI | RetrofitController | SimpleController,
+    n_environments: int = 20,
+    seed: int = 0,
+    *,
+    max_order: int = 8,
+) -> CheckConfig:
+    """The configuration of a check: the controller read and fitted to the case, the environments drawn.
+
+    Parameters
+    ----------
+    case : Case
+        The case (its subsystem and, if any, its environment).
+    controller : path-like, LTI, RetrofitController, SimpleController or SampledController
+        As :func:`check_controller`.
+    n_environments : int
+        Number of random admissible environments.
+    seed : int
+        Seed of the random environments.
+    max_order : int
+        Largest order of the random dynamic environments.
+
+    Returns
+    -------
+    CheckConfig
+
+    Raises
+    ------
+    ParameterError
+        ``n_environments`` or ``seed`` out of range, or nothing to check.
+    """
     expect_type(case, Case, "case", owner="check_controller")
     n_environments, seed = check_counts(n_environments, seed, case.environment is not None)
     if isinstance(controller, str | os.PathLike):
@@ -295,15 +369,41 @@ def check_controller(
         envs.append((case.files["environment"] or "environment", "given", case.environment))
     for re_ in random_environments(G, n_environments, seed=seed, reference=case.environment, max_order=max_order):
         envs.append((re_.environment.name, re_.family, re_.environment))
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
-    chunks = [(G, K, envs[i : i + CHECK_CHUNK]) for i in range(0, len(envs), CHECK_CHUNK)]
-    rows = [row for part in runner.map(_check_chunk, chunks) for row in part]
-    Ts = getattr(K, "sample_time", None)
-    return CheckResult(rows=rows, seed=seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
+    return CheckConfig(G, K, tuple(envs), seed)
 
 
-def _check_chunk(task: tuple) -> list[CheckRow]:
-    """The rows of one chunk ``(G, K, [(name, family, Ḡ), ...])`` of a check (a task of the runner)."""
+def check_plan(config: CheckConfig) -> Plan:
+    """The tasks of a check: the environments in chunks of :data:`CHECK_CHUNK`; returns every row, in order.
+
+    Parameters
+    ----------
+    config : CheckConfig
+        The check.
+
+    Returns
+    -------
+    generator
+        One stage of ``(G, K, [(name, family, Ḡ), ...])`` tasks (:func:`check_chunk`).
+    """
+    envs = list(config.environments)
+    G, K = config.subsystem, config.controller
+    parts = yield [(G, K, envs[i : i + CHECK_CHUNK]) for i in range(0, len(envs), CHECK_CHUNK)]
+    return [row for part in parts for row in part]
+
+
+def check_chunk(task: tuple) -> list[CheckRow]:
+    """The judge of a check: one loop verdict per environment of a chunk ``(G, K, [(name, family, Ḡ), ...])``.
+
+    Parameters
+    ----------
+    task : tuple
+        The subsystem, the controller and the chunk's environments.
+
+    Returns
+    -------
+    list of CheckRow
+        One row per environment (:func:`~retrofit_control.analysis.evaluation.evaluate_loop`).
+    """
     G, K, envs = task
     rows = []
     for name, family, E in envs:
@@ -313,4 +413,29 @@ def _check_chunk(task: tuple) -> list[CheckRow]:
     return rows
 
 
-__all__ = ["CHECK_CHUNK", "CheckResult", "CheckRow", "check_controller", "check_counts"]
+def check_results(config: CheckConfig, rows: list) -> dict:
+    """The results of a check: ``{"check": CheckResult, **its summary, "rows": [row JSON …]}``.
+
+    Parameters
+    ----------
+    config : CheckConfig
+        The check.
+    rows : list of CheckRow
+        The rows, in environment order.
+
+    Returns
+    -------
+    dict
+        The :class:`CheckResult` under ``"check"``, and the JSON of ``retrofit check --json``.
+    """
+    K = config.controller
+    Ts = getattr(K, "sample_time", None)
+    res = CheckResult(rows=list(rows), seed=config.seed, sample_time=Ts, method=getattr(K, "method", None) if Ts else None)
+    return {"check": res, **res.summary(), "rows": [r.as_json() for r in rows]}
+
+
+#: ``retrofit check`` with many environments, as a study (:mod:`retrofit_control.workflows.study`).
+CHECK_STUDY = Study("check", CheckConfig, check_plan, check_chunk, check_results)
+
+__all__ = ["CHECK_CHUNK", "CHECK_STUDY", "CheckConfig", "CheckResult", "CheckRow", "check_chunk", "check_config",
+           "check_controller", "check_counts", "check_plan", "check_results"]

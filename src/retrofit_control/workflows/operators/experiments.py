@@ -1,91 +1,27 @@
-"""The study behind ``retrofit operators``: several operators on an enlarged oscillator network.
-
-:func:`run_operators_study` runs the grid of :class:`OperatorsConfig` (points of
-:func:`~retrofit_control.workflows.operators.operators_point`, in parallel through
-:func:`~retrofit_control.workflows.parallel.run_tasks`), the exact-model counterexample
-(:func:`exact_model_case`) and the identification before/after check of claim B
-(:func:`identification_check`), and judges the claims
-(:data:`retrofit_control.workflows.operators_claims.CLAIMS`).  Each claim row says what the
-cascade argument predicts (``expected``) and what was measured (``holds``); hypotheses that the cascade
-says are false are listed with the counterexamples found.
+"""The two experiments of ``retrofit operators`` besides its points: the exact-model counterexample
+(:func:`exact_model_case`: Δ_1 = 0 removes operator 1's own gap, not its cross terms) and claim B with data
+(:func:`identification_check`: a model identified before the others' controllers, and after).
 """
 
 from __future__ import annotations
 
 import itertools
-import time
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.analysis.multi import (
-    evaluate_combination,
-    operator_experiment,
-    operator_performance,
-    relative_response_change,
-)
+from retrofit_control.analysis.modal_cache import modal_cache
+from retrofit_control.analysis.multi_experiments import operator_experiment
+from retrofit_control.analysis.multi_loops import evaluate_combination
+from retrofit_control.analysis.multi_terms import operator_performance
+from retrofit_control.analysis.responses import relative_response_change
 from retrofit_control.envmodels.identification import identify_environment, validate_model
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.multi_oscillators import operators_network
-from retrofit_control.workflows.operators import (
-    OMEGA,
-    cross_terms,
-    design_operator,
-    design_operators,
-    operators_point,
-)
-from retrofit_control.workflows.operators_claims import CLAIMS, IDENTITY_TOL, judge
-from retrofit_control.workflows.parallel import StudyRunner, run_tasks
-from retrofit_control.workflows.results import to_jsonable
-
-#: Frequencies of the identification figure's spectra.
-PLOT_OMEGA = np.geomspace(1e-2, 30.0, 300)
-
-
-@dataclass(frozen=True)
-class OperatorsConfig:
-    """The grid of the study.
-
-    Attributes
-    ----------
-    points : tuple of (n_operators, k_c, α, model)
-        The study points (model: an :func:`~retrofit_control.workflows.operators.operator_model` spec).
-    rows, cols : int
-        The grid of the rest of the network.
-    exact : tuple (n_operators, k_c, α)
-        The network of the exact-model counterexample.
-    identification : dict
-        Settings of :func:`identification_check`.
-    quick : bool
-    """
-
-    points: tuple
-    rows: int = 6
-    cols: int = 7
-    exact: tuple = (4, 4.0, 0.2)
-    identification: dict = field(default_factory=dict)
-    quick: bool = False
-
-    @classmethod
-    def full(cls) -> OperatorsConfig:
-        """N ∈ {2, 3, 4} × k_c ∈ {1, 4, 10} × α ∈ {0.2, 0.01} × models {none, static, bt2, bt8}: 72 points."""
-        pts = tuple((n, kc, a, m) for n in (2, 3, 4) for kc in (1.0, 4.0, 10.0) for a in (0.2, 0.01)
-                    for m in ("none", "static", "bt2", "bt8"))
-        return cls(points=pts, identification={"durations": (300.0, 1000.0), "ambient": (0.0, 0.5, 1.0), "seeds": (1, 2)})
-
-    @classmethod
-    def quick_config(cls) -> OperatorsConfig:
-        """Four points: N = 4 and N = 3 at k_c = 4 with 8-state models (α = 0.2, 0.01), N = 3 static, N = 2 none."""
-        pts = ((4, 4.0, 0.2, "bt8"), (3, 4.0, 0.01, "bt8"), (3, 10.0, 0.2, "static"), (2, 1.0, 0.2, "none"))
-        return cls(points=pts, identification={"durations": (300.0,), "ambient": (0.0, 0.5), "seeds": (1, 2)}, quick=True)
-
-    def tasks(self) -> list[dict]:
-        """The point tasks of :func:`~retrofit_control.workflows.operators.operators_point`."""
-        return [{"n_operators": n, "kc": kc, "alpha": a, "model": m, "rows": self.rows, "cols": self.cols}
-                for n, kc, a, m in self.points]
+from retrofit_control.workflows.operators.config import OMEGA, PLOT_OMEGA
+from retrofit_control.workflows.operators.design import design_operator, design_operators
+from retrofit_control.workflows.operators.point import cross_terms
 
 
 # ------------------------------------------------------------------------- counterexample
@@ -112,14 +48,14 @@ def exact_model_case(n_operators: int = 4, kc: float = 4.0, alpha: float = 0.2, 
     net = operators_network(kc, n_operators, rows=rows, cols=cols)
     env = net.environment_of(0)
     d = design_operator(net.subsystems[0], env, alpha=alpha, name=net.names[0], model_spec="exact")
-
-    perf = operator_performance(net, 0, {0: d.retrofit})
-    base = evaluate_combination(net, {})
+    with modal_cache():  # the cross terms' series realizations share their state matrix for every observer
+        perf = operator_performance(net, 0, {0: d.retrofit})
+        base = evaluate_combination(net, {})
+        terms = cross_terms(net, {0: d.retrofit}, base.norms, split=False, alone={0: perf})
     own = {"hinf": finite_or_none(perf.hinf), "gamma_hat": finite_or_none(perf.gamma_hat),
            "gamma_check": finite_or_none(perf.gamma_check), "bounds_hold": perf.bounds_hold}
     return {"n_operators": n_operators, "kc": kc, "alpha": alpha, "operator": net.names[0],
-            "model_order": env.n_states, "own": own,
-            "cross_terms": cross_terms(net, {0: d.retrofit}, base.norms, split=False)}
+            "model_order": env.n_states, "own": own, "cross_terms": terms}
 
 
 # ----------------------------------------------------------------------- identification (B)
@@ -166,7 +102,7 @@ def identification_check(
     alpha : float
         Control weight of the others' designs.
     model : str
-        :func:`~retrofit_control.workflows.operators.operator_model` spec of the others' designs.
+        :func:`~retrofit_control.workflows.operators.design.operator_model` spec of the others' designs.
     operator : int
         i, the operator that identifies (0-based).
     durations : tuple of float
@@ -245,83 +181,4 @@ def identification_check(
             "spectra": spectra, "simple_others": [net.names[k] for k in best]}
 
 
-@blas_pinned
-def _identification_task(kw: dict) -> dict:
-    return identification_check(**kw)
-
-
-@blas_pinned
-def _exact_task(kw: dict) -> dict:
-    return exact_model_case(**kw)
-
-
-def _dispatch(task: tuple) -> dict:
-    kind, kw = task
-    if kind == "point":
-        return operators_point(kw)
-    if kind == "exact":
-        return _exact_task(kw)
-    return _identification_task(kw)
-
-
-def run_operators_study(
-    config: OperatorsConfig | None = None,
-    *,
-    jobs: int = 1,
-    progress: Callable[[int], None] | None = None,
-    total: Callable[[int], None] | None = None,
-    scheduler: str | None = None,
-    cache: str | None = None,
-    runner: StudyRunner | None = None,
-) -> dict:
-    """Run the study: every point, the exact-model case and the identification check; judge the claims.
-
-    Parameters
-    ----------
-    config : OperatorsConfig, optional
-        Default :meth:`OperatorsConfig.full`.
-    jobs : int
-        Worker processes (:func:`~retrofit_control.workflows.parallel.run_tasks`).
-    progress, total : callable, optional
-        ``progress(k)`` after each finished task; ``total(n)`` once with the number of tasks.
-    scheduler, cache : optional
-        A Dask scheduler and a task cache folder (:class:`~retrofit_control.workflows.parallel.StudyRunner`).
-    runner : StudyRunner, optional
-        Run the tasks on this runner (its jobs, scheduler, cache and progress) instead.
-
-    Returns
-    -------
-    dict
-        JSON-ready: ``settings``, ``points``, ``exact``, ``identification``, ``claims``, ``timing``.
-    """
-    cfg = config or OperatorsConfig.full()
-    t0 = time.perf_counter()
-    n, kc, a = cfg.exact
-    tasks = [("exact", {"n_operators": n, "kc": kc, "alpha": a, "rows": cfg.rows, "cols": cfg.cols}),
-             ("identification", {**cfg.identification, "rows": cfg.rows, "cols": cfg.cols})]
-    tasks += [("point", t) for t in cfg.tasks()]
-    if total is not None:
-        total(len(tasks))
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
-    runner_start = runner.timing()
-    results = run_tasks(_dispatch, tasks, runner=runner)
-    exact, ident, points = results[0], results[1], results[2:]
-    claims = judge(points, ident, exact)
-    return to_jsonable({
-        "settings": {"quick": cfg.quick, "rows": cfg.rows, "cols": cfg.cols, "points": [list(p) for p in cfg.points],
-                     "exact": list(cfg.exact), "identification": dict(cfg.identification), "identity_tol": IDENTITY_TOL,
-                     "omega": [float(OMEGA[0]), float(OMEGA[-1]), len(OMEGA)]},
-        "points": points, "exact": exact, "identification": ident, "claims": claims,
-        "timing": {"total_seconds": time.perf_counter() - t0, **runner.timing(since=runner_start)},
-    })
-
-
-__all__ = [
-    "CLAIMS",
-    "IDENTITY_TOL",
-    "OperatorsConfig",
-    "exact_model_case",
-    "identification_check",
-    "judge",
-    "run_operators_study",
-]
+__all__ = ["exact_model_case", "identification_check"]

@@ -1,14 +1,14 @@
 """The claims of the several-operators study (``retrofit operators``), each a judge function of the study's points.
 
 Each row says what the cascade argument predicts (``expected``) and what was measured (``holds``); the study
-itself is :func:`retrofit_control.workflows.operators_study.run_operators_study`.
+itself is :func:`retrofit_control.workflows.operators.results.run_operators_study`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from retrofit_control.workflows.operators import OMEGA
+from retrofit_control.workflows.operators.config import OMEGA
 
 #: Tolerance of the transfer-function identities (claims B and C): relative, on :data:`OMEGA`.
 IDENTITY_TOL = 1e-9
@@ -31,11 +31,12 @@ def claim_a_subsets(points, _ident_res, _exact) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _ident_res : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _exact : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -59,11 +60,12 @@ def claim_a_mixed(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -88,11 +90,12 @@ def claim_b_env(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -118,11 +121,12 @@ def claim_b_intinv(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -151,11 +155,12 @@ def claim_b_identification(_p, ident, _e) -> dict:
     Parameters
     ----------
     _p : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point` (unused).
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point` (unused).
     ident : dict
-        The result of :func:`identification_check` (empty when not run).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -196,11 +201,12 @@ def claim_c_own(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -229,11 +235,12 @@ def claim_c_columns(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -256,11 +263,12 @@ def claim_c_split(points, _i, exact) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     exact : dict
-        The result of :func:`exact_model_case`.
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case`.
 
     Returns
     -------
@@ -284,11 +292,12 @@ def claim_c_gap(points, _i, exact) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     exact : dict
-        The result of :func:`exact_model_case`.
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case`.
 
     Returns
     -------
@@ -320,11 +329,12 @@ def claim_c_worsen(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -356,11 +366,12 @@ def claim_c_rows(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -387,11 +398,12 @@ def claim_simple(points, _i, _e) -> dict:
     Parameters
     ----------
     points : list of dict
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     _i : dict
-        The result of :func:`identification_check` (empty when not run; unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check` (empty when
+        not run; unused).
     _e : dict
-        The result of :func:`exact_model_case` (unused).
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case` (unused).
 
     Returns
     -------
@@ -424,11 +436,11 @@ def judge(points: list, identification: dict, exact: dict) -> list[dict]:
     Parameters
     ----------
     points : list
-        The study points of :func:`~retrofit_control.workflows.operators.operators_point`.
+        The study points of :func:`~retrofit_control.workflows.operators.point.operators_point`.
     identification : dict
-        The result of :func:`identification_check`.
+        The result of :func:`~retrofit_control.workflows.operators.experiments.identification_check`.
     exact : dict
-        The result of :func:`exact_model_case`.
+        The result of :func:`~retrofit_control.workflows.operators.experiments.exact_model_case`.
 
     Returns
     -------

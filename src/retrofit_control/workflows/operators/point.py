@@ -1,213 +1,58 @@
-"""Several operators, several retrofit controllers: per-operator design and one study point.
+"""One point of the several-operators study: every subset of the operators' controllers, claims A, B, C.
 
-Each operator i designs alone, from its own subsystem G_i and its own approximate model Ḡ_apx,i of its
-environment (:func:`operator_model`, :func:`design_operator`: the library's reduction / identification and
-H∞ / H2 synthesis, nothing of the other operators).  :func:`operators_point` then evaluates the network
-with every subset of the retrofit controllers and of the simple controllers u_i = K̂_i(y_i, w_i) (eq.
-worec) and measures the claims of :mod:`retrofit_control.workflows.operators_study`:
+:func:`network_point` evaluates a network of several operators with every subset of the retrofit
+controllers and of the simple controllers u_i = K̂_i(y_i, w_i) (eq. worec) and measures the claims judged by
+:mod:`retrofit_control.workflows.operators.claims`:
 
 * A — every subset of retrofit controllers is stable; mixed with simple controllers, a retrofit
   controller never changes the verdict of the network it is added to;
 * B — Ḡ_i is the same transfer function whatever retrofit controllers the others install
-  (:func:`~retrofit_control.analysis.multi.environment_change`), and each v_i → w_i map is G_i,wv;
+  (:func:`~retrofit_control.analysis.multi_terms.environment_change`), and each v_i → w_i map is G_i,wv;
 * C — T_{z_j d_i} (every j, the own term j = i included) depends on K_i only; the cross terms T_{z_j d_i},
-  j ≠ i, are split like Theorem 3.2 (:func:`~retrofit_control.analysis.multi.cross_term`) and compared with
-  the network without control.
+  j ≠ i, are split like Theorem 3.2 (:func:`~retrofit_control.analysis.multi_terms.cross_term`) and compared
+  with the network without control.
+
+Each loop is judged once: the mixed assignments take the verdicts of the retrofit-only and simple-only
+subsets from those subsets, the cross terms take the loop of K_i alone (its block norms and its response)
+from the subsets, operator i's cascade alone is evaluated once, and every eigendecomposition goes through
+the point's :func:`~retrofit_control.analysis.modal_cache.modal_cache`.
 """
 
 from __future__ import annotations
 
 import itertools
-import warnings
-from dataclasses import dataclass
 
 import numpy as np
 
-from retrofit_control import defaults
-from retrofit_control.analysis.multi import (
+from retrofit_control.analysis.evaluation import Performance
+from retrofit_control.analysis.modal_cache import modal_cache
+from retrofit_control.analysis.multi_loops import (
+    Combination,
     block,
-    cross_term,
-    environment_change,
+    combination_loop,
     evaluate_combination,
     evaluate_subsets,
-    frequency_response,
-    operator_performance,
     port_map,
-    relative_response_change,
 )
-from retrofit_control.envmodels.identification import generate_data, identify_environment
-from retrofit_control.envmodels.reduction import balanced_truncation, dc_matched_reduction, modeling_error_hinf
-from retrofit_control.errors import ParameterError, RetrofitError
+from retrofit_control.analysis.multi_terms import (
+    cross_term,
+    environment_change,
+    environment_response,
+    operator_performance,
+)
+from retrofit_control.analysis.responses import frequency_response, relative_response_change, response_change
+from retrofit_control.envmodels.reduction import modeling_error_hinf
+from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.multi_oscillators import operators_network
-from retrofit_control.model.systems import Environment, Subsystem
-from retrofit_control.synthesis.h2 import design_h2
-from retrofit_control.synthesis.hinf import design_hinf
-from retrofit_control.synthesis.module_controller import ModuleController, Regularization
-from retrofit_control.synthesis.retrofit import (
-    RetrofitController,
-    SimpleController,
-    retrofit_controller,
-    simple_controller,
-)
-
-#: Frequencies (rad/s) of the transfer-function identities of claims B and C.
-OMEGA = np.geomspace(1e-2, 30.0, 41)
-#: Model specifications of :func:`operator_model`, besides ``"bt<k>"`` and ``"dc<k>"``.
-MODEL_SPECS = ("none", "static", "exact", "identified")
+from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController
+from retrofit_control.workflows.operators.config import OMEGA
+from retrofit_control.workflows.operators.design import OperatorDesign, design_operators
 
 
-@dataclass(frozen=True, eq=False)
-class OperatorDesign:
-    """One operator's design, made from G_i and Ḡ_apx,i only.
-
-    Attributes
-    ----------
-    name : str
-    model : Environment
-        Ḡ_apx,i.
-    model_spec : str
-    module_controller : ModuleController
-    retrofit : RetrofitController
-        K_i = K̂_i XR_i (Theorem 3.3).
-    simple : SimpleController
-        u_i = K̂_i(y_i, w_i) (eq. worec).
-    """
-
-    name: str
-    model: Environment
-    model_spec: str
-    module_controller: ModuleController
-    retrofit: RetrofitController
-    simple: SimpleController
-
-
-def operator_model(net: MultiNetwork, operator: int | str, spec: str, *, seed: int = 1) -> Environment:
-    """Operator i's approximate environment model Ḡ_apx,i, built from its own environment Ḡ_i only.
-
-    Parameters
-    ----------
-    net : MultiNetwork
-    operator : int or str
-    spec : str
-        ``"none"`` (Ḡ_apx = 0), ``"static"`` (the feedthrough of Ḡ_i: the stiffness of the operator's own
-        links), ``"bt<k>"`` / ``"dc<k>"`` (balanced truncation / DC-matched reduction of Ḡ_i to k states,
-        the paper's stand-in for an ideally identified model), ``"exact"`` (Ḡ_i itself: Δ_i = 0) or
-        ``"identified"`` (ERA, order 8, from 300 s of (w_i, v_i) simulated in the network without control,
-        40 dB SNR, feedthrough known).
-    seed : int
-        Seed of the identification experiment.
-
-    Returns
-    -------
-    Environment
-
-    Raises
-    ------
-    ParameterError
-        Unknown ``spec``.
-    """
-    i = net.index(operator)
-    env = net.environment_of(i)
-    G = net.subsystems[i]
-    if spec == "none":
-        return Environment.zero(G.dims.v, G.dims.w)
-    if spec == "static":
-        return Environment.static(env.D, name="static model")
-    if spec == "exact":
-        return Environment(env.A, env.B, env.C, env.D, name="exact model (Δ = 0)")
-    if spec == "identified":
-        ex = generate_data(net.operator_view(i), 300.0, 0.1, seed=seed, snr_db=40.0)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return identify_environment(ex.w, ex.v, ex.dt, order=8, feedthrough=env.D).model
-    for prefix, build in (("bt", balanced_truncation), ("dc", dc_matched_reduction)):
-        if spec.startswith(prefix) and spec[len(prefix):].isdigit():
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return build(env, int(spec[len(prefix):])).model
-    raise ParameterError(f"unknown model {spec!r}; use one of {', '.join(MODEL_SPECS)}, 'bt<k>' or 'dc<k>'")
-
-
-def design_operator(
-    subsystem: Subsystem,
-    model: Environment | None,
-    *,
-    method: str = "hinf",
-    alpha: float = defaults.ALPHA,
-    regularization: Regularization | None = None,
-    name: str = "operator",
-    model_spec: str = "given",
-) -> OperatorDesign:
-    """One operator's retrofit and simple controllers from G_i and Ḡ_apx,i alone (eq. Jalp, Theorem 3.3).
-
-    Parameters
-    ----------
-    subsystem : Subsystem
-        G_i.
-    model : Environment or None
-        Ḡ_apx,i (``None``: no model).
-    method : {"hinf", "h2"}
-    alpha : float
-        Control weight of eq. (Jalp).
-    regularization : Regularization, optional
-    name, model_spec : str
-        Labels.
-
-    Returns
-    -------
-    OperatorDesign
-
-    Raises
-    ------
-    ParameterError
-        Unknown method.
-    UnstabilizableError, SynthesisError
-        As the synthesis.
-    """
-    if method not in ("hinf", "h2"):
-        raise ParameterError(f"unknown design method {method!r}; use 'hinf' or 'h2'")
-    design = design_hinf if method == "hinf" else design_h2
-    d = subsystem.dims
-    M = model if model is not None else Environment.zero(d.v, d.w)
-    khat = design(subsystem, M, alpha=alpha, regularization=regularization)
-    return OperatorDesign(name, M, model_spec, khat, retrofit_controller(subsystem, khat, M),
-                          simple_controller(subsystem, khat))
-
-
-def design_operators(net: MultiNetwork, spec: str, *, method: str = "hinf", alpha: float = defaults.ALPHA,
-                     seed: int = 1) -> list[OperatorDesign]:
-    """:func:`design_operator` for every operator, each with :func:`operator_model` ``spec`` of its own environment.
-
-    Parameters
-    ----------
-    net : MultiNetwork
-        The network of several operators.
-    spec : str
-        The :func:`operator_model` spec every operator uses.
-    method : {"hinf", "h2"}
-        Synthesis of the module controllers.
-    alpha : float
-        Control weight of eq. (Jalp).
-    seed : int
-        Seed of operator 0's identification experiment (operator i uses ``seed + i``).
-
-    Returns
-    -------
-    list of OperatorDesign
-        In operator order.
-    """
-    out = []
-    for i, G in enumerate(net.subsystems):
-        model = operator_model(net, i, spec, seed=seed + i)
-        out.append(design_operator(G, model, method=method, alpha=alpha, name=net.names[i], model_spec=spec))
-    return out
-
-
-# ------------------------------------------------------------------------------ measurements
 def _comb_json(c, names) -> dict:
     return {"members": [names[k] for k in c.members], "stable": bool(c.stable), "verdict": c.status,
             "max_real": finite_or_none(c.max_real),
@@ -241,7 +86,13 @@ def simple_counts(net: MultiNetwork, simple: dict[int, SimpleController], combos
             "examples": [{"members": [net.names[k] for k in c.members], "max_real": float(c.max_real)} for c in bad[:5]]}
 
 
-def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
+def mixed_assignments(
+    net: MultiNetwork,
+    designs: list[OperatorDesign],
+    *,
+    retrofit: list[Combination] | None = None,
+    simple: list[Combination] | None = None,
+) -> dict:
     """Every assignment of {no controller, retrofit, simple} to the operators: does adding the retrofit
     controllers ever change the verdict of the network with the simple ones alone?
 
@@ -254,6 +105,10 @@ def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
         The network of several operators.
     designs : list of OperatorDesign
         Every operator's design, in operator order.
+    retrofit, simple : list of Combination, optional
+        :func:`~retrofit_control.analysis.multi_loops.evaluate_subsets` of the retrofit and of the simple
+        controllers, when computed already: their verdicts are used for the assignments of one kind only
+        (each loop is judged once).
 
     Returns
     -------
@@ -261,7 +116,8 @@ def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
         ``assignments`` (with at least one retrofit controller), ``agree`` and ``disagreements`` (examples).
     """
     N = net.n_operators
-    simple_verdict: dict[tuple, bool] = {}
+    simple_verdict: dict[tuple, bool] = {c.members: c.stable for c in simple or ()}
+    retrofit_verdict: dict[tuple, bool] = {c.members: c.stable for c in retrofit or ()}
     agree, total, bad = 0, 0, []
     for assign in itertools.product((None, "retrofit", "simple"), repeat=N):
         simple_set = tuple(k for k in range(N) if assign[k] == "simple")
@@ -270,8 +126,13 @@ def mixed_assignments(net: MultiNetwork, designs: list[OperatorDesign]) -> dict:
                 net, {k: designs[k].simple for k in simple_set}, blocks=False, norm=False).stable
         if "retrofit" not in assign:
             continue
-        ctrl = {k: (designs[k].retrofit if a == "retrofit" else designs[k].simple) for k, a in enumerate(assign) if a}
-        v = evaluate_combination(net, ctrl, blocks=False, norm=False).stable
+        retro_set = tuple(k for k in range(N) if assign[k] == "retrofit")
+        if not simple_set and retro_set in retrofit_verdict:
+            v = retrofit_verdict[retro_set]
+        else:
+            ctrl = {k: (designs[k].retrofit if a == "retrofit" else designs[k].simple)
+                    for k, a in enumerate(assign) if a}
+            v = evaluate_combination(net, ctrl, blocks=False, norm=False).stable
         total += 1
         if v == simple_verdict[simple_set]:
             agree += 1
@@ -303,12 +164,15 @@ def claim_b(net: MultiNetwork, designs: list[OperatorDesign], omega: np.ndarray 
     """
     N = net.n_operators
     worst = 0.0
+    refs = [environment_response(net, i, omega) for i in range(N)]  # Ḡ_i without control: once per operator
     for i in range(N):
         others = [k for k in range(N) if k != i]
         for r in range(1, len(others) + 1):
             for sub in itertools.combinations(others, r):
-                worst = max(worst, environment_change(net, i, {k: designs[k].retrofit for k in sub}, omega))
-    simple = [environment_change(net, i, {k: designs[k].simple for k in range(N) if k != i}, omega) for i in range(N)]
+                worst = max(worst, environment_change(net, i, {k: designs[k].retrofit for k in sub}, omega,
+                                                      reference=refs[i]))
+    simple = [environment_change(net, i, {k: designs[k].simple for k in range(N) if k != i}, omega, reference=refs[i])
+              for i in range(N)]
     intinv = []
     for i, G in enumerate(net.subsystems):
         d = G.dims
@@ -324,7 +188,14 @@ def claim_b(net: MultiNetwork, designs: list[OperatorDesign], omega: np.ndarray 
     return {"retrofit_env_change": worst, "simple_env_change": simple, "intinv": intinv}
 
 
-def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omega: np.ndarray = OMEGA) -> dict:
+def claim_c(
+    net: MultiNetwork,
+    designs: list[OperatorDesign],
+    combos: list,
+    omega: np.ndarray = OMEGA,
+    *,
+    alone: dict[int, Performance] | None = None,
+) -> dict:
     """Claim C, measured: does T_{z_j d_i} depend on anything but K_i?
 
     For every subset S of retrofit controllers and every block (j, i), the frequency response of
@@ -340,7 +211,9 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
         :func:`~retrofit_control.analysis.multi.evaluate_subsets` of the retrofit controllers (block norms at
         least for the empty set, each singleton and the full set).
     omega : numpy.ndarray
-        Frequencies (rad/s) of the comparisons.
+        Frequencies (rad/s) of the comparisons (a combination's ``response`` on them is used where present).
+    alone : dict, optional
+        ``{i: operator_performance(net, i, {i: K_i})}`` when computed already.
 
     Returns
     -------
@@ -351,7 +224,8 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
     """
     N = net.n_operators
     by_members = {c.members: c for c in combos}
-    resp = {c.members: frequency_response(c.loop, omega) for c in combos}
+    resp = {c.members: c.response if c.response is not None and c.response.shape[0] == np.size(omega)
+            else frequency_response(c.loop, omega) for c in combos}
     zs, ds = net.slices("z"), net.slices("d")
     own_change = cross_change = 0.0
     for c in combos:
@@ -360,8 +234,7 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
             for j in range(N):
                 a = resp[c.members][:, zs[j], ds[i]]
                 b = resp[ref][:, zs[j], ds[i]]
-                scale = max(1.0, max(float(np.linalg.norm(x, 2)) for x in b))
-                ch = max(float(np.linalg.norm(x - y, 2)) for x, y in zip(a, b)) / scale
+                ch = response_change(a, b)
                 if i == j:
                     own_change = max(own_change, ch)
                 else:
@@ -370,17 +243,17 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
     everyone = {k: designs[k].retrofit for k in range(N)}
     own = []
     for i in range(N):
-        alone = operator_performance(net, i, {i: designs[i].retrofit})
+        one = (alone or {}).get(i) or operator_performance(net, i, {i: designs[i].retrofit})
         together = operator_performance(net, i, everyone)
         own.append({
             "no_control": finite_or_none(by_members[()].norms[i, i]),
             "alone": finite_or_none(by_members[(i,)].norms[i, i]),
             "together": finite_or_none(by_members[full].norms[i, i]),
-            "gamma_hat_alone": finite_or_none(alone.gamma_hat), "gamma_check_alone": finite_or_none(alone.gamma_check),
+            "gamma_hat_alone": finite_or_none(one.gamma_hat), "gamma_check_alone": finite_or_none(one.gamma_check),
             "gamma_hat_together": finite_or_none(together.gamma_hat),
             "gamma_check_together": finite_or_none(together.gamma_check),
             "cascade_hinf_together": finite_or_none(together.hinf),
-            "bounds_hold": bool(alone.bounds_hold and together.bounds_hold),
+            "bounds_hold": bool(one.bounds_hold and together.bounds_hold),
             "row_no_control": finite_or_none(by_members[()].row_norms[i]),
             "row_alone": finite_or_none(by_members[(i,)].row_norms[i]),
             "row_together": finite_or_none(by_members[full].row_norms[i]),
@@ -389,7 +262,13 @@ def claim_c(net: MultiNetwork, designs: list[OperatorDesign], combos: list, omeg
 
 
 def cross_terms(
-    net: MultiNetwork, retrofit: dict[int, RetrofitController], no_control: np.ndarray, *, split: bool = True
+    net: MultiNetwork,
+    retrofit: dict[int, RetrofitController],
+    no_control: np.ndarray,
+    *,
+    split: bool = True,
+    combos: list[Combination] | None = None,
+    alone: dict[int, Performance] | None = None,
 ) -> list[dict]:
     """Every cross term T_{z_j d_i}, j ≠ i, of each given K_i: split (:func:`~retrofit_control.analysis.multi.cross_term`),
     against the network without control, and against operator i's own gap γ̌⁺_i.
@@ -403,6 +282,11 @@ def cross_terms(
         ‖T_{z_j d_i}‖∞ of the network without control (``Combination.norms`` of the empty set).
     split : bool
         Compute the Δ-driven part (see :func:`~retrofit_control.analysis.multi.cross_term`).
+    combos : list of Combination, optional
+        Evaluated subsets of the same controllers: the one of ``{i}`` gives the total norms and the response
+        (:func:`~retrofit_control.analysis.multi_terms.cross_term`'s ``alone``).
+    alone : dict, optional
+        ``{i: operator_performance(net, i, {i: K_i})}`` when computed already (the own gap γ̌⁺_i).
 
     Returns
     -------
@@ -410,12 +294,13 @@ def cross_terms(
         ``from``, ``to``, ``total``, ``hat``, ``check``, ``bounds_hold``, ``no_control``, ``own_gap``.
     """
     out = []
+    by_members = {c.members: c for c in combos or ()}
     for i, K in sorted(retrofit.items()):
-        gap = operator_performance(net, i, {i: K}).gamma_check
+        gap = ((alone or {}).get(i) or operator_performance(net, i, {i: K})).gamma_check
         for j in range(net.n_operators):
             if j == i:
                 continue
-            ct = cross_term(net, i, j, K, split=split, omega=OMEGA)
+            ct = cross_term(net, i, j, K, split=split, omega=OMEGA, alone=by_members.get((i,)))
             out.append({"from": net.names[i], "to": net.names[j], "total": finite_or_none(ct.total),
                         "hat": finite_or_none(ct.hat), "check": finite_or_none(ct.check) if split else None,
                         "bounds_hold": ct.bounds_hold if split else None, "hat_difference": ct.hat_difference,
@@ -461,6 +346,11 @@ def network_point(net: MultiNetwork, task: dict, designs: list[OperatorDesign] |
     dict
         As :func:`operators_point`.
     """
+    with modal_cache():  # every loop of the point decomposed once
+        return _network_point(net, task, designs)
+
+
+def _network_point(net: MultiNetwork, task: dict, designs: list[OperatorDesign] | None) -> dict:
     out: dict = {"task": dict(task), "operators": list(net.names)}
     try:
         if designs is None:
@@ -477,16 +367,18 @@ def network_point(net: MultiNetwork, task: dict, designs: list[OperatorDesign] |
     } for k, d in enumerate(designs)]
     N = net.n_operators
     with_blocks = [(), tuple(range(N))] + [(k,) for k in range(N)]  # the others follow by claim C (checked)
-    retro = evaluate_subsets(net, {k: d.retrofit for k, d in enumerate(designs)}, blocks=with_blocks)
+    retro = evaluate_subsets(net, {k: d.retrofit for k, d in enumerate(designs)}, blocks=with_blocks, omega=OMEGA)
     simple = evaluate_subsets(net, {k: d.simple for k, d in enumerate(designs)}, blocks=False)
     out["retrofit"] = [_comb_json(c, net.names) for c in retro]
     out["simple"] = [_comb_json(c, net.names) for c in simple]
     out["simple_counts"] = simple_counts(net, {k: d.simple for k, d in enumerate(designs)}, simple)
-    out["mixed"] = mixed_assignments(net, designs)
+    out["mixed"] = mixed_assignments(net, designs, retrofit=retro, simple=simple)
     out["claim_b"] = claim_b(net, designs)
-    out["claim_c"] = claim_c(net, designs, retro)
+    alone = {k: operator_performance(net, k, {k: d.retrofit}) for k, d in enumerate(designs)}
+    out["claim_c"] = claim_c(net, designs, retro, alone=alone)
     if task.get("cross", True):
-        out["cross_terms"] = cross_terms(net, {k: d.retrofit for k, d in enumerate(designs)}, retro[0].norms)
+        out["cross_terms"] = cross_terms(net, {k: d.retrofit for k, d in enumerate(designs)}, retro[0].norms,
+                                         combos=retro, alone=alone)
     return out
 
 
@@ -511,24 +403,16 @@ def block_response(net: MultiNetwork, controllers: dict, i: int, j: int, omega: 
     numpy.ndarray
         σ̄ at each frequency.
     """
-    from retrofit_control.analysis.multi import combination_loop
-
     R = block(combination_loop(net, controllers), net, i, j).freqresp(omega)
     return np.array([float(np.linalg.norm(x, 2)) for x in R])
 
 
 __all__ = [
-    "MODEL_SPECS",
-    "OMEGA",
-    "OperatorDesign",
     "block_response",
     "claim_b",
     "claim_c",
     "cross_terms",
-    "design_operator",
-    "design_operators",
     "mixed_assignments",
-    "operator_model",
     "network_point",
     "operators_point",
     "simple_counts",

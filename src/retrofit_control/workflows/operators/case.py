@@ -3,7 +3,10 @@
 :func:`design_multi_case` designs each operator's controllers from its own subsystem and model (as
 ``retrofit design`` does for one) and, with ``[rest]``, evaluates every subset of them;
 :func:`check_controllers` closes several controllers at once with the given and random admissible rests
-of the network (Definition 2.1 for the whole network: the pre-existing network stable).
+of the network (Definition 2.1 for the whole network: the pre-existing network stable), as a study of the one
+shape (:data:`MULTI_CHECK_STUDY`: configuration :class:`MultiCheckConfig`, tasks the rests of the network in
+chunks, judge one loop verdict per rest and set of controllers, results a :class:`MultiCheckResult`) on a
+:class:`~retrofit_control.workflows.parallel.StudyRunner`.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.analysis.multi import evaluate_combination, evaluate_subsets, subsets
+from retrofit_control.analysis.modal_cache import modal_cache
+from retrofit_control.analysis.multi_loops import evaluate_combination, evaluate_subsets, subsets
 from retrofit_control.errors import ConfigError, RetrofitError, prefixed
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices, read_controller
 from retrofit_control.files.multi_case import MultiCase, OperatorCase
@@ -38,7 +42,9 @@ from retrofit_control.synthesis.retrofit import (
     simple_controller,
 )
 from retrofit_control.version import __version__
-from retrofit_control.workflows.check import CheckResult, CheckRow, check_counts
+from retrofit_control.workflows.check import CHECK_CHUNK, CheckResult, CheckRow, check_counts
+from retrofit_control.workflows.parallel import StudyRunner
+from retrofit_control.workflows.study import Plan, Study, run_study
 
 
 # ------------------------------------------------------------------------------------ design
@@ -288,6 +294,10 @@ def check_controllers(
     *,
     all_subsets: bool = False,
     max_order: int = 8,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    cache: str | os.PathLike | None = None,
+    runner: StudyRunner | None = None,
 ) -> MultiCheckResult:
     """Definition 2.1 for several controllers at once: is the network stable with all of them (or every
     non-empty subset) under the case's rest and ``n_environments`` random admissible rests of the network?
@@ -307,6 +317,12 @@ def check_controllers(
         Check every non-empty subset of the controllers, not only all of them together.
     max_order : int
         Largest order of the random dynamic rests.
+    jobs, scheduler, cache : optional
+        The rests are judged in chunks of :data:`~retrofit_control.workflows.check.CHECK_CHUNK`, tasks of a
+        :class:`~retrofit_control.workflows.parallel.StudyRunner` (local processes, a Dask cluster, a task
+        cache); the rows are the serial run's whatever the backend.
+    runner : StudyRunner, optional
+        Run the chunks on this runner instead.
 
     Returns
     -------
@@ -320,6 +336,81 @@ def check_controllers(
         ``n_environments`` or ``seed`` out of range, or ``n_environments = 0`` without ``[rest]``.
     InputFileError, ShapeError, NonFiniteError
         A controller file is unreadable or does not fit its operator's subsystem.
+    """
+    config = multi_check_config(case, controllers, n_environments, seed, all_subsets=all_subsets, max_order=max_order)
+    own = runner is None
+    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
+    try:
+        return run_study(MULTI_CHECK_STUDY, config, runner=runner)["check"]
+    finally:
+        if own:
+            runner.close()
+
+
+@dataclass(frozen=True, eq=False)
+class MultiCheckConfig:
+    """What a multi-operator check closes: the network, the controllers, the sets of them and the rests.
+
+    Attributes
+    ----------
+    network : MultiNetwork
+        The case's network (its ``[rest]``, or none), the rests replaced in turn.
+    controllers : dict
+        Operator index → controller (LTI).
+    sets : tuple of tuple of int
+        The sets of controllers closed on every rest (all of them, or every non-empty subset).
+    rests : tuple of (str, str, Environment)
+        ``(name, family, R)``: the case's rest (family ``"given"``) first, then the random ones.
+    seed : int
+        Seed of the random rests.
+    assigned : dict
+        Operator name → the controller's source.
+    """
+
+    network: MultiNetwork
+    controllers: dict
+    sets: tuple
+    rests: tuple
+    seed: int = 0
+    assigned: dict = field(default_factory=dict)
+
+
+def multi_check_config(
+    case: MultiCase,
+    controllers: Mapping[str, str | os.PathLike | LTI | RetrofitController | SimpleController],
+    n_environments: int = 20,
+    seed: int = 0,
+    *,
+    all_subsets: bool = False,
+    max_order: int = 8,
+) -> MultiCheckConfig:
+    """The configuration of :func:`check_controllers`: the controllers read and fitted, the rests drawn.
+
+    Parameters
+    ----------
+    case : MultiCase
+        The case (its operators and, if any, its ``[rest]``).
+    controllers : mapping
+        Operator name → controller (a ``.npz``/``.mat`` file or an object).
+    n_environments : int
+        Number of random admissible rests of the network.
+    seed : int
+        Their seed.
+    all_subsets : bool
+        Every non-empty subset of the controllers, not only all of them together.
+    max_order : int
+        Largest order of the random dynamic rests.
+
+    Returns
+    -------
+    MultiCheckConfig
+
+    Raises
+    ------
+    ConfigError
+        Unknown operator name.
+    ParameterError
+        ``n_environments`` or ``seed`` out of range, or nothing to check.
     """
     names = case.names
     n_environments, seed = check_counts(n_environments, seed, case.rest is not None, what="[rest]",
@@ -344,18 +435,82 @@ def check_controllers(
         rests.append((case.rest_file or "rest", "given", case.rest))
     for re_ in random_environments(stacked, n_environments, seed=seed, reference=case.rest, max_order=max_order):
         rests.append((re_.environment.name, re_.family, re_.environment))
-    sets = [s for s in subsets(sorted(Ks)) if s] if all_subsets else [tuple(sorted(Ks))]
+    sets = tuple(s for s in subsets(sorted(Ks)) if s) if all_subsets else (tuple(sorted(Ks)),)
+    return MultiCheckConfig(base, Ks, sets, tuple(rests), seed, assigned)
+
+
+def multi_check_plan(config: MultiCheckConfig) -> Plan:
+    """The tasks of a multi-operator check: the rests in chunks of :data:`~retrofit_control.workflows.check.CHECK_CHUNK`.
+
+    Parameters
+    ----------
+    config : MultiCheckConfig
+        The check.
+
+    Returns
+    -------
+    generator
+        One stage of ``(network, controllers, sets, [(name, family, R), ...])`` tasks
+        (:func:`multi_check_chunk`); returns every row, in order.
+    """
+    rests = list(config.rests)
+    parts = yield [(config.network, config.controllers, config.sets, rests[i : i + CHECK_CHUNK])
+                   for i in range(0, len(rests), CHECK_CHUNK)]
+    return [row for part in parts for row in part]
+
+
+def multi_check_chunk(task: tuple) -> list[MultiCheckRow]:
+    """The judge of a multi-operator check: one loop verdict per rest of a chunk and set of controllers.
+
+    Parameters
+    ----------
+    task : tuple
+        ``(network, controllers, sets, [(name, family, R), ...])``.
+
+    Returns
+    -------
+    list of MultiCheckRow
+        Per rest, one row per set (:func:`~retrofit_control.analysis.multi_loops.evaluate_combination`).
+    """
+    base, Ks, sets, rests = task
+    names = base.names
     rows = []
-    for rname, family, R in rests:
-        net = base.with_rest(R)
-        for s in sets:
-            c = evaluate_combination(net, {k: Ks[k] for k in s}, blocks=False)
-            v = c.verdict
-            rows.append(MultiCheckRow(rname, family, R.n_states, bool(c.stable), float(c.max_real), float(c.hinf),
-                                      c.worst_eigenvalue, verdict=c.status, reason="" if v is None else v.reason,
-                                      certified=bool(v is not None and v.certified),
-                                      controllers=tuple(names[k] for k in s)))
-    return MultiCheckResult(rows=rows, seed=seed, operators=names, assigned=assigned)
+    with modal_cache():
+        for rname, family, R in rests:
+            net = base.with_rest(R)
+            for s in sets:
+                c = evaluate_combination(net, {k: Ks[k] for k in s}, blocks=False)
+                v = c.verdict
+                rows.append(MultiCheckRow(rname, family, R.n_states, bool(c.stable), float(c.max_real), float(c.hinf),
+                                          c.worst_eigenvalue, verdict=c.status, reason="" if v is None else v.reason,
+                                          certified=bool(v is not None and v.certified),
+                                          controllers=tuple(names[k] for k in s)))
+    return rows
+
+
+def multi_check_results(config: MultiCheckConfig, rows: list) -> dict:
+    """The results of a multi-operator check: ``{"check": MultiCheckResult, **its summary, "rows": [...]}``.
+
+    Parameters
+    ----------
+    config : MultiCheckConfig
+        The check.
+    rows : list of MultiCheckRow
+        The rows, rest by rest.
+
+    Returns
+    -------
+    dict
+        The :class:`MultiCheckResult` under ``"check"``, and the JSON of ``retrofit check --json``.
+    """
+    res = MultiCheckResult(rows=list(rows), seed=config.seed, operators=tuple(config.network.names),
+                           assigned=dict(config.assigned))
+    return {"check": res, **res.summary(), "rows": [r.as_json() for r in rows]}
+
+
+#: ``retrofit check`` on a case with ``[[operator]]`` tables, as a study (:mod:`retrofit_control.workflows.study`).
+MULTI_CHECK_STUDY = Study("check (several operators)", MultiCheckConfig, multi_check_plan, multi_check_chunk,
+                          multi_check_results)
 
 
 def _zero_rest(case: MultiCase):
@@ -372,6 +527,8 @@ def _load_operator_controller(path, op: OperatorCase) -> LTI:
 
 
 __all__ = [
+    "MULTI_CHECK_STUDY",
+    "MultiCheckConfig",
     "MultiCheckResult",
     "MultiCheckRow",
     "MultiDesignResult",
@@ -379,4 +536,8 @@ __all__ = [
     "assign_controllers",
     "check_controllers",
     "design_multi_case",
+    "multi_check_chunk",
+    "multi_check_config",
+    "multi_check_plan",
+    "multi_check_results",
 ]
