@@ -124,8 +124,11 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
     """Claim 3 (Fig. 4) for one subsystem graph: the no-model design and the simple loop at k_c = 1, 4, 10.
 
     The design (eq. Jalp with Ḡ_apx = 0, α = 0.2) does not depend on the environment nor on k_c; the
-    simple controller u = K̂(y, w) (eq. worec) is evaluated in each environment family, and claim 3 is
-    judged by :func:`~retrofit_control.workflows.claims.judge_claim`, the rule of ``retrofit reproduce``.
+    simple controller u = K̂(y, w) (eq. worec) is judged in each environment family (its three-valued verdict
+    and largest real part; no J_α, no ‖T_zd‖∞, the pre-existing null mode from the structure: module
+    docstring), and claim 3 is judged by :func:`~retrofit_control.workflows.claims.judge_claim`, the rule of
+    ``retrofit reproduce``.  The same verdicts, ``max_real`` and ``design_gamma`` as the full path
+    (:func:`retrofit_control.bench.topologies.first_pass_reference`, tested).
 
     Parameters
     ----------
