@@ -38,7 +38,7 @@ def run_case(name: str, design: bool, checks_only: bool = False) -> dict:
     from retrofit_control.cli import main
     from retrofit_control.errors import InadmissibleEnvironmentError
     from retrofit_control.model.power import andes_case as ac
-    from retrofit_control.workflows.andes_export import andes_split
+    from retrofit_control.workflows.grid.andes import andes_split
 
     case, dyr, bus = CASES[name]
     path, dyr_path = andes.get_case(case), andes.get_case(dyr) if dyr else None

@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     from retrofit_control.envmodels.identification.instrumental import generate_closed_loop_data
     from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf
     from retrofit_control.errors import IdentificationWarning, UnstableModelWarning
-    from retrofit_control.workflows.grid_export import IDENT_DT, grid_split
+    from retrofit_control.workflows.grid.export import IDENT_DT, grid_split
 
     warnings.simplefilter("ignore", IdentificationWarning)
     warnings.simplefilter("ignore", UnstableModelWarning)

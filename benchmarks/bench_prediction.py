@@ -41,7 +41,7 @@ def main(argv=None) -> dict:
     from retrofit_control.model.systems import Environment
     from retrofit_control.synthesis.hinf import design_hinf
     from retrofit_control.synthesis.retrofit import retrofit_controller
-    from retrofit_control.workflows.grid_export import GRID_ALPHA, grid_split
+    from retrofit_control.workflows.grid.export import GRID_ALPHA, grid_split
 
     split = grid_split("ieee68", 9)
     G, E = split.subsystem, split.environment

@@ -61,7 +61,7 @@ def networks(quick: bool):
     chain = chain_network(10, 2)  # examples/chain/case.toml
     yield ("10-mass chain, 2 in G, bt4, α = 0.2", chain.subsystem, balanced_truncation(chain.environment, 4).model,
            chain.environment, 0.2, (7, 6, 5, 4, 3, 2, 1))
-    from retrofit_control.workflows.grid_export import grid_split, nominal_system
+    from retrofit_control.workflows.grid.export import grid_split, nominal_system
 
     nominal = nominal_system()
     for gen in (9, 13, 15):

@@ -41,7 +41,7 @@ def _median_time(f, repeat: int) -> float:
 
 def plants():
     from retrofit_control.analysis.sampled import _plant_parts
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     sp = grid_split("ieee68", 13)
     A68, B68, _, _ = _plant_parts(sp.subsystem.balanced(), sp.environment.balanced())

@@ -82,7 +82,7 @@ def measure(split, quick: bool) -> dict:
     """The accuracy table (and T_zd of the seed-0, 40 dB runs)."""
     from retrofit_control.analysis.evaluation import evaluate_loop
     from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf
-    from retrofit_control.workflows.grid_export import GRID_ALPHA
+    from retrofit_control.workflows.grid.export import GRID_ALPHA
     from retrofit_control.workflows.identification_table import evaluate_design
 
     G, E = split.subsystem, split.environment
@@ -117,7 +117,7 @@ def horizons(split) -> dict:
     from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
     from retrofit_control.envmodels.identification.kernel import kernel_markov, kernel_realization
     from retrofit_control.model.systems import Environment
-    from retrofit_control.workflows.grid_export import GRID_ALPHA
+    from retrofit_control.workflows.grid.export import GRID_ALPHA
     from retrofit_control.workflows.identification_table import evaluate_design
 
     G, E = split.subsystem, split.environment
@@ -147,7 +147,7 @@ def main(argv=None) -> int:
 
     from retrofit_control.errors import IdentificationWarning
     from retrofit_control.linalg.blas import single_blas_thread
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     warnings.simplefilter("ignore", IdentificationWarning)
     split = grid_split("ieee68", GENERATOR)

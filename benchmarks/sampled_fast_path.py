@@ -2,7 +2,7 @@
 ``python benchmarks/sampled_fast_path.py [--quick] [--json FILE]``.
 
 The loops of docs/guide/sampled.md: the paper network (``paper_network(kc=4.0)``) and the 68-bus grid split at
-generators 9, 13 and 15 (``workflows.grid_export.grid_split``), each with the module controller
+generators 9, 13 and 15 (``workflows.grid.export.grid_split``), each with the module controller
 ``design_hinf(G, balanced_truncation(E, 8).model, alpha=0.05)`` and K = K̂ ∘ XR, discretized by Tustin and ZOH at
 the sample times below (the paper network's around its edges, 42.7 ms ZOH and 92.9 ms Tustin; the grid's from
 1 ms to 3 s), judged by ``sampled_verdict`` under the true environment.  Per loop: the verdict, whether the fast
@@ -37,7 +37,7 @@ def _design(G, E):
 def cases(quick: bool):
     net = paper_network(kc=4.0)
     yield "paper", net.subsystem, net.environment, PAPER_TS[::3] if quick else PAPER_TS
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     for bus in GENERATORS[:1] if quick else GENERATORS:
         sp = grid_split("ieee68", bus)

@@ -31,8 +31,8 @@ from retrofit_control.analysis.grid_simulation import (
 )
 from retrofit_control.model.power.linearize import split_at_generator
 from retrofit_control.model.power.network import compensation_bus
-from retrofit_control.workflows.grid_events import first_synchronous_fault
-from retrofit_control.workflows.grid_export import nominal_system
+from retrofit_control.workflows.grid.events import first_synchronous_fault
+from retrofit_control.workflows.grid.export import nominal_system
 
 ps = nominal_system("ieee68")
 grid = ps.grid

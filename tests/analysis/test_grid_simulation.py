@@ -15,7 +15,7 @@ from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import ShapeError
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
-from retrofit_control.workflows.grid_export import GRID_ALPHA, grid_split, nominal_system
+from retrofit_control.workflows.grid.export import GRID_ALPHA, grid_split, nominal_system
 
 
 @functools.lru_cache(maxsize=1)

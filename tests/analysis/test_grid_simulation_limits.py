@@ -27,7 +27,7 @@ from retrofit_control.errors import ParameterError
 from retrofit_control.synthesis.antiwindup import RideThrough, saturated_controller
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
-from retrofit_control.workflows.grid_export import GRID_ALPHA, grid_split, nominal_system
+from retrofit_control.workflows.grid.export import GRID_ALPHA, grid_split, nominal_system
 
 
 def _rect(V, V0):

@@ -195,7 +195,7 @@ def test_unstable_environment_and_wrong_ports():
 # ------------------------------------------------------------------------------------ the IEEE 68-bus grid
 @pytest.fixture(scope="module")
 def grid9():
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     sp = grid_split("ieee68", 9)
     return sp.subsystem, sp.environment
@@ -217,7 +217,7 @@ def test_grid_generator_9(grid9):
 @pytest.mark.slow
 @pytest.mark.parametrize("bus", [9, 13, 15, 1, 11])
 def test_grid_generators_margins(bus):
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     sp = grid_split("ieee68", bus)
     for sigma in (0.003, 0.01, 0.05, 0.1):

@@ -126,7 +126,7 @@ def test_grid_design_no_faster_than_20_hz():
     """IEEE 68-bus, generator 13, BT 8, α = 0.05: K̂'s poles reach 2678 rad/s; residualizing them above 2π·20 rad/s
     costs 160× in γ̂⁺, the roll-off design residualized about 1.5×; the result is proven to stabilize G⁺."""
     from retrofit_control.synthesis.bandwidth import band_limited_module_controller
-    from retrofit_control.workflows.grid_export import grid_split, nominal_system
+    from retrofit_control.workflows.grid.export import grid_split, nominal_system
 
     sp = grid_split(nominal_system(), 13)
     G, M = sp.subsystem, balanced_truncation(sp.environment, 8).model

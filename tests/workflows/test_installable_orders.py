@@ -120,8 +120,8 @@ def test_the_grid_contingencies_are_those_of_retrofit_grid_contingencies(tmp_pat
     stable retrofit loops as judge_contingencies (the sweep of ``retrofit grid contingencies``) with the same
     K; every contingency judged has a three-valued verdict."""
     from retrofit_control.files.case import load_case
-    from retrofit_control.workflows.grid_contingencies import judge_contingencies
-    from retrofit_control.workflows.grid_export import export_case
+    from retrofit_control.workflows.grid.contingencies import judge_contingencies
+    from retrofit_control.workflows.grid.export import export_case
 
     exported = export_case("ieee68", 9, tmp_path / "case")
     case = load_case(exported.folder / "case.toml")

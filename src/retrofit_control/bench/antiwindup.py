@@ -91,7 +91,7 @@ def bench_antiwindup(*, reps: int = 9, grid: bool = True) -> dict:
         if grid:
             from retrofit_control.envmodels.reduction import grounded_reduction
             from retrofit_control.model.power.linearize import split_at_generator
-            from retrofit_control.workflows.grid_export import nominal_system
+            from retrofit_control.workflows.grid.export import nominal_system
 
             split = split_at_generator(nominal_system("ieee68"), 8)
             Gg, Eg = split.subsystem, split.environment

@@ -31,9 +31,9 @@ from retrofit_control.model.power.grid import load_grid
 from retrofit_control.model.power.linearize import linearize, split_at_generator
 from retrofit_control.model.power.reference import load_reference
 from retrofit_control.workflows.design import design_case
-from retrofit_control.workflows.grid_contingencies import judge_contingencies
-from retrofit_control.workflows.grid_export import export_case, generator_index
-from retrofit_control.workflows.grid_study import FAULT_U_LIMIT, fault_scenarios
+from retrofit_control.workflows.grid.contingencies import judge_contingencies
+from retrofit_control.workflows.grid.export import export_case, generator_index
+from retrofit_control.workflows.grid.study import FAULT_U_LIMIT, fault_scenarios
 
 #: The speed targets of the power-system pipeline (seconds).
 TARGETS = {"linearization_s": 1.0, "export_design_s": 3.0, "contingencies_s": 20.0, "fault_simulation_s": 15.0,
@@ -133,7 +133,7 @@ def bench_grid(*, reps: int = 5, jobs: int = 2, quick: bool = False) -> dict:
     out["fault"] = {"fault_bus": int(grid.bus_numbers[sc.bus]), "tripped": grid.branch_label(sc.trip), "t_end": sc.t_end,
                     "evaluations": resp.evaluations}  # fmt: skip
     if not quick:
-        from retrofit_control.workflows.grid_study import run_study
+        from retrofit_control.workflows.grid.study import run_study
 
         t0 = time.perf_counter()
         run_study(grid, quick=True, jobs=jobs)

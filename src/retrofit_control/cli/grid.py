@@ -1,4 +1,5 @@
-"""``retrofit grid {export,contingencies,study} GRID ...``: retrofit control of a generator of a power grid.
+"""``retrofit grid {export,contingencies,study,events,modes,operators} GRID ...``: retrofit control of a generator of
+a power grid.
 
 ``GRID`` is a built-in grid (``ieee68``) or a folder of grid CSV files (see
 :mod:`retrofit_control.model.power.grid`).
@@ -10,7 +11,14 @@
 * ``study GRID --out DIR [--quick]``: every generator, the N−1 tables and the fault simulation, with
   ``report.md`` and ``results.json``;
 * ``events GRID --out DIR``: per generator, ΔP_m steps and ramps and grid-side faults, no control against
-  the retrofit variants behind a limit (ride-through, anti-windup, the polar interface).
+  the retrofit variants behind a limit (ride-through, anti-windup, the polar interface);
+* ``modes GRID --generator K --out DIR``: the small-signal table without and with control;
+* ``operators GRID --generators 13,14,... --out DIR``: several owners, every subset certified.
+
+The study sub-verbs (the studies of :mod:`retrofit_control.workflows.grid`) share their options, registered once
+(:func:`_study_verb`: ``GRID``, ``--out``, ``--jobs``/``--scheduler``/``--cache``, ``--no-figures``), and all but
+``contingencies`` (no output folder: a table, and ``--json``) run through
+:func:`~retrofit_control.cli.study_options.run_study_verb`.
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from retrofit_control.cli.study_options import add_study_options, check_study_options, study_runner
+from retrofit_control.cli.study_options import add_study_options, check_study_options, run_study_verb, study_runner
 
 
 def register(subparsers) -> None:
@@ -31,7 +39,8 @@ def register(subparsers) -> None:
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The ``retrofit`` parser's sub-command group; ``grid`` (with ``export``, ``contingencies``, ``study``) is added.
+        The ``retrofit`` parser's sub-command group; ``grid`` (with ``export``, ``contingencies``, ``study``,
+        ``events``, ``modes``, ``operators``) is added.
     """
     p = subparsers.add_parser(
         "grid",
@@ -69,8 +78,8 @@ def register(subparsers) -> None:
                    help="[actuator] ride-through: u = 0 while abs(V_k) < V p.u. and HOLD s after (e.g. 0.8,2)")
     e.set_defaults(func=run_export)
 
-    c = sub.add_parser("contingencies", help="N−1 outages and a load step as environments of one generator")
-    c.add_argument("grid", metavar="GRID")
+    c = _study_verb(sub, "contingencies", "N−1 outages and a load step as environments of one generator",
+                    run_contingencies, out=False, figures=None)  # fmt: skip
     c.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
     c.add_argument("--controller", required=True, metavar="FILE", help="controller.npz/.mat of retrofit design")
     c.add_argument("--simple", metavar="FILE", help="the simple controller (default: simple_controller.npz beside FILE)")
@@ -78,49 +87,49 @@ def register(subparsers) -> None:
         "--load-step", type=float, default=None, metavar="FRACTION", help="load step at the largest load (default 0.1)"
     )
     c.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
-    add_study_options(c, jobs=2)
-    c.set_defaults(func=run_contingencies)
 
-    s = sub.add_parser("study", help="every generator, N−1 tables and a fault simulation, with report.md")
-    s.add_argument("grid", metavar="GRID")
-    s.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    s = _study_verb(sub, "study", "every generator, N−1 tables and a fault simulation, with report.md", run_study,
+                    figures="skip the PNG figures")  # fmt: skip
     s.add_argument("--quick", action="store_true", help="fewer models and generators (under a minute)")
-    add_study_options(s, jobs=2)
-    s.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    s.set_defaults(func=run_study)
 
-    v = sub.add_parser(
-        "events", help="ΔP_m steps and ramps and grid-side faults with limits, ride-through and anti-windup, per generator"
-    )
-    v.add_argument("grid", metavar="GRID")
-    v.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    v = _study_verb(sub, "events", "ΔP_m steps and ramps and grid-side faults with limits, ride-through and "
+                    "anti-windup, per generator", run_events)  # fmt: skip
     v.add_argument("--generators", type=int, nargs="+", metavar="BUS", help="generator bus numbers (default all)")
     v.add_argument("--events", nargs="+", metavar="EVENT", help="pm_step, pm_ramp, fault (default all three)")
     v.add_argument("--limits", type=float, nargs="+", metavar="U", help="limits on |u| in p.u. (default 0.1 0.05)")
     v.add_argument("--figures-for", type=int, nargs="*", metavar="BUS", help="buses with figures (default 13 15)")
-    add_study_options(v, jobs=2)
-    v.add_argument("--no-figures", action="store_true", help="skip the figures")
-    v.set_defaults(func=run_events)
 
-    md = sub.add_parser("modes", help="small-signal table: modes, damping, participation factors without and with control")
-    md.add_argument("grid", metavar="GRID")
+    md = _study_verb(sub, "modes", "small-signal table: modes, damping, participation factors without and with control",
+                     run_modes, jobs=1, figures="skip the figure")  # fmt: skip
     md.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
     md.add_argument("--controller", metavar="FILE",
                     help="controller.npz/.mat to judge (default: the default grid design's retrofit and simple controllers)")
     md.add_argument("--modes", type=int, default=10, metavar="N", help="least damped modes listed per loop (default 10)")
     md.add_argument("--band", type=float, nargs=2, metavar=("LOW", "HIGH"), help="only modes in this band (Hz)")
-    md.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
-    md.add_argument("--no-figures", action="store_true", help="skip the figure")
-    md.set_defaults(func=run_modes)
 
-    op = sub.add_parser("operators", help="several owners on one grid: each designs alone, every subset certified")
-    op.add_argument("grid", metavar="GRID")
+    op = _study_verb(sub, "operators", "several owners on one grid: each designs alone, every subset certified",
+                     run_operators, jobs=1, figures=None)  # fmt: skip
     op.add_argument("--generators", required=True, metavar="BUS,BUS,...",
                     help="bus numbers of the owners' generators, e.g. 13,14,15,16")
     op.add_argument("--model", default="bt8", help="each owner's model of their own environment (default bt8)")
     op.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")
-    op.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
-    op.set_defaults(func=run_operators)
+
+
+def _study_verb(sub, name: str, help: str, handler, *, out: bool = True, jobs: int = 2,
+                figures: str | None = "skip the figures"):  # fmt: skip
+    """A study sub-verb with the options every grid study shares, registered here once: ``GRID``, ``--out DIR``
+    (unless ``out`` is False), ``--jobs``/``--scheduler``/``--cache``
+    (:func:`~retrofit_control.cli.study_options.add_study_options`) and ``--no-figures`` (unless ``figures`` is
+    None); the verb adds its own options to the parser returned."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("grid", metavar="GRID")
+    if out:
+        p.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
+    add_study_options(p, jobs=jobs)
+    if figures is not None:
+        p.add_argument("--no-figures", action="store_true", help=figures)
+    p.set_defaults(func=handler)
+    return p
 
 
 def _generator_key(text: str):
@@ -161,8 +170,8 @@ def run_export(args: argparse.Namespace) -> int:
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.model.power.andes_case import is_andes_case
-    from retrofit_control.workflows.andes_export import LAST_CHECKS
-    from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, MODEL_CHOICES, export_case
+    from retrofit_control.workflows.grid.andes import LAST_CHECKS
+    from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, MODEL_CHOICES, export_case
 
     t0 = time.perf_counter()
     # every option and the output folder are checked before the grid is read: with the ranges design accepts
@@ -256,7 +265,7 @@ def run_contingencies(args: argparse.Namespace) -> int:
     from retrofit_control.errors import ConfigError
     from retrofit_control.files.atomic import atomic_write_text, output_file_target
     from retrofit_control.files.run_inputs import grid_inputs
-    from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
+    from retrofit_control.workflows.grid.contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
 
     simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
     check_study_options(args, outputs=[args.json], inputs=[args.controller, simple, *grid_inputs(args.grid)])
@@ -296,44 +305,26 @@ def run_contingencies(args: argparse.Namespace) -> int:
     return 1
 
 
-def _progress_bar(desc: str):
-    """A tqdm bar on stderr and the ``total`` callback that sets its length once the tasks are known."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=0, desc=desc, unit="task", file=sys.stderr, dynamic_ncols=True)
-
-    def total(n: int) -> None:
-        bar.total = n
-        bar.refresh()
-
-    return bar, total
-
-
 def run_study(args: argparse.Namespace) -> int:
     """Handler of ``retrofit grid study``.
 
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed options: ``grid``, ``out``, ``quick``, ``jobs``, ``no_figures``.
+        Parsed options: ``grid``, ``out``, ``quick``, ``jobs``, ``scheduler``, ``cache``, ``no_figures``.
     """
-    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
-    from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study
-    from retrofit_control.workflows.grid_study import run_study as study
+    from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study_files
+    from retrofit_control.workflows.grid import study
 
-    check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid))
-    label = f"--out {args.out}"
-    check_output_dir(args.out, GRID_STUDY_FILES, label=label, inputs=grid_inputs(args.grid))  # before the study
-    bar, total = _progress_bar("grid study")
-    try:
-        with study_runner(args, bar.update) as runner:
-            results = study(args.grid, quick=args.quick, runner=runner, total=total)
-    finally:
-        bar.close()
     command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
-    names = write_study(results, args.out, command=command, figures=not args.no_figures, label=label)
-    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+    run_study_verb(
+        args, desc="grid study", owned=GRID_STUDY_FILES, inputs=grid_inputs(args.grid),
+        compute=lambda runner, total: study.run_study(args.grid, quick=args.quick, runner=runner, total=total),
+        write=lambda results, stage: write_study_files(results, stage, command=command, figures=not args.no_figures),
+        summary=lambda results, names: f"wrote {len(names)} files to {args.out} in "
+        f"{results['timing']['total_seconds']:.1f} s",
+    )  # fmt: skip
     return 0
 
 
@@ -344,30 +335,20 @@ def run_events(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         Parsed options: ``grid``, ``out``, ``generators``, ``events``, ``limits``, ``figures_for``, ``jobs``,
-        ``no_figures``.
+        ``scheduler``, ``cache``, ``no_figures``.
     """
     from retrofit_control.errors import ConfigError
-    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
-    from retrofit_control.reporting.grid_events_report import GRID_EVENTS_FILES, write_events
-    from retrofit_control.workflows.grid_events import EVENTS, LIMITS
-    from retrofit_control.workflows.grid_events import run_events as events
+    from retrofit_control.reporting.grid_events_report import GRID_EVENTS_FILES, write_events_files
+    from retrofit_control.workflows.grid import events
+    from retrofit_control.workflows.grid.events import EVENTS, LIMITS
 
     check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid))
     limits = tuple(args.limits) if args.limits else LIMITS
     if any(not (math.isfinite(x) and x > 0) for x in limits):
         raise ConfigError(f"--limits {' '.join(map(str, limits))}: give positive numbers in p.u., e.g. 0.1 0.05")
     evs = tuple(args.events) if args.events else EVENTS
-    label = f"--out {args.out}"
-    check_output_dir(args.out, GRID_EVENTS_FILES, label=label, inputs=grid_inputs(args.grid))
     figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
-    bar, total = _progress_bar("grid events")
-    try:
-        with study_runner(args, bar.update) as runner:
-            results = events(args.grid, generators=args.generators, events=evs, limits=limits,
-                             arrays_for=() if args.no_figures else figs, runner=runner, total=total)  # fmt: skip
-    finally:
-        bar.close()
     parts = [f"retrofit grid events {args.grid} --out {args.out}"]
     if args.generators:
         parts.append("--generators " + " ".join(map(str, args.generators)))
@@ -375,12 +356,20 @@ def run_events(args: argparse.Namespace) -> int:
         parts.append("--events " + " ".join(evs))
     if args.limits:
         parts.append("--limits " + " ".join(map(str, limits)))
-    names = write_events(results, args.out, command=" ".join(parts), figures=not args.no_figures, label=label)
-    for name, per in results["summary"].items():
-        for lim, r in per.items():
-            print(f"{name} |u| <= {lim}: no harm at {r['no_harm']} of {r['faults']} faults; ΔP_m step benefit kept "
-                  f"min {r['pm_step_kept_min']}")  # fmt: skip
-    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+
+    def summary(results: dict, names: list) -> str:
+        lines = [f"{name} |u| <= {lim}: no harm at {r['no_harm']} of {r['faults']} faults; ΔP_m step benefit kept "
+                 f"min {r['pm_step_kept_min']}" for name, per in results["summary"].items() for lim, r in per.items()]
+        return "\n".join([*lines, f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s"])
+
+    run_study_verb(
+        args, desc="grid events", owned=GRID_EVENTS_FILES, inputs=grid_inputs(args.grid), summary=summary,
+        compute=lambda runner, total: events.run_events(
+            args.grid, generators=args.generators, events=evs, limits=limits,
+            arrays_for=() if args.no_figures else figs, runner=runner, total=total),
+        write=lambda results, stage: write_events_files(results, stage, command=" ".join(parts),
+                                                        figures=not args.no_figures),
+    )  # fmt: skip
     return 0
 
 
@@ -390,14 +379,15 @@ def run_modes(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed options: ``grid``, ``generator``, ``controller``, ``modes``, ``band``, ``out``, ``no_figures``.
+        Parsed options: ``grid``, ``generator``, ``controller``, ``modes``, ``band``, ``out``, ``jobs``,
+        ``scheduler``, ``cache``, ``no_figures``.
     """
     from retrofit_control.errors import ConfigError
-    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.paths import check_input_file
     from retrofit_control.files.run_inputs import grid_inputs
-    from retrofit_control.reporting.grid_modes_report import GRID_MODES_FILES, write_modes
-    from retrofit_control.workflows.grid_modes import check_band, grid_modes
+    from retrofit_control.reporting.grid_modes_report import GRID_MODES_FILES, write_modes_files
+    from retrofit_control.workflows.grid import modes
+    from retrofit_control.workflows.grid.modes import check_band
 
     if not 1 <= args.modes <= 200:
         raise ConfigError(f"--modes {args.modes}: give how many modes to list, an integer from 1 to 200")
@@ -406,40 +396,44 @@ def run_modes(args: argparse.Namespace) -> int:
     if args.controller is not None:
         check_input_file(args.controller, "--controller file")
         inputs.append(args.controller)
-    label = f"--out {args.out}"
-    check_output_dir(args.out, GRID_MODES_FILES, label=label, inputs=inputs)
-    results = grid_modes(args.grid, args.generator, controller=args.controller, n_modes=args.modes, band_hz=band)
     parts = [f"retrofit grid modes {args.grid} --generator {args.generator}"]
     if args.controller:
         parts.append(f"--controller {args.controller}")
     if args.band:
         parts.append(f"--band {band[0]:g} {band[1]:g}")
     parts.append(f"--out {args.out}")
-    names = write_modes(results, args.out, command=" ".join(parts), figures=not args.no_figures, label=label)
-    for name, rows in results["loops"].items():
-        if rows:
-            r = rows[0]
-            print(f"{name}: least damped {r['frequency_hz']:.3f} Hz, ζ = {100 * r['damping']:.2f} %")
-    print(f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+
+    def summary(results: dict, names: list) -> str:
+        lines = [f"{name}: least damped {rows[0]['frequency_hz']:.3f} Hz, ζ = {100 * rows[0]['damping']:.2f} %"
+                 for name, rows in results["loops"].items() if rows]  # fmt: skip
+        return "\n".join([*lines, f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s"])
+
+    run_study_verb(
+        args, desc="grid modes", owned=GRID_MODES_FILES, inputs=inputs, summary=summary,
+        compute=lambda runner, total: modes.grid_modes(args.grid, args.generator, controller=args.controller,
+                                                       n_modes=args.modes, band_hz=band, runner=runner),
+        write=lambda results, stage: write_modes_files(results, stage, command=" ".join(parts),
+                                                       figures=not args.no_figures),
+    )  # fmt: skip
     return 0
 
 
 def run_operators(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit grid operators``.
+    """Handler of ``retrofit grid operators``: exit 1 when a subset is proven unstable, 4 when one is undecided.
 
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed options: ``grid``, ``generators``, ``model``, ``alpha``, ``out``.
+        Parsed options: ``grid``, ``generators``, ``model``, ``alpha``, ``out``, ``jobs``, ``scheduler``, ``cache``.
     """
     from retrofit_control.defaults import RANGES
     from retrofit_control.errors import ConfigError
-    from retrofit_control.files.atomic import check_output_dir
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.linalg.checks import number_in_range
-    from retrofit_control.reporting.grid_operators_report import GRID_OPERATORS_FILES, write_operators
-    from retrofit_control.workflows.grid_export import GRID_ALPHA, generator_index, nominal_system
-    from retrofit_control.workflows.grid_operators import grid_operators, parse_generators
+    from retrofit_control.reporting.grid_operators_report import GRID_OPERATORS_FILES, write_operators_files
+    from retrofit_control.workflows.grid import operators
+    from retrofit_control.workflows.grid.export import GRID_ALPHA
+    from retrofit_control.workflows.grid.operators import parse_generators
     from retrofit_control.workflows.operators import MODEL_SPECS
 
     buses = parse_generators(args.generators)
@@ -447,19 +441,19 @@ def run_operators(args: argparse.Namespace) -> int:
     if not (m in MODEL_SPECS or (m[:2] in ("bt", "dc") and m[2:].isdigit() and int(m[2:]) >= 1)) or m == "identified":
         raise ConfigError(f"--model {m!r} is unknown; use bt<k>, dc<k>, static, none or exact (e.g. bt8)")
     alpha = GRID_ALPHA if args.alpha is None else number_in_range(args.alpha, "--alpha", RANGES["alpha"], error=ConfigError)
-    label = f"--out {args.out}"
-    check_output_dir(args.out, GRID_OPERATORS_FILES, label=label, inputs=grid_inputs(args.grid))
-    ps = nominal_system(args.grid)
-    for b in buses:
-        generator_index(ps.grid, b)  # an unknown bus is refused before any design
-    results = grid_operators(ps, buses, model=m, alpha=alpha)
     command = f"retrofit grid operators {args.grid} --generators {','.join(map(str, buses))} --model {m} --out {args.out}"
-    write_operators(results, args.out, command=command, label=label)
-    n_stable = sum(1 for c in results["retrofit"] if c["stable"])
-    print(f"{n_stable} of {len(results['retrofit'])} subsets of retrofit controllers proven stable; own maps changed by "
-          f"at most {results['claim_c']['own_change']:.1e}; gains "
-          + ", ".join(f"{g['owner']} {g['gain']:.3g}" for g in results["gain"] if g["gain"]))
-    print(f"wrote {len(GRID_OPERATORS_FILES)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+
+    def summary(results: dict, names: list) -> str:
+        n_stable = sum(1 for c in results["retrofit"] if c["stable"])
+        return (f"{n_stable} of {len(results['retrofit'])} subsets of retrofit controllers proven stable; own maps "
+                f"changed by at most {results['claim_c']['own_change']:.1e}; gains "
+                + ", ".join(f"{g['owner']} {g['gain']:.3g}" for g in results["gain"] if g["gain"])
+                + f"\nwrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
+
+    results = run_study_verb(
+        args, desc="grid operators", owned=GRID_OPERATORS_FILES, inputs=grid_inputs(args.grid), summary=summary,
+        compute=lambda runner, total: operators.grid_operators(args.grid, buses, model=m, alpha=alpha, runner=runner),
+        write=lambda results, stage: write_operators_files(results, stage, command=command),
+    )  # fmt: skip
     verdicts = {c.get("verdict", "stable" if c["stable"] else "unstable") for c in results["retrofit"]}
     return 1 if "unstable" in verdicts else (4 if "undecided" in verdicts else 0)
-

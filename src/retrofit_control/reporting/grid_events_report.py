@@ -35,12 +35,12 @@ def _scenario(ev: str, rec: dict) -> str:
 
 
 def events_markdown(results: dict, *, heading: str = "##") -> list[str]:
-    """The Markdown lines of the events tables (:func:`retrofit_control.workflows.grid_events.run_events`).
+    """The Markdown lines of the events tables (:func:`retrofit_control.workflows.grid.events.run_events`).
 
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_events.run_events`.
+        From :func:`~retrofit_control.workflows.grid.events.run_events`.
     heading : str
         Markdown heading level of the sections (``"##"`` or ``"###"``).
     """
@@ -119,7 +119,7 @@ def draw_event_figures(results: dict, folder, *, prefix: str = "grid_events") ->
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_events.run_events`, with its ``_arrays``.
+        From :func:`~retrofit_control.workflows.grid.events.run_events`, with its ``_arrays``.
     folder : path-like
         Where the figures are written.
     prefix : str
@@ -209,7 +209,7 @@ def write_events(
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_events.run_events`.
+        From :func:`~retrofit_control.workflows.grid.events.run_events`.
     out : path-like
         The folder (created; nothing in it changes if a step fails).
     command : str
@@ -225,16 +225,37 @@ def write_events(
         Every file written, sorted.
     """
     with staged_directory(out, owned=GRID_EVENTS_FILES, label=label) as stage:
-        names = draw_event_figures(results, stage) if figures else []
-        write_results_files(stage, results, "events.npz")
-        L = [f"# Retrofit controllers behind a limit on the {results['grid']} grid", "",
-             f"Command: `{command}` (retrofit-control {results['retrofit_control_version']}; "
-             f"{results['timing']['total_seconds']:.0f} s).", ""]  # fmt: skip
-        L += events_markdown(results)
-        L += [f"![{n}]({n})" for n in names if n.endswith(".png")]
-        atomic_write_text(stage / "report.md", "\n".join(L) + "\n")
-        written = sorted(e.name for e in os.scandir(stage))
-    return written
+        return write_events_files(results, stage, command=command, figures=figures)
+
+
+def write_events_files(results: dict, stage, *, command: str, figures: bool = True) -> list[str]:
+    """Write the files of :func:`write_events` into the (staged) folder ``stage``.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid.events.run_events`.
+    stage : pathlib.Path
+        The folder (e.g. :func:`~retrofit_control.files.atomic.staged_directory`'s).
+    command : str
+        The command line, quoted in ``report.md``.
+    figures : bool
+        Draw the figures (imports matplotlib).
+
+    Returns
+    -------
+    list of str
+        Every file in ``stage``, sorted.
+    """
+    names = draw_event_figures(results, stage) if figures else []
+    write_results_files(stage, results, "events.npz")
+    L = [f"# Retrofit controllers behind a limit on the {results['grid']} grid", "",
+         f"Command: `{command}` (retrofit-control {results['retrofit_control_version']}; "
+         f"{results['timing']['total_seconds']:.0f} s).", ""]  # fmt: skip
+    L += events_markdown(results)
+    L += [f"![{n}]({n})" for n in names if n.endswith(".png")]
+    atomic_write_text(stage / "report.md", "\n".join(L) + "\n")
+    return sorted(e.name for e in os.scandir(stage))
 
 
 __all__ = [
@@ -243,5 +264,6 @@ __all__ = [
     "draw_event_figures",
     "events_markdown",
     "write_events",
+    "write_events_files",
     "write_results_files",
 ]

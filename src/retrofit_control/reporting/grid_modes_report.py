@@ -2,7 +2,7 @@
 
 The report lists, per loop (no control, retrofit, simple or a given controller), the least damped oscillatory
 modes with frequency (Hz), damping ratio, the states that participate most and the shares of the generator, the
-rest of the grid and the controller (:mod:`retrofit_control.workflows.grid_modes`). The figure places every
+rest of the grid and the controller (:mod:`retrofit_control.workflows.grid.modes`). The figure places every
 mode of each loop in the (damping ratio, frequency) plane, the plane a power engineer reads damping in.
 """
 
@@ -25,7 +25,7 @@ def draw_modes_figure(results: dict, folder) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_modes.grid_modes`.
+        From :func:`~retrofit_control.workflows.grid.modes.grid_modes`.
     folder : path-like
         Where the figure is written.
 
@@ -66,7 +66,7 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_modes.grid_modes`.
+        From :func:`~retrofit_control.workflows.grid.modes.grid_modes`.
     names : list of str
         Figures written (linked when present).
     command : str
@@ -108,7 +108,7 @@ def write_modes(
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_modes.grid_modes`.
+        From :func:`~retrofit_control.workflows.grid.modes.grid_modes`.
     out : path-like
         The folder (replaced whole; nothing in it changes if a step fails).
     command : str
@@ -124,11 +124,32 @@ def write_modes(
         Every file written, sorted.
     """
     with staged_directory(out, owned=GRID_MODES_FILES, label=label) as stage:
-        names = draw_modes_figure(results, stage) if figures else []
-        write_results_files(stage, results, "modes.npz")  # results.json (no arrays: the npz is not written)
-        atomic_write_text(stage / "report.md", report_markdown(results, names, command))
-        written = sorted(p.name for p in stage.iterdir())
-    return written
+        return write_modes_files(results, stage, command=command, figures=figures)
 
 
-__all__ = ["DAMPING_MARKS", "GRID_MODES_FILES", "draw_modes_figure", "report_markdown", "write_modes"]
+def write_modes_files(results: dict, stage, *, command: str, figures: bool = True) -> list[str]:
+    """Write the files of :func:`write_modes` into the (staged) folder ``stage``.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid.modes.grid_modes`.
+    stage : pathlib.Path
+        The folder (e.g. :func:`~retrofit_control.files.atomic.staged_directory`'s).
+    command : str
+        The command line, quoted in ``report.md``.
+    figures : bool
+        Draw the figure (imports matplotlib).
+
+    Returns
+    -------
+    list of str
+        Every file in ``stage``, sorted.
+    """
+    names = draw_modes_figure(results, stage) if figures else []
+    write_results_files(stage, results, "modes.npz")  # results.json (no arrays: the npz is not written)
+    atomic_write_text(stage / "report.md", report_markdown(results, names, command))
+    return sorted(p.name for p in stage.iterdir())
+
+
+__all__ = ["DAMPING_MARKS", "GRID_MODES_FILES", "draw_modes_figure", "report_markdown", "write_modes", "write_modes_files"]

@@ -1,7 +1,7 @@
 """``retrofit grid operators`` output: ``results.json`` and ``report.md`` written atomically.
 
 The report answers, for several owners of generators on one grid, what the several-operator study answers on
-oscillator networks (:mod:`retrofit_control.workflows.grid_operators`): every subset of retrofit controllers is
+oscillator networks (:mod:`retrofit_control.workflows.grid.operators`): every subset of retrofit controllers is
 stable together; each owner's environment and own T_{z_i d_i} do not depend on the others' retrofit controllers;
 what each owner gains; what the set does to the grid's least damped modes.
 """
@@ -27,7 +27,7 @@ def report_markdown(results: dict, command: str) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_operators.grid_operators`.
+        From :func:`~retrofit_control.workflows.grid.operators.grid_operators`.
     command : str
         The command line, quoted.
     """
@@ -76,7 +76,7 @@ def write_operators(results: dict, out: str | os.PathLike, *, command: str, labe
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.grid_operators.grid_operators`.
+        From :func:`~retrofit_control.workflows.grid.operators.grid_operators`.
     out : path-like
         The folder (replaced whole; nothing in it changes if a step fails).
     command : str
@@ -90,9 +90,29 @@ def write_operators(results: dict, out: str | os.PathLike, *, command: str, labe
         The files written, sorted.
     """
     with staged_directory(out, owned=GRID_OPERATORS_FILES, label=label) as stage:
-        write_results_files(stage, results, "operators.npz")  # results.json (no arrays: the npz is not written)
-        atomic_write_text(stage / "report.md", report_markdown(results, command))
+        return write_operators_files(results, stage, command=command)
+
+
+def write_operators_files(results: dict, stage, *, command: str) -> list[str]:
+    """Write the files of :func:`write_operators` into the (staged) folder ``stage``.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid.operators.grid_operators`.
+    stage : pathlib.Path
+        The folder (e.g. :func:`~retrofit_control.files.atomic.staged_directory`'s).
+    command : str
+        The command line, quoted in ``report.md``.
+
+    Returns
+    -------
+    list of str
+        The files written, sorted.
+    """
+    write_results_files(stage, results, "operators.npz")  # results.json (no arrays: the npz is not written)
+    atomic_write_text(stage / "report.md", report_markdown(results, command))
     return sorted(GRID_OPERATORS_FILES)
 
 
-__all__ = ["GRID_OPERATORS_FILES", "report_markdown", "write_operators"]
+__all__ = ["GRID_OPERATORS_FILES", "report_markdown", "write_operators", "write_operators_files"]

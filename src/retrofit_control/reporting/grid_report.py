@@ -40,7 +40,7 @@ def draw_figures(results: dict, folder) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.grid_study.run_study` (with its ``_arrays`` for the fault figure).
+        From :func:`retrofit_control.workflows.grid.study.run_study` (with its ``_arrays`` for the fault figure).
     folder : path-like
         Where the PNG files are written.
     """
@@ -134,7 +134,7 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.grid_study.run_study`.
+        From :func:`retrofit_control.workflows.grid.study.run_study`.
     names : list of str
         File names of the figures drawn (:func:`draw_figures`), linked from the report.
     command : str
@@ -260,7 +260,7 @@ def write_study(
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.grid_study.run_study`.
+        From :func:`retrofit_control.workflows.grid.study.run_study`.
     out : path-like
         The folder (created; nothing in it changes if a step fails).
     command : str
@@ -275,13 +275,33 @@ def write_study(
     list of str
         Every file written (the PNG figures, their PDF copies and the rest), sorted.
     """
-    show = figures
     with staged_directory(out, owned=GRID_STUDY_FILES, label=label) as stage:
-        names = draw_figures(results, stage) if show else []
-        write_results_files(stage, results, "fault.npz")
-        atomic_write_text(stage / "report.md", report_markdown(results, names, command))
-        written = sorted(e.name for e in os.scandir(stage))
-    return written
+        return write_study_files(results, stage, command=command, figures=figures)
 
 
-__all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study"]
+def write_study_files(results: dict, stage, *, command: str, figures: bool = True) -> list[str]:
+    """Write the files of :func:`write_study` into the (staged) folder ``stage``.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.grid.study.run_study`.
+    stage : pathlib.Path
+        The folder (e.g. :func:`~retrofit_control.files.atomic.staged_directory`'s).
+    command : str
+        The command line, quoted in ``report.md``.
+    figures : bool
+        Draw the PNG figures (imports matplotlib).
+
+    Returns
+    -------
+    list of str
+        Every file in ``stage``, sorted.
+    """
+    names = draw_figures(results, stage) if figures else []
+    write_results_files(stage, results, "fault.npz")
+    atomic_write_text(stage / "report.md", report_markdown(results, names, command))
+    return sorted(e.name for e in os.scandir(stage))
+
+
+__all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study", "write_study_files"]

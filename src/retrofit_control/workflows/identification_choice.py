@@ -657,7 +657,7 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
         ``paper`` and ``grid`` case lists and ``summary`` (:func:`summarize_validation`).
     """
     from retrofit_control.model.oscillators import paper_network
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     t0 = time.perf_counter()
     paper, grid = [], []

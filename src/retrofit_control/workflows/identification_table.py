@@ -5,7 +5,7 @@ The operator identifies Ḡ_apx : w → v from a measured record (w, v) (Assumpt
 ``retrofit grid export --model identified`` and the identification study do), designs K̂ on G⁺ (eq. Jalp,
 H∞) and installs the retrofit controller K = K̂ XR (Theorem 3.3).  Each row of the table is one record:
 
-* the network — the IEEE 68-bus system split at a generator (:func:`~retrofit_control.workflows.grid_export.grid_split`,
+* the network — the IEEE 68-bus system split at a generator (:func:`~retrofit_control.workflows.grid.export.grid_split`,
   the record of ``--model identified``: u and d excited, dt 0.05 s), the paper's network at k_c (Section 2.3,
   dt 0.1 s) or operator G1 of the several-operator network
   (:func:`~retrofit_control.model.multi_oscillators.operators_network`) with the other operators' retrofit
@@ -55,7 +55,7 @@ from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
-from retrofit_control.workflows.grid_export import GRID_ALPHA, IDENT_DT, IDENT_SNR_DB, grid_split, nominal_system
+from retrofit_control.workflows.grid.export import GRID_ALPHA, IDENT_DT, IDENT_SNR_DB, grid_split, nominal_system
 from retrofit_control.workflows.operators import design_operators
 from retrofit_control.workflows.parallel import run_tasks
 

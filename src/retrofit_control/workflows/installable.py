@@ -9,7 +9,7 @@ of ``report.json``'s ``module_controller``.  The weights act in the design itsel
 proven to stabilize G⁺ or refused; at every accepted order γ̂⁺, ‖T_zd‖∞ with the case's environment and the
 verdicts of ``retrofit check`` (:func:`~retrofit_control.workflows.check.check_controller`: the given and
 random admissible environments), and on a grid the N−1 contingencies of
-:mod:`~retrofit_control.workflows.grid_contingencies` (:func:`grid_order_study`).  By Theorem 3.3 every
+:mod:`~retrofit_control.workflows.grid.contingencies` (:func:`grid_order_study`).  By Theorem 3.3 every
 accepted order keeps every admissible environment stable: the study is the evidence, with the three-valued
 verdicts (stable, unstable, undecided) counted as they are.
 """
@@ -42,8 +42,8 @@ from retrofit_control.synthesis.reduction import (
 )
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from retrofit_control.workflows.check import CheckResult, check_controller
-from retrofit_control.workflows.grid_contingencies import DEFAULT_LOAD_STEP, contingency_environment, contingency_tasks
-from retrofit_control.workflows.grid_export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case, nominal_system
+from retrofit_control.workflows.grid.contingencies import DEFAULT_LOAD_STEP, contingency_environment, contingency_tasks
+from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case, nominal_system
 from retrofit_control.workflows.parallel import run_tasks
 
 
@@ -360,7 +360,7 @@ def order_study(
     :func:`~retrofit_control.workflows.check.check_controller`: the case's environment (‖T_zd‖∞) and
     ``n_environments`` random admissible environments (Definition 2.1), each loop with its three-valued
     verdict.  With ``contingencies`` (the grid split the case was exported from), every N−1 contingency of
-    :func:`~retrofit_control.workflows.grid_contingencies.contingency_tasks` (held operating point) is solved
+    :func:`~retrofit_control.workflows.grid.contingencies.contingency_tasks` (held operating point) is solved
     once and judged with K at each order of ``contingency_orders``.  Theorem 3.3: an accepted order keeps
     every admissible environment stable.
 
@@ -458,7 +458,7 @@ def grid_order_study(
 ) -> OrderStudy:
     """:func:`order_study` of a grid generator's exported case, with its N−1 contingencies.
 
-    The case is what ``retrofit grid export`` writes (:func:`~retrofit_control.workflows.grid_export.export_case`,
+    The case is what ``retrofit grid export`` writes (:func:`~retrofit_control.workflows.grid.export.export_case`,
     into a temporary folder removed afterwards), designed as ``retrofit design`` does; the contingencies are
     those of ``retrofit grid contingencies`` for the same generator.
 

@@ -106,7 +106,7 @@ def study_case(case) -> SampleTimeCase:
         net = paper_network(kc=4.0)
         return SampleTimeCase("paper network, k_c = 4", net.subsystem, net.environment, PREWARP["paper"])
     if isinstance(case, int | np.integer) and not isinstance(case, bool) and 1 <= int(case) <= 16:
-        from retrofit_control.workflows.grid_export import grid_split
+        from retrofit_control.workflows.grid.export import grid_split
 
         sp = grid_split("ieee68", int(case))
         return SampleTimeCase(f"68-bus, generator {int(case)}", sp.subsystem, sp.environment, PREWARP["grid"])

@@ -38,7 +38,7 @@ def test_generator_by_bus_idx_and_ambiguous_bus_refused_with_the_idx():
 @pytest.mark.slow
 def test_the_package_never_imports_andes_by_itself():
     """Importing the module (and the package's CLI) leaves ANDES unloaded: only a case read by ANDES loads it."""
-    code = ("import sys, retrofit_control.model.power.andes_case, retrofit_control.workflows.andes_export; "
+    code = ("import sys, retrofit_control.model.power.andes_case, retrofit_control.workflows.grid.andes; "
             "print('andes' in sys.modules)")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -12,7 +12,7 @@ from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.multi import network_lti
 from retrofit_control.model.power.linearize import linearize, split_at_generator
 from retrofit_control.model.power.owners import split_at_generators
-from retrofit_control.workflows.grid_export import generator_index, nominal_system
+from retrofit_control.workflows.grid.export import generator_index, nominal_system
 
 
 @pytest.fixture(scope="module")

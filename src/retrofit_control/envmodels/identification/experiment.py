@@ -35,7 +35,7 @@ Rules (numbers in :data:`TIME_CONSTANTS`, :data:`NYQUIST_FACTOR`, :data:`CREST_F
 
 What ``retrofit grid export --model identified`` assumes: the network driven through u and d by white
 noise of standard deviation 1 (no actuator limit), 200 s sampled every 0.05 s
-(``IDENT_DURATION``, ``IDENT_DT`` of :mod:`retrofit_control.workflows.grid_export`), measurement noise at 40 dB
+(``IDENT_DURATION``, ``IDENT_DT`` of :mod:`retrofit_control.workflows.grid.export`), measurement noise at 40 dB
 SNR on every channel of w and v (``IDENT_SNR_DB``), 20 s of warm-up; ``retrofit identify`` assumes the
 record is one experiment from a running, stationary network, w sampled under the hold given (FOH: piecewise
 linear), and white measurement noise.

@@ -173,16 +173,39 @@ def _chosen_model_lines(choice: dict) -> list[str]:
     return lines
 
 
-def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float,
-               actuator: list[str] | None = None, choice: dict | None = None) -> str:  # fmt: skip
-    G = split.subsystem
+def case_toml(header: Sequence[str], model: str, order: int, method: str, alpha: float, *,
+              interface: Sequence[str] = (), actuator: Sequence[str] | None = None,
+              choice: dict | None = None) -> str:  # fmt: skip
+    """The ``case.toml`` of an exported grid case (IEEE 68-bus or a case read by ANDES): the header comment, the
+    ``[subsystem]``, ``[environment]``, ``[model]`` and ``[module_controller]`` tables, then ``interface`` and
+    ``actuator`` lines.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The comment lines that describe the split (without the trailing blank line).
+    model : str
+        ``[model] kind`` (one of :data:`MODEL_CHOICES`).
+    order : int
+        ``[model] order`` of a reduced or identified model.
+    method : str
+        ``[module_controller] method`` (``"hinf"`` or ``"h2"``).
+    alpha : float
+        ``[module_controller] alpha``, the control weight α of eq. (Jalp).
+    interface : sequence of str
+        The ``[interface]`` lines (empty: none, e.g. ANDES's v is polar already).
+    actuator : sequence of str, optional
+        The ``[actuator]`` lines (``None``: no limit).
+    choice : dict, optional
+        ``model = "identified"`` with ``--choose``: the ``[model]`` the choice implies.
+
+    Returns
+    -------
+    str
+        The file's text.
+    """
     lines = [
-        f"# {source_label} split at the generator of bus {split.bus_number} (retrofit grid export).",
-        f"# G: that machine with its AVR and PSS, states {', '.join(split.state_names)} (balanced realization;",
-        "#    y, w, z read the physical states); v = (Re V, Im V) of its bus, w = (delta, E), u = u_avr,",
-        f"#    d = ΔP_m, z = {', '.join(split.z_states)}, y = {', '.join(split.y_states)}.",
-        f"# environment: the other {split.system.grid.n_generators - 1} machines and the network, "
-        f"{split.environment.n_states} states.",
+        *header,
         "",
         "[subsystem]",
         'file = "subsystem.npz"',
@@ -203,10 +226,24 @@ def _case_toml(split: GridSplit, source_label: str, model: str, order: int, meth
         lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
                   f"order = {order}"]  # fmt: skip
     lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
-    lines += _interface_lines(split) + (actuator or []) + [""]
-    if G.dims.u != 1:  # pragma: no cover - a machine has one AVR input
+    return "\n".join(lines + list(interface) + list(actuator or []) + [""])
+
+
+def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float,
+               actuator: list[str] | None = None, choice: dict | None = None) -> str:  # fmt: skip
+    """:func:`case_toml` of a GUILDA grid split (its header and ``[interface]``)."""
+    if split.subsystem.dims.u != 1:  # pragma: no cover - a machine has one AVR input
         raise ConfigError("a grid subsystem has one input u")
-    return "\n".join(lines)
+    header = [
+        f"# {source_label} split at the generator of bus {split.bus_number} (retrofit grid export).",
+        f"# G: that machine with its AVR and PSS, states {', '.join(split.state_names)} (balanced realization;",
+        "#    y, w, z read the physical states); v = (Re V, Im V) of its bus, w = (delta, E), u = u_avr,",
+        f"#    d = ΔP_m, z = {', '.join(split.z_states)}, y = {', '.join(split.y_states)}.",
+        f"# environment: the other {split.system.grid.n_generators - 1} machines and the network, "
+        f"{split.environment.n_states} states.",
+    ]
+    return case_toml(header, model, order, method, alpha, interface=_interface_lines(split), actuator=actuator,
+                     choice=choice)
 
 
 def export_case(
@@ -255,7 +292,7 @@ def export_case(
         Seed of the identification experiment (``model = "identified"``).
     dyr : path-like, optional
         The ``.dyr`` of a PSS/E ``.raw`` ``source``.  A ``.raw``, ``.xlsx`` or ``.json`` ``source`` is a case read
-        by ANDES (:func:`~retrofit_control.workflows.andes_export.export_andes_case`).
+        by ANDES (:func:`~retrofit_control.workflows.grid.andes.export_andes_case`).
     limit : float, optional
         Write ``[actuator] limit`` (abs(u_avr) ≤ limit, per unit); ``None``: no ``[actuator]`` table.
     anti_windup : str, optional
@@ -285,7 +322,7 @@ def export_case(
     from retrofit_control.model.power.andes_case import is_andes_case
 
     if is_andes_case(source):
-        from retrofit_control.workflows.andes_export import export_andes_case
+        from retrofit_control.workflows.grid.andes import export_andes_case
 
         return export_andes_case(source, generator, out, dyr=dyr, model=model, order=order, method=method, alpha=alpha,
                                  y=y, z=z, seed=seed, limit=limit, anti_windup=anti_windup, ride_through=ride_through)
@@ -387,6 +424,7 @@ __all__ = [
     "MODEL_CHOICES",
     "REDUCED_MODELS",
     "ExportedCase",
+    "case_toml",
     "export_case",
     "generator_index",
     "grid_split",

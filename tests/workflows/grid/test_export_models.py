@@ -1,4 +1,4 @@
-"""``retrofit grid export --model dc_matched | grounded`` (workflows/grid_export.py) and the grounded designs on
+"""``retrofit grid export --model dc_matched | grounded`` (workflows/grid/export.py) and the grounded designs on
 the IEEE 68-bus grid (docs/power-systems.md, "The rotation mode")."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from retrofit_control.cli import main
 from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
 from retrofit_control.errors import ConfigError
-from retrofit_control.workflows.grid_export import GRID_MODEL, MODEL_CHOICES, export_case
+from retrofit_control.workflows.grid.export import GRID_MODEL, MODEL_CHOICES, export_case
 
 
 def test_default_model_is_still_balanced_truncation():
@@ -66,7 +66,7 @@ def test_grid_designs_by_model(bus):
     from retrofit_control.envmodels.reduction import balanced_truncation, dc_matched_reduction, grounded_reduction
     from retrofit_control.synthesis.hinf import design_hinf
     from retrofit_control.synthesis.retrofit import retrofit_controller
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     sp = grid_split("ieee68", bus)
     G, E = sp.subsystem, sp.environment

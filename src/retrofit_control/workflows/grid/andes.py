@@ -1,6 +1,6 @@
 """``retrofit grid export CASE.raw --dyr CASE.dyr`` (or ``CASE.xlsx`` / ``CASE.json``): a grid read by ANDES.
 
-The same files as for the IEEE 68-bus grid (:mod:`~retrofit_control.workflows.grid_export`): ``subsystem.npz``
+The same files as for the IEEE 68-bus grid (:mod:`~retrofit_control.workflows.grid.export`): ``subsystem.npz``
 (A, B, L, W, Gamma, S, C; ``state_names``, ``bus``, ``scaling``, ``labels_<group>``), ``environment.npz`` (A,
 B, C, D of Ḡ : w → v) and ``case.toml``, from :func:`~retrofit_control.model.power.andes_case.split_andes_generator`.
 Before anything is written the split is checked, and refused when a check fails:
@@ -11,7 +11,7 @@ Before anything is written the split is checked, and refused when a check fails:
 * the pre-existing grid (Definition 2.1) with the package's three-valued verdict
   (:func:`~retrofit_control.model.interconnect.check_admissible`): an unstable or undecided grid is
   refused with :class:`~retrofit_control.errors.InadmissibleEnvironmentError` naming its modes
-  (:func:`~retrofit_control.model.power.andes_case.refuse_unstable`).
+  (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).
 
 The design defaults are the grid's (α = 0.05, balanced truncation of order 8, H∞).  v is the terminal bus
 voltage in polar coordinates already, so no ``[interface]`` table is written.
@@ -38,7 +38,7 @@ from retrofit_control.model.power.andes_case import (
     refuse_unstable,
     split_andes_generator,
 )
-from retrofit_control.workflows.grid_export import (
+from retrofit_control.workflows.grid.export import (
     GRID_ALPHA,
     GRID_MODEL,
     GRID_ORDER,
@@ -49,6 +49,7 @@ from retrofit_control.workflows.grid_export import (
     REDUCED_MODELS,
     ExportedCase,
     _actuator_lines,
+    case_toml,
 )
 
 #: Largest relative closure error accepted (G with Ḡ against the grid's state matrix).
@@ -122,9 +123,10 @@ def andes_split(
 
 def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: str, alpha: float,
                actuator: list[str] | None) -> str:  # fmt: skip
+    """:func:`~retrofit_control.workflows.grid.export.case_toml` of an ANDES split (its header; no ``[interface]``)."""
     G, grid, m = split.subsystem, split.grid, split.machine
     u, d = split.inputs["u"], split.inputs["d"]
-    lines = [
+    header = [
         f"# {grid.name} (read by ANDES) split at {m.model} {m.idx}, bus {m.bus} (retrofit grid export).",
         f"# G: the machine with {', '.join(f'{a} {b}' for a, b in m.devices[1:]) or 'no controls'}, {G.n} states "
         "(balanced realization; y, w, z read the physical states);",
@@ -134,27 +136,8 @@ def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: st
         f"# environment: the rest of the grid, {split.environment.n_states} states.",
         f"# checks: closure {info.get('closure', float('nan')):.1e}, B {info.get('input_u', float('nan')):.1e} "
         "(relative); pre-existing grid proven stable.",
-        "",
-        "[subsystem]",
-        'file = "subsystem.npz"',
-        "",
-        "[environment]                 # the true environment, used to evaluate (and for the reduced models)",
-        'file = "environment.npz"',
-        "",
-        "[model]",
-        f'kind = "{model}"',
     ]
-    if model in REDUCED_MODELS:
-        lines.append(f"order = {order}")
-    if model == "grounded":
-        from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
-
-        lines.append(f"margin = {GROUNDED_MARGIN:g}                 # G⁺'s spectral abscissa is −margin (rad/s)")
-    if model == "identified":
-        lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
-                  f"order = {order}"]  # fmt: skip
-    lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
-    return "\n".join(lines + (actuator or []) + [""])
+    return case_toml(header, model, order, method, alpha, actuator=actuator)
 
 
 def export_andes_case(
@@ -187,7 +170,7 @@ def export_andes_case(
     dyr : path-like, optional
         The ``.dyr`` of a ``.raw`` case.
     model : str
-        ``[model] kind``: one of :data:`~retrofit_control.workflows.grid_export.MODEL_CHOICES`.
+        ``[model] kind``: one of :data:`~retrofit_control.workflows.grid.export.MODEL_CHOICES`.
     order : int
         Order of the reduced or identified model.
     method : str
@@ -208,7 +191,7 @@ def export_andes_case(
     Returns
     -------
     ExportedCase
-        ``split`` is the :class:`~retrofit_control.model.power.andes_case.AndesSplit`; the checks and the step
+        ``split`` is the :class:`~retrofit_control.model.power.andes_split.AndesSplit`; the checks and the step
         timings are in :data:`LAST_CHECKS` until the next export.
 
     Raises

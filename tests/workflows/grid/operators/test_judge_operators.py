@@ -8,7 +8,7 @@ import pytest
 
 from retrofit_control.cli import main
 from retrofit_control.errors import ConfigError
-from retrofit_control.workflows.grid_operators import grid_operators, parse_generators
+from retrofit_control.workflows.grid.operators import grid_operators, parse_generators
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def test_the_null_mode_is_set_aside_whatever_the_owners_state_order():
     # structural-zero "unstable" for a loop that is stable with 13 as a third owner without controller)
     from retrofit_control.analysis.multi import evaluate_combination
     from retrofit_control.model.power.owners import split_at_generators
-    from retrofit_control.workflows.grid_export import generator_index, nominal_system
+    from retrofit_control.workflows.grid.export import generator_index, nominal_system
     from retrofit_control.workflows.operators import design_operators
 
     ps = nominal_system("ieee68")

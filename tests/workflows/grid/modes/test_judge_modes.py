@@ -10,8 +10,8 @@ import pytest
 
 from retrofit_control.cli import main
 from retrofit_control.model.interconnect import loop_matrices
-from retrofit_control.workflows.grid_export import grid_split
-from retrofit_control.workflows.grid_modes import grid_modes
+from retrofit_control.workflows.grid.export import grid_split
+from retrofit_control.workflows.grid.modes import grid_modes
 
 
 @pytest.fixture(scope="module")

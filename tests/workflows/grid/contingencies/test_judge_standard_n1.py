@@ -1,4 +1,4 @@
-"""The standard N−1 beside the held variant (workflows.grid_contingencies.standard_n1)."""
+"""The standard N−1 beside the held variant (workflows.grid.contingencies.standard_n1)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from retrofit_control.model.power.dynamics import operating_point
 from retrofit_control.model.power.linearize import split_at_generator
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
-from retrofit_control.workflows.grid_contingencies import ContingencyRow, _judge, contingency_tasks, standard_n1
-from retrofit_control.workflows.grid_export import GRID_ALPHA, grid_split
+from retrofit_control.workflows.grid.contingencies import ContingencyRow, contingency_tasks, judge_contingency, standard_n1
+from retrofit_control.workflows.grid.export import GRID_ALPHA, grid_split
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def tasks():
 
 
 def test_nominal_standard_equals_the_held_variant(tasks):
-    row = _judge(tasks[0])
+    row = judge_contingency(tasks[0])
     std = row.standard
     assert std.solved and std.preexisting == "stable" and std.g_change < 1e-9
     assert std.retrofit.status == row.retrofit.status == "stable"
@@ -54,7 +54,7 @@ def test_an_outage_re_linearizes_g_and_judges_the_loop_as_it_is(tasks):
 
 
 def test_rows_serialize_the_standard_variant(tasks):
-    d = _judge(tasks[-1]).as_json()  # the load step
+    d = judge_contingency(tasks[-1]).as_json()  # the load step
     assert set(d["standard"]) == {"solved", "reason", "preexisting", "retrofit", "simple", "none", "g_change"}
     assert d["retrofit"]["status"] in ("stable", "unstable", "undecided")
     assert isinstance(ContingencyRow("x", "outage", False).as_json()["standard"], type(None))

@@ -13,7 +13,7 @@ from retrofit_control.files.case import load_case
 from retrofit_control.reporting.design_report import write_design
 from retrofit_control.synthesis.antiwindup import RideThrough
 from retrofit_control.workflows.design import design_case
-from retrofit_control.workflows.grid_export import export_case, nominal_system
+from retrofit_control.workflows.grid.export import export_case, nominal_system
 
 
 def test_grounded_export_with_limit_designs_a_globally_certified_controller(tmp_path):

@@ -1,4 +1,4 @@
-"""``retrofit grid export --model identified --choose`` (workflows/grid_export.py): the case uses the model the
+"""``retrofit grid export --model identified --choose`` (workflows/grid/export.py): the case uses the model the
 prediction-based choice implies; refusals before any work.  The choice itself is replaced by fixed results
 here (its own tests: tests/workflows/test_identification_choice.py), so that each kind is written."""
 
@@ -13,8 +13,8 @@ import pytest
 from retrofit_control.cli import main
 from retrofit_control.errors import ConfigError
 from retrofit_control.model.systems import Environment
-from retrofit_control.workflows import grid_export
-from retrofit_control.workflows.grid_export import export_case
+from retrofit_control.workflows.grid import export as grid_export
+from retrofit_control.workflows.grid.export import export_case
 
 
 def test_choose_needs_the_identified_model(tmp_path, capsys):

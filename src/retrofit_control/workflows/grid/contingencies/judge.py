@@ -1,0 +1,304 @@
+"""The judge of ``retrofit grid contingencies``: one contingency of one generator (:func:`judge_contingency`).
+
+Its environment with the generator's operating point held (:func:`contingency_environment`: admissible or why not,
+Definition 2.1), the retrofit, simple and uncontrolled loops on it (:class:`Verdict`), and the standard N−1 of the
+same contingency beside it (:func:`standard_n1`: power flow re-solved, G re-linearized; a check, not Theorem 3.3's
+guarantee).  The rows (:class:`ContingencyRow`) are what the results tabulate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+import networkx as nx
+import numpy as np
+
+from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.errors import ConfigError, NumericalError
+from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.model.interconnect import check_admissible
+from retrofit_control.model.power.dynamics import PowerSystem, operating_point
+from retrofit_control.model.power.grid import Grid
+from retrofit_control.model.power.linearize import split_at_generator
+from retrofit_control.model.power.network import power_flow
+from retrofit_control.model.systems import Environment
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One closed loop of a contingency: ``stable`` and ‖T_zd‖∞ (``inf`` when unstable), largest visible Re λ.
+
+    Attributes
+    ----------
+    stable : bool
+        Whether the closed loop is stable.
+    hinf : float
+        ‖T_zd‖∞ of the loop (``inf`` when unstable).
+    max_real : float
+        Largest real part of the loop's visible eigenvalues.
+    status : str
+        The three-valued verdict: ``"stable"`` (proven), ``"unstable"`` (proven) or ``"undecided"``.
+    """
+
+    stable: bool
+    hinf: float
+    max_real: float
+    status: str = ""
+
+
+@dataclass(frozen=True)
+class StandardN1:
+    """The standard N−1 of one contingency: re-solved power flow, G re-linearized, the loops as they are.
+
+    Attributes
+    ----------
+    solved : bool
+        The power flow converged (and the grid is not islanded).
+    reason : str
+        Why there is no result ("" when there is).
+    preexisting : str
+        Three-valued verdict of the re-linearized grid without control (``"stable"``, ``"unstable"``,
+        ``"undecided"``; ``""`` when not solved).
+    retrofit, simple, none : Verdict or None
+        The loops with the re-linearized G and Ḡ (a check, not Theorem 3.3's guarantee).
+    g_change : float
+        Largest relative change of G's matrices A, B, L, W against the nominal G.
+    """
+
+    solved: bool
+    reason: str = ""
+    preexisting: str = ""
+    retrofit: Verdict | None = None
+    simple: Verdict | None = None
+    none: Verdict | None = None
+    g_change: float = 0.0
+
+
+@dataclass(frozen=True)
+class ContingencyRow:
+    """One environment of the sweep.
+
+    Attributes
+    ----------
+    name : str
+        ``"nominal"``, ``"outage 17-36"`` or ``"load 17 +10%"``.
+    kind : str
+        ``"nominal"``, ``"outage"`` or ``"load step"``.
+    admissible : bool
+    reason : str
+        Why it is inadmissible ("" when admissible).
+    retrofit, simple, none : Verdict or None
+        The loops (``None`` when inadmissible, or no simple controller was given).
+    compensation : float
+        Reactive power (p.u.) of the compensator that holds the generator's operating point.
+    g_deviation : float
+        Largest entry of abs(G − G_nominal) (0 up to rounding: G does not change).
+    standard : StandardN1 or None
+        The standard N−1 of the same contingency (module docstring).
+    """
+
+    name: str
+    kind: str
+    admissible: bool
+    reason: str = ""
+    retrofit: Verdict | None = None
+    simple: Verdict | None = None
+    none: Verdict | None = None
+    compensation: float = 0.0
+    g_deviation: float = 0.0
+    standard: StandardN1 | None = None
+
+    def as_json(self) -> dict:
+        """JSON-safe row (non-finite numbers become ``None``)."""
+        d = asdict(self)
+
+        def safe(v):
+            return {kk: (finite_or_none(x) if isinstance(x, float) else x) for kk, x in v.items()}
+
+        for k in ("retrofit", "simple", "none"):
+            if d[k] is not None:
+                d[k] = safe(d[k])
+        if d["standard"] is not None:
+            for k in ("retrofit", "simple", "none"):
+                if d["standard"][k] is not None:
+                    d["standard"][k] = safe(d["standard"][k])
+            d["standard"]["g_change"] = finite_or_none(self.standard.g_change)
+        d["compensation"] = finite_or_none(self.compensation)
+        d["g_deviation"] = finite_or_none(self.g_deviation)
+        return d
+
+
+def islanded(grid: Grid) -> list[int]:
+    """Bus numbers outside the largest island (empty when the grid is connected).
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid (e.g. after an outage).
+    """
+    g = nx.Graph()
+    g.add_nodes_from(range(grid.n_buses))
+    g.add_edges_from(zip(grid.branch_from.tolist(), grid.branch_to.tolist()))
+    main = max(nx.connected_components(g), key=len)
+    return [int(grid.bus_numbers[i]) for i in range(grid.n_buses) if i not in main]
+
+
+@dataclass(frozen=True)
+class ContingencyTask:
+    """One contingency of one generator: the post-contingency grid, the nominal operating point and split, the
+    controllers.
+
+    Attributes
+    ----------
+    name, kind : str
+        As :class:`ContingencyRow`.
+    grid : Grid
+        The grid after the contingency.
+    nominal : PowerSystem
+        The nominal operating point.
+    generator : int
+        Machine index of the retrofitted generator.
+    scale : numpy.ndarray
+        The nominal split's state scaling.
+    G_ref : Subsystem
+        The nominal G (the one the controllers were designed for).
+    controllers : tuple
+        (retrofit controller, simple controller or ``None``), LTI u = K(y, w, v).
+    """
+
+    name: str
+    kind: str
+    grid: Grid
+    nominal: PowerSystem
+    generator: int
+    scale: np.ndarray
+    G_ref: object
+    controllers: tuple
+
+
+def _verdict(G, E, K) -> Verdict:
+    v = evaluate_loop(G, E, K)
+    return Verdict(bool(v.stable), float(v.hinf), float(v.max_real), v.status)
+
+
+def _relative_change(G, G_ref) -> float:
+    num = max(float(np.max(np.abs(getattr(G, k) - getattr(G_ref, k)), initial=0.0)) for k in ("A", "B", "L", "W"))
+    den = max(float(np.max(np.abs(getattr(G_ref, k)), initial=0.0)) for k in ("A", "B", "L", "W"))
+    return num / den if den > 0 else num
+
+
+def standard_n1(task: ContingencyTask, *, angle_reference: str = "generator") -> StandardN1:
+    """The standard N−1 of a task: the power flow re-solved (nothing held), G re-linearized, the loops judged.
+
+    Parameters
+    ----------
+    task : object
+        One item of :func:`~retrofit_control.workflows.grid.contingencies.tasks.contingency_tasks`.
+    angle_reference : {"generator", "slack"}
+        Where the (arbitrary) angle reference of the re-solved power flow is put: generator k's bus keeps its
+        nominal voltage angle (default: the frame the controller measures v in), or the slack bus's angle is 0
+        as the power flow returns it (v = (Re V, Im V) is then measured in a frame turned by the change of k's
+        angle: for comparison only).
+
+    Returns
+    -------
+    StandardN1
+        A check of the loops as they are after the contingency (G changes: not Theorem 3.3's setting).
+    """
+    if islanded(task.grid):
+        return StandardN1(False, "islanded")
+    try:
+        flow = power_flow(task.grid)
+    except NumericalError:
+        return StandardN1(False, "no power flow solution")
+    # the angle reference is arbitrary (the grid's equations are invariant under a common rotation): put it where
+    # generator k's bus voltage has its nominal angle, so that G changes only by what the contingency changes there
+    if angle_reference not in ("generator", "slack"):
+        raise ConfigError(f"angle_reference {angle_reference!r} is unknown; use 'generator' or 'slack'")
+    bus = int(task.nominal.grid.generators.bus[task.generator])
+    turn = 1.0
+    if angle_reference == "generator":
+        turn = np.exp(1j * (np.angle(task.nominal.flow.V[bus]) - np.angle(flow.V[bus])))
+    try:
+        ps = operating_point(task.grid, replace(flow, V=flow.V * turn))
+    except NumericalError:
+        return StandardN1(False, "no operating point at the re-solved power flow")
+    split = split_at_generator(ps, task.generator, scale=task.scale)
+    G, E = split.subsystem, split.environment
+    change = _relative_change(G, task.G_ref)
+    pre = check_admissible(G, E, raise_error=False)
+    status = pre.verdict.status if pre.verdict is not None else ("stable" if pre.admissible else "unstable")
+    if status != "stable":
+        return StandardN1(True, f"pre-existing grid {status} (max Re λ = {pre.max_real:.3g})", status, g_change=change)
+    K, S = task.controllers
+    return StandardN1(True, "", status, _verdict(G, E, K), _verdict(G, E, S) if S is not None else None,
+                      _verdict(G, E, None), change)
+
+
+def contingency_environment(task: ContingencyTask) -> tuple[ContingencyRow, Environment | None]:
+    """The post-contingency environment Ḡ of a task (generator's operating point held), or why there is none.
+
+    Parameters
+    ----------
+    task : object
+        One item of :func:`~retrofit_control.workflows.grid.contingencies.tasks.contingency_tasks` (the nominal G
+        is its ``G_ref``).
+
+    Returns
+    -------
+    (ContingencyRow, Environment or None)
+        The row without loop verdicts (inadmissible, with its reason, when the environment is ``None``:
+        islanded, no power flow, or a pre-existing grid that is not stable, Definition 2.1) and Ḡ for the
+        nominal G (``task.G_ref``) when admissible.
+    """
+    cut = islanded(task.grid)
+    if cut:
+        shown = ", ".join(map(str, cut[:6])) + (" …" if len(cut) > 6 else "")
+        return ContingencyRow(task.name, task.kind, False, f"islands bus(es) {shown}"), None
+    try:
+        ps = operating_point(task.grid, hold_generator=task.generator, reference=task.nominal)
+    except NumericalError:
+        return ContingencyRow(task.name, task.kind, False, "no power flow solution"), None
+    split = split_at_generator(ps, task.generator, scale=task.scale)
+    G, E = task.G_ref, split.environment
+    dev = max(float(np.max(np.abs(getattr(split.subsystem, k) - getattr(G, k)))) for k in ("A", "B", "L", "W"))
+    comp = float(ps.flow.compensation_power.imag)
+    adm = check_admissible(G, E, raise_error=False)
+    if not adm.admissible:
+        return ContingencyRow(task.name, task.kind, False, f"pre-existing grid unstable (max Re λ = {adm.max_real:.3g})",
+                              compensation=comp, g_deviation=dev), None  # fmt: skip
+    return ContingencyRow(task.name, task.kind, True, compensation=comp, g_deviation=dev), E
+
+
+def judge_contingency(task: ContingencyTask) -> ContingencyRow:
+    """The judge of the study: one contingency (its environment, Definition 2.1, and the three loops), with its
+    standard N−1 beside it.
+
+    Parameters
+    ----------
+    task : ContingencyTask
+        One item of :func:`~retrofit_control.workflows.grid.contingencies.tasks.contingency_tasks`.
+
+    Returns
+    -------
+    ContingencyRow
+    """
+    row, E = contingency_environment(task)
+    row = replace(row, standard=standard_n1(task))
+    if E is None:
+        return row
+    G, (K, S) = task.G_ref, task.controllers
+    return replace(row, retrofit=_verdict(G, E, K), simple=_verdict(G, E, S) if S is not None else None,
+                   none=_verdict(G, E, None))
+
+
+__all__ = [
+    "ContingencyRow",
+    "ContingencyTask",
+    "StandardN1",
+    "Verdict",
+    "contingency_environment",
+    "islanded",
+    "judge_contingency",
+    "standard_n1",
+]

@@ -1,0 +1,85 @@
+"""Several owners on one grid (``retrofit grid operators``): each owner of a generator designs alone, every subset
+of their retrofit controllers is certified together.
+
+:func:`grid_operators` splits the grid at the owners' generators
+(:func:`~retrofit_control.model.power.owners.split_at_generators`), lets each owner design from their own G_i and
+their own model of their own environment (``model``, default the balanced truncation of order 8 of Ḡ_i: the others'
+machines are part of Ḡ_i; H∞, α = :data:`~retrofit_control.workflows.grid.export.GRID_ALPHA`), and measures with
+:func:`~retrofit_control.workflows.operators.network_point` what the several-operator study measures on oscillator
+networks:
+
+* every subset of the retrofit controllers: three-valued stability of the whole grid and ‖T_zd‖∞ (claim A);
+* Ḡ_i unchanged by the others' retrofit controllers (claim B) and each owner's T_{z_i d_i} unchanged by them
+  (claim C: ``claim_c.own_change``, the largest relative change over frequency);
+* the simple controllers u_i = K̂_i(y_i, w_i) for contrast;
+
+and adds the grid's least damped modes without control, with every retrofit and with every simple controller
+(:func:`retrofit_control.analysis.small_signal.loop_modes` on the whole network).  N−1 for the set is not run here
+(each outage would have to hold every owner's operating point; see docs/power-systems.md).
+
+The study's shape (:class:`~retrofit_control.workflows.study.Study`): :mod:`.config` (:class:`OperatorsConfig`,
+:func:`parse_generators`), :mod:`.tasks` (the grid and the owners' buses checked; one task), :mod:`.judge` (the
+designs and every subset: :func:`judge_operators`), :mod:`.results`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+from retrofit_control.workflows.grid.export import GRID_ALPHA
+from retrofit_control.workflows.grid.operators import results, tasks
+from retrofit_control.workflows.grid.operators.config import N_MODES, OperatorsConfig, parse_generators
+from retrofit_control.workflows.grid.operators.judge import OperatorsTask, judge_operators
+from retrofit_control.workflows.parallel import StudyRunner
+from retrofit_control.workflows.study import Study, run_study
+
+#: ``retrofit grid operators`` as a study.
+STUDY = Study("grid operators", OperatorsConfig, tasks.tasks, judge_operators, results.results,
+              "grid_operators_report.write_operators")
+
+
+def grid_operators(
+    source: str | os.PathLike = "ieee68",
+    generators: Sequence[int] = (13, 14, 15, 16),
+    *,
+    model: str = "bt8",
+    alpha: float = GRID_ALPHA,
+    method: str = "hinf",
+    n_modes: int = N_MODES,
+    runner: StudyRunner | None = None,
+) -> dict:
+    """Several owners on one grid (module docstring).
+
+    Parameters
+    ----------
+    source : str, path-like or PowerSystem
+        ``"ieee68"``, a folder of grid CSV files, or the grid at its operating point.
+    generators : sequence of int
+        Bus numbers of the owners' generators (at least two).
+    model : str
+        Each owner's model of their own environment: ``"bt<k>"``, ``"dc<k>"``, ``"static"``, ``"none"``,
+        ``"exact"`` (:func:`~retrofit_control.workflows.operators.operator_model`).
+    alpha : float
+        Control weight of eq. (Jalp).
+    method : {"hinf", "h2"}
+        Synthesis of the module controllers.
+    n_modes : int
+        Least damped oscillatory modes listed per loop.
+    runner : StudyRunner, optional
+        Where the task runs (default: in this process).
+
+    Returns
+    -------
+    dict
+        :func:`~retrofit_control.workflows.operators.network_point`'s keys (``designs``, ``retrofit`` and
+        ``simple`` per subset, ``simple_counts``, ``mixed``, ``claim_b``, ``claim_c``) plus ``grid``,
+        ``buses``, ``closure`` (relative difference of the owners' network to the grid's state matrix),
+        ``modes`` (``no control``, ``retrofit``, ``simple``), ``preexisting_kept``, ``gain`` (per owner: own
+        ‖T_{z_i d_i}‖∞ without control / with the own controller), ``timing``.
+    """
+    config = OperatorsConfig(source, generators, model=model, alpha=alpha, method=method, n_modes=n_modes)
+    return run_study(STUDY, config, runner=runner)
+
+
+__all__ = ["N_MODES", "STUDY", "OperatorsConfig", "OperatorsTask", "grid_operators", "judge_operators", "parse_generators"]
