@@ -32,8 +32,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
 
+    from retrofit_control.analysis.ensemble_table import draw_table as _draw_table
     from retrofit_control.analysis.evaluation import evaluate_loop, evaluate_retrofit
-    from retrofit_control.analysis.prediction import _draw_table
     from retrofit_control.envmodels.reduction import balanced_truncation
     from retrofit_control.linalg.blas import blas_pinned
     from retrofit_control.linalg.modal import clear_cache as clear_modal_cache

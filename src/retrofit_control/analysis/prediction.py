@@ -27,23 +27,26 @@ References
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from retrofit_control import defaults
-from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.analysis.ensemble_table import (
+    PerformancePrediction,
+    column_prediction,
+    draw_table,
+    finite_or_none,
+    verdict_counts,
+)
 from retrofit_control.errors import ParameterError, RetrofitError, SystemTypeError
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.verdicts import STATUSES
 from retrofit_control.model.convert import as_environment, as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.h2 import design_h2
 from retrofit_control.synthesis.hinf import design_hinf
-from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.reduction import gamma_hat
 from retrofit_control.synthesis.retrofit import RetrofitController, retrofit_controller
 
@@ -75,131 +78,6 @@ RULE = (
 )
 
 
-def _quantiles(values: np.ndarray, qs: Sequence[float]) -> np.ndarray:
-    """Empirical quantiles by linear interpolation of the order statistics (numpy's default ``"linear"``),
-    with ``inf`` entries (loops not proven stable) kept: a quantile that interpolates towards one is ``inf``."""
-    x = np.sort(np.asarray(values, dtype=float))
-    if x.size == 0:
-        return np.full(len(qs), np.nan)
-    if np.all(np.isfinite(x)):
-        return np.quantile(x, qs)
-    out = []
-    for q in qs:
-        h = (x.size - 1) * float(q)
-        lo, hi = math.floor(h), math.ceil(h)
-        if lo == hi or not np.isfinite(x[hi]):
-            out.append(x[lo] if lo == hi else np.inf)
-        else:
-            out.append(x[lo] + (h - lo) * (x[hi] - x[lo]))
-    return np.asarray(out, dtype=float)
-
-
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if np.isfinite(x) else None
-
-
-@dataclass(frozen=True)
-class PerformancePrediction:
-    """‖T_zd‖∞ of one retrofit design (or of no control) over an ensemble of environments.
-
-    Attributes
-    ----------
-    label : str
-        The design's label.
-    level : float
-        Credible level of the intervals (e.g. 0.9: the 5 % and 95 % empirical quantiles).
-    samples : numpy.ndarray
-        ‖T_zd‖∞ of the loop with each admissible draw (``inf`` where that loop is not proven stable).
-    no_control : numpy.ndarray
-        ‖T_zd‖∞ of the pre-existing network (no controller) with each admissible draw.
-    draws : numpy.ndarray
-        Indices into the ensemble of the admissible draws (those of ``samples``).
-    preexisting : dict
-        ``{"stable", "unstable", "undecided"}``: verdicts of the pre-existing loop over all draws.
-    loop : dict
-        The same verdicts of the loop with the controller over the admissible draws.
-    excluded : tuple
-        ``(index, verdict, reason)`` of each draw excluded (pre-existing loop not proven stable).
-    """
-
-    label: str
-    level: float
-    samples: np.ndarray
-    no_control: np.ndarray
-    draws: np.ndarray
-    preexisting: dict
-    loop: dict
-    excluded: tuple = field(default=())
-
-    @property
-    def ratios(self) -> np.ndarray:
-        """Retrofit / no-control ‖T_zd‖∞ per admissible draw (below 1: the controller helps)."""
-        return self.samples / self.no_control
-
-    def _q(self, values: np.ndarray) -> tuple[float, float, float]:
-        a = (1.0 - self.level) / 2.0
-        lo, med, hi = _quantiles(values, (a, 0.5, 1.0 - a))
-        return float(med), float(lo), float(hi)
-
-    @property
-    def median(self) -> float:
-        """Median of :attr:`samples` (nan without admissible draws)."""
-        return self._q(self.samples)[0]
-
-    @property
-    def interval(self) -> tuple[float, float]:
-        """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples`."""
-        return self._q(self.samples)[1:]
-
-    @property
-    def low(self) -> float:
-        """Lower end of :attr:`interval`."""
-        return self.interval[0]
-
-    @property
-    def high(self) -> float:
-        """Upper end of :attr:`interval`."""
-        return self.interval[1]
-
-    @property
-    def ratio_median(self) -> float:
-        """Median of :attr:`ratios`."""
-        return self._q(self.ratios)[0]
-
-    @property
-    def ratio_interval(self) -> tuple[float, float]:
-        """``(low, high)`` of :attr:`ratios` at :attr:`level` (the quantiles of the per-draw ratios)."""
-        return self._q(self.ratios)[1:]
-
-    @property
-    def no_control_interval(self) -> tuple[float, float]:
-        """``(low, high)`` of :attr:`no_control` at :attr:`level`."""
-        return self._q(self.no_control)[1:]
-
-    @property
-    def n_draws(self) -> int:
-        """Draws in the ensemble."""
-        return int(sum(self.preexisting.values()))
-
-    @property
-    def n_admissible(self) -> int:
-        """Draws whose pre-existing loop is proven stable (those predicted over)."""
-        return int(self.preexisting["stable"])
-
-    def as_json(self) -> dict:
-        """The numbers, JSON-safe (non-finite values as ``None``), without the per-draw arrays."""
-        med, lo, hi = self._q(self.samples)
-        rmed, rlo, rhi = self._q(self.ratios)
-        nmed, nlo, nhi = self._q(self.no_control)
-        return {
-            "label": self.label, "level": float(self.level), "n_draws": self.n_draws,
-            "n_admissible": self.n_admissible, "preexisting": dict(self.preexisting), "loop": dict(self.loop),
-            "hinf": {"median": _finite_or_none(med), "low": _finite_or_none(lo), "high": _finite_or_none(hi)},
-            "ratio": {"median": _finite_or_none(rmed), "low": _finite_or_none(rlo), "high": _finite_or_none(rhi)},
-            "no_control": {"median": _finite_or_none(nmed), "low": _finite_or_none(nlo), "high": _finite_or_none(nhi)},
-        }  # fmt: skip
-
-
 def _check_level(level) -> float:
     if isinstance(level, bool) or not isinstance(level, int | float | np.floating) or not 0 < float(level) < 1:
         raise ParameterError(f"level must be a number strictly between 0 and 1 (e.g. 0.9), got {level!r}")
@@ -215,62 +93,6 @@ def _as_ensemble(ensemble, G: Subsystem) -> list[Environment]:
     if len(ensemble) == 0:
         raise ParameterError("ensemble is empty; give at least one environment draw")
     return [as_environment(E, subsystem=G) for E in ensemble]
-
-
-def _counts(statuses) -> dict:
-    return {s: int(sum(1 for x in statuses if x == s)) for s in STATUSES}
-
-
-@blas_pinned
-def _draw_table(G: Subsystem, controllers: Sequence[RetrofitController | None], ensemble: Sequence[Environment]):
-    """Per draw: the pre-existing verdict and ‖T_zd‖∞, and each controller's loop verdict and ‖T_zd‖∞.
-
-    The draws are the outer loop, so that the pre-existing network's modal form and verdict (cached per
-    matrix, :func:`~retrofit_control.linalg.modal.cached_modal_form`,
-    :func:`~retrofit_control.linalg.verdicts.network_verdict`) are computed once per draw and shared by the
-    no-control loop and every controller's cascade.  G, each draw and each controller are balanced once.
-    """
-    Gb = G.balanced()
-    ks = [None if K is None else _balanced_controller(K) for K in controllers]
-    n, m = len(ensemble), len(ks)
-    pre_status, pre_reason = [""] * n, [""] * n
-    nc = np.full(n, np.nan)
-    vals = np.full((n, m), np.nan)
-    loop_status = np.full((n, m), "", dtype=object)
-    for i, E in enumerate(ensemble):
-        Eb = E.balanced()
-        pre = evaluate_loop(Gb, Eb, None)
-        pre_status[i], pre_reason[i] = pre.status, pre.reason
-        if not pre.stable:
-            continue
-        nc[i] = pre.hinf
-        for j, K in enumerate(ks):
-            if K is None:
-                vals[i, j], loop_status[i, j] = pre.hinf, pre.status
-                continue
-            lv = evaluate_loop(Gb, Eb, K)
-            vals[i, j], loop_status[i, j] = lv.hinf, lv.status
-    return pre_status, pre_reason, nc, vals, loop_status
-
-
-def _balanced_controller(K: RetrofitController) -> RetrofitController:
-    """The retrofit controller with its K̂ and Ḡ_apx balanced once (as
-    :func:`~retrofit_control.analysis.evaluation.evaluate_loop` balances them; it then reuses them as given)."""
-    khat = K.module_controller
-    model, klti = K.model.balanced(), khat.lti.balanced()
-    if model is K.model and klti is khat.lti:
-        return K
-    return RetrofitController(lti=K.lti, module_controller=ModuleController(lti=klti, method=khat.method), model=model)
-
-
-def _prediction(label, level, pre_status, pre_reason, nc, column, loop_status) -> PerformancePrediction:
-    ok = np.array([s == "stable" for s in pre_status], dtype=bool)
-    idx = np.flatnonzero(ok)
-    excluded = tuple((int(i), pre_status[i], pre_reason[i]) for i in np.flatnonzero(~ok))
-    return PerformancePrediction(
-        label=label, level=level, samples=np.asarray(column[idx], dtype=float), no_control=nc[idx].copy(), draws=idx,
-        preexisting=_counts(pre_status), loop=_counts(loop_status[idx]), excluded=excluded,
-    )  # fmt: skip
 
 
 def _design(G: Subsystem, model: Environment, method: str, alpha: float):
@@ -345,9 +167,9 @@ def predict_performance(
         model = as_environment(controller_or_model, subsystem=G)
         K = retrofit_controller(G, _design(G, model, _check_method(method), alpha), model)
         default = model.name
-    table = _draw_table(G, [K], draws)
+    table = draw_table(G, [K], draws)
     pre_status, pre_reason, nc, vals, loop_status = table
-    return _prediction(label or default, level, pre_status, pre_reason, nc, vals[:, 0], loop_status[:, 0])
+    return column_prediction(label or default, level, pre_status, pre_reason, nc, vals[:, 0], loop_status[:, 0])
 
 
 @dataclass(frozen=True)
@@ -363,7 +185,7 @@ class ModelChoice:
     rows : list of dict
         One per candidate (:meth:`as_json` ``"candidates"``).
     predictions : dict
-        Label → :class:`PerformancePrediction` (candidates whose design failed have none).
+        Label → :class:`~.PerformancePrediction` (candidates whose design failed have none).
     controllers : dict
         Label → the :class:`~retrofit_control.synthesis.retrofit.RetrofitController` designed (``None`` for
         ``"none"``).
@@ -541,7 +363,7 @@ def choose_model(
                         khat = _design(G, model, method, a)
                         K = retrofit_controller(G, khat, model)
                     row["warnings"] = sorted({str(w.message) for w in caught})
-                    row.update(khat_order=int(khat.lti.n_states), gamma_hat=_finite_or_none(gamma_hat(G, khat, model)))
+                    row.update(khat_order=int(khat.lti.n_states), gamma_hat=finite_or_none(gamma_hat(G, khat, model)))
                 except RetrofitError as exc:
                     row["design_error"] = f"{type(exc).__name__}: {exc}"
             else:
@@ -550,11 +372,11 @@ def choose_model(
             if model is None or K is not None:
                 order.append(len(rows) - 1)
                 controllers.append(K)
-    pre_status, pre_reason, nc, vals, loop_status = _draw_table(G, controllers, draws)
+    pre_status, pre_reason, nc, vals, loop_status = draw_table(G, controllers, draws)
     predictions, by_label = {}, {}
     for j, r in enumerate(order):
         row = rows[r]
-        p = _prediction(row["label"], level, pre_status, pre_reason, nc, vals[:, j], loop_status[:, j])
+        p = column_prediction(row["label"], level, pre_status, pre_reason, nc, vals[:, j], loop_status[:, j])
         predictions[row["label"]] = p
         by_label[row["label"]] = controllers[j]
         js = p.as_json()
@@ -571,7 +393,7 @@ def choose_model(
     chosen, reason = _decide(rows, predictions, n_adm, len(draws), tolerance, level, float(min_admissible))
     none_p = predictions[next(r["label"] for r in rows if r["candidate"] == NONE)]
     ens = {"n_draws": len(draws), "n_admissible": n_adm, "admissible_fraction": n_adm / len(draws),
-           "min_admissible": float(min_admissible), "preexisting": _counts(pre_status),
+           "min_admissible": float(min_admissible), "preexisting": verdict_counts(pre_status),
            "no_control": none_p.as_json()["hinf"],
            "excluded": [{"draw": i, "verdict": s, "reason": why} for i, s, why in none_p.excluded]}  # fmt: skip
     return ModelChoice(chosen=chosen, reason=reason, rows=rows, predictions=predictions, controllers=by_label,
@@ -618,7 +440,6 @@ __all__ = [
     "STATIC",
     "TOLERANCE",
     "ModelChoice",
-    "PerformancePrediction",
     "choose_model",
     "predict_performance",
 ]
