@@ -6,7 +6,7 @@
 1. the posterior of the environment: the kernel-regularized impulse-response estimate of v − D₀w
    (:func:`~retrofit_control.envmodels.identification.kernel.kernel_impulse_response`, TC kernel,
    hyperparameters and noise variance by marginal likelihood [Chen2012]_) and its Gaussian posterior;
-2. a *structured* ensemble from it (:class:`KernelEnsemble`, :func:`kernel_ensemble`): the posterior mean is
+2. a *structured* ensemble from it (:class:`~.KernelEnsemble`, :func:`~.kernel_ensemble`): the posterior mean is
    realized by ERA at the largest basis order whose realization is stable and, with the DC constraint the
    data support, gives an admissible pre-existing network G ∘ Ḡ (Definition 2.1); the poles (A, B) of that
    realization are the basis, and every posterior draw of the impulse response is projected on it (C by least
@@ -44,313 +44,35 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from retrofit_control import defaults
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.analysis.prediction import LEVEL, MIN_ADMISSIBLE, TOLERANCE, choose_model
 from retrofit_control.envmodels.identification import as_experiments, generate_data, identify_environment
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
-from retrofit_control.envmodels.identification.kernel import (
-    KERNELS,
-    KernelEstimate,
-    default_horizon,
-    kernel_impulse_response,
-)
+from retrofit_control.envmodels.identification.kernel import KernelEstimate, default_horizon
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
 from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.convert import as_subsystem
-from retrofit_control.model.systems import Environment, Subsystem
+from retrofit_control.model.systems import Environment
+from retrofit_control.workflows.posterior_ensemble import BASIS_ORDERS as BASIS_ORDERS
+from retrofit_control.workflows.posterior_ensemble import DC_CONSTRAINTS as DC_CONSTRAINTS
+from retrofit_control.workflows.posterior_ensemble import DC_Z as DC_Z
+from retrofit_control.workflows.posterior_ensemble import Basis as Basis
+from retrofit_control.workflows.posterior_ensemble import KernelEnsemble as KernelEnsemble
+from retrofit_control.workflows.posterior_ensemble import era_markov, kernel_ensemble
 
 #: Orders of the identified candidate models.
 ORDERS = (4, 8, 12)
-#: Posterior draws, and the largest basis order of the ensemble (:data:`BASIS_ORDERS` up to it are tried).
+#: Posterior draws, and the largest basis order of the ensemble (:data:`~.BASIS_ORDERS` up to it are tried).
 N_DRAWS, DRAW_ORDER = 100, 24
-#: Basis orders tried for the ensemble, largest first: stand-ins for the truth richer than the candidates they
-#: judge (orders up to 12).
-BASIS_ORDERS = (24, 20, 16, 12)
 #: Default FIR length of the kernel estimate in seconds (None: the kernel estimator's default, 30 s).
 FIR_SECONDS = None
 #: The identification methods of the candidates (the kernel's come from the estimate already made).
 CANDIDATE_METHODS = ("era", "n4sid", "iv")
-#: Settings of ``dc_constraint``: "auto" imposes momentum conservation when the posterior of the DC gain does
-#: not reject zero row and column sums at :data:`DC_Z` standard deviations.
-DC_CONSTRAINTS = ("auto", "momentum", None)
-DC_Z = 3.0
-
-
-def _era(H: np.ndarray, order: int, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kung's ERA on Markov parameters H (L + 1, dim v, dim w), H[0] = D: the balanced (Ad, Bd, C) of ``order``.
-
-    The Hankel matrix of ``rows`` block rows and columns of H[1:], its thin SVD, Ad = Σ^(−1/2) Uᵀ H↑ V Σ^(−1/2).
-    """
-    q, m = H.shape[1], H.shape[2]
-    H0 = np.block([[H[i + j + 1] for j in range(rows)] for i in range(rows)])
-    H1 = np.block([[H[i + j + 2] for j in range(rows)] for i in range(rows)])
-    U, s, Vt = sla.svd(H0, full_matrices=False, lapack_driver="gesvd")
-    r = int(min(order, int(np.sum(s > s[0] * 1e-12)) if s.size and s[0] > 0 else 0))
-    if r < 1:
-        raise IdentificationError("the kernel posterior mean is zero: no response of v to w in the data")
-    U, s, Vt = U[:, :r], s[:r], Vt[:r]
-    si = 1.0 / np.sqrt(s)
-    Ad = si[:, None] * (U.T @ H1 @ Vt.T) * si[None, :]
-    return Ad, (np.sqrt(s)[:, None] * Vt)[:, :m], (U * np.sqrt(s)[None, :])[:q]
-
-
-@dataclass(frozen=True, eq=False)
-class Basis:
-    """One basis of modes: the posterior mean's ERA realization at one order (see :class:`KernelEnsemble`).
-
-    Attributes
-    ----------
-    order : int
-        Discrete order (the continuous-time basis may have fewer states, see ``dropped``).
-    Ad, Bd : numpy.ndarray
-        The discrete poles and input map.
-    A, B, T : numpy.ndarray
-        The continuous-time equivalent under the hold: an environment is (A, B, C T, D₀).
-    pinv : numpy.ndarray
-        The least-squares map from Markov parameters (dim v × dim w·n_lags) to C.
-    dropped : int
-        Modes without a continuous-time equivalent removed.
-    """
-
-    order: int
-    Ad: np.ndarray
-    Bd: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    T: np.ndarray
-    pinv: np.ndarray
-    dropped: int = 0
-
-
-@dataclass(frozen=True, eq=False)
-class KernelEnsemble:
-    """Posterior draws of the environment on bases of the posterior mean's modes (see the module docstring).
-
-    Every accepted basis order (stable and admissible posterior mean) carries an equal share of the draws:
-    the ensemble averages over the basis order, so that the spread of the prediction includes the error of
-    the reduced structure and not only that of the coefficients on one basis.
-
-    Attributes
-    ----------
-    estimate : KernelEstimate
-        The kernel estimate of v − D₀w and its posterior.
-    bases : tuple of Basis
-        The accepted bases, largest order first.
-    feedthrough : numpy.ndarray
-        D₀.
-    dc_constraint : str or None
-        ``"momentum"`` when imposed on every draw (and candidate).
-    dc_test : dict
-        The momentum test on the posterior of the DC gain (z-scores of the row and column sums).
-    tried : list of dict
-        The basis orders tried and why each was accepted or rejected.
-    """
-
-    estimate: KernelEstimate
-    bases: tuple
-    feedthrough: np.ndarray
-    dc_constraint: str | None
-    dc_test: dict
-    tried: list
-
-    @property
-    def order(self) -> int:
-        """The largest accepted basis order."""
-        return int(self.bases[0].order)
-
-    def environment(self, markov: np.ndarray, name: str, basis: int = 0) -> Environment:
-        """The environment of one impulse response projected on a basis.
-
-        Parameters
-        ----------
-        markov : numpy.ndarray
-            Markov parameters, shape (n_lags + 1, dim v, dim w) (lag 0 is ignored: D = D₀).
-        name : str
-            Name of the environment.
-        basis : int
-            Index into :attr:`bases`.
-        """
-        bs = self.bases[int(basis)]
-        L = self.estimate.n_lags
-        Hd = np.concatenate([markov[k] for k in range(1, L + 1)], axis=1)  # dim v × dim w·L
-        C = Hd @ bs.pinv
-        E = Environment(bs.A, bs.B, C @ bs.T, self.feedthrough.copy(), name=name)
-        return impose_dc_constraint(E, self.dc_constraint) if self.dc_constraint else E
-
-    @property
-    def mean(self) -> Environment:
-        """The posterior mean projected on the largest basis."""
-        return self.environment(self.estimate.markov, f"kernel posterior mean on the order-{self.order} basis")
-
-    def environments(self, n: int, rng) -> list[Environment]:
-        """``n`` environments from posterior draws of the impulse response, draw i on basis i mod (number of bases).
-
-        Parameters
-        ----------
-        n : int
-            Number of draws.
-        rng : numpy.random.Generator or int
-            Source of the draws.
-        """
-        draws = self.estimate.sample_markov(int(n), rng)
-        k = len(self.bases)
-        return [self.environment(H, f"posterior draw {i} (order-{self.bases[i % k].order} basis)", i % k)
-                for i, H in enumerate(draws)]  # fmt: skip
-
-
-def _markov_basis(Ad: np.ndarray, Bd: np.ndarray, L: int) -> np.ndarray:
-    """[Bd, Ad Bd, …, Ad^(L−1) Bd] (order × dim w·L): h_k = C Ad^(k−1) Bd is linear in C on it."""
-    cols, X = [], Bd.copy()
-    for _ in range(L):
-        cols.append(X)
-        X = Ad @ X
-    return np.hstack(cols)
-
-
-def _dc_test(est: KernelEstimate, n: int, rng) -> dict:
-    """Momentum test on the posterior of the FIR's DC gain D₀ + Σ_k h_k: z-scores of its row and column sums."""
-    q, m = est.shape
-    if q != m:
-        return {"applicable": False, "reason": "dim v ≠ dim w"}
-    draws = est.sample_markov(max(int(n), 50), rng)
-    G0 = draws.sum(axis=1)  # (n, q, m): lag 0 is D₀
-    sums = np.concatenate([G0.sum(axis=1), G0.sum(axis=2)], axis=1)  # column sums, row sums
-    mean, std = sums.mean(axis=0), sums.std(axis=0, ddof=1)
-    z = np.abs(mean) / np.maximum(std, 1e-300)
-    return {"applicable": True, "max_z": float(np.max(z)), "threshold": DC_Z, "consistent": bool(np.max(z) <= DC_Z),
-            "relative_residual": float(np.max(np.abs(mean)) / max(float(np.max(np.abs(G0.mean(axis=0)))), 1e-300))}
-
-
-def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem | None = None, kernel: str = "tc",
-                    n_lags: int | None = None, basis_orders=BASIS_ORDERS, max_order: int | None = None,
-                    dc_constraint: str | None = "auto", hold: str = "foh", seed: int = 0,
-                    estimate: KernelEstimate | None = None) -> KernelEnsemble:  # fmt: skip
-    """The kernel posterior of v − D₀w and its ensemble on a basis of the posterior mean's modes.
-
-    A basis order of ``basis_orders`` (at most ``max_order``) is accepted when the ERA realization of the
-    posterior mean is stable in continuous time and, when ``subsystem`` is given, makes the pre-existing
-    network G ∘ Ḡ_mean proven stable (the truth is admissible, Definition 2.1, so a basis that cannot carry an
-    admissible posterior mean is rejected); every accepted order is a basis of the ensemble.  Decided from
-    the data and G alone.
-
-    Parameters
-    ----------
-    w, v : array_like or list of array_like
-        Records (N, dim w), (N, dim v), or lists for several experiments.
-    dt : float
-        Sample time (s).
-    feedthrough : array, optional
-        The known D₀ (default zero).
-    subsystem : Subsystem, optional
-        G, for the admissibility of the posterior mean.
-    kernel : {"tc", "dc", "ss"}
-        Prior of the estimate.
-    n_lags : int, optional
-        FIR length in samples (default the estimator's, 30 s).
-    basis_orders : sequence of int
-        Basis orders tried, largest first.
-    max_order : int, optional
-        Cap of the basis order (the cap itself when no order of ``basis_orders`` is below it).
-    dc_constraint : {"auto", "momentum", None}
-        ``"auto"``: momentum conservation when the posterior of the FIR's DC gain is consistent with zero row
-        and column sums (:data:`DC_Z` standard deviations); ``"momentum"``: always; ``None``: never.  (Imposing
-        momentum whenever it makes the posterior mean admissible was tried and rejected: on the 68-bus split at
-        generator 9, whose w = (δ, E) does not conserve momentum, it gave confident, wrong predictions and a
-        choice 1.135 times worse than no control.)
-    hold : {"foh", "zoh"}
-        Intersample behaviour for the continuous-time conversion.
-    seed : int
-        Seed of the draws of the DC test.
-    estimate : KernelEstimate, optional
-        An estimate already made from these records (skips the estimation).
-
-    Returns
-    -------
-    KernelEnsemble
-
-    Raises
-    ------
-    ParameterError
-        Unknown kernel or ``dc_constraint``.
-    IdentificationError
-        No basis order gives a stable (and admissible) posterior mean.
-    """
-    if kernel not in KERNELS:
-        raise ParameterError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
-    if dc_constraint not in DC_CONSTRAINTS:
-        raise ParameterError(f"dc_constraint must be 'auto', 'momentum' or None, got {dc_constraint!r}")
-    exps, dt = as_experiments(w, v, dt)
-    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
-    est = estimate if estimate is not None else kernel_impulse_response(
-        [a for a, _ in exps], [b for _, b in exps], dt, kernel=kernel, n_lags=n_lags, feedthrough=D0)
-    test = _dc_test(est, 200, np.random.default_rng(seed))
-    if dc_constraint == "auto":
-        dcc = "momentum" if test.get("consistent") else None
-    else:
-        dcc = dc_constraint
-    if dcc == "momentum" and q != m:
-        raise ParameterError("dc_constraint='momentum' needs as many v as w signals; use None")
-    G = as_subsystem(subsystem) if subsystem is not None else None
-    bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test)
-    if not bases:
-        raise IdentificationError(
-            "no basis order gives a stable" + (" and admissible" if G is not None else "") + " posterior mean ("
-            + "; ".join(f"{t['order']}: {t['reason']}" for t in tried) + "); record longer or with more excitation"
-        )
-    return KernelEnsemble(estimate=est, bases=tuple(bases), feedthrough=D0, dc_constraint=dcc, dc_test=test,
-                          tried=tried)
-
-
-def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: np.ndarray, test: dict):
-    """The accepted bases (stable, and admissible with G) of ``basis_orders`` and the record of every try."""
-    q, m = est.shape
-    dt = est.dt
-    L = est.n_lags
-    tried, bases = [], []
-    cap = int(max_order) if max_order is not None else max(basis_orders)
-    for r in sorted({int(x) for x in basis_orders if int(x) <= cap} or {cap}, reverse=True):
-        rows = min(default_horizon(L, r, min(q, m)), (L - 1) // 2)
-        Ad, Bd, _ = _era(est.markov, r, rows)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                A, B, T, _, dropped = discrete_to_continuous(Ad, Bd, np.eye(Ad.shape[0]), np.zeros((Ad.shape[0], m)),
-                                                             dt, hold=hold)  # fmt: skip
-            except (RetrofitError, np.linalg.LinAlgError, ValueError) as exc:
-                tried.append({"order": r, "accepted": False, "reason": f"no continuous-time basis ({exc})"})
-                continue
-        if A.shape[0] == 0:
-            tried.append({"order": r, "accepted": False, "reason": "every mode dropped"})
-            continue
-        sa = spectral_abscissa(A)
-        if not sa < 0:
-            tried.append({"order": r, "accepted": False, "reason": f"posterior mean unstable (max Re λ = {sa:.3g})"})
-            continue
-        bs = Basis(order=r, Ad=Ad, Bd=Bd, A=A, B=B, T=T, pinv=np.linalg.pinv(_markov_basis(Ad, Bd, L), rcond=1e-10),
-                   dropped=int(dropped))  # fmt: skip
-        one = KernelEnsemble(estimate=est, bases=(bs,), feedthrough=D0, dc_constraint=dcc, dc_test=test, tried=[])
-        if G is not None:
-            try:
-                pre = evaluate_loop(G, one.mean, None)
-                status = pre.status if not pre.stable else "stable"
-            except RetrofitError as exc:  # e.g. a DC gain the constraint cannot adjust
-                status = f"not evaluated ({exc})"
-            if status != "stable":
-                tried.append({"order": r, "accepted": False,
-                              "reason": f"pre-existing network with the posterior mean {status}"})
-                continue
-        tried.append({"order": r, "accepted": True, "reason": "stable" + (" and admissible" if G is not None else "")})
-        bases.append(bs)
-    return bases, tried
 
 
 def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> tuple[list, list]:
@@ -372,7 +94,7 @@ def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> 
     for n in orders:  # what identify_environment(method="kernel", order=n) realizes, from the same estimate
         try:
             rows = default_horizon(est.n_lags, int(n), min(q, m))
-            Ad, Bd, C = _era(est.markov, int(n), min(rows, (est.n_lags - 1) // 2))
+            Ad, Bd, C = era_markov(est.markov, int(n), min(rows, (est.n_lags - 1) // 2))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 A, B, C, _, _ = discrete_to_continuous(Ad, Bd, C, np.zeros((q, m)), est.dt, hold="foh")
@@ -429,10 +151,10 @@ def identification_choice(
     n_draws : int
         Size of the posterior ensemble (before the admissibility filter).
     draw_order : int
-        Largest basis order of the ensemble (:func:`kernel_ensemble`).
+        Largest basis order of the ensemble (:func:`~.kernel_ensemble`).
     dc_constraint : {"auto", "momentum", None}
         Momentum conservation of the DC gain on every draw and candidate: ``"auto"`` when the posterior of
-        the DC gain supports it (:func:`kernel_ensemble`).
+        the DC gain supports it (:func:`~.kernel_ensemble`).
     level, tolerance : float
         Of :func:`~retrofit_control.analysis.prediction.choose_model`.
     seed : int
@@ -461,7 +183,7 @@ def identification_choice(
         Bad ``n_draws``, ``draw_order``, ``fir_seconds``, ``dc_constraint``, or records whose dimensions are not
         the subsystem's dim w, dim v.
     IdentificationError
-        No basis order gives a stable, admissible posterior mean (:func:`kernel_ensemble`): nothing is
+        No basis order gives a stable, admissible posterior mean (:func:`~.kernel_ensemble`): nothing is
         predicted, install no controller.
     """
     t0 = time.perf_counter()
@@ -645,7 +367,7 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
     paper_alpha, grid_alpha : float
         Control weights (the grid's as in ``retrofit grid export``).
     dc_constraint_paper, dc_constraint_grid : {"auto", "momentum", None}
-        The DC constraint on the paper network's and the grid's draws and candidates (:func:`kernel_ensemble`).
+        The DC constraint on the paper network's and the grid's draws and candidates (:func:`~.kernel_ensemble`).
     progress : callable, optional
         Called with each finished case (e.g. to save partial results).
     **kw
@@ -684,15 +406,11 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
 
 
 __all__ = [
-    "BASIS_ORDERS",
     "DRAW_ORDER",
     "FIR_SECONDS",
     "N_DRAWS",
     "ORDERS",
-    "Basis",
-    "KernelEnsemble",
     "identification_choice",
-    "kernel_ensemble",
     "summarize_validation",
     "validate_choice",
     "validation_case",
