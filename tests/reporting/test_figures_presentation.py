@@ -1,11 +1,12 @@
-"""Figures and reports read as a paper's: PNG at 200 dpi with a PDF beside it, axis labels on every panel,
-mathtext symbols, tick labels that do not overlap; output files 0644; a quick run says it is one."""
+"""Figures and reports read as a paper's: PNG at 200 dpi with a PDF beside it (on request), axis labels on every
+panel, mathtext symbols, tick labels that do not overlap; output files 0644; a quick run says it is one."""
 
 from __future__ import annotations
 
 import os
 import re
 from dataclasses import asdict
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -14,9 +15,8 @@ from PIL import Image
 from retrofit_control import cli
 from retrofit_control.reporting import design_figures, figures, identification_figures, plotting
 from retrofit_control.reporting.report import CLAIM_NAMES, is_paper_grid, render_report, summary_line
-from retrofit_control.workflows import sweep
-from retrofit_control.workflows.sweep import run_experiments
-from retrofit_control.workflows.sweep_config import SweepConfig
+from retrofit_control.workflows import reproduce
+from retrofit_control.workflows.reproduce import SweepConfig, run_experiments
 
 CASE = str(Path(__file__).resolve().parents[2] / "examples" / "oscillator" / "case.toml")
 #: Symbols that must be typeset as mathtext ($…$), not written as plain text.
@@ -101,7 +101,7 @@ def written(results, tmp_path_factory):
         with pytest.MonkeyPatch.context() as mp:
             for module in (figures, identification_figures):
                 mp.setattr(module, "save_figure", _checking(seen))
-            names = figures.write_all(results, folder)
+            names = figures.write_all(results, folder, pdf=True)
     finally:
         os.umask(old)
     return folder, names, seen
@@ -135,8 +135,8 @@ def test_design_figures(tmp_path, monkeypatch, umask_022, capsys):
 @pytest.mark.slow
 def test_quick_runs_say_so(results, tmp_path, monkeypatch, capsys, umask_022):
     assert not is_paper_grid(results)
-    md = render_report(results, ["fig4a.png"])
-    assert "Quick grid, not the paper's verdicts" in md and "* fig4a.pdf" in md and "](fig4a.pdf)" not in md
+    md = render_report(results, ["fig4a.png", "fig4a.pdf"])
+    assert "Quick grid, not the paper's verdicts" in md and "* fig4a.png\n* fig4a.pdf" in md and "](fig4a.pdf)" not in md
     full = {**results, "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(SweepConfig()).items()}}
     assert is_paper_grid(full) and "Quick grid" not in render_report(full, [])
     line = summary_line(results)
@@ -144,10 +144,11 @@ def test_quick_runs_say_so(results, tmp_path, monkeypatch, capsys, umask_022):
     ids = [c["id"] for c in results["claims"] + results["identification"]["claims"]]
     assert all(CLAIM_NAMES[i] in line for i in ids) and not any(f"{i}:" in line for i in ids if "_" in i)
     # the CLI prints that line and writes every file 0644
-    monkeypatch.setattr(sweep, "run_experiments", lambda *a, **k: results)
-    monkeypatch.setattr(figures, "write_all", lambda res, folder: figures.fig7(res, folder) + figures.fig8(res, folder))
+    monkeypatch.setattr(reproduce, "run_experiments", lambda *a, **k: results)
+    units = lambda res: [(1.0, partial(figures.fig7, res)), (2.0, partial(figures.fig8, res))]  # noqa: E731
+    monkeypatch.setattr(figures, "figure_units", units)
     out = tmp_path / "r"
-    assert cli.main(["reproduce", "--quick", "--out", str(out)]) == 0
+    assert cli.main(["reproduce", "--quick", "--pdf", "--out", str(out), "--jobs", "2"]) == 0
     printed = capsys.readouterr().out
     assert "claims (quick grid, not the paper's verdicts): retrofit always stable: holds" in printed
     files = sorted(p.name for p in out.iterdir())

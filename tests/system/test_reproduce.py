@@ -1,4 +1,4 @@
-"""`retrofit reproduce` (issue 3): the sweep, its files, figures and claims.
+"""`retrofit reproduce`: the sweep, its files, figures and claims.
 
 Reference values of the network itself are in tests/system/test_paper_network.py.
 """
@@ -16,10 +16,9 @@ import pytest
 from retrofit_control.cli import main
 from retrofit_control.reporting import figures
 from retrofit_control.reporting.report import render_report, results_csv, results_json
-from retrofit_control.workflows.claims import identification_claims, judge_claims
+from retrofit_control.workflows import reproduce
+from retrofit_control.workflows.reproduce import SweepConfig, identification_claims, judge_claims, run_experiments
 from retrofit_control.workflows.results import CSV_COLUMNS
-from retrofit_control.workflows.sweep import run_experiments
-from retrofit_control.workflows.sweep_config import SweepConfig
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -152,7 +151,7 @@ def test_every_retrofit_case_stable_and_bounds_hold(tiny):
 def test_no_model_design_is_shared_across_kc(tiny):
     none = [r for r in tiny["performance"] if r["model"] == "none"]
     assert len({r["design_gamma"] for r in none}) == 1
-    assert none[0]["j_alpha"] == pytest.approx(0.93, abs=0.01)  # issue 3 reference
+    assert none[0]["j_alpha"] == pytest.approx(0.93, abs=0.01)  # the reference value of the original report
 
 
 def test_reference_values_in_sweep(tiny):
@@ -267,3 +266,39 @@ def test_jobs_do_not_change_numbers():
         return {k: data[k] for k in ("performance", "modeling_error", "sensitivity", "claims", "dc_check")}
 
     assert numbers(run_experiments(cfg, jobs=1)) == numbers(run_experiments(cfg, jobs=2))
+
+
+def _tiny_units(results):
+    """Two small figures through the real writer (save_figure, its formats), instead of the reproduction's 13."""
+    from retrofit_control.reporting.plotting import plt, save_figure
+
+    def draw(name, folder):
+        fig, ax = plt.subplots(figsize=(2, 2))
+        ax.plot([0, 1], [0, len(name)])
+        return [save_figure(fig, folder, name)]
+
+    return [(1.0, lambda folder: draw("fig7.png", folder)), (2.0, lambda folder: draw("fig8.png", folder))]
+
+
+def test_pdf_only_on_request_and_a_folder_with_old_pdfs_is_replaced(tmp_path, monkeypatch, capsys):
+    res = run_experiments(_small_config(kcs=(1.0,), models=("none",)))
+    monkeypatch.setattr(reproduce, "run_experiments", lambda *a, **k: res)
+    monkeypatch.setattr(figures, "figure_units", _tiny_units)
+    out = tmp_path / "r"
+    out.mkdir()
+    for old in ("fig4a.pdf", "fig4a.png", "identification_stress.pdf", "results.json"):  # an older run's files
+        (out / old).write_bytes(b"old")
+    assert main(["reproduce", "--quick", "--out", str(out), "--jobs", "2"]) == 0
+    files = sorted(p.name for p in out.iterdir())
+    assert files == ["fig7.png", "fig8.png", "report.md", "results.csv", "results.json"]
+    printed = capsys.readouterr().out
+    assert f"wrote {len(files)} files" in printed
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "* fig8.png" in report and ".pdf" not in report
+    assert main(["reproduce", "--quick", "--pdf", "--out", str(out)]) == 0
+    files = sorted(p.name for p in out.iterdir())
+    assert files == ["fig7.pdf", "fig7.png", "fig8.pdf", "fig8.png", "report.md", "results.csv", "results.json"]
+    assert (out / "fig8.pdf").read_bytes().startswith(b"%PDF")
+    assert f"wrote {len(files)} files" in capsys.readouterr().out
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "* fig8.png\n* fig8.pdf" in report and "](fig8.pdf)" not in report and "--pdf" in report

@@ -1,8 +1,9 @@
 """``retrofit reproduce``: every experiment of Sections 2.3 and 4 into one folder.
 
-Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc, identification_*; PNG and PDF), ``results.json``,
-``results.csv`` and ``report.md`` atomically (:func:`retrofit_control.files.atomic.staged_directory`: the
-output folder is replaced whole, and an existing one may hold only files of
+Writes the figures (fig4*, fig7*, fig8*, fig9*, fig_dc, identification_*; PNG, and PDF with ``--pdf``;
+drawn in ``--jobs`` processes at once), ``results.json``, ``results.csv`` and ``report.md`` atomically
+(:func:`retrofit_control.files.atomic.staged_directory`: the output folder is replaced whole, and an existing
+one may hold only files of
 :data:`~retrofit_control.reporting.report.REPRODUCE_FILES`), then one line with the claims' verdicts
 (marked as a quick grid with ``--quick``).  ``--subsystem-edges 1-2,2-3,…`` and ``--environment`` run the same
 reproduction on another network (the paper's Fig. 3 is missing; :mod:`retrofit_control.model.topologies`).
@@ -34,6 +35,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--quick", action="store_true", help="k_c ∈ {1, 4, 10}, both α, the four paper models, quick identification study"
     )
+    p.add_argument("--pdf", action="store_true", help="also write every figure as PDF (default: PNG only)")
     add_study_options(p)
     p.add_argument(
         "--subsystem-edges",
@@ -63,20 +65,18 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (0).
     """
-    from retrofit_control.files.atomic import atomic_write_text
     from retrofit_control.model.topologies import edges_string, parse_environment, parse_subsystem_edges
-    from retrofit_control.reporting import figures
-    from retrofit_control.reporting.plotting import companion_files
-    from retrofit_control.reporting.report import REPRODUCE_FILES, render_report, results_csv, results_json, summary_line
-    from retrofit_control.workflows.sweep import run_experiments
-    from retrofit_control.workflows.sweep_config import SweepConfig
+    from retrofit_control.reporting.report import REPRODUCE_FILES, summary_line, write_reproduction
+    from retrofit_control.workflows.parallel import check_jobs
+    from retrofit_control.workflows.reproduce import SweepConfig, run_experiments
 
     network = {"environment": getattr(args, "environment", None) or "grid"}
     if getattr(args, "subsystem_edges", None):
         network["subsystem_edges"] = parse_subsystem_edges(args.subsystem_edges)
     parse_environment(network["environment"])
     cfg = SweepConfig.quick(**network) if args.quick else SweepConfig(**network)
-    command = "retrofit reproduce" + (" --quick" if args.quick else "") + f" --out {args.out}"
+    command = "retrofit reproduce" + (" --quick" if args.quick else "") + (" --pdf" if args.pdf else "")
+    command += f" --out {args.out}"
     if args.jobs != 1:
         command += f" --jobs {args.jobs}"
     if "subsystem_edges" in network:
@@ -85,15 +85,12 @@ def run(args: argparse.Namespace) -> int:
         command += f" --environment {network['environment']}"
 
     def write(results: dict, stage) -> list:
-        names = figures.write_all(results, stage)
-        atomic_write_text(stage / "results.json", results_json(results))
-        atomic_write_text(stage / "results.csv", results_csv(results))
-        atomic_write_text(stage / "report.md", render_report(results, names, command))
-        return names
+        jobs = check_jobs(args.jobs, name="--jobs") if getattr(args, "scheduler", None) is None else 1
+        return write_reproduction(results, stage, command=command, pdf=args.pdf, jobs=jobs)
 
     def summary(results: dict, names) -> str:
-        n_files = len(companion_files(names)) + 3
-        return f"wrote {n_files} files to {args.out} in {results['timing']['total_seconds']:.1f} s; {summary_line(results)}"
+        seconds = results["timing"]["total_seconds"]
+        return f"wrote {len(names)} files to {args.out} in {seconds:.1f} s; {summary_line(results)}"
 
     run_study_verb(
         args, desc="reproduce", unit="point", owned=REPRODUCE_FILES, write=write, summary=summary,

@@ -1,22 +1,26 @@
-"""Figures of the reproduction (PNG at 200 dpi and PDF, matplotlib Agg), laid out like the paper's Figs. 4, 7, 8, 9.
+"""Figures of the reproduction (PNG at 200 dpi, PDF on request; matplotlib Agg), laid out like the paper's Figs. 4-9.
 
-Every function takes the plain results of :func:`retrofit_control.workflows.sweep.run_experiments` and a
-target folder, writes each figure there as PNG and PDF (atomically, :func:`~retrofit_control.reporting.plotting.save_figure`)
-and returns the PNG names.  Every panel has its axis labels (with units where the quantity has one) in
-mathtext.  Unstable cases are never plotted as numbers: they are marked with an ``x`` at the top edge of
-the axes, labelled "unstable".
+Every function takes the plain results of :func:`retrofit_control.workflows.reproduce.run_experiments` and a
+target folder, writes each figure there as PNG (and PDF when asked, atomically,
+:func:`~retrofit_control.reporting.plotting.save_figure`) and returns the PNG names.  :func:`write_all`
+draws them all, each figure in its own worker process when given ``jobs`` (the figures are independent).
+Every panel has its axis labels (with units where the quantity has one) in mathtext.  Unstable cases are
+never plotted as numbers: they are marked with an ``x`` at the top edge of the axes, labelled "unstable".
 """
 
 from __future__ import annotations
 
+import multiprocessing
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 from matplotlib.transforms import blended_transform_factory
 
 from retrofit_control.reporting.identification_figures import identification_figures
-from retrofit_control.reporting.plotting import TEX, plt, save_figure
-from retrofit_control.workflows.sweep_config import FIG9_MODELS, PAPER_MODELS
+from retrofit_control.reporting.plotting import TEX, VECTOR_FORMATS, figure_formats, plt, save_figure
+from retrofit_control.workflows.reproduce.config import FIG9_MODELS, PAPER_MODELS
 
 MODEL_TITLES = {"none": "no model", "static": "static model", "bt2": "2-dim model", "bt8": "8-dim model"}
 
@@ -100,7 +104,7 @@ def fig4(results: dict, folder: Path) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
     folder : Path
         Target folder.
     """
@@ -118,7 +122,7 @@ def fig9(results: dict, folder: Path) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
     folder : Path
         Target folder.
     """
@@ -138,7 +142,7 @@ def fig7(results: dict, folder: Path) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
     folder : Path
         Target folder.
     """
@@ -195,7 +199,7 @@ def fig8(results: dict, folder: Path, models=PAPER_MODELS, name: str = "fig8.png
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
     folder : Path
         Target folder.
     models : tuple of str
@@ -231,7 +235,7 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
     folder : Path
         Target folder.
     """
@@ -254,26 +258,94 @@ def fig_dc(results: dict, folder: Path) -> list[str]:
     return [save_figure(fig, folder, "fig_dc.png")]
 
 
-def write_all(results: dict, folder: Path) -> list[str]:
-    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the file names.
+def _fig4_one(results: dict, folder: Path, index: int) -> list[str]:
+    rs = sorted([r for r in results["responses"] if r["model"] == "none"], key=lambda r: r["kc"])
+    if index >= len(rs):
+        return []
+    r, letter = rs[index], "abc"[index]
+    title = f"Fig. 4({letter}): {TEX['kc']} = {r['kc']:g}, {TEX['alpha']} = 0.2, no model"
+    return [impulse_figure(r, folder, f"fig4{letter}.png", title)]
+
+
+def _fig9_one(results: dict, folder: Path, index: int) -> list[str]:
+    by = {r["model"]: r for r in results["responses"] if r["model"] != "none"}
+    m = FIG9_MODELS[index]
+    if m not in by:
+        return []
+    title = f"Fig. 9({'abc'[index]}): {TEX['kc']} = 10, {TEX['alpha']} = 0.2, {_title(m)}"
+    return [impulse_figure(by[m], folder, f"fig9{'abc'[index]}.png", title)]
+
+
+def figure_units(results: dict) -> list[tuple[float, Callable[[Path], list[str]]]]:
+    """The independent drawing units of :func:`write_all`, in the order of its names: (relative cost, draw).
+
+    One unit per figure (the identification study's three figures are one unit); ``draw(folder)`` writes it and
+    returns its PNG names.
 
     Parameters
     ----------
     results : dict
-        From :func:`~retrofit_control.workflows.sweep.run_experiments`.
-    folder : Path
-        Target folder (each figure as PNG and PDF).
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
+
+    Returns
+    -------
+    list of (float, callable)
     """
-    folder = Path(folder)
-    names = []
-    names += fig4(results, folder)
-    names += fig7(results, folder)
-    names += fig8(results, folder)
+    units: list[tuple[float, Callable[[Path], list[str]]]] = []
+    units += [(2.0, partial(_fig4_one, results, index=i)) for i in range(3)]
+    units.append((1.5, partial(fig7, results)))
+    units.append((3.0, partial(fig8, results)))
     extra = [m for m in dict.fromkeys(r["model"] for r in results["performance"]) if m not in PAPER_MODELS]
     if extra:
-        names += fig8(results, folder, models=tuple(extra), name="fig8_extra.png")
-    names += fig9(results, folder)
-    names += fig_dc(results, folder)
+        units.append((1.5, partial(fig8, results, models=tuple(extra), name="fig8_extra.png")))
+    units += [(2.0, partial(_fig9_one, results, index=i)) for i in range(len(FIG9_MODELS))]
+    units.append((1.5, partial(fig_dc, results)))
     if results.get("identification"):
-        names += identification_figures(results["identification"], folder)
-    return names
+        units.append((4.0, partial(identification_figures, results["identification"])))
+    return units
+
+
+#: The units of the figures being drawn by :func:`write_all` (read by its forked workers).
+_PENDING: list = []
+
+
+def _draw(index: int) -> list[str]:
+    draw, folder, vector = _PENDING[index]
+    with figure_formats(vector):
+        return draw(folder)
+
+
+def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) -> list[str]:
+    """Write every figure into ``folder`` (with the identification study's, when it ran); returns the PNG names.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.reproduce.run_experiments`.
+    folder : Path
+        Target folder.
+    pdf : bool
+        Also write each figure as PDF (:data:`~retrofit_control.reporting.plotting.VECTOR_FORMATS`) beside its PNG.
+    jobs : int
+        Worker processes drawing the figures at once (forked from this one, longest figure first); 1 (or a
+        platform without ``fork``) draws them here, in turn.
+
+    Returns
+    -------
+    list of str
+        The PNG names, in the order of :func:`figure_units` (the same whatever ``jobs``).
+    """
+    folder = Path(folder)
+    vector = VECTOR_FORMATS if pdf else ()
+    units = figure_units(results)
+    if jobs <= 1 or len(units) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        with figure_formats(vector):
+            return [n for _, draw in units for n in draw(folder)]
+    order = sorted(range(len(units)), key=lambda i: -units[i][0])
+    _PENDING[:] = [(draw, folder, vector) for _, draw in units]
+    try:
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(units))) as pool:
+            drawn = dict(zip(order, pool.map(_draw, order, chunksize=1)))
+    finally:
+        _PENDING.clear()
+    return [n for i in range(len(units)) for n in drawn[i]]

@@ -2,13 +2,17 @@
 
 Import ``plt`` from here (not ``matplotlib.pyplot`` directly) so that the Agg backend is selected before
 pyplot loads; :func:`save_figure` writes every figure of the package with the same settings: a PNG at
-:data:`DPI` dots per inch and a vector PDF beside it, both atomically.  Symbols in labels are matplotlib
-mathtext (:data:`TEX`), so ‖T_zd‖∞, γ̂⁺ or k_c read as in the paper.
+:data:`DPI` dots per inch and, unless a writer asked for PNG only (:func:`figure_formats`, e.g.
+``retrofit reproduce`` without ``--pdf``), a vector PDF beside it, both atomically.  Symbols in labels
+are matplotlib mathtext (:data:`TEX`), so ‖T_zd‖∞, γ̂⁺ or k_c read as in the paper.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import io
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -20,8 +24,41 @@ from retrofit_control.files.atomic import atomic_write_bytes  # noqa: E402
 
 #: Resolution of every PNG figure (dots per inch).
 DPI = 200
-#: Vector formats written beside each PNG (same name, another suffix).
+#: Vector formats written beside each PNG (same name, another suffix), unless :func:`figure_formats` says otherwise.
 VECTOR_FORMATS = ("pdf",)
+_VECTOR: contextvars.ContextVar[tuple[str, ...]] = contextvars.ContextVar("vector_formats", default=VECTOR_FORMATS)
+
+
+@contextlib.contextmanager
+def figure_formats(vector: Sequence[str] = VECTOR_FORMATS) -> Iterator[tuple[str, ...]]:
+    """Within the block, :func:`save_figure` writes these vector formats beside each PNG (``()``: PNG only).
+
+    Parameters
+    ----------
+    vector : sequence of str
+        Formats of :meth:`matplotlib.figure.Figure.savefig` (``"pdf"``, ``"svg"``); empty for PNG only.
+
+    Yields
+    ------
+    tuple of str
+        The formats in force.
+    """
+    token = _VECTOR.set(tuple(vector))
+    try:
+        yield _VECTOR.get()
+    finally:
+        _VECTOR.reset(token)
+
+
+def vector_formats() -> tuple[str, ...]:
+    """The vector formats :func:`save_figure` writes here and now (:func:`figure_formats`).
+
+    Returns
+    -------
+    tuple of str
+    """
+    return _VECTOR.get()
+
 
 #: Mathtext of the symbols used in axis labels, legends and titles.
 TEX = {
@@ -44,7 +81,8 @@ TEX = {
 
 
 def save_figure(fig, folder: str | Path, name: str, **savefig_kw) -> str:
-    """Write ``fig`` as PNG ``folder/name`` and as PDF beside it, atomically; close it and return ``name``.
+    """Write ``fig`` as PNG ``folder/name`` and as PDF beside it (:func:`vector_formats`), atomically; close it and
+    return ``name``.
 
     Parameters
     ----------
@@ -65,7 +103,7 @@ def save_figure(fig, folder: str | Path, name: str, **savefig_kw) -> str:
     """
     folder = Path(folder)
     stem = name[:-4] if name.lower().endswith(".png") else name
-    for fmt in ("png", *VECTOR_FORMATS):
+    for fmt in ("png", *vector_formats()):
         buf = io.BytesIO()
         fig.savefig(buf, format=fmt, dpi=DPI, **savefig_kw)
         atomic_write_bytes(folder / (name if fmt == "png" else f"{stem}.{fmt}"), buf.getvalue())
@@ -73,24 +111,27 @@ def save_figure(fig, folder: str | Path, name: str, **savefig_kw) -> str:
     return name
 
 
-def companion_files(names: list[str]) -> list[str]:
+def companion_files(names: list[str], vector: Sequence[str] | None = None) -> list[str]:
     """The files :func:`save_figure` wrote for the PNG ``names``: each PNG and its vector copies.
 
     Parameters
     ----------
     names : list of str
         PNG names returned by :func:`save_figure`.
+    vector : sequence of str, optional
+        The vector formats written (default: :func:`vector_formats`, those in force here).
 
     Returns
     -------
     list of str
     """
+    vector = vector_formats() if vector is None else tuple(vector)
     out = []
     for n in names:
         out.append(n)
         if n.lower().endswith(".png"):
-            out += [f"{n[:-4]}.{fmt}" for fmt in VECTOR_FORMATS]
+            out += [f"{n[:-4]}.{fmt}" for fmt in vector]
     return out
 
 
-__all__ = ["DPI", "TEX", "VECTOR_FORMATS", "companion_files", "plt", "save_figure"]
+__all__ = ["DPI", "TEX", "VECTOR_FORMATS", "companion_files", "figure_formats", "plt", "save_figure", "vector_formats"]

@@ -1,7 +1,10 @@
-"""``report.md`` of a reproduction run: claims with verdicts, tables, figures, regularization, warnings.
+"""The writer of a reproduction run (the report stage of :data:`~retrofit_control.workflows.reproduce.STUDY`):
+``report.md`` (claims with verdicts, tables, figures, regularization, warnings), ``results.json``,
+``results.csv`` and the figures.
 
-Pure text from the plain results of :func:`retrofit_control.workflows.sweep.run_experiments`; no
-plotting and no command line.
+:func:`render_report`, :func:`results_json` and :func:`results_csv` are pure text from the plain results of
+:func:`retrofit_control.workflows.reproduce.run_experiments`; :func:`write_reproduction` writes them and the
+figures (:func:`retrofit_control.reporting.figures.write_all`) into a folder.
 """
 
 from __future__ import annotations
@@ -10,9 +13,10 @@ import csv
 import io
 import json
 from dataclasses import asdict
+from pathlib import Path
 
+from retrofit_control.workflows.reproduce.config import PAPER_MODELS, SweepConfig
 from retrofit_control.workflows.results import CSV_COLUMNS, performance_table, to_jsonable
-from retrofit_control.workflows.sweep_config import PAPER_MODELS, SweepConfig
 
 #: Short readable names of the claims (for one-line summaries); unknown ids fall back to the id in words.
 CLAIM_NAMES = {
@@ -70,12 +74,12 @@ def is_paper_grid(results: dict) -> bool:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
 
     Returns
     -------
     bool
-        False for ``--quick`` or any reduced :class:`~retrofit_control.workflows.sweep_config.SweepConfig`:
+        False for ``--quick`` or any reduced :class:`~retrofit_control.workflows.reproduce.config.SweepConfig`:
         its claim verdicts judge that grid, not the paper's.
     """
     full = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(SweepConfig()).items()}
@@ -90,7 +94,7 @@ def summary_line(results: dict) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
 
     Returns
     -------
@@ -116,7 +120,9 @@ _REPRODUCE_FIGURES = (
     "identification_stress",
 )
 #: Every file ``retrofit reproduce`` may write into its output folder: an existing folder may hold only
-#: these (it is replaced whole by :func:`retrofit_control.files.atomic.staged_directory`).
+#: these (it is replaced whole by :func:`retrofit_control.files.atomic.staged_directory`).  The PDFs are
+#: written with ``--pdf`` only, and stay on the list so that a folder from a run with PDFs (or from an older
+#: version, which always wrote them) can be replaced.
 REPRODUCE_FILES = (
     "results.json",
     "results.csv",
@@ -351,9 +357,10 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
     figures : list of str
-        The PNG files written beside the report (their PDF copies are listed, not embedded).
+        The figure files written beside the report: the PNGs are embedded, every file is listed (a PDF copy
+        after its PNG).
     command : str
         The command line shown at the top.
 
@@ -362,9 +369,10 @@ def render_report(results: dict, figures: list[str], command: str = "retrofit re
     str
     """
     pngs = [f for f in figures if f.lower().endswith(".png")]
-    files = [f for f in figures if not f.lower().endswith(".png")] + [
-        g for f in pngs for g in (f, f[:-4] + ".pdf")
-    ]
+    others = [f for f in figures if not f.lower().endswith(".png")]
+    companions = {f: [g for g in others if g.rsplit(".", 1)[0] == f[:-4]] for f in pngs}
+    listed = {g for gs in companions.values() for g in gs}
+    files = [f for f in others if f not in listed] + [g for f in pngs for g in (f, *companions[f])]
     perf = results["performance"]
     reg = results["regularization"]
     tm = results["timing"]
@@ -450,7 +458,7 @@ def results_json(results: dict) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
 
     Returns
     -------
@@ -466,7 +474,7 @@ def results_csv(results: dict) -> str:
     Parameters
     ----------
     results : dict
-        From :func:`retrofit_control.workflows.sweep.run_experiments`.
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
 
     Returns
     -------
@@ -478,3 +486,41 @@ def results_csv(results: dict) -> str:
     for row in performance_table(results["performance"]):
         w.writerow({k: ("" if v is None else v) for k, v in row.items()})
     return buf.getvalue()
+
+
+def write_reproduction(results: dict, folder: str | Path, *, command: str = "retrofit reproduce", pdf: bool = False,
+                       jobs: int = 1) -> list[str]:  # fmt: skip
+    """Write a reproduction run into ``folder``: the figures, ``results.json``, ``results.csv``, ``report.md``.
+
+    The writer named by the study (``report = "reproduce"``); ``retrofit reproduce`` calls it on the staging
+    folder that replaces ``--out`` whole.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`retrofit_control.workflows.reproduce.run_experiments`.
+    folder : str or Path
+        Target folder (exists).
+    command : str
+        The command line shown at the top of ``report.md``.
+    pdf : bool
+        Also write every figure as PDF (``--pdf``); default PNG only.
+    jobs : int
+        Processes drawing the figures at once (:func:`retrofit_control.reporting.figures.write_all`).
+
+    Returns
+    -------
+    list of str
+        Every file written (figures first, then ``results.json``, ``results.csv``, ``report.md``).
+    """
+    from retrofit_control.files.atomic import atomic_write_text
+    from retrofit_control.reporting import figures
+    from retrofit_control.reporting.plotting import VECTOR_FORMATS, companion_files
+
+    folder = Path(folder)
+    pngs = figures.write_all(results, folder, pdf=pdf, jobs=jobs)
+    drawn = companion_files(pngs, VECTOR_FORMATS if pdf else ())
+    atomic_write_text(folder / "results.json", results_json(results))
+    atomic_write_text(folder / "results.csv", results_csv(results))
+    atomic_write_text(folder / "report.md", render_report(results, drawn, command))
+    return [*drawn, "results.json", "results.csv", "report.md"]

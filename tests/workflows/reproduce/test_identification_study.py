@@ -1,4 +1,4 @@
-"""The identification study (workflows/identification_study.py) and its report."""
+"""The identification study (workflows/reproduce/identification.py) and its report."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 @pytest.mark.slow
 def test_quick_study_and_report(tmp_path):
     from retrofit_control.reporting.identification_figures import identification_figures, identification_report_section
-    from retrofit_control.workflows.identification_study import run_identification_study
+    from retrofit_control.workflows.reproduce.identification import run_identification_study
 
     study = run_identification_study(quick=True)
     assert study["stress"]["all_retrofit_stable"]

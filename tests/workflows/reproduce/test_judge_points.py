@@ -1,10 +1,10 @@
-"""Points of the reproduction sweep (workflows/sweep_points.py): model names, failed designs."""
+"""The judge of the reproduction (workflows/reproduce/judge.py): model names, failed designs."""
 
 from __future__ import annotations
 
 import pytest
 
-from retrofit_control.workflows.sweep_points import compute_point, model_order
+from retrofit_control.workflows.reproduce.judge import compute_point, model_order
 
 
 def test_model_names():
