@@ -70,8 +70,9 @@ class OperatorsConfig:
     def __post_init__(self) -> None:
         for name in ("rows", "cols"):
             x = getattr(self, name)
-            if isinstance(x, bool) or not isinstance(x, int) or x < 1:
-                raise ConfigError(f"OperatorsConfig: {name} = {x!r}; give a positive integer")
+            if isinstance(x, bool) or not isinstance(x, int) or x < 3:
+                raise ConfigError(f"OperatorsConfig: {name} = {x!r}; the grid needs an integer of at least 3 (three "
+                                  "links per side)")
         for k, p in enumerate(self.points):
             if not isinstance(p, tuple | list) or len(p) != 4:
                 raise ConfigError(f"OperatorsConfig: points[{k}] = {p!r}; give (n_operators, k_c, alpha, model)")
