@@ -111,9 +111,9 @@ _API: dict[str, str] = {
     "load_controller": "retrofit_control.files.matrices",
     # power grids (docs/power-systems.md)
     "load_grid": "retrofit_control.model.power.grid",
-    "grid_split": "retrofit_control.workflows.grid_export",
-    "export_case": "retrofit_control.workflows.grid_export",
-    "contingency_sweep": "retrofit_control.workflows.grid_contingencies",
+    "grid_split": "retrofit_control.workflows.grid.export",
+    "export_case": "retrofit_control.workflows.grid.export",
+    "contingency_sweep": "retrofit_control.workflows.grid.contingencies",
 }
 
 #: Modules reachable as attributes (``rc.errors.ShapeError``).

@@ -197,7 +197,7 @@ def test_grid_contingencies_json_never_writes_over_an_input(tmp_path, capsys, gr
 
 def test_grid_export_and_study_never_replace_the_grid_folder(tmp_path, capsys, monkeypatch):
     grid = _grid_folder(tmp_path)
-    monkeypatch.setattr("retrofit_control.workflows.grid_study.run_study", _never)
+    monkeypatch.setattr("retrofit_control.workflows.grid.study.run_study", _never)
     for argv in (["grid", "export", grid, "--generator", "9", "--out", grid],
                  ["grid", "study", grid, "--out", grid, "--quick"]):
         rc, _, err = run(argv, capsys)
@@ -212,7 +212,7 @@ def _never(*args, **kwargs):
 # ------------------------------------------------------------------ 5. every option refused before the work
 STUDIES = {
     "operators": (["operators", "--quick"], "retrofit_control.workflows.operators.run_operators_study"),
-    "grid study": (["grid", "study", "ieee68", "--quick"], "retrofit_control.workflows.grid_study.run_study"),
+    "grid study": (["grid", "study", "ieee68", "--quick"], "retrofit_control.workflows.grid.study.run_study"),
     "topologies": (["topologies", "--quick"], "retrofit_control.workflows.topologies.run_topology_study"),
 }
 
@@ -255,7 +255,7 @@ def test_studies_check_out_before_computing(tmp_path, capsys, monkeypatch, verb,
 def test_grid_export_alpha_outside_the_range_design_accepts(tmp_path, capsys, monkeypatch):
     from retrofit_control.defaults import RANGES
 
-    monkeypatch.setattr("retrofit_control.workflows.grid_export.export_case", _never)
+    monkeypatch.setattr("retrofit_control.workflows.grid.export.export_case", _never)
     lo, hi = RANGES["alpha"]
     for alpha in ("1e300", "1e-300", "0", "-1", "nan", "inf"):
         rc, _, err = run(["grid", "export", "ieee68", "--generator", "9", "--out", tmp_path / "x", "--alpha", alpha],
@@ -274,7 +274,7 @@ def test_grid_export_refuses_a_state_named_twice(tmp_path, capsys, option):
 
 def test_split_at_generator_refuses_a_state_named_twice():
     from retrofit_control.errors import ShapeError
-    from retrofit_control.workflows.grid_export import grid_split
+    from retrofit_control.workflows.grid.export import grid_split
 
     with pytest.raises(ShapeError, match="given twice"):
         grid_split("ieee68", 9, z=("omega", "omega"))
@@ -491,7 +491,7 @@ def test_grid_study_counts_every_file_it_wrote(tmp_path, capsys, monkeypatch):
             names.append(f"{stem}.png")
         return names
 
-    monkeypatch.setattr("retrofit_control.workflows.grid_study.run_study",
+    monkeypatch.setattr("retrofit_control.workflows.grid.study.run_study",
                         lambda *a, **k: {"timing": {"total_seconds": 0.0}, "_arrays": {"t": np.zeros(2)}})
     monkeypatch.setattr(grid_report, "draw_figures", figures)
     monkeypatch.setattr(grid_report, "report_markdown", lambda *a: "# report\n")
