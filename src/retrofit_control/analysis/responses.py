@@ -55,8 +55,27 @@ def response_change(a: np.ndarray, b: np.ndarray) -> float:
     -------
     float
     """
-    scale = max(1.0, max(float(np.linalg.norm(R, 2)) for R in b))
-    return max(float(np.linalg.norm(x - y, 2)) for x, y in zip(a, b)) / scale
+    a, b = np.asarray(a), np.asarray(b)
+    scale = max(1.0, peak_gain(b))
+    return peak_gain(a - b) / scale
+
+
+def peak_gain(responses: np.ndarray) -> float:
+    """max_ω σ̄(R(jω)) of sampled responses ``(len(omega), p, m)`` (one batched SVD; 0 for an empty sample).
+
+    Parameters
+    ----------
+    responses : numpy.ndarray
+        Complex responses, one ``(p, m)`` matrix per frequency.
+
+    Returns
+    -------
+    float
+    """
+    R = np.asarray(responses)
+    if R.size == 0:
+        return 0.0
+    return float(np.max(np.linalg.svd(R, compute_uv=False)))
 
 
 def relative_response_change(a: LTI, b: LTI, omega: np.ndarray) -> float:
@@ -76,4 +95,4 @@ def relative_response_change(a: LTI, b: LTI, omega: np.ndarray) -> float:
     return response_change(frequency_response(a, omega), frequency_response(b, omega))
 
 
-__all__ = ["frequency_response", "relative_response_change", "response_change"]
+__all__ = ["frequency_response", "peak_gain", "relative_response_change", "response_change"]

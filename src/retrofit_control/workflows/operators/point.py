@@ -40,7 +40,12 @@ from retrofit_control.analysis.multi_terms import (
     environment_response,
     operator_performance,
 )
-from retrofit_control.analysis.responses import frequency_response, relative_response_change, response_change
+from retrofit_control.analysis.responses import (
+    frequency_response,
+    peak_gain,
+    relative_response_change,
+    response_change,
+)
 from retrofit_control.envmodels.reduction import modeling_error_hinf
 from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
@@ -183,7 +188,7 @@ def claim_b(net: MultiNetwork, designs: list[OperatorDesign], omega: np.ndarray 
             w = LTI(pm.A, pm.B, pm.C[: d.w], pm.D[: d.w])
             u = LTI(pm.A, pm.B, pm.C[-d.u:], pm.D[-d.u:])
             row[kind] = {"wv_change": relative_response_change(w, gwv, omega),
-                         "vu_peak": max(float(np.linalg.norm(R, 2)) for R in frequency_response(u, omega))}
+                         "vu_peak": peak_gain(frequency_response(u, omega))}
         intinv.append(row)
     return {"retrofit_env_change": worst, "simple_env_change": simple, "intinv": intinv}
 
