@@ -1,6 +1,13 @@
 """The several-operators study (``retrofit operators``) per task against its floor, before and after, in one run.
 
     .venv/bin/python benchmarks/operators_floor.py [--baseline REV] [--tasks 0,2,...] [--json FILE]
+    .venv/bin/python benchmarks/operators_floor.py --modal-responses
+
+``--modal-responses``: why the identities stay on dense solves.  On the quick study's α = 0.01 point
+(N = 3, k_c = 4, bt8) the claim-C residuals (max over every subset S of retrofit controllers and every block
+(j, i) of the relative change of T_{z_j d_i} against {i} ∩ S) from dense solves and from the loops' modal forms
+(``C V diag(1/(jω − λ)) V⁻¹ B + D``, the forms the verdicts computed), with the largest eigenvalue condition
+number of those forms.
 
 For every task of the quick study (the exact-model case, the identification check and the four points of
 ``OperatorsConfig.quick_config()``), in turn with the current tree and with the package at ``--baseline``
@@ -122,6 +129,42 @@ def _worker(index: int, out: str) -> None:
     Path(out).write_text(json.dumps(report, allow_nan=True), encoding="utf-8")
 
 
+def _modal_responses() -> None:
+    """Claim C's residuals of the α = 0.01 quick point from dense solves and from modal forms."""
+    import numpy as np
+
+    from retrofit_control.analysis.modal_cache import modal_cache, run_modal_form
+    from retrofit_control.analysis.multi_loops import evaluate_subsets
+    from retrofit_control.analysis.responses import frequency_response, response_change
+    from retrofit_control.model.multi_oscillators import operators_network
+    from retrofit_control.workflows.operators import OMEGA, design_operators
+
+    net = operators_network(4.0, 3, rows=6, cols=7)
+    designs = design_operators(net, "bt8", alpha=0.01)
+    zs, ds = net.slices("z"), net.slices("d")
+    with modal_cache():
+        combos = evaluate_subsets(net, {k: d.retrofit for k, d in enumerate(designs)}, blocks=False, norm=False)
+        forms = {c.members: run_modal_form(c.loop.A) for c in combos}
+    dense = {c.members: frequency_response(c.loop, OMEGA) for c in combos}
+    modal = {}
+    for c in combos:
+        mf, L = forms[c.members], c.loop
+        r = 1.0 / (1j * OMEGA[:, None] - mf.lam[None, :])
+        modal[c.members] = np.einsum("pn,fn,nm->fpm", L.C @ mf.V, r, mf.W @ L.B) + L.D[None]
+
+    def residual(resp):
+        worst = 0.0
+        for c in combos:
+            for i in range(net.n_operators):
+                ref = (i,) if i in c.members else ()
+                for j in range(net.n_operators):
+                    worst = max(worst, response_change(resp[c.members][:, zs[j], ds[i]], resp[ref][:, zs[j], ds[i]]))
+        return worst
+
+    print(f"claim C residual, dense solves: {residual(dense):.2g}; from the modal forms: {residual(modal):.2g}; "
+          f"largest eigenvalue condition number {max(f.condition for f in forms.values()):.3g}")
+
+
 # ------------------------------------------------------------------------------------ parent
 def _unit_costs(sizes: set[int], reps: int = 5) -> dict[int, float]:
     """CPU seconds of one eigendecomposition and inverse of a random n × n matrix, median of ``reps``."""
@@ -172,8 +215,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", default=BASELINE, help=f"git revision of the 'before' tree (default {BASELINE})")
     p.add_argument("--tasks", default="", help="task indices, e.g. 0,2 (default: all six)")
     p.add_argument("--json", help="also write the measurements here")
+    p.add_argument("--modal-responses", action="store_true",
+                   help="claim C's residuals from dense solves and from modal forms (the alpha = 0.01 quick point)")
     p.add_argument("--worker", nargs=2, metavar=("INDEX", "OUT"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.modal_responses:
+        from retrofit_control.linalg.blas import single_blas_thread
+
+        with single_blas_thread():  # as the study's tasks run
+            _modal_responses()
+        return 0
     if args.worker:
         _worker(int(args.worker[0]), args.worker[1])
         return 0

@@ -8,9 +8,9 @@ ill-conditioned loops of high-gain controllers: 4e-11 against 4e-9 relative on a
 The loop's modal form ``A = V diag(λ) V⁻¹`` is at hand (its stability verdict computed it), and
 ``C V diag(1/(jω − λ)) V⁻¹ B + D`` costs p·n·m operations per frequency instead of a factorization; it is
 not used because it is not accurate enough for these identities: on the quick study's α = 0.01 point
-(N = 3, k_c = 4, bt8) the claim-C residuals came out at 1.0e-8 from modal forms against 6.1e-11 from dense
-solves, although every eigenvector basis there has a condition number below 1e4 (the rounding of V⁻¹
-enters every residue).  A response is computed once per loop instead
+(N = 3, k_c = 4, bt8) the claim-C residuals come out at 1.0e-8 from modal forms against 6.1e-11 from dense
+solves, although no eigenvector basis there has a condition number above 1.3e3 (the rounding of V⁻¹ enters
+every residue; ``benchmarks/operators_floor.py --modal-responses``).  A response is computed once per loop instead
 (:attr:`~retrofit_control.analysis.multi_loops.Combination.response`) and shared by claim C and the cross terms.
 """
 
