@@ -8,14 +8,18 @@
    here in turn by its judge (BLAS on one thread, CPU time of each task), summed per kind (the identification
    rows per part); the results are compared with the command's ``results.json`` (to 1e-9: the workers do not
    change a number).
-3. **Floor**: what one point of Fig. 8 cannot avoid, on the same machine in the same run: one H∞ synthesis
+3. **The writer**: the figures (PNG, drawn here in turn), ``results.json``, ``results.csv`` and ``report.md`` of
+   those results (:func:`retrofit_control.reporting.report.write_reproduction`, ``jobs=1``), CPU time.
+4. **Floor**: what one point of Fig. 8 cannot avoid, on the same machine in the same run: one H∞ synthesis
    (SLICOT SB10FD at the accepted γ of G⁺ for k_c = 10, the 8-state model, α = 0.2) plus the
    eigendecomposition its certified verdict needs (``numpy.linalg.eig`` of the 112-state retrofit loop and the
    inverse of its eigenvectors); medians of ``--reps`` repetitions.
 
 Prints the load average, the floor, CPU per point and its ratio to the floor per kind, the study's CPU total
 and that total over the cores (the wall time perfect parallelism would give), the measured wall time and the
-longest single task (the critical path's lower bound).  Run it with ``nice`` on a shared machine.
+longest single task (the critical path's lower bound).  ``--against DIR`` also runs the command of another
+version (its ``DIR/src``, e.g. ``git archive REV src | tar -x -C DIR``) ``--reps-against`` times, alternated
+with this one: wall and CPU of both, side by side.  Run it with ``nice`` on a shared machine.
 """
 
 from __future__ import annotations
@@ -124,16 +128,17 @@ def _differences(a, b, path="", out=None, tol=1e-9) -> list[str]:
     return out
 
 
-def _command_run(quick: bool, jobs: int, folder: Path) -> dict:
-    exe = Path(sys.executable).with_name("retrofit")
-    cmd = [str(exe), "reproduce", "--out", str(folder / "out"), "--jobs", str(jobs)] + (["--quick"] if quick else [])
+def _command_run(quick: bool, jobs: int, folder: Path, src: str | None = None) -> dict:
+    cmd = [sys.executable, "-m", "retrofit_control.cli", "reproduce", "--out", str(folder / "out"), "--jobs", str(jobs)]
+    cmd += ["--quick"] if quick else []
+    env = dict(os.environ, PYTHONPATH=src) if src else None
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     data = json.loads((folder / "out" / "results.json").read_text(encoding="utf-8"))
-    return {"command": " ".join(["retrofit", *cmd[1:]]), "wall_s": wall,
+    return {"command": " ".join(["retrofit", *cmd[3:]]), "wall_s": wall,
             "cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
             "compute_s": data["timing"]["total_seconds"], "files": len(list((folder / "out").iterdir())),
             "summary": proc.stdout.strip().splitlines()[-1][:80], "results": data}  # fmt: skip
@@ -157,14 +162,32 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="worker processes of the command (default 2)")
     p.add_argument("--reps", type=int, default=20, help="repetitions of the floor's two calls (default 20)")
     p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
+    p.add_argument("--against", metavar="DIR", help="also time the command of the source tree DIR/src, alternated")
+    p.add_argument("--reps-against", type=int, default=2, help="runs of each version with --against (default 2)")
     args = p.parse_args(argv)
     from retrofit_control.workflows.results import to_jsonable
 
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         run = _command_run(args.quick, args.jobs, Path(tmp))
+    pairs = []
+    for _ in range(args.reps_against if args.against else 0):
+        with tempfile.TemporaryDirectory() as tmp:
+            other = _command_run(args.quick, args.jobs, Path(tmp), str(Path(args.against) / "src"))
+        with tempfile.TemporaryDirectory() as tmp:
+            this = _command_run(args.quick, args.jobs, Path(tmp))
+        pairs.append({"against": {k: v for k, v in other.items() if k != "results"},
+                      "this": {k: v for k, v in this.items() if k != "results"},
+                      "same_results": not _differences(this["results"], other["results"]),
+                      "load": os.getloadavg()[0]})  # fmt: skip
     floor = _floor(args.reps)
     per, res, longest = _cpu_per_task(args.quick)
+    from retrofit_control.reporting.report import write_reproduction
+
+    with tempfile.TemporaryDirectory() as tmp:
+        c0 = time.process_time()
+        write_reproduction(res, tmp, jobs=1)
+        writer = time.process_time() - c0
     ours = json.loads(json.dumps(to_jsonable({k: v for k, v in res.items() if k != "responses"})))
     diffs = _differences(ours, run.pop("results"))
     total = sum(c for _, c in per.values())
@@ -179,13 +202,23 @@ def main(argv=None) -> int:
     print(f"{'all':34s} {n_tasks:5d} {1e3 * total / n_tasks:8.1f} ms {total / n_tasks / f:8.1f} {total:8.2f} s")
     print(f"study CPU in one process {total:.2f} s: / {args.jobs} cores = {total / args.jobs:.2f} s; longest task "
           f"{longest:.2f} s")
+    print(f"writer (13 figures as PNG in turn, results.json, results.csv, report.md): CPU {writer:.2f} s; command CPU "
+          f"- study CPU - writer = {run['cpu_s'] - total - writer:.2f} s (start-up of 3 processes, the workers' "
+          f"first calls and caches)")  # fmt: skip
     print(f"`{run['command']}`: {run['wall_s']:.2f} s wall ({run['compute_s']:.2f} s computing), CPU {run['cpu_s']:.2f} s "
           f"(command and workers), {run['files']} files; wall / (study CPU / {args.jobs}) = "
           f"{run['wall_s'] / (total / args.jobs):.2f}")  # fmt: skip
     print(f"in-process results = the command's results.json to 1e-9: {not diffs}" + (f" ({diffs[:3]})" if diffs else ""))
+    for pair in pairs:
+        a, b = pair["against"], pair["this"]
+        print(f"against {args.against}: {a['wall_s']:.2f} s wall, CPU {a['cpu_s']:.2f} s, {a['files']} files; this: "
+              f"{b['wall_s']:.2f} s wall, CPU {b['cpu_s']:.2f} s, {b['files']} files; wall ratio "
+              f"{a['wall_s'] / b['wall_s']:.2f}, CPU ratio {a['cpu_s'] / b['cpu_s']:.2f}; same results.json: "
+              f"{pair['same_results']} (load {pair['load']:.2f})")  # fmt: skip
     if args.json:
         out = {"load": load0, "floor": floor, "per_kind": {k: {"tasks": n, "cpu_s": c} for k, (n, c) in per.items()},
-               "study_cpu_s": total, "longest_task_s": longest, "run": run, "same_results": not diffs}  # fmt: skip
+               "study_cpu_s": total, "writer_cpu_s": writer, "longest_task_s": longest, "run": run,
+               "same_results": not diffs, "against": pairs}  # fmt: skip
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
     return 1 if diffs else 0
 

@@ -70,12 +70,13 @@ from retrofit_control.workflows.reproduce.config import (
     SweepConfig,
 )
 from retrofit_control.workflows.reproduce.judge import build_model, compute_point, model_order, network_for
-from retrofit_control.workflows.reproduce.results import dc_check, results
+from retrofit_control.workflows.reproduce.results import dc_check
+from retrofit_control.workflows.reproduce.results import results as _results
 from retrofit_control.workflows.reproduce.tasks import plan
 from retrofit_control.workflows.study import Study, run_study
 
 #: The reproduction in the study shape (:mod:`retrofit_control.workflows.study`).
-STUDY = Study(name="reproduce", configuration=SweepConfig, tasks=plan, judge=compute_point, results=results,
+STUDY = Study(name="reproduce", configuration=SweepConfig, tasks=plan, judge=compute_point, results=_results,
               report="reproduce")  # fmt: skip
 
 
