@@ -30,8 +30,9 @@ def _check_cross_terms(d):
         assert a.hat == b.hat and (a.check == b.check or (np.isnan(a.check) and np.isnan(b.check)))
         assert a.bounds_hold == b.bounds_hold
         assert np.isclose(a.hat_difference, b.hat_difference, rtol=1e-8, atol=1e-10)
-    # one form per state matrix: the loop, and the hat and check series shared by every observer j
-    assert cache.misses == 3
+    # one form per state matrix: the loop, the network without control (its verdict's null mode), and the hat
+    # and check series shared by every observer j
+    assert cache.misses == 4
     return True
 
 

@@ -86,7 +86,8 @@ def loop_verdict(A: np.ndarray, Cz: np.ndarray, network: tuple[np.ndarray, np.nd
     if network is None:
         v = judge(A, mf, null_mode=find_null_modes(A, Cz, mf))
     else:
-        _, modes = network_verdict(*network)
+        # the network without control is the loop of the empty set: its modal form is the run's (decomposed once)
+        _, modes = network_verdict(*network, mf=run_modal_form(network[0]))
         loop_modes = extended_null_modes(A, Cz, modes)
         if len(loop_modes) < len(modes):
             # the extension of a network's null mode can miss its proof for some state orderings (the pivot
