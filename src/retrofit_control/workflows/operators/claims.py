@@ -453,3 +453,22 @@ def judge(points: list, identification: dict, exact: dict) -> list[dict]:
         r["matches"] = None if r["holds"] is None else r["holds"] == r["expected"]
         out.append(r)
     return out
+
+
+__all__ = [
+    "CLAIMS",
+    "IDENTITY_TOL",
+    "claim_a_mixed",
+    "claim_a_subsets",
+    "claim_b_env",
+    "claim_b_identification",
+    "claim_b_intinv",
+    "claim_c_columns",
+    "claim_c_gap",
+    "claim_c_own",
+    "claim_c_rows",
+    "claim_c_split",
+    "claim_c_worsen",
+    "claim_simple",
+    "judge",
+]
