@@ -38,3 +38,25 @@ def test_pinning_covers_slycot_blas_in_a_fresh_process():
     assert before is False
     assert any("slycot" in path for path, _ in info), info
     assert {n for _, n in info} == {1}, info
+
+
+def test_nested_pinning_sets_and_restores_once():
+    """Only the outermost block pins: inside nested blocks BLAS stays on one thread, and the previous limit is back
+    only after the outermost block."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from retrofit_control.linalg import blas
+
+    def threads():
+        return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = threads()
+        with blas.single_blas_thread():
+            with blas.single_blas_thread():
+                assert threads() <= {1}
+                assert blas._DEPTH == 2
+            assert threads() <= {1}
+            assert blas._DEPTH == 1
+        assert threads() == before
+        assert blas._DEPTH == 0

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-import contextlib
+import threading
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -12,6 +12,12 @@ R = TypeVar("R")
 
 
 _CONTROLLER: Any = None
+#: Depth of the pinned blocks entered (process-wide, like the BLAS thread count itself): only the outermost
+#: block sets and restores the limit, so that the nested pinned calls of a pinned computation (a verdict
+#: inside a loop evaluation inside a study task) cost nothing (entering threadpoolctl's limit costs about
+#: 0.2 ms each time).
+_DEPTH = 0
+_LOCK = threading.Lock()
 
 
 def _limit_blas_threads() -> Any:
@@ -35,15 +41,43 @@ def _limit_blas_threads() -> Any:
     return _CONTROLLER.limit(limits=1, user_api="blas")
 
 
+class _Pinned:
+    """The context of :func:`single_blas_thread`: the limit set by the outermost block only."""
+
+    __slots__ = ("_limit",)
+
+    def __init__(self) -> None:
+        self._limit = None
+
+    def __enter__(self):
+        global _DEPTH
+        with _LOCK:
+            if _DEPTH == 0:
+                limit = _limit_blas_threads()
+                self._limit = None if limit is None else limit.__enter__()
+            _DEPTH += 1
+        return self
+
+    def __exit__(self, *exc) -> None:
+        global _DEPTH
+        with _LOCK:
+            _DEPTH -= 1
+            limit, self._limit = self._limit, None
+        if limit is not None:
+            limit.__exit__(*exc)
+
+
 def single_blas_thread() -> Any:
     """Context manager pinning BLAS to one thread (a no-op without threadpoolctl).
+
+    Nested blocks are free: only the outermost one sets the limit and restores the previous one on exit.
 
     Examples
     --------
     >>> with single_blas_thread():
     ...     pass
     """
-    return _limit_blas_threads() or contextlib.nullcontext()
+    return _Pinned()
 
 
 def call_pinned(func: Callable[[T], R], task: T) -> R:

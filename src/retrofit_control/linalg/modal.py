@@ -117,7 +117,8 @@ def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalF
     cond = _condition(V, W)
     if cond > max_condition:
         return None
-    return ModalForm(lam.astype(complex), V.astype(complex), W.astype(complex), scale, cond)
+    return ModalForm(lam.astype(complex, copy=False), V.astype(complex, copy=False), W.astype(complex, copy=False),
+                     scale, cond)
 
 
 _CACHE: OrderedDict[tuple, tuple[np.ndarray, ModalForm | None]] = OrderedDict()

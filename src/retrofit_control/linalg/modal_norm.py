@@ -116,7 +116,9 @@ class PartialFractions:
         p, m = self.D.shape
         return (self.resolvent(w) @ self.residues).reshape(-1, p, m) + self.D
 
-    def evaluate(self, w: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(
+        self, w: np.ndarray, floor: float | None = None, *, resolvent: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Upper bounds of σ̄(G(jω)) and of ``|1/(jω − λᵢ)|`` at the frequencies ``w``.
 
         The bound is σ̄ itself where the Frobenius norm (an upper bound of σ̄) reaches ``floor``, and the
@@ -130,6 +132,8 @@ class PartialFractions:
             Frequencies (rad/s).
         floor : float, optional
             The best gain found so far: σ̄ is computed only where the Frobenius norm reaches it.
+        resolvent : bool
+            Also return ``|1/(jω − λᵢ)|`` (``False``: ``None`` in its place, for a caller that reads the gains only).
         """
         R = self.resolvent(w)
         p, m = self.D.shape
@@ -143,7 +147,7 @@ class PartialFractions:
             exact = np.flatnonzero(s >= floor)
             if exact.size:
                 s[exact] = _sigma_max(flat[exact].reshape(-1, p, m))
-        return s, np.abs(R)
+        return s, (np.abs(R) if resolvent else None)
 
 
 def modal_hinf_norm(
@@ -290,7 +294,7 @@ def modal_peak_estimate(
     if not part.lam.size:
         return best, best_w
     w = _frequency_grid(part.lam, coarse=True)
-    s, _ = part.evaluate(w)
+    s, _ = part.evaluate(w, resolvent=False)
     k = int(np.argmax(s))
     if not s[k] > best:
         return best, best_w
@@ -298,7 +302,7 @@ def modal_peak_estimate(
     lo, hi = (w[k - 1] if k > 0 else w[0]), (w[k + 1] if k + 1 < w.size else 2.0 * w[k] + 1.0)
     for _ in range(rounds):
         wz = np.linspace(lo, hi, points + 2)[1:-1]
-        sz, _r = part.evaluate(wz, best)
+        sz, _r = part.evaluate(wz, best, resolvent=False)
         j = int(np.argmax(sz))
         if sz[j] > best:
             best, best_w = float(sz[j]), float(wz[j])

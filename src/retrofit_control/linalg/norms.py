@@ -461,7 +461,7 @@ def _sweep_polish(
     # σ̄ only where the Frobenius norm exceeds the AB13DD value (a non-finite entry gives nan, never above)
     floor = val * (1 + 1e-9)
     part = modal_norm.partial_fractions(mf, B, C, D)
-    gains, _ = part.evaluate(grid, val * (1 - 1e-6))
+    gains, _ = part.evaluate(grid, val * (1 - 1e-6), resolvent=False)
     gains = np.where(np.isfinite(gains), gains, -np.inf)
     k = int(np.argmax(gains))
     if not gains[k] > floor:
@@ -474,7 +474,7 @@ def _sweep_polish(
     hi = grid[k + 1] if k + 1 < len(grid) else 2.0 * grid[k] + 1.0
 
     def modal_gain(w: float) -> float:
-        g = part.evaluate(np.array([w]), 0.0)[0][0]
+        g = part.evaluate(np.array([w]), 0.0, resolvent=False)[0][0]
         return float(g) if np.isfinite(g) else -np.inf
 
     # the bounded search runs on the modal response (one small evaluation per step); its result, like every

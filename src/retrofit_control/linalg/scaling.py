@@ -12,10 +12,8 @@ bit, so that balancing never perturbs a result it cannot improve.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-import scipy.linalg as sla
+from scipy.linalg.lapack import get_lapack_funcs
 
 #: Balance a state matrix only when its balancing factors spread over more than this (2²⁰ ≈ 1e6).
 BALANCE_SPREAD = 2.0**20
@@ -45,11 +43,26 @@ def balancing(A: np.ndarray, *, force: bool = False) -> np.ndarray | None:
     """
     if A.size == 0:
         return None
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # scipy casts the unused permutation of permute=False
-        _, (d, _) = sla.matrix_balance(A, permute=False, separate=True)
+    d = _gebal_scaling(A)
     if not np.all(np.isfinite(d)) or d.min() <= 0 or d.max() / d.min() <= (1.0 if force else BALANCE_SPREAD):
         return None
+    return d
+
+
+def _gebal_scaling(A: np.ndarray) -> np.ndarray:
+    """The scaling of LAPACK's ``xGEBAL`` (job "S"): ``scipy.linalg.matrix_balance(A, permute=False)``'s, bit for
+    bit, without its per-call checks and permutation bookkeeping (a tenth of a millisecond each, and the study
+    balances thousands of matrices)."""
+    A = np.asarray(A)
+    if not np.issubdtype(A.dtype, np.inexact):
+        A = A.astype(float)
+    with np.errstate(all="ignore"):
+        gebal = get_lapack_funcs("gebal", (A,))
+        _, lo, hi, ps, info = gebal(A, scale=1, permute=0)
+    if info < 0:  # pragma: no cover - the arguments above are valid
+        raise ValueError(f"xGEBAL: illegal value in argument {-info}")
+    d = np.ones(A.shape[0])
+    d[lo : hi + 1] = ps[lo : hi + 1]
     return d
 
 

@@ -38,9 +38,9 @@ from retrofit_control.linalg.null_modes import (
     NULL_BAND,
     NULL_TOL,
     NullMode,
+    _deflate_with_bounds,
     as_modes,
     deflate,
-    deflate_with_error,
     deflated_modal_form,
     eigendecomposition,
     extended_null_modes,
@@ -155,9 +155,16 @@ def eigenvalue_radii(
     numpy.ndarray
         ``(n,)`` radii.
     """
+    return _radii(A, lam, V, W, extra)[0]
+
+
+def _radii(A, lam, V, W, extra=None, probe=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`eigenvalue_radii`, and with ``probe = (u, w)`` also the radii for ``extra`` plus every further
+    error ``|E| ≤ u wᵀ`` (a rank-one entrywise bound, u, w ≥ 0), from the same products (two more
+    matrix-vector products)."""
     n = A.shape[0]
     if n == 0:
-        return np.zeros(0)
+        return np.zeros(0), (None if probe is None else np.zeros(0))
     g = 8.0 * (n + 2) * _EPS
     aV, aW = np.abs(V), np.abs(W)
     one = np.ones(n)
@@ -173,8 +180,15 @@ def eigenvalue_radii(
     E1 = W @ V - np.eye(n)
     e = float(np.max(np.abs(E1) @ one + g * (aW @ Vsum)))
     if not (np.isfinite(e) and e < 0.5 and np.all(np.isfinite(rows))):
-        return np.full(n, np.inf)
-    return (rows + e / (1.0 - e) * float(np.max(rows))) * (1.0 + 1e-6)
+        return np.full(n, np.inf), (None if probe is None else np.full(n, np.inf))
+    rho = (rows + e / (1.0 - e) * float(np.max(rows))) * (1.0 + 1e-6)
+    if probe is None:
+        return rho, None
+    u, w = probe
+    rows_p = rows + (aW @ u) * float(w @ Vsum)  # |W| (u wᵀ) |V| 1
+    if not np.all(np.isfinite(rows_p)):
+        return rho, np.full(n, np.inf)
+    return rho, (rows_p + e / (1.0 - e) * float(np.max(rows_p))) * (1.0 + 1e-6)
 
 
 @blas_pinned
@@ -198,15 +212,28 @@ def fast_verdict(A: np.ndarray, mf: ModalForm | None = None, *, extra: np.ndarra
     StabilityVerdict
         Status "undecided" when some disk touches the imaginary axis.
     """
+    return _fast_verdict(A, mf, extra)[0]
+
+
+def _fast_verdict(A: np.ndarray, mf: ModalForm | None = None, extra: np.ndarray | None = None,
+                  probe: tuple | None = None) -> tuple[StabilityVerdict, bool]:
+    """:func:`fast_verdict`, and whether 0 is proven to be an eigenvalue of no ``A + E`` with ``|E| ≤ extra + u wᵀ``
+    (``probe = (u, w)``: every disk of those radii excludes 0; ``False`` without ``probe``)."""
     _STATS["fast"] += 1
     n = A.shape[0]
     if n == 0:
-        return StabilityVerdict("stable", -np.inf, -np.inf, "no state")
+        return StabilityVerdict("stable", -np.inf, -np.inf, "no state"), probe is not None
     dec = eigendecomposition(A, mf)
     if dec is None:
-        return StabilityVerdict("undecided", np.nan, reason="the eigendecomposition failed in double precision")
+        return StabilityVerdict("undecided", np.nan, reason="the eigendecomposition failed in double precision"), False
     lam, V, W = dec
-    rho = eigenvalue_radii(A, lam, V, W, extra)
+    rho, rho_p = _radii(A, lam, V, W, extra, probe)
+    zero_free = rho_p is not None and bool(np.all(np.abs(lam) * (1.0 - 1e-9) > rho_p))
+    return _disk_verdict(lam, rho), zero_free
+
+
+def _disk_verdict(lam: np.ndarray, rho: np.ndarray) -> StabilityVerdict:
+    """The verdict of :func:`fast_verdict` from the eigenvalues and their verified radii."""
     re = lam.real
     i = int(np.argmax(re))
     mr, worst = float(re[i]), complex(lam[i])
@@ -298,6 +325,11 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
 def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> StabilityVerdict:
     """Three-valued internal stability of ``x' = A x``: the fast path, the certified path where it cannot decide.
 
+    Then the structural-zero check (:func:`~retrofit_control.linalg.zero_structure.zero_structure`: is 0 an
+    eigenvalue within the data's rounding?), except where the fast path has decided and its verified disks, widened
+    to every perturbation that check considers, all exclude 0 (:func:`_zero_probe`): no structural zero can be
+    proven there, so the check could only keep the verdict.
+
     Parameters
     ----------
     A : numpy.ndarray
@@ -316,13 +348,14 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
     hidden = np.array([m.eigenvalue for m in modes], dtype=complex)
     if not modes:
         Ab, _, _, d = balanced(A)  # an exact similarity (powers of two): same eigenvalues, better numerics
-        v = fast_verdict(Ab, mf if d is None else None)
+        v, zero_free = _fast_verdict(Ab, mf if d is None else None, probe=_zero_probe(np.abs(A), d))
     else:
-        Ad, err = deflate_with_error(A, modes)
+        Ad, err, mag = _deflate_with_bounds(A, modes)  # deflate_with_error's matrix and bound, and the data's size
         Ab, _, _, d = balanced(Ad)
         if d is not None:
             err = err * (d[None, :] / d[:, None])
-        v = fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err)
+        v, zero_free = _fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err,
+                                     probe=_zero_probe(mag, d))
     note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
     if v.status != "undecided":
         out = StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
@@ -331,10 +364,36 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
         reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
         out = StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
                                hidden, v.worst, modes)
-    out = _structural_zero_check(A, modes, out)
+    if not (zero_free and v.status != "undecided"):  # else 0 is proven far from the judged spectrum (_zero_probe)
+        out = _structural_zero_check(A, modes, out)
     if out.status == "undecided":
         _STATS["undecided"] += 1
     return out
+
+
+#: The probe of :func:`_zero_probe`, in units of :data:`NULL_TOL` (twice it: beyond the rounding of the rows' sums
+#: that :func:`verify_null_mode` measures its residuals against).
+ZERO_PROBE = 2.0
+
+
+def _zero_probe(mag: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(u, w)``: the rank-one entrywise bound ``u wᵀ`` of every perturbation the structural-zero check of the judged
+    (deflated, then balanced by ``d``) matrix ``D`` considers.
+
+    ``P = ZERO_PROBE · NULL_TOL · r 1ᵀ`` with ``r`` the row sums of ``mag`` (``|A|`` carried through the deflation,
+    ``mag ≥ |D|``), in the balanced coordinates ``P[i, j] d[j] / d[i]``.  ``P`` dominates both perturbations of
+    :func:`~retrofit_control.linalg.zero_structure.zero_structure`: the relative change ``ZERO_TOL · mag`` of its
+    nonsingularity proof (``ZERO_TOL`` ≤ ``NULL_TOL`` / 10) and, by Oettli–Prager, every vector its null-vector proof
+    can accept (``|D x| ≤ NULL_TOL · rowsums(|D|) · ‖x‖∞`` row by row makes ``D − (D x) e_kᵀ / x_k`` singular, a change
+    of column k by at most ``NULL_TOL · r``).  When the verified disks of ``D + E`` for ``|E| ≤ err + P`` all exclude 0
+    (:func:`_fast_verdict`), ``D`` is proven nonsingular under every change the check tries, and no structural zero
+    (no Jordan chain at 0, no zero not set aside) can be proven: the check would return the verdict unchanged, or
+    undecided only because its own Collatz–Wielandt bound was looser than the disks, and it is skipped.
+    """
+    r = ZERO_PROBE * NULL_TOL * mag.sum(axis=1)
+    if d is None:
+        return r, np.ones(mag.shape[0])
+    return r / d, d
 
 
 def _structural_zero_check(A: np.ndarray, modes: tuple, v: StabilityVerdict) -> StabilityVerdict:
