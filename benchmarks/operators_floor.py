@@ -1,6 +1,6 @@
 """The several-operators study (``retrofit operators``) per task against its floor, before and after, in one run.
 
-    .venv/bin/python benchmarks/operators_floor.py [--baseline REV] [--tasks 0,2,...] [--json FILE]
+    .venv/bin/python benchmarks/operators_floor.py [--baseline REV] [--after REV] [--tasks 0,2,...] [--json FILE]
     .venv/bin/python benchmarks/operators_floor.py --modal-responses
 
 ``--modal-responses``: why the identities stay on dense solves.  On the quick study's α = 0.01 point
@@ -12,7 +12,9 @@ number of those forms.
 For every task of the quick study (the exact-model case, the identification check and the four points of
 ``OperatorsConfig.quick_config()``), in turn with the current tree and with the package at ``--baseline``
 (default ``d6f5985``, the last commit before the study was put on the study shape; extracted with
-``git archive`` into a temporary folder), one subprocess runs the task serially and reports:
+``git archive`` into a temporary folder; ``--after REV`` takes the "after" tree from a commit too, so that
+work in progress in the working tree does not enter the comparison), one subprocess runs the task serially and
+reports:
 
 * ``cpu_s`` — CPU seconds of the task (``time.process_time``, imports excluded, BLAS pinned to one thread);
 * ``eig_total`` / ``eig_distinct`` — eigendecompositions (``numpy.linalg.eig``/``eigvals``,
@@ -213,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--baseline", default=BASELINE, help=f"git revision of the 'before' tree (default {BASELINE})")
+    p.add_argument("--after", help="git revision of the 'after' tree (default: this working tree)")
     p.add_argument("--tasks", default="", help="task indices, e.g. 0,2 (default: all six)")
     p.add_argument("--json", help="also write the measurements here")
     p.add_argument("--modal-responses", action="store_true",
@@ -233,10 +236,15 @@ def main(argv: list[str] | None = None) -> int:
 
     indices = [int(x) for x in args.tasks.split(",") if x] or list(range(6))
     with tempfile.TemporaryDirectory() as tmp:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline, "src/retrofit_control"],
-                                 check=True, capture_output=True).stdout
-        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
-        trees = {"before": Path(tmp) / "src", "after": ROOT / "src"}
+        trees = {"after": ROOT / "src"}
+        for label, rev in (("before", args.baseline), ("after", args.after)):
+            if rev is None:
+                continue
+            (Path(tmp) / label).mkdir()
+            archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/retrofit_control"],
+                                     check=True, capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(Path(tmp) / label)], input=archive, check=True)
+            trees[label] = Path(tmp) / label / "src"
         rows = []
         for k in indices:
             pair = {}
@@ -273,7 +281,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'all':<44}{label:>8}{t['cpu_s']:>8.2f}{'':>9}{t['eig_total']:>6}{t['eig_distinct']:>6}"
               f"{t['floor_s']:>9.2f}{t['cpu_s'] / t['floor_s']:>7.2f}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"baseline": args.baseline, "unit_cost_s": unit, "tasks": table,
+        Path(args.json).write_text(json.dumps({"baseline": args.baseline, "after": args.after or "working tree",
+                                               "unit_cost_s": unit, "tasks": table,
                                                "totals": tot}, indent=1), encoding="utf-8")
     return 0
 
