@@ -33,6 +33,8 @@ feedback in python-control's terms: close a loop with ``control.feedback(plant, 
 
 from __future__ import annotations
 
+import sys
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -49,9 +51,28 @@ FEEDBACK_SIGN = 1
 #: class → its control.StateSpace subclass, made on first use (python-control is imported then, not before).
 _STATESPACE_CLASSES: dict[type, type] = {}
 
+#: The special methods of control.StateSpace that Python looks up on the type (so ``__getattr__`` never sees
+#: them): a controller made before python-control was imported forwards each to StateSpace after its upgrade.
+_FORWARDED = ("__add__", "__radd__", "__sub__", "__rsub__", "__mul__", "__rmul__", "__truediv__", "__rtruediv__",
+              "__neg__", "__pow__", "__call__", "__getitem__")
+#: The special attributes of control.StateSpace read on the instance (numpy's binary operators read
+#: ``__array_priority__``): they upgrade a lazy controller; every other ``__dunder__`` is refused at once, as
+#: StateSpace has none of them (copy, pickle and numpy probe for several).
+_INSTANCE_DUNDERS = frozenset({"__array_priority__"})
+#: Attributes of the package's own that a half-made controller may lack (never a reason to import control).
+_OWN = frozenset({"_lti", "_fields"})
+_UPGRADE_LOCK = threading.RLock()
+_SET_CLASS = object.__dict__["__class__"].__set__
+
 
 def _rebuild(cls: type, fields: dict) -> Any:
     return cls(**fields)
+
+
+def _control() -> Any:
+    """python-control's module if it is imported (completely), else ``None``: never imports it."""
+    control = sys.modules.get("control")
+    return control if getattr(control, "StateSpace", None) is not None else None
 
 
 def _statespace_class(cls: type) -> type:
@@ -60,25 +81,49 @@ def _statespace_class(cls: type) -> type:
         import control
 
         attrs = {"__module__": cls.__module__, "__qualname__": cls.__qualname__, "__doc__": cls.__doc__, "_plain_class": cls}
+        for name in _FORWARDED:  # StateSpace's own, not the forwarders of the lazy state (they would recurse)
+            if getattr(cls, name) is getattr(ControllerSystem, name):
+                attrs[name] = getattr(control.StateSpace, name)
         sub = _STATESPACE_CLASSES[cls] = type(cls.__name__, (cls, control.StateSpace), attrs)
     return sub
 
 
 def _is_statespace(x: object) -> bool:
-    import control
+    control = _control()  # nothing is a StateSpace before python-control is imported
+    return control is not None and isinstance(x, control.StateSpace)
 
-    return isinstance(x, control.StateSpace)
+
+def _forward(name: str):
+    def method(self, *args, **kwargs):
+        self._upgrade()
+        return getattr(type(self), name)(self, *args, **kwargs)
+
+    method.__name__ = method.__qualname__ = name
+    method.__doc__ = f"control.StateSpace.{name} (python-control is imported on the first call)."
+    return method
 
 
 class ControllerSystem:
     """A controller of the package: a labelled :class:`control.StateSpace` that keeps its realization.
 
     Every instance *is* a :class:`control.StateSpace` (``isinstance(K, control.StateSpace)`` is true), so
-    python-control's functions take it as it is; the class itself derives from it only when the first
-    controller is made, so that importing the package does not import python-control (and matplotlib).
-    Subclasses (the module controller K̂, the retrofit and the simple controller) pass their realization
-    and their own fields.  The controller acts as u = +K(inputs): positive feedback
-    (:data:`FEEDBACK_SIGN`).
+    python-control's functions take it as it is, without importing python-control (and with it matplotlib and
+    scipy.signal) where it is not used:
+
+    * made while python-control is imported, a controller is an instance of a subclass of
+      :class:`control.StateSpace` (``cls`` and StateSpace, made once per class);
+    * made before (``retrofit design``, which never needs python-control), it is a plain instance of ``cls``
+      until it is first used as a StateSpace: then it is upgraded in place to that subclass (its class set,
+      :meth:`control.StateSpace.__init__` run, then its own attributes set again, as in the eager order).
+      Its ``__class__`` is the StateSpace subclass as soon as python-control is imported, so ``isinstance``
+      holds before the upgrade too; an attribute of StateSpace (``K.A``, ``K.nstates``, ``K.feedback``, …)
+      and its operators (``K * G``, ``K(s)``, ``K[i, j]``, …) upgrade it.  Only the default name
+      (``sys[i]``) differs: python-control numbers it when the StateSpace is made, at the upgrade.
+
+    The package's own attributes (:attr:`lti`, :attr:`n_states`, ``repr``, pickling and copying through the
+    constructor arguments) never import python-control.  Subclasses (the module controller K̂, the retrofit and
+    the simple controller) pass their realization and their own fields.  The controller acts as
+    u = +K(inputs): positive feedback (:data:`FEEDBACK_SIGN`).
 
     Parameters
     ----------
@@ -90,22 +135,72 @@ class ControllerSystem:
 
     #: What the controller is, as written in reports and controller files.
     kind = "controller"
+    #: Continuous time (python-control's ``dt``, which StateSpace sets on the instance): read without an upgrade.
+    dt = 0
+    #: On the StateSpace subclass: the package's class it was made from (``None`` on that class itself).
+    _plain_class: type | None = None
 
     def __new__(cls, *args: Any, **kwargs: Any):
-        return object.__new__(_statespace_class(cls))
+        return object.__new__(_statespace_class(cls) if _control() is not None else cls)
 
     def __init__(self, lti: LTI, fields: dict) -> None:
-        import control
-
         if not isinstance(lti, LTI):
             raise SystemTypeError(f"{type(self).__name__}: lti must be an LTI, got {type(lti).__name__}")
-        kwargs = {"inputs": list(lti.inputs) or None, "outputs": list(lti.outputs) or None}
-        control.StateSpace.__init__(self, lti.A, lti.B, lti.C, lti.D, **kwargs)
+        if type(self)._plain_class is not None:
+            self._init_statespace(lti)
         self._lti = lti
         self._fields = dict(fields)
 
+    def _init_statespace(self, lti: LTI) -> None:
+        import control
+
+        kwargs = {"inputs": list(lti.inputs) or None, "outputs": list(lti.outputs) or None}
+        control.StateSpace.__init__(self, lti.A, lti.B, lti.C, lti.D, **kwargs)
+
+    def _upgrade(self) -> None:
+        """Make a controller made before python-control was imported the StateSpace it stands for (in place;
+        nothing when it already is one)."""
+        with _UPGRADE_LOCK:
+            plain = type(self)
+            if plain._plain_class is not None:
+                return
+            own = dict(self.__dict__)  # what __init__ and the subclass set, set again after StateSpace's
+            _SET_CLASS(self, _statespace_class(plain))
+            self.__dict__.clear()
+            try:
+                self._init_statespace(own["_lti"])
+            except BaseException:
+                _SET_CLASS(self, plain)
+                self.__dict__.clear()
+                self.__dict__.update(own)
+                raise
+            for name, value in own.items():
+                setattr(self, name, value)
+
+    @property
+    def __class__(self):  # isinstance(K, control.StateSpace) before the upgrade
+        cls = type(self)
+        return _statespace_class(cls) if cls._plain_class is None and _control() is not None else cls
+
+    @__class__.setter
+    def __class__(self, cls: type) -> None:
+        _SET_CLASS(self, cls)
+
+    def __getattr__(self, name: str) -> Any:
+        # Only for attributes not found: StateSpace's, on a controller not yet upgraded.
+        if type(self)._plain_class is not None or name in _OWN or (
+                name.startswith("__") and name.endswith("__") and name not in _INSTANCE_DUNDERS):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        self._upgrade()
+        return getattr(self, name)
+
+    def __dir__(self) -> list[str]:
+        if _control() is not None:
+            self._upgrade()
+        return object.__dir__(self)
+
     def __reduce__(self):
-        return _rebuild, (getattr(type(self), "_plain_class", type(self)), self._fields)
+        return _rebuild, (type(self)._plain_class or type(self), self._fields)
 
     def __repr__(self) -> str:
         """Class, order, signal names (abbreviated beyond a few) and the sign; what the subclass already knows
@@ -143,6 +238,11 @@ class ControllerSystem:
         control.StateSpace
         """
         return self._lti.to_statespace()
+
+
+for _name in _FORWARDED:
+    setattr(ControllerSystem, _name, _forward(_name))
+del _name
 
 
 def _type(x: object) -> str:

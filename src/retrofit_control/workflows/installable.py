@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,7 +31,6 @@ from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.errors import ParameterError, RetrofitError, UnstabilizableError, prefixed
 from retrofit_control.files.case import Case, load_case
 from retrofit_control.linalg.checks import finite_or_none
-from retrofit_control.model.power.linearize import GridSplit
 from retrofit_control.synthesis.bandwidth import band_limited_module_controller
 from retrofit_control.synthesis.module_controller import ModuleController, Regularization
 from retrofit_control.synthesis.reduction import (
@@ -41,10 +41,19 @@ from retrofit_control.synthesis.reduction import (
     reduce_module_controller,
 )
 from retrofit_control.synthesis.retrofit import retrofit_controller
-from retrofit_control.workflows.check import CheckResult, check_controller
-from retrofit_control.workflows.grid.contingencies import DEFAULT_LOAD_STEP, contingency_environment, contingency_tasks
-from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, export_case, nominal_system
-from retrofit_control.workflows.parallel import run_tasks
+
+if TYPE_CHECKING:
+    from retrofit_control.model.power.linearize import GridSplit
+    from retrofit_control.workflows.check import CheckResult
+
+# What `retrofit design` uses of this module is installable_module_controller and installable_report; the order
+# study imports what else it needs (the checks, the grid export, the N-1 contingencies and with them networkx)
+# when it runs.  Its defaults are those of the grid studies, kept here as numbers so that importing this module
+# imports none of them (tests/system/test_startup_imports.py checks that they are the same):
+_DEFAULT_LOAD_STEP = 0.1  # workflows.grid.contingencies.DEFAULT_LOAD_STEP
+_GRID_ALPHA = 0.05  # workflows.grid.export.GRID_ALPHA
+_GRID_MODEL = "balanced_truncation"  # workflows.grid.export.GRID_MODEL
+_GRID_ORDER = 8  # workflows.grid.export.GRID_ORDER
 
 
 def installable_module_controller(case: Case, khat: ModuleController) -> ModuleController:
@@ -298,6 +307,8 @@ def _orders_of(wanted: str | set[int], rows: list, auto: int) -> list[int]:
 
 def _judge_orders(item: tuple) -> tuple[bool, str, list]:
     """One contingency for every controller: (admissible, reason, [(status, hinf) per controller])."""
+    from retrofit_control.workflows.grid.contingencies import contingency_environment
+
     task, controllers = item
     row, E = contingency_environment(task)
     if E is None:
@@ -348,7 +359,7 @@ def order_study(
     max_order: int = 8,
     contingencies: GridSplit | None = None,
     contingency_orders: str | Sequence[int] = "accepted",
-    load_step: float = DEFAULT_LOAD_STEP,
+    load_step: float = _DEFAULT_LOAD_STEP,
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
 ) -> OrderStudy:
@@ -403,6 +414,8 @@ def order_study(
     UnstabilizableError
         The full-order K̂ does not stabilize G⁺.
     """
+    from retrofit_control.workflows.check import check_controller
+
     wanted = _contingency_orders(contingency_orders)
     case = case if isinstance(case, Case) else load_case(case)
     G, M = case.subsystem, case.model.model
@@ -432,6 +445,9 @@ def order_study(
     info = {"name": case.path.parent.name + "/" + case.path.name,
             "seconds": {"design": t_design, "reductions": t_reduce, "checks": t_check}}
     if contingencies is not None:
+        from retrofit_control.workflows.grid.contingencies import contingency_tasks
+        from retrofit_control.workflows.parallel import run_tasks
+
         judged = _orders_of(wanted, rows, auto)
         by_order = {r.order: r for r in rows}
         controllers = tuple(retrofit_controller(G, by_order[r].module_controller, M) for r in judged)
@@ -451,9 +467,9 @@ def grid_order_study(
     source: str | os.PathLike = "ieee68",
     generator: int = 9,
     *,
-    model: str = GRID_MODEL,
-    order: int = GRID_ORDER,
-    alpha: float = GRID_ALPHA,
+    model: str = _GRID_MODEL,
+    order: int = _GRID_ORDER,
+    alpha: float = _GRID_ALPHA,
     **options,
 ) -> OrderStudy:
     """:func:`order_study` of a grid generator's exported case, with its N−1 contingencies.
@@ -481,6 +497,8 @@ def grid_order_study(
     -------
     OrderStudy
     """
+    from retrofit_control.workflows.grid.export import export_case, nominal_system
+
     ps = nominal_system(source)
     with tempfile.TemporaryDirectory(prefix="retrofit-orders-") as tmp:
         exported = export_case(ps, generator, Path(tmp) / "case", model=model, order=order, alpha=alpha)
