@@ -141,3 +141,19 @@ def test_a_small_overshoot_of_gamma_does_not_raise_gamma_lower(net, monkeypatch)
     model = paper_models(net)["static"]
     K = design_hinf(G, model, alpha=0.2)
     _check_gamma(G, model, K)
+
+
+def test_hinf_without_certificates_is_the_same_controller(net):
+    """certificates=False: the same K̂ and γ, no proof or diagnostics in info; both are made on demand, equal to
+    the eager ones."""
+    from retrofit_control.synthesis.stabilization import stabilization_verdict
+
+    G = net.subsystem
+    full = design_hinf(G, None, alpha=0.2)
+    lean = design_hinf(G, None, alpha=0.2, performance=False, certificates=False)
+    for a, b in zip((full.lti.A, full.lti.B, full.lti.C, full.lti.D), (lean.lti.A, lean.lti.B, lean.lti.C, lean.lti.D)):
+        assert np.array_equal(a, b)
+    assert lean.gamma == full.gamma and lean.gamma_lower == full.gamma_lower
+    assert not {"stabilization", "loop_conditioning", "controller_conditioning"} & set(lean.info)
+    assert stabilization_verdict(G, lean).status == stabilization_verdict(G, full).status == "stable"
+    assert lean.conditioning["a_k_norm1"] == full.conditioning["a_k_norm1"]

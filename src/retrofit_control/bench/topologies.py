@@ -28,7 +28,6 @@ import warnings
 
 import numpy as np
 
-from retrofit_control.analysis import evaluation
 from retrofit_control.analysis.evaluation import evaluate_controller
 from retrofit_control.defaults import EPS_N
 from retrofit_control.errors import RetrofitError
@@ -49,6 +48,7 @@ from retrofit_control.workflows.topologies import (
     first_pass,
     full_claims,
 )
+from retrofit_control.workflows.topologies import judge as topology_judge
 from retrofit_control.workflows.topologies.judge import _environment
 
 #: Target of the whole enumeration on 2 cores (seconds).
@@ -143,21 +143,18 @@ def first_pass_units(edges, environments, eps: float = EPS_N) -> dict:
     """
     calls: list = []
     mats: list = []
-    real_sb, real_modal, real_eval_mf = slicot.sb10fd_hinf_controller, hinf.modal, evaluation.modal_form
+    real_sb, real_modal, real_judge_modal = slicot.sb10fd_hinf_controller, hinf.modal, topology_judge._modal
 
     def sb(*args, **kwargs):
         calls.append((args, kwargs))
         return real_sb(*args, **kwargs)
 
-    def eval_mf(A, *args, **kwargs):
-        mats.append(np.array(A, dtype=float))
-        return real_eval_mf(A, *args, **kwargs)
-
-    slicot.sb10fd_hinf_controller, hinf.modal, evaluation.modal_form = sb, _Recorder(real_modal, mats), eval_mf
+    slicot.sb10fd_hinf_controller, hinf.modal = sb, _Recorder(real_modal, mats)
+    topology_judge._modal = _Recorder(real_judge_modal, mats)  # the simple loops' modal forms
     try:
         first_pass(edges, environments, eps)
     finally:
-        slicot.sb10fd_hinf_controller, hinf.modal, evaluation.modal_form = real_sb, real_modal, real_eval_mf
+        slicot.sb10fd_hinf_controller, hinf.modal, topology_judge._modal = real_sb, real_modal, real_judge_modal
     return {"sb10fd": calls, "eig": mats}
 
 

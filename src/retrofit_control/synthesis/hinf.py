@@ -158,6 +158,7 @@ def design_hinf(
     gamma_margin: float = defaults.GAMMA_MARGIN,
     backoff_stiffness: float = defaults.BACKOFF_STIFFNESS,
     performance: bool = True,
+    certificates: bool = True,
 ) -> ModuleController:
     """H∞ module controller for G⁺ minimizing J_α (eq. Jalp), with a verified γ.
 
@@ -196,6 +197,14 @@ def design_hinf(
     performance : bool
         Compute ``j_alpha`` (J_α of eq. Jalp without regularization, one more H∞ norm); ``False`` leaves it
         ``None`` for a caller that needs only the controller (the same controller either way).
+    certificates : bool
+        Prove at once that K̂ stabilizes G⁺ (``info["stabilization"]``, eq. localstab) and compute the conditioning
+        diagnostics (``info["loop_conditioning"]``, ``info["controller_conditioning"]``, and the
+        :class:`~retrofit_control.errors.IllConditionedDesignWarning` they may raise).  ``False`` leaves them out
+        for a caller that only judges loops with K̂ (the same controller and ``gamma`` either way): the proof is then
+        made on demand by :func:`~retrofit_control.synthesis.stabilization.stabilization_verdict` (when a retrofit
+        controller is built) and :attr:`ModuleController.conditioning` computes the controller's diagnostics when
+        read.
 
     Returns
     -------
@@ -389,16 +398,18 @@ def design_hinf(
     # regularized loop has the design loop's state matrix; retrofit_controller reuses it
     # (with frequency weights that loop also holds the filters' states: the design loop is judged itself)
     filtered = weights is not None and (weights.z_filter is not None or weights.u_filter is not None)
-    info["stabilization"] = StabilizationProof(
-        design_key(subsystem, model),
-        judge(design_loop(plus, K).A) if filtered else judge(lft_closed_loop(plant, sizes, K).A, mf))
+    if certificates:
+        info["stabilization"] = StabilizationProof(
+            design_key(subsystem, model),
+            judge(design_loop(plus, K).A) if filtered else judge(lft_closed_loop(plant, sizes, K).A, mf))
     if weights is not None:
         info["weights"] = weights
-    info["loop_conditioning"] = loop_conditioning(plus, K, mf)
-    info["controller_conditioning"] = controller_conditioning(K.A)  # once: ModuleController.conditioning reads it
-    msg = conditioning_warning({**info["controller_conditioning"], **info["loop_conditioning"]})
-    if msg is not None:
-        warnings.warn(f"design_hinf: {msg}", IllConditionedDesignWarning, stacklevel=3)
+    if certificates:
+        info["loop_conditioning"] = loop_conditioning(plus, K, mf)
+        info["controller_conditioning"] = controller_conditioning(K.A)  # once: ModuleController.conditioning reads it
+        msg = conditioning_warning({**info["controller_conditioning"], **info["loop_conditioning"]})
+        if msg is not None:
+            warnings.warn(f"design_hinf: {msg}", IllConditionedDesignWarning, stacklevel=3)
     return ModuleController(
         lti=K,
         method="hinf",

@@ -6,10 +6,12 @@ verdict needs:
 
 * the no-model design K̂ (eq. Jalp with Ḡ_apx = 0, α = 0.2), once per graph — its γ iteration (SB10FD) and
   the certified norm that chooses the returned controller and is the graph's ``design_gamma``; not its
-  J_α (``design_hinf(..., performance=False)``);
+  J_α, its stabilization proof nor its conditioning diagnostics, which no verdict of the pass reads
+  (``design_hinf(..., performance=False, certificates=False)``);
 * per environment family and k_c = 1, 4, 10, the simple loop u = K̂(y, w) (eq. worec): one eigendecomposition
   and the three-valued verdict (:func:`~retrofit_control.analysis.closed_loop.loop_verdict`), not its
-  ‖T_zd‖∞ (``evaluate_loop(..., norm=False)``, the claim reads only the verdict);
+  ‖T_zd‖∞ (what ``evaluate_loop(..., norm=False)`` computes, the claim reads only the verdict; with G's and the
+  simple controller's balanced realizations made once per graph);
 * the pre-existing network's null mode (the common angle θ = 1, θ̇ = 0) from the structure: the null mode
   proven once per family on topology A's network (:func:`~retrofit_control.model.interconnect.preexisting_verdict`)
   is the same vector for every subsystem graph (the states and the ports do not depend on the internal
@@ -27,11 +29,13 @@ import warnings
 
 import numpy as np
 
-from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.analysis.closed_loop import closed_loop, loop_verdict
 from retrofit_control.defaults import EPS_N
 from retrofit_control.errors import RetrofitError
+from retrofit_control.linalg import modal as _modal
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.null_modes import verify_null_mode
+from retrofit_control.model.convert import as_controller
 from retrofit_control.model.interconnect import loop_matrices, preexisting_verdict
 from retrofit_control.model.oscillators import PAPER_SUBSYSTEM_EDGES, paper_network
 from retrofit_control.model.topologies import edges_string, validate_subsystem_edges
@@ -111,12 +115,16 @@ def structural_null_modes(subsystem, environment, reference: tuple) -> tuple | N
     return None if mode is None else (mode,)
 
 
-def _simple_verdict(G, Gb, S, kc: float, env: str):
-    """The simple loop's verdict (no norm), the pre-existing null mode from the structure where proven
-    (``Gb``: ``G.balanced()``, the realization the loop is built from)."""
-    E = _environment(kc, env)
-    modes = structural_null_modes(Gb, _balanced_environment(kc, env), _reference_null_modes(kc, env))
-    v = evaluate_loop(G, E, S, norm=False, null_modes=modes)
+def _simple_verdict(Gb, Kb, kc: float, env: str):
+    """The simple loop's verdict (no norm), the pre-existing null mode from the structure where proven.
+
+    ``evaluate_loop(G, Ḡ, S, norm=False, null_modes=modes)``'s verdict and ``max_real``, step by step on the
+    realizations it builds the loop from (``Gb = G.balanced()``, ``Kb``: the simple controller's, balanced once per
+    graph instead of once per loop; Ḡ's once per family): the same closed loop, modal form and verdict."""
+    Eb = _balanced_environment(kc, env)
+    modes = structural_null_modes(Gb, Eb, _reference_null_modes(kc, env))
+    loop = closed_loop(Gb, Eb, Kb)
+    v = loop_verdict(Gb, Eb, Kb, loop, _modal.modal_form(loop.A), null_modes=modes)
     return v.stable, v.max_real
 
 
@@ -150,7 +158,8 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
     out = {"edges": edges_string(edges), "eps": float(eps), "design_gamma": None, "error": None, "environments": {}}
     try:
         G = paper_network(1.0, subsystem_edges=edges).subsystem
-        K = design_hinf(G, None, alpha=RESPONSE_ALPHA, regularization=_reg(eps), performance=False)
+        K = design_hinf(G, None, alpha=RESPONSE_ALPHA, regularization=_reg(eps), performance=False,
+                        certificates=False)
     except RetrofitError as exc:  # a failed design is a result (claim 3 not judged)
         out["error"] = str(exc)
         for env in environments:
@@ -159,10 +168,11 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
     out["design_gamma"] = finite_or_none(K.gamma)
     S = simple_controller(G, K)
     Gb = G.balanced()
+    Kb = as_controller(S, subsystem=G).balanced()
     for env in environments:
         rows = []
         for kc in FIG4_KC:
-            stable, mr = _simple_verdict(G, Gb, S, float(kc), env)
+            stable, mr = _simple_verdict(Gb, Kb, float(kc), env)
             rows.append(
                 {
                     "kc": float(kc),
