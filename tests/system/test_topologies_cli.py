@@ -8,7 +8,7 @@ import json
 import pytest
 
 from retrofit_control import cli
-from retrofit_control.workflows import sweep
+from retrofit_control.workflows import reproduce
 from retrofit_control.workflows.topologies import STUDY_CLAIMS, TOPOLOGY_A
 
 
@@ -38,7 +38,7 @@ def test_reproduce_runs_on_the_given_graph(tmp_path, capsys, monkeypatch):
         seen["cfg"] = cfg
         raise Stop
 
-    monkeypatch.setattr(sweep, "run_experiments", fake)
+    monkeypatch.setattr(reproduce, "run_experiments", fake)
     rc = cli.main(["reproduce", "--quick", "--out", str(tmp_path / "r"), "--subsystem-edges", "2-1, 3-2,3-4,4-5,5-6",
                    "--environment", "geometric-3"])  # fmt: skip
     assert rc == 3  # the stand-in stopped the run after it was configured
