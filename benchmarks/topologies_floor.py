@@ -5,8 +5,9 @@
 one process (BLAS on one thread, CPU time):
 
 * **ours**: ``workflows.topologies.first_pass`` (grid and geometric-0, k_c = 1, 4, 10);
-* **before**: the same verdict computed as before (J_α, the simple loop's ‖T_zd‖∞, the pre-existing network's
-  own eigendecomposition and verdict) — ``bench.topologies.first_pass_reference``;
+* **before**: the same verdict computed as before (J_α, the design's stabilization proof and diagnostics, the
+  simple loop's ‖T_zd‖∞, the pre-existing network's own eigendecomposition and verdict) —
+  ``bench.topologies.first_pass_reference``;
 * **floor**: the unit costs the verdict cannot avoid, replayed on the same inputs: every SLICOT SB10FD call of
   the design's γ iteration and the eigendecomposition (``numpy.linalg.eig`` and the inverse of the eigenvectors, as
   a modal form holds them) of every state matrix the verdict path decomposes (each closed loop of the iteration,

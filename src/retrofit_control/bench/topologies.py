@@ -7,8 +7,9 @@ in turn so that the machine's load falls on all three alike:
 * **ours**: :func:`~retrofit_control.workflows.topologies.first_pass` per subsystem graph (the no-model design
   once per graph, the simple loop's verdict at k_c = 1, 4, 10 in each environment family, Ḡ shared);
 * **before**: :func:`first_pass_reference`, the first pass as it was computed before the study computed only
-  what its verdict needs (J_α of the design, the simple loop's ‖T_zd‖∞, and the verdict of the 72-state
-  pre-existing network with its own eigendecomposition, of which the loop's verdict used the null mode);
+  what its verdict needs (J_α, stabilization proof and conditioning diagnostics of the design, the simple loop's
+  ‖T_zd‖∞, and the verdict of the 72-state pre-existing network with its own eigendecomposition, of which the
+  loop's verdict used the null mode);
 * **floor**: the unit costs the verdict cannot avoid, replayed on the same inputs (:func:`first_pass_units`):
   every SLICOT SB10FD call of the design's γ iteration (the H∞ synthesis at a fixed γ, feasible or not) and the
   double-precision eigendecomposition (``numpy.linalg.eig`` and the inverse of its eigenvector matrix: the
@@ -63,8 +64,9 @@ ENUMERATION_PASS_RATE = 432 / 26704
 def first_pass_reference(edges, environments, eps: float = EPS_N) -> dict:
     """The first pass as it was computed before (the same verdict, more work): for the benchmark's baseline.
 
-    The design with J_α, and each simple loop by :func:`~retrofit_control.analysis.evaluation.evaluate_controller`
-    (the verdict with the pre-existing network judged for its null mode, and ‖T_zd‖∞).
+    The design with J_α, its stabilization proof and diagnostics, and each simple loop by
+    :func:`~retrofit_control.analysis.evaluation.evaluate_controller` (the verdict with the pre-existing network
+    judged for its null mode, and ‖T_zd‖∞).
 
     Parameters
     ----------
