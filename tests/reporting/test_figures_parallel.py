@@ -33,7 +33,6 @@ def test_workers_write_what_one_process_writes(tmp_path, monkeypatch):
     assert sorted(p.name for p in one.iterdir()) == sorted(p.name for p in two.iterdir()) == ["a.png", "b.png"]
     for name in names_one:
         assert (one / name).read_bytes() == (two / name).read_bytes(), name
-    assert figures._PENDING == []
 
 
 def test_pdf_on_request_in_workers(tmp_path, monkeypatch):

@@ -3,14 +3,13 @@
 Every function takes the plain results of :func:`retrofit_control.workflows.reproduce.run_experiments` and a
 target folder, writes each figure there as PNG (and PDF when asked, atomically,
 :func:`~retrofit_control.reporting.plotting.save_figure`) and returns the PNG names.  :func:`write_all`
-draws them all, each figure in its own worker process when given ``jobs`` (the figures are independent).
+draws them all, each figure a task of ``jobs`` worker processes (the figures are independent).
 Every panel has its axis labels (with units where the quantity has one) in mathtext.  Unstable cases are
 never plotted as numbers: they are marked with an ``x`` at the top edge of the axes, labelled "unstable".
 """
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -305,12 +304,8 @@ def figure_units(results: dict) -> list[tuple[float, Callable[[Path], list[str]]
     return units
 
 
-#: The units of the figures being drawn by :func:`write_all` (read by its forked workers).
-_PENDING: list = []
-
-
-def _draw(index: int) -> list[str]:
-    draw, folder, vector = _PENDING[index]
+def _draw(draw: Callable[[Path], list[str]], folder: Path, vector: tuple[str, ...]) -> list[str]:
+    """One unit of :func:`figure_units` in the formats ``vector`` (module-level: it runs in a worker process)."""
     with figure_formats(vector):
         return draw(folder)
 
@@ -327,8 +322,8 @@ def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) 
     pdf : bool
         Also write each figure as PDF (:data:`~retrofit_control.reporting.plotting.VECTOR_FORMATS`) beside its PNG.
     jobs : int
-        Worker processes drawing the figures at once (forked from this one, longest figure first); 1 (or a
-        platform without ``fork``) draws them here, in turn.
+        Worker processes drawing the figures at once, longest first (joblib's loky processes: the study
+        runner's, still running after its stages, are reused); 1 draws them here, in turn.
 
     Returns
     -------
@@ -338,14 +333,13 @@ def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) 
     folder = Path(folder)
     vector = VECTOR_FORMATS if pdf else ()
     units = figure_units(results)
-    if jobs <= 1 or len(units) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        with figure_formats(vector):
-            return [n for _, draw in units for n in draw(folder)]
+    if jobs <= 1 or len(units) <= 1:
+        return [n for _, draw in units for n in _draw(draw, folder, vector)]
+    from joblib import Parallel, delayed
+
     order = sorted(range(len(units)), key=lambda i: -units[i][0])
-    _PENDING[:] = [(draw, folder, vector) for _, draw in units]
-    try:
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(units))) as pool:
-            drawn = dict(zip(order, pool.map(_draw, order, chunksize=1)))
-    finally:
-        _PENDING.clear()
-    return [n for i in range(len(units)) for n in drawn[i]]
+    drawn = Parallel(n_jobs=min(jobs, len(units)), backend="loky", batch_size=1)(
+        delayed(_draw)(units[i][1], folder, vector) for i in order
+    )
+    by_unit = dict(zip(order, drawn))
+    return [n for i in range(len(units)) for n in by_unit[i]]
