@@ -300,6 +300,7 @@ def test_the_forwarded_special_methods_are_statespace_s():
     dunders = {k for c in ct.StateSpace.__mro__[:-1] for k in vars(c) if k.startswith("__") and k.endswith("__")}
     assert dunders - own == set(convert._FORWARDED) | convert._INSTANCE_DUNDERS
     sub = convert._statespace_class(RetrofitController)
+    assert convert._statespace_class(sub) is sub and sub.__mro__[1] is RetrofitController
     for name in convert._FORWARDED:
         assert getattr(sub, name) is getattr(ct.StateSpace, name), name
         assert getattr(RetrofitController, name) is not getattr(ct.StateSpace, name), name

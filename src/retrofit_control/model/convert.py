@@ -76,6 +76,8 @@ def _control() -> Any:
 
 
 def _statespace_class(cls: type) -> type:
+    if cls._plain_class is not None:  # already one (e.g. type(K)(...) of an eager K)
+        return cls
     sub = _STATESPACE_CLASSES.get(cls)
     if sub is None:
         import control
