@@ -258,6 +258,20 @@ def test_the_package_s_own_uses_do_not_upgrade():
     assert type(K) is not RetrofitController and "A" in vars(K)
 
 
+def test_a_task_with_a_controller_has_one_cache_key(seeded_cases):
+    """files.task_cache keys a task by its content: a lazy controller, the same upgraded, and the eager one give
+    the same key (their constructor arguments), another controller another key."""
+    from retrofit_control.files.task_cache import task_key
+
+    eager = controllers_of(seeded_cases[0], "retrofit")
+    lazy = lazy_twin(eager)
+    key = task_key(lazy_twin, {"K": lazy})
+    assert key == task_key(lazy_twin, {"K": eager})
+    _ = lazy.A  # upgraded
+    assert task_key(lazy_twin, {"K": lazy}) == key
+    assert task_key(lazy_twin, {"K": controllers_of(seeded_cases[1], "retrofit")}) != key
+
+
 def test_a_sampled_controller_keeps_its_sample_time():
     """SampledController sets ``dt`` after the base constructor: the upgrade sets it again after StateSpace's."""
     rng = np.random.default_rng(2)

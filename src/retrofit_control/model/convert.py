@@ -204,6 +204,11 @@ class ControllerSystem:
     def __reduce__(self):
         return _rebuild, (type(self)._plain_class or type(self), self._fields)
 
+    def __reduce_ex__(self, protocol: int):
+        # Its own, so that whatever tells a class's own pickling by __reduce_ex__ (files.task_cache's keys) takes
+        # the constructor arguments: the same for a lazy and an eager controller.
+        return self.__reduce__()
+
     def __repr__(self) -> str:
         """Class, order, signal names (abbreviated beyond a few) and the sign; what the subclass already knows
         (:meth:`_repr_facts`, e.g. a stability verdict proven at design time), never the matrices."""
