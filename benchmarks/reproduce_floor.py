@@ -104,7 +104,9 @@ def _cpu_per_task(quick: bool) -> tuple[dict, dict, float]:
 
     with single_blas_thread():
         value = run_stages(STUDY, cfg, Timed())
-    return per, STUDY.results(cfg, value), longest
+    res = STUDY.results(cfg, value)
+    res["timing"].update(jobs=1, scheduler=None, cached_tasks=0, computed_tasks=sum(n for n, _ in per.values()))
+    return per, res, longest
 
 
 def _differences(a, b, path="", out=None, tol=1e-9) -> list[str]:
