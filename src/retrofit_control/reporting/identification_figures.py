@@ -1,6 +1,8 @@
 """Figures and the report section of the identification study (matplotlib, Agg backend).
 
-``identification_figures(study, out_dir)`` writes each figure as PNG (200 dpi) and PDF and returns the PNG names;
+``identification_figures(study, out_dir)`` writes each figure as PNG (200 dpi) and PDF (PNG only inside
+:func:`~retrofit_control.reporting.plotting.figure_formats`, as ``retrofit reproduce`` without ``--pdf``) and returns
+the PNG names;
 ``identification_report_section(study, figure_names)`` returns the markdown section;
 ``validation_figure(doc, path)`` writes the figure ``model_validation.png`` of ``retrofit identify`` from its
 validation JSON (σ_max over frequency, the fit per channel, the singular values with the chosen order).
@@ -32,7 +34,7 @@ def identification_figures(study: dict, out_dir: str | os.PathLike) -> list[str]
     Parameters
     ----------
     study : dict
-        From :func:`retrofit_control.workflows.identification_study.run_identification_study`.
+        From :func:`retrofit_control.workflows.reproduce.identification.run_identification_study`.
     out_dir : path-like
         Target folder (created).
 
@@ -119,7 +121,7 @@ def identification_report_section(study: dict, figure_names: list[str] | tuple[s
     Parameters
     ----------
     study : dict
-        From :func:`~retrofit_control.workflows.identification_study.run_identification_study`.
+        From :func:`~retrofit_control.workflows.reproduce.identification.run_identification_study`.
     figure_names : sequence of str
         The study's PNG figures written beside the report.
     """
