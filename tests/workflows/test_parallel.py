@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from retrofit_control.bench import suite as bench
+from retrofit_control.bench import sweep as bench
 from retrofit_control.workflows.parallel import run_tasks
 
 
