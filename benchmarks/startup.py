@@ -2,7 +2,12 @@
 the same run.
 
     nice .venv/bin/python benchmarks/startup.py [--runs 7] [--case examples/oscillator/case.toml] [--json FILE]
-        [--against DIR]
+        [--against DIR] [--no-pyc]
+
+Every interpreter runs from compiled modules, as an installed package does: ``PYTHONDONTWRITEBYTECODE`` is
+dropped from its environment and ``PYTHONPYCACHEPREFIX`` points to a scratch folder (the source trees are not
+written to), filled by an untimed first run of each command.  ``--no-pyc`` measures as an environment with
+``PYTHONDONTWRITEBYTECODE=1`` and no ``.pyc`` runs: every module of the package compiled in every process.
 
 Measured, each the median of ``--runs`` fresh processes (alternated, so that the load of a shared machine
 falls on all of them alike):
@@ -66,23 +71,25 @@ def wall(argv: list[str], env: dict | None = None) -> float:
     return time.perf_counter() - t0
 
 
-def printed_seconds(code: str) -> float:
+def printed_seconds(code: str, env: dict | None = None) -> float:
     """Run ``code`` in a fresh interpreter and read the float it prints last.
 
     Parameters
     ----------
     code : str
         Python source that prints one number (seconds) on its last line.
+    env : dict, optional
+        Its environment (default: this one's).
 
     Returns
     -------
     float
     """
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env).stdout
     return float(out.strip().splitlines()[-1])
 
 
-def in_process_design(case: Path, out: Path, runs: int) -> float:
+def in_process_design(case: Path, out: Path, runs: int, env: dict | None = None) -> float:
     """The design without its imports: median over ``runs`` repetitions in one warm process (after one
     untimed run), of load_case + design_case + write_design(figures=False).
 
@@ -94,6 +101,8 @@ def in_process_design(case: Path, out: Path, runs: int) -> float:
         A scratch output folder (replaced).
     runs : int
         Timed repetitions.
+    env : dict, optional
+        The interpreter's environment.
 
     Returns
     -------
@@ -115,7 +124,7 @@ def once():
 once()
 print(statistics.median(once() for _ in range({runs})))
 """
-    return printed_seconds(code)
+    return printed_seconds(code, env)
 
 
 #: Imports the design path holds before its first controller (``import_control``, ``import_optimize``).
@@ -123,8 +132,9 @@ DESIGN_PATH = ("retrofit_control.cli, retrofit_control.cli.design, retrofit_cont
                "retrofit_control.workflows.design, retrofit_control.reporting.design_report")
 
 
-def import_cost(module: str, runs: int) -> float:
-    """Median over ``runs`` fresh processes of the time to import ``module`` after the design path.
+def import_cost(module: str, runs: int, env: dict | None = None) -> float:
+    """Median over ``runs`` fresh processes of the time to import ``module`` after the design path (after one
+    untimed run).
 
     Parameters
     ----------
@@ -132,6 +142,8 @@ def import_cost(module: str, runs: int) -> float:
         A dotted module name.
     runs : int
         Fresh processes.
+    env : dict, optional
+        Their environment.
 
     Returns
     -------
@@ -139,10 +151,37 @@ def import_cost(module: str, runs: int) -> float:
         Seconds.
     """
     code = f"import time, {DESIGN_PATH}\nt0 = time.perf_counter()\nimport {module}\nprint(time.perf_counter() - t0)"
-    return statistics.median(printed_seconds(code) for _ in range(runs))
+    printed_seconds(code, env)
+    return statistics.median(printed_seconds(code, env) for _ in range(runs))
 
 
-def measure(case: Path, runs: int, against: Path | None = None) -> dict:
+def python_env(tmp: Path, pyc: bool, base: dict | None = None) -> dict:
+    """The environment of the measured interpreters.
+
+    Parameters
+    ----------
+    tmp : pathlib.Path
+        A scratch folder: with ``pyc``, the compiled modules go to ``tmp/pycache`` (``PYTHONPYCACHEPREFIX``: the
+        source trees are not written to), written by the untimed first run of each command.
+    pyc : bool
+        Run as an installed package runs, from compiled modules (``PYTHONDONTWRITEBYTECODE`` dropped); ``False``:
+        as this environment runs them (with ``PYTHONDONTWRITEBYTECODE=1`` every module of the package is
+        compiled from source in every process).
+    base : dict, optional
+        The environment to start from (default: this one's).
+
+    Returns
+    -------
+    dict
+    """
+    env = dict(os.environ if base is None else base)
+    if pyc:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
+    return env
+
+
+def measure(case: Path, runs: int, against: Path | None = None, pyc: bool = True) -> dict:
     """Every time of the module docstring, medians of ``runs``.
 
     Parameters
@@ -153,6 +192,8 @@ def measure(case: Path, runs: int, against: Path | None = None) -> dict:
         Fresh processes per measurement.
     against : pathlib.Path, optional
         A folder holding another version's ``src``: its design is measured too (``design_against``).
+    pyc : bool
+        Compiled modules (:func:`python_env`).
 
     Returns
     -------
@@ -163,31 +204,32 @@ def measure(case: Path, runs: int, against: Path | None = None) -> dict:
     names = ("design", "design_control_first", "import_cli", "floor_python", "floor_bare")
     names += ("design_against",) if against is not None else ()
     times: dict[str, list[float]] = {k: [] for k in names}
-    other = None if against is None else dict(os.environ, PYTHONPATH=str(against.resolve() / "src"))
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
+        env = python_env(Path(tmp), pyc)
+        other = None if against is None else python_env(Path(tmp) / "against", pyc,
+                                                         dict(os.environ, PYTHONPATH=str(against.resolve() / "src")))
         out = Path(tmp) / "out"
         args = ["design", str(case), "--out", str(out), "--no-figures"]
         plain = [py, "-c", DESIGN.format(pre=""), *args]
         control_first = [py, "-c", DESIGN.format(pre="import control  # noqa\n"), *args]
-        wall(plain)  # warm the file system cache (and the .pyc files) once, untimed
-        if other is not None:
-            wall(plain, other)
+        commands = {"design": (plain, env), "design_control_first": (control_first, env),
+                    "design_against": (plain, other), "import_cli": ([py, "-c", "import retrofit_control.cli"], env),
+                    "floor_python": ([py, "-c", "import numpy, scipy.linalg"], env), "floor_bare": ([py, "-c", "pass"], env)}
+        for name in names:  # warm the file system cache (and write the compiled modules) once, untimed
+            wall(*commands[name])
         for _ in range(runs):
-            times["design"].append(wall(plain))
-            times["design_control_first"].append(wall(control_first))
-            if other is not None:
-                times["design_against"].append(wall(plain, other))
-            times["import_cli"].append(wall([py, "-c", "import retrofit_control.cli"]))
-            times["floor_python"].append(wall([py, "-c", "import numpy, scipy.linalg"]))
-            times["floor_bare"].append(wall([py, "-c", "pass"]))
-        floor_design = in_process_design(case, out, runs)
+            for name in names:
+                times[name].append(wall(*commands[name]))
+        floor_design = in_process_design(case, out, runs, env)
+        import_control = import_cost("control", runs, env)
+        import_optimize = import_cost("scipy.optimize", runs, env)
     med = {k: statistics.median(v) for k, v in times.items()}
     med["floor_design_in_process"] = floor_design
-    med["import_control"] = import_cost("control", runs)
-    med["import_optimize"] = import_cost("scipy.optimize", runs)
+    med["import_control"] = import_control
+    med["import_optimize"] = import_optimize
     return {"seconds": med, "runs": runs, "case": str(case.relative_to(ROOT) if case.is_relative_to(ROOT) else case),
-            "against": None if against is None else str(against),
+            "against": None if against is None else str(against), "compiled_modules": pyc,
             "load_average": {"before": load_before, "after": os.getloadavg()},
             "command": " ".join(["benchmarks/startup.py", *sys.argv[1:]])}
 
@@ -214,7 +256,8 @@ def report(result: dict) -> str:
 
     lines = [
         f"retrofit design {result['case']} --no-figures, median of {result['runs']} fresh processes "
-        f"(load average {lb[0]:.2f} before, {la[0]:.2f} after)",
+        f"(load average {lb[0]:.2f} before, {la[0]:.2f} after; "
+        + ("from compiled modules)" if result["compiled_modules"] else "every module compiled from source)"),
         row("design (now)", s["design"]),
         row("design, python-control imported first", s["design_control_first"],
             f"(eager controllers: {s['design_control_first'] - s['design']:+.3f} s)"),
@@ -254,8 +297,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--case", type=Path, default=DEFAULT_CASE, help="the case file designed")
     parser.add_argument("--json", type=Path, help="also write the result as JSON")
     parser.add_argument("--against", type=Path, help="also time the design of the source tree DIR/src, alternated")
+    parser.add_argument("--no-pyc", action="store_true",
+                        help="run as with PYTHONDONTWRITEBYTECODE=1: every module compiled in every process")
     args = parser.parse_args(argv)
-    result = measure(args.case.resolve(), args.runs, args.against)
+    result = measure(args.case.resolve(), args.runs, args.against, pyc=not args.no_pyc)
     print(report(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
