@@ -101,8 +101,8 @@ def _per_task(run, n: int = 200) -> float:
 
 def _sweep(**kw):
     from retrofit_control.reporting.report import results_json
-    from retrofit_control.workflows.sweep import run_experiments
-    from retrofit_control.workflows.sweep_config import SweepConfig
+    from retrofit_control.workflows.reproduce import run_experiments
+    from retrofit_control.workflows.reproduce.config import SweepConfig
 
     t0 = time.perf_counter()
     res = run_experiments(SweepConfig.quick(), **kw)

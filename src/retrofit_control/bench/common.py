@@ -21,7 +21,7 @@ from retrofit_control.model.interconnect import plus_subsystem
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.module_controller import Regularization, generalized_plant
-from retrofit_control.workflows.sweep_points import build_model
+from retrofit_control.workflows.reproduce.judge import build_model
 
 
 def _median(xs: Sequence[float]) -> float:
@@ -58,7 +58,7 @@ def _network(kc: float, rows: int = 5, cols: int = 6):
 @functools.lru_cache(maxsize=256)
 def _model(kc: float, name: str) -> Environment | None:
     """The sweep's environment model ``name`` (none, static, btN), built as reproduce builds it
-    (:func:`~retrofit_control.workflows.sweep_points.build_model`, which also catches the near-tied Hankel value
+    (:func:`~retrofit_control.workflows.reproduce.judge.build_model`, which also catches the near-tied Hankel value
     warning of order 8; reproduce reports it)."""
     rm, _ = build_model(_network(kc).environment, name)
     return rm.model if rm is not None else None

@@ -40,8 +40,8 @@ from retrofit_control.model.topologies import random_subsystem_sample, validate_
 from retrofit_control.synthesis import hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
-from retrofit_control.workflows.claims import judge_claim
-from retrofit_control.workflows.sweep_config import FIG4_KC, RESPONSE_ALPHA
+from retrofit_control.workflows.reproduce.claims import judge_claim
+from retrofit_control.workflows.reproduce.config import FIG4_KC, RESPONSE_ALPHA
 from retrofit_control.workflows.topologies import (
     ENVIRONMENTS,
     TopologiesConfig,

@@ -31,7 +31,7 @@ from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
-from retrofit_control.workflows.sweep_points import build_model
+from retrofit_control.workflows.reproduce.judge import build_model
 
 
 def _old_rule(cas) -> bool:

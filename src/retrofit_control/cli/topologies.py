@@ -91,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
     from retrofit_control.reporting.topologies_report import TOPOLOGIES_DIRS, TOPOLOGIES_OWNED, write_topologies
     from retrofit_control.workflows import topologies
-    from retrofit_control.workflows.sweep import run_experiments
-    from retrofit_control.workflows.sweep_config import SweepConfig
+    from retrofit_control.workflows.reproduce import run_experiments
+    from retrofit_control.workflows.reproduce.config import SweepConfig
 
     cfg = _config(args)
     command = "retrofit topologies" + (" --quick" if args.quick else "") + f" --out {args.out}"

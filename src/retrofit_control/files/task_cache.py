@@ -68,7 +68,7 @@ def function_name(func: Callable) -> str:
     Returns
     -------
     str
-        E.g. ``"retrofit_control.workflows.sweep_points:compute_point"``.
+        E.g. ``"retrofit_control.workflows.reproduce.judge:compute_point"``.
     """
     inner = getattr(func, "func", func)  # functools.partial
     module = getattr(inner, "__module__", None) or type(inner).__module__

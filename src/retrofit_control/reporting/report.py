@@ -153,7 +153,7 @@ def claims_table(claims: list[dict]) -> str:
     Parameters
     ----------
     claims : list of dict
-        Rows of :func:`~retrofit_control.workflows.claims.judge_claims`.
+        Rows of :func:`~retrofit_control.workflows.reproduce.claims.judge_claims`.
 
     Returns
     -------

@@ -243,7 +243,7 @@ def render_topologies_report(
     command : str
         The command line shown at the top.
     candidate, topology_a : dict, optional
-        The reproductions (:func:`~retrofit_control.workflows.sweep.run_experiments`) of the candidate and
+        The reproductions (:func:`~retrofit_control.workflows.reproduce.run_experiments`) of the candidate and
         of topology A, written in the sub-folders ``candidate/`` and ``topology_a/``.
     reproduction_figures : dict, optional
         Folder name → the PNG files of that reproduction.
@@ -360,7 +360,7 @@ def write_topologies(study: dict, repro: dict, stage, *, command: str, quick: bo
         From :func:`~retrofit_control.workflows.topologies.run_topology_study`.
     repro : dict
         ``"candidate"`` and ``"topology_a"`` → their reproductions
-        (:func:`~retrofit_control.workflows.sweep.run_experiments`, on the primary environment).
+        (:func:`~retrofit_control.workflows.reproduce.run_experiments`, on the primary environment).
     stage : pathlib.Path
         The staging folder (:func:`~retrofit_control.files.atomic.staged_directory`).
     command : str

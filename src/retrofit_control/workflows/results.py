@@ -2,7 +2,7 @@
 
 :func:`to_jsonable` makes a strict-JSON copy of a result (no numpy, no NaN/Infinity);
 :data:`CSV_COLUMNS` and :func:`performance_table` give the rows of ``results.csv`` (one per
-performance point of :func:`retrofit_control.workflows.sweep.run_experiments`).
+performance point of :func:`retrofit_control.workflows.reproduce.run_experiments`).
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ from retrofit_control.bench.topologies import first_pass_reference
 from retrofit_control.model.interconnect import preexisting_verdict
 from retrofit_control.model.oscillators import paper_network
 from retrofit_control.model.topologies import parse_subsystem_edges, random_subsystem_sample
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS, judge_claim, judge_claims
-from retrofit_control.workflows.sweep import run_experiments
-from retrofit_control.workflows.sweep_config import FIG4_KC, RESPONSE_ALPHA, SweepConfig
+from retrofit_control.workflows.reproduce import run_experiments
+from retrofit_control.workflows.reproduce.claims import PAPER_CLAIM_IDS, judge_claim, judge_claims
+from retrofit_control.workflows.reproduce.config import FIG4_KC, RESPONSE_ALPHA, SweepConfig
 from retrofit_control.workflows.topologies import (
     TOPOLOGY_A,
     environment_claims,

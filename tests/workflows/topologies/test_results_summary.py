@@ -7,8 +7,8 @@ import copy
 
 import pytest
 
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS, judge_claim
-from retrofit_control.workflows.sweep_config import QUICK_KC
+from retrofit_control.workflows.reproduce.claims import PAPER_CLAIM_IDS, judge_claim
+from retrofit_control.workflows.reproduce.config import QUICK_KC
 from retrofit_control.workflows.topologies import STUDY_CLAIMS, candidate_key, summarize
 
 

@@ -7,8 +7,8 @@ import pytest
 
 from retrofit_control.errors import ConfigError
 from retrofit_control.model.topologies import edges_string
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS
 from retrofit_control.workflows.parallel import StudyRunner
+from retrofit_control.workflows.reproduce.claims import PAPER_CLAIM_IDS
 from retrofit_control.workflows.study import run_stages
 from retrofit_control.workflows.topologies import (
     STUDY,

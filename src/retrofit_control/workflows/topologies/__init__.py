@@ -2,11 +2,11 @@
 
 The paper's figure of its 36-node network (Fig. 3) is missing, so the subsystem's internal edges are a
 guess (topology A, :data:`~retrofit_control.model.oscillators.PAPER_SUBSYSTEM_EDGES`).  The claims that
-depend on them (3–7 and 11 of :data:`~retrofit_control.workflows.claims.PAPER_CLAIMS`,
+depend on them (3–7 and 11 of :data:`~retrofit_control.workflows.reproduce.claims.PAPER_CLAIMS`,
 :data:`STUDY_CLAIMS`) are judged over every connected labelled graph on nodes 1..6 (26,704;
 :func:`~retrofit_control.model.topologies.connected_subsystem_graphs`) with the paper's ports, in several
 environment families (the grid, seeded random geometric graphs), with the same rules as
-``retrofit reproduce`` (:func:`~retrofit_control.workflows.claims.judge_claim`).
+``retrofit reproduce`` (:func:`~retrofit_control.workflows.reproduce.claims.judge_claim`).
 
 The study has the one shape of a study (:class:`~retrofit_control.workflows.study.Study`, :data:`STUDY`):
 

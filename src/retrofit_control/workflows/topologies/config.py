@@ -2,7 +2,7 @@
 
 :class:`TopologiesConfig` is checked when it is built (before any work); the claim groups
 (:data:`STUDY_CLAIMS`, :data:`ENVIRONMENT_CLAIMS`, :data:`THEOREM_CLAIMS`) number the claims as the claims
-table of ``retrofit reproduce`` does (:data:`~retrofit_control.workflows.claims.PAPER_CLAIM_IDS`, Section 2.3
+table of ``retrofit reproduce`` does (:data:`~retrofit_control.workflows.reproduce.claims.PAPER_CLAIM_IDS`, Section 2.3
 and Section 4 of the paper).
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from retrofit_control.defaults import EPS_N
 from retrofit_control.model.oscillators import PAPER_SUBSYSTEM_EDGES
 from retrofit_control.model.topologies import edges_string, parse_environment, validate_subsystem_edges
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS
+from retrofit_control.workflows.reproduce.claims import PAPER_CLAIM_IDS
 
 #: The topology-dependent claims (3–7 and 11 of the claims table).
 STUDY_CLAIMS = (
@@ -42,7 +42,7 @@ def claim_number(claim_id: str) -> int:
     Parameters
     ----------
     claim_id : str
-        One of :data:`~retrofit_control.workflows.claims.PAPER_CLAIM_IDS`.
+        One of :data:`~retrofit_control.workflows.reproduce.claims.PAPER_CLAIM_IDS`.
     """
     return PAPER_CLAIM_IDS.index(claim_id) + 1
 

@@ -42,10 +42,9 @@ from retrofit_control.model.topologies import edges_string, validate_subsystem_e
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
-from retrofit_control.workflows.claims import COMPARABLE_RTOL, judge_claim, judge_claims
-from retrofit_control.workflows.results import to_jsonable
-from retrofit_control.workflows.sweep import run_experiments
-from retrofit_control.workflows.sweep_config import (
+from retrofit_control.workflows.reproduce import run_experiments
+from retrofit_control.workflows.reproduce.claims import COMPARABLE_RTOL, judge_claim, judge_claims
+from retrofit_control.workflows.reproduce.config import (
     ERROR_MODELS,
     FIG4_KC,
     PAPER_MODELS,
@@ -53,6 +52,7 @@ from retrofit_control.workflows.sweep_config import (
     RESPONSE_ALPHA,
     SweepConfig,
 )
+from retrofit_control.workflows.results import to_jsonable
 from retrofit_control.workflows.topologies.config import ENVIRONMENT_CLAIMS, STUDY_CLAIMS
 
 
@@ -134,7 +134,7 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
     The design (eq. Jalp with Ḡ_apx = 0, α = 0.2) does not depend on the environment nor on k_c; the
     simple controller u = K̂(y, w) (eq. worec) is judged in each environment family (its three-valued verdict
     and largest real part; no J_α, no ‖T_zd‖∞, the pre-existing null mode from the structure: module
-    docstring), and claim 3 is judged by :func:`~retrofit_control.workflows.claims.judge_claim`, the rule of
+    docstring), and claim 3 is judged by :func:`~retrofit_control.workflows.reproduce.claims.judge_claim`, the rule of
     ``retrofit reproduce``.  The same verdicts, ``max_real`` and ``design_gamma`` as the full path
     (:func:`retrofit_control.bench.topologies.first_pass_reference`, tested).
 
@@ -304,7 +304,7 @@ def full_claims(edges, environment: str, eps: float = EPS_N, modeling_error: lis
 
 def model_point_counts(performance: list[dict]) -> dict:
     """Why claims 5 and 6 fail: per α, the bt2 / bt8 points, how many have an unstable simple loop, and how many
-    have the retrofit and the simple ‖T_zd‖∞ within :data:`~retrofit_control.workflows.claims.COMPARABLE_RTOL`
+    have the retrofit and the simple ‖T_zd‖∞ within :data:`~retrofit_control.workflows.reproduce.claims.COMPARABLE_RTOL`
     of γ̂⁺ (the two halves of the claims' rule, counted apart).
 
     Parameters

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
-from retrofit_control.workflows.claims import PAPER_CLAIM_IDS
+from retrofit_control.workflows.reproduce.claims import PAPER_CLAIM_IDS
 from retrofit_control.workflows.topologies.config import (
     ENVIRONMENT_CLAIMS,
     STUDY_CLAIMS,
