@@ -23,6 +23,7 @@ import logging
 import os
 import re
 import signal
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TypeVar
@@ -40,6 +41,9 @@ SCHEDULER_ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss)://(\[[0-9A-Fa-f:.]+\]|[A-
 INPROC_ADDRESS = re.compile(r"^inproc://\S+$")
 #: ``local:N``: a Dask ``LocalCluster`` of N single-threaded worker processes, started for the run.
 LOCAL_CLUSTER = re.compile(r"^local:(\d+)$")
+#: Seconds of work per Dask chunk (:meth:`StudyRunner._dask`): with the 38 ms a Dask task cost on the shared
+#: 2-core machine (docs/guide/cluster.md), the scheduler's share stays under 10 %.
+DASK_CHUNK_SECONDS = 0.5
 
 
 def max_jobs() -> int:
@@ -181,6 +185,11 @@ class StudyRunner:
         The task cache folder.
     progress : callable, optional
         Called with the number of tasks finished (computed or read from the cache).
+
+    Attributes
+    ----------
+    dask_tasks : int
+        Dask tasks sent so far (chunks of study tasks, :meth:`_dask`).
     """
 
     def __init__(
@@ -205,6 +214,7 @@ class StudyRunner:
         self.cached_tasks = 0
         self.computed_tasks = 0
         self.workers = self.jobs if scheduler is None else None
+        self.dask_tasks = 0
         self._client = None
         self._cluster = None
         self._entered = False
@@ -343,23 +353,84 @@ class StudyRunner:
         return self._client
 
     def _dask(self, func, tasks) -> Iterator[tuple[int, object]]:
+        """(index, result) pairs from the Dask cluster, the tasks sent in chunks of adaptive size.
+
+        A Dask task costs a round of scheduler messages (measured 2–40 ms on a shared machine, against well under
+        1 ms for joblib's batches of local processes), which dominates tasks of 0.1 s.  So, like joblib's automatic
+        batching, consecutive tasks are sent together: the first two per worker thread one by one, then chunks
+        sized from the measured cost per task so that a chunk takes about :data:`DASK_CHUNK_SECONDS`, never more
+        tasks than leave every worker a share of the rest.  At most two chunks per worker thread are in flight;
+        they are submitted in task order (a study's longest tasks first).  Results and the task cache stay per
+        task; long tasks (a second or more) keep chunks of one.
+        """
         from distributed import as_completed
 
         client = self._connect()
-        n_threads = sum(client.nthreads().values())
+        n_threads = max(1, sum(client.nthreads().values()))
         self.workers = max(self.workers or 0, n_threads)
-        # one map, with keys in task order (the scheduler starts independent tasks of equal priority in key order, so
-        # a study's longest tasks, put first, start first), results fetched in batches as they finish
         token = uuid.uuid4().hex[:12]
-        keys = [f"retrofit-task-{token}-{j:07d}" for j in range(len(tasks))]
-        futures = client.map(call_pinned, [func] * len(tasks), tasks, key=keys, pure=False)
-        index = {f.key: j for j, f in enumerate(futures)}
+        n = len(tasks)
+        start = 0
+        spent = done = 0.0
+
+        sent = []
+
+        def submit(lo: int, hi: int):
+            self.dask_tasks += 1
+            sent.append(client.submit(_timed_chunk, func, lo, tasks[lo:hi], key=f"retrofit-task-{token}-{lo:07d}",
+                                      pure=False))  # fmt: skip
+            return sent[-1]
+
+        pending = as_completed(with_results=True)
+        for _ in range(min(n, 2 * n_threads)):
+            pending.add(submit(start, start + 1))
+            start += 1
         try:
-            for batch in as_completed(futures, with_results=True).batches():
-                for fut, result in batch:
-                    yield index[fut.key], result
+            for _fut, (lo, results, seconds) in pending:
+                spent += seconds
+                done += len(results)
+                for k, result in enumerate(results):
+                    yield lo + k, result
+                if start < n:
+                    size = chunk_size(spent / done, n - start, n_threads)
+                    pending.add(submit(start, start + size))
+                    start += size
         finally:
-            client.cancel([f for f in futures if not f.done()])
+            pending.clear()
+            client.cancel([f for f in sent if not f.done()])  # an interruption: the chunks not yet run are dropped
+
+
+def chunk_size(seconds_per_task: float, remaining: int, workers: int, target: float | None = None) -> int:
+    """Tasks in the next Dask chunk: about ``target`` seconds of work, and no more than ``remaining / workers``.
+
+    Parameters
+    ----------
+    seconds_per_task : float
+        The mean cost of the tasks finished so far.
+    remaining : int
+        Tasks not yet sent.
+    workers : int
+        Worker threads of the cluster.
+    target : float, optional
+        Seconds of work per chunk (default :data:`DASK_CHUNK_SECONDS`).
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    target = DASK_CHUNK_SECONDS if target is None else target
+    share = remaining // max(1, workers)
+    by_cost = target / seconds_per_task if seconds_per_task > 0 else share  # a subnormal cost gives inf
+    return max(1, int(min(by_cost, share)))
+
+
+def _timed_chunk(func, lo: int, tasks) -> tuple[int, list, float]:
+    """``(lo, [func(t) for t in tasks], seconds)`` with BLAS pinned to one thread: one Dask chunk."""
+    with single_blas_thread():
+        t0 = time.perf_counter()
+        results = [func(t) for t in tasks]
+        return lo, results, time.perf_counter() - t0
 
 
 def _indexed(func, j, task):
@@ -396,4 +467,7 @@ class _sigint_blocked:  # noqa: N801 - a context manager used like a function
         return False
 
 
-__all__ = ["LOCAL_CLUSTER", "StudyRunner", "check_jobs", "check_scheduler", "max_jobs", "run_tasks"]
+__all__ = [
+    "DASK_CHUNK_SECONDS", "LOCAL_CLUSTER", "StudyRunner", "check_jobs", "check_scheduler", "chunk_size", "max_jobs",
+    "run_tasks",
+]  # fmt: skip
