@@ -7,7 +7,7 @@ import os
 import pytest
 
 from retrofit_control.errors import ConfigError
-from retrofit_control.workflows.parallel import check_jobs, check_scheduler, max_jobs, run_tasks
+from retrofit_control.workflows.parallel import check_jobs, check_scheduler, local_map, max_jobs, run_tasks
 
 
 @pytest.mark.parametrize("jobs", [0, -2, max_jobs() + 1, 10**20, True, 2.0, "2", 1.5])
@@ -41,3 +41,13 @@ def test_workers_start_with_sigint_blocked():
     import signal
 
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # the parent's mask is restored
+
+
+def test_local_map_workers_have_sigint_blocked_and_share_the_pool():
+    """Whichever starts loky's pool first (local_map: the figures; or the runner), its workers ignore Ctrl-C."""
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=True)  # a fresh pool, started by local_map
+    assert local_map(_blocked, [1, 2, 3], jobs=2) == [True] * 3
+    assert run_tasks(_blocked, [1, 2, 3, 4], jobs=2) == [True] * 4
+    assert local_map(abs, [-3, 2, -1], jobs=2) == [3, 2, 1]  # in task order

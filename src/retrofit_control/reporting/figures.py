@@ -310,6 +310,11 @@ def _draw(draw: Callable[[Path], list[str]], folder: Path, vector: tuple[str, ..
         return draw(folder)
 
 
+def _draw_task(task: tuple) -> list[str]:
+    """:func:`_draw` of one ``(draw, folder, vector)`` task (a worker's unit)."""
+    return _draw(*task)
+
+
 def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) -> list[str]:
     """Write every figure into ``folder`` (with the identification study's, when it ran); returns the PNG names.
 
@@ -322,8 +327,8 @@ def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) 
     pdf : bool
         Also write each figure as PDF (:data:`~retrofit_control.reporting.plotting.VECTOR_FORMATS`) beside its PNG.
     jobs : int
-        Worker processes drawing the figures at once, longest first (joblib's loky processes: the study
-        runner's, still running after its stages, are reused); 1 draws them here, in turn.
+        Worker processes drawing the figures at once, longest first (:func:`~retrofit_control.workflows.parallel.local_map`:
+        the study runner's loky processes, still running after its stages, are reused); 1 draws them here, in turn.
 
     Returns
     -------
@@ -335,11 +340,9 @@ def write_all(results: dict, folder: Path, *, pdf: bool = False, jobs: int = 1) 
     units = figure_units(results)
     if jobs <= 1 or len(units) <= 1:
         return [n for _, draw in units for n in _draw(draw, folder, vector)]
-    from joblib import Parallel, delayed
+    from retrofit_control.workflows.parallel import local_map
 
     order = sorted(range(len(units)), key=lambda i: -units[i][0])
-    drawn = Parallel(n_jobs=min(jobs, len(units)), backend="loky", batch_size=1)(
-        delayed(_draw)(units[i][1], folder, vector) for i in order
-    )
+    drawn = local_map(_draw_task, [(units[i][1], folder, vector) for i in order], jobs)
     by_unit = dict(zip(order, drawn))
     return [n for i in range(len(units)) for n in by_unit[i]]

@@ -433,6 +433,35 @@ def _timed_chunk(func, lo: int, tasks) -> tuple[int, list, float]:
         return lo, results, time.perf_counter() - t0
 
 
+def local_map(func: Callable[[T], R], tasks: Sequence[T], jobs: int) -> list[R]:
+    """``[func(t) for t in tasks]`` on ``jobs`` local worker processes (joblib's loky), in task order.
+
+    The workers start as :class:`StudyRunner`'s do, with SIGINT blocked (a Ctrl-C reaches only the parent, which
+    stops them), and loky's pool is shared with the runner's: whichever starts it first, every worker ignores
+    Ctrl-C.  For work that is not a study's tasks (the figures of a reproduction, drawn at once).
+
+    Parameters
+    ----------
+    func : callable
+        A picklable (module-level) function of one task.
+    tasks : sequence
+        The tasks.
+    jobs : int
+        Worker processes (at most one per task are started).
+
+    Returns
+    -------
+    list
+        The results, in task order.
+    """
+    from joblib import Parallel, delayed
+
+    parallel = Parallel(n_jobs=max(1, min(jobs, len(tasks))), backend="loky", batch_size=1, return_as="generator")
+    with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
+        outputs = parallel(delayed(func)(t) for t in tasks)
+    return list(outputs)
+
+
 def _indexed(func, j, task):
     """``(j, func(task))`` with BLAS pinned to one thread: a result of an unordered run, with its place."""
     return j, call_pinned(func, task)
@@ -468,6 +497,6 @@ class _sigint_blocked:  # noqa: N801 - a context manager used like a function
 
 
 __all__ = [
-    "DASK_CHUNK_SECONDS", "LOCAL_CLUSTER", "StudyRunner", "check_jobs", "check_scheduler", "chunk_size", "max_jobs",
-    "run_tasks",
+    "DASK_CHUNK_SECONDS", "LOCAL_CLUSTER", "StudyRunner", "check_jobs", "check_scheduler", "chunk_size", "local_map",
+    "max_jobs", "run_tasks",
 ]  # fmt: skip
