@@ -40,7 +40,6 @@ from retrofit_control.model.topologies import random_subsystem_sample, validate_
 from retrofit_control.synthesis import hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
-from retrofit_control.workflows.reproduce.claims import judge_claim
 from retrofit_control.workflows.reproduce.config import FIG4_KC, RESPONSE_ALPHA
 from retrofit_control.workflows.topologies import (
     ENVIRONMENTS,
@@ -50,7 +49,7 @@ from retrofit_control.workflows.topologies import (
     full_claims,
 )
 from retrofit_control.workflows.topologies import judge as topology_judge
-from retrofit_control.workflows.topologies.judge import _environment
+from retrofit_control.workflows.topologies.judge import _claim3_environment, _design_failed, _environment, _simple_row
 
 #: Target of the whole enumeration on 2 cores (seconds).
 TARGET_S = 900.0
@@ -90,22 +89,15 @@ def first_pass_reference(edges, environments, eps: float = EPS_N) -> dict:
         G = paper_network(1.0, subsystem_edges=edges).subsystem
         K = hinf.design_hinf(G, None, alpha=RESPONSE_ALPHA, regularization=Regularization(eps_n=eps, eps_x=eps))
     except RetrofitError as exc:
-        out["error"] = str(exc)
-        for env in environments:
-            out["environments"][env] = {"stable": [], "max_real": [], "holds": None}
-        return out
+        return _design_failed(out, environments, exc)
     out["design_gamma"] = finite_or_none(K.gamma)
     S = simple_controller(G, K)
     for env in environments:
         rows = []
         for kc in FIG4_KC:
             stable, h, mr = evaluate_controller(G, _environment(float(kc), env), S)
-            rows.append({"kc": float(kc), "alpha": float(RESPONSE_ALPHA), "model": "none",
-                         "simple": {"stable": bool(stable), "hinf": finite_or_none(h) if stable else None},
-                         "max_real": finite_or_none(mr)})  # fmt: skip
-        verdict = judge_claim("simple_unstable_fig4", {"performance": rows})
-        out["environments"][env] = {"stable": [r["simple"]["stable"] for r in rows],
-                                    "max_real": [r["max_real"] for r in rows], "holds": verdict["holds"]}  # fmt: skip
+            rows.append(_simple_row(kc, stable, mr, finite_or_none(h) if stable else None))
+        out["environments"][env] = _claim3_environment(rows)
     return out
 
 

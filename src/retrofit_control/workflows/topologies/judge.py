@@ -161,10 +161,7 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
         K = design_hinf(G, None, alpha=RESPONSE_ALPHA, regularization=_reg(eps), performance=False,
                         certificates=False)
     except RetrofitError as exc:  # a failed design is a result (claim 3 not judged)
-        out["error"] = str(exc)
-        for env in environments:
-            out["environments"][env] = {"stable": [], "max_real": [], "holds": None}
-        return out
+        return _design_failed(out, environments, exc)
     out["design_gamma"] = finite_or_none(K.gamma)
     S = simple_controller(G, K)
     Gb = G.balanced()
@@ -173,22 +170,38 @@ def first_pass(edges, environments, eps: float = EPS_N) -> dict:
         rows = []
         for kc in FIG4_KC:
             stable, mr = _simple_verdict(Gb, Kb, float(kc), env)
-            rows.append(
-                {
-                    "kc": float(kc),
-                    "alpha": float(RESPONSE_ALPHA),
-                    "model": "none",
-                    "simple": {"stable": bool(stable), "hinf": None},  # claim 3 reads the verdict only
-                    "max_real": finite_or_none(mr),
-                }
-            )
-        verdict = judge_claim("simple_unstable_fig4", {"performance": rows})
-        out["environments"][env] = {
-            "stable": [r["simple"]["stable"] for r in rows],
-            "max_real": [r["max_real"] for r in rows],
-            "holds": verdict["holds"],
-        }
+            rows.append(_simple_row(kc, stable, mr, None))  # claim 3 reads the verdict only
+        out["environments"][env] = _claim3_environment(rows)
     return out
+
+
+def _design_failed(out: dict, environments, exc: RetrofitError) -> dict:
+    """A first-pass row whose design failed: the error, and claim 3 not judged in any family."""
+    out["error"] = str(exc)
+    for env in environments:
+        out["environments"][env] = {"stable": [], "max_real": [], "holds": None}
+    return out
+
+
+def _simple_row(kc, stable, max_real, hinf) -> dict:
+    """The performance row of the simple loop at ``kc`` (no model, α of the responses) that claim 3 judges."""
+    return {
+        "kc": float(kc),
+        "alpha": float(RESPONSE_ALPHA),
+        "model": "none",
+        "simple": {"stable": bool(stable), "hinf": hinf},
+        "max_real": finite_or_none(max_real),
+    }
+
+
+def _claim3_environment(rows: list[dict]) -> dict:
+    """One family's entry of a first-pass row: the simple loops' verdicts and claim 3 judged on them."""
+    verdict = judge_claim("simple_unstable_fig4", {"performance": rows})
+    return {
+        "stable": [r["simple"]["stable"] for r in rows],
+        "max_real": [r["max_real"] for r in rows],
+        "holds": verdict["holds"],
+    }
 
 
 def _stage_config(edges, environment: str, eps: float) -> SweepConfig:
