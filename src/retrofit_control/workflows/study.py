@@ -147,15 +147,10 @@ def run_study(
         and the runner's ``jobs``, ``scheduler``, ``cached_tasks`` and ``computed_tasks``
         (:meth:`~retrofit_control.workflows.parallel.StudyRunner.timing`).
     """
-    own = runner is None
-    runner = runner or StudyRunner()
+    runner = runner or StudyRunner()  # serial: it opens no connection, there is nothing to close
     t0 = time.perf_counter()
     since = runner.timing()
-    try:
-        value = run_stages(study, config, runner, total=total)
-    finally:
-        if own:
-            runner.close()
+    value = run_stages(study, config, runner, total=total)
     out = study.results(config, value)
     timing = dict(out.get("timing") or {})
     timing.setdefault("total_seconds", time.perf_counter() - t0)
