@@ -115,13 +115,10 @@ def run_experiments(
         ``None`` when ``config.identification`` is ``None``) and ``responses`` (numpy arrays; not JSON).
     """
     cfg = config or SweepConfig()
-    own = runner is None
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
-    try:
+    if runner is not None:
         return run_study(STUDY, cfg, runner=runner, total=total)
-    finally:
-        if own:
-            runner.close()
+    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress) as own:
+        return run_study(STUDY, cfg, runner=own, total=total)
 
 
 __all__ = [
