@@ -204,6 +204,7 @@ def cross_term(
     zs, ds = net.slices("z"), net.slices("d")
     if alone is not None and alone.stable and np.isfinite(alone.norms[j, i]):
         total = float(alone.norms[j, i])  # the same block norm, from the same modal form
+        total_sys = None
     else:
         alone = None
         total_sys = block(combination_loop(net, {i: controller}), net, j, i)
@@ -211,8 +212,7 @@ def cross_term(
     if alone is not None and alone.response is not None and alone.response.shape[0] == om.size:
         total_resp = alone.response[:, zs[j], ds[i]]
     else:
-        total_sys = block(alone.loop if alone is not None else combination_loop(net, {i: controller}), net, j, i)
-        total_resp = frequency_response(total_sys, om)
+        total_resp = frequency_response(block(alone.loop, net, j, i) if total_sys is None else total_sys, om)
     hat_mf = run_modal_form(hat_sys.A)
     hat = modal_or_ab13dd_norm(hat_mf, hat_sys)
     check = np.nan
