@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from retrofit_control.errors import ConfigError, DataError
-from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.files.matrices import npz_bytes
+from retrofit_control.files.atomic import atomic_write_text, staged_directory
 from retrofit_control.model.power.andes_case import (
     AndesGrid,
     AndesSplit,
@@ -42,13 +41,11 @@ from retrofit_control.workflows.grid.export import (
     GRID_ALPHA,
     GRID_MODEL,
     GRID_ORDER,
-    IDENT_DT,
-    IDENT_DURATION,
-    IDENT_SNR_DB,
     MODEL_CHOICES,
     REDUCED_MODELS,
     ExportedCase,
     _actuator_lines,
+    _write_case_arrays,
     case_toml,
 )
 
@@ -210,7 +207,7 @@ def export_andes_case(
     if (anti_windup is not None or ride_through is not None) and limit is None:
         raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
     split, info = andes_split(source, generator, dyr=dyr, y=y, z=z)
-    G, E = split.subsystem, split.environment
+    E = split.environment
     if model in (*REDUCED_MODELS, "identified") and not 1 <= order <= E.n_states:
         raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
     actuator = None
@@ -219,22 +216,10 @@ def export_andes_case(
             raise ConfigError(f"--limit {limit!r}: give abs(u) ≤ limit as a positive number (per unit, e.g. 0.1)")
         actuator = _actuator_lines(model, float(limit), anti_windup, ride_through)
     t0 = time.perf_counter()
-    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
-           "state_names": np.array(split.state_names, dtype=str), "bus": np.array(str(split.bus_number)),
-           "generator": np.array(f"{split.machine.model} {split.machine.idx}"), "scaling": split.scaling[: G.n],
-           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
-    env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
+    meta = {"bus": np.array(str(split.bus_number)), "generator": np.array(f"{split.machine.model} {split.machine.idx}")}
     files = ["subsystem.npz", "environment.npz", "case.toml"]
     with staged_directory(out) as stage:
-        atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
-        atomic_write_bytes(stage / "environment.npz", npz_bytes(env))
-        if model == "identified":
-            from retrofit_control.envmodels.identification import generate_data
-
-            ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
-            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
-            atomic_write_bytes(stage / "data.npz", npz_bytes(data))
-            files.append("data.npz")
+        _write_case_arrays(stage, split, meta, model, seed, files)
         atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator))
     info["seconds"]["write"] = time.perf_counter() - t0
     LAST_CHECKS.clear()

@@ -331,7 +331,7 @@ def export_case(
     if method not in ("hinf", "h2"):
         raise ConfigError(f"--method {method!r} is unknown; use hinf or h2")
     split = grid_split(source, generator, y=y, z=z)
-    G, E = split.subsystem, split.environment
+    E = split.environment
     if model in (*REDUCED_MODELS, "identified") and not 1 <= order <= E.n_states:
         raise ConfigError(f"--order {order}: choose an order from 1 to {E.n_states} (the environment's states)")
     if not (np.isfinite(alpha) and alpha > 0):
@@ -348,36 +348,47 @@ def export_case(
     if choose and model != "identified":
         raise ConfigError(f"--choose chooses among identified models; use --model identified (got --model {model})")
     label = split.system.grid.name
-    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
-           "state_names": np.array(split.state_names, dtype=str), "bus": np.array(split.bus_number),
-           "scaling": split.scaling[: G.n],
-           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
-    env = {"A": E.A, "B": E.B, "C": E.C, "D": E.D}
     files = ["subsystem.npz", "environment.npz", "case.toml"]
     choice = None
     with staged_directory(out) as stage:
-        atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
-        atomic_write_bytes(stage / "environment.npz", npz_bytes(env))
-        if model == "identified":
-            from retrofit_control.envmodels.identification import generate_data
-
-            ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
-            data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
-            atomic_write_bytes(stage / "data.npz", npz_bytes(data))
-            files.append("data.npz")
-            if choose:
-                choice, chosen_model = _choose(split, ex, order, method, alpha, seed, n_draws)
-                if chosen_model is not None:
-                    atomic_write_bytes(stage / "model.npz", npz_bytes({"A": chosen_model.A, "B": chosen_model.B,
-                                                                       "C": chosen_model.C, "D": chosen_model.D}))
-                    files.append("model.npz")
-                atomic_write_text(stage / "choice.json", _json_text(choice))
-                files.append("choice.json")
-                if limit is not None:
-                    kind = "static" if choice["kind"] == "static" else "identified"
-                    actuator = _actuator_lines(kind, float(limit), anti_windup, ride_through)
+        ex = _write_case_arrays(stage, split, {"bus": np.array(split.bus_number)}, model, seed, files)
+        if choose:  # model == "identified" (checked above), so ex is the recorded experiment
+            choice, chosen_model = _choose(split, ex, order, method, alpha, seed, n_draws)
+            if chosen_model is not None:
+                atomic_write_bytes(stage / "model.npz", npz_bytes({"A": chosen_model.A, "B": chosen_model.B,
+                                                                   "C": chosen_model.C, "D": chosen_model.D}))
+                files.append("model.npz")
+            atomic_write_text(stage / "choice.json", _json_text(choice))
+            files.append("choice.json")
+            if limit is not None:
+                kind = "static" if choice["kind"] == "static" else "identified"
+                actuator = _actuator_lines(kind, float(limit), anti_windup, ride_through)
         atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator, choice))
     return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model, choice=choice)
+
+
+def _write_case_arrays(stage: Path, split, meta: dict, model: str, seed: int, files: list[str]):
+    """Write ``subsystem.npz`` and ``environment.npz`` of ``split`` (a GUILDA or ANDES split) into ``stage`` and,
+    for ``model = "identified"``, record the identification experiment into ``data.npz`` (appended to ``files``).
+
+    ``meta`` holds the metadata arrays written between ``state_names`` and ``scaling`` (``bus``, and for an ANDES
+    split ``generator``).  Returns the experiment, or None when ``model`` is not ``"identified"``.
+    """
+    G, E = split.subsystem, split.environment
+    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
+           "state_names": np.array(split.state_names, dtype=str), **meta, "scaling": split.scaling[: G.n],
+           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
+    atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
+    atomic_write_bytes(stage / "environment.npz", npz_bytes({"A": E.A, "B": E.B, "C": E.C, "D": E.D}))
+    if model != "identified":
+        return None
+    from retrofit_control.envmodels.identification import generate_data
+
+    ex = generate_data(split, IDENT_DURATION, IDENT_DT, excite=("u", "d"), snr_db=IDENT_SNR_DB, seed=seed)
+    data = {"w": ex.w, "v": ex.v, "dt": np.array(ex.dt), "feedthrough": E.D, "u": ex.u, "d": ex.d}
+    atomic_write_bytes(stage / "data.npz", npz_bytes(data))
+    files.append("data.npz")
+    return ex
 
 
 def _json_text(doc: dict) -> str:
