@@ -122,7 +122,8 @@ def hinf_peak(system, *, tol: float = 1e-10, method: str = "auto") -> HinfPeak:
     value, freq, used = _norm(A0, B0, C0, D, tol, method)
     if not np.isfinite(value):
         return HinfPeak(float(value), float("nan"), False, None, float(value), 0.0, used)
-    A, B, C, _ = balanced(A0, B0, C0)
+    Ab, Bb, Cb, _ = balanced(A0, B0, C0)
+    A, B, C = Ab, Bb, Cb
     if A.shape[0]:
         A, B, C, _ = remove_hidden_marginal_modes(A, B, C)
     reduced = LTI(A, B, C, D)
@@ -132,7 +133,7 @@ def hinf_peak(system, *, tol: float = 1e-10, method: str = "auto") -> HinfPeak:
         limit, lower = "inf", d_norm
     else:
         lower = _gain(reduced, freq)
-        if freq == 0.0 and A.shape[0] and not _attained_at_zero(A0, B0, C0, D, value):
+        if freq == 0.0 and A.shape[0] and not _attained_at_zero(Ab, Bb, Cb, D, value):
             limit = "0+"
             slow = float(np.min(np.abs(np.linalg.eigvals(A))))
             lower = max(lower if np.isfinite(lower) else 0.0, _gain(reduced, 1e-9 * max(slow, 1e-300)))
@@ -152,8 +153,7 @@ def _gain(system: LTI, w: float) -> float:
 
 
 def _attained_at_zero(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, value: float) -> bool:
-    """Does the realization itself (no mode removed) reach ``value`` at s = 0?"""
-    A, B, C, _ = balanced(A, B, C)
+    """Does the realization itself (no mode removed; balanced by the caller) reach ``value`` at s = 0?"""
     if np.min(np.abs(np.linalg.eigvals(A))) <= MARGINAL_TOL * modal.matrix_scale(A):
         return False  # s = 0 is (numerically) a pole of the realization: the value is a limit
     g = _gain(LTI(A, B, C, D), 0.0)
