@@ -294,13 +294,40 @@ def check_controller(
         environment (nothing would be checked).
     """
     config = check_config(case, controller, n_environments, seed, max_order=max_order)
-    own = runner is None
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
-    try:
-        return run_study(CHECK_STUDY, config, runner=runner)["check"]
-    finally:
-        if own:
-            runner.close()
+    return run_check(CHECK_STUDY, config, jobs=jobs, scheduler=scheduler, cache=cache, runner=runner)
+
+
+def run_check(
+    study: Study,
+    config: Any,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    cache: str | os.PathLike | None = None,
+    runner: StudyRunner | None = None,
+) -> Any:
+    """Run a check study on ``runner``, or on a runner of ``jobs``, ``scheduler`` and ``cache`` opened and closed here.
+
+    Parameters
+    ----------
+    study : Study
+        :data:`CHECK_STUDY` or :data:`~retrofit_control.workflows.operators.case.MULTI_CHECK_STUDY`.
+    config : object
+        Its configuration.
+    jobs, scheduler, cache : optional
+        The runner's (:class:`~retrofit_control.workflows.parallel.StudyRunner`), when ``runner`` is not given.
+    runner : StudyRunner, optional
+        Run the chunks on this runner instead (left open).
+
+    Returns
+    -------
+    CheckResult or MultiCheckResult
+        The ``"check"`` entry of the study's results.
+    """
+    if runner is not None:
+        return run_study(study, config, runner=runner)["check"]
+    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache) as own:
+        return run_study(study, config, runner=own)["check"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -438,4 +465,4 @@ def check_results(config: CheckConfig, rows: list) -> dict:
 CHECK_STUDY = Study("check", CheckConfig, check_plan, check_chunk, check_results)
 
 __all__ = ["CHECK_CHUNK", "CHECK_STUDY", "CheckConfig", "CheckResult", "CheckRow", "check_chunk", "check_config",
-           "check_controller", "check_counts", "check_plan", "check_results"]
+           "check_controller", "check_counts", "check_plan", "check_results", "run_check"]

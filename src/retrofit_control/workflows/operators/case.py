@@ -42,9 +42,9 @@ from retrofit_control.synthesis.retrofit import (
     simple_controller,
 )
 from retrofit_control.version import __version__
-from retrofit_control.workflows.check import CHECK_CHUNK, CheckResult, CheckRow, check_counts
+from retrofit_control.workflows.check import CHECK_CHUNK, CheckResult, CheckRow, check_counts, run_check
 from retrofit_control.workflows.parallel import StudyRunner
-from retrofit_control.workflows.study import Plan, Study, run_study
+from retrofit_control.workflows.study import Plan, Study
 
 
 # ------------------------------------------------------------------------------------ design
@@ -338,13 +338,7 @@ def check_controllers(
         A controller file is unreadable or does not fit its operator's subsystem.
     """
     config = multi_check_config(case, controllers, n_environments, seed, all_subsets=all_subsets, max_order=max_order)
-    own = runner is None
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache)
-    try:
-        return run_study(MULTI_CHECK_STUDY, config, runner=runner)["check"]
-    finally:
-        if own:
-            runner.close()
+    return run_check(MULTI_CHECK_STUDY, config, jobs=jobs, scheduler=scheduler, cache=cache, runner=runner)
 
 
 @dataclass(frozen=True, eq=False)
