@@ -318,11 +318,8 @@ class StudyRunner:
                 for j, t in enumerate(tasks):
                     yield j, func(t)
             return
-        from joblib import Parallel, delayed
-
-        parallel = Parallel(n_jobs=self.jobs, backend="loky", return_as="generator_unordered")
-        with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
-            outputs = parallel(delayed(_indexed)(func, j, t) for j, t in enumerate(tasks))
+        outputs = _loky(_indexed, ((func, j, t) for j, t in enumerate(tasks)), self.jobs,
+                        return_as="generator_unordered")  # fmt: skip
         yield from outputs  # an exception here (KeyboardInterrupt included) makes joblib kill the workers
 
     def _connect(self):
@@ -454,12 +451,18 @@ def local_map(func: Callable[[T], R], tasks: Sequence[T], jobs: int) -> list[R]:
     list
         The results, in task order.
     """
+    return list(_loky(func, ((t,) for t in tasks), max(1, min(jobs, len(tasks))), batch_size=1,
+                      return_as="generator"))  # fmt: skip
+
+
+def _loky(func, calls: Iterable[tuple], n_jobs: int, **options):
+    """joblib's ``Parallel(backend="loky", **options)`` of ``func(*args)`` for each ``args`` of ``calls``, its
+    workers started with SIGINT blocked (:class:`_sigint_blocked`): the outputs (a generator)."""
     from joblib import Parallel, delayed
 
-    parallel = Parallel(n_jobs=max(1, min(jobs, len(tasks))), backend="loky", batch_size=1, return_as="generator")
+    parallel = Parallel(n_jobs=n_jobs, backend="loky", **options)
     with _sigint_blocked():  # the workers start here: they inherit the blocked SIGINT
-        outputs = parallel(delayed(func)(t) for t in tasks)
-    return list(outputs)
+        return parallel(delayed(func)(*args) for args in calls)
 
 
 def _indexed(func, j, task):
