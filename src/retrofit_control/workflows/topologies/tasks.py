@@ -61,6 +61,8 @@ def _first_pass_tasks(graphs: list, envs: tuple, eps: float, chunk: int) -> list
 
 
 def _record_full(entry: dict, r: dict) -> None:
+    """A full-claims result at the study's ε into the graph's entry: its claims and what explains them."""
+    entry["full"].setdefault(r["environment"], {})["main"] = r["claims"]
     entry.setdefault("by_alpha", {})[r["environment"]] = r["claims_by_alpha"]
     entry.setdefault("evidence", {})[r["environment"]] = r["evidence"]
     entry.setdefault("model_points", {})[r["environment"]] = r["model_points"]
@@ -132,7 +134,6 @@ def topology_tasks(cfg: TopologiesConfig) -> Plan:
     out2 = yield full_tasks + rfp_tasks
     t_full = time.perf_counter() - t2
     for r in out2[: len(full_tasks)]:
-        entries[r["edges"]]["full"].setdefault(r["environment"], {})["main"] = r["claims"]
         _record_full(entries[r["edges"]], r)
     for task, chunk in zip(rfp_tasks, out2[len(full_tasks) :]):
         for r in chunk:
@@ -149,12 +150,12 @@ def topology_tasks(cfg: TopologiesConfig) -> Plan:
     out3 = yield rob_tasks
     t_rob = time.perf_counter() - t3
     for task, r in zip(rob_tasks, out3):
-        key = "main" if task["eps"] == cfg.eps else f"{r['eps']:g}"
-        entries[r["edges"]]["full"].setdefault(r["environment"], {})[key] = r["claims"]
-        if key == "main":
-            _record_full(entries[r["edges"]], r)
-            entries[r["edges"]].setdefault("sampled_failure", {})[r["environment"]] = False
-            entries[r["edges"]].setdefault("capped_extra", []).append(r["environment"])
+        if task["eps"] != cfg.eps:
+            entries[r["edges"]]["full"].setdefault(r["environment"], {})[f"{r['eps']:g}"] = r["claims"]
+            continue
+        _record_full(entries[r["edges"]], r)
+        entries[r["edges"]].setdefault("sampled_failure", {})[r["environment"]] = False
+        entries[r["edges"]].setdefault("capped_extra", []).append(r["environment"])
     ranked = sorted((entries[n] for n in full_set[envs[0]]), key=lambda x: candidate_key(x, envs, cfg.robust_eps))
     return {
         "names": names,
