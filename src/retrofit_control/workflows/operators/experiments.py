@@ -14,7 +14,7 @@ from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.analysis.multi_experiments import operator_experiment
 from retrofit_control.analysis.multi_loops import evaluate_combination
 from retrofit_control.analysis.multi_terms import operator_performance
-from retrofit_control.analysis.responses import relative_response_change
+from retrofit_control.analysis.responses import frequency_response, response_change
 from retrofit_control.envmodels.identification import identify_environment, validate_model
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
@@ -141,30 +141,41 @@ def identification_check(
         scenarios["simple"] = {k: designs[k].simple for k in best}
     true_before = net.environment_of(i)
     D = true_before.D
+
+    def response(sys):
+        return frequency_response(sys.as_lti(), OMEGA)
+
+    # the true environments and their responses (and the validation records) do not depend on T or the ambient level
+    ref_before = response(true_before)
+    val_before = operator_experiment(net, i, {}, 100.0, seed=10_001, snr_db=None)
+    after = {}
+    for label, ctrl in scenarios.items():
+        true_after = net.environment_of(i, ctrl)
+        after[label] = (true_after, response(true_after),
+                        operator_experiment(net, i, ctrl, 100.0, seed=10_001, snr_db=None))
     s1, s2 = seeds[0], seeds[-1]
     rows_, spectra = [], {}
-    val_before = operator_experiment(net, i, {}, 100.0, seed=10_001, snr_db=None)
     for T in durations:
         for amb in ambient:
             ex_b = operator_experiment(net, i, {}, T, seed=s1, snr_db=snr_db, ambient=amb)
             m_b = _ident(ex_b, D, order)
             m_b2 = _ident(operator_experiment(net, i, {}, T, seed=s2, snr_db=snr_db, ambient=amb), D, order)
+            r_b = response(m_b)
             for label, ctrl in scenarios.items():
                 ex_a = operator_experiment(net, i, ctrl, T, seed=s1, snr_db=snr_db, ambient=amb)
                 m_a = _ident(ex_a, D, order)
-                true_after = net.environment_of(i, ctrl)
-                val_after = operator_experiment(net, i, ctrl, 100.0, seed=10_001, snr_db=None)
+                true_after, ref_after, val_after = after[label]
                 rec = max(float(np.max(np.abs(ex_a.w - ex_b.w)) / np.max(np.abs(ex_b.w))),
                           float(np.max(np.abs(ex_a.v - ex_b.v)) / np.max(np.abs(ex_b.v))))
                 rows_.append({
                     "duration": T, "ambient": amb, "after": label,
                     "others": [net.names[k] for k in ctrl],
-                    "true_change": relative_response_change(true_after.as_lti(), true_before.as_lti(), OMEGA),
+                    "true_change": response_change(ref_after, ref_before),
                     "record_change": rec,
-                    "model_change": relative_response_change(m_a.as_lti(), m_b.as_lti(), OMEGA),
-                    "seed_spread": relative_response_change(m_b2.as_lti(), m_b.as_lti(), OMEGA),
-                    "error_before": relative_response_change(m_b.as_lti(), true_before.as_lti(), OMEGA),
-                    "error_after": relative_response_change(m_b.as_lti(), true_after.as_lti(), OMEGA),
+                    "model_change": response_change(response(m_a), r_b),
+                    "seed_spread": response_change(response(m_b2), r_b),
+                    "error_before": response_change(r_b, ref_before),
+                    "error_after": response_change(r_b, ref_after),
                     "fit_before_model_before": float(validate_model(m_b, val_before.w, val_before.v, 0.1)["fit_mean"]),
                     "fit_before_model_after": float(validate_model(m_b, val_after.w, val_after.v, 0.1)["fit_mean"]),
                 })
