@@ -36,7 +36,7 @@ from retrofit_control.linalg import slicot
 from retrofit_control.linalg.blas import single_blas_thread
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.oscillators import paper_network
-from retrofit_control.model.topologies import random_subsystem_sample, validate_subsystem_edges
+from retrofit_control.model.topologies import edges_string, random_subsystem_sample, validate_subsystem_edges
 from retrofit_control.synthesis import hinf
 from retrofit_control.synthesis.module_controller import Regularization
 from retrofit_control.synthesis.retrofit import simple_controller
@@ -81,8 +81,6 @@ def first_pass_reference(edges, environments, eps: float = EPS_N) -> dict:
     dict
         As :func:`~retrofit_control.workflows.topologies.first_pass`.
     """
-    from retrofit_control.model.topologies import edges_string
-
     edges = validate_subsystem_edges(edges)
     out = {"edges": edges_string(edges), "eps": float(eps), "design_gamma": None, "error": None, "environments": {}}
     try:
