@@ -397,8 +397,8 @@ def design_hinf(
     # the proof that K̂ stabilizes G⁺ (eq. localstab), on the loop's eigendecomposition already computed: the
     # regularized loop has the design loop's state matrix; retrofit_controller reuses it
     # (with frequency weights that loop also holds the filters' states: the design loop is judged itself)
-    filtered = weights is not None and (weights.z_filter is not None or weights.u_filter is not None)
     if certificates:
+        filtered = weights is not None and (weights.z_filter is not None or weights.u_filter is not None)
         info["stabilization"] = StabilizationProof(
             design_key(subsystem, model),
             judge(design_loop(plus, K).A) if filtered else judge(lft_closed_loop(plant, sizes, K).A, mf))
