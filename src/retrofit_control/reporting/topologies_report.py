@@ -374,9 +374,8 @@ def write_topologies(study: dict, repro: dict, stage, *, command: str, quick: bo
         The study's figure files (PNG).
     """
     from retrofit_control.files.atomic import atomic_write_text
-    from retrofit_control.reporting import figures
     from retrofit_control.reporting.plotting import companion_files
-    from retrofit_control.reporting.report import render_report, results_csv, results_json
+    from retrofit_control.reporting.report import write_reproduction
     from retrofit_control.reporting.topologies_figures import topologies_figures
 
     primary = study["config"]["environments"][0]
@@ -385,14 +384,12 @@ def write_topologies(study: dict, repro: dict, stage, *, command: str, quick: bo
     for name, res in repro.items():
         sub = stage / name
         sub.mkdir()
-        rfigs[name] = figures.write_all(res, sub)
         sub_cmd = f"retrofit reproduce{' --quick' if quick else ''} --subsystem-edges {study[name]}"
         if primary != "grid":
             sub_cmd += f" --environment {primary}"
-        atomic_write_text(sub / "results.json", results_json(res))
-        atomic_write_text(sub / "results.csv", results_csv(res))
         sub_cmd += " (identification study skipped)"
-        atomic_write_text(sub / "report.md", render_report(res, rfigs[name], sub_cmd))
+        written = write_reproduction(res, sub, command=sub_cmd)  # PNG figures only (no --pdf)
+        rfigs[name] = [f for f in written if f.endswith(".png")]
     atomic_write_text(stage / "topologies.json", topologies_json(study))
     atomic_write_text(stage / "topologies.csv", topologies_csv(study))
     atomic_write_text(
