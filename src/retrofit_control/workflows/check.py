@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -412,9 +413,27 @@ def check_plan(config: CheckConfig) -> Plan:
     generator
         One stage of ``(G, K, [(name, family, Ḡ), ...])`` tasks (:func:`check_chunk`).
     """
-    envs = list(config.environments)
-    G, K = config.subsystem, config.controller
-    parts = yield [(G, K, envs[i : i + CHECK_CHUNK]) for i in range(0, len(envs), CHECK_CHUNK)]
+    return chunk_plan((config.subsystem, config.controller), config.environments)
+
+
+def chunk_plan(head: tuple, environments: Sequence) -> Plan:
+    """The one stage of a check: ``(*head, chunk)`` tasks, the environments in chunks of :data:`CHECK_CHUNK`.
+
+    Parameters
+    ----------
+    head : tuple
+        What every task carries before its chunk (the subsystem and the controller, or the network, the
+        controllers and the sets of them).
+    environments : sequence
+        The environments (or rests), in row order.
+
+    Returns
+    -------
+    generator
+        One stage of tasks; returns the rows of every chunk, in order.
+    """
+    envs = list(environments)
+    parts = yield [(*head, envs[i : i + CHECK_CHUNK]) for i in range(0, len(envs), CHECK_CHUNK)]
     return [row for part in parts for row in part]
 
 
@@ -465,4 +484,4 @@ def check_results(config: CheckConfig, rows: list) -> dict:
 CHECK_STUDY = Study("check", CheckConfig, check_plan, check_chunk, check_results)
 
 __all__ = ["CHECK_CHUNK", "CHECK_STUDY", "CheckConfig", "CheckResult", "CheckRow", "check_chunk", "check_config",
-           "check_controller", "check_counts", "check_plan", "check_results", "run_check"]
+           "check_controller", "check_counts", "check_plan", "check_results", "chunk_plan", "run_check"]

@@ -42,7 +42,7 @@ from retrofit_control.synthesis.retrofit import (
     simple_controller,
 )
 from retrofit_control.version import __version__
-from retrofit_control.workflows.check import CHECK_CHUNK, CheckResult, CheckRow, check_counts, run_check
+from retrofit_control.workflows.check import CheckResult, CheckRow, check_counts, chunk_plan, run_check
 from retrofit_control.workflows.parallel import StudyRunner
 from retrofit_control.workflows.study import Plan, Study
 
@@ -447,10 +447,7 @@ def multi_check_plan(config: MultiCheckConfig) -> Plan:
         One stage of ``(network, controllers, sets, [(name, family, R), ...])`` tasks
         (:func:`multi_check_chunk`); returns every row, in order.
     """
-    rests = list(config.rests)
-    parts = yield [(config.network, config.controllers, config.sets, rests[i : i + CHECK_CHUNK])
-                   for i in range(0, len(rests), CHECK_CHUNK)]
-    return [row for part in parts for row in part]
+    return chunk_plan((config.network, config.controllers, config.sets), config.rests)
 
 
 def multi_check_chunk(task: tuple) -> list[MultiCheckRow]:
