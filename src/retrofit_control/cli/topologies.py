@@ -118,9 +118,10 @@ def run(args: argparse.Namespace) -> int:
         repro = {}
         for name, edges in (("candidate", study["candidate"]), ("topology_a", study["topology_a"])):
             rcfg = base(subsystem_edges=edges, environment=cfg.environments[0], identification=None)
+            before = known[0]  # run_experiments reports its own running total: add it to the tasks before it
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                repro[name] = run_experiments(rcfg, runner=runner, total=lambda n: count(known[0] + n))
+                repro[name] = run_experiments(rcfg, runner=runner, total=lambda n, b=before: count(b + n))
         return {"study": study, "repro": repro}
 
     def write(results: dict, stage) -> list:
