@@ -72,3 +72,16 @@ def test_wrong_configuration_and_local_judge_are_refused():
         Study("bad", _Config, _plan, local, _results)
     with pytest.raises(ConfigError, match="callable"):
         Study("bad", _Config, _plan, _judge, None)
+
+
+def test_runner_options_when_no_runner_is_given(tmp_path):
+    """run_study opens its own runner from jobs/cache/progress (and closes it); a given runner is left as it is."""
+    ticks = []
+    cfg = _Config((2, 3, 4))
+    out = run_study(STUDY, cfg, cache=tmp_path / "c", progress=ticks.append)
+    assert out["factorials"] == [2, 6, 24] and sum(ticks) == out["timing"]["computed_tasks"] == 6
+    again = run_study(STUDY, cfg, cache=tmp_path / "c")
+    assert again["timing"]["cached_tasks"] == 6 and again["timing"]["computed_tasks"] == 0
+    with StudyRunner() as runner:
+        run_study(STUDY, cfg, runner=runner, jobs=2)  # the runner's own options win
+        assert runner.jobs == 1 and runner._entered

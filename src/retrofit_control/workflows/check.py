@@ -325,10 +325,7 @@ def run_check(
     CheckResult or MultiCheckResult
         The ``"check"`` entry of the study's results.
     """
-    if runner is not None:
-        return run_study(study, config, runner=runner)["check"]
-    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache) as own:
-        return run_study(study, config, runner=own)["check"]
+    return run_study(study, config, runner=runner, jobs=jobs, scheduler=scheduler, cache=cache)["check"]
 
 
 @dataclass(frozen=True, eq=False)

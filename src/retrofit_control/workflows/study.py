@@ -126,6 +126,10 @@ def run_study(
     *,
     runner: StudyRunner | None = None,
     total: Callable[[int], None] | None = None,
+    jobs: int | None = 1,
+    scheduler: object = None,
+    cache: object = None,
+    progress: Callable[[int], None] | None = None,
 ) -> dict:
     """Run a study on one runner: its stages, then its results, with the runner's part of ``timing``.
 
@@ -136,9 +140,13 @@ def run_study(
     config : object
         Its configuration.
     runner : StudyRunner, optional
-        Default: a serial runner.
+        Run on this runner (left open).  Default: one of ``jobs``, ``scheduler``, ``cache`` and ``progress``,
+        opened for the study (one Dask connection for all its stages) and closed after it.
     total : callable, optional
         Called with the number of tasks known so far (:func:`run_stages`).
+    jobs, scheduler, cache, progress : optional
+        The options of the runner made when ``runner`` is not given
+        (:class:`~retrofit_control.workflows.parallel.StudyRunner`).
 
     Returns
     -------
@@ -147,7 +155,9 @@ def run_study(
         and the runner's ``jobs``, ``scheduler``, ``cached_tasks`` and ``computed_tasks``
         (:meth:`~retrofit_control.workflows.parallel.StudyRunner.timing`).
     """
-    runner = runner or StudyRunner()  # serial: it opens no connection, there is nothing to close
+    if runner is None:
+        with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress) as own:
+            return run_study(study, config, runner=own, total=total)
     t0 = time.perf_counter()
     since = runner.timing()
     value = run_stages(study, config, runner, total=total)

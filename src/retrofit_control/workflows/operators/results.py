@@ -72,13 +72,8 @@ def run_operators_study(
     from retrofit_control.workflows.study import run_study
 
     cfg = config or OperatorsConfig.full()
-    own = runner is None
-    runner = runner or StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress)
-    try:
-        return to_jsonable(run_study(STUDY, cfg, runner=runner, total=total))
-    finally:
-        if own:
-            runner.close()
+    return to_jsonable(run_study(STUDY, cfg, runner=runner, total=total, jobs=jobs, scheduler=scheduler, cache=cache,
+                                 progress=progress))  # fmt: skip
 
 
 __all__ = ["results", "run_operators_study"]

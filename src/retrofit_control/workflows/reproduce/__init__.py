@@ -115,10 +115,8 @@ def run_experiments(
         ``None`` when ``config.identification`` is ``None``) and ``responses`` (numpy arrays; not JSON).
     """
     cfg = config or SweepConfig()
-    if runner is not None:
-        return run_study(STUDY, cfg, runner=runner, total=total)
-    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress) as own:
-        return run_study(STUDY, cfg, runner=own, total=total)
+    return run_study(STUDY, cfg, runner=runner, total=total, jobs=jobs, scheduler=scheduler, cache=cache,
+                     progress=progress)  # fmt: skip
 
 
 __all__ = [

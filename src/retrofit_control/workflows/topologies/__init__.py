@@ -98,10 +98,8 @@ def run_topology_study(
         ``topology_a``, ``conflicts``, ``timing``.
     """
     cfg = config or TopologiesConfig()
-    if runner is not None:
-        return run_study(STUDY, cfg, runner=runner, total=total)
-    with StudyRunner(jobs=jobs, scheduler=scheduler, cache=cache, progress=progress) as own:
-        return run_study(STUDY, cfg, runner=own, total=total)
+    return run_study(STUDY, cfg, runner=runner, total=total, jobs=jobs, scheduler=scheduler, cache=cache,
+                     progress=progress)  # fmt: skip
 
 
 __all__ = [

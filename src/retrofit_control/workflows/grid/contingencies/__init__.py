@@ -136,10 +136,7 @@ def contingency_sweep(
 
 def _run(config: ContingenciesConfig, jobs: int, progress, runner: StudyRunner | None) -> dict:
     """:func:`~retrofit_control.workflows.study.run_study` on ``runner`` (or on one of ``jobs`` workers)."""
-    if runner is not None:
-        return run_study(STUDY, config, runner=runner)
-    with StudyRunner(jobs=jobs, progress=progress) as own:
-        return run_study(STUDY, config, runner=own)
+    return run_study(STUDY, config, runner=runner, jobs=jobs, progress=progress)
 
 
 __all__ = [

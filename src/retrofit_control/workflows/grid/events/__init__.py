@@ -116,10 +116,7 @@ def run_events(
     """
     config = EventsConfig(source, generators=generators, events=tuple(events), variants=tuple(variants),
                           limits=tuple(limits), arrays_for=tuple(arrays_for), alpha=alpha)  # fmt: skip
-    if runner is not None:
-        return run_study(STUDY, config, runner=runner, total=total)
-    with StudyRunner(jobs=jobs, progress=progress) as own:
-        return run_study(STUDY, config, runner=own, total=total)
+    return run_study(STUDY, config, runner=runner, total=total, jobs=jobs, progress=progress)
 
 
 __all__ = [

@@ -89,10 +89,7 @@ def run_study(
         JSON-ready except the key ``"_arrays"`` (fault trajectories, written to ``fault.npz``).
     """
     config = GridStudyConfig(source, quick=quick, alpha=alpha)
-    if runner is not None:
-        return _run_study(STUDY, config, runner=runner, total=total)
-    with StudyRunner(jobs=jobs, progress=progress) as own:
-        return _run_study(STUDY, config, runner=own, total=total)
+    return _run_study(STUDY, config, runner=runner, total=total, jobs=jobs, progress=progress)
 
 
 __all__ = [
