@@ -80,7 +80,8 @@ def register(subparsers) -> None:
 
     c = _study_verb(sub, "contingencies", "N−1 outages and a load step as environments of one generator",
                     run_contingencies, out=False, figures=None)  # fmt: skip
-    c.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
+    c.add_argument("--generator", type=_generator_key, required=True, metavar="K",
+                   help="bus number of the generator (or the ANDES idx of a machine, idx:NAME)")
     c.add_argument("--controller", required=True, metavar="FILE", help="controller.npz/.mat of retrofit design")
     c.add_argument("--simple", metavar="FILE", help="the simple controller (default: simple_controller.npz beside FILE)")
     c.add_argument(
@@ -101,7 +102,8 @@ def register(subparsers) -> None:
 
     md = _study_verb(sub, "modes", "small-signal table: modes, damping, participation factors without and with control",
                      run_modes, jobs=1, figures="skip the figure")  # fmt: skip
-    md.add_argument("--generator", type=int, required=True, metavar="K", help="bus number of the generator")
+    md.add_argument("--generator", type=_generator_key, required=True, metavar="K",
+                    help="bus number of the generator (or the ANDES idx of a machine, idx:NAME)")
     md.add_argument("--controller", metavar="FILE",
                     help="controller.npz/.mat to judge (default: the default grid design's retrofit and simple controllers)")
     md.add_argument("--modes", type=int, default=10, metavar="N", help="least damped modes listed per loop (default 10)")
@@ -117,12 +119,14 @@ def register(subparsers) -> None:
 
 def _study_verb(sub, name: str, help: str, handler, *, out: bool = True, jobs: int = 2,
                 figures: str | None = "skip the figures"):  # fmt: skip
-    """A study sub-verb with the options every grid study shares, registered here once: ``GRID``, ``--out DIR``
+    """A study sub-verb with the options every grid study shares, registered here once: ``GRID`` (``--dyr``), ``--out DIR``
     (unless ``out`` is False), ``--jobs``/``--scheduler``/``--cache``
     (:func:`~retrofit_control.cli.study_options.add_study_options`) and ``--no-figures`` (unless ``figures`` is
     None); the verb adds its own options to the parser returned."""
     p = sub.add_parser(name, help=help)
-    p.add_argument("grid", metavar="GRID")
+    p.add_argument("grid", metavar="GRID", help="ieee68, a folder of grid CSV files, or a case read by ANDES: "
+                   "CASE.raw (with --dyr), CASE.xlsx or CASE.json")
+    p.add_argument("--dyr", default=None, metavar="FILE", help="the PSS/E dynamic data of a CASE.raw")
     if out:
         p.add_argument("--out", required=True, metavar="DIR", help="output folder (written atomically)")
     add_study_options(p, jobs=jobs)
@@ -138,6 +142,40 @@ def _generator_key(text: str):
         return int(text)
     except ValueError:
         return text
+
+
+def grid_argument(args: argparse.Namespace, generators=()) -> object:
+    """``GRID`` and ``--dyr`` as the grid workflows take them
+    (:func:`~retrofit_control.workflows.grid.andes.grid_source`: an ``AndesCase`` for a case read by ANDES).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options with ``grid`` and ``dyr``.
+    generators : iterable
+        The generator keys given (``--generator``/``--generators``): an ANDES idx (a str) needs a case read by
+        ANDES.
+
+    Returns
+    -------
+    object
+        The grid argument of the workflow.
+
+    Raises
+    ------
+    ConfigError
+        ``--dyr`` or an ANDES idx with a GUILDA grid.
+    """
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.model.power.andes_case import is_andes_case
+    from retrofit_control.workflows.grid.andes import grid_source
+
+    source = grid_source(args.grid, args.dyr)
+    named = [g for g in generators if not isinstance(g, int)]
+    if named and not is_andes_case(source):
+        raise ConfigError(f"--generator {named[0]} (an ANDES idx) needs a case read by ANDES (.raw, .xlsx, .json); "
+                          f"{args.grid} is a GUILDA grid: give the generator's bus number")  # fmt: skip
+    return source
 
 
 #: The files ``retrofit grid export`` writes (an existing ``--out`` may hold only these).
@@ -236,6 +274,11 @@ def run_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grid_words(args: argparse.Namespace) -> str:
+    """``GRID`` (and ``--dyr FILE``) as the command line gave them, for the reports' command lines."""
+    return args.grid if args.dyr is None else f"{args.grid} --dyr {args.dyr}"
+
+
 def _ride_through(text: str | None):
     """``--ride-through V,HOLD`` as a RideThrough (None when absent)."""
     if text is None:
@@ -268,17 +311,18 @@ def run_contingencies(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.grid.contingencies import DEFAULT_LOAD_STEP, contingency_sweep, format_table
 
     simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
-    check_study_options(args, outputs=[args.json], inputs=[args.controller, simple, *grid_inputs(args.grid)])
+    source = grid_argument(args, [args.generator])
+    check_study_options(args, outputs=[args.json], inputs=[args.controller, simple, *grid_inputs(args.grid, args.dyr)])
     if args.load_step is not None and not (math.isfinite(args.load_step) and args.load_step > -1):
         raise ConfigError(f"--load-step {args.load_step!r}: give a fraction above -1, e.g. 0.1")
     label = f"--json {args.json}" if args.json else None
     if args.json:  # refused before the sweep, also when it is one of the sweep's inputs
         simple = args.simple or Path(args.controller).parent / "simple_controller.npz"
-        output_file_target(args.json, label, inputs=[args.controller, simple, *grid_inputs(args.grid)])
+        output_file_target(args.json, label, inputs=[args.controller, simple, *grid_inputs(args.grid, args.dyr)])
     t0 = time.perf_counter()
     with study_runner(args) as runner:
         sweep = contingency_sweep(
-            args.grid,
+            source,
             args.generator,
             args.controller,
             simple=args.simple,
@@ -317,10 +361,11 @@ def run_study(args: argparse.Namespace) -> int:
     from retrofit_control.reporting.grid_report import GRID_STUDY_FILES, write_study_files
     from retrofit_control.workflows.grid import study
 
-    command = f"retrofit grid study {args.grid} --out {args.out}" + (" --quick" if args.quick else "")
+    source = grid_argument(args)
+    command = f"retrofit grid study {_grid_words(args)} --out {args.out}" + (" --quick" if args.quick else "")
     run_study_verb(
-        args, desc="grid study", owned=GRID_STUDY_FILES, inputs=grid_inputs(args.grid),
-        compute=lambda runner, total: study.run_study(args.grid, quick=args.quick, runner=runner, total=total),
+        args, desc="grid study", owned=GRID_STUDY_FILES, inputs=grid_inputs(args.grid, args.dyr),
+        compute=lambda runner, total: study.run_study(source, quick=args.quick, runner=runner, total=total),
         write=lambda results, stage: write_study_files(results, stage, command=command, figures=not args.no_figures),
         summary=lambda results, names: f"wrote {len(names)} files to {args.out} in "
         f"{results['timing']['total_seconds']:.1f} s",
@@ -343,13 +388,14 @@ def run_events(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.grid import events
     from retrofit_control.workflows.grid.events import EVENTS, LIMITS
 
-    check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid))
+    source = grid_argument(args)
+    check_study_options(args, outputs=[args.out], inputs=grid_inputs(args.grid, args.dyr))
     limits = tuple(args.limits) if args.limits else LIMITS
     if any(not (math.isfinite(x) and x > 0) for x in limits):
         raise ConfigError(f"--limits {' '.join(map(str, limits))}: give positive numbers in p.u., e.g. 0.1 0.05")
     evs = tuple(args.events) if args.events else EVENTS
     figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
-    parts = [f"retrofit grid events {args.grid} --out {args.out}"]
+    parts = [f"retrofit grid events {_grid_words(args)} --out {args.out}"]
     if args.generators:
         parts.append("--generators " + " ".join(map(str, args.generators)))
     if args.events:
@@ -363,9 +409,9 @@ def run_events(args: argparse.Namespace) -> int:
         return "\n".join([*lines, f"wrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s"])
 
     run_study_verb(
-        args, desc="grid events", owned=GRID_EVENTS_FILES, inputs=grid_inputs(args.grid), summary=summary,
+        args, desc="grid events", owned=GRID_EVENTS_FILES, inputs=grid_inputs(args.grid, args.dyr), summary=summary,
         compute=lambda runner, total: events.run_events(
-            args.grid, generators=args.generators, events=evs, limits=limits,
+            source, generators=args.generators, events=evs, limits=limits,
             arrays_for=() if args.no_figures else figs, runner=runner, total=total),
         write=lambda results, stage: write_events_files(results, stage, command=" ".join(parts),
                                                         figures=not args.no_figures),
@@ -392,11 +438,12 @@ def run_modes(args: argparse.Namespace) -> int:
     if not 1 <= args.modes <= 200:
         raise ConfigError(f"--modes {args.modes}: give how many modes to list, an integer from 1 to 200")
     band = check_band(args.band)
-    inputs = list(grid_inputs(args.grid))
+    source = grid_argument(args, [args.generator])
+    inputs = list(grid_inputs(args.grid, args.dyr))
     if args.controller is not None:
         check_input_file(args.controller, "--controller file")
         inputs.append(args.controller)
-    parts = [f"retrofit grid modes {args.grid} --generator {args.generator}"]
+    parts = [f"retrofit grid modes {_grid_words(args)} --generator {args.generator}"]
     if args.controller:
         parts.append(f"--controller {args.controller}")
     if args.band:
@@ -410,7 +457,7 @@ def run_modes(args: argparse.Namespace) -> int:
 
     run_study_verb(
         args, desc="grid modes", owned=GRID_MODES_FILES, inputs=inputs, summary=summary,
-        compute=lambda runner, total: modes.grid_modes(args.grid, args.generator, controller=args.controller,
+        compute=lambda runner, total: modes.grid_modes(source, args.generator, controller=args.controller,
                                                        n_modes=args.modes, band_hz=band, runner=runner),
         write=lambda results, stage: write_modes_files(results, stage, command=" ".join(parts),
                                                        figures=not args.no_figures),
@@ -437,11 +484,13 @@ def run_operators(args: argparse.Namespace) -> int:
     from retrofit_control.workflows.operators import MODEL_SPECS
 
     buses = parse_generators(args.generators)
+    source = grid_argument(args, buses)
     m = args.model
     if not (m in MODEL_SPECS or (m[:2] in ("bt", "dc") and m[2:].isdigit() and int(m[2:]) >= 1)) or m == "identified":
         raise ConfigError(f"--model {m!r} is unknown; use bt<k>, dc<k>, static, none or exact (e.g. bt8)")
     alpha = GRID_ALPHA if args.alpha is None else number_in_range(args.alpha, "--alpha", RANGES["alpha"], error=ConfigError)
-    command = f"retrofit grid operators {args.grid} --generators {','.join(map(str, buses))} --model {m} --out {args.out}"
+    command = (f"retrofit grid operators {_grid_words(args)} --generators {','.join(map(str, buses))} --model {m} "
+               f"--out {args.out}")
 
     def summary(results: dict, names: list) -> str:
         n_stable = sum(1 for c in results["retrofit"] if c["stable"])
@@ -451,8 +500,9 @@ def run_operators(args: argparse.Namespace) -> int:
                 + f"\nwrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
 
     results = run_study_verb(
-        args, desc="grid operators", owned=GRID_OPERATORS_FILES, inputs=grid_inputs(args.grid), summary=summary,
-        compute=lambda runner, total: operators.grid_operators(args.grid, buses, model=m, alpha=alpha, runner=runner),
+        args, desc="grid operators", owned=GRID_OPERATORS_FILES, inputs=grid_inputs(args.grid, args.dyr),
+        summary=summary,
+        compute=lambda runner, total: operators.grid_operators(source, buses, model=m, alpha=alpha, runner=runner),
         write=lambda results, stage: write_operators_files(results, stage, command=command),
     )  # fmt: skip
     verdicts = {c.get("verdict", "stable" if c["stable"] else "unstable") for c in results["retrofit"]}

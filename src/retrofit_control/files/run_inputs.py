@@ -91,21 +91,31 @@ def checks_something(path: str | os.PathLike) -> bool:
     return doc is None or "environment" in doc or "rest" in doc
 
 
-def grid_inputs(source: str | os.PathLike) -> list[Path]:
-    """The CSV files of a grid folder (nothing for a built-in grid name).
+def grid_inputs(source: str | os.PathLike, dyr: str | os.PathLike | None = None) -> list[Path]:
+    """The files a grid is read from: the CSV files of a grid folder, the case file (and ``dyr``) of a case read by
+    ANDES, nothing for a built-in grid name.
 
     Parameters
     ----------
     source : str or path-like
-        ``GRID`` of ``retrofit grid``: a built-in name or a folder of grid CSV files.
+        ``GRID`` of ``retrofit grid``: a built-in name, a folder of grid CSV files or an ANDES case file.
+    dyr : str or path-like, optional
+        ``--dyr`` of a PSS/E ``.raw`` case.
 
     Returns
     -------
     list of pathlib.Path
-        The folder's ``.csv`` files.
+        The input files (an output must never resolve to one of them).
     """
+    from retrofit_control.model.power.andes_case import is_andes_case
     from retrofit_control.model.power.grid import BUILTIN_GRIDS
 
+    if is_andes_case(source):
+        files = getattr(source, "files", None)  # a loaded AndesGrid
+        if files is not None:
+            return list(files)
+        path, dyr = (source.path, source.dyr or dyr) if hasattr(source, "path") else (source, dyr)  # an AndesCase
+        return [Path(path), *([Path(dyr)] if dyr is not None else [])]
     if isinstance(source, str) and source in BUILTIN_GRIDS:
         return []
     folder = Path(source)

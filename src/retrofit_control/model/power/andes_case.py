@@ -41,7 +41,7 @@ from retrofit_control.errors import ConfigError, DataError, InputFileError
 
 # the Jacobians' reduction and the split are numpy only; their names stay importable from here
 from retrofit_control.model.power.andes_reduction import DEAD_TOL as DEAD_TOL
-from retrofit_control.model.power.andes_reduction import AndesGrid, reduce_jacobians
+from retrofit_control.model.power.andes_reduction import AndesCase, AndesGrid, reduce_jacobians
 from retrofit_control.model.power.andes_split import SYMBOLS as SYMBOLS
 from retrofit_control.model.power.andes_split import AndesSplit, Machine, resolve_generator, split_jacobians
 from retrofit_control.model.power.andes_split import closure_error as closure_error
@@ -67,7 +67,8 @@ def andes_available() -> bool:
 
 
 def is_andes_case(source: object) -> bool:
-    """Whether ``source`` names an ANDES case file (suffix in :data:`ANDES_SUFFIXES`).
+    """Whether ``source`` names an ANDES case: an :class:`~.andes_reduction.AndesCase`, a loaded
+    :class:`~.andes_reduction.AndesGrid` or a file whose suffix is in :data:`ANDES_SUFFIXES`.
 
     Parameters
     ----------
@@ -78,6 +79,8 @@ def is_andes_case(source: object) -> bool:
     -------
     bool
     """
+    if isinstance(source, AndesCase | AndesGrid):
+        return True
     return isinstance(source, str | os.PathLike) and Path(source).suffix.lower() in ANDES_SUFFIXES
 
 
@@ -190,15 +193,16 @@ def _remove_diag_eps(ss) -> None:
 
 
 
-def load_andes_grid(path: str | os.PathLike, dyr: str | os.PathLike | None = None) -> AndesGrid:
+def load_andes_grid(path: str | os.PathLike | AndesCase, dyr: str | os.PathLike | None = None) -> AndesGrid:
     """Load an ANDES case, solve its power flow, initialize its dynamics and take its Jacobians.
 
     Parameters
     ----------
-    path : path-like
-        A PSS/E ``.raw`` (with ``dyr``), or an ANDES ``.xlsx`` or ``.json`` case.
+    path : path-like or AndesCase
+        A PSS/E ``.raw`` (with ``dyr``), or an ANDES ``.xlsx`` or ``.json`` case (or both named by an
+        :class:`~.andes_reduction.AndesCase`).
     dyr : path-like, optional
-        The PSS/E dynamic data of a ``.raw`` case.
+        The PSS/E dynamic data of a ``.raw`` case (taken from ``path`` when it is an ``AndesCase``).
 
     Returns
     -------
@@ -215,6 +219,8 @@ def load_andes_grid(path: str | os.PathLike, dyr: str | os.PathLike | None = Non
         constrains the states.
     """
     andes = _import_andes()
+    if isinstance(path, AndesCase):
+        path, dyr = path.path, path.dyr if dyr is None else dyr
     path = Path(path)
     files = [path]
     if path.suffix.lower() not in ANDES_SUFFIXES:

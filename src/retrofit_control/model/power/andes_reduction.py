@@ -25,7 +25,9 @@ This module never imports ANDES: it works on numpy arrays and the names ANDES ga
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -33,6 +35,39 @@ from retrofit_control.errors import DataError
 
 #: Row-norm threshold of a dead algebraic equation (ANDES's ``EIG.config.gy_tol``).
 DEAD_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class AndesCase:
+    """A grid case read by ANDES, named by its files: what ``GRID`` (with ``--dyr``) of every ``retrofit grid``
+    verb names when it is a ``.raw``, ``.xlsx`` or ``.json`` file.
+
+    It holds only the paths (it pickles, and a task that carries it is content-addressed by the files' names);
+    :func:`~retrofit_control.model.power.andes_case.load_andes_grid` loads it.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        ``CASE.raw`` (with ``dyr``), ``CASE.xlsx`` or ``CASE.json``.
+    dyr : pathlib.Path or None
+        The PSS/E dynamic data of a ``.raw`` case.
+    """
+
+    path: Path
+    dyr: Path | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(os.fspath(self.path)))
+        if self.dyr is not None:
+            object.__setattr__(self, "dyr", Path(os.fspath(self.dyr)))
+
+    @property
+    def name(self) -> str:
+        """The case's name (the file's stem, as :attr:`AndesGrid.name`)."""
+        return self.path.stem
+
+    def __str__(self) -> str:
+        return str(self.path) if self.dyr is None else f"{self.path} --dyr {self.dyr}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -270,4 +305,4 @@ def reduce_jacobians(fx, fy, gx, gy, Tf, *, x_names, y_names, x_owner, y_owner, 
     )  # fmt: skip
 
 
-__all__ = ["DEAD_TOL", "AndesGrid", "reduce_jacobians"]
+__all__ = ["DEAD_TOL", "AndesCase", "AndesGrid", "reduce_jacobians"]

@@ -29,10 +29,12 @@ import numpy as np
 from retrofit_control.errors import ConfigError, DataError
 from retrofit_control.files.atomic import atomic_write_text, staged_directory
 from retrofit_control.model.power.andes_case import (
+    AndesCase,
     AndesGrid,
     AndesSplit,
     closure_error,
     input_check,
+    is_andes_case,
     load_andes_grid,
     refuse_unstable,
     split_andes_generator,
@@ -55,8 +57,44 @@ CLOSURE_TOL = 1e-9
 INPUT_TOL = 1e-6
 
 
+def grid_source(source: object, dyr: str | os.PathLike | None = None) -> object:
+    """``GRID`` (with ``--dyr``) of a ``retrofit grid`` verb as the grid workflows take it.
+
+    A ``.raw``, ``.xlsx`` or ``.json`` file becomes an :class:`~retrofit_control.model.power.andes_case.AndesCase`
+    (read by ANDES); an ``AndesCase`` or a loaded ``AndesGrid`` is returned as it is; anything else (``ieee68``, a
+    folder of grid CSV files, a ``PowerSystem``) is a GUILDA grid and is returned unchanged.
+
+    Parameters
+    ----------
+    source : object
+        The grid.
+    dyr : path-like, optional
+        The ``.dyr`` of a PSS/E ``.raw`` ``source``.
+
+    Returns
+    -------
+    object
+        An ``AndesCase``/``AndesGrid``, or ``source``.
+
+    Raises
+    ------
+    ConfigError
+        ``dyr`` is given with a grid that is not read by ANDES.
+    """
+    if isinstance(source, AndesCase | AndesGrid):
+        if dyr is not None and isinstance(source, AndesCase) and source.dyr is None:
+            return AndesCase(source.path, dyr)
+        return source
+    if is_andes_case(source):
+        return AndesCase(source, dyr)
+    if dyr is not None:
+        raise ConfigError(f"--dyr {dyr}: only a PSS/E case read by ANDES (CASE.raw) has dynamic data in a .dyr file; "
+                          f"{source} is a GUILDA grid (ieee68 or a folder of grid CSV files): drop --dyr")  # fmt: skip
+    return source
+
+
 def andes_split(
-    source: str | os.PathLike | AndesGrid,
+    source: str | os.PathLike | AndesCase | AndesGrid,
     generator: object,
     *,
     dyr: str | os.PathLike | None = None,
@@ -68,9 +106,9 @@ def andes_split(
 
     Parameters
     ----------
-    source : path-like or AndesGrid
-        ``CASE.raw`` (with ``dyr``), ``CASE.xlsx`` or ``CASE.json``, or a grid from
-        :func:`~retrofit_control.model.power.andes_case.load_andes_grid`.
+    source : path-like, AndesCase or AndesGrid
+        ``CASE.raw`` (with ``dyr``), ``CASE.xlsx`` or ``CASE.json`` (or an ``AndesCase`` naming them), or a grid
+        from :func:`~retrofit_control.model.power.andes_case.load_andes_grid`.
     generator : int or str
         Bus number of the machine, or its ANDES idx (``idx:NAME`` forces the idx).
     dyr : path-like, optional
@@ -138,7 +176,7 @@ def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: st
 
 
 def export_andes_case(
-    source: str | os.PathLike | AndesGrid,
+    source: str | os.PathLike | AndesCase | AndesGrid,
     generator: object,
     out: str | os.PathLike,
     *,
@@ -232,4 +270,4 @@ def export_andes_case(
 LAST_CHECKS: dict = {}
 
 
-__all__ = ["CLOSURE_TOL", "INPUT_TOL", "LAST_CHECKS", "andes_split", "export_andes_case"]
+__all__ = ["CLOSURE_TOL", "INPUT_TOL", "LAST_CHECKS", "andes_split", "export_andes_case", "grid_source"]

@@ -75,7 +75,19 @@ def nominal_system(source: str | os.PathLike | Grid = "ieee68") -> PowerSystem:
     ----------
     source : str, path-like or Grid
         A built-in grid name (``"ieee68"``), a folder of grid CSV files, or a :class:`Grid`.
+
+    Raises
+    ------
+    ConfigError
+        ``source`` is a case read by ANDES: the caller takes that route
+        (:mod:`~retrofit_control.workflows.grid.andes`), so a step that reaches here has no ANDES route yet.
     """
+    from retrofit_control.model.power.andes_case import is_andes_case
+
+    if is_andes_case(source):
+        raise ConfigError(f"{source}: a case read by ANDES; this step runs on the package's own grid engine only "
+                          "(ieee68 or a folder of grid CSV files). Use retrofit grid export on the ANDES case and "
+                          "retrofit design/check on the exported case.toml")  # fmt: skip
     grid = source if isinstance(source, Grid) else load_grid(source)
     return operating_point(grid)
 
