@@ -128,6 +128,44 @@ def draw_figures(results: dict, folder) -> list[str]:
     return names
 
 
+def _states(gens: list, key: str) -> str:
+    """The state counts of G or Ḡ over the generators: one number, or the range."""
+    n = sorted({g["states"][key] for g in gens if "states" in g})
+    return "" if not n else (f"{n[0]}" if len(n) == 1 else f"{n[0]}–{n[-1]}")
+
+
+def _subsystem_text(results: dict) -> str:
+    """The report's sentence on G, Ḡ and the signals, for the grid's engine (GUILDA's one-axis machines or a case
+    read by ANDES)."""
+    gens = results["generators"]
+    ns, ne = _states(gens, "subsystem"), _states(gens, "environment")
+    alpha = f"H∞ module controllers with α = {results['alpha']:g}"
+    if results.get("engine") == "ANDES":
+        return (f"Case read by ANDES. Subsystem G: one machine with its exciter, governor and PSS ({ns} states); v = its "
+                "terminal bus voltage (Δθ, ΔV), w = (ΔP, ΔQ) it injects at the operating-point voltage, u = the "
+                f"exciter's Δvref, d = the governor's Δpref (or the machine's Δtm), z = Δω; {alpha}. The environment Ḡ "
+                f"is everything else ({ne} states).")  # fmt: skip
+    return (f"Subsystem G: one generator with its AVR and PSS ({ns or 7} states); v = its bus voltage (Re, Im), "
+            f"w = (δ, E), u = u_avr, d = ΔP_m, z = Δω; {alpha}. The environment Ḡ is everything else "
+            f"({ne or 'the other machines and the network'} states).")  # fmt: skip
+
+
+def _checks_markdown(results: dict) -> list[str]:
+    """The split's checks at every machine of a case read by ANDES (closure identity, B against ANDES's equations)."""
+    rows = results.get("checks")
+    if not rows:
+        return []
+    L = ["## The splits (checked before the study)", "",
+         "G closed with Ḡ against the state matrix of the whole DAE (closure) and the columns of u and d against a "
+         "nonlinear finite difference of ANDES's equations (relative errors); every split's pre-existing grid proven "
+         "stable (Definition 2.1).", "",
+         "| machine | bus | closure | B (u) | B (d) |", "|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        d = "—" if r["input_d"] is None else f"{r['input_d']:.1e}"
+        L.append(f"| {r['machine']} | {r['bus']} | {r['closure']:.1e} | {r['input_u']:.1e} | {d} |")
+    return [*L, ""]
+
+
 def report_markdown(results: dict, names: list[str], command: str) -> str:
     """``report.md`` of the study: the tables of results.json, the figures, what they show.
 
@@ -145,9 +183,8 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     version, seconds = results["retrofit_control_version"], results["timing"]["total_seconds"]
     L = [f"# Retrofit control on the {results['grid']} grid", "",
          f"Command: `{command}` (retrofit-control {version}; {seconds:.1f} s).", ""]  # fmt: skip
-    L += ["Subsystem G: one generator with its AVR and PSS (7 states); v = its bus voltage (Re, Im), w = (δ, E), "
-          f"u = u_avr, d = ΔP_m, z = Δω; H∞ module controllers with α = {results['alpha']:g}. The environment Ḡ is "
-          "everything else (105 states).", ""]  # fmt: skip
+    L += [_subsystem_text(results), ""]
+    L += _checks_markdown(results)
     modes = results["preexisting_modes"]
     L += ["## The pre-existing grid", "", "Least damped modes in the inter-area band "
           f"{results['inter_area_band_hz'][0]}–{results['inter_area_band_hz'][1]} Hz:", "",

@@ -111,6 +111,38 @@ class GeneratorTask:
     alpha: float
 
 
+@dataclass(frozen=True)
+class SplitTask:
+    """The first stage's task on a grid whose split was made in the plan (a case read by ANDES: its ``System`` does
+    not travel to workers, G and Ḡ do): :func:`generator_record` of one machine.
+
+    Attributes
+    ----------
+    subsystem : Subsystem
+        G of the machine.
+    environment : Environment
+        Its Ḡ.
+    bus : int or str
+        The machine's bus.
+    index : int
+        Its position among the study's machines.
+    design_models : tuple of str
+        The models of the retrofit designs.
+    alpha : float
+        Control weight α.
+    machine : str
+        How the machine is named (e.g. ``"GENROU 1"``).
+    """
+
+    subsystem: object
+    environment: Environment
+    bus: object
+    index: int
+    design_models: tuple
+    alpha: float
+    machine: str = ""
+
+
 def generator_task(task: GeneratorTask) -> dict:
     """Everything the study computes at one generator (module docstring).
 
@@ -125,8 +157,52 @@ def generator_task(task: GeneratorTask) -> dict:
         Numbers and, under ``"_controllers"``, the headline model's retrofit and simple controllers (picklable).
     """
     split = split_at_generator(task.system, task.generator)
-    G, E = split.subsystem, split.environment
-    out: dict = {"bus": split.bus_number, "index": task.generator}
+    return generator_record(split.subsystem, split.environment, split.bus_number, task.generator,
+                            task.design_models, task.alpha)  # fmt: skip
+
+
+def split_task(task: SplitTask) -> dict:
+    """:func:`generator_record` of a split made in the plan (a case read by ANDES), with the machine's name.
+
+    Parameters
+    ----------
+    task : SplitTask
+        G, Ḡ and the options.
+
+    Returns
+    -------
+    dict
+        As :func:`generator_task`, plus ``"machine"``.
+    """
+    out = generator_record(task.subsystem, task.environment, task.bus, task.index, task.design_models, task.alpha)
+    return {"machine": task.machine, **out}
+
+
+def generator_record(G, E: Environment, bus, index: int, design_models: tuple, alpha: float) -> dict:
+    """Everything the study computes at one generator (module docstring), from its G and Ḡ: the grid's engine
+    (GUILDA or ANDES) does not matter here.
+
+    Parameters
+    ----------
+    G : Subsystem
+        The generator's subsystem (eq. timesys).
+    E : Environment
+        Its environment Ḡ (eq. envsys).
+    bus : int or str
+        The generator's bus (reported).
+    index : int
+        Its index among the grid's machines (reported).
+    design_models : tuple of str
+        The models of the retrofit designs (:func:`environment_model` names).
+    alpha : float
+        Control weight α of eq. (Jalp).
+
+    Returns
+    -------
+    dict
+        Numbers and, under ``"_controllers"``, the headline model's retrofit and simple controllers (picklable).
+    """
+    out: dict = {"bus": bus, "index": index, "states": {"subsystem": int(G.n), "environment": int(E.n_states)}}
     out["gbar_hinf"] = hinf_norm(E.as_lti())
     out["modeling_errors"] = {m: modeling_error_hinf(E, environment_model(E, m)) for m in ERROR_MODELS}
     none = closed_loop(G, E, None)
@@ -135,11 +211,11 @@ def generator_task(task: GeneratorTask) -> dict:
     out["modes_none"] = inter_area_modes(eig0)
     out["band_peak_none"] = band_peak(t_zd(none, G))
     designs = {}
-    for m in task.design_models:
+    for m in design_models:
         M = environment_model(E, m)
         row: dict = {"model": m}
         try:
-            Kh = design_hinf(G, M, alpha=task.alpha)
+            Kh = design_hinf(G, M, alpha=alpha)
         except RetrofitError as exc:
             row.update(designed=False, error=str(exc))
             designs[m] = row
@@ -151,7 +227,7 @@ def generator_task(task: GeneratorTask) -> dict:
         row.update(designed=True, gamma=Kh.gamma, states=K.n_states, retrofit_stable=perf.stable, retrofit_hinf=perf.hinf,
                    gamma_hat=perf.gamma_hat, gamma_check=perf.gamma_check, bounds_hold=perf.bounds_hold,
                    simple_stable=s_stable, simple_hinf=s_hinf)  # fmt: skip
-        if m == task.design_models[-1] or m == HEADLINE_MODEL:
+        if m == design_models[-1] or m == HEADLINE_MODEL:
             loop_r, loop_s = closed_loop(G, E, K), closed_loop(G, E, S)
             eig_r, eig_s = np.linalg.eigvals(loop_r.A), np.linalg.eigvals(loop_s.A)
             # the retrofit loop keeps every pre-existing eigenvalue (cascade): distance of each to the loop's
@@ -278,8 +354,8 @@ def duration_run(task: DurationTask) -> bool:
     return bool(fault_metrics(r, task.generator, s2.t_clear)["max_angle_deviation"] > np.pi)
 
 
-_JUDGES = {GeneratorTask: generator_task, ContingencyTask: judge_contingency, FaultTask: fault_run,
-           DurationTask: duration_run, EventTask: event_task}  # fmt: skip
+_JUDGES = {GeneratorTask: generator_task, SplitTask: split_task, ContingencyTask: judge_contingency,
+           FaultTask: fault_run, DurationTask: duration_run, EventTask: event_task}  # fmt: skip
 
 
 def judge_task(task):
@@ -287,7 +363,7 @@ def judge_task(task):
 
     Parameters
     ----------
-    task : GeneratorTask, ContingencyTask, FaultTask, DurationTask or EventTask
+    task : GeneratorTask, SplitTask, ContingencyTask, FaultTask, DurationTask or EventTask
         One task of :func:`~retrofit_control.workflows.grid.study.tasks.tasks`.
 
     Returns
@@ -302,12 +378,15 @@ __all__ = [
     "DurationTask",
     "FaultTask",
     "GeneratorTask",
+    "SplitTask",
     "band_peak",
     "duration_run",
     "environment_model",
     "fault_metrics",
     "fault_run",
+    "generator_record",
     "generator_task",
     "inter_area_modes",
     "judge_task",
+    "split_task",
 ]

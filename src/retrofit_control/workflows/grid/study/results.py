@@ -50,6 +50,9 @@ def results(config: GridStudyConfig, value: dict) -> dict:
         "events": value["events"],
         "timing": value["timing"],
     }
+    if "checks" in value:  # a case read by ANDES: its engine and the split's checks at every machine
+        out["engine"] = value["engine"]
+        out["checks"] = value["checks"]
     out = to_jsonable(out)
     out["_arrays"] = value["arrays"]
     return out

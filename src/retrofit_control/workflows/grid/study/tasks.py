@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+from retrofit_control.model.power.andes_case import AndesGrid, is_andes_case, load_andes_grid
 from retrofit_control.model.power.linearize import linearize, split_at_generator
 from retrofit_control.workflows.grid.contingencies.tasks import contingency_tasks
 from retrofit_control.workflows.grid.events.config import EventsConfig
@@ -26,7 +27,7 @@ from retrofit_control.workflows.grid.study.config import (
     QUICK_N1_GENERATORS,
     GridStudyConfig,
 )
-from retrofit_control.workflows.grid.study.judge import DurationTask, FaultTask, GeneratorTask, fault_metrics
+from retrofit_control.workflows.grid.study.judge import DurationTask, FaultTask, GeneratorTask, SplitTask, fault_metrics
 from retrofit_control.workflows.study import Plan
 
 
@@ -43,6 +44,8 @@ def tasks(config: GridStudyConfig) -> Plan:
     generator
         The stages; returns the dict :func:`~retrofit_control.workflows.grid.study.results.results` takes.
     """
+    if is_andes_case(config.source):
+        return (yield from _andes_tasks(config))
     quick = config.quick
     t_start = time.perf_counter()
     timing = {}
@@ -91,6 +94,38 @@ def tasks(config: GridStudyConfig) -> Plan:
     timing["total_seconds"] = time.perf_counter() - t_start
     return {"grid": grid, "lin": lin, "gens": gens, "ranked": ranked, "n1": n1, "fault": fault, "events": events,
             "timing": timing, "arrays": arrays}  # fmt: skip
+
+
+def _andes_tasks(config: GridStudyConfig) -> Plan:
+    """The stages of the study on a case read by ANDES: the case loaded once, split and checked at every machine
+    with an exciter (:func:`~retrofit_control.workflows.grid.andes.andes_split`: closure identity, B, the
+    pre-existing grid's verdict), then the first stage on those splits (:class:`~.judge.SplitTask`)."""
+    from retrofit_control.workflows.grid.andes import andes_split
+
+    t_start = time.perf_counter()
+    timing = {}
+    source = config.source
+    t0 = time.perf_counter()
+    grid = source if isinstance(source, AndesGrid) else load_andes_grid(source)
+    timing["load_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    splits, checks = [], []
+    for m in grid.machines:
+        if m.exciter is None:  # no input u: it stays in every Ḡ
+            continue
+        split, info = andes_split(grid, m)
+        splits.append(split)
+        checks.append({"machine": f"{m.model} {m.idx}", "bus": split.bus_number, "closure": info["closure"],
+                       "input_u": info["input_u"], "input_d": info["input_d"]})  # fmt: skip
+    timing["splits_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    gens = yield [SplitTask(sp.subsystem, sp.environment, sp.bus_number, i, config.design_models, config.alpha,
+                            machine=f"{sp.machine.model} {sp.machine.idx}") for i, sp in enumerate(splits)]  # fmt: skip
+    timing["generators_s"] = time.perf_counter() - t0
+    ranked = sorted(range(len(gens)), key=lambda k: -gens[k]["benefit"])
+    timing["total_seconds"] = time.perf_counter() - t_start
+    return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": {}, "fault": None, "events": None,
+            "timing": timing, "arrays": {}, "checks": checks, "engine": "ANDES"}  # fmt: skip
 
 
 def _fault(config: GridStudyConfig, ps, gens: list, top: list, n1: dict) -> Plan:
