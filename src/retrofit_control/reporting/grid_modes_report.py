@@ -76,7 +76,8 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     L = [f"# Small-signal modes of the {results['grid']} grid split at generator {bus}", "",
          f"Command: `{command}` (retrofit-control {results['retrofit_control_version']}; "
          f"{results['timing']['total_seconds']:.1f} s).", "",
-         f"G: the machine at bus {bus} with its AVR and PSS ({results['states']['subsystem']} states); Ḡ: the rest "
+         f"G: the machine at bus {bus} with its controls ({results.get('subsystem_name', 'AVR and PSS')}, "
+         f"{results['states']['subsystem']} states); Ḡ: the rest "
          f"of the grid ({results['states']['environment']} states). Design: {results['design']['model']}.", "",
          "Participation factors are abs(v_ki·w_ik) normalized per mode (Kundur 1994, §12.3); 'share' is the sum over "
          "the generator's states / the rest of the grid's / the controller's. Eigenvalues come from double-precision "

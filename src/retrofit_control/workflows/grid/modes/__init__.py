@@ -1,10 +1,12 @@
 """The small-signal report of a grid split at one generator: modes of the grid without control, with the retrofit
 controller and with the simple controller; participation factors and the generator's share (``retrofit grid modes``).
 
-:func:`grid_modes` splits the grid at the generator of a bus (:func:`~retrofit_control.workflows.grid.export.grid_split`),
-designs the default grid case (H∞ on G⁺ with the balanced truncation of order 8 of Ḡ, α =
-:data:`~retrofit_control.workflows.grid.export.GRID_ALPHA`, as ``retrofit grid export`` writes it) unless a
-controller is given, and tabulates the least damped oscillatory modes of each loop
+:func:`grid_modes` splits the grid at the generator of a bus (:func:`~retrofit_control.workflows.grid.export.grid_split`;
+a case read by ANDES, ``.raw`` + ``.dyr``, ``.xlsx`` or ``.json``, by
+:func:`~retrofit_control.workflows.grid.andes.andes_split`, which checks the closure identity and B and refuses a
+pre-existing grid that is not proven stable), designs the default grid case (H∞ on G⁺ with the balanced truncation of
+order 8 of Ḡ, α = :data:`~retrofit_control.workflows.grid.export.GRID_ALPHA`, as ``retrofit grid export`` writes it)
+unless a controller is given, and tabulates the least damped oscillatory modes of each loop
 (:func:`retrofit_control.analysis.small_signal.loop_modes`): frequency, damping ratio, the states that participate
 most, and the share of the generator's states, of the rest of the grid and of the controller.
 
@@ -21,8 +23,6 @@ The study's shape (:class:`~retrofit_control.workflows.study.Study`): :mod:`.con
 
 from __future__ import annotations
 
-import os
-
 from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_ORDER
 from retrofit_control.workflows.grid.modes import results, tasks
 from retrofit_control.workflows.grid.modes.config import N_MODES, TOP_STATES, ModesConfig, check_band
@@ -35,8 +35,8 @@ STUDY = Study("grid modes", ModesConfig, tasks.tasks, judge_modes, results.resul
 
 
 def grid_modes(
-    source: str | os.PathLike = "ieee68",
-    generator: int = 13,
+    source: object = "ieee68",
+    generator: int | str = 13,
     *,
     controller=None,
     n_modes: int = N_MODES,
@@ -49,10 +49,12 @@ def grid_modes(
 
     Parameters
     ----------
-    source : str or path-like
-        ``"ieee68"`` or a folder of grid CSV files.
-    generator : int
-        Bus number of the generator.
+    source : str, path-like, PowerSystem, AndesCase or AndesGrid
+        ``"ieee68"``, a folder of grid CSV files, or a case read by ANDES (``CASE.xlsx``, ``CASE.json``, an
+        :class:`~retrofit_control.model.power.andes_reduction.AndesCase` naming ``CASE.raw`` and its ``.dyr``, or
+        the loaded grid).
+    generator : int or str
+        Bus number of the generator (of an ANDES case: or the machine's idx, ``idx:NAME``).
     controller : RetrofitController, LTI, path-like or None
         The controller to judge (inputs (y, w, v) of the split's G, u = +K(y, w, v)), or its file (``controller.npz``
         of ``retrofit design``); default: the retrofit and simple controllers of the default grid design.
@@ -79,6 +81,8 @@ def grid_modes(
     ------
     ConfigError
         ``n_modes`` is not a positive integer, or no machine sits at that bus.
+    DataError, InadmissibleEnvironmentError
+        An ANDES case's split fails its checks, or its pre-existing grid is not proven stable.
     """
     config = ModesConfig(source, generator, controller=controller, n_modes=n_modes, band_hz=band_hz, order=order,
                          alpha=alpha)  # fmt: skip

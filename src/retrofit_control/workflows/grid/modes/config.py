@@ -43,10 +43,11 @@ class ModesConfig:
 
     Parameters
     ----------
-    source : str or path-like
-        ``"ieee68"`` or a folder of grid CSV files (or the grid at its operating point).
-    generator : int
-        Bus number of the generator.
+    source : str, path-like or object
+        ``"ieee68"`` or a folder of grid CSV files (or the grid at its operating point), or a case read by ANDES
+        (``CASE.xlsx``, ``CASE.json``, an ``AndesCase``, a loaded ``AndesGrid``).
+    generator : int or str
+        Bus number of the generator (of an ANDES case: or the machine's idx, ``idx:NAME``).
     controller : RetrofitController, LTI, path-like or None
         The controller to judge, or its file; ``None``: the default grid design's retrofit and simple controllers.
     n_modes : int
@@ -65,7 +66,7 @@ class ModesConfig:
     """
 
     source: object = "ieee68"
-    generator: int = 13
+    generator: int | str = 13
     controller: object = None
     n_modes: int = N_MODES
     band_hz: tuple[float, float] | None = None

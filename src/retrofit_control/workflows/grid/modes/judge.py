@@ -9,29 +9,33 @@ import numpy as np
 from retrofit_control.analysis.small_signal import kept_eigenvalues, loop_modes
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.model.power.linearize import GridSplit, linearize
+from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid.modes.config import TOP_STATES, ModesConfig
 
 
-def _names(split) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """State names of G and of Ḡ (the grid's state names in the split's order)."""
-    names = linearize(split.system).names
-    return tuple(split.state_names), tuple(str(names[i]) for i in split.environment_states)
-
-
 @dataclass(frozen=True)
 class ModesTask:
-    """The one task of the study: the split, the controller to judge (read) and the options.
+    """The one task of the study: G and Ḡ of the split with their state names, the controller to judge (read) and the
+    options; numpy arrays and names only, so that it pickles for a worker and hashes for the task cache whichever
+    kind of split it came from (a GUILDA grid's or an ANDES case's, whose split holds the ANDES ``System``).
 
     Attributes
     ----------
     config : ModesConfig
         The options (``n_modes``, ``band_hz``, ``order``, ``alpha``).
-    split : GridSplit
-        The grid split at the generator.
+    subsystem : Subsystem
+        G of the split (eq. timesys).
+    environment : Environment
+        Ḡ of the split (eq. envsys).
+    subsystem_names, environment_names : tuple of str
+        The names of G's and of Ḡ's states, in their order.
+    grid : str
+        The grid's name.
+    bus : int or str
+        The generator's bus.
     controller : object or None
         The controller (an LTI or a retrofit controller; ``None``: the default design).
     shown : str or None
@@ -39,7 +43,12 @@ class ModesTask:
     """
 
     config: ModesConfig
-    split: GridSplit
+    subsystem: Subsystem
+    environment: Environment
+    subsystem_names: tuple
+    environment_names: tuple
+    grid: str
+    bus: object
     controller: object
     shown: str | None
 
@@ -51,17 +60,17 @@ def judge_modes(task: ModesTask) -> dict:
     Parameters
     ----------
     task : ModesTask
-        The split, the controller and the options.
+        G, Ḡ and their names, the controller and the options.
 
     Returns
     -------
     dict
         The results without ``timing`` (:func:`~retrofit_control.workflows.grid.modes.grid_modes`).
     """
-    cfg, split, controller, shown = task.config, task.split, task.controller, task.shown
+    cfg, controller, shown = task.config, task.controller, task.shown
     n_modes, band_hz, order, alpha = cfg.n_modes, cfg.band_hz, cfg.order, cfg.alpha
-    G, E = split.subsystem, split.environment
-    sn, en = _names(split)
+    G, E = task.subsystem, task.environment
+    sn, en = task.subsystem_names, task.environment_names
     loops = {"no control": loop_modes(G, E, subsystem_names=sn, environment_names=en, name="no control")}
     if controller is None:
         model = balanced_truncation(E, order).model
@@ -80,8 +89,9 @@ def judge_modes(task: ModesTask) -> dict:
             for name, lm in loops.items() if name != "no control"}
     tables = {name: lm.table(n_modes, band_hz=band_hz, top=TOP_STATES) for name, lm in loops.items()}
     return {
-        "grid": split.system.grid.name,
-        "generator_bus": split.bus_number,
+        "grid": task.grid,
+        "generator_bus": task.bus,
+        "subsystem_name": G.name,
         "states": {"subsystem": G.n, "environment": E.n_states},
         "design": design,
         "band_hz": list(band_hz) if band_hz is not None else None,
