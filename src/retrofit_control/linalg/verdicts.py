@@ -9,7 +9,11 @@ A verdict on a state matrix ``A`` is reached in two steps:
    eigenvalue gets a small radius whatever the others.  All disks in the open left half plane: stable; a
    disk in the right half plane apart from every other disk: unstable (it holds exactly one eigenvalue);
    otherwise undecided.
-2. **Certified path**, only for the matrices the fast path leaves undecided: Arb ball-arithmetic
+2. **Lyapunov certificate**, for a matrix of :data:`~retrofit_control.linalg.lyapunov.LYAPUNOV_MIN_STATES` states
+   or more that the fast path leaves undecided (nearly defective eigenvalues make every disk infinite):
+   ``Aᵀ P + P A = −I`` solved in double precision, ``P ≻ 0`` and ``Aᵀ P + P A ≺ 0`` (or ``xᵀ P x < 0``: unstable)
+   verified with every rounding bounded (:mod:`retrofit_control.linalg.lyapunov`); no certificate: on to step 3.
+3. **Certified path**, only for the matrices the fast path leaves undecided: Arb ball-arithmetic
    enclosures of the eigenvalues of the matrix as given (:mod:`retrofit_control.linalg.flint`), at
    escalating precision, and an exact rank test for an eigenvalue exactly at 0.  If that cannot decide
    either, the verdict is "undecided" with the reason.
@@ -33,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.lyapunov import LYAPUNOV_MIN_STATES, lyapunov_certificate
 from retrofit_control.linalg.modal import ModalForm, matrix_scale, modal_form
 from retrofit_control.linalg.null_modes import (
     NULL_BAND,
@@ -71,7 +76,8 @@ class StabilityVerdict:
     reason : str
         How the verdict was reached (and, when undecided, why).
     certified : bool
-        Decided (or left undecided) by the certified ball-arithmetic path.
+        Decided (or left undecided) beyond the double-precision disks: by the verified Lyapunov certificate or the
+        certified ball-arithmetic path.
     hidden : numpy.ndarray
         Eigenvalues set aside as the proven structural null mode (double-precision values).
     worst : complex
@@ -107,12 +113,12 @@ class StabilityVerdict:
 # ---------------------------------------------------------------------------------------------------------
 # statistics of the certified path (for ``retrofit bench``)
 
-_STATS = {"fast": 0, "certified": 0, "certified_seconds": 0.0, "undecided": 0}
+_STATS = {"fast": 0, "certified": 0, "certified_seconds": 0.0, "undecided": 0, "lyapunov": 0}
 
 
 def certified_statistics() -> dict:
     """Counts since the last :func:`reset_statistics`: ``fast`` and ``certified`` verdicts, ``undecided`` ones,
-    and the seconds spent in the certified path."""
+    the seconds spent in the certified path, and the Lyapunov certificates tried (``lyapunov``)."""
     return dict(_STATS)
 
 
@@ -325,6 +331,10 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
 def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> StabilityVerdict:
     """Three-valued internal stability of ``x' = A x``: the fast path, the certified path where it cannot decide.
 
+    From :data:`~retrofit_control.linalg.lyapunov.LYAPUNOV_MIN_STATES` states on, the verified Lyapunov certificate
+    (:func:`~retrofit_control.linalg.lyapunov.lyapunov_certificate`, of the same balanced, deflated matrix and error
+    bound as the fast path) is tried between the two; where it proves nothing the certified path runs as before.
+
     Then the structural-zero check (:func:`~retrofit_control.linalg.zero_structure.zero_structure`: is 0 an
     eigenvalue within the data's rounding?), except where the fast path has decided and its verified disks, widened
     to every perturbation that check considers, all exclude 0 (:func:`_zero_probe`): no structural zero can be
@@ -348,23 +358,34 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
     hidden = np.array([m.eigenvalue for m in modes], dtype=complex)
     if not modes:
         Ab, _, _, d = balanced(A)  # an exact similarity (powers of two): same eigenvalues, better numerics
-        v, zero_free = _fast_verdict(Ab, mf if d is None else None, probe=_zero_probe(np.abs(A), d))
+        err, probe = None, _zero_probe(np.abs(A), d)
+        v, zero_free = _fast_verdict(Ab, mf if d is None else None, probe=probe)
     else:
         Ad, err, mag = _deflate_with_bounds(A, modes)  # deflate_with_error's matrix and bound, and the data's size
         Ab, _, _, d = balanced(Ad)
         if d is not None:
             err = err * (d[None, :] / d[:, None])
+        probe = _zero_probe(mag, d)
         v, zero_free = _fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err,
-                                     probe=_zero_probe(mag, d))
+                                     probe=probe)
     note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
-    if v.status != "undecided":
+    decided = v.status != "undecided"
+    lc = None
+    if not decided and Ab.shape[0] >= LYAPUNOV_MIN_STATES:  # before Arb's enclosures, too slow at this size
+        lc = lyapunov_certificate(Ab, extra=err, probe=probe)
+        _STATS["lyapunov"] += 1
+    if decided:
         out = StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
+    elif lc is not None and lc.status is not None:
+        decided, zero_free = True, lc.zero_free
+        out = StabilityVerdict(lc.status, v.max_real, lc.upper, f"{lc.reason} (the double-precision path: {v.reason})"
+                               f"{note}", True, hidden, v.worst, modes)
     else:
         c = certified_verdict(A if modes else Ab, null_mode=modes, scaling=d if modes else None)
         reason = f"{c.reason} (the double-precision path: {v.reason}){note}"
         out = StabilityVerdict(c.status, v.max_real if np.isfinite(v.max_real) else c.max_real, c.upper, reason, True,
                                hidden, v.worst, modes)
-    if not (zero_free and v.status != "undecided"):  # else 0 is proven far from the judged spectrum (_zero_probe)
+    if not (zero_free and decided):  # else 0 is proven far from the judged spectrum (_zero_probe)
         out = _structural_zero_check(A, modes, out)
     if out.status == "undecided":
         _STATS["undecided"] += 1
