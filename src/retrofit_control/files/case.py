@@ -40,6 +40,11 @@ MATLAB ``.mat`` files.
     v = "polar"                   # "polar" (rotation-invariant, first-order identical) | "rectangular"
     v0 = [1.02, -0.11]            # (Re, Im) of each bus voltage v measures, at the operating point
 
+    [grid]                        # optional: the grid the case was split from (written by `grid export`)
+    source = "ieee68"             # a built-in grid, a folder of grid CSV files or a case read by ANDES
+    generator = 13                # the bus number of the machine G is
+    # y = ["delta", "omega", ...]  the machine states y measures (default all); dyr = "CASE.dyr" (a .raw case)
+
 Every refusal raises a :class:`~retrofit_control.errors.RetrofitError` subclass whose message names the
 case file, the key or the matrix, and what is wrong.
 
@@ -62,6 +67,7 @@ import numpy as np
 from retrofit_control.defaults import ALPHA, EPS_N, EPS_X, GAMMA_MARGIN, GAP, RANGES
 from retrofit_control.errors import ConfigError, InputFileError, RetrofitError, prefixed
 from retrofit_control.files.arrays import array_shapes
+from retrofit_control.files.grid_table import GridSpec, grid_spec
 from retrofit_control.files.installable import REDUCTION_KEYS, WEIGHT_KEYS, InstallableSpec, installable_spec
 from retrofit_control.files.matrices import load_environment, load_subsystem
 from retrofit_control.files.model_kinds import MODEL_KINDS, BuiltModel, ModelContext
@@ -73,7 +79,7 @@ from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.antiwindup import ANTI_WINDUP, RideThrough
 
-TABLES = ("subsystem", "environment", "model", "module_controller", "actuator", "interface")
+TABLES = ("subsystem", "environment", "model", "module_controller", "actuator", "interface", "grid")
 ACTUATOR_KEYS = ("limit", "anti_windup", "ride_through_voltage", "ride_through_hold")
 INTERFACE_KEYS = ("v", "v0")
 #: How a controller may read v (``[interface] v``).
@@ -259,6 +265,8 @@ class Case:
         ``[actuator]``, when given.
     interface : InterfaceSpec or None
         ``[interface]``, when given.
+    grid : GridSpec or None
+        ``[grid]``, when given.
     """
 
     path: Path
@@ -270,6 +278,7 @@ class Case:
     files: dict
     actuator: ActuatorSpec | None = None
     interface: InterfaceSpec | None = None
+    grid: GridSpec | None = None
 
     def where(self, table: str, key: str | None = None) -> str:
         """``"case.toml: [table] key"`` for messages.
@@ -387,6 +396,7 @@ def load_case(path: str | os.PathLike) -> Case:
         )
     interface = _interface(doc, case_file, subsystem)
     actuator = _actuator(doc, case_file, subsystem, interface)
+    grid = grid_spec(table_value(doc, "grid", case_file, required=False), case_file, subsystem)
     return Case(
         path=case_file,
         subsystem=subsystem,
@@ -397,6 +407,7 @@ def load_case(path: str | os.PathLike) -> Case:
         files={"subsystem": sub_shown, "environment": env_shown},
         actuator=actuator,
         interface=interface,
+        grid=grid,
     )
 
 
@@ -471,6 +482,7 @@ def _states(path: Path, shown: str) -> int:
 __all__ = [
     "ActuatorSpec",
     "Case",
+    "GridSpec",
     "InterfaceSpec",
     "ModuleControllerSpec",
     "load_case",

@@ -49,6 +49,7 @@ from retrofit_control.workflows.grid.export import (
     _actuator_lines,
     _write_case_arrays,
     case_toml,
+    grid_lines,
 )
 
 #: Largest relative closure error accepted (G with Ḡ against the grid's state matrix).
@@ -156,9 +157,29 @@ def andes_split(
     return split, info
 
 
+def _andes_grid_lines(source, dyr, generator, split: AndesSplit) -> list[str]:
+    """``[grid]`` of an ANDES export: the case file's and the ``.dyr``'s absolute paths and the machine (its bus
+    number, or the ``idx:NAME`` the user gave)."""
+    if isinstance(source, AndesGrid):
+        path, extra = source.files[0], (source.files[1] if len(source.files) > 1 else None)
+    elif isinstance(source, AndesCase):
+        path, extra = source.path, source.dyr
+    else:
+        path, extra = Path(source), None
+    dyr = dyr if dyr is not None else extra
+    gen = generator if isinstance(generator, str) and generator.startswith("idx:") else split.bus_number
+    try:
+        gen = int(gen)
+    except (TypeError, ValueError):
+        gen = str(gen)
+    return grid_lines(str(Path(path).expanduser().resolve()), gen,
+                      dyr=None if dyr is None else str(Path(dyr).expanduser().resolve()))  # fmt: skip
+
+
 def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: str, alpha: float,
-               actuator: list[str] | None) -> str:  # fmt: skip
-    """:func:`~retrofit_control.workflows.grid.export.case_toml` of an ANDES split (its header; no ``[interface]``)."""
+               actuator: list[str] | None, grid: list[str] = ()) -> str:  # fmt: skip
+    """:func:`~retrofit_control.workflows.grid.export.case_toml` of an ANDES split (its header, ``[grid]``; no
+    ``[interface]``)."""
     G, grid, m = split.subsystem, split.grid, split.machine
     u, d = split.inputs["u"], split.inputs["d"]
     header = [
@@ -172,7 +193,7 @@ def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: st
         f"# checks: closure {info.get('closure', float('nan')):.1e}, B {info.get('input_u', float('nan')):.1e} "
         "(relative); pre-existing grid proven stable.",
     ]
-    return case_toml(header, model, order, method, alpha, actuator=actuator)
+    return case_toml(header, model, order, method, alpha, actuator=actuator, grid=grid)
 
 
 def export_andes_case(
@@ -258,7 +279,8 @@ def export_andes_case(
     files = ["subsystem.npz", "environment.npz", "case.toml"]
     with staged_directory(out) as stage:
         _write_case_arrays(stage, split, meta, model, seed, files)
-        atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator))
+        grid = _andes_grid_lines(source, dyr, generator, split)
+        atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator, grid))
     info["seconds"]["write"] = time.perf_counter() - t0
     LAST_CHECKS.clear()
     LAST_CHECKS.update(info)

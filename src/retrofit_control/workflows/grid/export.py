@@ -187,10 +187,10 @@ def _chosen_model_lines(choice: dict) -> list[str]:
 
 def case_toml(header: Sequence[str], model: str, order: int, method: str, alpha: float, *,
               interface: Sequence[str] = (), actuator: Sequence[str] | None = None,
-              choice: dict | None = None) -> str:  # fmt: skip
+              choice: dict | None = None, grid: Sequence[str] = ()) -> str:  # fmt: skip
     """The ``case.toml`` of an exported grid case (IEEE 68-bus or a case read by ANDES): the header comment, the
-    ``[subsystem]``, ``[environment]``, ``[model]`` and ``[module_controller]`` tables, then ``interface`` and
-    ``actuator`` lines.
+    ``[subsystem]``, ``[environment]``, ``[model]`` and ``[module_controller]`` tables, then ``interface``,
+    ``actuator`` and ``grid`` lines.
 
     Parameters
     ----------
@@ -210,6 +210,8 @@ def case_toml(header: Sequence[str], model: str, order: int, method: str, alpha:
         The ``[actuator]`` lines (``None``: no limit).
     choice : dict, optional
         ``model = "identified"`` with ``--choose``: the ``[model]`` the choice implies.
+    grid : sequence of str
+        The ``[grid]`` lines (:func:`grid_lines`; empty: none).
 
     Returns
     -------
@@ -238,12 +240,54 @@ def case_toml(header: Sequence[str], model: str, order: int, method: str, alpha:
         lines += ['file = "data.npz"             # w, v recorded on the running grid, excited through u and d',
                   f"order = {order}"]  # fmt: skip
     lines += ["", "[module_controller]", f'method = "{method}"', f"alpha = {alpha:g}"]
-    return "\n".join(lines + list(interface) + list(actuator or []) + [""])
+    return "\n".join(lines + list(interface) + list(actuator or []) + list(grid) + [""])
+
+
+def grid_lines(source: str, generator: int | str, *, y: Sequence[str] | None = None, dyr: str | None = None) -> list[str]:
+    """The ``[grid]`` table of an exported case (:mod:`retrofit_control.files.grid_table`): the grid it was split from.
+
+    Parameters
+    ----------
+    source : str
+        A built-in grid name, or the absolute path of the CSV folder or of the ANDES case file.
+    generator : int or str
+        The machine's bus number (an ANDES idx as ``"idx:NAME"``).
+    y : sequence of str, optional
+        The machine states y measures (GUILDA grids).
+    dyr : str, optional
+        The absolute path of the ``.dyr`` of a ``.raw`` ANDES case.
+
+    Returns
+    -------
+    list of str
+    """
+    import json
+
+    lines = ["", "[grid]                        # the grid this case was split from (retrofit design simulates its fault)",
+             f"source = {json.dumps(str(source), ensure_ascii=False)}"]  # fmt: skip
+    if dyr is not None:
+        lines.append(f"dyr = {json.dumps(str(dyr), ensure_ascii=False)}")
+    lines.append(f"generator = {json.dumps(generator)}                # bus number of the machine G is")
+    if y is not None:
+        lines.append(f"y = [{', '.join(json.dumps(s) for s in y)}]  # the machine states y measures")
+    return lines
+
+
+def _grid_source(source) -> str | None:
+    """``[grid] source`` of a GUILDA ``source``: the built-in name or the CSV folder's absolute path (``None`` for a
+    ``Grid`` or ``PowerSystem`` object, which names no file)."""
+    from retrofit_control.model.power.grid import BUILTIN_GRIDS
+
+    if isinstance(source, str) and source in BUILTIN_GRIDS:
+        return source
+    if isinstance(source, str | os.PathLike):
+        return str(Path(source).expanduser().resolve())
+    return None
 
 
 def _case_toml(split: GridSplit, source_label: str, model: str, order: int, method: str, alpha: float,
-               actuator: list[str] | None = None, choice: dict | None = None) -> str:  # fmt: skip
-    """:func:`case_toml` of a GUILDA grid split (its header and ``[interface]``)."""
+               actuator: list[str] | None = None, choice: dict | None = None, source: str | None = None) -> str:  # fmt: skip
+    """:func:`case_toml` of a GUILDA grid split (its header, ``[interface]`` and, with ``source``, ``[grid]``)."""
     if split.subsystem.dims.u != 1:  # pragma: no cover - a machine has one AVR input
         raise ConfigError("a grid subsystem has one input u")
     header = [
@@ -254,8 +298,9 @@ def _case_toml(split: GridSplit, source_label: str, model: str, order: int, meth
         f"# environment: the other {split.system.grid.n_generators - 1} machines and the network, "
         f"{split.environment.n_states} states.",
     ]
+    grid = [] if source is None else grid_lines(source, split.bus_number, y=split.y_states)
     return case_toml(header, model, order, method, alpha, interface=_interface_lines(split), actuator=actuator,
-                     choice=choice)
+                     choice=choice, grid=grid)
 
 
 def export_case(
@@ -281,6 +326,8 @@ def export_case(
 
     Every case gets ``[interface] v = "polar"`` with ``v0`` = V_k at the operating point: the
     rotation-invariant reading the grid simulations use (the linear case is the same either way).
+    A grid named by a built-in name or a CSV folder also gets ``[grid]`` (:func:`grid_lines`: the name or the folder's
+    absolute path, the bus, y), last, so that ``retrofit design`` can simulate the grid's fault.
 
     Parameters
     ----------
@@ -375,7 +422,8 @@ def export_case(
             if limit is not None:
                 kind = "static" if choice["kind"] == "static" else "identified"
                 actuator = _actuator_lines(kind, float(limit), anti_windup, ride_through)
-        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator, choice))
+        atomic_write_text(stage / "case.toml", _case_toml(split, label, model, order, method, alpha, actuator, choice,
+                                                          _grid_source(source)))
     return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model, choice=choice)
 
 
@@ -450,6 +498,7 @@ __all__ = [
     "case_toml",
     "export_case",
     "generator_index",
+    "grid_lines",
     "grid_split",
     "nominal_system",
 ]
