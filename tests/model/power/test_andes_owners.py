@@ -4,6 +4,7 @@ order, and the refusals."""
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import replace
 
 import numpy as np
@@ -55,6 +56,17 @@ def test_kundur_two_and_four_owners_close_to_the_grid_and_keep_each_single_envir
     _check(grid, splits)
     owners = split_andes_owners(grid, splits)
     assert owners.network.rest.n_states == 0 and owners.buses == (1, 2, 3, 4)  # every machine owned: R is static
+
+
+def test_portable_owners_pickle_and_keep_everything_but_the_andes_system(kundur):
+    grid, splits = kundur
+    owners = split_andes_owners(grid, splits[1:3])
+    with pytest.raises((AttributeError, TypeError, pickle.PicklingError)):  # the ANDES System does not pickle
+        pickle.dumps(owners)
+    again = pickle.loads(pickle.dumps(owners.portable()))
+    assert again.grid.system is None and again.grid.name == grid.name
+    assert np.array_equal(network_lti(again.network).A, network_lti(owners.network).A)
+    assert owners_closure_error(again) == owners_closure_error(owners)
 
 
 @settings(max_examples=8, deadline=None)

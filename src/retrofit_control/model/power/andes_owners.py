@@ -24,7 +24,7 @@ Jacobians and on the single splits.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -64,6 +64,23 @@ class AndesOwners:
     def permutation(self) -> np.ndarray:
         """Whole-state positions of the state (x_1, …, x_N, x_R) of the network without control."""
         return np.concatenate([*(s.subsystem_states for s in self.splits), self.rest_states])
+
+    @property
+    def grid(self) -> AndesGrid:
+        """The grid split (that of every split)."""
+        return self.splits[0].grid
+
+    def portable(self) -> AndesOwners:
+        """The same owners with the grid's ANDES ``System`` dropped (it does not pickle): numpy arrays and names
+        only, what a task for a worker process or the task cache carries.  Everything here works on it; the
+        finite differences of :func:`~retrofit_control.model.power.andes_case.input_check` need the ``System``.
+
+        Returns
+        -------
+        AndesOwners
+        """
+        grid = replace(self.grid, system=None)
+        return replace(self, splits=tuple(replace(s, grid=grid) for s in self.splits))
 
 
 @dataclass(frozen=True)
@@ -200,11 +217,13 @@ def split_andes_owners(grid: AndesGrid, splits: Sequence[AndesSplit]) -> AndesOw
     te = scale[xr]
     Ae, Be, Ce = Ae * te[None, :] / te[:, None], Be / te[:, None], Ce * te[None, :]
     buses = tuple(s.bus_number for s in splits)
-    names = tuple(f"{s.machine.model} {s.machine.idx} (bus {s.machine.bus})" for s in splits)
-    rest = Environment(Ae, Be, Ce, De, name=f"{grid.name} without the machines {', '.join(names)}")
-    net = MultiNetwork(subsystems=tuple(s.subsystem for s in splits), rest=rest,
-                       names=tuple(f"generator {n}" for n in names),
-                       info={"grid": grid.name, "buses": [str(b) for b in buses]})  # fmt: skip
+    # named by bus as the GUILDA owners are, by ANDES idx where a bus holds two of them
+    names = tuple(f"generator {b}" for b in buses) if len(set(map(str, buses))) == len(buses) else tuple(
+        f"generator {s.machine.model} {s.machine.idx}" for s in splits)  # fmt: skip
+    rest = Environment(Ae, Be, Ce, De, name=f"{grid.name} without the machines of {', '.join(names)}")
+    net = MultiNetwork(subsystems=tuple(s.subsystem for s in splits), rest=rest, names=names,
+                       info={"grid": grid.name, "buses": [str(b) for b in buses],
+                             "machines": [f"{s.machine.model} {s.machine.idx}" for s in splits]})  # fmt: skip
     scaling = np.concatenate([*(scale[s.subsystem_states] for s in splits), te])
     return AndesOwners(network=net, splits=splits, buses=buses, rest_states=xr, scaling=scaling)
 
@@ -228,7 +247,7 @@ def owners_closure_error(owners: AndesOwners, reference: np.ndarray | None = Non
     """
     from retrofit_control.model.multi import network_lti
 
-    A = owners.splits[0].grid.A if reference is None else np.asarray(reference)
+    A = owners.grid.A if reference is None else np.asarray(reference)
     p, t = owners.permutation(), owners.scaling
     phys = network_lti(owners.network).A * t[:, None] / t[None, :]
     Ap = A[np.ix_(p, p)]

@@ -6,31 +6,46 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from retrofit_control.errors import ConfigError
+from retrofit_control.model.power.andes_case import is_andes_case
 from retrofit_control.workflows.grid.export import GRID_ALPHA
 
 #: Least damped oscillatory modes listed per loop.
 N_MODES = 5
 
 
-def parse_generators(text: str | Sequence[int]) -> tuple[int, ...]:
-    """``--generators 13,14,15,16`` as bus numbers: at least two, distinct positive integers.
+def parse_generators(text: str | Sequence[int | str]) -> tuple[int | str, ...]:
+    """``--generators 13,14,15,16`` as keys: at least two distinct ones, each a positive bus number or, for a case
+    read by ANDES, a machine's ANDES idx written ``idx:NAME`` (e.g. ``idx:GENROU_2``, where a bus holds two machines;
+    :func:`~retrofit_control.model.power.andes_split.resolve_generator`).
 
     Parameters
     ----------
-    text : str or sequence of int
-        Comma-separated bus numbers, or the numbers.
+    text : str or sequence of int or str
+        Comma-separated keys, or the keys.
+
+    Returns
+    -------
+    tuple of int or str
+        Bus numbers as int, ``idx:NAME`` keys as given.
 
     Raises
     ------
     ConfigError
-        Not at least two distinct positive integers.
+        Not at least two distinct keys, or a key that is neither a positive integer nor ``idx:NAME``.
     """
     parts = [p.strip() for p in text.split(",")] if isinstance(text, str) else list(text)
-    try:
-        buses = tuple(int(p) for p in parts)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"--generators {text!r}: give bus numbers separated by commas, e.g. 13,14,15,16") from exc
-    if len(buses) < 2 or len(set(buses)) != len(buses) or min(buses) < 1:
+    keys: list[int | str] = []
+    for p in parts:
+        if isinstance(p, str) and p.startswith("idx:") and p[4:].strip():
+            keys.append(f"idx:{p[4:].strip()}")
+            continue
+        try:
+            keys.append(int(p))
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"--generators {text!r}: give bus numbers separated by commas, e.g. 13,14,15,16 (of a "
+                              "case read by ANDES also machines' idx, e.g. 1,idx:GENROU_2)") from exc  # fmt: skip
+    buses = tuple(keys)
+    if len(buses) < 2 or len(set(buses)) != len(buses) or min((b for b in buses if isinstance(b, int)), default=1) < 1:
         raise ConfigError(f"--generators {text!r}: give at least two different bus numbers, e.g. 13,14,15,16")
     return buses
 
@@ -41,10 +56,12 @@ class OperatorsConfig:
 
     Parameters
     ----------
-    source : str, path-like or PowerSystem
-        ``"ieee68"``, a folder of grid CSV files, or the grid at its operating point.
+    source : str, path-like or object
+        ``"ieee68"``, a folder of grid CSV files, or the grid at its operating point; or a case read by ANDES
+        (``CASE.xlsx``, ``CASE.json``, an ``AndesCase`` naming ``CASE.raw`` and its ``.dyr``, a loaded ``AndesGrid``).
     generators : sequence of int or str
-        Bus numbers of the owners' generators (at least two; ``"13,14"`` is parsed).
+        Bus numbers of the owners' generators, at least two (``"13,14"`` is parsed); of an ANDES case also
+        ``idx:NAME`` (:func:`parse_generators`).
     model : str
         Each owner's model of their own environment (``"bt<k>"``, ``"dc<k>"``, ``"static"``, ``"none"``,
         ``"exact"``).
@@ -58,7 +75,7 @@ class OperatorsConfig:
     Raises
     ------
     ConfigError
-        Not at least two distinct positive bus numbers.
+        Not at least two distinct positive bus numbers (or ``idx:NAME`` keys of an ANDES case).
     """
 
     source: object = "ieee68"
@@ -73,3 +90,7 @@ class OperatorsConfig:
 
 
 __all__ = ["N_MODES", "OperatorsConfig", "parse_generators"]
+        named = [g for g in parse_generators(self.generators) if isinstance(g, str)]
+        if named and not is_andes_case(self.source):  # an ANDES idx names a machine of a case read by ANDES only
+            raise ConfigError(f"--generators {named[0]} (an ANDES idx) needs a case read by ANDES (.raw, .xlsx, "
+                              f".json); {self.source} is a GUILDA grid: give the generators' bus numbers")  # fmt: skip

@@ -11,6 +11,7 @@ from retrofit_control.analysis.multi import combination_loop
 from retrofit_control.analysis.small_signal import kept_eigenvalues, least_damped, modes
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.power.dynamics import PowerSystem
+from retrofit_control.model.power.andes_owners import AndesOwners
 from retrofit_control.model.power.owners import split_at_generators
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid.export import generator_index
@@ -24,11 +25,12 @@ class OperatorsTask:
 
     Attributes
     ----------
-    system : PowerSystem
+    system : PowerSystem or AndesOwners
+        The grid, or the owners of a case read by ANDES split by the plan (portable: no ANDES ``System``).
     config : OperatorsConfig
     """
 
-    system: PowerSystem
+    system: PowerSystem | AndesOwners
     config: OperatorsConfig
 
 
@@ -48,12 +50,13 @@ def judge_operators(task: OperatorsTask) -> dict:
     """
     ps, cfg = task.system, task.config
     buses, model, alpha, method, n_modes = cfg.generators, cfg.model, cfg.alpha, cfg.method, cfg.n_modes
-    owners = split_at_generators(ps, [generator_index(ps.grid, b) for b in buses])
+    andes = isinstance(ps, AndesOwners)  # a case read by ANDES: the plan split it (model.power.andes_owners)
+    owners = ps if andes else split_at_generators(ps, [generator_index(ps.grid, b) for b in buses])
     net = owners.network
     from retrofit_control.model.multi import network_lti
     from retrofit_control.model.power.linearize import linearize
 
-    A_grid = linearize(ps).A
+    A_grid = ps.grid.A if andes else linearize(ps).A
     p, s = owners.permutation(), owners.scaling
     A_ref = A_grid[np.ix_(p, p)] * s[None, :] / s[:, None]
     A_net = network_lti(net).A

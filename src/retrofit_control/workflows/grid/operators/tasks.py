@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, is_andes_case, load_andes_grid
+from retrofit_control.model.power.andes_owners import AndesOwners, split_andes_owners
 from retrofit_control.model.power.dynamics import PowerSystem
+from retrofit_control.workflows.grid.andes import andes_split
 from retrofit_control.workflows.grid.export import generator_index, nominal_system
 from retrofit_control.workflows.grid.operators.config import OperatorsConfig
 from retrofit_control.workflows.grid.operators.judge import OperatorsTask
@@ -28,11 +33,26 @@ def tasks(config: OperatorsConfig) -> Plan:
         No generator at one of the buses (before any design).
     """
     source = config.source
-    ps = source if isinstance(source, PowerSystem) else nominal_system(source)
-    for b in config.generators:
+    if is_andes_case(source):  # a case read by ANDES: split here, the task carries its owners (model.power.andes_owners)
+        source, config = _andes_owners(config)
+    ps = source if isinstance(source, PowerSystem | AndesOwners) else nominal_system(source)
+    for b in config.generators if isinstance(ps, PowerSystem) else ():  # an ANDES case's machines: resolved above
         generator_index(ps.grid, b)  # an unknown bus is refused before any design
     (out,) = yield [OperatorsTask(ps, config)]
     return out
 
 
 __all__ = ["tasks"]
+def _andes_owners(config: OperatorsConfig) -> tuple[AndesOwners, OperatorsConfig]:
+    """A case read by ANDES split at the owners' machines, each single split checked by
+    :func:`~retrofit_control.workflows.grid.andes.andes_split` (closure identity, B, the pre-existing grid proven
+    stable), as the task carries it (:meth:`~retrofit_control.model.power.andes_owners.AndesOwners.portable`), and the
+    configuration naming the case's files rather than a loaded grid (both pickle and hash for the task cache)."""
+    source = config.source
+    grid = source if isinstance(source, AndesGrid) else load_andes_grid(source)
+    splits = [andes_split(grid, g)[0] for g in config.generators]
+    if isinstance(source, AndesGrid):
+        config = replace(config, source=AndesCase(*source.files))
+    return split_andes_owners(grid, splits).portable(), config
+
+
