@@ -115,6 +115,9 @@ def register(subparsers) -> None:
                     help="bus numbers of the owners' generators, e.g. 13,14,15,16")
     op.add_argument("--model", default="bt8", help="each owner's model of their own environment (default bt8)")
     op.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")
+    op.add_argument("--n1", action=argparse.BooleanOptionalAction, default=True,
+                    help="N−1 for the set: every single-branch outage and the load step with all the owners' retrofit "
+                         "controllers, held and standard (default on; --no-n1 skips it)")
 
 
 def _study_verb(sub, name: str, help: str, handler, *, out: bool = True, jobs: int = 2,
@@ -466,12 +469,14 @@ def run_modes(args: argparse.Namespace) -> int:
 
 
 def run_operators(args: argparse.Namespace) -> int:
-    """Handler of ``retrofit grid operators``: exit 1 when a subset is proven unstable, 4 when one is undecided.
+    """Handler of ``retrofit grid operators``: exit 1 when a subset, or the set on an admissible held N−1 case, is
+    proven unstable, 4 when one is undecided.
 
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed options: ``grid``, ``generators``, ``model``, ``alpha``, ``out``, ``jobs``, ``scheduler``, ``cache``.
+        Parsed options: ``grid``, ``generators``, ``model``, ``alpha``, ``n1``, ``out``, ``jobs``, ``scheduler``,
+        ``cache``.
     """
     from retrofit_control.defaults import RANGES
     from retrofit_control.errors import ConfigError
@@ -489,21 +494,36 @@ def run_operators(args: argparse.Namespace) -> int:
     if not (m in MODEL_SPECS or (m[:2] in ("bt", "dc") and m[2:].isdigit() and int(m[2:]) >= 1)) or m == "identified":
         raise ConfigError(f"--model {m!r} is unknown; use bt<k>, dc<k>, static, none or exact (e.g. bt8)")
     alpha = GRID_ALPHA if args.alpha is None else number_in_range(args.alpha, "--alpha", RANGES["alpha"], error=ConfigError)
+    n1 = getattr(args, "n1", True)
     command = (f"retrofit grid operators {_grid_words(args)} --generators {','.join(map(str, buses))} --model {m} "
-               f"--out {args.out}")
+               + ("" if n1 else "--no-n1 ") + f"--out {args.out}")
 
     def summary(results: dict, names: list) -> str:
         n_stable = sum(1 for c in results["retrofit"] if c["stable"])
         return (f"{n_stable} of {len(results['retrofit'])} subsets of retrofit controllers proven stable; own maps "
                 f"changed by at most {results['claim_c']['own_change']:.1e}; gains "
                 + ", ".join(f"{g['owner']} {g['gain']:.3g}" for g in results["gain"] if g["gain"])
+                + _operators_n1_line(results)
                 + f"\nwrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
 
     results = run_study_verb(
         args, desc="grid operators", owned=GRID_OPERATORS_FILES, inputs=grid_inputs(args.grid, args.dyr),
         summary=summary,
-        compute=lambda runner, total: operators.grid_operators(source, buses, model=m, alpha=alpha, runner=runner),
+        compute=lambda runner, total: operators.grid_operators(source, buses, model=m, alpha=alpha, n1=n1,
+                                                               runner=runner),
         write=lambda results, stage: write_operators_files(results, stage, command=command),
     )  # fmt: skip
     verdicts = {c.get("verdict", "stable" if c["stable"] else "unstable") for c in results["retrofit"]}
+    verdicts |= {r["held"]["verdict"] for r in results.get("n1", ()) if r["admissible"]}
     return 1 if "unstable" in verdicts else (4 if "undecided" in verdicts else 0)
+
+
+def _operators_n1_line(results: dict) -> str:
+    """The N−1 line of ``retrofit grid operators``'s summary ("" when the stage did not run)."""
+    s = results.get("n1_summary")
+    if s is None:
+        return ""
+    h, std = s["held"], s["standard"]
+    return (f"\nN−1 for the set: {s['admissible']} of {s['cases']} cases admissible; held (Theorem 3.3): {h['stable']} "
+            f"proven stable, {h['unstable']} unstable, {h['undecided']} undecided; standard (a check): {std['stable']} "
+            f"of {std['preexisting_stable']} stable; compensators up to {s['compensation']['max_abs'] or 0:.3g} p.u.")

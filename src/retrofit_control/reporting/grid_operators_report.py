@@ -3,7 +3,8 @@
 The report answers, for several owners of generators on one grid, what the several-operator study answers on
 oscillator networks (:mod:`retrofit_control.workflows.grid.operators`): every subset of retrofit controllers is
 stable together; each owner's environment and own T_{z_i d_i} do not depend on the others' retrofit controllers;
-what each owner gains; what the set does to the grid's least damped modes.
+what each owner gains; what the set does to the grid's least damped modes; N−1 for the set (every outage with all
+the owners' retrofit controllers, held and standard).
 """
 
 from __future__ import annotations
@@ -65,9 +66,73 @@ def report_markdown(results: dict, command: str) -> str:
     kept = results["preexisting_kept"]
     L += ["", f"Every eigenvalue of the grid without control is an eigenvalue of the loop with every retrofit controller "
           f"to a relative distance of {kept['retrofit']:.1e} (Theorem 3.2's cascade, one owner after another); the "
-          f"simple controllers move them by up to {kept['simple']:.2g}.", "",
-          "Not run here: N−1 for the set (each outage would have to hold every owner's operating point).", ""]  # fmt: skip
+          f"simple controllers move them by up to {kept['simple']:.2g}.", ""]  # fmt: skip
+    L += n1_markdown(results)
     return "\n".join(L)
+
+
+def _verdict(v: dict | None) -> str:
+    if v is None or not v.get("verdict"):
+        return "—"
+    return v["verdict"] if v["verdict"] == "stable" else v["verdict"].upper()
+
+
+def _worst_own(v: dict | None, key: str) -> str:
+    vals = [x for x in (v or {}).get(key) or () if x is not None]
+    return _num(max(vals)) if vals else "—"
+
+
+def n1_markdown(results: dict) -> list[str]:
+    """The "N−1 for the set" section of ``report.md`` (lines), or the line saying it was not run.
+
+    Parameters
+    ----------
+    results : dict
+        From :func:`~retrofit_control.workflows.grid.operators.grid_operators` (its ``n1`` and ``n1_summary``).
+    """
+    if "n1" not in results:
+        return ["## N−1 for the set", "", "Not run (`--no-n1`).", ""]
+    s, rows = results["n1_summary"], results["n1"]
+    held, std, comp = s["held"], s["standard"], s["compensation"]
+    aside = ", ".join(f"{n} {k}" for k, n in s["set_aside"].items()) or "none"
+    L = ["## N−1 for the set", "",
+         f"{s['cases']} cases (the nominal grid, every single-branch outage, the load step) with every owner's retrofit "
+         f"controller in place. {s['admissible']} admissible, {s['cases'] - s['admissible']} set aside ({aside}).", "",
+         f"* **held** (every owner's operating point held by a fictitious compensator at its strongest neighbour, so "
+         f"that every G_i is the nominal one — largest change {_num(s['held_g_change'], '.1e')} — and only the rest of "
+         f"the grid changes; Theorem 3.3 guarantees the loop on every admissible case): {held['stable']} proven "
+         f"stable, {held['unstable']} proven unstable, {held['undecided']} undecided. The compensators take up to "
+         f"{_num(comp['max_abs'], '.3g')} p.u. (active {_num(comp['max_p'], '.3g')}, reactive "
+         f"{_num(comp['max_q'], '.3g')}): how far the held grid is from the real one.",
+         f"* **standard** (power flow re-solved, every G_i re-linearized — largest relative change "
+         f"{_num(s['standard_g_change'], '.2g')} — each owner measuring v_i in its own bus's frame, the controllers "
+         f"as designed on the base case; a check, not a guarantee): power flow solved in {std['solved']}, pre-existing "
+         f"grid stable in {std['preexisting_stable']}; loop {std['stable']} stable, {std['unstable']} unstable, "
+         f"{std['undecided']} undecided.", "",
+         "| owner | ‖T_{z_i d_i}‖∞ nominal, all controllers (no control) | worst held, all controllers (no control) | "
+         "worst standard, all controllers (no control) |", "|---|---|---|---|"]  # fmt: skip
+    for o in s["owners"]:
+        L.append(f"| {o['owner']} | {_num(o['nominal'])} ({_num(o['nominal_no_control'])}) | {_num(o['held_worst'])} "
+                 f"({_num(o['held_worst_no_control'])}) | {_num(o['standard_worst'])} "
+                 f"({_num(o['standard_worst_no_control'])}) |")  # fmt: skip
+    L += ["", "Per case: the verdict of the loop with every controller and the largest owner's ‖T_{z_i d_i}‖∞ with "
+          "every controller (without control), held and standard; the largest compensator abs(S_c).", "",
+          "| contingency | held | held max_i ‖T_{z_i d_i}‖∞ | standard | standard max_i ‖T_{z_i d_i}‖∞ | "
+          "compensation (p.u.) | note |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        if not r["admissible"]:
+            continue
+        h, sd = r["held"], r["standard"]
+        cmax = max((abs(complex(*c)) for c in r["compensation"]), default=0.0)
+        note = f"std: {sd['reason']}" if sd is not None and sd.get("reason") else ""
+        L.append(f"| {r['name']} | {_verdict(h)} | {_worst_own(h, 'own')} ({_worst_own(h, 'own_no_control')}) | "
+                 f"{_verdict(sd)} | {_worst_own(sd, 'own')} ({_worst_own(sd, 'own_no_control')}) | {cmax:.3g} | "
+                 f"{note} |")  # fmt: skip
+    out = [f"{r['name']} ({r['reason']})" for r in rows if not r["admissible"]]
+    if out:
+        L += ["", "Set aside: " + "; ".join(out) + "."]
+    L.append("")
+    return L
 
 
 def write_operators(results: dict, out: str | os.PathLike, *, command: str, label: str | None = None) -> list[str]:
@@ -115,4 +180,4 @@ def write_operators_files(results: dict, stage, *, command: str) -> list[str]:
     return sorted(GRID_OPERATORS_FILES)
 
 
-__all__ = ["GRID_OPERATORS_FILES", "report_markdown", "write_operators", "write_operators_files"]
+__all__ = ["GRID_OPERATORS_FILES", "n1_markdown", "report_markdown", "write_operators", "write_operators_files"]

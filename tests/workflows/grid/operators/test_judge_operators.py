@@ -13,7 +13,7 @@ from retrofit_control.workflows.grid.operators import grid_operators, parse_gene
 
 @pytest.fixture(scope="module")
 def results():
-    return grid_operators("ieee68", (13, 16))
+    return grid_operators("ieee68", (13, 16), outages=("30-61",))  # the N−1 stage on one outage (and the load step)
 
 
 def test_every_subset_is_stable_and_each_owner_keeps_their_map(results):
@@ -25,6 +25,14 @@ def test_every_subset_is_stable_and_each_owner_keeps_their_map(results):
     assert results["preexisting_kept"]["retrofit"] < 1e-8
 
 
+def test_n1_stage_judges_the_set_with_every_controller(results):
+    s = results["n1_summary"]
+    assert [r["name"] for r in results["n1"]] == ["nominal", "outage 30-61", "load 17 +10%"]
+    assert s["cases"] == 3 and s["admissible"] == 3 and s["held"]["stable"] == 3
+    nominal = results["n1"][0]["held"]  # the nominal case is the first stage's loop with every controller
+    assert nominal["own"] == pytest.approx([g["together"] for g in results["gain"]], rel=1e-6)
+
+
 def test_parse_generators():
     assert parse_generators("13, 14,15") == (13, 14, 15)
     for bad in ("13", "13,13", "a,b", "0,3"):
@@ -34,9 +42,10 @@ def test_parse_generators():
 
 def test_cli(tmp_path, capsys):
     out = tmp_path / "op"
-    assert main(["grid", "operators", "ieee68", "--generators", "13,16", "--out", str(out)]) == 0
+    assert main(["grid", "operators", "ieee68", "--generators", "13,16", "--no-n1", "--out", str(out)]) == 0
     data = json.loads((out / "results.json").read_text())
     assert data["buses"] == [13, 16] and "Every subset" in (out / "report.md").read_text()
+    assert "n1" not in data and "Not run (`--no-n1`)" in (out / "report.md").read_text()
     for argv in (["--generators", "13"], ["--generators", "13,99"], ["--generators", "13,16", "--model", "bt0"]):
         assert main(["grid", "operators", "ieee68", *argv, "--out", str(tmp_path / "x")]) == 2
         assert not (tmp_path / "x").exists()

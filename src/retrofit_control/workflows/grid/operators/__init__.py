@@ -14,12 +14,18 @@ networks:
 * the simple controllers u_i = K̂_i(y_i, w_i) for contrast;
 
 and adds the grid's least damped modes without control, with every retrofit and with every simple controller
-(:func:`retrofit_control.analysis.small_signal.loop_modes` on the whole network).  N−1 for the set is not run here
-(each outage would have to hold every owner's operating point; see docs/power-systems.md).
+(:func:`retrofit_control.analysis.small_signal.loop_modes` on the whole network).
+
+Then **N−1 for the set** (:mod:`.n1`, the second stage, one task per contingency): every single-branch outage and
+the load step, judged with every owner's retrofit controller in place, **held** (every owner's operating point
+held by fictitious compensators, so that every G_i is the nominal one and only the rest R changes: Theorem 3.3
+guarantees the loop on every admissible case) and **standard** (power flow re-solved, every G_i re-linearized, the
+controllers as designed: a check, not a guarantee).
 
 The study's shape (:class:`~retrofit_control.workflows.study.Study`): :mod:`.config` (:class:`OperatorsConfig`,
-:func:`parse_generators`), :mod:`.tasks` (the grid and the owners' buses checked; one task), :mod:`.judge` (the
-designs and every subset: :func:`judge_operators`), :mod:`.results`.
+:func:`parse_generators`), :mod:`.tasks` (the grid and the owners' buses checked; the designs, then the
+contingencies), :mod:`.judge` (the designs and every subset: :func:`judge_operators`; one contingency:
+:func:`~retrofit_control.workflows.grid.operators.n1.judge_n1`), :mod:`.results` (:func:`n1_summary`).
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ from retrofit_control.workflows.grid.export import GRID_ALPHA
 from retrofit_control.workflows.grid.operators import results, tasks
 from retrofit_control.workflows.grid.operators.config import N_MODES, OperatorsConfig, parse_generators
 from retrofit_control.workflows.grid.operators.judge import OperatorsTask, judge_operators
+from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Task, N1Variant, judge_n1, n1_tasks
+from retrofit_control.workflows.grid.operators.results import n1_summary
 from retrofit_control.workflows.parallel import StudyRunner
 from retrofit_control.workflows.study import Study, run_study
 
@@ -47,6 +55,8 @@ def grid_operators(
     alpha: float = GRID_ALPHA,
     method: str = "hinf",
     n_modes: int = N_MODES,
+    n1: bool = True,
+    outages: Sequence[int | str] | None = None,
     runner: StudyRunner | None = None,
 ) -> dict:
     """Several owners on one grid (module docstring).
@@ -66,8 +76,12 @@ def grid_operators(
         Synthesis of the module controllers.
     n_modes : int
         Least damped oscillatory modes listed per loop.
+    n1 : bool
+        Run the N−1 stage for the set of owners (module docstring).
+    outages : sequence of int or str, optional
+        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (default every branch).
     runner : StudyRunner, optional
-        Where the task runs (default: in this process).
+        Where the tasks run (default: in this process).
 
     Returns
     -------
@@ -76,10 +90,27 @@ def grid_operators(
         ``simple`` per subset, ``simple_counts``, ``mixed``, ``claim_b``, ``claim_c``) plus ``grid``,
         ``buses``, ``closure`` (relative difference of the owners' network to the grid's state matrix),
         ``modes`` (``no control``, ``retrofit``, ``simple``), ``preexisting_kept``, ``gain`` (per owner: own
-        ‖T_{z_i d_i}‖∞ without control / with the own controller), ``timing``.
+        ‖T_{z_i d_i}‖∞ without control / with the own controller), ``timing``; with ``n1``, ``n1`` (one row per
+        contingency, :meth:`~retrofit_control.workflows.grid.operators.n1.N1Row.as_json`) and ``n1_summary``
+        (:func:`n1_summary`).
     """
-    config = OperatorsConfig(source, generators, model=model, alpha=alpha, method=method, n_modes=n_modes)
+    config = OperatorsConfig(source, generators, model=model, alpha=alpha, method=method, n_modes=n_modes, n1=n1,
+                             outages=outages)  # fmt: skip
     return run_study(STUDY, config, runner=runner)
 
 
-__all__ = ["N_MODES", "STUDY", "OperatorsConfig", "OperatorsTask", "grid_operators", "judge_operators", "parse_generators"]
+__all__ = [
+    "N_MODES",
+    "STUDY",
+    "N1Row",
+    "N1Task",
+    "N1Variant",
+    "OperatorsConfig",
+    "OperatorsTask",
+    "grid_operators",
+    "judge_n1",
+    "judge_operators",
+    "n1_summary",
+    "n1_tasks",
+    "parse_generators",
+]

@@ -71,6 +71,10 @@ class OperatorsConfig:
         Synthesis of the module controllers.
     n_modes : int
         Least damped oscillatory modes listed per loop.
+    n1 : bool
+        Run the N−1 stage for the set of owners (:mod:`~retrofit_control.workflows.grid.operators.n1`).
+    outages : sequence of int or str, optional
+        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (default every branch).
 
     Raises
     ------
@@ -84,13 +88,18 @@ class OperatorsConfig:
     alpha: float = GRID_ALPHA
     method: str = "hinf"
     n_modes: int = N_MODES
+    n1: bool = True
+    outages: Sequence[int | str] | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "generators", parse_generators(self.generators))
-
-
-__all__ = ["N_MODES", "OperatorsConfig", "parse_generators"]
         named = [g for g in parse_generators(self.generators) if isinstance(g, str)]
         if named and not is_andes_case(self.source):  # an ANDES idx names a machine of a case read by ANDES only
             raise ConfigError(f"--generators {named[0]} (an ANDES idx) needs a case read by ANDES (.raw, .xlsx, "
                               f".json); {self.source} is a GUILDA grid: give the generators' bus numbers")  # fmt: skip
+        object.__setattr__(self, "generators", parse_generators(self.generators))
+        if self.outages is not None:  # the N−1 stage's outages, checked against the grid by the plan
+            one = isinstance(self.outages, int | str)
+            object.__setattr__(self, "outages", (self.outages,) if one else tuple(self.outages))
+
+
+__all__ = ["N_MODES", "OperatorsConfig", "parse_generators"]

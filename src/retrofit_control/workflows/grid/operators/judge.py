@@ -1,5 +1,6 @@
 """The judge of ``retrofit grid operators``: the owners' designs and every subset of their controllers on the grid
-(:func:`judge_operators`)."""
+(:func:`judge_operators`), and, in the study's second stage, one contingency for the set of owners
+(:func:`~retrofit_control.workflows.grid.operators.n1.judge_n1`)."""
 
 from __future__ import annotations
 
@@ -10,12 +11,13 @@ import numpy as np
 from retrofit_control.analysis.multi import combination_loop
 from retrofit_control.analysis.small_signal import kept_eigenvalues, least_damped, modes
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.andes_owners import AndesOwners
+from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.owners import split_at_generators
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid.export import generator_index
 from retrofit_control.workflows.grid.operators.config import OperatorsConfig
+from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Task, judge_n1
 from retrofit_control.workflows.operators import design_operators, network_point
 
 
@@ -35,19 +37,23 @@ class OperatorsTask:
 
 
 @blas_pinned
-def judge_operators(task: OperatorsTask) -> dict:
+def judge_operators(task: OperatorsTask | N1Task) -> dict | N1Row:
     """Several owners on one grid (module docstring of :mod:`retrofit_control.workflows.grid.operators`).
 
     Parameters
     ----------
-    task : OperatorsTask
-        The grid and the options.
+    task : OperatorsTask or N1Task
+        The grid and the options (the first stage), or one contingency of the N−1 stage.
 
     Returns
     -------
-    dict
-        The results without ``timing`` (:func:`~retrofit_control.workflows.grid.operators.grid_operators`).
+    dict or N1Row
+        The results without ``timing`` (:func:`~retrofit_control.workflows.grid.operators.grid_operators`) and,
+        under ``"_retrofit"``, the owners' retrofit controllers (for the N−1 stage; the plan takes them out); or the
+        row of the contingency (:func:`~retrofit_control.workflows.grid.operators.n1.judge_n1`).
     """
+    if isinstance(task, N1Task):
+        return judge_n1(task)
     ps, cfg = task.system, task.config
     buses, model, alpha, method, n_modes = cfg.generators, cfg.model, cfg.alpha, cfg.method, cfg.n_modes
     andes = isinstance(ps, AndesOwners)  # a case read by ANDES: the plan split it (model.power.andes_owners)
@@ -79,9 +85,8 @@ def judge_operators(task: OperatorsTask) -> dict:
                modes={name: [m.as_json() for m in least_damped(ms, n_modes)] for name, ms in loop_modes.items()},
                preexisting_kept=kept, gain=gain,
                retrofit_control_version=__version__)  # fmt: skip
+    out["_retrofit"] = tuple(d.retrofit for d in designs)
     return out
-
-
 
 
 __all__ = ["OperatorsTask", "judge_operators"]

@@ -11,6 +11,7 @@ from retrofit_control.workflows.grid.andes import andes_split
 from retrofit_control.workflows.grid.export import generator_index, nominal_system
 from retrofit_control.workflows.grid.operators.config import OperatorsConfig
 from retrofit_control.workflows.grid.operators.judge import OperatorsTask
+from retrofit_control.workflows.grid.operators.n1 import check_outages, n1_tasks
 from retrofit_control.workflows.study import Plan
 
 
@@ -25,12 +26,14 @@ def tasks(config: OperatorsConfig) -> Plan:
     Returns
     -------
     generator
-        The stage; returns the task's result.
+        The stage of the designs, then (``config.n1``) the stage of the N−1 contingencies
+        (:func:`~retrofit_control.workflows.grid.operators.n1.n1_tasks`); returns the first task's result with the
+        N−1 rows under ``"_n1"``.
 
     Raises
     ------
     ConfigError
-        No generator at one of the buses (before any design).
+        No generator at one of the buses, or an outage that is not a branch (before any design).
     """
     source = config.source
     if is_andes_case(source):  # a case read by ANDES: split here, the task carries its owners (model.power.andes_owners)
@@ -38,11 +41,17 @@ def tasks(config: OperatorsConfig) -> Plan:
     ps = source if isinstance(source, PowerSystem | AndesOwners) else nominal_system(source)
     for b in config.generators if isinstance(ps, PowerSystem) else ():  # an ANDES case's machines: resolved above
         generator_index(ps.grid, b)  # an unknown bus is refused before any design
+    n1 = config.n1 and isinstance(ps, PowerSystem)  # the N−1 stage: a grid of model.power (outages of its branches)
+    if n1:
+        check_outages(ps.grid, config.outages)
     (out,) = yield [OperatorsTask(ps, config)]
+    retrofit = out.pop("_retrofit", None)
+    if n1 and retrofit is not None:  # the second stage: every contingency with all the owners' retrofit controllers
+        gens = [generator_index(ps.grid, b) for b in config.generators]
+        out["_n1"] = yield n1_tasks(ps, gens, retrofit, names=out.get("operators"), outages=config.outages)
     return out
 
 
-__all__ = ["tasks"]
 def _andes_owners(config: OperatorsConfig) -> tuple[AndesOwners, OperatorsConfig]:
     """A case read by ANDES split at the owners' machines, each single split checked by
     :func:`~retrofit_control.workflows.grid.andes.andes_split` (closure identity, B, the pre-existing grid proven
@@ -56,3 +65,4 @@ def _andes_owners(config: OperatorsConfig) -> tuple[AndesOwners, OperatorsConfig
     return split_andes_owners(grid, splits).portable(), config
 
 
+__all__ = ["tasks"]
