@@ -37,7 +37,14 @@ def register(subparsers) -> None:
     p.add_argument("case", metavar="CASE.toml", help="the case file; paths inside are relative to it")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder, replaced whole (created; may hold only files that design writes)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures of report.md")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the PNG figures of report.md (and, without --fault, the fault simulation of a [grid] case)")
+    fault = p.add_mutually_exclusive_group()
+    fault.add_argument("--fault", action="store_true", default=None,
+                       help="a case with [grid]: simulate the grid study's fault (fault.npz, report.json's fault) even "
+                       "with --no-figures (10-20 s)")
+    fault.add_argument("--no-fault", dest="fault", action="store_false",
+                       help="a case with [grid]: skip the fault simulation (fault.png, fault.npz)")
     p.add_argument("--sample-time", metavar="TS",
                    help="also write controller_discrete.npz: K discretized at TS seconds, its sampled-data loop "
                    "judged and the largest stable sample time per method in report.json")
@@ -84,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         return _run_multi(args, Path(args.out), t0, inputs)
     check_output_dir(args.out, DESIGN_FILES, label=label, inputs=inputs)  # before the design: refused at once
     case = load_case(args.case)
-    result = design_case(case, sample_time=sample_time, sample_method=args.sample_method or "tustin")
+    simulate = (not args.no_figures) if getattr(args, "fault", None) is None else bool(args.fault)
+    result = design_case(case, sample_time=sample_time, sample_method=args.sample_method or "tustin", fault=simulate)
     out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
     r = result.report()
     m, mc, ev = r["model"], r["module_controller"], r["evaluation"]
@@ -110,15 +118,32 @@ def run(args: argparse.Namespace) -> int:
         print(f"sampled: Ts = {sp['dt']:g} s ({sp['method']}), sampled-data loop "
               f"{sp['verdict']['verdict'] if sp['verdict'] else 'not judged (no [environment])'}"
               + (f"; largest stable Ts found: {edge}" if edge else ""))
+    fl = r.get("fault")
+    if fl:
+        _print_fault(fl)
     for w in r["warnings"]:
         print(f"warning: {w}")
     figs = "" if args.no_figures else ", impulse, bode and controller figures (.png, .pdf)"
     disc = ", controller_discrete.npz" if sp else ""
+    if fl and fl.get("simulated"):
+        disc += ", fault.npz" + ("" if args.no_figures else ", fault.png")
     print(
         f"wrote {out}/ (controller.npz, controller.mat, simple_controller.npz{disc}, report.json, report.md{figs}) "
         f"in {time.perf_counter() - t0:.1f} s"
     )
     return 0
+
+
+def _print_fault(fl: dict) -> None:
+    """The fault line of a ``[grid]`` case."""
+    if not fl.get("simulated"):
+        print(f"fault: {fl['note']}")
+        return
+    runs = fl["runs"]
+    peaks = ", ".join(f"{n} {_num(m.get('peak_omega_k'))}" if "failed" not in m else f"{n} failed" for n, m in runs.items())
+    print(f"fault at bus {fl['fault_bus']} (trip {fl['tripped']}, abs(u) ≤ {fl['limit']:g}): peak "
+          f"abs(Δω{fl['generator_bus']}) {peaks}; retrofit {'no harm' if fl['no_harm'] else 'HARM'} against no "
+          "control")  # fmt: skip
 
 
 def _sample_time_option(args: argparse.Namespace) -> float | None:

@@ -214,3 +214,62 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
     save_figure(fig, path.parent, path.name)
     return f"{K.n_states}-state controller, module controller's fastest pole {fastest:.3g} rad/s"
 
+
+
+#: Colours and labels of the fault runs (``retrofit design`` on a case with ``[grid]``).
+FAULT_STYLE = {"none": ("k", "no control"), "retrofit": ("C0", "retrofit $K$"), "simple": ("C3", "simple")}
+
+
+def fault_figure(traces, path: str | Path) -> str:
+    """The grid study's fault at the case's generator k: Δω_k, u (raw dashed, applied solid), E_fd,k and abs(V_k),
+    all in per unit over time in s, for no control, the retrofit and the simple controller; saves a PNG and a PDF.
+
+    The time axis runs from 0.5 s before the fault to ``traces.window`` (1.5 × the latest settling time after the
+    fault, as the impulse figure chooses its window).
+
+    Parameters
+    ----------
+    traces : FaultTraces
+        From :func:`retrofit_control.workflows.design_grid.fault_traces` (with runs).
+    path : path-like
+        The PNG file (the PDF gets the same stem).
+
+    Returns
+    -------
+    str
+        What is plotted, for the report's caption.
+    """
+    path = Path(path)
+    k, bus, rep = traces.generator, traces.bus, traces.report
+    fig, axes = plt.subplots(4, 1, figsize=(7.0, 9.0), sharex=True)
+    ax_w, ax_u, ax_e, ax_v = axes
+    for name, r in traces.runs.items():
+        color, label = FAULT_STYLE[name]
+        keep = r.t <= traces.window + 1e-9
+        t = r.t[keep]
+        ax_w.plot(t, r.omega[keep, k], color=color, lw=1.0, label=label)
+        if name != "none":
+            raw = r.u_raw if r.u_raw is not None else r.u
+            ax_u.plot(t, raw[keep], color=color, lw=0.8, ls="--", label=f"{label}, raw")
+            ax_u.plot(t, r.u[keep], color=color, lw=1.2, label=f"{label}, applied")
+        ax_e.plot(t, r.efd[keep, k], color=color, lw=1.0, label=label)
+        ax_v.plot(t, r.vabs[keep, k], color=color, lw=1.0, label=label)
+    if np.isfinite(traces.limit):
+        for s in (-1.0, 1.0):
+            ax_u.axhline(s * traces.limit, color="0.5", lw=0.6, ls=":")
+    for ax in axes:
+        ax.axvspan(rep["t_fault"], rep["t_clear"], color="0.85", lw=0)
+        ax.grid(alpha=0.3)
+    ax_w.set_ylabel(f"Δω{bus} [pu]")
+    ax_u.set_ylabel(f"u_avr{bus} [pu]")
+    ax_e.set_ylabel(f"E_fd{bus} [pu]")
+    ax_v.set_ylabel(f"abs(V{bus}) [pu]")
+    ax_v.set_xlabel("time $t$ [s]")
+    ax_w.set_title(f"fault at bus {rep['fault_bus']}, {rep['t_clear'] - rep['t_fault']:.2f} s, cleared by tripping "
+                   f"{rep['tripped']}; abs(u) ≤ {traces.limit:g} ({rep['interface']} v)", fontsize=9)  # fmt: skip
+    ax_w.legend(fontsize=7, loc="upper right")
+    ax_u.legend(fontsize=7, loc="upper right", ncol=2)
+    ax_v.set_xlim(max(0.0, rep["t_fault"] - 0.5), traces.window)
+    fig.tight_layout()
+    save_figure(fig, path.parent, path.name)
+    return f"generator {bus}, fault at bus {rep['fault_bus']} cleared by tripping {rep['tripped']}"

@@ -39,6 +39,9 @@ DESIGN_FILES = (
     "bode.pdf",
     "controller.png",  # the controller's own gains and K̂'s poles
     "controller.pdf",
+    "fault.npz",  # a case with [grid]: the grid study's fault, simulated (workflows.design_grid)
+    "fault.png",
+    "fault.pdf",
 )
 
 
@@ -51,7 +54,9 @@ def write_design(
     inputs ordered (y, w, v); string arrays ``inputs``, ``outputs`` and ``kind``; ``feedback_sign`` = +1),
     ``simple_controller.npz`` (the simple controller of eq. worec, same format), ``report.json``,
     ``report.md`` and, with ``figures``, ``impulse.png``, ``bode.png`` (ẑ and ž of eq. sstzd) and ``controller.png``
-    (K's gains and K̂'s poles; 200 dpi, each with a PDF copy).
+    (K's gains and K̂'s poles; 200 dpi, each with a PDF copy).  A design whose fault was simulated (a case with
+    ``[grid]``, :mod:`retrofit_control.workflows.design_grid`) adds ``fault.npz`` (the traces in per unit) and,
+    with ``figures``, ``fault.png``.
 
     Parameters
     ----------
@@ -62,7 +67,7 @@ def write_design(
         when missing; an existing one may hold only files of :data:`DESIGN_FILES`, and holds exactly the
         files of this design afterwards.
     figures : bool
-        Also draw ``impulse.png``, ``bode.png`` and ``controller.png`` (imports matplotlib).
+        Also draw ``impulse.png``, ``bode.png``, ``controller.png`` and ``fault.png`` (imports matplotlib).
     label : str, optional
         How to name the folder in messages (e.g. ``"--out DIR"``).
 
@@ -92,13 +97,23 @@ def write_design(
         if getattr(result, "sampled_controller", None) is not None:  # --sample-time: arrays A, B, C, D, dt, method
             atomic_write_bytes(stage / "controller_discrete.npz", npz_bytes(controller_arrays(result.sampled_controller)))
         atomic_write_text(stage / "report.json", text)
+        traces = getattr(result, "fault", None)
+        if traces is not None and traces.runs:
+            atomic_write_bytes(stage / "fault.npz", npz_bytes(traces.arrays()))
         names = {}
         if figures:
-            from retrofit_control.reporting.design_figures import bode_figure, controller_figure, impulse_figure
+            from retrofit_control.reporting.design_figures import (
+                bode_figure,
+                controller_figure,
+                fault_figure,
+                impulse_figure,
+            )
 
             names["impulse"] = impulse_figure(result, stage / "impulse.png")
             names["bode"] = bode_figure(result, stage / "bode.png")
             names["controller"] = controller_figure(result, stage / "controller.png")
+            if traces is not None and traces.runs:
+                names["fault"] = fault_figure(traces, stage / "fault.png")
         atomic_write_text(stage / "report.md", report_markdown(result, report, names))
     return out
 
@@ -117,6 +132,48 @@ def _sampled_lines(sp: dict | None) -> list[str]:
         out.append("Largest sample time found stable under the given environment: " + ", ".join(
             f"{m} {_fmt(x['largest_stable'], 4)} s" for m, x in sp["largest_stable"].items()) + ".")
     return [*out, ""]
+
+
+def _fault_lines(f: dict | None, figure: str | None) -> list[str]:
+    """report.md's section on the grid study's fault (a case with ``[grid]``)."""
+    if not f:
+        return []
+    head = ["## Fault at the grid", ""]
+    if not f.get("simulated"):
+        return [*head, f"`[grid]` {f['grid']}, generator {f['generator_bus']}: {f['note']}.", ""]
+    rt = f.get("ride_through")
+    lines = [
+        *head,
+        f"`[grid]` {f['grid']}, generator {f['generator_bus']}: the fault of `retrofit grid study` — bus "
+        f"{f['fault_bus']} from {f['t_fault']:g} s to {f['t_clear']:g} s, cleared by tripping {f['tripped']}, "
+        f"{f['t_end']:g} s of the nonlinear grid — with abs(u) ≤ {f['limit']:g} p.u. ({f['limit_from']}), "
+        f"anti-windup {f['anti_windup']}"
+        + (f", ride-through below {rt['voltage']:g} p.u. and {rt['hold']:g} s after" if rt else "")
+        + f", {f['interface']} interface. The simple controller is clipped at the same limit. "
+        "Per unit; ∫Δω² over the whole run; *no harm*: every machine's peak abs(Δω) within "
+        f"{100 * (f['no_harm_tolerances']['peak_ratio'] - 1):g} % of no control and the final offset and δ drift "
+        "not beyond its (the events judge's tolerances). Traces: `fault.npz`.",
+        "",
+        "| run | peak abs(Δω) | ∫Δω² dt | final Δω | δ drift [rad] | peak abs(u) raw / applied | limit hit (s) | "
+        "worst peak ratio (machine) | no harm |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, m in f["runs"].items():
+        if "failed" in m:
+            lines.append(f"| {name} | failed: {_cell(m['failed'])} | | | | | | | |")
+            continue
+        ctl = name != "none"
+        worst = f"{_fmt(m['worst_peak_ratio'], 4)} (bus {m['worst_machine_bus']})" if ctl else "—"
+        lines.append(f"| {name} | {_fmt(m['peak_omega_k'], 4)} | {_fmt(m['energy_omega_k'], 4)} | "
+                     f"{_fmt(m['final_omega_k'], 3)} | {_fmt(m['delta_k_drift'], 3)} | "
+                     + (f"{_fmt(m['max_u_raw'], 3)} / {_fmt(m['max_u'], 3)} | {_fmt(m['limit_hit'])} "
+                        f"({_fmt(m['time_clipped'], 3)}) | {worst} | {_fmt(m['no_harm'])} |" if ctl else
+                        "— | — | — | — |"))  # fmt: skip
+    lines += ["", f"Retrofit controller: **{'no harm' if f['no_harm'] else 'harm'}** against no control.", ""]
+    if figure:
+        lines += [f"Δω, u (raw dashed, applied solid), E_fd and abs(V) of {figure}.", "",
+                  "![fault](fault.png) (vector: `fault.pdf`)", ""]  # fmt: skip
+    return lines
 
 
 def _fmt(x, digits: int = 6) -> str:
@@ -295,6 +352,7 @@ def report_markdown(result: DesignResult, report: dict | None = None, figures: d
             "![controller](controller.png) (vector: `controller.pdf`)",
             "",
         ]
+    lines += _fault_lines(r.get("fault"), figures.get("fault"))
     if r["warnings"]:
         lines += ["## Warnings", ""] + [f"- {w}" for w in r["warnings"]] + [""]
     return "\n".join(lines)

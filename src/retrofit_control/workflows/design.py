@@ -110,6 +110,10 @@ class DesignResult:
     sampled : dict or None
         ``report.json``'s ``sampled``: dt, method, the sampled-data verdict at dt under the case's environment,
         the largest sample time found stable per method.
+    fault : FaultTraces or None
+        With ``[grid]``: the grid study's fault simulated with no control, K and the simple controller
+        (:func:`~retrofit_control.workflows.design_grid.fault_traces`), or why not (``report.json``'s ``fault``);
+        ``None`` without ``[grid]``.
     """
 
     case: Case
@@ -123,6 +127,7 @@ class DesignResult:
     saturated: SaturatedRetrofitController | None = None
     sampled_controller: SampledController | None = None
     sampled: dict | None = None
+    fault: object | None = None
 
     def actuator_report(self) -> dict | None:
         """``report.json``'s ``actuator``: the limit, anti-windup, ride-through, interface and the certificate."""
@@ -196,7 +201,7 @@ class DesignResult:
                            "verdict": ev.simple_verdict or ("stable" if ev.simple_stable else "unstable"),
                            "reason": ev.simple_reason},
             }
-        return {
+        out = {
             "retrofit_control_version": __version__,
             "case": str(case.path),
             "subsystem": {"file": case.files["subsystem"], **d.as_dict()},
@@ -219,6 +224,9 @@ class DesignResult:
             "sampled": self.sampled,
             "warnings": list(self.warnings),
         }
+        if self.fault is not None:  # only with [grid]: the report of every other case is unchanged
+            out["fault"] = self.fault.report
+        return out
 
 
 def _slowest_mode(subsystem: Subsystem, model: Environment) -> dict:
@@ -332,7 +340,8 @@ def sampled_design(subsystem: Subsystem, environment: Environment | None, contro
     return Kd, rep, warns
 
 
-def design_case(case: Case, *, sample_time: float | None = None, sample_method: str = DEFAULT_METHOD) -> DesignResult:
+def design_case(case: Case, *, sample_time: float | None = None, sample_method: str = DEFAULT_METHOD,
+                fault: bool = False) -> DesignResult:  # fmt: skip
     """Design the retrofit controller of a case (Theorem 3.3) and evaluate it (Theorem 3.2).
 
     Steps: K̂ for G⁺ = G closed with Ḡ_apx (eq. Jalp; H∞, H2 or read from a file and checked to
@@ -349,6 +358,11 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
         ``report.json``'s ``sampled``.
     sample_method : str
         The discretization (one of :data:`SAMPLED_METHODS`; default ``"tustin"``).
+    fault : bool
+        With ``[grid]`` on a GUILDA grid: simulate the grid study's fault with no control, K and the simple
+        controller (:func:`~retrofit_control.workflows.design_grid.fault_traces`, 10–20 s; ``retrofit design``
+        does unless ``--no-figures`` or ``--no-fault``).  False: ``report.json``'s ``fault`` says how to get it.
+        A case read by ANDES gets a note either way.
 
     Returns
     -------
@@ -364,6 +378,8 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
     ParameterError
         ``[actuator] anti_windup = "model_recovery"`` with a G⁺ that is not proven Hurwitz (the message names
         the slowest mode and the fix).
+    ConfigError
+        ``fault`` with a ``[grid]`` whose split is not the case's subsystem.
     ShapeError, NonFiniteError, InputFileError
         A module-controller file is unreadable or its sizes do not fit.
     ArgumentError
@@ -425,7 +441,13 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
     if sample_time is not None:
         Kd, sampled, sw = sampled_design(G, case.environment, K, sample_time, sample_method)
         warns += sw
-    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated, Kd, sampled)
+    traces = None
+    if case.grid is not None:
+        from retrofit_control.workflows.design_grid import fault_traces, not_simulated  # heavy: the grid studies
+
+        traces = fault_traces(case, K, S, saturated) if fault or case.grid.kind == "andes" else not_simulated(case)
+    return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated, Kd, sampled,
+                        traces)  # fmt: skip
 
 
 __all__ = ["NEAR_EDGE", "SAMPLED_METHODS", "DesignResult", "Evaluation", "design_case", "sampled_design"]
