@@ -318,7 +318,24 @@ def standard_network(task: N1Task, *, frame: str = "own") -> tuple[MultiNetwork 
     return (own_frames(net, ps, task.generators, task.nominal) if frame == "own" else net), ""
 
 
-def _standard(task: N1Task, frame: str = "own") -> N1Variant:
+def judge_standard(task: N1Task, *, frame: str = "own") -> N1Variant:
+    """The standard variant of a task: the pre-existing verdict and the loop with every controller, as the loop is.
+
+    Parameters
+    ----------
+    task : N1Task
+        One item of :func:`n1_tasks`.
+    frame : {"own", "common"}
+        Where each owner measures v_i (:func:`standard_network`).
+
+    Returns
+    -------
+    N1Variant
+        A check, not Theorem 3.3's guarantee (G_i changes); only the reason when the grid is islanded or has no
+        power flow.
+    """
+    if islanded(task.grid):
+        return N1Variant(reason="islanded")
     net, reason = standard_network(task, frame=frame)
     if net is None:
         return N1Variant(reason=reason)
@@ -343,7 +360,7 @@ def judge_n1(task: N1Task) -> N1Row:
         shown = ", ".join(map(str, cut[:6])) + (" …" if len(cut) > 6 else "")
         return N1Row(task.name, task.kind, False, f"islands bus(es) {shown}")
     with modal_cache():
-        standard = _standard(task)
+        standard = judge_standard(task)
         try:
             point = held_operating_point(task.grid, task.generators, task.nominal)
         except (NumericalError, DataError) as exc:
@@ -363,6 +380,7 @@ __all__ = [
     "N1Variant",
     "check_outages",
     "judge_n1",
+    "judge_standard",
     "n1_tasks",
     "standard_network",
 ]
