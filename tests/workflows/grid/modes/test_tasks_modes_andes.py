@@ -90,7 +90,7 @@ def test_the_task_pickles_without_the_andes_system(grid):
 
 
 @pytest.mark.slow
-def test_cli_end_to_end_with_jobs_cache_and_an_exported_controller(tmp_path, capsys):
+def test_cli_end_to_end_with_jobs_and_cache(tmp_path, capsys):
     case, out = _kundur(), tmp_path / "modes"
     base = ["grid", "modes", case, "--generator", "1", "--modes", "4", "--no-figures"]
     assert main([*base, "--out", str(out)]) == 0
@@ -102,12 +102,20 @@ def test_cli_end_to_end_with_jobs_cache_and_an_exported_controller(tmp_path, cap
         assert main([*base, "--jobs", "2", "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / f"j{k}")]) == 0
         again = json.loads((tmp_path / f"j{k}" / "results.json").read_text())
         assert again["loops"] == data["loops"] and again["timing"]["cached_tasks"] == (k == 2)
+    capsys.readouterr()
+    assert main([*base[:4], "99", "--out", str(tmp_path / "x")]) == 2
+    assert "no machine at bus 99" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+def test_cli_judges_a_controller_exported_from_the_case(tmp_path):
+    """retrofit grid export CASE; retrofit design; retrofit grid modes CASE --controller: the designed controller
+    keeps the grid's modes too (Theorem 3.2)."""
+    case = _kundur()
+    base = ["grid", "modes", case, "--generator", "1", "--modes", "4", "--no-figures"]
     assert main(["grid", "export", case, "--generator", "1", "--out", str(tmp_path / "case")]) == 0
     assert main(["design", str(tmp_path / "case" / "case.toml"), "--out", str(tmp_path / "design"), "--no-figures"]) == 0
     ctrl = tmp_path / "design" / "controller.npz"
     assert main([*base, "--controller", str(ctrl), "--out", str(tmp_path / "c")]) == 0
     given = json.loads((tmp_path / "c" / "results.json").read_text())
     assert set(given["loops"]) == {"no control", "controller"} and given["preexisting_kept"]["controller"] < 1e-7
-    capsys.readouterr()
-    assert main([*base[:4], "99", "--out", str(tmp_path / "x")]) == 2
-    assert "no machine at bus 99" in capsys.readouterr().err and not (tmp_path / "x").exists()
