@@ -486,10 +486,20 @@ def test_cached_modal_form_is_memoized_on_content():
     # a defective matrix is cached as None, consistently
     J = np.array([[-1.0, 1.0], [0.0, -1.0]])
     assert modal.cached_modal_form(J) is None and modal.cached_modal_form(J.copy()) is None
-    # more distinct matrices than the cache holds: the first is recomputed, still correct
-    for k in range(modal._CACHE_SIZE + 2):
-        modal.cached_modal_form(A + (k + 1) * np.eye(9))
-    again = modal.cached_modal_form(A)
+    # more distinct matrices than the cache's bound in bytes holds: the first is recomputed, still correct
+    from retrofit_control.linalg.modal_cache import process_cache
+
+    cache = process_cache()
+    bound = cache.max_bytes
+    cache.max_bytes = 6 * (A.nbytes + first.lam.nbytes + first.V.nbytes + first.W.nbytes)
+    try:
+        for k in range(8):
+            modal.cached_modal_form(A + (k + 1) * np.eye(9))
+            assert cache.nbytes <= cache.max_bytes
+        again = modal.cached_modal_form(A)
+        assert again is not first
+    finally:
+        cache.max_bytes = bound
     np.testing.assert_allclose(again.V @ np.diag(again.lam) @ again.W, A, atol=1e-10)
 
 

@@ -21,6 +21,9 @@ MOVED = {
         "SYMBOLS", "AndesSplit", "Machine", "closure_error", "refuse_unstable", "resolve_generator", "unstable_modes",
     ),
     ("retrofit_control.analysis.prediction", "retrofit_control.analysis.ensemble_table"): ("PerformancePrediction",),
+    ("retrofit_control.analysis.modal_cache", "retrofit_control.linalg.modal_cache"): (
+        "MAX_BYTES", "ModalCache", "active_cache", "modal_cache", "run_modal_form",
+    ),
     ("retrofit_control.bench.suite", "retrofit_control.bench.sweep"): (
         "SWEEP_ALPHAS", "SWEEP_KC", "SWEEP_MODELS", "bench_sweep",
     ),

@@ -1,7 +1,9 @@
 """Modal forms of state matrices: ``A = V Λ V⁻¹``, cached, assembled by blocks, and which modes an output sees.
 
 :func:`modal_form` diagonalizes a state matrix when its eigenvectors are well conditioned
-(:data:`MAX_CONDITION`) and returns ``None`` otherwise; the certified H∞ norm computed from a modal form (its
+(:data:`MAX_CONDITION`) and returns ``None`` otherwise; inside a
+:func:`~retrofit_control.linalg.modal_cache.modal_cache` block it decomposes each distinct matrix once (looked
+up by content).  The certified H∞ norm computed from a modal form (its
 partial fractions and a branch-and-bound over frequency) is in :mod:`retrofit_control.linalg.modal_norm`
 (its names are still importable from here).
 
@@ -17,13 +19,12 @@ clustered marginal modes); :func:`retrofit_control.linalg.norms.hinf_norm` then 
 
 from __future__ import annotations
 
-import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from retrofit_control.errors import ShapeError
+from retrofit_control.linalg.modal_cache import active_cache, process_cache
 from retrofit_control.linalg.scaling import balanced
 
 #: Largest eigenvalue condition number ‖vᵢ‖‖wᵢ‖ accepted in a modal form; beyond it the partial fractions
@@ -90,6 +91,10 @@ def _condition(V: np.ndarray, W: np.ndarray) -> float:
 def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalForm | None:
     """Eigendecomposition of ``A`` as a :class:`ModalForm`, or ``None`` when ``A`` is (nearly) defective.
 
+    Inside a :func:`retrofit_control.linalg.modal_cache.modal_cache` block the decomposition is looked up by
+    the matrix's content (one eigendecomposition per distinct matrix in the block; the arrays are then shared
+    and read-only); outside one it is computed each time.
+
     Parameters
     ----------
     A : numpy.ndarray
@@ -101,6 +106,24 @@ def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalF
     if np.iscomplexobj(A):
         raise ShapeError("modal_form needs a real state matrix (the H∞ search covers ω ≥ 0 only)")
     A = np.asarray(A, dtype=float)
+    cache = active_cache()
+    raw = decompose(A) if cache is None else cache.lookup("modal_form", A, decompose)
+    return accepted_form(raw, max_condition)
+
+
+def decompose(A: np.ndarray) -> ModalForm | None:
+    """The eigendecomposition behind :func:`modal_form`, whatever its condition number (not cached).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square state matrix (float).
+
+    Returns
+    -------
+    ModalForm or None
+        ``None`` when the eigenvectors do not invert to finite numbers.
+    """
     n = A.shape[0]
     scale = matrix_scale(A)
     if n == 0:
@@ -115,22 +138,34 @@ def modal_form(A: np.ndarray, *, max_condition: float = MAX_CONDITION) -> ModalF
     if not (np.all(np.isfinite(W)) and np.all(np.isfinite(lam))):
         return None
     cond = _condition(V, W)
-    if cond > max_condition:
-        return None
     return ModalForm(lam.astype(complex, copy=False), V.astype(complex, copy=False), W.astype(complex, copy=False),
                      scale, cond)
 
 
-_CACHE: OrderedDict[tuple, tuple[np.ndarray, ModalForm | None]] = OrderedDict()
-_CACHE_SIZE = 32
+def accepted_form(raw: ModalForm | None, max_condition: float) -> ModalForm | None:
+    """``raw`` (from :func:`decompose`) when its eigenvalue condition number is at most ``max_condition``.
+
+    Parameters
+    ----------
+    raw : ModalForm or None
+        A decomposition.
+    max_condition : float
+        Largest eigenvalue condition number accepted.
+
+    Returns
+    -------
+    ModalForm or None
+    """
+    return None if raw is None or raw.condition > max_condition else raw
 
 
 def cached_modal_form(A: np.ndarray) -> ModalForm | None:
-    """:func:`modal_form` of ``A``, memoized on its content (a small per-process LRU cache).
+    """:func:`modal_form` of ``A``, memoized on its content in a small process-wide cache (bounded in bytes).
 
     Used for the pre-existing block of the cascade (eq. sstzd), which is the same for every design
     evaluated under one environment.  A hit is confirmed by comparing the stored matrix, so a hash
-    collision cannot return a wrong form.
+    collision cannot return a wrong form; inside a :func:`retrofit_control.linalg.modal_cache.modal_cache`
+    block a matrix that block decomposed already is not decomposed again (nor, after, the other way round).
 
     Parameters
     ----------
@@ -138,24 +173,14 @@ def cached_modal_form(A: np.ndarray) -> ModalForm | None:
         State matrix.
     """
     A = np.ascontiguousarray(A, dtype=float)
-    key = (A.shape, hashlib.blake2b(A.tobytes(), digest_size=16).digest())
-    hit = _CACHE.get(key)
-    if hit is not None and np.array_equal(hit[0], A):
-        _CACHE.move_to_end(key)
-        return hit[1]
-    mf = modal_form(A)
-    if mf is not None:  # shared between callers: read-only
-        for arr in (mf.lam, mf.V, mf.W):
-            arr.setflags(write=False)
-    _CACHE[key] = (A.copy(), mf)
-    if len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return mf
+    cache = active_cache()
+    compute = decompose if cache is None else (lambda M: cache.lookup("modal_form", M, decompose))
+    return accepted_form(process_cache().lookup("modal_form", A, compute), MAX_CONDITION)
 
 
 def clear_cache() -> None:
     """Empty the cache of :func:`cached_modal_form` (the benchmark times cold and warm runs)."""
-    _CACHE.clear()
+    process_cache().clear()
 
 
 def block_lower_triangular_modal_form(

@@ -18,6 +18,7 @@ from retrofit_control import defaults
 from retrofit_control.errors import ShapeError, UnstabilizableError
 from retrofit_control.linalg import modal
 from retrofit_control.linalg.checks import number_in_range
+from retrofit_control.linalg.modal_cache import run_eigvals
 from retrofit_control.linalg.scaling import balanced
 from retrofit_control.model.systems import Subsystem
 
@@ -46,7 +47,7 @@ def check_stabilizable(plus: Subsystem) -> None:
     """
     A, Bu, Cm, _ = balanced(plus.A, plus.B, np.vstack([plus.C, plus.Gamma]), force=True)
     n = A.shape[0]
-    eig = np.linalg.eigvals(A)
+    eig = run_eigvals(A)  # operators with the same G⁺ decompose it once per run
     scale = modal.matrix_scale(A)
     # each input column and output row at the scale of A: reachability and visibility do not depend on units
     Bu = Bu * (scale / np.maximum(np.linalg.norm(Bu, axis=0, keepdims=True), 1e-300)) if Bu.size else Bu
