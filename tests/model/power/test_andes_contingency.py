@@ -1,4 +1,4 @@
-"""Contingencies of a case read by ANDES (model.power.andes_case.load_andes_contingency): a branch out of service
+"""Contingencies of a case read by ANDES (model.power.andes_contingency.load_andes_contingency): a branch out of service
 against ANDES's own state matrix of the case set up with that branch already out, the closure identity of each
 outage's split, an islanding outage and a power flow without solution refused with their reasons, the load step."""
 
@@ -15,6 +15,7 @@ import kvxopt  # noqa: E402  (installed with ANDES)
 
 from retrofit_control.errors import ConfigError, DataError, InadmissibleEnvironmentError  # noqa: E402
 from retrofit_control.model.power import andes_case as ac  # noqa: E402
+from retrofit_control.model.power import andes_contingency as acn  # noqa: E402
 
 TOL = 1e-9
 KUNDUR = "kundur/kundur_full.xlsx"
@@ -27,7 +28,7 @@ def base():
 
 @pytest.fixture(scope="module")
 def outage():
-    return ac.load_andes_contingency(andes.get_case(KUNDUR), outage="Line_2")
+    return acn.load_andes_contingency(andes.get_case(KUNDUR), outage="Line_2")
 
 
 def _independent_state_matrix(line_position: int) -> tuple[np.ndarray, list]:
@@ -49,11 +50,11 @@ def _independent_state_matrix(line_position: int) -> tuple[np.ndarray, list]:
 
 
 def test_lines_in_service_and_largest_load(base):
-    lines = ac.andes_lines(base)
+    lines = acn.andes_lines(base)
     line = base.system.Line
     assert len(lines) == int(np.sum(line.u.v)) == line.n
     assert all((i, b1, b2) == (line.idx.v[k], line.bus1.v[k], line.bus2.v[k]) for k, (i, b1, b2) in enumerate(lines))
-    idx, bus, p0 = ac.largest_andes_load(base)
+    idx, bus, p0 = acn.largest_andes_load(base)
     assert p0 == max(base.system.PQ.p0.v) and bus == base.system.PQ.bus.v[base.system.PQ.idx2uid(idx)]
 
 
@@ -77,7 +78,7 @@ def test_closure_identity_of_the_outage_split_at_every_machine(outage):
 
 def test_operating_point_of_the_slack_machine_moves_with_the_outage(base, outage):
     m = ac.resolve_generator(base.machines, 1)
-    p0, p1 = ac.machine_operating_point(base, m), ac.machine_operating_point(outage, m)
+    p0, p1 = acn.machine_operating_point(base, m), acn.machine_operating_point(outage, m)
     assert p0["load_angle"] == pytest.approx(p0["delta"] - p0["theta"])
     # generator 1 is Kundur's slack: its voltage is held, its power takes the outage's change of losses
     assert abs(p1["V"] - p0["V"]) < 1e-8 and abs(p1["P"] - p0["P"]) > 1e-3
@@ -93,28 +94,28 @@ def test_operating_point_of_the_slack_machine_moves_with_the_outage(base, outage
 @pytest.mark.slow
 def test_islanding_outage_and_no_power_flow_refused_with_their_reasons():
     with pytest.raises(InadmissibleEnvironmentError, match=r"Line_11: the outage islands bus\(es\) 1") as exc:
-        ac.load_andes_contingency(andes.get_case(KUNDUR), outage="Line_11")
+        acn.load_andes_contingency(andes.get_case(KUNDUR), outage="Line_11")
     assert exc.value.reason == "islands bus(es) 1"
     with pytest.raises(DataError, match="power flow does not converge") as exc:
-        ac.load_andes_contingency(andes.get_case(KUNDUR), load_step=2.0)
+        acn.load_andes_contingency(andes.get_case(KUNDUR), load_step=2.0)
     assert exc.value.reason == "no power flow solution"
 
 
 @pytest.mark.slow
 def test_load_step_scales_the_largest_load_before_the_power_flow(base):
-    step = ac.load_andes_contingency(andes.get_case(KUNDUR), load_step=0.1)
-    idx, _, p0 = ac.largest_andes_load(base)
+    step = acn.load_andes_contingency(andes.get_case(KUNDUR), load_step=0.1)
+    idx, _, p0 = acn.largest_andes_load(base)
     pq = step.system.PQ
     k = pq.idx2uid(idx)
     assert pq.p0.v[k] == pytest.approx(1.1 * p0, rel=1e-12)
     # the slack machine takes the extra load (and the change of losses)
     m = ac.resolve_generator(base.machines, 1)
-    dP = ac.machine_operating_point(step, m)["P"] - ac.machine_operating_point(base, m)["P"]
+    dP = acn.machine_operating_point(step, m)["P"] - acn.machine_operating_point(base, m)["P"]
     assert 0.1 * p0 < dP < 0.15 * p0
 
 
 def test_contingency_arguments_refused():
     with pytest.raises(ConfigError, match="either outage"):
-        ac.load_andes_contingency(andes.get_case(KUNDUR))
+        acn.load_andes_contingency(andes.get_case(KUNDUR))
     with pytest.raises(ConfigError, match="above -1"):
-        ac.load_andes_contingency(andes.get_case(KUNDUR), load_step=-1.0)
+        acn.load_andes_contingency(andes.get_case(KUNDUR), load_step=-1.0)
