@@ -159,6 +159,18 @@ def test_standard_variant_in_each_owners_frame(tasks):
         assert 0 < np.max(np.abs(G.L - G0.L)) < 0.1 * np.max(np.abs(G0.L))
 
 
+def test_tasks_hash_the_same_after_a_round_trip(tasks):
+    # the task cache keys a task by its content: a task rebuilt from controllers read back from the cache (or sent
+    # back by a worker) must find its entry again
+    import pickle
+
+    from retrofit_control.files.task_cache import task_key
+    from retrofit_control.workflows.grid.operators.judge import judge_operators
+
+    task = tasks[1]
+    assert task_key(judge_operators, pickle.loads(pickle.dumps(task))) == task_key(judge_operators, task)
+
+
 def test_unknown_outage_is_refused(nominal):
     from retrofit_control.errors import ConfigError
 

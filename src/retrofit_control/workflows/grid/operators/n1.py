@@ -41,6 +41,7 @@ from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.owners import split_at_generators
 from retrofit_control.model.systems import Subsystem
+from retrofit_control.synthesis.retrofit import controller_lti
 from retrofit_control.workflows.grid.contingencies import contingency_tasks, islanded
 from retrofit_control.workflows.grid.contingencies.config import DEFAULT_LOAD_STEP
 from retrofit_control.workflows.grid.operators.held import (
@@ -72,8 +73,9 @@ class N1Task:
         The nominal G_i (the ones the controllers were designed for).
     names : tuple of str
         The owners' names.
-    controllers : tuple
-        Each owner's retrofit controller, in owner order.
+    controllers : tuple of LTI
+        Each owner's retrofit controller u_i = K_i(y_i, w_i, v_i) as its realization, in owner order (an LTI hashes
+        the same whatever process made it: the task cache finds it again).
     """
 
     name: str
@@ -132,7 +134,8 @@ def n1_tasks(
     keep = None if outages is None else {f"outage {label}" for label in check_outages(grid, outages)}
     names = tuple(names) if names is not None else owners.network.names
     common = {"nominal": system, "generators": tuple(int(k) for k in generators), "scale": first.state_scale,
-              "subsystems": owners.network.subsystems, "names": names, "controllers": tuple(controllers)}  # fmt: skip
+              "subsystems": owners.network.subsystems, "names": names,
+              "controllers": tuple(controller_lti(c) for c in controllers)}  # fmt: skip
     out = []
     for t in contingency_tasks(first, (None, None), load_step=load_step):
         if t.kind == "outage" and keep is not None and t.name not in keep:
