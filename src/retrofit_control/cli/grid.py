@@ -335,8 +335,10 @@ def run_contingencies(args: argparse.Namespace) -> int:
     print(format_table(sweep))
     s = sweep.summary()
     print(
+    std = s["standard"]
         f"{s['admissible']} admissible environments of {s['cases']} ({s['inadmissible']} inadmissible); retrofit stable "
-        f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; {time.perf_counter() - t0:.1f} s"
+        f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; standard N-1 (reported, not a failure): retrofit "
+        f"stable in {std['retrofit']['stable']} of {std['preexisting_stable']}; {time.perf_counter() - t0:.1f} s"
     )
     if args.cache:
         print(f"--cache {args.cache}: {runner.cached_tasks} contingencies read back, {runner.computed_tasks} computed")

@@ -21,6 +21,16 @@ relative change of its matrices), so Definition 2.1 and Theorem 3.3 do not apply
 check, not a guarantee.  The compensation the held variant needs (``compensation``, p.u. of reactive power) says
 how far the two are apart.
 
+**A case read by ANDES** (``GRID`` a ``.raw`` + ``.dyr``, ``.xlsx`` or ``.json``: an
+:class:`~retrofit_control.model.power.andes_case.AndesCase`): each task carries the case's files and one branch
+(:func:`~retrofit_control.workflows.grid.contingencies.tasks.andes_contingency_tasks`), the worker loads the case with
+that branch out of service, ANDES re-solves the power flow, and the DAE is split again at generator k
+(:func:`judge_andes_contingency`).  Held: the nominal G with the new Ḡ (Definition 2.1; Theorem 3.3 a guarantee
+where admissible); the change of generator k's operating point (``point_change``: ΔP, ΔQ, ΔV, Δθ, Δδ) is the
+compensation that loop assumes.  Standard: the new G with the new Ḡ, as in the GUILDA sweep a check.  The signals
+y, w, v, u, z are physical in both splits (:func:`physical_subsystem`), so the controller designed on the nominal
+case is carried over unchanged.
+
 The study's shape (:class:`~retrofit_control.workflows.study.Study`): :mod:`.config`
 (:class:`ContingenciesConfig`), :mod:`.tasks` (one stage: :func:`contingency_tasks`), :mod:`.judge` (one
 contingency: :func:`judge_contingency`), :mod:`.results` (:class:`ContingencySweep`, :func:`format_table`).
@@ -32,23 +42,31 @@ import os
 from collections.abc import Callable
 
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.power.andes_case import AndesCase
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit
 from retrofit_control.workflows.grid.contingencies import results, tasks
 from retrofit_control.workflows.grid.contingencies.config import DEFAULT_LOAD_STEP, ContingenciesConfig
 from retrofit_control.workflows.grid.contingencies.judge import (
+    AndesContingencyTask,
     ContingencyRow,
     ContingencyTask,
     StandardN1,
     Verdict,
     contingency_environment,
     islanded,
+    judge_andes_contingency,
     judge_contingency,
+    physical_subsystem,
     standard_n1,
 )
 from retrofit_control.workflows.grid.contingencies.results import ContingencySweep, format_table
-from retrofit_control.workflows.grid.contingencies.tasks import contingency_tasks, largest_load_bus
+from retrofit_control.workflows.grid.contingencies.tasks import (
+    andes_contingency_tasks,
+    contingency_tasks,
+    largest_load_bus,
+)
 from retrofit_control.workflows.parallel import StudyRunner
 from retrofit_control.workflows.study import Study, run_study
 
@@ -93,8 +111,8 @@ def judge_contingencies(
 
 
 def contingency_sweep(
-    source: str | os.PathLike | Grid | PowerSystem,
-    generator: int,
+    source: str | os.PathLike | Grid | PowerSystem | AndesCase,
+    generator: int | str,
     controller: str | os.PathLike,
     *,
     simple: str | os.PathLike | None = None,
@@ -107,10 +125,10 @@ def contingency_sweep(
 
     Parameters
     ----------
-    source : str, path-like, Grid or PowerSystem
-        The grid.
-    generator : int
-        Bus number of the retrofitted machine.
+    source : str, path-like, Grid, PowerSystem or AndesCase
+        The grid (a case read by ANDES: an ``AndesCase``, or its ``.xlsx``/``.json`` file).
+    generator : int or str
+        Bus number of the retrofitted machine (a case read by ANDES: also its idx, ``"idx:NAME"``).
     controller : path-like
         ``controller.npz``/``.mat`` of ``retrofit design`` on that generator's exported case.
     simple : path-like, optional
@@ -128,6 +146,8 @@ def contingency_sweep(
         A controller file is missing, unreadable, or does not fit the generator's subsystem.
     ConfigError
         No generator at that bus, or a load step of −100 % or less.
+    InadmissibleEnvironmentError
+        A case read by ANDES whose nominal grid is not proven stable (the controller was designed for it).
     """
     config = ContingenciesConfig(source=source, generator=generator, controller=os.fspath(controller),
                                  simple=simple, load_step=load_step)  # fmt: skip
@@ -142,19 +162,23 @@ def _run(config: ContingenciesConfig, jobs: int, progress, runner: StudyRunner |
 __all__ = [
     "DEFAULT_LOAD_STEP",
     "STUDY",
+    "AndesContingencyTask",
     "ContingenciesConfig",
     "ContingencyRow",
     "ContingencySweep",
     "ContingencyTask",
     "StandardN1",
     "Verdict",
+    "andes_contingency_tasks",
     "contingency_environment",
     "contingency_sweep",
     "contingency_tasks",
     "format_table",
     "islanded",
+    "judge_andes_contingency",
     "judge_contingencies",
     "judge_contingency",
     "largest_load_bus",
+    "physical_subsystem",
     "standard_n1",
 ]

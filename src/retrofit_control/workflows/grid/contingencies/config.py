@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from retrofit_control.errors import ConfigError
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.power.andes_case import AndesCase
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit
@@ -25,10 +26,11 @@ class ContingenciesConfig:
 
     Parameters
     ----------
-    source : str, path-like, Grid or PowerSystem
-        The grid (unused when ``split`` is given).
-    generator : int
-        Bus number of the retrofitted machine (unused when ``split`` is given).
+    source : str, path-like, Grid, PowerSystem or AndesCase
+        The grid (unused when ``split`` is given); a case read by ANDES is an ``AndesCase`` (or its file).
+    generator : int or str
+        Bus number of the retrofitted machine, or the ANDES idx of a machine of a case read by ANDES (unused when
+        ``split`` is given).
     controller : path-like or LTI
         ``controller.npz``/``.mat`` of ``retrofit design`` on that generator's exported case, or the retrofit
         controller u = K(y, w, v).
@@ -46,8 +48,8 @@ class ContingenciesConfig:
         A load step of −100 % or less, or not a finite number.
     """
 
-    source: str | os.PathLike | Grid | PowerSystem | None = None
-    generator: int | None = None
+    source: str | os.PathLike | Grid | PowerSystem | AndesCase | None = None
+    generator: int | str | None = None
     controller: str | os.PathLike | LTI | None = None
     simple: str | os.PathLike | LTI | None = None
     load_step: float = DEFAULT_LOAD_STEP

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.model.power.andes_case import AndesSplit
 from retrofit_control.workflows.grid.contingencies.config import ContingenciesConfig
 from retrofit_control.workflows.grid.contingencies.judge import Verdict
 
@@ -61,7 +62,21 @@ class ContingencySweep:
             "worst_none_hinf": worst("none"),
             "max_g_deviation": finite_or_none(max((r.g_deviation for r in adm), default=0.0)),
             "standard": self.standard_summary(),
+            **self._andes_summary(adm),
         }
+
+    def _andes_summary(self, adm: list) -> dict:
+        """A case read by ANDES: the range of generator k's operating-point change (the compensation the held
+        variant assumes) over the admissible contingencies, and the worst closure identity; nothing otherwise."""
+        rows = [r for r in self.rows if r.point_change is not None]
+        if not rows:
+            return {}
+        keys = ("dP", "dQ", "dV", "dtheta", "ddelta", "dload_angle")
+        held = [r for r in adm if r.point_change is not None]
+        return {"point_change_range": {k: [finite_or_none(min(r.point_change[k] for r in held)),
+                                           finite_or_none(max(r.point_change[k] for r in held))] if held else None
+                                       for k in keys},
+                "max_closure": finite_or_none(max(r.closure for r in rows))}  # fmt: skip
 
     def standard_summary(self) -> dict:
         """Counts of the standard N−1 (re-solved power flow, G re-linearized): a check, not a guarantee."""
@@ -111,6 +126,9 @@ def format_table(sweep: ContingencySweep) -> str:
              "N−1, re-solved power flow and G re-linearized, a check)", head, "-" * len(head)]  # fmt: skip
     for r in sweep.rows:
         note = r.reason if not r.admissible else (f"compensator {r.compensation:+.3f} p.u." if r.kind != "nominal" else "")
+        if r.admissible and r.point_change is not None and r.kind != "nominal":
+            c = r.point_change
+            note = f"held needs ΔP {c['dP']:+.3f} ΔQ {c['dQ']:+.3f} ΔV {c['dV']:+.4f} Δ(δ−θ) {c['dload_angle']:+.4f}"
         std = r.standard
         if std is not None and std.retrofit is not None:
             scols = f"{_fmt(std.retrofit):>10} {_fmt(std.none):>10}"
@@ -120,6 +138,8 @@ def format_table(sweep: ContingencySweep) -> str:
                 note = (note + "; " if note else "") + f"std: {std.reason}"
         cols = f"{_fmt(r.retrofit):>10} {_fmt(r.simple):>10} {_fmt(r.none):>10} {scols}"
         lines.append(f"{r.name:<18} {str(r.admissible):<10} {cols}  {note}")
+    lines.append("held: the generator's G with each contingency's Ḡ (Theorem 3.3: a retrofit loop unstable on an "
+                 "admissible case fails); std: reported, not a failure")
     return "\n".join(lines)
 
 
@@ -139,14 +159,20 @@ def results(config: ContingenciesConfig, value: tuple) -> dict:
         JSON-ready but for ``"_sweep"`` (the :class:`ContingencySweep`).
     """
     split, rows, path, simple = value
+    info = {"load_step": config.load_step,
+            "hold": "generator operating point held, compensator at its strongest neighbour"}  # fmt: skip
+    if isinstance(split, AndesSplit):
+        info = {"load_step": config.load_step, "grid": split.grid.name, "engine": "andes",
+                "generator": f"{split.machine.model} {split.machine.idx}",
+                "hold": "held: the nominal G with each contingency's Ḡ (power flow re-solved by ANDES); point_change "
+                        "is the change of the generator's operating point that holding it would take"}  # fmt: skip
     sweep = ContingencySweep(
         generator_bus=split.bus_number,
         rows=rows,
         controller=display_path(path) if path is not None else "",
         simple_controller=display_path(simple) if simple is not None else None,
-        info={"load_step": config.load_step,
-              "hold": "generator operating point held, compensator at its strongest neighbour"},
-    )  # fmt: skip
+        info=info,
+    )
     return {**sweep.as_json(), "_sweep": sweep}
 
 

@@ -11,11 +11,14 @@ from retrofit_control.errors import InputFileError
 from retrofit_control.files.matrices import read_controller
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, AndesSplit, is_andes_case
+from retrofit_control.model.power.andes_contingency import andes_lines, largest_andes_load, machine_operating_point
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
+from retrofit_control.workflows.grid.andes import andes_split
 from retrofit_control.workflows.grid.contingencies.config import DEFAULT_LOAD_STEP, ContingenciesConfig
-from retrofit_control.workflows.grid.contingencies.judge import ContingencyTask
+from retrofit_control.workflows.grid.contingencies.judge import AndesContingencyTask, ContingencyTask
 from retrofit_control.workflows.grid.export import generator_index, nominal_system
 from retrofit_control.workflows.study import Plan
 
@@ -65,6 +68,61 @@ def contingency_tasks(
     return tasks
 
 
+def andes_contingency_tasks(
+    split: AndesSplit, case: AndesCase, controllers: tuple, *, load_step: float = DEFAULT_LOAD_STEP
+) -> list[AndesContingencyTask]:
+    """The nominal case, every in-service branch out of service, and the load step of a case read by ANDES, as tasks
+    of :func:`~retrofit_control.workflows.grid.contingencies.judge.judge_andes_contingency`.
+
+    Parameters
+    ----------
+    split : AndesSplit
+        The nominal split (its G is the one the controllers were designed for).
+    case : AndesCase
+        The case's files (what the tasks carry and load again).
+    controllers : tuple
+        (retrofit controller, simple controller or ``None``).
+    load_step : float
+        Relative load step at the largest PQ load (0: none).
+    """
+    G = split.subsystem
+    common = {"case": case, "generator": f"idx:{split.machine.idx}", "G_ref": G, "scale_ref": split.scaling[: G.n],
+              "point_ref": machine_operating_point(split.grid, split.machine), "controllers": controllers}  # fmt: skip
+    out = [AndesContingencyTask("nominal", "nominal", **common)]
+    for branch in andes_lines(split.grid):
+        out.append(AndesContingencyTask(f"outage {branch[0]} ({branch[1]}-{branch[2]})", "outage", branch=branch,
+                                        **common))  # fmt: skip
+    if load_step:
+        idx, bus, _ = largest_andes_load(split.grid)
+        out.append(AndesContingencyTask(f"load {idx} (bus {bus}) {load_step:+.0%}", "load step", load_step=load_step,
+                                        **common))  # fmt: skip
+    return out
+
+
+def _controllers(config: ContingenciesConfig, G) -> tuple:
+    """(retrofit, simple, controller file or None, simple file or None) of the configuration, read for ``G``."""
+    K, S, simple, path = config.controller, config.simple, None, None
+    if not isinstance(K, LTI):
+        path = Path(K)
+        if not path.is_file():
+            raise InputFileError(
+                f"--controller {display_path(path)}: file not found; give controller.npz of retrofit design"
+            )
+        K = _load_lti(path, G, "--controller")
+        simple = S
+        if simple is None:
+            cand = path.parent / "simple_controller.npz"
+            simple = cand if cand.is_file() else None
+        S = _load_lti(Path(simple), G, "--simple") if simple is not None else None
+    return K, S, path, simple
+
+
+def _andes_case(source) -> AndesCase:
+    if isinstance(source, AndesGrid):
+        return AndesCase(source.files[0], source.files[1] if len(source.files) > 1 else None)
+    return source if isinstance(source, AndesCase) else AndesCase(source)
+
+
 def tasks(config: ContingenciesConfig) -> Plan:
     """The plan of ``retrofit grid contingencies``: the controllers read, one stage of every contingency.
 
@@ -85,26 +143,20 @@ def tasks(config: ContingenciesConfig) -> Plan:
     ConfigError
         No generator at that bus.
     """
-    split, K, S, simple = config.split, config.controller, config.simple, None
-    path = None
+    split = config.split
+    if split is None and is_andes_case(config.source):
+        case = _andes_case(config.source)
+        split, _ = andes_split(config.source if isinstance(config.source, AndesGrid) else case, config.generator)
+        K, S, path, simple = _controllers(config, split.subsystem)
+        rows = yield andes_contingency_tasks(split, case, (K, S), load_step=config.load_step)
+        return split, rows, path, simple
     if split is None:
         source = config.source
         ps = source if isinstance(source, PowerSystem) else nominal_system(source)
         split = split_at_generator(ps, generator_index(ps.grid, config.generator))
-    if not isinstance(K, LTI):
-        path = Path(K)
-        if not path.is_file():
-            raise InputFileError(
-                f"--controller {display_path(path)}: file not found; give controller.npz of retrofit design"
-            )
-        K = _load_lti(path, split.subsystem, "--controller")
-        simple = S
-        if simple is None:
-            cand = path.parent / "simple_controller.npz"
-            simple = cand if cand.is_file() else None
-        S = _load_lti(Path(simple), split.subsystem, "--simple") if simple is not None else None
+    K, S, path, simple = _controllers(config, split.subsystem)
     rows = yield contingency_tasks(split, (K, S), load_step=config.load_step)
     return split, rows, path, simple
 
 
-__all__ = ["contingency_tasks", "largest_load_bus", "tasks"]
+__all__ = ["andes_contingency_tasks", "contingency_tasks", "largest_load_bus", "tasks"]
