@@ -112,7 +112,8 @@ def register(subparsers) -> None:
     op = _study_verb(sub, "operators", "several owners on one grid: each designs alone, every subset certified",
                      run_operators, jobs=1, figures=None)  # fmt: skip
     op.add_argument("--generators", required=True, metavar="BUS,BUS,...",
-                    help="bus numbers of the owners' generators, e.g. 13,14,15,16")
+                    help="bus numbers of the owners' generators, e.g. 13,14,15,16 (of a case read by ANDES also a "
+                         "machine's ANDES idx, idx:NAME)")
     op.add_argument("--model", default="bt8", help="each owner's model of their own environment (default bt8)")
     op.add_argument("--alpha", type=float, default=None, help="control weight α (default 0.05)")
     op.add_argument("--n1", action=argparse.BooleanOptionalAction, default=True,
