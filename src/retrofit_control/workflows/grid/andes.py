@@ -177,7 +177,7 @@ def _andes_grid_lines(source, dyr, generator, split: AndesSplit) -> list[str]:
 
 
 def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: str, alpha: float,
-               actuator: list[str] | None, grid: list[str] = ()) -> str:  # fmt: skip
+               actuator: list[str] | None, grid_table: list[str] = ()) -> str:  # fmt: skip
     """:func:`~retrofit_control.workflows.grid.export.case_toml` of an ANDES split (its header, ``[grid]``; no
     ``[interface]``)."""
     G, grid, m = split.subsystem, split.grid, split.machine
@@ -193,7 +193,7 @@ def _case_toml(split: AndesSplit, info: dict, model: str, order: int, method: st
         f"# checks: closure {info.get('closure', float('nan')):.1e}, B {info.get('input_u', float('nan')):.1e} "
         "(relative); pre-existing grid proven stable.",
     ]
-    return case_toml(header, model, order, method, alpha, actuator=actuator, grid=grid)
+    return case_toml(header, model, order, method, alpha, actuator=actuator, grid=grid_table)
 
 
 def export_andes_case(
@@ -279,8 +279,8 @@ def export_andes_case(
     files = ["subsystem.npz", "environment.npz", "case.toml"]
     with staged_directory(out) as stage:
         _write_case_arrays(stage, split, meta, model, seed, files)
-        grid = _andes_grid_lines(source, dyr, generator, split)
-        atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator, grid))
+        table = _andes_grid_lines(source, dyr, generator, split)
+        atomic_write_text(stage / "case.toml", _case_toml(split, info, model, order, method, alpha, actuator, table))
     info["seconds"]["write"] = time.perf_counter() - t0
     LAST_CHECKS.clear()
     LAST_CHECKS.update(info)
