@@ -9,5 +9,5 @@ CASES = (
     "hinf_synthesis", "hinf_norm_closed_loop", "hinf_norm_ill_conditioned", "sweep", "scale", "grid", "topologies",
     "verdicts", "antiwindup",
 )
-#: Cases run only when named with ``--cases`` (studies, minutes long).
-OPTIONAL_CASES = ("identification_table",)
+#: Cases run only when named with ``--cases`` (studies, minutes long; ``andes_grids`` needs the ``andes`` extra).
+OPTIONAL_CASES = ("identification_table", "andes_grids")

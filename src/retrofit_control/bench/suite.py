@@ -51,6 +51,10 @@ Cases
 ``identification_table`` (only when named with ``--cases``)
     The identification table across the 68-bus, the paper's network and several operators, timed on
     ``--jobs`` workers, printed as Markdown with its goals (:mod:`retrofit_control.bench.identification_table`).
+``andes_grids`` (only when named with ``--cases``; needs the ``andes`` extra, else skipped with the reason)
+    Kundur, IEEE 14, IEEE 39, NPCC and WECC as ANDES ships them (``quick``: the first two): the seconds of the
+    load, split, checks, verdict, export, design and a one-branch contingency, each over ``numpy.linalg.eig`` at
+    the same size measured in the same run (:mod:`retrofit_control.bench.andes_grids`).
 ``scale``
     Environments of 30, 300, 3 000 and 10 000 oscillators (the paper's grid enlarged, same subsystem): the
     time to design and assemble the retrofit controller with the model given (it sees G and Ḡ_apx only, so
@@ -502,6 +506,10 @@ def run_benchmarks(
             from retrofit_control.bench.identification_table import bench_identification_table
 
             out.append(bench_identification_table(quick=quick, jobs=jobs))
+        elif name == "andes_grids":  # each step on the grids shipped with ANDES, per size, against numpy eig
+            from retrofit_control.bench.andes_grids import bench_andes_grids
+
+            out.append(bench_andes_grids(quick=quick))
     try:
         from threadpoolctl import threadpool_info
 

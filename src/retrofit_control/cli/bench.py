@@ -86,6 +86,8 @@ def format_table(results: dict) -> str:
             )
         if c["name"] == "identification_table":
             lines += ["", c["markdown"]]
+        if c["name"] == "andes_grids":
+            lines += ["", c.get("skipped") or c["markdown"]]
         if c["name"] == "sweep":
             lines.append(f"    grid of {c['points']} points (+ per-k_c tasks) on {c['jobs']} jobs: {_s(c['ours_s'])}")
     return "\n".join(lines)
