@@ -1,14 +1,18 @@
 """Validate the prediction-based model choice against the true loops (not a speed benchmark).
 
 ``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
-[--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] --json FILE``
+[--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in] --json FILE``
 
 Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
 network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05 s; 200 s at 40 dB and
 1800 s at 20 dB), the kernel posterior ensemble, the candidates at ``--orders``, the choice; per case the
 chosen candidate's predicted interval against its true ‖T_zd‖∞, its true ratio to no control and to the
-balanced truncation of the same order.  Writes every case to ``--json`` as it finishes and prints the table
-and the summary (coverage, worst chosen ratio, worst chosen/BT).
+balanced truncation of the same order.  The predicted interval is the envelope of the ensemble on bases and
+the nonparametric stand-in (the FIR posterior draws, the model-error term); ``--no-stand-in`` runs the rule
+without it (the ensemble alone, as before that term).  Writes every case to ``--json`` as it finishes and
+prints the table (with the ensemble's own interval of the chosen candidate) and the summary (coverage of the
+envelope, of the ensemble alone and of the stand-in alone, interval widths high/low, fall-backs, worst
+chosen ratio, worst chosen/BT).
 """
 
 from __future__ import annotations
@@ -35,8 +39,10 @@ def _row(c: dict) -> str:
     post = c.get("posterior") or {}
     adm = f"{post.get('n_admissible', 0)}/{post.get('n_draws', 0)}"
     lo, hi = t["low"], t["high"]
+    elo, ehi = t.get("ensemble_low", float("nan")), t.get("ensemble_high", float("nan"))
     return (f"| {where} | {c['duration']:g} s | {c['snr_db']:g} dB | {c['seed']} | {c['chosen']} | {adm} | "
-            f"[{lo:.3g}, {hi:.3g}] | {t['true_hinf']:.3g} | {'yes' if t['covered'] else 'no'} | "
+            f"[{lo:.3g}, {hi:.3g}] | [{elo:.3g}, {ehi:.3g}] | {t['true_hinf']:.3g} | "
+            f"{'yes' if t['covered'] else 'no'} | "
             f"{t['true_ratio']:.3f} | {ref:.3f} | {t['true_ratio'] / ref:.2f} |")
 
 
@@ -51,6 +57,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--lengths", type=_floats, default=(100.0, 300.0, 1000.0))
     ap.add_argument("--seeds", type=_ints, default=(1, 2))
     ap.add_argument("--generators", type=_ints, default=(9, 13, 15))
+    ap.add_argument("--no-stand-in", action="store_true", help="the ensemble on bases alone (no model-error term)")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     done: list = []
@@ -61,13 +68,13 @@ def main(argv=None) -> dict:
             json.dump({"cases": done, "summary": summarize_validation(done)}, f, indent=1, default=float)
         print(_row(c), flush=True)
 
-    print("| network | record | SNR | seed | chosen | admissible | predicted ‖T_zd‖∞ | true | covered | "
-          "true ratio | BT ratio | chosen/BT |\n|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("| network | record | SNR | seed | chosen | admissible | predicted ‖T_zd‖∞ | ensemble alone | true | covered | "
+          "true ratio | BT ratio | chosen/BT |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = validate_choice(paper_kcs=a.kcs if a.part != "grid" else (), paper_lengths=a.lengths, seeds=a.seeds,
                               grid_generators=a.generators if a.part != "paper" else (), n_draws=a.draws,
-                              orders=a.orders, progress=progress)  # fmt: skip
+                              orders=a.orders, progress=progress, stand_in=not a.no_stand_in)  # fmt: skip
     summary = res["summary"]
     with open(a.json, "w", encoding="utf-8") as f:
         json.dump({"cases": done, "summary": summary, "seconds": res["seconds"]}, f, indent=1, default=float)

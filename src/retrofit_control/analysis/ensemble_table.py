@@ -8,6 +8,16 @@ pre-existing block's modal form and verdict are shared by every design of the sa
 draws (pre-existing loop proven stable, Definition 3.2): medians and empirical central intervals at a credible
 level of ‖T_zd‖∞, of the no-control ‖T_zd‖∞ and of their ratio.
 
+The model-error term: an ensemble on bases (fixed poles, a reduced structure) leaves out the error of the
+structure itself.  A :class:`StandIn` is a second, *nonparametric* stand-in for the truth: frequency responses
+Ḡᵢ(jω) on a grid (e.g. draws of a long kernel FIR estimate with its posterior covariance, not projected on any
+basis).  The retrofit loop's ‖T_zd‖∞ is a function of Ḡ with the designed controller fixed (Theorem 3.2), so
+:func:`response_table` evaluates it with each Ḡᵢ(jω) by the linear fractional transformation
+T_zd = P_zd + P_zv Ḡ (I − P_wv Ḡ)⁻¹ P_wd of the plant P = G with K (inputs v, d; outputs w, z) on the grid, and
+takes the largest singular value over the grid (a grid norm, not certified; the loop's stability is not
+judged: the stand-in is a frequency response, not a realization).  :class:`PerformancePrediction` then reports
+the envelope of both stand-ins' intervals.
+
 :func:`~retrofit_control.analysis.prediction.predict_performance` and
 :func:`~retrofit_control.analysis.prediction.choose_model` are the entry points (``PerformancePrediction``
 is importable from :mod:`retrofit_control.analysis.prediction` too).
@@ -24,6 +34,7 @@ import numpy as np
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.verdicts import STATUSES
+from retrofit_control.model.convert import as_controller
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.retrofit import RetrofitController
@@ -46,6 +57,147 @@ def _quantiles(values: np.ndarray, qs: Sequence[float]) -> np.ndarray:
         else:
             out.append(x[lo] + (h - lo) * (x[hi] - x[lo]))
     return np.asarray(out, dtype=float)
+
+
+#: Points of the default logarithmic frequency grid of a :class:`StandIn` (:func:`frequency_grid`).
+FREQUENCY_POINTS = 4000
+#: Lowest frequency (rad/s) of the default grid.
+FREQUENCY_MIN = 1e-4
+
+
+def frequency_grid(dt: float, n_points: int = FREQUENCY_POINTS) -> np.ndarray:
+    """The default frequency grid of a sampled stand-in: logarithmic from :data:`FREQUENCY_MIN` to 0.9 π/dt.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time (s) of the records the stand-in is estimated from (the grid ends below its Nyquist
+        frequency π/dt).
+    n_points : int
+        Number of frequencies.
+
+    Returns
+    -------
+    numpy.ndarray
+        Increasing frequencies (rad/s).
+    """
+    return np.logspace(np.log10(FREQUENCY_MIN), np.log10(0.9 * np.pi / float(dt)), int(n_points))
+
+
+@dataclass(frozen=True, eq=False)
+class StandIn:
+    """A nonparametric stand-in for the true environment: draws of its frequency response on a grid.
+
+    Attributes
+    ----------
+    omegas : numpy.ndarray
+        Frequencies (rad/s), shape (F,).
+    responses : numpy.ndarray
+        Ḡᵢ(jω), complex, shape (N, F, dim v, dim w): one row per draw.
+    description : str
+        What the draws are (reported with the prediction).
+    """
+
+    omegas: np.ndarray
+    responses: np.ndarray
+    description: str = "nonparametric stand-in"
+
+    @property
+    def n_draws(self) -> int:
+        """Number of draws N."""
+        return int(self.responses.shape[0])
+
+
+def _plant_matrices(G: Subsystem, K):
+    """(A, B_v, B_d, C_w, C_z) of G with u = +K(y, w, v) closed, environment removed (state (x, x_K))."""
+    if K is None:
+        return G.A, G.L, G.W, G.Gamma, G.S
+    d = G.dims
+    k = as_controller(K, subsystem=G)
+    My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
+    Kv, Bkv = k.D[:, d.y + d.w :], k.B[:, d.y + d.w :]
+    A = np.block([[G.A + G.B @ k.D @ My, G.B @ k.C], [k.B @ My, k.A]])
+    Bv = np.vstack([G.L + G.B @ Kv, Bkv])
+    Bd = np.vstack([G.W, np.zeros((k.n_states, d.d))])
+    nk = k.n_states
+    return A, Bv, Bd, np.hstack([G.Gamma, np.zeros((d.w, nk))]), np.hstack([G.S, np.zeros((d.z, nk))])
+
+
+def _frequency_response(A, B, C, omegas: np.ndarray) -> np.ndarray:
+    """C (jωI − A)⁻¹ B on the grid, shape (F, rows C, columns B), one solve per frequency."""
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros((omegas.size, C.shape[0], B.shape[1]), dtype=complex)
+    M = 1j * omegas[:, None, None] * np.eye(n)[None] - A[None]
+    X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (omegas.size, *B.shape)))
+    return C[None] @ X
+
+
+def grid_hinf(P: tuple, responses: np.ndarray) -> np.ndarray:
+    """max over the grid of σ_max(T_zd(jω)) of the loop of P = (P_wv, P_wd, P_zv, P_zd) with each Ḡᵢ(jω).
+
+    Parameters
+    ----------
+    P : tuple of numpy.ndarray
+        The plant's frequency responses (each shape (F, ·, ·)): v → w, d → w, v → z, d → z.
+    responses : numpy.ndarray
+        Ḡᵢ(jω), shape (N, F, dim v, dim w).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (N,); ``inf`` where I − P_wv Ḡᵢ is singular on the grid.
+    """
+    Pwv, Pwd, Pzv, Pzd = P
+    R = np.asarray(responses)
+    m = Pwv.shape[1]
+    M = np.eye(m)[None, None] - Pwv[None] @ R
+    try:
+        X = np.linalg.solve(M, np.broadcast_to(Pwd[None], (R.shape[0], *Pwd.shape)))
+    except np.linalg.LinAlgError:
+        out = np.empty(R.shape[0])
+        for i in range(R.shape[0]):
+            out[i] = grid_hinf(P, R[i : i + 1])[0] if R.shape[0] > 1 else np.inf
+        return out
+    T = Pzd[None] + Pzv[None] @ R @ X
+    s = np.linalg.svd(T, compute_uv=False)[..., 0]
+    out = np.max(s, axis=1)
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def response_table(G: Subsystem, controllers: Sequence[RetrofitController | None], stand_in: StandIn):
+    """Per stand-in draw: the grid ‖T_zd‖∞ of the pre-existing network and of each controller's loop.
+
+    The plant P of G with each controller (environment removed) is computed once on the grid; the loop with
+    each Ḡᵢ(jω) is the linear fractional transformation of the module docstring (the same loop as
+    :func:`~retrofit_control.analysis.closed_loop.closed_loop` with Ḡ realized, Theorem 3.2's T_zd).
+
+    Parameters
+    ----------
+    G : Subsystem
+        The subsystem.
+    controllers : sequence of RetrofitController or None
+        The designs (None: no controller).
+    stand_in : StandIn
+        The frequency responses standing in for the environment.
+
+    Returns
+    -------
+    tuple
+        ``(nc, vals)``: the no-control grid ‖T_zd‖∞ per draw, shape (N,), and each controller's, (N, M).
+    """
+    om = np.asarray(stand_in.omegas, dtype=float)
+
+    def plant(K):
+        A, Bv, Bd, Cw, Cz = _plant_matrices(G, K)
+        R = _frequency_response(A, np.hstack([Bv, Bd]), np.vstack([Cw, Cz]), om)
+        mw, mv = Cw.shape[0], Bv.shape[1]
+        return R[:, :mw, :mv], R[:, :mw, mv:], R[:, mw:, :mv], R[:, mw:, mv:]
+
+    nc = grid_hinf(plant(None), stand_in.responses)
+    vals = np.column_stack([nc if K is None else grid_hinf(plant(K), stand_in.responses) for K in controllers]) \
+        if controllers else np.zeros((nc.size, 0))
+    return nc, vals
 
 
 def finite_or_none(x: float) -> float | None:
@@ -85,6 +237,15 @@ class PerformancePrediction:
         The same verdicts of the loop with the controller over the admissible draws.
     excluded : tuple
         ``(index, verdict, reason)`` of each draw excluded (pre-existing loop not proven stable).
+    stand_in : numpy.ndarray or None
+        The grid ‖T_zd‖∞ of the loop with each draw of a :class:`StandIn` (the model-error term), or ``None``.
+    stand_in_no_control : numpy.ndarray or None
+        The same of the pre-existing network.
+
+    With a stand-in, :attr:`interval` and :attr:`ratio_interval` are the *envelope* of the ensemble's and the
+    stand-in's intervals at :attr:`level` (the truth is covered when either stand-in covers it: the ensemble
+    on bases has the right poles where the data carry them, the nonparametric one has no structural error);
+    :attr:`median` and :attr:`ratio_median` stay the ensemble's.
     """
 
     label: str
@@ -95,6 +256,8 @@ class PerformancePrediction:
     preexisting: dict
     loop: dict
     excluded: tuple = field(default=())
+    stand_in: np.ndarray | None = None
+    stand_in_no_control: np.ndarray | None = None
 
     @property
     def ratios(self) -> np.ndarray:
@@ -106,15 +269,38 @@ class PerformancePrediction:
         lo, med, hi = _quantiles(values, (a, 0.5, 1.0 - a))
         return float(med), float(lo), float(hi)
 
+    def _envelope(self, own: tuple, other: np.ndarray | None) -> tuple[float, float]:
+        lo, hi = own
+        if other is None or np.size(other) == 0 or not np.size(self.samples):
+            return lo, hi
+        _, slo, shi = self._q(other)
+        return float(np.fmin(lo, slo)), float(np.fmax(hi, shi))
+
     @property
     def median(self) -> float:
         """Median of :attr:`samples` (nan without admissible draws)."""
         return self._q(self.samples)[0]
 
     @property
-    def interval(self) -> tuple[float, float]:
-        """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples`."""
+    def ensemble_interval(self) -> tuple[float, float]:
+        """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples` (the ensemble alone)."""
         return self._q(self.samples)[1:]
+
+    @property
+    def stand_in_interval(self) -> tuple[float, float] | None:
+        """``(low, high)`` of :attr:`stand_in` at :attr:`level` (``None`` without a stand-in)."""
+        return None if self.stand_in is None else self._q(self.stand_in)[1:]
+
+    @property
+    def stand_in_ratios(self) -> np.ndarray | None:
+        """Retrofit / no-control grid ‖T_zd‖∞ per stand-in draw (``None`` without a stand-in)."""
+        return None if self.stand_in is None else self.stand_in / self.stand_in_no_control
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples`; with a stand-in, the
+        envelope of those and of the stand-in's (:attr:`stand_in_interval`)."""
+        return self._envelope(self.ensemble_interval, self.stand_in)
 
     @property
     def low(self) -> float:
@@ -133,8 +319,9 @@ class PerformancePrediction:
 
     @property
     def ratio_interval(self) -> tuple[float, float]:
-        """``(low, high)`` of :attr:`ratios` at :attr:`level` (the quantiles of the per-draw ratios)."""
-        return self._q(self.ratios)[1:]
+        """``(low, high)`` of :attr:`ratios` at :attr:`level` (the quantiles of the per-draw ratios); with a
+        stand-in, the envelope of those and of :attr:`stand_in_ratios`'."""
+        return self._envelope(self._q(self.ratios)[1:], self.stand_in_ratios)
 
     @property
     def no_control_interval(self) -> tuple[float, float]:
@@ -152,17 +339,28 @@ class PerformancePrediction:
         return int(self.preexisting["stable"])
 
     def as_json(self) -> dict:
-        """The numbers, JSON-safe (non-finite values as ``None``), without the per-draw arrays."""
-        med, lo, hi = self._q(self.samples)
-        rmed, rlo, rhi = self._q(self.ratios)
-        nmed, nlo, nhi = self._q(self.no_control)
-        return {
+        """The numbers, JSON-safe (non-finite values as ``None``), without the per-draw arrays.
+
+        ``hinf`` and ``ratio`` carry :attr:`interval` and :attr:`ratio_interval` (with a stand-in, the
+        envelope); with a stand-in also ``ensemble`` and ``stand_in``: each ``{"hinf", "ratio"}`` of that
+        stand-in alone (``{"median", "low", "high"}``).
+        """
+        def trio(med, lo, hi):
+            return {"median": finite_or_none(med), "low": finite_or_none(lo), "high": finite_or_none(hi)}
+
+        med = self._q(self.samples)[0]
+        rmed = self._q(self.ratios)[0]
+        out = {
             "label": self.label, "level": float(self.level), "n_draws": self.n_draws,
             "n_admissible": self.n_admissible, "preexisting": dict(self.preexisting), "loop": dict(self.loop),
-            "hinf": {"median": finite_or_none(med), "low": finite_or_none(lo), "high": finite_or_none(hi)},
-            "ratio": {"median": finite_or_none(rmed), "low": finite_or_none(rlo), "high": finite_or_none(rhi)},
-            "no_control": {"median": finite_or_none(nmed), "low": finite_or_none(nlo), "high": finite_or_none(nhi)},
+            "hinf": trio(med, *self.interval), "ratio": trio(rmed, *self.ratio_interval),
+            "no_control": trio(*self._q(self.no_control)),
         }  # fmt: skip
+        if self.stand_in is not None:
+            out["ensemble"] = {"hinf": trio(*self._q(self.samples)), "ratio": trio(*self._q(self.ratios))}
+            out["stand_in"] = {"n_draws": int(np.size(self.stand_in)), "hinf": trio(*self._q(self.stand_in)),
+                               "ratio": trio(*self._q(self.stand_in_ratios))}  # fmt: skip
+        return out
 
 
 def verdict_counts(statuses) -> dict:
@@ -239,7 +437,8 @@ def _balanced_controller(K: RetrofitController) -> RetrofitController:
     return RetrofitController(lti=K.lti, module_controller=ModuleController(lti=klti, method=khat.method), model=model)
 
 
-def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_status) -> PerformancePrediction:
+def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_status,
+                      stand_in: tuple | None = None) -> PerformancePrediction:  # fmt: skip
     """One design's :class:`PerformancePrediction` from its column of :func:`draw_table`, over the admissible draws.
 
     Parameters
@@ -256,6 +455,8 @@ def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_sta
         The design's loop ‖T_zd‖∞ per draw.
     loop_status : numpy.ndarray
         The design's loop verdict per draw.
+    stand_in : tuple of numpy.ndarray, optional
+        ``(no_control, column)`` of :func:`response_table` for this design: the model-error term.
 
     Returns
     -------
@@ -268,7 +469,21 @@ def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_sta
     return PerformancePrediction(
         label=label, level=level, samples=np.asarray(column[idx], dtype=float), no_control=nc[idx].copy(), draws=idx,
         preexisting=verdict_counts(pre_status), loop=verdict_counts(loop_status[idx]), excluded=excluded,
+        stand_in=None if stand_in is None else np.asarray(stand_in[1], dtype=float),
+        stand_in_no_control=None if stand_in is None else np.asarray(stand_in[0], dtype=float),
     )  # fmt: skip
 
 
-__all__ = ["PerformancePrediction", "column_prediction", "draw_table", "finite_or_none", "verdict_counts"]
+__all__ = [
+    "FREQUENCY_MIN",
+    "FREQUENCY_POINTS",
+    "PerformancePrediction",
+    "StandIn",
+    "column_prediction",
+    "draw_table",
+    "finite_or_none",
+    "frequency_grid",
+    "grid_hinf",
+    "response_table",
+    "verdict_counts",
+]

@@ -36,9 +36,11 @@ import numpy as np
 from retrofit_control import defaults
 from retrofit_control.analysis.ensemble_table import (
     PerformancePrediction,
+    StandIn,
     column_prediction,
     draw_table,
     finite_or_none,
+    response_table,
     verdict_counts,
 )
 from retrofit_control.errors import ParameterError, RetrofitError, SystemTypeError
@@ -71,7 +73,8 @@ STATIC, NONE = "static", "none"
 RULE = (
     "every candidate model (and the static model D0, 'static') gets K̂; when fewer than min_admissible of the "
     "draws are admissible (pre-existing network proven stable), no controller ('none'); otherwise a candidate "
-    "qualifies when its design succeeded and its predicted upper bound (high, at the credible level) of "
+    "qualifies when its design succeeded and its predicted upper bound (high, at the credible level; with a "
+    "nonparametric stand-in, the larger of the ensemble's and the stand-in's) of "
     "the ratio retrofit/no-control ‖T_zd‖∞ is at most 1 + tolerance; the qualifying candidate with the smallest "
     "upper bound is chosen (ties: smaller median ratio, then the order given); when none qualifies, 'none' "
     "(no controller installed: the pre-existing network, ratio 1 in every draw)"
@@ -116,6 +119,7 @@ def predict_performance(
     method: str = "hinf",
     alpha: float = defaults.ALPHA,
     label: str | None = None,
+    stand_in: StandIn | None = None,
 ) -> PerformancePrediction:
     """Predicted ‖T_zd‖∞ of a retrofit loop (and its ratio to no control) over an ensemble of environments.
 
@@ -144,6 +148,10 @@ def predict_performance(
         Control weight α of eq. (Jalp) when a model is given.
     label : str, optional
         Label of the prediction (default from the controller or model).
+    stand_in : StandIn, optional
+        A nonparametric stand-in for the environment (frequency-response draws, e.g.
+        :meth:`~retrofit_control.workflows.posterior_ensemble.KernelEnsemble.stand_in`): the model-error term;
+        the intervals are then the envelope of the ensemble's and the stand-in's (:class:`PerformancePrediction`).
 
     Returns
     -------
@@ -169,7 +177,25 @@ def predict_performance(
         default = model.name
     table = draw_table(G, [K], draws)
     pre_status, pre_reason, nc, vals, loop_status = table
-    return column_prediction(label or default, level, pre_status, pre_reason, nc, vals[:, 0], loop_status[:, 0])
+    si = None
+    if stand_in is not None:
+        si_nc, si_vals = response_table(G, [K], _check_stand_in(stand_in, G))
+        si = (si_nc, si_vals[:, 0])
+    return column_prediction(label or default, level, pre_status, pre_reason, nc, vals[:, 0], loop_status[:, 0],
+                             stand_in=si)  # fmt: skip
+
+
+def _check_stand_in(stand_in, G: Subsystem) -> StandIn:
+    if not isinstance(stand_in, StandIn):
+        raise SystemTypeError(f"stand_in must be a StandIn (frequency-response draws of the environment) or None, "
+                              f"got {type(stand_in).__name__}")  # fmt: skip
+    R = np.asarray(stand_in.responses)
+    om = np.asarray(stand_in.omegas)
+    d = G.dims
+    if R.ndim != 4 or R.shape[0] < 1 or R.shape[1:] != (om.size, d.v, d.w):
+        raise ParameterError(f"stand_in.responses must have shape (draws, {om.size} frequencies, dim v = {d.v}, "
+                             f"dim w = {d.w}), got {R.shape}; build it on the subsystem's signals")  # fmt: skip
+    return stand_in
 
 
 @dataclass(frozen=True)
@@ -279,6 +305,7 @@ def choose_model(
     level: float = LEVEL,
     feedthrough: np.ndarray | None = None,
     min_admissible: float = MIN_ADMISSIBLE,
+    stand_in: StandIn | None = None,
 ) -> ModelChoice:
     """Design K̂ for each candidate Ḡ_apx, predict each over the ensemble, choose the one predicted to help.
 
@@ -316,6 +343,9 @@ def choose_model(
         draws share the known feedthrough).
     min_admissible : float
         In [0, 1]: with a smaller admissible fraction of the ensemble, ``"none"`` (:data:`MIN_ADMISSIBLE`).
+    stand_in : StandIn, optional
+        The model-error term (:func:`predict_performance`): every candidate's intervals, and so the rule's
+        upper bound of the ratio, are the envelope of the ensemble's and the stand-in's.
 
     Returns
     -------
@@ -373,14 +403,20 @@ def choose_model(
                 order.append(len(rows) - 1)
                 controllers.append(K)
     pre_status, pre_reason, nc, vals, loop_status = draw_table(G, controllers, draws)
+    si_nc = si_vals = None
+    if stand_in is not None:
+        si_nc, si_vals = response_table(G, controllers, _check_stand_in(stand_in, G))
     predictions, by_label = {}, {}
     for j, r in enumerate(order):
         row = rows[r]
-        p = column_prediction(row["label"], level, pre_status, pre_reason, nc, vals[:, j], loop_status[:, j])
+        p = column_prediction(row["label"], level, pre_status, pre_reason, nc, vals[:, j], loop_status[:, j],
+                              stand_in=None if si_vals is None else (si_nc, si_vals[:, j]))  # fmt: skip
         predictions[row["label"]] = p
         by_label[row["label"]] = controllers[j]
         js = p.as_json()
         row.update(hinf=js["hinf"], ratio=js["ratio"], loop=js["loop"])
+        if "stand_in" in js:
+            row.update(ensemble=js["ensemble"], stand_in=js["stand_in"])
     n_adm = int(sum(s == "stable" for s in pre_status))
     for row in rows:
         row.setdefault("hinf", None)
@@ -396,6 +432,9 @@ def choose_model(
            "min_admissible": float(min_admissible), "preexisting": verdict_counts(pre_status),
            "no_control": none_p.as_json()["hinf"],
            "excluded": [{"draw": i, "verdict": s, "reason": why} for i, s, why in none_p.excluded]}  # fmt: skip
+    if stand_in is not None:
+        ens["stand_in"] = {"description": stand_in.description, "n_draws": stand_in.n_draws,
+                           "frequencies": int(np.size(stand_in.omegas))}  # fmt: skip
     return ModelChoice(chosen=chosen, reason=reason, rows=rows, predictions=predictions, controllers=by_label,
                        level=level, tolerance=float(tolerance), method=method, ensemble=ens)  # fmt: skip
 
@@ -440,6 +479,7 @@ __all__ = [
     "STATIC",
     "TOLERANCE",
     "ModelChoice",
+    "StandIn",
     "choose_model",
     "predict_performance",
 ]

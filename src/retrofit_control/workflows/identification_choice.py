@@ -127,6 +127,7 @@ def identification_choice(
     min_admissible: float = MIN_ADMISSIBLE,
     kernel: str = "tc",
     estimate: KernelEstimate | None = None,
+    stand_in: bool = True,
 ) -> dict:
     """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
 
@@ -168,6 +169,11 @@ def identification_choice(
         Prior of the kernel estimate.
     estimate : KernelEstimate, optional
         A kernel estimate already made from these records (with this D₀).
+    stand_in : bool
+        The model-error term: ``n_draws`` FIR posterior draws not projected on the bases
+        (:meth:`~.KernelEnsemble.stand_in`, drawn from seed + 1) predict every candidate too, and the intervals
+        are the envelope of both (:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`);
+        ``False``: the ensemble on bases alone (the rule before this term).
 
     Returns
     -------
@@ -207,8 +213,9 @@ def identification_choice(
     ensemble = ens.environments(n_draws, np.random.default_rng(seed))
     cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
     notes += list(ens.estimate.flags)
+    si = ens.stand_in(n_draws, np.random.default_rng(seed + 1)) if stand_in else None
     choice = choose_model(G, cands, ensemble, alpha=alpha, method=method, tolerance=tolerance, level=level,
-                          feedthrough=D0, min_admissible=min_admissible)  # fmt: skip
+                          feedthrough=D0, min_admissible=min_admissible, stand_in=si)  # fmt: skip
     est = ens.estimate
     hyper = {k: (np.asarray(a).tolist() if not isinstance(a, str) else a) for k, a in est.hyperparameters.items()}
     n_adm = int(choice.ensemble["n_admissible"])
@@ -220,7 +227,9 @@ def identification_choice(
                       "basis_states": [int(b.A.shape[0]) for b in ens.bases], "basis_tried": ens.tried,
                       "lags": int(est.n_lags),
                       "hyper": hyper, "dc_constraint": ens.dc_constraint, "dc_test": ens.dc_test,
-                      "flags": list(est.flags)},  # fmt: skip
+                      "flags": list(est.flags),
+                      "stand_in": None if si is None else {"description": si.description, "n_draws": si.n_draws,
+                                                           "frequencies": int(si.omegas.size)}},  # fmt: skip
         "notes": notes,
         "settings": {"orders": [int(n) for n in orders], "alpha": alpha if np.isscalar(alpha) else list(alpha),
                      "method": method, "level": level, "tolerance": tolerance, "seed": seed,
@@ -241,9 +250,15 @@ def _truth_row(G, E, choice, row: dict) -> dict:
     pred = choice.predictions.get(row["label"])
     lo, hi = pred.interval if pred is not None else (np.nan, np.nan)
     rlo, rhi = pred.ratio_interval if pred is not None else (np.nan, np.nan)
+    elo, ehi = pred.ensemble_interval if pred is not None else (np.nan, np.nan)
+    si = pred.stand_in_interval if pred is not None else None
+    slo, shi = si if si is not None else (np.nan, np.nan)
     return {"label": row["label"], "true_hinf": float(true), "true_ratio": float(true / nc),
             "low": float(lo), "high": float(hi), "ratio_low": float(rlo), "ratio_high": float(rhi),
-            "covered": bool(lo <= true <= hi), "ratio_covered": bool(rlo <= true / nc <= rhi)}  # fmt: skip
+            "covered": bool(lo <= true <= hi), "ratio_covered": bool(rlo <= true / nc <= rhi),
+            "ensemble_low": float(elo), "ensemble_high": float(ehi), "ensemble_covered": bool(elo <= true <= ehi),
+            "stand_in_low": float(slo), "stand_in_high": float(shi),
+            "stand_in_covered": bool(slo <= true <= shi)}  # fmt: skip
 
 
 def validation_case(network, duration: float, dt: float, snr_db: float, seed: int, *, alpha=defaults.ALPHA,
@@ -333,7 +348,24 @@ def summarize_validation(cases: list[dict], tolerance: float = TOLERANCE) -> dic
         order = c["chosen"].split(" ")[1] if c["chosen"].count(" ") >= 1 else None
         ref = bt.get(order, next(iter(bt.values())))
         over_bt.append(c["chosen_truth"]["true_ratio"] / ref)
+    def share(items, key):
+        vals = [r[key] for r in items if key in r]
+        return float(np.mean(vals)) if vals else None
+
+    def widths(items, lo, hi):  # high/low of each interval (1 = a point); the median and the largest
+        w = [r[hi] / r[lo] for r in items if r.get(lo, 0) and np.isfinite(r.get(lo, np.nan))
+             and np.isfinite(r.get(hi, np.nan)) and r[lo] > 0]  # fmt: skip
+        return {"median": float(np.median(w)), "max": float(np.max(w))} if w else None
+
+    picked = [r for r in chosen if r["label"] != "none"]
     return {
+        "coverage_all_candidates_ensemble": share(rows, "ensemble_covered"),
+        "coverage_all_candidates_stand_in": share(rows, "stand_in_covered"),
+        "coverage_chosen_ensemble": share(picked, "ensemble_covered"),
+        "width_all_candidates": widths(rows, "low", "high"),
+        "width_all_candidates_ensemble": widths(rows, "ensemble_low", "ensemble_high"),
+        "width_chosen": widths(picked, "low", "high"),
+        "n_fallbacks": sum(1 for c in cases if c["chosen"] == "none"),
         "chosen_over_bt": over_bt,
         "worst_chosen_over_bt": float(max(over_bt)) if over_bt else None,
         "n_cases": len(cases),

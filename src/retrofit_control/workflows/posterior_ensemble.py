@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from retrofit_control.analysis.ensemble_table import StandIn, frequency_grid
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.envmodels.identification import as_experiments
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
@@ -176,6 +177,59 @@ class KernelEnsemble:
     def mean(self) -> Environment:
         """The posterior mean projected on the largest basis."""
         return self.environment(self.estimate.markov, f"kernel posterior mean on the order-{self.order} basis")
+
+    def stand_in(self, n: int, rng, omegas=None, *, tail: bool = True) -> StandIn:
+        """The nonparametric stand-in for the truth: ``n`` posterior draws of the FIR, *not* projected on a basis.
+
+        The model-error term of the prediction (:class:`~retrofit_control.analysis.ensemble_table.StandIn`):
+        each draw h of the impulse response (lags 1 … n_lags, with its posterior covariance) gives the
+        frequency response D₀ + Σₖ hₖ e^(−jωk·dt) / sinc²(ω·dt/2) (the first-order hold's response removed, as
+        :func:`~retrofit_control.envmodels.identification.continuous.discrete_to_continuous` assumes).  The
+        truncation at n_lags is itself uncertain (a lightly damped mode not decayed in the FIR window), so
+        with ``tail`` each draw enters twice: truncated, and continued beyond n_lags by the impulse response of
+        its own projection on the largest basis, C Ad^(k−1) Bd for k > n_lags, summed in closed form
+        C Ad^L (zI − Ad)⁻¹ Bd z^(−L).  No DC constraint is imposed on the stand-in.
+
+        Parameters
+        ----------
+        n : int
+            Number of posterior draws (``2 n`` responses with ``tail``).
+        rng : numpy.random.Generator or int
+            Source of the draws.
+        omegas : array_like, optional
+            Frequencies (rad/s); default
+            :func:`~retrofit_control.analysis.ensemble_table.frequency_grid` of the record's dt.
+        tail : bool
+            Add the basis-continued copy of every draw.
+
+        Returns
+        -------
+        StandIn
+        """
+        est = self.estimate
+        dt, L = float(est.dt), int(est.n_lags)
+        om = frequency_grid(dt) if omegas is None else np.asarray(omegas, dtype=float).ravel()
+        H = est.sample_markov(int(n), rng)  # (n, L + 1, q, m)
+        x = om * dt / 2.0
+        hold = np.where(x > 0, np.sinc(x / np.pi) ** 2, 1.0)  # np.sinc(t) = sin(πt)/(πt)
+        zk = np.exp(-1j * np.outer(om, np.arange(1, L + 1)) * dt)  # (F, L)
+        dyn = np.einsum("fl,nlqm->nfqm", zk, H[:, 1:]) / hold[None, :, None, None]
+        base = self.feedthrough[None, None].astype(complex) + dyn
+        parts, what = [base], "truncated at the last lag"
+        bs = self.bases[0]
+        if tail and np.max(np.abs(np.linalg.eigvals(bs.Ad))) < 1.0:  # a convergent continuation only
+            r = bs.Ad.shape[0]
+            z = np.exp(1j * om * dt)
+            res = np.linalg.solve(z[:, None, None] * np.eye(r)[None] - bs.Ad[None],
+                                  np.broadcast_to(bs.Bd.astype(complex), (om.size, *bs.Bd.shape)))  # fmt: skip
+            res *= (z ** (-L) / hold)[:, None, None]
+            AL = np.linalg.matrix_power(bs.Ad, L)
+            Hd = np.concatenate([H[:, k] for k in range(1, L + 1)], axis=2)  # (n, q, m·L)
+            C = Hd @ bs.pinv  # (n, q, r)
+            parts.append(base + np.einsum("nqr,frm->nfqm", C @ AL, res))
+            what += ", and continued by its projection on the order-" + str(bs.order) + " basis"
+        return StandIn(omegas=om, responses=np.concatenate(parts, axis=0),
+                       description=f"{int(n)} kernel FIR posterior draws ({L} lags, not projected), each {what}")
 
     def environments(self, n: int, rng) -> list[Environment]:
         """``n`` environments from posterior draws of the impulse response, draw i on basis i mod (number of bases).

@@ -1,0 +1,84 @@
+"""The nonparametric stand-in of the kernel posterior (workflows/posterior_ensemble.py) and its coverage on a
+tiny simulated case (workflows/identification_choice.py).
+
+References: the stand-in's frequency responses against the z-transform of the same posterior draws summed
+term by term (and the basis continuation summed lag by lag far past the FIR window, not in closed form), and
+the true ‖T_zd‖∞ of the simulated case (only in the validation, never in the predictor).
+"""
+
+import numpy as np
+import pytest
+
+from identification_cases import random_env, sampled_response
+from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
+from retrofit_control.workflows.identification_choice import kernel_ensemble, summarize_validation, validation_case
+from strategies import make_case
+
+
+@pytest.fixture(scope="module")
+def records():
+    env = random_env(5, n=4, m=1, q=1, shift=0.5)
+    rng = np.random.default_rng(6)
+    w = rng.standard_normal((600, 1))
+    v = sampled_response(env, w, 0.1, "foh")
+    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    est = kernel_impulse_response(w, v, 0.1, n_lags=40, feedthrough=env.D)
+    ens = kernel_ensemble(w, v, 0.1, feedthrough=env.D, basis_orders=(4, 3), dc_constraint=None, estimate=est)
+    return env, est, ens
+
+
+def test_stand_in_is_the_z_transform_of_the_unprojected_draws(records):
+    env, est, ens = records
+    om = np.array([0.01, 0.3, 1.0, 4.0, 20.0])
+    si = ens.stand_in(3, 7, om)
+    H = est.sample_markov(3, 7)  # the same draws (same seed)
+    L, dt = est.n_lags, est.dt
+    hold = np.sinc(om * dt / 2 / np.pi) ** 2
+    assert si.responses.shape == (6, om.size, 1, 1)
+    bs = ens.bases[0]
+    M = np.hstack([np.linalg.matrix_power(bs.Ad, i) @ bs.Bd for i in range(L)])
+    for i, Hi in enumerate(H):
+        for f, w in enumerate(om):
+            z = np.exp(1j * w * dt)
+            ref = env.D + sum(Hi[k] * z ** (-k) for k in range(1, L + 1)) / hold[f]
+            np.testing.assert_allclose(si.responses[i, f], ref, rtol=1e-10, atol=1e-12)
+            # continued by the projection's own Markov parameters C Ad^(k-1) Bd, k > L (summed far out)
+            C = np.linalg.lstsq(M.T, np.concatenate([Hi[k] for k in range(1, L + 1)], axis=1).T, rcond=None)[0].T
+            X, tail = np.linalg.matrix_power(bs.Ad, L) @ bs.Bd, 0.0
+            for k in range(L + 1, 40 * L):
+                tail = tail + (C @ X) * z ** (-k)
+                X = bs.Ad @ X
+            np.testing.assert_allclose(si.responses[3 + i, f], ref + tail / hold[f], rtol=1e-6,
+                                       atol=1e-8 * np.abs(ref).max())  # fmt: skip
+    assert ens.stand_in(2, 0, om, tail=False).responses.shape[0] == 2
+
+
+@pytest.mark.slow
+def test_coverage_on_a_tiny_simulated_case():
+    """A 2-state environment, 200 s at 40 dB: the envelope contains both stand-ins' intervals, covers at least
+    what the ensemble alone covers, and misses the true ‖T_zd‖∞ of no candidate by more than 3 % (measured:
+    the candidates' intervals sit about 1 % above the truth, the bias of the sampled-data FIR, which neither
+    stand-in's spread contains; the no-control row is covered)."""
+
+    class _Net:
+        def __init__(self, G, E):
+            self.subsystem, self.environment = G, E
+
+    rng = np.random.default_rng(11)
+    c = None
+    while c is None:
+        c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
+    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
+                           fir_seconds=6.0, dc_constraint=None)  # fmt: skip
+    rows = [r for r in case["candidates"] if r["label"] != "none"]
+    assert rows
+    for r in rows:
+        assert r["low"] <= r["ensemble_low"] and r["high"] >= r["ensemble_high"]
+        assert r["low"] <= r["stand_in_low"] and r["high"] >= r["stand_in_high"]
+        miss = max(r["low"] - r["true_hinf"], r["true_hinf"] - r["high"], 0.0) / r["true_hinf"]
+        assert miss <= 0.03, r
+    none = next(r for r in case["candidates"] if r["label"] == "none")
+    assert none["covered"]
+    s = summarize_validation([case])
+    assert s["coverage_all_candidates"] >= s["coverage_all_candidates_ensemble"]
+    assert s["never_worse"]
