@@ -55,3 +55,12 @@ def test_cli_writes_the_report_and_refuses_bad_options(tmp_path, capsys):
     ctrl = tmp_path / "K.npz"
     ctrl.write_bytes(b"")
     assert main(["grid", "modes", "ieee68", "--generator", "13", "--controller", str(ctrl), "--out", str(ctrl)]) == 2
+
+
+def test_an_andes_idx_needs_a_case_read_by_andes():
+    from retrofit_control.errors import ConfigError
+    from retrofit_control.workflows.grid.modes import ModesConfig
+
+    with pytest.raises(ConfigError, match="needs a case read by ANDES"):
+        ModesConfig("ieee68", "idx:GENROU_2")
+    assert ModesConfig("case.xlsx", "idx:GENROU_2").generator == "idx:GENROU_2"

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ConfigError
+from retrofit_control.model.power.andes_case import is_andes_case
 from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_ORDER
 
 #: Least damped oscillatory modes listed per loop.
@@ -62,7 +63,7 @@ class ModesConfig:
     Raises
     ------
     ConfigError
-        ``n_modes`` is not an integer from 1 to 200, or a bad band.
+        ``n_modes`` is not an integer from 1 to 200, a bad band, or an ANDES idx with a GUILDA grid.
     """
 
     source: object = "ieee68"
@@ -77,6 +78,9 @@ class ModesConfig:
         n = self.n_modes
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= 200:
             raise ConfigError(f"--modes {n!r}: give how many modes to list, an integer from 1 to 200")
+        if isinstance(self.generator, str) and not is_andes_case(self.source):
+            raise ConfigError(f"--generator {self.generator} (an ANDES idx) needs a case read by ANDES (.raw, .xlsx, "
+                              f".json); {self.source} is a GUILDA grid: give the generator's bus number")  # fmt: skip
         object.__setattr__(self, "band_hz", check_band(self.band_hz))
 
 
