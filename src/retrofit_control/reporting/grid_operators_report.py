@@ -91,7 +91,7 @@ def n1_markdown(results: dict) -> list[str]:
         From :func:`~retrofit_control.workflows.grid.operators.grid_operators` (its ``n1`` and ``n1_summary``).
     """
     if "n1" not in results:
-        return ["## N−1 for the set", "", "Not run (`--no-n1`).", ""]
+        return ["## N−1 for the set", "", "Not run (`--no-n1`; for a case read by ANDES it is not available yet).", ""]
     s, rows = results["n1_summary"], results["n1"]
     held, std, comp = s["held"], s["standard"], s["compensation"]
     aside = ", ".join(f"{n} {k}" for k, n in s["set_aside"].items()) or "none"

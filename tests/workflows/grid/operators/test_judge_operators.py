@@ -45,7 +45,7 @@ def test_cli(tmp_path, capsys):
     assert main(["grid", "operators", "ieee68", "--generators", "13,16", "--no-n1", "--out", str(out)]) == 0
     data = json.loads((out / "results.json").read_text())
     assert data["buses"] == [13, 16] and "Every subset" in (out / "report.md").read_text()
-    assert "n1" not in data and "Not run (`--no-n1`)" in (out / "report.md").read_text()
+    assert "n1" not in data and "Not run (`--no-n1`" in (out / "report.md").read_text()
     for argv in (["--generators", "13"], ["--generators", "13,99"], ["--generators", "13,16", "--model", "bt0"]):
         assert main(["grid", "operators", "ieee68", *argv, "--out", str(tmp_path / "x")]) == 2
         assert not (tmp_path / "x").exists()
