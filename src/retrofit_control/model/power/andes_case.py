@@ -239,20 +239,23 @@ def _case_files(path, dyr) -> tuple[Path, list[Path]]:
     return path, files
 
 
-def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
-    """:func:`load_andes_grid`, with ``change(ss)`` applied to the set-up system before its power flow (a
-    contingency, ``what`` naming it in messages)."""
+def _system(path, dyr, change=None, what: str = "", before=None):
+    """The case read by ANDES, ``before(ss)`` applied before its setup (new devices: events), ``change(ss)`` after
+    it (a contingency, ``what`` naming it in messages), the power flow solved and ``TDS.init`` done."""
     andes = _import_andes()
     path, files = _case_files(path, dyr)
     kw = {"addfile": str(files[1])} if len(files) > 1 else {}
     where = f"{path}{what}"
     with _quiet():
         try:
-            ss = andes.load(str(path), setup=True, no_output=True, default_config=True, **kw)
+            ss = andes.load(str(path), setup=False, no_output=True, default_config=True, **kw)
         except Exception as exc:  # ANDES raises many kinds on a bad file
             raise InputFileError(f"{path}: ANDES cannot read this case ({type(exc).__name__}: {exc})") from exc
         if ss is None:
             raise InputFileError(f"{path}: ANDES cannot read this case (see its log); check the file format")
+        if before is not None:
+            before(ss)
+        ss.setup()
         if change is not None:
             change(ss)
         ss.PFlow.run()
@@ -261,6 +264,13 @@ def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
             err.reason = "no power flow solution"
             raise err
         ss.TDS.init()
+    return ss, path, files, where
+
+
+def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
+    """:func:`load_andes_grid`, with ``change(ss)`` applied to the set-up system before its power flow (a
+    contingency, ``what`` naming it in messages)."""
+    ss, path, files, where = _system(path, dyr, change, what)
     dae = ss.dae
     if dae.n == 0:
         raise DataError(f"{path}: the case has no dynamic model (no states); add its dynamic data (.dyr)")
@@ -513,3 +523,77 @@ __all__ = [
     "parameter_columns",
     "split_andes_generator",
 ]
+
+
+# ANDES's time-domain simulation with events, to be stepped with a controller outside it (model.power.andes_cosim)
+
+#: Timed-event models of the case switched off by :func:`load_andes_simulation` (the run's own events replace them).
+TIMED_EVENTS = ("Toggle", "Fault", "Alter")
+
+
+def load_andes_simulation(
+    case: str | os.PathLike | AndesCase,
+    *,
+    faults: Sequence = (),
+    steps: Sequence = (),
+    dyr: str | os.PathLike | None = None,
+    tstep: float = 0.01,
+) -> object:
+    """Load a case for ANDES's time-domain simulation with the given events, ready to be advanced
+    (:class:`~retrofit_control.model.power.andes_cosim.AndesStepper`).
+
+    As :func:`load_andes_grid` (the same files and refusals, power flow, ``TDS.init``), but the events are
+    added before ANDES's ``setup`` (the only time ANDES takes new devices): the case's own timed events
+    (:data:`TIMED_EVENTS`, e.g. the line trip at 2 s of Kundur's case) are switched off, each fault becomes a
+    ``Fault`` device (a shunt 1/(rf + j·xf) at its bus from ``t_fault`` to ``t_clear``) and each setpoint step
+    an ``Alter`` (the parameter raised by ``amount`` at ``t``).  ANDES's trapezoid at the fixed step ``tstep``
+    (shrunk where Newton does not converge), nothing stored.
+
+    Parameters
+    ----------
+    case : path-like or AndesCase
+        The case (as :func:`load_andes_grid`).
+    faults : sequence
+        Objects with ``bus``, ``t_fault``, ``t_clear``, ``xf``, ``rf``
+        (:class:`~retrofit_control.model.power.andes_cosim.AndesFault`).
+    steps : sequence
+        Objects with ``model``, ``idx``, ``name``, ``amount``, ``t``
+        (:class:`~retrofit_control.model.power.andes_cosim.SetpointStep`).
+    dyr : path-like, optional
+        The ``.dyr`` of a ``.raw`` case.
+    tstep : float
+        ANDES's integration step (s).
+
+    Returns
+    -------
+    andes.system.System
+        Set up, power flow solved, ``TDS.init()`` done (t = 0).
+
+    Raises
+    ------
+    ConfigError, InputFileError, DataError
+        As :func:`load_andes_grid`; a fault at a bus the case does not have (ConfigError).
+    """
+
+    def add_events(ss):
+        for name in TIMED_EVENTS:
+            mdl = ss.models[name]
+            for i in range(mdl.n):
+                mdl.u.v[i] = 0
+        buses = [str(b) for b in ss.Bus.idx.v]
+        for f in faults:
+            if str(f.bus) not in buses:
+                raise ConfigError(f"fault at bus {f.bus}: the case has no such bus; its buses are {', '.join(buses)}")
+            ss.add("Fault", {"bus": ss.Bus.idx.v[buses.index(str(f.bus))], "tf": float(f.t_fault),
+                             "tc": float(f.t_clear), "xf": float(f.xf), "rf": float(f.rf)})  # fmt: skip
+        for s in steps:
+            ss.add("Alter", {"model": s.model, "dev": s.idx, "src": s.name, "attr": "v", "method": "+",
+                             "amount": float(s.amount), "t": float(s.t)})  # fmt: skip
+
+    ss = _system(case, dyr, before=add_events)[0]
+    cfg = ss.TDS.config  # read when a run resumes (TDS.init_resume)
+    cfg.tstep, cfg.no_tqdm, cfg.save_every = float(tstep), 1, 0
+    return ss
+
+
+__all__ += ["TIMED_EVENTS", "load_andes_simulation"]
