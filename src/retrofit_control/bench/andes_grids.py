@@ -131,7 +131,7 @@ def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True
         ``input_d``, ``W_norm``, ``verdict`` (status) and ``verdict_reason``, ``seconds`` per step, ``floor_s``
         (the grid's eig), ``ratios`` (each step over its floor), and with a design ``design`` (controller states,
         ‖T_zd‖∞ with and without control, the retrofit loop's verdict and whether it was certified, its states and
-        ``loop_floor_s``).
+        ``loop_floor_s``; ``module_controller_states`` of K̂, ``controller_states`` of K).
     """
     from retrofit_control.analysis.closed_loop import closed_loop
     from retrofit_control.files.case import load_case
@@ -179,7 +179,8 @@ def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True
             sec["design"] = time.perf_counter() - t0
         ev = result.evaluation
         loop = closed_loop(result.case.subsystem, result.case.environment, result.controller)
-        row["design"] = {"controller_states": int(result.controller.lti.n_states), "loop_states": int(loop.A.shape[0]),
+        row["design"] = {"module_controller_states": int(result.module_controller.lti.n_states),
+                         "controller_states": int(result.controller.lti.n_states), "loop_states": int(loop.A.shape[0]),
                          "retrofit_hinf": float(ev.retrofit.hinf), "no_control_hinf": float(ev.no_control_hinf),
                          "retrofit_verdict": ev.retrofit.verdict.status if ev.retrofit.verdict is not None else None,
                          "retrofit_certified": bool(ev.retrofit.verdict is not None and ev.retrofit.verdict.certified),
@@ -266,14 +267,17 @@ def markdown_table(result: dict) -> str:
     -------
     str
     """
-    head = ("| case | states | machine | G / Ḡ | closure | B | pre-existing grid | design: K̂, ‖T_zd‖∞ retrofit (none), loop "
+    head = ("| case | states | machine | G / Ḡ | closure | B | pre-existing grid | design: K̂ / K states, ‖T_zd‖∞ retrofit "
+            "(none), loop "
             "| load / split / checks / verdict / export / design / contingency, s | the same over numpy eig |")
     lines = [head, "|" + "---|" * 10]
     for r in result["rows"]:
         s, q = r["seconds"], r["ratios"]
         d = r.get("design")
-        des = (f"{d['controller_states']} states, {d['retrofit_hinf']:.3g} ({d['no_control_hinf']:.3g}), "
-               f"{d['retrofit_verdict']}{' (certified)' if d['retrofit_certified'] else ''}" if d else "—")
+        des = (f"{d['module_controller_states']} / {d['controller_states']}, {d['retrofit_hinf']:.3g} "
+               f"({d['no_control_hinf']:.3g}), "
+               f"{d['retrofit_verdict']}{' (certified)' if d['retrofit_certified'] else ''}"
+               f"{'; W = 0: d does not reach G' if r['W_norm'] == 0 else ''}" if d else "—")
         keys = ("load", "split", "checks", "verdict", "export", "design", "contingency")
         secs = " / ".join(f"{s[k]:.2f}" if k in s else "—" for k in keys)
         rats = " / ".join(f"{q[k]:.3g}" if k in q else "—" for k in keys)
