@@ -120,7 +120,8 @@ def format_table(sweep: ContingencySweep) -> str:
     sweep : ContingencySweep
         The sweep to print.
     """
-    head = (f"{'contingency':<18} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10} "
+    width = max([18, *(len(r.name) for r in sweep.rows)])  # the 68-bus names fit 18; ANDES's branch idx may not
+    head = (f"{'contingency':<{width}} {'admissible':<10} {'retrofit':>10} {'simple':>10} {'no control':>10} "
             f"{'std retro':>10} {'std none':>10}  note")
     lines = [f"generator at bus {sweep.generator_bus}: ‖T_zd‖∞ per contingency (held operating point; std: standard "
              "N−1, re-solved power flow and G re-linearized, a check)", head, "-" * len(head)]  # fmt: skip
@@ -137,7 +138,7 @@ def format_table(sweep: ContingencySweep) -> str:
             if std is not None and std.reason:
                 note = (note + "; " if note else "") + f"std: {std.reason}"
         cols = f"{_fmt(r.retrofit):>10} {_fmt(r.simple):>10} {_fmt(r.none):>10} {scols}"
-        lines.append(f"{r.name:<18} {str(r.admissible):<10} {cols}  {note}")
+        lines.append(f"{r.name:<{width}} {str(r.admissible):<10} {cols}  {note}")
     lines.append("held: the generator's G with each contingency's Ḡ (Theorem 3.3: a retrofit loop unstable on an "
                  "admissible case fails); std: reported, not a failure")
     return "\n".join(lines)
