@@ -217,7 +217,7 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
 
 
 #: Colours and labels of the fault runs (``retrofit design`` on a case with ``[grid]``).
-FAULT_STYLE = {"none": ("k", "no control"), "retrofit": ("C0", "retrofit $K$"), "simple": ("C3", "simple")}
+FAULT_STYLE = {"none": ("0.55", "no control"), "retrofit": ("C0", "retrofit $K$"), "simple": ("C3", "simple")}
 
 
 def fault_figure(traces, path: str | Path) -> str:
@@ -247,13 +247,14 @@ def fault_figure(traces, path: str | Path) -> str:
         color, label = FAULT_STYLE[name]
         keep = r.t <= traces.window + 1e-9
         t = r.t[keep]
-        ax_w.plot(t, r.omega[keep, k], color=color, lw=1.0, label=label)
+        lw = 2.2 if name == "none" else 1.0  # no control wide and grey: a controlled run on it shows as a line on it
+        ax_w.plot(t, r.omega[keep, k], color=color, lw=lw, label=label)
         if name != "none":
             raw = r.u_raw if r.u_raw is not None else r.u
             ax_u.plot(t, raw[keep], color=color, lw=0.8, ls="--", label=f"{label}, raw")
             ax_u.plot(t, r.u[keep], color=color, lw=1.2, label=f"{label}, applied")
-        ax_e.plot(t, r.efd[keep, k], color=color, lw=1.0, label=label)
-        ax_v.plot(t, r.vabs[keep, k], color=color, lw=1.0, label=label)
+        ax_e.plot(t, r.efd[keep, k], color=color, lw=lw, label=label)
+        ax_v.plot(t, r.vabs[keep, k], color=color, lw=lw, label=label)
     if np.isfinite(traces.limit):
         for s in (-1.0, 1.0):
             ax_u.axhline(s * traces.limit, color="0.5", lw=0.6, ls=":")
@@ -265,8 +266,10 @@ def fault_figure(traces, path: str | Path) -> str:
     ax_e.set_ylabel(f"E_fd{bus} [pu]")
     ax_v.set_ylabel(f"abs(V{bus}) [pu]")
     ax_v.set_xlabel("time $t$ [s]")
+    rt = rep.get("ride_through")
+    hold = f", ride-through {rt['voltage']:g} p.u. + {rt['hold']:g} s" if rt else ""
     ax_w.set_title(f"fault at bus {rep['fault_bus']}, {rep['t_clear'] - rep['t_fault']:.2f} s, cleared by tripping "
-                   f"{rep['tripped']}; abs(u) ≤ {traces.limit:g} ({rep['interface']} v)", fontsize=9)  # fmt: skip
+                   f"{rep['tripped']}; abs(u) ≤ {traces.limit:g}{hold} ({rep['interface']} v)", fontsize=9)  # fmt: skip
     ax_w.legend(fontsize=7, loc="upper right")
     ax_u.legend(fontsize=7, loc="upper right", ncol=2)
     ax_v.set_xlim(max(0.0, rep["t_fault"] - 0.5), traces.window)
