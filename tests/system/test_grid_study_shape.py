@@ -52,6 +52,7 @@ def test_the_grid_study_judge_dispatches_every_stage():
 
     table = study_judge._JUDGES
     assert table[ContingencyTask] is judge_contingency and table[EventTask] is event_task
-    assert {t.__name__ for t in table} == {"GeneratorTask", "ContingencyTask", "FaultTask", "DurationTask", "EventTask"}
+    assert {t.__name__ for t in table} == {"GeneratorTask", "SplitTask", "ContingencyTask", "AndesContingencyTask",
+                                           "FaultTask", "DurationTask", "EventTask"}
     with pytest.raises(KeyError):
         study_judge.judge_task(object())

@@ -237,16 +237,21 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
     for n in names:
         if n in ("grid_errors.png", "grid_performance.png"):
             L += [f"![{n}]({n})", ""]
-    L += ["## N−1 contingencies", "", "Every single-branch outage and a 10 % load step at the largest load, generator "
-          "operating point held (only Ḡ changes). Inadmissible: islanding, no power flow, or an unstable "
-          "pre-existing grid.", "",
-          "| generator | cases | admissible | retrofit stable | simple stable | no control stable |",
-          "|---|---|---|---|---|---|"]  # fmt: skip
+    held = ("the nominal G with the contingency's Ḡ (the compensation that holds the generator's operating point is "
+            "in results.json, point_change)") if results.get("engine") == "ANDES" else (
+            "generator operating point held (only Ḡ changes)")  # fmt: skip
+    L += ["## N−1 contingencies", "", f"Every single-branch outage and a 10 % load step at the largest load, {held}: "
+          "Theorem 3.3's setting, where no retrofit loop can be unstable. Inadmissible: islanding, no power flow, or an "
+          "unstable pre-existing grid. Standard: the power flow re-solved and G re-linearized, the same controllers "
+          "(a check, not a guarantee).", "",
+          "| generator | cases | admissible | retrofit stable | simple stable | no control stable | standard judged "
+          "| standard retrofit stable |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for g in gens:
         s = g.get("n1_summary")
         if s:
+            std = f"{s.get('standard_judged', '—')} | {s.get('standard_retrofit_stable', '—')}"
             L.append(f"| {g['bus']} | {s['cases']} | {s['admissible']} | {s['retrofit_stable']} | {s['simple_stable']} | "
-                     f"{s['none_stable']} |")  # fmt: skip
+                     f"{s['none_stable']} | {std} |")  # fmt: skip
     L.append("")
     for bus in results["n1"]:
         if f"grid_n1_{bus}.png" in names:

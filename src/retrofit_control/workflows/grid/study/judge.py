@@ -22,7 +22,12 @@ from retrofit_control.model.power.linearize import split_at_generator
 from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
-from retrofit_control.workflows.grid.contingencies.judge import ContingencyTask, judge_contingency
+from retrofit_control.workflows.grid.contingencies.judge import (
+    AndesContingencyTask,
+    ContingencyTask,
+    judge_andes_contingency,
+    judge_contingency,
+)
 from retrofit_control.workflows.grid.events.judge import EventTask, event_task
 from retrofit_control.workflows.grid.study.config import (
     ERROR_MODELS,
@@ -355,7 +360,8 @@ def duration_run(task: DurationTask) -> bool:
 
 
 _JUDGES = {GeneratorTask: generator_task, SplitTask: split_task, ContingencyTask: judge_contingency,
-           FaultTask: fault_run, DurationTask: duration_run, EventTask: event_task}  # fmt: skip
+           AndesContingencyTask: judge_andes_contingency, FaultTask: fault_run, DurationTask: duration_run,
+           EventTask: event_task}  # fmt: skip
 
 
 def judge_task(task):
@@ -363,7 +369,7 @@ def judge_task(task):
 
     Parameters
     ----------
-    task : GeneratorTask, SplitTask, ContingencyTask, FaultTask, DurationTask or EventTask
+    task : GeneratorTask, SplitTask, ContingencyTask, AndesContingencyTask, FaultTask, DurationTask or EventTask
         One task of :func:`~retrofit_control.workflows.grid.study.tasks.tasks`.
 
     Returns

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import time
 
-from retrofit_control.model.power.andes_case import AndesGrid, is_andes_case, load_andes_grid
+from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, is_andes_case, load_andes_grid
 from retrofit_control.model.power.linearize import linearize, split_at_generator
-from retrofit_control.workflows.grid.contingencies.tasks import contingency_tasks
+from retrofit_control.workflows.grid.contingencies.tasks import andes_contingency_tasks, contingency_tasks
 from retrofit_control.workflows.grid.events.config import EventsConfig
 from retrofit_control.workflows.grid.events.judge import fault_scenarios, keeps_synchronism
 from retrofit_control.workflows.grid.events.results import results as events_results
@@ -63,20 +63,7 @@ def tasks(config: GridStudyConfig) -> Plan:
     top = [k for k in ranked if gens[k]["benefit"] > 0][:n_n1]
     t0 = time.perf_counter()
     per = {k: contingency_tasks(split_at_generator(ps, k), gens[k]["_controllers"]) for k in top}
-    flat = yield [t for k in top for t in per[k]]
-    n1 = {}
-    for k in top:
-        rows, flat = flat[: len(per[k])], flat[len(per[k]) :]
-        adm = [r for r in rows if r.admissible]
-        n1[k] = rows
-        gens[k]["n1_summary"] = {
-            "cases": len(rows),
-            "admissible": len(adm),
-            "retrofit_stable": sum(r.retrofit.stable for r in adm),
-            "simple_stable": sum(r.simple.stable for r in adm),
-            "simple_failures": sum(not r.simple.stable for r in adm),
-            "none_stable": sum(r.none.stable for r in adm),
-        }
+    n1 = yield from _n1_stage(gens, top, per)
     timing["n1_s"] = time.perf_counter() - t0
     fault, arrays = yield from _fault(config, ps, gens, top, n1)
     timing["fault_s"] = time.perf_counter() - t0 - timing["n1_s"]
@@ -123,9 +110,38 @@ def _andes_tasks(config: GridStudyConfig) -> Plan:
                             machine=f"{sp.machine.model} {sp.machine.idx}") for i, sp in enumerate(splits)]  # fmt: skip
     timing["generators_s"] = time.perf_counter() - t0
     ranked = sorted(range(len(gens)), key=lambda k: -gens[k]["benefit"])
+    top = [k for k in ranked if gens[k]["benefit"] > 0][: QUICK_N1_GENERATORS if config.quick else N1_GENERATORS]
+    t0 = time.perf_counter()
+    case = source if isinstance(source, AndesCase) else AndesCase(*grid.files[:2])
+    per = {k: andes_contingency_tasks(splits[k], case, gens[k]["_controllers"]) for k in top}
+    n1 = yield from _n1_stage(gens, top, per)
+    timing["n1_s"] = time.perf_counter() - t0
     timing["total_seconds"] = time.perf_counter() - t_start
-    return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": {}, "fault": None, "events": None,
+    return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": n1, "fault": None, "events": None,
             "timing": timing, "arrays": {}, "checks": checks, "engine": "ANDES"}  # fmt: skip
+
+
+def _n1_stage(gens: list, top: list, per: dict) -> Plan:
+    """The N−1 sweeps of the generators ``top`` (``per``: their contingency tasks) in one stage; each generator's
+    record gains ``n1_summary``; returns the rows per generator."""
+    flat = yield [t for k in top for t in per[k]]
+    n1 = {}
+    for k in top:
+        rows, flat = flat[: len(per[k])], flat[len(per[k]) :]
+        adm = [r for r in rows if r.admissible]
+        n1[k] = rows
+        gens[k]["n1_summary"] = {
+            "cases": len(rows),
+            "admissible": len(adm),
+            "retrofit_stable": sum(r.retrofit.stable for r in adm),
+            "simple_stable": sum(r.simple.stable for r in adm),
+            "simple_failures": sum(not r.simple.stable for r in adm),
+            "none_stable": sum(r.none.stable for r in adm),
+        }
+        std = [r.standard for r in rows if r.standard is not None and r.standard.retrofit is not None]
+        gens[k]["n1_summary"]["standard_judged"] = len(std)  # re-solved, G re-linearized, pre-existing grid stable
+        gens[k]["n1_summary"]["standard_retrofit_stable"] = sum(s.retrofit.stable for s in std)
+    return n1
 
 
 def _fault(config: GridStudyConfig, ps, gens: list, top: list, n1: dict) -> Plan:
