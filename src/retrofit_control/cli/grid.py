@@ -98,7 +98,8 @@ def register(subparsers) -> None:
     v.add_argument("--generators", type=int, nargs="+", metavar="BUS", help="generator bus numbers (default all)")
     v.add_argument("--events", nargs="+", metavar="EVENT", help="pm_step, pm_ramp, fault (default all three)")
     v.add_argument("--limits", type=float, nargs="+", metavar="U", help="limits on |u| in p.u. (default 0.1 0.05)")
-    v.add_argument("--figures-for", type=int, nargs="*", metavar="BUS", help="buses with figures (default 13 15)")
+    v.add_argument("--figures-for", type=int, nargs="*", metavar="BUS",
+                   help="buses with figures (default 13 15; a case read by ANDES: every machine run)")
 
     md = _study_verb(sub, "modes", "small-signal table: modes, damping, participation factors without and with control",
                      run_modes, jobs=1, figures="skip the figure")  # fmt: skip
@@ -390,6 +391,7 @@ def run_events(args: argparse.Namespace) -> int:
     """
     from retrofit_control.errors import ConfigError
     from retrofit_control.files.run_inputs import grid_inputs
+    from retrofit_control.model.power.andes_case import is_andes_case
     from retrofit_control.reporting.grid_events_report import GRID_EVENTS_FILES, write_events_files
     from retrofit_control.workflows.grid import events
     from retrofit_control.workflows.grid.events import EVENTS, LIMITS
@@ -401,6 +403,10 @@ def run_events(args: argparse.Namespace) -> int:
         raise ConfigError(f"--limits {' '.join(map(str, limits))}: give positive numbers in p.u., e.g. 0.1 0.05")
     evs = tuple(args.events) if args.events else EVENTS
     figs = (13, 15) if args.figures_for is None else tuple(args.figures_for)
+    if args.figures_for is None and is_andes_case(source):  # a case read by ANDES: every machine run
+        from retrofit_control.workflows.grid.events.andes import ALL_MACHINES
+
+        figs = (ALL_MACHINES,)
     parts = [f"retrofit grid events {_grid_words(args)} --out {args.out}"]
     if args.generators:
         parts.append("--generators " + " ".join(map(str, args.generators)))

@@ -48,11 +48,18 @@ def events_markdown(results: dict, *, heading: str = "##") -> list[str]:
     variants = {v["name"]: v for v in results["variants"]}
     limits = [str(x) for x in results["limits"]]
     nh = results["no_harm"]
+    if results.get("engine") == "ANDES":  # a case read by ANDES (workflows.grid.events.andes)
+        runs = (f"{results['pm_ramp_seconds']:g} s, not run here), where the controller should help; three-phase faults "
+                f"cleared after {results['fault_duration']:g} s without a trip, where it must do no harm. "
+                f"{results['t_end']:g} s of ANDES's own simulation of the case, the controller sampled every "
+                f"{1000 * results['sample_time']:g} ms (zero-order hold).")  # fmt: skip
+    else:
+        runs = (f"{results['pm_ramp_seconds']:g} s), where the controller should help; faults cleared by a trip, where it "
+                f"must do no harm. {results['t_end']:g} s of the nonlinear DAE. Ride-through: u = 0 while |V_k| < "
+                f"{results['ride_through_voltage']:g} p.u. and for the hold after it recovers.")  # fmt: skip
     L = [f"{h} Limits, ride-through and anti-windup: the machine's own disturbance and grid-side faults", "",
          f"ΔP_m events of {results['pm_fraction']:.0%} of the machine's P_m at t = {results['t_event']:g} s (the ramp over "
-         f"{results['pm_ramp_seconds']:g} s), where the controller should help; faults cleared by a trip, where it must do "
-         f"no harm. {results['t_end']:g} s of the nonlinear DAE. Ride-through: u = 0 while |V_k| < "
-         f"{results['ride_through_voltage']:g} p.u. and for the hold after it recovers. *No harm*: peak |Δω| of every "
+         f"{runs} *No harm*: peak |Δω| of every "
          f"machine ≤ {nh['peak_ratio']:g} × no control, |final Δω_k| and |δ_k drift| ≤ {nh['relative']:g} × no control "
          f"(+{nh['offset_abs']:g} p.u., +{nh['drift_abs']:g} rad). *Kept*: (no-control peak / peak) / (no-control peak / "
          "unlimited linear peak) of the same design.", ""]  # fmt: skip
@@ -131,18 +138,23 @@ def draw_event_figures(results: dict, folder, *, prefix: str = "grid_events") ->
     names: list[str] = []
     lim = str(results["limits"][0])
     labels = {v["name"]: v["label"] for v in results["variants"]}
+    andes = results.get("engine") == "ANDES"  # a case read by ANDES: its controllers, the unlimited retrofit one
+    shown = tuple(labels) if andes else FIGURE_VARIANTS
+    reference = "linear_retrofit" if andes else "linear_bt8"
     for g in results["generators"]:
         k = g["index"]
         for ev, rec in g["events"].items():
             curves = [("no control", _load(arrays, g["bus"], ev, "none"), "k", "-")]
             if ev != "fault":
-                curves.append(("linear BT 8, unlimited", _load(arrays, g["bus"], ev, "linear_bt8"), "0.6", "-"))
-            for vn, col in zip(FIGURE_VARIANTS, ("tab:red", "tab:blue", "tab:green"), strict=True):
+                curves.append((f"linear {'retrofit' if andes else 'BT 8'}, unlimited",
+                               _load(arrays, g["bus"], ev, reference), "0.6", "-"))  # fmt: skip
+            for vn, col in zip(shown, ("tab:red", "tab:blue", "tab:green"), strict=False):
                 tr = _load(arrays, g["bus"], ev, f"{vn}@{lim}")
                 if tr is None:  # the variant's run was the unclipped linear one
                     m = rec.get("runs", {}).get("variants", {}).get(vn, {}).get(lim, {})
                     if m.get("same_as_unclipped_run"):
-                        tr = _load(arrays, g["bus"], ev, "linear_grounded" if vn.startswith("grounded") else "linear_bt8")
+                        ref = f"linear_{vn}" if andes else "linear_grounded" if vn.startswith("grounded") else "linear_bt8"
+                        tr = _load(arrays, g["bus"], ev, ref)
                 curves.append((f"{labels.get(vn, vn)}, |u| ≤ {lim}", tr, col, "-"))
             curves = [c for c in curves if c[1] is not None]
             if len(curves) < 2:

@@ -284,7 +284,12 @@ def event_task(task: EventTask) -> dict:
     dict
         The generator's record of the event: its scenario, ``designs``, ``runs`` (``none``, ``linear`` per model,
         ``variants`` per variant and limit, of :func:`event_metrics`), ``certificates`` and, when kept, ``_arrays``.
+        A task of a case read by ANDES is judged by :func:`~retrofit_control.workflows.grid.events.andes.andes_event_task`.
     """
+    if not isinstance(task, EventTask):
+        from retrofit_control.workflows.grid.events.andes import andes_event_task
+
+        return andes_event_task(task)
     t_start = time.perf_counter()
     ps, k = task.system, task.generator
     grid = ps.grid

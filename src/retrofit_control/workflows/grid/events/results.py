@@ -94,6 +94,10 @@ def results(config: EventsConfig, value: tuple) -> dict:
     dict
         JSON-ready except ``"_arrays"`` (:func:`~retrofit_control.workflows.grid.events.run_events`).
     """
+    if isinstance(value[0], str):  # "andes": a case read by ANDES
+        from retrofit_control.workflows.grid.events.andes import andes_results
+
+        return andes_results(config, value)
     ps, chosen, done, t0 = value
     variants, limits, events = config.variants, config.limits, config.events
     gens: dict = {}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 from retrofit_control.errors import ConfigError
+from retrofit_control.model.power.andes_case import is_andes_case
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.workflows.grid.events.config import EventsConfig
 from retrofit_control.workflows.grid.events.judge import EventTask
@@ -24,7 +25,8 @@ def tasks(config: EventsConfig) -> Plan:
     -------
     generator
         One stage of :class:`~retrofit_control.workflows.grid.events.judge.EventTask`; returns ``(system, chosen
-        buses, the tasks' records, the start time)``.
+        buses, the tasks' records, the start time)``.  A case read by ANDES is planned by
+        :func:`~retrofit_control.workflows.grid.events.andes.andes_tasks`.
 
     Raises
     ------
@@ -33,6 +35,10 @@ def tasks(config: EventsConfig) -> Plan:
     """
     t0 = time.perf_counter()
     source = config.source
+    if is_andes_case(source):  # ANDES's own simulation with the controller in its loop (events.andes)
+        from retrofit_control.workflows.grid.events.andes import andes_tasks
+
+        return (yield from andes_tasks(config))
     ps = source if isinstance(source, PowerSystem) else nominal_system(source)
     grid = ps.grid
     buses = [grid.generator_bus_number(k) for k in range(grid.n_generators)]
