@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     fault = p.add_mutually_exclusive_group()
     fault.add_argument("--fault", action="store_true", default=None,
                        help="a case with [grid]: simulate the grid study's fault (fault.npz, report.json's fault) even "
-                       "with --no-figures (10-20 s)")
+                       "with --no-figures (about 15 s of CPU)")
     fault.add_argument("--no-fault", dest="fault", action="store_false",
                        help="a case with [grid]: skip the fault simulation (fault.png, fault.npz)")
     p.add_argument("--sample-time", metavar="TS",

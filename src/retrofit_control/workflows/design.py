@@ -360,7 +360,7 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
         The discretization (one of :data:`SAMPLED_METHODS`; default ``"tustin"``).
     fault : bool
         With ``[grid]`` on a GUILDA grid: simulate the grid study's fault with no control, K and the simple
-        controller (:func:`~retrofit_control.workflows.design_grid.fault_traces`, 10–20 s; ``retrofit design``
+        controller (:func:`~retrofit_control.workflows.design_grid.fault_traces`, about 15 s of CPU; ``retrofit design``
         does unless ``--no-figures`` or ``--no-fault``).  False: ``report.json``'s ``fault`` says how to get it.
         A case read by ANDES gets a note either way.
 
