@@ -43,6 +43,15 @@ def test_no_retrofit_loop_is_unstable_and_the_grid_modes_are_kept(study):
         assert head["preexisting_eigs_kept"] <= 1e-6  # the cascade keeps every pre-existing eigenvalue
 
 
+def test_held_n1_cases_keep_every_retrofit_loop_stable(study):
+    # the held variant (nominal G, the contingency's Ḡ) is Theorem 3.3's setting
+    assert study["n1"], "the generators with a benefit get an N−1 sweep"
+    for rows in study["n1"].values():
+        adm = [r for r in rows if r["admissible"]]
+        assert adm and all(r["retrofit"]["stable"] for r in adm)
+        assert all(r["reason"] for r in rows if not r["admissible"])  # each case set aside says why
+
+
 def test_preexisting_modes_are_those_of_andes_own_state_matrix(kundur, study):
     # independent: ANDES's EIG.calc_As on the states kept here
     ref = inter_area_modes(np.linalg.eigvals(andes_state_matrix(kundur)), n=5)
