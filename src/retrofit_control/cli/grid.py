@@ -336,8 +336,8 @@ def run_contingencies(args: argparse.Namespace) -> int:
         )
     print(format_table(sweep))
     s = sweep.summary()
-    print(
     std = s["standard"]
+    print(
         f"{s['admissible']} admissible environments of {s['cases']} ({s['inadmissible']} inadmissible); retrofit stable "
         f"in {s['retrofit_stable']}, simple in {s['simple_stable']}; standard N-1 (reported, not a failure): retrofit "
         f"stable in {std['retrofit']['stable']} of {std['preexisting_stable']}; {time.perf_counter() - t0:.1f} s"
