@@ -25,10 +25,14 @@
 5. :func:`~retrofit_control.analysis.prediction.choose_model` → a JSON-ready dict.
 
 What the ensemble captures: with the truth Ḡ, the retrofit loop's ‖T_zd‖∞ depends on Ḡ only through the
-cascade's second block ž (Theorem 3.2): the model error Δ = Ḡ − Ḡ_apx.  The interval's width is that of the
-posterior of Δ for the candidate's fixed Ḡ_apx.  What it does not capture: the uncertainty of the poles
-(they are those of the posterior mean), the part of the truth outside the basis, and the errors-in-variables
-bias of regressing v on a noisy w (small at 40 dB, not at 20 dB).
+cascade's second block ž (Theorem 3.2): the model error Δ = Ḡ − Ḡ_apx.  The ensemble's spread is that of the
+posterior of Δ on the bases (poles of the posterior mean), so it leaves out the pole uncertainty and the part
+of the truth outside the bases.  The model-error term (``stand_in=True``): the FIR posterior draws themselves,
+not projected (:meth:`~.KernelEnsemble.stand_in`), predict every candidate too, by the loop's linear
+fractional transformation on a frequency grid, and the intervals are the envelope of both
+(:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`).  Neither captures the
+errors-in-variables bias of regressing v on a noisy w (small at 40 dB, not at 20 dB) or a slow mode beyond
+the FIR window that the bases do not have.
 
 :func:`validate_choice` runs the same on simulated data where the truth is known (the paper network and
 IEEE 68-bus splits) and reports, per case, the predicted interval of the chosen candidate against its
