@@ -156,7 +156,7 @@ class ModalCache:
         A : numpy.ndarray
             The matrix.
         compute : callable
-            The decomposition, called on a C-contiguous copy-free view of ``A``.
+            The decomposition, called on ``A`` made C-contiguous (the same values).
 
         Returns
         -------
