@@ -57,10 +57,10 @@ def test_a_case_without_grid_has_no_fault_key(tmp_path):
     assert result.fault is None and "fault" not in result.report()
 
 
-def test_an_andes_case_gets_the_note_of_grid_events(tmp_path):
+def test_an_andes_case_without_the_simulation_gets_the_note_of_grid_events(tmp_path):
     (tmp_path / "kundur.xlsx").write_text("")
     case = load_case(_example_case(tmp_path, '[grid]\nsource = "kundur.xlsx"\ngenerator = 1\n'))
-    result = design_case(case, fault=True)  # nothing is loaded or simulated
+    result = design_case(case)  # without fault=True nothing is loaded or simulated
     out = write_design(result, tmp_path / "d", figures=False)
     rep = json.loads((out / "report.json").read_text())
     assert rep["fault"]["simulated"] is False and rep["fault"]["note"] == ANDES_NOTE

@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     fault = p.add_mutually_exclusive_group()
     fault.add_argument("--fault", action="store_true", default=None,
                        help="a case with [grid]: simulate the grid study's fault (fault.npz, report.json's fault) even "
-                       "with --no-figures (about 15 s of CPU)")
+                       "with --no-figures (about 15 s of CPU); a case read by ANDES only with --fault (minutes)")
     fault.add_argument("--no-fault", dest="fault", action="store_false",
                        help="a case with [grid]: skip the fault simulation (fault.png, fault.npz)")
     p.add_argument("--sample-time", metavar="TS",
@@ -92,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     check_output_dir(args.out, DESIGN_FILES, label=label, inputs=inputs)  # before the design: refused at once
     case = load_case(args.case)
     simulate = (not args.no_figures) if getattr(args, "fault", None) is None else bool(args.fault)
+    if case.grid is not None and case.grid.kind == "andes" and args.fault is not True:
+        simulate = False  # ANDES's own simulation takes minutes: only when asked for
     result = design_case(case, sample_time=sample_time, sample_method=args.sample_method or "tustin", fault=simulate)
     out = write_design(result, Path(args.out), figures=not args.no_figures, label=label)
     r = result.report()
@@ -141,7 +143,7 @@ def _print_fault(fl: dict) -> None:
         return
     runs = fl["runs"]
     peaks = ", ".join(f"{n} {_num(m.get('peak_omega_k'))}" if "failed" not in m else f"{n} failed" for n, m in runs.items())
-    print(f"fault at bus {fl['fault_bus']} (trip {fl['tripped']}, abs(u) ≤ {fl['limit']:g}): peak "
+    print(f"fault at bus {fl['fault_bus']} (trip {fl['tripped'] or 'none'}, abs(u) ≤ {fl['limit']:g}): peak "
           f"abs(Δω{fl['generator_bus']}) {peaks}; retrofit {'no harm' if fl['no_harm'] else 'HARM'} against no "
           "control")  # fmt: skip
 

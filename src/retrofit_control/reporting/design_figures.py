@@ -268,11 +268,12 @@ def fault_figure(traces, path: str | Path) -> str:
     ax_v.set_xlabel("time $t$ [s]")
     rt = rep.get("ride_through")
     hold = f", ride-through {rt['voltage']:g} p.u. + {rt['hold']:g} s" if rt else ""
-    ax_w.set_title(f"fault at bus {rep['fault_bus']}, {rep['t_clear'] - rep['t_fault']:.2f} s, cleared by tripping "
-                   f"{rep['tripped']}; abs(u) ≤ {traces.limit:g}{hold} ({rep['interface']} v)", fontsize=9)  # fmt: skip
+    cleared = f"cleared by tripping {rep['tripped']}" if rep["tripped"] else "cleared without a trip"
+    ax_w.set_title(f"fault at bus {rep['fault_bus']}, {rep['t_clear'] - rep['t_fault']:.2f} s, {cleared}; "
+                   f"abs(u) ≤ {traces.limit:g}{hold} ({rep['interface']} v)", fontsize=9)  # fmt: skip
     ax_w.legend(fontsize=7, loc="upper right")
     ax_u.legend(fontsize=7, loc="upper right", ncol=2)
     ax_v.set_xlim(max(0.0, rep["t_fault"] - 0.5), traces.window)
     fig.tight_layout()
     save_figure(fig, path.parent, path.name)
-    return f"generator {bus}, fault at bus {rep['fault_bus']} cleared by tripping {rep['tripped']}"
+    return f"generator {bus}, fault at bus {rep['fault_bus']} {cleared}"

@@ -144,9 +144,11 @@ def _fault_lines(f: dict | None, figure: str | None) -> list[str]:
     rt = f.get("ride_through")
     lines = [
         *head,
-        f"`[grid]` {f['grid']}, generator {f['generator_bus']}: the fault of `retrofit grid study` — bus "
-        f"{f['fault_bus']} from {f['t_fault']:g} s to {f['t_clear']:g} s, cleared by tripping {f['tripped']}, "
-        f"{f['t_end']:g} s of the nonlinear grid — with abs(u) ≤ {f['limit']:g} p.u. ({f['limit_from']}), "
+        f"`[grid]` {f['grid']}, generator {f['generator_bus']}: the fault of `retrofit grid study`/`events` — bus "
+        f"{f['fault_bus']} from {f['t_fault']:g} s to {f['t_clear']:g} s, "
+        + (f"cleared by tripping {f['tripped']}, " if f["tripped"] else "cleared without a trip, ")
+        + f"{f['t_end']:g} s of the nonlinear grid" + (f" ({f['engine']})" if f.get("engine") else "")
+        + f" — with abs(u) ≤ {f['limit']:g} p.u. ({f['limit_from']}), "
         f"anti-windup {f['anti_windup']}"
         + (f", ride-through below {rt['voltage']:g} p.u. and {rt['hold']:g} s after" if rt else "")
         + f", {f['interface']} interface. The simple controller is clipped at the same limit. "

@@ -361,8 +361,9 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
     fault : bool
         With ``[grid]`` on a GUILDA grid: simulate the grid study's fault with no control, K and the simple
         controller (:func:`~retrofit_control.workflows.design_grid.fault_traces`, about 15 s of CPU; ``retrofit design``
-        does unless ``--no-figures`` or ``--no-fault``).  False: ``report.json``'s ``fault`` says how to get it.
-        A case read by ANDES gets a note either way.
+        does unless ``--no-figures`` or ``--no-fault``); a case read by ANDES: ANDES's own simulation with the
+        controller in its loop (minutes; ``retrofit design`` only with ``--fault``).  False: ``report.json``'s
+        ``fault`` says how to get it.
 
     Returns
     -------
@@ -445,7 +446,7 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
     if case.grid is not None:
         from retrofit_control.workflows.design_grid import fault_traces, not_simulated  # heavy: the grid studies
 
-        traces = fault_traces(case, K, S, saturated) if fault or case.grid.kind == "andes" else not_simulated(case)
+        traces = fault_traces(case, K, S, saturated) if fault else not_simulated(case)
     return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated, Kd, sampled,
                         traces)  # fmt: skip
 

@@ -21,9 +21,12 @@ drift of δ_k, time saturated or held, "no harm" against no control within
 :data:`~retrofit_control.workflows.grid.events.NO_HARM`) plus ∫Δω_k² dt over the run, whether the limit was hit
 (``limit_hit``: the command clipped while not held by the ride-through; ``time_clipped``), and the settling time
 (the last time abs(Δω_k − Δω_k(end)) exceeds :data:`SETTLED` of its peak, as the impulse figure measures it).
-A case read by ANDES gets a note instead: its fault traces come from ``retrofit grid events``.  Nothing is
-written here (:func:`retrofit_control.reporting.design_report.write_design` writes ``fault.npz`` and
-``fault.png``).
+A case read by ANDES runs the fault of ``retrofit grid events`` on ANDES's own simulation instead
+(:mod:`retrofit_control.model.power.andes_cosim`: the strongest neighbour bus, then the next and the machine's
+own, cleared after 0.1 s without a trip; K and the simple controller discretized by Tustin at 10 ms and clipped
+at the limit, the ``[actuator]``'s anti-windup and ride-through not run; minutes, so ``retrofit design`` runs it
+only with ``--fault``; without it the report points to ``retrofit grid events``).  Nothing is written here
+(:func:`retrofit_control.reporting.design_report.write_design` writes ``fault.npz`` and ``fault.png``).
 """
 
 from __future__ import annotations
@@ -50,9 +53,9 @@ FAULT_RUNS = ("none", "retrofit", "simple")
 SETTLED = 0.02
 #: Largest relative difference between the case's G and the split of ``[grid]`` (the same export gives ~1e-15).
 SPLIT_TOL = 1e-8
-#: What a case read by ANDES gets in ``report.json``'s ``fault``.
-ANDES_NOTE = ("fault traces of cases read by ANDES come from retrofit grid events (the nonlinear runs here are "
-              "written for the package's own grid engine)")  # fmt: skip
+#: What a case read by ANDES gets in ``report.json``'s ``fault`` without ``--fault``.
+ANDES_NOTE = ("fault traces of cases read by ANDES come from retrofit grid events, or from retrofit design --fault "
+              "(ANDES's own simulation with the controller every 10 ms: minutes)")  # fmt: skip
 
 #: What a GUILDA ``[grid]`` case designed without the simulation gets.
 NOT_SIMULATED = ("not simulated: retrofit design simulates the fault unless --no-figures (without --fault) or "
@@ -158,10 +161,10 @@ def settling_time(r: FaultResponse, k: int, t_from: float) -> float:
     return float(r.t[above[-1]]) if above.size else float(t_from)
 
 
-def _run_metrics(r: FaultResponse, k: int, none: dict | None, limit: float, t_fault: float, grid) -> dict:
+def _run_metrics(r: FaultResponse, k: int, none: dict | None, limit: float, t_fault: float, names) -> dict:
     m = event_metrics(r, k, none)
     if "worst_machine" in m:
-        m["worst_machine_bus"] = grid.generator_bus_number(m["worst_machine"])
+        m["worst_machine_bus"] = names[m["worst_machine"]]
     dt = float(r.t[1] - r.t[0])
     m["energy_omega_k"] = float(np.sum(r.omega[:, k] ** 2) * dt)
     m["settling_time"] = settling_time(r, k, t_fault)
@@ -209,7 +212,7 @@ def fault_traces(
                           "was split from (retrofit grid export writes it)")  # fmt: skip
     base = {"grid": spec.source, "generator_bus": spec.generator}
     if spec.kind == "andes":
-        return FaultTraces(report={**base, "simulated": False, "note": ANDES_NOTE}, bus=spec.generator)
+        return _andes_traces(case, controller, simple, saturated, base)
     ps = nominal_system(spec.source)
     grid = ps.grid
     k = generator_index(grid, int(spec.generator))
@@ -227,40 +230,105 @@ def fault_traces(
     else:
         limit, limit_from = FAULT_U_LIMIT, "the grid study's limit (no [actuator])"
         ctrl, kw = controller.lti, {"u_limit": FAULT_U_LIMIT}
+    buses = [grid.generator_bus_number(j) for j in range(grid.n_generators)]
     runs: dict = {"none": r0}
-    metrics: dict = {"none": _run_metrics(r0, k, None, limit, sc.t_fault, grid)}
+    metrics: dict = {"none": _run_metrics(r0, k, None, limit, sc.t_fault, buses)}
     for name, c, extra in (("retrofit", ctrl, kw), ("simple", simple.lti, {"u_limit": limit})):
         r = _simulate(ps, sc, controller=c, generator=k, y_states=split.y_states, interface=interface, **extra)
         if isinstance(r, str):
             metrics[name] = {"failed": r}
             continue
         runs[name] = r
-        metrics[name] = _run_metrics(r, k, metrics["none"], limit, sc.t_fault, grid)
+        metrics[name] = _run_metrics(r, k, metrics["none"], limit, sc.t_fault, buses)
+    report = {**base, "simulated": True, "fault_bus": int(grid.bus_numbers[sc.bus]), "tripped": grid.branch_label(sc.trip),
+              "rejected_trips": rejected, "t_fault": sc.t_fault, "t_clear": sc.t_clear, "t_end": sc.t_end}  # fmt: skip
+    rt = saturated.ride_through if saturated is not None else None
+    return _traces(report, runs, metrics, k, spec.generator, limit,
+                   saturated.anti_windup if saturated is not None else "none",
+                   {"voltage": rt.voltage, "hold": rt.hold} if rt is not None else None, interface, sc, limit_from)
+
+
+def _traces(report: dict, runs: dict, metrics: dict, k: int, bus, limit: float, anti_windup: str, ride_through,
+            interface: str, sc, limit_from: str) -> FaultTraces:  # fmt: skip
+    """The :class:`FaultTraces` of finished runs: the report's settings, the verdict and the figure's window."""
     last = max(m["settling_time"] for m in metrics.values() if "settling_time" in m)
     window = float(min(sc.t_end, max(sc.t_fault + 1.5 * (last - sc.t_fault), sc.t_clear + 1.0)))
-    retro = metrics["retrofit"]
     report = {
-        **base,
-        "simulated": True,
-        "fault_bus": int(grid.bus_numbers[sc.bus]),
-        "tripped": grid.branch_label(sc.trip),
-        "rejected_trips": rejected,
-        "t_fault": sc.t_fault,
-        "t_clear": sc.t_clear,
-        "t_end": sc.t_end,
+        **report,
         "limit": limit,
         "limit_from": limit_from,
-        "anti_windup": saturated.anti_windup if saturated is not None else "none",
-        "ride_through": ({"voltage": saturated.ride_through.voltage, "hold": saturated.ride_through.hold}
-                         if saturated is not None and saturated.ride_through is not None else None),  # fmt: skip
+        "anti_windup": anti_windup,
+        "ride_through": ride_through,
         "interface": interface,
         "no_harm_tolerances": dict(NO_HARM),
-        "no_harm": bool(retro.get("no_harm", False)),
+        "no_harm": bool(metrics["retrofit"].get("no_harm", False)),
         "window": window,
         "file": "fault.npz",
         "runs": metrics,
     }
-    return FaultTraces(report=report, runs=runs, generator=k, bus=spec.generator, limit=limit, window=window)
+    return FaultTraces(report=report, runs=runs, generator=k, bus=bus, limit=limit, window=window)
+
+
+#: End of the co-simulations of a case read by ANDES (s; the events' run length).
+ANDES_FAULT_T_END = 20.0
+
+
+def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> FaultTraces:
+    """The fault of ``retrofit grid events`` on a case read by ANDES (its strongest neighbour bus, then the next and
+    the machine's own, cleared after 0.1 s), ANDES's own simulation with K and the simple controller discretized
+    by Tustin at 10 ms, clipped at the limit (anti-windup and ride-through are not run here)."""
+    from retrofit_control.model.power.andes_cosim import AndesFault, andes_stepper, cosimulate, measurement_map
+    from retrofit_control.model.power.andes_reduction import AndesCase
+    from retrofit_control.synthesis.sampled import discretize_controller
+    from retrofit_control.workflows.grid.andes import andes_split
+    from retrofit_control.workflows.grid.events.andes import FAULT_DURATION, SAMPLE_TIME, _neighbours, _response
+    from retrofit_control.workflows.grid.events.config import T_EVENT
+
+    spec = case.grid
+    source = AndesCase(spec.source, spec.dyr)
+    split, _ = andes_split(source, spec.generator)
+    check_split(case, split)
+    cmap = measurement_map(split)
+    k = cmap.controlled
+    n_m = cmap.matrix.shape[0]
+    limit = float(saturated.limit[0]) if saturated is not None else FAULT_U_LIMIT
+    mats = {name: discretize_controller(c, SAMPLE_TIME).lti for name, c in (("retrofit", controller), ("simple", simple))}
+    zero = (np.zeros((0, 0)), np.zeros((0, n_m)), np.zeros((1, 0)), np.zeros((1, n_m)))
+
+    def run(stepper, L, lim):
+        stepper.restart()
+        ABCD = zero if L is None else (L.A, L.B, L.C, L.D)
+        r = cosimulate(stepper, cmap, *ABCD, h=SAMPLE_TIME, t_end=ANDES_FAULT_T_END, limit=lim)
+        return r.failed if r.failed else _response(r, lim)
+
+    bus = split.machine.bus
+    rejected, stepper, r0, sc = [], None, None, None
+    for fb in (*_neighbours(split.grid, bus), str(bus)):
+        sc = FaultScenario(bus=-1, trip=-1, t_fault=T_EVENT, t_clear=T_EVENT + FAULT_DURATION, t_end=ANDES_FAULT_T_END)
+        stepper = andes_stepper(source, faults=[AndesFault(fb, sc.t_fault, sc.t_clear)], tstep=SAMPLE_TIME)
+        r0 = run(stepper, None, np.inf)
+        if not isinstance(r0, str):
+            break
+        rejected.append({"bus": fb, "reason": r0})
+    if isinstance(r0, str):
+        return FaultTraces(report={**base, "simulated": False, "rejected_fault_buses": rejected,
+                                   "note": "no fault bus after which the uncontrolled run reaches the end"},
+                           generator=k, bus=spec.generator)  # fmt: skip
+    names = [f"{m[0]} {m[1]}" for m in cmap.machines]
+    runs: dict = {"none": r0}
+    metrics: dict = {"none": _run_metrics(r0, k, None, limit, sc.t_fault, names)}
+    for name in ("retrofit", "simple"):
+        r = run(stepper, mats[name], limit)
+        if isinstance(r, str):
+            metrics[name] = {"failed": r}
+            continue
+        runs[name] = r
+        metrics[name] = _run_metrics(r, k, metrics["none"], limit, sc.t_fault, names)
+    report = {**base, "simulated": True, "engine": "ANDES (co-simulation every 10 ms, Tustin)", "fault_bus": fb,
+              "tripped": None, "rejected_fault_buses": rejected,
+              "t_fault": sc.t_fault, "t_clear": sc.t_clear, "t_end": sc.t_end}  # fmt: skip
+    return _traces(report, runs, metrics, k, spec.generator, limit, "none (not run on ANDES)", None, "polar", sc,
+                   "[actuator] limit" if saturated is not None else "the grid study's limit (no [actuator])")
 
 
 def not_simulated(case: Case) -> FaultTraces:
@@ -272,8 +340,9 @@ def not_simulated(case: Case) -> FaultTraces:
         A case with ``[grid]``.
     """
     g = case.grid
-    return FaultTraces(report={"grid": g.source, "generator_bus": g.generator, "simulated": False,
-                               "note": NOT_SIMULATED}, bus=g.generator)  # fmt: skip
+    note = ANDES_NOTE if g.kind == "andes" else NOT_SIMULATED
+    return FaultTraces(report={"grid": g.source, "generator_bus": g.generator, "simulated": False, "note": note},
+                       bus=g.generator)  # fmt: skip
 
 
 def _simulate(ps, sc: FaultScenario, **kw):
