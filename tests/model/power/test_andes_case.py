@@ -153,3 +153,16 @@ def test_export_then_design_round_trip_on_kundur(tmp_path):
     ev = report["evaluation"]
     assert ev["retrofit"]["stable"] and ev["retrofit"]["bounds_hold"]
     assert ev["retrofit"]["hinf"] < ev["no_control_hinf"]
+
+
+def test_d_is_a_setpoint_that_reaches_the_equations(ieee14):
+    """IEEE 14's IEEEG1 governors read paux0, not pref0: d must move the machine (W ≠ 0), and its column must be
+    the nonlinear finite difference of ANDES's equations."""
+    for m in ieee14.machines:
+        if m.exciter is None:
+            continue
+        split = ac.split_andes_generator(ieee14, m)
+        assert np.abs(split.subsystem.W).max() > 0, m.idx
+        if split.inputs["d"][0] == "IEEEG1":
+            assert split.inputs["d"][2] == "paux0"
+            assert ac.input_check(split, "d") <= 1e-6

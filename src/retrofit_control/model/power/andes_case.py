@@ -358,17 +358,16 @@ def _algebraic_rows(grid: AndesGrid, f: np.ndarray, g: np.ndarray) -> np.ndarray
     return out
 
 
-def _setpoint(ss, machine: Machine, kind: str):
-    """(model, idx, parameter) of the setpoint that u (``"vref"``) or d (``"pref"``) perturbs."""
+def _setpoint(grid: AndesGrid, machine: Machine, kind: str):
+    """(model, idx, parameter) of the setpoint that u (``"vref"``: the exciter's) or d (``"pref"``: the governor's
+    ``pref``, then its ``paux``, then the machine's ``tm0``) perturbs: the first that reaches an equation (IEEEG1 reads
+    ``paux0`` but not ``pref0``), or the first found when none does (then d has a zero column)."""
+    keys = ("vref",) if kind == "vref" else ("pref", "paux")
     order = [machine.exciter] if kind == "vref" else [machine.governor, (machine.model, machine.idx)]
-    for dev in order:
-        if dev is None:
-            continue
-        sp = getattr(ss.models[dev[0]], "_setpoints", {})
-        if kind in sp:
-            return (dev[0], dev[1], sp[kind])
-    return None
-
+    found = [(d[0], d[1], sp[k]) for d in order if d is not None
+             for sp in [getattr(grid.system.models[d[0]], "_setpoints", {})] for k in keys if k in sp]  # fmt: skip
+    live = (c for c in found if any(np.any(col != 0) for col in parameter_columns(grid, *c)))
+    return next(live, found[0] if found else None)
 
 
 def split_andes_generator(
@@ -381,8 +380,9 @@ def split_andes_generator(
 ) -> AndesSplit:
     """Split the ANDES grid at one machine into G and Ḡ (eqs. timesys and envsys; :mod:`.andes_split`).
 
-    The machine's setpoints (u: the exciter's ``vref``, d: the governor's ``pref`` or the machine's ``tm0``) are
-    looked up in the ANDES case and their columns taken by :func:`parameter_columns`; the split itself is
+    The machine's setpoints (u: the exciter's ``vref``, d: the governor's ``pref``, or its ``paux`` where ``pref``
+    reaches no equation, or the machine's ``tm0``: ``_setpoint``) are looked up in the ANDES case and their columns
+    taken by :func:`parameter_columns`; the split itself is
     :func:`~retrofit_control.model.power.andes_split.split_jacobians`.
 
     Parameters
@@ -412,7 +412,7 @@ def split_andes_generator(
     """
     mach = generator if isinstance(generator, Machine) else resolve_generator(grid.machines, generator)
     ss = grid.system
-    u_sp, d_sp = _setpoint(ss, mach, "vref"), _setpoint(ss, mach, "pref")
+    u_sp, d_sp = _setpoint(grid, mach, "vref"), _setpoint(grid, mach, "pref")
     if mach.exciter is None or u_sp is None:
         raise ConfigError(f"--generator: the machine {mach.idx} ({mach.model}) at bus {mach.bus} has no exciter, so no "
                           "input u to retrofit; choose a machine with an exciter")  # fmt: skip
