@@ -82,3 +82,15 @@ def test_coverage_on_a_tiny_simulated_case():
     s = summarize_validation([case])
     assert s["coverage_all_candidates"] >= s["coverage_all_candidates_ensemble"]
     assert s["never_worse"]
+
+
+def test_without_a_basis_the_stand_in_is_the_truncated_fir(records):
+    from retrofit_control.workflows.posterior_ensemble import KernelEnsemble
+
+    env, est, ens = records
+    bare = KernelEnsemble(estimate=est, bases=(), feedthrough=ens.feedthrough, dc_constraint=None, dc_test={},
+                          tried=[])  # fmt: skip
+    om = np.array([0.1, 1.0])
+    a, b = bare.stand_in(3, 4, om), ens.stand_in(3, 4, om, tail=False)
+    assert a.responses.shape[0] == 3
+    np.testing.assert_array_equal(a.responses, b.responses)

@@ -193,14 +193,15 @@ class KernelEnsemble:
         Parameters
         ----------
         n : int
-            Number of posterior draws (``2 n`` responses with ``tail``).
+            Number of posterior draws (``2 n`` responses with ``tail``, when the largest basis gives a
+            convergent continuation: its discrete poles inside the unit circle).
         rng : numpy.random.Generator or int
             Source of the draws.
         omegas : array_like, optional
             Frequencies (rad/s); default
             :func:`~retrofit_control.analysis.ensemble_table.frequency_grid` of the record's dt.
         tail : bool
-            Add the basis-continued copy of every draw.
+            Add the basis-continued copy of every draw (skipped without a basis or a convergent one).
 
         Returns
         -------
@@ -216,8 +217,8 @@ class KernelEnsemble:
         dyn = np.einsum("fl,nlqm->nfqm", zk, H[:, 1:]) / hold[None, :, None, None]
         base = self.feedthrough[None, None].astype(complex) + dyn
         parts, what = [base], "truncated at the last lag"
-        bs = self.bases[0]
-        if tail and np.max(np.abs(np.linalg.eigvals(bs.Ad))) < 1.0:  # a convergent continuation only
+        bs = self.bases[0] if self.bases else None
+        if tail and bs is not None and np.max(np.abs(np.linalg.eigvals(bs.Ad))) < 1.0:  # a convergent continuation
             r = bs.Ad.shape[0]
             z = np.exp(1j * om * dt)
             res = np.linalg.solve(z[:, None, None] * np.eye(r)[None] - bs.Ad[None],
