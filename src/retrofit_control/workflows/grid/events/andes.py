@@ -7,8 +7,9 @@ Per machine (``--generators BUS ...``; default the first machine with an exciter
 * **the designs**: the split of :func:`~retrofit_control.workflows.grid.andes.andes_split` (checked), balanced
   truncation of order 8 and H∞ with α (0.05), as ``retrofit grid export`` writes the case; the retrofit
   controller and the simple controller of the same K̂, discretized at :data:`SAMPLE_TIME` by Tustin
-  (:func:`~retrofit_control.synthesis.sampled.discretize_controller`; the sampled-data loop judged by
-  :func:`~retrofit_control.analysis.sampled.sampled_verdict`);
+  (:func:`~retrofit_control.synthesis.sampled.discretize_controller`; recorded with each design: the sampled-data
+  loop's verdict, :func:`~retrofit_control.analysis.sampled.sampled_verdict`, and the peak Δω_k of the linear loop
+  under the ``pm_step``, :func:`~retrofit_control.model.power.andes_cosim.linear_samples`);
 * **events**: ``pm_step``, a step of d (the governor's ``pref0``, or the machine's ``tm0``) of
   :data:`~retrofit_control.workflows.grid.events.config.PM_FRACTION` of the machine's P_m at 1 s; ``fault``, a
   three-phase fault (ANDES's ``Fault``, x_f = 1e-4) at the machine's strongest neighbour bus, cleared after
@@ -33,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.analysis.grid_scenarios import FaultResponse
+from retrofit_control.analysis.sampled import sampled_verdict
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import ConfigError, RetrofitError
 from retrofit_control.model.power.andes_case import load_andes_grid
@@ -42,6 +44,7 @@ from retrofit_control.model.power.andes_cosim import (
     SetpointStep,
     andes_stepper,
     cosimulate,
+    linear_samples,
     measurement_map,
 )
 from retrofit_control.synthesis.hinf import design_hinf
@@ -155,6 +158,7 @@ def andes_tasks(config):
         G, E = split.subsystem, split.environment
         cmap = measurement_map(split)
         controllers, designs = {}, {}
+        pm = reader.parameter(k_mach.model, k_mach.idx, "tm0")
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -162,12 +166,18 @@ def andes_tasks(config):
                 khat = design_hinf(G, M, alpha=config.alpha)
             K = retrofit_controller(G, khat, M)
             for name, C in (("retrofit", K), ("simple", simple_controller(G, khat))):
-                L = discretize_controller(C, SAMPLE_TIME).lti
-                controllers[name] = tuple(np.asarray(X, dtype=float) for X in (L.A, L.B, L.C, L.D))
-                designs[name] = {"designed": True, "states": int(L.A.shape[0])}
+                Kd = discretize_controller(C, SAMPLE_TIME)
+                L = Kd.lti
+                mats = tuple(np.asarray(X, dtype=float) for X in (L.A, L.B, L.C, L.D))
+                controllers[name] = mats
+                # the linear loop of the same design at the same sample time: its verdict and its pm_step peak
+                lin = linear_samples(split, *mats, h=SAMPLE_TIME, t_end=ANDES_T_END, d_step=PM_FRACTION * pm,
+                                     t_step=T_EVENT)  # fmt: skip
+                designs[name] = {"designed": True, "states": int(L.A.shape[0]),
+                                 "sampled_verdict": sampled_verdict(G, E, Kd).status,
+                                 "linear_pm_step_peak_omega_k": float(np.max(np.abs(lin["z"])))}  # fmt: skip
         except RetrofitError as exc:
             designs = {n: {"designed": False, "error": str(exc)} for n in ("retrofit", "simple")}
-        pm = reader.parameter(k_mach.model, k_mach.idx, "tm0")
         size = PM_FRACTION * pm
         faults = tuple(_neighbours(grid, b)) + (str(b),)
         gens.append({"bus": b, "machine": f"{k_mach.model} {k_mach.idx}", "index": cmap.controlled, "designs": designs,
