@@ -87,15 +87,12 @@ def test_generator_accepted_exactly_at_a_machine_bus(tmp_path, bus):
         ('source = "ieee68"\ngenerator = 13\nbus = 13', r"unknown key \[grid\] bus"),
         ("generator = 13", r"\[grid\] source is missing; name a built-in grid"),
         ('source = 68\ngenerator = 13', r"\[grid\] source = 68 is not a string"),
-        ('source = "no_such_grid"\ngenerator = 13', r"\[grid\] source = 'no_such_grid': not a built-in grid and no such "
-                                                    r"folder.*or delete \[grid\]"),
         ('source = "ieee68"', r"\[grid\] generator is missing; give the bus number"),
         ('source = "ieee68"\ngenerator = true', r"\[grid\] generator = True"),
         ('source = "ieee68"\ngenerator = "13"', r"\[grid\] generator = '13'"),
         ('source = "ieee68"\ngenerator = 13\ny = ["delta", "speed"]', r"\[grid\] y = .*distinct names of delta"),
         ('source = "ieee68"\ngenerator = 13\ny = ["delta"]', r"\[grid\] y = .*give the 6 machine states"),
         ('source = "ieee68"\ngenerator = 13\ndyr = "x.dyr"', r"\[grid\] dyr: only a PSS/E case read by ANDES"),
-        ('source = "missing.raw"\ngenerator = 1', r"\[grid\] source = 'missing.raw': no such file"),
     ],
 )
 def test_bad_grid_tables_are_refused_naming_the_key(tmp_path, table, match):
@@ -122,7 +119,25 @@ def test_andes_case_is_read_without_andes(tmp_path):
     assert g.kind == "andes" and Path(g.source) == (tmp_path / "grid.raw").resolve()
     assert Path(g.dyr) == (tmp_path / "grid.dyr").resolve() and g.generator == "idx:GENROU_1"
     for bad, match in (('generator = "GENROU_1"', r"\[grid\] generator = 'GENROU_1'"),
-                       ('generator = 1\ndyr = "none.dyr"', r"\[grid\] dyr = 'none.dyr': not a file"),
                        ('generator = 1\ny = ["omega"]', r"\[grid\] y is for a GUILDA grid")):  # fmt: skip
         with pytest.raises(ConfigError, match=match):
             _spec(tmp_path, 'source = "grid.raw"\n' + bad)
+
+
+def test_a_grid_that_is_not_here_leaves_the_case_loadable(tmp_path):
+    """A case copied without its grid (another machine, a moved folder) still loads for check and the linear
+    design; the spec says why the grid cannot be read, and design reports the fault traces as not simulated."""
+    from retrofit_control.workflows.design_grid import not_simulated
+
+    case = load_case(_case(tmp_path, '[grid]\nsource = "/no/such/grid68"\ngenerator = 13\n'))
+    assert case.grid.missing.startswith("[grid] source = '/no/such/grid68': no such folder")
+    fault = not_simulated(case).report
+    assert fault["simulated"] is False and "no such folder" in fault["note"]
+    assert _spec(tmp_path, 'source = "missing.raw"\ngenerator = 1').missing.startswith(
+        "[grid] source = 'missing.raw': no such file")
+    (tmp_path / "grid.raw").write_text("")
+    spec = _spec(tmp_path, 'source = "grid.raw"\ngenerator = 1\ndyr = "none.dyr"')
+    assert "dyr = 'none.dyr': no such file" in spec.missing
+    assert _spec(tmp_path, 'source = "ieee68"\ngenerator = 13').missing == ""
+    with pytest.raises(ConfigError, match=r"\[grid\] generator = 0"):  # a missing grid does not excuse a bad key
+        _spec(tmp_path, 'source = "/no/such/grid68"\ngenerator = 0')

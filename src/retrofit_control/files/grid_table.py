@@ -47,6 +47,11 @@ class GridSpec:
         The machine states y measures (``None``: all of them, as ``retrofit grid export`` without ``--y``).
     dyr : str or None
         The PSS/E dynamic data of a ``.raw`` ANDES case (absolute path).
+    missing : str
+        Why the grid cannot be read here ("" when it can): the folder or file named by ``source`` (or ``dyr``) is
+        not there, e.g. the case was copied to another machine without its grid.  The case still loads (``check``
+        and the linear design do not read the grid); ``retrofit design`` reports the fault traces as not simulated,
+        with this reason.
     """
 
     source: str
@@ -54,6 +59,7 @@ class GridSpec:
     kind: str
     y: tuple | None = None
     dyr: str | None = None
+    missing: str = ""
 
 
 
@@ -81,9 +87,9 @@ def grid_spec(table: dict | None, case_file: Path, subsystem: Subsystem) -> Grid
     Raises
     ------
     ConfigError
-        An unknown key, a missing or bad ``source`` (not a built-in grid, no such folder or file, a folder that
-        does not load), a ``generator`` that is not a machine bus of the grid, a bad ``y`` or ``dyr``; each message
-        names the key and the fix.
+        An unknown key, a missing or bad ``source`` (not a string, a folder that does not load as a grid), a
+        ``generator`` that is not a machine bus of the grid, a bad ``y`` or ``dyr``; each message names the key and
+        the fix.  A ``source`` (or ``dyr``) that is not there is no error: :attr:`GridSpec.missing` says so.
     """
     t = table
     if t is None:
@@ -105,13 +111,14 @@ def grid_spec(table: dict | None, case_file: Path, subsystem: Subsystem) -> Grid
         raise ConfigError(f"{shown}: [grid] generator is missing; give the bus number of the machine G is (e.g. 13)")
     if is_andes_case(src):
         path = _grid_path(src, case_file)
-        if not path.is_file():
-            raise ConfigError(f"{shown}: [grid] source = {src!r}: no such file ({display_path(path)}); {fix}")
+        missing = "" if path.is_file() else f"[grid] source = {src!r}: no such file ({display_path(path)})"
         dyr = t.get("dyr")
         if dyr is not None:
-            if not isinstance(dyr, str) or not _grid_path(dyr, case_file).is_file():
+            if not isinstance(dyr, str):
                 raise ConfigError(f"{shown}: [grid] dyr = {dyr!r}: not a file; give the PSS/E .dyr of the .raw case "
                                   "(a path relative to the case file or absolute), or delete the key")  # fmt: skip
+            if not missing and not _grid_path(dyr, case_file).is_file():
+                missing = f"[grid] dyr = {dyr!r}: no such file ({display_path(_grid_path(dyr, case_file))})"
             dyr = str(_grid_path(dyr, case_file).resolve())
         ok = (isinstance(gen, int) and not isinstance(gen, bool) and gen > 0) or (
             isinstance(gen, str) and gen.startswith("idx:") and len(gen) > 4)
@@ -120,17 +127,27 @@ def grid_spec(table: dict | None, case_file: Path, subsystem: Subsystem) -> Grid
                               "integer) or its ANDES idx as \"idx:NAME\"")  # fmt: skip
         if "y" in t:
             raise ConfigError(f"{shown}: [grid] y is for a GUILDA grid (its machine state names); delete it")
-        return GridSpec(str(path.resolve()), gen, "andes", dyr=dyr)
+        return GridSpec(str(path.resolve()), gen, "andes", dyr=dyr, missing=missing)
     if "dyr" in t:
         raise ConfigError(f"{shown}: [grid] dyr: only a PSS/E case read by ANDES (.raw) has a .dyr file; {src!r} is a "
                           "GUILDA grid: delete dyr")  # fmt: skip
+    y = t.get("y")
+    if y is not None:
+        if (not isinstance(y, list) or not y or any(not isinstance(s, str) or s not in MACHINE_STATES for s in y)
+                or len(set(y)) != len(y) or len(y) != subsystem.dims.y):  # fmt: skip
+            raise ConfigError(f"{shown}: [grid] y = {y!r}: give the {subsystem.dims.y} machine states y measures, "
+                              f"distinct names of {', '.join(MACHINE_STATES)} (or delete y: all of them)")  # fmt: skip
+        y = tuple(y)
     if src in BUILTIN_GRIDS:
         source = src
     else:
         folder = _grid_path(src, case_file)
-        if not folder.is_dir():
-            raise ConfigError(f"{shown}: [grid] source = {src!r}: not a built-in grid and no such folder "
-                              f"({display_path(folder)}); {fix}")  # fmt: skip
+        if not folder.is_dir():  # moved or on another machine: the case still loads, design says why no traces
+            if isinstance(gen, bool) or not isinstance(gen, int) or gen <= 0:
+                raise ConfigError(f"{shown}: [grid] generator = {gen!r}: give the machine's bus number (a positive "
+                                  "integer)")  # fmt: skip
+            return GridSpec(str(folder), gen, "guilda", y=y, missing=f"[grid] source = {src!r}: no such folder "
+                            f"({display_path(folder)})")  # fmt: skip
         source = str(folder.resolve())
     try:
         grid = load_grid(source)
@@ -140,13 +157,6 @@ def grid_spec(table: dict | None, case_file: Path, subsystem: Subsystem) -> Grid
     if isinstance(gen, bool) or not isinstance(gen, int) or gen not in buses:
         raise ConfigError(f"{shown}: [grid] generator = {gen!r}: {grid.name} has no generator at that bus; give one of "
                           f"the generator buses {', '.join(map(str, buses))}")  # fmt: skip
-    y = t.get("y")
-    if y is not None:
-        if (not isinstance(y, list) or not y or any(not isinstance(s, str) or s not in MACHINE_STATES for s in y)
-                or len(set(y)) != len(y) or len(y) != subsystem.dims.y):  # fmt: skip
-            raise ConfigError(f"{shown}: [grid] y = {y!r}: give the {subsystem.dims.y} machine states y measures, "
-                              f"distinct names of {', '.join(MACHINE_STATES)} (or delete y: all of them)")  # fmt: skip
-        y = tuple(y)
     return GridSpec(source, int(gen), "guilda", y=y)
 
 

@@ -446,7 +446,9 @@ def design_case(case: Case, *, sample_time: float | None = None, sample_method: 
     if case.grid is not None:
         from retrofit_control.workflows.design_grid import fault_traces, not_simulated  # heavy: the grid studies
 
-        traces = fault_traces(case, K, S, saturated) if fault else not_simulated(case)
+        traces = fault_traces(case, K, S, saturated) if fault and not case.grid.missing else not_simulated(case)
+        if case.grid.missing and fault:
+            warns.append(f"no fault traces: {case.grid.missing}; the case's [grid] names a grid that is not here")
     return DesignResult(case, khat, K, S, evaluation, zhat, warns, _slowest_mode(G, model), saturated, Kd, sampled,
                         traces)  # fmt: skip
 

@@ -341,6 +341,8 @@ def not_simulated(case: Case) -> FaultTraces:
     """
     g = case.grid
     note = ANDES_NOTE if g.kind == "andes" else NOT_SIMULATED
+    if g.missing:
+        note = f"not simulated: {g.missing} (the grid the case was split from is not on this machine; fix the path)"
     return FaultTraces(report={"grid": g.source, "generator_bus": g.generator, "simulated": False, "note": note},
                        bus=g.generator)  # fmt: skip
 
