@@ -27,6 +27,8 @@ made (its attributes only), and :func:`cosimulate_andes` loads the case and runs
 
 from __future__ import annotations
 
+import logging
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -62,6 +64,7 @@ class AndesStepper:
     def __init__(self, system, name: str) -> None:
         self.system = system
         self.name = name
+        self.tstep = float(system.TDS.config.tstep)
 
     @property
     def names(self) -> tuple:
@@ -120,9 +123,18 @@ class AndesStepper:
             The end time (s), after the present one.
         """
         tds = self.system.TDS
-        tds.config.tf = float(t)
-        with _quiet():
+        now, t = float(self.system.dae.t), float(t)
+        # n equal steps, a hair longer than the interval's n-th part, so that ANDES's last step is clipped to end
+        # exactly at t (ANDES's own t + tstep can fall an ulp short of tf and leave a step ANDES cannot take)
+        n = max(1, math.ceil((t - now) / self.tstep - 1e-9))
+        tds.config.tf, tds.config.tstep = t, (t - now) / n * (1 + 1e-9)
+        log = logging.getLogger("andes")
+        level = log.level
+        log.setLevel(logging.CRITICAL)  # a failure is reported by :attr:`message`, not by ANDES's log
+        try:
             ok = tds.run(no_summary=True)
+        finally:
+            log.setLevel(level)
         return bool(ok) and not tds.busted and abs(float(self.system.dae.t) - t) <= 1e-9 * max(1.0, t)
 
     def restart(self) -> None:

@@ -37,7 +37,7 @@ from retrofit_control.analysis.grid_scenarios import FaultResponse
 from retrofit_control.analysis.sampled import sampled_verdict
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import ConfigError, RetrofitError
-from retrofit_control.model.power.andes_case import load_andes_grid
+from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, load_andes_grid
 from retrofit_control.model.power.andes_cosim import (
     AndesFault,
     AndesStepper,
@@ -140,7 +140,9 @@ def andes_tasks(config):
         No machine at a given bus, or it has no exciter.
     """
     t0 = time.perf_counter()
-    grid = load_andes_grid(config.source)  # an AndesCase (grid_source makes one of a file name)
+    source = config.source  # an AndesCase (grid_source makes one of a file name), or a loaded grid
+    grid = source if isinstance(source, AndesGrid) else load_andes_grid(source)
+    case = AndesCase(*grid.files[:2]) if isinstance(source, AndesGrid) else source
     with_exc = [m for m in grid.machines if m.exciter is not None]
     if config.generators is None:
         if not with_exc:
@@ -185,7 +187,7 @@ def andes_tasks(config):
         arrays = str(b) in keep or str(ALL_MACHINES) in keep
         for ev in config.events:
             if ev in ANDES_EVENTS:
-                tasks.append(AndesEventTask(config.source, b, ev, cmap, controllers, size, faults,
+                tasks.append(AndesEventTask(case, b, ev, cmap, controllers, size, faults,
                                             tuple(float(x) for x in config.limits), arrays))  # fmt: skip
     done = yield tasks
     return "andes", gens, done, t0
