@@ -22,6 +22,7 @@ reports:
   (by content) they were of; ``eig_synthesis_*`` the part made inside the operators' designs
   (``design_operators`` / ``design_operator``: reductions, H∞ syntheses);
 * ``synthesis_cpu_s`` — CPU seconds inside the designs;
+* ``maxrss_mb`` — the subprocess's peak resident memory (MB; the modal cache of the task included);
 * the task's result, compared between the two trees to 1e-9 (``json_differences`` of
   ``benchmarks/study_runner.py``; the claim residuals at the rounding level included).
 
@@ -122,7 +123,10 @@ def _worker(index: int, out: str) -> None:
         result = run(tasks[index])
         cpu = time.process_time() - t0
     sizes = collections.Counter(k[0] for k in keys)
+    import resource
+
     report = {"task": list(tasks[index]), "cpu_s": cpu, "synthesis_cpu_s": synth["cpu"],
+              "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
               "eig_total": sum(keys.values()) + sum(synth_keys.values()), "eig_distinct": len(set(keys) | set(synth_keys)),
               "eig_outside_total": sum(keys.values()), "eig_outside_distinct": len(keys),
               "eig_synthesis_total": sum(synth_keys.values()), "eig_synthesis_distinct": len(synth_keys),
@@ -260,20 +264,20 @@ def main(argv: list[str] | None = None) -> int:
             v = r[label]
             eig_floor = sum(unit[int(n)] * c for n, c in v["distinct_sizes"].items())
             floor = v["synthesis_cpu_s"] + eig_floor
-            line[label] = {key: v[key] for key in ("cpu_s", "synthesis_cpu_s", "eig_total", "eig_distinct",
-                                                   "eig_outside_total", "eig_outside_distinct",
-                                                   "eig_synthesis_total", "eig_synthesis_distinct")}
+            line[label] = {key: v.get(key) for key in ("cpu_s", "synthesis_cpu_s", "eig_total", "eig_distinct",
+                                                       "eig_outside_total", "eig_outside_distinct",
+                                                       "eig_synthesis_total", "eig_synthesis_distinct", "maxrss_mb")}
             line[label].update(eig_floor_s=eig_floor, floor_s=floor, ratio=v["cpu_s"] / floor if floor else None)
         line["differences"] = json_differences(r["before"]["result"], r["after"]["result"])[:5]
         table.append(line)
     print("unit cost of one eigendecomposition (+ V⁻¹), CPU ms: "
           + ", ".join(f"n = {n}: {1e3 * c:.1f}" for n, c in sorted(unit.items())))
-    print(f"{'task':<44}{'':>8}{'CPU s':>8}{'synth s':>9}{'eig':>6}{'dist':>6}{'floor s':>9}{'ratio':>7}")
+    print(f"{'task':<44}{'':>8}{'CPU s':>8}{'synth s':>9}{'eig':>6}{'dist':>6}{'floor s':>9}{'ratio':>7}{'RSS MB':>8}")
     for line in table:
         for label in ("before", "after"):
             v = line[label]
             print(f"{line['task'][:43]:<44}{label:>8}{v['cpu_s']:>8.2f}{v['synthesis_cpu_s']:>9.2f}{v['eig_total']:>6}"
-                  f"{v['eig_distinct']:>6}{v['floor_s']:>9.2f}{v['ratio']:>7.2f}")
+                  f"{v['eig_distinct']:>6}{v['floor_s']:>9.2f}{v['ratio']:>7.2f}{v['maxrss_mb']:>8.0f}")
         print(f"{'':<44}{'same':>8} {'yes (1e-9)' if not line['differences'] else line['differences']}")
     tot = {label: {k: sum(line[label][k] for line in table) for k in ("cpu_s", "floor_s", "eig_total", "eig_distinct")}
            for label in ("before", "after")}
