@@ -53,6 +53,6 @@ def test_the_grid_study_judge_dispatches_every_stage():
     table = study_judge._JUDGES
     assert table[ContingencyTask] is judge_contingency and table[EventTask] is event_task
     assert {t.__name__ for t in table} == {"GeneratorTask", "SplitTask", "ContingencyTask", "AndesContingencyTask",
-                                           "FaultTask", "DurationTask", "EventTask"}
+                                           "FaultTask", "DurationTask", "EventTask", "AndesEventTask"}
     with pytest.raises(KeyError):
         study_judge.judge_task(object())

@@ -52,6 +52,15 @@ def test_held_n1_cases_keep_every_retrofit_loop_stable(study):
         assert all(r["reason"] for r in rows if not r["admissible"])  # each case set aside says why
 
 
+def test_events_run_in_andes_own_simulation_at_the_generator_of_largest_benefit(study):
+    ev = study["events"]
+    best = max(study["generators"], key=lambda g: g["benefit"])
+    assert ev["engine"] == "ANDES" and [g["bus"] for g in ev["generators"]] == [best["bus"]] == study["ranking"][:1]
+    for name, per in ev["summary"].items():
+        for r in per.values():
+            assert r["faults"] >= 1  # every variant met the fault, judged by the events' no-harm rule
+
+
 def test_preexisting_modes_are_those_of_andes_own_state_matrix(kundur, study):
     # independent: ANDES's EIG.calc_As on the states kept here
     ref = inter_area_modes(np.linalg.eigvals(andes_state_matrix(kundur)), n=5)

@@ -28,6 +28,7 @@ from retrofit_control.workflows.grid.contingencies.judge import (
     judge_andes_contingency,
     judge_contingency,
 )
+from retrofit_control.workflows.grid.events.andes import AndesEventTask, andes_event_task
 from retrofit_control.workflows.grid.events.judge import EventTask, event_task
 from retrofit_control.workflows.grid.study.config import (
     ERROR_MODELS,
@@ -361,7 +362,7 @@ def duration_run(task: DurationTask) -> bool:
 
 _JUDGES = {GeneratorTask: generator_task, SplitTask: split_task, ContingencyTask: judge_contingency,
            AndesContingencyTask: judge_andes_contingency, FaultTask: fault_run, DurationTask: duration_run,
-           EventTask: event_task}  # fmt: skip
+           EventTask: event_task, AndesEventTask: andes_event_task}  # fmt: skip
 
 
 def judge_task(task):
@@ -369,7 +370,8 @@ def judge_task(task):
 
     Parameters
     ----------
-    task : GeneratorTask, SplitTask, ContingencyTask, AndesContingencyTask, FaultTask, DurationTask or EventTask
+    task : GeneratorTask, SplitTask, ContingencyTask, AndesContingencyTask, FaultTask, DurationTask, EventTask or
+        AndesEventTask
         One task of :func:`~retrofit_control.workflows.grid.study.tasks.tasks`.
 
     Returns

@@ -116,9 +116,21 @@ def _andes_tasks(config: GridStudyConfig) -> Plan:
     per = {k: andes_contingency_tasks(splits[k], case, gens[k]["_controllers"]) for k in top}
     n1 = yield from _n1_stage(gens, top, per)
     timing["n1_s"] = time.perf_counter() - t0
+    # the machine's own ΔP_m step and the faults in ANDES's own simulation, with the controller in its loop
+    # (workflows.grid.events.andes), at the generator of largest benefit
+    events, arrays = None, {}
+    if top:
+        t0 = time.perf_counter()
+        bus = gens[top[0]]["bus"]
+        sub = {"events": QUICK_EVENTS["events"], "limits": QUICK_EVENTS["limits"]} if config.quick else {}
+        ev_config = EventsConfig(grid, generators=[bus], arrays_for=[bus], alpha=config.alpha, **sub)
+        events = events_results(ev_config, (yield from events_tasks(ev_config)))
+        for key, val in events.pop("_arrays").items():
+            arrays[f"events__{key}"] = val
+        timing["events_s"] = time.perf_counter() - t0
     timing["total_seconds"] = time.perf_counter() - t_start
-    return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": n1, "fault": None, "events": None,
-            "timing": timing, "arrays": {}, "checks": checks, "engine": "ANDES"}  # fmt: skip
+    return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": n1, "fault": None, "events": events,
+            "timing": timing, "arrays": arrays, "checks": checks, "engine": "ANDES"}  # fmt: skip
 
 
 def _n1_stage(gens: list, top: list, per: dict) -> Plan:
