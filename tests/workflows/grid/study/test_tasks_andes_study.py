@@ -56,7 +56,7 @@ def test_events_run_in_andes_own_simulation_at_the_generator_of_largest_benefit(
     ev = study["events"]
     best = max(study["generators"], key=lambda g: g["benefit"])
     assert ev["engine"] == "ANDES" and [g["bus"] for g in ev["generators"]] == [best["bus"]] == study["ranking"][:1]
-    for name, per in ev["summary"].items():
+    for per in ev["summary"].values():
         for r in per.values():
             assert r["faults"] >= 1  # every variant met the fault, judged by the events' no-harm rule
 
