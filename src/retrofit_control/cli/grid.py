@@ -1,8 +1,10 @@
 """``retrofit grid {export,contingencies,study,events,modes,operators} GRID ...``: retrofit control of a generator of
 a power grid.
 
-``GRID`` is a built-in grid (``ieee68``) or a folder of grid CSV files (see
-:mod:`retrofit_control.model.power.grid`).
+``GRID`` is a built-in grid (``ieee68``), a folder of grid CSV files (see
+:mod:`retrofit_control.model.power.grid`), or a case read by ANDES (``CASE.raw`` with ``--dyr CASE.dyr``,
+``CASE.xlsx``, ``CASE.json``; the ``[andes]`` extra), in every sub-verb
+(:func:`~retrofit_control.workflows.grid.andes.grid_source`).
 
 * ``export GRID --generator K --out DIR``: ``subsystem.npz``, ``environment.npz`` and ``case.toml`` for
   ``retrofit design`` and ``retrofit check``;
@@ -44,8 +46,9 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser(
         "grid",
-        help="retrofit a generator of a power grid (IEEE 68-bus): export a case, N−1 contingencies, a study",
-        description="Power-grid retrofit control: GRID is 'ieee68' or a folder of grid CSV files.",
+        help="retrofit a generator of a power grid (IEEE 68-bus, CSV, PSS/E or ANDES): export a case, N−1, a study",
+        description="Power-grid retrofit control: GRID is 'ieee68', a folder of grid CSV files, or a case read by "
+        "ANDES (CASE.raw with --dyr CASE.dyr, CASE.xlsx, CASE.json; pip install 'retrofit-control[andes]').",
     )
     sub = p.add_subparsers(dest="grid_verb", metavar="SUBVERB", parser_class=type(p))
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
