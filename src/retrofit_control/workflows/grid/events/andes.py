@@ -8,8 +8,9 @@ Per machine (``--generators BUS ...``; default the first machine with an exciter
   truncation of order 8 and H∞ with α (0.05), as ``retrofit grid export`` writes the case; the retrofit
   controller and the simple controller of the same K̂, discretized at :data:`SAMPLE_TIME` by Tustin
   (:func:`~retrofit_control.synthesis.sampled.discretize_controller`; recorded with each design: the sampled-data
-  loop's verdict, :func:`~retrofit_control.analysis.sampled.sampled_verdict`, and the peak Δω_k of the linear loop
-  under the ``pm_step``, :func:`~retrofit_control.model.power.andes_cosim.linear_samples`);
+  loop's verdict, :func:`~retrofit_control.analysis.sampled.sampled_verdict`, and the linear loop under the
+  ``pm_step``, :func:`~retrofit_control.model.power.andes_cosim.linear_samples`: peak Δω_k, largest abs(u), v at
+  the end);
 * **events**: ``pm_step``, a step of d (the governor's ``pref0``, or the machine's ``tm0``) of
   :data:`~retrofit_control.workflows.grid.events.config.PM_FRACTION` of the machine's P_m at 1 s; ``fault``, a
   three-phase fault (ANDES's ``Fault``, x_f = 1e-4) at the machine's strongest neighbour bus, cleared after
@@ -177,7 +178,9 @@ def andes_tasks(config):
                                      t_step=T_EVENT)  # fmt: skip
                 designs[name] = {"designed": True, "states": int(L.A.shape[0]),
                                  "sampled_verdict": sampled_verdict(G, E, Kd).status,
-                                 "linear_pm_step_peak_omega_k": float(np.max(np.abs(lin["z"])))}  # fmt: skip
+                                 "linear_pm_step_peak_omega_k": float(np.max(np.abs(lin["z"]))),
+                                 "linear_pm_step_max_u": float(np.max(np.abs(lin["u"]))),
+                                 "linear_pm_step_final_v": [float(x) for x in lin["m"][-1, -cmap.dims[2]:]]}  # fmt: skip
         except RetrofitError as exc:
             designs = {n: {"designed": False, "error": str(exc)} for n in ("retrofit", "simple")}
         size = PM_FRACTION * pm
