@@ -8,6 +8,7 @@ import pytest
 andes = pytest.importorskip("andes", reason="ANDES (the optional extra: pip install 'retrofit-control[andes]') is not "
                             "installed")  # fmt: skip
 
+import retrofit_control.workflows.grid.events.andes as events_andes  # noqa: E402
 from retrofit_control.cli import main  # noqa: E402
 from retrofit_control.model.power.andes_case import andes_state_matrix, load_andes_grid  # noqa: E402
 from retrofit_control.workflows.grid.study import inter_area_modes, run_study  # noqa: E402
@@ -22,7 +23,9 @@ def kundur():
 
 @pytest.fixture(scope="module")
 def study(kundur):
-    return run_study(kundur, quick=True, jobs=1)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(events_andes, "ANDES_T_END", 2.0)  # 2 s of ANDES's simulation per run: the stage, not the physics
+        return run_study(kundur, quick=True, jobs=1)
 
 
 def test_every_machine_with_an_exciter_is_studied_and_checked(kundur, study):
@@ -69,7 +72,8 @@ def test_preexisting_modes_are_those_of_andes_own_state_matrix(kundur, study):
     np.testing.assert_allclose([m["damping"] for m in got], [m["damping"] for m in ref], rtol=1e-6)
 
 
-def test_cli_writes_the_report(tmp_path, capsys):
+def test_cli_writes_the_report(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(events_andes, "ANDES_T_END", 2.0)
     out = tmp_path / "study"
     assert main(["grid", "study", andes.get_case("kundur/kundur_full.xlsx"), "--quick", "--no-figures",
                  "--jobs", "1", "--out", str(out)]) == 0  # fmt: skip
