@@ -102,8 +102,22 @@ class PowerFlow:
     compensation_power: complex = 0j
 
 
-def _jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dS/d∠V and dS/dabs(V) (MATPOWER's dSbus_dV, dense)."""
+def power_flow_jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """dS/d∠V and dS/dabs(V) of the bus injections S = V conj(Y V) (MATPOWER's ``dSbus_dV``, dense; Zimmerman,
+    Murillo-Sánchez and Thomas, IEEE Trans. Power Syst. 26(1), 2011).
+
+    Parameters
+    ----------
+    Y : numpy.ndarray
+        Bus admittance matrix (:func:`admittance_matrix`).
+    V : numpy.ndarray
+        Complex bus voltages.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        dS/d∠V and dS/dabs(V).
+    """
     I = Y @ V
     Vn = V / np.abs(V)
     dS_dVm = np.diag(V) @ np.conj(Y * Vn[None, :]) + np.diag(np.conj(I) * Vn)
@@ -236,7 +250,7 @@ def power_flow(
                              compensation=compensation, compensation_power=comp_power)  # fmt: skip
         if it == max_iter or not np.isfinite(mis):
             break
-        dVa, dVm = _jacobian(Y, V)
+        dVa, dVm = power_flow_jacobian(Y, V)
         J = np.block(
             [
                 [dVa.real[np.ix_(ip, ia)], dVm.real[np.ix_(ip, im)]],
@@ -256,4 +270,5 @@ def power_flow(
     )
 
 
-__all__ = ["PF_MAX_ITER", "PF_TOL", "PowerFlow", "admittance_matrix", "compensation_bus", "power_flow"]
+__all__ = ["PF_MAX_ITER", "PF_TOL", "PowerFlow", "admittance_matrix", "compensation_bus", "power_flow",
+           "power_flow_jacobian"]

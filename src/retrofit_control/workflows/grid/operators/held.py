@@ -29,7 +29,14 @@ from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import jacobians, split_at_generator
-from retrofit_control.model.power.network import PF_MAX_ITER, PF_TOL, PowerFlow, admittance_matrix, power_flow
+from retrofit_control.model.power.network import (
+    PF_MAX_ITER,
+    PF_TOL,
+    PowerFlow,
+    admittance_matrix,
+    power_flow,
+    power_flow_jacobian,
+)
 from retrofit_control.model.power.owners import split_at_generators
 from retrofit_control.model.systems import Environment
 
@@ -69,15 +76,6 @@ def compensation_buses(grid: Grid, holds: Sequence[int], *, slack: int | None = 
         out.append(c)
         taken.add(c)
     return out
-
-
-def _jacobian(Y: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dS/d∠V and dS/dabs(V) (MATPOWER's dSbus_dV, dense; as the power flow of the model)."""
-    I = Y @ V
-    Vn = V / np.abs(V)
-    dS_dVm = np.diag(V) @ np.conj(Y * Vn[None, :]) + np.diag(np.conj(I) * Vn)
-    dS_dVa = 1j * np.diag(V) @ np.conj(np.diag(I) - Y * V[None, :])
-    return dS_dVa, dS_dVm
 
 
 def held_power_flow(
@@ -169,7 +167,7 @@ def held_power_flow(
             return flow, comp, dS[comp].copy()
         if it == max_iter or not np.isfinite(mis):
             break
-        dVa, dVm = _jacobian(Y, V)
+        dVa, dVm = power_flow_jacobian(Y, V)
         Jp = np.zeros((ip.size, N))
         Jp[rows_c, np.arange(N)] = -1.0
         J = np.block([
