@@ -71,13 +71,7 @@ def tasks(config: GridStudyConfig) -> Plan:
     # the limits, ride-through and anti-windup (quick: a subset; every generator: ``retrofit grid events``)
     events = None
     if fault is not None:
-        t0 = time.perf_counter()
-        sub = dict(QUICK_EVENTS) if quick else {}
-        ev_config = EventsConfig(ps, generators=[fault["generator_bus"]], arrays_for=[fault["generator_bus"]], **sub)
-        events = events_results(ev_config, (yield from events_tasks(ev_config)))
-        for key, val in events.pop("_arrays").items():
-            arrays[f"events__{key}"] = val
-        timing["events_s"] = time.perf_counter() - t0
+        events = yield from _events_stage(config, ps, fault["generator_bus"], dict(QUICK_EVENTS), arrays, timing)
     timing["total_seconds"] = time.perf_counter() - t_start
     return {"grid": grid, "lin": lin, "gens": gens, "ranked": ranked, "n1": n1, "fault": fault, "events": events,
             "timing": timing, "arrays": arrays}  # fmt: skip
@@ -119,18 +113,26 @@ def _andes_tasks(config: GridStudyConfig) -> Plan:
     # the machine's own ΔP_m step and the faults in ANDES's own simulation, with the controller in its loop
     # (workflows.grid.events.andes), at the generator of largest benefit
     events, arrays = None, {}
-    if top:
-        t0 = time.perf_counter()
-        bus = gens[top[0]]["bus"]
-        sub = {"events": QUICK_EVENTS["events"], "limits": QUICK_EVENTS["limits"]} if config.quick else {}
-        ev_config = EventsConfig(grid, generators=[bus], arrays_for=[bus], alpha=config.alpha, **sub)
-        events = events_results(ev_config, (yield from events_tasks(ev_config)))
-        for key, val in events.pop("_arrays").items():
-            arrays[f"events__{key}"] = val
-        timing["events_s"] = time.perf_counter() - t0
+    if top:  # ANDES runs its own two variants: the quick subset is the events and the limit
+        quick = {"events": QUICK_EVENTS["events"], "limits": QUICK_EVENTS["limits"]}
+        events = yield from _events_stage(config, grid, gens[top[0]]["bus"], quick, arrays, timing)
     timing["total_seconds"] = time.perf_counter() - t_start
     return {"grid": grid, "lin": grid, "gens": gens, "ranked": ranked, "n1": n1, "fault": None, "events": events,
             "timing": timing, "arrays": arrays, "checks": checks, "engine": "ANDES"}  # fmt: skip
+
+
+def _events_stage(config: GridStudyConfig, grid, bus, quick: dict, arrays: dict, timing: dict) -> Plan:
+    """The events stage at the generator of bus ``bus`` (:mod:`retrofit_control.workflows.grid.events`, with the
+    study's α; ``quick``: the subset of the quick study); its arrays go into ``arrays`` under ``events__…``, its time
+    into ``timing``; returns the events' results."""
+    t0 = time.perf_counter()
+    sub = quick if config.quick else {}
+    ev_config = EventsConfig(grid, generators=[bus], arrays_for=[bus], alpha=config.alpha, **sub)
+    events = events_results(ev_config, (yield from events_tasks(ev_config)))
+    for key, val in events.pop("_arrays").items():
+        arrays[f"events__{key}"] = val
+    timing["events_s"] = time.perf_counter() - t0
+    return events
 
 
 def _n1_stage(gens: list, top: list, per: dict) -> Plan:
