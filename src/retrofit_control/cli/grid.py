@@ -216,7 +216,6 @@ def run_export(args: argparse.Namespace) -> int:
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.linalg.checks import number_in_range
     from retrofit_control.model.power.andes_case import is_andes_case
-    from retrofit_control.workflows.grid.andes import LAST_CHECKS
     from retrofit_control.workflows.grid.export import GRID_ALPHA, GRID_MODEL, GRID_ORDER, MODEL_CHOICES, export_case
 
     t0 = time.perf_counter()
@@ -276,7 +275,7 @@ def run_export(args: argparse.Namespace) -> int:
     )
     nxt = f"retrofit design {Path(args.out) / 'case.toml'} --out DIR"
     if andes_files:
-        print(f"checks: closure {LAST_CHECKS['closure']:.1e}, B {LAST_CHECKS['input_u']:.1e} (relative); the pre-existing "
+        print(f"checks: closure {ex.checks['closure']:.1e}, B {ex.checks['input_u']:.1e} (relative); the pre-existing "
               "grid is proven stable")  # fmt: skip
     print(f"wrote {args.out}/ ({', '.join(ex.files)}) in {time.perf_counter() - t0:.2f} s; next: {nxt}")
     return 0

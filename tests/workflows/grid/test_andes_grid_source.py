@@ -45,3 +45,20 @@ def test_a_dyr_given_later_completes_the_case(tmp_path):
 def test_guilda_engine_refuses_an_andes_case_by_name(tmp_path):
     with pytest.raises(ConfigError, match="a case read by ANDES"):
         nominal_system(AndesCase(tmp_path / "k.xlsx"))
+
+
+def test_export_of_an_andes_case_refuses_an_unknown_anti_windup_before_reading(tmp_path):
+    from retrofit_control.workflows.grid.andes import export_andes_case
+
+    with pytest.raises(ConfigError, match=r"--anti-windup 'clamp' is unknown; use one of model_recovery, none"):
+        export_andes_case(tmp_path / "never_read.xlsx", 1, tmp_path / "out", limit=0.1, anti_windup="clamp")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_the_exported_case_carries_its_checks(tmp_path):
+    andes = pytest.importorskip("andes", reason="ANDES (the optional extra) is not installed")
+    from retrofit_control.workflows.grid.andes import export_andes_case
+
+    ex = export_andes_case(andes.get_case("kundur/kundur_full.xlsx"), 1, tmp_path / "out")
+    assert ex.checks["closure"] <= 1e-9 and ex.checks["input_u"] <= 1e-6 and "load" in ex.checks["seconds"]

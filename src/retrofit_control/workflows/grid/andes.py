@@ -39,6 +39,7 @@ from retrofit_control.model.power.andes_case import (
     refuse_unstable,
     split_andes_generator,
 )
+from retrofit_control.synthesis.antiwindup import ANTI_WINDUP
 from retrofit_control.workflows.grid.export import (
     GRID_ALPHA,
     GRID_MODEL,
@@ -247,8 +248,8 @@ def export_andes_case(
     Returns
     -------
     ExportedCase
-        ``split`` is the :class:`~retrofit_control.model.power.andes_split.AndesSplit`; the checks and the step
-        timings are in :data:`LAST_CHECKS` until the next export.
+        ``split`` is the :class:`~retrofit_control.model.power.andes_split.AndesSplit`, ``checks`` the split's
+        checks and the steps' timings (also in :data:`LAST_CHECKS` until the next export, for older callers).
 
     Raises
     ------
@@ -265,6 +266,8 @@ def export_andes_case(
         raise ConfigError(f"--alpha {alpha!r}: give a positive number")
     if (anti_windup is not None or ride_through is not None) and limit is None:
         raise ConfigError("--anti-windup and --ride-through need --limit (the actuator limit they act behind)")
+    if anti_windup is not None and anti_windup not in ANTI_WINDUP:
+        raise ConfigError(f"--anti-windup {anti_windup!r} is unknown; use one of {', '.join(ANTI_WINDUP)}")
     split, info = andes_split(source, generator, dyr=dyr, y=y, z=z)
     E = split.environment
     if model in (*REDUCED_MODELS, "identified") and not 1 <= order <= E.n_states:
@@ -284,11 +287,11 @@ def export_andes_case(
     info["seconds"]["write"] = time.perf_counter() - t0
     LAST_CHECKS.clear()
     LAST_CHECKS.update(info)
-    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model)
+    return ExportedCase(folder=Path(out), files=tuple(files), split=split, model=model, checks=dict(info))
 
 
 #: The checks and step timings of the last :func:`export_andes_case` (``closure``, ``input_u``, ``input_d``,
-#: ``seconds``), for the command line and the benchmark.
+#: ``seconds``); :attr:`~retrofit_control.workflows.grid.export.ExportedCase.checks` carries the same per export.
 LAST_CHECKS: dict = {}
 
 

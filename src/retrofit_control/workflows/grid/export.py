@@ -132,6 +132,9 @@ class ExportedCase:
         The ``--model`` asked for (``case.toml``'s ``[model] kind`` unless a choice was made).
     choice : dict or None
         ``choose=True``: the prediction-based choice (``choice.json``; its ``chosen`` and ``kind``).
+    checks : dict or None
+        A case read by ANDES: the split's checks (``closure``, ``input_u``, ``input_d``: relative errors) and the
+        steps' ``seconds`` (:func:`~retrofit_control.workflows.grid.andes.andes_split`); ``None`` for a GUILDA grid.
     """
 
     folder: Path
@@ -139,6 +142,7 @@ class ExportedCase:
     split: GridSplit
     model: str
     choice: dict | None = None
+    checks: dict | None = None
 
 
 #: Models whose G⁺ is kept Hurwitz, so that the exported ``[actuator]`` asks for model-recovery anti-windup.
