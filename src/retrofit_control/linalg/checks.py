@@ -268,3 +268,32 @@ def jsonable(obj: object, *, dataclasses: bool = True) -> object:
 
     return walk(obj)
 
+
+
+def moved_names(module: str, moved: dict[str, str]):
+    """A module ``__getattr__`` (PEP 562) that gives the names a module once defined and that now live elsewhere.
+
+    Used where a module was split (e.g. :mod:`retrofit_control.linalg.modal` and
+    :mod:`~retrofit_control.linalg.modal_norm`): ``__getattr__ = moved_names(__name__, {"name": "new.module"})``
+    keeps ``from old.module import name`` working, and imports the new module only when such a name is read.
+
+    Parameters
+    ----------
+    module : str
+        The old module's ``__name__`` (named in the ``AttributeError`` of any other name).
+    moved : dict
+        Name → the dotted path of the module that now defines it.
+
+    Returns
+    -------
+    callable
+        The module's ``__getattr__``.
+    """
+    import importlib
+
+    def __getattr__(name: str):
+        if name in moved:
+            return getattr(importlib.import_module(moved[name]), name)
+        raise AttributeError(f"module {module!r} has no attribute {name!r}")
+
+    return __getattr__

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.errors import ShapeError
+from retrofit_control.linalg.checks import moved_names
 from retrofit_control.linalg.modal_cache import active_cache, process_cache
 from retrofit_control.linalg.scaling import balanced
 
@@ -324,10 +325,4 @@ _MOVED = {name: "retrofit_control.linalg.modal_norm" for name in (
 )}
 
 
-def __getattr__(name: str):
-    """The names of :mod:`retrofit_control.linalg.modal_norm` that were first defined here (PEP 562)."""
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)  # PEP 562: the names first defined here

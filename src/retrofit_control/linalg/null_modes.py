@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.checks import moved_names
 from retrofit_control.linalg.modal import ModalForm, matrix_scale
 from retrofit_control.linalg.scaling import balanced
 
@@ -510,13 +511,7 @@ _MOVED = {name: "retrofit_control.linalg.zero_structure" for name in (
 )}
 
 
-def __getattr__(name: str):
-    """The names of :mod:`retrofit_control.linalg.zero_structure` that were first defined here (PEP 562)."""
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)  # PEP 562: the names first defined here
 
 
 __all__ = [

@@ -28,7 +28,7 @@ import numpy as np
 
 from retrofit_control import defaults
 from retrofit_control.errors import ParameterError, SystemTypeError
-from retrofit_control.linalg.checks import number_in_range
+from retrofit_control.linalg.checks import moved_names, number_in_range
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
 from retrofit_control.model.convert import ControllerSystem, as_controller, as_environment, as_subsystem
@@ -563,10 +563,4 @@ _MOVED = {name: "retrofit_control.synthesis.stabilization" for name in (
 )}
 
 
-def __getattr__(name: str):
-    """The names of :mod:`retrofit_control.synthesis.stabilization` that were first defined here (PEP 562)."""
-    if name in _MOVED:
-        import importlib
-
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)  # PEP 562: the names first defined here

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.errors import ConfigError, DataError, InputFileError
+from retrofit_control.linalg.checks import moved_names
 
 # the Jacobians' reduction and the split are numpy only; their names stay importable from here
 from retrofit_control.model.power.andes_reduction import DEAD_TOL as DEAD_TOL
@@ -288,12 +289,7 @@ def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
 _CONTINGENCY_NAMES = ("andes_lines", "largest_andes_load", "load_andes_contingency", "machine_operating_point")
 
 
-def __getattr__(name: str):
-    if name in _CONTINGENCY_NAMES:
-        from retrofit_control.model.power import andes_contingency
-
-        return getattr(andes_contingency, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, dict.fromkeys(_CONTINGENCY_NAMES, "retrofit_control.model.power.andes_contingency"))
 
 
 def _residuals(ss) -> tuple[np.ndarray, np.ndarray]:
