@@ -78,7 +78,7 @@ def test_two_owners_each_own_map_is_that_of_its_single_split(grid):
 
 @pytest.mark.slow
 def test_cli_end_to_end_with_jobs_and_cache(tmp_path, capsys):
-    base = ["grid", "operators", _kundur(), "--generators", "1,idx:2"]
+    base = ["grid", "operators", _kundur(), "--generators", "1,idx:2", "--no-n1"]  # the N−1 stage: test_andes_n1_kundur
     out = tmp_path / "op"
     assert main([*base, "--out", str(out)]) == 0
     assert (out / "results.json").is_file() and "generator 2" in (out / "report.md").read_text()

@@ -20,7 +20,10 @@ Then **N−1 for the set** (:mod:`.n1`, the second stage, one task per contingen
 the load step, judged with every owner's retrofit controller in place, **held** (every owner's operating point
 held by fictitious compensators, so that every G_i is the nominal one and only the rest R changes: Theorem 3.3
 guarantees the loop on every admissible case) and **standard** (power flow re-solved, every G_i re-linearized, the
-controllers as designed: a check, not a guarantee).
+controllers as designed: a check, not a guarantee).  On a case read by ANDES (:mod:`.andes_n1`) each task loads the
+case after the contingency and splits it again at every owner's machine: held is the nominal G_i with the outage's
+rest R' (Theorem 3.3's setting where that pairing is admissible; each owner's ``point_change`` is the compensation it
+assumes), standard the outage's G_i' with R'.
 
 The study's shape (:class:`~retrofit_control.workflows.study.Study`): :mod:`.config` (:class:`OperatorsConfig`,
 :func:`parse_generators`), :mod:`.tasks` (the grid and the owners' buses checked; the designs, then the
@@ -35,6 +38,7 @@ from collections.abc import Sequence
 
 from retrofit_control.workflows.grid.export import GRID_ALPHA
 from retrofit_control.workflows.grid.operators import results, tasks
+from retrofit_control.workflows.grid.operators.andes_n1 import AndesN1Row, AndesN1Task, andes_n1_tasks, judge_andes_n1
 from retrofit_control.workflows.grid.operators.config import N_MODES, OperatorsConfig, parse_generators
 from retrofit_control.workflows.grid.operators.judge import OperatorsTask, judge_operators
 from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Task, N1Variant, judge_n1, n1_tasks
@@ -79,7 +83,8 @@ def grid_operators(
     n1 : bool
         Run the N−1 stage for the set of owners (module docstring).
     outages : sequence of int or str, optional
-        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (default every branch).
+        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (of a case read by ANDES: the
+        branches' idx, e.g. ``"Line_4"``, or the buses of their ends; default every branch).
     runner : StudyRunner, optional
         Where the tasks run (default: in this process).
 
@@ -102,12 +107,16 @@ def grid_operators(
 __all__ = [
     "N_MODES",
     "STUDY",
+    "AndesN1Row",
+    "AndesN1Task",
     "N1Row",
     "N1Task",
     "N1Variant",
     "OperatorsConfig",
     "OperatorsTask",
+    "andes_n1_tasks",
     "grid_operators",
+    "judge_andes_n1",
     "judge_n1",
     "judge_operators",
     "n1_summary",

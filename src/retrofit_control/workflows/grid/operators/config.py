@@ -74,7 +74,8 @@ class OperatorsConfig:
     n1 : bool
         Run the N−1 stage for the set of owners (:mod:`~retrofit_control.workflows.grid.operators.n1`).
     outages : sequence of int or str, optional
-        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (default every branch).
+        Only these outages in the N−1 stage: branch indices or labels ``"17-36"`` (of a case read by ANDES: the
+        branches' idx or the buses of their ends, :func:`~.andes_n1.andes_outage_keys`; default every branch).
 
     Raises
     ------

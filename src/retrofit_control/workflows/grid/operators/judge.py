@@ -16,6 +16,7 @@ from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.owners import split_at_generators
 from retrofit_control.version import __version__
 from retrofit_control.workflows.grid.export import generator_index
+from retrofit_control.workflows.grid.operators.andes_n1 import AndesN1Row, AndesN1Task, judge_andes_n1
 from retrofit_control.workflows.grid.operators.config import OperatorsConfig
 from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Task, judge_n1
 from retrofit_control.workflows.operators import design_operators, network_point
@@ -37,13 +38,14 @@ class OperatorsTask:
 
 
 @blas_pinned
-def judge_operators(task: OperatorsTask | N1Task) -> dict | N1Row:
+def judge_operators(task: OperatorsTask | N1Task | AndesN1Task) -> dict | N1Row | AndesN1Row:
     """Several owners on one grid (module docstring of :mod:`retrofit_control.workflows.grid.operators`).
 
     Parameters
     ----------
-    task : OperatorsTask or N1Task
-        The grid and the options (the first stage), or one contingency of the N−1 stage.
+    task : OperatorsTask, N1Task or AndesN1Task
+        The grid and the options (the first stage), or one contingency of the N−1 stage (of a case read by ANDES:
+        :func:`~retrofit_control.workflows.grid.operators.andes_n1.judge_andes_n1`).
 
     Returns
     -------
@@ -54,6 +56,8 @@ def judge_operators(task: OperatorsTask | N1Task) -> dict | N1Row:
     """
     if isinstance(task, N1Task):
         return judge_n1(task)
+    if isinstance(task, AndesN1Task):
+        return judge_andes_n1(task)
     ps, cfg = task.system, task.config
     buses, model, alpha, method, n_modes = cfg.generators, cfg.model, cfg.alpha, cfg.method, cfg.n_modes
     andes = isinstance(ps, AndesOwners)  # a case read by ANDES: the plan split it (model.power.andes_owners)
