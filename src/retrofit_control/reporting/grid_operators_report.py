@@ -82,6 +82,18 @@ def _worst_own(v: dict | None, key: str) -> str:
     return _num(max(vals)) if vals else "—"
 
 
+def _held_how(rows: list, s: dict) -> str:
+    """How the held variant keeps every G_i: compensators in the power flow (GUILDA), or the nominal G_i paired with
+    the contingency's rest of the grid (a case read by ANDES, whose rows carry each owner's ``point_change``)."""
+    if any("point_change" in r for r in rows):
+        return ("the nominal G_i paired with the contingency's rest of the grid, so that only the rest changes; each "
+                "owner's operating point moves in the re-solved power flow, and abs(ΔP + jΔQ) at its bus is the "
+                "compensation this pairing assumes (it is not the grid's own linearization)")
+    return ("every owner's operating point held by a fictitious compensator at its strongest neighbour, so that every "
+            f"G_i is the nominal one — largest change {_num(s['held_g_change'], '.1e')} — and only the rest of the grid "
+            "changes")
+
+
 def n1_markdown(results: dict) -> list[str]:
     """The "N−1 for the set" section of ``report.md`` (lines), or the line saying it was not run.
 
@@ -91,18 +103,16 @@ def n1_markdown(results: dict) -> list[str]:
         From :func:`~retrofit_control.workflows.grid.operators.grid_operators` (its ``n1`` and ``n1_summary``).
     """
     if "n1" not in results:
-        return ["## N−1 for the set", "", "Not run (`--no-n1`; for a case read by ANDES it is not available yet).", ""]
+        return ["## N−1 for the set", "", "Not run (`--no-n1`).", ""]
     s, rows = results["n1_summary"], results["n1"]
     held, std, comp = s["held"], s["standard"], s["compensation"]
     aside = ", ".join(f"{n} {k}" for k, n in s["set_aside"].items()) or "none"
     L = ["## N−1 for the set", "",
          f"{s['cases']} cases (the nominal grid, every single-branch outage, the load step) with every owner's retrofit "
          f"controller in place. {s['admissible']} admissible, {s['cases'] - s['admissible']} set aside ({aside}).", "",
-         f"* **held** (every owner's operating point held by a fictitious compensator at its strongest neighbour, so "
-         f"that every G_i is the nominal one — largest change {_num(s['held_g_change'], '.1e')} — and only the rest of "
-         f"the grid changes; Theorem 3.3 guarantees the loop on every admissible case): {held['stable']} proven "
-         f"stable, {held['unstable']} proven unstable, {held['undecided']} undecided. The compensators take up to "
-         f"{_num(comp['max_abs'], '.3g')} p.u. (active {_num(comp['max_p'], '.3g')}, reactive "
+         f"* **held** ({_held_how(rows, s)}; Theorem 3.3 guarantees the loop on every admissible case): "
+         f"{held['stable']} proven stable, {held['unstable']} proven unstable, {held['undecided']} undecided. The "
+         f"compensation takes up to {_num(comp['max_abs'], '.3g')} p.u. (active {_num(comp['max_p'], '.3g')}, reactive "
          f"{_num(comp['max_q'], '.3g')}): how far the held grid is from the real one.",
          f"* **standard** (power flow re-solved, every G_i re-linearized — largest relative change "
          f"{_num(s['standard_g_change'], '.2g')} — each owner measuring v_i in its own bus's frame, the controllers "
