@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from retrofit_control.errors import ConfigError
+from retrofit_control.errors import ConfigError, DataError
 from retrofit_control.model.power.andes_case import Machine, is_andes_case, resolve_generator
 
 TOL = 1e-9
@@ -166,3 +166,14 @@ def test_d_is_a_setpoint_that_reaches_the_equations(ieee14):
         if split.inputs["d"][0] == "IEEEG1":
             assert split.inputs["d"][2] == "paux0"
             assert ac.input_check(split, "d") <= 1e-6
+
+
+def test_a_point_where_the_dynamics_do_not_initialize_is_refused_with_its_reason(monkeypatch):
+    """When ANDES's own initialization test fails (a limit clamps: the point is no equilibrium), linearizing there
+    would be wrong: the case (or a contingency, which is then set aside with the reason) is refused."""
+    from andes.routines.tds import TDS
+
+    monkeypatch.setattr(TDS, "test_init", lambda self: False)
+    with pytest.raises(DataError, match="cannot initialize the dynamics at this operating point") as info:
+        ac.load_andes_grid(andes.get_case("kundur/kundur_full.xlsx"))
+    assert info.value.reason.startswith("dynamics do not initialize")

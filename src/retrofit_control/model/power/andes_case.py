@@ -216,8 +216,8 @@ def load_andes_grid(path: str | os.PathLike | AndesCase, dyr: str | os.PathLike 
     InputFileError
         A file is missing or ANDES cannot read it.
     DataError
-        The power flow does not converge, the case has no dynamic model, or a dead algebraic equation
-        constrains the states.
+        The power flow does not converge, the dynamics do not initialize (a limit clamps), the case has no dynamic
+        model, or a dead algebraic equation constrains the states.
     """
     return _load_case(path, dyr)
 
@@ -265,6 +265,12 @@ def _system(path, dyr, change=None, what: str = "", before=None):
             err.reason = "no power flow solution"
             raise err
         ss.TDS.init()
+        if getattr(ss.TDS, "test_ok", True) is False:  # ANDES's own test: the residuals of f and g at the point
+            r = float(np.nanmax(np.abs(ss.dae.fg)))
+            err = DataError(f"{where}: ANDES cannot initialize the dynamics at this operating point (residual {r:.2g}: "
+                            "a limit clamps, so the point is no equilibrium to linearize at); check the case's limits")
+            err.reason = f"dynamics do not initialize (residual {r:.2g}: a limit clamps)"
+            raise err
     return ss, path, files, where
 
 
@@ -284,8 +290,7 @@ def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
     return AndesGrid(name=path.stem, files=tuple(files), machines=_machines(ss), system=ss, **reduced)
 
 
-#: The contingency functions, in :mod:`~retrofit_control.model.power.andes_contingency` (the module size), importable
-#: from here too (that module imports this one, hence the lazy lookup).
+#: The contingency functions of :mod:`~retrofit_control.model.power.andes_contingency`, importable from here (lazily).
 _CONTINGENCY_NAMES = ("andes_lines", "largest_andes_load", "load_andes_contingency", "machine_operating_point")
 
 
