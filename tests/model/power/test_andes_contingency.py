@@ -99,6 +99,12 @@ def test_islanding_outage_and_no_power_flow_refused_with_their_reasons():
     with pytest.raises(DataError, match="power flow does not converge") as exc:
         acn.load_andes_contingency(andes.get_case(KUNDUR), load_step=2.0)
     assert exc.value.reason == "no power flow solution"
+    # the sweeps' one entry point answers the same contingencies with their reasons instead of raising
+    case = ac.AndesCase(andes.get_case(KUNDUR))
+    assert acn.contingency_grid(case, "outage", ("Line_11", 1, 5)) == (None, "islands bus(es) 1")
+    assert acn.contingency_grid(case, "load step", load_step=2.0) == (None, "no power flow solution")
+    grid, reason = acn.contingency_grid(case, "outage", ("Line_0", 5, 6))
+    assert reason == "" and grid.n_states > 0
 
 
 @pytest.mark.slow

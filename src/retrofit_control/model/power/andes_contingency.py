@@ -181,4 +181,46 @@ def machine_operating_point(grid: AndesGrid, machine: Machine) -> dict:
     return out
 
 
-__all__ = ["andes_lines", "largest_andes_load", "load_andes_contingency", "machine_operating_point"]
+def contingency_grid(case: AndesCase, kind: str, branch=None, load_step: float | None = None):
+    """The case after one contingency of an N−1 sweep, or why it cannot be judged.
+
+    ``kind = "nominal"`` loads the case as it is (:func:`~retrofit_control.model.power.andes_case.load_andes_grid`);
+    otherwise the branch ``branch`` (``(idx, from bus, to bus)``) is taken out, or the largest load stepped by
+    ``load_step`` (:func:`load_andes_contingency`).  A contingency that islands buses, has no power flow or whose
+    dynamics ANDES cannot initialize is answered with its ``reason`` instead of raising.
+
+    Parameters
+    ----------
+    case : AndesCase
+        The case.
+    kind : str
+        ``"nominal"``, ``"outage"`` or ``"load step"``.
+    branch : tuple, optional
+        The branch out of service (its idx first).
+    load_step : float, optional
+        The relative load step.
+
+    Returns
+    -------
+    (AndesGrid or None, str)
+        The loaded grid and ``""``, or ``None`` and the reason the contingency is set aside.
+
+    Raises
+    ------
+    DataError, InadmissibleEnvironmentError
+        A failure that is not a property of the contingency (no ``reason``): a bad case.
+    """
+    from retrofit_control.model.power.andes_case import load_andes_grid
+
+    try:
+        if kind == "nominal":
+            return load_andes_grid(case), ""
+        return load_andes_contingency(case, outage=None if branch is None else branch[0], load_step=load_step), ""
+    except (InadmissibleEnvironmentError, DataError) as exc:
+        reason = getattr(exc, "reason", None)
+        if reason is None:
+            raise
+        return None, reason
+
+
+__all__ = ["andes_lines", "contingency_grid", "largest_andes_load", "load_andes_contingency", "machine_operating_point"]

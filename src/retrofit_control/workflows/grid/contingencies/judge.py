@@ -19,11 +19,11 @@ import networkx as nx
 import numpy as np
 
 from retrofit_control.analysis.evaluation import evaluate_loop
-from retrofit_control.errors import ConfigError, DataError, InadmissibleEnvironmentError, NumericalError
+from retrofit_control.errors import ConfigError, DataError, NumericalError
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.interconnect import check_admissible
-from retrofit_control.model.power.andes_case import closure_error, load_andes_grid, split_andes_generator
-from retrofit_control.model.power.andes_contingency import load_andes_contingency, machine_operating_point
+from retrofit_control.model.power.andes_case import closure_error, split_andes_generator
+from retrofit_control.model.power.andes_contingency import contingency_grid, machine_operating_point
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import split_at_generator
@@ -408,16 +408,8 @@ def judge_andes_contingency(task: AndesContingencyTask) -> ContingencyRow:
         The post-contingency split has other signals than the nominal one.
     """
     base = {"branch": task.branch}
-    try:
-        if task.kind == "nominal":
-            grid = load_andes_grid(task.case)
-        else:
-            grid = load_andes_contingency(task.case, outage=None if task.branch is None else task.branch[0],
-                                          load_step=task.load_step)  # fmt: skip
-    except (InadmissibleEnvironmentError, DataError) as exc:
-        reason = getattr(exc, "reason", None)
-        if reason is None:
-            raise
+    grid, reason = contingency_grid(task.case, task.kind, task.branch, task.load_step)
+    if grid is None:
         return ContingencyRow(task.name, task.kind, False, reason, standard=StandardN1(False, reason), **base)
     split = split_andes_generator(grid, task.generator)
     G2, E = split.subsystem, split.environment

@@ -30,11 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.analysis.modal_cache import modal_cache
-from retrofit_control.errors import ConfigError, DataError, InadmissibleEnvironmentError
+from retrofit_control.errors import ConfigError, DataError
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.multi import MultiNetwork
-from retrofit_control.model.power.andes_case import load_andes_grid, split_andes_generator
-from retrofit_control.model.power.andes_contingency import load_andes_contingency, machine_operating_point
+from retrofit_control.model.power.andes_case import split_andes_generator
+from retrofit_control.model.power.andes_contingency import contingency_grid, machine_operating_point
 from retrofit_control.model.power.andes_owners import AndesOwners, owners_closure_error, split_andes_owners
 from retrofit_control.synthesis.retrofit import controller_lti
 from retrofit_control.workflows.grid.contingencies.config import DEFAULT_LOAD_STEP
@@ -265,16 +265,8 @@ def judge_andes_n1(task: AndesN1Task) -> AndesN1Row:
         An owner's split after the contingency has other signals than the nominal one.
     """
     base = {"branch": task.branch}
-    try:
-        if task.kind == "nominal":
-            grid = load_andes_grid(task.case)
-        else:
-            grid = load_andes_contingency(task.case, outage=None if task.branch is None else task.branch[0],
-                                          load_step=task.load_step)  # fmt: skip
-    except (InadmissibleEnvironmentError, DataError) as exc:
-        reason = getattr(exc, "reason", None)
-        if reason is None:
-            raise
+    grid, reason = contingency_grid(task.case, task.kind, task.branch, task.load_step)
+    if grid is None:
         return AndesN1Row(task.name, task.kind, False, reason, standard=N1Variant(reason=reason), **base)
     splits = [split_andes_generator(grid, g) for g in task.generators]
     scales = [s.scaling[: s.subsystem.n] for s in splits]
