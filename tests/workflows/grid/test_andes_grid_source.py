@@ -62,3 +62,11 @@ def test_the_exported_case_carries_its_checks(tmp_path):
 
     ex = export_andes_case(andes.get_case("kundur/kundur_full.xlsx"), 1, tmp_path / "out")
     assert ex.checks["closure"] <= 1e-9 and ex.checks["input_u"] <= 1e-6 and "load" in ex.checks["seconds"]
+
+
+def test_andes_case_of_names_the_files(tmp_path):
+    from retrofit_control.model.power.andes_reduction import andes_case_of
+
+    case = AndesCase(tmp_path / "a.raw", tmp_path / "a.dyr")
+    assert andes_case_of(case) is case
+    assert andes_case_of(tmp_path / "k.xlsx") == AndesCase(tmp_path / "k.xlsx")

@@ -305,4 +305,24 @@ def reduce_jacobians(fx, fy, gx, gy, Tf, *, x_names, y_names, x_owner, y_owner, 
     )  # fmt: skip
 
 
-__all__ = ["DEAD_TOL", "AndesCase", "AndesGrid", "reduce_jacobians"]
+def andes_case_of(source: object) -> AndesCase:
+    """The :class:`AndesCase` naming a grid's files: the case itself, the files a loaded :class:`AndesGrid` was read
+    from (a task carries these, not the ANDES ``System``, which does not pickle), or a case file's path.
+
+    Parameters
+    ----------
+    source : AndesCase, AndesGrid or path-like
+        A case read by ANDES.
+
+    Returns
+    -------
+    AndesCase
+    """
+    if isinstance(source, AndesCase):
+        return source
+    if isinstance(source, AndesGrid):
+        return AndesCase(*source.files[:2])
+    return AndesCase(source)
+
+
+__all__ = ["DEAD_TOL", "AndesCase", "AndesGrid", "andes_case_of", "reduce_jacobians"]

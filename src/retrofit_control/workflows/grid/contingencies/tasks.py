@@ -13,6 +13,7 @@ from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, AndesSplit, is_andes_case
 from retrofit_control.model.power.andes_contingency import andes_lines, largest_andes_load, machine_operating_point
+from retrofit_control.model.power.andes_reduction import andes_case_of
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
@@ -117,12 +118,6 @@ def _controllers(config: ContingenciesConfig, G) -> tuple:
     return K, S, path, simple
 
 
-def _andes_case(source) -> AndesCase:
-    if isinstance(source, AndesGrid):
-        return AndesCase(source.files[0], source.files[1] if len(source.files) > 1 else None)
-    return source if isinstance(source, AndesCase) else AndesCase(source)
-
-
 def tasks(config: ContingenciesConfig) -> Plan:
     """The plan of ``retrofit grid contingencies``: the controllers read, one stage of every contingency.
 
@@ -145,7 +140,7 @@ def tasks(config: ContingenciesConfig) -> Plan:
     """
     split = config.split
     if split is None and is_andes_case(config.source):
-        case = _andes_case(config.source)
+        case = andes_case_of(config.source)
         split, _ = andes_split(config.source if isinstance(config.source, AndesGrid) else case, config.generator)
         K, S, path, simple = _controllers(config, split.subsystem)
         rows = yield andes_contingency_tasks(split, case, (K, S), load_step=config.load_step)

@@ -38,7 +38,7 @@ from retrofit_control.analysis.grid_scenarios import FaultResponse
 from retrofit_control.analysis.sampled import sampled_verdict
 from retrofit_control.envmodels.reduction import balanced_truncation
 from retrofit_control.errors import ConfigError, RetrofitError
-from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, load_andes_grid
+from retrofit_control.model.power.andes_case import AndesGrid, load_andes_grid
 from retrofit_control.model.power.andes_cosim import (
     AndesFault,
     AndesStepper,
@@ -48,6 +48,7 @@ from retrofit_control.model.power.andes_cosim import (
     linear_samples,
     measurement_map,
 )
+from retrofit_control.model.power.andes_reduction import andes_case_of
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
 from retrofit_control.synthesis.sampled import discretize_controller
@@ -143,7 +144,7 @@ def andes_tasks(config):
     t0 = time.perf_counter()
     source = config.source  # an AndesCase (grid_source makes one of a file name), or a loaded grid
     grid = source if isinstance(source, AndesGrid) else load_andes_grid(source)
-    case = AndesCase(*grid.files[:2]) if isinstance(source, AndesGrid) else source
+    case = andes_case_of(source)
     with_exc = [m for m in grid.machines if m.exciter is not None]
     if config.generators is None:
         if not with_exc:

@@ -16,7 +16,8 @@ import numpy as np
 
 from retrofit_control.files.matrices import read_controller
 from retrofit_control.linalg.blas import blas_pinned
-from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, is_andes_case
+from retrofit_control.model.power.andes_case import AndesGrid, is_andes_case
+from retrofit_control.model.power.andes_reduction import andes_case_of
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.model.power.linearize import linearize
 from retrofit_control.workflows.grid.andes import andes_split
@@ -83,7 +84,7 @@ def _task(config: ModesConfig) -> ModesTask:
     if is_andes_case(source):
         split, _ = andes_split(source, config.generator)
         if isinstance(source, AndesGrid):  # the task names the case's files, not the loaded ANDES System
-            config = replace(config, source=AndesCase(*source.files))
+            config = replace(config, source=andes_case_of(source))
     else:
         split = grid_split(source if isinstance(source, PowerSystem) else nominal_system(source), config.generator)
     controller, shown = config.controller, None

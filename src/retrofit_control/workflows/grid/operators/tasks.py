@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, is_andes_case, load_andes_grid
+from retrofit_control.model.power.andes_case import AndesGrid, is_andes_case, load_andes_grid
 from retrofit_control.model.power.andes_contingency import andes_lines, largest_andes_load, machine_operating_point
 from retrofit_control.model.power.andes_owners import AndesOwners, split_andes_owners
+from retrofit_control.model.power.andes_reduction import andes_case_of
 from retrofit_control.model.power.dynamics import PowerSystem
 from retrofit_control.workflows.grid.andes import andes_split
 from retrofit_control.workflows.grid.export import generator_index, nominal_system
@@ -71,8 +72,8 @@ def _andes_owners(config: OperatorsConfig) -> tuple[AndesOwners, OperatorsConfig
     grid = source if isinstance(source, AndesGrid) else load_andes_grid(source)
     splits = [andes_split(grid, g)[0] for g in config.generators]
     if isinstance(source, AndesGrid):
-        config = replace(config, source=AndesCase(*source.files))
-    case = config.source if isinstance(config.source, AndesCase) else AndesCase(config.source)
+        config = replace(config, source=andes_case_of(source))
+    case = andes_case_of(config.source)
     pq = grid.system.PQ
     load = largest_andes_load(grid) if any(pq.u.v[k] for k in range(pq.n)) else None
     andes = {"case": case, "lines": andes_lines(grid), "load": load,

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import time
 
-from retrofit_control.model.power.andes_case import AndesCase, AndesGrid, is_andes_case, load_andes_grid
+from retrofit_control.model.power.andes_case import AndesGrid, is_andes_case, load_andes_grid
+from retrofit_control.model.power.andes_reduction import andes_case_of
 from retrofit_control.model.power.linearize import linearize, split_at_generator
 from retrofit_control.workflows.grid.contingencies.tasks import andes_contingency_tasks, contingency_tasks
 from retrofit_control.workflows.grid.events.config import EventsConfig
@@ -106,7 +107,7 @@ def _andes_tasks(config: GridStudyConfig) -> Plan:
     ranked = sorted(range(len(gens)), key=lambda k: -gens[k]["benefit"])
     top = [k for k in ranked if gens[k]["benefit"] > 0][: QUICK_N1_GENERATORS if config.quick else N1_GENERATORS]
     t0 = time.perf_counter()
-    case = source if isinstance(source, AndesCase) else AndesCase(*grid.files[:2])
+    case = andes_case_of(source)
     per = {k: andes_contingency_tasks(splits[k], case, gens[k]["_controllers"]) for k in top}
     n1 = yield from _n1_stage(gens, top, per)
     timing["n1_s"] = time.perf_counter() - t0
