@@ -15,7 +15,9 @@ others; the study's output folder is still written whole at the end (the cache l
   (and the entry rewritten).
 * **The key** is a SHA-256 of a canonical encoding of the task (:func:`canonical_bytes`): dicts are
   encoded in their order (which a task may depend on), sets sorted, floats exactly (``float.hex``), NumPy arrays by dtype,
-  shape and bytes, dataclasses and plain objects by their class and fields; anything else by its pickle.
+  shape and bytes, dataclasses and plain objects by their class and fields, an object that pickles as a call of a
+  module-level function on its arguments (the package's controllers) by that function and those arguments; anything
+  else by its pickle.
   Equal arguments give equal keys in any process (no dependence on ``PYTHONHASHSEED``; python-control's
   generated system names ``sys[N]``, a per-process counter, are left out).
 * **Scope**: an entry is valid for one version of the package (:data:`retrofit_control.version.__version__`
@@ -145,10 +147,32 @@ def _encode(obj: object, out: list[bytes], stack: set[int]) -> None:  # noqa: C9
         _mapping(b"C" + _qualname(obj), fields, out, stack, obj)
     else:
         state = _plain_state(obj)
-        if state is None:
-            _tag(out, b"P", pickle.dumps(obj, protocol=_PICKLE_PROTOCOL))
-        else:
+        if state is not None:
             _mapping(b"C" + _qualname(obj), state, out, stack, obj)
+        elif (rebuilt := _constructor_call(obj)) is not None:  # its constructor's arguments, encoded as content
+            _container(b"R", [rebuilt[0], *rebuilt[1]], out, stack, obj, name=_qualname(obj).decode())
+        else:
+            _tag(out, b"P", pickle.dumps(obj, protocol=_PICKLE_PROTOCOL))
+
+
+def _constructor_call(obj: object) -> tuple | None:
+    """``(function, arguments)`` of an object that pickles as a call of a module-level function or class on its
+    arguments alone (``__reduce_ex__`` returns a pair: the package's controllers, ``ControllerSystem``), or None.
+
+    Its pickle is no canonical encoding: pickle writes an object seen twice as a reference to the first, so a
+    controller whose field names are the same string objects as keys inside its fields (``"stabilization"`` is a
+    field of the retrofit controller and a key of its K̂'s ``info``) pickles shorter than the same controller read
+    back from a pickle (where they are two strings), and a resumed study missed every task that carries one.
+    """
+    try:
+        rv = obj.__reduce_ex__(_PICKLE_PROTOCOL)
+    except Exception:  # noqa: BLE001 - not reducible this way: pickled (and refused) as before
+        return None
+    if not (isinstance(rv, tuple) and len(rv) == 2 and isinstance(rv[1], tuple)):
+        return None
+    if not isinstance(rv[0], type | types.FunctionType) or "<" in getattr(rv[0], "__qualname__", "<"):
+        return None
+    return rv
 
 
 def _qualname(obj: object) -> bytes:
