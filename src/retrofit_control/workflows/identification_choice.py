@@ -18,6 +18,12 @@
    (the ensemble is the posterior conditioned on admissibility; the true environment is admissible by
    assumption); when fewer than ``min_admissible`` of the draws are admissible
    (:data:`MIN_ADMISSIBLE`, a majority) no controller is chosen;
+   A collapsed kernel (no detectable response through the noise, the estimate's ``collapsed`` flag) is *not
+   identified*, not zero: by default (``collapsed="prior"``, :data:`COLLAPSED_RULES`) the draws come from the
+   posterior recomputed with that kernel's prior kept
+   (:meth:`~retrofit_control.envmodels.identification.kernel.KernelEstimate.with_collapsed_prior`), so a path
+   the data determine stays near zero and a path the noise hides keeps its prior's spread; without a prior to
+   keep the prediction is refused;
 4. the candidate models: :func:`~retrofit_control.envmodels.identification.identify_environment` by the
    methods "era", "n4sid" and "iv" ("iv" only with instruments) at each order, the kernel posterior mean's
    ERA realization at each order ("kernel", what ``method="kernel"`` identifies, without a second
@@ -48,6 +54,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -77,6 +84,12 @@ N_DRAWS, DRAW_ORDER = 100, 24
 FIR_SECONDS = None
 #: The identification methods of the candidates (the kernel's come from the estimate already made).
 CANDIDATE_METHODS = ("era", "n4sid", "iv")
+#: What a collapsed kernel (no detectable response, :attr:`~.KernelEstimate.collapsed`) means for the draws:
+#: ``"prior"`` not identified — its path is drawn from the data-updated prior of an identified kernel
+#: (:meth:`~.KernelEstimate.with_collapsed_prior`; without one, the prediction is refused); ``"refuse"`` no
+#: prediction for the record (the choice is ``"none"``); ``"zero"`` the path is zero with certainty (the rule
+#: before: every draw drops it).
+COLLAPSED_RULES = ("prior", "refuse", "zero")
 
 
 def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> tuple[list, list]:
@@ -132,6 +145,7 @@ def identification_choice(
     kernel: str = "tc",
     estimate: KernelEstimate | None = None,
     stand_in: bool = True,
+    collapsed: str = "prior",
 ) -> dict:
     """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
 
@@ -178,6 +192,12 @@ def identification_choice(
         (:meth:`~.KernelEnsemble.stand_in`, drawn from seed + 1) predict every candidate too, and the intervals
         are the envelope of both (:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`);
         ``False``: the ensemble on bases alone (the rule before this term).
+    collapsed : {"prior", "refuse", "zero"}
+        A collapsed kernel in the estimate (:data:`COLLAPSED_RULES`): ``"prior"`` draws its path from a kept
+        prior (the posterior of both the ensemble and the stand-in; the bases, the DC test and the candidates
+        stay those of the estimate), refusing the prediction when no prior can be kept; ``"refuse"`` chooses
+        ``"none"`` whenever a kernel collapsed; ``"zero"`` the path is zero in every draw.  A refusal keeps
+        every candidate's prediction in the output, with ``qualifies`` false and the reason in ``reason``.
 
     Returns
     -------
@@ -190,8 +210,8 @@ def identification_choice(
     Raises
     ------
     ParameterError
-        Bad ``n_draws``, ``draw_order``, ``fir_seconds``, ``dc_constraint``, or records whose dimensions are not
-        the subsystem's dim w, dim v.
+        Bad ``n_draws``, ``draw_order``, ``fir_seconds``, ``dc_constraint``, ``collapsed``, or records whose
+        dimensions are not the subsystem's dim w, dim v.
     IdentificationError
         No basis order gives a stable, admissible posterior mean (:func:`~.kernel_ensemble`): nothing is
         predicted, install no controller.
@@ -205,6 +225,8 @@ def identification_choice(
     if fir_seconds is not None and not (isinstance(fir_seconds, int | float) and np.isfinite(fir_seconds)
                                         and fir_seconds > 0):  # fmt: skip
         raise ParameterError(f"fir_seconds must be a positive number of seconds (e.g. 30), got {fir_seconds!r}")
+    if collapsed not in COLLAPSED_RULES:
+        raise ParameterError(f"collapsed must be one of {', '.join(map(repr, COLLAPSED_RULES))}, got {collapsed!r}")
     exps, dtf = as_experiments(w, v, dt)
     q, m = exps[0][1].shape[1], exps[0][0].shape[1]
     if (G.dims.w, G.dims.v) != (m, q):
@@ -214,12 +236,15 @@ def identification_choice(
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
     ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
                           max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate)
-    ensemble = ens.environments(n_draws, np.random.default_rng(seed))
+    drawn, refusal, record = _collapsed_rule(ens, collapsed)
+    ensemble = drawn.environments(n_draws, np.random.default_rng(seed))
     cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
     notes += list(ens.estimate.flags)
-    si = ens.stand_in(n_draws, np.random.default_rng(seed + 1)) if stand_in else None
+    si = drawn.stand_in(n_draws, np.random.default_rng(seed + 1)) if stand_in else None
     choice = choose_model(G, cands, ensemble, alpha=alpha, method=method, tolerance=tolerance, level=level,
                           feedthrough=D0, min_admissible=min_admissible, stand_in=si)  # fmt: skip
+    if refusal is not None:
+        choice = _refused(choice, refusal)
     est = ens.estimate
     hyper = {k: (np.asarray(a).tolist() if not isinstance(a, str) else a) for k, a in est.hyperparameters.items()}
     n_adm = int(choice.ensemble["n_admissible"])
@@ -231,19 +256,44 @@ def identification_choice(
                       "basis_states": [int(b.A.shape[0]) for b in ens.bases], "basis_tried": ens.tried,
                       "lags": int(est.n_lags),
                       "hyper": hyper, "dc_constraint": ens.dc_constraint, "dc_test": ens.dc_test,
-                      "flags": list(est.flags),
+                      "flags": list(est.flags), "collapsed": record,
                       "stand_in": None if si is None else {"description": si.description, "n_draws": si.n_draws,
                                                            "frequencies": int(si.omegas.size)}},  # fmt: skip
         "notes": notes,
         "settings": {"orders": [int(n) for n in orders], "alpha": alpha if np.isscalar(alpha) else list(alpha),
                      "method": method, "level": level, "tolerance": tolerance, "seed": seed,
-                     "min_admissible": float(min_admissible), "dc_constraint": dc_constraint,
+                     "min_admissible": float(min_admissible), "dc_constraint": dc_constraint, "collapsed": collapsed,
                      "feedthrough_known": feedthrough is not None, "instruments": instruments is not None},
         "seconds": time.perf_counter() - t0,
         "_choice": choice,
         "_ensemble": ensemble,
         "_candidates": dict(cands),
     }  # fmt: skip
+
+
+def _collapsed_rule(ens: KernelEnsemble, rule: str):
+    """(the ensemble to draw from, the refusal reason or None, the JSON record) of :data:`COLLAPSED_RULES`."""
+    est = ens.estimate
+    kernels = [] if est.kept_prior is None else [dict(k) for k in est.kept_prior["kernels"]]
+    names = ", ".join(f"v[{k['output']}] ← w[{k['input']}]" for k in kernels)
+    record = {"rule": rule, "kernels": kernels}
+    if not kernels or rule == "zero":
+        return ens, None, record
+    if rule == "refuse":
+        return ens, (f"the kernels {names} collapsed (no detectable response through the noise): those paths are not "
+                     "identified, so the prediction is refused (collapsed='refuse'); no controller"), record  # fmt: skip
+    try:
+        kept = est.with_collapsed_prior()
+    except IdentificationError as exc:
+        return ens, f"{exc}; no controller", record
+    return replace(ens, estimate=kept), None, record
+
+
+def _refused(choice, reason: str):
+    """The choice with every candidate disqualified and ``"none"`` chosen for ``reason`` (keys unchanged)."""
+    rows = [{**r, "qualifies": False} for r in choice.rows]
+    none_label = next(r["label"] for r in rows if r["candidate"] == "none")
+    return replace(choice, chosen=none_label, reason=reason, rows=rows)
 
 
 def _truth_row(G, E, choice, row: dict) -> dict:
@@ -442,6 +492,7 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
 
 
 __all__ = [
+    "COLLAPSED_RULES",
     "DRAW_ORDER",
     "FIR_SECONDS",
     "N_DRAWS",

@@ -44,6 +44,7 @@ from retrofit_control.envmodels.identification.kernel_likelihood import KERNELS 
 from retrofit_control.envmodels.identification.kernel_likelihood import (
     _bounds,
     _evaluate,
+    _kept_posterior,
     _optimize,
     _Problem,
     _tc_cumsum,
@@ -108,6 +109,16 @@ class KernelEstimate:
         One message per collapsed or saturated kernel and per unconverged search.
     rows : int
         Equations of the regression (samples with a full lag window).
+    kept_prior : dict or None
+        A collapsed kernel is *not identified*, not zero: the posterior of every output with a collapsed kernel
+        recomputed with that kernel's prior replaced by the reference prior of an identified kernel (the one
+        with the largest prior output variance at the same output, else of the same input at another output;
+        the other hyperparameters fixed, σ² profiled again).  ``"markov"`` and ``"covariance_factors"`` as
+        above, ``"kernels"``: per collapsed kernel ``output``, ``input``, ``reference`` ((output, input) of the
+        prior kept, or ``None`` when no kernel is identified at that output or input) and
+        ``posterior_to_prior`` (trace of the kernel's posterior covariance over that of its kept prior:
+        near 0 the data determine the path — a truly absent path stays near zero —, near 1 they do not).
+        ``None`` when no kernel collapsed.  :meth:`with_collapsed_prior` is the estimate with it.
     """
 
     kernel: str
@@ -124,6 +135,7 @@ class KernelEstimate:
     saturated: np.ndarray
     flags: tuple = field(default_factory=tuple)
     rows: int = 0
+    kept_prior: dict | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -157,14 +169,50 @@ class KernelEstimate:
             if key in hyp:
                 hyp[key] = hyp[key] * g * g
         hyp["noise_variance"] = hyp["noise_variance"] * float(s_v) ** 2
-        markov = self.markov * g
-        if feedthrough is not None:
-            if not self.feedthrough_known:
-                raise RetrofitError("a known feedthrough needs a strictly proper estimate (lag 0 not estimated)")
-            markov[0] = np.asarray(feedthrough, dtype=float).reshape(markov.shape[1:])
-        return replace(self, markov=markov, covariance_factors=tuple(F * g for F in self.covariance_factors),
+        if feedthrough is not None and not self.feedthrough_known:
+            raise RetrofitError("a known feedthrough needs a strictly proper estimate (lag 0 not estimated)")
+
+        def scaled(mk):
+            mk = mk * g
+            if feedthrough is not None:
+                mk[0] = np.asarray(feedthrough, dtype=float).reshape(mk.shape[1:])
+            return mk
+
+        kept = None
+        if self.kept_prior is not None:
+            kept = {**self.kept_prior, "markov": scaled(self.kept_prior["markov"]),
+                    "covariance_factors": tuple(F * g for F in self.kept_prior["covariance_factors"])}
+        return replace(self, markov=scaled(self.markov), covariance_factors=tuple(F * g for F in self.covariance_factors),
                        hyperparameters=hyp, noise_variance=hyp["noise_variance"].copy(),
-                       log_marginal_likelihood=self.log_marginal_likelihood - self.rows * np.log(float(s_v)))
+                       log_marginal_likelihood=self.log_marginal_likelihood - self.rows * np.log(float(s_v)),
+                       kept_prior=kept)  # fmt: skip
+
+    def with_collapsed_prior(self) -> KernelEstimate:
+        """The estimate whose posterior treats a collapsed kernel as not identified (:attr:`kept_prior`).
+
+        The posterior mean and covariance of the outputs with a collapsed kernel are those computed with the
+        kernel's prior kept (a reference prior of an identified kernel, see :attr:`kept_prior`), so
+        :meth:`sample_markov` draws that path from its data-updated prior instead of returning zero for it with
+        certainty.  The other outputs, the flags and the hyperparameters are unchanged.  Without a collapsed
+        kernel: the estimate itself.
+
+        Raises
+        ------
+        IdentificationError
+            A collapsed kernel has no reference (no kernel is identified at its output or input): there is
+            no prior to keep; refuse the prediction.
+        """
+        if self.kept_prior is None:
+            return self
+        missing = [k for k in self.kept_prior["kernels"] if k["reference"] is None]
+        if missing:
+            raise IdentificationError(
+                "the kernels " + ", ".join(f"v[{k['output']}] ← w[{k['input']}]" for k in missing) + " collapsed and "
+                "no kernel is identified at their output or input, so they have no prior to keep: the posterior "
+                "says nothing about these paths; record longer or with more excitation"
+            )
+        return replace(self, markov=self.kept_prior["markov"].copy(),
+                       covariance_factors=tuple(self.kept_prior["covariance_factors"]), kept_prior=None)
 
     def sample_markov(self, n: int, rng=None) -> np.ndarray:
         """Draws of the impulse response from the posterior.
@@ -384,6 +432,7 @@ def kernel_markov(
     collapsed, saturated = np.zeros((q, m), bool), np.zeros((q, m), bool)
     flags: list[str] = []
     unit = np.repeat(sw, p)  # the scale of each FIR parameter's regressor
+    probs, xs, hypers, prior_var = [], [], [], np.zeros((q, m))
     for o in range(q):
         prob = _Problem(kernel, m, n, first, gram, phity[:, o].copy(), float(yty[o]), rows)
         if kernel == "tc":
@@ -391,6 +440,10 @@ def kernel_markov(
             prob.b0 = _tc_cumsum(prob.phity, prob, 0)
         x, _, converged = _optimize(prob, n_starts, maxiter)
         post = _evaluate(prob, x, "posterior")
+        probs.append(prob)
+        xs.append(x)
+        hypers.append(post["hyper"])
+        prior_var[o] = post["sigma2"] * post["prior_snr"]
         gain = sy[o] / unit
         theta = post["theta"] * gain
         factors.append(post["factor"] * gain[:, None])
@@ -422,6 +475,8 @@ def kernel_markov(
                 why = (f"λ^n_lags = {decay:.2g} > {SATURATION_DECAY:g}: the prior has not decayed over the lags; "
                        "lengthen n_lags") if decay > SATURATION_DECAY else "a hyperparameter is at a bound of the search"
                 flags.append(f"v[{o}] ← w[{a}]: saturated kernel ({why})")
+    kept = _kept_posterior(probs, xs, hypers, sig2 / sy**2, prior_var, collapsed, markov, factors, sy, unit) \
+        if collapsed.any() else None  # fmt: skip
     hyp["noise_variance"] = sig2.copy()
     hyp["kernel"] = kernel
     hyp["n_lags"] = n
@@ -429,6 +484,7 @@ def kernel_markov(
         kernel=kernel, dt=float(dt), n_lags=n, markov=markov, feedthrough_known=bool(strictly_proper),
         covariance_factors=tuple(factors), first_lag=first, hyperparameters=hyp, noise_variance=sig2,
         log_marginal_likelihood=lml, collapsed=collapsed, saturated=saturated, flags=tuple(flags), rows=rows,
+        kept_prior=kept,
     )
 
 

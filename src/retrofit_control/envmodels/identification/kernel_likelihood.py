@@ -381,4 +381,82 @@ def _optimize(prob: _Problem, n_starts: int, maxiter: int) -> tuple[np.ndarray, 
     return best_x, best_f, converged
 
 
+def _kept_prior_hyper(hypers: list, sigma2: np.ndarray, prior_var: np.ndarray, collapsed: np.ndarray):
+    """The reference hyperparameters of every collapsed kernel (normalized units), or None where there is none.
+
+    ``hypers[o][a]`` are the fitted hyperparameters of kernel (o, a) (:func:`_unpack`: log c relative to σ²_o),
+    ``sigma2[o]`` the noise variance, ``prior_var[o, a]`` the prior output variance σ²_o · prior SNR.  The
+    reference of a collapsed (o, a) is the identified kernel with the largest prior output variance at the same
+    output o, else of the same input a at another output; its absolute scale σ² c is kept (the records are
+    scaled to unit rms, so the scales of different channels compare).  Returns ``{(o, a): (hyper, (o', a'))}``.
+    """
+    q, m = collapsed.shape
+    out = {}
+    for o in range(q):
+        for a in range(m):
+            if not collapsed[o, a]:
+                continue
+            pool = [(o, b) for b in range(m) if not collapsed[o, b]] or \
+                [(p, a) for p in range(q) if not collapsed[p, a]]  # fmt: skip
+            if not pool:
+                out[(o, a)] = None
+                continue
+            ro, ra = max(pool, key=lambda ij: prior_var[ij])
+            h = dict(hypers[ro][ra])
+            shift = float(np.log(sigma2[ro] / sigma2[o]))  # the same absolute scale σ²c at output o
+            h["log_c"] = float(np.clip(h["log_c"] + shift, *LOG_C_BOUNDS))
+            if "log_c0" in h:
+                h["log_c0"] = float(np.clip(h["log_c0"] + shift, *LOG_C_BOUNDS))
+            out[(o, a)] = (h, (ro, ra))
+    return out
+
+
+def _pack(prob: _Problem, hyper: list[dict]) -> np.ndarray:
+    """The optimizer's vector of per-input hyperparameters (the inverse of :func:`_unpack`)."""
+    x = []
+    for h in hyper:
+        x += [h["log_c"], h["tau"]]
+        if prob.kernel == "dc":
+            x.append(h["artanh_rho"])
+        if prob.first == 0:
+            x.append(h["log_c0"])
+    return np.asarray(x, dtype=float)
+
+
+def _kept_posterior(probs, xs, hypers, sigma2, prior_var, collapsed, markov, factors, sy, unit) -> dict:
+    """:attr:`~.kernel.KernelEstimate.kept_prior`: each output with a collapsed kernel refitted with its reference prior."""
+    q, m = collapsed.shape
+    refs = _kept_prior_hyper(hypers, sigma2, prior_var, collapsed)
+    markov, factors, kernels = markov.copy(), list(factors), []
+    for o in range(q):
+        mine = {a: refs[(o, a)] for a in range(m) if collapsed[o, a]}
+        if not mine or any(r is None for r in mine.values()):
+            kernels += [{"output": o, "input": a, "reference": None, "posterior_to_prior": None} for a in mine]
+            continue
+        prob = probs[o]
+        hyper = [dict(mine[a][0]) if a in mine else dict(h) for a, h in enumerate(hypers[o])]
+        post = _evaluate(prob, _pack(prob, hyper), "posterior")
+        if not isinstance(post, dict):  # pragma: no cover - I + LᵀGL is positive definite
+            kernels += [{"output": o, "input": a, "reference": None, "posterior_to_prior": None} for a in mine]
+            continue
+        gain = sy[o] / unit
+        p = prob.p
+        markov[prob.first :, o, :] = (post["theta"] * gain).reshape(m, p).T
+        factors[o] = post["factor"] * gain[:, None]
+        for a, (h, ref) in mine.items():
+            sl = slice(a * p, (a + 1) * p)
+            lam = np.exp(-np.exp(h["tau"]))
+            prior_tr = post["sigma2"] * np.exp(h["log_c"]) * float(np.sum(lam ** np.arange(1, prob.n + 1)))
+            if prob.kernel != "tc":
+                rho = np.tanh(h.get("artanh_rho", 0.0))
+                prior_tr = post["sigma2"] * float(np.trace(kernel_matrix(prob.kernel, prob.n, np.exp(h["log_c"]),
+                                                                          lam, rho)))  # fmt: skip
+            if prob.first == 0:
+                prior_tr += post["sigma2"] * np.exp(h["log_c0"])
+            post_tr = float(np.sum(post["factor"][sl] ** 2))
+            kernels.append({"output": o, "input": a, "reference": [int(ref[0]), int(ref[1])],
+                            "posterior_to_prior": float(post_tr / prior_tr) if prior_tr > 0 else None})
+    return {"markov": markov, "covariance_factors": tuple(factors), "kernels": kernels}
+
+
 __all__ = ["KERNELS", "kernel_matrix", "lagged_regression"]
