@@ -15,6 +15,8 @@ from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text,
 GRID_EVENTS_FILES = ("results.json", "report.md", "events.npz", "grid_events_*.png", "grid_events_*.pdf")
 #: The runs drawn in the figures (besides no control and, for the ΔP_m events, the unlimited linear BT 8).
 FIGURE_VARIANTS = ("bt8_rectangular", "bt8_polar_rt", "grounded_mr_polar_rt")
+#: The same on a case read by ANDES (no rectangular interface there).
+ANDES_FIGURE_VARIANTS = ("bt8_polar", "grounded_mr_polar", "grounded_mr_polar_rt_2s")
 _EVENT_TITLES = {"pm_step": "ΔP_m step", "pm_ramp": "ΔP_m ramp", "fault": "fault"}
 
 
@@ -139,21 +141,22 @@ def draw_event_figures(results: dict, folder, *, prefix: str = "grid_events") ->
     lim = str(results["limits"][0])
     labels = {v["name"]: v["label"] for v in results["variants"]}
     andes = results.get("engine") == "ANDES"  # a case read by ANDES: its controllers, the unlimited retrofit one
-    shown = tuple(labels) if andes else FIGURE_VARIANTS
-    reference = "linear_retrofit" if andes else "linear_bt8"
+    shown = tuple(n for n in ANDES_FIGURE_VARIANTS if n in labels) if andes else FIGURE_VARIANTS
+    reference = "linear_bt8"
     for g in results["generators"]:
         k = g["index"]
         for ev, rec in g["events"].items():
             curves = [("no control", _load(arrays, g["bus"], ev, "none"), "k", "-")]
             if ev != "fault":
-                curves.append((f"linear {'retrofit' if andes else 'BT 8'}, unlimited",
+                curves.append(("linear BT 8, unlimited",
                                _load(arrays, g["bus"], ev, reference), "0.6", "-"))  # fmt: skip
             for vn, col in zip(shown, ("tab:red", "tab:blue", "tab:green"), strict=False):
                 tr = _load(arrays, g["bus"], ev, f"{vn}@{lim}")
                 if tr is None:  # the variant's run was the unclipped linear one
                     m = rec.get("runs", {}).get("variants", {}).get(vn, {}).get(lim, {})
                     if m.get("same_as_unclipped_run"):
-                        ref = f"linear_{vn}" if andes else "linear_grounded" if vn.startswith("grounded") else "linear_bt8"
+                        ref = ("linear_simple" if vn == "simple" else "linear_grounded" if vn.startswith("grounded")
+                               else "linear_bt8")  # fmt: skip
                         tr = _load(arrays, g["bus"], ev, ref)
                 curves.append((f"{labels.get(vn, vn)}, |u| ≤ {lim}", tr, col, "-"))
             curves = [c for c in curves if c[1] is not None]

@@ -5,7 +5,8 @@ ceilings, governors, faults); :func:`cosimulate` puts a controller x_K[k+1] = A_
 u[k] = C_d x_K[k] + D_d m[k] (given as matrices) in its loop at a fixed sample time h, with a zero-order hold:
 at t_k = k h it reads m[k] = (y, w, v) from ANDES's variables, applies u = clip(u_raw, ±U) to the setpoint the
 split perturbs (the exciter's ``vref0``: u of :class:`~.andes_split.AndesSplit`), and lets ANDES integrate to
-t_{k+1} (:class:`AndesStepper`).
+t_{k+1} (:class:`AndesStepper`); :func:`cosimulate_form` runs the saturated controller with its anti-windup and ride-through
+(:class:`~.saturated_form.DiscreteForm`).
 
 **The measurement** (:func:`measurement_map`) is a linear map of the deviations of ANDES's variables from the
 operating point, the one the split defines (module docstring of :mod:`.andes_split`):
@@ -39,8 +40,11 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.errors import DataError
-from retrofit_control.model.power.andes_case import _param, _quiet, load_andes_simulation
+from retrofit_control.model.power.andes_case import andes_parameter as _param
+from retrofit_control.model.power.andes_case import load_andes_simulation
+from retrofit_control.model.power.andes_case import quiet_andes as _quiet
 from retrofit_control.model.power.andes_split import AndesSplit
+from retrofit_control.model.power.saturated_form import DiscreteForm, tustin_form
 
 
 class AndesStepper:
@@ -337,6 +341,8 @@ class CoSimulation:
         Why ANDES stopped before the end (``None``: it ran to the end).
     seconds : float
         Wall time of the loop.
+    held : numpy.ndarray (N,) of bool
+        The ride-through hold was active over [t_k, t_k+1) (all False without ride-through).
     """
 
     t: np.ndarray
@@ -351,6 +357,7 @@ class CoSimulation:
     controlled: int
     failed: str | None
     seconds: float
+    held: np.ndarray | None = None
 
 
 def _positions(stepper, cmap: CosimMap) -> tuple[np.ndarray, np.ndarray]:
@@ -368,7 +375,7 @@ def _positions(stepper, cmap: CosimMap) -> tuple[np.ndarray, np.ndarray]:
 
 def cosimulate(stepper, cmap: CosimMap, Ad, Bd, Cd, Dd, *, h: float, t_end: float,
                limit: float = float("inf")) -> CoSimulation:  # fmt: skip
-    """Run a stepped simulation with a discrete controller in its loop at sample time ``h`` (module docstring).
+    """Run a stepped simulation with a linear discrete controller in its loop at sample time ``h`` (module docstring).
 
     Parameters
     ----------
@@ -388,13 +395,38 @@ def cosimulate(stepper, cmap: CosimMap, Ad, Bd, Cd, Dd, *, h: float, t_end: floa
     Returns
     -------
     CoSimulation
+        As :func:`cosimulate_form` (its errors too).
+    """
+    return cosimulate_form(stepper, cmap, DiscreteForm.linear(Ad, Bd, Cd, Dd, limit=limit), h=h, t_end=t_end)
+
+
+def cosimulate_form(stepper, cmap: CosimMap, form: DiscreteForm, *, h: float, t_end: float) -> CoSimulation:
+    """Run a stepped simulation with a :class:`DiscreteForm` in its loop at sample time ``h``: the limit, the
+    anti-windup channel and the ride-through hold (module docstring).
+
+    Parameters
+    ----------
+    stepper : AndesStepper
+        At t = 0 (:func:`~retrofit_control.model.power.andes_case.load_andes_simulation`).
+    cmap : CosimMap
+        From :func:`measurement_map` (of a split of the same case).
+    form : DiscreteForm
+        The controller (inputs m = (y, w, v), sample time ``h``).
+    h : float
+        The sample time (s).
+    t_end : float
+        The end (s), rounded to a multiple of ``h``.
+
+    Returns
+    -------
+    CoSimulation
+        ``state``: x̃[k]; ``u_raw``: u_c[k]; ``held``: the hold.
 
     Raises
     ------
     DataError
         The simulated case does not start at the split's operating point, or lacks a measured variable.
     """
-    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(X, dtype=float)) for X in (Ad, Bd, Cd, Dd))
     t0 = time.perf_counter()
     pos, rec = _positions(stepper, cmap)
     xy = stepper.values()
@@ -405,25 +437,37 @@ def cosimulate(stepper, cmap: CosimMap, Ad, Bd, Cd, Dd, *, h: float, t_end: floa
                         f"({cmap.variables[worst]}: {ref[worst]:.6g} against {cmap.reference[worst]:.6g})")  # fmt: skip
     p0 = stepper.parameter(*cmap.u)
     steps = int(round(t_end / h))
-    nk = Ad.shape[0]
+    nk = form.n_states
     xk = np.zeros(nk)
-    out: dict = {k: [] for k in ("t", "rec", "u_raw", "u", "xk", "m")}
+    vpos = rec[4 * cmap.controlled + 2]  # abs(V_k) of the controlled machine (ride-through)
+    rt = form.voltage is not None
+    low, release = False, -np.inf
+    out: dict = {k: [] for k in ("t", "rec", "u_raw", "u", "xk", "m", "held")}
     failed = None
     for k in range(steps + 1):
         xy = stepper.values()
         m = cmap.matrix @ (xy[pos] - ref)
-        ur = float((Cd @ xk + Dd @ m)[0]) if Cd.size or Dd.size else 0.0
-        ua = float(np.clip(ur, -limit, limit))
+        held = False
+        if rt:  # the RideThrough latch at the samples
+            now_low = bool(xy[vpos] < form.voltage)
+            if now_low:
+                release = -np.inf
+            elif low:
+                release = k * h + float(form.hold or 0.0)
+            low = now_low
+            held = low or k * h < release
+        ur, ua = form.sample(xk, m, held)
         out["t"].append(k * h)
         out["rec"].append(xy[rec])
         out["u_raw"].append(ur)
         out["u"].append(ua)
         out["xk"].append(xk.copy())
         out["m"].append(m)
+        out["held"].append(held)
         if k == steps:
             break
         stepper.set_parameter(*cmap.u, p0 + ua)
-        xk = Ad @ xk + Bd @ m if nk else xk
+        xk = form.update(xk, m, ua, ur)
         if not stepper.advance((k + 1) * h):
             failed = f"ANDES stopped at t = {float(stepper.system.dae.t):.4g} s: {stepper.message}"
             break
@@ -435,6 +479,7 @@ def cosimulate(stepper, cmap: CosimMap, Ad, Bd, Cd, Dd, *, h: float, t_end: floa
         u=np.asarray(out["u"]), state=np.asarray(out["xk"]).reshape(len(out["t"]), nk),
         measurement=np.asarray(out["m"]).reshape(-1, n_m),
         controlled=cmap.controlled, failed=failed, seconds=time.perf_counter() - t0,
+        held=np.asarray(out["held"], dtype=bool),
     )  # fmt: skip
 
 
@@ -543,9 +588,12 @@ __all__ = [
     "andes_stepper",
     "CoSimulation",
     "CosimMap",
+    "DiscreteForm",
     "SetpointStep",
     "cosimulate",
     "cosimulate_andes",
+    "cosimulate_form",
     "linear_samples",
     "measurement_map",
+    "tustin_form",
 ]
