@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.errors import ConfigError, DataError, InadmissibleEnvironmentError
+from retrofit_control.linalg.lti import LTI, as_lti
 from retrofit_control.model.power.andes_reduction import AndesGrid
 from retrofit_control.model.systems import Environment, Subsystem
 
@@ -460,11 +461,68 @@ def refuse_unstable(split: AndesSplit) -> None:
     )
 
 
+def installed_controller(controller, subsystem: Subsystem) -> LTI | None:
+    """The controller as it is installed on a case read by ANDES: it forms w from its measurement y.
+
+    On a case read by ANDES, w is not a signal of its own: it is the power G's states inject *at the operating
+    point's voltage*, w = Γ Δx_G (module docstring), and y is every state of G.  A device therefore computes w from
+    y with the Γ of the point it was designed at, w = Γ C⁻¹ y (the co-simulation does the same,
+    :mod:`~retrofit_control.model.power.andes_cosim`).  At the design point this is exactly the controller
+    u = K(y, w, v) of the paper (Theorem 3.3, eq. (ssK)); after a contingency that moves the machine's operating
+    point, Γ changes with the point (the rows of Γ are ∂g/∂x_G at the new voltage) and a controller fed the new
+    split's Γ x would read a signal no device has: under a common rotation of all angles it would see the change
+    of the Norton term, (N' − N) e_θ, and drive the grid's common-angle mode (on Kundur's two-area system that
+    made the loop unstable after 5 of 13 outages, a 0.16 Hz mode; with w formed from y it is stable after all 13).
+    The returned controller reads the same inputs (y, w, v) and ignores w.
+
+    Parameters
+    ----------
+    controller : LTI, RetrofitController, SimpleController, control.StateSpace or None
+        u = K(y, w, v) designed for ``subsystem``; ``None`` gives ``None``.
+    subsystem : Subsystem
+        The G the controller was designed for (its C maps states to y, its Γ to w).
+
+    Returns
+    -------
+    LTI or None
+        u = K(y, M y, v) with M = Γ C⁺, a realization with the same state and zero columns for w.
+
+    Raises
+    ------
+    DataError
+        w is not a function of y (C does not see every state Γ reads), or the controller's inputs are not
+        (y, w, v) of ``subsystem``.
+    """
+    if controller is None:
+        return None
+    K = as_lti(controller, argument="controller")
+    C, Gam = np.asarray(subsystem.C, dtype=float), np.asarray(subsystem.Gamma, dtype=float)
+    ny, nw = C.shape[0], Gam.shape[0]
+    nv = K.B.shape[1] - ny - nw
+    if nv < 0 or nv != subsystem.L.shape[1]:
+        raise DataError(f"the controller has {K.B.shape[1]} inputs; (y, w, v) of this G are {ny} + {nw} + "
+                        f"{subsystem.L.shape[1]}: give the controller designed for this subsystem")  # fmt: skip
+    M = Gam @ np.linalg.pinv(C)
+    scale = max(float(np.max(np.abs(Gam), initial=0.0)), 1e-300)
+    if float(np.max(np.abs(M @ C - Gam), initial=0.0)) > 1e-9 * scale:
+        raise DataError("w = Γx is not a function of the measurement y = Cx (y does not see every state Γ reads), "
+                        "so a device cannot form it; measure every state of G in y")  # fmt: skip
+
+    def fold(X: np.ndarray) -> np.ndarray:
+        out = np.array(X, dtype=float, copy=True)
+        out[:, :ny] += X[:, ny : ny + nw] @ M
+        out[:, ny : ny + nw] = 0.0
+        return out
+
+    return LTI(K.A, fold(K.B), K.C, fold(K.D), inputs=K.inputs, outputs=K.outputs)
+
+
 __all__ = [
     "SYMBOLS",
     "AndesSplit",
     "Machine",
     "closure_error",
+    "installed_controller",
     "refuse_unstable",
     "resolve_generator",
     "split_jacobians",

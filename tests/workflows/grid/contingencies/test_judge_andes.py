@@ -19,6 +19,7 @@ from retrofit_control.envmodels.reduction import balanced_truncation  # noqa: E4
 from retrofit_control.files.matrices import save_controller  # noqa: E402
 from retrofit_control.model.power import andes_case as ac  # noqa: E402
 from retrofit_control.model.power import andes_contingency as acn  # noqa: E402
+from retrofit_control.model.power.andes_split import installed_controller  # noqa: E402
 from retrofit_control.synthesis.hinf import design_hinf  # noqa: E402
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller  # noqa: E402
 from retrofit_control.workflows.grid.andes import andes_split  # noqa: E402
@@ -74,10 +75,14 @@ def test_held_row_against_an_independent_split(tasks):
     split = ac.split_andes_generator(grid, 1)
     K, S = task.controllers
     held = evaluate_loop(task.G_ref, split.environment, K)  # nominal G, post-outage Ḡ
-    std = evaluate_loop(split.subsystem, split.environment, K)  # the grid as it is
+    # the grid as it is, with the controller as installed (w formed from y with the nominal Γ)
+    std = evaluate_loop(split.subsystem, split.environment, installed_controller(K, task.G_ref))
     assert row.admissible and row.retrofit.status == held.status == "stable"
     assert row.retrofit.hinf == pytest.approx(held.hinf, rel=1e-9)
-    assert row.standard.retrofit.status == std.status
+    assert row.standard.retrofit.status == std.status == "stable"
+    assert row.standard.retrofit.hinf == pytest.approx(std.hinf, rel=1e-9)
+    # fed the new split's Γx instead (a signal no device has), the loop drives the common-angle mode unstable
+    assert evaluate_loop(split.subsystem, split.environment, K, norm=False).status == "unstable"
     assert row.closure < 1e-9 and row.standard.g_change > 1e-5  # G changes in the standard variant
     p0, p1 = task.point_ref, acn.machine_operating_point(grid, split.machine)
     assert row.point_change["dP"] == pytest.approx(p1["P"] - p0["P"], abs=1e-12)
@@ -132,3 +137,16 @@ def test_command_line_end_to_end_on_kundur(base, tmp_path):
     again = subprocess.run(args, capture_output=True, text=True)  # every contingency read back from the cache
     assert again.returncode == 0 and f"{len(d['rows'])} contingencies read back, 0 computed" in again.stdout
     assert json.loads((tmp_path / "n1.json").read_text())["rows"] == d["rows"]
+
+
+@pytest.mark.slow
+def test_nominal_task_judged_once_and_equal_to_an_independent_evaluation(base, tasks):
+    """The nominal task's held and standard loops are the same loops (its G is the nominal G bit for bit): judged
+    once, and equal to the nominal split's loops evaluated here."""
+    _, split, (K, S) = base
+    row = judge_contingency(tasks[0])
+    assert tasks[0].kind == "nominal" and row.admissible and row.standard.g_change == 0
+    assert row.retrofit is row.standard.retrofit and row.none is row.standard.none
+    for got, ctrl in ((row.retrofit, K), (row.simple, S), (row.none, None)):
+        ref = evaluate_loop(split.subsystem, split.environment, ctrl)
+        assert got.status == ref.status and got.hinf == pytest.approx(ref.hinf, rel=1e-9)

@@ -70,6 +70,10 @@ def test_held_rows_stable_where_admissible_and_islanding_set_aside(plan):
     assert nominal.standard.g_change < 1e-9
     for r in adm[1:]:  # an outage moves the machines: the held pairing is not the grid's linearization
         assert r.standard.g_change > 1e-6 and max(abs(c) for c in r.compensation) > 1e-6
+    # standard: the controllers read as installed (w from y with the nominal Γ_i) keep these re-solved grids stable
+    # (measured on all 13: stable with owners 1, 2 and with 1–4; fed the outage split's Γ_i'x, 6 and 1 of 13)
+    for r in adm:
+        assert r.standard.preexisting == "stable" and r.standard.verdict == "stable", r.name
     for row in rows:
         d = row.as_json()
         assert set(d) >= {"name", "kind", "admissible", "reason", "held", "standard", "compensation", "point_change"}

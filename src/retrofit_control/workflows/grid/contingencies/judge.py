@@ -24,6 +24,7 @@ from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.model.interconnect import check_admissible
 from retrofit_control.model.power.andes_case import closure_error, split_andes_generator
 from retrofit_control.model.power.andes_contingency import contingency_grid, machine_operating_point
+from retrofit_control.model.power.andes_split import installed_controller
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid
 from retrofit_control.model.power.linearize import split_at_generator
@@ -375,6 +376,14 @@ def _status(adm) -> str:
     return adm.verdict.status if adm.verdict is not None else ("stable" if adm.admissible else "unstable")
 
 
+def _identical(G, t, G_ref, t_ref) -> bool:
+    """Whether a split's G and scaling are bitwise the nominal ones (the nominal task: its held and standard loops
+    are then the same loops, judged once)."""
+    keys = ("A", "B", "L", "W", "Gamma", "S", "C")
+    return (G.labels == G_ref.labels and np.array_equal(t, t_ref)
+            and all(np.array_equal(getattr(G, k), getattr(G_ref, k)) for k in keys))  # fmt: skip
+
+
 def judge_andes_contingency(task: AndesContingencyTask) -> ContingencyRow:
     """One contingency of a case read by ANDES: the held variant (the nominal G with the post-contingency Ḡ,
     Definition 2.1) and the standard one (the post-contingency G and Ḡ), both with the same controllers.
@@ -388,7 +397,9 @@ def judge_andes_contingency(task: AndesContingencyTask) -> ContingencyRow:
     * held: G of the nominal split with the new Ḡ (w → v): Theorem 3.3's setting, a guarantee where the
       pre-existing grid (G, Ḡ') is proven stable.  That loop is the grid only if generator k's operating point is
       held; :attr:`ContingencyRow.point_change` is how far it moved (the compensation it assumes).
-    * standard (:attr:`ContingencyRow.standard`): the new G with the new Ḡ, the grid as it is; a check.
+    * standard (:attr:`ContingencyRow.standard`): the new G with the new Ḡ, the grid as it is; a check.  The
+      controllers read it as installed: w formed from y with the nominal Γ
+      (:func:`~retrofit_control.model.power.andes_split.installed_controller`), not the new split's Γx.
 
     Parameters
     ----------
@@ -435,15 +446,21 @@ def judge_andes_contingency(task: AndesContingencyTask) -> ContingencyRow:
     status = _status(pre)
     if status != "stable":
         std = StandardN1(True, f"pre-existing grid {status} (max Re λ = {pre.max_real:.3g})", status, g_change=g_change)
-    else:
-        std = StandardN1(True, "", status, _verdict(G2, E, K), _verdict(G2, E, S) if S is not None else None,
+    else:  # the controllers as installed: w formed from y with the nominal Γ (installed_controller)
+        Ki, Si = installed_controller(K, task.G_ref), installed_controller(S, task.G_ref)
+        std = StandardN1(True, "", status, _verdict(G2, E, Ki), _verdict(G2, E, Si) if S is not None else None,
                          _verdict(G2, E, None), g_change)  # fmt: skip
-    # held: the nominal G with the new environment (Definition 2.1, Theorem 3.3)
+    # held: the nominal G with the new environment (Definition 2.1, Theorem 3.3); where the new G is the nominal one
+    # bit for bit (the nominal task), the held loops are the standard loops: their verdicts are reused, not recomputed
     G = task.G_ref
-    adm = check_admissible(G, E, raise_error=False)
+    same = std.retrofit is not None and _identical(G2, t2, G, task.scale_ref)
+    adm = pre if same else check_admissible(G, E, raise_error=False)
     if not adm.admissible:
         reason = f"pre-existing grid {_status(adm)} (max Re λ = {adm.max_real:.3g})"
         return ContingencyRow(task.name, task.kind, False, reason, standard=std, **base)
+    if same:
+        return ContingencyRow(task.name, task.kind, True, retrofit=std.retrofit, simple=std.simple, none=std.none,
+                              standard=std, **base)  # fmt: skip
     return ContingencyRow(task.name, task.kind, True, retrofit=_verdict(G, E, K),
                           simple=_verdict(G, E, S) if S is not None else None, none=_verdict(G, E, None),
                           standard=std, **base)  # fmt: skip

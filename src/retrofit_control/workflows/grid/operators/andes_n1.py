@@ -15,7 +15,11 @@ R'), and judges two networks of owners with the three-valued loop verdict of the
   (:func:`~retrofit_control.workflows.grid.contingencies.judge.judge_andes_contingency`) this pairing is not the
   grid's consistent linearization: it is the grid only if every owner's operating point were held, and
   :attr:`AndesN1Row.point_change` is how far each one moved (the compensation the pairing assumes).
-* **standard**: the outage's G_i' with R' and the same controllers (the grid as it is; G_i changes, a check).
+* **standard**: the outage's G_i' with R' and the same controllers (the grid as it is; G_i changes, a check), each
+  read as installed: w_i formed from y_i with the nominal Γ_i
+  (:func:`~retrofit_control.model.power.andes_split.installed_controller`), not the outage split's Γ_i'x, a signal
+  no device has (fed that, the controllers drove the common-angle mode: Kundur's standard loops were unstable in
+  12 of 13 outages with four owners; installed, 13 of 13 are stable).
 
 The signals y, w, v, u, d, z of every owner must be those of its nominal split (same labels, y and z physical
 states in both realizations, :func:`~retrofit_control.workflows.grid.contingencies.judge.physical_subsystem`), so
@@ -36,10 +40,11 @@ from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.power.andes_case import split_andes_generator
 from retrofit_control.model.power.andes_contingency import contingency_grid, machine_operating_point
 from retrofit_control.model.power.andes_owners import AndesOwners, owners_closure_error, split_andes_owners
+from retrofit_control.model.power.andes_split import installed_controller
 from retrofit_control.synthesis.retrofit import controller_lti
 from retrofit_control.workflows.grid.contingencies.config import DEFAULT_LOAD_STEP
 from retrofit_control.workflows.grid.contingencies.judge import physical_subsystem
-from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Variant, _judge_network
+from retrofit_control.workflows.grid.operators.n1 import N1Row, N1Variant, judge_network
 
 
 @dataclass(frozen=True)
@@ -292,9 +297,11 @@ def judge_andes_n1(task: AndesN1Task) -> AndesN1Row:
                             info=dict(actual.info))  # fmt: skip
     std_net = MultiNetwork(subsystems=actual.subsystems, rest=actual.rest, names=tuple(task.names),
                            info=dict(actual.info))  # fmt: skip
+    # the controllers as installed: w formed from y with the nominal Γ_i (installed_controller), not the outage's Γ_i'x
+    installed = tuple(installed_controller(K, G0) for K, G0 in zip(task.controllers, task.subsystems, strict=True))
     with modal_cache():
-        standard = _judge_network(std_net, task.controllers, _physical_change(actual, task, scales))
-        held = _judge_network(held_net, task.controllers, 0.0)
+        standard = judge_network(std_net, installed, _physical_change(actual, task, scales))
+        held = judge_network(held_net, task.controllers, 0.0)
     return AndesN1Row(task.name, task.kind, held.preexisting == "stable", held.reason, held, standard, **base)
 
 

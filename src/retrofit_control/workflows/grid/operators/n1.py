@@ -270,8 +270,28 @@ def _g_change(net: MultiNetwork, subsystems: Sequence[Subsystem]) -> float:
     return out
 
 
-def _judge_network(net: MultiNetwork, controllers: Sequence, g_change: float) -> N1Variant:
-    """The pre-existing network's verdict and, when stable, the loop with every controller (one modal form each)."""
+def judge_network(net: MultiNetwork, controllers: Sequence, g_change: float) -> N1Variant:
+    """One variant of an N−1 row: the pre-existing network's verdict and, when it is stable, the loop with every
+    owner's controller in place (the network of the G_i and the rest R closed with the K_i; where the held pairing
+    is admissible Theorem 3.3 says that loop is stable), with each owner's ‖T_{z_i d_i}‖∞ with and without the
+    controllers (one modal form per loop).
+
+    Parameters
+    ----------
+    net : MultiNetwork
+        The owners' network of the contingency (held: the nominal G_i with the outage's rest; standard: the outage's
+        G_i' with it).
+    controllers : sequence
+        Each owner's retrofit controller u_i = K_i(y_i, w_i, v_i), in the owners' order.
+    g_change : float
+        The largest relative change of the G_i against the nominal ones (0 for held), reported as it is.
+
+    Returns
+    -------
+    N1Variant
+        ``preexisting`` and ``verdict`` (three-valued), the largest real part, the owners' norms (``own``,
+        ``own_no_control``) and ``g_change``; a pre-existing network not proven stable gives its reason and no loop.
+    """
     nz = net.slices("z")[-1].stop
     N = net.n_operators
     pre = combination_loop(net, None)
@@ -342,7 +362,7 @@ def judge_standard(task: N1Task, *, frame: str = "own") -> N1Variant:
     net, reason = standard_network(task, frame=frame)
     if net is None:
         return N1Variant(reason=reason)
-    return _judge_network(net, task.controllers, _g_change(net, task.subsystems))
+    return judge_network(net, task.controllers, _g_change(net, task.subsystems))
 
 
 def judge_n1(task: N1Task) -> N1Row:
@@ -373,7 +393,7 @@ def judge_n1(task: N1Task) -> N1Row:
         buses = tuple(int(task.grid.bus_numbers[c]) for c in point.compensation_buses)
         actual = owners_network(point.system, task.generators, task.scale, task.names)
         net = MultiNetwork(subsystems=tuple(task.subsystems), rest=actual.rest, names=actual.names, info=actual.info)
-        held = _judge_network(net, task.controllers, _g_change(actual, task.subsystems))
+        held = judge_network(net, task.controllers, _g_change(actual, task.subsystems))
     return N1Row(task.name, task.kind, held.preexisting == "stable", held.reason, held, standard, comp, buses)
 
 
@@ -383,6 +403,7 @@ __all__ = [
     "N1Variant",
     "check_outages",
     "judge_n1",
+    "judge_network",
     "judge_standard",
     "n1_tasks",
     "standard_network",
