@@ -20,6 +20,9 @@ MOVED = {
     ("retrofit_control.model.power.andes_case", "retrofit_control.model.power.andes_split"): (
         "SYMBOLS", "AndesSplit", "Machine", "closure_error", "refuse_unstable", "resolve_generator", "unstable_modes",
     ),
+    ("retrofit_control.model.power.andes_case", "retrofit_control.model.power.andes_setpoints"): (
+        "FD_STEP", "andes_state_matrix", "input_check", "parameter_columns", "split_andes_generator",
+    ),
     ("retrofit_control.analysis.prediction", "retrofit_control.analysis.ensemble_table"): ("PerformancePrediction",),
     ("retrofit_control.analysis.modal_cache", "retrofit_control.linalg.modal_cache"): (
         "MAX_BYTES", "ModalCache", "active_cache", "modal_cache", "run_modal_form",

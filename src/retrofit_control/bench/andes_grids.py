@@ -16,7 +16,12 @@ and IEEE 14), in one process, BLAS on one thread, the seconds of:
 * ``contingency``: the grid re-loaded with one branch out of service, split and judged again
   (:func:`~retrofit_control.model.power.andes_case.load_andes_contingency`, the first branch whose outage leaves a
   power flow and an admissible load is timed: an islanding outage is refused by the load), when that function
-  exists.
+  exists;
+* ``outage``: one task of the N−1 sweep, ``retrofit grid contingencies`` at the case's generator with the design's
+  controllers (:func:`~retrofit_control.workflows.grid.contingencies.judge.judge_contingency`: the case re-loaded
+  without the branch, split again, the held and the standard pre-existing grids and their retrofit, simple and
+  uncontrolled loops judged, six certified ‖T_zd‖∞), for the first outage, in case order, whose held loops are judged
+  (the set-aside ones tried before it are timed in ``outage["tried"]``); only with a design.
 
 The floor, measured in the same run at the same sizes: ``numpy.linalg.eig`` of the grid's state matrix (median of
 three), and of the design's retrofit loop (G, Ḡ and K); every step is reported as a ratio to the floor of its size
@@ -53,7 +58,7 @@ QUICK_CASES = ("kundur", "ieee14")
 #: Branches tried, in case order, for the contingency step (the first whose outage has a power flow is timed).
 CONTINGENCY_TRIES = 5
 #: The grid steps, in order (the design's ratio is to the loop's eig).
-GRID_STEPS = ("load", "split", "checks", "verdict", "export", "contingency")
+GRID_STEPS = ("load", "split", "checks", "verdict", "export", "contingency", "outage")
 
 
 def shipped_case(name: str) -> str:
@@ -112,7 +117,27 @@ def _contingency(case, grid, generator, out: dict) -> None:
                           "failed_outages": tried}  # fmt: skip
 
 
-def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True) -> dict:
+def _outage(case, split, controllers, out: dict) -> None:
+    """The ``outage`` step into ``out`` (see the module docstring): one task of the N−1 sweep, timed."""
+    from retrofit_control.workflows.grid.contingencies import andes_contingency_tasks, judge_contingency
+
+    tasks = [t for t in andes_contingency_tasks(split, case, controllers, load_step=0) if t.kind == "outage"]
+    tried = []
+    for task in tasks[:CONTINGENCY_TRIES]:
+        t0 = time.perf_counter()
+        row = judge_contingency(task)
+        sec = time.perf_counter() - t0
+        if row.admissible:
+            out["seconds"]["outage"] = sec
+            out["outage"] = {"run": True, "outage": str(task.branch[0]), "retrofit": row.retrofit.status,
+                             "standard": row.standard.reason or "judged", "tried": tried}  # fmt: skip
+            return
+        tried.append({"outage": str(task.branch[0]), "reason": row.reason, "seconds": sec})
+    out["outage"] = {"run": False, "reason": f"no admissible outage among the first {CONTINGENCY_TRIES} branches",
+                     "tried": tried}  # fmt: skip
+
+
+def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True, outage: bool = True) -> dict:
     """The steps of one shipped case, timed, with its floors (module docstring).
 
     Parameters
@@ -123,6 +148,8 @@ def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True
         Export and design at the generator (an admitted grid only).
     contingency : bool
         Time the contingency step.
+    outage : bool
+        Time one task of the N−1 sweep (with a design only).
 
     Returns
     -------
@@ -131,7 +158,8 @@ def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True
         ``input_d``, ``W_norm``, ``verdict`` (status) and ``verdict_reason``, ``seconds`` per step, ``floor_s``
         (the grid's eig), ``ratios`` (each step over its floor), and with a design ``design`` (controller states,
         ‖T_zd‖∞ with and without control, the retrofit loop's verdict and whether it was certified, its states and
-        ``loop_floor_s``; ``module_controller_states`` of K̂, ``controller_states`` of K).
+        ``loop_floor_s``; ``module_controller_states`` of K̂, ``controller_states`` of K) and ``outage`` (the sweep's
+        task timed, or why not).
     """
     from retrofit_control.analysis.closed_loop import closed_loop
     from retrofit_control.files.case import load_case
@@ -187,13 +215,16 @@ def bench_andes_case(name: str, *, design: bool = True, contingency: bool = True
                          "bounds_hold": bool(ev.retrofit.bounds_hold), "loop_floor_s": _eig_floor(loop.A)}  # fmt: skip
     if contingency:
         _contingency(case, grid, generator, row)
+    if outage and "design" in row:
+        _outage(case, split, (result.controller.lti, result.simple.lti), row)
     row["ratios"] = {k: sec[k] / row["floor_s"] for k in GRID_STEPS if k in sec}
     if "design" in sec:
         row["ratios"]["design"] = sec["design"] / row["design"]["loop_floor_s"]
     return row
 
 
-def bench_andes_grids(*, quick: bool = False, cases=None, design: bool = True, contingency: bool = True) -> dict:
+def bench_andes_grids(*, quick: bool = False, cases=None, design: bool = True, contingency: bool = True,
+                      outage: bool = True) -> dict:  # fmt: skip
     """The ``andes_grids`` case: :func:`bench_andes_case` per shipped grid (module docstring).
 
     Parameters
@@ -206,6 +237,8 @@ def bench_andes_grids(*, quick: bool = False, cases=None, design: bool = True, c
         Export and design at each admitted grid's generator.
     contingency : bool
         Time the contingency step.
+    outage : bool
+        Time one task of the N−1 sweep at each designed case.
 
     Returns
     -------
@@ -221,7 +254,7 @@ def bench_andes_grids(*, quick: bool = False, cases=None, design: bool = True, c
         return {"name": "andes_grids", "ours_s": None, "baseline": "numpy.linalg.eig of the grid's state matrix",
                 "baseline_s": None, "speedup": None, "verified": False, "rows": [],
                 "markdown": "", "skipped": "ANDES is not installed: pip install 'retrofit-control[andes]'"}  # fmt: skip
-    from retrofit_control.model.power.andes_case import _import_andes
+    from retrofit_control.model.power.andes_case import import_andes as _import_andes
 
     names = list(cases) if cases is not None else list(QUICK_CASES if quick else ANDES_CASES)
     rows = []
@@ -231,7 +264,7 @@ def bench_andes_grids(*, quick: bool = False, cases=None, design: bool = True, c
         _import_andes()  # once per process: not part of the first case's load
         t_import = time.perf_counter() - t0
         for name in names:
-            rows.append(bench_andes_case(name, design=design, contingency=contingency))
+            rows.append(bench_andes_case(name, design=design, contingency=contingency, outage=outage))
     big = max(rows, key=lambda r: r["states"])
     total = float(sum(big["seconds"].values()))
     ok = all(r["closure"] <= 1e-9 and r["input_u"] <= 1e-6 for r in rows) and all(
@@ -269,7 +302,7 @@ def markdown_table(result: dict) -> str:
     """
     head = ("| case | states | machine | G / Ḡ | closure | B | pre-existing grid | design: K̂ / K states, ‖T_zd‖∞ retrofit "
             "(none), loop "
-            "| load / split / checks / verdict / export / design / contingency, s | the same over numpy eig |")
+            "| load / split / checks / verdict / export / design / contingency / outage, s | the same over numpy eig |")
     lines = [head, "|" + "---|" * 10]
     for r in result["rows"]:
         s, q = r["seconds"], r["ratios"]
@@ -278,7 +311,7 @@ def markdown_table(result: dict) -> str:
                f"({d['no_control_hinf']:.3g}), "
                f"{d['retrofit_verdict']}{' (certified)' if d['retrofit_certified'] else ''}"
                f"{'; W = 0: d does not reach G' if r['W_norm'] == 0 else ''}" if d else "—")
-        keys = ("load", "split", "checks", "verdict", "export", "design", "contingency")
+        keys = ("load", "split", "checks", "verdict", "export", "design", "contingency", "outage")
         secs = " / ".join(f"{s[k]:.2f}" if k in s else "—" for k in keys)
         rats = " / ".join(f"{q[k]:.3g}" if k in q else "—" for k in keys)
         lines.append(f"| {r['case']} | {r['states']} | {r['machine']} | {r['G_states']} / {r['environment_states']} | "

@@ -3,58 +3,62 @@
 This is the only module of the package that imports ANDES (Cui, Li and Tomsovic, *Hybrid symbolic-numeric
 framework for power system modeling and analysis*, IEEE Trans. Power Syst. 36(2), 2021; GPL-3.0-or-later;
 ``pip install retrofit-control[andes]``, an import-linter contract enforces it).  ANDES is imported inside
-the functions, so this module imports without it and :func:`andes_available` tells whether it is there.
+the functions (:func:`import_andes`), so this module imports without it and :func:`andes_available` tells whether
+it is there.
 
 ANDES writes the grid as T ẋ = f(x, y), 0 = g(x, y) (x: states, y: algebraic variables, T = diag(T_f)).
 :func:`load_andes_grid` loads a case, solves the power flow, initializes the dynamics and takes ANDES's
 Jacobians f_x, f_y, g_x, g_y at that operating point; :func:`~retrofit_control.model.power.andes_reduction.reduce_jacobians`
 brings them into the form whose Schur complement is the state matrix, as ANDES's own eigenvalue routine does
 (``andes/routines/eig.py``: zero time constants folded, dead rows and columns, state constraints), so that
-A = T⁻¹(f_x − f_y g_y⁻¹ g_x) (eq. presys of the whole grid).
+A = T⁻¹(f_x − f_y g_y⁻¹ g_x) (eq. presys of the whole grid).  :func:`load_andes_simulation` loads a case for
+ANDES's own time-domain simulation with events instead.
 
-:func:`split_andes_generator` splits that DAE at one synchronous machine (eqs. timesys and envsys): it looks up
-the machine's setpoints u (exciter ``vref``) and d (governor ``pref`` or ``tm0``) in the case and their columns
-by central differences of ANDES's equations (:func:`parameter_columns`); the split itself, the signals and
-the closure identity are in :mod:`retrofit_control.model.power.andes_split`.  G with Ḡ gives back A (checked
-against ANDES's own state matrix, :func:`andes_state_matrix`), and B is checked against a nonlinear finite
-difference of ANDES's equations (:func:`input_check`).
-
-The numpy-only parts never import ANDES: :mod:`~retrofit_control.model.power.andes_reduction` (``AndesGrid``,
-``DEAD_TOL``) and :mod:`~retrofit_control.model.power.andes_split` (``AndesSplit``, ``Machine``,
-``resolve_generator``, ``closure_error``, ``unstable_modes``, ``refuse_unstable``, ``SYMBOLS``); those names are
-importable from here too.
+What works on the loaded ``System`` without importing ANDES is in
+:mod:`~retrofit_control.model.power.andes_setpoints`: the setpoints' columns by central differences of ANDES's
+equations (``parameter_columns``), the split at one machine (``split_andes_generator``, eqs. timesys and envsys)
+and its checks against ANDES (``input_check``, ``andes_state_matrix``).  The numpy-only parts:
+:mod:`~retrofit_control.model.power.andes_reduction` (``AndesGrid``, ``DEAD_TOL``) and
+:mod:`~retrofit_control.model.power.andes_split` (``AndesSplit``, ``Machine``, ``resolve_generator``,
+``closure_error``, ``unstable_modes``, ``refuse_unstable``, ``SYMBOLS``).  All those names are importable from here
+too.
 """
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
-import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg as sla
 
 from retrofit_control.errors import ConfigError, DataError, InputFileError
 from retrofit_control.linalg.checks import moved_names
 
-# the Jacobians' reduction and the split are numpy only; their names stay importable from here
+# the Jacobians' reduction and the split are numpy only, the setpoints' columns, the split at a machine and its
+# checks work on a loaded System without importing ANDES; their names stay importable from here
 from retrofit_control.model.power.andes_reduction import DEAD_TOL as DEAD_TOL
 from retrofit_control.model.power.andes_reduction import AndesCase, AndesGrid, reduce_jacobians
+from retrofit_control.model.power.andes_setpoints import FD_STEP as FD_STEP
+from retrofit_control.model.power.andes_setpoints import andes_parameter as andes_parameter
+from retrofit_control.model.power.andes_setpoints import andes_state_matrix as andes_state_matrix
+from retrofit_control.model.power.andes_setpoints import input_check as input_check
+from retrofit_control.model.power.andes_setpoints import parameter_columns as parameter_columns
+from retrofit_control.model.power.andes_setpoints import quiet_andes as quiet_andes
+from retrofit_control.model.power.andes_setpoints import split_andes_generator as split_andes_generator
 from retrofit_control.model.power.andes_split import SYMBOLS as SYMBOLS
-from retrofit_control.model.power.andes_split import AndesSplit, Machine, resolve_generator, split_jacobians
+from retrofit_control.model.power.andes_split import AndesSplit as AndesSplit
+from retrofit_control.model.power.andes_split import Machine
 from retrofit_control.model.power.andes_split import closure_error as closure_error
 from retrofit_control.model.power.andes_split import refuse_unstable as refuse_unstable
+from retrofit_control.model.power.andes_split import resolve_generator as resolve_generator
 from retrofit_control.model.power.andes_split import unstable_modes as unstable_modes
 
 #: File suffixes that name an ANDES case (``.raw`` needs its ``.dyr``).
 ANDES_SUFFIXES = (".raw", ".xlsx", ".json")
 #: Groups of ANDES devices that belong to the generator's subsystem (besides the machine).
 CONTROL_GROUPS = ("Exciter", "TurbineGov", "PSS")
-#: Relative step of the finite differences of the input columns.
-FD_STEP = 1e-6
 
 
 def andes_available() -> bool:
@@ -85,7 +89,19 @@ def is_andes_case(source: object) -> bool:
     return isinstance(source, str | os.PathLike) and Path(source).suffix.lower() in ANDES_SUFFIXES
 
 
-def _import_andes():
+def import_andes():
+    """ANDES, imported on first use (the one place of the package that imports it; the module docstring).
+
+    Returns
+    -------
+    module
+        The ``andes`` package.
+
+    Raises
+    ------
+    ConfigError
+        ANDES is not installed, naming the optional extra that installs it.
+    """
     if not andes_available():
         raise ConfigError(
             "reading a PSS/E or ANDES case needs ANDES (GPL-3.0-or-later, an optional extra): "
@@ -94,18 +110,6 @@ def _import_andes():
     import andes
 
     return andes
-
-
-@contextlib.contextmanager
-def _quiet():
-    """ANDES logs every step at INFO; keep only its errors while it runs."""
-    log = logging.getLogger("andes")
-    level = log.level
-    log.setLevel(logging.ERROR)
-    try:
-        yield
-    finally:
-        log.setLevel(level)
 
 
 def _dense(sp) -> np.ndarray:
@@ -194,7 +198,12 @@ def _remove_diag_eps(ss) -> None:
 
 
 
-def load_andes_grid(path: str | os.PathLike | AndesCase, dyr: str | os.PathLike | None = None) -> AndesGrid:
+def load_andes_grid(
+    path: str | os.PathLike | AndesCase,
+    dyr: str | os.PathLike | None = None,
+    change: Callable[[object], None] | None = None,
+    what: str = "",
+) -> AndesGrid:
     """Load an ANDES case, solve its power flow, initialize its dynamics and take its Jacobians.
 
     Parameters
@@ -204,6 +213,11 @@ def load_andes_grid(path: str | os.PathLike | AndesCase, dyr: str | os.PathLike 
         :class:`~.andes_reduction.AndesCase`).
     dyr : path-like, optional
         The PSS/E dynamic data of a ``.raw`` case (taken from ``path`` when it is an ``AndesCase``).
+    change : callable, optional
+        Applied to ANDES's set-up ``System`` before its power flow: a contingency (a branch out of service, a load
+        step; :func:`~retrofit_control.model.power.andes_contingency.load_andes_contingency`).
+    what : str
+        Names the change in messages (e.g. ``" with Line_3 out of service"``).
 
     Returns
     -------
@@ -219,7 +233,17 @@ def load_andes_grid(path: str | os.PathLike | AndesCase, dyr: str | os.PathLike 
         The power flow does not converge, the dynamics do not initialize (a limit clamps), the case has no dynamic
         model, or a dead algebraic equation constrains the states.
     """
-    return _load_case(path, dyr)
+    ss, path, files, where = _system(path, dyr, change, what)
+    dae = ss.dae
+    if dae.n == 0:
+        raise DataError(f"{path}: the case has no dynamic model (no states); add its dynamic data (.dyr)")
+    _remove_diag_eps(ss)
+    fx, fy, gx, gy = (_dense(m) for m in (dae.fx, dae.fy, dae.gx, dae.gy))
+    x_owner, y_owner, x_unit, y_unit = _owners(ss, dae.n, dae.m)
+    reduced = reduce_jacobians(fx, fy, gx, gy, np.asarray(dae.Tf, dtype=float).copy(), x_names=list(dae.x_name),
+                               y_names=list(dae.y_name), x_owner=x_owner, y_owner=y_owner, x_units=x_unit,
+                               y_units=y_unit, machine_models=set(ss.groups["SynGen"].models), where=where)  # fmt: skip
+    return AndesGrid(name=path.stem, files=tuple(files), machines=_machines(ss), system=ss, **reduced)
 
 
 def _case_files(path, dyr) -> tuple[Path, list[Path]]:
@@ -243,11 +267,11 @@ def _case_files(path, dyr) -> tuple[Path, list[Path]]:
 def _system(path, dyr, change=None, what: str = "", before=None):
     """The case read by ANDES, ``before(ss)`` applied before its setup (new devices: events), ``change(ss)`` after
     it (a contingency, ``what`` naming it in messages), the power flow solved and ``TDS.init`` done."""
-    andes = _import_andes()
+    andes = import_andes()
     path, files = _case_files(path, dyr)
     kw = {"addfile": str(files[1])} if len(files) > 1 else {}
     where = f"{path}{what}"
-    with _quiet():
+    with quiet_andes():
         try:
             ss = andes.load(str(path), setup=False, no_output=True, default_config=True, **kw)
         except Exception as exc:  # ANDES raises many kinds on a bad file
@@ -274,22 +298,6 @@ def _system(path, dyr, change=None, what: str = "", before=None):
     return ss, path, files, where
 
 
-def _load_case(path, dyr, change=None, what: str = "") -> AndesGrid:
-    """:func:`load_andes_grid`, with ``change(ss)`` applied to the set-up system before its power flow (a
-    contingency, ``what`` naming it in messages)."""
-    ss, path, files, where = _system(path, dyr, change, what)
-    dae = ss.dae
-    if dae.n == 0:
-        raise DataError(f"{path}: the case has no dynamic model (no states); add its dynamic data (.dyr)")
-    _remove_diag_eps(ss)
-    fx, fy, gx, gy = (_dense(m) for m in (dae.fx, dae.fy, dae.gx, dae.gy))
-    x_owner, y_owner, x_unit, y_unit = _owners(ss, dae.n, dae.m)
-    reduced = reduce_jacobians(fx, fy, gx, gy, np.asarray(dae.Tf, dtype=float).copy(), x_names=list(dae.x_name),
-                               y_names=list(dae.y_name), x_owner=x_owner, y_owner=y_owner, x_units=x_unit,
-                               y_units=y_unit, machine_models=set(ss.groups["SynGen"].models), where=where)  # fmt: skip
-    return AndesGrid(name=path.stem, files=tuple(files), machines=_machines(ss), system=ss, **reduced)
-
-
 #: The contingency functions of :mod:`~retrofit_control.model.power.andes_contingency`, importable from here (lazily).
 _CONTINGENCY_NAMES = ("andes_lines", "largest_andes_load", "load_andes_contingency", "machine_operating_point")
 
@@ -297,232 +305,12 @@ _CONTINGENCY_NAMES = ("andes_lines", "largest_andes_load", "load_andes_contingen
 __getattr__ = moved_names(__name__, dict.fromkeys(_CONTINGENCY_NAMES, "retrofit_control.model.power.andes_contingency"))
 
 
-def _residuals(ss) -> tuple[np.ndarray, np.ndarray]:
-    """ANDES's f and g at its current (x, y)."""
-    with _quiet():
-        ss.vars_to_models()
-        ss.TDS.fg_update(ss.exist.pflow_tds)
-    return np.array(ss.dae.f, dtype=float), np.array(ss.dae.g, dtype=float)
-
-
-def _param(ss, model: str, idx, name: str):
-    mdl = ss.models[model]
-    return getattr(mdl, name), mdl.idx2uid(idx)
-
-
-def parameter_columns(grid: AndesGrid, model: str, idx, name: str, step: float = FD_STEP):
-    """∂f/∂p and ∂g/∂p of a parameter p of one device, by central differences of ANDES's equations.
-
-    The rows are those of :class:`~.AndesGrid` (kept states; algebraic variables with folded states last).
-
-    Parameters
-    ----------
-    grid : AndesGrid
-    model : str
-        ANDES model of the device.
-    idx : object
-        Its idx.
-    name : str
-        The parameter (e.g. ``"vref0"``).
-    step : float
-        Relative step (times max(1, abs(p))).
-
-    Returns
-    -------
-    (numpy.ndarray, numpy.ndarray)
-        p_f (n_states,), p_g (n_algebraic,).
-    """
-    ss = grid.system
-    par, uid = _param(ss, model, idx, name)
-    p0 = float(par.v[uid])
-    h = step * max(1.0, abs(p0))
-    cols = []
-    try:
-        for s in (h, -h):
-            par.v[uid] = p0 + s
-            cols.append(_residuals(ss))
-    finally:
-        par.v[uid] = p0
-        _residuals(ss)
-    f = (cols[0][0] - cols[1][0]) / (2 * h)
-    g = (cols[0][1] - cols[1][1]) / (2 * h)
-    return f[grid.x_index], _algebraic_rows(grid, f, g)
-
-
-def _algebraic_rows(grid: AndesGrid, f: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """ANDES's residuals in the order of :attr:`~.AndesGrid.y_names` (algebraic rows, then folded states' rows)."""
-    m = g.size
-    out = np.empty(grid.y_index.size)
-    alg = grid.y_index < m
-    out[alg] = g[grid.y_index[alg]]
-    out[~alg] = f[grid.y_index[~alg] - m]
-    return out
-
-
-def _setpoint(grid: AndesGrid, machine: Machine, kind: str):
-    """(model, idx, parameter) of the setpoint that u (``"vref"``: the exciter's) or d (``"pref"``: the governor's
-    ``pref``, then its ``paux``, then the machine's ``tm0``) perturbs: the first that reaches an equation (IEEEG1 reads
-    ``paux0`` but not ``pref0``), or the first found when none does (then d has a zero column)."""
-    keys = ("vref",) if kind == "vref" else ("pref", "paux")
-    order = [machine.exciter] if kind == "vref" else [machine.governor, (machine.model, machine.idx)]
-    found = [(d[0], d[1], sp[k]) for d in order if d is not None
-             for sp in [getattr(grid.system.models[d[0]], "_setpoints", {})] for k in keys if k in sp]  # fmt: skip
-    live = (c for c in found if any(np.any(col != 0) for col in parameter_columns(grid, *c)))
-    return next(live, found[0] if found else None)
-
-
-def split_andes_generator(
-    grid: AndesGrid,
-    generator: object,
-    *,
-    y: Sequence[str] | None = None,
-    z: Sequence[str] | None = None,
-    balance: bool = True,
-) -> AndesSplit:
-    """Split the ANDES grid at one machine into G and Ḡ (eqs. timesys and envsys; :mod:`.andes_split`).
-
-    The machine's setpoints (u: the exciter's ``vref``, d: the governor's ``pref``, or its ``paux`` where ``pref``
-    reaches no equation, or the machine's ``tm0``: ``_setpoint``) are looked up in the ANDES case and their columns
-    taken by :func:`parameter_columns`; the split itself is
-    :func:`~retrofit_control.model.power.andes_split.split_jacobians`.
-
-    Parameters
-    ----------
-    grid : AndesGrid
-        From :func:`load_andes_grid`.
-    generator : int, str or Machine
-        The machine: a bus number, an ANDES idx (:func:`~retrofit_control.model.power.andes_split.resolve_generator`)
-        or a :class:`~.andes_split.Machine`.
-    y : sequence of str, optional
-        ANDES names of G's states measured by y (default all of G's states).
-    z : sequence of str, optional
-        G's states in z (default the machine's ``omega``).
-    balance : bool
-        Realize G and Ḡ in the balanced coordinates of the whole A; physical ones with ``False``.
-
-    Returns
-    -------
-    AndesSplit
-
-    Raises
-    ------
-    ConfigError
-        No such machine, or it has no exciter (no input u), or an unknown state name.
-    DataError
-        G's internal algebraic equations are singular.
-    """
-    mach = generator if isinstance(generator, Machine) else resolve_generator(grid.machines, generator)
-    ss = grid.system
-    u_sp, d_sp = _setpoint(grid, mach, "vref"), _setpoint(grid, mach, "pref")
-    if mach.exciter is None or u_sp is None:
-        raise ConfigError(f"--generator: the machine {mach.idx} ({mach.model}) at bus {mach.bus} has no exciter, so no "
-                          "input u to retrofit; choose a machine with an exciter")  # fmt: skip
-    # frequency measurements that G's devices read belong to G (the PSS's transducer)
-    fm = ss.groups.get("FreqMeasurement") if hasattr(ss.groups, "get") else None
-    fm_models = set(fm.models) if fm is not None else set()
-    return split_jacobians(grid, mach, {"u": u_sp, "d": d_sp}, lambda *sp: parameter_columns(grid, *sp),
-                           companions=tuple(fm_models), y=y, z=z, balance=balance)  # fmt: skip
-
-
-def andes_state_matrix(grid: AndesGrid) -> np.ndarray:
-    """ANDES's own state matrix (``EIG.calc_As``) on the states kept here (:attr:`~.AndesGrid.x_names`).
-
-    ANDES keeps the measurement-only states (:attr:`~.AndesGrid.measurement`); A is block triangular there,
-    so its block on the other states is comparable with :attr:`~.AndesGrid.A`.
-
-    Parameters
-    ----------
-    grid : AndesGrid
-
-    Returns
-    -------
-    numpy.ndarray
-
-    Raises
-    ------
-    DataError
-        ANDES's states are not those kept here plus the measurement-only ones (the index reduction of
-        :attr:`~.AndesGrid.reduced`, which ANDES does not do, makes them differ).
-    """
-    ss = grid.system
-    with _quiet():
-        As = np.array(ss.EIG.calc_As())
-    names = list(ss.EIG.x_name)
-    As = As.reshape(len(names), len(names)) if As.ndim == 1 else As
-    if grid.reduced or set(names) != set(grid.x_names) | set(grid.measurement):
-        raise DataError(f"{grid.name}: ANDES's eigenvalue states differ from the ones kept here ({len(names)} against "
-                        f"{len(grid.x_names)} + {len(grid.measurement)} measurement-only; index reduction of "
-                        f"{len(grid.reduced)} zero-time-constant lags)")  # fmt: skip
-    pos = [names.index(n) for n in grid.x_names]
-    return As[np.ix_(pos, pos)]
-
-
-def input_check(split: AndesSplit, key: str = "u", step: float = FD_STEP, sweeps: int = 4) -> float:
-    """Relative error of G's input column (``u`` or ``d``) against a nonlinear finite difference of the grid.
-
-    The setpoint is moved by ±h, the algebraic equations (with the folded states) are solved again at
-    the same states with ANDES's own residuals (a chord iteration on g_y), and the state derivative
-    T⁻¹f/h is compared with [B; 0] of the split in physical coordinates.
-
-    Parameters
-    ----------
-    split : AndesSplit
-    key : str
-        ``"u"`` or ``"d"``.
-    step : float
-        Relative step of the setpoint.
-    sweeps : int
-        Chord iterations.
-
-    Returns
-    -------
-    float
-        ‖b_fd − b‖ / ‖b‖.
-    """
-    grid, ss = split.grid, split.grid.system
-    model, idx, name = split.inputs[key]
-    par, uid = _param(ss, model, idx, name)
-    p0 = float(par.v[uid])
-    h = step * max(1.0, abs(p0))
-    m = ss.dae.m
-    x0, y0 = np.array(ss.dae.x, dtype=float), np.array(ss.dae.y, dtype=float)
-    lu = sla.lu_factor(grid.gy)
-    out = []
-    try:
-        for s in (h, -h):
-            par.v[uid] = p0 + s
-            for _ in range(sweeps):
-                f, g = _residuals(ss)
-                dz = sla.lu_solve(lu, -_algebraic_rows(grid, f, g))
-                for j, gi in enumerate(grid.y_var_index):
-                    if gi < m:
-                        ss.dae.y[int(gi)] += dz[j]
-                    else:
-                        ss.dae.x[int(gi - m)] += dz[j]
-            f, _ = _residuals(ss)
-            out.append(f[grid.x_index] / grid.Tf)
-            ss.dae.x[:], ss.dae.y[:] = x0, y0
-    finally:
-        par.v[uid] = p0
-        ss.dae.x[:], ss.dae.y[:] = x0, y0
-        _residuals(ss)
-    b_fd = (out[0] - out[1]) / (2 * h)
-    G = split.subsystem
-    col = G.B if key == "u" else G.W
-    b = np.zeros(grid.n_states)
-    b[split.subsystem_states] = col[:, 0] * split.scaling[: G.n]
-    return float(np.linalg.norm(b_fd - b) / max(np.linalg.norm(b), np.finfo(float).tiny))
-
-
 __all__ = [
     "ANDES_SUFFIXES",
     "andes_available",
-    "andes_state_matrix",
-    "input_check",
+    "import_andes",
     "is_andes_case",
     "load_andes_grid",
-    "parameter_columns",
-    "split_andes_generator",
 ]
 
 

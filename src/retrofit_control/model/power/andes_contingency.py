@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from retrofit_control.errors import ConfigError, DataError, InadmissibleEnvironmentError
-from retrofit_control.model.power.andes_case import _load_case
+from retrofit_control.model.power.andes_case import load_andes_grid as _load_case
 from retrofit_control.model.power.andes_reduction import AndesCase, AndesGrid
 from retrofit_control.model.power.andes_split import Machine
 

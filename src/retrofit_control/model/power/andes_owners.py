@@ -38,7 +38,17 @@ from retrofit_control.model.systems import Environment
 
 @dataclass(frozen=True)
 class AndesOwners:
-    """An ANDES grid split at several machines: the network of owners and where each state sits.
+    """A grid read by ANDES split at several machines: :class:`~retrofit_control.model.power.owners.GridOwners` of a
+    case read by ANDES.
+
+    The same fields as ``GridOwners`` (the GUILDA grids of :mod:`~retrofit_control.model.power.owners`), so the
+    several-operators code takes either; what differs: each owner's split is an
+    :class:`~retrofit_control.model.power.andes_split.AndesSplit` (the owner's machine with its exciter, governor and
+    PSS; v_i = θ, V of its bus rather than (Re V, Im V), w_i the power it injects rather than (δ_i, E_i), u_i the
+    exciter's ``vref``, d_i the governor's setpoint), the states are those ANDES keeps
+    (:attr:`~retrofit_control.model.power.andes_reduction.AndesGrid.x_names`, not the GUILDA grid's whole state), a
+    bus is ANDES's bus idx (the bus number of a PSS/E case), and the owners carry the loaded grid (:attr:`grid`), whose
+    ANDES ``System`` :meth:`portable` drops for worker processes and the task cache.
 
     Attributes
     ----------
@@ -48,9 +58,10 @@ class AndesOwners:
         The single-machine split of each owner (the same G_i; its Ḡ is the environment without the others'
         controllers).
     buses : tuple
-        Bus of each owner's machine (the bus number of a PSS/E case).
+        Bus of each owner's machine (ANDES's bus idx: the bus number of a PSS/E case).
     rest_states : numpy.ndarray of int
-        Positions of R's states in :attr:`~retrofit_control.model.power.andes_reduction.AndesGrid.x_names`.
+        Positions of R's states in :attr:`~retrofit_control.model.power.andes_reduction.AndesGrid.x_names` (in
+        ``GridOwners``: in the GUILDA grid's whole state).
     scaling : numpy.ndarray
         Physical state = scaling × realization state, in the order (x_1, …, x_N, x_R).
     """

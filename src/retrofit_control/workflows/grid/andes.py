@@ -11,7 +11,10 @@ Before anything is written the split is checked, and refused when a check fails:
 * the pre-existing grid (Definition 2.1) with the package's three-valued verdict
   (:func:`~retrofit_control.model.interconnect.check_admissible`): an unstable or undecided grid is
   refused with :class:`~retrofit_control.errors.InadmissibleEnvironmentError` naming its modes
-  (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).
+  (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).  The pre-existing grid is the same whatever
+  machine the split is made at (every split that passes the closure identity is a realization of it), so it is
+  proven once per loaded grid: :func:`andes_split` remembers the grids it has proven stable, keyed on their content
+  (the state matrix and the state names), and the splits of such a grid at other machines reuse the verdict.
 
 The design defaults are the grid's (α = 0.05, balanced truncation of order 8, H∞).  v is the terminal bus
 voltage in polar coordinates already, so no ``[interface]`` table is written.
@@ -19,8 +22,10 @@ voltage in polar coordinates already, so no ``[interface]`` table is written.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -57,6 +62,19 @@ from retrofit_control.workflows.grid.export import (
 CLOSURE_TOL = 1e-9
 #: Largest relative error of B against the nonlinear finite difference.
 INPUT_TOL = 1e-6
+#: Loaded grids whose pre-existing grid :func:`andes_split` has proven stable (content keys, :func:`_grid_key`).
+_PROVEN: OrderedDict[tuple, bool] = OrderedDict()
+_PROVEN_SIZE = 16
+
+
+def _grid_key(grid: AndesGrid) -> tuple:
+    """A content key of a loaded grid's pre-existing system: its state matrix, its states and its measurement-only
+    states (whose verdict :func:`~retrofit_control.model.power.andes_split.refuse_unstable` checks too)."""
+    A = np.ascontiguousarray(grid.A, dtype=float)
+    h = hashlib.blake2b(A.tobytes(), digest_size=16)
+    for names in (grid.x_names, grid.measurement):
+        h.update("\x1f".join(map(str, names)).encode() + b"\x1e")
+    return A.shape, h.digest()
 
 
 def grid_source(source: object, dyr: str | os.PathLike | None = None) -> object:
@@ -118,7 +136,8 @@ def andes_split(
     y, z : sequence of str, optional
         G's states measured by y and weighted in z (ANDES names; default all states and the machine's ω).
     check : bool
-        Check the closure identity, B and the pre-existing stability (refusing a failure).
+        Check the closure identity, B and the pre-existing stability (refusing a failure; the verdict of a grid
+        already proven stable by a split at another machine is reused, module docstring).
 
     Returns
     -------
@@ -153,7 +172,14 @@ def andes_split(
     if not info["input_u"] <= INPUT_TOL:
         raise DataError(f"{who}: B differs from the finite difference of ANDES's equations by {info['input_u']:.2e} "
                         f"(relative; tolerance {INPUT_TOL:g}); the operating point may sit on a limit")  # fmt: skip
-    refuse_unstable(split)
+    key = _grid_key(grid)
+    if key in _PROVEN:  # this grid's pre-existing system is proven stable already (a split at another machine)
+        _PROVEN.move_to_end(key)
+    else:
+        refuse_unstable(split)
+        _PROVEN[key] = True
+        if len(_PROVEN) > _PROVEN_SIZE:
+            _PROVEN.popitem(last=False)
     info["seconds"]["verdict"] = time.perf_counter() - t3
     return split, info
 
