@@ -90,8 +90,9 @@ class LTI:
     def freqresp(self, omega: float | Sequence[float] | np.ndarray) -> np.ndarray:
         """Frequency response ``C (jωI − A)⁻¹ B + D``.
 
-        Several frequencies go through SLICOT TB05AD (via python-control), which reduces ``A`` to
-        Hessenberg form once; about 7× faster than one dense solve per frequency at 112 states.
+        Several frequencies go through SLICOT TB05AD (:func:`~retrofit_control.linalg.slicot.tb05ad_freqresp`,
+        called directly: no python-control import), which reduces ``A`` to Hessenberg form once; about 7× faster
+        than one dense solve per frequency at 112 states (``python benchmarks/freqresp_hessenberg.py``).
 
         Returns an array of shape ``(len(omega), p, m)`` (or ``(p, m)`` for a scalar ``omega``).
 
@@ -105,10 +106,9 @@ class LTI:
         if not self.n_states:
             out = np.broadcast_to(self.D.astype(complex), (om.size, *self.D.shape)).copy()
         elif om.size > 1 and self.n_inputs and self.n_outputs:
-            import control
+            from retrofit_control.linalg.slicot import tb05ad_freqresp
 
-            resp = control.ss(self.A, self.B, self.C, self.D)(1j * om, squeeze=False)
-            out = np.moveaxis(np.asarray(resp), -1, 0)
+            out = tb05ad_freqresp(self.A, self.B, self.C, self.D, om)
         else:
             out = np.stack([self.evaluate(1j * w) for w in om]) if om.size else np.zeros(
                 (0, self.n_outputs, self.n_inputs), dtype=complex)

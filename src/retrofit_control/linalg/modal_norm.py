@@ -62,13 +62,67 @@ FLAT_TOL = 1e-4
 FLAT_FRACTION = 0.25
 
 
+#: From this many matrices on, :func:`_sigma_max` brackets σ̄² by power iterations (:func:`_power_bracket`) and
+#: calls ``eigvalsh`` only where the bracket is not tight; below it, ``eigvalsh`` on the whole stack (measured on the
+#: γ iteration's 21 × 12 loops: 2000 matrices 10 ms instead of 33 ms; 9 matrices 0.3 ms instead of 0.2 ms;
+#: ``python benchmarks/sigma_max_bracket.py``).
+POWER_MIN = 48
+#: Power iterations of :func:`_power_bracket` (σ₂/σ₁ ≈ 0.4 on those loops: the bracket is within
+#: :data:`POWER_RTOL` after 6 to 8).
+POWER_STEPS = 8
+#: Widest bracket of σ̄² (relative) that :func:`_sigma_max` accepts from :func:`_power_bracket`.
+POWER_RTOL = 2.0**-45
+
+
 def _sigma_max(G: np.ndarray) -> np.ndarray:
-    """Largest singular value of each matrix of a stack ``(N, p, m)``."""
-    _, p, m = G.shape
+    """Largest singular value of each matrix of a stack ``(N, p, m)``.
+
+    ``eigvalsh`` of the smaller Gram matrix, or for a stack of :data:`POWER_MIN` matrices or more the upper end of
+    a verified bracket of σ̄² (:func:`_power_bracket`, within :data:`POWER_RTOL` relative, rounding included), with
+    ``eigvalsh`` where the bracket is wider: an upper bound of σ̄ within 2⁻⁴⁶ relative either way.
+    """
+    N, p, m = G.shape
     if p == 1 or m == 1:
         return np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
     H = np.conj(np.swapaxes(G, 1, 2)) @ G if m <= p else G @ np.conj(np.swapaxes(G, 1, 2))
-    return np.sqrt(np.maximum(np.linalg.eigvalsh(H)[:, -1], 0.0))
+    if N < POWER_MIN:
+        return np.sqrt(np.maximum(np.linalg.eigvalsh(H)[:, -1], 0.0))
+    lam = _power_bracket(H)
+    wide = ~np.isfinite(lam)
+    if np.any(wide):
+        lam[wide] = np.linalg.eigvalsh(H[wide])[:, -1]
+    return np.sqrt(np.maximum(lam, 0.0))
+
+
+def _power_bracket(H: np.ndarray) -> np.ndarray:
+    """Upper bounds of λ_max of each Hermitian positive semidefinite ``H`` of a stack ``(N, m, m)`` within
+    :data:`POWER_RTOL` relative, ``inf`` where that is not proven.
+
+    :data:`POWER_STEPS` power iterations from the column of ``H`` with the largest diagonal entry give a unit
+    vector ``x``, its Rayleigh quotient ``θ ≤ λ₁`` and residual ``r = H x − θ x``.  Every other eigenvalue is at
+    most ``α = tr H − θ`` (``λ₂ ≤ tr H − λ₁``, all are ≥ 0), so where ``θ > α`` the eigenvalue λ₁ is the only one
+    in ``(α, ∞)`` and the Kato–Temple inequality bounds it: ``θ ≤ λ₁ ≤ θ + ‖r‖² / (θ − α)`` (Parlett, *The
+    Symmetric Eigenvalue Problem*, Theorem 10.3.1).  The rounding of ``θ``, ``r`` and ``α`` (each within
+    ``δ = 4 (m + 2) ε tr H``, a priori) is added to the bound.
+    """
+    N, m, _ = H.shape
+    tr = np.einsum("nii->n", H).real
+    rows = np.arange(N)
+    x = H[rows, :, np.argmax(np.einsum("nii->ni", H).real, axis=1)]
+    for _ in range(POWER_STEPS):
+        x = (H @ x[:, :, None])[:, :, 0]
+        nx = np.sqrt(np.sum(x.real**2 + x.imag**2, axis=1))
+        x = x / np.where(nx > 0, nx, 1.0)[:, None]
+    y = (H @ x[:, :, None])[:, :, 0]
+    xx = np.sum(x.real**2 + x.imag**2, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = np.sum((x.conj() * y).real, axis=1) / xx
+        r = np.sqrt(np.sum(np.abs(y - theta[:, None] * x) ** 2, axis=1) / xx)
+        delta = 4.0 * (m + 2) * np.finfo(float).eps * tr
+        gap = 2.0 * theta - tr - 2.0 * delta  # θ − α, less the rounding of both
+        up = theta + (r + delta) ** 2 / gap + delta
+    ok = (gap > 0) & (xx > 0) & np.isfinite(up) & (up - theta <= POWER_RTOL * theta)
+    return np.where(ok, up, np.inf)
 
 
 @dataclass
@@ -290,25 +344,29 @@ def modal_peak_estimate(
     if p == 0 or m == 0:
         return 0.0, 0.0
     part = partial_fractions(mf, B, C, D, None)
-    best, best_w = float(np.linalg.norm(part.D, 2)), np.inf
     if not part.lam.size:
-        return best, best_w
+        return float(np.linalg.norm(part.D, 2)), np.inf
     w = _frequency_grid(part.lam, coarse=True)
     s, _ = part.evaluate(w, resolvent=False)
     k = int(np.argmax(s))
-    if not s[k] > best:
-        return best, best_w
+    # ‖D‖ (the gain at infinite frequency) only when the grid's best does not exceed its upper bound ‖D‖_F
+    if not s[k] > np.sqrt(np.sum(part.D.real**2 + part.D.imag**2)):
+        d_norm = float(np.linalg.norm(part.D, 2))
+        if not s[k] > d_norm:
+            return d_norm, np.inf
     best, best_w = float(s[k]), float(w[k])
     lo, hi = (w[k - 1] if k > 0 else w[0]), (w[k + 1] if k + 1 < w.size else 2.0 * w[k] + 1.0)
+    inner = np.arange(1, points + 1)
     for _ in range(rounds):
-        wz = np.linspace(lo, hi, points + 2)[1:-1]
+        wz = inner * ((hi - lo) / (points + 1)) + lo  # np.linspace(lo, hi, points + 2)[1:-1], the same numbers
         sz, _r = part.evaluate(wz, best, resolvent=False)
         j = int(np.argmax(sz))
         if sz[j] > best:
             best, best_w = float(sz[j]), float(wz[j])
-        nodes = np.unique(np.concatenate([[lo, hi, best_w], wz]))
-        i = int(np.searchsorted(nodes, best_w))
-        lo, hi = nodes[max(i - 1, 0)], nodes[min(i + 1, nodes.size - 1)]
+        # the neighbours of best_w among lo, hi and wz (best_w is one of them): the next bracket
+        nodes = [float(lo), float(hi), *wz.tolist()]
+        lo = max((x for x in nodes if x < best_w), default=best_w)
+        hi = min((x for x in nodes if x > best_w), default=best_w)
     return best, best_w
 
 

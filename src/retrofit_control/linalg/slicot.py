@@ -42,6 +42,49 @@ def ab13dd_peak_gain(
     return float(gain), float(freq)
 
 
+def tb05ad_freqresp(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """``C (jωI − A)⁻¹ B + D`` at every ω of ``omega`` (SLICOT TB05AD; Laub, 1981).
+
+    The first frequency reduces ``A`` to upper Hessenberg form (``job="NG"``, no balancing, as python-control calls
+    it), every further one solves the Hessenberg system (``job="NH"``): O(n²) per frequency.  A frequency that
+    TB05AD refuses (too near an eigenvalue of ``A``) is evaluated by a dense solve, which gives ``inf`` where
+    ``jωI − A`` is exactly singular; so is every frequency where the wrapper refuses its arguments (slycot 0.6
+    refuses one state: "illegal value: ldwork").
+
+    Parameters
+    ----------
+    A, B, C, D : numpy.ndarray
+        A realization with ``n ≥ 1`` states, ``m ≥ 1`` inputs and ``p ≥ 1`` outputs.
+    omega : numpy.ndarray
+        Frequencies (rad/s), shape ``(N,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shape ``(N, p, m)``.
+    """
+    slycot = _slycot()
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    out = np.empty((omega.size, p, m), dtype=complex)
+    A, B, C = (np.array(X, dtype=float, order="F") for X in (A, B, C))
+    hess = None
+    for k, w in enumerate(omega):
+        try:
+            if hess is None:
+                At, Bt, Ct, g, _hinvb, _info = slycot.tb05ad(n, m, p, 1j * float(w), A.copy(order="F"),
+                                                            B.copy(order="F"), C.copy(order="F"), job="NG")  # fmt: skip
+                hess = (At, Bt, Ct)
+            else:
+                g, _hinvb, _info = slycot.tb05ad(n, m, p, 1j * float(w), *hess, job="NH")
+            out[k] = g + D
+        except (slycot.exceptions.SlycotArithmeticError, slycot.exceptions.SlycotParameterError):
+            try:
+                out[k] = C @ np.linalg.solve(1j * float(w) * np.eye(n) - A, B) + D
+            except np.linalg.LinAlgError:
+                out[k] = complex(np.inf, np.nan)
+    return out
+
+
 def sb10fd_hinf_controller(plant_A, plant_B, plant_C, plant_D, *, n_u: int, n_y: int, gamma: float):
     """H∞ sub-optimal controller for the generalized plant at level γ (SLICOT SB10FD).
 

@@ -4,7 +4,8 @@ The Markov parameters [D, CB, CAB, …] are the impulse response of a high-order
 v_k = Σ α_i v_{k−i} + Σ β_i w_{k−i} fitted by least squares (the observer/Kalman-filter Markov parameter
 idea of Juang et al.); a long FIR fit (``control.markov``) would need ~50 s of memory, i.e. hundreds of
 lags per channel, for the lightly damped oscillator environment, and it cannot join several experiments.
-The realization is ``control.eigensys_realization`` on those Markov parameters; the order comes from the
+The realization is the eigensystem realization algorithm (:func:`eigensys_realization`, python-control's
+steps without importing it) on those Markov parameters; the order comes from the
 Hankel singular values (:func:`~retrofit_control.envmodels.identification.order.choose_order`).
 """
 
@@ -236,13 +237,57 @@ def markov_realization(H: np.ndarray, max_order: int, order: int | None, sv_rtol
     -------
     ((Ad, Bd, C, Dd), S, r) : the discrete model, the Hankel singular values and the order.
     """
-    import control
-
     q, m = H.shape[0], H.shape[1]
     if order is None:
-        _, S = control.eigensys_realization(H, 1, m=h_rows, n=h_rows)
+        _, S = eigensys_realization(H, 1, h_rows)
         r = choose_order(np.asarray(S), order, max_order, sv_rtol, min(q, m) * h_rows)
     else:  # a given order is checked without the singular values: one SVD suffices
         r = choose_order(np.zeros(0), order, max_order, sv_rtol, min(q, m) * h_rows)
-    sysd, S = control.eigensys_realization(H, r, m=h_rows, n=h_rows)
-    return (np.asarray(sysd.A), np.asarray(sysd.B), np.asarray(sysd.C), np.asarray(sysd.D)), np.asarray(S), r
+    matrices, S = eigensys_realization(H, r, h_rows)
+    return matrices, np.asarray(S), r
+
+
+def eigensys_realization(H: np.ndarray, order: int, h_rows: int) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The eigensystem realization algorithm (Juang and Pappa, 1985) of ``order`` states from Markov parameters.
+
+    The same operations, in the same order, as ``control.eigensys_realization(H, order, m=h_rows, n=h_rows)``
+    (python-control 0.10, ``dt = 1``), without importing python-control (and with it scipy.signal and
+    matplotlib): the block Hankel matrix of H[1:], its SVD, the balanced realization
+    ``A = Σ^{-1/2} U_rᵀ H_l V_r Σ^{-1/2}``, ``B = Σ^{-1/2} U_rᵀ H_f[:, :m]``, ``C = H_f[:q] V_r Σ^{-1/2}``,
+    ``D = H[:, :, 0]``.
+
+    Parameters
+    ----------
+    H : numpy.ndarray
+        Markov parameters, shape (q, m, l) with l ≥ 2·h_rows + 2 (``H[:, :, 0]`` is the feedthrough).
+    order : int
+        States of the realization (at most ``min(q, m) · h_rows``).
+    h_rows : int
+        Block rows (and block columns) of the Hankel matrix.
+
+    Returns
+    -------
+    ((A, B, C, D), S)
+        The discrete model and the singular values of the Hankel matrix.
+    """
+    Y = np.array(H, ndmin=3)
+    q, m, length = Y.shape
+    if h_rows * q < order or h_rows * m < order:
+        raise DataError(f"the ERA Hankel matrix ({h_rows} block rows) is too small for order {order}; lower the order")
+    if length - 1 < 2 * h_rows:
+        raise DataError(f"{length} Markov parameters are too few for {h_rows} block rows; lower the horizon")
+    YY = Y[:, :, 1:].transpose(0, 2, 1)
+    n_cols = h_rows + 1
+    hankel = np.zeros((q * h_rows, m * n_cols))
+    for i in range(h_rows):
+        hankel[q * i : q * (i + 1), :] = YY[:, i : i + n_cols, :].reshape((q, m * n_cols))
+    Hf, Hl = hankel[:, :-m], hankel[:, m:]
+    U, S, Vh = np.linalg.svd(Hf, True)
+    Ur, Vhr = U[:, 0:order], Vh[0:order, :]
+    sigma_inv = np.diag(1.0 / np.sqrt(S[0:order]))
+    A = sigma_inv @ Ur.T @ Hl @ Vhr.T @ sigma_inv
+    B = sigma_inv @ Ur.T @ Hf[:, 0:m]
+    C = Hf[0:q, :] @ Vhr.T @ sigma_inv
+    D = Y[:, :, 0]
+    return (np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float),
+            np.asarray(D, dtype=float)), S  # fmt: skip

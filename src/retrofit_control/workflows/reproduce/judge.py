@@ -32,7 +32,6 @@ import numpy as np
 
 from retrofit_control.analysis.cascade import cascade
 from retrofit_control.analysis.evaluation import evaluate_controller, evaluate_retrofit, no_control_hinf
-from retrofit_control.analysis.simulation import simulate
 from retrofit_control.envmodels.reduction import (
     ReducedModel,
     balanced_truncation,
@@ -396,6 +395,8 @@ def _dc(task: dict) -> dict:
 
 
 def _response(task: dict) -> dict:
+    from retrofit_control.analysis.simulation import simulate  # scipy.integrate: only the responses need it
+
     kc, alpha, name = task["kc"], task["alpha"], task["model"]
     net, M, K, warn = _point_setup(task)
     G, E = net.subsystem, net.environment
