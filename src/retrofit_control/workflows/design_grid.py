@@ -42,7 +42,7 @@ from retrofit_control.model.power.linearize import GridSplit, split_at_generator
 from retrofit_control.synthesis.antiwindup import SaturatedRetrofitController
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController
 from retrofit_control.workflows.grid.events.config import ATOL, MAX_EVALUATIONS, NO_HARM, RTOL
-from retrofit_control.workflows.grid.events.judge import _fault_candidates, event_metrics, first_synchronous_fault
+from retrofit_control.workflows.grid.events.judge import event_metrics, fault_candidates, first_synchronous_fault
 from retrofit_control.workflows.grid.export import generator_index, nominal_system
 from retrofit_control.workflows.grid.study.config import FAULT_U_LIMIT
 
@@ -218,7 +218,7 @@ def fault_traces(
     k = generator_index(grid, int(spec.generator))
     split = split_at_generator(ps, k, y=spec.y)
     check_split(case, split)
-    sc, r0, rejected = first_synchronous_fault(grid, _fault_candidates(ps, split), lambda s: _simulate(ps, s))
+    sc, r0, rejected = first_synchronous_fault(grid, fault_candidates(ps, split), lambda s: _simulate(ps, s))
     if sc is None:
         return FaultTraces(report={**base, "simulated": False, "rejected_trips": rejected,
                                    "note": "no trip after which the uncontrolled grid keeps synchronism"},
@@ -281,7 +281,7 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     from retrofit_control.model.power.andes_reduction import AndesCase
     from retrofit_control.synthesis.sampled import discretize_controller
     from retrofit_control.workflows.grid.andes import andes_split
-    from retrofit_control.workflows.grid.events.andes import FAULT_DURATION, SAMPLE_TIME, _neighbours, _response
+    from retrofit_control.workflows.grid.events.andes import FAULT_DURATION, SAMPLE_TIME, fault_response, neighbour_buses
     from retrofit_control.workflows.grid.events.config import T_EVENT
 
     spec = case.grid
@@ -299,11 +299,11 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
         stepper.restart()
         ABCD = zero if L is None else (L.A, L.B, L.C, L.D)
         r = cosimulate(stepper, cmap, *ABCD, h=SAMPLE_TIME, t_end=ANDES_FAULT_T_END, limit=lim)
-        return r.failed if r.failed else _response(r, lim)
+        return r.failed if r.failed else fault_response(r, lim)
 
     bus = split.machine.bus
     rejected, stepper, r0, sc = [], None, None, None
-    for fb in (*_neighbours(split.grid, bus), str(bus)):
+    for fb in (*neighbour_buses(split.grid, bus), str(bus)):
         sc = FaultScenario(bus=-1, trip=-1, t_fault=T_EVENT, t_clear=T_EVENT + FAULT_DURATION, t_end=ANDES_FAULT_T_END)
         stepper = andes_stepper(source, faults=[AndesFault(fb, sc.t_fault, sc.t_clear)], tstep=SAMPLE_TIME)
         r0 = run(stepper, None, np.inf)

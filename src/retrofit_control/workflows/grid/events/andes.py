@@ -138,8 +138,22 @@ class AndesEventTask:
     keep_arrays: bool
 
 
-def _neighbours(grid, bus) -> list:
-    """The buses next to ``bus``, strongest first: abs(∂P_bus/∂θ_j) of the grid's Jacobian (B_kj V_k V_j)."""
+def neighbour_buses(grid, bus) -> list:
+    """The buses next to ``bus`` of a grid read by ANDES, strongest first: abs(∂P_bus/∂θ_j) of its Jacobian
+    (B_kj V_k V_j), where the fault scenarios put the fault.
+
+    Parameters
+    ----------
+    grid : AndesGrid
+        The loaded grid (its ``y_names`` and ``gy``).
+    bus : object
+        ANDES's bus idx.
+
+    Returns
+    -------
+    list of str
+        The neighbours' bus idx as text, strongest first.
+    """
     names = list(grid.y_names)
     row = names.index(f"a Bus {bus}")
     cand = []
@@ -263,7 +277,7 @@ def andes_tasks(config):
         variants = andes_variants(config.variants)
         forms, certificates = _forms(G, continuous, controllers, variants, config.limits)
         size = PM_FRACTION * pm
-        faults = tuple(_neighbours(grid, b)) + (str(b),)
+        faults = tuple(neighbour_buses(grid, b)) + (str(b),)
         gens.append({"bus": b, "machine": f"{k_mach.model} {k_mach.idx}", "index": cmap.controlled, "designs": designs,
                      "certificates": certificates, "split_checks": {k: v for k, v in info.items() if k != "seconds"},
                      "pm": pm, "size": size})  # fmt: skip
@@ -276,8 +290,21 @@ def andes_tasks(config):
     return "andes", gens, done, t0
 
 
-def _response(r, limit: float) -> FaultResponse:
-    """A co-simulation as the GUILDA runs' :class:`~retrofit_control.analysis.grid_scenarios.FaultResponse`."""
+def fault_response(r, limit: float) -> FaultResponse:
+    """A co-simulation as the GUILDA runs' :class:`~retrofit_control.analysis.grid_scenarios.FaultResponse`, so that
+    :func:`~retrofit_control.workflows.grid.events.judge.event_metrics` scores both alike.
+
+    Parameters
+    ----------
+    r : CoSimulation
+        The co-simulation (:func:`~retrofit_control.model.power.andes_cosim.cosimulate_form`).
+    limit : float
+        The actuator limit abs(u) ≤ limit it ran with (``inf`` for none).
+
+    Returns
+    -------
+    FaultResponse
+    """
     held = r.held if r.held is not None else np.zeros(r.t.size, bool)
     return FaultResponse(t=r.t, omega=r.omega, delta=r.delta, vabs=r.vabs, u=r.u, controlled=r.controlled,
                          evaluations=int(r.t.size), u_raw=r.u_raw, held=held, efd=r.efd, limit=limit)  # fmt: skip
@@ -343,7 +370,7 @@ def andes_event_task(task: AndesEventTask) -> dict:
     if isinstance(r0, str):
         out["runs"] = {"none": {"failed": r0}}
         return out
-    none = event_metrics(_response(r0, np.inf), k)
+    none = event_metrics(fault_response(r0, np.inf), k)
     runs: dict = {"none": none, "linear": {}, "variants": {}}
     if task.keep_arrays:
         arrays["none"] = r0
@@ -352,7 +379,7 @@ def andes_event_task(task: AndesEventTask) -> dict:
         for name, mats in task.controllers.items():
             r = _run(stepper, task, mats)
             simulated += ANDES_T_END
-            runs["linear"][name] = {"failed": r} if isinstance(r, str) else event_metrics(_response(r, np.inf), k, none)
+            runs["linear"][name] = {"failed": r} if isinstance(r, str) else event_metrics(fault_response(r, np.inf), k, none)
             if not isinstance(r, str):
                 unlimited[name] = r
                 if task.keep_arrays:
@@ -370,10 +397,10 @@ def andes_event_task(task: AndesEventTask) -> dict:
             rt = v.ride_through
             twin = done.get((v.model, v.anti_windup, lim)) if rt is not None else None
             if old is not None and np.max(np.abs(old.u_raw)) <= lim and (rt is None or np.min(old.vabs[:, k]) >= rt.voltage):
-                per[str(lim)] = {**event_metrics(_response(old, lim), k, none, lin), "same_as_unclipped_run": True}
+                per[str(lim)] = {**event_metrics(fault_response(old, lim), k, none, lin), "same_as_unclipped_run": True}
                 r = old
             elif twin is not None and np.min(twin[1].vabs[:, k]) >= rt.voltage:  # the hold never triggers
-                per[str(lim)] = {**event_metrics(_response(twin[1], lim), k, none, lin), "same_as_run_of": twin[0]}
+                per[str(lim)] = {**event_metrics(fault_response(twin[1], lim), k, none, lin), "same_as_run_of": twin[0]}
                 r = twin[1]
             else:
                 r = _run(stepper, task, form)
@@ -381,7 +408,7 @@ def andes_event_task(task: AndesEventTask) -> dict:
                 if isinstance(r, str):
                     per[str(lim)] = {"failed": r}
                     continue
-                per[str(lim)] = event_metrics(_response(r, lim), k, none, lin)
+                per[str(lim)] = event_metrics(fault_response(r, lim), k, none, lin)
                 if task.keep_arrays:
                     arrays[f"{v.name}@{lim}"] = r
             if rt is None:
@@ -474,5 +501,7 @@ __all__ = [
     "andes_event_task",
     "andes_results",
     "andes_tasks",
+    "fault_response",
+    "neighbour_buses",
     "andes_variants",
 ]

@@ -209,9 +209,23 @@ def _outage_admissible(split, branch: int) -> bool:
     return bool(check_admissible(split.subsystem, E, raise_error=False).admissible)
 
 
-def _fault_candidates(system: PowerSystem, split) -> list[FaultScenario]:
-    """The study's fault scenarios (strongest neighbour bus, adjacent admissible trips), admissibility judged only
-    for the branches that could be tripped."""
+def fault_candidates(system: PowerSystem, split) -> list[FaultScenario]:
+    """The study's fault scenarios at a generator of a GUILDA grid: a fault at the strongest neighbour bus, cleared
+    alone or with each adjacent branch tripped (admissibility, Definition 2.1, judged only for the branches that
+    could be tripped).
+
+    Parameters
+    ----------
+    system : PowerSystem
+        The grid at its operating point.
+    split : GeneratorSplit
+        The split at the generator (its ``generator`` and, for the trips' admissibility, its G).
+
+    Returns
+    -------
+    list of FaultScenario
+        In the order :func:`first_synchronous_fault` tries them.
+    """
     grid = system.grid
     b = int(grid.generators.bus[split.generator])
     f = compensation_bus(grid, b)
@@ -304,7 +318,7 @@ def event_task(task: EventTask) -> dict:
         if all(isinstance(K, str) for K in designs.values()):
             out["skipped"] = "no design"
             return out
-        sc, r0, rejected = first_synchronous_fault(grid, _fault_candidates(ps, split), lambda s: _run(simulate_fault, ps, s))
+        sc, r0, rejected = first_synchronous_fault(grid, fault_candidates(ps, split), lambda s: _run(simulate_fault, ps, s))
         if sc is None:
             out["skipped"] = "no trip after which the uncontrolled grid keeps synchronism"
             out["rejected_trips"] = rejected
@@ -394,6 +408,7 @@ __all__ = [
     "EventTask",
     "event_metrics",
     "event_task",
+    "fault_candidates",
     "fault_scenarios",
     "first_synchronous_fault",
     "keeps_synchronism",
