@@ -84,11 +84,12 @@ N_DRAWS, DRAW_ORDER = 100, 24
 FIR_SECONDS = None
 #: The identification methods of the candidates (the kernel's come from the estimate already made).
 CANDIDATE_METHODS = ("era", "n4sid", "iv")
-#: What a collapsed kernel (no detectable response, :attr:`~.KernelEstimate.collapsed`) means for the draws:
+#: What a collapsed kernel (no detectable response,
+#: :attr:`~retrofit_control.envmodels.identification.kernel.KernelEstimate.collapsed`) means for the draws:
 #: ``"prior"`` not identified — its path is drawn from the data-updated prior of an identified kernel
-#: (:meth:`~.KernelEstimate.with_collapsed_prior`; without one, the prediction is refused); ``"refuse"`` no
-#: prediction for the record (the choice is ``"none"``); ``"zero"`` the path is zero with certainty (the rule
-#: before: every draw drops it).
+#: (:meth:`~retrofit_control.envmodels.identification.kernel.KernelEstimate.with_collapsed_prior`; without one,
+#: the prediction is refused); ``"refuse"`` no prediction for the record (the choice is ``"none"``); ``"zero"``
+#: the path is zero with certainty (the rule before: every draw drops it).
 COLLAPSED_RULES = ("prior", "refuse", "zero")
 
 
