@@ -23,7 +23,7 @@ This module gathers the names of the modules that compute them:
   claim B's change of Ḡ_i (:func:`environment_change`), the cross-term split (:func:`cross_term`);
 * :mod:`~retrofit_control.analysis.responses` — the frequency responses of the identities;
 * :mod:`~retrofit_control.analysis.multi_experiments` — identification experiments (:func:`operator_experiment`);
-* :mod:`~retrofit_control.analysis.modal_cache` — one eigendecomposition per distinct matrix inside a run.
+* :mod:`~retrofit_control.linalg.modal_cache` — one eigendecomposition per distinct matrix inside a run.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ set of controllers, every T_{z_i d_j} of it, and G_k with its controller alone.
 
 The argument these loops measure is in :mod:`retrofit_control.analysis.multi`.  Every stability verdict
 goes through :func:`loop_verdict` (one place); its modal form is looked up in the run's cache
-(:func:`~retrofit_control.analysis.modal_cache.run_modal_form`), so a loop judged once is not decomposed
+(:func:`~retrofit_control.linalg.modal_cache.run_modal_form`), so a loop judged once is not decomposed
 again by the norms, the cross terms or the frequency responses of the same run.
 """
 
@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from retrofit_control.analysis.closed_loop import closed_loop
-from retrofit_control.analysis.modal_cache import run_modal_form
 from retrofit_control.analysis.responses import frequency_response
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.modal import ModalForm
+from retrofit_control.linalg.modal_cache import run_modal_form
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
 from retrofit_control.linalg.null_modes import extended_null_modes, find_null_modes
 from retrofit_control.linalg.verdicts import StabilityVerdict, judge, network_verdict

@@ -4,7 +4,7 @@ changes with the others' controllers (claim B) and the split of its cross terms 
 The argument is in :mod:`retrofit_control.analysis.multi`; the loops and their verdicts in
 :mod:`retrofit_control.analysis.multi_loops`; the frequency responses in
 :mod:`retrofit_control.analysis.responses`.  Modal forms go through the run's cache
-(:func:`~retrofit_control.analysis.modal_cache.run_modal_form`): the realizations of one operator's cross
+(:func:`~retrofit_control.linalg.modal_cache.run_modal_form`): the realizations of one operator's cross
 terms share their state matrix for every observed operator, and the loop with the operator's controller
 alone is the one :func:`~retrofit_control.analysis.multi_loops.evaluate_combination` judged.
 """
@@ -18,11 +18,11 @@ import numpy as np
 
 from retrofit_control.analysis.cascade import cascade
 from retrofit_control.analysis.evaluation import Performance, evaluate_retrofit
-from retrofit_control.analysis.modal_cache import run_modal_form
 from retrofit_control.analysis.multi_loops import Combination, block, combination_loop
 from retrofit_control.analysis.responses import frequency_response, response_change
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.lti import LTI, series
+from retrofit_control.linalg.modal_cache import run_modal_form
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
 from retrofit_control.model.multi import MultiNetwork, network_lti
 from retrofit_control.synthesis.retrofit import RetrofitController

@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.analysis.multi_loops import evaluate_combination, evaluate_subsets, subsets
 from retrofit_control.errors import ConfigError, RetrofitError, prefixed
 from retrofit_control.files.matrices import CONTROLLER_ARRAYS, load_matrices, read_controller
@@ -25,6 +24,7 @@ from retrofit_control.files.multi_case import MultiCase, OperatorCase
 from retrofit_control.files.paths import display_path
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.random_environments import random_environments
 from retrofit_control.synthesis.h2 import design_h2

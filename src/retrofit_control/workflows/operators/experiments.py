@@ -10,7 +10,6 @@ import warnings
 
 import numpy as np
 
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.analysis.multi_experiments import operator_experiment
 from retrofit_control.analysis.multi_loops import evaluate_combination
 from retrofit_control.analysis.multi_terms import operator_performance
@@ -18,6 +17,7 @@ from retrofit_control.analysis.responses import frequency_response, response_cha
 from retrofit_control.envmodels.identification import identify_environment, validate_model
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.model.multi_oscillators import operators_network
 from retrofit_control.workflows.operators.config import OMEGA, PLOT_OMEGA
 from retrofit_control.workflows.operators.design import design_operator, design_operators

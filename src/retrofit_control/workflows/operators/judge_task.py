@@ -1,15 +1,15 @@
 """The judge of one task of ``retrofit operators`` (the only code that runs on the workers).
 
 :func:`run_task` runs one ``(kind, settings)`` task of :func:`~retrofit_control.workflows.operators.tasks.plan`
-with BLAS pinned to one thread and inside its own :func:`~retrofit_control.analysis.modal_cache.modal_cache`
+with BLAS pinned to one thread and inside its own :func:`~retrofit_control.linalg.modal_cache.modal_cache`
 (each state matrix of the task decomposed once; nothing is kept after the task).  It writes no file.
 """
 
 from __future__ import annotations
 
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.errors import ConfigError
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.workflows.operators.experiments import exact_model_case, identification_check
 from retrofit_control.workflows.operators.point import operators_point
 

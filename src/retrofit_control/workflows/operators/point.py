@@ -15,7 +15,7 @@ controllers and of the simple controllers u_i = K̂_i(y_i, w_i) (eq. worec) and 
 Each loop is judged once: the mixed assignments take the verdicts of the retrofit-only and simple-only
 subsets from those subsets, the cross terms take the loop of K_i alone (its block norms and its response)
 from the subsets, operator i's cascade alone is evaluated once, and every eigendecomposition goes through
-the point's :func:`~retrofit_control.analysis.modal_cache.modal_cache`.
+the point's :func:`~retrofit_control.linalg.modal_cache.modal_cache`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ import itertools
 import numpy as np
 
 from retrofit_control.analysis.evaluation import Performance
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.analysis.multi_loops import (
     Combination,
     block,
@@ -51,6 +50,7 @@ from retrofit_control.errors import RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.checks import finite_or_none
 from retrofit_control.linalg.lti import LTI
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.multi_oscillators import operators_network
 from retrofit_control.synthesis.retrofit import RetrofitController, SimpleController

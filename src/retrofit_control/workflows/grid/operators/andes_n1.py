@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.errors import ConfigError, DataError
 from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.power.andes_case import split_andes_generator
 from retrofit_control.model.power.andes_contingency import contingency_grid, machine_operating_point

@@ -31,10 +31,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from retrofit_control.analysis.modal_cache import modal_cache
 from retrofit_control.analysis.multi_loops import block, combination_loop, loop_verdict
 from retrofit_control.errors import ConfigError, DataError, NumericalError
 from retrofit_control.linalg.checks import finite_or_none
+from retrofit_control.linalg.modal_cache import modal_cache
 from retrofit_control.linalg.norms import modal_or_ab13dd_norm
 from retrofit_control.model.multi import MultiNetwork
 from retrofit_control.model.power.dynamics import PowerSystem
