@@ -141,3 +141,15 @@ def test_a_grid_that_is_not_here_leaves_the_case_loadable(tmp_path):
     assert _spec(tmp_path, 'source = "ieee68"\ngenerator = 13').missing == ""
     with pytest.raises(ConfigError, match=r"\[grid\] generator = 0"):  # a missing grid does not excuse a bad key
         _spec(tmp_path, 'source = "/no/such/grid68"\ngenerator = 0')
+
+
+def test_ride_through_needs_v0_only_where_abs_v_is_not_measured(tmp_path):
+    """``[actuator]`` ride-through: a case read by ANDES (its co-simulation measures abs(V)) loads without
+    ``[interface] v0``; the same table with a GUILDA ``[grid]`` is refused, naming the missing v0."""
+    (tmp_path / "grid.raw").write_text("")
+    act = "[actuator]\nlimit = 0.1\nanti_windup = \"none\"\nride_through_voltage = 0.8\nride_through_hold = 0.3\n"
+    case = load_case(_case(tmp_path, act + '[grid]\nsource = "grid.raw"\ngenerator = 1\n'))
+    assert case.grid.kind == "andes" and case.actuator.ride_through.voltage == 0.8
+    assert case.actuator.ride_through.hold == 0.3
+    with pytest.raises(ConfigError, match=r"ride_through_voltage needs \[interface\] v0"):
+        load_case(_case(tmp_path, act + '[grid]\nsource = "ieee68"\ngenerator = 13\n'))

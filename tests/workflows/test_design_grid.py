@@ -142,3 +142,48 @@ def test_the_command_line_simulates_unless_no_figures_or_no_fault(tmp_path, caps
     assert f"fault: {NOT_SIMULATED}" in capsys.readouterr().out
     assert main(["design", str(p), "--out", str(tmp_path / "b"), "--no-figures", "--fault"]) == 2
     assert "[grid] (source = 'ieee68', generator = 13): the subsystem's sizes" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_design_on_an_andes_case_runs_the_saturated_controller_in_andes(tmp_path):
+    """A case read by ANDES with ``[actuator]`` (model-recovery anti-windup, ride-through; no [interface] v0, which
+    ANDES's polar v does not need): ``retrofit design --fault`` runs K as the saturated controller in ANDES's
+    simulation — the retrofit trace equals a co-simulation of the design's own saturated form (Tustin,
+    :func:`~retrofit_control.model.power.saturated_form.tustin_form`) run here, u is held at 0 while abs(V) < 0.8 and
+    is the clipped command otherwise, and the limit is never exceeded."""
+    andes = pytest.importorskip("andes", reason="ANDES (the optional extra) is not installed")
+    from retrofit_control.model.power.andes_cosim import AndesFault, andes_stepper, cosimulate_form, measurement_map
+    from retrofit_control.model.power.andes_reduction import AndesCase
+    from retrofit_control.model.power.saturated_form import tustin_form
+    from retrofit_control.workflows.design_grid import ANDES_FAULT_T_END
+    from retrofit_control.workflows.grid.andes import andes_split
+    from retrofit_control.workflows.grid.events.andes import SAMPLE_TIME
+
+    source = andes.get_case("kundur/kundur_full.xlsx")
+    case_dir, out = tmp_path / "case", tmp_path / "design"
+    assert main(["grid", "export", source, "--generator", "1", "--model", "grounded", "--limit", "0.1",
+                 "--ride-through", "0.8,0.3", "--out", str(case_dir)]) == 0  # fmt: skip
+    assert main(["design", str(case_dir / "case.toml"), "--out", str(out), "--fault", "--no-figures"]) == 0
+    rep = json.loads((out / "report.json").read_text())["fault"]
+    assert rep["simulated"] and rep["limit"] == 0.1 and rep["anti_windup"] == "model_recovery"
+    assert rep["ride_through"] == {"voltage": 0.8, "hold": 0.3}
+    tr = dict(np.load(out / "fault.npz"))
+    u, raw, vabs = tr["u_applied_retrofit"], tr["u_raw_retrofit"], tr["vabs_retrofit"]
+    assert np.max(np.abs(u)) <= 0.1 * (1 + 1e-12) and np.max(np.abs(raw)) > 0.1  # saturates
+    assert np.any(vabs < 0.8)
+    np.testing.assert_array_equal(u[vabs < 0.8], 0.0)
+    free = u != 0.0
+    np.testing.assert_allclose(u[free], np.clip(raw[free], -0.1, 0.1), rtol=0, atol=1e-15)
+
+    # the same fault, K's saturated form built here from a design of its own
+    S = design_case(load_case(case_dir / "case.toml")).saturated
+    form = tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, SAMPLE_TIME, limit=0.1, voltage=0.8, hold=0.3)
+    src = AndesCase(source)
+    split, _ = andes_split(src, 1)
+    stepper = andes_stepper(src, faults=[AndesFault(rep["fault_bus"], rep["t_fault"], rep["t_clear"])],
+                            tstep=SAMPLE_TIME)  # fmt: skip
+    r = cosimulate_form(stepper, measurement_map(split), form, h=SAMPLE_TIME, t_end=ANDES_FAULT_T_END)
+    assert not r.failed
+    np.testing.assert_allclose(tr["u_applied_retrofit"], r.u, rtol=0, atol=1e-12)
+    k = measurement_map(split).controlled
+    np.testing.assert_allclose(tr["omega_retrofit"], r.omega[:, k], rtol=1e-9, atol=1e-12)

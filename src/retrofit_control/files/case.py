@@ -395,8 +395,8 @@ def load_case(path: str | os.PathLike) -> Case:
             ),
         )
     interface = _interface(doc, case_file, subsystem)
-    actuator = _actuator(doc, case_file, subsystem, interface)
     grid = grid_spec(table_value(doc, "grid", case_file, required=False), case_file, subsystem)
+    actuator = _actuator(doc, case_file, subsystem, interface, grid)
     return Case(
         path=case_file,
         subsystem=subsystem,
@@ -439,7 +439,8 @@ def _interface(doc: dict, case_file: Path, subsystem: Subsystem) -> InterfaceSpe
     return InterfaceSpec(v, v0)
 
 
-def _actuator(doc: dict, case_file: Path, subsystem: Subsystem, interface: InterfaceSpec | None) -> ActuatorSpec | None:
+def _actuator(doc: dict, case_file: Path, subsystem: Subsystem, interface: InterfaceSpec | None,
+              grid=None) -> ActuatorSpec | None:  # fmt: skip
     t = table_value(doc, "actuator", case_file, required=False)
     if t is None:
         return None
@@ -462,7 +463,8 @@ def _actuator(doc: dict, case_file: Path, subsystem: Subsystem, interface: Inter
                           f"{', '.join(map(repr, ANTI_WINDUP))}")  # fmt: skip
     rt = None
     if "ride_through_voltage" in t or "ride_through_hold" in t:
-        if interface is None or interface.v0 is None:
+        # a case read by ANDES measures abs(V) itself (v is (Δθ, ΔV) of the terminal bus): no v0 needed
+        if (grid is None or grid.kind != "andes") and (interface is None or interface.v0 is None):
             raise ConfigError(f"{shown}: [actuator] ride_through_voltage needs [interface] v0, the operating point's bus "
                               "voltage that abs(V) is measured from (grid export writes it)")  # fmt: skip
         volt = positive_value(t, "ride_through_voltage", case_file, "actuator", 0.8, bounds=(1e-3, 10.0))

@@ -276,9 +276,12 @@ ANDES_FAULT_T_END = 20.0
 def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> FaultTraces:
     """The fault of ``retrofit grid events`` on a case read by ANDES (its strongest neighbour bus, then the next and
     the machine's own, cleared after 0.1 s), ANDES's own simulation with K and the simple controller discretized
-    by Tustin at 10 ms, clipped at the limit (anti-windup and ride-through are not run here)."""
-    from retrofit_control.model.power.andes_cosim import AndesFault, andes_stepper, cosimulate, measurement_map
+    by Tustin at 10 ms behind the limit: with ``[actuator]`` K runs as the design's saturated controller (its
+    anti-windup form by :func:`~retrofit_control.model.power.saturated_form.tustin_form`, its ride-through latched
+    at the samples), else K and the simple controller are clipped."""
+    from retrofit_control.model.power.andes_cosim import AndesFault, andes_stepper, cosimulate_form, measurement_map
     from retrofit_control.model.power.andes_reduction import AndesCase
+    from retrofit_control.model.power.saturated_form import DiscreteForm, tustin_form
     from retrofit_control.synthesis.sampled import discretize_controller
     from retrofit_control.workflows.grid.andes import andes_split
     from retrofit_control.workflows.grid.events.andes import FAULT_DURATION, SAMPLE_TIME, fault_response, neighbour_buses
@@ -293,12 +296,22 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     n_m = cmap.matrix.shape[0]
     limit = float(saturated.limit[0]) if saturated is not None else FAULT_U_LIMIT
     mats = {name: discretize_controller(c, SAMPLE_TIME).lti for name, c in (("retrofit", controller), ("simple", simple))}
-    zero = (np.zeros((0, 0)), np.zeros((0, n_m)), np.zeros((1, 0)), np.zeros((1, n_m)))
+    rt = saturated.ride_through if saturated is not None else None
+    volt, hold = (rt.voltage, rt.hold) if rt is not None else (None, None)
+    forms = {name: DiscreteForm.linear(L.A, L.B, L.C, L.D, limit=limit) for name, L in mats.items()}
+    if saturated is not None:  # K as designed behind [actuator]: its anti-windup form and ride-through
+        if saturated.anti_windup == "none":  # G_δ = 0: the linear discrete controller, its state running on unclipped
+            L = mats["retrofit"]
+            forms["retrofit"] = DiscreteForm.linear(L.A, L.B, L.C, L.D, limit=limit, voltage=volt, hold=hold)
+        else:
+            S = saturated
+            forms["retrofit"] = tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, SAMPLE_TIME, limit=limit, voltage=volt,
+                                            hold=hold)  # fmt: skip
+    zero = DiscreteForm.linear(np.zeros((0, 0)), np.zeros((0, n_m)), np.zeros((1, 0)), np.zeros((1, n_m)))
 
-    def run(stepper, L, lim):
+    def run(stepper, form, lim):
         stepper.restart()
-        ABCD = zero if L is None else (L.A, L.B, L.C, L.D)
-        r = cosimulate(stepper, cmap, *ABCD, h=SAMPLE_TIME, t_end=ANDES_FAULT_T_END, limit=lim)
+        r = cosimulate_form(stepper, cmap, zero if form is None else form, h=SAMPLE_TIME, t_end=ANDES_FAULT_T_END)
         return r.failed if r.failed else fault_response(r, lim)
 
     bus = split.machine.bus
@@ -318,7 +331,7 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     runs: dict = {"none": r0}
     metrics: dict = {"none": _run_metrics(r0, k, None, limit, sc.t_fault, names)}
     for name in ("retrofit", "simple"):
-        r = run(stepper, mats[name], limit)
+        r = run(stepper, forms[name], limit)
         if isinstance(r, str):
             metrics[name] = {"failed": r}
             continue
@@ -327,7 +340,9 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     report = {**base, "simulated": True, "engine": "ANDES (co-simulation every 10 ms, Tustin)", "fault_bus": fb,
               "tripped": None, "rejected_fault_buses": rejected,
               "t_fault": sc.t_fault, "t_clear": sc.t_clear, "t_end": sc.t_end}  # fmt: skip
-    return _traces(report, runs, metrics, k, spec.generator, limit, "none (not run on ANDES)", None, "polar", sc,
+    return _traces(report, runs, metrics, k, spec.generator, limit,
+                   saturated.anti_windup if saturated is not None else "none",
+                   {"voltage": rt.voltage, "hold": rt.hold} if rt is not None else None, "polar", sc,
                    "[actuator] limit" if saturated is not None else "the grid study's limit (no [actuator])")
 
 
