@@ -150,3 +150,18 @@ def test_nominal_task_judged_once_and_equal_to_an_independent_evaluation(base, t
     for got, ctrl in ((row.retrofit, K), (row.simple, S), (row.none, None)):
         ref = evaluate_loop(split.subsystem, split.environment, ctrl)
         assert got.status == ref.status and got.hinf == pytest.approx(ref.hinf, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_andes_tasks_on_a_dask_cluster_give_the_serial_rows(tasks):
+    """The N−1 tasks of a case read by ANDES run on a local Dask cluster of worker processes (each loads the case
+    itself: the tasks carry its path, not ANDES objects): the rows are those of the serial run, bit for bit."""
+    distributed = pytest.importorskip("distributed")
+    from retrofit_control.workflows.parallel import run_tasks
+
+    some = [tasks[0], *[t for t in tasks if t.kind == "outage"][:2], tasks[-1]]  # nominal, two outages, the load step
+    serial = [judge_contingency(t).as_json() for t in some]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        rows = run_tasks(judge_contingency, some, scheduler=cl.scheduler_address)
+    got = [r.as_json() for r in rows]
+    assert json.dumps(got, sort_keys=True, default=str) == json.dumps(serial, sort_keys=True, default=str)
