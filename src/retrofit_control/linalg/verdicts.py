@@ -272,6 +272,13 @@ def _fmt(z: complex) -> str:
 # certified path
 
 
+#: Largest matrix (states besides the proven null modes) whose whole spectrum :func:`certified_verdict` encloses in
+#: ball arithmetic; beyond it the verdict is "undecided" at once, with the reason.  Measured: ``acb_mat.eig`` of a
+#: random 250-state matrix 15 s of CPU at 53 bits (120 states 1.8 s, 180 states 6.2 s: about n³); WECC 179's held
+#: outage loops (544 states, an eigenvalue within 2e-5 of the axis) ran over 11 CPU-minutes without finishing.
+BALL_LIMIT = 400
+
+
 def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | None = None) -> StabilityVerdict:
     """The verdict from verified eigenvalue enclosures (Arb, :func:`retrofit_control.linalg.flint.real_part_enclosures`).
 
@@ -289,13 +296,21 @@ def certified_verdict(A: np.ndarray, *, null_mode=None, scaling: np.ndarray | No
     -------
     StabilityVerdict
         ``certified=True``; "undecided" (with the enclosure that straddles the axis) when no precision tried
-        separates every eigenvalue from the imaginary axis.
+        separates every eigenvalue from the imaginary axis, or without trying above :data:`BALL_LIMIT` states.
     """
-    from retrofit_control.linalg import flint as _flint  # python-flint is imported only when needed (0.1 s)
-
     t0 = time.perf_counter()
     _STATS["certified"] += 1
     modes = as_modes(null_mode)
+    n = A.shape[0] - len(modes)
+    if n > BALL_LIMIT:  # not tried: the whole-spectrum enclosure would take hours (decided by the size, not a clock)
+        return StabilityVerdict(
+            "undecided", np.nan,
+            reason=f"{n} states: the verified enclosure of the whole spectrum is tried up to {BALL_LIMIT} (Arb's "
+            "acb_mat.eig costs about n³ at every precision; over 11 CPU-minutes at 544 states), and the "
+            "double-precision disks and the Lyapunov certificate could not decide",
+            certified=True, hidden=np.array([m.eigenvalue for m in modes], dtype=complex))  # fmt: skip
+    from retrofit_control.linalg import flint as _flint  # python-flint is imported only when needed (0.1 s)
+
     try:
         enc = _flint.real_part_enclosures(A, null_vectors=[(m.vector, m.index) for m in modes],
                                           scaling=scaling if modes else None)
@@ -556,6 +571,7 @@ def clear_cache(*, keep_networks: bool = False) -> None:
 
 
 __all__ = [
+    "BALL_LIMIT",
     "NULL_BAND",
     "NULL_TOL",
     "STATUSES",
