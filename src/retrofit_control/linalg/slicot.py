@@ -66,8 +66,8 @@ def tb05ad_freqresp(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, 
     slycot = _slycot()
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     out = np.empty((omega.size, p, m), dtype=complex)
-    A, B, C = (np.array(X, dtype=float, order="F") for X in (A, B, C))
-    hess = None
+    A, B, C = (np.asarray(X, dtype=float) for X in (A, B, C))
+    hess = None  # (A_t, B_t, C_t) of the first call; slycot gets copies, so A, B, C stay for the dense fallback
     for k, w in enumerate(omega):
         try:
             if hess is None:

@@ -281,7 +281,7 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     at the samples), else K and the simple controller are clipped."""
     from retrofit_control.model.power.andes_cosim import AndesFault, andes_stepper, cosimulate_form, measurement_map
     from retrofit_control.model.power.andes_reduction import AndesCase
-    from retrofit_control.model.power.saturated_form import DiscreteForm, tustin_form
+    from retrofit_control.model.power.saturated_form import DiscreteForm, running_form
     from retrofit_control.synthesis.sampled import discretize_controller
     from retrofit_control.workflows.grid.andes import andes_split
     from retrofit_control.workflows.grid.events.andes import FAULT_DURATION, SAMPLE_TIME, fault_response, neighbour_buses
@@ -296,17 +296,11 @@ def _andes_traces(case: Case, controller, simple, saturated, base: dict) -> Faul
     n_m = cmap.matrix.shape[0]
     limit = float(saturated.limit[0]) if saturated is not None else FAULT_U_LIMIT
     mats = {name: discretize_controller(c, SAMPLE_TIME).lti for name, c in (("retrofit", controller), ("simple", simple))}
-    rt = saturated.ride_through if saturated is not None else None
-    volt, hold = (rt.voltage, rt.hold) if rt is not None else (None, None)
     forms = {name: DiscreteForm.linear(L.A, L.B, L.C, L.D, limit=limit) for name, L in mats.items()}
     if saturated is not None:  # K as designed behind [actuator]: its anti-windup form and ride-through
-        if saturated.anti_windup == "none":  # G_δ = 0: the linear discrete controller, its state running on unclipped
-            L = mats["retrofit"]
-            forms["retrofit"] = DiscreteForm.linear(L.A, L.B, L.C, L.D, limit=limit, voltage=volt, hold=hold)
-        else:
-            S = saturated
-            forms["retrofit"] = tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, SAMPLE_TIME, limit=limit, voltage=volt,
-                                            hold=hold)  # fmt: skip
+        L = mats["retrofit"]
+        forms["retrofit"] = running_form(saturated, (L.A, L.B, L.C, L.D), SAMPLE_TIME)
+    rt = saturated.ride_through if saturated is not None else None
     zero = DiscreteForm.linear(np.zeros((0, 0)), np.zeros((0, n_m)), np.zeros((1, 0)), np.zeros((1, n_m)))
 
     def run(stepper, form, lim):

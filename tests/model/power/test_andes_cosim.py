@@ -5,20 +5,12 @@ without a limit. No ANDES needed."""
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cosim_plants import exact_zoh
 from retrofit_control.errors import DataError
 from retrofit_control.model.power.andes_cosim import CosimMap, cosimulate
-
-
-def _zoh(A, b, e, h):
-    n = A.shape[0]
-    big = np.zeros((n + 2, n + 2))
-    big[:n, :n], big[:n, n], big[:n, n + 1] = A, b, e
-    F = sla.expm(big * h)
-    return F[:n, :n], F[:n, n], F[:n, n + 1]
 
 
 class LinearStepper:
@@ -28,7 +20,7 @@ class LinearStepper:
     name = "stand-in"
 
     def __init__(self, A, b, e, x0, p0, d, h):
-        self.Phi, self.gam, self.gd = _zoh(A, b, e, h)
+        self.Phi, self.gam, self.gd = exact_zoh(A, b, e, h)
         self.x0, self.p0, self.d, self.h = x0, p0, d, h
         self.x, self.p, self.t = x0.copy(), p0, 0.0
 
@@ -66,7 +58,7 @@ def _case(seed, n=4, nk=3, nm=4):
 
 def _recursion(A, b, e, M, ctrl, h, steps, d, limit):
     """x[k+1] = Φ x + Γ u[k] + Γ_d d, u[k] = clip(C_K x_K + D_K M x), x_K[k+1] = A_K x_K + B_K M x (deviations)."""
-    Phi, gam, gd = _zoh(A, b, e, h)
+    Phi, gam, gd = exact_zoh(A, b, e, h)
     Ak, Bk, Ck, Dk = ctrl
     x, xk, us, raw = np.zeros(A.shape[0]), np.zeros(Ak.shape[0]), [], []
     for _ in range(steps + 1):

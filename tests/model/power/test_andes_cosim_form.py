@@ -10,11 +10,11 @@ cosimulate_form) on a stand-in for ANDES's stepper (a linear plant advanced exac
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
+from cosim_plants import exact_zoh
 from retrofit_control.errors import ParameterError, RetrofitError, ShapeError
 from retrofit_control.model.power.andes_cosim import CosimMap, cosimulate, cosimulate_form
 from retrofit_control.model.power.saturated_form import DiscreteForm, tustin_form
@@ -27,21 +27,13 @@ NAMES = ("omega G 1", "delta G 1", "v Bus 1", "vout E 1")
 X0 = np.array([1.0, 0.3, 1.02, 1.9])
 
 
-def _zoh(A, b, e, h):
-    n = A.shape[0]
-    big = np.zeros((n + 2, n + 2))
-    big[:n, :n], big[:n, n], big[:n, n + 1] = A, b, e
-    F = sla.expm(big * h)
-    return F[:n, :n], F[:n, n], F[:n, n + 1]
-
-
 class Plant:
     """x' = A (x − x0) + b (p − p0) + e d, advanced exactly over one sample; abs(V) of the machine is x[2]."""
 
     names, name = NAMES, "stand-in"
 
     def __init__(self, A, b, e, d, h):
-        self.Phi, self.gam, self.gd = _zoh(A, b, e, h)
+        self.Phi, self.gam, self.gd = exact_zoh(A, b, e, h)
         self.d, self.x, self.p = d, X0.copy(), 0.7
 
     def values(self):
@@ -73,7 +65,7 @@ def _trapezoid(A, b, e, M, form_c, h, steps, d, limit, voltage, hold):
     """x_c[k] = (I − hF/2)⁻¹ ((I + hF/2) x_c[k−1] + (h/2) G (e[k−1] + e[k])), e = (m, δ), δ[k] = dz(H x_c[k] + J m[k])
     solved for δ[k] by brentq; u = 0 while held; the latch: held below ``voltage`` and ``hold`` s after."""
     F, Gm, Gd, H, J = form_c
-    Phi, gam, gd = _zoh(A, b, e, h)
+    Phi, gam, gd = exact_zoh(A, b, e, h)
     n = F.shape[0]
     left, right = np.eye(n) - h / 2 * F, np.eye(n) + h / 2 * F
     x = np.zeros(4)
@@ -195,3 +187,29 @@ def test_refusals():
         DiscreteForm.linear(np.eye(1), np.zeros((1, 3)), np.zeros((1, 1)), np.zeros((1, 3)), limit=0.0)
     with pytest.raises(ShapeError, match="2 outputs"):
         tustin_form(np.eye(1), np.zeros((1, 2)), np.zeros((1, 1)), np.zeros((2, 1)), np.zeros((2, 2)), 0.01, limit=1.0)
+
+
+def test_running_form_is_the_linear_path_without_anti_windup_and_tustin_with_it():
+    """running_form: anti_windup "none" runs the given linear discrete controller, else Tustin of the saturated
+    form; the limit and the ride-through come from the saturated controller."""
+    from types import SimpleNamespace
+
+    from retrofit_control.model.power.saturated_form import running_form
+
+    rng = np.random.default_rng(5)
+    F, G_m, G_d = -np.eye(2) + 0.1 * rng.standard_normal((2, 2)), rng.standard_normal((2, 3)), rng.standard_normal((2, 1))
+    H, J = rng.standard_normal((1, 2)), rng.standard_normal((1, 3))
+    rt = SimpleNamespace(voltage=0.8, hold=0.3)
+    lin = (0.5 * np.eye(2), rng.standard_normal((2, 3)), rng.standard_normal((1, 2)), rng.standard_normal((1, 3)))
+    S = SimpleNamespace(F=F, G_m=G_m, G_delta=G_d, H=H, J=J, limit=np.array([0.1]), ride_through=rt, anti_windup="none")
+    f = running_form(S, lin, 0.01)
+    ref = DiscreteForm.linear(*lin, limit=0.1, voltage=0.8, hold=0.3)
+    for key in ("A", "B_m", "C", "D_m"):
+        np.testing.assert_array_equal(getattr(f, key), getattr(ref, key))
+    assert (f.limit, f.voltage, f.hold) == (0.1, 0.8, 0.3)
+    S.anti_windup, S.ride_through = "model_recovery", None
+    f = running_form(S, lin, 0.01)
+    ref = tustin_form(F, G_m, G_d, H, J, 0.01, limit=0.1)
+    for key in ("A", "B_m", "B_delta", "C", "D_m", "D_delta"):
+        np.testing.assert_array_equal(getattr(f, key), getattr(ref, key))
+    assert f.voltage is None and f.hold is None

@@ -179,4 +179,31 @@ def tustin_form(F, G_m, G_delta, H, J, h: float, *, limit: float, voltage: float
     return DiscreteForm(Ad, Bd[:, :n_m], Bd[:, n_m:], Cd, Dd[:, :n_m], float(Dd[0, n_m]), float(limit), voltage, hold)
 
 
-__all__ = ["DiscreteForm", "tustin_form"]
+def running_form(saturated, linear, h: float) -> DiscreteForm:
+    """A saturated retrofit controller as it runs at sample time ``h``: without anti-windup (G_δ = 0) the linear
+    discrete controller ``linear``, its state running on unclipped; with it :func:`tustin_form` of its saturated
+    form; either behind its limit with its ride-through latch.
+
+    Parameters
+    ----------
+    saturated : SaturatedRetrofitController
+        From :func:`~retrofit_control.synthesis.antiwindup.saturated_controller` (one u channel): its ``limit``,
+        ``anti_windup``, ``ride_through`` and matrices ``F, G_m, G_delta, H, J``.
+    linear : tuple of array_like
+        ``(A_d, B_d, C_d, D_d)``: the unlimited controller discretized at ``h`` (used without anti-windup).
+    h : float
+        Sample time (s).
+
+    Returns
+    -------
+    DiscreteForm
+    """
+    S, rt = saturated, saturated.ride_through
+    kw = {"limit": float(np.asarray(S.limit).ravel()[0]), "voltage": rt.voltage if rt is not None else None,
+          "hold": rt.hold if rt is not None else None}  # fmt: skip
+    if S.anti_windup == "none":
+        return DiscreteForm.linear(*linear, **kw)
+    return tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, h, **kw)
+
+
+__all__ = ["DiscreteForm", "running_form", "tustin_form"]

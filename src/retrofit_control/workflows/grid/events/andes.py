@@ -57,7 +57,7 @@ from retrofit_control.model.power.andes_cosim import (
     measurement_map,
 )
 from retrofit_control.model.power.andes_reduction import andes_case_of
-from retrofit_control.model.power.saturated_form import DiscreteForm, tustin_form
+from retrofit_control.model.power.saturated_form import DiscreteForm, running_form
 from retrofit_control.synthesis.antiwindup import saturated_controller
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller, simple_controller
@@ -225,11 +225,7 @@ def _forms(G, continuous: dict, controllers: dict, variants, limits) -> tuple[di
                 forms[key] = str(exc)
                 continue
             certificates[v.name] = S.certificate.as_json()
-            if v.anti_windup == "none":  # G_δ = 0: the linear discrete controller, its state running on unclipped
-                forms[key] = DiscreteForm.linear(*controllers[v.model], limit=lim, voltage=volt, hold=hold)
-            else:
-                forms[key] = tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, SAMPLE_TIME, limit=lim, voltage=volt,
-                                         hold=hold)  # fmt: skip
+            forms[key] = running_form(S, controllers[v.model], SAMPLE_TIME)
     return forms, certificates
 
 
