@@ -7,7 +7,10 @@ Used by :mod:`retrofit_control.linalg.verdicts` where double precision cannot de
   escalating the working precision), optionally of the matrix with structural null vectors deflated
   (the deflated matrix is formed exactly);
 * :func:`residual_bound` — a rigorous componentwise upper bound of ``|A v|`` and of ``|A| |v|``;
-* :func:`is_exactly_singular` — the exact rank test of a double matrix (its entries are rationals).
+* :func:`is_exactly_singular` — the exact rank test of a double matrix (its entries are rationals);
+* :func:`eigenpair_residual` and :func:`deflation_coupling` — the residual of an approximate real eigenpair given
+  to twice double precision, and the coupling it leaves after a Wielandt deflation, in ball arithmetic
+  (:mod:`retrofit_control.linalg.isolated_mode`).
 
 Every input double is converted exactly (a double is a dyadic rational), so the enclosures are those of
 the matrix as given, not of a rounded copy.
@@ -271,6 +274,77 @@ def residual_bound(A: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return res, mag
 
 
+def _pair_residual(A: np.ndarray, x_hi, x_lo, lam_hi: float, lam_lo: float):
+    """``r = A x − λ x`` as a ball column, ``x = x_hi + x_lo`` and ``λ = lam_hi + lam_lo`` exactly, and ``x``."""
+    M = _arb_matrix(A)
+    x = [flint.arb(float(a)) + flint.arb(float(b)) for a, b in zip(x_hi, x_lo, strict=True)]
+    X = flint.arb_mat([[t] for t in x])
+    lam = flint.arb(float(lam_hi)) + flint.arb(float(lam_lo))
+    return M * X - X * lam, x, lam
+
+
+def eigenpair_residual(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float,
+                       *, prec: int = 192) -> np.ndarray:  # fmt: skip
+    """The residual ``A x − λ x`` of an approximate eigenpair given as sums of doubles, rounded to double.
+
+    ``x = x_hi + x_lo`` and ``λ = lam_hi + lam_lo`` are taken exactly; the residual is computed in ball
+    arithmetic at ``prec`` bits and its midpoints returned (for a Newton step in double precision; not a bound).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix (exact).
+    x_hi, x_lo : numpy.ndarray
+        The vector, as the sum of two doubles per entry.
+    lam_hi, lam_lo : float
+        The eigenvalue, as the sum of two doubles.
+    prec : int
+        Working precision (bits).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    with flint.ctx.workprec(int(prec)):
+        R, _, _ = _pair_residual(A, x_hi, x_lo, lam_hi, lam_lo)
+        return np.array([float(R[i, 0].mid()) for i in range(R.nrows())])
+
+
+def deflation_coupling(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float, k: int,
+                       *, prec: int = 192) -> tuple[np.ndarray, float, float]:  # fmt: skip
+    """What a Wielandt deflation of ``A`` by the real vector ``x`` (``x_k = 1``) leaves outside its block triangle.
+
+    With ``T = I + (x − e_k) e_kᵀ`` and ``r = A x − λ x``, column k of ``T⁻¹ A T`` is ``λ e_k + T⁻¹ r``: the diagonal
+    entry ``a = λ + r_k`` and below it ``c_i = r_i − x_i r_k`` (``i ≠ k``); the other columns are exactly those of
+    the deflated matrix (:mod:`retrofit_control.linalg.isolated_mode`).  Computed in ball arithmetic from the exact
+    inputs.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix (exact).
+    x_hi, x_lo : numpy.ndarray
+        The vector (``x_hi[k] = 1``, ``x_lo[k] = 0``), as the sum of two doubles per entry.
+    lam_hi, lam_lo : float
+        The eigenvalue, as the sum of two doubles.
+    k : int
+        The pivot.
+    prec : int
+        Working precision (bits).
+
+    Returns
+    -------
+    (numpy.ndarray, float, float)
+        Upper bounds of ``|c_i|`` (``n − 1`` entries, k left out), and ``a_lower ≤ a ≤ a_upper``.
+    """
+    with flint.ctx.workprec(int(prec)):
+        R, x, lam = _pair_residual(A, x_hi, x_lo, lam_hi, lam_lo)
+        rk = R[k, 0]
+        c = np.array([_float_up(abs(R[i, 0] - x[i] * rk).upper()) for i in range(R.nrows()) if i != k])
+        a = lam + rk
+        return c, _float_down(a.lower()), _float_up(a.upper())
+
+
 def is_exactly_singular(A: np.ndarray) -> bool:
     """True when the double matrix ``A``, read as exact rationals, is singular (exact rank by fmpq_mat).
 
@@ -375,6 +449,8 @@ __all__ = [
     "Enclosures",
     "arb_bounds",
     "arb_matrix",
+    "deflation_coupling",
+    "eigenpair_residual",
     "exponential_bounds",
     "working_precision",
     "imaginary_axis_roots",

@@ -65,6 +65,11 @@ class LyapunovCertificate:
         The certificate also holds with the ``probe`` perturbation added (every such matrix is then nonsingular).
     reason : str
         What was proven, or why nothing was.
+    p_upper : float
+        For "stable": a verified upper bound of ``λ_max(P) = ‖P‖₂`` (the ``‖P‖∞`` bound); else ``nan``.
+    q_lower_probe : float
+        With ``probe``: a verified lower bound of ``λ_min(Q)`` over every ``A + E`` with the probe perturbation
+        added as well (``−inf`` without it).
     """
 
     status: str | None
@@ -72,6 +77,8 @@ class LyapunovCertificate:
     q_lower: float = -np.inf
     zero_free: bool = False
     reason: str = ""
+    p_upper: float = float("nan")
+    q_lower_probe: float = -np.inf
 
 
 def _two_norm_bound(B: np.ndarray) -> float:
@@ -189,18 +196,19 @@ def lyapunov_certificate(
         size = float(np.max(aP.sum(axis=1)))
         return LyapunovCertificate(None, q_lower=q_low, reason=f"−(AᵀP + PA) is not proven positive definite (its "
                                    f"smallest eigenvalue only known to be ≥ {q_low:.3g}; ‖P‖∞ ≈ {size:.3g})")
-    zero_free = False
+    zero_free, q_probe = False, -np.inf
     if probe is not None:
         u, w = (np.asarray(t, dtype=float) for t in probe)
         p_err = 2.0 * float(np.linalg.norm(aP @ u)) * float(np.linalg.norm(w)) * _SAFETY ** 2
-        zero_free = bool(np.nextafter(q_low - p_err, -np.inf) > 0)
+        q_probe = float(np.nextafter(q_low - p_err, -np.inf))
+        zero_free = bool(q_probe > 0)
     p_low = min_eigenvalue_lower(P)
     if p_low > 0:
         p_high = float(np.max(aP.sum(axis=1))) * (1.0 + 2.0 * (n + 2) * _EPS) * _SAFETY  # ≥ ‖P‖∞ ≥ λ_max(P)
         upper = -q_low / (2.0 * p_high) / _SAFETY  # rounded towards 0: still an upper bound
-        return LyapunovCertificate("stable", upper, q_low, zero_free,
-                                   f"verified Lyapunov certificate: AᵀP + PA ≺ 0 (λ_min of −(AᵀP + PA) ≥ {q_low:.3g}) "
-                                   f"with P ≻ 0 (λ_min(P) ≥ {p_low:.3g}, ‖P‖∞ ≤ {p_high:.3g}): every Re λ ≤ "
+        return LyapunovCertificate("stable", upper, q_low, zero_free, p_upper=p_high, q_lower_probe=q_probe,
+                                   reason="verified Lyapunov certificate: AᵀP + PA ≺ 0 (λ_min of −(AᵀP + PA) ≥ "
+                                   f"{q_low:.3g}) with P ≻ 0 (λ_min(P) ≥ {p_low:.3g}, ‖P‖∞ ≤ {p_high:.3g}): every Re λ ≤ "
                                    f"{upper:.3g}")
     lam, vec = np.linalg.eigh(P)
     x = vec[:, 0]

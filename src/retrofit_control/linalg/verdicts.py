@@ -12,7 +12,8 @@ A verdict on a state matrix ``A`` is reached in two steps:
 2. **Lyapunov certificate**, for a matrix of :data:`~retrofit_control.linalg.lyapunov.LYAPUNOV_MIN_STATES` states
    or more that the fast path leaves undecided (nearly defective eigenvalues make every disk infinite):
    ``Aᵀ P + P A = −I`` solved in double precision, ``P ≻ 0`` and ``Aᵀ P + P A ≺ 0`` (or ``xᵀ P x < 0``: unstable)
-   verified with every rounding bounded (:mod:`retrofit_control.linalg.lyapunov`); no certificate: on to step 3.
+   verified with every rounding bounded (:mod:`retrofit_control.linalg.lyapunov`); one real eigenvalue very near
+   the axis is separated first (:mod:`retrofit_control.linalg.isolated_mode`); no certificate: on to step 3.
 3. **Certified path**, only for the matrices the fast path leaves undecided: Arb ball-arithmetic
    enclosures of the eigenvalues of the matrix as given (:mod:`retrofit_control.linalg.flint`), at
    escalating precision, and an exact rank test for an eigenvalue exactly at 0.  If that cannot decide
@@ -37,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.linalg.blas import blas_pinned
+from retrofit_control.linalg.isolated_mode import isolated_mode_certificate
 from retrofit_control.linalg.lyapunov import LYAPUNOV_MIN_STATES, lyapunov_certificate
 from retrofit_control.linalg.modal import ModalForm, matrix_scale, modal_form
 from retrofit_control.linalg.null_modes import (
@@ -113,12 +115,12 @@ class StabilityVerdict:
 # ---------------------------------------------------------------------------------------------------------
 # statistics of the certified path (for ``retrofit bench``)
 
-_STATS = {"fast": 0, "certified": 0, "certified_seconds": 0.0, "undecided": 0, "lyapunov": 0}
+_STATS = {"fast": 0, "certified": 0, "certified_seconds": 0.0, "undecided": 0, "lyapunov": 0, "isolated": 0}
 
 
 def certified_statistics() -> dict:
     """Counts since the last :func:`reset_statistics`: ``fast`` and ``certified`` verdicts, ``undecided`` ones,
-    the seconds spent in the certified path, and the Lyapunov certificates tried (``lyapunov``)."""
+    the seconds in the certified path, the Lyapunov and isolated-mode certificates tried (``lyapunov``, ``isolated``)."""
     return dict(_STATS)
 
 
@@ -389,6 +391,9 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
     if not decided and Ab.shape[0] >= LYAPUNOV_MIN_STATES:  # before Arb's enclosures, too slow at this size
         lc = lyapunov_certificate(Ab, extra=err, probe=probe)
         _STATS["lyapunov"] += 1
+        if lc.status is None:  # one real eigenvalue near the axis: separate it (isolated_mode)
+            lc = isolated_mode_certificate(Ab, extra=err, probe=probe)
+            _STATS["isolated"] += 1
     if decided:
         out = StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
     elif lc is not None and lc.status is not None:

@@ -1,0 +1,226 @@
+"""A verified verdict for a large matrix whose slowest eigenvalue is real and isolated, however near the axis.
+
+The Lyapunov certificate (:mod:`retrofit_control.linalg.lyapunov`) fails on a matrix with one real eigenvalue very
+near the imaginary axis: ``P`` of ``Aᵀ P + P A = −I`` grows like ``1 / (2 |λ|)`` along that mode, and ``P ≻ 0``
+can no longer be proven against its rounding.  This is the case of a held N−1 pairing on a large grid (the nominal
+G with the post-contingency Ḡ, :func:`~retrofit_control.workflows.grid.contingencies.judge.judge_andes_contingency`):
+the pairing is not a consistent linearization, so the grid's common-angle null mode is no longer exactly 0 but a
+real eigenvalue within about 1e-5 of the axis (WECC 179: between −2.0e-5 and −5.7e-7 at 544 states, where Arb's
+enclosure of the whole spectrum takes hours and the eigenvalue disks are infinite).
+
+The certificate here separates that mode and proves the rest with Lyapunov's certificate.
+
+1. ``(λ, x)``, the computed eigenpair of the eigenvalue with the largest real part, must be real; ``x`` is scaled to
+   ``x_k = 1`` at its largest entry and refined by two Newton steps whose residual is computed in ball arithmetic
+   (:func:`~retrofit_control.linalg.flint.eigenpair_residual`), so that ``x = x_hi + x_lo`` and
+   ``λ = λ_hi + λ_lo`` (sums of doubles, taken exactly) leave a residual ``r = A x − λ x`` of about 1e-28.
+2. **Wielandt deflation** (Y. Saad, *Numerical Methods for Large Eigenvalue Problems*, 2nd ed., SIAM 2011,
+   §4.2): with ``T = I + (x − e_k) e_kᵀ``, ``T⁻¹ = I − (x − e_k) e_kᵀ``, the exact similarity
+   ``M = T⁻¹ A T`` has, ordering k first,
+
+   ``M = [[a, bᵀ], [c, D]]``, ``a = λ + r_k``, ``b = A[k, ~k]``, ``c = r[~k] − x[~k] r_k``,
+   ``D = A[~k, ~k] − x[~k] bᵀ``
+
+   (the null-mode deflation of :func:`~retrofit_control.linalg.null_modes.deflate` is the case ``r = 0``).  ``a``
+   and ``|c|`` are bounded in ball arithmetic (:func:`~retrofit_control.linalg.flint.deflation_coupling`), ``D`` is
+   formed in double precision with its rounding bounded entrywise.
+3. ``D`` (the spectrum without the slow mode) is proven Hurwitz by the verified Lyapunov certificate: ``P ≻ 0``,
+   ``Q = −(Dᵀ P + P D) ⪰ q I`` (q > 0), ``λ_max(P) ≤ p``, for every ``D`` within its error bound.  For
+   ``Re s ≥ −σ``, ``0 ≤ σ < q / (2 p)``, this bounds the resolvent: with ``y = (D − s I) z``,
+   ``Re z* P y = −½ z* Q z − Re(s) z* P z ≤ −(q/2 − σ p) ‖z‖²``, so ``‖(D − s I)⁻¹‖₂ ≤ p / (q/2 − σ p) = κ_σ``.
+4. **Schur complement**: for ``s`` not an eigenvalue of ``D``,
+   ``det(M − s I) = det(D − s I) · (a − s − bᵀ (D − s I)⁻¹ c)``.  An eigenvalue ``s`` of ``A`` with
+   ``Re s ≥ −σ`` therefore satisfies ``|a − s| ≤ ‖b‖₂ ‖c‖₂ κ_σ = μ_σ``.
+
+   * **Stable**, with ``σ = q / (4 p)`` (``κ = 4 p / q``): every eigenvalue has ``Re s ≤ max(−σ, a + μ_σ)``;
+     stable when ``a + μ_σ < 0``.
+   * **Unstable**, with ``σ = 0``: when ``a − μ₀ > 0``, ``f(s) = a − s − bᵀ (D − s I)⁻¹ c`` is holomorphic on the
+     closed disk ``|s − a| ≤ μ'`` (``μ₀ < μ' < a``, in the open right half plane, where ``D − s I`` is
+     invertible) and ``|f(s) − (a − s)| ≤ μ₀ < |a − s|`` on its boundary: by Rouché's theorem ``f``, and with it
+     ``det(M − s I)``, has a zero there — an eigenvalue with ``Re s > 0``.
+   * Otherwise no certificate (the caller goes on; never "stable").
+
+A bound ``|E| ≤ extra`` of an error already in ``A`` is carried through every step (``r`` by ``extra |x|``, ``b``
+by ``extra[k, ~k]``, ``D`` by ``extra[~k, ~k] + |x[~k]| extra[k, ~k]``), so the certificate holds for every such
+``A + E``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from retrofit_control.linalg.lyapunov import lyapunov_certificate
+
+_EPS = float(np.finfo(float).eps)
+#: Newton steps refining the eigenpair (each roughly squares the relative residual; two reach twice double).
+REFINEMENTS = 2
+
+
+@dataclass(frozen=True)
+class IsolatedModeCertificate:
+    """What :func:`isolated_mode_certificate` proved.
+
+    Attributes
+    ----------
+    status : str or None
+        ``"stable"``, ``"unstable"`` or ``None`` (no certificate).
+    upper : float
+        For "stable": a verified upper bound (< 0) of the largest real part; else ``nan``.
+    mode : float
+        The isolated real eigenvalue as computed (``λ_hi``), ``nan`` when none was tried.
+    zero_free : bool
+        The certificate also holds with the ``probe`` perturbation added (every such matrix is then nonsingular).
+    reason : str
+        What was proven, or why nothing was.
+    """
+
+    status: str | None
+    upper: float = float("nan")
+    mode: float = float("nan")
+    zero_free: bool = False
+    reason: str = ""
+
+
+def _up(x: float) -> float:
+    """``x`` rounded up by a relative margin that dominates the rounding of the few operations that formed it."""
+    return float(np.nextafter(x * (1.0 + 1e-12) if x > 0 else x * (1.0 - 1e-12), np.inf))
+
+
+def _norm_up(v: np.ndarray) -> float:
+    """An upper bound of the 2-norm of a nonnegative vector (its rounded sum of squares, widened)."""
+    return _up(float(np.sqrt(np.sum(v * v) * (1.0 + 4.0 * (v.size + 2) * _EPS))))
+
+
+def _bounds(a_lo: float, a_hi: float, b_norm: float, c_norm: float, q: float, p: float) -> tuple[str | None, float]:
+    """The verdict of step 4 (module docstring) from the bounds: (status, upper bound for "stable")."""
+    if not (q > 0 and np.isfinite(p) and p > 0):
+        return None, float("nan")
+    sigma = q / (4.0 * p) * (1.0 - 1e-12)  # rounded down: still below q / (2 p)
+    mu = _up(_up(b_norm * c_norm) * _up(4.0 * p / q))
+    top = _up(a_hi + mu)
+    if top < 0:
+        return "stable", max(-sigma, top)
+    mu0 = _up(_up(b_norm * c_norm) * _up(2.0 * p / q))
+    if float(np.nextafter(a_lo - mu0, -np.inf)) > 0:
+        return "unstable", float("nan")
+    return None, float("nan")
+
+
+def isolated_mode_certificate(
+    A: np.ndarray, *, extra: np.ndarray | None = None, probe: tuple[np.ndarray, np.ndarray] | None = None
+) -> IsolatedModeCertificate:
+    """A verified verdict for every ``A + E`` (``|E| ≤ extra``) from its slowest eigenvalue, real and isolated, and a
+    Lyapunov certificate of the rest (module docstring: Wielandt deflation, a resolvent bound, the Schur complement).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Real square matrix (taken as exact).
+    extra : numpy.ndarray, optional
+        Entrywise bound of an error already in ``A`` (e.g. of a deflation formed in floating point).
+    probe : (numpy.ndarray, numpy.ndarray), optional
+        ``(u, w)``, nonnegative: ``zero_free`` tells whether the certificate also holds for every further error
+        ``|E| ≤ u wᵀ`` (the perturbations of the structural-zero check,
+        :func:`retrofit_control.linalg.verdicts._zero_probe`).
+
+    Returns
+    -------
+    IsolatedModeCertificate
+        ``status=None`` when the slowest computed eigenvalue is complex, the rest is not proven Hurwitz, or the
+        coupling bound ``μ`` reaches the axis from the slow mode.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[-2.0**-30, 1.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, -2.0]])
+    >>> isolated_mode_certificate(A).status, isolated_mode_certificate(A + 2.0**-29 * np.eye(3)).status
+    ('stable', 'unstable')
+    """
+    import scipy.linalg
+
+    from retrofit_control.linalg import flint as _flint  # python-flint is imported only when needed
+
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    if n < 2 or not np.all(np.isfinite(A)):
+        return IsolatedModeCertificate(None, reason="fewer than two states, or entries that are not finite")
+    try:
+        lam_all, V = np.linalg.eig(A)
+    except np.linalg.LinAlgError as exc:
+        return IsolatedModeCertificate(None, reason=f"the eigendecomposition failed ({exc})")
+    i = int(np.argmax(lam_all.real))
+    if lam_all[i].imag != 0 or not np.isfinite(lam_all[i].real):
+        return IsolatedModeCertificate(None, reason=f"the slowest computed eigenvalue {lam_all[i]:.4g} is not real")
+    lam = float(lam_all[i].real)
+    x = np.array(V[:, i].real, dtype=float)
+    k = int(np.argmax(np.abs(x)))
+    if not x[k] != 0:
+        return IsolatedModeCertificate(None, lam, reason="the computed eigenvector is zero")
+    x = x / x[k]
+    x[k] = 1.0
+    J = A - lam * np.eye(n)
+    J[:, k] = -x  # Newton on A x − λ x = 0 with x_k = 1: the unknowns (x[~k], λ)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an ill-conditioned J only makes the refinement poor, which the bounds see
+        lu = scipy.linalg.lu_factor(J, check_finite=False)
+    x_lo, lam_lo = np.zeros(n), 0.0
+    for _ in range(REFINEMENTS):
+        r = _flint.eigenpair_residual(A, x, x_lo, lam, lam_lo)
+        step = scipy.linalg.lu_solve(lu, -r, check_finite=False)
+        if not np.all(np.isfinite(step)):
+            return IsolatedModeCertificate(None, lam, reason="the Newton refinement of the slow eigenpair failed")
+        lam_lo += float(step[k])
+        step[k] = 0.0
+        x_lo = x_lo + step
+    c_up, a_lo, a_hi = _flint.deflation_coupling(A, x, x_lo, lam, lam_lo, k)
+    idx = np.array([j for j in range(n) if j != k], dtype=int)
+    b = A[k, idx]
+    ab = np.abs(b)
+    ax = np.abs(x) + np.abs(x_lo)
+    D = A[np.ix_(idx, idx)] - np.outer(x[idx], b)
+    err = (np.outer(np.abs(x_lo[idx]), ab) * (1.0 + 4.0 * _EPS)
+           + 2.0 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(x[idx]), ab)))  # fmt: skip
+    g = 1.0 + 4.0 * (n + 2) * _EPS
+    ex = np.zeros(n)
+    if extra is not None:
+        extra = np.asarray(extra, dtype=float)
+        ex = (extra @ ax) * g
+        err = err + (extra[np.ix_(idx, idx)] + np.outer(ax[idx], extra[k, idx])) * g
+        ab = ab + extra[k, idx]
+    c_tot = (c_up + ex[idx] + ax[idx] * ex[k]) * g
+    probe_D = None
+    if probe is not None:
+        u, w = (np.asarray(t, dtype=float) for t in probe)
+        probe_D = ((u[idx] + ax[idx] * u[k]) * g, w[idx])
+    lc = lyapunov_certificate(D, extra=err, probe=probe_D)
+    if lc.status != "stable":
+        return IsolatedModeCertificate(None, lam, reason=f"the matrix without its slowest eigenvalue {lam:.4g} is not "
+                                       f"proven Hurwitz ({lc.reason})")  # fmt: skip
+    b_norm, c_norm = _norm_up(ab), _norm_up(c_tot)
+    status, upper = _bounds(float(np.nextafter(a_lo - ex[k] * g, -np.inf)), _up(a_hi + ex[k] * g), b_norm, c_norm,
+                            lc.q_lower, lc.p_upper)  # fmt: skip
+    how = (f"the slowest eigenvalue λ = {lam:.6g} (real, isolated) separated by a Wielandt deflation, the rest "
+           f"proven Hurwitz by a verified Lyapunov certificate (‖P‖ ≤ {lc.p_upper:.3g}, λ_min(Q) ≥ {lc.q_lower:.3g}), "
+           f"the coupling ‖b‖‖c‖ ≤ {b_norm * c_norm:.3g}")  # fmt: skip
+    if status is None:
+        return IsolatedModeCertificate(None, lam, reason=f"{how}: the bound on the slow mode contains the axis")
+    zero_free = False
+    if probe is not None:
+        u, w = (np.asarray(t, dtype=float) for t in probe)
+        ex2 = ex + u * float(w @ ax) * g
+        ab2 = ab + u[k] * w[idx]
+        c2 = (c_up + ex2[idx] + ax[idx] * ex2[k]) * g
+        s2, _ = _bounds(float(np.nextafter(a_lo - ex2[k] * g, -np.inf)), _up(a_hi + ex2[k] * g), _norm_up(ab2),
+                        _norm_up(c2), lc.q_lower_probe, lc.p_upper)  # fmt: skip
+        zero_free = s2 == status
+    if status == "stable":
+        return IsolatedModeCertificate("stable", upper, lam, zero_free, f"{how}: every Re λ ≤ {upper:.3g}")
+    return IsolatedModeCertificate("unstable", mode=lam, zero_free=zero_free,
+                                   reason=f"{how}: an eigenvalue with Re λ > 0 near λ (Rouché's theorem)")
+
+
+__all__ = ["REFINEMENTS", "IsolatedModeCertificate", "isolated_mode_certificate"]
