@@ -39,7 +39,14 @@ def test_quick_study_end_to_end(tmp_path):
     assert set(ev["summary"]) == {"bt8_polar_rt", "grounded_mr_polar_rt"}
     with np.load(out / "fault.npz") as z:
         assert z["omega_none"].shape == (z["t"].size, 16) and abs(z["t"][-1] - 20.0) < 1e-9
+        # the fault figure's other traces: generator k's E_fd and abs(V_k), u raw and applied (p.u.)
+        for name in ("none", "retrofit", "simple"):
+            assert z[f"efd_{name}"].shape == z[f"vabs_{name}"].shape == (z["t"].size,)
+        assert z["u_raw_retrofit"].shape == z["u_retrofit"].shape == (z["t"].size,)
+        assert np.all(np.abs(z["u_retrofit"]) <= f["u_limit"] + 1e-12)
+        assert 0.0 < float(np.min(z["vabs_none"])) < 1.0 < float(np.max(z["efd_none"]) + 1.0)
     md = (out / "report.md").read_text()
+    assert md.count("held and standard N−1 side by side") == len(r["n1"])
     for section in ("## Every generator", "## N−1 contingencies", "## Nonlinear fault simulation", "grid_fault.png"):
         assert section in md
     for fig in ("grid_errors.png", "grid_performance.png", "grid_fault.png"):

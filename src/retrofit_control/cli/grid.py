@@ -57,7 +57,8 @@ def register(subparsers) -> None:
     e.add_argument("grid", metavar="GRID", help="ieee68, a folder of grid CSV files, or a case read by ANDES: "
                    "CASE.raw (with --dyr), CASE.xlsx or CASE.json")
     e.add_argument("--generator", type=_generator_key, required=True, metavar="K",
-                   help="bus number of the generator (1-16), or the ANDES idx of a machine (idx:NAME) where a bus holds two")
+                   help="bus number of the generator (the 68-bus: 1-16), or the ANDES idx of a machine (idx:NAME) "
+                        "where a bus holds two")
     e.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
     e.add_argument("--dyr", default=None, metavar="FILE", help="the PSS/E dynamic data of a CASE.raw")
     e.add_argument(
@@ -114,7 +115,7 @@ def register(subparsers) -> None:
     md.add_argument("--band", type=float, nargs=2, metavar=("LOW", "HIGH"), help="only modes in this band (Hz)")
 
     op = _study_verb(sub, "operators", "several owners on one grid: each designs alone, every subset certified",
-                     run_operators, jobs=1, figures=None)  # fmt: skip
+                     run_operators, jobs=2, figures=None)  # fmt: skip
     op.add_argument("--generators", required=True, metavar="BUS,BUS,...",
                     help="bus numbers of the owners' generators, e.g. 13,14,15,16 (of a case read by ANDES also a "
                          "machine's ANDES idx, idx:NAME)")

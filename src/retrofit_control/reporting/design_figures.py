@@ -159,7 +159,7 @@ def bode_figure(result, path: str | Path, *, omega: np.ndarray | None = None) ->
 
 def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = None) -> str:
     """The installed controller itself: σ_max of u = K(y, w, v) from each input group over frequency, and the
-    poles of the module controller K̂ (eq. modcons) in the complex plane; saves a PNG and a PDF.
+    poles of K (eq. ssK) and of the module controller K̂ (eq. modcons) in the complex plane; saves a PNG and a PDF.
 
     K = (K̂ after the rectifier, eq. ssK) is what runs on the hardware; its gain from y, w and v and the
     speed of K̂'s poles are what an engineer checks before installing it (bandwidth, noise amplification).
@@ -197,18 +197,22 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
     ax.legend(fontsize=8)
     Ah = result.module_controller.lti.A
     poles = np.linalg.eigvals(Ah) if Ah.size else np.zeros(0, dtype=complex)
-    axp.plot(poles.real, poles.imag, "x", color="C3", ms=6)
+    installed = np.linalg.eigvals(K.A) if K.A.size else np.zeros(0, dtype=complex)
+    axp.plot(installed.real, installed.imag, "o", mfc="none", color="C0", ms=7, label=f"$K$ ({installed.size})")
+    axp.plot(poles.real, poles.imag, "x", color="C3", ms=6, label=f"{TEX['khat']} ({poles.size})")
+    axp.legend(fontsize=7, loc="upper left")
+    everything = np.concatenate([poles, installed])
     axp.axvline(0.0, color="k", lw=0.6)
     fastest = float(np.max(np.abs(poles))) if poles.size else 0.0
-    re_max = float(np.max(np.abs(poles.real))) if poles.size else 1.0
-    im_max = float(np.max(np.abs(poles.imag))) if poles.size else 1.0
+    re_max = float(np.max(np.abs(everything.real))) if everything.size else 1.0
+    im_max = float(np.max(np.abs(everything.imag))) if everything.size else 1.0
     axp.set_xscale("symlog", linthresh=1.0)  # rad/s: linear within ±1, logarithmic beyond
     axp.set_yscale("symlog", linthresh=1.0)
     axp.set_xlim(-3.0 * max(re_max, 1.0), 3.0)
     axp.set_ylim(-3.0 * max(im_max, 1.0), 3.0 * max(im_max, 1.0))
     axp.set_xlabel("Re (rad/s)")
     axp.set_ylabel("Im (rad/s)")
-    axp.set_title(f"poles of {TEX['khat']} (fastest abs {fastest:.3g} rad/s)", fontsize=10)
+    axp.set_title(f"poles of $K$ and {TEX['khat']} ({TEX['khat']}'s fastest abs {fastest:.3g} rad/s)", fontsize=10)
     axp.grid(alpha=0.3, which="both")
     fig.tight_layout()
     save_figure(fig, path.parent, path.name)

@@ -86,10 +86,14 @@ def draw_figures(results: dict, folder) -> list[str]:
         fig, ax = plt.subplots(figsize=(9, 3.5))
         xi = np.arange(len(adm))
         bad_any = False
-        for key, style, lab in (("none", "r.", "no control"), ("simple", "m^", "simple"), ("retrofit", "bs", "retrofit")):
-            vals = [r[key]["hinf"] if r[key] and r[key]["stable"] else np.nan for r in adm]
-            ax.semilogy(xi, vals, style, ms=4, mfc="none" if key == "retrofit" else None, label=lab)
-            bad = [i for i, r in enumerate(adm) if r[key] and not r[key]["stable"]]
+        series = [("none", "r.", "no control", adm), ("simple", "m^", "simple", adm), ("retrofit", "bs", "retrofit", adm)]
+        std = [(r.get("standard") or {}) for r in adm]
+        if any(s.get("retrofit") for s in std):  # the standard N−1 beside the held one (a check, not a guarantee)
+            series.append(("retrofit", "c+", "retrofit, standard N−1", std))
+        for key, style, lab, rows_ in series:
+            vals = [r[key]["hinf"] if r.get(key) and r[key]["stable"] else np.nan for r in rows_]
+            ax.semilogy(xi, vals, style, ms=4, mfc="none" if style == "bs" else None, label=lab)
+            bad = [i for i, r in enumerate(rows_) if r.get(key) and not r[key]["stable"]]
             if bad:  # unstable (or undecided) loops: an x at the top of the axes, in the line's colour
                 bad_any = True
                 ax.plot(bad, [0.97] * len(bad), "x", color=style[0], ms=7, transform=ax.get_xaxis_transform(),
@@ -106,19 +110,35 @@ def draw_figures(results: dict, folder) -> list[str]:
     if fault and "t" in arr:
         k = fault["generator_index"]
         t = arr["t"]
-        fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        fig, axs = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+        bus = fault["generator_bus"]
         for name, col in (("none", "r"), ("retrofit", "b"), ("simple", "m")):
             if f"omega_{name}" in arr:
                 w = arr[f"omega_{name}"]
                 axs[0].plot(t, w[:, k], col, lw=1.2, label=name)
                 axs[1].plot(t, np.delete(w, k, axis=1), col, lw=0.5, alpha=0.7)
-        axs[0].set_ylabel(f"Δω of generator {fault['generator_bus']}")
-        axs[1].set_ylabel("Δω of the other generators")
-        axs[1].set_xlabel("t (s)")
+            if name != "none" and f"u_{name}" in arr:
+                if f"u_raw_{name}" in arr:
+                    axs[2].plot(t, arr[f"u_raw_{name}"], col, lw=0.8, ls="--", label=f"{name}, raw")
+                axs[2].plot(t, arr[f"u_{name}"], col, lw=1.2, label=f"{name}, applied")
+            for ax, key in ((axs[3], "efd"), (axs[4], "vabs")):
+                if f"{key}_{name}" in arr:
+                    ax.plot(t, arr[f"{key}_{name}"], col, lw=1.0, label=name)
+        if np.isfinite(fault.get("u_limit", np.inf)):
+            for sgn in (-1.0, 1.0):
+                axs[2].axhline(sgn * fault["u_limit"], color="0.5", lw=0.6, ls=":")
+        axs[0].set_ylabel(f"Δω{bus} [pu]")
+        axs[1].set_ylabel("Δω, other generators [pu]")
+        axs[2].set_ylabel(f"u_avr{bus} [pu]")
+        axs[3].set_ylabel(f"E_fd{bus} [pu]")
+        axs[4].set_ylabel(f"abs(V{bus}) [pu]")
+        axs[4].set_xlabel("time $t$ [s]")
         axs[0].legend(fontsize=8)
+        axs[2].legend(fontsize=7)
         axs[0].set_title(f"fault at bus {fault['fault_bus']} at {fault['t_fault']} s, cleared at {fault['t_clear']} s "
                          f"by tripping {fault['tripped']}")  # fmt: skip
         for a in axs:
+            a.axvspan(fault["t_fault"], fault["t_clear"], color="0.85", lw=0)
             a.grid(alpha=0.3)
         names.append(save_figure(fig, folder, "grid_fault.png", bbox_inches="tight"))
     ev = results.get("events")
@@ -253,9 +273,10 @@ def report_markdown(results: dict, names: list[str], command: str) -> str:
             L.append(f"| {g['bus']} | {s['cases']} | {s['admissible']} | {s['retrofit_stable']} | {s['simple_stable']} | "
                      f"{s['none_stable']} | {std} |")  # fmt: skip
     L.append("")
-    for bus in results["n1"]:
+    for bus, rows in results["n1"].items():
         if f"grid_n1_{bus}.png" in names:
             L += [f"![grid_n1_{bus}.png](grid_n1_{bus}.png)", ""]
+        L += _n1_cases(bus, rows)
     f = results.get("fault")
     if f:
         L += ["## Nonlinear fault simulation", "",
@@ -347,3 +368,28 @@ def write_study_files(results: dict, stage, *, command: str, figures: bool = Tru
 
 
 __all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study", "write_study_files"]
+
+
+def _loop_cell(v) -> str:
+    """‖T_zd‖∞ of a stable loop, else its verdict (a row of the N−1 table)."""
+    if not v:
+        return "—"
+    if not v.get("stable"):
+        return v.get("status") or "not stable"
+    return _num(v.get("hinf"))
+
+
+def _n1_cases(bus, rows: list) -> list[str]:
+    """Every contingency of one generator, the held and the standard N−1 side by side (a collapsed table)."""
+    L = [f"<details><summary>Generator {bus}: every contingency, held and standard N−1 side by side</summary>", "",
+         "| contingency | held: retrofit | held: no control | standard: retrofit | standard: no control | "
+         "compensation (p.u.) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        std = r.get("standard") or {}
+        held = (f"{_loop_cell(r.get('retrofit'))} | {_loop_cell(r.get('none'))}" if r.get("admissible")
+                else f"not admissible: {r.get('reason', '')} | —")  # fmt: skip
+        stand = (f"{_loop_cell(std.get('retrofit'))} | {_loop_cell(std.get('none'))}" if std.get("retrofit") or
+                 std.get("none") else f"{std.get('reason') or '—'} | —")  # fmt: skip
+        L.append(f"| {r['name']} | {held} | {stand} | {_num(r.get('compensation'))} |")
+    return L + ["", "</details>", ""]
+

@@ -185,6 +185,11 @@ def _fault(config: GridStudyConfig, ps, gens: list, top: list, n1: dict) -> Plan
             runs[name] = fault_metrics(r, k, sc.t_clear)
             arrays[f"omega_{name}"] = r.omega
             arrays[f"u_{name}"] = r.u
+            if r.u_raw is not None:
+                arrays[f"u_raw_{name}"] = r.u_raw
+            if r.efd is not None:  # generator k's field voltage and terminal voltage magnitude (p.u.)
+                arrays[f"efd_{name}"] = r.efd[:, k]
+            arrays[f"vabs_{name}"] = r.vabs[:, k]
             arrays["t"] = r.t
         fault = {"generator_bus": gens[k]["bus"], "generator_index": k, "fault_bus": int(grid.bus_numbers[sc.bus]),
                  "tripped": grid.branch_label(sc.trip), "t_fault": sc.t_fault, "t_clear": sc.t_clear, "t_end": sc.t_end,
