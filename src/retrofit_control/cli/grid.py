@@ -494,7 +494,11 @@ def run_operators(args: argparse.Namespace) -> int:
     from retrofit_control.errors import ConfigError
     from retrofit_control.files.run_inputs import grid_inputs
     from retrofit_control.linalg.checks import number_in_range
-    from retrofit_control.reporting.grid_operators_report import GRID_OPERATORS_FILES, write_operators_files
+    from retrofit_control.reporting.grid_operators_report import (
+        GRID_OPERATORS_FILES,
+        OWNERS_CASE_DIR,
+        write_operators_files,
+    )
     from retrofit_control.workflows.grid import operators
     from retrofit_control.workflows.grid.export import GRID_ALPHA
     from retrofit_control.workflows.grid.operators import parse_generators
@@ -519,7 +523,8 @@ def run_operators(args: argparse.Namespace) -> int:
                 + f"\nwrote {len(names)} files to {args.out} in {results['timing']['total_seconds']:.1f} s")
 
     results = run_study_verb(
-        args, desc="grid operators", owned=GRID_OPERATORS_FILES, inputs=grid_inputs(args.grid, args.dyr),
+        args, desc="grid operators", owned=GRID_OPERATORS_FILES, owned_dirs=(OWNERS_CASE_DIR,),
+        inputs=grid_inputs(args.grid, args.dyr),
         summary=summary,
         compute=lambda runner, total: operators.grid_operators(source, buses, model=m, alpha=alpha, n1=n1,
                                                                runner=runner),

@@ -10,12 +10,83 @@ the owners' retrofit controllers, held and standard).
 from __future__ import annotations
 
 import os
+import re
+from pathlib import Path
 
-from retrofit_control.files.atomic import atomic_write_text, staged_directory
+import numpy as np
+
+from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+from retrofit_control.files.matrices import controller_arrays, npz_bytes
 from retrofit_control.reporting.grid_events_report import write_results_files
 
-#: Every file ``retrofit grid operators`` writes (an existing ``--out`` may hold only these).
+#: Every file ``retrofit grid operators`` writes at the top of ``--out`` (an existing ``--out`` may hold only these).
 GRID_OPERATORS_FILES = ("results.json", "report.md")
+#: The folder of the owners' case (:func:`write_owners_case`): a case file with ``[[operator]]`` tables that
+#: ``retrofit check`` reads with the owners' controllers.
+OWNERS_CASE_DIR = "owners"
+
+
+def owner_file_name(name: str, taken: set[str]) -> str:
+    """An operator name for the case file (letters, digits, ``_``, ``-``, ``.``; unique), from an owner's name
+    such as ``"generator 13"`` (→ ``generator_13``)."""
+    base = re.sub(r"[^A-Za-z0-9_.-]", "_", name)[:60] or "owner"
+    if not re.match(r"[A-Za-z0-9_]", base):
+        base = "_" + base
+    out, k = base, 2
+    while out in taken:
+        out, k = f"{base}_{k}", k + 1
+    taken.add(out)
+    return out
+
+
+def write_owners_case(case: dict, folder: Path) -> list[str]:
+    """The owners' network and controllers as a case for ``retrofit check`` (:mod:`retrofit_control.files.multi_case`).
+
+    ``case.toml`` with ``[rest]`` (``rest.npz``: the grid without the owners' machines, w → v) and one
+    ``[[operator]]`` table per owner (``subsystem_<name>.npz``: G_i; ``[operator.model]`` ``kind = "file"``,
+    ``model_<name>.npz``: the owner's Ḡ_apx,i; the module controller's method and α), and each owner's controllers
+    ``controller_<name>.npz`` and ``simple_controller_<name>.npz`` (the format of ``retrofit design``), so that
+    ``retrofit check owners/case.toml --controllers owners/controller_*.npz --subsets`` certifies every subset
+    again, and ``retrofit design owners/case.toml`` designs from the same data.
+
+    Parameters
+    ----------
+    case : dict
+        ``network`` (the owners' :class:`~retrofit_control.model.multi.MultiNetwork`), ``retrofit`` and ``simple``
+        (per owner), ``method``, ``alpha`` (the judge's ``_case``).
+    folder : pathlib.Path
+        The (staged) folder to write into; created.
+
+    Returns
+    -------
+    list of str
+        The files written, relative to ``folder``'s parent (``owners/...``), sorted.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    net = case["network"]
+    taken: set[str] = set()
+    names = [owner_file_name(n, taken) for n in net.names]
+    rest = net.rest
+    files = {"rest.npz": npz_bytes({"A": rest.A, "B": rest.B, "C": rest.C, "D": rest.D})}
+    lines = ["# The owners of `retrofit grid operators` as a case with [[operator]] tables:",
+             "#   retrofit check case.toml --controllers " + " ".join(f"controller_{n}.npz" for n in names)
+             + " --subsets", "", "[rest]", 'file = "rest.npz"', ""]  # fmt: skip
+    for name, owner, G, K, S in zip(names, net.names, net.subsystems, case["retrofit"], case["simple"], strict=True):
+        files[f"subsystem_{name}.npz"] = npz_bytes(
+            {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
+             **{f"labels_{g}": np.array(v, dtype=str) for g, v in G.labels.items()}})  # fmt: skip
+        M = K.model
+        files[f"model_{name}.npz"] = npz_bytes({"A": M.A, "B": M.B, "C": M.C, "D": M.D})
+        files[f"controller_{name}.npz"] = npz_bytes(controller_arrays(K))
+        if S is not None:
+            files[f"simple_controller_{name}.npz"] = npz_bytes(controller_arrays(S))
+        lines += ["[[operator]]", f'name = "{name}"  # {owner}', f'subsystem = "subsystem_{name}.npz"',
+                  "[operator.model]", 'kind = "file"', f'file = "model_{name}.npz"', "[operator.module_controller]",
+                  f'method = "{case["method"]}"', f"alpha = {case['alpha']!r}", ""]  # fmt: skip
+    for fname, data in files.items():
+        atomic_write_bytes(folder / fname, data)
+    atomic_write_text(folder / "case.toml", "\n".join(lines))
+    return sorted(f"{folder.name}/{f}" for f in [*files, "case.toml"])
 
 
 def _num(x, fmt: str = ".4g") -> str:
@@ -164,7 +235,7 @@ def write_operators(results: dict, out: str | os.PathLike, *, command: str, labe
     list of str
         The files written, sorted.
     """
-    with staged_directory(out, owned=GRID_OPERATORS_FILES, label=label) as stage:
+    with staged_directory(out, owned=GRID_OPERATORS_FILES, owned_dirs=(OWNERS_CASE_DIR,), label=label) as stage:
         return write_operators_files(results, stage, command=command)
 
 
@@ -187,7 +258,17 @@ def write_operators_files(results: dict, stage, *, command: str) -> list[str]:
     """
     write_results_files(stage, results, "operators.npz")  # results.json (no arrays: the npz is not written)
     atomic_write_text(stage / "report.md", report_markdown(results, command))
-    return sorted(GRID_OPERATORS_FILES)
+    owners = write_owners_case(results["_case"], Path(stage) / OWNERS_CASE_DIR) if results.get("_case") else []
+    return sorted(GRID_OPERATORS_FILES) + owners
 
 
-__all__ = ["GRID_OPERATORS_FILES", "n1_markdown", "report_markdown", "write_operators", "write_operators_files"]
+__all__ = [
+    "GRID_OPERATORS_FILES",
+    "OWNERS_CASE_DIR",
+    "n1_markdown",
+    "owner_file_name",
+    "report_markdown",
+    "write_operators",
+    "write_operators_files",
+    "write_owners_case",
+]

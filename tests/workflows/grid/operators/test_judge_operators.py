@@ -46,6 +46,19 @@ def test_cli(tmp_path, capsys):
     data = json.loads((out / "results.json").read_text())
     assert data["buses"] == [13, 16] and "Every subset" in (out / "report.md").read_text()
     assert "n1" not in data and "Not run (`--no-n1`" in (out / "report.md").read_text()
+    # the owners as a case for `retrofit check`: every subset certified again there, the same loops (‖T_zd‖∞ to 1e-9)
+    owners = out / "owners"
+    ctrl = [str(owners / f"controller_generator_{b}.npz") for b in (13, 16)]
+    assert main(["check", str(owners / "case.toml"), "--controllers", *ctrl, "--subsets", "--environments", "0",
+                 "--json", str(tmp_path / "check.json")]) == 0  # fmt: skip
+    check = json.loads((tmp_path / "check.json").read_text())
+    assert check["passed"] and check["operators"] == ["generator_13", "generator_16"]
+    study = {tuple(c["members"]): c for c in data["retrofit"] if c["members"]}
+    for row in check["rows"]:
+        members = tuple(n.replace("_", " ") for n in row["controllers"])
+        assert row["stable"] and study[members]["stable"]
+        assert row["hinf"] == pytest.approx(study[members]["hinf"], rel=1e-9)
+    assert len(check["rows"]) == len(study) == 3
     for argv in (["--generators", "13"], ["--generators", "13,99"], ["--generators", "13,16", "--model", "bt0"]):
         assert main(["grid", "operators", "ieee68", *argv, "--out", str(tmp_path / "x")]) == 2
         assert not (tmp_path / "x").exists()
