@@ -52,7 +52,8 @@ def test_truly_absent_path_stays_zero(clean):
     assert est.collapsed[0, 1]
     rec = next(k for k in est.kept_prior["kernels"] if (k["output"], k["input"]) == (0, 1))
     assert rec["reference"] == [0, 0]  # the identified kernel of the same output
-    assert rec["posterior_to_prior"] < 1e-2  # the data determine the path
+    # the data reject the reference's scale for an absent path: it is lowered to the profile likelihood's 95 % bound
+    assert rec["scale_bound"] < 1e-2
     kept = est.with_collapsed_prior()
     dc = kept.sample_markov(400, 1)[:, 1:, 0, 1].sum(axis=1)
     lo, hi = np.quantile(dc, [0.05, 0.95])
@@ -73,6 +74,7 @@ def test_path_hidden_by_noise_is_drawn_from_its_kept_prior(noisy):
     assert np.max(np.abs(zero)) < 0.05 * truth  # the collapsed posterior: near zero with near certainty
     rec = next(k for k in est.kept_prior["kernels"] if (k["output"], k["input"]) == (1, 0))
     assert rec["posterior_to_prior"] > 0.02  # the data leave much of the prior
+    assert rec["scale_bound"] > 0.0
     dc = est.with_collapsed_prior().sample_markov(400, 1)[:, 1:, 1, 0].sum(axis=1)
     lo, hi = np.quantile(dc, [0.05, 0.95])
     assert lo <= truth <= hi
@@ -82,7 +84,7 @@ def test_kept_posterior_is_gaussian_conditioning_with_the_kept_prior(noisy):
     """Dense reference (Φ formed): the kept posterior N(θ̂, S) of output 1 is the conditioning of a Gaussian
     prior N(0, P) on y = Φθ + e, e ~ N(0, σ²I): S⁻¹θ̂ = Φᵀy/σ² for one σ², and P = (S⁻¹ − ΦᵀΦ/σ²)⁻¹ is
     block-diagonal with, at the collapsed input 0, the TC kernel of the reference kernel (1, 1) at the same
-    scale in unit-rms units, and at input 1 that fitted kernel itself (both times the one ratio of the
+    scale in unit-rms units times the profile-likelihood bound, and at input 1 that fitted kernel itself (both times the one ratio of the
     re-profiled to the fitted noise variance)."""
     w, v, est = noisy
     o, n = 1, est.n_lags
@@ -101,7 +103,8 @@ def test_kept_posterior_is_gaussian_conditioning_with_the_kept_prior(noisy):
     P = np.linalg.inv(Si - Phi.T @ Phi / s2)
     hyp, sw = est.hyperparameters, np.sqrt(np.mean(w**2, axis=0))
     K1 = kernel_matrix("tc", n, hyp["c"][1, 1], hyp["lambda"][1, 1])
-    K0 = kernel_matrix("tc", n, hyp["c"][1, 1] * (sw[1] / sw[0]) ** 2, hyp["lambda"][1, 1])
+    # the reference's scale times the profile likelihood's bound (1 where the data do not reject the reference)
+    K0 = kernel_matrix("tc", n, hyp["c"][1, 1] * (sw[1] / sw[0]) ** 2 * rec["scale_bound"], hyp["lambda"][1, 1])
     ratio = float(np.trace(P[n:, n:])) / float(np.trace(K1))
     assert 0.2 < ratio < 5.0  # σ² re-profiled: near the fitted one
     tol = 1e-4 * ratio * float(np.max(K1))

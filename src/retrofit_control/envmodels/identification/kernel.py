@@ -113,11 +113,13 @@ class KernelEstimate:
         A collapsed kernel is *not identified*, not zero: the posterior of every output with a collapsed kernel
         recomputed with that kernel's prior replaced by the reference prior of an identified kernel (the one
         with the largest prior output variance at the same output, else of the same input at another output;
-        the other hyperparameters fixed, σ² profiled again).  ``"markov"`` and ``"covariance_factors"`` as
+        its scale lowered, where the data reject it, to the largest the profile likelihood does not reject at
+        95 %; the other hyperparameters fixed, σ² profiled again).  ``"markov"`` and ``"covariance_factors"`` as
         above, ``"kernels"``: per collapsed kernel ``output``, ``input``, ``reference`` ((output, input) of the
         prior kept, or ``None`` when no kernel is identified at that output or input) and
         ``posterior_to_prior`` (trace of the kernel's posterior covariance over that of its kept prior:
-        near 0 the data determine the path — a truly absent path stays near zero —, near 1 they do not).
+        near 0 the data determine the path — a truly absent path stays near zero —, near 1 they do not) and
+        ``scale_bound`` (the factor applied to the reference's scale: 1 where the data do not reject it).
         ``None`` when no kernel collapsed.  :meth:`with_collapsed_prior` is the estimate with it.
     """
 

@@ -423,8 +423,43 @@ def _pack(prob: _Problem, hyper: list[dict]) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
+#: How far the negative log marginal likelihood may rise when a kept prior's scale is bounded: χ²₁(0.95) / 2, the
+#: likelihood-ratio bound of one parameter at 95 % (Wilks' theorem; conservative for a parameter whose best value
+#: is on the boundary c = 0, where the statistic is a half-and-half mixture of 0 and χ²₁).
+PROFILE_NLL_RISE = 0.5 * 3.841458820694124
+
+
+def _shifted(hyper: list, a: int, delta: float) -> list:
+    """``hyper`` with kernel ``a``'s prior scaled by ``exp(delta)`` (log c and, with lag 0, log c0)."""
+    out = [dict(h) for h in hyper]
+    for key in ("log_c", "log_c0"):
+        if key in out[a]:
+            out[a][key] = float(np.clip(out[a][key] + delta, *LOG_C_BOUNDS))
+    return out
+
+
+def _profile_scale(prob: _Problem, hyper: list, a: int, nll_best: float, steps: int = 24) -> float:
+    """The largest ``delta ≤ 0`` whose prior ``exp(delta)`` times the reference scale the data do not reject: the
+    profile negative log marginal likelihood within :data:`PROFILE_NLL_RISE` of ``nll_best`` (bisection in log c;
+    0 when the reference scale itself is not rejected)."""
+    def rise(delta: float) -> float:
+        return _evaluate(prob, _pack(prob, _shifted(hyper, a, delta))) - nll_best
+
+    if rise(0.0) <= PROFILE_NLL_RISE:
+        return 0.0
+    lo, hi = LOG_C_BOUNDS[0] - hyper[a]["log_c"], 0.0  # rise(lo) ≤ the bound: c at the search's floor
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if rise(mid) <= PROFILE_NLL_RISE:
+            lo = mid
+        else:
+            hi = mid
+    return float(lo)
+
+
 def _kept_posterior(probs, xs, hypers, sigma2, prior_var, collapsed, markov, factors, sy, unit) -> dict:
-    """:attr:`~.kernel.KernelEstimate.kept_prior`: each output with a collapsed kernel refitted with its reference prior."""
+    """:attr:`~.kernel.KernelEstimate.kept_prior`: each output with a collapsed kernel refitted with its reference
+    prior, its scale bounded by the profile likelihood (:func:`_profile_scale`)."""
     q, m = collapsed.shape
     refs = _kept_prior_hyper(hypers, sigma2, prior_var, collapsed)
     markov, factors, kernels = markov.copy(), list(factors), []
@@ -435,6 +470,14 @@ def _kept_posterior(probs, xs, hypers, sigma2, prior_var, collapsed, markov, fac
             continue
         prob = probs[o]
         hyper = [dict(mine[a][0]) if a in mine else dict(h) for a, h in enumerate(hypers[o])]
+        nll_best = float(_evaluate(prob, xs[o]))
+        bounded = {}
+        for a in mine:  # the reference's absolute scale, lowered to the largest one the data do not reject
+            floor = _evaluate(prob, _pack(prob, _shifted(hyper, a, LOG_C_BOUNDS[0] - hyper[a]["log_c"])))
+            delta = _profile_scale(prob, hyper, a, min(nll_best, float(floor)))
+            hyper = _shifted(hyper, a, delta)
+            bounded[a] = delta
+            mine[a] = (hyper[a], mine[a][1])
         post = _evaluate(prob, _pack(prob, hyper), "posterior")
         if not isinstance(post, dict):  # pragma: no cover - I + LᵀGL is positive definite
             kernels += [{"output": o, "input": a, "reference": None, "posterior_to_prior": None} for a in mine]
@@ -455,7 +498,8 @@ def _kept_posterior(probs, xs, hypers, sigma2, prior_var, collapsed, markov, fac
                 prior_tr += post["sigma2"] * np.exp(h["log_c0"])
             post_tr = float(np.sum(post["factor"][sl] ** 2))
             kernels.append({"output": o, "input": a, "reference": [int(ref[0]), int(ref[1])],
-                            "posterior_to_prior": float(post_tr / prior_tr) if prior_tr > 0 else None})
+                            "posterior_to_prior": float(post_tr / prior_tr) if prior_tr > 0 else None,
+                            "scale_bound": float(np.exp(bounded[a]))})
     return {"markov": markov, "covariance_factors": tuple(factors), "kernels": kernels}
 
 
