@@ -133,3 +133,19 @@ def test_judge_uses_it_after_the_lyapunov_certificate():
     assert V.certified_statistics()["isolated"] > before
     w = V.judge(_slow_mode_matrix(1e-6, blocks, 1, link=10.0))
     assert w.status == "unstable", w.reason
+
+
+def test_no_underflow_in_the_bounds():
+    from retrofit_control.linalg.isolated_mode import TINY, _norm_up
+
+    v = 1e-170 * np.ones(10)  # squares underflow: the bound must still be ≥ the true norm
+    assert _norm_up(v) >= np.sqrt(10.0) * 1e-170
+    assert _norm_up(np.array([3.0, 4.0])) >= 5.0 and _norm_up(np.zeros(3)) == 0.0
+    # data whose products would underflow are refused (the bounds are relative), not judged
+    T = np.diag([-1.0, -1.5, -2.0, -0.7, -(2.0**-830)])
+    T[4, :4] = 1e-170
+    extra = np.zeros((5, 5))
+    extra[:4, 4] = 1e-3  # A + E with E = extra is unstable (Arb): no verdict may say stable
+    assert float(np.min(np.abs(T[T != 0]))) < TINY
+    c = isolated_mode_certificate(T, extra=extra)
+    assert c.status is None and "underflow" in c.reason

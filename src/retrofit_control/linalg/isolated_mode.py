@@ -56,6 +56,10 @@ from retrofit_control.linalg.lyapunov import lyapunov_certificate
 _EPS = float(np.finfo(float).eps)
 #: Newton steps refining the eigenpair (each roughly squares the relative residual; two reach twice double).
 REFINEMENTS = 2
+#: Smallest nonzero entry magnitude (and the inverse of the largest) the certificate accepts: its rounding bounds,
+#: and those of the Lyapunov certificate, are relative, so no product of the data may underflow (2⁻³⁰⁰ squared and
+#: times n² is still far above the smallest normal double).
+TINY = 2.0**-300
 
 
 @dataclass(frozen=True)
@@ -89,8 +93,13 @@ def _up(x: float) -> float:
 
 
 def _norm_up(v: np.ndarray) -> float:
-    """An upper bound of the 2-norm of a nonnegative vector (its rounded sum of squares, widened)."""
-    return _up(float(np.sqrt(np.sum(v * v) * (1.0 + 4.0 * (v.size + 2) * _EPS))))
+    """An upper bound of the 2-norm of a nonnegative vector: ``m ‖v / m‖₂`` with ``m = max v`` (no square underflows
+    or overflows), the rounded sum of squares widened."""
+    m = float(np.max(v)) if v.size else 0.0
+    if not m > 0 or not np.isfinite(m):
+        return m if v.size else 0.0
+    t = v / m  # |fl(v/m) − v/m| ≤ u v/m: covered by the widening
+    return _up(m * _up(float(np.sqrt(np.sum(t * t) * (1.0 + 4.0 * (v.size + 4) * _EPS)))))
 
 
 def _bounds(a_lo: float, a_hi: float, b_norm: float, c_norm: float, q: float, p: float) -> tuple[str | None, float]:
@@ -146,6 +155,11 @@ def isolated_mode_certificate(
     n = A.shape[0]
     if n < 2 or not np.all(np.isfinite(A)):
         return IsolatedModeCertificate(None, reason="fewer than two states, or entries that are not finite")
+    mags = np.abs(A[A != 0])
+    if mags.size and (float(mags.min()) < TINY or float(mags.max()) > 1.0 / TINY):
+        # the rounding bounds here and in the Lyapunov certificate are relative: no underflow may occur
+        return IsolatedModeCertificate(None, reason=f"entries outside [{TINY:.0e}, {1 / TINY:.0e}] in magnitude: the "
+                                       "bounds assume no underflow; scale the matrix")  # fmt: skip
     try:
         lam_all, V = np.linalg.eig(A)
     except np.linalg.LinAlgError as exc:
@@ -223,4 +237,4 @@ def isolated_mode_certificate(
                                    reason=f"{how}: an eigenvalue with Re λ > 0 near λ (Rouché's theorem)")
 
 
-__all__ = ["REFINEMENTS", "IsolatedModeCertificate", "isolated_mode_certificate"]
+__all__ = ["REFINEMENTS", "TINY", "IsolatedModeCertificate", "isolated_mode_certificate"]

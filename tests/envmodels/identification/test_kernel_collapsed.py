@@ -84,8 +84,8 @@ def test_kept_posterior_is_gaussian_conditioning_with_the_kept_prior(noisy):
     """Dense reference (Φ formed): the kept posterior N(θ̂, S) of output 1 is the conditioning of a Gaussian
     prior N(0, P) on y = Φθ + e, e ~ N(0, σ²I): S⁻¹θ̂ = Φᵀy/σ² for one σ², and P = (S⁻¹ − ΦᵀΦ/σ²)⁻¹ is
     block-diagonal with, at the collapsed input 0, the TC kernel of the reference kernel (1, 1) at the same
-    scale in unit-rms units times the profile-likelihood bound, and at input 1 that fitted kernel itself (both times the one ratio of the
-    re-profiled to the fitted noise variance)."""
+    scale in unit-rms units times the profile-likelihood bound, and at input 1 that fitted kernel itself (both
+    times the one ratio of the re-profiled to the fitted noise variance)."""
     w, v, est = noisy
     o, n = 1, est.n_lags
     rec = next(k for k in est.kept_prior["kernels"] if (k["output"], k["input"]) == (1, 0))
