@@ -28,7 +28,19 @@ OWNERS_CASE_DIR = "owners"
 
 def owner_file_name(name: str, taken: set[str]) -> str:
     """An operator name for the case file (letters, digits, ``_``, ``-``, ``.``; unique), from an owner's name
-    such as ``"generator 13"`` (→ ``generator_13``)."""
+    such as ``"generator 13"`` (→ ``generator_13``).
+
+    Parameters
+    ----------
+    name : str
+        The owner's name in the study.
+    taken : set of str
+        Names already given (the result is added to it).
+
+    Returns
+    -------
+    str
+    """
     base = re.sub(r"[^A-Za-z0-9_.-]", "_", name)[:60] or "owner"
     if not re.match(r"[A-Za-z0-9_]", base):
         base = "_" + base
