@@ -11,10 +11,11 @@ Before anything is written the split is checked, and refused when a check fails:
 * the pre-existing grid (Definition 2.1) with the package's three-valued verdict
   (:func:`~retrofit_control.model.interconnect.check_admissible`): an unstable or undecided grid is
   refused with :class:`~retrofit_control.errors.InadmissibleEnvironmentError` naming its modes
-  (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).  The pre-existing grid is the same whatever
-  machine the split is made at (every split that passes the closure identity is a realization of it), so it is
-  proven once per loaded grid: :func:`andes_split` remembers the grids it has proven stable, keyed on their content
-  (the state matrix and the state names), and the splits of such a grid at other machines reuse the verdict.
+  (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).  The verdict is of the split's own
+  pre-existing loop (G closed with Ḡ, as every later verdict reads it): a split at another machine is another
+  realization, equal to the grid's state matrix only within the closure identity's rounding, so it is judged again;
+  :func:`andes_split` remembers only the splits it has proven, keyed on their content (G's and Ḡ's matrices and the
+  measurement-only states), so the same split made again (``grid export`` after a check) reuses its verdict.
 
 The design defaults are the grid's (α = 0.05, balanced truncation of order 8, H∞).  v is the terminal bus
 voltage in polar coordinates already, so no ``[interface]`` table is written.
@@ -62,19 +63,22 @@ from retrofit_control.workflows.grid.export import (
 CLOSURE_TOL = 1e-9
 #: Largest relative error of B against the nonlinear finite difference.
 INPUT_TOL = 1e-6
-#: Loaded grids whose pre-existing grid :func:`andes_split` has proven stable (content keys, :func:`_grid_key`).
+#: Splits whose pre-existing loop :func:`andes_split` has proven stable (content keys, :func:`_split_key`).
 _PROVEN: OrderedDict[tuple, bool] = OrderedDict()
 _PROVEN_SIZE = 16
 
 
-def _grid_key(grid: AndesGrid) -> tuple:
-    """A content key of a loaded grid's pre-existing system: its state matrix, its states and its measurement-only
-    states (whose verdict :func:`~retrofit_control.model.power.andes_split.refuse_unstable` checks too)."""
-    A = np.ascontiguousarray(grid.A, dtype=float)
-    h = hashlib.blake2b(A.tobytes(), digest_size=16)
-    for names in (grid.x_names, grid.measurement):
-        h.update("\x1f".join(map(str, names)).encode() + b"\x1e")
-    return A.shape, h.digest()
+def _split_key(split) -> tuple:
+    """A content key of a split's pre-existing loop: every matrix of G and Ḡ (what
+    :func:`~retrofit_control.model.power.andes_split.refuse_unstable` judges) and the grid's measurement-only states
+    (whose verdict it checks too)."""
+    h = hashlib.blake2b(digest_size=16)
+    G, E = split.subsystem, split.environment
+    for M in (G.A, G.B, G.L, G.W, G.Gamma, G.S, G.C, E.A, E.B, E.C, E.D):
+        M = np.ascontiguousarray(M, dtype=float)
+        h.update(repr(M.shape).encode() + M.tobytes())
+    h.update("\x1f".join(map(str, split.grid.measurement)).encode())
+    return h.digest(),
 
 
 def grid_source(source: object, dyr: str | os.PathLike | None = None) -> object:
@@ -172,8 +176,8 @@ def andes_split(
     if not info["input_u"] <= INPUT_TOL:
         raise DataError(f"{who}: B differs from the finite difference of ANDES's equations by {info['input_u']:.2e} "
                         f"(relative; tolerance {INPUT_TOL:g}); the operating point may sit on a limit")  # fmt: skip
-    key = _grid_key(grid)
-    if key in _PROVEN:  # this grid's pre-existing system is proven stable already (a split at another machine)
+    key = _split_key(split)
+    if key in _PROVEN:  # this very split's pre-existing loop is proven stable already
         _PROVEN.move_to_end(key)
     else:
         refuse_unstable(split)
