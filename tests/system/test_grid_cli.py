@@ -71,6 +71,15 @@ def test_grid_refusals(tmp_path, capsys):
     assert "--model 'bt' is unknown" in capsys.readouterr().err
     assert main(["grid", "export", str(tmp_path / "none"), "--generator", "9", "--out", str(tmp_path / "x")]) == 2
     assert "not a built-in grid" in capsys.readouterr().err
+    # a MATPOWER case: no dynamics to split; refused with what to do, in every verb (before any work)
+    m = tmp_path / "case14.m"
+    m.write_text("function mpc = case14\n")
+    for verb in (["export", str(m), "--generator", "1", "--out", str(tmp_path / "x")],
+                 ["modes", str(m), "--generator", "1", "--out", str(tmp_path / "x")]):  # fmt: skip
+        assert main(["grid", *verb]) == 2
+        err = capsys.readouterr().err
+        assert "MATPOWER" in err and "--convert-all xlsx" in err and err.count("\n") == 1
+    assert not (tmp_path / "x").exists()
     assert main(["grid", "contingencies", "ieee68", "--generator", "9", "--controller", str(tmp_path / "k.npz")]) == 2
     assert "file not found" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()

@@ -54,6 +54,7 @@ from retrofit_control.model.power.andes_split import closure_error as closure_er
 from retrofit_control.model.power.andes_split import refuse_unstable as refuse_unstable
 from retrofit_control.model.power.andes_split import resolve_generator as resolve_generator
 from retrofit_control.model.power.andes_split import unstable_modes as unstable_modes
+from retrofit_control.model.power.grid import MATPOWER_HINT as MATPOWER_HINT
 
 #: File suffixes that name an ANDES case (``.raw`` needs its ``.dyr``).
 ANDES_SUFFIXES = (".raw", ".xlsx", ".json")
@@ -252,6 +253,8 @@ def _case_files(path, dyr) -> tuple[Path, list[Path]]:
         path, dyr = path.path, path.dyr if dyr is None else dyr
     path = Path(path)
     files = [path]
+    if path.suffix.lower() == ".m":
+        raise ConfigError(f"{path}: {MATPOWER_HINT}")
     if path.suffix.lower() not in ANDES_SUFFIXES:
         raise ConfigError(f"{path}: an ANDES case is a .raw (with --dyr), .xlsx or .json file")
     if path.suffix.lower() == ".raw" and dyr is None:
@@ -307,6 +310,7 @@ __getattr__ = moved_names(__name__, dict.fromkeys(_CONTINGENCY_NAMES, "retrofit_
 
 __all__ = [
     "ANDES_SUFFIXES",
+    "MATPOWER_HINT",
     "andes_available",
     "import_andes",
     "is_andes_case",

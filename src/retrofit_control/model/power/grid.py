@@ -29,10 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
-from retrofit_control.errors import DataError, InputFileError
+from retrofit_control.errors import ConfigError, DataError, InputFileError
 
 #: Grids shipped with the package (folders under ``retrofit_control/model/power/data``).
 BUILTIN_GRIDS = ("ieee68",)
+#: Why a MATPOWER ``.m`` case is refused, and what to do.  ANDES reads MATPOWER, but a ``.m`` case has no machine
+#: dynamics to split, and a ``.dyr`` cannot be attached to it: ANDES matches a ``.dyr`` to generators by their PSS/E
+#: ids, which MATPOWER has not (measured: ``case14.m`` with ``ieee14.dyr`` fails in ANDES's parser).
+MATPOWER_HINT = ("a MATPOWER case holds the power flow only, no machine, exciter or governor dynamics (and a .dyr "
+                 "cannot be attached to it: its generators have no PSS/E ids); convert it with ANDES (andes run "
+                 "CASE.m --convert-all xlsx writes every model's sheet), fill in the dynamic models' sheets (GENROU, "
+                 "EXST1, TGOV1, ...) and give CASE.xlsx")
 #: Nominal angular frequency ω₀ (rad/s) of the built-in grids: 60 Hz.
 OMEGA0 = 2 * math.pi * 60.0
 
@@ -334,6 +341,8 @@ def load_grid(source: str | os.PathLike = "ieee68", *, omega0: float = OMEGA0) -
         folder = Path(source)
         name = folder.name
         if not folder.is_dir():
+            if folder.suffix.lower() == ".m":
+                raise ConfigError(f"{source}: {MATPOWER_HINT}")
             raise InputFileError(
                 f"{source}: not a built-in grid ({', '.join(BUILTIN_GRIDS)}) and not a folder of grid CSV files"
             )

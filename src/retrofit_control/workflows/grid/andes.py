@@ -35,6 +35,7 @@ import numpy as np
 from retrofit_control.errors import ConfigError, DataError
 from retrofit_control.files.atomic import atomic_write_text, staged_directory
 from retrofit_control.model.power.andes_case import (
+    MATPOWER_HINT,
     AndesCase,
     AndesGrid,
     AndesSplit,
@@ -111,6 +112,8 @@ def grid_source(source: object, dyr: str | os.PathLike | None = None) -> object:
         return source
     if is_andes_case(source):
         return AndesCase(source, dyr)
+    if isinstance(source, str | os.PathLike) and Path(source).suffix.lower() == ".m":
+        raise ConfigError(f"{source}: {MATPOWER_HINT}")
     if dyr is not None:
         raise ConfigError(f"--dyr {dyr}: only a PSS/E case read by ANDES (CASE.raw) has dynamic data in a .dyr file; "
                           f"{source} is a GUILDA grid (ieee68 or a folder of grid CSV files): drop --dyr")  # fmt: skip
