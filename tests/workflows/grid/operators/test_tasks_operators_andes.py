@@ -84,6 +84,14 @@ def test_cli_end_to_end_with_jobs_and_cache(tmp_path, capsys):
     assert (out / "results.json").is_file() and "generator 2" in (out / "report.md").read_text()
     data = json.loads((out / "results.json").read_text())
     assert data["buses"] == [1, "idx:2"] and all(c["stable"] for c in data["retrofit"])
+    # the owners as a case: `retrofit check` certifies every subset again, the same loops as the study
+    ctrl = sorted(str(p) for p in (out / "owners").glob("controller_*.npz"))
+    assert len(ctrl) == 2
+    assert main(["check", str(out / "owners" / "case.toml"), "--controllers", *ctrl, "--subsets", "--environments",
+                 "0", "--json", str(tmp_path / "check.json")]) == 0  # fmt: skip
+    rows = json.loads((tmp_path / "check.json").read_text())["rows"]
+    study = sorted(c["hinf"] for c in data["retrofit"] if c["members"])
+    assert np.allclose(sorted(r["hinf"] for r in rows), study, rtol=1e-9) and all(r["stable"] for r in rows)
     for k in (1, 2):
         assert main([*base, "--jobs", "2", "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / f"j{k}")]) == 0
         again = json.loads((tmp_path / f"j{k}" / "results.json").read_text())
