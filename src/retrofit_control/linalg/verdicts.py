@@ -12,8 +12,8 @@ A verdict on a state matrix ``A`` is reached in two steps:
 2. **Lyapunov certificate**, for a matrix of :data:`~retrofit_control.linalg.lyapunov.LYAPUNOV_MIN_STATES` states
    or more that the fast path leaves undecided (nearly defective eigenvalues make every disk infinite):
    ``Aᵀ P + P A = −I`` solved in double precision, ``P ≻ 0`` and ``Aᵀ P + P A ≺ 0`` (or ``xᵀ P x < 0``: unstable)
-   verified with every rounding bounded (:mod:`retrofit_control.linalg.lyapunov`); one real eigenvalue very near
-   the axis is separated first (:mod:`retrofit_control.linalg.isolated_mode`); no certificate: on to step 3.
+   verified with every rounding bounded (:mod:`retrofit_control.linalg.lyapunov`); where it fails, one real
+   eigenvalue very near the axis is separated (:mod:`retrofit_control.linalg.isolated_mode`); else on to step 3.
 3. **Certified path**, only for the matrices the fast path leaves undecided: Arb ball-arithmetic
    enclosures of the eigenvalues of the matrix as given (:mod:`retrofit_control.linalg.flint`), at
    escalating precision, and an exact rank test for an eigenvalue exactly at 0.  If that cannot decide
@@ -274,10 +274,8 @@ def _fmt(z: complex) -> str:
 # certified path
 
 
-#: Largest matrix (states besides the proven null modes) whose whole spectrum :func:`certified_verdict` encloses in
-#: ball arithmetic; beyond it the verdict is "undecided" at once, with the reason.  Measured: ``acb_mat.eig`` of a
-#: random 250-state matrix 15 s of CPU at 53 bits (120 states 1.8 s, 180 states 6.2 s: about n³); WECC 179's held
-#: outage loops (544 states, an eigenvalue within 2e-5 of the axis) ran over 11 CPU-minutes without finishing.
+#: Largest matrix (besides the proven null modes) whose spectrum :func:`certified_verdict` encloses in Arb; beyond
+#: it "undecided" at once.  ``acb_mat.eig``: 1.8, 6.2, 15 s of CPU at 120, 180, 250 states (about n³), > 11 min at 544.
 BALL_LIMIT = 400
 
 
@@ -350,7 +348,9 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
 
     From :data:`~retrofit_control.linalg.lyapunov.LYAPUNOV_MIN_STATES` states on, the verified Lyapunov certificate
     (:func:`~retrofit_control.linalg.lyapunov.lyapunov_certificate`, of the same balanced, deflated matrix and error
-    bound as the fast path) is tried between the two; where it proves nothing the certified path runs as before.
+    bound as the fast path) is tried between the two, then the isolated-mode certificate
+    (:func:`~retrofit_control.linalg.isolated_mode.isolated_mode_certificate`); where neither proves anything the
+    certified path runs as before.
 
     Then the structural-zero check (:func:`~retrofit_control.linalg.zero_structure.zero_structure`: is 0 an
     eigenvalue within the data's rounding?), except where the fast path has decided and its verified disks, widened
