@@ -28,17 +28,22 @@ def _impulse(sys: LTI, channel: int, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _sigma_max(sys: LTI, omega: np.ndarray) -> np.ndarray:
-    """Largest singular value of the frequency response (SLICOT TB05AD through python-control: a
+def _response(sys: LTI, omega: np.ndarray) -> np.ndarray:
+    """The frequency response, ``(outputs, inputs, len(omega))`` (SLICOT TB05AD through python-control: a
     Hessenberg form once, instead of one dense complex solve per frequency)."""
-    if sys.n_inputs == 0 or sys.n_outputs == 0:
-        return np.zeros(len(omega))
-    if sys.n_states == 0:
-        return np.full(len(omega), np.linalg.norm(sys.D, 2))
+    if sys.n_states == 0 or sys.n_inputs == 0 or sys.n_outputs == 0:
+        return np.repeat(np.asarray(sys.D, dtype=complex)[:, :, None], len(omega), axis=2)
     import control
 
     resp = control.ss(sys.A, sys.B, sys.C, sys.D).frequency_response(omega)
-    H = np.asarray(resp.complex).reshape(sys.n_outputs, sys.n_inputs, len(omega))
+    return np.asarray(resp.complex).reshape(sys.n_outputs, sys.n_inputs, len(omega))
+
+
+def _sigma_max(sys: LTI, omega: np.ndarray) -> np.ndarray:
+    """Largest singular value of the frequency response (:func:`_response`)."""
+    if sys.n_inputs == 0 or sys.n_outputs == 0:
+        return np.zeros(len(omega))
+    H = _response(sys, omega)
     return np.array([np.linalg.norm(H[:, :, k], 2) for k in range(len(omega))])
 
 
@@ -158,8 +163,9 @@ def bode_figure(result, path: str | Path, *, omega: np.ndarray | None = None) ->
 
 
 def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = None) -> str:
-    """The installed controller itself: σ_max of u = K(y, w, v) from each input group over frequency, and the
-    poles of K (eq. ssK) and of the module controller K̂ (eq. modcons) in the complex plane; saves a PNG and a PDF.
+    """The installed controller itself: σ_max of u = K(y, w, v) from each input group over frequency, the phase of
+    each group's strongest channel (the one of largest peak gain), and the poles of K (eq. ssK) and of the module
+    controller K̂ (eq. modcons) in the complex plane; saves a PNG and a PDF.
 
     K = (K̂ after the rectifier, eq. ssK) is what runs on the hardware; its gain from y, w and v and the
     speed of K̂'s poles are what an engineer checks before installing it (bandwidth, noise amplification).
@@ -182,19 +188,36 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
     omega = np.logspace(-2, 3, 400) if omega is None else omega
     K = result.controller.lti
     G = result.case.subsystem
-    fig, (ax, axp) = plt.subplots(1, 2, figsize=(10.0, 3.8), gridspec_kw={"width_ratios": [1.6, 1.0]})
+    fig = plt.figure(figsize=(10.0, 5.6))
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.6, 1.0], height_ratios=[1.4, 1.0])
+    ax, axh = fig.add_subplot(grid[0, 0]), None
+    axh = fig.add_subplot(grid[1, 0], sharex=ax)
+    axp = fig.add_subplot(grid[:, 1])
     start = 0
+    in_names = list(getattr(K, "inputs", ()) or ())
     for group in ("y", "w", "v"):
         k = getattr(G.dims, group)
         if k:
             part = LTI(K.A, K.B[:, start : start + k], K.C, K.D[:, start : start + k])
-            ax.loglog(omega, np.maximum(_sigma_max(part, omega), 1e-300), label=f"from {group}")
+            H = _response(part, omega)
+            sig = np.array([np.linalg.norm(H[:, :, i], 2) for i in range(len(omega))])
+            (line,) = ax.loglog(omega, np.maximum(sig, 1e-300), label=f"from {group}")
+            # the phase of the group's strongest channel (largest peak gain): the Bode phase an engineer reads
+            o, j = np.unravel_index(int(np.argmax(np.max(np.abs(H), axis=2))), H.shape[:2])
+            name = in_names[start + j] if len(in_names) > start + j else f"{group}[{j}]"
+            axh.semilogx(omega, np.degrees(np.unwrap(np.angle(H[o, j]))), color=line.get_color(),
+                         label=f"from {name}")  # fmt: skip
         start += k
     ax.set_xlabel(f"frequency {TEX['omega']} [rad/s]")
     ax.set_ylabel(f"{TEX['sigma_max']} of $K$ to {G.labels['u'][0] if G.dims.u == 1 else 'u'}")
     ax.set_title(f"retrofit controller $K$ ({K.n_states} states)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    axh.set_xlabel(f"frequency {TEX['omega']} [rad/s]")
+    axh.set_ylabel("phase [deg]")
+    axh.set_title("phase of each group's strongest channel", fontsize=9)
+    axh.grid(alpha=0.3, which="both")
+    axh.legend(fontsize=6)
     Ah = result.module_controller.lti.A
     poles = np.linalg.eigvals(Ah) if Ah.size else np.zeros(0, dtype=complex)
     installed = np.linalg.eigvals(K.A) if K.A.size else np.zeros(0, dtype=complex)
