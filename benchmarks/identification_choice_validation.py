@@ -2,7 +2,7 @@
 
 ``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
 [--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in]
-[--collapsed prior|refuse|zero] --json FILE``
+[--collapsed prior|refuse|zero] [--dc-constraint-grid auto|momentum|none] --json FILE``
 
 Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
 network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05 s; 200 s at 40 dB and
@@ -13,7 +13,8 @@ the nonparametric stand-in (the FIR posterior draws, the model-error term); ``--
 without it (the ensemble alone, as before that term); ``--collapsed`` is what a collapsed kernel means for the
 draws (:data:`~retrofit_control.workflows.identification_choice.COLLAPSED_RULES`: ``prior``, the default, draws
 its path from a kept prior; ``zero``, the rule before, drops it from every draw; ``refuse`` chooses "none").
-Writes every case to ``--json`` as it finishes and
+``--dc-constraint-grid`` forces the DC constraint of the grid's estimates (default ``auto``, as the route runs;
+``momentum`` is the experiment of docs/guide/identification.md). Writes every case to ``--json`` as it finishes and
 prints the table (with the ensemble's own interval of the chosen candidate) and the summary (coverage of the
 envelope, of the ensemble alone and of the stand-in alone, interval widths high/low, fall-backs, worst
 chosen ratio, worst chosen/BT).
@@ -64,6 +65,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-stand-in", action="store_true", help="the ensemble on bases alone (no model-error term)")
     ap.add_argument("--collapsed", choices=("prior", "refuse", "zero"), default="prior",
                     help="a collapsed kernel: drawn from a kept prior (default), refused, or zero (the rule before)")
+    ap.add_argument("--dc-constraint-grid", choices=("auto", "momentum", "none"), default="auto",
+                    help="the grid estimates' DC constraint (default auto)")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     done: list = []
@@ -76,12 +79,13 @@ def main(argv=None) -> dict:
 
     print("| network | record | SNR | seed | chosen | admissible | predicted ‖T_zd‖∞ | ensemble alone | true | covered | "
           "true ratio | BT ratio | chosen/BT |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    dcg = None if a.dc_constraint_grid == "none" else a.dc_constraint_grid
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = validate_choice(paper_kcs=a.kcs if a.part != "grid" else (), paper_lengths=a.lengths, seeds=a.seeds,
                               grid_generators=a.generators if a.part != "paper" else (), n_draws=a.draws,
                               orders=a.orders, progress=progress, stand_in=not a.no_stand_in,
-                              collapsed=a.collapsed)  # fmt: skip
+                              collapsed=a.collapsed, dc_constraint_grid=dcg)  # fmt: skip
     summary = res["summary"]
     with open(a.json, "w", encoding="utf-8") as f:
         json.dump({"cases": done, "summary": summary, "seconds": res["seconds"]}, f, indent=1, default=float)
