@@ -5,7 +5,7 @@ near the imaginary axis: ``P`` of ``Aᵀ P + P A = −I`` grows like ``1 / (2 |�
 can no longer be proven against its rounding.  This is the case of a held N−1 pairing on a large grid (the nominal
 G with the post-contingency Ḡ, :func:`~retrofit_control.workflows.grid.contingencies.judge.judge_andes_contingency`):
 the pairing is not a consistent linearization, so the grid's common-angle null mode is no longer exactly 0 but a
-real eigenvalue within about 1e-5 of the axis (WECC 179: between −2.0e-5 and −5.7e-7 at 544 states, where Arb's
+real eigenvalue within about 1e-5 of the axis (WECC 179: between −2.0e-5 and −2.0e-8 at 544 states, where Arb's
 enclosure of the whole spectrum takes hours and the eigenvalue disks are infinite).
 
 The certificate here separates that mode and proves the rest with Lyapunov's certificate.
