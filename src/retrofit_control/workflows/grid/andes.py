@@ -14,8 +14,8 @@ Before anything is written the split is checked, and refused when a check fails:
   (:func:`~retrofit_control.model.power.andes_split.refuse_unstable`).  The verdict is of the split's own
   pre-existing loop (G closed with Ḡ, as every later verdict reads it): a split at another machine is another
   realization, equal to the grid's state matrix only within the closure identity's rounding, so it is judged again;
-  :func:`andes_split` remembers only the splits it has proven, keyed on their content (G's and Ḡ's matrices and the
-  measurement-only states), so the same split made again (``grid export`` after a check) reuses its verdict.
+  the same split made again (``grid export`` after a check) finds its verdict in
+  :func:`~retrofit_control.linalg.verdicts.network_verdict`'s memo (keyed on the loop's matrices).
 
 The design defaults are the grid's (α = 0.05, balanced truncation of order 8, H∞).  v is the terminal bus
 voltage in polar coordinates already, so no ``[interface]`` table is written.
@@ -23,10 +23,8 @@ voltage in polar coordinates already, so no ``[interface]`` table is written.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import time
-from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -64,22 +62,6 @@ from retrofit_control.workflows.grid.export import (
 CLOSURE_TOL = 1e-9
 #: Largest relative error of B against the nonlinear finite difference.
 INPUT_TOL = 1e-6
-#: Splits whose pre-existing loop :func:`andes_split` has proven stable (content keys, :func:`_split_key`).
-_PROVEN: OrderedDict[tuple, bool] = OrderedDict()
-_PROVEN_SIZE = 16
-
-
-def _split_key(split) -> tuple:
-    """A content key of a split's pre-existing loop: every matrix of G and Ḡ (what
-    :func:`~retrofit_control.model.power.andes_split.refuse_unstable` judges) and the grid's measurement-only states
-    (whose verdict it checks too)."""
-    h = hashlib.blake2b(digest_size=16)
-    G, E = split.subsystem, split.environment
-    for M in (G.A, G.B, G.L, G.W, G.Gamma, G.S, G.C, E.A, E.B, E.C, E.D):
-        M = np.ascontiguousarray(M, dtype=float)
-        h.update(repr(M.shape).encode() + M.tobytes())
-    h.update("\x1f".join(map(str, split.grid.measurement)).encode())
-    return h.digest(),
 
 
 def grid_source(source: object, dyr: str | os.PathLike | None = None) -> object:
@@ -179,14 +161,7 @@ def andes_split(
     if not info["input_u"] <= INPUT_TOL:
         raise DataError(f"{who}: B differs from the finite difference of ANDES's equations by {info['input_u']:.2e} "
                         f"(relative; tolerance {INPUT_TOL:g}); the operating point may sit on a limit")  # fmt: skip
-    key = _split_key(split)
-    if key in _PROVEN:  # this very split's pre-existing loop is proven stable already
-        _PROVEN.move_to_end(key)
-    else:
-        refuse_unstable(split)
-        _PROVEN[key] = True
-        if len(_PROVEN) > _PROVEN_SIZE:
-            _PROVEN.popitem(last=False)
+    refuse_unstable(split)  # the same split again: network_verdict's memo (module docstring)
     info["seconds"]["verdict"] = time.perf_counter() - t3
     return split, info
 
