@@ -18,7 +18,7 @@ from retrofit_control.linalg.zero_structure import zero_structure
 
 def _probe(A):
     Ab, _, _, d = balanced(A)
-    return verdicts._fast_verdict(Ab, probe=verdicts._zero_probe(np.abs(A), d))
+    return verdicts._fast_verdict(Ab, probe=verdicts._zero_probe(np.abs(A), d))[:2]
 
 
 def _matrix(seed, n, smallest):

@@ -47,6 +47,7 @@ by ``extra[k, ~k]``, ``D`` by ``extra[~k, ~k] + |x[~k]| extra[k, ~k]``), so the 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,7 +119,8 @@ def _bounds(a_lo: float, a_hi: float, b_norm: float, c_norm: float, q: float, p:
 
 
 def isolated_mode_certificate(
-    A: np.ndarray, *, extra: np.ndarray | None = None, probe: tuple[np.ndarray, np.ndarray] | None = None
+    A: np.ndarray, *, extra: np.ndarray | None = None, probe: tuple[np.ndarray, np.ndarray] | None = None,
+    eigenpairs: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> IsolatedModeCertificate:
     """A verified verdict for every ``A + E`` (``|E| ≤ extra``) from its slowest eigenvalue, real and isolated, and a
     Lyapunov certificate of the rest (module docstring: Wielandt deflation, a resolvent bound, the Schur complement).
@@ -127,12 +129,12 @@ def isolated_mode_certificate(
     ----------
     A : numpy.ndarray
         Real square matrix (taken as exact).
-    extra : numpy.ndarray, optional
-        Entrywise bound of an error already in ``A`` (e.g. of a deflation formed in floating point).
-    probe : (numpy.ndarray, numpy.ndarray), optional
-        ``(u, w)``, nonnegative: ``zero_free`` tells whether the certificate also holds for every further error
-        ``|E| ≤ u wᵀ`` (the perturbations of the structural-zero check,
-        :func:`retrofit_control.linalg.verdicts._zero_probe`).
+    extra, probe : optional
+        As for :func:`~retrofit_control.linalg.lyapunov.lyapunov_certificate`: the entrywise bound of an error already
+        in ``A``, and ``(u, w)`` for ``zero_free`` (the certificate also holds for every further ``|E| ≤ u wᵀ``).
+    eigenpairs : (numpy.ndarray, numpy.ndarray), optional
+        ``(λ, V)``, a double-precision eigendecomposition of ``A`` already computed (the verdict's fast path); only a
+        starting point of the refinement, so any approximation is safe.
 
     Returns
     -------
@@ -160,24 +162,23 @@ def isolated_mode_certificate(
         # the rounding bounds here and in the Lyapunov certificate are relative: no underflow may occur
         return IsolatedModeCertificate(None, reason=f"entries outside [{TINY:.0e}, {1 / TINY:.0e}] in magnitude: the "
                                        "bounds assume no underflow; scale the matrix")  # fmt: skip
-    try:
-        lam_all, V = np.linalg.eig(A)
-    except np.linalg.LinAlgError as exc:
-        return IsolatedModeCertificate(None, reason=f"the eigendecomposition failed ({exc})")
+    if eigenpairs is None:
+        try:
+            eigenpairs = np.linalg.eig(A)
+        except np.linalg.LinAlgError as exc:
+            return IsolatedModeCertificate(None, reason=f"the eigendecomposition failed ({exc})")
+    lam_all, V = eigenpairs
     i = int(np.argmax(lam_all.real))
     if lam_all[i].imag != 0 or not np.isfinite(lam_all[i].real):
         return IsolatedModeCertificate(None, reason=f"the slowest computed eigenvalue {lam_all[i]:.4g} is not real")
     lam = float(lam_all[i].real)
-    x = np.array(V[:, i].real, dtype=float)
-    k = int(np.argmax(np.abs(x)))
-    if not x[k] != 0:
+    k = int(np.argmax(np.abs(V[:, i])))
+    if not V[k, i] != 0:
         return IsolatedModeCertificate(None, lam, reason="the computed eigenvector is zero")
-    x = x / x[k]
+    x = np.array((V[:, i] / V[k, i]).real, dtype=float)  # real for a real eigenvalue, whatever V's phase
     x[k] = 1.0
     J = A - lam * np.eye(n)
     J[:, k] = -x  # Newton on A x − λ x = 0 with x_k = 1: the unknowns (x[~k], λ)
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an ill-conditioned J only makes the refinement poor, which the bounds see
         lu = scipy.linalg.lu_factor(J, check_finite=False)
@@ -193,19 +194,14 @@ def isolated_mode_certificate(
     c_up, a_lo, a_hi = _flint.deflation_coupling(A, x, x_lo, lam, lam_lo, k)
     idx = np.array([j for j in range(n) if j != k], dtype=int)
     b = A[k, idx]
-    ab = np.abs(b)
     ax = np.abs(x) + np.abs(x_lo)
     D = A[np.ix_(idx, idx)] - np.outer(x[idx], b)
-    err = (np.outer(np.abs(x_lo[idx]), ab) * (1.0 + 4.0 * _EPS)
-           + 2.0 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(x[idx]), ab)))  # fmt: skip
+    err = (np.outer(np.abs(x_lo[idx]), np.abs(b)) * (1.0 + 4.0 * _EPS)
+           + 2.0 * _EPS * (np.abs(A[np.ix_(idx, idx)]) + np.outer(np.abs(x[idx]), np.abs(b))))  # fmt: skip
     g = 1.0 + 4.0 * (n + 2) * _EPS
-    ex = np.zeros(n)
+    E = np.zeros((n, n)) if extra is None else np.asarray(extra, dtype=float)
     if extra is not None:
-        extra = np.asarray(extra, dtype=float)
-        ex = (extra @ ax) * g
-        err = err + (extra[np.ix_(idx, idx)] + np.outer(ax[idx], extra[k, idx])) * g
-        ab = ab + extra[k, idx]
-    c_tot = (c_up + ex[idx] + ax[idx] * ex[k]) * g
+        err = err + (E[np.ix_(idx, idx)] + np.outer(ax[idx], E[k, idx])) * g
     probe_D = None
     if probe is not None:
         u, w = (np.asarray(t, dtype=float) for t in probe)
@@ -214,23 +210,24 @@ def isolated_mode_certificate(
     if lc.status != "stable":
         return IsolatedModeCertificate(None, lam, reason=f"the matrix without its slowest eigenvalue {lam:.4g} is not "
                                        f"proven Hurwitz ({lc.reason})")  # fmt: skip
-    b_norm, c_norm = _norm_up(ab), _norm_up(c_tot)
-    status, upper = _bounds(float(np.nextafter(a_lo - ex[k] * g, -np.inf)), _up(a_hi + ex[k] * g), b_norm, c_norm,
-                            lc.q_lower, lc.p_upper)  # fmt: skip
+
+    def verdict(ex: np.ndarray, b_extra: np.ndarray, q: float) -> tuple[str | None, float, float]:
+        """Step 4 with ``|E x| ≤ ex`` and ``|ΔA[k, ~k]| ≤ b_extra``: (status, upper, bound of ‖b‖‖c‖)."""
+        b_norm = _norm_up(np.abs(b) + b_extra)
+        c_norm = _norm_up((c_up + ex[idx] + ax[idx] * ex[k]) * g)
+        a_bounds = float(np.nextafter(a_lo - ex[k] * g, -np.inf)), _up(a_hi + ex[k] * g)
+        return (*_bounds(*a_bounds, b_norm, c_norm, q, lc.p_upper), b_norm * c_norm)
+
+    ex = (E @ ax) * g
+    status, upper, coupling = verdict(ex, E[k, idx], lc.q_lower)
     how = (f"the slowest eigenvalue λ = {lam:.6g} (real, isolated) separated by a Wielandt deflation, the rest "
            f"proven Hurwitz by a verified Lyapunov certificate (‖P‖ ≤ {lc.p_upper:.3g}, λ_min(Q) ≥ {lc.q_lower:.3g}), "
-           f"the coupling ‖b‖‖c‖ ≤ {b_norm * c_norm:.3g}")  # fmt: skip
+           f"the coupling ‖b‖‖c‖ ≤ {coupling:.3g}")  # fmt: skip
     if status is None:
         return IsolatedModeCertificate(None, lam, reason=f"{how}: the bound on the slow mode contains the axis")
     zero_free = False
-    if probe is not None:
-        u, w = (np.asarray(t, dtype=float) for t in probe)
-        ex2 = ex + u * float(w @ ax) * g
-        ab2 = ab + u[k] * w[idx]
-        c2 = (c_up + ex2[idx] + ax[idx] * ex2[k]) * g
-        s2, _ = _bounds(float(np.nextafter(a_lo - ex2[k] * g, -np.inf)), _up(a_hi + ex2[k] * g), _norm_up(ab2),
-                        _norm_up(c2), lc.q_lower_probe, lc.p_upper)  # fmt: skip
-        zero_free = s2 == status
+    if probe is not None:  # the same bounds with the probe's |E'| ≤ u wᵀ added to extra
+        zero_free = verdict(ex + u * float(w @ ax) * g, E[k, idx] + u[k] * w[idx], lc.q_lower_probe)[0] == status
     if status == "stable":
         return IsolatedModeCertificate("stable", upper, lam, zero_free, f"{how}: every Re λ ≤ {upper:.3g}")
     return IsolatedModeCertificate("unstable", mode=lam, zero_free=zero_free,

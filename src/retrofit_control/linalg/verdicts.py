@@ -224,20 +224,20 @@ def fast_verdict(A: np.ndarray, mf: ModalForm | None = None, *, extra: np.ndarra
 
 
 def _fast_verdict(A: np.ndarray, mf: ModalForm | None = None, extra: np.ndarray | None = None,
-                  probe: tuple | None = None) -> tuple[StabilityVerdict, bool]:
-    """:func:`fast_verdict`, and whether 0 is proven to be an eigenvalue of no ``A + E`` with ``|E| ≤ extra + u wᵀ``
-    (``probe = (u, w)``: every disk of those radii excludes 0; ``False`` without ``probe``)."""
+                  probe: tuple | None = None) -> tuple[StabilityVerdict, bool, tuple | None]:
+    """:func:`fast_verdict`, whether 0 is proven to be an eigenvalue of no ``A + E`` with ``|E| ≤ extra + u wᵀ``
+    (``probe = (u, w)``: every disk of those radii excludes 0; ``False`` without ``probe``), and ``(λ, V, V⁻¹)``."""
     _STATS["fast"] += 1
     n = A.shape[0]
     if n == 0:
-        return StabilityVerdict("stable", -np.inf, -np.inf, "no state"), probe is not None
+        return StabilityVerdict("stable", -np.inf, -np.inf, "no state"), probe is not None, None
     dec = eigendecomposition(A, mf)
     if dec is None:
-        return StabilityVerdict("undecided", np.nan, reason="the eigendecomposition failed in double precision"), False
+        return StabilityVerdict("undecided", np.nan, reason="the eigendecomposition failed in double precision"), False, None
     lam, V, W = dec
     rho, rho_p = _radii(A, lam, V, W, extra, probe)
     zero_free = rho_p is not None and bool(np.all(np.abs(lam) * (1.0 - 1e-9) > rho_p))
-    return _disk_verdict(lam, rho), zero_free
+    return _disk_verdict(lam, rho), zero_free, dec
 
 
 def _disk_verdict(lam: np.ndarray, rho: np.ndarray) -> StabilityVerdict:
@@ -376,15 +376,15 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
     if not modes:
         Ab, _, _, d = balanced(A)  # an exact similarity (powers of two): same eigenvalues, better numerics
         err, probe = None, _zero_probe(np.abs(A), d)
-        v, zero_free = _fast_verdict(Ab, mf if d is None else None, probe=probe)
+        v, zero_free, dec = _fast_verdict(Ab, mf if d is None else None, probe=probe)
     else:
         Ad, err, mag = _deflate_with_bounds(A, modes)  # deflate_with_error's matrix and bound, and the data's size
         Ab, _, _, d = balanced(Ad)
         if d is not None:
             err = err * (d[None, :] / d[:, None])
         probe = _zero_probe(mag, d)
-        v, zero_free = _fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err,
-                                     probe=probe)
+        v, zero_free, dec = _fast_verdict(Ab, deflated_modal_form(mf, A, modes) if d is None else None, extra=err,
+                                          probe=probe)
     note = f"; {len(modes)} null mode(s) θ = 1 set aside (proven)" if modes else ""
     decided = v.status != "undecided"
     lc = None
@@ -392,7 +392,7 @@ def judge(A: np.ndarray, mf: ModalForm | None = None, *, null_mode=None) -> Stab
         lc = lyapunov_certificate(Ab, extra=err, probe=probe)
         _STATS["lyapunov"] += 1
         if lc.status is None:  # one real eigenvalue near the axis: separate it (isolated_mode)
-            lc = isolated_mode_certificate(Ab, extra=err, probe=probe)
+            lc = isolated_mode_certificate(Ab, extra=err, probe=probe, eigenpairs=None if dec is None else dec[:2])
             _STATS["isolated"] += 1
     if decided:
         out = StabilityVerdict(v.status, v.max_real, v.upper, v.reason + note, v.certified, hidden, v.worst, modes)
