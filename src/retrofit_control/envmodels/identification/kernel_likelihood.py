@@ -438,19 +438,21 @@ def _shifted(hyper: list, a: int, delta: float) -> list:
     return out
 
 
-def _profile_scale(prob: _Problem, hyper: list, a: int, nll_best: float, steps: int = 24) -> float:
+def _profile_scale(prob: _Problem, hyper: list, a: int, nll_fit: float, steps: int = 24) -> float:
     """The largest ``delta ≤ 0`` whose prior ``exp(delta)`` times the reference scale the data do not reject: the
-    profile negative log marginal likelihood within :data:`PROFILE_NLL_RISE` of ``nll_best`` (bisection in log c;
-    0 when the reference scale itself is not rejected)."""
-    def rise(delta: float) -> float:
-        return _evaluate(prob, _pack(prob, _shifted(hyper, a, delta))) - nll_best
+    profile negative log marginal likelihood within :data:`PROFILE_NLL_RISE` of its best (the fitted ``nll_fit``,
+    or the kernel switched off at the search's floor if lower); bisection in log c, 0 when the reference scale itself
+    is not rejected."""
+    def nll(delta: float) -> float:
+        return float(_evaluate(prob, _pack(prob, _shifted(hyper, a, delta))))
 
-    if rise(0.0) <= PROFILE_NLL_RISE:
+    lo, hi = LOG_C_BOUNDS[0] - hyper[a]["log_c"], 0.0  # c at the search's floor: the best along this direction
+    best = min(nll_fit, nll(lo))
+    if nll(0.0) - best <= PROFILE_NLL_RISE:
         return 0.0
-    lo, hi = LOG_C_BOUNDS[0] - hyper[a]["log_c"], 0.0  # rise(lo) ≤ the bound: c at the search's floor
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
-        if rise(mid) <= PROFILE_NLL_RISE:
+        if nll(mid) - best <= PROFILE_NLL_RISE:
             lo = mid
         else:
             hi = mid
@@ -470,11 +472,10 @@ def _kept_posterior(probs, xs, hypers, sigma2, prior_var, collapsed, markov, fac
             continue
         prob = probs[o]
         hyper = [dict(mine[a][0]) if a in mine else dict(h) for a, h in enumerate(hypers[o])]
-        nll_best = float(_evaluate(prob, xs[o]))
+        nll_fit = float(_evaluate(prob, xs[o]))
         bounded = {}
         for a in mine:  # the reference's absolute scale, lowered to the largest one the data do not reject
-            floor = _evaluate(prob, _pack(prob, _shifted(hyper, a, LOG_C_BOUNDS[0] - hyper[a]["log_c"])))
-            delta = _profile_scale(prob, hyper, a, min(nll_best, float(floor)))
+            delta = _profile_scale(prob, hyper, a, nll_fit)
             hyper = _shifted(hyper, a, delta)
             bounded[a] = delta
             mine[a] = (hyper[a], mine[a][1])
