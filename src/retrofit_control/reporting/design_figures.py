@@ -39,12 +39,16 @@ def _response(sys: LTI, omega: np.ndarray) -> np.ndarray:
     return np.asarray(resp.complex).reshape(sys.n_outputs, sys.n_inputs, len(omega))
 
 
+def _sigma_of(H: np.ndarray) -> np.ndarray:
+    """Largest singular value of each frequency's response ``H[:, :, k]`` (zero for an empty one)."""
+    if H.shape[0] == 0 or H.shape[1] == 0:
+        return np.zeros(H.shape[2])
+    return np.array([np.linalg.norm(H[:, :, k], 2) for k in range(H.shape[2])])
+
+
 def _sigma_max(sys: LTI, omega: np.ndarray) -> np.ndarray:
     """Largest singular value of the frequency response (:func:`_response`)."""
-    if sys.n_inputs == 0 or sys.n_outputs == 0:
-        return np.zeros(len(omega))
-    H = _response(sys, omega)
-    return np.array([np.linalg.norm(H[:, :, k], 2) for k in range(len(omega))])
+    return _sigma_of(_response(sys, omega))
 
 
 #: The impulse figure ends when every response has stayed below this fraction of its peak (times 1.5).
@@ -190,7 +194,7 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
     G = result.case.subsystem
     fig = plt.figure(figsize=(10.0, 5.6))
     grid = fig.add_gridspec(2, 2, width_ratios=[1.6, 1.0], height_ratios=[1.4, 1.0])
-    ax, axh = fig.add_subplot(grid[0, 0]), None
+    ax = fig.add_subplot(grid[0, 0])
     axh = fig.add_subplot(grid[1, 0], sharex=ax)
     axp = fig.add_subplot(grid[:, 1])
     start = 0
@@ -200,8 +204,7 @@ def controller_figure(result, path: str | Path, *, omega: np.ndarray | None = No
         if k:
             part = LTI(K.A, K.B[:, start : start + k], K.C, K.D[:, start : start + k])
             H = _response(part, omega)
-            sig = np.array([np.linalg.norm(H[:, :, i], 2) for i in range(len(omega))])
-            (line,) = ax.loglog(omega, np.maximum(sig, 1e-300), label=f"from {group}")
+            (line,) = ax.loglog(omega, np.maximum(_sigma_of(H), 1e-300), label=f"from {group}")
             # the phase of the group's strongest channel (largest peak gain): the Bode phase an engineer reads
             o, j = np.unravel_index(int(np.argmax(np.max(np.abs(H), axis=2))), H.shape[:2])
             name = in_names[start + j] if len(in_names) > start + j else f"{group}[{j}]"
