@@ -51,9 +51,9 @@ def judge_operators(task: OperatorsTask | N1Task | AndesN1Task) -> dict | N1Row 
     -------
     dict or N1Row
         The results without ``timing`` (:func:`~retrofit_control.workflows.grid.operators.grid_operators`) and,
-        under ``"_retrofit"``, the owners' retrofit controllers (for the N−1 stage; the plan takes them out), under
-        ``"_case"`` the owners' network and controllers (written as a case for ``retrofit check``); or the row of the
-        contingency (:func:`~retrofit_control.workflows.grid.operators.n1.judge_n1`).
+        under ``"_case"`` the owners' network, retrofit and simple controllers, method and α (the N−1 stage's
+        controllers, and written as a case for ``retrofit check``); or the row of the contingency
+        (:func:`~retrofit_control.workflows.grid.operators.n1.judge_n1`).
     """
     if isinstance(task, N1Task):
         return judge_n1(task)
@@ -90,10 +90,10 @@ def judge_operators(task: OperatorsTask | N1Task | AndesN1Task) -> dict | N1Row 
                modes={name: [m.as_json() for m in least_damped(ms, n_modes)] for name, ms in loop_modes.items()},
                preexisting_kept=kept, gain=gain,
                retrofit_control_version=__version__)  # fmt: skip
-    out["_retrofit"] = tuple(d.retrofit for d in designs)
-    # the owners' network and controllers as a case for `retrofit check` (reporting.grid_operators_report writes it)
-    out["_case"] = {"network": net, "retrofit": out["_retrofit"], "simple": tuple(d.simple for d in designs),
-                    "model": model, "alpha": float(alpha), "method": method}  # fmt: skip
+    # the owners' network and controllers: the N−1 stage's controllers, and a case for `retrofit check`
+    # (reporting.grid_operators_report writes it)
+    out["_case"] = {"network": net, "retrofit": tuple(d.retrofit for d in designs),
+                    "simple": tuple(d.simple for d in designs), "alpha": float(alpha), "method": method}  # fmt: skip
     return out
 
 

@@ -97,10 +97,11 @@ def results(config: OperatorsConfig, value: dict) -> dict:
     Returns
     -------
     dict
-        JSON-ready.
+        JSON-ready, but for ``"_case"`` (the owners' network and controllers, for the writer; keys with ``_`` are
+        not written to ``results.json``).
     """
     out = dict(value)
-    out.pop("_retrofit", None)
+    out.pop("_retrofit", None)  # of a task cached before "_case" existed
     rows = out.pop("_n1", None)
     if rows is not None:
         out["n1"] = [r.as_json() for r in rows]

@@ -50,7 +50,8 @@ def tasks(config: OperatorsConfig) -> Plan:
     if n1:
         check_outages(ps.grid, config.outages)
     (out,) = yield [OperatorsTask(ps, config)]
-    retrofit = out.pop("_retrofit", None)
+    # the owners' retrofit controllers (a task cached before "_case" existed holds them under "_retrofit")
+    retrofit = out["_case"]["retrofit"] if "_case" in out else out.pop("_retrofit", None)
     if n1 and retrofit is not None:  # the second stage: every contingency with all the owners' retrofit controllers
         gens = [generator_index(ps.grid, b) for b in config.generators]
         out["_n1"] = yield n1_tasks(ps, gens, retrofit, names=out.get("operators"), outages=config.outages)
