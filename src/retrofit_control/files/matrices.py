@@ -3,6 +3,8 @@
 * :func:`load_matrices` — named real 2-D matrices, refused with a message naming file and matrix;
 * :func:`load_subsystem`, :func:`load_environment` — G (eq. timesys) and an environment w → v (eq.
   envsys) from their arrays;
+* :func:`subsystem_arrays`, :func:`environment_arrays` — the arrays of a subsystem and of an environment file (what
+  :func:`load_subsystem` and :func:`load_environment` read back);
 * :func:`controller_arrays`, :func:`npz_bytes`, :func:`mat_bytes`, :func:`save_controller` — the
   controller file format of ``retrofit design`` (arrays A, B, C, D of u = +K(y, w, v), eq. ssK, the
   string arrays ``inputs``, ``outputs``, ``kind`` and ``feedback_sign`` = +1);
@@ -326,6 +328,40 @@ def _feedback_sign(value: np.ndarray | None, shown: str) -> int:
 
 
 # ------------------------------------------------------------------------------------- writing
+def subsystem_arrays(subsystem: Subsystem) -> dict[str, np.ndarray]:
+    """The arrays of a subsystem file (eq. timesys): :data:`SUBSYSTEM_ARRAYS` and its signals' names
+    (:data:`SUBSYSTEM_LABELS`), as :func:`load_subsystem` reads them.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+
+    Returns
+    -------
+    dict
+    """
+    G = subsystem
+    return {**{k: np.asarray(getattr(G, k), dtype=float) for k in SUBSYSTEM_ARRAYS},
+            **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
+
+
+def environment_arrays(system) -> dict[str, np.ndarray]:
+    """The arrays of an environment file (w → v, eq. envsys, :data:`ENVIRONMENT_ARRAYS`) of any system with
+    ``A, B, C, D`` (an environment, its model, the rest of a network of several operators).
+
+    Parameters
+    ----------
+    system : Environment or LTI
+        The system.
+
+    Returns
+    -------
+    dict
+    """
+    return {k: np.asarray(getattr(system, k), dtype=float) for k in ENVIRONMENT_ARRAYS}
+
+
 def controller_arrays(controller: RetrofitController | SimpleController | LTI) -> dict[str, np.ndarray]:
     """The arrays of a controller file.
 
@@ -533,6 +569,7 @@ __all__ = [
     "MATRIX_SUFFIXES",
     "SUBSYSTEM_ARRAYS",
     "controller_arrays",
+    "environment_arrays",
     "load_controller",
     "load_environment",
     "load_matrices",
@@ -543,4 +580,5 @@ __all__ = [
     "interface_arrays",
     "saturated_arrays",
     "save_controller",
+    "subsystem_arrays",
 ]

@@ -13,10 +13,8 @@ import os
 import re
 from pathlib import Path
 
-import numpy as np
-
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.files.matrices import controller_arrays, npz_bytes
+from retrofit_control.files.matrices import controller_arrays, environment_arrays, npz_bytes, subsystem_arrays
 from retrofit_control.reporting.grid_events_report import write_results_files
 
 #: Every file ``retrofit grid operators`` writes at the top of ``--out`` (an existing ``--out`` may hold only these).
@@ -78,17 +76,13 @@ def write_owners_case(case: dict, folder: Path) -> list[str]:
     net = case["network"]
     taken: set[str] = set()
     names = [owner_file_name(n, taken) for n in net.names]
-    rest = net.rest
-    files = {"rest.npz": npz_bytes({"A": rest.A, "B": rest.B, "C": rest.C, "D": rest.D})}
+    files = {"rest.npz": npz_bytes(environment_arrays(net.rest))}
     lines = ["# The owners of `retrofit grid operators` as a case with [[operator]] tables:",
              "#   retrofit check case.toml --controllers " + " ".join(f"controller_{n}.npz" for n in names)
              + " --subsets", "", "[rest]", 'file = "rest.npz"', ""]  # fmt: skip
     for name, owner, G, K, S in zip(names, net.names, net.subsystems, case["retrofit"], case["simple"], strict=True):
-        files[f"subsystem_{name}.npz"] = npz_bytes(
-            {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
-             **{f"labels_{g}": np.array(v, dtype=str) for g, v in G.labels.items()}})  # fmt: skip
-        M = K.model
-        files[f"model_{name}.npz"] = npz_bytes({"A": M.A, "B": M.B, "C": M.C, "D": M.D})
+        files[f"subsystem_{name}.npz"] = npz_bytes(subsystem_arrays(G))
+        files[f"model_{name}.npz"] = npz_bytes(environment_arrays(K.model))
         files[f"controller_{name}.npz"] = npz_bytes(controller_arrays(K))
         if S is not None:
             files[f"simple_controller_{name}.npz"] = npz_bytes(controller_arrays(S))

@@ -25,7 +25,7 @@ import numpy as np
 from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
 from retrofit_control.errors import ConfigError
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
-from retrofit_control.files.matrices import npz_bytes
+from retrofit_control.files.matrices import environment_arrays, npz_bytes, subsystem_arrays
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid, load_grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
@@ -439,11 +439,10 @@ def _write_case_arrays(stage: Path, split, meta: dict, model: str, seed: int, fi
     split ``generator``).  Returns the experiment, or None when ``model`` is not ``"identified"``.
     """
     G, E = split.subsystem, split.environment
-    sub = {"A": G.A, "B": G.B, "L": G.L, "W": G.W, "Gamma": G.Gamma, "S": G.S, "C": G.C,
-           "state_names": np.array(split.state_names, dtype=str), **meta, "scaling": split.scaling[: G.n],
-           **{f"labels_{g}": np.array(names, dtype=str) for g, names in G.labels.items()}}  # fmt: skip
+    sub = {**subsystem_arrays(G), "state_names": np.array(split.state_names, dtype=str), **meta,
+           "scaling": split.scaling[: G.n]}  # fmt: skip
     atomic_write_bytes(stage / "subsystem.npz", npz_bytes(sub))
-    atomic_write_bytes(stage / "environment.npz", npz_bytes({"A": E.A, "B": E.B, "C": E.C, "D": E.D}))
+    atomic_write_bytes(stage / "environment.npz", npz_bytes(environment_arrays(E)))
     if model != "identified":
         return None
     from retrofit_control.envmodels.identification import generate_data
