@@ -367,9 +367,6 @@ def write_study_files(results: dict, stage, *, command: str, figures: bool = Tru
     return sorted(e.name for e in os.scandir(stage))
 
 
-__all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study", "write_study_files"]
-
-
 def _loop_cell(v) -> str:
     """‖T_zd‖∞ of a stable loop, else its verdict (a row of the N−1 table)."""
     if not v:
@@ -393,3 +390,5 @@ def _n1_cases(bus, rows: list) -> list[str]:
         L.append(f"| {r['name']} | {held} | {stand} | {_num(r.get('compensation'))} |")
     return L + ["", "</details>", ""]
 
+
+__all__ = ["GRID_STUDY_FILES", "draw_figures", "report_markdown", "write_study", "write_study_files"]
