@@ -274,16 +274,17 @@ def residual_bound(A: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return res, mag
 
 
-def _pair_residual(A: np.ndarray, x_hi, x_lo, lam_hi: float, lam_lo: float):
-    """``r = A x − λ x`` as a ball column, ``x = x_hi + x_lo`` and ``λ = lam_hi + lam_lo`` exactly, and ``x``."""
-    M = _arb_matrix(A)
+def _pair_residual(A, x_hi, x_lo, lam_hi: float, lam_lo: float):
+    """``r = A x − λ x`` as a ball column, ``x = x_hi + x_lo`` and ``λ = lam_hi + lam_lo`` exactly, and ``x``
+    (``A`` a double matrix, or the ``arb_mat`` of one: :func:`arb_matrix`, exact whatever the precision)."""
+    M = A if isinstance(A, flint.arb_mat) else _arb_matrix(A)
     x = [flint.arb(float(a)) + flint.arb(float(b)) for a, b in zip(x_hi, x_lo, strict=True)]
     X = flint.arb_mat([[t] for t in x])
     lam = flint.arb(float(lam_hi)) + flint.arb(float(lam_lo))
     return M * X - X * lam, x, lam
 
 
-def eigenpair_residual(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float,
+def eigenpair_residual(A, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float,
                        *, prec: int = 192) -> np.ndarray:  # fmt: skip
     """The residual ``A x − λ x`` of an approximate eigenpair given as sums of doubles, rounded to double.
 
@@ -292,8 +293,8 @@ def eigenpair_residual(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi
 
     Parameters
     ----------
-    A : numpy.ndarray
-        Real square matrix (exact).
+    A : numpy.ndarray or flint.arb_mat
+        Real square matrix (exact), or its :func:`arb_matrix` (built once by a caller that needs several residuals).
     x_hi, x_lo : numpy.ndarray
         The vector, as the sum of two doubles per entry.
     lam_hi, lam_lo : float
@@ -310,7 +311,7 @@ def eigenpair_residual(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi
         return np.array([float(R[i, 0].mid()) for i in range(R.nrows())])
 
 
-def deflation_coupling(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float, k: int,
+def deflation_coupling(A, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi: float, lam_lo: float, k: int,
                        *, prec: int = 192) -> tuple[np.ndarray, float, float]:  # fmt: skip
     """What a Wielandt deflation of ``A`` by the real vector ``x`` (``x_k = 1``) leaves outside its block triangle.
 
@@ -321,8 +322,8 @@ def deflation_coupling(A: np.ndarray, x_hi: np.ndarray, x_lo: np.ndarray, lam_hi
 
     Parameters
     ----------
-    A : numpy.ndarray
-        Real square matrix (exact).
+    A : numpy.ndarray or flint.arb_mat
+        Real square matrix (exact), or its :func:`arb_matrix`.
     x_hi, x_lo : numpy.ndarray
         The vector (``x_hi[k] = 1``, ``x_lo[k] = 0``), as the sum of two doubles per entry.
     lam_hi, lam_lo : float

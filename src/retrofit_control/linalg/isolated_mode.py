@@ -183,15 +183,16 @@ def isolated_mode_certificate(
         warnings.simplefilter("ignore")  # an ill-conditioned J only makes the refinement poor, which the bounds see
         lu = scipy.linalg.lu_factor(J, check_finite=False)
     x_lo, lam_lo = np.zeros(n), 0.0
+    A_ball = _flint.arb_matrix(A)  # exact: built once for every residual below
     for _ in range(REFINEMENTS):
-        r = _flint.eigenpair_residual(A, x, x_lo, lam, lam_lo)
+        r = _flint.eigenpair_residual(A_ball, x, x_lo, lam, lam_lo)
         step = scipy.linalg.lu_solve(lu, -r, check_finite=False)
         if not np.all(np.isfinite(step)):
             return IsolatedModeCertificate(None, lam, reason="the Newton refinement of the slow eigenpair failed")
         lam_lo += float(step[k])
         step[k] = 0.0
         x_lo = x_lo + step
-    c_up, a_lo, a_hi = _flint.deflation_coupling(A, x, x_lo, lam, lam_lo, k)
+    c_up, a_lo, a_hi = _flint.deflation_coupling(A_ball, x, x_lo, lam, lam_lo, k)
     idx = np.array([j for j in range(n) if j != k], dtype=int)
     b = A[k, idx]
     ax = np.abs(x) + np.abs(x_lo)
