@@ -25,8 +25,9 @@ falls on all of them alike):
   design itself in-process and warm (load the case, design, write the files: no import left to pay);
 * ``import_control`` and ``import_optimize``: what importing python-control (with matplotlib and scipy.signal),
   and scipy.optimize, cost in a process that already holds the design path (medians of fresh processes).  A
-  design no longer pays the first; it still pays the second (``brentq`` in the H∞ γ iteration,
-  ``synthesis.hinf``).
+  design pays neither any more: not the first since the lazy controllers, not the second since the H∞ γ
+  iteration's estimate of the next trial γ (``synthesis.hinf``) finds its root by grid refinement instead of
+  scipy.optimize's ``brentq``.
 
 The report prints each time, its ratio to the numpy + scipy.linalg floor of the same run (the load of the
 machine inflates every time alike; the ratio is what compares runs), its excess over the floors, and the load
@@ -270,7 +271,7 @@ def report(result: dict) -> str:
         row("floor: the design in-process, warm", s["floor_design_in_process"]),
         row("design over the floors", s["design"] - floor, "(start-up beyond what any design needs)"),
         row("  import scipy.optimize after the design path", s["import_optimize"],
-            "(paid: brentq of the H-infinity gamma iteration)"),
+            "(no longer paid: brentq of the H-infinity gamma iteration)"),
         row("  import control after the design path", s["import_control"], "(no longer paid)"),
         f"import retrofit_control.cli                 {s['import_cli']:7.3f} s   "
         f"({s['import_cli'] - s['floor_bare']:+.3f} s over python -c pass, {s['floor_bare']:.3f} s; "

@@ -8,6 +8,8 @@ The regularized generalized plant and its closed loop with K̂ are built from th
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from retrofit_control.linalg.lti import LTI
 from retrofit_control.linalg.norms import hinf_norm
@@ -127,6 +129,45 @@ def test_power_fit_root_recovers_an_exact_power_law():
         pts = [(g, g - k * (g - g_star) ** q) for g in (0.95, 0.97, 1.0)]
         assert _power_fit_root(pts, 0.5) == pytest.approx(g_star, rel=1e-9)
     assert _power_fit_root([(1.0, 0.99), (1.1, 1.05), (1.2, 1.1)], 1.0) is None  # no room below γ₁
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    g_star=st.floats(0.05, 50.0),
+    q=st.floats(0.7, 3.0),
+    k=st.floats(0.05, 0.9),
+    offsets=st.lists(st.floats(1e-4, 1.0), min_size=3, max_size=3, unique=True),
+)
+def test_power_fit_root_agrees_with_brents_method(g_star, q, k, offsets):
+    """The grid refinement that replaced scipy.optimize.brentq (start-up) finds the root of the same bracket: on
+    random power laws a(γ) = γ − k (γ − γ*)^q it returns brentq's root of the slope mismatch to 1e-11 γ₁."""
+    from scipy.optimize import brentq
+
+    from retrofit_control.synthesis.hinf import _power_fit_root
+
+    gs = sorted(g_star * (1.0 + o) for o in offsets)
+    pts = [(g, g - k * g_star * ((g - g_star) / g_star) ** q) for g in gs]
+    lo = 0.5 * g_star
+    root = _power_fit_root(pts, lo)
+    G = np.array(gs)
+    y = np.log(np.array([g - a for g, a in pts]))
+
+    def mismatch(g):
+        x = np.log(G - g)
+        return (y[1] - y[0]) / (x[1] - x[0]) - (y[2] - y[1]) / (x[2] - x[1])
+
+    cand = G[0] - np.geomspace(1e-9 * G[0], G[0] - lo, 300)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.array([mismatch(c) for c in cand])
+    ok = np.isfinite(r)
+    flips = np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(r[:-1]) != np.sign(r[1:])))
+    if not flips.size:
+        assert root is None
+        return
+    i = int(flips[0])
+    expected = brentq(mismatch, cand[i + 1], cand[i], xtol=1e-13 * G[0])
+    assert root is not None and abs(root - expected) <= 1e-11 * G[0]
+    assert root == pytest.approx(g_star, rel=1e-6) or abs(mismatch(root)) < 1e-6
 
 
 def test_a_small_overshoot_of_gamma_does_not_raise_gamma_lower(net, monkeypatch):

@@ -1,7 +1,9 @@
 """Start-up of ``retrofit design``: importing the design path (the command line with every verb registered,
 the case file reader, the design workflow and its report writer) loads none of the heavy libraries the
 design does not need before it runs: python-control (and with it matplotlib and scipy.signal), slycot
-(loaded on the first SLICOT call, :mod:`retrofit_control.linalg.slicot`) and networkx (grid studies).
+(loaded on the first SLICOT call, :mod:`retrofit_control.linalg.slicot`), networkx (grid studies) and
+scipy.optimize (with scipy.sparse and scipy.special: 0.18 s of a design's start-up when the H∞ γ iteration took
+Brent's method from it).
 
 Each check runs in a fresh interpreter (a subprocess), so that what other tests imported does not count.
 """
@@ -29,7 +31,7 @@ DESIGN_PATH = (
     "retrofit_control.reporting.design_report",
 )
 #: Heavy libraries the design path must not import (loaded only inside the functions that use them).
-HEAVY = ("control", "slycot", "scipy.signal", "networkx", "matplotlib")
+HEAVY = ("control", "slycot", "scipy.signal", "networkx", "matplotlib", "scipy.optimize")
 
 
 def loaded_after(modules: tuple[str, ...], statements: str = "") -> list[str]:
@@ -65,12 +67,13 @@ def test_the_design_path_imports_no_heavy_library():
     ("statements", "expected"),
     [
         ("import retrofit_control.linalg.slicot as s\ns._slycot()", ["slycot"]),
-        ("import control", ["control", "slycot", "scipy.signal", "matplotlib"]),
+        ("import control", ["control", "slycot", "scipy.signal", "matplotlib", "scipy.optimize"]),
+        ("import scipy.optimize", ["scipy.optimize"]),
     ],
 )
 def test_the_check_sees_a_heavy_import(statements, expected):
     """The check can fail: the first SLICOT call loads slycot, importing python-control loads it with
-    scipy.signal and matplotlib (and slycot)."""
+    scipy.signal, matplotlib and scipy.optimize (and slycot)."""
     assert loaded_after(("retrofit_control.linalg.slicot",), statements) == expected
 
 
@@ -132,7 +135,7 @@ def run_design(case: Path, out: Path, pre: str = "", api: bool = False) -> dict:
 
 def test_a_design_imports_no_heavy_library_but_slycot(tmp_path):
     """``retrofit design examples/oscillator/case.toml --no-figures`` runs without python-control, scipy.signal,
-    networkx and matplotlib (slycot: the SLICOT calls); the check can fail (it sees python-control imported
+    networkx, matplotlib and scipy.optimize (slycot: the SLICOT calls); the check can fail (it sees python-control imported
     first, below)."""
     assert run_design(ROOT / "examples" / "oscillator" / "case.toml", tmp_path / "out")["loaded"] == ["slycot"]
 

@@ -135,9 +135,22 @@ def _power_fit_root(points: list[tuple[float, float]], lo: float) -> float | Non
     if not flips.size:
         return None
     i = int(flips[0])
-    from scipy.optimize import brentq
-
-    return float(brentq(lambda g: float(mismatch(g)[0]), cand[i + 1], cand[i], xtol=1e-12 * G[0]))
+    # The root in the flip's bracket by vectorized grid refinement: each pass evaluates the mismatch at 65 points
+    # and keeps the first sign change, shrinking the bracket 64-fold, to 1e-12 γ₁ in about six passes. (Brent's
+    # method from scipy.optimize did this before; importing scipy.optimize for it cost a design 0.18 s of start-up,
+    # `benchmarks/startup.py`; this is only the estimate of the next trial γ, any root of the bracket serves.)
+    a, b = float(cand[i + 1]), float(cand[i])
+    for _ in range(20):
+        if not b - a > 1e-12 * G[0]:
+            break
+        grid = np.linspace(a, b, 65)
+        r = mismatch(grid)
+        sign_change = np.flatnonzero(np.isfinite(r[:-1]) & np.isfinite(r[1:]) & (np.sign(r[:-1]) != np.sign(r[1:])))
+        if not sign_change.size:
+            break
+        j = int(sign_change[0])
+        a, b = float(grid[j]), float(grid[j + 1])
+    return 0.5 * (a + b)
 
 
 #: The first γ of the bracket when no ``gamma_start`` is given (and where a failed small ``gamma_start`` continues).
