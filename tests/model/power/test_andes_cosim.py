@@ -5,7 +5,7 @@ without a limit. No ANDES needed."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from cosim_plants import exact_zoh
@@ -56,6 +56,19 @@ def _case(seed, n=4, nk=3, nm=4):
     return A, b, e, x0, cmap, ctrl
 
 
+def _amplification(A, b, e, M, ctrl, h, steps):
+    """max over k ≤ steps of ‖Φ_clᵏ‖₂ and ‖Φᵏ‖₂: how much the unclipped loop, or the plant with its input held at
+    the limit, can grow an error of one step (at least 1)."""
+    Phi, gam, _ = exact_zoh(A, b, e, h)
+    Ak, Bk, Ck, Dk = ctrl
+    cl = np.block([[Phi + np.outer(gam, Dk @ M), np.outer(gam, Ck)], [Bk @ M, Ak]])
+    out, P, Q = 1.0, np.eye(cl.shape[0]), np.eye(Phi.shape[0])
+    for _ in range(steps):
+        P, Q = cl @ P, Phi @ Q
+        out = max(out, float(np.linalg.norm(P, 2)), float(np.linalg.norm(Q, 2)))
+    return out
+
+
 def _recursion(A, b, e, M, ctrl, h, steps, d, limit):
     """x[k+1] = Φ x + Γ u[k] + Γ_d d, u[k] = clip(C_K x_K + D_K M x), x_K[k+1] = A_K x_K + B_K M x (deviations)."""
     Phi, gam, gd = exact_zoh(A, b, e, h)
@@ -72,15 +85,21 @@ def _recursion(A, b, e, M, ctrl, h, steps, d, limit):
 
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), limit=st.sampled_from([np.inf, 0.3, 0.05]), d=st.floats(-1, 1))
+@example(seed=582, limit=np.inf, d=1e-13)  # an unstable random loop: rounding grows 1.6× per step
 def test_loop_is_the_sampled_data_recursion(seed, limit, d):
     A, b, e, x0, cmap, ctrl = _case(seed)
     h, steps = 0.05, 40
     r = cosimulate(LinearStepper(A, b, e, x0, 0.7, d, h), cmap, *ctrl, h=h, t_end=steps * h, limit=limit)
     u, raw = _recursion(A, b, e, cmap.matrix, ctrl, h, steps, d, limit)
     scale = max(1.0, float(np.max(np.abs(raw))))
+    # the co-simulation works on absolute variables (x0 + deviation), so each step rounds the deviation at
+    # eps·|x0|; a random loop may be unstable and amplify that by up to max_k ‖Φ_clᵏ‖ over the run
+    # (seed 582, d = 1e-13: a growth of 1.6 per step turned 2e-16 into 1.5e-7 at step 40)
+    tol = 1e-9 * scale + 1e3 * np.finfo(float).eps * float(np.max(np.abs(x0))) * _amplification(A, b, e, cmap.matrix,
+                                                                                                   ctrl, h, steps)
     assert r.failed is None and r.t.size == steps + 1
-    assert np.max(np.abs(r.u_raw - raw)) <= 1e-9 * scale
-    assert np.max(np.abs(r.u - u)) <= 1e-9 * scale
+    assert np.max(np.abs(r.u_raw - raw)) <= tol
+    assert np.max(np.abs(r.u - u)) <= tol
     assert np.all(np.abs(r.u) <= limit)  # the limit is never exceeded
     assert np.isfinite(r.efd).all() and r.state.shape == (steps + 1, 3)
 
