@@ -2,7 +2,7 @@
 
 ``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
 [--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in]
-[--collapsed prior|refuse|zero] [--dc-constraint-grid auto|momentum|none] --json FILE``
+[--collapsed prior|refuse|zero] [--dc-constraint-grid auto|auto-null|momentum|null|none] --json FILE``
 
 Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
 network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05 s; 200 s at 40 dB and
@@ -65,7 +65,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-stand-in", action="store_true", help="the ensemble on bases alone (no model-error term)")
     ap.add_argument("--collapsed", choices=("prior", "refuse", "zero"), default="prior",
                     help="a collapsed kernel: drawn from a kept prior (default), refused, or zero (the rule before)")
-    ap.add_argument("--dc-constraint-grid", choices=("auto", "momentum", "none"), default="auto",
+    ap.add_argument("--dc-constraint-grid", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto",
                     help="the grid estimates' DC constraint (default auto)")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)

@@ -256,7 +256,8 @@ def identification_choice(
                       "admissible_fraction": n_adm / int(n_draws), "basis_orders": [b.order for b in ens.bases],
                       "basis_states": [int(b.A.shape[0]) for b in ens.bases], "basis_tried": ens.tried,
                       "lags": int(est.n_lags),
-                      "hyper": hyper, "dc_constraint": ens.dc_constraint, "dc_test": ens.dc_test,
+                      "hyper": hyper, "dc_constraint": None if ens.dc_constraint is None else str(ens.dc_constraint),
+                      "dc_test": ens.dc_test,
                       "flags": list(est.flags), "collapsed": record,
                       "stand_in": None if si is None else {"description": si.description, "n_draws": si.n_draws,
                                                            "frequencies": int(si.omegas.size)}},  # fmt: skip

@@ -298,7 +298,7 @@ def _identify(system: _System, ex, method: str) -> Environment:
 
 
 def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, methods: Sequence[str] = TABLE_METHODS, *,
-              choice: bool = True) -> dict:
+              choice: bool | dict = True) -> dict:
     """One row: the record, each method's cells, no control and balanced truncation of the same order.
 
     Parameters
@@ -313,8 +313,9 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
         Seed of the record.
     methods : sequence of str
         Identification methods (of ``METHODS``).
-    choice : bool
-        Also run the prediction-based choice (where ``workflows.identification_choice`` exists).
+    choice : bool or dict
+        Also run the prediction-based choice (where ``workflows.identification_choice`` exists); a dict: with
+        these keyword arguments of ``identification_choice`` (e.g. ``{"dc_constraint": "auto-null"}``).
 
     Returns
     -------
@@ -342,7 +343,7 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
            "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
-    chosen = _chosen(system, ex, models) if choice else None
+    chosen = _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if choice is not False else None
     if chosen is not None:
         row["chosen"] = chosen
     row["seconds"] = time.perf_counter() - t0
@@ -357,7 +358,7 @@ def _choice_module():
         return None
 
 
-def _chosen(system: _System, ex, models: dict) -> dict | None:
+def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> dict | None:
     """The prediction-based choice of ``workflows.identification_choice`` on this record, judged against the truth.
 
     The same as its ``identification_choice`` with ``orders = (TABLE_ORDER,)`` on this record, without
@@ -373,26 +374,17 @@ def _chosen(system: _System, ex, models: dict) -> dict | None:
     mod = _choice_module()
     if mod is None:
         return None
-    from retrofit_control.analysis.prediction import choose_model
-
     G, E = system.subsystem, system.environment
     t0 = time.perf_counter()
     seed = int(ex.info.get("seed", 0))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            if hasattr(mod, "fir_posterior"):
-                post = mod.fir_posterior(ex.w, ex.v, ex.dt, feedthrough=E.D)
-                ensemble = post.environments(mod.N_DRAWS, mod.DRAW_ORDER, np.random.default_rng(seed))
-                cands = [(f"{m} {TABLE_ORDER}", models[m]) for m in METHODS if m in models]
-                mean = post.environment(post.mean, TABLE_ORDER, f"FIR posterior mean, ERA order {TABLE_ORDER}")
-                cands.append((f"fir {TABLE_ORDER}", mean))
-                choice = choose_model(G, cands, ensemble, alpha=system.alpha, feedthrough=E.D)
-            else:  # the module's own driver (identifies the candidates again)
-                choice = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
-                                                   orders=(TABLE_ORDER,), alpha=system.alpha, seed=seed)["_choice"]
+            choice = mod.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
+                                               orders=(TABLE_ORDER,), alpha=system.alpha, seed=seed,
+                                               **(options or {}))["_choice"]  # fmt: skip
     except IDENTIFICATION_FAILURES as exc:
-        if isinstance(exc, IdentificationError) and not hasattr(mod, "fir_posterior"):
+        if isinstance(exc, IdentificationError):
             # the choice found no admissible basis for its ensemble: nothing is predicted, so no controller is
             # installed (the rule of choose_model) and the row is the pre-existing network
             return {"candidate": "none", "model": {"status": "no model", "value": None},
@@ -518,7 +510,7 @@ def run_identification_table(
     *,
     systems: Sequence[TableSystem] | None = None,
     methods: Sequence[str] = TABLE_METHODS,
-    choice: bool = True,
+    choice: bool | dict = True,
     jobs: int = 1,
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
@@ -537,8 +529,9 @@ def run_identification_table(
         The systems and records to run instead.
     methods : sequence of str
         Identification methods (default :data:`TABLE_METHODS`).
-    choice : bool
-        Add the ``"chosen"`` column (the prediction-based choice, where it exists; the slowest part of a row).
+    choice : bool or dict
+        Add the ``"chosen"`` column (the prediction-based choice, where it exists; the slowest part of a row); a
+        dict: keyword arguments of ``identification_choice`` for it (recorded in ``settings["choice"]``).
     jobs : int
         Worker processes (1: this process).
     scheduler : str, optional
@@ -562,7 +555,7 @@ def run_identification_table(
         raise ParameterError(f"unknown identification method(s) {unknown}; use those of METHODS: {', '.join(METHODS)}")
     specs = list(systems) if systems is not None else table_systems(quick)
     t0 = time.perf_counter()
-    tasks = [(s, tuple(methods), bool(choice)) for s in specs]
+    tasks = [(s, tuple(methods), dict(choice) if isinstance(choice, dict) else bool(choice)) for s in specs]
     parts = run_tasks(_system_rows, tasks, jobs=jobs, scheduler=scheduler, progress=progress)
     seconds = time.perf_counter() - t0
     rows = [r for part in parts for r in part]
@@ -575,7 +568,7 @@ def run_identification_table(
         "settings": {"quick": bool(quick and systems is None), "order": TABLE_ORDER, "grid_alpha": GRID_ALPHA,
                      "alpha": ALPHA, "grid_dt": GRID_DT, "paper_dt": PAPER_DT, "operators_dt": OPERATORS_DT,
                      "ambient": OPERATORS_AMBIENT, "others_model": OTHERS_MODEL, "feedthrough_known": True,
-                     "jobs": jobs, "systems": len(specs)},
+                     "jobs": jobs, "systems": len(specs), "choice": choice if isinstance(choice, dict) else bool(choice)},
         "seconds": seconds,
     }
 

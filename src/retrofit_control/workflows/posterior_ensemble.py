@@ -35,7 +35,7 @@ from retrofit_control.envmodels.identification.kernel import (
     default_horizon,
     kernel_impulse_response,
 )
-from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
+from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint, null_mode_constraint
 from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.convert import as_subsystem
@@ -46,7 +46,7 @@ from retrofit_control.model.systems import Environment, Subsystem
 BASIS_ORDERS = (24, 20, 16, 12)
 #: Settings of ``dc_constraint``: "auto" imposes momentum conservation when the posterior of the DC gain does
 #: not reject zero row and column sums at :data:`DC_Z` standard deviations.
-DC_CONSTRAINTS = ("auto", "momentum", None)
+DC_CONSTRAINTS = ("auto", "auto-null", "momentum", "null", None)
 DC_Z = 3.0
 
 
@@ -248,6 +248,20 @@ class KernelEnsemble:
                 for i, H in enumerate(draws)]  # fmt: skip
 
 
+def _reflected(Ad: np.ndarray) -> np.ndarray:
+    """``Ad`` with every eigenvalue on or outside the unit circle moved to its mirror image 1/λ̄: a stable basis
+    with the same resonance frequencies (the stable reflection; its magnitude response differs from the unstable
+    one's by an all-pass factor only). The basis's C is fitted afterwards (:meth:`KernelEnsemble.environment`), so
+    the projected response is the least-squares fit of each draw on the reflected modes."""
+    lam, V = np.linalg.eig(Ad)
+    bad = np.abs(lam) >= 1.0
+    if not np.any(bad):
+        return Ad
+    lam = np.where(bad, 1.0 / np.conj(lam), lam)
+    out = (V * lam[None, :]) @ np.linalg.inv(V)
+    return np.ascontiguousarray(out.real)
+
+
 def _markov_basis(Ad: np.ndarray, Bd: np.ndarray, L: int) -> np.ndarray:
     """[Bd, Ad Bd, …, Ad^(L−1) Bd] (order × dim w·L): h_k = C Ad^(k−1) Bd is linear in C on it."""
     cols, X = [], Bd.copy()
@@ -271,14 +285,33 @@ def _dc_test(est: KernelEstimate, n: int, rng) -> dict:
             "relative_residual": float(np.max(np.abs(mean)) / max(float(np.max(np.abs(G0.mean(axis=0)))), 1e-300))}
 
 
+def _null_mode_test(est: KernelEstimate, G, n: int, rng, force: bool = False):
+    """The null-mode constraint (:func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint`)
+    and its test on the posterior of the FIR's DC gain: z-scores of (I − G_wv(0) Ḡᵢ(0)) w₀ over draws; the
+    constraint when no z-score exceeds :data:`DC_Z` (or ``force``), else ``None``."""
+    mean_dc = est.markov.sum(axis=0)
+    con = null_mode_constraint(G, mean_dc)
+    if con is None:
+        return None, {"applicable": False, "reason": "G's DC gain from v to w is singular or rank deficient"}
+    draws = est.sample_markov(max(int(n), 50), rng).sum(axis=1)  # (n, q, m)
+    t = con.w0[None, :] - np.einsum("ij,njk,k->ni", con.gwv, draws, con.w0)
+    mean, std = t.mean(axis=0), t.std(axis=0, ddof=1)
+    z = np.abs(mean) / np.maximum(std, 1e-300)
+    ok = bool(np.max(z) <= DC_Z)
+    info = {"applicable": True, "w0": con.w0.tolist(), "max_z": float(np.max(z)), "threshold": DC_Z,
+            "consistent": ok, "forced": bool(force)}
+    return (con if ok or force else None), info
+
+
 def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem | None = None, kernel: str = "tc",
                     n_lags: int | None = None, basis_orders=BASIS_ORDERS, max_order: int | None = None,
                     dc_constraint: str | None = "auto", hold: str = "foh", seed: int = 0,
-                    estimate: KernelEstimate | None = None) -> KernelEnsemble:  # fmt: skip
+                    estimate: KernelEstimate | None = None, reflect: bool = True) -> KernelEnsemble:  # fmt: skip
     """The kernel posterior of v − D₀w and its ensemble on a basis of the posterior mean's modes.
 
     A basis order of ``basis_orders`` (at most ``max_order``) is accepted when the ERA realization of the
-    posterior mean is stable in continuous time and, when ``subsystem`` is given, makes the pre-existing
+    posterior mean (its unstable eigenvalues reflected into the unit circle, ``reflect``) is stable in continuous
+    time and, when ``subsystem`` is given, makes the pre-existing
     network G ∘ Ḡ_mean proven stable (the truth is admissible, Definition 2.1, so a basis that cannot carry an
     admissible posterior mean is rejected); every accepted order is a basis of the ensemble.  Decided from
     the data and G alone.
@@ -301,9 +334,15 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         Basis orders tried, largest first.
     max_order : int, optional
         Cap of the basis order (the cap itself when no order of ``basis_orders`` is below it).
-    dc_constraint : {"auto", "momentum", None}
+    dc_constraint : {"auto", "auto-null", "momentum", "null", None}
         ``"auto"``: momentum conservation when the posterior of the FIR's DC gain is consistent with zero row
-        and column sums (:data:`DC_Z` standard deviations); ``"momentum"``: always; ``None``: never.  (Imposing
+        and column sums (:data:`DC_Z` standard deviations); ``"momentum"``: always; ``None``: never.
+        ``"null"`` (needs ``subsystem``): the pre-existing network's null mode, I − G_wv(0) Ḡ(0) singular, on every
+        draw and candidate (:func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint`,
+        w₀ from the posterior mean's DC gain; its test in ``dc_test["null_mode"]``); ``"auto-null"``: as ``"auto"``,
+        and where momentum is rejected the null mode when its test does not reject it at :data:`DC_Z`. Not the
+        default: on the identification table it gives most 68-bus records a prediction but chooses models worse
+        than no control in 8 of 77 rows (docs/guide/identification.md).  (Imposing
         momentum whenever it makes the posterior mean admissible was tried and rejected: on the 68-bus split at
         generator 9, whose w = (δ, E) does not conserve momentum, it gave confident, wrong predictions and a
         choice 1.135 times worse than no control.)
@@ -313,6 +352,9 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         Seed of the draws of the DC test.
     estimate : KernelEstimate, optional
         An estimate already made from these records (skips the estimation).
+    reflect : bool
+        Reflect the eigenvalues of a basis's discrete-time realization that lie on or outside the unit circle to
+        1/λ̄ before the basis is judged (default; ``False``: such a basis is rejected, the rule before).
 
     Returns
     -------
@@ -328,21 +370,29 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
     if kernel not in KERNELS:
         raise ParameterError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
     if dc_constraint not in DC_CONSTRAINTS:
-        raise ParameterError(f"dc_constraint must be 'auto', 'momentum' or None, got {dc_constraint!r}")
+        raise ParameterError(f"dc_constraint must be one of {DC_CONSTRAINTS}, got {dc_constraint!r}")
+    if dc_constraint == "null" and subsystem is None:
+        raise ParameterError("dc_constraint='null' needs the subsystem (its DC gain from v to w)")
     exps, dt = as_experiments(w, v, dt)
     q, m = exps[0][1].shape[1], exps[0][0].shape[1]
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
     est = estimate if estimate is not None else kernel_impulse_response(
         [a for a, _ in exps], [b for _, b in exps], dt, kernel=kernel, n_lags=n_lags, feedthrough=D0)
     test = _dc_test(est, 200, np.random.default_rng(seed))
-    if dc_constraint == "auto":
+    G = as_subsystem(subsystem) if subsystem is not None else None
+    if dc_constraint in ("auto", "auto-null"):
         dcc = "momentum" if test.get("consistent") else None
+        if dcc is None and dc_constraint == "auto-null" and G is not None:
+            dcc, test["null_mode"] = _null_mode_test(est, G, 200, np.random.default_rng(seed))
+    elif dc_constraint == "null":
+        dcc, test["null_mode"] = _null_mode_test(est, G, 200, np.random.default_rng(seed), force=True)
+        if dcc is None:
+            raise ParameterError(f"dc_constraint='null': {test['null_mode']['reason']}; use 'auto' or None")
     else:
         dcc = dc_constraint
     if dcc == "momentum" and q != m:
         raise ParameterError("dc_constraint='momentum' needs as many v as w signals; use None")
-    G = as_subsystem(subsystem) if subsystem is not None else None
-    bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test)
+    bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test, reflect)
     if not bases:
         raise IdentificationError(
             "no basis order gives a stable" + (" and admissible" if G is not None else "") + " posterior mean ("
@@ -352,7 +402,8 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
                           tried=tried)
 
 
-def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: np.ndarray, test: dict):
+def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: np.ndarray, test: dict,
+           reflect: bool = True):
     """The accepted bases (stable, and admissible with G) of ``basis_orders`` and the record of every try."""
     q, m = est.shape
     dt = est.dt
@@ -362,6 +413,8 @@ def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: 
     for r in sorted({int(x) for x in basis_orders if int(x) <= cap} or {cap}, reverse=True):
         rows = min(default_horizon(L, r, min(q, m)), (L - 1) // 2)
         Ad, Bd, _ = era_markov(est.markov, r, rows)
+        if reflect:
+            Ad = _reflected(Ad)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:

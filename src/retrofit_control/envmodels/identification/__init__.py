@@ -27,7 +27,8 @@ Modules
     Discrete ↔ continuous time under a zero- or first-order hold (:func:`discrete_to_continuous`,
     :func:`continuous_to_discrete`).
 :mod:`.steady_state`
-    DC gain, momentum residual and the DC constraint (:func:`impose_dc_constraint`).
+    DC gain, momentum residual and the DC constraint (:func:`impose_dc_constraint`; a grid's common angle as
+    :func:`null_mode_constraint`).
 :mod:`.validation`
     Simulation, NRMSE fit, :func:`validate_model`, :func:`is_stable_model`.
 :mod:`.identify`
@@ -62,7 +63,13 @@ from retrofit_control.envmodels.identification.identify import (
 )
 from retrofit_control.envmodels.identification.kernel import KERNELS, KernelEstimate, kernel_impulse_response
 from retrofit_control.envmodels.identification.order import GAP_RATIO, select_order
-from retrofit_control.envmodels.identification.steady_state import dc_gain, impose_dc_constraint, momentum_residual
+from retrofit_control.envmodels.identification.steady_state import (
+    NullModeConstraint,
+    dc_gain,
+    impose_dc_constraint,
+    momentum_residual,
+    null_mode_constraint,
+)
 from retrofit_control.envmodels.identification.validation import (
     fit_nrmse,
     is_stable_model,
@@ -91,6 +98,8 @@ __all__ = [
     "generate_data",
     "identify_environment",
     "impose_dc_constraint",
+    "null_mode_constraint",
+    "NullModeConstraint",
     "is_stable_model",
     "kernel_impulse_response",
     "momentum_residual",

@@ -37,7 +37,7 @@ from retrofit_control.envmodels.identification.kernel import (
 )
 from retrofit_control.envmodels.identification.moesp import moesp_realization
 from retrofit_control.envmodels.identification.order import GAP_RATIO
-from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
+from retrofit_control.envmodels.identification.steady_state import NullModeConstraint, impose_dc_constraint
 from retrofit_control.envmodels.identification.validation import is_stable_model, mean_fit
 from retrofit_control.errors import (
     DataError,
@@ -234,8 +234,9 @@ def identify_environment(
         The intersample behaviour of w assumed by the continuous-time conversion.
     preprocess : {"none", "difference", "detrend"}
         Applied to w and v alike before the identification.
-    dc_constraint : "momentum", array or None
-        Adjust D so that the DC gain conserves momentum, or equals the given matrix.
+    dc_constraint : "momentum", NullModeConstraint, array or None
+        Adjust D so that the DC gain conserves momentum, keeps the pre-existing network's null mode, or equals the
+        given matrix.
     arx_order : int, optional
         ARX order for the Markov parameters (ERA; default 30, lowered for short records so that there are
         at least three equations per parameter).
@@ -378,7 +379,9 @@ def identify_environment(
         warnings.warn(msg, UnstableModelWarning, stacklevel=2)
         msgs.append(msg)
     fit = mean_fit(env, exps_raw, dt, hold)
-    dc_label = None if dc_constraint is None else (dc_constraint if isinstance(dc_constraint, str) else "matrix")
+    dc_label = None if dc_constraint is None else (
+        dc_constraint if isinstance(dc_constraint, str)
+        else str(dc_constraint) if isinstance(dc_constraint, NullModeConstraint) else "matrix")
     return IdentifiedModel(
         model=env,
         method=method,

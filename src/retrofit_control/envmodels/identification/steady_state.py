@@ -5,9 +5,18 @@ common angle offset produces no force.  A model whose DC gain violates this "gro
 ``dc_constraint="momentum"`` replaces Ḡ_apx(0) by P Ḡ_apx(0) P (P = I − 11ᵀ/n, the closest matrix in
 the Frobenius norm with zero row and column sums) by changing D only; a matrix given as
 ``dc_constraint`` is matched exactly instead (e.g. a measured DC gain).
+
+A power grid split at a generator does not conserve momentum in w = (δ, E), but its pre-existing network keeps
+the common angle as a null mode all the same: a common shift of every angle is an equilibrium. In terms of the
+DC gains, I − G_wv(0) Ḡ(0) is singular, with G_wv(0) = Γ(−A)⁻¹L the subsystem's DC gain from v to w and the
+null vector w₀ the shift's trace in w. A :class:`NullModeConstraint` as ``dc_constraint`` makes the model keep
+that mode: D changes by the least Frobenius-norm amount for which G_wv(0) Ḡ_apx(0) w₀ = w₀
+(:func:`null_mode_constraint` finds w₀ from G and a DC gain estimated from data).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,17 +61,106 @@ def momentum_residual(env: Environment) -> float:
     return float(res / max(np.abs(G0).max(), 1e-300))
 
 
+@dataclass(frozen=True, eq=False)
+class NullModeConstraint:
+    """The pre-existing network's null mode as a constraint on the model's DC gain (module docstring).
+
+    Attributes
+    ----------
+    gwv : numpy.ndarray
+        G_wv(0) = Γ(−A)⁻¹L, the subsystem's DC gain from v to w (dim w × dim v).
+    w0 : numpy.ndarray
+        The null vector's trace in w (unit 2-norm).
+    """
+
+    gwv: np.ndarray
+    w0: np.ndarray
+
+    def __str__(self) -> str:
+        return "null mode"
+
+
+def subsystem_dc_gain(subsystem) -> np.ndarray | None:
+    """G_wv(0) = Γ(−A)⁻¹L, the subsystem's DC gain from v to w with u = d = 0; ``None`` when A is singular.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G (eq. (G): ẋ = A x + L v + …, w = Γ x).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        dim w × dim v.
+    """
+    A = np.asarray(subsystem.A, dtype=float)
+    try:
+        X = np.linalg.solve(-A, np.asarray(subsystem.L, dtype=float))
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(X)) or np.linalg.cond(A) > 1e12:
+        return None
+    return np.asarray(subsystem.Gamma, dtype=float) @ X
+
+
+def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstraint | None:
+    """The null-mode constraint of a subsystem, its direction w₀ chosen from G and an estimated DC gain.
+
+    A null mode the performance output z does not see (what :func:`~retrofit_control.linalg.null_modes.find_null_modes`
+    sets aside) has its G part x₀ = (−A)⁻¹L v₀ with S x₀ = 0 and w₀ = Γ x₀: w₀ lies in the null space N of
+    S(−A)⁻¹L G_wv(0)⁺ restricted to the range of G_wv(0). Within N, w₀ is the direction the estimate ``dc_estimate``
+    of Ḡ(0) comes closest to keeping, the smallest right singular vector of (I − G_wv(0) Ḡ(0)) on N.
+    ``None`` when A is singular, G_wv(0) does not have full rank dim w, or N is empty (z sees every equilibrium).
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+    dc_estimate : numpy.ndarray
+        An estimate of Ḡ(0) (dim v × dim w), e.g. the posterior mean of an impulse response's sum.
+
+    Returns
+    -------
+    NullModeConstraint or None
+        w₀ signed so that its largest entry is positive.
+    """
+    gwv = subsystem_dc_gain(subsystem)
+    if gwv is None:
+        return None
+    nw, nv = gwv.shape
+    if np.linalg.matrix_rank(gwv) < nw:
+        return None
+    X = np.linalg.solve(-np.asarray(subsystem.A, dtype=float), np.asarray(subsystem.L, dtype=float))
+    Z = np.asarray(subsystem.S, dtype=float) @ X @ np.linalg.pinv(gwv)  # z of the equilibrium whose trace is w
+    if Z.size:
+        _, sz, vz = np.linalg.svd(Z)
+        rank = int(np.sum(sz > 1e-9 * max(1.0, float(np.abs(Z).max()))))
+        N = vz[rank:].T
+    else:
+        N = np.eye(nw)
+    if N.shape[1] == 0:
+        return None
+    M = np.eye(nw) - gwv @ np.asarray(dc_estimate, dtype=float)
+    _, _, vm = np.linalg.svd(M @ N)
+    w0 = N @ vm[-1]
+    w0 = w0 / np.linalg.norm(w0)
+    k = int(np.argmax(np.abs(w0)))
+    return NullModeConstraint(gwv=gwv, w0=w0 * np.sign(w0[k]))
+
+
 def impose_dc_constraint(env: Environment, constraint: str | np.ndarray) -> Environment:
     """Change only D so that the DC gain satisfies ``constraint``.
 
     ``"momentum"``: Ḡ_apx(0) ← P Ḡ_apx(0) P with P = I − 11ᵀ/n (zero row and column sums, the
-    Frobenius-closest such matrix); a matrix: Ḡ_apx(0) ← that matrix (e.g. a measured DC gain).
+    Frobenius-closest such matrix); a :class:`NullModeConstraint`: Ḡ_apx(0) ← Ḡ_apx(0) + G_wv(0)⁺ r w₀ᵀ with
+    r = w₀ − G_wv(0) Ḡ_apx(0) w₀ (the least change with G_wv(0) Ḡ_apx(0) w₀ = w₀ when G_wv(0) has full row rank);
+    a matrix: Ḡ_apx(0) ← that matrix (e.g. a measured DC gain).
 
     Parameters
     ----------
     env : Environment
         The model; A, B, C are kept.
-    constraint : "momentum" or array
+    constraint : "momentum", NullModeConstraint or array
         The constraint on the DC gain.
 
     Returns
@@ -71,6 +169,11 @@ def impose_dc_constraint(env: Environment, constraint: str | np.ndarray) -> Envi
         Named ``env.name + " (DC constrained)"``.
     """
     G0 = dc_gain(env)
+    if isinstance(constraint, NullModeConstraint):
+        g, w0 = constraint.gwv, constraint.w0
+        r = w0 - g @ (G0 @ w0)
+        target = G0 + np.outer(np.linalg.pinv(g) @ r, w0)
+        return Environment(env.A, env.B, env.C, env.D + (target - G0), name=env.name + " (DC constrained)")
     if isinstance(constraint, str):
         if constraint != "momentum":
             raise RetrofitError(f"unknown dc_constraint {constraint!r}; use 'momentum', a matrix, or None")

@@ -1,0 +1,55 @@
+"""The identification table with the pre-existing network's null mode as the grid's DC constraint:
+``python benchmarks/identification_table_null_mode.py [--jobs 2] [--quick] [--dc-constraint auto-null] --json FILE``.
+
+:func:`retrofit_control.workflows.identification_table.run_identification_table` with the prediction-based choice
+run under ``dc_constraint="auto-null"`` (momentum where the posterior of the DC gain supports it, as ``"auto"``;
+where it rejects momentum, the null mode I − G_wv(0) Ḡ(0) singular, when its own test does not reject it;
+``workflows.posterior_ensemble``). Prints the table's Markdown (the same as ``retrofit bench --cases
+identification_table``, whose choice runs under ``"auto"``), writes the table to ``--json``. The comparison of
+the two is in docs/guide/identification.md. About 15 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+
+def _plain(x):
+    """The table's JSON-safe part (no private objects)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items() if not str(k).startswith("_")}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, float) and x != x:
+        return None
+    return x if isinstance(x, (str, int, float, bool)) or x is None else str(x)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="the table's quick variant (4 rows)")
+    ap.add_argument("--dc-constraint", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto-null")
+    ap.add_argument("--json", required=True)
+    a = ap.parse_args(argv)
+    out = Path(a.json)
+    if out.exists() and not out.is_file():
+        ap.error(f"--json {out} exists and is not a regular file")
+    from retrofit_control.reporting.identification_table_report import identification_table_markdown
+    from retrofit_control.workflows.identification_table import run_identification_table
+
+    dcc = None if a.dc_constraint == "none" else a.dc_constraint
+    table = run_identification_table(a.quick, choice={"dc_constraint": dcc}, jobs=a.jobs)
+    print(identification_table_markdown(table))
+    out.write_text(json.dumps(_plain(table), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
