@@ -172,9 +172,10 @@ def identification_choice(
         Size of the posterior ensemble (before the admissibility filter).
     draw_order : int
         Largest basis order of the ensemble (:func:`~.kernel_ensemble`).
-    dc_constraint : {"auto", "momentum", None}
+    dc_constraint : {"auto", "auto-null", "momentum", "null", None}
         Momentum conservation of the DC gain on every draw and candidate: ``"auto"`` when the posterior of
-        the DC gain supports it (:func:`~.kernel_ensemble`).
+        the DC gain supports it; ``"null"``, ``"auto-null"``: the pre-existing network's null mode instead, or
+        where momentum is rejected (:func:`~.kernel_ensemble`).
     level, tolerance : float
         Of :func:`~retrofit_control.analysis.prediction.choose_model`.
     seed : int
@@ -332,7 +333,7 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
         Seed of the data (and of the posterior draws).
     alpha : float or sequence of float
         Control weight α.
-    dc_constraint : {"auto", "momentum", None}
+    dc_constraint : {"auto", "auto-null", "momentum", "null", None}
         See :func:`identification_choice`.
     **kw
         Further keywords of :func:`identification_choice`.
@@ -454,7 +455,7 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
         (record length s, SNR dB) per grid case.
     paper_alpha, grid_alpha : float
         Control weights (the grid's as in ``retrofit grid export``).
-    dc_constraint_paper, dc_constraint_grid : {"auto", "momentum", None}
+    dc_constraint_paper, dc_constraint_grid : {"auto", "auto-null", "momentum", "null", None}
         The DC constraint on the paper network's and the grid's draws and candidates (:func:`~.kernel_ensemble`).
     progress : callable, optional
         Called with each finished case (e.g. to save partial results).

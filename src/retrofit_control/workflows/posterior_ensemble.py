@@ -134,10 +134,11 @@ class KernelEnsemble:
         The accepted bases, largest order first.
     feedthrough : numpy.ndarray
         D₀.
-    dc_constraint : str or None
-        ``"momentum"`` when imposed on every draw (and candidate).
+    dc_constraint : str, NullModeConstraint or None
+        ``"momentum"``, or the null-mode constraint, when imposed on every draw (and candidate).
     dc_test : dict
-        The momentum test on the posterior of the DC gain (z-scores of the row and column sums).
+        The momentum test on the posterior of the DC gain (z-scores of the row and column sums), with the
+        null-mode test under ``"null"`` and ``"auto-null"`` (key ``"null_mode"``).
     tried : list of dict
         The basis orders tried and why each was accepted or rejected.
     """
@@ -258,7 +259,10 @@ def _reflected(Ad: np.ndarray) -> np.ndarray:
     if not np.any(bad):
         return Ad
     lam = np.where(bad, 1.0 / np.conj(lam), lam)
-    out = (V * lam[None, :]) @ np.linalg.inv(V)
+    try:
+        out = (V * lam[None, :]) @ np.linalg.inv(V)
+    except np.linalg.LinAlgError:  # a defective Ad: left as it is (judged, and rejected if unstable, as before)
+        return Ad
     return np.ascontiguousarray(out.real)
 
 
