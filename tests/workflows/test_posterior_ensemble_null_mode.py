@@ -43,6 +43,13 @@ def test_reflection_mirrors_exactly_the_poles_outside_the_unit_circle(seed, n, s
         assert np.array_equal(out, Ad)  # nothing to reflect: the matrix itself
 
 
+def test_a_defective_matrix_is_left_as_it_is():
+    """A Jordan block outside the circle has no eigenvector basis to rebuild from: it is returned unchanged (and the
+    basis is then judged, and rejected if unstable, as before)."""
+    J = np.array([[1.2, 1.0], [0.0, 1.2]])
+    assert np.array_equal(_reflected(J), J)
+
+
 @pytest.fixture(scope="module")
 def gen9():
     from retrofit_control.envmodels.identification import generate_data
@@ -74,7 +81,13 @@ def test_the_null_mode_constraint_gives_the_grid_a_basis(gen9):
     g = subsystem_dc_gain(G)
     for env in (ens.mean, ens.environment(ens.estimate.sample_markov(1, np.random.default_rng(3))[0], "draw")):
         assert np.allclose(g @ dc_gain(env) @ con.w0, con.w0, atol=1e-9)
-    assert any(t["accepted"] for t in ens.tried)
+    # the constraint is what makes the mean admissible: the same mean with D = D₀ grounds the common angle
+    from retrofit_control.analysis.evaluation import evaluate_loop
+    from retrofit_control.model.systems import Environment
+
+    mean = ens.mean
+    assert evaluate_loop(G, mean, None).status == "stable"
+    assert evaluate_loop(G, Environment(mean.A, mean.B, mean.C, E.D), None).status == "unstable"
 
 
 def test_null_needs_the_subsystem(gen9):
@@ -83,3 +96,7 @@ def test_null_needs_the_subsystem(gen9):
         kernel_ensemble(ex.w, ex.v, ex.dt, feedthrough=split.environment.D, dc_constraint="null")
     with pytest.raises(ParameterError, match="dc_constraint must be one of"):
         kernel_ensemble(ex.w, ex.v, ex.dt, dc_constraint="grid")
+    with pytest.raises(ParameterError, match="needs the subsystem"):
+        kernel_ensemble(ex.w, ex.v, ex.dt, dc_constraint="auto-null")
+    with pytest.raises(ParameterError, match="reflect must be"):
+        kernel_ensemble(ex.w, ex.v, ex.dt, reflect="no")

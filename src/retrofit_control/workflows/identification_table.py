@@ -343,7 +343,8 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
            "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
-    chosen = _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if choice is not False else None
+    run = isinstance(choice, dict) or bool(choice)
+    chosen = _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if run else None
     if chosen is not None:
         row["chosen"] = chosen
     row["seconds"] = time.perf_counter() - t0

@@ -35,7 +35,11 @@ from retrofit_control.envmodels.identification.kernel import (
     default_horizon,
     kernel_impulse_response,
 )
-from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint, null_mode_constraint
+from retrofit_control.envmodels.identification.steady_state import (
+    impose_dc_constraint,
+    null_mode_constraint,
+    null_mode_unavailable,
+)
 from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.convert import as_subsystem
@@ -250,20 +254,26 @@ class KernelEnsemble:
 
 
 def _reflected(Ad: np.ndarray) -> np.ndarray:
-    """``Ad`` with every eigenvalue on or outside the unit circle moved to its mirror image 1/λ̄: a stable basis
+    """``Ad`` with every eigenvalue outside the unit circle moved to its mirror image 1/λ̄ (one on the circle stays, and
+    the basis is rejected as before): a stable basis
     with the same resonance frequencies (the stable reflection; its magnitude response differs from the unstable
     one's by an all-pass factor only). The basis's C is fitted afterwards (:meth:`KernelEnsemble.environment`), so
     the projected response is the least-squares fit of each draw on the reflected modes."""
     lam, V = np.linalg.eig(Ad)
-    bad = np.abs(lam) >= 1.0
+    bad = np.abs(lam) > 1.0
     if not np.any(bad):
         return Ad
-    lam = np.where(bad, 1.0 / np.conj(lam), lam)
-    try:
-        out = (V * lam[None, :]) @ np.linalg.inv(V)
-    except np.linalg.LinAlgError:  # a defective Ad: left as it is (judged, and rejected if unstable, as before)
+    if not np.linalg.cond(V) <= REFLECT_MAX_CONDITION:  # (nearly) defective: left as it is, judged as before
         return Ad
+    lam = lam.copy()
+    lam[bad] = 1.0 / np.conj(lam[bad])
+    out = (V * lam[None, :]) @ np.linalg.inv(V)
     return np.ascontiguousarray(out.real)
+
+
+#: Largest condition number of the eigenvector matrix for which :func:`_reflected` rebuilds the matrix from its
+#: eigendecomposition (beyond it the rebuilt matrix would carry rounding of that size: the basis is left as it is).
+REFLECT_MAX_CONDITION = 1e8
 
 
 def _markov_basis(Ad: np.ndarray, Bd: np.ndarray, L: int) -> np.ndarray:
@@ -296,7 +306,8 @@ def _null_mode_test(est: KernelEstimate, G, n: int, rng, force: bool = False):
     mean_dc = est.markov.sum(axis=0)
     con = null_mode_constraint(G, mean_dc)
     if con is None:
-        return None, {"applicable": False, "reason": "G's DC gain from v to w is singular or rank deficient"}
+        why = null_mode_unavailable(G) or "z sees every equilibrium of G (no null mode it could keep)"
+        return None, {"applicable": False, "reason": why}
     draws = est.sample_markov(max(int(n), 50), rng).sum(axis=1)  # (n, q, m)
     t = con.w0[None, :] - np.einsum("ij,njk,k->ni", con.gwv, draws, con.w0)
     mean, std = t.mean(axis=0), t.std(axis=0, ddof=1)
@@ -375,8 +386,12 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         raise ParameterError(f"kernel must be one of {', '.join(KERNELS)}, got {kernel!r}")
     if dc_constraint not in DC_CONSTRAINTS:
         raise ParameterError(f"dc_constraint must be one of {DC_CONSTRAINTS}, got {dc_constraint!r}")
-    if dc_constraint == "null" and subsystem is None:
-        raise ParameterError("dc_constraint='null' needs the subsystem (its DC gain from v to w)")
+    if dc_constraint in ("null", "auto-null") and subsystem is None:
+        raise ParameterError(f"dc_constraint={dc_constraint!r} needs the subsystem (its DC gain from v to w)")
+    if dc_constraint == "null" and (why := null_mode_unavailable(as_subsystem(subsystem))) is not None:
+        raise ParameterError(f"dc_constraint='null': {why}; use 'auto' or None")
+    if not isinstance(reflect, bool):
+        raise ParameterError(f"reflect must be True or False, got {reflect!r}")
     exps, dt = as_experiments(w, v, dt)
     q, m = exps[0][1].shape[1], exps[0][0].shape[1]
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)

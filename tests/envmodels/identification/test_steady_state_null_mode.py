@@ -91,3 +91,38 @@ def test_no_constraint_without_a_usable_dc_gain():
     assert null_mode_constraint(singular, np.eye(2)) is None
     deficient = SimpleNamespace(A=-np.eye(2), L=np.array([[1.0], [1.0]]), Gamma=np.eye(2), S=np.zeros((1, 2)))
     assert null_mode_constraint(deficient, np.ones((1, 2))) is None
+
+
+def test_scale_of_w0_and_refusals():
+    """w₀ of any nonzero scale gives the same constrained model; a rank-deficient G_wv(0) or shapes that do not fit
+    are refused; a subsystem with more v than w signals gets no constraint (z-blindness of v₀ is not provided)."""
+    from types import SimpleNamespace
+
+    from retrofit_control.errors import RetrofitError
+
+    rng = np.random.default_rng(5)
+    A = -np.diag([1.0, 2.0, 3.0]) + 0.1 * rng.standard_normal((3, 3))
+    env = Environment(A, rng.standard_normal((3, 2)), rng.standard_normal((2, 3)), rng.standard_normal((2, 2)))
+    g, w0 = rng.standard_normal((2, 2)), np.array([0.6, 0.8])
+    one = impose_dc_constraint(env, NullModeConstraint(gwv=g, w0=w0))
+    three = impose_dc_constraint(env, NullModeConstraint(gwv=g, w0=3.0 * w0))
+    assert np.allclose(one.D, three.D, atol=1e-12)
+    assert np.allclose(g @ dc_gain(one) @ w0, w0, atol=1e-10)
+    with pytest.raises(RetrofitError, match="rank-deficient"):
+        impose_dc_constraint(env, NullModeConstraint(gwv=np.ones((2, 2)), w0=w0))
+    with pytest.raises(RetrofitError, match="does not fit"):
+        impose_dc_constraint(env, NullModeConstraint(gwv=np.eye(3), w0=np.ones(3)))
+    wide = SimpleNamespace(A=-np.eye(3), L=np.eye(3), Gamma=np.eye(2, 3), S=np.zeros((1, 3)))
+    assert null_mode_constraint(wide, np.zeros((3, 2))) is None
+
+
+def test_the_direction_does_not_depend_on_the_units_of_z(split9):
+    """The z-blind directions are decided relative to the largest singular value: z in units 1e-12 times smaller
+    gives the same w₀."""
+    from dataclasses import replace
+
+    G, E = split9.subsystem, split9.environment
+    wrong = dc_gain(Environment(E.A, E.B, 1.2 * E.C, E.D))
+    a = null_mode_constraint(G, wrong)
+    b = null_mode_constraint(replace(G, S=1e-12 * G.S), wrong)
+    assert a is not None and b is not None and np.allclose(a.w0, b.w0, atol=1e-12)

@@ -68,9 +68,9 @@ class NullModeConstraint:
     Attributes
     ----------
     gwv : numpy.ndarray
-        G_wv(0) = Γ(−A)⁻¹L, the subsystem's DC gain from v to w (dim w × dim v).
+        G_wv(0) = Γ(−A)⁻¹L, the subsystem's DC gain from v to w (dim w × dim v, full row rank).
     w0 : numpy.ndarray
-        The null vector's trace in w (unit 2-norm).
+        The null vector's trace in w (any nonzero scale; :func:`null_mode_constraint` makes it a unit vector).
     """
 
     gwv: np.ndarray
@@ -106,11 +106,13 @@ def subsystem_dc_gain(subsystem) -> np.ndarray | None:
 def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstraint | None:
     """The null-mode constraint of a subsystem, its direction w₀ chosen from G and an estimated DC gain.
 
-    A null mode the performance output z does not see (what :func:`~retrofit_control.linalg.null_modes.find_null_modes`
-    sets aside) has its G part x₀ = (−A)⁻¹L v₀ with S x₀ = 0 and w₀ = Γ x₀: w₀ lies in the null space N of
-    S(−A)⁻¹L G_wv(0)⁺ restricted to the range of G_wv(0). Within N, w₀ is the direction the estimate ``dc_estimate``
-    of Ḡ(0) comes closest to keeping, the smallest right singular vector of (I − G_wv(0) Ḡ(0)) on N.
-    ``None`` when A is singular, G_wv(0) does not have full rank dim w, or N is empty (z sees every equilibrium).
+    For a subsystem with as many v as w signals and an invertible G_wv(0): a null mode the performance output z does
+    not see (what :func:`~retrofit_control.linalg.null_modes.find_null_modes` sets aside) has its G part
+    x₀ = (−A)⁻¹L v₀ with v₀ = G_wv(0)⁻¹w₀ and S x₀ = 0, so w₀ lies in the null space N of S(−A)⁻¹L G_wv(0)⁻¹ (rank
+    decided relative to its largest singular value). Within N, w₀ is the direction the estimate ``dc_estimate`` of
+    Ḡ(0) comes closest to keeping: the smallest right singular vector of (I − G_wv(0) Ḡ(0)) on N. ``None`` when A is
+    singular, dim v ≠ dim w (with more v than w the constraint would also have to keep v₀ where z is blind: not
+    provided), G_wv(0) is singular, or N is empty (z sees every equilibrium).
 
     Parameters
     ----------
@@ -122,22 +124,20 @@ def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstrai
     Returns
     -------
     NullModeConstraint or None
-        w₀ signed so that its largest entry is positive.
+        w₀ of unit norm, signed so that its largest entry is positive.
     """
+    why = null_mode_unavailable(subsystem)
+    if why is not None:
+        return None
     gwv = subsystem_dc_gain(subsystem)
-    if gwv is None:
-        return None
-    nw, nv = gwv.shape
-    if np.linalg.matrix_rank(gwv) < nw:
-        return None
+    nw = gwv.shape[0]
     X = np.linalg.solve(-np.asarray(subsystem.A, dtype=float), np.asarray(subsystem.L, dtype=float))
-    Z = np.asarray(subsystem.S, dtype=float) @ X @ np.linalg.pinv(gwv)  # z of the equilibrium whose trace is w
+    Z = np.asarray(subsystem.S, dtype=float) @ X @ np.linalg.inv(gwv)  # z of the equilibrium whose trace is w
+    N = np.eye(nw)
     if Z.size:
         _, sz, vz = np.linalg.svd(Z)
-        rank = int(np.sum(sz > 1e-9 * max(1.0, float(np.abs(Z).max()))))
+        rank = int(np.sum(sz > 1e-9 * sz[0])) if sz.size and sz[0] > 0 else 0
         N = vz[rank:].T
-    else:
-        N = np.eye(nw)
     if N.shape[1] == 0:
         return None
     M = np.eye(nw) - gwv @ np.asarray(dc_estimate, dtype=float)
@@ -146,6 +146,29 @@ def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstrai
     w0 = w0 / np.linalg.norm(w0)
     k = int(np.argmax(np.abs(w0)))
     return NullModeConstraint(gwv=gwv, w0=w0 * np.sign(w0[k]))
+
+
+def null_mode_unavailable(subsystem) -> str | None:
+    """Why a subsystem has no null-mode constraint (:func:`null_mode_constraint`) from its matrices alone, or
+    ``None``: A singular, dim v ≠ dim w, or G_wv(0) singular.
+
+    Parameters
+    ----------
+    subsystem : Subsystem
+        G.
+
+    Returns
+    -------
+    str or None
+    """
+    gwv = subsystem_dc_gain(subsystem)
+    if gwv is None:
+        return "the subsystem's A is singular (no DC gain from v to w)"
+    if gwv.shape[0] != gwv.shape[1]:
+        return f"dim v = {gwv.shape[1]} differs from dim w = {gwv.shape[0]}"
+    if np.linalg.matrix_rank(gwv) < gwv.shape[0]:
+        return "the subsystem's DC gain from v to w is singular"
+    return None
 
 
 def impose_dc_constraint(env: Environment, constraint: str | np.ndarray) -> Environment:
@@ -170,9 +193,14 @@ def impose_dc_constraint(env: Environment, constraint: str | np.ndarray) -> Envi
     """
     G0 = dc_gain(env)
     if isinstance(constraint, NullModeConstraint):
-        g, w0 = constraint.gwv, constraint.w0
+        g, w0 = np.asarray(constraint.gwv, dtype=float), np.asarray(constraint.w0, dtype=float).ravel()
+        if g.shape != (G0.shape[1], G0.shape[0]) or w0.shape != (G0.shape[1],) or not np.linalg.norm(w0) > 0:
+            raise RetrofitError(f"null-mode constraint of shapes gwv {g.shape}, w0 {w0.shape} does not fit a model "
+                                f"with DC gain {G0.shape}; make it with null_mode_constraint(G, Ḡ(0))")
+        if np.linalg.matrix_rank(g) < g.shape[0]:
+            raise RetrofitError("null-mode constraint with a rank-deficient G_wv(0): it cannot be met by a change of D")
         r = w0 - g @ (G0 @ w0)
-        target = G0 + np.outer(np.linalg.pinv(g) @ r, w0)
+        target = G0 + np.outer(np.linalg.pinv(g) @ r, w0) / float(w0 @ w0)
         return Environment(env.A, env.B, env.C, env.D + (target - G0), name=env.name + " (DC constrained)")
     if isinstance(constraint, str):
         if constraint != "momentum":
