@@ -2,7 +2,7 @@
 _power_bracket), against numpy's SVD: an upper bound, within 2⁻⁴⁵ relative, whatever the singular values' spread."""
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from retrofit_control.linalg import modal_norm
@@ -25,12 +25,15 @@ def _stack(rng, n: int, p: int, m: int, spread: float) -> np.ndarray:
 @given(st.integers(0, 2**31), st.sampled_from([0.0, 0.05, 0.4, 0.8, 0.99, 1.0]), st.integers(2, 12),
        st.integers(2, 21))
 @settings(max_examples=30, deadline=None)
+@example(seed=0, spread=0.99, m=4, p=9)  # no bracket (close σ's): eigvalsh's σ 4.5 ε below the SVD's
 def test_sigma_max_of_a_large_stack_is_an_upper_bound_within_the_bracket(seed, spread, m, p):
     rng = np.random.default_rng(seed)
     G = _stack(rng, POWER_MIN + 3, p, m, spread)
     exact = np.linalg.svd(G, compute_uv=False)[:, 0]
     got = modal_norm._sigma_max(G)
-    assert np.all(got >= exact * (1 - 4 * np.finfo(float).eps))  # from above (the SVD's own rounding aside)
+    # from above, the rounding of the SVD and (where no bracket is found) of eigvalsh on GᴴG aside: the two
+    # differ by up to a few ε (4.5 ε at the example above)
+    assert np.all(got >= exact * (1 - 16 * np.finfo(float).eps))
     assert np.all(got <= exact * (1 + POWER_RTOL))
     # a small stack: eigvalsh as before, the same values to rounding
     assert np.allclose(modal_norm._sigma_max(G[:3]), exact[:3], rtol=1e-13, atol=0)
