@@ -20,17 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 
-def _plain(x):
-    """The table's JSON-safe part (no private objects)."""
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items() if not str(k).startswith("_")}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, float) and x != x:
-        return None
-    return x if isinstance(x, (str, int, float, bool)) or x is None else str(x)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
@@ -41,13 +30,14 @@ def main(argv=None) -> int:
     out = Path(a.json)
     if out.exists() and not out.is_file():
         ap.error(f"--json {out} exists and is not a regular file")
+    from retrofit_control.linalg.checks import jsonable
     from retrofit_control.reporting.identification_table_report import identification_table_markdown
     from retrofit_control.workflows.identification_table import run_identification_table
 
     dcc = None if a.dc_constraint == "none" else a.dc_constraint
     table = run_identification_table(a.quick, choice={"dc_constraint": dcc}, jobs=a.jobs)
     print(identification_table_markdown(table))
-    out.write_text(json.dumps(_plain(table), indent=1))
+    out.write_text(json.dumps(jsonable(table, dataclasses=False), indent=1))
     return 0
 
 

@@ -556,7 +556,8 @@ def run_identification_table(
         raise ParameterError(f"unknown identification method(s) {unknown}; use those of METHODS: {', '.join(METHODS)}")
     specs = list(systems) if systems is not None else table_systems(quick)
     t0 = time.perf_counter()
-    tasks = [(s, tuple(methods), dict(choice) if isinstance(choice, dict) else bool(choice)) for s in specs]
+    choice = dict(choice) if isinstance(choice, dict) else bool(choice)
+    tasks = [(s, tuple(methods), choice) for s in specs]
     parts = run_tasks(_system_rows, tasks, jobs=jobs, scheduler=scheduler, progress=progress)
     seconds = time.perf_counter() - t0
     rows = [r for part in parts for r in part]
@@ -569,7 +570,7 @@ def run_identification_table(
         "settings": {"quick": bool(quick and systems is None), "order": TABLE_ORDER, "grid_alpha": GRID_ALPHA,
                      "alpha": ALPHA, "grid_dt": GRID_DT, "paper_dt": PAPER_DT, "operators_dt": OPERATORS_DT,
                      "ambient": OPERATORS_AMBIENT, "others_model": OTHERS_MODEL, "feedthrough_known": True,
-                     "jobs": jobs, "systems": len(specs), "choice": choice if isinstance(choice, dict) else bool(choice)},
+                     "jobs": jobs, "systems": len(specs), "choice": choice},
         "seconds": seconds,
     }
 

@@ -265,7 +265,6 @@ def _reflected(Ad: np.ndarray) -> np.ndarray:
         return Ad
     if not np.linalg.cond(V) <= REFLECT_MAX_CONDITION:  # (nearly) defective: left as it is, judged as before
         return Ad
-    lam = lam.copy()
     lam[bad] = 1.0 / np.conj(lam[bad])
     out = (V * lam[None, :]) @ np.linalg.inv(V)
     return np.ascontiguousarray(out.real)
@@ -285,13 +284,24 @@ def _markov_basis(Ad: np.ndarray, Bd: np.ndarray, L: int) -> np.ndarray:
     return np.hstack(cols)
 
 
-def _dc_test(est: KernelEstimate, n: int, rng) -> dict:
-    """Momentum test on the posterior of the FIR's DC gain D₀ + Σ_k h_k: z-scores of its row and column sums."""
+def _dc_draws(est: KernelEstimate, seed: int) -> np.ndarray | None:
+    """Posterior draws of the FIR's DC gain D₀ + Σ_k h_k, shape (:data:`DC_DRAWS`, q, m), for the momentum and
+    null-mode tests (both read the same draws); ``None`` when dim v ≠ dim w (neither test applies)."""
     q, m = est.shape
     if q != m:
+        return None
+    return est.sample_markov(DC_DRAWS, np.random.default_rng(seed)).sum(axis=1)  # lag 0 is D₀
+
+
+#: Posterior draws of the DC gain behind the momentum and null-mode tests.
+DC_DRAWS = 200
+
+
+def _dc_test(G0: np.ndarray | None) -> dict:
+    """Momentum test on the posterior draws ``G0`` of the FIR's DC gain (:func:`_dc_draws`): z-scores of their row
+    and column sums."""
+    if G0 is None:
         return {"applicable": False, "reason": "dim v ≠ dim w"}
-    draws = est.sample_markov(max(int(n), 50), rng)
-    G0 = draws.sum(axis=1)  # (n, q, m): lag 0 is D₀
     sums = np.concatenate([G0.sum(axis=1), G0.sum(axis=2)], axis=1)  # column sums, row sums
     mean, std = sums.mean(axis=0), sums.std(axis=0, ddof=1)
     z = np.abs(mean) / np.maximum(std, 1e-300)
@@ -299,17 +309,16 @@ def _dc_test(est: KernelEstimate, n: int, rng) -> dict:
             "relative_residual": float(np.max(np.abs(mean)) / max(float(np.max(np.abs(G0.mean(axis=0)))), 1e-300))}
 
 
-def _null_mode_test(est: KernelEstimate, G, n: int, rng, force: bool = False):
+def _null_mode_test(est: KernelEstimate, G, G0: np.ndarray | None, force: bool = False):
     """The null-mode constraint (:func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint`)
-    and its test on the posterior of the FIR's DC gain: z-scores of (I − G_wv(0) Ḡᵢ(0)) w₀ over draws; the
-    constraint when no z-score exceeds :data:`DC_Z` (or ``force``), else ``None``."""
-    mean_dc = est.markov.sum(axis=0)
-    con = null_mode_constraint(G, mean_dc)
+    and its test on the posterior draws ``G0`` of the FIR's DC gain (:func:`_dc_draws`): z-scores of
+    (I − G_wv(0) Ḡᵢ(0)) w₀ over the draws; the constraint when no z-score exceeds :data:`DC_Z` (or ``force``), else
+    ``None``."""
+    con = null_mode_constraint(G, est.markov.sum(axis=0)) if G0 is not None else None
     if con is None:
         why = null_mode_unavailable(G) or "z sees every equilibrium of G (no null mode it could keep)"
         return None, {"applicable": False, "reason": why}
-    draws = est.sample_markov(max(int(n), 50), rng).sum(axis=1)  # (n, q, m)
-    t = con.w0[None, :] - np.einsum("ij,njk,k->ni", con.gwv, draws, con.w0)
+    t = con.w0[None, :] - np.einsum("ij,njk,k->ni", con.gwv, G0, con.w0)
     mean, std = t.mean(axis=0), t.std(axis=0, ddof=1)
     z = np.abs(mean) / np.maximum(std, 1e-300)
     ok = bool(np.max(z) <= DC_Z)
@@ -364,12 +373,12 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
     hold : {"foh", "zoh"}
         Intersample behaviour for the continuous-time conversion.
     seed : int
-        Seed of the draws of the DC test.
+        Seed of the draws of the DC tests.
     estimate : KernelEstimate, optional
         An estimate already made from these records (skips the estimation).
     reflect : bool
-        Reflect the eigenvalues of a basis's discrete-time realization that lie on or outside the unit circle to
-        1/λ̄ before the basis is judged (default; ``False``: such a basis is rejected, the rule before).
+        Reflect the eigenvalues of a basis's discrete-time realization that lie outside the unit circle to 1/λ̄
+        before the basis is judged (default; ``False``: such a basis is rejected, the rule before).
 
     Returns
     -------
@@ -397,14 +406,15 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
     est = estimate if estimate is not None else kernel_impulse_response(
         [a for a, _ in exps], [b for _, b in exps], dt, kernel=kernel, n_lags=n_lags, feedthrough=D0)
-    test = _dc_test(est, 200, np.random.default_rng(seed))
+    dc_draws = _dc_draws(est, seed)
+    test = _dc_test(dc_draws)
     G = as_subsystem(subsystem) if subsystem is not None else None
     if dc_constraint in ("auto", "auto-null"):
         dcc = "momentum" if test.get("consistent") else None
         if dcc is None and dc_constraint == "auto-null" and G is not None:
-            dcc, test["null_mode"] = _null_mode_test(est, G, 200, np.random.default_rng(seed))
+            dcc, test["null_mode"] = _null_mode_test(est, G, dc_draws)
     elif dc_constraint == "null":
-        dcc, test["null_mode"] = _null_mode_test(est, G, 200, np.random.default_rng(seed), force=True)
+        dcc, test["null_mode"] = _null_mode_test(est, G, dc_draws, force=True)
         if dcc is None:
             raise ParameterError(f"dc_constraint='null': {test['null_mode']['reason']}; use 'auto' or None")
     else:

@@ -380,8 +380,7 @@ def identify_environment(
         msgs.append(msg)
     fit = mean_fit(env, exps_raw, dt, hold)
     dc_label = None if dc_constraint is None else (
-        dc_constraint if isinstance(dc_constraint, str)
-        else str(dc_constraint) if isinstance(dc_constraint, NullModeConstraint) else "matrix")
+        str(dc_constraint) if isinstance(dc_constraint, (str, NullModeConstraint)) else "matrix")
     return IdentifiedModel(
         model=env,
         method=method,

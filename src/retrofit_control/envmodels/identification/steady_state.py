@@ -80,6 +80,18 @@ class NullModeConstraint:
         return "null mode"
 
 
+def _equilibrium_map(subsystem) -> np.ndarray | None:
+    """X = (−A)⁻¹L, the subsystem's equilibrium state per constant v (u = d = 0); ``None`` when A is singular."""
+    A = np.asarray(subsystem.A, dtype=float)
+    try:
+        X = np.linalg.solve(-A, np.asarray(subsystem.L, dtype=float))
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(X)) or np.linalg.cond(A) > 1e12:
+        return None
+    return X
+
+
 def subsystem_dc_gain(subsystem) -> np.ndarray | None:
     """G_wv(0) = Γ(−A)⁻¹L, the subsystem's DC gain from v to w with u = d = 0; ``None`` when A is singular.
 
@@ -93,14 +105,18 @@ def subsystem_dc_gain(subsystem) -> np.ndarray | None:
     numpy.ndarray or None
         dim w × dim v.
     """
-    A = np.asarray(subsystem.A, dtype=float)
-    try:
-        X = np.linalg.solve(-A, np.asarray(subsystem.L, dtype=float))
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(X)) or np.linalg.cond(A) > 1e12:
-        return None
-    return np.asarray(subsystem.Gamma, dtype=float) @ X
+    X = _equilibrium_map(subsystem)
+    return None if X is None else np.asarray(subsystem.Gamma, dtype=float) @ X
+
+
+def _why_unavailable(gwv: np.ndarray | None) -> str | None:
+    if gwv is None:
+        return "the subsystem's A is singular (no DC gain from v to w)"
+    if gwv.shape[0] != gwv.shape[1]:
+        return f"dim v = {gwv.shape[1]} differs from dim w = {gwv.shape[0]}"
+    if np.linalg.matrix_rank(gwv) < gwv.shape[0]:
+        return "the subsystem's DC gain from v to w is singular"
+    return None
 
 
 def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstraint | None:
@@ -126,12 +142,11 @@ def null_mode_constraint(subsystem, dc_estimate: np.ndarray) -> NullModeConstrai
     NullModeConstraint or None
         w₀ of unit norm, signed so that its largest entry is positive.
     """
-    why = null_mode_unavailable(subsystem)
-    if why is not None:
+    X = _equilibrium_map(subsystem)
+    gwv = None if X is None else np.asarray(subsystem.Gamma, dtype=float) @ X
+    if _why_unavailable(gwv) is not None:
         return None
-    gwv = subsystem_dc_gain(subsystem)
     nw = gwv.shape[0]
-    X = np.linalg.solve(-np.asarray(subsystem.A, dtype=float), np.asarray(subsystem.L, dtype=float))
     Z = np.asarray(subsystem.S, dtype=float) @ X @ np.linalg.inv(gwv)  # z of the equilibrium whose trace is w
     N = np.eye(nw)
     if Z.size:
@@ -161,14 +176,7 @@ def null_mode_unavailable(subsystem) -> str | None:
     -------
     str or None
     """
-    gwv = subsystem_dc_gain(subsystem)
-    if gwv is None:
-        return "the subsystem's A is singular (no DC gain from v to w)"
-    if gwv.shape[0] != gwv.shape[1]:
-        return f"dim v = {gwv.shape[1]} differs from dim w = {gwv.shape[0]}"
-    if np.linalg.matrix_rank(gwv) < gwv.shape[0]:
-        return "the subsystem's DC gain from v to w is singular"
-    return None
+    return _why_unavailable(subsystem_dc_gain(subsystem))
 
 
 def impose_dc_constraint(env: Environment, constraint: str | np.ndarray) -> Environment:
