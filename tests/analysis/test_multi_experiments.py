@@ -17,7 +17,7 @@ from retrofit_control.analysis.multi import (
     relative_response_change,
 )
 from retrofit_control.envmodels.identification import generate_data, identify_environment
-from retrofit_control.errors import DataError
+from retrofit_control.errors import DataError, ParameterError
 from retrofit_control.model.multi_oscillators import operators_network
 from retrofit_control.workflows.operators import design_operator, design_operators
 
@@ -39,6 +39,14 @@ def test_experiment_is_generate_data_on_the_operator_view(small):
     b = generate_data(net.operator_view(0), 40.0, 0.1, seed=3, snr_db=30.0)
     np.testing.assert_allclose(a.w, b.w, rtol=0, atol=1e-9 * np.abs(b.w).max())
     np.testing.assert_allclose(a.v, b.v, rtol=0, atol=1e-9 * np.abs(b.v).max())
+    np.testing.assert_allclose(a.z, b.z, rtol=0, atol=1e-9 * np.abs(b.z).max())
+    for ref in ("windowed",):  # a record longer than the SNR window: the noise scale of each channel agrees too
+        a = operator_experiment(net, 0, {}, 450.0, seed=3, snr_db=30.0, snr_reference=ref)
+        b = generate_data(net.operator_view(0), 450.0, 0.1, seed=3, snr_db=30.0, snr_reference=ref)
+        for x, y in ((a.w, b.w), (a.v, b.v), (a.z, b.z)):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * np.abs(y).max())
+    with pytest.raises(ParameterError, match="snr_reference 'sensor'"):
+        operator_experiment(net, 0, {}, 40.0, snr_db=30.0, snr_reference="sensor")
 
 
 def test_records_and_models_unchanged_by_the_others_retrofit_controllers(small):

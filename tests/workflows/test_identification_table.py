@@ -137,3 +137,22 @@ def test_goals_count_a_verdict_as_a_violation():
     assert goals[0]["met"] is False and goals[0]["violations"] == 1
     assert goals[2]["met"] is False and goals[2]["increases"][0]["errors"] == [2.0, None]
     assert [g["met"] for g in check_goals([ok], "chosen")] == [None] * 4
+
+
+def test_the_snr_reference_reaches_every_record():
+    """``snr_reference`` is checked before any row runs, and each row is recorded with it: a 450 s record
+    (two SNR windows) gets the windowed noise, the same noise as generate_data's with that option."""
+    from retrofit_control.envmodels.identification import generate_data
+    from retrofit_control.errors import ParameterError
+    from retrofit_control.model.oscillators import paper_network
+
+    with pytest.raises(ParameterError, match="snr_reference 'sensor'"):
+        run_identification_table(systems=[SMALL], methods=FAST, choice=False, snr_reference="sensor")
+    spec = TableSystem("paper", 10.0, "open", ((450.0, 20.0, 1),))
+    table = run_identification_table(systems=[spec], methods=("era",), choice=False, snr_reference="windowed")
+    assert table["settings"]["snr_reference"] == "windowed" and table["rows"][0]["snr_reference"] == "windowed"
+    system = table_system(spec)
+    ex = system.record(450.0, 20.0, 1, "windowed")
+    ref = generate_data(paper_network(10.0), 450.0, system.dt, seed=1, snr_db=20.0, snr_reference="windowed")
+    assert np.array_equal(ex.w, ref.w) and np.array_equal(ex.v, ref.v)
+    assert not np.array_equal(ex.w, system.record(450.0, 20.0, 1, "detrended").w)

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.envmodels.identification import ExperimentData
+from retrofit_control.envmodels.identification.data import check_snr_reference, noise_scale
 from retrofit_control.errors import DataError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.multi import MultiNetwork, network_lti
@@ -30,6 +31,7 @@ def operator_experiment(
     snr_db: float | None = None,
     ambient: float = 0.0,
     warmup: float = 20.0,
+    snr_reference: str = "detrended",
 ) -> ExperimentData:
     """An identification experiment of operator i in the network with the other operators' controllers.
 
@@ -37,8 +39,9 @@ def operator_experiment(
     white noise of unit variance exactly as
     :func:`~retrofit_control.envmodels.identification.generate_data` does on the pair (G_i, Ḡ_i) (same
     seed, same samples); with ``ambient > 0`` the other operators' disturbances d_k are white noise of
-    that standard deviation too (drawn from the seed + 1 stream), unmeasured.  w_i and v_i are recorded
-    every ``dt`` with measurement noise at ``snr_db``.
+    that standard deviation too (drawn from the seed + 1 stream), unmeasured.  w_i, v_i and operator i's
+    performance output z_i are recorded every ``dt`` with measurement noise at ``snr_db`` (z_i's noise drawn
+    last, so w_i and v_i are those of a record without it).
 
     Parameters
     ----------
@@ -55,6 +58,9 @@ def operator_experiment(
         Standard deviation of the other operators' disturbances.
     warmup : float
         Seconds simulated before recording.
+    snr_reference : {"detrended", "windowed"}
+        What the SNR refers to, as in :func:`~retrofit_control.envmodels.identification.generate_data`
+        (:func:`~retrofit_control.envmodels.identification.data.noise_scale`).
 
     Returns
     -------
@@ -70,9 +76,10 @@ def operator_experiment(
         raise DataError(f"duration and dt must be positive finite numbers, got {duration!r} and {dt!r}")
     if not (np.isfinite(ambient) and ambient >= 0):
         raise DataError(f"ambient must be a non-negative finite standard deviation, got {ambient!r}")
+    check_snr_reference(snr_reference)
     others = [k for k in range(net.n_operators) if k != i]
     inputs = [("u", i), ("d", i)] + [("d", k) for k in others]
-    sys = network_lti(net, controllers, inputs=inputs, outputs=(("w", i), ("v", i)))
+    sys = network_lti(net, controllers, inputs=inputs, outputs=(("w", i), ("v", i), ("z", i)))
     G = net.subsystems[i]
     own = G.dims.u + G.dims.d
     n, m = sys.n_states, sys.n_inputs
@@ -90,19 +97,18 @@ def operator_experiment(
         X[k] = x
         x = Ad @ x + Bd @ exc[k]
     Y = X[Nw:] @ sys.C.T + exc[Nw:] @ sys.D.T
-    w0, v0 = Y[:, : G.dims.w], Y[:, G.dims.w :]
-    w, v = w0.copy(), v0.copy()
+    nwv = G.dims.w + G.dims.v
+    w0, v0, z0 = Y[:, : G.dims.w], Y[:, G.dims.w : nwv], Y[:, nwv:]
+    w, v, z = w0.copy(), v0.copy(), z0.copy()
     if snr_db is not None:
-        from scipy.signal import detrend
-
-        for arr in (w, v):
-            rms = np.sqrt(np.mean(detrend(arr, axis=0) ** 2, axis=0))
-            arr += rng.standard_normal(arr.shape) * rms * 10 ** (-snr_db / 20)
+        for arr in (w, v, z):
+            arr += rng.standard_normal(arr.shape) * noise_scale(arr, dt, snr_reference) * 10 ** (-snr_db / 20)
     info = {"seed": seed, "snr_db": snr_db, "signal": "white", "excite": ["u", "d"], "duration": duration,
             "warmup": warmup, "amplitude": 1.0, "ambient": ambient, "operator": net.names[i],
-            "others_controlled": [net.names[net.index(k)] for k in (controllers or {})]}
+            "others_controlled": [net.names[net.index(k)] for k in (controllers or {})],
+            "snr_reference": snr_reference}
     return ExperimentData(w=w, v=v, dt=float(dt), t=np.arange(N) * dt, excitation=exc[Nw:, :own], w_clean=w0,
-                          v_clean=v0, info=info)
+                          v_clean=v0, info=info, z=z, z_clean=z0)
 
 
 __all__ = ["operator_experiment"]

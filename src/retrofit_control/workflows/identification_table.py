@@ -12,7 +12,7 @@ H∞) and installs the retrofit controller K = K̂ XR (Theorem 3.3).  Each row o
   controllers off (``loop = "open"``) or running (``"closed"``) while the record is taken
   (:func:`~retrofit_control.analysis.multi.operator_experiment`, the others' disturbances as unmeasured white
   noise of standard deviation :data:`OPERATORS_AMBIENT`);
-* the record length, the SNR and the seed;
+* the record length, the SNR (over 200 s windows, :data:`SNR_REFERENCE`) and the seed;
 * per identification method of :data:`~retrofit_control.envmodels.identification.METHODS` (order
   :data:`TABLE_ORDER`): whether Ḡ_apx is stable (the three-valued verdict,
   :func:`~retrofit_control.linalg.verdicts.judge`), ‖Ḡ − Ḡ_apx‖∞ (eq. modeler) and the retrofit ‖T_zd‖∞
@@ -45,6 +45,7 @@ from retrofit_control.analysis.evaluation import evaluate_loop, evaluate_retrofi
 from retrofit_control.analysis.multi import operator_experiment
 from retrofit_control.defaults import ALPHA
 from retrofit_control.envmodels.identification import METHODS, generate_data, identify_environment
+from retrofit_control.envmodels.identification.data import check_snr_reference
 from retrofit_control.envmodels.reduction import balanced_truncation, modeling_error_hinf
 from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
@@ -80,6 +81,10 @@ OPERATORS_KC, N_OPERATORS, OPERATOR, OTHERS_MODEL = 4.0, 4, 0, "bt8"
 OPERATORS_LENGTHS = (300.0, 1000.0)
 OPERATORS_SNR, OPERATORS_DT, OPERATORS_SEED, OPERATORS_AMBIENT = 40.0, 0.1, 1, 0.5
 LOOPS = ("open", "closed")
+#: What every record's SNR refers to (:func:`~retrofit_control.envmodels.identification.data.noise_scale`): the rms
+#: over 200 s windows, a sensor whose noise does not grow with the record (the whole record's detrended rms
+#: grows with the null mode's random walk: 5.6 → 32 for δ at generator 13, 200 → 1800 s).
+SNR_REFERENCE = "windowed"
 #: Goal tolerances: never worse than no control by more than 1 %; within 10 % of balanced truncation; the
 #: predicted interval covers the true ‖T_zd‖∞ in at least 90 % of the rows.
 NO_HARM_RTOL, BT_RTOL, COVERAGE_GOAL = 0.01, 0.10, 0.90
@@ -164,14 +169,14 @@ _SYSTEMS: dict = {}
 
 def _paper(kc: float):
     net = paper_network(float(kc))
-    return net.subsystem, net.environment, ALPHA, PAPER_DT, lambda T, snr, seed: generate_data(
-        net, T, PAPER_DT, seed=seed, snr_db=snr)
+    return net.subsystem, net.environment, ALPHA, PAPER_DT, lambda T, snr, seed, ref: generate_data(
+        net, T, PAPER_DT, seed=seed, snr_db=snr, snr_reference=ref)
 
 
 def _grid(bus: float):
     split = grid_split(_cached(("ps",), lambda: nominal_system("ieee68")), int(bus))
-    return split.subsystem, split.environment, GRID_ALPHA, GRID_DT, lambda T, snr, seed: generate_data(
-        split, T, GRID_DT, excite=("u", "d"), snr_db=snr, seed=seed)
+    return split.subsystem, split.environment, GRID_ALPHA, GRID_DT, lambda T, snr, seed, ref: generate_data(
+        split, T, GRID_DT, excite=("u", "d"), snr_db=snr, seed=seed, snr_reference=ref)
 
 
 def _operators(kc: float, loop: str):
@@ -183,8 +188,8 @@ def _operators(kc: float, loop: str):
             designs = design_operators(net, OTHERS_MODEL, alpha=ALPHA)
         others = {k: designs[k].retrofit for k in range(N_OPERATORS) if k != OPERATOR}
     env = net.environment_of(OPERATOR, others)  # the same transfer function either way (retrofit control)
-    return net.subsystems[OPERATOR], env, ALPHA, OPERATORS_DT, lambda T, snr, seed: operator_experiment(
-        net, OPERATOR, others, T, OPERATORS_DT, seed=seed, snr_db=snr, ambient=OPERATORS_AMBIENT)
+    return net.subsystems[OPERATOR], env, ALPHA, OPERATORS_DT, lambda T, snr, seed, ref: operator_experiment(
+        net, OPERATOR, others, T, OPERATORS_DT, seed=seed, snr_db=snr, ambient=OPERATORS_AMBIENT, snr_reference=ref)
 
 
 def _cached(key: tuple, compute: Callable):
@@ -298,7 +303,7 @@ def _identify(system: _System, ex, method: str) -> Environment:
 
 
 def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, methods: Sequence[str] = TABLE_METHODS, *,
-              choice: bool | dict = True) -> dict:
+              choice: bool | dict = True, snr_reference: str = SNR_REFERENCE) -> dict:
     """One row: the record, each method's cells, no control and balanced truncation of the same order.
 
     Parameters
@@ -316,6 +321,9 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     choice : bool or dict
         Also run the prediction-based choice (where ``workflows.identification_choice`` exists); a dict: with
         these keyword arguments of ``identification_choice`` (e.g. ``{"dc_constraint": "auto-null"}``).
+    snr_reference : {"windowed", "detrended"}
+        What the record's SNR refers to (:func:`~retrofit_control.envmodels.identification.data.noise_scale`;
+        default :data:`SNR_REFERENCE`).
 
     Returns
     -------
@@ -326,7 +334,7 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
     """
     t0 = time.perf_counter()
     system = table_system(spec)
-    ex = system.record(float(length), float(snr_db), int(seed))
+    ex = system.record(float(length), float(snr_db), int(seed), snr_reference)
     cells, models = {}, {}
     for m in methods:
         t1 = time.perf_counter()
@@ -341,7 +349,8 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
         cells[m]["seconds"] = time.perf_counter() - t1
     ref = system.reference
     row = {"network": spec.network, "where": float(spec.where), "loop": spec.loop, "length": float(length),
-           "snr_db": float(snr_db), "seed": int(seed), "methods": cells, "no_control": ref["no_control"],
+           "snr_db": float(snr_db), "snr_reference": snr_reference, "seed": int(seed), "methods": cells,
+           "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
     run = isinstance(choice, dict) or bool(choice)
     chosen = _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if run else None
@@ -422,8 +431,8 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
 
 @blas_pinned
 def _system_rows(task: tuple) -> list[dict]:
-    spec, methods, choice = task
-    return [table_row(spec, T, s, seed, methods, choice=choice) for T, s, seed in spec.records]
+    spec, methods, choice, ref = task
+    return [table_row(spec, T, s, seed, methods, choice=choice, snr_reference=ref) for T, s, seed in spec.records]
 
 
 # ----------------------------------------------------------------------------------------------- goals
@@ -512,6 +521,7 @@ def run_identification_table(
     systems: Sequence[TableSystem] | None = None,
     methods: Sequence[str] = TABLE_METHODS,
     choice: bool | dict = True,
+    snr_reference: str = SNR_REFERENCE,
     jobs: int = 1,
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
@@ -533,6 +543,8 @@ def run_identification_table(
     choice : bool or dict
         Add the ``"chosen"`` column (the prediction-based choice, where it exists; the slowest part of a row); a
         dict: keyword arguments of ``identification_choice`` for it (recorded in ``settings["choice"]``).
+    snr_reference : {"windowed", "detrended"}
+        What every record's SNR refers to (:func:`table_row`).
     jobs : int
         Worker processes (1: this process).
     scheduler : str, optional
@@ -557,7 +569,8 @@ def run_identification_table(
     specs = list(systems) if systems is not None else table_systems(quick)
     t0 = time.perf_counter()
     choice = dict(choice) if isinstance(choice, dict) else bool(choice)
-    tasks = [(s, tuple(methods), choice) for s in specs]
+    check_snr_reference(snr_reference)
+    tasks = [(s, tuple(methods), choice, snr_reference) for s in specs]
     parts = run_tasks(_system_rows, tasks, jobs=jobs, scheduler=scheduler, progress=progress)
     seconds = time.perf_counter() - t0
     rows = [r for part in parts for r in part]
@@ -570,26 +583,14 @@ def run_identification_table(
         "settings": {"quick": bool(quick and systems is None), "order": TABLE_ORDER, "grid_alpha": GRID_ALPHA,
                      "alpha": ALPHA, "grid_dt": GRID_DT, "paper_dt": PAPER_DT, "operators_dt": OPERATORS_DT,
                      "ambient": OPERATORS_AMBIENT, "others_model": OTHERS_MODEL, "feedthrough_known": True,
-                     "jobs": jobs, "systems": len(specs), "choice": choice},
+                     "jobs": jobs, "systems": len(specs), "choice": choice,
+                     "snr_reference": snr_reference},
         "seconds": seconds,
     }
 
 
-__all__ = [
-    "BT_RTOL",
-    "COVERAGE_GOAL",
-    "GRID_GENERATORS",
-    "LOOPS",
-    "NETWORKS",
-    "NOT_A_NUMBER",
-    "NO_HARM_RTOL",
-    "TABLE_METHODS",
-    "TABLE_ORDER",
-    "TableSystem",
-    "check_goals",
-    "evaluate_design",
-    "run_identification_table",
-    "table_row",
-    "table_system",
-    "table_systems",
+__all__ = [  # fmt: skip
+    "BT_RTOL", "COVERAGE_GOAL", "GRID_GENERATORS", "LOOPS", "NETWORKS", "NOT_A_NUMBER", "NO_HARM_RTOL", "SNR_REFERENCE",
+    "TABLE_METHODS", "TABLE_ORDER", "TableSystem", "check_goals", "evaluate_design", "run_identification_table",
+    "table_row", "table_system", "table_systems",
 ]

@@ -182,6 +182,59 @@ def preprocess_experiments(exps: Experiments, how: str) -> Experiments:
     raise RetrofitError(f"unknown preprocess {how!r}; use 'none', 'difference' or 'detrend'")
 
 
+#: The signals :func:`generate_data`'s SNR can refer to (:func:`noise_scale`).
+SNR_REFERENCES = ("detrended", "windowed")
+
+#: Seconds of the windows of ``snr_reference="windowed"``.
+SNR_WINDOW = 200.0
+
+
+def check_snr_reference(snr_reference) -> None:
+    """Raise :class:`~retrofit_control.errors.ParameterError` unless ``snr_reference`` is one of :data:`SNR_REFERENCES`.
+
+    Parameters
+    ----------
+    snr_reference : object
+        The value given (``generate_data``'s, ``operator_experiment``'s or the identification table's option).
+    """
+    if snr_reference not in SNR_REFERENCES:
+        raise ParameterError(f"snr_reference {snr_reference!r}: use one of {', '.join(map(repr, SNR_REFERENCES))}")
+
+
+def noise_scale(y: np.ndarray, dt: float, snr_reference: str = "detrended") -> np.ndarray:
+    """The rms of every recorded channel that the measurement noise of :func:`generate_data` is scaled by.
+
+    ``"detrended"``: the rms of each channel after removing its linear trend over the whole record.
+    ``"windowed"``: the same over consecutive windows of :data:`SNR_WINDOW` seconds, each detrended on its
+    own (a shorter remainder joins the last window), the root of the mean square over all of them: a record
+    no longer than one window gets the same noise as ``"detrended"``, and a longer one a noise that does not
+    grow with the record.  With a null mode (a grid's common angle, a network's momentum) an angle is a random
+    walk, whose detrended rms over the whole record grows like its square root: a fixed SNR would then
+    mean a sensor noise that grows with the record.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        The clean records (N, channels).
+    dt : float
+        Sample time (s).
+    snr_reference : {"detrended", "windowed"}
+
+    Returns
+    -------
+    numpy.ndarray
+        The rms per channel.
+    """
+    check_snr_reference(snr_reference)
+    from scipy.signal import detrend
+
+    n = y.shape[0]
+    k = max(1, int(round(SNR_WINDOW / dt))) if snr_reference == "windowed" else n
+    edges = list(range(0, n, k))[: max(1, n // k)] + [n]
+    ss = sum(np.sum(detrend(y[a:b], axis=0) ** 2, axis=0) for a, b in zip(edges, edges[1:]))
+    return np.sqrt(ss / n)
+
+
 # ------------------------------------------------------------------------- experiments
 @dataclass(frozen=True, eq=False)
 class ExperimentData:
@@ -201,6 +254,11 @@ class ExperimentData:
         Noise-free records.
     info : dict
         Settings (seed, SNR, signal, excited ports).
+    z, z_clean : numpy.ndarray or None
+        The subsystem's performance output z = S x (N, dim z) as measured (with the same measurement noise
+        model as w and v) and noise-free; None where the experiment did not record it.  With the known
+        excitation it is a record of the no-control response d → z itself (without control, the loop whose
+        ‖T_zd‖∞ a model choice compares against).
     """
 
     w: np.ndarray
@@ -211,6 +269,8 @@ class ExperimentData:
     w_clean: np.ndarray
     v_clean: np.ndarray
     info: dict
+    z: np.ndarray | None = None
+    z_clean: np.ndarray | None = None
 
     def _port(self, port: str) -> np.ndarray | None:
         if port not in self.info.get("excite", ()) or "n_u" not in self.info:
@@ -256,15 +316,18 @@ def generate_data(
     snr_db: float | None = None,
     seed: int = 0,
     warmup: float = 20.0,
+    snr_reference: str = "detrended",
 ) -> ExperimentData:
     """Simulate an identification experiment on the pre-existing network (no controller).
 
     The network (``network.subsystem`` closed with ``network.environment``) is driven through the
     operator's own inputs ``excite`` (u and/or d) by a white-noise or multisine signal held constant
     over each sample interval (exact ZOH discretization), after ``warmup`` seconds of the same
-    excitation, so the record starts from a running network.  w and v are recorded every ``dt`` and
-    independent Gaussian measurement noise is added to every channel, with standard deviation
-    rms(channel)·10^(−snr_db/20) (rms after removing a linear trend; ``snr_db=None``: no noise).
+    excitation, so the record starts from a running network.  w, v and the subsystem's performance output
+    z = S x are recorded every ``dt`` and independent Gaussian measurement noise is added to every channel,
+    with standard deviation rms(channel)·10^(−snr_db/20) (``snr_db=None``: no noise); what the rms is of
+    is ``snr_reference`` (:func:`noise_scale`).  z's noise is drawn after w's and v's, so w and v are those
+    of a record without z.
 
     Parameters
     ----------
@@ -282,12 +345,18 @@ def generate_data(
         Seed of ``numpy.random.default_rng``; the same seed gives the same data.
     warmup : float
         Seconds simulated before recording starts.
+    snr_reference : {"detrended", "windowed"}
+        The signal the SNR refers to (:func:`noise_scale`): each channel after removing a linear trend over
+        the whole record (default, as before), or over windows of :data:`SNR_WINDOW` s.  With a null mode (a
+        grid's common angle, a network's momentum) the detrended rms of an angle grows with the record (a
+        random walk), and with it the noise; the windowed one does not, as a sensor's noise does not.
 
     Returns
     -------
     ExperimentData
     """
     G, E = network.subsystem, network.environment
+    check_snr_reference(snr_reference)
     if not (np.isfinite(duration) and duration > 0 and np.isfinite(dt) and dt > 0):
         raise DataError("duration and dt must be positive finite numbers")
     excite = tuple(excite)
@@ -313,18 +382,16 @@ def generate_data(
     X = X[Nw:]
     Cw = np.hstack([G.Gamma, np.zeros((G.Gamma.shape[0], ne))])
     Cv = np.hstack([E.D @ G.Gamma, E.C])
-    w0, v0 = X @ Cw.T, X @ Cv.T
-    w, v = w0.copy(), v0.copy()
+    Cz = np.hstack([G.S, np.zeros((G.S.shape[0], ne))])
+    w0, v0, z0 = X @ Cw.T, X @ Cv.T, X @ Cz.T
+    w, v, z = w0.copy(), v0.copy(), z0.copy()
     if snr_db is not None:
-        from scipy.signal import detrend
-
-        for arr in (w, v):
-            rms = np.sqrt(np.mean(detrend(arr, axis=0) ** 2, axis=0))
-            arr += rng.standard_normal(arr.shape) * rms * 10 ** (-snr_db / 20)
+        for arr in (w, v, z):
+            arr += rng.standard_normal(arr.shape) * noise_scale(arr, dt, snr_reference) * 10 ** (-snr_db / 20)
     info = {"seed": seed, "snr_db": snr_db, "signal": signal, "excite": list(excite), "duration": duration,
-            "warmup": warmup, "amplitude": amplitude, "n_u": G.B.shape[1]}
+            "warmup": warmup, "amplitude": amplitude, "n_u": G.B.shape[1], "snr_reference": snr_reference}
     return ExperimentData(w=w, v=v, dt=float(dt), t=np.arange(N) * dt, excitation=exc[Nw:], w_clean=w0,
-                          v_clean=v0, info=info)
+                          v_clean=v0, info=info, z=z, z_clean=z0)
 
 
 #: Another name of :func:`generate_data`.
