@@ -156,3 +156,4 @@ def test_the_snr_reference_reaches_every_record():
     ref = generate_data(paper_network(10.0), 450.0, system.dt, seed=1, snr_db=20.0, snr_reference="windowed")
     assert np.array_equal(ex.w, ref.w) and np.array_equal(ex.v, ref.v)
     assert not np.array_equal(ex.w, system.record(450.0, 20.0, 1, "detrended").w)
+    assert "the SNR of a sensor (each channel's rms over 200 s windows)" in identification_table_markdown(table)

@@ -128,10 +128,11 @@ def identification_table_markdown(table: dict) -> str:
         Markdown.
     """
     s = table["settings"]
+    snr = _SNR.get(s.get("snr_reference"), _SNR["detrended"])
     out = [f"Order {s['order']} for every model (identified and BT); α = {s['grid_alpha']:g} on the grid, "
-           f"{s['alpha']:g} elsewhere; the known feedthrough fixed. Cells: ‖Ḡ − Ḡ_apx‖∞ (err, the model's verdict "
-           "when it is not stable) and the retrofit ‖T_zd‖∞ with the true environment; a verdict replaces every "
-           "value that is not proven stable.", ""]
+           f"{s['alpha']:g} elsewhere; the known feedthrough fixed; the SNR {snr}. Cells: ‖Ḡ − Ḡ_apx‖∞ (err, the "
+           "model's verdict when it is not stable) and the retrofit ‖T_zd‖∞ with the true environment; a verdict "
+           "replaces every value that is not proven stable.", ""]
     for net in ("ieee68", "paper", "operators"):
         rows = [r for r in table["rows"] if r["network"] == net]
         if rows:
@@ -140,6 +141,10 @@ def identification_table_markdown(table: dict) -> str:
         out += [f"Goals for **{col}**:", ""] + [_goal_line(g) for g in goals] + [""]
     out.append(f"{len(table['rows'])} rows, {s['systems']} systems on {s['jobs']} job(s): {table['seconds']:.1f} s.")
     return "\n".join(out) + "\n"
+
+
+#: How the Markdown names each ``settings["snr_reference"]`` (a table without one had the detrended SNR).
+_SNR = {"windowed": "of a sensor (each channel's rms over 200 s windows)", "detrended": "of the whole detrended record"}
 
 
 def write_identification_table(table: dict, path: str | os.PathLike) -> str:
