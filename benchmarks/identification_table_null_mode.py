@@ -1,12 +1,14 @@
 """The identification table with the pre-existing network's null mode as the grid's DC constraint:
-``python benchmarks/identification_table_null_mode.py [--jobs 2] [--quick] [--dc-constraint auto-null] --json FILE``.
+``python benchmarks/identification_table_null_mode.py [--jobs 2] [--quick] [--dc-constraint auto-null]
+[--stand-in kernel|least-squares] --json FILE``.
 
 :func:`retrofit_control.workflows.identification_table.run_identification_table` with the prediction-based choice
 run under ``dc_constraint="auto-null"`` (momentum where the posterior of the DC gain supports it, as ``"auto"``;
 where it rejects momentum, the null mode I − G_wv(0) Ḡ(0) singular, when its own test does not reject it;
 ``workflows.posterior_ensemble``). Prints the table's Markdown (the same as ``retrofit bench --cases
 identification_table``, whose choice runs under ``"auto"``), writes the table to ``--json``. The comparison of
-the two is in docs/guide/identification.md. About 15 minutes on 2 cores.
+the two is in docs/guide/identification.md. ``--stand-in least-squares``: the choice's stand-in drawn from the
+least-squares FIR (``identification_choice(stand_in="least-squares")``). About 15 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="the table's quick variant (4 rows)")
     ap.add_argument("--dc-constraint", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto-null")
+    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="kernel")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     out = Path(a.json)
@@ -35,7 +38,7 @@ def main(argv=None) -> int:
     from retrofit_control.workflows.identification_table import run_identification_table
 
     dcc = None if a.dc_constraint == "none" else a.dc_constraint
-    table = run_identification_table(a.quick, choice={"dc_constraint": dcc}, jobs=a.jobs)
+    table = run_identification_table(a.quick, choice={"dc_constraint": dcc, "stand_in": a.stand_in}, jobs=a.jobs)
     print(identification_table_markdown(table))
     out.write_text(json.dumps(jsonable(table, dataclasses=False), indent=1))
     return 0

@@ -140,3 +140,5 @@ def test_refusals(small):
         identification_choice(rng.standard_normal((100, 3)), w, 0.1, small.subsystem)
     with pytest.raises(ParameterError, match="dc_constraint"):
         kernel_ensemble(w, w, 0.1, dc_constraint="sometimes")
+    with pytest.raises(ParameterError, match="stand_in must be one of"):
+        identification_choice(w, w, 0.1, small.subsystem, stand_in="ols")

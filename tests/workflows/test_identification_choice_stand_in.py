@@ -94,3 +94,49 @@ def test_without_a_basis_the_stand_in_is_the_truncated_fir(records):
     a, b = bare.stand_in(3, 4, om), ens.stand_in(3, 4, om, tail=False)
     assert a.responses.shape[0] == 3
     np.testing.assert_array_equal(a.responses, b.responses)
+
+
+def test_the_least_squares_stand_in_draws_from_the_least_squares_fir(records):
+    """``stand_in="least-squares"``: the stand-in's responses are the z-transform of draws of the least-squares FIR
+    of the same lags (the same seed gives the same draws), continued on the kernel ensemble's basis; its
+    description says so."""
+    from dataclasses import replace
+
+    from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
+
+    env, est, ens = records
+    rng = np.random.default_rng(6)
+    w = rng.standard_normal((600, 1))
+    v = sampled_response(env, w, 0.1, "foh")
+    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    ls = least_squares_impulse_response(w, v, 0.1, n_lags=est.n_lags, feedthrough=env.D)
+    om = np.array([0.05, 1.0, 10.0])
+    si = replace(ens, estimate=ls).stand_in(4, 9, om, tail=False)
+    H = ls.sample_markov(4, 9)
+    hold = np.sinc(om * 0.1 / 2 / np.pi) ** 2
+    for i in range(4):
+        for f, x in enumerate(om):
+            z = np.exp(1j * x * 0.1)
+            ref = env.D + sum(H[i, k] * z ** (-k) for k in range(1, ls.n_lags + 1)) / hold[f]
+            np.testing.assert_allclose(si.responses[i, f], ref, rtol=1e-10, atol=1e-12)
+    assert si.description.startswith("4 least-squares FIR (sampling distribution) draws")
+    assert ens.stand_in(2, 0, om).description.startswith("2 kernel FIR posterior draws")
+
+
+def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case():
+    """End to end on a 2-state environment, 200 s at 40 dB: the posterior names the least-squares stand-in, and the
+    envelope still contains both parts of every candidate's prediction."""
+
+    class _Net:
+        def __init__(self, G, E):
+            self.subsystem, self.environment = G, E
+
+    rng = np.random.default_rng(11)
+    c = None
+    while c is None:
+        c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
+    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
+                           fir_seconds=6.0, dc_constraint=None, stand_in="least-squares")  # fmt: skip
+    assert "least-squares FIR" in case["posterior"]["stand_in"]["description"]
+    for r in (r for r in case["candidates"] if r["label"] != "none"):
+        assert r["low"] <= r["stand_in_low"] and r["high"] >= r["stand_in_high"]

@@ -63,6 +63,7 @@ from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.analysis.prediction import LEVEL, MIN_ADMISSIBLE, TOLERANCE, choose_model
 from retrofit_control.envmodels.identification import as_experiments, generate_data, identify_environment
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
+from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import KernelEstimate, default_horizon
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
 from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
@@ -91,6 +92,8 @@ CANDIDATE_METHODS = ("era", "n4sid", "iv")
 #: the prediction is refused); ``"refuse"`` no prediction for the record (the choice is ``"none"``); ``"zero"``
 #: the path is zero with certainty (the rule before: every draw drops it).
 COLLAPSED_RULES = ("prior", "refuse", "zero")
+#: Values of ``stand_in``: the kernel posterior's draws (``True``, ``"kernel"``), the least-squares FIR's, or none.
+STAND_INS = (True, "kernel", "least-squares", False)
 
 
 def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> tuple[list, list]:
@@ -145,7 +148,7 @@ def identification_choice(
     min_admissible: float = MIN_ADMISSIBLE,
     kernel: str = "tc",
     estimate: KernelEstimate | None = None,
-    stand_in: bool = True,
+    stand_in: bool | str = True,
     collapsed: str = "prior",
 ) -> dict:
     """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
@@ -193,7 +196,11 @@ def identification_choice(
         The model-error term: ``n_draws`` FIR posterior draws not projected on the bases
         (:meth:`~.KernelEnsemble.stand_in`, drawn from seed + 1) predict every candidate too, and the intervals
         are the envelope of both (:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`);
-        ``False``: the ensemble on bases alone (the rule before this term).
+        ``False``: the ensemble on bases alone (the rule before this term).  ``"least-squares"``: the draws
+        of the stand-in come from the least-squares FIR of the same lags and its sampling distribution
+        (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`; no prior, so no
+        prior's bias), the kernel posterior's where the record has too few equations for it (said in
+        ``notes``); ``"kernel"`` is ``True``.
     collapsed : {"prior", "refuse", "zero"}
         A collapsed kernel in the estimate (:data:`COLLAPSED_RULES`): ``"prior"`` draws its path from a kept
         prior (the posterior of both the ensemble and the stand-in; the bases, the DC test and the candidates
@@ -227,6 +234,8 @@ def identification_choice(
     if fir_seconds is not None and not (isinstance(fir_seconds, int | float) and np.isfinite(fir_seconds)
                                         and fir_seconds > 0):  # fmt: skip
         raise ParameterError(f"fir_seconds must be a positive number of seconds (e.g. 30), got {fir_seconds!r}")
+    if not any(stand_in is x or stand_in == x for x in STAND_INS):
+        raise ParameterError(f"stand_in must be one of {', '.join(map(repr, STAND_INS))}, got {stand_in!r}")
     if collapsed not in COLLAPSED_RULES:
         raise ParameterError(f"collapsed must be one of {', '.join(map(repr, COLLAPSED_RULES))}, got {collapsed!r}")
     exps, dtf = as_experiments(w, v, dt)
@@ -242,7 +251,16 @@ def identification_choice(
     ensemble = drawn.environments(n_draws, np.random.default_rng(seed))
     cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
     notes += list(ens.estimate.flags)
-    si = drawn.stand_in(n_draws, np.random.default_rng(seed + 1)) if stand_in else None
+    si = None
+    if stand_in:
+        src = drawn
+        if stand_in == "least-squares":
+            try:
+                src = replace(drawn, estimate=least_squares_impulse_response(w, v, dt, n_lags=ens.estimate.n_lags,
+                                                                              feedthrough=D0))  # fmt: skip
+            except IdentificationError as exc:
+                notes.append(f"stand-in from the kernel posterior: no least-squares FIR ({exc})")
+        si = src.stand_in(n_draws, np.random.default_rng(seed + 1))
     choice = choose_model(G, cands, ensemble, alpha=alpha, method=method, tolerance=tolerance, level=level,
                           feedthrough=D0, min_admissible=min_admissible, stand_in=si)  # fmt: skip
     if refusal is not None:
@@ -266,6 +284,7 @@ def identification_choice(
         "settings": {"orders": [int(n) for n in orders], "alpha": alpha if np.isscalar(alpha) else list(alpha),
                      "method": method, "level": level, "tolerance": tolerance, "seed": seed,
                      "min_admissible": float(min_admissible), "dc_constraint": dc_constraint, "collapsed": collapsed,
+                     "stand_in": stand_in,
                      "feedthrough_known": feedthrough is not None, "instruments": instruments is not None},
         "seconds": time.perf_counter() - t0,
         "_choice": choice,

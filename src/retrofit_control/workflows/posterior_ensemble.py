@@ -235,7 +235,8 @@ class KernelEnsemble:
             parts.append(base + np.einsum("nqr,frm->nfqm", C @ AL, res))
             what += ", and continued by its projection on the order-" + str(bs.order) + " basis"
         return StandIn(omegas=om, responses=np.concatenate(parts, axis=0),
-                       description=f"{int(n)} kernel FIR posterior draws ({L} lags, not projected), each {what}")
+                       description=f"{int(n)} {_DRAWS.get(est.kernel, 'kernel FIR posterior')} draws ({L} lags, not "
+                                   f"projected), each {what}")
 
     def environments(self, n: int, rng) -> list[Environment]:
         """``n`` environments from posterior draws of the impulse response, draw i on basis i mod (number of bases).
@@ -251,6 +252,10 @@ class KernelEnsemble:
         k = len(self.bases)
         return [self.environment(H, f"posterior draw {i} (order-{self.bases[i % k].order} basis)", i % k)
                 for i, H in enumerate(draws)]  # fmt: skip
+
+
+#: What the stand-in's draws are, by ``KernelEstimate.kernel`` (any kernel: the kernel FIR posterior).
+_DRAWS = {"least-squares": "least-squares FIR (sampling distribution)"}
 
 
 def _reflected(Ad: np.ndarray) -> np.ndarray:
