@@ -1,7 +1,7 @@
 """Validate the prediction-based model choice against the true loops (not a speed benchmark).
 
 ``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
-[--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in]
+[--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in | --stand-in S]
 [--collapsed prior|refuse|zero] [--dc-constraint-grid auto|auto-null|momentum|null|none] --json FILE``
 
 Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
@@ -10,7 +10,8 @@ network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05
 chosen candidate's predicted interval against its true ‖T_zd‖∞, its true ratio to no control and to the
 balanced truncation of the same order.  The predicted interval is the envelope of the ensemble on bases and
 the nonparametric stand-in (the FIR posterior draws, the model-error term); ``--no-stand-in`` runs the rule
-without it (the ensemble alone, as before that term); ``--collapsed`` is what a collapsed kernel means for the
+without it (the ensemble alone, as before that term), ``--stand-in least-squares`` draws it from the
+least-squares FIR instead of the kernel posterior; ``--collapsed`` is what a collapsed kernel means for the
 draws (:data:`~retrofit_control.workflows.identification_choice.COLLAPSED_RULES`: ``prior``, the default, draws
 its path from a kept prior; ``zero``, the rule before, drops it from every draw; ``refuse`` chooses "none").
 ``--dc-constraint-grid`` forces the DC constraint of the grid's estimates (default ``auto``, as the route runs;
@@ -63,6 +64,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--seeds", type=_ints, default=(1, 2))
     ap.add_argument("--generators", type=_ints, default=(9, 13, 15))
     ap.add_argument("--no-stand-in", action="store_true", help="the ensemble on bases alone (no model-error term)")
+    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="kernel",
+                    help="the stand-in's draws: the kernel posterior or the least-squares FIR")
     ap.add_argument("--collapsed", choices=("prior", "refuse", "zero"), default="prior",
                     help="a collapsed kernel: drawn from a kept prior (default), refused, or zero (the rule before)")
     ap.add_argument("--dc-constraint-grid", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto",
@@ -84,7 +87,8 @@ def main(argv=None) -> dict:
         warnings.simplefilter("ignore")
         res = validate_choice(paper_kcs=a.kcs if a.part != "grid" else (), paper_lengths=a.lengths, seeds=a.seeds,
                               grid_generators=a.generators if a.part != "paper" else (), n_draws=a.draws,
-                              orders=a.orders, progress=progress, stand_in=not a.no_stand_in,
+                              orders=a.orders, progress=progress,
+                              stand_in=False if a.no_stand_in else a.stand_in,
                               collapsed=a.collapsed, dc_constraint_grid=dcg)  # fmt: skip
     summary = res["summary"]
     with open(a.json, "w", encoding="utf-8") as f:

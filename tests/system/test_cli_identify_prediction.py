@@ -68,7 +68,7 @@ def test_subsystem_of_other_sizes_is_refused_before_anything_runs(tmp_path, caps
     assert not out.exists() and not (tmp_path / "model_validation.json").exists()
 
 
-@pytest.mark.parametrize("extra", [["--draws", "5"], ["--alpha", "0.1"]])
+@pytest.mark.parametrize("extra", [["--draws", "5"], ["--alpha", "0.1"], ["--stand-in", "least-squares"]])
 def test_prediction_options_need_the_subsystem(tmp_path, capsys, noise_files, extra):
     data, _ = noise_files
     assert cli.main(["identify", data, "--order", "2", *extra, "--out", str(tmp_path / "m.npz")]) == 2
@@ -111,3 +111,13 @@ def test_with_subsystem_the_choice_is_written_and_the_chosen_model_saved(tmp_pat
         assert row is not None and row["qualifies"] and model.n_states == row["model_order"]
     if pred["chosen"] == "none":
         assert "advises no controller" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_least_squares_stand_in_reaches_the_prediction(tmp_path, files):
+    data, G = files
+    out = tmp_path / "model.npz"
+    assert cli.main(["identify", data, "--order", "2", "--subsystem", G, "--draws", "6", "--stand-in",
+                     "least-squares", "--out", str(out)]) == 0  # fmt: skip
+    text = (tmp_path / "model_validation.json").read_text(encoding="utf-8")
+    assert "least-squares FIR (sampling distribution)" in text

@@ -89,6 +89,9 @@ def register(subparsers) -> None:
                    help="posterior draws of the prediction with --subsystem (default 100)")
     p.add_argument("--alpha", type=float, default=None,
                    help="control weight α of the designs the prediction compares, with --subsystem (default 0.2)")
+    p.add_argument("--stand-in", choices=("kernel", "least-squares"), default=None,
+                   help="with --subsystem: the prediction's model-error term drawn from the kernel posterior (default) "
+                        "or from the least-squares FIR of the same lags (no prior: wider, honest intervals)")
     p.set_defaults(func=run)
 
 
@@ -186,8 +189,9 @@ def _choice_options(args, report: bool) -> dict:
     from retrofit_control.linalg.checks import number_in_range
 
     if args.subsystem is None:
-        if args.draws is not None or args.alpha is not None:
-            raise ConfigError("--draws and --alpha belong to the prediction; add --subsystem G.npz or remove them")
+        if args.draws is not None or args.alpha is not None or args.stand_in is not None:
+            raise ConfigError("--draws, --alpha and --stand-in belong to the prediction; add --subsystem G.npz or "
+                              "remove them")
         return {}
     if not report:
         raise ConfigError("--subsystem writes its prediction into MODEL_validation.json; remove --no-report")
@@ -195,7 +199,7 @@ def _choice_options(args, report: bool) -> dict:
                                                                       error=ConfigError)  # fmt: skip
     draws = 100 if args.draws is None else number_in_range(args.draws, "--draws", (1, 100_000), integer=True,
                                                            error=ConfigError)  # fmt: skip
-    return {"alpha": float(alpha), "n_draws": int(draws)}
+    return {"alpha": float(alpha), "n_draws": int(draws), **({"stand_in": args.stand_in} if args.stand_in else {})}
 
 
 def _checked_subsystem(args):
