@@ -4,7 +4,7 @@ removed, agreement with sweeps and AB13DD."""
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from retrofit_control.analysis.closed_loop import closed_loop, t_zd
@@ -36,10 +36,26 @@ def _random_stable(rng, n, m, p, with_d):
     p=st.integers(1, 3),
     with_d=st.booleans(),
 )
+@example(seed=386, n=7, m=3, p=2, with_d=False)  # a resonance sharper than the 400-point sweep: it saw 58.2 of 60.3
 def test_norm_agrees_with_dense_sweep(seed, n, m, p, with_d):
+    """No frequency of a dense sweep exceeds the norm, and the norm is attained at its frequency (so it is the
+    maximum, not an overestimate).  The sweep alone is not dense enough near a sharp resonance: there the norm is
+    checked against the sweep refined around the poles' frequencies as well."""
     sys = _random_stable(np.random.default_rng(seed), n, m, p, with_d)
     val, freq = hinf_norm(sys, return_frequency=True)
     peak = sweep_peak(sys, wmin=1e-3, wmax=1e3, num=400)
+    lam = np.linalg.eigvals(sys.A)
+    near = np.abs(lam.imag)[:, None] + np.abs(lam.real)[:, None] * np.linspace(-3.0, 3.0, 121)[None, :]
+    ws = near[near > 0]
+    gains = [np.linalg.norm(fr(sys.A, sys.B, sys.C, sys.D, w), 2) for w in ws]
+    if ws.size:
+        best, step = float(ws[int(np.argmax(gains))]), 0.05 * float(np.min(np.abs(lam.real)))
+        for _ in range(6):  # zoom on the best point: 41 frequencies across ±step, step / 20 each round
+            grid = best + step * np.linspace(-1.0, 1.0, 41)
+            g = [np.linalg.norm(fr(sys.A, sys.B, sys.C, sys.D, w), 2) for w in grid[grid > 0]]
+            best, step = float(grid[grid > 0][int(np.argmax(g))]), step / 20
+            gains.append(max(g))
+        peak = max(peak, *gains)
     assert peak <= val * (1 + 1e-9)
     assert val <= peak * (1 + 1e-6)
     at_peak = np.linalg.norm(sys.D, 2) if np.isinf(freq) else np.linalg.norm(fr(sys.A, sys.B, sys.C, sys.D, freq), 2)

@@ -8,7 +8,7 @@ The regularized generalized plant and its closed loop with K̂ are built from th
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from retrofit_control.linalg.lti import LTI
@@ -138,9 +138,13 @@ def test_power_fit_root_recovers_an_exact_power_law():
     k=st.floats(0.05, 0.9),
     offsets=st.lists(st.floats(1e-4, 1.0), min_size=3, max_size=3, unique=True),
 )
+@example(g_star=1.0, q=1.0, k=0.5, offsets=[1.0, 0.5, 0.99999])  # two γ 1e-5 apart: the mismatch is rounding there
 def test_power_fit_root_agrees_with_brents_method(g_star, q, k, offsets):
     """The grid refinement that replaced scipy.optimize.brentq (start-up) finds the root of the same bracket: on
-    random power laws a(γ) = γ − k (γ − γ*)^q it returns brentq's root of the slope mismatch to 1e-11 γ₁."""
+    random power laws a(γ) = γ − k (γ − γ*)^q it returns brentq's root of the slope mismatch to 1e-11 γ₁, or, where
+    two γ nearly coincide and the mismatch's sign flips by rounding across the root (hypothesis found γ 1e-5
+    apart: roots 2.2e-11 apart, both with a mismatch of 1e-11), a point where the mismatch is within its rounding
+    (64 ε max|log f| / the smallest log-spacing of the γ from the root)."""
     from scipy.optimize import brentq
 
     from retrofit_control.synthesis.hinf import _power_fit_root
@@ -166,7 +170,8 @@ def test_power_fit_root_agrees_with_brents_method(g_star, q, k, offsets):
         return
     i = int(flips[0])
     expected = brentq(mismatch, cand[i + 1], cand[i], xtol=1e-13 * G[0])
-    assert root is not None and abs(root - expected) <= 1e-11 * G[0]
+    noise = 64 * np.finfo(float).eps * np.max(np.abs(y)) / np.min(np.abs(np.diff(np.log(G - expected))))
+    assert root is not None and (abs(root - expected) <= 1e-11 * G[0] or abs(mismatch(root)) <= noise)
     assert root == pytest.approx(g_star, rel=1e-6) or abs(mismatch(root)) < 1e-6
 
 

@@ -123,9 +123,12 @@ def test_the_least_squares_stand_in_draws_from_the_least_squares_fir(records):
     assert ens.stand_in(2, 0, om).description.startswith("2 kernel FIR posterior draws")
 
 
-def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case():
+def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case(monkeypatch):
     """End to end on a 2-state environment, 200 s at 40 dB: the posterior names the least-squares stand-in, and the
-    envelope still contains both parts of every candidate's prediction."""
+    envelope still contains both parts of every candidate's prediction; where the least-squares FIR cannot be made
+    (here: refused for memory), the stand-in is the kernel posterior's."""
+    from retrofit_control.errors import ResourceLimitError
+    from retrofit_control.workflows import identification_choice as ic
 
     class _Net:
         def __init__(self, G, E):
@@ -140,3 +143,11 @@ def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case():
     assert "least-squares FIR" in case["posterior"]["stand_in"]["description"]
     for r in (r for r in case["candidates"] if r["label"] != "none"):
         assert r["low"] <= r["stand_in_low"] and r["high"] >= r["stand_in_high"]
+
+    def refuse(*a, **k):
+        raise ResourceLimitError("the least-squares FIR needs 9 GB")
+
+    monkeypatch.setattr(ic, "least_squares_impulse_response", refuse)
+    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
+                           fir_seconds=6.0, dc_constraint=None, stand_in="least-squares")  # fmt: skip
+    assert case["posterior"]["stand_in"]["description"].startswith("20 kernel FIR posterior draws")

@@ -66,7 +66,7 @@ from retrofit_control.envmodels.identification.continuous import discrete_to_con
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import KernelEstimate, default_horizon
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
-from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
+from retrofit_control.errors import IdentificationError, ParameterError, ResourceLimitError, RetrofitError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.convert import as_subsystem
 from retrofit_control.model.systems import Environment
@@ -199,8 +199,8 @@ def identification_choice(
         ``False``: the ensemble on bases alone (the rule before this term).  ``"least-squares"``: the draws
         of the stand-in come from the least-squares FIR of the same lags and its sampling distribution
         (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`; no prior, so no
-        prior's bias), the kernel posterior's where the record has too few equations for it (said in
-        ``notes``); ``"kernel"`` is ``True``.
+        prior's bias), the kernel posterior's where the record has too few equations for it or its parameters
+        do not fit in memory (said in ``notes``); ``"kernel"`` is ``True``.
     collapsed : {"prior", "refuse", "zero"}
         A collapsed kernel in the estimate (:data:`COLLAPSED_RULES`): ``"prior"`` draws its path from a kept
         prior (the posterior of both the ensemble and the stand-in; the bases, the DC test and the candidates
@@ -258,7 +258,7 @@ def identification_choice(
             try:
                 src = replace(drawn, estimate=least_squares_impulse_response(w, v, dt, n_lags=ens.estimate.n_lags,
                                                                               feedthrough=D0))  # fmt: skip
-            except IdentificationError as exc:
+            except (IdentificationError, ResourceLimitError) as exc:  # too few equations, or too many parameters
                 notes.append(f"stand-in from the kernel posterior: no least-squares FIR ({exc})")
         si = src.stand_in(n_draws, np.random.default_rng(seed + 1))
     choice = choose_model(G, cands, ensemble, alpha=alpha, method=method, tolerance=tolerance, level=level,

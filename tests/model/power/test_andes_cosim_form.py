@@ -10,7 +10,7 @@ cosimulate_form) on a stand-in for ANDES's stepper (a linear plant advanced exac
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
@@ -139,6 +139,7 @@ def test_form_loop_is_the_trapezoid_rule_with_the_dead_zone_solved(seed, limit, 
 
 @settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), big=st.sampled_from([np.inf, 1e6]), ride=st.booleans())
+@example(seed=5975, big=np.inf, ride=True)
 def test_unsaturated_model_recovery_form_is_the_linear_discrete_retrofit_controller(seed, big, ride):
     """ū never reached (inf, or 1e6 with the anti-windup state present) and no hold: the Tustin form of the saturated
     controller is the present linear path (discretize_controller of K, cosimulate) to rounding."""
@@ -155,8 +156,9 @@ def test_unsaturated_model_recovery_form_is_the_linear_discrete_retrofit_control
     A, b, e, cmap = _plant(rng, nm)
     h, steps = 0.05, 60
     L = discretize_controller(K, h).lti
-    # a threshold abs(V) never goes below: the latch is armed but never holds
-    voltage, hold = (X0[2] - 1e3, 0.3) if ride else (None, None)
+    # a threshold abs(V) never goes below: the latch is armed but never holds (far below: hypothesis drew an unstable
+    # random loop, seed 5975, whose V passed X0 − 1e3 at step 15)
+    voltage, hold = (-1e300, 0.3) if ride else (None, None)
     form = tustin_form(S.F, S.G_m, S.G_delta, S.H, S.J, h, limit=big, voltage=voltage, hold=hold)
     assert form.n_states == K.lti.n_states + S.sizes["anti_windup"]
     r = cosimulate_form(Plant(A, b, e, 0.3, h), cmap, form, h=h, t_end=steps * h)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import tomllib
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -53,3 +54,25 @@ def test_the_case_uses_the_chosen_model(tmp_path, monkeypatch, label):
     assert ("model.npz" in ex.files) == (model is not None) and ex.choice == choice
     if model:
         np.testing.assert_array_equal(np.load(tmp_path / "c" / "model.npz")["A"], env.A)
+
+
+def test_a_model_under_a_constraint_the_case_cannot_redo_is_written_as_a_file(monkeypatch):
+    """era under the null-mode constraint (``dc_constraint="auto-null"``): ``[model] kind = "identified"`` accepts
+    only ``dc_constraint = "momentum"``, so the chosen model itself goes to model.npz (kind ``"file"``); under
+    momentum the case redoes it from data.npz."""
+    from retrofit_control.workflows import identification_choice as ic
+
+    env = Environment(-np.eye(2), np.ones((2, 2)), np.ones((2, 2)), np.zeros((2, 2)), name="chosen")
+
+    def fake(dcc):
+        def choice(*a, **k):
+            return {"choice": {"chosen": "era 8", "reason": "smallest bound"}, "posterior": {"dc_constraint": dcc},
+                    "notes": [], "settings": {}, "_candidates": {"era 8": env}}  # fmt: skip
+        return choice
+
+    split = grid_export.grid_split("ieee68", 9)
+    for dcc, kind in (("null mode", "file"), ("momentum", "identified"), (None, "identified")):
+        monkeypatch.setattr(ic, "identification_choice", fake(dcc))
+        record = SimpleNamespace(w=None, v=None, dt=0.05, excitation=None)  # read by the (replaced) choice only
+        doc, model = grid_export._choose(split, record, 8, "hinf", 0.05, 0, 5)
+        assert doc["kind"] == kind and (model is env) == (kind == "file")

@@ -485,8 +485,9 @@ def _choose(split: GridSplit, ex, order: int, method: str, alpha: float, seed: i
         return {**doc, "kind": "static"}, None
     cand_method, cand_order = label.split(" ")[0], int(label.split(" ")[1])
     dcc = out["posterior"]["dc_constraint"]
-    if cand_method in ("era", "n4sid"):
+    if cand_method in ("era", "n4sid") and dcc in (None, "momentum"):  # what [model] kind = "identified" can redo
         return {**doc, "kind": "identified", "method": cand_method, "order": cand_order, "dc_constraint": dcc}, None
+    # the other methods, and a constraint the case's identified kind has no key for (the null mode): the model itself
     return {**doc, "kind": "file", "method": cand_method, "order": cand_order}, out["_candidates"][label]
 
 
