@@ -32,11 +32,6 @@ sys.path.insert(0, str(ROOT / "src"))
 BANDS = ((0.0, 0.02), (0.02, 0.3), (0.3, 3.0), (3.0, 100.0))
 
 
-def _true_response(E, om: np.ndarray) -> np.ndarray:
-    n = E.A.shape[0]
-    return np.array([E.C @ np.linalg.solve(1j * w * np.eye(n) - E.A, E.B) + E.D for w in om])
-
-
 def _z(responses: np.ndarray, truth: np.ndarray) -> np.ndarray:
     mu = responses.mean(axis=0)
     sd = np.sqrt(np.mean(np.abs(responses - mu) ** 2, axis=0))
@@ -59,7 +54,7 @@ def calibration(generator: int, length: float, snr_db: float, draws: int) -> dic
     out = {"generator": generator, "length": length, "snr_db": snr_db, "lags": int(ens.estimate.n_lags)}
     for name, src in (("kernel", ens), ("least-squares", replace(ens, estimate=ls))):
         si = src.stand_in(draws, np.random.default_rng(1), tail=False)
-        z = _z(si.responses, _true_response(E, si.omegas))
+        z = _z(si.responses, E.as_lti().freqresp(si.omegas))
         out[name] = {f"{lo:g}-{hi:g} rad/s": {"max": float(z[(si.omegas >= lo) & (si.omegas < hi)].max()),
                                                "median": float(np.median(z[(si.omegas >= lo) & (si.omegas < hi)]))}
                      for lo, hi in BANDS}  # fmt: skip

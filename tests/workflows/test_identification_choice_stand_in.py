@@ -24,11 +24,26 @@ def records():
     v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
     est = kernel_impulse_response(w, v, 0.1, n_lags=40, feedthrough=env.D)
     ens = kernel_ensemble(w, v, 0.1, feedthrough=env.D, basis_orders=(4, 3), dc_constraint=None, estimate=est)
-    return env, est, ens
+    return env, est, ens, (w, v)
+
+
+class _Net:
+    def __init__(self, G, E):
+        self.subsystem, self.environment = G, E
+
+
+def _tiny_case(**options):
+    """validation_case on a 2-state environment (the seeded case of rng 11), 200 s at 40 dB, with ``options``."""
+    rng = np.random.default_rng(11)
+    c = None
+    while c is None:
+        c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
+    return validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
+                           fir_seconds=6.0, dc_constraint=None, **options)  # fmt: skip
 
 
 def test_stand_in_is_the_z_transform_of_the_unprojected_draws(records):
-    env, est, ens = records
+    env, est, ens, _ = records
     om = np.array([0.01, 0.3, 1.0, 4.0, 20.0])
     si = ens.stand_in(3, 7, om)
     H = est.sample_markov(3, 7)  # the same draws (same seed)
@@ -59,17 +74,7 @@ def test_coverage_on_a_tiny_simulated_case():
     what the ensemble alone covers, and misses the true ‖T_zd‖∞ of no candidate by more than 3 % (measured:
     the candidates' intervals sit about 1 % above the truth, the bias of the sampled-data FIR, which neither
     stand-in's spread contains; the no-control row is covered)."""
-
-    class _Net:
-        def __init__(self, G, E):
-            self.subsystem, self.environment = G, E
-
-    rng = np.random.default_rng(11)
-    c = None
-    while c is None:
-        c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
-    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
-                           fir_seconds=6.0, dc_constraint=None)  # fmt: skip
+    case = _tiny_case()
     rows = [r for r in case["candidates"] if r["label"] != "none"]
     assert rows
     for r in rows:
@@ -87,7 +92,7 @@ def test_coverage_on_a_tiny_simulated_case():
 def test_without_a_basis_the_stand_in_is_the_truncated_fir(records):
     from retrofit_control.workflows.posterior_ensemble import KernelEnsemble
 
-    env, est, ens = records
+    env, est, ens, _ = records
     bare = KernelEnsemble(estimate=est, bases=(), feedthrough=ens.feedthrough, dc_constraint=None, dc_test={},
                           tried=[])  # fmt: skip
     om = np.array([0.1, 1.0])
@@ -104,11 +109,7 @@ def test_the_least_squares_stand_in_draws_from_the_least_squares_fir(records):
 
     from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 
-    env, est, ens = records
-    rng = np.random.default_rng(6)
-    w = rng.standard_normal((600, 1))
-    v = sampled_response(env, w, 0.1, "foh")
-    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    env, est, ens, (w, v) = records
     ls = least_squares_impulse_response(w, v, 0.1, n_lags=est.n_lags, feedthrough=env.D)
     om = np.array([0.05, 1.0, 10.0])
     si = replace(ens, estimate=ls).stand_in(4, 9, om, tail=False)
@@ -129,17 +130,7 @@ def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case(monkeypatch):
     (here: refused for memory), the stand-in is the kernel posterior's."""
     from retrofit_control.errors import ResourceLimitError
     from retrofit_control.workflows import identification_choice as ic
-
-    class _Net:
-        def __init__(self, G, E):
-            self.subsystem, self.environment = G, E
-
-    rng = np.random.default_rng(11)
-    c = None
-    while c is None:
-        c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
-    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
-                           fir_seconds=6.0, dc_constraint=None, stand_in="least-squares")  # fmt: skip
+    case = _tiny_case(stand_in="least-squares")
     assert "least-squares FIR" in case["posterior"]["stand_in"]["description"]
     for r in (r for r in case["candidates"] if r["label"] != "none"):
         assert r["low"] <= r["stand_in_low"] and r["high"] >= r["stand_in_high"]
@@ -148,6 +139,5 @@ def test_the_choice_with_the_least_squares_stand_in_on_a_tiny_case(monkeypatch):
         raise ResourceLimitError("the least-squares FIR needs 9 GB")
 
     monkeypatch.setattr(ic, "least_squares_impulse_response", refuse)
-    case = validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
-                           fir_seconds=6.0, dc_constraint=None, stand_in="least-squares")  # fmt: skip
+    case = _tiny_case(stand_in="least-squares")
     assert case["posterior"]["stand_in"]["description"].startswith("20 kernel FIR posterior draws")

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from retrofit_control.envmodels.identification import ExperimentData
-from retrofit_control.envmodels.identification.data import check_snr_reference, noise_scale
+from retrofit_control.envmodels.identification.data import add_measurement_noise, check_snr_reference
 from retrofit_control.errors import DataError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.multi import MultiNetwork, network_lti
@@ -100,9 +100,7 @@ def operator_experiment(
     nwv = G.dims.w + G.dims.v
     w0, v0, z0 = Y[:, : G.dims.w], Y[:, G.dims.w : nwv], Y[:, nwv:]
     w, v, z = w0.copy(), v0.copy(), z0.copy()
-    if snr_db is not None:
-        for arr in (w, v, z):
-            arr += rng.standard_normal(arr.shape) * noise_scale(arr, dt, snr_reference) * 10 ** (-snr_db / 20)
+    add_measurement_noise((w, v, z), rng, dt, snr_db, snr_reference)
     info = {"seed": seed, "snr_db": snr_db, "signal": "white", "excite": ["u", "d"], "duration": duration,
             "warmup": warmup, "amplitude": 1.0, "ambient": ambient, "operator": net.names[i],
             "others_controlled": [net.names[net.index(k)] for k in (controllers or {})],

@@ -309,6 +309,8 @@ IDENTIFIED_METHOD_KEYS: dict[str, tuple[str, ...]] = {
     "n4sid": ("dc_constraint", "hold", "horizon"),
 }
 IDENTIFIED_KEYS = ("file", "order", "method", "dc_constraint", "hold", "rcond", "arx_order", "horizon")
+#: ``[model] dc_constraint`` values of ``kind = "identified"`` (the identification can redo these from the data alone).
+IDENTIFIED_DC_CONSTRAINTS = ("momentum",)
 #: Leading singular values written to ``report.json``.
 REPORTED_SINGULAR_VALUES = 12
 
@@ -361,7 +363,7 @@ def _build_identified(ctx: ModelContext) -> BuiltModel:
             f"{ctx.where('order')} = 0: an identified model needs order ≥ 1; remove the key for automatic selection"
         )
     options: dict[str, Any] = {}
-    dcc = _choice(ctx, "dc_constraint", ("momentum",), None)
+    dcc = _choice(ctx, "dc_constraint", IDENTIFIED_DC_CONSTRAINTS, None)
     if dcc is not None:
         options["dc_constraint"] = dcc
     options["hold"] = _choice(ctx, "hold", HOLDS, "foh")

@@ -234,7 +234,7 @@ def identification_choice(
     if fir_seconds is not None and not (isinstance(fir_seconds, int | float) and np.isfinite(fir_seconds)
                                         and fir_seconds > 0):  # fmt: skip
         raise ParameterError(f"fir_seconds must be a positive number of seconds (e.g. 30), got {fir_seconds!r}")
-    if not any(stand_in is x or stand_in == x for x in STAND_INS):
+    if not (isinstance(stand_in, bool) or stand_in in ("kernel", "least-squares")):  # 1 and 0 are not options
         raise ParameterError(f"stand_in must be one of {', '.join(map(repr, STAND_INS))}, got {stand_in!r}")
     if collapsed not in COLLAPSED_RULES:
         raise ParameterError(f"collapsed must be one of {', '.join(map(repr, COLLAPSED_RULES))}, got {collapsed!r}")

@@ -81,6 +81,8 @@ def test_bad_inputs_are_refused():
     v = rng.standard_normal((200, 1))
     with pytest.raises(IdentificationError, match="equations"):
         least_squares_impulse_response(w, v, 0.1, n_lags=80)
+    with pytest.raises(DataError, match="not shorter than the longest record"):
+        least_squares_impulse_response(w, v, 0.1, n_lags=200)
     with pytest.raises(DataError, match="feedthrough"):
         least_squares_impulse_response(w, v, 0.1, n_lags=5, feedthrough=np.zeros((2, 2)))
     twin = np.column_stack([w[:, 0], w[:, 0]])

@@ -125,6 +125,32 @@ def as_experiments(w, v, dt, *, min_samples: int = MIN_SAMPLES) -> tuple[Experim
     return exps, dt
 
 
+def without_feedthrough(exps: Experiments, feedthrough) -> tuple[Experiments, np.ndarray | None]:
+    """``(exps with v − D₀w, D₀)`` for a known feedthrough D₀ (checked: finite, dim v × dim w), ``(exps, None)``
+    without one.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments.
+    feedthrough : array_like or None
+        D₀.
+
+    Raises
+    ------
+    DataError
+        D₀ not finite or not of shape (dim v, dim w).
+    """
+    if feedthrough is None:
+        return exps, None
+    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
+    D0 = np.asarray(feedthrough, dtype=float)
+    if D0.size != q * m or not np.all(np.isfinite(D0)):
+        raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w), got {D0.shape}")
+    D0 = D0.reshape(q, m)
+    return [(a, b - a @ D0.T) for a, b in exps], D0
+
+
 #: A channel whose peak-to-peak range is at most this fraction of its largest magnitude is constant.
 CONSTANT_RTOL = 1e-12
 
@@ -233,6 +259,31 @@ def noise_scale(y: np.ndarray, dt: float, snr_reference: str = "detrended") -> n
     edges = list(range(0, n, k))[: max(1, n // k)] + [n]
     ss = sum(np.sum(detrend(y[a:b], axis=0) ** 2, axis=0) for a, b in zip(edges, edges[1:]))
     return np.sqrt(ss / n)
+
+
+def add_measurement_noise(records, rng: np.random.Generator, dt: float, snr_db: float | None,
+                          snr_reference: str = "detrended") -> None:
+    """Add white Gaussian noise to each clean record in place, in the order given, with standard deviation
+    :func:`noise_scale` · 10^(−snr_db/20) per channel (``snr_db=None``: none); the measurement noise of
+    :func:`generate_data` and :func:`~retrofit_control.analysis.multi.operator_experiment`.
+
+    Parameters
+    ----------
+    records : sequence of numpy.ndarray
+        Clean records (N, channels), changed in place.
+    rng : numpy.random.Generator
+        The source of the noise (drawn record after record).
+    dt : float
+        Sample time (s).
+    snr_db : float or None
+        The SNR.
+    snr_reference : {"detrended", "windowed"}
+        What the SNR refers to (:func:`noise_scale`).
+    """
+    if snr_db is None:
+        return
+    for arr in records:
+        arr += rng.standard_normal(arr.shape) * noise_scale(arr, dt, snr_reference) * 10 ** (-snr_db / 20)
 
 
 # ------------------------------------------------------------------------- experiments
@@ -385,9 +436,7 @@ def generate_data(
     Cz = np.hstack([G.S, np.zeros((G.S.shape[0], ne))])
     w0, v0, z0 = X @ Cw.T, X @ Cv.T, X @ Cz.T
     w, v, z = w0.copy(), v0.copy(), z0.copy()
-    if snr_db is not None:
-        for arr in (w, v, z):
-            arr += rng.standard_normal(arr.shape) * noise_scale(arr, dt, snr_reference) * 10 ** (-snr_db / 20)
+    add_measurement_noise((w, v, z), rng, dt, snr_db, snr_reference)
     info = {"seed": seed, "snr_db": snr_db, "signal": signal, "excite": list(excite), "duration": duration,
             "warmup": warmup, "amplitude": amplitude, "n_u": G.B.shape[1], "snr_reference": snr_reference}
     return ExperimentData(w=w, v=v, dt=float(dt), t=np.arange(N) * dt, excitation=exc[Nw:], w_clean=w0,

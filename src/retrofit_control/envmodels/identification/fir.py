@@ -21,11 +21,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from retrofit_control.envmodels.identification.data import as_experiments
-from retrofit_control.envmodels.identification.kernel import MAX_LAGS, KernelEstimate, default_lags
+from retrofit_control.envmodels.identification.data import as_experiments, without_feedthrough
+from retrofit_control.envmodels.identification.kernel import KernelEstimate, fir_lags
 from retrofit_control.envmodels.identification.kernel_likelihood import lagged_regression
-from retrofit_control.errors import DataError, IdentificationError
-from retrofit_control.linalg.checks import number_in_range
+from retrofit_control.errors import IdentificationError
 from retrofit_control.linalg.resources import FLOAT, require_memory
 
 #: ``KernelEstimate.kernel`` of a least-squares estimate (no prior).
@@ -60,7 +59,8 @@ def least_squares_impulse_response(w, v, dt: float, *, n_lags: int | None = None
     Raises
     ------
     DataError
-        A feedthrough of the wrong shape, or bad records (:func:`~.data.as_experiments`).
+        A feedthrough of the wrong shape, ``n_lags`` not shorter than the longest record, or bad records
+        (:func:`~.data.as_experiments`).
     IdentificationError
         Fewer than :data:`MIN_ROWS_PER_PARAMETER` equations per parameter (shorten ``n_lags`` or record
         longer), or the lagged regressors are rank-deficient (an input not excited).
@@ -80,16 +80,8 @@ def least_squares_impulse_response(w, v, dt: float, *, n_lags: int | None = None
     """
     exps, dt = as_experiments(w, v, dt)
     q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-    D0 = None
-    if feedthrough is not None:
-        D0 = np.asarray(feedthrough, dtype=float)
-        if D0.size != q * m or not np.all(np.isfinite(D0)):
-            raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w), got {D0.shape}")
-        D0 = D0.reshape(q, m)
-        exps = [(a, b - a @ D0.T) for a, b in exps]
-    longest = max(a.shape[0] for a, _ in exps)
-    n = default_lags(dt, longest) if n_lags is None else int(number_in_range(n_lags, "n_lags", (1, MAX_LAGS),
-                                                                             integer=True))
+    exps, D0 = without_feedthrough(exps, feedthrough)
+    n = fir_lags(exps, dt, n_lags)
     first = 1 if D0 is not None else 0
     p = n - first + 1
     P = m * p

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from retrofit_control.envmodels.identification.continuous import HOLDS, discrete_to_continuous
-from retrofit_control.envmodels.identification.data import Experiments, as_experiments
+from retrofit_control.envmodels.identification.data import Experiments, as_experiments, without_feedthrough
 from retrofit_control.envmodels.identification.era import markov_realization
 from retrofit_control.envmodels.identification.kernel_likelihood import KERNELS as KERNELS
 from retrofit_control.envmodels.identification.kernel_likelihood import (
@@ -346,6 +346,31 @@ def default_lags(dt: float, n_samples: int) -> int:
     return int(max(1, min(round(DEFAULT_LAG_SECONDS / dt), n_samples // 2)))
 
 
+def fir_lags(exps: Experiments, dt: float, n_lags: int | None) -> int:
+    """The longest lag of an FIR estimate: ``n_lags`` checked (1 … :data:`MAX_LAGS`, shorter than the longest record;
+    a :class:`DataError` otherwise), or :func:`default_lags`.
+
+    Parameters
+    ----------
+    exps : list of (w, y)
+        The experiments.
+    dt : float
+        Sample time.
+    n_lags : int or None
+        The lag asked for.
+    """
+    longest = max(a.shape[0] for a, _ in exps)
+    if n_lags is None:
+        return default_lags(dt, longest)
+    n = int(number_in_range(n_lags, "n_lags", (1, MAX_LAGS), integer=True))
+    if n >= longest:
+        raise DataError(
+            f"n_lags {n} is not shorter than the longest record ({longest} samples); lower n_lags (--lags) or record "
+            "longer"
+        )
+    return n
+
+
 def kernel_markov(
     exps: Experiments,
     dt: float,
@@ -398,16 +423,7 @@ def kernel_markov(
     if kernel not in KERNELS:
         raise ParameterError(f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}")
     m, q = exps[0][0].shape[1], exps[0][1].shape[1]
-    longest = max(a.shape[0] for a, _ in exps)
-    if n_lags is None:
-        n = default_lags(dt, longest)
-    else:
-        n = int(number_in_range(n_lags, "n_lags", (1, MAX_LAGS), integer=True))
-        if n >= longest:
-            raise DataError(
-                f"n_lags {n} is not shorter than the longest record ({longest} samples); lower n_lags "
-                "(--lags) or record longer"
-            )
+    n = fir_lags(exps, dt, n_lags)
     total = sum(a.shape[0] for a, _ in exps)
     require_memory(kernel_memory(total, (m, q), n), f"the kernel FIR estimate with {n} lags of {m} inputs",
                    "lower n_lags (--lags) or resample the records")
@@ -531,14 +547,7 @@ def kernel_impulse_response(w, v, dt: float, *, kernel: str = "tc", n_lags: int 
     array([1.  , 0.8 , 0.64])
     """
     exps, dt = as_experiments(w, v, dt)
-    D0 = None
-    if feedthrough is not None:
-        q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-        D0 = np.asarray(feedthrough, dtype=float)
-        if D0.size != q * m or not np.all(np.isfinite(D0)):
-            raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w), got {D0.shape}")
-        D0 = D0.reshape(q, m)
-        exps = [(a, b - a @ D0.T) for a, b in exps]
+    exps, D0 = without_feedthrough(exps, feedthrough)
     return kernel_markov(exps, dt, n_lags, kernel, strictly_proper=D0 is not None, feedthrough=D0,
                          n_starts=n_starts)
 
@@ -580,6 +589,7 @@ __all__ = [
     "KernelEstimate",
     "default_horizon",
     "default_lags",
+    "fir_lags",
     "kernel_impulse_response",
     "kernel_markov",
     "kernel_memory",

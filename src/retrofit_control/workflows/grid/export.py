@@ -26,6 +26,7 @@ from retrofit_control.envmodels.reduction import GROUNDED_MARGIN
 from retrofit_control.errors import ConfigError
 from retrofit_control.files.atomic import atomic_write_bytes, atomic_write_text, staged_directory
 from retrofit_control.files.matrices import environment_arrays, npz_bytes, subsystem_arrays
+from retrofit_control.files.model_kinds import IDENTIFIED_DC_CONSTRAINTS, IDENTIFIED_METHOD_KEYS
 from retrofit_control.model.power.dynamics import PowerSystem, operating_point
 from retrofit_control.model.power.grid import Grid, load_grid
 from retrofit_control.model.power.linearize import GridSplit, split_at_generator
@@ -485,9 +486,9 @@ def _choose(split: GridSplit, ex, order: int, method: str, alpha: float, seed: i
         return {**doc, "kind": "static"}, None
     cand_method, cand_order = label.split(" ")[0], int(label.split(" ")[1])
     dcc = out["posterior"]["dc_constraint"]
-    if cand_method in ("era", "n4sid") and dcc in (None, "momentum"):  # what [model] kind = "identified" can redo
+    if cand_method in IDENTIFIED_METHOD_KEYS and dcc in (None, *IDENTIFIED_DC_CONSTRAINTS):  # the case redoes it
         return {**doc, "kind": "identified", "method": cand_method, "order": cand_order, "dc_constraint": dcc}, None
-    # the other methods, and a constraint the case's identified kind has no key for (the null mode): the model itself
+    # a method or a constraint (the null mode) that [model] kind = "identified" cannot redo: the model itself
     return {**doc, "kind": "file", "method": cand_method, "order": cand_order}, out["_candidates"][label]
 
 
