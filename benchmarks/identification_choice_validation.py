@@ -2,23 +2,25 @@
 
 ``python benchmarks/identification_choice_validation.py [--part paper|grid|all] [--draws N] [--orders 8]
 [--kcs 1,4,10] [--lengths 100,300,1000] [--seeds 1,2] [--generators 9,13,15] [--no-stand-in | --stand-in S]
-[--collapsed prior|refuse|zero] [--dc-constraint-grid auto|auto-null|momentum|null|none] --json FILE``
+[--collapsed prior|refuse|zero] [--dc-constraint-grid C] [--dc-constraint-paper C]
+[--snr-reference windowed|detrended] --json FILE``
 
 Runs :func:`retrofit_control.workflows.identification_choice.validate_choice`: simulated records of the paper
 network (k_c = 1, 4, 10; dt 0.1 s, 40 dB) and of the IEEE 68-bus splits (dt 0.05 s; 200 s at 40 dB and
-1800 s at 20 dB), the kernel posterior ensemble, the candidates at ``--orders``, the choice; per case the
+1800 s at 20 dB; the SNR of a fixed sensor, ``--snr-reference windowed``, as in the identification table), the
+kernel posterior ensemble, the candidates at ``--orders``, the choice; per case the
 chosen candidate's predicted interval against its true ‖T_zd‖∞, its true ratio to no control and to the
 balanced truncation of the same order.  The predicted interval is the envelope of the ensemble on bases and
-the nonparametric stand-in (the FIR posterior draws, the model-error term); ``--no-stand-in`` runs the rule
-without it (the ensemble alone, as before that term), ``--stand-in least-squares`` draws it from the
-least-squares FIR instead of the kernel posterior; ``--collapsed`` is what a collapsed kernel means for the
+the nonparametric stand-in (the model-error term), by default drawn from the least-squares FIR
+(``--stand-in kernel``: from the kernel posterior); ``--no-stand-in`` runs the rule
+without it (the ensemble alone, as before that term); ``--collapsed`` is what a collapsed kernel means for the
 draws (:data:`~retrofit_control.workflows.identification_choice.COLLAPSED_RULES`: ``prior``, the default, draws
 its path from a kept prior; ``zero``, the rule before, drops it from every draw; ``refuse`` chooses "none").
-``--dc-constraint-grid`` forces the DC constraint of the grid's estimates (default ``auto``, as the route runs;
-``momentum`` is the experiment of docs/guide/identification.md). Writes every case to ``--json`` as it finishes and
-prints the table (with the ensemble's own interval of the chosen candidate) and the summary (coverage of the
-envelope, of the ensemble alone and of the stand-in alone, interval widths high/low, fall-backs, worst
-chosen ratio, worst chosen/BT).
+``--dc-constraint-grid`` and ``--dc-constraint-paper`` force the DC constraint of the estimates (default
+``auto-null``, the choice's default; ``momentum`` is the experiment of docs/guide/identification.md). Writes every
+case to ``--json`` as it finishes and prints the table (with the ensemble's own interval of the chosen candidate)
+and the summary (coverage of the envelope, of the ensemble alone and of the stand-in alone, interval widths
+high/low, fall-backs, worst chosen ratio, worst chosen/BT).
 """
 
 from __future__ import annotations
@@ -64,12 +66,16 @@ def main(argv=None) -> dict:
     ap.add_argument("--seeds", type=_ints, default=(1, 2))
     ap.add_argument("--generators", type=_ints, default=(9, 13, 15))
     ap.add_argument("--no-stand-in", action="store_true", help="the ensemble on bases alone (no model-error term)")
-    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="kernel",
-                    help="the stand-in's draws: the kernel posterior or the least-squares FIR")
+    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="least-squares",
+                    help="the stand-in's draws: the least-squares FIR (default) or the kernel posterior")
     ap.add_argument("--collapsed", choices=("prior", "refuse", "zero"), default="prior",
                     help="a collapsed kernel: drawn from a kept prior (default), refused, or zero (the rule before)")
-    ap.add_argument("--dc-constraint-grid", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto",
-                    help="the grid estimates' DC constraint (default auto)")
+    ap.add_argument("--dc-constraint-grid", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto-null",
+                    help="the grid estimates' DC constraint (default auto-null)")
+    ap.add_argument("--dc-constraint-paper", choices=("auto", "auto-null", "momentum", "null", "none"),
+                    default="auto-null", help="the paper network estimates' DC constraint (default auto-null)")
+    ap.add_argument("--snr-reference", choices=("windowed", "detrended"), default="windowed",
+                    help="what the records' SNR is relative to (default windowed: a fixed sensor's noise)")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     done: list = []
@@ -83,13 +89,15 @@ def main(argv=None) -> dict:
     print("| network | record | SNR | seed | chosen | admissible | predicted ‖T_zd‖∞ | ensemble alone | true | covered | "
           "true ratio | BT ratio | chosen/BT |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     dcg = None if a.dc_constraint_grid == "none" else a.dc_constraint_grid
+    dcp = None if a.dc_constraint_paper == "none" else a.dc_constraint_paper
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = validate_choice(paper_kcs=a.kcs if a.part != "grid" else (), paper_lengths=a.lengths, seeds=a.seeds,
                               grid_generators=a.generators if a.part != "paper" else (), n_draws=a.draws,
                               orders=a.orders, progress=progress,
                               stand_in=False if a.no_stand_in else a.stand_in,
-                              collapsed=a.collapsed, dc_constraint_grid=dcg)  # fmt: skip
+                              collapsed=a.collapsed, dc_constraint_grid=dcg, dc_constraint_paper=dcp,
+                              snr_reference=a.snr_reference)  # fmt: skip
     summary = res["summary"]
     with open(a.json, "w", encoding="utf-8") as f:
         json.dump({"cases": done, "summary": summary, "seconds": res["seconds"]}, f, indent=1, default=float)

@@ -1,14 +1,15 @@
-"""The identification table with the pre-existing network's null mode as the grid's DC constraint:
-``python benchmarks/identification_table_null_mode.py [--jobs 2] [--quick] [--dc-constraint auto-null]
-[--stand-in kernel|least-squares] --json FILE``.
+"""The identification table under a chosen DC constraint and stand-in of the prediction-based choice:
+``python benchmarks/identification_table_null_mode.py [--jobs 2] [--quick] [--dc-constraint C]
+[--stand-in least-squares|kernel] --json FILE``.
 
-:func:`retrofit_control.workflows.identification_table.run_identification_table` with the prediction-based choice
-run under ``dc_constraint="auto-null"`` (momentum where the posterior of the DC gain supports it, as ``"auto"``;
-where it rejects momentum, the null mode I − G_wv(0) Ḡ(0) singular, when its own test does not reject it;
-``workflows.posterior_ensemble``). Prints the table's Markdown (the same as ``retrofit bench --cases
-identification_table``, whose choice runs under ``"auto"``), writes the table to ``--json``. The comparison of
-the two is in docs/guide/identification.md. ``--stand-in least-squares``: the choice's stand-in drawn from the
-least-squares FIR (``identification_choice(stand_in="least-squares")``). About 15 minutes on 2 cores.
+:func:`retrofit_control.workflows.identification_table.run_identification_table` with the choice run under
+``dc_constraint=C`` (default ``"auto-null"``: momentum where the posterior of the DC gain supports it, as
+``"auto"``; where it rejects momentum, the null mode I − G_wv(0) Ḡ(0) singular, when its own test does not
+reject it; ``workflows.posterior_ensemble``) and ``stand_in`` (default ``"least-squares"``: the model-error term
+drawn from the least-squares FIR). The defaults are the choice's own, so that run is the table of ``retrofit
+bench --cases identification_table``; ``--dc-constraint auto --stand-in kernel`` is the choice before
+(the comparison is in docs/guide/identification.md). Prints the table's Markdown, writes it to ``--json``.
+About 20-30 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="the table's quick variant (4 rows)")
     ap.add_argument("--dc-constraint", choices=("auto", "auto-null", "momentum", "null", "none"), default="auto-null")
-    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="kernel")
+    ap.add_argument("--stand-in", choices=("kernel", "least-squares"), default="least-squares")
     ap.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     out = Path(a.json)

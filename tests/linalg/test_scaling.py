@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from retrofit_control.linalg.lti import LTI
@@ -13,6 +13,7 @@ from retrofit_control.linalg.scaling import BALANCE_SPREAD, balanced, balancing
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**16), n=st.integers(2, 8), spread=st.sampled_from([1e8, 1e40, 1e150]))
+@example(seed=95, n=2, spread=1e8)  # t spreads over 2^24.3, of which A's own entries (8.5 apart) make 2^20 balanced
 def test_a_scaled_realization_is_balanced_back_to_the_same_system(seed, n, spread):
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((n, n)) - 3 * np.eye(n)
@@ -20,8 +21,9 @@ def test_a_scaled_realization_is_balanced_back_to_the_same_system(seed, n, sprea
     t = spread ** rng.uniform(-1, 1, n)
     As, Bs, Cs = A * (t[None, :] / t[:, None]), B / t[:, None], C * t[None, :]
     Ab, Bb, Cb, d = balanced(As, Bs, Cs)
-    if d is None:  # only when the scaling was mild
-        assert np.ptp(np.log2(t)) < np.log2(BALANCE_SPREAD) + 2 * n
+    if d is None:  # only when the scaling was mild: t beyond the spread is no more than A's own imbalance
+        off = np.abs(A[~np.eye(n, dtype=bool)])
+        assert np.ptp(np.log2(t)) < np.log2(BALANCE_SPREAD) + 2 * n + np.log2(off.max() / off.min())
         return
     assert np.all(np.log2(d) == np.round(np.log2(d)))  # powers of two: an exact similarity
     assert np.allclose(Ab, As * (d[None, :] / d[:, None]), rtol=0, atol=0)

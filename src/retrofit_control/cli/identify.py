@@ -65,7 +65,9 @@ def register(subparsers) -> None:
     p.add_argument("--hold", choices=("foh", "zoh"), default="foh", help="intersample behaviour of w (default foh)")
     p.add_argument("--max-order", type=_positive_int, default=12, help="cap of the automatic order (default 12)")
     p.add_argument("--dc-constraint", choices=("momentum",), default=None,
-                   help="adjust D so that the DC gain has zero row and column sums (momentum conservation)")
+                   help="adjust D so that the DC gain has zero row and column sums (momentum conservation); "
+                        "with --subsystem the choice's constraint (default: momentum or the null mode, where the "
+                        "data support them)")
     p.add_argument("--rcond", type=float, default=None,
                    help="truncation of the ERA path's ARX least squares (default 3e-3; 1e-10 for noise-free data)")
     p.add_argument("--arx-order", type=_positive_int, default=None,
@@ -90,8 +92,8 @@ def register(subparsers) -> None:
     p.add_argument("--alpha", type=float, default=None,
                    help="control weight α of the designs the prediction compares, with --subsystem (default 0.2)")
     p.add_argument("--stand-in", choices=("kernel", "least-squares"), default=None,
-                   help="with --subsystem: the prediction's model-error term drawn from the kernel posterior (default) "
-                        "or from the least-squares FIR of the same lags (no prior: wider, honest intervals)")
+                   help="with --subsystem: the prediction's model-error term drawn from the least-squares FIR of the "
+                        "same lags (default; no prior: wider, calibrated intervals) or from the kernel posterior")
     p.set_defaults(func=run)
 
 
@@ -231,7 +233,7 @@ def _choose(args, ident, subsystem, options: dict, label: str) -> dict:
         save_model,
     )
     from retrofit_control.model.systems import Environment
-    from retrofit_control.workflows.identification_choice import ORDERS, identification_choice
+    from retrofit_control.workflows.identification_choice import DC_CONSTRAINT, ORDERS, identification_choice
 
     w, v, dt = load_identification_data(args.data)
     D0 = load_feedthrough(args.data)
@@ -243,7 +245,7 @@ def _choose(args, ident, subsystem, options: dict, label: str) -> dict:
         warnings.simplefilter("ignore")
         try:
             out = identification_choice(w, v, dt, subsystem, feedthrough=D, instruments=load_instruments(args.data),
-                                        orders=orders, estimate=est, dc_constraint=args.dc_constraint or "auto",
+                                        orders=orders, estimate=est, dc_constraint=args.dc_constraint or DC_CONSTRAINT,
                                         **options)  # fmt: skip
         except IdentificationError as exc:
             out = None

@@ -94,6 +94,11 @@ CANDIDATE_METHODS = ("era", "n4sid", "iv")
 COLLAPSED_RULES = ("prior", "refuse", "zero")
 #: Values of ``stand_in``: the kernel posterior's draws (``True``, ``"kernel"``), the least-squares FIR's, or none.
 STAND_INS = (True, "kernel", "least-squares", False)
+#: The default DC constraint and stand-in of the choice: momentum where the posterior of the DC gain supports it,
+#: else the pre-existing network's null mode where that is supported (``"auto-null"``), and the model-error term
+#: drawn from the least-squares FIR (calibrated where the kernel posterior is overconfident).  Measured in
+#: docs/guide/identification.md: never worse than no control in all 77 rows of the identification table.
+DC_CONSTRAINT, STAND_IN = "auto-null", "least-squares"
 
 
 def _candidates(w, v, dt, D0, instruments, orders, est: KernelEstimate, dcc) -> tuple[list, list]:
@@ -140,7 +145,7 @@ def identification_choice(
     method: str = "hinf",
     n_draws: int = N_DRAWS,
     draw_order: int = DRAW_ORDER,
-    dc_constraint: str | None = "auto",
+    dc_constraint: str | None = DC_CONSTRAINT,
     level: float = LEVEL,
     tolerance: float = TOLERANCE,
     seed: int = 0,
@@ -148,7 +153,7 @@ def identification_choice(
     min_admissible: float = MIN_ADMISSIBLE,
     kernel: str = "tc",
     estimate: KernelEstimate | None = None,
-    stand_in: bool | str = True,
+    stand_in: bool | str = STAND_IN,
     collapsed: str = "prior",
 ) -> dict:
     """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
@@ -175,10 +180,10 @@ def identification_choice(
         Size of the posterior ensemble (before the admissibility filter).
     draw_order : int
         Largest basis order of the ensemble (:func:`~.kernel_ensemble`).
-    dc_constraint : {"auto", "auto-null", "momentum", "null", None}
+    dc_constraint : {"auto-null", "auto", "momentum", "null", None}
         Momentum conservation of the DC gain on every draw and candidate: ``"auto"`` when the posterior of
-        the DC gain supports it; ``"null"``, ``"auto-null"``: the pre-existing network's null mode instead, or
-        where momentum is rejected (:func:`~.kernel_ensemble`).
+        the DC gain supports it; ``"null"``, ``"auto-null"`` (the default, :data:`DC_CONSTRAINT`): the
+        pre-existing network's null mode instead, or where momentum is rejected (:func:`~.kernel_ensemble`).
     level, tolerance : float
         Of :func:`~retrofit_control.analysis.prediction.choose_model`.
     seed : int
@@ -192,15 +197,16 @@ def identification_choice(
         Prior of the kernel estimate.
     estimate : KernelEstimate, optional
         A kernel estimate already made from these records (with this D₀).
-    stand_in : bool
-        The model-error term: ``n_draws`` FIR posterior draws not projected on the bases
-        (:meth:`~.KernelEnsemble.stand_in`, drawn from seed + 1) predict every candidate too, and the intervals
-        are the envelope of both (:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`);
-        ``False``: the ensemble on bases alone (the rule before this term).  ``"least-squares"``: the draws
-        of the stand-in come from the least-squares FIR of the same lags and its sampling distribution
+    stand_in : {"least-squares", "kernel", True, False}
+        The model-error term: ``n_draws`` draws of an FIR of the same lags, not projected on the bases, predict
+        every candidate too, and the intervals are the envelope of both
+        (:class:`~retrofit_control.analysis.ensemble_table.PerformancePrediction`).  ``"least-squares"`` (the
+        default, :data:`STAND_IN`): the least-squares FIR and its sampling distribution
         (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`; no prior, so no
         prior's bias), the kernel posterior's where the record has too few equations for it or its parameters
-        do not fit in memory (said in ``notes``); ``"kernel"`` is ``True``.
+        do not fit in memory (said in ``notes``); ``"kernel"`` or ``True``: the kernel FIR's posterior draws
+        (:meth:`~.KernelEnsemble.stand_in`, drawn from seed + 1); ``False``: the ensemble on bases alone (the
+        rule before this term).
     collapsed : {"prior", "refuse", "zero"}
         A collapsed kernel in the estimate (:data:`COLLAPSED_RULES`): ``"prior"`` draws its path from a kept
         prior (the posterior of both the ensemble and the stand-in; the bases, the DC test and the candidates
@@ -338,7 +344,7 @@ def _truth_row(G, E, choice, row: dict) -> dict:
 
 
 def validation_case(network, duration: float, dt: float, snr_db: float, seed: int, *, alpha=defaults.ALPHA,
-                    dc_constraint="auto", **kw) -> dict:  # fmt: skip
+                    dc_constraint=DC_CONSTRAINT, snr_reference: str = "windowed", **kw) -> dict:  # fmt: skip
     """One simulated case: data from the pre-existing ``network`` (:func:`generate_data`, excited through u and
     d), the choice, and every candidate's predicted interval against its true value.
 
@@ -352,8 +358,11 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
         Seed of the data (and of the posterior draws).
     alpha : float or sequence of float
         Control weight α.
-    dc_constraint : {"auto", "auto-null", "momentum", "null", None}
+    dc_constraint : {"auto-null", "auto", "momentum", "null", None}
         See :func:`identification_choice`.
+    snr_reference : {"windowed", "detrended"}
+        What the SNR is relative to (:func:`~retrofit_control.envmodels.identification.generate_data`); the
+        default is a fixed sensor's noise, as in the identification table.
     **kw
         Further keywords of :func:`identification_choice`.
 
@@ -366,7 +375,7 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
 
     G, E = network.subsystem, network.environment
     t0 = time.perf_counter()
-    ex = generate_data(network, duration, dt, excite=("u", "d"), snr_db=snr_db, seed=seed)
+    ex = generate_data(network, duration, dt, excite=("u", "d"), snr_db=snr_db, seed=seed, snr_reference=snr_reference)
     nc = float(evaluate_loop(G, E, None).hinf)
     bt = {}
     for n in kw.get("orders", ORDERS):
@@ -456,8 +465,8 @@ def summarize_validation(cases: list[dict], tolerance: float = TOLERANCE) -> dic
 
 def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 1000.0), seeds=(1, 2),
                     grid_generators=(9, 13, 15), grid_settings=((200.0, 40.0), (1800.0, 20.0)), *,
-                    paper_alpha=defaults.ALPHA, grid_alpha=0.05, dc_constraint_paper="auto",
-                    dc_constraint_grid="auto", progress=None, **kw) -> dict:  # fmt: skip
+                    paper_alpha=defaults.ALPHA, grid_alpha=0.05, dc_constraint_paper=DC_CONSTRAINT,
+                    dc_constraint_grid=DC_CONSTRAINT, progress=None, **kw) -> dict:  # fmt: skip
     """The validation study: the paper network and IEEE 68-bus splits with known truth.
 
     Parameters
@@ -474,7 +483,7 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
         (record length s, SNR dB) per grid case.
     paper_alpha, grid_alpha : float
         Control weights (the grid's as in ``retrofit grid export``).
-    dc_constraint_paper, dc_constraint_grid : {"auto", "auto-null", "momentum", "null", None}
+    dc_constraint_paper, dc_constraint_grid : {"auto-null", "auto", "momentum", "null", None}
         The DC constraint on the paper network's and the grid's draws and candidates (:func:`~.kernel_ensemble`).
     progress : callable, optional
         Called with each finished case (e.g. to save partial results).
@@ -515,10 +524,13 @@ def validate_choice(paper_kcs=(1.0, 4.0, 10.0), paper_lengths=(100.0, 300.0, 100
 
 __all__ = [
     "COLLAPSED_RULES",
+    "DC_CONSTRAINT",
     "DRAW_ORDER",
     "FIR_SECONDS",
     "N_DRAWS",
     "ORDERS",
+    "STAND_IN",
+    "STAND_INS",
     "identification_choice",
     "summarize_validation",
     "validate_choice",
