@@ -73,6 +73,7 @@ from retrofit_control.model.systems import Environment
 from retrofit_control.workflows.posterior_ensemble import BASIS_ORDERS as BASIS_ORDERS
 from retrofit_control.workflows.posterior_ensemble import DC_CONSTRAINTS as DC_CONSTRAINTS
 from retrofit_control.workflows.posterior_ensemble import DC_Z as DC_Z
+from retrofit_control.workflows.posterior_ensemble import FALLBACK_BASIS_ORDERS as FALLBACK_BASIS_ORDERS
 from retrofit_control.workflows.posterior_ensemble import Basis as Basis
 from retrofit_control.workflows.posterior_ensemble import KernelEnsemble as KernelEnsemble
 from retrofit_control.workflows.posterior_ensemble import era_markov, kernel_ensemble
@@ -155,6 +156,7 @@ def identification_choice(
     estimate: KernelEstimate | None = None,
     stand_in: bool | str = STAND_IN,
     collapsed: str = "prior",
+    fallback_orders=FALLBACK_BASIS_ORDERS,
 ) -> dict:
     """Identification data + subsystem G → the kernel posterior ensemble, the candidate models and the choice.
 
@@ -213,6 +215,9 @@ def identification_choice(
         stay those of the estimate), refusing the prediction when no prior can be kept; ``"refuse"`` chooses
         ``"none"`` whenever a kernel collapsed; ``"zero"`` the path is zero in every draw.  A refusal keeps
         every candidate's prediction in the output, with ``qualifies`` false and the reason in ``reason``.
+    fallback_orders : sequence of int
+        Basis orders tried only when none of :data:`BASIS_ORDERS` is accepted (:func:`~.kernel_ensemble`; said in
+        ``notes``); ``()``: none, the rule before 2026-12-25.
 
     Returns
     -------
@@ -252,11 +257,16 @@ def identification_choice(
     n_lags = None if fir_seconds is None else int(max(4, round(fir_seconds / dtf)))
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
     ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
-                          max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate)
+                          max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate,
+                          fallback_orders=fallback_orders)  # fmt: skip
     drawn, refusal, record = _collapsed_rule(ens, collapsed)
     ensemble = drawn.environments(n_draws, np.random.default_rng(seed))
     cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
     notes += list(ens.estimate.flags)
+    if any(t.get("fallback") and t["accepted"] for t in ens.tried):
+        notes.append(f"no basis of the orders {', '.join(str(t['order']) for t in ens.tried if not t.get('fallback'))} "
+                     f"accepted: the ensemble is on the fall-back orders {', '.join(str(b.order) for b in ens.bases)}, "
+                     "poorer than the candidates (their structural error is the stand-in's)")  # fmt: skip
     si = None
     if stand_in:
         src = drawn
@@ -290,7 +300,7 @@ def identification_choice(
         "settings": {"orders": [int(n) for n in orders], "alpha": alpha if np.isscalar(alpha) else list(alpha),
                      "method": method, "level": level, "tolerance": tolerance, "seed": seed,
                      "min_admissible": float(min_admissible), "dc_constraint": dc_constraint, "collapsed": collapsed,
-                     "stand_in": stand_in,
+                     "stand_in": stand_in, "fallback_orders": [int(r) for r in fallback_orders],
                      "feedthrough_known": feedthrough is not None, "instruments": instruments is not None},
         "seconds": time.perf_counter() - t0,
         "_choice": choice,

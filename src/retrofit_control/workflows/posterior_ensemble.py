@@ -4,13 +4,13 @@ The kernel-regularized impulse-response estimate of v − D₀w
 (:func:`~retrofit_control.envmodels.identification.kernel.kernel_impulse_response`, TC kernel, hyperparameters
 and noise variance by marginal likelihood; Chen, Ohlsson and Ljung, Automatica 48(8), 2012) has a Gaussian
 posterior.  :func:`kernel_ensemble` makes a *structured* ensemble of it (:class:`KernelEnsemble`): the posterior
-mean is realized by ERA (:func:`era_markov`) at each basis order of :data:`BASIS_ORDERS` whose realization is
-stable and, with the DC constraint the data support (:data:`DC_Z`), gives an admissible pre-existing network
-G ∘ Ḡ (Definition 2.1); the poles (A, B) of each accepted realization are a :class:`Basis`, and every posterior
-draw of the impulse response is projected on one (C by least squares on the draw's Markov parameters,
-D = D₀; a linear map of a Gaussian, so the draws are the posterior of the basis coefficients).  The draws keep
-the network's lightly damped modes where the data put them instead of moving them at random across the
-stability boundary, which an ERA realization of every draw does.
+mean is realized by ERA (:func:`era_markov`) at each basis order of :data:`BASIS_ORDERS` (when none is accepted,
+of :data:`FALLBACK_BASIS_ORDERS`) whose realization is stable and, with the DC constraint the data support
+(:data:`DC_Z`), gives an admissible pre-existing network G ∘ Ḡ (Definition 2.1); the poles (A, B) of each
+accepted realization are a :class:`Basis`, and every posterior draw of the impulse response is projected on one
+(C by least squares on the draw's Markov parameters, D = D₀; a linear map of a Gaussian, so the draws are the
+posterior of the basis coefficients).  The draws keep the network's lightly damped modes where the data put them
+instead of moving them at random across the stability boundary, which an ERA realization of every draw does.
 
 :func:`~retrofit_control.workflows.identification_choice.identification_choice` predicts each candidate model
 over this ensemble; the names here are importable from :mod:`retrofit_control.workflows.identification_choice`
@@ -48,6 +48,9 @@ from retrofit_control.model.systems import Environment, Subsystem
 #: Basis orders tried for the ensemble, largest first: stand-ins for the truth richer than the candidates they
 #: judge (orders up to 12).
 BASIS_ORDERS = (24, 20, 16, 12)
+#: Smaller basis orders, tried only when no order of :data:`BASIS_ORDERS` is accepted (largest first): a basis
+#: poorer than the candidates, whose structural error the stand-in's envelope carries, instead of no prediction.
+FALLBACK_BASIS_ORDERS = (10, 8, 6, 4)
 #: Settings of ``dc_constraint``: "auto" imposes momentum conservation when the posterior of the DC gain does
 #: not reject zero row and column sums at :data:`DC_Z` standard deviations.
 DC_CONSTRAINTS = ("auto", "auto-null", "momentum", "null", None)
@@ -335,7 +338,8 @@ def _null_mode_test(est: KernelEstimate, G, G0: np.ndarray | None, force: bool =
 def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem | None = None, kernel: str = "tc",
                     n_lags: int | None = None, basis_orders=BASIS_ORDERS, max_order: int | None = None,
                     dc_constraint: str | None = "auto", hold: str = "foh", seed: int = 0,
-                    estimate: KernelEstimate | None = None, reflect: bool = True) -> KernelEnsemble:  # fmt: skip
+                    estimate: KernelEstimate | None = None, reflect: bool = True,
+                    fallback_orders=FALLBACK_BASIS_ORDERS) -> KernelEnsemble:  # fmt: skip
     """The kernel posterior of v − D₀w and its ensemble on a basis of the posterior mean's modes.
 
     A basis order of ``basis_orders`` (at most ``max_order``) is accepted when the ERA realization of the
@@ -369,9 +373,10 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         ``"null"`` (needs ``subsystem``): the pre-existing network's null mode, I − G_wv(0) Ḡ(0) singular, on every
         draw and candidate (:func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint`,
         w₀ from the posterior mean's DC gain; its test in ``dc_test["null_mode"]``); ``"auto-null"``: as ``"auto"``,
-        and where momentum is rejected the null mode when its test does not reject it at :data:`DC_Z`. Not the
-        default: on the identification table it gives most 68-bus records a prediction but chooses models worse
-        than no control in 8 of 77 rows (docs/guide/identification.md).  (Imposing
+        and where momentum is rejected the null mode when its test does not reject it at :data:`DC_Z`: the default of
+        :func:`~retrofit_control.workflows.identification_choice.identification_choice` (with its least-squares
+        stand-in, never worse than no control in the 77 rows of the identification table; with the kernel
+        stand-in worse in 3, docs/guide/identification.md), not of this function.  (Imposing
         momentum whenever it makes the posterior mean admissible was tried and rejected: on the 68-bus split at
         generator 9, whose w = (δ, E) does not conserve momentum, it gave confident, wrong predictions and a
         choice 1.135 times worse than no control.)
@@ -384,6 +389,10 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
     reflect : bool
         Reflect the eigenvalues of a basis's discrete-time realization that lie outside the unit circle to 1/λ̄
         before the basis is judged (default; ``False``: such a basis is rejected, the rule before).
+    fallback_orders : sequence of int
+        Basis orders tried, largest first, only when no order of ``basis_orders`` is accepted, and only those below
+        every order tried (and at most ``max_order``); their tries are marked ``"fallback": True`` in ``tried``.
+        ``()``: none (the rule before 2026-12-25).
 
     Returns
     -------
@@ -406,6 +415,7 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         raise ParameterError(f"dc_constraint='null': {why}; use 'auto' or None")
     if not isinstance(reflect, bool):
         raise ParameterError(f"reflect must be True or False, got {reflect!r}")
+    fallback_orders = _orders(fallback_orders, "fallback_orders")
     exps, dt = as_experiments(w, v, dt)
     q, m = exps[0][1].shape[1], exps[0][0].shape[1]
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
@@ -427,6 +437,11 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
     if dcc == "momentum" and q != m:
         raise ParameterError("dc_constraint='momentum' needs as many v as w signals; use None")
     bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test, reflect)
+    below = min(t["order"] for t in tried) if tried else 0
+    fallback = tuple(r for r in fallback_orders if r < below and (max_order is None or r <= int(max_order)))
+    if not bases and fallback:
+        bases, more = _bases(est, G, fallback, None, dcc, hold, D0, test, reflect)
+        tried += [{**t, "fallback": True} for t in more]
     if not bases:
         raise IdentificationError(
             "no basis order gives a stable" + (" and admissible" if G is not None else "") + " posterior mean ("
@@ -434,6 +449,17 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         )
     return KernelEnsemble(estimate=est, bases=tuple(bases), feedthrough=D0, dc_constraint=dcc, dc_test=test,
                           tried=tried)
+
+
+def _orders(orders, name: str) -> tuple[int, ...]:
+    """``orders`` as a tuple of positive ints, or a ParameterError naming ``name``."""
+    try:
+        out = tuple(orders)
+    except TypeError:
+        out = None
+    if out is None or any(isinstance(r, bool) or not isinstance(r, int | np.integer) or r < 1 for r in out):
+        raise ParameterError(f"{name} must be a sequence of positive integers (e.g. (10, 8, 6, 4)), got {orders!r}")
+    return tuple(int(r) for r in out)
 
 
 def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: np.ndarray, test: dict,
@@ -482,4 +508,13 @@ def _bases(est: KernelEstimate, G, basis_orders, max_order, dcc, hold: str, D0: 
     return bases, tried
 
 
-__all__ = ["BASIS_ORDERS", "DC_CONSTRAINTS", "DC_Z", "Basis", "KernelEnsemble", "era_markov", "kernel_ensemble"]
+__all__ = [
+    "BASIS_ORDERS",
+    "DC_CONSTRAINTS",
+    "DC_Z",
+    "FALLBACK_BASIS_ORDERS",
+    "Basis",
+    "KernelEnsemble",
+    "era_markov",
+    "kernel_ensemble",
+]
