@@ -1,16 +1,18 @@
 """The least-squares stand-in alone as a prediction of no control, where the choice has no basis (not a speed
 benchmark): ``python benchmarks/stand_in_without_basis.py --table t.json [--rows all] [--json FILE]``.
 
-``--table`` is the JSON of ``benchmarks/identification_table_null_mode.py``.  For each of its rows whose choice
-has no interval (no basis order accepted: nothing predicted; ``--rows all``: every 68-bus row), the record is
-made again (the table's seeded generator), and its least-squares FIR of 30 s of lags
+``--table`` is the JSON of ``benchmarks/identification_table_null_mode.py``.  For each of its rows without a basis
+(no basis order accepted, no candidate predicted; ``--rows all``: every 68-bus row), the record is
+made again (the table's seeded generator), and its least-squares FIR of the default lags (30 s)
 (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`) gives 100 draws
 (seed + 1, as the choice draws its stand-in), truncated at the last lag (there is no basis to continue them).
 Printed per row: the true no-control ‖T_zd‖∞ and the 90 % interval of the draws' grid ‖T_zd‖∞ of the
 pre-existing network (:func:`~retrofit_control.analysis.ensemble_table.response_table`), as drawn and with the
 grid's null mode imposed on each draw's DC gain (the least change of its feedthrough,
 :func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint` from the estimate's DC gain),
-and whether each covers the truth.  What docs/guide/identification.md says of the stand-in without a basis.
+and whether each covers the truth.  The first is the table's own interval of such a row
+(:func:`~retrofit_control.workflows.posterior_ensemble.no_control_prediction`); what docs/guide/identification.md
+says of the stand-in without a basis.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-LAGS_SECONDS, DRAWS, LEVEL = 30.0, 100, 0.9
+DRAWS, LEVEL = 100, 0.9
 
 
 def _interval(values: np.ndarray) -> tuple[float, float]:
@@ -41,21 +43,22 @@ def row_intervals(row: dict) -> dict:
     from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
     from retrofit_control.envmodels.identification.steady_state import null_mode_constraint
     from retrofit_control.workflows.identification_table import TableSystem, table_system
-    from retrofit_control.workflows.posterior_ensemble import KernelEnsemble
+    from retrofit_control.workflows.posterior_ensemble import KernelEnsemble, no_control_prediction
 
     system = table_system(TableSystem(row["network"], row["where"], row["loop"]))
     ex = system.record(row["length"], row["snr_db"], row["seed"], row["snr_reference"])
     G, E = system.subsystem, system.environment
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        est = least_squares_impulse_response(ex.w, ex.v, ex.dt, n_lags=int(round(LAGS_SECONDS / ex.dt)),
-                                             feedthrough=E.D)  # fmt: skip
-    ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
-    si = ens.stand_in(DRAWS, np.random.default_rng(row["seed"] + 1), tail=False)
-    nc, _ = response_table(G, [None], si)
-    out = {"true": row["no_control"]["value"], "drawn": _interval(nc)}
+        p = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=DRAWS, level=LEVEL, seed=row["seed"])
+        if p is None:
+            return {"error": "no least-squares FIR (too few equations per parameter, or too many parameters)"}
+        est = least_squares_impulse_response(ex.w, ex.v, ex.dt, feedthrough=E.D)  # the same FIR (default lags)
+    out = {"true": row["no_control"]["value"], "drawn": p.stand_in_interval}
     con = null_mode_constraint(G, est.markov.sum(axis=0))
-    if con is not None:  # the same draws (same seed), each DC gain moved onto the null mode
+    if con is not None:  # the same draws (seed + 1), each DC gain moved onto the null mode
+        ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
+        si = ens.stand_in(DRAWS, np.random.default_rng(row["seed"] + 1), tail=False)
         H = est.sample_markov(DRAWS, np.random.default_rng(row["seed"] + 1))
         g, w0 = np.asarray(con.gwv, dtype=float), np.asarray(con.w0, dtype=float).ravel()
         resp = si.responses.copy()
@@ -79,16 +82,14 @@ def main(argv=None) -> int:
     def selected(r: dict) -> bool:
         if "chosen" not in r:
             return False
-        return r["network"] == "ieee68" if a.rows == "all" else r["chosen"]["interval"] is None
+        # the table's rows without a basis: "no controller: <the choice's NoBasisError>"
+        return r["network"] == "ieee68" if a.rows == "all" else str(r["chosen"].get("reason")).startswith("no controller:")
 
     rows = [r for r in table["rows"] if selected(r)]
     print("| row | true ‖T_zd‖∞ | drawn | covered | null mode on each draw | covered |\n|---|---|---|---|---|---|")
     done = []
     for r in rows:
-        try:
-            res = row_intervals(r)
-        except Exception as exc:  # e.g. too few equations for the FIR: reported, the other rows go on
-            res = {"error": f"{type(exc).__name__}: {exc}"}
+        res = row_intervals(r)
         res["row"] = f"{r['network']} {r['where']:g} {r['loop']}, {r['length']:g} s, {r['snr_db']:g} dB"
         done.append(res)
         if "error" in res:

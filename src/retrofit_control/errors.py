@@ -99,6 +99,19 @@ class IdentificationError(RetrofitError):
     """The identification cannot produce a model from these data and settings."""
 
 
+class NoBasisError(IdentificationError):
+    """No basis order gives a stable, admissible posterior mean: no candidate can be predicted.
+
+    ``no_control`` carries what can still be predicted from the data, the pre-existing network's ‖T_zd‖∞ by the
+    least-squares stand-in alone (a ``PerformancePrediction`` of
+    :func:`retrofit_control.workflows.posterior_ensemble.no_control_prediction`), or ``None``.
+    """
+
+    def __init__(self, message: str, no_control=None):
+        super().__init__(message)
+        self.no_control = no_control
+
+
 def prefixed(prefix: str, exc: RetrofitError) -> RetrofitError:
     """The same error again, its message prefixed with where it happened.
 

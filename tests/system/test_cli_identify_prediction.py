@@ -121,3 +121,24 @@ def test_the_least_squares_stand_in_reaches_the_prediction(tmp_path, files):
                      "least-squares", "--out", str(out)]) == 0  # fmt: skip
     text = (tmp_path / "model_validation.json").read_text(encoding="utf-8")
     assert "least-squares FIR (sampling distribution)" in text
+
+
+def test_without_a_basis_the_prediction_says_none_and_predicts_no_control(tmp_path, capsys, files, monkeypatch):
+    """No basis order accepted: ``chosen`` "none", the static model written, and ``no_control``: the pre-existing
+    network's ‖T_zd‖∞ by the least-squares stand-in alone (its draws and interval)."""
+    from retrofit_control.errors import IdentificationError
+    from retrofit_control.workflows import identification_choice as ic
+
+    def no_basis(*a, **k):
+        raise IdentificationError("no basis order gives a stable and admissible posterior mean (test)")
+
+    monkeypatch.setattr(ic, "kernel_ensemble", no_basis)
+    data, G = files
+    out = tmp_path / "model.npz"
+    assert cli.main(["identify", data, "--order", "2", "--subsystem", G, "--draws", "6", "--out", str(out)]) == 0
+    pred = json.loads((tmp_path / "model_validation.json").read_text(encoding="utf-8"))["prediction"]
+    assert pred["chosen"] == "none" and "no basis order" in pred["reason"]
+    nc = pred["no_control"]
+    assert nc["n_draws"] == 6 and nc["level"] == 0.9 and 0 < nc["hinf"]["low"] <= nc["hinf"]["high"]
+    assert str(np.load(out)["choice_label"]) == "none"
+    assert "advises no controller" in capsys.readouterr().err

@@ -248,10 +248,11 @@ def _choose(args, ident, subsystem, options: dict, label: str) -> dict:
                                         orders=orders, estimate=est, dc_constraint=args.dc_constraint or DC_CONSTRAINT,
                                         **options)  # fmt: skip
         except IdentificationError as exc:
-            out = None
+            out, nc = None, getattr(exc, "no_control", None)
             reason = f"nothing predicted ({exc}); no controller"
-    if out is None:
-        doc = {"chosen": "none", "reason": reason, "candidates": [], "ensemble": None}
+    if out is None:  # no_control: the pre-existing network's ‖T_zd‖∞ by the least-squares stand-in alone
+        doc = {"chosen": "none", "reason": reason, "candidates": [], "ensemble": None,
+               "no_control": None if nc is None else {"level": nc.level, **nc.as_json()["stand_in"]}}
         model = None
     else:
         doc = {**out["choice"], "posterior": out["posterior"], "notes": out["notes"], "settings": out["settings"]}

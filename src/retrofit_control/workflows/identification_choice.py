@@ -66,7 +66,13 @@ from retrofit_control.envmodels.identification.continuous import discrete_to_con
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import KernelEstimate, default_horizon
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
-from retrofit_control.errors import IdentificationError, ParameterError, ResourceLimitError, RetrofitError
+from retrofit_control.errors import (
+    IdentificationError,
+    NoBasisError,
+    ParameterError,
+    ResourceLimitError,
+    RetrofitError,
+)
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.convert import as_subsystem
 from retrofit_control.model.systems import Environment
@@ -76,7 +82,7 @@ from retrofit_control.workflows.posterior_ensemble import DC_Z as DC_Z
 from retrofit_control.workflows.posterior_ensemble import FALLBACK_BASIS_ORDERS as FALLBACK_BASIS_ORDERS
 from retrofit_control.workflows.posterior_ensemble import Basis as Basis
 from retrofit_control.workflows.posterior_ensemble import KernelEnsemble as KernelEnsemble
-from retrofit_control.workflows.posterior_ensemble import era_markov, kernel_ensemble
+from retrofit_control.workflows.posterior_ensemble import era_markov, kernel_ensemble, no_control_prediction
 
 #: Orders of the identified candidate models.
 ORDERS = (4, 8, 12)
@@ -232,9 +238,12 @@ def identification_choice(
     ParameterError
         Bad ``n_draws``, ``draw_order``, ``fir_seconds``, ``dc_constraint``, ``collapsed``, or records whose
         dimensions are not the subsystem's dim w, dim v.
-    IdentificationError
-        No basis order gives a stable, admissible posterior mean (:func:`~.kernel_ensemble`): nothing is
-        predicted, install no controller.
+    NoBasisError
+        An :class:`~retrofit_control.errors.IdentificationError`: no basis order gives a stable, admissible
+        posterior mean (:func:`~.kernel_ensemble`): no candidate is predicted, install no controller.  Its
+        ``no_control`` is the pre-existing network's ‖T_zd‖∞ predicted by the least-squares stand-in alone
+        (:func:`~.no_control_prediction`, whatever the ``stand_in``; ``None`` with ``stand_in=False`` or
+        without a least-squares FIR).
     """
     t0 = time.perf_counter()
     G = as_subsystem(subsystem)
@@ -256,9 +265,15 @@ def identification_choice(
                              f"dim v = {G.dims.v}; give the subsystem these records were measured at")  # fmt: skip
     n_lags = None if fir_seconds is None else int(max(4, round(fir_seconds / dtf)))
     D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
-    ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
-                          max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate,
-                          fallback_orders=fallback_orders)  # fmt: skip
+    try:
+        ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
+                              max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate,
+                              fallback_orders=fallback_orders)  # fmt: skip
+    except IdentificationError as exc:  # no candidate can be judged; no control still can be predicted
+        lags = n_lags if n_lags is not None else (estimate.n_lags if estimate is not None else None)
+        nc = no_control_prediction(w, v, dt, G, feedthrough=D0, n_lags=lags, n_draws=int(n_draws), level=level,
+                                   seed=seed) if stand_in else None  # fmt: skip
+        raise NoBasisError(str(exc), no_control=nc) from exc
     drawn, refusal, record = _collapsed_rule(ens, collapsed)
     ensemble = drawn.environments(n_draws, np.random.default_rng(seed))
     cands, notes = _candidates(w, v, dt, D0, instruments, orders, ens.estimate, ens.dc_constraint)
@@ -397,9 +412,12 @@ def validation_case(network, duration: float, dt: float, snr_db: float, seed: in
     try:
         out = identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation, alpha=alpha,
                                     dc_constraint=dc_constraint, seed=seed, **kw)  # fmt: skip
-    except IdentificationError as exc:  # no admissible basis: nothing predicted, no controller
-        none = {"label": "none", "true_hinf": nc, "true_ratio": 1.0, "low": np.nan, "high": np.nan,
-                "ratio_low": np.nan, "ratio_high": np.nan, "covered": False, "ratio_covered": False}  # fmt: skip
+    except IdentificationError as exc:  # no admissible basis: no candidate predicted, no controller
+        p = getattr(exc, "no_control", None)  # the pre-existing network by the stand-in alone, where it can be
+        lo, hi = p.stand_in_interval if p is not None else (np.nan, np.nan)
+        none = {"label": "none", "true_hinf": nc, "true_ratio": 1.0, "low": lo, "high": hi,
+                "ratio_low": np.nan, "ratio_high": np.nan, "covered": bool(lo <= nc <= hi), "ratio_covered": False,
+                "stand_in_low": lo, "stand_in_high": hi, "stand_in_covered": bool(lo <= nc <= hi)}  # fmt: skip
         return {**head, "chosen": "none", "chosen_truth": none, "candidates": [none], "choice": None,
                 "posterior": None, "failure": str(exc), "seconds": time.perf_counter() - t0}  # fmt: skip
     choice = out.pop("_choice")

@@ -395,12 +395,14 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
                                                **(options or {}))["_choice"]  # fmt: skip
     except IDENTIFICATION_FAILURES as exc:
         if isinstance(exc, IdentificationError):
-            # the choice found no admissible basis for its ensemble: nothing is predicted, so no controller is
-            # installed (the rule of choose_model) and the row is the pre-existing network
+            # no admissible basis: no candidate is predicted, so no controller is installed (the rule of
+            # choose_model) and the row is the pre-existing network, predicted by the stand-in alone where it can be
+            nc, p = system.reference["no_control"], getattr(exc, "no_control", None)
+            lo, hi = (finite_or_none(x) for x in p.stand_in_interval) if p is not None else (None, None)
             return {"candidate": "none", "model": {"status": "no model", "value": None},
-                    "error": {"status": "no model", "value": None}, "tzd": dict(system.reference["no_control"]),
-                    "interval": None, "covered": None, "reason": f"no controller: {exc}",
-                    "seconds": time.perf_counter() - t0}  # fmt: skip
+                    "error": {"status": "no model", "value": None}, "tzd": dict(nc), "interval": [lo, hi] if p else None,
+                    "covered": None if lo is None or hi is None or nc["value"] is None else bool(lo <= nc["value"] <= hi),
+                    "reason": f"no controller: {exc}", "seconds": time.perf_counter() - t0}  # fmt: skip
         failed = _cell("identification failed", reason=f"{type(exc).__name__}: {exc}")
         return {"candidate": None, "model": failed, "error": dict(failed), "tzd": dict(failed), "interval": None,
                 "covered": None, "seconds": time.perf_counter() - t0}

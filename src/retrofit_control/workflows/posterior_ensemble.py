@@ -25,10 +25,17 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from retrofit_control.analysis.ensemble_table import StandIn, frequency_grid
+from retrofit_control.analysis.ensemble_table import (
+    PerformancePrediction,
+    StandIn,
+    frequency_grid,
+    response_table,
+    verdict_counts,
+)
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.envmodels.identification import as_experiments
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
+from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import (
     KERNELS,
     KernelEstimate,
@@ -40,7 +47,7 @@ from retrofit_control.envmodels.identification.steady_state import (
     null_mode_constraint,
     null_mode_unavailable,
 )
-from retrofit_control.errors import IdentificationError, ParameterError, RetrofitError
+from retrofit_control.errors import IdentificationError, ParameterError, ResourceLimitError, RetrofitError
 from retrofit_control.linalg.stability import spectral_abscissa
 from retrofit_control.model.convert import as_subsystem
 from retrofit_control.model.systems import Environment, Subsystem
@@ -451,6 +458,61 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
                           tried=tried)
 
 
+def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lags: int | None = None,
+                          n_draws: int = 100, level: float = 0.9, seed: int = 0) -> PerformancePrediction | None:
+    """The pre-existing network's ‖T_zd‖∞ predicted by the least-squares stand-in alone, where there is no basis.
+
+    When no basis order is accepted (:func:`kernel_ensemble` raises), no candidate can be judged: the ensemble
+    has no admissible draw.  The network without a controller is still the pre-existing one, admissible by
+    assumption (Definition 2.1), and the nonparametric stand-in predicts its ‖T_zd‖∞: ``n_draws`` draws of the
+    least-squares FIR (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`,
+    drawn from seed + 1 as the choice's stand-in), truncated at the last lag (no basis to continue them), each
+    closing the loop of G on the frequency grid (:func:`~retrofit_control.analysis.ensemble_table.response_table`).
+    Not certified and not judged for stability: a frequency response, not a realization.  On short noisy records
+    the FIR's noise raises every draw's peak, and the interval can lie far above the truth
+    (docs/guide/identification.md).
+
+    Parameters
+    ----------
+    w, v : array_like or list of array_like
+        Records (N, dim w), (N, dim v), or lists for several experiments.
+    dt : float
+        Sample time (s).
+    subsystem : Subsystem
+        G.
+    feedthrough : array, optional
+        The known D₀ (default zero).
+    n_lags : int, optional
+        FIR length in samples (default the kernel estimate's, 30 s).
+    n_draws : int
+        Draws of the stand-in.
+    level : float
+        Level of the interval.
+    seed : int
+        The choice's seed (the draws use seed + 1).
+
+    Returns
+    -------
+    PerformancePrediction or None
+        With no ensemble samples; :attr:`~.PerformancePrediction.stand_in_interval` is the prediction.  ``None``
+        when the records give no least-squares FIR (too few equations per parameter, or too many parameters).
+    """
+    G = as_subsystem(subsystem)
+    exps, dt = as_experiments(w, v, dt)
+    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
+    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
+    try:
+        est = least_squares_impulse_response(w, v, dt, n_lags=n_lags, feedthrough=D0)
+    except (IdentificationError, ResourceLimitError):
+        return None
+    ens = KernelEnsemble(estimate=est, bases=(), feedthrough=D0, dc_constraint=None, dc_test={}, tried=[])
+    nc, _ = response_table(G, [None], ens.stand_in(int(n_draws), np.random.default_rng(seed + 1), tail=False))
+    empty = np.zeros(0)
+    return PerformancePrediction(label="none", level=float(level), samples=empty, no_control=empty,
+                                 draws=np.zeros(0, dtype=int), preexisting=verdict_counts([]), loop=verdict_counts([]),
+                                 stand_in=nc, stand_in_no_control=nc)  # fmt: skip
+
+
 def _orders(orders, name: str) -> tuple[int, ...]:
     """``orders`` as a tuple of positive ints, or a ParameterError naming ``name``."""
     try:
@@ -517,4 +579,5 @@ __all__ = [
     "KernelEnsemble",
     "era_markov",
     "kernel_ensemble",
+    "no_control_prediction",
 ]

@@ -76,3 +76,30 @@ def test_a_model_under_a_constraint_the_case_cannot_redo_is_written_as_a_file(mo
         record = SimpleNamespace(w=None, v=None, dt=0.05, excitation=None)  # read by the (replaced) choice only
         doc, model = grid_export._choose(split, record, 8, "hinf", 0.05, 0, 5)
         assert doc["kind"] == kind and (model is env) == (kind == "file")
+
+
+def test_without_a_basis_choice_json_carries_the_no_control_prediction(monkeypatch):
+    """The choice raised NoBasisError: ``"none"``, kind ``"static"``, and its ``no_control`` (the stand-in's
+    interval of the pre-existing network) in choice.json; ``null`` when nothing could be predicted."""
+    from retrofit_control.analysis.ensemble_table import PerformancePrediction, verdict_counts
+    from retrofit_control.errors import NoBasisError
+    from retrofit_control.workflows import identification_choice as ic
+
+    draws = np.array([1.0, 2.0, 3.0, 4.0])
+    p = PerformancePrediction(label="none", level=0.5, samples=np.zeros(0), no_control=np.zeros(0),
+                              draws=np.zeros(0, dtype=int), preexisting=verdict_counts([]), loop=verdict_counts([]),
+                              stand_in=draws, stand_in_no_control=draws)  # fmt: skip
+    split = grid_export.grid_split("ieee68", 9)
+    record = SimpleNamespace(w=None, v=None, dt=0.05, excitation=None)
+    for nc, expected in ((p, {"low": 1.75, "high": 3.25}), (None, None)):
+        def choice(*a, _nc=nc, **k):
+            raise NoBasisError("no basis order gives a stable and admissible posterior mean (test)", no_control=_nc)
+
+        monkeypatch.setattr(ic, "identification_choice", choice)
+        doc, model = grid_export._choose(split, record, 8, "hinf", 0.05, 0, 5)
+        assert doc["chosen"] == "none" and doc["kind"] == "static" and model is None
+        if expected is None:
+            assert doc["no_control"] is None
+        else:
+            assert doc["no_control"]["n_draws"] == 4 and doc["no_control"]["level"] == 0.5
+            assert {k: doc["no_control"]["hinf"][k] for k in ("low", "high")} == pytest.approx(expected)

@@ -478,8 +478,10 @@ def _choose(split: GridSplit, ex, order: int, method: str, alpha: float, seed: i
             out = identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=E.D, instruments=ex.excitation,
                                         orders=(int(order),), alpha=alpha, method=method, seed=seed,
                                         n_draws=int(n_draws or N_DRAWS))  # fmt: skip
-        except IdentificationError as exc:
-            return {"chosen": "none", "reason": f"nothing predicted ({exc}); no controller", "kind": "static"}, None
+        except IdentificationError as exc:  # no_control: the pre-existing network by the stand-in alone
+            nc = getattr(exc, "no_control", None)
+            return {"chosen": "none", "reason": f"nothing predicted ({exc}); no controller", "kind": "static",
+                    "no_control": None if nc is None else {"level": nc.level, **nc.as_json()["stand_in"]}}, None
     doc = {**out["choice"], "posterior": out["posterior"], "notes": out["notes"], "settings": out["settings"]}
     label = doc["chosen"]
     if label in ("none", "static"):
