@@ -77,13 +77,49 @@ def check_jobs(jobs: int) -> None:
     check(jobs, name="--jobs")
 
 
+#: Set when the command is being stopped by a signal: from then on, what other threads raise is not reported, and
+#: an exception the main thread raises while it unwinds is the stop (:func:`_stop_signal`); the signal is kept.
+_STOPPING = threading.Event()
+_STOPPED_BY: list[int] = []
+
+
 def _raise_terminated(signum: int, frame) -> None:
+    _STOPPED_BY[:] = [signum]
+    _STOPPING.set()
     raise Terminated(signum)
+
+
+def _raise_interrupted(signum: int, frame) -> None:
+    _STOPPED_BY[:] = [signum]
+    _STOPPING.set()
+    raise KeyboardInterrupt
+
+
+def _stop_signal() -> KeyboardInterrupt:
+    """The stop that a signal began, for an exception raised while the command unwinds after it (a library's
+    clean-up interrupted half-way, e.g. loky's process start: ``UnboundLocalError``)."""
+    signum = _STOPPED_BY[0] if _STOPPED_BY else signal.SIGINT
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+def _quiet_when_stopping(previous):
+    """A ``threading.excepthook`` that drops the exceptions of other threads once a signal stops the command.
+
+    A worker pool torn down by Ctrl-C can fail in its own threads (loky's ExecutorManagerThread looking up a
+    cancelled task: ``KeyError``); the command stops anyway and says so in one line.  Before a signal, every
+    exception reaches ``previous``."""
+
+    def hook(args) -> None:
+        if not _STOPPING.is_set():
+            previous(args)
+
+    return hook
 
 
 @contextlib.contextmanager
 def _signals() -> Iterator[None]:
-    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (main thread only)."""
+    """SIGTERM and SIGHUP raise :class:`Terminated`, SIGINT KeyboardInterrupt, while the command runs (main thread
+    only); after either, other threads' exceptions are not reported (:func:`_quiet_when_stopping`)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -94,11 +130,19 @@ def _signals() -> Iterator[None]:
         if signal.getsignal(sig) == signal.SIG_IGN:  # e.g. started under nohup: keep ignoring
             continue
         old[sig] = signal.signal(sig, _raise_terminated)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when SIGINT is ignored (background)
+        old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupted)
+    previous_hook = threading.excepthook
+    threading.excepthook = _quiet_when_stopping(previous_hook)
+    _STOPPING.clear()
+    _STOPPED_BY.clear()
     try:
         yield
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        if not _STOPPING.is_set():  # stopping: a pool's threads may still fail while the process exits
+            threading.excepthook = previous_hook
 
 
 class StreamWriteError(Exception):
@@ -247,7 +291,12 @@ def _guarded(argv: list[str] | None) -> int:
     try:
         with _signals(), warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
-            return _run(argv)
+            try:
+                return _run(argv)
+            except Exception as exc:  # raised while a signal stops the command: that stop, not an error
+                if _STOPPING.is_set():
+                    raise _stop_signal() from exc
+                raise
     except Terminated as exc:
         _say("retrofit: terminated" + (" (hang-up)" if exc.signum == getattr(signal, "SIGHUP", None) else ""))
         return 128 + exc.signum
