@@ -67,10 +67,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("ignore")
             est = least_squares_impulse_response(rec.w, rec.v, rec.dt, feedthrough=E.D)
         ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
-        x = om * est.dt / 2
-        hold = np.where(x > 0, np.sinc(x / np.pi) ** 2, 1.0)
-        zk = np.exp(-1j * np.outer(om, np.arange(1, est.n_lags + 1)) * est.dt)
-        point = E.D[None] + np.einsum("fl,lqm->fqm", zk, est.markov[1:]) / hold[:, None, None]
+        point = ens.fir_responses(est.markov[None], om)[0]
         _, pv = response_table(G, [K], StandIn(omegas=om, responses=point[None], description="point"))
         _, dv = response_table(G, [K], ens.stand_in(100, np.random.default_rng(1), tail=False))
         q = np.quantile(dv[:, 0], [0.05, 0.5, 0.95])

@@ -39,9 +39,10 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
 
 def row_intervals(row: dict) -> dict:
     """The truth and both intervals of one table row (see the module docstring)."""
-    from retrofit_control.analysis.ensemble_table import StandIn, response_table
+    from retrofit_control.analysis.ensemble_table import StandIn, frequency_grid, response_table
     from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
     from retrofit_control.envmodels.identification.steady_state import null_mode_constraint
+    from retrofit_control.errors import IdentificationError, ResourceLimitError
     from retrofit_control.workflows.identification_table import TableSystem, table_system
     from retrofit_control.workflows.posterior_ensemble import KernelEnsemble, no_control_prediction
 
@@ -50,22 +51,24 @@ def row_intervals(row: dict) -> dict:
     G, E = system.subsystem, system.environment
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        p = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=DRAWS, level=LEVEL, seed=row["seed"])
-        if p is None:
-            return {"error": "no least-squares FIR (too few equations per parameter, or too many parameters)"}
-        est = least_squares_impulse_response(ex.w, ex.v, ex.dt, feedthrough=E.D)  # the same FIR (default lags)
+        try:  # one FIR for both columns (default lags, 30 s)
+            est = least_squares_impulse_response(ex.w, ex.v, ex.dt, feedthrough=E.D)
+        except (IdentificationError, ResourceLimitError) as exc:
+            return {"error": f"no least-squares FIR ({exc})"}
+    p = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=DRAWS, level=LEVEL, seed=row["seed"],
+                              estimate=est)  # fmt: skip
     out = {"true": row["no_control"]["value"], "drawn": p.stand_in_interval}
     con = null_mode_constraint(G, est.markov.sum(axis=0))
     if con is not None:  # the same draws (seed + 1), each DC gain moved onto the null mode
         ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
-        si = ens.stand_in(DRAWS, np.random.default_rng(row["seed"] + 1), tail=False)
         H = est.sample_markov(DRAWS, np.random.default_rng(row["seed"] + 1))
+        om = frequency_grid(ex.dt)
+        resp = ens.fir_responses(H, om)
         g, w0 = np.asarray(con.gwv, dtype=float), np.asarray(con.w0, dtype=float).ravel()
-        resp = si.responses.copy()
         for i in range(DRAWS):
             r = w0 - g @ (H[i].sum(axis=0) @ w0)
             resp[i] += np.outer(np.linalg.pinv(g) @ r, w0) / float(w0 @ w0)
-        cnc, _ = response_table(G, [None], StandIn(omegas=si.omegas, responses=resp, description="null mode"))
+        cnc, _ = response_table(G, [None], StandIn(omegas=om, responses=resp, description="null mode"))
         out["null_mode"] = _interval(cnc)
     return out
 

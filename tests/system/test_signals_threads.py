@@ -33,7 +33,7 @@ def test_other_threads_are_reported_until_a_signal_stops_the_command(monkeypatch
             signal.raise_signal(signal.SIGINT)  # what Ctrl-C delivers to the main thread
         _raise_in_a_thread(KeyError(1))  # the torn-down pool's thread: dropped
     assert seen == ["ValueError"]
-    cli._STOPPING.clear()
+    cli._STOPPED_BY.clear()
 
 
 def test_sigterm_stops_too_and_a_later_command_reports_again(monkeypatch):

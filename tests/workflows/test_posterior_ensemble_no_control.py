@@ -51,6 +51,8 @@ def test_the_prediction_is_the_hand_closed_loop_of_each_least_squares_draw(tiny)
             peak = max(peak, np.linalg.svd(G.S @ np.linalg.solve(M, G.W), compute_uv=False)[0])
         ref.append(peak)
     np.testing.assert_allclose(p.stand_in, ref, rtol=1e-9)
+    again = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=5, seed=3, estimate=ls)
+    np.testing.assert_array_equal(again.stand_in, p.stand_in)  # the FIR given is the one drawn from
     lo, hi = p.stand_in_interval
     np.testing.assert_allclose([lo, hi], np.quantile(ref, [0.05, 0.95]), rtol=1e-12)
     assert p.samples.size == 0 and p.label == "none"

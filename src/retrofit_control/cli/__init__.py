@@ -77,29 +77,25 @@ def check_jobs(jobs: int) -> None:
     check(jobs, name="--jobs")
 
 
-#: Set when the command is being stopped by a signal: from then on, what other threads raise is not reported, and
-#: an exception the main thread raises while it unwinds is the stop (:func:`_stop_signal`); the signal is kept.
-_STOPPING = threading.Event()
+#: The signal that is stopping the command, once one is: from then on, what other threads raise is not reported, and
+#: an exception the main thread raises while it unwinds is the stop (:func:`_stop_signal`).
 _STOPPED_BY: list[int] = []
 
 
 def _raise_terminated(signum: int, frame) -> None:
     _STOPPED_BY[:] = [signum]
-    _STOPPING.set()
     raise Terminated(signum)
 
 
 def _raise_interrupted(signum: int, frame) -> None:
     _STOPPED_BY[:] = [signum]
-    _STOPPING.set()
     raise KeyboardInterrupt
 
 
 def _stop_signal() -> KeyboardInterrupt:
     """The stop that a signal began, for an exception raised while the command unwinds after it (a library's
     clean-up interrupted half-way, e.g. loky's process start: ``UnboundLocalError``)."""
-    signum = _STOPPED_BY[0] if _STOPPED_BY else signal.SIGINT
-    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+    return KeyboardInterrupt() if _STOPPED_BY[0] == signal.SIGINT else Terminated(_STOPPED_BY[0])
 
 
 def _quiet_when_stopping(previous):
@@ -110,7 +106,7 @@ def _quiet_when_stopping(previous):
     exception reaches ``previous``."""
 
     def hook(args) -> None:
-        if not _STOPPING.is_set():
+        if not _STOPPED_BY:
             previous(args)
 
     return hook
@@ -134,14 +130,13 @@ def _signals() -> Iterator[None]:
         old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupted)
     previous_hook = threading.excepthook
     threading.excepthook = _quiet_when_stopping(previous_hook)
-    _STOPPING.clear()
     _STOPPED_BY.clear()
     try:
         yield
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
-        if not _STOPPING.is_set():  # stopping: a pool's threads may still fail while the process exits
+        if not _STOPPED_BY:  # stopping: a pool's threads may still fail while the process exits
             threading.excepthook = previous_hook
 
 
@@ -294,7 +289,7 @@ def _guarded(argv: list[str] | None) -> int:
             try:
                 return _run(argv)
             except Exception as exc:  # raised while a signal stops the command: that stop, not an error
-                if _STOPPING.is_set():
+                if _STOPPED_BY:
                     raise _stop_signal() from exc
                 raise
     except Terminated as exc:

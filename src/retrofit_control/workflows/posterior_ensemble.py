@@ -226,11 +226,8 @@ class KernelEnsemble:
         dt, L = float(est.dt), int(est.n_lags)
         om = frequency_grid(dt) if omegas is None else np.asarray(omegas, dtype=float).ravel()
         H = est.sample_markov(int(n), rng)  # (n, L + 1, q, m)
-        x = om * dt / 2.0
-        hold = np.where(x > 0, np.sinc(x / np.pi) ** 2, 1.0)  # np.sinc(t) = sin(πt)/(πt)
-        zk = np.exp(-1j * np.outer(om, np.arange(1, L + 1)) * dt)  # (F, L)
-        dyn = np.einsum("fl,nlqm->nfqm", zk, H[:, 1:]) / hold[None, :, None, None]
-        base = self.feedthrough[None, None].astype(complex) + dyn
+        base = self.fir_responses(H, om)
+        hold = _hold_response(om, dt)
         parts, what = [base], "truncated at the last lag"
         bs = self.bases[0] if self.bases else None
         if tail and bs is not None and np.max(np.abs(np.linalg.eigvals(bs.Ad))) < 1.0:  # a convergent continuation
@@ -247,6 +244,27 @@ class KernelEnsemble:
         return StandIn(omegas=om, responses=np.concatenate(parts, axis=0),
                        description=f"{int(n)} {_DRAWS.get(est.kernel, 'kernel FIR posterior')} draws ({L} lags, not "
                                    f"projected), each {what}")
+
+    def fir_responses(self, markov: np.ndarray, omegas) -> np.ndarray:
+        """D₀ + Σₖ hₖ e^(−jωk·dt) / sinc²(ω·dt/2) of each FIR in ``markov``: :meth:`stand_in`'s truncated responses.
+
+        Parameters
+        ----------
+        markov : numpy.ndarray
+            FIRs (N, n_lags + 1, dim v, dim w), e.g. ``estimate.markov[None]`` (the point estimate) or draws.
+        omegas : array_like
+            Frequencies (rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            (N, frequencies, dim v, dim w), complex.
+        """
+        om = np.asarray(omegas, dtype=float).ravel()
+        dt, L = float(self.estimate.dt), int(self.estimate.n_lags)
+        zk = np.exp(-1j * np.outer(om, np.arange(1, L + 1)) * dt)  # (F, L)
+        dyn = np.einsum("fl,nlqm->nfqm", zk, np.asarray(markov)[:, 1 : L + 1]) / _hold_response(om, dt)[None, :, None, None]
+        return self.feedthrough[None, None].astype(complex) + dyn
 
     def environments(self, n: int, rng) -> list[Environment]:
         """``n`` environments from posterior draws of the impulse response, draw i on basis i mod (number of bases).
@@ -380,10 +398,8 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         ``"null"`` (needs ``subsystem``): the pre-existing network's null mode, I − G_wv(0) Ḡ(0) singular, on every
         draw and candidate (:func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint`,
         w₀ from the posterior mean's DC gain; its test in ``dc_test["null_mode"]``); ``"auto-null"``: as ``"auto"``,
-        and where momentum is rejected the null mode when its test does not reject it at :data:`DC_Z`: the default of
-        :func:`~retrofit_control.workflows.identification_choice.identification_choice` (with its least-squares
-        stand-in, never worse than no control in the 77 rows of the identification table; with the kernel
-        stand-in worse in 3, docs/guide/identification.md), not of this function.  (Imposing
+        and where momentum is rejected the null mode when its test does not reject it at :data:`DC_Z` (the default of
+        :func:`~retrofit_control.workflows.identification_choice.identification_choice`, not of this one).  (Imposing
         momentum whenever it makes the posterior mean admissible was tried and rejected: on the 68-bus split at
         generator 9, whose w = (δ, E) does not conserve momentum, it gave confident, wrong predictions and a
         choice 1.135 times worse than no control.)
@@ -397,9 +413,8 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         Reflect the eigenvalues of a basis's discrete-time realization that lie outside the unit circle to 1/λ̄
         before the basis is judged (default; ``False``: such a basis is rejected, the rule before).
     fallback_orders : sequence of int
-        Basis orders tried, largest first, only when no order of ``basis_orders`` is accepted, and only those below
-        every order tried (and at most ``max_order``); their tries are marked ``"fallback": True`` in ``tried``.
-        ``()``: none (the rule before 2026-12-25).
+        Tried, largest first, only when no order of ``basis_orders`` is accepted, those below every order tried and
+        at most ``max_order``; marked ``"fallback": True`` in ``tried``.  ``()``: none (the rule before 2026-12-25).
 
     Returns
     -------
@@ -459,18 +474,15 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
 
 
 def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lags: int | None = None,
-                          n_draws: int = 100, level: float = 0.9, seed: int = 0) -> PerformancePrediction | None:
+                          n_draws: int = 100, level: float = 0.9, seed: int = 0,
+                          estimate: KernelEstimate | None = None) -> PerformancePrediction | None:
     """The pre-existing network's ‖T_zd‖∞ predicted by the least-squares stand-in alone, where there is no basis.
 
-    When no basis order is accepted (:func:`kernel_ensemble` raises), no candidate can be judged: the ensemble
-    has no admissible draw.  The network without a controller is still the pre-existing one, admissible by
-    assumption (Definition 2.1), and the nonparametric stand-in predicts its ‖T_zd‖∞: ``n_draws`` draws of the
-    least-squares FIR (:func:`~retrofit_control.envmodels.identification.fir.least_squares_impulse_response`,
-    drawn from seed + 1 as the choice's stand-in), truncated at the last lag (no basis to continue them), each
-    closing the loop of G on the frequency grid (:func:`~retrofit_control.analysis.ensemble_table.response_table`).
-    Not certified and not judged for stability: a frequency response, not a realization.  On short noisy records
-    the FIR's noise raises every draw's peak, and the interval can lie far above the truth
-    (docs/guide/identification.md).
+    Without a basis (:func:`kernel_ensemble` raises) no candidate can be judged, but the pre-existing network is
+    admissible by assumption (Definition 2.1): ``n_draws`` least-squares FIR draws (seed + 1, as the choice's
+    stand-in; :meth:`KernelEnsemble.fir_responses`, truncated) close the loop of G on the frequency grid
+    (:func:`~retrofit_control.analysis.ensemble_table.response_table`; not certified).  On short noisy records the
+    noise raises every draw's peak and the interval can lie far above the truth (docs/guide/identification.md).
 
     Parameters
     ----------
@@ -490,6 +502,8 @@ def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lag
         Level of the interval.
     seed : int
         The choice's seed (the draws use seed + 1).
+    estimate : KernelEstimate, optional
+        The least-squares FIR already made from these records (with this D₀); ``n_lags`` is then its own.
 
     Returns
     -------
@@ -498,27 +512,29 @@ def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lag
         when the records give no least-squares FIR (too few equations per parameter, or too many parameters).
     """
     G = as_subsystem(subsystem)
-    exps, dt = as_experiments(w, v, dt)
-    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
+    (w0, v0), *_ = as_experiments(w, v, dt)[0]
+    shape = (v0.shape[1], w0.shape[1])
+    D0 = np.zeros(shape) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(shape)
     try:
-        est = least_squares_impulse_response(w, v, dt, n_lags=n_lags, feedthrough=D0)
+        est = estimate if estimate is not None else least_squares_impulse_response(w, v, dt, n_lags=n_lags,
+                                                                                     feedthrough=D0)  # fmt: skip
     except (IdentificationError, ResourceLimitError):
         return None
     ens = KernelEnsemble(estimate=est, bases=(), feedthrough=D0, dc_constraint=None, dc_test={}, tried=[])
     nc, _ = response_table(G, [None], ens.stand_in(int(n_draws), np.random.default_rng(seed + 1), tail=False))
-    empty = np.zeros(0)
-    return PerformancePrediction(label="none", level=float(level), samples=empty, no_control=empty,
+    return PerformancePrediction(label="none", level=float(level), samples=np.zeros(0), no_control=np.zeros(0),
                                  draws=np.zeros(0, dtype=int), preexisting=verdict_counts([]), loop=verdict_counts([]),
                                  stand_in=nc, stand_in_no_control=nc)  # fmt: skip
 
 
+def _hold_response(omegas: np.ndarray, dt: float) -> np.ndarray:
+    """sinc²(ω·dt/2), the first-order hold's frequency response (np.sinc(t) = sin(πt)/(πt); 1 at ω = 0)."""
+    return np.sinc((omegas * dt / 2.0) / np.pi) ** 2
+
+
 def _orders(orders, name: str) -> tuple[int, ...]:
     """``orders`` as a tuple of positive ints, or a ParameterError naming ``name``."""
-    try:
-        out = tuple(orders)
-    except TypeError:
-        out = None
+    out = tuple(orders) if isinstance(orders, tuple | list | range | np.ndarray) else None
     if out is None or any(isinstance(r, bool) or not isinstance(r, int | np.integer) or r < 1 for r in out):
         raise ParameterError(f"{name} must be a sequence of positive integers (e.g. (10, 8, 6, 4)), got {orders!r}")
     return tuple(int(r) for r in out)
