@@ -13,7 +13,8 @@ fixed, the grid ‖T_zd‖∞ (:func:`~retrofit_control.analysis.ensemble_table.
 When the FIR's point estimate is close to the truth at ``--clean-snr`` and far above it at ``--snr``, the
 excess is the noise raising the response's peak (the FIR coefficients themselves are calibrated:
 ``benchmarks/fir_calibration.py``), not a bias of the sampled-data FIR.  What docs/guide/identification.md says
-of the intervals whose lower end lies above the truth.
+of the intervals whose lower end lies above the truth, and the stand-in's basic bootstrap interval that corrects
+for it (printed beside the percentile interval).
 """
 
 from __future__ import annotations
@@ -55,8 +56,10 @@ def main(argv=None) -> int:
     p = choice.predictions[choice.chosen]
     true = evaluate_loop(G, E, K).hinf
     print(f"generator {a.generator}, {a.length:g} s, {a.snr:g} dB: chosen {choice.chosen}, true ‖T_zd‖∞ {true:.5g}")
+    pct, basic = p.stand_in_percentile_interval, p.stand_in_basic_interval
     print(f"  predicted {p.interval[0]:.5g} … {p.interval[1]:.5g} (ensemble {p.ensemble_interval[0]:.5g} … "
-          f"{p.ensemble_interval[1]:.5g})")
+          f"{p.ensemble_interval[1]:.5g}; stand-in percentile {pct[0]:.5g} … {pct[1]:.5g}, basic "
+          f"{basic[0]:.5g} … {basic[1]:.5g}): {'covered' if p.low <= true <= p.high else 'not covered'}")
     om = frequency_grid(ex.dt)
     truth = np.array([E.D + E.C @ np.linalg.solve(1j * w * np.eye(E.n_states) - E.A, E.B) for w in om])
     _, vals = response_table(G, [K], StandIn(omegas=om, responses=truth[None], description="truth"))

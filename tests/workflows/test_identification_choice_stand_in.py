@@ -49,21 +49,23 @@ def test_stand_in_is_the_z_transform_of_the_unprojected_draws(records):
     H = est.sample_markov(3, 7)  # the same draws (same seed)
     L, dt = est.n_lags, est.dt
     hold = np.sinc(om * dt / 2 / np.pi) ** 2
-    assert si.responses.shape == (6, om.size, 1, 1)
+    assert si.responses.shape == (6, om.size, 1, 1) and si.point.shape == (2, om.size, 1, 1)
+    assert list(si.point_index) == [0, 0, 0, 1, 1, 1]  # truncated draws around point 0, continued around 1
     bs = ens.bases[0]
     M = np.hstack([np.linalg.matrix_power(bs.Ad, i) @ bs.Bd for i in range(L)])
-    for i, Hi in enumerate(H):
+    for j, Hi in enumerate([est.markov, *H]):  # the point (the posterior mean), then the draws
+        trunc, cont = (si.point[0], si.point[1]) if j == 0 else (si.responses[j - 1], si.responses[2 + j])
         for f, w in enumerate(om):
             z = np.exp(1j * w * dt)
             ref = env.D + sum(Hi[k] * z ** (-k) for k in range(1, L + 1)) / hold[f]
-            np.testing.assert_allclose(si.responses[i, f], ref, rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(trunc[f], ref, rtol=1e-10, atol=1e-12)
             # continued by the projection's own Markov parameters C Ad^(k-1) Bd, k > L (summed far out)
             C = np.linalg.lstsq(M.T, np.concatenate([Hi[k] for k in range(1, L + 1)], axis=1).T, rcond=None)[0].T
             X, tail = np.linalg.matrix_power(bs.Ad, L) @ bs.Bd, 0.0
             for k in range(L + 1, 40 * L):
                 tail = tail + (C @ X) * z ** (-k)
                 X = bs.Ad @ X
-            np.testing.assert_allclose(si.responses[3 + i, f], ref + tail / hold[f], rtol=1e-6,
+            np.testing.assert_allclose(cont[f], ref + tail / hold[f], rtol=1e-6,
                                        atol=1e-8 * np.abs(ref).max())  # fmt: skip
     assert ens.stand_in(2, 0, om, tail=False).responses.shape[0] == 2
 
@@ -121,6 +123,7 @@ def test_the_least_squares_stand_in_draws_from_the_least_squares_fir(records):
             ref = env.D + sum(H[i, k] * z ** (-k) for k in range(1, ls.n_lags + 1)) / hold[f]
             np.testing.assert_allclose(si.responses[i, f], ref, rtol=1e-10, atol=1e-12)
     assert si.description.startswith("4 least-squares FIR (sampling distribution) draws")
+    np.testing.assert_allclose(si.point[0], replace(ens, estimate=ls).fir_responses(ls.markov[None], om)[0], rtol=1e-12)
     assert ens.stand_in(2, 0, om).description.startswith("2 kernel FIR posterior draws")
 
 

@@ -43,18 +43,23 @@ def test_the_prediction_is_the_hand_closed_loop_of_each_least_squares_draw(tiny)
     hold = np.sinc(om * ex.dt / 2 / np.pi) ** 2
     z = np.exp(1j * om * ex.dt)
     ref = []
-    for Hi in H:
+    for Hi in [ls.markov, *H]:  # the point estimate first: the pivot of the basic bootstrap interval
         Gbar = E.D[None] + sum(Hi[k][None] * z[:, None, None] ** (-k) for k in range(1, 41)) / hold[:, None, None]
         peak = 0.0
         for f, w in enumerate(om):
             M = 1j * w * np.eye(G.n) - G.A - G.L @ Gbar[f] @ G.Gamma
             peak = max(peak, np.linalg.svd(G.S @ np.linalg.solve(M, G.W), compute_uv=False)[0])
         ref.append(peak)
+    point, ref = ref[0], np.array(ref[1:])
     np.testing.assert_allclose(p.stand_in, ref, rtol=1e-9)
+    np.testing.assert_allclose(p.stand_in_point, np.full(5, point), rtol=1e-9)
     again = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=5, seed=3, estimate=ls)
     np.testing.assert_array_equal(again.stand_in, p.stand_in)  # the FIR given is the one drawn from
-    lo, hi = p.stand_in_interval
-    np.testing.assert_allclose([lo, hi], np.quantile(ref, [0.05, 0.95]), rtol=1e-12)
+    pct = np.quantile(ref, [0.05, 0.95])
+    basic = np.quantile(np.maximum(2 * point - ref, 0.0), [0.05, 0.95])  # Davison & Hinkley, eq. 5.6
+    np.testing.assert_allclose(p.stand_in_percentile_interval, pct, rtol=1e-9)
+    np.testing.assert_allclose(p.stand_in_basic_interval, basic, rtol=1e-9)
+    np.testing.assert_allclose(p.stand_in_interval, [min(pct[0], basic[0]), max(pct[1], basic[1])], rtol=1e-9)
     assert p.samples.size == 0 and p.label == "none"
 
 

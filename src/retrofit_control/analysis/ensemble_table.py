@@ -8,15 +8,9 @@ pre-existing block's modal form and verdict are shared by every design of the sa
 draws (pre-existing loop proven stable, Definition 3.2): medians and empirical central intervals at a credible
 level of ‖T_zd‖∞, of the no-control ‖T_zd‖∞ and of their ratio.
 
-The model-error term: an ensemble on bases (fixed poles, a reduced structure) leaves out the error of the
-structure itself.  A :class:`StandIn` is a second, *nonparametric* stand-in for the truth: frequency responses
-Ḡᵢ(jω) on a grid (e.g. draws of a long kernel FIR estimate with its posterior covariance, not projected on any
-basis).  The retrofit loop's ‖T_zd‖∞ is a function of Ḡ with the designed controller fixed (Theorem 3.2), so
-:func:`response_table` evaluates it with each Ḡᵢ(jω) by the linear fractional transformation
-T_zd = P_zd + P_zv Ḡ (I − P_wv Ḡ)⁻¹ P_wd of the plant P = G with K (inputs v, d; outputs w, z) on the grid, and
-takes the largest singular value over the grid (a grid norm, not certified; the loop's stability is not
-judged: the stand-in is a frequency response, not a realization).  :class:`PerformancePrediction` then reports
-the envelope of both stand-ins' intervals.
+The model-error term: a second, *nonparametric* stand-in for the truth (:class:`StandIn`, frequency-response
+draws; :mod:`retrofit_control.analysis.stand_in`, whose names are importable from here too).
+:class:`PerformancePrediction` then reports the envelope of both stand-ins' intervals.
 
 :func:`~retrofit_control.analysis.prediction.predict_performance` and
 :func:`~retrofit_control.analysis.prediction.choose_model` are the entry points (``PerformancePrediction``
@@ -32,9 +26,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from retrofit_control.analysis.evaluation import evaluate_loop
+from retrofit_control.analysis.stand_in import (  # noqa: F401  (re-exported: the names before the split)
+    FREQUENCY_MIN,
+    FREQUENCY_POINTS,
+    StandIn,
+    basic_interval_samples,
+    frequency_grid,
+    grid_hinf,
+    response_table,
+    stand_in_table,
+)
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.linalg.verdicts import STATUSES
-from retrofit_control.model.convert import as_controller
 from retrofit_control.model.systems import Environment, Subsystem
 from retrofit_control.synthesis.module_controller import ModuleController
 from retrofit_control.synthesis.retrofit import RetrofitController
@@ -57,147 +60,6 @@ def _quantiles(values: np.ndarray, qs: Sequence[float]) -> np.ndarray:
         else:
             out.append(x[lo] + (h - lo) * (x[hi] - x[lo]))
     return np.asarray(out, dtype=float)
-
-
-#: Points of the default logarithmic frequency grid of a :class:`StandIn` (:func:`frequency_grid`).
-FREQUENCY_POINTS = 4000
-#: Lowest frequency (rad/s) of the default grid.
-FREQUENCY_MIN = 1e-4
-
-
-def frequency_grid(dt: float, n_points: int = FREQUENCY_POINTS) -> np.ndarray:
-    """The default frequency grid of a sampled stand-in: logarithmic from :data:`FREQUENCY_MIN` to 0.9 π/dt.
-
-    Parameters
-    ----------
-    dt : float
-        Sample time (s) of the records the stand-in is estimated from (the grid ends below its Nyquist
-        frequency π/dt).
-    n_points : int
-        Number of frequencies.
-
-    Returns
-    -------
-    numpy.ndarray
-        Increasing frequencies (rad/s).
-    """
-    return np.logspace(np.log10(FREQUENCY_MIN), np.log10(0.9 * np.pi / float(dt)), int(n_points))
-
-
-@dataclass(frozen=True, eq=False)
-class StandIn:
-    """A nonparametric stand-in for the true environment: draws of its frequency response on a grid.
-
-    Attributes
-    ----------
-    omegas : numpy.ndarray
-        Frequencies (rad/s), shape (F,).
-    responses : numpy.ndarray
-        Ḡᵢ(jω), complex, shape (N, F, dim v, dim w): one row per draw.
-    description : str
-        What the draws are (reported with the prediction).
-    """
-
-    omegas: np.ndarray
-    responses: np.ndarray
-    description: str = "nonparametric stand-in"
-
-    @property
-    def n_draws(self) -> int:
-        """Number of draws N."""
-        return int(self.responses.shape[0])
-
-
-def _plant_matrices(G: Subsystem, K):
-    """(A, B_v, B_d, C_w, C_z) of G with u = +K(y, w, v) closed, environment removed (state (x, x_K))."""
-    if K is None:
-        return G.A, G.L, G.W, G.Gamma, G.S
-    d = G.dims
-    k = as_controller(K, subsystem=G)
-    My = np.vstack([G.C, G.Gamma, np.zeros((d.v, G.n))])
-    Kv, Bkv = k.D[:, d.y + d.w :], k.B[:, d.y + d.w :]
-    A = np.block([[G.A + G.B @ k.D @ My, G.B @ k.C], [k.B @ My, k.A]])
-    Bv = np.vstack([G.L + G.B @ Kv, Bkv])
-    Bd = np.vstack([G.W, np.zeros((k.n_states, d.d))])
-    nk = k.n_states
-    return A, Bv, Bd, np.hstack([G.Gamma, np.zeros((d.w, nk))]), np.hstack([G.S, np.zeros((d.z, nk))])
-
-
-def _frequency_response(A, B, C, omegas: np.ndarray) -> np.ndarray:
-    """C (jωI − A)⁻¹ B on the grid, shape (F, rows C, columns B), one solve per frequency."""
-    n = A.shape[0]
-    if n == 0:
-        return np.zeros((omegas.size, C.shape[0], B.shape[1]), dtype=complex)
-    M = 1j * omegas[:, None, None] * np.eye(n)[None] - A[None]
-    X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (omegas.size, *B.shape)))
-    return C[None] @ X
-
-
-def grid_hinf(P: tuple, responses: np.ndarray) -> np.ndarray:
-    """max over the grid of σ_max(T_zd(jω)) of the loop of P = (P_wv, P_wd, P_zv, P_zd) with each Ḡᵢ(jω).
-
-    Parameters
-    ----------
-    P : tuple of numpy.ndarray
-        The plant's frequency responses (each shape (F, ·, ·)): v → w, d → w, v → z, d → z.
-    responses : numpy.ndarray
-        Ḡᵢ(jω), shape (N, F, dim v, dim w).
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (N,); ``inf`` where I − P_wv Ḡᵢ is singular on the grid.
-    """
-    Pwv, Pwd, Pzv, Pzd = P
-    R = np.asarray(responses)
-    m = Pwv.shape[1]
-    M = np.eye(m)[None, None] - Pwv[None] @ R
-    try:
-        X = np.linalg.solve(M, np.broadcast_to(Pwd[None], (R.shape[0], *Pwd.shape)))
-    except np.linalg.LinAlgError:
-        out = np.empty(R.shape[0])
-        for i in range(R.shape[0]):
-            out[i] = grid_hinf(P, R[i : i + 1])[0] if R.shape[0] > 1 else np.inf
-        return out
-    T = Pzd[None] + Pzv[None] @ R @ X
-    s = np.linalg.svd(T, compute_uv=False)[..., 0]
-    out = np.max(s, axis=1)
-    return np.where(np.isfinite(out), out, np.inf)
-
-
-def response_table(G: Subsystem, controllers: Sequence[RetrofitController | None], stand_in: StandIn):
-    """Per stand-in draw: the grid ‖T_zd‖∞ of the pre-existing network and of each controller's loop.
-
-    The plant P of G with each controller (environment removed) is computed once on the grid; the loop with
-    each Ḡᵢ(jω) is the linear fractional transformation of the module docstring (the same loop as
-    :func:`~retrofit_control.analysis.closed_loop.closed_loop` with Ḡ realized, Theorem 3.2's T_zd).
-
-    Parameters
-    ----------
-    G : Subsystem
-        The subsystem.
-    controllers : sequence of RetrofitController or None
-        The designs (None: no controller).
-    stand_in : StandIn
-        The frequency responses standing in for the environment.
-
-    Returns
-    -------
-    tuple
-        ``(nc, vals)``: the no-control grid ‖T_zd‖∞ per draw, shape (N,), and each controller's, (N, M).
-    """
-    om = np.asarray(stand_in.omegas, dtype=float)
-
-    def plant(K):
-        A, Bv, Bd, Cw, Cz = _plant_matrices(G, K)
-        R = _frequency_response(A, np.hstack([Bv, Bd]), np.vstack([Cw, Cz]), om)
-        mw, mv = Cw.shape[0], Bv.shape[1]
-        return R[:, :mw, :mv], R[:, :mw, mv:], R[:, mw:, :mv], R[:, mw:, mv:]
-
-    nc = grid_hinf(plant(None), stand_in.responses)
-    vals = np.column_stack([nc if K is None else grid_hinf(plant(K), stand_in.responses) for K in controllers]) \
-        if controllers else np.zeros((nc.size, 0))
-    return nc, vals
 
 
 def finite_or_none(x: float) -> float | None:
@@ -241,11 +103,20 @@ class PerformancePrediction:
         The grid ‖T_zd‖∞ of the loop with each draw of a :class:`StandIn` (the model-error term), or ``None``.
     stand_in_no_control : numpy.ndarray or None
         The same of the pre-existing network.
+    stand_in_point, stand_in_point_no_control : numpy.ndarray or None
+        The same with the estimate each stand-in draw is drawn around (:attr:`StandIn.point`), one per draw.
 
     With a stand-in, :attr:`interval` and :attr:`ratio_interval` are the *envelope* of the ensemble's and the
     stand-in's intervals at :attr:`level` (the truth is covered when either stand-in covers it: the ensemble
     on bases has the right poles where the data carry them, the nonparametric one has no structural error);
-    :attr:`median` and :attr:`ratio_median` stay the ensemble's.
+    :attr:`median` and :attr:`ratio_median` stay the ensemble's.  With the stand-in's point, the stand-in's
+    interval of ‖T_zd‖∞ is itself the envelope of its percentile interval and its basic bootstrap interval
+    (:func:`basic_interval_samples`; Davison & Hinkley 1997, §5.2): ‖T_zd‖∞ is a peak over frequency, which
+    the estimate's noise raises, so the draws lie above the truth by about twice as much as the point does,
+    and the percentile interval alone can lie wholly above the truth.  The ratio's interval (the rule's,
+    :func:`~retrofit_control.analysis.prediction.choose_model`) stays the percentile one: a ratio of two
+    raised peaks is not raised in one direction (measured, docs/guide/identification.md), and reflecting it
+    moved the interval away from the truth.
     """
 
     label: str
@@ -258,6 +129,8 @@ class PerformancePrediction:
     excluded: tuple = field(default=())
     stand_in: np.ndarray | None = None
     stand_in_no_control: np.ndarray | None = None
+    stand_in_point: np.ndarray | None = None
+    stand_in_point_no_control: np.ndarray | None = None
 
     @property
     def ratios(self) -> np.ndarray:
@@ -269,12 +142,13 @@ class PerformancePrediction:
         lo, med, hi = _quantiles(values, (a, 0.5, 1.0 - a))
         return float(med), float(lo), float(hi)
 
-    def _envelope(self, own: tuple, other: np.ndarray | None) -> tuple[float, float]:
+    def _envelope(self, own: tuple, *others: np.ndarray | None) -> tuple[float, float]:
         lo, hi = own
-        if other is None or np.size(other) == 0 or not np.size(self.samples):
-            return lo, hi
-        _, slo, shi = self._q(other)
-        return float(np.fmin(lo, slo)), float(np.fmax(hi, shi))
+        for other in others:
+            if other is not None and np.size(other):
+                _, slo, shi = self._q(other)
+                lo, hi = np.fmin(lo, slo), np.fmax(hi, shi)
+        return float(lo), float(hi)
 
     @property
     def median(self) -> float:
@@ -287,9 +161,34 @@ class PerformancePrediction:
         return self._q(self.samples)[1:]
 
     @property
-    def stand_in_interval(self) -> tuple[float, float] | None:
-        """``(low, high)`` of :attr:`stand_in` at :attr:`level` (``None`` without a stand-in)."""
+    def stand_in_basic(self) -> np.ndarray | None:
+        """The stand-in's draws reflected about their point, :func:`basic_interval_samples` (``None`` without
+        a point)."""
+        if self.stand_in is None or self.stand_in_point is None:
+            return None
+        return basic_interval_samples(self.stand_in_point, self.stand_in)
+
+    @property
+    def stand_in_percentile_interval(self) -> tuple[float, float] | None:
+        """``(low, high)``: the (1 ∓ level)/2 quantiles of :attr:`stand_in` (``None`` without a stand-in)."""
         return None if self.stand_in is None else self._q(self.stand_in)[1:]
+
+    @property
+    def stand_in_basic_interval(self) -> tuple[float, float] | None:
+        """``(low, high)``: the basic bootstrap interval, the quantiles of :attr:`stand_in_basic` (``None``
+        without the stand-in's point)."""
+        b = self.stand_in_basic
+        return None if b is None else self._q(b)[1:]
+
+    @property
+    def stand_in_interval(self) -> tuple[float, float] | None:
+        """``(low, high)`` of the stand-in at :attr:`level`: its percentile interval, and with its point the
+        envelope of that and its basic bootstrap interval (``None`` without a stand-in)."""
+        if self.stand_in is None:
+            return None
+        lo, hi = self.stand_in_percentile_interval
+        b = self.stand_in_basic_interval
+        return (lo, hi) if b is None else (float(np.fmin(lo, b[0])), float(np.fmax(hi, b[1])))
 
     @property
     def stand_in_ratios(self) -> np.ndarray | None:
@@ -300,6 +199,15 @@ class PerformancePrediction:
     def interval(self) -> tuple[float, float]:
         """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples`; with a stand-in, the
         envelope of those and of the stand-in's (:attr:`stand_in_interval`)."""
+        if not np.size(self.samples):
+            return self.ensemble_interval
+        return self._envelope(self.ensemble_interval, self.stand_in, self.stand_in_basic)
+
+    @property
+    def percentile_interval(self) -> tuple[float, float]:
+        """:attr:`interval` without the stand-in's basic bootstrap interval (the percentile intervals alone)."""
+        if not np.size(self.samples):
+            return self.ensemble_interval
         return self._envelope(self.ensemble_interval, self.stand_in)
 
     @property
@@ -321,6 +229,8 @@ class PerformancePrediction:
     def ratio_interval(self) -> tuple[float, float]:
         """``(low, high)`` of :attr:`ratios` at :attr:`level` (the quantiles of the per-draw ratios); with a
         stand-in, the envelope of those and of :attr:`stand_in_ratios`'."""
+        if not np.size(self.samples):
+            return self._q(self.ratios)[1:]
         return self._envelope(self._q(self.ratios)[1:], self.stand_in_ratios)
 
     @property
@@ -343,7 +253,9 @@ class PerformancePrediction:
 
         ``hinf`` and ``ratio`` carry :attr:`interval` and :attr:`ratio_interval` (with a stand-in, the
         envelope); with a stand-in also ``ensemble`` and ``stand_in``: each ``{"hinf", "ratio"}`` of that
-        stand-in alone (``{"median", "low", "high"}``).
+        stand-in alone (``{"median", "low", "high"}``; the stand-in's ‖T_zd‖∞ interval is
+        :attr:`stand_in_interval`), and under ``stand_in`` its ``percentile`` and, with its point, ``basic``
+        intervals of ‖T_zd‖∞ (each ``{"hinf"}``).
         """
         def trio(med, lo, hi):
             return {"median": finite_or_none(med), "low": finite_or_none(lo), "high": finite_or_none(hi)}
@@ -358,8 +270,12 @@ class PerformancePrediction:
         }  # fmt: skip
         if self.stand_in is not None:
             out["ensemble"] = {"hinf": trio(*self._q(self.samples)), "ratio": trio(*self._q(self.ratios))}
-            out["stand_in"] = {"n_draws": int(np.size(self.stand_in)), "hinf": trio(*self._q(self.stand_in)),
-                               "ratio": trio(*self._q(self.stand_in_ratios))}  # fmt: skip
+            out["stand_in"] = {"n_draws": int(np.size(self.stand_in)),
+                               "hinf": trio(self._q(self.stand_in)[0], *self.stand_in_interval),
+                               "ratio": trio(*self._q(self.stand_in_ratios)),
+                               "percentile": {"hinf": trio(*self._q(self.stand_in))}}  # fmt: skip
+            if self.stand_in_point is not None:
+                out["stand_in"]["basic"] = {"hinf": trio(*self._q(self.stand_in_basic))}
         return out
 
 
@@ -456,7 +372,8 @@ def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_sta
     loop_status : numpy.ndarray
         The design's loop verdict per draw.
     stand_in : tuple of numpy.ndarray, optional
-        ``(no_control, column)`` of :func:`response_table` for this design: the model-error term.
+        ``(no_control, column)`` of :func:`response_table` for this design: the model-error term; or
+        ``(no_control, column, point_no_control, point_column)`` of :func:`stand_in_table` with the point.
 
     Returns
     -------
@@ -471,19 +388,20 @@ def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_sta
         preexisting=verdict_counts(pre_status), loop=verdict_counts(loop_status[idx]), excluded=excluded,
         stand_in=None if stand_in is None else np.asarray(stand_in[1], dtype=float),
         stand_in_no_control=None if stand_in is None else np.asarray(stand_in[0], dtype=float),
+        stand_in_point=_point(stand_in, 3), stand_in_point_no_control=_point(stand_in, 2),
     )  # fmt: skip
 
 
-__all__ = [
-    "FREQUENCY_MIN",
-    "FREQUENCY_POINTS",
+def _point(stand_in: tuple | None, k: int) -> np.ndarray | None:
+    if stand_in is None or len(stand_in) < 4 or stand_in[k] is None:
+        return None
+    return np.asarray(stand_in[k], dtype=float)
+
+
+__all__ = [  # the stand-in's names are importable from here too, documented in analysis.stand_in
     "PerformancePrediction",
-    "StandIn",
     "column_prediction",
     "draw_table",
     "finite_or_none",
-    "frequency_grid",
-    "grid_hinf",
-    "response_table",
     "verdict_counts",
 ]

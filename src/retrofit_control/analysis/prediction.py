@@ -36,13 +36,12 @@ import numpy as np
 from retrofit_control import defaults
 from retrofit_control.analysis.ensemble_table import (
     PerformancePrediction,
-    StandIn,
     column_prediction,
     draw_table,
     finite_or_none,
-    response_table,
     verdict_counts,
 )
+from retrofit_control.analysis.stand_in import StandIn, stand_in_table
 from retrofit_control.errors import ParameterError, RetrofitError, SystemTypeError
 from retrofit_control.linalg.blas import blas_pinned
 from retrofit_control.model.convert import as_environment, as_subsystem
@@ -179,8 +178,8 @@ def predict_performance(
     pre_status, pre_reason, nc, vals, loop_status = table
     si = None
     if stand_in is not None:
-        si_nc, si_vals = response_table(G, [K], _check_stand_in(stand_in, G))
-        si = (si_nc, si_vals[:, 0])
+        si_nc, si_vals, pt_nc, pt_vals = stand_in_table(G, [K], _check_stand_in(stand_in, G))
+        si = (si_nc, si_vals[:, 0], pt_nc, None if pt_vals is None else pt_vals[:, 0])
     return column_prediction(label or default, level, pre_status, pre_reason, nc, vals[:, 0], loop_status[:, 0],
                              stand_in=si)  # fmt: skip
 
@@ -195,6 +194,12 @@ def _check_stand_in(stand_in, G: Subsystem) -> StandIn:
     if R.ndim != 4 or R.shape[0] < 1 or R.shape[1:] != (om.size, d.v, d.w):
         raise ParameterError(f"stand_in.responses must have shape (draws, {om.size} frequencies, dim v = {d.v}, "
                              f"dim w = {d.w}), got {R.shape}; build it on the subsystem's signals")  # fmt: skip
+    if stand_in.point is not None:
+        P = np.asarray(stand_in.point)
+        if P.ndim != 4 or not 1 <= P.shape[0] <= R.shape[0] or R.shape[0] % P.shape[0] or P.shape[1:] != R.shape[1:]:
+            raise ParameterError(f"stand_in.point must have shape (C, {om.size} frequencies, {d.v}, {d.w}) with C "
+                                 f"dividing the {R.shape[0]} draws (C equal blocks, block c drawn around point c), "
+                                 f"got {P.shape}; or give point=None")  # fmt: skip
     return stand_in
 
 
@@ -403,14 +408,15 @@ def choose_model(
                 order.append(len(rows) - 1)
                 controllers.append(K)
     pre_status, pre_reason, nc, vals, loop_status = draw_table(G, controllers, draws)
-    si_nc = si_vals = None
+    si_nc = si_vals = pt_nc = pt_vals = None
     if stand_in is not None:
-        si_nc, si_vals = response_table(G, controllers, _check_stand_in(stand_in, G))
+        si_nc, si_vals, pt_nc, pt_vals = stand_in_table(G, controllers, _check_stand_in(stand_in, G))
     predictions, by_label = {}, {}
     for j, r in enumerate(order):
         row = rows[r]
         p = column_prediction(row["label"], level, pre_status, pre_reason, nc, vals[:, j], loop_status[:, j],
-                              stand_in=None if si_vals is None else (si_nc, si_vals[:, j]))  # fmt: skip
+                              stand_in=None if si_vals is None else
+                              (si_nc, si_vals[:, j], pt_nc, None if pt_vals is None else pt_vals[:, j]))  # fmt: skip
         predictions[row["label"]] = p
         by_label[row["label"]] = controllers[j]
         js = p.as_json()

@@ -109,6 +109,9 @@ def _goal_line(g: dict) -> str:
             detail += f" (e.g. {first['from']} → {first['to']}: {errs})"
     elif g["goal"] == "interval coverage" and "share" in g:
         detail = f"{g['covered']} of {g['rows']} rows ({g['share']:.0%})"
+        if g.get("median_relative_width") is not None:
+            detail += (f"; median width (high − low) / true {g['median_relative_width']:.3g}, lower end 0 in "
+                       f"{g.get('lower_end_zero', 0)}")
     else:
         detail = g.get("reason", "")
     return f"* {text}: **{met}** — {detail}"

@@ -19,16 +19,14 @@ H∞) and installs the retrofit controller K = K̂ XR (Theorem 3.3).  Each row o
   with the **true** environment (:func:`~retrofit_control.analysis.evaluation.evaluate_retrofit`, Theorem 3.2);
 * without control and with balanced truncation of the true Ḡ of the same order (the paper's stand-in for an
   ideally identified model, Fig. 8), computed once per network and cached;
-* where the prediction-based model choice is available (``workflows.identification_choice``), the chosen
-  candidate, its predicted interval of ‖T_zd‖∞ and whether it covers the true value.
+* the prediction-based choice (``workflows.identification_choice``): the chosen candidate, its predicted
+  interval of ‖T_zd‖∞ and whether it covers the true value.
 
-A value is a number only when its verdict is "stable"; otherwise the cell holds the verdict ("unstable",
-"undecided", "unbounded", "design failed", "identification failed") and no number.  :func:`check_goals` checks
-the table's goals honestly (met / not met with the numbers).
-
-Computation only: every function returns plain dicts (JSON-ready); the Markdown is written by
-:mod:`retrofit_control.reporting.identification_table_report`, the full table is ``retrofit bench --cases
-identification_table`` (:mod:`retrofit_control.bench.identification_table`).
+A value is a number only when its verdict is "stable", else the cell holds the verdict ("unstable", "undecided",
+"unbounded", "design failed", "identification failed").  :func:`check_goals` checks the table's goals (met / not
+met, with the numbers; :mod:`~retrofit_control.workflows.identification_goals`).  Computation only (plain
+JSON-ready dicts); the Markdown is :mod:`retrofit_control.reporting.identification_table_report`'s, the full
+table ``retrofit bench --cases identification_table``.
 """
 
 from __future__ import annotations
@@ -57,6 +55,7 @@ from retrofit_control.model.systems import Environment
 from retrofit_control.synthesis.hinf import design_hinf
 from retrofit_control.synthesis.retrofit import retrofit_controller
 from retrofit_control.workflows.grid.export import GRID_ALPHA, IDENT_DT, IDENT_SNR_DB, grid_split, nominal_system
+from retrofit_control.workflows.identification_goals import BT_RTOL, COVERAGE_GOAL, NO_HARM_RTOL, check_goals
 from retrofit_control.workflows.operators import design_operators
 from retrofit_control.workflows.parallel import run_tasks
 
@@ -85,9 +84,6 @@ LOOPS = ("open", "closed")
 #: over 200 s windows, a sensor whose noise does not grow with the record (the whole record's detrended rms
 #: grows with the null mode's random walk: 5.6 → 32 for δ at generator 13, 200 → 1800 s).
 SNR_REFERENCE = "windowed"
-#: Goal tolerances: never worse than no control by more than 1 %; within 10 % of balanced truncation; the
-#: predicted interval covers the true ‖T_zd‖∞ in at least 90 % of the rows.
-NO_HARM_RTOL, BT_RTOL, COVERAGE_GOAL = 0.01, 0.10, 0.90
 #: Exceptions of an identification that make its row's cells "identification failed" (with the reason): the
 #: package's refusals and numerical failures inside a method (e.g. NaN in a least-squares problem).
 IDENTIFICATION_FAILURES = (RetrofitError, ValueError, ArithmeticError, np.linalg.LinAlgError)
@@ -255,6 +251,12 @@ def _cell(status: str, value=None, **extra) -> dict:
     return {"status": status, "value": v, **extra}
 
 
+def _model_cells(environment: Environment, model: Environment) -> dict:
+    mstatus = judge(model.A).status if model.n_states else "stable"
+    return {"model": {"status": mstatus, "value": None},
+            "error": _cell(mstatus, modeling_error_hinf(environment, model) if mstatus == "stable" else None)}
+
+
 def evaluate_design(subsystem, environment: Environment, model: Environment, alpha: float) -> dict:
     """Ḡ_apx's verdict, ‖Ḡ − Ḡ_apx‖∞ and the retrofit ‖T_zd‖∞ with the true environment, as cells.
 
@@ -278,10 +280,7 @@ def evaluate_design(subsystem, environment: Environment, model: Environment, alp
         ``model`` (verdict of Ḡ_apx), ``error`` (‖Ḡ − Ḡ_apx‖∞) and ``tzd`` (‖T_zd‖∞) cells
         ``{"status", "value"}`` (value None unless the status is "stable"), and ``reason`` of a failed design.
     """
-    v = judge(model.A) if model.n_states else None
-    mstatus = "stable" if v is None else v.status
-    out = {"model": {"status": mstatus, "value": None}}
-    out["error"] = _cell(mstatus, modeling_error_hinf(environment, model) if mstatus == "stable" else None)
+    out = _model_cells(environment, model)
     try:
         khat = design_hinf(subsystem, model, alpha=alpha)
     except RetrofitError as exc:
@@ -353,8 +352,7 @@ def table_row(spec: TableSystem, length: float, snr_db: float, seed: int, method
            "no_control": ref["no_control"],
            "balanced_truncation": {k: v for k, v in ref["balanced_truncation"].items() if k != "model"}}
     run = isinstance(choice, dict) or bool(choice)
-    chosen = _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if run else None
-    if chosen is not None:
+    if (chosen := _chosen(system, ex, models, choice if isinstance(choice, dict) else None) if run else None) is not None:
         row["chosen"] = chosen
     row["seconds"] = time.perf_counter() - t0
     return row
@@ -399,7 +397,8 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
             # choose_model) and the row is the pre-existing network, predicted by the stand-in alone where it can be
             nc, p = system.reference["no_control"], getattr(exc, "no_control", None)
             lo, hi = (finite_or_none(x) for x in p.stand_in_interval) if p is not None else (None, None)
-            return {"candidate": "none", "model": {"status": "no model", "value": None},
+            pct = [finite_or_none(x) for x in p.stand_in_percentile_interval] if p is not None else None
+            return {"candidate": "none", "model": {"status": "no model", "value": None}, "percentile_interval": pct,
                     "error": {"status": "no model", "value": None}, "tzd": dict(nc), "interval": [lo, hi] if p else None,
                     "covered": None if lo is None or hi is None or nc["value"] is None else bool(lo <= nc["value"] <= hi),
                     "reason": f"no controller: {exc}", "seconds": time.perf_counter() - t0}  # fmt: skip
@@ -414,18 +413,14 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
         cells = {"model": {"status": "no model", "value": None}, "error": {"status": "no model", "value": None},
                  "tzd": dict(true)}
     else:
-        model = K.model
-        v = judge(model.A) if model.n_states else None
-        mstatus = "stable" if v is None else v.status
         perf = evaluate_retrofit(G, E, K)
-        cells = {"model": {"status": mstatus, "value": None},
-                 "error": _cell(mstatus, modeling_error_hinf(E, model) if mstatus == "stable" else None),
-                 "tzd": _cell(perf.status, perf.hinf)}
+        cells = {**_model_cells(E, K.model), "tzd": _cell(perf.status, perf.hinf)}
     lo, hi = (finite_or_none(x) for x in pred.interval) if pred is not None else (None, None)
     t = cells["tzd"]["value"]
     covered = None if t is None or lo is None or hi is None else bool(lo <= t <= hi)
     ratio = pred.ratio_interval if pred is not None else (None, None)
-    return {"candidate": label, **cells, "interval": [lo, hi], "covered": covered,
+    pct = [finite_or_none(x) for x in pred.percentile_interval] if pred is not None else None
+    return {"candidate": label, **cells, "interval": [lo, hi], "covered": covered, "percentile_interval": pct,
             "ratio_interval": [finite_or_none(x) for x in ratio], "reason": choice.reason,
             "n_admissible": int(choice.ensemble.get("n_admissible", 0)),
             "n_draws": int(choice.ensemble.get("n_draws", 0)), "seconds": time.perf_counter() - t0}
@@ -435,85 +430,6 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
 def _system_rows(task: tuple) -> list[dict]:
     spec, methods, choice, ref = task
     return [table_row(spec, T, s, seed, methods, choice=choice, snr_reference=ref) for T, s, seed in spec.records]
-
-
-# ----------------------------------------------------------------------------------------------- goals
-def _num(cell: dict) -> float:
-    """The cell's number, or inf where the verdict is not "stable" (worse than any number)."""
-    return cell["value"] if cell.get("value") is not None else float("inf")
-
-
-def _goal(name: str, met: bool | None, **numbers) -> dict:
-    return {"goal": name, "met": met, **numbers}
-
-
-def check_goals(rows: list[dict], column: str = "chosen") -> list[dict]:
-    """The table's goals for one column (``"chosen"``, or a method), each met / not met with its numbers.
-
-    1. never worse than no control: ‖T_zd‖∞ ≤ (1 + :data:`NO_HARM_RTOL`) × the no-control norm in every row;
-    2. within :data:`BT_RTOL` of balanced truncation of the same order at generator 9 and at k_c = 10 with 1000 s;
-    3. ‖Ḡ − Ḡ_apx‖∞ non-increasing with the record length (same network, SNR, loop and seed);
-    4. the predicted interval covers the true ‖T_zd‖∞ in at least :data:`COVERAGE_GOAL` of the rows (``chosen`` only).
-
-    A verdict in place of a number counts as infinitely large (an unstable or undecided value never meets a goal).
-
-    Parameters
-    ----------
-    rows : list of dict
-        Rows of :func:`table_row`.
-    column : str
-        ``"chosen"`` or a method name.
-
-    Returns
-    -------
-    list of dict
-        ``{"goal", "met", ...numbers}``; ``met`` is None when the column is in no row.
-    """
-    def cells(r):
-        return r.get("chosen") if column == "chosen" else r["methods"].get(column)
-
-    have = [r for r in rows if cells(r) is not None]
-    out = []
-    if not have:
-        return [_goal(g, None, reason=f"no {column!r} column in the table") for g in
-                ("no worse than no control", "near balanced truncation", "error non-increasing", "interval coverage")]
-    ratios = [_num(cells(r)["tzd"]) / _num(r["no_control"]) for r in have]
-    worst = int(np.argmax(ratios))
-    bad = [r for r, q in zip(have, ratios) if not q <= 1 + NO_HARM_RTOL]
-    out.append(_goal("no worse than no control", not bad, rows=len(have), violations=len(bad),
-                     worst_ratio=finite_or_none(ratios[worst]), worst_row=_label(have[worst])))
-    near = [r for r in have if (r["network"] == "ieee68" and r["where"] == 9.0)
-            or (r["network"] == "paper" and r["where"] == 10.0 and r["length"] == 1000.0)]
-    q = [_num(cells(r)["tzd"]) / _num(r["balanced_truncation"]["tzd"]) for r in near]
-    out.append(_goal("near balanced truncation", (all(x <= 1 + BT_RTOL for x in q) if near else None), rows=len(near),
-                     ratios={_label(r): finite_or_none(x) for r, x in zip(near, q)}))
-    groups: dict = {}
-    for r in have:
-        groups.setdefault((r["network"], r["where"], r["loop"], r["snr_db"], r["seed"]), []).append(r)
-    pairs, ups, skipped = 0, [], 0
-    for g in groups.values():
-        g = sorted(g, key=lambda r: r["length"])
-        for a, b in zip(g, g[1:]):
-            if "no model" in (cells(a)["error"]["status"], cells(b)["error"]["status"]):
-                skipped += 1  # "none" chosen: no model, no modeling error to compare
-                continue
-            pairs += 1
-            ea, eb = _num(cells(a)["error"]), _num(cells(b)["error"])
-            if eb > ea:
-                ups.append({"from": _label(a), "to": _label(b), "errors": [finite_or_none(ea), finite_or_none(eb)]})
-    out.append(_goal("error non-increasing", (not ups) if pairs else None, pairs=pairs, increases=ups,
-                     skipped_no_model=skipped))
-    if column == "chosen":
-        cov = [bool(cells(r).get("covered")) for r in have]
-        share = float(np.mean(cov))
-        out.append(_goal("interval coverage", share >= COVERAGE_GOAL, rows=len(cov), covered=int(sum(cov)), share=share))
-    return out
-
-
-def _label(r: dict) -> str:
-    where = {"ieee68": f"generator {r['where']:g}", "paper": f"k_c = {r['where']:g}",
-             "operators": f"G1 of {N_OPERATORS}, {r['loop']} loop"}[r["network"]]
-    return f"{r['network']} {where}, {r['length']:g} s, {r['snr_db']:g} dB"
 
 
 # ------------------------------------------------------------------------------------------------ the run

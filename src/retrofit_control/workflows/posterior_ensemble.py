@@ -12,9 +12,8 @@ accepted realization are a :class:`Basis`, and every posterior draw of the impul
 posterior of the basis coefficients).  The draws keep the network's lightly damped modes where the data put them
 instead of moving them at random across the stability boundary, which an ERA realization of every draw does.
 
-:func:`~retrofit_control.workflows.identification_choice.identification_choice` predicts each candidate model
-over this ensemble; the names here are importable from :mod:`retrofit_control.workflows.identification_choice`
-too.
+:func:`~retrofit_control.workflows.identification_choice.identification_choice` predicts each candidate over
+this ensemble; the names here are importable from :mod:`~retrofit_control.workflows.identification_choice` too.
 """
 
 from __future__ import annotations
@@ -29,7 +28,7 @@ from retrofit_control.analysis.ensemble_table import (
     PerformancePrediction,
     StandIn,
     frequency_grid,
-    response_table,
+    stand_in_table,
     verdict_counts,
 )
 from retrofit_control.analysis.evaluation import evaluate_loop
@@ -221,11 +220,12 @@ class KernelEnsemble:
         Returns
         -------
         StandIn
+            Its point: the estimate's own responses (truncated, and continued), for the basic bootstrap interval.
         """
         est = self.estimate
         dt, L = float(est.dt), int(est.n_lags)
         om = frequency_grid(dt) if omegas is None else np.asarray(omegas, dtype=float).ravel()
-        H = est.sample_markov(int(n), rng)  # (n, L + 1, q, m)
+        H = np.concatenate([np.asarray(est.markov)[None], est.sample_markov(int(n), rng)])  # the point, then n draws
         base = self.fir_responses(H, om)
         hold = _hold_response(om, dt)
         parts, what = [base], "truncated at the last lag"
@@ -241,7 +241,7 @@ class KernelEnsemble:
             C = Hd @ bs.pinv  # (n, q, r)
             parts.append(base + np.einsum("nqr,frm->nfqm", C @ AL, res))
             what += ", and continued by its projection on the order-" + str(bs.order) + " basis"
-        return StandIn(omegas=om, responses=np.concatenate(parts, axis=0),
+        return StandIn(omegas=om, responses=np.concatenate([x[1:] for x in parts]), point=np.stack([x[0] for x in parts]),
                        description=f"{int(n)} {_DRAWS.get(est.kernel, 'kernel FIR posterior')} draws ({L} lags, not "
                                    f"projected), each {what}")
 
@@ -521,10 +521,11 @@ def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lag
     except (IdentificationError, ResourceLimitError):
         return None
     ens = KernelEnsemble(estimate=est, bases=(), feedthrough=D0, dc_constraint=None, dc_test={}, tried=[])
-    nc, _ = response_table(G, [None], ens.stand_in(int(n_draws), np.random.default_rng(seed + 1), tail=False))
+    nc, _, pnc, _ = stand_in_table(G, [None], ens.stand_in(int(n_draws), np.random.default_rng(seed + 1), tail=False))
     return PerformancePrediction(label="none", level=float(level), samples=np.zeros(0), no_control=np.zeros(0),
                                  draws=np.zeros(0, dtype=int), preexisting=verdict_counts([]), loop=verdict_counts([]),
-                                 stand_in=nc, stand_in_no_control=nc)  # fmt: skip
+                                 stand_in=nc, stand_in_no_control=nc, stand_in_point=pnc,
+                                 stand_in_point_no_control=pnc)  # fmt: skip
 
 
 def _hold_response(omegas: np.ndarray, dt: float) -> np.ndarray:
