@@ -12,7 +12,7 @@ import pytest
 from retrofit_control.analysis.ensemble_table import frequency_grid
 from retrofit_control.envmodels.identification import generate_data
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
-from retrofit_control.errors import IdentificationError, NoBasisError
+from retrofit_control.errors import DataError, IdentificationError, NoBasisError
 from retrofit_control.workflows import identification_choice as ic
 from retrofit_control.workflows.posterior_ensemble import no_control_prediction
 from strategies import make_case
@@ -91,3 +91,13 @@ def test_the_choice_without_a_basis_raises_no_basis_error_with_the_prediction(ti
     t = case["chosen_truth"]
     assert case["chosen"] == "none" and np.isfinite(t["low"]) and t["low"] <= t["high"]
     assert t["covered"] == (t["low"] <= t["true_hinf"] <= t["high"])
+
+
+def test_a_feedthrough_of_the_wrong_shape_is_refused_by_name(tiny):
+    net, ex = tiny
+    G = net.subsystem
+    bad = np.zeros((G.dims.v + 1, G.dims.w))
+    for call in (lambda: no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=bad),
+                 lambda: ic.identification_choice(ex.w, ex.v, ex.dt, G, feedthrough=bad)):  # fmt: skip
+        with pytest.raises(DataError, match="feedthrough must be a finite array of shape"):
+            call()

@@ -63,6 +63,7 @@ from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.analysis.prediction import LEVEL, MIN_ADMISSIBLE, TOLERANCE, choose_model
 from retrofit_control.envmodels.identification import as_experiments, generate_data, identify_environment
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
+from retrofit_control.envmodels.identification.data import known_feedthrough
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import KernelEstimate, default_horizon
 from retrofit_control.envmodels.identification.steady_state import impose_dc_constraint
@@ -264,7 +265,7 @@ def identification_choice(
         raise ParameterError(f"the records have dim w = {m}, dim v = {q} but the subsystem has dim w = {G.dims.w}, "
                              f"dim v = {G.dims.v}; give the subsystem these records were measured at")  # fmt: skip
     n_lags = None if fir_seconds is None else int(max(4, round(fir_seconds / dtf)))
-    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
+    D0 = known_feedthrough(exps, feedthrough)
     try:
         ens = kernel_ensemble(w, v, dt, feedthrough=D0, subsystem=G, kernel=kernel, n_lags=n_lags,
                               max_order=int(draw_order), dc_constraint=dc_constraint, seed=seed, estimate=estimate,

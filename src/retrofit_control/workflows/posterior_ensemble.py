@@ -34,6 +34,7 @@ from retrofit_control.analysis.ensemble_table import (
 from retrofit_control.analysis.evaluation import evaluate_loop
 from retrofit_control.envmodels.identification import as_experiments
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
+from retrofit_control.envmodels.identification.data import known_feedthrough
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
 from retrofit_control.envmodels.identification.kernel import (
     KERNELS,
@@ -439,8 +440,7 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
         raise ParameterError(f"reflect must be True or False, got {reflect!r}")
     fallback_orders = _orders(fallback_orders, "fallback_orders")
     exps, dt = as_experiments(w, v, dt)
-    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-    D0 = np.zeros((q, m)) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(q, m)
+    D0 = known_feedthrough(exps, feedthrough)
     est = estimate if estimate is not None else kernel_impulse_response(
         [a for a, _ in exps], [b for _, b in exps], dt, kernel=kernel, n_lags=n_lags, feedthrough=D0)
     dc_draws = _dc_draws(est, seed)
@@ -456,7 +456,7 @@ def kernel_ensemble(w, v, dt: float, *, feedthrough=None, subsystem: Subsystem |
             raise ParameterError(f"dc_constraint='null': {test['null_mode']['reason']}; use 'auto' or None")
     else:
         dcc = dc_constraint
-    if dcc == "momentum" and q != m:
+    if dcc == "momentum" and D0.shape[0] != D0.shape[1]:
         raise ParameterError("dc_constraint='momentum' needs as many v as w signals; use None")
     bases, tried = _bases(est, G, basis_orders, max_order, dcc, hold, D0, test, reflect)
     below = min(t["order"] for t in tried) if tried else 0
@@ -512,9 +512,7 @@ def no_control_prediction(w, v, dt: float, subsystem, *, feedthrough=None, n_lag
         when the records give no least-squares FIR (too few equations per parameter, or too many parameters).
     """
     G = as_subsystem(subsystem)
-    (w0, v0), *_ = as_experiments(w, v, dt)[0]
-    shape = (v0.shape[1], w0.shape[1])
-    D0 = np.zeros(shape) if feedthrough is None else np.asarray(feedthrough, dtype=float).reshape(shape)
+    D0 = known_feedthrough(as_experiments(w, v, dt)[0], feedthrough)
     try:
         est = estimate if estimate is not None else least_squares_impulse_response(w, v, dt, n_lags=n_lags,
                                                                                      feedthrough=D0)  # fmt: skip

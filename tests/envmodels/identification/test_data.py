@@ -10,8 +10,14 @@ from hypothesis import strategies as st
 from retrofit_control.envmodels.identification import (
     generate_data,
 )
-from retrofit_control.envmodels.identification.data import SNR_REFERENCES, SNR_WINDOW, noise_scale
-from retrofit_control.errors import ParameterError
+from retrofit_control.envmodels.identification.data import (
+    SNR_REFERENCES,
+    SNR_WINDOW,
+    known_feedthrough,
+    noise_scale,
+    without_feedthrough,
+)
+from retrofit_control.errors import DataError, ParameterError
 from retrofit_control.model.oscillators import paper_network
 
 
@@ -97,3 +103,20 @@ def test_z_is_the_subsystems_performance_output():
     assert ex.z.shape == (300, G.S.shape[0])
     ratio = np.std(ex.z - ex.z_clean, axis=0) / noise_scale(ex.z_clean, 0.1)
     np.testing.assert_allclose(ratio, 10 ** (-30 / 20), rtol=0.25)
+
+
+def test_the_known_feedthrough_is_zero_when_not_given_and_checked_when_given():
+    rng = np.random.default_rng(0)
+    exps = [(rng.standard_normal((50, 3)), rng.standard_normal((50, 2)))]  # dim w 3, dim v 2
+    assert np.array_equal(known_feedthrough(exps, None), np.zeros((2, 3)))
+    D0 = rng.standard_normal((2, 3))
+    got = known_feedthrough(exps, D0.ravel())  # read row by row
+    np.testing.assert_array_equal(got, D0)
+    got[0, 0] = 99.0
+    assert D0[0, 0] != 99.0  # a new array: the caller's D₀ is never changed
+    (w, v), = exps
+    (_, v0), = without_feedthrough(exps, D0)[0]
+    np.testing.assert_allclose(v0, v - w @ D0.T)
+    for bad in (np.zeros((3, 2)).ravel()[:5], np.full((2, 3), np.nan), [[1, 2], [3]], "D0"):
+        with pytest.raises(DataError, match=r"feedthrough must be a finite array of shape \(2, 3\)"):
+            known_feedthrough(exps, bad)

@@ -143,12 +143,41 @@ def without_feedthrough(exps: Experiments, feedthrough) -> tuple[Experiments, np
     """
     if feedthrough is None:
         return exps, None
-    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
-    D0 = np.asarray(feedthrough, dtype=float)
-    if D0.size != q * m or not np.all(np.isfinite(D0)):
-        raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w), got {D0.shape}")
-    D0 = D0.reshape(q, m)
+    D0 = known_feedthrough(exps, feedthrough)
     return [(a, b - a @ D0.T) for a, b in exps], D0
+
+
+def known_feedthrough(exps: Experiments, feedthrough) -> np.ndarray:
+    """The known feedthrough D₀ of the environment, checked against the records: zero when not given.
+
+    Parameters
+    ----------
+    exps : list of (w, v)
+        Experiments (:func:`as_experiments`), which fix dim w and dim v.
+    feedthrough : array_like or None
+        D₀ (any shape with dim v · dim w entries, read row by row), or None for D₀ = 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        D₀, shape (dim v, dim w), a new array.
+
+    Raises
+    ------
+    DataError
+        D₀ not finite or without dim v · dim w entries.
+    """
+    q, m = exps[0][1].shape[1], exps[0][0].shape[1]
+    if feedthrough is None:
+        return np.zeros((q, m))
+    try:
+        D0 = np.array(feedthrough, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w): {exc}") from exc
+    if D0.size != q * m or not np.all(np.isfinite(D0)):
+        raise DataError(f"feedthrough must be a finite array of shape ({q}, {m}) (dim v × dim w), got {D0.shape}"
+                        + ("" if D0.size == q * m else "; give the environment's D₀ from v to w of these records"))
+    return D0.reshape(q, m)
 
 
 #: A channel whose peak-to-peak range is at most this fraction of its largest magnitude is constant.

@@ -15,7 +15,7 @@ import numpy as np
 
 from retrofit_control.defaults import RANGES
 from retrofit_control.envmodels.identification.continuous import HOLDS, discrete_to_continuous
-from retrofit_control.envmodels.identification.data import as_experiments, preprocess_experiments
+from retrofit_control.envmodels.identification.data import as_experiments, known_feedthrough, preprocess_experiments
 from retrofit_control.envmodels.identification.era import (
     CHUNK_ENTRIES,
     DEFAULT_ARX_ORDER,
@@ -40,7 +40,6 @@ from retrofit_control.envmodels.identification.order import GAP_RATIO
 from retrofit_control.envmodels.identification.steady_state import NullModeConstraint, impose_dc_constraint
 from retrofit_control.envmodels.identification.validation import is_stable_model, mean_fit
 from retrofit_control.errors import (
-    DataError,
     IdentificationWarning,
     ParameterError,
     RetrofitError,
@@ -278,7 +277,8 @@ def identify_environment(
     ParameterError
         ``dt`` is not a number (e.g. the string ``"0.1"``).
     DataError
-        Unusable data (NaN, too short, mismatched lengths, dt ≤ 0).
+        Unusable data (NaN, too short, mismatched lengths, dt ≤ 0), or a feedthrough not finite or not of
+        shape (dim v, dim w).
     IdentificationError
         No continuous-time model exists (e.g. ``on_negative_real="error"``).
 
@@ -319,15 +319,7 @@ def identify_environment(
     recs = instrument_records(exps_raw, instruments) if method == "iv" else None
     _require_memory(exps_raw, method, int(order) if valid_order else int(max_order), horizon, int(max_order),
                     lags if method == "kernel" else None)
-    D0 = None
-    if feedthrough is not None:
-        nv, nw = exps_raw[0][1].shape[1], exps_raw[0][0].shape[1]
-        D0 = np.asarray(feedthrough, dtype=float)
-        if D0.size != nv * nw:
-            raise DataError(f"feedthrough must have shape ({nv}, {nw}) (dim v × dim w), got {D0.shape}")
-        D0 = D0.reshape(nv, nw)
-        if not np.all(np.isfinite(D0)):
-            raise RetrofitError("feedthrough must be finite")
+    D0 = None if feedthrough is None else known_feedthrough(exps_raw, feedthrough)
     exps = preprocess_experiments(exps_raw, preprocess)
     if recs is not None:
         recs = preprocess_instruments(recs, preprocess)
