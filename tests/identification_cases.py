@@ -1,5 +1,5 @@
 """Random stable environments and their exactly sampled responses, shared by the identification tests
-(tests/envmodels/identification/) and the ``retrofit identify`` CLI tests (tests/system/)."""
+(tests/envmodels/identification/, tests/workflows/) and the ``retrofit identify`` CLI tests (tests/system/)."""
 
 from __future__ import annotations
 
@@ -33,3 +33,10 @@ OMEGA = np.logspace(-2, 1.5, 60)
 def tf_rel_error(a: Environment, b: Environment) -> float:
     Ga, Gb = a.as_lti().freqresp(OMEGA), b.as_lti().freqresp(OMEGA)
     return float(np.max(np.abs(Ga - Gb)) / np.max(np.abs(Ga)))
+
+
+class Net:
+    """A network as the data generators take it: a subsystem and its true environment."""
+
+    def __init__(self, G, E):
+        self.subsystem, self.environment = G, E

@@ -8,14 +8,10 @@ import json
 import numpy as np
 import pytest
 
+from identification_cases import Net
 from retrofit_control import cli
 from retrofit_control.files.identification import load_model
 from strategies import make_case
-
-
-class _Net:
-    def __init__(self, G, E):
-        self.subsystem, self.environment = G, E
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +20,7 @@ def net():
     while True:
         c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
         if c is not None:
-            return _Net(c.G, c.env)
+            return Net(c.G, c.env)
 
 
 def _subsystem_file(path, G):

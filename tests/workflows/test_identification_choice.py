@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from identification_cases import random_env, sampled_response
+from identification_cases import Net, random_env, sampled_response
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.errors import ParameterError
@@ -22,11 +22,6 @@ from retrofit_control.workflows.identification_choice import (
     validation_case,
 )
 from strategies import hand_closed_loop, make_case
-
-
-class _Net:
-    def __init__(self, G, E):
-        self.subsystem, self.environment = G, E
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +63,7 @@ def small():
     while True:
         c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
         if c is not None:
-            return _Net(c.G, c.env)
+            return Net(c.G, c.env)
 
 
 @pytest.mark.slow

@@ -10,16 +10,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from identification_cases import Net
 from retrofit_control.envmodels.identification import generate_data
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.errors import ParameterError
 from retrofit_control.workflows.identification_choice import COLLAPSED_RULES, identification_choice
 from strategies import make_case
-
-
-class _Net:
-    def __init__(self, G, E):
-        self.subsystem, self.environment = G, E
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +26,7 @@ def flagged():
     c = None
     while c is None:
         c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
-    net = _Net(c.G, c.env)
+    net = Net(c.G, c.env)
     ex = generate_data(net, 200.0, 0.1, snr_db=40.0, seed=1)
     est = kernel_impulse_response(ex.w, ex.v, ex.dt, n_lags=60, feedthrough=c.env.D)
     collapsed = np.zeros_like(est.collapsed)

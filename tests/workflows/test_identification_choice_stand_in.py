@@ -9,7 +9,7 @@ the true ‖T_zd‖∞ of the simulated case (only in the validation, never in t
 import numpy as np
 import pytest
 
-from identification_cases import random_env, sampled_response
+from identification_cases import Net, random_env, sampled_response
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.workflows.identification_choice import kernel_ensemble, summarize_validation, validation_case
 from strategies import make_case
@@ -27,18 +27,13 @@ def records():
     return env, est, ens, (w, v)
 
 
-class _Net:
-    def __init__(self, G, E):
-        self.subsystem, self.environment = G, E
-
-
 def _tiny_case(**options):
     """validation_case on a 2-state environment (the seeded case of rng 11), 200 s at 40 dB, with ``options``."""
     rng = np.random.default_rng(11)
     c = None
     while c is None:
         c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
-    return validation_case(_Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
+    return validation_case(Net(c.G, c.env), 200.0, 0.1, 40.0, 2, orders=(2,), n_draws=20, draw_order=6,
                            fir_seconds=6.0, dc_constraint=None, **options)  # fmt: skip
 
 

@@ -9,6 +9,7 @@ linear fractional transformation.
 import numpy as np
 import pytest
 
+from identification_cases import Net
 from retrofit_control.analysis.ensemble_table import frequency_grid
 from retrofit_control.envmodels.identification import generate_data
 from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
@@ -18,18 +19,13 @@ from retrofit_control.workflows.posterior_ensemble import no_control_prediction
 from strategies import make_case
 
 
-class _Net:
-    def __init__(self, G, E):
-        self.subsystem, self.environment = G, E
-
-
 @pytest.fixture(scope="module")
 def tiny():
     rng = np.random.default_rng(11)
     c = None
     while c is None:
         c = make_case(rng, n=3, ne=2, env_kind="dynamic", model_kind="stable")
-    net = _Net(c.G, c.env)
+    net = Net(c.G, c.env)
     return net, generate_data(net, 200.0, 0.1, snr_db=40.0, seed=2)
 
 
