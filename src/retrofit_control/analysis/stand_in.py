@@ -168,7 +168,13 @@ def response_table(G: Subsystem, controllers: Sequence[RetrofitController | None
     tuple
         ``(nc, vals)``: the no-control grid ‖T_zd‖∞ per draw, shape (N,), and each controller's, (N, M).
     """
-    om = np.asarray(stand_in.omegas, dtype=float)
+    return _grid_table(_plants(G, controllers, stand_in.omegas), stand_in.responses)
+
+
+def _plants(G: Subsystem, controllers, omegas) -> tuple:
+    """(the no-control plant, one plant per controller) on the grid: each (P_wv, P_wd, P_zv, P_zd), one solve per
+    frequency; the no-control plant stands for every ``None``."""
+    om = np.asarray(omegas, dtype=float)
 
     def plant(K):
         A, Bv, Bd, Cw, Cz = _plant_matrices(G, K)
@@ -176,9 +182,16 @@ def response_table(G: Subsystem, controllers: Sequence[RetrofitController | None
         mw, mv = Cw.shape[0], Bv.shape[1]
         return R[:, :mw, :mv], R[:, :mw, mv:], R[:, mw:, :mv], R[:, mw:, mv:]
 
-    nc = grid_hinf(plant(None), stand_in.responses)
-    vals = np.column_stack([nc if K is None else grid_hinf(plant(K), stand_in.responses) for K in controllers]) \
-        if controllers else np.zeros((nc.size, 0))
+    none = plant(None)
+    return none, [none if K is None else plant(K) for K in controllers]
+
+
+def _grid_table(plants: tuple, responses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(no-control, per-controller) grid ‖T_zd‖∞ of the plants of :func:`_plants` with each response."""
+    none, each = plants
+    nc = grid_hinf(none, responses)
+    vals = np.column_stack([nc if P is none else grid_hinf(P, responses) for P in each]) if each \
+        else np.zeros((nc.size, 0))  # fmt: skip
     return nc, vals
 
 
@@ -229,10 +242,11 @@ def stand_in_table(G: Subsystem, controllers: Sequence[RetrofitController | None
         ``(nc, vals, point_nc, point_vals)``: as :func:`response_table`, then the same of
         :attr:`StandIn.point` repeated per draw (shapes (N,) and (N, M)), or ``None, None`` without a point.
     """
-    nc, vals = response_table(G, controllers, stand_in)
+    plants = _plants(G, controllers, stand_in.omegas)  # once, for the draws and the point
+    nc, vals = _grid_table(plants, stand_in.responses)
     if stand_in.point is None:
         return nc, vals, None, None
-    pnc, pvals = response_table(G, controllers, StandIn(omegas=stand_in.omegas, responses=np.asarray(stand_in.point)))
+    pnc, pvals = _grid_table(plants, np.asarray(stand_in.point))
     k = stand_in.point_index
     return nc, vals, pnc[k], pvals[k]
 
