@@ -184,11 +184,7 @@ class PerformancePrediction:
     def stand_in_interval(self) -> tuple[float, float] | None:
         """``(low, high)`` of the stand-in at :attr:`level`: its percentile interval, and with its point the
         envelope of that and its basic bootstrap interval (``None`` without a stand-in)."""
-        if self.stand_in is None:
-            return None
-        lo, hi = self.stand_in_percentile_interval
-        b = self.stand_in_basic_interval
-        return (lo, hi) if b is None else (float(np.fmin(lo, b[0])), float(np.fmax(hi, b[1])))
+        return None if self.stand_in is None else self._envelope(self.stand_in_percentile_interval, self.stand_in_basic)
 
     @property
     def stand_in_ratios(self) -> np.ndarray | None:
@@ -199,9 +195,8 @@ class PerformancePrediction:
     def interval(self) -> tuple[float, float]:
         """``(low, high)``: the empirical (1 ∓ level)/2 quantiles of :attr:`samples`; with a stand-in, the
         envelope of those and of the stand-in's (:attr:`stand_in_interval`)."""
-        if not np.size(self.samples):
-            return self.ensemble_interval
-        return self._envelope(self.ensemble_interval, self.stand_in, self.stand_in_basic)
+        p = self.percentile_interval
+        return self._envelope(p, self.stand_in_basic) if np.size(self.samples) else p
 
     @property
     def percentile_interval(self) -> tuple[float, float]:
@@ -383,19 +378,17 @@ def column_prediction(label, level, pre_status, pre_reason, nc, column, loop_sta
     ok = np.array([s == "stable" for s in pre_status], dtype=bool)
     idx = np.flatnonzero(ok)
     excluded = tuple((int(i), pre_status[i], pre_reason[i]) for i in np.flatnonzero(~ok))
+    si_nc, si, pt_nc, pt = (*stand_in, None, None)[:4] if stand_in is not None else (None,) * 4
     return PerformancePrediction(
         label=label, level=level, samples=np.asarray(column[idx], dtype=float), no_control=nc[idx].copy(), draws=idx,
         preexisting=verdict_counts(pre_status), loop=verdict_counts(loop_status[idx]), excluded=excluded,
-        stand_in=None if stand_in is None else np.asarray(stand_in[1], dtype=float),
-        stand_in_no_control=None if stand_in is None else np.asarray(stand_in[0], dtype=float),
-        stand_in_point=_point(stand_in, 3), stand_in_point_no_control=_point(stand_in, 2),
+        stand_in=_floats(si), stand_in_no_control=_floats(si_nc), stand_in_point=_floats(pt),
+        stand_in_point_no_control=_floats(pt_nc),
     )  # fmt: skip
 
 
-def _point(stand_in: tuple | None, k: int) -> np.ndarray | None:
-    if stand_in is None or len(stand_in) < 4 or stand_in[k] is None:
-        return None
-    return np.asarray(stand_in[k], dtype=float)
+def _floats(x) -> np.ndarray | None:
+    return None if x is None else np.asarray(x, dtype=float)
 
 
 __all__ = [  # the stand-in's names are importable from here too, documented in analysis.stand_in
