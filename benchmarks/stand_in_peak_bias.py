@@ -37,8 +37,8 @@ def main(argv=None) -> int:
     ap.add_argument("--snr", type=float, default=20.0)
     ap.add_argument("--clean-snr", type=float, default=80.0)
     a = ap.parse_args(argv)
-    from retrofit_control.analysis.ensemble_table import StandIn, frequency_grid, response_table
     from retrofit_control.analysis.evaluation import evaluate_loop
+    from retrofit_control.analysis.stand_in import StandIn, frequency_grid, response_table, stand_in_table
     from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
     from retrofit_control.workflows.identification_choice import identification_choice
     from retrofit_control.workflows.identification_table import TableSystem, table_system
@@ -70,9 +70,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("ignore")
             est = least_squares_impulse_response(rec.w, rec.v, rec.dt, feedthrough=E.D)
         ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
-        point = ens.fir_responses(est.markov[None], om)[0]
-        _, pv = response_table(G, [K], StandIn(omegas=om, responses=point[None], description="point"))
-        _, dv = response_table(G, [K], ens.stand_in(100, np.random.default_rng(1), tail=False))
+        _, dv, _, pv = stand_in_table(G, [K], ens.stand_in(100, np.random.default_rng(1), tail=False))  # pv per draw
         q = np.quantile(dv[:, 0], [0.05, 0.5, 0.95])
         print(f"  least-squares FIR at {snr:g} dB: point estimate {pv[0, 0]:.5g} ({pv[0, 0] / true - 1:+.1%}); draws "
               f"5/50/95 % {q[0]:.5g} / {q[1]:.5g} / {q[2]:.5g} ({q[0] / true - 1:+.1%} … {q[2] / true - 1:+.1%})")

@@ -10,9 +10,9 @@ Printed per row: the true no-control ‖T_zd‖∞ and the 90 % interval of the 
 pre-existing network (:func:`~retrofit_control.analysis.ensemble_table.response_table`), as drawn and with the
 grid's null mode imposed on each draw's DC gain (the least change of its feedthrough,
 :func:`~retrofit_control.envmodels.identification.steady_state.null_mode_constraint` from the estimate's DC gain),
-and whether each covers the truth.  The first is the table's own interval of such a row
-(:func:`~retrofit_control.workflows.posterior_ensemble.no_control_prediction`); what docs/guide/identification.md
-says of the stand-in without a basis.
+and whether each covers the truth.  Both are percentile intervals of the draws: the first is the table's own
+interval of such a row (:func:`~retrofit_control.workflows.posterior_ensemble.no_control_prediction`) before the
+basic bootstrap interval was added to it; what docs/guide/identification.md says of the stand-in without a basis.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
 
 def row_intervals(row: dict) -> dict:
     """The truth and both intervals of one table row (see the module docstring)."""
-    from retrofit_control.analysis.ensemble_table import StandIn, frequency_grid, response_table
+    from retrofit_control.analysis.stand_in import StandIn, frequency_grid, response_table
     from retrofit_control.envmodels.identification.fir import least_squares_impulse_response
     from retrofit_control.envmodels.identification.steady_state import null_mode_constraint
     from retrofit_control.errors import IdentificationError, ResourceLimitError
@@ -57,7 +57,7 @@ def row_intervals(row: dict) -> dict:
             return {"error": f"no least-squares FIR ({exc})"}
     p = no_control_prediction(ex.w, ex.v, ex.dt, G, feedthrough=E.D, n_draws=DRAWS, level=LEVEL, seed=row["seed"],
                               estimate=est)  # fmt: skip
-    out = {"true": row["no_control"]["value"], "drawn": p.stand_in_interval}
+    out = {"true": row["no_control"]["value"], "drawn": p.stand_in_percentile_interval}  # as the null-mode column
     con = null_mode_constraint(G, est.markov.sum(axis=0))
     if con is not None:  # the same draws (seed + 1), each DC gain moved onto the null mode
         ens = KernelEnsemble(estimate=est, bases=(), feedthrough=E.D, dc_constraint=None, dc_test={}, tried=[])
