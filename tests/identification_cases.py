@@ -40,3 +40,13 @@ class Net:
 
     def __init__(self, G, E):
         self.subsystem, self.environment = G, E
+
+
+def noisy_siso_records(seed: int = 5, noise_seed: int = 6, n_samples: int = 600, dt: float = 0.1):
+    """A stable 4-state environment (1 w, 1 v) driven by white noise, sampled with a first-order hold, v with
+    noise of 1e-3 of its standard deviation: ``(env, w, v)``."""
+    env = random_env(seed, n=4, m=1, q=1, shift=0.5)
+    rng = np.random.default_rng(noise_seed)
+    w = rng.standard_normal((n_samples, 1))
+    v = sampled_response(env, w, dt, "foh")
+    return env, w, v + 1e-3 * v.std() * rng.standard_normal(v.shape)

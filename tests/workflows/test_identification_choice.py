@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from identification_cases import Net, random_env, sampled_response
+from identification_cases import Net, noisy_siso_records
 from retrofit_control.envmodels.identification.continuous import discrete_to_continuous
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.errors import ParameterError
@@ -27,11 +27,7 @@ from strategies import hand_closed_loop, make_case
 @pytest.fixture(scope="module")
 def records():
     """A stable 4-state environment (1 w, 1 v) driven by white noise, sampled with a first-order hold."""
-    env = random_env(5, n=4, m=1, q=1, shift=0.5)
-    rng = np.random.default_rng(6)
-    w = rng.standard_normal((600, 1))
-    v = sampled_response(env, w, 0.1, "foh")
-    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    env, w, v = noisy_siso_records()
     est = kernel_impulse_response(w, v, 0.1, n_lags=40, feedthrough=env.D)
     return env, w, v, est
 

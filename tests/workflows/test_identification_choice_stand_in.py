@@ -9,7 +9,7 @@ the true ‖T_zd‖∞ of the simulated case (only in the validation, never in t
 import numpy as np
 import pytest
 
-from identification_cases import Net, random_env, sampled_response
+from identification_cases import Net, noisy_siso_records
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.workflows.identification_choice import kernel_ensemble, summarize_validation, validation_case
 from strategies import make_case
@@ -17,11 +17,7 @@ from strategies import make_case
 
 @pytest.fixture(scope="module")
 def records():
-    env = random_env(5, n=4, m=1, q=1, shift=0.5)
-    rng = np.random.default_rng(6)
-    w = rng.standard_normal((600, 1))
-    v = sampled_response(env, w, 0.1, "foh")
-    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    env, w, v = noisy_siso_records()
     est = kernel_impulse_response(w, v, 0.1, n_lags=40, feedthrough=env.D)
     ens = kernel_ensemble(w, v, 0.1, feedthrough=env.D, basis_orders=(4, 3), dc_constraint=None, estimate=est)
     return env, est, ens, (w, v)

@@ -9,7 +9,7 @@ directly, an independent call.
 import numpy as np
 import pytest
 
-from identification_cases import random_env, sampled_response
+from identification_cases import noisy_siso_records
 from retrofit_control.envmodels.identification.kernel import kernel_impulse_response
 from retrofit_control.errors import IdentificationError, ParameterError
 from retrofit_control.workflows import posterior_ensemble as pe
@@ -17,11 +17,7 @@ from retrofit_control.workflows import posterior_ensemble as pe
 
 @pytest.fixture(scope="module")
 def record():
-    env = random_env(5, n=4, m=1, q=1, shift=0.5)
-    rng = np.random.default_rng(6)
-    w = rng.standard_normal((600, 1))
-    v = sampled_response(env, w, 0.1, "foh")
-    v = v + 1e-3 * v.std() * rng.standard_normal(v.shape)
+    env, w, v = noisy_siso_records()
     return env, w, v, kernel_impulse_response(w, v, 0.1, n_lags=40, feedthrough=env.D)
 
 
