@@ -396,11 +396,9 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
             # no admissible basis: no candidate is predicted, so no controller is installed (the rule of
             # choose_model) and the row is the pre-existing network, predicted by the stand-in alone where it can be
             nc, p = system.reference["no_control"], getattr(exc, "no_control", None)
-            lo, hi = (finite_or_none(x) for x in p.stand_in_interval) if p is not None else (None, None)
-            pct = [finite_or_none(x) for x in p.stand_in_percentile_interval] if p is not None else None
-            return {"candidate": "none", "model": {"status": "no model", "value": None}, "percentile_interval": pct,
-                    "error": {"status": "no model", "value": None}, "tzd": dict(nc), "interval": [lo, hi] if p else None,
-                    "covered": None if lo is None or hi is None or nc["value"] is None else bool(lo <= nc["value"] <= hi),
+            return {"candidate": "none", "model": {"status": "no model", "value": None},
+                    "error": {"status": "no model", "value": None}, "tzd": dict(nc),
+                    **_predicted(None if p is None else (p.stand_in_interval, p.stand_in_percentile_interval), nc),
                     "reason": f"no controller: {exc}", "seconds": time.perf_counter() - t0}  # fmt: skip
         failed = _cell("identification failed", reason=f"{type(exc).__name__}: {exc}")
         return {"candidate": None, "model": failed, "error": dict(failed), "tzd": dict(failed), "interval": None,
@@ -415,15 +413,22 @@ def _chosen(system: _System, ex, models: dict, options: dict | None = None) -> d
     else:
         perf = evaluate_retrofit(G, E, K)
         cells = {**_model_cells(E, K.model), "tzd": _cell(perf.status, perf.hinf)}
-    lo, hi = (finite_or_none(x) for x in pred.interval) if pred is not None else (None, None)
-    t = cells["tzd"]["value"]
-    covered = None if t is None or lo is None or hi is None else bool(lo <= t <= hi)
     ratio = pred.ratio_interval if pred is not None else (None, None)
-    pct = [finite_or_none(x) for x in pred.percentile_interval] if pred is not None else None
-    return {"candidate": label, **cells, "interval": [lo, hi], "covered": covered, "percentile_interval": pct,
+    return {"candidate": label, **cells,
+            **_predicted(None if pred is None else (pred.interval, pred.percentile_interval), cells["tzd"]),
             "ratio_interval": [finite_or_none(x) for x in ratio], "reason": choice.reason,
             "n_admissible": int(choice.ensemble.get("n_admissible", 0)),
             "n_draws": int(choice.ensemble.get("n_draws", 0)), "seconds": time.perf_counter() - t0}
+
+
+def _predicted(intervals: tuple | None, true: dict) -> dict:
+    """``interval``, ``percentile_interval`` (the ``(interval, percentile interval)`` given, JSON-safe; None without a
+    prediction) and ``covered`` (the interval contains the true cell's value; None without a number)."""
+    lo, hi = (None, None) if intervals is None else (finite_or_none(x) for x in intervals[0])
+    t = true["value"]
+    return {"interval": None if intervals is None else [lo, hi],
+            "percentile_interval": None if intervals is None else [finite_or_none(x) for x in intervals[1]],
+            "covered": None if None in (lo, hi, t) else bool(lo <= t <= hi)}
 
 
 @blas_pinned
