@@ -51,7 +51,7 @@ def test_sigterm_stops_too_and_a_later_command_reports_again(monkeypatch):
 def test_the_handlers_are_restored_after_the_command():
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     with cli._signals():
-        assert signal.getsignal(signal.SIGINT) is cli._raise_interrupted
+        assert signal.getsignal(signal.SIGINT) is cli._raise_stop
     assert {s: signal.getsignal(s) for s in before} == before
 
 

@@ -82,19 +82,16 @@ def check_jobs(jobs: int) -> None:
 _STOPPED_BY: list[int] = []
 
 
-def _raise_terminated(signum: int, frame) -> None:
+def _raise_stop(signum: int, frame) -> None:
+    """The handler of SIGINT, SIGTERM and SIGHUP: keep the signal, raise its stop (:func:`_stop_signal`)."""
     _STOPPED_BY[:] = [signum]
-    raise Terminated(signum)
-
-
-def _raise_interrupted(signum: int, frame) -> None:
-    _STOPPED_BY[:] = [signum]
-    raise KeyboardInterrupt
+    raise _stop_signal()
 
 
 def _stop_signal() -> KeyboardInterrupt:
-    """The stop that a signal began, for an exception raised while the command unwinds after it (a library's
-    clean-up interrupted half-way, e.g. loky's process start: ``UnboundLocalError``)."""
+    """The stop of the signal kept: KeyboardInterrupt for SIGINT, else :class:`Terminated`; also raised for an
+    exception while the command unwinds after it (a library's clean-up interrupted half-way, e.g. loky's process
+    start: ``UnboundLocalError``)."""
     return KeyboardInterrupt() if _STOPPED_BY[0] == signal.SIGINT else Terminated(_STOPPED_BY[0])
 
 
@@ -125,9 +122,9 @@ def _signals() -> Iterator[None]:
         sig = getattr(signal, s)
         if signal.getsignal(sig) == signal.SIG_IGN:  # e.g. started under nohup: keep ignoring
             continue
-        old[sig] = signal.signal(sig, _raise_terminated)
+        old[sig] = signal.signal(sig, _raise_stop)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when SIGINT is ignored (background)
-        old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_interrupted)
+        old[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_stop)
     previous_hook = threading.excepthook
     threading.excepthook = _quiet_when_stopping(previous_hook)
     _STOPPED_BY.clear()
