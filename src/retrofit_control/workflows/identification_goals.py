@@ -89,16 +89,16 @@ def check_goals(rows: list[dict], column: str = "chosen") -> list[dict]:
                      skipped_no_model=skipped))
     if column == "chosen":
         cov = [bool(cells(r).get("covered")) for r in have]
-        iv = [w for r in have if (w := _width(cells(r))) is not None]
+        iv = [w for r in have if (w := _interval_stats(cells(r))) is not None]
         share = float(np.mean(cov))
         out.append(_goal("interval coverage", share >= COVERAGE_GOAL, rows=len(cov), covered=int(sum(cov)), share=share,
                          covered_percentile=int(sum(c for _, _, c in iv)),  # the stand-in's percentile interval alone
-                         lower_end_zero=int(sum(lo == 0 for lo, _, _ in iv)),  # covered, saying nothing of a lower bound
+                         lower_end_zero=int(sum(lo == 0 for lo, _, _ in iv)),  # intervals saying nothing of a lower bound
                          median_relative_width=finite_or_none(np.median([w for _, w, _ in iv])) if iv else None))
     return out
 
 
-def _width(cell: dict) -> tuple | None:
+def _interval_stats(cell: dict) -> tuple | None:
     """(low, (high − low) / true, whether the percentile interval alone covers) of a chosen cell, or None."""
     (lo, hi), t = cell.get("interval") or (None, None), cell["tzd"]["value"]
     plo, phi = cell.get("percentile_interval") or (None, None)
